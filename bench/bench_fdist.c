@@ -1,0 +1,237 @@
+/*
+ * hexforce-bench: timing of FD_Solve (IK, Jacobians, assembly and solve)
+ * on >= 10,000 random feasible problems per set; median and p99 printed
+ * and written as JSON. Baselines in the same run: the exact QP on the
+ * reduced method's problems, and cold on the warm set's problems; the
+ * script bench/compare_solvers.py adds DAQP and OSQP on the dumped QPs.
+ *
+ * usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]
+ */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "config/robot_config.h"
+#include "control/qp.h"
+#include "problem_gen.h"
+
+typedef struct {
+  const char *name;
+  pg_kind kind;
+  hf_method method;
+  int facets;
+  int warm;          /* 1: a drifting sequence solved warm */
+} bench_set;
+
+static const bench_set sets[] = {
+  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0},
+  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0},
+  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0},   /* baseline for the first */
+  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0},
+  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0},
+  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1},
+};
+#define NSETS (int)(sizeof sets / sizeof sets[0])
+
+static long long now_ns(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static int cmp_ll(const void *a, const void *b)
+{
+  const long long x = *(const long long *)a, y = *(const long long *)b;
+  return (x > y) - (x < y);
+}
+
+/* One QP as a JSON line for compare_solvers.py: minimise 1/2 x'Hx + f'x,
+ * A_eq x = b_eq, A_in x <= b_in. */
+static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double *x, long long ns)
+{
+  const int n = v->n;
+  const qp_row *rows = v->rows;
+  fprintf(f, "{\"set\":\"%s\",\"n\":%d,\"H\":[", set, n);
+  for (int i = 0; i < n; i++) {
+    fprintf(f, "%s[", i ? "," : "");
+    for (int k = 0; k < n; k++)
+      fprintf(f, "%s%.17g", k ? "," : "", v->H[k * n + i]);
+    fputc(']', f);
+  }
+  fprintf(f, "],\"f\":[");
+  for (int i = 0; i < n; i++)
+    fprintf(f, "%s%.17g", i ? "," : "", v->g[i]);
+  fprintf(f, "],\"A_eq\":[");
+  for (int e = 0; e < v->meq; e++) {
+    fprintf(f, "%s[", e ? "," : "");
+    for (int i = 0; i < n; i++)
+      fprintf(f, "%s%.17g", i ? "," : "", v->aeq[e * n + i]);
+    fputc(']', f);
+  }
+  fprintf(f, "],\"b_eq\":[");
+  for (int e = 0; e < v->meq; e++)
+    fprintf(f, "%s%.17g", e ? "," : "", v->beq[e]);
+  fprintf(f, "],\"A_in\":[");
+  for (int r = 0; r < v->nineq; r++) {
+    fprintf(f, "%s[", r ? "," : "");
+    for (int i = 0; i < n; i++) {
+      const int c = i - 3 * rows[r].block;
+      fprintf(f, "%s%.17g", i ? "," : "", c >= 0 && c < 3 ? rows[r].a[c] : 0.0);
+    }
+    fputc(']', f);
+  }
+  fprintf(f, "],\"b_in\":[");
+  for (int r = 0; r < v->nineq; r++)
+    fprintf(f, "%s%.17g", r ? "," : "", rows[r].ub);
+  fprintf(f, "],\"x\":[");
+  for (int i = 0; i < n; i++)
+    fprintf(f, "%s%.17g", i ? "," : "", x[i]);
+  fprintf(f, "],\"ns\":%lld}\n", ns);
+}
+
+int main(int argc, char **argv)
+{
+  const char *robot_path = RCFG_DefaultPath(), *json_path = NULL, *dump_dir = NULL;
+  long count = 10000;
+  int dump_count = 2000;
+  for (int i = 1; i < argc; i++) {
+    if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) robot_path = argv[++i];
+    else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) json_path = argv[++i];
+    else if (strcmp(argv[i], "--dump") == 0 && i + 1 < argc) dump_dir = argv[++i];
+    else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) count = atol(argv[++i]);
+    else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) dump_count = atoi(argv[++i]);
+    else {
+      fprintf(stderr, "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
+                      " [--dump-count N]\n");
+      return 2;
+    }
+  }
+  if (count < 100 || count > 10000000) {
+    fprintf(stderr, "hexforce-bench: --count must be 100..10000000\n");
+    return 2;
+  }
+  hf_robot base;
+  char err[512];
+  if (RCFG_Load(robot_path, &base, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforce-bench: %s\n", err);
+    return 2;
+  }
+  fd_solver *solver = FD_Create(), *gen_solver = FD_Create();
+  fd_problem *problems = malloc(sizeof *problems * (size_t)count);
+  long long *ns = malloc(sizeof *ns * (size_t)count);
+  if (!solver || !gen_solver || !problems || !ns) {
+    fprintf(stderr, "hexforce-bench: out of memory\n");
+    return 2;
+  }
+  FILE *json = json_path ? fopen(json_path, "w") : NULL;
+  if (json_path && !json) {
+    fprintf(stderr, "hexforce-bench: %s: %s\n", json_path, strerror(errno));
+    return 2;
+  }
+  if (json)
+    fprintf(json, "{\"robot\":\"%s\",\"count\":%ld,\"sets\":[", robot_path, count);
+  printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
+         "(IK + Jacobians + assembly + solve)\n\n", robot_path, count);
+  printf("%-24s %8s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "iters");
+
+  for (int si = 0; si < NSETS; si++) {
+    const bench_set *bs = &sets[si];
+    hf_robot robot = base;
+    robot.pyramid_facets = bs->facets;
+    pg_rng rng;
+    /* the baseline set solves the very problems of the reduced set */
+    PG_Seed(&rng, 1000 + (uint64_t)(si == 2 ? 0 : si));
+    fd_result res;
+    long have = 0, attempts = 0;
+    while (have < count && attempts < 20 * count) {
+      attempts++;
+      fd_problem pb;
+      if (bs->warm && have % 100 != 0) {
+        /* a drifting sequence: the previous problem, moved by one cycle */
+        pb = problems[have - 1];
+        for (int j = 0; j < HF_LEGS; j++)
+          pb.feet[j][0] -= 0.04 / 500.0;   /* 0.04 m/s at 500 Hz */
+        for (int i = 0; i < 6; i++)
+          pb.load[i] += PG_Uniform(&rng, -0.2, 0.2);
+      } else if (PG_Random(&rng, &robot, gen_solver, bs->kind, &pb) != 0) {
+        continue;
+      }
+      /* keep the problems the measured method solves (and, for the
+       * baseline, those the reduced method solves) */
+      const hf_method keep = si == 2 ? HF_METHOD_REDUCED : bs->method;
+      if (FD_Solve(gen_solver, &robot, &pb, keep, &res) != FD_OK) {
+        if (bs->warm && have % 100 != 0)
+          have -= have % 100;   /* restart the sequence */
+        continue;
+      }
+      problems[have++] = pb;
+    }
+    if (have < count) {
+      fprintf(stderr, "hexforce-bench: %s: only %ld feasible problems\n", bs->name, have);
+      return 1;
+    }
+    FD_SetWarmStart(solver, bs->warm);
+    FILE *dump = NULL;
+    if (dump_dir && bs->method == HF_METHOD_QP) {
+      char path[1024];
+      snprintf(path, sizeof path, "%s/%s.jsonl", dump_dir, bs->name);
+      if (!(dump = fopen(path, "w"))) {
+        fprintf(stderr, "hexforce-bench: %s: %s\n", path, strerror(errno));
+        return 2;
+      }
+    }
+    long iters = 0;
+    /* one untimed pass warms caches and branch predictors */
+    for (long i = 0; i < count && i < 1000; i++)
+      FD_Solve(solver, &robot, &problems[i], bs->method, &res);
+    FD_ResetWarmStart(solver);
+    for (long i = 0; i < count; i++) {
+      if (bs->warm && i % 100 == 0)
+        FD_ResetWarmStart(solver);   /* each sequence starts cold */
+      const long long t0 = now_ns();
+      const fd_status st = FD_Solve(solver, &robot, &problems[i], bs->method, &res);
+      const long long t1 = now_ns();
+      ns[i] = t1 - t0;
+      iters += res.qp_iterations;
+      if (st != FD_OK) {
+        fprintf(stderr, "hexforce-bench: %s: problem %ld became infeasible\n", bs->name, i);
+        return 1;
+      }
+      if (dump && i < dump_count && !(bs->warm && i % 100 == 0)) {
+        fd_qp_view v;
+        double x[QP_MAX_N];
+        int a = 0;
+        for (int j = 0; j < HF_LEGS; j++)
+          if (problems[i].mode[j] == HF_MODE_STANCE)
+            for (int c = 0; c < 3; c++)
+              x[a++] = res.forces[j][c];
+        if (FD_LastQP(solver, &v) == 0)
+          dump_qp(dump, bs->name, &v, x, ns[i]);
+      }
+    }
+    if (dump)
+      fclose(dump);
+    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
+    const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))],
+                    mx = ns[count - 1];
+    printf("%-24s %8ld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx,
+           (double)iters / (double)count);
+    if (json)
+      fprintf(json, "%s{\"set\":\"%s\",\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
+                    "\"max_ns\":%lld,\"mean_iterations\":%.2f}",
+              si ? "," : "", bs->name, count, med, p99, mx, (double)iters / (double)count);
+  }
+  if (json) {
+    fprintf(json, "]}\n");
+    fclose(json);
+  }
+  free(problems);
+  free(ns);
+  FD_Destroy(solver);
+  FD_Destroy(gen_solver);
+  return 0;
+}

@@ -1,0 +1,455 @@
+/* robot_config.c: YAML robot model loader on libyaml's document API. */
+#include "config/robot_config.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <yaml.h>
+
+#ifndef HEXFORCE_DEFAULT_ROBOT
+#define HEXFORCE_DEFAULT_ROBOT "/etc/hexforce/paper-hexapod.yaml"
+#endif
+
+const char *RCFG_DefaultPath(void)
+{
+  return HEXFORCE_DEFAULT_ROBOT;
+}
+
+typedef struct {
+  yaml_document_t *doc;
+  const char *name;
+  char *err;
+  size_t err_len;
+} loader;
+
+static int fail_at(loader *ld, const yaml_node_t *node, const char *key, const char *fmt, ...)
+{
+  char msg[256];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  snprintf(ld->err, ld->err_len, "%s:%lu: %s: %s", ld->name,
+           node ? (unsigned long)node->start_mark.line + 1 : 0ul, key, msg);
+  return -1;
+}
+
+static const char *scalar(const yaml_node_t *n)
+{
+  return n && n->type == YAML_SCALAR_NODE ? (const char *)n->data.scalar.value : NULL;
+}
+
+static int get_double(loader *ld, yaml_node_t *n, const char *key, double *out)
+{
+  const char *s = scalar(n);
+  if (!s)
+    return fail_at(ld, n, key, "expected a number");
+  char *end;
+  errno = 0;
+  const double v = strtod(s, &end);
+  if (end == s || *end != '\0' || errno == ERANGE || !isfinite(v))
+    return fail_at(ld, n, key, "'%s' is not a finite number", s);
+  *out = v;
+  return 0;
+}
+
+static int get_int(loader *ld, yaml_node_t *n, const char *key, int *out)
+{
+  const char *s = scalar(n);
+  if (!s)
+    return fail_at(ld, n, key, "expected an integer");
+  char *end;
+  errno = 0;
+  const long v = strtol(s, &end, 10);
+  if (end == s || *end != '\0' || errno == ERANGE || v < -1000000 || v > 1000000)
+    return fail_at(ld, n, key, "'%s' is not an integer", s);
+  *out = (int)v;
+  return 0;
+}
+
+/* A sequence of exactly `count` numbers. */
+static int get_vector(loader *ld, yaml_node_t *n, const char *key, double *out, int count)
+{
+  if (!n || n->type != YAML_SEQUENCE_NODE)
+    return fail_at(ld, n, key, "expected a list of %d numbers", count);
+  const int have = (int)(n->data.sequence.items.top - n->data.sequence.items.start);
+  if (have != count)
+    return fail_at(ld, n, key, "expected %d numbers, got %d", count, have);
+  for (int i = 0; i < count; i++) {
+    yaml_node_t *item = yaml_document_get_node(ld->doc, n->data.sequence.items.start[i]);
+    if (get_double(ld, item, key, &out[i]) != 0)
+      return -1;
+  }
+  return 0;
+}
+
+typedef int (*key_handler)(loader *ld, yaml_node_t *value, const char *key, void *ctx);
+
+/* Calls handler for every key of a mapping; duplicate keys are errors. */
+static int for_each_key(loader *ld, yaml_node_t *map, const char *where, key_handler handler,
+                        void *ctx)
+{
+  if (!map || map->type != YAML_MAPPING_NODE)
+    return fail_at(ld, map, where, "expected a mapping");
+  for (yaml_node_pair_t *p = map->data.mapping.pairs.start; p < map->data.mapping.pairs.top; p++) {
+    yaml_node_t *k = yaml_document_get_node(ld->doc, p->key);
+    yaml_node_t *v = yaml_document_get_node(ld->doc, p->value);
+    const char *ks = scalar(k);
+    if (!ks)
+      return fail_at(ld, k, where, "keys must be plain names");
+    for (yaml_node_pair_t *q = map->data.mapping.pairs.start; q < p; q++) {
+      const char *prev = scalar(yaml_document_get_node(ld->doc, q->key));
+      if (prev && strcmp(prev, ks) == 0)
+        return fail_at(ld, k, ks, "duplicate key in %s", where);
+    }
+    char full[128];
+    snprintf(full, sizeof full, "%s%s%s", where, *where ? "." : "", ks);
+    if (handler(ld, v, full, ctx) != 0)
+      return -1;
+  }
+  return 0;
+}
+
+static int last_is(const char *key, const char *name)
+{
+  const char *dot = strrchr(key, '.');
+  return strcmp(dot ? dot + 1 : key, name) == 0;
+}
+
+#define UNKNOWN_KEY(ld, node, key) fail_at((ld), (node), (key), "unknown key")
+
+typedef struct {
+  hf_robot *robot;
+  double a, b;
+  int have_a, have_b;
+} top_ctx;
+
+static int body_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  top_ctx *c = vctx;
+  if (last_is(key, "a")) {
+    if (get_double(ld, v, key, &c->a) != 0)
+      return -1;
+    if (c->a <= 0.0)
+      return fail_at(ld, v, key, "must be > 0");
+    c->have_a = 1;
+    return 0;
+  }
+  if (last_is(key, "b")) {
+    if (get_double(ld, v, key, &c->b) != 0)
+      return -1;
+    if (c->b <= 0.0)
+      return fail_at(ld, v, key, "must be > 0");
+    c->have_b = 1;
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+/* Joint limits and torque limits, shared by `leg` (all legs) and `legs`. */
+static int leg_limit_key(loader *ld, yaml_node_t *v, const char *key, hf_leg_model *legs,
+                         int nlegs)
+{
+  double vec[3];
+  int which;
+  if (last_is(key, "joint_min")) which = 0;
+  else if (last_is(key, "joint_max")) which = 1;
+  else if (last_is(key, "tau_max")) which = 2;
+  else return 1;   /* not a limit key */
+  if (get_vector(ld, v, key, vec, 3) != 0)
+    return -1;
+  for (int j = 0; j < nlegs; j++)
+    for (int i = 0; i < 3; i++) {
+      if (which == 0) legs[j].q_min[i] = vec[i];
+      if (which == 1) legs[j].q_max[i] = vec[i];
+      if (which == 2) legs[j].tau_max[i] = vec[i];
+    }
+  if (which == 2)
+    for (int i = 0; i < 3; i++)
+      if (vec[i] <= 0.0)
+        return fail_at(ld, v, key, "torque limits must be > 0");
+  return 0;
+}
+
+static int leg_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  hf_robot *r = ((top_ctx *)vctx)->robot;
+  const int lim = leg_limit_key(ld, v, key, r->leg, HF_LEGS);
+  if (lim <= 0)
+    return lim;
+  double *dst = NULL;
+  if (last_is(key, "l1")) dst = &r->l1;
+  else if (last_is(key, "l2")) dst = &r->l2;
+  else if (last_is(key, "l3")) dst = &r->l3;
+  else if (last_is(key, "femur_mass")) dst = &r->femur_mass;
+  else if (last_is(key, "tibia_mass")) dst = &r->tibia_mass;
+  if (dst) {
+    if (get_double(ld, v, key, dst) != 0)
+      return -1;
+    const int may_be_zero = dst == &r->l1 || dst == &r->femur_mass || dst == &r->tibia_mass;
+    if (may_be_zero ? *dst < 0.0 : *dst <= 0.0)
+      return fail_at(ld, v, key, "must be %s", may_be_zero ? ">= 0" : "> 0");
+    return 0;
+  }
+  if (last_is(key, "knee")) {
+    const char *s = scalar(v);
+    if (s && strcmp(s, "up") == 0) r->knee_up = 1;
+    else if (s && strcmp(s, "down") == 0) r->knee_up = 0;
+    else return fail_at(ld, v, key, "expected 'up' or 'down'");
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+typedef struct {
+  hf_robot *robot;
+  hf_leg_model model;
+  int leg;         /* 1..6, 0 until given */
+  int have_hip, have_yaw;
+  yaml_node_t *node;
+} one_leg_ctx;
+
+static int one_leg_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  one_leg_ctx *c = vctx;
+  const int lim = leg_limit_key(ld, v, key, &c->model, 1);
+  if (lim <= 0)
+    return lim;
+  if (last_is(key, "leg")) {
+    if (get_int(ld, v, key, &c->leg) != 0)
+      return -1;
+    if (c->leg < 1 || c->leg > HF_LEGS)
+      return fail_at(ld, v, key, "leg numbers are 1..6 (got %d)", c->leg);
+    return 0;
+  }
+  if (last_is(key, "hip")) {
+    c->have_hip = 1;
+    return get_vector(ld, v, key, c->model.hip, 3);
+  }
+  if (last_is(key, "yaw")) {
+    c->have_yaw = 1;
+    return get_double(ld, v, key, &c->model.yaw);
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int legs_list(loader *ld, yaml_node_t *v, const char *key, hf_robot *r)
+{
+  if (v->type != YAML_SEQUENCE_NODE)
+    return fail_at(ld, v, key, "expected a list of per-leg entries");
+  unsigned seen = 0;
+  for (yaml_node_item_t *it = v->data.sequence.items.start; it < v->data.sequence.items.top; it++) {
+    yaml_node_t *item = yaml_document_get_node(ld->doc, *it);
+    one_leg_ctx c;
+    memset(&c, 0, sizeof c);
+    c.robot = r;
+    c.node = item;
+    /* start from that leg's current model once we know which leg it is:
+     * read "leg" first */
+    if (item->type == YAML_MAPPING_NODE)
+      for (yaml_node_pair_t *p = item->data.mapping.pairs.start; p < item->data.mapping.pairs.top; p++) {
+        const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
+        if (ks && strcmp(ks, "leg") == 0 &&
+            one_leg_key(ld, yaml_document_get_node(ld->doc, p->value), "legs[].leg", &c) != 0)
+          return -1;
+      }
+    if (c.leg == 0)
+      return fail_at(ld, item, key, "each entry needs 'leg: N' (1..6)");
+    if (seen & (1u << c.leg))
+      return fail_at(ld, item, key, "leg %d listed twice", c.leg);
+    seen |= 1u << c.leg;
+    c.model = r->leg[c.leg - 1];
+    char where[32];
+    snprintf(where, sizeof where, "legs[%d]", c.leg);
+    if (for_each_key(ld, item, where, one_leg_key, &c) != 0)
+      return -1;
+    if (c.have_hip && !c.have_yaw)
+      c.model.yaw = atan2(c.model.hip[1], c.model.hip[0]);
+    r->leg[c.leg - 1] = c.model;
+  }
+  return 0;
+}
+
+static int contact_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  hf_robot *r = ((top_ctx *)vctx)->robot;
+  if (last_is(key, "mu")) {
+    if (get_double(ld, v, key, &r->mu) != 0)
+      return -1;
+    return r->mu > 0.0 ? 0 : fail_at(ld, v, key, "must be > 0");
+  }
+  if (last_is(key, "pyramid_facets")) {
+    if (get_int(ld, v, key, &r->pyramid_facets) != 0)
+      return -1;
+    if (r->pyramid_facets < HF_MIN_FACETS || r->pyramid_facets > HF_MAX_FACETS)
+      return fail_at(ld, v, key, "must be %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
+    return 0;
+  }
+  if (last_is(key, "fz_max")) {
+    const char *s = scalar(v);
+    if (s && (strcmp(s, "null") == 0 || strcmp(s, "~") == 0 || strcmp(s, "none") == 0 || !*s)) {
+      r->fz_max = 0.0;
+      return 0;
+    }
+    if (get_double(ld, v, key, &r->fz_max) != 0)
+      return -1;
+    return r->fz_max > 0.0 ? 0 : fail_at(ld, v, key, "must be > 0 (or null for none)");
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int objective_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  hf_robot *r = ((top_ctx *)vctx)->robot;
+  if (last_is(key, "weights")) {
+    const char *s = scalar(v);
+    if (s && strcmp(s, "identity") == 0) r->weights = HF_WEIGHTS_IDENTITY;
+    else if (s && strcmp(s, "torque") == 0) r->weights = HF_WEIGHTS_TORQUE;
+    else return fail_at(ld, v, key, "expected 'identity' or 'torque'");
+    return 0;
+  }
+  if (last_is(key, "q")) {
+    if (get_vector(ld, v, key, r->q_weight, 3) != 0)
+      return -1;
+    for (int i = 0; i < 3; i++)
+      if (r->q_weight[i] <= 0.0)
+        return fail_at(ld, v, key, "weights must be > 0 (q_j is positive definite)");
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int solver_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  hf_robot *r = ((top_ctx *)vctx)->robot;
+  if (last_is(key, "method")) {
+    const char *s = scalar(v);
+    if (s && strcmp(s, "auto") == 0) r->method = HF_METHOD_AUTO;
+    else if (s && strcmp(s, "reduced") == 0) r->method = HF_METHOD_REDUCED;
+    else if (s && strcmp(s, "qp") == 0) r->method = HF_METHOD_QP;
+    else return fail_at(ld, v, key, "expected 'auto', 'reduced' or 'qp'");
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int top_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  top_ctx *c = vctx;
+  if (strcmp(key, "body") == 0) return for_each_key(ld, v, key, body_key, c);
+  if (strcmp(key, "leg") == 0) return for_each_key(ld, v, key, leg_key, c);
+  if (strcmp(key, "contact") == 0) return for_each_key(ld, v, key, contact_key, c);
+  if (strcmp(key, "objective") == 0) return for_each_key(ld, v, key, objective_key, c);
+  if (strcmp(key, "solver") == 0) return for_each_key(ld, v, key, solver_key, c);
+  if (strcmp(key, "legs") == 0) return 0;   /* after the body: see load_document */
+  if (strcmp(key, "name") == 0) return scalar(v) ? 0 : fail_at(ld, v, key, "expected a string");
+  if (strcmp(key, "gravity") == 0) {
+    if (get_double(ld, v, key, &c->robot->gravity) != 0)
+      return -1;
+    return c->robot->gravity >= 0.0 ? 0 : fail_at(ld, v, key, "must be >= 0");
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int load_document(loader *ld, hf_robot *out)
+{
+  yaml_node_t *root = yaml_document_get_root_node(ld->doc);
+  if (!root)
+    return fail_at(ld, NULL, "(document)", "the file is empty");
+  hf_robot r;
+  ROB_SetPaperDefaults(&r);
+  top_ctx c = {&r, 0.25, 0.61, 0, 0};
+  if (for_each_key(ld, root, "", top_key, &c) != 0)
+    return -1;
+  /* body geometry first, then per-leg overrides on top of it */
+  if (c.have_a || c.have_b)
+    ROB_PlaceHips(&r, c.a, c.b);   /* moves hips and mount angles only */
+  for (yaml_node_pair_t *p = root->data.mapping.pairs.start; p < root->data.mapping.pairs.top; p++) {
+    const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
+    if (ks && strcmp(ks, "legs") == 0 &&
+        legs_list(ld, yaml_document_get_node(ld->doc, p->value), "legs", &r) != 0)
+      return -1;
+  }
+  char why[200];
+  if (ROB_Validate(&r, why, sizeof why) != 0)
+    return fail_at(ld, root, "(model)", "%s", why);
+  *out = r;
+  return 0;
+}
+
+int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *robot, char *err,
+                    size_t err_len)
+{
+  char dummy[1];
+  if (!err || err_len == 0) {
+    err = dummy;
+    err_len = sizeof dummy;
+  }
+  err[0] = '\0';
+  yaml_parser_t parser;
+  yaml_document_t doc;
+  if (!yaml_parser_initialize(&parser)) {
+    snprintf(err, err_len, "%s: cannot initialise the YAML parser", name);
+    return -1;
+  }
+  yaml_parser_set_input_string(&parser, (const unsigned char *)text, len);
+  if (!yaml_parser_load(&parser, &doc)) {
+    snprintf(err, err_len, "%s:%lu: YAML syntax: %s", name,
+             (unsigned long)parser.problem_mark.line + 1,
+             parser.problem ? parser.problem : "parse error");
+    yaml_parser_delete(&parser);
+    return -1;
+  }
+  loader ld = {&doc, name, err, err_len};
+  const int rc = load_document(&ld, robot);
+  yaml_document_delete(&doc);
+  yaml_parser_delete(&parser);
+  return rc;
+}
+
+int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f) {
+    snprintf(err, err_len, "%s: cannot open: %s", path, strerror(errno));
+    return -1;
+  }
+  char *buf = NULL;
+  size_t len = 0, cap = 0;
+  for (;;) {
+    if (len + 4096 > cap) {
+      cap = cap ? 2 * cap : 16384;
+      if (cap > (1u << 24)) {
+        snprintf(err, err_len, "%s: larger than 16 MiB, not a robot model", path);
+        free(buf);
+        fclose(f);
+        return -1;
+      }
+      char *nb = realloc(buf, cap);
+      if (!nb) {
+        snprintf(err, err_len, "%s: out of memory", path);
+        free(buf);
+        fclose(f);
+        return -1;
+      }
+      buf = nb;
+    }
+    const size_t got = fread(buf + len, 1, cap - len, f);
+    len += got;
+    if (got == 0)
+      break;
+  }
+  const int read_error = ferror(f);
+  fclose(f);
+  if (read_error) {
+    snprintf(err, err_len, "%s: read error", path);
+    free(buf);
+    return -1;
+  }
+  const int rc = RCFG_LoadString(buf, len, path, robot, err, err_len);
+  free(buf);
+  return rc;
+}

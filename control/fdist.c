@@ -1,0 +1,568 @@
+/* fdist.c: assembly of the force-distribution problem, method choice, and
+ * the results (see fdist.h). */
+#include "control/fdist.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "control/qp.h"
+#include "control/reduced.h"
+
+/* Tikhonov term added to a torque-weighted Q, relative to its largest
+ * diagonal entry: keeps Q positive definite at a singular leg pose without
+ * moving a regular optimum measurably. */
+#define TORQUE_Q_REGULARISATION 1e-12
+/* Torque check on unloading legs, relative slack for rounding. */
+#define TORQUE_REL_SLACK 1e-9
+
+struct fd_solver {
+  qp_solver *qp;
+  qp_active_set warm;
+  unsigned warm_layout;   /* stance mask and row layout the warm set belongs to */
+  int warm_enabled;
+  /* QP data, reused every cycle */
+  double H[QP_MAX_N * QP_MAX_N];
+  double g[QP_MAX_N];
+  double aeq[6 * QP_MAX_N];
+  double beq[6];
+  qp_row rows[QP_MAX_INEQ];
+  fd_constraint_ref row_ref[QP_MAX_INEQ];
+  qp_problem last;        /* the last QP assembled (for FD_LastQP) */
+};
+
+fd_solver *FD_Create(void)
+{
+  fd_solver *s = calloc(1, sizeof *s);
+  if (!s)
+    return NULL;
+  s->qp = QP_Create();
+  if (!s->qp) {
+    free(s);
+    return NULL;
+  }
+  s->warm_enabled = 1;
+  return s;
+}
+
+void FD_Destroy(fd_solver *s)
+{
+  if (!s)
+    return;
+  QP_Destroy(s->qp);
+  free(s);
+}
+
+void FD_ResetWarmStart(fd_solver *s)
+{
+  s->warm.count = 0;
+  s->warm_layout = 0;
+}
+
+void FD_SetWarmStart(fd_solver *s, int enabled)
+{
+  s->warm_enabled = enabled != 0;
+  FD_ResetWarmStart(s);
+}
+
+/* --- small helpers -------------------------------------------------------- */
+
+static int finite3(const double v[3])
+{
+  return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+}
+
+/* A_j f = [f; p x f] added into w. */
+static void add_wrench(const double p[3], const double f[3], double w[6])
+{
+  w[0] += f[0]; w[1] += f[1]; w[2] += f[2];
+  w[3] += p[1] * f[2] - p[2] * f[1];
+  w[4] += p[2] * f[0] - p[0] * f[2];
+  w[5] += p[0] * f[1] - p[1] * f[0];
+}
+
+void FD_FeetWrench(const fd_problem *pb, const double forces[HF_LEGS][3], double w[6])
+{
+  for (int i = 0; i < 6; i++)
+    w[i] = 0.0;
+  for (int j = 0; j < HF_LEGS; j++)
+    if (pb->mode[j] != HF_MODE_SWING)
+      add_wrench(pb->feet[j], forces[j], w);
+}
+
+/* tau = -J^T f */
+static void joint_torques(const double jac[3][3], const double f[3], double tau[3])
+{
+  for (int i = 0; i < 3; i++)
+    tau[i] = -(jac[0][i] * f[0] + jac[1][i] * f[1] + jac[2][i] * f[2]);
+}
+
+/* Objective blocks for one leg: Q_j and p_j (see fdist.h). */
+static void objective_block(const hf_robot *rb, const double jac[3][3], const double q[3],
+                            double qb[3][3], double pv[3])
+{
+  const double *w = rb->q_weight;
+  if (rb->weights == HF_WEIGHTS_TORQUE) {
+    double dmax = 0.0;
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++) {
+        double v = 0.0;
+        for (int i = 0; i < 3; i++)
+          v += jac[r][i] * w[i] * jac[c][i];
+        qb[r][c] = v;
+      }
+    for (int r = 0; r < 3; r++)
+      dmax = fmax(dmax, qb[r][r]);
+    for (int r = 0; r < 3; r++)
+      qb[r][r] += TORQUE_Q_REGULARISATION * dmax;
+  } else {
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++)
+        qb[r][c] = r == c ? 1.0 : 0.0;
+  }
+  pv[0] = pv[1] = pv[2] = 0.0;
+  if (rb->femur_mass > 0.0 || rb->tibia_mass > 0.0) {
+    /* Torque the motors spend holding the leg up: m g dz_com/dq per link,
+     * link centres at mid-length. p_j = -J_j q_j tau_g (q_j = I for the
+     * identity weights), from 1/2 |tau_g - J^T f|^2_q. */
+    const double c2 = cos(q[1]), c23 = cos(q[1] + q[2]);
+    const double g = rb->gravity;
+    double tg[3];
+    tg[0] = 0.0;
+    tg[1] = -g * (rb->femur_mass * 0.5 * rb->l2 + rb->tibia_mass * rb->l2) * c2 -
+            g * rb->tibia_mass * 0.5 * rb->l3 * c23;
+    tg[2] = -g * rb->tibia_mass * 0.5 * rb->l3 * c23;
+    for (int r = 0; r < 3; r++) {
+      double v = 0.0;
+      for (int i = 0; i < 3; i++)
+        v += jac[r][i] * (rb->weights == HF_WEIGHTS_TORQUE ? w[i] : 1.0) * tg[i];
+      pv[r] = -v;
+    }
+  }
+}
+
+/* --- the solve ------------------------------------------------------------ */
+
+typedef struct {
+  int n;                  /* stance legs */
+  int leg[HF_LEGS];       /* their indices 0..5 */
+  double w[6];            /* wrench they must supply */
+  double w_scale;
+  double qb[HF_LEGS][3][3];
+  double pv[HF_LEGS][3];
+} stance_set;
+
+static void set_reason(fd_result *res, fd_status st, fd_reason reason, int leg, int joint,
+                       double value)
+{
+  res->status = st;
+  res->reason = reason;
+  res->reason_leg = leg;
+  res->reason_joint = joint;
+  res->reason_value = isfinite(value) ? value : 0.0;
+}
+
+static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
+                               double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+{
+  red_problem rp;
+  for (int a = 0; a < 3; a++) {
+    const int j = ss->leg[a];
+    memcpy(rp.feet[a], pb->feet[j], sizeof rp.feet[a]);
+    rp.jac[a] = (const double (*)[3])jac[j];
+    memcpy(rp.tau_max[a], rb->leg[j].tau_max, sizeof rp.tau_max[a]);
+    memcpy(rp.q[a], ss->qb[j], sizeof rp.q[a]);
+    memcpy(&rp.p[3 * a], ss->pv[j], sizeof ss->pv[j]);
+    rp.leg_id[a] = j + 1;
+  }
+  memcpy(rp.w, ss->w, sizeof rp.w);
+  rp.w_scale = ss->w_scale;
+  rp.mu = rb->mu;
+  rp.fz_max = rb->fz_max;
+
+  red_result rr;
+  RED_Solve(&rp, &rr);
+  res->method = HF_METHOD_REDUCED;
+  res->k = rr.k;
+  res->mu_star = rr.mu_star;
+  res->x = rr.x;
+  res->b1 = isfinite(rr.b1) ? rr.b1 : 0.0;
+  res->b2 = isfinite(rr.b2) ? rr.b2 : 0.0;
+  if (rr.status != FD_OK) {
+    set_reason(res, rr.status, rr.reason, 0, -1, rr.value);
+    res->bind[0] = rr.bind[0];
+    res->bind[1] = rr.bind[1];
+    return rr.status;
+  }
+  for (int a = 0; a < 3; a++)
+    memcpy(res->forces[ss->leg[a]], rr.forces[a], sizeof rr.forces[a]);
+  res->status = FD_OK;
+  return FD_OK;
+}
+
+static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb,
+                          double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+{
+  const int n = 3 * ss->n;
+  res->method = HF_METHOD_QP;
+  memset(s->H, 0, sizeof(double) * (size_t)(n * n));
+  memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
+  const int facets = rb->pyramid_facets;
+  const double edge = rb->mu * cos(HF_PI / facets);
+  int m = 0;
+  for (int a = 0; a < ss->n; a++) {
+    const int j = ss->leg[a], c = 3 * a;
+    const double *p = pb->feet[j];
+    for (int r = 0; r < 3; r++) {
+      for (int k = 0; k < 3; k++)
+        s->H[(c + k) * n + (c + r)] = ss->qb[j][r][k];
+      s->g[c + r] = ss->pv[j][r];
+    }
+    /* equilibrium rows: [I; skew(p)] */
+    s->aeq[0 * n + c] = 1.0;
+    s->aeq[1 * n + c + 1] = 1.0;
+    s->aeq[2 * n + c + 2] = 1.0;
+    s->aeq[3 * n + c + 1] = -p[2]; s->aeq[3 * n + c + 2] = p[1];
+    s->aeq[4 * n + c] = p[2];      s->aeq[4 * n + c + 2] = -p[0];
+    s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
+    /* inscribed pyramid: facet normals at 2 pi k / N, apothem mu cos(pi/N) */
+    for (int k = 0; k < facets; k++) {
+      const double th = 2.0 * HF_PI * k / facets;
+      s->rows[m] = (qp_row){a, {cos(th), sin(th), -edge}, 0.0};
+      s->row_ref[m++] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
+    }
+    for (int i = 0; i < 3; i++) {
+      const double t = rb->leg[j].tau_max[i];
+      const double jc[3] = {jac[j][0][i], jac[j][1][i], jac[j][2][i]};
+      s->rows[m] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
+      s->row_ref[m++] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i};
+      s->rows[m] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
+      s->row_ref[m++] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i};
+    }
+    if (rb->fz_max > 0.0) {
+      s->rows[m] = (qp_row){a, {0.0, 0.0, 1.0}, rb->fz_max};
+      s->row_ref[m++] = (fd_constraint_ref){FD_C_FZ_MAX, j + 1, -1};
+    }
+  }
+  memcpy(s->beq, ss->w, sizeof s->beq);
+
+  qp_problem qp = {n, 6, s->H, s->g, s->aeq, s->beq, m, s->rows};
+  s->last = qp;
+  /* The warm set indexes rows: valid only for the same stance legs and
+   * the same row layout. */
+  unsigned layout = 0;
+  for (int a = 0; a < ss->n; a++)
+    layout |= 1u << ss->leg[a];
+  layout |= (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
+  /* The active set is always tracked (it also explains infeasibility);
+   * it seeds the next solve only when warm starts are enabled. */
+  if (!s->warm_enabled || s->warm_layout != layout)
+    s->warm.count = 0;
+  qp_active_set *warm = &s->warm;
+  res->warm_started = s->warm.count > 0;
+  double x[QP_MAX_N];
+  qp_info info;
+  const qp_status st = QP_Solve(s->qp, &qp, x, warm, &info);
+  res->qp_iterations = info.iterations;
+  s->warm_layout = st == QP_OK ? layout : 0;
+  if (st != QP_OK && st != QP_INFEASIBLE)
+    s->warm.count = 0;
+  switch (st) {
+  case QP_OK:
+    for (int a = 0; a < ss->n; a++)
+      memcpy(res->forces[ss->leg[a]], &x[3 * a], sizeof(double) * 3);
+    res->status = FD_OK;
+    return FD_OK;
+  case QP_INFEASIBLE:
+    set_reason(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, 0, -1, 0.0);
+    if (info.binding_row >= 0 && info.binding_row < m)
+      res->bind[0] = s->row_ref[info.binding_row];
+    /* The row that could not be added conflicts with the active rows:
+     * name one of another class (or leg) as the other side. */
+    for (int i = 0; i < s->warm.count; i++) {
+      const fd_constraint_ref *r = &s->row_ref[s->warm.rows[i]];
+      if (r->cls != res->bind[0].cls || r->leg != res->bind[0].leg) {
+        res->bind[1] = *r;
+        break;
+      }
+    }
+    s->warm.count = 0;
+    return FD_INFEASIBLE;
+  case QP_DEGENERATE:
+    set_reason(res, FD_DEGENERATE, FD_R_RANK, 0, -1, info.eq_rank);
+    return FD_DEGENERATE;
+  case QP_NOT_CONVEX:
+    set_reason(res, FD_DEGENERATE, FD_R_OBJECTIVE, 0, -1, 0.0);
+    return FD_DEGENERATE;
+  case QP_BAD_INPUT:
+  case QP_MAX_ITER:
+    break;
+  }
+  set_reason(res, FD_INVALID, FD_R_SOLVER, 0, -1, (double)st);
+  return FD_INVALID;
+}
+
+/* Zeroes forces and torques, keeping joints: the result of a failed solve. */
+static fd_status finish_failed(fd_result *res)
+{
+  memset(res->forces, 0, sizeof res->forces);
+  memset(res->torques, 0, sizeof res->torques);
+  res->objective = 0.0;
+  res->residual = 0.0;
+  return res->status;
+}
+
+fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                   fd_result *res)
+{
+  memset(res, 0, sizeof *res);
+  res->reason_joint = -1;
+  res->bind[0].joint = res->bind[1].joint = -1;
+  for (int j = 0; j < HF_LEGS; j++) {
+    res->joints[j][0] = 0.0; res->joints[j][1] = 0.0; res->joints[j][2] = HF_PI / 2;
+  }
+  if (method == HF_METHOD_AUTO)
+    method = rb->method;
+  res->method = method == HF_METHOD_REDUCED ? HF_METHOD_REDUCED : HF_METHOD_QP;
+
+  if (ROB_Validate(rb, NULL, 0) != 0) {
+    set_reason(res, FD_INVALID, FD_R_BAD_ROBOT, 0, -1, 0.0);
+    return finish_failed(res);
+  }
+  /* --- validate the input ------------------------------------------------ */
+  stance_set ss;
+  ss.n = 0;
+  int unloading = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const hf_leg_mode md = pb->mode[j];
+    if (md != HF_MODE_SWING && md != HF_MODE_STANCE && md != HF_MODE_UNLOADING) {
+      set_reason(res, FD_INVALID, FD_R_BAD_MODE, j + 1, -1, (double)md);
+      return finish_failed(res);
+    }
+    if (!finite3(pb->feet[j])) {
+      set_reason(res, FD_INVALID, FD_R_FOOT_NOT_FINITE, j + 1, -1, 0.0);
+      return finish_failed(res);
+    }
+    if (md == HF_MODE_STANCE)
+      ss.leg[ss.n++] = j;
+    if (md == HF_MODE_UNLOADING) {
+      unloading++;
+      if (!finite3(pb->latched[j])) {
+        set_reason(res, FD_INVALID, FD_R_LATCHED_NOT_FINITE, j + 1, -1, 0.0);
+        return finish_failed(res);
+      }
+    }
+  }
+  for (int i = 0; i < 6; i++)
+    if (!isfinite(pb->load[i])) {
+      set_reason(res, FD_INVALID, FD_R_LOAD_NOT_FINITE, 0, -1, (double)i);
+      return finish_failed(res);
+    }
+  if (unloading && !(pb->delta >= 0.0 && pb->delta <= 1.0)) {
+    set_reason(res, FD_INVALID, FD_R_BAD_DELTA, 0, -1, pb->delta);
+    return finish_failed(res);
+  }
+  if (ss.n < 3) {
+    set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss.n);
+    return finish_failed(res);
+  }
+  if (method == HF_METHOD_REDUCED && ss.n != 3) {
+    set_reason(res, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0, -1, ss.n);
+    return finish_failed(res);
+  }
+
+  /* --- kinematics of all six legs ----------------------------------------- */
+  double jac[HF_LEGS][3][3];
+  kin_status ks[HF_LEGS];
+  int bad_joint[HF_LEGS];
+  if (KIN_InverseAll(rb, pb->feet, res->joints, jac, ks, bad_joint) > 0) {
+    for (int j = 0; j < HF_LEGS; j++) {
+      if (ks[j] == KIN_OK)
+        continue;
+      const fd_reason r = ks[j] == KIN_JOINT_LIMIT ? FD_R_JOINT_LIMIT
+                          : ks[j] == KIN_SINGULAR  ? FD_R_YAW_SINGULAR
+                                                   : FD_R_OUT_OF_REACH;
+      set_reason(res, FD_UNREACHABLE, r, j + 1, bad_joint[j], 0.0);
+      return finish_failed(res);
+    }
+  }
+
+  /* --- the wrench the stance legs must supply ----------------------------- */
+  double w_total[6], w_unl[6] = {0, 0, 0, 0, 0, 0};
+  for (int i = 0; i < 6; i++)
+    w_total[i] = -pb->load[i];
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (pb->mode[j] != HF_MODE_UNLOADING)
+      continue;
+    double f[3], tau[3];
+    for (int r = 0; r < 3; r++)
+      f[r] = pb->delta * pb->latched[j][r];
+    memcpy(res->forces[j], f, sizeof f);
+    add_wrench(pb->feet[j], f, w_unl);
+    joint_torques((const double (*)[3])jac[j], f, tau);
+    for (int i = 0; i < 3; i++)
+      if (fabs(tau[i]) > rb->leg[j].tau_max[i] * (1.0 + TORQUE_REL_SLACK)) {
+        set_reason(res, FD_INFEASIBLE, FD_R_UNLOADING_TORQUE, j + 1, i, tau[i]);
+        return finish_failed(res);
+      }
+  }
+  ss.w_scale = 0.0;
+  for (int i = 0; i < 6; i++) {
+    ss.w[i] = w_total[i] - w_unl[i];
+    ss.w_scale = fmax(ss.w_scale, fabs(w_total[i]));
+  }
+  for (int a = 0; a < ss.n; a++) {
+    const int j = ss.leg[a];
+    objective_block(rb, (const double (*)[3])jac[j], res->joints[j], ss.qb[j], ss.pv[j]);
+  }
+
+  /* --- solve -------------------------------------------------------------- */
+  fd_status st;
+  if (method == HF_METHOD_REDUCED) {
+    st = solve_reduced(rb, pb, jac, &ss, res);
+  } else if (method == HF_METHOD_QP) {
+    st = solve_qp(s, rb, pb, jac, &ss, res);
+  } else {
+    st = FD_INVALID;
+    if (ss.n == 3)
+      st = solve_reduced(rb, pb, jac, &ss, res);
+    if (st != FD_OK) {
+      /* Keep the reduced method's reason if the QP agrees there is none. */
+      for (int j = 0; j < HF_LEGS; j++)
+        if (pb->mode[j] == HF_MODE_STANCE)
+          res->forces[j][0] = res->forces[j][1] = res->forces[j][2] = 0.0;
+      res->bind[0] = res->bind[1] = (fd_constraint_ref){FD_C_NONE, 0, -1};
+      res->reason = FD_R_NONE;
+      st = solve_qp(s, rb, pb, jac, &ss, res);
+    }
+  }
+  if (st != FD_OK)
+    return finish_failed(res);
+
+  /* --- torques, objective, residual --------------------------------------- */
+  double w_feet[6];
+  FD_FeetWrench(pb, res->forces, w_feet);
+  res->residual = 0.0;
+  for (int i = 0; i < 6; i++)
+    res->residual = fmax(res->residual, fabs(w_feet[i] - w_total[i]));
+  res->objective = 0.0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (pb->mode[j] == HF_MODE_SWING)
+      continue;
+    joint_torques((const double (*)[3])jac[j], res->forces[j], res->torques[j]);
+    if (pb->mode[j] != HF_MODE_STANCE)
+      continue;
+    const double *f = res->forces[j];
+    for (int r = 0; r < 3; r++) {
+      double qf = 0.0;
+      for (int c = 0; c < 3; c++)
+        qf += ss.qb[j][r][c] * f[c];
+      res->objective += 0.5 * f[r] * qf + ss.pv[j][r] * f[r];
+    }
+  }
+  res->status = FD_OK;
+  return FD_OK;
+}
+
+int FD_LastQP(const fd_solver *s, fd_qp_view *v)
+{
+  if (s->last.n == 0)
+    return -1;
+  *v = (fd_qp_view){s->last.n, s->last.meq, s->last.nineq, s->last.H, s->last.g,
+                    s->last.Aeq, s->last.beq, s->last.rows};
+  return 0;
+}
+
+/* --- messages --------------------------------------------------------------- */
+
+const char *FD_StatusName(fd_status st)
+{
+  switch (st) {
+  case FD_OK: return "ok";
+  case FD_INFEASIBLE: return "infeasible";
+  case FD_UNREACHABLE: return "unreachable";
+  case FD_DEGENERATE: return "degenerate";
+  case FD_INVALID: return "invalid";
+  }
+  return "?";
+}
+
+const char *FD_ConstraintName(fd_constraint_class cls)
+{
+  switch (cls) {
+  case FD_C_NONE: return "none";
+  case FD_C_TORQUE: return "torque limit";
+  case FD_C_FRICTION: return "friction";
+  case FD_C_CONTACT: return "unilateral contact";
+  case FD_C_FZ_MAX: return "fz_max";
+  case FD_C_EQUILIBRIUM: return "equilibrium";
+  }
+  return "?";
+}
+
+static int describe_ref(const fd_constraint_ref *r, char *buf, size_t len)
+{
+  if (r->cls == FD_C_TORQUE)
+    return snprintf(buf, len, "torque limit on leg %d %s", r->leg, ROB_JointName(r->joint));
+  return snprintf(buf, len, "%s on leg %d", FD_ConstraintName(r->cls), r->leg);
+}
+
+int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
+{
+  const int leg = res->reason_leg;
+  const double v = res->reason_value;
+  char a[96], b[96];
+  switch (res->reason) {
+  case FD_R_NONE:
+    return snprintf(buf, len, "%s", "");
+  case FD_R_BAD_ROBOT:
+    return snprintf(buf, len, "robot model is invalid");
+  case FD_R_BAD_MODE:
+    return snprintf(buf, len, "leg %d: mode %d is not swing, stance or unloading", leg, (int)v);
+  case FD_R_FOOT_NOT_FINITE:
+    return snprintf(buf, len, "leg %d: foot position is not finite", leg);
+  case FD_R_LOAD_NOT_FINITE:
+    return snprintf(buf, len, "load[%d] is not finite", (int)v);
+  case FD_R_LATCHED_NOT_FINITE:
+    return snprintf(buf, len, "leg %d: latched force of an unloading leg is not finite", leg);
+  case FD_R_BAD_DELTA:
+    return snprintf(buf, len, "delta = %g: must be finite and in [0, 1] with unloading legs", v);
+  case FD_R_TOO_FEW_STANCE:
+    return snprintf(buf, len, "%d stance legs: the force distribution needs 3 to 6", (int)v);
+  case FD_R_REDUCED_NOT_TRIPOD:
+    return snprintf(buf, len, "%d stance legs: the reduced method needs exactly 3", (int)v);
+  case FD_R_RATIO_EXCEEDS_MU:
+    return snprintf(buf, len, "global ratio |k| = %.6g >= mu: the reduction does not apply",
+                    fabs(v));
+  case FD_R_OUT_OF_REACH:
+    return snprintf(buf, len, "leg %d: foot out of reach", leg);
+  case FD_R_JOINT_LIMIT:
+    return snprintf(buf, len, "leg %d: %s joint limit", leg, ROB_JointName(res->reason_joint));
+  case FD_R_YAW_SINGULAR:
+    return snprintf(buf, len, "leg %d: foot on the hip yaw axis", leg);
+  case FD_R_CONSTRAINTS:
+    describe_ref(&res->bind[0], a, sizeof a);
+    if (res->bind[1].cls == FD_C_NONE ||
+        (res->bind[1].cls == res->bind[0].cls && res->bind[1].leg == res->bind[0].leg &&
+         res->bind[1].joint == res->bind[0].joint))
+      return snprintf(buf, len, "%s cannot be met", a);
+    describe_ref(&res->bind[1], b, sizeof b);
+    return snprintf(buf, len, "%s and %s cannot both be met", a, b);
+  case FD_R_MUST_PULL:
+    return snprintf(buf, len, "stance feet would have to pull (W_z = %.6g N)", v);
+  case FD_R_NO_NORMAL_LOAD:
+    return snprintf(buf, len, "stance feet carry no normal load but must supply a lateral force or moment");
+  case FD_R_UNLOADING_TORQUE:
+    return snprintf(buf, len, "leg %d %s: latched force x delta needs %.6g N m, over the limit", leg,
+                    ROB_JointName(res->reason_joint), v);
+  case FD_R_RANK:
+    return snprintf(buf, len, "stance feet cannot resist the load (equilibrium rows rank-deficient, "
+                    "rank %d): collinear or coincident feet", (int)v);
+  case FD_R_OBJECTIVE:
+    return snprintf(buf, len, "objective is not positive definite (singular leg pose)");
+  case FD_R_SOLVER:
+    return snprintf(buf, len, "QP solver failed (code %d)", (int)v);
+  }
+  return snprintf(buf, len, "unknown reason");
+}

@@ -1,0 +1,67 @@
+/*
+ * fdist.h: the foot-force distribution, from feet, modes and load to forces,
+ * joint angles and joint torques.
+ *
+ * The feet supply W = -[F; M] (design.md section 2): sum f_j = -F,
+ * sum p_j x f_j = -M, minus what the unloading legs still carry
+ * (latched_j x delta). Stance legs share the rest:
+ *   - HF_METHOD_REDUCED: the paper's one-variable method (3 stance legs);
+ *   - HF_METHOD_QP: the exact QP (3..6 stance legs, friction pyramid with
+ *     robot->pyramid_facets facets, optional f_z max, torque limits);
+ *   - HF_METHOD_AUTO: reduced where it applies and is feasible, else QP.
+ * Torques are tau_j = -J_j^T f_j (the motors' torque; leg weight enters the
+ * objective only, through p).
+ *
+ * An fd_solver is an opaque handle holding the QP workspace and the warm
+ * start; FD_Solve allocates nothing, takes no locks and does no I/O.
+ */
+#ifndef HEXFORCE_CONTROL_FDIST_H
+#define HEXFORCE_CONTROL_FDIST_H
+
+#include <stddef.h>
+
+#include "control/fdist_types.h"
+
+typedef struct fd_solver fd_solver;
+
+/* Returns a new solver, or NULL when out of memory. */
+fd_solver *FD_Create(void);
+
+/* Frees a solver; NULL is allowed. */
+void FD_Destroy(fd_solver *solver);
+
+/* Forgets the previous active set (the next QP solve starts cold). */
+void FD_ResetWarmStart(fd_solver *solver);
+
+/* Enables (1) or disables (0) warm-starting the QP from the previous
+ * solve's active set. On by default. */
+void FD_SetWarmStart(fd_solver *solver, int enabled);
+
+/* Solves `problem` for `robot` with `method` (HF_METHOD_AUTO to use the
+ * robot's default). Fills every field of *result, never with NaN; returns
+ * result->status. */
+fd_status FD_Solve(fd_solver *solver, const hf_robot *robot, const fd_problem *problem,
+                   hf_method method, fd_result *result);
+
+/* Writes a one-line reason for result's status into buf ("" for FD_OK).
+ * Returns the length snprintf would have written. Not for the hot path. */
+int FD_DescribeResult(const fd_result *result, char *buf, size_t len);
+
+const char *FD_StatusName(fd_status status);
+const char *FD_ConstraintName(fd_constraint_class cls);
+
+/* The QP of the solver's last HF_METHOD_QP solve, for benchmarks and
+ * cross-checks against other solvers: pointers into the solver (valid until
+ * its next solve). Returns 0, or -1 if it has not solved a QP yet. */
+typedef struct {
+  int n, meq, nineq;
+  const double *H, *g, *aeq, *beq;   /* as in qp_problem (control/qp.h) */
+  const void *rows;                  /* const qp_row * */
+} fd_qp_view;
+int FD_LastQP(const fd_solver *solver, fd_qp_view *view);
+
+/* The wrench the loaded feet supply, A G for the given forces of every leg
+ * that is not swinging, as [sum f; sum p x f]. */
+void FD_FeetWrench(const fd_problem *problem, const double forces[HF_LEGS][3], double wrench[6]);
+
+#endif

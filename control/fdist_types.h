@@ -1,0 +1,86 @@
+/*
+ * fdist_types.h: what a force-distribution problem is, and what comes back.
+ * Shared by control/fdist.h (the solver) and control/reduced.h.
+ */
+#ifndef HEXFORCE_CONTROL_FDIST_TYPES_H
+#define HEXFORCE_CONTROL_FDIST_TYPES_H
+
+#include "control/kinematics.h"
+#include "control/robot.h"
+
+typedef enum {
+  FD_OK = 0,
+  FD_INFEASIBLE = 1,   /* no forces meet equilibrium and every limit */
+  FD_UNREACHABLE = 2,  /* a foot is out of reach or past a joint limit */
+  FD_DEGENERATE = 3,   /* the stance cannot resist the load at all (rank) */
+  FD_INVALID = 4       /* the input itself is wrong: NaN/Inf, modes, |k| >= mu */
+} fd_status;
+
+/* Which family of constraints a binding or violated row belongs to. */
+typedef enum {
+  FD_C_NONE = 0,
+  FD_C_TORQUE,         /* |tau_i| <= tau_max_i */
+  FD_C_FRICTION,       /* friction cone / pyramid facet / |f_y| <= mu* f_z */
+  FD_C_CONTACT,        /* f_z >= 0 */
+  FD_C_FZ_MAX,         /* f_z <= fz_max */
+  FD_C_EQUILIBRIUM     /* A G = W */
+} fd_constraint_class;
+
+typedef struct {
+  fd_constraint_class cls;
+  int leg;     /* 1..6, 0 if none */
+  int joint;   /* 0..2 for torque rows, else -1 */
+} fd_constraint_ref;
+
+/* Why a status is not FD_OK (FD_R_NONE when it is). */
+typedef enum {
+  FD_R_NONE = 0,
+  FD_R_BAD_ROBOT,          /* the robot model failed ROB_Validate */
+  FD_R_BAD_MODE,           /* leg: mode not swing / stance / unloading */
+  FD_R_FOOT_NOT_FINITE,    /* leg */
+  FD_R_LOAD_NOT_FINITE,
+  FD_R_LATCHED_NOT_FINITE, /* leg */
+  FD_R_BAD_DELTA,          /* value: delta outside [0, 1] or not finite */
+  FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
+  FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
+  FD_R_RATIO_EXCEEDS_MU,   /* value: k = W_x / W_z with |k| >= mu */
+  FD_R_OUT_OF_REACH,       /* leg */
+  FD_R_JOINT_LIMIT,        /* leg, joint */
+  FD_R_YAW_SINGULAR,       /* leg: foot on the hip yaw axis */
+  FD_R_CONSTRAINTS,        /* bind[0] (and bind[1]) cannot all hold */
+  FD_R_MUST_PULL,          /* value: W_z <= 0: stance feet would have to pull */
+  FD_R_NO_NORMAL_LOAD,     /* W_z ~ 0 but a lateral force or moment is asked */
+  FD_R_UNLOADING_TORQUE,   /* leg, joint: latched x delta exceeds tau_max */
+  FD_R_RANK,               /* value: rank of the equilibrium rows (< 6) */
+  FD_R_OBJECTIVE,          /* Q not positive definite (singular leg) */
+  FD_R_SOLVER              /* iteration limit or internal failure */
+} fd_reason;
+
+typedef struct {
+  double feet[HF_LEGS][3];       /* body frame, m: contact points / swing targets */
+  hf_leg_mode mode[HF_LEGS];
+  double load[6];                /* the paper's [Fx Fy Fz Mx My Mz] on the body */
+  double latched[HF_LEGS][3];    /* unloading legs: force at lift-start, N */
+  double delta;                  /* unloading factor, 1 at lift-start, 0 at lift-off */
+} fd_problem;
+
+typedef struct {
+  fd_status status;
+  hf_method method;              /* the one used (reduced or qp) */
+  fd_reason reason;
+  int reason_leg;                /* 1..6 or 0 */
+  int reason_joint;              /* 0..2 or -1 */
+  double reason_value;
+  fd_constraint_ref bind[2];     /* FD_R_CONSTRAINTS: the conflicting rows */
+  double forces[HF_LEGS][3];     /* on each foot, body frame, N (0 for swing legs) */
+  double joints[HF_LEGS][HF_JOINTS];   /* IK angles, rad */
+  double torques[HF_LEGS][HF_JOINTS];  /* -J^T f, N m (0 for swing legs) */
+  double objective;              /* p^T G + 1/2 G^T Q G over the stance legs */
+  double residual;               /* || A G - W ||_inf over all loaded legs */
+  /* diagnostics of the reduced method */
+  double k, mu_star, x, b1, b2;
+  int qp_iterations;
+  int warm_started;
+} fd_result;
+
+#endif

@@ -1,0 +1,46 @@
+/*
+ * kinematics.h: forward and inverse kinematics and the Jacobian of the
+ * legs (the leg model of ../shared/design.md section 2).
+ *
+ * With psi = yaw_j + q1 and r = l2 cos q2 + l3 cos(q2 + q3):
+ *   foot = hip_j + (r cos psi, r sin psi, -l1 - l2 sin q2 - l3 sin(q2 + q3)).
+ * q = (0, 0, pi/2) is the neutral pose. Jacobians are d foot / d q in the
+ * body frame, stored row-major: jac[row][joint].
+ * Nothing here allocates or does I/O.
+ */
+#ifndef HEXFORCE_CONTROL_KINEMATICS_H
+#define HEXFORCE_CONTROL_KINEMATICS_H
+
+#include "control/robot.h"
+
+typedef enum {
+  KIN_OK = 0,
+  KIN_OUT_OF_REACH = 1,   /* farther than l2 + l3 or nearer than |l2 - l3| */
+  KIN_JOINT_LIMIT = 2,    /* reachable, but a joint is outside its limits */
+  KIN_SINGULAR = 3,       /* foot on the yaw axis: q1 undefined */
+  KIN_NOT_FINITE = 4      /* NaN or Inf in the target */
+} kin_status;
+
+/* Foot position (body frame) of leg `leg` (0..5) at joint angles q. */
+void KIN_Forward(const hf_robot *robot, int leg, const double q[HF_JOINTS], double foot[3]);
+
+/* Jacobian d foot / d q of leg `leg` at q (row-major 3x3). */
+void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
+                  double jac[3][HF_JOINTS]);
+
+/* Joint angles that put leg `leg`'s foot at `foot` (body frame), on the
+ * robot's knee branch. Returns KIN_OK, or the reason it cannot; q is filled
+ * with the nearest sensible angles in every case (never NaN), and
+ * *bad_joint (if not NULL) names the joint outside its limits. */
+kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], double q[HF_JOINTS],
+                       int *bad_joint);
+
+/* IK and Jacobians of all six legs in one call. status[j] per leg; returns
+ * the number of legs whose status is not KIN_OK. */
+int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
+                   double q[HF_LEGS][HF_JOINTS], double jac[HF_LEGS][3][HF_JOINTS],
+                   kin_status status[HF_LEGS], int bad_joint[HF_LEGS]);
+
+const char *KIN_StatusName(kin_status status);
+
+#endif

@@ -1,0 +1,452 @@
+// qp_solver.cpp: Goldfarb-Idnani dual active-set QP (Math. Programming 27,
+// 1983), dense, on Eigen matrices with a fixed maximum size so that a solve
+// never touches the heap.
+//
+// The method keeps J and R with H^-1 = J J^T and J^T N_active = [R; 0]:
+// J's first q columns span the active normals (in H's metric), its last
+// n - q columns their null space. Adding a violated row is a step along
+// z = J2 J2^T n; dropping a row restores triangularity with Givens
+// rotations. It starts from the unconstrained minimum, adds the equality
+// rows, then adds the most violated inequality until none is violated.
+//
+// Internally rows are "n . x >= b": a block row a . x <= ub is n = -a,
+// b = -ub, so its slack n . x - b = ub - a . x is >= 0 when satisfied.
+
+#include "control/qp.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <new>
+
+namespace {
+
+using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, QP_MAX_N, QP_MAX_N>;
+using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, QP_MAX_N, 1>;
+using ConstMatMap = Eigen::Map<const Eigen::MatrixXd>;
+
+// A row counts as satisfied when its slack is >= -kFeasTol * (1 + |bound|).
+constexpr double kFeasTol = 1e-10;
+// n is taken as dependent on the active normals when the part of d = J^T n
+// outside their span is this small relative to |d|.
+constexpr double kDependentTol = 1e-11;
+// An equality row found dependent is consistent when its slack is within this
+// (relative to 1 + |b| + |n|_1 |x|_inf).
+constexpr double kConsistentTol = 1e-9;
+
+}  // namespace
+
+struct qp_solver {
+  Mat J;                       // H^-1 = J J^T; J^T N_active = [R; 0]
+  Mat R;                       // upper triangular, q x q in the top-left
+  Vec x;
+  Vec d, z;
+  Eigen::Matrix<double, QP_MAX_N, 1> u;   // multipliers of the active rows
+  Eigen::Matrix<double, QP_MAX_N, 1> r;
+  int active[QP_MAX_N];        // active row ids: < meq equality, else meq + block row
+  double eq_sign[QP_MAX_EQ];   // +1 or -1: equality rows are flipped to be "violated"
+  unsigned char is_active[QP_MAX_INEQ];
+  double slack[QP_MAX_INEQ];
+  int q;
+};
+
+namespace {
+
+// Normal (in ">=" form) of row id, into a dense n-vector.
+struct RowView {
+  const qp_problem *p;
+  const qp_solver *s;
+  bool is_eq(int id) const { return id < p->meq; }
+  // d = J^T n for row id
+  void jt_times_normal(const Mat &J, int id, Vec &d) const {
+    const int n = p->n;
+    if (is_eq(id)) {
+      d.setZero(n);
+      const double sg = s->eq_sign[id];
+      const double *row = p->Aeq + static_cast<long>(id) * n;
+      for (int i = 0; i < n; i++) {
+        const double a = sg * row[i];
+        if (a != 0.0)
+          d.noalias() += a * J.row(i).transpose().head(n);
+      }
+    } else {
+      const qp_row &rw = p->rows[id - p->meq];
+      const int b = 3 * rw.block;
+      d = -(rw.a[0] * J.row(b) + rw.a[1] * J.row(b + 1) + rw.a[2] * J.row(b + 2)).transpose();
+    }
+  }
+  double slack(int id, const Vec &x) const {
+    if (is_eq(id)) {
+      const double *row = p->Aeq + static_cast<long>(id) * p->n;
+      double v = 0.0;
+      for (int i = 0; i < p->n; i++)
+        v += row[i] * x[i];
+      return s->eq_sign[id] * (v - p->beq[id]);
+    }
+    const qp_row &rw = p->rows[id - p->meq];
+    const int b = 3 * rw.block;
+    return rw.ub - (rw.a[0] * x[b] + rw.a[1] * x[b + 1] + rw.a[2] * x[b + 2]);
+  }
+  double bound_scale(int id) const {
+    return 1.0 + std::fabs(is_eq(id) ? p->beq[id] : p->rows[id - p->meq].ub);
+  }
+};
+
+// Rotates columns (k, k+1) of J with (c, s): col_k' = c col_k + s col_k+1.
+inline void rotate_columns(Mat &J, int k, double c, double s)
+{
+  for (int i = 0; i < J.rows(); i++) {
+    const double a = J(i, k), b = J(i, k + 1);
+    J(i, k) = c * a + s * b;
+    J(i, k + 1) = -s * a + c * b;
+  }
+}
+
+// Appends row id with d = J^T n: rotates d[q+1..] to zero, updating J, then
+// sets R's new column.
+void add_constraint(qp_solver *s, int n, int id)
+{
+  Vec &d = s->d;
+  for (int k = n - 1; k > s->q; k--) {
+    const double a = d[k - 1], b = d[k];
+    if (b == 0.0)
+      continue;
+    const double h = std::hypot(a, b);
+    const double c = a / h, sn = b / h;
+    d[k - 1] = h;
+    d[k] = 0.0;
+    rotate_columns(s->J, k - 1, c, sn);
+  }
+  for (int i = 0; i <= s->q; i++)
+    s->R(i, s->q) = d[i];
+  for (int i = s->q + 1; i < n; i++)
+    s->R(i, s->q) = 0.0;
+  s->active[s->q] = id;
+  s->q++;
+}
+
+// Removes the active row at position l, re-triangularising R and rotating J.
+void drop_constraint(qp_solver *s, const qp_problem *p, int l)
+{
+  const int q = s->q;
+  if (s->active[l] >= p->meq)
+    s->is_active[s->active[l] - p->meq] = 0;
+  for (int j = l; j < q - 1; j++) {
+    s->active[j] = s->active[j + 1];
+    s->u[j] = s->u[j + 1];
+    for (int i = 0; i < q; i++)
+      s->R(i, j) = s->R(i, j + 1);
+  }
+  for (int j = l; j < q - 1; j++) {
+    const double a = s->R(j, j), b = s->R(j + 1, j);
+    if (b == 0.0)
+      continue;
+    const double h = std::hypot(a, b);
+    const double c = a / h, sn = b / h;
+    for (int k = j; k < q - 1; k++) {
+      const double r1 = s->R(j, k), r2 = s->R(j + 1, k);
+      s->R(j, k) = c * r1 + sn * r2;
+      s->R(j + 1, k) = -sn * r1 + c * r2;
+    }
+    rotate_columns(s->J, j, c, sn);
+  }
+  s->q = q - 1;
+}
+
+// z = J2 d2, r = R^-1 d1 for the current d. Returns |d2|^2 (= z . n).
+double step_directions(qp_solver *s, int n)
+{
+  const int q = s->q;
+  s->z.setZero(n);
+  double dd2 = 0.0;
+  for (int k = q; k < n; k++) {
+    s->z.noalias() += s->d[k] * s->J.col(k).head(n);
+    dd2 += s->d[k] * s->d[k];
+  }
+  for (int i = q - 1; i >= 0; i--) {
+    double v = s->d[i];
+    for (int k = i + 1; k < q; k++)
+      v -= s->R(i, k) * s->r[k];
+    s->r[i] = v / s->R(i, i);
+  }
+  return dd2;
+}
+
+bool all_finite(const double *v, long count)
+{
+  for (long i = 0; i < count; i++)
+    if (!std::isfinite(v[i]))
+      return false;
+  return true;
+}
+
+// Initial J = L^-T from H = L L^T. Returns false if H is not positive definite.
+bool factor_hessian(qp_solver *s, const qp_problem *p)
+{
+  const int n = p->n;
+  ConstMatMap H(p->H, n, n);
+  Mat L(n, n);
+  L.setZero();
+  // Cholesky by hand (fixed-capacity storage; Eigen's LLT would be as good,
+  // this keeps the zero blocks of a block-diagonal H cheap).
+  for (int j = 0; j < n; j++) {
+    double v = H(j, j);
+    for (int k = 0; k < j; k++)
+      v -= L(j, k) * L(j, k);
+    if (!(v > 0.0) || !std::isfinite(v))
+      return false;
+    const double ljj = std::sqrt(v);
+    L(j, j) = ljj;
+    for (int i = j + 1; i < n; i++) {
+      double w = H(i, j);
+      for (int k = 0; k < j; k++)
+        w -= L(i, k) * L(j, k);
+      L(i, j) = w / ljj;
+    }
+  }
+  // J = L^-T, i.e. J^T = L^-1: solve L X = I column by column.
+  s->J.setZero(n, n);
+  for (int c = 0; c < n; c++) {
+    for (int i = c; i < n; i++) {
+      double v = i == c ? 1.0 : 0.0;
+      for (int k = c; k < i; k++)
+        v -= L(i, k) * s->J(c, k);
+      s->J(c, i) = v / L(i, i);   // X(i, c) stored transposed
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+extern "C" {
+
+qp_solver *QP_Create(void)
+{
+  qp_solver *s = new (std::nothrow) qp_solver;
+  if (s)
+    s->q = 0;
+  return s;
+}
+
+void QP_Destroy(qp_solver *solver)
+{
+  delete solver;
+}
+
+qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_set *warm,
+                   qp_info *info) noexcept
+{
+  qp_info local;
+  if (!info)
+    info = &local;
+  info->status = QP_BAD_INPUT;
+  info->objective = 0.0;
+  info->iterations = 0;
+  info->binding_row = -1;
+  info->eq_rank = 0;
+
+  const int n = p ? p->n : 0;
+  if (!s || !p || !x_out || n < 1 || n > QP_MAX_N || n % 3 != 0 || p->meq < 0 ||
+      p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ || !p->H || !p->g ||
+      (p->meq > 0 && (!p->Aeq || !p->beq)) || (p->nineq > 0 && !p->rows)) {
+    if (x_out)
+      for (int i = 0; i < n && i < QP_MAX_N; i++)
+        x_out[i] = 0.0;
+    return QP_BAD_INPUT;
+  }
+  for (int i = 0; i < n; i++)
+    x_out[i] = 0.0;
+  if (!all_finite(p->H, static_cast<long>(n) * n) || !all_finite(p->g, n) ||
+      (p->meq && (!all_finite(p->Aeq, static_cast<long>(p->meq) * n) ||
+                  !all_finite(p->beq, p->meq))))
+    return QP_BAD_INPUT;
+  for (int i = 0; i < p->nineq; i++) {
+    const qp_row &rw = p->rows[i];
+    if (rw.block < 0 || 3 * rw.block + 2 >= n || !all_finite(rw.a, 3) || !std::isfinite(rw.ub))
+      return QP_BAD_INPUT;
+  }
+
+  if (!factor_hessian(s, p)) {
+    info->status = QP_NOT_CONVEX;
+    return QP_NOT_CONVEX;
+  }
+  const RowView rows{p, s};
+  const int meq = p->meq, total = meq + p->nineq;
+
+  // Unconstrained minimum x = -H^-1 g = -J J^T g.
+  s->x.resize(n);
+  s->d.resize(n);
+  s->z.resize(n);
+  // (explicit loops: a product with a Map of dynamic size would allocate
+  // its temporary on the heap)
+  for (int k = 0; k < n; k++) {
+    double jg = 0.0;
+    for (int i = 0; i < n; i++)
+      jg += s->J(i, k) * p->g[i];
+    s->d[k] = jg;
+  }
+  for (int i = 0; i < n; i++) {
+    double v = 0.0;
+    for (int k = 0; k < n; k++)
+      v += s->J(i, k) * s->d[k];
+    s->x[i] = -v;
+  }
+  s->R.setZero(n, n);
+  s->q = 0;
+  for (int i = 0; i < p->nineq; i++)
+    s->is_active[i] = 0;
+  for (int i = 0; i < meq; i++)
+    s->eq_sign[i] = 1.0;
+
+  const int max_iter = 10 * (total + n) + 50;
+  int next_eq = 0;
+  int warm_pos = 0;
+  qp_status status = QP_OK;
+
+  for (;;) {
+    // Step 1: choose a violated row p (equalities first, then warm rows).
+    int pid = -1;
+    double sp = 0.0;
+    while (next_eq < meq && pid < 0) {
+      const int id = next_eq++;
+      s->eq_sign[id] = 1.0;
+      double v = rows.slack(id, s->x);
+      if (v > 0.0) {
+        s->eq_sign[id] = -1.0;
+        v = -v;
+      }
+      pid = id;
+      sp = v;
+    }
+    if (pid < 0) {
+      for (int i = 0; i < p->nineq; i++)
+        s->slack[i] = s->is_active[i] ? 0.0 : rows.slack(meq + i, s->x);
+      while (warm && warm_pos < warm->count && pid < 0) {
+        const int r = warm->rows[warm_pos++];
+        if (r >= 0 && r < p->nineq && !s->is_active[r] &&
+            s->slack[r] < -kFeasTol * rows.bound_scale(meq + r)) {
+          pid = meq + r;
+          sp = s->slack[r];
+        }
+      }
+      if (pid < 0) {
+        double worst = 0.0;
+        for (int i = 0; i < p->nineq; i++) {
+          if (s->is_active[i])
+            continue;
+          const double scaled = s->slack[i] / rows.bound_scale(meq + i);
+          if (scaled < -kFeasTol && scaled < worst) {
+            worst = scaled;
+            pid = meq + i;
+            sp = s->slack[i];
+          }
+        }
+      }
+      if (pid < 0)
+        break;   // every row satisfied: optimal
+    }
+
+    // Step 2: move until row pid is active (full step) or another row
+    // must leave (partial step).
+    double up = 0.0;   // multiplier of row pid
+    for (;;) {
+      if (++info->iterations > max_iter) {
+        status = QP_MAX_ITER;
+        goto done;
+      }
+      rows.jt_times_normal(s->J, pid, s->d);
+      const double dnorm2 = s->d.head(n).squaredNorm();
+      const double dd2 = step_directions(s, n);
+      const bool dependent = dd2 <= kDependentTol * kDependentTol * dnorm2 || dnorm2 == 0.0;
+
+      // Partial (dual) step: the largest t keeping active inequality
+      // multipliers >= 0.
+      double t1 = INFINITY;
+      int l = -1;
+      for (int j = 0; j < s->q; j++) {
+        if (s->active[j] < meq)
+          continue;   // equality multipliers are free
+        if (s->r[j] > 0.0) {
+          const double tj = s->u[j] / s->r[j];
+          if (tj < t1) {
+            t1 = tj;
+            l = j;
+          }
+        }
+      }
+      const double t2 = dependent ? INFINITY : -sp / dd2;
+
+      if (dependent && l < 0) {
+        if (rows.is_eq(pid)) {
+          double row_l1 = 0.0, x_inf = 0.0;
+          for (int i = 0; i < n; i++) {
+            row_l1 += std::fabs(p->Aeq[static_cast<long>(pid) * n + i]);
+            x_inf = std::fmax(x_inf, std::fabs(s->x[i]));
+          }
+          const double scale = rows.bound_scale(pid) + x_inf * row_l1;
+          if (std::fabs(sp) <= kConsistentTol * scale)
+            break;   // redundant, consistent: skip it
+          status = QP_DEGENERATE;
+        } else {
+          status = QP_INFEASIBLE;
+          info->binding_row = pid - meq;
+        }
+        goto done;
+      }
+      const double t = t1 < t2 ? t1 : t2;
+      for (int j = 0; j < s->q; j++)
+        s->u[j] -= t * s->r[j];
+      up += t;
+      if (!dependent)
+        s->x.noalias() += t * s->z;
+      if (t == t2) {
+        add_constraint(s, n, pid);
+        s->u[s->q - 1] = up;
+        if (pid >= meq)
+          s->is_active[pid - meq] = 1;
+        else
+          info->eq_rank++;
+        break;
+      }
+      drop_constraint(s, p, l);
+      sp = rows.slack(pid, s->x);
+    }
+  }
+
+done:
+  for (int i = 0; i < n; i++)
+    x_out[i] = std::isfinite(s->x[i]) ? s->x[i] : 0.0;
+  if (warm) {
+    warm->count = 0;
+    for (int j = 0; j < s->q; j++)
+      if (s->active[j] >= meq)
+        warm->rows[warm->count++] = s->active[j] - meq;
+  }
+  {
+    double obj = 0.0;
+    for (int i = 0; i < n; i++) {
+      double hx = 0.0;
+      for (int k = 0; k < n; k++)
+        hx += p->H[k * n + i] * s->x[k];
+      obj += s->x[i] * (0.5 * hx + p->g[i]);
+    }
+    info->objective = obj;
+  }
+  info->status = status;
+  return status;
+}
+
+const char *QP_StatusName(qp_status status)
+{
+  switch (status) {
+  case QP_OK: return "ok";
+  case QP_INFEASIBLE: return "infeasible";
+  case QP_DEGENERATE: return "degenerate";
+  case QP_NOT_CONVEX: return "not convex";
+  case QP_BAD_INPUT: return "bad input";
+  case QP_MAX_ITER: return "iteration limit";
+  }
+  return "?";
+}
+
+}  // extern "C"

@@ -1,0 +1,201 @@
+/* paper_crawl.c: the paper's crawl scenario (see paper_crawl.h). */
+#include "sim_replay/paper_crawl.h"
+
+#include <math.h>
+#include <string.h>
+
+/* Phase lengths in units of tp, in cycle order. */
+#define TRIPOD_TP 9.0
+#define DOUBLE_TP 2.0
+#define CYCLE_TP (2.0 * (TRIPOD_TP + DOUBLE_TP))
+
+void PC_SetPaperDefaults(pc_scenario *sc)
+{
+  sc->radius = 3.5;
+  sc->speed = 0.04;
+  sc->amplitude = 0.02;
+  sc->tp = 0.2;
+  sc->reach = 0.10;
+  sc->step_height = 0.04;
+  const double load[6] = {-5.0, 10.0, -250.0, 3.0, 1.0, 2.0};
+  memcpy(sc->load, load, sizeof load);
+  sc->smooth_delta = 0;
+}
+
+double PC_Period(const pc_scenario *sc)
+{
+  return CYCLE_TP * sc->tp;
+}
+
+const char *PC_PhaseName(pc_phase phase)
+{
+  switch (phase) {
+  case PC_TRIPOD_A: return "tripod 1-2-3";
+  case PC_DOUBLE_AB: return "double (1-2-3 out)";
+  case PC_TRIPOD_B: return "tripod 4-5-6";
+  case PC_DOUBLE_BA: return "double (4-5-6 out)";
+  }
+  return "?";
+}
+
+static void body_pose(const pc_scenario *sc, double t, double pos[3], double *heading)
+{
+  const double th = sc->speed * t / sc->radius;
+  pos[0] = sc->radius * sin(th);
+  pos[1] = sc->radius * (1.0 - cos(th));
+  *heading = th;
+  pos[2] = 0.0;   /* height is applied to the feet (flat ground at z = 0) */
+}
+
+/* World position of the nominal foot of leg j if the body were at time t. */
+static void nominal_foot_world(const pc_scenario *sc, const hf_robot *rb, int j, double t,
+                               double w[2])
+{
+  double pos[3], hd;
+  body_pose(sc, t, pos, &hd);
+  const hf_leg_model *m = &rb->leg[j];
+  const double bx = m->hip[0] + sc->reach * cos(m->yaw);
+  const double by = m->hip[1] + sc->reach * sin(m->yaw);
+  w[0] = pos[0] + cos(hd) * bx - sin(hd) * by;
+  w[1] = pos[1] + sin(hd) * bx + cos(hd) * by;
+}
+
+/* Leg group 0 = {1,2,3}, 1 = {4,5,6}. Group 0 lands at cycle start - 2 tp
+ * (beginning of DOUBLE_BA of the previous cycle) and lifts at 11 tp; group
+ * 1 lands at 9 tp and lifts at 22 tp. Stance lasts 13 tp, swing 9 tp. */
+static double land_time(const pc_scenario *sc, int group, double cycle_start)
+{
+  return cycle_start + (group == 0 ? -DOUBLE_TP : TRIPOD_TP) * sc->tp;
+}
+
+static void foothold(const pc_scenario *sc, const hf_robot *rb, int j, double t_land,
+                     double w[2])
+{
+  const double stance = (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
+  nominal_foot_world(sc, rb, j, t_land + 0.5 * stance, w);
+}
+
+void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
+{
+  const double period = PC_Period(sc);
+  const double cycle_start = floor(t / period) * period;
+  const double u = (t - cycle_start) / sc->tp;   /* 0 .. 22 */
+  double delta = 1.0;
+  pc_phase ph;
+  if (u < TRIPOD_TP) {
+    ph = PC_TRIPOD_A;
+  } else if (u < TRIPOD_TP + DOUBLE_TP) {
+    ph = PC_DOUBLE_AB;
+    delta = 1.0 - (u - TRIPOD_TP) / DOUBLE_TP;
+  } else if (u < 2.0 * TRIPOD_TP + DOUBLE_TP) {
+    ph = PC_TRIPOD_B;
+  } else {
+    ph = PC_DOUBLE_BA;
+    delta = 1.0 - (u - 2.0 * TRIPOD_TP - DOUBLE_TP) / DOUBLE_TP;
+  }
+  if (sc->smooth_delta)
+    delta = delta * delta * (3.0 - 2.0 * delta);
+
+  double pos[3], hd;
+  body_pose(sc, t, pos, &hd);
+  const double h = rb->l1 + rb->l3 + sc->amplitude * sin(HF_PI * t);
+  st->phase = ph;
+  st->delta = delta;
+  memcpy(st->body, pos, sizeof pos);
+  st->body[2] = h;
+  st->heading = hd;
+  fd_problem *pb = &st->problem;
+  memcpy(pb->load, sc->load, sizeof pb->load);
+  pb->delta = delta;
+
+  for (int j = 0; j < HF_LEGS; j++) {
+    const int group = j < 3 ? 0 : 1;
+    /* the current (or latest) stance of this leg */
+    double t_land = land_time(sc, group, cycle_start);
+    if (group == 0 && u >= 2.0 * TRIPOD_TP + DOUBLE_TP)
+      t_land += period;   /* group 0 landed again at 20 tp */
+    const double t_lift = t_land + (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
+    hf_leg_mode mode;
+    double w[3] = {0.0, 0.0, 0.0};
+    if (t >= t_land && t < t_lift) {
+      const int unloading = (group == 0 && ph == PC_DOUBLE_AB) || (group == 1 && ph == PC_DOUBLE_BA);
+      mode = unloading ? HF_MODE_UNLOADING : HF_MODE_STANCE;
+      foothold(sc, rb, j, t_land, w);
+    } else {
+      /* swing from the foothold of the stance before to the next one */
+      const double t_prev_land = t < t_land ? t_land - period : t_land;
+      const double t_next_land = t < t_land ? t_land : t_land + period;
+      const double t_prev_lift = t_prev_land + (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
+      double a[2], b[2];
+      foothold(sc, rb, j, t_prev_land, a);
+      foothold(sc, rb, j, t_next_land, b);
+      double s = (t - t_prev_lift) / (t_next_land - t_prev_lift);
+      s = s < 0.0 ? 0.0 : s > 1.0 ? 1.0 : s;
+      w[0] = a[0] + (b[0] - a[0]) * s;
+      w[1] = a[1] + (b[1] - a[1]) * s;
+      w[2] = sc->step_height * sin(HF_PI * s);
+      mode = HF_MODE_SWING;
+    }
+    /* world -> body frame (level body, yaw only) */
+    const double dx = w[0] - pos[0], dy = w[1] - pos[1];
+    pb->feet[j][0] = cos(hd) * dx + sin(hd) * dy;
+    pb->feet[j][1] = -sin(hd) * dx + cos(hd) * dy;
+    pb->feet[j][2] = w[2] - h;
+    pb->mode[j] = mode;
+  }
+}
+
+long PC_Run(const pc_scenario *sc, const hf_robot *rb, fd_solver *solver, double rate,
+            double duration, hf_method method, long long (*clock_ns)(void), pc_tick_fn fn,
+            void *ctx)
+{
+  const long ticks = (long)floor(duration * rate + 0.5);
+  double last_forces[HF_LEGS][3], latched[HF_LEGS][3];
+  hf_leg_mode last_mode[HF_LEGS];
+  memset(last_forces, 0, sizeof last_forces);
+  memset(latched, 0, sizeof latched);
+  for (int j = 0; j < HF_LEGS; j++)
+    last_mode[j] = HF_MODE_SWING;
+  long failed = 0;
+  pc_state st;
+  fd_result res;
+  for (long i = 0; i < ticks; i++) {
+    const double t = (double)i / rate;
+    PC_State(sc, rb, t, &st);
+    /* f_j(t2): on the tick a leg turns unloading, solve once more with it
+     * still in stance at this tick's geometry, so that at delta = 1 the
+     * outgoing legs carry exactly the load and W~ = 0 (design.md, eq. 14).
+     * Latching the previous tick's forces instead leaves a small residual
+     * wrench of arbitrary direction that the incoming legs cannot make. */
+    int turning = 0;
+    fd_problem before = st.problem;
+    for (int j = 0; j < HF_LEGS; j++)
+      if (st.problem.mode[j] == HF_MODE_UNLOADING && last_mode[j] != HF_MODE_UNLOADING) {
+        before.mode[j] = HF_MODE_STANCE;
+        turning |= 1 << j;
+      }
+    if (turning) {
+      for (int j = 0; j < HF_LEGS; j++)
+        if (before.mode[j] == HF_MODE_STANCE && !(turning & 1 << j))
+          before.mode[j] = HF_MODE_SWING;   /* the legs that just landed carry nothing yet */
+      const int ok = FD_Solve(solver, rb, &before, method, &res) == FD_OK;
+      for (int j = 0; j < HF_LEGS; j++)
+        if (turning & 1 << j)
+          memcpy(latched[j], ok ? res.forces[j] : last_forces[j], sizeof latched[j]);
+    }
+    for (int j = 0; j < HF_LEGS; j++)
+      last_mode[j] = st.problem.mode[j];
+    memcpy(st.problem.latched, latched, sizeof latched);
+    const long long t0 = clock_ns ? clock_ns() : 0;
+    FD_Solve(solver, rb, &st.problem, method, &res);
+    const long long t1 = clock_ns ? clock_ns() : 0;
+    if (res.status != FD_OK)
+      failed++;
+    memcpy(last_forces, res.forces, sizeof last_forces);
+    if (fn) {
+      const pc_tick tick = {i, t, &st, &res, t1 - t0};
+      fn(&tick, ctx);
+    }
+  }
+  return failed;
+}

@@ -1,0 +1,32 @@
+# Unit tests: one check suite per module, run by CTest.
+function(hexforce_test name)
+  add_executable(${name} ${name}.c ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/bench)
+  target_link_libraries(${name} PRIVATE hexforce_control hexforce_config hexforce_crawl
+                        PkgConfig::CHECK)
+  target_compile_definitions(${name} PRIVATE
+    HEXFORCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  # check forks each test; CK_DEFAULT_TIMEOUT bounds one test.
+  set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300)
+endfunction()
+
+hexforce_test(test_kinematics ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_qp ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_reduced ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_config)
+
+# The allocation counter replaces malloc, which the sanitizers also do.
+if(NOT HEXFORCE_SANITIZE)
+  hexforce_test(test_noalloc ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+endif()
+
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME test_solve_cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_solve_cli.py
+                 $<TARGET_FILE:hexforce-solve> ${PROJECT_SOURCE_DIR}/config)
+add_test(NAME test_crawl_cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_crawl_cli.py
+                 $<TARGET_FILE:hexforce-crawl> ${PROJECT_SOURCE_DIR}/config)
+set_tests_properties(test_solve_cli test_crawl_cli PROPERTIES LABELS cli TIMEOUT 300)

@@ -1,0 +1,312 @@
+/* test_fdist.c: the force distribution end to end: every constraint on
+ * random problems, the paper's literal parameters, gait continuity, warm
+ * starts and every bad-input class. */
+#include "control/fdist.h"
+
+#include <string.h>
+
+#include "problem_gen.h"
+#include "sim_replay/paper_crawl.h"
+#include "test_util.h"
+
+static hf_robot robot;
+static fd_solver *solver;
+static void setup(void) { TU_Ak80Robot(&robot); solver = FD_Create(); ck_assert_ptr_nonnull(solver); }
+static void teardown(void) { FD_Destroy(solver); }
+
+/* Every constraint of the method used, with a rounding tolerance. */
+static void check_solution(const fd_problem *pb, const fd_result *r)
+{
+  ck_assert(TU_ResultFinite(r));
+  ck_assert_double_le(r->residual, 1e-9);
+  double w[6];
+  FD_FeetWrench(pb, r->forces, w);
+  for (int i = 0; i < 6; i++)
+    ck_assert_double_eq_tol(w[i], -pb->load[i], 1e-9);
+  const int N = robot.pyramid_facets;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double *f = r->forces[j];
+    if (pb->mode[j] == HF_MODE_SWING) {
+      ck_assert(f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0);
+      continue;
+    }
+    for (int i = 0; i < 3; i++)
+      ck_assert_double_le(fabs(r->torques[j][i]), robot.leg[j].tau_max[i] * (1 + 1e-9));
+    if (pb->mode[j] != HF_MODE_STANCE)
+      continue;
+    ck_assert_double_ge(f[2], -1e-9);
+    if (r->method == HF_METHOD_QP) {
+      for (int k = 0; k < N; k++) {
+        const double th = 2 * HF_PI * k / N;
+        ck_assert_double_le(cos(th) * f[0] + sin(th) * f[1],
+                            robot.mu * cos(HF_PI / N) * f[2] + 1e-9);
+      }
+    } else {
+      ck_assert_double_le(hypot(f[0], f[1]), robot.mu * f[2] + 1e-9);
+      ck_assert_double_eq_tol(f[0], r->k * f[2], 1e-9);   /* global ratio */
+    }
+  }
+}
+
+static void random_problems(pg_kind kind, hf_method method, int facets, int count)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 100 + (uint64_t)kind * 10 + (uint64_t)method);
+  robot.pyramid_facets = facets;
+  int ok = 0, tried = 0;
+  for (int n = 0; n < count; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, solver, kind, &pb) != 0)
+      continue;
+    fd_result r;
+    tried++;
+    const fd_status st = FD_Solve(solver, &robot, &pb, method, &r);
+    ck_assert(TU_ResultFinite(&r));
+    if (st != FD_OK)
+      continue;
+    ok++;
+    check_solution(&pb, &r);
+  }
+  /* the generator is built to make mostly feasible problems */
+  ck_assert_int_gt(ok, tried / 2);
+}
+
+START_TEST(random_reduced_tripod) { random_problems(PG_TRIPOD, HF_METHOD_REDUCED, 4, 3000); }
+END_TEST
+START_TEST(random_reduced_double) { random_problems(PG_DOUBLE, HF_METHOD_REDUCED, 4, 3000); }
+END_TEST
+START_TEST(random_qp_tripod) { random_problems(PG_TRIPOD, HF_METHOD_QP, 4, 3000); }
+END_TEST
+START_TEST(random_qp_double) { random_problems(PG_DOUBLE, HF_METHOD_QP, 8, 2000); }
+END_TEST
+START_TEST(random_qp_six_8_facets) { random_problems(PG_SIX, HF_METHOD_QP, 8, 3000); }
+END_TEST
+START_TEST(random_auto_torque_weights)
+{
+  robot.weights = HF_WEIGHTS_TORQUE;
+  robot.femur_mass = 0.3;
+  robot.tibia_mass = 0.2;
+  random_problems(PG_TRIPOD, HF_METHOD_AUTO, 6, 2000);
+  random_problems(PG_SIX, HF_METHOD_AUTO, 6, 1000);
+}
+END_TEST
+
+START_TEST(warm_equals_cold)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 7);
+  fd_solver *cold = FD_Create();
+  FD_SetWarmStart(cold, 0);
+  /* limits low enough that rows are active, so there is a set to reuse */
+  robot.pyramid_facets = 8;
+  robot.mu = 0.3;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 6.0;
+  int warm_used = 0, feasible = 0;
+  fd_problem pb;
+  PG_Random(&rng, &robot, solver, PG_SIX, &pb);
+  for (int n = 0; n < 2000; n++) {
+    /* a slowly drifting stance, as cycle follows cycle */
+    for (int i = 0; i < 6; i++)
+      pb.load[i] += PG_Uniform(&rng, -0.5, 0.5);
+    fd_result rw, rc;
+    const fd_status sw = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &rw);
+    const fd_status sc = FD_Solve(cold, &robot, &pb, HF_METHOD_QP, &rc);
+    ck_assert_int_eq(sw, sc);
+    warm_used += rw.warm_started;
+    feasible += sw == FD_OK;
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int c = 0; c < 3; c++)
+        ck_assert_double_eq_tol(rw.forces[j][c], rc.forces[j][c], 1e-9);
+  }
+  ck_assert_int_gt(feasible, 1500);
+  ck_assert_int_gt(warm_used, 1000);
+  FD_Destroy(cold);
+}
+END_TEST
+
+static void paper_stance(fd_problem *pb, double reach)
+{
+  memset(pb, 0, sizeof *pb);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const hf_leg_model *m = &robot.leg[j];
+    pb->feet[j][0] = m->hip[0] + reach * cos(m->yaw);
+    pb->feet[j][1] = m->hip[1] + reach * sin(m->yaw);
+    pb->feet[j][2] = -0.35;
+    pb->mode[j] = j < 3 ? HF_MODE_STANCE : HF_MODE_SWING;
+  }
+  const double load[6] = {-5, 10, -250, 3, 1, 2};
+  memcpy(pb->load, load, sizeof load);
+}
+
+START_TEST(literal_paper_parameters_are_infeasible)
+{
+  /* tau_max = 10 N m: the femur cannot hold the tripod's share, at any
+   * reach from 0.02 to 0.2 m (design.md section 2) */
+  ROB_SetPaperDefaults(&robot);
+  for (double reach = 0.02; reach <= 0.2001; reach += 0.02) {
+    fd_problem pb;
+    paper_stance(&pb, reach);
+    fd_result r;
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INFEASIBLE);
+    ck_assert_int_eq(r.reason, FD_R_CONSTRAINTS);
+    ck_assert(r.bind[0].cls == FD_C_TORQUE || r.bind[1].cls == FD_C_TORQUE);
+    ck_assert(TU_ResultFinite(&r));
+    char why[256];
+    FD_DescribeResult(&r, why, sizeof why);
+    ck_assert_ptr_nonnull(strstr(why, "torque limit"));
+  }
+  /* mu = 0.05 (the other reading of the table), even with ample torque:
+   * the tripod cannot make the yaw moment */
+  TU_Ak80Robot(&robot);
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 100.0;
+  robot.mu = 0.05;
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INFEASIBLE);
+  ck_assert(r.bind[0].cls == FD_C_FRICTION || r.bind[1].cls == FD_C_FRICTION);
+}
+END_TEST
+
+typedef struct {
+  double prev[HF_LEGS][3];
+  int prev_phase, have;
+  double within, at_switch;
+  long not_ok;
+} continuity;
+
+static void on_tick(const pc_tick *tk, void *vctx)
+{
+  continuity *c = vctx;
+  c->not_ok += tk->result->status != FD_OK;
+  if (c->have) {
+    double step = 0.0;
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int k = 0; k < 3; k++)
+        step = fmax(step, fabs(tk->result->forces[j][k] - c->prev[j][k]));
+    if ((int)tk->state->phase == c->prev_phase)
+      c->within = fmax(c->within, step);
+    else
+      c->at_switch = fmax(c->at_switch, step);
+  }
+  memcpy(c->prev, tk->result->forces, sizeof c->prev);
+  c->prev_phase = (int)tk->state->phase;
+  c->have = 1;
+}
+
+START_TEST(gait_forces_continuous)
+{
+  pc_scenario sc;
+  PC_SetPaperDefaults(&sc);
+  const hf_method methods[2] = {HF_METHOD_AUTO, HF_METHOD_QP};
+  for (int m = 0; m < 2; m++) {
+    continuity c;
+    memset(&c, 0, sizeof c);
+    const long failed = PC_Run(&sc, &robot, solver, 500.0, 2 * PC_Period(&sc), methods[m], NULL,
+                               on_tick, &c);
+    ck_assert_int_eq(failed, 0);
+    ck_assert_double_gt(c.within, 0.0);
+    /* tripod -> double support -> tripod: no jump at a switch larger than
+     * the largest change within a phase */
+    ck_assert_double_le(c.at_switch, c.within);
+  }
+}
+END_TEST
+
+static void expect(const fd_problem *pb, hf_method m, fd_status st, fd_reason reason, int leg)
+{
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, pb, m, &r), st);
+  ck_assert_int_eq(r.reason, reason);
+  if (leg)
+    ck_assert_int_eq(r.reason_leg, leg);
+  ck_assert(TU_ResultFinite(&r));
+  char why[256];
+  ck_assert_int_gt(FD_DescribeResult(&r, why, sizeof why), 0);
+}
+
+START_TEST(bad_input_classes)
+{
+  fd_problem pb, base;
+  paper_stance(&base, 0.1);
+  pb = base; pb.feet[2][1] = NAN;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_FOOT_NOT_FINITE, 3);
+  pb = base; pb.load[4] = INFINITY;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_LOAD_NOT_FINITE, 0);
+  pb = base; pb.mode[5] = (hf_leg_mode)7;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_BAD_MODE, 6);
+  pb = base; pb.mode[0] = HF_MODE_SWING;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_TOO_FEW_STANCE, 0);
+  pb = base; for (int j = 0; j < 6; j++) pb.mode[j] = HF_MODE_STANCE;
+  expect(&pb, HF_METHOD_REDUCED, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0);
+  pb = base; pb.mode[4] = HF_MODE_UNLOADING; pb.delta = 1.5;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_BAD_DELTA, 0);
+  pb = base; pb.mode[4] = HF_MODE_UNLOADING; pb.delta = 0.5; pb.latched[4][0] = NAN;
+  expect(&pb, HF_METHOD_AUTO, FD_INVALID, FD_R_LATCHED_NOT_FINITE, 5);
+  pb = base; pb.load[0] = -200;   /* |k| = 0.8 >= mu */
+  expect(&pb, HF_METHOD_REDUCED, FD_INVALID, FD_R_RATIO_EXCEEDS_MU, 0);
+  pb = base; pb.feet[1][0] += 1.0;
+  expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_OUT_OF_REACH, 2);
+  pb = base; pb.feet[3][0] = 0.0; pb.feet[3][1] = -0.25; pb.feet[3][2] = -0.3;
+  expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_YAW_SINGULAR, 4);
+  pb = base; pb.load[2] = 250;   /* the feet would have to pull */
+  expect(&pb, HF_METHOD_REDUCED, FD_INFEASIBLE, FD_R_MUST_PULL, 0);
+  /* collinear stance feet cannot resist a moment about their line */
+  pb = base;
+  const double line[3][3] = {{0.05, 0.3, -0.35}, {0.0, 0.3, -0.35}, {-0.05, 0.3, -0.35}};
+  robot.leg[1].hip[1] = robot.leg[2].hip[1] = 0.25;   /* legs 2, 3 moved to the left side */
+  robot.leg[1].yaw = robot.leg[2].yaw = HF_PI / 2;
+  memcpy(pb.feet[0], line[0], sizeof line[0]);
+  pb.feet[1][0] = 0.305; pb.feet[1][1] = 0.3; pb.feet[1][2] = -0.35;
+  pb.feet[2][0] = -0.305; pb.feet[2][1] = 0.3; pb.feet[2][2] = -0.35;
+  expect(&pb, HF_METHOD_QP, FD_DEGENERATE, FD_R_RANK, 0);
+  expect(&pb, HF_METHOD_REDUCED, FD_DEGENERATE, FD_R_RANK, 0);
+}
+END_TEST
+
+START_TEST(double_support_at_delta_one)
+{
+  /* delta = 1 with the latched forces of the same geometry: the incoming
+   * tripod carries nothing, the outgoing one everything (W~ = 0) */
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  fd_result tri;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &tri), FD_OK);
+  for (int j = 0; j < HF_LEGS; j++) {
+    pb.mode[j] = j < 3 ? HF_MODE_UNLOADING : HF_MODE_STANCE;
+    memcpy(pb.latched[j], tri.forces[j], sizeof pb.latched[j]);
+  }
+  pb.delta = 1.0;
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_REDUCED, &r), FD_OK);
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int c = 0; c < 3; c++)
+      ck_assert_double_eq_tol(r.forces[j][c], j < 3 ? tri.forces[j][c] : 0.0, 1e-9);
+  ck_assert_double_le(r.residual, 1e-9);
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("fdist");
+  TCase *tc = tcase_create("core");
+  tcase_add_checked_fixture(tc, setup, teardown);
+  tcase_set_timeout(tc, 240);
+  tcase_add_test(tc, random_reduced_tripod);
+  tcase_add_test(tc, random_reduced_double);
+  tcase_add_test(tc, random_qp_tripod);
+  tcase_add_test(tc, random_qp_double);
+  tcase_add_test(tc, random_qp_six_8_facets);
+  tcase_add_test(tc, random_auto_torque_weights);
+  tcase_add_test(tc, warm_equals_cold);
+  tcase_add_test(tc, literal_paper_parameters_are_infeasible);
+  tcase_add_test(tc, gait_forces_continuous);
+  tcase_add_test(tc, bad_input_classes);
+  tcase_add_test(tc, double_support_at_delta_one);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}

@@ -1,0 +1,184 @@
+/* test_kinematics.c: FK, IK and Jacobian of the leg model. */
+#include "control/kinematics.h"
+
+#include "problem_gen.h"
+#include "test_util.h"
+
+static hf_robot robot;
+static void setup(void) { ROB_SetPaperDefaults(&robot); }
+
+START_TEST(neutral_pose)
+{
+  const double q[3] = {0.0, 0.0, HF_PI / 2};
+  for (int j = 0; j < HF_LEGS; j++) {
+    double f[3];
+    KIN_Forward(&robot, j, q, f);
+    const hf_leg_model *m = &robot.leg[j];
+    ck_assert_double_eq_tol(f[0], m->hip[0] + 0.20 * cos(m->yaw), 1e-12);
+    ck_assert_double_eq_tol(f[1], m->hip[1] + 0.20 * sin(m->yaw), 1e-12);
+    ck_assert_double_eq_tol(f[2], -0.05 - 0.30, 1e-12);
+  }
+  /* paper leg 1 is left-middle, 2 right-front */
+  ck_assert_double_eq_tol(robot.leg[0].hip[1], 0.25, 1e-15);
+  ck_assert_double_eq_tol(robot.leg[1].hip[0], 0.305, 1e-15);
+  ck_assert_double_eq_tol(robot.leg[1].hip[1], -0.25, 1e-15);
+}
+END_TEST
+
+START_TEST(fk_ik_round_trip)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 1);
+  int tested = 0;
+  for (int n = 0; n < 20000; n++) {
+    const int j = n % HF_LEGS;
+    double q[3] = {PG_Uniform(&rng, -1.5, 1.5), PG_Uniform(&rng, -1.5, 1.5),
+                   PG_Uniform(&rng, 0.05, 3.0)};
+    double foot[3], q2[3];
+    KIN_Forward(&robot, j, q, foot);
+    /* skip poses whose foot is on the yaw axis or behind it (r <= 0): IK
+     * returns the r > 0 branch, a different but equally valid solution */
+    const double r = robot.l2 * cos(q[1]) + robot.l3 * cos(q[1] + q[2]);
+    if (r < 1e-3)
+      continue;
+    int bad;
+    ck_assert_int_eq(KIN_Inverse(&robot, j, foot, q2, &bad), KIN_OK);
+    for (int i = 0; i < 3; i++)
+      ck_assert_double_eq_tol(q2[i], q[i], 1e-8);
+    tested++;
+  }
+  ck_assert_int_gt(tested, 10000);
+}
+END_TEST
+
+START_TEST(knee_down_branch)
+{
+  robot.knee_up = 0;
+  robot.leg[2].q_min[2] = -HF_PI;
+  const double q[3] = {0.2, 0.9, -1.2};
+  double foot[3], q2[3];
+  KIN_Forward(&robot, 2, q, foot);
+  ck_assert_int_eq(KIN_Inverse(&robot, 2, foot, q2, NULL), KIN_OK);
+  for (int i = 0; i < 3; i++)
+    ck_assert_double_eq_tol(q2[i], q[i], 1e-9);
+}
+END_TEST
+
+START_TEST(jacobian_matches_central_differences)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 2);
+  for (int n = 0; n < 3000; n++) {
+    const int j = n % HF_LEGS;
+    double q[3] = {PG_Uniform(&rng, -1.5, 1.5), PG_Uniform(&rng, -1.5, 1.5),
+                   PG_Uniform(&rng, 0.05, 3.0)};
+    double jac[3][3];
+    KIN_Jacobian(&robot, j, q, jac);
+    const double h = 1e-6;
+    for (int c = 0; c < 3; c++) {
+      double qp[3] = {q[0], q[1], q[2]}, qm[3] = {q[0], q[1], q[2]}, fp[3], fm[3];
+      qp[c] += h;
+      qm[c] -= h;
+      KIN_Forward(&robot, j, qp, fp);
+      KIN_Forward(&robot, j, qm, fm);
+      for (int r = 0; r < 3; r++)
+        ck_assert_double_eq_tol(jac[r][c], (fp[r] - fm[r]) / (2 * h), 1e-8);
+    }
+  }
+}
+END_TEST
+
+START_TEST(ik_jacobian_equals_fk_jacobian)
+{
+  /* KIN_InverseAll builds J from the IK's sines and cosines. */
+  pg_rng rng;
+  PG_Seed(&rng, 3);
+  for (int n = 0; n < 500; n++) {
+    double feet[HF_LEGS][3], q[HF_LEGS][3], jac[HF_LEGS][3][3], ref[3][3];
+    kin_status st[HF_LEGS];
+    int bad[HF_LEGS];
+    for (int j = 0; j < HF_LEGS; j++) {
+      double qq[3], r;
+      do {   /* feet in front of the yaw axis (r > 0), where IK is unique */
+        qq[0] = PG_Uniform(&rng, -1, 1);
+        qq[1] = PG_Uniform(&rng, -1, 1);
+        qq[2] = PG_Uniform(&rng, 0.3, 2.5);
+        r = robot.l2 * cos(qq[1]) + robot.l3 * cos(qq[1] + qq[2]);
+      } while (r < 1e-3);
+      KIN_Forward(&robot, j, qq, feet[j]);
+    }
+    ck_assert_int_eq(KIN_InverseAll(&robot, feet, q, jac, st, bad), 0);
+    for (int j = 0; j < HF_LEGS; j++) {
+      KIN_Jacobian(&robot, j, q[j], ref);
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++)
+          ck_assert_double_eq_tol(jac[j][r][c], ref[r][c], 1e-12);
+    }
+  }
+}
+END_TEST
+
+START_TEST(virtual_work)
+{
+  /* tau = -J^T f: the work the motors do through dq equals minus the work
+   * of the ground force through the foot's displacement: tau.dq = -f.dp */
+  pg_rng rng;
+  PG_Seed(&rng, 4);
+  for (int n = 0; n < 3000; n++) {
+    const int j = n % HF_LEGS;
+    double q[3] = {PG_Uniform(&rng, -1, 1), PG_Uniform(&rng, -1, 1), PG_Uniform(&rng, 0.2, 2.8)};
+    double f[3] = {PG_Uniform(&rng, -50, 50), PG_Uniform(&rng, -50, 50), PG_Uniform(&rng, 0, 150)};
+    double jac[3][3], tau[3];
+    KIN_Jacobian(&robot, j, q, jac);
+    for (int i = 0; i < 3; i++)
+      tau[i] = -(jac[0][i] * f[0] + jac[1][i] * f[1] + jac[2][i] * f[2]);
+    double dq[3], q2[3], p1[3], p2[3];
+    for (int i = 0; i < 3; i++) {
+      dq[i] = PG_Uniform(&rng, -1e-6, 1e-6);
+      q2[i] = q[i] + dq[i];
+    }
+    KIN_Forward(&robot, j, q, p1);
+    KIN_Forward(&robot, j, q2, p2);
+    const double w_motor = tau[0] * dq[0] + tau[1] * dq[1] + tau[2] * dq[2];
+    const double w_ground = -(f[0] * (p2[0] - p1[0]) + f[1] * (p2[1] - p1[1]) + f[2] * (p2[2] - p1[2]));
+    ck_assert_double_eq_tol(w_motor, w_ground, 1e-9);
+  }
+}
+END_TEST
+
+START_TEST(unreachable_and_invalid_targets)
+{
+  double q[3];
+  int bad;
+  const double far[3] = {0.0, 1.5, -0.3};
+  ck_assert_int_eq(KIN_Inverse(&robot, 0, far, q, &bad), KIN_OUT_OF_REACH);
+  ck_assert(TU_AllFinite(q, 3));
+  const double nan_foot[3] = {NAN, 0.3, -0.3};
+  ck_assert_int_eq(KIN_Inverse(&robot, 0, nan_foot, q, &bad), KIN_NOT_FINITE);
+  ck_assert(TU_AllFinite(q, 3));
+  /* leg 1 (left-middle, mount +90 deg) with its foot straight behind the
+   * hip: yaw of -90 deg + ... beyond the +-pi/2 limit */
+  const double behind[3] = {-0.2, 0.25 - 0.05, -0.3};
+  ck_assert_int_eq(KIN_Inverse(&robot, 0, behind, q, &bad), KIN_JOINT_LIMIT);
+  ck_assert_int_eq(bad, 0);
+  const double on_axis[3] = {0.0, 0.25, -0.35};
+  ck_assert_int_eq(KIN_Inverse(&robot, 0, on_axis, q, &bad), KIN_SINGULAR);
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("kinematics");
+  TCase *tc = tcase_create("core");
+  tcase_add_checked_fixture(tc, setup, NULL);
+  tcase_set_timeout(tc, 60);
+  tcase_add_test(tc, neutral_pose);
+  tcase_add_test(tc, fk_ik_round_trip);
+  tcase_add_test(tc, knee_down_branch);
+  tcase_add_test(tc, jacobian_matches_central_differences);
+  tcase_add_test(tc, ik_jacobian_equals_fk_jacobian);
+  tcase_add_test(tc, virtual_work);
+  tcase_add_test(tc, unreachable_and_invalid_targets);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}

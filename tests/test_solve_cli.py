@@ -1,0 +1,73 @@
+#!/usr/bin/env python3
+"""hexforce-solve as a user runs it: JSON Lines in, one result per line out,
+bad lines answered with "invalid" and the stream going on."""
+import json
+import math
+import subprocess
+import sys
+
+solve, config = sys.argv[1], sys.argv[2]
+failures = []
+passes = []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what)
+    (passes if cond else failures).append(what)
+
+
+def feet(reach=0.1, z=-0.35):
+    hips = [(0, 0.25), (0.305, -0.25), (-0.305, -0.25), (0, -0.25), (0.305, 0.25), (-0.305, 0.25)]
+    out = []
+    for x, y in hips:
+        a = math.atan2(y, x)
+        out.append([x + reach * math.cos(a), y + reach * math.sin(a), z])
+    return out
+
+
+tripod = {"feet": feet(), "mode": ["stance"] * 3 + ["swing"] * 3, "load": [-5, 10, -250, 3, 1, 2]}
+lines = [
+    json.dumps(dict(tripod)),                                      # 1 literal: infeasible
+    json.dumps(dict(tripod, tau_max=[18, 18, 18])),                # 2 ok, reduced
+    json.dumps(dict(tripod, tau_max=[18, 18, 18], method="qp", pyramid=8, fz_max=400)),  # 3
+    "{not json",                                                   # 4
+    json.dumps(dict(tripod, colour="red")),                        # 5 unknown key
+    json.dumps(dict(tripod, mode=["stance"] * 2 + ["jump"] + ["swing"] * 3)),  # 6
+    "",                                                            # blank: skipped
+    json.dumps(dict(tripod, feet=feet(reach=1.0), tau_max=[18, 18, 18])),  # 7 unreachable
+    '{"feet": [[NaN, 0, 0]]}',                                     # 8 NaN is not JSON
+    json.dumps(dict(tripod, mode=["unloading"] * 3 + ["stance"] * 3, tau_max=[18, 18, 18],
+                    latched=[[0, 0, 0]] * 6)),                     # 9 missing delta
+    json.dumps(dict(tripod, mode=["stance"] * 6, tau_max=[18, 18, 18], weights="torque")),  # 10
+]
+proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml"],
+                      input="\n".join(lines) + "\n", capture_output=True, text=True, timeout=60)
+check(proc.returncode == 0, "exit status 0 (got %d, stderr %r)" % (proc.returncode, proc.stderr))
+out = [json.loads(l) for l in proc.stdout.splitlines()]
+check(len(out) == 10, "one result per non-blank line (got %d)" % len(out))
+keys = {"status", "reason", "method", "forces", "joints", "torques", "objective", "residual", "solve_ns"}
+for i, r in enumerate(out):
+    check(keys <= set(r), "line %d has every output key" % (i + 1))
+    flat = [v for m in ("forces", "joints", "torques") for row in r[m] for v in row]
+    check(all(math.isfinite(v) for v in flat) and len(flat) == 54, "line %d: 6x3 finite matrices" % (i + 1))
+
+expect = ["infeasible", "ok", "ok", "invalid", "invalid", "invalid", "unreachable", "invalid",
+          "invalid", "ok"]
+for i, (r, st) in enumerate(zip(out, expect)):
+    check(r["status"] == st, "line %d status %s (got %s: %s)" % (i + 1, st, r["status"], r["reason"]))
+check("torque limit" in out[0]["reason"], "literal paper parameters: reason names the torque limit")
+check(out[1]["method"] == "reduced" and out[1]["residual"] <= 1e-9, "auto tripod uses the reduced method")
+check(out[2]["method"] == "qp", "method qp is honoured")
+check(abs(sum(f[2] for f in out[1]["forces"]) - 250) < 1e-9, "feet carry Fz = 250 N (sum f = -F)")
+check("line 4: JSON" in out[3]["reason"], "bad JSON names the line")
+check("colour: unknown key" in out[4]["reason"], "unknown key is named")
+check("mode[2]" in out[5]["reason"], "bad mode is named")
+check("leg 1" in out[6]["reason"] or "leg" in out[6]["reason"], "unreachable names the leg")
+check("delta" in out[8]["reason"], "missing delta is named")
+check(out[9]["method"] == "qp", "six stance legs use the QP")
+
+bad = subprocess.run([solve, "--robot", "/nonexistent.yaml"], input="", capture_output=True, text=True)
+check(bad.returncode == 2 and "/nonexistent.yaml" in bad.stderr, "a missing robot file: exit 2 naming it")
+
+print("%d passed, %d failed" % (len(passes), len(failures)))
+sys.exit(1 if failures else 0)

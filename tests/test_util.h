@@ -1,0 +1,44 @@
+/* test_util.h: shared helpers of the check suites. */
+#ifndef HEXFORCE_TESTS_TEST_UTIL_H
+#define HEXFORCE_TESTS_TEST_UTIL_H
+
+#include <check.h>
+#include <math.h>
+#include <stdlib.h>
+
+#include "control/fdist.h"
+
+/* The paper robot with the AK80-9 limits of config/paper-hexapod-ak80.yaml. */
+static inline void TU_Ak80Robot(hf_robot *rb)
+{
+  ROB_SetPaperDefaults(rb);
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < HF_JOINTS; i++)
+      rb->leg[j].tau_max[i] = 18.0;
+}
+
+static inline int TU_AllFinite(const double *v, int n)
+{
+  for (int i = 0; i < n; i++)
+    if (!isfinite(v[i]))
+      return 0;
+  return 1;
+}
+
+static inline int TU_ResultFinite(const fd_result *r)
+{
+  return TU_AllFinite(&r->forces[0][0], 18) && TU_AllFinite(&r->joints[0][0], 18) &&
+         TU_AllFinite(&r->torques[0][0], 18) && isfinite(r->objective) && isfinite(r->residual);
+}
+
+/* Runs a suite and returns a process exit status. */
+static inline int TU_Run(Suite *s)
+{
+  SRunner *sr = srunner_create(s);
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}
+
+#endif

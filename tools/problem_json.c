@@ -1,0 +1,226 @@
+/* problem_json.c: JSON Lines problem parsing and result formatting. */
+#include "tools/problem_json.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define FAIL(...) do { snprintf(err, err_len, __VA_ARGS__); goto out; } while (0)
+
+static int get_number(json_t *v, double *out)
+{
+  if (!json_is_number(v))
+    return -1;
+  *out = json_number_value(v);
+  return isfinite(*out) ? 0 : -1;
+}
+
+/* rows x 3 array of numbers */
+static int get_matrix(json_t *v, double (*m)[3], int rows, const char *key, char *err,
+                      size_t err_len)
+{
+  if (!json_is_array(v) || (int)json_array_size(v) != rows) {
+    snprintf(err, err_len, "%s: expected %d rows of 3 numbers", key, rows);
+    return -1;
+  }
+  for (int r = 0; r < rows; r++) {
+    json_t *row = json_array_get(v, (size_t)r);
+    if (!json_is_array(row) || json_array_size(row) != 3) {
+      snprintf(err, err_len, "%s[%d]: expected 3 numbers", key, r);
+      return -1;
+    }
+    for (int c = 0; c < 3; c++)
+      if (get_number(json_array_get(row, (size_t)c), &m[r][c]) != 0) {
+        snprintf(err, err_len, "%s[%d][%d]: not a finite number", key, r, c);
+        return -1;
+      }
+  }
+  return 0;
+}
+
+static int get_vector(json_t *v, double *out, int n, const char *key, char *err, size_t err_len)
+{
+  if (!json_is_array(v) || (int)json_array_size(v) != n) {
+    snprintf(err, err_len, "%s: expected %d numbers", key, n);
+    return -1;
+  }
+  for (int i = 0; i < n; i++)
+    if (get_number(json_array_get(v, (size_t)i), &out[i]) != 0) {
+      snprintf(err, err_len, "%s[%d]: not a finite number", key, i);
+      return -1;
+    }
+  return 0;
+}
+
+static const char *const known_keys[] = {"feet", "mode", "load", "mu", "tau_max", "method",
+                                         "weights", "latched", "delta", "pyramid", "fz_max",
+                                         "id", NULL};
+
+int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req, char *err,
+             size_t err_len)
+{
+  int rc = -1;
+  json_error_t jerr;
+  json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+  memset(req, 0, sizeof *req);
+  req->robot = *base;
+  req->method = HF_METHOD_AUTO;
+  if (!root)
+    FAIL("JSON: %s (column %d)", jerr.text, jerr.column);
+  if (!json_is_object(root))
+    FAIL("expected a JSON object");
+  const char *key;
+  json_t *val;
+  json_object_foreach(root, key, val) {
+    int known = 0;
+    for (int i = 0; known_keys[i]; i++)
+      known |= strcmp(known_keys[i], key) == 0;
+    if (!known)
+      FAIL("%s: unknown key", key);
+  }
+
+  fd_problem *pb = &req->problem;
+  json_t *feet = json_object_get(root, "feet");
+  if (!feet)
+    FAIL("feet: missing (6 rows of body-frame x, y, z)");
+  if (get_matrix(feet, pb->feet, HF_LEGS, "feet", err, err_len) != 0)
+    goto out;
+
+  json_t *mode = json_object_get(root, "mode");
+  if (!json_is_array(mode) || json_array_size(mode) != HF_LEGS)
+    FAIL("mode: expected 6 of \"swing\", \"stance\", \"unloading\"");
+  int unloading = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const char *s = json_string_value(json_array_get(mode, (size_t)j));
+    if (s && strcmp(s, "swing") == 0) pb->mode[j] = HF_MODE_SWING;
+    else if (s && strcmp(s, "stance") == 0) pb->mode[j] = HF_MODE_STANCE;
+    else if (s && strcmp(s, "unloading") == 0) { pb->mode[j] = HF_MODE_UNLOADING; unloading++; }
+    else FAIL("mode[%d]: expected \"swing\", \"stance\" or \"unloading\"", j);
+  }
+
+  json_t *load = json_object_get(root, "load");
+  if (!load)
+    FAIL("load: missing ([Fx, Fy, Fz, Mx, My, Mz] on the body)");
+  if (get_vector(load, pb->load, 6, "load", err, err_len) != 0)
+    goto out;
+
+  json_t *v;
+  if ((v = json_object_get(root, "latched"))) {
+    if (get_matrix(v, pb->latched, HF_LEGS, "latched", err, err_len) != 0)
+      goto out;
+  } else if (unloading) {
+    FAIL("latched: required with unloading legs (6 rows of forces at lift-start)");
+  }
+  pb->delta = 0.0;
+  if ((v = json_object_get(root, "delta"))) {
+    if (get_number(v, &pb->delta) != 0)
+      FAIL("delta: not a finite number");
+    if (pb->delta < 0.0 || pb->delta > 1.0)
+      FAIL("delta: %g is outside [0, 1]", pb->delta);
+  } else if (unloading) {
+    FAIL("delta: required with unloading legs");
+  }
+
+  hf_robot *rb = &req->robot;
+  if ((v = json_object_get(root, "mu"))) {
+    if (get_number(v, &rb->mu) != 0 || rb->mu <= 0.0)
+      FAIL("mu: expected a number > 0");
+  }
+  if ((v = json_object_get(root, "tau_max"))) {
+    double t[3];
+    if (get_vector(v, t, 3, "tau_max", err, err_len) != 0)
+      goto out;
+    for (int i = 0; i < 3; i++) {
+      if (t[i] <= 0.0)
+        FAIL("tau_max[%d]: must be > 0", i);
+      for (int j = 0; j < HF_LEGS; j++)
+        rb->leg[j].tau_max[i] = t[i];
+    }
+  }
+  if ((v = json_object_get(root, "method"))) {
+    const char *s = json_string_value(v);
+    if (s && strcmp(s, "reduced") == 0) req->method = HF_METHOD_REDUCED;
+    else if (s && strcmp(s, "qp") == 0) req->method = HF_METHOD_QP;
+    else if (s && strcmp(s, "auto") == 0) req->method = HF_METHOD_AUTO;
+    else FAIL("method: expected \"reduced\", \"qp\" or \"auto\"");
+  }
+  if ((v = json_object_get(root, "weights"))) {
+    const char *s = json_string_value(v);
+    if (s && strcmp(s, "identity") == 0) rb->weights = HF_WEIGHTS_IDENTITY;
+    else if (s && strcmp(s, "torque") == 0) rb->weights = HF_WEIGHTS_TORQUE;
+    else FAIL("weights: expected \"identity\" or \"torque\"");
+  }
+  if ((v = json_object_get(root, "pyramid"))) {
+    if (!json_is_integer(v) || json_integer_value(v) < HF_MIN_FACETS ||
+        json_integer_value(v) > HF_MAX_FACETS)
+      FAIL("pyramid: expected an integer number of facets, %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
+    rb->pyramid_facets = (int)json_integer_value(v);
+  }
+  if ((v = json_object_get(root, "fz_max"))) {
+    if (json_is_null(v))
+      rb->fz_max = 0.0;
+    else if (get_number(v, &rb->fz_max) != 0 || rb->fz_max <= 0.0)
+      FAIL("fz_max: expected a number > 0, or null for none");
+  }
+  rc = 0;
+out:
+  json_decref(root);
+  return rc;
+}
+
+static json_t *matrix_json(const double (*m)[3])
+{
+  json_t *a = json_array();
+  for (int j = 0; j < HF_LEGS; j++)
+    json_array_append_new(a, json_pack("[fff]", m[j][0], m[j][1], m[j][2]));
+  return a;
+}
+
+static int dump(json_t *o, char *buf, size_t len)
+{
+  const size_t need = json_dumpb(o, buf, len, JSON_COMPACT | JSON_REAL_PRECISION(17));
+  json_decref(o);
+  if (need == 0 || need >= len)
+    return -1;
+  buf[need] = '\0';
+  return (int)need;
+}
+
+int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns, char *buf,
+                    size_t len)
+{
+  char why[256];
+  if (!reason) {
+    FD_DescribeResult(res, why, sizeof why);
+    reason = why;
+  }
+  json_t *o = json_object();
+  json_object_set_new(o, "status", json_string(FD_StatusName(res->status)));
+  json_object_set_new(o, "reason", json_string(reason));
+  json_object_set_new(o, "method", json_string(ROB_MethodName(res->method)));
+  json_object_set_new(o, "forces", matrix_json(res->forces));
+  json_object_set_new(o, "joints", matrix_json(res->joints));
+  json_object_set_new(o, "torques", matrix_json(res->torques));
+  json_object_set_new(o, "objective", json_real(res->objective));
+  json_object_set_new(o, "residual", json_real(res->residual));
+  json_object_set_new(o, "solve_ns", json_integer(solve_ns));
+  if (res->method == HF_METHOD_REDUCED && res->status == FD_OK) {
+    json_object_set_new(o, "k", json_real(res->k));
+    json_object_set_new(o, "mu_star", json_real(res->mu_star));
+  }
+  if (res->method == HF_METHOD_QP)
+    json_object_set_new(o, "qp_iterations", json_integer(res->qp_iterations));
+  return dump(o, buf, len);
+}
+
+int PJ_FormatInvalid(const char *reason, char *buf, size_t len)
+{
+  fd_result res;
+  memset(&res, 0, sizeof res);
+  res.status = FD_INVALID;
+  res.method = HF_METHOD_AUTO;
+  for (int j = 0; j < HF_LEGS; j++)
+    res.joints[j][2] = HF_PI / 2;
+  return PJ_FormatResult(&res, reason, 0, buf, len);
+}
