@@ -24,6 +24,9 @@ endif()
 if(HEXFORCE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  # GCC 12 reports false stringop-overflow errors on array parameters under
+  # ASan instrumentation; the plain build keeps the warning.
+  add_compile_options(-Wno-stringop-overflow)
 endif()
 # POSIX interfaces (clock_gettime, getline) without GNU extensions.
 add_compile_definitions(_POSIX_C_SOURCE=200809L)

@@ -162,8 +162,14 @@ int main(int argc, char **argv)
       }
       /* keep the problems the measured method solves (and, for the
        * baseline, those the reduced method solves) */
-      const hf_method keep = si == 2 ? HF_METHOD_REDUCED : bs->method;
-      if (FD_Solve(gen_solver, &robot, &pb, keep, &res) != FD_OK) {
+      /* the reduced set and its QP baseline keep the same problems: those
+       * both methods solve (the pyramid is inside the cone, so a few
+       * reduced-feasible tripods are QP-infeasible) */
+      const int paired = si == 0 || si == 2;
+      const int keep = FD_Solve(gen_solver, &robot, &pb, paired ? HF_METHOD_REDUCED : bs->method,
+                                &res) == FD_OK &&
+                       (!paired || FD_Solve(gen_solver, &robot, &pb, HF_METHOD_QP, &res) == FD_OK);
+      if (!keep) {
         if (bs->warm && have % 100 != 0)
           have -= have % 100;   /* restart the sequence */
         continue;

@@ -79,7 +79,8 @@ qp_solver *QP_Create(void);
 void QP_Destroy(qp_solver *solver);
 
 /* Solves `problem`. x (n values) receives the solution, or the last iterate
- * when the status is not QP_OK (finite in every case). If `warm` is not
+ * when the status is not QP_OK (finite in every case; not written at all
+ * when the sizes in `problem` are out of range). If `warm` is not
  * NULL and warm->count > 0, those rows are tried first; on return *warm (if
  * not NULL) holds the active inequality rows at the solution.
  * Returns the status (also in info->status when info is not NULL). */

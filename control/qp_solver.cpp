@@ -249,10 +249,7 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
   if (!s || !p || !x_out || n < 1 || n > QP_MAX_N || n % 3 != 0 || p->meq < 0 ||
       p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ || !p->H || !p->g ||
       (p->meq > 0 && (!p->Aeq || !p->beq)) || (p->nineq > 0 && !p->rows)) {
-    if (x_out)
-      for (int i = 0; i < n && i < QP_MAX_N; i++)
-        x_out[i] = 0.0;
-    return QP_BAD_INPUT;
+    return QP_BAD_INPUT;   // sizes unknown: x is not written
   }
   for (int i = 0; i < n; i++)
     x_out[i] = 0.0;

@@ -214,7 +214,7 @@ START_TEST(bad_inputs)
 {
   double H[9] = {1, 0, 0, 0, -1, 0, 0, 0, 1}, g[3] = {0, 0, 0};
   qp_problem qp = {3, 0, H, g, NULL, NULL, 0, NULL};
-  double x[3];
+  double x[QP_MAX_N];
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_NOT_CONVEX);
   H[4] = 1;
   g[1] = NAN;
