@@ -43,13 +43,16 @@ void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
                      sin(q[1] + q[2]), jac);
 }
 
+/* Into (-pi, pi]. Callers pass a difference of two angles in [-pi, pi]
+ * and a mount angle, so one or two corrections suffice (no fmod: this runs
+ * six times a cycle). */
 static double wrap_angle(double a)
 {
-  /* into (-pi, pi] */
-  a = fmod(a + HF_PI, 2.0 * HF_PI);
-  if (a <= 0.0)
+  while (a > HF_PI)
+    a -= 2.0 * HF_PI;
+  while (a <= -HF_PI)
     a += 2.0 * HF_PI;
-  return a - HF_PI;
+  return a;
 }
 
 /* The IK with its intermediate trig values, so InverseAll can build the
