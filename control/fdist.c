@@ -428,7 +428,8 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     if (ss.n == 3)
       st = solve_reduced(rb, pb, jac, &ss, res);
     if (st != FD_OK) {
-      /* Keep the reduced method's reason if the QP agrees there is none. */
+      /* The reduction does not apply or found nothing: the exact QP decides,
+       * from a clean result (its status and reason replace the reduced one's). */
       for (int j = 0; j < HF_LEGS; j++)
         if (pb->mode[j] == HF_MODE_STANCE)
           res->forces[j][0] = res->forces[j][1] = res->forces[j][2] = 0.0;
