@@ -5,7 +5,7 @@
  * reduced method's problems, and cold on the warm set's problems; the
  * script bench/compare_solvers.py adds DAQP and OSQP on the dumped QPs.
  *
- * usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]
+ * usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR] [--set NAME]
  */
 #include <errno.h>
 #include <math.h>
@@ -96,6 +96,7 @@ static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double 
 int main(int argc, char **argv)
 {
   const char *robot_path = RCFG_DefaultPath(), *json_path = NULL, *dump_dir = NULL;
+  const char *only = NULL;
   long count = 10000;
   int dump_count = 2000;
   for (int i = 1; i < argc; i++) {
@@ -104,9 +105,10 @@ int main(int argc, char **argv)
     else if (strcmp(argv[i], "--dump") == 0 && i + 1 < argc) dump_dir = argv[++i];
     else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) count = atol(argv[++i]);
     else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) dump_count = atoi(argv[++i]);
+    else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) only = argv[++i];
     else {
       fprintf(stderr, "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
-                      " [--dump-count N]\n");
+                      " [--dump-count N] [--set NAME]\n");
       return 2;
     }
   }
@@ -140,6 +142,8 @@ int main(int argc, char **argv)
 
   for (int si = 0; si < NSETS; si++) {
     const bench_set *bs = &sets[si];
+    if (only && strcmp(only, bs->name) != 0)
+      continue;
     hf_robot robot = base;
     robot.pyramid_facets = bs->facets;
     pg_rng rng;

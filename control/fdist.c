@@ -7,6 +7,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* max of two values that are never NaN here (libm fmax is an out-of-line
+ * call because of its NaN rules; this runs in the cycle) */
+static inline double max2(double a, double b) { return a > b ? a : b; }
+
 #include "control/qp.h"
 #include "control/reduced.h"
 
@@ -30,6 +34,8 @@ struct fd_solver {
   qp_row rows[QP_MAX_INEQ];
   fd_constraint_ref row_ref[QP_MAX_INEQ];
   qp_problem last;        /* the last QP assembled (for FD_LastQP) */
+  hf_robot validated;     /* the last robot model that passed ROB_Validate */
+  int have_validated;
 };
 
 fd_solver *FD_Create(void)
@@ -113,7 +119,7 @@ static void objective_block(const hf_robot *rb, const double jac[3][3], const do
         qb[r][c] = v;
       }
     for (int r = 0; r < 3; r++)
-      dmax = fmax(dmax, qb[r][r]);
+      dmax = max2(dmax, qb[r][r]);
     for (int r = 0; r < 3; r++)
       qb[r][r] += TORQUE_Q_REGULARISATION * dmax;
   } else {
@@ -326,9 +332,15 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     method = rb->method;
   res->method = method == HF_METHOD_REDUCED ? HF_METHOD_REDUCED : HF_METHOD_QP;
 
-  if (ROB_Validate(rb, NULL, 0) != 0) {
-    set_reason(res, FD_INVALID, FD_R_BAD_ROBOT, 0, -1, 0.0);
-    return finish_failed(res);
+  /* The model rarely changes between cycles: compare before validating. */
+  if (!s->have_validated || memcmp(&s->validated, rb, sizeof *rb) != 0) {
+    if (ROB_Validate(rb, NULL, 0) != 0) {
+      set_reason(res, FD_INVALID, FD_R_BAD_ROBOT, 0, -1, 0.0);
+      s->have_validated = 0;
+      return finish_failed(res);
+    }
+    s->validated = *rb;
+    s->have_validated = 1;
   }
   /* --- validate the input ------------------------------------------------ */
   stance_set ss;
@@ -410,7 +422,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   ss.w_scale = 0.0;
   for (int i = 0; i < 6; i++) {
     ss.w[i] = w_total[i] - w_unl[i];
-    ss.w_scale = fmax(ss.w_scale, fabs(w_total[i]));
+    ss.w_scale = max2(ss.w_scale, fabs(w_total[i]));
   }
   for (int a = 0; a < ss.n; a++) {
     const int j = ss.leg[a];
@@ -446,7 +458,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   FD_FeetWrench(pb, res->forces, w_feet);
   res->residual = 0.0;
   for (int i = 0; i < 6; i++)
-    res->residual = fmax(res->residual, fabs(w_feet[i] - w_total[i]));
+    res->residual = max2(res->residual, fabs(w_feet[i] - w_total[i]));
   res->objective = 0.0;
   for (int j = 0; j < HF_LEGS; j++) {
     if (pb->mode[j] == HF_MODE_SWING)

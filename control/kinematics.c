@@ -107,7 +107,9 @@ static kin_status inverse(const hf_robot *robot, int leg, const double foot[3],
   q[1] = atan2(s2n, c2n);
 
   if (jac) {
-    const double n2 = sqrt(c2n * c2n + s2n * s2n);
+    /* |(c2n, s2n)| = |(rho, h)| |(ka, kb)| = D * D, with D^2 = d2 when the
+     * foot is in reach (ka^2 + kb^2 = l2^2 + l3^2 + 2 l2 l3 c3): no sqrt */
+    const double n2 = status == KIN_OK ? d2 : sqrt(c2n * c2n + s2n * s2n);
     const double c2 = n2 > 0.0 ? c2n / n2 : 1.0, s2 = n2 > 0.0 ? s2n / n2 : 0.0;
     jacobian_from_trig(robot, cpsi, spsi, c2, s2, c2 * c3 - s2 * s3, s2 * c3 + c2 * s3, jac);
   }

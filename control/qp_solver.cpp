@@ -184,6 +184,15 @@ bool factor_hessian(qp_solver *s, const qp_problem *p)
 {
   const int n = p->n;
   ConstMatMap H(p->H, n, n);
+  // Q = I (the paper's objective) is common: then J = I, no factorisation.
+  bool identity = true;
+  for (int j = 0; j < n && identity; j++)
+    for (int i = 0; i < n && identity; i++)
+      identity = H(i, j) == (i == j ? 1.0 : 0.0);
+  if (identity) {
+    s->J.setIdentity(n, n);
+    return true;
+  }
   Mat L(n, n);
   L.setZero();
   // Cholesky by hand (fixed-capacity storage; Eigen's LLT would be as good,

@@ -4,6 +4,10 @@
 #include <math.h>
 #include <string.h>
 
+/* max of two values that are never NaN here (libm fmax is an out-of-line
+ * call because of its NaN rules; this runs in the cycle) */
+static inline double max2(double a, double b) { return a > b ? a : b; }
+
 /* "W ~ 0": the three legs carry nothing (delta ~ 1 in double support). */
 #define ZERO_WRENCH_REL 1e-9
 /* A pivot smaller than this (relative to the largest entry) means rank < 8. */
@@ -90,9 +94,9 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
   res->free_var = -1;
   res->bind[0].joint = res->bind[1].joint = -1;
   const double *w = pr->w;
-  const double wmax = fmax(fmax(fabs(w[0]), fabs(w[1])), fmax(fabs(w[2]),
-                      fmax(fmax(fabs(w[3]), fabs(w[4])), fabs(w[5]))));
-  const double zero_tol = ZERO_WRENCH_REL * fmax(pr->w_scale, 1.0);
+  const double wmax = max2(max2(fabs(w[0]), fabs(w[1])), max2(fabs(w[2]),
+                      max2(max2(fabs(w[3]), fabs(w[4])), fabs(w[5]))));
+  const double zero_tol = ZERO_WRENCH_REL * max2(pr->w_scale, 1.0);
 
   /* Erratum to eq. 14: at delta = 1 the outgoing legs still carry the whole
    * load, W ~ 0 and k = W_x / W_z is undefined: the stance legs carry
@@ -113,61 +117,83 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
   const double mu_star = sqrt(pr->mu * pr->mu - k * k);
   res->mu_star = mu_star;
 
-  /* Eq. 12 without the redundant last ratio row: the sum of the ratio rows
-   * is (F_x row) - k (F_z row). */
-  double abar[9][9], wbar[9];
-  build_equalities(pr, k, abar, wbar);
-  double m[8][10];
-  double amax = 0.0;
-  for (int i = 0; i < 8; i++) {
-    for (int c = 0; c < 9; c++) {
-      m[i][c] = abar[i][c];
-      amax = fmax(amax, fabs(m[i][c]));
-    }
-    m[i][9] = wbar[i];
+  /* Eq. 12 -> 13 -> 21. The three ratio rows f_x,j - k f_z,j = 0 are
+   * pivots of value 1 on the f_x columns: eliminating them first (Gauss
+   * with those pivots) substitutes f_x,j = k f_z,j, after which the F_x row
+   * is exactly k times the F_z row, the redundant row, and is dropped. Five
+   * rows in u = (f_z1, f_y1, f_z2, f_y2, f_z3, f_y3) remain; Gauss-Jordan
+   * with full pivoting brings them to [I_5 A_r] (the paper's [I_8 A_r] less
+   * the three trivial pivots), leaving one free variable x. RED_BuildConstraints
+   * keeps the literal 9 x 9 form; the tests check one against the other. */
+  double m[5][7];
+  for (int j = 0; j < 3; j++) {
+    const double *p = pr->feet[j];
+    const int z = 2 * j, y = 2 * j + 1;
+    m[0][z] = 0.0;                  m[0][y] = 1.0;      /* F_y */
+    m[1][z] = 1.0;                  m[1][y] = 0.0;      /* F_z */
+    m[2][z] = p[1];                 m[2][y] = -p[2];    /* M_x = py fz - pz fy */
+    m[3][z] = k * p[2] - p[0];      m[3][y] = 0.0;      /* M_y = pz fx - px fz */
+    m[4][z] = -k * p[1];            m[4][y] = p[0];     /* M_z = px fy - py fx */
   }
-  /* Gauss-Jordan with full pivoting: columns permuted so that the free
-   * variable is the one whose elimination would be least stable. */
-  int perm[9] = {0, 1, 2, 3, 4, 5, 6, 7, 8};
-  for (int s = 0; s < 8; s++) {
-    int pr_row = s, pc = s;
+  for (int i = 0; i < 5; i++)
+    m[i][6] = w[i + 1];
+  double amax = 0.0;
+  for (int i = 0; i < 5; i++)
+    for (int c = 0; c < 6; c++)
+      amax = max2(amax, fabs(m[i][c]));
+  /* columns are swapped in place; perm[c] is the unknown now in column c */
+  int perm[6] = {0, 1, 2, 3, 4, 5};
+  for (int st = 0; st < 5; st++) {
+    int pr_row = st, pc = st;
     double best = 0.0;
-    for (int i = s; i < 8; i++)
-      for (int c = s; c < 9; c++)
-        if (fabs(m[i][perm[c]]) > best) {
-          best = fabs(m[i][perm[c]]);
+    for (int i = st; i < 5; i++)
+      for (int c = st; c < 6; c++) {
+        const double v = fabs(m[i][c]);
+        if (v > best) {
+          best = v;
           pr_row = i;
           pc = c;
         }
-    if (best <= PIVOT_REL * amax)
-      return fail(res, FD_DEGENERATE, FD_R_RANK, (double)s); /* rank of the 8 reduced rows */
-    if (pr_row != s)
-      for (int c = 0; c < 10; c++) {
-        const double t = m[s][c]; m[s][c] = m[pr_row][c]; m[pr_row][c] = t;
       }
-    const int tc = perm[s]; perm[s] = perm[pc]; perm[pc] = tc;
-    const int col = perm[s];
-    const double inv = 1.0 / m[s][col];
-    for (int c = 0; c < 10; c++)
-      m[s][c] *= inv;
-    for (int i = 0; i < 8; i++) {
-      if (i == s || m[i][col] == 0.0)
+    if (best <= PIVOT_REL * amax)
+      return fail(res, FD_DEGENERATE, FD_R_RANK, (double)(st + 3)); /* rank of the 8 rows */
+    if (pr_row != st)
+      for (int c = 0; c < 7; c++) {
+        const double t = m[st][c]; m[st][c] = m[pr_row][c]; m[pr_row][c] = t;
+      }
+    if (pc != st) {
+      for (int i = 0; i < 5; i++) {
+        const double t = m[i][st]; m[i][st] = m[i][pc]; m[i][pc] = t;
+      }
+      const int t = perm[st]; perm[st] = perm[pc]; perm[pc] = t;
+    }
+    const double inv = 1.0 / m[st][st];
+    for (int c = st; c < 7; c++)
+      m[st][c] *= inv;
+    for (int i = 0; i < 5; i++) {
+      const double f = m[i][st];
+      if (i == st || f == 0.0)
         continue;
-      const double f = m[i][col];
-      for (int c = 0; c < 10; c++)
-        m[i][c] -= f * m[s][c];
+      for (int c = st; c < 7; c++)
+        m[i][c] -= f * m[st][c];
     }
   }
-  /* G = G0 + N x (eqs. 24-25) */
-  const int fv = perm[8];
-  double g0[9], nv[9];
-  for (int s = 0; s < 8; s++) {
-    g0[perm[s]] = m[s][9];
-    nv[perm[s]] = -m[s][fv];
+  /* u = u0 + nu x (eq. 25), then G with f_x = k f_z */
+  const int fv = perm[5];
+  double u0[6], nu[6];
+  for (int st = 0; st < 5; st++) {
+    u0[perm[st]] = m[st][6];
+    nu[perm[st]] = -m[st][5];
   }
-  g0[fv] = 0.0;
-  nv[fv] = 1.0;
-  res->free_var = fv;
+  u0[fv] = 0.0;
+  nu[fv] = 1.0;
+  res->free_var = 3 * (fv / 2) + (fv % 2 ? 1 : 2);   /* index in G = (fx fy fz) x 3 */
+  double g0[9], nv[9];
+  for (int j = 0; j < 3; j++) {
+    g0[3 * j] = k * u0[2 * j];     nv[3 * j] = k * nu[2 * j];
+    g0[3 * j + 1] = u0[2 * j + 1]; nv[3 * j + 1] = nu[2 * j + 1];
+    g0[3 * j + 2] = u0[2 * j];     nv[3 * j + 2] = nu[2 * j];
+  }
 
   /* a0 = 1/2 N^T Q N, a1 = p^T N + G0^T Q N (eq. 28, Q symmetric) */
   double a0 = 0.0, a1 = 0.0;
@@ -175,8 +201,8 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
     const int c = 3 * j;
     for (int r = 0; r < 3; r++) {
       double qn = 0.0;
-      for (int s = 0; s < 3; s++)
-        qn += pr->q[j][r][s] * nv[c + s];
+      for (int t = 0; t < 3; t++)
+        qn += pr->q[j][r][t] * nv[c + t];
       a0 += 0.5 * nv[c + r] * qn;
       a1 += g0[c + r] * qn;
     }
@@ -184,43 +210,61 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
   for (int i = 0; i < 9; i++)
     a1 += pr->p[i] * nv[i];
 
-  /* Eq. 27: B N x <= C - B G0, row by row, into [b1, b2]. */
-  double rows[27][9], ub[27];
-  fd_constraint_ref ref[27];
-  const int nrows = build_inequalities(pr, mu_star, rows, ub, ref);
+  /* Eq. 27 row by row into [b1, b2]: a row alpha + beta x <= ub. Per leg:
+   * 6 torque rows (|-J[:, i] . f| <= tau_max), 2 rows |f_y| <= mu* f_z,
+   * and f_z <= fz_max when set. */
   double b1 = -INFINITY, b2 = INFINITY;
-  int lo_row = -1, hi_row = -1;
-  for (int i = 0; i < nrows; i++) {
-    double alpha = 0.0, beta = 0.0, mag = 0.0;
-    for (int c = 0; c < 9; c++) {
-      alpha += rows[i][c] * g0[c];
-      beta += rows[i][c] * nv[c];
-      mag += fabs(rows[i][c] * g0[c]);
+  fd_constraint_ref lo_ref = {FD_C_NONE, 0, -1}, hi_ref = {FD_C_NONE, 0, -1};
+  for (int j = 0; j < 3; j++) {
+    const double *f0 = &g0[3 * j], *nj = &nv[3 * j];
+    double alpha[9], beta[9], ub[9], mag[9];
+    fd_constraint_ref ref[9];
+    int nr = 0;
+    for (int i = 0; i < 3; i++) {
+      const double c0 = pr->jac[j][0][i], c1 = pr->jac[j][1][i], c2 = pr->jac[j][2][i];
+      const double t0 = -(c0 * f0[0] + c1 * f0[1] + c2 * f0[2]);
+      const double t1 = -(c0 * nj[0] + c1 * nj[1] + c2 * nj[2]);
+      const double tm = fabs(c0 * f0[0]) + fabs(c1 * f0[1]) + fabs(c2 * f0[2]);
+      const fd_constraint_ref r = {FD_C_TORQUE, pr->leg_id[j], i};
+      alpha[nr] = t0;  beta[nr] = t1;  ub[nr] = pr->tau_max[j][i]; mag[nr] = tm; ref[nr++] = r;
+      alpha[nr] = -t0; beta[nr] = -t1; ub[nr] = pr->tau_max[j][i]; mag[nr] = tm; ref[nr++] = r;
     }
-    const double room = ub[i] - alpha;
-    if (fabs(beta) <= 1e-14 * (1.0 + mag)) {
-      if (room < -BOUND_REL * (1.0 + fabs(ub[i]) + mag)) {
-        res->bind[0] = ref[i];
-        res->bind[1] = ref[i];
-        return fail(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, room);
+    const fd_constraint_ref fr = {FD_C_FRICTION, pr->leg_id[j], -1};
+    const double fm = fabs(f0[1]) + mu_star * fabs(f0[2]);
+    alpha[nr] = f0[1] - mu_star * f0[2];  beta[nr] = nj[1] - mu_star * nj[2];
+    ub[nr] = 0.0; mag[nr] = fm; ref[nr++] = fr;
+    alpha[nr] = -f0[1] - mu_star * f0[2]; beta[nr] = -nj[1] - mu_star * nj[2];
+    ub[nr] = 0.0; mag[nr] = fm; ref[nr++] = fr;
+    if (pr->fz_max > 0.0) {
+      alpha[nr] = f0[2]; beta[nr] = nj[2]; ub[nr] = pr->fz_max; mag[nr] = fabs(f0[2]);
+      ref[nr++] = (fd_constraint_ref){FD_C_FZ_MAX, pr->leg_id[j], -1};
+    }
+    for (int i = 0; i < nr; i++) {
+      const double room = ub[i] - alpha[i];
+      if (fabs(beta[i]) <= 1e-14 * (1.0 + mag[i])) {
+        if (room < -BOUND_REL * (1.0 + fabs(ub[i]) + mag[i])) {
+          res->bind[0] = ref[i];
+          res->bind[1] = ref[i];
+          return fail(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, room);
+        }
+        continue;
       }
-      continue;
-    }
-    const double bound = room / beta;
-    if (beta > 0.0 && bound < b2) {
-      b2 = bound;
-      hi_row = i;
-    } else if (beta < 0.0 && bound > b1) {
-      b1 = bound;
-      lo_row = i;
+      const double bound = room / beta[i];
+      if (beta[i] > 0.0 && bound < b2) {
+        b2 = bound;
+        hi_ref = ref[i];
+      } else if (beta[i] < 0.0 && bound > b1) {
+        b1 = bound;
+        lo_ref = ref[i];
+      }
     }
   }
   res->b1 = b1;
   res->b2 = b2;
   if (b1 > b2) {
     if (b1 - b2 > BOUND_REL * (1.0 + fabs(b1) + fabs(b2))) {
-      res->bind[0] = ref[lo_row];
-      res->bind[1] = ref[hi_row];
+      res->bind[0] = lo_ref;
+      res->bind[1] = hi_ref;
       return fail(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, b1 - b2);
     }
     b1 = b2 = 0.5 * (b1 + b2);

@@ -5,10 +5,11 @@
  * Global ratio f_x,j = k f_z,j with k = W_x / W_z of the wrench W the three
  * feet must supply; |f_y,j| <= mu* f_z,j with mu* = sqrt(mu^2 - k^2), which
  * with the ratio rows is exactly the friction cone. Equilibrium (6 rows) and
- * the 3 ratio rows form a 9 x 9 system of rank 8: the last ratio row is
- * dropped, Gauss-Jordan elimination with full pivoting gives
- * [I_8 A_r] G = W_r (eq. 21), so G = G0 + N x with one free variable x
- * (eq. 25). The 18 torque rows and 6 f_y rows (eq. 20, plus 3 f_z <= fz_max
+ * the 3 ratio rows form a 9 x 9 system of rank 8. The ratio rows are
+ * eliminated first (unit pivots: f_x = k f_z), the then redundant F_x row is
+ * dropped, and Gauss-Jordan elimination with full pivoting on the remaining
+ * 5 rows gives the paper's [I_8 A_r] G = W_r (eq. 21), so G = G0 + N x with
+ * one free variable x (eq. 25). The 18 torque rows and 6 f_y rows (eq. 20, plus 3 f_z <= fz_max
  * rows if set) bound x to [b1, b2]; the objective 1/2 G^T Q G + p^T G
  * becomes a0 x^2 + a1 x + a2, minimised in closed form (eq. 28).
  */
