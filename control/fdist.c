@@ -34,6 +34,8 @@ struct fd_solver {
   qp_row rows[QP_MAX_INEQ];
   fd_constraint_ref row_ref[QP_MAX_INEQ];
   qp_problem last;        /* the last QP assembled (for FD_LastQP) */
+  int facets;             /* pyramid facet normals for this many facets: */
+  double facet_cos[HF_MAX_FACETS], facet_sin[HF_MAX_FACETS], facet_apothem;
   hf_robot validated;     /* the last robot model that passed ROB_Validate */
   int have_validated;
 };
@@ -62,6 +64,7 @@ void FD_Destroy(fd_solver *s)
 
 void FD_ResetWarmStart(fd_solver *s)
 {
+  s->warm.known = 0;
   s->warm.count = 0;
   s->warm_layout = 0;
 }
@@ -212,17 +215,28 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
 {
   const int n = 3 * ss->n;
   res->method = HF_METHOD_QP;
-  memset(s->H, 0, sizeof(double) * (size_t)(n * n));
+  const int identity = rb->weights == HF_WEIGHTS_IDENTITY;
+  if (!identity)
+    memset(s->H, 0, sizeof(double) * (size_t)(n * n));
   memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
   const int facets = rb->pyramid_facets;
-  const double edge = rb->mu * cos(HF_PI / facets);
+  if (s->facets != facets) {   /* trig once per facet count, not per cycle */
+    for (int k = 0; k < facets; k++) {
+      s->facet_cos[k] = cos(2.0 * HF_PI * k / facets);
+      s->facet_sin[k] = sin(2.0 * HF_PI * k / facets);
+    }
+    s->facet_apothem = cos(HF_PI / facets);
+    s->facets = facets;
+  }
+  const double edge = rb->mu * s->facet_apothem;
   int m = 0;
   for (int a = 0; a < ss->n; a++) {
     const int j = ss->leg[a], c = 3 * a;
     const double *p = pb->feet[j];
     for (int r = 0; r < 3; r++) {
-      for (int k = 0; k < 3; k++)
-        s->H[(c + k) * n + (c + r)] = ss->qb[j][r][k];
+      if (!identity)
+        for (int k = 0; k < 3; k++)
+          s->H[(c + k) * n + (c + r)] = ss->qb[j][r][k];
       s->g[c + r] = ss->pv[j][r];
     }
     /* equilibrium rows: [I; skew(p)] */
@@ -234,8 +248,7 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
     /* inscribed pyramid: facet normals at 2 pi k / N, apothem mu cos(pi/N) */
     for (int k = 0; k < facets; k++) {
-      const double th = 2.0 * HF_PI * k / facets;
-      s->rows[m] = (qp_row){a, {cos(th), sin(th), -edge}, 0.0};
+      s->rows[m] = (qp_row){a, {s->facet_cos[k], s->facet_sin[k], -edge}, 0.0};
       s->row_ref[m++] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
     }
     for (int i = 0; i < 3; i++) {
@@ -253,7 +266,7 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   }
   memcpy(s->beq, ss->w, sizeof s->beq);
 
-  qp_problem qp = {n, 6, s->H, s->g, s->aeq, s->beq, m, s->rows};
+  qp_problem qp = {n, 6, identity ? NULL : s->H, s->g, s->aeq, s->beq, m, s->rows, identity};
   s->last = qp;
   /* The warm set indexes rows: valid only for the same stance legs and
    * the same row layout. */
@@ -263,17 +276,21 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   layout |= (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
   /* The active set is always tracked (it also explains infeasibility);
    * it seeds the next solve only when warm starts are enabled. */
-  if (!s->warm_enabled || s->warm_layout != layout)
+  if (!s->warm_enabled || s->warm_layout != layout) {
+    s->warm.known = 0;
     s->warm.count = 0;
+  }
   qp_active_set *warm = &s->warm;
-  res->warm_started = s->warm.count > 0;
+  res->warm_started = s->warm.known;
   double x[QP_MAX_N];
   qp_info info;
   const qp_status st = QP_Solve(s->qp, &qp, x, warm, &info);
   res->qp_iterations = info.iterations;
   s->warm_layout = st == QP_OK ? layout : 0;
-  if (st != QP_OK && st != QP_INFEASIBLE)
+  if (st != QP_OK && st != QP_INFEASIBLE) {
+    s->warm.known = 0;
     s->warm.count = 0;
+  }
   switch (st) {
   case QP_OK:
     for (int a = 0; a < ss->n; a++)
@@ -293,6 +310,7 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
         break;
       }
     }
+    s->warm.known = 0;
     s->warm.count = 0;
     return FD_INFEASIBLE;
   case QP_DEGENERATE:
@@ -478,11 +496,17 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   return FD_OK;
 }
 
-int FD_LastQP(const fd_solver *s, fd_qp_view *v)
+int FD_LastQP(fd_solver *s, fd_qp_view *v)
 {
-  if (s->last.n == 0)
+  const int n = s->last.n;
+  if (n == 0)
     return -1;
-  *v = (fd_qp_view){s->last.n, s->last.meq, s->last.nineq, s->last.H, s->last.g,
+  if (s->last.h_identity) {   /* the solve needed no matrix: write it out */
+    memset(s->H, 0, sizeof(double) * (size_t)(n * n));
+    for (int i = 0; i < n; i++)
+      s->H[i * n + i] = 1.0;
+  }
+  *v = (fd_qp_view){n, s->last.meq, s->last.nineq, s->H, s->last.g,
                     s->last.Aeq, s->last.beq, s->last.rows};
   return 0;
 }

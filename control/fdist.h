@@ -58,7 +58,7 @@ typedef struct {
   const double *H, *g, *aeq, *beq;   /* as in qp_problem (control/qp.h) */
   const void *rows;                  /* const qp_row * */
 } fd_qp_view;
-int FD_LastQP(const fd_solver *solver, fd_qp_view *view);
+int FD_LastQP(fd_solver *solver, fd_qp_view *view);
 
 /* The wrench the loaded feet supply, A G for the given forces of every leg
  * that is not swinging, as [sum f; sum p x f]. */

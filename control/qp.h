@@ -42,6 +42,7 @@ typedef struct {
   const double *beq;   /* meq */
   int nineq;           /* block inequality rows, 0..QP_MAX_INEQ */
   const qp_row *rows;
+  int h_identity;      /* nonzero: H is the identity (the paper's Q = I); H may be NULL */
 } qp_problem;
 
 typedef enum {
@@ -57,6 +58,7 @@ typedef enum {
  * indices into qp_problem.rows, so the caller must keep the row order
  * stable between cycles for a warm start to help (it is always safe). */
 typedef struct {
+  int known;           /* 1: rows[] is the active set of a previous solve (even if empty) */
   int count;
   int rows[QP_MAX_N];
 } qp_active_set;
@@ -80,9 +82,14 @@ void QP_Destroy(qp_solver *solver);
 
 /* Solves `problem`. x (n values) receives the solution, or the last iterate
  * when the status is not QP_OK (finite in every case; not written at all
- * when the sizes in `problem` are out of range). If `warm` is not
- * NULL and warm->count > 0, those rows are tried first; on return *warm (if
- * not NULL) holds the active inequality rows at the solution.
+ * when the sizes in `problem` are out of range).
+ *
+ * Warm start: if `warm` is not NULL and warm->known, the QP is first solved
+ * with exactly those rows active (one factorisation of the active rows'
+ * Gram matrix); if that point is primal and dual feasible it is the
+ * optimum. Otherwise, and for a cold start, the dual method runs (trying
+ * the warm rows first). On return *warm (if not NULL) holds the active
+ * inequality rows at the solution, with known = 1 when the status is QP_OK.
  * Returns the status (also in info->status when info is not NULL). */
 qp_status QP_Solve(qp_solver *solver, const qp_problem *problem, double *x, qp_active_set *warm,
                    qp_info *info);

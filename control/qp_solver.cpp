@@ -47,6 +47,11 @@ struct qp_solver {
   unsigned char is_active[QP_MAX_INEQ];
   double slack[QP_MAX_INEQ];
   int q;
+  // warm path: M = C J (active rows times J), S = M M^T, its Cholesky factor
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor, QP_MAX_N, QP_MAX_N> M;
+  Mat S;
+  Eigen::LLT<Mat> llt;
+  Vec lam, xw;
 };
 
 namespace {
@@ -171,6 +176,162 @@ double step_directions(qp_solver *s, int n)
   return dd2;
 }
 
+// The warm path: take the previous active set as equalities and solve that
+// equality-constrained QP directly (range space: with C the active rows,
+// x = x0 + H^-1 C^T lam, (C H^-1 C^T) lam = b - C x0, H^-1 = J J^T). If
+// every other row holds and every active inequality's multiplier has the
+// right sign, x is the optimum and no iteration is needed; otherwise the
+// caller runs the dual method. Returns true on success (x in s->xw).
+bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set *warm,
+                         bool identity_h)
+{
+  const int n = p->n, meq = p->meq, m = meq + warm->count;
+  if (m <= 0 || m > n)
+    return false;
+  for (int a = 0; a < warm->count; a++) {
+    const int r = warm->rows[a];
+    if (r < 0 || r >= p->nineq || s->is_active[r])
+      return false;   // out of range or listed twice
+    s->is_active[r] = 1;
+  }
+  auto &M = s->M;
+  M.setZero(m, n);
+  Vec &b = s->lam;
+  b.resize(m);
+  // rows of C, then M = C J
+  for (int e = 0; e < meq; e++) {
+    const double *row = p->Aeq + static_cast<long>(e) * n;
+    if (identity_h) {
+      for (int i = 0; i < n; i++)
+        M(e, i) = row[i];
+    } else {
+      for (int i = 0; i < n; i++)
+        if (row[i] != 0.0)
+          for (int k = 0; k < n; k++)
+            M(e, k) += row[i] * s->J(i, k);
+    }
+    b[e] = p->beq[e];
+  }
+  for (int a = 0; a < warm->count; a++) {
+    const qp_row &rw = p->rows[warm->rows[a]];
+    const int c = 3 * rw.block, i = meq + a;
+    if (identity_h) {
+      M(i, c) = rw.a[0]; M(i, c + 1) = rw.a[1]; M(i, c + 2) = rw.a[2];
+    } else {
+      for (int k = 0; k < n; k++)
+        M(i, k) = rw.a[0] * s->J(c, k) + rw.a[1] * s->J(c + 1, k) + rw.a[2] * s->J(c + 2, k);
+    }
+    b[i] = rw.ub;
+  }
+  // b - C x0, with C x0 = M (J^T x0)... computed from C directly for accuracy
+  for (int e = 0; e < meq; e++) {
+    const double *row = p->Aeq + static_cast<long>(e) * n;
+    double v = 0.0;
+    for (int i = 0; i < n; i++)
+      v += row[i] * s->x[i];
+    b[e] -= v;
+  }
+  for (int a = 0; a < warm->count; a++) {
+    const qp_row &rw = p->rows[warm->rows[a]];
+    const int c = 3 * rw.block;
+    b[meq + a] -= rw.a[0] * s->x[c] + rw.a[1] * s->x[c + 1] + rw.a[2] * s->x[c + 2];
+  }
+  s->S.resize(m, m);
+  if (identity_h) {
+    // C C^T from the structure: block rows touch 3 variables each
+    for (int i = 0; i < meq; i++)
+      for (int j = 0; j <= i; j++) {
+        double v = 0.0;
+        for (int k = 0; k < n; k++)
+          v += M(i, k) * M(j, k);
+        s->S(i, j) = s->S(j, i) = v;
+      }
+    for (int a = 0; a < warm->count; a++) {
+      const qp_row &ra = p->rows[warm->rows[a]];
+      const int ca = 3 * ra.block, i = meq + a;
+      for (int e = 0; e < meq; e++) {
+        const double v = M(e, ca) * ra.a[0] + M(e, ca + 1) * ra.a[1] + M(e, ca + 2) * ra.a[2];
+        s->S(i, e) = s->S(e, i) = v;
+      }
+      for (int b2 = 0; b2 <= a; b2++) {
+        const qp_row &rb = p->rows[warm->rows[b2]];
+        const double v = rb.block != ra.block ? 0.0
+                         : ra.a[0] * rb.a[0] + ra.a[1] * rb.a[1] + ra.a[2] * rb.a[2];
+        s->S(i, meq + b2) = s->S(meq + b2, i) = v;
+      }
+    }
+  } else {
+    s->S.noalias() = M.topLeftCorner(m, n).lazyProduct(M.topLeftCorner(m, n).transpose());
+  }
+  s->llt.compute(s->S);
+  if (s->llt.info() != Eigen::Success)
+    return false;
+  // a dependent active set makes S singular in all but rounding: refuse
+  // badly conditioned factors and let the dual method sort it out
+  const auto &L = s->llt.matrixLLT();
+  double dmin = INFINITY, dmax = 0.0;
+  for (int i = 0; i < m; i++) {
+    dmin = std::fmin(dmin, std::fabs(L(i, i)));
+    dmax = std::fmax(dmax, std::fabs(L(i, i)));
+  }
+  if (!(dmin > 1e-7 * dmax))
+    return false;
+  s->llt.solveInPlace(b);
+  // x = x0 + J M^T lam
+  Vec &t = s->d;
+  for (int k = 0; k < n; k++) {
+    double v = 0.0;
+    for (int i = 0; i < m; i++)
+      v += M(i, k) * b[i];
+    t[k] = v;
+  }
+  Vec &x = s->xw;
+  x.resize(n);
+  for (int i = 0; i < n; i++) {
+    double v = s->x[i];
+    if (identity_h) {
+      v += t[i];
+    } else {
+      for (int k = 0; k < n; k++)
+        v += s->J(i, k) * t[k];
+    }
+    x[i] = v;
+  }
+  // dual feasibility: a . x <= ub active means H x + g = -mu a, mu >= 0,
+  // i.e. lam = -mu <= 0
+  for (int a = 0; a < warm->count; a++)
+    if (b[meq + a] > 1e-9 * (1.0 + std::fabs(b[meq + a])))
+      return false;
+  // primal feasibility of the rows left out
+  for (int r = 0; r < p->nineq; r++) {
+    if (s->is_active[r])
+      continue;
+    const qp_row &rw = p->rows[r];
+    const int c = 3 * rw.block;
+    const double slack = rw.ub - (rw.a[0] * x[c] + rw.a[1] * x[c + 1] + rw.a[2] * x[c + 2]);
+    if (slack < -kFeasTol * (1.0 + std::fabs(rw.ub)))
+      return false;
+  }
+  return true;
+}
+
+// 1/2 x^T H x + g^T x (loops: a Map product would allocate a temporary)
+double objective_at(const qp_problem *p, const Vec &x)
+{
+  const int n = p->n;
+  double obj = 0.0;
+  for (int i = 0; i < n; i++) {
+    double hx = x[i];
+    if (!p->h_identity) {
+      hx = 0.0;
+      for (int k = 0; k < n; k++)
+        hx += p->H[k * n + i] * x[k];
+    }
+    obj += x[i] * (0.5 * hx + p->g[i]);
+  }
+  return obj;
+}
+
 bool all_finite(const double *v, long count)
 {
   for (long i = 0; i < count; i++)
@@ -180,19 +341,16 @@ bool all_finite(const double *v, long count)
 }
 
 // Initial J = L^-T from H = L L^T. Returns false if H is not positive definite.
-bool factor_hessian(qp_solver *s, const qp_problem *p)
+bool factor_hessian(qp_solver *s, const qp_problem *p, bool *identity_out)
 {
   const int n = p->n;
-  ConstMatMap H(p->H, n, n);
   // Q = I (the paper's objective) is common: then J = I, no factorisation.
-  bool identity = true;
-  for (int j = 0; j < n && identity; j++)
-    for (int i = 0; i < n && identity; i++)
-      identity = H(i, j) == (i == j ? 1.0 : 0.0);
-  if (identity) {
+  *identity_out = p->h_identity != 0;
+  if (p->h_identity) {
     s->J.setIdentity(n, n);
     return true;
   }
+  ConstMatMap H(p->H, n, n);
   Mat L(n, n);
   L.setZero();
   // Cholesky by hand (fixed-capacity storage; Eigen's LLT would be as good,
@@ -256,13 +414,14 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
 
   const int n = p ? p->n : 0;
   if (!s || !p || !x_out || n < 1 || n > QP_MAX_N || n % 3 != 0 || p->meq < 0 ||
-      p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ || !p->H || !p->g ||
+      p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ ||
+      (!p->H && !p->h_identity) || !p->g ||
       (p->meq > 0 && (!p->Aeq || !p->beq)) || (p->nineq > 0 && !p->rows)) {
     return QP_BAD_INPUT;   // sizes unknown: x is not written
   }
   for (int i = 0; i < n; i++)
     x_out[i] = 0.0;
-  if (!all_finite(p->H, static_cast<long>(n) * n) || !all_finite(p->g, n) ||
+  if ((!p->h_identity && !all_finite(p->H, static_cast<long>(n) * n)) || !all_finite(p->g, n) ||
       (p->meq && (!all_finite(p->Aeq, static_cast<long>(p->meq) * n) ||
                   !all_finite(p->beq, p->meq))))
     return QP_BAD_INPUT;
@@ -272,7 +431,8 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
       return QP_BAD_INPUT;
   }
 
-  if (!factor_hessian(s, p)) {
+  bool identity_h = false;
+  if (!factor_hessian(s, p, &identity_h)) {
     info->status = QP_NOT_CONVEX;
     return QP_NOT_CONVEX;
   }
@@ -285,22 +445,41 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
   s->z.resize(n);
   // (explicit loops: a product with a Map of dynamic size would allocate
   // its temporary on the heap)
-  for (int k = 0; k < n; k++) {
-    double jg = 0.0;
+  if (identity_h) {
     for (int i = 0; i < n; i++)
-      jg += s->J(i, k) * p->g[i];
-    s->d[k] = jg;
+      s->x[i] = -p->g[i];
+  } else {
+    for (int k = 0; k < n; k++) {
+      double jg = 0.0;
+      for (int i = 0; i < n; i++)
+        jg += s->J(i, k) * p->g[i];
+      s->d[k] = jg;
+    }
+    for (int i = 0; i < n; i++) {
+      double v = 0.0;
+      for (int k = 0; k < n; k++)
+        v += s->J(i, k) * s->d[k];
+      s->x[i] = -v;
+    }
   }
-  for (int i = 0; i < n; i++) {
-    double v = 0.0;
-    for (int k = 0; k < n; k++)
-      v += s->J(i, k) * s->d[k];
-    s->x[i] = -v;
+  for (int i = 0; i < p->nineq; i++)
+    s->is_active[i] = 0;
+  if (warm && warm->known && warm->count >= 0) {
+    if (solve_on_active_set(s, p, warm, identity_h)) {
+      s->x = s->xw;
+      info->eq_rank = meq;
+      s->q = 0;   // the warm set stays as it is: it was optimal
+      for (int i = 0; i < n; i++)
+        x_out[i] = s->x[i];
+      info->objective = objective_at(p, s->x);
+      info->status = QP_OK;
+      return QP_OK;
+    }
+    for (int i = 0; i < p->nineq; i++)
+      s->is_active[i] = 0;
   }
   s->R.setZero(n, n);
   s->q = 0;
-  for (int i = 0; i < p->nineq; i++)
-    s->is_active[i] = 0;
   for (int i = 0; i < meq; i++)
     s->eq_sign[i] = 1.0;
 
@@ -427,17 +606,9 @@ done:
     for (int j = 0; j < s->q; j++)
       if (s->active[j] >= meq)
         warm->rows[warm->count++] = s->active[j] - meq;
+    warm->known = status == QP_OK;
   }
-  {
-    double obj = 0.0;
-    for (int i = 0; i < n; i++) {
-      double hx = 0.0;
-      for (int k = 0; k < n; k++)
-        hx += p->H[k * n + i] * s->x[k];
-      obj += s->x[i] * (0.5 * hx + p->g[i]);
-    }
-    info->objective = obj;
-  }
+  info->objective = objective_at(p, s->x);
   info->status = status;
   return status;
 }

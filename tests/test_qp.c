@@ -152,14 +152,19 @@ START_TEST(matches_brute_force)
 {
   pg_rng rng;
   PG_Seed(&rng, 11);
-  int active_seen = 0;
+  int active_seen = 0, direct = 0;
   for (int n = 0; n < 400; n++) {
     small_qp p;
     random_qp(&rng, &p);
-    qp_problem qp = {N, MEQ, p.H, p.g, p.aeq, p.beq, ROWS, p.rows};
+    /* every other problem with H = I, solved on the identity path */
+    const int identity = n % 2;
+    if (identity)
+      for (int i = 0; i < N * N; i++)
+        p.H[i] = i % (N + 1) == 0 ? 1.0 : 0.0;
+    qp_problem qp = {N, MEQ, identity ? NULL : p.H, p.g, p.aeq, p.beq, ROWS, p.rows, identity};
     double x[N], xb[N];
     qp_info info;
-    qp_active_set warm = {0, {0}};
+    qp_active_set warm = {0, 0, {0}};
     ck_assert_int_eq(QP_Solve(solver, &qp, x, &warm, &info), QP_OK);
     ck_assert(brute_force(&p, xb));
     for (int i = 0; i < N; i++)
@@ -167,16 +172,19 @@ START_TEST(matches_brute_force)
     active_seen += warm.count > 0;
     /* warm start from the solution's own active set: same answer */
     double xw[N];
+    ck_assert(warm.known);
     ck_assert_int_eq(QP_Solve(solver, &qp, xw, &warm, &info), QP_OK);
     for (int i = 0; i < N; i++)
       ck_assert_double_eq_tol(xw[i], x[i], 1e-10);
+    direct += info.iterations == 0;   /* solved on the active set directly */
     /* and from a wrong active set: still the same answer */
-    qp_active_set wrong = {3, {0, 1, 2}};
+    qp_active_set wrong = {1, 3, {0, 1, 2}};
     ck_assert_int_eq(QP_Solve(solver, &qp, xw, &wrong, &info), QP_OK);
     for (int i = 0; i < N; i++)
       ck_assert_double_eq_tol(xw[i], x[i], 1e-8);
   }
   ck_assert_int_gt(active_seen, 200);   /* the inequalities mattered */
+  ck_assert_int_gt(direct, 390);        /* the warm path took nearly all */
 }
 END_TEST
 
@@ -184,7 +192,7 @@ START_TEST(infeasible_rows)
 {
   const double H[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, g[3] = {0, 0, 0};
   const qp_row rows[2] = {{0, {1, 0, 0}, -1.0}, {0, {-1, 0, 0}, -1.0}};   /* x <= -1, x >= 1 */
-  qp_problem qp = {3, 0, H, g, NULL, NULL, 2, rows};
+  qp_problem qp = {3, 0, H, g, NULL, NULL, 2, rows, 0};
   double x[3];
   qp_info info;
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, &info), QP_INFEASIBLE);
@@ -197,7 +205,7 @@ START_TEST(dependent_equalities)
 {
   const double H[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, g[3] = {0, 0, 0};
   double aeq[6] = {1, 1, 0, 2, 2, 0}, beq[2] = {1, 2};   /* consistent duplicate */
-  qp_problem qp = {3, 2, H, g, aeq, beq, 0, NULL};
+  qp_problem qp = {3, 2, H, g, aeq, beq, 0, NULL, 0};
   double x[3];
   qp_info info;
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, &info), QP_OK);
@@ -213,7 +221,7 @@ END_TEST
 START_TEST(bad_inputs)
 {
   double H[9] = {1, 0, 0, 0, -1, 0, 0, 0, 1}, g[3] = {0, 0, 0};
-  qp_problem qp = {3, 0, H, g, NULL, NULL, 0, NULL};
+  qp_problem qp = {3, 0, H, g, NULL, NULL, 0, NULL, 0};
   double x[QP_MAX_N];
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_NOT_CONVEX);
   H[4] = 1;

@@ -75,7 +75,7 @@ START_TEST(scalar_equals_general_solver)
       H[i * 9 + i] = 1.0;
     /* all 9 equality rows, the redundant one included: the solver must
      * find it dependent and consistent */
-    qp_problem qp = {9, 9, H, g, &aeq[0][0], beq, m, rows};
+    qp_problem qp = {9, 9, H, g, &aeq[0][0], beq, m, rows, 0};
     qp_info info;
     ck_assert_int_eq(QP_Solve(qs, &qp, x, NULL, &info), QP_OK);
     ck_assert_int_eq(info.eq_rank, 8);
