@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include "config/robot_config.h"
+#include "control/kinematics.h"
 #include "control/qp.h"
 #include "problem_gen.h"
 
@@ -24,15 +25,21 @@ typedef struct {
   hf_method method;
   int facets;
   int warm;          /* 1: a drifting sequence solved warm */
+  double tau_max;    /* > 0: overrides the model's torque limits */
+  double mu;         /* > 0: overrides the model's friction */
 } bench_set;
 
+/* The "tight" sets use limits at which torque and friction rows bind on the
+ * six-leg stance (with 18 N m none do, and the QP is equality-only). */
 static const bench_set sets[] = {
-  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0},
-  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0},
-  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0},   /* baseline for the first */
-  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0},
-  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0},
-  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1},
+  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0, 0, 0},
+  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0, 0, 0},
+  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0},   /* baseline for the first */
+  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0},
+  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0, 0, 0},
+  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1, 0, 0},
+  {"exact-six-tight-cold", PG_SIX, HF_METHOD_QP, 8, 0, 6.0, 0.3},
+  {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, 1, 6.0, 0.3},
 };
 #define NSETS (int)(sizeof sets / sizeof sets[0])
 
@@ -146,6 +153,11 @@ int main(int argc, char **argv)
       continue;
     hf_robot robot = base;
     robot.pyramid_facets = bs->facets;
+    for (int j = 0; j < HF_LEGS && bs->tau_max > 0.0; j++)
+      for (int i = 0; i < HF_JOINTS; i++)
+        robot.leg[j].tau_max[i] = bs->tau_max;
+    if (bs->mu > 0.0)
+      robot.mu = bs->mu;
     pg_rng rng;
     /* the baseline set solves the very problems of the reduced set */
     PG_Seed(&rng, 1000 + (uint64_t)(si == 2 ? 0 : si));
@@ -234,6 +246,33 @@ int main(int argc, char **argv)
       fprintf(json, "%s{\"set\":\"%s\",\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
                     "\"max_ns\":%lld,\"mean_iterations\":%.2f}",
               si ? "," : "", bs->name, count, med, p99, mx, (double)iters / (double)count);
+  }
+  /* Baseline in the same run: what six-leg IK and Jacobians alone cost
+   * (part of every FD_Solve above). */
+  if (!only || strcmp(only, "ik-six-legs") == 0) {
+    pg_rng rng;
+    PG_Seed(&rng, 77);
+    for (long i = 0; i < count; i++)
+      PG_Random(&rng, &base, NULL, PG_TRIPOD, &problems[i]);
+    double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+    kin_status kst[HF_LEGS];
+    int bad[HF_LEGS];
+    volatile double sink = 0.0;
+    for (long i = 0; i < count; i++) {
+      const long long t0 = now_ns();
+      KIN_InverseAll(&base, problems[i].feet, q, jac, kst, bad);
+      const long long t1 = now_ns();
+      ns[i] = t1 - t0;
+      sink += q[0][0];
+    }
+    (void)sink;
+    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
+    const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))];
+    printf("%-24s %8ld %10lld %10lld %10lld %8s   (baseline: part of each solve)\n",
+           "ik-six-legs", count, med, p99, ns[count - 1], "-");
+    if (json)
+      fprintf(json, ",{\"set\":\"ik-six-legs\",\"problems\":%ld,\"median_ns\":%lld,"
+                    "\"p99_ns\":%lld}", count, med, p99);
   }
   if (json) {
     fprintf(json, "]}\n");
