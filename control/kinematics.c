@@ -2,6 +2,7 @@
 #include "control/kinematics.h"
 
 #include <math.h>
+#include <stddef.h>
 
 /* Relative slack on the reach test, so that a foot placed exactly at full
  * extension by FK (rounding included) is still reachable. */
@@ -55,42 +56,86 @@ static double wrap_angle(double a)
   return a;
 }
 
-/* The IK with its intermediate trig values, so InverseAll can build the
- * Jacobian without calling sin/cos again. */
-static kin_status inverse(const hf_robot *robot, int leg, const double foot[3],
-                          double q[HF_JOINTS], int *bad_joint, double jac[3][HF_JOINTS])
+/* atan2 of n (y, x) pairs, to within a few ulp of libm (|error| < 1e-15
+ * rad, checked against libm in test_kinematics). glibc's atan2 was half the
+ * time of the six-leg IK; this one is branch-free, so the pairs of all legs
+ * overlap in the pipeline. Octant reduction to t = min/max in [0, 1]; then
+ * atan(t) = atan(c) + atan((t - c)/(1 + t c)) with c = 0, tan(pi/8) or 1 so
+ * that |u| <= tan(pi/16) and the Taylor series of atan(u)/u in z = u^2 <=
+ * 0.0396 reaches double precision in 12 terms (exact reciprocals of odd
+ * numbers), evaluated by Estrin's scheme for a short dependency chain. */
+#define TAN_PI_16 0.19891236737965800691
+#define TAN_3PI_16 0.66817863791929891999
+#define TAN_PI_8 0.41421356237309504880
+static void atan2_batch(const double *y, const double *x, double *out, int n)
+{
+  for (int i = 0; i < n; i++) {
+    const double ax = fabs(x[i]), ay = fabs(y[i]);
+    const int swap = ay > ax;
+    const double mx = swap ? ay : ax, mn = swap ? ax : ay;
+    const double t = mx > 0.0 ? mn / mx : 0.0;
+    const double c = t <= TAN_PI_16 ? 0.0 : t <= TAN_3PI_16 ? TAN_PI_8 : 1.0;
+    const double off = t <= TAN_PI_16 ? 0.0 : t <= TAN_3PI_16 ? HF_PI / 8 : HF_PI / 4;
+    const double u = (t - c) / (1.0 + t * c);
+    const double z = u * u, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+    const double a0 = 1.0 - z / 3, a1 = 1.0 / 5 - z / 7, a2 = 1.0 / 9 - z / 11,
+                 a3 = 1.0 / 13 - z / 15, a4 = 1.0 / 17 - z / 19, a5 = 1.0 / 21 - z / 23;
+    const double poly = (a0 + a1 * z2) + (a2 + a3 * z2) * z4 + (a4 + a5 * z2) * z8;
+    double a = off + u * poly;
+    a = swap ? HF_PI / 2 - a : a;
+    a = signbit(x[i]) ? HF_PI - a : a;
+    out[i] = signbit(y[i]) ? -a : a;
+  }
+}
+
+/* The IK in two halves around the angles: `prepare` does the geometry, the
+ * sines and cosines and the Jacobian; the three atan2 pairs of every leg
+ * then go through atan2_batch at once; `finish` checks reach and limits. */
+typedef struct {
+  kin_status status;
+  int yaw_defined;
+} ik_leg;
+
+static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3], ik_leg *st,
+                            double yx[3][2], double jac[3][HF_JOINTS])
 {
   const hf_leg_model *m = &robot->leg[leg];
   const double l2 = robot->l2, l3 = robot->l3;
-  if (bad_joint)
-    *bad_joint = -1;
-  q[0] = 0.0; q[1] = 0.0; q[2] = HF_PI / 2;   /* neutral, if we fail early */
+  st->status = KIN_OK;
+  st->yaw_defined = 0;
+  /* neutral angles (0, 0, pi/2) if we fail early */
+  yx[0][0] = 0.0; yx[0][1] = 1.0;
+  yx[1][0] = 0.0; yx[1][1] = 1.0;
+  yx[2][0] = 1.0; yx[2][1] = 0.0;
   if (!(isfinite(foot[0]) && isfinite(foot[1]) && isfinite(foot[2]))) {
+    const double q[3] = {0.0, 0.0, HF_PI / 2};
     if (jac)
       KIN_Jacobian(robot, leg, q, jac);
-    return KIN_NOT_FINITE;
+    st->status = KIN_NOT_FINITE;
+    return;
   }
   const double dx = foot[0] - m->hip[0], dy = foot[1] - m->hip[1];
   /* depth of the foot below the femur joint, positive downwards */
   const double h = m->hip[2] - robot->l1 - foot[2];
   const double rho = sqrt(dx * dx + dy * dy);
-  kin_status status = KIN_OK;
 
   double cpsi, spsi;
   if (rho < YAW_SINGULAR_EPS) {
     cpsi = cos(m->yaw); spsi = sin(m->yaw);   /* keep q1 = 0 */
-    status = KIN_SINGULAR;
+    st->status = KIN_SINGULAR;
   } else {
-    cpsi = dx / rho; spsi = dy / rho;
-    q[0] = wrap_angle(atan2(dy, dx) - m->yaw);
+    const double inv_rho = 1.0 / rho;
+    cpsi = dx * inv_rho; spsi = dy * inv_rho;
+    yx[0][0] = dy; yx[0][1] = dx;
+    st->yaw_defined = 1;
   }
 
   /* Planar two-link problem: l2 c2 + l3 c23 = rho, l2 s2 + l3 s23 = h. */
   const double d2 = rho * rho + h * h;
   double c3 = (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
   if (c3 > 1.0 + REACH_EPS || c3 < -1.0 - REACH_EPS) {
-    if (status == KIN_OK)
-      status = KIN_OUT_OF_REACH;
+    if (st->status == KIN_OK)
+      st->status = KIN_OUT_OF_REACH;
     c3 = c3 > 1.0 ? 1.0 : -1.0;   /* nearest pose: stretched or folded */
   } else if (c3 > 1.0) {
     c3 = 1.0;
@@ -100,22 +145,37 @@ static kin_status inverse(const hf_robot *robot, int leg, const double foot[3],
   double s3 = sqrt(1.0 - c3 * c3);
   if (!robot->knee_up)
     s3 = -s3;
-  q[2] = atan2(s3, c3);
+  yx[2][0] = s3; yx[2][1] = c3;
   /* q2 = atan2(h, rho) - atan2(l3 s3, l2 + l3 c3), done as one rotation */
   const double ka = l2 + l3 * c3, kb = l3 * s3;
   const double c2n = rho * ka + h * kb, s2n = h * ka - rho * kb;
-  q[1] = atan2(s2n, c2n);
+  yx[1][0] = s2n; yx[1][1] = c2n;
 
   if (jac) {
     /* |(c2n, s2n)| = |(rho, h)| |(ka, kb)| = D * D, with D^2 = d2 when the
      * foot is in reach (ka^2 + kb^2 = l2^2 + l3^2 + 2 l2 l3 c3): no sqrt */
-    const double n2 = status == KIN_OK ? d2 : sqrt(c2n * c2n + s2n * s2n);
-    const double c2 = n2 > 0.0 ? c2n / n2 : 1.0, s2 = n2 > 0.0 ? s2n / n2 : 0.0;
+    const double n2 = st->status == KIN_OK ? d2 : sqrt(c2n * c2n + s2n * s2n);
+    const double inv_n2 = n2 > 0.0 ? 1.0 / n2 : 0.0;
+    const double c2 = n2 > 0.0 ? c2n * inv_n2 : 1.0, s2 = s2n * inv_n2;
     jacobian_from_trig(robot, cpsi, spsi, c2, s2, c2 * c3 - s2 * s3, s2 * c3 + c2 * s3, jac);
   }
-  if (status != KIN_OK)
-    return status;
+}
 
+static kin_status inverse_finish(const hf_robot *robot, int leg, const ik_leg *st,
+                                 const double ang[3], double q[HF_JOINTS], int *bad_joint)
+{
+  const hf_leg_model *m = &robot->leg[leg];
+  if (bad_joint)
+    *bad_joint = -1;
+  if (st->status == KIN_NOT_FINITE) {
+    q[0] = 0.0; q[1] = 0.0; q[2] = HF_PI / 2;
+    return st->status;
+  }
+  q[0] = st->yaw_defined ? wrap_angle(ang[0] - m->yaw) : 0.0;
+  q[1] = ang[1];
+  q[2] = ang[2];
+  if (st->status != KIN_OK)
+    return st->status;
   for (int i = 0; i < HF_JOINTS; i++) {
     if (q[i] < m->q_min[i] - LIMIT_EPS || q[i] > m->q_max[i] + LIMIT_EPS) {
       if (bad_joint)
@@ -129,19 +189,45 @@ static kin_status inverse(const hf_robot *robot, int leg, const double foot[3],
 kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], double q[HF_JOINTS],
                        int *bad_joint)
 {
-  return inverse(robot, leg, foot, q, bad_joint, 0);
+  ik_leg st;
+  double yx[3][2], y[3], x[3], ang[3];
+  inverse_prepare(robot, leg, foot, &st, yx, NULL);
+  for (int i = 0; i < 3; i++) {
+    y[i] = yx[i][0];
+    x[i] = yx[i][1];
+  }
+  atan2_batch(y, x, ang, 3);
+  return inverse_finish(robot, leg, &st, ang, q, bad_joint);
 }
 
 int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
                    double q[HF_LEGS][HF_JOINTS], double jac[HF_LEGS][3][HF_JOINTS],
                    kin_status status[HF_LEGS], int bad_joint[HF_LEGS])
 {
+  ik_leg st[HF_LEGS];
+  double yx[HF_LEGS][3][2], y[3 * HF_LEGS], x[3 * HF_LEGS], ang[3 * HF_LEGS];
+  for (int j = 0; j < HF_LEGS; j++) {
+    inverse_prepare(robot, j, feet[j], &st[j], yx[j], jac[j]);
+    for (int i = 0; i < 3; i++) {
+      y[3 * j + i] = yx[j][i][0];
+      x[3 * j + i] = yx[j][i][1];
+    }
+  }
+  atan2_batch(y, x, ang, 3 * HF_LEGS);
   int failed = 0;
   for (int j = 0; j < HF_LEGS; j++) {
-    status[j] = inverse(robot, j, feet[j], q[j], &bad_joint[j], jac[j]);
+    status[j] = inverse_finish(robot, j, &st[j], &ang[3 * j], q[j], &bad_joint[j]);
     failed += status[j] != KIN_OK;
   }
   return failed;
+}
+
+/* For tests: the batch atan2 on one pair. */
+double KIN_Atan2(double y, double x)
+{
+  double out;
+  atan2_batch(&y, &x, &out, 1);
+  return out;
 }
 
 const char *KIN_StatusName(kin_status status)

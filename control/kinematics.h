@@ -43,4 +43,8 @@ int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
 
 const char *KIN_StatusName(kin_status status);
 
+/* The atan2 the IK uses (branch-free, batched over all legs; within 1e-15
+ * rad of libm's). Exposed for its test. */
+double KIN_Atan2(double y, double x);
+
 #endif

@@ -117,37 +117,43 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
   const double mu_star = sqrt(pr->mu * pr->mu - k * k);
   res->mu_star = mu_star;
 
-  /* Eq. 12 -> 13 -> 21. The three ratio rows f_x,j - k f_z,j = 0 are
-   * pivots of value 1 on the f_x columns: eliminating them first (Gauss
-   * with those pivots) substitutes f_x,j = k f_z,j, after which the F_x row
-   * is exactly k times the F_z row, the redundant row, and is dropped. Five
-   * rows in u = (f_z1, f_y1, f_z2, f_y2, f_z3, f_y3) remain; Gauss-Jordan
-   * with full pivoting brings them to [I_5 A_r] (the paper's [I_8 A_r] less
-   * the three trivial pivots), leaving one free variable x. RED_BuildConstraints
-   * keeps the literal 9 x 9 form; the tests check one against the other. */
-  double m[5][7];
-  for (int j = 0; j < 3; j++) {
-    const double *p = pr->feet[j];
-    const int z = 2 * j, y = 2 * j + 1;
-    m[0][z] = 0.0;                  m[0][y] = 1.0;      /* F_y */
-    m[1][z] = 1.0;                  m[1][y] = 0.0;      /* F_z */
-    m[2][z] = p[1];                 m[2][y] = -p[2];    /* M_x = py fz - pz fy */
-    m[3][z] = k * p[2] - p[0];      m[3][y] = 0.0;      /* M_y = pz fx - px fz */
-    m[4][z] = -k * p[1];            m[4][y] = p[0];     /* M_z = px fy - py fx */
-  }
-  for (int i = 0; i < 5; i++)
-    m[i][6] = w[i + 1];
+  /* Eq. 12 -> 13 -> 21: Gauss-Jordan on the paper's 9 x 9 system with the
+   * pivot order its structure gives:
+   *  - the three ratio rows f_x,j - k f_z,j = 0 are unit pivots on the f_x
+   *    columns: f_x,j = k f_z,j. The F_x row then is exactly k times the F_z
+   *    row, the redundant row, and is dropped;
+   *  - the F_z and F_y rows (all ones) are unit pivots on f_z,1 and f_y,1:
+   *    f_z,1 = W_z - f_z,2 - f_z,3, f_y,1 = W_y - f_y,2 - f_y,3, which turns
+   *    the moment rows into moments about foot 1 (differences of foot
+   *    coordinates, no growth);
+   *  - the three moment rows in (f_z,2, f_z,3, f_y,2, f_y,3) are reduced with
+   *    full pivoting, leaving one free variable x.
+   * RED_BuildConstraints keeps the literal 9 x 9 form; the tests check the
+   * two against each other. */
+  const double *p1 = pr->feet[0], *p2 = pr->feet[1], *p3 = pr->feet[2];
+  const double wy = w[1], wz = w[2];
+  /* columns: 0 f_z2, 1 f_z3, 2 f_y2, 3 f_y3, 4 right-hand side */
+  double m[3][5] = {
+    /* M_x = sum py fz - pz fy */
+    {p2[1] - p1[1], p3[1] - p1[1], -(p2[2] - p1[2]), -(p3[2] - p1[2]),
+     w[3] - p1[1] * wz + p1[2] * wy},
+    /* M_y = sum (k pz - px) fz */
+    {(k * p2[2] - p2[0]) - (k * p1[2] - p1[0]), (k * p3[2] - p3[0]) - (k * p1[2] - p1[0]), 0.0,
+     0.0, w[4] - (k * p1[2] - p1[0]) * wz},
+    /* M_z = sum px fy - k py fz */
+    {-k * (p2[1] - p1[1]), -k * (p3[1] - p1[1]), p2[0] - p1[0], p3[0] - p1[0],
+     w[5] + k * p1[1] * wz - p1[0] * wy},
+  };
   double amax = 0.0;
-  for (int i = 0; i < 5; i++)
-    for (int c = 0; c < 6; c++)
+  for (int i = 0; i < 3; i++)
+    for (int c = 0; c < 4; c++)
       amax = max2(amax, fabs(m[i][c]));
-  /* columns are swapped in place; perm[c] is the unknown now in column c */
-  int perm[6] = {0, 1, 2, 3, 4, 5};
-  for (int st = 0; st < 5; st++) {
+  int perm[4] = {0, 1, 2, 3};   /* perm[c]: the unknown now in column c */
+  for (int st = 0; st < 3; st++) {
     int pr_row = st, pc = st;
     double best = 0.0;
-    for (int i = st; i < 5; i++)
-      for (int c = st; c < 6; c++) {
+    for (int i = st; i < 3; i++)
+      for (int c = st; c < 4; c++) {
         const double v = fabs(m[i][c]);
         if (v > best) {
           best = v;
@@ -156,43 +162,45 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
         }
       }
     if (best <= PIVOT_REL * amax)
-      return fail(res, FD_DEGENERATE, FD_R_RANK, (double)(st + 3)); /* rank of the 8 rows */
+      return fail(res, FD_DEGENERATE, FD_R_RANK, (double)(st + 5)); /* rank of the 8 rows */
     if (pr_row != st)
-      for (int c = 0; c < 7; c++) {
+      for (int c = 0; c < 5; c++) {
         const double t = m[st][c]; m[st][c] = m[pr_row][c]; m[pr_row][c] = t;
       }
     if (pc != st) {
-      for (int i = 0; i < 5; i++) {
+      for (int i = 0; i < 3; i++) {
         const double t = m[i][st]; m[i][st] = m[i][pc]; m[i][pc] = t;
       }
       const int t = perm[st]; perm[st] = perm[pc]; perm[pc] = t;
     }
     const double inv = 1.0 / m[st][st];
-    for (int c = st; c < 7; c++)
+    for (int c = st; c < 5; c++)
       m[st][c] *= inv;
-    for (int i = 0; i < 5; i++) {
+    for (int i = 0; i < 3; i++) {
       const double f = m[i][st];
       if (i == st || f == 0.0)
         continue;
-      for (int c = st; c < 7; c++)
+      for (int c = st; c < 5; c++)
         m[i][c] -= f * m[st][c];
     }
   }
-  /* u = u0 + nu x (eq. 25), then G with f_x = k f_z */
-  const int fv = perm[5];
-  double u0[6], nu[6];
-  for (int st = 0; st < 5; st++) {
-    u0[perm[st]] = m[st][6];
-    nu[perm[st]] = -m[st][5];
+  /* (f_z2, f_z3, f_y2, f_y3) = v0 + vn x (eq. 25), then legs 1 and the f_x */
+  double v0[4], vn[4];
+  for (int st = 0; st < 3; st++) {
+    v0[perm[st]] = m[st][4];
+    vn[perm[st]] = -m[st][3];
   }
-  u0[fv] = 0.0;
-  nu[fv] = 1.0;
-  res->free_var = 3 * (fv / 2) + (fv % 2 ? 1 : 2);   /* index in G = (fx fy fz) x 3 */
+  v0[perm[3]] = 0.0;
+  vn[perm[3]] = 1.0;
+  static const int free_index[4] = {5, 8, 4, 7};   /* position in G of each unknown */
+  res->free_var = free_index[perm[3]];
   double g0[9], nv[9];
+  const double fz0[3] = {wz - v0[0] - v0[1], v0[0], v0[1]}, fzn[3] = {-vn[0] - vn[1], vn[0], vn[1]};
+  const double fy0[3] = {wy - v0[2] - v0[3], v0[2], v0[3]}, fyn[3] = {-vn[2] - vn[3], vn[2], vn[3]};
   for (int j = 0; j < 3; j++) {
-    g0[3 * j] = k * u0[2 * j];     nv[3 * j] = k * nu[2 * j];
-    g0[3 * j + 1] = u0[2 * j + 1]; nv[3 * j + 1] = nu[2 * j + 1];
-    g0[3 * j + 2] = u0[2 * j];     nv[3 * j + 2] = nu[2 * j];
+    g0[3 * j] = k * fz0[j];   nv[3 * j] = k * fzn[j];
+    g0[3 * j + 1] = fy0[j];   nv[3 * j + 1] = fyn[j];
+    g0[3 * j + 2] = fz0[j];   nv[3 * j + 2] = fzn[j];
   }
 
   /* a0 = 1/2 N^T Q N, a1 = p^T N + G0^T Q N (eq. 28, Q symmetric) */

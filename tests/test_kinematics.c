@@ -166,6 +166,29 @@ START_TEST(unreachable_and_invalid_targets)
 }
 END_TEST
 
+START_TEST(atan2_matches_libm)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 9);
+  double worst = 0.0;
+  for (int n = 0; n < 2000000; n++) {
+    /* magnitudes over many decades, every quadrant and the axes */
+    const double e1 = PG_Uniform(&rng, -8, 8), e2 = PG_Uniform(&rng, -8, 8);
+    double y = PG_Uniform(&rng, -1, 1) * pow(10.0, e1), x = PG_Uniform(&rng, -1, 1) * pow(10.0, e2);
+    if (n % 1000 == 0) y = 0.0;
+    if (n % 1000 == 1) x = 0.0;
+    if (n % 1000 == 2) x = y;
+    worst = fmax(worst, fabs(KIN_Atan2(y, x) - atan2(y, x)));
+  }
+  ck_assert_double_le(worst, 1e-15);
+  const double cases[][2] = {{0.0, 1.0}, {0.0, -1.0}, {-0.0, -1.0}, {1.0, 0.0}, {-1.0, 0.0},
+                             {0.0, 0.0}, {-0.0, 0.0}, {1e-300, 1.0}, {1.0, 1e-300}};
+  for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; i++)
+    ck_assert_double_eq_tol(KIN_Atan2(cases[i][0], cases[i][1]), atan2(cases[i][0], cases[i][1]),
+                            1e-15);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("kinematics");
@@ -173,6 +196,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, NULL);
   tcase_set_timeout(tc, 60);
   tcase_add_test(tc, neutral_pose);
+  tcase_add_test(tc, atan2_matches_libm);
   tcase_add_test(tc, fk_ik_round_trip);
   tcase_add_test(tc, knee_down_branch);
   tcase_add_test(tc, jacobian_matches_central_differences);
