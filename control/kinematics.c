@@ -97,16 +97,16 @@ typedef struct {
 } ik_leg;
 
 static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3], ik_leg *st,
-                            double yx[3][2], double jac[3][HF_JOINTS])
+                            double y[3], double x[3], double jac[3][HF_JOINTS])
 {
   const hf_leg_model *m = &robot->leg[leg];
   const double l2 = robot->l2, l3 = robot->l3;
   st->status = KIN_OK;
   st->yaw_defined = 0;
   /* neutral angles (0, 0, pi/2) if we fail early */
-  yx[0][0] = 0.0; yx[0][1] = 1.0;
-  yx[1][0] = 0.0; yx[1][1] = 1.0;
-  yx[2][0] = 1.0; yx[2][1] = 0.0;
+  y[0] = 0.0; x[0] = 1.0;
+  y[1] = 0.0; x[1] = 1.0;
+  y[2] = 1.0; x[2] = 0.0;
   if (!(isfinite(foot[0]) && isfinite(foot[1]) && isfinite(foot[2]))) {
     const double q[3] = {0.0, 0.0, HF_PI / 2};
     if (jac)
@@ -126,7 +126,7 @@ static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3]
   } else {
     const double inv_rho = 1.0 / rho;
     cpsi = dx * inv_rho; spsi = dy * inv_rho;
-    yx[0][0] = dy; yx[0][1] = dx;
+    y[0] = dy; x[0] = dx;
     st->yaw_defined = 1;
   }
 
@@ -145,11 +145,11 @@ static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3]
   double s3 = sqrt(1.0 - c3 * c3);
   if (!robot->knee_up)
     s3 = -s3;
-  yx[2][0] = s3; yx[2][1] = c3;
+  y[2] = s3; x[2] = c3;
   /* q2 = atan2(h, rho) - atan2(l3 s3, l2 + l3 c3), done as one rotation */
   const double ka = l2 + l3 * c3, kb = l3 * s3;
   const double c2n = rho * ka + h * kb, s2n = h * ka - rho * kb;
-  yx[1][0] = s2n; yx[1][1] = c2n;
+  y[1] = s2n; x[1] = c2n;
 
   if (jac) {
     /* |(c2n, s2n)| = |(rho, h)| |(ka, kb)| = D * D, with D^2 = d2 when the
@@ -190,12 +190,8 @@ kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], dou
                        int *bad_joint)
 {
   ik_leg st;
-  double yx[3][2], y[3], x[3], ang[3];
-  inverse_prepare(robot, leg, foot, &st, yx, NULL);
-  for (int i = 0; i < 3; i++) {
-    y[i] = yx[i][0];
-    x[i] = yx[i][1];
-  }
+  double y[3], x[3], ang[3];
+  inverse_prepare(robot, leg, foot, &st, y, x, NULL);
   atan2_batch(y, x, ang, 3);
   return inverse_finish(robot, leg, &st, ang, q, bad_joint);
 }
@@ -205,14 +201,9 @@ int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
                    kin_status status[HF_LEGS], int bad_joint[HF_LEGS])
 {
   ik_leg st[HF_LEGS];
-  double yx[HF_LEGS][3][2], y[3 * HF_LEGS], x[3 * HF_LEGS], ang[3 * HF_LEGS];
-  for (int j = 0; j < HF_LEGS; j++) {
-    inverse_prepare(robot, j, feet[j], &st[j], yx[j], jac[j]);
-    for (int i = 0; i < 3; i++) {
-      y[3 * j + i] = yx[j][i][0];
-      x[3 * j + i] = yx[j][i][1];
-    }
-  }
+  double y[3 * HF_LEGS], x[3 * HF_LEGS], ang[3 * HF_LEGS];
+  for (int j = 0; j < HF_LEGS; j++)
+    inverse_prepare(robot, j, feet[j], &st[j], &y[3 * j], &x[3 * j], jac[j]);
   atan2_batch(y, x, ang, 3 * HF_LEGS);
   int failed = 0;
   for (int j = 0; j < HF_LEGS; j++) {

@@ -88,6 +88,38 @@ static fd_status fail(red_result *res, fd_status st, fd_reason reason, double va
   return st;
 }
 
+/* The interval [lo, hi] for x, narrowed row by row; a row whose beta is 0
+ * and that does not hold for any x sets `violated`. */
+typedef struct {
+  double lo, hi;
+  fd_constraint_ref lo_ref, hi_ref;
+  int violated;
+  fd_constraint_ref violated_ref;
+} interval;
+
+static inline void bound_row(interval *iv, double alpha, double beta, double ub, double mag,
+                             fd_constraint_class cls, int leg, int joint)
+{
+  const double room = ub - alpha;
+  if (fabs(beta) <= 1e-14 * (1.0 + mag)) {
+    if (room < -BOUND_REL * (1.0 + fabs(ub) + mag) && !iv->violated) {
+      iv->violated = 1;
+      iv->violated_ref = (fd_constraint_ref){cls, leg, joint};
+    }
+    return;
+  }
+  const double bound = room / beta;
+  if (beta > 0.0) {
+    if (bound < iv->hi) {
+      iv->hi = bound;
+      iv->hi_ref = (fd_constraint_ref){cls, leg, joint};
+    }
+  } else if (bound > iv->lo) {
+    iv->lo = bound;
+    iv->lo_ref = (fd_constraint_ref){cls, leg, joint};
+  }
+}
+
 fd_status RED_Solve(const red_problem *pr, red_result *res)
 {
   memset(res, 0, sizeof *res);
@@ -221,52 +253,32 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
   /* Eq. 27 row by row into [b1, b2]: a row alpha + beta x <= ub. Per leg:
    * 6 torque rows (|-J[:, i] . f| <= tau_max), 2 rows |f_y| <= mu* f_z,
    * and f_z <= fz_max when set. */
-  double b1 = -INFINITY, b2 = INFINITY;
-  fd_constraint_ref lo_ref = {FD_C_NONE, 0, -1}, hi_ref = {FD_C_NONE, 0, -1};
+  interval iv = {-INFINITY, INFINITY, {FD_C_NONE, 0, -1}, {FD_C_NONE, 0, -1}, 0, {FD_C_NONE, 0, -1}};
   for (int j = 0; j < 3; j++) {
     const double *f0 = &g0[3 * j], *nj = &nv[3 * j];
-    double alpha[9], beta[9], ub[9], mag[9];
-    fd_constraint_ref ref[9];
-    int nr = 0;
+    const int leg = pr->leg_id[j];
     for (int i = 0; i < 3; i++) {
       const double c0 = pr->jac[j][0][i], c1 = pr->jac[j][1][i], c2 = pr->jac[j][2][i];
       const double t0 = -(c0 * f0[0] + c1 * f0[1] + c2 * f0[2]);
       const double t1 = -(c0 * nj[0] + c1 * nj[1] + c2 * nj[2]);
       const double tm = fabs(c0 * f0[0]) + fabs(c1 * f0[1]) + fabs(c2 * f0[2]);
-      const fd_constraint_ref r = {FD_C_TORQUE, pr->leg_id[j], i};
-      alpha[nr] = t0;  beta[nr] = t1;  ub[nr] = pr->tau_max[j][i]; mag[nr] = tm; ref[nr++] = r;
-      alpha[nr] = -t0; beta[nr] = -t1; ub[nr] = pr->tau_max[j][i]; mag[nr] = tm; ref[nr++] = r;
+      const double tmax = pr->tau_max[j][i];
+      bound_row(&iv, t0, t1, tmax, tm, FD_C_TORQUE, leg, i);
+      bound_row(&iv, -t0, -t1, tmax, tm, FD_C_TORQUE, leg, i);
     }
-    const fd_constraint_ref fr = {FD_C_FRICTION, pr->leg_id[j], -1};
     const double fm = fabs(f0[1]) + mu_star * fabs(f0[2]);
-    alpha[nr] = f0[1] - mu_star * f0[2];  beta[nr] = nj[1] - mu_star * nj[2];
-    ub[nr] = 0.0; mag[nr] = fm; ref[nr++] = fr;
-    alpha[nr] = -f0[1] - mu_star * f0[2]; beta[nr] = -nj[1] - mu_star * nj[2];
-    ub[nr] = 0.0; mag[nr] = fm; ref[nr++] = fr;
-    if (pr->fz_max > 0.0) {
-      alpha[nr] = f0[2]; beta[nr] = nj[2]; ub[nr] = pr->fz_max; mag[nr] = fabs(f0[2]);
-      ref[nr++] = (fd_constraint_ref){FD_C_FZ_MAX, pr->leg_id[j], -1};
-    }
-    for (int i = 0; i < nr; i++) {
-      const double room = ub[i] - alpha[i];
-      if (fabs(beta[i]) <= 1e-14 * (1.0 + mag[i])) {
-        if (room < -BOUND_REL * (1.0 + fabs(ub[i]) + mag[i])) {
-          res->bind[0] = ref[i];
-          res->bind[1] = ref[i];
-          return fail(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, room);
-        }
-        continue;
-      }
-      const double bound = room / beta[i];
-      if (beta[i] > 0.0 && bound < b2) {
-        b2 = bound;
-        hi_ref = ref[i];
-      } else if (beta[i] < 0.0 && bound > b1) {
-        b1 = bound;
-        lo_ref = ref[i];
-      }
-    }
+    bound_row(&iv, f0[1] - mu_star * f0[2], nj[1] - mu_star * nj[2], 0.0, fm, FD_C_FRICTION, leg, -1);
+    bound_row(&iv, -f0[1] - mu_star * f0[2], -nj[1] - mu_star * nj[2], 0.0, fm, FD_C_FRICTION, leg,
+              -1);
+    if (pr->fz_max > 0.0)
+      bound_row(&iv, f0[2], nj[2], pr->fz_max, fabs(f0[2]), FD_C_FZ_MAX, leg, -1);
   }
+  if (iv.violated) {
+    res->bind[0] = res->bind[1] = iv.violated_ref;
+    return fail(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, 0.0);
+  }
+  double b1 = iv.lo, b2 = iv.hi;
+  const fd_constraint_ref lo_ref = iv.lo_ref, hi_ref = iv.hi_ref;
   res->b1 = b1;
   res->b2 = b2;
   if (b1 > b2) {
