@@ -214,8 +214,11 @@ int main(int argc, char **argv)
     for (long i = 0; i < count; i++) {
       if (bs->warm && i % 100 == 0)
         FD_ResetWarmStart(solver);   /* each sequence starts cold */
+      /* the daemon solves a state it has just written: time it from cache,
+       * not from a 4 MB array of problems */
+      const fd_problem pb = problems[i];
       const long long t0 = now_ns();
-      const fd_status st = FD_Solve(solver, &robot, &problems[i], bs->method, &res);
+      const fd_status st = FD_Solve(solver, &robot, &pb, bs->method, &res);
       const long long t1 = now_ns();
       ns[i] = t1 - t0;
       iters += res.qp_iterations;
@@ -247,6 +250,18 @@ int main(int argc, char **argv)
                     "\"max_ns\":%lld,\"mean_iterations\":%.2f}",
               si ? "," : "", bs->name, count, med, p99, mx, (double)iters / (double)count);
   }
+  /* Baseline in the same run: the cost of reading the clock twice, which
+   * every figure above includes. */
+  if (!only || strcmp(only, "clock") == 0) {
+    for (long i = 0; i < count; i++) {
+      const long long t0 = now_ns();
+      const long long t1 = now_ns();
+      ns[i] = t1 - t0;
+    }
+    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
+    printf("%-24s %8ld %10lld %10lld %10lld %8s   (baseline: timer overhead)\n", "clock", count,
+           ns[count / 2], ns[(long)(0.99 * (double)(count - 1))], ns[count - 1], "-");
+  }
   /* Baseline in the same run: what six-leg IK and Jacobians alone cost
    * (part of every FD_Solve above). */
   if (!only || strcmp(only, "ik-six-legs") == 0) {
@@ -259,8 +274,9 @@ int main(int argc, char **argv)
     int bad[HF_LEGS];
     volatile double sink = 0.0;
     for (long i = 0; i < count; i++) {
+      const fd_problem pb = problems[i];
       const long long t0 = now_ns();
-      KIN_InverseAll(&base, problems[i].feet, q, jac, kst, bad);
+      KIN_InverseAll(&base, pb.feet, q, jac, kst, bad);
       const long long t1 = now_ns();
       ns[i] = t1 - t0;
       sink += q[0][0];
