@@ -346,10 +346,8 @@ bool factor_hessian(qp_solver *s, const qp_problem *p, bool *identity_out)
   const int n = p->n;
   // Q = I (the paper's objective) is common: then J = I, no factorisation.
   *identity_out = p->h_identity != 0;
-  if (p->h_identity) {
-    s->J.setIdentity(n, n);
-    return true;
-  }
+  if (p->h_identity)
+    return true;   // J = I, set only if the dual method runs (the warm path needs none)
   ConstMatMap H(p->H, n, n);
   Mat L(n, n);
   L.setZero();
@@ -478,6 +476,8 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
     for (int i = 0; i < p->nineq; i++)
       s->is_active[i] = 0;
   }
+  if (identity_h)
+    s->J.setIdentity(n, n);
   s->R.setZero(n, n);
   s->q = 0;
   for (int i = 0; i < meq; i++)
