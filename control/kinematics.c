@@ -73,10 +73,13 @@ static void atan2_batch(const double *y, const double *x, double *out, int n)
     const double ax = fabs(x[i]), ay = fabs(y[i]);
     const int swap = ay > ax;
     const double mx = swap ? ay : ax, mn = swap ? ax : ay;
-    const double t = mx > 0.0 ? mn / mx : 0.0;
-    const double c = t <= TAN_PI_16 ? 0.0 : t <= TAN_3PI_16 ? TAN_PI_8 : 1.0;
-    const double off = t <= TAN_PI_16 ? 0.0 : t <= TAN_3PI_16 ? HF_PI / 8 : HF_PI / 4;
-    const double u = (t - c) / (1.0 + t * c);
+    /* t = mn / mx is never formed: u = (t - c)/(1 + t c) = (mn - c mx)/(mx + c mn),
+     * one division, and the region test compares mn with t_k mx */
+    const int r1 = mn > TAN_PI_16 * mx, r2 = mn > TAN_3PI_16 * mx;
+    const double c = r2 ? 1.0 : r1 ? TAN_PI_8 : 0.0;
+    const double off = r2 ? HF_PI / 4 : r1 ? HF_PI / 8 : 0.0;
+    const double den = mx + c * mn;
+    const double u = den > 0.0 ? (mn - c * mx) / den : 0.0;
     const double z = u * u, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
     const double a0 = 1.0 - z / 3, a1 = 1.0 / 5 - z / 7, a2 = 1.0 / 9 - z / 11,
                  a3 = 1.0 / 13 - z / 15, a4 = 1.0 / 17 - z / 19, a5 = 1.0 / 21 - z / 23;
@@ -96,8 +99,9 @@ typedef struct {
   int yaw_defined;
 } ik_leg;
 
-static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3], ik_leg *st,
-                            double y[3], double x[3], double jac[3][HF_JOINTS])
+static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3],
+                            double inv_2l2l3, ik_leg *st, double y[3], double x[3],
+                            double jac[3][HF_JOINTS])
 {
   const hf_leg_model *m = &robot->leg[leg];
   const double l2 = robot->l2, l3 = robot->l3;
@@ -132,7 +136,7 @@ static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3]
 
   /* Planar two-link problem: l2 c2 + l3 c23 = rho, l2 s2 + l3 s23 = h. */
   const double d2 = rho * rho + h * h;
-  double c3 = (d2 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
+  double c3 = (d2 - l2 * l2 - l3 * l3) * inv_2l2l3;
   if (c3 > 1.0 + REACH_EPS || c3 < -1.0 - REACH_EPS) {
     if (st->status == KIN_OK)
       st->status = KIN_OUT_OF_REACH;
@@ -191,7 +195,7 @@ kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], dou
 {
   ik_leg st;
   double y[3], x[3], ang[3];
-  inverse_prepare(robot, leg, foot, &st, y, x, NULL);
+  inverse_prepare(robot, leg, foot, 1.0 / (2.0 * robot->l2 * robot->l3), &st, y, x, NULL);
   atan2_batch(y, x, ang, 3);
   return inverse_finish(robot, leg, &st, ang, q, bad_joint);
 }
@@ -202,8 +206,9 @@ int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
 {
   ik_leg st[HF_LEGS];
   double y[3 * HF_LEGS], x[3 * HF_LEGS], ang[3 * HF_LEGS];
+  const double inv_2l2l3 = 1.0 / (2.0 * robot->l2 * robot->l3);   /* one division, not six */
   for (int j = 0; j < HF_LEGS; j++)
-    inverse_prepare(robot, j, feet[j], &st[j], &y[3 * j], &x[3 * j], jac[j]);
+    inverse_prepare(robot, j, feet[j], inv_2l2l3, &st[j], &y[3 * j], &x[3 * j], jac[j]);
   atan2_batch(y, x, ang, 3 * HF_LEGS);
   int failed = 0;
   for (int j = 0; j < HF_LEGS; j++) {
