@@ -176,12 +176,14 @@ static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
                                double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
 {
   red_problem rp;
+  rp.q_identity = rb->weights == HF_WEIGHTS_IDENTITY;
   for (int a = 0; a < 3; a++) {
     const int j = ss->leg[a];
     memcpy(rp.feet[a], pb->feet[j], sizeof rp.feet[a]);
     rp.jac[a] = (const double (*)[3])jac[j];
     memcpy(rp.tau_max[a], rb->leg[j].tau_max, sizeof rp.tau_max[a]);
-    memcpy(rp.q[a], ss->qb[j], sizeof rp.q[a]);
+    if (!rp.q_identity)
+      memcpy(rp.q[a], ss->qb[j], sizeof rp.q[a]);
     memcpy(&rp.p[3 * a], ss->pv[j], sizeof ss->pv[j]);
     rp.leg_id[a] = j + 1;
   }

@@ -237,14 +237,21 @@ fd_status RED_Solve(const red_problem *pr, red_result *res)
 
   /* a0 = 1/2 N^T Q N, a1 = p^T N + G0^T Q N (eq. 28, Q symmetric) */
   double a0 = 0.0, a1 = 0.0;
-  for (int j = 0; j < 3; j++) {
-    const int c = 3 * j;
-    for (int r = 0; r < 3; r++) {
-      double qn = 0.0;
-      for (int t = 0; t < 3; t++)
-        qn += pr->q[j][r][t] * nv[c + t];
-      a0 += 0.5 * nv[c + r] * qn;
-      a1 += g0[c + r] * qn;
+  if (pr->q_identity) {
+    for (int i = 0; i < 9; i++) {
+      a0 += 0.5 * nv[i] * nv[i];
+      a1 += g0[i] * nv[i];
+    }
+  } else {
+    for (int j = 0; j < 3; j++) {
+      const int c = 3 * j;
+      for (int r = 0; r < 3; r++) {
+        double qn = 0.0;
+        for (int t = 0; t < 3; t++)
+          qn += pr->q[j][r][t] * nv[c + t];
+        a0 += 0.5 * nv[c + r] * qn;
+        a1 += g0[c + r] * qn;
+      }
     }
   }
   for (int i = 0; i < 9; i++)

@@ -25,6 +25,7 @@ typedef struct {
   double w[6];                /* wrench the three feet must supply */
   double w_scale;             /* magnitude of the whole load, for "W ~ 0" */
   double q[3][3][3];          /* objective blocks Q_j (symmetric 3x3) */
+  int q_identity;             /* nonzero: every Q_j = I (the paper's Q); q is not read */
   double p[9];                /* objective linear term */
   double mu;
   double fz_max;              /* 0 = none */
