@@ -98,8 +98,8 @@ static int for_each_key(loader *ld, yaml_node_t *map, const char *where, key_han
     yaml_node_t *k = yaml_document_get_node(ld->doc, p->key);
     yaml_node_t *v = yaml_document_get_node(ld->doc, p->value);
     const char *ks = scalar(k);
-    if (!ks)
-      return fail_at(ld, k, where, "keys must be plain names");
+    if (!ks || !*ks || strchr(ks, '.'))
+      return fail_at(ld, k, where, "keys must be plain names (no dots)");
     for (yaml_node_pair_t *q = map->data.mapping.pairs.start; q < p; q++) {
       const char *prev = scalar(yaml_document_get_node(ld->doc, q->key));
       if (prev && strcmp(prev, ks) == 0)
@@ -231,7 +231,9 @@ static int one_leg_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   }
   if (last_is(key, "yaw")) {
     c->have_yaw = 1;
-    return get_double(ld, v, key, &c->model.yaw);
+    if (get_double(ld, v, key, &c->model.yaw) != 0)
+      return -1;
+    return fabs(c->model.yaw) <= HF_PI ? 0 : fail_at(ld, v, key, "must be in [-pi, pi] rad");
   }
   return UNKNOWN_KEY(ld, v, key);
 }
@@ -290,7 +292,9 @@ static int contact_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   }
   if (last_is(key, "fz_max")) {
     const char *s = scalar(v);
-    if (s && (strcmp(s, "null") == 0 || strcmp(s, "~") == 0 || strcmp(s, "none") == 0 || !*s)) {
+    /* YAML's null spellings (null, Null, NULL, ~, empty), and "none" */
+    if (s && (strcmp(s, "null") == 0 || strcmp(s, "Null") == 0 || strcmp(s, "NULL") == 0 ||
+              strcmp(s, "~") == 0 || strcmp(s, "none") == 0 || !*s)) {
       r->fz_max = 0.0;
       return 0;
     }

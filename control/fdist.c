@@ -316,17 +316,70 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     s->warm.count = 0;
     return FD_INFEASIBLE;
   case QP_DEGENERATE:
-    set_reason(res, FD_DEGENERATE, FD_R_RANK, 0, -1, info.eq_rank);
+    set_reason(res, FD_DEGENERATE, FD_R_RANK, 0, -1, 0.0);   /* rank filled in by FD_Solve */
     return FD_DEGENERATE;
   case QP_NOT_CONVEX:
     set_reason(res, FD_DEGENERATE, FD_R_OBJECTIVE, 0, -1, 0.0);
     return FD_DEGENERATE;
+  case QP_MAX_ITER:   /* numerically degenerate: cycling near a degenerate vertex */
+    set_reason(res, FD_DEGENERATE, FD_R_SOLVER, 0, -1, (double)st);
+    return FD_DEGENERATE;
   case QP_BAD_INPUT:
-  case QP_MAX_ITER:
     break;
   }
   set_reason(res, FD_INVALID, FD_R_SOLVER, 0, -1, (double)st);
   return FD_INVALID;
+}
+
+/* Rank of the equilibrium rows [I ... I; skew(p_j) ...] over the loaded
+ * legs (Gauss-Jordan with full pivoting), for the "degenerate" message.
+ * Failure path only. */
+static int equilibrium_rank(const fd_problem *pb)
+{
+  double a[6][3 * HF_LEGS];
+  int n = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (pb->mode[j] != HF_MODE_STANCE)
+      continue;
+    const double *p = pb->feet[j];
+    const double col[3][6] = {{1, 0, 0, 0, p[2], -p[1]},
+                              {0, 1, 0, -p[2], 0, p[0]},
+                              {0, 0, 1, p[1], -p[0], 0}};
+    for (int c = 0; c < 3; c++, n++)
+      for (int r = 0; r < 6; r++)
+        a[r][n] = col[c][r];
+  }
+  double amax = 0.0;
+  for (int r = 0; r < 6; r++)
+    for (int c = 0; c < n; c++)
+      amax = max2(amax, fabs(a[r][c]));
+  int rank = 0;
+  for (int st = 0; st < 6 && st < n; st++) {
+    int pr = -1, pc = -1;
+    double best = 1e-9 * amax;
+    for (int r = st; r < 6; r++)
+      for (int c = st; c < n; c++)
+        if (fabs(a[r][c]) > best) {
+          best = fabs(a[r][c]);
+          pr = r;
+          pc = c;
+        }
+    if (pr < 0)
+      break;
+    for (int c = 0; c < n; c++) {
+      const double t = a[st][c]; a[st][c] = a[pr][c]; a[pr][c] = t;
+    }
+    for (int r = 0; r < 6; r++) {
+      const double t = a[r][st]; a[r][st] = a[r][pc]; a[r][pc] = t;
+    }
+    for (int r = st + 1; r < 6; r++) {
+      const double f = a[r][st] / a[st][st];
+      for (int c = st; c < n; c++)
+        a[r][c] -= f * a[st][c];
+    }
+    rank++;
+  }
+  return rank;
 }
 
 /* Zeroes forces and torques, keeping joints: the result of a failed solve. */
@@ -350,7 +403,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   }
   if (method == HF_METHOD_AUTO)
     method = rb->method;
-  res->method = method == HF_METHOD_REDUCED ? HF_METHOD_REDUCED : HF_METHOD_QP;
+  res->method = method;   /* until a method runs: the one asked for */
 
   /* The model rarely changes between cycles: compare before validating. */
   if (!s->have_validated || memcmp(&s->validated, rb, sizeof *rb) != 0) {
@@ -408,17 +461,31 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   double jac[HF_LEGS][3][3];
   kin_status ks[HF_LEGS];
   int bad_joint[HF_LEGS];
+  /* A loaded leg that cannot reach its foot makes the forces meaningless;
+   * a swing leg that cannot reach its target does not touch them: that is
+   * a warning (status ok, reason set), and the nearest pose is returned.
+   * A foot on the yaw axis is a pose, not a failure (q1 = 0). */
+  fd_reason warn = FD_R_NONE;
+  int warn_leg = 0, warn_joint = -1;
   if (KIN_InverseAll(rb, pb->feet, res->joints, jac, ks, bad_joint) > 0) {
     for (int j = 0; j < HF_LEGS; j++) {
-      if (ks[j] == KIN_OK)
+      if (ks[j] == KIN_OK || ks[j] == KIN_SINGULAR)
         continue;
-      const fd_reason r = ks[j] == KIN_JOINT_LIMIT ? FD_R_JOINT_LIMIT
-                          : ks[j] == KIN_SINGULAR  ? FD_R_YAW_SINGULAR
-                                                   : FD_R_OUT_OF_REACH;
+      const fd_reason r = ks[j] == KIN_JOINT_LIMIT ? FD_R_JOINT_LIMIT : FD_R_OUT_OF_REACH;
+      if (pb->mode[j] == HF_MODE_SWING) {
+        if (warn == FD_R_NONE) {
+          warn = r;
+          warn_leg = j + 1;
+          warn_joint = bad_joint[j];
+        }
+        continue;
+      }
+      memcpy(res->kin, ks, sizeof res->kin);
       set_reason(res, FD_UNREACHABLE, r, j + 1, bad_joint[j], 0.0);
       return finish_failed(res);
     }
   }
+  memcpy(res->kin, ks, sizeof res->kin);
 
   /* --- the wrench the stance legs must supply ----------------------------- */
   double w_total[6], w_unl[6] = {0, 0, 0, 0, 0, 0};
@@ -470,8 +537,13 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
       st = solve_qp(s, rb, pb, jac, &ss, res);
     }
   }
-  if (st != FD_OK)
+  if (st != FD_OK) {
+    if (res->reason == FD_R_RANK)   /* name the true rank of the equilibrium rows */
+      res->reason_value = equilibrium_rank(pb);
     return finish_failed(res);
+  }
+  if (warn != FD_R_NONE)
+    set_reason(res, FD_OK, warn, warn_leg, warn_joint, 0.0);
 
   /* --- torques, objective, residual --------------------------------------- */
   double w_feet[6];
@@ -575,11 +647,15 @@ int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
     return snprintf(buf, len, "global ratio |k| = %.6g >= mu: the reduction does not apply",
                     fabs(v));
   case FD_R_OUT_OF_REACH:
+    if (res->status == FD_OK)
+      return snprintf(buf, len, "warning: leg %d (swing): target out of reach, nearest pose "
+                                "returned; stance forces unaffected", leg);
     return snprintf(buf, len, "leg %d: foot out of reach", leg);
   case FD_R_JOINT_LIMIT:
+    if (res->status == FD_OK)
+      return snprintf(buf, len, "warning: leg %d (swing): target past the %s joint limit; "
+                                "stance forces unaffected", leg, ROB_JointName(res->reason_joint));
     return snprintf(buf, len, "leg %d: %s joint limit", leg, ROB_JointName(res->reason_joint));
-  case FD_R_YAW_SINGULAR:
-    return snprintf(buf, len, "leg %d: foot on the hip yaw axis", leg);
   case FD_R_CONSTRAINTS:
     describe_ref(&res->bind[0], a, sizeof a);
     if (res->bind[1].cls == FD_C_NONE ||

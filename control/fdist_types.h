@@ -44,16 +44,15 @@ typedef enum {
   FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
   FD_R_RATIO_EXCEEDS_MU,   /* value: k = W_x / W_z with |k| >= mu */
-  FD_R_OUT_OF_REACH,       /* leg */
-  FD_R_JOINT_LIMIT,        /* leg, joint */
-  FD_R_YAW_SINGULAR,       /* leg: foot on the hip yaw axis */
+  FD_R_OUT_OF_REACH,       /* leg (with status FD_OK: a swing leg's target, a warning) */
+  FD_R_JOINT_LIMIT,        /* leg, joint (likewise) */
   FD_R_CONSTRAINTS,        /* bind[0] (and bind[1]) cannot all hold */
   FD_R_MUST_PULL,          /* value: W_z <= 0: stance feet would have to pull */
   FD_R_NO_NORMAL_LOAD,     /* W_z ~ 0 but a lateral force or moment is asked */
   FD_R_UNLOADING_TORQUE,   /* leg, joint: latched x delta exceeds tau_max */
-  FD_R_RANK,               /* value: rank of the equilibrium rows (< 6) */
+  FD_R_RANK,               /* value: rank of the stance legs' equilibrium rows (< 6) */
   FD_R_OBJECTIVE,          /* Q not positive definite (singular leg) */
-  FD_R_SOLVER              /* iteration limit or internal failure */
+  FD_R_SOLVER              /* iteration limit (degenerate) or bad QP data (invalid) */
 } fd_reason;
 
 typedef struct {
@@ -66,8 +65,10 @@ typedef struct {
 
 typedef struct {
   fd_status status;
-  hf_method method;              /* the one used (reduced or qp) */
-  fd_reason reason;
+  hf_method method;              /* the one used (reduced or qp; the one asked for
+                                  * if the input failed before any solve) */
+  fd_reason reason;              /* why status is not FD_OK; with FD_OK, a warning
+                                  * about a swing leg, or FD_R_NONE */
   int reason_leg;                /* 1..6 or 0 */
   int reason_joint;              /* 0..2 or -1 */
   double reason_value;
@@ -75,6 +76,7 @@ typedef struct {
   double forces[HF_LEGS][3];     /* on each foot, body frame, N (0 for swing legs) */
   double joints[HF_LEGS][HF_JOINTS];   /* IK angles, rad */
   double torques[HF_LEGS][HF_JOINTS];  /* -J^T f, N m (0 for swing legs) */
+  kin_status kin[HF_LEGS];       /* IK status per leg (KIN_SINGULAR: q1 = 0 chosen) */
   double objective;              /* p^T G + 1/2 G^T Q G over the stance legs */
   double residual;               /* || A G - W ||_inf over all loaded legs */
   /* diagnostics of the reduced method */

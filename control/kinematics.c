@@ -49,9 +49,13 @@ void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
  * six times a cycle). */
 static double wrap_angle(double a)
 {
-  while (a > HF_PI)
+  /* a is in [-2 pi, 2 pi] here (atan2 minus a validated mount angle);
+   * remainder() keeps it bounded whatever a caller passes */
+  if (!(fabs(a) <= 4.0 * HF_PI))
+    a = remainder(a, 2.0 * HF_PI);
+  if (a > HF_PI)
     a -= 2.0 * HF_PI;
-  while (a <= -HF_PI)
+  else if (a <= -HF_PI)
     a += 2.0 * HF_PI;
   return a;
 }
@@ -72,7 +76,11 @@ static void atan2_batch(const double *y, const double *x, double *out, int n)
   for (int i = 0; i < n; i++) {
     const double ax = fabs(x[i]), ay = fabs(y[i]);
     const int swap = ay > ax;
-    const double mx = swap ? ay : ax, mn = swap ? ax : ay;
+    double mx = swap ? ay : ax, mn = swap ? ax : ay;
+    /* exact power-of-two scaling keeps mx + c mn finite and normal */
+    const double scale = mx > 0x1p960 ? 0x1p-600 : mx < 0x1p-960 ? 0x1p600 : 1.0;
+    mx *= scale;
+    mn *= scale;
     /* t = mn / mx is never formed: u = (t - c)/(1 + t c) = (mn - c mx)/(mx + c mn),
      * one division, and the region test compares mn with t_k mx */
     const int r1 = mn > TAN_PI_16 * mx, r2 = mn > TAN_3PI_16 * mx;
@@ -121,6 +129,15 @@ static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3]
   const double dx = foot[0] - m->hip[0], dy = foot[1] - m->hip[1];
   /* depth of the foot below the femur joint, positive downwards */
   const double h = m->hip[2] - robot->l1 - foot[2];
+  /* far beyond reach: say so before squaring huge numbers */
+  const double reach = l2 + l3;
+  if (fabs(dx) > 2.0 * reach || fabs(dy) > 2.0 * reach || fabs(h) > 2.0 * reach) {
+    const double q[3] = {0.0, 0.0, HF_PI / 2};
+    if (jac)
+      KIN_Jacobian(robot, leg, q, jac);
+    st->status = KIN_OUT_OF_REACH;
+    return;
+  }
   const double rho = sqrt(dx * dx + dy * dy);
 
   double cpsi, spsi;
@@ -178,7 +195,7 @@ static kin_status inverse_finish(const hf_robot *robot, int leg, const ik_leg *s
   q[0] = st->yaw_defined ? wrap_angle(ang[0] - m->yaw) : 0.0;
   q[1] = ang[1];
   q[2] = ang[2];
-  if (st->status != KIN_OK)
+  if (st->status != KIN_OK && st->status != KIN_SINGULAR)
     return st->status;
   for (int i = 0; i < HF_JOINTS; i++) {
     if (q[i] < m->q_min[i] - LIMIT_EPS || q[i] > m->q_max[i] + LIMIT_EPS) {
@@ -187,7 +204,7 @@ static kin_status inverse_finish(const hf_robot *robot, int leg, const ik_leg *s
       return KIN_JOINT_LIMIT;
     }
   }
-  return KIN_OK;
+  return st->status;
 }
 
 kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], double q[HF_JOINTS],

@@ -17,7 +17,8 @@ typedef enum {
   KIN_OK = 0,
   KIN_OUT_OF_REACH = 1,   /* farther than l2 + l3 or nearer than |l2 - l3| */
   KIN_JOINT_LIMIT = 2,    /* reachable, but a joint is outside its limits */
-  KIN_SINGULAR = 3,       /* foot on the yaw axis: q1 undefined */
+  KIN_SINGULAR = 3,       /* foot on the yaw axis: any q1 reaches it; q1 = 0 is
+                           * returned. A pose, not a failure (limits still checked) */
   KIN_NOT_FINITE = 4      /* NaN or Inf in the target */
 } kin_status;
 
@@ -44,7 +45,7 @@ int KIN_InverseAll(const hf_robot *robot, const double feet[HF_LEGS][3],
 const char *KIN_StatusName(kin_status status);
 
 /* The atan2 the IK uses (branch-free, batched over all legs; within 1e-15
- * rad of libm's). Exposed for its test. */
+ * rad of libm's for all finite inputs). Exposed for its test. */
 double KIN_Atan2(double y, double x);
 
 #endif

@@ -20,7 +20,10 @@
 #define HEXFORCE_CONTROL_QP_H
 
 #ifdef __cplusplus
+#define QP_NOEXCEPT noexcept
 extern "C" {
+#else
+#define QP_NOEXCEPT
 #endif
 
 #define QP_MAX_N 18     /* variables: 6 feet x 3 */
@@ -47,7 +50,7 @@ typedef struct {
 
 typedef enum {
   QP_OK = 0,
-  QP_INFEASIBLE = 1,    /* no x satisfies all rows; binding_row names the last one added */
+  QP_INFEASIBLE = 1,    /* no x satisfies all rows; binding_row: the row that could not be added */
   QP_DEGENERATE = 2,    /* the equality rows are inconsistent (rank-deficient Aeq) */
   QP_NOT_CONVEX = 3,    /* H is not positive definite */
   QP_BAD_INPUT = 4,     /* sizes out of range, NaN/Inf in the data */
@@ -75,10 +78,10 @@ typedef struct qp_solver qp_solver;
 
 /* Allocates a solver for up to QP_MAX_N variables. Returns NULL when out of
  * memory. Call once at start-up: QP_Solve never allocates. */
-qp_solver *QP_Create(void);
+qp_solver *QP_Create(void) QP_NOEXCEPT;
 
 /* Frees a solver from QP_Create; NULL is allowed. */
-void QP_Destroy(qp_solver *solver);
+void QP_Destroy(qp_solver *solver) QP_NOEXCEPT;
 
 /* Solves `problem`. x (n values) receives the solution, or the last iterate
  * when the status is not QP_OK (finite in every case; not written at all
@@ -89,12 +92,14 @@ void QP_Destroy(qp_solver *solver);
  * Gram matrix); if that point is primal and dual feasible it is the
  * optimum. Otherwise, and for a cold start, the dual method runs (trying
  * the warm rows first). On return *warm (if not NULL) holds the active
- * inequality rows at the solution, with known = 1 when the status is QP_OK.
+ * inequality rows at the solution, with known = 1 only when the status is
+ * QP_OK (0 after any failure, bad input included). warm->count outside
+ * [0, QP_MAX_N] is treated as no warm start.
  * Returns the status (also in info->status when info is not NULL). */
 qp_status QP_Solve(qp_solver *solver, const qp_problem *problem, double *x, qp_active_set *warm,
-                   qp_info *info);
+                   qp_info *info) QP_NOEXCEPT;
 
-const char *QP_StatusName(qp_status status);
+const char *QP_StatusName(qp_status status) QP_NOEXCEPT;
 
 #ifdef __cplusplus
 }

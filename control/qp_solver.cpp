@@ -385,7 +385,7 @@ bool factor_hessian(qp_solver *s, const qp_problem *p, bool *identity_out)
 
 extern "C" {
 
-qp_solver *QP_Create(void)
+qp_solver *QP_Create(void) noexcept
 {
   qp_solver *s = new (std::nothrow) qp_solver;
   if (s)
@@ -393,7 +393,7 @@ qp_solver *QP_Create(void)
   return s;
 }
 
-void QP_Destroy(qp_solver *solver)
+void QP_Destroy(qp_solver *solver) noexcept
 {
   delete solver;
 }
@@ -410,6 +410,14 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
   info->binding_row = -1;
   info->eq_rank = 0;
 
+  // A warm set is trusted only when it says so and has a sane size; any
+  // early return below leaves it marked unknown.
+  const bool warm_usable = warm && warm->known && warm->count >= 0 && warm->count <= QP_MAX_N;
+  if (warm) {
+    if (!warm_usable)
+      warm->count = 0;
+    warm->known = 0;
+  }
   const int n = p ? p->n : 0;
   if (!s || !p || !x_out || n < 1 || n > QP_MAX_N || n % 3 != 0 || p->meq < 0 ||
       p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ ||
@@ -462,8 +470,9 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
   }
   for (int i = 0; i < p->nineq; i++)
     s->is_active[i] = 0;
-  if (warm && warm->known && warm->count >= 0) {
+  if (warm_usable) {
     if (solve_on_active_set(s, p, warm, identity_h)) {
+      warm->known = 1;
       s->x = s->xw;
       info->eq_rank = meq;
       s->q = 0;   // the warm set stays as it is: it was optimal
@@ -506,7 +515,7 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
     if (pid < 0) {
       for (int i = 0; i < p->nineq; i++)
         s->slack[i] = s->is_active[i] ? 0.0 : rows.slack(meq + i, s->x);
-      while (warm && warm_pos < warm->count && pid < 0) {
+      while (warm_usable && warm_pos < warm->count && pid < 0) {
         const int r = warm->rows[warm_pos++];
         if (r >= 0 && r < p->nineq && !s->is_active[r] &&
             s->slack[r] < -kFeasTol * rows.bound_scale(meq + r)) {
@@ -613,7 +622,7 @@ done:
   return status;
 }
 
-const char *QP_StatusName(qp_status status)
+const char *QP_StatusName(qp_status status) noexcept
 {
   switch (status) {
   case QP_OK: return "ok";

@@ -51,9 +51,12 @@ void ROB_SetPaperDefaults(hf_robot *robot)
 
 int ROB_Validate(const hf_robot *r, char *err, int err_len)
 {
-  if (!(isfinite(r->l1) && r->l1 >= 0.0)) FAIL("leg.l1 must be finite and >= 0 (got %g)", r->l1);
-  if (!(isfinite(r->l2) && r->l2 > 0.0)) FAIL("leg.l2 must be finite and > 0 (got %g)", r->l2);
-  if (!(isfinite(r->l3) && r->l3 > 0.0)) FAIL("leg.l3 must be finite and > 0 (got %g)", r->l3);
+  if (!(isfinite(r->l1) && r->l1 >= 0.0 && r->l1 <= 100.0))
+    FAIL("leg.l1 must be in [0, 100] m (got %g)", r->l1);
+  if (!(isfinite(r->l2) && r->l2 > 0.0 && r->l2 <= 100.0))
+    FAIL("leg.l2 must be in (0, 100] m (got %g)", r->l2);
+  if (!(isfinite(r->l3) && r->l3 > 0.0 && r->l3 <= 100.0))
+    FAIL("leg.l3 must be in (0, 100] m (got %g)", r->l3);
   if (!(isfinite(r->mu) && r->mu > 0.0 && r->mu <= 10.0))
     FAIL("contact.mu must be in (0, 10] (got %g)", r->mu);
   if (r->pyramid_facets < HF_MIN_FACETS || r->pyramid_facets > HF_MAX_FACETS)
@@ -76,8 +79,11 @@ int ROB_Validate(const hf_robot *r, char *err, int err_len)
   for (int j = 0; j < HF_LEGS; j++) {
     const hf_leg_model *leg = &r->leg[j];
     for (int k = 0; k < 3; k++)
-      if (!isfinite(leg->hip[k])) FAIL("leg %d: hip[%d] is not finite", j + 1, k);
-    if (!isfinite(leg->yaw)) FAIL("leg %d: yaw is not finite", j + 1);
+      if (!(isfinite(leg->hip[k]) && fabs(leg->hip[k]) <= 100.0))
+        FAIL("leg %d: hip[%d] must be finite and within 100 m of the centre (got %g)", j + 1, k,
+             leg->hip[k]);
+    if (!(isfinite(leg->yaw) && fabs(leg->yaw) <= HF_PI))
+      FAIL("leg %d: yaw must be in [-pi, pi] rad (got %g)", j + 1, leg->yaw);
     for (int i = 0; i < HF_JOINTS; i++) {
       if (!(isfinite(leg->q_min[i]) && isfinite(leg->q_max[i]) && leg->q_min[i] < leg->q_max[i]))
         FAIL("leg %d %s: joint limits must be finite with min < max (got [%g, %g])", j + 1,

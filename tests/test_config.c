@@ -58,6 +58,8 @@ START_TEST(values_and_overrides)
   ck_assert_double_eq(robot.fz_max, 300.0);
   ck_assert_int_eq(robot.weights, HF_WEIGHTS_TORQUE);
   ck_assert_int_eq(robot.method, HF_METHOD_QP);
+  ck_assert_msg(load("contact: {fz_max: NULL}\n") == 0, "%s", err);
+  ck_assert_double_eq(robot.fz_max, 0.0);
 }
 END_TEST
 
@@ -83,6 +85,8 @@ START_TEST(errors_name_file_line_key)
   expect_error("legs:\n  - hip: [0, 0, 0]\n", "t.yaml:2: legs: each entry needs 'leg: N'");
   expect_error("leg: [1, 2\n", "t.yaml:2: YAML syntax");
   expect_error("", "the file is empty");
+  expect_error("body: {\"x.a\": 0.3}\n", "t.yaml:1: body: keys must be plain names");
+  expect_error("legs:\n  - leg: 1\n    yaw: 1.0e20\n", "t.yaml:3: legs[1].yaw: must be in [-pi, pi] rad");
   expect_error("leg:\n  joint_min: [0, 0, 0]\n  joint_max: [0, 1, 1]\n", "joint limits must be finite with min < max");
   ck_assert_int_eq(RCFG_Load("/nonexistent/robot.yaml", &robot, err, sizeof err), -1);
   ck_assert_ptr_nonnull(strstr(err, "/nonexistent/robot.yaml: cannot open"));

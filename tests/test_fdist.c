@@ -251,8 +251,10 @@ START_TEST(bad_input_classes)
   expect(&pb, HF_METHOD_REDUCED, FD_INVALID, FD_R_RATIO_EXCEEDS_MU, 0);
   pb = base; pb.feet[1][0] += 1.0;
   expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_OUT_OF_REACH, 2);
-  pb = base; pb.feet[3][0] = 0.0; pb.feet[3][1] = -0.25; pb.feet[3][2] = -0.3;
-  expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_YAW_SINGULAR, 4);
+  pb = base;   /* stance leg 1 with its foot behind the hip: past the yaw limit */
+  pb.feet[0][0] = -0.2;
+  pb.feet[0][1] = 0.20;
+  expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_JOINT_LIMIT, 1);
   pb = base; pb.load[2] = 250;   /* the feet would have to pull */
   expect(&pb, HF_METHOD_REDUCED, FD_INFEASIBLE, FD_R_MUST_PULL, 0);
   /* collinear stance feet cannot resist a moment about their line */
@@ -265,6 +267,45 @@ START_TEST(bad_input_classes)
   pb.feet[2][0] = -0.305; pb.feet[2][1] = 0.3; pb.feet[2][2] = -0.35;
   expect(&pb, HF_METHOD_QP, FD_DEGENERATE, FD_R_RANK, 0);
   expect(&pb, HF_METHOD_REDUCED, FD_DEGENERATE, FD_R_RANK, 0);
+  /* three collinear feet: rank 5 of 6 (no moment about their line), both methods */
+  fd_result r;
+  FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r);
+  ck_assert_double_eq(r.reason_value, 5.0);
+  FD_Solve(solver, &robot, &pb, HF_METHOD_REDUCED, &r);
+  ck_assert_double_eq(r.reason_value, 5.0);
+}
+END_TEST
+
+START_TEST(swing_legs_do_not_block_the_stance)
+{
+  /* a swing target out of reach or on the yaw axis leaves the stance
+   * forces exactly as they are: a warning, not a failure */
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  fd_result ref, r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &ref), FD_OK);
+  ck_assert_int_eq(ref.reason, FD_R_NONE);
+  pb.feet[4][0] += 2.0;   /* leg 5 swings to a target 2 m away */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+  ck_assert_int_eq(r.reason, FD_R_OUT_OF_REACH);
+  ck_assert_int_eq(r.reason_leg, 5);
+  ck_assert_int_eq(r.kin[4], KIN_OUT_OF_REACH);
+  char why[256];
+  FD_DescribeResult(&r, why, sizeof why);
+  ck_assert_ptr_nonnull(strstr(why, "warning: leg 5 (swing)"));
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int c = 0; c < 3; c++)
+      ck_assert_double_eq(r.forces[j][c], ref.forces[j][c]);
+  ck_assert(TU_ResultFinite(&r));
+  /* leg 4 swinging right below its hip yaw axis: q1 undefined, 0 chosen */
+  paper_stance(&pb, 0.1);
+  pb.feet[3][0] = robot.leg[3].hip[0];
+  pb.feet[3][1] = robot.leg[3].hip[1];
+  pb.feet[3][2] = -0.3;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+  ck_assert_int_eq(r.reason, FD_R_NONE);
+  ck_assert_int_eq(r.kin[3], KIN_SINGULAR);
+  ck_assert_double_eq(r.joints[3][0], 0.0);
 }
 END_TEST
 
@@ -306,6 +347,7 @@ int main(void)
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
+  tcase_add_test(tc, swing_legs_do_not_block_the_stance);
   tcase_add_test(tc, double_support_at_delta_one);
   suite_add_tcase(s, tc);
   return TU_Run(s);

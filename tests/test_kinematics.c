@@ -182,7 +182,9 @@ START_TEST(atan2_matches_libm)
   }
   ck_assert_double_le(worst, 1e-15);
   const double cases[][2] = {{0.0, 1.0}, {0.0, -1.0}, {-0.0, -1.0}, {1.0, 0.0}, {-1.0, 0.0},
-                             {0.0, 0.0}, {-0.0, 0.0}, {1e-300, 1.0}, {1.0, 1e-300}};
+                             {0.0, 0.0}, {-0.0, 0.0}, {1e-300, 1.0}, {1.0, 1e-300},
+                             {1.7e308, 1e308}, {-1e308, 1.7e308}, {2e-323, 3e-323},
+                             {-3e-323, -2e-323}, {1e-310, 1e-309}};
   for (unsigned i = 0; i < sizeof cases / sizeof cases[0]; i++)
     ck_assert_double_eq_tol(KIN_Atan2(cases[i][0], cases[i][1]), atan2(cases[i][0], cases[i][1]),
                             1e-15);

@@ -41,18 +41,23 @@ START_TEST(solve_allocates_nothing)
   problems[298].feet[1][0] += 2.0;                /* unreachable */
   problems[297].load[2] = 400.0;                  /* infeasible */
   const hf_method methods[3] = {HF_METHOD_REDUCED, HF_METHOD_QP, HF_METHOD_AUTO};
+  hf_robot torque = robot;   /* the torque-weighted objective with p from leg weight */
+  torque.weights = HF_WEIGHTS_TORQUE;
+  torque.femur_mass = 0.3;
+  torque.tibia_mass = 0.2;
   long solved = 0;
   counting = 1;
   allocations = 0;
-  for (int m = 0; m < 3; m++)
-    for (int i = 0; i < 300; i++) {
-      fd_result r;
-      FD_Solve(solver, &robot, &problems[i], methods[m], &r);
-      solved += r.status == FD_OK;
-    }
+  for (int w = 0; w < 2; w++)
+    for (int m = 0; m < 3; m++)
+      for (int i = 0; i < 300; i++) {
+        fd_result r;
+        FD_Solve(solver, w ? &torque : &robot, &problems[i], methods[m], &r);
+        solved += r.status == FD_OK;
+      }
   counting = 0;
   ck_assert_int_eq(allocations, 0);
-  ck_assert_int_gt(solved, 400);
+  ck_assert_int_gt(solved, 800);
   /* the counter does count: */
   counting = 1;
   void *p = malloc(16);

@@ -45,7 +45,8 @@ proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml"],
 check(proc.returncode == 0, "exit status 0 (got %d, stderr %r)" % (proc.returncode, proc.stderr))
 out = [json.loads(l) for l in proc.stdout.splitlines()]
 check(len(out) == 10, "one result per non-blank line (got %d)" % len(out))
-keys = {"status", "reason", "method", "forces", "joints", "torques", "objective", "residual", "solve_ns"}
+keys = {"status", "reason", "method", "forces", "joints", "torques", "objective", "residual", "solve_ns",
+        "leg_kinematics"}
 for i, r in enumerate(out):
     check(keys <= set(r), "line %d has every output key" % (i + 1))
     flat = [v for m in ("forces", "joints", "torques") for row in r[m] for v in row]

@@ -110,6 +110,11 @@ int main(int argc, char **argv)
       FD_Solve(solver, &req.robot, &req.problem, req.method, &res);
       const long long t1 = now_ns();
       n = PJ_FormatResult(&res, NULL, t1 - t0, out, 65536);
+      if (n < 0) {   /* never expected: the solver writes no NaN */
+        snprintf(err, sizeof err, "line %ld: internal error: the result could not be written "
+                                  "as JSON (non-finite value)", lineno);
+        n = PJ_FormatInvalid(err, out, 65536);
+      }
     }
     if (n < 0 || puts(out) == EOF) {
       fprintf(stderr, "hexforce-solve: cannot write the result of line %ld\n", lineno);

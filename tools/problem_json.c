@@ -169,12 +169,25 @@ out:
   return rc;
 }
 
+/* 6 x 3 as nested arrays; NULL if any value cannot be written (jansson
+ * refuses NaN and Inf: the line then fails loudly instead of losing a row). */
 static json_t *matrix_json(const double (*m)[3])
 {
   json_t *a = json_array();
-  for (int j = 0; j < HF_LEGS; j++)
-    json_array_append_new(a, json_pack("[fff]", m[j][0], m[j][1], m[j][2]));
+  for (int j = 0; a && j < HF_LEGS; j++) {
+    json_t *row = json_pack("[fff]", m[j][0], m[j][1], m[j][2]);
+    if (!row || json_array_append_new(a, row) != 0) {
+      json_decref(a);
+      a = NULL;
+    }
+  }
   return a;
+}
+
+/* Sets key to value, taking ownership; -1 if value is NULL (a failed pack). */
+static int set_new(json_t *o, const char *key, json_t *value)
+{
+  return value ? json_object_set_new(o, key, value) : -1;
 }
 
 static int dump(json_t *o, char *buf, size_t len)
@@ -196,21 +209,33 @@ int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns
     reason = why;
   }
   json_t *o = json_object();
-  json_object_set_new(o, "status", json_string(FD_StatusName(res->status)));
-  json_object_set_new(o, "reason", json_string(reason));
-  json_object_set_new(o, "method", json_string(ROB_MethodName(res->method)));
-  json_object_set_new(o, "forces", matrix_json(res->forces));
-  json_object_set_new(o, "joints", matrix_json(res->joints));
-  json_object_set_new(o, "torques", matrix_json(res->torques));
-  json_object_set_new(o, "objective", json_real(res->objective));
-  json_object_set_new(o, "residual", json_real(res->residual));
-  json_object_set_new(o, "solve_ns", json_integer(solve_ns));
+  if (!o)
+    return -1;
+  int bad = 0;
+  bad |= set_new(o, "status", json_string(FD_StatusName(res->status)));
+  bad |= set_new(o, "reason", json_string(reason));
+  bad |= set_new(o, "method", json_string(ROB_MethodName(res->method)));
+  bad |= set_new(o, "forces", matrix_json(res->forces));
+  bad |= set_new(o, "joints", matrix_json(res->joints));
+  bad |= set_new(o, "torques", matrix_json(res->torques));
+  bad |= set_new(o, "objective", json_real(res->objective));
+  bad |= set_new(o, "residual", json_real(res->residual));
+  bad |= set_new(o, "solve_ns", json_integer(solve_ns));
+  json_t *legs = json_array();
+  for (int j = 0; legs && j < HF_LEGS; j++)
+    if (json_array_append_new(legs, json_string(KIN_StatusName(res->kin[j]))) != 0)
+      bad = -1;
+  bad |= set_new(o, "leg_kinematics", legs);
   if (res->method == HF_METHOD_REDUCED && res->status == FD_OK) {
-    json_object_set_new(o, "k", json_real(res->k));
-    json_object_set_new(o, "mu_star", json_real(res->mu_star));
+    bad |= set_new(o, "k", json_real(res->k));
+    bad |= set_new(o, "mu_star", json_real(res->mu_star));
   }
   if (res->method == HF_METHOD_QP)
-    json_object_set_new(o, "qp_iterations", json_integer(res->qp_iterations));
+    bad |= set_new(o, "qp_iterations", json_integer(res->qp_iterations));
+  if (bad) {
+    json_decref(o);
+    return -1;
+  }
   return dump(o, buf, len);
 }
 
