@@ -65,9 +65,16 @@ static double wrap_angle(double a)
  * time of the six-leg IK; this one is branch-free, so the pairs of all legs
  * overlap in the pipeline. Octant reduction to t = min/max in [0, 1]; then
  * atan(t) = atan(c) + atan((t - c)/(1 + t c)) with c = 0, tan(pi/8) or 1 so
- * that |u| <= tan(pi/16) and the Taylor series of atan(u)/u in z = u^2 <=
- * 0.0396 reaches double precision in 12 terms (exact reciprocals of odd
- * numbers), evaluated by Estrin's scheme for a short dependency chain. */
+ * that |u| <= tan(pi/16); there atan(u)/u is a degree-7 polynomial in
+ * z = u^2 <= 0.0396 (interpolated at Chebyshev nodes in 40-digit arithmetic:
+ * |error| < 3e-17 rad), evaluated by Estrin's scheme for a short chain. */
+#define ATAN_C1 -0.333333333333303
+#define ATAN_C2 0.19999999998387274
+#define ATAN_C3 -0.14285713958739707
+#define ATAN_C4 0.11111078496327897
+#define ATAN_C5 -0.09089137172696543
+#define ATAN_C6 0.07638668630871698
+#define ATAN_C7 -0.0580909140881854
 #define TAN_PI_16 0.19891236737965800691
 #define TAN_3PI_16 0.66817863791929891999
 #define TAN_PI_8 0.41421356237309504880
@@ -88,10 +95,10 @@ static void atan2_batch(const double *y, const double *x, double *out, int n)
     const double off = r2 ? HF_PI / 4 : r1 ? HF_PI / 8 : 0.0;
     const double den = mx + c * mn;
     const double u = den > 0.0 ? (mn - c * mx) / den : 0.0;
-    const double z = u * u, z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
-    const double a0 = 1.0 - z / 3, a1 = 1.0 / 5 - z / 7, a2 = 1.0 / 9 - z / 11,
-                 a3 = 1.0 / 13 - z / 15, a4 = 1.0 / 17 - z / 19, a5 = 1.0 / 21 - z / 23;
-    const double poly = (a0 + a1 * z2) + (a2 + a3 * z2) * z4 + (a4 + a5 * z2) * z8;
+    const double z = u * u, z2 = z * z, z4 = z2 * z2;
+    const double a0 = 1.0 + ATAN_C1 * z, a1 = ATAN_C2 + ATAN_C3 * z, a2 = ATAN_C4 + ATAN_C5 * z,
+                 a3 = ATAN_C6 + ATAN_C7 * z;
+    const double poly = (a0 + a1 * z2) + (a2 + a3 * z2) * z4;
     double a = off + u * poly;
     a = swap ? HF_PI / 2 - a : a;
     a = signbit(x[i]) ? HF_PI - a : a;
