@@ -6,6 +6,7 @@
  * script bench/compare_solvers.py adds DAQP and OSQP on the dumped QPs.
  *
  * usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR] [--set NAME]
+ *                       [--repeat N]
  */
 #include <errno.h>
 #include <math.h>
@@ -106,6 +107,7 @@ int main(int argc, char **argv)
   const char *only = NULL;
   long count = 10000;
   int dump_count = 2000;
+  int repeat = 5;
   for (int i = 1; i < argc; i++) {
     if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) robot_path = argv[++i];
     else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) json_path = argv[++i];
@@ -113,14 +115,15 @@ int main(int argc, char **argv)
     else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) count = atol(argv[++i]);
     else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) dump_count = atoi(argv[++i]);
     else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) only = argv[++i];
+    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = atoi(argv[++i]);
     else {
       fprintf(stderr, "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
-                      " [--dump-count N] [--set NAME]\n");
+                      " [--dump-count N] [--set NAME] [--repeat N]\n");
       return 2;
     }
   }
-  if (count < 100 || count > 10000000) {
-    fprintf(stderr, "hexforce-bench: --count must be 100..10000000\n");
+  if (count < 100 || count > 10000000 || repeat < 1 || repeat > 100) {
+    fprintf(stderr, "hexforce-bench: --count must be 100..10000000, --repeat 1..100\n");
     return 2;
   }
   hf_robot base;
@@ -144,7 +147,8 @@ int main(int argc, char **argv)
   if (json)
     fprintf(json, "{\"robot\":\"%s\",\"count\":%ld,\"sets\":[", robot_path, count);
   printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
-         "(IK + Jacobians + assembly + solve)\n\n", robot_path, count);
+         "(IK + Jacobians + assembly + solve), best of %d per problem\n\n", robot_path, count,
+         repeat);
   printf("%-24s %8s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "iters");
 
   for (int si = 0; si < NSETS; si++) {
@@ -212,15 +216,28 @@ int main(int argc, char **argv)
       FD_Solve(solver, &robot, &problems[i], bs->method, &res);
     FD_ResetWarmStart(solver);
     for (long i = 0; i < count; i++) {
-      if (bs->warm && i % 100 == 0)
-        FD_ResetWarmStart(solver);   /* each sequence starts cold */
       /* the daemon solves a state it has just written: time it from cache,
-       * not from a 4 MB array of problems */
+       * not from a 4 MB array of problems. Each problem is timed `repeat`
+       * times and the fastest kept, as the DAQP comparison does for DAQP;
+       * a warm solve is always warm from the previous problem of its
+       * sequence (re-solved untimed first), never from itself. */
       const fd_problem pb = problems[i];
-      const long long t0 = now_ns();
-      const fd_status st = FD_Solve(solver, &robot, &pb, bs->method, &res);
-      const long long t1 = now_ns();
-      ns[i] = t1 - t0;
+      const int first_of_sequence = bs->warm && i % 100 == 0;
+      fd_status st = FD_OK;
+      long long best = -1;
+      for (int rep = 0; rep < repeat; rep++) {
+        if (bs->warm) {
+          FD_ResetWarmStart(solver);
+          if (!first_of_sequence)
+            FD_Solve(solver, &robot, &problems[i - 1], bs->method, &res);
+        }
+        const long long t0 = now_ns();
+        st = FD_Solve(solver, &robot, &pb, bs->method, &res);
+        const long long t1 = now_ns();
+        if (best < 0 || t1 - t0 < best)
+          best = t1 - t0;
+      }
+      ns[i] = best;
       iters += res.qp_iterations;
       if (st != FD_OK) {
         fprintf(stderr, "hexforce-bench: %s: problem %ld became infeasible\n", bs->name, i);
@@ -246,17 +263,22 @@ int main(int argc, char **argv)
     printf("%-24s %8ld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx,
            (double)iters / (double)count);
     if (json)
-      fprintf(json, "%s{\"set\":\"%s\",\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
+      fprintf(json, "%s{\"set\":\"%s\",\"repeat\":%d,\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
                     "\"max_ns\":%lld,\"mean_iterations\":%.2f}",
-              si ? "," : "", bs->name, count, med, p99, mx, (double)iters / (double)count);
+              si ? "," : "", bs->name, repeat, count, med, p99, mx, (double)iters / (double)count);
   }
   /* Baseline in the same run: the cost of reading the clock twice, which
    * every figure above includes. */
   if (!only || strcmp(only, "clock") == 0) {
     for (long i = 0; i < count; i++) {
-      const long long t0 = now_ns();
-      const long long t1 = now_ns();
-      ns[i] = t1 - t0;
+      long long best = -1;
+      for (int rep = 0; rep < repeat; rep++) {
+        const long long t0 = now_ns();
+        const long long t1 = now_ns();
+        if (best < 0 || t1 - t0 < best)
+          best = t1 - t0;
+      }
+      ns[i] = best;
     }
     qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
     printf("%-24s %8ld %10lld %10lld %10lld %8s   (baseline: timer overhead)\n", "clock", count,
@@ -275,10 +297,15 @@ int main(int argc, char **argv)
     volatile double sink = 0.0;
     for (long i = 0; i < count; i++) {
       const fd_problem pb = problems[i];
-      const long long t0 = now_ns();
-      KIN_InverseAll(&base, pb.feet, q, jac, kst, bad);
-      const long long t1 = now_ns();
-      ns[i] = t1 - t0;
+      long long best = -1;
+      for (int rep = 0; rep < repeat; rep++) {
+        const long long t0 = now_ns();
+        KIN_InverseAll(&base, pb.feet, q, jac, kst, bad);
+        const long long t1 = now_ns();
+        if (best < 0 || t1 - t0 < best)
+          best = t1 - t0;
+      }
+      ns[i] = best;
       sink += q[0][0];
     }
     (void)sink;
