@@ -332,12 +332,14 @@ double objective_at(const qp_problem *p, const Vec &x)
   return obj;
 }
 
+// NaN and Inf survive a sum of absolute values (which cannot cancel), so
+// one test at the end finds them: the input check costs an add an element.
 bool all_finite(const double *v, long count)
 {
+  double sum = 0.0;
   for (long i = 0; i < count; i++)
-    if (!std::isfinite(v[i]))
-      return false;
-  return true;
+    sum += std::fabs(v[i]);
+  return std::isfinite(sum);
 }
 
 // Initial J = L^-T from H = L L^T. Returns false if H is not positive definite.
@@ -431,9 +433,15 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
       (p->meq && (!all_finite(p->Aeq, static_cast<long>(p->meq) * n) ||
                   !all_finite(p->beq, p->meq))))
     return QP_BAD_INPUT;
-  for (int i = 0; i < p->nineq; i++) {
-    const qp_row &rw = p->rows[i];
-    if (rw.block < 0 || 3 * rw.block + 2 >= n || !all_finite(rw.a, 3) || !std::isfinite(rw.ub))
+  {
+    double sum = 0.0;
+    bool blocks_ok = true;
+    for (int i = 0; i < p->nineq; i++) {
+      const qp_row &rw = p->rows[i];
+      blocks_ok &= rw.block >= 0 && 3 * rw.block + 2 < n;
+      sum += std::fabs(rw.a[0]) + std::fabs(rw.a[1]) + std::fabs(rw.a[2]) + std::fabs(rw.ub);
+    }
+    if (!blocks_ok || !std::isfinite(sum))
       return QP_BAD_INPUT;
   }
 
