@@ -68,6 +68,15 @@ add_executable(hexforce-solve tools/hexforce_solve.c)
 target_link_libraries(hexforce-solve PRIVATE hexforce_problem_json hexforce_config)
 target_compile_definitions(hexforce-solve PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
 
+# drivers/: motor protocols (method tables), candump log lines, bus budget.
+# Pure encoding and arithmetic here; the SocketCAN transport joins later.
+add_library(hexforce_drivers STATIC
+  drivers/driver_mit.c
+  drivers/candump.c
+  drivers/bus_budget.c)
+target_include_directories(hexforce_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hexforce_drivers PUBLIC m)
+
 # sim_replay/: the paper's crawl scenario and the offline crawl tool.
 add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)

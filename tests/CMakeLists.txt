@@ -3,7 +3,7 @@ function(hexforce_test name)
   add_executable(${name} ${name}.c ${ARGN})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/bench)
   target_link_libraries(${name} PRIVATE hexforce_control hexforce_config hexforce_crawl
-                        PkgConfig::CHECK)
+                        hexforce_drivers PkgConfig::CHECK)
   target_compile_definitions(${name} PRIVATE
     HEXFORCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
@@ -16,6 +16,7 @@ hexforce_test(test_qp ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_reduced ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_config)
+hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 
 # The allocation counter replaces malloc, which the sanitizers also do.
 if(NOT HEXFORCE_SANITIZE)

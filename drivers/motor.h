@@ -1,0 +1,94 @@
+/*
+ * motor.h: the motor-protocol method table (one per protocol, as gpsd's
+ * drivers), the setpoint and feedback every protocol speaks in SI units,
+ * and the per-motor configuration. Pure encoding and decoding: frames in,
+ * frames out; sending them is drivers/can_transport's job.
+ *
+ * Every function returns the number of frames written (>= 0), or a negative
+ * MOT_E* code. No function allocates or does I/O.
+ */
+#ifndef HEXFORCE_DRIVERS_MOTOR_H
+#define HEXFORCE_DRIVERS_MOTOR_H
+
+#include <stdint.h>
+
+#include "drivers/can_frame.h"
+
+#define MOT_E_NOT_FINITE -1   /* a NaN or Inf in the setpoint: nothing encoded */
+#define MOT_E_SPACE -2        /* the output array is too small */
+#define MOT_E_NOT_MINE -3     /* the frame is not this motor's reply */
+#define MOT_E_MALFORMED -4    /* the frame is this motor's but cannot be decoded */
+#define MOT_E_CONFIG -5       /* the motor configuration is unusable */
+
+/* Ranges of the MIT-mode (mini-cheetah) fields; drives differ, so they come
+ * from the configuration (AK80-9 is built in). */
+typedef struct {
+  const char *name;
+  double p_min, p_max;     /* rad */
+  double v_min, v_max;     /* rad/s */
+  double kp_min, kp_max;   /* N m / rad */
+  double kd_min, kd_max;   /* N m s / rad */
+  double t_min, t_max;     /* N m (commands and replies) */
+} mit_ranges;
+
+/* The built-in AK80-9 ranges (p +-12.5, v +-50, Kp 0-500, Kd 0-5, t +-18). */
+extern const mit_ranges MOT_AK80_9;
+
+typedef struct {
+  uint32_t node_id;        /* CAN id of the motor (MIT) or CANopen node (1..127) */
+  uint32_t master_id;      /* MIT: id the replies come from (default 0) */
+  mit_ranges mit;          /* MIT: field ranges */
+  double rated_torque;     /* CiA 402: 0x6076, N m (target torque is per-mille of it) */
+  double counts_per_rad;   /* CiA 402: position counts per radian at the motor */
+} motor_config;
+
+typedef struct {
+  double q;       /* position target, rad */
+  double qd;      /* velocity target, rad/s */
+  double kp;      /* position gain */
+  double kd;      /* velocity gain */
+  double tau;     /* feed-forward torque, N m */
+} motor_setpoint;
+
+/* Which fields of a setpoint were clamped to the drive's range (bits). */
+#define MOT_CLAMP_Q 1u
+#define MOT_CLAMP_QD 2u
+#define MOT_CLAMP_KP 4u
+#define MOT_CLAMP_KD 8u
+#define MOT_CLAMP_TAU 16u
+
+typedef struct {
+  double q, qd, tau;       /* decoded, SI */
+  int has_temperature;
+  double temperature;      /* deg C, when the reply carries it */
+  int has_error;
+  uint32_t error;          /* drive error code, when the reply carries it */
+} motor_feedback;
+
+typedef struct motor_driver {
+  const char *name;        /* "mit", "cia402" */
+  /* frames that enter the drive's operating mode */
+  int (*enable)(const motor_config *cfg, hf_can_frame *out, int max);
+  /* frames that leave it (motor free) */
+  int (*disable)(const motor_config *cfg, hf_can_frame *out, int max);
+  /* frames that make the present position the zero */
+  int (*set_zero)(const motor_config *cfg, hf_can_frame *out, int max);
+  /* one cycle's setpoint; *clamped (may be NULL) gets MOT_CLAMP_* bits */
+  int (*encode)(const motor_config *cfg, const motor_setpoint *sp, hf_can_frame *out, int max,
+                unsigned *clamped);
+  /* 1 if frame is this motor's feedback (decoded into *fb), MOT_E_NOT_MINE
+   * if it is someone else's, MOT_E_MALFORMED if it is ours but broken */
+  int (*decode)(const motor_config *cfg, const hf_can_frame *frame, motor_feedback *fb);
+} motor_driver;
+
+extern const motor_driver MOT_DRIVER_MIT;
+
+/* The driver named `name` ("mit", ...), or NULL. */
+const motor_driver *MOT_FindDriver(const char *name);
+
+/* MIT-mode quantisation (exposed for tests and the DBC): x clamped to
+ * [min, max], then (int)((x - min) (2^bits - 1) / (max - min)). */
+unsigned MOT_FloatToUint(double x, double min, double max, int bits);
+double MOT_UintToFloat(unsigned u, double min, double max, int bits);
+
+#endif
