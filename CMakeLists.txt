@@ -71,7 +71,9 @@ target_compile_definitions(hexforce-solve PRIVATE HEXFORCE_VERSION="${PROJECT_VE
 # drivers/: motor protocols (method tables), candump log lines, bus budget.
 # Pure encoding and arithmetic here; the SocketCAN transport joins later.
 add_library(hexforce_drivers STATIC
+  drivers/motor.c
   drivers/driver_mit.c
+  drivers/driver_cia402.c
   drivers/candump.c
   drivers/bus_budget.c)
 target_include_directories(hexforce_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

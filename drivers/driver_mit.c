@@ -54,20 +54,23 @@ static int special(const motor_config *cfg, uint8_t last, hf_can_frame *out, int
   return 1;
 }
 
-static int mit_enable(const motor_config *cfg, hf_can_frame *out, int max)
+static int mit_enable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
+  st->enable_requested = 1;
   return special(cfg, 0xFC, out, max);
 }
 
-static int mit_disable(const motor_config *cfg, hf_can_frame *out, int max)
+static int mit_disable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
+  st->enable_requested = 0;
   return special(cfg, 0xFD, out, max);
 }
 
 /* The zero command is only accepted by the drive outside motor mode: exit
  * first (FD), then zero (FE). */
-static int mit_set_zero(const motor_config *cfg, hf_can_frame *out, int max)
+static int mit_set_zero(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
+  st->enable_requested = 0;   /* the FD leaves motor mode */
   if (max < 2)
     return MOT_E_SPACE;
   if (special(cfg, 0xFD, &out[0], 1) < 0)
@@ -76,9 +79,10 @@ static int mit_set_zero(const motor_config *cfg, hf_can_frame *out, int max)
   return 2;
 }
 
-static int mit_encode(const motor_config *cfg, const motor_setpoint *sp, hf_can_frame *out,
-                      int max, unsigned *clamped)
+static int mit_encode(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
+                      hf_can_frame *out, int max, unsigned *clamped)
 {
+  (void)st;
   const mit_ranges *r = &cfg->mit;
   if (max < 1)
     return MOT_E_SPACE;
@@ -114,7 +118,8 @@ static int mit_encode(const motor_config *cfg, const motor_setpoint *sp, hf_can_
   return 1;
 }
 
-static int mit_decode(const motor_config *cfg, const hf_can_frame *f, motor_feedback *fb)
+static int mit_decode(const motor_config *cfg, motor_state *st, const hf_can_frame *f, double now,
+                      motor_feedback *fb)
 {
   const mit_ranges *r = &cfg->mit;
   if ((f->id & (CANF_EFF | CANF_RTR | CANF_ERR)) || (f->id & CANF_SFF_MASK) != cfg->master_id ||
@@ -126,6 +131,7 @@ static int mit_decode(const motor_config *cfg, const hf_can_frame *f, motor_feed
   const unsigned v = (unsigned)f->data[3] << 4 | f->data[4] >> 4;
   const unsigned t = (unsigned)(f->data[4] & 0xF) << 8 | f->data[5];
   memset(fb, 0, sizeof *fb);
+  st->last_rx = now;
   fb->q = MOT_UintToFloat(p, r->p_min, r->p_max, 16);
   fb->qd = MOT_UintToFloat(v, r->v_min, r->v_max, 12);
   fb->tau = MOT_UintToFloat(t, r->t_min, r->t_max, 12);
@@ -142,9 +148,3 @@ static int mit_decode(const motor_config *cfg, const hf_can_frame *f, motor_feed
 const motor_driver MOT_DRIVER_MIT = {"mit", mit_enable, mit_disable, mit_set_zero, mit_encode,
                                      mit_decode};
 
-const motor_driver *MOT_FindDriver(const char *name)
-{
-  if (name && strcmp(name, "mit") == 0)
-    return &MOT_DRIVER_MIT;
-  return NULL;
-}

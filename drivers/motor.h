@@ -65,23 +65,62 @@ typedef struct {
   uint32_t error;          /* drive error code, when the reply carries it */
 } motor_feedback;
 
+/* What a driver remembers about its motor between cycles (the CiA 402
+ * state machine, liveness). Zero-initialise with MOT_InitState. */
+typedef struct {
+  double last_rx;            /* s (caller's clock), last frame from the motor; < 0 never */
+  double last_heartbeat;     /* s, last CANopen heartbeat; < 0 never */
+  int enable_requested;      /* set by enable(), cleared by disable() */
+  int have_statusword;
+  uint16_t statusword;       /* CiA 402 0x6041, last received */
+  uint16_t controlword;      /* CiA 402 0x6040, last sent */
+  int have_nmt;
+  uint8_t nmt_state;         /* last heartbeat: 0x05 operational, 0x7F pre-op, 0x04 stopped */
+  int32_t position;          /* CiA 402 raw 0x6064 / 0x606C / 0x6077, last received */
+  int32_t velocity;
+  int16_t torque;
+} motor_state;
+
+void MOT_InitState(motor_state *st);
+
+/* Seconds since the motor was last heard (reply, PDO or heartbeat) at
+ * `now`; INFINITY if never. */
+double MOT_Age(const motor_state *st, double now);
+
 typedef struct motor_driver {
   const char *name;        /* "mit", "cia402" */
-  /* frames that enter the drive's operating mode */
-  int (*enable)(const motor_config *cfg, hf_can_frame *out, int max);
-  /* frames that leave it (motor free) */
-  int (*disable)(const motor_config *cfg, hf_can_frame *out, int max);
+  /* frames that start the drive's operating mode (CiA 402: the rest of the
+   * enable sequence follows the statusword, cycle by cycle, in encode) */
+  int (*enable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
+  /* frames that leave it (motor free, no torque) */
+  int (*disable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
   /* frames that make the present position the zero */
-  int (*set_zero)(const motor_config *cfg, hf_can_frame *out, int max);
+  int (*set_zero)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
   /* one cycle's setpoint; *clamped (may be NULL) gets MOT_CLAMP_* bits */
-  int (*encode)(const motor_config *cfg, const motor_setpoint *sp, hf_can_frame *out, int max,
-                unsigned *clamped);
-  /* 1 if frame is this motor's feedback (decoded into *fb), MOT_E_NOT_MINE
-   * if it is someone else's, MOT_E_MALFORMED if it is ours but broken */
-  int (*decode)(const motor_config *cfg, const hf_can_frame *frame, motor_feedback *fb);
+  int (*encode)(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
+                hf_can_frame *out, int max, unsigned *clamped);
+  /* 1 if frame is this motor's feedback (decoded into *fb, which holds the
+   * latest of everything heard), 0 if it is this motor's but carries no
+   * feedback (a heartbeat), MOT_E_NOT_MINE if it is someone else's,
+   * MOT_E_MALFORMED if it is ours but broken. `now` stamps liveness. */
+  int (*decode)(const motor_config *cfg, motor_state *st, const hf_can_frame *frame, double now,
+                motor_feedback *fb);
 } motor_driver;
 
 extern const motor_driver MOT_DRIVER_MIT;
+extern const motor_driver MOT_DRIVER_CIA402;
+
+/* CiA 402 state from a statusword (0x6041), as design.md section 5. */
+typedef enum {
+  CIA_NOT_READY, CIA_SWITCH_ON_DISABLED, CIA_READY_TO_SWITCH_ON, CIA_SWITCHED_ON,
+  CIA_OPERATION_ENABLED, CIA_QUICK_STOP_ACTIVE, CIA_FAULT_REACTION, CIA_FAULT
+} cia402_state;
+cia402_state MOT_Cia402State(uint16_t statusword);
+const char *MOT_Cia402StateName(cia402_state state);
+
+/* The SYNC frame (id 0x080, no data): one per bus per cycle, after the
+ * RPDOs, for CiA 402 drives in cyclic synchronous mode. */
+void MOT_Cia402Sync(hf_can_frame *out);
 
 /* The driver named `name` ("mit", ...), or NULL. */
 const motor_driver *MOT_FindDriver(const char *name);

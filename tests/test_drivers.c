@@ -29,56 +29,60 @@ static void hex(const hf_can_frame *f, char *out)
 START_TEST(mit_vectors)
 {
   const motor_config c = ak80(1);
+  motor_state st;
+  MOT_InitState(&st);
   hf_can_frame f[2];
   char h[17];
   unsigned clamped;
   /* the all-zero command of design.md section 5 */
   const motor_setpoint zero = {0, 0, 0, 0, 0};
-  ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &zero, f, 1, &clamped), 1);
+  ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &zero, f, 1, &clamped), 1);
   hex(&f[0], h);
   ck_assert_str_eq(h, "7FFF7FF0000007FF");
   ck_assert_uint_eq(f[0].id, 1);
   ck_assert_uint_eq(clamped, 0);
   /* extremes: every field at its maximum, then its minimum */
   const motor_setpoint hi = {12.5, 50, 500, 5, 18};
-  MOT_DRIVER_MIT.encode(&c, &hi, f, 1, &clamped);
+  MOT_DRIVER_MIT.encode(&c, &st, &hi, f, 1, &clamped);
   hex(&f[0], h);
   ck_assert_str_eq(h, "FFFFFFFFFFFFFFFF");
   const motor_setpoint lo = {-12.5, -50, 0, 0, -18};
-  MOT_DRIVER_MIT.encode(&c, &lo, f, 1, &clamped);
+  MOT_DRIVER_MIT.encode(&c, &st, &lo, f, 1, &clamped);
   hex(&f[0], h);
   ck_assert_str_eq(h, "0000000000000000");
   /* beyond the range: clamped, and said so */
   const motor_setpoint over = {100, -100, 900, -1, 40};
-  MOT_DRIVER_MIT.encode(&c, &over, f, 1, &clamped);
+  MOT_DRIVER_MIT.encode(&c, &st, &over, f, 1, &clamped);
   hex(&f[0], h);
   ck_assert_str_eq(h, "FFFF000FFF000FFF");
   ck_assert_uint_eq(clamped, MOT_CLAMP_Q | MOT_CLAMP_QD | MOT_CLAMP_KP | MOT_CLAMP_KD | MOT_CLAMP_TAU);
   /* the field layout: Kp in the low nibble of d3 and d4, Kd in d5 and the
    * high nibble of d6 (the sample code's bug ORs Kp into d6) */
   const motor_setpoint kp_only = {0, 0, 500, 0, 0};
-  MOT_DRIVER_MIT.encode(&c, &kp_only, f, 1, NULL);
+  MOT_DRIVER_MIT.encode(&c, &st, &kp_only, f, 1, NULL);
   hex(&f[0], h);
   ck_assert_str_eq(h, "7FFF7FFFFF0007FF");
   /* special frames */
-  ck_assert_int_eq(MOT_DRIVER_MIT.enable(&c, f, 1), 1);
+  ck_assert_int_eq(MOT_DRIVER_MIT.enable(&c, &st, f, 1), 1);
   hex(&f[0], h);
   ck_assert_str_eq(h, "FFFFFFFFFFFFFFFC");
-  ck_assert_int_eq(MOT_DRIVER_MIT.disable(&c, f, 1), 1);
+  ck_assert_int_eq(MOT_DRIVER_MIT.disable(&c, &st, f, 1), 1);
   hex(&f[0], h);
   ck_assert_str_eq(h, "FFFFFFFFFFFFFFFD");
-  ck_assert_int_eq(MOT_DRIVER_MIT.set_zero(&c, f, 2), 2);   /* FD before FE */
+  ck_assert_int_eq(MOT_DRIVER_MIT.set_zero(&c, &st, f, 2), 2);   /* FD before FE */
   hex(&f[0], h);
   ck_assert_str_eq(h, "FFFFFFFFFFFFFFFD");
   hex(&f[1], h);
   ck_assert_str_eq(h, "FFFFFFFFFFFFFFFE");
-  ck_assert_int_eq(MOT_DRIVER_MIT.set_zero(&c, f, 1), MOT_E_SPACE);
+  ck_assert_int_eq(MOT_DRIVER_MIT.set_zero(&c, &st, f, 1), MOT_E_SPACE);
 }
 END_TEST
 
 START_TEST(mit_rejects_non_finite)
 {
   const motor_config c = ak80(3);
+  motor_state st;
+  MOT_InitState(&st);
   hf_can_frame f;
   memset(&f, 0xAA, sizeof f);
   const double bad[] = {NAN, INFINITY, -INFINITY};
@@ -87,7 +91,7 @@ START_TEST(mit_rejects_non_finite)
       motor_setpoint sp = {0, 0, 0, 0, 0};
       double *v = field == 0 ? &sp.q : field == 1 ? &sp.qd : field == 2 ? &sp.kp : field == 3 ? &sp.kd : &sp.tau;
       *v = bad[k];
-      ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &sp, &f, 1, NULL), MOT_E_NOT_FINITE);
+      ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &sp, &f, 1, NULL), MOT_E_NOT_FINITE);
     }
   ck_assert_uint_eq(f.id, 0xAAAAAAAAu);   /* nothing written */
 }
@@ -97,18 +101,20 @@ START_TEST(mit_round_trip_within_one_step)
 {
   const motor_config c = ak80(7);
   const mit_ranges *r = &c.mit;
+  motor_state st;
+  MOT_InitState(&st);
   pg_rng rng;
   PG_Seed(&rng, 31);
   for (int n = 0; n < 100000; n++) {
     const motor_setpoint sp = {PG_Uniform(&rng, r->p_min, r->p_max), PG_Uniform(&rng, r->v_min, r->v_max),
                                0, 0, PG_Uniform(&rng, r->t_min, r->t_max)};
     hf_can_frame cmd;
-    ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &sp, &cmd, 1, NULL), 1);
+    ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &sp, &cmd, 1, NULL), 1);
     /* a reply carrying the same p, v and torque fields, as a drive echoes */
     hf_can_frame rep = {0, 6, {7, cmd.data[0], cmd.data[1], cmd.data[2],
                                (uint8_t)((cmd.data[3] & 0xF0) | (cmd.data[6] & 0x0F)), cmd.data[7], 0, 0}};
     motor_feedback fb;
-    ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &rep, &fb), 1);
+    ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &st, &rep, 1.0, &fb), 1);
     ck_assert_double_le(fabs(fb.q - sp.q), (r->p_max - r->p_min) / 65535.0);
     ck_assert_double_le(fabs(fb.qd - sp.qd), (r->v_max - r->v_min) / 4095.0);
     ck_assert_double_le(fabs(fb.tau - sp.tau), (r->t_max - r->t_min) / 4095.0);
@@ -120,20 +126,25 @@ END_TEST
 START_TEST(mit_decode_filters)
 {
   const motor_config c = ak80(5);
+  motor_state st;
+  MOT_InitState(&st);
+  ck_assert(isinf(MOT_Age(&st, 0.0)));
   motor_feedback fb;
   hf_can_frame rep8 = {0, 8, {5, 0x80, 0x00, 0x80, 0x08, 0x00, 41, 3}};
-  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &rep8, &fb), 1);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &st, &rep8, 2.5, &fb), 1);
   ck_assert(fb.has_temperature && fb.temperature == 41.0 && fb.has_error && fb.error == 3);
+  ck_assert_double_eq_tol(MOT_Age(&st, 3.0), 0.5, 1e-12);   /* liveness */
   hf_can_frame other = rep8;
   other.data[0] = 6;   /* another motor's reply */
-  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &other, &fb), MOT_E_NOT_MINE);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &st, &other, 3.0, &fb), MOT_E_NOT_MINE);
   hf_can_frame wrong_id = rep8;
   wrong_id.id = 0x10;   /* not from the master id */
-  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &wrong_id, &fb), MOT_E_NOT_MINE);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &st, &wrong_id, 3.0, &fb), MOT_E_NOT_MINE);
   hf_can_frame short7 = rep8;
   short7.len = 7;
-  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &short7, &fb), MOT_E_MALFORMED);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode(&c, &st, &short7, 3.0, &fb), MOT_E_MALFORMED);
   ck_assert_ptr_eq(MOT_FindDriver("mit"), &MOT_DRIVER_MIT);
+  ck_assert_ptr_eq(MOT_FindDriver("cia402"), &MOT_DRIVER_CIA402);
   ck_assert_ptr_null(MOT_FindDriver("canopen-ish"));
 }
 END_TEST
@@ -218,6 +229,111 @@ START_TEST(bus_budget_figures)
 }
 END_TEST
 
+/* A scripted CiA 402 drive: its statusword answers controlwords as the
+ * standard's state machine does; `fault_at` makes it fall into fault. */
+typedef struct {
+  uint16_t sw;
+  uint16_t last_cw;
+} scripted_drive;
+
+static void drive_step(scripted_drive *d, uint16_t cw)
+{
+  const cia402_state s = MOT_Cia402State(d->sw);
+  if (s == CIA_FAULT) {
+    if ((cw & 0x80) && !(d->last_cw & 0x80))
+      d->sw = 0x0240;   /* reset -> switch on disabled */
+  } else if ((cw & 0x87) == 0x06) {
+    d->sw = 0x0221;     /* shutdown -> ready to switch on */
+  } else if ((cw & 0x8F) == 0x07 && s == CIA_READY_TO_SWITCH_ON) {
+    d->sw = 0x0223;     /* switch on -> switched on */
+  } else if ((cw & 0x8F) == 0x0F && (s == CIA_SWITCHED_ON || s == CIA_OPERATION_ENABLED)) {
+    d->sw = 0x0227;     /* enable operation */
+  }
+  d->last_cw = cw;
+}
+
+static hf_can_frame tpdo1(uint32_t node, uint16_t sw, int32_t pos)
+{
+  hf_can_frame f = {0x180 + node, 6, {(uint8_t)sw, (uint8_t)(sw >> 8), (uint8_t)pos,
+                                      (uint8_t)(pos >> 8), (uint8_t)(pos >> 16), (uint8_t)(pos >> 24), 0, 0}};
+  return f;
+}
+
+START_TEST(cia402_state_machine)
+{
+  motor_config c;
+  memset(&c, 0, sizeof c);
+  c.node_id = 5;
+  c.rated_torque = 2.0;
+  c.counts_per_rad = 1000.0;
+  motor_state st;
+  MOT_InitState(&st);
+  hf_can_frame f[4];
+  motor_feedback fb;
+  ck_assert_int_eq(MOT_DRIVER_CIA402.enable(&c, &st, f, 4), 3);
+  ck_assert_uint_eq(f[0].id, 0x605);   /* SDO 0x6060 = 10 */
+  ck_assert(f[0].data[0] == 0x2F && f[0].data[1] == 0x60 && f[0].data[2] == 0x60 && f[0].data[4] == 10);
+  ck_assert(f[1].id == 0 && f[1].data[0] == 0x01 && f[1].data[1] == 5);   /* NMT start */
+  ck_assert(f[2].id == 0x205 && f[2].data[0] == 0x06);                     /* shutdown */
+  scripted_drive d = {0x0240, 0};
+  const motor_setpoint sp = {0, 0, 0, 0, 1.0};   /* 1 N m = 500 per-mille */
+  int16_t torque = 0;
+  uint16_t cw = (uint16_t)(f[2].data[0] | f[2].data[1] << 8);   /* enable's shutdown */
+  int steps = 0;
+  for (; steps < 10; steps++) {
+    drive_step(&d, cw);
+    hf_can_frame t = tpdo1(5, d.sw, 1234);
+    ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &t, 0.001 * steps, &fb), 1);
+    ck_assert_int_eq(MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL), 1);
+    cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
+    torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
+    if (MOT_Cia402State(d.sw) == CIA_OPERATION_ENABLED)
+      break;
+    ck_assert_int_eq(torque, 0);   /* no torque before operation enabled */
+  }
+  ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_OPERATION_ENABLED);
+  ck_assert_int_le(steps, 4);
+  ck_assert_int_eq(torque, 500);
+  ck_assert_double_eq_tol(fb.q, 1.234, 1e-12);
+  /* the drive faults: the driver resets it with a rising edge on bit 7 and
+   * enables again, torque 0 meanwhile */
+  d.sw = 0x0208;
+  int saw_reset = 0;
+  for (steps = 0; steps < 12; steps++) {
+    hf_can_frame t = tpdo1(5, d.sw, 0);
+    MOT_DRIVER_CIA402.decode(&c, &st, &t, 1.0 + 0.001 * steps, &fb);
+    if (MOT_Cia402State(d.sw) == CIA_FAULT)
+      ck_assert(fb.has_error);
+    MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+    const uint16_t cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
+    torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
+    saw_reset |= (cw & 0x80) != 0;
+    if (MOT_Cia402State(d.sw) != CIA_OPERATION_ENABLED)
+      ck_assert_int_eq(torque, 0);
+    drive_step(&d, cw);
+    if (MOT_Cia402State(d.sw) == CIA_OPERATION_ENABLED && steps > 2)
+      break;
+  }
+  ck_assert(saw_reset);
+  ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_OPERATION_ENABLED);
+  /* heartbeat: liveness, and a silent node ages */
+  hf_can_frame hb = {0x705, 1, {0x05}};
+  ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &hb, 5.0, &fb), 0);
+  ck_assert(st.have_nmt && st.nmt_state == 0x05);
+  ck_assert_double_eq_tol(MOT_Age(&st, 5.2), 0.2, 1e-12);
+  hf_can_frame other = {0x706, 1, {0x05}};
+  ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &other, 6.0, &fb), MOT_E_NOT_MINE);
+  /* disable: shutdown, torque 0; NaN refused */
+  ck_assert_int_eq(MOT_DRIVER_CIA402.disable(&c, &st, f, 1), 1);
+  ck_assert(f[0].data[0] == 0x06 && f[0].data[2] == 0 && f[0].data[3] == 0);
+  const motor_setpoint nan_sp = {0, 0, 0, 0, NAN};
+  ck_assert_int_eq(MOT_DRIVER_CIA402.encode(&c, &st, &nan_sp, f, 1, NULL), MOT_E_NOT_FINITE);
+  hf_can_frame sync;
+  MOT_Cia402Sync(&sync);
+  ck_assert(sync.id == 0x080 && sync.len == 0);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("drivers");
@@ -227,6 +343,7 @@ int main(void)
   tcase_add_test(tc, mit_rejects_non_finite);
   tcase_add_test(tc, mit_round_trip_within_one_step);
   tcase_add_test(tc, mit_decode_filters);
+  tcase_add_test(tc, cia402_state_machine);
   tcase_add_test(tc, candump_lines);
   tcase_add_test(tc, bus_budget_figures);
   suite_add_tcase(s, tc);

@@ -1,0 +1,28 @@
+/* motor.c: what every protocol shares: the driver registry, motor state
+ * and liveness. */
+#include <math.h>
+#include <string.h>
+
+#include "drivers/motor.h"
+
+const motor_driver *MOT_FindDriver(const char *name)
+{
+  if (name && strcmp(name, "mit") == 0)
+    return &MOT_DRIVER_MIT;
+  if (name && strcmp(name, "cia402") == 0)
+    return &MOT_DRIVER_CIA402;
+  return NULL;
+}
+
+void MOT_InitState(motor_state *st)
+{
+  memset(st, 0, sizeof *st);
+  st->last_rx = -1.0;
+  st->last_heartbeat = -1.0;
+}
+
+double MOT_Age(const motor_state *st, double now)
+{
+  const double last = st->last_rx > st->last_heartbeat ? st->last_rx : st->last_heartbeat;
+  return last < 0.0 ? INFINITY : now - last;
+}
