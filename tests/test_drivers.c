@@ -305,7 +305,7 @@ START_TEST(cia402_state_machine)
     if (MOT_Cia402State(d.sw) == CIA_FAULT)
       ck_assert(fb.has_error);
     MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
-    const uint16_t cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
+    cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
     torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
     saw_reset |= (cw & 0x80) != 0;
     if (MOT_Cia402State(d.sw) != CIA_OPERATION_ENABLED)
