@@ -68,14 +68,15 @@ add_executable(hexforce-solve tools/hexforce_solve.c)
 target_link_libraries(hexforce-solve PRIVATE hexforce_problem_json hexforce_config)
 target_compile_definitions(hexforce-solve PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
 
-# drivers/: motor protocols (method tables), candump log lines, bus budget.
-# Pure encoding and arithmetic here; the SocketCAN transport joins later.
+# drivers/: motor protocols (method tables), candump log lines, bus budget,
+# and the SocketCAN transport.
 add_library(hexforce_drivers STATIC
   drivers/motor.c
   drivers/driver_mit.c
   drivers/driver_cia402.c
   drivers/candump.c
-  drivers/bus_budget.c)
+  drivers/bus_budget.c
+  drivers/can_transport.c)
 target_include_directories(hexforce_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hexforce_drivers PUBLIC m)
 

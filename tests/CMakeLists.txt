@@ -17,6 +17,11 @@ hexforce_test(test_reduced ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_config)
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_can_transport)
+# Real virtual CAN interfaces: label vcan, run by scripts/test natively or
+# in tests/vm/run-in-vm; excluded from the plain ctest run (-LE vcan).
+hexforce_test(test_vcan)
+set_tests_properties(test_vcan PROPERTIES LABELS vcan RUN_SERIAL TRUE)
 
 # The allocation counter replaces malloc, which the sanitizers also do.
 if(NOT HEXFORCE_SANITIZE)

@@ -1,0 +1,225 @@
+/* test_vcan.c: the transport on real virtual CAN interfaces (label vcan):
+ * several interfaces at once, reply filters, kernel timestamps, an
+ * interface taken down and brought back, and one deleted and recreated.
+ * Needs root and a kernel with vcan: scripts/test runs it natively where
+ * vcan exists, else inside tests/vm/run-in-vm. It never skips: without
+ * vcan it fails. */
+#define _GNU_SOURCE
+#include "drivers/can_transport.h"
+
+#include <errno.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "test_util.h"
+
+static const char *names[3] = {"hfvcan0", "hfvcan1", "hfvcan2"};
+
+static int run(const char *cmd)
+{
+  return system(cmd);
+}
+
+static int link_add(const char *n)
+{
+  char cmd[128];
+  snprintf(cmd, sizeof cmd, "ip link add dev %s type vcan && ip link set up dev %s", n, n);
+  return run(cmd);
+}
+
+static int link_delete(const char *n)
+{
+  char cmd[128];
+  snprintf(cmd, sizeof cmd, "ip link delete dev %s 2>/dev/null", n);
+  return run(cmd);
+}
+
+static int link_set(const char *n, const char *state)
+{
+  char cmd[128];
+  snprintf(cmd, sizeof cmd, "ip link set %s dev %s", state, n);
+  return run(cmd);
+}
+
+static void setup(void)
+{
+  for (int i = 0; i < 3; i++) {
+    link_delete(names[i]);
+    ck_assert_msg(link_add(names[i]) == 0,
+                  "cannot create %s: this test needs root and the vcan module", names[i]);
+  }
+}
+
+static void teardown(void)
+{
+  for (int i = 0; i < 3; i++)
+    link_delete(names[i]);
+}
+
+/* An unfiltered raw socket on ifname, as a motor (or candump) would be. */
+static int peer(const char *ifname)
+{
+  const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK, CAN_RAW);
+  ck_assert_int_ge(fd, 0);
+  struct sockaddr_can a;
+  memset(&a, 0, sizeof a);
+  a.can_family = AF_CAN;
+  a.can_ifindex = (int)if_nametoindex(ifname);
+  ck_assert_int_eq(bind(fd, (struct sockaddr *)&a, sizeof a), 0);
+  return fd;
+}
+
+static void peer_send(int fd, uint32_t id, uint8_t b0)
+{
+  struct can_frame c;
+  memset(&c, 0, sizeof c);
+  c.can_id = id;
+  c.len = 6;
+  c.data[0] = b0;
+  ck_assert_int_eq(write(fd, &c, sizeof c), (int)sizeof c);
+}
+
+static int receive_all(cant_bus *b, hf_can_frame *in, cant_rx_meta *meta, int max)
+{
+  /* vcan delivers synchronously, but allow the softirq a moment */
+  int got = 0;
+  for (int tries = 0; tries < 50 && got < max; tries++) {
+    const int r = CANT_Receive(b, in + got, meta ? meta + got : NULL, max - got);
+    ck_assert_int_ge(r, 0);
+    got += r;
+    if (r == 0) {
+      struct timespec ts = {0, 1000000};
+      nanosleep(&ts, NULL);
+    }
+  }
+  return got;
+}
+
+START_TEST(filters_on_several_interfaces)
+{
+  char err[128];
+  const uint32_t replies[2] = {0x000, 0x011};
+  cant_bus *bus[3];
+  int peers[3];
+  for (int i = 0; i < 3; i++) {
+    bus[i] = CANT_Open(names[i], replies, 2, err, sizeof err);
+    ck_assert_msg(bus[i] != NULL, "%s", err);
+    peers[i] = peer(names[i]);
+  }
+  /* commands go out on each bus and reach that bus only */
+  hf_can_frame cmd[3];
+  for (int k = 0; k < 3; k++) {
+    memset(&cmd[k], 0, sizeof cmd[k]);
+    cmd[k].id = (uint32_t)(k + 1);
+    cmd[k].len = 8;
+  }
+  for (int i = 0; i < 3; i++)
+    ck_assert_int_eq(CANT_Send(bus[i], cmd, 3), 3);
+  for (int i = 0; i < 3; i++) {
+    struct can_frame c;
+    int n = 0;
+    while (read(peers[i], &c, sizeof c) == (int)sizeof c)
+      n++;
+    ck_assert_int_eq(n, 3);
+  }
+  /* replies: only ids 0x000 and 0x011 pass the filter, only on their bus */
+  peer_send(peers[1], 0x000, 7);
+  peer_send(peers[1], 0x123, 8);   /* not a reply: filtered out */
+  peer_send(peers[1], 0x011, 9);
+  hf_can_frame in[8];
+  cant_rx_meta meta[8];
+  ck_assert_int_eq(receive_all(bus[1], in, meta, 8), 2);
+  ck_assert(in[0].id == 0x000 && in[0].data[0] == 7);
+  ck_assert(in[1].id == 0x011 && in[1].data[0] == 9);
+  ck_assert_int_gt(meta[0].rx_realtime_ns, 1600000000LL * 1000000000LL);   /* kernel timestamp */
+  ck_assert_int_eq(receive_all(bus[0], in, NULL, 8), 0);
+  ck_assert_int_eq(receive_all(bus[2], in, NULL, 8), 0);
+  for (int i = 0; i < 3; i++) {
+    close(peers[i]);
+    CANT_Close(bus[i]);
+  }
+}
+END_TEST
+
+START_TEST(interface_down_and_up)
+{
+  char err[128];
+  const uint32_t replies[1] = {0x000};
+  cant_bus *b = CANT_Open(names[0], replies, 1, err, sizeof err);
+  ck_assert_msg(b != NULL, "%s", err);
+  hf_can_frame cmd[2];
+  memset(cmd, 0, sizeof cmd);
+  cmd[0].id = 1; cmd[0].len = 8;
+  cmd[1].id = 2; cmd[1].len = 8;
+  ck_assert_int_eq(CANT_Send(b, cmd, 2), 2);
+  ck_assert_int_eq(link_set(names[0], "down"), 0);
+  ck_assert_int_eq(CANT_Send(b, cmd, 2), -ENETDOWN);
+  const cant_stats *st = CANT_Stats(b);
+  ck_assert_uint_eq(st->tx_dropped_netdown, 2);
+  ck_assert_int_eq(st->down, 1);
+  ck_assert_int_eq(CANT_Maintain(b), -ENETDOWN);   /* still down: no reopen */
+  ck_assert_int_eq(link_set(names[0], "up"), 0);
+  ck_assert_int_eq(CANT_Maintain(b), 1);           /* reopened */
+  ck_assert_uint_eq(st->reopens, 1);
+  const int p = peer(names[0]);
+  ck_assert_int_eq(CANT_Send(b, cmd, 2), 2);
+  struct can_frame c;
+  int n = 0;
+  while (read(p, &c, sizeof c) == (int)sizeof c)
+    n++;
+  ck_assert_int_eq(n, 2);
+  peer_send(p, 0x000, 1);
+  hf_can_frame in[4];
+  ck_assert_int_eq(receive_all(b, in, NULL, 4), 1);
+  close(p);
+  CANT_Close(b);
+}
+END_TEST
+
+START_TEST(interface_recreated)
+{
+  char err[128];
+  const uint32_t replies[1] = {0x000};
+  cant_bus *b = CANT_Open(names[2], replies, 1, err, sizeof err);
+  ck_assert_msg(b != NULL, "%s", err);
+  ck_assert_int_eq(link_delete(names[2]), 0);
+  hf_can_frame cmd;
+  memset(&cmd, 0, sizeof cmd);
+  cmd.id = 3;
+  cmd.len = 8;
+  ck_assert_int_lt(CANT_Send(b, &cmd, 1), 0);
+  ck_assert_int_eq(CANT_Maintain(b), -ENODEV);
+  ck_assert_int_eq(link_add(names[2]), 0);
+  ck_assert_int_eq(CANT_Maintain(b), 1);   /* new ifindex: reopened */
+  const int p = peer(names[2]);
+  ck_assert_int_eq(CANT_Send(b, &cmd, 1), 1);
+  struct can_frame c;
+  ck_assert_int_eq(read(p, &c, sizeof c), (int)sizeof c);
+  ck_assert_uint_eq(c.can_id, 3);
+  close(p);
+  CANT_Close(b);
+  /* and a name that does not exist is an error naming it */
+  ck_assert_ptr_null(CANT_Open("hfnone9", replies, 1, err, sizeof err));
+  ck_assert_ptr_nonnull(strstr(err, "hfnone9: no such interface"));
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("vcan");
+  TCase *tc = tcase_create("vcan");
+  tcase_add_checked_fixture(tc, setup, teardown);
+  tcase_set_timeout(tc, 60);
+  tcase_add_test(tc, filters_on_several_interfaces);
+  tcase_add_test(tc, interface_down_and_up);
+  tcase_add_test(tc, interface_recreated);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}
