@@ -57,7 +57,7 @@ target_compile_options(hexforce_control PRIVATE
 
 # config/: the robot model from YAML (file I/O lives here, not in control/).
 add_library(hexforce_config STATIC config/robot_config.c)
-target_link_libraries(hexforce_config PUBLIC hexforce_control PRIVATE PkgConfig::YAML)
+target_link_libraries(hexforce_config PUBLIC hexforce_control hexforce_drivers PRIVATE PkgConfig::YAML)
 target_compile_definitions(hexforce_config PRIVATE
   HEXFORCE_DEFAULT_ROBOT="${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod.yaml")
 
@@ -76,6 +76,7 @@ add_library(hexforce_drivers STATIC
   drivers/driver_cia402.c
   drivers/candump.c
   drivers/bus_budget.c
+  drivers/joint_map.c
   drivers/can_transport.c)
 target_include_directories(hexforce_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hexforce_drivers PUBLIC m)

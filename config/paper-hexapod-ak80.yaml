@@ -45,3 +45,30 @@ solver:
   method: auto     # auto: reduced where it applies and is feasible, else qp
 
 gravity: 9.81
+
+# --- motors: which drive turns each joint (drivers/joint_map.h) -------------
+# One bus per leg: 3 MIT-mode motors at 1 Mbit/s use 75 % of a bus at
+# 1 kHz (hexforce-motor --budget prints the table). Motor position
+# m = direction * gear_ratio * q + zero_offset.
+can:
+  bitrate: 1000000
+  master_id: 0       # MIT replies come from this id
+joints:
+  - {leg: 1, joint: 1, interface: can0, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 1, joint: 2, interface: can0, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 1, joint: 3, interface: can0, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 2, joint: 1, interface: can1, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 2, joint: 2, interface: can1, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 2, joint: 3, interface: can1, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 3, joint: 1, interface: can2, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 3, joint: 2, interface: can2, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 3, joint: 3, interface: can2, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 4, joint: 1, interface: can3, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 4, joint: 2, interface: can3, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 4, joint: 3, interface: can3, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 5, joint: 1, interface: can4, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 5, joint: 2, interface: can4, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 5, joint: 3, interface: can4, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 6, joint: 1, interface: can5, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 6, joint: 2, interface: can5, id: 2, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}

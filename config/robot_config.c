@@ -1,6 +1,8 @@
 /* robot_config.c: YAML robot model loader on libyaml's document API. */
 #include "config/robot_config.h"
 
+#include "drivers/joint_map.h"
+
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -349,6 +351,9 @@ static int top_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   if (strcmp(key, "objective") == 0) return for_each_key(ld, v, key, objective_key, c);
   if (strcmp(key, "solver") == 0) return for_each_key(ld, v, key, solver_key, c);
   if (strcmp(key, "legs") == 0) return 0;   /* after the body: see load_document */
+  /* the motors and buses: RCFG_LoadJointMap reads these */
+  if (strcmp(key, "can") == 0 || strcmp(key, "joints") == 0 || strcmp(key, "motor_models") == 0)
+    return 0;
   if (strcmp(key, "name") == 0) return scalar(v) ? 0 : fail_at(ld, v, key, "expected a string");
   if (strcmp(key, "gravity") == 0) {
     if (get_double(ld, v, key, &c->robot->gravity) != 0)
@@ -384,8 +389,16 @@ static int load_document(loader *ld, hf_robot *out)
   return 0;
 }
 
-int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *robot, char *err,
-                    size_t err_len)
+typedef int (*document_fn)(loader *ld, void *out);
+
+static int load_robot_document(loader *ld, void *out)
+{
+  return load_document(ld, out);
+}
+
+/* Parses text as one YAML document and hands it to fn. */
+static int parse_and_load(const char *text, size_t len, const char *name, document_fn fn,
+                          void *out, char *err, size_t err_len)
 {
   char dummy[1];
   if (!err || err_len == 0) {
@@ -408,13 +421,19 @@ int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *ro
     return -1;
   }
   loader ld = {&doc, name, err, err_len};
-  const int rc = load_document(&ld, robot);
+  const int rc = fn(&ld, out);
   yaml_document_delete(&doc);
   yaml_parser_delete(&parser);
   return rc;
 }
 
-int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len)
+int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *robot, char *err,
+                    size_t err_len)
+{
+  return parse_and_load(text, len, name, load_robot_document, robot, err, err_len);
+}
+
+static int load_file(const char *path, document_fn fn, void *out, char *err, size_t err_len)
 {
   FILE *f = fopen(path, "rb");
   if (!f) {
@@ -453,7 +472,240 @@ int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len)
     free(buf);
     return -1;
   }
-  const int rc = RCFG_LoadString(buf, len, path, robot, err, err_len);
+  const int rc = parse_and_load(buf, len, path, fn, out, err, err_len);
   free(buf);
   return rc;
+}
+
+int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len)
+{
+  return load_file(path, load_robot_document, robot, err, err_len);
+}
+
+/* --- the joint map: can, motor_models, joints ------------------------------ */
+
+typedef struct {
+  jm_map *map;
+  double bitrate;
+  unsigned master_id;
+} jm_ctx;
+
+static int get_string(loader *ld, yaml_node_t *n, const char *key, char *out, size_t len)
+{
+  const char *s = scalar(n);
+  if (!s || !*s)
+    return fail_at(ld, n, key, "expected a name");
+  if (strlen(s) >= len)
+    return fail_at(ld, n, key, "'%s' is longer than %zu characters", s, len - 1);
+  snprintf(out, len, "%s", s);
+  return 0;
+}
+
+static int can_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  jm_ctx *c = vctx;
+  if (last_is(key, "bitrate")) {
+    if (get_double(ld, v, key, &c->bitrate) != 0)
+      return -1;
+    return c->bitrate >= 10000.0 && c->bitrate <= 1000000.0
+               ? 0 : fail_at(ld, v, key, "classic CAN runs at 10 kbit/s to 1 Mbit/s");
+  }
+  if (last_is(key, "master_id")) {
+    int id;
+    if (get_int(ld, v, key, &id) != 0)
+      return -1;
+    if (id < 0 || id > 0x7FF)
+      return fail_at(ld, v, key, "an 11-bit id is 0..2047");
+    c->master_id = (unsigned)id;
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+typedef struct {
+  jm_ctx *jc;
+  mit_ranges r;
+  char name[16];
+  int have[6];
+} model_ctx;
+
+static int model_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  model_ctx *c = vctx;
+  static const char *const fields[5] = {"p", "v", "kp", "kd", "t"};
+  if (last_is(key, "name")) {
+    c->have[5] = 1;
+    return get_string(ld, v, key, c->name, sizeof c->name);
+  }
+  for (int i = 0; i < 5; i++) {
+    if (!last_is(key, fields[i]))
+      continue;
+    double mm[2];
+    if (get_vector(ld, v, key, mm, 2) != 0)
+      return -1;
+    if (!(mm[0] < mm[1]))
+      return fail_at(ld, v, key, "expected [min, max] with min < max");
+    double *dst[5][2] = {{&c->r.p_min, &c->r.p_max}, {&c->r.v_min, &c->r.v_max},
+                         {&c->r.kp_min, &c->r.kp_max}, {&c->r.kd_min, &c->r.kd_max},
+                         {&c->r.t_min, &c->r.t_max}};
+    *dst[i][0] = mm[0];
+    *dst[i][1] = mm[1];
+    c->have[i] = 1;
+    return 0;
+  }
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+typedef struct {
+  jm_ctx *jc;
+  int leg, joint, id, direction, reply_bytes;
+  double zero_offset, gear_ratio, rated_torque, counts_per_rad;
+  char interface[16], protocol[16], model[16];
+} joint_ctx;
+
+static int joint_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  joint_ctx *c = vctx;
+  int *ints[5] = {&c->leg, &c->joint, &c->id, &c->direction, &c->reply_bytes};
+  static const char *const int_names[5] = {"leg", "joint", "id", "direction", "reply_bytes"};
+  for (int i = 0; i < 5; i++)
+    if (last_is(key, int_names[i]))
+      return get_int(ld, v, key, ints[i]);
+  double *dbls[4] = {&c->zero_offset, &c->gear_ratio, &c->rated_torque, &c->counts_per_rad};
+  static const char *const dbl_names[4] = {"zero_offset", "gear_ratio", "rated_torque",
+                                           "counts_per_rad"};
+  for (int i = 0; i < 4; i++)
+    if (last_is(key, dbl_names[i]))
+      return get_double(ld, v, key, dbls[i]);
+  if (last_is(key, "interface")) return get_string(ld, v, key, c->interface, sizeof c->interface);
+  if (last_is(key, "protocol")) return get_string(ld, v, key, c->protocol, sizeof c->protocol);
+  if (last_is(key, "model")) return get_string(ld, v, key, c->model, sizeof c->model);
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int load_joint_map_document(loader *ld, void *out)
+{
+  yaml_node_t *root = yaml_document_get_root_node(ld->doc);
+  if (!root || root->type != YAML_MAPPING_NODE)
+    return fail_at(ld, root, "(document)", "expected a mapping");
+  jm_map map;
+  JM_Init(&map);
+  jm_ctx jc = {&map, 1000000.0, 0};
+  yaml_node_t *joints = NULL, *models = NULL, *can = NULL;
+  for (yaml_node_pair_t *p = root->data.mapping.pairs.start; p < root->data.mapping.pairs.top; p++) {
+    const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
+    yaml_node_t *v = yaml_document_get_node(ld->doc, p->value);
+    if (ks && strcmp(ks, "joints") == 0) joints = v;
+    if (ks && strcmp(ks, "motor_models") == 0) models = v;
+    if (ks && strcmp(ks, "can") == 0) can = v;
+  }
+  if (can && for_each_key(ld, can, "can", can_key, &jc) != 0)
+    return -1;
+  if (models) {
+    if (models->type != YAML_SEQUENCE_NODE)
+      return fail_at(ld, models, "motor_models", "expected a list");
+    for (yaml_node_item_t *it = models->data.sequence.items.start; it < models->data.sequence.items.top; it++) {
+      yaml_node_t *item = yaml_document_get_node(ld->doc, *it);
+      model_ctx mc;
+      memset(&mc, 0, sizeof mc);
+      mc.jc = &jc;
+      if (for_each_key(ld, item, "motor_models[]", model_key, &mc) != 0)
+        return -1;
+      for (int i = 0; i < 6; i++)
+        if (!mc.have[i])
+          return fail_at(ld, item, "motor_models[]", "needs name, p, v, kp, kd and t");
+      if (JM_FindModel(&map, mc.name))
+        return fail_at(ld, item, "motor_models[].name", "'%s' defined twice", mc.name);
+      if (map.nmodels >= JM_MAX_MODELS)
+        return fail_at(ld, item, "motor_models", "more than %d models", JM_MAX_MODELS);
+      snprintf(map.model_names[map.nmodels], sizeof map.model_names[0], "%s", mc.name);
+      mc.r.name = map.model_names[map.nmodels];
+      map.models[map.nmodels++] = mc.r;
+    }
+  }
+  if (!joints)
+    return fail_at(ld, root, "joints", "missing: the joint map lists the 18 motors");
+  if (joints->type != YAML_SEQUENCE_NODE)
+    return fail_at(ld, joints, "joints", "expected a list of 18 motors");
+  for (yaml_node_item_t *it = joints->data.sequence.items.start; it < joints->data.sequence.items.top; it++) {
+    yaml_node_t *item = yaml_document_get_node(ld->doc, *it);
+    joint_ctx c;
+    memset(&c, 0, sizeof c);
+    c.jc = &jc;
+    c.direction = 1;
+    c.gear_ratio = 1.0;
+    c.reply_bytes = 6;
+    c.id = -1;
+    snprintf(c.protocol, sizeof c.protocol, "mit");
+    snprintf(c.model, sizeof c.model, "AK80-9");
+    if (for_each_key(ld, item, "joints[]", joint_key, &c) != 0)
+      return -1;
+    if (c.leg < 1 || c.leg > 6 || c.joint < 1 || c.joint > 3)
+      return fail_at(ld, item, "joints[]", "each entry needs leg (1..6) and joint (1..3)");
+    const int index = 3 * (c.leg - 1) + (c.joint - 1);
+    jm_motor *m = &map.motors[index];
+    if (m->present)
+      return fail_at(ld, item, "joints[]", "leg %d joint %d listed twice (first at line %d)",
+                     c.leg, c.joint, m->line);
+    if (!c.interface[0])
+      return fail_at(ld, item, "joints[].interface", "missing (the CAN interface, e.g. can0)");
+    m->driver = MOT_FindDriver(c.protocol);
+    if (!m->driver)
+      return fail_at(ld, item, "joints[].protocol", "'%s' is not mit or cia402", c.protocol);
+    const int is_cia = m->driver == &MOT_DRIVER_CIA402;
+    if (is_cia ? (c.id < 1 || c.id > 127) : (c.id < 0 || c.id > 0x7FF))
+      return fail_at(ld, item, "joints[].id", is_cia ? "a CANopen node id is 1..127"
+                                                    : "an 11-bit motor id is 0..2047");
+    if (c.direction != 1 && c.direction != -1)
+      return fail_at(ld, item, "joints[].direction", "must be 1 or -1");
+    if (!(c.gear_ratio > 0.0))
+      return fail_at(ld, item, "joints[].gear_ratio", "must be > 0");
+    if (c.reply_bytes != 6 && c.reply_bytes != 8)
+      return fail_at(ld, item, "joints[].reply_bytes", "MIT replies have 6 or 8 bytes");
+    m->bus = JM_Bus(&map, c.interface, jc.bitrate, 1);
+    if (m->bus < 0)
+      return fail_at(ld, item, "joints[].interface", "more than %d interfaces", JM_MAX_BUSES);
+    m->present = 1;
+    m->line = (int)item->start_mark.line + 1;
+    m->direction = c.direction;
+    m->zero_offset = c.zero_offset;
+    m->gear_ratio = c.gear_ratio;
+    m->reply_bytes = c.reply_bytes;
+    m->motor.node_id = (uint32_t)c.id;
+    m->motor.master_id = jc.master_id;
+    if (is_cia) {
+      if (!(c.rated_torque > 0.0) || !(c.counts_per_rad > 0.0))
+        return fail_at(ld, item, "joints[]", "cia402 motors need rated_torque and counts_per_rad > 0");
+      m->motor.rated_torque = c.rated_torque;
+      m->motor.counts_per_rad = c.counts_per_rad;
+    } else {
+      const mit_ranges *r = JM_FindModel(&map, c.model);
+      if (!r)
+        return fail_at(ld, item, "joints[].model", "unknown motor model '%s'", c.model);
+      m->motor.mit = *r;
+    }
+  }
+  char why[256];
+  if (JM_Check(&map, why, sizeof why) != 0)
+    return fail_at(ld, joints, "joints", "%s", why);
+  /* the names point into the map: fix them up for the copy */
+  jm_map *dst = out;
+  *dst = map;
+  for (int i = 0; i < dst->nmodels; i++)
+    dst->models[i].name = dst->model_names[i];
+  for (int i = 0; i < JM_MOTORS; i++)
+    if (dst->motors[i].driver == &MOT_DRIVER_MIT)
+      dst->motors[i].motor.mit.name = NULL;
+  return 0;
+}
+
+int RCFG_LoadJointMapString(const char *text, size_t len, const char *name, jm_map *map,
+                            char *err, size_t err_len)
+{
+  return parse_and_load(text, len, name, load_joint_map_document, map, err, err_len);
+}
+
+int RCFG_LoadJointMap(const char *path, jm_map *map, char *err, size_t err_len)
+{
+  return load_file(path, load_joint_map_document, map, err, err_len);
 }

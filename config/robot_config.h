@@ -25,4 +25,13 @@ int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len);
 int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *robot, char *err,
                     size_t err_len);
 
+/* The joint map (keys can, motor_models, joints) of the same file: which
+ * motor drives each joint, on which interface, with which protocol. Checks
+ * that all 18 joints are there once and no id repeats on a bus. Returns 0,
+ * or -1 with "FILE:LINE: KEY: reason" in err. */
+#include "drivers/joint_map.h"
+int RCFG_LoadJointMap(const char *path, jm_map *map, char *err, size_t err_len);
+int RCFG_LoadJointMapString(const char *text, size_t len, const char *name, jm_map *map,
+                            char *err, size_t err_len);
+
 #endif

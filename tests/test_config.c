@@ -2,6 +2,7 @@
  * file, line, key and reason. */
 #include "config/robot_config.h"
 
+#include <stdio.h>
 #include <string.h>
 
 #include "test_util.h"
@@ -93,6 +94,98 @@ START_TEST(errors_name_file_line_key)
 }
 END_TEST
 
+/* A joint map text: all 18 MIT motors, one bus per leg, with `extra`
+ * appended to the joints list (and `prefix` before it). */
+static void map_text(char *buf, size_t len, const char *prefix, const char *extra, int skip)
+{
+  size_t n = (size_t)snprintf(buf, len, "%sjoints:\n", prefix);
+  for (int i = 0; i < 18; i++) {
+    if (i == skip)
+      continue;
+    n += (size_t)snprintf(buf + n, len - n,
+                          "  - {leg: %d, joint: %d, interface: can%d, id: %d}\n", i / 3 + 1,
+                          i % 3 + 1, i / 3, i % 3 + 1);
+  }
+  snprintf(buf + n, len - n, "%s", extra);
+}
+
+static int load_map(const char *text, jm_map *map)
+{
+  return RCFG_LoadJointMapString(text, strlen(text), "m.yaml", map, err, sizeof err);
+}
+
+START_TEST(joint_maps)
+{
+  jm_map map;
+  ck_assert_msg(RCFG_Load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod.yaml", &robot, err, sizeof err) == 0,
+                "%s", err);   /* the robot loader ignores the motor keys */
+  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml", &map, err,
+                                  sizeof err) == 0, "%s", err);
+  ck_assert_int_eq(map.nbus, 6);
+  ck_assert_str_eq(map.buses[map.motors[4].bus].name, "can1");   /* leg 2 femur */
+  ck_assert_uint_eq(map.motors[4].motor.node_id, 2);
+  ck_assert_ptr_eq(map.motors[4].driver, &MOT_DRIVER_MIT);
+  ck_assert_double_eq(map.motors[4].motor.mit.t_max, 18.0);
+  bb_bus buses[JM_MAX_BUSES];
+  ck_assert_int_eq(JM_Budget(&map, 1000.0, 0.0, buses), 0);
+  ck_assert_double_eq_tol(buses[0].load, 0.75, 1e-12);
+  ck_assert_int_eq(JM_Budget(&map, 1500.0, 0.0, buses), 6);   /* over 100 % on all six */
+
+  char text[4096];
+  map_text(text, sizeof text, "", "", -1);
+  ck_assert_msg(load_map(text, &map) == 0, "%s", err);
+  map_text(text, sizeof text, "", "", 7);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "leg 3 femur (motor 7): missing") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 1, joint: 1, interface: can5, id: 9}\n", -1);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "m.yaml:20: joints[]: leg 1 joint 1 listed twice (first at line 2)") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can0, id: 2}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "both id 2 on can0") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: ethercat}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "joints[].protocol: 'ethercat' is not mit or cia402") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, model: AK10-9}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "unknown motor model 'AK10-9'") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: cia402}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "need rated_torque and counts_per_rad") != NULL, "%s", err);
+  /* a custom model and a CiA 402 drive */
+  map_text(text, sizeof text,
+           "motor_models:\n  - {name: AK70-10, p: [-12.5, 12.5], v: [-50, 50], kp: [0, 500], kd: [0, 5], t: [-25, 25]}\n",
+           "  - {leg: 6, joint: 3, interface: can5, id: 3, model: AK70-10}\n"
+           "  - {leg: 6, joint: 2, interface: can6, id: 4, protocol: cia402, rated_torque: 2.5, counts_per_rad: 651.9, direction: -1}\n",
+           17);
+  /* drop the generated leg 6 joint 2 line to replace it */
+  char *line = strstr(text, "  - {leg: 6, joint: 2, interface: can5, id: 2}\n");
+  ck_assert_ptr_nonnull(line);
+  memmove(line, line + strlen("  - {leg: 6, joint: 2, interface: can5, id: 2}\n"),
+          strlen(line) - strlen("  - {leg: 6, joint: 2, interface: can5, id: 2}\n") + 1);
+  ck_assert_msg(load_map(text, &map) == 0, "%s", err);
+  ck_assert_double_eq(map.motors[17].motor.mit.t_max, 25.0);
+  ck_assert_ptr_eq(map.motors[16].driver, &MOT_DRIVER_CIA402);
+  ck_assert_int_eq(map.nbus, 7);
+  /* joint <-> motor conversions are inverse */
+  const motor_setpoint jsp = {0.3, -1.0, 40.0, 0.5, 2.0};
+  motor_setpoint msp;
+  jm_motor geared = map.motors[0];
+  geared.gear_ratio = 9.0;
+  geared.direction = -1;
+  geared.zero_offset = 0.25;
+  JM_ToMotor(&geared, &jsp, &msp);
+  ck_assert_double_eq_tol(msp.q, -9.0 * 0.3 + 0.25, 1e-12);
+  ck_assert_double_eq_tol(msp.tau, -2.0 / 9.0, 1e-12);
+  const motor_feedback mfb = {msp.q, msp.qd, msp.tau, 0, 0, 0, 0};
+  motor_feedback jfb;
+  JM_ToJoint(&geared, &mfb, &jfb);
+  ck_assert_double_eq_tol(jfb.q, jsp.q, 1e-12);
+  ck_assert_double_eq_tol(jfb.qd, jsp.qd, 1e-12);
+  ck_assert_double_eq_tol(jfb.tau, jsp.tau, 1e-12);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("config");
@@ -100,6 +193,7 @@ int main(void)
   tcase_add_test(tc, shipped_models_load);
   tcase_add_test(tc, values_and_overrides);
   tcase_add_test(tc, errors_name_file_line_key);
+  tcase_add_test(tc, joint_maps);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

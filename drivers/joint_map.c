@@ -1,0 +1,105 @@
+/* joint_map.c: the joint -> motor map and its checks (see joint_map.h). */
+#include "drivers/joint_map.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static const char *const joint_names[3] = {"hip yaw", "femur", "knee"};
+
+void JM_Init(jm_map *map)
+{
+  memset(map, 0, sizeof *map);
+  map->models[0] = MOT_AK80_9;
+  snprintf(map->model_names[0], sizeof map->model_names[0], "%s", "AK80-9");
+  map->models[0].name = map->model_names[0];
+  map->nmodels = 1;
+}
+
+const mit_ranges *JM_FindModel(const jm_map *map, const char *name)
+{
+  for (int i = 0; i < map->nmodels; i++)
+    if (strcmp(map->model_names[i], name) == 0)
+      return &map->models[i];
+  return NULL;
+}
+
+int JM_Bus(jm_map *map, const char *name, double bitrate, int add)
+{
+  for (int i = 0; i < map->nbus; i++)
+    if (strcmp(map->buses[i].name, name) == 0)
+      return i;
+  if (!add || map->nbus >= JM_MAX_BUSES || strlen(name) >= sizeof map->buses[0].name)
+    return -1;
+  jm_bus *b = &map->buses[map->nbus];
+  snprintf(b->name, sizeof b->name, "%s", name);
+  b->bitrate = bitrate;
+  return map->nbus++;
+}
+
+#define FAIL(...) do { if (err_len) snprintf(err, err_len, __VA_ARGS__); return -1; } while (0)
+
+int JM_Check(const jm_map *map, char *err, size_t err_len)
+{
+  for (int i = 0; i < JM_MOTORS; i++) {
+    const jm_motor *m = &map->motors[i];
+    const int leg = i / 3 + 1;
+    const char *jn = joint_names[i % 3];
+    if (!m->present)
+      FAIL("leg %d %s (motor %d): missing from the joint map", leg, jn, i);
+    if (m->bus < 0 || m->bus >= map->nbus)
+      FAIL("leg %d %s (motor %d): unknown interface", leg, jn, i);
+    if (!m->driver)
+      FAIL("leg %d %s (motor %d): no protocol", leg, jn, i);
+    if (m->direction != 1 && m->direction != -1)
+      FAIL("leg %d %s (motor %d): direction must be 1 or -1", leg, jn, i);
+    if (!(m->gear_ratio > 0.0) || !isfinite(m->gear_ratio) || !isfinite(m->zero_offset))
+      FAIL("leg %d %s (motor %d): gear_ratio must be > 0 and zero_offset finite", leg, jn, i);
+    for (int k = 0; k < i; k++) {
+      const jm_motor *o = &map->motors[k];
+      if (o->bus == m->bus && o->motor.node_id == m->motor.node_id)
+        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): both id %u on %s", k / 3 + 1,
+             joint_names[k % 3], k, leg, jn, i, m->motor.node_id, map->buses[m->bus].name);
+    }
+  }
+  for (int b = 0; b < map->nbus; b++)
+    if (!(map->buses[b].bitrate > 0.0))
+      FAIL("interface %s: bitrate must be > 0", map->buses[b].name);
+  return 0;
+}
+
+int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *buses)
+{
+  bb_motor motors[JM_MOTORS];
+  for (int i = 0; i < JM_MOTORS; i++) {
+    const jm_motor *m = &map->motors[i];
+    motors[i].bus = m->bus;
+    motors[i].protocol = m->driver == &MOT_DRIVER_CIA402 ? BB_CIA402 : BB_MIT;
+    motors[i].reply_bytes = m->reply_bytes ? m->reply_bytes : 6;
+  }
+  for (int b = 0; b < map->nbus; b++) {
+    buses[b].name = map->buses[b].name;
+    buses[b].bitrate = map->buses[b].bitrate;
+  }
+  return BB_Compute(motors, JM_MOTORS, rate_hz, heartbeat_hz, buses, map->nbus);
+}
+
+void JM_ToMotor(const jm_motor *m, const motor_setpoint *j, motor_setpoint *out)
+{
+  const double d = m->direction, g = m->gear_ratio;
+  out->q = d * g * j->q + m->zero_offset;
+  out->qd = d * g * j->qd;
+  /* gains: joint N m/rad to motor N m/rad (torque / g, angle * g) */
+  out->kp = j->kp / (g * g);
+  out->kd = j->kd / (g * g);
+  out->tau = d * j->tau / g;
+}
+
+void JM_ToJoint(const jm_motor *m, const motor_feedback *in, motor_feedback *out)
+{
+  const double d = m->direction, g = m->gear_ratio;
+  *out = *in;
+  out->q = (in->q - m->zero_offset) / (d * g);
+  out->qd = in->qd / (d * g);
+  out->tau = d * in->tau * g;
+}

@@ -1,0 +1,74 @@
+/*
+ * joint_map.h: which motor drives each of the 18 joints: interface, node
+ * id, protocol, motor model, direction, zero offset and gear ratio; and the
+ * CAN interfaces with their bitrates. Filled from the YAML configuration by
+ * config/robot_config.c (RCFG_LoadJointMap); checked here.
+ *
+ * Joint angle q (the leg model's convention) and motor position m relate by
+ *   m = direction * gear_ratio * q + zero_offset
+ * and joint torque tau and motor torque t by t = direction * tau / gear_ratio.
+ * Motor index = 3 (leg - 1) + (joint - 1), as design.md section 2.
+ */
+#ifndef HEXFORCE_DRIVERS_JOINT_MAP_H
+#define HEXFORCE_DRIVERS_JOINT_MAP_H
+
+#include <stddef.h>
+
+#include "drivers/bus_budget.h"
+#include "drivers/motor.h"
+
+#define JM_MOTORS 18
+#define JM_MAX_BUSES BB_MAX_BUSES
+#define JM_MAX_MODELS 8
+
+typedef struct {
+  char name[16];
+  double bitrate;                /* bit/s */
+} jm_bus;
+
+typedef struct {
+  int present;                   /* listed in the configuration */
+  int bus;                       /* index into jm_map.buses */
+  const motor_driver *driver;    /* protocol */
+  motor_config motor;            /* node id, master id, MIT ranges, CiA 402 scaling */
+  int reply_bytes;               /* MIT: 6 or 8 */
+  int direction;                 /* +1 or -1 */
+  double zero_offset;            /* motor rad at joint zero */
+  double gear_ratio;             /* motor turns per joint turn, > 0 */
+  int line;                      /* where it was configured, for messages */
+} jm_motor;
+
+typedef struct {
+  jm_bus buses[JM_MAX_BUSES];
+  int nbus;
+  jm_motor motors[JM_MOTORS];
+  mit_ranges models[JM_MAX_MODELS];   /* built-in AK80-9 plus configured ones */
+  char model_names[JM_MAX_MODELS][16];
+  int nmodels;
+} jm_map;
+
+/* An empty map that knows the built-in motor models. */
+void JM_Init(jm_map *map);
+
+/* The model called `name`, or NULL. */
+const mit_ranges *JM_FindModel(const jm_map *map, const char *name);
+
+/* Index of the bus called `name`, adding it (with `bitrate`) if `add`;
+ * -1 if absent (and not added) or the table is full. */
+int JM_Bus(jm_map *map, const char *name, double bitrate, int add);
+
+/* Every joint present once, ids unique per bus. Returns 0, or -1 with the
+ * reason in err naming the joint ("leg 2 femur (motor 4): missing"). */
+int JM_Check(const jm_map *map, char *err, size_t err_len);
+
+/* The bus budget of the map at `rate_hz` (heartbeats at heartbeat_hz for
+ * CiA 402 nodes) into buses[map->nbus]. Returns as BB_Compute. */
+int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *buses);
+
+/* Motor-side setpoint from a joint-side one (direction, gear, offset). */
+void JM_ToMotor(const jm_motor *m, const motor_setpoint *joint, motor_setpoint *motor);
+
+/* Joint-side feedback from motor-side feedback. */
+void JM_ToJoint(const jm_motor *m, const motor_feedback *motor, motor_feedback *joint);
+
+#endif
