@@ -87,6 +87,10 @@ target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 
+# tools/: hexforce-motor, the motor bring-up tool.
+add_executable(hexforce-motor tools/hexforce_motor.c)
+target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers)
+
 # bench/: a target, not a test. `cmake --build build --target bench` runs it.
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
 target_include_directories(hexforce-bench PRIVATE bench)

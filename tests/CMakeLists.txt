@@ -35,4 +35,11 @@ add_test(NAME test_solve_cli
 add_test(NAME test_crawl_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_crawl_cli.py
                  $<TARGET_FILE:hexforce-crawl> ${PROJECT_SOURCE_DIR}/config)
-set_tests_properties(test_solve_cli test_crawl_cli PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_motor_cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
+                 $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config)
+set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_motor_vcan
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
+                 $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
+set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan RUN_SERIAL TRUE TIMEOUT 300)

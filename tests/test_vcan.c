@@ -11,6 +11,7 @@
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -76,6 +77,17 @@ static int peer(const char *ifname)
   return fd;
 }
 
+/* Reads one frame from a non-blocking peer, waiting up to a second for it:
+ * vcan hands frames over in a softirq, which a slow (emulated) machine may
+ * not have run yet. Returns 1 with a frame, 0 if none came. */
+static int peer_read(int fd, struct can_frame *c)
+{
+  struct pollfd p = {fd, POLLIN, 0};
+  if (poll(&p, 1, 1000) != 1)
+    return 0;
+  return read(fd, c, sizeof *c) == (int)sizeof *c;
+}
+
 static void peer_send(int fd, uint32_t id, uint8_t b0)
 {
   struct can_frame c;
@@ -90,7 +102,7 @@ static int receive_all(cant_bus *b, hf_can_frame *in, cant_rx_meta *meta, int ma
 {
   /* vcan delivers synchronously, but allow the softirq a moment */
   int got = 0;
-  for (int tries = 0; tries < 50 && got < max; tries++) {
+  for (int tries = 0; tries < 200 && got < max; tries++) {
     const int r = CANT_Receive(b, in + got, meta ? meta + got : NULL, max - got);
     ck_assert_int_ge(r, 0);
     got += r;
@@ -125,7 +137,7 @@ START_TEST(filters_on_several_interfaces)
   for (int i = 0; i < 3; i++) {
     struct can_frame c;
     int n = 0;
-    while (read(peers[i], &c, sizeof c) == (int)sizeof c)
+    while (n < 3 && peer_read(peers[i], &c))
       n++;
     ck_assert_int_eq(n, 3);
   }
@@ -172,7 +184,7 @@ START_TEST(interface_down_and_up)
   ck_assert_int_eq(CANT_Send(b, cmd, 2), 2);
   struct can_frame c;
   int n = 0;
-  while (read(p, &c, sizeof c) == (int)sizeof c)
+  while (n < 2 && peer_read(p, &c))
     n++;
   ck_assert_int_eq(n, 2);
   peer_send(p, 0x000, 1);
@@ -201,7 +213,7 @@ START_TEST(interface_recreated)
   const int p = peer(names[2]);
   ck_assert_int_eq(CANT_Send(b, &cmd, 1), 1);
   struct can_frame c;
-  ck_assert_int_eq(read(p, &c, sizeof c), (int)sizeof c);
+  ck_assert_int_eq(peer_read(p, &c), 1);
   ck_assert_uint_eq(c.can_id, 3);
   close(p);
   CANT_Close(b);

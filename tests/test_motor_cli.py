@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""hexforce-motor as a person runs it: --dry-run frames in candump format,
+the bus-budget table and its refusal, clear usage errors. With --vcan
+(label vcan, as root with the vcan module): the same frames really go out
+on six virtual interfaces, captured with candump."""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+
+motor, config = sys.argv[1], sys.argv[2]
+vcan = "--vcan" in sys.argv
+passes, failures = [], []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what)
+    (passes if cond else failures).append(what)
+
+
+def run(*args):
+    return subprocess.run([motor, *args], capture_output=True, text=True, timeout=60)
+
+
+line_re = re.compile(r"^\(\d+\.\d{6}\) (\S+) ([0-9A-F]{3})#([0-9A-F]*)$")
+ak80 = os.path.join(config, "paper-hexapod-ak80.yaml")
+
+if not vcan:
+    r = run("--config", ak80, "--dry-run", "--joint", "2.2", "set", "0", "0", "0", "0", "0")
+    m = line_re.match(r.stdout.strip())
+    check(r.returncode == 0 and m and m.groups() == ("can1", "002", "7FFF7FF0000007FF"),
+          "all-zero setpoint of leg 2 femur: can1 002#7FFF7FF0000007FF (got %r)" % r.stdout)
+    r = run("--config", ak80, "--dry-run", "--all", "enable")
+    lines = r.stdout.splitlines()
+    check(len(lines) == 18 and all(l.endswith("#FFFFFFFFFFFFFFFC") for l in lines), "enable --all: 18 FC frames")
+    check(sorted({line_re.match(l).group(1) for l in lines}) == ["can%d" % i for i in range(6)],
+          "one interface per leg")
+    r = run("--config", ak80, "--dry-run", "--joint", "1.1", "zero")
+    check([l[-2:] for l in r.stdout.splitlines()] == ["FD", "FE"], "zero: exit motor mode (FD) before FE")
+    r = run("--config", ak80, "budget", "1000")
+    check(r.returncode == 0 and r.stdout.count("75.0%") == 6, "budget at 1 kHz: six buses at 75 %")
+    r = run("--config", ak80, "budget", "1500")
+    check(r.returncode == 2 and "REFUSED" in r.stdout and "refused" in r.stderr, "budget at 1.5 kHz: refused, exit 2")
+    r = run("--config", ak80, "--joint", "7.1", "enable")
+    check(r.returncode == 2 and "--joint" in r.stderr, "bad joint: exit 2 naming --joint")
+    r = run("--config", ak80, "--dry-run", "--joint", "1.1", "set", "nan", "0", "0", "0", "0")
+    check(r.returncode == 2 and "Q = 'nan'" in r.stderr, "NaN setpoint refused, naming the field")
+    r = run("--config", ak80, "--dry-run", "--joint", "1.1", "set", "99", "0", "0", "0", "0")
+    check(r.returncode == 0 and "clamped" in r.stderr and r.stdout.strip().endswith("FFFF7FF0000007FF"),
+          "out-of-range position clamped, and said so")
+    r = run("--config", "/nonexistent.yaml", "--all", "enable")
+    check(r.returncode == 2 and "/nonexistent.yaml" in r.stderr, "missing config: exit 2 naming it")
+else:
+    # real interfaces hfvm0..5, a config whose joint map uses them
+    names = ["hfvm%d" % i for i in range(6)]
+    for n in names:
+        subprocess.run(["ip", "link", "delete", "dev", n], capture_output=True)
+        subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
+        subprocess.run(["ip", "link", "set", "up", "dev", n], check=True)
+    text = open(ak80).read()
+    for i in range(6):
+        text = text.replace("interface: can%d," % i, "interface: %s," % names[i])
+    cfg = tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False)
+    cfg.write(text)
+    cfg.close()
+    dump = subprocess.Popen(["candump", "-L", *names], stdout=subprocess.PIPE, text=True)
+    time.sleep(1.5)   # candump up before the first frame (slow under TCG)
+    sent = run("--config", cfg.name, "--all", "enable")
+    sent2 = run("--config", cfg.name, "--all", "set", "0.1", "0", "20", "1", "2.5")
+    dry = run("--config", cfg.name, "--dry-run", "--all", "set", "0.1", "0", "20", "1", "2.5")
+    time.sleep(1.5)
+    dump.terminate()
+    out = dump.communicate(timeout=10)[0].splitlines()
+    check(sent.returncode == 0 and sent2.returncode == 0, "enable and set sent on six vcan interfaces (%r %r)"
+          % (sent.stderr, sent2.stderr))
+    frames = [l.split(" ", 1)[1] for l in out]
+    expect = [l.split(" ", 1)[1] for l in dry.stdout.splitlines()]
+    check(len(frames) == 36, "candump saw 36 frames (got %d)" % len(frames))
+    # candump merges its sockets in arrival order: compare per interface
+    def per_if(ls):
+        d = {}
+        for l in ls:
+            iface, frame = l.split(" ")
+            d.setdefault(iface, []).append(frame)
+        return d
+    check(per_if(frames[18:]) == per_if(expect), "the frames on the bus are the dry-run frames, in order per interface")
+    check(all(f.endswith("#FFFFFFFFFFFFFFFC") for f in frames[:18]), "the 18 enable frames first")
+    for n in names:
+        subprocess.run(["ip", "link", "delete", "dev", n])
+    os.unlink(cfg.name)
+
+print("%d passed, %d failed" % (len(passes), len(failures)))
+sys.exit(1 if failures else 0)
