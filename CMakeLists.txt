@@ -91,6 +91,15 @@ target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 add_executable(hexforce-motor tools/hexforce_motor.c)
 target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers)
 
+# The DBC of the MIT frames (AK80-9 ranges, motor ids 1-18, replies on 0),
+# generated, not committed.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/mit_dbc.py
+          --out ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc --ids 1-18 --master 0
+  DEPENDS tools/mit_dbc.py)
+add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc)
+
 # bench/: a target, not a test. `cmake --build build --target bench` runs it.
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
 target_include_directories(hexforce-bench PRIVATE bench)

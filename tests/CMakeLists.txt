@@ -28,7 +28,6 @@ if(NOT HEXFORCE_SANITIZE)
   hexforce_test(test_noalloc ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 endif()
 
-find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME test_solve_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_solve_cli.py
                  $<TARGET_FILE:hexforce-solve> ${PROJECT_SOURCE_DIR}/config)
@@ -38,7 +37,11 @@ add_test(NAME test_crawl_cli
 add_test(NAME test_motor_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config)
-set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_dbc
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_dbc.py
+                 $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config
+                 ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR})
+set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
