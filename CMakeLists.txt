@@ -104,11 +104,14 @@ add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc)
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
 target_include_directories(hexforce-bench PRIVATE bench)
 target_link_libraries(hexforce-bench PRIVATE hexforce_control hexforce_config)
+add_executable(hexforce-bench-can bench/bench_can.c)
+target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
 add_custom_target(bench
+  COMMAND hexforce-bench-can
   COMMAND hexforce-bench --robot ${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml
           --json ${CMAKE_BINARY_DIR}/bench-results.json
           --dump ${CMAKE_BINARY_DIR}/bench-problems
-  DEPENDS hexforce-bench USES_TERMINAL)
+  DEPENDS hexforce-bench hexforce-bench-can USES_TERMINAL)
 
 enable_testing()
 add_subdirectory(tests)

@@ -1,6 +1,13 @@
 /* test_noalloc.c: FD_Solve allocates nothing, on every path (reduced, QP
  * cold and warm, failures). malloc and friends are wrapped by a counter. */
+#define _GNU_SOURCE
 #include "control/fdist.h"
+
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "drivers/can_transport.h"
+#include "drivers/motor.h"
 
 #include <stddef.h>
 #include <string.h>
@@ -68,12 +75,71 @@ START_TEST(solve_allocates_nothing)
 }
 END_TEST
 
+START_TEST(can_cycle_allocates_nothing)
+{
+  /* 18 MIT motors on 6 socketpair buses: encode, send, the peer echoes
+   * replies, receive, decode; allocations counted around the cycles only */
+  int pairs[6][2];
+  cant_bus *bus[6];
+  motor_config cfg[18];
+  motor_state st[18];
+  char err[128];
+  for (int b = 0; b < 6; b++) {
+    ck_assert_int_eq(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, pairs[b]), 0);
+    bus[b] = CANT_OpenFd(pairs[b][0], "pair", NULL, err, sizeof err);
+    ck_assert_ptr_nonnull(bus[b]);
+  }
+  for (int i = 0; i < 18; i++) {
+    cfg[i] = (motor_config){(uint32_t)(i % 3 + 1), 0, MOT_AK80_9, 0, 0};
+    MOT_InitState(&st[i]);
+  }
+  long decoded = 0, bad = 0;
+  /* no ck_assert inside the counted region: check's own bookkeeping allocates */
+  counting = 1;
+  allocations = 0;
+  for (int cycle = 0; cycle < 200; cycle++) {
+    for (int b = 0; b < 6; b++) {
+      hf_can_frame out[3];
+      for (int k = 0; k < 3; k++) {
+        const motor_setpoint sp = {0.01 * cycle, 0, 10, 0.5, 1.0};
+        MOT_DRIVER_MIT.encode(&cfg[3 * b + k], &st[3 * b + k], &sp, &out[k], 1, NULL);
+      }
+      bad += CANT_Send(bus[b], out, 3) != 3;
+      /* the drive side: one 6-byte reply per command */
+      char rec[16];
+      while (read(pairs[b][1], rec, sizeof rec) == (int)sizeof rec) {
+        rec[8 + 0] = (char)rec[0];        /* d0 = motor id (the command's id byte) */
+        rec[0] = 0; rec[1] = 0; rec[2] = 0; rec[3] = 0;   /* reply id 0 */
+        rec[4] = 6;
+        bad += write(pairs[b][1], rec, sizeof rec) != (int)sizeof rec;
+      }
+      hf_can_frame in[8];
+      const int n = CANT_Receive(bus[b], in, NULL, 8);
+      for (int r = 0; r < n; r++)
+        for (int k = 0; k < 3; k++) {
+          motor_feedback fb;
+          decoded += MOT_DRIVER_MIT.decode(&cfg[3 * b + k], &st[3 * b + k], &in[r], cycle, &fb) == 1;
+        }
+    }
+  }
+  counting = 0;
+  ck_assert_int_eq(allocations, 0);
+  ck_assert_int_eq(bad, 0);
+  ck_assert_int_eq(decoded, 200 * 18);
+  for (int b = 0; b < 6; b++) {
+    CANT_Close(bus[b]);
+    close(pairs[b][1]);
+  }
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("noalloc");
   TCase *tc = tcase_create("core");
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, solve_allocates_nothing);
+  tcase_add_test(tc, can_cycle_allocates_nothing);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
