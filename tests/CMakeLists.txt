@@ -21,7 +21,7 @@ hexforce_test(test_can_transport)
 # Real virtual CAN interfaces: label vcan, run by scripts/test natively or
 # in tests/vm/run-in-vm; excluded from the plain ctest run (-LE vcan).
 hexforce_test(test_vcan)
-set_tests_properties(test_vcan PROPERTIES LABELS vcan RUN_SERIAL TRUE)
+set_tests_properties(test_vcan PROPERTIES LABELS vcan)
 
 # The allocation counter replaces malloc, which the sanitizers also do.
 if(NOT HEXFORCE_SANITIZE)
@@ -45,4 +45,4 @@ set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc PROPE
 add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
-set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan RUN_SERIAL TRUE TIMEOUT 300)
+set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan TIMEOUT 300)

@@ -66,11 +66,11 @@ else:
     cfg.write(text)
     cfg.close()
     dump = subprocess.Popen(["candump", "-L", *names], stdout=subprocess.PIPE, text=True)
-    time.sleep(1.5)   # candump up before the first frame (slow under TCG)
+    time.sleep(0.8)   # candump up before the first frame (slow under TCG)
     sent = run("--config", cfg.name, "--all", "enable")
     sent2 = run("--config", cfg.name, "--all", "set", "0.1", "0", "20", "1", "2.5")
     dry = run("--config", cfg.name, "--dry-run", "--all", "set", "0.1", "0", "20", "1", "2.5")
-    time.sleep(1.5)
+    time.sleep(0.4)
     dump.terminate()
     out = dump.communicate(timeout=10)[0].splitlines()
     check(sent.returncode == 0 and sent2.returncode == 0, "enable and set sent on six vcan interfaces (%r %r)"
