@@ -488,6 +488,7 @@ typedef struct {
   jm_map *map;
   double bitrate;
   unsigned master_id;
+  int declared;          /* can.interfaces given: joints may name only those */
 } jm_ctx;
 
 static int get_string(loader *ld, yaml_node_t *n, const char *key, char *out, size_t len)
@@ -509,6 +510,22 @@ static int can_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
       return -1;
     return c->bitrate >= 10000.0 && c->bitrate <= 1000000.0
                ? 0 : fail_at(ld, v, key, "classic CAN runs at 10 kbit/s to 1 Mbit/s");
+  }
+  if (last_is(key, "interfaces")) {
+    if (v->type != YAML_SEQUENCE_NODE)
+      return fail_at(ld, v, key, "expected a list of interface names");
+    for (yaml_node_item_t *it = v->data.sequence.items.start; it < v->data.sequence.items.top; it++) {
+      yaml_node_t *item = yaml_document_get_node(ld->doc, *it);
+      char name[16];
+      if (get_string(ld, item, key, name, sizeof name) != 0)
+        return -1;
+      if (JM_Bus(c->map, name, 0.0, 0) >= 0)
+        return fail_at(ld, item, key, "%s listed twice", name);
+      if (JM_Bus(c->map, name, c->bitrate, 1) < 0)
+        return fail_at(ld, item, key, "more than %d interfaces", JM_MAX_BUSES);
+    }
+    c->declared = 1;
+    return 0;
   }
   if (last_is(key, "master_id")) {
     int id;
@@ -590,7 +607,7 @@ static int load_joint_map_document(loader *ld, void *out)
     return fail_at(ld, root, "(document)", "expected a mapping");
   jm_map map;
   JM_Init(&map);
-  jm_ctx jc = {&map, 1000000.0, 0};
+  jm_ctx jc = {&map, 1000000.0, 0, 0};
   yaml_node_t *joints = NULL, *models = NULL, *can = NULL;
   for (yaml_node_pair_t *p = root->data.mapping.pairs.start; p < root->data.mapping.pairs.top; p++) {
     const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
@@ -601,6 +618,8 @@ static int load_joint_map_document(loader *ld, void *out)
   }
   if (can && for_each_key(ld, can, "can", can_key, &jc) != 0)
     return -1;
+  for (int b = 0; b < map.nbus; b++)   /* one bitrate for all, whatever the key order */
+    map.buses[b].bitrate = jc.bitrate;
   if (models) {
     if (models->type != YAML_SEQUENCE_NODE)
       return fail_at(ld, models, "motor_models", "expected a list");
@@ -662,9 +681,11 @@ static int load_joint_map_document(loader *ld, void *out)
       return fail_at(ld, item, "joints[].gear_ratio", "must be > 0");
     if (c.reply_bytes != 6 && c.reply_bytes != 8)
       return fail_at(ld, item, "joints[].reply_bytes", "MIT replies have 6 or 8 bytes");
-    m->bus = JM_Bus(&map, c.interface, jc.bitrate, 1);
+    m->bus = JM_Bus(&map, c.interface, jc.bitrate, !jc.declared);
     if (m->bus < 0)
-      return fail_at(ld, item, "joints[].interface", "more than %d interfaces", JM_MAX_BUSES);
+      return fail_at(ld, item, "joints[].interface",
+                     jc.declared ? "'%s' is not in can.interfaces" : "'%s': more than 16 interfaces",
+                     c.interface);
     m->present = 1;
     m->line = (int)item->start_mark.line + 1;
     m->direction = c.direction;

@@ -134,6 +134,12 @@ START_TEST(joint_maps)
   char text[4096];
   map_text(text, sizeof text, "", "", -1);
   ck_assert_msg(load_map(text, &map) == 0, "%s", err);
+  map_text(text, sizeof text, "can:\n  interfaces: [can0, can1, can2, can3, can4]\n  bitrate: 500000\n", "", -1);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "joints[].interface: 'can5' is not in can.interfaces") != NULL, "%s", err);
+  map_text(text, sizeof text, "can:\n  interfaces: [can0, can1, can2, can3, can4, can5]\n  bitrate: 500000\n", "", -1);
+  ck_assert_msg(load_map(text, &map) == 0, "%s", err);
+  ck_assert_double_eq(map.buses[0].bitrate, 500000.0);
   map_text(text, sizeof text, "", "", 7);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "leg 3 femur (motor 7): missing") != NULL, "%s", err);
