@@ -542,7 +542,6 @@ static int can_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
 typedef struct {
   jm_ctx *jc;
   mit_ranges r;
-  char name[16];
   int have[6];
 } model_ctx;
 
@@ -552,7 +551,7 @@ static int model_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   static const char *const fields[5] = {"p", "v", "kp", "kd", "t"};
   if (last_is(key, "name")) {
     c->have[5] = 1;
-    return get_string(ld, v, key, c->name, sizeof c->name);
+    return get_string(ld, v, key, c->r.name, sizeof c->r.name);
   }
   for (int i = 0; i < 5; i++) {
     if (!last_is(key, fields[i]))
@@ -610,8 +609,14 @@ static int load_joint_map_document(loader *ld, void *out)
   jm_ctx jc = {&map, 1000000.0, 0, 0};
   yaml_node_t *joints = NULL, *models = NULL, *can = NULL;
   for (yaml_node_pair_t *p = root->data.mapping.pairs.start; p < root->data.mapping.pairs.top; p++) {
-    const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
+    yaml_node_t *k = yaml_document_get_node(ld->doc, p->key);
+    const char *ks = scalar(k);
     yaml_node_t *v = yaml_document_get_node(ld->doc, p->value);
+    for (yaml_node_pair_t *q = root->data.mapping.pairs.start; ks && q < p; q++) {
+      const char *prev = scalar(yaml_document_get_node(ld->doc, q->key));
+      if (prev && strcmp(prev, ks) == 0)
+        return fail_at(ld, k, ks, "duplicate key");
+    }
     if (ks && strcmp(ks, "joints") == 0) joints = v;
     if (ks && strcmp(ks, "motor_models") == 0) models = v;
     if (ks && strcmp(ks, "can") == 0) can = v;
@@ -633,12 +638,10 @@ static int load_joint_map_document(loader *ld, void *out)
       for (int i = 0; i < 6; i++)
         if (!mc.have[i])
           return fail_at(ld, item, "motor_models[]", "needs name, p, v, kp, kd and t");
-      if (JM_FindModel(&map, mc.name))
-        return fail_at(ld, item, "motor_models[].name", "'%s' defined twice", mc.name);
+      if (JM_FindModel(&map, mc.r.name))
+        return fail_at(ld, item, "motor_models[].name", "'%s' defined twice", mc.r.name);
       if (map.nmodels >= JM_MAX_MODELS)
         return fail_at(ld, item, "motor_models", "more than %d models", JM_MAX_MODELS);
-      snprintf(map.model_names[map.nmodels], sizeof map.model_names[0], "%s", mc.name);
-      mc.r.name = map.model_names[map.nmodels];
       map.models[map.nmodels++] = mc.r;
     }
   }
@@ -709,14 +712,7 @@ static int load_joint_map_document(loader *ld, void *out)
   char why[256];
   if (JM_Check(&map, why, sizeof why) != 0)
     return fail_at(ld, joints, "joints", "%s", why);
-  /* the names point into the map: fix them up for the copy */
-  jm_map *dst = out;
-  *dst = map;
-  for (int i = 0; i < dst->nmodels; i++)
-    dst->models[i].name = dst->model_names[i];
-  for (int i = 0; i < JM_MOTORS; i++)
-    if (dst->motors[i].driver == &MOT_DRIVER_MIT)
-      dst->motors[i].motor.mit.name = NULL;
+  *(jm_map *)out = map;
   return 0;
 }
 

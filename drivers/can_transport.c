@@ -208,8 +208,11 @@ int CANT_Send(cant_bus *b, const hf_can_frame *frames, int n)
 {
   if (n <= 0)
     return 0;
-  if (n > CANT_MAX_BATCH)
-    n = CANT_MAX_BATCH;
+  if (n > CANT_MAX_BATCH) {   /* a caller bug: refuse the batch whole, counted */
+    b->stats.tx_errors += (uint64_t)n;
+    b->stats.last_errno = EMSGSIZE;
+    return -EMSGSIZE;
+  }
   if (b->fd < 0) {
     count_drop(b, ENETDOWN, n);
     return -ENETDOWN;

@@ -73,7 +73,8 @@ void CANT_SetIo(cant_bus *bus, const cant_io *io);
 
 /* Sends n frames (n <= CANT_MAX_BATCH) in one batch. Returns the number
  * handed to the kernel (n when all went), or a negative errno when the
- * batch stopped early: the frames not sent are dropped and counted. */
+ * batch stopped early: the frames not sent are dropped and counted. More
+ * than CANT_MAX_BATCH frames: nothing is sent, -EMSGSIZE, counted. */
 int CANT_Send(cant_bus *bus, const hf_can_frame *frames, int n);
 
 /* Reads up to max (<= CANT_MAX_BATCH) pending frames without blocking.

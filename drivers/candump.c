@@ -64,9 +64,15 @@ int CDL_Parse(const char *line, cdl_record *rec, char *err, size_t err_len)
     if (id > CANF_SFF_MASK)
       FAIL("frame: 11-bit id %03X out of range", id);
   } else if (idlen == 8) {
-    if (id > CANF_EFF_MASK)
+    if (id & CANF_ERR) {   /* candump -e logs error frames with the error flag */
+      if (id & ~(CANF_ERR | CANF_EFF_MASK))
+        FAIL("frame: error frame id %08X out of range", id);
+      id = (id & CANF_EFF_MASK) | CANF_ERR;
+    } else if (id > CANF_EFF_MASK) {
       FAIL("frame: 29-bit id %08X out of range", id);
-    id |= CANF_EFF;
+    } else {
+      id |= CANF_EFF;
+    }
   } else {
     FAIL("frame: id must have 3 (11-bit) or 8 (29-bit) hex digits, got %zu", idlen);
   }
@@ -112,12 +118,15 @@ int CDL_Format(const cdl_record *rec, int decimals, char *buf, size_t len)
     return -1;
   char frame[40];
   int n;
-  if (f->id & CANF_EFF)
+  if (f->id & CANF_ERR)
+    n = snprintf(frame, sizeof frame, "%08X#", (unsigned)((f->id & CANF_EFF_MASK) | CANF_ERR));
+  else if (f->id & CANF_EFF)
     n = snprintf(frame, sizeof frame, "%08X#", (unsigned)(f->id & CANF_EFF_MASK));
   else
     n = snprintf(frame, sizeof frame, "%03X#", (unsigned)(f->id & CANF_SFF_MASK));
   if (f->id & CANF_RTR) {
-    n += snprintf(frame + n, sizeof frame - (size_t)n, "R");
+    n += f->len ? snprintf(frame + n, sizeof frame - (size_t)n, "R%d", f->len)
+                : snprintf(frame + n, sizeof frame - (size_t)n, "R");
   } else {
     for (int i = 0; i < f->len; i++)
       n += snprintf(frame + n, sizeof frame - (size_t)n, "%02X", f->data[i]);

@@ -14,8 +14,10 @@
  * All CANopen data is little-endian. The enable sequence is driven by the
  * statusword, one step per cycle: switch on disabled -> 0x06 (shutdown) ->
  * ready to switch on -> 0x07 (switch on) -> switched on -> 0x0F (enable
- * operation) -> operation enabled. A fault (statusword & 0x4F == 0x08) is
- * reset by a rising edge on controlword bit 7. Torque is commanded only in
+ * operation) -> operation enabled, the switch on only after the drive has
+ * confirmed the mode write (SDO answer 0x60; an abort 0x80 is kept in
+ * motor_state.sdo_abort). A fault (statusword & 0x4F == 0x08) is reset by
+ * a rising edge on controlword bit 7; quick stop is left by disable voltage. Torque is commanded only in
  * operation enabled; otherwise the target torque is 0.
  * Positions and velocities are in counts (counts_per_rad from config).
  */
@@ -114,6 +116,8 @@ static int cia_enable(const motor_config *cfg, motor_state *st, hf_can_frame *ou
   rpdo1(cfg, CW_SHUTDOWN, 0, &out[2]);
   st->controlword = CW_SHUTDOWN;
   st->enable_requested = 1;
+  st->mode_confirmed = 0;   /* until the SDO answer says so */
+  st->sdo_abort = 0;
   return 3;
 }
 
@@ -150,12 +154,17 @@ static uint16_t next_controlword(motor_state *st)
     return (st->controlword & CW_FAULT_RESET) ? CW_DISABLE_VOLTAGE : CW_FAULT_RESET;
   case CIA_FAULT_REACTION:
     return CW_DISABLE_VOLTAGE;
+  case CIA_QUICK_STOP_ACTIVE:
+    /* the only ways out are disable voltage (12) or enable operation (16,
+     * not every drive): take the one that always works */
+    return CW_DISABLE_VOLTAGE;
   case CIA_SWITCH_ON_DISABLED:
   case CIA_NOT_READY:
-  case CIA_QUICK_STOP_ACTIVE:
     return CW_SHUTDOWN;
   case CIA_READY_TO_SWITCH_ON:
-    return CW_SWITCH_ON;
+    /* not a step further until the drive has confirmed the torque mode:
+     * switched on in another mode could act on stale position targets */
+    return st->mode_confirmed ? CW_SWITCH_ON : CW_SHUTDOWN;
   case CIA_SWITCHED_ON:
   case CIA_OPERATION_ENABLED:
     return CW_ENABLE_OPERATION;
@@ -216,7 +225,17 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
     st->velocity = get_s32(&f->data[0]);
     st->torque = (int16_t)get_u16(&f->data[4]);
   } else if (id == COB_SDO_TX + n) {
-    st->last_rx = now;   /* an SDO answer: alive, no feedback */
+    /* the answer to the 0x6060 write: 0x60 confirms, 0x80 aborts (code in d4..d7) */
+    st->last_rx = now;
+    if (f->len == 8 && f->data[1] == 0x60 && f->data[2] == 0x60 && f->data[3] == 0x00) {
+      if (f->data[0] == 0x60) {
+        st->mode_confirmed = 1;
+        st->sdo_abort = 0;
+      } else if (f->data[0] == 0x80) {
+        st->mode_confirmed = 0;
+        st->sdo_abort = (uint32_t)get_s32(&f->data[4]);
+      }
+    }
     return 0;
   } else {
     return MOT_E_NOT_MINE;

@@ -19,7 +19,7 @@ unsigned MOT_FloatToUint(double x, double min, double max, int bits)
 {
   const double span = max - min;
   const double top = (double)((1u << bits) - 1u);
-  if (x < min) x = min;
+  if (!(x >= min)) x = min;   /* NaN too: callers reject it first, this stays defined */
   if (x > max) x = max;
   double u = (x - min) * top / span;
   if (u > top) u = top;   /* rounding at x = max */
@@ -82,7 +82,6 @@ static int mit_set_zero(const motor_config *cfg, motor_state *st, hf_can_frame *
 static int mit_encode(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
                       hf_can_frame *out, int max, unsigned *clamped)
 {
-  (void)st;
   const mit_ranges *r = &cfg->mit;
   if (max < 1)
     return MOT_E_SPACE;
@@ -91,6 +90,17 @@ static int mit_encode(const motor_config *cfg, motor_state *st, const motor_setp
     return MOT_E_NOT_FINITE;
   if (!ranges_ok(r) || cfg->node_id > CANF_SFF_MASK)
     return MOT_E_CONFIG;
+  if (!st->enable_requested) {
+    /* not enabled (or disabled since): whatever was asked, the drive gets
+     * no gains and no torque, in case it is still in motor mode */
+    const motor_setpoint zero = {0.0, 0.0, r->kp_min, r->kd_min, 0.0};
+    st->enable_requested = 1;
+    const int n = mit_encode(cfg, st, &zero, out, max, NULL);
+    st->enable_requested = 0;
+    if (clamped)
+      *clamped = MOT_NOT_ENABLED;
+    return n;
+  }
   if (clamped) {
     unsigned c = 0;
     c |= (sp->q < r->p_min || sp->q > r->p_max) ? MOT_CLAMP_Q : 0u;

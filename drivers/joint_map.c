@@ -11,15 +11,13 @@ void JM_Init(jm_map *map)
 {
   memset(map, 0, sizeof *map);
   map->models[0] = MOT_AK80_9;
-  snprintf(map->model_names[0], sizeof map->model_names[0], "%s", "AK80-9");
-  map->models[0].name = map->model_names[0];
   map->nmodels = 1;
 }
 
 const mit_ranges *JM_FindModel(const jm_map *map, const char *name)
 {
   for (int i = 0; i < map->nmodels; i++)
-    if (strcmp(map->model_names[i], name) == 0)
+    if (strcmp(map->models[i].name, name) == 0)
       return &map->models[i];
   return NULL;
 }
@@ -55,11 +53,32 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
       FAIL("leg %d %s (motor %d): direction must be 1 or -1", leg, jn, i);
     if (!(m->gear_ratio > 0.0) || !isfinite(m->gear_ratio) || !isfinite(m->zero_offset))
       FAIL("leg %d %s (motor %d): gear_ratio must be > 0 and zero_offset finite", leg, jn, i);
+    const int mit = m->driver == &MOT_DRIVER_MIT;
     for (int k = 0; k < i; k++) {
       const jm_motor *o = &map->motors[k];
-      if (o->bus == m->bus && o->motor.node_id == m->motor.node_id)
+      if (o->bus != m->bus)
+        continue;
+      if (o->driver != m->driver)
+        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): %s and %s on one bus (%s): their "
+             "identifiers overlap (MIT replies on 0x000 are CANopen NMT); give each protocol its "
+             "own bus", k / 3 + 1, joint_names[k % 3], k, leg, jn, i, o->driver->name,
+             m->driver->name, map->buses[m->bus].name);
+      if (o->motor.node_id == m->motor.node_id)
         FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): both id %u on %s", k / 3 + 1,
              joint_names[k % 3], k, leg, jn, i, m->motor.node_id, map->buses[m->bus].name);
+      /* an MIT reply names its motor by the low byte of the id */
+      if (mit && (o->motor.node_id & 0xFF) == (m->motor.node_id & 0xFF))
+        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): ids %u and %u on %s share the low "
+             "byte the replies carry", k / 3 + 1, joint_names[k % 3], k, leg, jn, i,
+             o->motor.node_id, m->motor.node_id, map->buses[m->bus].name);
+    }
+    if (mit) {
+      for (int k = 0; k < JM_MOTORS; k++) {
+        const jm_motor *o = &map->motors[k];
+        if (o->present && o->bus == m->bus && o->motor.node_id == m->motor.master_id)
+          FAIL("leg %d %s (motor %d): the replies' id %u on %s is also a motor's id", leg, jn, i,
+               m->motor.master_id, map->buses[m->bus].name);
+      }
     }
   }
   for (int b = 0; b < map->nbus; b++)

@@ -43,7 +43,6 @@ typedef struct {
   int nbus;
   jm_motor motors[JM_MOTORS];
   mit_ranges models[JM_MAX_MODELS];   /* built-in AK80-9 plus configured ones */
-  char model_names[JM_MAX_MODELS][16];
   int nmodels;
 } jm_map;
 
@@ -57,8 +56,10 @@ const mit_ranges *JM_FindModel(const jm_map *map, const char *name);
  * -1 if absent (and not added) or the table is full. */
 int JM_Bus(jm_map *map, const char *name, double bitrate, int add);
 
-/* Every joint present once, ids unique per bus. Returns 0, or -1 with the
- * reason in err naming the joint ("leg 2 femur (motor 4): missing"). */
+/* Every joint present once; per bus one protocol, unique ids (for MIT also
+ * unique in the low byte the replies carry, and none equal to the replies'
+ * master id). Returns 0, or -1 with the reason in err naming the joint
+ * ("leg 2 femur (motor 4): missing"). */
 int JM_Check(const jm_map *map, char *err, size_t err_len);
 
 /* The bus budget of the map at `rate_hz` (heartbeats at heartbeat_hz for

@@ -23,7 +23,7 @@
 /* Ranges of the MIT-mode (mini-cheetah) fields; drives differ, so they come
  * from the configuration (AK80-9 is built in). */
 typedef struct {
-  const char *name;
+  char name[16];
   double p_min, p_max;     /* rad */
   double v_min, v_max;     /* rad/s */
   double kp_min, kp_max;   /* N m / rad */
@@ -56,6 +56,7 @@ typedef struct {
 #define MOT_CLAMP_KP 4u
 #define MOT_CLAMP_KD 8u
 #define MOT_CLAMP_TAU 16u
+#define MOT_NOT_ENABLED 32u  /* the motor is not enabled: a zero command was sent instead */
 
 typedef struct {
   double q, qd, tau;       /* decoded, SI */
@@ -76,6 +77,8 @@ typedef struct {
   uint16_t controlword;      /* CiA 402 0x6040, last sent */
   int have_nmt;
   uint8_t nmt_state;         /* last heartbeat: 0x05 operational, 0x7F pre-op, 0x04 stopped */
+  int mode_confirmed;        /* CiA 402: the drive acknowledged 0x6060 = 10 (SDO) */
+  uint32_t sdo_abort;        /* CiA 402: abort code of a refused SDO, 0 if none */
   int32_t position;          /* CiA 402 raw 0x6064 / 0x606C / 0x6077, last received */
   int32_t velocity;
   int16_t torque;

@@ -148,6 +148,11 @@ START_TEST(injected_enobufs_and_enetdown)
   fail_after = 0;
   ck_assert_int_eq(CANT_Send(bus, out, 3), -EINVAL);
   ck_assert_uint_eq(st->tx_errors, 3);
+  /* a batch over the limit is refused whole, counted */
+  hf_can_frame many[CANT_MAX_BATCH + 8];
+  memset(many, 0, sizeof many);
+  ck_assert_int_eq(CANT_Send(bus, many, CANT_MAX_BATCH + 8), -EMSGSIZE);
+  ck_assert_uint_eq(st->tx_errors, 3 + CANT_MAX_BATCH + 8);
 }
 END_TEST
 

@@ -140,6 +140,20 @@ START_TEST(joint_maps)
   map_text(text, sizeof text, "can:\n  interfaces: [can0, can1, can2, can3, can4, can5]\n  bitrate: 500000\n", "", -1);
   ck_assert_msg(load_map(text, &map) == 0, "%s", err);
   ck_assert_double_eq(map.buses[0].bitrate, 500000.0);
+  map_text(text, sizeof text, "can:\n  master_id: 2\n", "", -1);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "the replies' id 2 on can0 is also a motor's id") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 257}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "share the low byte") != NULL, "%s", err);
+  map_text(text, sizeof text, "",
+           "  - {leg: 6, joint: 3, interface: can5, id: 9, protocol: cia402, rated_torque: 2, counts_per_rad: 100}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "mit and cia402 on one bus (can5)") != NULL, "%s", err);
+  map_text(text, sizeof text, "", "", -1);
+  strcat(text, "joints: []\n");
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "joints: duplicate key") != NULL, "%s", err);
   map_text(text, sizeof text, "", "", 7);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "leg 3 femur (motor 7): missing") != NULL, "%s", err);

@@ -34,6 +34,13 @@ START_TEST(mit_vectors)
   hf_can_frame f[2];
   char h[17];
   unsigned clamped;
+  /* not enabled: a zero command (no gains, no torque), whatever is asked */
+  const motor_setpoint strong = {1.0, 2.0, 300, 3, 17};
+  ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &strong, f, 1, &clamped), 1);
+  hex(&f[0], h);
+  ck_assert_str_eq(h, "7FFF7FF0000007FF");
+  ck_assert_uint_eq(clamped, MOT_NOT_ENABLED);
+  MOT_DRIVER_MIT.enable(&c, &st, f, 1);
   /* the all-zero command of design.md section 5 */
   const motor_setpoint zero = {0, 0, 0, 0, 0};
   ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &zero, f, 1, &clamped), 1);
@@ -103,6 +110,7 @@ START_TEST(mit_round_trip_within_one_step)
   const mit_ranges *r = &c.mit;
   motor_state st;
   MOT_InitState(&st);
+  st.enable_requested = 1;
   pg_rng rng;
   PG_Seed(&rng, 31);
   for (int n = 0; n < 100000; n++) {
@@ -172,6 +180,13 @@ START_TEST(candump_lines)
   ck_assert_int_eq(r.frame.len, 0);
   ck_assert_int_eq(CDL_Parse("(1.000000) vcan0 701#R", &r, err, sizeof err), 0);
   ck_assert(r.frame.id & CANF_RTR);
+  ck_assert_int_eq(CDL_Parse("(1.000000) vcan0 123#R4", &r, err, sizeof err), 0);
+  CDL_Format(&r, 6, out, sizeof out);
+  ck_assert_str_eq(out, "(1.000000) vcan0 123#R4");   /* the RTR length survives */
+  ck_assert_int_eq(CDL_Parse("(1.000000) can0 20000040#0000000000000000", &r, err, sizeof err), 0);
+  ck_assert(r.frame.id & CANF_ERR);                    /* a candump -e error frame */
+  CDL_Format(&r, 6, out, sizeof out);
+  ck_assert_str_eq(out, "(1.000000) can0 20000040#0000000000000000");
   const char *bad[][2] = {
     {"1.000000) vcan0 001#00", "timestamp"},
     {"(1.0000) vcan0 001#00", "6 or 9 decimals"},
@@ -270,12 +285,26 @@ START_TEST(cia402_state_machine)
   MOT_InitState(&st);
   hf_can_frame f[4];
   motor_feedback fb;
+  const motor_setpoint sp0 = {0, 0, 0, 0, 0};
   ck_assert_int_eq(MOT_DRIVER_CIA402.enable(&c, &st, f, 4), 3);
   ck_assert_uint_eq(f[0].id, 0x605);   /* SDO 0x6060 = 10 */
   ck_assert(f[0].data[0] == 0x2F && f[0].data[1] == 0x60 && f[0].data[2] == 0x60 && f[0].data[4] == 10);
   ck_assert(f[1].id == 0 && f[1].data[0] == 0x01 && f[1].data[1] == 5);   /* NMT start */
   ck_assert(f[2].id == 0x205 && f[2].data[0] == 0x06);                     /* shutdown */
   scripted_drive d = {0x0240, 0};
+  /* the drive confirms the mode write; before that, no switch on */
+  hf_can_frame abort_ = {0x585, 8, {0x80, 0x60, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06}};
+  hf_can_frame ack = {0x585, 8, {0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0}};
+  {
+    hf_can_frame t = tpdo1(5, 0x0221, 0);   /* ready to switch on */
+    MOT_DRIVER_CIA402.decode(&c, &st, &abort_, 0.0, &fb);
+    ck_assert_uint_eq(st.sdo_abort, 0x06090030u);
+    MOT_DRIVER_CIA402.decode(&c, &st, &t, 0.0, &fb);
+    MOT_DRIVER_CIA402.encode(&c, &st, &sp0, f, 4, NULL);
+    ck_assert_int_eq(f[0].data[0], 0x06);   /* stays at shutdown */
+    MOT_DRIVER_CIA402.decode(&c, &st, &ack, 0.0, &fb);
+    ck_assert(st.mode_confirmed && st.sdo_abort == 0);
+  }
   const motor_setpoint sp = {0, 0, 0, 0, 1.0};   /* 1 N m = 500 per-mille */
   int16_t torque = 0;
   uint16_t cw = (uint16_t)(f[2].data[0] | f[2].data[1] << 8);   /* enable's shutdown */
@@ -316,6 +345,12 @@ START_TEST(cia402_state_machine)
   }
   ck_assert(saw_reset);
   ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_OPERATION_ENABLED);
+  /* quick stop active: left by disable voltage */
+  hf_can_frame qs = tpdo1(5, 0x0217, 0);
+  MOT_DRIVER_CIA402.decode(&c, &st, &qs, 2.0, &fb);
+  MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+  ck_assert_int_eq(f[0].data[0], 0x00);
+  ck_assert(f[0].data[2] == 0 && f[0].data[3] == 0);
   /* heartbeat: liveness, and a silent node ages */
   hf_can_frame hb = {0x705, 1, {0x05}};
   ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &hb, 5.0, &fb), 0);

@@ -102,7 +102,12 @@ static int open_buses(session *s, const int *selected)
       if (m->driver == &MOT_DRIVER_CIA402) {
         const uint32_t n = m->motor.node_id;
         const uint32_t cob[4] = {0x180 + n, 0x280 + n, 0x580 + n, 0x700 + n};
-        for (int k = 0; k < 4 && nids < CANT_MAX_FILTERS; k++)
+        if (nids + 4 > CANT_MAX_FILTERS) {
+          fprintf(stderr, "hexforce-motor: %s: more than %d CANopen nodes to listen to at once; "
+                          "select fewer (--joint)\n", s->map->buses[b].name, CANT_MAX_FILTERS / 4);
+          return -1;
+        }
+        for (int k = 0; k < 4; k++)
           ids[nids++] = cob[k];
       } else {
         int have = 0;
@@ -127,13 +132,27 @@ static int open_buses(session *s, const int *selected)
 static void stream(session *s, const int *selected, double seconds)
 {
   const double end = now_realtime() + seconds;
+  int sync_bus[JM_MAX_BUSES] = {0};
+  for (int i = 0; i < JM_MOTORS; i++)
+    if (selected[i] && s->map->motors[i].driver == &MOT_DRIVER_CIA402)
+      sync_bus[s->map->motors[i].bus] = 1;
   while (now_realtime() < end) {
     for (int b = 0; b < s->map->nbus; b++) {
       if (!s->bus[b])
         continue;
+      if (sync_bus[b]) {   /* cyclic synchronous drives report on SYNC */
+        hf_can_frame sync;
+        MOT_Cia402Sync(&sync);
+        emit(s, b, &sync, 1);
+      }
       hf_can_frame in[CANT_MAX_BATCH];
       cant_rx_meta meta[CANT_MAX_BATCH];
       const int n = CANT_Receive(s->bus[b], in, meta, CANT_MAX_BATCH);
+      if (n < 0) {
+        fprintf(stderr, "hexforce-motor: %s: receive: %s\n", s->map->buses[b].name, strerror(-n));
+        s->failures++;
+        return;
+      }
       for (int k = 0; k < n; k++)
         for (int i = 0; i < JM_MOTORS; i++) {
           const jm_motor *m = &s->map->motors[i];
@@ -282,6 +301,9 @@ int main(int argc, char **argv)
           fprintf(stderr, "hexforce-motor: leg %d joint %d: %s drives are zeroed with the joint map's "
                           "zero_offset, not a frame\n", k / 3 + 1, k % 3 + 1, m->driver->name);
       } else {
+        /* set: the operator says the motor is enabled (this process did
+         * not see it happen); the driver would otherwise send a zero command */
+        s.state[k].enable_requested = 1;
         motor_setpoint msp;
         JM_ToMotor(m, &sp, &msp);
         n = m->driver->encode(&m->motor, &s.state[k], &msp, out, 4, &clamped);
