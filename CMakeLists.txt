@@ -105,6 +105,7 @@ add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
 target_include_directories(hexforce-bench PRIVATE bench)
 target_link_libraries(hexforce-bench PRIVATE hexforce_control hexforce_config)
 add_executable(hexforce-bench-can bench/bench_can.c)
+target_include_directories(hexforce-bench-can PRIVATE bench)
 target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
 add_custom_target(bench
   COMMAND hexforce-bench-can

@@ -16,23 +16,11 @@
 
 #include "drivers/can_transport.h"
 #include "drivers/motor.h"
+#include "bench_util.h"
 
 #define CYCLES 10000
 #define BUSES 6
 #define PER_BUS 3
-
-static long long now_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
-static int cmp_ll(const void *a, const void *b)
-{
-  const long long x = *(const long long *)a, y = *(const long long *)b;
-  return (x > y) - (x < y);
-}
 
 static void report(const char *name, long long *ns, int n)
 {

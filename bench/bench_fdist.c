@@ -18,6 +18,7 @@
 #include "config/robot_config.h"
 #include "control/kinematics.h"
 #include "control/qp.h"
+#include "bench_util.h"
 #include "problem_gen.h"
 
 typedef struct {
@@ -43,19 +44,6 @@ static const bench_set sets[] = {
   {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, 1, 6.0, 0.3},
 };
 #define NSETS (int)(sizeof sets / sizeof sets[0])
-
-static long long now_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
-static int cmp_ll(const void *a, const void *b)
-{
-  const long long x = *(const long long *)a, y = *(const long long *)b;
-  return (x > y) - (x < y);
-}
 
 /* One QP as a JSON line for compare_solvers.py: minimise 1/2 x'Hx + f'x,
  * A_eq x = b_eq, A_in x <= b_in. */
