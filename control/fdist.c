@@ -25,6 +25,8 @@ struct fd_solver {
   qp_solver *qp;
   qp_active_set warm;
   unsigned warm_layout;   /* stance mask and row layout the warm set belongs to */
+  unsigned rows_layout;   /* layout and mu of the friction rows in rows[] */
+  double rows_mu;
   int warm_enabled;
   /* QP data, reused every cycle */
   double H[QP_MAX_N * QP_MAX_N];
@@ -231,6 +233,16 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     s->facets = facets;
   }
   const double edge = rb->mu * s->facet_apothem;
+  /* The warm set indexes rows: valid only for the same stance legs and
+   * the same row layout. The friction rows (and every row's class) depend
+   * on nothing else but mu, so they are written only when those change;
+   * the torque rows follow the Jacobians every cycle. */
+  unsigned layout = 0;
+  for (int a = 0; a < ss->n; a++)
+    layout |= 1u << ss->leg[a];
+  layout |= (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
+  const int rebuild = s->rows_layout != layout || s->rows_mu != rb->mu;
+  const int per_leg = facets + 6 + (rb->fz_max > 0.0);
   int m = 0;
   for (int a = 0; a < ss->n; a++) {
     const int j = ss->leg[a], c = 3 * a;
@@ -248,34 +260,34 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     s->aeq[3 * n + c + 1] = -p[2]; s->aeq[3 * n + c + 2] = p[1];
     s->aeq[4 * n + c] = p[2];      s->aeq[4 * n + c + 2] = -p[0];
     s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
-    /* inscribed pyramid: facet normals at 2 pi k / N, apothem mu cos(pi/N) */
-    for (int k = 0; k < facets; k++) {
-      s->rows[m] = (qp_row){a, {s->facet_cos[k], s->facet_sin[k], -edge}, 0.0};
-      s->row_ref[m++] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
+    m = a * per_leg;
+    if (rebuild) {
+      /* inscribed pyramid: facet normals at 2 pi k / N, apothem mu cos(pi/N) */
+      for (int k = 0; k < facets; k++) {
+        s->rows[m + k] = (qp_row){a, {s->facet_cos[k], s->facet_sin[k], -edge}, 0.0};
+        s->row_ref[m + k] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
+      }
+      for (int i = 0; i < 6; i++)
+        s->row_ref[m + facets + i] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i / 2};
+      if (rb->fz_max > 0.0)
+        s->row_ref[m + facets + 6] = (fd_constraint_ref){FD_C_FZ_MAX, j + 1, -1};
     }
+    m += facets;
     for (int i = 0; i < 3; i++) {
       const double t = rb->leg[j].tau_max[i];
       const double jc[3] = {jac[j][0][i], jac[j][1][i], jac[j][2][i]};
-      s->rows[m] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
-      s->row_ref[m++] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i};
-      s->rows[m] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
-      s->row_ref[m++] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i};
+      s->rows[m++] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
+      s->rows[m++] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
     }
-    if (rb->fz_max > 0.0) {
-      s->rows[m] = (qp_row){a, {0.0, 0.0, 1.0}, rb->fz_max};
-      s->row_ref[m++] = (fd_constraint_ref){FD_C_FZ_MAX, j + 1, -1};
-    }
+    if (rb->fz_max > 0.0)
+      s->rows[m++] = (qp_row){a, {0.0, 0.0, 1.0}, rb->fz_max};
   }
+  s->rows_layout = layout;
+  s->rows_mu = rb->mu;
   memcpy(s->beq, ss->w, sizeof s->beq);
 
   qp_problem qp = {n, 6, identity ? NULL : s->H, s->g, s->aeq, s->beq, m, s->rows, identity};
   s->last = qp;
-  /* The warm set indexes rows: valid only for the same stance legs and
-   * the same row layout. */
-  unsigned layout = 0;
-  for (int a = 0; a < ss->n; a++)
-    layout |= 1u << ss->leg[a];
-  layout |= (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
   /* The active set is always tracked (it also explains infeasibility);
    * it seeds the next solve only when warm starts are enabled. */
   if (!s->warm_enabled || s->warm_layout != layout) {
