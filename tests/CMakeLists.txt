@@ -18,6 +18,8 @@ hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_config)
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
+hexforce_test(test_lcmtypes)
+target_link_libraries(test_lcmtypes PRIVATE hexforce_lcmtypes)
 # Real virtual CAN interfaces: label vcan, run by scripts/test natively or
 # in tests/vm/run-in-vm; excluded from the plain ctest run (-LE vcan).
 hexforce_test(test_vcan)
@@ -41,7 +43,11 @@ add_test(NAME test_dbc
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_dbc.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config
                  ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR})
-set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_lcm_languages
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_languages.py
+                 $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR})
+set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc test_lcm_languages
+                     PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
