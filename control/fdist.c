@@ -412,6 +412,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   res->bind[0].joint = res->bind[1].joint = -1;
   for (int j = 0; j < HF_LEGS; j++) {
     res->joints[j][0] = 0.0; res->joints[j][1] = 0.0; res->joints[j][2] = HF_PI / 2;
+    res->kin[j] = KIN_NOT_RUN;
   }
   if (method == HF_METHOD_AUTO)
     method = rb->method;

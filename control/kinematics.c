@@ -258,6 +258,7 @@ const char *KIN_StatusName(kin_status status)
   case KIN_JOINT_LIMIT: return "joint limit";
   case KIN_SINGULAR: return "foot on the yaw axis";
   case KIN_NOT_FINITE: return "not finite";
+  case KIN_NOT_RUN: return "not computed";
   }
   return "?";
 }

@@ -19,7 +19,8 @@ typedef enum {
   KIN_JOINT_LIMIT = 2,    /* reachable, but a joint is outside its limits */
   KIN_SINGULAR = 3,       /* foot on the yaw axis: any q1 reaches it; q1 = 0 is
                            * returned. A pose, not a failure (limits still checked) */
-  KIN_NOT_FINITE = 4      /* NaN or Inf in the target */
+  KIN_NOT_FINITE = 4,     /* NaN or Inf in the target */
+  KIN_NOT_RUN = 5         /* (in results) no IK was run: the input failed before it */
 } kin_status;
 
 /* Foot position (body frame) of leg `leg` (0..5) at joint angles q. */

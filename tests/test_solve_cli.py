@@ -61,6 +61,8 @@ check(out[1]["method"] == "reduced" and out[1]["residual"] <= 1e-9, "auto tripod
 check(out[2]["method"] == "qp", "method qp is honoured")
 check(abs(sum(f[2] for f in out[1]["forces"]) - 250) < 1e-9, "feet carry Fz = 250 N (sum f = -F)")
 check("line 4: JSON" in out[3]["reason"], "bad JSON names the line")
+check(out[3]["leg_kinematics"] == ["not computed"] * 6 and out[1]["leg_kinematics"] == ["ok"] * 6,
+      "leg_kinematics: ok when solved, not computed when the input failed first")
 check("colour: unknown key" in out[4]["reason"], "unknown key is named")
 check("mode[2]" in out[5]["reason"], "bad mode is named")
 check("leg 1" in out[6]["reason"] or "leg" in out[6]["reason"], "unreachable names the leg")

@@ -245,7 +245,9 @@ int PJ_FormatInvalid(const char *reason, char *buf, size_t len)
   memset(&res, 0, sizeof res);
   res.status = FD_INVALID;
   res.method = HF_METHOD_AUTO;
-  for (int j = 0; j < HF_LEGS; j++)
+  for (int j = 0; j < HF_LEGS; j++) {
     res.joints[j][2] = HF_PI / 2;
+    res.kin[j] = KIN_NOT_RUN;
+  }
   return PJ_FormatResult(&res, reason, 0, buf, len);
 }
