@@ -618,9 +618,7 @@ const char *FD_ConstraintName(fd_constraint_class cls)
   case FD_C_NONE: return "none";
   case FD_C_TORQUE: return "torque limit";
   case FD_C_FRICTION: return "friction";
-  case FD_C_CONTACT: return "unilateral contact";
   case FD_C_FZ_MAX: return "fz_max";
-  case FD_C_EQUILIBRIUM: return "equilibrium";
   }
   return "?";
 }

@@ -21,9 +21,8 @@ typedef enum {
   FD_C_NONE = 0,
   FD_C_TORQUE,         /* |tau_i| <= tau_max_i */
   FD_C_FRICTION,       /* friction cone / pyramid facet / |f_y| <= mu* f_z */
-  FD_C_CONTACT,        /* f_z >= 0 */
-  FD_C_FZ_MAX,         /* f_z <= fz_max */
-  FD_C_EQUILIBRIUM     /* A G = W */
+  /* f_z >= 0 needs no class: the pyramid and the cone imply it */
+  FD_C_FZ_MAX          /* f_z <= fz_max */
 } fd_constraint_class;
 
 typedef struct {
