@@ -87,6 +87,7 @@ add_library(hexforce_control STATIC
   control/kinematics.c
   control/reduced.c
   control/fdist.c
+  control/gait_latch.c
   control/qp_solver.cpp)
 target_include_directories(hexforce_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hexforce_control PRIVATE Eigen3::Eigen PUBLIC m)
@@ -95,7 +96,7 @@ target_compile_options(hexforce_control PRIVATE
   $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions -fno-rtti>)
 
 # config/: the robot model from YAML (file I/O lives here, not in control/).
-add_library(hexforce_config STATIC config/robot_config.c)
+add_library(hexforce_config STATIC config/robot_config.c config/daemon_settings.c)
 target_link_libraries(hexforce_config PUBLIC hexforce_control hexforce_drivers PRIVATE PkgConfig::YAML)
 target_compile_definitions(hexforce_config PRIVATE
   HEXFORCE_DEFAULT_ROBOT="${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod.yaml")

@@ -354,6 +354,8 @@ static int top_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   /* the motors and buses: RCFG_LoadJointMap reads these */
   if (strcmp(key, "can") == 0 || strcmp(key, "joints") == 0 || strcmp(key, "motor_models") == 0)
     return 0;
+  /* the daemon's loop and safety: RCFG_LoadDaemon reads it */
+  if (strcmp(key, "daemon") == 0) return 0;
   if (strcmp(key, "name") == 0) return scalar(v) ? 0 : fail_at(ld, v, key, "expected a string");
   if (strcmp(key, "gravity") == 0) {
     if (get_double(ld, v, key, &c->robot->gravity) != 0)
@@ -725,4 +727,102 @@ int RCFG_LoadJointMapString(const char *text, size_t len, const char *name, jm_m
 int RCFG_LoadJointMap(const char *path, jm_map *map, char *err, size_t err_len)
 {
   return load_file(path, load_joint_map_document, map, err, err_len);
+}
+
+/* --- the daemon: section --------------------------------------------------- */
+
+static int get_bool(loader *ld, yaml_node_t *n, const char *key, int *out)
+{
+  const char *s = scalar(n);
+  if (s && (strcmp(s, "true") == 0 || strcmp(s, "yes") == 0 || strcmp(s, "on") == 0)) {
+    *out = 1;
+    return 0;
+  }
+  if (s && (strcmp(s, "false") == 0 || strcmp(s, "no") == 0 || strcmp(s, "off") == 0)) {
+    *out = 0;
+    return 0;
+  }
+  return fail_at(ld, n, key, "expected true or false");
+}
+
+/* A number in [lo, hi] (scaled by `scale` into *out: ms -> s). */
+static int get_ranged(loader *ld, yaml_node_t *n, const char *key, double lo, double hi,
+                      double scale, double *out)
+{
+  double v;
+  if (get_double(ld, n, key, &v) != 0)
+    return -1;
+  if (v < lo || v > hi)
+    return fail_at(ld, n, key, "%g is outside [%g, %g]", v, lo, hi);
+  *out = v * scale;
+  return 0;
+}
+
+static int get_ranged_int(loader *ld, yaml_node_t *n, const char *key, int lo, int hi, int *out)
+{
+  int v;
+  if (get_int(ld, n, key, &v) != 0)
+    return -1;
+  if (v < lo || v > hi)
+    return fail_at(ld, n, key, "%d is outside [%d, %d]", v, lo, hi);
+  *out = v;
+  return 0;
+}
+
+static int daemon_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
+{
+  hf_daemon_settings *s = vctx;
+  if (last_is(key, "rate_hz")) return get_ranged(ld, v, key, 10, 2000, 1, &s->rate_hz);
+  if (last_is(key, "publish_divisor"))
+    return get_ranged_int(ld, v, key, 1, 1000, &s->publish_divisor);
+  if (last_is(key, "status_hz")) return get_ranged(ld, v, key, 0.1, 100, 1, &s->status_hz);
+  if (last_is(key, "input_timeout_ms"))
+    return get_ranged(ld, v, key, 1, 10000, 1e-3, &s->input_timeout_s);
+  if (last_is(key, "infeasible_cycles"))
+    return get_ranged_int(ld, v, key, 0, 100000, &s->infeasible_cycles);
+  if (last_is(key, "motor_timeout_ms"))
+    return get_ranged(ld, v, key, 0, 10000, 1e-3, &s->motor_timeout_s);
+  if (last_is(key, "auto_enable")) return get_bool(ld, v, key, &s->auto_enable);
+  if (last_is(key, "auto_recover")) return get_bool(ld, v, key, &s->auto_recover);
+  if (last_is(key, "damping_kd")) return get_ranged(ld, v, key, 0, 1000, 1, &s->damping_kd);
+  if (last_is(key, "stance_kd")) return get_ranged(ld, v, key, 0, 1000, 1, &s->stance_kd);
+  if (last_is(key, "swing_kp")) return get_ranged(ld, v, key, 0, 10000, 1, &s->swing_kp);
+  if (last_is(key, "swing_kd")) return get_ranged(ld, v, key, 0, 1000, 1, &s->swing_kd);
+  if (last_is(key, "quaternion_tolerance"))
+    return get_ranged(ld, v, key, 1e-9, 0.1, 1, &s->quaternion_tolerance);
+  if (last_is(key, "sched_priority")) return get_ranged_int(ld, v, key, 0, 99, &s->sched_priority);
+  if (last_is(key, "cpu")) return get_ranged_int(ld, v, key, -1, 1023, &s->cpu);
+  if (last_is(key, "lock_memory")) return get_bool(ld, v, key, &s->lock_memory);
+  if (last_is(key, "lcm_url")) return get_string(ld, v, key, s->lcm_url, sizeof s->lcm_url);
+  return UNKNOWN_KEY(ld, v, key);
+}
+
+static int load_daemon_document(loader *ld, void *out)
+{
+  yaml_node_t *root = yaml_document_get_root_node(ld->doc);
+  if (!root)
+    return fail_at(ld, NULL, "(document)", "the file is empty");
+  if (root->type != YAML_MAPPING_NODE)
+    return fail_at(ld, root, "(document)", "expected a mapping");
+  hf_daemon_settings s;
+  DSET_SetDefaults(&s);
+  for (yaml_node_pair_t *p = root->data.mapping.pairs.start; p < root->data.mapping.pairs.top; p++) {
+    const char *ks = scalar(yaml_document_get_node(ld->doc, p->key));
+    if (ks && strcmp(ks, "daemon") == 0 &&
+        for_each_key(ld, yaml_document_get_node(ld->doc, p->value), "daemon", daemon_key, &s) != 0)
+      return -1;
+  }
+  *(hf_daemon_settings *)out = s;
+  return 0;
+}
+
+int RCFG_LoadDaemonString(const char *text, size_t len, const char *name, hf_daemon_settings *s,
+                          char *err, size_t err_len)
+{
+  return parse_and_load(text, len, name, load_daemon_document, s, err, err_len);
+}
+
+int RCFG_LoadDaemon(const char *path, hf_daemon_settings *s, char *err, size_t err_len)
+{
+  return load_file(path, load_daemon_document, s, err, err_len);
 }

@@ -34,4 +34,12 @@ int RCFG_LoadJointMap(const char *path, jm_map *map, char *err, size_t err_len);
 int RCFG_LoadJointMapString(const char *text, size_t len, const char *name, jm_map *map,
                             char *err, size_t err_len);
 
+/* The daemon: section (config/daemon_settings.h) over its defaults; an
+ * absent section gives the defaults. Returns 0, or -1 with
+ * "FILE:LINE: daemon.KEY: reason" in err and *s untouched. */
+#include "config/daemon_settings.h"
+int RCFG_LoadDaemon(const char *path, hf_daemon_settings *s, char *err, size_t err_len);
+int RCFG_LoadDaemonString(const char *text, size_t len, const char *name, hf_daemon_settings *s,
+                          char *err, size_t err_len);
+
 #endif

@@ -1,6 +1,8 @@
 /* paper_crawl.c: the paper's crawl scenario (see paper_crawl.h). */
 #include "sim_replay/paper_crawl.h"
 
+#include "control/gait_latch.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -150,48 +152,21 @@ long PC_Run(const pc_scenario *sc, const hf_robot *rb, fd_solver *solver, double
             void *ctx)
 {
   const long ticks = (long)floor(duration * rate + 0.5);
-  double last_forces[HF_LEGS][3], latched[HF_LEGS][3];
-  hf_leg_mode last_mode[HF_LEGS];
-  memset(last_forces, 0, sizeof last_forces);
-  memset(latched, 0, sizeof latched);
-  for (int j = 0; j < HF_LEGS; j++)
-    last_mode[j] = HF_MODE_SWING;
+  gl_latch latch;
+  GL_Init(&latch);
   long failed = 0;
   pc_state st;
   fd_result res;
   for (long i = 0; i < ticks; i++) {
     const double t = (double)i / rate;
     PC_State(sc, rb, t, &st);
-    /* f_j(t2): on the tick a leg turns unloading, solve once more with it
-     * still in stance at this tick's geometry, so that at delta = 1 the
-     * outgoing legs carry exactly the load and W~ = 0 (design.md, eq. 14).
-     * Latching the previous tick's forces instead leaves a small residual
-     * wrench of arbitrary direction that the incoming legs cannot make. */
-    int turning = 0;
-    fd_problem before = st.problem;
-    for (int j = 0; j < HF_LEGS; j++)
-      if (st.problem.mode[j] == HF_MODE_UNLOADING && last_mode[j] != HF_MODE_UNLOADING) {
-        before.mode[j] = HF_MODE_STANCE;
-        turning |= 1 << j;
-      }
-    if (turning) {
-      for (int j = 0; j < HF_LEGS; j++)
-        if (before.mode[j] == HF_MODE_STANCE && !(turning & 1 << j))
-          before.mode[j] = HF_MODE_SWING;   /* the legs that just landed carry nothing yet */
-      const int ok = FD_Solve(solver, rb, &before, method, &res) == FD_OK;
-      for (int j = 0; j < HF_LEGS; j++)
-        if (turning & 1 << j)
-          memcpy(latched[j], ok ? res.forces[j] : last_forces[j], sizeof latched[j]);
-    }
-    for (int j = 0; j < HF_LEGS; j++)
-      last_mode[j] = st.problem.mode[j];
-    memcpy(st.problem.latched, latched, sizeof latched);
+    GL_Prepare(&latch, solver, rb, &st.problem, method, &res);
     const long long t0 = clock_ns ? clock_ns() : 0;
     FD_Solve(solver, rb, &st.problem, method, &res);
     const long long t1 = clock_ns ? clock_ns() : 0;
     if (res.status != FD_OK)
       failed++;
-    memcpy(last_forces, res.forces, sizeof last_forces);
+    GL_Record(&latch, &st.problem, &res);
     if (fn) {
       const pc_tick tick = {i, t, &st, &res, t1 - t0};
       fn(&tick, ctx);

@@ -1,0 +1,25 @@
+/* daemon_settings.c: defaults of the daemon: section. */
+#include "config/daemon_settings.h"
+
+#include <stdio.h>
+
+void DSET_SetDefaults(hf_daemon_settings *s)
+{
+  s->rate_hz = 500.0;
+  s->publish_divisor = 1;
+  s->status_hz = 10.0;
+  s->input_timeout_s = 0.050;
+  s->infeasible_cycles = 10;
+  s->motor_timeout_s = 0.020;
+  s->auto_enable = 0;
+  s->auto_recover = 0;
+  s->damping_kd = 1.0;
+  s->stance_kd = 0.5;
+  s->swing_kp = 30.0;
+  s->swing_kd = 1.0;
+  s->quaternion_tolerance = 1e-3;
+  s->sched_priority = 50;
+  s->cpu = -1;
+  s->lock_memory = 1;
+  snprintf(s->lcm_url, sizeof s->lcm_url, "%s", HF_DEFAULT_LCM_URL);
+}

@@ -1,0 +1,36 @@
+/*
+ * daemon_settings.h: the `daemon:` section of the configuration file, what
+ * hexforced's loop, safety and I/O need beyond the robot and the joint map.
+ * Plain data with documented defaults; config/robot_config.c fills it from
+ * YAML (RCFG_LoadDaemon), daemon/ uses it.
+ */
+#ifndef HEXFORCE_CONFIG_DAEMON_SETTINGS_H
+#define HEXFORCE_CONFIG_DAEMON_SETTINGS_H
+
+#define HF_LCM_URL_MAX 256
+/* udpm on LCM's default group with ttl=0: nothing leaves this host. */
+#define HF_DEFAULT_LCM_URL "udpm://239.255.76.67:7667?ttl=0"
+
+typedef struct {
+  double rate_hz;              /* control loop rate (500) */
+  int publish_divisor;         /* joint commands, forces, joint state every Nth tick (1) */
+  double status_hz;            /* status messages (10) */
+  double input_timeout_s;      /* no body state this long: SAFE (0.050) */
+  int infeasible_cycles;       /* consecutive infeasible ticks held before SAFE (10) */
+  double motor_timeout_s;      /* a motor unheard this long: SAFE; 0 = not checked (0.020) */
+  int auto_enable;             /* start RUNNING without an enable command (0) */
+  int auto_recover;            /* SAFE -> RUNNING when valid input returns (0) */
+  double damping_kd;           /* SAFE: Kp 0, this Kd, tau 0 (1.0) */
+  double stance_kd;            /* stance and unloading legs: torque with this Kd (0.5) */
+  double swing_kp, swing_kd;   /* swing legs: position targets with these gains (30, 1.0) */
+  double quaternion_tolerance; /* | |q| - 1 | above this: the state is rejected (1e-3) */
+  int sched_priority;          /* SCHED_FIFO priority, 0: leave the scheduler alone (50) */
+  int cpu;                     /* pin the loop to this CPU, -1: no affinity (-1) */
+  int lock_memory;             /* mlockall when permitted (1) */
+  char lcm_url[HF_LCM_URL_MAX];
+} hf_daemon_settings;
+
+/* Fills *s with the defaults above. */
+void DSET_SetDefaults(hf_daemon_settings *s);
+
+#endif
