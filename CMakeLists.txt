@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.18)
 project(hexforce VERSION 0.1.0 LANGUAGES C CXX)
+include(GNUInstallDirs)
 
 # C11 everywhere; C++17 only for the Eigen shim in control/.
 set(CMAKE_C_STANDARD 11)
@@ -126,6 +127,24 @@ add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
+
+# daemon/: hexforced. The controller, body-state checks and safety machine
+# are pure (tested without I/O); motor_io, lcm_io and system do the I/O.
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+add_library(hexforce_daemon STATIC
+  daemon/body_input.c
+  daemon/safety.c
+  daemon/controller.c
+  daemon/loop_stats.c
+  daemon/motor_io.c
+  daemon/lcm_io.c
+  daemon/system.c)
+target_link_libraries(hexforce_daemon PUBLIC hexforce_control hexforce_drivers hexforce_config
+                      hexforce_lcmtypes PkgConfig::SYSTEMD)
+add_executable(hexforced daemon/hexforced.c)
+target_link_libraries(hexforced PRIVATE hexforce_daemon)
+target_compile_definitions(hexforced PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}"
+  HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
 
 # tools/: hexforce-motor, the motor bring-up tool.
 add_executable(hexforce-motor tools/hexforce_motor.c)

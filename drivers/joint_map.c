@@ -122,3 +122,31 @@ void JM_ToJoint(const jm_motor *m, const motor_feedback *in, motor_feedback *out
   out->qd = in->qd / (d * g);
   out->tau = d * in->tau * g;
 }
+
+int JM_ReplyIds(const jm_map *map, int bus, const int *selected, uint32_t *ids, int max)
+{
+  int nids = 0;
+  for (int i = 0; i < JM_MOTORS; i++) {
+    const jm_motor *m = &map->motors[i];
+    if ((selected && !selected[i]) || m->bus != bus)
+      continue;
+    if (m->driver == &MOT_DRIVER_CIA402) {
+      const uint32_t n = m->motor.node_id;
+      const uint32_t cob[4] = {0x180 + n, 0x280 + n, 0x580 + n, 0x700 + n};
+      if (nids + 4 > max)
+        return -1;
+      for (int k = 0; k < 4; k++)
+        ids[nids++] = cob[k];
+    } else {
+      int have = 0;
+      for (int k = 0; k < nids; k++)
+        have |= ids[k] == m->motor.master_id;
+      if (!have) {
+        if (nids + 1 > max)
+          return -1;
+        ids[nids++] = m->motor.master_id;
+      }
+    }
+  }
+  return nids;
+}

@@ -13,6 +13,7 @@
 #define HEXFORCE_DRIVERS_JOINT_MAP_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "drivers/bus_budget.h"
 #include "drivers/motor.h"
@@ -65,6 +66,12 @@ int JM_Check(const jm_map *map, char *err, size_t err_len);
 /* The bus budget of the map at `rate_hz` (heartbeats at heartbeat_hz for
  * CiA 402 nodes) into buses[map->nbus]. Returns as BB_Compute. */
 int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *buses);
+
+/* The CAN ids the motors on `bus` answer from (MIT: the master id; CiA 402:
+ * TPDO1, TPDO2, SDO response, heartbeat), for the transport's filters;
+ * selected[18] (NULL: all) limits it to some motors. Returns the number
+ * of ids, or -1 if more than max. */
+int JM_ReplyIds(const jm_map *map, int bus, const int *selected, uint32_t *ids, int max);
 
 /* Motor-side setpoint from a joint-side one (direction, gear, offset). */
 void JM_ToMotor(const jm_motor *m, const motor_setpoint *joint, motor_setpoint *motor);

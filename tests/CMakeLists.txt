@@ -52,3 +52,11 @@ add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
 set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan TIMEOUT 300)
+
+# hexforced end to end: LCM udpm in a network namespace of the test's own,
+# frames judged from the candump log of --dry-run (label daemon), or of real
+# vcan interfaces (label vcan: natively or in tests/vm).
+add_test(NAME test_daemon
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
+set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)

@@ -74,8 +74,14 @@ START_TEST(status_variable_arrays)
   char *ifs[1] = {(char *)"can0"};
   int64_t tx[1] = {1000}, drop[1] = {2}, rx[1] = {998}, err[1] = {1};
   double load[1] = {0.75};
-  hexforce_status_t s = {5, HEXFORCE_STATUS_T_SAFE, (char *)"stale input", 2, faults, 2000.0, 80.0,
-                         210.0, 3100.0, 3, 51000, 1, ifs, tx, drop, rx, err, load};
+  char *rejects[2] = {(char *)"malformed", (char *)"not_finite"};
+  int64_t reject_count[2] = {4, 9};
+  hexforce_status_t s = {.utime = 5, .state = HEXFORCE_STATUS_T_SAFE, .reason = (char *)"stale input",
+                         .nfaults = 2, .faults = faults, .period_us = 2000.0, .wake_p50_us = 80.0,
+                         .wake_p99_us = 210.0, .wake_max_us = 3100.0, .overruns = 3,
+                         .input_age_us = 51000, .ninterfaces = 1, .ifname = ifs, .tx_frames = tx,
+                         .tx_dropped = drop, .rx_frames = rx, .error_frames = err, .bus_load = load,
+                         .nrejects = 2, .reject_reason = rejects, .reject_count = reject_count};
   uint8_t buf[2048];
   const int size = hexforce_status_t_encoded_size(&s);
   ck_assert_int_eq(hexforce_status_t_encode(buf, 0, (int)sizeof buf, &s), size);
@@ -85,6 +91,8 @@ START_TEST(status_variable_arrays)
   ck_assert_str_eq(d.faults[1], "can2: bus-off");
   ck_assert_str_eq(d.ifname[0], "can0");
   ck_assert(d.bus_load[0] == 0.75 && d.overruns == 3);
+  ck_assert_str_eq(d.reject_reason[1], "not_finite");
+  ck_assert(d.reject_count[1] == 9);
   hexforce_status_t_decode_cleanup(&d);
 }
 END_TEST

@@ -93,29 +93,14 @@ static int open_buses(session *s, const int *selected)
 {
   for (int b = 0; b < s->map->nbus; b++) {
     uint32_t ids[CANT_MAX_FILTERS];
-    int nids = 0, used = 0;
-    for (int i = 0; i < JM_MOTORS; i++) {
-      const jm_motor *m = &s->map->motors[i];
-      if (!selected[i] || m->bus != b)
-        continue;
-      used = 1;
-      if (m->driver == &MOT_DRIVER_CIA402) {
-        const uint32_t n = m->motor.node_id;
-        const uint32_t cob[4] = {0x180 + n, 0x280 + n, 0x580 + n, 0x700 + n};
-        if (nids + 4 > CANT_MAX_FILTERS) {
-          fprintf(stderr, "hexforce-motor: %s: more than %d CANopen nodes to listen to at once; "
-                          "select fewer (--joint)\n", s->map->buses[b].name, CANT_MAX_FILTERS / 4);
-          return -1;
-        }
-        for (int k = 0; k < 4; k++)
-          ids[nids++] = cob[k];
-      } else {
-        int have = 0;
-        for (int k = 0; k < nids; k++)
-          have |= ids[k] == m->motor.master_id;
-        if (!have && nids < CANT_MAX_FILTERS)
-          ids[nids++] = m->motor.master_id;
-      }
+    int used = 0;
+    for (int i = 0; i < JM_MOTORS; i++)
+      used |= selected[i] && s->map->motors[i].bus == b;
+    const int nids = JM_ReplyIds(s->map, b, selected, ids, CANT_MAX_FILTERS);
+    if (nids < 0) {
+      fprintf(stderr, "hexforce-motor: %s: more than %d reply ids to listen to at once; "
+                      "select fewer (--joint)\n", s->map->buses[b].name, CANT_MAX_FILTERS);
+      return -1;
     }
     if (!used)
       continue;

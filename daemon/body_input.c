@@ -1,0 +1,104 @@
+/* body_input.c: checking a body state and moving its feet into the body frame. */
+#include "daemon/body_input.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static const char *const reason_names[BIN_R_COUNT] = {
+  "ok", "malformed", "not_finite", "quaternion", "mode", "delta", "seq",
+};
+
+const char *BIN_ReasonName(bin_reason reason)
+{
+  return reason >= 0 && reason < BIN_R_COUNT ? reason_names[reason] : "unknown";
+}
+
+static bin_reason reject(bin_verdict *v, bin_reason r, int leg, const char *field, double value)
+{
+  v->reason = r;
+  v->leg = leg;
+  v->field = field;
+  v->value = value;
+  return r;
+}
+
+static int all_finite(const double *x, int n)
+{
+  int ok = 1;
+  for (int i = 0; i < n; i++)
+    ok &= isfinite(x[i]);
+  return ok;
+}
+
+bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
+                       double quaternion_tolerance, fd_problem *problem, bin_verdict *verdict)
+{
+  if (!all_finite(msg->position, 3))
+    return reject(verdict, BIN_R_NOT_FINITE, 0, "position", 0.0);
+  if (!all_finite(msg->orientation, 4))
+    return reject(verdict, BIN_R_NOT_FINITE, 0, "orientation", 0.0);
+  for (int j = 0; j < HF_LEGS; j++)
+    if (!all_finite(msg->feet[j], 3))
+      return reject(verdict, BIN_R_NOT_FINITE, j + 1, "feet", 0.0);
+  if (!all_finite(msg->load, 6))
+    return reject(verdict, BIN_R_NOT_FINITE, 0, "load", 0.0);
+  if (!isfinite(msg->delta))
+    return reject(verdict, BIN_R_NOT_FINITE, 0, "delta", 0.0);
+  const double *qv = msg->orientation;
+  const double norm = sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
+  if (!(fabs(norm - 1.0) <= quaternion_tolerance))
+    return reject(verdict, BIN_R_QUATERNION, 0, "orientation", norm);
+  int unloading = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const int m = msg->mode[j];
+    if (m != HEXFORCE_BODY_STATE_T_SWING && m != HEXFORCE_BODY_STATE_T_STANCE &&
+        m != HEXFORCE_BODY_STATE_T_UNLOADING)
+      return reject(verdict, BIN_R_MODE, j + 1, "mode", m);
+    unloading |= m == HEXFORCE_BODY_STATE_T_UNLOADING;
+  }
+  if (unloading && !(msg->delta >= 0.0 && msg->delta <= 1.0))
+    return reject(verdict, BIN_R_DELTA, 0, "delta", msg->delta);
+  if (have_last && msg->seq <= last_seq)
+    return reject(verdict, BIN_R_SEQ, 0, "seq", (double)msg->seq);
+
+  /* R (body to world) from the normalised quaternion; feet into the body
+   * frame with R^T. */
+  const double w = qv[0] / norm, x = qv[1] / norm, y = qv[2] / norm, z = qv[3] / norm;
+  const double R[3][3] = {
+    {1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+    {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+    {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)},
+  };
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double d[3] = {msg->feet[j][0] - msg->position[0], msg->feet[j][1] - msg->position[1],
+                         msg->feet[j][2] - msg->position[2]};
+    for (int r = 0; r < 3; r++)
+      problem->feet[j][r] = R[0][r] * d[0] + R[1][r] * d[1] + R[2][r] * d[2];
+    problem->mode[j] = (hf_leg_mode)msg->mode[j];
+  }
+  memcpy(problem->load, msg->load, sizeof problem->load);
+  memset(problem->latched, 0, sizeof problem->latched);
+  problem->delta = unloading ? msg->delta : 1.0;
+  return reject(verdict, BIN_OK, 0, NULL, 0.0);
+}
+
+int BIN_Describe(const bin_verdict *v, char *buf, unsigned long len)
+{
+  switch (v->reason) {
+  case BIN_OK: return snprintf(buf, len, "ok");
+  case BIN_R_MALFORMED: return snprintf(buf, len, "malformed body_state_t (does not decode)");
+  case BIN_R_NOT_FINITE:
+    if (v->leg)
+      return snprintf(buf, len, "%s of leg %d not finite", v->field, v->leg);
+    return snprintf(buf, len, "%s not finite", v->field);
+  case BIN_R_QUATERNION:
+    return snprintf(buf, len, "orientation is not a unit quaternion (|q| = %.6g)", v->value);
+  case BIN_R_MODE:
+    return snprintf(buf, len, "leg %d mode %.0f is not swing (0), stance (1) or unloading (2)",
+                    v->leg, v->value);
+  case BIN_R_DELTA: return snprintf(buf, len, "delta %.6g outside [0, 1]", v->value);
+  case BIN_R_SEQ: return snprintf(buf, len, "seq %.0f not above the last accepted", v->value);
+  default: return snprintf(buf, len, "unknown reason %d", (int)v->reason);
+  }
+}

@@ -1,0 +1,48 @@
+/*
+ * body_input.h: a body state from LCM checked and turned into a force
+ * distribution problem: feet from the world frame into the body frame
+ * (p_body = R^T (p_world - position), R from the unit quaternion), modes,
+ * delta and the load (already in the body frame).
+ *
+ * Pure: no I/O, no allocation. A state that fails is rejected with a reason
+ * the status message counts.
+ */
+#ifndef HEXFORCE_DAEMON_BODY_INPUT_H
+#define HEXFORCE_DAEMON_BODY_INPUT_H
+
+#include <stdint.h>
+
+#include "control/fdist_types.h"
+#include "hexforce_body_state_t.h"
+
+typedef enum {
+  BIN_OK = 0,
+  BIN_R_MALFORMED,       /* the packet did not decode as body_state_t */
+  BIN_R_NOT_FINITE,      /* NaN or Inf in a field */
+  BIN_R_QUATERNION,      /* | |q| - 1 | above the tolerance */
+  BIN_R_MODE,            /* a mode that is not swing / stance / unloading */
+  BIN_R_DELTA,           /* delta outside [0, 1] with a leg unloading */
+  BIN_R_SEQ,             /* seq not above the last accepted one */
+  BIN_R_COUNT
+} bin_reason;
+
+typedef struct {
+  bin_reason reason;
+  int leg;               /* 1..6 where a leg is at fault, else 0 */
+  const char *field;     /* "feet", "orientation", ... or NULL */
+  double value;
+} bin_verdict;
+
+/* Checks *msg (last_seq: seq of the last accepted state, have_last: 0 for
+ * the first). On BIN_OK fills *problem (latched forces zero: the caller's
+ * gait latch sets them). Returns verdict->reason. */
+bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
+                       double quaternion_tolerance, fd_problem *problem, bin_verdict *verdict);
+
+/* "not_finite", ... for counters; the reason as a phrase for logs. */
+const char *BIN_ReasonName(bin_reason reason);
+/* One line ("leg 3 mode 7 is not swing, stance or unloading"); returns as
+ * snprintf. Not for the hot path. */
+int BIN_Describe(const bin_verdict *verdict, char *buf, unsigned long len);
+
+#endif

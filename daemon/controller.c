@@ -1,0 +1,748 @@
+/* controller.c: one control tick, from the newest body state to frames. */
+#include "daemon/controller.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "hexforce_body_state_t.h"
+#include "hexforce_command_t.h"
+
+/* A bus that reported bus-off this recently (s) is faulted. */
+#define BUS_OFF_HOLD 0.1
+
+/* --- events ---------------------------------------------------------------- */
+
+static ctl_event *push_event(controller *c, ctl_event_kind kind)
+{
+  if (c->ev_head - c->ev_tail >= CTL_EVENTS) {
+    c->events_lost++;
+    return NULL;
+  }
+  ctl_event *e = &c->events[c->ev_head % CTL_EVENTS];
+  c->ev_head++;
+  e->kind = kind;
+  e->tick = c->tick;
+  e->reason[0] = '\0';
+  e->command = SAF_CMD_NONE;
+  e->fault = SAF_F_COUNT;
+  return e;
+}
+
+static void copy_reason(char *dst, const char *src)
+{
+  size_t i = 0;
+  if (src)
+    for (; src[i] && i + 1 < CTL_REASON_MAX; i++)
+      dst[i] = (src[i] >= 0x20 && src[i] < 0x7F) ? src[i] : '?';   /* keep logs one line */
+  dst[i] = '\0';
+}
+
+/* --- set-up ---------------------------------------------------------------- */
+
+int CTL_Initialise(controller *c, const hf_robot *robot, const jm_map *map,
+                   const hf_daemon_settings *set, int dry_run, char *err, size_t err_len)
+{
+  memset(c, 0, sizeof *c);
+  char why[256];
+  if (ROB_Validate(robot, why, sizeof why) != 0) {
+    snprintf(err, err_len, "robot model: %s", why);
+    return -1;
+  }
+  if (JM_Check(map, why, sizeof why) != 0) {
+    snprintf(err, err_len, "joint map: %s", why);
+    return -1;
+  }
+  c->robot = *robot;
+  c->map = *map;
+  c->set = *set;
+  c->dry_run = dry_run;
+  c->solver = FD_Create();
+  if (!c->solver) {
+    snprintf(err, err_len, "out of memory");
+    return -1;
+  }
+  GL_Init(&c->latch);
+  SAF_Init(&c->safety, set->auto_recover);
+  for (int m = 0; m < JM_MOTORS; m++)
+    MOT_InitState(&c->motors[m]);
+  c->body_rx_time = -1.0;
+  c->last_disable_time = -1e9;
+  for (int r = 0; r < BIN_R_COUNT; r++)
+    c->last_reject_log[r] = -1e9;
+  c->forces.reason = c->forces_reason;
+  return 0;
+}
+
+void CTL_Finalise(controller *c)
+{
+  FD_Destroy(c->solver);
+  c->solver = NULL;
+}
+
+/* --- input between ticks ------------------------------------------------------ */
+
+static void count_reject(controller *c, const bin_verdict *v, double now)
+{
+  c->rejects[v->reason]++;
+  if (now - c->last_reject_log[v->reason] >= 1.0) {
+    c->last_reject_log[v->reason] = now;
+    ctl_event *e = push_event(c, CTL_EV_REJECT);
+    if (e)
+      e->verdict = *v;
+  }
+}
+
+void CTL_BodyState(controller *c, const void *data, int len, double now)
+{
+  c->inputs_received++;
+  hexforce_body_state_t msg;
+  bin_verdict v;
+  /* body_state_t has no strings or variable arrays: decoding allocates
+   * nothing. A packet of another type fails on the fingerprint. */
+  if (len < 0 || hexforce_body_state_t_decode(data, 0, len, &msg) < 0) {
+    v.reason = BIN_R_MALFORMED;
+    v.leg = 0;
+    v.field = NULL;
+    v.value = len;
+    c->body_verdict = v;
+    count_reject(c, &v, now);
+    return;
+  }
+  /* a stale input (upstream restarted) resets the seq check */
+  const int have_seq = c->have_seq && c->body_rx_time >= 0.0 &&
+                       now - c->body_rx_time <= c->set.input_timeout_s;
+  fd_problem p;
+  if (BIN_Convert(&msg, c->last_seq, have_seq, c->set.quaternion_tolerance, &p, &v) != BIN_OK) {
+    c->body_verdict = v;
+    count_reject(c, &v, now);
+    return;
+  }
+  if (c->body_pending)
+    c->inputs_superseded++;   /* the previous one was never used by a tick */
+  c->body = msg;
+  c->body_verdict = v;
+  c->problem = p;
+  c->body_rx_time = now;
+  c->have_body = 1;
+  c->body_pending = 1;
+  c->last_seq = msg.seq;
+  c->have_seq = 1;
+}
+
+static int command_rank(saf_command cmd)
+{
+  return cmd == SAF_CMD_ESTOP ? 2 : cmd == SAF_CMD_NONE ? 0 : 1;
+}
+
+int CTL_Command(controller *c, const void *data, int len, double now)
+{
+  (void)now;
+  c->commands_received++;
+  hexforce_command_t msg;
+  if (len < 0 || hexforce_command_t_decode(data, 0, len, &msg) < 0) {
+    c->commands_rejected++;
+    push_event(c, CTL_EV_COMMAND_MALFORMED);
+    return -1;
+  }
+  const int cmd = msg.command;
+  ctl_event *e;
+  if (cmd < SAF_CMD_ENABLE || cmd > SAF_CMD_CLEAR_FAULT) {
+    c->commands_rejected++;
+    e = push_event(c, CTL_EV_COMMAND_MALFORMED);
+    if (e)
+      snprintf(e->reason, sizeof e->reason, "unknown command %d", cmd);
+    hexforce_command_t_decode_cleanup(&msg);
+    return -1;
+  }
+  e = push_event(c, CTL_EV_COMMAND);
+  if (e) {
+    e->command = (saf_command)cmd;
+    copy_reason(e->reason, msg.reason);
+  }
+  /* an e-stop is never displaced by a later command in the same gap */
+  if (command_rank((saf_command)cmd) >= command_rank(c->pending_command)) {
+    c->pending_command = (saf_command)cmd;
+    copy_reason(c->pending_reason, msg.reason);
+  }
+  hexforce_command_t_decode_cleanup(&msg);
+  return 0;
+}
+
+int CTL_Feedback(controller *c, int bus, const hf_can_frame *frame, double now)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &c->map.motors[m];
+    if (jm->bus != bus)
+      continue;
+    motor_feedback fb = c->feedback[m];
+    const int r = jm->driver->decode(&jm->motor, &c->motors[m], frame, now, &fb);
+    if (r == MOT_E_NOT_MINE)
+      continue;
+    if (r == 1) {
+      c->feedback[m] = fb;
+      c->heard[m] = 1;
+    }
+    return m;
+  }
+  return -1;
+}
+
+/* --- the tick ---------------------------------------------------------------- */
+
+static void add_frames(controller *c, ctl_output *out, int bus, int n)
+{
+  (void)c;
+  if (n > 0)
+    out->nframes[bus] += n;
+}
+
+static int room(const ctl_output *out, int bus)
+{
+  return CTL_MAX_FRAMES - out->nframes[bus];
+}
+
+static hf_can_frame *slot(ctl_output *out, int bus)
+{
+  return &out->frames[bus][out->nframes[bus]];
+}
+
+static void enable_all(controller *c, double now, ctl_output *out)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &c->map.motors[m];
+    add_frames(c, out, jm->bus,
+               jm->driver->enable(&jm->motor, &c->motors[m], slot(out, jm->bus), room(out, jm->bus)));
+  }
+  c->motors_enabled = 1;
+  c->enable_time = now;
+}
+
+static void disable_all(controller *c, double now, ctl_output *out)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &c->map.motors[m];
+    add_frames(c, out, jm->bus,
+               jm->driver->disable(&jm->motor, &c->motors[m], slot(out, jm->bus), room(out, jm->bus)));
+  }
+  c->motors_enabled = 0;
+  c->last_disable_time = now;
+}
+
+/* Damping for motor m, joint side: no stiffness, no torque, Kd only; q at
+ * the measured position so that a drive that applies Kp anyway holds still. */
+static motor_setpoint damping(const controller *c, int m)
+{
+  motor_setpoint sp = {0.0, 0.0, 0.0, c->set.damping_kd, 0.0};
+  if (c->heard[m]) {
+    motor_feedback joint;
+    JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+    if (isfinite(joint.q))
+      sp.q = joint.q;
+  }
+  return sp;
+}
+
+/* The setpoint of every joint from this tick's forces, per leg mode. */
+static void mode_setpoints(controller *c, motor_setpoint sp[JM_MOTORS])
+{
+  const fd_result *r = &c->result;
+  for (int leg = 0; leg < HF_LEGS; leg++)
+    for (int j = 0; j < HF_JOINTS; j++) {
+      motor_setpoint *s = &sp[3 * leg + j];
+      s->q = r->joints[leg][j];
+      s->qd = 0.0;
+      if (c->problem.mode[leg] == HF_MODE_SWING) {
+        s->kp = c->set.swing_kp;
+        s->kd = c->set.swing_kd;
+        s->tau = 0.0;
+      } else {   /* stance: the solver's torque; unloading: latched force x delta */
+        s->kp = 0.0;
+        s->kd = c->set.stance_kd;
+        s->tau = r->torques[leg][j];
+      }
+    }
+}
+
+/* Encodes sp (joint side) for every motor: joint torque limits first, a
+ * non-finite setpoint replaced by damping, then the drive's own ranges. */
+static void encode_all(controller *c, const motor_setpoint sp[JM_MOTORS], ctl_output *out)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &c->map.motors[m];
+    motor_setpoint js = sp[m];
+    unsigned clamp = 0;
+    if (!(isfinite(js.q) && isfinite(js.qd) && isfinite(js.kp) && isfinite(js.kd) &&
+          isfinite(js.tau))) {
+      js = damping(c, m);
+      c->setpoints_replaced++;
+    }
+    const double lim = c->robot.leg[m / 3].tau_max[m % 3];
+    if (js.tau > lim || js.tau < -lim) {
+      js.tau = js.tau > 0 ? lim : -lim;
+      clamp |= MOT_CLAMP_TAU;
+    }
+    motor_setpoint ms;
+    JM_ToMotor(jm, &js, &ms);
+    unsigned drive_clamp = 0;
+    int n = jm->driver->encode(&jm->motor, &c->motors[m], &ms, slot(out, jm->bus),
+                               room(out, jm->bus), &drive_clamp);
+    if (n == MOT_E_NOT_FINITE) {   /* the mapping made it non-finite (cannot with a checked map) */
+      js = damping(c, m);
+      JM_ToMotor(jm, &js, &ms);
+      c->setpoints_replaced++;
+      n = jm->driver->encode(&jm->motor, &c->motors[m], &ms, slot(out, jm->bus),
+                             room(out, jm->bus), &drive_clamp);
+    }
+    add_frames(c, out, jm->bus, n);
+    clamp |= drive_clamp;
+    if (clamp & (MOT_CLAMP_Q | MOT_CLAMP_QD | MOT_CLAMP_KP | MOT_CLAMP_KD | MOT_CLAMP_TAU))
+      c->setpoints_clamped++;
+    c->sent[m] = js;
+    c->clamped[m] = clamp;
+  }
+  /* CiA 402 cyclic synchronous mode: one SYNC per bus after its RPDOs */
+  for (int b = 0; b < c->map.nbus; b++) {
+    int cia = 0;
+    for (int m = 0; m < JM_MOTORS; m++)
+      cia |= c->map.motors[m].bus == b && c->map.motors[m].driver == &MOT_DRIVER_CIA402;
+    if (cia && room(out, b) > 0) {
+      MOT_Cia402Sync(slot(out, b));
+      out->nframes[b]++;
+    }
+  }
+}
+
+static void solve(controller *c)
+{
+  GL_Prepare(&c->latch, c->solver, &c->robot, &c->problem, HF_METHOD_AUTO, &c->latch_scratch);
+  FD_Solve(c->solver, &c->robot, &c->problem, HF_METHOD_AUTO, &c->result);
+  GL_Record(&c->latch, &c->problem, &c->result);
+  c->result_valid = 1;
+}
+
+static void solver_detail(ctl_fault_detail *d, const fd_result *r)
+{
+  d->from_solver = 1;
+  d->status = r->status;
+  d->reason = r->reason;
+  d->reason_leg = r->reason_leg;
+  d->reason_joint = r->reason_joint;
+  d->reason_value = r->reason_value;
+  d->bind[0] = r->bind[0];
+  d->bind[1] = r->bind[1];
+}
+
+/* The faults of this tick, with their details. */
+static uint32_t evaluate_faults(controller *c, double now, const ctl_bus_health *health)
+{
+  uint32_t f = 0;
+  ctl_fault_detail *d = c->fault_detail;
+  const double age = c->have_body ? now - c->body_rx_time : -1.0;
+  if (!c->have_body || age > c->set.input_timeout_s) {
+    f |= 1u << SAF_F_STALE;
+    d[SAF_F_STALE].value = age;
+  }
+  if (c->body_verdict.reason != BIN_OK) {
+    f |= 1u << SAF_F_INVALID;
+    d[SAF_F_INVALID].from_solver = 0;
+    d[SAF_F_INVALID].input = c->body_verdict;
+  } else if (c->result_valid && c->result.status == FD_INVALID) {
+    f |= 1u << SAF_F_INVALID;
+    solver_detail(&d[SAF_F_INVALID], &c->result);
+  }
+  if (c->result_valid && !(f & (1u << SAF_F_STALE))) {
+    if (c->result.status == FD_UNREACHABLE) {
+      f |= 1u << SAF_F_UNREACHABLE;
+      solver_detail(&d[SAF_F_UNREACHABLE], &c->result);
+    }
+    if (c->result.status == FD_INFEASIBLE || c->result.status == FD_DEGENERATE) {
+      if (c->infeasible_run > c->set.infeasible_cycles) {
+        f |= 1u << SAF_F_INFEASIBLE;
+        solver_detail(&d[SAF_F_INFEASIBLE], &c->result);
+        d[SAF_F_INFEASIBLE].cycles = c->infeasible_run;
+      }
+    }
+  }
+  /* motors: only once enabled, after one timeout of grace for the replies */
+  if (c->motors_enabled && !c->dry_run && c->set.motor_timeout_s > 0.0 &&
+      now - c->enable_time > c->set.motor_timeout_s) {
+    for (int m = 0; m < JM_MOTORS; m++) {
+      const double a = MOT_Age(&c->motors[m], now);
+      if (a > c->set.motor_timeout_s) {
+        f |= 1u << SAF_F_MOTOR;
+        d[SAF_F_MOTOR].motor = m + 1;
+        d[SAF_F_MOTOR].code = 1;
+        d[SAF_F_MOTOR].value = isfinite(a) ? a : -1.0;
+        break;
+      }
+    }
+  }
+  if (c->motors_enabled && !(f & (1u << SAF_F_MOTOR))) {
+    for (int m = 0; m < JM_MOTORS; m++) {
+      const motor_feedback *fb = &c->feedback[m];
+      if (c->heard[m] && fb->has_error && fb->error != 0) {
+        f |= 1u << SAF_F_MOTOR;
+        d[SAF_F_MOTOR].motor = m + 1;
+        d[SAF_F_MOTOR].code = 2;
+        d[SAF_F_MOTOR].value = fb->error;
+        break;
+      }
+      if (c->map.motors[m].driver == &MOT_DRIVER_CIA402 && c->motors[m].have_statusword &&
+          MOT_Cia402State(c->motors[m].statusword) == CIA_FAULT) {
+        f |= 1u << SAF_F_MOTOR;
+        d[SAF_F_MOTOR].motor = m + 1;
+        d[SAF_F_MOTOR].code = 3;
+        d[SAF_F_MOTOR].value = c->motors[m].statusword;
+        break;
+      }
+    }
+  }
+  if (health) {
+    for (int b = 0; b < c->map.nbus; b++) {
+      if (health[b].bus_off != c->bus_off_seen[b]) {
+        c->bus_off_seen[b] = health[b].bus_off;
+        c->bus_off_time[b] = now;
+      }
+      const int off = c->bus_off_time[b] > 0.0 && now - c->bus_off_time[b] < BUS_OFF_HOLD;
+      if (health[b].down || off) {
+        f |= 1u << SAF_F_BUS;
+        d[SAF_F_BUS].bus = b + 1;
+        d[SAF_F_BUS].code = health[b].down ? 1 : 2;
+        break;
+      }
+    }
+  }
+  return f;
+}
+
+static void record_transitions(controller *c, const char *command_reason)
+{
+  for (int i = 0; i < c->safety.nstep; i++) {
+    ctl_event *e = push_event(c, CTL_EV_TRANSITION);
+    if (!e)
+      continue;
+    e->transition = c->safety.step[i];
+    e->command = e->transition.command;
+    e->fault = e->transition.fault;
+    if (e->transition.cause == SAF_CAUSE_COMMAND)
+      copy_reason(e->reason, command_reason);
+    if (e->fault < SAF_F_COUNT)
+      e->detail = c->fault_detail[e->fault];
+  }
+}
+
+static void fill_forces_message(controller *c, double now)
+{
+  hexforce_force_distribution_t *m = &c->forces;
+  m->utime = (int64_t)(now * 1e6);
+  m->body_seq = c->have_body ? c->body.seq : -1;
+  memcpy(m->forces, c->result.forces, sizeof m->forces);
+  m->method = c->result.method == HF_METHOD_QP ? HEXFORCE_FORCE_DISTRIBUTION_T_QP
+                                               : HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED;
+  m->status = (int8_t)c->result.status;
+  /* the reason text is written outside the tick (CTL_FillStatus) */
+  m->objective = c->result.objective;
+  m->residual = c->result.residual;
+}
+
+void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_output *out)
+{
+  c->tick++;
+  for (int b = 0; b < JM_MAX_BUSES; b++)
+    out->nframes[b] = 0;
+
+  /* 1. the newest valid body state, if a new one came: IK and forces */
+  const int64_t t0 = c->clock_ns ? c->clock_ns() : 0;
+  if (c->body_pending) {
+    c->body_pending = 0;
+    c->inputs_used++;
+    solve(c);
+  }
+  const int64_t t1 = c->clock_ns ? c->clock_ns() : 0;
+  c->stage_ns[CTL_STAGE_SOLVE] = t1 - t0;
+  c->forces.solve_ns = t1 - t0;
+  if (c->result_valid && c->result.status != FD_OK) {
+    c->infeasible_run++;
+    c->infeasible_ticks++;
+  } else {
+    c->infeasible_run = 0;
+  }
+
+  /* 2. faults and commands -> state */
+  const uint32_t before = c->safety.faults;
+  const uint32_t faults = evaluate_faults(c, now, health);
+  const saf_command cmd = c->pending_command;
+  char reason[CTL_REASON_MAX];
+  memcpy(reason, c->pending_reason, sizeof reason);
+  c->pending_command = SAF_CMD_NONE;
+  if (c->tick == 1 && c->set.auto_enable && c->safety.state == SAF_IDLE) {
+    SAF_Force(&c->safety, SAF_RUNNING, SAF_CAUSE_AUTO_ENABLE, c->tick);
+    record_transitions(c, "auto_enable");
+  }
+  const int r = SAF_Step(&c->safety, cmd, faults, c->tick);
+  if (r < 0) {
+    ctl_event *e = push_event(c, CTL_EV_COMMAND_REFUSED);
+    if (e) {
+      e->command = cmd;
+      memcpy(e->reason, reason, sizeof e->reason);
+    }
+  }
+  record_transitions(c, reason);
+  for (int f = 0; f < SAF_F_COUNT; f++)
+    if ((before & ~faults) & (1u << f)) {
+      ctl_event *e = push_event(c, CTL_EV_FAULT_CLEARED);
+      if (e)
+        e->fault = (saf_fault)f;
+    }
+
+  /* 3. frames for the state */
+  const saf_state st = c->safety.state;
+  motor_setpoint sp[JM_MOTORS];
+  if (st == SAF_RUNNING || st == SAF_SAFE) {
+    if (!c->motors_enabled)
+      enable_all(c, now, out);
+    if (st == SAF_RUNNING && c->result_valid && c->result.status == FD_OK) {
+      mode_setpoints(c, sp);
+      memcpy(c->held, sp, sizeof c->held);
+      c->have_held = 1;
+    } else if (st == SAF_RUNNING && c->have_held) {
+      memcpy(sp, c->held, sizeof sp);   /* infeasible for a few ticks: hold the last good */
+    } else {
+      for (int m = 0; m < JM_MOTORS; m++)
+        sp[m] = damping(c, m);
+    }
+    encode_all(c, sp, out);
+  } else {
+    if (c->motors_enabled || now - c->last_disable_time >= 1.0 / c->set.status_hz)
+      disable_all(c, now, out);   /* on entry, then at the status rate: a rebooted drive stays off */
+    c->have_held = 0;
+    for (int m = 0; m < JM_MOTORS; m++) {
+      c->sent[m] = (motor_setpoint){0.0, 0.0, 0.0, 0.0, 0.0};
+      c->clamped[m] = MOT_NOT_ENABLED;
+    }
+  }
+
+  const int64_t t2 = c->clock_ns ? c->clock_ns() : 0;
+  c->stage_ns[CTL_STAGE_ENCODE] = t2 - t1;
+
+  /* 4. the messages of this tick */
+  hexforce_joint_command_t *jc = &c->joint_command;
+  jc->utime = (int64_t)(now * 1e6);
+  hexforce_joint_state_t *js = &c->joint_state;
+  js->utime = jc->utime;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    jc->q[m] = c->sent[m].q;
+    jc->qd[m] = c->sent[m].qd;
+    jc->kp[m] = c->sent[m].kp;
+    jc->kd[m] = c->sent[m].kd;
+    jc->tau[m] = c->sent[m].tau;
+    jc->clamped[m] = (int8_t)c->clamped[m];
+    motor_feedback joint;
+    JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+    const double a = MOT_Age(&c->motors[m], now);
+    js->q[m] = c->heard[m] ? joint.q : NAN;
+    js->qd[m] = c->heard[m] ? joint.qd : NAN;
+    js->tau[m] = c->heard[m] ? joint.tau : NAN;
+    js->temperature[m] = c->feedback[m].has_temperature ? c->feedback[m].temperature : NAN;
+    js->error[m] = c->feedback[m].has_error ? (int32_t)c->feedback[m].error : 0;
+    js->age_us[m] = isfinite(a) ? (int64_t)(a * 1e6) : -1;
+  }
+  fill_forces_message(c, now);
+}
+
+void CTL_Shutdown(controller *c, double now, int phase, ctl_output *out)
+{
+  for (int b = 0; b < JM_MAX_BUSES; b++)
+    out->nframes[b] = 0;
+  SAF_Force(&c->safety, SAF_IDLE, SAF_CAUSE_SHUTDOWN, c->tick);
+  record_transitions(c, "shutdown");
+  if (phase == 0) {
+    /* damping first: a leg in the air sinks slowly instead of dropping */
+    if (c->motors_enabled) {
+      motor_setpoint sp[JM_MOTORS];
+      for (int m = 0; m < JM_MOTORS; m++)
+        sp[m] = damping(c, m);
+      encode_all(c, sp, out);
+    }
+  } else {
+    disable_all(c, now, out);
+  }
+}
+
+/* --- outside the tick: events and status ----------------------------------------- */
+
+int CTL_DescribeFault(const controller *c, saf_fault f, const ctl_fault_detail *d, char *buf,
+                      size_t len)
+{
+  char why[200];
+  switch (f) {
+  case SAF_F_STALE:
+    if (d->value < 0)
+      return snprintf(buf, len, "stale input: no body state received yet");
+    return snprintf(buf, len, "stale input: last body state %.0f ms ago (timeout %.0f ms)",
+                    d->value * 1e3, c->set.input_timeout_s * 1e3);
+  case SAF_F_INVALID:
+  case SAF_F_UNREACHABLE:
+  case SAF_F_INFEASIBLE:
+    if (!d->from_solver) {
+      BIN_Describe(&d->input, why, sizeof why);
+      return snprintf(buf, len, "invalid input: %s", why);
+    }
+    {
+      fd_result r;
+      memset(&r, 0, sizeof r);
+      r.status = d->status;
+      r.reason = d->reason;
+      r.reason_leg = d->reason_leg;
+      r.reason_joint = d->reason_joint;
+      r.reason_value = d->reason_value;
+      r.bind[0] = d->bind[0];
+      r.bind[1] = d->bind[1];
+      FD_DescribeResult(&r, why, sizeof why);
+    }
+    if (f == SAF_F_INFEASIBLE)
+      return snprintf(buf, len, "%s for %d ticks: %s", FD_StatusName(d->status), d->cycles, why);
+    return snprintf(buf, len, "%s: %s", FD_StatusName(d->status), why);
+  case SAF_F_MOTOR: {
+    const int m = d->motor - 1;
+    const int leg = m / 3 + 1;
+    const char *joint = ROB_JointName(m % 3);
+    const char *bus = m >= 0 && m < JM_MOTORS ? c->map.buses[c->map.motors[m].bus].name : "?";
+    if (d->code == 1) {
+      if (d->value < 0)
+        return snprintf(buf, len, "motor %d (leg %d %s, %s) never answered", m, leg, joint, bus);
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) silent for %.0f ms", m, leg, joint, bus,
+                      d->value * 1e3);
+    }
+    if (d->code == 2)
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) reports error %.0f", m, leg, joint, bus,
+                      d->value);
+    return snprintf(buf, len, "motor %d (leg %d %s, %s) in CiA 402 fault (statusword 0x%04X)", m,
+                    leg, joint, bus, (unsigned)d->value);
+  }
+  case SAF_F_BUS: {
+    const char *bus = d->bus >= 1 && d->bus <= c->map.nbus ? c->map.buses[d->bus - 1].name : "?";
+    return snprintf(buf, len, "bus %s %s", bus, d->code == 1 ? "down" : "bus-off");
+  }
+  default: return snprintf(buf, len, "no fault");
+  }
+}
+
+int CTL_PopEvent(controller *c, char *buf, size_t len)
+{
+  if (c->ev_tail == c->ev_head)
+    return -1;
+  const ctl_event *e = &c->events[c->ev_tail % CTL_EVENTS];
+  c->ev_tail++;
+  char why[240];
+  switch (e->kind) {
+  case CTL_EV_TRANSITION: {
+    const saf_transition *t = &e->transition;
+    switch (t->cause) {
+    case SAF_CAUSE_COMMAND:
+      snprintf(why, sizeof why, "%s command (%s)", SAF_CommandName(t->command),
+               e->reason[0] ? e->reason : "no reason given");
+      break;
+    case SAF_CAUSE_FAULT: CTL_DescribeFault(c, t->fault, &e->detail, why, sizeof why); break;
+    case SAF_CAUSE_AUTO_ENABLE: snprintf(why, sizeof why, "auto_enable"); break;
+    case SAF_CAUSE_RECOVERED: snprintf(why, sizeof why, "auto_recover: no fault left"); break;
+    case SAF_CAUSE_SHUTDOWN: snprintf(why, sizeof why, "shutdown"); break;
+    default: snprintf(why, sizeof why, "start"); break;
+    }
+    snprintf(buf, len, "state %s -> %s: %s (tick %lld)", SAF_StateName(t->from),
+             SAF_StateName(t->to), why, (long long)e->tick);
+    return t->to == SAF_RUNNING || t->to == SAF_IDLE ? 5 : t->to == SAF_ESTOP ? 3 : 4;
+  }
+  case CTL_EV_REJECT:
+    BIN_Describe(&e->verdict, why, sizeof why);
+    snprintf(buf, len, "body state rejected (%s): %s (%lld so far; logged at most once a second)",
+             BIN_ReasonName(e->verdict.reason), why, (long long)c->rejects[e->verdict.reason]);
+    return 4;
+  case CTL_EV_COMMAND:
+    snprintf(buf, len, "command %s received (%s)", SAF_CommandName(e->command),
+             e->reason[0] ? e->reason : "no reason given");
+    return 6;
+  case CTL_EV_COMMAND_REFUSED:
+    snprintf(buf, len, "command %s refused in state %s (%s)%s", SAF_CommandName(e->command),
+             SAF_StateName(c->safety.state), e->reason[0] ? e->reason : "no reason given",
+             e->command == SAF_CMD_ENABLE ? ": an e-stop needs clear_fault first" : "");
+    return 4;
+  case CTL_EV_COMMAND_MALFORMED:
+    snprintf(buf, len, "command rejected: %s",
+             e->reason[0] ? e->reason : "packet does not decode as command_t");
+    return 4;
+  case CTL_EV_FAULT_CLEARED:
+    snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));
+    return 6;
+  }
+  snprintf(buf, len, "event %d", (int)e->kind);
+  return 6;
+}
+
+/* Appends a NUL-terminated string to text; returns it, or "" if full. */
+static char *put(char **text, size_t *left, const char *s)
+{
+  const size_t n = strlen(s) + 1;
+  if (n > *left)
+    return (char *)"";
+  char *p = *text;
+  memcpy(p, s, n);
+  *text += n;
+  *left -= n;
+  return p;
+}
+
+static char *status_reason_ptrs[SAF_F_COUNT];
+static char *reject_name_ptrs[BIN_R_COUNT];
+
+void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text, size_t text_len)
+{
+  char buf[256];
+  st->utime = (int64_t)(now * 1e6);
+  st->state = (int8_t)c->safety.state;
+  /* the reason of the last transition */
+  const saf_transition *t = &c->safety.last;
+  if (c->safety.transitions == 0)
+    snprintf(buf, sizeof buf, "start");
+  else if (t->cause == SAF_CAUSE_FAULT)
+    CTL_DescribeFault(c, t->fault, &c->fault_detail[t->fault], buf, sizeof buf);
+  else if (t->cause == SAF_CAUSE_COMMAND)
+    snprintf(buf, sizeof buf, "%s command", SAF_CommandName(t->command));
+  else
+    snprintf(buf, sizeof buf, "%s", t->cause == SAF_CAUSE_AUTO_ENABLE ? "auto_enable"
+                                    : t->cause == SAF_CAUSE_RECOVERED ? "auto_recover"
+                                    : t->cause == SAF_CAUSE_SHUTDOWN  ? "shutdown" : "start");
+  st->reason = put(&text, &text_len, buf);
+  st->nfaults = 0;
+  for (int f = 0; f < SAF_F_COUNT; f++)
+    if (c->safety.faults & (1u << f)) {
+      CTL_DescribeFault(c, (saf_fault)f, &c->fault_detail[f], buf, sizeof buf);
+      status_reason_ptrs[st->nfaults++] = put(&text, &text_len, buf);
+    }
+  st->faults = status_reason_ptrs;
+  st->input_age_us = c->have_body ? (int64_t)((now - c->body_rx_time) * 1e6) : -1;
+  st->ticks = c->tick;
+  st->dry_run = (int8_t)c->dry_run;
+  st->inputs_received = c->inputs_received;
+  st->inputs_used = c->inputs_used;
+  st->inputs_superseded = c->inputs_superseded;
+  st->nrejects = BIN_R_COUNT - 1;
+  for (int r = 1; r < BIN_R_COUNT; r++)
+    reject_name_ptrs[r - 1] = (char *)BIN_ReasonName((bin_reason)r);
+  st->reject_reason = reject_name_ptrs;
+  st->reject_count = &c->rejects[1];
+  st->commands_received = c->commands_received;
+  st->commands_rejected = c->commands_rejected;
+  st->infeasible_ticks = c->infeasible_ticks;
+  st->setpoints_clamped = c->setpoints_clamped;
+  st->setpoints_replaced = c->setpoints_replaced;
+}
+
+void CTL_DescribeForces(controller *c)
+{
+  if (c->result_valid && (c->result.status != FD_OK || c->result.reason != FD_R_NONE))
+    FD_DescribeResult(&c->result, c->forces_reason, sizeof c->forces_reason);
+  else
+    c->forces_reason[0] = '\0';
+}

@@ -1,0 +1,465 @@
+/*
+ * hexforced: the fixed-rate force-distribution daemon.
+ *
+ * Modules in dependency order (each X_Initialise'd or opened in this order
+ * and closed in reverse): configuration (config/), the controller
+ * (daemon/controller: robot, joint map, solver, safety), the buses
+ * (daemon/motor_io), LCM (daemon/lcm_io), then real-time set-up and
+ * READY=1. The loop wakes at absolute times on CLOCK_MONOTONIC; between
+ * ticks it drains LCM and the buses without blocking; an overrun skips the
+ * missed ticks and counts them, it never runs catch-up ticks.
+ */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "config/robot_config.h"
+#include "daemon/controller.h"
+#include "daemon/lcm_io.h"
+#include "daemon/loop_stats.h"
+#include "daemon/motor_io.h"
+#include "daemon/system.h"
+#include "drivers/bus_budget.h"
+
+#ifndef HEXFORCE_VERSION
+#define HEXFORCE_VERSION "unknown"
+#endif
+#ifndef HEXFORCED_DEFAULT_CONFIG
+#define HEXFORCED_DEFAULT_CONFIG "/etc/hexforce/hexforced.yaml"
+#endif
+
+#define EXIT_CONFIG 2
+#define LCM_DRAIN_MAX 1000   /* packets per gap between ticks */
+
+static volatile sig_atomic_t stop_signal;
+
+static void on_signal(int sig)
+{
+  stop_signal = sig;
+}
+
+typedef struct {
+  const char *config;
+  int check_config, print_config, dry_run;
+  const char *dry_run_path;
+  const char *lcm_url;
+  double rate;               /* 0: from the configuration */
+  double duration;           /* 0: until a signal */
+  long stall_tick;           /* test: tick that takes stall_ms longer */
+  double stall_ms;
+} options;
+
+static void usage(FILE *f)
+{
+  fprintf(f,
+          "usage: hexforced [--config FILE] [--dry-run[=FILE]] [--lcm-url URL] [--rate HZ]\n"
+          "                 [--duration S] [--check-config] [--print-config] [--version]\n"
+          "  --config FILE     robot, joint map and daemon settings (default %s)\n"
+          "  --check-config    validate the configuration, print the bus budget; exit 0 if\n"
+          "                    it is usable, 2 if not\n"
+          "  --print-config    print the effective configuration (defaults filled in)\n"
+          "  --dry-run[=FILE]  no CAN: write the frames as a candump log to FILE (default\n"
+          "                    stdout); motor replies are not expected\n"
+          "  --lcm-url URL     LCM provider (default from the configuration, else %s)\n"
+          "  --rate HZ         loop rate instead of the configuration's daemon.rate_hz\n"
+          "  --duration S      run S seconds, then shut down as on SIGTERM\n"
+          "  --inject-stall TICK:MS   testing: make tick TICK take MS ms longer\n"
+          "  --version         print the version\n",
+          HEXFORCED_DEFAULT_CONFIG, HF_DEFAULT_LCM_URL);
+}
+
+static int parse_options(int argc, char **argv, options *o)
+{
+  static const struct option longopts[] = {
+    {"config", required_argument, NULL, 'c'},   {"check-config", no_argument, NULL, 'C'},
+    {"print-config", no_argument, NULL, 'P'},   {"dry-run", optional_argument, NULL, 'n'},
+    {"lcm-url", required_argument, NULL, 'u'},  {"rate", required_argument, NULL, 'r'},
+    {"duration", required_argument, NULL, 'd'}, {"inject-stall", required_argument, NULL, 'S'},
+    {"version", no_argument, NULL, 'V'},        {"help", no_argument, NULL, 'h'},
+    {NULL, 0, NULL, 0}};
+  memset(o, 0, sizeof *o);
+  o->config = HEXFORCED_DEFAULT_CONFIG;
+  o->stall_tick = -1;
+  int ch;
+  char *end;
+  while ((ch = getopt_long(argc, argv, "c:h", longopts, NULL)) != -1) {
+    switch (ch) {
+    case 'c': o->config = optarg; break;
+    case 'C': o->check_config = 1; break;
+    case 'P': o->print_config = 1; break;
+    case 'n':
+      o->dry_run = 1;
+      o->dry_run_path = optarg;
+      break;
+    case 'u': o->lcm_url = optarg; break;
+    case 'r':
+      o->rate = strtod(optarg, &end);
+      if (*end || !(o->rate >= 10 && o->rate <= 2000)) {
+        fprintf(stderr, "hexforced: --rate %s: expected 10..2000 Hz\n", optarg);
+        return -1;
+      }
+      break;
+    case 'd':
+      o->duration = strtod(optarg, &end);
+      if (*end || !(o->duration > 0)) {
+        fprintf(stderr, "hexforced: --duration %s: expected seconds > 0\n", optarg);
+        return -1;
+      }
+      break;
+    case 'S':
+      if (sscanf(optarg, "%ld:%lf", &o->stall_tick, &o->stall_ms) != 2 || o->stall_tick < 1 ||
+          !(o->stall_ms > 0 && o->stall_ms < 60000)) {
+        fprintf(stderr, "hexforced: --inject-stall %s: expected TICK:MS\n", optarg);
+        return -1;
+      }
+      break;
+    case 'V': printf("hexforced %s\n", HEXFORCE_VERSION); exit(0);
+    case 'h': usage(stdout); exit(0);
+    default: usage(stderr); return -1;
+    }
+  }
+  if (optind < argc) {
+    fprintf(stderr, "hexforced: unexpected argument '%s'\n", argv[optind]);
+    return -1;
+  }
+  return 0;
+}
+
+typedef struct {
+  hf_robot robot;
+  jm_map map;
+  hf_daemon_settings set;
+  bb_bus budget[JM_MAX_BUSES];
+} configuration;
+
+/* Loads and checks everything; messages on stderr. Returns 0 or -1. */
+static int load_configuration(const options *o, configuration *cf, int quiet)
+{
+  char err[512];
+  if (RCFG_Load(o->config, &cf->robot, err, sizeof err) != 0 ||
+      RCFG_LoadJointMap(o->config, &cf->map, err, sizeof err) != 0 ||
+      RCFG_LoadDaemon(o->config, &cf->set, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforced: %s\n", err);
+    return -1;
+  }
+  if (o->rate > 0)
+    cf->set.rate_hz = o->rate;
+  if (o->lcm_url)
+    snprintf(cf->set.lcm_url, sizeof cf->set.lcm_url, "%s", o->lcm_url);
+  if (JM_Check(&cf->map, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforced: %s: %s\n", o->config, err);
+    return -1;
+  }
+  const int over = JM_Budget(&cf->map, cf->set.rate_hz, 10.0 /* CiA 402 heartbeats, Hz */,
+                             cf->budget);
+  if (over != 0) {
+    char table[4096];
+    BB_FormatTable(cf->budget, cf->map.nbus, cf->set.rate_hz, table, sizeof table);
+    fprintf(stderr, "%s", table);
+    fprintf(stderr, "hexforced: %s: %s at %g Hz\n", o->config,
+            over < 0 ? "bus budget cannot be computed" : "a CAN bus is over 100 % of its capacity",
+            cf->set.rate_hz);
+    return -1;
+  }
+  if (!quiet && !strstr(cf->set.lcm_url, "ttl=0") && strncmp(cf->set.lcm_url, "udpm", 4) == 0)
+    fprintf(stderr, "<4>hexforced: LCM URL %s has no ttl=0: body states and commands may come "
+                    "from, and status go to, other hosts\n", cf->set.lcm_url);
+  return 0;
+}
+
+static void print_config(const options *o, const configuration *cf)
+{
+  const hf_robot *r = &cf->robot;
+  const hf_daemon_settings *s = &cf->set;
+  printf("# hexforced %s: effective configuration of %s\n", HEXFORCE_VERSION, o->config);
+  printf("leg:\n  l1: %g\n  l2: %g\n  l3: %g\n  knee: %s\n", r->l1, r->l2, r->l3,
+         r->knee_up ? "up" : "down");
+  printf("legs:\n");
+  for (int j = 0; j < HF_LEGS; j++) {
+    const hf_leg_model *l = &r->leg[j];
+    printf("  - {leg: %d, hip: [%g, %g, %g], yaw: %.6g, joint_min: [%g, %g, %g], "
+           "joint_max: [%g, %g, %g], tau_max: [%g, %g, %g]}\n",
+           j + 1, l->hip[0], l->hip[1], l->hip[2], l->yaw, l->q_min[0], l->q_min[1], l->q_min[2],
+           l->q_max[0], l->q_max[1], l->q_max[2], l->tau_max[0], l->tau_max[1], l->tau_max[2]);
+  }
+  printf("contact:\n  mu: %g\n  pyramid_facets: %d\n  fz_max: %s\n", r->mu, r->pyramid_facets,
+         r->fz_max > 0 ? "set" : "null");
+  if (r->fz_max > 0)
+    printf("  # fz_max = %g N\n", r->fz_max);
+  printf("objective:\n  weights: %s\n  q: [%g, %g, %g]\n", ROB_WeightsName(r->weights),
+         r->q_weight[0], r->q_weight[1], r->q_weight[2]);
+  printf("solver:\n  method: %s\ngravity: %g\n", ROB_MethodName(r->method), r->gravity);
+  printf("daemon:\n  rate_hz: %g\n  publish_divisor: %d\n  status_hz: %g\n"
+         "  input_timeout_ms: %g\n  infeasible_cycles: %d\n  motor_timeout_ms: %g\n"
+         "  auto_enable: %s\n  auto_recover: %s\n  damping_kd: %g\n  stance_kd: %g\n"
+         "  swing_kp: %g\n  swing_kd: %g\n  quaternion_tolerance: %g\n  sched_priority: %d\n"
+         "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n",
+         s->rate_hz, s->publish_divisor, s->status_hz, s->input_timeout_s * 1e3,
+         s->infeasible_cycles, s->motor_timeout_s * 1e3, s->auto_enable ? "true" : "false",
+         s->auto_recover ? "true" : "false", s->damping_kd, s->stance_kd, s->swing_kp,
+         s->swing_kd, s->quaternion_tolerance, s->sched_priority, s->cpu,
+         s->lock_memory ? "true" : "false", s->lcm_url);
+  printf("joints:\n");
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &cf->map.motors[m];
+    printf("  - {leg: %d, joint: %d, interface: %s, id: %u, protocol: %s, direction: %d, "
+           "zero_offset: %g, gear_ratio: %g}\n",
+           m / 3 + 1, m % 3 + 1, cf->map.buses[jm->bus].name, jm->motor.node_id,
+           jm->driver->name, jm->direction, jm->zero_offset, jm->gear_ratio);
+  }
+}
+
+static void sleep_until(const struct timespec *t)
+{
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, t, NULL) == EINTR && !stop_signal) {
+  }
+}
+
+static struct timespec to_timespec(double t)
+{
+  struct timespec ts;
+  ts.tv_sec = (time_t)floor(t);
+  ts.tv_nsec = (long)((t - floor(t)) * 1e9);
+  if (ts.tv_nsec >= 1000000000L) {
+    ts.tv_sec++;
+    ts.tv_nsec -= 1000000000L;
+  }
+  return ts;
+}
+
+static void log_events(controller *c)
+{
+  char line[512];
+  int prio;
+  while ((prio = CTL_PopEvent(c, line, sizeof line)) >= 0)
+    SYS_Log(prio, "%s", line);
+}
+
+/* The status message's loop and bus part; strings in `text`. */
+static char *ifname_ptrs[JM_MAX_BUSES];
+static int64_t if_tx[JM_MAX_BUSES], if_drop[JM_MAX_BUSES], if_rx[JM_MAX_BUSES], if_err[JM_MAX_BUSES];
+static double if_load[JM_MAX_BUSES];
+
+static void fill_status(controller *c, const configuration *cf, const mio *io,
+                        const lst_stats *ls, double now, hexforce_status_t *st, char *text,
+                        size_t len)
+{
+  CTL_FillStatus(c, now, st, text, len);
+  st->period_us = 1e6 / cf->set.rate_hz;
+  st->wake_p50_us = ls->p50 * 1e6;
+  st->wake_p99_us = ls->p99 * 1e6;
+  st->wake_max_us = ls->max * 1e6;
+  st->overruns = (int64_t)ls->overruns;
+  st->ninterfaces = cf->map.nbus;
+  for (int b = 0; b < cf->map.nbus; b++) {
+    const cant_stats *s = MIO_Stats(io, b);
+    ifname_ptrs[b] = (char *)cf->map.buses[b].name;
+    if_tx[b] = (int64_t)s->tx_frames;
+    if_drop[b] = (int64_t)(s->tx_dropped_nobufs + s->tx_dropped_netdown + s->tx_errors);
+    if_rx[b] = (int64_t)s->rx_frames;
+    if_err[b] = (int64_t)s->err_frames;
+    if_load[b] = cf->budget[b].load;
+  }
+  st->ifname = ifname_ptrs;
+  st->tx_frames = if_tx;
+  st->tx_dropped = if_drop;
+  st->rx_frames = if_rx;
+  st->error_frames = if_err;
+  st->bus_load = if_load;
+}
+
+static controller ctl;      /* large: static, not on the stack */
+static configuration cf;
+static ctl_output out;
+static lst_stats loop_stats;
+static hexforce_status_t status_msg;
+static char status_text[4096];
+
+int main(int argc, char **argv)
+{
+  options o;
+  if (parse_options(argc, argv, &o) != 0)
+    return EXIT_CONFIG;
+  if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0)
+    return EXIT_CONFIG;
+  if (o.print_config) {
+    print_config(&o, &cf);
+    return 0;
+  }
+  if (o.check_config) {
+    char table[4096];
+    BB_FormatTable(cf.budget, cf.map.nbus, cf.set.rate_hz, table, sizeof table);
+    printf("%s: ok: 18 motors on %d interface(s) at %g Hz, LCM %s\n%s", o.config, cf.map.nbus,
+           cf.set.rate_hz, cf.set.lcm_url, table);
+    if (!strstr(cf.set.lcm_url, "ttl=0") && strncmp(cf.set.lcm_url, "udpm", 4) == 0)
+      printf("warning: LCM URL without ttl=0: traffic may leave this host\n");
+    return 0;
+  }
+
+  char err[512];
+  if (CTL_Initialise(&ctl, &cf.robot, &cf.map, &cf.set, o.dry_run, err, sizeof err) != 0) {
+    SYS_Log(3, "%s: %s", o.config, err);
+    return EXIT_CONFIG;
+  }
+  int dry_fd = -1;
+  mio *io;
+  if (o.dry_run) {
+    if (o.dry_run_path && strcmp(o.dry_run_path, "-") != 0) {
+      FILE *f = fopen(o.dry_run_path, "w");
+      if (!f) {
+        SYS_Log(3, "--dry-run=%s: %s", o.dry_run_path, strerror(errno));
+        return 1;
+      }
+      dry_fd = dup(fileno(f));
+      fclose(f);
+    } else {
+      dry_fd = dup(STDOUT_FILENO);
+    }
+    if (dry_fd < 0) {
+      SYS_Log(3, "dry run output: %s", strerror(errno));
+      return 1;
+    }
+    io = MIO_OpenDryRun(&ctl.map, dry_fd, err, sizeof err);
+    SYS_Log(5, "dry run: no CAN; frames as candump lines to %s; motor replies not expected",
+            o.dry_run_path ? o.dry_run_path : "stdout");
+  } else {
+    io = MIO_OpenCan(&ctl.map, err, sizeof err);
+  }
+  if (!io) {
+    SYS_Log(3, "CAN: %s", err);
+    CTL_Finalise(&ctl);
+    return 1;
+  }
+  lio *lcm = LIO_Open(cf.set.lcm_url, &ctl, err, sizeof err);
+  if (!lcm) {
+    SYS_Log(3, "%s", err);
+    MIO_Close(io);
+    CTL_Finalise(&ctl);
+    return 1;
+  }
+  if (!strstr(cf.set.lcm_url, "ttl=0") && strncmp(cf.set.lcm_url, "udpm", 4) == 0)
+    SYS_Log(4, "LCM URL %s has no ttl=0: body states and commands may come from other hosts",
+            cf.set.lcm_url);
+
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, NULL);
+  sigaction(SIGINT, &sa, NULL);
+  signal(SIGPIPE, SIG_IGN);
+
+  if (cf.set.lock_memory)
+    SYS_LockMemory();
+  SYS_SetAffinity(cf.set.cpu);
+  SYS_SetFifo(cf.set.sched_priority);
+
+  const double period = 1.0 / cf.set.rate_hz;
+  const long status_every = lround(cf.set.rate_hz / cf.set.status_hz) > 0
+                                ? lround(cf.set.rate_hz / cf.set.status_hz) : 1;
+  const double watchdog = SYS_WatchdogInterval();
+  LST_Init(&loop_stats);
+  ctl.clock_ns = SYS_NowNs;
+
+  SYS_Log(5, "hexforced %s: %d bus(es), %g Hz, LCM %s, state IDLE%s", HEXFORCE_VERSION,
+          cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url,
+          cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
+  SYS_Notify("READY=1\nSTATUS=IDLE");
+
+  const double start = SYS_Now();
+  double next = start + period;
+  double last_pet = start;
+  int lcm_failed = 0;
+  ctl_bus_health health[JM_MAX_BUSES];
+  while (!stop_signal) {
+    const struct timespec ts = to_timespec(next);
+    sleep_until(&ts);
+    if (stop_signal)
+      break;
+    double now = SYS_Now();
+    LST_Wake(&loop_stats, now - next > 0 ? now - next : 0.0);
+
+    /* between ticks: input, without blocking */
+    if (LIO_Drain(lcm, LCM_DRAIN_MAX, now) < 0)
+      lcm_failed = 1;
+    MIO_Receive(io, &ctl, now);
+    MIO_Health(io, health);
+    if (ctl.tick + 1 == o.stall_tick) {
+      const struct timespec st = to_timespec(SYS_Now() + o.stall_ms * 1e-3);
+      sleep_until(&st);   /* testing: a slow tick */
+    }
+
+    /* the tick */
+    CTL_Tick(&ctl, now, health, &out);
+    MIO_Send(io, &out);
+
+    /* after the tick: publish, log, status */
+    if (ctl.tick % cf.set.publish_divisor == 0) {
+      CTL_DescribeForces(&ctl);
+      LIO_PublishJointCommand(lcm, &ctl.joint_command);
+      LIO_PublishForces(lcm, &ctl.forces);
+      LIO_PublishJointState(lcm, &ctl.joint_state);
+    }
+    log_events(&ctl);
+    if (ctl.tick % status_every == 0) {
+      LST_Close(&loop_stats);
+      fill_status(&ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
+      LIO_PublishStatus(lcm, &status_msg);
+      const int reopened = MIO_Maintain(io);
+      if (reopened > 0)
+        SYS_Log(5, "%d CAN interface(s) back and reopened", reopened);
+      char state[64];
+      snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(ctl.safety.state));
+      SYS_Notify(state);
+    }
+    /* the watchdog only hears from a loop that ticks and reads its input */
+    if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
+      SYS_Notify("WATCHDOG=1");
+      last_pet = now;
+    }
+    if (o.duration > 0 && now - start >= o.duration)
+      break;
+
+    next += period;
+    now = SYS_Now();
+    if (now > next) {   /* overrun: skip the missed ticks, never catch up */
+      const double missed = floor((now - next) / period) + 1.0;
+      loop_stats.overruns += (uint64_t)missed;
+      next += missed * period;
+    }
+  }
+
+  /* shutdown: damping, then disable frames to every motor */
+  SYS_Notify("STOPPING=1");
+  SYS_Log(5, "%s: damping, then disabling every motor",
+          stop_signal == SIGTERM ? "SIGTERM" : stop_signal == SIGINT ? "SIGINT" : "end of run");
+  double now = SYS_Now();
+  CTL_Shutdown(&ctl, now, 0, &out);
+  MIO_Send(io, &out);
+  const struct timespec pause = to_timespec(now + period);
+  sleep_until(&pause);
+  CTL_Shutdown(&ctl, SYS_Now(), 1, &out);
+  MIO_Send(io, &out);
+  log_events(&ctl);
+  LST_Close(&loop_stats);
+  fill_status(&ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
+  LIO_PublishStatus(lcm, &status_msg);
+  SYS_Log(6, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
+             "%lld body states (%lld used, %lld superseded, %lld rejected)",
+          (long long)ctl.tick, (unsigned long long)loop_stats.overruns,
+          loop_stats.window_max_all * 1e6, (long long)ctl.inputs_received,
+          (long long)ctl.inputs_used, (long long)ctl.inputs_superseded,
+          (long long)(ctl.inputs_received - ctl.inputs_used - ctl.inputs_superseded));
+  LIO_Close(lcm);
+  MIO_Close(io);
+  if (dry_fd >= 0)
+    close(dry_fd);
+  CTL_Finalise(&ctl);
+  return 0;
+}

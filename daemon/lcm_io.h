@@ -1,0 +1,47 @@
+/*
+ * lcm_io.h: hexforced's LCM side: HEXFORCE_BODY_STATE and HEXFORCE_COMMAND
+ * in (raw packets handed to the controller, which decodes them without
+ * allocating), HEXFORCE_JOINT_COMMAND, HEXFORCE_FORCES,
+ * HEXFORCE_JOINT_STATE and HEXFORCE_STATUS out (encoded into a buffer
+ * allocated once).
+ *
+ * LIO_Drain never blocks: it handles only what is already pending, up to a
+ * bound, so a flood cannot hold the loop (the rest waits for the next gap).
+ */
+#ifndef HEXFORCE_DAEMON_LCM_IO_H
+#define HEXFORCE_DAEMON_LCM_IO_H
+
+#include <stddef.h>
+
+#include "daemon/controller.h"
+
+#define LIO_CH_BODY_STATE "HEXFORCE_BODY_STATE"
+#define LIO_CH_COMMAND "HEXFORCE_COMMAND"
+#define LIO_CH_JOINT_COMMAND "HEXFORCE_JOINT_COMMAND"
+#define LIO_CH_FORCES "HEXFORCE_FORCES"
+#define LIO_CH_JOINT_STATE "HEXFORCE_JOINT_STATE"
+#define LIO_CH_STATUS "HEXFORCE_STATUS"
+
+typedef struct lio lio;
+
+/* Opens LCM at url ("udpm://...", "memq://") feeding controller c.
+ * Returns NULL with the reason in err. */
+lio *LIO_Open(const char *url, controller *c, char *err, size_t err_len);
+void LIO_Close(lio *l);
+
+/* Handles up to max pending packets, stamping them `now`. Returns the
+ * number handled, or -1 if LCM reported an error. */
+int LIO_Drain(lio *l, int max, double now);
+
+/* Publish; each returns 0, or -1 if encoding or sending failed (counted). */
+int LIO_PublishJointCommand(lio *l, const hexforce_joint_command_t *msg);
+int LIO_PublishForces(lio *l, const hexforce_force_distribution_t *msg);
+int LIO_PublishJointState(lio *l, const hexforce_joint_state_t *msg);
+int LIO_PublishStatus(lio *l, const hexforce_status_t *msg);
+
+/* Packets that failed to publish so far. */
+unsigned long LIO_PublishErrors(const lio *l);
+/* The LCM file descriptor (for poll), or -1. */
+int LIO_Fd(const lio *l);
+
+#endif

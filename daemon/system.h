@@ -1,0 +1,33 @@
+/*
+ * system.h: what hexforced asks of the operating system outside the tick:
+ * logging on stderr with sd-daemon priority prefixes ("<4>..."), which
+ * journald turns into priorities; sd_notify (READY, WATCHDOG, STOPPING,
+ * STATUS); real-time set-up (SCHED_FIFO, CPU affinity, mlockall), each
+ * with a clear warning when not permitted, and the daemon runs on.
+ */
+#ifndef HEXFORCE_DAEMON_SYSTEM_H
+#define HEXFORCE_DAEMON_SYSTEM_H
+
+#include <stdint.h>
+
+/* priority as syslog / sd-daemon: 3 error, 4 warning, 5 notice, 6 info, 7 debug */
+void SYS_Log(int priority, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* sd_notify(0, state) when NOTIFY_SOCKET is set. Returns > 0 if sent, 0 if
+ * there is no notify socket, < 0 on error. */
+int SYS_Notify(const char *state);
+/* The watchdog interval systemd asks for (WATCHDOG_USEC for this pid), in
+ * seconds, or 0 if none. */
+double SYS_WatchdogInterval(void);
+
+/* Real-time set-up; each logs what it did or why it could not. Returns 0 if
+ * applied, -1 if not (the daemon carries on). */
+int SYS_SetFifo(int priority);
+int SYS_SetAffinity(int cpu);
+int SYS_LockMemory(void);
+
+/* Monotonic clock, s and ns. */
+double SYS_Now(void);
+int64_t SYS_NowNs(void);
+
+#endif

@@ -1,0 +1,485 @@
+#!/usr/bin/env python3
+"""hexforced end to end, over LCM udpm inside a network namespace of this
+test's own (only `lo`, multicast routed to it), judged by the frames that
+reach the bus: a candump log (--dry-run, or candump on vcan with --vcan).
+
+Usage: test_daemon.py HEXFORCED CONFIG_DIR BUILD_DIR [--vcan]
+
+Scenarios: a standing stance (every motor commanded every tick, no torque
+beyond tau_max); stale input (damping to all 18 motors within timeout + 2
+periods); NaN, non-unit quaternion, garbage modes, unreachable feet (no
+out-of-limit frame, each rejection counted by reason, still running);
+e-stop latching; SIGTERM (damping, then disable frames, exit 0); an injected
+slow tick (overruns counted); READY, WATCHDOG and STOPPING on a notify
+socket of the test's own. Python's LCM comes from PyPI in a venv under the
+build directory (Debian has no python3-lcm)."""
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+if len(sys.argv) < 4:
+    sys.exit(__doc__)
+hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
+vcan = "--vcan" in sys.argv[4:]
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+# --- a network namespace of our own ---------------------------------------
+if os.environ.get("HEXFORCE_TEST_NETNS") != "1":
+    venv_dir = os.path.join(build, "lcm-venv")
+    py = os.path.join(venv_dir, "bin", "python")
+    if not os.path.exists(py):
+        import venv
+        venv.create(venv_dir, with_pip=True)
+    if subprocess.run([py, "-c", "import lcm"], capture_output=True).returncode != 0:
+        subprocess.run([py, "-m", "pip", "install", "-q", "lcm==1.5.3"], check=True)
+    unshare = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-r", "-n"]
+    env = dict(os.environ, HEXFORCE_TEST_NETNS="1")
+    os.execvpe(unshare[0], unshare + [py] + sys.argv, env)
+
+subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
+sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
+import lcm  # noqa: E402
+import hexforce  # noqa: E402
+
+passes, failures = [], []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+# --- the robot: the AK80 configuration, tau_max 16 so that the drive's own
+# range (+-18) cannot hide a limit violation ---------------------------------
+TAU_MAX = 16.0
+RATE = 500.0
+TIMEOUT_MS = 50.0
+DAMPING_KD = 1.5
+L1, L2, L3 = 0.05, 0.20, 0.30
+A, B = 0.25, 0.61
+HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
+AK = dict(p=12.5, v=50.0, kp=500.0, kd=5.0, t=18.0)
+
+
+def write_config(path, ifnames, extra=""):
+    src = open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read()
+    src = src.replace("tau_max: [18, 18, 18]", "tau_max: [%g, %g, %g]" % ((TAU_MAX,) * 3))
+    for i, name in enumerate(ifnames):
+        src = src.replace("interface: can%d," % i, "interface: %s," % name)
+    src += """
+daemon:
+  rate_hz: %g
+  input_timeout_ms: %g
+  damping_kd: %g
+  motor_timeout_ms: 0
+  sched_priority: 0
+  lock_memory: false
+  lcm_url: "%s"
+%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, LCM_URL, extra)
+    open(path, "w").write(src)
+
+
+def standing_feet(reach=0.2, z=-0.35, pos=(0.0, 0.0, 0.35)):
+    feet = []
+    for hx, hy in HIPS:
+        ang = math.atan2(hy, hx)
+        feet.append([pos[0] + hx + reach * math.cos(ang), pos[1] + hy + reach * math.sin(ang),
+                     pos[2] + z])
+    return feet
+
+
+def body_state(seq, feet=None, mode=None, quat=(1.0, 0.0, 0.0, 0.0), load=None):
+    m = hexforce.body_state_t()
+    m.utime = int(time.time() * 1e6)
+    m.seq = seq
+    m.position = [0.0, 0.0, 0.35]
+    m.orientation = list(quat)
+    m.feet = feet if feet is not None else standing_feet()
+    m.mode = mode if mode is not None else [1] * 6
+    m.delta = 1.0
+    m.load = load if load is not None else [0.0, 0.0, -250.0, 0.0, 0.0, 0.0]
+    return m
+
+
+def command(lc, cmd, reason="test"):
+    c = hexforce.command_t()
+    c.utime = int(time.time() * 1e6)
+    c.command = cmd
+    c.reason = reason
+    lc.publish("HEXFORCE_COMMAND", c.encode())
+
+
+class Status:
+    """The latest HEXFORCE_STATUS, handled on a thread."""
+
+    def __init__(self, lc):
+        self.lc, self.latest, self.all = lc, None, []
+        self.lock = threading.Lock()
+        lc.subscribe("HEXFORCE_STATUS", self.on)
+        self.stop = False
+        self.t = threading.Thread(target=self.run, daemon=True)
+        self.t.start()
+
+    def on(self, ch, data):
+        s = hexforce.status_t.decode(data)
+        with self.lock:
+            self.latest = s
+            self.all.append(s)
+
+    def run(self):
+        while not self.stop:
+            self.lc.handle_timeout(50)
+
+    def wait(self, pred, timeout=3.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            with self.lock:
+                s = self.latest
+            if s is not None and pred(s):
+                return s
+            time.sleep(0.01)
+        return None
+
+    def rejects(self, s):
+        return dict(zip(s.reject_reason, s.reject_count))
+
+
+def parse_mit(hexdata):
+    d = bytes.fromhex(hexdata)
+    if len(d) != 8:
+        return None
+    if d[:7] == b"\xff" * 7:
+        return {"special": d[7]}
+    p = (d[0] << 8) | d[1]
+    v = (d[2] << 4) | (d[3] >> 4)
+    kp = ((d[3] & 0xF) << 8) | d[4]
+    kd = (d[5] << 4) | (d[6] >> 4)
+    t = ((d[6] & 0xF) << 8) | d[7]
+    f = lambda u, lo, hi, bits: u * (hi - lo) / ((1 << bits) - 1) + lo  # noqa: E731
+    return {"p": f(p, -AK["p"], AK["p"], 16), "v": f(v, -AK["v"], AK["v"], 12),
+            "kp": f(kp, 0, AK["kp"], 12), "kd": f(kd, 0, AK["kd"], 12),
+            "t": f(t, -AK["t"], AK["t"], 12)}
+
+
+def read_log(path, ifnames):
+    """candump lines -> list of (time, motor index 0..17, decoded)."""
+    out = []
+    for line in open(path):
+        parts = line.split()
+        if len(parts) < 3:
+            continue
+        t = float(parts[0].strip("()"))
+        ifn = parts[1]
+        cid, data = parts[2].split("#")
+        if ifn not in ifnames:
+            continue
+        motor = 3 * ifnames.index(ifn) + int(cid, 16) - 1
+        out.append((t, motor, parse_mit(data)))
+    return out
+
+
+T_STEP = 2 * 18.0 / 4095   # one quantisation step of tau
+KD_STEP = 5.0 / 4095
+
+
+def is_damping(fr):
+    return fr is not None and "t" in fr and fr["kp"] == 0 and abs(fr["t"]) <= T_STEP and \
+        abs(fr["kd"] - DAMPING_KD) <= KD_STEP
+
+
+class Daemon:
+    def __init__(self, tmp, name, ifnames, extra="", args=(), env=None):
+        self.cfg = os.path.join(tmp, name + ".yaml")
+        write_config(self.cfg, ifnames, extra)
+        self.log = os.path.join(tmp, name + ".log")
+        self.err = open(os.path.join(tmp, name + ".stderr"), "w")
+        self.ifnames = ifnames
+        cmd = [hexforced, "--config", self.cfg] + list(args)
+        self.dump = None
+        if vcan:
+            self.dump = subprocess.Popen(["candump", "-L"] + ["%s" % i for i in ifnames],
+                                         stdout=open(self.log, "w"))
+            time.sleep(0.3)
+        else:
+            cmd.append("--dry-run=" + self.log)
+        self.p = subprocess.Popen(cmd, stderr=self.err, env=env)
+
+    def stop(self, sig=signal.SIGTERM):
+        self.p.send_signal(sig)
+        rc = self.p.wait(timeout=10)
+        if self.dump:
+            time.sleep(0.3)
+            self.dump.terminate()
+            self.dump.wait()
+        self.err.close()
+        return rc
+
+    def frames(self):
+        return read_log(self.log, self.ifnames)
+
+    def stderr(self):
+        return open(self.err.name).read()
+
+
+def publisher(lc, stop, seq0, make, rate=250.0):
+    """Publishes make(seq) at rate until stop is set; returns the last time."""
+    seq = seq0
+    last = [0.0]
+
+    def run():
+        nonlocal seq
+        while not stop.is_set():
+            lc.publish("HEXFORCE_BODY_STATE", make(seq).encode())
+            last[0] = time.time()
+            seq += 1
+            time.sleep(1.0 / rate)
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    return t, last
+
+
+def setup_vcan(names):
+    for n in names:
+        subprocess.run(["ip", "link", "delete", n], capture_output=True)
+        subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
+        subprocess.run(["ip", "link", "set", n, "up"], check=True)
+
+
+def main():
+    ifnames = ["hfd%d" % i for i in range(6)] if vcan else ["can%d" % i for i in range(6)]
+    if vcan:
+        setup_vcan(ifnames)
+    lc = lcm.LCM(LCM_URL)
+    status = Status(lc)
+    tmp = tempfile.mkdtemp(prefix="hexforced-test-", dir=build)
+    try:
+        scenario_standing_and_stale(tmp, lc, status, ifnames)
+        scenario_bad_input(tmp, lc, status, ifnames)
+        scenario_estop(tmp, lc, status, ifnames)
+        scenario_overrun_and_notify(tmp, lc, status, ifnames)
+    finally:
+        status.stop = True
+        if not failures:
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            print("kept", tmp)
+    print("%d passed, %d failed" % (len(passes), len(failures)))
+    sys.exit(1 if failures else 0)
+
+
+def scenario_standing_and_stale(tmp, lc, status, ifnames):
+    print("-- standing, then stale input, then SIGTERM")
+    d = Daemon(tmp, "stale", ifnames)
+    stop = threading.Event()
+    th, last = publisher(lc, stop, 1, lambda s: body_state(s))
+    time.sleep(0.3)
+    command(lc, hexforce.command_t.ENABLE, "test: stand")
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    check(s is not None, "RUNNING after an enable command with a standing stance")
+    time.sleep(0.5)
+    stop.set()
+    th.join()
+    t_last = last[0]
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE)
+    check(s is not None and "stale" in s.reason, "SAFE with reason stale input (%s)" % (s.reason if s else None))
+    ov_before = s.overruns if s else 0
+    time.sleep(0.2)
+    s2 = status.latest
+    rc = d.stop(signal.SIGTERM)
+    check(rc == 0, "SIGTERM: exit status 0 (got %s)" % rc)
+    fr = d.frames()
+    cmds = [(t, m, x) for t, m, x in fr if x and "t" in x]
+    # while running: every motor commanded every tick, nothing beyond tau_max
+    running = [(t, m, x) for t, m, x in cmds if x["kp"] == 0 and not is_damping(x)]
+    ticks = {}
+    for t, m, x in running:
+        ticks.setdefault(round(t, 6), set()).add(m)
+    full = sum(1 for v in ticks.values() if len(v) == 18)
+    check(len(ticks) > 100 and full == len(ticks),
+          "standing: %d ticks with stance setpoints, every one to all 18 motors" % len(ticks))
+    worst = max((abs(x["t"]) for _, _, x in cmds), default=0)
+    check(worst <= TAU_MAX + T_STEP, "no torque beyond tau_max: max |tau| %.3f <= %.1f N m" % (worst, TAU_MAX))
+    femur = [x["t"] for _, m, x in running if m % 3 == 1]
+    check(femur and min(abs(f) for f in femur) > 1.0, "stance femur torques carry the load (|tau| > 1 N m)")
+    # stale: the first tick at which all 18 motors get damping
+    damp = {}
+    for t, m, x in cmds:
+        if is_damping(x) and t > t_last:
+            damp.setdefault(round(t, 6), set()).add(m)
+    first = min((t for t, ms in damp.items() if len(ms) == 18), default=None)
+    period = 1.0 / RATE
+    bound = TIMEOUT_MS * 1e-3 + 2 * period
+    ov = (s2.overruns - ov_before) if s2 else 0
+    # a shared VM wakes late now and then: the daemon's own counters (overruns
+    # and the window's worst wake-up latency) say by how much
+    late = max(st.wake_max_us for st in status.all[-10:]) * 1e-6 if status.all else 0.0
+    if first is not None:
+        lat = first - t_last
+        check(lat <= bound + max(0, ov) * period + late,
+              "stale input -> damping on all 18 motors %.1f ms after the last body state "
+              "(bound: timeout + 2 periods = %.1f ms; counted meanwhile: %d overruns, "
+              "worst wake-up %.2f ms)" % (lat * 1e3, bound * 1e3, ov, late * 1e3))
+    else:
+        check(False, "stale input -> damping on all 18 motors")
+    # SIGTERM: the last frames are damping for all, then disable (FD) for all
+    tail = fr[-36:]
+    check(all(x and x.get("special") == 0xFD for _, _, x in tail[18:]) and
+          sorted(m for _, m, _ in tail[18:]) == list(range(18)),
+          "SIGTERM: disable frames (FD) to every motor, last")
+    check(all(is_damping(x) for _, _, x in tail[:18]) and sorted(m for _, m, _ in tail[:18]) == list(range(18)),
+          "SIGTERM: damping to every motor before the disable frames")
+    err = d.stderr()
+    check("<4>hexforced: state RUNNING -> SAFE: stale input" in err,
+          "the transition is logged with an sd-daemon priority prefix")
+
+
+def scenario_bad_input(tmp, lc, status, ifnames):
+    print("-- NaN, non-unit quaternion, garbage modes, unreachable feet")
+    d = Daemon(tmp, "bad", ifnames, extra="  auto_enable: true\n  auto_recover: true\n")
+    seq = [1]
+
+    def send(m):
+        lc.publish("HEXFORCE_BODY_STATE", m.encode())
+        seq[0] += 1
+
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1000, lambda s: body_state(s))
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.inputs_used > 20)
+    check(s is not None, "auto_enable: RUNNING on valid input")
+    stop.set()
+    th.join()
+    base = 100000
+    bad = []
+    nan_feet = standing_feet()
+    nan_feet[2][1] = float("nan")
+    bad.append(("not_finite", body_state(base + 1, feet=nan_feet)))
+    bad.append(("quaternion", body_state(base + 2, quat=(0.9, 0.0, 0.0, 0.0))))
+    bad.append(("mode", body_state(base + 3, mode=[1, 1, 7, 1, 1, 1])))
+    inf_load = body_state(base + 4, load=[0, 0, float("inf"), 0, 0, 0])
+    bad.append(("not_finite", inf_load))
+    for _, m in bad:
+        for k in range(5):
+            m.seq += 10
+            lc.publish("HEXFORCE_BODY_STATE", m.encode())
+            time.sleep(0.004)
+    lc.publish("HEXFORCE_BODY_STATE", b"\x00\x01garbage")
+    # unreachable stance feet (2 m away): a valid message the solver refuses
+    far = standing_feet(reach=2.0)
+    for k in range(5):
+        lc.publish("HEXFORCE_BODY_STATE", body_state(base + 100 + k, feet=far).encode())
+        time.sleep(0.004)
+    s = status.wait(lambda s: status.rejects(s).get("mode", 0) >= 5 and
+                    status.rejects(s).get("malformed", 0) >= 1)
+    r = status.rejects(s) if s else {}
+    check(r.get("not_finite", 0) == 10 and r.get("quaternion", 0) == 5 and r.get("mode", 0) == 5,
+          "rejections counted by reason: %s" % r)
+    check(r.get("malformed", 0) == 1, "a packet that does not decode is counted as malformed")
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE)
+    check(s is not None and ("unreachable" in s.reason or "invalid" in s.reason),
+          "SAFE on invalid / unreachable input (%s)" % (s.reason if s else None))
+    seen = any(any("unreachable" in f for f in st.faults) for st in list(status.all))
+    if not seen:
+        seen = status.wait(lambda s: any("unreachable" in f for f in s.faults)) is not None
+    check(seen, "unreachable stance feet: fault 'unreachable' reported")
+    # accounting: received = used + superseded + rejected (+ at most one pending)
+    time.sleep(0.2)
+    s = status.latest
+    total = s.inputs_used + s.inputs_superseded + sum(s.reject_count)
+    check(0 <= s.inputs_received - total <= 1,
+          "every body state accounted for: %d received, %d used, %d superseded, %d rejected"
+          % (s.inputs_received, s.inputs_used, s.inputs_superseded, sum(s.reject_count)))
+    # valid input again: auto_recover
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, base + 1000, lambda s: body_state(s))
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    check(s is not None, "auto_recover: RUNNING again on fresh valid input")
+    stop.set()
+    th.join()
+    check(d.p.poll() is None, "the daemon is still running after the bad input")
+    rc = d.stop()
+    fr = d.frames()
+    worst = max((abs(x["t"]) for _, _, x in fr if x and "t" in x), default=0)
+    check(worst <= TAU_MAX + T_STEP, "no torque beyond tau_max on the bus: max %.3f N m" % worst)
+    check(rc == 0, "exit 0")
+
+
+def scenario_estop(tmp, lc, status, ifnames):
+    print("-- e-stop latches")
+    d = Daemon(tmp, "estop", ifnames)
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    time.sleep(0.2)
+    command(lc, hexforce.command_t.ENABLE, "test")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+    command(lc, hexforce.command_t.ESTOP, "test: e-stop button")
+    s = status.wait(lambda s: s.state == hexforce.status_t.ESTOP)
+    check(s is not None, "ESTOP on command")
+    t_estop = time.time()
+    command(lc, hexforce.command_t.ENABLE, "test: enable without clearing")
+    time.sleep(0.3)
+    check(status.latest.state == hexforce.status_t.ESTOP, "ENABLE does not leave ESTOP (latched)")
+    command(lc, hexforce.command_t.CLEAR_FAULT, "test: cleared")
+    check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "CLEAR_FAULT -> IDLE")
+    t_clear = time.time()
+    command(lc, hexforce.command_t.ENABLE, "test: again")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "ENABLE -> RUNNING again")
+    stop.set()
+    th.join()
+    d.stop()
+    fr = d.frames()
+    during = [x for t, _, x in fr if t_estop + 0.05 < t < t_clear and x]
+    check(during and all(x.get("special") == 0xFD for x in during),
+          "while in ESTOP only disable frames reach the bus (%d frames)" % len(during))
+    check("Refused" in d.stderr() or "refused" in d.stderr(), "the refused enable is logged")
+
+
+def scenario_overrun_and_notify(tmp, lc, status, ifnames):
+    print("-- an injected slow tick; READY / WATCHDOG / STOPPING on our notify socket")
+    sock_path = os.path.abspath(os.path.join(tmp, "notify.sock"))   # sd_notify needs an absolute path
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    srv.bind(sock_path)
+    srv.settimeout(0.2)
+    env = dict(os.environ, NOTIFY_SOCKET=sock_path, WATCHDOG_USEC="200000")
+    d = Daemon(tmp, "notify", ifnames, extra="  auto_enable: true\n",
+               args=["--inject-stall", "200:60"], env=env)
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    got = []
+    end = time.time() + 2.0
+    while time.time() < end:
+        try:
+            got.append(srv.recv(4096).decode())
+        except socket.timeout:
+            pass
+    stop.set()
+    th.join()
+    s = status.latest
+    check(s is not None and s.overruns >= 25,
+          "a 60 ms tick at 500 Hz: overruns counted (%s), no catch-up burst" % (s.overruns if s else None))
+    d.stop()
+    try:
+        while True:
+            got.append(srv.recv(4096).decode())
+    except socket.timeout:
+        pass
+    text = "\n".join(got)
+    check("READY=1" in text, "READY=1 on the notify socket")
+    check(text.count("WATCHDOG=1") >= 4, "WATCHDOG=1 from the loop (%d times in 2 s at 200 ms)" % text.count("WATCHDOG=1"))
+    check("STOPPING=1" in text, "STOPPING=1 at shutdown")
+    fr = d.frames()
+    ts = sorted({round(t, 6) for t, _, _ in fr})
+    gaps = [b - a for a, b in zip(ts, ts[1:])]
+    burst = sum(1 for g in gaps if g < 0.0002)
+    check(burst <= 2, "no burst of catch-up ticks after the stall (%d tick gaps < 0.2 ms)" % burst)
+    srv.close()
+
+
+main()
