@@ -96,6 +96,15 @@ PUBLISH(LIO_PublishForces, hexforce_force_distribution_t, LIO_CH_FORCES)
 PUBLISH(LIO_PublishJointState, hexforce_joint_state_t, LIO_CH_JOINT_STATE)
 PUBLISH(LIO_PublishStatus, hexforce_status_t, LIO_CH_STATUS)
 
+int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len)
+{
+  if (len < 0 || lcm_publish(l->lcm, channel, data, (unsigned)len) != 0) {
+    l->publish_errors++;
+    return -1;
+  }
+  return 0;
+}
+
 unsigned long LIO_PublishErrors(const lio *l)
 {
   return l->publish_errors;

@@ -39,6 +39,9 @@ int LIO_PublishForces(lio *l, const hexforce_force_distribution_t *msg);
 int LIO_PublishJointState(lio *l, const hexforce_joint_state_t *msg);
 int LIO_PublishStatus(lio *l, const hexforce_status_t *msg);
 
+/* Publishes raw bytes on `channel` (tests, tools). Returns 0 or -1. */
+int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len);
+
 /* Packets that failed to publish so far. */
 unsigned long LIO_PublishErrors(const lio *l);
 /* The LCM file descriptor (for poll), or -1. */

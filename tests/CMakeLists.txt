@@ -18,6 +18,8 @@ hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_config)
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
+hexforce_test(test_controller)
+target_link_libraries(test_controller PRIVATE hexforce_daemon)
 hexforce_test(test_lcmtypes)
 target_link_libraries(test_lcmtypes PRIVATE hexforce_lcmtypes)
 # Real virtual CAN interfaces: label vcan, run by scripts/test natively or
@@ -28,6 +30,7 @@ set_tests_properties(test_vcan PROPERTIES LABELS vcan)
 # The allocation counter replaces malloc, which the sanitizers also do.
 if(NOT HEXFORCE_SANITIZE)
   hexforce_test(test_noalloc ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+  target_link_libraries(test_noalloc PRIVATE hexforce_daemon)
 endif()
 
 add_test(NAME test_solve_cli

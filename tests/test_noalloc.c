@@ -12,6 +12,12 @@
 #include <stddef.h>
 #include <string.h>
 
+#include <math.h>
+
+#include "config/robot_config.h"
+#include "daemon/controller.h"
+#include "daemon/motor_io.h"
+#include "hexforce_body_state_t.h"
 #include "problem_gen.h"
 #include "test_util.h"
 
@@ -133,6 +139,91 @@ START_TEST(can_cycle_allocates_nothing)
 }
 END_TEST
 
+/* The daemon's tick: a body state decoded and checked, replies read, the
+ * tick (IK, forces, setpoints, encode), frames sent, messages and status
+ * filled; over 6 socketpair buses, 300 ticks through RUNNING, a phase with
+ * unloading legs, infeasible input and SAFE. */
+static controller tick_ctl;
+static ctl_output tick_out;
+static hexforce_status_t tick_status;
+static char tick_text[4096];
+
+START_TEST(daemon_tick_allocates_nothing)
+{
+  const char *cfgpath = HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml";
+  hf_robot robot;
+  jm_map map;
+  hf_daemon_settings set;
+  char err[256];
+  ck_assert(RCFG_Load(cfgpath, &robot, err, sizeof err) == 0);
+  ck_assert(RCFG_LoadJointMap(cfgpath, &map, err, sizeof err) == 0);
+  DSET_SetDefaults(&set);
+  set.auto_enable = 1;
+  set.auto_recover = 1;
+  ck_assert(CTL_Initialise(&tick_ctl, &robot, &map, &set, 0, err, sizeof err) == 0);
+  int fds[6], peer[6];
+  for (int b = 0; b < 6; b++) {
+    int sv[2];
+    ck_assert_int_eq(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, sv), 0);
+    fds[b] = sv[0];
+    peer[b] = sv[1];
+  }
+  mio *io = MIO_OpenFds(&map, fds, NULL, err, sizeof err);
+  ck_assert_ptr_nonnull(io);
+  hexforce_body_state_t m;
+  memset(&m, 0, sizeof m);
+  m.position[2] = 0.35;
+  m.orientation[0] = 1.0;
+  for (int j = 0; j < 6; j++) {
+    const double a = atan2(robot.leg[j].hip[1], robot.leg[j].hip[0]);
+    m.feet[j][0] = robot.leg[j].hip[0] + 0.2 * cos(a);
+    m.feet[j][1] = robot.leg[j].hip[1] + 0.2 * sin(a);
+    m.mode[j] = 1;
+  }
+  m.delta = 1.0;
+  m.load[2] = -250.0;
+  uint8_t buf[1024];
+  ctl_bus_health health[JM_MAX_BUSES];
+  long bad = 0;
+  counting = 1;
+  allocations = 0;
+  for (int k = 0; k < 300; k++) {
+    const double now = 1.0 + k * 0.002;
+    m.seq = k + 1;
+    m.load[2] = (k >= 200 && k < 230) ? -5000.0 : -250.0;       /* infeasible, then SAFE */
+    for (int j = 0; j < 3; j++)
+      m.mode[j] = (k >= 100 && k < 150) ? 2 : 1;                  /* unloading legs */
+    m.delta = k >= 100 && k < 150 ? 1.0 - (k - 100) / 50.0 : 1.0;
+    const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+    CTL_BodyState(&tick_ctl, buf, n, now);
+    MIO_Receive(io, &tick_ctl, now);
+    MIO_Health(io, health);
+    CTL_Tick(&tick_ctl, now, health, &tick_out);
+    bad += MIO_Send(io, &tick_out) <= 0;
+    CTL_DescribeForces(&tick_ctl);
+    if (k % 50 == 0)
+      CTL_FillStatus(&tick_ctl, now, &tick_status, tick_text, sizeof tick_text);
+    char line[512];
+    while (CTL_PopEvent(&tick_ctl, line, sizeof line) >= 0) {
+    }
+    /* the drive side: answer nothing, drop what came */
+    for (int b = 0; b < 6; b++) {
+      char rec[16];
+      while (read(peer[b], rec, sizeof rec) > 0) {
+      }
+    }
+  }
+  counting = 0;
+  ck_assert_int_eq(allocations, 0);
+  ck_assert_int_eq(bad, 0);
+  ck_assert_int_gt(tick_ctl.infeasible_ticks, 20);
+  MIO_Close(io);
+  for (int b = 0; b < 6; b++)
+    close(peer[b]);
+  CTL_Finalise(&tick_ctl);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("noalloc");
@@ -140,6 +231,7 @@ int main(void)
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, solve_allocates_nothing);
   tcase_add_test(tc, can_cycle_allocates_nothing);
+  tcase_add_test(tc, daemon_tick_allocates_nothing);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -1,0 +1,470 @@
+/* test_controller.c: the daemon's tick without any bus, on simulated time:
+ * body-state checks, the safety machine, setpoints per leg mode, latching,
+ * stale input, silent motors, bus faults; and LCM in-process (memq). */
+#include <check.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/robot_config.h"
+#include "daemon/body_input.h"
+#include "daemon/controller.h"
+#include "daemon/lcm_io.h"
+#include "daemon/loop_stats.h"
+#include "daemon/safety.h"
+#include "hexforce_body_state_t.h"
+#include "hexforce_command_t.h"
+
+#define CONFIG HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml"
+#define RATE 500.0
+
+static hf_robot robot;
+static jm_map map;
+static hf_daemon_settings set;
+static controller ctl;
+static ctl_output out;
+
+static void setup(void)
+{
+  char err[256];
+  ck_assert_msg(RCFG_Load(CONFIG, &robot, err, sizeof err) == 0, "%s", err);
+  ck_assert_msg(RCFG_LoadJointMap(CONFIG, &map, err, sizeof err) == 0, "%s", err);
+  DSET_SetDefaults(&set);
+  set.damping_kd = 1.5;
+}
+
+static void start(int dry_run)
+{
+  char err[256];
+  ck_assert_msg(CTL_Initialise(&ctl, &robot, &map, &set, dry_run, err, sizeof err) == 0, "%s", err);
+}
+
+static void standing(hexforce_body_state_t *m, int64_t seq)
+{
+  memset(m, 0, sizeof *m);
+  m->seq = seq;
+  m->position[2] = 0.35;
+  m->orientation[0] = 1.0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double *h = robot.leg[j].hip;
+    const double a = atan2(h[1], h[0]);
+    m->feet[j][0] = h[0] + 0.2 * cos(a);
+    m->feet[j][1] = h[1] + 0.2 * sin(a);
+    m->feet[j][2] = 0.0;
+    m->mode[j] = HEXFORCE_BODY_STATE_T_STANCE;
+  }
+  m->delta = 1.0;
+  m->load[2] = -250.0;
+}
+
+static void feed(const hexforce_body_state_t *m, double now)
+{
+  uint8_t buf[1024];
+  const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, m);
+  ck_assert_int_gt(n, 0);
+  CTL_BodyState(&ctl, buf, n, now);
+}
+
+static void send_command(int cmd, const char *reason, double now)
+{
+  hexforce_command_t c = {0, (int8_t)cmd, (char *)reason};
+  uint8_t buf[256];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  ck_assert_int_eq(CTL_Command(&ctl, buf, n, now), 0);
+}
+
+/* Decoded MIT command of motor m in this tick's output (the last one). */
+static int mit_of(int m, double *kp, double *kd, double *tau)
+{
+  const jm_motor *jm = &map.motors[m];
+  for (int k = out.nframes[jm->bus] - 1; k >= 0; k--) {
+    const hf_can_frame *f = &out.frames[jm->bus][k];
+    if (f->id != jm->motor.node_id || f->len != 8)
+      continue;
+    const uint8_t *d = f->data;
+    if (d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[7] >= 0xFC)
+      return (int)d[7];   /* special frame */
+    const mit_ranges *r = &jm->motor.mit;
+    *kp = MOT_UintToFloat(((d[3] & 0xFu) << 8) | d[4], r->kp_min, r->kp_max, 12);
+    *kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), r->kd_min, r->kd_max, 12);
+    *tau = MOT_UintToFloat(((d[6] & 0xFu) << 8) | d[7], r->t_min, r->t_max, 12);
+    return 1;
+  }
+  return 0;
+}
+
+static int all_damping(void)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    double kp, kd, tau;
+    if (mit_of(m, &kp, &kd, &tau) != 1 || kp != 0.0 || fabs(tau) > 0.01 || fabs(kd - 1.5) > 0.002)
+      return 0;
+  }
+  return 1;
+}
+
+START_TEST(body_input_checks)
+{
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  fd_problem p;
+  bin_verdict v;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &p, &v), BIN_OK);
+  ck_assert(fabs(p.feet[0][2] + 0.35) < 1e-12);
+  /* a yawed body: feet rotate into the body frame */
+  const double yaw = 0.3;
+  m.orientation[0] = cos(yaw / 2);
+  m.orientation[3] = sin(yaw / 2);
+  const double wx = 1.0, wy = 0.0;
+  m.feet[0][0] = wx;
+  m.feet[0][1] = wy;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &p, &v), BIN_OK);
+  ck_assert(fabs(p.feet[0][0] - cos(yaw)) < 1e-12 && fabs(p.feet[0][1] + sin(yaw)) < 1e-12);
+  hexforce_body_state_t bad = m;
+  bad.feet[3][1] = NAN;
+  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_NOT_FINITE);
+  ck_assert_int_eq(v.leg, 4);
+  bad = m;
+  bad.orientation[0] *= 1.01;
+  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_QUATERNION);
+  bad = m;
+  bad.mode[5] = 9;
+  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_MODE);
+  ck_assert_int_eq(v.leg, 6);
+  bad = m;
+  bad.mode[0] = HEXFORCE_BODY_STATE_T_UNLOADING;
+  bad.delta = 1.5;
+  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_DELTA);
+  ck_assert_int_eq(BIN_Convert(&m, 5, 1, 1e-3, &p, &v), BIN_R_SEQ);
+  char text[128];
+  BIN_Describe(&v, text, sizeof text);
+  ck_assert_ptr_nonnull(strstr(text, "seq"));
+}
+END_TEST
+
+START_TEST(safety_machine)
+{
+  saf_machine s;
+  SAF_Init(&s, 0);
+  ck_assert_int_eq(s.state, SAF_IDLE);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_NONE, 1u << SAF_F_STALE, 1), 0);   /* faults don't act in IDLE */
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_ENABLE, 1u << SAF_F_STALE, 2), 1);
+  ck_assert_int_eq(s.nstep, 2);                                            /* IDLE -> RUNNING -> SAFE */
+  ck_assert_int_eq(s.state, SAF_SAFE);
+  ck_assert_int_eq(s.step[1].fault, SAF_F_STALE);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_NONE, 0, 3), 0);                   /* no auto_recover */
+  ck_assert_int_eq(s.state, SAF_SAFE);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_ENABLE, 0, 4), 1);
+  ck_assert_int_eq(s.state, SAF_RUNNING);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_ESTOP, 0, 5), 1);
+  ck_assert_int_eq(s.state, SAF_ESTOP);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_ENABLE, 0, 6), -1);                /* latched */
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_DISABLE, 0, 7), -1);
+  ck_assert_int_eq(s.state, SAF_ESTOP);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_CLEAR_FAULT, 0, 8), 1);
+  ck_assert_int_eq(s.state, SAF_IDLE);
+  SAF_Init(&s, 1);
+  SAF_Step(&s, SAF_CMD_ENABLE, 1u << SAF_F_MOTOR, 1);
+  ck_assert_int_eq(s.state, SAF_SAFE);
+  ck_assert_int_eq(SAF_Step(&s, SAF_CMD_NONE, 0, 2), 1);                   /* auto_recover */
+  ck_assert_int_eq(s.state, SAF_RUNNING);
+  ck_assert_int_eq(s.last.cause, SAF_CAUSE_RECOVERED);
+}
+END_TEST
+
+/* Stale input: damping on all 18 motors within timeout + 2 periods, in 100
+ * of 100 trials with the last state arriving at a random phase. */
+START_TEST(stale_input_damps_within_bound)
+{
+  const double period = 1.0 / RATE;
+  srand(7);
+  for (int trial = 0; trial < 100; trial++) {
+    start(1);
+    double now = 1.0;
+    hexforce_body_state_t m;
+    int64_t seq = 1;
+    send_command(SAF_CMD_ENABLE, "test", now);
+    for (int k = 0; k < 100; k++) {
+      standing(&m, seq++);
+      feed(&m, now);
+      CTL_Tick(&ctl, now, NULL, &out);
+      now += period;
+    }
+    ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+    /* the last state arrives somewhere inside the next period */
+    const double t_last = now + period * (double)rand() / RAND_MAX;
+    standing(&m, seq++);
+    feed(&m, t_last);
+    double damped_at = -1;
+    for (int k = 0; k < 100 && damped_at < 0; k++) {
+      now += period;
+      CTL_Tick(&ctl, now, NULL, &out);
+      if (ctl.safety.state == SAF_SAFE && all_damping())
+        damped_at = now;
+    }
+    ck_assert_msg(damped_at > 0, "trial %d: never damped", trial);
+    ck_assert_msg(damped_at - t_last <= set.input_timeout_s + 2 * period + 1e-9,
+                  "trial %d: damping %.3f ms after the last state", trial, (damped_at - t_last) * 1e3);
+    CTL_Finalise(&ctl);
+  }
+}
+END_TEST
+
+START_TEST(setpoints_per_leg_mode_and_latch)
+{
+  start(1);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  standing(&m, 1);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert_int_eq(ctl.result.status, FD_OK);
+  /* six legs standing: stance torques, Kp 0, stance Kd */
+  for (int k = 0; k < JM_MOTORS; k++) {
+    ck_assert(ctl.sent[k].kp == 0.0 && ctl.sent[k].kd == set.stance_kd);
+    ck_assert(fabs(ctl.sent[k].tau - ctl.result.torques[k / 3][k % 3]) < 1e-12);
+  }
+  /* legs 1, 2, 3 turn unloading at delta 1: they keep the forces they had,
+   * latched at this tick (solved with them still in stance) */
+  now += 1 / RATE;
+  standing(&m, 2);
+  for (int j = 0; j < 3; j++)
+    m.mode[j] = HEXFORCE_BODY_STATE_T_UNLOADING;
+  m.delta = 1.0;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.result.status, FD_OK);
+  double latched[3][3];
+  memcpy(latched, ctl.latch.latched, sizeof latched);
+  ck_assert(latched[0][2] > 10.0);
+  /* halfway: the unloading legs carry half the latched force */
+  now += 1 / RATE;
+  m.seq = 3;
+  m.delta = 0.5;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.result.status, FD_OK);
+  for (int j = 0; j < 3; j++)
+    for (int r = 0; r < 3; r++)
+      ck_assert(fabs(ctl.result.forces[j][r] - 0.5 * latched[j][r]) < 1e-9);
+  /* swing: position targets with the swing gains, no torque */
+  now += 1 / RATE;
+  m.seq = 4;
+  for (int j = 0; j < 3; j++)
+    m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+  m.feet[0][2] = 0.05;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.result.status, FD_OK);
+  for (int k = 0; k < 3; k++) {
+    ck_assert(ctl.sent[k].kp == set.swing_kp && ctl.sent[k].kd == set.swing_kd);
+    ck_assert(ctl.sent[k].tau == 0.0);
+    ck_assert(fabs(ctl.sent[k].q - ctl.result.joints[0][k]) < 1e-12);
+  }
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+START_TEST(infeasible_held_then_safe)
+{
+  set.infeasible_cycles = 5;
+  start(1);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  standing(&m, 1);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  const double held = ctl.sent[1].tau;
+  int safe_at = -1;
+  for (int k = 0; k < 20 && safe_at < 0; k++) {
+    now += 1 / RATE;
+    standing(&m, 2 + k);
+    m.load[2] = -5000.0;   /* beyond what 18 N m joints can carry */
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    ck_assert(ctl.result.status != FD_OK);
+    if (ctl.safety.state == SAF_SAFE)
+      safe_at = k + 1;
+    else
+      ck_assert(ctl.sent[1].tau == held);   /* the last good setpoint, held */
+  }
+  ck_assert_int_eq(safe_at, 6);
+  ck_assert_int_eq(ctl.safety.last.fault, SAF_F_INFEASIBLE);
+  ck_assert(all_damping());
+  char line[512];
+  int found = 0;
+  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+    found |= strstr(line, "RUNNING -> SAFE: infeasible for 6 ticks") != NULL;
+  ck_assert_msg(found, "transition event with the reason");
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* A motor that stops answering, and a bus that goes down: SAFE, damping. */
+START_TEST(silent_motor_and_bus_fault)
+{
+  start(0);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  int64_t seq = 1;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  for (int k = 0; k < 50; k++) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    /* every motor answers, except motor 7 after tick 30 */
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (mm == 7 && k >= 30)
+        continue;
+      hf_can_frame r = {map.motors[mm].motor.master_id, 6, {0}};
+      r.data[0] = (uint8_t)map.motors[mm].motor.node_id;
+      r.data[1] = 0x80;
+      r.data[3] = 0x80;
+      r.data[4] = 0x08;
+      ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+    }
+    now += 1 / RATE;
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.safety.last.fault, SAF_F_MOTOR);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 8);
+  char text[200];
+  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
+  ck_assert_msg(strstr(text, "motor 7 (leg 3 femur, can2) silent") != NULL, "%s", text);
+  ck_assert(all_damping());
+  CTL_Finalise(&ctl);
+
+  start(1);
+  now = 1.0;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  ctl_bus_health h[JM_MAX_BUSES];
+  memset(h, 0, sizeof h);
+  standing(&m, 1);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, h, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  h[4].bus_off = 1;
+  now += 1 / RATE;
+  standing(&m, 2);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, h, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  CTL_DescribeFault(&ctl, SAF_F_BUS, &ctl.fault_detail[SAF_F_BUS], text, sizeof text);
+  ck_assert_str_eq(text, "bus can4 bus-off");
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+START_TEST(estop_wins_and_disables)
+{
+  start(1);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  feed(&m, now);
+  send_command(SAF_CMD_ENABLE, "test", now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  send_command(SAF_CMD_ESTOP, "button", now);
+  send_command(SAF_CMD_ENABLE, "late enable", now);   /* same gap: the e-stop wins */
+  now += 1 / RATE;
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  double kp, kd, tau;
+  for (int k = 0; k < JM_MOTORS; k++)
+    ck_assert_int_eq(mit_of(k, &kp, &kd, &tau), 0xFD);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+START_TEST(garbage_packets_counted)
+{
+  start(1);
+  const uint8_t junk[5] = {1, 2, 3, 4, 5};
+  CTL_BodyState(&ctl, junk, sizeof junk, 1.0);
+  ck_assert_int_eq(CTL_Command(&ctl, junk, sizeof junk, 1.0), -1);
+  /* a command_t on the body-state channel: the fingerprint differs */
+  hexforce_command_t c = {0, 1, (char *)"x"};
+  uint8_t buf[64];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  CTL_BodyState(&ctl, buf, n, 1.0);
+  ck_assert_int_eq(ctl.rejects[BIN_R_MALFORMED], 2);
+  ck_assert_int_eq(ctl.commands_rejected, 1);
+  ck_assert_int_eq(ctl.inputs_received, 2);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* LCM in-process (memq delivers to the handle that published): a body
+ * state and a command through lcm_io into the controller. */
+START_TEST(lcm_memq_into_controller)
+{
+  start(1);
+  char err[256];
+  lio *l = LIO_Open("memq://", &ctl, err, sizeof err);
+  ck_assert_msg(l != NULL, "%s", err);
+  hexforce_body_state_t m;
+  uint8_t buf[1024];
+  for (int k = 1; k <= 3; k++) {
+    standing(&m, k);
+    const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+    ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_BODY_STATE, buf, n), 0);
+  }
+  hexforce_command_t c = {0, HEXFORCE_COMMAND_T_ENABLE, (char *)"memq"};
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_COMMAND, buf, n), 0);
+  ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 4);
+  ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 0);   /* nothing pending: returns at once */
+  ck_assert_int_eq(ctl.inputs_received, 3);
+  ck_assert_int_eq(ctl.inputs_superseded, 2);    /* the newest is kept */
+  ck_assert_int_eq(ctl.body.seq, 3);
+  CTL_Tick(&ctl, 1.0, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert_int_eq(ctl.inputs_used, 1);
+  ck_assert_int_eq(LIO_PublishForces(l, &ctl.forces), 0);
+  ck_assert_int_eq(LIO_PublishJointCommand(l, &ctl.joint_command), 0);
+  LIO_Close(l);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+START_TEST(quantiles)
+{
+  lst_stats s;
+  LST_Init(&s);
+  for (int i = 1000; i >= 1; i--)
+    LST_Wake(&s, i * 1e-6);
+  LST_Close(&s);
+  ck_assert(fabs(s.p50 - 500e-6) < 1e-12);
+  ck_assert(fabs(s.p99 - 990e-6) < 1e-12);
+  ck_assert(fabs(s.max - 1000e-6) < 1e-12);
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("controller");
+  TCase *tc = tcase_create("core");
+  tcase_add_checked_fixture(tc, setup, NULL);
+  tcase_set_timeout(tc, 120);
+  tcase_add_test(tc, body_input_checks);
+  tcase_add_test(tc, safety_machine);
+  tcase_add_test(tc, stale_input_damps_within_bound);
+  tcase_add_test(tc, setpoints_per_leg_mode_and_latch);
+  tcase_add_test(tc, infeasible_held_then_safe);
+  tcase_add_test(tc, silent_motor_and_bus_fault);
+  tcase_add_test(tc, estop_wins_and_disables);
+  tcase_add_test(tc, garbage_packets_counted);
+  tcase_add_test(tc, lcm_memq_into_controller);
+  tcase_add_test(tc, quantiles);
+  suite_add_tcase(s, tc);
+  SRunner *sr = srunner_create(s);
+  srunner_run_all(sr, CK_NORMAL);
+  const int failed = srunner_ntests_failed(sr);
+  srunner_free(sr);
+  return failed ? 1 : 0;
+}
