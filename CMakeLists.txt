@@ -1,5 +1,9 @@
 cmake_minimum_required(VERSION 3.18)
 project(hexforce VERSION 0.1.0 LANGUAGES C CXX)
+# A system daemon: /usr with its configuration in /etc/hexforce, as the .deb.
+if(CMAKE_INSTALL_PREFIX_INITIALIZED_TO_DEFAULT)
+  set(CMAKE_INSTALL_PREFIX /usr CACHE PATH "install prefix" FORCE)
+endif()
 include(GNUInstallDirs)
 
 # C11 everywhere; C++17 only for the Eigen shim in control/.
@@ -79,7 +83,15 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar
   COMMAND ${Java_JAR_EXECUTABLE} cf ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar -C ${LCM_OUT}/classes .
   DEPENDS ${HEXFORCE_LCM_TYPES} COMMENT "lcm-gen: Java jar")
 add_custom_target(lcmtypes ALL DEPENDS ${LCM_PY_FILES} ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
+find_file(JCHART2D_JAR jchart2d.jar PATHS /usr/share/java)
+if(NOT JCHART2D_JAR)
+  set(JCHART2D_JAR /usr/share/java/jchart2d.jar)
+endif()
+# in the build tree: the jar beside it; installed: the jar in share/java
+set(HEXFORCE_SPY_JAR ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy @ONLY)
+set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/java/hexforce-lcmtypes.jar)
+configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy-installed @ONLY)
 
 # control/: pure math, no I/O. The QP solver is C++/Eigen behind an extern "C"
 # header; everything else is C.
@@ -172,6 +184,32 @@ add_custom_target(bench
           --json ${CMAKE_BINARY_DIR}/bench-results.json
           --dump ${CMAKE_BINARY_DIR}/bench-problems
   DEPENDS hexforce-bench hexforce-bench-can USES_TERMINAL)
+
+# systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
+configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)
+install(TARGETS hexforced RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
+install(TARGETS hexforce-solve hexforce-motor hexforce-crawl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
+        RENAME hexforce-spy)
+install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
+install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
+install(FILES config/paper-hexapod-ak80.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce
+        RENAME hexforced.yaml)
+install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages)
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME hexforce)
+set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "hexapod force distribution and joint-torque daemon (LCM, SocketCAN)")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "liblcm1, libyaml-0-2, libjansson4, libsystemd0, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_SET_DESTDIR ON)   # /etc/hexforce is outside the prefix
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/systemd/postinst)
+include(CPack)
 
 enable_testing()
 add_subdirectory(tests)

@@ -63,3 +63,6 @@ add_test(NAME test_daemon
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
+add_test(NAME test_install
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR})
+set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)

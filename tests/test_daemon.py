@@ -373,7 +373,7 @@ def scenario_bad_input(tmp, lc, status, ifnames):
     lc.publish("HEXFORCE_BODY_STATE", b"\x00\x01garbage")
     # unreachable stance feet (2 m away): a valid message the solver refuses
     far = standing_feet(reach=2.0)
-    for k in range(5):
+    for k in range(75):   # 0.3 s: long enough for the 10 Hz status to see it
         lc.publish("HEXFORCE_BODY_STATE", body_state(base + 100 + k, feet=far).encode())
         time.sleep(0.004)
     s = status.wait(lambda s: status.rejects(s).get("mode", 0) >= 5 and
