@@ -230,7 +230,9 @@ static void disable_all(controller *c, double now, ctl_output *out)
 }
 
 /* Damping for motor m, joint side: no stiffness, no torque, Kd only; q at
- * the measured position so that a drive that applies Kp anyway holds still. */
+ * the measured position so that a drive that applies Kp anyway holds still.
+ * A CiA 402 drive in cyclic synchronous torque ignores gains: there the
+ * damping is the torque -Kd qd from its last reported velocity. */
 static motor_setpoint damping(const controller *c, int m)
 {
   motor_setpoint sp = {0.0, 0.0, 0.0, c->set.damping_kd, 0.0};
@@ -239,6 +241,8 @@ static motor_setpoint damping(const controller *c, int m)
     JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
     if (isfinite(joint.q))
       sp.q = joint.q;
+    if (c->map.motors[m].driver == &MOT_DRIVER_CIA402 && isfinite(joint.qd))
+      sp.tau = -c->set.damping_kd * joint.qd;
   }
   return sp;
 }

@@ -35,7 +35,10 @@
 #endif
 
 #define EXIT_CONFIG 2
-#define LCM_DRAIN_MAX 1000   /* packets per gap between ticks */
+/* Packets handled per gap between ticks: 32 k/s at 500 Hz, so a flood of
+ * ten times the loop rate drains, while a burst cannot overrun the tick
+ * (the rest waits in the socket, or the kernel drops it). */
+#define LCM_DRAIN_MAX 64
 
 static volatile sig_atomic_t stop_signal;
 
@@ -376,6 +379,7 @@ int main(int argc, char **argv)
   double next = start + period;
   double last_pet = start;
   int lcm_failed = 0;
+  uint64_t published_transitions = 0;
   ctl_bus_health health[JM_MAX_BUSES];
   while (!stop_signal) {
     const struct timespec ts = to_timespec(next);
@@ -407,7 +411,10 @@ int main(int argc, char **argv)
       LIO_PublishJointState(lcm, &ctl.joint_state);
     }
     log_events(&ctl);
-    if (ctl.tick % status_every == 0) {
+    /* every transition is published at once, with its reason */
+    const int transitioned = ctl.safety.transitions != published_transitions;
+    published_transitions = ctl.safety.transitions;
+    if (ctl.tick % status_every == 0 || transitioned) {
       LST_Close(&loop_stats);
       fill_status(&ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
       LIO_PublishStatus(lcm, &status_msg);

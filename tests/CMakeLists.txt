@@ -66,3 +66,7 @@ set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
 add_test(NAME test_install
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR})
 set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_hexforced_cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)
+set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)

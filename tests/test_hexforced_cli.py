@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""hexforced's command line: --version, --check-config (the bus table, exit
+0; a broken or over-budget configuration, exit 2 with FILE:LINE: KEY), the
+daemon: section's checks, --print-config (its output loads back and prints
+the same), usage errors, a missing CAN interface (exit 1, named), and a
+short --dry-run to stdout in the candump format.
+
+Usage: test_hexforced_cli.py HEXFORCED CONFIG_DIR"""
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+exe, config_dir = sys.argv[1], sys.argv[2]
+ak80 = os.path.join(config_dir, "paper-hexapod-ak80.yaml")
+passes, failures = [], []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+def run(*args, timeout=20):
+    return subprocess.run([exe] + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+r = run("--version")
+check(r.returncode == 0 and re.match(r"hexforced \d+\.\d+\.\d+", r.stdout), "--version: " + r.stdout.strip())
+
+r = run("--config", ak80, "--check-config")
+check(r.returncode == 0 and "ok: 18 motors on 6 interface(s) at 500 Hz" in r.stdout, "--check-config: ok, exit 0")
+check(r.stdout.count("37.5%") == 6, "--check-config prints the bus budget table (6 buses at 37.5 %)")
+
+with tempfile.TemporaryDirectory() as d:
+    def cfg(extra, name="c.yaml", base=ak80):
+        p = os.path.join(d, name)
+        open(p, "w").write(open(base).read() + extra)
+        return p
+
+    r = run("--config", cfg("daemon:\n  rate_hz: 1500\n"), "--check-config")
+    check(r.returncode == 2 and "over 100 %" in r.stderr and "112.5%" in r.stderr,
+          "a rate that overloads the buses: exit 2, the table shows 112.5 %% (%s)" % r.stderr.strip().splitlines()[-1])
+    r = run("--config", cfg("daemon:\n  input_timeout_ms: -5\n"), "--check-config")
+    line = len(open(ak80).read().splitlines()) + 2
+    check(r.returncode == 2 and ("c.yaml:%d: daemon.input_timeout_ms:" % line) in r.stderr,
+          "a bad daemon key: exit 2 with FILE:LINE: KEY (%s)" % r.stderr.strip())
+    r = run("--config", cfg("daemon:\n  rate: 500\n"), "--check-config")
+    check(r.returncode == 2 and "daemon.rate: unknown key" in r.stderr, "an unknown daemon key is an error")
+    r = run("--config", cfg("daemon:\n  auto_enable: maybe\n"), "--check-config")
+    check(r.returncode == 2 and "expected true or false" in r.stderr, "a boolean that is not one")
+    r = run("--config", cfg("daemon:\n  lcm_url: \"udpm://239.255.76.67:7667?ttl=1\"\n"), "--check-config")
+    check(r.returncode == 0 and "ttl=0" in r.stdout, "a URL without ttl=0 is accepted with a warning")
+    r = run("--config", os.path.join(d, "missing.yaml"), "--check-config")
+    check(r.returncode == 2 and "missing.yaml: cannot open" in r.stderr, "a missing file: exit 2, named")
+
+    r = run("--config", ak80, "--print-config")
+    check(r.returncode == 0 and "daemon:" in r.stdout and "rate_hz: 500" in r.stdout,
+          "--print-config prints the defaults of the daemon: section")
+    printed = os.path.join(d, "printed.yaml")
+    open(printed, "w").write(r.stdout)
+    r2 = run("--config", printed, "--check-config")
+    check(r2.returncode == 0, "the printed configuration loads back (%s)" % r2.stderr.strip()[-200:])
+    r3 = run("--config", printed, "--print-config")
+    strip = lambda t: "\n".join(l for l in t.splitlines() if not l.startswith("#"))  # noqa: E731
+    check(r3.returncode == 0 and strip(r3.stdout) == strip(r.stdout), "and prints the same again")
+
+    r = run("--config", ak80, "--frobnicate")
+    check(r.returncode == 2 and "usage:" in r.stderr, "an unknown option: usage, exit 2")
+    r = run("--config", ak80, "--rate", "5")
+    check(r.returncode == 2 and "--rate 5" in r.stderr, "--rate out of range: exit 2, named")
+
+    renamed = cfg("", "nocan.yaml", ak80)
+    txt = open(renamed).read().replace("interface: can0,", "interface: hfnosuch0,")
+    open(renamed, "w").write(txt)
+    r = run("--config", renamed, "--lcm-url", "memq://")
+    check(r.returncode == 1 and "hfnosuch0" in r.stderr, "no such CAN interface: exit 1, named (%s)" % r.stderr.strip()[-120:])
+
+    quiet = cfg("daemon:\n  sched_priority: 0\n  lock_memory: false\n", "quiet.yaml")
+    r = run("--config", quiet, "--dry-run", "--lcm-url", "memq://", "--duration", "0.3")
+    lines = r.stdout.splitlines()
+    ok = all(re.match(r"^\(\d+\.\d{6}\) can[0-5] 00[1-3]#[0-9A-F]{16}$", l) for l in lines)
+    check(r.returncode == 0 and len(lines) >= 36 and ok,
+          "--dry-run to stdout: %d candump lines, all well-formed" % len(lines))
+    check(all(l.endswith("FFFFFFFFFFFFFFFD") for l in lines), "IDLE: only disable frames (FD)")
+    check("<5>hexforced: dry run" in r.stderr and "<5>hexforced: end of run" in r.stderr,
+          "logs carry sd-daemon priority prefixes")
+
+print("%d passed, %d failed" % (len(passes), len(failures)))
+sys.exit(1 if failures else 0)
