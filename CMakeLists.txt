@@ -178,12 +178,15 @@ target_link_libraries(hexforce-bench PRIVATE hexforce_control hexforce_config)
 add_executable(hexforce-bench-can bench/bench_can.c)
 target_include_directories(hexforce-bench-can PRIVATE bench)
 target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
+add_executable(hexforce-bench-loop bench/bench_loop.c)
+target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_crawl)
 add_custom_target(bench
+  COMMAND hexforce-bench-loop --config ${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml
   COMMAND hexforce-bench-can
   COMMAND hexforce-bench --robot ${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml
           --json ${CMAKE_BINARY_DIR}/bench-results.json
           --dump ${CMAKE_BINARY_DIR}/bench-problems
-  DEPENDS hexforce-bench hexforce-bench-can USES_TERMINAL)
+  DEPENDS hexforce-bench hexforce-bench-can hexforce-bench-loop USES_TERMINAL)
 
 # systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
 configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)

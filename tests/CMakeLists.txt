@@ -70,3 +70,7 @@ add_test(NAME test_hexforced_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_daemon_vcan
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)
+set_tests_properties(test_daemon_vcan PROPERTIES LABELS vcan TIMEOUT 600)

@@ -15,6 +15,7 @@ socket of the test's own. Python's LCM comes from PyPI in a venv under the
 build directory (Debian has no python3-lcm)."""
 import math
 import os
+import re
 import shutil
 import signal
 import socket
@@ -60,7 +61,7 @@ def check(cond, what):
 # --- the robot: the AK80 configuration, tau_max 16 so that the drive's own
 # range (+-18) cannot hide a limit violation ---------------------------------
 TAU_MAX = 16.0
-RATE = 500.0
+RATE = 250.0 if vcan else 500.0   # the VM runs under TCG, several times slower
 TIMEOUT_MS = 50.0
 DAMPING_KD = 1.5
 L1, L2, L3 = 0.05, 0.20, 0.30
@@ -79,11 +80,11 @@ daemon:
   rate_hz: %g
   input_timeout_ms: %g
   damping_kd: %g
-  motor_timeout_ms: 0
+  motor_timeout_ms: %g
   sched_priority: 0
   lock_memory: false
   lcm_url: "%s"
-%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, LCM_URL, extra)
+%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 100 if vcan else 0, LCM_URL, extra)
     open(path, "w").write(src)
 
 
@@ -138,7 +139,7 @@ class Status:
         while not self.stop:
             self.lc.handle_timeout(50)
 
-    def wait(self, pred, timeout=3.0):
+    def wait(self, pred, timeout=8.0 if vcan else 3.0):
         end = time.time() + timeout
         while time.time() < end:
             with self.lock:
@@ -170,19 +171,29 @@ def parse_mit(hexdata):
 
 
 def read_log(path, ifnames):
-    """candump lines -> list of (time, motor index 0..17, decoded)."""
-    out = []
+    """candump lines -> list of (tick time, motor index 0..17, decoded): the
+    daemon's frames only (ids 1..3; replies come from id 0). A tick is a run
+    of frames in which no motor repeats; its time is its first frame's, so
+    that a dry run (one stamp a tick) and candump (one a frame) read alike.
+    Special frames (FC, FD) and commands repeat independently: an enable
+    tick has both for every motor."""
+    out, seen, t_tick = [], {True: set(), False: set()}, None
     for line in open(path):
         parts = line.split()
-        if len(parts) < 3:
+        if len(parts) < 3 or "#" not in parts[2]:
             continue
         t = float(parts[0].strip("()"))
         ifn = parts[1]
         cid, data = parts[2].split("#")
-        if ifn not in ifnames:
+        if ifn not in ifnames or not 1 <= int(cid, 16) <= 3:
             continue
         motor = 3 * ifnames.index(ifn) + int(cid, 16) - 1
-        out.append((t, motor, parse_mit(data)))
+        x = parse_mit(data)
+        kind = x is not None and "special" in x   # an enable tick holds FC and a command per motor
+        if motor in seen[kind] or t_tick is None:
+            seen, t_tick = {True: set(), False: set()}, t
+        seen[kind].add(motor)
+        out.append((t_tick, motor, x))
     return out
 
 
@@ -205,20 +216,40 @@ class Daemon:
         cmd = [hexforced, "--config", self.cfg] + list(args)
         self.dump = None
         if vcan:
-            self.dump = subprocess.Popen(["candump", "-L"] + ["%s" % i for i in ifnames],
+            # one socket on every interface: the kernel's order, not candump's
+            # (a large receive buffer: the VM is slow to schedule candump)
+            # (line-buffered: its last lines must be on disk when it stops)
+            self.dump = subprocess.Popen(["stdbuf", "-oL", "candump", "-L", "-r", "8388608", "any"],
                                          stdout=open(self.log, "w"))
             time.sleep(0.3)
         else:
             cmd.append("--dry-run=" + self.log)
         self.p = subprocess.Popen(cmd, stderr=self.err, env=env)
 
+    def wait_ready(self, status, timeout=10.0):
+        """Until this instance publishes its first status (slow in the VM)."""
+        with status.lock:
+            status.latest = None
+        return status.wait(lambda s: s.ticks > 0, timeout=timeout) is not None
+
     def stop(self, sig=signal.SIGTERM):
         self.p.send_signal(sig)
         rc = self.p.wait(timeout=10)
         if self.dump:
-            time.sleep(0.3)
-            self.dump.terminate()
-            self.dump.wait()
+            # candump stops at once on SIGINT, dropping what it has not read
+            # yet: wait until it has written everything
+            size, still = -1, 0
+            while still < 4:
+                time.sleep(0.25)
+                now = os.path.getsize(self.log)
+                still = still + 1 if now == size else 0
+                size = now
+            self.dump.send_signal(signal.SIGINT)
+            try:
+                self.dump.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.dump.kill()
+                self.dump.wait()
         self.err.close()
         return rc
 
@@ -246,6 +277,57 @@ def publisher(lc, stop, seq0, make, rate=250.0):
     return t, last
 
 
+class Responder:
+    """The drives, on vcan: every MIT command frame answered with a 6-byte
+    reply from id 0 (d0 = motor id, the commanded position echoed, zero
+    velocity and current); motors in `mute` stay silent."""
+
+    def __init__(self, names):
+        self.mute, self.stop, self.replies = set(), False, 0
+        self.socks = []
+        for n in names:
+            sk = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+            sk.bind((n,))
+            sk.settimeout(0.05)
+            self.socks.append(sk)
+        self.threads = [threading.Thread(target=self.run, args=(b,), daemon=True)
+                        for b in range(len(names))]
+        for t in self.threads:
+            t.start()
+
+    def run(self, b):
+        import struct
+        sk = self.socks[b]
+        while not self.stop:
+            try:
+                fr = sk.recv(16)
+            except socket.timeout:
+                continue
+            except OSError:
+                time.sleep(0.05)   # the interface went down
+                continue
+            cid, dlc = struct.unpack("=IB", fr[:5])
+            data = fr[8:8 + dlc]
+            if not 1 <= cid <= 3 or dlc != 8 or 3 * b + cid - 1 in self.mute:
+                continue
+            if data[:7] == b"\xff" * 7 and data[7] != 0xFC:
+                continue   # exit / zero: no reply
+            p = data[0:2] if data[:7] != b"\xff" * 7 else b"\x80\x00"
+            reply = bytes([cid]) + p + b"\x7f\xf7\xff"
+            try:
+                sk.send(struct.pack("=IB3x8s", 0, 6, reply.ljust(8, b"\x00")))
+                self.replies += 1
+            except OSError:
+                pass
+
+    def close(self):
+        self.stop = True
+        for t in self.threads:
+            t.join()
+        for sk in self.socks:
+            sk.close()
+
+
 def setup_vcan(names):
     for n in names:
         subprocess.run(["ip", "link", "delete", n], capture_output=True)
@@ -259,14 +341,19 @@ def main():
         setup_vcan(ifnames)
     lc = lcm.LCM(LCM_URL)
     status = Status(lc)
+    responder = Responder(ifnames) if vcan else None
     tmp = tempfile.mkdtemp(prefix="hexforced-test-", dir=build)
     try:
         scenario_standing_and_stale(tmp, lc, status, ifnames)
         scenario_bad_input(tmp, lc, status, ifnames)
         scenario_estop(tmp, lc, status, ifnames)
         scenario_overrun_and_notify(tmp, lc, status, ifnames)
+        if vcan:
+            scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder)
     finally:
         status.stop = True
+        if responder:
+            responder.close()
         if not failures:
             shutil.rmtree(tmp, ignore_errors=True)
         else:
@@ -279,8 +366,9 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     print("-- standing, then stale input, then SIGTERM")
     d = Daemon(tmp, "stale", ifnames)
     stop = threading.Event()
+    check(d.wait_ready(status), "the daemon publishes its status")
     th, last = publisher(lc, stop, 1, lambda s: body_state(s))
-    time.sleep(0.3)
+    time.sleep(0.2)
     command(lc, hexforce.command_t.ENABLE, "test: stand")
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
     check(s is not None, "RUNNING after an enable command with a standing stance")
@@ -303,8 +391,10 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     for t, m, x in running:
         ticks.setdefault(round(t, 6), set()).add(m)
     full = sum(1 for v in ticks.values() if len(v) == 18)
-    check(len(ticks) > 100 and full == len(ticks),
-          "standing: %d ticks with stance setpoints, every one to all 18 motors" % len(ticks))
+    sizes = sorted(len(v) for v in ticks.values())
+    check(len(ticks) > 50 and full == len(ticks),
+          "standing: %d ticks with stance setpoints, every one to all 18 motors (smallest: %s)"
+          % (len(ticks), sizes[:5]))
     worst = max((abs(x["t"]) for _, _, x in cmds), default=0)
     check(worst <= TAU_MAX + T_STEP, "no torque beyond tau_max: max |tau| %.3f <= %.1f N m" % (worst, TAU_MAX))
     femur = [x["t"] for _, m, x in running if m % 3 == 1]
@@ -321,14 +411,27 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     # a shared VM wakes late now and then: the daemon's own counters (overruns
     # and the window's worst wake-up latency) say by how much
     late = max(st.wake_max_us for st in status.all[-10:]) * 1e-6 if status.all else 0.0
-    if first is not None:
+    m_age = re.search(r"RUNNING -> SAFE: stale input: last body state (\d+) ms ago", d.stderr())
+    if m_age:
+        own = float(m_age.group(1)) * 1e-3
+        check(own <= bound + late,
+              "the daemon's own measure: SAFE when the last state was %.0f ms old (bound %.1f ms "
+              "+ worst wake-up %.2f ms)" % (own * 1e3, bound * 1e3, late * 1e3))
+    else:
+        check(False, "the stale transition names the age of the last state")
+    if vcan:
+        first = None   # the VM's clocks differ across processes: judged above
+    elif first is not None:
         lat = first - t_last
         check(lat <= bound + max(0, ov) * period + late,
               "stale input -> damping on all 18 motors %.1f ms after the last body state "
               "(bound: timeout + 2 periods = %.1f ms; counted meanwhile: %d overruns, "
               "worst wake-up %.2f ms)" % (lat * 1e3, bound * 1e3, ov, late * 1e3))
-    else:
+    elif not vcan:
         check(False, "stale input -> damping on all 18 motors")
+    if vcan:
+        after = [ms for t, ms in sorted(damp.items())]
+        check(any(len(ms) == 18 for ms in after), "stale input -> damping on all 18 motors")
     # SIGTERM: the last frames are damping for all, then disable (FD) for all
     tail = fr[-36:]
     check(all(x and x.get("special") == 0xFD for _, _, x in tail[18:]) and
@@ -344,6 +447,7 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
 def scenario_bad_input(tmp, lc, status, ifnames):
     print("-- NaN, non-unit quaternion, garbage modes, unreachable feet")
     d = Daemon(tmp, "bad", ifnames, extra="  auto_enable: true\n  auto_recover: true\n")
+    check(d.wait_ready(status), "the daemon publishes its status")
     seq = [1]
 
     def send(m):
@@ -415,6 +519,7 @@ def scenario_estop(tmp, lc, status, ifnames):
     print("-- e-stop latches")
     d = Daemon(tmp, "estop", ifnames)
     stop = threading.Event()
+    check(d.wait_ready(status), "the daemon publishes its status")
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
     time.sleep(0.2)
     command(lc, hexforce.command_t.ENABLE, "test")
@@ -422,28 +527,41 @@ def scenario_estop(tmp, lc, status, ifnames):
     command(lc, hexforce.command_t.ESTOP, "test: e-stop button")
     s = status.wait(lambda s: s.state == hexforce.status_t.ESTOP)
     check(s is not None, "ESTOP on command")
-    t_estop = time.time()
     command(lc, hexforce.command_t.ENABLE, "test: enable without clearing")
     time.sleep(0.3)
     check(status.latest.state == hexforce.status_t.ESTOP, "ENABLE does not leave ESTOP (latched)")
     command(lc, hexforce.command_t.CLEAR_FAULT, "test: cleared")
     check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "CLEAR_FAULT -> IDLE")
-    t_clear = time.time()
     command(lc, hexforce.command_t.ENABLE, "test: again")
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "ENABLE -> RUNNING again")
     stop.set()
     th.join()
     d.stop()
     fr = d.frames()
-    during = [x for t, _, x in fr if t_estop + 0.05 < t < t_clear and x]
-    check(during and all(x.get("special") == 0xFD for x in during),
-          "while in ESTOP only disable frames reach the bus (%d frames)" % len(during))
+    # judged by order, not by clocks (the VM's clocks are not to be trusted
+    # across processes): from the e-stop's disable frames to the next enable
+    # (FC) only disable frames; and only two enables in all, so the refused
+    # one sent nothing
+    kinds = [("fc" if x.get("special") == 0xFC else "fd" if x.get("special") == 0xFD else "cmd")
+             for _, _, x in fr if x]
+    fcs = [i for i, k in enumerate(kinds) if k == "fc"]
+    check(len(fcs) == 36, "two enables reached the bus, 18 FC frames each (%d FC frames)" % len(fcs))
+    first_cmd = kinds.index("cmd") if "cmd" in kinds else None
+    estop_fd = next((i for i in range(first_cmd or 0, len(kinds)) if kinds[i] == "fd"), None)
+    second = next((i for i in fcs if estop_fd is not None and i > estop_fd), None)
+    window = kinds[estop_fd:second] if estop_fd is not None and second is not None else []
+    check(window and all(k == "fd" for k in window),
+          "between the e-stop and the next enable only disable frames (%d frames, %d not FD)"
+          % (len(window), sum(1 for k in window if k != "fd")))
     check("Refused" in d.stderr() or "refused" in d.stderr(), "the refused enable is logged")
 
 
 def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     print("-- an injected slow tick; READY / WATCHDOG / STOPPING on our notify socket")
-    sock_path = os.path.abspath(os.path.join(tmp, "notify.sock"))   # sd_notify needs an absolute path
+    # sd_notify needs an absolute path; /tmp, because the VM's 9p share
+    # cannot hold a socket
+    sock_dir = tempfile.mkdtemp(prefix="hexforced-notify-")
+    sock_path = os.path.join(sock_dir, "notify.sock")
     srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     srv.bind(sock_path)
     srv.settimeout(0.2)
@@ -462,8 +580,9 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     stop.set()
     th.join()
     s = status.latest
-    check(s is not None and s.overruns >= 25,
-          "a 60 ms tick at 500 Hz: overruns counted (%s), no catch-up burst" % (s.overruns if s else None))
+    want = int(0.060 * RATE) - 2
+    check(s is not None and s.overruns >= want,
+          "a 60 ms tick at %g Hz: overruns counted (%s >= %d)" % (RATE, s.overruns if s else None, want))
     d.stop()
     try:
         while True:
@@ -477,9 +596,48 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     fr = d.frames()
     ts = sorted({round(t, 6) for t, _, _ in fr})
     gaps = [b - a for a, b in zip(ts, ts[1:])]
-    burst = sum(1 for g in gaps if g < 0.0002)
-    check(burst <= 2, "no burst of catch-up ticks after the stall (%d tick gaps < 0.2 ms)" % burst)
+    run = longest = 0
+    for g in gaps:   # catch-up would be ~30 ticks back to back
+        run = run + 1 if g < 0.0002 else 0
+        longest = max(longest, run)
+    check(longest <= 3, "no burst of catch-up ticks after the stall (longest run of "
+          "back-to-back ticks: %d)" % longest)
     srv.close()
+    shutil.rmtree(sock_dir, ignore_errors=True)
+
+
+def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
+    print("-- vcan: replies decoded; a motor that stops answering; an interface down and up")
+    d = Daemon(tmp, "faults", ifnames, extra="  auto_enable: true\n  auto_recover: true\n")
+    check(d.wait_ready(status), "the daemon publishes its status")
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    js = []
+    lc.subscribe("HEXFORCE_JOINT_STATE", lambda ch, data: js.append(hexforce.joint_state_t.decode(data)))
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.inputs_used > 50, timeout=5)
+    check(s is not None, "RUNNING with every motor answering")
+    check(s is not None and min(s.rx_frames) > 50, "replies received on every interface (%s)" % (list(s.rx_frames) if s else None))
+    ages = [m.age_us for m in js[-5:]]
+    check(ages and all(0 <= a < 100000 for a in ages[-1]), "joint state: every motor heard recently (age < 100 ms)")
+    responder.mute.add(7)
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
+    check(s is not None and "motor 7" in s.reason and "silent" in s.reason,
+          "a motor that stops answering: SAFE (%s)" % (s.reason if s else None))
+    responder.mute.clear()
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
+    check(s is not None, "it answers again: RUNNING (auto_recover)")
+    subprocess.run(["ip", "link", "set", ifnames[2], "down"], check=True)
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
+    check(s is not None and (ifnames[2] in s.reason or "motor" in s.reason),
+          "%s down: SAFE (%s)" % (ifnames[2], s.reason if s else None))
+    subprocess.run(["ip", "link", "set", ifnames[2], "up"], check=True)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=8)
+    check(s is not None, "%s up again: reopened, RUNNING" % ifnames[2])
+    stop.set()
+    th.join()
+    check(d.p.poll() is None, "still running")
+    check(d.stop() == 0, "SIGTERM: exit 0")
+    check("SAFE -> RUNNING: auto_recover" in d.stderr(), "the recovery is logged")
 
 
 main()
