@@ -138,6 +138,8 @@ target_link_libraries(hexforce_drivers PUBLIC m)
 add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
+add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c)
+target_link_libraries(hexforce_replay PUBLIC hexforce_crawl hexforce_drivers PRIVATE PkgConfig::YAML)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 
 # daemon/: hexforced. The controller, body-state checks and safety machine
@@ -157,6 +159,10 @@ add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
 target_compile_definitions(hexforced PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}"
   HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
+
+# sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
+add_executable(hexforce-replay sim_replay/hexforce_replay.c)
+target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_lcmtypes)
 
 # tools/: hexforce-motor, the motor bring-up tool.
 add_executable(hexforce-motor tools/hexforce_motor.c)
@@ -191,7 +197,7 @@ add_custom_target(bench
 # systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
 configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)
 install(TARGETS hexforced RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
-install(TARGETS hexforce-solve hexforce-motor hexforce-crawl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
         RENAME hexforce-spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)

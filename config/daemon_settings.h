@@ -18,7 +18,8 @@ typedef struct {
   double input_timeout_s;      /* no body state this long: SAFE (0.050) */
   int infeasible_cycles;       /* consecutive infeasible ticks held before SAFE (10) */
   double motor_timeout_s;      /* a motor unheard this long: SAFE; 0 = not checked (0.020) */
-  int auto_enable;             /* start RUNNING without an enable command (0) */
+  int auto_enable;             /* RUNNING without an enable command, once, on the
+                                * first fresh valid input (0) */
   int auto_recover;            /* SAFE -> RUNNING when valid input returns (0) */
   double damping_kd;           /* SAFE: Kp 0, this Kd, tau 0 (1.0) */
   double stance_kd;            /* stance and unloading legs: torque with this Kd (0.5) */

@@ -480,7 +480,11 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
   char reason[CTL_REASON_MAX];
   memcpy(reason, c->pending_reason, sizeof reason);
   c->pending_command = SAF_CMD_NONE;
-  if (c->tick == 1 && c->set.auto_enable && c->safety.state == SAF_IDLE) {
+  /* auto_enable: once, on the first tick with fresh valid input and no
+   * fault (starting RUNNING before any input would only fall into SAFE) */
+  if (c->set.auto_enable && !c->auto_enabled && c->safety.state == SAF_IDLE && faults == 0 &&
+      cmd == SAF_CMD_NONE) {
+    c->auto_enabled = 1;
     SAF_Force(&c->safety, SAF_RUNNING, SAF_CAUSE_AUTO_ENABLE, c->tick);
     record_transitions(c, "auto_enable");
   }

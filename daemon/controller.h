@@ -107,6 +107,7 @@ typedef struct {
   int heard[JM_MOTORS];
   int motors_enabled;
   double enable_time;
+  int auto_enabled;            /* auto_enable has acted (it acts once) */
   int64_t tick;
 
   /* input: the newest body state, and whether a tick has used it */

@@ -144,6 +144,9 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
     pb->feet[j][1] = -sin(hd) * dx + cos(hd) * dy;
     pb->feet[j][2] = w[2] - h;
     pb->mode[j] = mode;
+    st->feet_world[j][0] = w[0];
+    st->feet_world[j][1] = w[1];
+    st->feet_world[j][2] = w[2];
   }
 }
 

@@ -39,6 +39,7 @@ typedef struct {
   double body[3];      /* world position of the body (CoG) */
   double heading;      /* yaw, rad */
   fd_problem problem;  /* feet in the body frame, modes, load, delta; latched untouched */
+  double feet_world[HF_LEGS][3];   /* the same feet in the world (ground at z = 0) */
 } pc_state;
 
 /* The paper's scenario with the stated deviations: speed 0.04 m/s,

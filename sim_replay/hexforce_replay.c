@@ -1,0 +1,499 @@
+/*
+ * hexforce-replay: the paper's crawl through the real daemon, judged at the
+ * bus.
+ *
+ *   play     publish the crawl's body states on LCM in real time (or write
+ *            them as an LCM log, --write-log, for lcm-logplayer);
+ *   emulate  answer every MIT setpoint on the joint map's interfaces as the
+ *            drive would (6-byte reply, position following the command),
+ *            with faults on request (a motor that goes silent);
+ *   record   the bus as a candump log (--record FILE) and every LCM message
+ *            (the daemon's output) as an LCM log (--record-lcm FILE);
+ *   verify   decode every setpoint frame of a candump log, recover the
+ *            joint torques and the foot forces (f = -J^-T tau at the
+ *            commanded angles) and check them against the scenario.
+ *
+ * Exit status: 0 when every check passed (or nothing was verified), 1 when
+ * a check failed, 2 on a usage, configuration or I/O error.
+ */
+#include <errno.h>
+#include <lcm/eventlog.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "config/robot_config.h"
+#include "control/kinematics.h"
+#include "drivers/can_transport.h"
+#include "drivers/candump.h"
+#include "hexforce_body_state_t.h"
+#include "hexforce_command_t.h"
+#include "hexforce_status_t.h"
+#include "sim_replay/paper_crawl.h"
+#include "sim_replay/replay_verify.h"
+#include "sim_replay/scenario_file.h"
+
+typedef struct {
+  const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
+  const char *forces_csv, *trajectory_csv;
+  double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle;
+  int emulate, enable, verify, mute_motor;
+  double max_gap;
+} options;
+
+static volatile sig_atomic_t interrupted;
+static void on_signal(int sig)
+{
+  (void)sig;
+  interrupted = 1;
+}
+
+static double mono(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static void usage(FILE *f)
+{
+  fprintf(f,
+    "usage: hexforce-replay --config ROBOT.yaml [--scenario FILE] [--rate HZ] [--cycles N]\n"
+    "         [--lcm-url URL] [--enable] [--emulate] [--record FILE] [--record-lcm FILE]\n"
+    "         [--verify] [--forces-csv FILE] [--trajectory-csv FILE]\n"
+    "         [--pause-at T:DUR] [--estop-at T] [--mute-at MOTOR:T] [--settle S]\n"
+    "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --write-log FILE [--rate HZ] [--cycles N]\n"
+    "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --verify-log CANDUMP [--rate HZ]\n"
+    "  --scenario FILE   crawl parameters (default: the paper's, sim_replay/scenarios/paper-crawl.yaml)\n"
+    "  --rate HZ         body states per second (500), and the daemon's expected loop rate\n"
+    "  --cycles N        gait cycles to play (1; a cycle is 22 tp = 4.4 s)\n"
+    "  --enable          send an ENABLE command after the first states (else the daemon\n"
+    "                    needs auto_enable)\n"
+    "  --emulate         answer the motors on the joint map's interfaces (vcan)\n"
+    "  --record FILE     the bus (every frame the emulator sees) as a candump log\n"
+    "  --record-lcm FILE every LCM message during the play as an LCM log\n"
+    "  --verify          verify the recorded bus at the end (needs --record)\n"
+    "  --verify-log F    verify an existing candump log, play nothing\n"
+    "  --forces-csv F    per tick: the forces recovered from the bus (verify)\n"
+    "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
+    "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
+    "  --estop-at T      send an ESTOP command at T s\n"
+    "  --mute-at M:T     motor M (0..17) stops answering at T s\n"
+    "  --settle S        keep emulating and recording S s after the last state (0.3)\n"
+    "  --max-gap-ms MS   verify: largest gap between two setpoints of a motor (50,\n"
+    "                    the daemon's default input timeout)\n");
+}
+
+static int parse(int argc, char **argv, options *o)
+{
+  memset(o, 0, sizeof *o);
+  o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  o->rate = 500;
+  o->cycles = 1;
+  o->pause_at = o->estop_at = o->mute_at = -1;
+  o->mute_motor = -1;
+  o->settle = 0.3;
+  o->max_gap = 0.050;
+  for (int i = 1; i < argc; i++) {
+    const char *a = argv[i];
+    const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+#define ARG(name) (!strcmp(a, name) && v && (i++, 1))
+    if (ARG("--config")) o->config = v;
+    else if (ARG("--scenario")) o->scenario_path = v;
+    else if (ARG("--lcm-url")) o->lcm_url = v;
+    else if (ARG("--record")) o->record = v;
+    else if (ARG("--record-lcm")) o->record_lcm = v;
+    else if (ARG("--write-log")) o->write_log = v;
+    else if (ARG("--verify-log")) o->verify_file = v;
+    else if (ARG("--forces-csv")) o->forces_csv = v;
+    else if (ARG("--trajectory-csv")) o->trajectory_csv = v;
+    else if (ARG("--rate")) o->rate = atof(v);
+    else if (ARG("--cycles")) o->cycles = atof(v);
+    else if (ARG("--settle")) o->settle = atof(v);
+    else if (ARG("--estop-at")) o->estop_at = atof(v);
+    else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
+    else if (ARG("--pause-at")) {
+      if (sscanf(v, "%lf:%lf", &o->pause_at, &o->pause_for) != 2 || o->pause_for <= 0) {
+        fprintf(stderr, "hexforce-replay: --pause-at %s: expected T:DUR\n", v);
+        return -1;
+      }
+    } else if (ARG("--mute-at")) {
+      if (sscanf(v, "%d:%lf", &o->mute_motor, &o->mute_at) != 2 || o->mute_motor < 0 ||
+          o->mute_motor > 17) {
+        fprintf(stderr, "hexforce-replay: --mute-at %s: expected MOTOR(0..17):T\n", v);
+        return -1;
+      }
+    } else if (!strcmp(a, "--emulate")) o->emulate = 1;
+    else if (!strcmp(a, "--enable")) o->enable = 1;
+    else if (!strcmp(a, "--verify")) o->verify = 1;
+    else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      exit(0);
+    } else {
+      fprintf(stderr, "hexforce-replay: unknown or incomplete argument '%s'\n", a);
+      usage(stderr);
+      return -1;
+    }
+#undef ARG
+  }
+  if (!o->config) {
+    fprintf(stderr, "hexforce-replay: --config ROBOT.yaml is needed\n");
+    return -1;
+  }
+  if (!(o->rate >= 10 && o->rate <= 2000) || !(o->cycles > 0 && o->cycles <= 1000)) {
+    fprintf(stderr, "hexforce-replay: --rate 10..2000 and --cycles > 0, please\n");
+    return -1;
+  }
+  if (o->verify && !o->record) {
+    fprintf(stderr, "hexforce-replay: --verify checks the recording: give --record FILE\n");
+    return -1;
+  }
+  return 0;
+}
+
+/* The body state of the crawl at t. */
+static void crawl_message(const pc_scenario *sc, const hf_robot *rb, double t, int64_t seq,
+                          hexforce_body_state_t *m, pc_state *st)
+{
+  PC_State(sc, rb, t, st);
+  memset(m, 0, sizeof *m);
+  m->utime = (int64_t)(t * 1e6);
+  m->seq = seq;
+  memcpy(m->position, st->body, sizeof m->position);
+  m->orientation[0] = cos(st->heading / 2);
+  m->orientation[3] = sin(st->heading / 2);
+  for (int j = 0; j < HF_LEGS; j++) {
+    memcpy(m->feet[j], st->feet_world[j], sizeof m->feet[j]);
+    m->mode[j] = (int8_t)st->problem.mode[j];
+  }
+  m->delta = st->problem.delta;
+  memcpy(m->load, st->problem.load, sizeof m->load);
+}
+
+static int write_log(const options *o, const pc_scenario *sc, const hf_robot *rb)
+{
+  lcm_eventlog_t *log = lcm_eventlog_create(o->write_log, "w");
+  if (!log) {
+    fprintf(stderr, "hexforce-replay: %s: cannot create the LCM log\n", o->write_log);
+    return 2;
+  }
+  const long n = lround(o->cycles * PC_Period(sc) * o->rate);
+  uint8_t buf[2048];
+  for (long k = 0; k < n; k++) {
+    hexforce_body_state_t m;
+    pc_state st;
+    crawl_message(sc, rb, k / o->rate, k + 1, &m, &st);
+    const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+    lcm_eventlog_event_t ev = {k, 1000000000000LL + (int64_t)(k * 1e6 / o->rate), 19, len,
+                               (char *)"HEXFORCE_BODY_STATE", buf};
+    if (len < 0 || lcm_eventlog_write_event(log, &ev) != 0) {
+      fprintf(stderr, "hexforce-replay: %s: write failed\n", o->write_log);
+      lcm_eventlog_destroy(log);
+      return 2;
+    }
+  }
+  lcm_eventlog_destroy(log);
+  printf("hexforce-replay: %ld body states (%.2f cycles at %g Hz) in %s; play with lcm-logplayer\n",
+         n, o->cycles, o->rate, o->write_log);
+  return 0;
+}
+
+/* --- play: LCM out, the drives' side of the bus, recordings ----------------- */
+
+typedef struct {
+  lcm_eventlog_t *log;
+  int64_t events;
+  hexforce_status_t last_status;
+  int have_status;
+  int64_t status_msgs, safe_seen, estop_seen;
+  char last_reason[256];
+} lcm_side;
+
+static void on_any(const lcm_recv_buf_t *rb, const char *channel, void *user)
+{
+  lcm_side *s = user;
+  if (s->log) {
+    lcm_eventlog_event_t ev = {s->events++, rb->recv_utime, (int32_t)strlen(channel),
+                               (int32_t)rb->data_size, (char *)channel, rb->data};
+    lcm_eventlog_write_event(s->log, &ev);
+  }
+  if (!strcmp(channel, "HEXFORCE_STATUS")) {
+    hexforce_status_t st;
+    if (hexforce_status_t_decode(rb->data, 0, (int)rb->data_size, &st) >= 0) {
+      if (s->have_status)
+        hexforce_status_t_decode_cleanup(&s->last_status);
+      s->last_status = st;
+      s->have_status = 1;
+      s->status_msgs++;
+      s->safe_seen += st.state == HEXFORCE_STATUS_T_SAFE;
+      s->estop_seen += st.state == HEXFORCE_STATUS_T_ESTOP;
+      snprintf(s->last_reason, sizeof s->last_reason, "%s", st.reason);
+    }
+  }
+}
+
+static void send_command(lcm_t *lcm, int cmd, const char *reason)
+{
+  hexforce_command_t c = {(int64_t)(mono() * 1e6), (int8_t)cmd, (char *)reason};
+  uint8_t buf[256];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  if (n > 0)
+    lcm_publish(lcm, "HEXFORCE_COMMAND", buf, (unsigned)n);
+}
+
+/* The drive's reply to an MIT command (or FC): position = the command's,
+ * velocity 0, torque = the command's. */
+static int mit_reply(const jm_motor *m, const hf_can_frame *cmd, hf_can_frame *reply)
+{
+  memset(reply, 0, sizeof *reply);
+  reply->id = m->motor.master_id;
+  reply->len = (uint8_t)(m->reply_bytes == 8 ? 8 : 6);
+  reply->data[0] = (uint8_t)m->motor.node_id;
+  const uint8_t *d = cmd->data;
+  const int special = d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[6] == 0xFF;
+  if (special && d[7] != 0xFC)
+    return 0;   /* exit motor mode, set zero: no reply */
+  reply->data[1] = special ? 0x80 : d[0];
+  reply->data[2] = special ? 0x00 : d[1];
+  reply->data[3] = 0x7F;
+  const unsigned tau = special ? 0x7FF : (((unsigned)d[6] & 0xF) << 8) | d[7];
+  reply->data[4] = (uint8_t)(0xF0 | (tau >> 8));
+  reply->data[5] = (uint8_t)(tau & 0xFF);
+  return 1;
+}
+
+static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
+{
+  lcm_t *lcm = lcm_create(o->lcm_url);
+  if (!lcm) {
+    fprintf(stderr, "hexforce-replay: LCM: cannot open '%s'\n", o->lcm_url);
+    return 2;
+  }
+  lcm_side side;
+  memset(&side, 0, sizeof side);
+  if (o->record_lcm) {
+    side.log = lcm_eventlog_create(o->record_lcm, "w");
+    if (!side.log) {
+      fprintf(stderr, "hexforce-replay: %s: cannot create the LCM log\n", o->record_lcm);
+      lcm_destroy(lcm);
+      return 2;
+    }
+  }
+  lcm_subscribe(lcm, ".*", on_any, &side);
+
+  cant_bus *bus[JM_MAX_BUSES] = {0};
+  FILE *rec = NULL;
+  if (o->emulate || o->record) {
+    for (int b = 0; b < map->nbus; b++) {
+      /* the drives hear the commands of their own ids */
+      uint32_t ids[CANT_MAX_FILTERS];
+      int nids = 0;
+      for (int m = 0; m < JM_MOTORS; m++)
+        if (map->motors[m].bus == b && nids < CANT_MAX_FILTERS)
+          ids[nids++] = map->motors[m].motor.node_id;
+      char err[256];
+      bus[b] = CANT_Open(map->buses[b].name, ids, nids, err, sizeof err);
+      if (!bus[b]) {
+        fprintf(stderr, "hexforce-replay: %s\n", err);
+        return 2;
+      }
+    }
+  }
+  if (o->record) {
+    rec = fopen(o->record, "w");
+    if (!rec) {
+      fprintf(stderr, "hexforce-replay: %s: %s\n", o->record, strerror(errno));
+      return 2;
+    }
+  }
+  FILE *traj = NULL;
+  if (o->trajectory_csv) {
+    traj = fopen(o->trajectory_csv, "w");
+    if (!traj) {
+      fprintf(stderr, "hexforce-replay: %s: %s\n", o->trajectory_csv, strerror(errno));
+      return 2;
+    }
+    fprintf(traj, "t,x,y,z,heading,phase,delta\n");
+  }
+
+  const long n = lround(o->cycles * PC_Period(sc) * o->rate);
+  const double period = 1.0 / o->rate;
+  const double start = mono();
+  long k = 0, published = 0, replies = 0, frames = 0;
+  int estop_sent = 0, enable_sent = 0;
+  const int lcm_fd = lcm_get_fileno(lcm);
+  uint8_t buf[2048];
+  while (!interrupted) {
+    const double now = mono();
+    const double t = now - start;
+    if (k < n && now >= start + k * period) {
+      const double tk = k * period;
+      const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
+      hexforce_body_state_t m;
+      pc_state st;
+      crawl_message(sc, rb, tk, k + 1, &m, &st);
+      if (!paused) {
+        const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+        lcm_publish(lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
+        published++;
+        if (traj)
+          fprintf(traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
+                  st.heading, PC_PhaseName(st.phase), st.delta);
+      }
+      k++;
+      /* a late wake-up skips states rather than bursting them */
+      while (k < n && mono() >= start + (k + 1) * period)
+        k++;
+    }
+    /* enable once the daemon has fresh input (else it would go SAFE: stale) */
+    if (o->enable && !enable_sent && published >= 5) {
+      send_command(lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
+      enable_sent = 1;
+    }
+    if (!estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
+      send_command(lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
+      estop_sent = 1;
+    }
+    if (k >= n && now >= start + n * period + o->settle)
+      break;
+    /* wait for the bus or LCM until the next state is due */
+    struct pollfd pf[JM_MAX_BUSES + 1];
+    int np = 0;
+    for (int b = 0; bus[0] && b < map->nbus; b++)
+      pf[np++] = (struct pollfd){CANT_Fd(bus[b]), POLLIN, 0};
+    pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
+    double wait = start + k * period - mono();
+    if (k >= n)
+      wait = 0.01;
+    int ms = wait > 0 ? (int)(wait * 1000) : 0;
+    poll(pf, (nfds_t)np, ms);
+    for (int i = 0; i < np; i++) {
+      if (!(pf[i].revents & POLLIN))
+        continue;
+      if (pf[i].fd == lcm_fd) {
+        lcm_handle(lcm);
+        continue;
+      }
+      const int b = i;
+      hf_can_frame in[CANT_MAX_BATCH];
+      cant_rx_meta meta[CANT_MAX_BATCH];
+      const int got = CANT_Receive(bus[b], in, meta, CANT_MAX_BATCH);
+      hf_can_frame out[CANT_MAX_BATCH];
+      int nout = 0;
+      for (int f = 0; f < got; f++) {
+        frames++;
+        if (rec) {
+          cdl_record r;
+          const int64_t ns = meta[f].rx_realtime_ns;
+          r.sec = ns / 1000000000;
+          r.nsec = (int32_t)(ns % 1000000000);
+          snprintf(r.ifname, sizeof r.ifname, "%s", map->buses[b].name);
+          r.frame = in[f];
+          r.direction = 0;
+          char line[96];
+          if (CDL_Format(&r, 6, line, sizeof line) > 0)
+            fprintf(rec, "%s\n", line);
+        }
+        if (!o->emulate)
+          continue;
+        for (int m = 0; m < JM_MOTORS; m++) {
+          const jm_motor *jm = &map->motors[m];
+          if (jm->bus != b || jm->motor.node_id != (in[f].id & CANF_SFF_MASK) || in[f].len != 8 ||
+              jm->driver != &MOT_DRIVER_MIT)
+            continue;
+          if (o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at)
+            break;
+          if (mit_reply(jm, &in[f], &out[nout]) && nout < CANT_MAX_BATCH)
+            nout++;
+          break;
+        }
+      }
+      if (nout > 0 && CANT_Send(bus[b], out, nout) > 0)
+        replies += nout;
+    }
+  }
+  if (traj)
+    fclose(traj);
+  if (rec)
+    fclose(rec);
+  for (int b = 0; b < map->nbus; b++)
+    CANT_Close(bus[b]);
+  printf("hexforce-replay: played %ld of %ld body states (%.2f cycles at %g Hz) in %.2f s; "
+         "%ld frames seen on the bus, %ld replies sent\n",
+         published, n, o->cycles, o->rate, mono() - start, frames, replies);
+  if (side.have_status) {
+    const hexforce_status_t *s = &side.last_status;
+    static const char *const states[] = {"IDLE", "RUNNING", "SAFE", "ESTOP"};
+    printf("hexforced (last status): %s (%s); %lld ticks, %lld overruns, wake-up p50 %.0f us, "
+           "p99 %.0f us, max %.0f us; %lld body states received, %lld rejected\n",
+           s->state >= 0 && s->state < 4 ? states[s->state] : "?", s->reason,
+           (long long)s->ticks, (long long)s->overruns, s->wake_p50_us, s->wake_p99_us,
+           s->wake_max_us, (long long)s->inputs_received,
+           (long long)(s->inputs_received - s->inputs_used - s->inputs_superseded));
+  } else {
+    printf("hexforced: no status message seen (is it running, on the same LCM URL?)\n");
+  }
+  if (side.log)
+    lcm_eventlog_destroy(side.log);
+  if (side.have_status)
+    hexforce_status_t_decode_cleanup(&side.last_status);
+  lcm_destroy(lcm);
+  return 0;
+}
+
+int main(int argc, char **argv)
+{
+  options o;
+  if (parse(argc, argv, &o) != 0)
+    return 2;
+  char err[512];
+  hf_robot robot;
+  jm_map map;
+  hf_daemon_settings set;
+  if (RCFG_Load(o.config, &robot, err, sizeof err) || RCFG_LoadJointMap(o.config, &map, err, sizeof err) ||
+      RCFG_LoadDaemon(o.config, &set, err, sizeof err)) {
+    fprintf(stderr, "hexforce-replay: %s\n", err);
+    return 2;
+  }
+  pc_scenario sc;
+  PC_SetPaperDefaults(&sc);
+  if (o.scenario_path && SCF_Load(o.scenario_path, &sc, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforce-replay: %s\n", err);
+    return 2;
+  }
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  /* upstream in real time: a stalled sender makes the input jump, so take
+   * the real-time scheduler where permitted (quietly: it is a test tool) */
+  if (!o.write_log && !o.verify_file) {
+    struct sched_param sp = {.sched_priority = 40};
+    sched_setscheduler(0, SCHED_FIFO, &sp);
+  }
+  if (o.write_log)
+    return write_log(&o, &sc, &robot);
+  if (!o.verify_file) {
+    const int rc = play(&o, &sc, &robot, &map);
+    if (rc != 0 || !o.verify)
+      return rc;
+  }
+  rv_options vo;
+  RV_SetDefaults(&vo);
+  vo.rate = o.rate;
+  vo.max_gap = o.max_gap;
+  vo.damping_kd = set.damping_kd;
+  vo.forces_csv = o.forces_csv;
+  rv_report rep;
+  if (RV_VerifyFile(o.verify_file ? o.verify_file : o.record, &robot, &map, &sc, &vo, &rep, err,
+                    sizeof err) != 0) {
+    fprintf(stderr, "hexforce-replay: %s\n", err);
+    return 2;
+  }
+  RV_Print(&rep, &robot, stdout);
+  return rep.failed_checks ? 1 : 0;
+}

@@ -1,0 +1,468 @@
+/* replay_verify.c: the bus, decoded back into forces and checked. */
+#include "sim_replay/replay_verify.h"
+
+#include <errno.h>
+#include <stdarg.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "control/kinematics.h"
+#include "drivers/candump.h"
+
+void RV_SetDefaults(rv_options *o)
+{
+  o->rate = 500.0;
+  o->max_gap = 0.050;
+  o->damping_kd = 1.0;
+  o->jump_ratio = 1.5;
+  o->forces_csv = NULL;
+}
+
+typedef struct {
+  int have;
+  double t;
+  double q, kp, kd, tau;   /* joint side */
+} rv_cmd;
+
+static void fail(rv_report *r, double t, int leg, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+static void fail(rv_report *r, double t, int leg, const char *fmt, ...)
+{
+  r->failed_checks++;
+  if (r->nfailures < RV_MAX_FAILURES) {
+    char what[128];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    snprintf(r->failures[r->nfailures++], sizeof r->failures[0], "t = %.3f s, leg %d: %s", t, leg,
+             what);
+  }
+}
+
+/* f = -J^-T tau (3x3, by the adjugate). Returns 0, or -1 if J is singular. */
+static int force_from_torque(const double J[3][3], const double tau[3], double f[3], double *inv_norm)
+{
+  /* J^T x = -tau  ->  x = -(J^T)^-1 tau */
+  double A[3][3];
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++)
+      A[r][c] = J[c][r];
+  const double det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) -
+                     A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
+                     A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+  if (!(fabs(det) > 1e-9))
+    return -1;
+  double inv[3][3];
+  inv[0][0] = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) / det;
+  inv[0][1] = (A[0][2] * A[2][1] - A[0][1] * A[2][2]) / det;
+  inv[0][2] = (A[0][1] * A[1][2] - A[0][2] * A[1][1]) / det;
+  inv[1][0] = (A[1][2] * A[2][0] - A[1][0] * A[2][2]) / det;
+  inv[1][1] = (A[0][0] * A[2][2] - A[0][2] * A[2][0]) / det;
+  inv[1][2] = (A[0][2] * A[1][0] - A[0][0] * A[1][2]) / det;
+  inv[2][0] = (A[1][0] * A[2][1] - A[1][1] * A[2][0]) / det;
+  inv[2][1] = (A[0][1] * A[2][0] - A[0][0] * A[2][1]) / det;
+  inv[2][2] = (A[0][0] * A[1][1] - A[0][1] * A[1][0]) / det;
+  double fro = 0;
+  for (int r = 0; r < 3; r++) {
+    f[r] = -(inv[r][0] * tau[0] + inv[r][1] * tau[1] + inv[r][2] * tau[2]);
+    for (int c = 0; c < 3; c++)
+      fro += inv[r][c] * inv[r][c];
+  }
+  if (inv_norm)
+    *inv_norm = sqrt(fro);
+  return 0;
+}
+
+static double norm3(const double v[3])
+{
+  return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+static void cross(const double a[3], const double b[3], double c[3])
+{
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Force, position and their quantisation bounds of one loaded leg. */
+static int leg_force(const hf_robot *rb, const jm_map *map, int leg, const rv_cmd *cmd,
+                     double f[3], double p[3], double *bound_f, double *bound_m)
+{
+  double q[3], tau[3], J[3][3], dq[3], dtau[3];
+  for (int i = 0; i < 3; i++) {
+    const jm_motor *m = &map->motors[3 * leg + i];
+    q[i] = cmd[3 * leg + i].q;
+    tau[i] = cmd[3 * leg + i].tau;
+    dq[i] = (m->motor.mit.p_max - m->motor.mit.p_min) / 65535.0 / m->gear_ratio;
+    dtau[i] = (m->motor.mit.t_max - m->motor.mit.t_min) / 4095.0 * m->gear_ratio;
+  }
+  KIN_Jacobian(rb, leg, q, J);
+  KIN_Forward(rb, leg, q, p);
+  double inv_norm;
+  if (force_from_torque(J, tau, f, &inv_norm) != 0)
+    return -1;
+  /* torque quantisation: |delta f| <= ||J^-1||_F |delta tau| */
+  const double dt = sqrt(dtau[0] * dtau[0] + dtau[1] * dtau[1] + dtau[2] * dtau[2]);
+  double bf = inv_norm * dt;
+  double bm = norm3(p) * inv_norm * dt;
+  /* position quantisation: the force and the foot at q +- one step */
+  for (int i = 0; i < 3; i++)
+    for (int s = -1; s <= 1; s += 2) {
+      double q2[3] = {q[0], q[1], q[2]}, J2[3][3], f2[3], p2[3], m1[3], m2[3], d[3];
+      q2[i] += s * dq[i];
+      KIN_Jacobian(rb, leg, q2, J2);
+      KIN_Forward(rb, leg, q2, p2);
+      if (force_from_torque(J2, tau, f2, NULL) != 0)
+        return -1;
+      for (int r = 0; r < 3; r++)
+        d[r] = f2[r] - f[r];
+      bf += norm3(d) / 2;   /* both signs counted: each is one side */
+      cross(p, f, m1);
+      cross(p2, f2, m2);
+      for (int r = 0; r < 3; r++)
+        d[r] = m2[r] - m1[r];
+      bm += norm3(d) / 2;
+    }
+  *bound_f = bf;
+  *bound_m = bm;
+  return 0;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+  const double x = *(const double *)a, y = *(const double *)b;
+  return x < y ? -1 : x > y;
+}
+
+typedef struct {
+  const hf_robot *rb;
+  const jm_map *map;
+  const pc_scenario *sc;
+  const rv_options *o;
+  rv_report *r;
+  FILE *csv;
+  int have_prev;
+  int prev_role[HF_LEGS];
+  double prev_f[HF_LEGS][3];
+  double *last_cmd_t;     /* per motor */
+  double *gaps;
+  long ngaps, cap_gaps;
+} verifier;
+
+static void check_tick(verifier *v, const rv_cmd *cmd, double t)
+{
+  rv_report *r = v->r;
+  const hf_robot *rb = v->rb;
+  r->ticks++;
+  int complete = 1;
+  for (int m = 0; m < JM_MOTORS; m++)
+    complete &= cmd[m].have;
+  r->checks++;
+  if (!complete) {
+    r->incomplete_ticks++;
+    int missing = -1;
+    for (int m = 0; m < JM_MOTORS && missing < 0; m++)
+      if (!cmd[m].have)
+        missing = m;
+    fail(r, t, missing / 3 + 1, "a tick without motor %d's setpoint", missing);
+    v->have_prev = 0;
+    return;
+  }
+  int damping = 1;
+  for (int m = 0; m < JM_MOTORS; m++)
+    damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
+  if (damping) {
+    r->damping_ticks++;
+    v->have_prev = 0;
+    return;
+  }
+  r->loaded_ticks++;
+  double F[3] = {0, 0, 0}, M[3] = {0, 0, 0}, bf = 0, bm = 0;
+  int role[HF_LEGS];
+  double f[HF_LEGS][3];
+  for (int leg = 0; leg < HF_LEGS; leg++) {
+    role[leg] = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
+    memset(f[leg], 0, sizeof f[leg]);
+    for (int i = 0; i < 3; i++) {
+      const double ratio = fabs(cmd[3 * leg + i].tau) / rb->leg[leg].tau_max[i];
+      const jm_motor *jm = &v->map->motors[3 * leg + i];
+      const double step = (jm->motor.mit.t_max - jm->motor.mit.t_min) / 4095.0 * jm->gear_ratio;
+      r->max_tau_ratio = fmax(r->max_tau_ratio, ratio);
+      r->checks++;
+      if (fabs(cmd[3 * leg + i].tau) > rb->leg[leg].tau_max[i] + step)
+        fail(r, t, leg + 1, "%s |tau| %.3f N m above tau_max %.1f", ROB_JointName(i),
+             fabs(cmd[3 * leg + i].tau), rb->leg[leg].tau_max[i]);
+    }
+    if (!role[leg])
+      continue;
+    double p[3], lbf, lbm;
+    r->checks++;
+    if (leg_force(rb, v->map, leg, cmd, f[leg], p, &lbf, &lbm) != 0 ||
+        !(isfinite(f[leg][0]) && isfinite(f[leg][1]) && isfinite(f[leg][2]))) {
+      fail(r, t, leg + 1, "Jacobian singular at the commanded angles");
+      memset(f[leg], 0, sizeof f[leg]);
+      continue;
+    }
+    double mom[3];
+    cross(p, f[leg], mom);
+    for (int k = 0; k < 3; k++) {
+      F[k] += f[leg][k];
+      M[k] += mom[k];
+    }
+    bf += lbf;
+    bm += lbm;
+    /* friction cone and contact */
+    const double ft = hypot(f[leg][0], f[leg][1]);
+    const double margin = rb->mu * f[leg][2] - ft;
+    const double tol = lbf * (1.0 + rb->mu);
+    if (f[leg][2] >= 1.0) {   /* a leg just landing carries only quantisation noise */
+      r->min_friction_margin = fmin(r->min_friction_margin, margin);
+      r->max_friction_use = fmax(r->max_friction_use, ft / (rb->mu * f[leg][2]));
+    }
+    r->checks += 2;
+    if (margin < -tol)
+      fail(r, t, leg + 1, "outside the friction cone: |f_t| - mu f_z = %.3f N (bound %.3f)", -margin, tol);
+    if (f[leg][2] < -lbf)
+      fail(r, t, leg + 1, "pulls: f_z = %.3f N (bound %.3f)", f[leg][2], lbf);
+  }
+  /* equilibrium against the scenario's load */
+  double ef = 0, em = 0;
+  for (int k = 0; k < 3; k++) {
+    ef = fmax(ef, fabs(F[k] + v->sc->load[k]));
+    em = fmax(em, fabs(M[k] + v->sc->load[3 + k]));
+  }
+  if (ef > r->max_force_err) {
+    r->max_force_err = ef;
+    r->bound_at_max_force = bf;
+  }
+  if (em > r->max_moment_err) {
+    r->max_moment_err = em;
+    r->bound_at_max_moment = bm;
+  }
+  r->max_err_over_bound = fmax(r->max_err_over_bound, fmax(ef / bf, em / bm));
+  r->checks += 2;
+  if (ef > bf)
+    fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, bf);
+  if (em > bm)
+    fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em, bm);
+  /* continuity */
+  if (v->have_prev) {
+    int sw = 0;
+    double change = 0;
+    for (int leg = 0; leg < HF_LEGS; leg++) {
+      sw |= role[leg] != v->prev_role[leg];
+      double d[3] = {f[leg][0] - v->prev_f[leg][0], f[leg][1] - v->prev_f[leg][1],
+                     f[leg][2] - v->prev_f[leg][2]};
+      change = fmax(change, norm3(d));
+    }
+    if (sw) {
+      r->switches++;
+      r->max_jump_switch = fmax(r->max_jump_switch, change);
+    } else {
+      r->max_change_within = fmax(r->max_change_within, change);
+    }
+  }
+  v->have_prev = 1;
+  memcpy(v->prev_role, role, sizeof role);
+  memcpy(v->prev_f, f, sizeof f);
+  if (v->csv) {
+    fprintf(v->csv, "%.6f", t);
+    for (int leg = 0; leg < HF_LEGS; leg++)
+      fprintf(v->csv, ",%d,%.5f,%.5f,%.5f", role[leg], f[leg][0], f[leg][1], f[leg][2]);
+    fprintf(v->csv, "\n");
+  }
+}
+
+int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
+                  const pc_scenario *sc, const rv_options *o, rv_report *rep, char *err,
+                  size_t err_len)
+{
+  memset(rep, 0, sizeof *rep);
+  rep->min_friction_margin = INFINITY;
+  rep->first_t = -1;
+  FILE *in = fopen(path, "r");
+  if (!in) {
+    snprintf(err, err_len, "%s: %s", path, strerror(errno));
+    return -1;
+  }
+  verifier v;
+  memset(&v, 0, sizeof v);
+  v.rb = robot;
+  v.map = map;
+  v.sc = sc;
+  v.o = o;
+  v.r = rep;
+  double last_t[JM_MOTORS];
+  for (int m = 0; m < JM_MOTORS; m++)
+    last_t[m] = -1;
+  v.cap_gaps = 1 << 16;
+  v.gaps = malloc(sizeof(double) * (size_t)v.cap_gaps);
+  if (o->forces_csv) {
+    v.csv = fopen(o->forces_csv, "w");
+    if (!v.csv) {
+      snprintf(err, err_len, "%s: %s", o->forces_csv, strerror(errno));
+      fclose(in);
+      free(v.gaps);
+      return -1;
+    }
+    fprintf(v.csv, "t");
+    for (int leg = 1; leg <= HF_LEGS; leg++)
+      fprintf(v.csv, ",loaded%d,fx%d,fy%d,fz%d", leg, leg, leg, leg);
+    fprintf(v.csv, "\n");
+  }
+  rv_cmd cmd[JM_MOTORS];
+  memset(cmd, 0, sizeof cmd);
+  double tick_t = -1;
+  char line[512];
+  long lineno = 0;
+  while (fgets(line, sizeof line, in)) {
+    lineno++;
+    cdl_record rec;
+    char why[128];
+    if (line[0] == '\n' || line[0] == '#')
+      continue;
+    if (CDL_Parse(line, &rec, why, sizeof why) != 0) {
+      snprintf(err, err_len, "%s:%ld: %s", path, lineno, why);
+      fclose(in);
+      if (v.csv)
+        fclose(v.csv);
+      free(v.gaps);
+      return -1;
+    }
+    rep->frames++;
+    const int bus = JM_Bus((jm_map *)map, rec.ifname, 0.0, 0);
+    if (bus < 0 || (rec.frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)) || rec.frame.len != 8)
+      continue;
+    int motor = -1;
+    for (int m = 0; m < JM_MOTORS; m++)
+      if (map->motors[m].bus == bus && map->motors[m].driver == &MOT_DRIVER_MIT &&
+          map->motors[m].motor.node_id == rec.frame.id)
+        motor = m;
+    if (motor < 0)
+      continue;
+    const double t = (double)rec.sec + 1e-9 * rec.nsec;
+    const uint8_t *d = rec.frame.data;
+    if (d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[3] == 0xFF && d[6] == 0xFF &&
+        d[7] >= 0xFC) {
+      rep->specials++;
+      continue;
+    }
+    rep->commands++;
+    if (rep->first_t < 0)
+      rep->first_t = t;
+    rep->last_t = t;
+    if (cmd[motor].have) {   /* a motor repeats: the tick is over */
+      check_tick(&v, cmd, tick_t);
+      memset(cmd, 0, sizeof cmd);
+      tick_t = -1;
+    }
+    if (tick_t < 0)
+      tick_t = t;
+    const jm_motor *jm = &map->motors[motor];
+    const mit_ranges *rg = &jm->motor.mit;
+    const double p = MOT_UintToFloat(((unsigned)d[0] << 8) | d[1], rg->p_min, rg->p_max, 16);
+    const double kp = MOT_UintToFloat((((unsigned)d[3] & 0xF) << 8) | d[4], rg->kp_min, rg->kp_max, 12);
+    const double kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), rg->kd_min, rg->kd_max, 12);
+    const double tq = MOT_UintToFloat((((unsigned)d[6] & 0xF) << 8) | d[7], rg->t_min, rg->t_max, 12);
+    const double g = jm->gear_ratio, dir = jm->direction;
+    cmd[motor].have = 1;
+    cmd[motor].t = t;
+    cmd[motor].q = (p - jm->zero_offset) / (dir * g);
+    cmd[motor].kp = kp * g * g;
+    cmd[motor].kd = kd * g * g;
+    cmd[motor].tau = dir * tq * g;
+    if (last_t[motor] >= 0) {
+      if (v.ngaps == v.cap_gaps) {
+        v.cap_gaps *= 2;
+        double *ng = realloc(v.gaps, sizeof(double) * (size_t)v.cap_gaps);
+        if (!ng) {
+          snprintf(err, err_len, "out of memory");
+          fclose(in);
+          free(v.gaps);
+          return -1;
+        }
+        v.gaps = ng;
+      }
+      const double gap = t - last_t[motor];
+      v.gaps[v.ngaps++] = gap;
+      if (gap > rep->gap_max) {
+        rep->gap_max = gap;
+        rep->gap_worst_motor = motor;
+      }
+    }
+    last_t[motor] = t;
+  }
+  int any = 0;
+  for (int m = 0; m < JM_MOTORS; m++)
+    any |= cmd[m].have;
+  if (any)
+    check_tick(&v, cmd, tick_t);
+  fclose(in);
+  if (v.csv)
+    fclose(v.csv);
+  if (v.ngaps > 0) {
+    qsort(v.gaps, (size_t)v.ngaps, sizeof(double), cmp_double);
+    rep->gap_median = v.gaps[v.ngaps / 2];
+  }
+  free(v.gaps);
+  rep->checks++;
+  if (rep->gap_max > o->max_gap)
+    fail(rep, rep->last_t, rep->gap_worst_motor / 3 + 1,
+         "a gap of %.1f ms between two setpoints of motor %d (limit %.1f ms)", rep->gap_max * 1e3,
+         rep->gap_worst_motor, o->max_gap * 1e3);
+  rep->checks++;
+  if (rep->max_change_within > 0 && rep->max_jump_switch > o->jump_ratio * rep->max_change_within)
+    fail(rep, rep->last_t, 0,
+         "force jump at a phase switch %.3f N above %.1f x the largest change within a phase (%.3f N)",
+         rep->max_jump_switch, o->jump_ratio, rep->max_change_within);
+  rep->checks++;
+  if (rep->loaded_ticks == 0)
+    fail(rep, rep->last_t, 0, "no tick with forces to check");
+  if (!isfinite(rep->min_friction_margin))
+    rep->min_friction_margin = 0;
+  return 0;
+}
+
+void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
+{
+  (void)robot;
+  const double span = r->last_t > r->first_t ? r->last_t - r->first_t : 0;
+  fprintf(out, "verify: what reached the bus\n");
+  fprintf(out, "  %-34s %ld (%ld setpoints, %ld enable/disable)\n", "frames of the motors", r->frames,
+          r->commands, r->specials);
+  fprintf(out, "  %-34s %ld: %ld with forces, %ld damping, %ld incomplete, over %.2f s\n",
+          "ticks", r->ticks, r->loaded_ticks, r->damping_ticks, r->incomplete_ticks, span);
+  fprintf(out, "  %-34s %.4f N (bound there %.4f N)\n", "max equilibrium error, force", r->max_force_err,
+          r->bound_at_max_force);
+  fprintf(out, "  %-34s %.4f N m (bound there %.4f N m)\n", "max equilibrium error, moment",
+          r->max_moment_err, r->bound_at_max_moment);
+  fprintf(out, "  %-34s %.3f\n", "largest error / its bound", r->max_err_over_bound);
+  fprintf(out, "  %-34s %.3f N (|f_t| / mu f_z at most %.3f; legs with f_z >= 1 N)\n", "min friction margin",
+          r->min_friction_margin, r->max_friction_use);
+  fprintf(out, "  %-34s %.3f\n", "max |tau| / tau_max", r->max_tau_ratio);
+  fprintf(out, "  %-34s %.3f N at %d switches; within a phase %.3f N (ratio %.2f)\n",
+          "max force jump at a phase switch", r->max_jump_switch, r->switches, r->max_change_within,
+          r->max_change_within > 0 ? r->max_jump_switch / r->max_change_within : 0);
+  fprintf(out, "  %-34s median %.2f ms, max %.2f ms (motor %d)\n", "setpoint interval per motor",
+          r->gap_median * 1e3, r->gap_max * 1e3, r->gap_worst_motor);
+  fprintf(out, "  %-34s %ld of %ld passed\n", "checks", r->checks - r->failed_checks, r->checks);
+  for (int i = 0; i < r->nfailures; i++)
+    fprintf(out, "  FAIL %s\n", r->failures[i]);
+  if (r->failed_checks > r->nfailures)
+    fprintf(out, "  ... and %ld more failures\n", r->failed_checks - r->nfailures);
+  fprintf(out, "golden: loaded_ticks %ld\n", r->loaded_ticks);
+  fprintf(out, "golden: damping_ticks %ld\n", r->damping_ticks);
+  fprintf(out, "golden: incomplete_ticks %ld\n", r->incomplete_ticks);
+  fprintf(out, "golden: switches %d\n", r->switches);
+  fprintf(out, "golden: max_force_err %.6f\n", r->max_force_err);
+  fprintf(out, "golden: max_moment_err %.6f\n", r->max_moment_err);
+  fprintf(out, "golden: min_friction_margin %.6f\n", r->min_friction_margin);
+  fprintf(out, "golden: max_tau_ratio %.6f\n", r->max_tau_ratio);
+  fprintf(out, "golden: max_jump_switch %.6f\n", r->max_jump_switch);
+  fprintf(out, "golden: max_change_within %.6f\n", r->max_change_within);
+  fprintf(out, "golden: failed_checks %ld\n", r->failed_checks);
+  fprintf(out, "verify: %s\n", r->failed_checks ? "FAILED" : "all checks passed");
+}

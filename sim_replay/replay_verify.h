@@ -1,0 +1,73 @@
+/*
+ * replay_verify.h: what reached the bus, checked against the scenario.
+ *
+ * Reads a candump log, keeps the MIT setpoint frames of the joint map's
+ * motors (replies and other ids are skipped), groups them into ticks (a
+ * run of frames in which no motor repeats), and per tick with all 18
+ * motors: decodes q and tau (joint side), infers each leg's role (Kp > 0:
+ * swing; else loaded), recovers each loaded foot's force f = -J(q)^-T tau
+ * at the commanded angles and its position p = FK(q), and checks
+ *
+ *   equilibrium   sum f = -F, sum p x f = -M, within the bound that the
+ *                 12-bit torque and 16-bit position quantisation imply for
+ *                 that tick (computed per leg, not a fixed tolerance);
+ *   friction      |f_t| <= mu f_z, and contact f_z >= 0 (same bound);
+ *   torque        |tau| <= tau_max (plus one quantisation step);
+ *   continuity    the largest force change at a phase switch <= 1.5 x the
+ *                 largest change between two ticks within a phase;
+ *   completeness  every motor in every tick, no gap between two setpoints
+ *                 of a motor longer than max_gap, nothing non-finite.
+ *
+ * Ticks of pure damping (Kp 0, Kd = damping_kd, tau 0 everywhere) are
+ * counted, not checked for equilibrium.
+ */
+#ifndef HEXFORCE_SIM_REPLAY_REPLAY_VERIFY_H
+#define HEXFORCE_SIM_REPLAY_REPLAY_VERIFY_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "drivers/joint_map.h"
+#include "sim_replay/paper_crawl.h"
+
+#define RV_MAX_FAILURES 20
+
+typedef struct {
+  double rate;            /* the daemon's loop rate, Hz (for the gap check) */
+  double max_gap;         /* s */
+  double damping_kd;      /* to tell damping ticks */
+  double jump_ratio;      /* allowed switch jump / within-phase change (1.5) */
+  const char *forces_csv; /* optional: per tick t, role and force of every leg */
+} rv_options;
+
+typedef struct {
+  long frames, commands, specials, ticks, loaded_ticks, damping_ticks, incomplete_ticks;
+  double first_t, last_t;
+  double max_force_err, max_moment_err;     /* N, N m */
+  double bound_at_max_force, bound_at_max_moment;
+  double max_err_over_bound;                /* largest error / its bound, any tick */
+  double min_friction_margin;               /* mu f_z - |f_t|, N (loaded legs with f_z >= 1 N) */
+  double max_friction_use;                  /* |f_t| / (mu f_z) */
+  double max_tau_ratio;                     /* |tau| / tau_max */
+  double max_jump_switch, max_change_within;
+  int switches;
+  double gap_median, gap_max;               /* between setpoints of one motor, s */
+  int gap_worst_motor;
+  long checks, failed_checks;
+  int nfailures;
+  char failures[RV_MAX_FAILURES][160];
+} rv_report;
+
+void RV_SetDefaults(rv_options *o);
+
+/* Verifies the candump log at `path`. Returns 0 (the verdict is in *rep),
+ * or -1 if the file cannot be read (reason in err). */
+int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
+                  const pc_scenario *sc, const rv_options *o, rv_report *rep, char *err,
+                  size_t err_len);
+
+/* The summary table, the failures, and a "golden" block of key value lines
+ * that tests/test_replay_golden.py compares. */
+void RV_Print(const rv_report *rep, const hf_robot *robot, FILE *out);
+
+#endif
