@@ -19,6 +19,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <lcm/eventlog.h>
+
 #include "config/robot_config.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
@@ -54,6 +56,7 @@ typedef struct {
   const char *lcm_url;
   double rate;               /* 0: from the configuration */
   double duration;           /* 0: until a signal */
+  const char *input_log;     /* offline: ticks driven by a recorded LCM log */
   long stall_tick;           /* test: tick that takes stall_ms longer */
   double stall_ms;
 } options;
@@ -73,6 +76,9 @@ static void usage(FILE *f)
           "  --rate HZ         loop rate instead of the configuration's daemon.rate_hz\n"
           "  --duration S      run S seconds, then shut down as on SIGTERM\n"
           "  --inject-stall TICK:MS   testing: make tick TICK take MS ms longer\n"
+          "  --input-log FILE  offline, with --dry-run: one tick per body state of an LCM log\n"
+          "                    (lcm-logger's format), at the log's times, as fast as it goes;\n"
+          "                    the frames are stamped with those times (regression tests)\n"
           "  --version         print the version\n",
           HEXFORCED_DEFAULT_CONFIG, HF_DEFAULT_LCM_URL);
 }
@@ -85,6 +91,7 @@ static int parse_options(int argc, char **argv, options *o)
     {"lcm-url", required_argument, NULL, 'u'},  {"rate", required_argument, NULL, 'r'},
     {"duration", required_argument, NULL, 'd'}, {"inject-stall", required_argument, NULL, 'S'},
     {"version", no_argument, NULL, 'V'},        {"help", no_argument, NULL, 'h'},
+    {"input-log", required_argument, NULL, 'I'},
     {NULL, 0, NULL, 0}};
   memset(o, 0, sizeof *o);
   o->config = HEXFORCED_DEFAULT_CONFIG;
@@ -122,10 +129,15 @@ static int parse_options(int argc, char **argv, options *o)
         return -1;
       }
       break;
+    case 'I': o->input_log = optarg; break;
     case 'V': printf("hexforced %s\n", HEXFORCE_VERSION); exit(0);
     case 'h': usage(stdout); exit(0);
     default: usage(stderr); return -1;
     }
+  }
+  if (o->input_log && !o->dry_run) {
+    fprintf(stderr, "hexforced: --input-log needs --dry-run (it never drives real motors)\n");
+    return -1;
   }
   if (optind < argc) {
     fprintf(stderr, "hexforced: unexpected argument '%s'\n", argv[optind]);
@@ -278,8 +290,45 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
 }
 
 static controller ctl;      /* large: static, not on the stack */
-static configuration cf;
 static ctl_output out;
+
+/* Offline: every HEXFORCE_BODY_STATE (and HEXFORCE_COMMAND) event of the
+ * log is handed over at its own time; a tick follows each body state. The
+ * output depends on the log alone. Returns the exit status. */
+static int run_input_log(const char *path, mio *io)
+{
+  lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+  if (!log) {
+    SYS_Log(3, "--input-log %s: cannot open", path);
+    return 1;
+  }
+  long events = 0;
+  lcm_eventlog_event_t *ev;
+  ctl_bus_health health[JM_MAX_BUSES];
+  while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
+    const double t = (double)ev->timestamp * 1e-6;
+    if (!strcmp(ev->channel, LIO_CH_COMMAND))
+      CTL_Command(&ctl, ev->data, (int)ev->datalen, t);
+    if (!strcmp(ev->channel, LIO_CH_BODY_STATE)) {
+      CTL_BodyState(&ctl, ev->data, (int)ev->datalen, t);
+      MIO_Health(io, health);
+      CTL_Tick(&ctl, t, health, &out);
+      MIO_SetDryRunTime(io, t);
+      MIO_Send(io, &out);
+      events++;
+    }
+    lcm_eventlog_free_event(ev);
+    char line[512];
+    int prio;
+    while ((prio = CTL_PopEvent(&ctl, line, sizeof line)) >= 0)
+      SYS_Log(prio, "%s", line);
+  }
+  lcm_eventlog_destroy(log);
+  SYS_Log(6, "--input-log %s: %ld ticks, state %s at the end", path, events,
+          SAF_StateName(ctl.safety.state));
+  return 0;
+}
+static configuration cf;
 static lst_stats loop_stats;
 static hexforce_status_t status_msg;
 static char status_text[4096];
@@ -338,6 +387,13 @@ int main(int argc, char **argv)
     SYS_Log(3, "CAN: %s", err);
     CTL_Finalise(&ctl);
     return 1;
+  }
+  if (o.input_log) {
+    const int rc = run_input_log(o.input_log, io);
+    MIO_Close(io);
+    close(dry_fd);
+    CTL_Finalise(&ctl);
+    return rc;
   }
   lio *lcm = LIO_Open(cf.set.lcm_url, &ctl, err, sizeof err);
   if (!lcm) {

@@ -15,6 +15,7 @@ struct mio {
   int nbus;
   cant_bus *bus[JM_MAX_BUSES];
   int dry_fd;                       /* >= 0: dry run */
+  double dry_time;                  /* >= 0: stamp dry-run lines with it */
   cant_stats dry_stats[JM_MAX_BUSES];
   char line_buf[JM_MAX_BUSES * CTL_MAX_FRAMES * 64];
 };
@@ -27,7 +28,13 @@ static mio *alloc_mio(const jm_map *map)
   m->map = map;
   m->nbus = map->nbus;
   m->dry_fd = -1;
+  m->dry_time = -1.0;
   return m;
+}
+
+void MIO_SetDryRunTime(mio *m, double t)
+{
+  m->dry_time = t;
 }
 
 mio *MIO_OpenCan(const jm_map *map, char *err, size_t err_len)
@@ -110,7 +117,16 @@ static int write_all(int fd, const char *buf, size_t n)
 static int dry_send(mio *m, const ctl_output *out)
 {
   struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
+  if (m->dry_time >= 0) {
+    ts.tv_sec = (time_t)m->dry_time;
+    ts.tv_nsec = (long)((m->dry_time - (double)ts.tv_sec) * 1e9 + 0.5);
+    if (ts.tv_nsec >= 1000000000L) {
+      ts.tv_sec++;
+      ts.tv_nsec -= 1000000000L;
+    }
+  } else {
+    clock_gettime(CLOCK_REALTIME, &ts);
+  }
   size_t used = 0;
   int sent = 0;
   for (int b = 0; b < m->nbus; b++)

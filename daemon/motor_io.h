@@ -27,6 +27,10 @@ mio *MIO_OpenDryRun(const jm_map *map, int fd, char *err, size_t err_len);
  * now on; io may be NULL. */
 mio *MIO_OpenFds(const jm_map *map, const int *fds, const cant_io *io, char *err, size_t err_len);
 void MIO_Close(mio *m);
+/* Dry run: stamp the candump lines with this time (s since the epoch)
+ * instead of the real-time clock; < 0 returns to the clock. For replays of
+ * recorded input, whose output must not depend on when they ran. */
+void MIO_SetDryRunTime(mio *m, double t);
 
 /* Sends each bus's frames of *out. Returns the number of frames handed to
  * the kernel (or written), the rest counted as dropped. */

@@ -74,3 +74,8 @@ add_test(NAME test_daemon_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)
 set_tests_properties(test_daemon_vcan PROPERTIES LABELS vcan TIMEOUT 600)
+# sim_replay: the golden crawl (offline through the controller, gpsd style)
+add_test(NAME test_replay_golden
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_golden.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_replay_golden PROPERTIES LABELS cli TIMEOUT 300)

@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Golden regression, gpsd style: the paper's crawl scenario
+(sim_replay/scenarios/paper-crawl.yaml) written as an LCM log of body
+states, run through the real controller offline (hexforced --input-log
+--dry-run: one tick per state at the log's times, so the output depends on
+the input alone), verified at the bus (hexforce-replay --verify-log), and
+compared with tests/data/paper-crawl.chk: the verifier's figures within a
+tolerance, and a sample of the frames exactly.
+
+  test_replay_golden.py BUILD_DIR SOURCE_DIR [--regenerate]
+
+--regenerate rewrites the .chk after a deliberate change and shows the diff."""
+import difflib
+import os
+import subprocess
+import sys
+import tempfile
+
+build, src = sys.argv[1], sys.argv[2]
+regenerate = "--regenerate" in sys.argv[3:]
+chk = os.path.join(src, "tests", "data", "paper-crawl.chk")
+REL, ABS = 1e-6, 1e-9
+SAMPLE = 997   # every 997th frame of the bus goes into the .chk
+
+
+def run(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode not in (0, 1):
+        sys.exit("FAIL %s: exit %d\n%s" % (" ".join(cmd), r.returncode, r.stderr))
+    return r
+
+
+with tempfile.TemporaryDirectory() as d:
+    cfg = os.path.join(d, "robot.yaml")
+    open(cfg, "w").write(open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read() +
+                         "\ndaemon:\n  auto_enable: true\n")
+    log, bus = os.path.join(d, "crawl.lcmlog"), os.path.join(d, "bus.candump")
+    scenario = os.path.join(src, "sim_replay", "scenarios", "paper-crawl.yaml")
+    run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+         "--write-log", log, "--cycles", "1", "--rate", "500"])
+    run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + bus, "--input-log", log])
+    v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+             "--verify-log", bus])
+    lines = ["# tests/data/paper-crawl.chk: the paper's crawl, one cycle at 500 Hz, through",
+             "# hexforced --input-log --dry-run, verified at the bus. Regenerate with",
+             "#   tests/test_replay_golden.py build . --regenerate"]
+    lines += [l for l in v.stdout.splitlines() if l.startswith("golden:")]
+    frames = open(bus).read().splitlines()
+    lines.append("golden: frames %d" % len(frames))
+    lines += ["frame %d: %s" % (i, frames[i]) for i in range(0, len(frames), SAMPLE)]
+    got = "\n".join(lines) + "\n"
+
+if regenerate:
+    old = open(chk).read() if os.path.exists(chk) else ""
+    sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), got.splitlines(True), chk, "new"))
+    open(chk, "w").write(got)
+    print("regenerated", chk)
+    sys.exit(0)
+
+want = open(chk).read().splitlines()
+have = got.splitlines()
+failures = []
+
+
+def parse(ls):
+    return {l.split(":", 1)[0] + ":" + l.split()[1] if l.startswith("golden:") else l.split(":", 1)[0]:
+            l for l in ls if not l.startswith("#")}
+
+
+w, h = parse(want), parse(have)
+for key, line in w.items():
+    if key not in h:
+        failures.append("missing: " + line)
+        continue
+    if line.startswith("golden:"):
+        a, b = float(line.split()[2]), float(h[key].split()[2])
+        if abs(a - b) > max(ABS, REL * abs(a)):
+            failures.append("%s: %s expected, %s now" % (key, a, b))
+    elif line != h[key]:
+        failures.append("%s differs:\n  expected %s\n  now      %s" % (key, line, h[key]))
+for key in h:
+    if key not in w:
+        failures.append("new: " + h[key])
+for f in failures:
+    print("FAIL " + f)
+if not failures:
+    print("ok   %d golden figures and %d sampled frames match %s" %
+          (sum(1 for k in w if k.startswith("golden")), sum(1 for k in w if k.startswith("frame")), chk))
+    fails = [l for l in want if l.startswith("golden: failed_checks")]
+    if fails and fails[0].split()[2] != "0":
+        print("FAIL the golden outcome itself has failed checks")
+        sys.exit(1)
+sys.exit(1 if failures else 0)
