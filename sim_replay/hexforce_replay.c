@@ -42,7 +42,7 @@
 typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
   const char *forces_csv, *trajectory_csv;
-  double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle;
+  double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup;
   int emulate, enable, verify, mute_motor;
   double max_gap;
 } options;
@@ -86,6 +86,8 @@ static void usage(FILE *f)
     "  --estop-at T      send an ESTOP command at T s\n"
     "  --mute-at M:T     motor M (0..17) stops answering at T s\n"
     "  --settle S        keep emulating and recording S s after the last state (0.3)\n"
+    "  --warmup S        first S s standing at the crawl's start pose (0): the robot\n"
+    "                    stands before it walks\n"
     "  --max-gap-ms MS   verify: largest gap between two setpoints of a motor (50,\n"
     "                    the daemon's default input timeout)\n");
 }
@@ -116,6 +118,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--rate")) o->rate = atof(v);
     else if (ARG("--cycles")) o->cycles = atof(v);
     else if (ARG("--settle")) o->settle = atof(v);
+    else if (ARG("--warmup")) o->warmup = atof(v);
     else if (ARG("--estop-at")) o->estop_at = atof(v);
     else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
     else if (ARG("--pause-at")) {
@@ -322,7 +325,8 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     fprintf(traj, "t,x,y,z,heading,phase,delta\n");
   }
 
-  const long n = lround(o->cycles * PC_Period(sc) * o->rate);
+  const long warm = lround(o->warmup * o->rate);
+  const long n = warm + lround(o->cycles * PC_Period(sc) * o->rate);
   const double period = 1.0 / o->rate;
   const double start = mono();
   long k = 0, published = 0, replies = 0, frames = 0;
@@ -331,9 +335,9 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   uint8_t buf[2048];
   while (!interrupted) {
     const double now = mono();
-    const double t = now - start;
+    const double t = now - start - o->warmup;   /* events count from the crawl's start */
     if (k < n && now >= start + k * period) {
-      const double tk = k * period;
+      const double tk = k < warm ? 0.0 : (k - warm) * period;   /* crawl time */
       const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
       hexforce_body_state_t m;
       pc_state st;
@@ -342,7 +346,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
         const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
         lcm_publish(lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
         published++;
-        if (traj)
+        if (traj && k >= warm)
           fprintf(traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
                   st.heading, PC_PhaseName(st.phase), st.delta);
       }

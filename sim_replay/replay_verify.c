@@ -137,6 +137,16 @@ static int cmp_double(const void *a, const void *b)
   return x < y ? -1 : x > y;
 }
 
+/* Time order. Among equal times order does not matter: the frames of one
+ * tick share a stamp only in a dry run, and ticks never share one. */
+static int cmp_record(const void *a, const void *b)
+{
+  const cdl_record *x = a, *y = b;
+  if (x->sec != y->sec)
+    return x->sec < y->sec ? -1 : 1;
+  return x->nsec < y->nsec ? -1 : x->nsec > y->nsec;
+}
+
 typedef struct {
   const hf_robot *rb;
   const jm_map *map;
@@ -150,7 +160,57 @@ typedef struct {
   double *last_cmd_t;     /* per motor */
   double *gaps;
   long ngaps, cap_gaps;
+  /* which state of the scenario each tick answers (matched by its angles) */
+  double (*scn_q)[JM_MOTORS];   /* joint angles of state c, computed on demand */
+  long scn_n, scn_cap;
+  long c_prev;
+  int have_c;
 } verifier;
+
+/* The joint angles of the scenario's state c (t = c / rate). */
+static const double *scenario_q(verifier *v, long c)
+{
+  while (v->scn_n <= c) {
+    if (v->scn_n == v->scn_cap) {
+      const long cap = v->scn_cap ? 2 * v->scn_cap : 4096;
+      void *nq = realloc(v->scn_q, sizeof *v->scn_q * (size_t)cap);
+      if (!nq)
+        return NULL;
+      v->scn_q = nq;
+      v->scn_cap = cap;
+    }
+    pc_state st;
+    PC_State(v->sc, v->rb, (double)v->scn_n / v->o->rate, &st);
+    double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+    kin_status ks[HF_LEGS];
+    int bad[HF_LEGS];
+    KIN_InverseAll(v->rb, (const double(*)[3])st.problem.feet, q, jac, ks, bad);
+    memcpy(v->scn_q[v->scn_n], q, sizeof v->scn_q[0]);
+    v->scn_n++;
+  }
+  return v->scn_q[c];
+}
+
+/* The state (index) in [lo, hi] whose angles are nearest the tick's; its
+ * largest angle difference in *dist. */
+static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double *dist)
+{
+  long best = -1;
+  *dist = INFINITY;
+  for (long c = lo < 0 ? 0 : lo; c <= hi; c++) {
+    const double *q = scenario_q(v, c);
+    if (!q)
+      break;
+    double d = 0;
+    for (int m = 0; m < JM_MOTORS && d < *dist; m++)
+      d = fmax(d, fabs(cmd[m].q - q[m]));
+    if (d < *dist) {
+      *dist = d;
+      best = c;
+    }
+  }
+  return best;
+}
 
 static void check_tick(verifier *v, const rv_cmd *cmd, double t)
 {
@@ -248,6 +308,25 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, bf);
   if (em > bm)
     fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em, bm);
+  /* which state of the scenario this tick answers: continuity is judged per
+   * state of input, so that input the daemon never saw (a stalled sender, a
+   * superseded state) is not taken for a jump */
+  double dist;
+  long c = match_state(v, cmd, v->have_c ? v->c_prev - 2 : 0,
+                       v->have_c ? v->c_prev + 200 : (long)(v->o->rate * 2), &dist);
+  if (c < 0 || dist > 2e-3) {   /* 2e-3 rad: a few position quantisation steps */
+    r->checks++;
+    fail(r, t, 0, "the angles match no state of the scenario nearby (nearest %.4f rad off)", dist);
+    v->have_prev = 0;
+    v->have_c = 0;
+    return;
+  }
+  const long dc = v->have_c ? c - v->c_prev : 1;
+  v->c_prev = c;
+  v->have_c = 1;
+  r->max_state_skip = dc > r->max_state_skip ? dc : r->max_state_skip;
+  if (v->have_prev && dc == 0)
+    return;   /* the same state as the tick before: nothing new to judge */
   /* continuity */
   if (v->have_prev) {
     int sw = 0;
@@ -258,6 +337,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
                      f[leg][2] - v->prev_f[leg][2]};
       change = fmax(change, norm3(d));
     }
+    change /= (double)(dc > 0 ? dc : 1);   /* per state of input */
     if (sw) {
       r->switches++;
       r->max_jump_switch = fmax(r->max_jump_switch, change);
@@ -313,25 +393,53 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
       fprintf(v.csv, ",loaded%d,fx%d,fy%d,fz%d", leg, leg, leg, leg);
     fprintf(v.csv, "\n");
   }
-  rv_cmd cmd[JM_MOTORS];
-  memset(cmd, 0, sizeof cmd);
-  double tick_t = -1;
+  /* read every record, then put them in time order: a recorder with one
+   * socket per interface writes each bus's frames in order, but not the
+   * buses' frames among each other */
+  size_t nrec = 0, cap = 1 << 15;
+  cdl_record *recs = malloc(cap * sizeof *recs);
   char line[512];
   long lineno = 0;
-  while (fgets(line, sizeof line, in)) {
+  while (recs && fgets(line, sizeof line, in)) {
     lineno++;
-    cdl_record rec;
     char why[128];
     if (line[0] == '\n' || line[0] == '#')
       continue;
-    if (CDL_Parse(line, &rec, why, sizeof why) != 0) {
+    if (nrec == cap) {
+      cap *= 2;
+      cdl_record *nr = realloc(recs, cap * sizeof *recs);
+      if (!nr) {
+        free(recs);
+        recs = NULL;
+        break;
+      }
+      recs = nr;
+    }
+    if (CDL_Parse(line, &recs[nrec], why, sizeof why) != 0) {
       snprintf(err, err_len, "%s:%ld: %s", path, lineno, why);
       fclose(in);
       if (v.csv)
         fclose(v.csv);
       free(v.gaps);
+      free(recs);
       return -1;
     }
+    nrec++;
+  }
+  fclose(in);
+  if (!recs) {
+    snprintf(err, err_len, "%s: out of memory", path);
+    if (v.csv)
+      fclose(v.csv);
+    free(v.gaps);
+    return -1;
+  }
+  qsort(recs, nrec, sizeof *recs, cmp_record);
+  rv_cmd cmd[JM_MOTORS];
+  memset(cmd, 0, sizeof cmd);
+  double tick_t = -1;
+  for (size_t ri = 0; ri < nrec; ri++) {
+    const cdl_record rec = recs[ri];
     rep->frames++;
     const int bus = JM_Bus((jm_map *)map, rec.ifname, 0.0, 0);
     if (bus < 0 || (rec.frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)) || rec.frame.len != 8)
@@ -380,8 +488,8 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
         double *ng = realloc(v.gaps, sizeof(double) * (size_t)v.cap_gaps);
         if (!ng) {
           snprintf(err, err_len, "out of memory");
-          fclose(in);
           free(v.gaps);
+          free(recs);
           return -1;
         }
         v.gaps = ng;
@@ -395,12 +503,14 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     }
     last_t[motor] = t;
   }
-  int any = 0;
+  /* the last tick is checked only if whole: a recording that ends in the
+   * middle of a tick says nothing about the daemon */
+  int all = 1;
   for (int m = 0; m < JM_MOTORS; m++)
-    any |= cmd[m].have;
-  if (any)
+    all &= cmd[m].have;
+  if (all)
     check_tick(&v, cmd, tick_t);
-  fclose(in);
+  free(recs);
   if (v.csv)
     fclose(v.csv);
   if (v.ngaps > 0) {
@@ -408,6 +518,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     rep->gap_median = v.gaps[v.ngaps / 2];
   }
   free(v.gaps);
+  free(v.scn_q);
   rep->checks++;
   if (rep->gap_max > o->max_gap)
     fail(rep, rep->last_t, rep->gap_worst_motor / 3 + 1,
@@ -446,6 +557,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "  %-34s %.3f N at %d switches; within a phase %.3f N (ratio %.2f)\n",
           "max force jump at a phase switch", r->max_jump_switch, r->switches, r->max_change_within,
           r->max_change_within > 0 ? r->max_jump_switch / r->max_change_within : 0);
+  fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
+          "most input states one tick moved on", r->max_state_skip);
   fprintf(out, "  %-34s median %.2f ms, max %.2f ms (motor %d)\n", "setpoint interval per motor",
           r->gap_median * 1e3, r->gap_max * 1e3, r->gap_worst_motor);
   fprintf(out, "  %-34s %ld of %ld passed\n", "checks", r->checks - r->failed_checks, r->checks);

@@ -14,7 +14,11 @@
  *   friction      |f_t| <= mu f_z, and contact f_z >= 0 (same bound);
  *   torque        |tau| <= tau_max (plus one quantisation step);
  *   continuity    the largest force change at a phase switch <= 1.5 x the
- *                 largest change between two ticks within a phase;
+ *                 largest change between two ticks within a phase, both per
+ *                 state of input: each tick is matched (by its angles) to
+ *                 the scenario state it answers, so that states the daemon
+ *                 never saw (a stalled sender) do not count as a jump; a
+ *                 tick that matches no state fails;
  *   completeness  every motor in every tick, no gap between two setpoints
  *                 of a motor longer than max_gap, nothing non-finite.
  *
@@ -51,6 +55,7 @@ typedef struct {
   double max_tau_ratio;                     /* |tau| / tau_max */
   double max_jump_switch, max_change_within;
   int switches;
+  long max_state_skip;                      /* states of input between two ticks, at most */
   double gap_median, gap_max;               /* between setpoints of one motor, s */
   int gap_worst_motor;
   long checks, failed_checks;
