@@ -114,7 +114,10 @@ void CTL_BodyState(controller *c, const void *data, int len, double now)
                        now - c->body_rx_time <= c->set.input_timeout_s;
   fd_problem p;
   if (BIN_Convert(&msg, c->last_seq, have_seq, c->set.quaternion_tolerance, &p, &v) != BIN_OK) {
-    c->body_verdict = v;
+    /* a duplicate or an older state (multicast may repeat or reorder) is
+     * dropped and counted, but it says nothing against the newest one */
+    if (v.reason != BIN_R_SEQ)
+      c->body_verdict = v;
     count_reject(c, &v, now);
     return;
   }

@@ -22,6 +22,7 @@ void PC_SetPaperDefaults(pc_scenario *sc)
   const double load[6] = {-5.0, 10.0, -250.0, 3.0, 1.0, 2.0};
   memcpy(sc->load, load, sizeof load);
   sc->smooth_delta = 0;
+  sc->stand = 0;
 }
 
 double PC_Period(const pc_scenario *sc)
@@ -77,8 +78,40 @@ static void foothold(const pc_scenario *sc, const hf_robot *rb, int j, double t_
   nominal_foot_world(sc, rb, j, t_land + 0.5 * stance, w);
 }
 
+static void stand_state(const pc_scenario *sc, const hf_robot *rb, pc_state *st)
+{
+  double pos[3], hd;
+  body_pose(sc, 0.0, pos, &hd);
+  const double h = rb->l1 + rb->l3;
+  st->phase = PC_TRIPOD_A;
+  st->delta = 1.0;
+  memcpy(st->body, pos, sizeof pos);
+  st->body[2] = h;
+  st->heading = hd;
+  fd_problem *pb = &st->problem;
+  memcpy(pb->load, sc->load, sizeof pb->load);
+  memset(pb->latched, 0, sizeof pb->latched);
+  pb->delta = 1.0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    double w[2];
+    nominal_foot_world(sc, rb, j, 0.0, w);
+    const double dx = w[0] - pos[0], dy = w[1] - pos[1];
+    pb->feet[j][0] = cos(hd) * dx + sin(hd) * dy;
+    pb->feet[j][1] = -sin(hd) * dx + cos(hd) * dy;
+    pb->feet[j][2] = -h;
+    pb->mode[j] = HF_MODE_STANCE;
+    st->feet_world[j][0] = w[0];
+    st->feet_world[j][1] = w[1];
+    st->feet_world[j][2] = 0.0;
+  }
+}
+
 void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
 {
+  if (sc->stand) {
+    stand_state(sc, rb, st);
+    return;
+  }
   const double period = PC_Period(sc);
   const double cycle_start = floor(t / period) * period;
   const double u = (t - cycle_start) / sc->tp;   /* 0 .. 22 */

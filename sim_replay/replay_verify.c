@@ -202,11 +202,13 @@ static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double
     if (!q)
       break;
     double d = 0;
-    for (int m = 0; m < JM_MOTORS && d < *dist; m++)
+    for (int m = 0; m < JM_MOTORS; m++)
       d = fmax(d, fabs(cmd[m].q - q[m]));
     if (d < *dist) {
       *dist = d;
       best = c;
+    } else if (*dist <= 2e-3 && d > *dist + 1e-2) {
+      break;   /* past the match: the angles only move away from here */
     }
   }
   return best;
@@ -288,6 +290,13 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     if (f[leg][2] < -lbf)
       fail(r, t, leg + 1, "pulls: f_z = %.3f N (bound %.3f)", f[leg][2], lbf);
   }
+  int nloaded = 0;
+  for (int leg = 0; leg < HF_LEGS; leg++)
+    nloaded += role[leg];
+  if (r->loaded_ticks == 1 || nloaded < r->min_loaded_legs)
+    r->min_loaded_legs = nloaded;
+  if (nloaded > r->max_loaded_legs)
+    r->max_loaded_legs = nloaded;
   /* equilibrium against the scenario's load */
   double ef = 0, em = 0;
   for (int k = 0; k < 3; k++) {
@@ -312,8 +321,17 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
    * state of input, so that input the daemon never saw (a stalled sender, a
    * superseded state) is not taken for a jump */
   double dist;
-  long c = match_state(v, cmd, v->have_c ? v->c_prev - 2 : 0,
-                       v->have_c ? v->c_prev + 200 : (long)(v->o->rate * 2), &dist);
+  /* forwards first (ties go to the earliest: a still scenario stays put) */
+  long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
+                       v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
+  if (v->have_c && dist > 2e-3) {
+    double back;
+    const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
+    if (back < dist) {
+      c = cb;
+      dist = back;
+    }
+  }
   if (c < 0 || dist > 2e-3) {   /* 2e-3 rad: a few position quantisation steps */
     r->checks++;
     fail(r, t, 0, "the angles match no state of the scenario nearby (nearest %.4f rad off)", dist);
@@ -557,6 +575,7 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "  %-34s %.3f N at %d switches; within a phase %.3f N (ratio %.2f)\n",
           "max force jump at a phase switch", r->max_jump_switch, r->switches, r->max_change_within,
           r->max_change_within > 0 ? r->max_jump_switch / r->max_change_within : 0);
+  fprintf(out, "  %-34s %d to %d\n", "loaded legs per tick", r->min_loaded_legs, r->max_loaded_legs);
   fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
           "most input states one tick moved on", r->max_state_skip);
   fprintf(out, "  %-34s median %.2f ms, max %.2f ms (motor %d)\n", "setpoint interval per motor",
@@ -576,6 +595,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "golden: max_tau_ratio %.6f\n", r->max_tau_ratio);
   fprintf(out, "golden: max_jump_switch %.6f\n", r->max_jump_switch);
   fprintf(out, "golden: max_change_within %.6f\n", r->max_change_within);
+  fprintf(out, "golden: min_loaded_legs %d\n", r->min_loaded_legs);
+  fprintf(out, "golden: max_loaded_legs %d\n", r->max_loaded_legs);
   fprintf(out, "golden: failed_checks %ld\n", r->failed_checks);
   fprintf(out, "verify: %s\n", r->failed_checks ? "FAILED" : "all checks passed");
 }

@@ -105,6 +105,16 @@ int SCF_Load(const char *path, pc_scenario *out, char *err, size_t err_len)
       else
         rc = fail(err, err_len, path, v, key, "expected linear or smooth");
     }
+    if (rc == 0 && !strcmp(key, "gait")) {
+      known = 1;
+      const char *g = v && v->type == YAML_SCALAR_NODE ? (const char *)v->data.scalar.value : "";
+      if (!strcmp(g, "crawl"))
+        sc.stand = 0;
+      else if (!strcmp(g, "stand"))
+        sc.stand = 1;
+      else
+        rc = fail(err, err_len, path, v, key, "expected crawl or stand");
+    }
     if (rc == 0 && !strcmp(key, "name"))
       known = 1;
     if (rc == 0 && !known)

@@ -79,3 +79,9 @@ add_test(NAME test_replay_golden
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_golden.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_replay_golden PROPERTIES LABELS cli TIMEOUT 300)
+# The crawl and its faults through hexforced on vcan (label integration: run
+# natively where vcan exists, else in tests/vm, by scripts/test).
+add_test(NAME test_integration
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_integration PROPERTIES LABELS integration TIMEOUT 900)

@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""Integration (CTest label `integration`): hexforced on vcan, fed by
+hexforce-replay (which answers as the drives and records the bus), inside a
+network namespace of this test's own with its own can0..can5 and lo.
+Judged by the bus and the daemon's log:
+
+  crawl        one gait cycle: every check of the verifier passes
+  stand        six legs standing (the exact QP every tick): every check passes
+  literal      the paper's literal limits: SAFE with reason infeasible, damping
+  stale        the input stops mid-cycle: SAFE (stale), damping, and back
+  estop        an e-stop mid-cycle: only disable frames after it, latched
+  silent       a motor stops answering: SAFE naming it, damping
+  bus          an interface goes down and comes back: SAFE, then RUNNING
+
+Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
+(HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
+timeouts are 250 ms and the gap limit 300 ms: behaviour, not timing.
+
+Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]"""
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+build, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+only = sys.argv[3:]
+if os.environ.get("HEXFORCE_TEST_NETNS") != "1":
+    os.execvpe("unshare", ["unshare", "-n", sys.executable] + sys.argv,
+               dict(os.environ, HEXFORCE_TEST_NETNS="1"))
+
+in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
+subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
+if shutil.which("modprobe"):   # the VM loads vcan itself
+    subprocess.run(["modprobe", "vcan"], capture_output=True)
+IFS = ["can%d" % i for i in range(6)]
+for n in IFS:
+    subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
+    subprocess.run(["ip", "link", "set", n, "up"], check=True)
+
+passes, failures = [], []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+RATE = 500
+GAP_MS = 300 if in_vm else 50
+
+
+def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
+    path = os.path.join(tmp, name + ".yaml")
+    text = open(os.path.join(src, "config", base)).read()
+    text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n" % RATE
+    if in_vm:
+        text += "  input_timeout_ms: 250\n  motor_timeout_ms: 250\n"
+    open(path, "w").write(text + extra)
+    return path
+
+
+def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, cycles="0.6"):
+    """hexforced + hexforce-replay; returns (replay rc, replay stdout, daemon log, bus file)."""
+    cfg = config(tmp, name, base, extra)
+    bus = os.path.join(tmp, name + ".candump")
+    err = open(os.path.join(tmp, name + ".log"), "w")
+    d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=err)
+    time.sleep(0.5)
+    cmd = [os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
+           "--cycles", cycles, "--enable", "--emulate", "--warmup", "1", "--record", bus,
+           "--verify", "--max-gap-ms", str(GAP_MS)] + args
+    th = None
+    if during:
+        th = threading.Thread(target=during, daemon=True)
+        th.start()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    if th:
+        th.join()
+    d.send_signal(signal.SIGTERM)
+    rc = d.wait(timeout=10)
+    err.close()
+    log = open(err.name).read()
+    check(rc == 0, "%s: hexforced exits 0 on SIGTERM" % name)
+    return r.returncode, r.stdout, log, bus
+
+
+def bus_kinds(bus):
+    """The daemon's frames in time order: 'cmd', 'fc', 'fd' (replies skipped)."""
+    out = []
+    for line in open(bus):
+        p = line.split()
+        if len(p) < 3:
+            continue
+        cid, data = p[2].split("#")
+        if not 1 <= int(cid, 16) <= 3:
+            continue
+        out.append((float(p[0].strip("()")),
+                    "fc" if data.endswith("FFFFFFFFFFFFFC") and data.startswith("FFFFFFFF") else
+                    "fd" if data.startswith("FFFFFFFFFFFFFF") else "cmd", data))
+    out.sort()
+    return [(k, d) for _, k, d in out]
+
+
+def golden(out, key):
+    m = re.search(r"^golden: %s (\S+)$" % key, out, re.M)
+    return float(m.group(1)) if m else None
+
+
+def is_damping(data, kd=1.0):
+    d = bytes.fromhex(data)
+    kp = ((d[3] & 0xF) << 8) | d[4]
+    kdu = (d[5] << 4) | (d[6] >> 4)
+    t = ((d[6] & 0xF) << 8) | d[7]
+    return kp == 0 and abs(kdu * 5.0 / 4095 - kd) < 0.002 and t in (2047, 2048)
+
+
+def main():
+    tmp = tempfile.mkdtemp(prefix="hexforce-int-")
+    scen = os.path.join(src, "sim_replay", "scenarios")
+    want = lambda n: not only or n in only  # noqa: E731
+    try:
+        if want("crawl"):
+            print("-- crawl: one gait cycle")
+            rc, out, log, bus = run(tmp, "crawl", ["--scenario", os.path.join(scen, "paper-crawl.yaml")], cycles="1")
+            check(rc == 0 and "verify: all checks passed" in out,
+                  "crawl: every check passed (%s checks, equilibrium error %s N)"
+                  % (re.search(r"checks\s+(.*)", out).group(1) if "checks" in out else "?",
+                     golden(out, "max_force_err")))
+            check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen")
+        if want("stand"):
+            print("-- stand: six legs, the exact QP")
+            rc, out, log, bus = run(tmp, "stand", ["--scenario", os.path.join(scen, "paper-stand.yaml")])
+            check(rc == 0 and "verify: all checks passed" in out, "stand: every check passed")
+            check(golden(out, "min_loaded_legs") == 6 and golden(out, "max_loaded_legs") == 6,
+                  "stand: six legs loaded in every tick")
+        if want("literal"):
+            print("-- literal: the paper's literal parameters (tau_max 10 N m)")
+            rc, out, log, bus = run(tmp, "literal", [], base="paper-hexapod.yaml", cycles="0.3")
+            check(re.search(r"RUNNING -> SAFE: infeasible for \d+ ticks", log) is not None,
+                  "literal: SAFE with reason infeasible")
+            kinds = bus_kinds(bus)
+            cmds = [d for k, d in kinds if k == "cmd"]
+            check(len(cmds) > 100 and all(is_damping(d) for d in cmds[-100:]),
+                  "literal: damping on the bus (%d setpoints, the last 100 damping)" % len(cmds))
+            check(golden(out, "loaded_ticks") == 0, "literal: no tick with forces reached the bus")
+        if want("stale"):
+            print("-- stale: the input stops for 0.6 s mid-cycle")
+            rc, out, log, bus = run(tmp, "stale", ["--pause-at", "1.0:0.6"], extra="  auto_recover: true\n",
+                                    cycles="0.6")
+            check("RUNNING -> SAFE: stale input" in log, "stale: SAFE with reason stale input")
+            check("SAFE -> RUNNING: auto_recover" in log, "stale: back to RUNNING when input returns")
+            check((golden(out, "damping_ticks") or 0) > 10, "stale: damping ticks on the bus (%s)" % golden(out, "damping_ticks"))
+            check(rc == 0, "stale: every other check passed %s" % re.findall(r"FAIL .*", out)[:3])
+        if want("estop"):
+            print("-- estop: an e-stop mid-cycle")
+            rc, out, log, bus = run(tmp, "estop", ["--estop-at", "1.0"], cycles="0.5")
+            check("-> ESTOP: estop command" in log, "estop: ESTOP on the command")
+            kinds = [k for k, _ in bus_kinds(bus)]
+            last_cmd = max(i for i, k in enumerate(kinds) if k == "cmd")
+            first_fd_after = next((i for i in range(last_cmd, len(kinds)) if kinds[i] == "fd"), None)
+            check(first_fd_after is not None and all(k == "fd" for k in kinds[last_cmd + 1:]),
+                  "estop: after it only disable frames (%d of them)" % (len(kinds) - last_cmd - 1))
+            check("-> ESTOP" in log and re.search(r"ESTOP -> (RUNNING|SAFE)", log) is None,
+                  "estop: latched until shutdown")
+        if want("silent"):
+            print("-- silent: motor 4 stops answering")
+            rc, out, log, bus = run(tmp, "silent", ["--mute-at", "4:1.0"], cycles="0.5")
+            check(re.search(r"RUNNING -> SAFE: motor 4 \(leg 2 femur, can1\) (silent|never)", log) is not None,
+                  "silent: SAFE naming motor 4 (leg 2 femur, can1)")
+            cmds = [d for k, d in bus_kinds(bus) if k == "cmd"]
+            check(all(is_damping(d) for d in cmds[-90:]), "silent: damping to every motor at the end")
+        if want("bus"):
+            print("-- bus: can2 down for 0.5 s, then up")
+
+            def flap():
+                time.sleep(2.0)   # 1 s warm-up, then 1 s of crawl
+                subprocess.run(["ip", "link", "set", "can2", "down"], check=True)
+                time.sleep(0.5)
+                subprocess.run(["ip", "link", "set", "can2", "up"], check=True)
+            rc, out, log, bus = run(tmp, "bus", [], extra="  auto_recover: true\n", during=flap, cycles="1")
+            check(re.search(r"RUNNING -> SAFE: (bus can2 down|motor \d+ \(leg 3 [a-z ]+, can2\))", log) is not None,
+                  "bus: SAFE when can2 goes down (%s)" % (re.findall(r"RUNNING -> SAFE: [^(]*", log)[:1]))
+            check("SAFE -> RUNNING: auto_recover" in log, "bus: RUNNING again once can2 is back%s"
+                  % ("" if "SAFE -> RUNNING" in log else "\n" + log[-1500:]))
+    finally:
+        if not failures:
+            shutil.rmtree(tmp, ignore_errors=True)
+        else:
+            print("kept", tmp)
+    print("%d passed, %d failed" % (len(passes), len(failures)))
+    sys.exit(1 if failures else 0)
+
+
+main()
