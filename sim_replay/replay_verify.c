@@ -339,6 +339,9 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     v->have_c = 0;
     return;
   }
+  if (r->first_state < 0)
+    r->first_state = c;
+  r->last_state = c;
   const long dc = v->have_c ? c - v->c_prev : 1;
   v->c_prev = c;
   v->have_c = 1;
@@ -381,6 +384,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   memset(rep, 0, sizeof *rep);
   rep->min_friction_margin = INFINITY;
   rep->first_t = -1;
+  rep->first_state = -1;
   FILE *in = fopen(path, "r");
   if (!in) {
     snprintf(err, err_len, "%s: %s", path, strerror(errno));
@@ -453,6 +457,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     return -1;
   }
   qsort(recs, nrec, sizeof *recs, cmp_record);
+  rep->states_per_cycle = PC_Period(sc) * o->rate;
   rv_cmd cmd[JM_MOTORS];
   memset(cmd, 0, sizeof cmd);
   double tick_t = -1;
@@ -575,6 +580,9 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "  %-34s %.3f N at %d switches; within a phase %.3f N (ratio %.2f)\n",
           "max force jump at a phase switch", r->max_jump_switch, r->switches, r->max_change_within,
           r->max_change_within > 0 ? r->max_jump_switch / r->max_change_within : 0);
+  fprintf(out, "  %-34s %.2f (states %ld to %ld of the scenario)\n", "gait cycles verified",
+          r->first_state >= 0 ? (double)(r->last_state - r->first_state) / r->states_per_cycle : 0.0,
+          r->first_state, r->last_state);
   fprintf(out, "  %-34s %d to %d\n", "loaded legs per tick", r->min_loaded_legs, r->max_loaded_legs);
   fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
           "most input states one tick moved on", r->max_state_skip);

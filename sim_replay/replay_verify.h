@@ -56,7 +56,9 @@ typedef struct {
   double max_jump_switch, max_change_within;
   int switches;
   long max_state_skip;
-  int min_loaded_legs, max_loaded_legs;     /* over the ticks with forces */                      /* states of input between two ticks, at most */
+  int min_loaded_legs, max_loaded_legs;     /* over the ticks with forces */
+  long first_state, last_state;             /* scenario states the ticks answered */
+  double states_per_cycle;                      /* states of input between two ticks, at most */
   double gap_median, gap_max;               /* between setpoints of one motor, s */
   int gap_worst_motor;
   long checks, failed_checks;
