@@ -23,6 +23,8 @@ void PC_SetPaperDefaults(pc_scenario *sc)
   memcpy(sc->load, load, sizeof load);
   sc->smooth_delta = 0;
   sc->stand = 0;
+  sc->dynamic_load = 0;
+  sc->mass = 250.0 / 9.81;   /* the paper's 250 N of weight */
 }
 
 double PC_Period(const pc_scenario *sc)
@@ -141,6 +143,17 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
   st->heading = hd;
   fd_problem *pb = &st->problem;
   memcpy(pb->load, sc->load, sizeof pb->load);
+  if (sc->dynamic_load) {
+    /* F = m (g - a) in the body frame (x along the path, y to the circle's
+     * centre): centripetal v^2 / R to the left, z'' = -A pi^2 sin(pi t) */
+    const double g = 9.81;
+    const double ay = sc->speed * sc->speed / sc->radius;
+    const double az = -sc->amplitude * HF_PI * HF_PI * sin(HF_PI * t);
+    pb->load[0] = 0.0;
+    pb->load[1] = -sc->mass * ay;
+    pb->load[2] = -sc->mass * (g + az);
+    pb->load[3] = pb->load[4] = pb->load[5] = 0.0;
+  }
   pb->delta = delta;
 
   for (int j = 0; j < HF_LEGS; j++) {

@@ -24,6 +24,9 @@ typedef struct {
   double step_height;  /* swing arc height, m */
   double load[6];      /* F, M on the body (the paper's -5, 10, -250, 3, 1, 2) */
   int smooth_delta;    /* 0: delta linear (the paper); 1: smoothstep */
+  int dynamic_load;    /* 1: the load is m (g - a) of the trajectory, no moment;
+                        * 0: the constant F, M of `load` */
+  double mass;         /* kg, for the dynamic load */
   int stand;           /* 1: no gait: all six legs in stance at their nominal
                         * footholds, the body still at its t = 0 pose */
 } pc_scenario;

@@ -297,26 +297,6 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     r->min_loaded_legs = nloaded;
   if (nloaded > r->max_loaded_legs)
     r->max_loaded_legs = nloaded;
-  /* equilibrium against the scenario's load */
-  double ef = 0, em = 0;
-  for (int k = 0; k < 3; k++) {
-    ef = fmax(ef, fabs(F[k] + v->sc->load[k]));
-    em = fmax(em, fabs(M[k] + v->sc->load[3 + k]));
-  }
-  if (ef > r->max_force_err) {
-    r->max_force_err = ef;
-    r->bound_at_max_force = bf;
-  }
-  if (em > r->max_moment_err) {
-    r->max_moment_err = em;
-    r->bound_at_max_moment = bm;
-  }
-  r->max_err_over_bound = fmax(r->max_err_over_bound, fmax(ef / bf, em / bm));
-  r->checks += 2;
-  if (ef > bf)
-    fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, bf);
-  if (em > bm)
-    fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em, bm);
   /* which state of the scenario this tick answers: continuity is judged per
    * state of input, so that input the daemon never saw (a stalled sender, a
    * superseded state) is not taken for a jump */
@@ -346,6 +326,36 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   v->c_prev = c;
   v->have_c = 1;
   r->max_state_skip = dc > r->max_state_skip ? dc : r->max_state_skip;
+  /* the state's own load (constant, or m (g - a) from the trajectory) and
+   * leg modes */
+  pc_state scn;
+  PC_State(v->sc, rb, (double)c / v->o->rate, &scn);
+  int role_mismatch = 0;
+  for (int leg = 0; leg < HF_LEGS; leg++)
+    role_mismatch |= role[leg] != (scn.problem.mode[leg] != HF_MODE_SWING);
+  r->checks++;
+  if (role_mismatch)
+    fail(r, t, 0, "the legs' roles (swing gains or torque) differ from the scenario's modes%s", "");
+  /* equilibrium against the scenario's load */
+  double ef = 0, em = 0;
+  for (int k = 0; k < 3; k++) {
+    ef = fmax(ef, fabs(F[k] + scn.problem.load[k]));
+    em = fmax(em, fabs(M[k] + scn.problem.load[3 + k]));
+  }
+  if (ef > r->max_force_err) {
+    r->max_force_err = ef;
+    r->bound_at_max_force = bf;
+  }
+  if (em > r->max_moment_err) {
+    r->max_moment_err = em;
+    r->bound_at_max_moment = bm;
+  }
+  r->max_err_over_bound = fmax(r->max_err_over_bound, fmax(ef / bf, em / bm));
+  r->checks += 2;
+  if (ef > bf)
+    fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, bf);
+  if (em > bm)
+    fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em, bm);
   if (v->have_prev && dc == 0)
     return;   /* the same state as the tick before: nothing new to judge */
   /* continuity */

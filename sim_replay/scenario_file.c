@@ -61,6 +61,7 @@ int SCF_Load(const char *path, pc_scenario *out, char *err, size_t err_len)
   struct { const char *key; double *field; double lo, hi; } nums[] = {
     {"radius", &sc.radius, 0.1, 1000}, {"speed", &sc.speed, 0, 5}, {"amplitude", &sc.amplitude, 0, 0.2},
     {"tp", &sc.tp, 0.01, 10}, {"reach", &sc.reach, 0, 1}, {"step_height", &sc.step_height, 0, 0.5},
+    {"mass", &sc.mass, 0.1, 1000},
   };
   for (yaml_node_pair_t *p = root ? root->data.mapping.pairs.start : NULL;
        rc == 0 && root && p < root->data.mapping.pairs.top; p++) {
@@ -104,6 +105,16 @@ int SCF_Load(const char *path, pc_scenario *out, char *err, size_t err_len)
         sc.smooth_delta = 1;
       else
         rc = fail(err, err_len, path, v, key, "expected linear or smooth");
+    }
+    if (rc == 0 && !strcmp(key, "load_model")) {
+      known = 1;
+      const char *g = v && v->type == YAML_SCALAR_NODE ? (const char *)v->data.scalar.value : "";
+      if (!strcmp(g, "constant"))
+        sc.dynamic_load = 0;
+      else if (!strcmp(g, "dynamic"))
+        sc.dynamic_load = 1;
+      else
+        rc = fail(err, err_len, path, v, key, "expected constant or dynamic");
     }
     if (rc == 0 && !strcmp(key, "gait")) {
       known = 1;
