@@ -234,8 +234,8 @@ static void disable_all(controller *c, double now, ctl_output *out)
 
 /* Damping for motor m, joint side: no stiffness, no torque, Kd only; q at
  * the measured position so that a drive that applies Kp anyway holds still.
- * A CiA 402 drive in cyclic synchronous torque ignores gains: there the
- * damping is the torque -Kd qd from its last reported velocity. */
+ * (A CiA 402 drive takes no gains: encode_all turns the Kd into the torque
+ * -Kd qd from its last reported velocity.) */
 static motor_setpoint damping(const controller *c, int m)
 {
   motor_setpoint sp = {0.0, 0.0, 0.0, c->set.damping_kd, 0.0};
@@ -244,8 +244,7 @@ static motor_setpoint damping(const controller *c, int m)
     JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
     if (isfinite(joint.q))
       sp.q = joint.q;
-    if (c->map.motors[m].driver == &MOT_DRIVER_CIA402 && isfinite(joint.qd))
-      sp.tau = -c->set.damping_kd * joint.qd;
+
   }
   return sp;
 }
@@ -273,16 +272,33 @@ static void mode_setpoints(controller *c, motor_setpoint sp[JM_MOTORS])
 
 /* Encodes sp (joint side) for every motor: joint torque limits first, a
  * non-finite setpoint replaced by damping, then the drive's own ranges. */
-static void encode_all(controller *c, const motor_setpoint sp[JM_MOTORS], ctl_output *out)
+static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOTORS],
+                       ctl_output *out)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &c->map.motors[m];
+    /* a CiA 402 node enabled on this tick already got its RPDO1 (shutdown)
+     * with the enable frames: a second one would say nothing new */
+    if (jm->driver == &MOT_DRIVER_CIA402 && c->motors_enabled && c->enable_time == now) {
+      c->sent[m] = (motor_setpoint){0.0, 0.0, 0.0, 0.0, 0.0};
+      c->clamped[m] = MOT_NOT_ENABLED;
+      continue;
+    }
     motor_setpoint js = sp[m];
     unsigned clamp = 0;
     if (!(isfinite(js.q) && isfinite(js.qd) && isfinite(js.kp) && isfinite(js.kd) &&
           isfinite(js.tau))) {
       js = damping(c, m);
       c->setpoints_replaced++;
+    }
+    /* a CiA 402 drive in cyclic synchronous torque takes no gains: the
+     * position loop of a swing leg (and any Kd) is closed here, on its last
+     * reported position and velocity */
+    if (jm->driver == &MOT_DRIVER_CIA402 && c->heard[m] && (js.kp != 0.0 || js.kd != 0.0)) {
+      motor_feedback joint;
+      JM_ToJoint(jm, &c->feedback[m], &joint);
+      if (isfinite(joint.q) && isfinite(joint.qd))
+        js.tau += js.kp * (js.q - joint.q) + js.kd * (js.qd - joint.qd);
     }
     const double lim = c->robot.leg[m / 3].tau_max[m % 3];
     if (js.tau > lim || js.tau < -lim) {
@@ -523,7 +539,7 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
       for (int m = 0; m < JM_MOTORS; m++)
         sp[m] = damping(c, m);
     }
-    encode_all(c, sp, out);
+    encode_all(c, now, sp, out);
   } else {
     if (c->motors_enabled || now - c->last_disable_time >= 1.0 / c->set.status_hz)
       disable_all(c, now, out);   /* on entry, then at the status rate: a rebooted drive stays off */
@@ -574,7 +590,7 @@ void CTL_Shutdown(controller *c, double now, int phase, ctl_output *out)
       motor_setpoint sp[JM_MOTORS];
       for (int m = 0; m < JM_MOTORS; m++)
         sp[m] = damping(c, m);
-      encode_all(c, sp, out);
+      encode_all(c, now, sp, out);
     }
   } else {
     disable_all(c, now, out);

@@ -37,10 +37,13 @@
 #endif
 
 #define EXIT_CONFIG 2
-/* Packets handled per gap between ticks: 32 k/s at 500 Hz, so a flood of
- * ten times the loop rate drains, while a burst cannot overrun the tick
- * (the rest waits in the socket, or the kernel drops it). */
-#define LCM_DRAIN_MAX 64
+/* Between ticks LCM is drained until the socket is empty, in batches of
+ * LCM_DRAIN_BATCH, for at most LCM_DRAIN_SHARE of a period: a backlog after
+ * a stall is cleared at once (else every tick would answer an old state
+ * while newer ones wait behind it), and a flood cannot overrun the tick (the
+ * rest waits in the socket, or the kernel drops it). */
+#define LCM_DRAIN_BATCH 32
+#define LCM_DRAIN_SHARE 0.25
 
 static volatile sig_atomic_t stop_signal;
 
@@ -446,8 +449,15 @@ int main(int argc, char **argv)
     LST_Wake(&loop_stats, now - next > 0 ? now - next : 0.0);
 
     /* between ticks: input, without blocking */
-    if (LIO_Drain(lcm, LCM_DRAIN_MAX, now) < 0)
-      lcm_failed = 1;
+    {
+      const double drain_until = now + LCM_DRAIN_SHARE * period;
+      int got;
+      do {
+        got = LIO_Drain(lcm, LCM_DRAIN_BATCH, now);
+        if (got < 0)
+          lcm_failed = 1;
+      } while (got == LCM_DRAIN_BATCH && SYS_Now() < drain_until);
+    }
     MIO_Receive(io, &ctl, now);
     MIO_Health(io, health);
     if (ctl.tick + 1 == o.stall_tick) {

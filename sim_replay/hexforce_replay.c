@@ -4,9 +4,12 @@
  *
  *   play     publish the crawl's body states on LCM in real time (or write
  *            them as an LCM log, --write-log, for lcm-logplayer);
- *   emulate  answer every MIT setpoint on the joint map's interfaces as the
- *            drive would (6-byte reply, position following the command),
- *            with faults on request (a motor that goes silent);
+ *   emulate  answer as the joint map's drives would: MIT (a 6-byte reply to
+ *            every setpoint, position following the command) and CiA 402
+ *            (NMT, the 0x6060 SDO, the statusword state machine driven by
+ *            the controlword, TPDO1/TPDO2 at every SYNC with the positions
+ *            of the state sent last, heartbeats at 10 Hz), with faults on
+ *            request (a motor that goes silent);
  *   record   the bus as a candump log (--record FILE) and every LCM message
  *            (the daemon's output) as an LCM log (--record-lcm FILE);
  *   verify   decode every setpoint frame of a candump log, recover the
@@ -271,6 +274,56 @@ static int mit_reply(const jm_motor *m, const hf_can_frame *cmd, hf_can_frame *r
   return 1;
 }
 
+/* A CiA 402 drive as the emulator keeps it. */
+typedef struct {
+  uint8_t nmt;          /* 0x7F pre-operational, 0x05 operational, 0x04 stopped */
+  uint16_t statusword;  /* 0x40 switch on disabled, 0x21 ready, 0x23 switched on, 0x27 enabled */
+  uint16_t controlword;
+  int16_t torque;       /* per mille, as commanded */
+  int mode;             /* 0x6060 as written */
+} cia_drive;
+
+/* The statusword after controlword cw (design.md section 5). */
+static uint16_t cia_next_statusword(uint16_t sw, uint16_t prev_cw, uint16_t cw)
+{
+  if ((sw & 0x4F) == 0x08)   /* fault: only a rising edge on bit 7 leaves it */
+    return (cw & 0x80) && !(prev_cw & 0x80) ? 0x40 : sw;
+  if (!(cw & 0x02))
+    return 0x40;   /* disable voltage */
+  if ((cw & 0x87) == 0x06)
+    return 0x21;   /* shutdown: ready to switch on */
+  if ((cw & 0x8F) == 0x07)
+    return (sw == 0x21 || sw == 0x23 || sw == 0x27) ? 0x23 : sw;   /* switch on */
+  if ((cw & 0x8F) == 0x0F)
+    return sw == 0x23 || sw == 0x27 ? 0x27 : sw == 0x21 ? 0x23 : sw;   /* enable operation */
+  return sw;
+}
+
+static void put_le(uint8_t *p, uint32_t v, int n)
+{
+  for (int i = 0; i < n; i++)
+    p[i] = (uint8_t)(v >> (8 * i));
+}
+
+/* Writes a frame the emulator sent into the bus record (the recorder does
+ * not hear its own socket). */
+static void record_sent(FILE *rec, const char *ifname, const hf_can_frame *f)
+{
+  if (!rec)
+    return;
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  cdl_record r;
+  r.sec = ts.tv_sec;
+  r.nsec = (int32_t)ts.tv_nsec;
+  snprintf(r.ifname, sizeof r.ifname, "%s", ifname);
+  r.frame = *f;
+  r.direction = 0;
+  char line[96];
+  if (CDL_Format(&r, 6, line, sizeof line) > 0)
+    fprintf(rec, "%s\n", line);
+}
+
 static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
 {
   lcm_t *lcm = lcm_create(o->lcm_url);
@@ -296,10 +349,23 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     for (int b = 0; b < map->nbus; b++) {
       /* the drives hear the commands of their own ids */
       uint32_t ids[CANT_MAX_FILTERS];
-      int nids = 0;
-      for (int m = 0; m < JM_MOTORS; m++)
-        if (map->motors[m].bus == b && nids < CANT_MAX_FILTERS)
-          ids[nids++] = map->motors[m].motor.node_id;
+      int nids = 0, cia = 0;
+      for (int m = 0; m < JM_MOTORS; m++) {
+        const jm_motor *jm = &map->motors[m];
+        if (jm->bus != b || nids + 2 > CANT_MAX_FILTERS)
+          continue;
+        if (jm->driver == &MOT_DRIVER_CIA402) {
+          ids[nids++] = 0x200 + jm->motor.node_id;   /* RPDO1 */
+          ids[nids++] = 0x600 + jm->motor.node_id;   /* SDO requests */
+          cia = 1;
+        } else {
+          ids[nids++] = jm->motor.node_id;
+        }
+      }
+      if (cia && nids + 2 <= CANT_MAX_FILTERS) {
+        ids[nids++] = 0x000;   /* NMT */
+        ids[nids++] = 0x080;   /* SYNC */
+      }
       char err[256];
       bus[b] = CANT_Open(map->buses[b].name, ids, nids, err, sizeof err);
       if (!bus[b]) {
@@ -331,6 +397,11 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   const double start = mono();
   long k = 0, published = 0, replies = 0, frames = 0;
   int estop_sent = 0, enable_sent = 0;
+  cia_drive drive[JM_MOTORS];
+  for (int m = 0; m < JM_MOTORS; m++)
+    drive[m] = (cia_drive){0x7F, 0x40, 0, 0, 0};
+  double cur_q[JM_MOTORS] = {0};   /* joint angles of the state last sent */
+  double next_heartbeat = 0;
   const int lcm_fd = lcm_get_fileno(lcm);
   uint8_t buf[2048];
   while (!interrupted) {
@@ -342,6 +413,13 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
       hexforce_body_state_t m;
       pc_state st;
       crawl_message(sc, rb, tk, k + 1, &m, &st);
+      {
+        double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+        kin_status ks[HF_LEGS];
+        int bad[HF_LEGS];
+        KIN_InverseAll(rb, (const double(*)[3])st.problem.feet, q, jac, ks, bad);
+        memcpy(cur_q, q, sizeof cur_q);
+      }
       if (!paused) {
         const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
         lcm_publish(lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
@@ -366,6 +444,28 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     }
     if (k >= n && now >= start + n * period + o->settle)
       break;
+    if (o->emulate && bus[0] && now >= next_heartbeat) {   /* CiA 402 heartbeats, 10 Hz */
+      next_heartbeat = now + 0.1;
+      for (int b = 0; b < map->nbus; b++)
+        CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
+      for (int b = 0; b < map->nbus; b++) {
+        hf_can_frame hb[JM_MOTORS];
+        int nhb = 0;
+        for (int m = 0; m < JM_MOTORS; m++) {
+          const jm_motor *jm = &map->motors[m];
+          if (jm->bus != b || jm->driver != &MOT_DRIVER_CIA402 ||
+              (o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at))
+            continue;
+          memset(&hb[nhb], 0, sizeof hb[nhb]);
+          hb[nhb].id = 0x700 + jm->motor.node_id;
+          hb[nhb].len = 1;
+          hb[nhb].data[0] = drive[m].nmt;
+          nhb++;
+        }
+        if (nhb > 0)
+          CANT_Send(bus[b], hb, nhb);
+      }
+    }
     /* wait for the bus or LCM until the next state is due */
     struct pollfd pf[JM_MAX_BUSES + 1];
     int np = 0;
@@ -378,7 +478,9 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     int ms = wait > 0 ? (int)(wait * 1000) : 0;
     poll(pf, (nfds_t)np, ms);
     for (int i = 0; i < np; i++) {
-      if (!(pf[i].revents & POLLIN))
+      /* POLLERR too: an interface that went down leaves an error on the
+       * socket that only a read clears */
+      if (!(pf[i].revents & (POLLIN | POLLERR)))
         continue;
       if (pf[i].fd == lcm_fd) {
         lcm_handle(lcm);
@@ -406,20 +508,66 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
         }
         if (!o->emulate)
           continue;
+        const uint32_t id = in[f].id & CANF_SFF_MASK;
         for (int m = 0; m < JM_MOTORS; m++) {
           const jm_motor *jm = &map->motors[m];
-          if (jm->bus != b || jm->motor.node_id != (in[f].id & CANF_SFF_MASK) || in[f].len != 8 ||
-              jm->driver != &MOT_DRIVER_MIT)
+          if (jm->bus != b)
             continue;
-          if (o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at)
+          const int muted = o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at;
+          const uint32_t node = jm->motor.node_id;
+          if (jm->driver == &MOT_DRIVER_MIT) {
+            if (node != id || in[f].len != 8)
+              continue;
+            if (!muted && nout < CANT_MAX_BATCH && mit_reply(jm, &in[f], &out[nout]))
+              nout++;
             break;
-          if (mit_reply(jm, &in[f], &out[nout]) && nout < CANT_MAX_BATCH)
-            nout++;
-          break;
+          }
+          cia_drive *dv = &drive[m];
+          const uint8_t *d = in[f].data;
+          if (id == 0x000 && in[f].len >= 2 && (d[1] == 0 || d[1] == node)) {   /* NMT */
+            dv->nmt = d[0] == 0x01 ? 0x05 : d[0] == 0x80 ? 0x7F : d[0] == 0x02 ? 0x04 : dv->nmt;
+            if (d[0] == 0x81 || d[0] == 0x82)
+              *dv = (cia_drive){0x7F, 0x40, 0, 0, 0};   /* reset */
+          } else if (id == 0x600 + node && in[f].len == 8 && !muted && nout < CANT_MAX_BATCH) {
+            /* SDO download: acknowledge, keep 0x6060 */
+            if (d[1] == 0x60 && d[2] == 0x60)
+              dv->mode = d[4];
+            hf_can_frame *r = &out[nout++];
+            memset(r, 0, sizeof *r);
+            r->id = 0x580 + node;
+            r->len = 8;
+            r->data[0] = 0x60;
+            memcpy(&r->data[1], &d[1], 3);
+          } else if (id == 0x200 + node && in[f].len >= 4 && dv->nmt == 0x05) {   /* RPDO1 */
+            const uint16_t cw = (uint16_t)(d[0] | d[1] << 8);
+            dv->statusword = cia_next_statusword(dv->statusword, dv->controlword, cw);
+            dv->controlword = cw;
+            dv->torque = (int16_t)(d[2] | d[3] << 8);
+          } else if (id == 0x080 && dv->nmt == 0x05 && !muted && nout + 2 <= CANT_MAX_BATCH) {
+            /* SYNC: TPDO1 (statusword, position) and TPDO2 (velocity, torque) */
+            const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
+            const double motor_q = jm->direction * jm->gear_ratio * cur_q[m] + jm->zero_offset;
+            const int32_t counts = (int32_t)lround(motor_q * cpr);
+            hf_can_frame *t1 = &out[nout++], *t2 = &out[nout++];
+            memset(t1, 0, sizeof *t1);
+            memset(t2, 0, sizeof *t2);
+            t1->id = 0x180 + node;
+            t1->len = 6;
+            put_le(&t1->data[0], dv->statusword, 2);
+            put_le(&t1->data[2], (uint32_t)counts, 4);
+            t2->id = 0x280 + node;
+            t2->len = 6;
+            put_le(&t2->data[0], 0, 4);
+            put_le(&t2->data[4], (uint16_t)dv->torque, 2);
+          }
         }
       }
-      if (nout > 0 && CANT_Send(bus[b], out, nout) > 0)
+      if (nout > 0 && CANT_Send(bus[b], out, nout) > 0) {
         replies += nout;
+        for (int f = 0; f < nout; f++)
+          if ((out[f].id & 0x780) != 0)   /* CiA 402 answers (MIT replies come from id 0) */
+            record_sent(rec, map->buses[b].name, &out[f]);
+      }
     }
   }
   if (traj)

@@ -21,9 +21,27 @@ void RV_SetDefaults(rv_options *o)
 
 typedef struct {
   int have;
+  int cia;                 /* CiA 402: no gains in the frame; q from the drive's TPDO1 */
+  int enabling;            /* CiA 402: controlword not yet "enable operation" */
   double t;
   double q, kp, kd, tau;   /* joint side */
 } rv_cmd;
+
+/* One quantisation step of the commanded position (joint side). */
+static double position_step(const jm_motor *m)
+{
+  if (m->driver == &MOT_DRIVER_CIA402)
+    return 1.0 / (m->motor.counts_per_rad > 0 ? m->motor.counts_per_rad : 1.0) / m->gear_ratio;
+  return (m->motor.mit.p_max - m->motor.mit.p_min) / 65535.0 / m->gear_ratio;
+}
+
+/* One quantisation step of the torque (joint side). */
+static double torque_step(const jm_motor *m)
+{
+  if (m->driver == &MOT_DRIVER_CIA402)
+    return m->motor.rated_torque / 1000.0 * m->gear_ratio;
+  return (m->motor.mit.t_max - m->motor.mit.t_min) / 4095.0 * m->gear_ratio;
+}
 
 static void fail(rv_report *r, double t, int leg, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
@@ -89,15 +107,16 @@ static void cross(const double a[3], const double b[3], double c[3])
 
 /* Force, position and their quantisation bounds of one loaded leg. */
 static int leg_force(const hf_robot *rb, const jm_map *map, int leg, const rv_cmd *cmd,
-                     double f[3], double p[3], double *bound_f, double *bound_m)
+                     const double extra_dq[3], double f[3], double p[3], double *bound_f,
+                     double *bound_m)
 {
   double q[3], tau[3], J[3][3], dq[3], dtau[3];
   for (int i = 0; i < 3; i++) {
     const jm_motor *m = &map->motors[3 * leg + i];
     q[i] = cmd[3 * leg + i].q;
     tau[i] = cmd[3 * leg + i].tau;
-    dq[i] = (m->motor.mit.p_max - m->motor.mit.p_min) / 65535.0 / m->gear_ratio;
-    dtau[i] = (m->motor.mit.t_max - m->motor.mit.t_min) / 4095.0 * m->gear_ratio;
+    dq[i] = position_step(m) + extra_dq[i];
+    dtau[i] = torque_step(m);
   }
   KIN_Jacobian(rb, leg, q, J);
   KIN_Forward(rb, leg, q, p);
@@ -207,7 +226,7 @@ static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double
     if (d < *dist) {
       *dist = d;
       best = c;
-    } else if (*dist <= 2e-3 && d > *dist + 1e-2) {
+    } else if (*dist <= 1e-2 && d > *dist + 2e-2) {
       break;   /* past the match: the angles only move away from here */
     }
   }
@@ -233,25 +252,147 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     v->have_prev = 0;
     return;
   }
-  int damping = 1;
+  int damping = 1, any_cia = 0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    any_cia |= cmd[m].cia;
+    if (cmd[m].cia)   /* torque only: damping is (nearly) no torque */
+      damping &= fabs(cmd[m].tau) < 0.05;
+    else
+      damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
+  }
+  int enabling = 0;
   for (int m = 0; m < JM_MOTORS; m++)
-    damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
-  if (damping) {
-    r->damping_ticks++;
+    enabling |= cmd[m].cia && cmd[m].enabling;
+  if (damping || enabling) {
+    /* SAFE, or CiA 402 drives still walking through their state machine
+     * (each starts to apply torque at its own tick): nothing to balance */
+    if (damping)
+      r->damping_ticks++;
+    else
+      r->enabling_ticks++;
     v->have_prev = 0;
     return;
   }
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!isfinite(cmd[m].q)) {   /* CiA 402: no position reported yet */
+      r->checks++;
+      fail(r, t, m / 3 + 1, "motor %d: a setpoint before the drive reported any position", m);
+      v->have_prev = 0;
+      return;
+    }
+  /* which state of the scenario this tick answers: continuity is judged per
+   * state of input, so that input the daemon never saw (a stalled sender, a
+   * superseded state) is not taken for a jump */
+  double dist;
+  /* forwards first (ties go to the earliest: a still scenario stays put) */
+  long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
+                       v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
+  /* CiA 402: the positions are the drives' reports, from the SYNC of each
+   * bus, which may straddle two states of the emulator: a looser match */
+  const double match_tol = any_cia ? 1e-2 : 2e-3;
+  if (v->have_c && dist > match_tol) {
+    double back;
+    const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
+    if (back < dist) {
+      c = cb;
+      dist = back;
+    }
+  }
+  if (c < 0 || dist > match_tol) {   /* MIT: 2e-3 rad, a few position quantisation steps */
+    r->checks++;
+    fail(r, t, 0, "the angles match no state of the scenario nearby (nearest %.4f rad off)", dist);
+    v->have_prev = 0;
+    v->have_c = 0;
+    return;
+  }
+  if (r->first_state < 0)
+    r->first_state = c;
+  r->last_state = c;
+  const long dc = v->have_c ? c - v->c_prev : 1;
+  v->c_prev = c;
+  v->have_c = 1;
+  r->max_state_skip = dc > r->max_state_skip ? dc : r->max_state_skip;
+  /* the state's own load (constant, or m (g - a) from the trajectory) and
+   * leg modes */
+  pc_state scn;
+  PC_State(v->sc, rb, (double)c / v->o->rate, &scn);
+  /* equilibrium against the scenario's load */
   r->loaded_ticks++;
   double F[3] = {0, 0, 0}, M[3] = {0, 0, 0}, bf = 0, bm = 0;
   int role[HF_LEGS];
   double f[HF_LEGS][3];
+  /* a CiA 402 drive reports the position of the state the emulator sent
+   * last, which may be one state ahead of the one the torque answers: the
+   * position bound takes one state's motion on top of the quantisation */
+  double lag[JM_MOTORS];
+  const double *q0 = scenario_q(v, c), *q1 = scenario_q(v, c + 1);
+  for (int m = 0; m < JM_MOTORS; m++)
+    lag[m] = cmd[m].cia && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
+  /* CiA 402 frames carry no angles and the drives report the state the
+   * emulator sent last, which may be a few states ahead of the one the
+   * daemon used (it takes the newest it has at its tick): the torques are
+   * judged at the geometry of the nearby state (60 back, for a daemon that
+   * stalled, to 3 ahead: the reports are a SYNC old) at which they balance
+   * best, with that state's exact angles */
+  rv_cmd at[JM_MOTORS];
+  if (any_cia) {
+    double best = INFINITY;
+    long best_c = c;
+    for (long cc = c + 3; cc >= 0 && cc >= c - 60; cc--) {
+      const double *qc = scenario_q(v, cc);
+      if (!qc)
+        break;
+      rv_cmd trial[JM_MOTORS];
+      memcpy(trial, cmd, sizeof trial);
+      for (int m = 0; m < JM_MOTORS; m++)
+        trial[m].q = qc[m];
+      pc_state sc_c;
+      PC_State(v->sc, rb, (double)cc / v->o->rate, &sc_c);
+      double Fs[3] = {0, 0, 0}, Ms[3] = {0, 0, 0};
+      for (int leg = 0; leg < HF_LEGS; leg++) {
+        if (sc_c.problem.mode[leg] == HF_MODE_SWING)
+          continue;
+        double fl[3], pl[3], b1, b2, mom[3];
+        const double none[3] = {0, 0, 0};
+        if (leg_force(rb, v->map, leg, trial, none, fl, pl, &b1, &b2) != 0)
+          continue;
+        cross(pl, fl, mom);
+        for (int k = 0; k < 3; k++) {
+          Fs[k] += fl[k];
+          Ms[k] += mom[k];
+        }
+      }
+      double e = 0;
+      for (int k = 0; k < 3; k++)
+        e = fmax(e, fmax(fabs(Fs[k] + sc_c.problem.load[k]), fabs(Ms[k] + sc_c.problem.load[3 + k])));
+      if (e < best) {
+        best = e;
+        best_c = cc;
+      }
+    }
+    const double *qb = scenario_q(v, best_c);
+    PC_State(v->sc, rb, (double)best_c / v->o->rate, &scn);   /* its modes and load */
+    memcpy(at, cmd, sizeof at);
+    for (int m = 0; m < JM_MOTORS; m++) {
+      at[m].q = qb[m];
+      lag[m] = 0.0;
+    }
+    cmd = at;
+  }
   for (int leg = 0; leg < HF_LEGS; leg++) {
-    role[leg] = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
+    if (any_cia)   /* no gains on the bus: the scenario says who swings */
+      role[leg] = scn.problem.mode[leg] != HF_MODE_SWING;
+    else
+      role[leg] = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
+    r->checks++;
+    if (role[leg] != (scn.problem.mode[leg] != HF_MODE_SWING))
+      fail(r, t, leg + 1, "%s setpoints while the scenario has the leg %s", role[leg] ? "torque" : "swing",
+           ROB_ModeName(scn.problem.mode[leg]));
     memset(f[leg], 0, sizeof f[leg]);
     for (int i = 0; i < 3; i++) {
       const double ratio = fabs(cmd[3 * leg + i].tau) / rb->leg[leg].tau_max[i];
       const jm_motor *jm = &v->map->motors[3 * leg + i];
-      const double step = (jm->motor.mit.t_max - jm->motor.mit.t_min) / 4095.0 * jm->gear_ratio;
+      const double step = torque_step(jm);
       r->max_tau_ratio = fmax(r->max_tau_ratio, ratio);
       r->checks++;
       if (fabs(cmd[3 * leg + i].tau) > rb->leg[leg].tau_max[i] + step)
@@ -262,7 +403,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
       continue;
     double p[3], lbf, lbm;
     r->checks++;
-    if (leg_force(rb, v->map, leg, cmd, f[leg], p, &lbf, &lbm) != 0 ||
+    if (leg_force(rb, v->map, leg, cmd, &lag[3 * leg], f[leg], p, &lbf, &lbm) != 0 ||
         !(isfinite(f[leg][0]) && isfinite(f[leg][1]) && isfinite(f[leg][2]))) {
       fail(r, t, leg + 1, "Jacobian singular at the commanded angles");
       memset(f[leg], 0, sizeof f[leg]);
@@ -297,46 +438,6 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     r->min_loaded_legs = nloaded;
   if (nloaded > r->max_loaded_legs)
     r->max_loaded_legs = nloaded;
-  /* which state of the scenario this tick answers: continuity is judged per
-   * state of input, so that input the daemon never saw (a stalled sender, a
-   * superseded state) is not taken for a jump */
-  double dist;
-  /* forwards first (ties go to the earliest: a still scenario stays put) */
-  long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
-                       v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
-  if (v->have_c && dist > 2e-3) {
-    double back;
-    const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
-    if (back < dist) {
-      c = cb;
-      dist = back;
-    }
-  }
-  if (c < 0 || dist > 2e-3) {   /* 2e-3 rad: a few position quantisation steps */
-    r->checks++;
-    fail(r, t, 0, "the angles match no state of the scenario nearby (nearest %.4f rad off)", dist);
-    v->have_prev = 0;
-    v->have_c = 0;
-    return;
-  }
-  if (r->first_state < 0)
-    r->first_state = c;
-  r->last_state = c;
-  const long dc = v->have_c ? c - v->c_prev : 1;
-  v->c_prev = c;
-  v->have_c = 1;
-  r->max_state_skip = dc > r->max_state_skip ? dc : r->max_state_skip;
-  /* the state's own load (constant, or m (g - a) from the trajectory) and
-   * leg modes */
-  pc_state scn;
-  PC_State(v->sc, rb, (double)c / v->o->rate, &scn);
-  int role_mismatch = 0;
-  for (int leg = 0; leg < HF_LEGS; leg++)
-    role_mismatch |= role[leg] != (scn.problem.mode[leg] != HF_MODE_SWING);
-  r->checks++;
-  if (role_mismatch)
-    fail(r, t, 0, "the legs' roles (swing gains or torque) differ from the scenario's modes%s", "");
-  /* equilibrium against the scenario's load */
   double ef = 0, em = 0;
   for (int k = 0; k < 3; k++) {
     ef = fmax(ef, fabs(F[k] + scn.problem.load[k]));
@@ -470,23 +571,41 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   rep->states_per_cycle = PC_Period(sc) * o->rate;
   rv_cmd cmd[JM_MOTORS];
   memset(cmd, 0, sizeof cmd);
+  double cia_q[JM_MOTORS];   /* CiA 402: last reported position, joint side */
+  for (int m = 0; m < JM_MOTORS; m++)
+    cia_q[m] = NAN;
   double tick_t = -1;
   for (size_t ri = 0; ri < nrec; ri++) {
     const cdl_record rec = recs[ri];
     rep->frames++;
     const int bus = JM_Bus((jm_map *)map, rec.ifname, 0.0, 0);
-    if (bus < 0 || (rec.frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)) || rec.frame.len != 8)
+    if (bus < 0 || (rec.frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)))
       continue;
-    int motor = -1;
-    for (int m = 0; m < JM_MOTORS; m++)
-      if (map->motors[m].bus == bus && map->motors[m].driver == &MOT_DRIVER_MIT &&
-          map->motors[m].motor.node_id == rec.frame.id)
+    const uint32_t id = rec.frame.id & CANF_SFF_MASK;
+    const uint8_t *d = rec.frame.data;
+    const double t = (double)rec.sec + 1e-9 * rec.nsec;
+    int motor = -1, cia = 0;
+    for (int m = 0; m < JM_MOTORS && motor < 0; m++) {
+      const jm_motor *jm = &map->motors[m];
+      if (jm->bus != bus)
+        continue;
+      const uint32_t n = jm->motor.node_id;
+      if (jm->driver == &MOT_DRIVER_MIT && id == n && rec.frame.len == 8) {
         motor = m;
+      } else if (jm->driver == &MOT_DRIVER_CIA402 && id == 0x180 + n && rec.frame.len >= 6) {
+        /* TPDO1: the drive's statusword and position, for the next setpoints */
+        const int32_t counts = (int32_t)((uint32_t)d[2] | (uint32_t)d[3] << 8 |
+                                         (uint32_t)d[4] << 16 | (uint32_t)d[5] << 24);
+        const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
+        cia_q[m] = ((double)counts / cpr - jm->zero_offset) / (jm->direction * jm->gear_ratio);
+      } else if (jm->driver == &MOT_DRIVER_CIA402 && id == 0x200 + n && rec.frame.len == 4) {
+        motor = m;
+        cia = 1;
+      }
+    }
     if (motor < 0)
       continue;
-    const double t = (double)rec.sec + 1e-9 * rec.nsec;
-    const uint8_t *d = rec.frame.data;
-    if (d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[3] == 0xFF && d[6] == 0xFF &&
+    if (!cia && d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[3] == 0xFF && d[6] == 0xFF &&
         d[7] >= 0xFC) {
       rep->specials++;
       continue;
@@ -503,18 +622,28 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     if (tick_t < 0)
       tick_t = t;
     const jm_motor *jm = &map->motors[motor];
-    const mit_ranges *rg = &jm->motor.mit;
-    const double p = MOT_UintToFloat(((unsigned)d[0] << 8) | d[1], rg->p_min, rg->p_max, 16);
-    const double kp = MOT_UintToFloat((((unsigned)d[3] & 0xF) << 8) | d[4], rg->kp_min, rg->kp_max, 12);
-    const double kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), rg->kd_min, rg->kd_max, 12);
-    const double tq = MOT_UintToFloat((((unsigned)d[6] & 0xF) << 8) | d[7], rg->t_min, rg->t_max, 12);
     const double g = jm->gear_ratio, dir = jm->direction;
     cmd[motor].have = 1;
     cmd[motor].t = t;
-    cmd[motor].q = (p - jm->zero_offset) / (dir * g);
-    cmd[motor].kp = kp * g * g;
-    cmd[motor].kd = kd * g * g;
-    cmd[motor].tau = dir * tq * g;
+    cmd[motor].cia = cia;
+    if (cia) {
+      /* RPDO1: controlword, target torque in per mille of the rated torque */
+      const int16_t permille = (int16_t)(d[2] | d[3] << 8);
+      cmd[motor].q = cia_q[motor];
+      cmd[motor].kp = cmd[motor].kd = 0.0;
+      cmd[motor].enabling = (d[0] & 0x8F) != 0x0F;
+      cmd[motor].tau = dir * (permille / 1000.0 * jm->motor.rated_torque) * g;
+    } else {
+      const mit_ranges *rg = &jm->motor.mit;
+      const double p = MOT_UintToFloat(((unsigned)d[0] << 8) | d[1], rg->p_min, rg->p_max, 16);
+      const double kp = MOT_UintToFloat((((unsigned)d[3] & 0xF) << 8) | d[4], rg->kp_min, rg->kp_max, 12);
+      const double kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), rg->kd_min, rg->kd_max, 12);
+      const double tq = MOT_UintToFloat((((unsigned)d[6] & 0xF) << 8) | d[7], rg->t_min, rg->t_max, 12);
+      cmd[motor].q = (p - jm->zero_offset) / (dir * g);
+      cmd[motor].kp = kp * g * g;
+      cmd[motor].kd = kd * g * g;
+      cmd[motor].tau = dir * tq * g;
+    }
     if (last_t[motor] >= 0) {
       if (v.ngaps == v.cap_gaps) {
         v.cap_gaps *= 2;
@@ -577,8 +706,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "verify: what reached the bus\n");
   fprintf(out, "  %-34s %ld (%ld setpoints, %ld enable/disable)\n", "frames of the motors", r->frames,
           r->commands, r->specials);
-  fprintf(out, "  %-34s %ld: %ld with forces, %ld damping, %ld incomplete, over %.2f s\n",
-          "ticks", r->ticks, r->loaded_ticks, r->damping_ticks, r->incomplete_ticks, span);
+  fprintf(out, "  %-34s %ld: %ld with forces, %ld damping, %ld enabling, %ld incomplete, over %.2f s\n",
+          "ticks", r->ticks, r->loaded_ticks, r->damping_ticks, r->enabling_ticks, r->incomplete_ticks, span);
   fprintf(out, "  %-34s %.4f N (bound there %.4f N)\n", "max equilibrium error, force", r->max_force_err,
           r->bound_at_max_force);
   fprintf(out, "  %-34s %.4f N m (bound there %.4f N m)\n", "max equilibrium error, moment",

@@ -46,6 +46,7 @@ typedef struct {
 
 typedef struct {
   long frames, commands, specials, ticks, loaded_ticks, damping_ticks, incomplete_ticks;
+  long enabling_ticks;                      /* CiA 402: a drive not yet in "operation enabled" */
   double first_t, last_t;
   double max_force_err, max_moment_err;     /* N, N m */
   double bound_at_max_force, bound_at_max_moment;

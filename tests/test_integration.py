@@ -10,6 +10,8 @@ Judged by the bus and the daemon's log:
   stale        the input stops mid-cycle: SAFE (stale), damping, and back
   estop        an e-stop mid-cycle: only disable frames after it, latched
   silent       a motor stops answering: SAFE naming it, damping
+  cia402       the crawl on CiA 402 drives: the enable state machine, torques
+               within limits, every drive every tick (equilibrium reported)
   bus          an interface goes down and comes back: SAFE, then RUNNING
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
@@ -175,6 +177,24 @@ def main():
                   "silent: SAFE naming motor 4 (leg 2 femur, can1)")
             cmds = [d for k, d in bus_kinds(bus) if k == "cmd"]
             check(all(is_damping(d) for d in cmds[-90:]), "silent: damping to every motor at the end")
+        if want("cia402"):
+            print("-- cia402: the crawl with CiA 402 drives (emulated: NMT, SDO, statusword, PDOs)")
+            rc, out, log, bus = run(tmp, "cia402", [], base="paper-hexapod-cia402.yaml", cycles="0.5")
+            check("IDLE -> RUNNING" in log and "-> SAFE: motor" not in log,
+                  "cia402: RUNNING, every drive answering")
+            frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
+            sw = [f for f in frames if f[:1] == "1" and f[1:3] in ("81", "82", "83")]
+            check(any(f.split("#")[1][:4] == "2700" for f in sw),
+                  "cia402: the drives reached operation enabled (statusword 0x0027)")
+            torques = [f for f in frames if f[:1] == "2" and f[1:3] in ("01", "02", "03") and f.endswith("#") is False]
+            nonzero = [f for f in torques if f.split("#")[1][4:8] != "0000"]
+            check(len(nonzero) > 100, "cia402: torque setpoints on the bus (%d non-zero RPDO1)" % len(nonzero))
+            check((golden(out, "incomplete_ticks") or 0) == 0, "cia402: every drive commanded every tick")
+            check((golden(out, "max_tau_ratio") or 9) <= 1.0, "cia402: no torque beyond tau_max (%s)" % golden(out, "max_tau_ratio"))
+            # equilibrium: judged at the nearest state's geometry, since RPDOs carry no angles
+            m = re.search(r"largest error / its bound\s+(\S+)", out)
+            print("     cia402: equilibrium at the bus, largest error / its quantisation bound: %s"
+                  % (m.group(1) if m else "?"))
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 
