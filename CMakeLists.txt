@@ -145,24 +145,30 @@ target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 # daemon/: hexforced. The controller, body-state checks and safety machine
 # are pure (tested without I/O); motor_io, lcm_io and system do the I/O.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(LIBCRYPTO REQUIRED IMPORTED_TARGET libcrypto)
 add_library(hexforce_daemon STATIC
   daemon/body_input.c
   daemon/safety.c
   daemon/controller.c
+  daemon/command_auth.c
   daemon/loop_stats.c
   daemon/motor_io.c
   daemon/lcm_io.c
   daemon/system.c)
 target_link_libraries(hexforce_daemon PUBLIC hexforce_control hexforce_drivers hexforce_config
-                      hexforce_lcmtypes PkgConfig::SYSTEMD)
+                      hexforce_lcmtypes PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO)
 add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
 target_compile_definitions(hexforced PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}"
   HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
 
+# tools/: hexforce-command, signed operator commands.
+add_executable(hexforce-command tools/hexforce_command.c)
+target_link_libraries(hexforce-command PRIVATE hexforce_daemon)
+
 # sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
 add_executable(hexforce-replay sim_replay/hexforce_replay.c)
-target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_lcmtypes)
+target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 
 # tools/: hexforce-motor, the motor bring-up tool.
 add_executable(hexforce-motor tools/hexforce_motor.c)
@@ -197,13 +203,20 @@ add_custom_target(bench
 # systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
 configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)
 install(TARGETS hexforced RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
-install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay hexforce-command RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
         RENAME hexforce-spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
 install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
-install(FILES config/paper-hexapod-ak80.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce
-        RENAME hexforced.yaml)
+# the installed configuration: the AK80-9 robot, with signed commands (the
+# .deb's postinst makes the key)
+file(READ config/paper-hexapod-ak80.yaml HEXFORCED_YAML)
+file(WRITE ${CMAKE_BINARY_DIR}/hexforced.yaml "${HEXFORCED_YAML}
+# --- the daemon (docs/daemon.md lists every key) ------------------------------
+daemon:
+  command_key: ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/command.key   # hexforce-command --new-key
+")
+install(FILES ${CMAKE_BINARY_DIR}/hexforced.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce)
 install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)

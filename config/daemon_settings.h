@@ -29,6 +29,8 @@ typedef struct {
   int cpu;                     /* pin the loop to this CPU, -1: no affinity (-1) */
   int lock_memory;             /* mlockall when permitted (1) */
   char lcm_url[HF_LCM_URL_MAX];
+  char command_key[256];       /* key file for signed ENABLE / CLEAR_FAULT ("": none) */
+  int allow_unauthenticated;   /* without a key: accept unsigned ENABLE / CLEAR_FAULT (0) */
 } hf_daemon_settings;
 
 /* Fills *s with the defaults above. */

@@ -138,6 +138,13 @@ static int command_rank(saf_command cmd)
   return cmd == SAF_CMD_ESTOP ? 2 : cmd == SAF_CMD_NONE ? 0 : 1;
 }
 
+void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter)
+{
+  c->key = *key;
+  c->have_key = 1;
+  c->last_counter = min_counter;
+}
+
 int CTL_Command(controller *c, const void *data, int len, double now)
 {
   (void)now;
@@ -157,6 +164,29 @@ int CTL_Command(controller *c, const void *data, int len, double now)
       snprintf(e->reason, sizeof e->reason, "unknown command %d", cmd);
     hexforce_command_t_decode_cleanup(&msg);
     return -1;
+  }
+  /* the commands that could start motors must be signed; the ones that
+   * stop them never wait for a signature */
+  if (cmd == SAF_CMD_ENABLE || cmd == SAF_CMD_CLEAR_FAULT) {
+    cau_verdict verdict = CAU_OK;
+    if (c->have_key)
+      verdict = CAU_Verify(&c->key, &msg, &c->last_counter);
+    else if (!c->set.allow_unauthenticated)
+      verdict = CAU_UNSIGNED;
+    if (verdict != CAU_OK) {
+      c->commands_rejected++;
+      c->commands_unsigned += verdict == CAU_UNSIGNED;
+      c->commands_bad_mac += verdict == CAU_BAD_MAC || verdict == CAU_ERROR;
+      c->commands_replayed += verdict == CAU_REPLAYED;
+      e = push_event(c, CTL_EV_COMMAND_UNAUTHENTICATED);
+      if (e) {
+        e->command = (saf_command)cmd;
+        snprintf(e->reason, sizeof e->reason, "%s%s", CAU_VerdictName(verdict),
+                 c->have_key ? "" : " (no command key configured)");
+      }
+      hexforce_command_t_decode_cleanup(&msg);
+      return -1;
+    }
   }
   e = push_event(c, CTL_EV_COMMAND);
   if (e) {
@@ -699,6 +729,10 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     snprintf(buf, len, "command rejected: %s",
              e->reason[0] ? e->reason : "packet does not decode as command_t");
     return 4;
+  case CTL_EV_COMMAND_UNAUTHENTICATED:
+    snprintf(buf, len, "command %s refused: %s (only ESTOP and DISABLE are obeyed unsigned)",
+             SAF_CommandName(e->command), e->reason);
+    return 4;
   case CTL_EV_FAULT_CLEARED:
     snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));
     return 6;
@@ -761,6 +795,9 @@ void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text
   st->reject_count = &c->rejects[1];
   st->commands_received = c->commands_received;
   st->commands_rejected = c->commands_rejected;
+  st->commands_unsigned = c->commands_unsigned;
+  st->commands_bad_mac = c->commands_bad_mac;
+  st->commands_replayed = c->commands_replayed;
   st->infeasible_ticks = c->infeasible_ticks;
   st->setpoints_clamped = c->setpoints_clamped;
   st->setpoints_replaced = c->setpoints_replaced;

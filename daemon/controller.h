@@ -27,6 +27,7 @@
 #include "control/fdist.h"
 #include "control/gait_latch.h"
 #include "daemon/body_input.h"
+#include "daemon/command_auth.h"
 #include "daemon/safety.h"
 #include "drivers/joint_map.h"
 #include "hexforce_force_distribution_t.h"
@@ -72,6 +73,7 @@ typedef enum {
   CTL_EV_COMMAND,              /* a command received (command, reason) */
   CTL_EV_COMMAND_REFUSED,      /* a command that does not apply in this state */
   CTL_EV_COMMAND_MALFORMED,    /* a packet on the command channel that did not decode */
+  CTL_EV_COMMAND_UNAUTHENTICATED, /* ENABLE / CLEAR_FAULT unsigned, with a bad MAC, or replayed */
   CTL_EV_FAULT_CLEARED         /* a fault no longer active */
 } ctl_event_kind;
 
@@ -120,6 +122,12 @@ typedef struct {
   int have_seq;
   double last_reject_log[BIN_R_COUNT];
 
+  /* command authentication (CTL_SetCommandKey) */
+  cau_key key;
+  int have_key;
+  int64_t last_counter;
+  int64_t commands_unsigned, commands_bad_mac, commands_replayed;
+
   /* pending command (ESTOP wins over anything else in the same gap) */
   saf_command pending_command;
   char pending_reason[CTL_REASON_MAX];
@@ -165,8 +173,14 @@ void CTL_Finalise(controller *c);
 /* A packet from HEXFORCE_BODY_STATE received at `now`: decoded, checked,
  * kept if it is the newest. Counted in every case. */
 void CTL_BodyState(controller *c, const void *data, int len, double now);
-/* A packet from HEXFORCE_COMMAND. Returns 0, or -1 if it did not decode
- * or names no known command (counted, and an event). */
+/* From now on ENABLE and CLEAR_FAULT must carry a valid MAC under `key`
+ * and a counter above min_counter (then above the last accepted). Without
+ * a key they are accepted unsigned only if the settings allow it. */
+void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter);
+
+/* A packet from HEXFORCE_COMMAND. Returns 0, or -1 if it did not decode,
+ * names no known command or fails authentication (counted, and an event).
+ * ESTOP and DISABLE are always obeyed. */
 int CTL_Command(controller *c, const void *data, int len, double now);
 /* A frame received on bus `bus` (index into map.buses). Returns the motor
  * index it belonged to, or -1 if none. */

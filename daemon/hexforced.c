@@ -154,6 +154,8 @@ typedef struct {
   jm_map map;
   hf_daemon_settings set;
   bb_bus budget[JM_MAX_BUSES];
+  cau_key key;
+  int have_key;
 } configuration;
 
 /* Loads and checks everything; messages on stderr. Returns 0 or -1. */
@@ -184,6 +186,16 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
             over < 0 ? "bus budget cannot be computed" : "a CAN bus is over 100 % of its capacity",
             cf->set.rate_hz);
     return -1;
+  }
+  if (cf->set.command_key[0]) {
+    if (CAU_LoadKey(cf->set.command_key, &cf->key, err, sizeof err) != 0) {
+      fprintf(stderr, "hexforced: %s: daemon.command_key: %s\n", o->config, err);
+      return -1;
+    }
+    cf->have_key = 1;
+  } else if (!quiet && !cf->set.allow_unauthenticated) {
+    fprintf(stderr, "<5>hexforced: no daemon.command_key: ENABLE and CLEAR_FAULT commands will be "
+                    "refused (auto_enable, ESTOP and DISABLE still work)\n");
   }
   if (!quiet && !strstr(cf->set.lcm_url, "ttl=0") && strncmp(cf->set.lcm_url, "udpm", 4) == 0)
     fprintf(stderr, "<4>hexforced: LCM URL %s has no ttl=0: body states and commands may come "
@@ -217,12 +229,15 @@ static void print_config(const options *o, const configuration *cf)
          "  input_timeout_ms: %g\n  infeasible_cycles: %d\n  motor_timeout_ms: %g\n"
          "  auto_enable: %s\n  auto_recover: %s\n  damping_kd: %g\n  stance_kd: %g\n"
          "  swing_kp: %g\n  swing_kd: %g\n  quaternion_tolerance: %g\n  sched_priority: %d\n"
-         "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n",
+         "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n"
+         "  allow_unauthenticated_commands: %s\n",
          s->rate_hz, s->publish_divisor, s->status_hz, s->input_timeout_s * 1e3,
          s->infeasible_cycles, s->motor_timeout_s * 1e3, s->auto_enable ? "true" : "false",
          s->auto_recover ? "true" : "false", s->damping_kd, s->stance_kd, s->swing_kp,
          s->swing_kd, s->quaternion_tolerance, s->sched_priority, s->cpu,
-         s->lock_memory ? "true" : "false", s->lcm_url);
+         s->lock_memory ? "true" : "false", s->lcm_url, s->allow_unauthenticated ? "true" : "false");
+  if (s->command_key[0])
+    printf("  command_key: \"%s\"\n", s->command_key);
   printf("joints:\n");
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &cf->map.motors[m];
@@ -352,6 +367,9 @@ int main(int argc, char **argv)
     BB_FormatTable(cf.budget, cf.map.nbus, cf.set.rate_hz, table, sizeof table);
     printf("%s: ok: 18 motors on %d interface(s) at %g Hz, LCM %s\n%s", o.config, cf.map.nbus,
            cf.set.rate_hz, cf.set.lcm_url, table);
+    printf("commands: %s\n", cf.have_key ? "ENABLE and CLEAR_FAULT must be signed (key loaded)"
+                              : cf.set.allow_unauthenticated ? "unsigned accepted (allow_unauthenticated_commands)"
+                              : "no key: ENABLE and CLEAR_FAULT refused (auto_enable, ESTOP, DISABLE work)");
     if (!strstr(cf.set.lcm_url, "ttl=0") && strncmp(cf.set.lcm_url, "udpm", 4) == 0)
       printf("warning: LCM URL without ttl=0: traffic may leave this host\n");
     return 0;
@@ -361,6 +379,14 @@ int main(int argc, char **argv)
   if (CTL_Initialise(&ctl, &cf.robot, &cf.map, &cf.set, o.dry_run, err, sizeof err) != 0) {
     SYS_Log(3, "%s: %s", o.config, err);
     return EXIT_CONFIG;
+  }
+  if (cf.have_key) {
+    /* counters are wall-clock microseconds: a command signed before this
+     * start (recorded and replayed) is stale too */
+    struct timespec wall;
+    clock_gettime(CLOCK_REALTIME, &wall);
+    CTL_SetCommandKey(&ctl, &cf.key, (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000);
+    SYS_Log(6, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
   }
   int dry_fd = -1;
   mio *io;

@@ -41,10 +41,11 @@
 #include "sim_replay/paper_crawl.h"
 #include "sim_replay/replay_verify.h"
 #include "sim_replay/scenario_file.h"
+#include "daemon/command_auth.h"
 
 typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
-  const char *forces_csv, *trajectory_csv;
+  const char *forces_csv, *trajectory_csv, *command_key;
   double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup;
   int emulate, enable, verify, mute_motor;
   double max_gap;
@@ -78,6 +79,7 @@ static void usage(FILE *f)
     "  --cycles N        gait cycles to play (1; a cycle is 22 tp = 4.4 s)\n"
     "  --enable          send an ENABLE command after the first states (else the daemon\n"
     "                    needs auto_enable)\n"
+    "  --command-key F   sign it with this key (the daemon's daemon.command_key)\n"
     "  --emulate         answer the motors on the joint map's interfaces (vcan)\n"
     "  --record FILE     the bus (every frame the emulator sees) as a candump log\n"
     "  --record-lcm FILE every LCM message during the play as an LCM log\n"
@@ -117,6 +119,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--write-log")) o->write_log = v;
     else if (ARG("--verify-log")) o->verify_file = v;
     else if (ARG("--forces-csv")) o->forces_csv = v;
+    else if (ARG("--command-key")) o->command_key = v;
     else if (ARG("--trajectory-csv")) o->trajectory_csv = v;
     else if (ARG("--rate")) o->rate = atof(v);
     else if (ARG("--cycles")) o->cycles = atof(v);
@@ -244,9 +247,17 @@ static void on_any(const lcm_recv_buf_t *rb, const char *channel, void *user)
   }
 }
 
+static const cau_key *command_key;   /* --command-key: sign ENABLE */
+
 static void send_command(lcm_t *lcm, int cmd, const char *reason)
 {
-  hexforce_command_t c = {(int64_t)(mono() * 1e6), (int8_t)cmd, (char *)reason};
+  struct timespec wall;
+  clock_gettime(CLOCK_REALTIME, &wall);
+  hexforce_command_t c = {.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000,
+                          .command = (int8_t)cmd, .reason = (char *)reason};
+  c.counter = c.utime;
+  if (command_key && CAU_Sign(command_key, &c) != 0)
+    fprintf(stderr, "hexforce-replay: cannot sign the command\n");
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   if (n > 0)
@@ -618,6 +629,14 @@ int main(int argc, char **argv)
   if (o.scenario_path && SCF_Load(o.scenario_path, &sc, err, sizeof err) != 0) {
     fprintf(stderr, "hexforce-replay: %s\n", err);
     return 2;
+  }
+  static cau_key key;
+  if (o.command_key) {
+    if (CAU_LoadKey(o.command_key, &key, err, sizeof err) != 0) {
+      fprintf(stderr, "hexforce-replay: --command-key: %s\n", err);
+      return 2;
+    }
+    command_key = &key;
   }
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);

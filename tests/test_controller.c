@@ -6,6 +6,8 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "config/robot_config.h"
 #include "daemon/body_input.h"
@@ -32,6 +34,7 @@ static void setup(void)
   ck_assert_msg(RCFG_LoadJointMap(CONFIG, &map, err, sizeof err) == 0, "%s", err);
   DSET_SetDefaults(&set);
   set.damping_kd = 1.5;
+  set.allow_unauthenticated = 1;   /* the command tests below sign their own */
 }
 
 static void start(int dry_run)
@@ -68,7 +71,7 @@ static void feed(const hexforce_body_state_t *m, double now)
 
 static void send_command(int cmd, const char *reason, double now)
 {
-  hexforce_command_t c = {0, (int8_t)cmd, (char *)reason};
+  hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   ck_assert_int_eq(CTL_Command(&ctl, buf, n, now), 0);
@@ -388,7 +391,7 @@ START_TEST(garbage_packets_counted)
   CTL_BodyState(&ctl, junk, sizeof junk, 1.0);
   ck_assert_int_eq(CTL_Command(&ctl, junk, sizeof junk, 1.0), -1);
   /* a command_t on the body-state channel: the fingerprint differs */
-  hexforce_command_t c = {0, 1, (char *)"x"};
+  hexforce_command_t c = {.command = 1, .reason = (char *)"x"};
   uint8_t buf[64];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   CTL_BodyState(&ctl, buf, n, 1.0);
@@ -414,7 +417,7 @@ START_TEST(lcm_memq_into_controller)
     const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
     ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_BODY_STATE, buf, n), 0);
   }
-  hexforce_command_t c = {0, HEXFORCE_COMMAND_T_ENABLE, (char *)"memq"};
+  hexforce_command_t c = {.command = HEXFORCE_COMMAND_T_ENABLE, .reason = (char *)"memq"};
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_COMMAND, buf, n), 0);
   ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 4);
@@ -428,6 +431,72 @@ START_TEST(lcm_memq_into_controller)
   ck_assert_int_eq(LIO_PublishForces(l, &ctl.forces), 0);
   ck_assert_int_eq(LIO_PublishJointCommand(l, &ctl.joint_command), 0);
   LIO_Close(l);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* ENABLE and CLEAR_FAULT need a MAC and a fresh counter; ESTOP and
+ * DISABLE are obeyed unsigned; the key file must be private. */
+static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
+{
+  hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)"signed", .counter = counter};
+  if (key)
+    ck_assert_int_eq(CAU_Sign(key, &c), 0);
+  if (tamper)
+    c.reason = (char *)"signed, then changed";
+  uint8_t buf[256];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  return CTL_Command(&ctl, buf, n, 1.0);
+}
+
+START_TEST(command_authentication)
+{
+  char path[] = "/tmp/hexforce-key-XXXXXX";
+  const int fd = mkstemp(path);
+  ck_assert_int_ge(fd, 0);
+  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
+  close(fd);
+  cau_key key, wrong;
+  char err[256];
+  ck_assert_int_eq(chmod(path, 0644), 0);
+  ck_assert_int_eq(CAU_LoadKey(path, &key, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, "mode 0644") != NULL, "%s", err);
+  ck_assert_int_eq(chmod(path, 0600), 0);
+  ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
+  ck_assert_int_eq(key.key[31], 0x1f);
+  unlink(path);
+  memcpy(&wrong, &key, sizeof wrong);
+  wrong.key[0] ^= 1;
+
+  set.allow_unauthenticated = 0;
+  start(1);
+  CTL_SetCommandKey(&ctl, &key, 1000);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 2000, 0), -1);        /* unsigned */
+  ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 2000, 0), -1);      /* another key */
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 1), -1);        /* changed after signing */
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 999, 0), -1);         /* older than the start */
+  ck_assert_int_eq(ctl.pending_command, SAF_CMD_NONE);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 0), 0);         /* good */
+  ck_assert_int_eq(ctl.pending_command, SAF_CMD_ENABLE);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 0), -1);        /* the same again */
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);             /* always obeyed */
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_DISABLE, 0, 0), 0);
+  ck_assert_int_eq(ctl.commands_unsigned, 1);
+  ck_assert_int_eq(ctl.commands_bad_mac, 2);
+  ck_assert_int_eq(ctl.commands_replayed, 2);
+  ck_assert_int_eq(ctl.commands_rejected, 5);
+  char line[512];
+  int logged = 0;
+  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+    logged += strstr(line, "command enable refused: bad_mac") != NULL;
+  ck_assert_int_eq(logged, 2);
+  CTL_Finalise(&ctl);
+
+  /* no key and unsigned commands not allowed: ENABLE refused */
+  start(1);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 1, 0), -1);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 1, 0), 0);
   CTL_Finalise(&ctl);
 }
 END_TEST
@@ -460,6 +529,7 @@ int main(void)
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
   tcase_add_test(tc, lcm_memq_into_controller);
+  tcase_add_test(tc, command_authentication);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);
   SRunner *sr = srunner_create(s);

@@ -13,6 +13,8 @@ e-stop latching; SIGTERM (damping, then disable frames, exit 0); an injected
 slow tick (overruns counted); READY, WATCHDOG and STOPPING on a notify
 socket of the test's own. Python's LCM comes from PyPI in a venv under the
 build directory (Debian has no python3-lcm)."""
+import hashlib
+import hmac
 import math
 import os
 import re
@@ -62,12 +64,20 @@ def check(cond, what):
 # range (+-18) cannot hide a limit violation ---------------------------------
 TAU_MAX = 16.0
 RATE = 250.0 if vcan else 500.0   # the VM runs under TCG, several times slower
-TIMEOUT_MS = 50.0
+# in the VM (--vcan runs there where the kernel has no CAN) the TCG guest
+# stalls the publisher for tens of ms now and then: a longer input timeout
+# (behaviour, not timing, is judged there)
+TIMEOUT_MS = 250.0 if vcan else 50.0
 DAMPING_KD = 1.5
 L1, L2, L3 = 0.05, 0.20, 0.30
 A, B = 0.25, 0.61
 HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
 AK = dict(p=12.5, v=50.0, kp=500.0, kd=5.0, t=18.0)
+
+
+def write_key(path):
+    with open(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600), "w") as f:
+        f.write(KEY.hex() + "\n")
 
 
 def write_config(path, ifnames, extra=""):
@@ -84,7 +94,9 @@ daemon:
   sched_priority: 0
   lock_memory: false
   lcm_url: "%s"
-%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 100 if vcan else 0, LCM_URL, extra)
+  command_key: "%s"
+%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 100 if vcan else 0, LCM_URL, path + ".key", extra)
+    write_key(path + ".key")
     open(path, "w").write(src)
 
 
@@ -110,12 +122,25 @@ def body_state(seq, feet=None, mode=None, quat=(1.0, 0.0, 0.0, 0.0), load=None):
     return m
 
 
-def command(lc, cmd, reason="test"):
+KEY = bytes(range(32))   # the daemon's daemon.command_key (written by write_config)
+
+
+def signed(cmd, reason="test", key=KEY, counter=None):
+    """A command_t signed as lcmtypes/command_t.lcm says: HMAC-SHA256 of its
+    encoding with the mac zeroed; the counter is the wall clock in us."""
     c = hexforce.command_t()
     c.utime = int(time.time() * 1e6)
     c.command = cmd
     c.reason = reason
-    lc.publish("HEXFORCE_COMMAND", c.encode())
+    c.counter = counter if counter is not None else c.utime
+    c.mac = bytes(32)
+    if key is not None:
+        c.mac = hmac.new(key, c.encode(), hashlib.sha256).digest()
+    return c.encode()
+
+
+def command(lc, cmd, reason="test", key=KEY):
+    lc.publish("HEXFORCE_COMMAND", signed(cmd, reason, key))
 
 
 class Status:
@@ -342,11 +367,14 @@ def main():
     lc = lcm.LCM(LCM_URL)
     status = Status(lc)
     responder = Responder(ifnames) if vcan else None
-    tmp = tempfile.mkdtemp(prefix="hexforced-test-", dir=build)
+    # logs on a local disk: in the VM the build directory is a slow 9p share
+    # whose writes could stall the daemon's loop
+    tmp = tempfile.mkdtemp(prefix="hexforced-test-", dir=None if vcan else build)
     try:
         scenario_standing_and_stale(tmp, lc, status, ifnames)
         scenario_bad_input(tmp, lc, status, ifnames)
         scenario_estop(tmp, lc, status, ifnames)
+        scenario_authentication(tmp, lc, status, ifnames)
         scenario_overrun_and_notify(tmp, lc, status, ifnames)
         if vcan:
             scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder)
@@ -554,6 +582,43 @@ def scenario_estop(tmp, lc, status, ifnames):
           "between the e-stop and the next enable only disable frames (%d frames, %d not FD)"
           % (len(window), sum(1 for k in window if k != "fd")))
     check("Refused" in d.stderr() or "refused" in d.stderr(), "the refused enable is logged")
+
+
+def scenario_authentication(tmp, lc, status, ifnames):
+    print("-- signed commands: unsigned, wrong key, tampered, replayed ENABLE refused; ESTOP obeyed")
+    d = Daemon(tmp, "auth", ifnames)
+    check(d.wait_ready(status), "the daemon publishes its status")
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    time.sleep(0.2)
+    lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.ENABLE, "no mac", key=None))
+    lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.ENABLE, "other key", key=bytes(32)))
+    good = signed(hexforce.command_t.ENABLE, "the operator")
+    tampered = bytearray(good)
+    tampered[-40] ^= 1   # one bit of the counter
+    lc.publish("HEXFORCE_COMMAND", bytes(tampered))
+    time.sleep(0.3)
+    s = status.latest
+    check(s.state == hexforce.status_t.IDLE, "still IDLE after three bad ENABLEs")
+    check(s.commands_unsigned == 1 and s.commands_bad_mac == 2,
+          "counted: %d unsigned, %d bad MAC" % (s.commands_unsigned, s.commands_bad_mac))
+    lc.publish("HEXFORCE_COMMAND", good)
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "the signed ENABLE: RUNNING")
+    lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.ESTOP, "unsigned e-stop", key=None))
+    check(status.wait(lambda s: s.state == hexforce.status_t.ESTOP) is not None, "an unsigned ESTOP is obeyed")
+    lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.CLEAR_FAULT, "clear"))
+    check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "a signed CLEAR_FAULT: IDLE")
+    lc.publish("HEXFORCE_COMMAND", good)   # recorded and replayed
+    time.sleep(0.3)
+    s = status.latest
+    check(s.state == hexforce.status_t.IDLE and s.commands_replayed == 1,
+          "the same ENABLE again (replayed): refused and counted (%d)" % s.commands_replayed)
+    check(s.commands_rejected == 4, "every refusal counted in commands_rejected (%d)" % s.commands_rejected)
+    stop.set()
+    th.join()
+    d.stop()
+    check("command enable refused: bad_mac" in d.stderr() and "refused: replayed" in d.stderr(),
+          "the refusals are logged with their reason")
 
 
 def scenario_overrun_and_notify(tmp, lc, status, ifnames):

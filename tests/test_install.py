@@ -25,7 +25,7 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
                        env=dict(os.environ, DESTDIR=stage), capture_output=True, text=True)
     check(r.returncode == 0, "cmake --install (DESTDIR staging) " + r.stderr[-300:])
     want = ["usr/sbin/hexforced", "usr/bin/hexforce-solve", "usr/bin/hexforce-motor",
-            "usr/bin/hexforce-crawl", "usr/bin/hexforce-spy", "usr/lib/systemd/system/hexforced.service",
+            "usr/bin/hexforce-crawl", "usr/bin/hexforce-spy", "usr/bin/hexforce-command", "usr/bin/hexforce-replay", "usr/lib/systemd/system/hexforced.service",
             "usr/lib/sysusers.d/hexforce.conf", "etc/hexforce/hexforced.yaml",
             "usr/share/java/hexforce-lcmtypes.jar", "usr/lib/python3/dist-packages/hexforce/status_t.py"]
     for w in want:
@@ -36,9 +36,25 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
     spy = open(os.path.join(stage, "usr/bin/hexforce-spy")).read()
     check("/usr/share/java/hexforce-lcmtypes.jar" in spy and "jchart2d" in spy,
           "installed hexforce-spy uses the installed jar and jchart2d")
-    r = subprocess.run([os.path.join(stage, "usr/sbin/hexforced"), "--check-config", "--config",
-                        os.path.join(stage, "etc/hexforce/hexforced.yaml")], capture_output=True, text=True)
-    check(r.returncode == 0 and "ok" in r.stdout, "the installed configuration passes --check-config")
+    installed = os.path.join(stage, "etc/hexforce/hexforced.yaml")
+    text = open(installed).read()
+    check("command_key: /etc/hexforce/command.key" in text, "the installed configuration asks for signed commands")
+    r = subprocess.run([os.path.join(stage, "usr/sbin/hexforced"), "--check-config", "--config", installed],
+                       capture_output=True, text=True)
+    if os.path.exists("/etc/hexforce/command.key"):
+        check(r.returncode == 0, "the installed configuration passes --check-config")
+    else:
+        check(r.returncode == 2 and "daemon.command_key" in r.stderr and "command.key" in r.stderr,
+              "without its key (made by the .deb's postinst) --check-config names it: %s" % r.stderr.strip()[-120:])
+    key = os.path.join(stage, "command.key")
+    subprocess.run([os.path.join(stage, "usr/bin/hexforce-command"), "--new-key", key], check=True,
+                   capture_output=True)
+    local = os.path.join(stage, "local.yaml")
+    open(local, "w").write(text.replace("/etc/hexforce/command.key", key))
+    r = subprocess.run([os.path.join(stage, "usr/sbin/hexforced"), "--check-config", "--config", local],
+                       capture_output=True, text=True)
+    check(r.returncode == 0 and "must be signed (key loaded)" in r.stdout,
+          "with a key, the installed configuration passes --check-config")
     r = subprocess.run(["systemd-analyze", "security", "--offline=true",
                         os.path.join(stage, "usr/lib/systemd/system/hexforced.service")],
                        capture_output=True, text=True)

@@ -60,7 +60,11 @@ GAP_MS = 300 if in_vm else 50
 def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
     path = os.path.join(tmp, name + ".yaml")
     text = open(os.path.join(src, "config", base)).read()
-    text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n" % RATE
+    key = os.path.join(tmp, name + ".key")
+    if not os.path.exists(key):
+        subprocess.run([os.path.join(build, "hexforce-command"), "--new-key", key], check=True,
+                       capture_output=True)
+    text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
         text += "  input_timeout_ms: 250\n  motor_timeout_ms: 250\n"
     open(path, "w").write(text + extra)
@@ -75,7 +79,8 @@ def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, 
     d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=err)
     time.sleep(0.5)
     cmd = [os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
-           "--cycles", cycles, "--enable", "--emulate", "--warmup", "1", "--record", bus,
+           "--cycles", cycles, "--enable", "--command-key", os.path.join(tmp, name + ".key"),
+           "--emulate", "--warmup", "1", "--record", bus,
            "--verify", "--max-gap-ms", str(GAP_MS)] + args
     th = None
     if during:

@@ -59,7 +59,8 @@ START_TEST(publish_subscribe_memq)
   hexforce_command_t_subscription_t *sub =
       hexforce_command_t_subscribe(lcm, "HEXFORCE_COMMAND", on_command, NULL);
   ck_assert_ptr_nonnull(sub);
-  hexforce_command_t cmd = {1, HEXFORCE_COMMAND_T_ESTOP, (char *)"test: operator pressed the button"};
+  hexforce_command_t cmd = {.utime = 1, .command = HEXFORCE_COMMAND_T_ESTOP,
+                            .reason = (char *)"test: operator pressed the button"};
   ck_assert_int_eq(hexforce_command_t_publish(lcm, "HEXFORCE_COMMAND", &cmd), 0);
   ck_assert_int_eq(lcm_handle_timeout(lcm, 1000), 1);
   ck_assert_int_eq(received, 1);
