@@ -28,6 +28,7 @@ struct cant_bus {
   int nids;
   cant_io io;
   cant_stats stats;
+  int was_down;                 /* the interface went down since the socket was opened */
   uint32_t last_ovfl;          /* SO_RXQ_OVFL is a running counter */
   int have_ovfl;
   /* preallocated batch buffers */
@@ -197,6 +198,7 @@ static void count_drop(cant_bus *b, int e, int dropped)
   case ENODEV:
     b->stats.tx_dropped_netdown += (uint64_t)dropped;
     b->stats.down = 1;
+    b->was_down = 1;
     break;
   default:
     b->stats.tx_errors += (uint64_t)dropped;
@@ -288,8 +290,10 @@ int CANT_Receive(cant_bus *b, hf_can_frame *frames, cant_rx_meta *meta, int max)
       return 0;
     b->stats.rx_errors++;
     b->stats.last_errno = e;
-    if (e == ENETDOWN || e == ENODEV || e == ENXIO)
+    if (e == ENETDOWN || e == ENODEV || e == ENXIO) {
       b->stats.down = 1;
+      b->was_down = 1;
+    }
     return -e;
   }
   int out = 0;
@@ -366,13 +370,17 @@ int CANT_Maintain(cant_bus *b)
   const int up = interface_up(b->name, &idx);
   if (up < 0) {
     b->stats.down = 1;
+    b->was_down = 1;
     return up;
   }
   if (!up) {
     b->stats.down = 1;
+    b->was_down = 1;
     return -ENETDOWN;
   }
-  if (!b->stats.down && idx == b->ifindex && b->fd >= 0)
+  /* a socket that lived through a down period is replaced even if a send
+   * has worked since: its receive side is not to be trusted */
+  if (!b->stats.down && !b->was_down && idx == b->ifindex && b->fd >= 0)
     return 0;
   const int old = b->fd;
   char err[128];
@@ -383,6 +391,7 @@ int CANT_Maintain(cant_bus *b)
   if (old >= 0)
     close(old);
   b->stats.down = 0;
+  b->was_down = 0;
   b->stats.reopens++;
   return 1;
 }

@@ -585,8 +585,18 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     fclose(traj);
   if (rec)
     fclose(rec);
-  for (int b = 0; b < map->nbus; b++)
+  for (int b = 0; b < map->nbus; b++) {
+    if (bus[b]) {
+      const cant_stats *cs = CANT_Stats(bus[b]);
+      if (cs->rx_errors || cs->reopens || cs->tx_dropped_netdown || cs->down)
+        printf("hexforce-replay: %s: %llu frames in, %llu receive errors, %llu sends lost to a down "
+               "interface, %llu reopens%s (last errno %d)\n", map->buses[b].name,
+               (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_errors,
+               (unsigned long long)cs->tx_dropped_netdown, (unsigned long long)cs->reopens,
+               cs->down ? ", down at the end" : "", cs->last_errno);
+    }
     CANT_Close(bus[b]);
+  }
   printf("hexforce-replay: played %ld of %ld body states (%.2f cycles at %g Hz) in %.2f s; "
          "%ld frames seen on the bus, %ld replies sent\n",
          published, n, o->cycles, o->rate, mono() - start, frames, replies);

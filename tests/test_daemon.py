@@ -95,7 +95,7 @@ daemon:
   lock_memory: false
   lcm_url: "%s"
   command_key: "%s"
-%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 100 if vcan else 0, LCM_URL, path + ".key", extra)
+%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 250 if vcan else 0, LCM_URL, path + ".key", extra)
     write_key(path + ".key")
     open(path, "w").write(src)
 

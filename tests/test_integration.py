@@ -212,7 +212,7 @@ def main():
             check(re.search(r"RUNNING -> SAFE: (bus can2 down|motor \d+ \(leg 3 [a-z ]+, can2\))", log) is not None,
                   "bus: SAFE when can2 goes down (%s)" % (re.findall(r"RUNNING -> SAFE: [^(]*", log)[:1]))
             check("SAFE -> RUNNING: auto_recover" in log, "bus: RUNNING again once can2 is back%s"
-                  % ("" if "SAFE -> RUNNING" in log else "\n" + log[-1500:]))
+                  % ("" if "SAFE -> RUNNING" in log else "\n" + log[-1500:] + "\n" + out[:600]))
     finally:
         if not failures:
             shutil.rmtree(tmp, ignore_errors=True)
