@@ -1,6 +1,8 @@
 /* robot.c: defaults, hip placement and validation of the robot model. */
 #include "control/robot.h"
 
+#include <string.h>
+
 #include <math.h>
 #include <stdio.h>
 
@@ -22,6 +24,8 @@ void ROB_PlaceHips(hf_robot *robot, double a, double b)
 
 void ROB_SetPaperDefaults(hf_robot *robot)
 {
+  /* every byte, padding included: FD_Solve compares models with memcmp */
+  memset(robot, 0, sizeof *robot);
   ROB_PlaceHips(robot, 0.25, 0.61);
   for (int j = 0; j < HF_LEGS; j++) {
     hf_leg_model *leg = &robot->leg[j];

@@ -58,7 +58,8 @@ typedef struct {
   hf_method method;
 } hf_robot;
 
-/* Fills *robot with the paper robot: a = 0.25, b = 0.61, l1..l3 =
+/* Fills *robot (every byte: models are compared with memcmp) with the
+ * paper robot: a = 0.25, b = 0.61, l1..l3 =
  * 0.05/0.20/0.30 m, tau_max = 10 N m, mu = 0.5, 4 facets, Q = I, p = 0. */
 void ROB_SetPaperDefaults(hf_robot *robot);
 

@@ -85,3 +85,10 @@ add_test(NAME test_integration
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_integration PROPERTIES LABELS integration TIMEOUT 900)
+# The replay run under valgrind memcheck (not beside ASan, which owns malloc).
+if(NOT HEXFORCE_SANITIZE)
+  add_test(NAME test_valgrind
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_valgrind.py
+                   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_valgrind PROPERTIES LABELS memcheck TIMEOUT 600)
+endif()
