@@ -596,6 +596,13 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
         goto done;
       }
       const double t = t1 < t2 ? t1 : t2;
+      // No finite step (data so large that the slack or the directions
+      // overflowed to inf or NaN): stop, rather than drop a row that does
+      // not exist. Found by fuzzing the daemon's input.
+      if (!std::isfinite(t)) {
+        status = QP_DEGENERATE;
+        goto done;
+      }
       for (int j = 0; j < s->q; j++)
         s->u[j] -= t * s->r[j];
       up += t;

@@ -6,7 +6,7 @@
 #include <string.h>
 
 static const char *const reason_names[BIN_R_COUNT] = {
-  "ok", "malformed", "not_finite", "quaternion", "mode", "delta", "seq",
+  "ok", "malformed", "not_finite", "quaternion", "mode", "delta", "seq", "range",
 };
 
 const char *BIN_ReasonName(bin_reason reason)
@@ -45,6 +45,17 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
     return reject(verdict, BIN_R_NOT_FINITE, 0, "load", 0.0);
   if (!isfinite(msg->delta))
     return reject(verdict, BIN_R_NOT_FINITE, 0, "delta", 0.0);
+  /* finite is not enough: 1e300 overflows the solver's arithmetic */
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int r = 0; r < 3; r++)
+      if (fabs(msg->feet[j][r] - msg->position[r]) > 1e3)
+        return reject(verdict, BIN_R_RANGE, j + 1, "feet", msg->feet[j][r]);
+  for (int r = 0; r < 3; r++)
+    if (fabs(msg->position[r]) > 1e7)
+      return reject(verdict, BIN_R_RANGE, 0, "position", msg->position[r]);
+  for (int r = 0; r < 6; r++)
+    if (fabs(msg->load[r]) > 1e6)
+      return reject(verdict, BIN_R_RANGE, 0, "load", msg->load[r]);
   const double *qv = msg->orientation;
   const double norm = sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
   if (!(fabs(norm - 1.0) <= quaternion_tolerance))
@@ -99,6 +110,11 @@ int BIN_Describe(const bin_verdict *v, char *buf, unsigned long len)
                     v->leg, v->value);
   case BIN_R_DELTA: return snprintf(buf, len, "delta %.6g outside [0, 1]", v->value);
   case BIN_R_SEQ: return snprintf(buf, len, "seq %.0f not above the last accepted", v->value);
+  case BIN_R_RANGE:
+    if (v->leg)
+      return snprintf(buf, len, "%s of leg %d out of range (%.6g: over 1 km from the body)", v->field,
+                      v->leg, v->value);
+    return snprintf(buf, len, "%s out of range (%.6g)", v->field, v->value);
   default: return snprintf(buf, len, "unknown reason %d", (int)v->reason);
   }
 }

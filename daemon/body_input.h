@@ -23,6 +23,7 @@ typedef enum {
   BIN_R_MODE,            /* a mode that is not swing / stance / unloading */
   BIN_R_DELTA,           /* delta outside [0, 1] with a leg unloading */
   BIN_R_SEQ,             /* seq not above the last accepted one */
+  BIN_R_RANGE,           /* finite but absurd: a foot over 1 km from the body, a load over 1e6 */
   BIN_R_COUNT
 } bin_reason;
 

@@ -149,12 +149,33 @@ int CTL_Command(controller *c, const void *data, int len, double now)
 {
   (void)now;
   c->commands_received++;
+  /* lcm-gen's decoder (LCM 1.3.1) mallocs a string's length as the packet
+   * states it before checking it against the packet (found by fuzzing): a
+   * forged length would allocate up to 2 GiB, locked by mlockall. So the
+   * reason's length is checked first: fingerprint 8, utime 8, command 1,
+   * then the string's int32 length (with its NUL), then counter 8, mac 32. */
+  const uint8_t *b = data;
+  const long need_after = 8 + 32;
+  long slen = 0;
+  if (len >= 21) {
+    slen = (long)((uint32_t)b[17] << 24 | (uint32_t)b[18] << 16 | (uint32_t)b[19] << 8 | b[20]);
+    if (slen < 1 || slen > (long)len - 21 - need_after)
+      len = -1;
+  } else {
+    len = -1;
+  }
   hexforce_command_t msg;
+  memset(&msg, 0, sizeof msg);
   if (len < 0 || hexforce_command_t_decode(data, 0, len, &msg) < 0) {
+    /* lcm-gen's decoder returns early on a truncated packet without freeing
+     * the reason it has already allocated (found by fuzzing): free it here,
+     * or every malformed command would leak */
+    hexforce_command_t_decode_cleanup(&msg);
     c->commands_rejected++;
     push_event(c, CTL_EV_COMMAND_MALFORMED);
     return -1;
   }
+  msg.reason[slen - 1] = '\0';   /* the decoder copies the bytes, NUL or not (fuzzing) */
   const int cmd = msg.command;
   ctl_event *e;
   if (cmd < SAF_CMD_ENABLE || cmd > SAF_CMD_CLEAR_FAULT) {

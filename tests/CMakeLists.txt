@@ -92,3 +92,18 @@ if(NOT HEXFORCE_SANITIZE)
                    ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(test_valgrind PROPERTIES LABELS memcheck TIMEOUT 600)
 endif()
+
+# Fuzz targets (tests/fuzz/fuzz_targets.c), built here with a main that
+# replays their seed corpora: a regression run in both builds (label fuzz).
+# tests/fuzz/run-campaign builds them with clang's libFuzzer for a campaign.
+set(HEXFORCE_FUZZ_TARGETS problem_json config candump feedback body_state)
+set(fuzz_index 0)
+foreach(t ${HEXFORCE_FUZZ_TARGETS})
+  math(EXPR fuzz_index "${fuzz_index} + 1")
+  add_executable(fuzz_${t} fuzz/fuzz_targets.c fuzz/fuzz_replay.c)
+  target_compile_definitions(fuzz_${t} PRIVATE FUZZ_TARGET=${fuzz_index}
+                             HEXFORCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(fuzz_${t} PRIVATE hexforce_problem_json hexforce_config hexforce_daemon)
+  add_test(NAME fuzz_${t}_corpus COMMAND fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${t})
+  set_tests_properties(fuzz_${t}_corpus PROPERTIES LABELS fuzz TIMEOUT 300)
+endforeach()

@@ -15,7 +15,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <lcm/lcm.h>
-#include <openssl/rand.h>
+#include <sys/random.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,10 +36,19 @@ static void usage(FILE *f)
 
 static int new_key(const char *path)
 {
+  /* the kernel's CSPRNG (getrandom blocks only until it is seeded, once
+   * after boot) */
   uint8_t k[CAU_KEY_BYTES];
-  if (RAND_bytes(k, sizeof k) != 1) {
-    fprintf(stderr, "hexforce-command: no randomness for a key\n");
-    return 1;
+  size_t got = 0;
+  while (got < sizeof k) {
+    const ssize_t r = getrandom(k + got, sizeof k - got, 0);
+    if (r < 0 && errno == EINTR)
+      continue;
+    if (r <= 0) {
+      fprintf(stderr, "hexforce-command: getrandom: %s\n", strerror(errno));
+      return 1;
+    }
+    got += (size_t)r;
   }
   const int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) {
