@@ -107,3 +107,16 @@ foreach(t ${HEXFORCE_FUZZ_TARGETS})
   add_test(NAME fuzz_${t}_corpus COMMAND fuzz_${t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${t})
   set_tests_properties(fuzz_${t}_corpus PROPERTIES LABELS fuzz TIMEOUT 300)
 endforeach()
+# Fault injection over LCM in a network namespace (label faults).
+add_test(NAME test_faults
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
+set_tests_properties(test_faults PROPERTIES LABELS faults TIMEOUT 600)
+# A short soak (90 s at 1 kHz): RSS growth <= 64 KiB, no descriptor growth.
+if(NOT HEXFORCE_SANITIZE)
+  add_test(NAME test_soak_short
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/bench/soak.py ${CMAKE_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml --minutes 1.5 --every 15
+                   --max-rss-growth 64)
+  set_tests_properties(test_soak_short PROPERTIES LABELS soak TIMEOUT 600)
+endif()

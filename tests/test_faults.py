@@ -1,0 +1,313 @@
+#!/usr/bin/env python3
+"""Fault injection (CTest label `faults`): hexforced --dry-run fed over LCM
+udpm inside a network namespace of this test's own, judged by its status
+counters and the frames of its candump log.
+
+  flood      10x the loop rate for 3 s, then a burst of 100,000 states
+  raw        truncated and foreign-fingerprint LCM packets, and datagrams
+             that are not LCM at all, sent straight to the group's port
+  seq        seq going backwards, utime jumping
+  nan        a storm of NaN / Inf states
+  kill       SIGKILL, then a restart: the motors come back disabled
+  watchdog   a 1.5 s stall: no WATCHDOG=1 while it lasts
+
+For each: the daemon keeps running (or exits as asked), nothing non-finite
+or beyond tau_max reaches the bus, and the counters account for every
+input: received = used + superseded + rejected (+ at most one pending).
+
+Usage: test_faults.py HEXFORCED CONFIG_DIR BUILD_DIR"""
+import math
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+GROUP, PORT = "239.255.76.67", 7667
+
+if os.environ.get("HEXFORCE_TEST_NETNS") != "1":
+    venv_dir = os.path.join(build, "lcm-venv")
+    py = os.path.join(venv_dir, "bin", "python")
+    if not os.path.exists(py):
+        import venv
+        venv.create(venv_dir, with_pip=True)
+    if subprocess.run([py, "-c", "import lcm"], capture_output=True).returncode != 0:
+        subprocess.run([py, "-m", "pip", "install", "-q", "lcm==1.5.3"], check=True)
+    unshare = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-r", "-n"]
+    os.execvpe(unshare[0], unshare + [py] + sys.argv, dict(os.environ, HEXFORCE_TEST_NETNS="1"))
+
+subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
+sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
+import lcm  # noqa: E402
+import hexforce  # noqa: E402
+
+passes, failures = [], []
+STATUS = None
+TAU_MAX = 18.0
+A, B = 0.25, 0.61
+HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+def state(seq, **kw):
+    m = hexforce.body_state_t()
+    m.utime, m.seq = int(time.time() * 1e6), seq
+    m.position, m.orientation = [0.0, 0.0, 0.35], [1.0, 0.0, 0.0, 0.0]
+    m.feet = [[hx + 0.2 * math.cos(math.atan2(hy, hx)), hy + 0.2 * math.sin(math.atan2(hy, hx)), 0.0]
+              for hx, hy in HIPS]
+    m.mode, m.delta, m.load = [1] * 6, 1.0, [0.0, 0.0, -250.0, 0.0, 0.0, 0.0]
+    for k, v in kw.items():
+        setattr(m, k, v)
+    return m.encode()
+
+
+class Status:
+    def __init__(self, lc):
+        self.lc, self.latest, self.lock, self.stop = lc, None, threading.Lock(), False
+        lc.subscribe("HEXFORCE_STATUS", self.on)
+        threading.Thread(target=self.run, daemon=True).start()
+
+    def on(self, ch, data):
+        with self.lock:
+            self.latest = hexforce.status_t.decode(data)
+
+    def run(self):
+        while not self.stop:
+            self.lc.handle_timeout(50)
+
+    def wait(self, pred, timeout=5.0):
+        end = time.time() + timeout
+        while time.time() < end:
+            with self.lock:
+                s = self.latest
+            if s is not None and pred(s):
+                return s
+            time.sleep(0.02)
+        return None
+
+
+def accounted(s):
+    rejected = sum(s.reject_count)
+    pending = s.inputs_received - s.inputs_used - s.inputs_superseded - rejected
+    return 0 <= pending <= 1, rejected, pending
+
+
+def bus_ok(path):
+    """Every setpoint on the bus decodes to a torque within tau_max."""
+    worst, n = 0.0, 0
+    for line in open(path):
+        p = line.split()
+        if len(p) < 3:
+            continue
+        data = p[2].split("#")[1]
+        if data.startswith("FFFFFFFFFFFFFF"):
+            continue
+        d = bytes.fromhex(data)
+        t = ((d[6] & 0xF) << 8) | d[7]
+        worst = max(worst, abs(t * 36.0 / 4095 - 18.0))
+        n += 1
+    return worst <= TAU_MAX + 0.01, worst, n
+
+
+class Daemon:
+    def __init__(self, tmp, name, extra="", args=(), env=None, auto_enable=True):
+        self.cfg = os.path.join(tmp, name + ".yaml")
+        open(self.cfg, "w").write(open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read() +
+                                  "\ndaemon:\n  auto_enable: %s\n  auto_recover: true\n"
+                                  "  sched_priority: 0\n  lock_memory: false\n  lcm_url: \"%s\"\n%s"
+                                  % ("true" if auto_enable else "false", LCM_URL, extra))
+        self.log = os.path.join(tmp, name + ".candump")
+        self.err = open(os.path.join(tmp, name + ".stderr"), "w")
+        if STATUS:   # forget the last instance's status: wait for this one's
+            with STATUS.lock:
+                STATUS.latest = None
+        self.p = subprocess.Popen([hexforced, "--config", self.cfg, "--dry-run=" + self.log] + list(args),
+                                  stderr=self.err, env=env)
+
+    def stop(self, sig=signal.SIGTERM):
+        self.p.send_signal(sig)
+        rc = self.p.wait(timeout=15)
+        self.err.close()
+        return rc
+
+
+def steady(lc, stop, start_seq, rate=250.0):
+    def run():
+        seq = start_seq
+        while not stop.is_set():
+            lc.publish("HEXFORCE_BODY_STATE", state(seq))
+            seq += 1
+            time.sleep(1.0 / rate)
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    return t
+
+
+def main():
+    global STATUS
+    lc = lcm.LCM(LCM_URL)
+    status = STATUS = Status(lc)
+    tmp = tempfile.mkdtemp(prefix="hexforce-faults-")
+
+    print("-- flood: 10x the loop rate for 3 s, then a burst of 100,000 states")
+    d = Daemon(tmp, "flood")
+    check(status.wait(lambda s: s.ticks > 0) is not None, "flood: the daemon is up")
+    seq, t0, sent = 1, time.time(), 0
+    while time.time() - t0 < 3.0:   # 5 kHz
+        lc.publish("HEXFORCE_BODY_STATE", state(seq))
+        seq += 1
+        sent += 1
+        time.sleep(0.0002)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    check(s is not None, "flood: RUNNING through %d states in 3 s" % sent)
+    pkt = state(seq)
+    for k in range(100000):   # as fast as Python goes; the kernel drops what does not fit
+        lc.publish("HEXFORCE_BODY_STATE", state(seq + k) if k % 1000 == 0 else pkt)
+    seq += 100000
+    stop = threading.Event()
+    th = steady(lc, stop, seq + 1)
+    time.sleep(1.0)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.input_age_us < 100000)
+    ok, rejected, pending = accounted(s) if s else (False, 0, 0)
+    check(s is not None and d.p.poll() is None, "flood: still RUNNING, fresh input, after the burst")
+    check(ok, "flood: %d received = %d used + %d superseded + %d rejected (+%d pending)"
+          % (s.inputs_received, s.inputs_used, s.inputs_superseded, rejected, pending) if s else "flood: status")
+    check(s is not None and s.ticks > 0 and s.period_us > 0, "flood: the loop kept ticking (%d ticks, %d overruns)"
+          % (s.ticks, s.overruns) if s else "flood")
+    stop.set()
+    th.join()
+    check(d.stop() == 0, "flood: SIGTERM, exit 0")
+    ok, worst, n = bus_ok(d.log)
+    check(ok and n > 100, "flood: %d setpoints on the bus, max |tau| %.2f N m" % (n, worst))
+
+    print("-- raw: truncated, foreign-fingerprint and non-LCM datagrams to the group")
+    d = Daemon(tmp, "raw")
+    status.wait(lambda s: s.ticks > 0)
+    stop = threading.Event()
+    th = steady(lc, stop, 1)
+    good = state(999999)
+    for k in range(200):
+        lc.publish("HEXFORCE_BODY_STATE", good[: k % len(good)])            # truncated
+        lc.publish("HEXFORCE_BODY_STATE", b"\x12\x34\x56\x78\x9a\xbc\xde\xf0" + good[8:])   # foreign fingerprint
+        lc.publish("HEXFORCE_COMMAND", good[: k % 60])                        # garbage commands
+        time.sleep(0.002)   # paced, so that the kernel's socket buffer drops none
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    for k in range(200):
+        raw.sendto(os.urandom(k + 1), (GROUP, PORT))                          # not LCM at all
+        raw.sendto(struct.pack(">II", 0x4c433032, k) + os.urandom(40), (GROUP, PORT))   # LCM magic, junk
+    raw.close()
+    time.sleep(1.0)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    r = dict(zip(s.reject_reason, s.reject_count)) if s else {}
+    check(s is not None and d.p.poll() is None, "raw: still RUNNING")
+    check(r.get("malformed", 0) >= 400, "raw: truncated and foreign packets counted as malformed (%s)" % r.get("malformed"))
+    check(s is not None and s.commands_rejected >= 190, "raw: garbage commands counted (%s)" % (s.commands_rejected if s else None))
+    ok, rejected, pending = accounted(s) if s else (False, 0, 0)
+    check(ok, "raw: every input accounted for")
+    stop.set()
+    th.join()
+    check(d.stop() == 0, "raw: exit 0")
+
+    print("-- seq backwards, utime jumps")
+    d = Daemon(tmp, "seq")
+    status.wait(lambda s: s.ticks > 0)
+    for k in range(1, 200):
+        lc.publish("HEXFORCE_BODY_STATE", state(1000 + k))
+        time.sleep(0.004)
+    for k in range(50):
+        lc.publish("HEXFORCE_BODY_STATE", state(500 + k))                     # backwards
+        lc.publish("HEXFORCE_BODY_STATE", state(2000 + k, utime=(k % 2) * 10 ** 15))   # utime jumps
+        time.sleep(0.004)
+    time.sleep(0.3)
+    s = status.latest
+    r = dict(zip(s.reject_reason, s.reject_count))
+    check(r.get("seq", 0) == 50, "seq: 50 states going backwards dropped and counted (%s)" % r.get("seq"))
+    check(s.state == hexforce.status_t.SAFE and "stale" in s.reason or s.state == hexforce.status_t.RUNNING,
+          "seq: no fault from them (state %d, %s)" % (s.state, s.reason))
+    check(accounted(s)[0], "seq: every input accounted for")
+    check(d.stop() == 0, "seq: exit 0")
+
+    print("-- nan: a storm of NaN / Inf states")
+    d = Daemon(tmp, "nan")
+    status.wait(lambda s: s.ticks > 0)
+    for k in range(1, 2001):
+        bad = [float("nan"), float("inf"), -float("inf")][k % 3]
+        lc.publish("HEXFORCE_BODY_STATE", state(k, load=[0, 0, bad, 0, 0, 0]) if k % 2 else
+                   state(k, feet=[[bad, 0, 0]] * 6))
+        time.sleep(0.001)   # 1 kHz: a storm the kernel's socket buffer holds, so all are counted
+    time.sleep(0.3)
+    s = status.latest
+    r = dict(zip(s.reject_reason, s.reject_count))
+    check(r.get("not_finite", 0) == 2000, "nan: 2000 states rejected as not_finite (%s)" % r.get("not_finite"))
+    check(d.p.poll() is None and s.state != hexforce.status_t.RUNNING, "nan: running, never RUNNING on them")
+    check(d.stop() == 0, "nan: exit 0")
+    ok, worst, n = bus_ok(d.log)
+    check(ok, "nan: nothing beyond tau_max on the bus (%d setpoints)" % n)
+
+    print("-- kill: SIGKILL mid-run, then a restart")
+    d = Daemon(tmp, "kill1")
+    stop = threading.Event()
+    th = steady(lc, stop, 1)
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "kill: RUNNING")
+    d.p.send_signal(signal.SIGKILL)
+    d.p.wait()
+    d.err.close()
+    stop.set()
+    th.join()
+    # the same robot restarted (as systemd would after the kill), this time
+    # without auto_enable: nothing but an enable command may start motors
+    d2 = Daemon(tmp, "kill2", auto_enable=False)
+    stop = threading.Event()
+    th = steady(lc, stop, 10 ** 6)
+    time.sleep(1.0)
+    s = status.latest
+    check(s is not None and s.state == hexforce.status_t.IDLE, "kill: after the restart IDLE, not RUNNING")
+    stop.set()
+    th.join()
+    d2.stop()
+    lines = [l.split()[2] for l in open(d2.log) if len(l.split()) > 2]
+    check(lines and all(l.endswith("FFFFFFFFFFFFFFFD") for l in lines) and
+          {l.split("#")[0] for l in lines[:18]} == {"001", "002", "003"},
+          "kill: the restarted daemon sent only disable frames, to every motor first (%d)" % len(lines))
+
+    print("-- watchdog: a 1.5 s stall")
+    sock_dir = tempfile.mkdtemp(prefix="hexforce-wd-")
+    path = os.path.join(sock_dir, "notify")
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    srv.bind(path)
+    srv.settimeout(0.1)
+    env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000")
+    d = Daemon(tmp, "wd", args=["--inject-stall", "500:1500"], env=env)
+    pets, end = [], time.time() + 4.0
+    while time.time() < end:
+        try:
+            if b"WATCHDOG=1" in srv.recv(4096):
+                pets.append(time.time())
+        except socket.timeout:
+            pass
+    gaps = [b - a for a, b in zip(pets, pets[1:])]
+    check(len(pets) > 5 and max(gaps) > 1.2, "watchdog: no WATCHDOG=1 during the stall (largest gap %.2f s; "
+          "systemd's 0.4 s watchdog would have fired)" % (max(gaps) if gaps else 0))
+    check(sum(1 for g in gaps if g < 0.35) == len(gaps) - sum(1 for g in gaps if g >= 0.35) and
+          sum(1 for g in gaps if g >= 0.35) == 1, "watchdog: petted every ~0.1 s otherwise")
+    check(d.stop() == 0, "watchdog: exit 0")
+    srv.close()
+
+    status.stop = True
+    print("%d passed, %d failed" % (len(passes), len(failures)))
+    sys.exit(1 if failures else 0)
+
+
+main()
