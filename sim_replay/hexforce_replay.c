@@ -355,6 +355,12 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   lcm_subscribe(lcm, ".*", on_any, &side);
 
   cant_bus *bus[JM_MAX_BUSES] = {0};
+  uint32_t bus_ids[JM_MAX_BUSES][CANT_MAX_FILTERS];
+  int bus_nids[JM_MAX_BUSES] = {0};
+  double down_since[JM_MAX_BUSES];
+  long reopened = 0;
+  for (int b = 0; b < JM_MAX_BUSES; b++)
+    down_since[b] = -1;
   FILE *rec = NULL;
   if (o->emulate || o->record) {
     for (int b = 0; b < map->nbus; b++) {
@@ -378,6 +384,8 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
         ids[nids++] = 0x080;   /* SYNC */
       }
       char err[256];
+      memcpy(bus_ids[b], ids, sizeof ids);
+      bus_nids[b] = nids;
       bus[b] = CANT_Open(map->buses[b].name, ids, nids, err, sizeof err);
       if (!bus[b]) {
         fprintf(stderr, "hexforce-replay: %s\n", err);
@@ -457,8 +465,25 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
       break;
     if (o->emulate && bus[0] && now >= next_heartbeat) {   /* CiA 402 heartbeats, 10 Hz */
       next_heartbeat = now + 0.1;
-      for (int b = 0; b < map->nbus; b++)
+      for (int b = 0; b < map->nbus; b++) {
         CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
+        /* still down 0.3 s on: open it afresh (seen in the VM: a socket
+         * that Maintain could not bring back after a down/up) */
+        if (!CANT_Stats(bus[b])->down) {
+          down_since[b] = -1;
+        } else if (down_since[b] < 0) {
+          down_since[b] = now;
+        } else if (now - down_since[b] > 0.3) {
+          char err[256];
+          cant_bus *fresh = CANT_Open(map->buses[b].name, bus_ids[b], bus_nids[b], err, sizeof err);
+          if (fresh) {
+            CANT_Close(bus[b]);
+            bus[b] = fresh;
+            down_since[b] = -1;
+            reopened++;
+          }
+        }
+      }
       for (int b = 0; b < map->nbus; b++) {
         hf_can_frame hb[JM_MOTORS];
         int nhb = 0;
@@ -598,8 +623,9 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     CANT_Close(bus[b]);
   }
   printf("hexforce-replay: played %ld of %ld body states (%.2f cycles at %g Hz) in %.2f s; "
-         "%ld frames seen on the bus, %ld replies sent\n",
-         published, n, o->cycles, o->rate, mono() - start, frames, replies);
+         "%ld frames seen on the bus, %ld replies sent%s\n",
+         published, n, o->cycles, o->rate, mono() - start, frames, replies,
+         reopened ? "; an interface reopened afresh" : "");
   if (side.have_status) {
     const hexforce_status_t *s = &side.last_status;
     static const char *const states[] = {"IDLE", "RUNNING", "SAFE", "ESTOP"};
