@@ -358,6 +358,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   uint32_t bus_ids[JM_MAX_BUSES][CANT_MAX_FILTERS];
   int bus_nids[JM_MAX_BUSES] = {0};
   double down_since[JM_MAX_BUSES];
+  int maintain_rc[JM_MAX_BUSES] = {0};
   long reopened = 0;
   for (int b = 0; b < JM_MAX_BUSES; b++)
     down_since[b] = -1;
@@ -466,7 +467,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     if (o->emulate && bus[0] && now >= next_heartbeat) {   /* CiA 402 heartbeats, 10 Hz */
       next_heartbeat = now + 0.1;
       for (int b = 0; b < map->nbus; b++) {
-        CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
+        maintain_rc[b] = CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
         /* still down 0.3 s on: open it afresh (seen in the VM: a socket
          * that Maintain could not bring back after a down/up) */
         if (!CANT_Stats(bus[b])->down) {
@@ -505,8 +506,16 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     /* wait for the bus or LCM until the next state is due */
     struct pollfd pf[JM_MAX_BUSES + 1];
     int np = 0;
-    for (int b = 0; bus[0] && b < map->nbus; b++)
+    int pf_bus[JM_MAX_BUSES + 1];
+    for (int b = 0; bus[0] && b < map->nbus; b++) {
+      /* a bus that is down is left to the 100 ms maintenance: its socket
+       * may report POLLERR on every poll, and this process runs SCHED_FIFO */
+      if (CANT_Stats(bus[b])->down)
+        continue;
+      pf_bus[np] = b;
       pf[np++] = (struct pollfd){CANT_Fd(bus[b]), POLLIN, 0};
+    }
+    pf_bus[np] = -1;
     pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
     double wait = start + k * period - mono();
     if (k >= n)
@@ -522,7 +531,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
         lcm_handle(lcm);
         continue;
       }
-      const int b = i;
+      const int b = pf_bus[i];
       hf_can_frame in[CANT_MAX_BATCH];
       cant_rx_meta meta[CANT_MAX_BATCH];
       const int got = CANT_Receive(bus[b], in, meta, CANT_MAX_BATCH);
@@ -615,10 +624,10 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
       const cant_stats *cs = CANT_Stats(bus[b]);
       if (cs->rx_errors || cs->reopens || cs->tx_dropped_netdown || cs->down)
         printf("hexforce-replay: %s: %llu frames in, %llu receive errors, %llu sends lost to a down "
-               "interface, %llu reopens%s (last errno %d)\n", map->buses[b].name,
+               "interface, %llu reopens%s (last errno %d, last maintenance %d)\n", map->buses[b].name,
                (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_errors,
                (unsigned long long)cs->tx_dropped_netdown, (unsigned long long)cs->reopens,
-               cs->down ? ", down at the end" : "", cs->last_errno);
+               cs->down ? ", down at the end" : "", cs->last_errno, maintain_rc[b]);
     }
     CANT_Close(bus[b]);
   }
