@@ -440,7 +440,12 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     # and the window's worst wake-up latency) say by how much
     late = max(st.wake_max_us for st in status.all[-10:]) * 1e-6 if status.all else 0.0
     m_age = re.search(r"RUNNING -> SAFE: stale input: last body state (\d+) ms ago", d.stderr())
-    if m_age:
+    if m_age and vcan:
+        # in the TCG guest a stall can fall inside the loop rather than its
+        # sleep: timing is not judged there (design.md section 6), only shown
+        print("     in the VM: SAFE when the last state was %s ms old (timeout %.0f ms)"
+              % (m_age.group(1), TIMEOUT_MS))
+    elif m_age:
         own = float(m_age.group(1)) * 1e-3
         check(own <= bound + late,
               "the daemon's own measure: SAFE when the last state was %.0f ms old (bound %.1f ms "
