@@ -46,8 +46,8 @@
 typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
   const char *forces_csv, *trajectory_csv, *command_key;
-  double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup;
-  int emulate, enable, verify, mute_motor;
+  double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup, fault_at;
+  int emulate, enable, verify, mute_motor, fault_motor;
   double max_gap;
 } options;
 
@@ -89,7 +89,10 @@ static void usage(FILE *f)
     "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
     "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
     "  --estop-at T      send an ESTOP command at T s\n"
-    "  --mute-at M:T     motor M (0..17) stops answering at T s\n"
+    "  --mute-at M:T     motor M (0..17) stops answering at T s (CiA 402: no PDOs,\n"
+    "                    no heartbeat)\n"
+    "  --fault-at M:T    CiA 402 motor M drops to fault (statusword 0x0008) at T s,\n"
+    "                    until a fault reset\n"
     "  --settle S        keep emulating and recording S s after the last state (0.3)\n"
     "  --warmup S        first S s standing at the crawl's start pose (0): the robot\n"
     "                    stands before it walks\n"
@@ -105,6 +108,8 @@ static int parse(int argc, char **argv, options *o)
   o->cycles = 1;
   o->pause_at = o->estop_at = o->mute_at = -1;
   o->mute_motor = -1;
+  o->fault_motor = -1;
+  o->fault_at = -1;
   o->settle = 0.3;
   o->max_gap = 0.050;
   for (int i = 1; i < argc; i++) {
@@ -136,6 +141,12 @@ static int parse(int argc, char **argv, options *o)
       if (sscanf(v, "%d:%lf", &o->mute_motor, &o->mute_at) != 2 || o->mute_motor < 0 ||
           o->mute_motor > 17) {
         fprintf(stderr, "hexforce-replay: --mute-at %s: expected MOTOR(0..17):T\n", v);
+        return -1;
+      }
+    } else if (ARG("--fault-at")) {
+      if (sscanf(v, "%d:%lf", &o->fault_motor, &o->fault_at) != 2 || o->fault_motor < 0 ||
+          o->fault_motor > 17) {
+        fprintf(stderr, "hexforce-replay: --fault-at %s: expected MOTOR(0..17):T\n", v);
         return -1;
       }
     } else if (!strcmp(a, "--emulate")) o->emulate = 1;
@@ -416,7 +427,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   const double period = 1.0 / o->rate;
   const double start = mono();
   long k = 0, published = 0, replies = 0, frames = 0;
-  int estop_sent = 0, enable_sent = 0;
+  int estop_sent = 0, enable_sent = 0, fault_done = 0;
   cia_drive drive[JM_MOTORS];
   for (int m = 0; m < JM_MOTORS; m++)
     drive[m] = (cia_drive){0x7F, 0x40, 0, 0, 0};
@@ -584,6 +595,10 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
             r->data[0] = 0x60;
             memcpy(&r->data[1], &d[1], 3);
           } else if (id == 0x200 + node && in[f].len >= 4 && dv->nmt == 0x05) {   /* RPDO1 */
+            if (!fault_done && o->fault_motor == m && o->fault_at >= 0 && t >= o->fault_at) {
+              dv->statusword = 0x08;   /* once: a fault reset then clears it */
+              fault_done = 1;
+            }
             const uint16_t cw = (uint16_t)(d[0] | d[1] << 8);
             dv->statusword = cia_next_statusword(dv->statusword, dv->controlword, cw);
             dv->controlword = cw;

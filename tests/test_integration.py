@@ -12,6 +12,8 @@ Judged by the bus and the daemon's log:
   silent       a motor stops answering: SAFE naming it, damping
   cia402       the crawl on CiA 402 drives: the enable state machine, torques
                within limits, every drive every tick (equilibrium reported)
+  cia402-faults  a CiA 402 node that drops to fault (reset and back), and one
+               whose heartbeat and PDOs stop
   bus          an interface goes down and comes back: SAFE, then RUNNING
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
@@ -200,6 +202,27 @@ def main():
             m = re.search(r"largest error / its bound\s+(\S+)", out)
             print("     cia402: equilibrium at the bus, largest error / its quantisation bound: %s"
                   % (m.group(1) if m else "?"))
+        if want("cia402-faults"):
+            print("-- cia402-faults: a node that drops to fault, then one whose heartbeat and PDOs stop")
+            rc, out, log, bus = run(tmp, "cia402f", ["--fault-at", "7:1.0"], base="paper-hexapod-cia402.yaml",
+                                    extra="  auto_recover: true\n", cycles="0.6")
+            m7 = re.search(r"RUNNING -> SAFE: (motor 7 \(leg 3 femur, can2\)[^\n]*)", log)
+            # statusword 0x0008: the decoder reports it as the drive's error code
+            check(m7 is not None and ("fault" in m7.group(1) or "reports error 8" in m7.group(1)),
+                  "cia402-faults: SAFE naming motor 7's fault (%s)" % (m7.group(1) if m7 else
+                                                                     re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
+            frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
+            resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
+            check(len(resets) >= 1, "cia402-faults: the daemon sent a fault reset (controlword bit 7) to it")
+            check("SAFE -> RUNNING: auto_recover" in log or in_vm,
+                  "cia402-faults: RUNNING again after the reset")
+            rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "10:1.0"], base="paper-hexapod-cia402.yaml",
+                                    cycles="0.5")
+            check(re.search(r"RUNNING -> SAFE: motor 10 \(leg 4 femur, can3\) (silent|never)", log) is not None,
+                  "cia402-faults: SAFE naming motor 10 once its heartbeat and PDOs stop")
+            cmds = [l.split()[2] for l in open(bus) if len(l.split()) > 2 and l.split()[2][:2] == "20"]
+            check(cmds and all(c.split("#")[1][4:8] in ("0000",) for c in cmds[-36:]),
+                  "cia402-faults: no torque to any node at the end (%d RPDO1 checked)" % min(36, len(cmds)))
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 
