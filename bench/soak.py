@@ -28,24 +28,14 @@ ap.add_argument("--max-rss-growth", type=float, default=64.0)
 args = ap.parse_args()
 build = os.path.abspath(args.build)
 
-if os.environ.get("HEXFORCE_SOAK_NETNS") != "1":
-    venv_dir = os.path.join(build, "lcm-venv")
-    py = os.path.join(venv_dir, "bin", "python")
-    if not os.path.exists(py):
-        import venv
-        venv.create(venv_dir, with_pip=True)
-    if subprocess.run([py, "-c", "import lcm"], capture_output=True).returncode != 0:
-        subprocess.run([py, "-m", "pip", "install", "-q", "lcm==1.5.3"], check=True)
-    unshare = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-r", "-n"]
-    os.execvpe(unshare[0], unshare + [py] + sys.argv, dict(os.environ, HEXFORCE_SOAK_NETNS="1"))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+import lcm_netns  # noqa: E402
 
-subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
-sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
+lcm_netns.enter(build)
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
 
-URL = "udpm://239.255.76.67:7667?ttl=0"
+URL = lcm_netns.URL
 with tempfile.TemporaryDirectory() as tmp:
     cfg = os.path.join(tmp, "soak.yaml")
     open(cfg, "w").write(open(args.config).read() +

@@ -31,24 +31,11 @@ if len(sys.argv) < 4:
     sys.exit(__doc__)
 hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
 vcan = "--vcan" in sys.argv[4:]
-LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
-# --- a network namespace of our own ---------------------------------------
-if os.environ.get("HEXFORCE_TEST_NETNS") != "1":
-    venv_dir = os.path.join(build, "lcm-venv")
-    py = os.path.join(venv_dir, "bin", "python")
-    if not os.path.exists(py):
-        import venv
-        venv.create(venv_dir, with_pip=True)
-    if subprocess.run([py, "-c", "import lcm"], capture_output=True).returncode != 0:
-        subprocess.run([py, "-m", "pip", "install", "-q", "lcm==1.5.3"], check=True)
-    unshare = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-r", "-n"]
-    env = dict(os.environ, HEXFORCE_TEST_NETNS="1")
-    os.execvpe(unshare[0], unshare + [py] + sys.argv, env)
+import lcm_netns  # noqa: E402  (tests/, beside this script)
 
-subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
-sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
+lcm_netns.enter(build)
+LCM_URL = lcm_netns.URL
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
 

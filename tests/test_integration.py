@@ -33,13 +33,10 @@ import time
 
 build, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 only = sys.argv[3:]
-if os.environ.get("HEXFORCE_TEST_NETNS") != "1":
-    os.execvpe("unshare", ["unshare", "-n", sys.executable] + sys.argv,
-               dict(os.environ, HEXFORCE_TEST_NETNS="1"))
+import lcm_netns  # noqa: E402  (tests/, beside this script)
 
+lcm_netns.enter(build, with_lcm=False)   # replay and daemon speak LCM; this script does not
 in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
-subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
-subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
 if shutil.which("modprobe"):   # the VM loads vcan itself
     subprocess.run(["modprobe", "vcan"], capture_output=True)
 IFS = ["can%d" % i for i in range(6)]

@@ -1,0 +1,35 @@
+"""Shared by the scripts that run hexforced over LCM udpm (tests/test_daemon.py,
+tests/test_faults.py, tests/test_integration.py, bench/soak.py): a network
+namespace of their own, with only `lo` and multicast routed to it, so that no
+traffic leaves the test; and Python's LCM from PyPI in a venv under the build
+directory (Debian packages no python3-lcm)."""
+import os
+import subprocess
+import sys
+
+URL = "udpm://239.255.76.67:7667?ttl=0"
+GROUP, PORT = "239.255.76.67", 7667
+
+
+def _venv_python(build):
+    venv_dir = os.path.join(build, "lcm-venv")
+    py = os.path.join(venv_dir, "bin", "python")
+    if not os.path.exists(py):
+        import venv
+        venv.create(venv_dir, with_pip=True)
+    if subprocess.run([py, "-c", "import lcm"], capture_output=True).returncode != 0:
+        subprocess.run([py, "-m", "pip", "install", "-q", "lcm==1.5.3"], check=True)
+    return py
+
+
+def enter(build, with_lcm=True):
+    """Re-executes the calling script under `unshare -n` (with the venv's
+    Python when with_lcm) unless it runs there already; then brings `lo` up,
+    routes multicast to it and puts the generated LCM types on sys.path."""
+    if os.environ.get("HEXFORCE_NETNS") != "1":
+        py = _venv_python(build) if with_lcm else sys.executable
+        unshare = ["unshare", "-n"] if os.geteuid() == 0 else ["unshare", "-r", "-n"]
+        os.execvpe(unshare[0], unshare + [py] + sys.argv, dict(os.environ, HEXFORCE_NETNS="1"))
+    subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
+    subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
+    sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
