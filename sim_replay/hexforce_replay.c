@@ -29,6 +29,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <time.h>
 
 #include "config/robot_config.h"
@@ -346,6 +347,15 @@ static void record_sent(FILE *rec, const char *ifname, const hf_can_frame *f)
     fprintf(rec, "%s\n", line);
 }
 
+/* The recorder must not lose frames when it is late (the VM stalls it):
+ * a large receive buffer, forced where permitted. */
+static void big_receive_buffer(cant_bus *b)
+{
+  const int size = 4 << 20;
+  if (setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUFFORCE, &size, sizeof size) != 0)
+    setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUF, &size, sizeof size);
+}
+
 static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
 {
   lcm_t *lcm = lcm_create(o->lcm_url);
@@ -403,6 +413,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
         fprintf(stderr, "hexforce-replay: %s\n", err);
         return 2;
       }
+      big_receive_buffer(bus[b]);
     }
   }
   if (o->record) {
@@ -479,6 +490,8 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
       next_heartbeat = now + 0.1;
       for (int b = 0; b < map->nbus; b++) {
         maintain_rc[b] = CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
+        if (maintain_rc[b] == 1)
+          big_receive_buffer(bus[b]);
         /* still down 0.3 s on: open it afresh (seen in the VM: a socket
          * that Maintain could not bring back after a down/up) */
         if (!CANT_Stats(bus[b])->down) {
@@ -491,6 +504,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
           if (fresh) {
             CANT_Close(bus[b]);
             bus[b] = fresh;
+            big_receive_buffer(fresh);
             down_since[b] = -1;
             reopened++;
           }
@@ -637,6 +651,10 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   for (int b = 0; b < map->nbus; b++) {
     if (bus[b]) {
       const cant_stats *cs = CANT_Stats(bus[b]);
+      if (cs->rx_kernel_drops)
+        printf("hexforce-replay: %s: the kernel dropped %llu frames the recorder was too late "
+               "to read: the recording misses them\n", map->buses[b].name,
+               (unsigned long long)cs->rx_kernel_drops);
       if (cs->rx_errors || cs->reopens || cs->tx_dropped_netdown || cs->down)
         printf("hexforce-replay: %s: %llu frames in, %llu receive errors, %llu sends lost to a down "
                "interface, %llu reopens%s (last errno %d, last maintenance %d)\n", map->buses[b].name,
