@@ -19,6 +19,7 @@
  * Exit status: 0 when every check passed (or nothing was verified), 1 when
  * a check failed, 2 on a usage, configuration or I/O error.
  */
+#define _GNU_SOURCE   /* SO_RCVBUFFORCE */
 #include <errno.h>
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
