@@ -274,9 +274,37 @@ static void log_events(controller *c)
     SYS_Log(prio, "%s", line);
 }
 
+/* Controller error frames, logged at the status rate (after the tick) by
+ * kind, once per burst: bus-off is also a fault (the controller acts on
+ * it); error-passive, a restart or an overflow are warnings, since frames
+ * still go out, but they say a bus is degrading before it fails. */
+static void log_bus_errors(const configuration *cf, const mio *io)
+{
+  static cant_stats seen[JM_MAX_BUSES];
+  for (int b = 0; b < cf->map.nbus; b++) {
+    const cant_stats *s = MIO_Stats(io, b);
+    const char *name = cf->map.buses[b].name;
+    if (s->err_bus_off != seen[b].err_bus_off)
+      SYS_Log(3, "%s: bus-off (%llu error frame(s) so far): motors on it are a fault until "
+                 "100 ms after the last", name, (unsigned long long)s->err_bus_off);
+    if (s->err_passive != seen[b].err_passive)
+      SYS_Log(4, "%s: controller error-passive (%llu error frame(s) so far): its error "
+                 "counters passed 127; frames still go out, check the wiring and termination",
+              name, (unsigned long long)s->err_passive);
+    if (s->err_restarted != seen[b].err_restarted)
+      SYS_Log(5, "%s: controller restarted after bus-off (%llu time(s) so far)", name,
+              (unsigned long long)s->err_restarted);
+    if (s->err_ctrl_overflow != seen[b].err_ctrl_overflow)
+      SYS_Log(4, "%s: controller buffer overflow (%llu report(s) so far): frames were lost",
+              name, (unsigned long long)s->err_ctrl_overflow);
+    seen[b] = *s;
+  }
+}
+
 /* The status message's loop and bus part; strings in `text`. */
 static char *ifname_ptrs[JM_MAX_BUSES];
 static int64_t if_tx[JM_MAX_BUSES], if_drop[JM_MAX_BUSES], if_rx[JM_MAX_BUSES], if_err[JM_MAX_BUSES];
+static int64_t if_busoff[JM_MAX_BUSES], if_passive[JM_MAX_BUSES];
 static double if_load[JM_MAX_BUSES];
 
 static void fill_status(controller *c, const configuration *cf, const mio *io,
@@ -297,6 +325,8 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
     if_drop[b] = (int64_t)(s->tx_dropped_nobufs + s->tx_dropped_netdown + s->tx_errors);
     if_rx[b] = (int64_t)s->rx_frames;
     if_err[b] = (int64_t)s->err_frames;
+    if_busoff[b] = (int64_t)s->err_bus_off;
+    if_passive[b] = (int64_t)s->err_passive;
     if_load[b] = cf->budget[b].load;
   }
   st->ifname = ifname_ptrs;
@@ -304,6 +334,8 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
   st->tx_dropped = if_drop;
   st->rx_frames = if_rx;
   st->error_frames = if_err;
+  st->bus_off = if_busoff;
+  st->error_passive = if_passive;
   st->bus_load = if_load;
 }
 
@@ -510,6 +542,7 @@ int main(int argc, char **argv)
       LST_Close(&loop_stats);
       fill_status(&ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
       LIO_PublishStatus(lcm, &status_msg);
+      log_bus_errors(&cf, io);
       const int reopened = MIO_Maintain(io);
       if (reopened > 0)
         SYS_Log(5, "%d CAN interface(s) back and reopened", reopened);

@@ -11,7 +11,10 @@ periods); NaN, non-unit quaternion, garbage modes, unreachable feet (no
 out-of-limit frame, each rejection counted by reason, still running);
 e-stop latching; SIGTERM (damping, then disable frames, exit 0); an injected
 slow tick (overruns counted); READY, WATCHDOG and STOPPING on a notify
-socket of the test's own. Python's LCM comes from PyPI in a venv under the
+socket of the test's own. With --vcan (in the VM where the kernel has no
+CAN), against a Python MIT responder: replies decoded, a silent motor,
+controller error frames injected raw onto the bus (error-passive: a warning;
+bus-off: SAFE and damping; restarted), an interface down and up. Python's LCM comes from PyPI in a venv under the
 build directory (Debian has no python3-lcm)."""
 import hashlib
 import hmac
@@ -663,8 +666,84 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     shutil.rmtree(sock_dir, ignore_errors=True)
 
 
+# linux/can/error.h
+CAN_ERR_FLAG, CAN_ERR_CRTL, CAN_ERR_BUSOFF, CAN_ERR_RESTARTED = 0x20000000, 0x4, 0x40, 0x100
+CAN_ERR_CRTL_TX_PASSIVE = 0x20
+MARKER_ID = 0x7FF   # a data frame no motor answers and the daemon does not read
+
+
+def inject(ifname, can_id, data=b""):
+    """One frame sent raw onto the interface, as the controller or a device
+    would: vcan hands error frames (CAN_ERR_FLAG) to every socket that asked
+    for them, the daemon's included."""
+    import struct
+    sk = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    try:
+        sk.bind((ifname,))
+        sk.send(struct.pack("=IB3x8s", can_id, 8, data.ljust(8, b"\x00")))
+    finally:
+        sk.close()
+
+
+def error_frames_end_to_end(d, lc, status, ifnames):
+    """Controller error frames on a live bus, through the daemon's sockets:
+    error-passive is a warning (counted, logged, still RUNNING); bus-off is
+    a fault (SAFE naming the interface, damping to every motor, back to
+    RUNNING 100 ms after the last, by auto_recover); a restart is logged."""
+    print("-- vcan: error frames on the bus: error-passive, bus-off, restarted")
+    passive_if, off_if = ifnames[3], ifnames[4]
+    with status.lock:
+        n0 = len(status.all)
+    inject(passive_if, CAN_ERR_FLAG | CAN_ERR_CRTL, bytes([0, CAN_ERR_CRTL_TX_PASSIVE]))
+    s = status.wait(lambda s: s.error_passive[3] >= 1)
+    check(s is not None and s.error_frames[3] == 1 and s.error_passive[3] == 1 and s.bus_off[3] == 0,
+          "error-passive on %s: counted (error_frames %s, error_passive %s)"
+          % (passive_if, s.error_frames[3] if s else None, s.error_passive[3] if s else None))
+    time.sleep(0.5)
+    with status.lock:
+        since = status.all[n0:]
+    check(since and all(x.state == hexforce.status_t.RUNNING for x in since),
+          "error-passive is a warning: RUNNING throughout (%d status messages)" % len(since))
+    # the marker dates the bus-off in the candump log
+    inject(off_if, MARKER_ID)
+    inject(off_if, CAN_ERR_FLAG | CAN_ERR_BUSOFF)
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE)
+    check(s is not None and ("bus %s bus-off" % off_if) in s.reason,
+          "bus-off on %s: SAFE (%s)" % (off_if, s.reason if s else None))
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    check(s is not None and s.bus_off[4] == 1 and s.error_frames[4] == 1,
+          "100 ms after the bus-off: RUNNING again (auto_recover), bus_off counted (%s)"
+          % (list(s.bus_off) if s else None))
+    inject(off_if, CAN_ERR_FLAG | CAN_ERR_RESTARTED)
+    s = status.wait(lambda s: s.error_frames[4] >= 2)
+    check(s is not None and s.state == hexforce.status_t.RUNNING and s.bus_off[4] == 1,
+          "controller restarted on %s: counted, still RUNNING" % off_if)
+    time.sleep(0.3)   # the log line comes at the status rate
+    return MARKER_ID
+
+
+def damping_after_marker(d, ifnames, marker_if):
+    """From the candump log: the daemon's frames after the marker, as ticks;
+    True if every motor got damping before commands resumed."""
+    lines = open(d.log).read().splitlines()
+    at = next((i for i, ln in enumerate(lines)
+               if " %s %03X#" % (marker_if, MARKER_ID) in ln), None)
+    if at is None:
+        return None
+    tail = d.log + ".after-marker"
+    with open(tail, "w") as f:
+        f.write("\n".join(lines[at + 1:]) + "\n")
+    damped = set()
+    for _, m, x in read_log(tail, ifnames):
+        if is_damping(x):
+            damped.add(m)
+        if len(damped) == 18:
+            return True
+    return False
+
+
 def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
-    print("-- vcan: replies decoded; a motor that stops answering; an interface down and up")
+    print("-- vcan: replies decoded; a motor that stops answering; error frames; an interface down and up")
     d = Daemon(tmp, "faults", ifnames, extra="  auto_enable: true\n  auto_recover: true\n")
     check(d.wait_ready(status), "the daemon publishes its status")
     stop = threading.Event()
@@ -683,6 +762,7 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     responder.mute.clear()
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
     check(s is not None, "it answers again: RUNNING (auto_recover)")
+    error_frames_end_to_end(d, lc, status, ifnames)
     subprocess.run(["ip", "link", "set", ifnames[2], "down"], check=True)
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
     check(s is not None and (ifnames[2] in s.reason or "motor" in s.reason),
@@ -695,6 +775,12 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     check(d.p.poll() is None, "still running")
     check(d.stop() == 0, "SIGTERM: exit 0")
     check("SAFE -> RUNNING: auto_recover" in d.stderr(), "the recovery is logged")
+    check(damping_after_marker(d, ifnames, ifnames[4]) is True,
+          "bus-off: damping frames to all 18 motors (candump, after the marker)")
+    err = d.stderr()
+    for what in ("%s: controller error-passive" % ifnames[3], "%s: bus-off" % ifnames[4],
+                 "%s: controller restarted" % ifnames[4]):
+        check(what in err, "logged: '%s'" % what)
 
 
 main()

@@ -240,6 +240,10 @@ def main():
                 # answer again, which the TCG guest does not always manage
                 # after the flap (docs/replay.md): shown, not judged, there
                 print("     bus: back to RUNNING: %s" % ("yes" if recovered else "no (emulator side)"))
+                if not recovered:
+                    for line in [l for l in out.splitlines() if "can2" in l][:6] + \
+                            [l for l in log.splitlines() if "can2" in l or "->" in l][-8:]:
+                        print("       " + line)
             else:
                 check(recovered, "bus: RUNNING again once can2 is back%s"
                       % ("" if recovered else "\n" + log[-1500:] + "\n" + out[:600]))
