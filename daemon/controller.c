@@ -567,6 +567,21 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
     }
   }
   record_transitions(c, reason);
+  /* a fault that arrives while another holds the state changes nothing,
+   * but the operator must still hear of it */
+  uint32_t announced = 0;
+  for (int i = 0; i < c->safety.nstep; i++)
+    if (c->safety.step[i].cause == SAF_CAUSE_FAULT && c->safety.step[i].fault < SAF_F_COUNT)
+      announced |= 1u << c->safety.step[i].fault;
+  for (int f = 0; f < SAF_F_COUNT; f++)
+    if ((faults & ~before & ~announced) & (1u << f)) {
+      ctl_event *e = push_event(c, CTL_EV_FAULT_RAISED);
+      if (e) {
+        e->fault = (saf_fault)f;
+        e->state = c->safety.state;
+        e->detail = c->fault_detail[f];
+      }
+    }
   for (int f = 0; f < SAF_F_COUNT; f++)
     if ((before & ~faults) & (1u << f)) {
       ctl_event *e = push_event(c, CTL_EV_FAULT_CLEARED);
@@ -753,6 +768,11 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
   case CTL_EV_COMMAND_UNAUTHENTICATED:
     snprintf(buf, len, "command %s refused: %s (only ESTOP and DISABLE are obeyed unsigned)",
              SAF_CommandName(e->command), e->reason);
+    return 4;
+  case CTL_EV_FAULT_RAISED:
+    CTL_DescribeFault(c, e->fault, &e->detail, why, sizeof why);
+    snprintf(buf, len, "fault raised in state %s: %s (tick %lld)", SAF_StateName(e->state),
+             why, (long long)e->tick);
     return 4;
   case CTL_EV_FAULT_CLEARED:
     snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));

@@ -74,6 +74,7 @@ typedef enum {
   CTL_EV_COMMAND_REFUSED,      /* a command that does not apply in this state */
   CTL_EV_COMMAND_MALFORMED,    /* a packet on the command channel that did not decode */
   CTL_EV_COMMAND_UNAUTHENTICATED, /* ENABLE / CLEAR_FAULT unsigned, with a bad MAC, or replayed */
+  CTL_EV_FAULT_RAISED,         /* a fault newly active that changed no state (already SAFE) */
   CTL_EV_FAULT_CLEARED         /* a fault no longer active */
 } ctl_event_kind;
 
@@ -84,6 +85,7 @@ typedef struct {
   bin_verdict verdict;
   saf_command command;
   saf_fault fault;
+  saf_state state;              /* FAULT_RAISED: the state it found */
   char reason[CTL_REASON_MAX];  /* the command's */
   ctl_fault_detail detail;      /* of `fault`, when it happened */
 } ctl_event;

@@ -358,6 +358,27 @@ START_TEST(silent_motor_and_bus_fault)
   ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
   CTL_DescribeFault(&ctl, SAF_F_BUS, &ctl.fault_detail[SAF_F_BUS], text, sizeof text);
   ck_assert_str_eq(text, "bus can4 bus-off");
+  /* the fault behind the transition is told once, by the transition */
+  char line[512];
+  int transition = 0, raised = 0;
+  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0) {
+    transition += strstr(line, "RUNNING -> SAFE: bus can4 bus-off") != NULL;
+    raised += strstr(line, "fault raised") != NULL;
+  }
+  ck_assert_int_eq(transition, 1);
+  ck_assert_int_eq(raised, 0);
+  /* a second fault while SAFE changes no state, and is still told */
+  now += 1 / RATE;
+  standing(&m, 3);
+  m.feet[1][0] = NAN;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, h, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  raised = 0;
+  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+    if (strstr(line, "fault raised in state SAFE: invalid input") != NULL)
+      raised++;
+  ck_assert_int_eq(raised, 1);
   CTL_Finalise(&ctl);
 }
 END_TEST

@@ -211,12 +211,19 @@ def main():
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
             check(len(resets) >= 1, "cia402-faults: the daemon sent a fault reset (controlword bit 7) to it")
+            print("     cia402-faults: RUNNING again after the reset: %s"
+                  % ("SAFE -> RUNNING: auto_recover" in log))
             check("SAFE -> RUNNING: auto_recover" in log or in_vm,
                   "cia402-faults: RUNNING again after the reset")
             rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "10:1.0"], base="paper-hexapod-cia402.yaml",
                                     cycles="0.5")
-            check(re.search(r"RUNNING -> SAFE: motor 10 \(leg 4 femur, can3\) (silent|never)", log) is not None,
-                  "cia402-faults: SAFE naming motor 10 once its heartbeat and PDOs stop")
+            # named by the transition, or, if something else (a TCG stall)
+            # had already made it SAFE, by a fault raised in SAFE
+            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): motor 10 \(leg 4 femur, "
+                              r"can3\) (silent|never)", log)
+            check(named is not None and re.search(r"RUNNING -> SAFE", log) is not None,
+                  "cia402-faults: SAFE naming motor 10 once its heartbeat and PDOs stop (%s)"
+                  % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
             cmds = [l.split()[2] for l in open(bus) if len(l.split()) > 2 and l.split()[2][:2] == "20"]
             check(cmds and all(c.split("#")[1][4:8] in ("0000",) for c in cmds[-36:]),
                   "cia402-faults: no torque to any node at the end (%d RPDO1 checked)" % min(36, len(cmds)))
@@ -235,18 +242,13 @@ def main():
             # (and it reopens the interface if its socket went stale)
             check("fault cleared: bus" in log, "bus: the bus fault clears once can2 is back")
             recovered = "SAFE -> RUNNING: auto_recover" in log
-            if in_vm:
-                # RUNNING again also needs the emulated drives on can2 to
-                # answer again, which the TCG guest does not always manage
-                # after the flap (docs/replay.md): shown, not judged, there
-                print("     bus: back to RUNNING: %s" % ("yes" if recovered else "no (emulator side)"))
-                if not recovered:
-                    for line in [l for l in out.splitlines() if "can2" in l][:6] + \
-                            [l for l in log.splitlines() if "can2" in l or "->" in l][-8:]:
-                        print("       " + line)
-            else:
-                check(recovered, "bus: RUNNING again once can2 is back%s"
-                      % ("" if recovered else "\n" + log[-1500:] + "\n" + out[:600]))
+            # RUNNING again also needs the emulated drives on can2 to answer
+            # again: the replay reopens a socket that lived through the flap
+            # (afresh if still down 0.3 s on); what each side saw, on failure
+            why = "" if recovered else "\n" + "\n".join(
+                "       " + l for l in [l for l in out.splitlines() if "can2" in l][:6] +
+                [l for l in log.splitlines() if "can2" in l or "->" in l][-8:])
+            check(recovered, "bus: RUNNING again once can2 is back (auto_recover)" + why)
     finally:
         if not failures:
             shutil.rmtree(tmp, ignore_errors=True)
