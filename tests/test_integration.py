@@ -211,10 +211,10 @@ def main():
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
             check(len(resets) >= 1, "cia402-faults: the daemon sent a fault reset (controlword bit 7) to it")
-            print("     cia402-faults: RUNNING again after the reset: %s"
-                  % ("SAFE -> RUNNING: auto_recover" in log))
-            check("SAFE -> RUNNING: auto_recover" in log or in_vm,
-                  "cia402-faults: RUNNING again after the reset")
+            check("SAFE -> RUNNING: auto_recover" in log,
+                  "cia402-faults: RUNNING again after the reset%s"
+                  % ("" if "SAFE -> RUNNING: auto_recover" in log else
+                     " (%s)" % re.findall(r"(?:-> [A-Z]+|fault [a-z]+(?: in state [A-Z]+)?): [^\n]*", log)[-6:]))
             rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "10:1.0"], base="paper-hexapod-cia402.yaml",
                                     cycles="0.5")
             # named by the transition, or, if something else (a TCG stall)
