@@ -233,36 +233,29 @@ static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double
   return best;
 }
 
-static void check_tick(verifier *v, const rv_cmd *cmd, double t)
+/* Whether a tick carries forces to judge: counts and reports the ones that
+ * do not (incomplete, damping, CiA 402 drives still enabling, a setpoint
+ * before any position) and returns 0 for them; 1 otherwise, with *any_cia. */
+static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_cia)
 {
   rv_report *r = v->r;
-  const hf_robot *rb = v->rb;
-  r->ticks++;
-  int complete = 1;
-  for (int m = 0; m < JM_MOTORS; m++)
-    complete &= cmd[m].have;
   r->checks++;
-  if (!complete) {
-    r->incomplete_ticks++;
-    int missing = -1;
-    for (int m = 0; m < JM_MOTORS && missing < 0; m++)
-      if (!cmd[m].have)
-        missing = m;
-    fail(r, t, missing / 3 + 1, "a tick without motor %d's setpoint", missing);
-    v->have_prev = 0;
-    return;
-  }
-  int damping = 1, any_cia = 0;
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!cmd[m].have) {
+      r->incomplete_ticks++;
+      fail(r, t, m / 3 + 1, "a tick without motor %d's setpoint", m);
+      return 0;
+    }
+  int damping = 1, enabling = 0;
+  *any_cia = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
-    any_cia |= cmd[m].cia;
+    *any_cia |= cmd[m].cia;
+    enabling |= cmd[m].cia && cmd[m].enabling;
     if (cmd[m].cia)   /* torque only: damping is (nearly) no torque */
       damping &= fabs(cmd[m].tau) < 0.05;
     else
       damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
   }
-  int enabling = 0;
-  for (int m = 0; m < JM_MOTORS; m++)
-    enabling |= cmd[m].cia && cmd[m].enabling;
   if (damping || enabling) {
     /* SAFE, or CiA 402 drives still walking through their state machine
      * (each starts to apply torque at its own tick): nothing to balance */
@@ -270,25 +263,32 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
       r->damping_ticks++;
     else
       r->enabling_ticks++;
-    v->have_prev = 0;
-    return;
+    return 0;
   }
   for (int m = 0; m < JM_MOTORS; m++)
     if (!isfinite(cmd[m].q)) {   /* CiA 402: no position reported yet */
       r->checks++;
       fail(r, t, m / 3 + 1, "motor %d: a setpoint before the drive reported any position", m);
-      v->have_prev = 0;
-      return;
+      return 0;
     }
-  /* which state of the scenario this tick answers: continuity is judged per
-   * state of input, so that input the daemon never saw (a stalled sender, a
-   * superseded state) is not taken for a jump */
+  return 1;
+}
+
+/* Which state of the scenario this tick answers, by its angles: continuity
+ * is judged per state of input, so that input the daemon never saw (a
+ * stalled sender, a superseded state) is not taken for a jump. Returns the
+ * state, with *dc the states since the last tick's; -1 (reported) if none
+ * matches nearby. */
+static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_cia, long *dc)
+{
+  rv_report *r = v->r;
   double dist;
   /* forwards first (ties go to the earliest: a still scenario stays put) */
   long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
                        v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
   /* CiA 402: the positions are the drives' reports, from the SYNC of each
-   * bus, which may straddle two states of the emulator: a looser match */
+   * bus, which may straddle two states of the emulator: a looser match.
+   * MIT: 2e-3 rad, a few position quantisation steps */
   const double match_tol = any_cia ? 1e-2 : 2e-3;
   if (v->have_c && dist > match_tol) {
     double back;
@@ -298,178 +298,195 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
       dist = back;
     }
   }
-  if (c < 0 || dist > match_tol) {   /* MIT: 2e-3 rad, a few position quantisation steps */
+  if (c < 0 || dist > match_tol) {
     r->checks++;
     fail(r, t, 0, "the angles match no state of the scenario nearby (nearest %.4f rad off)", dist);
-    v->have_prev = 0;
     v->have_c = 0;
-    return;
+    return -1;
   }
   if (r->first_state < 0)
     r->first_state = c;
   r->last_state = c;
-  const long dc = v->have_c ? c - v->c_prev : 1;
+  *dc = v->have_c ? c - v->c_prev : 1;
   v->c_prev = c;
   v->have_c = 1;
-  r->max_state_skip = dc > r->max_state_skip ? dc : r->max_state_skip;
-  /* the state's own load (constant, or m (g - a) from the trajectory) and
-   * leg modes */
-  pc_state scn;
-  PC_State(v->sc, rb, (double)c / v->o->rate, &scn);
-  /* equilibrium against the scenario's load */
-  r->loaded_ticks++;
-  double F[3] = {0, 0, 0}, M[3] = {0, 0, 0}, bf = 0, bm = 0;
-  int role[HF_LEGS];
-  double f[HF_LEGS][3];
-  /* a CiA 402 drive reports the position of the state the emulator sent
-   * last, which may be one state ahead of the one the torque answers: the
-   * position bound takes one state's motion on top of the quantisation */
-  double lag[JM_MOTORS];
-  const double *q0 = scenario_q(v, c), *q1 = scenario_q(v, c + 1);
+  r->max_state_skip = *dc > r->max_state_skip ? *dc : r->max_state_skip;
+  return c;
+}
+
+/* Largest force or moment imbalance of the torques in cmd, at the exact
+ * angles and with the modes and load of scenario state cc. */
+static double imbalance_at(verifier *v, const rv_cmd *cmd, long cc)
+{
+  const double *qc = scenario_q(v, cc);
+  if (!qc)
+    return INFINITY;
+  rv_cmd trial[JM_MOTORS];
+  memcpy(trial, cmd, sizeof trial);
   for (int m = 0; m < JM_MOTORS; m++)
-    lag[m] = cmd[m].cia && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
-  /* CiA 402 frames carry no angles and the drives report the state the
-   * emulator sent last, which may be a few states ahead of the one the
-   * daemon used (it takes the newest it has at its tick): the torques are
-   * judged at the geometry of the nearby state (60 back, for a daemon that
-   * stalled, to 3 ahead: the reports are a SYNC old) at which they balance
-   * best, with that state's exact angles */
-  rv_cmd at[JM_MOTORS];
-  if (any_cia) {
-    double best = INFINITY;
-    long best_c = c;
-    for (long cc = c + 3; cc >= 0 && cc >= c - 60; cc--) {
-      const double *qc = scenario_q(v, cc);
-      if (!qc)
-        break;
-      rv_cmd trial[JM_MOTORS];
-      memcpy(trial, cmd, sizeof trial);
-      for (int m = 0; m < JM_MOTORS; m++)
-        trial[m].q = qc[m];
-      pc_state sc_c;
-      PC_State(v->sc, rb, (double)cc / v->o->rate, &sc_c);
-      double Fs[3] = {0, 0, 0}, Ms[3] = {0, 0, 0};
-      for (int leg = 0; leg < HF_LEGS; leg++) {
-        if (sc_c.problem.mode[leg] == HF_MODE_SWING)
-          continue;
-        double fl[3], pl[3], b1, b2, mom[3];
-        const double none[3] = {0, 0, 0};
-        if (leg_force(rb, v->map, leg, trial, none, fl, pl, &b1, &b2) != 0)
-          continue;
-        cross(pl, fl, mom);
-        for (int k = 0; k < 3; k++) {
-          Fs[k] += fl[k];
-          Ms[k] += mom[k];
-        }
-      }
-      double e = 0;
-      for (int k = 0; k < 3; k++)
-        e = fmax(e, fmax(fabs(Fs[k] + sc_c.problem.load[k]), fabs(Ms[k] + sc_c.problem.load[3 + k])));
-      if (e < best) {
-        best = e;
-        best_c = cc;
-      }
-    }
-    const double *qb = scenario_q(v, best_c);
-    PC_State(v->sc, rb, (double)best_c / v->o->rate, &scn);   /* its modes and load */
-    memcpy(at, cmd, sizeof at);
-    for (int m = 0; m < JM_MOTORS; m++) {
-      at[m].q = qb[m];
-      lag[m] = 0.0;
-    }
-    cmd = at;
-  }
+    trial[m].q = qc[m];
+  pc_state st;
+  PC_State(v->sc, v->rb, (double)cc / v->o->rate, &st);
+  double F[3] = {0, 0, 0}, M[3] = {0, 0, 0};
   for (int leg = 0; leg < HF_LEGS; leg++) {
-    if (any_cia)   /* no gains on the bus: the scenario says who swings */
-      role[leg] = scn.problem.mode[leg] != HF_MODE_SWING;
-    else
-      role[leg] = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
-    r->checks++;
-    if (role[leg] != (scn.problem.mode[leg] != HF_MODE_SWING))
-      fail(r, t, leg + 1, "%s setpoints while the scenario has the leg %s", role[leg] ? "torque" : "swing",
-           ROB_ModeName(scn.problem.mode[leg]));
-    memset(f[leg], 0, sizeof f[leg]);
-    for (int i = 0; i < 3; i++) {
-      const double ratio = fabs(cmd[3 * leg + i].tau) / rb->leg[leg].tau_max[i];
-      const jm_motor *jm = &v->map->motors[3 * leg + i];
-      const double step = torque_step(jm);
-      r->max_tau_ratio = fmax(r->max_tau_ratio, ratio);
-      r->checks++;
-      if (fabs(cmd[3 * leg + i].tau) > rb->leg[leg].tau_max[i] + step)
-        fail(r, t, leg + 1, "%s |tau| %.3f N m above tau_max %.1f", ROB_JointName(i),
-             fabs(cmd[3 * leg + i].tau), rb->leg[leg].tau_max[i]);
+    if (st.problem.mode[leg] == HF_MODE_SWING)
+      continue;
+    double fl[3], pl[3], b1, b2, mom[3];
+    const double none[3] = {0, 0, 0};
+    if (leg_force(v->rb, v->map, leg, trial, none, fl, pl, &b1, &b2) != 0)
+      continue;
+    cross(pl, fl, mom);
+    for (int k = 0; k < 3; k++) {
+      F[k] += fl[k];
+      M[k] += mom[k];
     }
-    if (!role[leg])
+  }
+  double e = 0;
+  for (int k = 0; k < 3; k++)
+    e = fmax(e, fmax(fabs(F[k] + st.problem.load[k]), fabs(M[k] + st.problem.load[3 + k])));
+  return e;
+}
+
+/* CiA 402 frames carry no angles and the drives report the state the
+ * emulator sent last, which may be a few states ahead of the one the daemon
+ * used (it takes the newest it has at its tick): the torques are judged at
+ * the geometry of the nearby state (60 back, for a daemon that stalled, to
+ * 3 ahead: the reports are a SYNC old) at which they balance best. Returns
+ * that state. */
+static long best_balancing_state(verifier *v, const rv_cmd *cmd, long c)
+{
+  double best = INFINITY;
+  long best_c = c;
+  for (long cc = c + 3; cc >= 0 && cc >= c - 60; cc--) {
+    const double e = imbalance_at(v, cmd, cc);
+    if (e < best) {
+      best = e;
+      best_c = cc;
+    }
+  }
+  return best_c;
+}
+
+/* What one loaded tick's torques say, leg by leg. */
+typedef struct {
+  int role[HF_LEGS];            /* 1: carries load (torque setpoints) */
+  double f[HF_LEGS][3];         /* foot force from the torques, N */
+  double F[3], M[3];            /* their sum and moment about the body origin */
+  double bf, bm;                /* the quantisation bound on F and M */
+} tick_forces;
+
+/* Per leg: role against the scenario's mode, |tau| against tau_max, the
+ * force from the torques (lag: the position bound per motor), the friction
+ * cone and contact; sums into tf. */
+static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, const double *lag,
+                       int any_cia, double t, tick_forces *tf)
+{
+  rv_report *r = v->r;
+  const hf_robot *rb = v->rb;
+  memset(tf, 0, sizeof *tf);
+  for (int leg = 0; leg < HF_LEGS; leg++) {
+    int *role = &tf->role[leg];
+    double *f = tf->f[leg];
+    if (any_cia)   /* no gains on the bus: the scenario says who swings */
+      *role = scn->problem.mode[leg] != HF_MODE_SWING;
+    else
+      *role = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
+    r->checks++;
+    if (*role != (scn->problem.mode[leg] != HF_MODE_SWING))
+      fail(r, t, leg + 1, "%s setpoints while the scenario has the leg %s", *role ? "torque" : "swing",
+           ROB_ModeName(scn->problem.mode[leg]));
+    for (int i = 0; i < 3; i++) {
+      const double tau = fabs(cmd[3 * leg + i].tau), tau_max = rb->leg[leg].tau_max[i];
+      r->max_tau_ratio = fmax(r->max_tau_ratio, tau / tau_max);
+      r->checks++;
+      if (tau > tau_max + torque_step(&v->map->motors[3 * leg + i]))
+        fail(r, t, leg + 1, "%s |tau| %.3f N m above tau_max %.1f", ROB_JointName(i), tau, tau_max);
+    }
+    if (!*role)
       continue;
     double p[3], lbf, lbm;
     r->checks++;
-    if (leg_force(rb, v->map, leg, cmd, &lag[3 * leg], f[leg], p, &lbf, &lbm) != 0 ||
-        !(isfinite(f[leg][0]) && isfinite(f[leg][1]) && isfinite(f[leg][2]))) {
+    if (leg_force(rb, v->map, leg, cmd, &lag[3 * leg], f, p, &lbf, &lbm) != 0 ||
+        !(isfinite(f[0]) && isfinite(f[1]) && isfinite(f[2]))) {
       fail(r, t, leg + 1, "Jacobian singular at the commanded angles");
-      memset(f[leg], 0, sizeof f[leg]);
+      memset(f, 0, 3 * sizeof *f);
       continue;
     }
     double mom[3];
-    cross(p, f[leg], mom);
+    cross(p, f, mom);
     for (int k = 0; k < 3; k++) {
-      F[k] += f[leg][k];
-      M[k] += mom[k];
+      tf->F[k] += f[k];
+      tf->M[k] += mom[k];
     }
-    bf += lbf;
-    bm += lbm;
+    tf->bf += lbf;
+    tf->bm += lbm;
     /* friction cone and contact */
-    const double ft = hypot(f[leg][0], f[leg][1]);
-    const double margin = rb->mu * f[leg][2] - ft;
+    const double ft = hypot(f[0], f[1]);
+    const double margin = rb->mu * f[2] - ft;
     const double tol = lbf * (1.0 + rb->mu);
-    if (f[leg][2] >= 1.0) {   /* a leg just landing carries only quantisation noise */
+    if (f[2] >= 1.0) {   /* a leg just landing carries only quantisation noise */
       r->min_friction_margin = fmin(r->min_friction_margin, margin);
-      r->max_friction_use = fmax(r->max_friction_use, ft / (rb->mu * f[leg][2]));
+      r->max_friction_use = fmax(r->max_friction_use, ft / (rb->mu * f[2]));
     }
     r->checks += 2;
     if (margin < -tol)
       fail(r, t, leg + 1, "outside the friction cone: |f_t| - mu f_z = %.3f N (bound %.3f)", -margin, tol);
-    if (f[leg][2] < -lbf)
-      fail(r, t, leg + 1, "pulls: f_z = %.3f N (bound %.3f)", f[leg][2], lbf);
+    if (f[2] < -lbf)
+      fail(r, t, leg + 1, "pulls: f_z = %.3f N (bound %.3f)", f[2], lbf);
   }
+}
+
+/* Equilibrium of the tick's forces against the scenario's load, within the
+ * quantisation bound; loaded-leg counts. */
+static void check_equilibrium(verifier *v, const tick_forces *tf, const pc_state *scn, double t)
+{
+  rv_report *r = v->r;
   int nloaded = 0;
   for (int leg = 0; leg < HF_LEGS; leg++)
-    nloaded += role[leg];
+    nloaded += tf->role[leg];
   if (r->loaded_ticks == 1 || nloaded < r->min_loaded_legs)
     r->min_loaded_legs = nloaded;
   if (nloaded > r->max_loaded_legs)
     r->max_loaded_legs = nloaded;
   double ef = 0, em = 0;
   for (int k = 0; k < 3; k++) {
-    ef = fmax(ef, fabs(F[k] + scn.problem.load[k]));
-    em = fmax(em, fabs(M[k] + scn.problem.load[3 + k]));
+    ef = fmax(ef, fabs(tf->F[k] + scn->problem.load[k]));
+    em = fmax(em, fabs(tf->M[k] + scn->problem.load[3 + k]));
   }
   if (ef > r->max_force_err) {
     r->max_force_err = ef;
-    r->bound_at_max_force = bf;
+    r->bound_at_max_force = tf->bf;
   }
   if (em > r->max_moment_err) {
     r->max_moment_err = em;
-    r->bound_at_max_moment = bm;
+    r->bound_at_max_moment = tf->bm;
   }
-  r->max_err_over_bound = fmax(r->max_err_over_bound, fmax(ef / bf, em / bm));
+  r->max_err_over_bound = fmax(r->max_err_over_bound, fmax(ef / tf->bf, em / tf->bm));
   r->checks += 2;
-  if (ef > bf)
-    fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, bf);
-  if (em > bm)
-    fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em, bm);
+  if (ef > tf->bf)
+    fail(r, t, 0, "equilibrium: force error %.4f N above the quantisation bound %.4f N", ef, tf->bf);
+  if (em > tf->bm)
+    fail(r, t, 0, "equilibrium: moment error %.4f N m above the quantisation bound %.4f N m", em,
+         tf->bm);
+}
+
+/* Force change from the previous tick, per state of input (dc states on),
+ * split into leg switches and changes within a phase; the CSV row. */
+static void track_continuity(verifier *v, const tick_forces *tf, long dc, double t)
+{
+  rv_report *r = v->r;
   if (v->have_prev && dc == 0)
     return;   /* the same state as the tick before: nothing new to judge */
-  /* continuity */
   if (v->have_prev) {
     int sw = 0;
     double change = 0;
     for (int leg = 0; leg < HF_LEGS; leg++) {
-      sw |= role[leg] != v->prev_role[leg];
-      double d[3] = {f[leg][0] - v->prev_f[leg][0], f[leg][1] - v->prev_f[leg][1],
-                     f[leg][2] - v->prev_f[leg][2]};
+      sw |= tf->role[leg] != v->prev_role[leg];
+      double d[3] = {tf->f[leg][0] - v->prev_f[leg][0], tf->f[leg][1] - v->prev_f[leg][1],
+                     tf->f[leg][2] - v->prev_f[leg][2]};
       change = fmax(change, norm3(d));
     }
-    change /= (double)(dc > 0 ? dc : 1);   /* per state of input */
+    change /= (double)(dc > 0 ? dc : 1);
     if (sw) {
       r->switches++;
       r->max_jump_switch = fmax(r->max_jump_switch, change);
@@ -478,14 +495,60 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     }
   }
   v->have_prev = 1;
-  memcpy(v->prev_role, role, sizeof role);
-  memcpy(v->prev_f, f, sizeof f);
+  memcpy(v->prev_role, tf->role, sizeof tf->role);
+  memcpy(v->prev_f, tf->f, sizeof tf->f);
   if (v->csv) {
     fprintf(v->csv, "%.6f", t);
     for (int leg = 0; leg < HF_LEGS; leg++)
-      fprintf(v->csv, ",%d,%.5f,%.5f,%.5f", role[leg], f[leg][0], f[leg][1], f[leg][2]);
+      fprintf(v->csv, ",%d,%.5f,%.5f,%.5f", tf->role[leg], tf->f[leg][0], tf->f[leg][1],
+              tf->f[leg][2]);
     fprintf(v->csv, "\n");
   }
+}
+
+static void check_tick(verifier *v, const rv_cmd *cmd, double t)
+{
+  v->r->ticks++;
+  int any_cia;
+  long dc;
+  if (!tick_has_forces(v, cmd, t, &any_cia)) {
+    v->have_prev = 0;
+    return;
+  }
+  long c = match_tick_state(v, cmd, t, any_cia, &dc);
+  if (c < 0) {
+    v->have_prev = 0;
+    return;
+  }
+  v->r->loaded_ticks++;
+  /* a CiA 402 drive reports the position of the state the emulator sent
+   * last, which may be one state ahead of the one the torque answers: the
+   * position bound takes one state's motion on top of the quantisation */
+  double lag[JM_MOTORS];
+  const double *q0 = scenario_q(v, c), *q1 = scenario_q(v, c + 1);
+  for (int m = 0; m < JM_MOTORS; m++)
+    lag[m] = cmd[m].cia && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
+  rv_cmd at[JM_MOTORS];
+  if (any_cia) {   /* judged at the best-balancing state's exact angles */
+    c = best_balancing_state(v, cmd, c);
+    const double *qb = scenario_q(v, c);
+    if (!qb)
+      return;   /* out of memory: the tick stays unjudged */
+    memcpy(at, cmd, sizeof at);
+    for (int m = 0; m < JM_MOTORS; m++) {
+      at[m].q = qb[m];
+      lag[m] = 0.0;
+    }
+    cmd = at;
+  }
+  /* the state's own load (constant, or m (g - a) from the trajectory) and
+   * leg modes */
+  pc_state scn;
+  PC_State(v->sc, v->rb, (double)c / v->o->rate, &scn);
+  tick_forces tf;
+  check_legs(v, cmd, &scn, lag, any_cia, t, &tf);
+  check_equilibrium(v, &tf, &scn, t);
+  track_continuity(v, &tf, dc, t);
 }
 
 int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,

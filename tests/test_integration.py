@@ -20,7 +20,9 @@ Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
 timeouts are 250 ms and the gap limit 300 ms: behaviour, not timing.
 
-Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]"""
+Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
+HEXFORCE_KEEP_LOGS=DIR keeps every run's config, daemon log and candump in
+a directory under DIR (otherwise they are kept only on failure)."""
 import os
 import re
 import shutil
@@ -127,7 +129,8 @@ def is_damping(data, kd=1.0):
 
 
 def main():
-    tmp = tempfile.mkdtemp(prefix="hexforce-int-")
+    keep = os.environ.get("HEXFORCE_KEEP_LOGS")
+    tmp = tempfile.mkdtemp(prefix="hexforce-int-", dir=keep or None)
     scen = os.path.join(src, "sim_replay", "scenarios")
     want = lambda n: not only or n in only  # noqa: E731
     try:
@@ -250,7 +253,7 @@ def main():
                 [l for l in log.splitlines() if "can2" in l or "->" in l][-8:])
             check(recovered, "bus: RUNNING again once can2 is back (auto_recover)" + why)
     finally:
-        if not failures:
+        if not failures and not keep:
             shutil.rmtree(tmp, ignore_errors=True)
         else:
             print("kept", tmp)
