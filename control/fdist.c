@@ -651,7 +651,8 @@ int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
   case FD_R_BAD_DELTA:
     return snprintf(buf, len, "delta = %g: must be finite and in [0, 1] with unloading legs", v);
   case FD_R_TOO_FEW_STANCE:
-    return snprintf(buf, len, "%d stance legs: the force distribution needs 3 to 6", (int)v);
+    return snprintf(buf, len, "%d stance leg%s: the force distribution needs 3 to 6", (int)v,
+                    (int)v == 1 ? "" : "s");
   case FD_R_REDUCED_NOT_TRIPOD:
     return snprintf(buf, len, "%d stance legs: the reduced method needs exactly 3", (int)v);
   case FD_R_RATIO_EXCEEDS_MU:

@@ -8,6 +8,7 @@ counters and the frames of its candump log.
              that are not LCM at all, sent straight to the group's port
   seq        seq going backwards, utime jumping
   nan        a storm of NaN / Inf states
+  stance     degenerate stances: three feet on a line, two, one, none
   kill       SIGKILL, then a restart: the motors come back disabled
   watchdog   a 1.5 s stall: no WATCHDOG=1 while it lasts
 
@@ -246,6 +247,60 @@ def main():
     check(d.stop() == 0, "nan: exit 0")
     ok, worst, n = bus_ok(d.log)
     check(ok, "nan: nothing beyond tau_max on the bus (%d setpoints)" % n)
+
+    print("-- stance: degenerate stances (three feet on a line, two, one, none)")
+    d = Daemon(tmp, "stance", extra="  input_timeout_ms: 200\n")   # stance, not staleness, is judged
+    status.wait(lambda s: s.ticks > 0)
+    # one publisher throughout (no gap for the input to go stale); `now` is
+    # the stance it sends
+    now, stop = [{}], threading.Event()
+
+    def run():
+        seq = 1
+        while not stop.is_set():
+            lc.publish("HEXFORCE_BODY_STATE", state(seq, **now[0]))
+            seq += 1
+            time.sleep(1.0 / 250)
+    th = threading.Thread(target=run, daemon=True)
+    th.start()
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "stance: RUNNING standing")
+    left = [j for j, (hx, hy) in enumerate(HIPS) if hy > 0]
+    line = [[hx, hy + 0.2 * (1 if hy > 0 else -1), 0.0] for hx, hy in HIPS]   # y = +-0.45
+    too_few = "stance leg%s: the force distribution needs 3 to 6"
+    cases = [("three feet on a line", dict(feet=line, mode=[1 if j in left else 0 for j in range(6)]),
+              "rank-deficient, rank 5): collinear or coincident feet"),
+             ("two feet", dict(mode=[1, 0, 0, 1, 0, 0]), "invalid: 2 " + too_few % "s"),
+             ("one foot", dict(mode=[1, 0, 0, 0, 0, 0]), "invalid: 1 " + too_few % ""),
+             ("no foot on the ground", dict(mode=[0] * 6), "invalid: 0 " + too_few % "s")]
+    infeasible_before = status.latest.infeasible_ticks
+    for name, kw, why in cases:
+        now[0] = kw
+        s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=2.0)
+        check(s is not None and why in s.reason,
+              "stance: %s: SAFE (%s)" % (name, s.reason if s else status.latest.reason))
+        time.sleep(0.3)   # held there: SAFE, still running
+        s = status.latest
+        check(s.state == hexforce.status_t.SAFE and d.p.poll() is None,
+              "stance: %s held 0.3 s: still SAFE, still running" % name)
+        now[0] = {}
+        s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=2.0)
+        check(s is not None and d.p.poll() is None, "stance: %s: standing again, RUNNING" % name)
+    time.sleep(0.3)
+    s = status.latest
+    ok, rejected, pending = accounted(s)
+    # at least half of the 4 x 0.3 s held at 500 Hz (a slow build overruns)
+    check(s.infeasible_ticks - infeasible_before >= 4 * 0.3 * 500 / 2,
+          "stance: %d ticks counted infeasible" % (s.infeasible_ticks - infeasible_before))
+    check(ok and rejected == 0, "stance: %d received = %d used + %d superseded, none rejected (+%d pending)"
+          % (s.inputs_received, s.inputs_used, s.inputs_superseded, pending))
+    check(d.stop() == 0, "stance: exit 0")   # while still publishing: no stale at the end
+    stop.set()
+    th.join()
+    ok, worst, n = bus_ok(d.log)
+    check(ok and n > 1000, "stance: %d setpoints, max |tau| %.2f N m, none beyond tau_max" % (n, worst))
+    err = open(d.err.name).read()
+    safe = [l.split("RUNNING -> SAFE: ")[1] for l in err.splitlines() if "RUNNING -> SAFE: " in l]
+    check(len(safe) == len(cases), "stance: one SAFE transition per case, nothing else (%s)" % safe)
 
     print("-- kill: SIGKILL mid-run, then a restart")
     d = Daemon(tmp, "kill1")
