@@ -12,9 +12,10 @@ out-of-limit frame, each rejection counted by reason, still running);
 e-stop latching; SIGTERM (damping, then disable frames, exit 0); an injected
 slow tick (overruns counted); READY, WATCHDOG and STOPPING on a notify
 socket of the test's own. With --vcan (in the VM where the kernel has no
-CAN), against a Python MIT responder: replies decoded, a silent motor,
-controller error frames injected raw onto the bus (error-passive: a warning;
-bus-off: SAFE and damping; restarted), an interface down and up. Python's LCM comes from PyPI in a venv under the
+CAN), against a Python MIT responder: replies decoded, a silent motor, one
+reporting a drive error, controller error frames injected raw onto the bus
+(error-passive: a warning; bus-off: SAFE and damping; restarted), an
+interface down and up. Python's LCM comes from PyPI in a venv under the
 build directory (Debian has no python3-lcm)."""
 import hashlib
 import hmac
@@ -295,10 +296,12 @@ def publisher(lc, stop, seq0, make, rate=250.0):
 class Responder:
     """The drives, on vcan: every MIT command frame answered with a 6-byte
     reply from id 0 (d0 = motor id, the commanded position echoed, zero
-    velocity and current); motors in `mute` stay silent."""
+    velocity and current); motors in `mute` stay silent; a motor in `error`
+    answers in the 8-byte firmware's form, with temperature 40 degC and
+    that drive error code."""
 
     def __init__(self, names):
-        self.mute, self.stop, self.replies = set(), False, 0
+        self.mute, self.error, self.stop, self.replies = set(), {}, False, 0
         self.socks = []
         for n in names:
             sk = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
@@ -329,8 +332,11 @@ class Responder:
                 continue   # exit / zero: no reply
             p = data[0:2] if data[:7] != b"\xff" * 7 else b"\x80\x00"
             reply = bytes([cid]) + p + b"\x7f\xf7\xff"
+            code = self.error.get(3 * b + cid - 1)
+            if code is not None:
+                reply += bytes([40, code])
             try:
-                sk.send(struct.pack("=IB3x8s", 0, 6, reply.ljust(8, b"\x00")))
+                sk.send(struct.pack("=IB3x8s", 0, len(reply), reply.ljust(8, b"\x00")))
                 self.replies += 1
             except OSError:
                 pass
@@ -743,7 +749,8 @@ def damping_after_marker(d, ifnames, marker_if):
 
 
 def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
-    print("-- vcan: replies decoded; a motor that stops answering; error frames; an interface down and up")
+    print("-- vcan: replies decoded; a motor that stops answering, one reporting an error; error frames; "
+          "an interface down and up")
     d = Daemon(tmp, "faults", ifnames, extra="  auto_enable: true\n  auto_recover: true\n")
     check(d.wait_ready(status), "the daemon publishes its status")
     stop = threading.Event()
@@ -762,6 +769,14 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     responder.mute.clear()
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
     check(s is not None, "it answers again: RUNNING (auto_recover)")
+    responder.error[13] = 5
+    s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
+    check(s is not None and "motor 13" in s.reason and "reports error 5" in s.reason,
+          "a motor reporting drive error 5: SAFE naming it (%s)" % (s.reason if s else None))
+    responder.error[13] = 0
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
+    check(s is not None, "its error clears (code 0): RUNNING (auto_recover)")
+    del responder.error[13]
     error_frames_end_to_end(d, lc, status, ifnames)
     subprocess.run(["ip", "link", "set", ifnames[2], "down"], check=True)
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
