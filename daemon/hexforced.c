@@ -274,10 +274,11 @@ static void log_events(controller *c)
     SYS_Log(prio, "%s", line);
 }
 
-/* Controller error frames, logged at the status rate (after the tick) by
- * kind, once per burst: bus-off is also a fault (the controller acts on
- * it); error-passive, a restart or an overflow are warnings, since frames
- * still go out, but they say a bus is degrading before it fails. */
+/* Controller error frames and transmit drops, logged at the status rate
+ * (after the tick) by kind, once per burst: bus-off is also a fault (the
+ * controller acts on it); error-passive, a restart, an overflow or a full
+ * transmit queue are warnings, since frames still go out, but they say a
+ * bus is degrading before it fails. */
 static void log_bus_errors(const configuration *cf, const mio *io)
 {
   static cant_stats seen[JM_MAX_BUSES];
@@ -294,6 +295,11 @@ static void log_bus_errors(const configuration *cf, const mio *io)
     if (s->err_restarted != seen[b].err_restarted)
       SYS_Log(5, "%s: controller restarted after bus-off (%llu time(s) so far)", name,
               (unsigned long long)s->err_restarted);
+    if (s->tx_dropped_nobufs != seen[b].tx_dropped_nobufs)
+      SYS_Log(4, "%s: transmit queue full (ENOBUFS): %llu frame(s) dropped since the last report, "
+                 "%llu in all; the rest of each cycle is dropped, never queued late", name,
+              (unsigned long long)(s->tx_dropped_nobufs - seen[b].tx_dropped_nobufs),
+              (unsigned long long)s->tx_dropped_nobufs);
     if (s->err_ctrl_overflow != seen[b].err_ctrl_overflow)
       SYS_Log(4, "%s: controller buffer overflow (%llu report(s) so far): frames were lost",
               name, (unsigned long long)s->err_ctrl_overflow);

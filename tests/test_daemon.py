@@ -14,8 +14,8 @@ slow tick (overruns counted); READY, WATCHDOG and STOPPING on a notify
 socket of the test's own. With --vcan (in the VM where the kernel has no
 CAN), against a Python MIT responder: replies decoded, a silent motor, one
 reporting a drive error, controller error frames injected raw onto the bus
-(error-passive: a warning; bus-off: SAFE and damping; restarted), an
-interface down and up. Python's LCM comes from PyPI in a venv under the
+(error-passive: a warning; bus-off: SAFE and damping; restarted), a
+transmit queue rate-limited by tc (ENOBUFS), an interface down and up. Python's LCM comes from PyPI in a venv under the
 build directory (Debian has no python3-lcm)."""
 import hashlib
 import hmac
@@ -222,6 +222,9 @@ def is_damping(fr):
         abs(fr["kd"] - DAMPING_KD) <= KD_STEP
 
 
+RUNNING_DAEMONS = []
+
+
 class Daemon:
     def __init__(self, tmp, name, ifnames, extra="", args=(), env=None):
         self.cfg = os.path.join(tmp, name + ".yaml")
@@ -241,6 +244,14 @@ class Daemon:
         else:
             cmd.append("--dry-run=" + self.log)
         self.p = subprocess.Popen(cmd, stderr=self.err, env=env)
+        RUNNING_DAEMONS.append(self)
+
+    def kill(self):
+        """After a test error: nothing of ours outlives the test."""
+        for p in (self.p, self.dump):
+            if p and p.poll() is None:
+                p.kill()
+                p.wait()
 
     def wait_ready(self, status, timeout=10.0):
         """Until this instance publishes its first status (slow in the VM)."""
@@ -375,6 +386,8 @@ def main():
         if vcan:
             scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder)
     finally:
+        for d in RUNNING_DAEMONS:
+            d.kill()
         status.stop = True
         if responder:
             responder.close()
@@ -728,6 +741,33 @@ def error_frames_end_to_end(d, lc, status, ifnames):
     return MARKER_ID
 
 
+def transmit_queue_full(d, status, ifnames):
+    """A token bucket on one interface's transmit queue (tc tbf, 10 kbit/s,
+    a tenth of what the loop sends there): sends fail with ENOBUFS. The
+    drops are counted and logged, the other buses are untouched, the loop
+    keeps running; once the qdisc is gone the drops stop."""
+    slow = ifnames[1]
+    print("-- vcan: %s's transmit queue rate-limited (tc tbf): ENOBUFS" % slow)
+    s0 = status.latest
+    r = subprocess.run(["tc", "qdisc", "add", "dev", slow, "root", "tbf", "rate", "10kbit",
+                        "burst", "64", "limit", "64"], capture_output=True, text=True)
+    check(r.returncode == 0, "tc tbf on %s%s" % (slow, (": " + r.stderr.strip()) if r.returncode else ""))
+    time.sleep(1.5)
+    s1 = status.latest
+    dropped = [a - b for a, b in zip(s1.tx_dropped, s0.tx_dropped)]
+    check(dropped[1] > 100 and all(x == 0 for i, x in enumerate(dropped) if i != 1),
+          "ENOBUFS: frames dropped and counted on %s only (%s in 1.5 s)" % (slow, dropped))
+    check(d.p.poll() is None and s1.ticks > s0.ticks, "the loop kept ticking (%d ticks; state %s: %s)"
+          % (s1.ticks - s0.ticks, ["IDLE", "RUNNING", "SAFE", "ESTOP"][s1.state], s1.reason))
+    subprocess.run(["tc", "qdisc", "del", "dev", slow, "root"], capture_output=True)
+    time.sleep(0.5)
+    s2 = status.latest
+    time.sleep(1.0)
+    s3 = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    check(s3 is not None and s3.tx_dropped[1] == s2.tx_dropped[1],
+          "the qdisc removed: no more drops, RUNNING (%s)" % (s3.reason if s3 else status.latest.reason))
+
+
 def damping_after_marker(d, ifnames, marker_if):
     """From the candump log: the daemon's frames after the marker, as ticks;
     True if every motor got damping before commands resumed."""
@@ -778,6 +818,7 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     check(s is not None, "its error clears (code 0): RUNNING (auto_recover)")
     del responder.error[13]
     error_frames_end_to_end(d, lc, status, ifnames)
+    transmit_queue_full(d, status, ifnames)
     subprocess.run(["ip", "link", "set", ifnames[2], "down"], check=True)
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
     check(s is not None and (ifnames[2] in s.reason or "motor" in s.reason),
@@ -794,7 +835,7 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
           "bus-off: damping frames to all 18 motors (candump, after the marker)")
     err = d.stderr()
     for what in ("%s: controller error-passive" % ifnames[3], "%s: bus-off" % ifnames[4],
-                 "%s: controller restarted" % ifnames[4]):
+                 "%s: controller restarted" % ifnames[4], "%s: transmit queue full (ENOBUFS)" % ifnames[1]):
         check(what in err, "logged: '%s'" % what)
 
 
