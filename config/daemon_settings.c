@@ -2,6 +2,8 @@
 #include "config/daemon_settings.h"
 
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 void DSET_SetDefaults(hf_daemon_settings *s)
 {
@@ -24,4 +26,24 @@ void DSET_SetDefaults(hf_daemon_settings *s)
   snprintf(s->lcm_url, sizeof s->lcm_url, "%s", HF_DEFAULT_LCM_URL);
   s->command_key[0] = '\0';
   s->allow_unauthenticated = 0;
+}
+
+int DSET_LcmTtl(const char *url)
+{
+  if (strncmp(url, "udpm://", 7) != 0)
+    return -1;
+  const char *q = strchr(url, '?');
+  int ttl = 0;
+  /* options: ?a=1&b=2; the last ttl given is the one LCM applies */
+  for (const char *o = q; o && *o; o = strchr(o + 1, '&')) {
+    if (strncmp(o + 1, "ttl=", 4) != 0)
+      continue;
+    const char *v = o + 5;
+    char *end;
+    const long t = strtol(v, &end, 10);
+    if (end == v || (*end != '\0' && *end != '&') || t < 0 || t > 255)
+      return -2;
+    ttl = (int)t;
+  }
+  return ttl;
 }

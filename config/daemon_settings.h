@@ -36,4 +36,10 @@ typedef struct {
 /* Fills *s with the defaults above. */
 void DSET_SetDefaults(hf_daemon_settings *s);
 
+/* The multicast TTL an LCM URL asks for. Returns, for udpm, its ttl= option
+ * (0, LCM's own default, when absent: nothing leaves this host); -1 for
+ * another provider (memq, file: no multicast); -2 for a ttl that is not a
+ * whole number in 0..255. */
+int DSET_LcmTtl(const char *url);
+
 #endif

@@ -793,7 +793,13 @@ static int daemon_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   if (last_is(key, "sched_priority")) return get_ranged_int(ld, v, key, 0, 99, &s->sched_priority);
   if (last_is(key, "cpu")) return get_ranged_int(ld, v, key, -1, 1023, &s->cpu);
   if (last_is(key, "lock_memory")) return get_bool(ld, v, key, &s->lock_memory);
-  if (last_is(key, "lcm_url")) return get_string(ld, v, key, s->lcm_url, sizeof s->lcm_url);
+  if (last_is(key, "lcm_url")) {
+    if (get_string(ld, v, key, s->lcm_url, sizeof s->lcm_url) != 0)
+      return -1;
+    if (DSET_LcmTtl(s->lcm_url) == -2)
+      return fail_at(ld, v, key, "'%s': ttl must be a whole number in 0..255", s->lcm_url);
+    return 0;
+  }
   if (last_is(key, "command_key"))
     return get_string(ld, v, key, s->command_key, sizeof s->command_key);
   if (last_is(key, "allow_unauthenticated_commands"))

@@ -170,8 +170,14 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
   }
   if (o->rate > 0)
     cf->set.rate_hz = o->rate;
-  if (o->lcm_url)
+  if (o->lcm_url) {
+    if (strlen(o->lcm_url) >= sizeof cf->set.lcm_url || DSET_LcmTtl(o->lcm_url) == -2) {
+      fprintf(stderr, "hexforced: --lcm-url %s: %s\n", o->lcm_url,
+              DSET_LcmTtl(o->lcm_url) == -2 ? "ttl must be a whole number in 0..255" : "too long");
+      return -1;
+    }
     snprintf(cf->set.lcm_url, sizeof cf->set.lcm_url, "%s", o->lcm_url);
+  }
   if (JM_Check(&cf->map, err, sizeof err) != 0) {
     fprintf(stderr, "hexforced: %s: %s\n", o->config, err);
     return -1;
@@ -197,9 +203,6 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
     fprintf(stderr, "<5>hexforced: no daemon.command_key: ENABLE and CLEAR_FAULT commands will be "
                     "refused (auto_enable, ESTOP and DISABLE still work)\n");
   }
-  if (!quiet && !strstr(cf->set.lcm_url, "ttl=0") && strncmp(cf->set.lcm_url, "udpm", 4) == 0)
-    fprintf(stderr, "<4>hexforced: LCM URL %s has no ttl=0: body states and commands may come "
-                    "from, and status go to, other hosts\n", cf->set.lcm_url);
   return 0;
 }
 
@@ -408,8 +411,9 @@ int main(int argc, char **argv)
     printf("commands: %s\n", cf.have_key ? "ENABLE and CLEAR_FAULT must be signed (key loaded)"
                               : cf.set.allow_unauthenticated ? "unsigned accepted (allow_unauthenticated_commands)"
                               : "no key: ENABLE and CLEAR_FAULT refused (auto_enable, ESTOP, DISABLE work)");
-    if (!strstr(cf.set.lcm_url, "ttl=0") && strncmp(cf.set.lcm_url, "udpm", 4) == 0)
-      printf("warning: LCM URL without ttl=0: traffic may leave this host\n");
+    if (DSET_LcmTtl(cf.set.lcm_url) > 0)
+      printf("warning: LCM URL %s: ttl=%d, traffic may leave this host (and commands come from "
+             "others)\n", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
     return 0;
   }
 
@@ -469,9 +473,9 @@ int main(int argc, char **argv)
     CTL_Finalise(&ctl);
     return 1;
   }
-  if (!strstr(cf.set.lcm_url, "ttl=0") && strncmp(cf.set.lcm_url, "udpm", 4) == 0)
-    SYS_Log(4, "LCM URL %s has no ttl=0: body states and commands may come from other hosts",
-            cf.set.lcm_url);
+  if (DSET_LcmTtl(cf.set.lcm_url) > 0)
+    SYS_Log(4, "LCM URL %s: ttl=%d: body states and commands may come from, and status go to, "
+               "other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
 
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);

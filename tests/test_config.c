@@ -1,5 +1,6 @@
 /* test_config.c: the YAML robot model: the shipped files load, errors name
  * file, line, key and reason. */
+#include "config/daemon_settings.h"
 #include "config/robot_config.h"
 
 #include <stdio.h>
@@ -91,6 +92,24 @@ START_TEST(errors_name_file_line_key)
   expect_error("leg:\n  joint_min: [0, 0, 0]\n  joint_max: [0, 1, 1]\n", "joint limits must be finite with min < max");
   ck_assert_int_eq(RCFG_Load("/nonexistent/robot.yaml", &robot, err, sizeof err), -1);
   ck_assert_ptr_nonnull(strstr(err, "/nonexistent/robot.yaml: cannot open"));
+}
+END_TEST
+
+START_TEST(lcm_url_ttl)
+{
+  ck_assert_int_eq(DSET_LcmTtl(HF_DEFAULT_LCM_URL), 0);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667"), 0);   /* LCM's default */
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=1"), 1);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?recv_buf_size=4096&ttl=2"), 2);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4096"), 0);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=01"), 1);   /* not "ttl=0..." */
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=0&ttl=3"), 3);   /* the last */
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl="), -2);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=x"), -2);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=256"), -2);
+  ck_assert_int_eq(DSET_LcmTtl("udpm://239.255.76.67:7667?ttl=-1"), -2);
+  ck_assert_int_eq(DSET_LcmTtl("memq://"), -1);
+  ck_assert_int_eq(DSET_LcmTtl("file:///tmp/log?mode=r"), -1);
 }
 END_TEST
 
@@ -214,6 +233,7 @@ int main(void)
   tcase_add_test(tc, values_and_overrides);
   tcase_add_test(tc, errors_name_file_line_key);
   tcase_add_test(tc, joint_maps);
+  tcase_add_test(tc, lcm_url_ttl);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -51,7 +51,19 @@ with tempfile.TemporaryDirectory() as d:
     r = run("--config", cfg("daemon:\n  auto_enable: maybe\n"), "--check-config")
     check(r.returncode == 2 and "expected true or false" in r.stderr, "a boolean that is not one")
     r = run("--config", cfg("daemon:\n  lcm_url: \"udpm://239.255.76.67:7667?ttl=1\"\n"), "--check-config")
-    check(r.returncode == 0 and "ttl=0" in r.stdout, "a URL without ttl=0 is accepted with a warning")
+    check(r.returncode == 0 and "ttl=1, traffic may leave this host" in r.stdout,
+          "a URL with ttl=1 is accepted with a warning")
+    for url in ("udpm://239.255.76.67:7667", "udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=0",
+                "memq://"):
+        r = run("--config", cfg("daemon:\n  lcm_url: \"%s\"\n" % url), "--check-config")
+        check(r.returncode == 0 and "warning: LCM" not in r.stdout,
+              "%s: no ttl warning (LCM's default ttl is 0)" % url)
+    r = run("--config", cfg("daemon:\n  lcm_url: \"udpm://239.255.76.67:7667?ttl=01x\"\n"), "--check-config")
+    check(r.returncode == 2 and ("c.yaml:%d: daemon.lcm_url:" % line) in r.stderr and "ttl must be" in r.stderr,
+          "a ttl that is not a number: exit 2 with FILE:LINE: KEY (%s)" % r.stderr.strip())
+    r = run("--config", ak80, "--lcm-url", "udpm://239.255.76.67:7667?ttl=300", "--check-config")
+    check(r.returncode == 2 and "--lcm-url" in r.stderr and "0..255" in r.stderr,
+          "--lcm-url with ttl=300: exit 2, named (%s)" % r.stderr.strip())
     r = run("--config", os.path.join(d, "missing.yaml"), "--check-config")
     check(r.returncode == 2 and "missing.yaml: cannot open" in r.stderr, "a missing file: exit 2, named")
 
