@@ -289,7 +289,7 @@ static void log_bus_errors(const configuration *cf, const mio *io)
     const cant_stats *s = MIO_Stats(io, b);
     const char *name = cf->map.buses[b].name;
     if (s->err_bus_off != seen[b].err_bus_off)
-      SYS_Log(3, "%s: bus-off (%llu error frame(s) so far): motors on it are a fault until "
+      SYS_Log(3, "%s: bus-off (%llu time(s) so far): the bus is a fault until "
                  "100 ms after the last", name, (unsigned long long)s->err_bus_off);
     if (s->err_passive != seen[b].err_passive)
       SYS_Log(4, "%s: controller error-passive (%llu error frame(s) so far): its error "
