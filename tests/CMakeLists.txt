@@ -73,7 +73,9 @@ set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_daemon_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)
-set_tests_properties(test_daemon_vcan PROPERTIES LABELS vcan TIMEOUT 600)
+# label realtime: judged against the clock, at loop rate; too slow under
+# the sanitizers in the TCG guest, where scripts/test runs only the rest
+set_tests_properties(test_daemon_vcan PROPERTIES LABELS "vcan;realtime" TIMEOUT 600)
 # sim_replay: the golden crawl (offline through the controller, gpsd style)
 add_test(NAME test_replay_golden
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_golden.py
@@ -84,7 +86,7 @@ set_tests_properties(test_replay_golden PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_integration
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(test_integration PROPERTIES LABELS integration TIMEOUT 900)
+set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime" TIMEOUT 900)
 # The replay run under valgrind memcheck (not beside ASan, which owns malloc).
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_valgrind

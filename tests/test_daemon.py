@@ -650,6 +650,14 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     stop = threading.Event()
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
     got = []
+    # from READY=1 on (a sanitizer build in the VM takes a second or more to
+    # get there), 2 s of the loop
+    end = time.time() + 20.0
+    while time.time() < end and not any("READY=1" in g for g in got):
+        try:
+            got.append(srv.recv(4096).decode())
+        except socket.timeout:
+            pass
     end = time.time() + 2.0
     while time.time() < end:
         try:
