@@ -18,6 +18,9 @@ hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_config)
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
+# label faults on every test that injects faults (ctest -L faults): this
+# one's socketpair transport, test_faults, test_daemon_vcan, test_integration
+set_tests_properties(test_can_transport PROPERTIES LABELS "unit;faults")
 hexforce_test(test_controller)
 target_link_libraries(test_controller PRIVATE hexforce_daemon)
 hexforce_test(test_lcmtypes)
@@ -75,7 +78,7 @@ add_test(NAME test_daemon_vcan
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)
 # label realtime: judged against the clock, at loop rate; too slow under
 # the sanitizers in the TCG guest, where scripts/test runs only the rest
-set_tests_properties(test_daemon_vcan PROPERTIES LABELS "vcan;realtime" TIMEOUT 600)
+set_tests_properties(test_daemon_vcan PROPERTIES LABELS "vcan;realtime;faults" TIMEOUT 600)
 # sim_replay: the golden crawl (offline through the controller, gpsd style)
 add_test(NAME test_replay_golden
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_golden.py
@@ -86,7 +89,7 @@ set_tests_properties(test_replay_golden PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_integration
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime" TIMEOUT 900)
+set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime;faults" TIMEOUT 900)
 # The replay run under valgrind memcheck (not beside ASan, which owns malloc).
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_valgrind
