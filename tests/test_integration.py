@@ -18,7 +18,7 @@ Judged by the bus and the daemon's log:
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
-timeouts are 250 ms and the gap limit 300 ms: behaviour, not timing.
+timeouts are 400 ms and the gap limit 450 ms: behaviour, not timing.
 
 Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
 HEXFORCE_KEEP_LOGS=DIR keeps every run's config, daemon log and candump in
@@ -55,7 +55,7 @@ def check(cond, what):
 
 
 RATE = 500
-GAP_MS = 300 if in_vm else 50
+GAP_MS = 450 if in_vm else 50
 
 
 def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
@@ -67,7 +67,7 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
                        capture_output=True)
     text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
-        text += "  input_timeout_ms: 250\n  motor_timeout_ms: 250\n"
+        text += "  input_timeout_ms: 400\n  motor_timeout_ms: 400\n"
     open(path, "w").write(text + extra)
     return path
 
@@ -188,7 +188,9 @@ def main():
             print("-- cia402: the crawl with CiA 402 drives (emulated: NMT, SDO, statusword, PDOs)")
             rc, out, log, bus = run(tmp, "cia402", [], base="paper-hexapod-cia402.yaml", cycles="0.5")
             check("IDLE -> RUNNING" in log and "-> SAFE: motor" not in log,
-                  "cia402: RUNNING, every drive answering")
+                  "cia402: RUNNING, every drive answering%s" % (
+                      "" if "-> SAFE: motor" not in log else
+                      " (%s)" % re.findall(r"-> [A-Z]+: [^\n]*", log)[:4]))
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             sw = [f for f in frames if f[:1] == "1" and f[1:3] in ("81", "82", "83")]
             check(any(f.split("#")[1][:4] == "2700" for f in sw),
@@ -196,7 +198,10 @@ def main():
             torques = [f for f in frames if f[:1] == "2" and f[1:3] in ("01", "02", "03") and f.endswith("#") is False]
             nonzero = [f for f in torques if f.split("#")[1][4:8] != "0000"]
             check(len(nonzero) > 100, "cia402: torque setpoints on the bus (%d non-zero RPDO1)" % len(nonzero))
-            check((golden(out, "incomplete_ticks") or 0) == 0, "cia402: every drive commanded every tick")
+            inc = golden(out, "incomplete_ticks") or 0
+            check(inc == 0, "cia402: every drive commanded every tick%s" % (
+                "" if inc == 0 else " (%d incomplete)\n       " % inc + "\n       ".join(
+                    [l for l in out.splitlines() if "hexforce-replay:" in l or "without motor" in l][:12])))
             check((golden(out, "max_tau_ratio") or 9) <= 1.0, "cia402: no torque beyond tau_max (%s)" % golden(out, "max_tau_ratio"))
             # equilibrium: judged at the nearest state's geometry, since RPDOs carry no angles
             m = re.search(r"largest error / its bound\s+(\S+)", out)
