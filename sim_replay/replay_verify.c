@@ -551,6 +551,20 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   track_continuity(v, &tf, dc, t);
 }
 
+/* A partial tick the recording's edges explain: before every bus's socket
+ * was read, or after one had stopped, and within 50 ms of the first or last
+ * frame (so that a daemon that stops sending to a bus is still caught). */
+static int cut_by_recording(const rv_cmd *cmd, double t, double covered_from, double covered_to,
+                            double rec_first, double rec_last)
+{
+  int whole = 1;
+  for (int m = 0; m < JM_MOTORS; m++)
+    whole &= cmd[m].have;
+  if (whole)
+    return 0;
+  return (t < covered_from && t - rec_first < 0.05) || (t > covered_to && rec_last - t < 0.05);
+}
+
 int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
                   const pc_scenario *sc, const rv_options *o, rv_report *rep, char *err,
                   size_t err_len)
@@ -631,6 +645,29 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     return -1;
   }
   qsort(recs, nrec, sizeof *recs, cmp_record);
+  /* the span every bus's recording covers: the recorder reads one socket
+   * per bus, so at its start and end one bus's frames may begin later or
+   * stop sooner than another's, by a read's worth */
+  double bus_first[JM_MAX_BUSES], bus_last[JM_MAX_BUSES];
+  for (int b = 0; b < JM_MAX_BUSES; b++)
+    bus_first[b] = bus_last[b] = NAN;
+  for (size_t ri = 0; ri < nrec; ri++) {
+    const int b = JM_Bus((jm_map *)map, recs[ri].ifname, 0.0, 0);
+    const double t = (double)recs[ri].sec + 1e-9 * recs[ri].nsec;
+    if (b < 0 || b >= JM_MAX_BUSES)
+      continue;
+    if (isnan(bus_first[b]))
+      bus_first[b] = t;
+    bus_last[b] = t;
+  }
+  double covered_from = -INFINITY, covered_to = INFINITY;
+  for (int b = 0; b < map->nbus; b++)
+    if (!isnan(bus_first[b])) {
+      covered_from = fmax(covered_from, bus_first[b]);
+      covered_to = fmin(covered_to, bus_last[b]);
+    }
+  const double rec_first = nrec ? (double)recs[0].sec + 1e-9 * recs[0].nsec : 0;
+  const double rec_last = nrec ? (double)recs[nrec - 1].sec + 1e-9 * recs[nrec - 1].nsec : 0;
   rep->states_per_cycle = PC_Period(sc) * o->rate;
   rv_cmd cmd[JM_MOTORS];
   memset(cmd, 0, sizeof cmd);
@@ -678,7 +715,10 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
       rep->first_t = t;
     rep->last_t = t;
     if (cmd[motor].have) {   /* a motor repeats: the tick is over */
-      check_tick(&v, cmd, tick_t);
+      if (cut_by_recording(cmd, tick_t, covered_from, covered_to, rec_first, rec_last))
+        rep->cut_ticks++;
+      else
+        check_tick(&v, cmd, tick_t);
       memset(cmd, 0, sizeof cmd);
       tick_t = -1;
     }
@@ -771,6 +811,9 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
           r->commands, r->specials);
   fprintf(out, "  %-34s %ld: %ld with forces, %ld damping, %ld enabling, %ld incomplete, over %.2f s\n",
           "ticks", r->ticks, r->loaded_ticks, r->damping_ticks, r->enabling_ticks, r->incomplete_ticks, span);
+  if (r->cut_ticks)
+    fprintf(out, "  %-34s %ld (partial, at the recording's start or end: not judged)\n",
+            "ticks cut by the recording", r->cut_ticks);
   fprintf(out, "  %-34s %.4f N (bound there %.4f N)\n", "max equilibrium error, force", r->max_force_err,
           r->bound_at_max_force);
   fprintf(out, "  %-34s %.4f N m (bound there %.4f N m)\n", "max equilibrium error, moment",

@@ -47,6 +47,9 @@ typedef struct {
 typedef struct {
   long frames, commands, specials, ticks, loaded_ticks, damping_ticks, incomplete_ticks;
   long enabling_ticks;                      /* CiA 402: a drive not yet in "operation enabled" */
+  long cut_ticks;                           /* partial, within 50 ms of the recording's start or
+                                             * end, where one bus's socket began later or
+                                             * stopped sooner than another's: not judged */
   double first_t, last_t;
   double max_force_err, max_moment_err;     /* N, N m */
   double bound_at_max_force, bound_at_max_moment;

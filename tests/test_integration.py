@@ -78,7 +78,13 @@ def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, 
     bus = os.path.join(tmp, name + ".candump")
     err = open(os.path.join(tmp, name + ".log"), "w")
     d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=err)
-    time.sleep(0.5)
+    # until its loop starts (it logs the line just before READY=1): in the
+    # VM, mlockall faulting in every library over 9p can take seconds
+    end = time.time() + 30
+    while time.time() < end and d.poll() is None and \
+            not re.search(r"hexforced [^:]+: \d+ bus\(es\)", open(err.name).read()):
+        time.sleep(0.05)
+    time.sleep(0.2)
     cmd = [os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
            "--cycles", cycles, "--enable", "--command-key", os.path.join(tmp, name + ".key"),
            "--emulate", "--warmup", "1", "--record", bus,
@@ -202,7 +208,9 @@ def main():
             check(inc == 0, "cia402: every drive commanded every tick%s" % (
                 "" if inc == 0 else " (%d incomplete)\n       " % inc + "\n       ".join(
                     [l for l in out.splitlines() if "hexforce-replay:" in l or "without motor" in l][:12])))
-            check((golden(out, "max_tau_ratio") or 9) <= 1.0, "cia402: no torque beyond tau_max (%s)" % golden(out, "max_tau_ratio"))
+            loaded, tau = golden(out, "loaded_ticks"), golden(out, "max_tau_ratio")
+            check(loaded is not None and loaded > 100, "cia402: torques judged on %s ticks" % loaded)
+            check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
             # equilibrium: judged at the nearest state's geometry, since RPDOs carry no angles
             m = re.search(r"largest error / its bound\s+(\S+)", out)
             print("     cia402: equilibrium at the bus, largest error / its quantisation bound: %s"

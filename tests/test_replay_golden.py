@@ -5,7 +5,8 @@ states, run through the real controller offline (hexforced --input-log
 --dry-run: one tick per state at the log's times, so the output depends on
 the input alone), verified at the bus (hexforce-replay --verify-log), and
 compared with tests/data/paper-crawl.chk: the verifier's figures within a
-tolerance, and a sample of the frames exactly.
+tolerance, and a sample of the frames exactly. Also the verifier at the
+recording's edges: a partial tick at the end is cut, one in the middle fails.
 
   test_replay_golden.py BUILD_DIR SOURCE_DIR [--regenerate]
 
@@ -30,6 +31,30 @@ def run(cmd):
     return r
 
 
+def verify_edges(frames, cfg, scenario, d):
+    """The verifier at the recording's edges: the last two ticks with only
+    can5's frames (as when the recorder's other sockets stopped first) are
+    cut, not failed; the same hole in the middle of the run is a failure.
+    Returns the failures."""
+    stamps = sorted({l.split()[0] for l in frames})
+    out = []
+    for where, tick_stamps, want_rc in (("end", stamps[-2:], 0), ("middle", stamps[500:502], 1)):
+        holed = [l for l in frames if not (l.split()[0] in tick_stamps and l.split()[1] != "can5")]
+        path = os.path.join(d, "holed-%s.candump" % where)
+        open(path, "w").write("\n".join(holed) + "\n")
+        v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+                 "--verify-log", path])
+        cut = "ticks cut by the recording         1" in v.stdout
+        incomplete = "golden: incomplete_ticks 1" in v.stdout
+        ok = v.returncode == want_rc and (cut and not incomplete if where == "end" else incomplete and not cut)
+        print(("ok   " if ok else "FAIL ") + "two ticks with only can5's frames %s: %s" %
+              ("at the end" if where == "end" else "in the middle",
+               "cut by the recording, not judged" if where == "end" else "an incomplete tick, failed"))
+        if not ok:
+            out.append(where + ":\n" + v.stdout)
+    return out
+
+
 with tempfile.TemporaryDirectory() as d:
     cfg = os.path.join(d, "robot.yaml")
     open(cfg, "w").write(open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read() +
@@ -46,6 +71,7 @@ with tempfile.TemporaryDirectory() as d:
              "#   tests/test_replay_golden.py build . --regenerate"]
     lines += [l for l in v.stdout.splitlines() if l.startswith("golden:")]
     frames = open(bus).read().splitlines()
+    edge_results = verify_edges(frames, cfg, scenario, d)
     lines.append("golden: frames %d" % len(frames))
     lines += ["frame %d: %s" % (i, frames[i]) for i in range(0, len(frames), SAMPLE)]
     got = "\n".join(lines) + "\n"
@@ -81,6 +107,7 @@ for key, line in w.items():
 for key in h:
     if key not in w:
         failures.append("new: " + h[key])
+failures += edge_results
 for f in failures:
     print("FAIL " + f)
 if not failures:
