@@ -348,16 +348,19 @@ static double imbalance_at(verifier *v, const rv_cmd *cmd, long cc)
 }
 
 /* CiA 402 frames carry no angles and the drives report the state the
- * emulator sent last, which may be a few states ahead of the one the daemon
- * used (it takes the newest it has at its tick): the torques are judged at
- * the geometry of the nearby state (60 back, for a daemon that stalled, to
- * 3 ahead: the reports are a SYNC old) at which they balance best. Returns
- * that state. */
+ * emulator sent last, which may be ahead of the one the daemon used: the
+ * daemon takes the newest it has read at its tick, and after a stall it
+ * reads its backlog over several ticks (LCM draining is bounded to a
+ * quarter of a period). The torques are judged at the geometry of the
+ * nearby state at which they balance best: from 0.3 s back (a stall the
+ * VM's 400 ms timeouts let pass) to 3 ahead (the reports are a SYNC old).
+ * Returns that state. */
 static long best_balancing_state(verifier *v, const rv_cmd *cmd, long c)
 {
   double best = INFINITY;
   long best_c = c;
-  for (long cc = c + 3; cc >= 0 && cc >= c - 60; cc--) {
+  const long back = lround(0.3 * v->o->rate) > 60 ? lround(0.3 * v->o->rate) : 60;
+  for (long cc = c + 3; cc >= 0 && cc >= c - back; cc--) {
     const double e = imbalance_at(v, cmd, cc);
     if (e < best) {
       best = e;
@@ -672,8 +675,11 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   rv_cmd cmd[JM_MOTORS];
   memset(cmd, 0, sizeof cmd);
   double cia_q[JM_MOTORS];   /* CiA 402: last reported position, joint side */
-  for (int m = 0; m < JM_MOTORS; m++)
+  int cia_sw[JM_MOTORS];     /* CiA 402: last reported statusword, -1 none yet */
+  for (int m = 0; m < JM_MOTORS; m++) {
     cia_q[m] = NAN;
+    cia_sw[m] = -1;
+  }
   double tick_t = -1;
   for (size_t ri = 0; ri < nrec; ri++) {
     const cdl_record rec = recs[ri];
@@ -698,6 +704,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
                                          (uint32_t)d[4] << 16 | (uint32_t)d[5] << 24);
         const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
         cia_q[m] = ((double)counts / cpr - jm->zero_offset) / (jm->direction * jm->gear_ratio);
+        cia_sw[m] = d[0] | d[1] << 8;
       } else if (jm->driver == &MOT_DRIVER_CIA402 && id == 0x200 + n && rec.frame.len == 4) {
         motor = m;
         cia = 1;
@@ -734,7 +741,11 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
       const int16_t permille = (int16_t)(d[2] | d[3] << 8);
       cmd[motor].q = cia_q[motor];
       cmd[motor].kp = cmd[motor].kd = 0.0;
-      cmd[motor].enabling = (d[0] & 0x8F) != 0x0F;
+      /* enabling: not yet commanded to enable operation, or commanded but
+       * not yet reported operation enabled (the daemon sends no torque
+       * until the drive says so) */
+      cmd[motor].enabling = (d[0] & 0x8F) != 0x0F || cia_sw[motor] < 0 ||
+                            MOT_Cia402State((uint16_t)cia_sw[motor]) != CIA_OPERATION_ENABLED;
       cmd[motor].tau = dir * (permille / 1000.0 * jm->motor.rated_torque) * g;
     } else {
       const mit_ranges *rg = &jm->motor.mit;
