@@ -286,10 +286,13 @@ static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_c
   /* forwards first (ties go to the earliest: a still scenario stays put) */
   long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
                        v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
-  /* CiA 402: the positions are the drives' reports, from the SYNC of each
-   * bus, which may straddle two states of the emulator: a looser match.
-   * MIT: 2e-3 rad, a few position quantisation steps */
-  const double match_tol = any_cia ? 1e-2 : 2e-3;
+  /* MIT: the angles are the daemon's own commands: 2e-3 rad, a few position
+   * quantisation steps. CiA 402: they are the drives' reports, from the SYNC
+   * of each bus, which straddle two states of the emulator when it wakes
+   * late and skips some (0.014 to 0.08 rad seen in the VM); they only
+   * locate the tick, whose torques are then judged at the exact geometry of
+   * the nearby state where they balance best (best_balancing_state): 0.1 */
+  const double match_tol = any_cia ? 0.1 : 2e-3;
   if (v->have_c && dist > match_tol) {
     double back;
     const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
