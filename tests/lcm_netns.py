@@ -1,11 +1,13 @@
 """Shared by the scripts that run hexforced over LCM udpm (tests/test_daemon.py,
 tests/test_faults.py, tests/test_integration.py, bench/soak.py): a network
 namespace of their own, with only `lo` and multicast routed to it, so that no
-traffic leaves the test; and Python's LCM from PyPI in a venv under the build
-directory (Debian packages no python3-lcm)."""
+traffic leaves the test; Python's LCM from PyPI in a venv under the build
+directory (Debian packages no python3-lcm); and a watcher of HEXFORCE_STATUS."""
 import os
 import subprocess
 import sys
+import threading
+import time
 
 URL = "udpm://239.255.76.67:7667?ttl=0"
 GROUP, PORT = "239.255.76.67", 7667
@@ -33,3 +35,49 @@ def enter(build, with_lcm=True):
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
     sys.path.insert(0, os.path.join(build, "lcmtypes", "python"))
+
+
+class StatusWatcher:
+    """Every HEXFORCE_STATUS, handled on a thread of its own: `latest`, and
+    `all` of them in order (both under `lock`). Call after enter()."""
+
+    def __init__(self, lc, timeout=3.0):
+        import hexforce
+        self._decode = hexforce.status_t.decode
+        self.lc, self.latest, self.all, self.timeout = lc, None, [], timeout
+        self.lock = threading.Lock()
+        self.stop = False
+        lc.subscribe("HEXFORCE_STATUS", self._on)
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _on(self, ch, data):
+        s = self._decode(data)
+        with self.lock:
+            self.latest = s
+            self.all.append(s)
+
+    def _run(self):
+        while not self.stop:
+            self.lc.handle_timeout(50)
+
+    def forget(self):
+        """Until the next status, `latest` is None (a new instance's, say)."""
+        with self.lock:
+            self.latest = None
+
+    def wait(self, pred, timeout=None):
+        """The first latest status that satisfies pred within timeout
+        (default: the one given at construction), or None."""
+        end = time.time() + (self.timeout if timeout is None else timeout)
+        while time.time() < end:
+            with self.lock:
+                s = self.latest
+            if s is not None and pred(s):
+                return s
+            time.sleep(0.01)
+        return None
+
+    @staticmethod
+    def rejects(s):
+        return dict(zip(s.reject_reason, s.reject_count))

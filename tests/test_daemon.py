@@ -134,41 +134,6 @@ def command(lc, cmd, reason="test", key=KEY):
     lc.publish("HEXFORCE_COMMAND", signed(cmd, reason, key))
 
 
-class Status:
-    """The latest HEXFORCE_STATUS, handled on a thread."""
-
-    def __init__(self, lc):
-        self.lc, self.latest, self.all = lc, None, []
-        self.lock = threading.Lock()
-        lc.subscribe("HEXFORCE_STATUS", self.on)
-        self.stop = False
-        self.t = threading.Thread(target=self.run, daemon=True)
-        self.t.start()
-
-    def on(self, ch, data):
-        s = hexforce.status_t.decode(data)
-        with self.lock:
-            self.latest = s
-            self.all.append(s)
-
-    def run(self):
-        while not self.stop:
-            self.lc.handle_timeout(50)
-
-    def wait(self, pred, timeout=8.0 if vcan else 3.0):
-        end = time.time() + timeout
-        while time.time() < end:
-            with self.lock:
-                s = self.latest
-            if s is not None and pred(s):
-                return s
-            time.sleep(0.01)
-        return None
-
-    def rejects(self, s):
-        return dict(zip(s.reject_reason, s.reject_count))
-
-
 def parse_mit(hexdata):
     d = bytes.fromhex(hexdata)
     if len(d) != 8:
@@ -255,8 +220,7 @@ class Daemon:
 
     def wait_ready(self, status, timeout=10.0):
         """Until this instance publishes its first status (slow in the VM)."""
-        with status.lock:
-            status.latest = None
+        status.forget()
         return status.wait(lambda s: s.ticks > 0, timeout=timeout) is not None
 
     def stop(self, sig=signal.SIGTERM):
@@ -372,7 +336,7 @@ def main():
     if vcan:
         setup_vcan(ifnames)
     lc = lcm.LCM(LCM_URL)
-    status = Status(lc)
+    status = lcm_netns.StatusWatcher(lc, timeout=8.0 if vcan else 3.0)
     responder = Responder(ifnames) if vcan else None
     # logs on a local disk: in the VM the build directory is a slow 9p share
     # whose writes could stall the daemon's loop

@@ -61,31 +61,6 @@ def state(seq, **kw):
     return m.encode()
 
 
-class Status:
-    def __init__(self, lc):
-        self.lc, self.latest, self.lock, self.stop = lc, None, threading.Lock(), False
-        lc.subscribe("HEXFORCE_STATUS", self.on)
-        threading.Thread(target=self.run, daemon=True).start()
-
-    def on(self, ch, data):
-        with self.lock:
-            self.latest = hexforce.status_t.decode(data)
-
-    def run(self):
-        while not self.stop:
-            self.lc.handle_timeout(50)
-
-    def wait(self, pred, timeout=5.0):
-        end = time.time() + timeout
-        while time.time() < end:
-            with self.lock:
-                s = self.latest
-            if s is not None and pred(s):
-                return s
-            time.sleep(0.02)
-        return None
-
-
 def accounted(s):
     rejected = sum(s.reject_count)
     pending = s.inputs_received - s.inputs_used - s.inputs_superseded - rejected
@@ -119,8 +94,7 @@ class Daemon:
         self.log = os.path.join(tmp, name + ".candump")
         self.err = open(os.path.join(tmp, name + ".stderr"), "w")
         if STATUS:   # forget the last instance's status: wait for this one's
-            with STATUS.lock:
-                STATUS.latest = None
+            STATUS.forget()
         self.p = subprocess.Popen([hexforced, "--config", self.cfg, "--dry-run=" + self.log] + list(args),
                                   stderr=self.err, env=env)
 
@@ -146,7 +120,7 @@ def steady(lc, stop, start_seq, rate=250.0):
 def main():
     global STATUS
     lc = lcm.LCM(LCM_URL)
-    status = STATUS = Status(lc)
+    status = STATUS = lcm_netns.StatusWatcher(lc, timeout=5.0)
     tmp = tempfile.mkdtemp(prefix="hexforce-faults-")
 
     print("-- flood: 10x the loop rate for 3 s, then a burst of 100,000 states")

@@ -246,12 +246,22 @@ def main():
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 
+            flapped = []
+
             def flap():
-                time.sleep(2.0)   # 1 s warm-up, then 1 s of crawl
-                subprocess.run(["ip", "link", "set", "can2", "down"], check=True)
+                # 1 s warm-up and 0.5 s of crawl, then down for 0.5 s; the
+                # run goes on for more than 2 s after it (1.5 cycles): the
+                # VM can take a while to reopen and hear the drives again
+                t0 = time.time()
+                time.sleep(1.5)
+                flapped.append(subprocess.run(["ip", "link", "set", "can2", "down"]).returncode)
+                flapped.append(round(time.time() - t0, 2))
                 time.sleep(0.5)
-                subprocess.run(["ip", "link", "set", "can2", "up"], check=True)
-            rc, out, log, bus = run(tmp, "bus", [], extra="  auto_recover: true\n", during=flap, cycles="1")
+                flapped.append(subprocess.run(["ip", "link", "set", "can2", "up"]).returncode)
+                flapped.append(round(time.time() - t0, 2))
+            rc, out, log, bus = run(tmp, "bus", [], extra="  auto_recover: true\n", during=flap, cycles="1.5")
+            check(len(flapped) == 4 and flapped[0] == 0 and flapped[2] == 0,
+                  "bus: can2 down at %s s and up at %s s" % (flapped[1:2], flapped[3:4]))
             check(re.search(r"RUNNING -> SAFE: (bus can2 down|motor \d+ \(leg 3 [a-z ]+, can2\))", log) is not None,
                   "bus: SAFE when can2 goes down (%s)" % (re.findall(r"RUNNING -> SAFE: [^(]*", log)[:1]))
             # what the daemon does when can2 returns: the bus fault clears
