@@ -773,7 +773,7 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     CTL_DescribeFault(c, e->fault, &e->detail, why, sizeof why);
     snprintf(buf, len, "fault raised in state %s: %s (tick %lld)", SAF_StateName(e->state),
              why, (long long)e->tick);
-    return 4;
+    return e->state == SAF_IDLE ? 5 : 4;   /* in IDLE (at start, say) no motor is enabled */
   case CTL_EV_FAULT_CLEARED:
     snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));
     return 6;
