@@ -555,15 +555,24 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
       res->reason_value = equilibrium_rank(pb);
     return finish_failed(res);
   }
+
+  /* --- residual: whatever the method returned, equilibrium must hold ------ */
+  double w_feet[6];
+  FD_FeetWrench(pb, res->forces, w_feet);
+  double residual = 0.0;
+  for (int i = 0; i < 6; i++)
+    residual = max2(residual, fabs(w_feet[i] - w_total[i]));
+  if (!(residual <= FD_RESIDUAL_TOL * (1.0 + ss.w_scale))) {
+    set_reason(res, FD_DEGENERATE, FD_R_RESIDUAL, 0, -1, residual);
+    finish_failed(res);
+    res->residual = isfinite(residual) ? residual : 0.0;
+    return res->status;
+  }
+  res->residual = residual;
   if (warn != FD_R_NONE)
     set_reason(res, FD_OK, warn, warn_leg, warn_joint, 0.0);
 
-  /* --- torques, objective, residual --------------------------------------- */
-  double w_feet[6];
-  FD_FeetWrench(pb, res->forces, w_feet);
-  res->residual = 0.0;
-  for (int i = 0; i < 6; i++)
-    res->residual = max2(res->residual, fabs(w_feet[i] - w_total[i]));
+  /* --- torques, objective ------------------------------------------------- */
   res->objective = 0.0;
   for (int j = 0; j < HF_LEGS; j++) {
     if (pb->mode[j] == HF_MODE_SWING)
@@ -690,6 +699,9 @@ int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
     return snprintf(buf, len, "objective is not positive definite (singular leg pose)");
   case FD_R_SOLVER:
     return snprintf(buf, len, "QP solver failed (code %d)", (int)v);
+  case FD_R_RESIDUAL:
+    return snprintf(buf, len, "equilibrium residual |AG - W|inf = %.3g above the tolerance "
+                    "%g x (1 + |W|max): ill-conditioned stance", v, FD_RESIDUAL_TOL);
   }
   return snprintf(buf, len, "unknown reason");
 }

@@ -51,8 +51,16 @@ typedef enum {
   FD_R_UNLOADING_TORQUE,   /* leg, joint: latched x delta exceeds tau_max */
   FD_R_RANK,               /* value: rank of the stance legs' equilibrium rows (< 6) */
   FD_R_OBJECTIVE,          /* Q not positive definite (singular leg) */
-  FD_R_SOLVER              /* iteration limit (degenerate) or bad QP data (invalid) */
+  FD_R_SOLVER,             /* iteration limit (degenerate) or bad QP data (invalid) */
+  FD_R_RESIDUAL            /* value: |A G - W|inf above FD_RESIDUAL_TOL (1 + |W|max):
+                            * the method returned forces that miss equilibrium */
 } fd_reason;
+
+/* A result is ok only if its equilibrium residual |A G - W|inf is at most
+ * FD_RESIDUAL_TOL x (1 + |W|max) (N, N m; W the wrench all loaded feet
+ * supply): 2.5e-7 N for the paper's 250 N, five orders above the rounding
+ * of a sound solve (1e-14 relative), far below any force that matters. */
+#define FD_RESIDUAL_TOL 1e-9
 
 typedef struct {
   double feet[HF_LEGS][3];       /* body frame, m: contact points / swing targets */

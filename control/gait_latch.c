@@ -1,4 +1,4 @@
-/* gait_latch.c: latching the forces of unloading legs (eq. 14). */
+/* gait_latch.c: latching the forces of unloading legs (eq. 14, any gait). */
 #include "control/gait_latch.h"
 
 #include <string.h>
@@ -10,26 +10,37 @@ void GL_Init(gl_latch *gl)
     gl->last_mode[j] = HF_MODE_SWING;
 }
 
+/* The mode leg j had in the distribution that was applied on the last tick,
+ * as seen from this tick's problem. */
+static hf_leg_mode previous_mode(const gl_latch *gl, const fd_problem *problem, int j,
+                                 int turning)
+{
+  if (turning & 1 << j)
+    return HF_MODE_STANCE;          /* it carried load until now */
+  const hf_leg_mode now = problem->mode[j];
+  if (now == HF_MODE_STANCE && gl->have_history && gl->last_mode[j] != HF_MODE_STANCE)
+    return HF_MODE_SWING;           /* it has just landed: it carried nothing yet */
+  return now;                       /* stance stays stance, unloading keeps its latch */
+}
+
 int GL_Prepare(gl_latch *gl, fd_solver *solver, const hf_robot *robot, fd_problem *problem,
                hf_method method, fd_result *scratch)
 {
   int turning = 0;
   for (int j = 0; j < HF_LEGS; j++)
-    if (problem->mode[j] == HF_MODE_UNLOADING && gl->last_mode[j] != HF_MODE_UNLOADING)
+    if (problem->mode[j] == HF_MODE_UNLOADING &&
+        (!gl->have_history || gl->last_mode[j] != HF_MODE_UNLOADING))
       turning |= 1 << j;
   if (turning) {
     fd_problem before = *problem;
-    for (int j = 0; j < HF_LEGS; j++) {
-      if (turning & 1 << j)
-        before.mode[j] = HF_MODE_STANCE;
-      else if (before.mode[j] == HF_MODE_STANCE)
-        before.mode[j] = HF_MODE_SWING;   /* the legs that just landed carry nothing yet */
-    }
+    for (int j = 0; j < HF_LEGS; j++)
+      before.mode[j] = previous_mode(gl, problem, j, turning);
     memcpy(before.latched, gl->latched, sizeof before.latched);
     const int ok = FD_Solve(solver, robot, &before, method, scratch) == FD_OK;
     for (int j = 0; j < HF_LEGS; j++)
       if (turning & 1 << j)
-        memcpy(gl->latched[j], ok ? scratch->forces[j] : gl->last_forces[j], sizeof gl->latched[j]);
+        memcpy(gl->latched[j], ok ? scratch->forces[j] : gl->last_forces[j],
+               sizeof gl->latched[j]);
   }
   for (int j = 0; j < HF_LEGS; j++)
     if (problem->mode[j] != HF_MODE_UNLOADING)
@@ -42,6 +53,10 @@ void GL_Record(gl_latch *gl, const fd_problem *problem, const fd_result *result)
 {
   for (int j = 0; j < HF_LEGS; j++)
     gl->last_mode[j] = problem->mode[j];
-  if (result->status == FD_OK)
+  gl->have_history = 1;
+  gl->last_ok = result->status == FD_OK;
+  if (gl->last_ok)
     memcpy(gl->last_forces, result->forces, sizeof gl->last_forces);
+  else
+    memset(gl->last_forces, 0, sizeof gl->last_forces);
 }

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "config/robot_config.h"
+#include "control/kinematics.h"
 #include "daemon/body_input.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
@@ -17,6 +18,7 @@
 #include "daemon/safety.h"
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
+#include "gait_switches.h"
 
 #define CONFIG HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml"
 #define RATE 500.0
@@ -267,6 +269,85 @@ START_TEST(setpoints_per_leg_mode_and_latch)
     ck_assert(ctl.sent[k].tau == 0.0);
     ck_assert(fabs(ctl.sent[k].q - ctl.result.joints[0][k]) < 1e-12);
   }
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* f = -J^-T tau for leg `leg` at the joints of foot `foot` (body frame):
+ * the force a leg's three decoded torques stand for. */
+static void force_from_torques(int leg, const double foot[3], const double tau[3], double f[3])
+{
+  double q[3], jac[3][3];
+  KIN_Inverse(&robot, leg, foot, q, NULL);
+  KIN_Jacobian(&robot, leg, q, jac);
+  /* J^T f = -tau: solve by Cramer's rule on A = J^T */
+  double a[3][3];
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++)
+      a[r][c] = jac[c][r];
+  const double det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                     a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                     a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+  for (int k = 0; k < 3; k++) {
+    double m[3][3];
+    memcpy(m, a, sizeof m);
+    for (int r = 0; r < 3; r++)
+      m[r][k] = -tau[r];
+    f[k] = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) -
+            m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+            m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])) / det;
+  }
+}
+
+/* Every gait switch of gait_switches.h through the daemon's tick: the
+ * forces decoded from the frames on the bus step no more across the switch
+ * than they change inside a phase, plus 1 N (issue 11; the old latch made
+ * 76 N six legs to three). */
+START_TEST(gait_switches_through_the_tick)
+{
+  static double forces[GS_TICKS][HF_LEGS][3];
+  const gs_switch *sw = &GS_SWITCHES[_i];
+  start(1);
+  double fw[HF_LEGS][3];
+  gs_footholds(&robot, fw);
+  double now = 1.0;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  for (int i = 0; i < GS_TICKS; i++, now += 1.0 / GS_RATE) {
+    hexforce_body_state_t m;
+    memset(&m, 0, sizeof m);
+    m.seq = i + 1;
+    m.orientation[0] = 1.0;
+    gs_body(i, m.position, m.load);
+    hf_leg_mode mode[HF_LEGS];
+    m.delta = gs_modes(sw, i, mode);
+    for (int j = 0; j < HF_LEGS; j++) {
+      memcpy(m.feet[j], fw[j], sizeof fw[j]);
+      m.mode[j] = (int8_t)mode[j];
+    }
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+    ck_assert_msg(ctl.result.status == FD_OK, "%s: tick %d not ok", sw->name, i);
+    for (int j = 0; j < HF_LEGS; j++) {
+      double tau[3], foot[3];
+      for (int k = 0; k < 3; k++) {
+        double kp, kd;
+        ck_assert_int_eq(mit_of(3 * j + k, &kp, &kd, &tau[k]), 1);
+        foot[k] = fw[j][k] - m.position[k];
+      }
+      if (mode[j] == HF_MODE_SWING)
+        memset(forces[i][j], 0, sizeof forces[i][j]);
+      else
+        force_from_torques(j, foot, tau, forces[i][j]);
+    }
+  }
+  double inside, across;
+  gs_changes((const double (*)[HF_LEGS][3])forces, &inside, &across);
+  printf("%-36s on the bus: largest change inside a phase %6.3f N, across the switch %6.3f N\n",
+         sw->name, inside, across);
+  ck_assert(inside > 0.0);
+  ck_assert_msg(across <= inside + 1.0, "%s: %.3f N across the switch, %.3f N inside", sw->name,
+                across, inside);
   CTL_Finalise(&ctl);
 }
 END_TEST
@@ -545,6 +626,7 @@ int main(void)
   tcase_add_test(tc, safety_machine);
   tcase_add_test(tc, stale_input_damps_within_bound);
   tcase_add_test(tc, setpoints_per_leg_mode_and_latch);
+  tcase_add_loop_test(tc, gait_switches_through_the_tick, 0, GS_COUNT);
   tcase_add_test(tc, infeasible_held_then_safe);
   tcase_add_test(tc, silent_motor_and_bus_fault);
   tcase_add_test(tc, estop_wins_and_disables);

@@ -331,6 +331,57 @@ START_TEST(double_support_at_delta_one)
 }
 END_TEST
 
+/* The QP accepts an equality row it finds dependent when its slack is
+ * small relative to the forces times the lever arms; on collinear feet
+ * with a moment about their line that is off by a little, the forces it
+ * returns miss equilibrium by 2.8e-7 N m. FD_Solve must not call that ok
+ * (issue 11: the residual was computed and never used). */
+START_TEST(residual_above_tolerance_is_not_ok)
+{
+  robot.mu = 2.0;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 1000.0;
+  fd_problem pb;
+  memset(&pb, 0, sizeof pb);
+  const double feet[HF_LEGS][3] = {
+      {0.07550487553736437, 0.5022077439237767, -0.34625138305363473},
+      {0.3825, -0.3137, -0.35}, {-0.3825, -0.3137, -0.35}, {0, -0.35, -0.35},
+      {0.42126466322902745, 0.4886878123493086, -0.34625138305363473},
+      {-0.22892091043532162, 0.5141114294949997, -0.34625138305363473}};
+  const double load[6] = {0, 0, -235.4437887257799, -116.24611703766489, 68.81219392230577, 0};
+  memcpy(pb.feet, feet, sizeof feet);
+  memcpy(pb.load, load, sizeof load);
+  pb.mode[0] = pb.mode[4] = pb.mode[5] = HF_MODE_STANCE;
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_DEGENERATE);
+  ck_assert_int_eq(r.reason, FD_R_RESIDUAL);
+  const double tol = FD_RESIDUAL_TOL * (1.0 + 235.4437887257799);
+  ck_assert_double_gt(r.residual, tol);
+  ck_assert_double_eq(r.reason_value, r.residual);
+  ck_assert(TU_ResultFinite(&r));
+  for (int j = 0; j < HF_LEGS; j++)
+    ck_assert(r.forces[j][0] == 0.0 && r.forces[j][1] == 0.0 && r.forces[j][2] == 0.0);
+  char why[256];
+  FD_DescribeResult(&r, why, sizeof why);
+  ck_assert_msg(strstr(why, "equilibrium residual") != NULL, "%s", why);
+  /* the same stance with the moment exactly consistent is ok */
+  double w[6] = {0, 0, 0, 0, 0, 0};
+  const double fz[3] = {80.0, 70.0, 85.4437887257799};
+  const int legs[3] = {0, 4, 5};
+  for (int a = 0; a < 3; a++) {
+    const double *p = feet[legs[a]];
+    w[2] += fz[a];
+    w[3] += p[1] * fz[a];
+    w[4] -= p[0] * fz[a];
+  }
+  for (int i = 0; i < 6; i++)
+    pb.load[i] = -w[i];
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_OK);
+  ck_assert_double_le(r.residual, FD_RESIDUAL_TOL * (1.0 + w[2]));
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("fdist");
@@ -349,6 +400,7 @@ int main(void)
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);
   tcase_add_test(tc, double_support_at_delta_one);
+  tcase_add_test(tc, residual_above_tolerance_is_not_ok);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
