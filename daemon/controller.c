@@ -595,6 +595,11 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
   if (st == SAF_RUNNING || st == SAF_SAFE) {
     if (!c->motors_enabled)
       enable_all(c, now, out);
+    /* held setpoints answer the input they came from, within one RUNNING
+     * period: SAFE forgets them, so a return to RUNNING never replays a
+     * setpoint from before the SAFE period */
+    if (st != SAF_RUNNING)
+      c->have_held = 0;
     if (st == SAF_RUNNING && c->result_valid && c->result.status == FD_OK) {
       mode_setpoints(c, sp);
       memcpy(c->held, sp, sizeof c->held);

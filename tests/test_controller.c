@@ -388,6 +388,61 @@ START_TEST(infeasible_held_then_safe)
 }
 END_TEST
 
+/* Held setpoints belong to the RUNNING period they were computed in: after
+ * SAFE (a bus down for a while), the first RUNNING tick whose input has no
+ * distribution gets damping, never the setpoint held from before SAFE. */
+START_TEST(no_held_setpoint_after_safe)
+{
+  set.auto_recover = 1;
+  set.infeasible_cycles = 5;
+  start(1);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  ctl_bus_health health[JM_MAX_BUSES];
+  memset(health, 0, sizeof health);
+  send_command(SAF_CMD_ENABLE, "test", now);
+  standing(&m, seq++);
+  m.load[2] = -200.0;   /* held torques differ from damping's zero */
+  feed(&m, now);
+  CTL_Tick(&ctl, now, health, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert(fabs(ctl.sent[1].tau) > 1.0);
+  health[2].down = 1;   /* SAFE for 10 ticks, input fine */
+  for (int k = 0; k < 10; k++) {
+    now += 1 / RATE;
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, health, &out);
+    ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  }
+  health[2].down = 0;   /* back, and the new input has no distribution */
+  now += 1 / RATE;
+  standing(&m, seq++);
+  m.load[2] = -5000.0;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, health, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert(ctl.result.status != FD_OK);
+  ck_assert_msg(all_damping(), "a setpoint held from before SAFE was replayed");
+  /* a feasible input: its own setpoints, then held while briefly infeasible */
+  now += 1 / RATE;
+  standing(&m, seq++);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, health, &out);
+  const double good = ctl.sent[1].tau;
+  ck_assert(fabs(good) > 1.0);
+  now += 1 / RATE;
+  standing(&m, seq++);
+  m.load[2] = -5000.0;
+  feed(&m, now);
+  CTL_Tick(&ctl, now, health, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert(ctl.sent[1].tau == good);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 /* A motor that stops answering, and a bus that goes down: SAFE, damping. */
 START_TEST(silent_motor_and_bus_fault)
 {
@@ -628,6 +683,7 @@ int main(void)
   tcase_add_test(tc, setpoints_per_leg_mode_and_latch);
   tcase_add_loop_test(tc, gait_switches_through_the_tick, 0, GS_COUNT);
   tcase_add_test(tc, infeasible_held_then_safe);
+  tcase_add_test(tc, no_held_setpoint_after_safe);
   tcase_add_test(tc, silent_motor_and_bus_fault);
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
