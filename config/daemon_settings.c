@@ -13,6 +13,7 @@ void DSET_SetDefaults(hf_daemon_settings *s)
   s->input_timeout_s = 0.050;
   s->infeasible_cycles = 10;
   s->motor_timeout_s = 0.020;
+  s->heartbeat_timeout_s = 0.300;
   s->auto_enable = 0;
   s->auto_recover = 0;
   s->damping_kd = 1.0;

@@ -17,7 +17,10 @@ typedef struct {
   double status_hz;            /* status messages (10) */
   double input_timeout_s;      /* no body state this long: SAFE (0.050) */
   int infeasible_cycles;       /* consecutive infeasible ticks held before SAFE (10) */
-  double motor_timeout_s;      /* a motor unheard this long: SAFE; 0 = not checked (0.020) */
+  double motor_timeout_s;      /* a motor without process data this long: SAFE, and its
+                                * feedback unused; 0 = not checked (0.020) */
+  double heartbeat_timeout_s;  /* a CiA 402 drive without a heartbeat this long: SAFE; 0 =
+                                * not checked (0.300: three of the 10 Hz heartbeats) */
   int auto_enable;             /* RUNNING without an enable command, once, on the
                                 * first fresh valid input (0) */
   int auto_recover;            /* SAFE -> RUNNING when valid input returns (0) */

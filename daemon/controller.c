@@ -68,6 +68,10 @@ int CTL_Initialise(controller *c, const hf_robot *robot, const jm_map *map,
     MOT_InitState(&c->motors[m]);
   c->body_rx_time = -1.0;
   c->last_disable_time = -1e9;
+  for (int m = 0; m < JM_MOTORS; m++)
+    c->reset_time[m] = -1.0;
+  for (int b = 0; b < JM_MAX_BUSES; b++)
+    c->unknown_log_time[b] = -1e9;
   for (int r = 0; r < BIN_R_COUNT; r++)
     c->last_reject_log[r] = -1e9;
   c->forces.reason = c->forces_reason;
@@ -239,6 +243,13 @@ int CTL_Feedback(controller *c, int bus, const hf_can_frame *frame, double now)
     }
     return m;
   }
+  if (bus >= 0 && bus < JM_MAX_BUSES) {
+    if (c->unknown_frames[bus] == c->unknown_logged[bus]) {   /* the first of a burst */
+      c->unknown_first_id[bus] = frame->id;
+      c->unknown_first_byte[bus] = frame->len > 0 ? frame->data[0] : -1;
+    }
+    c->unknown_frames[bus]++;
+  }
   return -1;
 }
 
@@ -261,6 +272,23 @@ static hf_can_frame *slot(ctl_output *out, int bus)
   return &out->frames[bus][out->nframes[bus]];
 }
 
+/* A drive fault motor m reports now (CTL_MF_DRIVE_ERROR or
+ * CTL_MF_CIA_FAULT, with its value), or 0. */
+static int drive_fault(const controller *c, int m, double *value)
+{
+  const motor_state *ms = &c->motors[m];
+  if (ms->have_statusword && MOT_Cia402State(ms->statusword) == CIA_FAULT) {
+    *value = ms->statusword;
+    return CTL_MF_CIA_FAULT;
+  }
+  const motor_feedback *fb = &c->feedback[m];
+  if (c->heard[m] && fb->has_error && fb->error != 0) {
+    *value = fb->error;
+    return CTL_MF_DRIVE_ERROR;
+  }
+  return 0;
+}
+
 static void enable_all(controller *c, double now, ctl_output *out)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
@@ -270,6 +298,47 @@ static void enable_all(controller *c, double now, ctl_output *out)
   }
   c->motors_enabled = 1;
   c->enable_time = now;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    c->nmt_operational[m] = c->rebooted[m] = c->reinit_pending[m] = 0;
+    c->reinit_heartbeat[m] = now;
+  }
+}
+
+/* A rebooted CiA 402 drive gets its enable frames again (mode SDO, NMT
+ * start, shutdown): the enable sequence then follows its statusword. */
+static void reinitialise_rebooted(controller *c, ctl_output *out)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    if (!c->reinit_pending[m])
+      continue;
+    c->reinit_pending[m] = 0;
+    const jm_motor *jm = &c->map.motors[m];
+    add_frames(c, out, jm->bus,
+               jm->driver->enable(&jm->motor, &c->motors[m], slot(out, jm->bus), room(out, jm->bus)));
+  }
+}
+
+/* A signed CLEAR_FAULT: every latched drive fault gets one fault reset (the
+ * driver's slot) and is forgotten; a fault the drive still reports in
+ * process data received after the reset latches again. Returns the number
+ * of motors reset. */
+static int reset_drive_faults(controller *c, double now, ctl_output *out)
+{
+  int n = 0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    double v;
+    if (!(c->drive_latched & 1u << m) && !drive_fault(c, m, &v))
+      continue;
+    const jm_motor *jm = &c->map.motors[m];
+    add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
+                                                        slot(out, jm->bus), room(out, jm->bus)));
+    c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
+    c->feedback[m].error = 0;
+    c->reset_time[m] = now;
+    n++;
+  }
+  c->drive_latched = 0;
+  return n;
 }
 
 static void disable_all(controller *c, double now, ctl_output *out)
@@ -287,10 +356,20 @@ static void disable_all(controller *c, double now, ctl_output *out)
  * the measured position so that a drive that applies Kp anyway holds still.
  * (A CiA 402 drive takes no gains: encode_all turns the Kd into the torque
  * -Kd qd from its last reported velocity.) */
-static motor_setpoint damping(const controller *c, int m)
+/* Motor m's feedback is usable at `now`: heard, and its process data no
+ * older than motor_timeout_ms (design.md section 5: no computation uses
+ * older feedback). Without a timeout (0) any feedback heard counts. */
+static int fresh(const controller *c, int m, double now)
+{
+  if (!c->heard[m])
+    return 0;
+  return !(c->set.motor_timeout_s > 0.0) || MOT_Age(&c->motors[m], now) <= c->set.motor_timeout_s;
+}
+
+static motor_setpoint damping(const controller *c, int m, double now)
 {
   motor_setpoint sp = {0.0, 0.0, 0.0, c->set.damping_kd, 0.0};
-  if (c->heard[m]) {
+  if (fresh(c, m, now)) {
     motor_feedback joint;
     JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
     if (isfinite(joint.q))
@@ -339,13 +418,13 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
     unsigned clamp = 0;
     if (!(isfinite(js.q) && isfinite(js.qd) && isfinite(js.kp) && isfinite(js.kd) &&
           isfinite(js.tau))) {
-      js = damping(c, m);
+      js = damping(c, m, now);
       c->setpoints_replaced++;
     }
     /* a CiA 402 drive in cyclic synchronous torque takes no gains: the
      * position loop of a swing leg (and any Kd) is closed here, on its last
      * reported position and velocity */
-    if (jm->driver == &MOT_DRIVER_CIA402 && c->heard[m] && (js.kp != 0.0 || js.kd != 0.0)) {
+    if (jm->driver == &MOT_DRIVER_CIA402 && fresh(c, m, now) && (js.kp != 0.0 || js.kd != 0.0)) {
       motor_feedback joint;
       JM_ToJoint(jm, &c->feedback[m], &joint);
       if (isfinite(joint.q) && isfinite(joint.qd))
@@ -362,7 +441,7 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
     int n = jm->driver->encode(&jm->motor, &c->motors[m], &ms, slot(out, jm->bus),
                                room(out, jm->bus), &drive_clamp);
     if (n == MOT_E_NOT_FINITE) {   /* the mapping made it non-finite (cannot with a checked map) */
-      js = damping(c, m);
+      js = damping(c, m, now);
       JM_ToMotor(jm, &js, &ms);
       c->setpoints_replaced++;
       n = jm->driver->encode(&jm->motor, &c->motors[m], &ms, slot(out, jm->bus),
@@ -407,6 +486,90 @@ static void solver_detail(ctl_fault_detail *d, const fd_result *r)
   d->bind[1] = r->bind[1];
 }
 
+/* Follows motor m's NMT heartbeats since the enable: a boot-up (0x00), or a
+ * pre-operational (0x7F) after it was operational, means the drive
+ * rebooted: it is initialised again once per such heartbeat, and stays
+ * rebooted until it reports operational (0x05) again. */
+static void track_nmt(controller *c, int m)
+{
+  const motor_state *ms = &c->motors[m];
+  if (!ms->have_nmt || !(ms->last_heartbeat > c->enable_time))
+    return;
+  if (ms->nmt_state == 0x05) {
+    c->nmt_operational[m] = 1;
+    c->rebooted[m] = 0;
+  } else if ((ms->nmt_state == 0x00 || (ms->nmt_state == 0x7F && c->nmt_operational[m])) &&
+             ms->last_heartbeat > c->reinit_heartbeat[m]) {
+    c->rebooted[m] = 1;
+    c->reinit_pending[m] = 1;
+    c->reinit_heartbeat[m] = ms->last_heartbeat;
+  }
+}
+
+/* The motor faults of this tick into *d: the first found, most severe
+ * class first (latched drive faults, silence, heartbeats, a reboot, a drive
+ * fault last reported before its reset went out). Latches new drive faults.
+ * Returns 1 if any. */
+static int motor_faults(controller *c, double now, ctl_fault_detail *d)
+{
+  int code = 0, motor = -1, latched = 0;
+  double value = 0.0;
+  int after_reset = -1;
+  double after_reset_value = 0.0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    double v;
+    const int df = drive_fault(c, m, &v);
+    if (df && c->reset_time[m] >= 0.0 && c->motors[m].last_rx <= c->reset_time[m]) {
+      if (after_reset < 0) {   /* reported before the reset went out: active, not latched */
+        after_reset = m;
+        after_reset_value = v;
+      }
+    } else if (df && !(c->drive_latched & 1u << m)) {
+      c->drive_latched |= 1u << m;
+      c->latch_code[m] = df;
+      c->latch_value[m] = v;
+    }
+    if (c->motors_enabled && c->map.motors[m].driver->heartbeats)
+      track_nmt(c, m);
+  }
+  for (int m = 0; m < JM_MOTORS && !code; m++)
+    if (c->drive_latched & 1u << m) {
+      code = c->latch_code[m]; motor = m; value = c->latch_value[m]; latched = 1;
+    }
+  /* liveness: only once enabled, after one timeout of grace for the replies */
+  const int live_check = c->motors_enabled && !c->dry_run;
+  const double since_enable = now - c->enable_time;
+  for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
+    const double a = MOT_Age(&c->motors[m], now);
+    if (c->set.motor_timeout_s > 0.0 && since_enable > c->set.motor_timeout_s &&
+        a > c->set.motor_timeout_s) {
+      code = CTL_MF_SILENT; motor = m; value = isfinite(a) ? a : -1.0;
+    }
+  }
+  for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
+    if (!c->map.motors[m].driver->heartbeats)
+      continue;
+    const double a = MOT_HeartbeatAge(&c->motors[m], now);
+    if (c->set.heartbeat_timeout_s > 0.0 && since_enable > c->set.heartbeat_timeout_s &&
+        a > c->set.heartbeat_timeout_s) {
+      code = CTL_MF_HEARTBEAT; motor = m; value = isfinite(a) ? a : -1.0;
+    } else if (c->rebooted[m]) {
+      code = CTL_MF_REBOOTED; motor = m; value = c->motors[m].nmt_state;
+    }
+  }
+  if (!code && after_reset >= 0) {
+    double v;
+    code = drive_fault(c, after_reset, &v); motor = after_reset; value = after_reset_value;
+  }
+  if (!code)
+    return 0;
+  d->motor = motor + 1;
+  d->code = code;
+  d->value = value;
+  d->latched = latched;
+  return 1;
+}
+
 /* The faults of this tick, with their details. */
 static uint32_t evaluate_faults(controller *c, double now, const ctl_bus_health *health)
 {
@@ -438,40 +601,8 @@ static uint32_t evaluate_faults(controller *c, double now, const ctl_bus_health 
       }
     }
   }
-  /* motors: only once enabled, after one timeout of grace for the replies */
-  if (c->motors_enabled && !c->dry_run && c->set.motor_timeout_s > 0.0 &&
-      now - c->enable_time > c->set.motor_timeout_s) {
-    for (int m = 0; m < JM_MOTORS; m++) {
-      const double a = MOT_Age(&c->motors[m], now);
-      if (a > c->set.motor_timeout_s) {
-        f |= 1u << SAF_F_MOTOR;
-        d[SAF_F_MOTOR].motor = m + 1;
-        d[SAF_F_MOTOR].code = 1;
-        d[SAF_F_MOTOR].value = isfinite(a) ? a : -1.0;
-        break;
-      }
-    }
-  }
-  if (c->motors_enabled && !(f & (1u << SAF_F_MOTOR))) {
-    for (int m = 0; m < JM_MOTORS; m++) {
-      const motor_feedback *fb = &c->feedback[m];
-      if (c->heard[m] && fb->has_error && fb->error != 0) {
-        f |= 1u << SAF_F_MOTOR;
-        d[SAF_F_MOTOR].motor = m + 1;
-        d[SAF_F_MOTOR].code = 2;
-        d[SAF_F_MOTOR].value = fb->error;
-        break;
-      }
-      if (c->map.motors[m].driver == &MOT_DRIVER_CIA402 && c->motors[m].have_statusword &&
-          MOT_Cia402State(c->motors[m].statusword) == CIA_FAULT) {
-        f |= 1u << SAF_F_MOTOR;
-        d[SAF_F_MOTOR].motor = m + 1;
-        d[SAF_F_MOTOR].code = 3;
-        d[SAF_F_MOTOR].value = c->motors[m].statusword;
-        break;
-      }
-    }
-  }
+  if (motor_faults(c, now, &d[SAF_F_MOTOR]))
+    f |= 1u << SAF_F_MOTOR;
   if (health) {
     for (int b = 0; b < c->map.nbus; b++) {
       if (health[b].bus_off != c->bus_off_seen[b]) {
@@ -482,7 +613,7 @@ static uint32_t evaluate_faults(controller *c, double now, const ctl_bus_health 
       if (health[b].down || off) {
         f |= 1u << SAF_F_BUS;
         d[SAF_F_BUS].bus = b + 1;
-        d[SAF_F_BUS].code = health[b].down ? 1 : 2;
+        d[SAF_F_BUS].code = health[b].down ? CTL_BF_DOWN : CTL_BF_BUS_OFF;
         break;
       }
     }
@@ -545,11 +676,23 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
 
   /* 2. faults and commands -> state */
   const uint32_t before = c->safety.faults;
-  const uint32_t faults = evaluate_faults(c, now, health);
+  const uint32_t faults_now = evaluate_faults(c, now, health);
   const saf_command cmd = c->pending_command;
   char reason[CTL_REASON_MAX];
   memcpy(reason, c->pending_reason, sizeof reason);
   c->pending_command = SAF_CMD_NONE;
+  uint32_t faults = faults_now;
+  if (cmd == SAF_CMD_CLEAR_FAULT) {
+    const int n = reset_drive_faults(c, now, out);
+    if (n > 0) {
+      ctl_event *e = push_event(c, CTL_EV_DRIVE_RESET);
+      if (e) {
+        e->bus = n;
+        memcpy(e->reason, reason, sizeof e->reason);
+      }
+      faults = evaluate_faults(c, now, health);   /* what is left after the reset */
+    }
+  }
   /* auto_enable: once, on the first tick with fresh valid input and no
    * fault (starting RUNNING before any input would only fall into SAFE) */
   if (c->set.auto_enable && !c->auto_enabled && c->safety.state == SAF_IDLE && faults == 0 &&
@@ -595,6 +738,7 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
   if (st == SAF_RUNNING || st == SAF_SAFE) {
     if (!c->motors_enabled)
       enable_all(c, now, out);
+    reinitialise_rebooted(c, out);
     /* held setpoints answer the input they came from, within one RUNNING
      * period: SAFE forgets them, so a return to RUNNING never replays a
      * setpoint from before the SAFE period */
@@ -608,8 +752,12 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
       memcpy(sp, c->held, sizeof sp);   /* infeasible for a few ticks: hold the last good */
     } else {
       for (int m = 0; m < JM_MOTORS; m++)
-        sp[m] = damping(c, m);
+        sp[m] = damping(c, m, now);
     }
+    /* a latched drive fault: that motor gets nothing, not even damping */
+    for (int m = 0; m < JM_MOTORS; m++)
+      if (c->drive_latched & 1u << m)
+        sp[m] = (motor_setpoint){sp[m].q, 0.0, 0.0, 0.0, 0.0};
     encode_all(c, now, sp, out);
   } else {
     if (c->motors_enabled || now - c->last_disable_time >= 1.0 / c->set.status_hz)
@@ -623,6 +771,20 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
 
   const int64_t t2 = c->clock_ns ? c->clock_ns() : 0;
   c->stage_ns[CTL_STAGE_ENCODE] = t2 - t1;
+
+  /* frames no joint claims: one event per bus per burst (at most 1/s) */
+  for (int b = 0; b < c->map.nbus; b++)
+    if (c->unknown_frames[b] != c->unknown_logged[b] && now - c->unknown_log_time[b] >= 1.0) {
+      ctl_event *e = push_event(c, CTL_EV_UNKNOWN_FRAMES);
+      if (!e)
+        break;
+      e->bus = b;
+      e->count = c->unknown_frames[b] - c->unknown_logged[b];
+      e->frame_id = c->unknown_first_id[b];
+      e->frame_motor = c->unknown_first_byte[b];
+      c->unknown_logged[b] = c->unknown_frames[b];
+      c->unknown_log_time[b] = now;
+    }
 
   /* 4. the messages of this tick */
   hexforce_joint_command_t *jc = &c->joint_command;
@@ -660,7 +822,7 @@ void CTL_Shutdown(controller *c, double now, int phase, ctl_output *out)
     if (c->motors_enabled) {
       motor_setpoint sp[JM_MOTORS];
       for (int m = 0; m < JM_MOTORS; m++)
-        sp[m] = damping(c, m);
+        sp[m] = damping(c, m, now);
       encode_all(c, now, sp, out);
     }
   } else {
@@ -707,21 +869,34 @@ int CTL_DescribeFault(const controller *c, saf_fault f, const ctl_fault_detail *
     const int leg = m / 3 + 1;
     const char *joint = ROB_JointName(m % 3);
     const char *bus = m >= 0 && m < JM_MOTORS ? c->map.buses[c->map.motors[m].bus].name : "?";
-    if (d->code == 1) {
+    const char *held = d->latched ? ", latched until a signed clear_fault" : "";
+    switch ((ctl_motor_fault)d->code) {
+    case CTL_MF_SILENT:
       if (d->value < 0)
         return snprintf(buf, len, "motor %d (leg %d %s, %s) never answered", m, leg, joint, bus);
       return snprintf(buf, len, "motor %d (leg %d %s, %s) silent for %.0f ms", m, leg, joint, bus,
                       d->value * 1e3);
+    case CTL_MF_DRIVE_ERROR:
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) reports error %.0f%s", m, leg, joint,
+                      bus, d->value, held);
+    case CTL_MF_CIA_FAULT:
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) in CiA 402 fault (statusword 0x%04X)%s",
+                      m, leg, joint, bus, (unsigned)d->value, held);
+    case CTL_MF_HEARTBEAT:
+      if (d->value < 0)
+        return snprintf(buf, len, "motor %d (leg %d %s, %s) never sent a heartbeat", m, leg,
+                        joint, bus);
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) heartbeat missing for %.0f ms", m, leg,
+                      joint, bus, d->value * 1e3);
+    case CTL_MF_REBOOTED:
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) rebooted (NMT state 0x%02X): "
+                      "initialised again", m, leg, joint, bus, (unsigned)d->value);
     }
-    if (d->code == 2)
-      return snprintf(buf, len, "motor %d (leg %d %s, %s) reports error %.0f", m, leg, joint, bus,
-                      d->value);
-    return snprintf(buf, len, "motor %d (leg %d %s, %s) in CiA 402 fault (statusword 0x%04X)", m,
-                    leg, joint, bus, (unsigned)d->value);
+    return snprintf(buf, len, "motor %d (leg %d %s, %s) fault %d", m, leg, joint, bus, d->code);
   }
   case SAF_F_BUS: {
     const char *bus = d->bus >= 1 && d->bus <= c->map.nbus ? c->map.buses[d->bus - 1].name : "?";
-    return snprintf(buf, len, "bus %s %s", bus, d->code == 1 ? "down" : "bus-off");
+    return snprintf(buf, len, "bus %s %s", bus, d->code == CTL_BF_DOWN ? "down" : "bus-off");
   }
   default: return snprintf(buf, len, "no fault");
   }
@@ -764,7 +939,7 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
   case CTL_EV_COMMAND_REFUSED:
     snprintf(buf, len, "command %s refused in state %s (%s)%s", SAF_CommandName(e->command),
              SAF_StateName(c->safety.state), e->reason[0] ? e->reason : "no reason given",
-             e->command == SAF_CMD_ENABLE ? ": an e-stop needs clear_fault first" : "");
+             c->safety.state == SAF_ESTOP ? ": an e-stop needs clear_fault first" : "");
     return 4;
   case CTL_EV_COMMAND_MALFORMED:
     snprintf(buf, len, "command rejected: %s",
@@ -782,6 +957,21 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
   case CTL_EV_FAULT_CLEARED:
     snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));
     return 6;
+  case CTL_EV_DRIVE_RESET:
+    snprintf(buf, len, "clear_fault (%s): one fault reset sent to %d drive(s) (tick %lld)",
+             e->reason[0] ? e->reason : "no reason given", e->bus, (long long)e->tick);
+    return 5;
+  case CTL_EV_UNKNOWN_FRAMES: {
+    char first[48] = "";
+    if (e->frame_motor >= 0)
+      snprintf(first, sizeof first, ", first data byte %d", e->frame_motor);
+    snprintf(buf, len, "%s: %lld frame(s) that no joint on this bus uses (first id 0x%03X%s; "
+             "%lld in all): a motor on the wrong bus or with the wrong id?",
+             e->bus >= 0 && e->bus < c->map.nbus ? c->map.buses[e->bus].name : "?",
+             (long long)e->count, (unsigned)(e->frame_id & CANF_EFF_MASK), first,
+             (long long)c->unknown_frames[e->bus]);
+    return 4;
+  }
   }
   snprintf(buf, len, "event %d", (int)e->kind);
   return 6;

@@ -51,11 +51,24 @@ typedef struct {
   uint64_t bus_off;            /* bus-off error frames seen so far */
 } ctl_bus_health;
 
+/* Why a motor fault is active (ctl_fault_detail.code of SAF_F_MOTOR). */
+typedef enum {
+  CTL_MF_SILENT = 1,           /* no process data for motor_timeout_ms (value: age, -1 never) */
+  CTL_MF_DRIVE_ERROR = 2,      /* an MIT reply's error code (value); latched */
+  CTL_MF_CIA_FAULT = 3,        /* CiA 402 fault state (value: statusword); latched */
+  CTL_MF_HEARTBEAT = 4,        /* CiA 402 heartbeat missing (value: age, -1 never) */
+  CTL_MF_REBOOTED = 5          /* CiA 402 boot-up or pre-operational heartbeat while enabled
+                                * (value: NMT state): the drive is initialised again */
+} ctl_motor_fault;
+
+/* Why a bus fault is active (ctl_fault_detail.code of SAF_F_BUS). */
+typedef enum { CTL_BF_DOWN = 1, CTL_BF_BUS_OFF = 2 } ctl_bus_fault;
+
 /* Why a fault is active: enough to name it in a message. */
 typedef struct {
   int motor, bus;              /* 1-based where set, 0 if not */
-  int code;                    /* MOTOR: 1 silent, 2 drive error, 3 CiA 402 fault;
-                                * BUS: 1 down, 2 bus-off */
+  int code;                    /* MOTOR: ctl_motor_fault; BUS: ctl_bus_fault */
+  int latched;                 /* MOTOR: a drive fault, held until a signed CLEAR_FAULT */
   double value;                /* STALE: age (s, -1 never); MOTOR: age or error code */
   bin_verdict input;           /* INVALID from the body state */
   int from_solver;             /* INVALID / UNREACHABLE / INFEASIBLE: solver's verdict */
@@ -75,7 +88,9 @@ typedef enum {
   CTL_EV_COMMAND_MALFORMED,    /* a packet on the command channel that did not decode */
   CTL_EV_COMMAND_UNAUTHENTICATED, /* ENABLE / CLEAR_FAULT unsigned, with a bad MAC, or replayed */
   CTL_EV_FAULT_RAISED,         /* a fault newly active that changed no state (already SAFE) */
-  CTL_EV_FAULT_CLEARED         /* a fault no longer active */
+  CTL_EV_FAULT_CLEARED,        /* a fault no longer active */
+  CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT reset the latched drive faults (count in tick) */
+  CTL_EV_UNKNOWN_FRAMES        /* frames no joint of their bus claims: bus, count */
 } ctl_event_kind;
 
 typedef struct {
@@ -86,6 +101,10 @@ typedef struct {
   saf_command command;
   saf_fault fault;
   saf_state state;              /* FAULT_RAISED: the state it found */
+  int bus;                      /* UNKNOWN_FRAMES: bus index; DRIVE_RESET: motors reset */
+  uint32_t frame_id;            /* UNKNOWN_FRAMES: the first unknown frame's id ... */
+  int frame_motor;              /* ... and its first data byte (MIT: the motor id), -1 none */
+  int64_t count;                /* UNKNOWN_FRAMES: in this burst */
   char reason[CTL_REASON_MAX];  /* the command's */
   ctl_fault_detail detail;      /* of `fault`, when it happened */
 } ctl_event;
@@ -107,8 +126,25 @@ typedef struct {
   gl_latch latch;
   saf_machine safety;
   motor_state motors[JM_MOTORS];
-  motor_feedback feedback[JM_MOTORS];   /* motor side, latest */
+  motor_feedback feedback[JM_MOTORS];   /* motor side, latest (fresh only while
+                                         * MOT_Age <= motor_timeout_s) */
   int heard[JM_MOTORS];
+  /* drive faults latch until a signed CLEAR_FAULT (design.md section 5) */
+  uint32_t drive_latched;                /* bit m: motor m's drive fault */
+  int latch_code[JM_MOTORS];             /* CTL_MF_DRIVE_ERROR / CTL_MF_CIA_FAULT */
+  double latch_value[JM_MOTORS];
+  double reset_time[JM_MOTORS];          /* last CLEAR_FAULT reset; < 0 never */
+  /* CiA 402 NMT since the enable (track_nmt) */
+  int nmt_operational[JM_MOTORS];        /* reported operational since the enable */
+  int rebooted[JM_MOTORS];               /* boot-up / pre-op since: a motor fault */
+  int reinit_pending[JM_MOTORS];         /* initialise it again on this tick */
+  double reinit_heartbeat[JM_MOTORS];    /* the heartbeat that last triggered it */
+  /* frames on a bus that no joint of that bus claims (per bus) */
+  int64_t unknown_frames[JM_MAX_BUSES];
+  int64_t unknown_logged[JM_MAX_BUSES];  /* counted in events so far */
+  double unknown_log_time[JM_MAX_BUSES];
+  uint32_t unknown_first_id[JM_MAX_BUSES];
+  int unknown_first_byte[JM_MAX_BUSES];
   int motors_enabled;
   double enable_time;
   int auto_enabled;            /* auto_enable has acted (it acts once) */
@@ -185,7 +221,8 @@ void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter);
  * ESTOP and DISABLE are always obeyed. */
 int CTL_Command(controller *c, const void *data, int len, double now);
 /* A frame received on bus `bus` (index into map.buses). Returns the motor
- * index it belonged to, or -1 if none. */
+ * index it belonged to, or -1 if none: then it is counted per bus
+ * (unknown_frames, in HEXFORCE_STATUS) and logged once per burst. */
 int CTL_Feedback(controller *c, int bus, const hf_can_frame *frame, double now);
 
 /* One tick at `now`: decides the state and fills *out with every frame to

@@ -230,12 +230,14 @@ static void print_config(const options *o, const configuration *cf)
   printf("solver:\n  method: %s\ngravity: %g\n", ROB_MethodName(r->method), r->gravity);
   printf("daemon:\n  rate_hz: %g\n  publish_divisor: %d\n  status_hz: %g\n"
          "  input_timeout_ms: %g\n  infeasible_cycles: %d\n  motor_timeout_ms: %g\n"
+         "  heartbeat_timeout_ms: %g\n"
          "  auto_enable: %s\n  auto_recover: %s\n  damping_kd: %g\n  stance_kd: %g\n"
          "  swing_kp: %g\n  swing_kd: %g\n  quaternion_tolerance: %g\n  sched_priority: %d\n"
          "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n"
          "  allow_unauthenticated_commands: %s\n",
          s->rate_hz, s->publish_divisor, s->status_hz, s->input_timeout_s * 1e3,
-         s->infeasible_cycles, s->motor_timeout_s * 1e3, s->auto_enable ? "true" : "false",
+         s->infeasible_cycles, s->motor_timeout_s * 1e3, s->heartbeat_timeout_s * 1e3,
+         s->auto_enable ? "true" : "false",
          s->auto_recover ? "true" : "false", s->damping_kd, s->stance_kd, s->swing_kp,
          s->swing_kd, s->quaternion_tolerance, s->sched_priority, s->cpu,
          s->lock_memory ? "true" : "false", s->lcm_url, s->allow_unauthenticated ? "true" : "false");
@@ -313,7 +315,7 @@ static void log_bus_errors(const configuration *cf, const mio *io)
 /* The status message's loop and bus part; strings in `text`. */
 static char *ifname_ptrs[JM_MAX_BUSES];
 static int64_t if_tx[JM_MAX_BUSES], if_drop[JM_MAX_BUSES], if_rx[JM_MAX_BUSES], if_err[JM_MAX_BUSES];
-static int64_t if_busoff[JM_MAX_BUSES], if_passive[JM_MAX_BUSES];
+static int64_t if_busoff[JM_MAX_BUSES], if_passive[JM_MAX_BUSES], if_unknown[JM_MAX_BUSES];
 static double if_load[JM_MAX_BUSES];
 
 static void fill_status(controller *c, const configuration *cf, const mio *io,
@@ -337,7 +339,9 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
     if_busoff[b] = (int64_t)s->err_bus_off;
     if_passive[b] = (int64_t)s->err_passive;
     if_load[b] = cf->budget[b].load;
+    if_unknown[b] = c->unknown_frames[b];
   }
+  st->unknown_frames = if_unknown;
   st->ifname = ifname_ptrs;
   st->tx_frames = if_tx;
   st->tx_dropped = if_drop;

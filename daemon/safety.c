@@ -47,10 +47,10 @@ int SAF_Step(saf_machine *m, saf_command command, uint32_t faults, int64_t tick)
       go(m, SAF_ESTOP, SAF_CAUSE_COMMAND, command, SAF_F_COUNT, tick);
     break;
   case SAF_CMD_CLEAR_FAULT:
+    /* outside ESTOP it changes no state: the controller resets the drive
+     * faults it has latched (a fault active after that still holds SAFE) */
     if (m->state == SAF_ESTOP)
       go(m, SAF_IDLE, SAF_CAUSE_COMMAND, command, SAF_F_COUNT, tick);
-    else
-      refused = 1;
     break;
   case SAF_CMD_ENABLE:
     if (m->state == SAF_IDLE || m->state == SAF_SAFE)

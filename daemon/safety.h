@@ -9,7 +9,8 @@
  *           fault left: -> RUNNING on ENABLE, or on its own if auto_recover.
  *           DISABLE -> IDLE.
  *   ESTOP   every motor disabled, from any state on ESTOP; latched: only
- *           CLEAR_FAULT leaves it, to IDLE.
+ *           CLEAR_FAULT leaves it, to IDLE. In the other states CLEAR_FAULT
+ *           changes no state (the controller resets latched drive faults).
  *
  * Faults are re-evaluated every tick by the caller and passed in as a bit
  * set with details; a fault only counts in RUNNING and SAFE. Pure: no I/O,
@@ -72,8 +73,8 @@ void SAF_Init(saf_machine *m, int auto_recover);
  * Returns 1 if there were transitions (m->step[0 .. nstep-1] describe them:
  * a command and a fault can both act in one tick, SAFE -> RUNNING -> SAFE
  * ending where it began), else 0. A
- * command that does not apply in the present state (ENABLE in ESTOP,
- * CLEAR_FAULT outside ESTOP) returns -1 and changes nothing. */
+ * command that does not apply in the present state (ENABLE or DISABLE in
+ * ESTOP) returns -1 and changes nothing. */
 int SAF_Step(saf_machine *m, saf_command command, uint32_t faults, int64_t tick);
 
 /* Moves to `to` for a reason other than a command or fault (auto enable,

@@ -16,9 +16,13 @@
  * ready to switch on -> 0x07 (switch on) -> switched on -> 0x0F (enable
  * operation) -> operation enabled, the switch on only after the drive has
  * confirmed the mode write (SDO answer 0x60; an abort 0x80 is kept in
- * motor_state.sdo_abort). A fault (statusword & 0x4F == 0x08) is reset by
- * a rising edge on controlword bit 7; quick stop is left by disable voltage. Torque is commanded only in
- * operation enabled; otherwise the target torque is 0.
+ * motor_state.sdo_abort). A fault (statusword & 0x4F == 0x08) latches: the
+ * drive gets disable voltage (bit 7 low) until fault_reset (an operator's
+ * signed CLEAR_FAULT) asks for one rising edge on controlword bit 7, which
+ * the next encode sends; quick stop is left by disable voltage. Torque is
+ * commanded only in operation enabled; otherwise the target torque is 0.
+ * Liveness is the TPDOs alone (motor_state.last_rx); heartbeats and SDO
+ * answers are recorded, never counted as feedback.
  * Positions and velocities are in counts (counts_per_rad from config).
  */
 #include <math.h>
@@ -133,6 +137,15 @@ static int cia_disable(const motor_config *cfg, motor_state *st, hf_can_frame *o
   return 1;
 }
 
+static int cia_fault_reset(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
+{
+  (void)out; (void)max;
+  if (!node_ok(cfg))
+    return MOT_E_CONFIG;
+  st->fault_reset_request = 1;   /* one edge, carried by the next encode's RPDO1 */
+  return 0;
+}
+
 static int cia_set_zero(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
   /* Homing is drive-specific (0x6098 methods, 0x607C offset); not sent
@@ -150,8 +163,13 @@ static uint16_t next_controlword(motor_state *st)
     return CW_SHUTDOWN;
   switch (MOT_Cia402State(st->statusword)) {
   case CIA_FAULT:
-    /* rising edge on bit 7: 0 first if the last one had it set */
-    return (st->controlword & CW_FAULT_RESET) ? CW_DISABLE_VOLTAGE : CW_FAULT_RESET;
+    /* latched: one rising edge on bit 7 when an operator asked for it (0
+     * first if the last controlword had it set), else bit 7 low */
+    if (st->fault_reset_request && !(st->controlword & CW_FAULT_RESET)) {
+      st->fault_reset_request = 0;
+      return CW_FAULT_RESET;
+    }
+    return CW_DISABLE_VOLTAGE;
   case CIA_FAULT_REACTION:
     return CW_DISABLE_VOLTAGE;
   case CIA_QUICK_STOP_ACTIVE:
@@ -225,8 +243,9 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
     st->velocity = get_s32(&f->data[0]);
     st->torque = (int16_t)get_u16(&f->data[4]);
   } else if (id == COB_SDO_TX + n) {
-    /* the answer to the 0x6060 write: 0x60 confirms, 0x80 aborts (code in d4..d7) */
-    st->last_rx = now;
+    /* the answer to the 0x6060 write: 0x60 confirms, 0x80 aborts (code in
+     * d4..d7); not process data: it says nothing of the drive's liveness */
+    (void)now;
     if (f->len == 8 && f->data[1] == 0x60 && f->data[2] == 0x60 && f->data[3] == 0x00) {
       if (f->data[0] == 0x60) {
         st->mode_confirmed = 1;
@@ -253,5 +272,13 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
   return 1;
 }
 
-const motor_driver MOT_DRIVER_CIA402 = {"cia402", cia_enable, cia_disable, cia_set_zero,
-                                        cia_encode, cia_decode};
+const motor_driver MOT_DRIVER_CIA402 = {
+    .name = "cia402",
+    .heartbeats = 1,                /* 0x700 + n, state byte */
+    .enable = cia_enable,           /* SDO 0x6060 = 10, NMT start, shutdown */
+    .disable = cia_disable,         /* shutdown, torque 0 */
+    .set_zero = cia_set_zero,       /* nothing: homing is drive-specific */
+    .fault_reset = cia_fault_reset, /* one rising edge on bit 7, next encode */
+    .encode = cia_encode,           /* RPDO1: controlword + target torque */
+    .decode = cia_decode,           /* TPDO1/2, heartbeat, SDO answers */
+};

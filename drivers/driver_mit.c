@@ -60,6 +60,14 @@ static int mit_enable(const motor_config *cfg, motor_state *st, hf_can_frame *ou
   return special(cfg, 0xFC, out, max);
 }
 
+/* An MIT drive clears its error when it enters motor mode again. */
+static int mit_fault_reset(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
+{
+  if (!st->enable_requested)
+    return 0;   /* disabled: the next enable enters motor mode anyway */
+  return special(cfg, 0xFC, out, max);
+}
+
 static int mit_disable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
   st->enable_requested = 0;
@@ -155,6 +163,14 @@ static int mit_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
   return 1;
 }
 
-const motor_driver MOT_DRIVER_MIT = {"mit", mit_enable, mit_disable, mit_set_zero, mit_encode,
-                                     mit_decode};
+const motor_driver MOT_DRIVER_MIT = {
+    .name = "mit",
+    .heartbeats = 0,                /* none: liveness is the reply alone */
+    .enable = mit_enable,           /* FC: enter motor mode */
+    .disable = mit_disable,         /* FD: exit motor mode */
+    .set_zero = mit_set_zero,       /* FD, then FE */
+    .fault_reset = mit_fault_reset, /* FC again (an operator's CLEAR_FAULT) */
+    .encode = mit_encode,           /* the 8-byte command */
+    .decode = mit_decode,           /* the 6- or 8-byte reply from the master id */
+};
 

@@ -23,6 +23,10 @@ void MOT_InitState(motor_state *st)
 
 double MOT_Age(const motor_state *st, double now)
 {
-  const double last = st->last_rx > st->last_heartbeat ? st->last_rx : st->last_heartbeat;
-  return last < 0.0 ? INFINITY : now - last;
+  return st->last_rx < 0.0 ? INFINITY : now - st->last_rx;
+}
+
+double MOT_HeartbeatAge(const motor_state *st, double now)
+{
+  return st->last_heartbeat < 0.0 ? INFINITY : now - st->last_heartbeat;
 }

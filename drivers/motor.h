@@ -69,8 +69,10 @@ typedef struct {
 /* What a driver remembers about its motor between cycles (the CiA 402
  * state machine, liveness). Zero-initialise with MOT_InitState. */
 typedef struct {
-  double last_rx;            /* s (caller's clock), last frame from the motor; < 0 never */
-  double last_heartbeat;     /* s, last CANopen heartbeat; < 0 never */
+  double last_rx;            /* s (caller's clock), last process data from the motor (MIT
+                              * reply, CiA 402 TPDO); < 0 never. Liveness is this alone */
+  double last_heartbeat;     /* s, last CANopen heartbeat; < 0 never (a separate check) */
+  int fault_reset_request;   /* CiA 402: one rising edge on controlword bit 7 is due */
   int enable_requested;      /* set by enable(), cleared by disable() */
   int have_statusword;
   uint16_t statusword;       /* CiA 402 0x6041, last received */
@@ -86,12 +88,17 @@ typedef struct {
 
 void MOT_InitState(motor_state *st);
 
-/* Seconds since the motor was last heard (reply, PDO or heartbeat) at
- * `now`; INFINITY if never. */
+/* Seconds since the motor's last process data (MIT reply, CiA 402 TPDO)
+ * at `now`; INFINITY if never. A heartbeat or an SDO answer does not count:
+ * a drive whose PDOs stopped is not live, whatever else it says. */
 double MOT_Age(const motor_state *st, double now);
+
+/* Seconds since the last CANopen heartbeat at `now`; INFINITY if never. */
+double MOT_HeartbeatAge(const motor_state *st, double now);
 
 typedef struct motor_driver {
   const char *name;        /* "mit", "cia402" */
+  int heartbeats;          /* its drives send CANopen heartbeats (checked separately) */
   /* frames that start the drive's operating mode (CiA 402: the rest of the
    * enable sequence follows the statusword, cycle by cycle, in encode) */
   int (*enable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
@@ -99,6 +106,11 @@ typedef struct motor_driver {
   int (*disable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
   /* frames that make the present position the zero */
   int (*set_zero)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
+  /* one fault reset, asked for by an operator's CLEAR_FAULT (a drive fault
+   * latches: no driver ever resets one by itself). CiA 402: the next encode
+   * carries one rising edge on controlword bit 7 (0 frames now); MIT: enter
+   * motor mode again (1 frame) */
+  int (*fault_reset)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
   /* one cycle's setpoint; *clamped (may be NULL) gets MOT_CLAMP_* bits */
   int (*encode)(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
                 hf_can_frame *out, int max, unsigned *clamped);

@@ -49,6 +49,7 @@ typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
   const char *forces_csv, *trajectory_csv, *command_key;
   double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup, fault_at;
+  double clear_fault_at;
   int emulate, enable, verify, mute_motor, fault_motor;
   double max_gap;
 } options;
@@ -73,7 +74,8 @@ static void usage(FILE *f)
     "usage: hexforce-replay --config ROBOT.yaml [--scenario FILE] [--rate HZ] [--cycles N]\n"
     "         [--lcm-url URL] [--enable] [--emulate] [--record FILE] [--record-lcm FILE]\n"
     "         [--verify] [--forces-csv FILE] [--trajectory-csv FILE]\n"
-    "         [--pause-at T:DUR] [--estop-at T] [--mute-at MOTOR:T] [--settle S]\n"
+    "         [--pause-at T:DUR] [--estop-at T] [--clear-fault-at T] [--mute-at MOTOR:T]\n"
+    "         [--settle S]\n"
     "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --write-log FILE [--rate HZ] [--cycles N]\n"
     "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --verify-log CANDUMP [--rate HZ]\n"
     "  --scenario FILE   crawl parameters (default: the paper's, sim_replay/scenarios/paper-crawl.yaml)\n"
@@ -91,6 +93,7 @@ static void usage(FILE *f)
     "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
     "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
     "  --estop-at T      send an ESTOP command at T s\n"
+    "  --clear-fault-at T  send a CLEAR_FAULT command (signed with --command-key) at T s\n"
     "  --mute-at M:T     motor M (0..17) stops answering at T s (CiA 402: no PDOs,\n"
     "                    no heartbeat)\n"
     "  --fault-at M:T    CiA 402 motor M drops to fault (statusword 0x0008) at T s,\n"
@@ -108,7 +111,7 @@ static int parse(int argc, char **argv, options *o)
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->rate = 500;
   o->cycles = 1;
-  o->pause_at = o->estop_at = o->mute_at = -1;
+  o->pause_at = o->estop_at = o->mute_at = o->clear_fault_at = -1;
   o->mute_motor = -1;
   o->fault_motor = -1;
   o->fault_at = -1;
@@ -133,6 +136,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--settle")) o->settle = atof(v);
     else if (ARG("--warmup")) o->warmup = atof(v);
     else if (ARG("--estop-at")) o->estop_at = atof(v);
+    else if (ARG("--clear-fault-at")) o->clear_fault_at = atof(v);
     else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
     else if (ARG("--pause-at")) {
       if (sscanf(v, "%lf:%lf", &o->pause_at, &o->pause_for) != 2 || o->pause_for <= 0) {
@@ -439,7 +443,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   const double period = 1.0 / o->rate;
   const double start = mono();
   long k = 0, published = 0, replies = 0, frames = 0;
-  int estop_sent = 0, enable_sent = 0, fault_done = 0;
+  int estop_sent = 0, enable_sent = 0, fault_done = 0, clear_sent = 0;
   cia_drive drive[JM_MOTORS];
   for (int m = 0; m < JM_MOTORS; m++)
     drive[m] = (cia_drive){0x7F, 0x40, 0, 0, 0};
@@ -484,6 +488,10 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     if (!estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
       send_command(lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
       estop_sent = 1;
+    }
+    if (!clear_sent && o->clear_fault_at >= 0 && t >= o->clear_fault_at) {
+      send_command(lcm, HEXFORCE_COMMAND_T_CLEAR_FAULT, "hexforce-replay: fault cleared");
+      clear_sent = 1;
     }
     if (k >= n && now >= start + n * period + o->settle)
       break;

@@ -443,6 +443,289 @@ START_TEST(no_held_setpoint_after_safe)
 }
 END_TEST
 
+/* Every MIT motor replies (8-byte firmware: error code `error` from motor
+ * `faulty`, 0 from the others; none from `mute`). */
+static void mit_replies(double now, int faulty, int error, int mute)
+{
+  for (int mm = 0; mm < JM_MOTORS; mm++) {
+    if (mm == mute)
+      continue;
+    hf_can_frame r = {map.motors[mm].motor.master_id, 8, {0}};
+    r.data[0] = (uint8_t)map.motors[mm].motor.node_id;
+    r.data[1] = 0x90;   /* p = +0.78 rad: not the zero a blind damping would hold */
+    r.data[3] = 0x80;
+    r.data[4] = 0x08;
+    r.data[6] = 30;
+    r.data[7] = (uint8_t)(mm == faulty ? error : 0);
+    ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+  }
+}
+
+/* Frames with id `id` (and, for 8-byte MIT specials, last byte `last`) to
+ * motor m in this tick's output. */
+static int frames_to(int m, uint32_t id, int last)
+{
+  const int bus = map.motors[m].bus;
+  int n = 0;
+  for (int k = 0; k < out.nframes[bus]; k++)
+    n += out.frames[bus][k].id == id && (last < 0 || out.frames[bus][k].data[7] == last);
+  return n;
+}
+
+/* A drive fault (an MIT error code) latches: SAFE, and that motor gets no
+ * torque, even once the drive reports 0 and with auto_recover, until a
+ * signed CLEAR_FAULT, which sends one fault reset (enter motor mode). */
+START_TEST(drive_fault_latches_until_clear_fault)
+{
+  set.auto_recover = 1;
+  start(0);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  const int faulty = 4;
+  for (int k = 0; k < 200; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    if (k == 20)
+      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+    if (k > 30) {
+      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+      double kp, kd, tau;
+      ck_assert_int_eq(mit_of(faulty, &kp, &kd, &tau), 1);
+      ck_assert_msg(kp == 0.0 && kd == 0.0 && fabs(tau) < 0.01, "latched motor gets kd %g", kd);
+      ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 0);
+    }
+    mit_replies(now, faulty, k >= 25 && k < 30 ? 5 : 0, -1);   /* error 5 for 5 replies */
+  }
+  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  char text[200];
+  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
+  ck_assert_msg(strstr(text, "motor 4 (leg 2 femur, can1) reports error 5, latched") != NULL,
+                "%s", text);
+  /* the operator's CLEAR_FAULT: one enter-motor-mode frame, then RUNNING */
+  send_command(SAF_CMD_CLEAR_FAULT, "drive checked", now);
+  standing(&m, seq++);
+  feed(&m, now);
+  CTL_Tick(&ctl, now, NULL, &out);
+  ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 1);
+  int resets = 1, running_at = -1;
+  for (int k = 0; k < 50 && running_at < 0; k++) {
+    mit_replies(now, faulty, 0, -1);
+    now += 1 / RATE;
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    resets += frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC);
+    if (ctl.safety.state == SAF_RUNNING)
+      running_at = k;
+  }
+  ck_assert_int_ge(running_at, 0);
+  ck_assert_int_eq(resets, 1);
+  /* a drive still in error after the reset latches again */
+  mit_replies(now, faulty, 7, -1);
+  for (int k = 0; k < 40; k++) {
+    now += 1 / RATE;
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    mit_replies(now, faulty, 0, -1);
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  ck_assert_double_eq(ctl.fault_detail[SAF_F_MOTOR].value, 7);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* Feedback older than motor_timeout_ms is never used: the damping of a
+ * motor that went silent holds q = 0, not its last reported angle. */
+START_TEST(stale_feedback_is_not_used)
+{
+  start(0);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  for (int k = 0; k < 40; k++, now += 1 / RATE) {
+    standing(&m, k + 1);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    mit_replies(now, -1, 0, k >= 20 ? 7 : -1);
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_SILENT);
+  ck_assert_double_eq(ctl.sent[7].q, 0.0);          /* silent since tick 20 */
+  ck_assert(fabs(ctl.sent[6].q) > 0.1);             /* a live one: its measured angle */
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* A reply no joint of its bus uses is counted per bus and logged once per
+ * burst: an unknown motor id, and a motor on the wrong bus. */
+START_TEST(unknown_frames_counted_and_logged)
+{
+  start(0);
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  feed(&m, 1.0);
+  CTL_Tick(&ctl, 1.0, NULL, &out);
+  char line[512];
+  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0) {
+  }
+  hf_can_frame r = {0, 6, {99, 0x80, 0, 0x80, 0x08, 0}};
+  ck_assert_int_eq(CTL_Feedback(&ctl, 0, &r, 1.001), -1);
+  r.data[0] = (uint8_t)map.motors[4].motor.node_id;   /* leg 2 femur's id, on can0 */
+  ck_assert(map.motors[4].bus != 0);
+  int claimed_on_bus0 = 0;
+  for (int mm = 0; mm < JM_MOTORS; mm++)
+    claimed_on_bus0 |= map.motors[mm].bus == 0 && map.motors[mm].motor.node_id == r.data[0];
+  if (!claimed_on_bus0)
+    ck_assert_int_eq(CTL_Feedback(&ctl, 0, &r, 1.001), -1);
+  ck_assert_int_eq(ctl.unknown_frames[0], claimed_on_bus0 ? 1 : 2);
+  ck_assert_int_eq(ctl.unknown_frames[1], 0);
+  int logged = 0;
+  for (int k = 0; k < 300; k++) {   /* 0.6 s: one line for the burst */
+    CTL_Feedback(&ctl, 0, &r, 1.002 + k / RATE);
+    CTL_Tick(&ctl, 1.002 + k / RATE, NULL, &out);
+    while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+      if (strstr(line, "can0:") && strstr(line, "no joint on this bus uses")) {
+        logged++;
+        ck_assert_msg(strstr(line, "first id 0x000, first data byte 99") != NULL, "%s", line);
+      }
+  }
+  ck_assert_int_eq(logged, 1);
+  hexforce_status_t st;
+  char text[4096];
+  CTL_FillStatus(&ctl, 2.0, &st, text, sizeof text);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
+/* CiA 402 drives, through the tick (config paper-hexapod-cia402.yaml). */
+static void cia_tpdo(int mm, uint16_t sw, double now)
+{
+  hf_can_frame t = {0x180 + map.motors[mm].motor.node_id, 6, {0}};
+  t.data[0] = (uint8_t)(sw & 0xFF);
+  t.data[1] = (uint8_t)(sw >> 8);
+  ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &t, now), mm);
+}
+
+static void cia_heartbeat(int mm, uint8_t state, double now)
+{
+  hf_can_frame h = {0x700 + map.motors[mm].motor.node_id, 1, {state}};
+  ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &h, now), mm);
+}
+
+/* The last controlword sent to CiA 402 motor mm this tick, or -1. */
+static int cia_controlword(int mm)
+{
+  const int bus = map.motors[mm].bus;
+  int cw = -1;
+  for (int k = 0; k < out.nframes[bus]; k++)
+    if (out.frames[bus][k].id == 0x200 + map.motors[mm].motor.node_id)
+      cw = out.frames[bus][k].data[0] | out.frames[bus][k].data[1] << 8;
+  return cw;
+}
+
+START_TEST(cia402_liveness_and_fault_latch)
+{
+  char err[256];
+  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
+                                  err, sizeof err) == 0, "%s", err);
+  set.auto_recover = 1;
+  start(0);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  /* 1. TPDOs stop on motor 5 while its heartbeat goes on: silent, SAFE */
+  for (int k = 0; k < 60; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      if (!(mm == 5 && k >= 30))
+        cia_tpdo(mm, 0x0027, now);
+    }
+    if (k == 25)
+      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 6);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_SILENT);
+  /* 2. it answers again; then motor 2 drops to fault: latched, no reset */
+  for (int k = 0; k < 100; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    if (k > 40)
+      ck_assert_int_eq(cia_controlword(2) & 0x80, 0);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, mm == 2 && k >= 40 ? 0x0008 : 0x0027, now);
+    }
+    if (k == 30)
+      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);   /* silence is not latched */
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_CIA_FAULT);
+  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  /* 3. CLEAR_FAULT: exactly one controlword with bit 7 */
+  send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
+  int resets = 0;
+  for (int k = 0; k < 40; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    const int cw = cia_controlword(2);
+    resets += cw >= 0 && (cw & 0x80);
+    for (int mm = 0; mm < JM_MOTORS; mm++)
+      cia_tpdo(mm, mm == 2 && resets == 0 ? 0x0008 : 0x0027, now);
+    if (k % 25 == 0)
+      for (int mm = 0; mm < JM_MOTORS; mm++)
+        cia_heartbeat(mm, 0x05, now);
+  }
+  ck_assert_int_eq(resets, 1);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  /* 4. heartbeats stop while the TPDOs go on: heartbeat fault */
+  for (int k = 0; k < 250; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      cia_tpdo(mm, 0x0027, now);
+      if (k % 25 == 0 && mm != 9)
+        cia_heartbeat(mm, 0x05, now);
+    }
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 10);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_HEARTBEAT);
+  /* 5. motor 11 reboots (pre-operational heartbeat): a fault, and its
+   * enable frames (the mode SDO) are sent again */
+  int sdo = 0;
+  for (int k = 0; k < 30; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    sdo += frames_to(11, 0x600 + map.motors[11].motor.node_id, -1);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      cia_tpdo(mm, 0x0027, now);
+      if (k % 10 == 0)
+        cia_heartbeat(mm, mm == 11 && k >= 10 ? 0x7F : 0x05, now);
+    }
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_REBOOTED);
+  ck_assert_int_eq(sdo, 2);   /* once per pre-operational heartbeat (k = 10, 20) */
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 /* A motor that stops answering, and a bus that goes down: SAFE, damping. */
 START_TEST(silent_motor_and_bus_fault)
 {
@@ -685,6 +968,10 @@ int main(void)
   tcase_add_test(tc, infeasible_held_then_safe);
   tcase_add_test(tc, no_held_setpoint_after_safe);
   tcase_add_test(tc, silent_motor_and_bus_fault);
+  tcase_add_test(tc, drive_fault_latches_until_clear_fault);
+  tcase_add_test(tc, stale_feedback_is_not_used);
+  tcase_add_test(tc, unknown_frames_counted_and_logged);
+  tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
   tcase_add_test(tc, lcm_memq_into_controller);

@@ -786,8 +786,15 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     check(s is not None and "motor 13" in s.reason and "reports error 5" in s.reason,
           "a motor reporting drive error 5: SAFE naming it (%s)" % (s.reason if s else None))
     responder.error[13] = 0
+    # a drive fault latches: auto_recover never covers it (issue 11)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=1.0)
+    check(s is None, "its error clears (code 0): still SAFE, the drive fault is latched")
+    s = status.wait(lambda s: any("motor 13" in f and "latched" in f for f in s.faults), timeout=2)
+    check(s is not None, "status names it latched until a signed clear_fault (%s)"
+          % (list(s.faults) if s else None))
+    command(lc, hexforce.command_t.CLEAR_FAULT, "test: drive checked")
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
-    check(s is not None, "its error clears (code 0): RUNNING (auto_recover)")
+    check(s is not None, "a signed CLEAR_FAULT: one fault reset, then RUNNING (auto_recover)")
     del responder.error[13]
     error_frames_end_to_end(d, lc, status, ifnames)
     transmit_queue_full(d, status, ifnames)

@@ -324,26 +324,38 @@ START_TEST(cia402_state_machine)
   ck_assert_int_le(steps, 4);
   ck_assert_int_eq(torque, 500);
   ck_assert_double_eq_tol(fb.q, 1.234, 1e-12);
-  /* the drive faults: the driver resets it with a rising edge on bit 7 and
-   * enables again, torque 0 meanwhile */
+  /* the drive faults: the fault latches (bit 7 stays low, torque 0, for as
+   * long as it lasts), until fault_reset asks for one rising edge on bit 7;
+   * then it enables again */
   d.sw = 0x0208;
-  int saw_reset = 0;
-  for (steps = 0; steps < 12; steps++) {
+  for (steps = 0; steps < 20; steps++) {
     hf_can_frame t = tpdo1(5, d.sw, 0);
     MOT_DRIVER_CIA402.decode(&c, &st, &t, 1.0 + 0.001 * steps, &fb);
-    if (MOT_Cia402State(d.sw) == CIA_FAULT)
-      ck_assert(fb.has_error);
+    ck_assert(fb.has_error);
     MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
     cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
     torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
-    saw_reset |= (cw & 0x80) != 0;
+    ck_assert_int_eq(cw & 0x80, 0);
+    ck_assert_int_eq(torque, 0);
+    drive_step(&d, cw);
+    ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_FAULT);
+  }
+  ck_assert_int_eq(MOT_DRIVER_CIA402.fault_reset(&c, &st, f, 4), 0);   /* carried by encode */
+  int resets = 0;
+  for (steps = 0; steps < 12; steps++) {
+    hf_can_frame t = tpdo1(5, d.sw, 0);
+    MOT_DRIVER_CIA402.decode(&c, &st, &t, 1.1 + 0.001 * steps, &fb);
+    MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+    cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
+    torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
+    resets += (cw & 0x80) != 0;
     if (MOT_Cia402State(d.sw) != CIA_OPERATION_ENABLED)
       ck_assert_int_eq(torque, 0);
     drive_step(&d, cw);
     if (MOT_Cia402State(d.sw) == CIA_OPERATION_ENABLED && steps > 2)
       break;
   }
-  ck_assert(saw_reset);
+  ck_assert_int_eq(resets, 1);   /* one reset, not one every other cycle */
   ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_OPERATION_ENABLED);
   /* quick stop active: left by disable voltage */
   hf_can_frame qs = tpdo1(5, 0x0217, 0);
@@ -351,11 +363,16 @@ START_TEST(cia402_state_machine)
   MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
   ck_assert_int_eq(f[0].data[0], 0x00);
   ck_assert(f[0].data[2] == 0 && f[0].data[3] == 0);
-  /* heartbeat: liveness, and a silent node ages */
+  /* a heartbeat is recorded, but liveness is the TPDOs alone: a node whose
+   * PDOs stopped ages on while its heartbeat goes on */
   hf_can_frame hb = {0x705, 1, {0x05}};
   ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &hb, 5.0, &fb), 0);
   ck_assert(st.have_nmt && st.nmt_state == 0x05);
-  ck_assert_double_eq_tol(MOT_Age(&st, 5.2), 0.2, 1e-12);
+  ck_assert_double_eq_tol(MOT_HeartbeatAge(&st, 5.2), 0.2, 1e-12);
+  ck_assert_double_eq_tol(MOT_Age(&st, 5.2), 5.2 - 2.0, 1e-12);   /* the quick-stop TPDO at 2 s */
+  hf_can_frame sdo_ok = {0x585, 8, {0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0}};
+  MOT_DRIVER_CIA402.decode(&c, &st, &sdo_ok, 5.1, &fb);
+  ck_assert_double_eq_tol(MOT_Age(&st, 5.2), 5.2 - 2.0, 1e-12);   /* nor does an SDO answer */
   hf_can_frame other = {0x706, 1, {0x05}};
   ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &other, 6.0, &fb), MOT_E_NOT_MINE);
   /* disable: shutdown, torque 0; NaN refused */

@@ -217,20 +217,26 @@ def main():
                   % (m.group(1) if m else "?"))
         if want("cia402-faults"):
             print("-- cia402-faults: a node that drops to fault, then one whose heartbeat and PDOs stop")
-            rc, out, log, bus = run(tmp, "cia402f", ["--fault-at", "7:1.0"], base="paper-hexapod-cia402.yaml",
+            # the drive fault latches (issue 11): auto_recover does not
+            # cover it, and no fault reset goes out until the signed
+            # CLEAR_FAULT at 1.5 s, which sends exactly one
+            rc, out, log, bus = run(tmp, "cia402f", ["--fault-at", "7:1.0", "--clear-fault-at", "1.5"],
+                                    base="paper-hexapod-cia402.yaml",
                                     extra="  auto_recover: true\n", cycles="0.6")
             m7 = re.search(r"RUNNING -> SAFE: (motor 7 \(leg 3 femur, can2\)[^\n]*)", log)
-            # statusword 0x0008: the decoder reports it as the drive's error code
-            check(m7 is not None and ("fault" in m7.group(1) or "reports error 8" in m7.group(1)),
-                  "cia402-faults: SAFE naming motor 7's fault (%s)" % (m7.group(1) if m7 else
-                                                                     re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
+            check(m7 is not None and "CiA 402 fault" in m7.group(1) and "latched" in m7.group(1),
+                  "cia402-faults: SAFE naming motor 7's fault, latched (%s)" % (m7.group(1) if m7 else
+                                                                             re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
-            check(len(resets) >= 1, "cia402-faults: the daemon sent a fault reset (controlword bit 7) to it")
-            check("SAFE -> RUNNING: auto_recover" in log,
-                  "cia402-faults: RUNNING again after the reset%s"
-                  % ("" if "SAFE -> RUNNING: auto_recover" in log else
-                     " (%s)" % re.findall(r"(?:-> [A-Z]+|fault [a-z]+(?: in state [A-Z]+)?): [^\n]*", log)[-6:]))
+            check(len(resets) == 1, "cia402-faults: exactly one fault reset (controlword bit 7) to it, "
+                  "for the one CLEAR_FAULT (%d)" % len(resets))
+            cleared = log.find("clear_fault (hexforce-replay: fault cleared): one fault reset sent to 1 drive")
+            recovered = log.find("SAFE -> RUNNING: auto_recover", m7.start() if m7 else 0)
+            check(cleared >= 0 and recovered > cleared,
+                  "cia402-faults: SAFE until the signed CLEAR_FAULT, RUNNING after it%s"
+                  % ("" if cleared >= 0 and recovered > cleared else
+                     " (%s)" % re.findall(r"(?:-> [A-Z]+|fault [a-z]+(?: in state [A-Z]+)?|clear_fault)[^\n]*", log)[-6:]))
             rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "10:1.0"], base="paper-hexapod-cia402.yaml",
                                     cycles="0.5")
             # named by the transition, or, if something else (a TCG stall)

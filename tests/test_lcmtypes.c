@@ -74,6 +74,7 @@ START_TEST(status_variable_arrays)
   char *faults[2] = {(char *)"stale input", (char *)"can2: bus-off"};
   char *ifs[1] = {(char *)"can0"};
   int64_t tx[1] = {1000}, drop[1] = {2}, rx[1] = {998}, err[1] = {3}, busoff[1] = {1}, passive[1] = {2};
+  int64_t unknown[1] = {7};
   double load[1] = {0.75};
   char *rejects[2] = {(char *)"malformed", (char *)"not_finite"};
   int64_t reject_count[2] = {4, 9};
@@ -82,7 +83,7 @@ START_TEST(status_variable_arrays)
                          .wake_p99_us = 210.0, .wake_max_us = 3100.0, .overruns = 3,
                          .input_age_us = 51000, .ninterfaces = 1, .ifname = ifs, .tx_frames = tx,
                          .tx_dropped = drop, .rx_frames = rx, .error_frames = err, .bus_off = busoff,
-                         .error_passive = passive, .bus_load = load,
+                         .error_passive = passive, .bus_load = load, .unknown_frames = unknown,
                          .nrejects = 2, .reject_reason = rejects, .reject_count = reject_count};
   uint8_t buf[2048];
   const int size = hexforce_status_t_encoded_size(&s);
@@ -94,6 +95,7 @@ START_TEST(status_variable_arrays)
   ck_assert_str_eq(d.ifname[0], "can0");
   ck_assert(d.bus_load[0] == 0.75 && d.overruns == 3);
   ck_assert(d.error_frames[0] == 3 && d.bus_off[0] == 1 && d.error_passive[0] == 2);
+  ck_assert(d.unknown_frames[0] == 7);
   ck_assert_str_eq(d.reject_reason[1], "not_finite");
   ck_assert(d.reject_count[1] == 9);
   hexforce_status_t_decode_cleanup(&d);
