@@ -151,6 +151,7 @@ add_library(hexforce_daemon STATIC
   daemon/safety.c
   daemon/controller.c
   daemon/command_auth.c
+  daemon/state_file.c
   daemon/loop_stats.c
   daemon/motor_io.c
   daemon/lcm_io.c

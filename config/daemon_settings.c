@@ -26,6 +26,7 @@ void DSET_SetDefaults(hf_daemon_settings *s)
   s->lock_memory = 1;
   snprintf(s->lcm_url, sizeof s->lcm_url, "%s", HF_DEFAULT_LCM_URL);
   s->command_key[0] = '\0';
+  s->state_file[0] = '\0';
   s->allow_unauthenticated = 0;
 }
 

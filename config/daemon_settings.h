@@ -33,6 +33,8 @@ typedef struct {
   int lock_memory;             /* mlockall when permitted (1) */
   char lcm_url[HF_LCM_URL_MAX];
   char command_key[256];       /* key file for signed ENABLE / CLEAR_FAULT ("": none) */
+  char state_file[256];        /* e-stop latch and command counter across restarts ("":
+                                * $STATE_DIRECTORY/state under systemd, else none) */
   int allow_unauthenticated;   /* without a key: accept unsigned ENABLE / CLEAR_FAULT (0) */
 } hf_daemon_settings;
 

@@ -804,6 +804,8 @@ static int daemon_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
   }
   if (last_is(key, "command_key"))
     return get_string(ld, v, key, s->command_key, sizeof s->command_key);
+  if (last_is(key, "state_file"))
+    return get_string(ld, v, key, s->state_file, sizeof s->state_file);
   if (last_is(key, "allow_unauthenticated_commands"))
     return get_bool(ld, v, key, &s->allow_unauthenticated);
   return UNKNOWN_KEY(ld, v, key);

@@ -84,6 +84,14 @@ static int finite3(const double v[3])
   return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
+/* The bound on |tau| of leg j's joint i: its limit less what the drive
+ * adds on top (never below 0). */
+static inline double tau_bound(const hf_robot *rb, const fd_problem *pb, int j, int i)
+{
+  const double b = rb->leg[j].tau_max[i] - pb->tau_margin[j][i];
+  return b > 0.0 ? b : 0.0;
+}
+
 /* A_j f = [f; p x f] added into w. */
 static void add_wrench(const double p[3], const double f[3], double w[6])
 {
@@ -183,7 +191,8 @@ static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
     const int j = ss->leg[a];
     memcpy(rp.feet[a], pb->feet[j], sizeof rp.feet[a]);
     rp.jac[a] = (const double (*)[3])jac[j];
-    memcpy(rp.tau_max[a], rb->leg[j].tau_max, sizeof rp.tau_max[a]);
+    for (int i = 0; i < 3; i++)
+      rp.tau_max[a][i] = tau_bound(rb, pb, j, i);
     if (!rp.q_identity)
       memcpy(rp.q[a], ss->qb[j], sizeof rp.q[a]);
     memcpy(&rp.p[3 * a], ss->pv[j], sizeof ss->pv[j]);
@@ -274,7 +283,7 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     }
     m += facets;
     for (int i = 0; i < 3; i++) {
-      const double t = rb->leg[j].tau_max[i];
+      const double t = tau_bound(rb, pb, j, i);
       const double jc[3] = {jac[j][0][i], jac[j][1][i], jac[j][2][i]};
       s->rows[m++] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
       s->rows[m++] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
@@ -442,6 +451,11 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
       set_reason(res, FD_INVALID, FD_R_FOOT_NOT_FINITE, j + 1, -1, 0.0);
       return finish_failed(res);
     }
+    for (int i = 0; i < HF_JOINTS; i++)
+      if (!(pb->tau_margin[j][i] >= 0.0 && isfinite(pb->tau_margin[j][i]))) {
+        set_reason(res, FD_INVALID, FD_R_BAD_MARGIN, j + 1, i, pb->tau_margin[j][i]);
+        return finish_failed(res);
+      }
     if (md == HF_MODE_STANCE)
       ss.leg[ss.n++] = j;
     if (md == HF_MODE_UNLOADING) {
@@ -514,7 +528,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     add_wrench(pb->feet[j], f, w_unl);
     joint_torques((const double (*)[3])jac[j], f, tau);
     for (int i = 0; i < 3; i++)
-      if (fabs(tau[i]) > rb->leg[j].tau_max[i] * (1.0 + TORQUE_REL_SLACK)) {
+      if (fabs(tau[i]) > tau_bound(rb, pb, j, i) + rb->leg[j].tau_max[i] * TORQUE_REL_SLACK) {
         set_reason(res, FD_INFEASIBLE, FD_R_UNLOADING_TORQUE, j + 1, i, tau[i]);
         return finish_failed(res);
       }
@@ -657,6 +671,9 @@ int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
     return snprintf(buf, len, "load[%d] is not finite", (int)v);
   case FD_R_LATCHED_NOT_FINITE:
     return snprintf(buf, len, "leg %d: latched force of an unloading leg is not finite", leg);
+  case FD_R_BAD_MARGIN:
+    return snprintf(buf, len, "leg %d %s: torque margin %g is negative or not finite", leg,
+                    ROB_JointName(res->reason_joint), v);
   case FD_R_BAD_DELTA:
     return snprintf(buf, len, "delta = %g: must be finite and in [0, 1] with unloading legs", v);
   case FD_R_TOO_FEW_STANCE:

@@ -39,6 +39,7 @@ typedef enum {
   FD_R_FOOT_NOT_FINITE,    /* leg */
   FD_R_LOAD_NOT_FINITE,
   FD_R_LATCHED_NOT_FINITE, /* leg */
+  FD_R_BAD_MARGIN,         /* leg, joint: tau_margin negative or not finite */
   FD_R_BAD_DELTA,          /* value: delta outside [0, 1] or not finite */
   FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
@@ -68,6 +69,10 @@ typedef struct {
   double load[6];                /* the paper's [Fx Fy Fz Mx My Mz] on the body */
   double latched[HF_LEGS][3];    /* unloading legs: force at lift-start, N */
   double delta;                  /* unloading factor, 1 at lift-start, 0 at lift-off */
+  double tau_margin[HF_LEGS][HF_JOINTS]; /* N m >= 0 (0: none): torque the drive adds to the
+                                  * feed-forward on a loaded leg (Kd |qd|); the solver bounds
+                                  * |tau| by tau_max - margin, so that what the drive applies
+                                  * stays within tau_max with no clamp after the solve */
 } fd_problem;
 
 typedef struct {

@@ -81,6 +81,7 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
     {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
     {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)},
   };
+  memset(problem, 0, sizeof *problem);   /* latched, margins: the controller's */
   for (int j = 0; j < HF_LEGS; j++) {
     const double d[3] = {msg->feet[j][0] - msg->position[0], msg->feet[j][1] - msg->position[1],
                          msg->feet[j][2] - msg->position[2]};
@@ -89,7 +90,6 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
     problem->mode[j] = (hf_leg_mode)msg->mode[j];
   }
   memcpy(problem->load, msg->load, sizeof problem->load);
-  memset(problem->latched, 0, sizeof problem->latched);
   problem->delta = unloading ? msg->delta : 1.0;
   return reject(verdict, BIN_OK, 0, NULL, 0.0);
 }

@@ -115,6 +115,8 @@ const char *CAU_VerdictName(cau_verdict v)
   case CAU_UNSIGNED: return "unsigned";
   case CAU_BAD_MAC: return "bad_mac";
   case CAU_REPLAYED: return "replayed";
+  case CAU_AHEAD: return "counter ahead of the daemon's clock";
+  case CAU_NOT_PERSISTED: return "state file not written";
   case CAU_ERROR: return "error";
   }
   return "unknown";

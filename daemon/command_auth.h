@@ -26,6 +26,8 @@ typedef enum {
   CAU_UNSIGNED,     /* mac all zero */
   CAU_BAD_MAC,      /* mac does not match */
   CAU_REPLAYED,     /* counter not above the last accepted */
+  CAU_AHEAD,        /* counter too far ahead of the daemon's clock (controller's check) */
+  CAU_NOT_PERSISTED,/* accepted, but the state file could not record its counter */
   CAU_ERROR         /* could not compute (encoding or crypto failure) */
 } cau_verdict;
 

@@ -53,6 +53,13 @@ int CTL_Initialise(controller *c, const hf_robot *robot, const jm_map *map,
     snprintf(err, err_len, "joint map: %s", why);
     return -1;
   }
+  double tau_max[JM_MOTORS];
+  for (int m = 0; m < JM_MOTORS; m++)
+    tau_max[m] = robot->leg[m / 3].tau_max[m % 3];
+  if (JM_CheckTorqueLimits(map, tau_max, why, sizeof why) != 0) {
+    snprintf(err, err_len, "torque limits: %s", why);
+    return -1;
+  }
   c->robot = *robot;
   c->map = *map;
   c->set = *set;
@@ -137,6 +144,48 @@ void CTL_BodyState(controller *c, const void *data, int len, double now)
   c->have_seq = 1;
 }
 
+static void record_transitions(controller *c, const char *command_reason);
+
+void CTL_SetWallClock(controller *c, double wall_minus_mono)
+{
+  c->wall_minus_mono = wall_minus_mono;
+  c->have_wall = 1;
+}
+
+void CTL_SetPersist(controller *c, int (*persist)(void *ctx, int estop, int64_t counter),
+                    void *ctx, int estop)
+{
+  c->persist = persist;
+  c->persist_ctx = ctx;
+  c->persisted_estop = estop;
+}
+
+void CTL_RestoreEstop(controller *c)
+{
+  SAF_Force(&c->safety, SAF_ESTOP, SAF_CAUSE_RESTORED, c->tick);
+  record_transitions(c, "restored");
+}
+
+/* Records the latch the command leaves and the counter, before it acts.
+ * Returns 0, or -1 if it could not (counted). */
+static int persist_command(controller *c, saf_command cmd)
+{
+  if (!c->persist)
+    return 0;
+  int estop = c->persisted_estop;
+  if (cmd == SAF_CMD_ESTOP)
+    estop = 1;
+  else if (cmd == SAF_CMD_CLEAR_FAULT && c->safety.state == SAF_ESTOP &&
+           c->pending_command != SAF_CMD_ESTOP)
+    estop = 0;
+  if (c->persist(c->persist_ctx, estop, c->last_counter) != 0) {
+    c->persist_failures++;
+    return -1;
+  }
+  c->persisted_estop = estop;
+  return 0;
+}
+
 static int command_rank(saf_command cmd)
 {
   return cmd == SAF_CMD_ESTOP ? 2 : cmd == SAF_CMD_NONE ? 0 : 1;
@@ -151,7 +200,6 @@ void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter)
 
 int CTL_Command(controller *c, const void *data, int len, double now)
 {
-  (void)now;
   c->commands_received++;
   /* lcm-gen's decoder (LCM 1.3.1) mallocs a string's length as the packet
    * states it before checking it against the packet (found by fuzzing): a
@@ -194,15 +242,30 @@ int CTL_Command(controller *c, const void *data, int len, double now)
    * stop them never wait for a signature */
   if (cmd == SAF_CMD_ENABLE || cmd == SAF_CMD_CLEAR_FAULT) {
     cau_verdict verdict = CAU_OK;
-    if (c->have_key)
-      verdict = CAU_Verify(&c->key, &msg, &c->last_counter);
-    else if (!c->set.allow_unauthenticated)
+    const int64_t prior_counter = c->last_counter;
+    if (c->have_key) {
+      /* the MAC first (a forged packet is a bad MAC, whatever its counter),
+       * then the counter: above the last accepted, not ahead of our clock */
+      int64_t counter = c->last_counter;
+      verdict = CAU_Verify(&c->key, &msg, &counter);
+      if (verdict == CAU_OK && c->have_wall &&
+          (double)msg.counter > ((now + c->wall_minus_mono) + CTL_COUNTER_AHEAD_S) * 1e6)
+        verdict = CAU_AHEAD;
+      if (verdict == CAU_OK)
+        c->last_counter = counter;
+    } else if (!c->set.allow_unauthenticated) {
       verdict = CAU_UNSIGNED;
+    }
+    if (verdict == CAU_OK && persist_command(c, (saf_command)cmd) != 0) {
+      verdict = CAU_NOT_PERSISTED;
+      c->last_counter = prior_counter;
+    }
     if (verdict != CAU_OK) {
       c->commands_rejected++;
       c->commands_unsigned += verdict == CAU_UNSIGNED;
       c->commands_bad_mac += verdict == CAU_BAD_MAC || verdict == CAU_ERROR;
       c->commands_replayed += verdict == CAU_REPLAYED;
+      c->commands_ahead += verdict == CAU_AHEAD;
       e = push_event(c, CTL_EV_COMMAND_UNAUTHENTICATED);
       if (e) {
         e->command = (saf_command)cmd;
@@ -212,6 +275,12 @@ int CTL_Command(controller *c, const void *data, int len, double now)
       hexforce_command_t_decode_cleanup(&msg);
       return -1;
     }
+  }
+  /* an e-stop is recorded before it acts; it acts whatever the disk says */
+  if (cmd == SAF_CMD_ESTOP && persist_command(c, SAF_CMD_ESTOP) != 0) {
+    e = push_event(c, CTL_EV_PERSIST_FAILED);
+    if (e)
+      e->command = SAF_CMD_ESTOP;
   }
   e = push_event(c, CTL_EV_COMMAND);
   if (e) {
@@ -466,8 +535,26 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
   }
 }
 
-static void solve(controller *c)
+/* The torque each drive adds to a loaded leg's feed-forward: the stance
+ * Kd against the joint's measured velocity (fresh feedback only; without
+ * it, none is known: 0). The solve keeps |tau| + this within tau_max. */
+static void drive_margins(controller *c, double now)
 {
+  for (int m = 0; m < JM_MOTORS; m++) {
+    double margin = 0.0;
+    if (fresh(c, m, now)) {
+      motor_feedback joint;
+      JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+      if (isfinite(joint.qd))
+        margin = c->set.stance_kd * fabs(joint.qd);
+    }
+    c->problem.tau_margin[m / 3][m % 3] = margin;
+  }
+}
+
+static void solve(controller *c, double now)
+{
+  drive_margins(c, now);
   GL_Prepare(&c->latch, c->solver, &c->robot, &c->problem, HF_METHOD_AUTO, &c->latch_scratch);
   FD_Solve(c->solver, &c->robot, &c->problem, HF_METHOD_AUTO, &c->result);
   GL_Record(&c->latch, &c->problem, &c->result);
@@ -662,7 +749,7 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
   if (c->body_pending) {
     c->body_pending = 0;
     c->inputs_used++;
-    solve(c);
+    solve(c, now);
   }
   const int64_t t1 = c->clock_ns ? c->clock_ns() : 0;
   c->stage_ns[CTL_STAGE_SOLVE] = t1 - t0;
@@ -921,6 +1008,10 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     case SAF_CAUSE_AUTO_ENABLE: snprintf(why, sizeof why, "auto_enable"); break;
     case SAF_CAUSE_RECOVERED: snprintf(why, sizeof why, "auto_recover: no fault left"); break;
     case SAF_CAUSE_SHUTDOWN: snprintf(why, sizeof why, "shutdown"); break;
+    case SAF_CAUSE_RESTORED:
+      snprintf(why, sizeof why, "e-stop latched before the restart (state file): a signed "
+               "clear_fault leaves it");
+      break;
     default: snprintf(why, sizeof why, "start"); break;
     }
     snprintf(buf, len, "state %s -> %s: %s (tick %lld)", SAF_StateName(t->from),
@@ -949,6 +1040,10 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     snprintf(buf, len, "command %s refused: %s (only ESTOP and DISABLE are obeyed unsigned)",
              SAF_CommandName(e->command), e->reason);
     return 4;
+  case CTL_EV_PERSIST_FAILED:
+    snprintf(buf, len, "state file not written (%lld time(s)): the %s acts, but would not "
+             "survive a restart", (long long)c->persist_failures, SAF_CommandName(e->command));
+    return 3;
   case CTL_EV_FAULT_RAISED:
     CTL_DescribeFault(c, e->fault, &e->detail, why, sizeof why);
     snprintf(buf, len, "fault raised in state %s: %s (tick %lld)", SAF_StateName(e->state),
@@ -1009,7 +1104,9 @@ void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text
   else
     snprintf(buf, sizeof buf, "%s", t->cause == SAF_CAUSE_AUTO_ENABLE ? "auto_enable"
                                     : t->cause == SAF_CAUSE_RECOVERED ? "auto_recover"
-                                    : t->cause == SAF_CAUSE_SHUTDOWN  ? "shutdown" : "start");
+                                    : t->cause == SAF_CAUSE_SHUTDOWN  ? "shutdown"
+                                    : t->cause == SAF_CAUSE_RESTORED  ? "e-stop latched before the restart"
+                                    : "start");
   st->reason = put(&text, &text_len, buf);
   st->nfaults = 0;
   for (int f = 0; f < SAF_F_COUNT; f++)

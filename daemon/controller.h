@@ -90,7 +90,8 @@ typedef enum {
   CTL_EV_FAULT_RAISED,         /* a fault newly active that changed no state (already SAFE) */
   CTL_EV_FAULT_CLEARED,        /* a fault no longer active */
   CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT reset the latched drive faults (count in tick) */
-  CTL_EV_UNKNOWN_FRAMES        /* frames no joint of their bus claims: bus, count */
+  CTL_EV_UNKNOWN_FRAMES,       /* frames no joint of their bus claims: bus, count */
+  CTL_EV_PERSIST_FAILED        /* the state file could not record an ESTOP (it acted) */
 } ctl_event_kind;
 
 typedef struct {
@@ -164,6 +165,14 @@ typedef struct {
   cau_key key;
   int have_key;
   int64_t last_counter;
+  double wall_minus_mono;      /* CTL_SetWallClock: wall = monotonic + this (s) */
+  int have_wall;
+  int64_t commands_ahead;
+  /* what must outlive a restart (CTL_SetPersist): written before acting */
+  int (*persist)(void *ctx, int estop, int64_t counter);
+  void *persist_ctx;
+  int persisted_estop;
+  int64_t persist_failures;
   int64_t commands_unsigned, commands_bad_mac, commands_replayed;
 
   /* pending command (ESTOP wins over anything else in the same gap) */
@@ -215,6 +224,23 @@ void CTL_BodyState(controller *c, const void *data, int len, double now);
  * and a counter above min_counter (then above the last accepted). Without
  * a key they are accepted unsigned only if the settings allow it. */
 void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter);
+
+/* Signed counters are wall-clock microseconds: one more than
+ * CTL_COUNTER_AHEAD_S ahead of the daemon's wall clock is refused (it
+ * would raise the replay floor past every honest command). */
+#define CTL_COUNTER_AHEAD_S 10.0
+void CTL_SetWallClock(controller *c, double wall_minus_mono);
+
+/* persist(ctx, estop, counter) records the e-stop latch and the last
+ * accepted counter (daemon/state_file.h) and returns 0, or -1. It is
+ * called before a command acts: an ESTOP acts even if it fails (counted);
+ * an ENABLE or CLEAR_FAULT whose counter cannot be recorded is refused. */
+void CTL_SetPersist(controller *c, int (*persist)(void *ctx, int estop, int64_t counter),
+                    void *ctx, int estop);
+
+/* Starts latched in ESTOP (an e-stop from before a restart): only a signed
+ * CLEAR_FAULT leaves it. */
+void CTL_RestoreEstop(controller *c);
 
 /* A packet from HEXFORCE_COMMAND. Returns 0, or -1 if it did not decode,
  * names no known command or fails authentication (counted, and an event).

@@ -26,6 +26,7 @@
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
+#include "daemon/state_file.h"
 #include "daemon/system.h"
 #include "drivers/bus_budget.h"
 
@@ -182,6 +183,13 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
     fprintf(stderr, "hexforced: %s: %s\n", o->config, err);
     return -1;
   }
+  double tau_max[JM_MOTORS];
+  for (int m = 0; m < JM_MOTORS; m++)
+    tau_max[m] = cf->robot.leg[m / 3].tau_max[m % 3];
+  if (JM_CheckTorqueLimits(&cf->map, tau_max, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforced: %s: torque limits: %s\n", o->config, err);
+    return -1;
+  }
   const int over = JM_Budget(&cf->map, cf->set.rate_hz, 10.0 /* CiA 402 heartbeats, Hz */,
                              cf->budget);
   if (over != 0) {
@@ -243,6 +251,8 @@ static void print_config(const options *o, const configuration *cf)
          s->lock_memory ? "true" : "false", s->lcm_url, s->allow_unauthenticated ? "true" : "false");
   if (s->command_key[0])
     printf("  command_key: \"%s\"\n", s->command_key);
+  if (s->state_file[0])
+    printf("  state_file: \"%s\"\n", s->state_file);
   printf("joints:\n");
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &cf->map.motors[m];
@@ -353,6 +363,63 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
 }
 
 static controller ctl;      /* large: static, not on the stack */
+static char state_path[4096];
+
+/* The controller's persist hook: the state file, atomically, before the
+ * command acts (daemon/state_file.h). */
+static int persist_state(void *ctx, int estop, int64_t counter)
+{
+  (void)ctx;
+  const stf_state st = {estop, counter};
+  char err[512];
+  if (STF_Save(state_path, &st, err, sizeof err) != 0) {
+    SYS_Log(3, "state file: %s", err);
+    return -1;
+  }
+  return 0;
+}
+
+/* Where the state lives: daemon.state_file, else the unit's StateDirectory.
+ * Returns 1 if there is one. */
+static int find_state_path(const hf_daemon_settings *s)
+{
+  const char *dir = getenv("STATE_DIRECTORY");
+  if (s->state_file[0])
+    snprintf(state_path, sizeof state_path, "%s", s->state_file);
+  else if (dir && dir[0] && !strchr(dir, ':'))
+    snprintf(state_path, sizeof state_path, "%s/state", dir);
+  else
+    return 0;
+  return 1;
+}
+
+/* Restores the e-stop latch and the counter floor; sets the persist hook.
+ * A state file that cannot be read starts latched: nothing is assumed. */
+static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
+{
+  if (!find_state_path(set)) {
+    SYS_Log(5, "no state file (daemon.state_file, or StateDirectory under systemd): an e-stop "
+               "does not survive a restart");
+    return;
+  }
+  stf_state st;
+  char err[512];
+  int estop;
+  if (STF_Load(state_path, &st, err, sizeof err) != 0) {
+    SYS_Log(3, "state file: %s: starting latched in ESTOP", err);
+    estop = 1;
+  } else {
+    estop = st.estop;
+    if (st.counter > *counter_floor)
+      *counter_floor = st.counter;
+  }
+  CTL_SetPersist(&ctl, persist_state, NULL, estop);
+  if (estop) {
+    CTL_RestoreEstop(&ctl);
+    SYS_Log(3, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
+               "clear_fault", state_path);
+  }
+}
 static ctl_output out;
 
 /* Offline: every HEXFORCE_BODY_STATE (and HEXFORCE_COMMAND) event of the
@@ -426,12 +493,17 @@ int main(int argc, char **argv)
     SYS_Log(3, "%s: %s", o.config, err);
     return EXIT_CONFIG;
   }
+  /* counters are wall-clock microseconds: a command signed before this
+   * start (recorded and replayed) is stale too, and so is one at or below
+   * the last accepted before a restart (the state file) */
+  struct timespec wall;
+  clock_gettime(CLOCK_REALTIME, &wall);
+  int64_t counter_floor = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
+  CTL_SetWallClock(&ctl, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
+  if (!o.input_log)
+    restore_state(&cf.set, &counter_floor);
   if (cf.have_key) {
-    /* counters are wall-clock microseconds: a command signed before this
-     * start (recorded and replayed) is stale too */
-    struct timespec wall;
-    clock_gettime(CLOCK_REALTIME, &wall);
-    CTL_SetCommandKey(&ctl, &cf.key, (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000);
+    CTL_SetCommandKey(&ctl, &cf.key, counter_floor);
     SYS_Log(6, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
   }
   int dry_fd = -1;
@@ -501,10 +573,11 @@ int main(int argc, char **argv)
   LST_Init(&loop_stats);
   ctl.clock_ns = SYS_NowNs;
 
-  SYS_Log(5, "hexforced %s: %d bus(es), %g Hz, LCM %s, state IDLE%s", HEXFORCE_VERSION,
-          cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url,
-          cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
-  SYS_Notify("READY=1\nSTATUS=IDLE");
+  SYS_Log(5, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
+          cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(ctl.safety.state),
+          ctl.safety.state == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
+          : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
+  SYS_Notify(ctl.safety.state == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
 
   const double start = SYS_Now();
   double next = start + period;

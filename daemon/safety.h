@@ -45,7 +45,8 @@ typedef enum {
   SAF_CAUSE_AUTO_ENABLE,  /* auto_enable */
   SAF_CAUSE_FAULT,        /* fault `fault` became active */
   SAF_CAUSE_RECOVERED,    /* auto_recover: no fault left */
-  SAF_CAUSE_SHUTDOWN      /* SIGTERM / SIGINT */
+  SAF_CAUSE_SHUTDOWN,     /* SIGTERM / SIGINT */
+  SAF_CAUSE_RESTORED      /* an e-stop latched before a restart (the state file) */
 } saf_cause;
 
 typedef struct {

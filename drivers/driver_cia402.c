@@ -146,6 +146,12 @@ static int cia_fault_reset(const motor_config *cfg, motor_state *st, hf_can_fram
   return 0;
 }
 
+/* Target torque is int16 per-mille of the rated torque. */
+static double cia_max_torque(const motor_config *cfg)
+{
+  return cfg->rated_torque * 32.767;
+}
+
 static int cia_set_zero(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
   /* Homing is drive-specific (0x6098 methods, 0x607C offset); not sent
@@ -279,6 +285,7 @@ const motor_driver MOT_DRIVER_CIA402 = {
     .disable = cia_disable,         /* shutdown, torque 0 */
     .set_zero = cia_set_zero,       /* nothing: homing is drive-specific */
     .fault_reset = cia_fault_reset, /* one rising edge on bit 7, next encode */
+    .max_torque = cia_max_torque,   /* int16 per-mille of 0x6076 */
     .encode = cia_encode,           /* RPDO1: controlword + target torque */
     .decode = cia_decode,           /* TPDO1/2, heartbeat, SDO answers */
 };

@@ -60,6 +60,13 @@ static int mit_enable(const motor_config *cfg, motor_state *st, hf_can_frame *ou
   return special(cfg, 0xFC, out, max);
 }
 
+/* The command's torque range: what the drive applies is clamped to it. */
+static double mit_max_torque(const motor_config *cfg)
+{
+  const double lo = -cfg->mit.t_min, hi = cfg->mit.t_max;
+  return lo < hi ? lo : hi;
+}
+
 /* An MIT drive clears its error when it enters motor mode again. */
 static int mit_fault_reset(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
@@ -170,6 +177,7 @@ const motor_driver MOT_DRIVER_MIT = {
     .disable = mit_disable,         /* FD: exit motor mode */
     .set_zero = mit_set_zero,       /* FD, then FE */
     .fault_reset = mit_fault_reset, /* FC again (an operator's CLEAR_FAULT) */
+    .max_torque = mit_max_torque,   /* the command's torque range */
     .encode = mit_encode,           /* the 8-byte command */
     .decode = mit_decode,           /* the 6- or 8-byte reply from the master id */
 };

@@ -103,6 +103,24 @@ int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *bu
   return BB_Compute(motors, JM_MOTORS, rate_hz, heartbeat_hz, buses, map->nbus);
 }
 
+int JM_CheckTorqueLimits(const jm_map *map, const double tau_max[JM_MOTORS], char *err,
+                         size_t err_len)
+{
+  static const char *const joint[3] = {"hip yaw", "femur", "knee"};
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &map->motors[m];
+    const double drive = jm->driver->max_torque(&jm->motor) * jm->gear_ratio;
+    if (tau_max[m] > drive * (1.0 + 1e-12)) {
+      snprintf(err, err_len, "leg %d %s (motor %d): tau_max %g N m is above what its %s drive can "
+               "apply (%g N m = %g N m x gear ratio %g): a drive that saturates breaks the force "
+               "balance", m / 3 + 1, joint[m % 3], m, tau_max[m], jm->driver->name, drive,
+               jm->driver->max_torque(&jm->motor), jm->gear_ratio);
+      return -1;
+    }
+  }
+  return 0;
+}
+
 void JM_ToMotor(const jm_motor *m, const motor_setpoint *j, motor_setpoint *out)
 {
   const double d = m->direction, g = m->gear_ratio;

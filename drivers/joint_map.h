@@ -63,6 +63,12 @@ int JM_Bus(jm_map *map, const char *name, double bitrate, int add);
  * ("leg 2 femur (motor 4): missing"). */
 int JM_Check(const jm_map *map, char *err, size_t err_len);
 
+/* Every joint's torque limit tau_max[motor] (N m, joint side) within what
+ * its drive can apply: the drive's torque range x gear ratio. Returns 0, or
+ * -1 with the reason in err naming the joint. */
+int JM_CheckTorqueLimits(const jm_map *map, const double tau_max[JM_MOTORS], char *err,
+                         size_t err_len);
+
 /* The bus budget of the map at `rate_hz` (heartbeats at heartbeat_hz for
  * CiA 402 nodes) into buses[map->nbus]. Returns as BB_Compute. */
 int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *buses);

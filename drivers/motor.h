@@ -99,6 +99,8 @@ double MOT_HeartbeatAge(const motor_state *st, double now);
 typedef struct motor_driver {
   const char *name;        /* "mit", "cia402" */
   int heartbeats;          /* its drives send CANopen heartbeats (checked separately) */
+  /* the largest torque (motor side, N m) the drive can apply or be told */
+  double (*max_torque)(const motor_config *cfg);
   /* frames that start the drive's operating mode (CiA 402: the rest of the
    * enable sequence follows the statusword, cycle by cycle, in encode) */
   int (*enable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);

@@ -91,8 +91,8 @@ static void stand_state(const pc_scenario *sc, const hf_robot *rb, pc_state *st)
   st->body[2] = h;
   st->heading = hd;
   fd_problem *pb = &st->problem;
+  memset(pb, 0, sizeof *pb);
   memcpy(pb->load, sc->load, sizeof pb->load);
-  memset(pb->latched, 0, sizeof pb->latched);
   pb->delta = 1.0;
   for (int j = 0; j < HF_LEGS; j++) {
     double w[2];
@@ -142,6 +142,7 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
   st->body[2] = h;
   st->heading = hd;
   fd_problem *pb = &st->problem;
+  memset(pb, 0, sizeof *pb);
   memcpy(pb->load, sc->load, sizeof pb->load);
   if (sc->dynamic_load) {
     /* F = m (g - a) in the body frame (x along the path, y to the circle's

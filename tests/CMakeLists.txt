@@ -24,6 +24,8 @@ hexforce_test(test_can_transport)
 set_tests_properties(test_can_transport PROPERTIES LABELS "unit;faults")
 hexforce_test(test_controller)
 target_link_libraries(test_controller PRIVATE hexforce_daemon)
+hexforce_test(test_state_file)
+target_link_libraries(test_state_file PRIVATE hexforce_daemon)
 hexforce_test(test_lcmtypes)
 target_link_libraries(test_lcmtypes PRIVATE hexforce_lcmtypes)
 # Real virtual CAN interfaces: label vcan, run by scripts/test natively or

@@ -726,6 +726,61 @@ START_TEST(cia402_liveness_and_fault_latch)
 }
 END_TEST
 
+/* What an MIT drive applies to a stance leg is tau + Kd (0 - qd): the
+ * solve keeps it within tau_max from the measured velocity (issue 11),
+ * with no clamp after the solve. Motors report velocity `qd` (joint side,
+ * gear 1 here). */
+static void mit_replies_velocity(double now, double qd)
+{
+  for (int mm = 0; mm < JM_MOTORS; mm++) {
+    const mit_ranges *rg = &map.motors[mm].motor.mit;
+    const unsigned v = MOT_FloatToUint(qd * map.motors[mm].direction, rg->v_min, rg->v_max, 12);
+    hf_can_frame r = {map.motors[mm].motor.master_id, 6, {0}};
+    r.data[0] = (uint8_t)map.motors[mm].motor.node_id;
+    r.data[1] = 0x80;
+    r.data[3] = (uint8_t)(v >> 4);
+    r.data[4] = (uint8_t)((v & 0xF) << 4 | 0x08);
+    ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+  }
+}
+
+START_TEST(applied_torque_within_limits)
+{
+  set.stance_kd = 0.5;
+  start(0);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  const double qd = 14.0;   /* rad/s: Kd |qd| = 7 N m on every joint */
+  int judged = 0;
+  for (int k = 0; k < 30; k++, now += 1 / RATE) {
+    standing(&m, k + 1);
+    for (int j = 3; j < 6; j++)
+      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;   /* a tripod: femurs near 17 N m */
+    m.load[2] = -150.0;
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    mit_replies_velocity(now, qd);
+    if (k < 2 || ctl.safety.state != SAF_RUNNING || ctl.result.status != FD_OK)
+      continue;
+    for (int mm = 0; mm < 9; mm++) {   /* the stance legs */
+      double kp, kd, tau;
+      ck_assert_int_eq(mit_of(mm, &kp, &kd, &tau), 1);
+      const double applied = fabs(tau) + kd * qd;
+      ck_assert_msg(applied <= robot.leg[mm / 3].tau_max[mm % 3] + 0.02,
+                    "motor %d: the drive applies %.2f N m, over tau_max", mm, applied);
+      ck_assert_int_eq(ctl.clamped[mm] & MOT_CLAMP_TAU, 0);
+    }
+    judged++;
+  }
+  /* either every tick was judged, or the load is infeasible under the
+   * reduced bounds (then SAFE, never an over-limit torque) */
+  ck_assert(judged > 20 || ctl.safety.state == SAF_SAFE);
+  printf("applied torque: %d ticks judged, state %s\n", judged, SAF_StateName(ctl.safety.state));
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 /* A motor that stops answering, and a bus that goes down: SAFE, damping. */
 START_TEST(silent_motor_and_bus_fault)
 {
@@ -970,6 +1025,7 @@ int main(void)
   tcase_add_test(tc, silent_motor_and_bus_fault);
   tcase_add_test(tc, drive_fault_latches_until_clear_fault);
   tcase_add_test(tc, stale_feedback_is_not_used);
+  tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, estop_wins_and_disables);

@@ -346,6 +346,7 @@ def main():
         scenario_bad_input(tmp, lc, status, ifnames)
         scenario_estop(tmp, lc, status, ifnames)
         scenario_authentication(tmp, lc, status, ifnames)
+        scenario_restart(tmp, lc, status, ifnames)
         scenario_overrun_and_notify(tmp, lc, status, ifnames)
         if vcan:
             scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder)
@@ -561,6 +562,60 @@ def scenario_estop(tmp, lc, status, ifnames):
           % (len(window), sum(1 for k in window if k != "fd")))
     check("Refused" in d.stderr() or "refused" in d.stderr(), "the refused enable is logged")
 
+
+
+def scenario_restart(tmp, lc, status, ifnames):
+    print("-- the e-stop latch and the command counter survive a crash (state file)")
+    sdir = os.path.join(tmp, "state-dir")
+    os.makedirs(sdir, exist_ok=True)
+    env = dict(os.environ, STATE_DIRECTORY=sdir)   # as systemd's StateDirectory= sets it
+    state = os.path.join(sdir, "state")
+    d = Daemon(tmp, "restart1", ifnames, env=env)
+    check(d.wait_ready(status), "the daemon publishes its status")
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    good = signed(hexforce.command_t.ENABLE, "before the crash")
+    lc.publish("HEXFORCE_COMMAND", good)
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+    command(lc, hexforce.command_t.ESTOP, "test: e-stop, then a crash")
+    check(status.wait(lambda s: s.state == hexforce.status_t.ESTOP) is not None, "ESTOP")
+    text = open(state).read() if os.path.exists(state) else ""
+    check(text.startswith("estop 1\n"), "the latch is on disk once ESTOP shows (%r)" % text)
+    d.stop(signal.SIGKILL)   # a crash: no shutdown path runs
+    d = Daemon(tmp, "restart2", ifnames, env=env)
+    check(d.wait_ready(status), "a new instance publishes its status")
+    s = status.latest
+    check(s.state == hexforce.status_t.ESTOP and "latched before the restart" in s.reason,
+          "it starts in ESTOP, latched before the restart (%s: %s)" % (s.state, s.reason))
+    command(lc, hexforce.command_t.ENABLE, "test: enable without clearing")
+    check(status.wait(lambda s: s.state != hexforce.status_t.ESTOP, timeout=1.0) is None,
+          "a signed ENABLE does not leave it")
+    lc.publish("HEXFORCE_COMMAND", good)   # recorded before the crash, replayed
+    check(status.wait(lambda s: s.commands_replayed >= 1) is not None,
+          "the ENABLE signed before the crash, replayed: refused as replayed")
+    ahead = signed(hexforce.command_t.CLEAR_FAULT, "from the future",
+                   counter=int((time.time() + 60) * 1e6))
+    lc.publish("HEXFORCE_COMMAND", ahead)
+    check(status.wait(lambda s: s.commands_rejected >= 2) is not None and
+          status.latest.state == hexforce.status_t.ESTOP,
+          "a CLEAR_FAULT whose counter is 60 s ahead of the daemon's clock: refused")
+    command(lc, hexforce.command_t.CLEAR_FAULT, "test: cleared after the restart")
+    check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "a signed CLEAR_FAULT: IDLE")
+    check(open(state).read().startswith("estop 0\n"), "the cleared latch is on disk")
+    command(lc, hexforce.command_t.ENABLE, "test: again")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "ENABLE: RUNNING")
+    stop.set()
+    th.join()
+    d.stop()
+    err = d.stderr()
+    check("latched before this start" in err and "counter ahead of the daemon's clock" in err,
+          "the restored latch and the refusal are logged")
+    # negative control: the same restart with an empty state directory starts IDLE
+    os.remove(state)
+    d = Daemon(tmp, "restart3", ifnames, env=env)
+    check(d.wait_ready(status), "an instance without a latch publishes its status")
+    check(status.latest.state == hexforce.status_t.IDLE, "without the state file it starts IDLE")
+    d.stop()
 
 def scenario_authentication(tmp, lc, status, ifnames):
     print("-- signed commands: unsigned, wrong key, tampered, replayed ENABLE refused; ESTOP obeyed")

@@ -382,6 +382,69 @@ START_TEST(residual_above_tolerance_is_not_ok)
 }
 END_TEST
 
+/* tau_margin: what the drive adds on top of the feed-forward (Kd |qd|) is
+ * taken off the torque bounds, so |tau| + margin stays within tau_max
+ * (issue 11); a margin past the limit leaves no feasible distribution. */
+START_TEST(tau_margin_reduces_the_bounds)
+{
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  fd_result r0, r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r0), FD_OK);
+  double worst = 0.0;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      worst = fmax(worst, fabs(r0.torques[j][i]));
+  ck_assert(worst > 5.0 && worst < 18.0);
+  /* a margin that leaves just less than today's largest torque: the
+   * distribution changes to respect it, or none exists; never over it */
+  const hf_method methods[2] = {HF_METHOD_QP, HF_METHOD_REDUCED};
+  for (int k = 0; k < 2; k++) {
+    fd_problem p = pb;
+    const double margin = 18.0 - worst + 0.2;
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int i = 0; i < 3; i++)
+        p.tau_margin[j][i] = margin;
+    const fd_status st = FD_Solve(solver, &robot, &p, methods[k], &r);
+    if (st == FD_OK) {
+      for (int j = 0; j < HF_LEGS; j++)
+        for (int i = 0; i < 3; i++)
+          ck_assert_double_le(fabs(r.torques[j][i]) + margin, 18.0 + 1e-9);
+    } else {
+      ck_assert_int_eq(st, FD_INFEASIBLE);
+      ck_assert_int_eq(r.bind[0].cls, FD_C_TORQUE);
+    }
+  }
+  /* a margin on one joint only moves that joint's bound */
+  fd_problem one = pb;
+  int jw = 0, iw = 0;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      if (fabs(r0.torques[j][i]) > fabs(r0.torques[jw][iw])) {
+        jw = j;
+        iw = i;
+      }
+  one.tau_margin[jw][iw] = 18.0 - fabs(r0.torques[jw][iw]) + 0.5;
+  if (FD_Solve(solver, &robot, &one, HF_METHOD_QP, &r) == FD_OK)
+    ck_assert_double_le(fabs(r.torques[jw][iw]), 18.0 - one.tau_margin[jw][iw] + 1e-9);
+  /* past the limit: infeasible, naming a torque limit */
+  fd_problem big = pb;
+  for (int i = 0; i < 3; i++)
+    big.tau_margin[1][i] = 30.0;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &big, HF_METHOD_AUTO, &r), FD_INFEASIBLE);
+  ck_assert_int_eq(r.bind[0].cls, FD_C_TORQUE);
+  /* a margin that is not a torque is invalid input */
+  fd_problem bad = pb;
+  bad.tau_margin[2][1] = -1.0;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &bad, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert_int_eq(r.reason, FD_R_BAD_MARGIN);
+  ck_assert_int_eq(r.reason_leg, 3);
+  bad.tau_margin[2][1] = NAN;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &bad, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert(TU_ResultFinite(&r));
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("fdist");
@@ -401,6 +464,7 @@ int main(void)
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);
   tcase_add_test(tc, double_support_at_delta_one);
   tcase_add_test(tc, residual_above_tolerance_is_not_ok);
+  tcase_add_test(tc, tau_margin_reduces_the_bounds);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

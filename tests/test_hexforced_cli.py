@@ -46,6 +46,16 @@ with tempfile.TemporaryDirectory() as d:
     line = len(open(ak80).read().splitlines()) + 2
     check(r.returncode == 2 and ("c.yaml:%d: daemon.input_timeout_ms:" % line) in r.stderr,
           "a bad daemon key: exit 2 with FILE:LINE: KEY (%s)" % r.stderr.strip())
+    # tau_max past what the drive can apply (AK80-9: 18 N m, gear 1) is refused:
+    # the drive would saturate and break the force balance (issue 11)
+    over = cfg("", name="over.yaml", base=ak80)
+    open(over, "w").write(open(ak80).read().replace("tau_max: [18, 18, 18]", "tau_max: [18, 20, 18]", 1))
+    r = run("--config", over, "--check-config")
+    check(r.returncode == 2 and "leg 1 femur (motor 1): tau_max 20 N m is above what its mit drive "
+          "can apply (18 N m" in r.stderr,
+          "tau_max above the drive's torque range x gear ratio: exit 2, named (%s)" % r.stderr.strip())
+    r = run("--config", cfg("daemon:\n  heartbeat_timeout_ms: -1\n"), "--check-config")
+    check(r.returncode == 2 and "daemon.heartbeat_timeout_ms" in r.stderr, "a bad heartbeat_timeout_ms: exit 2")
     r = run("--config", cfg("daemon:\n  rate: 500\n"), "--check-config")
     check(r.returncode == 2 and "daemon.rate: unknown key" in r.stderr, "an unknown daemon key is an error")
     r = run("--config", cfg("daemon:\n  auto_enable: maybe\n"), "--check-config")

@@ -18,7 +18,8 @@ Judged by the bus and the daemon's log:
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
-timeouts are 400 ms and the gap limit 450 ms: behaviour, not timing.
+timeouts are 400 ms (CiA 402 heartbeats 1000 ms) and the gap limit 450 ms:
+behaviour, not timing.
 
 Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
 HEXFORCE_KEEP_LOGS=DIR keeps every run's config, daemon log and candump in
@@ -67,7 +68,8 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
                        capture_output=True)
     text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
-        text += "  input_timeout_ms: 400\n  motor_timeout_ms: 400\n"
+        # heartbeats: the emulator's 10 Hz ones stall with the guest (290 ms seen)
+        text += "  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 1000\n"
     open(path, "w").write(text + extra)
     return path
 

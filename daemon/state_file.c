@@ -1,0 +1,128 @@
+/* state_file.c: the e-stop latch and command counter on disk (see
+ * state_file.h). */
+#include "daemon/state_file.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+int STF_Load(const char *path, stf_state *st, char *err, size_t err_len)
+{
+  st->estop = 0;
+  st->counter = 0;
+  FILE *f = fopen(path, "r");
+  if (!f) {
+    if (errno == ENOENT)
+      return 0;
+    snprintf(err, err_len, "%s: %s", path, strerror(errno));
+    return -1;
+  }
+  char line[128];
+  int lineno = 0, have_estop = 0, have_counter = 0, rc = 0;
+  while (rc == 0 && fgets(line, sizeof line, f)) {
+    lineno++;
+    char key[16];
+    long long value;
+    char extra;
+    if (sscanf(line, "%15s %lld %c", key, &value, &extra) != 2) {
+      snprintf(err, err_len, "%s:%d: expected 'estop 0|1' or 'counter N'", path, lineno);
+      rc = -1;
+    } else if (!strcmp(key, "estop") && (value == 0 || value == 1)) {
+      st->estop = (int)value;
+      have_estop = 1;
+    } else if (!strcmp(key, "counter") && value >= 0) {
+      st->counter = (int64_t)value;
+      have_counter = 1;
+    } else {
+      snprintf(err, err_len, "%s:%d: %s %lld: unknown key or value out of range", path, lineno,
+               key, value);
+      rc = -1;
+    }
+  }
+  if (rc == 0 && ferror(f)) {
+    snprintf(err, err_len, "%s: %s", path, strerror(errno));
+    rc = -1;
+  }
+  fclose(f);
+  if (rc == 0 && !(have_estop && have_counter)) {
+    snprintf(err, err_len, "%s: incomplete (needs both 'estop' and 'counter')", path);
+    rc = -1;
+  }
+  return rc;
+}
+
+/* The directory of path (".", if none) into dir. */
+static void dirname_of(const char *path, char *dir, size_t len)
+{
+  const char *slash = strrchr(path, '/');
+  if (!slash)
+    snprintf(dir, len, ".");
+  else if (slash == path)
+    snprintf(dir, len, "/");
+  else
+    snprintf(dir, len, "%.*s", (int)(slash - path), path);
+}
+
+int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len)
+{
+  char tmp[4096 + 8], dir[4096];
+  if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp) {
+    snprintf(err, err_len, "%s: path too long", path);
+    return -1;
+  }
+  const int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    snprintf(err, err_len, "%s: %s", tmp, strerror(errno));
+    return -1;
+  }
+  char text[96];
+  const int n = snprintf(text, sizeof text, "estop %d\ncounter %" PRId64 "\n", st->estop ? 1 : 0,
+                         st->counter);
+  ssize_t done = 0;
+  while (done < n) {
+    const ssize_t w = write(fd, text + done, (size_t)(n - done));
+    if (w < 0 && errno == EINTR)
+      continue;
+    if (w <= 0) {
+      snprintf(err, err_len, "%s: write: %s", tmp, w < 0 ? strerror(errno) : "nothing written");
+      close(fd);
+      unlink(tmp);
+      return -1;
+    }
+    done += w;
+  }
+  if (fsync(fd) != 0) {
+    snprintf(err, err_len, "%s: fsync: %s", tmp, strerror(errno));
+    close(fd);
+    unlink(tmp);
+    return -1;
+  }
+  if (close(fd) != 0) {
+    snprintf(err, err_len, "%s: close: %s", tmp, strerror(errno));
+    unlink(tmp);
+    return -1;
+  }
+  if (rename(tmp, path) != 0) {
+    snprintf(err, err_len, "%s: rename from %s: %s", path, tmp, strerror(errno));
+    unlink(tmp);
+    return -1;
+  }
+  dirname_of(path, dir, sizeof dir);
+  const int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) {
+    snprintf(err, err_len, "%s: %s", dir, strerror(errno));
+    return -1;
+  }
+  const int synced = fsync(dfd);
+  const int saved = errno;
+  close(dfd);
+  if (synced != 0) {
+    snprintf(err, err_len, "%s: fsync: %s", dir, strerror(saved));
+    return -1;
+  }
+  return 0;
+}

@@ -1,0 +1,95 @@
+/* test_state_file.c: daemon/state_file.c: round trip, the missing file,
+ * files that do not parse (named by line), and the atomic replace. */
+#include "daemon/state_file.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "test_util.h"
+
+static char dir[64], path[128];
+
+static void setup(void)
+{
+  snprintf(dir, sizeof dir, "/tmp/hf-state-XXXXXX");
+  ck_assert_ptr_nonnull(mkdtemp(dir));
+  snprintf(path, sizeof path, "%s/state", dir);
+}
+
+static void teardown(void)
+{
+  char tmp[160];
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  unlink(tmp);
+  unlink(path);
+  rmdir(dir);
+}
+
+static void write_file(const char *text)
+{
+  FILE *f = fopen(path, "w");
+  ck_assert_ptr_nonnull(f);
+  fputs(text, f);
+  fclose(f);
+}
+
+START_TEST(round_trip_and_missing)
+{
+  stf_state st = {1, 99};
+  char err[256];
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);   /* none yet: the empty state */
+  ck_assert(st.estop == 0 && st.counter == 0);
+  const stf_state latched = {1, 1765800000123456LL};
+  ck_assert_int_eq(STF_Save(path, &latched, err, sizeof err), 0);
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  ck_assert(st.estop == 1 && st.counter == 1765800000123456LL);
+  struct stat sb;
+  ck_assert_int_eq(stat(path, &sb), 0);
+  ck_assert_int_eq(sb.st_mode & 0777, 0600);
+  char tmp[160];
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  ck_assert_int_ne(access(tmp, F_OK), 0);   /* renamed, not left behind */
+  const stf_state cleared = {0, 1765800000999999LL};
+  ck_assert_int_eq(STF_Save(path, &cleared, err, sizeof err), 0);
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  ck_assert(st.estop == 0 && st.counter == 1765800000999999LL);
+}
+END_TEST
+
+START_TEST(bad_files_are_errors)
+{
+  stf_state st;
+  char err[256];
+  write_file("estop 1\ncounter 12\n");
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  write_file("estop 2\ncounter 12\n");
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, ":1: estop 2") != NULL, "%s", err);
+  write_file("estop 1\ncounter twelve\n");
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, ":2: expected") != NULL, "%s", err);
+  write_file("estop 1\n");   /* a torn file is not the empty state */
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, "incomplete") != NULL, "%s", err);
+  write_file("");
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  /* a directory that does not exist: the save fails, naming the path */
+  const stf_state s = {1, 1};
+  ck_assert_int_eq(STF_Save("/nonexistent-hexforce/state", &s, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, "/nonexistent-hexforce/state.tmp") != NULL, "%s", err);
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("state_file");
+  TCase *tc = tcase_create("core");
+  tcase_add_checked_fixture(tc, setup, teardown);
+  tcase_add_test(tc, round_trip_and_missing);
+  tcase_add_test(tc, bad_files_are_errors);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}
