@@ -35,6 +35,7 @@ struct fd_solver {
   double beq[6];
   qp_row rows[QP_MAX_INEQ];
   fd_constraint_ref row_ref[QP_MAX_INEQ];
+  double row_normal[HF_LEGS][3];   /* the contact normal the friction rows of slot a are for */
   qp_problem last;        /* the last QP assembled (for FD_LastQP) */
   int facets;             /* pyramid facet normals for this many facets: */
   double facet_cos[HF_MAX_FACETS], facet_sin[HF_MAX_FACETS], facet_apothem;
@@ -90,6 +91,54 @@ static inline double tau_bound(const hf_robot *rb, const fd_problem *pb, int j, 
 {
   const double b = rb->leg[j].tau_max[i] - pb->tau_margin[j][i];
   return b > 0.0 ? b : 0.0;
+}
+
+/* A unit contact normal from the problem's: (0,0,0) is the body's z axis.
+ * Returns 0, or -1 if it is not finite or too short for a direction. */
+static int unit_normal(const double in[3], double n[3])
+{
+  if (in[0] == 0.0 && in[1] == 0.0 && in[2] == 0.0) {
+    n[0] = n[1] = 0.0;
+    n[2] = 1.0;
+    return 0;
+  }
+  const double len = sqrt(in[0] * in[0] + in[1] * in[1] + in[2] * in[2]);
+  if (!(isfinite(len) && len > 1e-6))
+    return -1;
+  for (int i = 0; i < 3; i++)
+    n[i] = in[i] / len;
+  return 0;
+}
+
+/* The ground frame of a contact: rows t1, t2, n, the body's axes turned by
+ * the smallest rotation that takes its z axis onto n (about z x n), so that
+ * n = (0,0,1) gives the body frame itself and a body tilted about any
+ * horizontal axis sees the ground's own axes. n pointing straight down (no
+ * unique smallest rotation): turned half a turn about x. */
+static void ground_frame(const double n[3], double rg[3][3])
+{
+  const double c = n[2];
+  if (1.0 + c < 1e-9) {
+    const double down[3][3] = {{1, 0, 0}, {0, -1, 0}, {0, 0, -1}};
+    memcpy(rg, down, sizeof down);
+    return;
+  }
+  const double h = 1.0 / (1.0 + c);
+  rg[0][0] = 1.0 - n[0] * n[0] * h; rg[0][1] = -n[0] * n[1] * h; rg[0][2] = -n[0];
+  rg[1][0] = -n[0] * n[1] * h;      rg[1][1] = 1.0 - n[1] * n[1] * h; rg[1][2] = -n[1];
+  rg[2][0] = n[0];                  rg[2][1] = n[1];                  rg[2][2] = c;
+}
+
+/* y = R x, and y = R^T x, for 3x3 R. */
+static void rot(const double r[3][3], const double x[3], double y[3])
+{
+  for (int i = 0; i < 3; i++)
+    y[i] = r[i][0] * x[0] + r[i][1] * x[1] + r[i][2] * x[2];
+}
+static void rot_t(const double r[3][3], const double x[3], double y[3])
+{
+  for (int i = 0; i < 3; i++)
+    y[i] = r[0][i] * x[0] + r[1][i] * x[1] + r[2][i] * x[2];
 }
 
 /* A_j f = [f; p x f] added into w. */
@@ -170,6 +219,8 @@ typedef struct {
   double w_scale;
   double qb[HF_LEGS][3][3];
   double pv[HF_LEGS][3];
+  double normal[HF_LEGS][3];  /* unit contact normal per leg (body frame) */
+  int common_normal;          /* every stance leg's normal is the same */
 } stance_set;
 
 static void set_reason(fd_result *res, fd_status st, fd_reason reason, int leg, int joint,
@@ -182,23 +233,46 @@ static void set_reason(fd_result *res, fd_status st, fd_reason reason, int leg, 
   res->reason_value = isfinite(value) ? value : 0.0;
 }
 
+/* The reduced method in the ground frame of the stance feet's common normal
+ * (design.md section 4): feet, Jacobians, wrench and objective rotated into
+ * it (R_g rows t1, t2, n), the paper's derivation unchanged there, the
+ * forces rotated back. With n = (0,0,1), R_g = I. */
 static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
                                double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
 {
+  res->method = HF_METHOD_REDUCED;
+  if (!ss->common_normal) {
+    set_reason(res, FD_INVALID, FD_R_REDUCED_NORMALS, 0, -1, 0.0);
+    return FD_INVALID;
+  }
+  double rg[3][3];
+  ground_frame(ss->normal[ss->leg[0]], rg);
   red_problem rp;
+  double jg[3][3][3];   /* R_g J per stance leg */
   rp.q_identity = rb->weights == HF_WEIGHTS_IDENTITY;
   for (int a = 0; a < 3; a++) {
     const int j = ss->leg[a];
-    memcpy(rp.feet[a], pb->feet[j], sizeof rp.feet[a]);
-    rp.jac[a] = (const double (*)[3])jac[j];
+    rot(rg, pb->feet[j], rp.feet[a]);
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++)
+        jg[a][r][c] = rg[r][0] * jac[j][0][c] + rg[r][1] * jac[j][1][c] + rg[r][2] * jac[j][2][c];
+    rp.jac[a] = (const double (*)[3])jg[a];
     for (int i = 0; i < 3; i++)
       rp.tau_max[a][i] = tau_bound(rb, pb, j, i);
-    if (!rp.q_identity)
-      memcpy(rp.q[a], ss->qb[j], sizeof rp.q[a]);
-    memcpy(&rp.p[3 * a], ss->pv[j], sizeof ss->pv[j]);
+    if (!rp.q_identity)   /* Q' = R_g Q R_g^T */
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) {
+          double v = 0.0;
+          for (int k = 0; k < 3; k++)
+            for (int l = 0; l < 3; l++)
+              v += rg[r][k] * ss->qb[j][k][l] * rg[c][l];
+          rp.q[a][r][c] = v;
+        }
+    rot(rg, ss->pv[j], &rp.p[3 * a]);
     rp.leg_id[a] = j + 1;
   }
-  memcpy(rp.w, ss->w, sizeof rp.w);
+  rot(rg, &ss->w[0], &rp.w[0]);
+  rot(rg, &ss->w[3], &rp.w[3]);
   rp.w_scale = ss->w_scale;
   rp.mu = rb->mu;
   rp.fz_max = rb->fz_max;
@@ -218,7 +292,7 @@ static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
     return rr.status;
   }
   for (int a = 0; a < 3; a++)
-    memcpy(res->forces[ss->leg[a]], rr.forces[a], sizeof rr.forces[a]);
+    rot_t(rg, rr.forces[a], res->forces[ss->leg[a]]);
   res->status = FD_OK;
   return FD_OK;
 }
@@ -270,12 +344,26 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     s->aeq[4 * n + c] = p[2];      s->aeq[4 * n + c + 2] = -p[0];
     s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
     m = a * per_leg;
-    if (rebuild) {
-      /* inscribed pyramid: facet normals at 2 pi k / N, apothem mu cos(pi/N) */
+    const double *nv = ss->normal[j];
+    const int moved = memcmp(s->row_normal[a], nv, sizeof s->row_normal[a]) != 0;
+    if (rebuild || moved) {
+      /* inscribed pyramid about the contact normal n, in its ground frame
+       * (t1, t2, n): facet normals cos(2 pi k / N) t1 + sin(2 pi k / N) t2,
+       * apothem mu cos(pi/N); with n = (0,0,1) the body's own axes */
+      double rg[3][3];
+      ground_frame(nv, rg);
       for (int k = 0; k < facets; k++) {
-        s->rows[m + k] = (qp_row){a, {s->facet_cos[k], s->facet_sin[k], -edge}, 0.0};
-        s->row_ref[m + k] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
+        qp_row *row = &s->rows[m + k];
+        row->block = a;
+        for (int i = 0; i < 3; i++)
+          row->a[i] = s->facet_cos[k] * rg[0][i] + s->facet_sin[k] * rg[1][i] - edge * rg[2][i];
+        row->ub = 0.0;
       }
+      memcpy(s->row_normal[a], nv, sizeof s->row_normal[a]);
+    }
+    if (rebuild) {
+      for (int k = 0; k < facets; k++)
+        s->row_ref[m + k] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
       for (int i = 0; i < 6; i++)
         s->row_ref[m + facets + i] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i / 2};
       if (rb->fz_max > 0.0)
@@ -288,8 +376,8 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
       s->rows[m++] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
       s->rows[m++] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
     }
-    if (rb->fz_max > 0.0)
-      s->rows[m++] = (qp_row){a, {0.0, 0.0, 1.0}, rb->fz_max};
+    if (rb->fz_max > 0.0)   /* along the contact normal */
+      s->rows[m++] = (qp_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
   }
   s->rows_layout = layout;
   s->rows_mu = rb->mu;
@@ -456,6 +544,10 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
         set_reason(res, FD_INVALID, FD_R_BAD_MARGIN, j + 1, i, pb->tau_margin[j][i]);
         return finish_failed(res);
       }
+    if (unit_normal(pb->normals[j], ss.normal[j]) != 0) {
+      set_reason(res, FD_INVALID, FD_R_BAD_NORMAL, j + 1, -1, 0.0);
+      return finish_failed(res);
+    }
     if (md == HF_MODE_STANCE)
       ss.leg[ss.n++] = j;
     if (md == HF_MODE_UNLOADING) {
@@ -479,6 +571,11 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss.n);
     return finish_failed(res);
   }
+  ss.common_normal = 1;
+  for (int a = 1; a < ss.n; a++)
+    for (int i = 0; i < 3; i++)   /* one normal, up to rounding (1e-9 rad) */
+      if (fabs(ss.normal[ss.leg[a]][i] - ss.normal[ss.leg[0]][i]) > 1e-9)
+        ss.common_normal = 0;
   if (method == HF_METHOD_REDUCED && ss.n != 3) {
     set_reason(res, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0, -1, ss.n);
     return finish_failed(res);
@@ -671,6 +768,11 @@ int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
     return snprintf(buf, len, "load[%d] is not finite", (int)v);
   case FD_R_LATCHED_NOT_FINITE:
     return snprintf(buf, len, "leg %d: latched force of an unloading leg is not finite", leg);
+  case FD_R_BAD_NORMAL:
+    return snprintf(buf, len, "leg %d: contact normal is not finite or has no direction", leg);
+  case FD_R_REDUCED_NORMALS:
+    return snprintf(buf, len, "the stance feet's contact normals differ: the reduced method "
+                    "needs one common normal");
   case FD_R_BAD_MARGIN:
     return snprintf(buf, len, "leg %d %s: torque margin %g is negative or not finite", leg,
                     ROB_JointName(res->reason_joint), v);

@@ -20,9 +20,10 @@ typedef enum {
 typedef enum {
   FD_C_NONE = 0,
   FD_C_TORQUE,         /* |tau_i| <= tau_max_i */
-  FD_C_FRICTION,       /* friction cone / pyramid facet / |f_y| <= mu* f_z */
-  /* f_z >= 0 needs no class: the pyramid and the cone imply it */
-  FD_C_FZ_MAX          /* f_z <= fz_max */
+  FD_C_FRICTION,       /* friction cone / pyramid facet / |f_y| <= mu* f_z, about the
+                        * contact normal */
+  /* f_n >= 0 needs no class: the pyramid and the cone imply it */
+  FD_C_FZ_MAX          /* f_n <= fz_max (along the contact normal) */
 } fd_constraint_class;
 
 typedef struct {
@@ -40,6 +41,8 @@ typedef enum {
   FD_R_LOAD_NOT_FINITE,
   FD_R_LATCHED_NOT_FINITE, /* leg */
   FD_R_BAD_MARGIN,         /* leg, joint: tau_margin negative or not finite */
+  FD_R_BAD_NORMAL,         /* leg: a contact normal not finite, or too short to give a direction */
+  FD_R_REDUCED_NORMALS,    /* the stance feet's normals differ: the reduction does not apply */
   FD_R_BAD_DELTA,          /* value: delta outside [0, 1] or not finite */
   FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
@@ -69,6 +72,8 @@ typedef struct {
   double load[6];                /* the paper's [Fx Fy Fz Mx My Mz] on the body */
   double latched[HF_LEGS][3];    /* unloading legs: force at lift-start, N */
   double delta;                  /* unloading factor, 1 at lift-start, 0 at lift-off */
+  double normals[HF_LEGS][3];    /* body frame: the ground's normal at each foot (0,0,0: the
+                                  * body's z axis). Friction, f_n >= 0 and fz_max are about it */
   double tau_margin[HF_LEGS][HF_JOINTS]; /* N m >= 0 (0: none): torque the drive adds to the
                                   * feed-forward on a loaded leg (Kd |qd|); the solver bounds
                                   * |tau| by tau_max - margin, so that what the drive applies

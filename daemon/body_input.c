@@ -45,6 +45,9 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
     return reject(verdict, BIN_R_NOT_FINITE, 0, "load", 0.0);
   if (!isfinite(msg->delta))
     return reject(verdict, BIN_R_NOT_FINITE, 0, "delta", 0.0);
+  for (int j = 0; j < HF_LEGS; j++)
+    if (!all_finite(msg->normals[j], 3))
+      return reject(verdict, BIN_R_NOT_FINITE, j + 1, "normals", 0.0);
   /* finite is not enough: 1e300 overflows the solver's arithmetic */
   for (int j = 0; j < HF_LEGS; j++)
     for (int r = 0; r < 3; r++)
@@ -56,6 +59,12 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
   for (int r = 0; r < 6; r++)
     if (fabs(msg->load[r]) > 1e6)
       return reject(verdict, BIN_R_RANGE, 0, "load", msg->load[r]);
+  for (int j = 0; j < HF_LEGS; j++) {   /* a zero row is world up; else a direction */
+    const double *n = msg->normals[j];
+    const double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (len != 0.0 && !(len > 1e-6 && len < 1e6))
+      return reject(verdict, BIN_R_RANGE, j + 1, "normals", len);
+  }
   const double *qv = msg->orientation;
   const double norm = sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
   if (!(fabs(norm - 1.0) <= quaternion_tolerance))
@@ -88,6 +97,13 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
     for (int r = 0; r < 3; r++)
       problem->feet[j][r] = R[0][r] * d[0] + R[1][r] * d[1] + R[2][r] * d[2];
     problem->mode[j] = (hf_leg_mode)msg->mode[j];
+    /* the ground's normal into the body frame: the world's up axis unless
+     * upstream gives one (a slope, a step's edge) */
+    const double up[3] = {0.0, 0.0, 1.0};
+    const double *nw = msg->normals[j];
+    const double *n = (nw[0] == 0.0 && nw[1] == 0.0 && nw[2] == 0.0) ? up : nw;
+    for (int r = 0; r < 3; r++)
+      problem->normals[j][r] = R[0][r] * n[0] + R[1][r] * n[1] + R[2][r] * n[2];
   }
   memcpy(problem->load, msg->load, sizeof problem->load);
   problem->delta = unloading ? msg->delta : 1.0;

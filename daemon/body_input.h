@@ -1,8 +1,10 @@
 /*
  * body_input.h: a body state from LCM checked and turned into a force
  * distribution problem: feet from the world frame into the body frame
- * (p_body = R^T (p_world - position), R from the unit quaternion), modes,
- * delta and the load (already in the body frame).
+ * (p_body = R^T (p_world - position), R from the unit quaternion), the
+ * ground's contact normals likewise (n_body = R^T n_world; a zero normal is
+ * the world's up axis), modes, delta and the load (already in the body
+ * frame).
  *
  * Pure: no I/O, no allocation. A state that fails is rejected with a reason
  * the status message counts.

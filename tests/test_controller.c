@@ -148,6 +148,65 @@ START_TEST(body_input_checks)
 }
 END_TEST
 
+/* Friction about the ground, not the body (issue 11): a body pitched 10
+ * degrees on flat ground under a load whose ground force leans 0.3 of its
+ * normal part sideways (inside the pyramid about world up, 0.35; about the
+ * pitched body's z it would be 0.50) gets a distribution, the world up axis
+ * moved into the body frame as each foot's normal; and an explicit normal
+ * in the world frame is moved in the same way. */
+START_TEST(body_input_normals_and_pitched_body)
+{
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  const double p = 10.0 * HF_PI / 180.0;
+  m.orientation[0] = cos(p / 2);
+  m.orientation[2] = sin(p / 2);   /* about y: nose down */
+  fd_problem pb;
+  bin_verdict v;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_OK);
+  for (int j = 0; j < HF_LEGS; j++) {   /* R^T (0,0,1) = (-sin p, 0, cos p) */
+    ck_assert_double_eq_tol(pb.normals[j][0], -sin(p), 1e-12);
+    ck_assert_double_eq_tol(pb.normals[j][1], 0.0, 1e-12);
+    ck_assert_double_eq_tol(pb.normals[j][2], cos(p), 1e-12);
+  }
+  m.normals[2][0] = 0.0;   /* leg 3 on a ramp: world (0, 0.5, 1), any length */
+  m.normals[2][1] = 0.5;
+  m.normals[2][2] = 1.0;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_OK);
+  ck_assert_double_eq_tol(pb.normals[2][1], 0.5, 1e-12);
+  ck_assert_double_eq_tol(pb.normals[2][2], cos(p), 1e-12);
+  m.normals[2][1] = NAN;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_R_NOT_FINITE);
+  ck_assert_int_eq(v.leg, 3);
+  ck_assert_str_eq(v.field, "normals");
+  m.normals[2][0] = 1e-9;
+  m.normals[2][1] = m.normals[2][2] = 0.0;
+  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_R_RANGE);
+  memset(m.normals, 0, sizeof m.normals);
+
+  /* through the tick: feet on flat ground, a tripod, the load in the body frame */
+  start(1);
+  double now = 1.0;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  const double fw[3] = {0.3 * 250.0, 0.0, -250.0};   /* world: gravity and a push */
+  const double R[3][3] = {{cos(p), 0, sin(p)}, {0, 1, 0}, {-sin(p), 0, cos(p)}};
+  for (int k = 0; k < 5; k++, now += 1 / RATE) {
+    m.seq = k + 2;
+    for (int j = 3; j < 6; j++)
+      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+    for (int i = 0; i < 3; i++)
+      m.load[i] = R[0][i] * fw[0] + R[1][i] * fw[1] + R[2][i] * fw[2];
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+  }
+  char why[200];
+  FD_DescribeResult(&ctl.result, why, sizeof why);
+  ck_assert_msg(ctl.result.status == FD_OK, "pitched body: %s", why);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 START_TEST(safety_machine)
 {
   saf_machine s;
@@ -1016,6 +1075,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, NULL);
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, body_input_checks);
+  tcase_add_test(tc, body_input_normals_and_pitched_body);
   tcase_add_test(tc, safety_machine);
   tcase_add_test(tc, stale_input_damps_within_bound);
   tcase_add_test(tc, setpoints_per_leg_mode_and_latch);

@@ -69,6 +69,31 @@ check("leg 1" in out[6]["reason"] or "leg" in out[6]["reason"], "unreachable nam
 check("delta" in out[8]["reason"], "missing delta is named")
 check(out[9]["method"] == "qp", "six stance legs use the QP")
 
+# contact normals (body frame): a common tilted one keeps the reduced
+# method, differing ones go to the QP, a zero row is the body's z; a short
+# one is named (issue 11)
+t = math.radians(10)
+tilted = [[-math.sin(t), 0, math.cos(t)]] * 6
+mixed = [[0, 0, 0]] * 6
+mixed = [[math.sin(t), 0, math.cos(t)]] + mixed[1:]
+nl = [json.dumps(dict(tripod, tau_max=[18, 18, 18], normals=tilted)),
+      json.dumps(dict(tripod, tau_max=[18, 18, 18], normals=mixed)),
+      json.dumps(dict(tripod, tau_max=[18, 18, 18], normals=[[0, 0, 0]] * 6)),
+      json.dumps(dict(tripod, tau_max=[18, 18, 18], normals=[[1e-9, 0, 0]] + [[0, 0, 1]] * 5)),
+      json.dumps(dict(tripod, tau_max=[18, 18, 18], normals=[[0, 0, 1]] * 5))]
+proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml"],
+                      input="\n".join(nl) + "\n", capture_output=True, text=True, timeout=60)
+no = [json.loads(l) for l in proc.stdout.splitlines()]
+check(len(no) == 5 and no[0]["status"] == "ok" and no[0]["method"] == "reduced",
+      "normals: a common tilted normal keeps the reduced method (%s)" % (no[0]["reason"] if no else None))
+check(len(no) == 5 and no[1]["status"] == "ok" and no[1]["method"] == "qp",
+      "normals: differing normals go to the QP")
+check(len(no) == 5 and no[2]["forces"] == out[1]["forces"], "normals: zero rows are the body's z axis")
+check(len(no) == 5 and no[3]["status"] == "invalid" and "normals[0]: too short" in no[3]["reason"],
+      "normals: a row too short for a direction is named (%s)" % (no[3]["reason"] if len(no) > 3 else None))
+check(len(no) == 5 and no[4]["status"] == "invalid" and "normals" in no[4]["reason"],
+      "normals: 5 rows instead of 6 is named (%s)" % (no[4]["reason"] if len(no) > 4 else None))
+
 bad = subprocess.run([solve, "--robot", "/nonexistent.yaml"], input="", capture_output=True, text=True)
 check(bad.returncode == 2 and "/nonexistent.yaml" in bad.stderr, "a missing robot file: exit 2 naming it")
 

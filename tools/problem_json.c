@@ -55,7 +55,7 @@ static int get_vector(json_t *v, double *out, int n, const char *key, char *err,
 
 static const char *const known_keys[] = {"feet", "mode", "load", "mu", "tau_max", "method",
                                          "weights", "latched", "delta", "pyramid", "fz_max",
-                                         "id", NULL};
+                                         "normals", "id", NULL};
 
 int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req, char *err,
              size_t err_len)
@@ -111,6 +111,18 @@ int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req
       goto out;
   } else if (unloading) {
     FAIL("latched: required with unloading legs (6 rows of forces at lift-start)");
+  }
+  /* contact normals, body frame; absent or a zero row: the body's z axis */
+  if ((v = json_object_get(root, "normals"))) {
+    if (get_matrix(v, pb->normals, HF_LEGS, "normals", err, err_len) != 0)
+      goto out;
+    for (int j = 0; j < HF_LEGS; j++) {
+      const double *n = pb->normals[j];
+      const double length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (length != 0.0 && !(length > 1e-6))
+        FAIL("normals[%d]: too short to give a direction (|n| = %g; 0 means the body's z axis)",
+             j, length);
+    }
   }
   pb->delta = 0.0;
   if ((v = json_object_get(root, "delta"))) {
