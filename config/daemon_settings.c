@@ -14,6 +14,8 @@ void DSET_SetDefaults(hf_daemon_settings *s)
   s->infeasible_cycles = 10;
   s->motor_timeout_s = 0.020;
   s->heartbeat_timeout_s = 0.300;
+  s->bringup_timeout_s = 0.100;
+  s->bringup_tries = 3;
   s->auto_enable = 0;
   s->auto_recover = 0;
   s->damping_kd = 1.0;

@@ -21,6 +21,8 @@ typedef struct {
                                 * feedback unused; 0 = not checked (0.020) */
   double heartbeat_timeout_s;  /* a CiA 402 drive without a heartbeat this long: SAFE; 0 =
                                 * not checked (0.300: three of the 10 Hz heartbeats) */
+  double bringup_timeout_s;    /* CiA 402 bring-up: each step's answer within this (0.100) */
+  int bringup_tries;           /* ... tries per step before it is a motor fault (3) */
   int auto_enable;             /* RUNNING without an enable command, once, on the
                                 * first fresh valid input (0) */
   int auto_recover;            /* SAFE -> RUNNING when valid input returns (0) */

@@ -784,6 +784,9 @@ static int daemon_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
     return get_ranged(ld, v, key, 0, 10000, 1e-3, &s->motor_timeout_s);
   if (last_is(key, "heartbeat_timeout_ms"))
     return get_ranged(ld, v, key, 0, 60000, 1e-3, &s->heartbeat_timeout_s);
+  if (last_is(key, "bringup_timeout_ms"))
+    return get_ranged(ld, v, key, 1, 60000, 1e-3, &s->bringup_timeout_s);
+  if (last_is(key, "bringup_tries")) return get_ranged_int(ld, v, key, 1, 100, &s->bringup_tries);
   if (last_is(key, "auto_enable")) return get_bool(ld, v, key, &s->auto_enable);
   if (last_is(key, "auto_recover")) return get_bool(ld, v, key, &s->auto_recover);
   if (last_is(key, "damping_kd")) return get_ranged(ld, v, key, 0, 1000, 1, &s->damping_kd);

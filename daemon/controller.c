@@ -63,6 +63,10 @@ int CTL_Initialise(controller *c, const hf_robot *robot, const jm_map *map,
   c->robot = *robot;
   c->map = *map;
   c->set = *set;
+  for (int m = 0; m < JM_MOTORS; m++) {   /* the bring-up's budget, per step */
+    c->map.motors[m].motor.step_timeout = set->bringup_timeout_s;
+    c->map.motors[m].motor.step_tries = set->bringup_tries;
+  }
   c->dry_run = dry_run;
   c->solver = FD_Create();
   if (!c->solver) {
@@ -381,10 +385,34 @@ static void reinitialise_rebooted(controller *c, ctl_output *out)
     if (!c->reinit_pending[m])
       continue;
     c->reinit_pending[m] = 0;
+    c->nmt_operational[m] = 0;
     const jm_motor *jm = &c->map.motors[m];
     add_frames(c, out, jm->bus,
                jm->driver->enable(&jm->motor, &c->motors[m], slot(out, jm->bus), room(out, jm->bus)));
   }
+}
+
+/* One cycle of every drive's bring-up (the drivers that have one): its
+ * requests and retries go out before this tick's setpoints; a failure
+ * shows as a motor fault from the next tick on. */
+static void poll_bringups(controller *c, double now, ctl_output *out)
+{
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &c->map.motors[m];
+    if (!jm->driver->poll)
+      continue;
+    const int n = jm->driver->poll(&jm->motor, &c->motors[m], now, slot(out, jm->bus),
+                                   room(out, jm->bus));
+    add_frames(c, out, jm->bus, n);
+  }
+}
+
+/* Motor m is still being brought up (its driver has a bring-up that has
+ * not reached ready): no process data or heartbeat is expected yet. */
+static int bringing_up(const controller *c, int m)
+{
+  return c->map.motors[m].driver->poll && c->motors[m].bringup != MOT_BU_READY &&
+         c->motors[m].bringup != MOT_BU_FAILED;
 }
 
 /* A signed CLEAR_FAULT: every latched drive fault gets one fault reset (the
@@ -396,9 +424,15 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
   int n = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
     double v;
+    const jm_motor *jm = &c->map.motors[m];
+    if (c->motors_enabled && c->motors[m].bringup == MOT_BU_FAILED) {   /* bring it up again */
+      add_frames(c, out, jm->bus, jm->driver->enable(&jm->motor, &c->motors[m],
+                                                     slot(out, jm->bus), room(out, jm->bus)));
+      n++;
+      continue;
+    }
     if (!(c->drive_latched & 1u << m) && !drive_fault(c, m, &v))
       continue;
-    const jm_motor *jm = &c->map.motors[m];
     add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
                                                         slot(out, jm->bus), room(out, jm->bus)));
     c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
@@ -573,22 +607,27 @@ static void solver_detail(ctl_fault_detail *d, const fd_result *r)
   d->bind[1] = r->bind[1];
 }
 
-/* Follows motor m's NMT heartbeats since the enable: a boot-up (0x00), or a
- * pre-operational (0x7F) after it was operational, means the drive
- * rebooted: it is initialised again once per such heartbeat, and stays
- * rebooted until it reports operational (0x05) again. */
-static void track_nmt(controller *c, int m)
+/* Follows motor m's NMT heartbeats once its bring-up is done: a boot-up
+ * (0x00) or pre-operational (0x7F) heartbeat after that means the drive
+ * rebooted (and lost its configuration): it is brought up again, once per
+ * such heartbeat, and stays "rebooted" until that bring-up is done.
+ * Heartbeats from before the bring-up finished (pre-operational, as it
+ * asked) do not count. */
+static void track_nmt(controller *c, int m, double now)
 {
   const motor_state *ms = &c->motors[m];
-  if (!ms->have_nmt || !(ms->last_heartbeat > c->enable_time))
-    return;
-  if (ms->nmt_state == 0x05) {
+  if (ms->bringup == MOT_BU_READY && !c->nmt_operational[m]) {
     c->nmt_operational[m] = 1;
+    c->ready_time[m] = now;
     c->rebooted[m] = 0;
-  } else if ((ms->nmt_state == 0x00 || (ms->nmt_state == 0x7F && c->nmt_operational[m])) &&
-             ms->last_heartbeat > c->reinit_heartbeat[m]) {
+    c->reinit_heartbeat[m] = ms->last_heartbeat;
+  }
+  if (!c->nmt_operational[m] || !ms->have_nmt || !(ms->last_heartbeat > c->reinit_heartbeat[m]))
+    return;
+  if (ms->nmt_state == 0x00 || ms->nmt_state == 0x7F) {
     c->rebooted[m] = 1;
     c->reinit_pending[m] = 1;
+    c->nmt_operational[m] = 0;
     c->reinit_heartbeat[m] = ms->last_heartbeat;
   }
 }
@@ -617,7 +656,7 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
       c->latch_value[m] = v;
     }
     if (c->motors_enabled && c->map.motors[m].driver->heartbeats)
-      track_nmt(c, m);
+      track_nmt(c, m, now);
   }
   for (int m = 0; m < JM_MOTORS && !code; m++)
     if (c->drive_latched & 1u << m) {
@@ -627,6 +666,14 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
   const int live_check = c->motors_enabled && !c->dry_run;
   const double since_enable = now - c->enable_time;
   for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
+    const motor_state *ms = &c->motors[m];
+    if (ms->bringup == MOT_BU_FAILED && c->map.motors[m].driver->poll) {
+      code = CTL_MF_BRINGUP; motor = m; value = ms->sdo_abort; latched = 1;
+    }
+  }
+  for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
+    if (bringing_up(c, m))   /* its own timeouts judge it until then */
+      continue;
     const double a = MOT_Age(&c->motors[m], now);
     if (c->set.motor_timeout_s > 0.0 && since_enable > c->set.motor_timeout_s &&
         a > c->set.motor_timeout_s) {
@@ -634,11 +681,13 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
     }
   }
   for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
-    if (!c->map.motors[m].driver->heartbeats)
+    if (!c->map.motors[m].driver->heartbeats || bringing_up(c, m))
       continue;
     const double a = MOT_HeartbeatAge(&c->motors[m], now);
-    if (c->set.heartbeat_timeout_s > 0.0 && since_enable > c->set.heartbeat_timeout_s &&
-        a > c->set.heartbeat_timeout_s) {
+    /* one timeout of grace from the end of its bring-up, which sets the
+     * heartbeat producer (0x1017) */
+    if (c->set.heartbeat_timeout_s > 0.0 && c->nmt_operational[m] &&
+        now - c->ready_time[m] > c->set.heartbeat_timeout_s && a > c->set.heartbeat_timeout_s) {
       code = CTL_MF_HEARTBEAT; motor = m; value = isfinite(a) ? a : -1.0;
     } else if (c->rebooted[m]) {
       code = CTL_MF_REBOOTED; motor = m; value = c->motors[m].nmt_state;
@@ -826,6 +875,7 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
     if (!c->motors_enabled)
       enable_all(c, now, out);
     reinitialise_rebooted(c, out);
+    poll_bringups(c, now, out);
     /* held setpoints answer the input they came from, within one RUNNING
      * period: SAFE forgets them, so a return to RUNNING never replays a
      * setpoint from before the SAFE period */
@@ -975,6 +1025,14 @@ int CTL_DescribeFault(const controller *c, saf_fault f, const ctl_fault_detail *
                         joint, bus);
       return snprintf(buf, len, "motor %d (leg %d %s, %s) heartbeat missing for %.0f ms", m, leg,
                       joint, bus, d->value * 1e3);
+    case CTL_MF_BRINGUP: {
+      const jm_motor *jm = &c->map.motors[m];
+      char step[160] = "bring-up failed";
+      if (jm->driver->describe_bringup)
+        jm->driver->describe_bringup(&jm->motor, &c->motors[m], step, sizeof step);
+      return snprintf(buf, len, "motor %d (leg %d %s, %s) %s%s", m, leg, joint, bus, step,
+                      ": a signed clear_fault brings it up again");
+    }
     case CTL_MF_REBOOTED:
       return snprintf(buf, len, "motor %d (leg %d %s, %s) rebooted (NMT state 0x%02X): "
                       "initialised again", m, leg, joint, bus, (unsigned)d->value);

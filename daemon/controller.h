@@ -57,8 +57,10 @@ typedef enum {
   CTL_MF_DRIVE_ERROR = 2,      /* an MIT reply's error code (value); latched */
   CTL_MF_CIA_FAULT = 3,        /* CiA 402 fault state (value: statusword); latched */
   CTL_MF_HEARTBEAT = 4,        /* CiA 402 heartbeat missing (value: age, -1 never) */
-  CTL_MF_REBOOTED = 5          /* CiA 402 boot-up or pre-operational heartbeat while enabled
-                                * (value: NMT state): the drive is initialised again */
+  CTL_MF_REBOOTED = 5,         /* CiA 402 boot-up or pre-operational heartbeat once ready
+                                * (value: NMT state): the drive is brought up again */
+  CTL_MF_BRINGUP = 6           /* CiA 402 bring-up step failed (value: SDO abort code, 0 for
+                                * a timeout); held until a signed CLEAR_FAULT or a new enable */
 } ctl_motor_fault;
 
 /* Why a bus fault is active (ctl_fault_detail.code of SAF_F_BUS). */
@@ -136,7 +138,8 @@ typedef struct {
   double latch_value[JM_MOTORS];
   double reset_time[JM_MOTORS];          /* last CLEAR_FAULT reset; < 0 never */
   /* CiA 402 NMT since the enable (track_nmt) */
-  int nmt_operational[JM_MOTORS];        /* reported operational since the enable */
+  int nmt_operational[JM_MOTORS];        /* its bring-up finished (heartbeats count from then) */
+  double ready_time[JM_MOTORS];          /* ... at this time */
   int rebooted[JM_MOTORS];               /* boot-up / pre-op since: a motor fault */
   int reinit_pending[JM_MOTORS];         /* initialise it again on this tick */
   double reinit_heartbeat[JM_MOTORS];    /* the heartbeat that last triggered it */

@@ -238,13 +238,14 @@ static void print_config(const options *o, const configuration *cf)
   printf("solver:\n  method: %s\ngravity: %g\n", ROB_MethodName(r->method), r->gravity);
   printf("daemon:\n  rate_hz: %g\n  publish_divisor: %d\n  status_hz: %g\n"
          "  input_timeout_ms: %g\n  infeasible_cycles: %d\n  motor_timeout_ms: %g\n"
-         "  heartbeat_timeout_ms: %g\n"
+         "  heartbeat_timeout_ms: %g\n  bringup_timeout_ms: %g\n  bringup_tries: %d\n"
          "  auto_enable: %s\n  auto_recover: %s\n  damping_kd: %g\n  stance_kd: %g\n"
          "  swing_kp: %g\n  swing_kd: %g\n  quaternion_tolerance: %g\n  sched_priority: %d\n"
          "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n"
          "  allow_unauthenticated_commands: %s\n",
          s->rate_hz, s->publish_divisor, s->status_hz, s->input_timeout_s * 1e3,
          s->infeasible_cycles, s->motor_timeout_s * 1e3, s->heartbeat_timeout_s * 1e3,
+         s->bringup_timeout_s * 1e3, s->bringup_tries,
          s->auto_enable ? "true" : "false",
          s->auto_recover ? "true" : "false", s->damping_kd, s->stance_kd, s->swing_kp,
          s->swing_kd, s->quaternion_tolerance, s->sched_priority, s->cpu,

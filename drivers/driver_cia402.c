@@ -4,19 +4,25 @@
  *
  *   NMT        0x000      [command, node]   0x01 start, 0x80 pre-op, 0x81 reset
  *   SYNC       0x080      []                one per bus per cycle
- *   SDO rx     0x600 + n  0x6060 = 10       modes of operation (expedited, 1 byte)
+ *   SDO rx     0x600 + n  the bring-up's writes (SDO_LIST: 0x6060 = 10, the PDO
+ *                         mapping and transmission types below, heartbeat 100 ms)
  *   RPDO1      0x200 + n  0x6040 controlword (u16) + 0x6071 target torque (s16, per-mille
  *                         of the rated torque 0x6076)
  *   TPDO1      0x180 + n  0x6041 statusword (u16) + 0x6064 position (s32)
  *   TPDO2      0x280 + n  0x606C velocity (s32) + 0x6077 torque (s16, per-mille)
  *   heartbeat  0x700 + n  [state]           0x05 operational
  *
- * All CANopen data is little-endian. The enable sequence is driven by the
+ * All CANopen data is little-endian. The bring-up (enable, then poll every
+ * cycle): NMT pre-operational; the SDO writes one at a time, each confirmed
+ * (answer 0x60) within step_timeout or sent again, step_tries in all, an
+ * abort (0x80, its code kept in motor_state.sdo_abort) failing at once; NMT
+ * start until the first TPDO1; then the enable sequence, driven by the
  * statusword, one step per cycle: switch on disabled -> 0x06 (shutdown) ->
  * ready to switch on -> 0x07 (switch on) -> switched on -> 0x0F (enable
- * operation) -> operation enabled, the switch on only after the drive has
- * confirmed the mode write (SDO answer 0x60; an abort 0x80 is kept in
- * motor_state.sdo_abort). A fault (statusword & 0x4F == 0x08) latches: the
+ * operation) -> operation enabled, within step_timeout x step_tries. A step
+ * that fails leaves the drive in MOT_BU_FAILED (poll returns MOT_E_BRINGUP,
+ * describe_bringup names the step and the abort code) until enable again.
+ * A fault (statusword & 0x4F == 0x08) latches: the
  * drive gets disable voltage (bit 7 low) until fault_reset (an operator's
  * signed CLEAR_FAULT) asks for one rising edge on controlword bit 7, which
  * the next encode sends; quick stop is left by disable voltage. Torque is
@@ -26,6 +32,7 @@
  * Positions and velocities are in counts (counts_per_rad from config).
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "drivers/motor.h"
@@ -99,30 +106,207 @@ static void rpdo1(const motor_config *cfg, uint16_t cw, int16_t torque, hf_can_f
   put_u16(&out->data[2], (uint16_t)torque);
 }
 
+/* The bring-up's SDO writes, in order, all expedited downloads in
+ * pre-operational (CiA 301): the mode, then each PDO switched off, mapped
+ * as this driver reads and writes it, made synchronous and switched on, then
+ * the heartbeat the bus budget assumes. Written rather than read back: a
+ * drive's defaults are not relied on. */
+typedef struct {
+  uint16_t index;
+  uint8_t sub, size;        /* size: 1, 2 or 4 bytes */
+  uint32_t value;
+  int plus_node;            /* value + node id (a COB-ID) */
+  const char *what;
+} cia_sdo;
+
+static const cia_sdo SDO_LIST[] = {
+  {0x6060, 0, 1, 10, 0, "modes of operation: cyclic synchronous torque"},
+  {0x1400, 1, 4, 0x80000200u, 1, "RPDO1 off"},
+  {0x1600, 0, 1, 0, 0, "RPDO1 mapping cleared"},
+  {0x1600, 1, 4, 0x60400010u, 0, "RPDO1 mapping: controlword"},
+  {0x1600, 2, 4, 0x60710010u, 0, "RPDO1 mapping: target torque"},
+  {0x1600, 0, 1, 2, 0, "RPDO1 mapping: 2 entries"},
+  {0x1400, 2, 1, 1, 0, "RPDO1 transmission type: synchronous"},
+  {0x1400, 1, 4, 0x00000200u, 1, "RPDO1 on"},
+  {0x1800, 1, 4, 0x80000180u, 1, "TPDO1 off"},
+  {0x1A00, 0, 1, 0, 0, "TPDO1 mapping cleared"},
+  {0x1A00, 1, 4, 0x60410010u, 0, "TPDO1 mapping: statusword"},
+  {0x1A00, 2, 4, 0x60640020u, 0, "TPDO1 mapping: position"},
+  {0x1A00, 0, 1, 2, 0, "TPDO1 mapping: 2 entries"},
+  {0x1800, 2, 1, 1, 0, "TPDO1 transmission type: every SYNC"},
+  {0x1800, 1, 4, 0x00000180u, 1, "TPDO1 on"},
+  {0x1801, 1, 4, 0x80000280u, 1, "TPDO2 off"},
+  {0x1A01, 0, 1, 0, 0, "TPDO2 mapping cleared"},
+  {0x1A01, 1, 4, 0x606C0020u, 0, "TPDO2 mapping: velocity"},
+  {0x1A01, 2, 4, 0x60770010u, 0, "TPDO2 mapping: torque"},
+  {0x1A01, 0, 1, 2, 0, "TPDO2 mapping: 2 entries"},
+  {0x1801, 2, 1, 1, 0, "TPDO2 transmission type: every SYNC"},
+  {0x1801, 1, 4, 0x00000280u, 1, "TPDO2 on"},
+  {0x1017, 0, 2, 100, 0, "heartbeat producer: 100 ms"},
+};
+#define SDO_COUNT ((int)(sizeof SDO_LIST / sizeof SDO_LIST[0]))
+
+static void sdo_request(const motor_config *cfg, int k, hf_can_frame *out)
+{
+  const cia_sdo *w = &SDO_LIST[k];
+  const uint32_t v = w->value + (w->plus_node ? cfg->node_id : 0u);
+  memset(out, 0, sizeof *out);
+  out->id = COB_SDO_RX + cfg->node_id;
+  out->len = 8;
+  out->data[0] = w->size == 1 ? 0x2F : w->size == 2 ? 0x2B : 0x23;   /* expedited, size given */
+  out->data[1] = (uint8_t)(w->index & 0xFF);
+  out->data[2] = (uint8_t)(w->index >> 8);
+  out->data[3] = w->sub;
+  for (int b = 0; b < 4; b++)
+    out->data[4 + b] = (uint8_t)(v >> (8 * b));
+}
+
+static void nmt(uint8_t command, const motor_config *cfg, hf_can_frame *out)
+{
+  memset(out, 0, sizeof *out);
+  out->id = COB_NMT;
+  out->len = 2;
+  out->data[0] = command;
+  out->data[1] = (uint8_t)cfg->node_id;
+}
+
+static double step_timeout(const motor_config *cfg)
+{
+  return cfg->step_timeout > 0.0 ? cfg->step_timeout : 0.1;
+}
+
+static int step_tries(const motor_config *cfg)
+{
+  return cfg->step_tries > 0 ? cfg->step_tries : 3;
+}
+
+/* Starts the bring-up: NMT pre-operational (where the PDO mapping may be
+ * written), and the state machine held at shutdown; poll sends the SDO
+ * writes, the NMT start and follows the enable sequence. */
 static int cia_enable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
-  if (max < 3)
+  if (max < 2)
     return MOT_E_SPACE;
   if (!node_ok(cfg))
     return MOT_E_CONFIG;
-  /* SDO expedited download, 1 byte: 0x6060 sub 0 = 10 (cyclic sync torque) */
-  memset(out, 0, 3 * sizeof *out);
-  out[0].id = COB_SDO_RX + cfg->node_id;
-  out[0].len = 8;
-  const uint8_t sdo[8] = {0x2F, 0x60, 0x60, 0x00, 10, 0, 0, 0};
-  memcpy(out[0].data, sdo, 8);
-  /* NMT start */
-  out[1].id = COB_NMT;
-  out[1].len = 2;
-  out[1].data[0] = 0x01;
-  out[1].data[1] = (uint8_t)cfg->node_id;
-  /* first step of the state machine: shutdown (-> ready to switch on) */
-  rpdo1(cfg, CW_SHUTDOWN, 0, &out[2]);
+  nmt(0x80, cfg, &out[0]);
+  rpdo1(cfg, CW_SHUTDOWN, 0, &out[1]);
   st->controlword = CW_SHUTDOWN;
   st->enable_requested = 1;
   st->mode_confirmed = 0;   /* until the SDO answer says so */
   st->sdo_abort = 0;
-  return 3;
+  st->bringup = MOT_BU_SDO;
+  st->bringup_sdo = 0;
+  st->bringup_tries = 0;
+  st->bringup_sent = -1.0;
+  st->bringup_started = -1.0;
+  st->sdo_answer = 0;
+  st->bringup_failed = MOT_BU_NONE;
+  return 2;
+}
+
+static int fail_step(motor_state *st)
+{
+  st->bringup_failed = st->bringup;
+  st->bringup = MOT_BU_FAILED;
+  return MOT_E_BRINGUP;
+}
+
+/* One cycle of the bring-up at `now` (see motor.h). Each step is a request
+ * and its answer: sent again after step_timeout, failed after step_tries;
+ * an SDO abort fails at once (the drive said no: retrying will not help). */
+static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can_frame *out,
+                    int max)
+{
+  if (!node_ok(cfg))
+    return MOT_E_CONFIG;
+  const double timeout = step_timeout(cfg);
+  for (int guard = 0; guard < 3; guard++) {
+    switch ((mot_bringup)st->bringup) {
+    case MOT_BU_NONE:
+    case MOT_BU_READY:
+      return 0;
+    case MOT_BU_FAILED:
+      return MOT_E_BRINGUP;
+    case MOT_BU_SDO:
+      if (st->bringup_sent >= 0.0 && st->sdo_answer < 0)
+        return fail_step(st);
+      if (st->bringup_sent >= 0.0 && st->sdo_answer > 0) {   /* confirmed: the next one */
+        st->bringup_sdo++;
+        st->bringup_tries = 0;
+        st->bringup_sent = -1.0;
+        if (st->bringup_sdo == SDO_COUNT)
+          st->bringup = MOT_BU_START;
+        continue;
+      }
+      if (st->bringup_sent >= 0.0 && now - st->bringup_sent < timeout)
+        return 0;   /* waiting for the answer */
+      if (st->bringup_tries >= step_tries(cfg))
+        return fail_step(st);
+      if (max < 1)
+        return MOT_E_SPACE;
+      sdo_request(cfg, st->bringup_sdo, out);
+      st->sdo_answer = 0;
+      st->bringup_sent = now;
+      st->bringup_tries++;
+      return 1;
+    case MOT_BU_START:
+      /* the first TPDO1 after NMT start says the drive is operational */
+      if (st->bringup_sent >= 0.0 && st->have_statusword && st->last_rx >= st->bringup_sent) {
+        st->bringup = MOT_BU_ENABLING;
+        st->bringup_started = now;
+        st->bringup_tries = 0;
+        continue;
+      }
+      if (st->bringup_sent >= 0.0 && now - st->bringup_sent < timeout)
+        return 0;
+      if (st->bringup_tries >= step_tries(cfg))
+        return fail_step(st);
+      if (max < 1)
+        return MOT_E_SPACE;
+      nmt(0x01, cfg, out);
+      st->bringup_sent = now;
+      st->bringup_tries++;
+      return 1;
+    case MOT_BU_ENABLING:
+      /* encode drives the controlword from the statusword, cycle by cycle */
+      if (st->have_statusword && MOT_Cia402State(st->statusword) == CIA_OPERATION_ENABLED) {
+        st->bringup = MOT_BU_READY;
+        return 0;
+      }
+      if (now - st->bringup_started > timeout * step_tries(cfg))
+        return fail_step(st);
+      return 0;
+    }
+  }
+  return 0;
+}
+
+static int cia_describe_bringup(const motor_config *cfg, const motor_state *st, char *buf,
+                                size_t len)
+{
+  const double ms = step_timeout(cfg) * 1e3;
+  const int tries = step_tries(cfg);
+  switch ((mot_bringup)st->bringup_failed) {
+  case MOT_BU_SDO: {
+    const int k = st->bringup_sdo < SDO_COUNT ? st->bringup_sdo : SDO_COUNT - 1;
+    const cia_sdo *w = &SDO_LIST[k];
+    if (st->sdo_answer < 0)
+      return snprintf(buf, len, "bring-up: SDO write 0x%04X:%02X (%s) refused, abort code "
+                      "0x%08X", w->index, w->sub, w->what, (unsigned)st->sdo_abort);
+    return snprintf(buf, len, "bring-up: SDO write 0x%04X:%02X (%s) not answered in %.0f ms, "
+                    "%d tries", w->index, w->sub, w->what, ms, tries);
+  }
+  case MOT_BU_START:
+    return snprintf(buf, len, "bring-up: NMT start: no TPDO1 in %.0f ms, %d tries", ms, tries);
+  case MOT_BU_ENABLING:
+    return snprintf(buf, len, "bring-up: enabling: statusword 0x%04X (%s), not operation "
+                    "enabled after %.0f ms", st->statusword,
+                    st->have_statusword ? MOT_Cia402StateName(MOT_Cia402State(st->statusword))
+                                        : "none received", ms * tries);
+  default:
+    return snprintf(buf, len, "bring-up: %s", MOT_BringupStepName(st->bringup));
+  }
 }
 
 static int cia_disable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
@@ -134,6 +318,7 @@ static int cia_disable(const motor_config *cfg, motor_state *st, hf_can_frame *o
   rpdo1(cfg, CW_SHUTDOWN, 0, out);   /* power stage off, drive stays ready */
   st->controlword = CW_SHUTDOWN;
   st->enable_requested = 0;
+  st->bringup = MOT_BU_NONE;
   return 1;
 }
 
@@ -166,6 +351,11 @@ static uint16_t next_controlword(motor_state *st)
   if (!st->enable_requested)
     return CW_SHUTDOWN;
   if (!st->have_statusword)
+    return CW_SHUTDOWN;
+  /* not a step of the enable sequence before the drive is configured and
+   * operational (a fault is still held, and reset only when asked) */
+  if (st->bringup != MOT_BU_ENABLING && st->bringup != MOT_BU_READY &&
+      MOT_Cia402State(st->statusword) != CIA_FAULT)
     return CW_SHUTDOWN;
   switch (MOT_Cia402State(st->statusword)) {
   case CIA_FAULT:
@@ -249,17 +439,21 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
     st->velocity = get_s32(&f->data[0]);
     st->torque = (int16_t)get_u16(&f->data[4]);
   } else if (id == COB_SDO_TX + n) {
-    /* the answer to the 0x6060 write: 0x60 confirms, 0x80 aborts (code in
-     * d4..d7); not process data: it says nothing of the drive's liveness */
+    /* the answer to the bring-up's pending write: 0x60 confirms, 0x80
+     * aborts (code in d4..d7); not process data: it says nothing of the
+     * drive's liveness */
     (void)now;
-    if (f->len == 8 && f->data[1] == 0x60 && f->data[2] == 0x60 && f->data[3] == 0x00) {
-      if (f->data[0] == 0x60) {
-        st->mode_confirmed = 1;
-        st->sdo_abort = 0;
-      } else if (f->data[0] == 0x80) {
-        st->mode_confirmed = 0;
-        st->sdo_abort = (uint32_t)get_s32(&f->data[4]);
-      }
+    if (f->len != 8)
+      return MOT_E_MALFORMED;
+    const uint16_t index = get_u16(&f->data[1]);
+    const uint8_t sub = f->data[3];
+    const int k = st->bringup_sdo;
+    if (st->bringup == MOT_BU_SDO && k < SDO_COUNT && index == SDO_LIST[k].index &&
+        sub == SDO_LIST[k].sub && (f->data[0] == 0x60 || f->data[0] == 0x80)) {
+      st->sdo_answer = f->data[0] == 0x60 ? 1 : -1;
+      st->sdo_abort = f->data[0] == 0x80 ? (uint32_t)get_s32(&f->data[4]) : 0u;
+      if (index == 0x6060)
+        st->mode_confirmed = f->data[0] == 0x60;
     }
     return 0;
   } else {
@@ -285,6 +479,8 @@ const motor_driver MOT_DRIVER_CIA402 = {
     .disable = cia_disable,         /* shutdown, torque 0 */
     .set_zero = cia_set_zero,       /* nothing: homing is drive-specific */
     .fault_reset = cia_fault_reset, /* one rising edge on bit 7, next encode */
+    .poll = cia_poll,               /* pre-op, 23 SDO writes, NMT start, enable sequence */
+    .describe_bringup = cia_describe_bringup,
     .max_torque = cia_max_torque,   /* int16 per-mille of 0x6076 */
     .encode = cia_encode,           /* RPDO1: controlword + target torque */
     .decode = cia_decode,           /* TPDO1/2, heartbeat, SDO answers */

@@ -178,6 +178,8 @@ const motor_driver MOT_DRIVER_MIT = {
     .set_zero = mit_set_zero,       /* FD, then FE */
     .fault_reset = mit_fault_reset, /* FC again (an operator's CLEAR_FAULT) */
     .max_torque = mit_max_torque,   /* the command's torque range */
+    .poll = NULL,                   /* no bring-up: ready once in motor mode */
+    .describe_bringup = NULL,
     .encode = mit_encode,           /* the 8-byte command */
     .decode = mit_decode,           /* the 6- or 8-byte reply from the master id */
 };

@@ -19,6 +19,20 @@ void MOT_InitState(motor_state *st)
   memset(st, 0, sizeof *st);
   st->last_rx = -1.0;
   st->last_heartbeat = -1.0;
+  st->bringup_sent = -1.0;
+}
+
+const char *MOT_BringupStepName(int step)
+{
+  switch ((mot_bringup)step) {
+  case MOT_BU_NONE: return "not enabled";
+  case MOT_BU_SDO: return "configuration (SDO)";
+  case MOT_BU_START: return "NMT start";
+  case MOT_BU_ENABLING: return "enabling";
+  case MOT_BU_READY: return "ready";
+  case MOT_BU_FAILED: return "failed";
+  }
+  return "?";
 }
 
 double MOT_Age(const motor_state *st, double now)

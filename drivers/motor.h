@@ -10,6 +10,7 @@
 #ifndef HEXFORCE_DRIVERS_MOTOR_H
 #define HEXFORCE_DRIVERS_MOTOR_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #include "drivers/can_frame.h"
@@ -19,6 +20,8 @@
 #define MOT_E_NOT_MINE -3     /* the frame is not this motor's reply */
 #define MOT_E_MALFORMED -4    /* the frame is this motor's but cannot be decoded */
 #define MOT_E_CONFIG -5       /* the motor configuration is unusable */
+#define MOT_E_BRINGUP -6      /* the drive's bring-up failed (motor_state.bringup_failed says
+                               * which step; sdo_abort the drive's abort code, if any) */
 
 /* Ranges of the MIT-mode (mini-cheetah) fields; drives differ, so they come
  * from the configuration (AK80-9 is built in). */
@@ -40,6 +43,8 @@ typedef struct {
   mit_ranges mit;          /* MIT: field ranges */
   double rated_torque;     /* CiA 402: 0x6076, N m (target torque is per-mille of it) */
   double counts_per_rad;   /* CiA 402: position counts per radian at the motor */
+  double step_timeout;     /* CiA 402 bring-up: s to wait for each step's answer (0: 0.1) */
+  int step_tries;          /* ... and tries per step before it fails (0: 3) */
 } motor_config;
 
 typedef struct {
@@ -81,10 +86,31 @@ typedef struct {
   uint8_t nmt_state;         /* last heartbeat: 0x05 operational, 0x7F pre-op, 0x04 stopped */
   int mode_confirmed;        /* CiA 402: the drive acknowledged 0x6060 = 10 (SDO) */
   uint32_t sdo_abort;        /* CiA 402: abort code of a refused SDO, 0 if none */
+  /* CiA 402 bring-up (poll): the step, the SDO write it is at, its tries */
+  int bringup;               /* mot_bringup */
+  int bringup_sdo;           /* index into the driver's SDO list */
+  int bringup_tries;
+  double bringup_sent;       /* when the step's last request went out; < 0 none */
+  double bringup_started;    /* when the step began */
+  int sdo_answer;            /* for the pending SDO: 0 none yet, 1 confirmed, -1 aborted */
+  int bringup_failed;        /* mot_bringup step that failed (MOT_BU_FAILED) */
   int32_t position;          /* CiA 402 raw 0x6064 / 0x606C / 0x6077, last received */
   int32_t velocity;
   int16_t torque;
 } motor_state;
+
+/* The bring-up steps of a drive that has one (CiA 402). */
+typedef enum {
+  MOT_BU_NONE = 0,     /* not enabled */
+  MOT_BU_SDO,          /* pre-operational; SDO writes one by one (mode, PDO mapping,
+                        * transmission types, heartbeat), each confirmed */
+  MOT_BU_START,        /* NMT start sent; waiting for the first TPDO1 */
+  MOT_BU_ENABLING,     /* the controlword sequence; waiting for operation enabled */
+  MOT_BU_READY,        /* operation enabled: torque follows the setpoints */
+  MOT_BU_FAILED        /* a step ran out of time or tries, or an SDO was refused */
+} mot_bringup;
+
+const char *MOT_BringupStepName(int step);
 
 void MOT_InitState(motor_state *st);
 
@@ -113,6 +139,13 @@ typedef struct motor_driver {
    * carries one rising edge on controlword bit 7 (0 frames now); MIT: enter
    * motor mode again (1 frame) */
   int (*fault_reset)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
+  /* the bring-up, once per cycle after enable (NULL: the protocol has none,
+   * the drive is ready once enabled): frames to send now (requests, retries),
+   * MOT_E_BRINGUP once a step failed (it stays failed until enable again) */
+  int (*poll)(const motor_config *cfg, motor_state *st, double now, hf_can_frame *out, int max);
+  /* what the failed bring-up step was, as a phrase ("SDO write 0x1A00:01
+   * (TPDO1 mapping) refused, abort code 0x06020000"); NULL with poll NULL */
+  int (*describe_bringup)(const motor_config *cfg, const motor_state *st, char *buf, size_t len);
   /* one cycle's setpoint; *clamped (may be NULL) gets MOT_CLAMP_* bits */
   int (*encode)(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
                 hf_can_frame *out, int max, unsigned *clamped);

@@ -687,6 +687,98 @@ static int cia_controlword(int mm)
   return cw;
 }
 
+/* Frames with id `id` whose first byte is `d0` and second is motor m's
+ * node id (NMT commands) in this tick's output. */
+static int frames_to_data(int m, uint32_t id, int d0)
+{
+  const int bus = map.motors[m].bus;
+  int n = 0;
+  for (int k = 0; k < out.nframes[bus]; k++)
+    n += out.frames[bus][k].id == id && out.frames[bus][k].data[0] == d0 &&
+         out.frames[bus][k].data[1] == map.motors[m].motor.node_id;
+  return n;
+}
+
+/* A tick with CiA 402 drives that confirm every SDO write of this tick
+ * (motor `refuse` gets abort code 0x06040041 instead; -1: none). */
+static int cia_refuse = -1;
+static void cia_tick(double now)
+{
+  CTL_Tick(&ctl, now, NULL, &out);
+  for (int mm = 0; mm < JM_MOTORS; mm++) {
+    const int bus = map.motors[mm].bus;
+    const uint32_t node = map.motors[mm].motor.node_id;
+    for (int k = 0; k < out.nframes[bus]; k++) {
+      const hf_can_frame *f = &out.frames[bus][k];
+      if (f->id != 0x600 + node)
+        continue;
+      hf_can_frame a = {0x580 + node, 8, {0x60, f->data[1], f->data[2], f->data[3], 0, 0, 0, 0}};
+      if (mm == cia_refuse) {
+        a.data[0] = 0x80;
+        a.data[4] = 0x41;
+        a.data[5] = 0x00;
+        a.data[6] = 0x04;
+        a.data[7] = 0x06;
+      }
+      ck_assert_int_eq(CTL_Feedback(&ctl, bus, &a, now), mm);
+    }
+  }
+}
+
+/* A CiA 402 bring-up step that fails is a motor fault naming the step and
+ * the abort code; it holds SAFE (auto_recover does not cover it) until a
+ * signed CLEAR_FAULT, which brings the drive up again. */
+START_TEST(cia402_bringup_failure_is_a_fault)
+{
+  char err[256];
+  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
+                                  err, sizeof err) == 0, "%s", err);
+  set.auto_recover = 1;
+  start(0);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  cia_refuse = 3;
+  for (int k = 0; k < 80; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    cia_tick(now);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 25 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, 0x0027, now);
+    }
+  }
+  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_BRINGUP);
+  char text[300];
+  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
+  ck_assert_msg(strstr(text, "motor 3 (leg 2 hip yaw, can1) bring-up: SDO write 0x6060:00 (modes "
+                             "of operation: cyclic synchronous torque) refused, abort code "
+                             "0x06040041") != NULL, "%s", text);
+  /* the drive is fixed; CLEAR_FAULT brings it up again */
+  cia_refuse = -1;
+  send_command(SAF_CMD_CLEAR_FAULT, "drive reconfigured", now);
+  int preop = 0;
+  for (int k = 0; k < 60; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    cia_tick(now);
+    preop += frames_to_data(3, 0x000, 0x80);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 25 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, 0x0027, now);
+    }
+  }
+  ck_assert_int_eq(preop, 1);
+  ck_assert_int_eq(ctl.motors[3].bringup, MOT_BU_READY);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 START_TEST(cia402_liveness_and_fault_latch)
 {
   char err[256];
@@ -702,7 +794,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    cia_tick(now);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       if (k % 50 == 0)
         cia_heartbeat(mm, 0x05, now);
@@ -719,7 +811,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   for (int k = 0; k < 100; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    cia_tick(now);
     if (k > 40)
       ck_assert_int_eq(cia_controlword(2) & 0x80, 0);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
@@ -739,7 +831,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   for (int k = 0; k < 40; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    cia_tick(now);
     const int cw = cia_controlword(2);
     resets += cw >= 0 && (cw & 0x80);
     for (int mm = 0; mm < JM_MOTORS; mm++)
@@ -754,7 +846,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   for (int k = 0; k < 250; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    cia_tick(now);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       cia_tpdo(mm, 0x0027, now);
       if (k % 25 == 0 && mm != 9)
@@ -764,23 +856,28 @@ START_TEST(cia402_liveness_and_fault_latch)
   ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
   ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 10);
   ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_HEARTBEAT);
-  /* 5. motor 11 reboots (pre-operational heartbeat): a fault, and its
-   * enable frames (the mode SDO) are sent again */
-  int sdo = 0;
-  for (int k = 0; k < 30; k++, now += 1 / RATE) {
+  /* 5. motor 11 reboots (a pre-operational heartbeat once ready): a fault,
+   * and it is brought up again (NMT pre-operational, the SDO writes), once */
+  int preop = 0, sdo = 0, rebooted = 0;
+  for (int k = 0; k < 80; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    cia_tick(now);
+    preop += frames_to_data(11, 0x000, 0x80);
     sdo += frames_to(11, 0x600 + map.motors[11].motor.node_id, -1);
+    rebooted |= ctl.fault_detail[SAF_F_MOTOR].code == CTL_MF_REBOOTED &&
+                (ctl.safety.faults & 1u << SAF_F_MOTOR);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       cia_tpdo(mm, 0x0027, now);
       if (k % 10 == 0)
-        cia_heartbeat(mm, mm == 11 && k >= 10 ? 0x7F : 0x05, now);
+        cia_heartbeat(mm, mm == 11 && k == 10 ? 0x7F : 0x05, now);
     }
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_REBOOTED);
-  ck_assert_int_eq(sdo, 2);   /* once per pre-operational heartbeat (k = 10, 20) */
+  ck_assert(rebooted);
+  ck_assert_int_eq(preop, 1);
+  ck_assert_int_eq(sdo, 23);
+  ck_assert_int_eq(ctl.motors[11].bringup, MOT_BU_READY);
+  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);   /* auto_recover, once brought up */
   CTL_Finalise(&ctl);
 }
 END_TEST
@@ -1088,6 +1185,7 @@ int main(void)
   tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
+  tcase_add_test(tc, cia402_bringup_failure_is_a_fault);
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
   tcase_add_test(tc, lcm_memq_into_controller);

@@ -274,6 +274,156 @@ static hf_can_frame tpdo1(uint32_t node, uint16_t sw, int32_t pos)
   return f;
 }
 
+/* The bring-up through poll at 2 ms a cycle against a scripted drive that
+ * answers every SDO write (abort code `abort` for the `refuse`th one, none
+ * for the `lose`th once, or every time from it on if lose_always), enters
+ * operational on NMT start and then sends a TPDO1 a cycle. Checks every
+ * write against what the driver must configure. Returns 0 once enabling,
+ * or MOT_E_BRINGUP; *writes (may be NULL) gets the SDO writes seen. */
+static int bring_up_ex(const motor_config *c, motor_state *st, scripted_drive *d, int refuse,
+                       uint32_t abort, int lose, int lose_always, int *writes)
+{
+  hf_can_frame f[8];
+  motor_feedback fb;
+  ck_assert_int_eq(MOT_DRIVER_CIA402.enable(c, st, f, 8), 2);
+  ck_assert(f[0].id == 0 && f[0].data[0] == 0x80 && f[0].data[1] == c->node_id);   /* pre-op */
+  ck_assert(f[1].id == 0x200 + c->node_id && f[1].data[0] == 0x06);   /* shutdown */
+  int operational = 0, seen = 0, lost = 0;
+  for (int cycle = 0; cycle < 400; cycle++) {
+    const double now = 0.002 * cycle;
+    const int n = MOT_DRIVER_CIA402.poll(c, st, now, f, 8);
+    if (n == MOT_E_BRINGUP) {
+      if (writes)
+        *writes = seen;
+      return n;
+    }
+    ck_assert_int_ge(n, 0);
+    for (int k = 0; k < n; k++) {
+      if (f[k].id == 0 && f[k].data[0] == 0x01) {   /* NMT start */
+        ck_assert_uint_eq(f[k].data[1], c->node_id);
+        operational = 1;
+        continue;
+      }
+      ck_assert_uint_eq(f[k].id, 0x600 + c->node_id);
+      const uint16_t index = (uint16_t)(f[k].data[1] | f[k].data[2] << 8);
+      const uint32_t v = (uint32_t)f[k].data[4] | (uint32_t)f[k].data[5] << 8 |
+                         (uint32_t)f[k].data[6] << 16 | (uint32_t)f[k].data[7] << 24;
+      /* the mapping this driver reads: TPDO1 = statusword, position */
+      if (index == 0x1A00 && f[k].data[3] == 1)
+        ck_assert_uint_eq(v, 0x60410010u);
+      if (index == 0x1A00 && f[k].data[3] == 2)
+        ck_assert_uint_eq(v, 0x60640020u);
+      if (index == 0x1800 && f[k].data[3] == 2)
+        ck_assert_uint_eq(v, 1u);   /* every SYNC */
+      if (index == 0x1800 && f[k].data[3] == 1 && !(v & 0x80000000u))
+        ck_assert_uint_eq(v, 0x180u + c->node_id);
+      if (index == 0x6060)
+        ck_assert(f[k].data[0] == 0x2F && v == 10);
+      seen++;
+      if ((lose == seen && !lost) || (lose_always && seen >= lose)) {
+        lost = 1;
+        continue;
+      }
+      hf_can_frame ans = {0x580 + c->node_id, 8, {0x60, f[k].data[1], f[k].data[2], f[k].data[3],
+                                                  0, 0, 0, 0}};
+      if (refuse == seen) {
+        ans.data[0] = 0x80;
+        for (int b = 0; b < 4; b++)
+          ans.data[4 + b] = (uint8_t)(abort >> (8 * b));
+      }
+      ck_assert_int_eq(MOT_DRIVER_CIA402.decode(c, st, &ans, now, &fb), 0);
+    }
+    if (operational) {
+      hf_can_frame t = tpdo1(c->node_id, d->sw, 0);
+      MOT_DRIVER_CIA402.decode(c, st, &t, now + 0.001, &fb);
+    }
+    if (st->bringup == MOT_BU_ENABLING) {
+      if (writes)
+        *writes = seen;
+      return 0;
+    }
+  }
+  return -99;
+}
+
+static int bring_up(const motor_config *c, motor_state *st, scripted_drive *d, int refuse,
+                    uint32_t abort, int *writes)
+{
+  return bring_up_ex(c, st, d, refuse, abort, -1, 0, writes);
+}
+
+/* Every step of the bring-up has a timeout and a retry budget, and its
+ * failure is named with the SDO abort code (issue 11). */
+START_TEST(cia402_bringup_failures)
+{
+  motor_config c;
+  memset(&c, 0, sizeof c);
+  c.node_id = 7;
+  c.rated_torque = 2.0;
+  c.counts_per_rad = 1000.0;
+  motor_state st;
+  scripted_drive d = {0x0240, 0};
+  char why[200];
+  int writes = 0;
+  /* all answered: 23 writes, then NMT start */
+  MOT_InitState(&st);
+  ck_assert_int_eq(bring_up(&c, &st, &d, 0, 0, &writes), 0);
+  ck_assert_int_eq(writes, 23);
+  /* one answer lost: the write goes again after the timeout, and it goes on */
+  MOT_InitState(&st);
+  ck_assert_int_eq(bring_up_ex(&c, &st, &d, 0, 0, 5, 0, &writes), 0);
+  ck_assert_int_eq(writes, 24);
+  /* the 11th write refused (0x06040041: object cannot be mapped): failed at
+   * once, named with the index and the code; the enable sequence never starts */
+  MOT_InitState(&st);
+  ck_assert_int_eq(bring_up(&c, &st, &d, 11, 0x06040041u, &writes), MOT_E_BRINGUP);
+  ck_assert_int_eq(writes, 11);
+  ck_assert_int_eq(st.bringup, MOT_BU_FAILED);
+  MOT_DRIVER_CIA402.describe_bringup(&c, &st, why, sizeof why);
+  ck_assert_msg(strstr(why, "SDO write 0x1A00:01 (TPDO1 mapping: statusword) refused, abort code "
+                            "0x06040041") != NULL, "%s", why);
+  hf_can_frame f[4];
+  const motor_setpoint sp = {0, 0, 0, 0, 1.0};
+  hf_can_frame t = tpdo1(7, 0x0221, 0);
+  motor_feedback fb;
+  MOT_DRIVER_CIA402.decode(&c, &st, &t, 9.0, &fb);
+  MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+  ck_assert(f[0].data[0] == 0x06 && f[0].data[2] == 0 && f[0].data[3] == 0);   /* held, no torque */
+  /* no answer at all from the 3rd write on: three tries, then named */
+  MOT_InitState(&st);
+  ck_assert_int_eq(bring_up_ex(&c, &st, &d, 0, 0, 3, 1, &writes), MOT_E_BRINGUP);
+  ck_assert_int_eq(writes, 5);   /* the 3rd, tried three times */
+  MOT_DRIVER_CIA402.describe_bringup(&c, &st, why, sizeof why);
+  ck_assert_msg(strstr(why, "SDO write 0x1600:00 (RPDO1 mapping cleared) not answered in 100 ms, "
+                            "3 tries") != NULL, "%s", why);
+  /* the budget comes from the configuration */
+  c.step_timeout = 0.02;
+  c.step_tries = 5;
+  MOT_InitState(&st);
+  ck_assert_int_eq(bring_up_ex(&c, &st, &d, 0, 0, 1, 1, &writes), MOT_E_BRINGUP);
+  ck_assert_int_eq(writes, 5);
+  /* enabling that stalls (the drive never leaves switch on disabled) */
+  c.step_timeout = 0.1;
+  c.step_tries = 3;
+  MOT_InitState(&st);
+  scripted_drive stuck = {0x0240, 0};
+  ck_assert_int_eq(bring_up(&c, &st, &stuck, 0, 0, NULL), 0);
+  int r = 0;
+  for (int cycle = 0; cycle < 400 && r == 0; cycle++) {
+    hf_can_frame s2 = tpdo1(7, 0x0240, 0);
+    MOT_DRIVER_CIA402.decode(&c, &st, &s2, 2.0 + 0.002 * cycle, &fb);
+    r = MOT_DRIVER_CIA402.poll(&c, &st, 2.0 + 0.002 * cycle, f, 4);
+    MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+  }
+  ck_assert_int_eq(r, MOT_E_BRINGUP);
+  MOT_DRIVER_CIA402.describe_bringup(&c, &st, why, sizeof why);
+  ck_assert_msg(strstr(why, "enabling: statusword 0x0240 (switch on disabled)") != NULL, "%s", why);
+  /* enable again starts over */
+  ck_assert_int_eq(MOT_DRIVER_CIA402.enable(&c, &st, f, 4), 2);
+  ck_assert_int_eq(st.bringup, MOT_BU_SDO);
+}
+END_TEST
+
 START_TEST(cia402_state_machine)
 {
   motor_config c;
@@ -285,34 +435,20 @@ START_TEST(cia402_state_machine)
   MOT_InitState(&st);
   hf_can_frame f[4];
   motor_feedback fb;
-  const motor_setpoint sp0 = {0, 0, 0, 0, 0};
-  ck_assert_int_eq(MOT_DRIVER_CIA402.enable(&c, &st, f, 4), 3);
-  ck_assert_uint_eq(f[0].id, 0x605);   /* SDO 0x6060 = 10 */
-  ck_assert(f[0].data[0] == 0x2F && f[0].data[1] == 0x60 && f[0].data[2] == 0x60 && f[0].data[4] == 10);
-  ck_assert(f[1].id == 0 && f[1].data[0] == 0x01 && f[1].data[1] == 5);   /* NMT start */
-  ck_assert(f[2].id == 0x205 && f[2].data[0] == 0x06);                     /* shutdown */
   scripted_drive d = {0x0240, 0};
-  /* the drive confirms the mode write; before that, no switch on */
-  hf_can_frame abort_ = {0x585, 8, {0x80, 0x60, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06}};
-  hf_can_frame ack = {0x585, 8, {0x60, 0x60, 0x60, 0x00, 0, 0, 0, 0}};
-  {
-    hf_can_frame t = tpdo1(5, 0x0221, 0);   /* ready to switch on */
-    MOT_DRIVER_CIA402.decode(&c, &st, &abort_, 0.0, &fb);
-    ck_assert_uint_eq(st.sdo_abort, 0x06090030u);
-    MOT_DRIVER_CIA402.decode(&c, &st, &t, 0.0, &fb);
-    MOT_DRIVER_CIA402.encode(&c, &st, &sp0, f, 4, NULL);
-    ck_assert_int_eq(f[0].data[0], 0x06);   /* stays at shutdown */
-    MOT_DRIVER_CIA402.decode(&c, &st, &ack, 0.0, &fb);
-    ck_assert(st.mode_confirmed && st.sdo_abort == 0);
-  }
+  /* the bring-up: pre-operational, the SDO writes one by one, NMT start */
+  ck_assert_int_eq(bring_up(&c, &st, &d, 0, -1, NULL), 0);
+  ck_assert(st.mode_confirmed && st.sdo_abort == 0);
+  ck_assert_int_eq(st.bringup, MOT_BU_ENABLING);
   const motor_setpoint sp = {0, 0, 0, 0, 1.0};   /* 1 N m = 500 per-mille */
   int16_t torque = 0;
-  uint16_t cw = (uint16_t)(f[2].data[0] | f[2].data[1] << 8);   /* enable's shutdown */
+  uint16_t cw = 0x06;
   int steps = 0;
   for (; steps < 10; steps++) {
     drive_step(&d, cw);
     hf_can_frame t = tpdo1(5, d.sw, 1234);
-    ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &t, 0.001 * steps, &fb), 1);
+    ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &t, 0.1 + 0.001 * steps, &fb), 1);
+    ck_assert_int_ge(MOT_DRIVER_CIA402.poll(&c, &st, 0.1 + 0.001 * steps, f, 4), 0);
     ck_assert_int_eq(MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL), 1);
     cw = (uint16_t)(f[0].data[0] | f[0].data[1] << 8);
     torque = (int16_t)(f[0].data[2] | f[0].data[3] << 8);
@@ -323,6 +459,8 @@ START_TEST(cia402_state_machine)
   ck_assert_int_eq(MOT_Cia402State(d.sw), CIA_OPERATION_ENABLED);
   ck_assert_int_le(steps, 4);
   ck_assert_int_eq(torque, 500);
+  MOT_DRIVER_CIA402.poll(&c, &st, 0.12, f, 4);
+  ck_assert_int_eq(st.bringup, MOT_BU_READY);
   ck_assert_double_eq_tol(fb.q, 1.234, 1e-12);
   /* the drive faults: the fault latches (bit 7 stays low, torque 0, for as
    * long as it lasts), until fault_reset asks for one rising edge on bit 7;
@@ -396,6 +534,7 @@ int main(void)
   tcase_add_test(tc, mit_round_trip_within_one_step);
   tcase_add_test(tc, mit_decode_filters);
   tcase_add_test(tc, cia402_state_machine);
+  tcase_add_test(tc, cia402_bringup_failures);
   tcase_add_test(tc, candump_lines);
   tcase_add_test(tc, bus_budget_figures);
   suite_add_tcase(s, tc);

@@ -69,7 +69,8 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
     text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
         # heartbeats: the emulator's 10 Hz ones stall with the guest (290 ms seen)
-        text += "  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 1000\n"
+        text += ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 1000\n"
+                 "  bringup_timeout_ms: 1000\n")
     open(path, "w").write(text + extra)
     return path
 

@@ -278,6 +278,11 @@ int main(int argc, char **argv)
       unsigned clamped = 0;
       if (strcmp(cmd, "enable") == 0) {
         n = m->driver->enable(&m->motor, &s.state[k], out, 4);
+        if (n >= 0 && m->driver->poll)
+          fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: only the bring-up's first step "
+                          "(its SDO writes, NMT start and enable sequence need the drive's "
+                          "answers, cycle by cycle: hexforced does them)\n", k / 3 + 1, k % 3 + 1,
+                  m->driver->name);
       } else if (strcmp(cmd, "disable") == 0) {
         n = m->driver->disable(&m->motor, &s.state[k], out, 4);
       } else if (strcmp(cmd, "zero") == 0) {
