@@ -423,7 +423,6 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
 {
   int n = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
-    double v;
     const jm_motor *jm = &c->map.motors[m];
     if (c->motors_enabled && c->motors[m].bringup == MOT_BU_FAILED) {   /* bring it up again */
       add_frames(c, out, jm->bus, jm->driver->enable(&jm->motor, &c->motors[m],
@@ -431,7 +430,9 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
       n++;
       continue;
     }
-    if (!(c->drive_latched & 1u << m) && !drive_fault(c, m, &v))
+    /* latched only: a drive whose reset is on its way (its last report
+     * predates it) is not reset twice by a repeated command */
+    if (!(c->drive_latched & 1u << m))
       continue;
     add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
                                                         slot(out, jm->bus), room(out, jm->bus)));
