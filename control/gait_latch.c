@@ -15,8 +15,9 @@ void GL_Init(gl_latch *gl)
 static hf_leg_mode previous_mode(const gl_latch *gl, const fd_problem *problem, int j,
                                  int turning)
 {
-  if (turning & 1 << j)
-    return HF_MODE_STANCE;          /* it carried load until now */
+  if (turning & 1 << j)   /* it carried load until now, unless it was in the air */
+    return gl->have_history && gl->last_mode[j] == HF_MODE_SWING ? HF_MODE_SWING
+                                                                  : HF_MODE_STANCE;
   const hf_leg_mode now = problem->mode[j];
   if (now == HF_MODE_STANCE && gl->have_history && gl->last_mode[j] != HF_MODE_STANCE)
     return HF_MODE_SWING;           /* it has just landed: it carried nothing yet */

@@ -172,7 +172,7 @@ void CTL_RestoreEstop(controller *c)
 
 /* Records the latch the command leaves and the counter, before it acts.
  * Returns 0, or -1 if it could not (counted). */
-static int persist_command(controller *c, saf_command cmd)
+static int persist_command(controller *c, saf_command cmd, double now)
 {
   if (!c->persist)
     return 0;
@@ -182,6 +182,14 @@ static int persist_command(controller *c, saf_command cmd)
   else if (cmd == SAF_CMD_CLEAR_FAULT && c->safety.state == SAF_ESTOP &&
            c->pending_command != SAF_CMD_ESTOP)
     estop = 0;
+  /* the write (an fsync) costs the loop a few ms: made only when it says
+   * something a restart needs. An ESTOP, always; a signed command, when it
+   * changes the latch or its counter is ahead of our wall clock (any later
+   * start's floor, its wall clock then, already covers a counter behind it) */
+  const double wall_us = (now + c->wall_minus_mono) * 1e6;
+  if (cmd != SAF_CMD_ESTOP && estop == c->persisted_estop && c->have_wall &&
+      (double)c->last_counter <= wall_us)
+    return 0;
   if (c->persist(c->persist_ctx, estop, c->last_counter) != 0) {
     c->persist_failures++;
     return -1;
@@ -190,9 +198,13 @@ static int persist_command(controller *c, saf_command cmd)
   return 0;
 }
 
+/* Which of two commands in one gap between ticks acts: ESTOP over all;
+ * CLEAR_FAULT over ENABLE and DISABLE (an ENABLE right behind it would be
+ * refused in ESTOP anyway, and must not leave the state file saying the
+ * latch is cleared while it is not). */
 static int command_rank(saf_command cmd)
 {
-  return cmd == SAF_CMD_ESTOP ? 2 : cmd == SAF_CMD_NONE ? 0 : 1;
+  return cmd == SAF_CMD_ESTOP ? 3 : cmd == SAF_CMD_CLEAR_FAULT ? 2 : cmd == SAF_CMD_NONE ? 0 : 1;
 }
 
 void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter)
@@ -260,7 +272,7 @@ int CTL_Command(controller *c, const void *data, int len, double now)
     } else if (!c->set.allow_unauthenticated) {
       verdict = CAU_UNSIGNED;
     }
-    if (verdict == CAU_OK && persist_command(c, (saf_command)cmd) != 0) {
+    if (verdict == CAU_OK && persist_command(c, (saf_command)cmd, now) != 0) {
       verdict = CAU_NOT_PERSISTED;
       c->last_counter = prior_counter;
     }
@@ -281,7 +293,7 @@ int CTL_Command(controller *c, const void *data, int len, double now)
     }
   }
   /* an e-stop is recorded before it acts; it acts whatever the disk says */
-  if (cmd == SAF_CMD_ESTOP && persist_command(c, SAF_CMD_ESTOP) != 0) {
+  if (cmd == SAF_CMD_ESTOP && persist_command(c, SAF_CMD_ESTOP, now) != 0) {
     e = push_event(c, CTL_EV_PERSIST_FAILED);
     if (e)
       e->command = SAF_CMD_ESTOP;
@@ -424,25 +436,46 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
   int n = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &c->map.motors[m];
-    if (c->motors_enabled && c->motors[m].bringup == MOT_BU_FAILED) {   /* bring it up again */
-      add_frames(c, out, jm->bus, jm->driver->enable(&jm->motor, &c->motors[m],
-                                                     slot(out, jm->bus), room(out, jm->bus)));
-      n++;
-      continue;
-    }
+    int reset = 0;
     /* latched only: a drive whose reset is on its way (its last report
      * predates it) is not reset twice by a repeated command */
-    if (!(c->drive_latched & 1u << m))
-      continue;
-    add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
-                                                        slot(out, jm->bus), room(out, jm->bus)));
-    c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
-    c->feedback[m].error = 0;
-    c->reset_time[m] = now;
-    n++;
+    if (c->drive_latched & 1u << m) {
+      add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
+                                                          slot(out, jm->bus), room(out, jm->bus)));
+      c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
+      c->feedback[m].error = 0;
+      c->reset_time[m] = now;
+      reset = 1;
+    }
+    /* a failed bring-up starts again (a drive in fault keeps the reset
+     * asked above: it goes out once the drive is operational) */
+    if (c->motors_enabled && c->motors[m].bringup == MOT_BU_FAILED) {
+      add_frames(c, out, jm->bus, jm->driver->enable(&jm->motor, &c->motors[m],
+                                                     slot(out, jm->bus), room(out, jm->bus)));
+      if (c->reset_time[m] < now && reset)
+        c->reset_time[m] = now;
+      reset = 1;
+    }
+    n += reset;
   }
   c->drive_latched = 0;
   return n;
+}
+
+/* One SYNC on every bus with drives that apply process data on SYNC (CiA
+ * 402 synchronous RPDOs), after the cycle's frames: without it a drive
+ * never applies them, a disable included. */
+static void sync_buses(const controller *c, ctl_output *out)
+{
+  for (int b = 0; b < c->map.nbus; b++) {
+    int synchronous = 0;
+    for (int m = 0; m < JM_MOTORS; m++)
+      synchronous |= c->map.motors[m].bus == b && c->map.motors[m].driver->synchronous;
+    if (synchronous && room(out, b) > 0) {
+      MOT_Cia402Sync(slot(out, b));
+      out->nframes[b]++;
+    }
+  }
 }
 
 static void disable_all(controller *c, double now, ctl_output *out)
@@ -452,6 +485,7 @@ static void disable_all(controller *c, double now, ctl_output *out)
     add_frames(c, out, jm->bus,
                jm->driver->disable(&jm->motor, &c->motors[m], slot(out, jm->bus), room(out, jm->bus)));
   }
+  sync_buses(c, out);   /* the disable RPDOs take effect at the SYNC */
   c->motors_enabled = 0;
   c->last_disable_time = now;
 }
@@ -558,16 +592,7 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
     c->sent[m] = js;
     c->clamped[m] = clamp;
   }
-  /* CiA 402 cyclic synchronous mode: one SYNC per bus after its RPDOs */
-  for (int b = 0; b < c->map.nbus; b++) {
-    int cia = 0;
-    for (int m = 0; m < JM_MOTORS; m++)
-      cia |= c->map.motors[m].bus == b && c->map.motors[m].driver == &MOT_DRIVER_CIA402;
-    if (cia && room(out, b) > 0) {
-      MOT_Cia402Sync(slot(out, b));
-      out->nframes[b]++;
-    }
-  }
+  sync_buses(c, out);
 }
 
 /* The torque each drive adds to a loaded leg's feed-forward: the stance
@@ -646,8 +671,15 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
   for (int m = 0; m < JM_MOTORS; m++) {
     double v;
     const int df = drive_fault(c, m, &v);
-    if (df && c->reset_time[m] >= 0.0 && c->motors[m].last_rx <= c->reset_time[m]) {
-      if (after_reset < 0) {   /* reported before the reset went out: active, not latched */
+    /* the reset acts at the drive's next cycle after it is sent (a reset
+     * waiting for the drive to be operational is not sent yet): a report
+     * sampled before that (process data received within 1.5 periods of the
+     * sending) is active, not latched again */
+    if (c->motors[m].fault_reset_request)
+      c->reset_time[m] = now;
+    if (df && c->reset_time[m] >= 0.0 &&
+        c->motors[m].last_rx <= c->reset_time[m] + 1.5 / c->set.rate_hz) {
+      if (after_reset < 0) {
         after_reset = m;
         after_reset_value = v;
       }
@@ -682,7 +714,13 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
     }
   }
   for (int m = 0; m < JM_MOTORS && !code && live_check; m++) {
-    if (!c->map.motors[m].driver->heartbeats || bringing_up(c, m))
+    if (!c->map.motors[m].driver->heartbeats)
+      continue;
+    if (c->rebooted[m]) {   /* until its new bring-up is done */
+      code = CTL_MF_REBOOTED; motor = m; value = c->motors[m].nmt_state;
+      break;
+    }
+    if (bringing_up(c, m))
       continue;
     const double a = MOT_HeartbeatAge(&c->motors[m], now);
     /* one timeout of grace from the end of its bring-up, which sets the
@@ -690,8 +728,6 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
     if (c->set.heartbeat_timeout_s > 0.0 && c->nmt_operational[m] &&
         now - c->ready_time[m] > c->set.heartbeat_timeout_s && a > c->set.heartbeat_timeout_s) {
       code = CTL_MF_HEARTBEAT; motor = m; value = isfinite(a) ? a : -1.0;
-    } else if (c->rebooted[m]) {
-      code = CTL_MF_REBOOTED; motor = m; value = c->motors[m].nmt_state;
     }
   }
   if (!code && after_reset >= 0) {

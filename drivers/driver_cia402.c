@@ -319,6 +319,7 @@ static int cia_disable(const motor_config *cfg, motor_state *st, hf_can_frame *o
   st->controlword = CW_SHUTDOWN;
   st->enable_requested = 0;
   st->bringup = MOT_BU_NONE;
+  st->fault_reset_request = 0;
   return 1;
 }
 
@@ -354,14 +355,20 @@ static uint16_t next_controlword(motor_state *st)
     return CW_SHUTDOWN;
   /* not a step of the enable sequence before the drive is configured and
    * operational (a fault is still held, and reset only when asked) */
-  if (st->bringup != MOT_BU_ENABLING && st->bringup != MOT_BU_READY &&
-      MOT_Cia402State(st->statusword) != CIA_FAULT)
+  const int operational = st->bringup == MOT_BU_ENABLING || st->bringup == MOT_BU_READY;
+  const cia402_state state = MOT_Cia402State(st->statusword);
+  if (!operational && state != CIA_FAULT)
     return CW_SHUTDOWN;
-  switch (MOT_Cia402State(st->statusword)) {
+  /* a reset asked for a fault that is gone is forgotten: it must never
+   * fire on a later fault by itself */
+  if (operational && state != CIA_FAULT)
+    st->fault_reset_request = 0;
+  switch (state) {
   case CIA_FAULT:
     /* latched: one rising edge on bit 7 when an operator asked for it (0
-     * first if the last controlword had it set), else bit 7 low */
-    if (st->fault_reset_request && !(st->controlword & CW_FAULT_RESET)) {
+     * first if the last controlword had it set), else bit 7 low; only once
+     * operational (a pre-operational drive ignores PDOs: the request waits) */
+    if (st->fault_reset_request && operational && !(st->controlword & CW_FAULT_RESET)) {
       st->fault_reset_request = 0;
       return CW_FAULT_RESET;
     }
@@ -403,7 +410,7 @@ static int cia_encode(const motor_config *cfg, motor_state *st, const motor_setp
   unsigned c = 0;
   if (permille > 32767.0) { permille = 32767.0; c |= MOT_CLAMP_TAU; }
   if (permille < -32767.0) { permille = -32767.0; c |= MOT_CLAMP_TAU; }
-  const int enabled = st->have_statusword &&
+  const int enabled = st->have_statusword && st->bringup == MOT_BU_READY &&
                       MOT_Cia402State(st->statusword) == CIA_OPERATION_ENABLED && st->enable_requested;
   const int16_t torque = enabled ? (int16_t)lrint(permille) : 0;
   rpdo1(cfg, cw, torque, out);
@@ -475,6 +482,7 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
 const motor_driver MOT_DRIVER_CIA402 = {
     .name = "cia402",
     .heartbeats = 1,                /* 0x700 + n, state byte */
+    .synchronous = 1,               /* RPDO1 transmission type 1: applied at SYNC */
     .enable = cia_enable,           /* SDO 0x6060 = 10, NMT start, shutdown */
     .disable = cia_disable,         /* shutdown, torque 0 */
     .set_zero = cia_set_zero,       /* nothing: homing is drive-specific */

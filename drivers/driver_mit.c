@@ -173,6 +173,7 @@ static int mit_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
 const motor_driver MOT_DRIVER_MIT = {
     .name = "mit",
     .heartbeats = 0,                /* none: liveness is the reply alone */
+    .synchronous = 0,               /* a command acts on arrival */
     .enable = mit_enable,           /* FC: enter motor mode */
     .disable = mit_disable,         /* FD: exit motor mode */
     .set_zero = mit_set_zero,       /* FD, then FE */

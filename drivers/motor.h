@@ -125,6 +125,8 @@ double MOT_HeartbeatAge(const motor_state *st, double now);
 typedef struct motor_driver {
   const char *name;        /* "mit", "cia402" */
   int heartbeats;          /* its drives send CANopen heartbeats (checked separately) */
+  int synchronous;         /* its drives apply process data at a SYNC (one per bus, after
+                            * each cycle's frames, a disable's included) */
   /* the largest torque (motor side, N m) the drive can apply or be told */
   double (*max_torque)(const motor_config *cfg);
   /* frames that start the drive's operating mode (CiA 402: the rest of the

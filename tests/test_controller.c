@@ -582,7 +582,15 @@ START_TEST(drive_fault_latches_until_clear_fault)
   }
   ck_assert_int_ge(running_at, 0);
   ck_assert_int_eq(resets, 1);
-  /* a drive still in error after the reset latches again */
+  /* a drive in error again later latches again (a report within 1.5
+   * periods of the reset may predate it, and is held, not latched) */
+  for (int k = 0; k < 10; k++) {
+    now += 1 / RATE;
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    mit_replies(now, faulty, 0, -1);
+  }
   mit_replies(now, faulty, 7, -1);
   for (int k = 0; k < 40; k++) {
     now += 1 / RATE;
@@ -779,6 +787,63 @@ START_TEST(cia402_bringup_failure_is_a_fault)
 }
 END_TEST
 
+/* A CiA 402 drive in fault when it is brought up: the enabling step fails
+ * (the fault latched too); one CLEAR_FAULT brings it up again and sends
+ * exactly one reset edge once it is operational. And every disable on a
+ * CiA 402 bus is followed by a SYNC (its RPDOs act at SYNC). */
+START_TEST(cia402_fault_at_bringup_and_disable_sync)
+{
+  char err[256];
+  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
+                                  err, sizeof err) == 0, "%s", err);
+  set.auto_recover = 1;
+  start(0);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  int faulted = 1, edges = 0;
+  for (int k = 0; k < 400; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    cia_tick(now);
+    const int cw = cia_controlword(4);
+    if (cw >= 0 && (cw & 0x80)) {
+      edges++;
+      faulted = 0;   /* the drive takes the reset */
+    }
+    if (k == 250) {
+      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+      ck_assert_int_eq(edges, 0);   /* no reset without an operator */
+      send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
+    }
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 25 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, mm == 4 && faulted ? 0x0008 : 0x0027, now);
+    }
+  }
+  char text[300];
+  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
+  ck_assert_msg(edges == 1, "%d edges; %s", edges, text);
+  ck_assert_msg(ctl.motors[4].bringup == MOT_BU_READY, "bring-up %d; %s", ctl.motors[4].bringup, text);
+  ck_assert_msg(ctl.safety.state == SAF_RUNNING, "state %d; %s; latched %x", ctl.safety.state, text,
+                ctl.drive_latched);
+  /* DISABLE: shutdown RPDOs, then a SYNC, on every bus */
+  send_command(SAF_CMD_DISABLE, "test", now);
+  standing(&m, seq++);
+  feed(&m, now);
+  cia_tick(now);
+  ck_assert_int_eq(ctl.safety.state, SAF_IDLE);
+  for (int b = 0; b < map.nbus; b++) {
+    ck_assert_int_gt(out.nframes[b], 1);
+    ck_assert_uint_eq(out.frames[b][out.nframes[b] - 1].id, 0x080);
+    ck_assert_uint_eq(out.frames[b][out.nframes[b] - 2].id & 0x780, 0x200);
+  }
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 START_TEST(cia402_liveness_and_fault_latch)
 {
   char err[256];
@@ -867,6 +932,8 @@ START_TEST(cia402_liveness_and_fault_latch)
     sdo += frames_to(11, 0x600 + map.motors[11].motor.node_id, -1);
     rebooted |= ctl.fault_detail[SAF_F_MOTOR].code == CTL_MF_REBOOTED &&
                 (ctl.safety.faults & 1u << SAF_F_MOTOR);
+    if (rebooted && ctl.motors[11].bringup != MOT_BU_READY)   /* held all the bring-up */
+      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       cia_tpdo(mm, 0x0027, now);
       if (k % 10 == 0)
@@ -1100,6 +1167,82 @@ static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
   return CTL_Command(&ctl, buf, n, 1.0);
 }
 
+static int fail_persist(void *ctx, int estop, int64_t counter)
+{
+  (void)ctx; (void)estop; (void)counter;
+  return -1;
+}
+
+/* The persist hook's calls (what a restart would find). */
+static int persist_calls, persist_estop;
+static int64_t persist_counter;
+static int record_persist(void *ctx, int estop, int64_t counter)
+{
+  (void)ctx;
+  persist_calls++;
+  persist_estop = estop;
+  persist_counter = counter;
+  return 0;
+}
+
+/* The state file is written before a command acts, and only when a restart
+ * needs it: every ESTOP; a signed command that clears the latch or whose
+ * counter is ahead of the wall clock. CLEAR_FAULT then ENABLE in one gap in
+ * ESTOP: the CLEAR_FAULT acts (the file must agree with the state). */
+START_TEST(state_file_writes)
+{
+  char path[] = "/tmp/hexforce-key-XXXXXX";
+  const int fd = mkstemp(path);
+  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
+  close(fd);
+  chmod(path, 0600);
+  cau_key key;
+  char err[256];
+  ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
+  unlink(path);
+  set.allow_unauthenticated = 0;
+  start(1);
+  /* wall clock = monotonic + 1000 s: counters are us of it */
+  CTL_SetWallClock(&ctl, 1000.0);
+  CTL_SetCommandKey(&ctl, &key, 1000);
+  persist_calls = 0;
+  CTL_SetPersist(&ctl, record_persist, NULL, 0);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1000000000, 0), 0);   /* behind the clock */
+  ck_assert_int_eq(persist_calls, 0);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000000, 0), 0);   /* 4 s ahead */
+  ck_assert_int_eq(persist_calls, 1);
+  ck_assert_int_eq(persist_counter, 1005000000);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1012000000, 0), -1);  /* 11 s ahead: refused */
+  ck_assert_int_eq(ctl.commands_ahead, 1);
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  feed(&m, 1.0);
+  CTL_Tick(&ctl, 1.0, NULL, &out);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
+  ck_assert_int_eq(persist_calls, 2);
+  ck_assert_int_eq(persist_estop, 1);   /* before the tick acts */
+  CTL_Tick(&ctl, 1.002, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000001, 0), 0);
+  ck_assert_int_eq(persist_estop, 0);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000002, 0), 0);   /* same gap */
+  CTL_Tick(&ctl, 1.004, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_IDLE);   /* the clear acted, the enable did not */
+  ck_assert_int_eq(persist_estop, 0);
+  /* a hook that fails: the ESTOP still acts; a signed command is refused */
+  CTL_SetPersist(&ctl, fail_persist, NULL, 0);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
+  CTL_Tick(&ctl, 1.006, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000003, 0), -1);
+  CTL_Tick(&ctl, 1.008, NULL, &out);
+  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  ck_assert_int_eq(ctl.persist_failures, 2);
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 START_TEST(command_authentication)
 {
   char path[] = "/tmp/hexforce-key-XXXXXX";
@@ -1186,10 +1329,12 @@ int main(void)
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, cia402_bringup_failure_is_a_fault);
+  tcase_add_test(tc, cia402_fault_at_bringup_and_disable_sync);
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
   tcase_add_test(tc, lcm_memq_into_controller);
   tcase_add_test(tc, command_authentication);
+  tcase_add_test(tc, state_file_writes);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);
   SRunner *sr = srunner_create(s);

@@ -462,6 +462,11 @@ START_TEST(cia402_state_machine)
   MOT_DRIVER_CIA402.poll(&c, &st, 0.12, f, 4);
   ck_assert_int_eq(st.bringup, MOT_BU_READY);
   ck_assert_double_eq_tol(fb.q, 1.234, 1e-12);
+  /* a reset asked while the drive is not in fault is forgotten at once: it
+   * never fires on a later fault by itself */
+  ck_assert_int_eq(MOT_DRIVER_CIA402.fault_reset(&c, &st, f, 4), 0);
+  MOT_DRIVER_CIA402.encode(&c, &st, &sp, f, 4, NULL);
+  ck_assert_int_eq(st.fault_reset_request, 0);
   /* the drive faults: the fault latches (bit 7 stays low, torque 0, for as
    * long as it lasts), until fault_reset asks for one rising edge on bit 7;
    * then it enables again */

@@ -138,6 +138,22 @@ START_TEST(fallback_is_the_applied_force)
 }
 END_TEST
 
+/* A leg that goes from the air straight to unloading carried nothing: it
+ * latches nothing (the rule: the force it carried on the tick before). */
+START_TEST(swing_to_unloading_latches_nothing)
+{
+  static const gs_switch sw = {"tripod, leg 4 from swing to unloading",
+                               {HF_MODE_STANCE, HF_MODE_STANCE, HF_MODE_STANCE, HF_MODE_SWING,
+                                HF_MODE_SWING, HF_MODE_SWING},
+                               {HF_MODE_STANCE, HF_MODE_STANCE, HF_MODE_STANCE,
+                                HF_MODE_UNLOADING, HF_MODE_SWING, HF_MODE_SWING}};
+  double inside, across;
+  ck_assert_int_eq(play(&sw, 0, HF_METHOD_AUTO, &inside, &across), 0);
+  ck_assert_msg(across <= inside + 1.0, "%.3f N across, %.3f inside", across, inside);
+  ck_assert(forces[GS_BEFORE_TICKS][3][2] == 0.0);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("gait_latch");
@@ -146,6 +162,7 @@ int main(void)
   tcase_add_loop_test(tc, switches_are_continuous, 0, GS_COUNT);
   tcase_add_test(tc, old_rule_is_rejected);
   tcase_add_test(tc, fallback_is_the_applied_force);
+  tcase_add_test(tc, swing_to_unloading_latches_nothing);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
