@@ -733,25 +733,37 @@ static void cia_tick(double now)
   }
 }
 
-/* A CiA 402 bring-up step that fails is a motor fault naming the step and
- * the abort code; it holds SAFE (auto_recover does not cover it) until a
- * signed CLEAR_FAULT, which brings the drive up again. */
-START_TEST(cia402_bringup_failure_is_a_fault)
+/* The CiA 402 joint map, auto_recover, and ENABLE at `now`. */
+static void cia_start(double now)
 {
   char err[256];
   ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
                                   err, sizeof err) == 0, "%s", err);
   set.auto_recover = 1;
   start(0);
+  send_command(SAF_CMD_ENABLE, "test", now);
+}
+
+/* A standing body state, then a tick whose SDO writes are confirmed. */
+static void cia_stand(hexforce_body_state_t *m, int64_t *seq, double now)
+{
+  standing(m, (*seq)++);
+  feed(m, now);
+  cia_tick(now);
+}
+
+/* A CiA 402 bring-up step that fails is a motor fault naming the step and
+ * the abort code; it holds SAFE (auto_recover does not cover it) until a
+ * signed CLEAR_FAULT, which brings the drive up again. */
+START_TEST(cia402_bringup_failure_is_a_fault)
+{
   double now = 1.0;
   int64_t seq = 1;
   hexforce_body_state_t m;
-  send_command(SAF_CMD_ENABLE, "test", now);
+  cia_start(now);
   cia_refuse = 3;
   for (int k = 0; k < 80; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       if (k % 25 == 0)
         cia_heartbeat(mm, 0x05, now);
@@ -770,9 +782,7 @@ START_TEST(cia402_bringup_failure_is_a_fault)
   send_command(SAF_CMD_CLEAR_FAULT, "drive reconfigured", now);
   int preop = 0;
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     preop += frames_to_data(3, 0x000, 0x80);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       if (k % 25 == 0)
@@ -793,20 +803,13 @@ END_TEST
  * CiA 402 bus is followed by a SYNC (its RPDOs act at SYNC). */
 START_TEST(cia402_fault_at_bringup_and_disable_sync)
 {
-  char err[256];
-  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
-                                  err, sizeof err) == 0, "%s", err);
-  set.auto_recover = 1;
-  start(0);
   double now = 1.0;
   int64_t seq = 1;
   hexforce_body_state_t m;
-  send_command(SAF_CMD_ENABLE, "test", now);
+  cia_start(now);
   int faulted = 1, edges = 0;
   for (int k = 0; k < 400; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     const int cw = cia_controlword(4);
     if (cw >= 0 && (cw & 0x80)) {
       edges++;
@@ -846,20 +849,13 @@ END_TEST
 
 START_TEST(cia402_liveness_and_fault_latch)
 {
-  char err[256];
-  ck_assert_msg(RCFG_LoadJointMap(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml", &map,
-                                  err, sizeof err) == 0, "%s", err);
-  set.auto_recover = 1;
-  start(0);
   double now = 1.0;
   int64_t seq = 1;
   hexforce_body_state_t m;
-  send_command(SAF_CMD_ENABLE, "test", now);
+  cia_start(now);
   /* 1. TPDOs stop on motor 5 while its heartbeat goes on: silent, SAFE */
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       if (k % 50 == 0)
         cia_heartbeat(mm, 0x05, now);
@@ -874,9 +870,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_SILENT);
   /* 2. it answers again; then motor 2 drops to fault: latched, no reset */
   for (int k = 0; k < 100; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     if (k > 40)
       ck_assert_int_eq(cia_controlword(2) & 0x80, 0);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
@@ -894,9 +888,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
   int resets = 0;
   for (int k = 0; k < 40; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     const int cw = cia_controlword(2);
     resets += cw >= 0 && (cw & 0x80);
     for (int mm = 0; mm < JM_MOTORS; mm++)
@@ -909,9 +901,7 @@ START_TEST(cia402_liveness_and_fault_latch)
   ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
   /* 4. heartbeats stop while the TPDOs go on: heartbeat fault */
   for (int k = 0; k < 250; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       cia_tpdo(mm, 0x0027, now);
       if (k % 25 == 0 && mm != 9)
@@ -925,9 +915,7 @@ START_TEST(cia402_liveness_and_fault_latch)
    * and it is brought up again (NMT pre-operational, the SDO writes), once */
   int preop = 0, sdo = 0, rebooted = 0;
   for (int k = 0; k < 80; k++, now += 1 / RATE) {
-    standing(&m, seq++);
-    feed(&m, now);
-    cia_tick(now);
+    cia_stand(&m, &seq, now);
     preop += frames_to_data(11, 0x000, 0x80);
     sdo += frames_to(11, 0x600 + map.motors[11].motor.node_id, -1);
     rebooted |= ctl.fault_detail[SAF_F_MOTOR].code == CTL_MF_REBOOTED &&
