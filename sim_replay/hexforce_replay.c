@@ -94,7 +94,7 @@ static void usage(FILE *f)
     "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
     "  --estop-at T      send an ESTOP command at T s\n"
     "  --clear-fault-at T  send a CLEAR_FAULT command (signed with --command-key) at T s,\n"
-    "                    and again 0.1 and 0.2 s later (a datagram can be lost)\n"
+    "                    and again every 0.1 s until T + 0.9 s (a datagram can be lost)\n"
     "  --mute-at M:T     motor M (0..17) stops answering at T s (CiA 402: no PDOs,\n"
     "                    no heartbeat)\n"
     "  --fault-at M:T    CiA 402 motor M drops to fault (statusword 0x0008) at T s,\n"
@@ -490,10 +490,11 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
       send_command(lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
       estop_sent = 1;
     }
-    /* three times, 0.1 s apart, as an operator's tool retries: a datagram
-     * can be lost (the daemon resets only drives that are still latched,
-     * so a repeat that finds none sends nothing) */
-    if (clear_sent < 3 && o->clear_fault_at >= 0 && t >= o->clear_fault_at + 0.1 * clear_sent) {
+    /* ten times, 0.1 s apart, as an operator's tool retries until it sees
+     * the state change: a datagram can be lost (in the TCG guest a daemon
+     * that falls behind drops whole bursts); the daemon resets only drives
+     * that are still latched, so a repeat that finds none sends nothing */
+    if (clear_sent < 10 && o->clear_fault_at >= 0 && t >= o->clear_fault_at + 0.1 * clear_sent) {
       send_command(lcm, HEXFORCE_COMMAND_T_CLEAR_FAULT, "hexforce-replay: fault cleared");
       clear_sent++;
     }
