@@ -860,7 +860,7 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
     if (n > 0) {
       ctl_event *e = push_event(c, CTL_EV_DRIVE_RESET);
       if (e) {
-        e->bus = n;
+        e->count = n;
         memcpy(e->reason, reason, sizeof e->reason);
       }
       faults = evaluate_faults(c, now, health);   /* what is left after the reset */
@@ -1149,7 +1149,7 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     return 6;
   case CTL_EV_DRIVE_RESET:
     snprintf(buf, len, "clear_fault (%s): one fault reset sent to %d drive(s) (tick %lld)",
-             e->reason[0] ? e->reason : "no reason given", e->bus, (long long)e->tick);
+             e->reason[0] ? e->reason : "no reason given", (int)e->count, (long long)e->tick);
     return 5;
   case CTL_EV_UNKNOWN_FRAMES: {
     char first[48] = "";

@@ -104,10 +104,10 @@ typedef struct {
   saf_command command;
   saf_fault fault;
   saf_state state;              /* FAULT_RAISED: the state it found */
-  int bus;                      /* UNKNOWN_FRAMES: bus index; DRIVE_RESET: motors reset */
+  int bus;                      /* UNKNOWN_FRAMES: bus index */
   uint32_t frame_id;            /* UNKNOWN_FRAMES: the first unknown frame's id ... */
   int frame_motor;              /* ... and its first data byte (MIT: the motor id), -1 none */
-  int64_t count;                /* UNKNOWN_FRAMES: in this burst */
+  int64_t count;                /* UNKNOWN_FRAMES: in this burst; DRIVE_RESET: drives reset */
   char reason[CTL_REASON_MAX];  /* the command's */
   ctl_fault_detail detail;      /* of `fault`, when it happened */
 } ctl_event;

@@ -449,7 +449,6 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
     /* the answer to the bring-up's pending write: 0x60 confirms, 0x80
      * aborts (code in d4..d7); not process data: it says nothing of the
      * drive's liveness */
-    (void)now;
     if (f->len != 8)
       return MOT_E_MALFORMED;
     const uint16_t index = get_u16(&f->data[1]);
