@@ -445,6 +445,7 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
       c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
       c->feedback[m].error = 0;
       c->reset_time[m] = now;
+      c->cleared_since_reset[m] = 0;
       reset = 1;
     }
     /* a failed bring-up starts again (a drive in fault keeps the reset
@@ -671,14 +672,18 @@ static int motor_faults(controller *c, double now, ctl_fault_detail *d)
   for (int m = 0; m < JM_MOTORS; m++) {
     double v;
     const int df = drive_fault(c, m, &v);
-    /* the reset acts at the drive's next cycle after it is sent (a reset
-     * waiting for the drive to be operational is not sent yet): a report
-     * sampled before that (process data received within 1.5 periods of the
-     * sending) is active, not latched again */
+    /* after a reset (from when it is sent: one waiting for the drive to be
+     * operational is not sent yet), the drive's reports may still predate it
+     * (a report sampled before its next cycle, or a backlog of them): the
+     * fault is active but not latched again until the drive has reported no
+     * fault once (a fault after that is a new one), or the reset has had its
+     * bring-up step's budget (bringup_timeout_ms x bringup_tries) to act */
     if (c->motors[m].fault_reset_request)
       c->reset_time[m] = now;
-    if (df && c->reset_time[m] >= 0.0 &&
-        c->motors[m].last_rx <= c->reset_time[m] + 1.5 / c->set.rate_hz) {
+    if (!df && c->reset_time[m] >= 0.0 && c->motors[m].last_rx > c->reset_time[m])
+      c->cleared_since_reset[m] = 1;   /* a report received since says no fault */
+    if (df && c->reset_time[m] >= 0.0 && !c->cleared_since_reset[m] &&
+        now - c->reset_time[m] <= c->set.bringup_timeout_s * c->set.bringup_tries) {
       if (after_reset < 0) {
         after_reset = m;
         after_reset_value = v;

@@ -137,6 +137,7 @@ typedef struct {
   int latch_code[JM_MOTORS];             /* CTL_MF_DRIVE_ERROR / CTL_MF_CIA_FAULT */
   double latch_value[JM_MOTORS];
   double reset_time[JM_MOTORS];          /* last CLEAR_FAULT reset; < 0 never */
+  int cleared_since_reset[JM_MOTORS];    /* ... and the drive has reported no fault since */
   /* CiA 402 NMT since the enable (track_nmt) */
   int nmt_operational[JM_MOTORS];        /* its bring-up finished (heartbeats count from then) */
   double ready_time[JM_MOTORS];          /* ... at this time */

@@ -606,6 +606,38 @@ START_TEST(drive_fault_latches_until_clear_fault)
 }
 END_TEST
 
+/* A reset that does not take: the drive keeps reporting its error. Until
+ * the bring-up budget (0.3 s by default) has passed the fault is held but
+ * not latched (its reports may predate the reset); after it, latched again,
+ * and no second reset is sent without a second CLEAR_FAULT. */
+START_TEST(reset_that_does_not_take_latches_again)
+{
+  start(0);
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  int resets = 0;
+  for (int k = 0; k < 400; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    if (k == 100)
+      send_command(SAF_CMD_CLEAR_FAULT, "try", now);
+    CTL_Tick(&ctl, now, NULL, &out);
+    resets += frames_to(4, map.motors[4].motor.node_id, 0xFC);
+    if (k > 40)
+      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+    if (k == 120)   /* 40 ms after the reset: held, not latched */
+      ck_assert(!(ctl.drive_latched & 1u << 4));
+    mit_replies(now, 4, k >= 20 ? 5 : 0, -1);
+  }
+  ck_assert(ctl.drive_latched & 1u << 4);
+  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  ck_assert_int_eq(resets, 2);   /* the enable's FC, and the one reset */
+  CTL_Finalise(&ctl);
+}
+END_TEST
+
 /* Feedback older than motor_timeout_ms is never used: the damping of a
  * motor that went silent holds q = 0, not its last reported angle. */
 START_TEST(stale_feedback_is_not_used)
@@ -1313,6 +1345,7 @@ int main(void)
   tcase_add_test(tc, silent_motor_and_bus_fault);
   tcase_add_test(tc, drive_fault_latches_until_clear_fault);
   tcase_add_test(tc, stale_feedback_is_not_used);
+  tcase_add_test(tc, reset_that_does_not_take_latches_again);
   tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
