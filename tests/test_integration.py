@@ -244,8 +244,10 @@ def main():
                                     cycles="0.5")
             # named by the transition, or, if something else (a TCG stall)
             # had already made it SAFE, by a fault raised in SAFE
+            # its PDOs and its heartbeat stop: either names it (in a slow guest
+            # the heartbeat's 1 s can come first if a stall had already made it SAFE)
             named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): motor 10 \(leg 4 femur, "
-                              r"can3\) (silent|never)", log)
+                              r"can3\) (silent|never|heartbeat missing)", log)
             check(named is not None and re.search(r"RUNNING -> SAFE", log) is not None,
                   "cia402-faults: SAFE naming motor 10 once its heartbeat and PDOs stop (%s)"
                   % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
