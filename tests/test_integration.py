@@ -18,7 +18,7 @@ Judged by the bus and the daemon's log:
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
-timeouts are 400 ms (CiA 402 heartbeats 1000 ms) and the gap limit 450 ms:
+timeouts are 400 ms (CiA 402 heartbeats 3000 ms) and the gap limit 450 ms:
 behaviour, not timing.
 
 Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
@@ -68,8 +68,8 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
                        capture_output=True)
     text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
-        # heartbeats: the emulator's 10 Hz ones stall with the guest (290 ms seen)
-        text += ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 1000\n"
+        # heartbeats: the emulator's 10 Hz ones stall with the guest (1 s seen)
+        text += ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 3000\n"
                  "  bringup_timeout_ms: 1000\n")
     open(path, "w").write(text + extra)
     return path
@@ -245,7 +245,7 @@ def main():
             # named by the transition, or, if something else (a TCG stall)
             # had already made it SAFE, by a fault raised in SAFE
             # its PDOs and its heartbeat stop: either names it (in a slow guest
-            # the heartbeat's 1 s can come first if a stall had already made it SAFE)
+            # the heartbeat's timeout can come first if a stall had already made it SAFE)
             named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): motor 10 \(leg 4 femur, "
                               r"can3\) (silent|never|heartbeat missing)", log)
             check(named is not None and re.search(r"RUNNING -> SAFE", log) is not None,
