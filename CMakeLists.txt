@@ -125,6 +125,8 @@ target_compile_definitions(hexforce-solve PRIVATE HEXFORCE_VERSION="${PROJECT_VE
 # and the SocketCAN transport.
 add_library(hexforce_drivers STATIC
   drivers/motor.c
+  drivers/mit_frame.c
+  drivers/cia402_frame.c
   drivers/driver_mit.c
   drivers/driver_cia402.c
   drivers/candump.c
@@ -138,7 +140,8 @@ target_link_libraries(hexforce_drivers PUBLIC m)
 add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
-add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c)
+add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c
+  sim_replay/drive_emu.c sim_replay/bus_set.c)
 target_link_libraries(hexforce_replay PUBLIC hexforce_crawl hexforce_drivers PRIVATE PkgConfig::YAML)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 
@@ -192,7 +195,7 @@ add_executable(hexforce-bench-can bench/bench_can.c)
 target_include_directories(hexforce-bench-can PRIVATE bench)
 target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
 add_executable(hexforce-bench-loop bench/bench_loop.c)
-target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_crawl)
+target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_crawl hexforce_replay)
 add_custom_target(bench
   COMMAND hexforce-bench-loop --config ${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml
   COMMAND hexforce-bench-can

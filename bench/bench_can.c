@@ -53,7 +53,7 @@ int main(void)
     }
   }
   for (int i = 0; i < BUSES * PER_BUS; i++) {
-    cfg[i] = (motor_config){(uint32_t)(i % PER_BUS + 1), 0, MOT_AK80_9, 0, 0, 0, 0};
+    cfg[i] = (motor_config){.node_id = (uint32_t)(i % PER_BUS + 1), .mit = MOT_AK80_9};
     MOT_InitState(&st[i]);
   }
   static long long t_cycle[CYCLES], t_encode[CYCLES], t_naive[CYCLES];

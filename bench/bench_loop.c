@@ -35,6 +35,7 @@
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
 #include "hexforce_body_state_t.h"
+#include "sim_replay/drive_emu.h"
 #include "sim_replay/paper_crawl.h"
 
 static int64_t now_ns(void)
@@ -82,27 +83,31 @@ static void crawl_state(double t, int64_t seq, hexforce_body_state_t *m)
   memcpy(m->load, st.problem.load, sizeof m->load);
 }
 
-/* The drives: one 6-byte reply per command frame received. Run between
- * ticks, untimed, in part 1. (A thread on the other core would be closer to
- * real drives, but on AF_UNIX every send then wakes it, which real CAN
- * does not, and the send figure would carry that cost.) */
+/* The drives (sim_replay's emulation): a reply per command frame received.
+ * Run between ticks, untimed, in part 1. (A thread on the other core would
+ * be closer to real drives, but on AF_UNIX every send then wakes it, which
+ * real CAN does not, and the send figure would carry that cost.) The peer
+ * carries struct can_frame: id (4 bytes, host order), length, 3 pad, data. */
+static demu drives;
+
 static void answer(void)
 {
   for (int b = 0; b < map.nbus; b++) {
     unsigned char rec[16];
     while (read(peer[b], rec, sizeof rec) == (ssize_t)sizeof rec) {
-      if (rec[4] != 8 || (rec[8] == 0xFF && rec[9] == 0xFF && rec[15] != 0xFC))
-        continue;
-      unsigned char rep[16] = {0};
-      rep[4] = 6;
-      rep[8] = rec[0];
-      rep[9] = rec[8];
-      rep[10] = rec[9];
-      rep[11] = 0x7F;
-      rep[12] = 0xF7;
-      rep[13] = 0xFF;
-      if (write(peer[b], rep, sizeof rep) != (ssize_t)sizeof rep)
-        break;
+      hf_can_frame in, ans[4];
+      memcpy(&in.id, rec, 4);
+      in.len = rec[4] > 8 ? 8 : rec[4];
+      memcpy(in.data, &rec[8], 8);
+      const int n = DEMU_Receive(&drives, b, &in, ans, 4);
+      for (int k = 0; k < n; k++) {
+        unsigned char rep[16] = {0};
+        memcpy(rep, &ans[k].id, 4);
+        rep[4] = ans[k].len;
+        memcpy(&rep[8], ans[k].data, 8);
+        if (write(peer[b], rep, sizeof rep) != (ssize_t)sizeof rep)
+          return;
+      }
     }
   }
 }
@@ -198,6 +203,10 @@ int main(int argc, char **argv)
   if (RCFG_Load(config, &robot, err, sizeof err) || RCFG_LoadJointMap(config, &map, err, sizeof err) ||
       RCFG_LoadDaemon(config, &set, err, sizeof err)) {
     fprintf(stderr, "hexforce-bench-loop: %s\n", err);
+    return 2;
+  }
+  if (DEMU_Init(&drives, &map) != 0) {
+    fprintf(stderr, "hexforce-bench-loop: a joint's protocol has no drive emulation\n");
     return 2;
   }
   set.auto_enable = 1;

@@ -521,9 +521,9 @@ static int can_key(loader *ld, yaml_node_t *v, const char *key, void *vctx)
       char name[16];
       if (get_string(ld, item, key, name, sizeof name) != 0)
         return -1;
-      if (JM_Bus(c->map, name, 0.0, 0) >= 0)
+      if (JM_FindBus(c->map, name) >= 0)
         return fail_at(ld, item, key, "%s listed twice", name);
-      if (JM_Bus(c->map, name, c->bitrate, 1) < 0)
+      if (JM_AddBus(c->map, name, c->bitrate) < 0)
         return fail_at(ld, item, key, "more than %d interfaces", JM_MAX_BUSES);
     }
     c->declared = 1;
@@ -676,17 +676,11 @@ static int load_joint_map_document(loader *ld, void *out)
     m->driver = MOT_FindDriver(c.protocol);
     if (!m->driver)
       return fail_at(ld, item, "joints[].protocol", "'%s' is not mit or cia402", c.protocol);
-    const int is_cia = m->driver == &MOT_DRIVER_CIA402;
-    if (is_cia ? (c.id < 1 || c.id > 127) : (c.id < 0 || c.id > 0x7FF))
-      return fail_at(ld, item, "joints[].id", is_cia ? "a CANopen node id is 1..127"
-                                                    : "an 11-bit motor id is 0..2047");
     if (c.direction != 1 && c.direction != -1)
       return fail_at(ld, item, "joints[].direction", "must be 1 or -1");
     if (!(c.gear_ratio > 0.0))
       return fail_at(ld, item, "joints[].gear_ratio", "must be > 0");
-    if (c.reply_bytes != 6 && c.reply_bytes != 8)
-      return fail_at(ld, item, "joints[].reply_bytes", "MIT replies have 6 or 8 bytes");
-    m->bus = JM_Bus(&map, c.interface, jc.bitrate, !jc.declared);
+    m->bus = jc.declared ? JM_FindBus(&map, c.interface) : JM_AddBus(&map, c.interface, jc.bitrate);
     if (m->bus < 0)
       return fail_at(ld, item, "joints[].interface",
                      jc.declared ? "'%s' is not in can.interfaces" : "'%s': more than 16 interfaces",
@@ -696,19 +690,21 @@ static int load_joint_map_document(loader *ld, void *out)
     m->direction = c.direction;
     m->zero_offset = c.zero_offset;
     m->gear_ratio = c.gear_ratio;
-    m->reply_bytes = c.reply_bytes;
     m->motor.node_id = (uint32_t)c.id;
     m->motor.master_id = jc.master_id;
-    if (is_cia) {
-      if (!(c.rated_torque > 0.0) || !(c.counts_per_rad > 0.0))
-        return fail_at(ld, item, "joints[]", "cia402 motors need rated_torque and counts_per_rad > 0");
-      m->motor.rated_torque = c.rated_torque;
-      m->motor.counts_per_rad = c.counts_per_rad;
-    } else {
-      const mit_ranges *r = JM_FindModel(&map, c.model);
-      if (!r)
-        return fail_at(ld, item, "joints[].model", "unknown motor model '%s'", c.model);
-      m->motor.mit = *r;
+    m->motor.reply_bytes = c.reply_bytes;
+    m->motor.rated_torque = c.rated_torque;
+    m->motor.counts_per_rad = c.counts_per_rad;
+    const mit_ranges *r = JM_FindModel(&map, c.model);
+    if (!r)
+      return fail_at(ld, item, "joints[].model", "unknown motor model '%s'", c.model);
+    m->motor.mit = *r;
+    char why[160];
+    const char *key = m->driver->check_config(&m->motor, why, sizeof why);
+    if (key) {
+      char where[48];
+      snprintf(where, sizeof where, key[0] ? "joints[].%s" : "joints[]", key);
+      return fail_at(ld, item, where, "%s", why);
     }
   }
   char why[256];

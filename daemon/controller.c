@@ -340,7 +340,7 @@ int CTL_Feedback(controller *c, int bus, const hf_can_frame *frame, double now)
 
 /* --- the tick ---------------------------------------------------------------- */
 
-static void add_frames(controller *c, ctl_output *out, int bus, int n)
+static void add_frames(const controller *c, ctl_output *out, int bus, int n)
 {
   (void)c;
   if (n > 0)
@@ -361,17 +361,11 @@ static hf_can_frame *slot(ctl_output *out, int bus)
  * CTL_MF_CIA_FAULT, with its value), or 0. */
 static int drive_fault(const controller *c, int m, double *value)
 {
-  const motor_state *ms = &c->motors[m];
-  if (ms->have_statusword && MOT_Cia402State(ms->statusword) == CIA_FAULT) {
-    *value = ms->statusword;
-    return CTL_MF_CIA_FAULT;
-  }
-  const motor_feedback *fb = &c->feedback[m];
-  if (c->heard[m] && fb->has_error && fb->error != 0) {
-    *value = fb->error;
-    return CTL_MF_DRIVE_ERROR;
-  }
-  return 0;
+  const jm_motor *jm = &c->map.motors[m];
+  uint32_t code = 0;
+  const int kind = jm->driver->fault(&c->motors[m], c->heard[m] ? &c->feedback[m] : NULL, &code);
+  *value = code;
+  return kind == MOT_FAULT_STATE ? CTL_MF_CIA_FAULT : kind == MOT_FAULT_ERROR_CODE ? CTL_MF_DRIVE_ERROR : 0;
 }
 
 static void enable_all(controller *c, double now, ctl_output *out)
@@ -463,18 +457,19 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
   return n;
 }
 
-/* One SYNC on every bus with drives that apply process data on SYNC (CiA
- * 402 synchronous RPDOs), after the cycle's frames: without it a drive
- * never applies them, a disable included. */
+/* The frames that close the cycle on every bus whose drives need them
+ * (CiA 402: SYNC, which applies the synchronous RPDOs), after the cycle's
+ * frames: without them a drive never applies its process data, a
+ * disable's included. A bus has one protocol (JM_Check). */
 static void sync_buses(const controller *c, ctl_output *out)
 {
   for (int b = 0; b < c->map.nbus; b++) {
-    int synchronous = 0;
-    for (int m = 0; m < JM_MOTORS; m++)
-      synchronous |= c->map.motors[m].bus == b && c->map.motors[m].driver->synchronous;
-    if (synchronous && room(out, b) > 0) {
-      MOT_Cia402Sync(slot(out, b));
-      out->nframes[b]++;
+    for (int m = 0; m < JM_MOTORS; m++) {
+      const motor_driver *d = c->map.motors[m].driver;
+      if (c->map.motors[m].bus != b || !d->sync)
+        continue;
+      add_frames(c, out, b, d->sync(slot(out, b), room(out, b)));
+      break;
     }
   }
 }
@@ -546,9 +541,9 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
 {
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &c->map.motors[m];
-    /* a CiA 402 node enabled on this tick already got its RPDO1 (shutdown)
-     * with the enable frames: a second one would say nothing new */
-    if (jm->driver == &MOT_DRIVER_CIA402 && c->motors_enabled && c->enable_time == now) {
+    /* a drive enabled on this tick already got its process data (CiA 402:
+     * RPDO1 shutdown) with the enable frames: a second one would say nothing new */
+    if (jm->driver->enable_sends_process_data && c->motors_enabled && c->enable_time == now) {
       c->sent[m] = (motor_setpoint){0.0, 0.0, 0.0, 0.0, 0.0};
       c->clamped[m] = MOT_NOT_ENABLED;
       continue;
@@ -560,10 +555,10 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
       js = damping(c, m, now);
       c->setpoints_replaced++;
     }
-    /* a CiA 402 drive in cyclic synchronous torque takes no gains: the
-     * position loop of a swing leg (and any Kd) is closed here, on its last
-     * reported position and velocity */
-    if (jm->driver == &MOT_DRIVER_CIA402 && fresh(c, m, now) && (js.kp != 0.0 || js.kd != 0.0)) {
+    /* a drive that takes a torque alone (CiA 402 cyclic synchronous
+     * torque) gets no gains: the position loop of a swing leg (and any Kd)
+     * is closed here, on its last reported position and velocity */
+    if (jm->driver->torque_only && fresh(c, m, now) && (js.kp != 0.0 || js.kd != 0.0)) {
       motor_feedback joint;
       JM_ToJoint(jm, &c->feedback[m], &joint);
       if (isfinite(joint.q) && isfinite(joint.qd))

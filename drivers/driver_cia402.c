@@ -35,22 +35,22 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "drivers/bus_budget.h"
+#include "drivers/cia402_frame.h"
 #include "drivers/motor.h"
 
-#define COB_NMT 0x000u
-#define COB_SYNC 0x080u
-#define COB_TPDO1 0x180u
-#define COB_RPDO1 0x200u
-#define COB_TPDO2 0x280u
-#define COB_SDO_RX 0x600u
-#define COB_SDO_TX 0x580u
-#define COB_HEARTBEAT 0x700u
+#define COB_NMT CIA_COB_NMT
+#define COB_TPDO1 CIA_COB_TPDO1
+#define COB_TPDO2 CIA_COB_TPDO2
+#define COB_SDO_RX CIA_COB_SDO_RX
+#define COB_SDO_TX CIA_COB_SDO_TX
+#define COB_HEARTBEAT CIA_COB_HEARTBEAT
 
-#define CW_SHUTDOWN 0x0006u
-#define CW_SWITCH_ON 0x0007u
-#define CW_ENABLE_OPERATION 0x000Fu
-#define CW_DISABLE_VOLTAGE 0x0000u
-#define CW_FAULT_RESET 0x0080u
+#define CW_SHUTDOWN CIA_CW_SHUTDOWN
+#define CW_SWITCH_ON CIA_CW_SWITCH_ON
+#define CW_ENABLE_OPERATION CIA_CW_ENABLE_OPERATION
+#define CW_DISABLE_VOLTAGE CIA_CW_DISABLE_VOLTAGE
+#define CW_FAULT_RESET CIA_CW_FAULT_RESET
 
 cia402_state MOT_Cia402State(uint16_t sw)
 {
@@ -79,31 +79,14 @@ const char *MOT_Cia402StateName(cia402_state s)
   return "?";
 }
 
-void MOT_Cia402Sync(hf_can_frame *out)
-{
-  memset(out, 0, sizeof *out);
-  out->id = COB_SYNC;
-}
-
 static int node_ok(const motor_config *cfg)
 {
   return cfg->node_id >= 1 && cfg->node_id <= 127;
 }
 
-static void put_u16(uint8_t *p, uint16_t v) { p[0] = (uint8_t)(v & 0xFF); p[1] = (uint8_t)(v >> 8); }
-static uint16_t get_u16(const uint8_t *p) { return (uint16_t)(p[0] | p[1] << 8); }
-static int32_t get_s32(const uint8_t *p)
-{
-  return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24);
-}
-
 static void rpdo1(const motor_config *cfg, uint16_t cw, int16_t torque, hf_can_frame *out)
 {
-  memset(out, 0, sizeof *out);
-  out->id = COB_RPDO1 + cfg->node_id;
-  out->len = 4;
-  put_u16(&out->data[0], cw);
-  put_u16(&out->data[2], (uint16_t)torque);
+  CIA_PackRpdo1(cfg->node_id, cw, torque, out);
 }
 
 /* The bring-up's SDO writes, in order, all expedited downloads in
@@ -153,7 +136,8 @@ static void sdo_request(const motor_config *cfg, int k, hf_can_frame *out)
   memset(out, 0, sizeof *out);
   out->id = COB_SDO_RX + cfg->node_id;
   out->len = 8;
-  out->data[0] = w->size == 1 ? 0x2F : w->size == 2 ? 0x2B : 0x23;   /* expedited, size given */
+  out->data[0] = w->size == 1 ? CIA_SDO_DOWNLOAD_1 : w->size == 2 ? CIA_SDO_DOWNLOAD_2
+                                                                : CIA_SDO_DOWNLOAD_4;
   out->data[1] = (uint8_t)(w->index & 0xFF);
   out->data[2] = (uint8_t)(w->index >> 8);
   out->data[3] = w->sub;
@@ -163,11 +147,7 @@ static void sdo_request(const motor_config *cfg, int k, hf_can_frame *out)
 
 static void nmt(uint8_t command, const motor_config *cfg, hf_can_frame *out)
 {
-  memset(out, 0, sizeof *out);
-  out->id = COB_NMT;
-  out->len = 2;
-  out->data[0] = command;
-  out->data[1] = (uint8_t)cfg->node_id;
+  CIA_PackNmt(command, cfg->node_id, out);
 }
 
 static double step_timeout(const motor_config *cfg)
@@ -189,7 +169,7 @@ static int cia_enable(const motor_config *cfg, motor_state *st, hf_can_frame *ou
     return MOT_E_SPACE;
   if (!node_ok(cfg))
     return MOT_E_CONFIG;
-  nmt(0x80, cfg, &out[0]);
+  nmt(CIA_NMT_PRE_OPERATIONAL, cfg, &out[0]);
   rpdo1(cfg, CW_SHUTDOWN, 0, &out[1]);
   st->controlword = CW_SHUTDOWN;
   st->enable_requested = 1;
@@ -264,7 +244,7 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
         return fail_step(st);
       if (max < 1)
         return MOT_E_SPACE;
-      nmt(0x01, cfg, out);
+      nmt(CIA_NMT_START, cfg, out);
       st->bringup_sent = now;
       st->bringup_tries++;
       return 1;
@@ -435,31 +415,31 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
     return 0;
   }
   if (id == COB_TPDO1 + n) {
-    if (f->len < 6)
+    if (CIA_UnpackTpdo1(f, &st->statusword, &st->position) != 0)
       return MOT_E_MALFORMED;
-    st->statusword = get_u16(&f->data[0]);
     st->have_statusword = 1;
-    st->position = get_s32(&f->data[2]);
   } else if (id == COB_TPDO2 + n) {
-    if (f->len < 6)
+    if (CIA_UnpackTpdo2(f, &st->velocity, &st->torque) != 0)
       return MOT_E_MALFORMED;
-    st->velocity = get_s32(&f->data[0]);
-    st->torque = (int16_t)get_u16(&f->data[4]);
+    if (!st->have_statusword)
+      return 0;   /* no TPDO1 yet: no position, so no feedback (nor liveness) */
   } else if (id == COB_SDO_TX + n) {
     /* the answer to the bring-up's pending write: 0x60 confirms, 0x80
      * aborts (code in d4..d7); not process data: it says nothing of the
      * drive's liveness */
     if (f->len != 8)
       return MOT_E_MALFORMED;
-    const uint16_t index = get_u16(&f->data[1]);
+    const uint16_t index = CIA_GetU16(&f->data[1]);
     const uint8_t sub = f->data[3];
     const int k = st->bringup_sdo;
     if (st->bringup == MOT_BU_SDO && k < SDO_COUNT && index == SDO_LIST[k].index &&
-        sub == SDO_LIST[k].sub && (f->data[0] == 0x60 || f->data[0] == 0x80)) {
-      st->sdo_answer = f->data[0] == 0x60 ? 1 : -1;
-      st->sdo_abort = f->data[0] == 0x80 ? (uint32_t)get_s32(&f->data[4]) : 0u;
-      if (index == 0x6060)
-        st->mode_confirmed = f->data[0] == 0x60;
+        sub == SDO_LIST[k].sub &&
+        (f->data[0] == CIA_SDO_DOWNLOAD_OK || f->data[0] == CIA_SDO_ABORT)) {
+      const int ok = f->data[0] == CIA_SDO_DOWNLOAD_OK;
+      st->sdo_answer = ok ? 1 : -1;
+      st->sdo_abort = ok ? 0u : (uint32_t)CIA_GetS32(&f->data[4]);
+      if (index == CIA_OBJ_MODES_OF_OPERATION)
+        st->mode_confirmed = ok;
     }
     return 0;
   } else {
@@ -478,17 +458,109 @@ static int cia_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
   return 1;
 }
 
+static const char *cia_check_config(const motor_config *cfg, char *why, size_t len)
+{
+  if (!node_ok(cfg)) {
+    snprintf(why, len, "a CANopen node id is 1..127");
+    return "id";
+  }
+  if (!(cfg->rated_torque > 0.0) || !(cfg->counts_per_rad > 0.0) || !isfinite(cfg->rated_torque) ||
+      !isfinite(cfg->counts_per_rad)) {
+    snprintf(why, len, "cia402 motors need rated_torque and counts_per_rad > 0");
+    return "";
+  }
+  return NULL;
+}
+
+/* One count of position; one per mille of the rated torque. */
+static void cia_resolution(const motor_config *cfg, double *position_step, double *torque_step)
+{
+  *position_step = 1.0 / (cfg->counts_per_rad > 0 ? cfg->counts_per_rad : 1.0);
+  *torque_step = cfg->rated_torque / 1000.0;
+}
+
+/* One SYNC a bus a cycle: RPDO1 (transmission type 1) is applied at it,
+ * and it asks for the TPDOs. */
+static int cia_sync(hf_can_frame *out, int max)
+{
+  if (max < 1)
+    return MOT_E_SPACE;
+  CIA_PackSync(out);
+  return 1;
+}
+
+static int cia_fault(const motor_state *st, const motor_feedback *fb, uint32_t *code)
+{
+  (void)fb;
+  if (st->have_statusword && MOT_Cia402State(st->statusword) == CIA_FAULT) {
+    *code = st->statusword;
+    return MOT_FAULT_STATE;
+  }
+  return MOT_FAULT_NONE;
+}
+
+static int cia_operating(const motor_state *st)
+{
+  return st->have_statusword && MOT_Cia402State(st->statusword) == CIA_OPERATION_ENABLED;
+}
+
+static int cia_reply_ids(const motor_config *cfg, uint32_t *ids, int max)
+{
+  const uint32_t n = cfg->node_id;
+  const uint32_t cob[4] = {COB_TPDO1 + n, COB_TPDO2 + n, COB_SDO_TX + n, COB_HEARTBEAT + n};
+  if (max < 4)
+    return MOT_E_SPACE;
+  memcpy(ids, cob, sizeof cob);
+  return 4;
+}
+
+static int cia_listen_ids(const motor_config *cfg, uint32_t *ids, int max)
+{
+  const uint32_t n = cfg->node_id;
+  const uint32_t cob[4] = {CIA_COB_RPDO1 + n, COB_SDO_RX + n, COB_NMT, CIA_COB_SYNC};
+  if (max < 4)
+    return MOT_E_SPACE;
+  memcpy(ids, cob, sizeof cob);
+  return 4;
+}
+
+/* RPDO1: the controlword and the target torque, no gains. */
+static int cia_decode_command(const motor_config *cfg, const hf_can_frame *f, motor_setpoint *sp,
+                              unsigned *flags)
+{
+  if ((f->id & (CANF_EFF | CANF_RTR | CANF_ERR)) || (f->id & CANF_SFF_MASK) != CIA_COB_RPDO1 + cfg->node_id ||
+      f->len != 4)
+    return MOT_E_NOT_MINE;
+  uint16_t cw;
+  int16_t permille;
+  CIA_UnpackRpdo1(f, &cw, &permille);
+  *sp = (motor_setpoint){0.0, 0.0, 0.0, 0.0, permille / 1000.0 * cfg->rated_torque};
+  *flags = MOT_CMD_TORQUE_ONLY | ((cw & 0x8F) == CW_ENABLE_OPERATION ? MOT_CMD_OPERATE : 0u);
+  return 1;
+}
+
 const motor_driver MOT_DRIVER_CIA402 = {
     .name = "cia402",
-    .heartbeats = 1,                /* 0x700 + n, state byte */
-    .synchronous = 1,               /* RPDO1 transmission type 1: applied at SYNC */
-    .enable = cia_enable,           /* SDO 0x6060 = 10, NMT start, shutdown */
-    .disable = cia_disable,         /* shutdown, torque 0 */
-    .set_zero = cia_set_zero,       /* nothing: homing is drive-specific */
-    .fault_reset = cia_fault_reset, /* one rising edge on bit 7, next encode */
-    .poll = cia_poll,               /* pre-op, 23 SDO writes, NMT start, enable sequence */
-    .describe_bringup = cia_describe_bringup,
-    .max_torque = cia_max_torque,   /* int16 per-mille of 0x6076 */
-    .encode = cia_encode,           /* RPDO1: controlword + target torque */
-    .decode = cia_decode,           /* TPDO1/2, heartbeat, SDO answers */
+    .heartbeats = 1,                  /* 0x700 + n, state byte */
+    .torque_only = 1,                 /* cyclic synchronous torque: no gains in RPDO1 */
+    .enable_sends_process_data = 1,   /* enable's RPDO1 (shutdown) is the cycle's */
+    .shared_reply_id = 0,             /* each node answers on its own COB-IDs */
+    .budget_protocol = BB_CIA402,     /* RPDO1 4 B, TPDO1 and TPDO2 6 B, SYNC, heartbeat */
+    .check_config = cia_check_config, /* node 1..127, rated torque and counts per rad */
+    .max_torque = cia_max_torque,     /* int16 per-mille of 0x6076 */
+    .resolution = cia_resolution,     /* a count; a per mille of the rated torque */
+    .enable = cia_enable,             /* NMT pre-op, shutdown; poll does the rest */
+    .disable = cia_disable,           /* shutdown, torque 0 */
+    .set_zero = cia_set_zero,         /* nothing: homing is drive-specific */
+    .fault_reset = cia_fault_reset,   /* one rising edge on bit 7, next encode */
+    .poll = cia_poll,                 /* pre-op, 23 SDO writes, NMT start, enable sequence */
+    .describe_bringup = cia_describe_bringup, /* the step, the object, the abort code */
+    .encode = cia_encode,             /* RPDO1: controlword + target torque */
+    .sync = cia_sync,                 /* SYNC after the bus's RPDOs */
+    .decode = cia_decode,             /* TPDO1/2, heartbeat, SDO answers */
+    .reply_ids = cia_reply_ids,       /* TPDO1, TPDO2, SDO answers, heartbeat */
+    .listen_ids = cia_listen_ids,     /* RPDO1, SDO requests, NMT, SYNC */
+    .fault = cia_fault,               /* statusword in fault */
+    .operating = cia_operating,       /* statusword operation enabled */
+    .decode_command = cia_decode_command, /* RPDO1 */
 };

@@ -2,35 +2,18 @@
  * driver_mit.c: MIT / mini-cheetah mode (CubeMars AK series with the MIT
  * motor controller firmware), design.md section 5.
  *
- * Command (id = motor id, 8 bytes, big-endian): p 16 bit, v 12, Kp 12,
- * Kd 12, tau 12. Reply (id = master id, 6 or 8 bytes): motor id, p 16, v 12,
- * torque 12 [, temperature, error code]. The manufacturer's sample code
- * scales by 2^bits instead of 2^bits - 1 and ORs Kp bits into d6: this
- * code follows the field layout, not that arithmetic.
+ * The frame layout is drivers/mit_frame.h's; this file is the protocol's
+ * behaviour: when to send which frame, what a reply means.
  */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
+#include "drivers/bus_budget.h"
+#include "drivers/mit_frame.h"
 #include "drivers/motor.h"
 
 const mit_ranges MOT_AK80_9 = {"AK80-9", -12.5, 12.5, -50.0, 50.0, 0.0, 500.0, 0.0, 5.0, -18.0, 18.0};
-
-unsigned MOT_FloatToUint(double x, double min, double max, int bits)
-{
-  const double span = max - min;
-  const double top = (double)((1u << bits) - 1u);
-  if (!(x >= min)) x = min;   /* NaN too: callers reject it first, this stays defined */
-  if (x > max) x = max;
-  double u = (x - min) * top / span;
-  if (u > top) u = top;   /* rounding at x = max */
-  if (u < 0.0) u = 0.0;
-  return (unsigned)u;
-}
-
-double MOT_UintToFloat(unsigned u, double min, double max, int bits)
-{
-  return (double)u * (max - min) / (double)((1u << bits) - 1u) + min;
-}
 
 static int ranges_ok(const mit_ranges *r)
 {
@@ -47,17 +30,14 @@ static int special(const motor_config *cfg, uint8_t last, hf_can_frame *out, int
     return MOT_E_SPACE;
   if (cfg->node_id > CANF_SFF_MASK)
     return MOT_E_CONFIG;
-  out->id = cfg->node_id;
-  out->len = 8;
-  memset(out->data, 0xFF, 7);
-  out->data[7] = last;
+  MITF_PackSpecial(cfg->node_id, last, out);
   return 1;
 }
 
 static int mit_enable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
   st->enable_requested = 1;
-  return special(cfg, 0xFC, out, max);
+  return special(cfg, MITF_ENTER, out, max);
 }
 
 /* The command's torque range: what the drive applies is clamped to it. */
@@ -72,13 +52,13 @@ static int mit_fault_reset(const motor_config *cfg, motor_state *st, hf_can_fram
 {
   if (!st->enable_requested)
     return 0;   /* disabled: the next enable enters motor mode anyway */
-  return special(cfg, 0xFC, out, max);
+  return special(cfg, MITF_ENTER, out, max);
 }
 
 static int mit_disable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)
 {
   st->enable_requested = 0;
-  return special(cfg, 0xFD, out, max);
+  return special(cfg, MITF_EXIT, out, max);
 }
 
 /* The zero command is only accepted by the drive outside motor mode: exit
@@ -88,9 +68,9 @@ static int mit_set_zero(const motor_config *cfg, motor_state *st, hf_can_frame *
   st->enable_requested = 0;   /* the FD leaves motor mode */
   if (max < 2)
     return MOT_E_SPACE;
-  if (special(cfg, 0xFD, &out[0], 1) < 0)
+  if (special(cfg, MITF_EXIT, &out[0], 1) < 0)
     return MOT_E_CONFIG;
-  special(cfg, 0xFE, &out[1], 1);
+  special(cfg, MITF_SET_ZERO, &out[1], 1);
   return 2;
 }
 
@@ -125,21 +105,9 @@ static int mit_encode(const motor_config *cfg, motor_state *st, const motor_setp
     c |= (sp->tau < r->t_min || sp->tau > r->t_max) ? MOT_CLAMP_TAU : 0u;
     *clamped = c;
   }
-  const unsigned p = MOT_FloatToUint(sp->q, r->p_min, r->p_max, 16);
-  const unsigned v = MOT_FloatToUint(sp->qd, r->v_min, r->v_max, 12);
-  const unsigned kp = MOT_FloatToUint(sp->kp, r->kp_min, r->kp_max, 12);
-  const unsigned kd = MOT_FloatToUint(sp->kd, r->kd_min, r->kd_max, 12);
-  const unsigned t = MOT_FloatToUint(sp->tau, r->t_min, r->t_max, 12);
-  out->id = cfg->node_id;
-  out->len = 8;
-  out->data[0] = (uint8_t)(p >> 8);
-  out->data[1] = (uint8_t)(p & 0xFF);
-  out->data[2] = (uint8_t)(v >> 4);
-  out->data[3] = (uint8_t)((v & 0xF) << 4 | kp >> 8);
-  out->data[4] = (uint8_t)(kp & 0xFF);
-  out->data[5] = (uint8_t)(kd >> 4);
-  out->data[6] = (uint8_t)((kd & 0xF) << 4 | t >> 8);
-  out->data[7] = (uint8_t)(t & 0xFF);
+  mitf_command raw;
+  MITF_CommandFromSetpoint(r, sp, &raw);
+  MITF_PackCommand(cfg->node_id, &raw, out);
   return 1;
 }
 
@@ -150,38 +118,104 @@ static int mit_decode(const motor_config *cfg, motor_state *st, const hf_can_fra
   if ((f->id & (CANF_EFF | CANF_RTR | CANF_ERR)) || (f->id & CANF_SFF_MASK) != cfg->master_id ||
       f->len < 1 || f->data[0] != (cfg->node_id & 0xFF))
     return MOT_E_NOT_MINE;
-  if (f->len != 6 && f->len != 8)
+  mitf_reply raw;
+  if (MITF_UnpackReply(f, &raw) != 0)
     return MOT_E_MALFORMED;
-  const unsigned p = (unsigned)f->data[1] << 8 | f->data[2];
-  const unsigned v = (unsigned)f->data[3] << 4 | f->data[4] >> 4;
-  const unsigned t = (unsigned)(f->data[4] & 0xF) << 8 | f->data[5];
-  memset(fb, 0, sizeof *fb);
   st->last_rx = now;
-  fb->q = MOT_UintToFloat(p, r->p_min, r->p_max, 16);
-  fb->qd = MOT_UintToFloat(v, r->v_min, r->v_max, 12);
-  fb->tau = MOT_UintToFloat(t, r->t_min, r->t_max, 12);
-  if (f->len == 8) {
-    /* 8-byte firmware: d6 temperature (deg C), d7 drive error code */
-    fb->has_temperature = 1;
-    fb->temperature = (double)f->data[6];
-    fb->has_error = 1;
-    fb->error = f->data[7];
+  MITF_ReplyToFeedback(r, &raw, fb);
+  return 1;
+}
+
+static const char *mit_check_config(const motor_config *cfg, char *why, size_t len)
+{
+  if (cfg->node_id > CANF_SFF_MASK) {
+    snprintf(why, len, "an 11-bit motor id is 0..2047");
+    return "id";
   }
+  if (cfg->reply_bytes != 0 && cfg->reply_bytes != 6 && cfg->reply_bytes != 8) {
+    snprintf(why, len, "MIT replies have 6 or 8 bytes");
+    return "reply_bytes";
+  }
+  if (!ranges_ok(&cfg->mit)) {
+    snprintf(why, len, "motor model '%s': every range needs min < max, finite", cfg->mit.name);
+    return "model";
+  }
+  return NULL;
+}
+
+/* One step of the 16-bit position and the 12-bit torque over their ranges. */
+static void mit_resolution(const motor_config *cfg, double *position_step, double *torque_step)
+{
+  *position_step = (cfg->mit.p_max - cfg->mit.p_min) / 65535.0;
+  *torque_step = (cfg->mit.t_max - cfg->mit.t_min) / 4095.0;
+}
+
+/* The 8-byte firmware's error code; the 6-byte one reports none. */
+static int mit_fault(const motor_state *st, const motor_feedback *fb, uint32_t *code)
+{
+  (void)st;
+  if (fb && fb->has_error && fb->error != 0) {
+    *code = fb->error;
+    return MOT_FAULT_ERROR_CODE;
+  }
+  return MOT_FAULT_NONE;
+}
+
+/* Replies come from the master id (shared by the bus's motors). */
+static int mit_reply_ids(const motor_config *cfg, uint32_t *ids, int max)
+{
+  if (max < 1)
+    return MOT_E_SPACE;
+  ids[0] = cfg->master_id;
+  return 1;
+}
+
+static int mit_listen_ids(const motor_config *cfg, uint32_t *ids, int max)
+{
+  if (max < 1)
+    return MOT_E_SPACE;
+  ids[0] = cfg->node_id;
+  return 1;
+}
+
+static int mit_decode_command(const motor_config *cfg, const hf_can_frame *f, motor_setpoint *sp,
+                              unsigned *flags)
+{
+  if ((f->id & (CANF_EFF | CANF_RTR | CANF_ERR)) || (f->id & CANF_SFF_MASK) != cfg->node_id)
+    return MOT_E_NOT_MINE;
+  mitf_command raw;
+  const int kind = MITF_UnpackCommand(f, &raw, NULL);
+  if (kind < 0)
+    return MOT_E_NOT_MINE;   /* not 8 bytes: no frame the host sends */
+  if (kind == 0)
+    return 0;
+  MITF_CommandToSetpoint(&cfg->mit, &raw, sp);
+  *flags = MOT_CMD_OPERATE;
   return 1;
 }
 
 const motor_driver MOT_DRIVER_MIT = {
     .name = "mit",
-    .heartbeats = 0,                /* none: liveness is the reply alone */
-    .synchronous = 0,               /* a command acts on arrival */
-    .enable = mit_enable,           /* FC: enter motor mode */
-    .disable = mit_disable,         /* FD: exit motor mode */
-    .set_zero = mit_set_zero,       /* FD, then FE */
-    .fault_reset = mit_fault_reset, /* FC again (an operator's CLEAR_FAULT) */
-    .max_torque = mit_max_torque,   /* the command's torque range */
-    .poll = NULL,                   /* no bring-up: ready once in motor mode */
+    .heartbeats = 0,                  /* none: liveness is the reply alone */
+    .torque_only = 0,                 /* the drive closes Kp, Kd itself */
+    .enable_sends_process_data = 0,   /* FC carries no setpoint */
+    .shared_reply_id = 1,             /* master id; the motor's id low byte in d0 */
+    .budget_protocol = BB_MIT,        /* command 8 B, reply 6 or 8 B */
+    .check_config = mit_check_config, /* 11-bit id, 6- or 8-byte replies, the model's ranges */
+    .max_torque = mit_max_torque,     /* the command's torque range */
+    .resolution = mit_resolution,     /* 16-bit position, 12-bit torque */
+    .enable = mit_enable,             /* FC: enter motor mode */
+    .disable = mit_disable,           /* FD: exit motor mode */
+    .set_zero = mit_set_zero,         /* FD, then FE */
+    .fault_reset = mit_fault_reset,   /* FC again (an operator's CLEAR_FAULT) */
+    .poll = NULL,                     /* no bring-up: ready once in motor mode */
     .describe_bringup = NULL,
-    .encode = mit_encode,           /* the 8-byte command */
-    .decode = mit_decode,           /* the 6- or 8-byte reply from the master id */
+    .encode = mit_encode,             /* the 8-byte command */
+    .sync = NULL,                     /* a command acts on arrival */
+    .decode = mit_decode,             /* the 6- or 8-byte reply from the master id */
+    .reply_ids = mit_reply_ids,       /* the master id */
+    .listen_ids = mit_listen_ids,     /* its own id */
+    .fault = mit_fault,               /* the 8-byte reply's error code */
+    .operating = NULL,                /* no report: a command acts on arrival */
+    .decode_command = mit_decode_command, /* the command; FC, FD, FE carry none */
 };
-

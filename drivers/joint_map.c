@@ -22,12 +22,20 @@ const mit_ranges *JM_FindModel(const jm_map *map, const char *name)
   return NULL;
 }
 
-int JM_Bus(jm_map *map, const char *name, double bitrate, int add)
+int JM_FindBus(const jm_map *map, const char *name)
 {
   for (int i = 0; i < map->nbus; i++)
     if (strcmp(map->buses[i].name, name) == 0)
       return i;
-  if (!add || map->nbus >= JM_MAX_BUSES || strlen(name) >= sizeof map->buses[0].name)
+  return -1;
+}
+
+int JM_AddBus(jm_map *map, const char *name, double bitrate)
+{
+  const int have = JM_FindBus(map, name);
+  if (have >= 0)
+    return have;
+  if (map->nbus >= JM_MAX_BUSES || strlen(name) >= sizeof map->buses[0].name)
     return -1;
   jm_bus *b = &map->buses[map->nbus];
   snprintf(b->name, sizeof b->name, "%s", name);
@@ -53,7 +61,7 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
       FAIL("leg %d %s (motor %d): direction must be 1 or -1", leg, jn, i);
     if (!(m->gear_ratio > 0.0) || !isfinite(m->gear_ratio) || !isfinite(m->zero_offset))
       FAIL("leg %d %s (motor %d): gear_ratio must be > 0 and zero_offset finite", leg, jn, i);
-    const int mit = m->driver == &MOT_DRIVER_MIT;
+    const int shared = m->driver->shared_reply_id;
     for (int k = 0; k < i; k++) {
       const jm_motor *o = &map->motors[k];
       if (o->bus != m->bus)
@@ -66,13 +74,13 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
       if (o->motor.node_id == m->motor.node_id)
         FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): both id %u on %s", k / 3 + 1,
              joint_names[k % 3], k, leg, jn, i, m->motor.node_id, map->buses[m->bus].name);
-      /* an MIT reply names its motor by the low byte of the id */
-      if (mit && (o->motor.node_id & 0xFF) == (m->motor.node_id & 0xFF))
+      /* a shared-id reply (MIT) names its motor by the low byte of the id */
+      if (shared && (o->motor.node_id & 0xFF) == (m->motor.node_id & 0xFF))
         FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): ids %u and %u on %s share the low "
              "byte the replies carry", k / 3 + 1, joint_names[k % 3], k, leg, jn, i,
              o->motor.node_id, m->motor.node_id, map->buses[m->bus].name);
     }
-    if (mit) {
+    if (shared) {
       for (int k = 0; k < JM_MOTORS; k++) {
         const jm_motor *o = &map->motors[k];
         if (o->present && o->bus == m->bus && o->motor.node_id == m->motor.master_id)
@@ -93,8 +101,8 @@ int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *bu
   for (int i = 0; i < JM_MOTORS; i++) {
     const jm_motor *m = &map->motors[i];
     motors[i].bus = m->bus;
-    motors[i].protocol = m->driver == &MOT_DRIVER_CIA402 ? BB_CIA402 : BB_MIT;
-    motors[i].reply_bytes = m->reply_bytes ? m->reply_bytes : 6;
+    motors[i].protocol = (bb_protocol)m->driver->budget_protocol;
+    motors[i].reply_bytes = m->motor.reply_bytes ? m->motor.reply_bytes : 6;
   }
   for (int b = 0; b < map->nbus; b++) {
     buses[b].name = map->buses[b].name;
@@ -141,30 +149,51 @@ void JM_ToJoint(const jm_motor *m, const motor_feedback *in, motor_feedback *out
   out->tau = d * in->tau * g;
 }
 
-int JM_ReplyIds(const jm_map *map, int bus, const int *selected, uint32_t *ids, int max)
+/* The ids one slot (reply_ids or listen_ids) gives for the motors on
+ * `bus`, each once. */
+static int bus_ids(const jm_map *map, int bus, const int *selected, int listen, uint32_t *ids,
+                   int max)
 {
   int nids = 0;
   for (int i = 0; i < JM_MOTORS; i++) {
     const jm_motor *m = &map->motors[i];
     if ((selected && !selected[i]) || m->bus != bus)
       continue;
-    if (m->driver == &MOT_DRIVER_CIA402) {
-      const uint32_t n = m->motor.node_id;
-      const uint32_t cob[4] = {0x180 + n, 0x280 + n, 0x580 + n, 0x700 + n};
-      if (nids + 4 > max)
-        return -1;
-      for (int k = 0; k < 4; k++)
-        ids[nids++] = cob[k];
-    } else {
+    uint32_t own[8];
+    const int n = listen ? m->driver->listen_ids(&m->motor, own, 8)
+                         : m->driver->reply_ids(&m->motor, own, 8);
+    if (n < 0)
+      return -1;
+    for (int j = 0; j < n; j++) {
       int have = 0;
       for (int k = 0; k < nids; k++)
-        have |= ids[k] == m->motor.master_id;
+        have |= ids[k] == own[j];
       if (!have) {
         if (nids + 1 > max)
           return -1;
-        ids[nids++] = m->motor.master_id;
+        ids[nids++] = own[j];
       }
     }
   }
   return nids;
+}
+
+void JM_SetpointToJoint(const jm_motor *m, const motor_setpoint *in, motor_setpoint *out)
+{
+  const double d = m->direction, g = m->gear_ratio;
+  out->q = (in->q - m->zero_offset) / (d * g);
+  out->qd = in->qd / (d * g);
+  out->kp = in->kp * g * g;
+  out->kd = in->kd * g * g;
+  out->tau = d * in->tau * g;
+}
+
+int JM_ReplyIds(const jm_map *map, int bus, const int *selected, uint32_t *ids, int max)
+{
+  return bus_ids(map, bus, selected, 0, ids, max);
+}
+
+int JM_ListenIds(const jm_map *map, int bus, uint32_t *ids, int max)
+{
+  return bus_ids(map, bus, NULL, 1, ids, max);
 }

@@ -31,8 +31,8 @@ typedef struct {
   int present;                   /* listed in the configuration */
   int bus;                       /* index into jm_map.buses */
   const motor_driver *driver;    /* protocol */
-  motor_config motor;            /* node id, master id, MIT ranges, CiA 402 scaling */
-  int reply_bytes;               /* MIT: 6 or 8 */
+  motor_config motor;            /* node id, master id, MIT ranges and reply length, CiA 402
+                                  * scaling */
   int direction;                 /* +1 or -1 */
   double zero_offset;            /* motor rad at joint zero */
   double gear_ratio;             /* motor turns per joint turn, > 0 */
@@ -53,9 +53,12 @@ void JM_Init(jm_map *map);
 /* The model called `name`, or NULL. */
 const mit_ranges *JM_FindModel(const jm_map *map, const char *name);
 
-/* Index of the bus called `name`, adding it (with `bitrate`) if `add`;
- * -1 if absent (and not added) or the table is full. */
-int JM_Bus(jm_map *map, const char *name, double bitrate, int add);
+/* Index of the bus called `name`, or -1. */
+int JM_FindBus(const jm_map *map, const char *name);
+
+/* Index of the bus called `name`, added with `bitrate` if absent; -1 if the
+ * table is full or the name too long. */
+int JM_AddBus(jm_map *map, const char *name, double bitrate);
 
 /* Every joint present once; per bus one protocol, unique ids (for MIT also
  * unique in the low byte the replies carry, and none equal to the replies'
@@ -79,10 +82,18 @@ int JM_Budget(const jm_map *map, double rate_hz, double heartbeat_hz, bb_bus *bu
  * of ids, or -1 if more than max. */
 int JM_ReplyIds(const jm_map *map, int bus, const int *selected, uint32_t *ids, int max);
 
+/* The CAN ids the drives on `bus` listen to (an emulation's filters), each
+ * once. Returns the number of ids, or -1 if more than max. */
+int JM_ListenIds(const jm_map *map, int bus, uint32_t *ids, int max);
+
 /* Motor-side setpoint from a joint-side one (direction, gear, offset). */
 void JM_ToMotor(const jm_motor *m, const motor_setpoint *joint, motor_setpoint *motor);
 
 /* Joint-side feedback from motor-side feedback. */
 void JM_ToJoint(const jm_motor *m, const motor_feedback *motor, motor_feedback *joint);
+
+/* Joint-side setpoint from a motor-side one (a decoded command): the
+ * inverse of JM_ToMotor. */
+void JM_SetpointToJoint(const jm_motor *m, const motor_setpoint *motor, motor_setpoint *joint);
 
 #endif

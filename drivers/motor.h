@@ -45,6 +45,7 @@ typedef struct {
   double counts_per_rad;   /* CiA 402: position counts per radian at the motor */
   double step_timeout;     /* CiA 402 bring-up: s to wait for each step's answer (0: 0.1) */
   int step_tries;          /* ... and tries per step before it fails (0: 3) */
+  int reply_bytes;         /* MIT: the reply's length, 6 or 8 (0: 6) */
 } motor_config;
 
 typedef struct {
@@ -122,13 +123,36 @@ double MOT_Age(const motor_state *st, double now);
 /* Seconds since the last CANopen heartbeat at `now`; INFINITY if never. */
 double MOT_HeartbeatAge(const motor_state *st, double now);
 
+/* Flags of a decoded command (decode_command). */
+#define MOT_CMD_TORQUE_ONLY 1u   /* the frame carries a torque alone: q, qd and the gains are 0 */
+#define MOT_CMD_OPERATE 2u       /* the frame tells the drive to apply it (CiA 402: enable
+                                  * operation); without it the drive applies nothing */
+
+/* What kind of fault a drive reports (the fault slot). */
+#define MOT_FAULT_NONE 0
+#define MOT_FAULT_STATE 1        /* its state machine is in fault (code: the statusword) */
+#define MOT_FAULT_ERROR_CODE 2   /* its reply carries a non-zero error code (code: that) */
+
+/* One protocol. Callers test a slot or a flag, never which driver it is. */
 typedef struct motor_driver {
   const char *name;        /* "mit", "cia402" */
   int heartbeats;          /* its drives send CANopen heartbeats (checked separately) */
-  int synchronous;         /* its drives apply process data at a SYNC (one per bus, after
-                            * each cycle's frames, a disable's included) */
+  int torque_only;         /* its drives take a torque and no gains: the host closes any
+                            * Kp/Kd loop on the drive's feedback */
+  int enable_sends_process_data; /* enable's frames already carry the cycle's process data:
+                            * a setpoint on the enabling cycle would repeat it */
+  int shared_reply_id;     /* replies come from one master id per bus and name their motor
+                            * by the low byte of its id (MIT) */
+  int budget_protocol;     /* how drivers/bus_budget counts its frames (BB_MIT, ...) */
+  /* a motor's configuration by the protocol's rules (id range, reply
+   * length, scaling): NULL if usable, else the configuration key at fault
+   * ("id", "reply_bytes", ...) with the reason in why */
+  const char *(*check_config)(const motor_config *cfg, char *why, size_t len);
   /* the largest torque (motor side, N m) the drive can apply or be told */
   double (*max_torque)(const motor_config *cfg);
+  /* one quantisation step (motor side) of a commanded position (rad) and
+   * torque (N m): what a decoded command can differ from the intended one */
+  void (*resolution)(const motor_config *cfg, double *position_step, double *torque_step);
   /* frames that start the drive's operating mode (CiA 402: the rest of the
    * enable sequence follows the statusword, cycle by cycle, in encode) */
   int (*enable)(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max);
@@ -151,12 +175,32 @@ typedef struct motor_driver {
   /* one cycle's setpoint; *clamped (may be NULL) gets MOT_CLAMP_* bits */
   int (*encode)(const motor_config *cfg, motor_state *st, const motor_setpoint *sp,
                 hf_can_frame *out, int max, unsigned *clamped);
+  /* the frames that close a cycle on a bus with this protocol's drives,
+   * after every other frame of the cycle (CiA 402: SYNC); NULL: none */
+  int (*sync)(hf_can_frame *out, int max);
   /* 1 if frame is this motor's feedback (decoded into *fb, which holds the
    * latest of everything heard), 0 if it is this motor's but carries no
    * feedback (a heartbeat), MOT_E_NOT_MINE if it is someone else's,
    * MOT_E_MALFORMED if it is ours but broken. `now` stamps liveness. */
   int (*decode)(const motor_config *cfg, motor_state *st, const hf_can_frame *frame, double now,
                 motor_feedback *fb);
+  /* the CAN ids this motor's drive answers from (for receive filters):
+   * the count written, MOT_E_SPACE if more than max */
+  int (*reply_ids)(const motor_config *cfg, uint32_t *ids, int max);
+  /* the CAN ids this motor's drive listens to (an emulated drive's
+   * filters), shared ones (NMT, SYNC) included: the count, or MOT_E_SPACE */
+  int (*listen_ids)(const motor_config *cfg, uint32_t *ids, int max);
+  /* the fault the drive reports (MOT_FAULT_*, its code in *code) from what
+   * decode kept; fb NULL when no feedback was heard since enable */
+  int (*fault)(const motor_state *st, const motor_feedback *fb, uint32_t *code);
+  /* 1 if the drive reports that it applies what it is told (CiA 402:
+   * operation enabled); NULL: no such report, a command acts on arrival */
+  int (*operating)(const motor_state *st);
+  /* a command frame the host sent (a recorded bus): 1 with the setpoint
+   * (motor side) in *sp and MOT_CMD_* in *flags, 0 if it is this motor's but
+   * carries no setpoint (MIT enter, exit, zero), MOT_E_NOT_MINE otherwise */
+  int (*decode_command)(const motor_config *cfg, const hf_can_frame *frame, motor_setpoint *sp,
+                        unsigned *flags);
 } motor_driver;
 
 extern const motor_driver MOT_DRIVER_MIT;
@@ -170,16 +214,7 @@ typedef enum {
 cia402_state MOT_Cia402State(uint16_t statusword);
 const char *MOT_Cia402StateName(cia402_state state);
 
-/* The SYNC frame (id 0x080, no data): one per bus per cycle, after the
- * RPDOs, for CiA 402 drives in cyclic synchronous mode. */
-void MOT_Cia402Sync(hf_can_frame *out);
-
 /* The driver named `name` ("mit", ...), or NULL. */
 const motor_driver *MOT_FindDriver(const char *name);
-
-/* MIT-mode quantisation (exposed for tests and the DBC): x clamped to
- * [min, max], then (int)((x - min) (2^bits - 1) / (max - min)). */
-unsigned MOT_FloatToUint(double x, double min, double max, int bits);
-double MOT_UintToFloat(unsigned u, double min, double max, int bits);
 
 #endif

@@ -19,7 +19,6 @@
  * Exit status: 0 when every check passed (or nothing was verified), 1 when
  * a check failed, 2 on a usage, configuration or I/O error.
  */
-#define _GNU_SOURCE   /* SO_RCVBUFFORCE */
 #include <errno.h>
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
@@ -30,7 +29,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
 #include <time.h>
 
 #include "config/robot_config.h"
@@ -40,6 +38,8 @@
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
 #include "hexforce_status_t.h"
+#include "sim_replay/bus_set.h"
+#include "sim_replay/drive_emu.h"
 #include "sim_replay/paper_crawl.h"
 #include "sim_replay/replay_verify.h"
 #include "sim_replay/scenario_file.h"
@@ -282,69 +282,14 @@ static void send_command(lcm_t *lcm, int cmd, const char *reason)
     lcm_publish(lcm, "HEXFORCE_COMMAND", buf, (unsigned)n);
 }
 
-/* The drive's reply to an MIT command (or FC): position = the command's,
- * velocity 0, torque = the command's. */
-static int mit_reply(const jm_motor *m, const hf_can_frame *cmd, hf_can_frame *reply)
-{
-  memset(reply, 0, sizeof *reply);
-  reply->id = m->motor.master_id;
-  reply->len = (uint8_t)(m->reply_bytes == 8 ? 8 : 6);
-  reply->data[0] = (uint8_t)m->motor.node_id;
-  const uint8_t *d = cmd->data;
-  const int special = d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[6] == 0xFF;
-  if (special && d[7] != 0xFC)
-    return 0;   /* exit motor mode, set zero: no reply */
-  reply->data[1] = special ? 0x80 : d[0];
-  reply->data[2] = special ? 0x00 : d[1];
-  reply->data[3] = 0x7F;
-  const unsigned tau = special ? 0x7FF : (((unsigned)d[6] & 0xF) << 8) | d[7];
-  reply->data[4] = (uint8_t)(0xF0 | (tau >> 8));
-  reply->data[5] = (uint8_t)(tau & 0xFF);
-  return 1;
-}
-
-/* A CiA 402 drive as the emulator keeps it. */
-typedef struct {
-  uint8_t nmt;          /* 0x7F pre-operational, 0x05 operational, 0x04 stopped */
-  uint16_t statusword;  /* 0x40 switch on disabled, 0x21 ready, 0x23 switched on, 0x27 enabled */
-  uint16_t controlword;
-  int16_t torque;       /* per mille, as commanded */
-  int mode;             /* 0x6060 as written */
-} cia_drive;
-
-/* The statusword after controlword cw (design.md section 5). */
-static uint16_t cia_next_statusword(uint16_t sw, uint16_t prev_cw, uint16_t cw)
-{
-  if ((sw & 0x4F) == 0x08)   /* fault: only a rising edge on bit 7 leaves it */
-    return (cw & 0x80) && !(prev_cw & 0x80) ? 0x40 : sw;
-  if (!(cw & 0x02))
-    return 0x40;   /* disable voltage */
-  if ((cw & 0x87) == 0x06)
-    return 0x21;   /* shutdown: ready to switch on */
-  if ((cw & 0x8F) == 0x07)
-    return (sw == 0x21 || sw == 0x23 || sw == 0x27) ? 0x23 : sw;   /* switch on */
-  if ((cw & 0x8F) == 0x0F)
-    return sw == 0x23 || sw == 0x27 ? 0x27 : sw == 0x21 ? 0x23 : sw;   /* enable operation */
-  return sw;
-}
-
-static void put_le(uint8_t *p, uint32_t v, int n)
-{
-  for (int i = 0; i < n; i++)
-    p[i] = (uint8_t)(v >> (8 * i));
-}
-
-/* Writes a frame the emulator sent into the bus record (the recorder does
- * not hear its own socket). */
-static void record_sent(FILE *rec, const char *ifname, const hf_can_frame *f)
+/* One candump line into the bus record. */
+static void record_frame(FILE *rec, const char *ifname, const hf_can_frame *f, int64_t realtime_ns)
 {
   if (!rec)
     return;
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
   cdl_record r;
-  r.sec = ts.tv_sec;
-  r.nsec = (int32_t)ts.tv_nsec;
+  r.sec = realtime_ns / 1000000000;
+  r.nsec = (int32_t)(realtime_ns % 1000000000);
   snprintf(r.ifname, sizeof r.ifname, "%s", ifname);
   r.frame = *f;
   r.direction = 0;
@@ -353,352 +298,300 @@ static void record_sent(FILE *rec, const char *ifname, const hf_can_frame *f)
     fprintf(rec, "%s\n", line);
 }
 
-/* The recorder must not lose frames when it is late (the VM stalls it):
- * a large receive buffer, forced where permitted. */
-static void big_receive_buffer(cant_bus *b)
+static int64_t realtime_ns(void)
 {
-  const int size = 4 << 20;
-  if (setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUFFORCE, &size, sizeof size) != 0)
-    setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUF, &size, sizeof size);
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
-static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
+/* Everything one play keeps: the LCM side, the buses and the drives, the
+ * recordings, the schedule's progress. */
+typedef struct {
+  const options *o;
+  const pc_scenario *sc;
+  const hf_robot *rb;
+  const jm_map *map;
+  lcm_t *lcm;
+  lcm_side side;
+  int have_buses;
+  bus_set buses;
+  demu drives;
+  FILE *rec, *traj;
+  long warm, n;          /* states standing first; states in all */
+  double period, start;
+  long k, published, replies, frames;
+  int estop_sent, enable_sent, fault_done, clear_sent, muted;
+  double next_maintenance;
+} player;
+
+static int open_file(const char *path, FILE **f)
 {
-  lcm_t *lcm = lcm_create(o->lcm_url);
-  if (!lcm) {
+  if (!path)
+    return 0;
+  *f = fopen(path, "w");
+  if (!*f) {
+    fprintf(stderr, "hexforce-replay: %s: %s\n", path, strerror(errno));
+    return -1;
+  }
+  return 0;
+}
+
+static void player_close(player *p)
+{
+  if (p->traj)
+    fclose(p->traj);
+  if (p->rec)
+    fclose(p->rec);
+  if (p->have_buses)
+    BUS_Close(&p->buses, stdout);
+  if (p->side.log)
+    lcm_eventlog_destroy(p->side.log);
+  if (p->side.have_status)
+    hexforce_status_t_decode_cleanup(&p->side.last_status);
+  if (p->lcm)
+    lcm_destroy(p->lcm);
+}
+
+/* LCM (every message heard goes to the LCM record), the buses, the drives,
+ * the recordings. Returns 0, or 2 with the reason printed. */
+static int player_open(player *p, const options *o, const pc_scenario *sc, const hf_robot *rb,
+                       const jm_map *map)
+{
+  memset(p, 0, sizeof *p);
+  p->o = o; p->sc = sc; p->rb = rb; p->map = map;
+  p->lcm = lcm_create(o->lcm_url);
+  if (!p->lcm) {
     fprintf(stderr, "hexforce-replay: LCM: cannot open '%s'\n", o->lcm_url);
     return 2;
   }
-  lcm_side side;
-  memset(&side, 0, sizeof side);
   if (o->record_lcm) {
-    side.log = lcm_eventlog_create(o->record_lcm, "w");
-    if (!side.log) {
+    p->side.log = lcm_eventlog_create(o->record_lcm, "w");
+    if (!p->side.log) {
       fprintf(stderr, "hexforce-replay: %s: cannot create the LCM log\n", o->record_lcm);
-      lcm_destroy(lcm);
       return 2;
     }
   }
-  lcm_subscribe(lcm, ".*", on_any, &side);
-
-  cant_bus *bus[JM_MAX_BUSES] = {0};
-  uint32_t bus_ids[JM_MAX_BUSES][CANT_MAX_FILTERS];
-  int bus_nids[JM_MAX_BUSES] = {0};
-  double down_since[JM_MAX_BUSES];
-  int maintain_rc[JM_MAX_BUSES] = {0};
-  long reopened = 0;
-  for (int b = 0; b < JM_MAX_BUSES; b++)
-    down_since[b] = -1;
-  FILE *rec = NULL;
+  lcm_subscribe(p->lcm, ".*", on_any, &p->side);
+  if (DEMU_Init(&p->drives, map) != 0) {
+    fprintf(stderr, "hexforce-replay: a joint's protocol has no drive emulation\n");
+    return 2;
+  }
   if (o->emulate || o->record) {
-    for (int b = 0; b < map->nbus; b++) {
-      /* the drives hear the commands of their own ids */
-      uint32_t ids[CANT_MAX_FILTERS];
-      int nids = 0, cia = 0;
-      for (int m = 0; m < JM_MOTORS; m++) {
-        const jm_motor *jm = &map->motors[m];
-        if (jm->bus != b || nids + 2 > CANT_MAX_FILTERS)
-          continue;
-        if (jm->driver == &MOT_DRIVER_CIA402) {
-          ids[nids++] = 0x200 + jm->motor.node_id;   /* RPDO1 */
-          ids[nids++] = 0x600 + jm->motor.node_id;   /* SDO requests */
-          cia = 1;
-        } else {
-          ids[nids++] = jm->motor.node_id;
-        }
-      }
-      if (cia && nids + 2 <= CANT_MAX_FILTERS) {
-        ids[nids++] = 0x000;   /* NMT */
-        ids[nids++] = 0x080;   /* SYNC */
-      }
-      char err[256];
-      memcpy(bus_ids[b], ids, sizeof ids);
-      bus_nids[b] = nids;
-      bus[b] = CANT_Open(map->buses[b].name, ids, nids, err, sizeof err);
-      if (!bus[b]) {
-        fprintf(stderr, "hexforce-replay: %s\n", err);
-        return 2;
-      }
-      big_receive_buffer(bus[b]);
-    }
-  }
-  if (o->record) {
-    rec = fopen(o->record, "w");
-    if (!rec) {
-      fprintf(stderr, "hexforce-replay: %s: %s\n", o->record, strerror(errno));
+    char err[256];
+    if (BUS_Open(&p->buses, map, err, sizeof err) != 0) {
+      fprintf(stderr, "hexforce-replay: %s\n", err);
       return 2;
     }
+    p->have_buses = 1;
   }
-  FILE *traj = NULL;
-  if (o->trajectory_csv) {
-    traj = fopen(o->trajectory_csv, "w");
-    if (!traj) {
-      fprintf(stderr, "hexforce-replay: %s: %s\n", o->trajectory_csv, strerror(errno));
-      return 2;
-    }
-    fprintf(traj, "t,x,y,z,heading,phase,delta\n");
-  }
+  if (open_file(o->record, &p->rec) != 0 || open_file(o->trajectory_csv, &p->traj) != 0)
+    return 2;
+  if (p->traj)
+    fprintf(p->traj, "t,x,y,z,heading,phase,delta\n");
+  p->warm = lround(o->warmup * o->rate);
+  p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
+  p->period = 1.0 / o->rate;
+  p->start = mono();
+  return 0;
+}
 
-  const long warm = lround(o->warmup * o->rate);
-  const long n = warm + lround(o->cycles * PC_Period(sc) * o->rate);
-  const double period = 1.0 / o->rate;
-  const double start = mono();
-  long k = 0, published = 0, replies = 0, frames = 0;
-  int estop_sent = 0, enable_sent = 0, fault_done = 0, clear_sent = 0;
-  cia_drive drive[JM_MOTORS];
+/* The next body state, when it is due: published (unless paused), and
+ * its joint angles are what the drives report from now on. */
+static void publish_due_state(player *p, double now)
+{
+  const options *o = p->o;
+  if (p->k >= p->n || now < p->start + p->k * p->period)
+    return;
+  const double tk = p->k < p->warm ? 0.0 : (p->k - p->warm) * p->period;   /* crawl time */
+  const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
+  hexforce_body_state_t m;
+  pc_state st;
+  crawl_message(p->sc, p->rb, tk, p->k + 1, &m, &st);
+  double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+  kin_status ks[HF_LEGS];
+  int bad[HF_LEGS];
+  KIN_InverseAll(p->rb, (const double(*)[3])st.problem.feet, q, jac, ks, bad);
+  for (int i = 0; i < JM_MOTORS; i++)
+    DEMU_SetJointPosition(&p->drives, i, q[i / 3][i % 3]);
+  if (!paused) {
+    uint8_t buf[2048];
+    const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+    lcm_publish(p->lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
+    p->published++;
+    if (p->traj && p->k >= p->warm)
+      fprintf(p->traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
+              st.heading, PC_PhaseName(st.phase), st.delta);
+  }
+  p->k++;
+  /* a late wake-up skips states rather than bursting them */
+  while (p->k < p->n && mono() >= p->start + (p->k + 1) * p->period)
+    p->k++;
+}
+
+/* The operator's commands and the drive faults the options schedule, at
+ * crawl time t. */
+static void run_schedule(player *p, double t)
+{
+  const options *o = p->o;
+  /* enable once the daemon has fresh input (else it would go SAFE: stale) */
+  if (o->enable && !p->enable_sent && p->published >= 5) {
+    send_command(p->lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
+    p->enable_sent = 1;
+  }
+  if (!p->estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
+    send_command(p->lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
+    p->estop_sent = 1;
+  }
+  /* ten times, 0.1 s apart, as an operator's tool retries until it sees
+   * the state change: a datagram can be lost (in the TCG guest a daemon
+   * that falls behind drops whole bursts); the daemon resets only drives
+   * that are still latched, so a repeat that finds none sends nothing */
+  if (p->clear_sent < 10 && o->clear_fault_at >= 0 && t >= o->clear_fault_at + 0.1 * p->clear_sent) {
+    send_command(p->lcm, HEXFORCE_COMMAND_T_CLEAR_FAULT, "hexforce-replay: fault cleared");
+    p->clear_sent++;
+  }
+  if (!p->muted && o->mute_motor >= 0 && o->mute_at >= 0 && t >= o->mute_at) {
+    DEMU_Mute(&p->drives, o->mute_motor, 1);
+    p->muted = 1;
+  }
+  if (!p->fault_done && o->fault_motor >= 0 && o->fault_at >= 0 && t >= o->fault_at) {
+    DEMU_InjectFault(&p->drives, o->fault_motor);   /* once: a fault reset then clears it */
+    p->fault_done = 1;
+  }
+}
+
+/* Every 100 ms: bus maintenance, and the drives' heartbeats (10 Hz). */
+static void maintain(player *p, double now)
+{
+  if (!p->o->emulate || !p->have_buses || now < p->next_maintenance)
+    return;
+  p->next_maintenance = now + 0.1;
+  BUS_Maintain(&p->buses, now);
+  for (int b = 0; b < p->map->nbus; b++) {
+    hf_can_frame hb[JM_MOTORS];
+    const int nhb = DEMU_Heartbeats(&p->drives, b, hb, JM_MOTORS);
+    if (nhb > 0)
+      CANT_Send(p->buses.bus[b], hb, nhb);
+  }
+}
+
+/* A torque-only drive's command carries no angle: the verifier takes it
+ * from the drive's reports, so the emulator's answers on such a bus go into
+ * the record (the recorder does not hear its own socket). */
+static int answers_recorded(const jm_map *map, int bus)
+{
   for (int m = 0; m < JM_MOTORS; m++)
-    drive[m] = (cia_drive){0x7F, 0x40, 0, 0, 0};
-  double cur_q[JM_MOTORS] = {0};   /* joint angles of the state last sent */
-  double next_heartbeat = 0;
-  const int lcm_fd = lcm_get_fileno(lcm);
-  uint8_t buf[2048];
-  while (!interrupted) {
-    const double now = mono();
-    const double t = now - start - o->warmup;   /* events count from the crawl's start */
-    if (k < n && now >= start + k * period) {
-      const double tk = k < warm ? 0.0 : (k - warm) * period;   /* crawl time */
-      const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
-      hexforce_body_state_t m;
-      pc_state st;
-      crawl_message(sc, rb, tk, k + 1, &m, &st);
-      {
-        double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
-        kin_status ks[HF_LEGS];
-        int bad[HF_LEGS];
-        KIN_InverseAll(rb, (const double(*)[3])st.problem.feet, q, jac, ks, bad);
-        memcpy(cur_q, q, sizeof cur_q);
-      }
-      if (!paused) {
-        const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
-        lcm_publish(lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
-        published++;
-        if (traj && k >= warm)
-          fprintf(traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
-                  st.heading, PC_PhaseName(st.phase), st.delta);
-      }
-      k++;
-      /* a late wake-up skips states rather than bursting them */
-      while (k < n && mono() >= start + (k + 1) * period)
-        k++;
-    }
-    /* enable once the daemon has fresh input (else it would go SAFE: stale) */
-    if (o->enable && !enable_sent && published >= 5) {
-      send_command(lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
-      enable_sent = 1;
-    }
-    if (!estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
-      send_command(lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
-      estop_sent = 1;
-    }
-    /* ten times, 0.1 s apart, as an operator's tool retries until it sees
-     * the state change: a datagram can be lost (in the TCG guest a daemon
-     * that falls behind drops whole bursts); the daemon resets only drives
-     * that are still latched, so a repeat that finds none sends nothing */
-    if (clear_sent < 10 && o->clear_fault_at >= 0 && t >= o->clear_fault_at + 0.1 * clear_sent) {
-      send_command(lcm, HEXFORCE_COMMAND_T_CLEAR_FAULT, "hexforce-replay: fault cleared");
-      clear_sent++;
-    }
-    if (k >= n && now >= start + n * period + o->settle)
-      break;
-    if (o->emulate && bus[0] && now >= next_heartbeat) {   /* CiA 402 heartbeats, 10 Hz */
-      next_heartbeat = now + 0.1;
-      for (int b = 0; b < map->nbus; b++) {
-        maintain_rc[b] = CANT_Maintain(bus[b]);   /* an interface that came back: reopen */
-        if (maintain_rc[b] == 1)
-          big_receive_buffer(bus[b]);
-        /* still down 0.3 s on: open it afresh (seen in the VM: a socket
-         * that Maintain could not bring back after a down/up) */
-        if (!CANT_Stats(bus[b])->down) {
-          down_since[b] = -1;
-        } else if (down_since[b] < 0) {
-          down_since[b] = now;
-        } else if (now - down_since[b] > 0.3) {
-          char err[256];
-          cant_bus *fresh = CANT_Open(map->buses[b].name, bus_ids[b], bus_nids[b], err, sizeof err);
-          if (fresh) {
-            CANT_Close(bus[b]);
-            bus[b] = fresh;
-            big_receive_buffer(fresh);
-            down_since[b] = -1;
-            reopened++;
-          }
-        }
-      }
-      for (int b = 0; b < map->nbus; b++) {
-        hf_can_frame hb[JM_MOTORS];
-        int nhb = 0;
-        for (int m = 0; m < JM_MOTORS; m++) {
-          const jm_motor *jm = &map->motors[m];
-          if (jm->bus != b || jm->driver != &MOT_DRIVER_CIA402 ||
-              (o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at))
-            continue;
-          memset(&hb[nhb], 0, sizeof hb[nhb]);
-          hb[nhb].id = 0x700 + jm->motor.node_id;
-          hb[nhb].len = 1;
-          hb[nhb].data[0] = drive[m].nmt;
-          nhb++;
-        }
-        if (nhb > 0)
-          CANT_Send(bus[b], hb, nhb);
-      }
-    }
-    /* wait for the bus or LCM until the next state is due */
-    struct pollfd pf[JM_MAX_BUSES + 1];
-    int np = 0;
-    int pf_bus[JM_MAX_BUSES + 1];
-    for (int b = 0; bus[0] && b < map->nbus; b++) {
-      /* a bus that is down is left to the 100 ms maintenance: its socket
-       * may report POLLERR on every poll, and this process runs SCHED_FIFO */
-      if (CANT_Stats(bus[b])->down)
-        continue;
-      pf_bus[np] = b;
-      pf[np++] = (struct pollfd){CANT_Fd(bus[b]), POLLIN, 0};
-    }
-    pf_bus[np] = -1;
-    pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
-    double wait = start + k * period - mono();
-    if (k >= n)
-      wait = 0.01;
-    int ms = wait > 0 ? (int)(wait * 1000) : 0;
-    poll(pf, (nfds_t)np, ms);
-    for (int i = 0; i < np; i++) {
-      /* POLLERR too: an interface that went down leaves an error on the
-       * socket that only a read clears */
-      if (!(pf[i].revents & (POLLIN | POLLERR)))
-        continue;
-      if (pf[i].fd == lcm_fd) {
-        lcm_handle(lcm);
-        continue;
-      }
-      const int b = pf_bus[i];
-      hf_can_frame in[CANT_MAX_BATCH];
-      cant_rx_meta meta[CANT_MAX_BATCH];
-      const int got = CANT_Receive(bus[b], in, meta, CANT_MAX_BATCH);
-      hf_can_frame out[CANT_MAX_BATCH];
-      int nout = 0;
-      for (int f = 0; f < got; f++) {
-        frames++;
-        if (rec) {
-          cdl_record r;
-          const int64_t ns = meta[f].rx_realtime_ns;
-          r.sec = ns / 1000000000;
-          r.nsec = (int32_t)(ns % 1000000000);
-          snprintf(r.ifname, sizeof r.ifname, "%s", map->buses[b].name);
-          r.frame = in[f];
-          r.direction = 0;
-          char line[96];
-          if (CDL_Format(&r, 6, line, sizeof line) > 0)
-            fprintf(rec, "%s\n", line);
-        }
-        if (!o->emulate)
-          continue;
-        const uint32_t id = in[f].id & CANF_SFF_MASK;
-        for (int m = 0; m < JM_MOTORS; m++) {
-          const jm_motor *jm = &map->motors[m];
-          if (jm->bus != b)
-            continue;
-          const int muted = o->mute_motor == m && o->mute_at >= 0 && t >= o->mute_at;
-          const uint32_t node = jm->motor.node_id;
-          if (jm->driver == &MOT_DRIVER_MIT) {
-            if (node != id || in[f].len != 8)
-              continue;
-            if (!muted && nout < CANT_MAX_BATCH && mit_reply(jm, &in[f], &out[nout]))
-              nout++;
-            break;
-          }
-          cia_drive *dv = &drive[m];
-          const uint8_t *d = in[f].data;
-          if (id == 0x000 && in[f].len >= 2 && (d[1] == 0 || d[1] == node)) {   /* NMT */
-            dv->nmt = d[0] == 0x01 ? 0x05 : d[0] == 0x80 ? 0x7F : d[0] == 0x02 ? 0x04 : dv->nmt;
-            if (d[0] == 0x81 || d[0] == 0x82)
-              *dv = (cia_drive){0x7F, 0x40, 0, 0, 0};   /* reset */
-          } else if (id == 0x600 + node && in[f].len == 8 && !muted && nout < CANT_MAX_BATCH) {
-            /* SDO download: acknowledge, keep 0x6060 */
-            if (d[1] == 0x60 && d[2] == 0x60)
-              dv->mode = d[4];
-            hf_can_frame *r = &out[nout++];
-            memset(r, 0, sizeof *r);
-            r->id = 0x580 + node;
-            r->len = 8;
-            r->data[0] = 0x60;
-            memcpy(&r->data[1], &d[1], 3);
-          } else if (id == 0x200 + node && in[f].len >= 4 && dv->nmt == 0x05) {   /* RPDO1 */
-            if (!fault_done && o->fault_motor == m && o->fault_at >= 0 && t >= o->fault_at) {
-              dv->statusword = 0x08;   /* once: a fault reset then clears it */
-              fault_done = 1;
-            }
-            const uint16_t cw = (uint16_t)(d[0] | d[1] << 8);
-            dv->statusword = cia_next_statusword(dv->statusword, dv->controlword, cw);
-            dv->controlword = cw;
-            dv->torque = (int16_t)(d[2] | d[3] << 8);
-          } else if (id == 0x080 && dv->nmt == 0x05 && !muted && nout + 2 <= CANT_MAX_BATCH) {
-            /* SYNC: TPDO1 (statusword, position) and TPDO2 (velocity, torque) */
-            const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
-            const double motor_q = jm->direction * jm->gear_ratio * cur_q[m] + jm->zero_offset;
-            const int32_t counts = (int32_t)lround(motor_q * cpr);
-            hf_can_frame *t1 = &out[nout++], *t2 = &out[nout++];
-            memset(t1, 0, sizeof *t1);
-            memset(t2, 0, sizeof *t2);
-            t1->id = 0x180 + node;
-            t1->len = 6;
-            put_le(&t1->data[0], dv->statusword, 2);
-            put_le(&t1->data[2], (uint32_t)counts, 4);
-            t2->id = 0x280 + node;
-            t2->len = 6;
-            put_le(&t2->data[0], 0, 4);
-            put_le(&t2->data[4], (uint16_t)dv->torque, 2);
-          }
-        }
-      }
-      if (nout > 0 && CANT_Send(bus[b], out, nout) > 0) {
-        replies += nout;
-        for (int f = 0; f < nout; f++)
-          if ((out[f].id & 0x780) != 0)   /* CiA 402 answers (MIT replies come from id 0) */
-            record_sent(rec, map->buses[b].name, &out[f]);
-      }
-    }
+    if (map->motors[m].bus == bus)
+      return map->motors[m].driver->torque_only;
+  return 0;
+}
+
+/* What bus b has for us: recorded, and answered as the drives would. */
+static void serve_bus(player *p, int b)
+{
+  cant_bus *bus = p->buses.bus[b];
+  const char *name = p->map->buses[b].name;
+  hf_can_frame in[CANT_MAX_BATCH], out[CANT_MAX_BATCH];
+  cant_rx_meta meta[CANT_MAX_BATCH];
+  const int got = CANT_Receive(bus, in, meta, CANT_MAX_BATCH);
+  int nout = 0;
+  for (int f = 0; f < got; f++) {
+    p->frames++;
+    record_frame(p->rec, name, &in[f], meta[f].rx_realtime_ns);
+    if (p->o->emulate)
+      nout += DEMU_Receive(&p->drives, b, &in[f], &out[nout], CANT_MAX_BATCH - nout);
   }
-  if (traj)
-    fclose(traj);
-  if (rec)
-    fclose(rec);
-  for (int b = 0; b < map->nbus; b++) {
-    if (bus[b]) {
-      const cant_stats *cs = CANT_Stats(bus[b]);
-      if (cs->rx_kernel_drops)
-        printf("hexforce-replay: %s: the kernel dropped %llu frames the recorder was too late "
-               "to read: the recording misses them\n", map->buses[b].name,
-               (unsigned long long)cs->rx_kernel_drops);
-      if (cs->rx_errors || cs->reopens || cs->tx_dropped_netdown || cs->down)
-        printf("hexforce-replay: %s: %llu frames in, %llu receive errors, %llu sends lost to a down "
-               "interface, %llu reopens%s (last errno %d, last maintenance %d)\n", map->buses[b].name,
-               (unsigned long long)cs->rx_frames, (unsigned long long)cs->rx_errors,
-               (unsigned long long)cs->tx_dropped_netdown, (unsigned long long)cs->reopens,
-               cs->down ? ", down at the end" : "", cs->last_errno, maintain_rc[b]);
-    }
-    CANT_Close(bus[b]);
+  if (nout > 0 && CANT_Send(bus, out, nout) > 0) {
+    p->replies += nout;
+    if (answers_recorded(p->map, b))
+      for (int f = 0; f < nout; f++)
+        record_frame(p->rec, name, &out[f], realtime_ns());
   }
+}
+
+/* Waits for the buses or LCM until the next state is due, and serves them. */
+static void wait_and_serve(player *p)
+{
+  struct pollfd pf[JM_MAX_BUSES + 1];
+  int pf_bus[JM_MAX_BUSES + 1];
+  int np = 0;
+  for (int b = 0; p->have_buses && b < p->map->nbus; b++) {
+    /* a bus that is down is left to the 100 ms maintenance: its socket
+     * may report POLLERR on every poll, and this process runs SCHED_FIFO */
+    if (CANT_Stats(p->buses.bus[b])->down)
+      continue;
+    pf_bus[np] = b;
+    pf[np++] = (struct pollfd){CANT_Fd(p->buses.bus[b]), POLLIN, 0};
+  }
+  const int lcm_fd = lcm_get_fileno(p->lcm);
+  pf_bus[np] = -1;
+  pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
+  const double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
+  poll(pf, (nfds_t)np, wait > 0 ? (int)(wait * 1000) : 0);
+  for (int i = 0; i < np; i++) {
+    /* POLLERR too: an interface that went down leaves an error on the
+     * socket that only a read clears */
+    if (!(pf[i].revents & (POLLIN | POLLERR)))
+      continue;
+    if (pf_bus[i] < 0)
+      lcm_handle(p->lcm);
+    else
+      serve_bus(p, pf_bus[i]);
+  }
+}
+
+static void print_summary(const player *p)
+{
+  const options *o = p->o;
   printf("hexforce-replay: played %ld of %ld body states (%.2f cycles at %g Hz) in %.2f s; "
          "%ld frames seen on the bus, %ld replies sent%s\n",
-         published, n, o->cycles, o->rate, mono() - start, frames, replies,
-         reopened ? "; an interface reopened afresh" : "");
-  if (side.have_status) {
-    const hexforce_status_t *s = &side.last_status;
-    static const char *const states[] = {"IDLE", "RUNNING", "SAFE", "ESTOP"};
-    printf("hexforced (last status): %s (%s); %lld ticks, %lld overruns, wake-up p50 %.0f us, "
-           "p99 %.0f us, max %.0f us; %lld body states received, %lld rejected\n",
-           s->state >= 0 && s->state < 4 ? states[s->state] : "?", s->reason,
-           (long long)s->ticks, (long long)s->overruns, s->wake_p50_us, s->wake_p99_us,
-           s->wake_max_us, (long long)s->inputs_received,
-           (long long)(s->inputs_received - s->inputs_used - s->inputs_superseded));
-  } else {
+         p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
+         p->buses.reopened ? "; an interface reopened afresh" : "");
+  if (!p->side.have_status) {
     printf("hexforced: no status message seen (is it running, on the same LCM URL?)\n");
+    return;
   }
-  if (side.log)
-    lcm_eventlog_destroy(side.log);
-  if (side.have_status)
-    hexforce_status_t_decode_cleanup(&side.last_status);
-  lcm_destroy(lcm);
+  const hexforce_status_t *s = &p->side.last_status;
+  static const char *const states[] = {"IDLE", "RUNNING", "SAFE", "ESTOP"};
+  printf("hexforced (last status): %s (%s); %lld ticks, %lld overruns, wake-up p50 %.0f us, "
+         "p99 %.0f us, max %.0f us; %lld body states received, %lld rejected\n",
+         s->state >= 0 && s->state < 4 ? states[s->state] : "?", s->reason,
+         (long long)s->ticks, (long long)s->overruns, s->wake_p50_us, s->wake_p99_us,
+         s->wake_max_us, (long long)s->inputs_received,
+         (long long)(s->inputs_received - s->inputs_used - s->inputs_superseded));
+}
+
+/* Plays the crawl in real time until the last state and the settle time
+ * are over (or a signal). Returns 0, or 2 on a set-up error. */
+static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
+{
+  player p;
+  const int rc = player_open(&p, o, sc, rb, map);
+  if (rc != 0) {
+    player_close(&p);
+    return rc;
+  }
+  while (!interrupted) {
+    const double now = mono();
+    const double t = now - p.start - o->warmup;   /* events count from the crawl's start */
+    publish_due_state(&p, now);
+    run_schedule(&p, t);
+    if (p.k >= p.n && now >= p.start + p.n * p.period + o->settle)
+      break;
+    maintain(&p, now);
+    wait_and_serve(&p);
+  }
+  if (p.rec) {
+    fclose(p.rec);
+    p.rec = NULL;
+  }
+  if (p.have_buses) {
+    BUS_Close(&p.buses, stdout);
+    p.have_buses = 0;
+  }
+  print_summary(&p);
+  player_close(&p);
   return 0;
 }
 

@@ -21,8 +21,10 @@ void RV_SetDefaults(rv_options *o)
 
 typedef struct {
   int have;
-  int cia;                 /* CiA 402: no gains in the frame; q from the drive's TPDO1 */
-  int enabling;            /* CiA 402: controlword not yet "enable operation" */
+  int torque_only;         /* no angle or gains in the frame (CiA 402): q is the drive's
+                            * last reported position */
+  int enabling;            /* the drive is not yet told, or does not yet report, that it
+                            * applies the torque (CiA 402 before operation enabled) */
   double t;
   double q, kp, kd, tau;   /* joint side */
 } rv_cmd;
@@ -30,17 +32,17 @@ typedef struct {
 /* One quantisation step of the commanded position (joint side). */
 static double position_step(const jm_motor *m)
 {
-  if (m->driver == &MOT_DRIVER_CIA402)
-    return 1.0 / (m->motor.counts_per_rad > 0 ? m->motor.counts_per_rad : 1.0) / m->gear_ratio;
-  return (m->motor.mit.p_max - m->motor.mit.p_min) / 65535.0 / m->gear_ratio;
+  double q_step, tau_step;
+  m->driver->resolution(&m->motor, &q_step, &tau_step);
+  return q_step / m->gear_ratio;
 }
 
 /* One quantisation step of the torque (joint side). */
 static double torque_step(const jm_motor *m)
 {
-  if (m->driver == &MOT_DRIVER_CIA402)
-    return m->motor.rated_torque / 1000.0 * m->gear_ratio;
-  return (m->motor.mit.t_max - m->motor.mit.t_min) / 4095.0 * m->gear_ratio;
+  double q_step, tau_step;
+  m->driver->resolution(&m->motor, &q_step, &tau_step);
+  return tau_step * m->gear_ratio;
 }
 
 static void fail(rv_report *r, double t, int leg, const char *fmt, ...)
@@ -176,7 +178,6 @@ typedef struct {
   int have_prev;
   int prev_role[HF_LEGS];
   double prev_f[HF_LEGS][3];
-  double *last_cmd_t;     /* per motor */
   double *gaps;
   long ngaps, cap_gaps;
   /* which state of the scenario each tick answers (matched by its angles) */
@@ -235,8 +236,8 @@ static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double
 
 /* Whether a tick carries forces to judge: counts and reports the ones that
  * do not (incomplete, damping, CiA 402 drives still enabling, a setpoint
- * before any position) and returns 0 for them; 1 otherwise, with *any_cia. */
-static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_cia)
+ * before any position) and returns 0 for them; 1 otherwise, with *any_torque_only. */
+static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_torque_only)
 {
   rv_report *r = v->r;
   r->checks++;
@@ -247,11 +248,11 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_ci
       return 0;
     }
   int damping = 1, enabling = 0;
-  *any_cia = 0;
+  *any_torque_only = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
-    *any_cia |= cmd[m].cia;
-    enabling |= cmd[m].cia && cmd[m].enabling;
-    if (cmd[m].cia)   /* torque only: damping is (nearly) no torque */
+    *any_torque_only |= cmd[m].torque_only;
+    enabling |= cmd[m].torque_only && cmd[m].enabling;
+    if (cmd[m].torque_only)   /* torque only: damping is (nearly) no torque */
       damping &= fabs(cmd[m].tau) < 0.05;
     else
       damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
@@ -279,7 +280,7 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_ci
  * stalled sender, a superseded state) is not taken for a jump. Returns the
  * state, with *dc the states since the last tick's; -1 (reported) if none
  * matches nearby. */
-static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_cia, long *dc)
+static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_torque_only, long *dc)
 {
   rv_report *r = v->r;
   double dist;
@@ -292,7 +293,7 @@ static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_c
    * late and skips some (0.014 to 0.08 rad seen in the VM); they only
    * locate the tick, whose torques are then judged at the exact geometry of
    * the nearby state where they balance best (best_balancing_state): 0.1 */
-  const double match_tol = any_cia ? 0.1 : 2e-3;
+  const double match_tol = any_torque_only ? 0.1 : 2e-3;
   if (v->have_c && dist > match_tol) {
     double back;
     const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
@@ -385,7 +386,7 @@ typedef struct {
  * force from the torques (lag: the position bound per motor), the friction
  * cone and contact; sums into tf. */
 static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, const double *lag,
-                       int any_cia, double t, tick_forces *tf)
+                       int any_torque_only, double t, tick_forces *tf)
 {
   rv_report *r = v->r;
   const hf_robot *rb = v->rb;
@@ -393,7 +394,7 @@ static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, cons
   for (int leg = 0; leg < HF_LEGS; leg++) {
     int *role = &tf->role[leg];
     double *f = tf->f[leg];
-    if (any_cia)   /* no gains on the bus: the scenario says who swings */
+    if (any_torque_only)   /* no gains on the bus: the scenario says who swings */
       *role = scn->problem.mode[leg] != HF_MODE_SWING;
     else
       *role = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
@@ -515,13 +516,13 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
 static void check_tick(verifier *v, const rv_cmd *cmd, double t)
 {
   v->r->ticks++;
-  int any_cia;
+  int any_torque_only;
   long dc;
-  if (!tick_has_forces(v, cmd, t, &any_cia)) {
+  if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
     v->have_prev = 0;
     return;
   }
-  long c = match_tick_state(v, cmd, t, any_cia, &dc);
+  long c = match_tick_state(v, cmd, t, any_torque_only, &dc);
   if (c < 0) {
     v->have_prev = 0;
     return;
@@ -533,9 +534,9 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   double lag[JM_MOTORS];
   const double *q0 = scenario_q(v, c), *q1 = scenario_q(v, c + 1);
   for (int m = 0; m < JM_MOTORS; m++)
-    lag[m] = cmd[m].cia && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
+    lag[m] = cmd[m].torque_only && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
   rv_cmd at[JM_MOTORS];
-  if (any_cia) {   /* judged at the best-balancing state's exact angles */
+  if (any_torque_only) {   /* judged at the best-balancing state's exact angles */
     c = best_balancing_state(v, cmd, c);
     const double *qb = scenario_q(v, c);
     if (!qb)
@@ -552,7 +553,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   pc_state scn;
   PC_State(v->sc, v->rb, (double)c / v->o->rate, &scn);
   tick_forces tf;
-  check_legs(v, cmd, &scn, lag, any_cia, t, &tf);
+  check_legs(v, cmd, &scn, lag, any_torque_only, t, &tf);
   check_equilibrium(v, &tf, &scn, t);
   track_continuity(v, &tf, dc, t);
 }
@@ -571,216 +572,211 @@ static int cut_by_recording(const rv_cmd *cmd, double t, double covered_from, do
   return (t < covered_from && t - rec_first < 0.05) || (t > covered_to && rec_last - t < 0.05);
 }
 
-int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
-                  const pc_scenario *sc, const rv_options *o, rv_report *rep, char *err,
-                  size_t err_len)
+/* Reads every record of a candump log, in time order: a recorder with one
+ * socket per interface writes each bus's frames in order, but not the
+ * buses' frames among each other. Returns 0 with *out (free it), or -1. */
+static int read_records(const char *path, cdl_record **out, size_t *count, char *err, size_t err_len)
 {
-  memset(rep, 0, sizeof *rep);
-  rep->min_friction_margin = INFINITY;
-  rep->first_t = -1;
-  rep->first_state = -1;
+  *out = NULL;
+  *count = 0;
   FILE *in = fopen(path, "r");
   if (!in) {
     snprintf(err, err_len, "%s: %s", path, strerror(errno));
     return -1;
   }
-  verifier v;
-  memset(&v, 0, sizeof v);
-  v.rb = robot;
-  v.map = map;
-  v.sc = sc;
-  v.o = o;
-  v.r = rep;
-  double last_t[JM_MOTORS];
-  for (int m = 0; m < JM_MOTORS; m++)
-    last_t[m] = -1;
-  v.cap_gaps = 1 << 16;
-  v.gaps = malloc(sizeof(double) * (size_t)v.cap_gaps);
-  if (o->forces_csv) {
-    v.csv = fopen(o->forces_csv, "w");
-    if (!v.csv) {
-      snprintf(err, err_len, "%s: %s", o->forces_csv, strerror(errno));
-      fclose(in);
-      free(v.gaps);
-      return -1;
-    }
-    fprintf(v.csv, "t");
-    for (int leg = 1; leg <= HF_LEGS; leg++)
-      fprintf(v.csv, ",loaded%d,fx%d,fy%d,fz%d", leg, leg, leg, leg);
-    fprintf(v.csv, "\n");
-  }
-  /* read every record, then put them in time order: a recorder with one
-   * socket per interface writes each bus's frames in order, but not the
-   * buses' frames among each other */
-  size_t nrec = 0, cap = 1 << 15;
-  cdl_record *recs = malloc(cap * sizeof *recs);
+  size_t nrec = 0, cap = 0;
+  cdl_record *recs = NULL;
   char line[512];
   long lineno = 0;
-  while (recs && fgets(line, sizeof line, in)) {
+  int rc = 0;
+  while (fgets(line, sizeof line, in)) {
     lineno++;
-    char why[128];
     if (line[0] == '\n' || line[0] == '#')
       continue;
     if (nrec == cap) {
-      cap *= 2;
+      cap = cap ? 2 * cap : 1 << 15;
       cdl_record *nr = realloc(recs, cap * sizeof *recs);
       if (!nr) {
-        free(recs);
-        recs = NULL;
+        snprintf(err, err_len, "%s: out of memory at line %ld", path, lineno);
+        rc = -1;
         break;
       }
       recs = nr;
     }
+    char why[128];
     if (CDL_Parse(line, &recs[nrec], why, sizeof why) != 0) {
       snprintf(err, err_len, "%s:%ld: %s", path, lineno, why);
-      fclose(in);
-      if (v.csv)
-        fclose(v.csv);
-      free(v.gaps);
-      free(recs);
-      return -1;
+      rc = -1;
+      break;
     }
     nrec++;
   }
   fclose(in);
-  if (!recs) {
-    snprintf(err, err_len, "%s: out of memory", path);
-    if (v.csv)
-      fclose(v.csv);
-    free(v.gaps);
+  if (rc != 0) {
+    free(recs);
     return -1;
   }
-  qsort(recs, nrec, sizeof *recs, cmp_record);
-  /* the span every bus's recording covers: the recorder reads one socket
-   * per bus, so at its start and end one bus's frames may begin later or
-   * stop sooner than another's, by a read's worth */
+  if (nrec)
+    qsort(recs, nrec, sizeof *recs, cmp_record);
+  *out = recs;
+  *count = nrec;
+  return 0;
+}
+
+static double record_time(const cdl_record *r)
+{
+  return (double)r->sec + 1e-9 * r->nsec;
+}
+
+/* What the recording covers: [*from, *to] is the span every bus's frames
+ * cover (the recorder reads one socket per bus, so at its start and end
+ * one bus's frames may begin later or stop sooner than another's, by a
+ * read's worth); first and last the whole recording's. */
+typedef struct {
+  double from, to, first, last;
+} coverage;
+
+static void find_coverage(const jm_map *map, const cdl_record *recs, size_t nrec, coverage *cv)
+{
   double bus_first[JM_MAX_BUSES], bus_last[JM_MAX_BUSES];
   for (int b = 0; b < JM_MAX_BUSES; b++)
     bus_first[b] = bus_last[b] = NAN;
   for (size_t ri = 0; ri < nrec; ri++) {
-    const int b = JM_Bus((jm_map *)map, recs[ri].ifname, 0.0, 0);
-    const double t = (double)recs[ri].sec + 1e-9 * recs[ri].nsec;
-    if (b < 0 || b >= JM_MAX_BUSES)
+    const int b = JM_FindBus(map, recs[ri].ifname);
+    if (b < 0)
       continue;
     if (isnan(bus_first[b]))
-      bus_first[b] = t;
-    bus_last[b] = t;
+      bus_first[b] = record_time(&recs[ri]);
+    bus_last[b] = record_time(&recs[ri]);
   }
-  double covered_from = -INFINITY, covered_to = INFINITY;
+  cv->from = -INFINITY;
+  cv->to = INFINITY;
   for (int b = 0; b < map->nbus; b++)
     if (!isnan(bus_first[b])) {
-      covered_from = fmax(covered_from, bus_first[b]);
-      covered_to = fmin(covered_to, bus_last[b]);
+      cv->from = fmax(cv->from, bus_first[b]);
+      cv->to = fmin(cv->to, bus_last[b]);
     }
-  const double rec_first = nrec ? (double)recs[0].sec + 1e-9 * recs[0].nsec : 0;
-  const double rec_last = nrec ? (double)recs[nrec - 1].sec + 1e-9 * recs[nrec - 1].nsec : 0;
-  rep->states_per_cycle = PC_Period(sc) * o->rate;
+  cv->first = nrec ? record_time(&recs[0]) : 0;
+  cv->last = nrec ? record_time(&recs[nrec - 1]) : 0;
+}
+
+/* The drives' side as the recording tells it: each motor's protocol state
+ * (from its reports, through its driver) and its last reported angle. */
+typedef struct {
+  motor_state st[JM_MOTORS];
+  motor_feedback fb[JM_MOTORS];
+  double reported_q[JM_MOTORS];   /* joint side; NAN until a report */
+} drive_reports;
+
+/* Decodes one record: a command's motor (its setpoint, joint side, into
+ * *cmd), or -1 for a frame that is no command (a report, kept in *dr; a
+ * special, counted). */
+static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports *dr, rv_cmd *cmd,
+                         rv_report *rep)
+{
+  const int bus = JM_FindBus(map, rec->ifname);
+  if (bus < 0 || (rec->frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)))
+    return -1;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &map->motors[m];
+    if (jm->bus != bus)
+      continue;
+    motor_setpoint ms;
+    unsigned flags = 0;
+    const int kind = jm->driver->decode_command(&jm->motor, &rec->frame, &ms, &flags);
+    if (kind == 0) {
+      rep->specials++;
+      return -1;
+    }
+    if (kind == 1) {
+      motor_setpoint js;
+      JM_SetpointToJoint(jm, &ms, &js);
+      memset(cmd, 0, sizeof *cmd);
+      cmd->have = 1;
+      cmd->t = record_time(rec);
+      cmd->torque_only = (flags & MOT_CMD_TORQUE_ONLY) != 0;
+      cmd->q = cmd->torque_only ? dr->reported_q[m] : js.q;
+      cmd->kp = js.kp;
+      cmd->kd = js.kd;
+      cmd->tau = js.tau;
+      /* enabling: not yet told to apply it, or told but not yet reporting
+       * that it does (the daemon sends no torque until the drive says so) */
+      cmd->enabling = !(flags & MOT_CMD_OPERATE) ||
+                      (jm->driver->operating && !jm->driver->operating(&dr->st[m]));
+      return m;
+    }
+    motor_feedback fb;
+    if (jm->driver->decode(&jm->motor, &dr->st[m], &rec->frame, record_time(rec), &fb) == 1) {
+      /* a report: the next setpoints' angle for a drive that takes torque alone */
+      motor_feedback joint;
+      JM_ToJoint(jm, &fb, &joint);
+      dr->reported_q[m] = joint.q;
+    }
+  }
+  return -1;
+}
+
+/* One setpoint interval of a motor, for the gap statistics. Returns 0, or
+ * -1 out of memory. */
+static int add_gap(verifier *v, int motor, double gap)
+{
+  rv_report *rep = v->r;
+  if (v->ngaps == v->cap_gaps) {
+    const long cap = v->cap_gaps ? 2 * v->cap_gaps : 1 << 16;
+    double *ng = realloc(v->gaps, sizeof(double) * (size_t)cap);
+    if (!ng)
+      return -1;
+    v->gaps = ng;
+    v->cap_gaps = cap;
+  }
+  v->gaps[v->ngaps++] = gap;
+  if (gap > rep->gap_max) {
+    rep->gap_max = gap;
+    rep->gap_worst_motor = motor;
+  }
+  return 0;
+}
+
+/* Every record: commands grouped into ticks (a motor that repeats ends
+ * one), each whole tick judged. Returns 0, or -1 out of memory. */
+static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const coverage *cv)
+{
+  rv_report *rep = v->r;
   rv_cmd cmd[JM_MOTORS];
   memset(cmd, 0, sizeof cmd);
-  double cia_q[JM_MOTORS];   /* CiA 402: last reported position, joint side */
-  int cia_sw[JM_MOTORS];     /* CiA 402: last reported statusword, -1 none yet */
+  drive_reports dr;
+  memset(&dr, 0, sizeof dr);
+  double last_t[JM_MOTORS];
   for (int m = 0; m < JM_MOTORS; m++) {
-    cia_q[m] = NAN;
-    cia_sw[m] = -1;
+    MOT_InitState(&dr.st[m]);
+    dr.reported_q[m] = NAN;
+    last_t[m] = -1;
   }
   double tick_t = -1;
   for (size_t ri = 0; ri < nrec; ri++) {
-    const cdl_record rec = recs[ri];
     rep->frames++;
-    const int bus = JM_Bus((jm_map *)map, rec.ifname, 0.0, 0);
-    if (bus < 0 || (rec.frame.id & (CANF_EFF | CANF_RTR | CANF_ERR)))
-      continue;
-    const uint32_t id = rec.frame.id & CANF_SFF_MASK;
-    const uint8_t *d = rec.frame.data;
-    const double t = (double)rec.sec + 1e-9 * rec.nsec;
-    int motor = -1, cia = 0;
-    for (int m = 0; m < JM_MOTORS && motor < 0; m++) {
-      const jm_motor *jm = &map->motors[m];
-      if (jm->bus != bus)
-        continue;
-      const uint32_t n = jm->motor.node_id;
-      if (jm->driver == &MOT_DRIVER_MIT && id == n && rec.frame.len == 8) {
-        motor = m;
-      } else if (jm->driver == &MOT_DRIVER_CIA402 && id == 0x180 + n && rec.frame.len >= 6) {
-        /* TPDO1: the drive's statusword and position, for the next setpoints */
-        const int32_t counts = (int32_t)((uint32_t)d[2] | (uint32_t)d[3] << 8 |
-                                         (uint32_t)d[4] << 16 | (uint32_t)d[5] << 24);
-        const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
-        cia_q[m] = ((double)counts / cpr - jm->zero_offset) / (jm->direction * jm->gear_ratio);
-        cia_sw[m] = d[0] | d[1] << 8;
-      } else if (jm->driver == &MOT_DRIVER_CIA402 && id == 0x200 + n && rec.frame.len == 4) {
-        motor = m;
-        cia = 1;
-      }
-    }
+    rv_cmd c;
+    const int motor = decode_record(v->map, &recs[ri], &dr, &c, rep);
     if (motor < 0)
       continue;
-    if (!cia && d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[3] == 0xFF && d[6] == 0xFF &&
-        d[7] >= 0xFC) {
-      rep->specials++;
-      continue;
-    }
     rep->commands++;
     if (rep->first_t < 0)
-      rep->first_t = t;
-    rep->last_t = t;
+      rep->first_t = c.t;
+    rep->last_t = c.t;
     if (cmd[motor].have) {   /* a motor repeats: the tick is over */
-      if (cut_by_recording(cmd, tick_t, covered_from, covered_to, rec_first, rec_last))
+      if (cut_by_recording(cmd, tick_t, cv->from, cv->to, cv->first, cv->last))
         rep->cut_ticks++;
       else
-        check_tick(&v, cmd, tick_t);
+        check_tick(v, cmd, tick_t);
       memset(cmd, 0, sizeof cmd);
       tick_t = -1;
     }
     if (tick_t < 0)
-      tick_t = t;
-    const jm_motor *jm = &map->motors[motor];
-    const double g = jm->gear_ratio, dir = jm->direction;
-    cmd[motor].have = 1;
-    cmd[motor].t = t;
-    cmd[motor].cia = cia;
-    if (cia) {
-      /* RPDO1: controlword, target torque in per mille of the rated torque */
-      const int16_t permille = (int16_t)(d[2] | d[3] << 8);
-      cmd[motor].q = cia_q[motor];
-      cmd[motor].kp = cmd[motor].kd = 0.0;
-      /* enabling: not yet commanded to enable operation, or commanded but
-       * not yet reported operation enabled (the daemon sends no torque
-       * until the drive says so) */
-      cmd[motor].enabling = (d[0] & 0x8F) != 0x0F || cia_sw[motor] < 0 ||
-                            MOT_Cia402State((uint16_t)cia_sw[motor]) != CIA_OPERATION_ENABLED;
-      cmd[motor].tau = dir * (permille / 1000.0 * jm->motor.rated_torque) * g;
-    } else {
-      const mit_ranges *rg = &jm->motor.mit;
-      const double p = MOT_UintToFloat(((unsigned)d[0] << 8) | d[1], rg->p_min, rg->p_max, 16);
-      const double kp = MOT_UintToFloat((((unsigned)d[3] & 0xF) << 8) | d[4], rg->kp_min, rg->kp_max, 12);
-      const double kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), rg->kd_min, rg->kd_max, 12);
-      const double tq = MOT_UintToFloat((((unsigned)d[6] & 0xF) << 8) | d[7], rg->t_min, rg->t_max, 12);
-      cmd[motor].q = (p - jm->zero_offset) / (dir * g);
-      cmd[motor].kp = kp * g * g;
-      cmd[motor].kd = kd * g * g;
-      cmd[motor].tau = dir * tq * g;
-    }
-    if (last_t[motor] >= 0) {
-      if (v.ngaps == v.cap_gaps) {
-        v.cap_gaps *= 2;
-        double *ng = realloc(v.gaps, sizeof(double) * (size_t)v.cap_gaps);
-        if (!ng) {
-          snprintf(err, err_len, "out of memory");
-          free(v.gaps);
-          free(recs);
-          return -1;
-        }
-        v.gaps = ng;
-      }
-      const double gap = t - last_t[motor];
-      v.gaps[v.ngaps++] = gap;
-      if (gap > rep->gap_max) {
-        rep->gap_max = gap;
-        rep->gap_worst_motor = motor;
-      }
-    }
-    last_t[motor] = t;
+      tick_t = c.t;
+    cmd[motor] = c;
+    if (last_t[motor] >= 0 && add_gap(v, motor, c.t - last_t[motor]) != 0)
+      return -1;
+    last_t[motor] = c.t;
   }
   /* the last tick is checked only if whole: a recording that ends in the
    * middle of a tick says nothing about the daemon */
@@ -788,16 +784,20 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   for (int m = 0; m < JM_MOTORS; m++)
     all &= cmd[m].have;
   if (all)
-    check_tick(&v, cmd, tick_t);
-  free(recs);
-  if (v.csv)
-    fclose(v.csv);
-  if (v.ngaps > 0) {
-    qsort(v.gaps, (size_t)v.ngaps, sizeof(double), cmp_double);
-    rep->gap_median = v.gaps[v.ngaps / 2];
+    check_tick(v, cmd, tick_t);
+  return 0;
+}
+
+/* The checks over the whole run: setpoint gaps, jumps at phase switches,
+ * something judged at all. */
+static void judge_run(verifier *v)
+{
+  rv_report *rep = v->r;
+  const rv_options *o = v->o;
+  if (v->ngaps > 0) {
+    qsort(v->gaps, (size_t)v->ngaps, sizeof(double), cmp_double);
+    rep->gap_median = v->gaps[v->ngaps / 2];
   }
-  free(v.gaps);
-  free(v.scn_q);
   rep->checks++;
   if (rep->gap_max > o->max_gap)
     fail(rep, rep->last_t, rep->gap_worst_motor / 3 + 1,
@@ -813,7 +813,61 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
     fail(rep, rep->last_t, 0, "no tick with forces to check");
   if (!isfinite(rep->min_friction_margin))
     rep->min_friction_margin = 0;
+}
+
+static int open_forces_csv(verifier *v, const char *path, char *err, size_t err_len)
+{
+  if (!path)
+    return 0;
+  v->csv = fopen(path, "w");
+  if (!v->csv) {
+    snprintf(err, err_len, "%s: %s", path, strerror(errno));
+    return -1;
+  }
+  fprintf(v->csv, "t");
+  for (int leg = 1; leg <= HF_LEGS; leg++)
+    fprintf(v->csv, ",loaded%d,fx%d,fy%d,fz%d", leg, leg, leg, leg);
+  fprintf(v->csv, "\n");
   return 0;
+}
+
+int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
+                  const pc_scenario *sc, const rv_options *o, rv_report *rep, char *err,
+                  size_t err_len)
+{
+  memset(rep, 0, sizeof *rep);
+  rep->min_friction_margin = INFINITY;
+  rep->first_t = -1;
+  rep->first_state = -1;
+  rep->states_per_cycle = PC_Period(sc) * o->rate;
+  verifier v;
+  memset(&v, 0, sizeof v);
+  v.rb = robot;
+  v.map = map;
+  v.sc = sc;
+  v.o = o;
+  v.r = rep;
+  cdl_record *recs = NULL;
+  size_t nrec = 0;
+  int rc = -1;
+  if (read_records(path, &recs, &nrec, err, err_len) != 0 ||
+      open_forces_csv(&v, o->forces_csv, err, err_len) != 0)
+    goto done;
+  coverage cv;
+  find_coverage(map, recs, nrec, &cv);
+  if (judge_records(&v, recs, nrec, &cv) != 0) {
+    snprintf(err, err_len, "%s: out of memory", path);
+    goto done;
+  }
+  judge_run(&v);
+  rc = 0;
+done:
+  if (v.csv)
+    fclose(v.csv);
+  free(recs);
+  free(v.gaps);
+  free(v.scn_q);
+  return rc;
 }
 
 void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)

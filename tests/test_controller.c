@@ -16,6 +16,7 @@
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
 #include "daemon/safety.h"
+#include "drivers/mit_frame.h"
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
 #include "gait_switches.h"
@@ -87,13 +88,15 @@ static int mit_of(int m, double *kp, double *kd, double *tau)
     const hf_can_frame *f = &out.frames[jm->bus][k];
     if (f->id != jm->motor.node_id || f->len != 8)
       continue;
-    const uint8_t *d = f->data;
-    if (d[0] == 0xFF && d[1] == 0xFF && d[2] == 0xFF && d[7] >= 0xFC)
-      return (int)d[7];   /* special frame */
-    const mit_ranges *r = &jm->motor.mit;
-    *kp = MOT_UintToFloat(((d[3] & 0xFu) << 8) | d[4], r->kp_min, r->kp_max, 12);
-    *kd = MOT_UintToFloat(((unsigned)d[5] << 4) | (d[6] >> 4), r->kd_min, r->kd_max, 12);
-    *tau = MOT_UintToFloat(((d[6] & 0xFu) << 8) | d[7], r->t_min, r->t_max, 12);
+    mitf_command raw;
+    unsigned special = 0;
+    if (MITF_UnpackCommand(f, &raw, &special) == 0)
+      return (int)special;   /* special frame */
+    motor_setpoint sp;
+    MITF_CommandToSetpoint(&jm->motor.mit, &raw, &sp);
+    *kp = sp.kp;
+    *kd = sp.kd;
+    *tau = sp.tau;
     return 1;
   }
   return 0;
@@ -976,13 +979,12 @@ END_TEST
 static void mit_replies_velocity(double now, double qd)
 {
   for (int mm = 0; mm < JM_MOTORS; mm++) {
-    const mit_ranges *rg = &map.motors[mm].motor.mit;
-    const unsigned v = MOT_FloatToUint(qd * map.motors[mm].direction, rg->v_min, rg->v_max, 12);
-    hf_can_frame r = {map.motors[mm].motor.master_id, 6, {0}};
-    r.data[0] = (uint8_t)map.motors[mm].motor.node_id;
-    r.data[1] = 0x80;
-    r.data[3] = (uint8_t)(v >> 4);
-    r.data[4] = (uint8_t)((v & 0xF) << 4 | 0x08);
+    const jm_motor *jm = &map.motors[mm];
+    const motor_feedback fb = {.q = 0.0, .qd = qd * jm->direction, .tau = 0.0};
+    mitf_reply raw;
+    MITF_ReplyFromFeedback(&jm->motor.mit, (uint8_t)jm->motor.node_id, &fb, &raw);
+    hf_can_frame r;
+    MITF_PackReply(jm->motor.master_id, &raw, &r);
     ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
   }
 }

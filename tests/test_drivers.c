@@ -1,11 +1,14 @@
-/* test_drivers.c: the MIT-mode codec, candump log lines and the bus budget
- * (pure parts of drivers/). */
+/* test_drivers.c: the MIT frame layout and codec, the CiA 402 frames and
+ * state machine, the method tables' slots, candump log lines and the bus
+ * budget (pure parts of drivers/). */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "drivers/bus_budget.h"
 #include "drivers/candump.h"
+#include "drivers/cia402_frame.h"
+#include "drivers/mit_frame.h"
 #include "drivers/motor.h"
 #include "problem_gen.h"
 #include "test_util.h"
@@ -524,8 +527,178 @@ START_TEST(cia402_state_machine)
   const motor_setpoint nan_sp = {0, 0, 0, 0, NAN};
   ck_assert_int_eq(MOT_DRIVER_CIA402.encode(&c, &st, &nan_sp, f, 1, NULL), MOT_E_NOT_FINITE);
   hf_can_frame sync;
-  MOT_Cia402Sync(&sync);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.sync(&sync, 1), 1);
   ck_assert(sync.id == 0x080 && sync.len == 0);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.sync(&sync, 0), MOT_E_SPACE);
+  ck_assert_ptr_null(MOT_DRIVER_MIT.sync);
+}
+END_TEST
+
+
+/* drivers/mit_frame.h, the one MIT layout: raw fields to bytes and back,
+ * with vectors worked by hand from design.md section 5. */
+START_TEST(mit_frame_layout)
+{
+  char h[17];
+  hf_can_frame f;
+  /* p 0x1234, v 0x567, Kp 0x89A, Kd 0xBCD, t 0xEF0 */
+  const mitf_command c = {0x1234, 0x567, 0x89A, 0xBCD, 0xEF0};
+  MITF_PackCommand(0x21, &c, &f);
+  hex(&f, h);
+  ck_assert_str_eq(h, "123456789ABCDEF0");
+  ck_assert_uint_eq(f.id, 0x21);
+  mitf_command back;
+  unsigned special = 0;
+  ck_assert_int_eq(MITF_UnpackCommand(&f, &back, &special), 1);
+  ck_assert(back.p == c.p && back.v == c.v && back.kp == c.kp && back.kd == c.kd && back.t == c.t);
+  /* specials: seven FF bytes and FC, FD or FE */
+  MITF_PackSpecial(0x21, MITF_EXIT, &f);
+  hex(&f, h);
+  ck_assert_str_eq(h, "FFFFFFFFFFFFFFFD");
+  ck_assert_int_eq(MITF_UnpackCommand(&f, &back, &special), 0);
+  ck_assert_uint_eq(special, MITF_EXIT);
+  f.data[7] = 0xFB;   /* not a special code: a command with every field near its top */
+  ck_assert_int_eq(MITF_UnpackCommand(&f, &back, &special), 1);
+  ck_assert_uint_eq(back.t, 0xFFB);
+  f.data[7] = 0xFC;
+  f.data[4] = 0xFE;   /* one byte short of all FF: a command */
+  ck_assert_int_eq(MITF_UnpackCommand(&f, &back, &special), 1);
+  f.len = 6;
+  ck_assert_int_eq(MITF_UnpackCommand(&f, &back, &special), -1);
+  /* reply: motor 5, p 0xABCD, v 0x123, t 0x456 [, 40 deg C, error 7] */
+  mitf_reply r = {.motor = 5, .p = 0xABCD, .v = 0x123, .t = 0x456};
+  MITF_PackReply(0, &r, &f);
+  hex(&f, h);
+  ck_assert_str_eq(h, "05ABCD123456");
+  ck_assert_uint_eq(f.len, 6);
+  r.extended = 1;
+  r.temperature = 40;
+  r.error = 7;
+  MITF_PackReply(0, &r, &f);
+  hex(&f, h);
+  ck_assert_str_eq(h, "05ABCD1234562807");
+  mitf_reply rb;
+  ck_assert_int_eq(MITF_UnpackReply(&f, &rb), 0);
+  ck_assert(rb.motor == 5 && rb.p == 0xABCD && rb.v == 0x123 && rb.t == 0x456 && rb.extended &&
+            rb.temperature == 40 && rb.error == 7);
+  f.len = 7;
+  ck_assert_int_eq(MITF_UnpackReply(&f, &rb), -1);
+  /* SI: the quantisation of design.md: 0 on +-12.5 is 32767 of 65535 */
+  ck_assert_uint_eq(MITF_FloatToUint(0.0, -12.5, 12.5, 16), 32767);
+  ck_assert_uint_eq(MITF_FloatToUint(12.5, -12.5, 12.5, 16), 65535);
+  ck_assert_uint_eq(MITF_FloatToUint(NAN, -12.5, 12.5, 16), 0);
+  ck_assert_double_eq_tol(MITF_UintToFloat(4095, -18, 18, 12), 18.0, 1e-12);
+  motor_setpoint sp = {1.0, -2.0, 100.0, 1.5, 3.0}, sb;
+  mitf_command raw;
+  MITF_CommandFromSetpoint(&MOT_AK80_9, &sp, &raw);
+  MITF_CommandToSetpoint(&MOT_AK80_9, &raw, &sb);
+  ck_assert_double_le(fabs(sb.q - sp.q), 25.0 / 65535);
+  ck_assert_double_le(fabs(sb.kp - sp.kp), 500.0 / 4095);
+  ck_assert_double_le(fabs(sb.tau - sp.tau), 36.0 / 4095);
+}
+END_TEST
+
+/* The slots the callers test instead of asking which driver it is. */
+START_TEST(driver_slots)
+{
+  char why[160];
+  motor_config mit = ak80(2049);
+  ck_assert_str_eq(MOT_DRIVER_MIT.check_config(&mit, why, sizeof why), "id");
+  mit.node_id = 2047;
+  ck_assert_ptr_null(MOT_DRIVER_MIT.check_config(&mit, why, sizeof why));
+  mit.reply_bytes = 7;
+  ck_assert_str_eq(MOT_DRIVER_MIT.check_config(&mit, why, sizeof why), "reply_bytes");
+  ck_assert_str_eq(why, "MIT replies have 6 or 8 bytes");
+  mit.reply_bytes = 8;
+  mit.mit.t_max = mit.mit.t_min;
+  ck_assert_str_eq(MOT_DRIVER_MIT.check_config(&mit, why, sizeof why), "model");
+  motor_config cia = {.node_id = 128, .rated_torque = 2.5, .counts_per_rad = 651.9};
+  ck_assert_str_eq(MOT_DRIVER_CIA402.check_config(&cia, why, sizeof why), "id");
+  cia.node_id = 0;
+  ck_assert_str_eq(MOT_DRIVER_CIA402.check_config(&cia, why, sizeof why), "id");
+  cia.node_id = 127;
+  ck_assert_ptr_null(MOT_DRIVER_CIA402.check_config(&cia, why, sizeof why));
+  cia.counts_per_rad = 0;
+  ck_assert_ptr_nonnull(MOT_DRIVER_CIA402.check_config(&cia, why, sizeof why));
+  cia.counts_per_rad = 651.9;
+  /* resolution: a position count or 16-bit step, a torque per mille or 12-bit step */
+  double dq, dt;
+  const motor_config ak = ak80(1);
+  MOT_DRIVER_MIT.resolution(&ak, &dq, &dt);
+  ck_assert_double_eq_tol(dq, 25.0 / 65535, 1e-15);
+  ck_assert_double_eq_tol(dt, 36.0 / 4095, 1e-15);
+  MOT_DRIVER_CIA402.resolution(&cia, &dq, &dt);
+  ck_assert_double_eq_tol(dq, 1 / 651.9, 1e-15);
+  ck_assert_double_eq_tol(dt, 2.5e-3, 1e-15);
+  /* flags */
+  ck_assert(!MOT_DRIVER_MIT.torque_only && MOT_DRIVER_CIA402.torque_only);
+  ck_assert(!MOT_DRIVER_MIT.enable_sends_process_data && MOT_DRIVER_CIA402.enable_sends_process_data);
+  ck_assert(!MOT_DRIVER_MIT.heartbeats && MOT_DRIVER_CIA402.heartbeats);
+  /* decode_command: what the verifier reads back from a recorded bus */
+  motor_state st;
+  MOT_InitState(&st);
+  MOT_DRIVER_MIT.enable(&ak, &st, NULL, 0);
+  hf_can_frame f[2];
+  const motor_setpoint sp = {0.5, 1.0, 20.0, 0.5, -2.0};
+  ck_assert_int_eq(MOT_DRIVER_MIT.encode(&ak, &st, &sp, f, 1, NULL), 1);
+  motor_setpoint back;
+  unsigned flags = 0;
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&ak, &f[0], &back, &flags), 1);
+  ck_assert_double_le(fabs(back.q - 0.5), 25.0 / 65535);
+  ck_assert_double_le(fabs(back.kp - 20.0), 500.0 / 4095);
+  ck_assert_double_le(fabs(back.tau + 2.0), 36.0 / 4095);
+  ck_assert_uint_eq(flags, MOT_CMD_OPERATE);
+  const motor_config other = ak80(2);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&other, &f[0], &back, &flags), MOT_E_NOT_MINE);
+  MOT_DRIVER_MIT.disable(&ak, &st, f, 1);
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&ak, &f[0], &back, &flags), 0);
+  hf_can_frame rpdo;
+  CIA_PackRpdo1(127, CIA_CW_ENABLE_OPERATION, -250, &rpdo);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.decode_command(&cia, &rpdo, &back, &flags), 1);
+  ck_assert_double_eq_tol(back.tau, -0.625, 1e-12);
+  ck_assert_uint_eq(flags, MOT_CMD_TORQUE_ONLY | MOT_CMD_OPERATE);
+  CIA_PackRpdo1(127, CIA_CW_SHUTDOWN, 0, &rpdo);
+  MOT_DRIVER_CIA402.decode_command(&cia, &rpdo, &back, &flags);
+  ck_assert_uint_eq(flags, MOT_CMD_TORQUE_ONLY);
+  /* fault and operating, from what decode kept */
+  motor_state cs;
+  MOT_InitState(&cs);
+  motor_feedback fb;
+  uint32_t code = 0;
+  ck_assert_int_eq(MOT_DRIVER_CIA402.fault(&cs, NULL, &code), MOT_FAULT_NONE);
+  ck_assert(!MOT_DRIVER_CIA402.operating(&cs));
+  hf_can_frame t1;
+  CIA_PackTpdo1(127, CIA_SW_OPERATION_ENABLED, 1000, &t1);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&cia, &cs, &t1, 1.0, &fb), 1);
+  ck_assert(MOT_DRIVER_CIA402.operating(&cs));
+  ck_assert_double_eq_tol(fb.q, 1000 / 651.9, 1e-12);
+  CIA_PackTpdo1(127, CIA_SW_FAULT, 1000, &t1);
+  MOT_DRIVER_CIA402.decode(&cia, &cs, &t1, 1.1, &fb);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.fault(&cs, &fb, &code), MOT_FAULT_STATE);
+  ck_assert_uint_eq(code, CIA_SW_FAULT);
+  const motor_feedback err = {.has_error = 1, .error = 9};
+  ck_assert_int_eq(MOT_DRIVER_MIT.fault(&st, &err, &code), MOT_FAULT_ERROR_CODE);
+  ck_assert_uint_eq(code, 9);
+  ck_assert_int_eq(MOT_DRIVER_MIT.fault(&st, NULL, &code), MOT_FAULT_NONE);
+  ck_assert_ptr_null(MOT_DRIVER_MIT.operating);
+  /* a TPDO2 before any TPDO1 carries no position: not feedback */
+  motor_state fresh;
+  MOT_InitState(&fresh);
+  hf_can_frame t2;
+  CIA_PackTpdo2(127, 5, 5, &t2);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&cia, &fresh, &t2, 1.0, &fb), 0);
+  ck_assert(isinf(MOT_Age(&fresh, 2.0)));
+  /* ids: the filters' and the emulation's */
+  uint32_t ids[8];
+  ck_assert_int_eq(MOT_DRIVER_CIA402.reply_ids(&cia, ids, 8), 4);
+  ck_assert(ids[0] == 0x1FF && ids[1] == 0x2FF && ids[2] == 0x5FF && ids[3] == 0x77F);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.listen_ids(&cia, ids, 8), 4);
+  ck_assert(ids[0] == 0x27F && ids[1] == 0x67F && ids[2] == 0x000 && ids[3] == 0x080);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.listen_ids(&cia, ids, 3), MOT_E_SPACE);
+  ck_assert_int_eq(MOT_DRIVER_MIT.reply_ids(&ak, ids, 8), 1);
+  ck_assert_uint_eq(ids[0], 0);
+  ck_assert_int_eq(MOT_DRIVER_MIT.listen_ids(&ak, ids, 8), 1);
+  ck_assert_uint_eq(ids[0], 1);
 }
 END_TEST
 
@@ -535,6 +708,8 @@ int main(void)
   TCase *tc = tcase_create("core");
   tcase_set_timeout(tc, 60);
   tcase_add_test(tc, mit_vectors);
+  tcase_add_test(tc, mit_frame_layout);
+  tcase_add_test(tc, driver_slots);
   tcase_add_test(tc, mit_rejects_non_finite);
   tcase_add_test(tc, mit_round_trip_within_one_step);
   tcase_add_test(tc, mit_decode_filters);

@@ -96,7 +96,7 @@ START_TEST(can_cycle_allocates_nothing)
     ck_assert_ptr_nonnull(bus[b]);
   }
   for (int i = 0; i < 18; i++) {
-    cfg[i] = (motor_config){(uint32_t)(i % 3 + 1), 0, MOT_AK80_9, 0, 0, 0, 0};
+    cfg[i] = (motor_config){.node_id = (uint32_t)(i % 3 + 1), .mit = MOT_AK80_9};
     MOT_InitState(&st[i]);
   }
   long decoded = 0, bad = 0;

@@ -117,18 +117,19 @@ static int open_buses(session *s, const int *selected)
 static void stream(session *s, const int *selected, double seconds)
 {
   const double end = now_realtime() + seconds;
-  int sync_bus[JM_MAX_BUSES] = {0};
+  const motor_driver *sync_bus[JM_MAX_BUSES] = {0};   /* a driver whose drives report on sync */
   for (int i = 0; i < JM_MOTORS; i++)
-    if (selected[i] && s->map->motors[i].driver == &MOT_DRIVER_CIA402)
-      sync_bus[s->map->motors[i].bus] = 1;
+    if (selected[i] && s->map->motors[i].driver->sync)
+      sync_bus[s->map->motors[i].bus] = s->map->motors[i].driver;
   while (now_realtime() < end) {
     for (int b = 0; b < s->map->nbus; b++) {
       if (!s->bus[b])
         continue;
       if (sync_bus[b]) {   /* cyclic synchronous drives report on SYNC */
-        hf_can_frame sync;
-        MOT_Cia402Sync(&sync);
-        emit(s, b, &sync, 1);
+        hf_can_frame sync[2];
+        const int n = sync_bus[b]->sync(sync, 2);
+        if (n > 0)
+          emit(s, b, sync, n);
       }
       hf_can_frame in[CANT_MAX_BATCH];
       cant_rx_meta meta[CANT_MAX_BATCH];

@@ -89,8 +89,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   if (f.len > 8)
     f.len = (uint8_t)(f.len % 9);
   memcpy(f.data, data + 5, size - 5 < 8 ? size - 5 : 8);
-  motor_config mit = {1, 0, MOT_AK80_9, 0, 0, 0, 0};
-  motor_config cia = {1, 0, MOT_AK80_9, 2.5, 651.9, 0, 0};
+  motor_config mit = {.node_id = 1, .mit = MOT_AK80_9};
+  motor_config cia = {.node_id = 1, .mit = MOT_AK80_9, .rated_torque = 2.5, .counts_per_rad = 651.9};
   motor_state st;
   motor_feedback fb;
   MOT_InitState(&st);

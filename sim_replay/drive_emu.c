@@ -1,0 +1,186 @@
+/*
+ * drive_emu.c: the emulated drives (see drive_emu.h).
+ */
+#include <math.h>
+#include <string.h>
+
+#include "drivers/cia402_frame.h"
+#include "drivers/mit_frame.h"
+#include "sim_replay/drive_emu.h"
+
+static const demu_cia_drive POWER_ON = {CIA_STATE_PRE_OPERATIONAL, CIA_SW_SWITCH_ON_DISABLED, 0, 0, 0};
+
+void DEMU_SetJointPosition(demu *e, int m, double q)
+{
+  e->joint_q[m] = q;
+}
+
+void DEMU_Mute(demu *e, int m, int muted)
+{
+  e->muted[m] = muted;
+}
+
+
+/* The reply to an MIT command (or FC): position = the command's, velocity
+ * 0 (mid-range), torque = the command's; exit and zero get none. */
+static int mit_answer(demu *e, int m, uint32_t id, const hf_can_frame *cmd, hf_can_frame *reply,
+                      int room)
+{
+  const jm_motor *jm = &e->map->motors[m];
+  if (jm->motor.node_id != id || cmd->len != 8 || e->muted[m] || room < 1)
+    return 0;
+  mitf_command c;
+  unsigned special = 0;
+  const int kind = MITF_UnpackCommand(cmd, &c, &special);
+  if (kind < 0 || (kind == 0 && special != MITF_ENTER))
+    return 0;
+  mitf_reply r = {.motor = (uint8_t)jm->motor.node_id,
+                  .p = kind ? c.p : 0x8000u,
+                  .v = 0x7FFu,
+                  .t = kind ? c.t : 0x7FFu,
+                  .extended = jm->motor.reply_bytes == 8};
+  MITF_PackReply(jm->motor.master_id, &r, reply);
+  return 1;
+}
+
+/* The statusword after controlword cw (design.md section 5). */
+static uint16_t next_statusword(uint16_t sw, uint16_t prev_cw, uint16_t cw)
+{
+  if ((sw & 0x4F) == CIA_SW_FAULT)   /* fault: only a rising edge on bit 7 leaves it */
+    return (cw & CIA_CW_FAULT_RESET) && !(prev_cw & CIA_CW_FAULT_RESET) ? CIA_SW_SWITCH_ON_DISABLED : sw;
+  if (!(cw & 0x02))
+    return CIA_SW_SWITCH_ON_DISABLED;   /* disable voltage */
+  if ((cw & 0x87) == CIA_CW_SHUTDOWN)
+    return CIA_SW_READY_TO_SWITCH_ON;
+  const int on = sw == CIA_SW_READY_TO_SWITCH_ON || sw == CIA_SW_SWITCHED_ON ||
+                 sw == CIA_SW_OPERATION_ENABLED;
+  if ((cw & 0x8F) == CIA_CW_SWITCH_ON)
+    return on ? CIA_SW_SWITCHED_ON : sw;
+  if ((cw & 0x8F) == CIA_CW_ENABLE_OPERATION)
+    return sw == CIA_SW_SWITCHED_ON || sw == CIA_SW_OPERATION_ENABLED ? CIA_SW_OPERATION_ENABLED
+           : sw == CIA_SW_READY_TO_SWITCH_ON ? CIA_SW_SWITCHED_ON : sw;
+  return sw;
+}
+
+static void cia_nmt(demu_cia_drive *dv, uint8_t command)
+{
+  if (command == CIA_NMT_START)
+    dv->nmt = CIA_STATE_OPERATIONAL;
+  else if (command == CIA_NMT_PRE_OPERATIONAL)
+    dv->nmt = CIA_STATE_PRE_OPERATIONAL;
+  else if (command == CIA_NMT_STOP)
+    dv->nmt = CIA_STATE_STOPPED;
+  else if (command == CIA_NMT_RESET_NODE || command == CIA_NMT_RESET_COMMUNICATION)
+    *dv = POWER_ON;
+}
+
+/* CiA 402 drive m's answers to `in` (id its standard 11 bits). */
+static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_can_frame *out,
+                      int room)
+{
+  const jm_motor *jm = &e->map->motors[m];
+  demu_cia_drive *dv = &e->cia[m];
+  const uint32_t node = jm->motor.node_id;
+  const uint8_t *d = in->data;
+  const int live = !e->muted[m];
+  if (id == CIA_COB_NMT && in->len >= 2 && (d[1] == 0 || d[1] == node)) {
+    cia_nmt(dv, d[0]);
+  } else if (id == CIA_COB_SDO_RX + node && in->len == 8 && live && room >= 1) {
+    if (CIA_GetU16(&d[1]) == CIA_OBJ_MODES_OF_OPERATION)   /* keep 0x6060 */
+      dv->mode = d[4];
+    CIA_PackSdoAnswer(node, in, CIA_SDO_DOWNLOAD_OK, 0, out);
+    return 1;
+  } else if (id == CIA_COB_RPDO1 + node && in->len >= 4 && dv->nmt == CIA_STATE_OPERATIONAL) {
+    if (e->fault_pending[m]) {
+      dv->statusword = CIA_SW_FAULT;   /* once: a fault reset then clears it */
+      e->fault_pending[m] = 0;
+    }
+    uint16_t cw;
+    int16_t torque;
+    CIA_UnpackRpdo1(in, &cw, &torque);
+    dv->statusword = next_statusword(dv->statusword, dv->controlword, cw);
+    dv->controlword = cw;
+    dv->torque = torque;
+  } else if (id == CIA_COB_SYNC && dv->nmt == CIA_STATE_OPERATIONAL && live && room >= 2) {
+    const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
+    const double motor_q = jm->direction * jm->gear_ratio * e->joint_q[m] + jm->zero_offset;
+    CIA_PackTpdo1(node, dv->statusword, (int32_t)lround(motor_q * cpr), &out[0]);
+    CIA_PackTpdo2(node, 0, dv->torque, &out[1]);
+    return 2;
+  }
+  return 0;
+}
+
+/* One emulated protocol, found by the driver's name (each protocol's drive
+ * side is written here once; the host side is the driver's). */
+typedef struct {
+  const char *driver;       /* motor_driver.name it answers for */
+  int one_per_id;           /* a frame is one motor's alone (stop at the first match) */
+  int faults;               /* DEMU_InjectFault applies */
+  /* motor m's answers to frame `in` (id its 11 bits) */
+  int (*answer)(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_can_frame *out, int room);
+} demu_protocol;
+
+static const demu_protocol PROTOCOLS[] = {
+    {.driver = "mit", .one_per_id = 1, .faults = 0, .answer = mit_answer},
+    {.driver = "cia402", .one_per_id = 0, .faults = 1, .answer = cia_answer},
+};
+
+static const demu_protocol *protocol_of(const jm_motor *jm)
+{
+  for (size_t i = 0; i < sizeof PROTOCOLS / sizeof PROTOCOLS[0]; i++)
+    if (jm->driver && strcmp(jm->driver->name, PROTOCOLS[i].driver) == 0)
+      return &PROTOCOLS[i];
+  return NULL;
+}
+
+int DEMU_Init(demu *e, const jm_map *map)
+{
+  memset(e, 0, sizeof *e);
+  e->map = map;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    e->cia[m] = POWER_ON;
+    if (!protocol_of(&map->motors[m]))
+      return -1;
+  }
+  return 0;
+}
+
+int DEMU_InjectFault(demu *e, int m)
+{
+  if (!protocol_of(&e->map->motors[m])->faults)
+    return -1;
+  e->fault_pending[m] = 1;
+  return 0;
+}
+
+int DEMU_Receive(demu *e, int bus, const hf_can_frame *in, hf_can_frame *out, int max)
+{
+  if (in->id & (CANF_EFF | CANF_RTR | CANF_ERR))
+    return 0;
+  const uint32_t id = in->id & CANF_SFF_MASK;
+  int n = 0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &e->map->motors[m];
+    if (jm->bus != bus)
+      continue;
+    const demu_protocol *p = protocol_of(jm);
+    const int got = p->answer(e, m, id, in, &out[n], max - n);
+    n += got;
+    if (p->one_per_id && (got > 0 || (jm->motor.node_id == id && in->len == 8)))
+      break;
+  }
+  return n;
+}
+
+int DEMU_Heartbeats(const demu *e, int bus, hf_can_frame *out, int max)
+{
+  int n = 0;
+  for (int m = 0; m < JM_MOTORS && n < max; m++) {
+    const jm_motor *jm = &e->map->motors[m];
+    if (jm->bus != bus || !jm->driver->heartbeats || e->muted[m])
+      continue;
+    CIA_PackHeartbeat(jm->motor.node_id, e->cia[m].nmt, &out[n++]);
+  }
+  return n;
+}

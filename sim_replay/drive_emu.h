@@ -1,0 +1,68 @@
+/*
+ * drive_emu.h: the joint map's 18 drives as the robot's side of the bus
+ * would answer (the replay's emulation; the physics simulator builds on
+ * it). The frame layouts and CAN ids are the drivers' own
+ * (drivers/mit_frame.h, drivers/cia402_frame.h).
+ *
+ *   MIT      a reply to every command and to enter-motor-mode (FC): the
+ *            commanded position and torque, velocity 0 (6 or 8 bytes as
+ *            the joint map says); exit and zero get no reply.
+ *   CiA 402  NMT (start, pre-operational, stop, resets), SDO downloads
+ *            acknowledged (0x6060 kept), the statusword state machine
+ *            driven by the controlword of each RPDO1, TPDO1 (statusword,
+ *            position) and TPDO2 (velocity 0, the commanded torque) at
+ *            every SYNC, a heartbeat a call of DEMU_Heartbeats.
+ *
+ * Positions follow the world: DEMU_SetJointPosition (joint side, as the
+ * leg model counts), converted with the joint map's direction, gear and
+ * offset. Faults on request: a muted drive answers nothing; an injected
+ * CiA 402 fault holds until a fault reset. Pure: no I/O, no allocation.
+ */
+#ifndef HEXFORCE_SIM_REPLAY_DRIVE_EMU_H
+#define HEXFORCE_SIM_REPLAY_DRIVE_EMU_H
+
+#include <stdint.h>
+
+#include "drivers/joint_map.h"
+
+/* A CiA 402 drive as the emulation keeps it. */
+typedef struct {
+  uint8_t nmt;          /* CIA_STATE_*: pre-operational after power-on */
+  uint16_t statusword;  /* CIA_SW_* */
+  uint16_t controlword; /* the last one received */
+  int16_t torque;       /* per mille, as commanded */
+  int mode;             /* 0x6060 as written */
+} demu_cia_drive;
+
+typedef struct {
+  const jm_map *map;
+  demu_cia_drive cia[JM_MOTORS];
+  double joint_q[JM_MOTORS];   /* rad, joint side: what the drives report */
+  int muted[JM_MOTORS];        /* answers nothing, sends no heartbeat */
+  int fault_pending[JM_MOTORS];/* CiA 402: fault at the next RPDO1 */
+} demu;
+
+/* Every drive powered on: CiA 402 pre-operational, switch on disabled.
+ * Returns 0, or -1 if a motor's protocol has no emulation. */
+int DEMU_Init(demu *e, const jm_map *map);
+
+/* The joint angle motor m reports from now on (rad, joint side). */
+void DEMU_SetJointPosition(demu *e, int m, double q);
+
+/* Motor m stops answering (muted 1) or answers again (0). */
+void DEMU_Mute(demu *e, int m, int muted);
+
+/* CiA 402 motor m drops to fault (statusword 0x0008) at its next RPDO1,
+ * and stays there until the host sends a fault reset. Returns 0, or -1 for
+ * a motor whose protocol has no such state. */
+int DEMU_InjectFault(demu *e, int m);
+
+/* The drives' answers on `bus` to frame `in`, appended to out[0..max).
+ * Returns the number written (answers that do not fit are dropped). */
+int DEMU_Receive(demu *e, int bus, const hf_can_frame *in, hf_can_frame *out, int max);
+
+/* One heartbeat of every CiA 402 drive on `bus` that is not muted.
+ * Returns the number written. */
+int DEMU_Heartbeats(const demu *e, int bus, hf_can_frame *out, int max);
+
+#endif

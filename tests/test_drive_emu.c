@@ -1,0 +1,148 @@
+/* test_drive_emu.c: the replay's emulated drives (sim_replay/drive_emu.c)
+ * answer the real drivers as real drives would: an MIT reply the driver
+ * decodes to the commanded angle, a CiA 402 drive the driver brings up to
+ * operation enabled through every SDO write, a fault injected and reset,
+ * a muted drive silent. */
+#include <math.h>
+#include <string.h>
+
+#include "config/robot_config.h"
+#include "drivers/cia402_frame.h"
+#include "sim_replay/drive_emu.h"
+#include "test_util.h"
+
+static jm_map map;
+static demu emu;
+static motor_state st[JM_MOTORS];
+static motor_feedback fb[JM_MOTORS];
+
+static void load(const char *file)
+{
+  char err[512];
+  ck_assert_msg(RCFG_LoadJointMap(file, &map, err, sizeof err) == 0, "%s", err);
+  ck_assert_int_eq(DEMU_Init(&emu, &map), 0);
+  for (int m = 0; m < JM_MOTORS; m++)
+    MOT_InitState(&st[m]);
+}
+
+/* Hands frames the host sent on `bus` to the drives and their answers to
+ * the drivers (every motor of the bus, as the daemon demultiplexes).
+ * Returns the number of answers. */
+static int exchange(int bus, const hf_can_frame *frames, int n, double now)
+{
+  int answers = 0;
+  for (int k = 0; k < n; k++) {
+    hf_can_frame ans[32];
+    const int got = DEMU_Receive(&emu, bus, &frames[k], ans, 32);
+    answers += got;
+    for (int a = 0; a < got; a++)
+      for (int m = 0; m < JM_MOTORS; m++)
+        if (map.motors[m].bus == bus)
+          map.motors[m].driver->decode(&map.motors[m].motor, &st[m], &ans[a], now, &fb[m]);
+  }
+  return answers;
+}
+
+/* One host cycle for motor m alone: poll, encode (torque `tau`), sync. */
+static void cycle(int m, double now, double tau)
+{
+  const jm_motor *jm = &map.motors[m];
+  hf_can_frame out[8];
+  int n = 0;
+  if (jm->driver->poll) {
+    const int p = jm->driver->poll(&jm->motor, &st[m], now, out, 8);
+    ck_assert_int_ge(p, 0);
+    n += p;
+  }
+  const motor_setpoint sp = {0, 0, 0, 0, tau};
+  n += jm->driver->encode(&jm->motor, &st[m], &sp, &out[n], 8 - n, NULL);
+  if (jm->driver->sync)
+    n += jm->driver->sync(&out[n], 8 - n);
+  exchange(jm->bus, out, n, now);
+}
+
+START_TEST(mit_reply_follows_the_command)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
+  const int m = 4;
+  const jm_motor *jm = &map.motors[m];
+  hf_can_frame f[2];
+  const int n = jm->driver->enable(&jm->motor, &st[m], f, 2);
+  ck_assert_int_eq(exchange(jm->bus, f, n, 1.0), 1);   /* FC is answered */
+  const motor_setpoint sp = {0.7, 0, 10, 0.5, 3.0};
+  ck_assert_int_eq(jm->driver->encode(&jm->motor, &st[m], &sp, f, 1, NULL), 1);
+  ck_assert_int_eq(exchange(jm->bus, f, 1, 1.1), 1);
+  ck_assert_double_le(fabs(fb[m].q - 0.7), 25.0 / 65535);
+  ck_assert_double_le(fabs(fb[m].tau - 3.0), 36.0 / 4095);
+  ck_assert_double_le(fabs(fb[m].qd), 100.0 / 4095);
+  ck_assert_double_eq_tol(MOT_Age(&st[m], 1.1), 0.0, 1e-12);
+  /* exit motor mode: no reply; muted: none either */
+  ck_assert_int_eq(jm->driver->disable(&jm->motor, &st[m], f, 1), 1);
+  ck_assert_int_eq(exchange(jm->bus, f, 1, 1.2), 0);
+  DEMU_Mute(&emu, m, 1);
+  jm->driver->enable(&jm->motor, &st[m], f, 1);
+  ck_assert_int_eq(exchange(jm->bus, f, 1, 1.3), 0);
+  ck_assert_int_eq(DEMU_InjectFault(&emu, m), -1);   /* no state machine to fault */
+}
+END_TEST
+
+START_TEST(cia402_bringup_fault_and_reset)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml");
+  const int m = 7;
+  const jm_motor *jm = &map.motors[m];
+  DEMU_SetJointPosition(&emu, m, 0.25);
+  hf_can_frame f[4];
+  double now = 0.0;
+  const int n = jm->driver->enable(&jm->motor, &st[m], f, 4);
+  exchange(jm->bus, f, n, now);
+  int cycles = 0;
+  while (st[m].bringup != MOT_BU_READY && cycles < 200) {
+    now += 0.002;
+    cycle(m, now, 0.0);
+    cycles++;
+  }
+  ck_assert_int_eq(st[m].bringup, MOT_BU_READY);   /* 23 SDO writes, start, enable sequence */
+  ck_assert_int_lt(cycles, 40);
+  ck_assert_int_eq(emu.cia[m].mode, CIA_MODE_CYCLIC_SYNC_TORQUE);
+  ck_assert(jm->driver->operating(&st[m]));
+  motor_feedback joint;
+  JM_ToJoint(jm, &fb[m], &joint);
+  ck_assert_double_le(fabs(joint.q - 0.25), 1.0 / jm->motor.counts_per_rad);
+  /* torque reaches the drive and comes back in TPDO2 */
+  cycle(m, now += 0.002, 1.5);
+  cycle(m, now += 0.002, 1.5);
+  ck_assert_double_le(fabs(fb[m].tau - 1.5), jm->motor.rated_torque / 1000.0);
+  /* a fault: reported, latched, and left only by the driver's fault reset */
+  ck_assert_int_eq(DEMU_InjectFault(&emu, m), 0);
+  uint32_t code = 0;
+  for (int k = 0; k < 5; k++)
+    cycle(m, now += 0.002, 1.5);
+  ck_assert_int_eq(jm->driver->fault(&st[m], &fb[m], &code), MOT_FAULT_STATE);
+  ck_assert_double_eq(fb[m].tau, 0.0);   /* the driver sends no torque in fault */
+  jm->driver->fault_reset(&jm->motor, &st[m], f, 4);
+  for (int k = 0; k < 10; k++)
+    cycle(m, now += 0.002, 1.5);
+  ck_assert_int_eq(jm->driver->fault(&st[m], &fb[m], &code), MOT_FAULT_NONE);
+  ck_assert(jm->driver->operating(&st[m]));
+  /* heartbeats from operational drives; none from a muted one */
+  hf_can_frame hb[JM_MOTORS];
+  const int before = DEMU_Heartbeats(&emu, jm->bus, hb, JM_MOTORS);
+  ck_assert_int_ge(before, 1);
+  DEMU_Mute(&emu, m, 1);
+  ck_assert_int_eq(DEMU_Heartbeats(&emu, jm->bus, hb, JM_MOTORS), before - 1);
+  const double last = st[m].last_rx;
+  cycle(m, now += 0.002, 1.5);
+  ck_assert_double_eq(st[m].last_rx, last);   /* no TPDO from a muted drive */
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("drive_emu");
+  TCase *tc = tcase_create("core");
+  tcase_add_test(tc, mit_reply_follows_the_command);
+  tcase_add_test(tc, cia402_bringup_fault_and_reset);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}
