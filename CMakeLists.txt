@@ -109,7 +109,8 @@ target_compile_options(hexforce_control PRIVATE
   $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions -fno-rtti>)
 
 # config/: the robot model from YAML (file I/O lives here, not in control/).
-add_library(hexforce_config STATIC config/robot_config.c config/daemon_settings.c)
+add_library(hexforce_config STATIC config/robot_config.c config/config_yaml.c
+  config/robot_section.c config/joint_map_section.c config/daemon_settings.c)
 target_link_libraries(hexforce_config PUBLIC hexforce_control hexforce_drivers PRIVATE PkgConfig::YAML)
 target_compile_definitions(hexforce_config PRIVATE
   HEXFORCE_DEFAULT_ROBOT="${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod.yaml")

@@ -199,12 +199,18 @@ int main(int argc, char **argv)
     return 2;
   }
   char err[512];
-  hf_daemon_settings set;
-  if (RCFG_Load(config, &robot, err, sizeof err) || RCFG_LoadJointMap(config, &map, err, sizeof err) ||
-      RCFG_LoadDaemon(config, &set, err, sizeof err)) {
+  static hf_config cfg;
+  if (RCFG_LoadConfig(config, &cfg, err, sizeof err) != 0) {
     fprintf(stderr, "hexforce-bench-loop: %s\n", err);
     return 2;
   }
+  if (!cfg.have_joint_map) {
+    fprintf(stderr, "hexforce-bench-loop: %s: joints: missing\n", config);
+    return 2;
+  }
+  robot = cfg.robot;
+  map = cfg.map;
+  hf_daemon_settings set = cfg.daemon;
   if (DEMU_Init(&drives, &map) != 0) {
     fprintf(stderr, "hexforce-bench-loop: a joint's protocol has no drive emulation\n");
     return 2;

@@ -1,7 +1,9 @@
 /*
- * robot_config.h: the robot model from a YAML file (libyaml's document
- * API; no hand-written parser). Keys, types and units are documented in
- * config/paper-hexapod.yaml, which is also the default model.
+ * robot_config.h: the configuration file (YAML, libyaml's document API; no
+ * hand-written parser), parsed once: the robot model, the joint map and the
+ * daemon's settings. Keys, types and units are documented in
+ * config/paper-hexapod.yaml, which is also the default model; each section
+ * is owned by one module of config/ (config/sections.h).
  *
  * Errors read "FILE:LINE: KEY: reason", as a person fixing the file needs.
  */
@@ -9,6 +11,7 @@
 #define HEXFORCE_CONFIG_ROBOT_CONFIG_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include "control/robot.h"
 
@@ -16,28 +19,41 @@
  * in a build tree). */
 const char *RCFG_DefaultPath(void);
 
-/* Loads `path` over the paper defaults into *robot. Returns 0 on success;
- * -1 on any error, with the message in err (always NUL-terminated) and
- * *robot untouched. */
-int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len);
+#include "config/daemon_settings.h"
+#include "drivers/joint_map.h"
+
+/* Everything one configuration file holds. */
+typedef struct {
+  char name[64];              /* name: ("" if absent) */
+  hf_robot robot;             /* over the paper defaults */
+  jm_map map;                 /* can, motor_models, joints */
+  int have_joint_map;         /* joints: was given (tools that drive motors need it) */
+  hf_daemon_settings daemon;  /* daemon: over its defaults */
+} hf_config;
+
+/* Parses `path` once and loads every section into *cfg, each checked by its
+ * owner; an unknown section or key is an error. Returns 0 on success; -1
+ * with "FILE:LINE: KEY: reason" in err (always NUL-terminated) and *cfg
+ * untouched. */
+int RCFG_LoadConfig(const char *path, hf_config *cfg, char *err, size_t err_len);
 
 /* The same from a buffer; `name` stands for the file name in messages. */
+int RCFG_LoadConfigString(const char *text, size_t len, const char *name, hf_config *cfg,
+                          char *err, size_t err_len);
+
+/* Prints every key of *cfg as YAML that loads back to the same
+ * configuration (--print-config). */
+void RCFG_PrintConfig(const hf_config *cfg, FILE *out);
+
+/* One part of a whole file (RCFG_LoadConfig, every section checked), for
+ * callers that need only that part. RCFG_LoadJointMap fails if the file
+ * has no joints:. Each returns 0, or -1 with the message in err. */
+int RCFG_Load(const char *path, hf_robot *robot, char *err, size_t err_len);
 int RCFG_LoadString(const char *text, size_t len, const char *name, hf_robot *robot, char *err,
                     size_t err_len);
-
-/* The joint map (keys can, motor_models, joints) of the same file: which
- * motor drives each joint, on which interface, with which protocol. Checks
- * that all 18 joints are there once and no id repeats on a bus. Returns 0,
- * or -1 with "FILE:LINE: KEY: reason" in err. */
-#include "drivers/joint_map.h"
 int RCFG_LoadJointMap(const char *path, jm_map *map, char *err, size_t err_len);
 int RCFG_LoadJointMapString(const char *text, size_t len, const char *name, jm_map *map,
                             char *err, size_t err_len);
-
-/* The daemon: section (config/daemon_settings.h) over its defaults; an
- * absent section gives the defaults. Returns 0, or -1 with
- * "FILE:LINE: daemon.KEY: reason" in err and *s untouched. */
-#include "config/daemon_settings.h"
 int RCFG_LoadDaemon(const char *path, hf_daemon_settings *s, char *err, size_t err_len);
 int RCFG_LoadDaemonString(const char *text, size_t len, const char *name, hf_daemon_settings *s,
                           char *err, size_t err_len);

@@ -151,6 +151,7 @@ static int parse_options(int argc, char **argv, options *o)
 }
 
 typedef struct {
+  hf_config file;            /* as loaded (print_config shows it with the overrides) */
   hf_robot robot;
   jm_map map;
   hf_daemon_settings set;
@@ -163,12 +164,18 @@ typedef struct {
 static int load_configuration(const options *o, configuration *cf, int quiet)
 {
   char err[512];
-  if (RCFG_Load(o->config, &cf->robot, err, sizeof err) != 0 ||
-      RCFG_LoadJointMap(o->config, &cf->map, err, sizeof err) != 0 ||
-      RCFG_LoadDaemon(o->config, &cf->set, err, sizeof err) != 0) {
+  if (RCFG_LoadConfig(o->config, &cf->file, err, sizeof err) != 0) {
     fprintf(stderr, "hexforced: %s\n", err);
     return -1;
   }
+  if (!cf->file.have_joint_map) {
+    fprintf(stderr, "hexforced: %s: joints: missing: the joint map lists the 18 motors\n",
+            o->config);
+    return -1;
+  }
+  cf->robot = cf->file.robot;
+  cf->map = cf->file.map;
+  cf->set = cf->file.daemon;
   if (o->rate > 0)
     cf->set.rate_hz = o->rate;
   if (o->lcm_url) {
@@ -214,54 +221,13 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
   return 0;
 }
 
-static void print_config(const options *o, const configuration *cf)
+/* The effective configuration (the file, the command line's overrides, the
+ * defaults), as YAML that loads back to the same (config/robot_config.h). */
+static void print_config(const options *o, configuration *cf)
 {
-  const hf_robot *r = &cf->robot;
-  const hf_daemon_settings *s = &cf->set;
   printf("# hexforced %s: effective configuration of %s\n", HEXFORCE_VERSION, o->config);
-  printf("leg:\n  l1: %g\n  l2: %g\n  l3: %g\n  knee: %s\n", r->l1, r->l2, r->l3,
-         r->knee_up ? "up" : "down");
-  printf("legs:\n");
-  for (int j = 0; j < HF_LEGS; j++) {
-    const hf_leg_model *l = &r->leg[j];
-    printf("  - {leg: %d, hip: [%g, %g, %g], yaw: %.6g, joint_min: [%g, %g, %g], "
-           "joint_max: [%g, %g, %g], tau_max: [%g, %g, %g]}\n",
-           j + 1, l->hip[0], l->hip[1], l->hip[2], l->yaw, l->q_min[0], l->q_min[1], l->q_min[2],
-           l->q_max[0], l->q_max[1], l->q_max[2], l->tau_max[0], l->tau_max[1], l->tau_max[2]);
-  }
-  printf("contact:\n  mu: %g\n  pyramid_facets: %d\n  fz_max: %s\n", r->mu, r->pyramid_facets,
-         r->fz_max > 0 ? "set" : "null");
-  if (r->fz_max > 0)
-    printf("  # fz_max = %g N\n", r->fz_max);
-  printf("objective:\n  weights: %s\n  q: [%g, %g, %g]\n", ROB_WeightsName(r->weights),
-         r->q_weight[0], r->q_weight[1], r->q_weight[2]);
-  printf("solver:\n  method: %s\ngravity: %g\n", ROB_MethodName(r->method), r->gravity);
-  printf("daemon:\n  rate_hz: %g\n  publish_divisor: %d\n  status_hz: %g\n"
-         "  input_timeout_ms: %g\n  infeasible_cycles: %d\n  motor_timeout_ms: %g\n"
-         "  heartbeat_timeout_ms: %g\n  bringup_timeout_ms: %g\n  bringup_tries: %d\n"
-         "  auto_enable: %s\n  auto_recover: %s\n  damping_kd: %g\n  stance_kd: %g\n"
-         "  swing_kp: %g\n  swing_kd: %g\n  quaternion_tolerance: %g\n  sched_priority: %d\n"
-         "  cpu: %d\n  lock_memory: %s\n  lcm_url: \"%s\"\n"
-         "  allow_unauthenticated_commands: %s\n",
-         s->rate_hz, s->publish_divisor, s->status_hz, s->input_timeout_s * 1e3,
-         s->infeasible_cycles, s->motor_timeout_s * 1e3, s->heartbeat_timeout_s * 1e3,
-         s->bringup_timeout_s * 1e3, s->bringup_tries,
-         s->auto_enable ? "true" : "false",
-         s->auto_recover ? "true" : "false", s->damping_kd, s->stance_kd, s->swing_kp,
-         s->swing_kd, s->quaternion_tolerance, s->sched_priority, s->cpu,
-         s->lock_memory ? "true" : "false", s->lcm_url, s->allow_unauthenticated ? "true" : "false");
-  if (s->command_key[0])
-    printf("  command_key: \"%s\"\n", s->command_key);
-  if (s->state_file[0])
-    printf("  state_file: \"%s\"\n", s->state_file);
-  printf("joints:\n");
-  for (int m = 0; m < JM_MOTORS; m++) {
-    const jm_motor *jm = &cf->map.motors[m];
-    printf("  - {leg: %d, joint: %d, interface: %s, id: %u, protocol: %s, direction: %d, "
-           "zero_offset: %g, gear_ratio: %g}\n",
-           m / 3 + 1, m % 3 + 1, cf->map.buses[jm->bus].name, jm->motor.node_id,
-           jm->driver->name, jm->direction, jm->zero_offset, jm->gear_ratio);
-  }
+  cf->file.daemon = cf->set;
+  RCFG_PrintConfig(&cf->file, stdout);
 }
 
 static void sleep_until(const struct timespec *t)

@@ -601,14 +601,18 @@ int main(int argc, char **argv)
   if (parse(argc, argv, &o) != 0)
     return 2;
   char err[512];
-  hf_robot robot;
-  jm_map map;
-  hf_daemon_settings set;
-  if (RCFG_Load(o.config, &robot, err, sizeof err) || RCFG_LoadJointMap(o.config, &map, err, sizeof err) ||
-      RCFG_LoadDaemon(o.config, &set, err, sizeof err)) {
+  static hf_config cfg;
+  if (RCFG_LoadConfig(o.config, &cfg, err, sizeof err) != 0) {
     fprintf(stderr, "hexforce-replay: %s\n", err);
     return 2;
   }
+  if (!cfg.have_joint_map) {
+    fprintf(stderr, "hexforce-replay: %s: joints: missing: the replay needs the joint map\n", o.config);
+    return 2;
+  }
+  const hf_robot robot = cfg.robot;
+  const jm_map map = cfg.map;
+  const hf_daemon_settings set = cfg.daemon;
   pc_scenario sc;
   PC_SetPaperDefaults(&sc);
   if (o.scenario_path && SCF_Load(o.scenario_path, &sc, err, sizeof err) != 0) {

@@ -4,6 +4,7 @@
 #include "config/robot_config.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "test_util.h"
@@ -225,6 +226,134 @@ START_TEST(joint_maps)
 }
 END_TEST
 
+
+/* Load, print, load again: the second load equals the first and prints
+ * the same text. Returns the printed text (free it). */
+static char *round_trip(const char *name, const char *text)
+{
+  static hf_config a, b;
+  ck_assert_msg(RCFG_LoadConfigString(text, strlen(text), name, &a, err, sizeof err) == 0, "%s", err);
+  char *out1 = NULL, *out2 = NULL;
+  size_t n1 = 0, n2 = 0;
+  FILE *f = open_memstream(&out1, &n1);
+  RCFG_PrintConfig(&a, f);
+  fclose(f);
+  ck_assert_msg(RCFG_LoadConfigString(out1, n1, "printed", &b, err, sizeof err) == 0, "%s\n%s", err,
+                out1);
+  f = open_memstream(&out2, &n2);
+  RCFG_PrintConfig(&b, f);
+  fclose(f);
+  ck_assert_str_eq(out1, out2);
+  ck_assert_str_eq(a.name, b.name);
+  ck_assert(memcmp(&a.robot, &b.robot, sizeof a.robot) == 0);
+  ck_assert(memcmp(&a.daemon, &b.daemon, sizeof a.daemon) == 0);
+  ck_assert_int_eq(a.have_joint_map, b.have_joint_map);
+  ck_assert_int_eq(a.map.nbus, b.map.nbus);
+  for (int i = 0; i < a.map.nbus; i++) {
+    ck_assert_str_eq(a.map.buses[i].name, b.map.buses[i].name);
+    ck_assert_double_eq(a.map.buses[i].bitrate, b.map.buses[i].bitrate);
+  }
+  ck_assert_int_eq(a.map.nmodels, b.map.nmodels);
+  ck_assert(memcmp(a.map.models, b.map.models, sizeof a.map.models[0] * (size_t)a.map.nmodels) == 0);
+  for (int m = 0; a.have_joint_map && m < JM_MOTORS; m++) {
+    const jm_motor *x = &a.map.motors[m], *y = &b.map.motors[m];
+    ck_assert(x->bus == y->bus && x->driver == y->driver && x->direction == y->direction);
+    ck_assert(x->zero_offset == y->zero_offset && x->gear_ratio == y->gear_ratio);
+    ck_assert(memcmp(&x->motor, &y->motor, sizeof x->motor) == 0);
+  }
+  free(out2);
+  return out1;
+}
+
+static char *read_file(const char *path)
+{
+  FILE *f = fopen(path, "rb");
+  ck_assert_ptr_nonnull(f);
+  static char buf[1 << 16];
+  const size_t n = fread(buf, 1, sizeof buf - 1, f);
+  fclose(f);
+  buf[n] = '\0';
+  return buf;
+}
+
+/* --print-config round-trips every key (issue 12: can:, motor_models: and
+ * a joint's model: were dropped, so a 500 kbit/s bus printed back as 1
+ * Mbit/s), on every shipped configuration and one with every optional key. */
+START_TEST(print_config_round_trips)
+{
+  static const char *const shipped[] = {"paper-hexapod.yaml", "paper-hexapod-ak80.yaml",
+                                        "paper-hexapod-cia402.yaml"};
+  for (int i = 0; i < 3; i++) {
+    char path[512];
+    snprintf(path, sizeof path, "%s/config/%s", HEXFORCE_SOURCE_DIR, shipped[i]);
+    free(round_trip(path, read_file(path)));
+  }
+  char text[8192];
+  map_text(text, sizeof text,
+           "name: every-key\n"
+           "gravity: 9.5\n"
+           "body: {a: 0.3, b: 0.7}\n"
+           "leg: {l1: 0.01, l2: 0.21, l3: 0.29, femur_mass: 0.4, tibia_mass: 0.3, knee: down,\n"
+           "      joint_min: [-1, -1.2, -2.5], joint_max: [1, 1.2, 2.5], tau_max: [9, 9, 9]}\n"
+           "legs:\n  - {leg: 3, hip: [0.1, 0.4, 0.02], yaw: 1.2, tau_max: [8, 8, 8]}\n"
+           "contact: {mu: 0.55, pyramid_facets: 8, fz_max: 400}\n"
+           "objective: {weights: torque, q: [1, 2, 3]}\n"
+           "solver: {method: qp}\n"
+           "can: {bitrate: 500000, master_id: 100, interfaces: [can0, can1, can2, can3, can4, can5]}\n"
+           "motor_models:\n"
+           "  - {name: AK10-9, p: [-12.5, 12.5], v: [-50, 50], kp: [0, 500], kd: [0, 5], t: [-65, 65]}\n"
+           "daemon: {rate_hz: 400, publish_divisor: 2, status_hz: 5, input_timeout_ms: 40,\n"
+           "         infeasible_cycles: 4, motor_timeout_ms: 25, heartbeat_timeout_ms: 500,\n"
+           "         bringup_timeout_ms: 150, bringup_tries: 4, auto_enable: true,\n"
+           "         auto_recover: true, damping_kd: 1.5, stance_kd: 0.25, swing_kp: 40,\n"
+           "         swing_kd: 0.8, quaternion_tolerance: 0.002, sched_priority: 60, cpu: 1,\n"
+           "         lock_memory: false, lcm_url: \"udpm://239.255.76.67:7668?ttl=0\",\n"
+           "         command_key: /etc/hexforce/command.key, state_file: /var/lib/hexforce/s,\n"
+           "         allow_unauthenticated_commands: true}\n",
+           "  - {leg: 6, joint: 3, interface: can5, id: 3, model: AK10-9, reply_bytes: 8,\n"
+           "     direction: -1, zero_offset: 0.125, gear_ratio: 1.5}\n", 17);
+  char *printed = round_trip("every-key.yaml", text);
+  ck_assert_ptr_nonnull(strstr(printed, "bitrate: 500000"));
+  ck_assert_ptr_nonnull(strstr(printed, "name: \"AK10-9\""));
+  ck_assert_ptr_nonnull(strstr(printed, "model: \"AK10-9\", reply_bytes: 8"));
+  ck_assert_ptr_nonnull(strstr(printed, "femur_mass: 0.4"));
+  ck_assert_ptr_nonnull(strstr(printed, "state_file: \"/var/lib/hexforce/s\""));
+  free(printed);
+}
+END_TEST
+
+/* Every loader reads the whole file: one that wants the joint map alone
+ * (hexforce-motor) refuses a misspelt section, a negative link length and a
+ * malformed number elsewhere in it, as hexforced does. */
+START_TEST(every_loader_refuses_what_hexforced_refuses)
+{
+  static const char *const bad[][2] = {
+      {"daemonn: {rate_hz: 500}\n", "daemonn: unknown section"},
+      {"leg: {l2: -0.2}\n", "leg.l2: must be > 0"},
+      {"contact: {mu: 0.5x}\n", "contact.mu: '0.5x' is not a finite number"},
+      {"daemon: {rate_hz: 5}\n", "daemon.rate_hz: 5 is outside [10, 2000]"},
+  };
+  for (int i = 0; i < 4; i++) {
+    char text[4096];
+    map_text(text, sizeof text, bad[i][0], "", -1);
+    jm_map map;
+    hf_daemon_settings set;
+    ck_assert_int_eq(load_map(text, &map), -1);
+    ck_assert_msg(strstr(err, bad[i][1]) != NULL, "%s", err);
+    ck_assert_int_eq(load(text), -1);
+    ck_assert_msg(strstr(err, bad[i][1]) != NULL, "%s", err);
+    ck_assert_int_eq(RCFG_LoadDaemonString(text, strlen(text), "d.yaml", &set, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, bad[i][1]) != NULL, "%s", err);
+  }
+  /* the whole file is fine: every part loads */
+  char good[4096];
+  map_text(good, sizeof good, "contact: {mu: 0.5}\n", "", -1);
+  jm_map map;
+  ck_assert_msg(load_map(good, &map) == 0, "%s", err);
+  ck_assert_msg(load(good) == 0, "%s", err);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("config");
@@ -234,6 +363,8 @@ int main(void)
   tcase_add_test(tc, errors_name_file_line_key);
   tcase_add_test(tc, joint_maps);
   tcase_add_test(tc, lcm_url_ttl);
+  tcase_add_test(tc, print_config_round_trips);
+  tcase_add_test(tc, every_loader_refuses_what_hexforced_refuses);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

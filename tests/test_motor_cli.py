@@ -52,6 +52,29 @@ if not vcan:
           "out-of-range position clamped, and said so")
     r = run("--config", "/nonexistent.yaml", "--all", "enable")
     check(r.returncode == 2 and "/nonexistent.yaml" in r.stderr, "missing config: exit 2 naming it")
+    # the whole file is checked, as hexforced checks it (issue 12: these loaded)
+    import tempfile
+    with open(ak80) as f:
+        base = f.read()
+    with tempfile.TemporaryDirectory() as d:
+        for extra, named in (("daemonn:\n  rate_hz: 500\n", "daemonn: unknown section"),
+                             ("leg:\n  l2: -0.2\n", "leg.l2: must be > 0"),
+                             ("contact:\n  mu: 0.5x\n", "contact.mu: '0.5x' is not a finite number")):
+            text = base
+            top = extra.split(":")[0] + ":"
+            if "\n" + top in text:   # replace the section the file has
+                head, rest = text.split("\n" + top, 1)
+                rest = rest.split("\n", 1)[1]
+                while rest.startswith(" ") or rest.startswith("#"):
+                    rest = rest.split("\n", 1)[1]
+                text = head + "\n" + extra + rest
+            else:
+                text += extra
+            path = os.path.join(d, "bad.yaml")
+            with open(path, "w") as f:
+                f.write(text)
+            r = run("--config", path, "--dry-run", "--all", "enable")
+            check(r.returncode == 2 and named in r.stderr, "refused, naming %r (%s)" % (named, r.stderr.strip()[-160:]))
 else:
     # real interfaces hfvm0..5, a config whose joint map uses them
     names = ["hfvm%d" % i for i in range(6)]
