@@ -1,7 +1,7 @@
 # The paper robot with limits that carry the paper's load: CubeMars AK80-9
 # motors (+-18 N m) and mu = 0.5. Everything else as paper-hexapod.yaml; the
 # stated deviation from the paper is the torque limit (10 -> 18 N m), and
-# the gait keeps the feet near 0.1 m reach (see scripts/paper_gait.py).
+# the gait keeps the feet near 0.1 m reach (sim_replay/scenarios/paper-crawl.yaml).
 #
 # Units SI (m, rad, N, N m, kg). Body frame: origin at the centre of gravity,
 # x forward, y left, z up. Every key is optional; absent keys keep these

@@ -5,7 +5,7 @@
 # position loop (and any Kd) itself on the reported positions.
 # Everything else as paper-hexapod.yaml; the
 # stated deviation from the paper is the torque limit (10 -> 18 N m), and
-# the gait keeps the feet near 0.1 m reach (see scripts/paper_gait.py).
+# the gait keeps the feet near 0.1 m reach (sim_replay/scenarios/paper-crawl.yaml).
 #
 # Units SI (m, rad, N, N m, kg). Body frame: origin at the centre of gravity,
 # x forward, y left, z up. Every key is optional; absent keys keep these

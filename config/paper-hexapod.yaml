@@ -1,7 +1,7 @@
 # The paper robot: Mahfoudi, Djouani, Rechak, Bouaziz, "Optimal Force
 # Distribution for the Legs of an Hexapod Robot", Table I and section V,
 # with the parameters exactly as printed. These limits are infeasible for the
-# paper's own load (see ../shared/design.md section 2 and README.md):
+# paper's own load (see docs/design.md section 2 and README.md):
 # hexforce reports `infeasible` for them, by design. paper-hexapod-ak80.yaml
 # is the same robot with limits that carry the load.
 #

@@ -234,7 +234,7 @@ static void set_reason(fd_result *res, fd_status st, fd_reason reason, int leg, 
 }
 
 /* The reduced method in the ground frame of the stance feet's common normal
- * (design.md section 4): feet, Jacobians, wrench and objective rotated into
+ * (docs/design.md section 4): feet, Jacobians, wrench and objective rotated into
  * it (R_g rows t1, t2, n), the paper's derivation unchanged there, the
  * forces rotated back. With n = (0,0,1), R_g = I. */
 static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,

@@ -2,7 +2,7 @@
  * fdist.h: the foot-force distribution, from feet, modes and load to forces,
  * joint angles and joint torques.
  *
- * The feet supply W = -[F; M] (design.md section 2): sum f_j = -F,
+ * The feet supply W = -[F; M] (docs/design.md section 2): sum f_j = -F,
  * sum p_j x f_j = -M, minus what the unloading legs still carry
  * (latched_j x delta). Stance legs share the rest:
  *   - HF_METHOD_REDUCED: the paper's one-variable method (3 stance legs);

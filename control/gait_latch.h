@@ -1,6 +1,6 @@
 /*
  * gait_latch.h: the forces an unloading leg keeps (the paper's eq. 14,
- * generalised to any gait: design.md section 3).
+ * generalised to any gait: docs/design.md section 3).
  *
  * On the tick a leg turns unloading it latches f_j(t2), the force it was
  * carrying: the distribution that was applied on the tick before, over the

@@ -1,6 +1,6 @@
 /*
  * kinematics.h: forward and inverse kinematics and the Jacobian of the
- * legs (the leg model of ../shared/design.md section 2).
+ * legs (the leg model of docs/design.md section 2).
  *
  * With psi = yaw_j + q1 and r = l2 cos q2 + l3 cos(q2 + q3):
  *   foot = hip_j + (r cos psi, r sin psi, -l1 - l2 sin q2 - l3 sin(q2 + q3)).

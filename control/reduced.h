@@ -1,6 +1,6 @@
 /*
  * reduced.h: the paper's reduced force distribution for three stance legs
- * (sections III-IV, with the errata of ../shared/design.md section 3).
+ * (sections III-IV, with the errata of docs/design.md section 3).
  *
  * Global ratio f_x,j = k f_z,j with k = W_x / W_z of the wrench W the three
  * feet must supply; |f_y,j| <= mu* f_z,j with mu* = sqrt(mu^2 - k^2), which

@@ -2,7 +2,7 @@
  * robot.h: the hexapod's model (geometry, limits, contact and objective
  * parameters) as plain data, with the paper robot's values as defaults.
  *
- * Conventions (../shared/design.md section 2): body frame at the centre of
+ * Conventions (docs/design.md section 2): body frame at the centre of
  * gravity, x forward, y left, z up; SI units. Legs are numbered 1..6 in text
  * and 0..5 in arrays: 1 left-middle, 2 right-front, 3 right-rear,
  * 4 right-middle, 5 left-front, 6 left-rear. Joints per leg: 0 hip yaw,

@@ -491,7 +491,7 @@ static void disable_all(controller *c, double now, ctl_output *out)
  * (A CiA 402 drive takes no gains: encode_all turns the Kd into the torque
  * -Kd qd from its last reported velocity.) */
 /* Motor m's feedback is usable at `now`: heard, and its process data no
- * older than motor_timeout_ms (design.md section 5: no computation uses
+ * older than motor_timeout_ms (docs/design.md section 5: no computation uses
  * older feedback). Without a timeout (0) any feedback heard counts. */
 static int fresh(const controller *c, int m, double now)
 {

@@ -132,7 +132,7 @@ typedef struct {
   motor_feedback feedback[JM_MOTORS];   /* motor side, latest (fresh only while
                                          * MOT_Age <= motor_timeout_s) */
   int heard[JM_MOTORS];
-  /* drive faults latch until a signed CLEAR_FAULT (design.md section 5) */
+  /* drive faults latch until a signed CLEAR_FAULT (docs/design.md section 5) */
   uint32_t drive_latched;                /* bit m: motor m's drive fault */
   int latch_code[JM_MOTORS];             /* CTL_MF_DRIVE_ERROR / CTL_MF_CIA_FAULT */
   double latch_value[JM_MOTORS];

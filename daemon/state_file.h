@@ -1,5 +1,5 @@
 /*
- * state_file.h: what must outlive a restart of hexforced (design.md
+ * state_file.h: what must outlive a restart of hexforced (docs/design.md
  * section 5): the e-stop latch and the last accepted command counter.
  *
  * The file is two lines of text ("estop 1", "counter 1765800000000000"),

@@ -1,6 +1,6 @@
 /*
  * bus_budget.h: worst-case CAN bus load from the loop rate, the joint map
- * and each protocol's frames per cycle (design.md section 5).
+ * and each protocol's frames per cycle (docs/design.md section 5).
  *
  * A classic frame with an 11-bit id and n data bytes takes at most
  * 55 + 10 n bits with worst-case bit stuffing. Per motor per cycle:

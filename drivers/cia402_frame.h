@@ -1,6 +1,6 @@
 /*
  * cia402_frame.h: the CANopen (CiA 301) and CiA 402 facts this project
- * uses on the bus, in one place (design.md section 5): COB-IDs, NMT
+ * uses on the bus, in one place (docs/design.md section 5): COB-IDs, NMT
  * commands and states, controlwords, the process data objects as
  * drivers/driver_cia402.c maps them, and the SDO answers. The driver, the
  * replay's drive emulation and verifier, and the tests use these; nobody

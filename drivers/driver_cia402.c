@@ -1,6 +1,6 @@
 /*
  * driver_cia402.c: CANopen CiA 402 drives in cyclic synchronous torque mode
- * (mode 10), design.md section 5.
+ * (mode 10), docs/design.md section 5.
  *
  *   NMT        0x000      [command, node]   0x01 start, 0x80 pre-op, 0x81 reset
  *   SYNC       0x080      []                one per bus per cycle

@@ -1,6 +1,6 @@
 /*
  * driver_mit.c: MIT / mini-cheetah mode (CubeMars AK series with the MIT
- * motor controller firmware), design.md section 5.
+ * motor controller firmware), docs/design.md section 5.
  *
  * The frame layout is drivers/mit_frame.h's; this file is the protocol's
  * behaviour: when to send which frame, what a reply means.

@@ -7,7 +7,7 @@
  * Joint angle q (the leg model's convention) and motor position m relate by
  *   m = direction * gear_ratio * q + zero_offset
  * and joint torque tau and motor torque t by t = direction * tau / gear_ratio.
- * Motor index = 3 (leg - 1) + (joint - 1), as design.md section 2.
+ * Motor index = 3 (leg - 1) + (joint - 1), as docs/design.md section 2.
  */
 #ifndef HEXFORCE_DRIVERS_JOINT_MAP_H
 #define HEXFORCE_DRIVERS_JOINT_MAP_H

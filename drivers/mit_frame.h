@@ -1,6 +1,6 @@
 /*
  * mit_frame.h: the MIT / mini-cheetah frame layout, the one place it is
- * written down (design.md section 5). Everything that packs or unpacks an
+ * written down (docs/design.md section 5). Everything that packs or unpacks an
  * MIT frame (the driver, the replay's drive emulation and verifier, the
  * benchmarks, the tests) goes through here.
  *

@@ -206,7 +206,7 @@ typedef struct motor_driver {
 extern const motor_driver MOT_DRIVER_MIT;
 extern const motor_driver MOT_DRIVER_CIA402;
 
-/* CiA 402 state from a statusword (0x6041), as design.md section 5. */
+/* CiA 402 state from a statusword (0x6041), as docs/design.md section 5. */
 typedef enum {
   CIA_NOT_READY, CIA_SWITCH_ON_DISABLED, CIA_READY_TO_SWITCH_ON, CIA_SWITCHED_ON,
   CIA_OPERATION_ENABLED, CIA_QUICK_STOP_ACTIVE, CIA_FAULT_REACTION, CIA_FAULT

@@ -43,7 +43,7 @@ static int mit_answer(demu *e, int m, uint32_t id, const hf_can_frame *cmd, hf_c
   return 1;
 }
 
-/* The statusword after controlword cw (design.md section 5). */
+/* The statusword after controlword cw (docs/design.md section 5). */
 static uint16_t next_statusword(uint16_t sw, uint16_t prev_cw, uint16_t cw)
 {
   if ((sw & 0x4F) == CIA_SW_FAULT)   /* fault: only a rising edge on bit 7 leaves it */

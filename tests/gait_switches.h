@@ -1,6 +1,6 @@
 /*
  * gait_switches.h: the gait switches whose forces must stay continuous
- * (issue 11, design.md section 3), as sequences of ticks at 500 Hz: a phase
+ * (issue 11, docs/design.md section 3), as sequences of ticks at 500 Hz: a phase
  * with the modes `before`, then the switch tick (delta = 1) into `after`,
  * whose unloading legs go from delta 1 to 0 over the paper's double support
  * (2 tp = 0.4 s). The body drifts forward and bobs, and the load turns

@@ -431,7 +431,7 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     m_age = re.search(r"RUNNING -> SAFE: stale input: last body state (\d+) ms ago", d.stderr())
     if m_age and vcan:
         # in the TCG guest a stall can fall inside the loop rather than its
-        # sleep: timing is not judged there (design.md section 6), only shown
+        # sleep: timing is not judged there (docs/design.md section 6), only shown
         print("     in the VM: SAFE when the last state was %s ms old (timeout %.0f ms)"
               % (m_age.group(1), TIMEOUT_MS))
     elif m_age:

@@ -44,7 +44,7 @@ START_TEST(mit_vectors)
   ck_assert_str_eq(h, "7FFF7FF0000007FF");
   ck_assert_uint_eq(clamped, MOT_NOT_ENABLED);
   MOT_DRIVER_MIT.enable(&c, &st, f, 1);
-  /* the all-zero command of design.md section 5 */
+  /* the all-zero command of docs/design.md section 5 */
   const motor_setpoint zero = {0, 0, 0, 0, 0};
   ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &zero, f, 1, &clamped), 1);
   hex(&f[0], h);
@@ -209,7 +209,7 @@ END_TEST
 
 START_TEST(bus_budget_figures)
 {
-  /* design.md section 5: MIT command + reply = 250 bits a motor a cycle */
+  /* docs/design.md section 5: MIT command + reply = 250 bits a motor a cycle */
   ck_assert_int_eq(BB_FrameBits(8) + BB_FrameBits(6), 250);
   bb_motor m[18];
   for (int i = 0; i < 18; i++)
@@ -536,7 +536,7 @@ END_TEST
 
 
 /* drivers/mit_frame.h, the one MIT layout: raw fields to bytes and back,
- * with vectors worked by hand from design.md section 5. */
+ * with vectors worked by hand from docs/design.md section 5. */
 START_TEST(mit_frame_layout)
 {
   char h[17];
@@ -583,7 +583,7 @@ START_TEST(mit_frame_layout)
             rb.temperature == 40 && rb.error == 7);
   f.len = 7;
   ck_assert_int_eq(MITF_UnpackReply(&f, &rb), -1);
-  /* SI: the quantisation of design.md: 0 on +-12.5 is 32767 of 65535 */
+  /* SI: the quantisation of docs/design.md: 0 on +-12.5 is 32767 of 65535 */
   ck_assert_uint_eq(MITF_FloatToUint(0.0, -12.5, 12.5, 16), 32767);
   ck_assert_uint_eq(MITF_FloatToUint(12.5, -12.5, 12.5, 16), 65535);
   ck_assert_uint_eq(MITF_FloatToUint(NAN, -12.5, 12.5, 16), 0);

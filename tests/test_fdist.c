@@ -143,7 +143,7 @@ static void paper_stance(fd_problem *pb, double reach)
 START_TEST(literal_paper_parameters_are_infeasible)
 {
   /* tau_max = 10 N m: the femur cannot hold the tripod's share, at any
-   * reach from 0.02 to 0.2 m (design.md section 2) */
+   * reach from 0.02 to 0.2 m (docs/design.md section 2) */
   ROB_SetPaperDefaults(&robot);
   for (double reach = 0.02; reach <= 0.2001; reach += 0.02) {
     fd_problem pb;

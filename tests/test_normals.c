@@ -1,5 +1,5 @@
 /* test_normals.c: friction about the ground's contact normal (issue 11,
- * design.md section 4), through FD_Solve: a pitched body on flat ground
+ * docs/design.md section 4), through FD_Solve: a pitched body on flat ground
  * gets the ground-frame forces of a level one; a 10 degree slope with
  * mu = 0.3 holds a load that body-z friction cannot; the reduced method and
  * the QP, rotated with their problem, rotate their forces; differing

@@ -1,6 +1,6 @@
 /*
  * problem_json.h: hexforce-solve's JSON problem and result lines (jansson).
- * Keys are those of ../shared/design.md section 4, plus `pyramid` (facets)
+ * Keys are those of docs/design.md section 4, plus `pyramid` (facets)
  * and `fz_max`.
  */
 #ifndef HEXFORCE_TOOLS_PROBLEM_JSON_H

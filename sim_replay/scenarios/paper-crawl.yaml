@@ -1,5 +1,5 @@
 # The paper's crawl (section V) with the stated deviations that make it
-# feasible on AK80-9 motors (design.md section 2). Every key is optional.
+# feasible on AK80-9 motors (docs/design.md section 2). Every key is optional.
 name: paper-crawl
 radius: 3.5          # m: the circle in the X-Y plane
 speed: 0.04          # m/s along it (the paper gives none)
