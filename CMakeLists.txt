@@ -150,18 +150,29 @@ target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 # are pure (tested without I/O); motor_io, lcm_io and system do the I/O.
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(LIBCRYPTO REQUIRED IMPORTED_TARGET libcrypto)
-add_library(hexforce_daemon STATIC
+# The daemon's pure core: the tick and everything it decides, no sockets,
+# no libsystemd, no libcrypto (tests/check_core_symbols.cmake holds it to
+# that); and the I/O around it.
+add_library(hexforce_daemon_core STATIC
   daemon/body_input.c
   daemon/safety.c
+  daemon/faults.c
+  daemon/auth_verdict.c
   daemon/controller.c
+  daemon/ctl_input.c
+  daemon/ctl_report.c
+  daemon/loop_stats.c)
+target_link_libraries(hexforce_daemon_core PUBLIC hexforce_control hexforce_drivers
+                      hexforce_lcmtypes)
+target_include_directories(hexforce_daemon_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_library(hexforce_daemon STATIC
   daemon/command_auth.c
   daemon/state_file.c
-  daemon/loop_stats.c
   daemon/motor_io.c
   daemon/lcm_io.c
   daemon/system.c)
-target_link_libraries(hexforce_daemon PUBLIC hexforce_control hexforce_drivers hexforce_config
-                      hexforce_lcmtypes PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO)
+target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config
+                      PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO)
 add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
 target_compile_definitions(hexforced PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}"

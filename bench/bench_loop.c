@@ -58,7 +58,7 @@ static double quantile(double *x, int n, double q)
   return x[k < 0 ? 0 : k >= n ? n - 1 : k];
 }
 
-static controller ctl;
+static controller *ctl;
 static ctl_output out;
 static hf_robot robot;
 static jm_map map;
@@ -139,20 +139,20 @@ static void one_tick(double t, int64_t seq, double now, tick_times *tt, int repl
   ctl_bus_health health[JM_MAX_BUSES];
   /* between ticks: the replies of the last one */
   const int64_t r0 = now_ns();
-  MIO_Receive(io, &ctl, now);
+  MIO_Receive(io, ctl, now);
   MIO_Health(io, health);
   /* the tick: state decoded ... frames handed to the kernel */
   const int64_t t0 = now_ns();
-  CTL_BodyState(&ctl, packet, n, now);
+  CTL_BodyState(ctl, packet, n, now);
   const int64_t t1 = now_ns();
-  CTL_Tick(&ctl, now, health, &out);
+  CTL_Tick(ctl, now, health, &out);
   const int64_t t2 = now_ns();
   MIO_Send(io, &out);
   const int64_t t3 = now_ns();
   if (tt) {
     tt->replies = (double)(t0 - r0);
     tt->decode = (double)(t1 - t0);
-    tt->solve = (double)ctl.stage_ns[CTL_STAGE_SOLVE];
+    tt->solve = (double)CTL_StageNs(ctl, CTL_STAGE_SOLVE);
     tt->encode = (double)(t2 - t1) - tt->solve;
     tt->send = (double)(t3 - t2);
     tt->total = (double)(t3 - t0);
@@ -160,8 +160,8 @@ static void one_tick(double t, int64_t seq, double now, tick_times *tt, int repl
     kin_status ks[HF_LEGS];
     int bad[HF_LEGS];
     fd_problem p;
-    bin_verdict v;
-    BIN_Convert(&m, 0, 0, 1e-3, &p, &v);
+    body_verdict v;
+    BODY_Convert(&m, 0, 0, 1e-3, &p, &v);
     const int64_t k0 = now_ns();
     KIN_InverseAll(&robot, (const double(*)[3])p.feet, q, jac, ks, bad);
     tt->ik = (double)(now_ns() - k0);
@@ -219,11 +219,12 @@ int main(int argc, char **argv)
   set.auto_recover = 1;   /* part 2 moves from simulated to real time */
   set.motor_timeout_s = 0.0;   /* part 2 has no replies */
   set.input_timeout_s = 1.0;
-  if (CTL_Initialise(&ctl, &robot, &map, &set, 0, err, sizeof err) != 0) {
+  ctl = CTL_Initialise(&robot, &map, &set, 0, err, sizeof err);
+  if (!ctl) {
     fprintf(stderr, "hexforce-bench-loop: %s\n", err);
     return 2;
   }
-  ctl.clock_ns = now_ns;
+  CTL_SetClock(ctl, now_ns);
   int fds[JM_MAX_BUSES];
   for (int b = 0; b < map.nbus; b++) {
     int sv[2];
@@ -263,10 +264,10 @@ int main(int argc, char **argv)
     st[4][k] = tt.total;
     st[5][k] = tt.ik;
     st[6][k] = tt.replies;
-    infeasible += ctl.result.status != FD_OK;
+    infeasible += CTL_Result(ctl)->status != FD_OK;
   }
   printf("tick CPU time over %d ticks of the crawl (%.1f gait cycles; %d ticks not ok; state %s):\n",
-         ticks, ticks * 0.002 / PC_Period(&scenario), infeasible, SAF_StateName(ctl.safety.state));
+         ticks, ticks * 0.002 / PC_Period(&scenario), infeasible, SAF_StateName(CTL_State(ctl)));
   report("between ticks: replies read", st[6], ticks, "us", 1e-3);
   report("receive (state decoded)", st[0], ticks, "us", 1e-3);
   report("solve (IK + forces)", st[1], ticks, "us", 1e-3);
@@ -320,6 +321,6 @@ int main(int argc, char **argv)
   printf("  target: p99 <= 1.2 x bare: %s (%.2f x); missed <= bare's: %s\n",
          lp99 <= 1.2 * bp99 ? "met" : "MISSED", lp99 / bp99, miss_l <= miss_b ? "met" : "MISSED");
   MIO_Close(io);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
   return 0;
 }

@@ -750,7 +750,25 @@ static int describe_ref(const fd_constraint_ref *r, char *buf, size_t len)
   return snprintf(buf, len, "%s on leg %d", FD_ConstraintName(r->cls), r->leg);
 }
 
+void FD_Verdict(const fd_result *r, fd_verdict *v)
+{
+  v->status = r->status;
+  v->reason = r->reason;
+  v->reason_leg = r->reason_leg;
+  v->reason_joint = r->reason_joint;
+  v->reason_value = r->reason_value;
+  v->bind[0] = r->bind[0];
+  v->bind[1] = r->bind[1];
+}
+
 int FD_DescribeResult(const fd_result *res, char *buf, size_t len)
+{
+  fd_verdict v;
+  FD_Verdict(res, &v);
+  return FD_DescribeVerdict(&v, buf, len);
+}
+
+int FD_DescribeVerdict(const fd_verdict *res, char *buf, size_t len)
 {
   const int leg = res->reason_leg;
   const double v = res->reason_value;

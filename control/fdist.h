@@ -47,6 +47,12 @@ fd_status FD_Solve(fd_solver *solver, const hf_robot *robot, const fd_problem *p
  * Returns the length snprintf would have written. Not for the hot path. */
 int FD_DescribeResult(const fd_result *result, char *buf, size_t len);
 
+/* The verdict of a result (its status and reason fields). */
+void FD_Verdict(const fd_result *result, fd_verdict *verdict);
+
+/* FD_DescribeResult of the result a verdict came from. */
+int FD_DescribeVerdict(const fd_verdict *verdict, char *buf, size_t len);
+
 const char *FD_StatusName(fd_status status);
 const char *FD_ConstraintName(fd_constraint_class cls);
 

@@ -87,7 +87,8 @@ typedef struct {
   fd_reason reason;              /* why status is not FD_OK; with FD_OK, a warning
                                   * about a swing leg, or FD_R_NONE */
   int reason_leg;                /* 1..6 or 0 */
-  int reason_joint;              /* 0..2 or -1 */
+  int reason_joint;              /* an index 0..2 (ROB_JointName: hip yaw, femur, knee) or
+                                  * -1; every text names the joint, never the index */
   double reason_value;
   fd_constraint_ref bind[2];     /* FD_R_CONSTRAINTS: the conflicting rows */
   double forces[HF_LEGS][3];     /* on each foot, body frame, N (0 for swing legs) */
@@ -101,5 +102,15 @@ typedef struct {
   int qp_iterations;
   int warm_started;
 } fd_result;
+
+/* A result's verdict alone (what a fault keeps to describe it later). */
+typedef struct {
+  fd_status status;
+  fd_reason reason;
+  int reason_leg;
+  int reason_joint;
+  double reason_value;
+  fd_constraint_ref bind[2];
+} fd_verdict;
 
 #endif

@@ -5,16 +5,16 @@
 #include <stdio.h>
 #include <string.h>
 
-static const char *const reason_names[BIN_R_COUNT] = {
+static const char *const reason_names[BODY_R_COUNT] = {
   "ok", "malformed", "not_finite", "quaternion", "mode", "delta", "seq", "range",
 };
 
-const char *BIN_ReasonName(bin_reason reason)
+const char *BODY_ReasonName(body_reason reason)
 {
-  return reason >= 0 && reason < BIN_R_COUNT ? reason_names[reason] : "unknown";
+  return reason >= 0 && reason < BODY_R_COUNT ? reason_names[reason] : "unknown";
 }
 
-static bin_reason reject(bin_verdict *v, bin_reason r, int leg, const char *field, double value)
+static body_reason reject(body_verdict *v, body_reason r, int leg, const char *field, double value)
 {
   v->reason = r;
   v->leg = leg;
@@ -31,56 +31,56 @@ static int all_finite(const double *x, int n)
   return ok;
 }
 
-bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
-                       double quaternion_tolerance, fd_problem *problem, bin_verdict *verdict)
+body_reason BODY_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
+                       double quaternion_tolerance, fd_problem *problem, body_verdict *verdict)
 {
   if (!all_finite(msg->position, 3))
-    return reject(verdict, BIN_R_NOT_FINITE, 0, "position", 0.0);
+    return reject(verdict, BODY_R_NOT_FINITE, 0, "position", 0.0);
   if (!all_finite(msg->orientation, 4))
-    return reject(verdict, BIN_R_NOT_FINITE, 0, "orientation", 0.0);
+    return reject(verdict, BODY_R_NOT_FINITE, 0, "orientation", 0.0);
   for (int j = 0; j < HF_LEGS; j++)
     if (!all_finite(msg->feet[j], 3))
-      return reject(verdict, BIN_R_NOT_FINITE, j + 1, "feet", 0.0);
+      return reject(verdict, BODY_R_NOT_FINITE, j + 1, "feet", 0.0);
   if (!all_finite(msg->load, 6))
-    return reject(verdict, BIN_R_NOT_FINITE, 0, "load", 0.0);
+    return reject(verdict, BODY_R_NOT_FINITE, 0, "load", 0.0);
   if (!isfinite(msg->delta))
-    return reject(verdict, BIN_R_NOT_FINITE, 0, "delta", 0.0);
+    return reject(verdict, BODY_R_NOT_FINITE, 0, "delta", 0.0);
   for (int j = 0; j < HF_LEGS; j++)
     if (!all_finite(msg->normals[j], 3))
-      return reject(verdict, BIN_R_NOT_FINITE, j + 1, "normals", 0.0);
+      return reject(verdict, BODY_R_NOT_FINITE, j + 1, "normals", 0.0);
   /* finite is not enough: 1e300 overflows the solver's arithmetic */
   for (int j = 0; j < HF_LEGS; j++)
     for (int r = 0; r < 3; r++)
       if (fabs(msg->feet[j][r] - msg->position[r]) > 1e3)
-        return reject(verdict, BIN_R_RANGE, j + 1, "feet", msg->feet[j][r]);
+        return reject(verdict, BODY_R_RANGE, j + 1, "feet", msg->feet[j][r]);
   for (int r = 0; r < 3; r++)
     if (fabs(msg->position[r]) > 1e7)
-      return reject(verdict, BIN_R_RANGE, 0, "position", msg->position[r]);
+      return reject(verdict, BODY_R_RANGE, 0, "position", msg->position[r]);
   for (int r = 0; r < 6; r++)
     if (fabs(msg->load[r]) > 1e6)
-      return reject(verdict, BIN_R_RANGE, 0, "load", msg->load[r]);
+      return reject(verdict, BODY_R_RANGE, 0, "load", msg->load[r]);
   for (int j = 0; j < HF_LEGS; j++) {   /* a zero row is world up; else a direction */
     const double *n = msg->normals[j];
     const double len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
     if (len != 0.0 && !(len > 1e-6 && len < 1e6))
-      return reject(verdict, BIN_R_RANGE, j + 1, "normals", len);
+      return reject(verdict, BODY_R_RANGE, j + 1, "normals", len);
   }
   const double *qv = msg->orientation;
   const double norm = sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
   if (!(fabs(norm - 1.0) <= quaternion_tolerance))
-    return reject(verdict, BIN_R_QUATERNION, 0, "orientation", norm);
+    return reject(verdict, BODY_R_QUATERNION, 0, "orientation", norm);
   int unloading = 0;
   for (int j = 0; j < HF_LEGS; j++) {
     const int m = msg->mode[j];
     if (m != HEXFORCE_BODY_STATE_T_SWING && m != HEXFORCE_BODY_STATE_T_STANCE &&
         m != HEXFORCE_BODY_STATE_T_UNLOADING)
-      return reject(verdict, BIN_R_MODE, j + 1, "mode", m);
+      return reject(verdict, BODY_R_MODE, j + 1, "mode", m);
     unloading |= m == HEXFORCE_BODY_STATE_T_UNLOADING;
   }
   if (unloading && !(msg->delta >= 0.0 && msg->delta <= 1.0))
-    return reject(verdict, BIN_R_DELTA, 0, "delta", msg->delta);
+    return reject(verdict, BODY_R_DELTA, 0, "delta", msg->delta);
   if (have_last && msg->seq <= last_seq)
-    return reject(verdict, BIN_R_SEQ, 0, "seq", (double)msg->seq);
+    return reject(verdict, BODY_R_SEQ, 0, "seq", (double)msg->seq);
 
   /* R (body to world) from the normalised quaternion; feet into the body
    * frame with R^T. */
@@ -107,26 +107,26 @@ bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int h
   }
   memcpy(problem->load, msg->load, sizeof problem->load);
   problem->delta = unloading ? msg->delta : 1.0;
-  return reject(verdict, BIN_OK, 0, NULL, 0.0);
+  return reject(verdict, BODY_OK, 0, NULL, 0.0);
 }
 
-int BIN_Describe(const bin_verdict *v, char *buf, unsigned long len)
+int BODY_Describe(const body_verdict *v, char *buf, unsigned long len)
 {
   switch (v->reason) {
-  case BIN_OK: return snprintf(buf, len, "ok");
-  case BIN_R_MALFORMED: return snprintf(buf, len, "malformed body_state_t (does not decode)");
-  case BIN_R_NOT_FINITE:
+  case BODY_OK: return snprintf(buf, len, "ok");
+  case BODY_R_MALFORMED: return snprintf(buf, len, "malformed body_state_t (does not decode)");
+  case BODY_R_NOT_FINITE:
     if (v->leg)
       return snprintf(buf, len, "%s of leg %d not finite", v->field, v->leg);
     return snprintf(buf, len, "%s not finite", v->field);
-  case BIN_R_QUATERNION:
+  case BODY_R_QUATERNION:
     return snprintf(buf, len, "orientation is not a unit quaternion (|q| = %.6g)", v->value);
-  case BIN_R_MODE:
+  case BODY_R_MODE:
     return snprintf(buf, len, "leg %d mode %.0f is not swing (0), stance (1) or unloading (2)",
                     v->leg, v->value);
-  case BIN_R_DELTA: return snprintf(buf, len, "delta %.6g outside [0, 1]", v->value);
-  case BIN_R_SEQ: return snprintf(buf, len, "seq %.0f not above the last accepted", v->value);
-  case BIN_R_RANGE:
+  case BODY_R_DELTA: return snprintf(buf, len, "delta %.6g outside [0, 1]", v->value);
+  case BODY_R_SEQ: return snprintf(buf, len, "seq %.0f not above the last accepted", v->value);
+  case BODY_R_RANGE:
     if (v->leg)
       return snprintf(buf, len, "%s of leg %d out of range (%.6g: over 1 km from the body)", v->field,
                       v->leg, v->value);

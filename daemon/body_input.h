@@ -18,34 +18,34 @@
 #include "hexforce_body_state_t.h"
 
 typedef enum {
-  BIN_OK = 0,
-  BIN_R_MALFORMED,       /* the packet did not decode as body_state_t */
-  BIN_R_NOT_FINITE,      /* NaN or Inf in a field */
-  BIN_R_QUATERNION,      /* | |q| - 1 | above the tolerance */
-  BIN_R_MODE,            /* a mode that is not swing / stance / unloading */
-  BIN_R_DELTA,           /* delta outside [0, 1] with a leg unloading */
-  BIN_R_SEQ,             /* seq not above the last accepted one */
-  BIN_R_RANGE,           /* finite but absurd: a foot over 1 km from the body, a load over 1e6 */
-  BIN_R_COUNT
-} bin_reason;
+  BODY_OK = 0,
+  BODY_R_MALFORMED,       /* the packet did not decode as body_state_t */
+  BODY_R_NOT_FINITE,      /* NaN or Inf in a field */
+  BODY_R_QUATERNION,      /* | |q| - 1 | above the tolerance */
+  BODY_R_MODE,            /* a mode that is not swing / stance / unloading */
+  BODY_R_DELTA,           /* delta outside [0, 1] with a leg unloading */
+  BODY_R_SEQ,             /* seq not above the last accepted one */
+  BODY_R_RANGE,           /* finite but absurd: a foot over 1 km from the body, a load over 1e6 */
+  BODY_R_COUNT
+} body_reason;
 
 typedef struct {
-  bin_reason reason;
+  body_reason reason;
   int leg;               /* 1..6 where a leg is at fault, else 0 */
   const char *field;     /* "feet", "orientation", ... or NULL */
   double value;
-} bin_verdict;
+} body_verdict;
 
 /* Checks *msg (last_seq: seq of the last accepted state, have_last: 0 for
- * the first). On BIN_OK fills *problem (latched forces zero: the caller's
+ * the first). On BODY_OK fills *problem (latched forces zero: the caller's
  * gait latch sets them). Returns verdict->reason. */
-bin_reason BIN_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
-                       double quaternion_tolerance, fd_problem *problem, bin_verdict *verdict);
+body_reason BODY_Convert(const hexforce_body_state_t *msg, int64_t last_seq, int have_last,
+                       double quaternion_tolerance, fd_problem *problem, body_verdict *verdict);
 
 /* "not_finite", ... for counters; the reason as a phrase for logs. */
-const char *BIN_ReasonName(bin_reason reason);
+const char *BODY_ReasonName(body_reason reason);
 /* One line ("leg 3 mode 7 is not swing, stance or unloading"); returns as
  * snprintf. Not for the hot path. */
-int BIN_Describe(const bin_verdict *verdict, char *buf, unsigned long len);
+int BODY_Describe(const body_verdict *verdict, char *buf, unsigned long len);
 
 #endif

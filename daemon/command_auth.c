@@ -108,16 +108,7 @@ cau_verdict CAU_Verify(const cau_key *key, const hexforce_command_t *msg, int64_
   return CAU_OK;
 }
 
-const char *CAU_VerdictName(cau_verdict v)
+cau_verdict CAU_VerifyWithKey(const void *key, const hexforce_command_t *msg, int64_t *last_counter)
 {
-  switch (v) {
-  case CAU_OK: return "ok";
-  case CAU_UNSIGNED: return "unsigned";
-  case CAU_BAD_MAC: return "bad_mac";
-  case CAU_REPLAYED: return "replayed";
-  case CAU_AHEAD: return "counter ahead of the daemon's clock";
-  case CAU_NOT_PERSISTED: return "state file not written";
-  case CAU_ERROR: return "error";
-  }
-  return "unknown";
+  return CAU_Verify(key, msg, last_counter);
 }

@@ -13,6 +13,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "daemon/auth_verdict.h"
 #include "hexforce_command_t.h"
 
 #define CAU_KEY_BYTES 32
@@ -21,15 +22,7 @@ typedef struct {
   uint8_t key[CAU_KEY_BYTES];
 } cau_key;
 
-typedef enum {
-  CAU_OK = 0,
-  CAU_UNSIGNED,     /* mac all zero */
-  CAU_BAD_MAC,      /* mac does not match */
-  CAU_REPLAYED,     /* counter not above the last accepted */
-  CAU_AHEAD,        /* counter too far ahead of the daemon's clock (controller's check) */
-  CAU_NOT_PERSISTED,/* accepted, but the state file could not record its counter */
-  CAU_ERROR         /* could not compute (encoding or crypto failure) */
-} cau_verdict;
+
 
 /* Reads the key file. Returns 0, or -1 with the reason in err ("key: mode
  * 0644: readable by others; chmod 600", "key: expected 64 hex digits"). */
@@ -42,6 +35,8 @@ int CAU_Sign(const cau_key *key, hexforce_command_t *msg);
  * updates *last_counter. */
 cau_verdict CAU_Verify(const cau_key *key, const hexforce_command_t *msg, int64_t *last_counter);
 
-const char *CAU_VerdictName(cau_verdict v);
+/* CAU_Verify with the key as the controller's verifier takes it
+ * (ctl_verify_fn: key is a const cau_key *). */
+cau_verdict CAU_VerifyWithKey(const void *key, const hexforce_command_t *msg, int64_t *last_counter);
 
 #endif

@@ -15,6 +15,12 @@
  * nothing here allocates, blocks or logs: events go into a fixed ring that
  * the caller drains and formats outside the tick.
  *
+ * The controller is opaque (its files: daemon/ctl_internal.h); what the
+ * daemon and the tests read goes through the accessors at the end. It is
+ * part of the daemon's pure core (library hexforce_daemon_core: no
+ * sockets, no libsystemd, no libcrypto): a command's signature is checked
+ * by the verifier the caller sets (CTL_SetVerifier).
+ *
  * Times are seconds of the caller's monotonic clock.
  */
 #ifndef HEXFORCE_DAEMON_CONTROLLER_H
@@ -26,10 +32,13 @@
 #include "config/daemon_settings.h"
 #include "control/fdist.h"
 #include "control/gait_latch.h"
+#include "daemon/auth_verdict.h"
 #include "daemon/body_input.h"
-#include "daemon/command_auth.h"
+#include "daemon/faults.h"
+#include "daemon/log_level.h"
 #include "daemon/safety.h"
 #include "drivers/joint_map.h"
+#include "hexforce_command_t.h"
 #include "hexforce_force_distribution_t.h"
 #include "hexforce_joint_command_t.h"
 #include "hexforce_joint_state_t.h"
@@ -39,6 +48,8 @@
 #define CTL_EVENTS 64           /* ring of events awaiting the logger */
 #define CTL_REASON_MAX 96       /* operator reason kept from a command */
 
+typedef struct controller controller;
+
 /* What one tick hands to the transport: frames per bus, in order. */
 typedef struct {
   hf_can_frame frames[JM_MAX_BUSES][CTL_MAX_FRAMES];
@@ -46,41 +57,7 @@ typedef struct {
 } ctl_output;
 
 /* What the transport says about a bus before the tick. */
-typedef struct {
-  int down;                    /* the interface is down (sends fail with ENETDOWN) */
-  uint64_t bus_off;            /* bus-off error frames seen so far */
-} ctl_bus_health;
-
-/* Why a motor fault is active (ctl_fault_detail.code of SAF_F_MOTOR). */
-typedef enum {
-  CTL_MF_SILENT = 1,           /* no process data for motor_timeout_ms (value: age, -1 never) */
-  CTL_MF_DRIVE_ERROR = 2,      /* an MIT reply's error code (value); latched */
-  CTL_MF_CIA_FAULT = 3,        /* CiA 402 fault state (value: statusword); latched */
-  CTL_MF_HEARTBEAT = 4,        /* CiA 402 heartbeat missing (value: age, -1 never) */
-  CTL_MF_REBOOTED = 5,         /* CiA 402 boot-up or pre-operational heartbeat once ready
-                                * (value: NMT state): the drive is brought up again */
-  CTL_MF_BRINGUP = 6           /* CiA 402 bring-up step failed (value: SDO abort code, 0 for
-                                * a timeout); held until a signed CLEAR_FAULT or a new enable */
-} ctl_motor_fault;
-
-/* Why a bus fault is active (ctl_fault_detail.code of SAF_F_BUS). */
-typedef enum { CTL_BF_DOWN = 1, CTL_BF_BUS_OFF = 2 } ctl_bus_fault;
-
-/* Why a fault is active: enough to name it in a message. */
-typedef struct {
-  int motor, bus;              /* 1-based where set, 0 if not */
-  int code;                    /* MOTOR: ctl_motor_fault; BUS: ctl_bus_fault */
-  int latched;                 /* MOTOR: a drive fault, held until a signed CLEAR_FAULT */
-  double value;                /* STALE: age (s, -1 never); MOTOR: age or error code */
-  bin_verdict input;           /* INVALID from the body state */
-  int from_solver;             /* INVALID / UNREACHABLE / INFEASIBLE: solver's verdict */
-  fd_status status;
-  fd_reason reason;
-  int reason_leg, reason_joint;
-  double reason_value;
-  fd_constraint_ref bind[2];
-  int cycles;                  /* INFEASIBLE: consecutive ticks */
-} ctl_fault_detail;
+typedef flt_bus_health ctl_bus_health;
 
 typedef enum {
   CTL_EV_TRANSITION,           /* a state change (transition, reason) */
@@ -100,7 +77,7 @@ typedef struct {
   ctl_event_kind kind;
   int64_t tick;
   saf_transition transition;
-  bin_verdict verdict;
+  body_verdict verdict;
   saf_command command;
   saf_fault fault;
   saf_state state;              /* FAULT_RAISED: the state it found */
@@ -109,125 +86,47 @@ typedef struct {
   int frame_motor;              /* ... and its first data byte (MIT: the motor id), -1 none */
   int64_t count;                /* UNKNOWN_FRAMES: in this burst; DRIVE_RESET: drives reset */
   char reason[CTL_REASON_MAX];  /* the command's */
-  ctl_fault_detail detail;      /* of `fault`, when it happened */
+  flt_detail detail;            /* of `fault`, when it happened */
 } ctl_event;
 
-
-/* Where a tick's time goes (with controller.clock_ns set). */
+/* Where a tick's time goes (with CTL_SetClock). */
 typedef enum { CTL_STAGE_SOLVE = 0, CTL_STAGE_ENCODE, CTL_STAGES } ctl_stage;
 
+/* What HEXFORCE_STATUS counts. */
 typedef struct {
-  /* configuration (copied at initialisation) */
-  hf_robot robot;
-  jm_map map;
-  hf_daemon_settings set;
-  int dry_run;                 /* no replies expected: motor liveness not checked */
-  int64_t (*clock_ns)(void);   /* optional: times the stages of each tick */
-  int64_t stage_ns[CTL_STAGES];
-
-  fd_solver *solver;
-  gl_latch latch;
-  saf_machine safety;
-  motor_state motors[JM_MOTORS];
-  motor_feedback feedback[JM_MOTORS];   /* motor side, latest (fresh only while
-                                         * MOT_Age <= motor_timeout_s) */
-  int heard[JM_MOTORS];
-  /* drive faults latch until a signed CLEAR_FAULT (docs/design.md section 5) */
-  uint32_t drive_latched;                /* bit m: motor m's drive fault */
-  int latch_code[JM_MOTORS];             /* CTL_MF_DRIVE_ERROR / CTL_MF_CIA_FAULT */
-  double latch_value[JM_MOTORS];
-  double reset_time[JM_MOTORS];          /* last CLEAR_FAULT reset; < 0 never */
-  int cleared_since_reset[JM_MOTORS];    /* ... and the drive has reported no fault since */
-  /* CiA 402 NMT since the enable (track_nmt) */
-  int nmt_operational[JM_MOTORS];        /* its bring-up finished (heartbeats count from then) */
-  double ready_time[JM_MOTORS];          /* ... at this time */
-  int rebooted[JM_MOTORS];               /* boot-up / pre-op since: a motor fault */
-  int reinit_pending[JM_MOTORS];         /* initialise it again on this tick */
-  double reinit_heartbeat[JM_MOTORS];    /* the heartbeat that last triggered it */
-  /* frames on a bus that no joint of that bus claims (per bus) */
-  int64_t unknown_frames[JM_MAX_BUSES];
-  int64_t unknown_logged[JM_MAX_BUSES];  /* counted in events so far */
-  double unknown_log_time[JM_MAX_BUSES];
-  uint32_t unknown_first_id[JM_MAX_BUSES];
-  int unknown_first_byte[JM_MAX_BUSES];
-  int motors_enabled;
-  double enable_time;
-  int auto_enabled;            /* auto_enable has acted (it acts once) */
-  int64_t tick;
-
-  /* input: the newest body state, and whether a tick has used it */
-  hexforce_body_state_t body;
-  bin_verdict body_verdict;    /* of the newest state received */
-  fd_problem problem;          /* of the newest valid state */
-  double body_rx_time;         /* when the newest valid state arrived; < 0 never */
-  int have_body, body_pending;
-  int64_t last_seq;
-  int have_seq;
-  double last_reject_log[BIN_R_COUNT];
-
-  /* command authentication (CTL_SetCommandKey) */
-  cau_key key;
-  int have_key;
-  int64_t last_counter;
-  double wall_minus_mono;      /* CTL_SetWallClock: wall = monotonic + this (s) */
-  int have_wall;
-  int64_t commands_ahead;
-  /* what must outlive a restart (CTL_SetPersist): written before acting */
-  int (*persist)(void *ctx, int estop, int64_t counter);
-  void *persist_ctx;
-  int persisted_estop;
-  int64_t persist_failures;
-  int64_t commands_unsigned, commands_bad_mac, commands_replayed;
-
-  /* pending command (ESTOP wins over anything else in the same gap) */
-  saf_command pending_command;
-  char pending_reason[CTL_REASON_MAX];
-
-  /* the tick's results */
-  fd_result result;
-  fd_result latch_scratch;
-  int result_valid;            /* result answers the current problem */
-  int infeasible_run;          /* consecutive ticks without an ok distribution */
-  motor_setpoint held[JM_MOTORS];   /* joint side, of the last good RUNNING tick */
-  int have_held;
-  motor_setpoint sent[JM_MOTORS];   /* joint side, this tick */
-  unsigned clamped[JM_MOTORS];
-  ctl_fault_detail fault_detail[SAF_F_COUNT];
-  uint64_t bus_off_seen[JM_MAX_BUSES];
-  double bus_off_time[JM_MAX_BUSES];
-  double last_disable_time;
-
-  /* counters (status_t) */
   int64_t inputs_received, inputs_used, inputs_superseded;
-  int64_t rejects[BIN_R_COUNT];
+  int64_t rejects[BODY_R_COUNT];
   int64_t commands_received, commands_rejected;
+  int64_t commands_unsigned, commands_bad_mac, commands_replayed, commands_ahead;
   int64_t infeasible_ticks, setpoints_clamped, setpoints_replaced;
+  int64_t persist_failures;              /* the state file could not be written */
+  int64_t unknown_frames[JM_MAX_BUSES];  /* frames no joint of that bus claims */
+  uint64_t events_lost;                  /* the event ring was full */
+} ctl_counters;
 
-  /* events for the logger */
-  ctl_event events[CTL_EVENTS];
-  unsigned ev_head, ev_tail;
-  uint64_t events_lost;
+/* Checks a signed command: its MAC under `key` and its counter above
+ * *last_counter, which it raises on CAU_OK (daemon/command_auth.h's
+ * CAU_VerifyWithKey). */
+typedef cau_verdict (*ctl_verify_fn)(const void *key, const hexforce_command_t *msg,
+                                     int64_t *last_counter);
 
-  /* outgoing LCM messages, filled by the tick (and CTL_FillStatus) */
-  hexforce_joint_command_t joint_command;
-  hexforce_force_distribution_t forces;
-  hexforce_joint_state_t joint_state;
-  char forces_reason[160];
-} controller;
+/* Sets up a controller for `robot` and `map` (checked with JM_Check and the
+ * drives' torque ranges) under `set`; the one allocation of its life.
+ * Returns it, or NULL with the reason in err. */
+controller *CTL_Initialise(const hf_robot *robot, const jm_map *map, const hf_daemon_settings *set,
+                           int dry_run, char *err, size_t err_len);
 
-/* Sets up *c for `robot` and `map` (checked with JM_Check) under `set`.
- * Returns 0, or -1 with the reason in err. */
-int CTL_Initialise(controller *c, const hf_robot *robot, const jm_map *map,
-                   const hf_daemon_settings *set, int dry_run, char *err, size_t err_len);
+/* Frees it (NULL: nothing). */
 void CTL_Finalise(controller *c);
 
 /* A packet from HEXFORCE_BODY_STATE received at `now`: decoded, checked,
  * kept if it is the newest. Counted in every case. */
 void CTL_BodyState(controller *c, const void *data, int len, double now);
-/* From now on ENABLE and CLEAR_FAULT must carry a valid MAC under `key`
- * and a counter above min_counter (then above the last accepted). Without
- * a key they are accepted unsigned only if the settings allow it. */
-void CTL_SetCommandKey(controller *c, const cau_key *key, int64_t min_counter);
+/* From now on ENABLE and CLEAR_FAULT must pass verify(key, ...): a valid
+ * MAC and a counter above min_counter (then above the last accepted).
+ * Without a verifier they are accepted unsigned only if the settings allow
+ * it. */
+void CTL_SetVerifier(controller *c, ctl_verify_fn verify, const void *key, int64_t min_counter);
 
 /* Signed counters are wall-clock microseconds: one more than
  * CTL_COUNTER_AHEAD_S ahead of the daemon's wall clock is refused (it
@@ -264,8 +163,8 @@ void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_outpu
 void CTL_Shutdown(controller *c, double now, int phase, ctl_output *out);
 
 /* The next event for the logger: formats it as one line into buf and
- * returns its sd-daemon priority (3 error, 4 warning, 5 notice, 6 info),
- * or -1 when the ring is empty. Outside the tick. */
+ * returns its severity (a sys_level: SYS_ERR ... SYS_INFO), or -1 when the
+ * ring is empty. Outside the tick. */
 int CTL_PopEvent(controller *c, char *buf, size_t len);
 
 /* Fills the controller's part of *st (state, reason, faults, input age,
@@ -279,7 +178,37 @@ void CTL_DescribeForces(controller *c);
 
 /* One phrase for fault f with detail d ("motor 4 (leg 2 femur) silent for
  * 31 ms"). Returns as snprintf. */
-int CTL_DescribeFault(const controller *c, saf_fault f, const ctl_fault_detail *d, char *buf,
+int CTL_DescribeFault(const controller *c, saf_fault f, const flt_detail *d, char *buf,
                       size_t len);
+
+/* --- what the daemon and the tests read ---------------------------------- */
+
+saf_state CTL_State(const controller *c);
+const saf_machine *CTL_Safety(const controller *c);
+int64_t CTL_Ticks(const controller *c);
+const ctl_counters *CTL_Counters(const controller *c);
+/* the last solve's result (valid once a body state was solved) */
+const fd_result *CTL_Result(const controller *c);
+const flt_detail *CTL_FaultDetail(const controller *c, saf_fault f);
+/* what this tick sent to motor m (joint side) and which fields were clamped */
+motor_setpoint CTL_Sent(const controller *c, int m);
+unsigned CTL_Clamped(const controller *c, int m);
+/* bit m: motor m's drive fault is latched */
+uint32_t CTL_DriveLatched(const controller *c);
+saf_command CTL_PendingCommand(const controller *c);
+const motor_state *CTL_MotorState(const controller *c, int m);
+/* the configuration as the controller runs it */
+const jm_map *CTL_Map(const controller *c);
+const hf_robot *CTL_Robot(const controller *c);
+const gl_latch *CTL_Latch(const controller *c);
+/* the newest valid body state */
+const hexforce_body_state_t *CTL_Body(const controller *c);
+/* the tick's outgoing messages (the forces' reason: CTL_DescribeForces) */
+const hexforce_joint_command_t *CTL_JointCommandMessage(const controller *c);
+const hexforce_force_distribution_t *CTL_ForcesMessage(const controller *c);
+const hexforce_joint_state_t *CTL_JointStateMessage(const controller *c);
+/* times each stage of every tick with clock_ns (NULL: not timed) */
+void CTL_SetClock(controller *c, int64_t (*clock_ns)(void));
+int64_t CTL_StageNs(const controller *c, ctl_stage stage);
 
 #endif

@@ -22,6 +22,7 @@
 #include <lcm/eventlog.h>
 
 #include "config/robot_config.h"
+#include "daemon/command_auth.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
@@ -268,22 +269,22 @@ static void log_bus_errors(const configuration *cf, const mio *io)
     const cant_stats *s = MIO_Stats(io, b);
     const char *name = cf->map.buses[b].name;
     if (s->err_bus_off != seen[b].err_bus_off)
-      SYS_Log(3, "%s: bus-off (%llu time(s) so far): the bus is a fault until "
+      SYS_Log(SYS_ERR, "%s: bus-off (%llu time(s) so far): the bus is a fault until "
                  "100 ms after the last", name, (unsigned long long)s->err_bus_off);
     if (s->err_passive != seen[b].err_passive)
-      SYS_Log(4, "%s: controller error-passive (%llu error frame(s) so far): its error "
+      SYS_Log(SYS_WARNING, "%s: controller error-passive (%llu error frame(s) so far): its error "
                  "counters passed 127; frames still go out, check the wiring and termination",
               name, (unsigned long long)s->err_passive);
     if (s->err_restarted != seen[b].err_restarted)
-      SYS_Log(5, "%s: controller restarted after bus-off (%llu time(s) so far)", name,
+      SYS_Log(SYS_NOTICE, "%s: controller restarted after bus-off (%llu time(s) so far)", name,
               (unsigned long long)s->err_restarted);
     if (s->tx_dropped_nobufs != seen[b].tx_dropped_nobufs)
-      SYS_Log(4, "%s: transmit queue full (ENOBUFS): %llu frame(s) dropped since the last report, "
+      SYS_Log(SYS_WARNING, "%s: transmit queue full (ENOBUFS): %llu frame(s) dropped since the last report, "
                  "%llu in all; the rest of each cycle is dropped, never queued late", name,
               (unsigned long long)(s->tx_dropped_nobufs - seen[b].tx_dropped_nobufs),
               (unsigned long long)s->tx_dropped_nobufs);
     if (s->err_ctrl_overflow != seen[b].err_ctrl_overflow)
-      SYS_Log(4, "%s: controller buffer overflow (%llu report(s) so far): frames were lost",
+      SYS_Log(SYS_WARNING, "%s: controller buffer overflow (%llu report(s) so far): frames were lost",
               name, (unsigned long long)s->err_ctrl_overflow);
     seen[b] = *s;
   }
@@ -316,7 +317,7 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
     if_busoff[b] = (int64_t)s->err_bus_off;
     if_passive[b] = (int64_t)s->err_passive;
     if_load[b] = cf->budget[b].load;
-    if_unknown[b] = c->unknown_frames[b];
+    if_unknown[b] = CTL_Counters(c)->unknown_frames[b];
   }
   st->unknown_frames = if_unknown;
   st->ifname = ifname_ptrs;
@@ -329,7 +330,7 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
   st->bus_load = if_load;
 }
 
-static controller ctl;      /* large: static, not on the stack */
+static controller *ctl;
 static char state_path[4096];
 
 /* The controller's persist hook: the state file, atomically, before the
@@ -340,7 +341,7 @@ static int persist_state(void *ctx, int estop, int64_t counter)
   const stf_state st = {estop, counter};
   char err[512];
   if (STF_Save(state_path, &st, err, sizeof err) != 0) {
-    SYS_Log(3, "state file: %s", err);
+    SYS_Log(SYS_ERR, "state file: %s", err);
     return -1;
   }
   return 0;
@@ -365,7 +366,7 @@ static int find_state_path(const hf_daemon_settings *s)
 static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
 {
   if (!find_state_path(set)) {
-    SYS_Log(5, "no state file (daemon.state_file, or StateDirectory under systemd): an e-stop "
+    SYS_Log(SYS_NOTICE, "no state file (daemon.state_file, or StateDirectory under systemd): an e-stop "
                "does not survive a restart");
     return;
   }
@@ -373,17 +374,17 @@ static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
   char err[512];
   int estop;
   if (STF_Load(state_path, &st, err, sizeof err) != 0) {
-    SYS_Log(3, "state file: %s: starting latched in ESTOP", err);
+    SYS_Log(SYS_ERR, "state file: %s: starting latched in ESTOP", err);
     estop = 1;
   } else {
     estop = st.estop;
     if (st.counter > *counter_floor)
       *counter_floor = st.counter;
   }
-  CTL_SetPersist(&ctl, persist_state, NULL, estop);
+  CTL_SetPersist(ctl, persist_state, NULL, estop);
   if (estop) {
-    CTL_RestoreEstop(&ctl);
-    SYS_Log(3, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
+    CTL_RestoreEstop(ctl);
+    SYS_Log(SYS_ERR, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
                "clear_fault", state_path);
   }
 }
@@ -396,7 +397,7 @@ static int run_input_log(const char *path, mio *io)
 {
   lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
   if (!log) {
-    SYS_Log(3, "--input-log %s: cannot open", path);
+    SYS_Log(SYS_ERR, "--input-log %s: cannot open", path);
     return 1;
   }
   long events = 0;
@@ -405,11 +406,11 @@ static int run_input_log(const char *path, mio *io)
   while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
     const double t = (double)ev->timestamp * 1e-6;
     if (!strcmp(ev->channel, LIO_CH_COMMAND))
-      CTL_Command(&ctl, ev->data, (int)ev->datalen, t);
+      CTL_Command(ctl, ev->data, (int)ev->datalen, t);
     if (!strcmp(ev->channel, LIO_CH_BODY_STATE)) {
-      CTL_BodyState(&ctl, ev->data, (int)ev->datalen, t);
+      CTL_BodyState(ctl, ev->data, (int)ev->datalen, t);
       MIO_Health(io, health);
-      CTL_Tick(&ctl, t, health, &out);
+      CTL_Tick(ctl, t, health, &out);
       MIO_SetDryRunTime(io, t);
       MIO_Send(io, &out);
       events++;
@@ -417,12 +418,12 @@ static int run_input_log(const char *path, mio *io)
     lcm_eventlog_free_event(ev);
     char line[512];
     int prio;
-    while ((prio = CTL_PopEvent(&ctl, line, sizeof line)) >= 0)
+    while ((prio = CTL_PopEvent(ctl, line, sizeof line)) >= 0)
       SYS_Log(prio, "%s", line);
   }
   lcm_eventlog_destroy(log);
-  SYS_Log(6, "--input-log %s: %ld ticks, state %s at the end", path, events,
-          SAF_StateName(ctl.safety.state));
+  SYS_Log(SYS_INFO, "--input-log %s: %ld ticks, state %s at the end", path, events,
+          SAF_StateName(CTL_State(ctl)));
   return 0;
 }
 static configuration cf;
@@ -430,35 +431,31 @@ static lst_stats loop_stats;
 static hexforce_status_t status_msg;
 static char status_text[4096];
 
-int main(int argc, char **argv)
+/* --check-config: what was checked, the bus budget, how commands are
+ * authenticated. */
+static void report_check(const options *o)
 {
-  options o;
-  if (parse_options(argc, argv, &o) != 0)
-    return EXIT_CONFIG;
-  if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0)
-    return EXIT_CONFIG;
-  if (o.print_config) {
-    print_config(&o, &cf);
-    return 0;
-  }
-  if (o.check_config) {
-    char table[4096];
-    BB_FormatTable(cf.budget, cf.map.nbus, cf.set.rate_hz, table, sizeof table);
-    printf("%s: ok: 18 motors on %d interface(s) at %g Hz, LCM %s\n%s", o.config, cf.map.nbus,
-           cf.set.rate_hz, cf.set.lcm_url, table);
-    printf("commands: %s\n", cf.have_key ? "ENABLE and CLEAR_FAULT must be signed (key loaded)"
-                              : cf.set.allow_unauthenticated ? "unsigned accepted (allow_unauthenticated_commands)"
-                              : "no key: ENABLE and CLEAR_FAULT refused (auto_enable, ESTOP, DISABLE work)");
-    if (DSET_LcmTtl(cf.set.lcm_url) > 0)
-      printf("warning: LCM URL %s: ttl=%d, traffic may leave this host (and commands come from "
-             "others)\n", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
-    return 0;
-  }
+  char table[4096];
+  BB_FormatTable(cf.budget, cf.map.nbus, cf.set.rate_hz, table, sizeof table);
+  printf("%s: ok: 18 motors on %d interface(s) at %g Hz, LCM %s\n%s", o->config, cf.map.nbus,
+         cf.set.rate_hz, cf.set.lcm_url, table);
+  printf("commands: %s\n", cf.have_key ? "ENABLE and CLEAR_FAULT must be signed (key loaded)"
+                            : cf.set.allow_unauthenticated ? "unsigned accepted (allow_unauthenticated_commands)"
+                            : "no key: ENABLE and CLEAR_FAULT refused (auto_enable, ESTOP, DISABLE work)");
+  if (DSET_LcmTtl(cf.set.lcm_url) > 0)
+    printf("warning: LCM URL %s: ttl=%d, traffic may leave this host (and commands come from "
+           "others)\n", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
+}
 
+/* The controller, its wall clock, what survived the last run (the state
+ * file) and the command verifier. Returns 0, or -1 (logged). */
+static int start_controller(const options *o)
+{
   char err[512];
-  if (CTL_Initialise(&ctl, &cf.robot, &cf.map, &cf.set, o.dry_run, err, sizeof err) != 0) {
-    SYS_Log(3, "%s: %s", o.config, err);
-    return EXIT_CONFIG;
+  ctl = CTL_Initialise(&cf.robot, &cf.map, &cf.set, o->dry_run, err, sizeof err);
+  if (!ctl) {
+    SYS_Log(SYS_ERR, "%s: %s", o->config, err);
+    return -1;
   }
   /* counters are wall-clock microseconds: a command signed before this
    * start (recorded and replayed) is stale too, and so is one at or below
@@ -466,60 +463,55 @@ int main(int argc, char **argv)
   struct timespec wall;
   clock_gettime(CLOCK_REALTIME, &wall);
   int64_t counter_floor = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
-  CTL_SetWallClock(&ctl, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
-  if (!o.input_log)
+  CTL_SetWallClock(ctl, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
+  if (!o->input_log)
     restore_state(&cf.set, &counter_floor);
   if (cf.have_key) {
-    CTL_SetCommandKey(&ctl, &cf.key, counter_floor);
-    SYS_Log(6, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
+    CTL_SetVerifier(ctl, CAU_VerifyWithKey, &cf.key, counter_floor);
+    SYS_Log(SYS_INFO, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
   }
-  int dry_fd = -1;
-  mio *io;
-  if (o.dry_run) {
-    if (o.dry_run_path && strcmp(o.dry_run_path, "-") != 0) {
-      FILE *f = fopen(o.dry_run_path, "w");
-      if (!f) {
-        SYS_Log(3, "--dry-run=%s: %s", o.dry_run_path, strerror(errno));
-        return 1;
-      }
-      dry_fd = dup(fileno(f));
-      fclose(f);
-    } else {
-      dry_fd = dup(STDOUT_FILENO);
-    }
-    if (dry_fd < 0) {
-      SYS_Log(3, "dry run output: %s", strerror(errno));
-      return 1;
-    }
-    io = MIO_OpenDryRun(&ctl.map, dry_fd, err, sizeof err);
-    SYS_Log(5, "dry run: no CAN; frames as candump lines to %s; motor replies not expected",
-            o.dry_run_path ? o.dry_run_path : "stdout");
-  } else {
-    io = MIO_OpenCan(&ctl.map, err, sizeof err);
-  }
-  if (!io) {
-    SYS_Log(3, "CAN: %s", err);
-    CTL_Finalise(&ctl);
-    return 1;
-  }
-  if (o.input_log) {
-    const int rc = run_input_log(o.input_log, io);
-    MIO_Close(io);
-    close(dry_fd);
-    CTL_Finalise(&ctl);
-    return rc;
-  }
-  lio *lcm = LIO_Open(cf.set.lcm_url, &ctl, err, sizeof err);
-  if (!lcm) {
-    SYS_Log(3, "%s", err);
-    MIO_Close(io);
-    CTL_Finalise(&ctl);
-    return 1;
-  }
-  if (DSET_LcmTtl(cf.set.lcm_url) > 0)
-    SYS_Log(4, "LCM URL %s: ttl=%d: body states and commands may come from, and status go to, "
-               "other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
+  return 0;
+}
 
+/* The buses, or with --dry-run the candump output (*dry_fd, closed by the
+ * caller). Returns the motor I/O, or NULL (logged). */
+static mio *open_motor_io(const options *o, int *dry_fd)
+{
+  char err[512];
+  *dry_fd = -1;
+  if (!o->dry_run) {
+    mio *io = MIO_OpenCan(CTL_Map(ctl), err, sizeof err);
+    if (!io)
+      SYS_Log(SYS_ERR, "CAN: %s", err);
+    return io;
+  }
+  if (o->dry_run_path && strcmp(o->dry_run_path, "-") != 0) {
+    FILE *f = fopen(o->dry_run_path, "w");
+    if (!f) {
+      SYS_Log(SYS_ERR, "--dry-run=%s: %s", o->dry_run_path, strerror(errno));
+      return NULL;
+    }
+    *dry_fd = dup(fileno(f));
+    fclose(f);
+  } else {
+    *dry_fd = dup(STDOUT_FILENO);
+  }
+  if (*dry_fd < 0) {
+    SYS_Log(SYS_ERR, "dry run output: %s", strerror(errno));
+    return NULL;
+  }
+  mio *io = MIO_OpenDryRun(CTL_Map(ctl), *dry_fd, err, sizeof err);
+  if (!io)
+    SYS_Log(SYS_ERR, "CAN: %s", err);
+  else
+    SYS_Log(SYS_NOTICE, "dry run: no CAN; frames as candump lines to %s; motor replies not expected",
+            o->dry_run_path ? o->dry_run_path : "stdout");
+  return io;
+}
+
+/* Signals, memory, CPU and scheduler, as the configuration asks. */
+static void set_up_process(void)
+{
   struct sigaction sa;
   memset(&sa, 0, sizeof sa);
   sa.sa_handler = on_signal;
@@ -527,25 +519,64 @@ int main(int argc, char **argv)
   sigaction(SIGTERM, &sa, NULL);
   sigaction(SIGINT, &sa, NULL);
   signal(SIGPIPE, SIG_IGN);
-
   if (cf.set.lock_memory)
     SYS_LockMemory();
   SYS_SetAffinity(cf.set.cpu);
   SYS_SetFifo(cf.set.sched_priority);
+}
 
+/* Between ticks: LCM input for at most a share of the period (returns -1
+ * if LCM failed), then the buses' replies and health, without blocking. */
+static int read_inputs(lio *lcm, mio *io, double now, double period, ctl_bus_health *health)
+{
+  const double drain_until = now + LCM_DRAIN_SHARE * period;
+  int got, failed = 0;
+  do {
+    got = LIO_Drain(lcm, LCM_DRAIN_BATCH, now);
+    if (got < 0)
+      failed = 1;
+  } while (got == LCM_DRAIN_BATCH && SYS_Now() < drain_until);
+  MIO_Receive(io, ctl, now);
+  MIO_Health(io, health);
+  return failed ? -1 : 0;
+}
+
+/* After the tick: the messages every publish_divisor ticks, the log, and
+ * at the status rate (or on a transition, at once, with its reason) the
+ * status, the bus errors, bus maintenance and systemd's STATUS. */
+static void after_tick(lio *lcm, mio *io, double now, long status_every,
+                       uint64_t *published_transitions)
+{
+  if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
+    CTL_DescribeForces(ctl);
+    LIO_PublishJointCommand(lcm, CTL_JointCommandMessage(ctl));
+    LIO_PublishForces(lcm, CTL_ForcesMessage(ctl));
+    LIO_PublishJointState(lcm, CTL_JointStateMessage(ctl));
+  }
+  log_events(ctl);
+  const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
+  *published_transitions = CTL_Safety(ctl)->transitions;
+  if (CTL_Ticks(ctl) % status_every != 0 && !transitioned)
+    return;
+  LST_Close(&loop_stats);
+  fill_status(ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
+  LIO_PublishStatus(lcm, &status_msg);
+  log_bus_errors(&cf, io);
+  const int reopened = MIO_Maintain(io);
+  if (reopened > 0)
+    SYS_Log(SYS_NOTICE, "%d CAN interface(s) back and reopened", reopened);
+  char state[64];
+  snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(CTL_State(ctl)));
+  SYS_Notify(state);
+}
+
+/* The fixed-rate loop, until a signal or --duration. */
+static void run_loop(const options *o, lio *lcm, mio *io)
+{
   const double period = 1.0 / cf.set.rate_hz;
   const long status_every = lround(cf.set.rate_hz / cf.set.status_hz) > 0
                                 ? lround(cf.set.rate_hz / cf.set.status_hz) : 1;
   const double watchdog = SYS_WatchdogInterval();
-  LST_Init(&loop_stats);
-  ctl.clock_ns = SYS_NowNs;
-
-  SYS_Log(5, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
-          cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(ctl.safety.state),
-          ctl.safety.state == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
-          : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
-  SYS_Notify(ctl.safety.state == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
-
   const double start = SYS_Now();
   double next = start + period;
   double last_pet = start;
@@ -559,59 +590,22 @@ int main(int argc, char **argv)
       break;
     double now = SYS_Now();
     LST_Wake(&loop_stats, now - next > 0 ? now - next : 0.0);
-
-    /* between ticks: input, without blocking */
-    {
-      const double drain_until = now + LCM_DRAIN_SHARE * period;
-      int got;
-      do {
-        got = LIO_Drain(lcm, LCM_DRAIN_BATCH, now);
-        if (got < 0)
-          lcm_failed = 1;
-      } while (got == LCM_DRAIN_BATCH && SYS_Now() < drain_until);
-    }
-    MIO_Receive(io, &ctl, now);
-    MIO_Health(io, health);
-    if (ctl.tick + 1 == o.stall_tick) {
-      const struct timespec st = to_timespec(SYS_Now() + o.stall_ms * 1e-3);
+    if (read_inputs(lcm, io, now, period, health) != 0)
+      lcm_failed = 1;
+    if (CTL_Ticks(ctl) + 1 == o->stall_tick) {
+      const struct timespec st = to_timespec(SYS_Now() + o->stall_ms * 1e-3);
       sleep_until(&st);   /* testing: a slow tick */
     }
-
-    /* the tick */
-    CTL_Tick(&ctl, now, health, &out);
+    CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
-
-    /* after the tick: publish, log, status */
-    if (ctl.tick % cf.set.publish_divisor == 0) {
-      CTL_DescribeForces(&ctl);
-      LIO_PublishJointCommand(lcm, &ctl.joint_command);
-      LIO_PublishForces(lcm, &ctl.forces);
-      LIO_PublishJointState(lcm, &ctl.joint_state);
-    }
-    log_events(&ctl);
-    /* every transition is published at once, with its reason */
-    const int transitioned = ctl.safety.transitions != published_transitions;
-    published_transitions = ctl.safety.transitions;
-    if (ctl.tick % status_every == 0 || transitioned) {
-      LST_Close(&loop_stats);
-      fill_status(&ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
-      LIO_PublishStatus(lcm, &status_msg);
-      log_bus_errors(&cf, io);
-      const int reopened = MIO_Maintain(io);
-      if (reopened > 0)
-        SYS_Log(5, "%d CAN interface(s) back and reopened", reopened);
-      char state[64];
-      snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(ctl.safety.state));
-      SYS_Notify(state);
-    }
+    after_tick(lcm, io, now, status_every, &published_transitions);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
       SYS_Notify("WATCHDOG=1");
       last_pet = now;
     }
-    if (o.duration > 0 && now - start >= o.duration)
+    if (o->duration > 0 && now - start >= o->duration)
       break;
-
     next += period;
     now = SYS_Now();
     if (now > next) {   /* overrun: skip the missed ticks, never catch up */
@@ -620,32 +614,89 @@ int main(int argc, char **argv)
       next += missed * period;
     }
   }
+}
 
-  /* shutdown: damping, then disable frames to every motor */
+/* Shutdown: damping, a period, then disable frames to every motor; the
+ * last status. */
+static void shut_down(lio *lcm, mio *io)
+{
   SYS_Notify("STOPPING=1");
-  SYS_Log(5, "%s: damping, then disabling every motor",
+  SYS_Log(SYS_NOTICE, "%s: damping, then disabling every motor",
           stop_signal == SIGTERM ? "SIGTERM" : stop_signal == SIGINT ? "SIGINT" : "end of run");
-  double now = SYS_Now();
-  CTL_Shutdown(&ctl, now, 0, &out);
+  const double now = SYS_Now();
+  CTL_Shutdown(ctl, now, 0, &out);
   MIO_Send(io, &out);
-  const struct timespec pause = to_timespec(now + period);
+  const struct timespec pause = to_timespec(now + 1.0 / cf.set.rate_hz);
   sleep_until(&pause);
-  CTL_Shutdown(&ctl, SYS_Now(), 1, &out);
+  CTL_Shutdown(ctl, SYS_Now(), 1, &out);
   MIO_Send(io, &out);
-  log_events(&ctl);
+  log_events(ctl);
   LST_Close(&loop_stats);
-  fill_status(&ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
+  fill_status(ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
   LIO_PublishStatus(lcm, &status_msg);
-  SYS_Log(6, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
+  const ctl_counters *n = CTL_Counters(ctl);
+  SYS_Log(SYS_INFO, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
              "%lld body states (%lld used, %lld superseded, %lld rejected)",
-          (long long)ctl.tick, (unsigned long long)loop_stats.overruns,
-          loop_stats.window_max_all * 1e6, (long long)ctl.inputs_received,
-          (long long)ctl.inputs_used, (long long)ctl.inputs_superseded,
-          (long long)(ctl.inputs_received - ctl.inputs_used - ctl.inputs_superseded));
-  LIO_Close(lcm);
+          (long long)CTL_Ticks(ctl), (unsigned long long)loop_stats.overruns,
+          loop_stats.window_max_all * 1e6, (long long)n->inputs_received,
+          (long long)n->inputs_used, (long long)n->inputs_superseded,
+          (long long)(n->inputs_received - n->inputs_used - n->inputs_superseded));
+}
+
+int main(int argc, char **argv)
+{
+  options o;
+  if (parse_options(argc, argv, &o) != 0)
+    return EXIT_CONFIG;
+  if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0)
+    return EXIT_CONFIG;
+  if (o.print_config) {
+    print_config(&o, &cf);
+    return 0;
+  }
+  if (o.check_config) {
+    report_check(&o);
+    return 0;
+  }
+  if (start_controller(&o) != 0)
+    return EXIT_CONFIG;
+  int dry_fd;
+  mio *io = open_motor_io(&o, &dry_fd);
+  if (!io) {
+    if (dry_fd >= 0)
+      close(dry_fd);
+    CTL_Finalise(ctl);
+    return 1;
+  }
+  int rc = 0;
+  if (o.input_log) {
+    rc = run_input_log(o.input_log, io);
+  } else {
+    char err[512];
+    lio *lcm = LIO_Open(cf.set.lcm_url, ctl, err, sizeof err);
+    if (!lcm) {
+      SYS_Log(SYS_ERR, "%s", err);
+      rc = 1;
+    } else {
+      if (DSET_LcmTtl(cf.set.lcm_url) > 0)
+        SYS_Log(SYS_WARNING, "LCM URL %s: ttl=%d: body states and commands may come from, and "
+                "status go to, other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
+      set_up_process();
+      LST_Init(&loop_stats);
+      CTL_SetClock(ctl, SYS_NowNs);
+      SYS_Log(SYS_NOTICE, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
+              cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(CTL_State(ctl)),
+              CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
+              : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
+      SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
+      run_loop(&o, lcm, io);
+      shut_down(lcm, io);
+      LIO_Close(lcm);
+    }
+  }
   MIO_Close(io);
   if (dry_fd >= 0)
     close(dry_fd);
-  CTL_Finalise(&ctl);
-  return 0;
+  CTL_Finalise(ctl);
+  return rc;
 }

@@ -12,7 +12,7 @@
 #include <systemd/sd-daemon.h>
 #include <time.h>
 
-void SYS_Log(int priority, const char *fmt, ...)
+void SYS_Log(sys_level level, const char *fmt, ...)
 {
   char line[1024];
   va_list ap;
@@ -20,7 +20,7 @@ void SYS_Log(int priority, const char *fmt, ...)
   vsnprintf(line, sizeof line, fmt, ap);
   va_end(ap);
   /* one write per line, so that lines from a restart never interleave */
-  fprintf(stderr, "<%d>hexforced: %s\n", priority, line);
+  fprintf(stderr, "<%d>hexforced: %s\n", (int)level, line);
   fflush(stderr);
 }
 
@@ -45,12 +45,12 @@ int SYS_SetFifo(int priority)
   memset(&sp, 0, sizeof sp);
   sp.sched_priority = priority;
   if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-    SYS_Log(4, "SCHED_FIFO priority %d not applied: %s (needs CAP_SYS_NICE or an RLIMIT_RTPRIO); "
+    SYS_Log(SYS_WARNING, "SCHED_FIFO priority %d not applied: %s (needs CAP_SYS_NICE or an RLIMIT_RTPRIO); "
                "running on the normal scheduler, expect more wake-up jitter",
             priority, strerror(errno));
     return -1;
   }
-  SYS_Log(6, "loop on SCHED_FIFO priority %d", priority);
+  SYS_Log(SYS_INFO, "loop on SCHED_FIFO priority %d", priority);
   return 0;
 }
 
@@ -62,22 +62,22 @@ int SYS_SetAffinity(int cpu)
   CPU_ZERO(&set);
   CPU_SET(cpu, &set);
   if (sched_setaffinity(0, sizeof set, &set) != 0) {
-    SYS_Log(4, "CPU affinity %d not applied: %s; the loop may migrate", cpu, strerror(errno));
+    SYS_Log(SYS_WARNING, "CPU affinity %d not applied: %s; the loop may migrate", cpu, strerror(errno));
     return -1;
   }
-  SYS_Log(6, "loop pinned to CPU %d", cpu);
+  SYS_Log(SYS_INFO, "loop pinned to CPU %d", cpu);
   return 0;
 }
 
 int SYS_LockMemory(void)
 {
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    SYS_Log(4, "mlockall not applied: %s (needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK); "
+    SYS_Log(SYS_WARNING, "mlockall not applied: %s (needs CAP_IPC_LOCK or a larger RLIMIT_MEMLOCK); "
                "a page fault may delay a tick",
             strerror(errno));
     return -1;
   }
-  SYS_Log(6, "memory locked (mlockall)");
+  SYS_Log(SYS_INFO, "memory locked (mlockall)");
   return 0;
 }
 

@@ -10,8 +10,10 @@
 
 #include <stdint.h>
 
-/* priority as syslog / sd-daemon: 3 error, 4 warning, 5 notice, 6 info, 7 debug */
-void SYS_Log(int priority, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+#include "daemon/log_level.h"
+
+/* One line on stderr at `level` (the "<N>" prefix journald reads). */
+void SYS_Log(sys_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* sd_notify(0, state) when NOTIFY_SOCKET is set. Returns > 0 if sent, 0 if
  * there is no notify socket, < 0 on error. */

@@ -52,39 +52,41 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
     const int leg = i / 3 + 1;
     const char *jn = joint_names[i % 3];
     if (!m->present)
-      FAIL("leg %d %s (motor %d): missing from the joint map", leg, jn, i);
+      FAIL("leg %d %s (joint %d.%d): missing from the joint map", leg, jn, leg, i % 3 + 1);
     if (m->bus < 0 || m->bus >= map->nbus)
-      FAIL("leg %d %s (motor %d): unknown interface", leg, jn, i);
+      FAIL("leg %d %s (joint %d.%d): unknown interface", leg, jn, leg, i % 3 + 1);
     if (!m->driver)
-      FAIL("leg %d %s (motor %d): no protocol", leg, jn, i);
+      FAIL("leg %d %s (joint %d.%d): no protocol", leg, jn, leg, i % 3 + 1);
     if (m->direction != 1 && m->direction != -1)
-      FAIL("leg %d %s (motor %d): direction must be 1 or -1", leg, jn, i);
+      FAIL("leg %d %s (joint %d.%d): direction must be 1 or -1", leg, jn, leg, i % 3 + 1);
     if (!(m->gear_ratio > 0.0) || !isfinite(m->gear_ratio) || !isfinite(m->zero_offset))
-      FAIL("leg %d %s (motor %d): gear_ratio must be > 0 and zero_offset finite", leg, jn, i);
+      FAIL("leg %d %s (joint %d.%d): gear_ratio must be > 0 and zero_offset finite", leg, jn, leg,
+           i % 3 + 1);
     const int shared = m->driver->shared_reply_id;
     for (int k = 0; k < i; k++) {
       const jm_motor *o = &map->motors[k];
       if (o->bus != m->bus)
         continue;
       if (o->driver != m->driver)
-        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): %s and %s on one bus (%s): their "
+        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): %s and %s on one bus (%s): their "
              "identifiers overlap (MIT replies on 0x000 are CANopen NMT); give each protocol its "
-             "own bus", k / 3 + 1, joint_names[k % 3], k, leg, jn, i, o->driver->name,
+             "own bus", k / 3 + 1, joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1, o->driver->name,
              m->driver->name, map->buses[m->bus].name);
       if (o->motor.node_id == m->motor.node_id)
-        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): both id %u on %s", k / 3 + 1,
-             joint_names[k % 3], k, leg, jn, i, m->motor.node_id, map->buses[m->bus].name);
+        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): both id %u on %s", k / 3 + 1,
+             joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1, m->motor.node_id, map->buses[m->bus].name);
       /* a shared-id reply (MIT) names its motor by the low byte of the id */
       if (shared && (o->motor.node_id & 0xFF) == (m->motor.node_id & 0xFF))
-        FAIL("leg %d %s (motor %d) and leg %d %s (motor %d): ids %u and %u on %s share the low "
-             "byte the replies carry", k / 3 + 1, joint_names[k % 3], k, leg, jn, i,
+        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): ids %u and %u on %s share the low "
+             "byte the replies carry", k / 3 + 1, joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1,
              o->motor.node_id, m->motor.node_id, map->buses[m->bus].name);
     }
     if (shared) {
       for (int k = 0; k < JM_MOTORS; k++) {
         const jm_motor *o = &map->motors[k];
         if (o->present && o->bus == m->bus && o->motor.node_id == m->motor.master_id)
-          FAIL("leg %d %s (motor %d): the replies' id %u on %s is also a motor's id", leg, jn, i,
+          FAIL("leg %d %s (joint %d.%d): the replies' id %u on %s is also a motor's id", leg, jn, leg,
+               i % 3 + 1,
                m->motor.master_id, map->buses[m->bus].name);
       }
     }
@@ -119,9 +121,9 @@ int JM_CheckTorqueLimits(const jm_map *map, const double tau_max[JM_MOTORS], cha
     const jm_motor *jm = &map->motors[m];
     const double drive = jm->driver->max_torque(&jm->motor) * jm->gear_ratio;
     if (tau_max[m] > drive * (1.0 + 1e-12)) {
-      snprintf(err, err_len, "leg %d %s (motor %d): tau_max %g N m is above what its %s drive can "
+      snprintf(err, err_len, "leg %d %s (joint %d.%d): tau_max %g N m is above what its %s drive can "
                "apply (%g N m = %g N m x gear ratio %g): a drive that saturates breaks the force "
-               "balance", m / 3 + 1, joint[m % 3], m, tau_max[m], jm->driver->name, drive,
+               "balance", m / 3 + 1, joint[m % 3], m / 3 + 1, m % 3 + 1, tau_max[m], jm->driver->name, drive,
                jm->driver->max_torque(&jm->motor), jm->gear_ratio);
       return -1;
     }

@@ -74,7 +74,7 @@ static void usage(FILE *f)
     "usage: hexforce-replay --config ROBOT.yaml [--scenario FILE] [--rate HZ] [--cycles N]\n"
     "         [--lcm-url URL] [--enable] [--emulate] [--record FILE] [--record-lcm FILE]\n"
     "         [--verify] [--forces-csv FILE] [--trajectory-csv FILE]\n"
-    "         [--pause-at T:DUR] [--estop-at T] [--clear-fault-at T] [--mute-at MOTOR:T]\n"
+    "         [--pause-at T:DUR] [--estop-at T] [--clear-fault-at T] [--mute-at L.J:T]\n"
     "         [--settle S]\n"
     "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --write-log FILE [--rate HZ] [--cycles N]\n"
     "       hexforce-replay --config ROBOT.yaml [--scenario FILE] --verify-log CANDUMP [--rate HZ]\n"
@@ -95,15 +95,28 @@ static void usage(FILE *f)
     "  --estop-at T      send an ESTOP command at T s\n"
     "  --clear-fault-at T  send a CLEAR_FAULT command (signed with --command-key) at T s,\n"
     "                    and again every 0.1 s until T + 0.9 s (a datagram can be lost)\n"
-    "  --mute-at M:T     motor M (0..17) stops answering at T s (CiA 402: no PDOs,\n"
-    "                    no heartbeat)\n"
-    "  --fault-at M:T    CiA 402 motor M drops to fault (statusword 0x0008) at T s,\n"
+    "  --mute-at L.J:T   leg L's joint J (1..6, 1..3) stops answering at T s (CiA 402:\n"
+    "                    no PDOs, no heartbeat)\n"
+    "  --fault-at L.J:T  CiA 402 joint L.J drops to fault (statusword 0x0008) at T s,\n"
     "                    until a fault reset\n"
     "  --settle S        keep emulating and recording S s after the last state (0.3)\n"
     "  --warmup S        first S s standing at the crawl's start pose (0): the robot\n"
     "                    stands before it walks\n"
     "  --max-gap-ms MS   verify: largest gap between two setpoints of a motor (50,\n"
     "                    the daemon's default input timeout)\n");
+}
+
+/* "LEG.JOINT:T" (legs 1..6, joints 1..3, as the configuration counts them)
+ * into the motor index and the time. Returns 0 or -1. */
+static int joint_at(const char *v, int *motor, double *t)
+{
+  int leg, joint;
+  char end;
+  if (sscanf(v, "%d.%d:%lf%c", &leg, &joint, t, &end) != 3 || leg < 1 || leg > 6 || joint < 1 ||
+      joint > 3 || !(*t >= 0))
+    return -1;
+  *motor = 3 * (leg - 1) + (joint - 1);
+  return 0;
 }
 
 static int parse(int argc, char **argv, options *o)
@@ -145,15 +158,13 @@ static int parse(int argc, char **argv, options *o)
         return -1;
       }
     } else if (ARG("--mute-at")) {
-      if (sscanf(v, "%d:%lf", &o->mute_motor, &o->mute_at) != 2 || o->mute_motor < 0 ||
-          o->mute_motor > 17) {
-        fprintf(stderr, "hexforce-replay: --mute-at %s: expected MOTOR(0..17):T\n", v);
+      if (joint_at(v, &o->mute_motor, &o->mute_at) != 0) {
+        fprintf(stderr, "hexforce-replay: --mute-at %s: expected LEG.JOINT:T (1..6.1..3:seconds)\n", v);
         return -1;
       }
     } else if (ARG("--fault-at")) {
-      if (sscanf(v, "%d:%lf", &o->fault_motor, &o->fault_at) != 2 || o->fault_motor < 0 ||
-          o->fault_motor > 17) {
-        fprintf(stderr, "hexforce-replay: --fault-at %s: expected MOTOR(0..17):T\n", v);
+      if (joint_at(v, &o->fault_motor, &o->fault_at) != 0) {
+        fprintf(stderr, "hexforce-replay: --fault-at %s: expected LEG.JOINT:T (1..6.1..3:seconds)\n", v);
         return -1;
       }
     } else if (!strcmp(a, "--emulate")) o->emulate = 1;

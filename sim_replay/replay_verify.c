@@ -244,7 +244,7 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_to
   for (int m = 0; m < JM_MOTORS; m++)
     if (!cmd[m].have) {
       r->incomplete_ticks++;
-      fail(r, t, m / 3 + 1, "a tick without motor %d's setpoint", m);
+      fail(r, t, m / 3 + 1, "a tick without joint %d.%d's setpoint", m / 3 + 1, m % 3 + 1);
       return 0;
     }
   int damping = 1, enabling = 0;
@@ -269,7 +269,8 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_to
   for (int m = 0; m < JM_MOTORS; m++)
     if (!isfinite(cmd[m].q)) {   /* CiA 402: no position reported yet */
       r->checks++;
-      fail(r, t, m / 3 + 1, "motor %d: a setpoint before the drive reported any position", m);
+      fail(r, t, m / 3 + 1, "joint %d.%d: a setpoint before the drive reported any position",
+           m / 3 + 1, m % 3 + 1);
       return 0;
     }
   return 1;
@@ -801,8 +802,8 @@ static void judge_run(verifier *v)
   rep->checks++;
   if (rep->gap_max > o->max_gap)
     fail(rep, rep->last_t, rep->gap_worst_motor / 3 + 1,
-         "a gap of %.1f ms between two setpoints of motor %d (limit %.1f ms)", rep->gap_max * 1e3,
-         rep->gap_worst_motor, o->max_gap * 1e3);
+         "a gap of %.1f ms between two setpoints of joint %d.%d (limit %.1f ms)", rep->gap_max * 1e3,
+         rep->gap_worst_motor / 3 + 1, rep->gap_worst_motor % 3 + 1, o->max_gap * 1e3);
   rep->checks++;
   if (rep->max_change_within > 0 && rep->max_jump_switch > o->jump_ratio * rep->max_change_within)
     fail(rep, rep->last_t, 0,
@@ -899,8 +900,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "  %-34s %d to %d\n", "loaded legs per tick", r->min_loaded_legs, r->max_loaded_legs);
   fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
           "most input states one tick moved on", r->max_state_skip);
-  fprintf(out, "  %-34s median %.2f ms, max %.2f ms (motor %d)\n", "setpoint interval per motor",
-          r->gap_median * 1e3, r->gap_max * 1e3, r->gap_worst_motor);
+  fprintf(out, "  %-34s median %.2f ms, max %.2f ms (joint %d.%d)\n", "setpoint interval per motor",
+          r->gap_median * 1e3, r->gap_max * 1e3, r->gap_worst_motor / 3 + 1, r->gap_worst_motor % 3 + 1);
   fprintf(out, "  %-34s %ld of %ld passed\n", "checks", r->checks - r->failed_checks, r->checks);
   for (int i = 0; i < r->nfailures; i++)
     fprintf(out, "  FAIL %s\n", r->failures[i]);

@@ -25,6 +25,8 @@ target_link_libraries(test_drive_emu PRIVATE hexforce_replay)
 # label faults on every test that injects faults (ctest -L faults): this
 # one's socketpair transport, test_faults, test_daemon_vcan, test_integration
 set_tests_properties(test_can_transport PROPERTIES LABELS "unit;faults")
+hexforce_test(test_fault_eval)
+target_link_libraries(test_fault_eval PRIVATE hexforce_daemon_core)
 hexforce_test(test_controller)
 target_link_libraries(test_controller PRIVATE hexforce_daemon)
 hexforce_test(test_state_file)
@@ -42,6 +44,11 @@ if(NOT HEXFORCE_SANITIZE)
   target_link_libraries(test_noalloc PRIVATE hexforce_daemon)
 endif()
 
+# The daemon's core does no I/O (no sockets, files, libsystemd, libcrypto, LCM).
+add_test(NAME test_core_symbols
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_symbols.sh
+          $<TARGET_FILE:hexforce_daemon_core> $<TARGET_FILE:hexforce_daemon>)
+set_tests_properties(test_core_symbols PROPERTIES LABELS unit)
 add_test(NAME test_solve_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_solve_cli.py
                  $<TARGET_FILE:hexforce-solve> ${PROJECT_SOURCE_DIR}/config)

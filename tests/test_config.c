@@ -176,7 +176,7 @@ START_TEST(joint_maps)
   ck_assert_msg(strstr(err, "joints: duplicate key") != NULL, "%s", err);
   map_text(text, sizeof text, "", "", 7);
   ck_assert_int_eq(load_map(text, &map), -1);
-  ck_assert_msg(strstr(err, "leg 3 femur (motor 7): missing") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, "leg 3 femur (joint 3.2): missing") != NULL, "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 1, joint: 1, interface: can5, id: 9}\n", -1);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "m.yaml:20: joints[]: leg 1 joint 1 listed twice (first at line 2)") != NULL, "%s", err);

@@ -12,6 +12,7 @@
 #include "config/robot_config.h"
 #include "control/kinematics.h"
 #include "daemon/body_input.h"
+#include "daemon/command_auth.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
@@ -27,7 +28,7 @@
 static hf_robot robot;
 static jm_map map;
 static hf_daemon_settings set;
-static controller ctl;
+static controller *ctl;
 static ctl_output out;
 
 static void setup(void)
@@ -43,7 +44,7 @@ static void setup(void)
 static void start(int dry_run)
 {
   char err[256];
-  ck_assert_msg(CTL_Initialise(&ctl, &robot, &map, &set, dry_run, err, sizeof err) == 0, "%s", err);
+  ck_assert_msg((ctl = CTL_Initialise(&robot, &map, &set, dry_run, err, sizeof err)) != NULL, "%s", err);
 }
 
 static void standing(hexforce_body_state_t *m, int64_t seq)
@@ -69,7 +70,7 @@ static void feed(const hexforce_body_state_t *m, double now)
   uint8_t buf[1024];
   const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, m);
   ck_assert_int_gt(n, 0);
-  CTL_BodyState(&ctl, buf, n, now);
+  CTL_BodyState(ctl, buf, n, now);
 }
 
 static void send_command(int cmd, const char *reason, double now)
@@ -77,7 +78,7 @@ static void send_command(int cmd, const char *reason, double now)
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  ck_assert_int_eq(CTL_Command(&ctl, buf, n, now), 0);
+  ck_assert_int_eq(CTL_Command(ctl, buf, n, now), 0);
 }
 
 /* Decoded MIT command of motor m in this tick's output (the last one). */
@@ -117,8 +118,8 @@ START_TEST(body_input_checks)
   hexforce_body_state_t m;
   standing(&m, 1);
   fd_problem p;
-  bin_verdict v;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &p, &v), BIN_OK);
+  body_verdict v;
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &p, &v), BODY_OK);
   ck_assert(fabs(p.feet[0][2] + 0.35) < 1e-12);
   /* a yawed body: feet rotate into the body frame */
   const double yaw = 0.3;
@@ -127,26 +128,26 @@ START_TEST(body_input_checks)
   const double wx = 1.0, wy = 0.0;
   m.feet[0][0] = wx;
   m.feet[0][1] = wy;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &p, &v), BIN_OK);
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &p, &v), BODY_OK);
   ck_assert(fabs(p.feet[0][0] - cos(yaw)) < 1e-12 && fabs(p.feet[0][1] + sin(yaw)) < 1e-12);
   hexforce_body_state_t bad = m;
   bad.feet[3][1] = NAN;
-  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_NOT_FINITE);
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
   ck_assert_int_eq(v.leg, 4);
   bad = m;
   bad.orientation[0] *= 1.01;
-  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_QUATERNION);
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_QUATERNION);
   bad = m;
   bad.mode[5] = 9;
-  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_MODE);
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_MODE);
   ck_assert_int_eq(v.leg, 6);
   bad = m;
   bad.mode[0] = HEXFORCE_BODY_STATE_T_UNLOADING;
   bad.delta = 1.5;
-  ck_assert_int_eq(BIN_Convert(&bad, 0, 0, 1e-3, &p, &v), BIN_R_DELTA);
-  ck_assert_int_eq(BIN_Convert(&m, 5, 1, 1e-3, &p, &v), BIN_R_SEQ);
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
+  ck_assert_int_eq(BODY_Convert(&m, 5, 1, 1e-3, &p, &v), BODY_R_SEQ);
   char text[128];
-  BIN_Describe(&v, text, sizeof text);
+  BODY_Describe(&v, text, sizeof text);
   ck_assert_ptr_nonnull(strstr(text, "seq"));
 }
 END_TEST
@@ -165,8 +166,8 @@ START_TEST(body_input_normals_and_pitched_body)
   m.orientation[0] = cos(p / 2);
   m.orientation[2] = sin(p / 2);   /* about y: nose down */
   fd_problem pb;
-  bin_verdict v;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_OK);
+  body_verdict v;
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_OK);
   for (int j = 0; j < HF_LEGS; j++) {   /* R^T (0,0,1) = (-sin p, 0, cos p) */
     ck_assert_double_eq_tol(pb.normals[j][0], -sin(p), 1e-12);
     ck_assert_double_eq_tol(pb.normals[j][1], 0.0, 1e-12);
@@ -175,16 +176,16 @@ START_TEST(body_input_normals_and_pitched_body)
   m.normals[2][0] = 0.0;   /* leg 3 on a ramp: world (0, 0.5, 1), any length */
   m.normals[2][1] = 0.5;
   m.normals[2][2] = 1.0;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_OK);
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_OK);
   ck_assert_double_eq_tol(pb.normals[2][1], 0.5, 1e-12);
   ck_assert_double_eq_tol(pb.normals[2][2], cos(p), 1e-12);
   m.normals[2][1] = NAN;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_R_NOT_FINITE);
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_R_NOT_FINITE);
   ck_assert_int_eq(v.leg, 3);
   ck_assert_str_eq(v.field, "normals");
   m.normals[2][0] = 1e-9;
   m.normals[2][1] = m.normals[2][2] = 0.0;
-  ck_assert_int_eq(BIN_Convert(&m, 0, 0, 1e-3, &pb, &v), BIN_R_RANGE);
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_R_RANGE);
   memset(m.normals, 0, sizeof m.normals);
 
   /* through the tick: feet on flat ground, a tripod, the load in the body frame */
@@ -200,13 +201,13 @@ START_TEST(body_input_normals_and_pitched_body)
     for (int i = 0; i < 3; i++)
       m.load[i] = R[0][i] * fw[0] + R[1][i] * fw[1] + R[2][i] * fw[2];
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
   }
   char why[200];
-  FD_DescribeResult(&ctl.result, why, sizeof why);
-  ck_assert_msg(ctl.result.status == FD_OK, "pitched body: %s", why);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  CTL_Finalise(&ctl);
+  FD_DescribeResult(CTL_Result(ctl), why, sizeof why);
+  ck_assert_msg(CTL_Result(ctl)->status == FD_OK, "pitched body: %s", why);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -255,10 +256,10 @@ START_TEST(stale_input_damps_within_bound)
     for (int k = 0; k < 100; k++) {
       standing(&m, seq++);
       feed(&m, now);
-      CTL_Tick(&ctl, now, NULL, &out);
+      CTL_Tick(ctl, now, NULL, &out);
       now += period;
     }
-    ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+    ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
     /* the last state arrives somewhere inside the next period */
     const double t_last = now + period * (double)rand() / RAND_MAX;
     standing(&m, seq++);
@@ -266,14 +267,14 @@ START_TEST(stale_input_damps_within_bound)
     double damped_at = -1;
     for (int k = 0; k < 100 && damped_at < 0; k++) {
       now += period;
-      CTL_Tick(&ctl, now, NULL, &out);
-      if (ctl.safety.state == SAF_SAFE && all_damping())
+      CTL_Tick(ctl, now, NULL, &out);
+      if (CTL_State(ctl) == SAF_SAFE && all_damping())
         damped_at = now;
     }
     ck_assert_msg(damped_at > 0, "trial %d: never damped", trial);
     ck_assert_msg(damped_at - t_last <= set.input_timeout_s + 2 * period + 1e-9,
                   "trial %d: damping %.3f ms after the last state", trial, (damped_at - t_last) * 1e3);
-    CTL_Finalise(&ctl);
+    CTL_Finalise(ctl);
   }
 }
 END_TEST
@@ -286,13 +287,13 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   send_command(SAF_CMD_ENABLE, "test", now);
   standing(&m, 1);
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  ck_assert_int_eq(ctl.result.status, FD_OK);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
   /* six legs standing: stance torques, Kp 0, stance Kd */
   for (int k = 0; k < JM_MOTORS; k++) {
-    ck_assert(ctl.sent[k].kp == 0.0 && ctl.sent[k].kd == set.stance_kd);
-    ck_assert(fabs(ctl.sent[k].tau - ctl.result.torques[k / 3][k % 3]) < 1e-12);
+    ck_assert(CTL_Sent(ctl, k).kp == 0.0 && CTL_Sent(ctl, k).kd == set.stance_kd);
+    ck_assert(fabs(CTL_Sent(ctl, k).tau - CTL_Result(ctl)->torques[k / 3][k % 3]) < 1e-12);
   }
   /* legs 1, 2, 3 turn unloading at delta 1: they keep the forces they had,
    * latched at this tick (solved with them still in stance) */
@@ -302,21 +303,21 @@ START_TEST(setpoints_per_leg_mode_and_latch)
     m.mode[j] = HEXFORCE_BODY_STATE_T_UNLOADING;
   m.delta = 1.0;
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.result.status, FD_OK);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
   double latched[3][3];
-  memcpy(latched, ctl.latch.latched, sizeof latched);
+  memcpy(latched, CTL_Latch(ctl)->latched, sizeof latched);
   ck_assert(latched[0][2] > 10.0);
   /* halfway: the unloading legs carry half the latched force */
   now += 1 / RATE;
   m.seq = 3;
   m.delta = 0.5;
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.result.status, FD_OK);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
   for (int j = 0; j < 3; j++)
     for (int r = 0; r < 3; r++)
-      ck_assert(fabs(ctl.result.forces[j][r] - 0.5 * latched[j][r]) < 1e-9);
+      ck_assert(fabs(CTL_Result(ctl)->forces[j][r] - 0.5 * latched[j][r]) < 1e-9);
   /* swing: position targets with the swing gains, no torque */
   now += 1 / RATE;
   m.seq = 4;
@@ -324,14 +325,14 @@ START_TEST(setpoints_per_leg_mode_and_latch)
     m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
   m.feet[0][2] = 0.05;
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.result.status, FD_OK);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
   for (int k = 0; k < 3; k++) {
-    ck_assert(ctl.sent[k].kp == set.swing_kp && ctl.sent[k].kd == set.swing_kd);
-    ck_assert(ctl.sent[k].tau == 0.0);
-    ck_assert(fabs(ctl.sent[k].q - ctl.result.joints[0][k]) < 1e-12);
+    ck_assert(CTL_Sent(ctl, k).kp == set.swing_kp && CTL_Sent(ctl, k).kd == set.swing_kd);
+    ck_assert(CTL_Sent(ctl, k).tau == 0.0);
+    ck_assert(fabs(CTL_Sent(ctl, k).q - CTL_Result(ctl)->joints[0][k]) < 1e-12);
   }
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -387,9 +388,9 @@ START_TEST(gait_switches_through_the_tick)
       m.mode[j] = (int8_t)mode[j];
     }
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
-    ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-    ck_assert_msg(ctl.result.status == FD_OK, "%s: tick %d not ok", sw->name, i);
+    CTL_Tick(ctl, now, NULL, &out);
+    ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+    ck_assert_msg(CTL_Result(ctl)->status == FD_OK, "%s: tick %d not ok", sw->name, i);
     for (int j = 0; j < HF_LEGS; j++) {
       double tau[3], foot[3];
       for (int k = 0; k < 3; k++) {
@@ -410,7 +411,7 @@ START_TEST(gait_switches_through_the_tick)
   ck_assert(inside > 0.0);
   ck_assert_msg(across <= inside + 1.0, "%s: %.3f N across the switch, %.3f N inside", sw->name,
                 across, inside);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -423,30 +424,30 @@ START_TEST(infeasible_held_then_safe)
   send_command(SAF_CMD_ENABLE, "test", now);
   standing(&m, 1);
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  const double held = ctl.sent[1].tau;
+  CTL_Tick(ctl, now, NULL, &out);
+  const double held = CTL_Sent(ctl, 1).tau;
   int safe_at = -1;
   for (int k = 0; k < 20 && safe_at < 0; k++) {
     now += 1 / RATE;
     standing(&m, 2 + k);
     m.load[2] = -5000.0;   /* beyond what 18 N m joints can carry */
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
-    ck_assert(ctl.result.status != FD_OK);
-    if (ctl.safety.state == SAF_SAFE)
+    CTL_Tick(ctl, now, NULL, &out);
+    ck_assert(CTL_Result(ctl)->status != FD_OK);
+    if (CTL_State(ctl) == SAF_SAFE)
       safe_at = k + 1;
     else
-      ck_assert(ctl.sent[1].tau == held);   /* the last good setpoint, held */
+      ck_assert(CTL_Sent(ctl, 1).tau == held);   /* the last good setpoint, held */
   }
   ck_assert_int_eq(safe_at, 6);
-  ck_assert_int_eq(ctl.safety.last.fault, SAF_F_INFEASIBLE);
+  ck_assert_int_eq(CTL_Safety(ctl)->last.fault, SAF_F_INFEASIBLE);
   ck_assert(all_damping());
   char line[512];
   int found = 0;
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
     found |= strstr(line, "RUNNING -> SAFE: infeasible for 6 ticks") != NULL;
   ck_assert_msg(found, "transition event with the reason");
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -467,41 +468,41 @@ START_TEST(no_held_setpoint_after_safe)
   standing(&m, seq++);
   m.load[2] = -200.0;   /* held torques differ from damping's zero */
   feed(&m, now);
-  CTL_Tick(&ctl, now, health, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  ck_assert(fabs(ctl.sent[1].tau) > 1.0);
+  CTL_Tick(ctl, now, health, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert(fabs(CTL_Sent(ctl, 1).tau) > 1.0);
   health[2].down = 1;   /* SAFE for 10 ticks, input fine */
   for (int k = 0; k < 10; k++) {
     now += 1 / RATE;
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, health, &out);
-    ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+    CTL_Tick(ctl, now, health, &out);
+    ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
   }
   health[2].down = 0;   /* back, and the new input has no distribution */
   now += 1 / RATE;
   standing(&m, seq++);
   m.load[2] = -5000.0;
   feed(&m, now);
-  CTL_Tick(&ctl, now, health, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  ck_assert(ctl.result.status != FD_OK);
+  CTL_Tick(ctl, now, health, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert(CTL_Result(ctl)->status != FD_OK);
   ck_assert_msg(all_damping(), "a setpoint held from before SAFE was replayed");
   /* a feasible input: its own setpoints, then held while briefly infeasible */
   now += 1 / RATE;
   standing(&m, seq++);
   feed(&m, now);
-  CTL_Tick(&ctl, now, health, &out);
-  const double good = ctl.sent[1].tau;
+  CTL_Tick(ctl, now, health, &out);
+  const double good = CTL_Sent(ctl, 1).tau;
   ck_assert(fabs(good) > 1.0);
   now += 1 / RATE;
   standing(&m, seq++);
   m.load[2] = -5000.0;
   feed(&m, now);
-  CTL_Tick(&ctl, now, health, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  ck_assert(ctl.sent[1].tau == good);
-  CTL_Finalise(&ctl);
+  CTL_Tick(ctl, now, health, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert(CTL_Sent(ctl, 1).tau == good);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -519,7 +520,7 @@ static void mit_replies(double now, int faulty, int error, int mute)
     r.data[4] = 0x08;
     r.data[6] = 30;
     r.data[7] = (uint8_t)(mm == faulty ? error : 0);
-    ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+    ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &r, now), mm);
   }
 }
 
@@ -549,11 +550,11 @@ START_TEST(drive_fault_latches_until_clear_fault)
   for (int k = 0; k < 200; k++, now += 1 / RATE) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     if (k == 20)
-      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+      ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
     if (k > 30) {
-      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+      ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
       double kp, kd, tau;
       ck_assert_int_eq(mit_of(faulty, &kp, &kd, &tau), 1);
       ck_assert_msg(kp == 0.0 && kd == 0.0 && fabs(tau) < 0.01, "latched motor gets kd %g", kd);
@@ -561,16 +562,16 @@ START_TEST(drive_fault_latches_until_clear_fault)
     }
     mit_replies(now, faulty, k >= 25 && k < 30 ? 5 : 0, -1);   /* error 5 for 5 replies */
   }
-  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  ck_assert((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).latched);
   char text[200];
-  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
-  ck_assert_msg(strstr(text, "motor 4 (leg 2 femur, can1) reports error 5, latched") != NULL,
+  CTL_DescribeFault(ctl, SAF_F_MOTOR, &(*CTL_FaultDetail(ctl, SAF_F_MOTOR)), text, sizeof text);
+  ck_assert_msg(strstr(text, "joint 2.2 (leg 2 femur, can1) reports error 5, latched") != NULL,
                 "%s", text);
   /* the operator's CLEAR_FAULT: one enter-motor-mode frame, then RUNNING */
   send_command(SAF_CMD_CLEAR_FAULT, "drive checked", now);
   standing(&m, seq++);
   feed(&m, now);
-  CTL_Tick(&ctl, now, NULL, &out);
+  CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 1);
   int resets = 1, running_at = -1;
   for (int k = 0; k < 50 && running_at < 0; k++) {
@@ -578,9 +579,9 @@ START_TEST(drive_fault_latches_until_clear_fault)
     now += 1 / RATE;
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     resets += frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC);
-    if (ctl.safety.state == SAF_RUNNING)
+    if (CTL_State(ctl) == SAF_RUNNING)
       running_at = k;
   }
   ck_assert_int_ge(running_at, 0);
@@ -591,7 +592,7 @@ START_TEST(drive_fault_latches_until_clear_fault)
     now += 1 / RATE;
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     mit_replies(now, faulty, 0, -1);
   }
   mit_replies(now, faulty, 7, -1);
@@ -599,13 +600,13 @@ START_TEST(drive_fault_latches_until_clear_fault)
     now += 1 / RATE;
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     mit_replies(now, faulty, 0, -1);
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
-  ck_assert_double_eq(ctl.fault_detail[SAF_F_MOTOR].value, 7);
-  CTL_Finalise(&ctl);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).latched);
+  ck_assert_double_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).value, 7);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -626,18 +627,18 @@ START_TEST(reset_that_does_not_take_latches_again)
     feed(&m, now);
     if (k == 100)
       send_command(SAF_CMD_CLEAR_FAULT, "try", now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     resets += frames_to(4, map.motors[4].motor.node_id, 0xFC);
     if (k > 40)
-      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+      ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
     if (k == 120)   /* 40 ms after the reset: held, not latched */
-      ck_assert(!(ctl.drive_latched & 1u << 4));
+      ck_assert(!(CTL_DriveLatched(ctl) & 1u << 4));
     mit_replies(now, 4, k >= 20 ? 5 : 0, -1);
   }
-  ck_assert(ctl.drive_latched & 1u << 4);
-  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  ck_assert(CTL_DriveLatched(ctl) & 1u << 4);
+  ck_assert((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).latched);
   ck_assert_int_eq(resets, 2);   /* the enable's FC, and the one reset */
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -652,14 +653,14 @@ START_TEST(stale_feedback_is_not_used)
   for (int k = 0; k < 40; k++, now += 1 / RATE) {
     standing(&m, k + 1);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     mit_replies(now, -1, 0, k >= 20 ? 7 : -1);
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_SILENT);
-  ck_assert_double_eq(ctl.sent[7].q, 0.0);          /* silent since tick 20 */
-  ck_assert(fabs(ctl.sent[6].q) > 0.1);             /* a live one: its measured angle */
-  CTL_Finalise(&ctl);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code, FLT_MF_SILENT);
+  ck_assert_double_eq(CTL_Sent(ctl, 7).q, 0.0);          /* silent since tick 20 */
+  ck_assert(fabs(CTL_Sent(ctl, 6).q) > 0.1);             /* a live one: its measured angle */
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -671,26 +672,26 @@ START_TEST(unknown_frames_counted_and_logged)
   hexforce_body_state_t m;
   standing(&m, 1);
   feed(&m, 1.0);
-  CTL_Tick(&ctl, 1.0, NULL, &out);
+  CTL_Tick(ctl, 1.0, NULL, &out);
   char line[512];
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0) {
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
   }
   hf_can_frame r = {0, 6, {99, 0x80, 0, 0x80, 0x08, 0}};
-  ck_assert_int_eq(CTL_Feedback(&ctl, 0, &r, 1.001), -1);
+  ck_assert_int_eq(CTL_Feedback(ctl, 0, &r, 1.001), -1);
   r.data[0] = (uint8_t)map.motors[4].motor.node_id;   /* leg 2 femur's id, on can0 */
   ck_assert(map.motors[4].bus != 0);
   int claimed_on_bus0 = 0;
   for (int mm = 0; mm < JM_MOTORS; mm++)
     claimed_on_bus0 |= map.motors[mm].bus == 0 && map.motors[mm].motor.node_id == r.data[0];
   if (!claimed_on_bus0)
-    ck_assert_int_eq(CTL_Feedback(&ctl, 0, &r, 1.001), -1);
-  ck_assert_int_eq(ctl.unknown_frames[0], claimed_on_bus0 ? 1 : 2);
-  ck_assert_int_eq(ctl.unknown_frames[1], 0);
+    ck_assert_int_eq(CTL_Feedback(ctl, 0, &r, 1.001), -1);
+  ck_assert_int_eq(CTL_Counters(ctl)->unknown_frames[0], claimed_on_bus0 ? 1 : 2);
+  ck_assert_int_eq(CTL_Counters(ctl)->unknown_frames[1], 0);
   int logged = 0;
   for (int k = 0; k < 300; k++) {   /* 0.6 s: one line for the burst */
-    CTL_Feedback(&ctl, 0, &r, 1.002 + k / RATE);
-    CTL_Tick(&ctl, 1.002 + k / RATE, NULL, &out);
-    while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+    CTL_Feedback(ctl, 0, &r, 1.002 + k / RATE);
+    CTL_Tick(ctl, 1.002 + k / RATE, NULL, &out);
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
       if (strstr(line, "can0:") && strstr(line, "no joint on this bus uses")) {
         logged++;
         ck_assert_msg(strstr(line, "first id 0x000, first data byte 99") != NULL, "%s", line);
@@ -699,8 +700,8 @@ START_TEST(unknown_frames_counted_and_logged)
   ck_assert_int_eq(logged, 1);
   hexforce_status_t st;
   char text[4096];
-  CTL_FillStatus(&ctl, 2.0, &st, text, sizeof text);
-  CTL_Finalise(&ctl);
+  CTL_FillStatus(ctl, 2.0, &st, text, sizeof text);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -710,13 +711,13 @@ static void cia_tpdo(int mm, uint16_t sw, double now)
   hf_can_frame t = {0x180 + map.motors[mm].motor.node_id, 6, {0}};
   t.data[0] = (uint8_t)(sw & 0xFF);
   t.data[1] = (uint8_t)(sw >> 8);
-  ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &t, now), mm);
+  ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &t, now), mm);
 }
 
 static void cia_heartbeat(int mm, uint8_t state, double now)
 {
   hf_can_frame h = {0x700 + map.motors[mm].motor.node_id, 1, {state}};
-  ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &h, now), mm);
+  ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &h, now), mm);
 }
 
 /* The last controlword sent to CiA 402 motor mm this tick, or -1. */
@@ -747,7 +748,7 @@ static int frames_to_data(int m, uint32_t id, int d0)
 static int cia_refuse = -1;
 static void cia_tick(double now)
 {
-  CTL_Tick(&ctl, now, NULL, &out);
+  CTL_Tick(ctl, now, NULL, &out);
   for (int mm = 0; mm < JM_MOTORS; mm++) {
     const int bus = map.motors[mm].bus;
     const uint32_t node = map.motors[mm].motor.node_id;
@@ -763,7 +764,7 @@ static void cia_tick(double now)
         a.data[6] = 0x04;
         a.data[7] = 0x06;
       }
-      ck_assert_int_eq(CTL_Feedback(&ctl, bus, &a, now), mm);
+      ck_assert_int_eq(CTL_Feedback(ctl, bus, &a, now), mm);
     }
   }
 }
@@ -805,11 +806,11 @@ START_TEST(cia402_bringup_failure_is_a_fault)
       cia_tpdo(mm, 0x0027, now);
     }
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_BRINGUP);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code, FLT_MF_BRINGUP);
   char text[300];
-  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
-  ck_assert_msg(strstr(text, "motor 3 (leg 2 hip yaw, can1) bring-up: SDO write 0x6060:00 (modes "
+  CTL_DescribeFault(ctl, SAF_F_MOTOR, &(*CTL_FaultDetail(ctl, SAF_F_MOTOR)), text, sizeof text);
+  ck_assert_msg(strstr(text, "joint 2.1 (leg 2 hip yaw, can1) bring-up: SDO write 0x6060:00 (modes "
                              "of operation: cyclic synchronous torque) refused, abort code "
                              "0x06040041") != NULL, "%s", text);
   /* the drive is fixed; CLEAR_FAULT brings it up again */
@@ -826,9 +827,9 @@ START_TEST(cia402_bringup_failure_is_a_fault)
     }
   }
   ck_assert_int_eq(preop, 1);
-  ck_assert_int_eq(ctl.motors[3].bringup, MOT_BU_READY);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  CTL_Finalise(&ctl);
+  ck_assert_int_eq(CTL_MotorState(ctl, 3)->bringup, MOT_BU_READY);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -851,7 +852,7 @@ START_TEST(cia402_fault_at_bringup_and_disable_sync)
       faulted = 0;   /* the drive takes the reset */
     }
     if (k == 250) {
-      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+      ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
       ck_assert_int_eq(edges, 0);   /* no reset without an operator */
       send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
     }
@@ -862,23 +863,23 @@ START_TEST(cia402_fault_at_bringup_and_disable_sync)
     }
   }
   char text[300];
-  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
+  CTL_DescribeFault(ctl, SAF_F_MOTOR, &(*CTL_FaultDetail(ctl, SAF_F_MOTOR)), text, sizeof text);
   ck_assert_msg(edges == 1, "%d edges; %s", edges, text);
-  ck_assert_msg(ctl.motors[4].bringup == MOT_BU_READY, "bring-up %d; %s", ctl.motors[4].bringup, text);
-  ck_assert_msg(ctl.safety.state == SAF_RUNNING, "state %d; %s; latched %x", ctl.safety.state, text,
-                ctl.drive_latched);
+  ck_assert_msg(CTL_MotorState(ctl, 4)->bringup == MOT_BU_READY, "bring-up %d; %s", CTL_MotorState(ctl, 4)->bringup, text);
+  ck_assert_msg(CTL_State(ctl) == SAF_RUNNING, "state %d; %s; latched %x", CTL_State(ctl), text,
+                CTL_DriveLatched(ctl));
   /* DISABLE: shutdown RPDOs, then a SYNC, on every bus */
   send_command(SAF_CMD_DISABLE, "test", now);
   standing(&m, seq++);
   feed(&m, now);
   cia_tick(now);
-  ck_assert_int_eq(ctl.safety.state, SAF_IDLE);
+  ck_assert_int_eq(CTL_State(ctl), SAF_IDLE);
   for (int b = 0; b < map.nbus; b++) {
     ck_assert_int_gt(out.nframes[b], 1);
     ck_assert_uint_eq(out.frames[b][out.nframes[b] - 1].id, 0x080);
     ck_assert_uint_eq(out.frames[b][out.nframes[b] - 2].id & 0x780, 0x200);
   }
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -898,11 +899,11 @@ START_TEST(cia402_liveness_and_fault_latch)
         cia_tpdo(mm, 0x0027, now);
     }
     if (k == 25)
-      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+      ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 6);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_SILENT);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).motor, 6);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code, FLT_MF_SILENT);
   /* 2. it answers again; then motor 2 drops to fault: latched, no reset */
   for (int k = 0; k < 100; k++, now += 1 / RATE) {
     cia_stand(&m, &seq, now);
@@ -914,11 +915,11 @@ START_TEST(cia402_liveness_and_fault_latch)
       cia_tpdo(mm, mm == 2 && k >= 40 ? 0x0008 : 0x0027, now);
     }
     if (k == 30)
-      ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);   /* silence is not latched */
+      ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);   /* silence is not latched */
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_CIA_FAULT);
-  ck_assert(ctl.fault_detail[SAF_F_MOTOR].latched);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code, FLT_MF_STATE_FAULT);
+  ck_assert((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).latched);
   /* 3. CLEAR_FAULT: exactly one controlword with bit 7 */
   send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
   int resets = 0;
@@ -933,7 +934,7 @@ START_TEST(cia402_liveness_and_fault_latch)
         cia_heartbeat(mm, 0x05, now);
   }
   ck_assert_int_eq(resets, 1);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   /* 4. heartbeats stop while the TPDOs go on: heartbeat fault */
   for (int k = 0; k < 250; k++, now += 1 / RATE) {
     cia_stand(&m, &seq, now);
@@ -943,9 +944,9 @@ START_TEST(cia402_liveness_and_fault_latch)
         cia_heartbeat(mm, 0x05, now);
     }
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 10);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].code, CTL_MF_HEARTBEAT);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).motor, 10);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code, FLT_MF_HEARTBEAT);
   /* 5. motor 11 reboots (a pre-operational heartbeat once ready): a fault,
    * and it is brought up again (NMT pre-operational, the SDO writes), once */
   int preop = 0, sdo = 0, rebooted = 0;
@@ -953,10 +954,10 @@ START_TEST(cia402_liveness_and_fault_latch)
     cia_stand(&m, &seq, now);
     preop += frames_to_data(11, 0x000, 0x80);
     sdo += frames_to(11, 0x600 + map.motors[11].motor.node_id, -1);
-    rebooted |= ctl.fault_detail[SAF_F_MOTOR].code == CTL_MF_REBOOTED &&
-                (ctl.safety.faults & 1u << SAF_F_MOTOR);
-    if (rebooted && ctl.motors[11].bringup != MOT_BU_READY)   /* held all the bring-up */
-      ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+    rebooted |= (*CTL_FaultDetail(ctl, SAF_F_MOTOR)).code == FLT_MF_REBOOTED &&
+                (CTL_Safety(ctl)->faults & 1u << SAF_F_MOTOR);
+    if (rebooted && CTL_MotorState(ctl, 11)->bringup != MOT_BU_READY)   /* held all the bring-up */
+      ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       cia_tpdo(mm, 0x0027, now);
       if (k % 10 == 0)
@@ -966,9 +967,9 @@ START_TEST(cia402_liveness_and_fault_latch)
   ck_assert(rebooted);
   ck_assert_int_eq(preop, 1);
   ck_assert_int_eq(sdo, 23);
-  ck_assert_int_eq(ctl.motors[11].bringup, MOT_BU_READY);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);   /* auto_recover, once brought up */
-  CTL_Finalise(&ctl);
+  ck_assert_int_eq(CTL_MotorState(ctl, 11)->bringup, MOT_BU_READY);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);   /* auto_recover, once brought up */
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -985,7 +986,7 @@ static void mit_replies_velocity(double now, double qd)
     MITF_ReplyFromFeedback(&jm->motor.mit, (uint8_t)jm->motor.node_id, &fb, &raw);
     hf_can_frame r;
     MITF_PackReply(jm->motor.master_id, &raw, &r);
-    ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+    ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &r, now), mm);
   }
 }
 
@@ -1004,9 +1005,9 @@ START_TEST(applied_torque_within_limits)
       m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;   /* a tripod: femurs near 17 N m */
     m.load[2] = -150.0;
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     mit_replies_velocity(now, qd);
-    if (k < 2 || ctl.safety.state != SAF_RUNNING || ctl.result.status != FD_OK)
+    if (k < 2 || CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
       continue;
     for (int mm = 0; mm < 9; mm++) {   /* the stance legs */
       double kp, kd, tau;
@@ -1014,15 +1015,15 @@ START_TEST(applied_torque_within_limits)
       const double applied = fabs(tau) + kd * qd;
       ck_assert_msg(applied <= robot.leg[mm / 3].tau_max[mm % 3] + 0.02,
                     "motor %d: the drive applies %.2f N m, over tau_max", mm, applied);
-      ck_assert_int_eq(ctl.clamped[mm] & MOT_CLAMP_TAU, 0);
+      ck_assert_int_eq(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU, 0);
     }
     judged++;
   }
   /* either every tick was judged, or the load is infeasible under the
    * reduced bounds (then SAFE, never an over-limit torque) */
-  ck_assert(judged > 20 || ctl.safety.state == SAF_SAFE);
-  printf("applied torque: %d ticks judged, state %s\n", judged, SAF_StateName(ctl.safety.state));
-  CTL_Finalise(&ctl);
+  ck_assert(judged > 20 || CTL_State(ctl) == SAF_SAFE);
+  printf("applied torque: %d ticks judged, state %s\n", judged, SAF_StateName(CTL_State(ctl)));
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1037,7 +1038,7 @@ START_TEST(silent_motor_and_bus_fault)
   for (int k = 0; k < 50; k++) {
     standing(&m, seq++);
     feed(&m, now);
-    CTL_Tick(&ctl, now, NULL, &out);
+    CTL_Tick(ctl, now, NULL, &out);
     /* every motor answers, except motor 7 after tick 30 */
     for (int mm = 0; mm < JM_MOTORS; mm++) {
       if (mm == 7 && k >= 30)
@@ -1047,18 +1048,18 @@ START_TEST(silent_motor_and_bus_fault)
       r.data[1] = 0x80;
       r.data[3] = 0x80;
       r.data[4] = 0x08;
-      ck_assert_int_eq(CTL_Feedback(&ctl, map.motors[mm].bus, &r, now), mm);
+      ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &r, now), mm);
     }
     now += 1 / RATE;
   }
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  ck_assert_int_eq(ctl.safety.last.fault, SAF_F_MOTOR);
-  ck_assert_int_eq(ctl.fault_detail[SAF_F_MOTOR].motor, 8);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq(CTL_Safety(ctl)->last.fault, SAF_F_MOTOR);
+  ck_assert_int_eq((*CTL_FaultDetail(ctl, SAF_F_MOTOR)).motor, 8);
   char text[200];
-  CTL_DescribeFault(&ctl, SAF_F_MOTOR, &ctl.fault_detail[SAF_F_MOTOR], text, sizeof text);
-  ck_assert_msg(strstr(text, "motor 7 (leg 3 femur, can2) silent") != NULL, "%s", text);
+  CTL_DescribeFault(ctl, SAF_F_MOTOR, &(*CTL_FaultDetail(ctl, SAF_F_MOTOR)), text, sizeof text);
+  ck_assert_msg(strstr(text, "joint 3.2 (leg 3 femur, can2) silent") != NULL, "%s", text);
   ck_assert(all_damping());
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 
   start(1);
   now = 1.0;
@@ -1067,20 +1068,20 @@ START_TEST(silent_motor_and_bus_fault)
   memset(h, 0, sizeof h);
   standing(&m, 1);
   feed(&m, now);
-  CTL_Tick(&ctl, now, h, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  CTL_Tick(ctl, now, h, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   h[4].bus_off = 1;
   now += 1 / RATE;
   standing(&m, 2);
   feed(&m, now);
-  CTL_Tick(&ctl, now, h, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
-  CTL_DescribeFault(&ctl, SAF_F_BUS, &ctl.fault_detail[SAF_F_BUS], text, sizeof text);
+  CTL_Tick(ctl, now, h, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  CTL_DescribeFault(ctl, SAF_F_BUS, &(*CTL_FaultDetail(ctl, SAF_F_BUS)), text, sizeof text);
   ck_assert_str_eq(text, "bus can4 bus-off");
   /* the fault behind the transition is told once, by the transition */
   char line[512];
   int transition = 0, raised = 0;
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0) {
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
     transition += strstr(line, "RUNNING -> SAFE: bus can4 bus-off") != NULL;
     raised += strstr(line, "fault raised") != NULL;
   }
@@ -1091,14 +1092,14 @@ START_TEST(silent_motor_and_bus_fault)
   standing(&m, 3);
   m.feet[1][0] = NAN;
   feed(&m, now);
-  CTL_Tick(&ctl, now, h, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_SAFE);
+  CTL_Tick(ctl, now, h, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
   raised = 0;
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
     if (strstr(line, "fault raised in state SAFE: invalid input") != NULL)
       raised++;
   ck_assert_int_eq(raised, 1);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1110,17 +1111,17 @@ START_TEST(estop_wins_and_disables)
   standing(&m, 1);
   feed(&m, now);
   send_command(SAF_CMD_ENABLE, "test", now);
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   send_command(SAF_CMD_ESTOP, "button", now);
   send_command(SAF_CMD_ENABLE, "late enable", now);   /* same gap: the e-stop wins */
   now += 1 / RATE;
-  CTL_Tick(&ctl, now, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
   double kp, kd, tau;
   for (int k = 0; k < JM_MOTORS; k++)
     ck_assert_int_eq(mit_of(k, &kp, &kd, &tau), 0xFD);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1128,17 +1129,17 @@ START_TEST(garbage_packets_counted)
 {
   start(1);
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
-  CTL_BodyState(&ctl, junk, sizeof junk, 1.0);
-  ck_assert_int_eq(CTL_Command(&ctl, junk, sizeof junk, 1.0), -1);
+  CTL_BodyState(ctl, junk, sizeof junk, 1.0);
+  ck_assert_int_eq(CTL_Command(ctl, junk, sizeof junk, 1.0), -1);
   /* a command_t on the body-state channel: the fingerprint differs */
   hexforce_command_t c = {.command = 1, .reason = (char *)"x"};
   uint8_t buf[64];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  CTL_BodyState(&ctl, buf, n, 1.0);
-  ck_assert_int_eq(ctl.rejects[BIN_R_MALFORMED], 2);
-  ck_assert_int_eq(ctl.commands_rejected, 1);
-  ck_assert_int_eq(ctl.inputs_received, 2);
-  CTL_Finalise(&ctl);
+  CTL_BodyState(ctl, buf, n, 1.0);
+  ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_MALFORMED], 2);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_rejected, 1);
+  ck_assert_int_eq(CTL_Counters(ctl)->inputs_received, 2);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1148,7 +1149,7 @@ START_TEST(lcm_memq_into_controller)
 {
   start(1);
   char err[256];
-  lio *l = LIO_Open("memq://", &ctl, err, sizeof err);
+  lio *l = LIO_Open("memq://", ctl, err, sizeof err);
   ck_assert_msg(l != NULL, "%s", err);
   hexforce_body_state_t m;
   uint8_t buf[1024];
@@ -1162,16 +1163,16 @@ START_TEST(lcm_memq_into_controller)
   ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_COMMAND, buf, n), 0);
   ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 4);
   ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 0);   /* nothing pending: returns at once */
-  ck_assert_int_eq(ctl.inputs_received, 3);
-  ck_assert_int_eq(ctl.inputs_superseded, 2);    /* the newest is kept */
-  ck_assert_int_eq(ctl.body.seq, 3);
-  CTL_Tick(&ctl, 1.0, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_RUNNING);
-  ck_assert_int_eq(ctl.inputs_used, 1);
-  ck_assert_int_eq(LIO_PublishForces(l, &ctl.forces), 0);
-  ck_assert_int_eq(LIO_PublishJointCommand(l, &ctl.joint_command), 0);
+  ck_assert_int_eq(CTL_Counters(ctl)->inputs_received, 3);
+  ck_assert_int_eq(CTL_Counters(ctl)->inputs_superseded, 2);    /* the newest is kept */
+  ck_assert_int_eq(CTL_Body(ctl)->seq, 3);
+  CTL_Tick(ctl, 1.0, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert_int_eq(CTL_Counters(ctl)->inputs_used, 1);
+  ck_assert_int_eq(LIO_PublishForces(l, &(*CTL_ForcesMessage(ctl))), 0);
+  ck_assert_int_eq(LIO_PublishJointCommand(l, &(*CTL_JointCommandMessage(ctl))), 0);
   LIO_Close(l);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1186,7 +1187,7 @@ static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
     c.reason = (char *)"signed, then changed";
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  return CTL_Command(&ctl, buf, n, 1.0);
+  return CTL_Command(ctl, buf, n, 1.0);
 }
 
 static int fail_persist(void *ctx, int estop, int64_t counter)
@@ -1226,42 +1227,42 @@ START_TEST(state_file_writes)
   set.allow_unauthenticated = 0;
   start(1);
   /* wall clock = monotonic + 1000 s: counters are us of it */
-  CTL_SetWallClock(&ctl, 1000.0);
-  CTL_SetCommandKey(&ctl, &key, 1000);
+  CTL_SetWallClock(ctl, 1000.0);
+  CTL_SetVerifier(ctl, CAU_VerifyWithKey, &key, 1000);
   persist_calls = 0;
-  CTL_SetPersist(&ctl, record_persist, NULL, 0);
+  CTL_SetPersist(ctl, record_persist, NULL, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1000000000, 0), 0);   /* behind the clock */
   ck_assert_int_eq(persist_calls, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000000, 0), 0);   /* 4 s ahead */
   ck_assert_int_eq(persist_calls, 1);
   ck_assert_int_eq(persist_counter, 1005000000);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1012000000, 0), -1);  /* 11 s ahead: refused */
-  ck_assert_int_eq(ctl.commands_ahead, 1);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_ahead, 1);
   hexforce_body_state_t m;
   standing(&m, 1);
   feed(&m, 1.0);
-  CTL_Tick(&ctl, 1.0, NULL, &out);
+  CTL_Tick(ctl, 1.0, NULL, &out);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
   ck_assert_int_eq(persist_calls, 2);
   ck_assert_int_eq(persist_estop, 1);   /* before the tick acts */
-  CTL_Tick(&ctl, 1.002, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  CTL_Tick(ctl, 1.002, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000001, 0), 0);
   ck_assert_int_eq(persist_estop, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000002, 0), 0);   /* same gap */
-  CTL_Tick(&ctl, 1.004, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_IDLE);   /* the clear acted, the enable did not */
+  CTL_Tick(ctl, 1.004, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_IDLE);   /* the clear acted, the enable did not */
   ck_assert_int_eq(persist_estop, 0);
   /* a hook that fails: the ESTOP still acts; a signed command is refused */
-  CTL_SetPersist(&ctl, fail_persist, NULL, 0);
+  CTL_SetPersist(ctl, fail_persist, NULL, 0);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
-  CTL_Tick(&ctl, 1.006, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
+  CTL_Tick(ctl, 1.006, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000003, 0), -1);
-  CTL_Tick(&ctl, 1.008, NULL, &out);
-  ck_assert_int_eq(ctl.safety.state, SAF_ESTOP);
-  ck_assert_int_eq(ctl.persist_failures, 2);
-  CTL_Finalise(&ctl);
+  CTL_Tick(ctl, 1.008, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
+  ck_assert_int_eq(CTL_Counters(ctl)->persist_failures, 2);
+  CTL_Finalise(ctl);
 }
 END_TEST
 
@@ -1287,33 +1288,33 @@ START_TEST(command_authentication)
 
   set.allow_unauthenticated = 0;
   start(1);
-  CTL_SetCommandKey(&ctl, &key, 1000);
+  CTL_SetVerifier(ctl, CAU_VerifyWithKey, &key, 1000);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 2000, 0), -1);        /* unsigned */
   ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 2000, 0), -1);      /* another key */
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 1), -1);        /* changed after signing */
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 999, 0), -1);         /* older than the start */
-  ck_assert_int_eq(ctl.pending_command, SAF_CMD_NONE);
+  ck_assert_int_eq(CTL_PendingCommand(ctl), SAF_CMD_NONE);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 0), 0);         /* good */
-  ck_assert_int_eq(ctl.pending_command, SAF_CMD_ENABLE);
+  ck_assert_int_eq(CTL_PendingCommand(ctl), SAF_CMD_ENABLE);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 0), -1);        /* the same again */
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);             /* always obeyed */
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_DISABLE, 0, 0), 0);
-  ck_assert_int_eq(ctl.commands_unsigned, 1);
-  ck_assert_int_eq(ctl.commands_bad_mac, 2);
-  ck_assert_int_eq(ctl.commands_replayed, 2);
-  ck_assert_int_eq(ctl.commands_rejected, 5);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_unsigned, 1);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_bad_mac, 2);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_replayed, 2);
+  ck_assert_int_eq(CTL_Counters(ctl)->commands_rejected, 5);
   char line[512];
   int logged = 0;
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0)
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
     logged += strstr(line, "command enable refused: bad_mac") != NULL;
   ck_assert_int_eq(logged, 2);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 
   /* no key and unsigned commands not allowed: ENABLE refused */
   start(1);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 1, 0), -1);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 1, 0), 0);
-  CTL_Finalise(&ctl);
+  CTL_Finalise(ctl);
 }
 END_TEST
 

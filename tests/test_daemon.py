@@ -853,20 +853,20 @@ def scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder):
     check(ages and all(0 <= a < 100000 for a in ages[-1]), "joint state: every motor heard recently (age < 100 ms)")
     responder.mute.add(7)
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
-    check(s is not None and "motor 7" in s.reason and "silent" in s.reason,
+    check(s is not None and "joint 3.2 (leg 3 femur" in s.reason and "silent" in s.reason,
           "a motor that stops answering: SAFE (%s)" % (s.reason if s else None))
     responder.mute.clear()
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=5)
     check(s is not None, "it answers again: RUNNING (auto_recover)")
     responder.error[13] = 5
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=5)
-    check(s is not None and "motor 13" in s.reason and "reports error 5" in s.reason,
+    check(s is not None and "joint 5.2 (leg 5 femur" in s.reason and "reports error 5" in s.reason,
           "a motor reporting drive error 5: SAFE naming it (%s)" % (s.reason if s else None))
     responder.error[13] = 0
     # a drive fault latches: auto_recover never covers it (issue 11)
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=1.0)
     check(s is None, "its error clears (code 0): still SAFE, the drive fault is latched")
-    s = status.wait(lambda s: any("motor 13" in f and "latched" in f for f in s.faults), timeout=2)
+    s = status.wait(lambda s: any("joint 5.2" in f and "latched" in f for f in s.faults), timeout=2)
     check(s is not None, "status names it latched until a signed clear_fault (%s)"
           % (list(s.faults) if s else None))
     command(lc, hexforce.command_t.CLEAR_FAULT, "test: drive checked")

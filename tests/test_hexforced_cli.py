@@ -51,7 +51,7 @@ with tempfile.TemporaryDirectory() as d:
     over = cfg("", name="over.yaml", base=ak80)
     open(over, "w").write(open(ak80).read().replace("tau_max: [18, 18, 18]", "tau_max: [18, 20, 18]", 1))
     r = run("--config", over, "--check-config")
-    check(r.returncode == 2 and "leg 1 femur (motor 1): tau_max 20 N m is above what its mit drive "
+    check(r.returncode == 2 and "leg 1 femur (joint 1.2): tau_max 20 N m is above what its mit drive "
           "can apply (18 N m" in r.stderr,
           "tau_max above the drive's torque range x gear ratio: exit 2, named (%s)" % r.stderr.strip())
     r = run("--config", cfg("daemon:\n  heartbeat_timeout_ms: -1\n"), "--check-config")

@@ -187,18 +187,18 @@ def main():
             check("-> ESTOP" in log and re.search(r"ESTOP -> (RUNNING|SAFE)", log) is None,
                   "estop: latched until shutdown")
         if want("silent"):
-            print("-- silent: motor 4 stops answering")
-            rc, out, log, bus = run(tmp, "silent", ["--mute-at", "4:1.0"], cycles="0.5")
-            check(re.search(r"RUNNING -> SAFE: motor 4 \(leg 2 femur, can1\) (silent|never)", log) is not None,
-                  "silent: SAFE naming motor 4 (leg 2 femur, can1)")
+            print("-- silent: joint 2.2 (motor 4) stops answering")
+            rc, out, log, bus = run(tmp, "silent", ["--mute-at", "2.2:1.0"], cycles="0.5")
+            check(re.search(r"RUNNING -> SAFE: joint 2\.2 \(leg 2 femur, can1\) (silent|never)", log) is not None,
+                  "silent: SAFE naming joint 2.2 (leg 2 femur, can1)")
             cmds = [d for k, d in bus_kinds(bus) if k == "cmd"]
             check(all(is_damping(d) for d in cmds[-90:]), "silent: damping to every motor at the end")
         if want("cia402"):
             print("-- cia402: the crawl with CiA 402 drives (emulated: NMT, SDO, statusword, PDOs)")
             rc, out, log, bus = run(tmp, "cia402", [], base="paper-hexapod-cia402.yaml", cycles="0.5")
-            check("IDLE -> RUNNING" in log and "-> SAFE: motor" not in log,
+            check("IDLE -> RUNNING" in log and "-> SAFE: joint" not in log,
                   "cia402: RUNNING, every drive answering%s" % (
-                      "" if "-> SAFE: motor" not in log else
+                      "" if "-> SAFE: joint" not in log else
                       " (%s)" % re.findall(r"-> [A-Z]+: [^\n]*", log)[:4]))
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             sw = [f for f in frames if f[:1] == "1" and f[1:3] in ("81", "82", "83")]
@@ -210,7 +210,7 @@ def main():
             inc = golden(out, "incomplete_ticks") or 0
             check(inc == 0, "cia402: every drive commanded every tick%s" % (
                 "" if inc == 0 else " (%d incomplete)\n       " % inc + "\n       ".join(
-                    [l for l in out.splitlines() if "hexforce-replay:" in l or "without motor" in l][:12])))
+                    [l for l in out.splitlines() if "hexforce-replay:" in l or "without joint" in l][:12])))
             loaded, tau = golden(out, "loaded_ticks"), golden(out, "max_tau_ratio")
             check(loaded is not None and loaded > 100, "cia402: torques judged on %s ticks" % loaded)
             check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
@@ -223,12 +223,12 @@ def main():
             # the drive fault latches (issue 11): auto_recover does not
             # cover it, and no fault reset goes out until the signed
             # CLEAR_FAULT at 1.5 s, which sends exactly one
-            rc, out, log, bus = run(tmp, "cia402f", ["--fault-at", "7:1.0", "--clear-fault-at", "1.5"],
+            rc, out, log, bus = run(tmp, "cia402f", ["--fault-at", "3.2:1.0", "--clear-fault-at", "1.5"],
                                     base="paper-hexapod-cia402.yaml",
                                     extra="  auto_recover: true\n", cycles="0.6")
-            m7 = re.search(r"RUNNING -> SAFE: (motor 7 \(leg 3 femur, can2\)[^\n]*)", log)
+            m7 = re.search(r"RUNNING -> SAFE: (joint 3\.2 \(leg 3 femur, can2\)[^\n]*)", log)
             check(m7 is not None and "CiA 402 fault" in m7.group(1) and "latched" in m7.group(1),
-                  "cia402-faults: SAFE naming motor 7's fault, latched (%s)" % (m7.group(1) if m7 else
+                  "cia402-faults: SAFE naming joint 3.2's fault, latched (%s)" % (m7.group(1) if m7 else
                                                                              re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
@@ -240,16 +240,16 @@ def main():
                   "cia402-faults: SAFE until the signed CLEAR_FAULT, RUNNING after it%s"
                   % ("" if cleared >= 0 and recovered > cleared else
                      " (%s)" % re.findall(r"(?:-> [A-Z]+|fault [a-z]+(?: in state [A-Z]+)?|clear_fault)[^\n]*", log)[-6:]))
-            rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "10:1.0"], base="paper-hexapod-cia402.yaml",
+            rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "4.2:1.0"], base="paper-hexapod-cia402.yaml",
                                     cycles="0.5")
             # named by the transition, or, if something else (a TCG stall)
             # had already made it SAFE, by a fault raised in SAFE
             # its PDOs and its heartbeat stop: either names it (in a slow guest
             # the heartbeat's timeout can come first if a stall had already made it SAFE)
-            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): motor 10 \(leg 4 femur, "
+            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): joint 4\.2 \(leg 4 femur, "
                               r"can3\) (silent|never|heartbeat missing)", log)
             check(named is not None and re.search(r"RUNNING -> SAFE", log) is not None,
-                  "cia402-faults: SAFE naming motor 10 once its heartbeat and PDOs stop (%s)"
+                  "cia402-faults: SAFE naming joint 4.2 once its heartbeat and PDOs stop (%s)"
                   % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
             cmds = [l.split()[2] for l in open(bus) if len(l.split()) > 2 and l.split()[2][:2] == "20"]
             check(cmds and all(c.split("#")[1][4:8] in ("0000",) for c in cmds[-36:]),

@@ -143,7 +143,7 @@ END_TEST
  * tick (IK, forces, setpoints, encode), frames sent, messages and status
  * filled; over 6 socketpair buses, 300 ticks through RUNNING, a phase with
  * unloading legs, infeasible input and SAFE. */
-static controller tick_ctl;
+static controller *tick_ctl;
 static ctl_output tick_out;
 static hexforce_status_t tick_status;
 static char tick_text[4096];
@@ -160,7 +160,8 @@ START_TEST(daemon_tick_allocates_nothing)
   DSET_SetDefaults(&set);
   set.auto_enable = 1;
   set.auto_recover = 1;
-  ck_assert(CTL_Initialise(&tick_ctl, &robot, &map, &set, 0, err, sizeof err) == 0);
+  tick_ctl = CTL_Initialise(&robot, &map, &set, 0, err, sizeof err);
+  ck_assert(tick_ctl != NULL);
   int fds[6], peer[6];
   for (int b = 0; b < 6; b++) {
     int sv[2];
@@ -195,16 +196,16 @@ START_TEST(daemon_tick_allocates_nothing)
       m.mode[j] = (k >= 100 && k < 150) ? 2 : 1;                  /* unloading legs */
     m.delta = k >= 100 && k < 150 ? 1.0 - (k - 100) / 50.0 : 1.0;
     const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
-    CTL_BodyState(&tick_ctl, buf, n, now);
-    MIO_Receive(io, &tick_ctl, now);
+    CTL_BodyState(tick_ctl, buf, n, now);
+    MIO_Receive(io, tick_ctl, now);
     MIO_Health(io, health);
-    CTL_Tick(&tick_ctl, now, health, &tick_out);
+    CTL_Tick(tick_ctl, now, health, &tick_out);
     bad += MIO_Send(io, &tick_out) <= 0;
-    CTL_DescribeForces(&tick_ctl);
+    CTL_DescribeForces(tick_ctl);
     if (k % 50 == 0)
-      CTL_FillStatus(&tick_ctl, now, &tick_status, tick_text, sizeof tick_text);
+      CTL_FillStatus(tick_ctl, now, &tick_status, tick_text, sizeof tick_text);
     char line[512];
-    while (CTL_PopEvent(&tick_ctl, line, sizeof line) >= 0) {
+    while (CTL_PopEvent(tick_ctl, line, sizeof line) >= 0) {
     }
     /* the drive side: answer nothing, drop what came */
     for (int b = 0; b < 6; b++) {
@@ -216,11 +217,11 @@ START_TEST(daemon_tick_allocates_nothing)
   counting = 0;
   ck_assert_int_eq(allocations, 0);
   ck_assert_int_eq(bad, 0);
-  ck_assert_int_gt(tick_ctl.infeasible_ticks, 20);
+  ck_assert_int_gt(CTL_Counters(tick_ctl)->infeasible_ticks, 20);
   MIO_Close(io);
   for (int b = 0; b < 6; b++)
     close(peer[b]);
-  CTL_Finalise(&tick_ctl);
+  CTL_Finalise(tick_ctl);
 }
 END_TEST
 

@@ -102,7 +102,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 #elif FUZZ_TARGET == 5
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-  static controller ctl;
+  static controller *ctl;
   static int ready;
   static ctl_output out;
   if (!ready) {
@@ -117,7 +117,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     set.auto_enable = 1;
     set.auto_recover = 1;
     set.allow_unauthenticated = 1;
-    if (CTL_Initialise(&ctl, &robot, &map, &set, 1, err, sizeof err) != 0)
+    if (!(ctl = CTL_Initialise(&robot, &map, &set, 1, err, sizeof err)))
       abort();
     ready = 1;
   }
@@ -125,19 +125,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   now += 0.002;
   /* the first byte picks the channel, the rest is the packet */
   if (size > 0 && (data[0] & 1))
-    CTL_Command(&ctl, data + 1, (int)size - 1, now);
+    CTL_Command(ctl, data + 1, (int)size - 1, now);
   else
-    CTL_BodyState(&ctl, size ? data + 1 : data, size ? (int)size - 1 : 0, now);
-  CTL_Tick(&ctl, now, NULL, &out);
+    CTL_BodyState(ctl, size ? data + 1 : data, size ? (int)size - 1 : 0, now);
+  CTL_Tick(ctl, now, NULL, &out);
   /* whatever came in: nothing non-finite and nothing beyond tau_max goes out */
   for (int m = 0; m < JM_MOTORS; m++) {
-    const motor_setpoint *s = &ctl.sent[m];
+    const motor_setpoint sent = CTL_Sent(ctl, m);
+    const motor_setpoint *s = &sent;
     if (!(s->q == s->q && s->tau == s->tau && s->kp == s->kp && s->kd == s->kd) ||
-        s->tau > ctl.robot.leg[m / 3].tau_max[m % 3] || s->tau < -ctl.robot.leg[m / 3].tau_max[m % 3])
+        s->tau > CTL_Robot(ctl)->leg[m / 3].tau_max[m % 3] || s->tau < -CTL_Robot(ctl)->leg[m / 3].tau_max[m % 3])
       abort();
   }
   char line[512];
-  while (CTL_PopEvent(&ctl, line, sizeof line) >= 0) {
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
   }
   return 0;
 }

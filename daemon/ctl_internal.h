@@ -1,0 +1,106 @@
+/*
+ * ctl_internal.h: the controller's state, shared by the files that make
+ * up the controller (internal to daemon/; everyone else sees the opaque
+ * controller of controller.h and its accessors).
+ *
+ *   controller.c   set-up, the tick, setpoints and frames
+ *   ctl_input.c    between ticks: body state, commands, CAN feedback
+ *   ctl_report.c   outside the tick: events, fault descriptions, status
+ *   faults.c       which faults are active (pure, its own state)
+ */
+#ifndef HEXFORCE_DAEMON_CTL_INTERNAL_H
+#define HEXFORCE_DAEMON_CTL_INTERNAL_H
+
+#include "daemon/controller.h"
+
+struct controller {
+  /* configuration (copied at initialisation) */
+  hf_robot robot;
+  jm_map map;
+  hf_daemon_settings set;
+  int dry_run;                 /* no replies expected: motor liveness not checked */
+  int64_t (*clock_ns)(void);   /* optional: times the stages of each tick */
+  int64_t stage_ns[CTL_STAGES];
+
+  fd_solver *solver;
+  gl_latch latch;
+  saf_machine safety;
+  flt_state flt;               /* the fault module's memory: latches, resets, NMT */
+  flt_detail fault_detail[SAF_F_COUNT];
+  motor_state motors[JM_MOTORS];
+  motor_feedback feedback[JM_MOTORS];   /* motor side, latest (fresh only while
+                                         * MOT_Age <= motor_timeout_s) */
+  int heard[JM_MOTORS];
+  /* frames on a bus that no joint of that bus claims (per bus) */
+  int64_t unknown_logged[JM_MAX_BUSES];  /* counted in events so far */
+  double unknown_log_time[JM_MAX_BUSES];
+  uint32_t unknown_first_id[JM_MAX_BUSES];
+  int unknown_first_byte[JM_MAX_BUSES];
+  int motors_enabled;
+  double enable_time;
+  int auto_enabled;            /* auto_enable has acted (it acts once) */
+  int64_t tick;
+
+  /* input: the newest body state, and whether a tick has used it */
+  hexforce_body_state_t body;
+  body_verdict input_verdict;  /* of the newest state received */
+  fd_problem problem;          /* of the newest valid state */
+  double body_rx_time;         /* when the newest valid state arrived; < 0 never */
+  int have_body, body_pending;
+  int64_t last_seq;
+  int have_seq;
+  double last_reject_log[BODY_R_COUNT];
+
+  /* command authentication (CTL_SetVerifier) */
+  ctl_verify_fn verify;
+  const void *verify_key;
+  int64_t last_counter;
+  double wall_minus_mono;      /* CTL_SetWallClock: wall = monotonic + this (s) */
+  int have_wall;
+  /* what must outlive a restart (CTL_SetPersist): written before acting */
+  int (*persist)(void *ctx, int estop, int64_t counter);
+  void *persist_ctx;
+  int persisted_estop;
+
+  /* pending command (ESTOP wins over anything else in the same gap) */
+  saf_command pending_command;
+  char pending_reason[CTL_REASON_MAX];
+
+  /* the tick's results */
+  fd_result result;
+  fd_result latch_scratch;
+  int result_valid;            /* result answers the current problem */
+  int infeasible_run;          /* consecutive ticks without an ok distribution */
+  motor_setpoint held[JM_MOTORS];   /* joint side, of the last good RUNNING tick */
+  int have_held;
+  motor_setpoint sent[JM_MOTORS];   /* joint side, this tick */
+  unsigned clamped[JM_MOTORS];
+  double last_disable_time;
+
+  ctl_counters count;          /* status_t's counters */
+
+  /* events for the logger */
+  ctl_event events[CTL_EVENTS];
+  unsigned ev_head, ev_tail;
+
+  /* outgoing LCM messages, filled by the tick (and CTL_DescribeForces) */
+  hexforce_joint_command_t joint_command;
+  hexforce_force_distribution_t forces;
+  hexforce_joint_state_t joint_state;
+  char forces_reason[160];
+  /* CTL_FillStatus's string arrays (this instance's) */
+  char *status_faults[SAF_F_COUNT];
+  char *status_rejects[BODY_R_COUNT];
+};
+
+/* ctl_report.c: the next event slot (kind, tick set; NULL and counted in
+ * events_lost when the ring is full). */
+ctl_event *CTL_PushEvent(controller *c, ctl_event_kind kind);
+
+/* ctl_report.c: an event for each state change of the last step. */
+void CTL_RecordTransitions(controller *c, const char *command_reason);
+
+/* ctl_report.c: src into dst (CTL_REASON_MAX), printable ASCII only. */
+void CTL_CopyReason(char *dst, const char *src);
+
+#endif
