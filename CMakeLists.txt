@@ -183,6 +183,21 @@ add_executable(hexforce-command tools/hexforce_command.c)
 target_link_libraries(hexforce-command PRIVATE hexforce_daemon)
 
 # sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
+# hexforce-sim: the closed loop in physics. MuJoCo from the mujoco-core
+# wheel that scripts/deps installs into build/sim-venv (Debian has none).
+set(HEXFORCE_MUJOCO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/build/sim-venv/lib/python3.11/site-packages/mujoco
+    CACHE PATH "the mujoco-core wheel's mujoco/ folder (libmujoco.so.4.0.0, include/)")
+find_library(MUJOCO_LIBRARY NAMES libmujoco.so.4.0.0 mujoco PATHS ${HEXFORCE_MUJOCO_DIR} NO_DEFAULT_PATH)
+if(NOT MUJOCO_LIBRARY)
+  message(FATAL_ERROR "MuJoCo 4.0.0 not found in ${HEXFORCE_MUJOCO_DIR}: run scripts/deps")
+endif()
+add_library(hexforce_sim STATIC sim_replay/sim_model.c sim_replay/sim_world.c
+  sim_replay/sim_planner.c sim_replay/sim_metrics.c)
+target_include_directories(hexforce_sim PUBLIC ${HEXFORCE_MUJOCO_DIR}/include)
+target_link_libraries(hexforce_sim PUBLIC hexforce_replay hexforce_lcmtypes ${MUJOCO_LIBRARY})
+add_executable(hexforce-sim sim_replay/hexforce_sim.c)
+target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
+target_compile_definitions(hexforce-sim PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
 add_executable(hexforce-replay sim_replay/hexforce_replay.c)
 target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 

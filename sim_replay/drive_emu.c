@@ -21,19 +21,49 @@ void DEMU_Mute(demu *e, int m, int muted)
 }
 
 
+/* Joint side to motor side: m = direction gear q + offset, t = direction tau / gear. */
+static void joint_to_motor(const jm_motor *jm, const motor_feedback *joint, motor_feedback *motor)
+{
+  const double d = jm->direction, g = jm->gear_ratio;
+  memset(motor, 0, sizeof *motor);
+  motor->q = d * g * joint->q + jm->zero_offset;
+  motor->qd = d * g * joint->qd;
+  motor->tau = d * joint->tau / g;
+}
+
 /* The reply to an MIT command (or FC): position = the command's, velocity
  * 0 (mid-range), torque = the command's; exit and zero get none. */
 static int mit_answer(demu *e, int m, uint32_t id, const hf_can_frame *cmd, hf_can_frame *reply,
                       int room)
 {
   const jm_motor *jm = &e->map->motors[m];
-  if (jm->motor.node_id != id || cmd->len != 8 || e->muted[m] || room < 1)
+  if (jm->motor.node_id != id || cmd->len != 8)
     return 0;
   mitf_command c;
   unsigned special = 0;
   const int kind = MITF_UnpackCommand(cmd, &c, &special);
-  if (kind < 0 || (kind == 0 && special != MITF_ENTER))
+  if (kind < 0)
     return 0;
+  if (kind == 0) {
+    e->mit_on[m] = special == MITF_ENTER ? 1 : special == MITF_EXIT ? 0 : e->mit_on[m];
+    if (special != MITF_ENTER)
+      return 0;
+  } else {
+    MITF_CommandToSetpoint(&jm->motor.mit, &c, &e->command[m]);
+    e->commanded[m] = 1;
+  }
+  if (e->muted[m] || room < 1)
+    return 0;   /* a muted drive still acts on its commands; it does not answer */
+  if (e->physical) {   /* the measured state, motor side */
+    const motor_feedback joint = {.q = e->joint_q[m], .qd = e->joint_qd[m], .tau = e->joint_tau[m]};
+    motor_feedback motor;
+    joint_to_motor(jm, &joint, &motor);
+    mitf_reply r;
+    MITF_ReplyFromFeedback(&jm->motor.mit, (uint8_t)jm->motor.node_id, &motor, &r);
+    r.extended = jm->motor.reply_bytes == 8;
+    MITF_PackReply(jm->motor.master_id, &r, reply);
+    return 1;
+  }
   mitf_reply r = {.motor = (uint8_t)jm->motor.node_id,
                   .p = kind ? c.p : 0x8000u,
                   .v = 0x7FFu,
@@ -83,6 +113,8 @@ static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_ca
   const uint32_t node = jm->motor.node_id;
   const uint8_t *d = in->data;
   const int live = !e->muted[m];
+  if (id == CIA_COB_RPDO1 + node)
+    e->commanded[m] = 1;   /* the lockstep clock counts every cycle's RPDO1 */
   if (id == CIA_COB_NMT && in->len >= 2 && (d[1] == 0 || d[1] == node)) {
     cia_nmt(dv, d[0]);
   } else if (id == CIA_COB_SDO_RX + node && in->len == 8 && live && room >= 1) {
@@ -103,9 +135,15 @@ static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_ca
     dv->torque = torque;
   } else if (id == CIA_COB_SYNC && dv->nmt == CIA_STATE_OPERATIONAL && live && room >= 2) {
     const double cpr = jm->motor.counts_per_rad > 0 ? jm->motor.counts_per_rad : 1.0;
-    const double motor_q = jm->direction * jm->gear_ratio * e->joint_q[m] + jm->zero_offset;
-    CIA_PackTpdo1(node, dv->statusword, (int32_t)lround(motor_q * cpr), &out[0]);
-    CIA_PackTpdo2(node, 0, dv->torque, &out[1]);
+    const motor_feedback joint = {.q = e->joint_q[m], .qd = e->joint_qd[m], .tau = e->joint_tau[m]};
+    motor_feedback motor;
+    joint_to_motor(jm, &joint, &motor);
+    CIA_PackTpdo1(node, dv->statusword, (int32_t)lround(motor.q * cpr), &out[0]);
+    if (e->physical)
+      CIA_PackTpdo2(node, (int32_t)lround(motor.qd * cpr),
+                    (int16_t)lround(motor.tau / jm->motor.rated_torque * 1000.0), &out[1]);
+    else
+      CIA_PackTpdo2(node, 0, dv->torque, &out[1]);
     return 2;
   }
   return 0;
@@ -183,4 +221,48 @@ int DEMU_Heartbeats(const demu *e, int bus, hf_can_frame *out, int max)
     CIA_PackHeartbeat(jm->motor.node_id, e->cia[m].nmt, &out[n++]);
   }
   return n;
+}
+
+void DEMU_SetMeasured(demu *e, int m, double q, double qd, double tau)
+{
+  e->physical = 1;
+  e->joint_q[m] = q;
+  e->joint_qd[m] = qd;
+  e->joint_tau[m] = tau;
+}
+
+static double clamp(double x, double lo, double hi)
+{
+  return x < lo ? lo : x > hi ? hi : x;
+}
+
+double DEMU_JointTorque(const demu *e, int m, double q, double qd)
+{
+  const jm_motor *jm = &e->map->motors[m];
+  const motor_feedback joint = {.q = q, .qd = qd};
+  motor_feedback motor;
+  joint_to_motor(jm, &joint, &motor);
+  double t = 0.0;
+  if (jm->driver->operating) {   /* CiA 402: the target torque, in operation enabled */
+    if (e->cia[m].statusword == CIA_SW_OPERATION_ENABLED)
+      t = e->cia[m].torque / 1000.0 * jm->motor.rated_torque;
+  } else if (e->mit_on[m]) {
+    const motor_setpoint *c = &e->command[m];
+    const mit_ranges *r = &jm->motor.mit;
+    t = clamp(c->kp * (c->q - motor.q) + c->kd * (c->qd - motor.qd) + c->tau, r->t_min, r->t_max);
+  }
+  return jm->direction * t * jm->gear_ratio;
+}
+
+int DEMU_AllCommanded(const demu *e)
+{
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!e->commanded[m])
+      return 0;
+  return 1;
+}
+
+void DEMU_ClearCommanded(demu *e)
+{
+  memset(e->commanded, 0, sizeof e->commanded);
 }

@@ -40,6 +40,13 @@ typedef struct {
   double joint_q[JM_MOTORS];   /* rad, joint side: what the drives report */
   int muted[JM_MOTORS];        /* answers nothing, sends no heartbeat */
   int fault_pending[JM_MOTORS];/* CiA 402: fault at the next RPDO1 */
+  /* physical drives (DEMU_SetMeasured): replies carry the measured state,
+   * and DEMU_JointTorque applies the last command to it */
+  int physical;
+  double joint_qd[JM_MOTORS], joint_tau[JM_MOTORS];   /* measured, joint side */
+  int mit_on[JM_MOTORS];       /* MIT: in motor mode (FC), not since FD */
+  motor_setpoint command[JM_MOTORS];   /* the last command, motor side */
+  int commanded[JM_MOTORS];    /* a command since DEMU_ClearCommanded */
 } demu;
 
 /* Every drive powered on: CiA 402 pre-operational, switch on disabled.
@@ -60,6 +67,22 @@ int DEMU_InjectFault(demu *e, int m);
 /* The drives' answers on `bus` to frame `in`, appended to out[0..max).
  * Returns the number written (answers that do not fit are dropped). */
 int DEMU_Receive(demu *e, int bus, const hf_can_frame *in, hf_can_frame *out, int max);
+
+/* From now on the drives report the measured state (joint side: rad,
+ * rad/s, N m) set here each step, instead of echoing their commands. */
+void DEMU_SetMeasured(demu *e, int m, double q, double qd, double tau);
+
+/* The joint torque drive m applies at joint state (q, qd) from its last
+ * command, as the drive would: MIT clamp(Kp (p - q) + Kd (v - qd) + tau_ff,
+ * command range) in motor mode, else 0; CiA 402 the target torque in
+ * operation enabled, else 0. Motor side through the joint map (direction,
+ * gear ratio, offset). */
+double DEMU_JointTorque(const demu *e, int m, double q, double qd);
+
+/* Every drive has been commanded since the last DEMU_ClearCommanded (a
+ * complete set of setpoints: the lockstep clock). */
+int DEMU_AllCommanded(const demu *e);
+void DEMU_ClearCommanded(demu *e);
 
 /* One heartbeat of every CiA 402 drive on `bus` that is not muted.
  * Returns the number written. */

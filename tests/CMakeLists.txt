@@ -103,6 +103,17 @@ add_test(NAME test_integration
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime;faults" TIMEOUT 900)
+# The closed loop in physics (MuJoCo): natively through hexforced --dry-run
+# (label closed-loop, in the fast suite), and on vcan (label physics: run
+# natively where vcan exists, else in tests/vm, by scripts/test).
+add_test(NAME test_physics_pipe
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} dry-run)
+set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600)
+add_test(NAME test_physics_vcan
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} vcan)
+set_tests_properties(test_physics_vcan PROPERTIES LABELS physics TIMEOUT 1800)
 # The replay run under valgrind memcheck (not beside ASan, which owns malloc).
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_valgrind

@@ -1,0 +1,497 @@
+/*
+ * hexforce-sim: the robot's world for hexforced, in physics (MuJoCo).
+ *
+ *   drives    it answers on the bus as the joint map's 18 drives
+ *             (sim_replay/drive_emu.c in its physical mode): each applies
+ *             its last command to the simulated joint, as the drive would
+ *             (MIT: clamp(Kp (p - q) + Kd (v - qd) + tau_ff); CiA 402: the
+ *             target torque), and reports the measured angle, velocity and
+ *             torque;
+ *   upstream  the gait and the body controller (sim_planner.h) publish the
+ *             body state, with the simulated pose as the estimate;
+ *   clock     the bus: physics advances one daemon period (in steps of
+ *             <= 1 ms) for each complete set of setpoints, then the next
+ *             body state goes out; runs do not depend on the machine's speed.
+ *             Until every drive applies torque (bring-up) the robot is held
+ *             where it was placed, and its state is published at the rate.
+ *
+ * The bus: the joint map's interfaces (vcan), or --dry-run-input: the
+ * candump lines of `hexforced --dry-run` on stdin (no replies; a native
+ * loop without SocketCAN).
+ *
+ * Prints the metrics (sim_replay/sim_metrics.h), one "metric" line each.
+ * Exit status: 0 run done, 1 the robot fell, 2 usage or set-up error.
+ */
+#include <errno.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "config/robot_config.h"
+#include "control/kinematics.h"
+#include "drivers/candump.h"
+#include "hexforce_body_state_t.h"
+#include "hexforce_force_distribution_t.h"
+#include "hexforce_status_t.h"
+#include "sim_replay/bus_set.h"
+#include "sim_replay/drive_emu.h"
+#include "sim_replay/sim_metrics.h"
+#include "sim_replay/sim_planner.h"
+#include "sim_replay/sim_world.h"
+
+#ifndef HEXFORCE_VERSION
+#define HEXFORCE_VERSION "0"
+#endif
+
+typedef struct {
+  const char *config, *lcm_url, *scenario, *trace_csv;
+  double duration, rate, settle, push_at, push_force, slope;
+  double drive_scale;          /* a defect to inject: every drive applies this x its torque */
+  int dry_run_input;
+} options;
+
+static volatile sig_atomic_t interrupted;
+static void on_signal(int sig)
+{
+  (void)sig;
+  interrupted = 1;
+}
+
+static double mono(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static void usage(FILE *f)
+{
+  fprintf(f,
+    "usage: hexforce-sim --config ROBOT.yaml [--scenario stand|crawl] [--duration S]\n"
+    "         [--lcm-url URL] [--rate HZ] [--settle S] [--push-at T:N] [--slope DEG]\n"
+    "         [--dry-run-input]\n"
+    "  --scenario NAME   stand (six legs, the start pose) or crawl (the paper's crawl\n"
+    "                    after 1 s standing) (stand)\n"
+    "  --duration S      simulated seconds (10)\n"
+    "  --rate HZ         the daemon's loop rate (its daemon.rate_hz)\n"
+    "  --settle S        metrics judged from this simulated time on (1)\n"
+    "  --push-at T:N     a lateral push of N newtons on the body for 0.2 s at T\n"
+    "  --slope DEG       the ground tilted DEG degrees, rising along x\n"
+    "  --dry-run-input   read hexforced --dry-run's frames on stdin instead of vcan\n"
+    "  --drive-scale K   a defect for negative controls: every drive applies K x the torque\n"
+    "                    it was told (a wrong torque constant) (1)\n"
+    "  --trace-csv FILE  per period: t, body and plan, attitude, each foot's force and mode\n"
+    "  --version, --help\n");
+}
+
+static int parse(int argc, char **argv, options *o)
+{
+  memset(o, 0, sizeof *o);
+  o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  o->scenario = "stand";
+  o->duration = 10.0;
+  o->settle = 1.0;
+  o->push_at = -1;
+  o->drive_scale = 1.0;
+  for (int i = 1; i < argc; i++) {
+    const char *a = argv[i];
+    const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+#define ARG(name) (!strcmp(a, name) && v && (i++, 1))
+    if (ARG("--config")) o->config = v;
+    else if (ARG("--lcm-url")) o->lcm_url = v;
+    else if (ARG("--scenario")) o->scenario = v;
+    else if (ARG("--trace-csv")) o->trace_csv = v;
+    else if (ARG("--duration")) o->duration = atof(v);
+    else if (ARG("--rate")) o->rate = atof(v);
+    else if (ARG("--settle")) o->settle = atof(v);
+    else if (ARG("--slope")) o->slope = atof(v) * HF_PI / 180.0;
+    else if (ARG("--drive-scale")) o->drive_scale = atof(v);
+    else if (ARG("--push-at")) {
+      if (sscanf(v, "%lf:%lf", &o->push_at, &o->push_force) != 2) {
+        fprintf(stderr, "hexforce-sim: --push-at %s: expected T:NEWTONS\n", v);
+        return -1;
+      }
+    } else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
+    else if (!strcmp(a, "--version")) {
+      printf("hexforce-sim %s\n", HEXFORCE_VERSION);
+      exit(0);
+    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      exit(0);
+    } else {
+      fprintf(stderr, "hexforce-sim: unknown or incomplete argument '%s'\n", a);
+      usage(stderr);
+      return -1;
+    }
+#undef ARG
+  }
+  if (!o->config) {
+    fprintf(stderr, "hexforce-sim: --config ROBOT.yaml is needed\n");
+    return -1;
+  }
+  if (strcmp(o->scenario, "stand") && strcmp(o->scenario, "crawl")) {
+    fprintf(stderr, "hexforce-sim: --scenario %s: stand or crawl\n", o->scenario);
+    return -1;
+  }
+  if (!(o->duration > 0 && o->duration <= 3600)) {
+    fprintf(stderr, "hexforce-sim: --duration 0..3600 s\n");
+    return -1;
+  }
+  return 0;
+}
+
+/* What the daemon says on LCM. */
+typedef struct {
+  double forces[HF_LEGS][3];   /* the last HEXFORCE_FORCES, body frame */
+  int have_forces;
+  int64_t forces_seq;          /* ... and the body state it answered (-1 none) */
+  int state, have_status, running_seen;
+  long not_running_after;      /* status messages not RUNNING once it was */
+  int64_t overruns;
+  char reason[256];
+} daemon_view;
+
+static void on_forces(const lcm_recv_buf_t *rb, const char *ch, const hexforce_force_distribution_t *m,
+                      void *user)
+{
+  (void)rb; (void)ch;
+  daemon_view *v = user;
+  memcpy(v->forces, m->forces, sizeof v->forces);
+  v->have_forces = m->status == 0;
+  v->forces_seq = m->body_seq;
+}
+
+static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_status_t *m, void *user)
+{
+  (void)rb; (void)ch;
+  daemon_view *v = user;
+  v->state = m->state;
+  v->have_status = 1;
+  v->overruns = m->overruns;
+  if (m->state == HEXFORCE_STATUS_T_RUNNING)
+    v->running_seen = 1;
+  else if (v->running_seen)
+    v->not_running_after++;
+  snprintf(v->reason, sizeof v->reason, "%s", m->reason);
+}
+
+/* Everything one run keeps. */
+typedef struct {
+  const options *o;
+  hf_config cfg;
+  sim_world *world;
+  demu drives;
+  bus_set buses;
+  int have_buses;
+  lcm_t *lcm;
+  daemon_view daemon;
+  spl_plan plan;
+  smt_metrics metrics;
+  double period;
+  int substeps;
+  int64_t seq;
+  long steps;
+  double next_hold;            /* wall time of the next held-state publication */
+  long unanswered;             /* sets of setpoints discarded waiting for the daemon's
+                                * answer to the last state (in a row) */
+  long stepped_unanswered;     /* periods stepped without it (the daemon stopped answering) */
+  FILE *trace;
+} sim;
+
+/* The start pose: the gait's at its start, joints from the IK. */
+static void place(sim *s)
+{
+  spl_desired d;
+  SPL_Desired(&s->plan, &s->cfg.robot, 0.0, &d);
+  double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+  kin_status ks[HF_LEGS];
+  int bad[HF_LEGS];
+  KIN_InverseAll(&s->cfg.robot, (const double(*)[3])d.gait.problem.feet, q, jac, ks, bad);
+  SW_Place(s->world, d.pos, d.heading, (const double(*)[HF_JOINTS])q);
+  double qd[HF_LEGS][HF_JOINTS] = {{0}};
+  for (int m = 0; m < JM_MOTORS; m++)
+    DEMU_SetMeasured(&s->drives, m, q[m / 3][m % 3], qd[m / 3][m % 3], 0.0);
+}
+
+static void measure(const sim *s, spl_measured *me)
+{
+  double force[HF_LEGS][3];
+  me->t = SW_Time(s->world);
+  SW_Body(s->world, me->pos, me->quat, me->vel, me->omega);
+  SW_Feet(s->world, me->feet, force);
+}
+
+static void publish_state(sim *s)
+{
+  spl_measured me;
+  measure(s, &me);
+  hexforce_body_state_t msg;
+  spl_desired d;
+  SPL_BodyState(&s->plan, &s->cfg.robot, &me, ++s->seq, &msg, &d);
+  uint8_t buf[2048];
+  const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &msg);
+  if (n > 0)
+    lcm_publish(s->lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)n);
+}
+
+/* Every drive applies torque: the robot leaves its stand. */
+static int drives_active(const sim *s)
+{
+  double q[HF_LEGS][HF_JOINTS], qd[HF_LEGS][HF_JOINTS];
+  SW_Joints(s->world, q, qd);
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!s->drives.mit_on[m] && s->drives.cia[m].statusword != 0x0027)
+      return 0;
+  return 1;
+}
+
+/* One row of --trace-csv: commanded forces (body frame, the daemon's
+ * last HEXFORCE_FORCES) turned into the world beside the measured ones. */
+static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, const double feet[HF_LEGS][3],
+                      const double contact[HF_LEGS][3], const daemon_view *dv)
+{
+  const double *q = me->quat;
+  const double roll = atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] * q[1] + q[2] * q[2]));
+  const double pitch = asin(fmax(-1.0, fmin(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))));
+  fprintf(f, "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f", me->t, me->pos[0], me->pos[1], me->pos[2],
+          d->pos[0], d->pos[1], d->pos[2], roll * 180 / HF_PI, pitch * 180 / HF_PI);
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  const double R[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+                          {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+                          {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
+  for (int j = 0; j < HF_LEGS; j++) {
+    fprintf(f, ",%d,%.5f,%.5f,%.5f,%.2f,%.2f,%.2f", (int)d->gait.problem.mode[j], feet[j][0], feet[j][1],
+            feet[j][2], contact[j][0], contact[j][1], contact[j][2]);
+    for (int k = 0; k < 3; k++) {
+      const double *c = dv->forces[j];
+      fprintf(f, ",%.2f", dv->have_forces ? R[k][0] * c[0] + R[k][1] * c[1] + R[k][2] * c[2] : NAN);
+    }
+  }
+  fputc('\n', f);
+}
+
+/* One daemon period of physics under the drives' torques. */
+static void step_period(sim *s)
+{
+  double tau[HF_LEGS][HF_JOINTS];
+  for (int k = 0; k < s->substeps; k++) {
+    double q[HF_LEGS][HF_JOINTS], qd[HF_LEGS][HF_JOINTS];
+    SW_Joints(s->world, q, qd);
+    for (int m = 0; m < JM_MOTORS; m++)
+      tau[m / 3][m % 3] = s->o->drive_scale *
+                          DEMU_JointTorque(&s->drives, m, q[m / 3][m % 3], qd[m / 3][m % 3]);
+    const double t = SW_Time(s->world);
+    const int pushing = s->o->push_at >= 0 && t >= s->o->push_at && t < s->o->push_at + 0.2;
+    const double push[3] = {0.0, pushing ? s->o->push_force : 0.0, 0.0};
+    SW_Push(s->world, push);
+    SW_Step(s->world, (const double(*)[HF_JOINTS])tau);
+  }
+  double q[HF_LEGS][HF_JOINTS], qd[HF_LEGS][HF_JOINTS];
+  SW_Joints(s->world, q, qd);
+  for (int m = 0; m < JM_MOTORS; m++)
+    DEMU_SetMeasured(&s->drives, m, q[m / 3][m % 3], qd[m / 3][m % 3], tau[m / 3][m % 3]);
+  spl_measured me;
+  measure(s, &me);
+  spl_desired d;
+  SPL_Desired(&s->plan, &s->cfg.robot, me.t, &d);
+  double feet[HF_LEGS][3], contact[HF_LEGS][3], slip[HF_LEGS][3];
+  SW_Feet(s->world, feet, contact);
+  SW_FootSlip(s->world, slip);
+  SMT_Sample(&s->metrics, &s->cfg.robot, &me, &d, (const double(*)[3])contact,
+             (const double(*)[3])slip, s->period,
+             s->daemon.have_forces ? (const double(*)[3])s->daemon.forces : NULL,
+             (const double(*)[HF_JOINTS])tau);
+  if (s->trace)
+    trace_row(s->trace, &me, &d, (const double(*)[3])feet, (const double(*)[3])contact, &s->daemon);
+  char what[128];
+  if (!s->metrics.fallen && SW_BodyTouches(s->world, what, sizeof what)) {
+    s->metrics.fallen = 1;
+    s->metrics.fall_t = me.t;
+    printf("hexforce-sim: fell at t = %.3f s: the %s touches the ground\n", me.t, what);
+  }
+  s->steps++;
+}
+
+/* Sets of setpoints discarded while waiting for the daemon to answer the
+ * last state, before the period is stepped anyway (a daemon in SAFE answers
+ * nothing new). */
+#define MAX_UNANSWERED 50
+
+/* A frame from the daemon: to the drives; their answers onto the bus. */
+static void frame_in(sim *s, int bus, const hf_can_frame *f)
+{
+  hf_can_frame out[CANT_MAX_BATCH];
+  const int n = DEMU_Receive(&s->drives, bus, f, out, CANT_MAX_BATCH);
+  if (n > 0 && s->have_buses)
+    CANT_Send(s->buses.bus[bus], out, n);
+  if (!DEMU_AllCommanded(&s->drives))
+    return;
+  DEMU_ClearCommanded(&s->drives);
+  if (!drives_active(s))
+    return;   /* still on its stand: the held state goes out at the rate */
+  /* lockstep on the daemon's answer: a set computed before it had the last
+   * state (its HEXFORCE_FORCES says which state it answered) is not this
+   * period's; the next set is (the daemon's ticks reuse that state) */
+  if (s->steps > 0 && s->daemon.forces_seq < s->seq && s->unanswered < MAX_UNANSWERED) {
+    s->unanswered++;
+    return;
+  }
+  if (s->unanswered >= MAX_UNANSWERED)
+    s->stepped_unanswered++;
+  s->unanswered = 0;
+  step_period(s);
+  publish_state(s);
+}
+
+static void read_buses(sim *s, int b)
+{
+  hf_can_frame in[CANT_MAX_BATCH];
+  cant_rx_meta meta[CANT_MAX_BATCH];
+  const int got = CANT_Receive(s->buses.bus[b], in, meta, CANT_MAX_BATCH);
+  for (int f = 0; f < got; f++)
+    frame_in(s, b, &in[f]);
+}
+
+static void read_stdin(sim *s)
+{
+  char line[256];
+  if (!fgets(line, sizeof line, stdin)) {
+    interrupted = 1;   /* the daemon ended */
+    return;
+  }
+  cdl_record r;
+  char why[128];
+  if (line[0] == '(' && CDL_Parse(line, &r, why, sizeof why) == 0) {
+    const int bus = JM_FindBus(&s->cfg.map, r.ifname);
+    if (bus >= 0)
+      frame_in(s, bus, &r.frame);
+  }
+}
+
+static int open_sim(sim *s, const options *o)
+{
+  char err[512];
+  memset(s, 0, sizeof *s);
+  s->o = o;
+  s->daemon.forces_seq = -1;
+  if (RCFG_LoadConfig(o->config, &s->cfg, err, sizeof err) != 0 || !s->cfg.have_joint_map) {
+    fprintf(stderr, "hexforce-sim: %s\n", s->cfg.have_joint_map ? err : "the config has no joints:");
+    return 2;
+  }
+  smd_params mp;
+  SMD_Defaults(&s->cfg.robot, &mp);
+  mp.slope = o->slope;
+  s->world = SW_Create(&s->cfg.robot, &mp, err, sizeof err);
+  if (!s->world) {
+    fprintf(stderr, "hexforce-sim: %s\n", err);
+    return 2;
+  }
+  if (DEMU_Init(&s->drives, &s->cfg.map) != 0) {
+    fprintf(stderr, "hexforce-sim: a joint's protocol has no drive emulation\n");
+    return 2;
+  }
+  SPL_Defaults(&s->plan, mp.total_mass, s->cfg.robot.gravity, mp.foot_radius);
+  s->plan.gait.stand = !strcmp(o->scenario, "stand");
+  s->period = 1.0 / (o->rate > 0 ? o->rate : s->cfg.daemon.rate_hz);
+  s->substeps = (int)ceil(s->period / SW_Timestep(s->world) - 1e-9);
+  SMT_Init(&s->metrics, o->settle);
+  place(s);
+  if (o->trace_csv) {
+    s->trace = fopen(o->trace_csv, "w");
+    if (!s->trace) {
+      fprintf(stderr, "hexforce-sim: %s: %s\n", o->trace_csv, strerror(errno));
+      return 2;
+    }
+    fprintf(s->trace, "t,x,y,z,x_des,y_des,z_des,roll_deg,pitch_deg");
+    for (int j = 1; j <= HF_LEGS; j++)
+      fprintf(s->trace, ",mode%d,foot%d_x,foot%d_y,foot%d_z,f%d_x,f%d_y,f%d_z,cmd%d_x,cmd%d_y,cmd%d_z",
+              j, j, j, j, j, j, j, j, j, j);
+    fputc('\n', s->trace);
+  }
+  s->lcm = lcm_create(o->lcm_url);
+  if (!s->lcm) {
+    fprintf(stderr, "hexforce-sim: LCM: cannot open '%s'\n", o->lcm_url);
+    return 2;
+  }
+  hexforce_force_distribution_t_subscribe(s->lcm, "HEXFORCE_FORCES", on_forces, &s->daemon);
+  hexforce_status_t_subscribe(s->lcm, "HEXFORCE_STATUS", on_status, &s->daemon);
+  if (!o->dry_run_input) {
+    if (BUS_Open(&s->buses, &s->cfg.map, err, sizeof err) != 0) {
+      fprintf(stderr, "hexforce-sim: %s\n", err);
+      return 2;
+    }
+    s->have_buses = 1;
+  }
+  return 0;
+}
+
+/* Waits for the bus, stdin or LCM; publishes the held state while the
+ * robot is on its stand. */
+static void wait_and_serve(sim *s)
+{
+  struct pollfd pf[JM_MAX_BUSES + 2];
+  int who[JM_MAX_BUSES + 2], np = 0;
+  for (int b = 0; s->have_buses && b < s->cfg.map.nbus; b++) {
+    pf[np] = (struct pollfd){CANT_Fd(s->buses.bus[b]), POLLIN, 0};
+    who[np++] = b;
+  }
+  if (s->o->dry_run_input) {
+    pf[np] = (struct pollfd){STDIN_FILENO, POLLIN, 0};
+    who[np++] = -2;
+  }
+  pf[np] = (struct pollfd){lcm_get_fileno(s->lcm), POLLIN, 0};
+  who[np++] = -1;
+  poll(pf, (nfds_t)np, (int)(s->period * 1000) + 1);
+  for (int i = 0; i < np; i++) {
+    if (!(pf[i].revents & (POLLIN | POLLERR | POLLHUP)))
+      continue;
+    if (who[i] == -1)
+      lcm_handle(s->lcm);
+    else if (who[i] == -2)
+      read_stdin(s);
+    else
+      read_buses(s, who[i]);
+  }
+  const double now = mono();
+  if (s->steps == 0 && now >= s->next_hold) {
+    s->next_hold = now + s->period;
+    publish_state(s);
+  }
+}
+
+int main(int argc, char **argv)
+{
+  options o;
+  if (parse(argc, argv, &o) != 0)
+    return 2;
+  static sim s;
+  int rc = open_sim(&s, &o);
+  if (rc == 0) {
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+    while (!interrupted && SW_Time(s.world) < o.duration && !s.metrics.fallen)
+      wait_and_serve(&s);
+    printf("hexforce-sim: %s: %.3f s simulated in %ld periods (%ld without the daemon's answer to "
+           "the last state); daemon %s (%s), %ld status messages not RUNNING after RUNNING, %lld "
+           "overruns\n", o.scenario, SW_Time(s.world), s.steps, s.stepped_unanswered,
+           !s.daemon.have_status ? "silent" : s.daemon.state == 1 ? "RUNNING" : "not RUNNING",
+           s.daemon.reason, s.daemon.not_running_after, (long long)s.daemon.overruns);
+    SMT_Print(&s.metrics, stdout);
+    rc = s.metrics.fallen ? 1 : 0;
+  }
+  if (s.trace)
+    fclose(s.trace);
+  if (s.have_buses)
+    BUS_Close(&s.buses, stdout);
+  if (s.lcm)
+    lcm_destroy(s.lcm);
+  SW_Destroy(s.world);
+  return rc;
+}

@@ -1,0 +1,109 @@
+/*
+ * sim_planner.c: the gait and the body controller (see sim_planner.h).
+ */
+#include "sim_replay/sim_planner.h"
+
+#include <math.h>
+#include <string.h>
+
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift)
+{
+  PC_SetPaperDefaults(&p->gait);
+  p->warmup = 1.0;
+  p->mass = mass;
+  p->gravity = gravity;
+  p->lift = lift;
+  const double w = 2.0 * HF_PI * 2.0;     /* 2 Hz */
+  p->kp = mass * w * w;
+  p->kd = 2.0 * mass * w;
+  const double inertia = 2.0;            /* kg m^2: a stiffer attitude loop than the body's inertia (~0.5) alone */
+  p->kr = inertia * w * w;
+  p->kw = 2.0 * inertia * w;
+}
+
+/* The gait's state at gait time u, standing (the start pose) before 0. */
+static void gait_at(const spl_plan *p, const hf_robot *robot, double u, pc_state *st)
+{
+  pc_scenario sc = p->gait;
+  if (u < 0)
+    sc.stand = 1;
+  PC_State(&sc, robot, u < 0 ? 0 : u, st);
+}
+
+void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d)
+{
+  const double h = 1e-3, u = t - p->warmup;
+  pc_state a, b;
+  gait_at(p, robot, u, &d->gait);
+  gait_at(p, robot, u - h, &a);
+  gait_at(p, robot, u + h, &b);
+  /* the gait's world has its feet at z = 0: the simulator's foot centres
+   * are `lift` above the ground */
+  for (int k = 0; k < 3; k++) {
+    const double lift = k == 2 ? p->lift : 0.0;
+    d->pos[k] = d->gait.body[k] + lift;
+    d->vel[k] = u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h : (b.body[k] - a.body[k]) / (2 * h);
+    d->acc[k] = u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
+    for (int j = 0; j < HF_LEGS; j++)
+      d->gait.feet_world[j][k] += lift;
+  }
+  d->heading = d->gait.heading;
+  d->yaw_rate = (b.heading - a.heading) / (2 * h);
+}
+
+static void quat_to_matrix(const double q[4], double R[3][3])
+{
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  R[0][0] = 1 - 2 * (y * y + z * z); R[0][1] = 2 * (x * y - w * z);     R[0][2] = 2 * (x * z + w * y);
+  R[1][0] = 2 * (x * y + w * z);     R[1][1] = 1 - 2 * (x * x + z * z); R[1][2] = 2 * (y * z - w * x);
+  R[2][0] = 2 * (x * z - w * y);     R[2][1] = 2 * (y * z + w * x);     R[2][2] = 1 - 2 * (x * x + y * y);
+}
+
+/* e_R: the rotation vector from R to Rz(heading), small-angle form
+ * vee(Rd R^T - R Rd^T) / 2, world frame. */
+static void attitude_error(const double R[3][3], double heading, double e[3])
+{
+  const double c = cos(heading), s = sin(heading);
+  const double Rd[3][3] = {{c, -s, 0}, {s, c, 0}, {0, 0, 1}};
+  double E[3][3];   /* Rd R^T */
+  for (int i = 0; i < 3; i++)
+    for (int k = 0; k < 3; k++)
+      E[i][k] = Rd[i][0] * R[k][0] + Rd[i][1] * R[k][1] + Rd[i][2] * R[k][2];
+  e[0] = 0.5 * (E[2][1] - E[1][2]);
+  e[1] = 0.5 * (E[0][2] - E[2][0]);
+  e[2] = 0.5 * (E[1][0] - E[0][1]);
+}
+
+void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
+                   hexforce_body_state_t *msg, spl_desired *d)
+{
+  SPL_Desired(p, robot, s->t, d);
+  double R[3][3];
+  quat_to_matrix(s->quat, R);
+  double F[3], M[3], e[3];
+  attitude_error(R, d->heading, e);
+  const double w_des[3] = {0, 0, d->yaw_rate};
+  for (int k = 0; k < 3; k++) {
+    const double g = k == 2 ? -p->gravity : 0.0;
+    F[k] = p->mass * (d->acc[k] - g) + p->kp * (d->pos[k] - s->pos[k]) + p->kd * (d->vel[k] - s->vel[k]);
+    M[k] = p->kr * e[k] + p->kw * (w_des[k] - s->omega[k]);
+  }
+  memset(msg, 0, sizeof *msg);
+  msg->utime = (int64_t)llround(s->t * 1e6);
+  msg->seq = seq;
+  memcpy(msg->position, s->pos, sizeof msg->position);
+  memcpy(msg->orientation, s->quat, sizeof msg->orientation);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const hf_leg_mode mode = d->gait.problem.mode[j];
+    msg->mode[j] = (int8_t)mode;
+    /* a foot on the ground is where it is; a swing foot where the gait wants it */
+    for (int k = 0; k < 3; k++)
+      msg->feet[j][k] = mode == HF_MODE_SWING ? d->gait.feet_world[j][k] : s->feet[j][k];
+  }
+  msg->delta = d->gait.problem.delta;
+  /* the load on the body, in the body frame: -R^T [F; M] */
+  for (int i = 0; i < 3; i++) {
+    msg->load[i] = -(R[0][i] * F[0] + R[1][i] * F[1] + R[2][i] * F[2]);
+    msg->load[3 + i] = -(R[0][i] * M[0] + R[1][i] * M[1] + R[2][i] * M[2]);
+  }
+}

@@ -1,0 +1,57 @@
+/*
+ * sim_planner.h: what a robot runs above hexforced, played by the
+ * simulator: the gait (the paper's crawl, sim_replay/paper_crawl.h, or a
+ * six-leg stand) gives the leg modes, delta, the swing feet and the
+ * desired body pose; a body controller turns the simulated state into the
+ * load the feet must carry,
+ *
+ *   F_feet = m (a_des - g) + Kp (p_des - p) + Kd (v_des - v)     (world)
+ *   M_feet = Kr e_R + Kw (w_des - w)                             (world)
+ *
+ * (e_R the rotation from the body's attitude to the desired one, as a
+ * vector), published as the load on the body, -[F_feet; M_feet] in the body
+ * frame; the simulated pose is the state estimate, the stance feet where
+ * they are. Pure: no I/O.
+ */
+#ifndef HEXFORCE_SIM_REPLAY_SIM_PLANNER_H
+#define HEXFORCE_SIM_REPLAY_SIM_PLANNER_H
+
+#include "hexforce_body_state_t.h"
+#include "sim_replay/paper_crawl.h"
+
+typedef struct {
+  pc_scenario gait;        /* the crawl (gait.stand: a six-leg stand) */
+  double warmup;           /* s standing at the gait's start pose before it starts */
+  double mass;             /* kg, the whole robot */
+  double gravity;          /* m/s^2 */
+  double lift;             /* m: the feet's centres above the ground (the foot radius) */
+  double kp, kd;           /* N/m, N s/m: body position */
+  double kr, kw;           /* N m/rad, N m s/rad: body attitude */
+} spl_plan;
+
+/* What the simulator measures of the robot. */
+typedef struct {
+  double t;                /* s since the start */
+  double pos[3], quat[4];  /* body: world position, orientation (w, x, y, z) */
+  double vel[3], omega[3]; /* world */
+  double feet[HF_LEGS][3]; /* foot centres, world */
+} spl_measured;
+
+/* What the plan wants at t. */
+typedef struct {
+  double pos[3], vel[3], acc[3];   /* body, world */
+  double heading, yaw_rate;
+  pc_state gait;                   /* the gait's state (modes, delta, feet) */
+} spl_desired;
+
+/* Gains for a body of `mass` kg with a 2 Hz, critically damped response. */
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift);
+
+/* The desired state at t (the gait in its own time: t - warmup). */
+void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d);
+
+/* The body state to publish from the measured state (seq, utime set). */
+void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
+                   hexforce_body_state_t *msg, spl_desired *d);
+
+#endif

@@ -1,0 +1,57 @@
+/*
+ * sim_world.h: the robot in MuJoCo (libmujoco from the mujoco-core wheel,
+ * scripts/deps): the model of sim_model.h loaded, stepped with joint
+ * torques, and read back as the sensors a robot has (joints) and the ones
+ * only a simulation has (the true body pose, the feet, contact forces).
+ * World frame: z up, the ground plane through the origin.
+ */
+#ifndef HEXFORCE_SIM_REPLAY_SIM_WORLD_H
+#define HEXFORCE_SIM_REPLAY_SIM_WORLD_H
+
+#include <stddef.h>
+
+#include "control/robot.h"
+#include "sim_replay/sim_model.h"
+
+typedef struct sim_world sim_world;
+
+/* Builds the model of `robot` under `p`. Returns it, or NULL with the
+ * reason (MuJoCo's) in err. */
+sim_world *SW_Create(const hf_robot *robot, const smd_params *p, char *err, size_t err_len);
+void SW_Destroy(sim_world *w);
+
+/* Places the body at `pos` (world, m) with yaw `heading`, at rest, and the
+ * joints at q (rad, [leg][joint]). */
+void SW_Place(sim_world *w, const double pos[3], double heading, const double q[HF_LEGS][HF_JOINTS]);
+
+/* One MuJoCo step with joint torques tau ([leg][joint], N m) held. */
+void SW_Step(sim_world *w, const double tau[HF_LEGS][HF_JOINTS]);
+
+double SW_Time(const sim_world *w);
+double SW_Timestep(const sim_world *w);
+
+/* The joints: angle (rad) and velocity (rad/s). */
+void SW_Joints(const sim_world *w, double q[HF_LEGS][HF_JOINTS], double qd[HF_LEGS][HF_JOINTS]);
+
+/* The body: position (world, m), orientation (w, x, y, z; body to world),
+ * linear velocity (world, m/s) and angular velocity (world, rad/s). */
+void SW_Body(const sim_world *w, double pos[3], double quat[4], double vel[3], double omega[3]);
+
+/* Each foot's centre (world, m) and the force the ground exerts on it
+ * (world, N; 0 when it does not touch). */
+void SW_Feet(const sim_world *w, double feet[HF_LEGS][3], double force[HF_LEGS][3]);
+
+/* Each foot's velocity at its lowest point (world, m/s): the centre's
+ * velocity plus the foot's rotation about it. A sphere that rolls without
+ * sliding has 0 there; its centre moves r dtheta all the same. */
+void SW_FootSlip(const sim_world *w, double slip[HF_LEGS][3]);
+
+/* 1 if any geom but a foot touches the ground (the body or a limb: a
+ * fall), naming the part and where in `what`. */
+int SW_BodyTouches(const sim_world *w, char *what, size_t len);
+
+/* A force (world, N) on the body's origin for the next steps (a push);
+ * zero to end it. */
+void SW_Push(sim_world *w, const double force[3]);
+
+#endif

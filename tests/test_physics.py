@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""The closed loop in physics: the paper's hexapod (config/paper-hexapod-ak80.yaml)
+in MuJoCo (hexforce-sim) under hexforced's torques, judged by what the robot
+does (docs/physics.md).
+
+  test_physics.py BUILD_DIR SOURCE_DIR vcan|dry-run
+
+vcan: hexforced on six vcan interfaces and hexforce-sim answering as the 18
+drives (natively where the kernel has vcan, else in tests/vm: label physics).
+dry-run: hexforced --dry-run piped into hexforce-sim (no SocketCAN, no
+replies: the native loop of the fast suite).
+
+Runs and targets (issue 13; a threshold from the issue's spec, never from
+the run): stand (height error <= 2 mm, roll/pitch <= 0.5 deg, no fall),
+crawl (>= 3 gait cycles: height <= 10 mm, roll/pitch <= 2 deg, slip <= 2 mm
+per stance, force fidelity RMS <= 5 N, the planned distance travelled,
+no fall), and a negative control: the stand with every drive applying 0.7 x
+its torque (a wrong torque constant) must fail the stand's height target.
+The daemon must stay RUNNING from its auto_enable to the end."""
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+build, src, transport = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2]), sys.argv[3]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import lcm_netns  # noqa: E402
+
+lcm_netns.enter(build, with_lcm=False)   # daemon and simulator speak LCM; this script does not
+in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
+if transport == "vcan":
+    if shutil.which("modprobe"):
+        subprocess.run(["modprobe", "vcan"], capture_output=True)
+    for n in ["can%d" % i for i in range(6)]:
+        subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
+        subprocess.run(["ip", "link", "set", n, "up"], check=True)
+
+passes, failures = [], []
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+def config(tmp):
+    path = os.path.join(tmp, "sim.yaml")
+    text = open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read()
+    # behaviour, not timing: a stalled guest (or a loaded machine) must not
+    # make the input stale; the physics is clocked by the bus either way
+    text += ("\ndaemon:\n  rate_hz: 500\n  auto_enable: true\n  sched_priority: 0\n"
+             "  lock_memory: false\n  input_timeout_ms: 400\n  motor_timeout_ms: 400\n")
+    open(path, "w").write(text)
+    return path
+
+
+def metrics(out):
+    m = {}
+    for line in out.splitlines():
+        p = line.split()
+        if len(p) >= 3 and p[0] == "metric":
+            m[p[1]] = float(p[2])
+    return m
+
+
+def run(tmp, name, cfg, sim_args, seconds):
+    """hexforced and hexforce-sim for `seconds` simulated: (sim rc, stdout, daemon log)."""
+    log = open(os.path.join(tmp, name + ".daemon.log"), "w")
+    sim = [os.path.join(build, "hexforce-sim"), "--config", cfg, "--duration", str(seconds)] + sim_args
+    budget = 60 + seconds * (60 if in_vm else 4)   # wall seconds: the guest runs MuJoCo 300x slower
+    if transport == "dry-run":
+        d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run"],
+                             stdout=subprocess.PIPE, stderr=log)
+        r = subprocess.run(sim + ["--dry-run-input"], stdin=d.stdout, capture_output=True, text=True,
+                           timeout=budget)
+    else:
+        d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=log)
+        end = time.time() + 30
+        while time.time() < end and d.poll() is None and \
+                not re.search(r"hexforced [^:]+: \d+ bus\(es\)", open(log.name).read()):
+            time.sleep(0.05)
+        r = subprocess.run(sim, capture_output=True, text=True, timeout=budget)
+    d.send_signal(signal.SIGTERM)
+    d.wait(timeout=20)
+    log.close()
+    daemon_log = open(log.name).read()
+    print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
+    if r.returncode not in (0, 1):
+        print(r.stderr)
+    return r.returncode, r.stdout, daemon_log
+
+
+def daemon_ran(name, out, log):
+    m = re.search(r"daemon (\S+) \(([^)]*)\), (\d+) status messages not RUNNING after RUNNING", out)
+    check(m is not None and m.group(1) == "RUNNING" and m.group(3) == "0",
+          "%s: the daemon RUNNING from auto_enable to the end (%s)" % (name, m.group(0) if m else out[-200:]))
+    safe = [l for l in log.splitlines() if "-> SAFE" in l]
+    check(not safe, "%s: no SAFE transition in the daemon's log (%s)" % (name, safe[:2]))
+
+
+def main():
+    tmp = os.path.join(build, "physics-" + transport)
+    shutil.rmtree(tmp, ignore_errors=True)
+    os.makedirs(tmp)
+    cfg = config(tmp)
+
+    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 6)
+    m = metrics(out)
+    check(rc == 0 and m.get("fallen") == 0, "stand: no fall")
+    check(m.get("height_error_max", 1e9) <= 2.0, "stand: height error %.3f mm <= 2 mm" % m.get("height_error_max", -1))
+    check(m.get("tilt_max", 1e9) <= 0.5, "stand: roll/pitch %.3f deg <= 0.5 deg" % m.get("tilt_max", -1))
+    daemon_ran("stand", out, log)
+
+    cycles = 3
+    seconds = 1.0 + cycles * 22 * 0.2 + 0.2   # 1 s standing, then 3 gait cycles of 22 tp
+    rc, out, log = run(tmp, "crawl", cfg, ["--scenario", "crawl", "--settle", "1"], seconds)
+    m = metrics(out)
+    planned = 0.04 * (seconds - 1.0)   # the paper's crawl at 0.04 m/s
+    check(rc == 0 and m.get("fallen") == 0, "crawl: no fall over %d gait cycles" % cycles)
+    check(abs(m.get("distance", 0) - planned) <= 0.05 * planned,
+          "crawl: %.3f m travelled, planned %.3f m (within 5 %%)" % (m.get("distance", -1), planned))
+    check(m.get("height_error_max", 1e9) <= 10.0, "crawl: height error %.3f mm <= 10 mm" % m.get("height_error_max", -1))
+    check(m.get("tilt_max", 1e9) <= 2.0, "crawl: roll/pitch %.3f deg <= 2 deg" % m.get("tilt_max", -1))
+    check(m.get("slip_max", 1e9) <= 2.0, "crawl: slip %.3f mm <= 2 mm per stance" % m.get("slip_max", -1))
+    check(m.get("force_error_rms", 1e9) <= 5.0,
+          "crawl: force fidelity RMS %.3f N <= 5 N (measured contact force against the commanded)"
+          % m.get("force_error_rms", -1))
+    check(m.get("tau_ratio_max", 1e9) <= 1.0, "crawl: |tau| / tau_max %.3f <= 1" % m.get("tau_ratio_max", -1))
+    daemon_ran("crawl", out, log)
+
+    # negative control: the same stand with mis-scaled drives must fail its target
+    rc, out, log = run(tmp, "stand-weak-drives", cfg, ["--scenario", "stand", "--settle", "1",
+                                                        "--drive-scale", "0.7"], 4)
+    m = metrics(out)
+    check(m.get("height_error_max", 0) > 2.0,
+          "negative control: drives at 0.7 x torque sag %.3f mm, over the 2 mm target: the check rejects it"
+          % m.get("height_error_max", -1))
+
+    print("%d checks passed, %d failed" % (len(passes), len(failures)))
+    for f in failures:
+        print("FAIL " + f)
+    sys.exit(1 if failures else 0)
+
+
+main()
