@@ -190,6 +190,8 @@ typedef struct {
   bus_set buses;
   int have_buses;
   lcm_t *lcm;
+  hexforce_force_distribution_t_subscription_t *forces_sub;
+  hexforce_status_t_subscription_t *status_sub;
   daemon_view daemon;
   spl_plan plan;
   smt_metrics metrics;
@@ -419,8 +421,8 @@ static int open_sim(sim *s, const options *o)
     fprintf(stderr, "hexforce-sim: LCM: cannot open '%s'\n", o->lcm_url);
     return 2;
   }
-  hexforce_force_distribution_t_subscribe(s->lcm, "HEXFORCE_FORCES", on_forces, &s->daemon);
-  hexforce_status_t_subscribe(s->lcm, "HEXFORCE_STATUS", on_status, &s->daemon);
+  s->forces_sub = hexforce_force_distribution_t_subscribe(s->lcm, "HEXFORCE_FORCES", on_forces, &s->daemon);
+  s->status_sub = hexforce_status_t_subscribe(s->lcm, "HEXFORCE_STATUS", on_status, &s->daemon);
   if (!o->dry_run_input) {
     if (BUS_Open(&s->buses, &s->cfg.map, err, sizeof err) != 0) {
       fprintf(stderr, "hexforce-sim: %s\n", err);
@@ -490,6 +492,10 @@ int main(int argc, char **argv)
     fclose(s.trace);
   if (s.have_buses)
     BUS_Close(&s.buses, stdout);
+  if (s.forces_sub)
+    hexforce_force_distribution_t_unsubscribe(s.lcm, s.forces_sub);
+  if (s.status_sub)
+    hexforce_status_t_unsubscribe(s.lcm, s.status_sub);
   if (s.lcm)
     lcm_destroy(s.lcm);
   SW_Destroy(s.world);

@@ -124,6 +124,12 @@ def bus_kinds(bus):
     return [(k, d) for _, k, d in out]
 
 
+def failed_lines(out):
+    """The verifier's first FAIL lines, to name what failed."""
+    lines = [l.strip() for l in out.splitlines() if l.strip().startswith("FAIL")][:3]
+    return (": " + "; ".join(lines)) if lines else ""
+
+
 def golden(out, key):
     m = re.search(r"^golden: %s (\S+)$" % key, out, re.M)
     return float(m.group(1)) if m else None
@@ -147,9 +153,9 @@ def main():
             print("-- crawl: one gait cycle")
             rc, out, log, bus = run(tmp, "crawl", ["--scenario", os.path.join(scen, "paper-crawl.yaml")], cycles="1")
             check(rc == 0 and "verify: all checks passed" in out,
-                  "crawl: every check passed (%s checks, equilibrium error %s N)"
+                  "crawl: every check passed (%s checks, equilibrium error %s N)%s"
                   % (re.search(r"checks\s+(.*)", out).group(1) if "checks" in out else "?",
-                     golden(out, "max_force_err")))
+                     golden(out, "max_force_err"), failed_lines(out)))
             check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen")
         if want("stand"):
             print("-- stand: six legs, the exact QP")

@@ -107,7 +107,7 @@ def main():
     os.makedirs(tmp)
     cfg = config(tmp)
 
-    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 6)
+    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 4)
     m = metrics(out)
     check(rc == 0 and m.get("fallen") == 0, "stand: no fall")
     check(m.get("height_error_max", 1e9) <= 2.0, "stand: height error %.3f mm <= 2 mm" % m.get("height_error_max", -1))
@@ -133,7 +133,7 @@ def main():
 
     # negative control: the same stand with mis-scaled drives must fail its target
     rc, out, log = run(tmp, "stand-weak-drives", cfg, ["--scenario", "stand", "--settle", "1",
-                                                        "--drive-scale", "0.7"], 4)
+                                                        "--drive-scale", "0.7"], 2.5)
     m = metrics(out)
     check(m.get("height_error_max", 0) > 2.0,
           "negative control: drives at 0.7 x torque sag %.3f mm, over the 2 mm target: the check rejects it"
