@@ -51,7 +51,7 @@
 
 typedef struct {
   const char *config, *lcm_url, *scenario, *trace_csv;
-  double duration, rate, settle, push_at, push_force, slope;
+  double duration, rate, settle, push_at, push_force, slope, slope_heading;
   double drive_scale;          /* a defect to inject: every drive applies this x its torque */
   int dry_run_input;
 } options;
@@ -75,6 +75,7 @@ static void usage(FILE *f)
   fprintf(f,
     "usage: hexforce-sim --config ROBOT.yaml [--scenario stand|crawl] [--duration S]\n"
     "         [--lcm-url URL] [--rate HZ] [--settle S] [--push-at T:N] [--slope DEG]\n"
+    "         [--slope-heading DEG] [--drive-scale K] [--trace-csv FILE]\n"
     "         [--dry-run-input]\n"
     "  --scenario NAME   stand (six legs, the start pose) or crawl (the paper's crawl\n"
     "                    after 1 s standing) (stand)\n"
@@ -82,7 +83,8 @@ static void usage(FILE *f)
     "  --rate HZ         the daemon's loop rate (its daemon.rate_hz)\n"
     "  --settle S        metrics judged from this simulated time on (1)\n"
     "  --push-at T:N     a lateral push of N newtons on the body for 0.2 s at T\n"
-    "  --slope DEG       the ground tilted DEG degrees, rising along x\n"
+    "  --slope DEG       the ground tilted DEG degrees, rising along x ...\n"
+    "  --slope-heading DEG  ... or along this world direction (90: along y)\n"
     "  --dry-run-input   read hexforced --dry-run's frames on stdin instead of vcan\n"
     "  --drive-scale K   a defect for negative controls: every drive applies K x the torque\n"
     "                    it was told (a wrong torque constant) (1)\n"
@@ -111,6 +113,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--rate")) o->rate = atof(v);
     else if (ARG("--settle")) o->settle = atof(v);
     else if (ARG("--slope")) o->slope = atof(v) * HF_PI / 180.0;
+    else if (ARG("--slope-heading")) o->slope_heading = atof(v) * HF_PI / 180.0;
     else if (ARG("--drive-scale")) o->drive_scale = atof(v);
     else if (ARG("--push-at")) {
       if (sscanf(v, "%lf:%lf", &o->push_at, &o->push_force) != 2) {
@@ -211,10 +214,19 @@ static void place(sim *s)
 {
   spl_desired d;
   SPL_Desired(&s->plan, &s->cfg.robot, 0.0, &d);
+  /* the feet where the plan puts them on the ground, in the body frame */
+  double feet[HF_LEGS][3];
+  const double c = cos(d.heading), sn = sin(d.heading);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double dx = d.gait.feet_world[j][0] - d.pos[0], dy = d.gait.feet_world[j][1] - d.pos[1];
+    feet[j][0] = c * dx + sn * dy;
+    feet[j][1] = -sn * dx + c * dy;
+    feet[j][2] = d.gait.feet_world[j][2] - d.pos[2];
+  }
   double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
   kin_status ks[HF_LEGS];
   int bad[HF_LEGS];
-  KIN_InverseAll(&s->cfg.robot, (const double(*)[3])d.gait.problem.feet, q, jac, ks, bad);
+  KIN_InverseAll(&s->cfg.robot, (const double(*)[3])feet, q, jac, ks, bad);
   SW_Place(s->world, d.pos, d.heading, (const double(*)[HF_JOINTS])q);
   double qd[HF_LEGS][HF_JOINTS] = {{0}};
   for (int m = 0; m < JM_MOTORS; m++)
@@ -389,6 +401,7 @@ static int open_sim(sim *s, const options *o)
   smd_params mp;
   SMD_Defaults(&s->cfg.robot, &mp);
   mp.slope = o->slope;
+  mp.slope_heading = o->slope_heading;
   s->world = SW_Create(&s->cfg.robot, &mp, err, sizeof err);
   if (!s->world) {
     fprintf(stderr, "hexforce-sim: %s\n", err);
@@ -398,8 +411,10 @@ static int open_sim(sim *s, const options *o)
     fprintf(stderr, "hexforce-sim: a joint's protocol has no drive emulation\n");
     return 2;
   }
-  SPL_Defaults(&s->plan, mp.total_mass, s->cfg.robot.gravity, mp.foot_radius);
+  SPL_Defaults(&s->plan, mp.total_mass, s->cfg.robot.gravity, mp.foot_radius, s->cfg.robot.mu);
   s->plan.gait.stand = !strcmp(o->scenario, "stand");
+  s->plan.slope = o->slope;
+  s->plan.slope_heading = o->slope_heading;
   s->period = 1.0 / (o->rate > 0 ? o->rate : s->cfg.daemon.rate_hz);
   s->substeps = (int)ceil(s->period / SW_Timestep(s->world) - 1e-9);
   SMT_Init(&s->metrics, o->settle);

@@ -6,8 +6,12 @@
 #include <math.h>
 #include <string.h>
 
-void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift)
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu)
 {
+  p->mu = mu;
+  p->friction_use = 0.35;
+  p->slope = 0.0;
+  p->slope_heading = 0.0;
   PC_SetPaperDefaults(&p->gait);
   p->warmup = 1.0;
   p->mass = mass;
@@ -19,6 +23,18 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift)
   const double inertia = 2.0;            /* kg m^2: a stiffer attitude loop than the body's inertia (~0.5) alone */
   p->kr = inertia * w * w;
   p->kw = 2.0 * inertia * w;
+}
+
+double SPL_Ground(const spl_plan *p, double x, double y)
+{
+  return tan(p->slope) * (x * cos(p->slope_heading) + y * sin(p->slope_heading));
+}
+
+void SPL_Normal(const spl_plan *p, double n[3])
+{
+  n[0] = -sin(p->slope) * cos(p->slope_heading);
+  n[1] = -sin(p->slope) * sin(p->slope_heading);
+  n[2] = cos(p->slope);
 }
 
 /* The gait's state at gait time u, standing (the start pose) before 0. */
@@ -39,13 +55,15 @@ void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired
   gait_at(p, robot, u + h, &b);
   /* the gait's world has its feet at z = 0: the simulator's foot centres
    * are `lift` above the ground */
+  const double ground = SPL_Ground(p, d->gait.body[0], d->gait.body[1]);
   for (int k = 0; k < 3; k++) {
     const double lift = k == 2 ? p->lift : 0.0;
-    d->pos[k] = d->gait.body[k] + lift;
+    d->pos[k] = d->gait.body[k] + lift + (k == 2 ? ground : 0.0);
     d->vel[k] = u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h : (b.body[k] - a.body[k]) / (2 * h);
     d->acc[k] = u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
     for (int j = 0; j < HF_LEGS; j++)
-      d->gait.feet_world[j][k] += lift;
+      d->gait.feet_world[j][k] +=
+          lift + (k == 2 ? SPL_Ground(p, d->gait.feet_world[j][0], d->gait.feet_world[j][1]) : 0.0);
   }
   d->heading = d->gait.heading;
   d->yaw_rate = (b.heading - a.heading) / (2 * h);
@@ -88,6 +106,13 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
     F[k] = p->mass * (d->acc[k] - g) + p->kp * (d->pos[k] - s->pos[k]) + p->kd * (d->vel[k] - s->vel[k]);
     M[k] = p->kr * e[k] + p->kw * (w_des[k] - s->omega[k]);
   }
+  /* a push can ask more than friction gives: the feet would slide, and the
+   * daemon rightly finds no distribution; ask for what the ground can take */
+  const double h = hypot(F[0], F[1]), limit = p->friction_use * p->mu * fmax(F[2], 0.0);
+  if (h > limit && h > 0) {
+    F[0] *= limit / h;
+    F[1] *= limit / h;
+  }
   memset(msg, 0, sizeof *msg);
   msg->utime = (int64_t)llround(s->t * 1e6);
   msg->seq = seq;
@@ -101,6 +126,10 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
       msg->feet[j][k] = mode == HF_MODE_SWING ? d->gait.feet_world[j][k] : s->feet[j][k];
   }
   msg->delta = d->gait.problem.delta;
+  double n[3];
+  SPL_Normal(p, n);
+  for (int j = 0; j < HF_LEGS; j++)
+    memcpy(msg->normals[j], n, sizeof n);   /* friction about the ground's normal */
   /* the load on the body, in the body frame: -R^T [F; M] */
   for (int i = 0; i < 3; i++) {
     msg->load[i] = -(R[0][i] * F[0] + R[1][i] * F[1] + R[2][i] * F[2]);

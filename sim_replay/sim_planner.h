@@ -27,6 +27,12 @@ typedef struct {
   double lift;             /* m: the feet's centres above the ground (the foot radius) */
   double kp, kd;           /* N/m, N s/m: body position */
   double kr, kw;           /* N m/rad, N m s/rad: body attitude */
+  double mu;               /* the ground's friction: the horizontal force asked of the
+                            * feet stays within friction_use x mu x the vertical one */
+  double slope;            /* rad: the ground's tilt (0 level) ... */
+  double slope_heading;    /* ... rising along this world direction (rad) */
+  double friction_use;     /* (0.35: the QP's 4-facet pyramid is mu / sqrt 2 wide, and a
+                            * tripod's feet share the load unevenly) */
 } spl_plan;
 
 /* What the simulator measures of the robot. */
@@ -44,10 +50,16 @@ typedef struct {
   pc_state gait;                   /* the gait's state (modes, delta, feet) */
 } spl_desired;
 
-/* Gains for a body of `mass` kg with a 2 Hz, critically damped response. */
-void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift);
+/* Gains for a body of `mass` kg with a 2 Hz, critically damped response;
+ * friction `mu`. */
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu);
 
-/* The desired state at t (the gait in its own time: t - warmup). */
+/* The ground's height at world (x, y), and its normal. */
+double SPL_Ground(const spl_plan *p, double x, double y);
+void SPL_Normal(const spl_plan *p, double n[3]);
+
+/* The desired state at t (the gait in its own time: t - warmup), the feet
+ * on the ground and the body level at its height above the ground under it. */
 void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d);
 
 /* The body state to publish from the measured state (seq, utime set). */

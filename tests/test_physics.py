@@ -12,11 +12,17 @@ replies: the native loop of the fast suite).
 
 Runs and targets (issue 13; a threshold from the issue's spec, never from
 the run): stand (height error <= 2 mm, roll/pitch <= 0.5 deg, no fall),
+push (60 N lateral for 0.2 s while standing: within 5 mm and 1 deg of the
+plan 1 s after it, no fall; the push while crawling is not met yet),
 crawl (>= 3 gait cycles: height <= 10 mm, roll/pitch <= 2 deg, slip <= 2 mm
 per stance, force fidelity RMS <= 5 N, the planned distance travelled,
 no fall), and a negative control: the stand with every drive applying 0.7 x
 its torque (a wrong torque constant) must fail the stand's height target.
-The daemon must stay RUNNING from its auto_enable to the end."""
+slope (10 s standing on 10 deg, across and along it, mu 0.5: slip <= 1 mm).
+The daemon must stay RUNNING from its auto_enable to the end. The vcan run
+judges the bus path with the stand, the crawl and the negative control; in
+the VM, where MuJoCo runs ~300x slower, with one gait cycle (the suite's
+time budget); the pipe judges 3 cycles, the push and the slopes."""
 import os
 import re
 import shutil
@@ -107,14 +113,15 @@ def main():
     os.makedirs(tmp)
     cfg = config(tmp)
 
-    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 4)
+    vm_short = transport == "vcan" and in_vm   # MuJoCo under TCG: ~14 s of wall a simulated s
+    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 3 if vm_short else 4)
     m = metrics(out)
     check(rc == 0 and m.get("fallen") == 0, "stand: no fall")
     check(m.get("height_error_max", 1e9) <= 2.0, "stand: height error %.3f mm <= 2 mm" % m.get("height_error_max", -1))
     check(m.get("tilt_max", 1e9) <= 0.5, "stand: roll/pitch %.3f deg <= 0.5 deg" % m.get("tilt_max", -1))
     daemon_ran("stand", out, log)
 
-    cycles = 3
+    cycles = 1 if vm_short else 3
     seconds = 1.0 + cycles * 22 * 0.2 + 0.2   # 1 s standing, then 3 gait cycles of 22 tp
     rc, out, log = run(tmp, "crawl", cfg, ["--scenario", "crawl", "--settle", "1"], seconds)
     m = metrics(out)
@@ -131,9 +138,36 @@ def main():
     check(m.get("tau_ratio_max", 1e9) <= 1.0, "crawl: |tau| / tau_max %.3f <= 1" % m.get("tau_ratio_max", -1))
     daemon_ran("crawl", out, log)
 
+    # push: 60 N lateral for 0.2 s while standing; back within 5 mm and 1 deg
+    # of the plan 1 s after it ends, no fall. (While crawling the target is
+    # not met: a tripod has no distribution within friction and the knees'
+    # 18 N m under that push, the daemon goes SAFE and the robot falls;
+    # docs/physics.md. Not judged here until it is.)
+    pushes = (("push-stand", "stand", 2.0, 4.5),) if transport == "dry-run" else ()
+    for name, scenario, at, seconds in pushes:
+        rc, out, log = run(tmp, name, cfg, ["--scenario", scenario, "--push-at", "%g:60" % at,
+                                            "--settle", "%g" % (at + 1.2)], seconds)
+        m = metrics(out)
+        check(rc == 0 and m.get("fallen") == 0, "%s: no fall under a 60 N push at %g s" % (name, at))
+        back = max(m.get("path_error_max", 1e9), m.get("height_error_max", 1e9))
+        check(back <= 5.0, "%s: within %.3f mm of the plan 1 s after the push (<= 5 mm)" % (name, back))
+        check(m.get("tilt_max", 1e9) <= 1.0, "%s: roll/pitch %.3f deg 1 s after it (<= 1 deg)"
+              % (name, m.get("tilt_max", -1)))
+        daemon_ran(name, out, log)
+
+    # slope: standing 10 s on 10 deg, across and along it, mu 0.5: slip <= 1 mm
+    slopes = (("slope-along", "0"), ("slope-across", "90")) if transport == "dry-run" else ()
+    for name, heading in slopes:
+        rc, out, log = run(tmp, name, cfg, ["--scenario", "stand", "--slope", "10",
+                                            "--slope-heading", heading, "--settle", "1"], 10)
+        m = metrics(out)
+        check(rc == 0 and m.get("fallen") == 0, "%s: no fall on a 10 deg slope" % name)
+        check(m.get("slip_max", 1e9) <= 1.0, "%s: slip %.3f mm over 10 s (<= 1 mm)" % (name, m.get("slip_max", -1)))
+        daemon_ran(name, out, log)
+
     # negative control: the same stand with mis-scaled drives must fail its target
     rc, out, log = run(tmp, "stand-weak-drives", cfg, ["--scenario", "stand", "--settle", "1",
-                                                        "--drive-scale", "0.7"], 2.5)
+                                                        "--drive-scale", "0.7"], 2 if vm_short else 2.5)
     m = metrics(out)
     check(m.get("height_error_max", 0) > 2.0,
           "negative control: drives at 0.7 x torque sag %.3f mm, over the 2 mm target: the check rejects it"
