@@ -394,10 +394,22 @@ static int open_sim(sim *s, const options *o)
   memset(s, 0, sizeof *s);
   s->o = o;
   s->daemon.forces_seq = -1;
-  if (RCFG_LoadConfig(o->config, &s->cfg, err, sizeof err) != 0 || !s->cfg.have_joint_map) {
-    fprintf(stderr, "hexforce-sim: %s\n", s->cfg.have_joint_map ? err : "the config has no joints:");
+  if (RCFG_LoadConfig(o->config, &s->cfg, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforce-sim: %s\n", err);
     return 2;
   }
+  if (!s->cfg.have_joint_map) {
+    fprintf(stderr, "hexforce-sim: %s: joints: missing: the drives are the joint map's\n", o->config);
+    return 2;
+  }
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (s->cfg.map.motors[m].driver->torque_only) {
+      /* its bring-up, heartbeats and SYNC-clocked PDOs are not emulated with
+       * physics yet (docs/physics.md) */
+      fprintf(stderr, "hexforce-sim: %s: joint %d.%d is a %s drive: physics runs MIT-mode drives only "
+              "so far\n", o->config, m / 3 + 1, m % 3 + 1, s->cfg.map.motors[m].driver->name);
+      return 2;
+    }
   smd_params mp;
   SMD_Defaults(&s->cfg.robot, &mp);
   mp.slope = o->slope;
@@ -501,6 +513,7 @@ int main(int argc, char **argv)
            !s.daemon.have_status ? "silent" : s.daemon.state == 1 ? "RUNNING" : "not RUNNING",
            s.daemon.reason, s.daemon.not_running_after, (long long)s.daemon.overruns);
     SMT_Print(&s.metrics, stdout);
+    printf("metric simulated %.3f s\n", SW_Time(s.world));
     rc = s.metrics.fallen ? 1 : 0;
   }
   if (s.trace)

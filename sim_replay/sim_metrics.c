@@ -109,6 +109,9 @@ void SMT_Sample(smt_metrics *m, const hf_robot *robot, const spl_measured *s, co
     m->fall_t = s->t;
   }
   const int judged = s->t >= m->from;
+  m->displaced_max = fmax(m->displaced_max, sqrt((s->pos[0] - d->pos[0]) * (s->pos[0] - d->pos[0]) +
+                                                 (s->pos[1] - d->pos[1]) * (s->pos[1] - d->pos[1]) +
+                                                 (s->pos[2] - d->pos[2]) * (s->pos[2] - d->pos[2])));
   track_slip(m, s, d, contact, slip, dt, judged);
   if (!judged)
     return;
@@ -145,4 +148,6 @@ void SMT_Print(const smt_metrics *m, FILE *out)
   fprintf(out, "metric force_error_max %.3f N (leg %d at t = %.3f s)\n", m->force_max,
           m->force_leg + 1, m->force_t);
   fprintf(out, "metric tau_ratio_max %.3f\n", m->tau_ratio_max);
+  fprintf(out, "metric force_samples %ld stance foot periods\n", m->force_samples);
+  fprintf(out, "metric displaced_max %.3f mm (the whole run)\n", m->displaced_max * 1e3);
 }

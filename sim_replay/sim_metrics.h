@@ -35,6 +35,8 @@ typedef struct {
   int force_leg;
   double force_t;
   double tau_ratio_max;            /* max |tau| / tau_max */
+  double displaced_max;            /* m: the body's largest distance from the plan over the
+                                    * whole run, settling included (a push must show here) */
   /* per leg: on the ground this stance, and how far its lowest point slid */
   int in_stance[HF_LEGS];
   double slid[HF_LEGS][2];

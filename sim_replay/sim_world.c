@@ -48,11 +48,21 @@ sim_world *SW_Create(const hf_robot *robot, const smd_params *p, char *err, size
   w->d = mj_makeData(m);
   w->torso = mj_name2id(m, mjOBJ_BODY, "torso");
   w->ground = mj_name2id(m, mjOBJ_GEOM, "ground");
+  if (!w->d || w->torso < 0 || w->ground < 0) {
+    snprintf(err, err_len, "MuJoCo: %s", w->d ? "the model lacks its torso or ground" : "out of memory");
+    SW_Destroy(w);
+    return NULL;
+  }
   for (int j = 0; j < HF_LEGS; j++) {
     char name[16];
     for (int i = 0; i < HF_JOINTS; i++) {
       snprintf(name, sizeof name, "q%d%d", j + 1, i + 1);
       const int id = mj_name2id(m, mjOBJ_JOINT, name);
+      if (id < 0) {
+        snprintf(err, err_len, "MuJoCo: the model lacks joint %s", name);
+        SW_Destroy(w);
+        return NULL;
+      }
       w->qpos[j][i] = m->jnt_qposadr[id];
       w->dof[j][i] = m->jnt_dofadr[id];
     }
@@ -66,7 +76,8 @@ void SW_Destroy(sim_world *w)
 {
   if (!w)
     return;
-  mj_deleteData(w->d);
+  if (w->d)
+    mj_deleteData(w->d);
   mj_deleteModel(w->m);
   free(w);
 }

@@ -50,7 +50,7 @@ void SW_FootSlip(const sim_world *w, double slip[HF_LEGS][3]);
  * fall), naming the part and where in `what`. */
 int SW_BodyTouches(const sim_world *w, char *what, size_t len);
 
-/* A force (world, N) on the body's origin for the next steps (a push);
+/* A force (world, N) on the body at its centre of mass for the next steps (a push);
  * zero to end it. */
 void SW_Push(sim_world *w, const double force[3]);
 

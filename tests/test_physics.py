@@ -90,12 +90,20 @@ def run(tmp, name, cfg, sim_args, seconds):
             time.sleep(0.05)
         r = subprocess.run(sim, capture_output=True, text=True, timeout=budget)
     d.send_signal(signal.SIGTERM)
-    d.wait(timeout=20)
+    daemon_rc = d.wait(timeout=20)
     log.close()
     daemon_log = open(log.name).read()
     print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
     if r.returncode not in (0, 1):
         print(r.stderr)
+    check(daemon_rc == 0, "%s: hexforced ran to the end and exits 0 on SIGTERM (%s)" % (name, daemon_rc))
+    # the whole run was simulated and judged (a daemon that died would end it early: stdin's end)
+    m = metrics(r.stdout)
+    settle = float(sim_args[sim_args.index("--settle") + 1]) if "--settle" in sim_args else 1.0
+    want = 0.9 * (seconds - settle) * 500
+    check(m.get("simulated", 0) >= seconds - 0.01 and m.get("samples", 0) >= want,
+          "%s: %.3f of %.3f s simulated, %d periods judged (>= %d)"
+          % (name, m.get("simulated", 0), seconds, m.get("samples", 0), want))
     return r.returncode, r.stdout, daemon_log
 
 
@@ -136,6 +144,9 @@ def main():
           "crawl: force fidelity RMS %.3f N <= 5 N (measured contact force against the commanded)"
           % m.get("force_error_rms", -1))
     check(m.get("tau_ratio_max", 1e9) <= 1.0, "crawl: |tau| / tau_max %.3f <= 1" % m.get("tau_ratio_max", -1))
+    check(m.get("force_samples", 0) >= 3 * 0.9 * (seconds - 1.0) * 500,
+          "crawl: force fidelity judged on %d stance foot periods (three feet or more a period)"
+          % m.get("force_samples", 0))
     daemon_ran("crawl", out, log)
 
     # push: 60 N lateral for 0.2 s while standing; back within 5 mm and 1 deg
@@ -149,6 +160,10 @@ def main():
                                             "--settle", "%g" % (at + 1.2)], seconds)
         m = metrics(out)
         check(rc == 0 and m.get("fallen") == 0, "%s: no fall under a 60 N push at %g s" % (name, at))
+        # the positive control: 60 N x 0.2 s = 12 N s on 25.5 kg is 0.47 m/s;
+        # against the 2 Hz body loop that moves it over a centimetre
+        check(m.get("displaced_max", 0) >= 5.0,
+              "%s: the push moved the body %.3f mm (>= 5 mm: it acted)" % (name, m.get("displaced_max", -1)))
         back = max(m.get("path_error_max", 1e9), m.get("height_error_max", 1e9))
         check(back <= 5.0, "%s: within %.3f mm of the plan 1 s after the push (<= 5 mm)" % (name, back))
         check(m.get("tilt_max", 1e9) <= 1.0, "%s: roll/pitch %.3f deg 1 s after it (<= 1 deg)"
@@ -169,6 +184,7 @@ def main():
     rc, out, log = run(tmp, "stand-weak-drives", cfg, ["--scenario", "stand", "--settle", "1",
                                                         "--drive-scale", "0.7"], 2 if vm_short else 2.5)
     m = metrics(out)
+    daemon_ran("stand-weak-drives", out, log)   # sagging, not SAFE: the drives are the defect
     check(m.get("height_error_max", 0) > 2.0,
           "negative control: drives at 0.7 x torque sag %.3f mm, over the 2 mm target: the check rejects it"
           % m.get("height_error_max", -1))
