@@ -11,6 +11,7 @@ void SMT_Init(smt_metrics *m, double from)
   memset(m, 0, sizeof *m);
   m->from = from;
   m->slip_leg = m->force_leg = -1;
+  m->margin_min = INFINITY;
 }
 
 static void body_matrix(const double q[4], double R[3][3])
@@ -125,9 +126,20 @@ void SMT_Sample(smt_metrics *m, const hf_robot *robot, const spl_measured *s, co
   m->yaw_max = fmax(m->yaw_max, fabs(yaw));
   m->path_max = fmax(m->path_max, hypot(s->pos[0] - d->pos[0], s->pos[1] - d->pos[1]));
   track_forces(m, s, d, contact, commanded);
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < HF_JOINTS; i++)
+  for (int j = 0; j < HF_LEGS; j++) {
+    for (int i = 0; i < HF_JOINTS; i++) {
       m->tau_ratio_max = fmax(m->tau_ratio_max, fabs(tau[j][i]) / robot->leg[j].tau_max[i]);
+      m->tau_peak = fmax(m->tau_peak, fabs(tau[j][i]));
+      m->tau_sq += tau[j][i] * tau[j][i] * dt;
+    }
+    /* the friction margin of the distribution the daemon chose (its
+     * commanded forces, body frame, about the body's z: level ground) */
+    if (commanded && d->gait.problem.mode[j] == HF_MODE_STANCE && commanded[j][2] > SMT_LOADED) {
+      const double *c = commanded[j];
+      m->margin_min = fmin(m->margin_min, robot->mu * c[2] - hypot(c[0], c[1]));
+    }
+  }
+  m->tau_time += dt;
 }
 
 void SMT_Print(const smt_metrics *m, FILE *out)
@@ -149,5 +161,10 @@ void SMT_Print(const smt_metrics *m, FILE *out)
           m->force_leg + 1, m->force_t);
   fprintf(out, "metric tau_ratio_max %.3f\n", m->tau_ratio_max);
   fprintf(out, "metric force_samples %ld stance foot periods\n", m->force_samples);
+  fprintf(out, "metric tau_peak %.3f N m\n", m->tau_peak);
+  fprintf(out, "metric tau_integral %.3f N^2 m^2 s (sum of tau^2 dt, 18 joints)\n", m->tau_sq);
+  fprintf(out, "metric tau_rms %.3f N m (over the 18 joints)\n",
+          m->tau_time > 0 ? sqrt(m->tau_sq / (m->tau_time * 18.0)) : 0.0);
+  fprintf(out, "metric friction_margin_min %.3f N\n", isfinite(m->margin_min) ? m->margin_min : 0.0);
   fprintf(out, "metric displaced_max %.3f mm (the whole run)\n", m->displaced_max * 1e3);
 }

@@ -35,6 +35,9 @@ typedef struct {
   int force_leg;
   double force_t;
   double tau_ratio_max;            /* max |tau| / tau_max */
+  double tau_peak, tau_sq;         /* N m: the largest |tau|; sum of tau^2 dt over the joints */
+  double tau_time;                 /* s judged */
+  double margin_min;               /* N: the smallest mu f_z - |f_xy| of a commanded stance force */
   double displaced_max;            /* m: the body's largest distance from the plan over the
                                     * whole run, settling included (a push must show here) */
   /* per leg: on the ground this stance, and how far its lowest point slid */
