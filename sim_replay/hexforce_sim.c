@@ -275,10 +275,8 @@ static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, con
   const double pitch = asin(fmax(-1.0, fmin(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))));
   fprintf(f, "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f", me->t, me->pos[0], me->pos[1], me->pos[2],
           d->pos[0], d->pos[1], d->pos[2], roll * 180 / HF_PI, pitch * 180 / HF_PI);
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  const double R[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
-                          {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
-                          {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
+  double R[3][3];
+  SPL_QuatToMatrix(q, R);
   for (int j = 0; j < HF_LEGS; j++) {
     fprintf(f, ",%d,%.5f,%.5f,%.5f,%.2f,%.2f,%.2f", (int)d->gait.problem.mode[j], feet[j][0], feet[j][1],
             feet[j][2], contact[j][0], contact[j][1], contact[j][2]);

@@ -14,13 +14,6 @@ void SMT_Init(smt_metrics *m, double from)
   m->margin_min = INFINITY;
 }
 
-static void body_matrix(const double q[4], double R[3][3])
-{
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
-  R[0][0] = 1 - 2 * (y * y + z * z); R[0][1] = 2 * (x * y - w * z);     R[0][2] = 2 * (x * z + w * y);
-  R[1][0] = 2 * (x * y + w * z);     R[1][1] = 1 - 2 * (x * x + z * z); R[1][2] = 2 * (y * z - w * x);
-  R[2][0] = 2 * (x * z - w * y);     R[2][1] = 2 * (y * z + w * x);     R[2][2] = 1 - 2 * (x * x + y * y);
-}
 
 static double wrap(double a)
 {
@@ -34,7 +27,7 @@ static double wrap(double a)
 static void attitude(const double q[4], double heading, double *roll, double *pitch, double *yaw)
 {
   double R[3][3];
-  body_matrix(q, R);
+  SPL_QuatToMatrix(q, R);
   *pitch = asin(fmax(-1.0, fmin(1.0, -R[2][0])));
   *roll = atan2(R[2][1], R[2][2]);
   *yaw = wrap(atan2(R[1][0], R[0][0]) - heading);
@@ -76,7 +69,7 @@ static void track_forces(smt_metrics *m, const spl_measured *s, const spl_desire
   if (!commanded)
     return;
   double R[3][3];
-  body_matrix(s->quat, R);
+  SPL_QuatToMatrix(s->quat, R);
   for (int j = 0; j < HF_LEGS; j++) {
     if (d->gait.problem.mode[j] != HF_MODE_STANCE)
       continue;

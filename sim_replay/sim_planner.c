@@ -69,7 +69,7 @@ void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired
   d->yaw_rate = (b.heading - a.heading) / (2 * h);
 }
 
-static void quat_to_matrix(const double q[4], double R[3][3])
+void SPL_QuatToMatrix(const double q[4], double R[3][3])
 {
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   R[0][0] = 1 - 2 * (y * y + z * z); R[0][1] = 2 * (x * y - w * z);     R[0][2] = 2 * (x * z + w * y);
@@ -97,7 +97,7 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
 {
   SPL_Desired(p, robot, s->t, d);
   double R[3][3];
-  quat_to_matrix(s->quat, R);
+  SPL_QuatToMatrix(s->quat, R);
   double F[3], M[3], e[3];
   attitude_error(R, d->heading, e);
   const double w_des[3] = {0, 0, d->yaw_rate};

@@ -54,6 +54,9 @@ typedef struct {
  * friction `mu`. */
 void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu);
 
+/* The rotation matrix (body to world) of a unit quaternion (w, x, y, z). */
+void SPL_QuatToMatrix(const double q[4], double R[3][3]);
+
 /* The ground's height at world (x, y), and its normal. */
 double SPL_Ground(const spl_plan *p, double x, double y);
 void SPL_Normal(const spl_plan *p, double n[3]);
