@@ -236,6 +236,12 @@ static double clamp(double x, double lo, double hi)
   return x < lo ? lo : x > hi ? hi : x;
 }
 
+int DEMU_Applying(const demu *e, int m)
+{
+  return e->map->motors[m].driver->operating ? e->cia[m].statusword == CIA_SW_OPERATION_ENABLED
+                                             : e->mit_on[m];
+}
+
 double DEMU_JointTorque(const demu *e, int m, double q, double qd)
 {
   const jm_motor *jm = &e->map->motors[m];
@@ -243,10 +249,9 @@ double DEMU_JointTorque(const demu *e, int m, double q, double qd)
   motor_feedback motor;
   joint_to_motor(jm, &joint, &motor);
   double t = 0.0;
-  if (jm->driver->operating) {   /* CiA 402: the target torque, in operation enabled */
-    if (e->cia[m].statusword == CIA_SW_OPERATION_ENABLED)
-      t = e->cia[m].torque / 1000.0 * jm->motor.rated_torque;
-  } else if (e->mit_on[m]) {
+  if (DEMU_Applying(e, m) && jm->driver->operating) {   /* CiA 402: the target torque */
+    t = e->cia[m].torque / 1000.0 * jm->motor.rated_torque;
+  } else if (DEMU_Applying(e, m)) {
     const motor_setpoint *c = &e->command[m];
     const mit_ranges *r = &jm->motor.mit;
     t = clamp(c->kp * (c->q - motor.q) + c->kd * (c->qd - motor.qd) + c->tau, r->t_min, r->t_max);

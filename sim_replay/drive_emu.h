@@ -79,6 +79,9 @@ void DEMU_SetMeasured(demu *e, int m, double q, double qd, double tau);
  * gear ratio, offset). */
 double DEMU_JointTorque(const demu *e, int m, double q, double qd);
 
+/* Drive m applies torque: MIT in motor mode, CiA 402 in operation enabled. */
+int DEMU_Applying(const demu *e, int m);
+
 /* Every drive has been commanded since the last DEMU_ClearCommanded (a
  * complete set of setpoints: the lockstep clock). */
 int DEMU_AllCommanded(const demu *e);

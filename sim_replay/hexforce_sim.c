@@ -43,6 +43,7 @@
 #include "sim_replay/drive_emu.h"
 #include "sim_replay/sim_metrics.h"
 #include "sim_replay/sim_planner.h"
+#include "sim_replay/sim_scenario.h"
 #include "sim_replay/sim_world.h"
 
 #ifndef HEXFORCE_VERSION
@@ -50,9 +51,11 @@
 #endif
 
 typedef struct {
-  const char *config, *lcm_url, *scenario, *trace_csv;
-  double duration, rate, settle, push_at, push_force, slope, slope_heading;
+  const char *config, *lcm_url, *scenario_file, *trace_csv;
+  ssc_scenario scenario;       /* the file's, with the options over it */
+  double rate;
   double drive_scale;          /* a defect to inject: every drive applies this x its torque */
+  double ground_mu;            /* a defect to inject: the ground's friction (< 0: the config's) */
   int dry_run_input;
 } options;
 
@@ -73,54 +76,102 @@ static double mono(void)
 static void usage(FILE *f)
 {
   fprintf(f,
-    "usage: hexforce-sim --config ROBOT.yaml [--scenario stand|crawl] [--duration S]\n"
-    "         [--lcm-url URL] [--rate HZ] [--settle S] [--push-at T:N] [--slope DEG]\n"
-    "         [--slope-heading DEG] [--drive-scale K] [--trace-csv FILE]\n"
+    "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
+    "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
+    "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU]\n"
+    "         [--trace-csv FILE]\n"
     "         [--dry-run-input]\n"
-    "  --scenario NAME   stand (six legs, the start pose) or crawl (the paper's crawl\n"
-    "                    after 1 s standing) (stand)\n"
-    "  --duration S      simulated seconds (10)\n"
-    "  --rate HZ         the daemon's loop rate (its daemon.rate_hz)\n"
-    "  --settle S        metrics judged from this simulated time on (1)\n"
-    "  --push-at T:N     a lateral push of N newtons on the body for 0.2 s at T\n"
+    "  --scenario FILE   the gait, the ground, the pushes and the targets\n"
+    "                    (sim_replay/scenarios/sim-*.yaml; docs/physics.md)\n"
+    "  --duration S      simulated seconds (the scenario's)\n"
+    "  --settle S        metrics judged from this simulated time on (the scenario's)\n"
+    "  --push-at T:N     one more push: N newtons to the body's left for 0.2 s at T\n"
     "  --slope DEG       the ground tilted DEG degrees, rising along x ...\n"
     "  --slope-heading DEG  ... or along this world direction (90: along y)\n"
+    "  --rate HZ         the daemon's loop rate (its daemon.rate_hz)\n"
     "  --dry-run-input   read hexforced --dry-run's frames on stdin instead of vcan\n"
     "  --drive-scale K   a defect for negative controls: every drive applies K x the torque\n"
     "                    it was told (a wrong torque constant) (1)\n"
+    "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
+    "                    the configuration's mu\n"
     "  --trace-csv FILE  per period: t, body and plan, attitude, each foot's force and mode\n"
-    "  --version, --help\n");
+    "  --version, --help\n"
+    "Exit status: 0 every target of the scenario met; 1 the robot fell or a target was\n"
+    "missed (named on a \"target ... FAIL\" line); 2 usage or set-up error.\n");
+}
+
+/* A number option's value, or -1 with the reason. */
+static int number_arg(const char *opt, const char *v, double lo, double hi, double *out)
+{
+  char *end;
+  const double x = strtod(v, &end);
+  if (end == v || *end || !(x >= lo && x <= hi)) {
+    fprintf(stderr, "hexforce-sim: %s %s: expected a number in [%g, %g]\n", opt, v, lo, hi);
+    return -1;
+  }
+  *out = x;
+  return 0;
+}
+
+/* The options that change the scenario, after it is loaded. */
+typedef struct {
+  const char *duration, *settle, *slope, *slope_heading, *push_at;
+} overrides;
+
+static int apply_overrides(const overrides *ov, ssc_scenario *sc)
+{
+  double deg;
+  if (ov->duration && number_arg("--duration", ov->duration, 0.01, 3600, &sc->duration) != 0)
+    return -1;
+  if (ov->settle && number_arg("--settle", ov->settle, 0, 3600, &sc->settle) != 0)
+    return -1;
+  if (ov->slope) {
+    if (number_arg("--slope", ov->slope, 0, 45, &deg) != 0)
+      return -1;
+    sc->slope = deg * HF_PI / 180.0;
+  }
+  if (ov->slope_heading) {
+    if (number_arg("--slope-heading", ov->slope_heading, -360, 360, &deg) != 0)
+      return -1;
+    sc->slope_heading = deg * HF_PI / 180.0;
+  }
+  if (ov->push_at) {
+    ssc_push p = {.direction = HF_PI / 2, .length = 0.2};
+    if (sscanf(ov->push_at, "%lf:%lf", &p.at, &p.force) != 2 || !(p.at >= 0) || sc->pushes == SSC_MAX_PUSHES) {
+      fprintf(stderr, "hexforce-sim: --push-at %s: expected T:NEWTONS (at most %d pushes)\n", ov->push_at,
+              SSC_MAX_PUSHES);
+      return -1;
+    }
+    sc->push[sc->pushes++] = p;
+  }
+  return 0;
 }
 
 static int parse(int argc, char **argv, options *o)
 {
   memset(o, 0, sizeof *o);
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-  o->scenario = "stand";
-  o->duration = 10.0;
-  o->settle = 1.0;
-  o->push_at = -1;
   o->drive_scale = 1.0;
+  overrides ov = {0};
+  const char *rate = NULL, *scale = NULL, *ground_mu = NULL;
+  o->ground_mu = -1;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     const char *v = i + 1 < argc ? argv[i + 1] : NULL;
 #define ARG(name) (!strcmp(a, name) && v && (i++, 1))
     if (ARG("--config")) o->config = v;
     else if (ARG("--lcm-url")) o->lcm_url = v;
-    else if (ARG("--scenario")) o->scenario = v;
+    else if (ARG("--scenario")) o->scenario_file = v;
     else if (ARG("--trace-csv")) o->trace_csv = v;
-    else if (ARG("--duration")) o->duration = atof(v);
-    else if (ARG("--rate")) o->rate = atof(v);
-    else if (ARG("--settle")) o->settle = atof(v);
-    else if (ARG("--slope")) o->slope = atof(v) * HF_PI / 180.0;
-    else if (ARG("--slope-heading")) o->slope_heading = atof(v) * HF_PI / 180.0;
-    else if (ARG("--drive-scale")) o->drive_scale = atof(v);
-    else if (ARG("--push-at")) {
-      if (sscanf(v, "%lf:%lf", &o->push_at, &o->push_force) != 2) {
-        fprintf(stderr, "hexforce-sim: --push-at %s: expected T:NEWTONS\n", v);
-        return -1;
-      }
-    } else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
+    else if (ARG("--duration")) ov.duration = v;
+    else if (ARG("--rate")) rate = v;
+    else if (ARG("--settle")) ov.settle = v;
+    else if (ARG("--slope")) ov.slope = v;
+    else if (ARG("--slope-heading")) ov.slope_heading = v;
+    else if (ARG("--drive-scale")) scale = v;
+    else if (ARG("--ground-mu")) ground_mu = v;
+    else if (ARG("--push-at")) ov.push_at = v;
+    else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
     else if (!strcmp(a, "--version")) {
       printf("hexforce-sim %s\n", HEXFORCE_VERSION);
       exit(0);
@@ -134,19 +185,21 @@ static int parse(int argc, char **argv, options *o)
     }
 #undef ARG
   }
-  if (!o->config) {
-    fprintf(stderr, "hexforce-sim: --config ROBOT.yaml is needed\n");
+  if (!o->config || !o->scenario_file) {
+    fprintf(stderr, "hexforce-sim: --config ROBOT.yaml and --scenario SCENARIO.yaml are needed\n");
     return -1;
   }
-  if (strcmp(o->scenario, "stand") && strcmp(o->scenario, "crawl")) {
-    fprintf(stderr, "hexforce-sim: --scenario %s: stand or crawl\n", o->scenario);
+  if ((rate && number_arg("--rate", rate, 10, 2000, &o->rate) != 0) ||
+      (scale && number_arg("--drive-scale", scale, 0, 10, &o->drive_scale) != 0) ||
+      (ground_mu && number_arg("--ground-mu", ground_mu, 0, 10, &o->ground_mu) != 0))
+    return -1;
+  char err[512];
+  SSC_Defaults(&o->scenario);
+  if (SSC_Load(o->scenario_file, &o->scenario, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforce-sim: %s\n", err);
     return -1;
   }
-  if (!(o->duration > 0 && o->duration <= 3600)) {
-    fprintf(stderr, "hexforce-sim: --duration 0..3600 s\n");
-    return -1;
-  }
-  return 0;
+  return apply_overrides(&ov, &o->scenario);
 }
 
 /* What the daemon says on LCM. */
@@ -206,6 +259,7 @@ typedef struct {
   long unanswered;             /* sets of setpoints discarded waiting for the daemon's
                                 * answer to the last state (in a row) */
   long stepped_unanswered;     /* periods stepped without it (the daemon stopped answering) */
+  int pending;                 /* a complete set waits for the daemon's answer to the last state */
   FILE *trace;
 } sim;
 
@@ -257,10 +311,8 @@ static void publish_state(sim *s)
 /* Every drive applies torque: the robot leaves its stand. */
 static int drives_active(const sim *s)
 {
-  double q[HF_LEGS][HF_JOINTS], qd[HF_LEGS][HF_JOINTS];
-  SW_Joints(s->world, q, qd);
   for (int m = 0; m < JM_MOTORS; m++)
-    if (!s->drives.mit_on[m] && s->drives.cia[m].statusword != 0x0027)
+    if (!DEMU_Applying(&s->drives, m))
       return 0;
   return 1;
 }
@@ -273,7 +325,7 @@ static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, con
   const double *q = me->quat;
   const double roll = atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] * q[1] + q[2] * q[2]));
   const double pitch = asin(fmax(-1.0, fmin(1.0, 2 * (q[0] * q[2] - q[3] * q[1]))));
-  fprintf(f, "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.4f,%.4f", me->t, me->pos[0], me->pos[1], me->pos[2],
+  fprintf(f, "%.4f,%.7f,%.7f,%.7f,%.7f,%.7f,%.7f,%.4f,%.4f", me->t, me->pos[0], me->pos[1], me->pos[2],
           d->pos[0], d->pos[1], d->pos[2], roll * 180 / HF_PI, pitch * 180 / HF_PI);
   double R[3][3];
   SPL_QuatToMatrix(q, R);
@@ -288,6 +340,24 @@ static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, con
   fputc('\n', f);
 }
 
+/* The scenario's pushes at t: world frame, their direction from the body's heading. */
+static void push_force(const sim *s, double t, double f[3])
+{
+  f[0] = f[1] = f[2] = 0.0;
+  const ssc_scenario *sc = &s->o->scenario;
+  for (int i = 0; i < sc->pushes; i++) {
+    const ssc_push *p = &sc->push[i];
+    if (t < p->at || t >= p->at + p->length)
+      continue;
+    double pos[3], quat[4], vel[3], omega[3], R[3][3];
+    SW_Body(s->world, pos, quat, vel, omega);
+    SPL_QuatToMatrix(quat, R);
+    const double heading = atan2(R[1][0], R[0][0]) + p->direction;
+    f[0] += p->force * cos(heading);
+    f[1] += p->force * sin(heading);
+  }
+}
+
 /* One daemon period of physics under the drives' torques. */
 static void step_period(sim *s)
 {
@@ -298,9 +368,8 @@ static void step_period(sim *s)
     for (int m = 0; m < JM_MOTORS; m++)
       tau[m / 3][m % 3] = s->o->drive_scale *
                           DEMU_JointTorque(&s->drives, m, q[m / 3][m % 3], qd[m / 3][m % 3]);
-    const double t = SW_Time(s->world);
-    const int pushing = s->o->push_at >= 0 && t >= s->o->push_at && t < s->o->push_at + 0.2;
-    const double push[3] = {0.0, pushing ? s->o->push_force : 0.0, 0.0};
+    double push[3];
+    push_force(s, SW_Time(s->world), push);
     SW_Push(s->world, push);
     SW_Step(s->world, (const double(*)[HF_JOINTS])tau);
   }
@@ -335,6 +404,15 @@ static void step_period(sim *s)
  * nothing new). */
 #define MAX_UNANSWERED 50
 
+/* The period under the last set of setpoints, then the next state. */
+static void advance(sim *s)
+{
+  s->unanswered = 0;
+  s->pending = 0;
+  step_period(s);
+  publish_state(s);
+}
+
 /* A frame from the daemon: to the drives; their answers onto the bus. */
 static void frame_in(sim *s, int bus, const hf_can_frame *f)
 {
@@ -347,18 +425,18 @@ static void frame_in(sim *s, int bus, const hf_can_frame *f)
   DEMU_ClearCommanded(&s->drives);
   if (!drives_active(s))
     return;   /* still on its stand: the held state goes out at the rate */
-  /* lockstep on the daemon's answer: a set computed before it had the last
-   * state (its HEXFORCE_FORCES says which state it answered) is not this
-   * period's; the next set is (the daemon's ticks reuse that state) */
+  /* lockstep on the daemon's answer: a set is this period's once its
+   * HEXFORCE_FORCES says it answered the last state; that message follows
+   * its tick's frames, so the set waits for it (wait_and_serve), and a
+   * later set of the same state replaces it */
   if (s->steps > 0 && s->daemon.forces_seq < s->seq && s->unanswered < MAX_UNANSWERED) {
     s->unanswered++;
+    s->pending = 1;
     return;
   }
   if (s->unanswered >= MAX_UNANSWERED)
     s->stepped_unanswered++;
-  s->unanswered = 0;
-  step_period(s);
-  publish_state(s);
+  advance(s);
 }
 
 static void read_buses(sim *s, int b)
@@ -370,13 +448,9 @@ static void read_buses(sim *s, int b)
     frame_in(s, b, &in[f]);
 }
 
-static void read_stdin(sim *s)
+/* One candump line of hexforced --dry-run. */
+static void dry_run_line(sim *s, const char *line)
 {
-  char line[256];
-  if (!fgets(line, sizeof line, stdin)) {
-    interrupted = 1;   /* the daemon ended */
-    return;
-  }
   cdl_record r;
   char why[128];
   if (line[0] == '(' && CDL_Parse(line, &r, why, sizeof why) == 0) {
@@ -384,6 +458,59 @@ static void read_stdin(sim *s)
     if (bus >= 0)
       frame_in(s, bus, &r.frame);
   }
+}
+
+/* What stdin has, every whole line of it: a tick's 18 lines come at once,
+ * and stdio's buffer would hide the rest of them from poll. */
+static void read_stdin(sim *s)
+{
+  static char buf[1 << 16];
+  static size_t len;
+  const ssize_t got = read(STDIN_FILENO, buf + len, sizeof buf - 1 - len);
+  if (got <= 0) {
+    if (got == 0 || (errno != EINTR && errno != EAGAIN))
+      interrupted = 1;   /* the daemon ended */
+    return;
+  }
+  len += (size_t)got;
+  buf[len] = '\0';
+  char *line = buf, *nl;
+  while ((nl = strchr(line, '\n')) != NULL) {
+    *nl = '\0';
+    dry_run_line(s, line);
+    line = nl + 1;
+  }
+  len -= (size_t)(line - buf);
+  memmove(buf, line, len);
+  if (len == sizeof buf - 1)
+    len = 0;   /* a line longer than the buffer is not a candump line */
+}
+
+/* The planner above the daemon, for the scenario. */
+static int plan(sim *s, const smd_params *mp)
+{
+  const ssc_scenario *sc = &s->o->scenario;
+  SPL_Defaults(&s->plan, mp->total_mass, s->cfg.robot.gravity, mp->foot_radius, s->cfg.robot.mu);
+  s->plan.warmup = sc->warmup;
+  s->plan.slope = sc->slope;
+  s->plan.slope_heading = sc->slope_heading;
+  /* a robot's planner: the feet lift off and land at rest, and set down
+   * 3 mm into the ground, so that the foot is on it when its stance begins
+   * (to the ground's level only, the swing's position loop leaves it 2 mm
+   * above: the stance's first forces then swing the leg down onto it, 12 to
+   * 15 N off the command; 3 mm presses 3.4 N a foot, let go at the switch:
+   * docs/physics.md) */
+  s->plan.gait.smooth_swing = 1;
+  s->plan.gait.touchdown_depth = 0.003;
+  s->plan.gait.stand = sc->gait == SSC_STAND;
+  if (sc->gait == SSC_TRANSITIONS &&
+      SPL_SetWalks(&s->plan, sc->walks, sc->walk_cycles, sc->ease, sc->pause) != 0) {
+    fprintf(stderr, "hexforce-sim: %s: %d walks of %g cycles eased over %g s do not fit (at most %d "
+            "walks; ease at most half a walk)\n", s->o->scenario_file, sc->walks, sc->walk_cycles, sc->ease,
+            PC_MAX_WALKS);
+    return -1;
+  }
+  return 0;
 }
 
 static int open_sim(sim *s, const options *o)
@@ -408,10 +535,13 @@ static int open_sim(sim *s, const options *o)
               "so far\n", o->config, m / 3 + 1, m % 3 + 1, s->cfg.map.motors[m].driver->name);
       return 2;
     }
+  const ssc_scenario *sc = &o->scenario;
   smd_params mp;
   SMD_Defaults(&s->cfg.robot, &mp);
-  mp.slope = o->slope;
-  mp.slope_heading = o->slope_heading;
+  mp.slope = sc->slope;
+  mp.slope_heading = sc->slope_heading;
+  if (o->ground_mu >= 0)
+    mp.ground_mu = o->ground_mu;
   s->world = SW_Create(&s->cfg.robot, &mp, err, sizeof err);
   if (!s->world) {
     fprintf(stderr, "hexforce-sim: %s\n", err);
@@ -421,13 +551,13 @@ static int open_sim(sim *s, const options *o)
     fprintf(stderr, "hexforce-sim: a joint's protocol has no drive emulation\n");
     return 2;
   }
-  SPL_Defaults(&s->plan, mp.total_mass, s->cfg.robot.gravity, mp.foot_radius, s->cfg.robot.mu);
-  s->plan.gait.stand = !strcmp(o->scenario, "stand");
-  s->plan.slope = o->slope;
-  s->plan.slope_heading = o->slope_heading;
+  if (plan(s, &mp) != 0)
+    return 2;
   s->period = 1.0 / (o->rate > 0 ? o->rate : s->cfg.daemon.rate_hz);
   s->substeps = (int)ceil(s->period / SW_Timestep(s->world) - 1e-9);
-  SMT_Init(&s->metrics, o->settle);
+  SMT_Init(&s->metrics, sc->settle);
+  for (int i = 0; i < sc->pushes; i++)
+    SMT_AddPush(&s->metrics, sc->push[i].at, sc->push[i].length);
   place(s);
   if (o->trace_csv) {
     s->trace = fopen(o->trace_csv, "w");
@@ -485,11 +615,36 @@ static void wait_and_serve(sim *s)
     else
       read_buses(s, who[i]);
   }
+  if (s->pending && s->daemon.forces_seq >= s->seq)
+    advance(s);
   const double now = mono();
   if (s->steps == 0 && now >= s->next_hold) {
     s->next_hold = now + s->period;
     publish_state(s);
   }
+}
+
+/* The run's end: what the daemon said, every metric, the targets.
+ * Returns the exit status. */
+static int report(const sim *s)
+{
+  const options *o = s->o;
+  printf("hexforce-sim: %s (%s): %.3f s simulated in %ld periods (%ld without the daemon's answer to "
+         "the last state); daemon %s (%s), %ld status messages not RUNNING after RUNNING, %lld "
+         "overruns\n", o->scenario.name, SSC_GaitName(o->scenario.gait), SW_Time(s->world), s->steps,
+         s->stepped_unanswered,
+         !s->daemon.have_status ? "silent" : s->daemon.state == 1 ? "RUNNING" : "not RUNNING",
+         s->daemon.reason, s->daemon.not_running_after, (long long)s->daemon.overruns);
+  smt_value v[SMT_MAX_VALUES + 3];
+  int n = SMT_Values(&s->metrics, v);
+  v[n++] = (smt_value){"simulated", SW_Time(s->world), "s", 0, -1};
+  v[n++] = (smt_value){"daemon_running", s->daemon.have_status && s->daemon.state == 1, "", 0, -1};
+  v[n++] = (smt_value){"daemon_not_running", (double)s->daemon.not_running_after, "status-messages", 0, -1};
+  SMT_PrintValues(v, n, stdout);
+  const int missed = SSC_Judge(&o->scenario, v, n, stdout);
+  printf("hexforce-sim: %s: %d of %d targets met%s\n", o->scenario.name, o->scenario.targets - missed,
+         o->scenario.targets, s->metrics.fallen ? "; the robot fell" : "");
+  return s->metrics.fallen || missed ? 1 : 0;
 }
 
 int main(int argc, char **argv)
@@ -503,16 +658,12 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     signal(SIGPIPE, SIG_IGN);
-    while (!interrupted && SW_Time(s.world) < o.duration && !s.metrics.fallen)
+    /* a scenario without a duration: its plan's length (transitions), else 10 s */
+    const double duration = o.scenario.duration > 0 ? o.scenario.duration
+                            : SPL_Length(&s.plan) > 0 ? SPL_Length(&s.plan) : 10.0;
+    while (!interrupted && SW_Time(s.world) < duration - 1e-9 && !s.metrics.fallen)
       wait_and_serve(&s);
-    printf("hexforce-sim: %s: %.3f s simulated in %ld periods (%ld without the daemon's answer to "
-           "the last state); daemon %s (%s), %ld status messages not RUNNING after RUNNING, %lld "
-           "overruns\n", o.scenario, SW_Time(s.world), s.steps, s.stepped_unanswered,
-           !s.daemon.have_status ? "silent" : s.daemon.state == 1 ? "RUNNING" : "not RUNNING",
-           s.daemon.reason, s.daemon.not_running_after, (long long)s.daemon.overruns);
-    SMT_Print(&s.metrics, stdout);
-    printf("metric simulated %.3f s\n", SW_Time(s.world));
-    rc = s.metrics.fallen ? 1 : 0;
+    rc = report(&s);
   }
   if (s.trace)
     fclose(s.trace);

@@ -10,6 +10,8 @@
 #define TRIPOD_TP 9.0
 #define DOUBLE_TP 2.0
 #define CYCLE_TP (2.0 * (TRIPOD_TP + DOUBLE_TP))
+/* smooth_swing: the arc takes this part of the swing, the foot then sets down */
+#define SMOOTH_SWING_ARC 0.9
 
 void PC_SetPaperDefaults(pc_scenario *sc)
 {
@@ -22,8 +24,12 @@ void PC_SetPaperDefaults(pc_scenario *sc)
   const double load[6] = {-5.0, 10.0, -250.0, 3.0, 1.0, 2.0};
   memcpy(sc->load, load, sizeof load);
   sc->smooth_delta = 0;
+  sc->smooth_swing = 0;
+  sc->touchdown_depth = 0.0;
   sc->stand = 0;
   sc->dynamic_load = 0;
+  sc->walks = 0;
+  sc->ease = 0.0;
   sc->mass = 250.0 / 9.81;   /* the paper's 250 N of weight */
 }
 
@@ -43,9 +49,50 @@ const char *PC_PhaseName(pc_phase phase)
   return "?";
 }
 
+/* Smoothstep, and its integral from 0 (x in [0, 1]). */
+static double ease_in(double x) { return x * x * (3.0 - 2.0 * x); }
+static double ease_in_area(double x) { return x * x * x - 0.5 * x * x * x * x; }
+
+double PC_Pace(const pc_scenario *sc, double t)
+{
+  if (sc->walks == 0)
+    return 1.0;
+  double r = 0.0;
+  for (int w = 0; w < sc->walks; w++) {
+    const double a = sc->walk[w].from, b = sc->walk[w].to, e = sc->ease;
+    if (t <= a || t >= b)
+      continue;
+    r += t < a + e ? ease_in((t - a) / e) : t > b - e ? ease_in((b - t) / e) : 1.0;
+  }
+  return r;
+}
+
+/* The time the body has moved at full speed by gait time t: the integral
+ * of PC_Pace (t itself without walks). */
+static double paced_time(const pc_scenario *sc, double t)
+{
+  if (sc->walks == 0)
+    return t;
+  double s = 0.0;
+  for (int w = 0; w < sc->walks; w++) {
+    const double a = sc->walk[w].from, b = sc->walk[w].to, e = sc->ease;
+    if (t <= a)
+      continue;
+    if (t < a + e)
+      s += e * ease_in_area((t - a) / e);
+    else if (t < b - e)
+      s += 0.5 * e + (t - a - e);
+    else if (t < b)
+      s += 0.5 * e + (b - a - 2.0 * e) + e * (0.5 - ease_in_area((b - t) / e));
+    else
+      s += (b - a) - e;
+  }
+  return s;
+}
+
 static void body_pose(const pc_scenario *sc, double t, double pos[3], double *heading)
 {
-  const double th = sc->speed * t / sc->radius;
+  const double th = sc->speed * paced_time(sc, t) / sc->radius;
   pos[0] = sc->radius * sin(th);
   pos[1] = sc->radius * (1.0 - cos(th));
   *heading = th;
@@ -68,7 +115,7 @@ static void nominal_foot_world(const pc_scenario *sc, const hf_robot *rb, int j,
 /* Leg group 0 = {1,2,3}, 1 = {4,5,6}. Group 0 lands at cycle start - 2 tp
  * (beginning of DOUBLE_BA of the previous cycle) and lifts at 11 tp; group
  * 1 lands at 9 tp and lifts at 22 tp. Stance lasts 13 tp, swing 9 tp. */
-static double land_time(const pc_scenario *sc, int group, double cycle_start)
+double PC_LandTime(const pc_scenario *sc, int group, double cycle_start)
 {
   return cycle_start + (group == 0 ? -DOUBLE_TP : TRIPOD_TP) * sc->tp;
 }
@@ -135,7 +182,7 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
 
   double pos[3], hd;
   body_pose(sc, t, pos, &hd);
-  const double h = rb->l1 + rb->l3 + sc->amplitude * sin(HF_PI * t);
+  const double h = rb->l1 + rb->l3 + sc->amplitude * PC_Pace(sc, t) * sin(HF_PI * t);
   st->phase = ph;
   st->delta = delta;
   memcpy(st->body, pos, sizeof pos);
@@ -160,7 +207,7 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
   for (int j = 0; j < HF_LEGS; j++) {
     const int group = j < 3 ? 0 : 1;
     /* the current (or latest) stance of this leg */
-    double t_land = land_time(sc, group, cycle_start);
+    double t_land = PC_LandTime(sc, group, cycle_start);
     if (group == 0 && u >= 2.0 * TRIPOD_TP + DOUBLE_TP)
       t_land += period;   /* group 0 landed again at 20 tp */
     const double t_lift = t_land + (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
@@ -180,9 +227,17 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
       foothold(sc, rb, j, t_next_land, b);
       double s = (t - t_prev_lift) / (t_next_land - t_prev_lift);
       s = s < 0.0 ? 0.0 : s > 1.0 ? 1.0 : s;
-      w[0] = a[0] + (b[0] - a[0]) * s;
-      w[1] = a[1] + (b[1] - a[1]) * s;
-      w[2] = sc->step_height * sin(HF_PI * s);
+      double along = s, up = sin(HF_PI * s);
+      if (sc->smooth_swing) {
+        const double arc = fmin(1.0, s / SMOOTH_SWING_ARC);
+        along = ease_in(arc);
+        up = sin(HF_PI * arc);
+        const double down = s > SMOOTH_SWING_ARC ? ease_in((s - SMOOTH_SWING_ARC) / (1.0 - SMOOTH_SWING_ARC)) : 0.0;
+        up = up * up - sc->touchdown_depth / fmax(sc->step_height, 1e-9) * down;
+      }
+      w[0] = a[0] + (b[0] - a[0]) * along;
+      w[1] = a[1] + (b[1] - a[1]) * along;
+      w[2] = sc->step_height * up;
       mode = HF_MODE_SWING;
     }
     /* world -> body frame (level body, yaw only) */

@@ -15,6 +15,8 @@
 
 #include "control/fdist_types.h"
 
+#define PC_MAX_WALKS 4
+
 typedef struct {
   double radius;       /* circle, m (3.5) */
   double speed;        /* body speed along it, m/s */
@@ -24,11 +26,27 @@ typedef struct {
   double step_height;  /* swing arc height, m */
   double load[6];      /* F, M on the body (the paper's -5, 10, -250, 3, 1, 2) */
   int smooth_delta;    /* 0: delta linear (the paper); 1: smoothstep */
+  int smooth_swing;    /* 0: a swing foot moves at a constant speed along its
+                        * stride and lands at the arc's (the paper's plain
+                        * arc); 1: it lifts off and lands at rest (smoothstep
+                        * along the stride, sin^2 up, in the first 90 % of the
+                        * swing), as a robot's planner does, and then reaches
+                        * `touchdown_depth` below the ground, so that the foot
+                        * is down before its stance begins */
+  double touchdown_depth;  /* m (smooth_swing only) */
   int dynamic_load;    /* 1: the load is m (g - a) of the trajectory, no moment;
                         * 0: the constant F, M of `load` */
   double mass;         /* kg, for the dynamic load */
   int stand;           /* 1: no gait: all six legs in stance at their nominal
                         * footholds, the body still at its t = 0 pose */
+  /* Walks (0: the paper's constant speed at every t). Otherwise the body
+   * moves only within these windows of gait time, its speed and the
+   * height's amplitude eased in and out (smoothstep) over `ease` s at each
+   * end, so that it starts and stops without a step in velocity; the gait's
+   * phases run on regardless (its caller stands the robot between walks). */
+  int walks;
+  struct { double from, to; } walk[PC_MAX_WALKS];
+  double ease;
 } pc_scenario;
 
 typedef enum {
@@ -52,6 +70,14 @@ typedef struct {
 void PC_SetPaperDefaults(pc_scenario *sc);
 
 /* Gait period: 22 tp. */
+/* The gait time at which leg group 0 ({1,2,3}) or 1 ({4,5,6}) lands in
+ * the cycle that starts at gait time `cycle` (a multiple of the period);
+ * a walk that starts or ends there changes no leg's force (the latch). */
+double PC_LandTime(const pc_scenario *sc, int group, double cycle);
+
+/* How much of its speed the body has at gait time t, 0..1 (1 without walks). */
+double PC_Pace(const pc_scenario *sc, double t);
+
 double PC_Period(const pc_scenario *sc);
 
 /* The state at time t >= 0 for `robot`. */

@@ -35,7 +35,8 @@ with tempfile.TemporaryDirectory() as tmp:
         d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run"],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
         r = subprocess.run([os.path.join(build, "hexforce-sim"), "--config", cfg, "--dry-run-input",
-                            "--scenario", "crawl", "--duration", str(seconds)], stdin=d.stdout,
+                            "--scenario", os.path.join(src, "sim_replay", "scenarios", "sim-crawl.yaml"),
+                            "--duration", str(seconds)], stdin=d.stdout,
                            capture_output=True, text=True, timeout=60 + 4 * seconds)
         d.terminate()
         d.wait()

@@ -20,6 +20,7 @@ void SMD_Defaults(const hf_robot *robot, smd_params *p)
   p->slope = 0.0;
   p->slope_heading = 0.0;
   p->timestep = 0.001;
+  p->ground_mu = robot->mu;
 }
 
 typedef struct {
@@ -95,12 +96,12 @@ int SMD_Write(const hf_robot *r, const smd_params *p, char *buf, size_t len)
           "<default class=\"foot\"><geom contype=\"1\" conaffinity=\"0\" condim=\"3\" "
           "friction=\"%.6f 0.005 0.0001\" solref=\"0.002 1\" solimp=\"0.95 0.99 0.001\"/></default>\n"
           "<default class=\"limb\"><geom contype=\"2\" conaffinity=\"0\"/></default>\n</default>\n",
-      p->damping, p->armature, p->frictionloss, r->mu);
+      p->damping, p->armature, p->frictionloss, p->ground_mu);
   put(&w, "<worldbody>\n");
   /* the ground: feet (1) and body or limbs (2) touch it */
   put(&w, "<geom name=\"ground\" type=\"plane\" size=\"50 50 0.1\" contype=\"0\" conaffinity=\"3\" "
           "friction=\"%.6f 0.005 0.0001\" axisangle=\"%.9f %.9f 0 %.9f\"/>\n",
-      r->mu, -sin(p->slope_heading), cos(p->slope_heading), -p->slope);
+      p->ground_mu, -sin(p->slope_heading), cos(p->slope_heading), -p->slope);
   put(&w, "<body name=\"torso\" pos=\"0 0 0.5\">\n<freejoint name=\"root\"/>\n");
   put(&w, "<inertial pos=\"0 0 0\" mass=\"%.6f\" diaginertia=\"%.6f %.6f %.6f\"/>\n", m,
       m / 12.0 * (4 * sy * sy + 4 * sz * sz), m / 12.0 * (4 * sx * sx + 4 * sz * sz),

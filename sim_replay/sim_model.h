@@ -25,11 +25,14 @@ typedef struct {
   double slope;             /* rad: the ground tilted about the axis at `slope_heading` */
   double slope_heading;     /* rad: 0: the slope rises along world x (across: pi/2) */
   double timestep;          /* s, MuJoCo's step (<= 1 ms) */
+  double ground_mu;         /* the feet's friction on the ground (the configuration's mu;
+                             * another value is a defect, for negative controls) */
 } smd_params;
 
 /* The stated defaults: 250 N in all; links 0.05 kg unless the
  * configuration gives femur_mass and tibia_mass (then those); foot 20 mm;
- * armature 0.005, damping 0.05, friction 0.1; level ground; 1 ms. */
+ * armature 0.005, damping 0.05, friction 0.1; level ground; 1 ms; the
+ * configuration's mu. */
 void SMD_Defaults(const hf_robot *robot, smd_params *p);
 
 /* Writes the MJCF of `robot` under `p` into buf. Returns the length (as

@@ -14,6 +14,7 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
   p->slope_heading = 0.0;
   PC_SetPaperDefaults(&p->gait);
   p->warmup = 1.0;
+  p->pause = 0.0;
   p->mass = mass;
   p->gravity = gravity;
   p->lift = lift;
@@ -37,30 +38,124 @@ void SPL_Normal(const spl_plan *p, double n[3])
   n[2] = cos(p->slope);
 }
 
-/* The gait's state at gait time u, standing (the start pose) before 0. */
-static void gait_at(const spl_plan *p, const hf_robot *robot, double u, pc_state *st)
+int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double pause)
+{
+  pc_scenario *g = &p->gait;
+  const double length = cycles * PC_Period(g);
+  const double half = 0.5 * PC_Period(g);
+  if (walks < 1 || walks > PC_MAX_WALKS || !(cycles >= 0.5) ||
+      fabs(cycles * 2.0 - round(cycles * 2.0)) > 1e-9 || !(ease >= 0 && 2.0 * ease <= length) ||
+      !(pause >= 0))
+    return -1;
+  /* the first walk starts where legs 4, 5, 6 begin to unload (legs 1, 2,
+   * 3 landed): the double support before the paper's first tripod */
+  double from = PC_LandTime(g, 0, 0.0);
+  for (int w = 0; w < walks; w++) {
+    g->walk[w].from = from;
+    g->walk[w].to = from + round(length / half) * half;
+    from = g->walk[w].to;
+  }
+  g->walks = walks;
+  g->ease = ease;
+  g->stand = 0;
+  p->pause = pause;
+  return 0;
+}
+
+double SPL_Length(const spl_plan *p)
+{
+  const pc_scenario *g = &p->gait;
+  double t = p->warmup;
+  for (int w = 0; w < g->walks; w++)
+    t += g->walk[w].to - g->walk[w].from + p->pause;
+  return g->walks ? t : 0.0;
+}
+
+/* The gait time at wall time t (from the start), whether the robot stands
+ * then (before the gait; between walks), and for how long it has stood
+ * since a walk ended (-1 before the first). */
+static double gait_time(const spl_plan *p, double t, int *standing, double *stood)
+{
+  const pc_scenario *g = &p->gait;
+  double u = t - p->warmup;
+  *stood = -1.0;
+  if (g->walks == 0) {
+    *standing = u < 0 || g->stand;
+    return u;
+  }
+  for (int w = 0; w < g->walks; w++) {
+    const double length = g->walk[w].to - g->walk[w].from;
+    if (u < 0) {
+      *standing = 1;
+      return g->walk[w].from;
+    }
+    if (u < length) {
+      *standing = 0;
+      return g->walk[w].from + u;
+    }
+    u -= length;
+    *stood = u;
+    u -= p->pause;
+  }
+  *standing = 1;
+  return g->walk[g->walks - 1].to;
+}
+
+/* A walk ends as a tripod lands; the other tripod then hands half its
+ * load over to it in a double support of this many tp (delta 1 -> 1/2:
+ * at delta = 1 no force changes, the latch), and only then do all six
+ * legs stand. Straight to six legs, the legs that just landed would take
+ * their share in one tick (a 45 N step measured on the paper robot). */
+#define SETTLE_TP 2.0
+#define SETTLE_DELTA 0.5
+
+/* The gait's state at wall time t: standing (the start pose) before it
+ * starts; between walks, on six legs where the last walk left them. */
+static void gait_at(const spl_plan *p, const hf_robot *robot, double t, pc_state *st, int *standing)
 {
   pc_scenario sc = p->gait;
-  if (u < 0)
-    sc.stand = 1;
-  PC_State(&sc, robot, u < 0 ? 0 : u, st);
+  double stood;
+  const double u = gait_time(p, t, standing, &stood);
+  if (sc.walks == 0) {
+    if (*standing)
+      sc.stand = 1;
+    PC_State(&sc, robot, u < 0 ? 0 : u, st);
+    return;
+  }
+  /* just after the walk's end (or before its start): a tripod has just
+   * landed and the other has not begun to unload */
+  PC_State(&sc, robot, *standing ? u + 1e-9 : u, st);
+  if (!*standing)
+    return;
+  const double settle = SETTLE_TP * sc.tp;
+  if (stood >= 0 && stood < settle) {
+    st->problem.delta = st->delta = 1.0 - (1.0 - SETTLE_DELTA) * stood / settle;
+    return;
+  }
+  for (int j = 0; j < HF_LEGS; j++)
+    st->problem.mode[j] = HF_MODE_STANCE;
+  st->problem.delta = st->delta = 1.0;
 }
 
 void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d)
 {
   const double h = 1e-3, u = t - p->warmup;
   pc_state a, b;
-  gait_at(p, robot, u, &d->gait);
-  gait_at(p, robot, u - h, &a);
-  gait_at(p, robot, u + h, &b);
+  int sa, sb;
+  gait_at(p, robot, t, &d->gait, &d->standing);
+  gait_at(p, robot, t - h, &a, &sa);
+  gait_at(p, robot, t + h, &b, &sb);
+  /* the paper's crawl starts at its speed (a step); walks ease in */
+  const int step_start = p->gait.walks == 0 && !p->gait.stand;
   /* the gait's world has its feet at z = 0: the simulator's foot centres
    * are `lift` above the ground */
   const double ground = SPL_Ground(p, d->gait.body[0], d->gait.body[1]);
   for (int k = 0; k < 3; k++) {
     const double lift = k == 2 ? p->lift : 0.0;
     d->pos[k] = d->gait.body[k] + lift + (k == 2 ? ground : 0.0);
-    d->vel[k] = u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h : (b.body[k] - a.body[k]) / (2 * h);
-    d->acc[k] = u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
+    d->vel[k] = step_start && u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h
+                                                  : (b.body[k] - a.body[k]) / (2 * h);
+    d->acc[k] = step_start && u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
     for (int j = 0; j < HF_LEGS; j++)
       d->gait.feet_world[j][k] +=
           lift + (k == 2 ? SPL_Ground(p, d->gait.feet_world[j][0], d->gait.feet_world[j][1]) : 0.0);

@@ -20,8 +20,10 @@
 #include "sim_replay/paper_crawl.h"
 
 typedef struct {
-  pc_scenario gait;        /* the crawl (gait.stand: a six-leg stand) */
+  pc_scenario gait;        /* the crawl (gait.stand: a six-leg stand; gait.walks: walks
+                            * with six-leg stands between, SPL_SetWalks) */
   double warmup;           /* s standing at the gait's start pose before it starts */
+  double pause;            /* s standing after each walk */
   double mass;             /* kg, the whole robot */
   double gravity;          /* m/s^2 */
   double lift;             /* m: the feet's centres above the ground (the foot radius) */
@@ -48,11 +50,23 @@ typedef struct {
   double pos[3], vel[3], acc[3];   /* body, world */
   double heading, yaw_rate;
   pc_state gait;                   /* the gait's state (modes, delta, feet) */
+  int standing;                    /* 1: a six-leg stand (before the gait, or between walks) */
 } spl_desired;
 
 /* Gains for a body of `mass` kg with a 2 Hz, critically damped response;
  * friction `mu`. */
 void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu);
+
+/* Transitions: after the warmup, `walks` walks of `cycles` gait cycles
+ * each (a multiple of 0.5: every walk starts and ends as a tripod lands),
+ * the first from the six-leg stand into the double support that unloads
+ * legs 4, 5, 6, each eased in and out over `ease` s, `pause` s standing
+ * after each. Returns 0, or -1 if the walks do not fit (too many, an ease
+ * longer than half a walk). */
+int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double pause);
+
+/* The plan's length: warmup, walks and pauses (0 for an endless gait). */
+double SPL_Length(const spl_plan *p);
 
 /* The rotation matrix (body to world) of a unit quaternion (w, x, y, z). */
 void SPL_QuatToMatrix(const double q[4], double R[3][3]);

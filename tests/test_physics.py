@@ -8,21 +8,26 @@ does (docs/physics.md).
 vcan: hexforced on six vcan interfaces and hexforce-sim answering as the 18
 drives (natively where the kernel has vcan, else in tests/vm: label physics).
 dry-run: hexforced --dry-run piped into hexforce-sim (no SocketCAN, no
-replies: the native loop of the fast suite).
+replies: the native loop of the fast suite, label closed-loop).
 
-Runs and targets (issue 13; a threshold from the issue's spec, never from
-the run): stand (height error <= 2 mm, roll/pitch <= 0.5 deg, no fall),
-push (60 N lateral for 0.2 s while standing: within 5 mm and 1 deg of the
-plan 1 s after it, no fall; the push while crawling is not met yet),
-crawl (>= 3 gait cycles: height <= 10 mm, roll/pitch <= 2 deg, slip <= 2 mm
-per stance, force fidelity RMS <= 5 N, the planned distance travelled,
-no fall), and a negative control: the stand with every drive applying 0.7 x
-its torque (a wrong torque constant) must fail the stand's height target.
-slope (10 s standing on 10 deg, across and along it, mu 0.5: slip <= 1 mm).
-The daemon must stay RUNNING from its auto_enable to the end. The vcan run
-judges the bus path with the stand, the crawl and the negative control; in
-the VM, where MuJoCo runs ~300x slower, with one gait cycle (the suite's
-time budget); the pipe judges 3 cycles, the push and the slopes."""
+Each run plays a scenario of sim_replay/scenarios/ and must meet every target
+the file states (issue 13's, never from the run): hexforce-sim judges them and
+prints one "target" line each. Around that, this script checks what the
+simulator cannot see of itself: the whole scenario simulated, the daemon
+RUNNING to the end and exiting 0, no SAFE in its log.
+
+The pipe runs stand, crawl (3 cycles), transitions, push and both slopes,
+and compares a summary of their metrics with tests/data/physics-golden.txt
+(HEXFORCE_REGENERATE=1 writes it). On vcan, where the TCG guest runs MuJoCo
+~15x slower than here (the suite's time budget), one walk: stand, 1.5 gait
+cycles, stand.
+
+Negative controls, each a known defect that a check must reject (the run
+fails and names the target): drives applying 0.7 x their torque (a wrong
+torque constant) fail the stand's height; a ground of mu 0.15 under a
+configuration that says 0.5 fails the crawl's slip; and the crawl's own step
+start (the paper's crawl begins at full speed) fails the transitions' jolt
+bound, which the eased starts meet."""
 import os
 import re
 import shutil
@@ -44,6 +49,39 @@ if transport == "vcan":
         subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
         subprocess.run(["ip", "link", "set", n, "up"], check=True)
 
+SCENARIOS = os.path.join(src, "sim_replay", "scenarios")
+GOLDEN = os.path.join(src, "tests", "data", "physics-golden.txt")
+RATE = 500          # the test configuration's daemon.rate_hz
+SETTLE = 1.0        # every scenario's settle
+
+# name, scenario file, simulated seconds (the file's duration or its plan's length), extra options
+PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
+             ("transitions", "transitions", 18.2, []), ("push", "push", 11.6, []),
+             ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, [])]
+VCAN_RUNS = [("walk", "walk", 8.6, [])]
+# seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
+# recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
+RECOVERY = {"push": 2 * 1.7}
+# name, scenario, seconds, the defect, the target it must fail
+NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max")]
+if transport == "dry-run":
+    NEGATIVE.append(("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"))
+
+# The golden summary: these metrics of these runs, each within 10 % of the
+# recorded value or its unit's floor (a regression guard inside the targets;
+# runs vary by a few % with the LCM timing of the daemon's first ticks).
+GOLDEN_METRICS = {
+    "stand": ["height_error_max", "tilt_max", "tau_rms"],
+    "crawl": ["height_error_max", "tilt_max", "slip_max", "force_error_rms", "distance", "tau_rms",
+              "accel_switch_ratio"],
+    "transitions": ["height_error_max", "slip_max", "force_error_rms", "accel_switch_max",
+                    "accel_phase_max", "tau_rms"],
+    "push": ["push_displaced_max", "push_recovered_error_max", "push_recovered_tilt_max"],
+    "slope-along": ["slip_max", "tilt_max"],
+    "slope-across": ["slip_max", "tilt_max"],
+}
+FLOOR = {"mm": 0.3, "deg": 0.05, "N": 0.5, "m": 0.01, "m/s^2": 0.05, "N_m": 0.1, "": 0.05}
+
 passes, failures = [], []
 
 
@@ -57,62 +95,99 @@ def config(tmp):
     text = open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read()
     # behaviour, not timing: a stalled guest (or a loaded machine) must not
     # make the input stale; the physics is clocked by the bus either way
-    text += ("\ndaemon:\n  rate_hz: 500\n  auto_enable: true\n  sched_priority: 0\n"
-             "  lock_memory: false\n  input_timeout_ms: 400\n  motor_timeout_ms: 400\n")
+    text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
+             "  lock_memory: false\n  input_timeout_ms: 400\n  motor_timeout_ms: 400\n" % RATE)
     open(path, "w").write(text)
     return path
 
 
-def metrics(out):
-    m = {}
-    for line in out.splitlines():
-        p = line.split()
-        if len(p) >= 3 and p[0] == "metric":
-            m[p[1]] = float(p[2])
-    return m
+class Run:
+    """hexforced and hexforce-sim through one scenario."""
+
+    def __init__(self, tmp, name, cfg, scenario, seconds, extra):
+        self.name, self.seconds = name, seconds
+        log = open(os.path.join(tmp, name + ".daemon.log"), "w")
+        sim = [os.path.join(build, "hexforce-sim"), "--config", cfg,
+               "--scenario", os.path.join(SCENARIOS, "sim-%s.yaml" % scenario),
+               "--duration", "%g" % seconds] + extra
+        budget = 60 + seconds * (60 if in_vm else 4)   # wall seconds: the guest runs MuJoCo ~15x slower
+        if transport == "dry-run":
+            d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run"],
+                                 stdout=subprocess.PIPE, stderr=log)
+            r = subprocess.run(sim + ["--dry-run-input"], stdin=d.stdout, capture_output=True, text=True,
+                               timeout=budget)
+        else:
+            d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=log)
+            end = time.time() + 30
+            while time.time() < end and d.poll() is None and \
+                    not re.search(r"hexforced [^:]+: \d+ bus\(es\)", open(log.name).read()):
+                time.sleep(0.05)
+            r = subprocess.run(sim, capture_output=True, text=True, timeout=budget)
+        d.send_signal(signal.SIGTERM)
+        self.daemon_rc = d.wait(timeout=20)
+        log.close()
+        self.rc, self.out, self.log = r.returncode, r.stdout, open(log.name).read()
+        print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
+        if r.returncode not in (0, 1):
+            print(r.stderr)
+        self.metrics, self.units, self.targets = {}, {}, {}
+        for line in self.out.splitlines():
+            p = line.split()
+            if len(p) >= 3 and p[0] == "metric":
+                self.metrics[p[1]] = float(p[2])
+                self.units[p[1]] = p[3] if len(p) > 3 and not p[3].startswith("(") else ""
+            if len(p) >= 2 and p[0] == "target":
+                self.targets[p[1].rstrip(":")] = (line.endswith(": ok") or ": ok " in line, line)
+
+    def ran_whole(self):
+        """The scenario simulated and judged to its end, the daemon RUNNING throughout."""
+        m = self.metrics
+        want = 0.9 * (self.seconds - SETTLE - RECOVERY.get(self.name, 0.0)) * RATE
+        check(m.get("simulated", 0) >= self.seconds - 0.01 and m.get("samples", 0) >= want,
+              "%s: %.3f of %.3f s simulated, %d periods judged (>= %d)"
+              % (self.name, m.get("simulated", 0), self.seconds, m.get("samples", 0), want))
+        check(self.daemon_rc == 0, "%s: hexforced ran to the end and exits 0 on SIGTERM (%s)"
+              % (self.name, self.daemon_rc))
+        safe = [l for l in self.log.splitlines() if "-> SAFE" in l]
+        check(not safe, "%s: no SAFE transition in the daemon's log (%s)" % (self.name, safe[:2]))
+
+    def met(self):
+        """Every target of the scenario met (hexforce-sim exit 0)."""
+        check(len(self.targets) >= 4, "%s: the scenario states its targets (%d)" % (self.name, len(self.targets)))
+        for name, (ok, line) in sorted(self.targets.items()):
+            check(ok, "%s: %s" % (self.name, line))
+        check(self.rc == 0, "%s: hexforce-sim exits 0: every target met, no fall (%d)" % (self.name, self.rc))
 
 
-def run(tmp, name, cfg, sim_args, seconds):
-    """hexforced and hexforce-sim for `seconds` simulated: (sim rc, stdout, daemon log)."""
-    log = open(os.path.join(tmp, name + ".daemon.log"), "w")
-    sim = [os.path.join(build, "hexforce-sim"), "--config", cfg, "--duration", str(seconds)] + sim_args
-    budget = 60 + seconds * (60 if in_vm else 4)   # wall seconds: the guest runs MuJoCo 300x slower
-    if transport == "dry-run":
-        d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run"],
-                             stdout=subprocess.PIPE, stderr=log)
-        r = subprocess.run(sim + ["--dry-run-input"], stdin=d.stdout, capture_output=True, text=True,
-                           timeout=budget)
-    else:
-        d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=log)
-        end = time.time() + 30
-        while time.time() < end and d.poll() is None and \
-                not re.search(r"hexforced [^:]+: \d+ bus\(es\)", open(log.name).read()):
-            time.sleep(0.05)
-        r = subprocess.run(sim, capture_output=True, text=True, timeout=budget)
-    d.send_signal(signal.SIGTERM)
-    daemon_rc = d.wait(timeout=20)
-    log.close()
-    daemon_log = open(log.name).read()
-    print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
-    if r.returncode not in (0, 1):
-        print(r.stderr)
-    check(daemon_rc == 0, "%s: hexforced ran to the end and exits 0 on SIGTERM (%s)" % (name, daemon_rc))
-    # the whole run was simulated and judged (a daemon that died would end it early: stdin's end)
-    m = metrics(r.stdout)
-    settle = float(sim_args[sim_args.index("--settle") + 1]) if "--settle" in sim_args else 1.0
-    want = 0.9 * (seconds - settle) * 500
-    check(m.get("simulated", 0) >= seconds - 0.01 and m.get("samples", 0) >= want,
-          "%s: %.3f of %.3f s simulated, %d periods judged (>= %d)"
-          % (name, m.get("simulated", 0), seconds, m.get("samples", 0), want))
-    return r.returncode, r.stdout, daemon_log
-
-
-def daemon_ran(name, out, log):
-    m = re.search(r"daemon (\S+) \(([^)]*)\), (\d+) status messages not RUNNING after RUNNING", out)
-    check(m is not None and m.group(1) == "RUNNING" and m.group(3) == "0",
-          "%s: the daemon RUNNING from auto_enable to the end (%s)" % (name, m.group(0) if m else out[-200:]))
-    safe = [l for l in log.splitlines() if "-> SAFE" in l]
-    check(not safe, "%s: no SAFE transition in the daemon's log (%s)" % (name, safe[:2]))
+def golden(runs):
+    """The summary against tests/data/physics-golden.txt (or regenerate it)."""
+    lines = []
+    for name, keys in GOLDEN_METRICS.items():
+        for k in keys:
+            r = runs[name]
+            lines.append("%s %s %.3f %s" % (name, k, r.metrics.get(k, float("nan")), r.units.get(k, "") or "-"))
+    if os.environ.get("HEXFORCE_REGENERATE") == "1":
+        with open(GOLDEN, "w") as f:
+            f.write("# tests/test_physics.py's golden summary (HEXFORCE_REGENERATE=1 ctest -R physics_pipe)\n"
+                    "# run metric value unit; each must stay within 10 % or its unit's floor\n")
+            f.write("\n".join(lines) + "\n")
+        print("regenerated " + GOLDEN)
+        return
+    want = {}
+    for line in open(GOLDEN):
+        if line.strip() and not line.startswith("#"):
+            run, key, value, unit = line.split()
+            want[(run, key)] = (float(value), "" if unit == "-" else unit)
+    for line in lines:
+        run, key, value, unit = line.split()
+        got = float(value)
+        ref, ref_unit = want.get((run, key), (None, None))
+        if ref is None:
+            check(False, "golden: %s %s is not in %s (HEXFORCE_REGENERATE=1)" % (run, key, GOLDEN))
+            continue
+        tol = max(0.1 * abs(ref), FLOOR.get(ref_unit, 0.05))
+        check(abs(got - ref) <= tol, "golden: %s %s %.3f against %.3f %s (within %.3f)"
+              % (run, key, got, ref, ref_unit, tol))
 
 
 def main():
@@ -121,73 +196,26 @@ def main():
     os.makedirs(tmp)
     cfg = config(tmp)
 
-    vm_short = transport == "vcan" and in_vm   # MuJoCo under TCG: ~14 s of wall a simulated s
-    rc, out, log = run(tmp, "stand", cfg, ["--scenario", "stand", "--settle", "1"], 3 if vm_short else 4)
-    m = metrics(out)
-    check(rc == 0 and m.get("fallen") == 0, "stand: no fall")
-    check(m.get("height_error_max", 1e9) <= 2.0, "stand: height error %.3f mm <= 2 mm" % m.get("height_error_max", -1))
-    check(m.get("tilt_max", 1e9) <= 0.5, "stand: roll/pitch %.3f deg <= 0.5 deg" % m.get("tilt_max", -1))
-    daemon_ran("stand", out, log)
+    runs = {}
+    for name, scenario, seconds, extra in (PIPE_RUNS if transport == "dry-run" else VCAN_RUNS):
+        r = runs[name] = Run(tmp, name, cfg, scenario, seconds, extra)
+        r.ran_whole()
+        r.met()
 
-    cycles = 1 if vm_short else 3
-    seconds = 1.0 + cycles * 22 * 0.2 + 0.2   # 1 s standing, then 3 gait cycles of 22 tp
-    rc, out, log = run(tmp, "crawl", cfg, ["--scenario", "crawl", "--settle", "1"], seconds)
-    m = metrics(out)
-    planned = 0.04 * (seconds - 1.0)   # the paper's crawl at 0.04 m/s
-    check(rc == 0 and m.get("fallen") == 0, "crawl: no fall over %d gait cycles" % cycles)
-    check(abs(m.get("distance", 0) - planned) <= 0.05 * planned,
-          "crawl: %.3f m travelled, planned %.3f m (within 5 %%)" % (m.get("distance", -1), planned))
-    check(m.get("height_error_max", 1e9) <= 10.0, "crawl: height error %.3f mm <= 10 mm" % m.get("height_error_max", -1))
-    check(m.get("tilt_max", 1e9) <= 2.0, "crawl: roll/pitch %.3f deg <= 2 deg" % m.get("tilt_max", -1))
-    check(m.get("slip_max", 1e9) <= 2.0, "crawl: slip %.3f mm <= 2 mm per stance" % m.get("slip_max", -1))
-    check(m.get("force_error_rms", 1e9) <= 5.0,
-          "crawl: force fidelity RMS %.3f N <= 5 N (measured contact force against the commanded)"
-          % m.get("force_error_rms", -1))
-    check(m.get("tau_ratio_max", 1e9) <= 1.0, "crawl: |tau| / tau_max %.3f <= 1" % m.get("tau_ratio_max", -1))
-    check(m.get("force_samples", 0) >= 3 * 0.9 * (seconds - 1.0) * 500,
-          "crawl: force fidelity judged on %d stance foot periods (three feet or more a period)"
-          % m.get("force_samples", 0))
-    daemon_ran("crawl", out, log)
+    if "crawl" in runs:
+        # the paper's crawl starts at full speed: the jolt the transitions' eased starts avoid
+        ratio = runs["crawl"].metrics.get("accel_switch_ratio", 0)
+        check(ratio > 1.5, "negative control: the crawl's step start jolts the body %.2f x the largest "
+              "within a phase (> 1.5: the transitions' bound rejects it)" % ratio)
 
-    # push: 60 N lateral for 0.2 s while standing; back within 5 mm and 1 deg
-    # of the plan 1 s after it ends, no fall. (While crawling the target is
-    # not met: a tripod has no distribution within friction and the knees'
-    # 18 N m under that push, the daemon goes SAFE and the robot falls;
-    # docs/physics.md. Not judged here until it is.)
-    pushes = (("push-stand", "stand", 2.0, 4.5),) if transport == "dry-run" else ()
-    for name, scenario, at, seconds in pushes:
-        rc, out, log = run(tmp, name, cfg, ["--scenario", scenario, "--push-at", "%g:60" % at,
-                                            "--settle", "%g" % (at + 1.2)], seconds)
-        m = metrics(out)
-        check(rc == 0 and m.get("fallen") == 0, "%s: no fall under a 60 N push at %g s" % (name, at))
-        # the positive control: 60 N x 0.2 s = 12 N s on 25.5 kg is 0.47 m/s;
-        # against the 2 Hz body loop that moves it over a centimetre
-        check(m.get("displaced_max", 0) >= 5.0,
-              "%s: the push moved the body %.3f mm (>= 5 mm: it acted)" % (name, m.get("displaced_max", -1)))
-        back = max(m.get("path_error_max", 1e9), m.get("height_error_max", 1e9))
-        check(back <= 5.0, "%s: within %.3f mm of the plan 1 s after the push (<= 5 mm)" % (name, back))
-        check(m.get("tilt_max", 1e9) <= 1.0, "%s: roll/pitch %.3f deg 1 s after it (<= 1 deg)"
-              % (name, m.get("tilt_max", -1)))
-        daemon_ran(name, out, log)
+    for name, scenario, seconds, defect, target in NEGATIVE:
+        r = Run(tmp, name, cfg, scenario, seconds, defect)
+        ok, line = r.targets.get(target, (True, "no %s target line" % target))
+        check(r.rc == 1 and not ok, "negative control: %s (%s) is rejected: %s"
+              % (name, " ".join(defect), line))
 
-    # slope: standing 10 s on 10 deg, across and along it, mu 0.5: slip <= 1 mm
-    slopes = (("slope-along", "0"), ("slope-across", "90")) if transport == "dry-run" else ()
-    for name, heading in slopes:
-        rc, out, log = run(tmp, name, cfg, ["--scenario", "stand", "--slope", "10",
-                                            "--slope-heading", heading, "--settle", "1"], 10)
-        m = metrics(out)
-        check(rc == 0 and m.get("fallen") == 0, "%s: no fall on a 10 deg slope" % name)
-        check(m.get("slip_max", 1e9) <= 1.0, "%s: slip %.3f mm over 10 s (<= 1 mm)" % (name, m.get("slip_max", -1)))
-        daemon_ran(name, out, log)
-
-    # negative control: the same stand with mis-scaled drives must fail its target
-    rc, out, log = run(tmp, "stand-weak-drives", cfg, ["--scenario", "stand", "--settle", "1",
-                                                        "--drive-scale", "0.7"], 2 if vm_short else 2.5)
-    m = metrics(out)
-    daemon_ran("stand-weak-drives", out, log)   # sagging, not SAFE: the drives are the defect
-    check(m.get("height_error_max", 0) > 2.0,
-          "negative control: drives at 0.7 x torque sag %.3f mm, over the 2 mm target: the check rejects it"
-          % m.get("height_error_max", -1))
+    if transport == "dry-run":
+        golden(runs)
 
     print("%d checks passed, %d failed" % (len(passes), len(failures)))
     for f in failures:
