@@ -43,6 +43,7 @@ objective:
 
 solver:
   method: auto     # auto: reduced where it applies and is feasible, else qp
+                   # (pinv: a baseline for comparisons, no friction: not for a robot)
 
 gravity: 9.81
 

@@ -217,7 +217,8 @@ static int solver_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vctx
     if (s && strcmp(s, "auto") == 0) r->method = HF_METHOD_AUTO;
     else if (s && strcmp(s, "reduced") == 0) r->method = HF_METHOD_REDUCED;
     else if (s && strcmp(s, "qp") == 0) r->method = HF_METHOD_QP;
-    else return CY_Fail(ld, v, key, "expected 'auto', 'reduced' or 'qp'");
+    else if (s && strcmp(s, "pinv") == 0) r->method = HF_METHOD_PINV;   /* a baseline */
+    else return CY_Fail(ld, v, key, "expected 'auto', 'reduced', 'qp' or 'pinv' (a baseline)");
     return 0;
   }
   return CY_UnknownKey(ld, v, key);

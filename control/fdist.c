@@ -233,6 +233,65 @@ static void set_reason(fd_result *res, fd_status st, fd_reason reason, int leg, 
   res->reason_value = isfinite(value) ? value : 0.0;
 }
 
+/* The baseline: the least-norm forces of the equilibrium rows, f = A^T
+ * (A A^T)^-1 w (A the 6 x 3n rows [I; [p]x] of the stance feet), no
+ * friction and no torque limit (FD_Solve clamps the torques after). A A^T
+ * is 6 x 6 and positive definite unless the feet are collinear. */
+static fd_status solve_pinv(const fd_problem *pb, const stance_set *ss, fd_result *res)
+{
+  res->method = HF_METHOD_PINV;
+  double m[6][6] = {{0}};
+  for (int a = 0; a < ss->n; a++) {
+    const double *p = pb->feet[ss->leg[a]];
+    const double px[3][3] = {{0, -p[2], p[1]}, {p[2], 0, -p[0]}, {-p[1], p[0], 0}};
+    for (int r = 0; r < 3; r++) {
+      m[r][r] += 1.0;
+      for (int c = 0; c < 3; c++) {
+        m[3 + r][c] += px[r][c];                 /* [p]x I */
+        m[c][3 + r] += px[r][c];                 /* I [p]x^T */
+        for (int k = 0; k < 3; k++)
+          m[3 + r][3 + c] += px[r][k] * px[c][k];   /* [p]x [p]x^T */
+      }
+    }
+  }
+  /* Cholesky, in place (lower), then the two triangular solves */
+  double y[6];
+  memcpy(y, ss->w, sizeof y);
+  for (int i = 0; i < 6; i++) {
+    for (int k = 0; k < i; k++)
+      m[i][i] -= m[i][k] * m[i][k];
+    if (!(m[i][i] > 1e-12 * (1.0 + ss->n))) {
+      set_reason(res, FD_DEGENERATE, FD_R_RANK, 0, -1, 0.0);
+      return FD_DEGENERATE;
+    }
+    m[i][i] = sqrt(m[i][i]);
+    for (int r = i + 1; r < 6; r++) {
+      for (int k = 0; k < i; k++)
+        m[r][i] -= m[r][k] * m[i][k];
+      m[r][i] /= m[i][i];
+    }
+  }
+  for (int i = 0; i < 6; i++) {
+    for (int k = 0; k < i; k++)
+      y[i] -= m[i][k] * y[k];
+    y[i] /= m[i][i];
+  }
+  for (int i = 5; i >= 0; i--) {
+    for (int k = i + 1; k < 6; k++)
+      y[i] -= m[k][i] * y[k];
+    y[i] /= m[i][i];
+  }
+  /* f_a = A_a^T y = y_f + [p]x^T y_m = y_f + y_m x p */
+  for (int a = 0; a < ss->n; a++) {
+    const double *p = pb->feet[ss->leg[a]];
+    double *f = res->forces[ss->leg[a]];
+    f[0] = y[0] + y[4] * p[2] - y[5] * p[1];
+    f[1] = y[1] + y[5] * p[0] - y[3] * p[2];
+    f[2] = y[2] + y[3] * p[1] - y[4] * p[0];
+  }
+  return FD_OK;
+}
+
 /* The reduced method in the ground frame of the stance feet's common normal
  * (docs/design.md section 4): feet, Jacobians, wrench and objective rotated into
  * it (R_g rows t1, t2, n), the paper's derivation unchanged there, the
@@ -646,6 +705,8 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     st = solve_reduced(rb, pb, jac, &ss, res);
   } else if (method == HF_METHOD_QP) {
     st = solve_qp(s, rb, pb, jac, &ss, res);
+  } else if (method == HF_METHOD_PINV) {
+    st = solve_pinv(pb, &ss, res);
   } else {
     st = FD_INVALID;
     if (ss.n == 3)
@@ -691,6 +752,9 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
     joint_torques((const double (*)[3])jac[j], res->forces[j], res->torques[j]);
     if (pb->mode[j] != HF_MODE_STANCE)
       continue;
+    if (method == HF_METHOD_PINV)   /* the baseline's only limit: its torques clamped */
+      for (int i = 0; i < 3; i++)
+        res->torques[j][i] = fmax(-tau_bound(rb, pb, j, i), fmin(tau_bound(rb, pb, j, i), res->torques[j][i]));
     const double *f = res->forces[j];
     for (int r = 0; r < 3; r++) {
       double qf = 0.0;

@@ -78,7 +78,8 @@ int ROB_Validate(const hf_robot *r, char *err, int err_len)
     FAIL("gravity must be finite and >= 0 (got %g)", r->gravity);
   if (r->weights != HF_WEIGHTS_IDENTITY && r->weights != HF_WEIGHTS_TORQUE)
     FAIL("objective.weights: unknown value %d", (int)r->weights);
-  if (r->method != HF_METHOD_AUTO && r->method != HF_METHOD_REDUCED && r->method != HF_METHOD_QP)
+  if (r->method != HF_METHOD_AUTO && r->method != HF_METHOD_REDUCED && r->method != HF_METHOD_QP &&
+      r->method != HF_METHOD_PINV)
     FAIL("solver.method: unknown value %d", (int)r->method);
   for (int j = 0; j < HF_LEGS; j++) {
     const hf_leg_model *leg = &r->leg[j];
@@ -122,6 +123,7 @@ const char *ROB_MethodName(hf_method method)
   case HF_METHOD_AUTO: return "auto";
   case HF_METHOD_REDUCED: return "reduced";
   case HF_METHOD_QP: return "qp";
+  case HF_METHOD_PINV: return "pinv";
   }
   return "?";
 }

@@ -28,7 +28,10 @@ typedef enum {
 typedef enum {
   HF_METHOD_AUTO = 0,    /* reduced where it applies and is feasible, else QP */
   HF_METHOD_REDUCED = 1, /* the paper's one-variable reduction (3 stance legs) */
-  HF_METHOD_QP = 2       /* exact QP over any 3..6 stance legs */
+  HF_METHOD_QP = 2,      /* exact QP over any 3..6 stance legs */
+  HF_METHOD_PINV = 3     /* a baseline for comparisons, not for a robot: the least-norm
+                          * forces of the equilibrium rows (their pseudo-inverse), no
+                          * friction, each joint torque then clamped to its limit */
 } hf_method;
 
 typedef enum {

@@ -344,8 +344,9 @@ static void fill_forces_message(controller *c, double now)
   m->utime = (int64_t)(now * 1e6);
   m->body_seq = c->have_body ? c->body.seq : -1;
   memcpy(m->forces, c->result.forces, sizeof m->forces);
-  m->method = c->result.method == HF_METHOD_QP ? HEXFORCE_FORCE_DISTRIBUTION_T_QP
-                                               : HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED;
+  m->method = c->result.method == HF_METHOD_QP     ? HEXFORCE_FORCE_DISTRIBUTION_T_QP
+              : c->result.method == HF_METHOD_PINV ? HEXFORCE_FORCE_DISTRIBUTION_T_PINV
+                                                   : HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED;
   m->status = (int8_t)c->result.status;
   /* the reason text is written outside the tick (CTL_FillStatus) */
   m->objective = c->result.objective;

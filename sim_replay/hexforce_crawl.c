@@ -107,7 +107,7 @@ static int cmp_ll(const void *a, const void *b)
 static void usage(FILE *f)
 {
   fprintf(f, "usage: hexforce-crawl [--robot FILE] [--rate HZ] [--cycles N] [--every S]\n"
-             "                      [--method auto|reduced|qp] [--smooth-delta]\n"
+             "                      [--method auto|reduced|qp|pinv] [--smooth-delta]\n"
              "  Solves the paper's crawl offline and prints the gait table.\n");
 }
 
@@ -131,7 +131,8 @@ int main(int argc, char **argv)
       if (strcmp(v, "auto") == 0) method = HF_METHOD_AUTO;
       else if (strcmp(v, "reduced") == 0) method = HF_METHOD_REDUCED;
       else if (strcmp(v, "qp") == 0) method = HF_METHOD_QP;
-      else { fprintf(stderr, "hexforce-crawl: --method: expected auto, reduced or qp\n"); return 2; }
+      else if (strcmp(v, "pinv") == 0) method = HF_METHOD_PINV;
+      else { fprintf(stderr, "hexforce-crawl: --method: expected auto, reduced, qp or pinv\n"); return 2; }
     } else if (strcmp(a, "--help") == 0) { usage(stdout); return 0; }
     else { fprintf(stderr, "hexforce-crawl: bad argument '%s'\n", a); usage(stderr); return 2; }
   }

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""Figures of a closed-loop run from hexforce-sim --trace-csv: body height
-and attitude against the plan, each foot's normal force measured by the
-physics beside the one hexforced commanded, and an animation of the robot
-(a 3-D stick figure: the body's hips to its feet) as a GIF.
+"""Figures of a closed-loop run from hexforce-sim --trace-csv, the paper's
+set beside what the robot did: each foot's normal force and friction ratio
+|f_t| / f_n measured by the physics beside the ones hexforced commanded,
+the body's path against the plan, its height and attitude, and an
+animation of the robot (a 3-D stick figure: the body's hips to its feet)
+as a GIF.
 
   sim_figures.py TRACE.csv OUT_DIR [--title TEXT] [--no-animation]"""
 import csv
@@ -52,6 +54,37 @@ for j in range(6):
 for a in axes[-1]:
     a.set_xlabel("t (s)")
 save(fig, "sim-forces.png")
+
+
+def ratio(r, j, prefix):
+    """|f_t| / f_n of leg j's force (level ground: the normal is z); NaN in swing or unloaded."""
+    fz = r["%s%d_z" % (prefix, j)]
+    if r["mode%d" % j] == 0 or not fz > 5.0:
+        return float("nan")
+    return math.hypot(r["%s%d_x" % (prefix, j)], r["%s%d_y" % (prefix, j)]) / fz
+
+
+fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
+for j in range(6):
+    a = axes[j % 3][j // 3]
+    a.plot(t, [ratio(r, j + 1, "f") for r in rows], lw=0.8, label="measured (MuJoCo)")
+    a.plot(t, [ratio(r, j + 1, "cmd") for r in rows], lw=0.8, ls="--", label="commanded (hexforced)")
+    a.set_title("leg %d: friction ratio |f_t| / f_n" % (j + 1), fontsize=9)
+    if j == 0:
+        a.legend(fontsize=7)
+for a in axes[-1]:
+    a.set_xlabel("t (s)")
+save(fig, "sim-friction.png")
+
+fig, ax = plt.subplots(figsize=(6, 5))
+ax.plot([r["x_des"] for r in rows], [r["y_des"] for r in rows], lw=1.5, ls="--", label="planned")
+ax.plot([r["x"] for r in rows], [r["y"] for r in rows], lw=0.8, label="simulated")
+ax.set_xlabel("x (m)")
+ax.set_ylabel("y (m)")
+ax.set_aspect("equal", adjustable="datalim")
+ax.set_title(title + ": the body's path")
+ax.legend()
+save(fig, "sim-path.png")
 
 if "--no-animation" not in sys.argv:
     step = max(1, len(rows) // 150)

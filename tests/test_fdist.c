@@ -385,6 +385,72 @@ END_TEST
 /* tau_margin: what the drive adds on top of the feed-forward (Kd |qd|) is
  * taken off the torque bounds, so |tau| + margin stays within tau_max
  * (issue 11); a margin past the limit leaves no feasible distribution. */
+/* The baseline (HF_METHOD_PINV): equilibrium exactly, the least norm of
+ * every force that balances the load (no more than the exact QP's with the
+ * same identity objective, which also balances it), and its torques
+ * clamped, even where that breaks the balance. */
+START_TEST(pinv_baseline_least_norm_and_clamped)
+{
+  for (int six = 0; six <= 1; six++) {
+    fd_problem pb;
+    paper_stance(&pb, 0.10);
+    for (int j = 0; j < HF_LEGS; j++)
+      pb.mode[j] = six || j < 3 ? HF_MODE_STANCE : HF_MODE_SWING;
+    fd_result pinv, qp;
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_PINV, &pinv), FD_OK);
+    ck_assert_int_eq(pinv.method, HF_METHOD_PINV);
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &qp), FD_OK);
+    double w[6], norm_pinv = 0, norm_qp = 0;
+    FD_FeetWrench(&pb, pinv.forces, w);
+    for (int i = 0; i < 6; i++)
+      ck_assert_double_eq_tol(w[i], -pb.load[i], 1e-9);
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int k = 0; k < 3; k++) {
+        norm_pinv += pinv.forces[j][k] * pinv.forces[j][k];
+        norm_qp += qp.forces[j][k] * qp.forces[j][k];
+      }
+    ck_assert_double_le(norm_pinv, norm_qp * (1 + 1e-9));
+    /* least norm: no null-space direction of the rows lowers it (a pair of
+     * opposite forces along the line between two feet balances itself) */
+    const int a = 0, b = 1;
+    double d[3];
+    for (int k = 0; k < 3; k++)
+      d[k] = pb.feet[b][k] - pb.feet[a][k];
+    double grad = 0;
+    for (int k = 0; k < 3; k++)
+      grad += d[k] * (pinv.forces[a][k] - pinv.forces[b][k]);
+    ck_assert_double_eq_tol(grad, 0.0, 1e-6);
+  }
+  /* low limits: the torques clamped to them */
+  fd_problem pb;
+  paper_stance(&pb, 0.10);
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 5.0;
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_PINV, &r), FD_OK);
+  int clamped = 0;
+  for (int j = 0; j < 3; j++)
+    for (int i = 0; i < 3; i++) {
+      ck_assert_double_le(fabs(r.torques[j][i]), 5.0);
+      clamped += fabs(r.torques[j][i]) == 5.0;
+    }
+  ck_assert_int_gt(clamped, 0);   /* 83 N a foot needs more than 5 N m at a femur */
+  /* the three right legs (2, 3, 4) stand on one line: A A^T has rank 5 */
+  TU_Ak80Robot(&robot);
+  paper_stance(&pb, 0.10);
+  for (int j = 0; j < HF_LEGS; j++) {
+    pb.mode[j] = j >= 1 && j <= 3 ? HF_MODE_STANCE : HF_MODE_SWING;
+    if (pb.mode[j] == HF_MODE_STANCE) {   /* 0.1 m to the right of each hip */
+      pb.feet[j][0] = robot.leg[j].hip[0];
+      pb.feet[j][1] = robot.leg[j].hip[1] - 0.1;
+    }
+  }
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_PINV, &r), FD_DEGENERATE);
+  ck_assert_int_eq(r.reason, FD_R_RANK);
+}
+END_TEST
+
 START_TEST(tau_margin_reduces_the_bounds)
 {
   fd_problem pb;
@@ -465,6 +531,7 @@ int main(void)
   tcase_add_test(tc, double_support_at_delta_one);
   tcase_add_test(tc, residual_above_tolerance_is_not_ok);
   tcase_add_test(tc, tau_margin_reduces_the_bounds);
+  tcase_add_test(tc, pinv_baseline_least_norm_and_clamped);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -155,7 +155,8 @@ int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req
     if (s && strcmp(s, "reduced") == 0) req->method = HF_METHOD_REDUCED;
     else if (s && strcmp(s, "qp") == 0) req->method = HF_METHOD_QP;
     else if (s && strcmp(s, "auto") == 0) req->method = HF_METHOD_AUTO;
-    else FAIL("method: expected \"reduced\", \"qp\" or \"auto\"");
+    else if (s && strcmp(s, "pinv") == 0) req->method = HF_METHOD_PINV;
+    else FAIL("method: expected \"reduced\", \"qp\", \"auto\" or \"pinv\" (a baseline)");
   }
   if ((v = json_object_get(root, "weights"))) {
     const char *s = json_string_value(v);
