@@ -12,6 +12,7 @@
  *   clock     the bus: physics advances one daemon period (in steps of
  *             <= 1 ms) for each complete set of setpoints, then the next
  *             body state goes out; runs do not depend on the machine's speed.
+ *             --realtime: the wall clock instead, a period each period.
  *             Until every drive applies torque (bring-up) the robot is held
  *             where it was placed, and its state is published at the rate.
  *
@@ -57,6 +58,7 @@ typedef struct {
   double drive_scale;          /* a defect to inject: every drive applies this x its torque */
   double ground_mu;            /* a defect to inject: the ground's friction (< 0: the config's) */
   int dry_run_input;
+  int realtime;                /* physics against the wall clock, not the bus */
 } options;
 
 static volatile sig_atomic_t interrupted;
@@ -80,7 +82,7 @@ static void usage(FILE *f)
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU]\n"
     "         [--trace-csv FILE]\n"
-    "         [--dry-run-input]\n"
+    "         [--dry-run-input] [--realtime]\n"
     "  --scenario FILE   the gait, the ground, the pushes and the targets\n"
     "                    (sim_replay/scenarios/sim-*.yaml; docs/physics.md)\n"
     "  --duration S      simulated seconds (the scenario's)\n"
@@ -90,6 +92,8 @@ static void usage(FILE *f)
     "  --slope-heading DEG  ... or along this world direction (90: along y)\n"
     "  --rate HZ         the daemon's loop rate (its daemon.rate_hz)\n"
     "  --dry-run-input   read hexforced --dry-run's frames on stdin instead of vcan\n"
+    "  --realtime        physics against the wall clock, one period each daemon period,\n"
+    "                    under the drives' last commands (not clocked by the bus)\n"
     "  --drive-scale K   a defect for negative controls: every drive applies K x the torque\n"
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
@@ -172,6 +176,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--ground-mu")) ground_mu = v;
     else if (ARG("--push-at")) ov.push_at = v;
     else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
+    else if (!strcmp(a, "--realtime")) o->realtime = 1;
     else if (!strcmp(a, "--version")) {
       printf("hexforce-sim %s\n", HEXFORCE_VERSION);
       exit(0);
@@ -260,6 +265,8 @@ typedef struct {
                                 * answer to the last state (in a row) */
   long stepped_unanswered;     /* periods stepped without it (the daemon stopped answering) */
   int pending;                 /* a complete set waits for the daemon's answer to the last state */
+  double next_step;            /* --realtime: the wall time of the next period */
+  long late;                   /* --realtime: periods stepped more than one period late */
   FILE *trace;
 } sim;
 
@@ -423,8 +430,8 @@ static void frame_in(sim *s, int bus, const hf_can_frame *f)
   if (!DEMU_AllCommanded(&s->drives))
     return;
   DEMU_ClearCommanded(&s->drives);
-  if (!drives_active(s))
-    return;   /* still on its stand: the held state goes out at the rate */
+  if (!drives_active(s) || s->o->realtime)
+    return;   /* still on its stand: the held state goes out at the rate; or the wall is the clock */
   /* lockstep on the daemon's answer: a set is this period's once its
    * HEXFORCE_FORCES says it answered the last state; that message follows
    * its tick's frames, so the set waits for it (wait_and_serve), and a
@@ -604,7 +611,12 @@ static void wait_and_serve(sim *s)
   }
   pf[np] = (struct pollfd){lcm_get_fileno(s->lcm), POLLIN, 0};
   who[np++] = -1;
-  poll(pf, (nfds_t)np, (int)(s->period * 1000) + 1);
+  int wait_ms = (int)(s->period * 1000) + 1;
+  if (s->o->realtime && s->steps > 0) {
+    const double left = s->next_step - mono();
+    wait_ms = left > 0 ? (int)(left * 1000) : 0;
+  }
+  poll(pf, (nfds_t)np, wait_ms);
   for (int i = 0; i < np; i++) {
     if (!(pf[i].revents & (POLLIN | POLLERR | POLLHUP)))
       continue;
@@ -618,6 +630,14 @@ static void wait_and_serve(sim *s)
   if (s->pending && s->daemon.forces_seq >= s->seq)
     advance(s);
   const double now = mono();
+  if (s->o->realtime && drives_active(s) && now >= s->next_step) {
+    /* the wall is the clock: a period now, under whatever the drives were
+     * last told; a period more than one late is counted, not caught up */
+    if (s->steps > 0 && now - s->next_step > s->period)
+      s->late++;
+    s->next_step = (s->steps > 0 && now - s->next_step <= s->period ? s->next_step : now) + s->period;
+    advance(s);
+  }
   if (s->steps == 0 && now >= s->next_hold) {
     s->next_hold = now + s->period;
     publish_state(s);
@@ -635,11 +655,12 @@ static int report(const sim *s)
          s->stepped_unanswered,
          !s->daemon.have_status ? "silent" : s->daemon.state == 1 ? "RUNNING" : "not RUNNING",
          s->daemon.reason, s->daemon.not_running_after, (long long)s->daemon.overruns);
-  smt_value v[SMT_MAX_VALUES + 3];
+  smt_value v[SMT_MAX_VALUES + 4];
   int n = SMT_Values(&s->metrics, v);
   v[n++] = (smt_value){"simulated", SW_Time(s->world), "s", 0, -1};
   v[n++] = (smt_value){"daemon_running", s->daemon.have_status && s->daemon.state == 1, "", 0, -1};
   v[n++] = (smt_value){"daemon_not_running", (double)s->daemon.not_running_after, "status-messages", 0, -1};
+  v[n++] = (smt_value){"realtime_late", (double)s->late, "periods", 0, -1};
   SMT_PrintValues(v, n, stdout);
   const int missed = SSC_Judge(&o->scenario, v, n, stdout);
   printf("hexforce-sim: %s: %d of %d targets met%s\n", o->scenario.name, o->scenario.targets - missed,

@@ -16,7 +16,8 @@ prints one "target" line each. Around that, this script checks what the
 simulator cannot see of itself: the whole scenario simulated, the daemon
 RUNNING to the end and exiting 0, no SAFE in its log.
 
-The pipe runs stand, crawl (3 cycles), transitions, push and both slopes,
+The pipe runs stand, crawl (3 cycles), transitions, push, both slopes and a
+stand with --realtime (the wall clock, not the bus),
 and compares a summary of their metrics with tests/data/physics-golden.txt
 (HEXFORCE_REGENERATE=1 writes it). On vcan, where the TCG guest runs MuJoCo
 ~15x slower than here (the suite's time budget), one walk: stand, 1.5 gait
@@ -57,7 +58,9 @@ SETTLE = 1.0        # every scenario's settle
 # name, scenario file, simulated seconds (the file's duration or its plan's length), extra options
 PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("transitions", "transitions", 18.2, []), ("push", "push", 11.6, []),
-             ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, [])]
+             ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
+             # physics against the wall clock (the drives' last commands each period), not the bus
+             ("stand-realtime", "stand", 4.0, ["--realtime"])]
 VCAN_RUNS = [("walk", "walk", 8.6, [])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
