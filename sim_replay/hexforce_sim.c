@@ -52,7 +52,7 @@
 #endif
 
 typedef struct {
-  const char *config, *lcm_url, *scenario_file, *trace_csv;
+  const char *config, *lcm_url, *scenario_file, *trace_csv, *model_xml;
   ssc_scenario scenario;       /* the file's, with the options over it */
   double rate;
   double drive_scale;          /* a defect to inject: every drive applies this x its torque */
@@ -81,7 +81,7 @@ static void usage(FILE *f)
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU]\n"
-    "         [--trace-csv FILE]\n"
+    "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime]\n"
     "  --scenario FILE   the gait, the ground, the pushes and the targets\n"
     "                    (sim_replay/scenarios/sim-*.yaml; docs/physics.md)\n"
@@ -98,7 +98,9 @@ static void usage(FILE *f)
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
     "                    the configuration's mu\n"
-    "  --trace-csv FILE  per period: t, body and plan, attitude, each foot's force and mode\n"
+    "  --trace-csv FILE  per period: t, body and plan, attitude, each foot's force and mode,\n"
+    "                    the body's orientation and the joints (sim_render.py draws them)\n"
+    "  --model-xml FILE  write the MuJoCo model (MJCF) built from the configuration\n"
     "  --version, --help\n"
     "Exit status: 0 every target of the scenario met; 1 the robot fell or a target was\n"
     "missed (named on a \"target ... FAIL\" line); 2 usage or set-up error.\n");
@@ -167,6 +169,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--lcm-url")) o->lcm_url = v;
     else if (ARG("--scenario")) o->scenario_file = v;
     else if (ARG("--trace-csv")) o->trace_csv = v;
+    else if (ARG("--model-xml")) o->model_xml = v;
     else if (ARG("--duration")) ov.duration = v;
     else if (ARG("--rate")) rate = v;
     else if (ARG("--settle")) ov.settle = v;
@@ -202,6 +205,9 @@ static int parse(int argc, char **argv, options *o)
   SSC_Defaults(&o->scenario);
   if (SSC_Load(o->scenario_file, &o->scenario, err, sizeof err) != 0) {
     fprintf(stderr, "hexforce-sim: %s\n", err);
+    if (!strchr(o->scenario_file, '/') && !strstr(o->scenario_file, ".yaml"))
+      fprintf(stderr, "hexforce-sim: --scenario takes a file: sim_replay/scenarios/sim-%s.yaml?\n",
+              o->scenario_file);
     return -1;
   }
   return apply_overrides(&ov, &o->scenario);
@@ -327,7 +333,8 @@ static int drives_active(const sim *s)
 /* One row of --trace-csv: commanded forces (body frame, the daemon's
  * last HEXFORCE_FORCES) turned into the world beside the measured ones. */
 static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, const double feet[HF_LEGS][3],
-                      const double contact[HF_LEGS][3], const daemon_view *dv)
+                      const double contact[HF_LEGS][3], const daemon_view *dv,
+                      const double joints[HF_LEGS][HF_JOINTS])
 {
   const double *q = me->quat;
   const double roll = atan2(2 * (q[0] * q[1] + q[2] * q[3]), 1 - 2 * (q[1] * q[1] + q[2] * q[2]));
@@ -344,6 +351,9 @@ static void trace_row(FILE *f, const spl_measured *me, const spl_desired *d, con
       fprintf(f, ",%.2f", dv->have_forces ? R[k][0] * c[0] + R[k][1] * c[1] + R[k][2] * c[2] : NAN);
     }
   }
+  fprintf(f, ",%.6f,%.6f,%.6f,%.6f", q[0], q[1], q[2], q[3]);
+  for (int m = 0; m < JM_MOTORS; m++)
+    fprintf(f, ",%.5f", joints[m / 3][m % 3]);
   fputc('\n', f);
 }
 
@@ -396,7 +406,8 @@ static void step_period(sim *s)
              s->daemon.have_forces ? (const double(*)[3])s->daemon.forces : NULL,
              (const double(*)[HF_JOINTS])tau);
   if (s->trace)
-    trace_row(s->trace, &me, &d, (const double(*)[3])feet, (const double(*)[3])contact, &s->daemon);
+    trace_row(s->trace, &me, &d, (const double(*)[3])feet, (const double(*)[3])contact, &s->daemon,
+              (const double(*)[HF_JOINTS])q);
   char what[128];
   if (!s->metrics.fallen && SW_BodyTouches(s->world, what, sizeof what)) {
     s->metrics.fallen = 1;
@@ -493,6 +504,24 @@ static void read_stdin(sim *s)
     len = 0;   /* a line longer than the buffer is not a candump line */
 }
 
+/* --model-xml: the MJCF the world is built from. Returns 0 or -1 (said). */
+static int write_model(const char *path, const hf_robot *robot, const smd_params *mp)
+{
+  static char xml[1 << 16];
+  const int n = SMD_Write(robot, mp, xml, sizeof xml);
+  FILE *f = n > 0 && n < (int)sizeof xml ? fopen(path, "w") : NULL;
+  if (!f) {
+    fprintf(stderr, "hexforce-sim: --model-xml %s: %s\n", path, n > 0 ? strerror(errno) : "no model");
+    return -1;
+  }
+  const int short_write = fwrite(xml, 1, (size_t)n, f) != (size_t)n;
+  if (fclose(f) != 0 || short_write) {
+    fprintf(stderr, "hexforce-sim: --model-xml %s: %s\n", path, strerror(errno));
+    return -1;
+  }
+  return 0;
+}
+
 /* The planner above the daemon, for the scenario. */
 static int plan(sim *s, const smd_params *mp)
 {
@@ -549,6 +578,8 @@ static int open_sim(sim *s, const options *o)
   mp.slope_heading = sc->slope_heading;
   if (o->ground_mu >= 0)
     mp.ground_mu = o->ground_mu;
+  if (o->model_xml && write_model(o->model_xml, &s->cfg.robot, &mp) != 0)
+    return 2;
   s->world = SW_Create(&s->cfg.robot, &mp, err, sizeof err);
   if (!s->world) {
     fprintf(stderr, "hexforce-sim: %s\n", err);
@@ -576,6 +607,9 @@ static int open_sim(sim *s, const options *o)
     for (int j = 1; j <= HF_LEGS; j++)
       fprintf(s->trace, ",mode%d,foot%d_x,foot%d_y,foot%d_z,f%d_x,f%d_y,f%d_z,cmd%d_x,cmd%d_y,cmd%d_z",
               j, j, j, j, j, j, j, j, j, j);
+    fprintf(s->trace, ",qw,qx,qy,qz");   /* the pose, for sim_render.py: orientation and joints */
+    for (int m = 0; m < JM_MOTORS; m++)
+      fprintf(s->trace, ",q%d%d", m / 3 + 1, m % 3 + 1);
     fputc('\n', s->trace);
   }
   s->lcm = lcm_create(o->lcm_url);

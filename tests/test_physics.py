@@ -193,6 +193,27 @@ def golden(runs):
               % (run, key, got, ref, ref_unit, tol))
 
 
+def rendered(tmp, cfg):
+    """MuJoCo's offscreen renderer (sim_replay/sim_render.py, EGL) draws a run: frames that show something."""
+    trace, model, gif = (os.path.join(tmp, f) for f in ("render.csv", "render.xml", "render.gif"))
+    Run(tmp, "render", cfg, "stand", 1.5, ["--trace-csv", trace, "--model-xml", model])
+    python = os.path.join(src, "build", "render-venv", "bin", "python")
+    r = subprocess.run([python, os.path.join(src, "sim_replay", "sim_render.py"), model, trace, gif,
+                        "--fps", "4"], capture_output=True, text=True, timeout=120)
+    print(r.stdout + r.stderr)
+    frames, spread = 0, 0
+    if r.returncode == 0:
+        check_pixels = subprocess.run(
+            [python, "-c", "import sys; from PIL import Image, ImageStat\n"
+             "im = Image.open(sys.argv[1]); n = im.n_frames\n"
+             "print(n, max(ImageStat.Stat(im.convert('L')).stddev))", gif],
+            capture_output=True, text=True, timeout=60)
+        if check_pixels.returncode == 0:
+            frames, spread = check_pixels.stdout.split()
+    check(r.returncode == 0 and int(frames) >= 5 and float(spread) > 10,
+          "render: MuJoCo offscreen drew %s frames of the run, grey spread %s (> 10: not blank)" % (frames, spread))
+
+
 def main():
     tmp = os.path.join(build, "physics-" + transport)
     shutil.rmtree(tmp, ignore_errors=True)
@@ -219,6 +240,7 @@ def main():
 
     if transport == "dry-run":
         golden(runs)
+        rendered(tmp, cfg)
 
     print("%d checks passed, %d failed" % (len(passes), len(failures)))
     for f in failures:
