@@ -18,7 +18,8 @@
  *
  * The bus: the joint map's interfaces (vcan), or --dry-run-input: the
  * candump lines of `hexforced --dry-run` on stdin (no replies; a native
- * loop without SocketCAN).
+ * loop without SocketCAN; MIT drives only: a CiA 402 bring-up needs them).
+ * CiA 402 drives send their heartbeats at 10 Hz of wall time.
  *
  * Prints the metrics (sim_replay/sim_metrics.h), one "metric" line each.
  * Exit status: 0 run done, 1 the robot fell, 2 usage or set-up error.
@@ -272,6 +273,7 @@ typedef struct {
   long stepped_unanswered;     /* periods stepped without it (the daemon stopped answering) */
   int pending;                 /* a complete set waits for the daemon's answer to the last state */
   double next_step;            /* --realtime: the wall time of the next period */
+  double next_heartbeat;       /* the CiA 402 drives' heartbeats: 10 Hz of wall time */
   long late;                   /* --realtime: periods stepped more than one period late */
   FILE *trace;
 } sim;
@@ -563,12 +565,12 @@ static int open_sim(sim *s, const options *o)
     fprintf(stderr, "hexforce-sim: %s: joints: missing: the drives are the joint map's\n", o->config);
     return 2;
   }
-  for (int m = 0; m < JM_MOTORS; m++)
+  for (int m = 0; o->dry_run_input && m < JM_MOTORS; m++)
     if (s->cfg.map.motors[m].driver->torque_only) {
-      /* its bring-up, heartbeats and SYNC-clocked PDOs are not emulated with
-       * physics yet (docs/physics.md) */
-      fprintf(stderr, "hexforce-sim: %s: joint %d.%d is a %s drive: physics runs MIT-mode drives only "
-              "so far\n", o->config, m / 3 + 1, m % 3 + 1, s->cfg.map.motors[m].driver->name);
+      /* hexforced --dry-run expects no replies: a bring-up over SDO cannot run */
+      fprintf(stderr, "hexforce-sim: %s: joint %d.%d is a %s drive: its bring-up needs the drives' "
+              "replies, which --dry-run-input has not: run it on vcan\n", o->config, m / 3 + 1, m % 3 + 1,
+              s->cfg.map.motors[m].driver->name);
       return 2;
     }
   const ssc_scenario *sc = &o->scenario;
@@ -664,6 +666,17 @@ static void wait_and_serve(sim *s)
   if (s->pending && s->daemon.forces_seq >= s->seq)
     advance(s);
   const double now = mono();
+  if (s->have_buses && now >= s->next_heartbeat) {
+    /* the drives' heartbeats go by the wall clock, as a drive's do: the
+     * daemon's heartbeat timeout is wall time */
+    s->next_heartbeat = now + 0.1;
+    for (int b = 0; b < s->cfg.map.nbus; b++) {
+      hf_can_frame hb[JM_MOTORS];
+      const int n = DEMU_Heartbeats(&s->drives, b, hb, JM_MOTORS);
+      if (n > 0)
+        CANT_Send(s->buses.bus[b], hb, n);
+    }
+  }
   if (s->o->realtime && drives_active(s) && now >= s->next_step) {
     /* the wall is the clock: a period now, under whatever the drives were
      * last told; a period more than one late is counted, not caught up */

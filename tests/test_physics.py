@@ -20,8 +20,9 @@ The pipe runs stand, crawl (3 cycles), transitions, push, both slopes and a
 stand with --realtime (the wall clock, not the bus),
 and compares a summary of their metrics with tests/data/physics-golden.txt
 (HEXFORCE_REGENERATE=1 writes it). On vcan, where the TCG guest runs MuJoCo
-~15x slower than here (the suite's time budget), one walk: stand, 1.5 gait
-cycles, stand.
+~15x slower than here (the suite's time budget), one walk (stand, 1.5 gait
+cycles, stand) on the MIT drives, and the same on CiA 402 drives
+(config/paper-hexapod-cia402.yaml).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
@@ -61,7 +62,10 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
-VCAN_RUNS = [("walk", "walk", 8.6, [])]
+VCAN_RUNS = [("walk", "walk", 8.6, []),
+             # the same walk on CiA 402 drives (torque only: the daemon closes the swing
+             # legs' position loop itself), brought up over SDO, heartbeats, SYNC-clocked PDOs
+             ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
 RECOVERY = {"push": 2 * 1.7}
@@ -93,9 +97,9 @@ def check(cond, what):
     (passes if cond else failures).append(what)
 
 
-def config(tmp):
-    path = os.path.join(tmp, "sim.yaml")
-    text = open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read()
+def config(tmp, robot="paper-hexapod-ak80.yaml"):
+    path = os.path.join(tmp, "sim-" + robot)
+    text = open(os.path.join(src, "config", robot)).read()
     # behaviour, not timing: a stalled guest (or a loaded machine) must not
     # make the input stale; the physics is clocked by the bus either way
     text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
@@ -222,7 +226,9 @@ def main():
 
     runs = {}
     for name, scenario, seconds, extra in (PIPE_RUNS if transport == "dry-run" else VCAN_RUNS):
-        r = runs[name] = Run(tmp, name, cfg, scenario, seconds, extra)
+        robot = [e[1:] for e in extra if e.startswith("@")]   # "@FILE": another configuration
+        extra = [e for e in extra if not e.startswith("@")]
+        r = runs[name] = Run(tmp, name, config(tmp, robot[0]) if robot else cfg, scenario, seconds, extra)
         r.ran_whole()
         r.met()
 
