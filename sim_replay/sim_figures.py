@@ -43,17 +43,19 @@ ax[1].set_xlabel("t (s)")
 ax[1].legend()
 save(fig, "sim-height-attitude.png")
 
-fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
-for j in range(6):
-    a = axes[j % 3][j // 3]
-    a.plot(t, [r["f%d_z" % (j + 1)] for r in rows], lw=0.8, label="measured (MuJoCo)")
-    a.plot(t, [r["cmd%d_z" % (j + 1)] for r in rows], lw=0.8, ls="--", label="commanded (hexforced)")
-    a.set_title("leg %d: normal force (N)" % (j + 1), fontsize=9)
-    if j == 0:
-        a.legend(fontsize=7)
-for a in axes[-1]:
-    a.set_xlabel("t (s)")
-save(fig, "sim-forces.png")
+def per_leg(name, what, measured, commanded):
+    """One panel per leg: measured(r, leg) beside commanded(r, leg) over time."""
+    fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
+    for j in range(6):
+        a = axes[j % 3][j // 3]
+        a.plot(t, [measured(r, j + 1) for r in rows], lw=0.8, label="measured (MuJoCo)")
+        a.plot(t, [commanded(r, j + 1) for r in rows], lw=0.8, ls="--", label="commanded (hexforced)")
+        a.set_title("leg %d: %s" % (j + 1, what), fontsize=9)
+        if j == 0:
+            a.legend(fontsize=7)
+    for a in axes[-1]:
+        a.set_xlabel("t (s)")
+    save(fig, name)
 
 
 def ratio(r, j, prefix):
@@ -64,17 +66,9 @@ def ratio(r, j, prefix):
     return math.hypot(r["%s%d_x" % (prefix, j)], r["%s%d_y" % (prefix, j)]) / fz
 
 
-fig, axes = plt.subplots(3, 2, figsize=(9, 7), sharex=True)
-for j in range(6):
-    a = axes[j % 3][j // 3]
-    a.plot(t, [ratio(r, j + 1, "f") for r in rows], lw=0.8, label="measured (MuJoCo)")
-    a.plot(t, [ratio(r, j + 1, "cmd") for r in rows], lw=0.8, ls="--", label="commanded (hexforced)")
-    a.set_title("leg %d: friction ratio |f_t| / f_n" % (j + 1), fontsize=9)
-    if j == 0:
-        a.legend(fontsize=7)
-for a in axes[-1]:
-    a.set_xlabel("t (s)")
-save(fig, "sim-friction.png")
+per_leg("sim-forces.png", "normal force (N)", lambda r, j: r["f%d_z" % j], lambda r, j: r["cmd%d_z" % j])
+per_leg("sim-friction.png", "friction ratio |f_t| / f_n", lambda r, j: ratio(r, j, "f"),
+        lambda r, j: ratio(r, j, "cmd"))
 
 fig, ax = plt.subplots(figsize=(6, 5))
 ax.plot([r["x_des"] for r in rows], [r["y_des"] for r in rows], lw=1.5, ls="--", label="planned")
