@@ -49,10 +49,13 @@ typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
   const char *forces_csv, *trajectory_csv, *command_key;
   double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup, fault_at;
-  double clear_fault_at;
+  double clear_fault_at, recover_s, delta_glitch_at;
   int emulate, enable, verify, mute_motor, fault_motor;
   double max_gap;
 } options;
+
+/* The longest the crawl waits for RUNNING after --enable, s. */
+#define HOLD_MAX_S 20.0
 
 static volatile sig_atomic_t interrupted;
 static void on_signal(int sig)
@@ -103,7 +106,15 @@ static void usage(FILE *f)
     "  --warmup S        first S s standing at the crawl's start pose (0): the robot\n"
     "                    stands before it walks\n"
     "  --max-gap-ms MS   verify: largest gap between two setpoints of a motor (50,\n"
-    "                    the daemon's default input timeout)\n");
+    "                    the daemon's default input timeout)\n"
+    "  --delta-glitch-at T  write-log: the state at crawl time T with its delta halved,\n"
+    "                    a planner's glitch (a negative control for verify's continuity)\n"
+    "  --recover-s S     verify: after an injected fault clears (input back, fault\n"
+    "                    reset), the daemon may take S s to be RUNNING again (0.5)\n"
+    "\n"
+    "With --enable the crawl waits, standing at its start pose, until the daemon\n"
+    "reports RUNNING (the ENABLE is repeated every 0.5 s, for at most %g s), as an\n"
+    "operator's tool does: the schedule's times count from there.\n", HOLD_MAX_S);
 }
 
 /* "LEG.JOINT:T" (legs 1..6, joints 1..3, as the configuration counts them)
@@ -131,6 +142,8 @@ static int parse(int argc, char **argv, options *o)
   o->fault_at = -1;
   o->settle = 0.3;
   o->max_gap = 0.050;
+  o->recover_s = 0.5;
+  o->delta_glitch_at = -1;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -152,6 +165,8 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--estop-at")) o->estop_at = atof(v);
     else if (ARG("--clear-fault-at")) o->clear_fault_at = atof(v);
     else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
+    else if (ARG("--recover-s")) o->recover_s = atof(v);
+    else if (ARG("--delta-glitch-at")) o->delta_glitch_at = atof(v);
     else if (ARG("--pause-at")) {
       if (sscanf(v, "%lf:%lf", &o->pause_at, &o->pause_for) != 2 || o->pause_for <= 0) {
         fprintf(stderr, "hexforce-replay: --pause-at %s: expected T:DUR\n", v);
@@ -227,6 +242,8 @@ static int write_log(const options *o, const pc_scenario *sc, const hf_robot *rb
     hexforce_body_state_t m;
     pc_state st;
     crawl_message(sc, rb, k / o->rate, k + 1, &m, &st);
+    if (o->delta_glitch_at >= 0 && lround(o->delta_glitch_at * o->rate) == k)
+      m.delta *= 0.5;   /* the injected planner defect */
     const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
     lcm_eventlog_event_t ev = {k, 1000000000000LL + (int64_t)(k * 1e6 / o->rate), 19, len,
                                (char *)"HEXFORCE_BODY_STATE", buf};
@@ -333,6 +350,9 @@ typedef struct {
   double period, start;
   long k, published, replies, frames;
   int estop_sent, enable_sent, fault_done, clear_sent, muted;
+  int running_seen;      /* the daemon has reported RUNNING once */
+  int64_t seq;           /* of the body states published */
+  double hold_from, next_enable;
   double next_maintenance;
 } player;
 
@@ -404,6 +424,7 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
   p->period = 1.0 / o->rate;
   p->start = mono();
+  p->hold_from = -1;
   return 0;
 }
 
@@ -414,11 +435,23 @@ static void publish_due_state(player *p, double now)
   const options *o = p->o;
   if (p->k >= p->n || now < p->start + p->k * p->period)
     return;
-  const double tk = p->k < p->warm ? 0.0 : (p->k - p->warm) * p->period;   /* crawl time */
+  if (!p->running_seen && p->side.have_status && p->side.last_status.state == HEXFORCE_STATUS_T_RUNNING)
+    p->running_seen = 1;
+  /* --enable: the crawl starts once the daemon is RUNNING; until then the
+   * robot keeps standing at the start pose and the clock waits with it */
+  const int held = o->enable && p->k >= p->warm && !p->running_seen &&
+                   (p->hold_from < 0 || now - p->hold_from < HOLD_MAX_S);
+  if (held) {
+    if (p->hold_from < 0)
+      p->hold_from = now;
+    p->start += p->period;
+  }
+  const long k = held ? (p->warm > 0 ? p->warm - 1 : 0) : p->k;
+  const double tk = k < p->warm || held ? 0.0 : (k - p->warm) * p->period;   /* crawl time */
   const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
   hexforce_body_state_t m;
   pc_state st;
-  crawl_message(p->sc, p->rb, tk, p->k + 1, &m, &st);
+  crawl_message(p->sc, p->rb, tk, ++p->seq, &m, &st);
   double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
   kin_status ks[HF_LEGS];
   int bad[HF_LEGS];
@@ -430,10 +463,12 @@ static void publish_due_state(player *p, double now)
     const int len = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
     lcm_publish(p->lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
     p->published++;
-    if (p->traj && p->k >= p->warm)
+    if (p->traj && k >= p->warm && !held)
       fprintf(p->traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
               st.heading, PC_PhaseName(st.phase), st.delta);
   }
+  if (held)
+    return;
   p->k++;
   /* a late wake-up skips states rather than bursting them */
   while (p->k < p->n && mono() >= p->start + (p->k + 1) * p->period)
@@ -446,9 +481,13 @@ static void run_schedule(player *p, double t)
 {
   const options *o = p->o;
   /* enable once the daemon has fresh input (else it would go SAFE: stale) */
-  if (o->enable && !p->enable_sent && p->published >= 5) {
+  /* and again every 0.5 s until it reports RUNNING: a datagram can be lost */
+  const double now = mono();
+  if (o->enable && p->published >= 5 && !p->running_seen && now >= p->next_enable &&
+      (p->hold_from < 0 || now - p->hold_from < HOLD_MAX_S)) {
     send_command(p->lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
     p->enable_sent = 1;
+    p->next_enable = now + 0.5;
   }
   if (!p->estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
     send_command(p->lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
@@ -575,7 +614,8 @@ static void print_summary(const player *p)
 
 /* Plays the crawl in real time until the last state and the settle time
  * are over (or a signal). Returns 0, or 2 on a set-up error. */
-static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map)
+static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map,
+                double *crawl_start)
 {
   player p;
   const int rc = player_open(&p, o, sc, rb, map);
@@ -602,8 +642,32 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     p.have_buses = 0;
   }
   print_summary(&p);
+  /* the recording's clock (CLOCK_REALTIME) at crawl time 0, for the verifier */
+  *crawl_start = p.start + o->warmup + (double)realtime_ns() * 1e-9 - mono();
   player_close(&p);
   return 0;
+}
+
+/* What the verifier may expect of the run: RUNNING over the whole crawl
+ * except where the schedule injects a fault, each window as long as the
+ * daemon is meant to stay out (to the end, unless auto_recover and the
+ * fault's end let it return, within --recover-s). */
+static void declare_windows(const options *o, const hf_daemon_settings *set, const pc_scenario *sc,
+                            rv_options *vo)
+{
+  vo->crawl_seconds = o->cycles * PC_Period(sc);
+  const double back = set->auto_recover ? o->recover_s : INFINITY;
+  if (o->pause_at >= 0)
+    RV_AddWindow(vo, o->pause_at, o->pause_at + o->pause_for + back, o->pause_for > set->input_timeout_s,
+                 "the input paused (--pause-at)");
+  if (o->estop_at >= 0)   /* ESTOP sends no setpoints: the crawl's end is its start */
+    RV_AddWindow(vo, o->estop_at, INFINITY, 0, "the e-stop (--estop-at)");
+  if (o->mute_motor >= 0 && o->mute_at >= 0)
+    RV_AddWindow(vo, o->mute_at, INFINITY, 1, "a drive muted (--mute-at)");
+  if (o->fault_motor >= 0 && o->fault_at >= 0)
+    RV_AddWindow(vo, o->fault_at,
+                 o->clear_fault_at >= o->fault_at ? o->clear_fault_at + 1.0 + back : INFINITY, 1,
+                 "a drive fault (--fault-at)");
 }
 
 int main(int argc, char **argv)
@@ -648,8 +712,9 @@ int main(int argc, char **argv)
   }
   if (o.write_log)
     return write_log(&o, &sc, &robot);
+  double crawl_start = NAN;
   if (!o.verify_file) {
-    const int rc = play(&o, &sc, &robot, &map);
+    const int rc = play(&o, &sc, &robot, &map, &crawl_start);
     if (rc != 0 || !o.verify)
       return rc;
   }
@@ -659,6 +724,8 @@ int main(int argc, char **argv)
   vo.max_gap = o.max_gap;
   vo.damping_kd = set.damping_kd;
   vo.forces_csv = o.forces_csv;
+  declare_windows(&o, &set, &sc, &vo);
+  vo.crawl_start = crawl_start;
   rv_report rep;
   if (RV_VerifyFile(o.verify_file ? o.verify_file : o.record, &robot, &map, &sc, &vo, &rep, err,
                     sizeof err) != 0) {

@@ -31,11 +31,22 @@ void PC_SetPaperDefaults(pc_scenario *sc)
   sc->walks = 0;
   sc->ease = 0.0;
   sc->mass = 250.0 / 9.81;   /* the paper's 250 N of weight */
+  sc->max_force_rate = 0.0;
 }
 
 double PC_Period(const pc_scenario *sc)
 {
   return CYCLE_TP * sc->tp;
+}
+
+double PC_MaxForceRate(const pc_scenario *sc)
+{
+  if (sc->max_force_rate > 0)
+    return sc->max_force_rate;
+  const double weight = sc->dynamic_load ? sc->mass * 9.81
+                                         : sqrt(sc->load[0] * sc->load[0] + sc->load[1] * sc->load[1] +
+                                                sc->load[2] * sc->load[2]);
+  return 2.0 * (weight / 3.0) / (DOUBLE_TP * sc->tp);
 }
 
 const char *PC_PhaseName(pc_phase phase)

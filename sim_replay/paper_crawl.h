@@ -47,6 +47,9 @@ typedef struct {
   int walks;
   struct { double from, to; } walk[PC_MAX_WALKS];
   double ease;
+  double max_force_rate;  /* N/s: how fast a foot's force may change (the
+                           * verifier's continuity bound); 0: PC_MaxForceRate's
+                           * figure from the gait's own dynamics */
 } pc_scenario;
 
 typedef enum {
@@ -79,6 +82,11 @@ double PC_LandTime(const pc_scenario *sc, int group, double cycle);
 double PC_Pace(const pc_scenario *sc, double t);
 
 double PC_Period(const pc_scenario *sc);
+
+/* How fast a foot's force may change, N/s: `max_force_rate` if given, else
+ * twice the rate of a linear hand-over, in which a tripod's foot gives up
+ * its third of the load over the double support (2 tp). */
+double PC_MaxForceRate(const pc_scenario *sc);
 
 /* The state at time t >= 0 for `robot`. */
 void PC_State(const pc_scenario *sc, const hf_robot *robot, double t, pc_state *st);

@@ -15,8 +15,23 @@ void RV_SetDefaults(rv_options *o)
   o->rate = 500.0;
   o->max_gap = 0.050;
   o->damping_kd = 1.0;
-  o->jump_ratio = 1.5;
+  o->max_force_rate = 0.0;   /* the scenario's (PC_MaxForceRate) */
+  o->crawl_seconds = 0.0;
+  o->crawl_start = NAN;
+  o->nwindows = 0;
   o->forces_csv = NULL;
+}
+
+int RV_AddWindow(rv_options *o, double from, double to, int must_leave, const char *what)
+{
+  if (o->nwindows >= RV_MAX_WINDOWS)
+    return -1;
+  rv_window *w = &o->window[o->nwindows++];
+  w->from = from;
+  w->to = to;
+  w->must_leave = must_leave;
+  snprintf(w->what, sizeof w->what, "%s", what);
+  return 0;
 }
 
 typedef struct {
@@ -185,6 +200,12 @@ typedef struct {
   long scn_n, scn_cap;
   long c_prev;
   int have_c;
+  /* crawl time from the bus's clock between loaded ticks: the last loaded
+   * tick's bus time and the crawl time of the state it answered */
+  int have_anchor;
+  double anchor_bus, anchor_crawl;
+  double force_step;   /* N per state: the continuity bound */
+  int away_failing;    /* in a stretch of failed ticks out of RUNNING (named once) */
 } verifier;
 
 /* The joint angles of the scenario's state c (t = c / rate). */
@@ -486,13 +507,16 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
   if (v->have_prev && dc == 0)
     return;   /* the same state as the tick before: nothing new to judge */
   if (v->have_prev) {
-    int sw = 0;
+    int sw = 0, worst = 0;
     double change = 0;
     for (int leg = 0; leg < HF_LEGS; leg++) {
       sw |= tf->role[leg] != v->prev_role[leg];
       double d[3] = {tf->f[leg][0] - v->prev_f[leg][0], tf->f[leg][1] - v->prev_f[leg][1],
                      tf->f[leg][2] - v->prev_f[leg][2]};
-      change = fmax(change, norm3(d));
+      if (norm3(d) > change) {
+        change = norm3(d);
+        worst = leg;
+      }
     }
     change /= (double)(dc > 0 ? dc : 1);
     if (sw) {
@@ -501,6 +525,10 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
     } else {
       r->max_change_within = fmax(r->max_change_within, change);
     }
+    r->checks++;
+    if (change > v->force_step)
+      fail(r, t, worst + 1, "a force change of %.3f N per state%s, above the scenario's %.3f N (%.0f N/s)",
+           change, sw ? " at a phase switch" : "", v->force_step, v->force_step * v->o->rate);
   }
   v->have_prev = 1;
   memcpy(v->prev_role, tf->role, sizeof tf->role);
@@ -514,21 +542,19 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
   }
 }
 
-static void check_tick(verifier *v, const rv_cmd *cmd, double t)
+/* The window of crawl time `tc` lies in, or -1. */
+static int window_at(const rv_options *o, double tc)
 {
-  v->r->ticks++;
-  int any_torque_only;
-  long dc;
-  if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
-    v->have_prev = 0;
-    return;
-  }
-  long c = match_tick_state(v, cmd, t, any_torque_only, &dc);
-  if (c < 0) {
-    v->have_prev = 0;
-    return;
-  }
-  v->r->loaded_ticks++;
+  for (int w = 0; w < o->nwindows; w++)
+    if (tc >= o->window[w].from && tc < o->window[w].to)
+      return w;
+  return -1;
+}
+
+/* A loaded tick answering state c (dc states after the previous one): its
+ * legs, equilibrium and continuity. */
+static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long dc, int any_torque_only)
+{
   /* a CiA 402 drive reports the position of the state the emulator sent
    * last, which may be one state ahead of the one the torque answers: the
    * position bound takes one state's motion on top of the quantisation */
@@ -557,6 +583,77 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   check_legs(v, cmd, &scn, lag, any_torque_only, t, &tf);
   check_equilibrium(v, &tf, &scn, t);
   track_continuity(v, &tf, dc, t);
+}
+
+/* The crawl time of recording time t: from the player's own clock where it
+ * said when the crawl began, else on from the last loaded tick's state by
+ * the recording's clock (the player publishes in real time). */
+static double crawl_time(const verifier *v, double t)
+{
+  if (isfinite(v->o->crawl_start))
+    return t - v->o->crawl_start;
+  return v->anchor_crawl + (t - v->anchor_bus);
+}
+
+/* A tick out of RUNNING (damping: SAFE; CiA 402 drives enabling) after the
+ * enable: failed unless the run declared a window for it, or the crawl is
+ * over. */
+static void judge_away(verifier *v, double t, const char *what)
+{
+  rv_report *r = v->r;
+  const rv_options *o = v->o;
+  if (!v->have_anchor || o->crawl_seconds <= 0)
+    return;   /* before the enable, or RUNNING not judged */
+  const double tc = crawl_time(v, t);
+  if (tc >= o->crawl_seconds)
+    return;   /* the crawl is over: the input stops, SAFE is expected */
+  const int w = window_at(o, tc);
+  r->checks++;
+  if (w >= 0) {
+    r->away_ticks++;
+    r->away_in_window[w]++;
+    return;
+  }
+  if (v->away_failing) {
+    r->failed_checks++;   /* named at the stretch's first tick */
+    return;
+  }
+  v->away_failing = 1;
+  fail(r, t, 0, "%s from crawl time %.3f s, where the run expects RUNNING (its ticks until RUNNING "
+       "again all fail)", what, tc);
+}
+
+static void check_tick(verifier *v, const rv_cmd *cmd, double t)
+{
+  rv_report *r = v->r;
+  r->ticks++;
+  const long damping_before = r->damping_ticks, failed_before = r->failed_checks;
+  int any_torque_only;
+  long dc;
+  if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
+    v->have_prev = 0;
+    if (r->failed_checks == failed_before)
+      judge_away(v, t, r->damping_ticks > damping_before ? "damping (SAFE)" : "a drive enabling");
+    return;
+  }
+  long c = match_tick_state(v, cmd, t, any_torque_only, &dc);
+  if (c < 0) {
+    v->have_prev = 0;
+    return;
+  }
+  r->loaded_ticks++;
+  v->away_failing = 0;
+  v->have_anchor = 1;
+  v->anchor_bus = t;
+  v->anchor_crawl = (double)c / v->o->rate;
+  if (r->loaded_ticks == 1)
+    r->first_loaded_t = t;
+  r->last_loaded_t = t;
+  judge_loaded(v, cmd, t, c, dc, any_torque_only);
+  if (r->failed_checks == failed_before) {
+    r->passed_ticks++;
+    r->states_verified += dc;
+  }
 }
 
 /* A partial tick the recording's edges explain: before every bus's socket
@@ -789,7 +886,41 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
   return 0;
 }
 
-/* The checks over the whole run: setpoint gaps, jumps at phase switches,
+/* RUNNING over the whole crawl: the enable before the crawl's start, the
+ * crawl's end reached (unless a window that lasts to the end began
+ * before), and every window that must see the daemon leave RUNNING did. */
+static void judge_coverage(verifier *v)
+{
+  rv_report *rep = v->r;
+  const rv_options *o = v->o;
+  if (o->crawl_seconds <= 0 || rep->first_state < 0)
+    return;   /* not judged, or nothing loaded at all (failed by judge_run) */
+  const double slack = o->max_gap;   /* states a late tick may skip, s */
+  double end = o->crawl_seconds;
+  for (int w = 0; w < o->nwindows; w++)
+    if (isinf(o->window[w].to) && o->window[w].from < end)
+      end = o->window[w].from;
+  rep->checks += 2;
+  double first = (double)rep->first_state / o->rate, last = (double)rep->last_state / o->rate;
+  if (isfinite(o->crawl_start)) {
+    first = rep->first_loaded_t - o->crawl_start;
+    last = rep->last_loaded_t - o->crawl_start;
+  }
+  if (first > slack)
+    fail(rep, rep->first_t, 0, "RUNNING only from crawl time %.3f s: the crawl started without it", first);
+  if (last < end - slack)
+    fail(rep, rep->last_t, 0, "RUNNING only to crawl time %.3f s of %.3f s", last, end);
+  for (int w = 0; w < o->nwindows; w++) {
+    if (!o->window[w].must_leave)
+      continue;
+    rep->checks++;
+    if (rep->away_in_window[w] == 0)
+      fail(rep, rep->last_t, 0, "%s (crawl time %.2f to %.2f s): the daemon never left RUNNING",
+           o->window[w].what, o->window[w].from, o->window[w].to);
+  }
+}
+
+/* The checks over the whole run: setpoint gaps, RUNNING throughout,
  * something judged at all. */
 static void judge_run(verifier *v)
 {
@@ -804,11 +935,7 @@ static void judge_run(verifier *v)
     fail(rep, rep->last_t, rep->gap_worst_motor / 3 + 1,
          "a gap of %.1f ms between two setpoints of joint %d.%d (limit %.1f ms)", rep->gap_max * 1e3,
          rep->gap_worst_motor / 3 + 1, rep->gap_worst_motor % 3 + 1, o->max_gap * 1e3);
-  rep->checks++;
-  if (rep->max_change_within > 0 && rep->max_jump_switch > o->jump_ratio * rep->max_change_within)
-    fail(rep, rep->last_t, 0,
-         "force jump at a phase switch %.3f N above %.1f x the largest change within a phase (%.3f N)",
-         rep->max_jump_switch, o->jump_ratio, rep->max_change_within);
+  judge_coverage(v);
   rep->checks++;
   if (rep->loaded_ticks == 0)
     fail(rep, rep->last_t, 0, "no tick with forces to check");
@@ -848,6 +975,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   v.sc = sc;
   v.o = o;
   v.r = rep;
+  v.force_step = (o->max_force_rate > 0 ? o->max_force_rate : PC_MaxForceRate(sc)) / o->rate;
   cdl_record *recs = NULL;
   size_t nrec = 0;
   int rc = -1;
@@ -892,11 +1020,13 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
           r->min_friction_margin, r->max_friction_use);
   fprintf(out, "  %-34s %.3f\n", "max |tau| / tau_max", r->max_tau_ratio);
   fprintf(out, "  %-34s %.3f N at %d switches; within a phase %.3f N (ratio %.2f)\n",
-          "max force jump at a phase switch", r->max_jump_switch, r->switches, r->max_change_within,
+          "max force change per state", r->max_jump_switch, r->switches, r->max_change_within,
           r->max_change_within > 0 ? r->max_jump_switch / r->max_change_within : 0);
-  fprintf(out, "  %-34s %.2f (states %ld to %ld of the scenario)\n", "gait cycles verified",
-          r->first_state >= 0 ? (double)(r->last_state - r->first_state) / r->states_per_cycle : 0.0,
-          r->first_state, r->last_state);
+  fprintf(out, "  %-34s %.2f (%ld loaded ticks passed, answering %ld states; states %ld to %ld "
+          "of the scenario)\n", "gait cycles verified", (double)r->states_verified / r->states_per_cycle,
+          r->passed_ticks, r->states_verified, r->first_state, r->last_state);
+  if (r->away_ticks)
+    fprintf(out, "  %-34s %ld (in the windows the run declared)\n", "ticks out of RUNNING", r->away_ticks);
   fprintf(out, "  %-34s %d to %d\n", "loaded legs per tick", r->min_loaded_legs, r->max_loaded_legs);
   fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
           "most input states one tick moved on", r->max_state_skip);
@@ -919,6 +1049,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "golden: max_change_within %.6f\n", r->max_change_within);
   fprintf(out, "golden: min_loaded_legs %d\n", r->min_loaded_legs);
   fprintf(out, "golden: max_loaded_legs %d\n", r->max_loaded_legs);
+  fprintf(out, "golden: states_verified %ld\n", r->states_verified);
+  fprintf(out, "golden: away_ticks %ld\n", r->away_ticks);
   fprintf(out, "golden: failed_checks %ld\n", r->failed_checks);
   fprintf(out, "verify: %s\n", r->failed_checks ? "FAILED" : "all checks passed");
 }

@@ -13,17 +13,26 @@
  *                 that tick (computed per leg, not a fixed tolerance);
  *   friction      |f_t| <= mu f_z, and contact f_z >= 0 (same bound);
  *   torque        |tau| <= tau_max (plus one quantisation step);
- *   continuity    the largest force change at a phase switch <= 1.5 x the
- *                 largest change between two ticks within a phase, both per
- *                 state of input: each tick is matched (by its angles) to
- *                 the scenario state it answers, so that states the daemon
- *                 never saw (a stalled sender) do not count as a jump; a
- *                 tick that matches no state fails;
+ *   continuity    no loaded foot's force changes by more than max_force_rate
+ *                 (N/s, from the scenario: PC_MaxForceRate) per state of
+ *                 input: each tick is matched (by its angles) to the scenario
+ *                 state it answers, so that states the daemon never saw (a
+ *                 stalled sender) do not count as a jump; a tick that
+ *                 matches no state fails;
+ *   bias          the mean force error over the MIT ticks within the bound
+ *                 that rounding implies for a mean (a systematic error, such
+ *                 as every torque 0.3 % high, stays under the per-tick bound);
  *   completeness  every motor in every tick, no gap between two setpoints
- *                 of a motor longer than max_gap, nothing non-finite.
+ *                 of a motor longer than max_gap, nothing non-finite;
+ *   RUNNING       from the first tick with forces (the enable), which must
+ *                 answer the crawl's start, to the crawl's end
+ *                 (crawl_seconds), every tick carries forces, except in the
+ *                 windows the run declares (a fault it injects: the daemon
+ *                 may leave RUNNING there, and must where it says so).
  *
- * Ticks of pure damping (Kp 0, Kd = damping_kd, tau 0 everywhere) are
- * counted, not checked for equilibrium.
+ * Ticks of pure damping (Kp 0, Kd = damping_kd, tau 0 everywhere) are SAFE:
+ * counted, and failed outside a declared window. "Cycles verified" counts
+ * the states answered by ticks that passed every check.
  */
 #ifndef HEXFORCE_SIM_REPLAY_REPLAY_VERIFY_H
 #define HEXFORCE_SIM_REPLAY_REPLAY_VERIFY_H
@@ -35,12 +44,27 @@
 #include "sim_replay/paper_crawl.h"
 
 #define RV_MAX_FAILURES 20
+#define RV_MAX_WINDOWS 4
+
+/* A stretch of crawl time in which the run lets the daemon leave RUNNING
+ * (SAFE: damping; CiA 402 drives enabling again). */
+typedef struct {
+  double from, to;        /* crawl time, s (to may be INFINITY: to the end) */
+  int must_leave;         /* 1: at least one tick here must be out of RUNNING */
+  char what[48];          /* the injected fault, for the report */
+} rv_window;
 
 typedef struct {
   double rate;            /* the daemon's loop rate, Hz (for the gap check) */
   double max_gap;         /* s */
   double damping_kd;      /* to tell damping ticks */
-  double jump_ratio;      /* allowed switch jump / within-phase change (1.5) */
+  double max_force_rate;  /* N/s, a foot's force change per state of input at most */
+  double crawl_seconds;   /* > 0: RUNNING is judged from the crawl's start to here */
+  double crawl_start;     /* the recording's time (s) at crawl time 0, if the player
+                           * knows it; NAN: crawl time from the states the ticks
+                           * answer (which a still scenario cannot tell apart) */
+  int nwindows;
+  rv_window window[RV_MAX_WINDOWS];
   const char *forces_csv; /* optional: per tick t, role and force of every leg */
 } rv_options;
 
@@ -51,6 +75,7 @@ typedef struct {
                                              * end, where one bus's socket began later or
                                              * stopped sooner than another's: not judged */
   double first_t, last_t;
+  double first_loaded_t, last_loaded_t;     /* recording time of the first and last loaded tick */
   double max_force_err, max_moment_err;     /* N, N m */
   double bound_at_max_force, bound_at_max_moment;
   double max_err_over_bound;                /* largest error / its bound, any tick */
@@ -65,12 +90,22 @@ typedef struct {
   double states_per_cycle;                      /* states of input between two ticks, at most */
   double gap_median, gap_max;               /* between setpoints of one motor, s */
   int gap_worst_motor;
+  long passed_ticks;                        /* loaded ticks that passed every check */
+  long states_verified;                     /* states of input those ticks answered */
+  long away_ticks;                          /* out of RUNNING inside a declared window */
+  long away_in_window[RV_MAX_WINDOWS];
+  double mean_force_err[3], mean_bound;     /* over the MIT loaded ticks, N */
+  long bias_ticks;
   long checks, failed_checks;
   int nfailures;
   char failures[RV_MAX_FAILURES][160];
 } rv_report;
 
 void RV_SetDefaults(rv_options *o);
+
+/* Adds a window in which the daemon may (must_leave: must) leave RUNNING.
+ * Returns 0, or -1 when there is no room. */
+int RV_AddWindow(rv_options *o, double from, double to, int must_leave, const char *what);
 
 /* Verifies the candump log at `path`. Returns 0 (the verdict is in *rep),
  * or -1 if the file cannot be read (reason in err). */

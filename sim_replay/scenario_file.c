@@ -61,7 +61,7 @@ int SCF_Load(const char *path, pc_scenario *out, char *err, size_t err_len)
   struct { const char *key; double *field; double lo, hi; } nums[] = {
     {"radius", &sc.radius, 0.1, 1000}, {"speed", &sc.speed, 0, 5}, {"amplitude", &sc.amplitude, 0, 0.2},
     {"tp", &sc.tp, 0.01, 10}, {"reach", &sc.reach, 0, 1}, {"step_height", &sc.step_height, 0, 0.5},
-    {"mass", &sc.mass, 0.1, 1000},
+    {"mass", &sc.mass, 0.1, 1000}, {"max_force_rate", &sc.max_force_rate, 1, 1e6},
   };
   for (yaml_node_pair_t *p = root ? root->data.mapping.pairs.start : NULL;
        rc == 0 && root && p < root->data.mapping.pairs.top; p++) {

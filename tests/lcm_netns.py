@@ -78,6 +78,25 @@ class StatusWatcher:
             time.sleep(0.01)
         return None
 
+    def later(self, n=1, timeout=None):
+        """The n-th status published after this call (a window measured in
+        the daemon's own statuses, not in the clock's seconds), or None."""
+        with self.lock:
+            start = len(self.all)
+        end = time.time() + (self.timeout if timeout is None else timeout)
+        while time.time() < end:
+            with self.lock:
+                if len(self.all) >= start + n:
+                    return self.all[start + n - 1]
+            time.sleep(0.01)
+        return None
+
+    def settled(self, pred, timeout=None):
+        """Once pred holds, the next status after it: what the loop made of
+        something the LCM side had counted (None if pred never holds)."""
+        s = self.wait(pred, timeout)
+        return self.later(1, timeout) if s is not None else None
+
     @staticmethod
     def rejects(s):
         return dict(zip(s.reject_reason, s.reject_count))

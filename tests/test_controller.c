@@ -290,6 +290,8 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
+  double six_legs[HF_LEGS][3];   /* the stance's forces, all six legs loaded */
+  memcpy(six_legs, CTL_Result(ctl)->forces, sizeof six_legs);
   /* six legs standing: stance torques, Kp 0, stance Kd */
   for (int k = 0; k < JM_MOTORS; k++) {
     ck_assert(CTL_Sent(ctl, k).kp == 0.0 && CTL_Sent(ctl, k).kd == set.stance_kd);
@@ -307,7 +309,14 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
   double latched[3][3];
   memcpy(latched, CTL_Latch(ctl)->latched, sizeof latched);
-  ck_assert(latched[0][2] > 10.0);
+  /* exactly the six-leg forces of this stance (the geometry and load have
+   * not changed since tick 1), and at delta 1 the legs carry all of it */
+  for (int j = 0; j < 3; j++)
+    for (int r = 0; r < 3; r++) {
+      ck_assert_double_eq_tol(latched[j][r], six_legs[j][r], 1e-9);
+      ck_assert_double_eq_tol(CTL_Result(ctl)->forces[j][r], latched[j][r], 1e-9);
+    }
+  ck_assert(latched[0][2] > 10.0 && latched[1][2] > 10.0 && latched[2][2] > 10.0);
   /* halfway: the unloading legs carry half the latched force */
   now += 1 / RATE;
   m.seq = 3;

@@ -37,6 +37,7 @@ hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
 vcan = "--vcan" in sys.argv[4:]
 
 import lcm_netns  # noqa: E402  (tests/, beside this script)
+import timing  # noqa: E402
 
 lcm_netns.enter(build)
 LCM_URL = lcm_netns.URL
@@ -190,6 +191,11 @@ def is_damping(fr):
 RUNNING_DAEMONS = []
 
 
+def fresh_input(status):
+    """Until the daemon has counted body states (ENABLE needs fresh input)."""
+    return status.wait(lambda s: s.inputs_received >= 5) is not None
+
+
 class Daemon:
     def __init__(self, tmp, name, ifnames, extra="", args=(), env=None):
         self.cfg = os.path.join(tmp, name + ".yaml")
@@ -336,7 +342,7 @@ def main():
     if vcan:
         setup_vcan(ifnames)
     lc = lcm.LCM(LCM_URL)
-    status = lcm_netns.StatusWatcher(lc, timeout=8.0 if vcan else 3.0)
+    status = lcm_netns.StatusWatcher(lc, timeout=timing.WAIT_S)
     responder = Responder(ifnames) if vcan else None
     # logs on a local disk: in the VM the build directory is a slow 9p share
     # whose writes could stall the daemon's loop
@@ -370,19 +376,18 @@ def scenario_standing_and_stale(tmp, lc, status, ifnames):
     stop = threading.Event()
     check(d.wait_ready(status), "the daemon publishes its status")
     th, last = publisher(lc, stop, 1, lambda s: body_state(s))
-    time.sleep(0.2)
+    check(fresh_input(status), "the daemon receives the body states")
     command(lc, hexforce.command_t.ENABLE, "test: stand")
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
     check(s is not None, "RUNNING after an enable command with a standing stance")
-    time.sleep(0.5)
+    status.later(5)   # standing for five statuses (half a second at 10 Hz)
     stop.set()
     th.join()
     t_last = last[0]
     s = status.wait(lambda s: s.state == hexforce.status_t.SAFE)
     check(s is not None and "stale" in s.reason, "SAFE with reason stale input (%s)" % (s.reason if s else None))
     ov_before = s.overruns if s else 0
-    time.sleep(0.2)
-    s2 = status.latest
+    s2 = status.later(2)
     rc = d.stop(signal.SIGTERM)
     check(rc == 0, "SIGTERM: exit status 0 (got %s)" % rc)
     fr = d.frames()
@@ -516,10 +521,10 @@ def scenario_bad_input(tmp, lc, status, ifnames):
         seen = status.wait(lambda s: any("unreachable" in f for f in s.faults)) is not None
     check(seen, "unreachable stance feet: fault 'unreachable' reported")
     # accounting: received = used + superseded + rejected (+ at most one pending)
-    time.sleep(0.2)
-    s = status.latest
-    total = s.inputs_used + s.inputs_superseded + sum(s.reject_count)
-    check(0 <= s.inputs_received - total <= 1,
+    accounted = lambda s: 0 <= s.inputs_received - (s.inputs_used + s.inputs_superseded +  # noqa: E731
+                                                    sum(s.reject_count)) <= 1
+    s = status.wait(accounted) or status.latest
+    check(accounted(s),
           "every body state accounted for: %d received, %d used, %d superseded, %d rejected"
           % (s.inputs_received, s.inputs_used, s.inputs_superseded, sum(s.reject_count)))
     # valid input again: auto_recover
@@ -543,15 +548,17 @@ def scenario_estop(tmp, lc, status, ifnames):
     stop = threading.Event()
     check(d.wait_ready(status), "the daemon publishes its status")
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
-    time.sleep(0.2)
+    check(fresh_input(status), "the daemon receives the body states")
     command(lc, hexforce.command_t.ENABLE, "test")
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
     command(lc, hexforce.command_t.ESTOP, "test: e-stop button")
     s = status.wait(lambda s: s.state == hexforce.status_t.ESTOP)
     check(s is not None, "ESTOP on command")
+    n = status.latest.commands_received
     command(lc, hexforce.command_t.ENABLE, "test: enable without clearing")
-    time.sleep(0.3)
-    check(status.latest.state == hexforce.status_t.ESTOP, "ENABLE does not leave ESTOP (latched)")
+    s = status.settled(lambda s: s.commands_received > n)
+    check(s is not None and s.state == hexforce.status_t.ESTOP,
+          "ENABLE (received: %s) does not leave ESTOP (latched)" % (s.commands_received if s else None))
     command(lc, hexforce.command_t.CLEAR_FAULT, "test: cleared")
     check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "CLEAR_FAULT -> IDLE")
     command(lc, hexforce.command_t.ENABLE, "test: again")
@@ -638,15 +645,14 @@ def scenario_authentication(tmp, lc, status, ifnames):
     check(d.wait_ready(status), "the daemon publishes its status")
     stop = threading.Event()
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
-    time.sleep(0.2)
+    check(fresh_input(status), "the daemon receives the body states")
     lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.ENABLE, "no mac", key=None))
     lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.ENABLE, "other key", key=bytes(32)))
     good = signed(hexforce.command_t.ENABLE, "the operator")
     tampered = bytearray(good)
     tampered[-40] ^= 1   # one bit of the counter
     lc.publish("HEXFORCE_COMMAND", bytes(tampered))
-    time.sleep(0.3)
-    s = status.latest
+    s = status.settled(lambda s: s.commands_unsigned + s.commands_bad_mac >= 3) or status.latest
     check(s.state == hexforce.status_t.IDLE, "still IDLE after three bad ENABLEs")
     check(s.commands_unsigned == 1 and s.commands_bad_mac == 2,
           "counted: %d unsigned, %d bad MAC" % (s.commands_unsigned, s.commands_bad_mac))
@@ -657,8 +663,7 @@ def scenario_authentication(tmp, lc, status, ifnames):
     lc.publish("HEXFORCE_COMMAND", signed(hexforce.command_t.CLEAR_FAULT, "clear"))
     check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "a signed CLEAR_FAULT: IDLE")
     lc.publish("HEXFORCE_COMMAND", good)   # recorded and replayed
-    time.sleep(0.3)
-    s = status.latest
+    s = status.settled(lambda s: s.commands_replayed >= 1) or status.latest
     check(s.state == hexforce.status_t.IDLE and s.commands_replayed == 1,
           "the same ENABLE again (replayed): refused and counted (%d)" % s.commands_replayed)
     check(s.commands_rejected == 4, "every refusal counted in commands_rejected (%d)" % s.commands_rejected)
@@ -760,7 +765,7 @@ def error_frames_end_to_end(d, lc, status, ifnames):
     check(s is not None and s.error_frames[3] == 1 and s.error_passive[3] == 1 and s.bus_off[3] == 0,
           "error-passive on %s: counted (error_frames %s, error_passive %s)"
           % (passive_if, s.error_frames[3] if s else None, s.error_passive[3] if s else None))
-    time.sleep(0.5)
+    status.later(5)   # a window of five statuses (half a second at 10 Hz)
     with status.lock:
         since = status.all[n0:]
     # a warning: no fault names the bus (a guest stall can still make the
@@ -786,7 +791,10 @@ def error_frames_end_to_end(d, lc, status, ifnames):
     s = status.wait(lambda s: s.error_frames[4] >= 2)
     check(s is not None and s.state == hexforce.status_t.RUNNING and s.bus_off[4] == 1,
           "controller restarted on %s: counted, still RUNNING" % off_if)
-    time.sleep(0.3)   # the log line comes at the status rate
+    # the log line comes at the status rate, from the logging side
+    end = time.time() + status.timeout
+    while time.time() < end and "%s: controller restarted" % off_if not in d.stderr():
+        time.sleep(0.05)
     return MARKER_ID
 
 
@@ -801,17 +809,16 @@ def transmit_queue_full(d, status, ifnames):
     r = subprocess.run(["tc", "qdisc", "add", "dev", slow, "root", "tbf", "rate", "10kbit",
                         "burst", "64", "limit", "64"], capture_output=True, text=True)
     check(r.returncode == 0, "tc tbf on %s%s" % (slow, (": " + r.stderr.strip()) if r.returncode else ""))
-    time.sleep(1.5)
-    s1 = status.latest
+    s1 = status.wait(lambda s: s.tx_dropped[1] - s0.tx_dropped[1] > 100) or status.latest
+    s1 = status.later(5) or s1   # the other buses watched for five statuses more
     dropped = [a - b for a, b in zip(s1.tx_dropped, s0.tx_dropped)]
     check(dropped[1] > 100 and all(x == 0 for i, x in enumerate(dropped) if i != 1),
-          "ENOBUFS: frames dropped and counted on %s only (%s in 1.5 s)" % (slow, dropped))
+          "ENOBUFS: frames dropped and counted on %s only (%s)" % (slow, dropped))
     check(d.p.poll() is None and s1.ticks > s0.ticks, "the loop kept ticking (%d ticks; state %s: %s)"
           % (s1.ticks - s0.ticks, ["IDLE", "RUNNING", "SAFE", "ESTOP"][s1.state], s1.reason))
     subprocess.run(["tc", "qdisc", "del", "dev", slow, "root"], capture_output=True)
-    time.sleep(0.5)
-    s2 = status.latest
-    time.sleep(1.0)
+    s2 = status.later(5) or status.latest   # what was queued has drained
+    status.later(10)                        # and ten statuses on, no new drop
     s3 = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
     check(s3 is not None and s3.tx_dropped[1] == s2.tx_dropped[1],
           "the qdisc removed: no more drops, RUNNING (%s)" % (s3.reason if s3 else status.latest.reason))

@@ -30,6 +30,7 @@ import time
 
 hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
 import lcm_netns  # noqa: E402  (tests/, beside this script)
+import timing  # noqa: E402
 
 LCM_URL, GROUP, PORT = lcm_netns.URL, lcm_netns.GROUP, lcm_netns.PORT
 
@@ -67,21 +68,30 @@ def accounted(s):
     return 0 <= pending <= 1, rejected, pending
 
 
-def bus_ok(path):
-    """Every setpoint on the bus decodes to a torque within tau_max."""
-    worst, n = 0.0, 0
+def bus_setpoints(path):
+    """(motor, torque code) of every setpoint in a dry-run candump log."""
+    out = []
     for line in open(path):
         p = line.split()
         if len(p) < 3:
             continue
-        data = p[2].split("#")[1]
+        cid, data = p[2].split("#")
         if data.startswith("FFFFFFFFFFFFFF"):
             continue
         d = bytes.fromhex(data)
-        t = ((d[6] & 0xF) << 8) | d[7]
-        worst = max(worst, abs(t * 36.0 / 4095 - 18.0))
-        n += 1
-    return worst <= TAU_MAX + 0.01, worst, n
+        out.append(((p[1], cid), ((d[6] & 0xF) << 8) | d[7]))
+    return out
+
+
+def bus_ok(path):
+    """Every setpoint on the bus decodes to a torque within tau_max, and
+    none sits on the frame's rails (code 0 or 4095: where a NaN or an
+    unclamped torque would be encoded, since tau_max is the AK80-9's 18 N m
+    range itself)."""
+    sp = bus_setpoints(path)
+    worst = max((abs(t * 36.0 / 4095 - 18.0) for _, t in sp), default=0.0)
+    rails = sum(1 for _, t in sp if t in (0, 4095))
+    return worst <= TAU_MAX + 0.01 and rails == 0, worst, len(sp)
 
 
 class Daemon:
@@ -120,7 +130,7 @@ def steady(lc, stop, start_seq, rate=250.0):
 def main():
     global STATUS
     lc = lcm.LCM(LCM_URL)
-    status = STATUS = lcm_netns.StatusWatcher(lc, timeout=5.0)
+    status = STATUS = lcm_netns.StatusWatcher(lc, timeout=max(5.0, timing.WAIT_S))
     tmp = tempfile.mkdtemp(prefix="hexforce-faults-")
 
     print("-- flood: 10x the loop rate for 3 s, then a burst of 100,000 states")
@@ -140,7 +150,6 @@ def main():
     seq += 100000
     stop = threading.Event()
     th = steady(lc, stop, seq + 1)
-    time.sleep(1.0)
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.input_age_us < 100000)
     ok, rejected, pending = accounted(s) if s else (False, 0, 0)
     check(s is not None and d.p.poll() is None, "flood: still RUNNING, fresh input, after the burst")
@@ -171,8 +180,8 @@ def main():
         raw.sendto(os.urandom(k + 1), (GROUP, PORT))                          # not LCM at all
         raw.sendto(struct.pack(">II", 0x4c433032, k) + os.urandom(40), (GROUP, PORT))   # LCM magic, junk
     raw.close()
-    time.sleep(1.0)
-    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING)
+    s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.commands_rejected >= 190 and
+                    dict(zip(s.reject_reason, s.reject_count)).get("malformed", 0) >= 400) or status.latest
     r = dict(zip(s.reject_reason, s.reject_count)) if s else {}
     check(s is not None and d.p.poll() is None, "raw: still RUNNING")
     check(r.get("malformed", 0) >= 400, "raw: truncated and foreign packets counted as malformed (%s)" % r.get("malformed"))
@@ -193,8 +202,7 @@ def main():
         lc.publish("HEXFORCE_BODY_STATE", state(500 + k))                     # backwards
         lc.publish("HEXFORCE_BODY_STATE", state(2000 + k, utime=(k % 2) * 10 ** 15))   # utime jumps
         time.sleep(0.008)
-    time.sleep(0.3)
-    s = status.latest
+    s = status.settled(lambda s: dict(zip(s.reject_reason, s.reject_count)).get("seq", 0) >= 45) or status.latest
     r = dict(zip(s.reject_reason, s.reject_count))
     # a loaded machine (the ASan build) may lose a datagram on loopback
     # before the daemon's socket: the accounting below covers what arrived
@@ -205,22 +213,59 @@ def main():
     check(accounted(s)[0], "seq: every input accounted for")
     check(d.stop() == 0, "seq: exit 0")
 
-    print("-- nan: a storm of NaN / Inf states")
+    print("-- nan: a storm of NaN / Inf states, between valid ones, while RUNNING")
+    # RUNNING first, so that the storm meets a loop that sends setpoints;
+    # then 2000 non-finite states interleaved with 2000 valid ones (1 kHz)
     d = Daemon(tmp, "nan")
-    status.wait(lambda s: s.ticks > 0)
-    for k in range(1, 2001):
+    stop = threading.Event()
+    th = steady(lc, stop, 1)
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "nan: RUNNING standing")
+    stop.set()
+    th.join()
+    with status.lock:
+        n0 = len(status.all)
+    seq = 10 ** 6
+    for k in range(1, 4001):
         bad = [float("nan"), float("inf"), -float("inf")][k % 3]
-        lc.publish("HEXFORCE_BODY_STATE", state(k, load=[0, 0, bad, 0, 0, 0]) if k % 2 else
-                   state(k, feet=[[bad, 0, 0]] * 6))
-        time.sleep(0.001)   # 1 kHz: a storm the kernel's socket buffer holds, so all are counted
-    time.sleep(0.3)
-    s = status.latest
+        if k % 2:
+            lc.publish("HEXFORCE_BODY_STATE", state(seq + k))
+        else:
+            lc.publish("HEXFORCE_BODY_STATE", state(seq + k, load=[0, 0, bad, 0, 0, 0]) if k % 4 else
+                       state(seq + k, feet=[[bad, 0, 0]] * 6))
+        time.sleep(0.001)
+    # counted as they arrive: until the count stops growing (5 statuses)
+    s, last = status.latest, -1
+    while s is not None and dict(zip(s.reject_reason, s.reject_count)).get("not_finite", 0) != last:
+        last = dict(zip(s.reject_reason, s.reject_count)).get("not_finite", 0)
+        s = status.later(5)
+    s = s or status.latest
+    with status.lock:
+        during = status.all[n0:]
     r = dict(zip(s.reject_reason, s.reject_count))
-    check(r.get("not_finite", 0) == 2000, "nan: 2000 states rejected as not_finite (%s)" % r.get("not_finite"))
-    check(d.p.poll() is None and s.state != hexforce.status_t.RUNNING, "nan: running, never RUNNING on them")
+    # loopback may drop a datagram before the daemon's socket on a loaded
+    # machine: up to 5 % of them (4 of 120 runs lost 0.8 % at most); the
+    # daemon's own accounting is exact
+    check(1900 <= r.get("not_finite", 0) <= 2000,
+          "nan: the non-finite states rejected as not_finite (%s of 2000 sent)" % r.get("not_finite"))
+    check(accounted(s)[0], "nan: every input accounted for (%d received = %d used + %d superseded + %d rejected)"
+          % (s.inputs_received, s.inputs_used, s.inputs_superseded, sum(s.reject_count)))
+    # a non-finite state is invalid input: SAFE, naming it, until the next
+    # valid one brings it back (auto_recover); nothing else
+    away = [x for x in during if x.state != hexforce.status_t.RUNNING]
+    check(during and away and all("not finite" in x.reason for x in away) and
+          any(x.state == hexforce.status_t.RUNNING for x in during),
+          "nan: SAFE only on the non-finite states, naming them, RUNNING again on the valid ones "
+          "(%d statuses: %s)" % (len(during), sorted({(x.state, x.reason) for x in during})[:4]))
     check(d.stop() == 0, "nan: exit 0")
+    codes = {}
+    for motor, t in bus_setpoints(d.log):
+        codes.setdefault(motor, set()).add(t)
+    check(len(codes) == 18 and all(len(c) <= 3 for c in codes.values()),
+          "nan: every motor's torque is the standing one throughout (at most 3 codes each: %s)"
+          % sorted(len(c) for c in codes.values()))
     ok, worst, n = bus_ok(d.log)
-    check(ok, "nan: nothing beyond tau_max on the bus (%d setpoints)" % n)
+    check(ok and n >= 18 * 1000, "nan: %d setpoints on the bus during and around the storm, every one finite "
+          "and within tau_max (max |tau| %.2f N m)" % (n, worst))
 
     print("-- stance: degenerate stances (three feet on a line, two, one, none)")
     d = Daemon(tmp, "stance", extra="  input_timeout_ms: 200\n")   # stance, not staleness, is judged
@@ -252,15 +297,13 @@ def main():
         s = status.wait(lambda s: s.state == hexforce.status_t.SAFE, timeout=2.0)
         check(s is not None and why in s.reason,
               "stance: %s: SAFE (%s)" % (name, s.reason if s else status.latest.reason))
-        time.sleep(0.3)   # held there: SAFE, still running
-        s = status.latest
+        s = status.later(3) or status.latest   # held there three statuses (0.3 s): SAFE, still running
         check(s.state == hexforce.status_t.SAFE and d.p.poll() is None,
               "stance: %s held 0.3 s: still SAFE, still running" % name)
         now[0] = {}
         s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=2.0)
         check(s is not None and d.p.poll() is None, "stance: %s: standing again, RUNNING" % name)
-    time.sleep(0.3)
-    s = status.latest
+    s = status.wait(lambda s: accounted(s)[0]) or status.latest
     ok, rejected, pending = accounted(s)
     # at least half of the 4 x 0.3 s held at 500 Hz (a slow build overruns)
     check(s.infeasible_ticks - infeasible_before >= 4 * 0.3 * 500 / 2,
@@ -291,8 +334,8 @@ def main():
     d2 = Daemon(tmp, "kill2", auto_enable=False)
     stop = threading.Event()
     th = steady(lc, stop, 10 ** 6)
-    time.sleep(1.0)
-    s = status.latest
+    status.wait(lambda s: s.inputs_received >= 25)   # a second of input at 250 Hz
+    s = status.later(10)                              # and ten statuses on
     check(s is not None and s.state == hexforce.status_t.IDLE, "kill: after the restart IDLE, not RUNNING")
     stop.set()
     th.join()
@@ -320,8 +363,14 @@ def main():
     gaps = [b - a for a, b in zip(pets, pets[1:])]
     check(len(pets) > 5 and max(gaps) > 1.2, "watchdog: no WATCHDOG=1 during the stall (largest gap %.2f s; "
           "systemd's 0.4 s watchdog would have fired)" % (max(gaps) if gaps else 0))
-    check(sum(1 for g in gaps if g < 0.35) == len(gaps) - sum(1 for g in gaps if g >= 0.35) and
-          sum(1 for g in gaps if g >= 0.35) == 1, "watchdog: petted every ~0.1 s otherwise")
+    # the loop pets at a quarter of WATCHDOG_USEC (0.1 s); every other gap
+    # under half of it, so that systemd never comes near firing; and the
+    # pets resume after the stall (five or more)
+    at = gaps.index(max(gaps)) if gaps else 0
+    others = gaps[:at] + gaps[at + 1:]
+    check(others and max(others) < 0.2 and at >= 1 and len(gaps) - at - 1 >= 5,
+          "watchdog: petted every ~0.1 s otherwise (largest other gap %.3f s < 0.2 s; %d pets before the "
+          "stall, %d after)" % (max(others) if others else -1, at + 1, len(gaps) - at - 1))
     check(d.stop() == 0, "watchdog: exit 0")
     srv.close()
 

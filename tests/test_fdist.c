@@ -3,11 +3,14 @@
  * starts and every bad-input class. */
 #include "control/fdist.h"
 
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "problem_gen.h"
 #include "sim_replay/paper_crawl.h"
 #include "test_util.h"
+#include "feasibility.h"
 
 static hf_robot robot;
 static fd_solver *solver;
@@ -48,12 +51,51 @@ static void check_solution(const fd_problem *pb, const fd_result *r)
   }
 }
 
+/* An FD_INFEASIBLE verdict, confirmed: relaxing the rows it names (a torque
+ * limit raised a hundredfold, friction to mu = 5, no normal-force limit)
+ * must make the same problem solvable, or name other rows, which are then
+ * relaxed in turn (at most 4 rounds); and a solution found must meet the
+ * relaxed limits. Returns 1 if confirmed. */
+static int confirm_infeasible(const fd_problem *pb, hf_method method, const fd_result *r)
+{
+  hf_robot relaxed = robot;
+  fd_result rr = *r;
+  for (int round = 0; round < 4; round++) {
+    if (rr.status != FD_INFEASIBLE || rr.reason != FD_R_CONSTRAINTS)
+      return 0;
+    for (int b = 0; b < 2; b++) {
+      const fd_constraint_ref *c = &rr.bind[b];
+      if (c->cls == FD_C_TORQUE && c->leg >= 1 && c->joint >= 0)
+        relaxed.leg[c->leg - 1].tau_max[c->joint] *= 100.0;
+      else if (c->cls == FD_C_FRICTION)
+        relaxed.mu = 5.0;
+      else if (c->cls == FD_C_FZ_MAX)
+        relaxed.fz_max = 0.0;
+      else if (b == 0)
+        return 0;   /* an infeasible verdict must name at least one row */
+    }
+    if (FD_Solve(solver, &relaxed, pb, method, &rr) == FD_OK) {
+      for (int j = 0; j < HF_LEGS; j++)
+        for (int i = 0; i < 3; i++)
+          ck_assert_double_le(fabs(rr.torques[j][i]), relaxed.leg[j].tau_max[i] * (1 + 1e-9));
+      return 1;
+    }
+  }
+  return 0;
+}
+
+/* The independent judge's steps: every feasible random problem reaches a
+ * violation of exactly 0 within it (the accelerated descent converges). */
+#define FEAS_ITERATIONS 20000
+
+static int last_infeasible;   /* of the last random_problems */
+
 static void random_problems(pg_kind kind, hf_method method, int facets, int count)
 {
   pg_rng rng;
   PG_Seed(&rng, 100 + (uint64_t)kind * 10 + (uint64_t)method);
   robot.pyramid_facets = facets;
-  int ok = 0, tried = 0;
+  int ok = 0, tried = 0, infeasible = 0, confirmed = 0, other = 0;
   for (int n = 0; n < count; n++) {
     fd_problem pb;
     if (PG_Random(&rng, &robot, solver, kind, &pb) != 0)
@@ -62,20 +104,66 @@ static void random_problems(pg_kind kind, hf_method method, int facets, int coun
     tried++;
     const fd_status st = FD_Solve(solver, &robot, &pb, method, &r);
     ck_assert(TU_ResultFinite(&r));
-    if (st != FD_OK)
-      continue;
-    ok++;
-    check_solution(&pb, &r);
+    if (st == FD_OK) {
+      ok++;
+      check_solution(&pb, &r);
+      /* the independent judge finds a feasible point too (every 10th: its
+       * own control, that it does reach 0 where forces exist) */
+      if (r.method == HF_METHOD_QP && ok % 10 == 0)
+        ck_assert_double_eq(FEAS_MinViolation(&robot, &pb, FEAS_ITERATIONS), 0.0);
+    } else if (st == FD_INFEASIBLE) {
+      infeasible++;
+      /* the rows named matter; and for the exact QP, whose verdict is about
+       * every force in equilibrium, the independent judge finds none either */
+      const int named = confirm_infeasible(&pb, method, &r);
+      const double v = r.method == HF_METHOD_QP ? FEAS_MinViolation(&robot, &pb, FEAS_ITERATIONS) : 1.0;
+      ck_assert_msg(v > 1e-6, "QP says infeasible, but forces within %g of every limit exist", v);
+      confirmed += named;
+    } else {
+      other++;   /* the reduced method's own preconditions (|k| >= mu, normals) */
+      ck_assert(method != HF_METHOD_QP);
+    }
   }
-  /* the generator is built to make mostly feasible problems */
+  /* the generator is built to make mostly feasible problems; every
+   * infeasible verdict is confirmed, and each set holds some */
   ck_assert_int_gt(ok, tried / 2);
+  ck_assert_int_eq(ok + infeasible + other, tried);
+  ck_assert_msg(confirmed == infeasible, "%d of %d infeasible verdicts confirmed", confirmed, infeasible);
+  last_infeasible = infeasible;
 }
 
-START_TEST(random_reduced_tripod) { random_problems(PG_TRIPOD, HF_METHOD_REDUCED, 4, 3000); }
+START_TEST(random_reduced_tripod)
+{
+  random_problems(PG_TRIPOD, HF_METHOD_REDUCED, 4, 3000);
+  ck_assert_int_gt(last_infeasible, 0);   /* some verdicts to confirm */
+}
 END_TEST
 START_TEST(random_reduced_double) { random_problems(PG_DOUBLE, HF_METHOD_REDUCED, 4, 3000); }
 END_TEST
-START_TEST(random_qp_tripod) { random_problems(PG_TRIPOD, HF_METHOD_QP, 4, 3000); }
+START_TEST(random_qp_tripod)
+{
+  random_problems(PG_TRIPOD, HF_METHOD_QP, 4, 3000);
+  ck_assert_int_gt(last_infeasible, 0);
+}
+END_TEST
+/* six and four legs with tight limits (tau_max 4.5 and 9 N m, mu 0.3): infeasible
+ * verdicts of the exact QP on more legs, each confirmed */
+START_TEST(random_qp_tight_limits)
+{
+  robot.mu = 0.3;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 4.5;
+  random_problems(PG_SIX, HF_METHOD_QP, 8, 1000);
+  const int six = last_infeasible;
+  /* double support: the outgoing tripod's own solution must exist at the
+   * limits (the generator), so they are looser there */
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 9.0;
+  random_problems(PG_DOUBLE, HF_METHOD_QP, 8, 1000);
+  ck_assert_msg(six > 0 && last_infeasible > 0, "infeasible: %d six-leg, %d four-leg", six, last_infeasible);
+}
 END_TEST
 START_TEST(random_qp_double) { random_problems(PG_DOUBLE, HF_METHOD_QP, 8, 2000); }
 END_TEST
@@ -525,6 +613,7 @@ int main(void)
   tcase_add_test(tc, random_auto_torque_weights);
   tcase_add_test(tc, warm_equals_cold);
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
+  tcase_add_test(tc, random_qp_tight_limits);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);

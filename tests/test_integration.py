@@ -18,8 +18,9 @@ Judged by the bus and the daemon's log:
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
-timeouts are 400 ms (CiA 402 heartbeats 3000 ms) and the gap limit 450 ms:
-behaviour, not timing.
+timeouts are raised (tests/timing.py holds every margin): behaviour, not
+timing. The verifier judges every tick: RUNNING from the enable to the
+crawl's end, except in the windows each run's injected fault declares.
 
 Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
 HEXFORCE_KEEP_LOGS=DIR keeps every run's config, daemon log and candump in
@@ -37,9 +38,10 @@ import time
 build, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 only = sys.argv[3:]
 import lcm_netns  # noqa: E402  (tests/, beside this script)
+import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)   # replay and daemon speak LCM; this script does not
-in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
+in_vm = timing.IN_VM
 if shutil.which("modprobe"):   # the VM loads vcan itself
     subprocess.run(["modprobe", "vcan"], capture_output=True)
 IFS = ["can%d" % i for i in range(6)]
@@ -56,7 +58,7 @@ def check(cond, what):
 
 
 RATE = 500
-GAP_MS = 450 if in_vm else 50
+GAP_MS = timing.GAP_MS
 
 
 def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
@@ -69,8 +71,7 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
     text += "\ndaemon:\n  rate_hz: %d\n  sched_priority: 50\n  command_key: \"%s\"\n" % (RATE, key)
     if in_vm:
         # heartbeats: the emulator's 10 Hz ones stall with the guest (1 s seen)
-        text += ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 3000\n"
-                 "  bringup_timeout_ms: 1000\n")
+        text += timing.VM_DAEMON_TIMEOUTS
     open(path, "w").write(text + extra)
     return path
 
@@ -83,15 +84,15 @@ def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, 
     d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg], stderr=err)
     # until its loop starts (it logs the line just before READY=1): in the
     # VM, mlockall faulting in every library over 9p can take seconds
-    end = time.time() + 30
+    # (the replay then waits for RUNNING itself, repeating its ENABLE)
+    end = time.time() + timing.START_S
     while time.time() < end and d.poll() is None and \
             not re.search(r"hexforced [^:]+: \d+ bus\(es\)", open(err.name).read()):
         time.sleep(0.05)
-    time.sleep(0.2)
     cmd = [os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
            "--cycles", cycles, "--enable", "--command-key", os.path.join(tmp, name + ".key"),
            "--emulate", "--warmup", "1", "--record", bus,
-           "--verify", "--max-gap-ms", str(GAP_MS)] + args
+           "--verify", "--max-gap-ms", str(GAP_MS), "--recover-s", str(timing.RECOVER_S)] + args
     th = None
     if during:
         th = threading.Thread(target=during, daemon=True)
@@ -160,7 +161,7 @@ def main():
         if want("stand"):
             print("-- stand: six legs, the exact QP")
             rc, out, log, bus = run(tmp, "stand", ["--scenario", os.path.join(scen, "paper-stand.yaml")])
-            check(rc == 0 and "verify: all checks passed" in out, "stand: every check passed")
+            check(rc == 0 and "verify: all checks passed" in out, "stand: every check passed%s" % failed_lines(out))
             check(golden(out, "min_loaded_legs") == 6 and golden(out, "max_loaded_legs") == 6,
                   "stand: six legs loaded in every tick")
         if want("literal"):

@@ -7,6 +7,10 @@ the input alone), verified at the bus (hexforce-replay --verify-log), and
 compared with tests/data/paper-crawl.chk: the verifier's figures within a
 tolerance, and a sample of the frames exactly. Also the verifier at the
 recording's edges: a partial tick at the end is cut, one in the middle fails.
+And negative controls, each a known defect the verifier must reject: most of
+the run in SAFE (damping), one damping tick inside a phase, every torque
+0.3 % high, and a planner's glitch (one state's delta halved) that keeps
+equilibrium but jumps a foot's force.
 
   test_replay_golden.py BUILD_DIR SOURCE_DIR [--regenerate]
 
@@ -55,6 +59,66 @@ def verify_edges(frames, cfg, scenario, d):
     return out
 
 
+# the AK80-9's MIT ranges (config/paper-hexapod-ak80.yaml) and the daemon's damping_kd
+T_MAX, KD_MAX, DAMPING_KD = 18.0, 5.0, 1.0
+
+
+def mit_fields(d):
+    return [(d[0] << 8) | d[1], (d[2] << 4) | (d[3] >> 4), ((d[3] & 0xF) << 8) | d[4],
+            (d[5] << 4) | (d[6] >> 4), ((d[6] & 0xF) << 8) | d[7]]
+
+
+def mit_bytes(p, v, kp, kd, t):
+    return bytes([p >> 8, p & 255, v >> 4, (v & 15) << 4 | kp >> 8, kp & 255, kd >> 4,
+                  (kd & 15) << 4 | t >> 8, t & 255])
+
+
+def rewrite(frames, change):
+    """Each setpoint frame's fields through change(tick, fields) (tick: its
+    index among the log's stamps); specials and replies as they were."""
+    stamps = {s: i for i, s in enumerate(sorted({l.split()[0] for l in frames}))}
+    out = []
+    for l in frames:
+        ts, ifn, fr = l.split()
+        cid, data = fr.split("#")
+        raw = bytes.fromhex(data)
+        if len(raw) == 8 and raw[:7] != b"\xff" * 7:
+            raw = mit_bytes(*change(stamps[ts], mit_fields(raw)))
+        out.append("%s %s %s#%s" % (ts, ifn, cid, raw.hex().upper()))
+    return out
+
+
+def damping_from(first, last):
+    damp = [None, 2047, 0, int(DAMPING_KD * 4095 / KD_MAX), 2047]
+    return lambda k, f: [f[0]] + damp[1:] if first <= k < last else f
+
+
+def torque_scaled(factor):
+    to_u = lambda x: max(0, min(4095, int((x + T_MAX) * 4095 / (2 * T_MAX))))  # noqa: E731
+    return lambda k, f: f[:4] + [to_u((f[4] * 2 * T_MAX / 4095 - T_MAX) * factor)]
+
+
+def negative_controls(frames, cfg, scenario, d, glitched_bus):
+    """Each known defect must fail the verifier, naming it. Returns the failures."""
+    cases = [("most of the run in SAFE (ticks 310 to the end damping)", rewrite(frames, damping_from(310, 10 ** 9)),
+              "damping (SAFE) from crawl time 0.620 s"),
+             ("one damping tick inside a phase (tick 1000)", rewrite(frames, damping_from(1000, 1001)),
+              "damping (SAFE) from crawl time 2.000 s"),
+             ("every torque 0.3 % high", rewrite(frames, torque_scaled(1.003)), "equilibrium: force error"),
+             ("a planner's glitch: delta halved for one state at 2.0 s", glitched_bus, "a force change of")]
+    out = []
+    for what, lines, named in cases:
+        path = os.path.join(d, "defect.candump")
+        open(path, "w").write("\n".join(lines) + "\n")
+        v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+                 "--verify-log", path])
+        ok = v.returncode == 1 and named in v.stdout
+        print(("ok   " if ok else "FAIL ") + "negative control, %s: rejected, naming it (%s)" % (what, named))
+        if not ok:
+            out.append("negative control %s:\n%s" % (what, v.stdout))
+    return out
+
+
 with tempfile.TemporaryDirectory() as d:
     cfg = os.path.join(d, "robot.yaml")
     open(cfg, "w").write(open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read() +
@@ -72,6 +136,15 @@ with tempfile.TemporaryDirectory() as d:
     lines += [l for l in v.stdout.splitlines() if l.startswith("golden:")]
     frames = open(bus).read().splitlines()
     edge_results = verify_edges(frames, cfg, scenario, d)
+    glitched_log, glitched_bus = os.path.join(d, "glitch.lcmlog"), os.path.join(d, "glitch.candump")
+    run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+         "--write-log", glitched_log, "--cycles", "1", "--rate", "500", "--delta-glitch-at", "2.0"])
+    run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + glitched_bus, "--input-log", glitched_log])
+    edge_results += negative_controls(frames, cfg, scenario, d, open(glitched_bus).read().splitlines())
+    cycles_ok = "gait cycles verified               1.00" in v.stdout
+    print(("ok   " if cycles_ok else "FAIL ") + "the clean run: one gait cycle verified")
+    if not cycles_ok:
+        edge_results.append("the clean run's cycles verified:\n" + v.stdout)
     lines.append("golden: frames %d" % len(frames))
     lines += ["frame %d: %s" % (i, frames[i]) for i in range(0, len(frames), SAMPLE)]
     got = "\n".join(lines) + "\n"

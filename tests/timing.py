@@ -1,0 +1,28 @@
+"""The timing margins of the tests that run hexforced live, in one place.
+
+Natively the figures are the daemon's own defaults or near them. In tests/vm
+(HEXFORCE_IN_VM=1) the guest is a TCG-emulated CPU that stalls now and then
+for up to about a second (seen most on a loaded host), so the daemon's
+timeouts are raised there and the tests judge behaviour (what reached the
+bus, what the daemon counted and logged), never timing. Every wait for a
+condition ends at a timeout from here: a test never sleeps and then reads.
+"""
+import os
+
+IN_VM = os.environ.get("HEXFORCE_IN_VM") == "1"
+
+# waiting for something the daemon reports (a status, a counter, a log line)
+WAIT_S = 10.0 if IN_VM else 3.0
+# from the daemon's start to its loop running (mlockall over the VM's 9p share)
+START_S = 30.0
+# the daemon's timeouts in the configs the integration tests write: its
+# defaults natively (50, 50, 300, 100 ms), raised in the VM (CiA 402: the
+# emulator's 10 Hz heartbeats stall with the guest, 1 s seen)
+VM_DAEMON_TIMEOUTS = ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 3000\n"
+                      "  bringup_timeout_ms: 1000\n")
+INPUT_TIMEOUT_MS = 400 if IN_VM else 50
+# the verifier's largest gap between two setpoints of a motor
+GAP_MS = 450 if IN_VM else 50
+# how long after an injected fault ends (input back, fault reset) the daemon
+# may take to be RUNNING again, for the verifier's declared windows
+RECOVER_S = 1.5 if IN_VM else 0.5
