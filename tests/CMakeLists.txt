@@ -108,9 +108,16 @@ set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime;fa
 # The closed loop in physics (MuJoCo): natively through hexforced --dry-run
 # (label closed-loop, in the fast suite), and on vcan (label physics: run
 # natively where vcan exists, else in tests/vm, by scripts/test).
+# (the sanitizer build runs the stand and its negative control only: the
+# same code, without every scenario again)
+if(HEXFORCE_SANITIZE)
+  set(physics_pipe_mode dry-run-quick)
+else()
+  set(physics_pipe_mode dry-run)
+endif()
 add_test(NAME test_physics_pipe
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
-                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} dry-run)
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${physics_pipe_mode})
 set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600)
 add_test(NAME test_physics_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py

@@ -41,6 +41,17 @@ static hf_can_frame frame(uint32_t id, int len, uint8_t fill)
   return f;
 }
 
+START_TEST(open_fd_refuses_a_bad_descriptor_or_name)
+{
+  char err[128];
+  ck_assert_ptr_null(CANT_OpenFd(-1, "pairX", NULL, err, sizeof err));
+  ck_assert_ptr_nonnull(strstr(err, "bad descriptor or name"));
+  err[0] = '\0';
+  ck_assert_ptr_null(CANT_OpenFd(pair[1], NULL, NULL, err, sizeof err));
+  ck_assert_ptr_nonnull(strstr(err, "bad descriptor or name"));
+}
+END_TEST
+
 START_TEST(send_batch_reaches_the_peer)
 {
   hf_can_frame out[18];
@@ -161,6 +172,7 @@ int main(void)
   Suite *s = suite_create("can_transport");
   TCase *tc = tcase_create("socketpair");
   tcase_add_checked_fixture(tc, setup, teardown);
+  tcase_add_test(tc, open_fd_refuses_a_bad_descriptor_or_name);
   tcase_add_test(tc, send_batch_reaches_the_peer);
   tcase_add_test(tc, receive_data_and_error_frames);
   tcase_add_test(tc, injected_enobufs_and_enetdown);

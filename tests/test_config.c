@@ -150,6 +150,16 @@ START_TEST(joint_maps)
   ck_assert_int_eq(JM_Budget(&map, 1000.0, 0.0, buses), 0);
   ck_assert_double_eq_tol(buses[0].load, 0.75, 1e-12);
   ck_assert_int_eq(JM_Budget(&map, 1500.0, 0.0, buses), 6);   /* over 100 % on all six */
+  /* the ids a bus hears: MIT replies all come from id 0, once; the motors' own */
+  uint32_t ids[8];
+  ck_assert_int_eq(JM_ReplyIds(&map, 1, NULL, ids, 8), 1);
+  ck_assert_uint_eq(ids[0], 0);
+  const int n_listen = JM_ListenIds(&map, 1, ids, 8);
+  ck_assert_int_ge(n_listen, 1);
+  for (int a = 0; a < n_listen; a++)
+    for (int b = a + 1; b < n_listen; b++)
+      ck_assert_uint_ne(ids[a], ids[b]);
+  ck_assert_int_eq(JM_ReplyIds(&map, 1, NULL, ids, 0), -1);   /* no room: an error, not a cut list */
 
   char text[4096];
   map_text(text, sizeof text, "", "", -1);

@@ -158,6 +158,74 @@ END_TEST
  * pitched body's z it would be 0.50) gets a distribution, the world up axis
  * moved into the body frame as each foot's normal; and an explicit normal
  * in the world frame is moved in the same way. */
+/* R = Rz(yaw) Ry(pitch) Rx(roll), composed from the three axis rotations:
+ * an independent check of the quaternion's matrix in body_input.c. */
+static void euler_matrix(double roll, double pitch, double yaw, double R[3][3])
+{
+  const double X[3][3] = {{1, 0, 0}, {0, cos(roll), -sin(roll)}, {0, sin(roll), cos(roll)}};
+  const double Y[3][3] = {{cos(pitch), 0, sin(pitch)}, {0, 1, 0}, {-sin(pitch), 0, cos(pitch)}};
+  const double Z[3][3] = {{cos(yaw), -sin(yaw), 0}, {sin(yaw), cos(yaw), 0}, {0, 0, 1}};
+  double YX[3][3];
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) {
+      YX[r][c] = 0;
+      for (int k = 0; k < 3; k++)
+        YX[r][c] += Y[r][k] * X[k][c];
+    }
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) {
+      R[r][c] = 0;
+      for (int k = 0; k < 3; k++)
+        R[r][c] += Z[r][k] * YX[k][c];
+    }
+}
+
+START_TEST(body_input_any_orientation)
+{
+  /* roll, pitch and yaw all at once, and a quaternion not of unit length
+   * (within the tolerance): every element of the rotation is exercised */
+  const double roll = 0.21, pitch = -0.17, yaw = 0.9;
+  const double cr = cos(roll / 2), sr = sin(roll / 2), cp = cos(pitch / 2), sp = sin(pitch / 2),
+               cy = cos(yaw / 2), sy = sin(yaw / 2);
+  const double qw = cr * cp * cy + sr * sp * sy, qx = sr * cp * cy - cr * sp * sy,
+               qy = cr * sp * cy + sr * cp * sy, qz = cr * cp * sy - sr * sp * cy;
+  double R[3][3];
+  euler_matrix(roll, pitch, yaw, R);
+  hexforce_body_state_t m;
+  standing(&m, 1);
+  const double scale = 1.0 + 4e-4;
+  m.orientation[0] = qw * scale;
+  m.orientation[1] = qx * scale;
+  m.orientation[2] = qy * scale;
+  m.orientation[3] = qz * scale;
+  m.position[0] = 0.3;
+  m.position[1] = -0.2;
+  m.position[2] = 0.35;
+  for (int j = 0; j < HF_LEGS; j++) {   /* feet off the plane too: every column counts */
+    m.feet[j][0] = 0.1 * j - 0.2;
+    m.feet[j][1] = 0.05 * j * j - 0.3;
+    m.feet[j][2] = 0.02 * j - 0.05;
+  }
+  m.normals[4][0] = 0.2;   /* one ground normal of its own */
+  m.normals[4][1] = -0.1;
+  m.normals[4][2] = 1.0;
+  fd_problem pb;
+  body_verdict v;
+  ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_OK);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double d[3] = {m.feet[j][0] - m.position[0], m.feet[j][1] - m.position[1], m.feet[j][2] - m.position[2]};
+    const double up[3] = {0, 0, 1};
+    const double *n = j == 4 ? m.normals[4] : up;
+    for (int r = 0; r < 3; r++) {   /* R^T d and R^T n */
+      const double want = R[0][r] * d[0] + R[1][r] * d[1] + R[2][r] * d[2];
+      const double want_n = R[0][r] * n[0] + R[1][r] * n[1] + R[2][r] * n[2];
+      ck_assert_double_eq_tol(pb.feet[j][r], want, 1e-12);
+      ck_assert_double_eq_tol(pb.normals[j][r], want_n, 1e-12);
+    }
+  }
+}
+END_TEST
+
 START_TEST(body_input_normals_and_pitched_body)
 {
   hexforce_body_state_t m;
@@ -290,6 +358,7 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
+  ck_assert_int_eq(CTL_JointCommandMessage(ctl)->utime, (int64_t)(now * 1e6));   /* the tick's own time */
   double six_legs[HF_LEGS][3];   /* the stance's forces, all six legs loaded */
   memcpy(six_legs, CTL_Result(ctl)->forces, sizeof six_legs);
   /* six legs standing: stance torques, Kp 0, stance Kd */
@@ -1291,6 +1360,26 @@ START_TEST(command_authentication)
   ck_assert_int_eq(chmod(path, 0600), 0);
   ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
   ck_assert_int_eq(key.key[31], 0x1f);
+  ck_assert_int_eq(key.key[10], 0x0a);
+  /* one digit that is not hex, in either half of a byte: refused, named */
+  const struct { const char *text; const char *named; } bad[] = {
+    {"0g0102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n", "character 2 "},
+    {"000102030405060708090a0b0c0d0e0f10111213141516171819za1b1c1d1e1f\n", "character 53 "},
+  };
+  for (size_t b = 0; b < sizeof bad / sizeof bad[0]; b++) {
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs(bad[b].text, f);
+    fclose(f);
+    ck_assert_int_eq(CAU_LoadKey(path, &key, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, bad[b].named) != NULL, "%s", err);
+  }
+  {
+    FILE *f = fopen(path, "w");
+    fputs(hex, f);
+    fclose(f);
+    ck_assert_int_eq(CAU_LoadKey(path, &key, err, sizeof err), 0);
+  }
   unlink(path);
   memcpy(&wrong, &key, sizeof wrong);
   wrong.key[0] ^= 1;
@@ -1317,6 +1406,24 @@ START_TEST(command_authentication)
   while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
     logged += strstr(line, "command enable refused: bad_mac") != NULL;
   ck_assert_int_eq(logged, 2);
+  /* the event ring: CTL_EVENTS kept while nobody reads, the rest counted
+   * lost; once read, room for as many again */
+  for (int k = 0; k < CTL_EVENTS + 6; k++)
+    ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 3000 + k, 0), -1);
+  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
+  int kept = 0;
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+    kept++;
+  ck_assert_int_eq(kept, CTL_EVENTS);
+  for (int round = 0; round < 3; round++) {
+    for (int k = 0; k < CTL_EVENTS - 1; k++)
+      ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 5000 + k, 0), -1);
+    kept = 0;
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+      kept += strstr(line, "bad_mac") != NULL;
+    ck_assert_int_eq(kept, CTL_EVENTS - 1);
+  }
+  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
   CTL_Finalise(ctl);
 
   /* no key and unsigned commands not allowed: ENABLE refused */
@@ -1348,6 +1455,7 @@ int main(void)
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, body_input_checks);
   tcase_add_test(tc, body_input_normals_and_pitched_body);
+  tcase_add_test(tc, body_input_any_orientation);
   tcase_add_test(tc, safety_machine);
   tcase_add_test(tc, stale_input_damps_within_bound);
   tcase_add_test(tc, setpoints_per_leg_mode_and_latch);

@@ -541,6 +541,24 @@ START_TEST(mit_frame_layout)
 {
   char h[17];
   hf_can_frame f;
+  /* a reply is the 8-byte (extended) form when it has a temperature or an
+   * error code, either one */
+  {
+    const motor_config ak = ak80(1);
+    mitf_reply raw;
+    motor_feedback fb = {0};
+    MITF_ReplyFromFeedback(&ak.mit, 1, &fb, &raw);
+    ck_assert(!raw.extended);
+    fb.has_temperature = 1;
+    fb.temperature = 40;
+    MITF_ReplyFromFeedback(&ak.mit, 1, &fb, &raw);
+    ck_assert(raw.extended && raw.temperature == 40 && raw.error == 0);
+    fb.has_temperature = 0;
+    fb.has_error = 1;
+    fb.error = 5;
+    MITF_ReplyFromFeedback(&ak.mit, 1, &fb, &raw);
+    ck_assert(raw.extended && raw.error == 5);
+  }
   /* p 0x1234, v 0x567, Kp 0x89A, Kd 0xBCD, t 0xEF0 */
   const mitf_command c = {0x1234, 0x567, 0x89A, 0xBCD, 0xEF0};
   MITF_PackCommand(0x21, &c, &f);
@@ -681,6 +699,15 @@ START_TEST(driver_slots)
   ck_assert_uint_eq(code, 9);
   ck_assert_int_eq(MOT_DRIVER_MIT.fault(&st, NULL, &code), MOT_FAULT_NONE);
   ck_assert_ptr_null(MOT_DRIVER_MIT.operating);
+  /* a heartbeat: its one byte is the NMT state, decoded as such */
+  hf_can_frame hb;
+  CIA_PackHeartbeat(127, CIA_STATE_OPERATIONAL, &hb);
+  ck_assert(hb.id == 0x77F && hb.len == 1 && hb.data[0] == CIA_STATE_OPERATIONAL);
+  motor_state hs;
+  MOT_InitState(&hs);
+  MOT_DRIVER_CIA402.decode(&cia, &hs, &hb, 1.2, &fb);
+  ck_assert(hs.have_nmt && hs.nmt_state == CIA_STATE_OPERATIONAL);
+  ck_assert_double_eq(hs.last_heartbeat, 1.2);
   /* a TPDO2 before any TPDO1 carries no position: not feedback */
   motor_state fresh;
   MOT_InitState(&fresh);

@@ -207,10 +207,22 @@ START_TEST(cia402_bringup_heartbeat_and_reboot)
   ck_assert_uint_eq(eval(1.96), 1u << SAF_F_MOTOR);
   ck_assert_int_eq(d[SAF_F_MOTOR].code, FLT_MF_REBOOTED);
   ck_assert(st.reinit_pending[m]);
+  /* brought up again: the pre-operational heartbeat that told of the
+   * reboot, still its newest, is not a second one */
+  motors[m].bringup = MOT_BU_SDO;
+  all_answer(1.965);
+  ck_assert_uint_eq(eval(1.965), 1u << SAF_F_MOTOR);   /* rebooted until that bring-up is done */
+  ck_assert_int_eq(d[SAF_F_MOTOR].code, FLT_MF_REBOOTED);
+  motors[m].bringup = MOT_BU_READY;
+  all_answer(1.97);
+  ck_assert_uint_eq(eval(1.97), 0);
+  ck_assert(!st.rebooted[m]);
+  all_answer(1.975);
+  ck_assert_uint_eq(eval(1.975), 0);
   /* a CiA 402 fault state is a latched drive fault, named by its statusword */
   motors[3].have_statusword = 1;
   motors[3].statusword = CIA_SW_FAULT;
-  ck_assert_uint_eq(eval(1.97), 1u << SAF_F_MOTOR);
+  ck_assert_uint_eq(eval(1.98), 1u << SAF_F_MOTOR);
   ck_assert(d[SAF_F_MOTOR].code == FLT_MF_STATE_FAULT && d[SAF_F_MOTOR].latched);
   ck_assert_int_eq(d[SAF_F_MOTOR].motor, 4);
 }

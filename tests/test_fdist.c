@@ -2,6 +2,7 @@
  * random problems, the paper's literal parameters, gait continuity, warm
  * starts and every bad-input class. */
 #include "control/fdist.h"
+#include "control/kinematics.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -176,6 +177,113 @@ START_TEST(random_auto_torque_weights)
   robot.tibia_mass = 0.2;
   random_problems(PG_TRIPOD, HF_METHOD_AUTO, 6, 2000);
   random_problems(PG_SIX, HF_METHOD_AUTO, 6, 1000);
+}
+END_TEST
+
+/* --- optimality, judged without the solver's own objective code --------- */
+
+/* Height of leg j's point at q with link lengths (femur, tibia) scaled. */
+static double link_z(int j, const double q[3], double femur, double tibia)
+{
+  hf_robot r = robot;
+  r.l2 *= femur;
+  r.l3 *= tibia;
+  double p[3];
+  KIN_Forward(&r, j, q, p);
+  return p[2];
+}
+
+/* The torque that holds leg j's own weight at q: dV/dq of the links'
+ * potential energy, centres at mid-length, by central differences. */
+static void holding_torque(int j, const double q[3], double tg[3])
+{
+  const double h = 1e-6;
+  for (int i = 0; i < 3; i++) {
+    double qp[3] = {q[0], q[1], q[2]}, qm[3] = {q[0], q[1], q[2]};
+    qp[i] += h;
+    qm[i] -= h;
+    const double vp = robot.femur_mass * link_z(j, qp, 0.5, 0.0) + robot.tibia_mass * link_z(j, qp, 1.0, 0.5);
+    const double vm = robot.femur_mass * link_z(j, qm, 0.5, 0.0) + robot.tibia_mass * link_z(j, qm, 1.0, 0.5);
+    tg[i] = robot.gravity * (vp - vm) / (2 * h);
+  }
+}
+
+/* The objective as fdist.h states it, from first principles: per stance
+ * leg 1/2 |J^T f|^2_w - tau_g^T w J^T f (torque weights), or
+ * 1/2 |f|^2 - tau_g^T J^T f (identity); J from the kinematics at IK angles. */
+static double objective_of(const fd_problem *pb, const double forces[HF_LEGS][3])
+{
+  double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+  kin_status ks[HF_LEGS];
+  int bad[HF_LEGS];
+  KIN_InverseAll(&robot, pb->feet, q, jac, ks, bad);
+  double obj = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (pb->mode[j] != HF_MODE_STANCE)
+      continue;
+    double tg[3], jtf[3];
+    holding_torque(j, q[j], tg);
+    for (int i = 0; i < 3; i++)
+      jtf[i] = jac[j][0][i] * forces[j][0] + jac[j][1][i] * forces[j][1] + jac[j][2][i] * forces[j][2];
+    for (int i = 0; i < 3; i++) {
+      const double w = robot.weights == HF_WEIGHTS_TORQUE ? robot.q_weight[i] : 1.0;
+      if (robot.weights == HF_WEIGHTS_TORQUE)
+        obj += 0.5 * w * jtf[i] * jtf[i];
+      obj -= tg[i] * w * jtf[i];
+    }
+    if (robot.weights != HF_WEIGHTS_TORQUE)
+      obj += 0.5 * (forces[j][0] * forces[j][0] + forces[j][1] * forces[j][1] + forces[j][2] * forces[j][2]);
+  }
+  return obj;
+}
+
+/* Both weightings, with and without the legs' weight: each QP solution's
+ * objective is the one stated, and no worse than the other weighting's
+ * solution, a feasible point of the same constraints. */
+START_TEST(qp_objective_and_optimality)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 11);
+  robot.pyramid_facets = 8;
+  int compared = 0;
+  for (int masses = 0; masses < 2; masses++) {
+    robot.femur_mass = masses ? 0.4 : 0.0;
+    robot.tibia_mass = masses ? 0.25 : 0.0;
+    for (int n = 0; n < 400; n++) {
+      fd_problem pb;
+      if (PG_Random(&rng, &robot, solver, n % 2 ? PG_SIX : PG_TRIPOD, &pb) != 0)
+        continue;
+      fd_result r[2];
+      fd_status st[2];
+      for (int wgt = 0; wgt < 2; wgt++) {
+        robot.weights = wgt ? HF_WEIGHTS_TORQUE : HF_WEIGHTS_IDENTITY;
+        st[wgt] = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r[wgt]);
+        if (st[wgt] == FD_OK) {
+          const double mine = objective_of(&pb, (const double(*)[3])r[wgt].forces);
+          ck_assert_msg(fabs(mine - r[wgt].objective) <= 1e-6 * (1 + fabs(mine)),
+                        "%s weights, masses %d: objective %.9g reported, %.9g stated", wgt ? "torque" : "identity",
+                        masses, r[wgt].objective, mine);
+        }
+      }
+      if (st[0] != FD_OK || st[1] != FD_OK)
+        continue;
+      for (int wgt = 0; wgt < 2; wgt++) {
+        robot.weights = wgt ? HF_WEIGHTS_TORQUE : HF_WEIGHTS_IDENTITY;
+        const double own = objective_of(&pb, (const double(*)[3])r[wgt].forces);
+        const double other = objective_of(&pb, (const double(*)[3])r[1 - wgt].forces);
+        ck_assert_msg(own <= other + 1e-7 * (1 + fabs(own)), "%s weights: %.9g, the other's solution %.9g",
+                      wgt ? "torque" : "identity", own, other);
+      }
+      /* the weightings differ: so do the solutions (the flag is honoured) */
+      double diff = 0;
+      for (int j = 0; j < HF_LEGS; j++)
+        for (int c = 0; c < 3; c++)
+          diff = fmax(diff, fabs(r[0].forces[j][c] - r[1].forces[j][c]));
+      ck_assert_double_gt(diff, 1e-3);
+      compared++;
+    }
+  }
+  ck_assert_int_gt(compared, 300);
 }
 END_TEST
 
@@ -614,6 +722,7 @@ int main(void)
   tcase_add_test(tc, warm_equals_cold);
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
   tcase_add_test(tc, random_qp_tight_limits);
+  tcase_add_test(tc, qp_objective_and_optimality);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);

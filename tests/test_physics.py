@@ -39,6 +39,11 @@ import sys
 import time
 
 build, src, transport = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2]), sys.argv[3]
+# dry-run-quick (the sanitizer build: its code paths, not every scenario
+# again): the stand and its negative control only
+quick = transport == "dry-run-quick"
+if quick:
+    transport = "dry-run"
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import lcm_netns  # noqa: E402
 
@@ -71,7 +76,9 @@ VCAN_RUNS = [("walk", "walk", 8.6, []),
 RECOVERY = {"push": 2 * 1.7}
 # name, scenario, seconds, the defect, the target it must fail
 NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max")]
-if transport == "dry-run":
+if quick:
+    PIPE_RUNS = PIPE_RUNS[:1]
+elif transport == "dry-run":
     NEGATIVE.append(("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"))
 
 # The golden summary: these metrics of these runs, each within 10 % of the
@@ -244,7 +251,7 @@ def main():
         check(r.rc == 1 and not ok, "negative control: %s (%s) is rejected: %s"
               % (name, " ".join(defect), line))
 
-    if transport == "dry-run":
+    if transport == "dry-run" and not quick:
         golden(runs)
         rendered(tmp, cfg)
 

@@ -169,6 +169,7 @@ START_TEST(matches_brute_force)
     ck_assert(brute_force(&p, xb));
     for (int i = 0; i < N; i++)
       ck_assert_double_eq_tol(x[i], xb[i], 1e-8);
+    ck_assert_double_eq_tol(info.objective, objective(&p, x), 1e-9 * (1 + fabs(info.objective)));
     active_seen += warm.count > 0;
     /* warm start from the solution's own active set: same answer */
     double xw[N];

@@ -4,7 +4,10 @@
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <signal.h>
 #include <string.h>
+#include <sys/resource.h>
+#include <unistd.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -83,6 +86,30 @@ START_TEST(bad_files_are_errors)
 }
 END_TEST
 
+/* A write that fails (the file size limit: EFBIG, with SIGXFSZ ignored):
+ * the save fails, naming the write, the old state untouched, no temporary
+ * left behind. Checked in the test's own forked process. */
+START_TEST(a_failed_write_keeps_the_old_state)
+{
+  const stf_state old = {1, 7}, new_state = {0, 8};
+  char err[256];
+  ck_assert_int_eq(STF_Save(path, &old, err, sizeof err), 0);
+  signal(SIGXFSZ, SIG_IGN);
+  const struct rlimit tiny = {4, 4};
+  ck_assert_int_eq(setrlimit(RLIMIT_FSIZE, &tiny), 0);
+  ck_assert_int_eq(STF_Save(path, &new_state, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, ".tmp: write: ") != NULL, "%s", err);
+  const struct rlimit none = {RLIM_INFINITY, RLIM_INFINITY};
+  setrlimit(RLIMIT_FSIZE, &none);
+  stf_state st;
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  ck_assert(st.estop == 1 && st.counter == 7);
+  char tmp[600];
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  ck_assert_int_ne(access(tmp, F_OK), 0);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("state_file");
@@ -90,6 +117,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, teardown);
   tcase_add_test(tc, round_trip_and_missing);
   tcase_add_test(tc, bad_files_are_errors);
+  tcase_add_test(tc, a_failed_write_keeps_the_old_state);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
