@@ -193,6 +193,7 @@ typedef struct {
   int have_prev;
   int prev_role[HF_LEGS];
   double prev_f[HF_LEGS][3];
+  double prev_bf[HF_LEGS];
   double *gaps;
   long ngaps, cap_gaps;
   /* which state of the scenario each tick answers (matched by its angles) */
@@ -314,7 +315,8 @@ static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_t
    * of each bus, which straddle two states of the emulator when it wakes
    * late and skips some (0.014 to 0.08 rad seen in the VM); they only
    * locate the tick, whose torques are then judged at the exact geometry of
-   * the nearby state where they balance best (best_balancing_state): 0.1 */
+   * the drives' reported positions, with the motion over the states they
+   * may straddle in the bound (judge_loaded): 0.1 */
   const double match_tol = any_torque_only ? 0.1 : 2e-3;
   if (v->have_c && dist > match_tol) {
     double back;
@@ -340,68 +342,13 @@ static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_t
   return c;
 }
 
-/* Largest force or moment imbalance of the torques in cmd, at the exact
- * angles and with the modes and load of scenario state cc. */
-static double imbalance_at(verifier *v, const rv_cmd *cmd, long cc)
-{
-  const double *qc = scenario_q(v, cc);
-  if (!qc)
-    return INFINITY;
-  rv_cmd trial[JM_MOTORS];
-  memcpy(trial, cmd, sizeof trial);
-  for (int m = 0; m < JM_MOTORS; m++)
-    trial[m].q = qc[m];
-  pc_state st;
-  PC_State(v->sc, v->rb, (double)cc / v->o->rate, &st);
-  double F[3] = {0, 0, 0}, M[3] = {0, 0, 0};
-  for (int leg = 0; leg < HF_LEGS; leg++) {
-    if (st.problem.mode[leg] == HF_MODE_SWING)
-      continue;
-    double fl[3], pl[3], b1, b2, mom[3];
-    const double none[3] = {0, 0, 0};
-    if (leg_force(v->rb, v->map, leg, trial, none, fl, pl, &b1, &b2) != 0)
-      continue;
-    cross(pl, fl, mom);
-    for (int k = 0; k < 3; k++) {
-      F[k] += fl[k];
-      M[k] += mom[k];
-    }
-  }
-  double e = 0;
-  for (int k = 0; k < 3; k++)
-    e = fmax(e, fmax(fabs(F[k] + st.problem.load[k]), fabs(M[k] + st.problem.load[3 + k])));
-  return e;
-}
-
-/* CiA 402 frames carry no angles and the drives report the state the
- * emulator sent last, which may be ahead of the one the daemon used: the
- * daemon takes the newest it has read at its tick, and after a stall it
- * reads its backlog over several ticks (LCM draining is bounded to a
- * quarter of a period). The torques are judged at the geometry of the
- * nearby state at which they balance best: from 0.3 s back (a stall the
- * VM's 400 ms timeouts let pass) to 3 ahead (the reports are a SYNC old).
- * Returns that state. */
-static long best_balancing_state(verifier *v, const rv_cmd *cmd, long c)
-{
-  double best = INFINITY;
-  long best_c = c;
-  const long back = lround(0.3 * v->o->rate) > 60 ? lround(0.3 * v->o->rate) : 60;
-  for (long cc = c + 3; cc >= 0 && cc >= c - back; cc--) {
-    const double e = imbalance_at(v, cmd, cc);
-    if (e < best) {
-      best = e;
-      best_c = cc;
-    }
-  }
-  return best_c;
-}
-
 /* What one loaded tick's torques say, leg by leg. */
 typedef struct {
   int role[HF_LEGS];            /* 1: carries load (torque setpoints) */
   double f[HF_LEGS][3];         /* foot force from the torques, N */
   double F[3], M[3];            /* their sum and moment about the body origin */
   double bf, bm;                /* the quantisation bound on F and M */
+  double bf_leg[HF_LEGS];       /* and on each leg's force */
 } tick_forces;
 
 /* Per leg: role against the scenario's mode, |tau| against tau_max, the
@@ -449,6 +396,7 @@ static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, cons
     }
     tf->bf += lbf;
     tf->bm += lbm;
+    tf->bf_leg[leg] = lbf;
     /* friction cone and contact */
     const double ft = hypot(f[0], f[1]);
     const double margin = rb->mu * f[2] - ft;
@@ -501,36 +449,53 @@ static void check_equilibrium(verifier *v, const tick_forces *tf, const pc_state
 
 /* Force change from the previous tick, per state of input (dc states on),
  * split into leg switches and changes within a phase; the CSV row. */
-static void track_continuity(verifier *v, const tick_forces *tf, long dc, double t)
+static void track_continuity(verifier *v, const tick_forces *tf, long dc, int any_torque_only, double t)
 {
   rv_report *r = v->r;
   if (v->have_prev && dc == 0)
     return;   /* the same state as the tick before: nothing new to judge */
   if (v->have_prev) {
+    /* per leg: the change beyond what the gait allows over dc states and
+     * what the quantisation of both ticks can make of it */
     int sw = 0, worst = 0;
-    double change = 0;
+    double change = 0, excess = -INFINITY, worst_change = 0;
+    const long n = dc;
+    const double steps = (double)(n > 0 ? n : 1);
     for (int leg = 0; leg < HF_LEGS; leg++) {
       sw |= tf->role[leg] != v->prev_role[leg];
       double d[3] = {tf->f[leg][0] - v->prev_f[leg][0], tf->f[leg][1] - v->prev_f[leg][1],
                      tf->f[leg][2] - v->prev_f[leg][2]};
-      if (norm3(d) > change) {
-        change = norm3(d);
+      const double dn = norm3(d);
+      change = fmax(change, dn);
+      const double over = dn - (v->force_step * steps + v->prev_bf[leg] + tf->bf_leg[leg]);
+      if (over > excess) {
+        excess = over;
         worst = leg;
+        worst_change = dn;
       }
     }
-    change /= (double)(dc > 0 ? dc : 1);
+    change /= steps;
     if (sw) {
       r->switches++;
       r->max_jump_switch = fmax(r->max_jump_switch, change);
     } else {
       r->max_change_within = fmax(r->max_change_within, change);
     }
-    r->checks++;
-    if (change > v->force_step)
-      fail(r, t, worst + 1, "a force change of %.3f N per state%s, above the scenario's %.3f N (%.0f N/s)",
-           change, sw ? " at a phase switch" : "", v->force_step, v->force_step * v->o->rate);
+    /* CiA 402: a tick's state is located by the drives' reports only within
+     * 0.1 rad, many states of a slow crawl, and after a stall the daemon
+     * answers several states on in one tick: the count of states between
+     * two ticks is unknown, so continuity is judged on MIT ticks alone
+     * (docs/replay.md) */
+    if (!any_torque_only)
+      r->checks++;
+    if (excess > 0 && !any_torque_only)
+      fail(r, t, worst + 1, "a force change of %.3f N over %ld state(s)%s, above the scenario's %.3f N a state "
+           "(%.0f N/s) and the quantisation's %.3f N", worst_change, n > 0 ? n : 1,
+           sw ? " at a phase switch" : "", v->force_step, v->force_step * v->o->rate,
+           v->prev_bf[worst] + tf->bf_leg[worst]);
   }
   v->have_prev = 1;
+  memcpy(v->prev_bf, tf->bf_leg, sizeof tf->bf_leg);
   memcpy(v->prev_role, tf->role, sizeof tf->role);
   memcpy(v->prev_f, tf->f, sizeof tf->f);
   if (v->csv) {
@@ -555,25 +520,26 @@ static int window_at(const rv_options *o, double tc)
  * legs, equilibrium and continuity. */
 static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long dc, int any_torque_only)
 {
-  /* a CiA 402 drive reports the position of the state the emulator sent
-   * last, which may be one state ahead of the one the torque answers: the
-   * position bound takes one state's motion on top of the quantisation */
+  /* CiA 402 frames carry no angle: the torques are judged at the drives'
+   * own reported positions, which the emulator samples at each bus's SYNC
+   * from the state it published last. That state may be one ahead of the
+   * one the daemon answered, and after a late wake-up of either side the
+   * reports of one tick can straddle every state since the last tick (the
+   * stated reply latency: dc + 1 states). The position bound takes the
+   * joints' motion over that window on top of the quantisation. */
   double lag[JM_MOTORS];
-  const double *q0 = scenario_q(v, c), *q1 = scenario_q(v, c + 1);
+  const long from = c - (dc > 1 ? dc : 1), to = c + 1;
+  const double *qc = scenario_q(v, c);
   for (int m = 0; m < JM_MOTORS; m++)
-    lag[m] = cmd[m].torque_only && q0 && q1 ? fabs(q1[m] - q0[m]) : 0.0;
-  rv_cmd at[JM_MOTORS];
-  if (any_torque_only) {   /* judged at the best-balancing state's exact angles */
-    c = best_balancing_state(v, cmd, c);
-    const double *qb = scenario_q(v, c);
-    if (!qb)
-      return;   /* out of memory: the tick stays unjudged */
-    memcpy(at, cmd, sizeof at);
-    for (int m = 0; m < JM_MOTORS; m++) {
-      at[m].q = qb[m];
-      lag[m] = 0.0;
-    }
-    cmd = at;
+    lag[m] = 0.0;
+  for (long s = from < 0 ? 0 : from; any_torque_only && qc && s <= to; s++) {
+    const double *qs = scenario_q(v, s);
+    qc = scenario_q(v, c);   /* (the table may have grown) */
+    if (!qs || !qc)
+      break;
+    for (int m = 0; m < JM_MOTORS; m++)
+      if (cmd[m].torque_only)
+        lag[m] = fmax(lag[m], fabs(qs[m] - qc[m]));
   }
   /* the state's own load (constant, or m (g - a) from the trajectory) and
    * leg modes */
@@ -582,7 +548,7 @@ static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long 
   tick_forces tf;
   check_legs(v, cmd, &scn, lag, any_torque_only, t, &tf);
   check_equilibrium(v, &tf, &scn, t);
-  track_continuity(v, &tf, dc, t);
+  track_continuity(v, &tf, dc, any_torque_only, t);
 }
 
 /* The crawl time of recording time t: from the player's own clock where it

@@ -11,7 +11,8 @@ Judged by the bus and the daemon's log:
   estop        an e-stop mid-cycle: only disable frames after it, latched
   silent       a motor stops answering: SAFE naming it, damping
   cia402       the crawl on CiA 402 drives: the enable state machine, torques
-               within limits, every drive every tick (equilibrium reported)
+               within limits, every drive every tick, equilibrium at the
+               drives' reported positions on >= 95 % of the ticks
   cia402-faults  a CiA 402 node that drops to fault (reset and back), and one
                whose heartbeat and PDOs stop
   bus          an interface goes down and comes back: SAFE, then RUNNING
@@ -175,9 +176,9 @@ def main():
                   "literal: damping on the bus (%d setpoints, the last 100 damping)" % len(cmds))
             check(golden(out, "loaded_ticks") == 0, "literal: no tick with forces reached the bus")
         if want("stale"):
-            print("-- stale: the input stops for 0.6 s mid-cycle")
-            rc, out, log, bus = run(tmp, "stale", ["--pause-at", "1.0:0.6"], extra="  auto_recover: true\n",
-                                    cycles="0.6")
+            print("-- stale: the input stops mid-cycle (%s s), longer than the input timeout" % timing.STALE_PAUSE)
+            rc, out, log, bus = run(tmp, "stale", ["--pause-at", timing.STALE_PAUSE], extra="  auto_recover: true\n",
+                                    cycles=timing.STALE_CYCLES)
             check("RUNNING -> SAFE: stale input" in log, "stale: SAFE with reason stale input")
             check("SAFE -> RUNNING: auto_recover" in log, "stale: back to RUNNING when input returns")
             check((golden(out, "damping_ticks") or 0) > 10, "stale: damping ticks on the bus (%s)" % golden(out, "damping_ticks"))
@@ -219,12 +220,16 @@ def main():
                 "" if inc == 0 else " (%d incomplete)\n       " % inc + "\n       ".join(
                     [l for l in out.splitlines() if "hexforce-replay:" in l or "without joint" in l][:12])))
             loaded, tau = golden(out, "loaded_ticks"), golden(out, "max_tau_ratio")
-            check(loaded is not None and loaded > 100, "cia402: torques judged on %s ticks" % loaded)
+            ticks = int(re.search(r"ticks\s+(\d+):", out).group(1)) if re.search(r"ticks\s+(\d+):", out) else 0
+            check(loaded is not None and loaded >= 0.95 * ticks,
+                  "cia402: torques judged on %s of %d ticks (>= 95 %%)" % (loaded, ticks))
             check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
-            # equilibrium: judged at the nearest state's geometry, since RPDOs carry no angles
+            # equilibrium at the drives' own reported positions, within the
+            # quantisation and the motion over the states a report may straddle
             m = re.search(r"largest error / its bound\s+(\S+)", out)
-            print("     cia402: equilibrium at the bus, largest error / its quantisation bound: %s"
-                  % (m.group(1) if m else "?"))
+            check(rc == 0 and "verify: all checks passed" in out,
+                  "cia402: every check passed, equilibrium at the reported positions (largest error / its "
+                  "bound %s)%s" % (m.group(1) if m else "?", failed_lines(out)))
         if want("cia402-faults"):
             print("-- cia402-faults: a node that drops to fault, then one whose heartbeat and PDOs stop")
             # the drive fault latches (issue 11): auto_recover does not

@@ -16,13 +16,20 @@ WAIT_S = 10.0 if IN_VM else 3.0
 # from the daemon's start to its loop running (mlockall over the VM's 9p share)
 START_S = 30.0
 # the daemon's timeouts in the configs the integration tests write: its
-# defaults natively (50, 50, 300, 100 ms), raised in the VM (CiA 402: the
-# emulator's 10 Hz heartbeats stall with the guest, 1 s seen)
-VM_DAEMON_TIMEOUTS = ("  input_timeout_ms: 400\n  motor_timeout_ms: 400\n  heartbeat_timeout_ms: 3000\n"
+# defaults natively (50, 50, 300, 100 ms), raised in the VM, where a stall of
+# the guest longer than the input or motor timeout would make a correct run
+# leave RUNNING, which the verifier fails (400 ms was seen to be too short:
+# every emulated CiA 402 drive silent at once; CiA 402 heartbeats: the
+# emulator's 10 Hz ones stall with the guest, 1 s seen)
+VM_DAEMON_TIMEOUTS = ("  input_timeout_ms: 1000\n  motor_timeout_ms: 1000\n  heartbeat_timeout_ms: 3000\n"
                       "  bringup_timeout_ms: 1000\n")
-INPUT_TIMEOUT_MS = 400 if IN_VM else 50
+INPUT_TIMEOUT_MS = 1000 if IN_VM else 50
+# the stale test's pause (crawl time T:DURATION), longer than the input
+# timeout, and the cycles it plays so that RUNNING returns well before the end
+STALE_PAUSE = "1.0:1.5" if IN_VM else "1.0:0.6"
+STALE_CYCLES = "1.0" if IN_VM else "0.6"
 # the verifier's largest gap between two setpoints of a motor
-GAP_MS = 450 if IN_VM else 50
+GAP_MS = 1000 if IN_VM else 50   # as long as the timeouts: a stall is not a defect there
 # how long after an injected fault ends (input back, fault reset) the daemon
 # may take to be RUNNING again, for the verifier's declared windows
 RECOVER_S = 1.5 if IN_VM else 0.5
