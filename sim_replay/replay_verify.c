@@ -42,6 +42,7 @@ typedef struct {
                             * applies the torque (CiA 402 before operation enabled) */
   double t;
   double q, kp, kd, tau;   /* joint side */
+  double q_age;            /* torque only: how old the report of q is, s */
 } rv_cmd;
 
 /* One quantisation step of the commanded position (joint side). */
@@ -523,18 +524,22 @@ static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long 
   /* CiA 402 frames carry no angle: the torques are judged at the drives'
    * own reported positions, which the emulator samples at each bus's SYNC
    * from the state it published last. That state may be one ahead of the
-   * one the daemon answered, and after a late wake-up of either side the
-   * reports of one tick can straddle every state since the last tick (the
-   * stated reply latency: dc + 1 states). The position bound takes the
-   * joints' motion over that window on top of the quantisation. */
-  double lag[JM_MOTORS];
-  const long from = c - (dc > 1 ? dc : 1), to = c + 1;
-  const double *qc = scenario_q(v, c);
-  for (int m = 0; m < JM_MOTORS; m++)
+   * one the daemon answered, and a report can be older than the tick by as
+   * many states as passed since it was sent (a stall of either side), or
+   * straddle every state since the last tick: the stated reply latency is
+   * the larger of dc and the report's age in states, plus one each way.
+   * The position bound takes each joint's motion over that window on top
+   * of the quantisation. */
+  double lag[JM_MOTORS], oldest = 0.0;
+  for (int m = 0; m < JM_MOTORS; m++) {
     lag[m] = 0.0;
-  for (long s = from < 0 ? 0 : from; any_torque_only && qc && s <= to; s++) {
-    const double *qs = scenario_q(v, s);
-    qc = scenario_q(v, c);   /* (the table may have grown) */
+    if (cmd[m].torque_only && isfinite(cmd[m].q_age))
+      oldest = fmax(oldest, cmd[m].q_age);
+  }
+  const long age = lround(ceil(oldest * v->o->rate));
+  const long back = (dc > age ? dc : age) + 1, from = c - back, to = c + 1;
+  for (long s = from < 0 ? 0 : from; any_torque_only && s <= to; s++) {
+    const double *qs = scenario_q(v, s), *qc = scenario_q(v, c);
     if (!qs || !qc)
       break;
     for (int m = 0; m < JM_MOTORS; m++)
@@ -593,9 +598,14 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
 {
   rv_report *r = v->r;
   r->ticks++;
+  /* from the enable (the first loaded tick) to the crawl's end */
+  const int in_crawl = v->o->crawl_seconds > 0 && crawl_time(v, t) < v->o->crawl_seconds;
+  const long loaded_before = r->loaded_ticks;
   const long damping_before = r->damping_ticks, failed_before = r->failed_checks;
   int any_torque_only;
   long dc;
+  if (v->have_anchor && in_crawl)
+    r->crawl_ticks++;   /* counted here if it is not judged below */
   if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
     v->have_prev = 0;
     if (r->failed_checks == failed_before)
@@ -616,6 +626,10 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     r->first_loaded_t = t;
   r->last_loaded_t = t;
   judge_loaded(v, cmd, t, c, dc, any_torque_only);
+  if (loaded_before == 0)   /* the enable's tick: the crawl's count starts here */
+    r->crawl_ticks++;
+  if (in_crawl || loaded_before == 0)
+    r->crawl_judged++;
   if (r->failed_checks == failed_before) {
     r->passed_ticks++;
     r->states_verified += dc;
@@ -730,6 +744,7 @@ typedef struct {
   motor_state st[JM_MOTORS];
   motor_feedback fb[JM_MOTORS];
   double reported_q[JM_MOTORS];   /* joint side; NAN until a report */
+  double reported_t[JM_MOTORS];   /* the recording's time of that report */
 } drive_reports;
 
 /* Decodes one record: a command's motor (its setpoint, joint side, into
@@ -760,6 +775,7 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       cmd->t = record_time(rec);
       cmd->torque_only = (flags & MOT_CMD_TORQUE_ONLY) != 0;
       cmd->q = cmd->torque_only ? dr->reported_q[m] : js.q;
+      cmd->q_age = cmd->torque_only ? cmd->t - dr->reported_t[m] : 0.0;
       cmd->kp = js.kp;
       cmd->kd = js.kd;
       cmd->tau = js.tau;
@@ -775,6 +791,7 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       motor_feedback joint;
       JM_ToJoint(jm, &fb, &joint);
       dr->reported_q[m] = joint.q;
+      dr->reported_t[m] = record_time(rec);
     }
   }
   return -1;
@@ -814,6 +831,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
   for (int m = 0; m < JM_MOTORS; m++) {
     MOT_InitState(&dr.st[m]);
     dr.reported_q[m] = NAN;
+    dr.reported_t[m] = NAN;
     last_t[m] = -1;
   }
   double tick_t = -1;
@@ -993,6 +1011,9 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
           r->passed_ticks, r->states_verified, r->first_state, r->last_state);
   if (r->away_ticks)
     fprintf(out, "  %-34s %ld (in the windows the run declared)\n", "ticks out of RUNNING", r->away_ticks);
+  if (r->crawl_ticks)
+    fprintf(out, "  %-34s %ld of %ld from the enable to the crawl's end (%.1f %%)\n", "ticks judged",
+            r->crawl_judged, r->crawl_ticks, 100.0 * (double)r->crawl_judged / (double)r->crawl_ticks);
   fprintf(out, "  %-34s %d to %d\n", "loaded legs per tick", r->min_loaded_legs, r->max_loaded_legs);
   fprintf(out, "  %-34s %ld (1: the daemon answered every state)\n",
           "most input states one tick moved on", r->max_state_skip);
@@ -1017,6 +1038,8 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
   fprintf(out, "golden: max_loaded_legs %d\n", r->max_loaded_legs);
   fprintf(out, "golden: states_verified %ld\n", r->states_verified);
   fprintf(out, "golden: away_ticks %ld\n", r->away_ticks);
+  fprintf(out, "golden: crawl_ticks %ld\n", r->crawl_ticks);
+  fprintf(out, "golden: crawl_judged %ld\n", r->crawl_judged);
   fprintf(out, "golden: failed_checks %ld\n", r->failed_checks);
   fprintf(out, "verify: %s\n", r->failed_checks ? "FAILED" : "all checks passed");
 }

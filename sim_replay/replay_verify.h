@@ -91,6 +91,8 @@ typedef struct {
   double gap_median, gap_max;               /* between setpoints of one motor, s */
   int gap_worst_motor;
   long passed_ticks;                        /* loaded ticks that passed every check */
+  long crawl_ticks, crawl_judged;           /* ticks from the enable to the crawl's end; of
+                                             * them, loaded and judged */
   long states_verified;                     /* states of input those ticks answered */
   long away_ticks;                          /* out of RUNNING inside a declared window */
   long away_in_window[RV_MAX_WINDOWS];

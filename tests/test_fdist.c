@@ -336,6 +336,38 @@ static void paper_stance(fd_problem *pb, double reach)
   memcpy(pb->load, load, sizeof load);
 }
 
+/* The reduced method's lateral friction, both sides: a sideways load in
+ * either direction until |f_y| = mu* f_z binds on some leg; every solution
+ * keeps |f_y| <= mu* f_z (mu* = sqrt(mu^2 - k^2)), and each side is seen
+ * binding while the tripod can still carry the load. */
+START_TEST(reduced_lateral_friction_binds_both_ways)
+{
+  for (int j = 0; j < HF_LEGS; j++)   /* strong motors: friction binds before a torque does */
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = 80.0;
+  for (int side = -1; side <= 1; side += 2) {
+    int bound = 0;
+    for (double fy = 0.0; fy <= 200.0 && !bound; fy += 2.0) {
+      fd_problem pb;
+      paper_stance(&pb, 0.1);
+      pb.load[0] = 0.0;
+      pb.load[1] = side * fy;
+      pb.load[3] = pb.load[4] = pb.load[5] = 0.0;
+      fd_result r;
+      if (FD_Solve(solver, &robot, &pb, HF_METHOD_REDUCED, &r) != FD_OK)
+        break;
+      for (int j = 0; j < 3; j++) {
+        const double fz = r.forces[j][2], lim = r.mu_star * fz;
+        ck_assert_double_le(fabs(r.forces[j][1]), lim + 1e-9);
+        bound |= fabs(fabs(r.forces[j][1]) - lim) < 1e-6 * (1 + fz) && fz > 1.0 &&
+                 (r.forces[j][1] > 0) == (side < 0);   /* the feet push against the load */
+      }
+    }
+    ck_assert_msg(bound, "the %s side of the lateral friction never bound", side < 0 ? "-y" : "+y");
+  }
+}
+END_TEST
+
 START_TEST(literal_paper_parameters_are_infeasible)
 {
   /* tau_max = 10 N m: the femur cannot hold the tripod's share, at any
@@ -723,6 +755,7 @@ int main(void)
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
   tcase_add_test(tc, random_qp_tight_limits);
   tcase_add_test(tc, qp_objective_and_optimality);
+  tcase_add_test(tc, reduced_lateral_friction_binds_both_ways);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);
