@@ -2,6 +2,7 @@
  * file, line, key and reason. */
 #include "config/daemon_settings.h"
 #include "config/robot_config.h"
+#include "control/robot.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -93,6 +94,36 @@ START_TEST(errors_name_file_line_key)
   expect_error("leg:\n  joint_min: [0, 0, 0]\n  joint_max: [0, 1, 1]\n", "joint limits must be finite with min < max");
   ck_assert_int_eq(RCFG_Load("/nonexistent/robot.yaml", &robot, err, sizeof err), -1);
   ck_assert_ptr_nonnull(strstr(err, "/nonexistent/robot.yaml: cannot open"));
+}
+END_TEST
+
+/* The model's own validation at its edges: each limit's boundary on the
+ * right side, and one step past it refused with the key named. */
+START_TEST(robot_validation_edges)
+{
+  hf_robot r;
+  char e[256];
+  ROB_SetPaperDefaults(&r);
+  ck_assert_msg(ROB_Validate(&r, e, sizeof e) == 0, "%s", e);
+  r.leg[2].yaw = HF_PI;   /* pointing straight back: the range's closed end */
+  ck_assert_msg(ROB_Validate(&r, e, sizeof e) == 0, "%s", e);
+  r.leg[2].yaw = -HF_PI;
+  ck_assert_msg(ROB_Validate(&r, e, sizeof e) == 0, "%s", e);
+  r.leg[2].yaw = 3.2;
+  ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
+  ck_assert_ptr_nonnull(strstr(e, "yaw must be in [-pi, pi]"));
+  ROB_SetPaperDefaults(&r);
+  r.leg[4].tau_max[1] = 0.0;   /* no torque at all is no motor */
+  ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
+  ck_assert_ptr_nonnull(strstr(e, "tau_max must be finite and > 0"));
+  ROB_SetPaperDefaults(&r);
+  r.pyramid_facets = HF_MAX_FACETS + 1;
+  ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
+  ck_assert_ptr_nonnull(strstr(e, "contact.pyramid_facets must be in"));
+  r.pyramid_facets = HF_MIN_FACETS - 1;
+  ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
+  r.pyramid_facets = HF_MIN_FACETS;
+  ck_assert_msg(ROB_Validate(&r, e, sizeof e) == 0, "%s", e);
 }
 END_TEST
 
@@ -369,6 +400,7 @@ int main(void)
   Suite *s = suite_create("config");
   TCase *tc = tcase_create("core");
   tcase_add_test(tc, shipped_models_load);
+  tcase_add_test(tc, robot_validation_edges);
   tcase_add_test(tc, values_and_overrides);
   tcase_add_test(tc, errors_name_file_line_key);
   tcase_add_test(tc, joint_maps);

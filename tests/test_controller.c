@@ -209,13 +209,14 @@ START_TEST(body_input_any_orientation)
   m.normals[4][0] = 0.2;   /* one ground normal of its own */
   m.normals[4][1] = -0.1;
   m.normals[4][2] = 1.0;
+  m.normals[5][1] = 0.6;   /* and one along y alone (a wall): given, not "none" */
   fd_problem pb;
   body_verdict v;
   ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &pb, &v), BODY_OK);
   for (int j = 0; j < HF_LEGS; j++) {
     const double d[3] = {m.feet[j][0] - m.position[0], m.feet[j][1] - m.position[1], m.feet[j][2] - m.position[2]};
     const double up[3] = {0, 0, 1};
-    const double *n = j == 4 ? m.normals[4] : up;
+    const double *n = j >= 4 ? m.normals[j] : up;
     for (int r = 0; r < 3; r++) {   /* R^T d and R^T n */
       const double want = R[0][r] * d[0] + R[1][r] * d[1] + R[2][r] * d[2];
       const double want_n = R[0][r] * n[0] + R[1][r] * n[1] + R[2][r] * n[2];
@@ -961,6 +962,50 @@ START_TEST(cia402_fault_at_bringup_and_disable_sync)
 }
 END_TEST
 
+/* A torque-only drive's swing torque (the position loop closed here) is
+ * clamped to tau_max with the sign of what it asked for: lifted swing feet,
+ * the drives reporting position 0, far from the targets. */
+START_TEST(cia402_swing_torque_clamped_with_its_sign)
+{
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  cia_start(now);
+  int judged = 0, positive = 0;
+  for (int k = 0; k < 60; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    for (int j = 3; j < 6; j++) {
+      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+      m.feet[j][2] = 0.15;
+    }
+    feed(&m, now);
+    cia_tick(now);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, 0x0027, now);
+    }
+    if (k < 20 || CTL_State(ctl) != SAF_RUNNING)
+      continue;
+    for (int mm = 9; mm < JM_MOTORS; mm++) {
+      if (!(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU))
+        continue;
+      const jm_motor *jm = &map.motors[mm];
+      const motor_setpoint sp = CTL_Sent(ctl, mm);
+      const double reported = (0.0 - jm->zero_offset) / (jm->direction * jm->gear_ratio);
+      ck_assert_double_eq_tol(fabs(sp.tau), robot.leg[mm / 3].tau_max[mm % 3], 1e-9);
+      ck_assert_msg((sp.tau > 0) == (sp.q > reported), "motor %d: target %.3f rad, reported %.3f rad, "
+                    "torque %.2f N m", mm, sp.q, reported, sp.tau);
+      positive += sp.tau > 0;
+      judged++;
+    }
+  }
+  ck_assert_msg(judged > 10, "%d clamped swing torques judged", judged);
+  ck_assert_msg(positive > 0 && positive < judged, "both signs clamped: %d of %d positive", positive, judged);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 START_TEST(cia402_liveness_and_fault_latch)
 {
   double now = 1.0;
@@ -1469,6 +1514,7 @@ int main(void)
   tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
+  tcase_add_test(tc, cia402_swing_torque_clamped_with_its_sign);
   tcase_add_test(tc, cia402_bringup_failure_is_a_fault);
   tcase_add_test(tc, cia402_fault_at_bringup_and_disable_sync);
   tcase_add_test(tc, estop_wins_and_disables);

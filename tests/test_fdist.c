@@ -246,10 +246,12 @@ START_TEST(qp_objective_and_optimality)
   PG_Seed(&rng, 11);
   robot.pyramid_facets = 8;
   int compared = 0;
-  for (int masses = 0; masses < 2; masses++) {
-    robot.femur_mass = masses ? 0.4 : 0.0;
-    robot.tibia_mass = masses ? 0.25 : 0.0;
-    for (int n = 0; n < 400; n++) {
+  /* no leg weight; both links; the femur alone; the tibia alone */
+  const double femur[4] = {0.0, 0.4, 0.4, 0.0}, tibia[4] = {0.0, 0.25, 0.0, 0.25};
+  for (int masses = 0; masses < 4; masses++) {
+    robot.femur_mass = femur[masses];
+    robot.tibia_mass = tibia[masses];
+    for (int n = 0; n < 250; n++) {
       fd_problem pb;
       if (PG_Random(&rng, &robot, solver, n % 2 ? PG_SIX : PG_TRIPOD, &pb) != 0)
         continue;
@@ -283,7 +285,7 @@ START_TEST(qp_objective_and_optimality)
       compared++;
     }
   }
-  ck_assert_int_gt(compared, 300);
+  ck_assert_int_gt(compared, 600);
 }
 END_TEST
 
