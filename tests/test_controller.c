@@ -1244,6 +1244,14 @@ START_TEST(estop_wins_and_disables)
   double kp, kd, tau;
   for (int k = 0; k < JM_MOTORS; k++)
     ck_assert_int_eq(mit_of(k, &kp, &kd, &tau), 0xFD);
+  /* what the joint command message reports for an e-stopped robot: nothing
+   * commanded, not the last RUNNING setpoints */
+  const hexforce_joint_command_t *jc = CTL_JointCommandMessage(ctl);
+  for (int k = 0; k < JM_MOTORS; k++) {
+    const motor_setpoint sp = CTL_Sent(ctl, k);
+    ck_assert(sp.kp == 0.0 && sp.kd == 0.0 && sp.tau == 0.0 && sp.q == 0.0);
+    ck_assert(jc->tau[k] == 0.0 && jc->kp[k] == 0.0);
+  }
   CTL_Finalise(ctl);
 }
 END_TEST

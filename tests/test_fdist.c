@@ -370,6 +370,23 @@ START_TEST(reduced_lateral_friction_binds_both_ways)
 }
 END_TEST
 
+/* A normal-force limit below a tripod's share: infeasible, naming it */
+START_TEST(fz_max_named_when_it_binds)
+{
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  robot.fz_max = 50.0;   /* a tripod carries about 83 N a foot */
+  fd_result r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_INFEASIBLE);
+  ck_assert(r.bind[0].cls == FD_C_FZ_MAX || r.bind[1].cls == FD_C_FZ_MAX);
+  ck_assert(confirm_infeasible(&pb, HF_METHOD_QP, &r));
+  robot.fz_max = 120.0;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_OK);
+  for (int j = 0; j < 3; j++)
+    ck_assert_double_le(r.forces[j][2], 120.0 + 1e-9);
+}
+END_TEST
+
 START_TEST(literal_paper_parameters_are_infeasible)
 {
   /* tau_max = 10 N m: the femur cannot hold the tripod's share, at any
@@ -758,6 +775,7 @@ int main(void)
   tcase_add_test(tc, random_qp_tight_limits);
   tcase_add_test(tc, qp_objective_and_optimality);
   tcase_add_test(tc, reduced_lateral_friction_binds_both_ways);
+  tcase_add_test(tc, fz_max_named_when_it_binds);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);
