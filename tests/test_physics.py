@@ -46,6 +46,7 @@ if quick:
     transport = "dry-run"
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import lcm_netns  # noqa: E402
+import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)   # daemon and simulator speak LCM; this script does not
 in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
@@ -110,7 +111,8 @@ def config(tmp, robot="paper-hexapod-ak80.yaml"):
     # behaviour, not timing: a stalled guest (or a loaded machine) must not
     # make the input stale; the physics is clocked by the bus either way
     text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
-             "  lock_memory: false\n  input_timeout_ms: 400\n  motor_timeout_ms: 400\n" % RATE)
+             "  lock_memory: false\n  input_timeout_ms: %d\n  motor_timeout_ms: %d\n"
+             % (RATE, timing.PHYSICS_TIMEOUT_MS, timing.PHYSICS_TIMEOUT_MS))
     open(path, "w").write(text)
     return path
 

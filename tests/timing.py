@@ -33,3 +33,7 @@ GAP_MS = 1000 if IN_VM else 50   # as long as the timeouts: a stall is not a def
 # how long after an injected fault ends (input back, fault reset) the daemon
 # may take to be RUNNING again, for the verifier's declared windows
 RECOVER_S = 1.5 if IN_VM else 0.5
+# the physics tests' daemon: in lockstep the sim publishes each body state
+# after its period of physics, which in the TCG guest on a loaded host took
+# longer than 400 ms now and then (the walk went SAFE, stale, and fell)
+PHYSICS_TIMEOUT_MS = 3000 if IN_VM else 1000
