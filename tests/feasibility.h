@@ -57,19 +57,26 @@ static int feas_solve6(double M[6][6], double r[6])
   return 0;
 }
 
-/* v minus its component out of the affine set's directions: v - A^T (A A^T)^-1 A v. */
-static int feas_project(double A[6][3 * HF_LEGS], int n, double v[3 * HF_LEGS])
+/* M = A A^T (6x6) of the equilibrium rows. */
+static void feas_gram(double A[6][3 * HF_LEGS], int n, double M[6][6])
 {
-  double M[6][6], r[6];
-  for (int i = 0; i < 6; i++) {
-    r[i] = 0;
-    for (int c = 0; c < n; c++)
-      r[i] += A[i][c] * v[c];
+  for (int i = 0; i < 6; i++)
     for (int j = 0; j < 6; j++) {
       M[i][j] = 0;
       for (int c = 0; c < n; c++)
         M[i][j] += A[i][c] * A[j][c];
     }
+}
+
+/* v minus its component out of the affine set's directions: v - A^T (A A^T)^-1 A v. */
+static int feas_project(double A[6][3 * HF_LEGS], int n, double v[3 * HF_LEGS])
+{
+  double M[6][6], r[6];
+  feas_gram(A, n, M);
+  for (int i = 0; i < 6; i++) {
+    r[i] = 0;
+    for (int c = 0; c < n; c++)
+      r[i] += A[i][c] * v[c];
   }
   if (feas_solve6(M, r) != 0)
     return -1;
@@ -171,14 +178,8 @@ static double FEAS_MinViolation(const hf_robot *rb, const fd_problem *pb, int it
   double x[3 * HF_LEGS] = {0}, g[3 * HF_LEGS];
   {
     double M[6][6], y[6];
-    for (int i = 0; i < 6; i++) {
-      y[i] = b[i];
-      for (int k = 0; k < 6; k++) {
-        M[i][k] = 0;
-        for (int c = 0; c < n; c++)
-          M[i][k] += A[i][c] * A[k][c];
-      }
-    }
+    feas_gram(A, n, M);
+    memcpy(y, b, sizeof y);
     if (feas_solve6(M, y) != 0)
       return -1;
     for (int c = 0; c < n; c++)

@@ -15,6 +15,14 @@
 
 static hf_robot robot;
 static fd_solver *solver;
+/* Every joint's torque limit, N m. */
+static void every_tau_max(double v)
+{
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      robot.leg[j].tau_max[i] = v;
+}
+
 static void setup(void) { TU_Ak80Robot(&robot); solver = FD_Create(); ck_assert_ptr_nonnull(solver); }
 static void teardown(void) { FD_Destroy(solver); }
 
@@ -152,16 +160,12 @@ END_TEST
 START_TEST(random_qp_tight_limits)
 {
   robot.mu = 0.3;
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 4.5;
+  every_tau_max(4.5);
   random_problems(PG_SIX, HF_METHOD_QP, 8, 1000);
   const int six = last_infeasible;
   /* double support: the outgoing tripod's own solution must exist at the
    * limits (the generator), so they are looser there */
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 9.0;
+  every_tau_max(9.0);
   random_problems(PG_DOUBLE, HF_METHOD_QP, 8, 1000);
   ck_assert_msg(six > 0 && last_infeasible > 0, "infeasible: %d six-leg, %d four-leg", six, last_infeasible);
 }
@@ -298,9 +302,7 @@ START_TEST(warm_equals_cold)
   /* limits low enough that rows are active, so there is a set to reuse */
   robot.pyramid_facets = 8;
   robot.mu = 0.3;
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 6.0;
+  every_tau_max(6.0);
   int warm_used = 0, feasible = 0;
   fd_problem pb;
   PG_Random(&rng, &robot, solver, PG_SIX, &pb);
@@ -344,9 +346,7 @@ static void paper_stance(fd_problem *pb, double reach)
  * binding while the tripod can still carry the load. */
 START_TEST(reduced_lateral_friction_binds_both_ways)
 {
-  for (int j = 0; j < HF_LEGS; j++)   /* strong motors: friction binds before a torque does */
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 80.0;
+  every_tau_max(80.0);   /* strong motors: friction binds before a torque does */
   for (int side = -1; side <= 1; side += 2) {
     int bound = 0;
     for (double fy = 0.0; fy <= 200.0 && !bound; fy += 2.0) {
@@ -407,9 +407,7 @@ START_TEST(literal_paper_parameters_are_infeasible)
   /* mu = 0.05 (the other reading of the table), even with ample torque:
    * the tripod cannot make the yaw moment */
   TU_Ak80Robot(&robot);
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 100.0;
+  every_tau_max(100.0);
   robot.mu = 0.05;
   fd_problem pb;
   paper_stance(&pb, 0.1);
@@ -586,9 +584,7 @@ END_TEST
 START_TEST(residual_above_tolerance_is_not_ok)
 {
   robot.mu = 2.0;
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 1000.0;
+  every_tau_max(1000.0);
   fd_problem pb;
   memset(&pb, 0, sizeof pb);
   const double feet[HF_LEGS][3] = {
@@ -671,9 +667,7 @@ START_TEST(pinv_baseline_least_norm_and_clamped)
   /* low limits: the torques clamped to them */
   fd_problem pb;
   paper_stance(&pb, 0.10);
-  for (int j = 0; j < HF_LEGS; j++)
-    for (int i = 0; i < 3; i++)
-      robot.leg[j].tau_max[i] = 5.0;
+  every_tau_max(5.0);
   fd_result r;
   ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_PINV, &r), FD_OK);
   int clamped = 0;

@@ -196,7 +196,7 @@ def main():
                   "estop: latched until shutdown")
         if want("silent"):
             print("-- silent: joint 2.2 (motor 4) stops answering")
-            rc, out, log, bus = run(tmp, "silent", ["--mute-at", "2.2:1.0"], cycles="0.5")
+            rc, out, log, bus = run(tmp, "silent", ["--mute-at", "2.2:1.0"], cycles=timing.MUTE_CYCLES)
             check(re.search(r"RUNNING -> SAFE: joint 2\.2 \(leg 2 femur, can1\) (silent|never)", log) is not None,
                   "silent: SAFE naming joint 2.2 (leg 2 femur, can1)")
             cmds = [d for k, d in bus_kinds(bus) if k == "cmd"]
@@ -264,7 +264,7 @@ def main():
                   % ("" if cleared >= 0 and recovered > cleared else
                      " (%s)" % re.findall(r"(?:-> [A-Z]+|fault [a-z]+(?: in state [A-Z]+)?|clear_fault)[^\n]*", log)[-6:]))
             rc, out, log, bus = run(tmp, "cia402s", ["--mute-at", "4.2:1.0"], base="paper-hexapod-cia402.yaml",
-                                    cycles="0.5")
+                                    cycles=timing.MUTE_CYCLES)
             # named by the transition, or, if something else (a TCG stall)
             # had already made it SAFE, by a fault raised in SAFE
             # its PDOs and its heartbeat stop: either names it (in a slow guest

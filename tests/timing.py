@@ -28,6 +28,10 @@ INPUT_TIMEOUT_MS = 1000 if IN_VM else 50
 # timeout, and the cycles it plays so that RUNNING returns well before the end
 STALE_PAUSE = "1.0:1.5" if IN_VM else "1.0:0.6"
 STALE_CYCLES = "1.0" if IN_VM else "0.6"
+# the mute tests (a drive silent from crawl time 1.0 s): long enough that the
+# motor timeout has passed well before the recording ends, where the bus is
+# judged (damping, no torque)
+MUTE_CYCLES = "1.0" if IN_VM else "0.5"
 # the verifier's largest gap between two setpoints of a motor
 GAP_MS = 1000 if IN_VM else 50   # as long as the timeouts: a stall is not a defect there
 # how long after an injected fault ends (input back, fault reset) the daemon
