@@ -206,11 +206,11 @@ START_TEST(joint_maps)
   ck_assert_msg(strstr(err, "the replies' id 2 on can0 is also a motor's id") != NULL, "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 257}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
-  ck_assert_msg(strstr(err, "share the low byte") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, "leg 6 hip yaw (joint 6.1) and leg 6 knee (joint 6.3): ids 1 and 257 on can5 share the low byte") != NULL, "%s", err);
   map_text(text, sizeof text, "",
            "  - {leg: 6, joint: 3, interface: can5, id: 9, protocol: cia402, rated_torque: 2, counts_per_rad: 100}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
-  ck_assert_msg(strstr(err, "mit and cia402 on one bus (can5)") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, "leg 6 hip yaw (joint 6.1) and leg 6 knee (joint 6.3): mit and cia402 on one bus (can5)") != NULL, "%s", err);
   map_text(text, sizeof text, "", "", -1);
   strcat(text, "joints: []\n");
   ck_assert_int_eq(load_map(text, &map), -1);
@@ -223,7 +223,13 @@ START_TEST(joint_maps)
   ck_assert_msg(strstr(err, "m.yaml:20: joints[]: leg 1 joint 1 listed twice (first at line 2)") != NULL, "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can0, id: 2}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
-  ck_assert_msg(strstr(err, "both id 2 on can0") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, "leg 1 femur (joint 1.2) and leg 6 knee (joint 6.3): both id 2 on can0") != NULL,
+                "%s", err);
+  /* the first motor of the map is compared too */
+  map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can0, id: 1}\n", 17);
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "leg 1 hip yaw (joint 1.1) and leg 6 knee (joint 6.3): both id 1 on can0") != NULL,
+                "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: ethercat}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "joints[].protocol: 'ethercat' is not mit or cia402") != NULL, "%s", err);

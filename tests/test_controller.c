@@ -343,6 +343,15 @@ START_TEST(stale_input_damps_within_bound)
     ck_assert_msg(damped_at > 0, "trial %d: never damped", trial);
     ck_assert_msg(damped_at - t_last <= set.input_timeout_s + 2 * period + 1e-9,
                   "trial %d: damping %.3f ms after the last state", trial, (damped_at - t_last) * 1e3);
+    /* the reason names the state's age and the timeout, both in ms */
+    char text[256];
+    CTL_DescribeFault(ctl, SAF_F_STALE, CTL_FaultDetail(ctl, SAF_F_STALE), text, sizeof text);
+    double age_ms = -1, timeout_ms = -1;
+    ck_assert_msg(sscanf(text, "stale input: last body state %lf ms ago (timeout %lf ms)", &age_ms,
+                         &timeout_ms) == 2, "%s", text);
+    ck_assert_double_eq_tol(timeout_ms, set.input_timeout_s * 1e3, 0.5);
+    ck_assert_msg(age_ms > set.input_timeout_s * 1e3 - 0.5 && age_ms <= (damped_at - t_last) * 1e3 + 0.5,
+                  "%s (damped %.3f ms after the last state)", text, (damped_at - t_last) * 1e3);
     CTL_Finalise(ctl);
   }
 }

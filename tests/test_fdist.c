@@ -467,9 +467,20 @@ static void expect(const fd_problem *pb, hf_method m, fd_status st, fd_reason re
   fd_result r;
   ck_assert_int_eq(FD_Solve(solver, &robot, pb, m, &r), st);
   ck_assert_int_eq(r.reason, reason);
-  if (leg)
+  if (leg) {
     ck_assert_int_eq(r.reason_leg, leg);
+  } else {   /* a reason of the whole problem names no leg and no joint */
+    ck_assert_int_eq(r.reason_leg, 0);
+    ck_assert_int_eq(r.reason_joint, -1);
+  }
   ck_assert(TU_ResultFinite(&r));
+  if (st != FD_OK) {   /* a failed solve reports nothing it did not find */
+    ck_assert_double_eq(r.objective, 0.0);
+    ck_assert_double_eq(r.residual, 0.0);
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int c = 0; c < 3; c++)
+        ck_assert_double_eq(r.forces[j][c], 0.0);
+  }
   char why[256];
   ck_assert_int_gt(FD_DescribeResult(&r, why, sizeof why), 0);
 }
@@ -500,6 +511,21 @@ START_TEST(bad_input_classes)
   pb.feet[0][0] = -0.2;
   pb.feet[0][1] = 0.20;
   expect(&pb, HF_METHOD_AUTO, FD_UNREACHABLE, FD_R_JOINT_LIMIT, 1);
+  /* an unloading leg whose latched force, scaled by delta, is past a
+   * motor's limit: named by its leg and joint, with the torque it needs */
+  for (int j = 3; j < 6; j++) {
+    pb = base; pb.mode[j] = HF_MODE_UNLOADING; pb.delta = 0.5;
+    pb.latched[j][2] = -4000.0;
+    expect(&pb, HF_METHOD_AUTO, FD_INFEASIBLE, FD_R_UNLOADING_TORQUE, j + 1);
+    fd_result ru;
+    FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &ru);
+    ck_assert(ru.reason_joint >= 0 && ru.reason_joint < 3);
+    ck_assert_double_gt(fabs(ru.reason_value), robot.leg[j].tau_max[ru.reason_joint]);
+    char why[256], want[64];
+    FD_DescribeResult(&ru, why, sizeof why);
+    snprintf(want, sizeof want, "leg %d %s: latched force x delta needs", j + 1, ROB_JointName(ru.reason_joint));
+    ck_assert_msg(strstr(why, want) != NULL, "%s", why);
+  }
   pb = base; pb.load[2] = 250;   /* the feet would have to pull */
   expect(&pb, HF_METHOD_REDUCED, FD_INFEASIBLE, FD_R_MUST_PULL, 0);
   /* collinear stance feet cannot resist a moment about their line */

@@ -227,8 +227,11 @@ START_TEST(bad_inputs)
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_NOT_CONVEX);
   H[4] = 1;
   g[1] = NAN;
+  for (int i = 0; i < 3; i++)
+    x[i] = 7.0;
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
-  ck_assert(TU_AllFinite(x, 3));
+  for (int i = 0; i < 3; i++)   /* sizes known: x is zeroed, not left as it was */
+    ck_assert_double_eq(x[i], 0.0);
   g[1] = 0;
   qp.n = 4;   /* not a multiple of 3 */
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);

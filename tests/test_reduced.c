@@ -2,6 +2,7 @@
  * on the same reduced constraints, and its special cases. */
 #include "control/reduced.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "control/qp.h"
@@ -43,6 +44,36 @@ static int make_reduced(const fd_problem *pb, red_problem *rp)
   return 0;
 }
 
+/* The general QP on the literal 9 x 9 form of eq. 12 (RED_BuildConstraints,
+ * Q = I) must find the forces the scalar method found. */
+static void expect_literal_form_agrees(qp_solver *qs, const red_problem *rp, const red_result *rr)
+{
+  double aeq[9][9], beq[9], ain[27][9], bin[27];
+  const int m = RED_BuildConstraints(rp, aeq, beq, ain, bin);
+  ck_assert_int_ge(m, 24);
+  qp_row rows[27];
+  for (int i = 0; i < m; i++) {
+    int block = -1;
+    for (int c = 0; c < 9; c++)
+      if (ain[i][c] != 0.0)
+        block = c / 3;
+    ck_assert_int_ge(block, 0);
+    rows[i] = (qp_row){block, {ain[i][3 * block], ain[i][3 * block + 1], ain[i][3 * block + 2]}, bin[i]};
+  }
+  double H[81] = {0}, g[9] = {0}, x[9];
+  for (int i = 0; i < 9; i++)
+    H[i * 9 + i] = 1.0;
+  /* all 9 equality rows, the redundant one included: the solver must
+   * find it dependent and consistent */
+  qp_problem qp = {9, 9, H, g, &aeq[0][0], beq, m, rows, 0};
+  qp_info info;
+  ck_assert_int_eq(QP_Solve(qs, &qp, x, NULL, &info), QP_OK);
+  ck_assert_int_eq(info.eq_rank, 8);
+  for (int a = 0; a < 3; a++)
+    for (int c = 0; c < 3; c++)
+      ck_assert_double_eq_tol(rr->forces[a][c], x[3 * a + c], 1e-9);
+}
+
 START_TEST(scalar_equals_general_solver)
 {
   pg_rng rng;
@@ -58,30 +89,7 @@ START_TEST(scalar_equals_general_solver)
     red_result rr;
     if (RED_Solve(&rp, &rr) != FD_OK)
       continue;
-    double aeq[9][9], beq[9], ain[27][9], bin[27];
-    const int m = RED_BuildConstraints(&rp, aeq, beq, ain, bin);
-    ck_assert_int_ge(m, 24);
-    qp_row rows[27];
-    for (int i = 0; i < m; i++) {
-      int block = -1;
-      for (int c = 0; c < 9; c++)
-        if (ain[i][c] != 0.0)
-          block = c / 3;
-      ck_assert_int_ge(block, 0);
-      rows[i] = (qp_row){block, {ain[i][3 * block], ain[i][3 * block + 1], ain[i][3 * block + 2]}, bin[i]};
-    }
-    double H[81] = {0}, g[9] = {0}, x[9];
-    for (int i = 0; i < 9; i++)
-      H[i * 9 + i] = 1.0;
-    /* all 9 equality rows, the redundant one included: the solver must
-     * find it dependent and consistent */
-    qp_problem qp = {9, 9, H, g, &aeq[0][0], beq, m, rows, 0};
-    qp_info info;
-    ck_assert_int_eq(QP_Solve(qs, &qp, x, NULL, &info), QP_OK);
-    ck_assert_int_eq(info.eq_rank, 8);
-    for (int a = 0; a < 3; a++)
-      for (int c = 0; c < 3; c++)
-        ck_assert_double_eq_tol(rr.forces[a][c], x[3 * a + c], 1e-9);
+    expect_literal_form_agrees(qs, &rp, &rr);
     compared++;
   }
   QP_Destroy(qs);
@@ -116,6 +124,43 @@ START_TEST(zero_wrench_carries_nothing)
   for (int a = 0; a < 3; a++)
     for (int c = 0; c < 3; c++)
       ck_assert_double_eq(rr.forces[a][c], 0.0);
+}
+END_TEST
+
+/* The lateral friction rows of the literal form, each side where it binds:
+ * a sideways load on the paper tripod, strong motors, until some foot has
+ * |f_y| = mu* f_z; the general QP on the literal rows must agree there (a
+ * row missing from RED_BuildConstraints would let it find a smaller norm). */
+START_TEST(literal_form_agrees_where_friction_binds)
+{
+  qp_solver *qs = QP_Create();
+  for (int side = -1; side <= 1; side += 2) {
+    int bound = 0;
+    for (double fy = 0.0; fy <= 200.0 && !bound; fy += 2.0) {
+      fd_problem pb;
+      red_problem rp;
+      paper_tripod(&pb);
+      pb.load[0] = pb.load[3] = pb.load[4] = pb.load[5] = 0.0;
+      pb.load[1] = side * fy;
+      ck_assert_int_eq(make_reduced(&pb, &rp), 0);
+      for (int a = 0; a < 3; a++)
+        for (int i = 0; i < 3; i++)
+          rp.tau_max[a][i] = 80.0;   /* friction binds before a torque does */
+      red_result rr;
+      if (RED_Solve(&rp, &rr) != FD_OK)
+        break;
+      for (int a = 0; a < 3; a++) {
+        const double fz = rr.forces[a][2];
+        if (fz > 1.0 && fabs(fabs(rr.forces[a][1]) - rr.mu_star * fz) < 1e-6 * (1 + fz) &&
+            (rr.forces[a][1] > 0) == (side < 0)) {
+          bound = 1;
+          expect_literal_form_agrees(qs, &rp, &rr);
+        }
+      }
+    }
+    ck_assert_msg(bound, "the %s side of the lateral friction never bound", side < 0 ? "-y" : "+y");
+  }
+  QP_Destroy(qs);
 }
 END_TEST
 
@@ -169,6 +214,7 @@ int main(void)
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, scalar_equals_general_solver);
   tcase_add_test(tc, zero_wrench_carries_nothing);
+  tcase_add_test(tc, literal_form_agrees_where_friction_binds);
   tcase_add_test(tc, ratio_beyond_mu_is_invalid);
   tcase_add_test(tc, pulling_is_infeasible);
   tcase_add_test(tc, collinear_feet_are_degenerate);
