@@ -141,7 +141,7 @@ target_link_libraries(hexforce_drivers PUBLIC m)
 add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
-add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c
+add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c sim_replay/replay_answers.c
   sim_replay/drive_emu.c sim_replay/bus_set.c)
 target_link_libraries(hexforce_replay PUBLIC hexforce_crawl hexforce_drivers PRIVATE PkgConfig::YAML)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
@@ -198,7 +198,7 @@ target_link_libraries(hexforce_sim PUBLIC hexforce_replay hexforce_config hexfor
 add_executable(hexforce-sim sim_replay/hexforce_sim.c)
 target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
 target_compile_definitions(hexforce-sim PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
-add_executable(hexforce-replay sim_replay/hexforce_replay.c)
+add_executable(hexforce-replay sim_replay/hexforce_replay.c sim_replay/answer_listener.c)
 target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 
 # tools/: hexforce-motor, the motor bring-up tool.

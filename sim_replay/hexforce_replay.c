@@ -10,8 +10,10 @@
  *            the controlword, TPDO1/TPDO2 at every SYNC with the positions
  *            of the state sent last, heartbeats at 10 Hz), with faults on
  *            request (a motor that goes silent);
- *   record   the bus as a candump log (--record FILE) and every LCM message
- *            (the daemon's output) as an LCM log (--record-lcm FILE);
+ *   record   the bus as a candump log (--record FILE), beside it the daemon's
+ *            account of each tick (FILE.answers: the state it answered, the
+ *            torques and gains it sent; sim_replay/replay_answers.h), and
+ *            every LCM message as an LCM log (--record-lcm FILE);
  *   verify   decode every setpoint frame of a candump log, recover the
  *            joint torques and the foot forces (f = -J^-T tau at the
  *            commanded angles) and check them against the scenario.
@@ -19,6 +21,7 @@
  * Exit status: 0 when every check passed (or nothing was verified), 1 when
  * a check failed, 2 on a usage, configuration or I/O error.
  */
+#define _GNU_SOURCE   /* ppoll */
 #include <errno.h>
 #include <lcm/eventlog.h>
 #include <lcm/lcm.h>
@@ -40,14 +43,16 @@
 #include "hexforce_status_t.h"
 #include "sim_replay/bus_set.h"
 #include "sim_replay/drive_emu.h"
+#include "sim_replay/answer_listener.h"
 #include "sim_replay/paper_crawl.h"
+#include "sim_replay/replay_answers.h"
 #include "sim_replay/replay_verify.h"
 #include "sim_replay/scenario_file.h"
 #include "daemon/command_auth.h"
 
 typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;
-  const char *forces_csv, *trajectory_csv, *command_key;
+  const char *forces_csv, *trajectory_csv, *command_key, *answers;
   double rate, cycles, pause_at, pause_for, estop_at, mute_at, settle, warmup, fault_at;
   double clear_fault_at, recover_s, delta_glitch_at;
   int emulate, enable, verify, mute_motor, fault_motor;
@@ -92,10 +97,13 @@ static void usage(FILE *f)
     "  --record-lcm FILE every LCM message during the play as an LCM log\n"
     "  --verify          verify the recorded bus at the end (needs --record)\n"
     "  --verify-log F    verify an existing candump log, play nothing\n"
+    "  --answers F       with --verify-log: the daemon's answers recorded with it\n"
+    "                    (FILE.answers of --record); CiA 402 ticks need them\n"
     "  --forces-csv F    per tick: the forces recovered from the bus (verify)\n"
     "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
     "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
-    "  --estop-at T      send an ESTOP command at T s\n"
+    "  --estop-at T      send an ESTOP command at T s, and again every 0.1 s until the\n"
+    "                    daemon reports ESTOP (at most 10 times)\n"
     "  --clear-fault-at T  send a CLEAR_FAULT command (signed with --command-key) at T s,\n"
     "                    and again every 0.1 s until T + 0.9 s (a datagram can be lost)\n"
     "  --mute-at L.J:T   leg L's joint J (1..6, 1..3) stops answering at T s (CiA 402:\n"
@@ -156,6 +164,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--write-log")) o->write_log = v;
     else if (ARG("--verify-log")) o->verify_file = v;
     else if (ARG("--forces-csv")) o->forces_csv = v;
+    else if (ARG("--answers")) o->answers = v;
     else if (ARG("--command-key")) o->command_key = v;
     else if (ARG("--trajectory-csv")) o->trajectory_csv = v;
     else if (ARG("--rate")) o->rate = atof(v);
@@ -278,6 +287,7 @@ static void on_any(const lcm_recv_buf_t *rb, const char *channel, void *user)
                                (int32_t)rb->data_size, (char *)channel, rb->data};
     lcm_eventlog_write_event(s->log, &ev);
   }
+
   if (!strcmp(channel, "HEXFORCE_STATUS")) {
     hexforce_status_t st;
     if (hexforce_status_t_decode(rb->data, 0, (int)rb->data_size, &st) >= 0) {
@@ -349,9 +359,16 @@ typedef struct {
   long warm, n;          /* states standing first; states in all */
   double period, start;
   long k, published, replies, frames;
-  int estop_sent, enable_sent, fault_done, clear_sent, muted;
+  int estop_sent, fault_done, clear_sent, muted;   /* estop_sent, clear_sent: how many */
   int running_seen;      /* the daemon has reported RUNNING once */
   int64_t seq;           /* of the body states published */
+  /* the daemon's answers (with --record): heard on a thread of their own,
+   * written beside the recording at the end */
+  answer_listener *listener;
+  FILE *answers;
+  ra_seq_map seqs;
+  long answers_written, answers_dropped;
+  int answers_failed;
   double hold_from, next_enable;
   double next_maintenance;
 } player;
@@ -378,6 +395,10 @@ static void player_close(player *p)
     BUS_Close(&p->buses, stdout);
   if (p->side.log)
     lcm_eventlog_destroy(p->side.log);
+  AL_Free(p->listener);
+  if (p->answers)
+    fclose(p->answers);
+  RA_FreeSeqMap(&p->seqs);
   if (p->side.have_status)
     hexforce_status_t_decode_cleanup(&p->side.last_status);
   if (p->lcm)
@@ -418,11 +439,26 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   }
   if (open_file(o->record, &p->rec) != 0 || open_file(o->trajectory_csv, &p->traj) != 0)
     return 2;
+
   if (p->traj)
     fprintf(p->traj, "t,x,y,z,heading,phase,delta\n");
   p->warm = lround(o->warmup * o->rate);
   p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
   p->period = 1.0 / o->rate;
+  if (o->record) {
+    char path[4096], err[256];
+    snprintf(path, sizeof path, "%s.answers", o->record);
+    if (open_file(path, &p->answers) != 0)
+      return 2;
+    fprintf(p->answers, "# hexforce-replay: the daemon's answers (sim_replay/replay_answers.h):\n"
+                        "# utime state tau[18] kp[18]\n");
+    /* room for every tick of the daemon's while the play lasts, twice over */
+    const long room = 2 * (p->n + lround((HOLD_MAX_S + o->settle + 10.0) * o->rate));
+    if (!(p->listener = AL_Start(o->lcm_url, room, err, sizeof err))) {
+      fprintf(stderr, "hexforce-replay: %s\n", err);
+      return 2;
+    }
+  }
   p->start = mono();
   p->hold_from = -1;
   return 0;
@@ -452,6 +488,8 @@ static void publish_due_state(player *p, double now)
   hexforce_body_state_t m;
   pc_state st;
   crawl_message(p->sc, p->rb, tk, ++p->seq, &m, &st);
+  if (p->answers && RA_NoteSeq(&p->seqs, p->seq, lround(tk * o->rate)) != 0)
+    p->answers_failed = 1;
   double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
   kin_status ks[HF_LEGS];
   int bad[HF_LEGS];
@@ -486,12 +524,16 @@ static void run_schedule(player *p, double t)
   if (o->enable && p->published >= 5 && !p->running_seen && now >= p->next_enable &&
       (p->hold_from < 0 || now - p->hold_from < HOLD_MAX_S)) {
     send_command(p->lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
-    p->enable_sent = 1;
     p->next_enable = now + 0.5;
   }
-  if (!p->estop_sent && o->estop_at >= 0 && t >= o->estop_at) {
+  /* the e-stop as an operator's tool sends it: again every 0.1 s until
+   * the daemon reports ESTOP (a daemon that falls behind drops whole
+   * bursts of datagrams, and one e-stop among them was seen lost), at most
+   * ten times */
+  const int estopped = p->side.have_status && p->side.last_status.state == HEXFORCE_STATUS_T_ESTOP;
+  if (p->estop_sent < 10 && !estopped && o->estop_at >= 0 && t >= o->estop_at + 0.1 * p->estop_sent) {
     send_command(p->lcm, HEXFORCE_COMMAND_T_ESTOP, "hexforce-replay: e-stop test");
-    p->estop_sent = 1;
+    p->estop_sent++;
   }
   /* ten times, 0.1 s apart, as an operator's tool retries until it sees
    * the state change: a datagram can be lost (in the TCG guest a daemon
@@ -577,8 +619,15 @@ static void wait_and_serve(player *p)
   const int lcm_fd = lcm_get_fileno(p->lcm);
   pf_bus[np] = -1;
   pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
-  const double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
-  poll(pf, (nfds_t)np, wait > 0 ? (int)(wait * 1000) : 0);
+  /* to the next state, in nanoseconds: poll's milliseconds would round a
+   * wait under 1 ms to none and spin, at real-time priority, for half of
+   * every 2 ms period (in the TCG guest that starved softirq work, the
+   * tests' own threads and LCM) */
+  double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
+  if (!(wait > 0))
+    wait = 0;
+  const struct timespec ts = {(time_t)wait, (long)((wait - (double)(time_t)wait) * 1e9)};
+  ppoll(pf, (nfds_t)np, &ts, NULL);
   for (int i = 0; i < np; i++) {
     /* POLLERR too: an interface that went down leaves an error on the
      * socket that only a read clears */
@@ -598,6 +647,9 @@ static void print_summary(const player *p)
          "%ld frames seen on the bus, %ld replies sent%s\n",
          p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
+  if (p->answers)
+    printf("hexforce-replay: %ld ticks of the daemon's answers recorded (%s.answers), %ld lost\n",
+           p->answers_written, o->record, p->answers_dropped);
   if (!p->side.have_status) {
     printf("hexforced: no status message seen (is it running, on the same LCM URL?)\n");
     return;
@@ -641,7 +693,17 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     BUS_Close(&p.buses, stdout);
     p.have_buses = 0;
   }
+  if (p.listener) {
+    p.answers_written = AL_StopAndWrite(p.listener, &p.seqs, p.answers, &p.answers_dropped);
+    p.answers_failed |= p.answers_written < 0;
+  }
   print_summary(&p);
+  if (p.answers_failed) {
+    fprintf(stderr, "hexforce-replay: %s.answers: the daemon's answers could not be written in full\n",
+            o->record);
+    player_close(&p);
+    return 2;
+  }
   /* the recording's clock (CLOCK_REALTIME) at crawl time 0, for the verifier */
   *crawl_start = p.start + o->warmup + (double)realtime_ns() * 1e-9 - mono();
   player_close(&p);
@@ -726,6 +788,13 @@ int main(int argc, char **argv)
   vo.forces_csv = o.forces_csv;
   declare_windows(&o, &set, &sc, &vo);
   vo.crawl_start = crawl_start;
+  char answers[4096];
+  if (o.answers) {
+    vo.answers = o.answers;
+  } else if (!o.verify_file) {
+    snprintf(answers, sizeof answers, "%s.answers", o.record);
+    vo.answers = answers;
+  }
   rv_report rep;
   if (RV_VerifyFile(o.verify_file ? o.verify_file : o.record, &robot, &map, &sc, &vo, &rep, err,
                     sizeof err) != 0) {

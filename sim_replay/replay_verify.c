@@ -9,6 +9,7 @@
 
 #include "control/kinematics.h"
 #include "drivers/candump.h"
+#include "sim_replay/replay_answers.h"
 
 void RV_SetDefaults(rv_options *o)
 {
@@ -20,6 +21,7 @@ void RV_SetDefaults(rv_options *o)
   o->crawl_start = NAN;
   o->nwindows = 0;
   o->forces_csv = NULL;
+  o->answers = NULL;
 }
 
 int RV_AddWindow(rv_options *o, double from, double to, int must_leave, const char *what)
@@ -37,12 +39,12 @@ int RV_AddWindow(rv_options *o, double from, double to, int must_leave, const ch
 typedef struct {
   int have;
   int torque_only;         /* no angle or gains in the frame (CiA 402): q is the drive's
-                            * last reported position */
+                            * last reported position until the tick is paired with the
+                            * daemon's answer */
   int enabling;            /* the drive is not yet told, or does not yet report, that it
                             * applies the torque (CiA 402 before operation enabled) */
   double t;
   double q, kp, kd, tau;   /* joint side */
-  double q_age;            /* torque only: how old the report of q is, s */
 } rv_cmd;
 
 /* One quantisation step of the commanded position (joint side). */
@@ -125,15 +127,14 @@ static void cross(const double a[3], const double b[3], double c[3])
 
 /* Force, position and their quantisation bounds of one loaded leg. */
 static int leg_force(const hf_robot *rb, const jm_map *map, int leg, const rv_cmd *cmd,
-                     const double extra_dq[3], double f[3], double p[3], double *bound_f,
-                     double *bound_m)
+                     double f[3], double p[3], double *bound_f, double *bound_m)
 {
   double q[3], tau[3], J[3][3], dq[3], dtau[3];
   for (int i = 0; i < 3; i++) {
     const jm_motor *m = &map->motors[3 * leg + i];
     q[i] = cmd[3 * leg + i].q;
     tau[i] = cmd[3 * leg + i].tau;
-    dq[i] = position_step(m) + extra_dq[i];
+    dq[i] = position_step(m);
     dtau[i] = torque_step(m);
   }
   KIN_Jacobian(rb, leg, q, J);
@@ -207,6 +208,10 @@ typedef struct {
   int have_anchor;
   double anchor_bus, anchor_crawl;
   double force_step;   /* N per state: the continuity bound */
+  /* the daemon's answers, paired in order with the torque-only ticks */
+  ra_answer *ans;
+  long nans, ans_next;
+  int ans_paired;      /* one paired already: search on from there */
   int away_failing;    /* in a stretch of failed ticks out of RUNNING (named once) */
 } verifier;
 
@@ -299,26 +304,35 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_to
   return 1;
 }
 
+/* The tick answers state c: the run's state bookkeeping, and in *dc the
+ * states since the last tick's. */
+static void note_state(verifier *v, long c, long *dc)
+{
+  rv_report *r = v->r;
+  if (r->first_state < 0)
+    r->first_state = c;
+  r->last_state = c;
+  *dc = v->have_c ? c - v->c_prev : 1;
+  v->c_prev = c;
+  v->have_c = 1;
+  r->max_state_skip = *dc > r->max_state_skip ? *dc : r->max_state_skip;
+}
+
 /* Which state of the scenario this tick answers, by its angles: continuity
  * is judged per state of input, so that input the daemon never saw (a
  * stalled sender, a superseded state) is not taken for a jump. Returns the
  * state, with *dc the states since the last tick's; -1 (reported) if none
  * matches nearby. */
-static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_torque_only, long *dc)
+static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, long *dc)
 {
   rv_report *r = v->r;
   double dist;
   /* forwards first (ties go to the earliest: a still scenario stays put) */
   long c = match_state(v, cmd, v->have_c ? v->c_prev : 0,
                        v->have_c ? v->c_prev + (long)(v->o->rate * 5) : (long)(v->o->rate * 2), &dist);
-  /* MIT: the angles are the daemon's own commands: 2e-3 rad, a few position
-   * quantisation steps. CiA 402: they are the drives' reports, from the SYNC
-   * of each bus, which straddle two states of the emulator when it wakes
-   * late and skips some (0.014 to 0.08 rad seen in the VM); they only
-   * locate the tick, whose torques are then judged at the exact geometry of
-   * the drives' reported positions, with the motion over the states they
-   * may straddle in the bound (judge_loaded): 0.1 */
-  const double match_tol = any_torque_only ? 0.1 : 2e-3;
+  /* the angles are the daemon's own commands: 2e-3 rad, a few position
+   * quantisation steps */
+  const double match_tol = 2e-3;
   if (v->have_c && dist > match_tol) {
     double back;
     const long cb = match_state(v, cmd, v->c_prev - 50, v->c_prev - 1, &back);
@@ -333,14 +347,65 @@ static long match_tick_state(verifier *v, const rv_cmd *cmd, double t, int any_t
     v->have_c = 0;
     return -1;
   }
-  if (r->first_state < 0)
-    r->first_state = c;
-  r->last_state = c;
-  *dc = v->have_c ? c - v->c_prev : 1;
-  v->c_prev = c;
-  v->have_c = 1;
-  r->max_state_skip = *dc > r->max_state_skip ? *dc : r->max_state_skip;
+  note_state(v, c, dc);
   return c;
+}
+
+/* The answer whose torques this torque-only tick carries, each within one
+ * quantisation step (and the rounding of the answers file): the first from
+ * where the last pairing left off, and within the next few thousand (the
+ * daemon's ticks out of RUNNING have answers too). NULL if none. */
+#define PAIR_SEARCH 4000
+static const ra_answer *pair_answer(verifier *v, const rv_cmd *cmd)
+{
+  const long end = v->ans_paired && v->ans_next + PAIR_SEARCH < v->nans ? v->ans_next + PAIR_SEARCH
+                                                                         : v->nans;
+  for (long i = v->ans_next; i < end; i++) {
+    const ra_answer *a = &v->ans[i];
+    int same = 1;
+    for (int m = 0; m < JM_MOTORS && same; m++)
+      same = fabs(cmd[m].tau - a->tau[m]) <= torque_step(&v->map->motors[m]) + 1e-6 * (1 + fabs(a->tau[m]));
+    if (same) {
+      v->ans_next = i + 1;
+      v->ans_paired = 1;
+      return a;
+    }
+  }
+  return NULL;
+}
+
+/* A torque-only tick: the state its answer names, with *dc as
+ * match_tick_state gives it, and in *at the tick with the angles of that
+ * state (the geometry the daemon's torques are for) and the gains the
+ * daemon says it used. -1 when it cannot be judged (no answer pairs: not
+ * judged, counted; no answers at all: failed). */
+static long answered_state(verifier *v, const rv_cmd *cmd, double t, long *dc, rv_cmd *at)
+{
+  rv_report *r = v->r;
+  if (!v->o->answers) {
+    r->checks++;
+    fail(r, t, 0, "a torque-only (CiA 402) tick, and no answers file of the daemon to judge it by");
+    return -1;
+  }
+  const ra_answer *a = pair_answer(v, cmd);
+  const double *q = a && a->state >= 0 ? scenario_q(v, a->state) : NULL;
+  if (!q) {
+    r->unpaired_ticks++;
+    v->have_c = 0;
+    return -1;
+  }
+  r->paired_ticks++;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    at[m] = cmd[m];
+    if (!cmd[m].torque_only)
+      continue;
+    if (isfinite(cmd[m].q))
+      r->max_report_offset = fmax(r->max_report_offset, fabs(cmd[m].q - q[m]));
+    at[m].q = q[m];
+    at[m].kp = a->kp[m];
+  }
+  note_state(v, a->state, dc);
+  return a->state;
 }
 
 /* What one loaded tick's torques say, leg by leg. */
@@ -352,11 +417,10 @@ typedef struct {
   double bf_leg[HF_LEGS];       /* and on each leg's force */
 } tick_forces;
 
-/* Per leg: role against the scenario's mode, |tau| against tau_max, the
- * force from the torques (lag: the position bound per motor), the friction
- * cone and contact; sums into tf. */
-static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, const double *lag,
-                       int any_torque_only, double t, tick_forces *tf)
+/* Per leg: role (from the gains) against the scenario's mode, |tau|
+ * against tau_max, the force from the torques, the friction cone and
+ * contact; sums into tf. */
+static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, double t, tick_forces *tf)
 {
   rv_report *r = v->r;
   const hf_robot *rb = v->rb;
@@ -364,10 +428,7 @@ static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, cons
   for (int leg = 0; leg < HF_LEGS; leg++) {
     int *role = &tf->role[leg];
     double *f = tf->f[leg];
-    if (any_torque_only)   /* no gains on the bus: the scenario says who swings */
-      *role = scn->problem.mode[leg] != HF_MODE_SWING;
-    else
-      *role = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
+    *role = cmd[3 * leg].kp > 0 || cmd[3 * leg + 1].kp > 0 || cmd[3 * leg + 2].kp > 0 ? 0 : 1;
     r->checks++;
     if (*role != (scn->problem.mode[leg] != HF_MODE_SWING))
       fail(r, t, leg + 1, "%s setpoints while the scenario has the leg %s", *role ? "torque" : "swing",
@@ -383,7 +444,7 @@ static void check_legs(verifier *v, const rv_cmd *cmd, const pc_state *scn, cons
       continue;
     double p[3], lbf, lbm;
     r->checks++;
-    if (leg_force(rb, v->map, leg, cmd, &lag[3 * leg], f, p, &lbf, &lbm) != 0 ||
+    if (leg_force(rb, v->map, leg, cmd, f, p, &lbf, &lbm) != 0 ||
         !(isfinite(f[0]) && isfinite(f[1]) && isfinite(f[2]))) {
       fail(r, t, leg + 1, "Jacobian singular at the commanded angles");
       memset(f, 0, 3 * sizeof *f);
@@ -450,7 +511,7 @@ static void check_equilibrium(verifier *v, const tick_forces *tf, const pc_state
 
 /* Force change from the previous tick, per state of input (dc states on),
  * split into leg switches and changes within a phase; the CSV row. */
-static void track_continuity(verifier *v, const tick_forces *tf, long dc, int any_torque_only, double t)
+static void track_continuity(verifier *v, const tick_forces *tf, long dc, double t)
 {
   rv_report *r = v->r;
   if (v->have_prev && dc == 0)
@@ -482,14 +543,8 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, int an
     } else {
       r->max_change_within = fmax(r->max_change_within, change);
     }
-    /* CiA 402: a tick's state is located by the drives' reports only within
-     * 0.1 rad, many states of a slow crawl, and after a stall the daemon
-     * answers several states on in one tick: the count of states between
-     * two ticks is unknown, so continuity is judged on MIT ticks alone
-     * (docs/replay.md) */
-    if (!any_torque_only)
-      r->checks++;
-    if (excess > 0 && !any_torque_only)
+    r->checks++;
+    if (excess > 0)
       fail(r, t, worst + 1, "a force change of %.3f N over %ld state(s)%s, above the scenario's %.3f N a state "
            "(%.0f N/s) and the quantisation's %.3f N", worst_change, n > 0 ? n : 1,
            sw ? " at a phase switch" : "", v->force_step, v->force_step * v->o->rate,
@@ -519,41 +574,16 @@ static int window_at(const rv_options *o, double tc)
 
 /* A loaded tick answering state c (dc states after the previous one): its
  * legs, equilibrium and continuity. */
-static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long dc, int any_torque_only)
+static void judge_loaded(verifier *v, const rv_cmd *cmd, double t, long c, long dc)
 {
-  /* CiA 402 frames carry no angle: the torques are judged at the drives'
-   * own reported positions, which the emulator samples at each bus's SYNC
-   * from the state it published last. That state may be one ahead of the
-   * one the daemon answered, and a report can be older than the tick by as
-   * many states as passed since it was sent (a stall of either side), or
-   * straddle every state since the last tick: the stated reply latency is
-   * the larger of dc and the report's age in states, plus one each way.
-   * The position bound takes each joint's motion over that window on top
-   * of the quantisation. */
-  double lag[JM_MOTORS], oldest = 0.0;
-  for (int m = 0; m < JM_MOTORS; m++) {
-    lag[m] = 0.0;
-    if (cmd[m].torque_only && isfinite(cmd[m].q_age))
-      oldest = fmax(oldest, cmd[m].q_age);
-  }
-  const long age = lround(ceil(oldest * v->o->rate));
-  const long back = (dc > age ? dc : age) + 1, from = c - back, to = c + 1;
-  for (long s = from < 0 ? 0 : from; any_torque_only && s <= to; s++) {
-    const double *qs = scenario_q(v, s), *qc = scenario_q(v, c);
-    if (!qs || !qc)
-      break;
-    for (int m = 0; m < JM_MOTORS; m++)
-      if (cmd[m].torque_only)
-        lag[m] = fmax(lag[m], fabs(qs[m] - qc[m]));
-  }
   /* the state's own load (constant, or m (g - a) from the trajectory) and
    * leg modes */
   pc_state scn;
   PC_State(v->sc, v->rb, (double)c / v->o->rate, &scn);
   tick_forces tf;
-  check_legs(v, cmd, &scn, lag, any_torque_only, t, &tf);
+  check_legs(v, cmd, &scn, t, &tf);
   check_equilibrium(v, &tf, &scn, t);
-  track_continuity(v, &tf, dc, any_torque_only, t);
+  track_continuity(v, &tf, dc, t);
 }
 
 /* The crawl time of recording time t: from the player's own clock where it
@@ -605,14 +635,15 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   int any_torque_only;
   long dc;
   if (v->have_anchor && in_crawl)
-    r->crawl_ticks++;   /* counted here if it is not judged below */
+    r->crawl_ticks++;   /* every tick after the enable's (which has no anchor yet: below) */
   if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
     v->have_prev = 0;
     if (r->failed_checks == failed_before)
       judge_away(v, t, r->damping_ticks > damping_before ? "damping (SAFE)" : "a drive enabling");
     return;
   }
-  long c = match_tick_state(v, cmd, t, any_torque_only, &dc);
+  rv_cmd at[JM_MOTORS];
+  const long c = any_torque_only ? answered_state(v, cmd, t, &dc, at) : match_tick_state(v, cmd, t, &dc);
   if (c < 0) {
     v->have_prev = 0;
     return;
@@ -625,7 +656,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   if (r->loaded_ticks == 1)
     r->first_loaded_t = t;
   r->last_loaded_t = t;
-  judge_loaded(v, cmd, t, c, dc, any_torque_only);
+  judge_loaded(v, any_torque_only ? at : cmd, t, c, dc);
   if (loaded_before == 0)   /* the enable's tick: the crawl's count starts here */
     r->crawl_ticks++;
   if (in_crawl || loaded_before == 0)
@@ -744,7 +775,6 @@ typedef struct {
   motor_state st[JM_MOTORS];
   motor_feedback fb[JM_MOTORS];
   double reported_q[JM_MOTORS];   /* joint side; NAN until a report */
-  double reported_t[JM_MOTORS];   /* the recording's time of that report */
 } drive_reports;
 
 /* Decodes one record: a command's motor (its setpoint, joint side, into
@@ -775,7 +805,6 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       cmd->t = record_time(rec);
       cmd->torque_only = (flags & MOT_CMD_TORQUE_ONLY) != 0;
       cmd->q = cmd->torque_only ? dr->reported_q[m] : js.q;
-      cmd->q_age = cmd->torque_only ? cmd->t - dr->reported_t[m] : 0.0;
       cmd->kp = js.kp;
       cmd->kd = js.kd;
       cmd->tau = js.tau;
@@ -791,7 +820,6 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       motor_feedback joint;
       JM_ToJoint(jm, &fb, &joint);
       dr->reported_q[m] = joint.q;
-      dr->reported_t[m] = record_time(rec);
     }
   }
   return -1;
@@ -831,7 +859,6 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
   for (int m = 0; m < JM_MOTORS; m++) {
     MOT_InitState(&dr.st[m]);
     dr.reported_q[m] = NAN;
-    dr.reported_t[m] = NAN;
     last_t[m] = -1;
   }
   double tick_t = -1;
@@ -966,6 +993,9 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
   if (read_records(path, &recs, &nrec, err, err_len) != 0 ||
       open_forces_csv(&v, o->forces_csv, err, err_len) != 0)
     goto done;
+  if (o->answers && (v.nans = RA_Load(o->answers, &v.ans, err, err_len)) < 0)
+    goto done;
+  rep->answers = v.nans;
   coverage cv;
   find_coverage(map, recs, nrec, &cv);
   if (judge_records(&v, recs, nrec, &cv) != 0) {
@@ -980,6 +1010,7 @@ done:
   free(recs);
   free(v.gaps);
   free(v.scn_q);
+  free(v.ans);
   return rc;
 }
 
@@ -1011,6 +1042,10 @@ void RV_Print(const rv_report *r, const hf_robot *robot, FILE *out)
           r->passed_ticks, r->states_verified, r->first_state, r->last_state);
   if (r->away_ticks)
     fprintf(out, "  %-34s %ld (in the windows the run declared)\n", "ticks out of RUNNING", r->away_ticks);
+  if (r->paired_ticks || r->unpaired_ticks)
+    fprintf(out, "  %-34s %ld paired with the daemon's answers (of %ld read), %ld unpaired (not "
+            "judged); drives' reports at most %.4f rad from the answered state\n",
+            "torque-only ticks", r->paired_ticks, r->answers, r->unpaired_ticks, r->max_report_offset);
   if (r->crawl_ticks)
     fprintf(out, "  %-34s %ld of %ld from the enable to the crawl's end (%.1f %%)\n", "ticks judged",
             r->crawl_judged, r->crawl_ticks, 100.0 * (double)r->crawl_judged / (double)r->crawl_ticks);

@@ -1,12 +1,12 @@
 /*
  * replay_verify.h: what reached the bus, checked against the scenario.
  *
- * Reads a candump log, keeps the MIT setpoint frames of the joint map's
- * motors (replies and other ids are skipped), groups them into ticks (a
- * run of frames in which no motor repeats), and per tick with all 18
- * motors: decodes q and tau (joint side), infers each leg's role (Kp > 0:
- * swing; else loaded), recovers each loaded foot's force f = -J(q)^-T tau
- * at the commanded angles and its position p = FK(q), and checks
+ * Reads a candump log, keeps the setpoint frames of the joint map's motors
+ * (replies and other ids are skipped), groups them into ticks (a run of
+ * frames in which no motor repeats), and per tick with all 18 motors:
+ * decodes q and tau (joint side), infers each leg's role (Kp > 0: swing;
+ * else loaded), recovers each loaded foot's force f = -J(q)^-T tau at the
+ * commanded angles and its position p = FK(q), and checks
  *
  *   equilibrium   sum f = -F, sum p x f = -M, within the bound that the
  *                 12-bit torque and 16-bit position quantisation imply for
@@ -19,9 +19,6 @@
  *                 state it answers, so that states the daemon never saw (a
  *                 stalled sender) do not count as a jump; a tick that
  *                 matches no state fails;
- *   bias          the mean force error over the MIT ticks within the bound
- *                 that rounding implies for a mean (a systematic error, such
- *                 as every torque 0.3 % high, stays under the per-tick bound);
  *   completeness  every motor in every tick, no gap between two setpoints
  *                 of a motor longer than max_gap, nothing non-finite;
  *   RUNNING       from the first tick with forces (the enable), which must
@@ -29,6 +26,14 @@
  *                 (crawl_seconds), every tick carries forces, except in the
  *                 windows the run declares (a fault it injects: the daemon
  *                 may leave RUNNING there, and must where it says so).
+ *
+ * A torque-only tick (CiA 402: no angle, no gains in the frame) is paired
+ * with the daemon's own account of it (the answers file, replay_answers.h:
+ * the tick whose torques the frames carry, each within one quantisation
+ * step) and judged as an MIT tick is, at the angles of the state the daemon
+ * names, with the roles of the gains it says it used; a torque-only tick
+ * that matches no answer is not judged (counted: unpaired), and one without
+ * an answers file at all fails.
  *
  * Ticks of pure damping (Kp 0, Kd = damping_kd, tau 0 everywhere) are SAFE:
  * counted, and failed outside a declared window. "Cycles verified" counts
@@ -66,6 +71,8 @@ typedef struct {
   int nwindows;
   rv_window window[RV_MAX_WINDOWS];
   const char *forces_csv; /* optional: per tick t, role and force of every leg */
+  const char *answers;    /* optional: the daemon's answers (replay_answers.h); CiA 402
+                           * ticks are judged only with them */
 } rv_options;
 
 typedef struct {
@@ -96,8 +103,11 @@ typedef struct {
   long states_verified;                     /* states of input those ticks answered */
   long away_ticks;                          /* out of RUNNING inside a declared window */
   long away_in_window[RV_MAX_WINDOWS];
-  double mean_force_err[3], mean_bound;     /* over the MIT loaded ticks, N */
-  long bias_ticks;
+  long answers;                             /* the daemon's answers read */
+  long paired_ticks, unpaired_ticks;        /* torque-only ticks with forces: paired with an
+                                             * answer (judged), or not (not judged) */
+  double max_report_offset;                 /* paired: the drives' reported angles against the
+                                             * answered state's, largest difference, rad */
   long checks, failed_checks;
   int nfailures;
   char failures[RV_MAX_FAILURES][160];

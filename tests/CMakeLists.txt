@@ -22,6 +22,8 @@ hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
 hexforce_test(test_drive_emu)
 target_link_libraries(test_drive_emu PRIVATE hexforce_replay)
+hexforce_test(test_replay_answers)
+target_link_libraries(test_replay_answers PRIVATE hexforce_replay)
 hexforce_test(test_sim_plan)
 target_link_libraries(test_sim_plan PRIVATE hexforce_sim)
 # label faults on every test that injects faults (ctest -L faults): this

@@ -6,6 +6,7 @@
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <math.h>
 #include <string.h>
 
 #include "test_util.h"
@@ -124,6 +125,15 @@ START_TEST(robot_validation_edges)
   ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
   r.pyramid_facets = HF_MIN_FACETS;
   ck_assert_msg(ROB_Validate(&r, e, sizeof e) == 0, "%s", e);
+  /* every leg is checked, the first and the last too */
+  for (int j = 0; j < HF_LEGS; j += HF_LEGS - 1) {
+    ROB_SetPaperDefaults(&r);
+    r.leg[j].hip[1] = NAN;
+    ck_assert_int_ne(ROB_Validate(&r, e, sizeof e), 0);
+    char want[64];
+    snprintf(want, sizeof want, "leg %d: hip[1] must be finite", j + 1);
+    ck_assert_msg(strstr(e, want) != NULL, "%s", e);
+  }
 }
 END_TEST
 
@@ -239,6 +249,19 @@ START_TEST(joint_maps)
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: cia402}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "need rated_torque and counts_per_rad") != NULL, "%s", err);
+  /* a coarse encoder (fewer counts than radians) is still an encoder; none is not */
+  map_text(text, sizeof text, "",
+           "  - {leg: 6, joint: 3, interface: can6, id: 3, protocol: cia402, rated_torque: 2, counts_per_rad: 0.5}\n",
+           17);
+  strcat(text, "can:\n  interfaces: [can0, can1, can2, can3, can4, can5, can6]\n  bitrate: 1000000\n");
+  ck_assert_msg(load_map(text, &map) == 0, "%s", err);
+  ck_assert_double_eq(map.motors[17].motor.counts_per_rad, 0.5);
+  map_text(text, sizeof text, "",
+           "  - {leg: 6, joint: 3, interface: can6, id: 3, protocol: cia402, rated_torque: 2, counts_per_rad: 0}\n",
+           17);
+  strcat(text, "can:\n  interfaces: [can0, can1, can2, can3, can4, can5, can6]\n  bitrate: 1000000\n");
+  ck_assert_int_eq(load_map(text, &map), -1);
+  ck_assert_msg(strstr(err, "need rated_torque and counts_per_rad > 0") != NULL, "%s", err);
   /* a custom model and a CiA 402 drive */
   map_text(text, sizeof text,
            "motor_models:\n  - {name: AK70-10, p: [-12.5, 12.5], v: [-50, 50], kp: [0, 500], kd: [0, 5], t: [-25, 25]}\n",

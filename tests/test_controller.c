@@ -17,6 +17,7 @@
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
 #include "daemon/safety.h"
+#include "drivers/cia402_frame.h"
 #include "drivers/mit_frame.h"
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
@@ -112,6 +113,26 @@ static int all_damping(void)
   }
   return 1;
 }
+
+/* The controller refuses a configuration hexforced's loaders would have
+ * refused too (a caller that builds one itself), naming which part. */
+START_TEST(initialise_refuses_a_bad_configuration)
+{
+  char err[256];
+  hf_robot bad = robot;
+  bad.leg[0].tau_max[1] = 0.0;
+  ck_assert_ptr_null(CTL_Initialise(&bad, &map, &set, 1, err, sizeof err));
+  ck_assert_msg(strstr(err, "robot model: leg 1") != NULL, "%s", err);
+  jm_map bad_map = map;
+  bad_map.motors[4].direction = 2;
+  ck_assert_ptr_null(CTL_Initialise(&robot, &bad_map, &set, 1, err, sizeof err));
+  ck_assert_msg(strstr(err, "joint map: leg 2 femur (joint 2.2): direction must be 1 or -1") != NULL, "%s", err);
+  bad = robot;
+  bad.leg[5].tau_max[2] = 1000.0;   /* beyond any AK80-9 */
+  ck_assert_ptr_null(CTL_Initialise(&bad, &map, &set, 1, err, sizeof err));
+  ck_assert_msg(strstr(err, "torque limits: leg 6 knee (joint 6.3): tau_max 1000 N m") != NULL, "%s", err);
+}
+END_TEST
 
 START_TEST(body_input_checks)
 {
@@ -1015,6 +1036,64 @@ START_TEST(cia402_swing_torque_clamped_with_its_sign)
 }
 END_TEST
 
+/* A torque-only drive's swing loop is closed here, on its reports: tau =
+ * Kp (q - q_fb) + Kd (qd - qd_fb) + feed-forward. Reported at its target
+ * with a velocity of +v, then -v (the same state): the torques differ by
+ * -2 Kd v, the Kd term opposing the reported motion. */
+START_TEST(cia402_swing_loop_damps_the_reported_velocity)
+{
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  cia_start(now);
+  const double v = 0.2;   /* rad/s, joint side */
+  double tau_plus[JM_MOTORS];
+  int judged = 0;
+  for (int k = 0; k < 80; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    for (int j = 3; j < 6; j++) {
+      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+      m.feet[j][2] += 0.01;   /* lifted a little: a small position error */
+    }
+    feed(&m, now);
+    cia_tick(now);
+    const int phase = k < 40 ? 0 : (k % 2 ? 1 : 2);   /* bring-up, then +v, -v in turn */
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      const jm_motor *jm = &map.motors[mm];
+      const motor_setpoint sp = CTL_Sent(ctl, mm);
+      const double dg = jm->direction * jm->gear_ratio, cpr = jm->motor.counts_per_rad;
+      const double vel = mm < 9 || phase == 0 ? 0.0 : phase == 1 ? v : -v;
+      hf_can_frame t1, t2;
+      CIA_PackTpdo1(jm->motor.node_id, 0x0027, (int32_t)lround((sp.q * dg + jm->zero_offset) * cpr), &t1);
+      CIA_PackTpdo2(jm->motor.node_id, (int32_t)lround(vel * dg * cpr), 0, &t2);
+      ck_assert_int_eq(CTL_Feedback(ctl, jm->bus, &t1, now), mm);
+      ck_assert_int_eq(CTL_Feedback(ctl, jm->bus, &t2, now), mm);
+    }
+    if (k < 39 || CTL_State(ctl) != SAF_RUNNING)
+      continue;
+    /* this tick's torques answer the reports of the tick before */
+    for (int mm = 9; mm < JM_MOTORS; mm++) {
+      const motor_setpoint sp = CTL_Sent(ctl, mm);
+      ck_assert_msg(!(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU), "motor %d clamped (%.2f N m)", mm, sp.tau);
+      ck_assert_double_gt(sp.kd, 0.0);
+      if (k % 2 == 0) {        /* answering +v */
+        tau_plus[mm] = sp.tau;
+      } else if (k > 42) {     /* answering -v, after a +v (k = 40 answered the bring-up) */
+        const double qd_q = 1.0 / (fabs(map.motors[mm].gear_ratio) * map.motors[mm].motor.counts_per_rad);
+        ck_assert_msg(fabs((tau_plus[mm] - sp.tau) - (-2.0 * sp.kd * v)) <= 2 * sp.kd * qd_q + 1e-9,
+                      "motor %d: %.4f N m at +v, %.4f N m at -v, Kd %.2f", mm, tau_plus[mm], sp.tau, sp.kd);
+        judged++;
+      }
+    }
+  }
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert_int_ge(judged, 9 * 15);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 START_TEST(cia402_liveness_and_fault_latch)
 {
   double now = 1.0;
@@ -1515,6 +1594,7 @@ int main(void)
   TCase *tc = tcase_create("core");
   tcase_add_checked_fixture(tc, setup, NULL);
   tcase_set_timeout(tc, 120);
+  tcase_add_test(tc, initialise_refuses_a_bad_configuration);
   tcase_add_test(tc, body_input_checks);
   tcase_add_test(tc, body_input_normals_and_pitched_body);
   tcase_add_test(tc, body_input_any_orientation);
@@ -1532,6 +1612,7 @@ int main(void)
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, cia402_swing_torque_clamped_with_its_sign);
+  tcase_add_test(tc, cia402_swing_loop_damps_the_reported_velocity);
   tcase_add_test(tc, cia402_bringup_failure_is_a_fault);
   tcase_add_test(tc, cia402_fault_at_bringup_and_disable_sync);
   tcase_add_test(tc, estop_wins_and_disables);

@@ -726,6 +726,12 @@ START_TEST(driver_slots)
   ck_assert_uint_eq(ids[0], 0);
   ck_assert_int_eq(MOT_DRIVER_MIT.listen_ids(&ak, ids, 8), 1);
   ck_assert_uint_eq(ids[0], 1);
+  /* no room: an error, and nothing written */
+  ids[0] = 0xABC;
+  ck_assert_int_eq(MOT_DRIVER_MIT.reply_ids(&ak, ids, 0), MOT_E_SPACE);
+  ck_assert_int_eq(MOT_DRIVER_MIT.listen_ids(&ak, ids, 0), MOT_E_SPACE);
+  ck_assert_int_eq(MOT_DRIVER_CIA402.reply_ids(&cia, ids, 3), MOT_E_SPACE);
+  ck_assert_uint_eq(ids[0], 0xABC);
 }
 END_TEST
 

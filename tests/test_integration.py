@@ -58,7 +58,7 @@ def check(cond, what):
     (passes if cond else failures).append(what)
 
 
-RATE = 500
+RATE = timing.RATE_HZ
 GAP_MS = timing.GAP_MS
 
 
@@ -143,6 +143,56 @@ def is_damping(data, kd=1.0):
     kdu = (d[5] << 4) | (d[6] >> 4)
     t = ((d[6] & 0xF) << 8) | d[7]
     return kp == 0 and abs(kdu * 5.0 / 4095 - kd) < 0.002 and t in (2047, 2048)
+
+
+def cia402_negative_controls(tmp, bus):
+    """The cia402 run's recording, verified again with a known defect in
+    it: every torque 0.3 % high in the frames and in the daemon's answers
+    alike (a daemon that computes them wrong and says so), one stance leg
+    reported as swinging, and no answers at all; each must fail, by name."""
+    cfg = os.path.join(tmp, "cia402.yaml")
+    answers = open(bus + ".answers").read().splitlines()
+
+    def rpdo_scaled(line):
+        p = line.split()
+        if len(p) < 3:
+            return line
+        cid, data = p[2].split("#")
+        if not (0x201 <= int(cid, 16) <= 0x27F) or len(data) < 8:
+            return line
+        raw = int.from_bytes(bytes.fromhex(data[4:8]), "little", signed=True)
+        raw = max(-32768, min(32767, int(round(raw * 1.003))))
+        return "%s %s %s#%s%s%s" % (p[0], p[1], cid, data[:4], raw.to_bytes(2, "little", signed=True).hex().upper(),
+                                    data[8:])
+
+    def answer_scaled(line, factor, swing_leg=None):
+        if line.startswith("#"):
+            return line
+        v = line.split()
+        tau = ["%.9g" % (float(x) * factor) for x in v[2:20]]
+        kp = v[20:38]
+        if swing_leg is not None and all(float(k) == 0 for k in kp[3 * swing_leg:3 * swing_leg + 3]):
+            kp[3 * swing_leg] = "30"
+        return " ".join(v[:2] + tau + kp)
+
+    frames = open(bus).read().splitlines()
+    cases = [("every torque 0.3 % high", [rpdo_scaled(l) for l in frames], [answer_scaled(l, 1.003) for l in answers],
+              "equilibrium:"),
+             ("leg 1 said to swing where it stands", frames, [answer_scaled(l, 1.0, 0) for l in answers],
+              "swing setpoints while the scenario has the leg"),
+             ("no answers file", frames, None, "no answers file")]
+    for what, fr, an, want in cases:
+        path = os.path.join(tmp, "cia402-negative.candump")
+        open(path, "w").write("\n".join(fr) + "\n")
+        args = [os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
+                "--cycles", "0.5", "--verify-log", path, "--max-gap-ms", str(GAP_MS)]
+        if an is not None:
+            open(path + ".answers", "w").write("\n".join(an) + "\n")
+            args += ["--answers", path + ".answers"]
+        r = subprocess.run(args, capture_output=True, text=True, timeout=120)
+        check(r.returncode == 1 and want in r.stdout,
+              "cia402 negative control, %s: verify fails (%s)" % (what, failed_lines(r.stdout)[2:] or
+                                                                  "rc %d" % r.returncode))
 
 
 def main():
@@ -233,14 +283,19 @@ def main():
                   "cia402: torques judged on %d of the %d ticks from the enable to the crawl's end (>= 95 %%)"
                   % (judged, in_crawl))
             check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
-            # equilibrium at the drives' own reported positions, within the
-            # quantisation and the motion over the states a report may
-            # straddle: reported, not asserted (docs/replay.md: in a TCG guest
-            # on a loaded host the reports stop telling which state the
-            # daemon answered; 0.25 to 0.54 of the bound when it is idle)
+            # the frames carry torques alone: each tick is paired with the
+            # daemon's own account of it (bus.answers: the body state it
+            # answered, the torques and gains it sent) and judged at that
+            # state's angles, within the quantisation, as an MIT tick is
+            paired = re.search(r"torque-only ticks\s+(\d+) paired with the daemon's answers \(of (\d+) read\), "
+                               r"(\d+) unpaired", out)
+            check(paired is not None and int(paired.group(1)) >= 0.95 * max(in_crawl, 1),
+                  "cia402: ticks paired with the daemon's answers (%s)" %
+                  (paired.group(0) if paired else "no such line"))
             m = re.search(r"largest error / its bound\s+(\S+)", out)
-            print("     cia402: equilibrium at the reported positions, largest error / its bound %s; verify %s%s"
-                  % (m.group(1) if m else "?", "passed" if rc == 0 else "failed", failed_lines(out)))
+            check(rc == 0, "cia402: equilibrium, friction and continuity on every judged tick (largest error / "
+                  "its bound %s)%s" % (m.group(1) if m else "?", failed_lines(out)))
+            cia402_negative_controls(tmp, bus)
         if want("cia402-faults"):
             print("-- cia402-faults: a node that drops to fault, then one whose heartbeat and PDOs stop")
             # the drive fault latches (issue 11): auto_recover does not

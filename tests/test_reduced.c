@@ -90,6 +90,9 @@ START_TEST(scalar_equals_general_solver)
     if (RED_Solve(&rp, &rr) != FD_OK)
       continue;
     expect_literal_form_agrees(qs, &rp, &rr);
+    /* x is the unknown the reduction left free, as reported */
+    ck_assert(rr.free_var >= 0 && rr.free_var < 9);
+    ck_assert_double_eq_tol(rr.forces[rr.free_var / 3][rr.free_var % 3], rr.x, 1e-9 * (1 + fabs(rr.x)));
     compared++;
   }
   QP_Destroy(qs);
@@ -111,12 +114,18 @@ static void paper_tripod(fd_problem *pb)
   memcpy(pb->load, load, sizeof load);
 }
 
-START_TEST(zero_wrench_carries_nothing)
+/* The reduced problem of the paper's tripod and load. */
+static void paper_reduced(red_problem *rp)
 {
   fd_problem pb;
-  red_problem rp;
   paper_tripod(&pb);
-  ck_assert_int_eq(make_reduced(&pb, &rp), 0);
+  ck_assert_int_eq(make_reduced(&pb, rp), 0);
+}
+
+START_TEST(zero_wrench_carries_nothing)
+{
+  red_problem rp;
+  paper_reduced(&rp);
   memset(rp.w, 0, sizeof rp.w);
   rp.w[2] = 1e-12;   /* delta = 1 up to rounding */
   red_result rr;
@@ -164,6 +173,73 @@ START_TEST(literal_form_agrees_where_friction_binds)
 }
 END_TEST
 
+/* A flat objective along the free direction (Q = 0, a linear term only):
+ * the solution sits at the end of [b1, b2] the linear term favours, so
+ * with the term's sign flipped it moves to the other end, and each is no
+ * worse for its own term than the other. */
+START_TEST(flat_objective_takes_the_favoured_end)
+{
+  red_problem rp;
+  paper_reduced(&rp);
+  memset(rp.q, 0, sizeof rp.q);
+  const double p[9] = {0.3, -0.2, 1.0, -0.5, 0.1, 0.7, 0.2, 0.4, -1.1};
+  red_result plus, minus;
+  memcpy(rp.p, p, sizeof p);
+  ck_assert_int_eq(RED_Solve(&rp, &plus), FD_OK);
+  for (int i = 0; i < 9; i++)
+    rp.p[i] = -p[i];
+  ck_assert_int_eq(RED_Solve(&rp, &minus), FD_OK);
+  ck_assert_double_lt(plus.b1, plus.b2);
+  double lin_plus = 0, lin_minus = 0;
+  for (int a = 0; a < 3; a++)
+    for (int c = 0; c < 3; c++) {
+      lin_plus += p[3 * a + c] * plus.forces[a][c];
+      lin_minus += p[3 * a + c] * minus.forces[a][c];
+    }
+  ck_assert(plus.x == plus.b1 || plus.x == plus.b2);
+  ck_assert(minus.x == minus.b1 || minus.x == minus.b2);
+  ck_assert_double_ne(plus.x, minus.x);
+  ck_assert_double_lt(lin_plus, lin_minus);   /* p . G is lower where p put it */
+}
+END_TEST
+
+/* Which unknown the reduction leaves free follows from the feet: on flat
+ * ground it is an f_y; with foot 3 right above foot 1 its f_z has no
+ * moment arm about foot 1 and is the one left free. Either way the
+ * reported x is that unknown's value. */
+START_TEST(free_variable_follows_the_feet)
+{
+  static const double eye[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  red_problem rp;
+  memset(&rp, 0, sizeof rp);
+  const double feet[2][3][3] = {{{0.2, 0.3, -0.35}, {-0.2, -0.2, -0.35}, {0.25, -0.3, -0.35}},
+                                {{0.2, 0.3, -0.35}, {-0.2, -0.2, -0.35}, {0.2, 0.3, -0.25}}};
+  const int want_free[2][2] = {{4, 7}, {8, 8}};   /* f_y2 or f_y3; f_z3 */
+  for (int c = 0; c < 2; c++) {
+    memcpy(rp.feet, feet[c], sizeof rp.feet);
+    for (int a = 0; a < 3; a++) {
+      rp.jac[a] = eye;
+      rp.leg_id[a] = a + 1;
+      for (int i = 0; i < 3; i++)
+        rp.tau_max[a][i] = 1e4;
+    }
+    /* the centre of pressure where the feet can put it: inside the first
+     * triangle; on the second's line (feet 1 and 3 share x and y), at
+     * (0, 0.05) */
+    const double w[2][6] = {{0, 5, 250, 0, 0, 0}, {0, 0, 250, 12.5, 0, 0}};
+    memcpy(rp.w, w[c], sizeof rp.w);
+    rp.w_scale = 250;
+    rp.q_identity = 1;
+    rp.mu = 0.6;
+    red_result rr;
+    ck_assert_int_eq(RED_Solve(&rp, &rr), FD_OK);
+    ck_assert_msg(rr.free_var == want_free[c][0] || rr.free_var == want_free[c][1], "case %d: x is unknown %d",
+                  c, rr.free_var);
+    ck_assert_double_eq_tol(rr.forces[rr.free_var / 3][rr.free_var % 3], rr.x, 1e-9 * (1 + fabs(rr.x)));
+  }
+}
+END_TEST
+
 START_TEST(ratio_beyond_mu_is_invalid)
 {
   fd_problem pb;
@@ -193,10 +269,8 @@ END_TEST
 
 START_TEST(collinear_feet_are_degenerate)
 {
-  fd_problem pb;
   red_problem rp;
-  paper_tripod(&pb);
-  ck_assert_int_eq(make_reduced(&pb, &rp), 0);
+  paper_reduced(&rp);
   /* three feet on the line y = -0.3, z = -0.35 */
   const double line[3][3] = {{0.2, -0.3, -0.35}, {0.0, -0.3, -0.35}, {-0.2, -0.3, -0.35}};
   memcpy(rp.feet, line, sizeof line);
@@ -215,6 +289,8 @@ int main(void)
   tcase_add_test(tc, scalar_equals_general_solver);
   tcase_add_test(tc, zero_wrench_carries_nothing);
   tcase_add_test(tc, literal_form_agrees_where_friction_binds);
+  tcase_add_test(tc, flat_objective_takes_the_favoured_end);
+  tcase_add_test(tc, free_variable_follows_the_feet);
   tcase_add_test(tc, ratio_beyond_mu_is_invalid);
   tcase_add_test(tc, pulling_is_infeasible);
   tcase_add_test(tc, collinear_feet_are_degenerate);

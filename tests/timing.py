@@ -41,3 +41,11 @@ RECOVER_S = 1.5 if IN_VM else 0.5
 # after its period of physics, which in the TCG guest on a loaded host took
 # longer than 400 ms now and then (the walk went SAFE, stale, and fell)
 PHYSICS_TIMEOUT_MS = 3000 if IN_VM else 1000
+# the loop rate of the integration tests (daemon and replay): 500 Hz
+# natively; in the VM 250 Hz, since the emulated CPU is the limit there:
+# at 500 Hz the replay (18 drives emulated, six buses recorded) took a whole
+# vCPU and the daemon 80 % of the other (top in the guest), and with the
+# guest saturated its softirq work, LCM and the tests' threads stalled for
+# seconds (a 0.5 s sleep that took 3.7 s)
+RATE_HZ = 250 if IN_VM else 500
+
