@@ -158,5 +158,7 @@ if(NOT HEXFORCE_SANITIZE)
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/bench/soak.py ${CMAKE_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml --minutes 1.5 --every 15
                    --max-rss-growth 64)
-  set_tests_properties(test_soak_short PROPERTIES LABELS soak TIMEOUT 600)
+  # COST: started first, so that its 90 s overlap the other tests (last, as
+  # a fresh build would order it, it ran alone for most of them)
+  set_tests_properties(test_soak_short PROPERTIES LABELS soak TIMEOUT 600 COST 10000)
 endif()

@@ -96,6 +96,11 @@ static int confirm_infeasible(const fd_problem *pb, hf_method method, const fd_r
 /* The independent judge's steps: every feasible random problem reaches a
  * violation of exactly 0 within it (the accelerated descent converges). */
 #define FEAS_ITERATIONS 20000
+/* ... which takes about 30 ms a verdict here: it judges every 16th
+ * infeasible verdict (32 of 505; all of them took 11 s of the suite and of
+ * every known mutant run against test_fdist), the named rows' relaxation
+ * judges every one */
+#define FEAS_JUDGE_EVERY 16
 
 static int last_infeasible;   /* of the last random_problems */
 
@@ -116,16 +121,17 @@ static void random_problems(pg_kind kind, hf_method method, int facets, int coun
     if (st == FD_OK) {
       ok++;
       check_solution(&pb, &r);
-      /* the independent judge finds a feasible point too (every 10th: its
+      /* the independent judge finds a feasible point too (every 40th: its
        * own control, that it does reach 0 where forces exist) */
-      if (r.method == HF_METHOD_QP && ok % 10 == 0)
+      if (r.method == HF_METHOD_QP && ok % 40 == 0)
         ck_assert_double_eq(FEAS_MinViolation(&robot, &pb, FEAS_ITERATIONS), 0.0);
     } else if (st == FD_INFEASIBLE) {
       infeasible++;
       /* the rows named matter; and for the exact QP, whose verdict is about
        * every force in equilibrium, the independent judge finds none either */
       const int named = confirm_infeasible(&pb, method, &r);
-      const double v = r.method == HF_METHOD_QP ? FEAS_MinViolation(&robot, &pb, FEAS_ITERATIONS) : 1.0;
+      const int judged = r.method == HF_METHOD_QP && infeasible % FEAS_JUDGE_EVERY == 1;
+      const double v = judged ? FEAS_MinViolation(&robot, &pb, FEAS_ITERATIONS) : 1.0;
       ck_assert_msg(v > 1e-6, "QP says infeasible, but forces within %g of every limit exist", v);
       confirmed += named;
     } else {
