@@ -41,9 +41,9 @@
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
 #include "hexforce_status_t.h"
+#include "sim_replay/answer_listener.h"
 #include "sim_replay/bus_set.h"
 #include "sim_replay/drive_emu.h"
-#include "sim_replay/answer_listener.h"
 #include "sim_replay/paper_crawl.h"
 #include "sim_replay/replay_answers.h"
 #include "sim_replay/replay_verify.h"
@@ -287,7 +287,6 @@ static void on_any(const lcm_recv_buf_t *rb, const char *channel, void *user)
                                (int32_t)rb->data_size, (char *)channel, rb->data};
     lcm_eventlog_write_event(s->log, &ev);
   }
-
   if (!strcmp(channel, "HEXFORCE_STATUS")) {
     hexforce_status_t st;
     if (hexforce_status_t_decode(rb->data, 0, (int)rb->data_size, &st) >= 0) {
@@ -439,7 +438,6 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   }
   if (open_file(o->record, &p->rec) != 0 || open_file(o->trajectory_csv, &p->traj) != 0)
     return 2;
-
   if (p->traj)
     fprintf(p->traj, "t,x,y,z,heading,phase,delta\n");
   p->warm = lround(o->warmup * o->rate);
