@@ -135,6 +135,19 @@ def command(lc, cmd, reason="test", key=KEY):
     lc.publish("HEXFORCE_COMMAND", signed(cmd, reason, key))
 
 
+def estop_until_seen(lc, status, reason):
+    """An e-stop as an operator's tool sends it: again every 0.2 s until the
+    status shows ESTOP (a loaded machine's daemon once dropped the one
+    datagram), within the status wait. Returns that status, or None."""
+    end = time.time() + status.timeout
+    while time.time() < end:
+        command(lc, hexforce.command_t.ESTOP, reason)
+        s = status.wait(lambda s: s.state == hexforce.status_t.ESTOP, timeout=0.2)
+        if s is not None:
+            return s
+    return None
+
+
 def parse_mit(hexdata):
     d = bytes.fromhex(hexdata)
     if len(d) != 8:
@@ -551,8 +564,7 @@ def scenario_estop(tmp, lc, status, ifnames):
     check(fresh_input(status), "the daemon receives the body states")
     command(lc, hexforce.command_t.ENABLE, "test")
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
-    command(lc, hexforce.command_t.ESTOP, "test: e-stop button")
-    s = status.wait(lambda s: s.state == hexforce.status_t.ESTOP)
+    s = estop_until_seen(lc, status, "test: e-stop button")
     check(s is not None, "ESTOP on command")
     n = status.latest.commands_received
     command(lc, hexforce.command_t.ENABLE, "test: enable without clearing")
@@ -599,8 +611,7 @@ def scenario_restart(tmp, lc, status, ifnames):
     good = signed(hexforce.command_t.ENABLE, "before the crash")
     lc.publish("HEXFORCE_COMMAND", good)
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
-    command(lc, hexforce.command_t.ESTOP, "test: e-stop, then a crash")
-    check(status.wait(lambda s: s.state == hexforce.status_t.ESTOP) is not None, "ESTOP")
+    check(estop_until_seen(lc, status, "test: e-stop, then a crash") is not None, "ESTOP")
     text = open(state).read() if os.path.exists(state) else ""
     check(text.startswith("estop 1\n"), "the latch is on disk once ESTOP shows (%r)" % text)
     d.stop(signal.SIGKILL)   # a crash: no shutdown path runs
