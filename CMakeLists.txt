@@ -192,6 +192,7 @@ if(NOT MUJOCO_LIBRARY)
   message(FATAL_ERROR "MuJoCo 4.0.0 not found in ${HEXFORCE_MUJOCO_DIR}: run scripts/deps")
 endif()
 add_library(hexforce_sim STATIC sim_replay/sim_model.c sim_replay/sim_world.c
+  sim_replay/world_link.c sim_replay/world_server.c
   sim_replay/sim_planner.c sim_replay/sim_metrics.c sim_replay/sim_scenario.c)
 target_include_directories(hexforce_sim PUBLIC ${HEXFORCE_MUJOCO_DIR}/include)
 target_link_libraries(hexforce_sim PUBLIC hexforce_replay hexforce_config hexforce_lcmtypes ${MUJOCO_LIBRARY})

@@ -385,7 +385,11 @@ int CANT_Maintain(cant_bus *b)
   const int old = b->fd;
   char err[128];
   if (open_socket(b, err, sizeof err) < 0) {
+    /* the old socket stays (closing it would leave the bus without one),
+     * and the bus is down until a reopen works: its status says so */
     b->fd = old;
+    b->stats.down = 1;
+    b->was_down = 1;
     return -ENETDOWN;
   }
   if (old >= 0)

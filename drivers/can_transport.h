@@ -37,7 +37,7 @@ typedef struct {
   uint64_t err_bus_off, err_passive, err_restarted, err_ctrl_overflow;
   uint64_t reopens;            /* successful CANT_Maintain reopens */
   int last_errno;              /* of the last failed syscall, 0 if none */
-  int down;                    /* 1 after ENETDOWN until a send succeeds again */
+  int down;                    /* 1 after ENETDOWN or a failed reopen, until a send or a reopen works */
 } cant_stats;
 
 typedef struct {

@@ -365,6 +365,7 @@ typedef struct {
    * written beside the recording at the end */
   answer_listener *listener;
   FILE *answers;
+  char answers_path[4096];   /* FILE.answers beside --record FILE */
   ra_seq_map seqs;
   long answers_written, answers_dropped;
   int answers_failed;
@@ -444,9 +445,12 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
   p->period = 1.0 / o->rate;
   if (o->record) {
-    char path[4096], err[256];
-    snprintf(path, sizeof path, "%s.answers", o->record);
-    if (open_file(path, &p->answers) != 0)
+    char err[256];
+    if (RA_PathBeside(o->record, p->answers_path, sizeof p->answers_path) != 0) {
+      fprintf(stderr, "hexforce-replay: --record %s: the path is too long\n", o->record);
+      return 2;
+    }
+    if (open_file(p->answers_path, &p->answers) != 0)
       return 2;
     fprintf(p->answers, "# hexforce-replay: the daemon's answers (sim_replay/replay_answers.h):\n"
                         "# utime state tau[18] kp[18]\n");
@@ -646,8 +650,8 @@ static void print_summary(const player *p)
          p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
   if (p->answers)
-    printf("hexforce-replay: %ld ticks of the daemon's answers recorded (%s.answers), %ld lost\n",
-           p->answers_written, o->record, p->answers_dropped);
+    printf("hexforce-replay: %ld ticks of the daemon's answers recorded (%s), %ld lost\n",
+           p->answers_written, p->answers_path, p->answers_dropped);
   if (!p->side.have_status) {
     printf("hexforced: no status message seen (is it running, on the same LCM URL?)\n");
     return;
@@ -697,8 +701,8 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   }
   print_summary(&p);
   if (p.answers_failed) {
-    fprintf(stderr, "hexforce-replay: %s.answers: the daemon's answers could not be written in full\n",
-            o->record);
+    fprintf(stderr, "hexforce-replay: %s: the daemon's answers could not be written in full\n",
+            p.answers_path);
     player_close(&p);
     return 2;
   }
@@ -790,7 +794,10 @@ int main(int argc, char **argv)
   if (o.answers) {
     vo.answers = o.answers;
   } else if (!o.verify_file) {
-    snprintf(answers, sizeof answers, "%s.answers", o.record);
+    if (RA_PathBeside(o.record, answers, sizeof answers) != 0) {
+      fprintf(stderr, "hexforce-replay: --record %s: the path is too long\n", o.record);
+      return 2;
+    }
     vo.answers = answers;
   }
   rv_report rep;

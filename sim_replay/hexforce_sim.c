@@ -47,6 +47,7 @@
 #include "sim_replay/sim_planner.h"
 #include "sim_replay/sim_scenario.h"
 #include "sim_replay/sim_world.h"
+#include "sim_replay/world_server.h"
 
 #ifndef HEXFORCE_VERSION
 #define HEXFORCE_VERSION "0"
@@ -54,6 +55,8 @@
 
 typedef struct {
   const char *config, *lcm_url, *scenario_file, *trace_csv, *model_xml;
+  const char *world;           /* the physics at the far end of this world link (NULL: here) */
+  const char *serve_world;     /* serve the physics on this socket instead of simulating */
   ssc_scenario scenario;       /* the file's, with the options over it */
   double rate;
   double drive_scale;          /* a defect to inject: every drive applies this x its torque */
@@ -83,7 +86,8 @@ static void usage(FILE *f)
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
-    "         [--dry-run-input] [--realtime]\n"
+    "         [--dry-run-input] [--realtime] [--world LINK]\n"
+    "       hexforce-sim --serve-world SOCKET\n"
     "  --scenario FILE   the gait, the ground, the pushes and the targets\n"
     "                    (sim_replay/scenarios/sim-*.yaml; docs/physics.md)\n"
     "  --duration S      simulated seconds (the scenario's)\n"
@@ -99,6 +103,11 @@ static void usage(FILE *f)
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
     "                    the configuration's mu\n"
+    "  --world LINK      the physics (MuJoCo) run by hexforce-sim --serve-world at the\n"
+    "                    far end of LINK, a Unix socket or a virtio-serial port (the\n"
+    "                    guest of tests/vm: its host steps MuJoCo); the rest is here\n"
+    "  --serve-world SOCKET  listen on the Unix socket SOCKET and run the physics of\n"
+    "                    each hexforce-sim --world that connects, until SIGTERM\n"
     "  --trace-csv FILE  per period: t, body and plan, attitude, each foot's force and mode,\n"
     "                    the body's orientation and the joints (sim_render.py draws them)\n"
     "  --model-xml FILE  write the MuJoCo model (MJCF) built from the configuration\n"
@@ -179,6 +188,8 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--drive-scale")) scale = v;
     else if (ARG("--ground-mu")) ground_mu = v;
     else if (ARG("--push-at")) ov.push_at = v;
+    else if (ARG("--world")) o->world = v;
+    else if (ARG("--serve-world")) o->serve_world = v;
     else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
     else if (!strcmp(a, "--realtime")) o->realtime = 1;
     else if (!strcmp(a, "--version")) {
@@ -193,6 +204,13 @@ static int parse(int argc, char **argv, options *o)
       return -1;
     }
 #undef ARG
+  }
+  if (o->serve_world) {
+    if (argc != 3) {
+      fprintf(stderr, "hexforce-sim: --serve-world SOCKET takes no other option\n");
+      return -1;
+    }
+    return 0;
   }
   if (!o->config || !o->scenario_file) {
     fprintf(stderr, "hexforce-sim: --config ROBOT.yaml and --scenario SCENARIO.yaml are needed\n");
@@ -275,8 +293,18 @@ typedef struct {
   double next_step;            /* --realtime: the wall time of the next period */
   double next_heartbeat;       /* the CiA 402 drives' heartbeats: 10 Hz of wall time */
   long late;                   /* --realtime: periods stepped more than one period late */
+  int world_failed;            /* --world: the link failed (SW_Error says why) */
   FILE *trace;
 } sim;
+
+/* A remote world's link failed: said once, and the run ends (exit 2). */
+static void world_failed(sim *s)
+{
+  if (!s->world_failed)
+    fprintf(stderr, "hexforce-sim: --world %s: %s\n", s->o->world, SW_Error(s->world));
+  s->world_failed = 1;
+  interrupted = 1;
+}
 
 /* The start pose: the gait's at its start, joints from the IK. */
 static void place(sim *s)
@@ -296,7 +324,8 @@ static void place(sim *s)
   kin_status ks[HF_LEGS];
   int bad[HF_LEGS];
   KIN_InverseAll(&s->cfg.robot, (const double(*)[3])feet, q, jac, ks, bad);
-  SW_Place(s->world, d.pos, d.heading, (const double(*)[HF_JOINTS])q);
+  if (SW_Place(s->world, d.pos, d.heading, (const double(*)[HF_JOINTS])q) != 0)
+    world_failed(s);
   double qd[HF_LEGS][HF_JOINTS] = {{0}};
   for (int m = 0; m < JM_MOTORS; m++)
     DEMU_SetMeasured(&s->drives, m, q[m / 3][m % 3], qd[m / 3][m % 3], 0.0);
@@ -390,7 +419,10 @@ static void step_period(sim *s)
     double push[3];
     push_force(s, SW_Time(s->world), push);
     SW_Push(s->world, push);
-    SW_Step(s->world, (const double(*)[HF_JOINTS])tau);
+    if (SW_Step(s->world, (const double(*)[HF_JOINTS])tau) != 0) {
+      world_failed(s);
+      return;
+    }
   }
   double q[HF_LEGS][HF_JOINTS], qd[HF_LEGS][HF_JOINTS];
   SW_Joints(s->world, q, qd);
@@ -582,7 +614,8 @@ static int open_sim(sim *s, const options *o)
     mp.ground_mu = o->ground_mu;
   if (o->model_xml && write_model(o->model_xml, &s->cfg.robot, &mp) != 0)
     return 2;
-  s->world = SW_Create(&s->cfg.robot, &mp, err, sizeof err);
+  s->world = o->world ? SW_Connect(o->world, &s->cfg.robot, &mp, err, sizeof err)
+                      : SW_Create(&s->cfg.robot, &mp, err, sizeof err);
   if (!s->world) {
     fprintf(stderr, "hexforce-sim: %s\n", err);
     return 2;
@@ -695,6 +728,8 @@ static void wait_and_serve(sim *s)
  * Returns the exit status. */
 static int report(const sim *s)
 {
+  if (s->world_failed)
+    return 2;
   const options *o = s->o;
   printf("hexforce-sim: %s (%s): %.3f s simulated in %ld periods (%ld without the daemon's answer to "
          "the last state); daemon %s (%s), %ld status messages not RUNNING after RUNNING, %lld "
@@ -715,11 +750,32 @@ static int report(const sim *s)
   return s->metrics.fallen || missed ? 1 : 0;
 }
 
+/* hexforce-sim --serve-world: the physics for the far ends of world links. */
+static int serve_world(const char *path)
+{
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  signal(SIGPIPE, SIG_IGN);
+  char err[256];
+  const int fd = WS_Listen(path, err, sizeof err);
+  if (fd < 0) {
+    fprintf(stderr, "hexforce-sim: --serve-world %s\n", err);
+    return 2;
+  }
+  fprintf(stderr, "hexforce-sim: serving the physics on %s\n", path);
+  const int r = WS_ServeListener(fd, &interrupted);
+  close(fd);
+  unlink(path);
+  return r == 0 ? 0 : 2;
+}
+
 int main(int argc, char **argv)
 {
   options o;
   if (parse(argc, argv, &o) != 0)
     return 2;
+  if (o.serve_world)
+    return serve_world(o.serve_world);
   static sim s;
   int rc = open_sim(&s, &o);
   if (rc == 0) {

@@ -56,6 +56,17 @@ static int parse_line(char *line, ra_answer *a, char *why, size_t why_len)
   return 0;
 }
 
+int RA_PathBeside(const char *record, char *out, size_t len)
+{
+  const int n = snprintf(out, len, "%s.answers", record);
+  if (n < 0 || (size_t)n >= len) {
+    if (len)
+      out[0] = '\0';
+    return -1;
+  }
+  return 0;
+}
+
 long RA_Load(const char *path, ra_answer **out, char *err, size_t err_len)
 {
   *out = NULL;

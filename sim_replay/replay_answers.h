@@ -39,6 +39,10 @@ typedef struct {
 /* Writes one answer as a line. Returns 0, or -1 if the write failed. */
 int RA_Write(FILE *out, const ra_answer *a);
 
+/* The answers file beside the recording `record`: "record.answers" in out.
+ * Returns 0, or -1 if it does not fit in len (out then empty). */
+int RA_PathBeside(const char *record, char *out, size_t len);
+
 /* Reads every answer of the file at `path` into *out (free it), in the
  * file's order. Returns the count (0 for an empty file), or -1 with the
  * reason, "path:line: what", in err. */

@@ -12,20 +12,36 @@
 
 #include "control/robot.h"
 #include "sim_replay/sim_model.h"
+#include "sim_replay/world_link.h"
 
 typedef struct sim_world sim_world;
 
 /* Builds the model of `robot` under `p`. Returns it, or NULL with the
  * reason (MuJoCo's) in err. */
 sim_world *SW_Create(const hf_robot *robot, const smd_params *p, char *err, size_t err_len);
+/* The same from the model's MJCF text (hexforce-sim --serve-world). */
+sim_world *SW_CreateFromXML(const char *xml, char *err, size_t err_len);
+
+/* The same world, run at the other end of the world link `path` (a Unix
+ * socket or a virtio-serial port: world_link.h) by hexforce-sim
+ * --serve-world; everything below then behaves as it does here. Returns
+ * it, or NULL with the reason in err (the link's, or the far end's). */
+sim_world *SW_Connect(const char *path, const hf_robot *robot, const smd_params *p, char *err,
+                      size_t err_len);
+
+/* Why a remote world's link failed ("" while it works, and always here). */
+const char *SW_Error(const sim_world *w);
+
 void SW_Destroy(sim_world *w);
 
 /* Places the body at `pos` (world, m) with yaw `heading`, at rest, and the
- * joints at q (rad, [leg][joint]). */
-void SW_Place(sim_world *w, const double pos[3], double heading, const double q[HF_LEGS][HF_JOINTS]);
+ * joints at q (rad, [leg][joint]). Returns 0, or -1 when a remote world's
+ * link failed (SW_Error). */
+int SW_Place(sim_world *w, const double pos[3], double heading, const double q[HF_LEGS][HF_JOINTS]);
 
-/* One MuJoCo step with joint torques tau ([leg][joint], N m) held. */
-void SW_Step(sim_world *w, const double tau[HF_LEGS][HF_JOINTS]);
+/* One MuJoCo step with joint torques tau ([leg][joint], N m) held.
+ * Returns 0, or -1 when a remote world's link failed (SW_Error). */
+int SW_Step(sim_world *w, const double tau[HF_LEGS][HF_JOINTS]);
 
 double SW_Time(const sim_world *w);
 double SW_Timestep(const sim_world *w);
@@ -53,5 +69,9 @@ int SW_BodyTouches(const sim_world *w, char *what, size_t len);
 /* A force (world, N) on the body at its centre of mass for the next steps (a push);
  * zero to end it. */
 void SW_Push(sim_world *w, const double force[3]);
+
+/* Everything the functions above report, in one (what a remote world
+ * answers with). */
+void SW_Snapshot(const sim_world *w, wl_snapshot *s);
 
 #endif

@@ -24,6 +24,7 @@ hexforce_test(test_drive_emu)
 target_link_libraries(test_drive_emu PRIVATE hexforce_replay)
 hexforce_test(test_replay_answers)
 target_link_libraries(test_replay_answers PRIVATE hexforce_replay)
+hexforce_test(test_world_link ${PROJECT_SOURCE_DIR}/sim_replay/world_link.c)
 hexforce_test(test_sim_plan)
 target_link_libraries(test_sim_plan PRIVATE hexforce_sim)
 # label faults on every test that injects faults (ctest -L faults): this

@@ -94,6 +94,44 @@ def bus_ok(path):
     return worst <= TAU_MAX + 0.01 and rails == 0, worst, len(sp)
 
 
+def standing_throughout(path):
+    """Every motor's torque the standing one throughout: at most 3 codes a
+    motor (the quantisation's neighbours), all 18 motors seen."""
+    codes = {}
+    for motor, t in bus_setpoints(path):
+        codes.setdefault(motor, set()).add(t)
+    counts = sorted(len(c) for c in codes.values())
+    return len(codes) == 18 and all(n <= 3 for n in counts), counts
+
+
+def watchdog_pets(srv, seconds):
+    """The times of the WATCHDOG=1 notifications on srv for that long."""
+    pets, end = [], time.time() + seconds
+    while time.time() < end:
+        try:
+            if b"WATCHDOG=1" in srv.recv(4096):
+                pets.append(time.time())
+        except socket.timeout:
+            pass
+    return pets
+
+
+def watchdog_judged(pets):
+    """(stalled, regular, text): a gap over 1.2 s (no pet during the 1.5 s
+    stall); every other gap under 0.2 s (the loop pets at a quarter of
+    WATCHDOG_USEC, 0.1 s, so systemd never comes near firing), with a pet
+    before the stall and five or more after it."""
+    gaps = [b - a for a, b in zip(pets, pets[1:])]
+    if not gaps:
+        return False, False, "%d pets" % len(pets)
+    at = gaps.index(max(gaps))
+    others = gaps[:at] + gaps[at + 1:]
+    stalled = len(pets) > 5 and max(gaps) > 1.2
+    regular = bool(others) and max(others) < 0.2 and at >= 1 and len(gaps) - at - 1 >= 5
+    return stalled, regular, ("largest gap %.2f s, largest other %.3f s, %d pets before it, %d after"
+                              % (max(gaps), max(others) if others else -1, at + 1, len(gaps) - at - 1))
+
+
 class Daemon:
     def __init__(self, tmp, name, extra="", args=(), env=None, auto_enable=True):
         self.cfg = os.path.join(tmp, name + ".yaml")
@@ -257,15 +295,12 @@ def main():
           "nan: SAFE only on the non-finite states, naming them, RUNNING again on the valid ones "
           "(%d statuses: %s)" % (len(during), sorted({(x.state, x.reason) for x in during})[:4]))
     check(d.stop() == 0, "nan: exit 0")
-    codes = {}
-    for motor, t in bus_setpoints(d.log):
-        codes.setdefault(motor, set()).add(t)
-    check(len(codes) == 18 and all(len(c) <= 3 for c in codes.values()),
-          "nan: every motor's torque is the standing one throughout (at most 3 codes each: %s)"
-          % sorted(len(c) for c in codes.values()))
+    ok, counts = standing_throughout(d.log)
+    check(ok, "nan: every motor's torque is the standing one throughout (at most 3 codes each: %s)" % counts)
     ok, worst, n = bus_ok(d.log)
     check(ok and n >= 18 * 1000, "nan: %d setpoints on the bus during and around the storm, every one finite "
           "and within tau_max (max |tau| %.2f N m)" % (n, worst))
+    nan_log = d.log
 
     print("-- stance: degenerate stances (three feet on a line, two, one, none)")
     d = Daemon(tmp, "stance", extra="  input_timeout_ms: 200\n")   # stance, not staleness, is judged
@@ -353,26 +388,47 @@ def main():
     srv.settimeout(0.1)
     env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000")
     d = Daemon(tmp, "wd", args=["--inject-stall", "500:1500"], env=env)
-    pets, end = [], time.time() + 4.0
-    while time.time() < end:
-        try:
-            if b"WATCHDOG=1" in srv.recv(4096):
-                pets.append(time.time())
-        except socket.timeout:
-            pass
-    gaps = [b - a for a, b in zip(pets, pets[1:])]
-    check(len(pets) > 5 and max(gaps) > 1.2, "watchdog: no WATCHDOG=1 during the stall (largest gap %.2f s; "
-          "systemd's 0.4 s watchdog would have fired)" % (max(gaps) if gaps else 0))
-    # the loop pets at a quarter of WATCHDOG_USEC (0.1 s); every other gap
-    # under half of it, so that systemd never comes near firing; and the
-    # pets resume after the stall (five or more)
-    at = gaps.index(max(gaps)) if gaps else 0
-    others = gaps[:at] + gaps[at + 1:]
-    check(others and max(others) < 0.2 and at >= 1 and len(gaps) - at - 1 >= 5,
-          "watchdog: petted every ~0.1 s otherwise (largest other gap %.3f s < 0.2 s; %d pets before the "
-          "stall, %d after)" % (max(others) if others else -1, at + 1, len(gaps) - at - 1))
+    pets = watchdog_pets(srv, 4.0)
+    stalled, regular, how = watchdog_judged(pets)
+    check(stalled, "watchdog: no WATCHDOG=1 during the stall (%s; systemd's 0.4 s watchdog would have fired)"
+          % how)
+    check(regular, "watchdog: petted every ~0.1 s otherwise (%s)" % how)
     check(d.stop() == 0, "watchdog: exit 0")
+    stalled_pets = pets
+
+    print("-- negative controls: each judge above fails a known defect")
+    # the same daemon without the stall: the stall check must not pass a
+    # loop that never stopped petting
+    d = Daemon(tmp, "wd-nostall", env=env)
+    pets = watchdog_pets(srv, 2.5)
     srv.close()
+    check(d.stop() == 0 and len(pets) > 5 and not watchdog_judged(pets)[0],
+          "negative control: no stall injected, the stall check fails (%s)" % watchdog_judged(pets)[2])
+    # the stalled run's pets with the petting stopped for 0.3 s more, two
+    # pets after the stall: the regular check must fail it
+    gaps = [y - x for x, y in zip(stalled_pets, stalled_pets[1:])]
+    j = gaps.index(max(gaps)) + 3 if gaps else 0
+    late = stalled_pets[:j] + [t + 0.3 for t in stalled_pets[j:]]
+    check(gaps and not watchdog_judged(late)[1],
+          "negative control: a 0.3 s gap in the petting outside the stall fails the regular check (%s)"
+          % watchdog_judged(late)[2])
+    # the NaN storm's bus log with one setpoint added on the frame's rail
+    # (where a NaN torque encodes), and with one motor's torque moving
+    # (three more codes): bus_ok and the standing check must fail them
+    frames = [l for l in open(nan_log).read().splitlines() if len(l.split()) > 2]
+    p = next(l.split() for l in frames if not l.split()[2].split("#")[1].startswith("FFFFFFFFFFFFFF"))
+    cid, data = p[2].split("#")
+    code = (int(data[13], 16) << 8) | int(data[14:16], 16)   # bytes 6 (low nibble) and 7
+
+    def with_code(c):
+        return " ".join(p[:2] + ["%s#%s%X%02X" % (cid, data[:13], c >> 8, c & 0xFF)])
+    railed, moved = os.path.join(tmp, "nan-railed.candump"), os.path.join(tmp, "nan-moved.candump")
+    open(railed, "w").write("\n".join(frames + [with_code(0xFFF)]) + "\n")
+    open(moved, "w").write("\n".join(frames + [with_code((code + k) % 4095) for k in (40, 41, 42)]) + "\n")
+    check(bus_ok(nan_log)[0] and not bus_ok(railed)[0],
+          "negative control: a setpoint on the rail (a NaN's code) fails bus_ok")
+    check(not standing_throughout(moved)[0], "negative control: one motor's torque moving during the storm "
+          "fails the standing check (%s)" % standing_throughout(moved)[1])
 
     status.stop = True
     print("%d passed, %d failed" % (len(passes), len(failures)))

@@ -145,6 +145,22 @@ def is_damping(data, kd=1.0):
     return kp == 0 and abs(kdu * 5.0 / 4095 - kd) < 0.002 and t in (2047, 2048)
 
 
+def cia402_judged_enough(out):
+    """The 95 % rules of a cia402 verify's output, as (ok, text) pairs:
+    torques judged on 95 % of the ticks from the enable to the crawl's end,
+    and as many paired with the daemon's answers (the frames carry torques
+    alone: each tick is paired with the daemon's own account of it, the
+    body state it answered and the torques and gains it sent, and judged at
+    that state's angles, within the quantisation, as an MIT tick is)."""
+    judged, in_crawl = golden(out, "crawl_judged") or 0, golden(out, "crawl_ticks") or 0
+    paired = re.search(r"torque-only ticks\s+(\d+) paired with the daemon's answers \(of (\d+) read\), "
+                       r"(\d+) unpaired", out)
+    return [(in_crawl > 100 and judged >= 0.95 * in_crawl,
+             "torques judged on %d of the %d ticks from the enable to the crawl's end (>= 95 %%)" % (judged, in_crawl)),
+            (paired is not None and int(paired.group(1)) >= 0.95 * max(in_crawl, 1),
+             "ticks paired with the daemon's answers (%s)" % (paired.group(0) if paired else "no such line"))]
+
+
 def cia402_negative_controls(tmp, bus):
     """The cia402 run's recording, verified again with a known defect in
     it: every torque 0.3 % high in the frames and in the daemon's answers
@@ -180,7 +196,11 @@ def cia402_negative_controls(tmp, bus):
               "equilibrium:"),
              ("leg 1 said to swing where it stands", frames, [answer_scaled(l, 1.0, 0) for l in answers],
               "swing setpoints while the scenario has the leg"),
-             ("no answers file", frames, None, "no answers file")]
+             ("no answers file", frames, None, "no answers file"),
+             # every other answer lost (a listener that keeps up half the
+             # time): what is paired passes, the 95 % rules must not
+             ("half the answers lost", frames, [l for k, l in enumerate(answers) if l.startswith("#") or k % 2],
+              None)]
     for what, fr, an, want in cases:
         path = os.path.join(tmp, "cia402-negative.candump")
         open(path, "w").write("\n".join(fr) + "\n")
@@ -190,6 +210,11 @@ def cia402_negative_controls(tmp, bus):
             open(path + ".answers", "w").write("\n".join(an) + "\n")
             args += ["--answers", path + ".answers"]
         r = subprocess.run(args, capture_output=True, text=True, timeout=120)
+        if want is None:
+            rules = cia402_judged_enough(r.stdout)
+            check(not all(ok for ok, _ in rules), "cia402 negative control, %s: the 95 %% rules fail it (%s)"
+                  % (what, "; ".join(t for ok, t in rules if not ok) or "both passed"))
+            continue
         check(r.returncode == 1 and want in r.stdout,
               "cia402 negative control, %s: verify fails (%s)" % (what, failed_lines(r.stdout)[2:] or
                                                                   "rc %d" % r.returncode))
@@ -277,21 +302,10 @@ def main():
             check(inc <= 0.005 * max(ticks_seen, 1), "cia402: every drive commanded every tick (%d split in the "
                   "recording, of %d; at most 0.5 %%)%s" % (inc, ticks_seen, "" if inc == 0 else "\n       " + "\n       ".join(
                       [l for l in out.splitlines() if "hexforce-replay:" in l or "without joint" in l][:12])))
-            loaded, tau = golden(out, "loaded_ticks"), golden(out, "max_tau_ratio")
-            judged, in_crawl = golden(out, "crawl_judged") or 0, golden(out, "crawl_ticks") or 0
-            check(in_crawl > 100 and judged >= 0.95 * in_crawl,
-                  "cia402: torques judged on %d of the %d ticks from the enable to the crawl's end (>= 95 %%)"
-                  % (judged, in_crawl))
+            tau = golden(out, "max_tau_ratio")
             check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
-            # the frames carry torques alone: each tick is paired with the
-            # daemon's own account of it (bus.answers: the body state it
-            # answered, the torques and gains it sent) and judged at that
-            # state's angles, within the quantisation, as an MIT tick is
-            paired = re.search(r"torque-only ticks\s+(\d+) paired with the daemon's answers \(of (\d+) read\), "
-                               r"(\d+) unpaired", out)
-            check(paired is not None and int(paired.group(1)) >= 0.95 * max(in_crawl, 1),
-                  "cia402: ticks paired with the daemon's answers (%s)" %
-                  (paired.group(0) if paired else "no such line"))
+            for ok, what in cia402_judged_enough(out):
+                check(ok, "cia402: " + what)
             m = re.search(r"largest error / its bound\s+(\S+)", out)
             check(rc == 0, "cia402: equilibrium, friction and continuity on every judged tick (largest error / "
                   "its bound %s)%s" % (m.group(1) if m else "?", failed_lines(out)))

@@ -9,6 +9,9 @@ vcan: hexforced on six vcan interfaces and hexforce-sim answering as the 18
 drives (natively where the kernel has vcan, else in tests/vm: label physics).
 dry-run: hexforced --dry-run piped into hexforce-sim (no SocketCAN, no
 replies: the native loop of the fast suite, label closed-loop).
+In tests/vm the guest's simulator has its MuJoCo stepped on the host over
+a world link (hexforce-sim --world, a virtio-serial port): the daemon, the
+bus, the drives, the planner and the metrics stay in the guest.
 
 Each run plays a scenario of sim_replay/scenarios/ and must meet every target
 the file states (issue 13's, never from the run): hexforce-sim judges them and
@@ -19,10 +22,9 @@ RUNNING to the end and exiting 0, no SAFE in its log.
 The pipe runs stand, crawl (3 cycles), transitions, push, both slopes and a
 stand with --realtime (the wall clock, not the bus),
 and compares a summary of their metrics with tests/data/physics-golden.txt
-(HEXFORCE_REGENERATE=1 writes it). On vcan, where the TCG guest runs MuJoCo
-~15x slower than here (the suite's time budget), one walk (stand, 1.5 gait
-cycles, stand) on the MIT drives, and the same on CiA 402 drives
-(config/paper-hexapod-cia402.yaml).
+(HEXFORCE_REGENERATE=1 writes it). On vcan the same scenarios but the
+wall-clock one, against the same golden summary, and one walk (stand, 1.5
+gait cycles, stand) on CiA 402 drives (config/paper-hexapod-cia402.yaml).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
@@ -36,6 +38,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 build, src, transport = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2]), sys.argv[3]
@@ -68,19 +71,38 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
-VCAN_RUNS = [("walk", "walk", 8.6, []),
-             # the same walk on CiA 402 drives (torque only: the daemon closes the swing
-             # legs' position loop itself), brought up over SDO, heartbeats, SYNC-clocked PDOs
-             ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
+# on vcan every scenario of the pipe but the wall-clock one (in the VM the
+# guest's clock is not the robot's), and one walk of the transitions on
+# CiA 402 drives (torque only: the daemon closes the swing legs' position
+# loop itself), brought up over SDO, heartbeats, SYNC-clocked PDOs
+VCAN_RUNS = [r for r in PIPE_RUNS if "--realtime" not in r[3]] + [
+    ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
 RECOVERY = {"push": 2 * 1.7}
 # name, scenario, seconds, the defect, the target it must fail
-NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max")]
+NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max"),
+            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max")]
 if quick:
-    PIPE_RUNS = PIPE_RUNS[:1]
-elif transport == "dry-run":
-    NEGATIVE.append(("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"))
+    PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
+
+
+def world_port():
+    """In tests/vm: the virtio-serial port of the world link (run-in-vm's
+    org.hexforce.world), whose far end, on the host, steps MuJoCo
+    (hexforce-sim --serve-world): the guest's own would take ~280 x as long.
+    None natively."""
+    if not in_vm:
+        return None
+    base = "/sys/class/virtio-ports"
+    for port in sorted(os.listdir(base)) if os.path.isdir(base) else []:
+        if open(os.path.join(base, port, "name")).read().strip() == "org.hexforce.world":
+            return "/dev/" + port
+    sys.exit("test_physics: no org.hexforce.world port in %s: tests/vm/run-in-vm gives one when the "
+             "build has hexforce-sim" % base)
+
+
+WORLD = world_port() if transport == "vcan" else None
 
 # The golden summary: these metrics of these runs, each within 10 % of the
 # recorded value or its unit's floor (a regression guard inside the targets;
@@ -125,8 +147,8 @@ class Run:
         log = open(os.path.join(tmp, name + ".daemon.log"), "w")
         sim = [os.path.join(build, "hexforce-sim"), "--config", cfg,
                "--scenario", os.path.join(SCENARIOS, "sim-%s.yaml" % scenario),
-               "--duration", "%g" % seconds] + extra
-        budget = 60 + seconds * (60 if in_vm else 4)   # wall seconds: the guest runs MuJoCo ~15x slower
+               "--duration", "%g" % seconds] + extra + (["--world", WORLD] if WORLD else [])
+        budget = 60 + seconds * (30 if in_vm else 4)   # wall seconds: the TCG guest runs ~10x slower
         if transport == "dry-run":
             d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run"],
                                  stdout=subprocess.PIPE, stderr=log)
@@ -142,7 +164,7 @@ class Run:
         d.send_signal(signal.SIGTERM)
         self.daemon_rc = d.wait(timeout=20)
         log.close()
-        self.rc, self.out, self.log = r.returncode, r.stdout, open(log.name).read()
+        self.rc, self.out, self.err, self.log = r.returncode, r.stdout, r.stderr, open(log.name).read()
         print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
         if r.returncode not in (0, 1):
             print(r.stderr)
@@ -182,7 +204,7 @@ def golden(runs):
         for k in keys:
             r = runs[name]
             lines.append("%s %s %.3f %s" % (name, k, r.metrics.get(k, float("nan")), r.units.get(k, "") or "-"))
-    if os.environ.get("HEXFORCE_REGENERATE") == "1":
+    if os.environ.get("HEXFORCE_REGENERATE") == "1" and transport == "dry-run":
         with open(GOLDEN, "w") as f:
             f.write("# tests/test_physics.py's golden summary (HEXFORCE_REGENERATE=1 ctest -R physics_pipe)\n"
                     "# run metric value unit; each must stay within 10 % or its unit's floor\n")
@@ -227,6 +249,33 @@ def rendered(tmp, cfg):
           "render: MuJoCo offscreen drew %s frames of the run, grey spread %s (> 10: not blank)" % (frames, spread))
 
 
+def world_link(tmp, cfg):
+    """The physics over a world link (hexforce-sim --serve-world, the VM's
+    way) is the physics here, to the last printed digit; and a link that
+    dies mid-run ends the run with exit 2, naming it (its negative
+    control: a run that went on, or passed, without its physics)."""
+    sock = os.path.join(tmp, "world.sock")
+    srv = subprocess.Popen([os.path.join(build, "hexforce-sim"), "--serve-world", sock],
+                           stderr=subprocess.DEVNULL)
+    end = time.time() + 10
+    while not os.path.exists(sock) and time.time() < end:
+        time.sleep(0.05)
+    here = Run(tmp, "link-here", cfg, "crawl", 3.0, [])
+    there = Run(tmp, "link-there", cfg, "crawl", 3.0, ["--world", sock])
+    lines = [[l for l in r.out.splitlines() if l.startswith(("metric", "target"))] for r in (here, there)]
+    check(here.rc == 0 and there.rc == 0 and len(lines[0]) > 20 and lines[0] == lines[1],
+          "world link: the crawl's %d metric and target lines over the link are those of MuJoCo here (rc %d, %d)"
+          % (len(lines[0]), here.rc, there.rc))
+    killer = threading.Timer(1.5, srv.kill)
+    killer.start()
+    cut = Run(tmp, "link-cut", cfg, "crawl", 3.0, ["--world", sock])
+    killer.join()
+    srv.wait(timeout=10)
+    check(cut.rc == 2 and "--world %s: the world link: " % sock in cut.err,
+          "world link: a link cut mid-run ends the run, exit 2, naming it (rc %d: %s)"
+          % (cut.rc, cut.err.strip().splitlines()[-1:] or "no error"))
+
+
 def main():
     tmp = os.path.join(build, "physics-" + transport)
     shutil.rmtree(tmp, ignore_errors=True)
@@ -253,9 +302,13 @@ def main():
         check(r.rc == 1 and not ok, "negative control: %s (%s) is rejected: %s"
               % (name, " ".join(defect), line))
 
-    if transport == "dry-run" and not quick:
+    if not quick:
+        # on vcan too: the bus, its replies and the drives' emulation give
+        # the pipe's physics (the VM's runs matched it to the printed digit)
         golden(runs)
+    if transport == "dry-run" and not quick:
         rendered(tmp, cfg)
+        world_link(tmp, cfg)
 
     print("%d checks passed, %d failed" % (len(passes), len(failures)))
     for f in failures:

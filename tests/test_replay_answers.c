@@ -104,6 +104,17 @@ START_TEST(malformed_lines_are_named)
 }
 END_TEST
 
+START_TEST(the_answers_sit_beside_the_recording)
+{
+  char beside[32];
+  ck_assert_int_eq(RA_PathBeside("run/bus.candump", beside, sizeof beside), 0);
+  ck_assert_str_eq(beside, "run/bus.candump.answers");
+  char small[8];
+  ck_assert_int_eq(RA_PathBeside("bus.candump", small, sizeof small), -1);
+  ck_assert_str_eq(small, "");
+}
+END_TEST
+
 START_TEST(seqs_map_to_states)
 {
   ra_seq_map m;
@@ -129,6 +140,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, teardown);
   tcase_add_test(tc, written_answers_read_back);
   tcase_add_test(tc, malformed_lines_are_named);
+  tcase_add_test(tc, the_answers_sit_beside_the_recording);
   tcase_add_test(tc, seqs_map_to_states);
   suite_add_tcase(s, tc);
   return TU_Run(s);

@@ -1,6 +1,7 @@
 /* test_vcan.c: the transport on real virtual CAN interfaces (label vcan):
  * several interfaces at once, reply filters, kernel timestamps, an
- * interface taken down and brought back, and one deleted and recreated.
+ * interface taken down and brought back, one deleted and recreated, and
+ * one that comes back as something other than CAN (the reopen fails).
  * Needs root and a kernel with vcan: scripts/test runs it natively where
  * vcan exists, else inside tests/vm/run-in-vm. It never skips: without
  * vcan it fails. */
@@ -8,6 +9,7 @@
 #include "drivers/can_transport.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
@@ -223,6 +225,36 @@ START_TEST(interface_recreated)
 }
 END_TEST
 
+START_TEST(reopen_that_fails_keeps_the_bus_down)
+{
+  /* the interface comes back under the same name, up, but is not CAN (a
+   * dummy): the reopen's bind fails, so Maintain must say so, keep the old
+   * socket (not close it under the bus) and count no reopen */
+  char err[128];
+  const uint32_t replies[1] = {0x000};
+  cant_bus *b = CANT_Open(names[1], replies, 1, err, sizeof err);
+  ck_assert_msg(b != NULL, "%s", err);
+  const int fd = CANT_Fd(b);
+  ck_assert_int_eq(link_delete(names[1]), 0);
+  char cmd[128];
+  snprintf(cmd, sizeof cmd, "ip link add dev %s type dummy && ip link set up dev %s", names[1], names[1]);
+  ck_assert_msg(run(cmd) == 0, "cannot create the dummy %s: the dummy module is needed", names[1]);
+  ck_assert_int_eq(CANT_Maintain(b), -ENETDOWN);
+  const cant_stats *st = CANT_Stats(b);
+  ck_assert_uint_eq(st->reopens, 0);
+  ck_assert_int_eq(st->down, 1);
+  ck_assert_int_eq(CANT_Fd(b), fd);
+  ck_assert_int_ge(fcntl(fd, F_GETFD), 0);   /* still open */
+  /* CAN again: now the reopen succeeds */
+  ck_assert_int_eq(link_delete(names[1]), 0);
+  ck_assert_int_eq(link_add(names[1]), 0);
+  ck_assert_int_eq(CANT_Maintain(b), 1);
+  ck_assert_uint_eq(st->reopens, 1);
+  ck_assert_int_eq(st->down, 0);
+  CANT_Close(b);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("vcan");
@@ -232,6 +264,7 @@ int main(void)
   tcase_add_test(tc, filters_on_several_interfaces);
   tcase_add_test(tc, interface_down_and_up);
   tcase_add_test(tc, interface_recreated);
+  tcase_add_test(tc, reopen_that_fails_keeps_the_bus_down);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
