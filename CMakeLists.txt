@@ -18,6 +18,8 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(HEXFORCE_WERROR "Treat warnings as errors (on in CI)" OFF)
+# every command prints it for --version
+add_compile_definitions(HEXFORCE_VERSION="${PROJECT_VERSION}")
 option(HEXFORCE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 add_compile_options(-Wall -Wextra -Wshadow -Wpointer-arith -Wformat=2 -Wundef
@@ -109,18 +111,24 @@ target_compile_options(hexforce_control PRIVATE
   $<$<COMPILE_LANGUAGE:CXX>:-fno-exceptions -fno-rtti>)
 
 # config/: the robot model from YAML (file I/O lives here, not in control/).
-add_library(hexforce_config STATIC config/robot_config.c config/config_yaml.c
+add_library(hexforce_config STATIC config/robot_config.c config/config_yaml.c config/data_path.c
   config/robot_section.c config/joint_map_section.c config/daemon_settings.c)
 target_link_libraries(hexforce_config PUBLIC hexforce_control hexforce_drivers PRIVATE PkgConfig::YAML)
+# the data's folders (config/data_path.h): the source tree's for the build
+# tree's binaries, else the install's, relative to bin/
+file(RELATIVE_PATH hexforce_bin_to_config ${CMAKE_INSTALL_FULL_BINDIR}
+     ${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config)
 target_compile_definitions(hexforce_config PRIVATE
-  HEXFORCE_DEFAULT_ROBOT="${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod.yaml")
+  HEXFORCE_BUILD_DIR="${CMAKE_BINARY_DIR}"
+  HEXFORCE_SOURCE_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
+  HEXFORCE_BIN_TO_CONFIG="${hexforce_bin_to_config}"
+  HEXFORCE_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config")
 
 # tools/: hexforce-solve, the offline JSON Lines solver.
 add_library(hexforce_problem_json STATIC tools/problem_json.c)
 target_link_libraries(hexforce_problem_json PUBLIC hexforce_control PkgConfig::JANSSON)
 add_executable(hexforce-solve tools/hexforce_solve.c)
 target_link_libraries(hexforce-solve PRIVATE hexforce_problem_json hexforce_config)
-target_compile_definitions(hexforce-solve PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
 
 # drivers/: motor protocols (method tables), candump log lines, bus budget,
 # and the SocketCAN transport.
@@ -175,12 +183,15 @@ target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_confi
                       PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO)
 add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
-target_compile_definitions(hexforced PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}"
+target_compile_definitions(hexforced PRIVATE
   HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
 
-# tools/: hexforce-command, signed operator commands.
-add_executable(hexforce-command tools/hexforce_command.c)
+# tools/: hexforce-command, signed operator commands; hexforce-monitor, the
+# terminal view of a running daemon.
+add_executable(hexforce-command tools/hexforce_command.c tools/operator_lcm.c)
 target_link_libraries(hexforce-command PRIVATE hexforce_daemon)
+add_executable(hexforce-monitor tools/hexforce_monitor.c tools/operator_lcm.c)
+target_link_libraries(hexforce-monitor PRIVATE hexforce_daemon PkgConfig::JANSSON)
 
 # sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
 # hexforce-sim: the closed loop in physics. MuJoCo from the mujoco-core
@@ -198,7 +209,6 @@ target_include_directories(hexforce_sim PUBLIC ${HEXFORCE_MUJOCO_DIR}/include)
 target_link_libraries(hexforce_sim PUBLIC hexforce_replay hexforce_config hexforce_lcmtypes ${MUJOCO_LIBRARY})
 add_executable(hexforce-sim sim_replay/hexforce_sim.c)
 target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
-target_compile_definitions(hexforce-sim PRIVATE HEXFORCE_VERSION="${PROJECT_VERSION}")
 add_executable(hexforce-replay sim_replay/hexforce_replay.c sim_replay/answer_listener.c)
 target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 
@@ -232,10 +242,56 @@ add_custom_target(bench
           --dump ${CMAKE_BINARY_DIR}/bench-problems
   DEPENDS hexforce-bench hexforce-bench-can hexforce-bench-loop USES_TERMINAL)
 
+# Man pages, one source each: help2man over every command's --help and
+# --version (with docs/man/NAME.h2m where the command has more to say, and
+# docs/man/common.h2m), scdoc for the configuration file; gzip -9n, as
+# Debian installs them.
+find_program(HELP2MAN help2man REQUIRED)
+find_program(SCDOC scdoc REQUIRED)
+find_program(GZIP gzip REQUIRED)
+set(HEXFORCE_MAN_DIR ${CMAKE_BINARY_DIR}/man)
+set(HEXFORCE_MAN_PAGES)
+function(hexforce_man name section program summary)
+  set(page ${HEXFORCE_MAN_DIR}/${name}.${section})
+  set(includes --include ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
+  set(deps ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/${name}.h2m)
+    list(PREPEND includes --include ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/${name}.h2m)
+    list(APPEND deps ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/${name}.h2m)
+  endif()
+  add_custom_command(OUTPUT ${page}.gz
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
+    COMMAND ${CMAKE_COMMAND} -E env HEXFORCE_CONFIG_DIR=${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config
+            ${HELP2MAN} --no-info --no-discard-stderr --section=${section} --name=${summary}
+            ${includes} --output=${page} ${program}
+    COMMAND ${GZIP} -9nf ${page}
+    DEPENDS ${program} ${deps} VERBATIM)
+  set(HEXFORCE_MAN_PAGES ${HEXFORCE_MAN_PAGES} ${page}.gz PARENT_SCOPE)
+  install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
+endfunction()
+hexforce_man(hexforced 8 $<TARGET_FILE:hexforced> "the hexapod force distribution and joint-torque daemon")
+hexforce_man(hexforce-solve 1 $<TARGET_FILE:hexforce-solve> "solve force distribution problems (JSON Lines)")
+hexforce_man(hexforce-motor 1 $<TARGET_FILE:hexforce-motor> "bring up, test and zero hexforce's joint motors")
+hexforce_man(hexforce-crawl 1 $<TARGET_FILE:hexforce-crawl> "the paper's crawl solved offline, as a gait table")
+hexforce_man(hexforce-replay 1 $<TARGET_FILE:hexforce-replay> "play the paper's crawl through hexforced on the bus and judge it")
+hexforce_man(hexforce-command 1 $<TARGET_FILE:hexforce-command> "send hexforced a signed operator command")
+hexforce_man(hexforce-monitor 1 $<TARGET_FILE:hexforce-monitor> "a terminal view of a running hexforced")
+# (the installed wrapper: its --help names the installed jar)
+hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types")
+set(hexforce_yaml_man ${HEXFORCE_MAN_DIR}/hexforced.yaml.5)
+add_custom_command(OUTPUT ${hexforce_yaml_man}.gz
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
+  COMMAND sh -c "${SCDOC} < ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/hexforced.yaml.5.scd > ${hexforce_yaml_man}"
+  COMMAND ${GZIP} -9nf ${hexforce_yaml_man}
+  DEPENDS docs/man/hexforced.yaml.5.scd VERBATIM)
+install(FILES ${hexforce_yaml_man}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man5)
+add_custom_target(man ALL DEPENDS ${HEXFORCE_MAN_PAGES} ${hexforce_yaml_man}.gz)
+
 # systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
 configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)
 install(TARGETS hexforced RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
-install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay hexforce-command RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay hexforce-command
+        hexforce-monitor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
         RENAME hexforce-spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
@@ -248,7 +304,17 @@ file(WRITE ${CMAKE_BINARY_DIR}/hexforced.yaml "${HEXFORCED_YAML}
 daemon:
   command_key: ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/command.key   # hexforce-command --new-key
 ")
-install(FILES ${CMAKE_BINARY_DIR}/hexforced.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce)
+# /etc/hexforce for the system's prefix (/usr: the .deb's), else <prefix>/etc/
+# hexforce, decided at install time: `cmake --install --prefix P` writes
+# nothing outside P (file(INSTALL) adds DESTDIR itself)
+install(CODE "
+  if(CMAKE_INSTALL_PREFIX STREQUAL \"/usr\")
+    set(hexforce_etc /etc/hexforce)
+  else()
+    set(hexforce_etc \"\${CMAKE_INSTALL_PREFIX}/etc/hexforce\")
+  endif()
+  file(INSTALL DESTINATION \"\${hexforce_etc}\" TYPE FILE FILES \"${CMAKE_BINARY_DIR}/hexforced.yaml\")
+")
 install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)

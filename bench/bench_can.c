@@ -34,8 +34,15 @@ static void drain(int fd)
   while (read(fd, buf, sizeof buf) > 0) {}
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
+  static const char usage[] = "usage: hexforce-bench-can (no options: 10,000 cycles, socketpairs)\n";
+  for (int i = 1; i < argc; i++) {
+    if (bench_info_option("hexforce-bench-can", argv[i], usage))
+      return 0;
+    fprintf(stderr, "hexforce-bench-can: unknown argument '%s'\n%s", argv[i], usage);
+    return 2;
+  }
   int pairs[BUSES][2];
   cant_bus *bus[BUSES];
   motor_config cfg[BUSES * PER_BUS];

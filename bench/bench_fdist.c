@@ -96,6 +96,8 @@ int main(int argc, char **argv)
   long count = 10000;
   int dump_count = 2000;
   int repeat = 5;
+  static const char usage[] = "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
+                              " [--dump-count N] [--set NAME] [--repeat N]\n";
   for (int i = 1; i < argc; i++) {
     if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) robot_path = argv[++i];
     else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) json_path = argv[++i];
@@ -104,9 +106,9 @@ int main(int argc, char **argv)
     else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) dump_count = atoi(argv[++i]);
     else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) only = argv[++i];
     else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = atoi(argv[++i]);
+    else if (bench_info_option("hexforce-bench", argv[i], usage)) return 0;
     else {
-      fprintf(stderr, "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
-                      " [--dump-count N] [--set NAME] [--repeat N]\n");
+      fprintf(stderr, "hexforce-bench: unknown or incomplete argument '%s'\n%s", argv[i], usage);
       return 2;
     }
   }

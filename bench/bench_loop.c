@@ -184,13 +184,22 @@ int main(int argc, char **argv)
   const char *config = NULL;
   double seconds = 60.0, rate = 1000.0;
   int ticks = 20000;
+  static const char usage[] =
+    "usage: hexforce-bench-loop --config FILE [--ticks N] [--seconds S] [--rate HZ]\n";
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--config") && i + 1 < argc) config = argv[++i];
     else if (!strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = atof(argv[++i]);
     else if (!strcmp(argv[i], "--rate") && i + 1 < argc) rate = atof(argv[++i]);
     else if (!strcmp(argv[i], "--ticks") && i + 1 < argc) ticks = atoi(argv[++i]);
+    else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+      fputs(usage, stdout);
+      return 0;
+    } else if (!strcmp(argv[i], "--version")) {
+      printf("hexforce-bench-loop %s\n", HEXFORCE_VERSION);
+      return 0;
+    }
     else {
-      fprintf(stderr, "usage: hexforce-bench-loop --config FILE [--ticks N] [--seconds S] [--rate HZ]\n");
+      fprintf(stderr, "hexforce-bench-loop: unknown or incomplete argument '%s'\n%s", argv[i], usage);
       return 2;
     }
   }

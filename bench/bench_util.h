@@ -1,7 +1,10 @@
-/* bench_util.h: the clock and the sort of the benchmarks. */
+/* bench_util.h: the clock, the sort and the common options of the
+ * benchmarks. */
 #ifndef HEXFORCE_BENCH_BENCH_UTIL_H
 #define HEXFORCE_BENCH_BENCH_UTIL_H
 
+#include <stdio.h>
+#include <string.h>
 #include <time.h>
 
 static inline long long now_ns(void)
@@ -16,6 +19,21 @@ static inline int cmp_ll(const void *a, const void *b)
 {
   const long long x = *(const long long *)a, y = *(const long long *)b;
   return (x > y) - (x < y);
+}
+
+/* --help / -h (the usage on stdout) and --version: 1 if arg was one of
+ * them (printed: the caller exits 0), else 0. */
+static inline int bench_info_option(const char *prog, const char *arg, const char *usage)
+{
+  if (!strcmp(arg, "--help") || !strcmp(arg, "-h")) {
+    fputs(usage, stdout);
+    return 1;
+  }
+  if (!strcmp(arg, "--version")) {
+    printf("%s %s\n", prog, HEXFORCE_VERSION);
+    return 1;
+  }
+  return 0;
 }
 
 #endif

@@ -49,7 +49,7 @@ gravity: 9.81
 
 # --- motors: which drive turns each joint (drivers/joint_map.h) -------------
 # One bus per leg: 3 MIT-mode motors at 1 Mbit/s use 75 % of a bus at
-# 1 kHz (hexforce-motor --budget prints the table). Motor position
+# 1 kHz (hexforce-motor budget prints the table). Motor position
 # m = direction * gear_ratio * q + zero_offset.
 can:
   bitrate: 1000000

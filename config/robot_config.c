@@ -4,17 +4,19 @@
  */
 #include "config/robot_config.h"
 
+#include <limits.h>
+#include <stdio.h>
 #include <string.h>
 
+#include "config/data_path.h"
 #include "config/sections.h"
-
-#ifndef HEXFORCE_DEFAULT_ROBOT
-#define HEXFORCE_DEFAULT_ROBOT "/etc/hexforce/paper-hexapod.yaml"
-#endif
 
 const char *RCFG_DefaultPath(void)
 {
-  return HEXFORCE_DEFAULT_ROBOT;
+  static char path[PATH_MAX + 96];
+  if (!path[0])
+    snprintf(path, sizeof path, "%s/paper-hexapod.yaml", DP_ConfigDir());
+  return path;
 }
 
 /* Every top-level key and its owner. Pass 0 runs first; pass 1 after it,

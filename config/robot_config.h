@@ -15,8 +15,9 @@
 
 #include "control/robot.h"
 
-/* The installed default model (config/paper-hexapod.yaml of the source tree
- * in a build tree). */
+/* The default model, paper-hexapod.yaml: the install's (relative to the
+ * binary: <prefix>/share/hexforce/config), or the source tree's config/
+ * for a binary of the build tree (config/data_path.h). */
 const char *RCFG_DefaultPath(void);
 
 #include "config/daemon_settings.h"

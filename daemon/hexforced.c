@@ -31,9 +31,6 @@
 #include "daemon/system.h"
 #include "drivers/bus_budget.h"
 
-#ifndef HEXFORCE_VERSION
-#define HEXFORCE_VERSION "unknown"
-#endif
 #ifndef HEXFORCED_DEFAULT_CONFIG
 #define HEXFORCED_DEFAULT_CONFIG "/etc/hexforce/hexforced.yaml"
 #endif
@@ -393,12 +390,40 @@ static ctl_output out;
 /* Offline: every HEXFORCE_BODY_STATE (and HEXFORCE_COMMAND) event of the
  * log is handed over at its own time; a tick follows each body state. The
  * output depends on the log alone. Returns the exit status. */
+/* 0 if `path` begins as an LCM log (lcm-logger's format: each event opens
+ * with the magic 0xEDA1DA01, big-endian), else -1 with the reason. */
+static int lcm_log_check(const char *path, char *why, size_t len)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f) {
+    snprintf(why, len, "cannot open: %s", strerror(errno));
+    return -1;
+  }
+  unsigned char m[4];
+  const size_t n = fread(m, 1, sizeof m, f);
+  fclose(f);
+  if (n == 0) {
+    snprintf(why, len, "empty: not an LCM log");
+    return -1;
+  }
+  if (n < sizeof m || m[0] != 0xED || m[1] != 0xA1 || m[2] != 0xDA || m[3] != 0x01) {
+    snprintf(why, len, "not an LCM log (lcm-logger's format begins with the bytes ED A1 DA 01)");
+    return -1;
+  }
+  return 0;
+}
+
 static int run_input_log(const char *path, mio *io)
 {
+  char why[160];
+  if (lcm_log_check(path, why, sizeof why) != 0) {
+    SYS_Log(SYS_ERR, "--input-log %s: %s", path, why);
+    return 2;
+  }
   lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
   if (!log) {
     SYS_Log(SYS_ERR, "--input-log %s: cannot open", path);
-    return 1;
+    return 2;
   }
   long events = 0;
   lcm_eventlog_event_t *ev;
@@ -422,6 +447,10 @@ static int run_input_log(const char *path, mio *io)
       SYS_Log(prio, "%s", line);
   }
   lcm_eventlog_destroy(log);
+  if (events == 0) {
+    SYS_Log(SYS_ERR, "--input-log %s: no %s event in it: nothing to tick on", path, LIO_CH_BODY_STATE);
+    return 1;
+  }
   SYS_Log(SYS_INFO, "--input-log %s: %ld ticks, state %s at the end", path, events,
           SAF_StateName(CTL_State(ctl)));
   return 0;

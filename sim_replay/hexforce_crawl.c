@@ -108,7 +108,8 @@ static void usage(FILE *f)
 {
   fprintf(f, "usage: hexforce-crawl [--robot FILE] [--rate HZ] [--cycles N] [--every S]\n"
              "                      [--method auto|reduced|qp|pinv] [--smooth-delta]\n"
-             "  Solves the paper's crawl offline and prints the gait table.\n");
+             "  Solves the paper's crawl offline and prints the gait table.\n"
+             "  --version, --help\n");
 }
 
 int main(int argc, char **argv)
@@ -133,7 +134,8 @@ int main(int argc, char **argv)
       else if (strcmp(v, "qp") == 0) method = HF_METHOD_QP;
       else if (strcmp(v, "pinv") == 0) method = HF_METHOD_PINV;
       else { fprintf(stderr, "hexforce-crawl: --method: expected auto, reduced, qp or pinv\n"); return 2; }
-    } else if (strcmp(a, "--help") == 0) { usage(stdout); return 0; }
+    } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) { usage(stdout); return 0; }
+    else if (strcmp(a, "--version") == 0) { printf("hexforce-crawl %s\n", HEXFORCE_VERSION); return 0; }
     else { fprintf(stderr, "hexforce-crawl: bad argument '%s'\n", a); usage(stderr); return 2; }
   }
   if (!(rate >= 1.0 && rate <= 100000.0) || !(cycles > 0.0 && cycles <= 1000.0) || !(every > 0.0)) {

@@ -119,6 +119,7 @@ static void usage(FILE *f)
     "                    a planner's glitch (a negative control for verify's continuity)\n"
     "  --recover-s S     verify: after an injected fault clears (input back, fault\n"
     "                    reset), the daemon may take S s to be RUNNING again (0.5)\n"
+    "  --version, --help\n"
     "\n"
     "With --enable the crawl waits, standing at its start pose, until the daemon\n"
     "reports RUNNING (the ENABLE is repeated every 0.5 s, for at most %g s), as an\n"
@@ -196,6 +197,9 @@ static int parse(int argc, char **argv, options *o)
     else if (!strcmp(a, "--verify")) o->verify = 1;
     else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
       usage(stdout);
+      exit(0);
+    } else if (!strcmp(a, "--version")) {
+      printf("hexforce-replay %s\n", HEXFORCE_VERSION);
       exit(0);
     } else {
       fprintf(stderr, "hexforce-replay: unknown or incomplete argument '%s'\n", a);

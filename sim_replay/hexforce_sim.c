@@ -49,9 +49,6 @@
 #include "sim_replay/sim_world.h"
 #include "sim_replay/world_server.h"
 
-#ifndef HEXFORCE_VERSION
-#define HEXFORCE_VERSION "0"
-#endif
 
 typedef struct {
   const char *config, *lcm_url, *scenario_file, *trace_csv, *model_xml;

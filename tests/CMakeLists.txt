@@ -18,6 +18,7 @@ hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_gait_latch)
 hexforce_test(test_normals)
 hexforce_test(test_config)
+target_compile_definitions(test_config PRIVATE HEXFORCE_TEST_BUILD_DIR="${CMAKE_BINARY_DIR}")
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
 hexforce_test(test_drive_emu)
@@ -85,12 +86,17 @@ add_test(NAME test_daemon
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
 add_test(NAME test_install
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR})
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_hexforced_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)
+add_test(NAME test_operator_cli
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_operator_cli.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config)
+set_tests_properties(test_operator_cli PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_daemon_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)

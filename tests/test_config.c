@@ -1,6 +1,7 @@
 /* test_config.c: the YAML robot model: the shipped files load, errors name
  * file, line, key and reason. */
 #include "config/daemon_settings.h"
+#include "config/data_path.h"
 #include "config/robot_config.h"
 #include "control/robot.h"
 
@@ -424,6 +425,38 @@ START_TEST(every_loader_refuses_what_hexforced_refuses)
 }
 END_TEST
 
+START_TEST(data_found_beside_the_binary)
+{
+  char dir[512];
+  /* a binary of this build tree: the source tree's config/ */
+  ck_assert_int_eq(DP_ConfigDirFor(HEXFORCE_TEST_BUILD_DIR "/hexforce-solve", dir, sizeof dir), 0);
+  ck_assert_str_eq(dir, HEXFORCE_SOURCE_DIR "/config");
+  /* installed (a .deb, a --prefix, a DESTDIR staging): beside its bin/ */
+  ck_assert_int_eq(DP_ConfigDirFor("/opt/hf/bin/hexforce-solve", dir, sizeof dir), 0);
+  ck_assert_str_eq(dir, "/opt/hf/share/hexforce/config");
+  ck_assert_int_eq(DP_ConfigDirFor("/stage/usr/sbin/hexforced", dir, sizeof dir), 0);
+  ck_assert_str_eq(dir, "/stage/usr/share/hexforce/config");
+  /* a sibling tree whose name begins as the build tree's is not it */
+  ck_assert_int_eq(DP_ConfigDirFor(HEXFORCE_TEST_BUILD_DIR "-san/bin/x", dir, sizeof dir), 0);
+  ck_assert_ptr_null(strstr(dir, HEXFORCE_SOURCE_DIR "/config"));
+  ck_assert_int_eq(DP_ConfigDirFor("/hexforce-solve", dir, sizeof dir), 0);   /* at the root: no folder to leave */
+  ck_assert_str_eq(dir, "/share/hexforce/config");
+  char small[8];
+  ck_assert_int_eq(DP_ConfigDirFor("/opt/hf/bin/hexforce-solve", small, sizeof small), -1);
+  /* and this test binary itself is in the build tree: the default model is the source tree's */
+  ck_assert_str_eq(RCFG_DefaultPath(), HEXFORCE_SOURCE_DIR "/config/paper-hexapod.yaml");
+}
+END_TEST
+
+START_TEST(config_dir_from_the_environment)
+{
+  /* (each check test runs in a child of its own: DP_ConfigDir's cache is fresh) */
+  ck_assert_int_eq(setenv("HEXFORCE_CONFIG_DIR", "/srv/robots", 1), 0);
+  ck_assert_str_eq(DP_ConfigDir(), "/srv/robots");
+  ck_assert_str_eq(RCFG_DefaultPath(), "/srv/robots/paper-hexapod.yaml");
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("config");
@@ -436,6 +469,8 @@ int main(void)
   tcase_add_test(tc, lcm_url_ttl);
   tcase_add_test(tc, print_config_round_trips);
   tcase_add_test(tc, every_loader_refuses_what_hexforced_refuses);
+  tcase_add_test(tc, data_found_beside_the_binary);
+  tcase_add_test(tc, config_dir_from_the_environment);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

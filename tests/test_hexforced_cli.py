@@ -109,5 +109,16 @@ with tempfile.TemporaryDirectory() as d:
     check("<5>hexforced: dry run" in r.stderr and "<5>hexforced: end of run" in r.stderr,
           "logs carry sd-daemon priority prefixes")
 
+    # --input-log refuses what is not an LCM log, naming it (it once ran 0 ticks, exit 0)
+    notlog = os.path.join(os.path.dirname(quiet), "not-a-log.txt")
+    open(notlog, "w").write("(1.0) can0 001#00\n")
+    r = run("--config", quiet, "--dry-run=/dev/null", "--input-log", notlog)
+    check(r.returncode == 2 and "not an LCM log" in r.stderr and notlog in r.stderr,
+          "--input-log on a candump file: exit 2, \"not an LCM log\" (%s)" % r.stderr.strip()[-100:])
+    empty = os.path.join(os.path.dirname(quiet), "empty.lcmlog")
+    open(empty, "w").close()
+    r = run("--config", quiet, "--dry-run=/dev/null", "--input-log", empty)
+    check(r.returncode == 2 and "empty" in r.stderr, "--input-log on an empty file: exit 2, named")
+
 print("%d passed, %d failed" % (len(passes), len(failures)))
 sys.exit(1 if failures else 0)

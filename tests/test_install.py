@@ -4,14 +4,26 @@ daemon, the tools, the unit file, the default configuration, the jar and the
 Python types in their places; CPack builds a .deb holding the same; the unit
 scores "OK" (<= 2.0) in `systemd-analyze security --offline=true`.
 
-Usage: test_install.py BUILD_DIR"""
+`cmake --install --prefix P` writes nothing outside P (its manifest), and
+every installed command then works with the source and build trees hidden
+(a mount namespace with an empty tmpfs over each): --help and --version,
+and a real run on the install's own data (the default robot model beside
+its bin/, config/data_path.h).
+
+Usage: test_install.py BUILD_DIR SOURCE_DIR"""
+import json
+import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
 
-build = sys.argv[1]
+build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+VERSION = re.search(r"project\(hexforce VERSION (\S+)", open(os.path.join(source, "CMakeLists.txt")).read()).group(1)
+COMMANDS = ["sbin/hexforced", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
+            "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor", "bin/hexforce-spy"]
 passes, failures = [], []
 
 
@@ -70,10 +82,107 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
     if debs:
         c = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, debs[0])], capture_output=True, text=True).stdout
         for w in ["./usr/sbin/hexforced", "./usr/lib/systemd/system/hexforced.service",
-                  "./etc/hexforce/hexforced.yaml", "./usr/share/java/hexforce-lcmtypes.jar"]:
+                  "./etc/hexforce/hexforced.yaml", "./usr/share/java/hexforce-lcmtypes.jar",
+                  "./usr/share/man/man8/hexforced.8.gz", "./usr/share/man/man5/hexforced.yaml.5.gz",
+                  "./usr/share/man/man1/hexforce-command.1.gz"]:
             check(w in c, "the .deb holds " + w)
         info = subprocess.run(["dpkg-deb", "-I", os.path.join(pkgdir, debs[0])], capture_output=True, text=True).stdout
         check("liblcm1" in info and "postinst" in info, "the .deb depends on liblcm1 and creates the user (postinst)")
+
+
+
+def hidden(cmd, **kw):
+    """cmd with the build and source trees hidden (empty tmpfs over each)."""
+    script = 'mount -t tmpfs none "$1" && mount -t tmpfs none "$2" && shift 2 && exec "$@"'
+    return subprocess.run(["unshare", "-rm", "sh", "-c", script, "sh", build, source] + cmd,
+                          capture_output=True, text=True, timeout=120, **kw)
+
+
+def tripod_problem():
+    hips = [(0, 0.25), (0.305, -0.25), (-0.305, -0.25), (0, -0.25), (0.305, 0.25), (-0.305, 0.25)]
+    feet = [[x + 0.1 * math.cos(math.atan2(y, x)), y + 0.1 * math.sin(math.atan2(y, x)), -0.35] for x, y in hips]
+    return json.dumps({"feet": feet, "mode": ["stance"] * 3 + ["swing"] * 3, "load": [-5, 10, -250, 3, 1, 2],
+                       "tau_max": [18, 18, 18]}) + "\n"
+
+
+prefix_root = tempfile.mkdtemp(prefix="hexforce-prefix-")   # outside both trees
+try:
+    pfx = os.path.join(prefix_root, "opt")
+    r = subprocess.run(["cmake", "--install", build, "--prefix", pfx], capture_output=True, text=True,
+                       env={k: v for k, v in os.environ.items() if k != "DESTDIR"})
+    manifest = open(os.path.join(build, "install_manifest.txt")).read().split() if r.returncode == 0 else []
+    outside = [f for f in manifest if not f.startswith(pfx + "/")]
+    check(r.returncode == 0 and len(manifest) > 10 and not outside,
+          "cmake --install --prefix P: all %d files under P (outside: %s)" % (len(manifest), outside[:3] or "none"))
+    check(os.path.exists(os.path.join(pfx, "etc/hexforce/hexforced.yaml")),
+          "--prefix P puts the configuration in P/etc/hexforce, not /etc")
+    probe = hidden(["ls", os.path.join(source, "config")])
+    check(probe.returncode != 0, "the source tree is hidden from the installed commands (ls config/: rc %d)"
+          % probe.returncode)
+    for c in COMMANDS:
+        exe, name = os.path.join(pfx, c), os.path.basename(c)
+        h, v = hidden([exe, "--help"]), hidden([exe, "--version"])
+        check(h.returncode == 0 and "usage" in h.stdout.lower() and v.returncode == 0 and
+              v.stdout.strip() == "%s %s" % (name, VERSION),
+              "installed %s: --help exits 0 with its usage, --version prints \"%s\" (%d, %d: %s)"
+              % (name, v.stdout.strip() or name + " " + VERSION, h.returncode, v.returncode,
+                 (h.stderr + v.stderr).strip()[-120:]))
+        bad = hidden([exe, "--no-such-option"])
+        check(bad.returncode == 2 and bad.stderr.strip(), "installed %s: an unknown option is a usage error "
+              "on stderr, exit 2 (%d)" % (name, bad.returncode))
+    default = os.path.join(pfx, "share/hexforce/config/paper-hexapod.yaml")
+    r = hidden([os.path.join(pfx, "bin/hexforce-solve")], input=tripod_problem())
+    check(r.returncode == 0 and '"status":"ok"' in r.stdout.replace(" ", ""),
+          "installed hexforce-solve solves a tripod on its default model, the install's (%s)"
+          % (r.stdout.strip()[:80] or r.stderr.strip()[-160:]))
+    r = hidden([os.path.join(pfx, "bin/hexforce-crawl"), "--cycles", "0.05"])
+    # (exit 1: the paper's 10 N m joints cannot carry its crawl, which this
+    # model says; it ran on the install's model to its summary)
+    check(r.returncode in (0, 1) and default in r.stdout and "summary:" in r.stdout,
+          "installed hexforce-crawl runs on %s (rc %d %s)" % (default, r.returncode, r.stderr.strip()[-160:]))
+    r = hidden([os.path.join(pfx, "bin/hexforce-motor"), "budget"])
+    check(r.returncode == 0 and "verdict" in r.stdout, "installed hexforce-motor reads its default joint map (%s)"
+          % r.stderr.strip()[-160:])
+    key = os.path.join(prefix_root, "command.key")
+    r = hidden([os.path.join(pfx, "bin/hexforce-command"), "--new-key", key])
+    conf = os.path.join(prefix_root, "hexforced.yaml")
+    open(conf, "w").write(open(os.path.join(pfx, "etc/hexforce/hexforced.yaml")).read()
+                          .replace("/etc/hexforce/command.key", key))
+    r2 = hidden([os.path.join(pfx, "sbin/hexforced"), "--check-config", "--config", conf])
+    check(r.returncode == 0 and r2.returncode == 0, "installed hexforced passes --check-config on the installed "
+          "configuration with a new key (%s)" % (r.stderr + r2.stderr).strip()[-160:])
+    # a man page for every command and for the configuration file, installed
+    # and rendered (help2man over --help; scdoc)
+    pages = [(os.path.basename(c), "8" if c.startswith("sbin/") else "1") for c in COMMANDS]
+    for name, sec in pages + [("hexforced.yaml", "5")]:
+        page = os.path.join(pfx, "share/man/man%s/%s.%s.gz" % (sec, name, sec))
+        r = subprocess.run(["man", "-l", page], capture_output=True, text=True,
+                           env=dict(os.environ, MANWIDTH="100", MAN_KEEP_FORMATTING="0"))
+        text = re.sub(r".\x08", "", r.stdout)
+        want = "--version" if sec != "5" else "daemon:"
+        check(r.returncode == 0 and re.search(r"^NAME\s*\n\s+%s - \S" % re.escape(name), text, re.M) and
+              want in text, "man page %s(%s) installed and rendered: NAME, and %s in it" % (name, sec, want))
+    # systemd-analyze verify on the staged unit: its ExecStart there (a
+    # tmpfs over /usr/sbin in a mount namespace, the staged hexforced in it)
+    # and its Documentation=man:hexforced(8) found in the staged man pages;
+    # without them (the negative control) verify fails naming the page
+    unit = os.path.join(pfx, "lib/systemd/system/hexforced.service")
+    staged_unit = os.path.join(prefix_root, "hexforced.service")
+    open(staged_unit, "w").write(open(unit).read().replace(pfx + "/", "/usr/"))
+    script = ('mount -t tmpfs none /usr/sbin && cp "$1" /usr/sbin/hexforced && shift && exec "$@"')
+    verify = ["unshare", "-rm", "sh", "-c", script, "sh", os.path.join(pfx, "sbin/hexforced"),
+              "systemd-analyze", "verify", staged_unit]
+    good = subprocess.run(verify, capture_output=True, text=True, timeout=60,
+                          env=dict(os.environ, MANPATH=os.path.join(pfx, "share/man")))
+    check(good.returncode == 0, "systemd-analyze verify: the unit, its ExecStart and its man page (%s)"
+          % (good.stdout + good.stderr).strip()[-200:])
+    bad = subprocess.run(verify, capture_output=True, text=True, timeout=60,
+                         env={k: v for k, v in os.environ.items() if k != "MANPATH"})
+    check(bad.returncode != 0 and "man hexforced(8)" in bad.stdout + bad.stderr,
+          "negative control: without the man pages verify fails on man:hexforced(8) (%s)"
+          % (bad.stdout + bad.stderr).strip()[-120:])
+finally:
+    shutil.rmtree(prefix_root, ignore_errors=True)
 
 print("%d passed, %d failed" % (len(passes), len(failures)))
 sys.exit(1 if failures else 0)

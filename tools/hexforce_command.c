@@ -1,7 +1,8 @@
 /*
  * hexforce-command: operator commands to hexforced, signed.
  *
- *   hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] enable|disable|estop|clear-fault
+ *   hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] [--wait S]
+ *                    enable|disable|estop|clear-fault
  *   hexforce-command --new-key FILE
  *
  * ENABLE and CLEAR_FAULT carry an HMAC-SHA256 under the key (the daemon's
@@ -9,8 +10,16 @@
  * lcmtypes/command_t.lcm); ESTOP and DISABLE are signed too when a key is
  * given, though the daemon obeys them either way. --new-key writes a fresh
  * random key, mode 0600, and never overwrites a file.
- * Exit status: 0 sent (or key written), 1 on an I/O or LCM error, 2 on a
- * usage error.
+ *
+ * Then it waits, up to --wait S (3; 0: not at all), for the daemon's
+ * HEXFORCE_STATUS to confirm the command: ENABLE is RUNNING, DISABLE IDLE,
+ * ESTOP ESTOP, CLEAR_FAULT counted and out of ESTOP. A command the daemon
+ * refuses (unsigned, a bad MAC, a replayed counter: its counters say so)
+ * is reported as refused. ESTOP and DISABLE, which need no key, are sent
+ * again every 0.2 s until confirmed: a datagram can be lost.
+ * Exit status: 0 confirmed (or sent, with --wait 0; or key written), 1
+ * refused, not confirmed in time, or an I/O or LCM error, 2 on a usage
+ * error.
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -26,12 +35,21 @@
 #include "daemon/command_auth.h"
 #include "daemon/lcm_io.h"
 #include "hexforce_command_t.h"
+#include "hexforce_status_t.h"
+#include "tools/operator_lcm.h"
 
 static void usage(FILE *f)
 {
-  fprintf(f, "usage: hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] "
-             "enable|disable|estop|clear-fault\n"
-             "       hexforce-command --new-key FILE\n");
+  fprintf(f, "usage: hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] [--wait S]\n"
+             "                        enable|disable|estop|clear-fault\n"
+             "  --key FILE     sign with this key (the daemon's daemon.command_key): ENABLE and\n"
+             "                 CLEAR_FAULT need it\n"
+             "  --reason TEXT  who and why, for the daemon's log\n"
+             "  --wait S       wait up to S s for the daemon's status to confirm it (3; 0: send\n"
+             "                 and exit); ESTOP and DISABLE are resent every 0.2 s until then\n"
+             "  --lcm-url URL  the daemon's LCM (default " HF_DEFAULT_LCM_URL ")\n"
+             "       hexforce-command --new-key FILE\n"
+             "       hexforce-command --version | --help\n");
 }
 
 static int new_key(const char *path)
@@ -71,17 +89,145 @@ static int new_key(const char *path)
   return 0;
 }
 
+/* What the daemon's last status said, of what confirms a command. */
+typedef struct {
+  int have;
+  int state;
+  char reason[160];
+  int64_t received, rejected, unsigned_, bad_mac, replayed;
+} status_seen;
+
+static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_status_t *m, void *user)
+{
+  (void)rb; (void)ch;
+  status_seen *s = user;
+  s->have = 1;
+  s->state = m->state;
+  snprintf(s->reason, sizeof s->reason, "%s", m->reason ? m->reason : "");
+  s->received = m->commands_received;
+  s->rejected = m->commands_rejected;
+  s->unsigned_ = m->commands_unsigned;
+  s->bad_mac = m->commands_bad_mac;
+  s->replayed = m->commands_replayed;
+}
+
+/* The command, stamped and signed (with key) now, published. 0 or -1. */
+static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *key)
+{
+  struct timespec wall;
+  clock_gettime(CLOCK_REALTIME, &wall);
+  hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
+  c.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
+  c.counter = c.utime;
+  if (key && CAU_Sign(key, &c) != 0) {
+    fprintf(stderr, "hexforce-command: cannot sign\n");
+    return -1;
+  }
+  uint8_t buf[1024];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  if (n <= 0 || lcm_publish(lcm, LIO_CH_COMMAND, buf, (unsigned)n) != 0) {
+    fprintf(stderr, "hexforce-command: publish failed\n");
+    return -1;
+  }
+  return 0;
+}
+
+/* Is the command done, by the daemon's status? */
+static int confirmed(int cmd, const status_seen *s, const status_seen *base)
+{
+  if (!s->have)
+    return 0;
+  switch (cmd) {
+  case HEXFORCE_COMMAND_T_ENABLE: return s->state == HEXFORCE_STATUS_T_RUNNING;
+  case HEXFORCE_COMMAND_T_DISABLE: return s->state == HEXFORCE_STATUS_T_IDLE;
+  case HEXFORCE_COMMAND_T_ESTOP: return s->state == HEXFORCE_STATUS_T_ESTOP;
+  default: return s->received > base->received && s->state != HEXFORCE_STATUS_T_ESTOP;
+  }
+}
+
+/* Sends the command and waits up to wait_s for the daemon to confirm it.
+ * Returns the exit status. */
+static int send_and_confirm(lcm_t *lcm, const char *url, int cmd, const char *verb, const char *reason,
+                            const cau_key *key, double wait_s)
+{
+  status_seen seen = {0}, base = {0};
+  hexforce_status_t_subscription_t *sub = hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &seen);
+  const double t0 = OL_Now(), until = t0 + wait_s;
+  const int repeat = cmd == HEXFORCE_COMMAND_T_ESTOP || cmd == HEXFORCE_COMMAND_T_DISABLE;
+  /* the counters before it (a refusal shows as a count going up), except
+   * for an ESTOP, which goes out first and at once */
+  while (wait_s > 0 && !repeat && !seen.have && OL_Now() < until)
+    if (OL_HandleUntil(lcm, until) != 0)
+      break;
+  if (wait_s > 0 && !repeat && !seen.have) {
+    fprintf(stderr, "hexforce-command: %s not sent: no status from hexforced on %s within %g s (is it "
+            "running, on this LCM URL?)\n", verb, url, wait_s);
+    return 1;
+  }
+  base = seen;
+  if (send_command(lcm, cmd, reason, key) != 0)
+    return 1;
+  if (wait_s <= 0) {
+    printf("hexforce-command: %s sent%s (not waiting for the daemon)\n", verb, key ? ", signed" : "");
+    return 0;
+  }
+  double next_send = OL_Now() + 0.2;
+  while (OL_Now() < until) {
+    if (OL_HandleUntil(lcm, next_send < until ? next_send : until) != 0) {
+      fprintf(stderr, "hexforce-command: LCM: receive failed\n");
+      return 1;
+    }
+    if (confirmed(cmd, &seen, &base)) {
+      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen.state),
+             OL_Now() - t0);
+      return 0;
+    }
+    if (base.have && seen.rejected > base.rejected) {
+      fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb,
+              seen.unsigned_ > base.unsigned_ ? "unsigned (it needs --key with its daemon.command_key)"
+              : seen.bad_mac > base.bad_mac   ? "a bad MAC (not its daemon.command_key)"
+              : seen.replayed > base.replayed ? "a replayed counter (a clock behind the last command's)"
+                                              : "malformed or unknown");
+      return 1;
+    }
+    if (repeat && OL_Now() >= next_send) {
+      if (send_command(lcm, cmd, reason, key) != 0)
+        return 1;
+      next_send = OL_Now() + 0.2;
+    }
+  }
+  if (!seen.have)
+    fprintf(stderr, "hexforce-command: %s sent, not confirmed: no status from hexforced on %s within %g s\n",
+            verb, url, wait_s);
+  else
+    fprintf(stderr, "hexforce-command: %s sent, not confirmed within %g s: hexforced is %s (%s)\n", verb,
+            wait_s, OL_StateName(seen.state), seen.reason);
+  hexforce_status_t_unsubscribe(lcm, sub);
+  return 1;
+}
+
 int main(int argc, char **argv)
 {
   const char *url = HF_DEFAULT_LCM_URL, *key_path = NULL, *reason = "hexforce-command";
   const char *verb = NULL;
+  double wait_s = 3.0;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--lcm-url") && i + 1 < argc) url = argv[++i];
     else if (!strcmp(argv[i], "--key") && i + 1 < argc) key_path = argv[++i];
     else if (!strcmp(argv[i], "--reason") && i + 1 < argc) reason = argv[++i];
     else if (!strcmp(argv[i], "--new-key") && i + 1 < argc) return new_key(argv[++i]);
-    else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+    else if (!strcmp(argv[i], "--wait") && i + 1 < argc) {
+      char *end;
+      wait_s = strtod(argv[++i], &end);
+      if (end == argv[i] || *end || !(wait_s >= 0 && wait_s <= 3600)) {
+        fprintf(stderr, "hexforce-command: --wait %s: expected seconds, 0 to 3600\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
       usage(stdout);
+      return 0;
+    } else if (!strcmp(argv[i], "--version")) {
+      printf("hexforce-command %s\n", HEXFORCE_VERSION);
       return 0;
     } else if (argv[i][0] != '-' && !verb) verb = argv[i];
     else {
@@ -100,20 +246,11 @@ int main(int argc, char **argv)
     usage(stderr);
     return 2;
   }
-  struct timespec wall;
-  clock_gettime(CLOCK_REALTIME, &wall);
-  hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
-  c.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
-  c.counter = c.utime;
+  cau_key key;
   if (key_path) {
-    cau_key key;
     char err[256];
     if (CAU_LoadKey(key_path, &key, err, sizeof err) != 0) {
       fprintf(stderr, "hexforce-command: %s\n", err);
-      return 1;
-    }
-    if (CAU_Sign(&key, &c) != 0) {
-      fprintf(stderr, "hexforce-command: cannot sign\n");
       return 1;
     }
   } else if (cmd == HEXFORCE_COMMAND_T_ENABLE || cmd == HEXFORCE_COMMAND_T_CLEAR_FAULT) {
@@ -125,15 +262,7 @@ int main(int argc, char **argv)
     fprintf(stderr, "hexforce-command: LCM: cannot open '%s'\n", url);
     return 1;
   }
-  uint8_t buf[1024];
-  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  const int rc = n > 0 ? lcm_publish(lcm, LIO_CH_COMMAND, buf, (unsigned)n) : -1;
+  const int rc = send_and_confirm(lcm, url, cmd, verb, reason, key_path ? &key : NULL, wait_s);
   lcm_destroy(lcm);
-  if (rc != 0) {
-    fprintf(stderr, "hexforce-command: publish failed\n");
-    return 1;
-  }
-  printf("hexforce-command: %s sent%s (counter %lld)\n", verb, key_path ? ", signed" : "",
-         (long long)c.counter);
-  return 0;
+  return rc;
 }

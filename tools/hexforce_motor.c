@@ -32,7 +32,8 @@ static void usage(FILE *f)
           "  COMMAND: enable | disable | zero | set Q QD KP KD TAU | stream [SECONDS]\n"
           "       hexforce-motor [--config FILE] budget [RATE_HZ]\n"
           "  --config FILE  robot configuration with the joint map (default %s)\n"
-          "  --dry-run      print the frames (candump format) instead of sending them\n",
+          "  --dry-run      print the frames (candump format) instead of sending them\n"
+          "  --version, --help\n",
           RCFG_DefaultPath());
 }
 
@@ -181,8 +182,11 @@ int main(int argc, char **argv)
                 argv[i]);
         return 2;
       }
-    } else if (strcmp(argv[i], "--help") == 0) {
+    } else if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
       usage(stdout);
+      return 0;
+    } else if (strcmp(argv[i], "--version") == 0) {
+      printf("hexforce-motor %s\n", HEXFORCE_VERSION);
       return 0;
     } else {
       fprintf(stderr, "hexforce-motor: unknown option '%s'\n", argv[i]);

@@ -1,0 +1,61 @@
+/*
+ * data_path.c: where a command finds the project's data (see data_path.h).
+ */
+#define _GNU_SOURCE
+#include "config/data_path.h"
+
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+/* compiled in by CMake: the build tree and the source tree's config/, and
+ * the path from the install's bin/ (and sbin/: the same depth) to its
+ * configurations */
+#ifndef HEXFORCE_BUILD_DIR
+#error "HEXFORCE_BUILD_DIR: the build tree (CMake defines it)"
+#endif
+
+int DP_ConfigDirFor(const char *exe, char *out, size_t len)
+{
+  const size_t nb = strlen(HEXFORCE_BUILD_DIR);
+  int n;
+  if (!strncmp(exe, HEXFORCE_BUILD_DIR, nb) && exe[nb] == '/') {
+    n = snprintf(out, len, "%s", HEXFORCE_SOURCE_CONFIG_DIR);
+  } else {
+    /* the binary's folder, each leading "../" of the relative path taken
+     * off it (bin/../share: share), so the path printed is a plain one */
+    const char *rel = HEXFORCE_BIN_TO_CONFIG;
+    const char *slash = strrchr(exe, '/');
+    int dir = slash ? (int)(slash - exe) : 0;
+    while (!strncmp(rel, "../", 3)) {   /* (the parent of / is /) */
+      while (dir > 0 && exe[dir - 1] != '/')
+        dir--;
+      if (dir > 0)
+        dir--;   /* the slash before it */
+      rel += 3;
+    }
+    n = snprintf(out, len, "%.*s/%s", dir, exe, rel);
+  }
+  return n < 0 || (size_t)n >= len ? -1 : 0;
+}
+
+const char *DP_ConfigDir(void)
+{
+  static char dir[PATH_MAX + 64];
+  if (dir[0])
+    return dir;
+  const char *env = getenv("HEXFORCE_CONFIG_DIR");
+  if (env && env[0] && snprintf(dir, sizeof dir, "%s", env) < (int)sizeof dir)
+    return dir;
+  char exe[PATH_MAX];
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n > 0) {
+    exe[n] = '\0';
+    if (DP_ConfigDirFor(exe, dir, sizeof dir) == 0)
+      return dir;
+  }
+  snprintf(dir, sizeof dir, "%s", HEXFORCE_INSTALLED_CONFIG_DIR);
+  return dir;
+}

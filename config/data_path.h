@@ -1,0 +1,24 @@
+/*
+ * data_path.h: where a command finds the project's data (the robot
+ * configurations of config/): the source tree's for a binary run from the
+ * build tree it was built in, else the install's, relative to the binary
+ * itself (<prefix>/share/hexforce/config beside <prefix>/bin), so that a
+ * .deb, a --prefix install and a DESTDIR staging each find their own and
+ * never the build machine's.
+ */
+#ifndef HEXFORCE_CONFIG_DATA_PATH_H
+#define HEXFORCE_CONFIG_DATA_PATH_H
+
+#include <stddef.h>
+
+/* The folder of the robot configurations (no trailing slash), for the
+ * running binary, unless the environment's HEXFORCE_CONFIG_DIR names
+ * another. Never NULL: if the binary's own path cannot be read, the
+ * install's compiled-in folder. */
+const char *DP_ConfigDir(void);
+
+/* Which of the two: the folder for a binary at `exe` (an absolute path),
+ * into out (len bytes). Returns 0, or -1 if it does not fit. */
+int DP_ConfigDirFor(const char *exe, char *out, size_t len);
+
+#endif

@@ -1,0 +1,105 @@
+hexforced.yaml(5)
+
+# NAME
+
+hexforced.yaml - the robot model, joint map and daemon settings of hexforced
+
+# SYNOPSIS
+
+_/etc/hexforce/hexforced.yaml_ (hexforced), and the robot models under
+_/usr/share/hexforce/config/_ (hexforce-solve, hexforce-crawl, hexforce-motor,
+hexforce-replay)
+
+# DESCRIPTION
+
+One YAML file describes a hexapod for every hexforce command: its body and
+legs (the model of the force distribution), the friction and the objective,
+the motor that turns each joint and the bus it is on, and, for *hexforced*(8),
+the *daemon:* section. Units are SI (m, rad, N, N m, kg); the body frame has
+its origin at the centre of gravity, x forward, y left, z up. Every key is
+optional: an absent key keeps the paper robot's value. An unknown key, a
+value of the wrong type or out of its range is an error, reported as
+_file:line: reason_, and the command exits 2.
+
+*hexforced --check-config* loads and checks a file and prints the bus budget;
+*hexforced --print-config* prints the effective configuration, which loads
+back unchanged.
+
+# SECTIONS
+
+*name:* NAME
+	A name for the robot, printed by the tools.
+
+*body:* {*a:* M, *b:* M}
+	Half-width (left hips at y = +a, right at -a) and length (front hips at
+	x = +b/2, rear at -b/2, middle at 0).
+
+*leg:* (all six legs)
+	*l1*, *l2*, *l3*: the femur joint below the hip yaw joint, the femur and
+	the tibia (m); *knee:* up or down (the inverse kinematics' branch);
+	*joint_min*, *joint_max*: each joint's range (rad: hip yaw, femur, knee);
+	*tau_max*: each joint's torque limit (N m); *femur_mass*, *tibia_mass*:
+	the links' masses (kg) for the legs' own weight (0: none).
+
+*legs:* [{*leg:* N, ...}]
+	Per-leg overrides of the above, and *hip:* [x, y, z] and *yaw:* (the
+	mount angle; default the hip's bearing). Legs: 1 left-middle, 2
+	right-front, 3 right-rear, 4 right-middle, 5 left-front, 6 left-rear.
+
+*contact:*
+	*mu:* Coulomb friction; *pyramid_facets:* the facets of the friction
+	pyramid of the exact QP (4: the paper's); *fz_max:* a normal force limit
+	per foot (N), or null.
+
+*objective:*
+	*weights:* identity (the paper's) or torque (the joints' torques
+	weighted by *q:* [q1, q2, q3]).
+
+*solver:*
+	*method:* auto (the paper's reduced method where it applies and is
+	feasible, else the exact QP), reduced, qp, or pinv (a baseline with no
+	friction: not for a robot).
+
+*gravity:* M/S2
+	For the legs' own weight.
+
+*can:* {*bitrate:* BIT/S, *master_id:* ID}
+	The buses' bit rate (checked against the loop rate: the bus budget) and
+	the id MIT replies come from.
+
+*joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*}]
+	The drive of each of the 18 joints: its interface (e.g. can0), CAN id,
+	protocol (mit, cia402) and motor model; motor position = direction x
+	gear_ratio x q + zero_offset.
+
+*daemon:*
+	Settings of *hexforced*(8) alone, each with its default:
+	*rate_hz* (500: the loop, 10 to 2000 Hz), *publish_divisor* (1),
+	*status_hz* (10), *input_timeout_ms* (50: no body state for longer is
+	SAFE), *infeasible_cycles* (10), *motor_timeout_ms* (20),
+	*bringup_timeout_ms* and *bringup_tries* (100, 3: CiA 402),
+	*heartbeat_timeout_ms* (300), *state_file* (_$STATE_DIRECTORY/state_: the
+	e-stop latch across restarts), *auto_enable* (false), *auto_recover*
+	(false), *damping_kd* (1.0), *stance_kd* (0.5), *swing_kp* and *swing_kd*
+	(30, 1.0), *quaternion_tolerance* (1e-3), *sched_priority* (50:
+	SCHED_FIFO; 0 leaves the scheduler alone), *cpu* (-1: no affinity),
+	*lock_memory* (true), *lcm_url* (_udpm://239.255.76.67:7667?ttl=0_),
+	*command_key* (none: the key file, 64 hex digits, mode 0600, that signs
+	ENABLE and CLEAR_FAULT), *allow_unauthenticated_commands* (false: never
+	on a robot).
+
+# FILES
+
+_/etc/hexforce/hexforced.yaml_
+	The daemon's configuration (a conffile of the package).
+
+_/etc/hexforce/command.key_
+	The key of signed commands (*hexforce-command --new-key*).
+
+_/usr/share/hexforce/config/paper-hexapod.yaml_, _paper-hexapod-ak80.yaml_
+	The paper robot (10 N m joints) and the same with AK80-9 motors.
+
+# SEE ALSO
+
+*hexforced*(8), *hexforce-command*(1), *hexforce-motor*(1), *hexforce-solve*(1),
+and _/usr/share/doc/hexforce/_ for every key's full meaning.

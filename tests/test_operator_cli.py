@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""The operator's tools against a running hexforced (--dry-run, in a network
+namespace of this test's own).
+
+hexforce-command: each command is confirmed by the daemon's own status
+(ESTOP, then a signed CLEAR_FAULT out of it), a command the daemon refuses
+is said to be refused and exits 1, and one sent to no daemon is not
+confirmed and exits 1 within its --wait. Negative control: an ENABLE that
+cannot be obeyed (no body state: the daemon stays out of RUNNING) is
+reported not confirmed, naming the state.
+
+hexforce-monitor: --once shows the state the daemon is in (IDLE, then
+ESTOP after an e-stop), its buses and its legs' torques against the
+configuration's limits; --json the same as one JSON object; with no daemon
+it exits 1 after --timeout.
+
+Usage: test_operator_cli.py BUILD_DIR CONFIG_DIR"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+build, config_dir = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import lcm_netns  # noqa: E402
+import timing  # noqa: E402
+
+lcm_netns.enter(build, with_lcm=False)
+passes, failures = [], []
+CMD = os.path.join(build, "hexforce-command")
+MON = os.path.join(build, "hexforce-monitor")
+WAIT = "%g" % max(3.0, timing.WAIT_S)
+
+
+def check(cond, what):
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+
+
+def monitor(*args):
+    r = subprocess.run([MON, "--lcm-url", lcm_netns.URL, "--timeout", WAIT, "--once"] + list(args),
+                       capture_output=True, text=True, timeout=60)
+    return r.returncode, r.stdout, r.stderr.strip()
+
+
+def command(*args, key=None):
+    a = [CMD, "--lcm-url", lcm_netns.URL, "--wait", WAIT] + (["--key", key] if key else []) + list(args)
+    t = time.time()
+    r = subprocess.run(a, capture_output=True, text=True, timeout=60)
+    return r.returncode, (r.stdout + r.stderr).strip(), time.time() - t
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    key, other = os.path.join(tmp, "command.key"), os.path.join(tmp, "other.key")
+    for k in (key, other):
+        subprocess.run([CMD, "--new-key", k], check=True, capture_output=True)
+    cfg = os.path.join(tmp, "hexforced.yaml")
+    open(cfg, "w").write(open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read() +
+                         "\ndaemon:\n  sched_priority: 0\n  lock_memory: false\n  command_key: %s\n"
+                         "  lcm_url: \"%s\"\n" % (key, lcm_netns.URL))
+
+    rc, out, _ = command("estop")
+    check(rc == 1 and "not confirmed: no status from hexforced" in out,
+          "no daemon: estop sent, not confirmed, exit 1 (%s)" % out.splitlines()[-1:])
+    rc, out, _ = command("disable")
+    check(rc == 1 and "no status" in out, "no daemon: disable not confirmed, exit 1")
+    rc, out, err = monitor()
+    check(rc == 1 and "no status from hexforced" in err, "no daemon: hexforce-monitor --once exits 1, saying so")
+
+    log = open(os.path.join(tmp, "hexforced.log"), "w")
+    d = subprocess.Popen([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=/dev/null"], stderr=log)
+    try:
+        rc, out, _ = command("disable")
+        check(rc == 0 and "disable confirmed: hexforced is IDLE" in out, "disable confirmed: IDLE (%s)" % out)
+        rc, out, err = monitor("--config", cfg)
+        check(rc == 0 and out.startswith("hexforced: IDLE") and "can5" in out and "/ 18.0" in out,
+              "hexforce-monitor --once: IDLE, the six buses, torques against tau_max 18 (%s)"
+              % (out.splitlines()[:1] or err))
+        rc, out, err = monitor("--json")
+        try:
+            j = json.loads(out)
+        except ValueError:
+            j = {}
+        check(rc == 0 and j.get("state") == "IDLE" and len(j.get("buses", [])) == 6 and
+              j.get("dry_run") is True and "loop" in j and "commands" in j,
+              "hexforce-monitor --once --json: one object, state IDLE, 6 buses (%s)" % (out[:80] or err))
+        rc, out, _ = command("estop")
+        check(rc == 0 and "estop confirmed: hexforced is ESTOP" in out, "estop confirmed: ESTOP (%s)" % out)
+        rc, out, err = monitor()
+        check(rc == 0 and out.startswith("hexforced: ESTOP"), "hexforce-monitor shows the ESTOP (%s)"
+              % (out.splitlines()[:1] or err))
+        rc, out, _ = command("clear-fault")
+        check(rc == 1 and "refused by hexforced: unsigned" in out,
+              "an unsigned clear-fault: refused, named, exit 1 (%s)" % out.splitlines()[-1:])
+        rc, out, _ = command("clear-fault", key=other)
+        check(rc == 1 and "refused by hexforced: a bad MAC" in out,
+              "clear-fault signed with another key: refused, a bad MAC, exit 1 (%s)" % out.splitlines()[-1:])
+        rc, out, _ = command("clear-fault", key=key)
+        check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
+              "a signed clear-fault: confirmed, out of ESTOP (%s)" % out)
+        # negative control: an enable the daemon cannot obey (no body state)
+        rc, out, took = command("enable", key=key)
+        check(rc == 1 and "enable sent, not confirmed within" in out and "hexforced is" in out,
+              "negative control: enable without input: not confirmed, the state named, exit 1 after "
+              "--wait (%.1f s: %s)" % (took, out.splitlines()[-1:]))
+    finally:
+        d.terminate()
+        d.wait(timeout=15)
+        log.close()
+    text = open(log.name).read()
+    check("unsigned" in text and "ESTOP" in text, "the daemon's log shows the ESTOP and the refused unsigned command")
+
+print("%d passed, %d failed" % (len(passes), len(failures)))
+sys.exit(1 if failures else 0)

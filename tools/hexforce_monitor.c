@@ -1,0 +1,361 @@
+/*
+ * hexforce-monitor: a terminal view of a running hexforced, in the manner
+ * of gpsd's gpsmon: its state and reason, faults, loop timing, input age
+ * and accounting, commands, per-bus counters, and each leg's forces and
+ * joint torques against their limits, redrawn at every HEXFORCE_STATUS.
+ *
+ *   hexforce-monitor [--lcm-url URL] [--config FILE] [--once [--json]] [--timeout S]
+ *
+ * --once prints one status (and the forces and torques that came with it)
+ * as text, or as JSON with --json, for scripts. Exit status: 0; 1 if no
+ * status came within --timeout (3 s) or LCM failed; 2 on a usage error.
+ */
+#include <errno.h>
+#include <jansson.h>
+#include <lcm/lcm.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "config/daemon_settings.h"
+#include "config/robot_config.h"
+#include "daemon/lcm_io.h"
+#include "hexforce_force_distribution_t.h"
+#include "hexforce_joint_command_t.h"
+#include "hexforce_status_t.h"
+#include "tools/operator_lcm.h"
+
+/* after a status, how long --once waits for the forces and torques of the
+ * same moment (published every tick, or every publish_divisor ticks) */
+#define MON_COMPANION_S 0.3
+
+static volatile sig_atomic_t interrupted;
+static void on_signal(int sig)
+{
+  (void)sig;
+  interrupted = 1;
+}
+
+/* The newest of each message, deep copies (NULL until one came). */
+typedef struct {
+  hexforce_status_t *status;
+  hexforce_force_distribution_t *forces;
+  hexforce_joint_command_t *joints;
+  long statuses;
+  double tau_max[HF_LEGS][HF_JOINTS];   /* from --config; 0: unknown */
+} view;
+
+static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_status_t *m, void *user)
+{
+  (void)rb; (void)ch;
+  view *v = user;
+  if (v->status)
+    hexforce_status_t_destroy(v->status);
+  v->status = hexforce_status_t_copy(m);
+  v->statuses++;
+}
+
+static void on_forces(const lcm_recv_buf_t *rb, const char *ch, const hexforce_force_distribution_t *m,
+                      void *user)
+{
+  (void)rb; (void)ch;
+  view *v = user;
+  if (v->forces)
+    hexforce_force_distribution_t_destroy(v->forces);
+  v->forces = hexforce_force_distribution_t_copy(m);
+}
+
+static void on_joints(const lcm_recv_buf_t *rb, const char *ch, const hexforce_joint_command_t *m, void *user)
+{
+  (void)rb; (void)ch;
+  view *v = user;
+  if (v->joints)
+    hexforce_joint_command_t_destroy(v->joints);
+  v->joints = hexforce_joint_command_t_copy(m);
+}
+
+static const char *status_name(int s)
+{
+  static const char *names[] = {"ok", "infeasible", "unreachable", "degenerate", "invalid"};
+  return s >= 0 && s < 5 ? names[s] : "unknown";
+}
+
+static int64_t rejected_total(const hexforce_status_t *s)
+{
+  int64_t n = 0;
+  for (int i = 0; i < s->nrejects; i++)
+    n += s->reject_count[i];
+  return n;
+}
+
+static void print_status_text(FILE *f, const hexforce_status_t *s)
+{
+  fprintf(f, "hexforced: %s (%s)%s\n", OL_StateName(s->state), s->reason, s->dry_run ? "  [dry run]" : "");
+  fprintf(f, "faults:   ");
+  if (s->nfaults == 0)
+    fprintf(f, " none");
+  for (int i = 0; i < s->nfaults; i++)
+    fprintf(f, " %s%s", s->faults[i], i + 1 < s->nfaults ? ";" : "");
+  fprintf(f, "\nloop:     %.1f Hz, wake p50 %.0f us, p99 %.0f us, max %.0f us; %lld overruns, %lld ticks\n",
+          s->period_us > 0 ? 1e6 / s->period_us : 0.0, s->wake_p50_us, s->wake_p99_us, s->wake_max_us,
+          (long long)s->overruns, (long long)s->ticks);
+  if (s->input_age_us < 0)
+    fprintf(f, "input:    none yet");
+  else
+    fprintf(f, "input:    age %.1f ms", (double)s->input_age_us * 1e-3);
+  fprintf(f, "; %lld received = %lld used + %lld superseded + %lld rejected", (long long)s->inputs_received,
+          (long long)s->inputs_used, (long long)s->inputs_superseded, (long long)rejected_total(s));
+  for (int i = 0; i < s->nrejects; i++)
+    if (s->reject_count[i])
+      fprintf(f, " (%s %lld)", s->reject_reason[i], (long long)s->reject_count[i]);
+  fprintf(f, "\ncommands: %lld received, %lld rejected (unsigned %lld, bad MAC %lld, replayed %lld)\n",
+          (long long)s->commands_received, (long long)s->commands_rejected, (long long)s->commands_unsigned,
+          (long long)s->commands_bad_mac, (long long)s->commands_replayed);
+  fprintf(f, "clamped %lld setpoints, replaced %lld non-finite; %lld ticks infeasible\n",
+          (long long)s->setpoints_clamped, (long long)s->setpoints_replaced, (long long)s->infeasible_ticks);
+  fprintf(f, "\n%-8s %10s %8s %10s %7s %7s %7s %7s %6s\n", "bus", "tx", "dropped", "rx", "errors", "bus-off",
+          "passive", "unknown", "load");
+  for (int i = 0; i < s->ninterfaces; i++)
+    fprintf(f, "%-8s %10lld %8lld %10lld %7lld %7lld %7lld %7lld %5.1f%%\n", s->ifname[i],
+            (long long)s->tx_frames[i], (long long)s->tx_dropped[i], (long long)s->rx_frames[i],
+            (long long)s->error_frames[i], (long long)s->bus_off[i], (long long)s->error_passive[i],
+            (long long)s->unknown_frames[i], 100.0 * s->bus_load[i]);
+}
+
+static void print_legs_text(FILE *f, const view *v)
+{
+  if (v->forces)
+    fprintf(f, "\nforces:   %s, %s%s%s (residual %.2g, %.1f us)\n",
+            v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED ? "reduced"
+            : v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_QP  ? "exact QP" : "pinv",
+            status_name(v->forces->status), v->forces->reason[0] ? ": " : "", v->forces->reason,
+            v->forces->residual, (double)v->forces->solve_ns * 1e-3);
+  else
+    fprintf(f, "\nforces:   none published yet\n");
+  fprintf(f, "%-4s %8s %8s %8s   %-22s %-22s %-22s\n", "leg", "fx N", "fy N", "fz N", "hip yaw N m",
+          "femur N m", "knee N m");
+  for (int j = 0; j < HF_LEGS; j++) {
+    fprintf(f, "%-4d", j + 1);
+    for (int k = 0; k < 3; k++) {
+      if (v->forces)
+        fprintf(f, " %8.2f", v->forces->forces[j][k]);
+      else
+        fprintf(f, " %8s", "-");
+    }
+    fprintf(f, "  ");
+    for (int i = 0; i < HF_JOINTS; i++) {
+      char cell[32];
+      const double lim = v->tau_max[j][i];
+      if (!v->joints)
+        snprintf(cell, sizeof cell, "-");
+      else if (lim > 0)
+        snprintf(cell, sizeof cell, "%7.2f / %-5.1f %3.0f%%", v->joints->tau[3 * j + i], lim,
+                 100.0 * fabs(v->joints->tau[3 * j + i]) / lim);
+      else
+        snprintf(cell, sizeof cell, "%7.2f", v->joints->tau[3 * j + i]);
+      fprintf(f, " %-22s", cell);
+    }
+    fprintf(f, "\n");
+  }
+}
+
+/* One status (and the forces and torques with it) as a JSON object. */
+static json_t *view_json(const view *v)
+{
+  const hexforce_status_t *s = v->status;
+  json_t *faults = json_array(), *rejects = json_object(), *buses = json_array();
+  for (int i = 0; i < s->nfaults; i++)
+    json_array_append_new(faults, json_string(s->faults[i]));
+  for (int i = 0; i < s->nrejects; i++)
+    json_object_set_new(rejects, s->reject_reason[i], json_integer(s->reject_count[i]));
+  for (int i = 0; i < s->ninterfaces; i++)
+    json_array_append_new(buses, json_pack("{s:s, s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:f}", "name",
+                                           s->ifname[i], "tx_frames", (json_int_t)s->tx_frames[i],
+                                           "tx_dropped", (json_int_t)s->tx_dropped[i], "rx_frames",
+                                           (json_int_t)s->rx_frames[i], "error_frames",
+                                           (json_int_t)s->error_frames[i], "bus_off", (json_int_t)s->bus_off[i],
+                                           "error_passive", (json_int_t)s->error_passive[i], "unknown_frames",
+                                           (json_int_t)s->unknown_frames[i], "bus_load", s->bus_load[i]));
+  json_t *o = json_pack("{s:I, s:s, s:s, s:o, s:b, s:{s:f, s:f, s:f, s:f, s:I, s:I}, s:I, "
+                        "s:{s:I, s:I, s:I, s:o}, s:{s:I, s:I, s:I, s:I, s:I}, s:I, s:I, s:I, s:o}",
+                        "utime", (json_int_t)s->utime, "state", OL_StateName(s->state), "reason", s->reason,
+                        "faults", faults, "dry_run", s->dry_run != 0, "loop", "period_us", s->period_us,
+                        "wake_p50_us", s->wake_p50_us, "wake_p99_us", s->wake_p99_us, "wake_max_us",
+                        s->wake_max_us, "overruns", (json_int_t)s->overruns, "ticks", (json_int_t)s->ticks,
+                        "input_age_us", (json_int_t)s->input_age_us, "inputs", "received",
+                        (json_int_t)s->inputs_received, "used", (json_int_t)s->inputs_used, "superseded",
+                        (json_int_t)s->inputs_superseded, "rejected", rejects, "commands", "received",
+                        (json_int_t)s->commands_received, "rejected", (json_int_t)s->commands_rejected,
+                        "unsigned", (json_int_t)s->commands_unsigned, "bad_mac", (json_int_t)s->commands_bad_mac,
+                        "replayed", (json_int_t)s->commands_replayed, "infeasible_ticks",
+                        (json_int_t)s->infeasible_ticks, "setpoints_clamped", (json_int_t)s->setpoints_clamped,
+                        "setpoints_replaced", (json_int_t)s->setpoints_replaced, "buses", buses);
+  if (v->forces) {
+    json_t *f = json_array();
+    for (int j = 0; j < HF_LEGS; j++)
+      json_array_append_new(f, json_pack("[f, f, f]", v->forces->forces[j][0], v->forces->forces[j][1],
+                                         v->forces->forces[j][2]));
+    json_object_set_new(o, "forces", json_pack("{s:o, s:s, s:s, s:I}", "legs", f, "status",
+                                               status_name(v->forces->status), "reason", v->forces->reason,
+                                               "body_seq", (json_int_t)v->forces->body_seq));
+  } else {
+    json_object_set_new(o, "forces", json_null());
+  }
+  if (v->joints) {
+    json_t *t = json_array(), *lim = json_array();
+    for (int m = 0; m < 18; m++) {
+      json_array_append_new(t, json_real(v->joints->tau[m]));
+      json_array_append_new(lim, v->tau_max[m / 3][m % 3] > 0 ? json_real(v->tau_max[m / 3][m % 3]) : json_null());
+    }
+    json_object_set_new(o, "torques", json_pack("{s:o, s:o}", "tau", t, "tau_max", lim));
+  } else {
+    json_object_set_new(o, "torques", json_null());
+  }
+  return o;
+}
+
+static void usage(FILE *f)
+{
+  fprintf(f, "usage: hexforce-monitor [--lcm-url URL] [--config FILE] [--once [--json]] [--timeout S]\n"
+             "  A live view of a running hexforced: state, faults, loop timing, input, commands,\n"
+             "  buses, and each leg's forces and torques; redrawn at each HEXFORCE_STATUS.\n"
+             "  --once         print one status (and the forces and torques with it) and exit\n"
+             "  --json         with --once: as one JSON object, for scripts\n"
+             "  --config FILE  the robot's configuration: torques shown against its tau_max\n"
+             "  --timeout S    how long to wait for a status (3): exit 1 if none came\n"
+             "  --lcm-url URL  the daemon's LCM (default " HF_DEFAULT_LCM_URL ")\n"
+             "  --version, --help\n");
+}
+
+typedef struct {
+  const char *url, *config;
+  int once, json;
+  double timeout;
+} options;
+
+static int parse(int argc, char **argv, options *o)
+{
+  *o = (options){.url = HF_DEFAULT_LCM_URL, .timeout = 3.0};
+  for (int i = 1; i < argc; i++) {
+    const char *a = argv[i];
+    if (!strcmp(a, "--lcm-url") && i + 1 < argc) o->url = argv[++i];
+    else if (!strcmp(a, "--config") && i + 1 < argc) o->config = argv[++i];
+    else if (!strcmp(a, "--once")) o->once = 1;
+    else if (!strcmp(a, "--json")) o->json = 1;
+    else if (!strcmp(a, "--timeout") && i + 1 < argc) {
+      char *end;
+      o->timeout = strtod(argv[++i], &end);
+      if (end == argv[i] || *end || !(o->timeout > 0 && o->timeout <= 3600)) {
+        fprintf(stderr, "hexforce-monitor: --timeout %s: expected seconds, above 0, to 3600\n", argv[i]);
+        return 2;
+      }
+    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+      usage(stdout);
+      exit(0);
+    } else if (!strcmp(a, "--version")) {
+      printf("hexforce-monitor %s\n", HEXFORCE_VERSION);
+      exit(0);
+    } else {
+      fprintf(stderr, "hexforce-monitor: unknown or incomplete argument '%s'\n", a);
+      usage(stderr);
+      return 2;
+    }
+  }
+  if (o->json && !o->once) {
+    fprintf(stderr, "hexforce-monitor: --json goes with --once\n");
+    return 2;
+  }
+  return 0;
+}
+
+static void print_view(const view *v, int json)
+{
+  if (json) {
+    json_t *o = view_json(v);
+    char *text = json_dumps(o, JSON_COMPACT);
+    printf("%s\n", text ? text : "{}");
+    free(text);
+    json_decref(o);
+    return;
+  }
+  print_status_text(stdout, v->status);
+  print_legs_text(stdout, v);
+}
+
+static int run(lcm_t *lcm, const options *o, view *v)
+{
+  double until = OL_Now() + o->timeout;
+  long drawn = 0;
+  while (!interrupted) {
+    if (OL_HandleUntil(lcm, until) != 0) {
+      fprintf(stderr, "hexforce-monitor: LCM: receive failed\n");
+      return 1;
+    }
+    if (v->statuses == drawn) {
+      if (OL_Now() >= until) {
+        fprintf(stderr, "hexforce-monitor: no status from hexforced on %s within %g s (is it running, on "
+                "this LCM URL?)\n", o->url, o->timeout);
+        return 1;
+      }
+      continue;
+    }
+    drawn = v->statuses;
+    until = OL_Now() + o->timeout;
+    if (o->once) {
+      const double companion = OL_Now() + MON_COMPANION_S;
+      while ((!v->forces || !v->joints) && OL_Now() < companion && !interrupted)
+        if (OL_HandleUntil(lcm, companion) != 0)
+          break;
+      print_view(v, o->json);
+      return 0;
+    }
+    if (isatty(STDOUT_FILENO))
+      printf("\033[H\033[2J");   /* home, clear: one screen a status */
+    print_view(v, 0);
+    fflush(stdout);
+  }
+  return 0;
+}
+
+int main(int argc, char **argv)
+{
+  options o;
+  const int prc = parse(argc, argv, &o);
+  if (prc)
+    return prc;
+  static view v;
+  if (o.config) {
+    hf_robot robot;
+    char err[512];
+    if (RCFG_Load(o.config, &robot, err, sizeof err) != 0) {
+      fprintf(stderr, "hexforce-monitor: %s\n", err);
+      return 2;
+    }
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int i = 0; i < HF_JOINTS; i++)
+        v.tau_max[j][i] = robot.leg[j].tau_max[i];
+  }
+  lcm_t *lcm = lcm_create(o.url);
+  if (!lcm) {
+    fprintf(stderr, "hexforce-monitor: LCM: cannot open '%s'\n", o.url);
+    return 1;
+  }
+  hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &v);
+  hexforce_force_distribution_t_subscribe(lcm, LIO_CH_FORCES, on_forces, &v);
+  hexforce_joint_command_t_subscribe(lcm, LIO_CH_JOINT_COMMAND, on_joints, &v);
+  signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
+  const int rc = run(lcm, &o, &v);
+  lcm_destroy(lcm);
+  if (v.status)
+    hexforce_status_t_destroy(v.status);
+  if (v.forces)
+    hexforce_force_distribution_t_destroy(v.forces);
+  if (v.joints)
+    hexforce_joint_command_t_destroy(v.joints);
+  return rc;
+}

@@ -1,0 +1,21 @@
+/*
+ * operator_lcm.h: what the operator's tools (hexforce-command,
+ * hexforce-monitor) share about listening to a running hexforced.
+ */
+#ifndef HEXFORCE_TOOLS_OPERATOR_LCM_H
+#define HEXFORCE_TOOLS_OPERATOR_LCM_H
+
+#include <lcm/lcm.h>
+
+/* CLOCK_MONOTONIC, in seconds. */
+double OL_Now(void);
+
+/* Handles LCM until `until` (OL_Now's clock) or until one message came.
+ * Returns 0, or -1 if LCM failed. */
+int OL_HandleUntil(lcm_t *lcm, double until);
+
+/* The name of a HEXFORCE_STATUS state: IDLE, RUNNING, SAFE, ESTOP (else
+ * "unknown"). */
+const char *OL_StateName(int state);
+
+#endif
