@@ -92,7 +92,7 @@ endif()
 # in the build tree: the jar beside it; installed: the jar in share/java
 set(HEXFORCE_SPY_JAR ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy @ONLY)
-set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/java/hexforce-lcmtypes.jar)
+set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/hexforce/java/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy-installed @ONLY)
 
 # control/: pure math, no I/O. The QP solver is C++/Eigen behind an extern "C"
@@ -276,6 +276,7 @@ hexforce_man(hexforce-crawl 1 $<TARGET_FILE:hexforce-crawl> "the paper's crawl s
 hexforce_man(hexforce-replay 1 $<TARGET_FILE:hexforce-replay> "play the paper's crawl through hexforced on the bus and judge it")
 hexforce_man(hexforce-command 1 $<TARGET_FILE:hexforce-command> "send hexforced a signed operator command")
 hexforce_man(hexforce-monitor 1 $<TARGET_FILE:hexforce-monitor> "a terminal view of a running hexforced")
+hexforce_man(hexforce-setup 8 ${CMAKE_BINARY_DIR}/hexforce-setup "the service user and command key of an install without package scripts")
 # (the installed wrapper: its --help names the installed jar)
 hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types")
 set(hexforce_yaml_man ${HEXFORCE_MAN_DIR}/hexforced.yaml.5)
@@ -296,6 +297,13 @@ install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_
         RENAME hexforce-spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
 install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
+# hexforce-setup: the user and the key for an install without package
+# scripts (cmake --install); the .deb's postinst runs it too
+set(HEXFORCE_KEY ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/command.key)
+set(HEXFORCE_SYSUSERS ${CMAKE_INSTALL_PREFIX}/lib/sysusers.d/hexforce.conf)
+set(HEXFORCE_COMMAND ${CMAKE_INSTALL_FULL_BINDIR}/hexforce-command)
+configure_file(tools/hexforce-setup.in ${CMAKE_BINARY_DIR}/hexforce-setup @ONLY)
+install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-setup DESTINATION ${CMAKE_INSTALL_SBINDIR})
 # the installed configuration: the AK80-9 robot, with signed commands (the
 # .deb's postinst makes the key)
 file(READ config/paper-hexapod-ak80.yaml HEXFORCED_YAML)
@@ -317,18 +325,53 @@ install(CODE "
 ")
 install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
-install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
+# (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java)
 install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages)
-install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc README.md packaging/copyright
+        DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# the changelog a native package ships (lintian: no-changelog)
+configure_file(packaging/changelog.in ${CMAKE_BINARY_DIR}/packaging/changelog @ONLY)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/packaging/changelog.gz
+  COMMAND ${GZIP} -9nkf ${CMAKE_BINARY_DIR}/packaging/changelog
+  DEPENDS ${CMAKE_BINARY_DIR}/packaging/changelog packaging/changelog.in)
+add_custom_target(hexforce_changelog ALL DEPENDS ${CMAKE_BINARY_DIR}/packaging/changelog.gz)
+install(FILES ${CMAKE_BINARY_DIR}/packaging/changelog.gz DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# The .deb (cpack -G DEB): stripped, its debug symbols in a -dbgsym .ddeb,
+# the libraries' dependencies from dpkg-shlibdeps, the configuration a
+# conffile, maintainer scripts as debhelper's systemd ones would be
+# (packaging/: postinst, prerm, postrm, conffiles).
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME hexforce)
-set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce@localhost>")
+set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce-developers@lists.hexforce.example.org>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "hexapod force distribution and joint-torque daemon (LCM, SocketCAN)")
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "liblcm1, libyaml-0-2, libjansson4, libsystemd0, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_PACKAGE_DESCRIPTION "hexforced shares a hexapod robot's weight and loads between its feet,
+hundreds of times a second, by the reduced method of Mahfoudi et al. (and an
+exact QP where the reduction does not apply), and sends its 18 joint motors
+torque setpoints over SocketCAN (MIT-mode and CiA 402 drives). Body state
+comes in on LCM; forces, joint commands, motor feedback and status go out.
+It runs as a sandboxed systemd service (Type=notify) and starts idle: only
+a signed operator command makes it drive the motors.
+.
+This package holds the daemon, its tools (hexforce-solve, hexforce-crawl,
+hexforce-replay, hexforce-motor, hexforce-command, hexforce-monitor,
+hexforce-spy), the paper robot's models and the message types for Python
+and Java.")
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+# (not CPACK_STRIP_FILES: CPackDeb strips them itself, once it has split the
+# debug symbols into the -dbgsym package)
+set(CPACK_DEBIAN_DEBUGINFO_PACKAGE ON)
+set(CPACK_POST_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/packaging/post-build.cmake)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_SET_DESTDIR ON)   # /etc/hexforce is outside the prefix
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/systemd/postinst)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/packaging/postinst
+    ${CMAKE_CURRENT_SOURCE_DIR}/packaging/prerm ${CMAKE_CURRENT_SOURCE_DIR}/packaging/postrm
+    ${CMAKE_CURRENT_SOURCE_DIR}/packaging/conffiles)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 include(CPack)
 
 enable_testing()

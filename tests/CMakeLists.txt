@@ -85,10 +85,14 @@ add_test(NAME test_daemon
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
-add_test(NAME test_install
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR}
-                 ${PROJECT_SOURCE_DIR})
-set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)
+# (the packaging once, in the plain build: cpack and lintian have nothing to
+# find in a sanitizer build)
+if(NOT HEXFORCE_SANITIZE)
+  add_test(NAME test_install
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)
+endif()
 add_test(NAME test_hexforced_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)

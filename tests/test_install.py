@@ -22,7 +22,7 @@ import tempfile
 
 build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 VERSION = re.search(r"project\(hexforce VERSION (\S+)", open(os.path.join(source, "CMakeLists.txt")).read()).group(1)
-COMMANDS = ["sbin/hexforced", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
+COMMANDS = ["sbin/hexforced", "sbin/hexforce-setup", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
             "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor", "bin/hexforce-spy"]
 passes, failures = [], []
 
@@ -39,14 +39,14 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
     want = ["usr/sbin/hexforced", "usr/bin/hexforce-solve", "usr/bin/hexforce-motor",
             "usr/bin/hexforce-crawl", "usr/bin/hexforce-spy", "usr/bin/hexforce-command", "usr/bin/hexforce-replay", "usr/lib/systemd/system/hexforced.service",
             "usr/lib/sysusers.d/hexforce.conf", "etc/hexforce/hexforced.yaml",
-            "usr/share/java/hexforce-lcmtypes.jar", "usr/lib/python3/dist-packages/hexforce/status_t.py"]
+            "usr/share/hexforce/java/hexforce-lcmtypes.jar", "usr/lib/python3/dist-packages/hexforce/status_t.py"]
     for w in want:
         check(os.path.exists(os.path.join(stage, w)), "installed: /" + w)
     unit = open(os.path.join(stage, "usr/lib/systemd/system/hexforced.service")).read()
     check("ExecStart=/usr/sbin/hexforced --config /etc/hexforce/hexforced.yaml" in unit,
           "the unit starts the installed daemon with the installed configuration")
     spy = open(os.path.join(stage, "usr/bin/hexforce-spy")).read()
-    check("/usr/share/java/hexforce-lcmtypes.jar" in spy and "jchart2d" in spy,
+    check("/usr/share/hexforce/java/hexforce-lcmtypes.jar" in spy and "jchart2d" in spy,
           "installed hexforce-spy uses the installed jar and jchart2d")
     installed = os.path.join(stage, "etc/hexforce/hexforced.yaml")
     text = open(installed).read()
@@ -82,12 +82,48 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
     if debs:
         c = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, debs[0])], capture_output=True, text=True).stdout
         for w in ["./usr/sbin/hexforced", "./usr/lib/systemd/system/hexforced.service",
-                  "./etc/hexforce/hexforced.yaml", "./usr/share/java/hexforce-lcmtypes.jar",
+                  "./etc/hexforce/hexforced.yaml", "./usr/share/hexforce/java/hexforce-lcmtypes.jar",
                   "./usr/share/man/man8/hexforced.8.gz", "./usr/share/man/man5/hexforced.yaml.5.gz",
                   "./usr/share/man/man1/hexforce-command.1.gz"]:
             check(w in c, "the .deb holds " + w)
-        info = subprocess.run(["dpkg-deb", "-I", os.path.join(pkgdir, debs[0])], capture_output=True, text=True).stdout
-        check("liblcm1" in info and "postinst" in info, "the .deb depends on liblcm1 and creates the user (postinst)")
+        deb = os.path.join(pkgdir, debs[0])
+        info = subprocess.run(["dpkg-deb", "-I", deb], capture_output=True, text=True).stdout
+        depends = re.search(r"^ Depends: (.*)$", info, re.M)
+        depends = depends.group(1) if depends else ""
+        check(all(d in depends for d in ("liblcm1", "libc6", "libssl3", "libyaml-0-2", "libsystemd0")),
+              "the .deb's Depends come from dpkg-shlibdeps (libc6, libssl3 for libcrypto, ...): %s" % depends)
+        check(all(m in info for m in ("postinst", "prerm", "postrm")),
+              "the .deb has postinst (user, key), prerm (stop) and postrm (purge)")
+        ctl = os.path.join(pkgdir, "control")
+        subprocess.run(["dpkg-deb", "-e", deb, ctl], check=True)
+        check(open(os.path.join(ctl, "conffiles")).read().split() == ["/etc/hexforce/hexforced.yaml"],
+              "the configuration is a conffile (an upgrade keeps the user's)")
+        root = os.path.join(pkgdir, "root")
+        subprocess.run(["dpkg-deb", "-x", deb, root], check=True)
+        kinds = {c: subprocess.run(["file", "-b", os.path.join(root, "usr", c)], capture_output=True,
+                                   text=True).stdout for c in COMMANDS if not c.endswith(("spy", "setup"))}
+        check(all("ELF" in k and ", stripped" in k for k in kinds.values()),
+              "the .deb's binaries are stripped (%s)" % {c: k[:40] for c, k in kinds.items() if ", stripped" not in k})
+        ddebs = [f for f in os.listdir(pkgdir) if f.endswith(".ddeb")]
+        dbg = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, ddebs[0])], capture_output=True,
+                             text=True).stdout if ddebs else ""
+        ids = re.findall(r"BuildID\[sha1\]=([0-9a-f]+)", " ".join(kinds.values()))
+        check(ddebs and len(ids) == len(kinds) and
+              all("usr/lib/debug/.build-id/%s/%s.debug" % (i[:2], i[2:]) in dbg for i in ids),
+              "a -dbgsym package holds each binary's debug symbols, by build-id (%s)" % ddebs)
+        lint = subprocess.run(["lintian", "--fail-on", "none", deb] + [os.path.join(pkgdir, d) for d in ddebs],
+                              capture_output=True, text=True, timeout=300)
+        tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]
+        check(lint.returncode == 0 and not tags, "lintian: no error or warning on the .deb and the -dbgsym (%s)"
+              % (tags[:6] or lint.stderr.strip()[-120:]))
+        # negative control: the same package without its conffiles
+        bad_dir, bad = os.path.join(pkgdir, "bad"), os.path.join(pkgdir, "bad.deb")
+        subprocess.run(["dpkg-deb", "-R", deb, bad_dir], check=True)
+        os.remove(os.path.join(bad_dir, "DEBIAN", "conffiles"))
+        subprocess.run(["dpkg-deb", "--root-owner-group", "-b", bad_dir, bad], check=True, capture_output=True)
+        lint = subprocess.run(["lintian", "--fail-on", "none", bad], capture_output=True, text=True, timeout=300)
+        check("E: hexforce: file-in-etc-not-marked-as-conffile" in lint.stdout,
+              "negative control: lintian flags the package without its conffiles")
 
 
 
@@ -143,6 +179,22 @@ try:
     r = hidden([os.path.join(pfx, "bin/hexforce-motor"), "budget"])
     check(r.returncode == 0 and "verdict" in r.stdout, "installed hexforce-motor reads its default joint map (%s)"
           % r.stderr.strip()[-160:])
+    # hexforce-setup (the README's step after cmake --install) in a staging root:
+    # the user from the sysusers entry, the key its own, mode 0600; again: both kept
+    sroot = os.path.join(prefix_root, "root")
+    subprocess.run(["cmake", "--install", build, "--prefix", "/usr"], env=dict(os.environ, DESTDIR=sroot),
+                   capture_output=True, check=True)
+    setup = os.path.join(sroot, "usr/sbin/hexforce-setup")
+    r = subprocess.run([setup, "--root", sroot], capture_output=True, text=True, timeout=60)
+    r2 = subprocess.run([setup, "--root", sroot], capture_output=True, text=True, timeout=60)
+    passwd = open(os.path.join(sroot, "etc/passwd")).read() if os.path.exists(os.path.join(sroot, "etc/passwd")) else ""
+    user = [l.split(":") for l in passwd.splitlines() if l.startswith("hexforce:")]
+    skey = os.path.join(sroot, "etc/hexforce/command.key")
+    st = os.stat(skey) if os.path.exists(skey) else None
+    check(r.returncode == 0 and user and st is not None and st.st_mode & 0o777 == 0o600 and
+          st.st_uid == int(user[0][2]) and r2.returncode == 0 and "kept" in r2.stdout,
+          "hexforce-setup --root: user hexforce (%s), its key mode 0600 owned by it; a second run keeps both (%s)"
+          % (user[0][2] if user else "none", (r.stderr + r2.stderr).strip()[-120:]))
     key = os.path.join(prefix_root, "command.key")
     r = hidden([os.path.join(pfx, "bin/hexforce-command"), "--new-key", key])
     conf = os.path.join(prefix_root, "hexforced.yaml")

@@ -32,6 +32,9 @@ passes, failures = [], []
 CMD = os.path.join(build, "hexforce-command")
 MON = os.path.join(build, "hexforce-monitor")
 WAIT = "%g" % max(3.0, timing.WAIT_S)
+# where nothing is to come (no daemon; an enable it cannot obey), a second
+# is as good as any wait: the tools must give up and say so
+SHORT = "1"
 
 
 def check(cond, what):
@@ -39,14 +42,14 @@ def check(cond, what):
     (passes if cond else failures).append(what)
 
 
-def monitor(*args):
-    r = subprocess.run([MON, "--lcm-url", lcm_netns.URL, "--timeout", WAIT, "--once"] + list(args),
+def monitor(*args, wait=WAIT):
+    r = subprocess.run([MON, "--lcm-url", lcm_netns.URL, "--timeout", wait, "--once"] + list(args),
                        capture_output=True, text=True, timeout=60)
     return r.returncode, r.stdout, r.stderr.strip()
 
 
-def command(*args, key=None):
-    a = [CMD, "--lcm-url", lcm_netns.URL, "--wait", WAIT] + (["--key", key] if key else []) + list(args)
+def command(*args, key=None, wait=WAIT):
+    a = [CMD, "--lcm-url", lcm_netns.URL, "--wait", wait] + (["--key", key] if key else []) + list(args)
     t = time.time()
     r = subprocess.run(a, capture_output=True, text=True, timeout=60)
     return r.returncode, (r.stdout + r.stderr).strip(), time.time() - t
@@ -61,12 +64,12 @@ with tempfile.TemporaryDirectory() as tmp:
                          "\ndaemon:\n  sched_priority: 0\n  lock_memory: false\n  command_key: %s\n"
                          "  lcm_url: \"%s\"\n" % (key, lcm_netns.URL))
 
-    rc, out, _ = command("estop")
+    rc, out, _ = command("estop", wait=SHORT)
     check(rc == 1 and "not confirmed: no status from hexforced" in out,
           "no daemon: estop sent, not confirmed, exit 1 (%s)" % out.splitlines()[-1:])
-    rc, out, _ = command("disable")
+    rc, out, _ = command("disable", wait=SHORT)
     check(rc == 1 and "no status" in out, "no daemon: disable not confirmed, exit 1")
-    rc, out, err = monitor()
+    rc, out, err = monitor(wait=SHORT)
     check(rc == 1 and "no status from hexforced" in err, "no daemon: hexforce-monitor --once exits 1, saying so")
 
     log = open(os.path.join(tmp, "hexforced.log"), "w")
@@ -101,7 +104,7 @@ with tempfile.TemporaryDirectory() as tmp:
         check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
               "a signed clear-fault: confirmed, out of ESTOP (%s)" % out)
         # negative control: an enable the daemon cannot obey (no body state)
-        rc, out, took = command("enable", key=key)
+        rc, out, took = command("enable", key=key, wait=SHORT)
         check(rc == 1 and "enable sent, not confirmed within" in out and "hexforced is" in out,
               "negative control: enable without input: not confirmed, the state named, exit 1 after "
               "--wait (%.1f s: %s)" % (took, out.splitlines()[-1:]))
