@@ -297,6 +297,13 @@ install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_
         RENAME hexforce-spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
 install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
+# bash completion: one script, under each command's name (bash-completion
+# loads completions/NAME when NAME is first completed)
+foreach(cmd hexforced hexforce-setup hexforce-solve hexforce-motor hexforce-crawl hexforce-replay
+        hexforce-command hexforce-monitor hexforce-spy)
+  install(FILES packaging/bash-completion DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+          RENAME ${cmd})
+endforeach()
 # hexforce-setup: the user and the key for an install without package
 # scripts (cmake --install); the .deb's postinst runs it too
 set(HEXFORCE_KEY ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/command.key)

@@ -203,6 +203,22 @@ try:
     r2 = hidden([os.path.join(pfx, "sbin/hexforced"), "--check-config", "--config", conf])
     check(r.returncode == 0 and r2.returncode == 0, "installed hexforced passes --check-config on the installed "
           "configuration with a new key (%s)" % (r.stderr + r2.stderr).strip()[-160:])
+    # bash completion: options from each command's --help, a file after an
+    # option its --help says takes one, hexforce-command's verbs
+    comp = os.path.join(pfx, "share/bash-completion/completions")
+    script = ('source /usr/share/bash-completion/bash_completion; source "%s/hexforce-solve"; '
+              'complete_words() { COMP_WORDS=("$@"); COMP_CWORD=$(($# - 1)); COMP_LINE="$*"; COMP_POINT=${#COMP_LINE}; '
+              '_hexforce "$1" "${COMP_WORDS[-1]}" "${COMP_WORDS[-2]}"; echo "${COMPREPLY[*]}"; }; '
+              'cd "%s"; complete_words hexforce-solve --ro; complete_words hexforce-command e; '
+              'complete_words hexforce-solve --robot share/hexforce/config/paper-hexapod-a; '
+              'complete_words hexforce-monitor --j' % (comp, pfx))
+    r = subprocess.run(["bash", "-c", script], capture_output=True, text=True, timeout=60,
+                       env=dict(os.environ, PATH=os.path.join(pfx, "bin") + ":" + os.environ["PATH"]))
+    got = r.stdout.splitlines()
+    want = ["--robot", "enable estop", "share/hexforce/config/paper-hexapod-ak80.yaml", "--json"]
+    check(all(os.path.exists(os.path.join(comp, os.path.basename(c))) for c in COMMANDS) and got == want,
+          "bash completion for every command: options from --help, files after --robot, the verbs (%s%s)"
+          % (got, r.stderr.strip()[-120:]))
     # a man page for every command and for the configuration file, installed
     # and rendered (help2man over --help; scdoc)
     pages = [(os.path.basename(c), "8" if c.startswith("sbin/") else "1") for c in COMMANDS]
