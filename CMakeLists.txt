@@ -242,6 +242,10 @@ add_custom_target(bench
           --dump ${CMAKE_BINARY_DIR}/bench-problems
   DEPENDS hexforce-bench hexforce-bench-can hexforce-bench-loop USES_TERMINAL)
 
+# Every install() below is the runtime package's (hexforce) unless it says
+# COMPONENT dev (hexforce-dev: what a planner builds against).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME runtime)
+
 # Man pages, one source each: help2man over every command's --help and
 # --version (with docs/man/NAME.h2m where the command has more to say, and
 # docs/man/common.h2m), scdoc for the configuration file; gzip -9n, as
@@ -262,6 +266,7 @@ function(hexforce_man name section program summary)
   add_custom_command(OUTPUT ${page}.gz
     COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
     COMMAND ${CMAKE_COMMAND} -E env HEXFORCE_CONFIG_DIR=${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config
+            ASAN_OPTIONS=detect_leaks=0
             ${HELP2MAN} --no-info --no-discard-stderr --section=${section} --name=${summary}
             ${includes} --output=${page} ${program}
     COMMAND ${GZIP} -9nf ${page}
@@ -345,6 +350,45 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/packaging/changelog.gz
 add_custom_target(hexforce_changelog ALL DEPENDS ${CMAKE_BINARY_DIR}/packaging/changelog.gz)
 install(FILES ${CMAKE_BINARY_DIR}/packaging/changelog.gz DESTINATION ${CMAKE_INSTALL_DOCDIR})
 
+# The -dev side, for planners: libhexforce.a (the solver, the configuration
+# loader, the drivers' joint map and the LCM types' C code in one archive),
+# the headers under include/hexforce, the .lcm files, a relocatable
+# pkg-config file and CMake package (find_package(hexforce)).
+set(HEXFORCE_DEV_ARCHIVES hexforce_config hexforce_drivers hexforce_control hexforce_lcmtypes)
+set(hexforce_archive_files)
+foreach(a ${HEXFORCE_DEV_ARCHIVES})
+  list(APPEND hexforce_archive_files $<TARGET_FILE:${a}>)
+endforeach()
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/libhexforce.a
+  COMMAND ${CMAKE_COMMAND} -E rm -f ${CMAKE_BINARY_DIR}/libhexforce.a
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/merge-archives ${CMAKE_BINARY_DIR}/libhexforce.a
+          ${hexforce_archive_files}
+  DEPENDS ${HEXFORCE_DEV_ARCHIVES} packaging/merge-archives VERBATIM)
+add_custom_target(libhexforce ALL DEPENDS ${CMAKE_BINARY_DIR}/libhexforce.a)
+install(FILES ${CMAKE_BINARY_DIR}/libhexforce.a DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+foreach(dir control config drivers)
+  file(GLOB hexforce_headers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.h)
+  install(FILES ${hexforce_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce/${dir} COMPONENT dev)
+endforeach()
+install(DIRECTORY ${LCM_OUT}/c/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce COMPONENT dev
+        FILES_MATCHING PATTERN "*.h")
+install(FILES ${HEXFORCE_LCM_TYPES} DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/lcmtypes COMPONENT dev)
+file(RELATIVE_PATH HEXFORCE_PC_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
+file(RELATIVE_PATH HEXFORCE_CMAKE_TO_PREFIX ${CMAKE_INSTALL_FULL_LIBDIR}/cmake/hexforce ${CMAKE_INSTALL_PREFIX})
+configure_file(packaging/hexforce.pc.in ${CMAKE_BINARY_DIR}/packaging/hexforce.pc @ONLY)
+configure_file(packaging/hexforceConfig.cmake.in ${CMAKE_BINARY_DIR}/packaging/hexforceConfig.cmake @ONLY)
+include(CMakePackageConfigHelpers)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/packaging/hexforceConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/packaging/hexforce.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig
+        COMPONENT dev)
+install(FILES ${CMAKE_BINARY_DIR}/packaging/hexforceConfig.cmake
+              ${CMAKE_BINARY_DIR}/packaging/hexforceConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hexforce COMPONENT dev)
+# (its own copyright and changelog, as every package has)
+install(FILES packaging/copyright ${CMAKE_BINARY_DIR}/packaging/changelog.gz
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hexforce-dev COMPONENT dev)
+
 # The .deb (cpack -G DEB): stripped, its debug symbols in a -dbgsym .ddeb,
 # the libraries' dependencies from dpkg-shlibdeps, the configuration a
 # conffile, maintainer scripts as debhelper's systemd ones would be
@@ -352,8 +396,12 @@ install(FILES ${CMAKE_BINARY_DIR}/packaging/changelog.gz DESTINATION ${CMAKE_INS
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME hexforce)
 set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce-developers@lists.hexforce.example.org>")
-set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "hexapod force distribution and joint-torque daemon (LCM, SocketCAN)")
-set(CPACK_PACKAGE_DESCRIPTION "hexforced shares a hexapod robot's weight and loads between its feet,
+set(CPACK_DEB_COMPONENT_INSTALL ON)
+set(CPACK_COMPONENTS_ALL runtime dev)
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME hexforce)
+set(CPACK_DEBIAN_DEV_PACKAGE_NAME hexforce-dev)
+set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "hexapod force distribution and joint-torque daemon (LCM, SocketCAN)
+hexforced shares a hexapod robot's weight and loads between its feet,
 hundreds of times a second, by the reduced method of Mahfoudi et al. (and an
 exact QP where the reduction does not apply), and sends its 18 joint motors
 torque setpoints over SocketCAN (MIT-mode and CiA 402 drives). Body state
@@ -363,19 +411,27 @@ a signed operator command makes it drive the motors.
 .
 This package holds the daemon, its tools (hexforce-solve, hexforce-crawl,
 hexforce-replay, hexforce-motor, hexforce-command, hexforce-monitor,
-hexforce-spy), the paper robot's models and the message types for Python
-and Java.")
+hexforce-spy, hexforce-setup), the paper robot's models and the message
+types for Python and Java.")
+set(CPACK_DEBIAN_DEV_DESCRIPTION "hexapod force distribution: the library and headers for planners
+libhexforce.a (the solver: the paper's reduced method and an exact QP, the
+robot configuration loader, the joint map, and the LCM types' C code), its
+headers under /usr/include/hexforce, the .lcm files of hexforced's messages
+for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
+package (find_package(hexforce): hexforce::hexforce).")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
-set(CPACK_DEBIAN_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION}), liblcm-dev, libyaml-dev")
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 # (not CPACK_STRIP_FILES: CPackDeb strips them itself, once it has split the
 # debug symbols into the -dbgsym package)
-set(CPACK_DEBIAN_DEBUGINFO_PACKAGE ON)
+set(CPACK_DEBIAN_RUNTIME_DEBUGINFO_PACKAGE ON)
 set(CPACK_POST_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/packaging/post-build.cmake)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_SET_DESTDIR ON)   # /etc/hexforce is outside the prefix
-set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/packaging/postinst
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_CONTROL_EXTRA ${CMAKE_CURRENT_SOURCE_DIR}/packaging/postinst
     ${CMAKE_CURRENT_SOURCE_DIR}/packaging/prerm ${CMAKE_CURRENT_SOURCE_DIR}/packaging/postrm
     ${CMAKE_CURRENT_SOURCE_DIR}/packaging/conffiles)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)

@@ -77,16 +77,27 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
 with tempfile.TemporaryDirectory(dir=build) as pkgdir:
     r = subprocess.run(["cpack", "-G", "DEB", "-B", pkgdir, "--config",
                         os.path.join(build, "CPackConfig.cmake")], capture_output=True, text=True)
-    debs = [f for f in os.listdir(pkgdir) if f.endswith(".deb")]
-    check(r.returncode == 0 and len(debs) == 1, "cpack builds one .deb (%s)" % (debs or r.stderr[-300:]))
-    if debs:
-        c = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, debs[0])], capture_output=True, text=True).stdout
+    debs = sorted(f for f in os.listdir(pkgdir) if f.endswith(".deb"))
+    check(r.returncode == 0 and len(debs) == 2 and debs[0].startswith("hexforce-dev_") and
+          debs[1].startswith("hexforce_"), "cpack builds hexforce and hexforce-dev (%s)" % (debs or r.stderr[-300:]))
+    if len(debs) == 2:
+        dev = os.path.join(pkgdir, debs[0])
+        c = subprocess.run(["dpkg-deb", "-c", dev], capture_output=True, text=True).stdout
+        for w in ["./usr/include/hexforce/control/fdist.h", "./usr/include/hexforce/hexforce_body_state_t.h",
+                  "./usr/share/hexforce/lcmtypes/body_state_t.lcm", "/libhexforce.a", "/pkgconfig/hexforce.pc",
+                  "/cmake/hexforce/hexforceConfig.cmake"]:
+            check(w in c, "hexforce-dev holds " + w)
+        info = subprocess.run(["dpkg-deb", "-I", dev], capture_output=True, text=True).stdout
+        check("Depends: hexforce (= %s), liblcm-dev, libyaml-dev" % VERSION in info,
+              "hexforce-dev depends on hexforce of its version, liblcm-dev and libyaml-dev")
+        c = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, debs[1])], capture_output=True, text=True).stdout
+        check("/usr/include/" not in c and "libhexforce.a" not in c, "hexforce holds nothing of the -dev side")
         for w in ["./usr/sbin/hexforced", "./usr/lib/systemd/system/hexforced.service",
                   "./etc/hexforce/hexforced.yaml", "./usr/share/hexforce/java/hexforce-lcmtypes.jar",
                   "./usr/share/man/man8/hexforced.8.gz", "./usr/share/man/man5/hexforced.yaml.5.gz",
                   "./usr/share/man/man1/hexforce-command.1.gz"]:
             check(w in c, "the .deb holds " + w)
-        deb = os.path.join(pkgdir, debs[0])
+        deb = os.path.join(pkgdir, debs[1])
         info = subprocess.run(["dpkg-deb", "-I", deb], capture_output=True, text=True).stdout
         depends = re.search(r"^ Depends: (.*)$", info, re.M)
         depends = depends.group(1) if depends else ""
@@ -111,11 +122,11 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
         check(ddebs and len(ids) == len(kinds) and
               all("usr/lib/debug/.build-id/%s/%s.debug" % (i[:2], i[2:]) in dbg for i in ids),
               "a -dbgsym package holds each binary's debug symbols, by build-id (%s)" % ddebs)
-        lint = subprocess.run(["lintian", "--fail-on", "none", deb] + [os.path.join(pkgdir, d) for d in ddebs],
+        lint = subprocess.run(["lintian", "--fail-on", "none", deb, dev] + [os.path.join(pkgdir, d) for d in ddebs],
                               capture_output=True, text=True, timeout=300)
         tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]
-        check(lint.returncode == 0 and not tags, "lintian: no error or warning on the .deb and the -dbgsym (%s)"
-              % (tags[:6] or lint.stderr.strip()[-120:]))
+        check(lint.returncode == 0 and not tags, "lintian: no error or warning on hexforce, hexforce-dev and "
+              "hexforce-dbgsym (%s)" % (tags[:6] or lint.stderr.strip()[-120:]))
         # negative control: the same package without its conffiles
         bad_dir, bad = os.path.join(pkgdir, "bad"), os.path.join(pkgdir, "bad.deb")
         subprocess.run(["dpkg-deb", "-R", deb, bad_dir], check=True)
@@ -203,6 +214,29 @@ try:
     r2 = hidden([os.path.join(pfx, "sbin/hexforced"), "--check-config", "--config", conf])
     check(r.returncode == 0 and r2.returncode == 0, "installed hexforced passes --check-config on the installed "
           "configuration with a new key (%s)" % (r.stderr + r2.stderr).strip()[-160:])
+    # a planner built against the installed -dev side alone (the trees
+    # hidden): with pkg-config, and with find_package(hexforce); it solves
+    # the tripod through libhexforce and publishes a body_state_t
+    planner_src = os.path.join(prefix_root, "planner")
+    shutil.copytree(os.path.join(source, "tests/data/planner"), planner_src)
+    libdir = [d for d, _, files in os.walk(pfx) if "hexforce.pc" in files]
+    pc = libdir[0] if libdir else os.path.join(pfx, "lib/pkgconfig")
+    robot = os.path.join(pfx, "share/hexforce/config/paper-hexapod-ak80.yaml")
+    env = dict(os.environ, PKG_CONFIG_PATH=pc)
+    exe = os.path.join(planner_src, "planner-pc")
+    r = hidden(["sh", "-c", 'cc -std=c11 -o "$1" "$2" $(pkg-config --cflags --libs --static hexforce) && "$1" "$3"',
+                "sh", exe, os.path.join(planner_src, "planner.c"), robot], env=env)
+    check(r.returncode == 0 and r.stdout.startswith("planner: ok, ok"),
+          "a planner built with pkg-config against the installed -dev side solves and publishes (%s)"
+          % (r.stdout.strip() or r.stderr.strip()[-300:]))
+    pb = os.path.join(planner_src, "build")
+    r = hidden(["sh", "-c", 'cmake -S "$1" -B "$2" -DCMAKE_PREFIX_PATH="$3" >/dev/null && '
+                'cmake --build "$2" >/dev/null && "$2/planner" "$4"', "sh", planner_src, pb, pfx, robot])
+    check(r.returncode == 0 and r.stdout.startswith("planner: ok, ok"),
+          "a planner built with find_package(hexforce) solves and publishes (%s)"
+          % (r.stdout.strip() or r.stderr.strip()[-300:]))
+    check(os.path.exists(os.path.join(pfx, "share/hexforce/lcmtypes/body_state_t.lcm")),
+          "the .lcm files are installed (share/hexforce/lcmtypes) for planners in other languages")
     # bash completion: options from each command's --help, a file after an
     # option its --help says takes one, hexforce-command's verbs
     comp = os.path.join(pfx, "share/bash-completion/completions")

@@ -145,26 +145,26 @@ static int confirmed(int cmd, const status_seen *s, const status_seen *base)
   }
 }
 
-/* Sends the command and waits up to wait_s for the daemon to confirm it.
- * Returns the exit status. */
-static int send_and_confirm(lcm_t *lcm, const char *url, int cmd, const char *verb, const char *reason,
-                            const cau_key *key, double wait_s)
+/* Sends the command and waits up to wait_s for the daemon to confirm it,
+ * by *seen (what on_status keeps of the daemon's status, as LCM is handled
+ * here). Returns the exit status. */
+static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url, int cmd,
+                            const char *verb, const char *reason, const cau_key *key, double wait_s)
 {
-  status_seen seen = {0}, base = {0};
-  hexforce_status_t_subscription_t *sub = hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &seen);
+  status_seen base = {0};
   const double t0 = OL_Now(), until = t0 + wait_s;
   const int repeat = cmd == HEXFORCE_COMMAND_T_ESTOP || cmd == HEXFORCE_COMMAND_T_DISABLE;
   /* the counters before it (a refusal shows as a count going up), except
    * for an ESTOP, which goes out first and at once */
-  while (wait_s > 0 && !repeat && !seen.have && OL_Now() < until)
+  while (wait_s > 0 && !repeat && !seen->have && OL_Now() < until)
     if (OL_HandleUntil(lcm, until) != 0)
       break;
-  if (wait_s > 0 && !repeat && !seen.have) {
+  if (wait_s > 0 && !repeat && !seen->have) {
     fprintf(stderr, "hexforce-command: %s not sent: no status from hexforced on %s within %g s (is it "
             "running, on this LCM URL?)\n", verb, url, wait_s);
     return 1;
   }
-  base = seen;
+  base = *seen;
   if (send_command(lcm, cmd, reason, key) != 0)
     return 1;
   if (wait_s <= 0) {
@@ -177,16 +177,16 @@ static int send_and_confirm(lcm_t *lcm, const char *url, int cmd, const char *ve
       fprintf(stderr, "hexforce-command: LCM: receive failed\n");
       return 1;
     }
-    if (confirmed(cmd, &seen, &base)) {
-      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen.state),
+    if (confirmed(cmd, seen, &base)) {
+      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen->state),
              OL_Now() - t0);
       return 0;
     }
-    if (base.have && seen.rejected > base.rejected) {
+    if (base.have && seen->rejected > base.rejected) {
       fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb,
-              seen.unsigned_ > base.unsigned_ ? "unsigned (it needs --key with its daemon.command_key)"
-              : seen.bad_mac > base.bad_mac   ? "a bad MAC (not its daemon.command_key)"
-              : seen.replayed > base.replayed ? "a replayed counter (a clock behind the last command's)"
+              seen->unsigned_ > base.unsigned_ ? "unsigned (it needs --key with its daemon.command_key)"
+              : seen->bad_mac > base.bad_mac   ? "a bad MAC (not its daemon.command_key)"
+              : seen->replayed > base.replayed ? "a replayed counter (a clock behind the last command's)"
                                               : "malformed or unknown");
       return 1;
     }
@@ -196,13 +196,12 @@ static int send_and_confirm(lcm_t *lcm, const char *url, int cmd, const char *ve
       next_send = OL_Now() + 0.2;
     }
   }
-  if (!seen.have)
+  if (!seen->have)
     fprintf(stderr, "hexforce-command: %s sent, not confirmed: no status from hexforced on %s within %g s\n",
             verb, url, wait_s);
   else
     fprintf(stderr, "hexforce-command: %s sent, not confirmed within %g s: hexforced is %s (%s)\n", verb,
-            wait_s, OL_StateName(seen.state), seen.reason);
-  hexforce_status_t_unsubscribe(lcm, sub);
+            wait_s, OL_StateName(seen->state), seen->reason);
   return 1;
 }
 
@@ -262,7 +261,10 @@ int main(int argc, char **argv)
     fprintf(stderr, "hexforce-command: LCM: cannot open '%s'\n", url);
     return 1;
   }
-  const int rc = send_and_confirm(lcm, url, cmd, verb, reason, key_path ? &key : NULL, wait_s);
+  status_seen seen = {0};
+  hexforce_status_t_subscription_t *sub = hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &seen);
+  const int rc = send_and_confirm(lcm, &seen, url, cmd, verb, reason, key_path ? &key : NULL, wait_s);
+  hexforce_status_t_unsubscribe(lcm, sub);
   lcm_destroy(lcm);
   return rc;
 }

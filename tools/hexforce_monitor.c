@@ -344,12 +344,17 @@ int main(int argc, char **argv)
     fprintf(stderr, "hexforce-monitor: LCM: cannot open '%s'\n", o.url);
     return 1;
   }
-  hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &v);
-  hexforce_force_distribution_t_subscribe(lcm, LIO_CH_FORCES, on_forces, &v);
-  hexforce_joint_command_t_subscribe(lcm, LIO_CH_JOINT_COMMAND, on_joints, &v);
+  hexforce_status_t_subscription_t *s1 = hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &v);
+  hexforce_force_distribution_t_subscription_t *s2 =
+    hexforce_force_distribution_t_subscribe(lcm, LIO_CH_FORCES, on_forces, &v);
+  hexforce_joint_command_t_subscription_t *s3 =
+    hexforce_joint_command_t_subscribe(lcm, LIO_CH_JOINT_COMMAND, on_joints, &v);
   signal(SIGINT, on_signal);
   signal(SIGTERM, on_signal);
   const int rc = run(lcm, &o, &v);
+  hexforce_status_t_unsubscribe(lcm, s1);
+  hexforce_force_distribution_t_unsubscribe(lcm, s2);
+  hexforce_joint_command_t_unsubscribe(lcm, s3);
   lcm_destroy(lcm);
   if (v.status)
     hexforce_status_t_destroy(v.status);
