@@ -89,7 +89,7 @@ find_file(JCHART2D_JAR jchart2d.jar PATHS /usr/share/java)
 if(NOT JCHART2D_JAR)
   set(JCHART2D_JAR /usr/share/java/jchart2d.jar)
 endif()
-# in the build tree: the jar beside it; installed: the jar in share/java
+# in the build tree: the jar beside it; installed: the jar in share/hexforce/java
 set(HEXFORCE_SPY_JAR ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy @ONLY)
 set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/hexforce/java/hexforce-lcmtypes.jar)
