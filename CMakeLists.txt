@@ -223,7 +223,13 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/mit_dbc.py
           --out ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc --ids 1-18 --master 0
   DEPENDS tools/mit_dbc.py)
-add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc)
+# ... and of the CiA 402 frames (NMT, SYNC, the PDOs as the bring-up maps
+# them, SDO, heartbeat) for nodes 1-3, the built-in configurations' ids.
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/cia402_dbc.py
+          --out ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc --nodes 1-3
+  DEPENDS tools/cia402_dbc.py)
+add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc)
 
 # bench/: a target, not a test. `cmake --build build --target bench` runs it.
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
@@ -340,7 +346,8 @@ install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
 # (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java)
 install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages)
-install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc README.md packaging/copyright
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc README.md
+              packaging/copyright
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 # the changelog a native package ships (lintian: no-changelog)
 configure_file(packaging/changelog.in ${CMAKE_BINARY_DIR}/packaging/changelog @ONLY)

@@ -574,17 +574,6 @@ static void maintain(player *p, double now)
   }
 }
 
-/* A torque-only drive's command carries no angle: the verifier takes it
- * from the drive's reports, so the emulator's answers on such a bus go into
- * the record (the recorder does not hear its own socket). */
-static int answers_recorded(const jm_map *map, int bus)
-{
-  for (int m = 0; m < JM_MOTORS; m++)
-    if (map->motors[m].bus == bus)
-      return map->motors[m].driver->torque_only;
-  return 0;
-}
-
 /* What bus b has for us: recorded, and answered as the drives would. */
 static void serve_bus(player *p, int b)
 {
@@ -600,11 +589,14 @@ static void serve_bus(player *p, int b)
     if (p->o->emulate)
       nout += DEMU_Receive(&p->drives, b, &in[f], &out[nout], CANT_MAX_BATCH - nout);
   }
+  /* the drives' answers go into the record too (the recorder does not hear
+   * its own socket): a recording is the whole bus, and a torque-only
+   * drive's command carries no angle, which the verifier takes from the
+   * drive's reports */
   if (nout > 0 && CANT_Send(bus, out, nout) > 0) {
     p->replies += nout;
-    if (answers_recorded(p->map, b))
-      for (int f = 0; f < nout; f++)
-        record_frame(p->rec, name, &out[f], realtime_ns());
+    for (int f = 0; f < nout; f++)
+      record_frame(p->rec, name, &out[f], realtime_ns());
   }
 }
 

@@ -67,7 +67,8 @@ add_test(NAME test_motor_cli
 add_test(NAME test_dbc
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_dbc.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config
-                 ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR})
+                 ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}
+                 ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc ${PROJECT_SOURCE_DIR})
 add_test(NAME test_lcm_languages
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_languages.py
                  $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR})

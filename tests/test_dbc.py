@@ -1,13 +1,23 @@
 #!/usr/bin/env python3
-"""The generated DBC decodes, with cantools (from PyPI, in a venv under the
-build directory), the very frames hexforce-motor encodes, to within one
-quantisation step; and a reply laid out as the drivers decode it."""
+"""The generated DBCs decode, with cantools (from PyPI, in a venv under the
+build directory): the very frames hexforce-motor encodes, to within one
+quantisation step; a reply laid out as the drivers decode it; every frame
+of a whole recording of the paper's crawl through hexforced (MIT: each a
+command or one of the protocol's special frames, enter/exit motor mode and
+zero, which share the commands' ids and are told by their bytes); every
+frame of a CiA 402 crawl's (NMT, SDO, SYNC, RPDO1: the bring-up's SDO
+writes decode to the driver's list); and the drives' CiA 402 replies
+(TPDO1, TPDO2, an SDO answer, a heartbeat) laid out as the driver reads
+them.
+
+Usage: test_dbc.py HEXFORCE_MOTOR CONFIG_DIR MIT_DBC BUILD_DIR CIA402_DBC SOURCE_DIR"""
+import tempfile
 import os
 import subprocess
 import sys
 import venv
 
-motor, config, dbc, build = sys.argv[1:5]
+motor, config, dbc, build, cia_dbc, source = sys.argv[1:7]
 passes, failures = [], []
 
 
@@ -60,5 +70,48 @@ rep = rows[-1].split() if rows else []
 check(len(rep) == 5 and rep[1] == "2" and abs(float(rep[2]) - (0x8000 * 25 / 65535 - 12.5)) < 1e-9
       and abs(float(rep[3]) - (0x800 * 100 / 4095 - 50)) < 1e-9 and abs(float(rep[4]) - (0x800 * 36 / 4095 - 18)) < 1e-9,
       "a reply decodes field by field as drivers/driver_mit.c does (%s)" % rows[-1:])
+
+# whole recordings: the paper's crawl through hexforced offline (MIT), and
+# the same on CiA 402 drives (dry run: the daemon's side of the bring-up)
+with tempfile.TemporaryDirectory() as d:
+    scenario = os.path.join(source, "sim_replay", "scenarios", "paper-crawl.yaml")
+    for robot, kind, want_db in (("paper-hexapod-ak80.yaml", "mit", dbc), ("paper-hexapod-cia402.yaml", "cia402", cia_dbc)):
+        cfg = os.path.join(d, kind + ".yaml")
+        open(cfg, "w").write(open(os.path.join(config, robot)).read() + "\ndaemon:\n  auto_enable: true\n")
+        log, bus = os.path.join(d, kind + ".lcmlog"), os.path.join(d, kind + ".candump")
+        subprocess.run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+                        "--write-log", log, "--cycles", "0.5", "--rate", "500"], check=True, capture_output=True)
+        subprocess.run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + bus, "--input-log", log],
+                       check=True, capture_output=True)
+        frames = sum(1 for _ in open(bus))
+        out = subprocess.run([py, os.path.join(source, "tests", "dbc_decode.py"), want_db, bus],
+                             capture_output=True, text=True)
+        got = dict(w.split("=", 1) for w in out.stdout.split() if "=" in w)
+        check(out.returncode == 0 and got.get("bad") == "0" and
+              sum(int(v) for k, v in got.items() if k not in ("bad", "first_sdo")) == frames,
+              "%s: every one of the %d frames of a crawl's recording decodes (%s)"
+              % (kind, frames, (out.stdout + out.stderr).strip()[-300:]))
+        if kind == "mit":
+            check(int(got.get("MIT_CMD", 0)) > 0 and got.get("MIT_SPECIAL") == "18",
+                  "mit: commands, and the 18 enables as the protocol's special frames, told apart")
+        else:
+            check(all(int(got.get(n, 0)) > 0 for n in ("NMT", "SDO_RX", "SYNC", "RPDO1")) and
+                  got.get("first_sdo") == "6060.0=10",
+                  "cia402: NMT, SDO, SYNC and RPDO1 frames, the first SDO write 0x6060 = 10 (torque mode)")
+
+replies = r'''
+import sys, cantools
+db = cantools.database.load_file(sys.argv[1])
+t1 = db.decode_message(0x181, bytes([0x27, 0x00, 0x18, 0xFC, 0xFF, 0xFF]))
+t2 = db.decode_message(0x282, bytes([0x10, 0x27, 0, 0, 0x9C, 0xFF]))
+sdo = db.decode_message(0x583, bytes([0x60, 0x60, 0x60, 0, 0, 0, 0, 0]), decode_choices=False)
+hb = db.decode_message(0x701, bytes([5]))
+print(t1["statusword"], t1["position"], t2["velocity"], t2["torque"], sdo["command"], hex(sdo["index"]), hb["state"])
+'''
+out = subprocess.run([py, "-c", replies, cia_dbc], capture_output=True, text=True)
+check(out.stdout.split() == ["39", "-1000", "10000", "-100", "96", "0x6060", "operational"],
+      "cia402 replies: TPDO1 statusword 0x0027 and position -1000, TPDO2 velocity and torque -100, "
+      "an SDO answer 0x60 for 0x6060, a heartbeat operational (%s)" % (out.stdout + out.stderr).strip()[-200:])
+
 print("%d passed, %d failed" % (len(passes), len(failures)))
 sys.exit(1 if failures else 0)

@@ -145,6 +145,21 @@ def is_damping(data, kd=1.0):
     return kp == 0 and abs(kdu * 5.0 / 4095 - kd) < 0.002 and t in (2047, 2048)
 
 
+
+
+def whole_bus_decodes(bus, dbc, kinds, what):
+    """Every frame of the recording (the daemon's and the drives' answers)
+    decodes with the project's DBC (cantools, the venv test_dbc made), and
+    each kind named is there."""
+    py = os.path.join(build, "dbc-venv", "bin", "python")
+    r = subprocess.run([py, os.path.join(src, "tests", "dbc_decode.py"), os.path.join(build, dbc), bus],
+                       capture_output=True, text=True, timeout=300)
+    got = dict(kv.split("=", 1) for kv in r.stdout.split() if re.match(r"^[A-Za-z_]+=\d+$", kv))
+    check(r.returncode == 0 and got.get("bad") == "0" and all(int(got.get(k, "0")) > 0 for k in kinds),
+          "%s: every frame of the recording decodes with %s, the drives' replies among them (%s)"
+          % (what, dbc, (r.stdout + r.stderr).strip()[-240:]))
+
+
 def cia402_judged_enough(out):
     """The 95 % rules of a cia402 verify's output, as (ok, text) pairs:
     torques judged on 95 % of the ticks from the enable to the crawl's end,
@@ -234,6 +249,7 @@ def main():
                   % (re.search(r"checks\s+(.*)", out).group(1) if "checks" in out else "?",
                      golden(out, "max_force_err"), failed_lines(out)))
             check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen")
+            whole_bus_decodes(bus, "hexforce-mit-ak80-9.dbc", ["MIT_CMD", "MIT_REPLY"], "crawl")
         if want("stand"):
             print("-- stand: six legs, the exact QP")
             rc, out, log, bus = run(tmp, "stand", ["--scenario", os.path.join(scen, "paper-stand.yaml")])
@@ -310,6 +326,8 @@ def main():
             check(rc == 0, "cia402: equilibrium, friction and continuity on every judged tick (largest error / "
                   "its bound %s)%s" % (m.group(1) if m else "?", failed_lines(out)))
             cia402_negative_controls(tmp, bus)
+            whole_bus_decodes(bus, "hexforce-cia402.dbc", ["RPDO1", "TPDO1", "TPDO2", "SYNC", "HEARTBEAT", "SDO_TX"],
+                              "cia402")
         if want("cia402-faults"):
             print("-- cia402-faults: a node that drops to fault, then one whose heartbeat and PDOs stop")
             # the drive fault latches (issue 11): auto_recover does not

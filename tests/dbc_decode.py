@@ -1,0 +1,46 @@
+#!/usr/bin/env python3
+"""Decodes every frame of a candump log with a DBC (cantools: run it with
+the venv's python that test_dbc.py makes) and prints what it found, one
+KIND=COUNT a word (the message's name less its node or motor number),
+then bad=N and the first frames that did not decode. MIT's special frames
+(enter and exit motor mode, zero) share the commands' ids and are told by
+their bytes first, as MIT_SPECIAL; a torque beyond 18 N m in an MIT
+command counts as bad. first_sdo=INDEX.SUB=VALUE names node 1's first SDO
+request.
+
+  dbc_decode.py DBC CANDUMP"""
+import sys
+
+import cantools
+
+SPECIAL = ("FFFFFFFFFFFFFFFC", "FFFFFFFFFFFFFFFD", "FFFFFFFFFFFFFFFE")
+
+
+def main():
+    db = cantools.database.load_file(sys.argv[1])
+    counts, bad, first_sdo = {}, [], None
+    for line in open(sys.argv[2]):
+        p = line.split()
+        if len(p) < 3:
+            continue
+        ident, data = p[2].split("#")
+        if data in SPECIAL:
+            counts["MIT_SPECIAL"] = counts.get("MIT_SPECIAL", 0) + 1
+            continue
+        try:
+            m = db.get_message_by_frame_id(int(ident, 16))
+            sig = m.decode(bytes.fromhex(data), decode_choices=False)
+        except Exception as e:   # noqa: BLE001 (any decode failure is a finding)
+            bad.append("%s: %s" % (p[2], e))
+            continue
+        kind = m.name.rstrip("0123456789").rstrip("_")
+        counts[kind] = counts.get(kind, 0) + 1
+        if m.name == "SDO_RX_1" and first_sdo is None:
+            first_sdo = "%04X.%d=%d" % (sig["index"], sig["subindex"], sig["data"])
+        if kind == "MIT_CMD" and abs(sig["torque"]) > 18.0:
+            bad.append("%s: torque %g" % (p[2], sig["torque"]))
+    print(" ".join("%s=%d" % kv for kv in sorted(counts.items())), "bad=%d" % len(bad),
+          "first_sdo=%s" % first_sdo if first_sdo else "", *bad[:3])
+
+
+main()
