@@ -569,8 +569,9 @@ static void maintain(player *p, double now)
   for (int b = 0; b < p->map->nbus; b++) {
     hf_can_frame hb[JM_MOTORS];
     const int nhb = DEMU_Heartbeats(&p->drives, b, hb, JM_MOTORS);
-    if (nhb > 0)
-      CANT_Send(p->buses.bus[b], hb, nhb);
+    const int sent = nhb > 0 ? CANT_Send(p->buses.bus[b], hb, nhb) : 0;
+    for (int f = 0; f < sent; f++)   /* into the record, as every answer */
+      record_frame(p->rec, p->map->buses[b].name, &hb[f], realtime_ns());
   }
 }
 

@@ -254,7 +254,10 @@ def main():
     print("-- nan: a storm of NaN / Inf states, between valid ones, while RUNNING")
     # RUNNING first, so that the storm meets a loop that sends setpoints;
     # then 2000 non-finite states interleaved with 2000 valid ones (1 kHz)
-    d = Daemon(tmp, "nan")
+    # (non-finite input is judged, not staleness: a loaded machine stalled
+    # this publisher past the default 50 ms once, and the daemon rightly
+    # went SAFE as stale in the storm)
+    d = Daemon(tmp, "nan", extra="  input_timeout_ms: 1000\n")
     stop = threading.Event()
     th = steady(lc, stop, 1)
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "nan: RUNNING standing")

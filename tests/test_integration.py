@@ -126,9 +126,13 @@ def bus_kinds(bus):
     return [(k, d) for _, k, d in out]
 
 
-def failed_lines(out):
-    """The verifier's first FAIL lines, to name what failed."""
+def failed_lines(out, log=None):
+    """The verifier's first FAIL lines, to name what failed; with the
+    daemon's log, the transitions out of RUNNING it logged (why)."""
     lines = [l.strip() for l in out.splitlines() if l.strip().startswith("FAIL")][:3]
+    if lines and log:
+        lines += ["daemon: " + l.split("hexforced: ", 1)[-1] for l in log.splitlines()
+                  if "RUNNING -> " in l or "fault" in l.lower()][:4]
     return (": " + "; ".join(lines)) if lines else ""
 
 
@@ -247,13 +251,14 @@ def main():
             check(rc == 0 and "verify: all checks passed" in out,
                   "crawl: every check passed (%s checks, equilibrium error %s N)%s"
                   % (re.search(r"checks\s+(.*)", out).group(1) if "checks" in out else "?",
-                     golden(out, "max_force_err"), failed_lines(out)))
+                     golden(out, "max_force_err"), failed_lines(out, log)))
             check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen")
             whole_bus_decodes(bus, "hexforce-mit-ak80-9.dbc", ["MIT_CMD", "MIT_REPLY"], "crawl")
         if want("stand"):
             print("-- stand: six legs, the exact QP")
             rc, out, log, bus = run(tmp, "stand", ["--scenario", os.path.join(scen, "paper-stand.yaml")])
-            check(rc == 0 and "verify: all checks passed" in out, "stand: every check passed%s" % failed_lines(out))
+            check(rc == 0 and "verify: all checks passed" in out,
+                  "stand: every check passed%s" % failed_lines(out, log))
             check(golden(out, "min_loaded_legs") == 6 and golden(out, "max_loaded_legs") == 6,
                   "stand: six legs loaded in every tick")
         if want("literal"):
@@ -324,7 +329,7 @@ def main():
                 check(ok, "cia402: " + what)
             m = re.search(r"largest error / its bound\s+(\S+)", out)
             check(rc == 0, "cia402: equilibrium, friction and continuity on every judged tick (largest error / "
-                  "its bound %s)%s" % (m.group(1) if m else "?", failed_lines(out)))
+                  "its bound %s)%s" % (m.group(1) if m else "?", failed_lines(out, log)))
             cia402_negative_controls(tmp, bus)
             whole_bus_decodes(bus, "hexforce-cia402.dbc", ["RPDO1", "TPDO1", "TPDO2", "SYNC", "HEARTBEAT", "SDO_TX"],
                               "cia402")
