@@ -158,7 +158,7 @@ def whole_bus_decodes(bus, dbc, kinds, what):
     py = os.path.join(build, "dbc-venv", "bin", "python")
     r = subprocess.run([py, os.path.join(src, "tests", "dbc_decode.py"), os.path.join(build, dbc), bus],
                        capture_output=True, text=True, timeout=300)
-    got = dict(kv.split("=", 1) for kv in r.stdout.split() if re.match(r"^[A-Za-z_]+=\d+$", kv))
+    got = dict(kv.split("=", 1) for kv in r.stdout.split() if re.match(r"^[A-Za-z_][A-Za-z0-9_]*=\d+$", kv))
     check(r.returncode == 0 and got.get("bad") == "0" and all(int(got.get(k, "0")) > 0 for k in kinds),
           "%s: every frame of the recording decodes with %s, the drives' replies among them (%s)"
           % (what, dbc, (r.stdout + r.stderr).strip()[-240:]))
