@@ -427,7 +427,7 @@ headers under /usr/include/hexforce, the .lcm files of hexforced's messages
 for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
 package (find_package(hexforce): hexforce::hexforce).")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd | systemd-standalone-sysusers, python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION}), liblcm-dev, libyaml-dev")
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)

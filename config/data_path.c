@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 /* compiled in by CMake: the build tree and the source tree's config/, and
@@ -17,27 +18,41 @@
 #error "HEXFORCE_BUILD_DIR: the build tree (CMake defines it)"
 #endif
 
+/* The install's layout relative to exe, into out. Returns 0, or -1 if it
+ * does not fit. */
+static int beside(const char *exe, char *out, size_t len);
+
 int DP_ConfigDirFor(const char *exe, char *out, size_t len)
 {
+  /* an installed layout beside the binary wins, even inside the build tree
+   * (a DESTDIR staging, CPack's); else a binary of the build tree takes
+   * the source tree's */
+  struct stat st;
+  if (beside(exe, out, len) == 0 && stat(out, &st) == 0 && S_ISDIR(st.st_mode))
+    return 0;
   const size_t nb = strlen(HEXFORCE_BUILD_DIR);
-  int n;
   if (!strncmp(exe, HEXFORCE_BUILD_DIR, nb) && exe[nb] == '/') {
-    n = snprintf(out, len, "%s", HEXFORCE_SOURCE_CONFIG_DIR);
-  } else {
-    /* the binary's folder, each leading "../" of the relative path taken
-     * off it (bin/../share: share), so the path printed is a plain one */
-    const char *rel = HEXFORCE_BIN_TO_CONFIG;
-    const char *slash = strrchr(exe, '/');
-    int dir = slash ? (int)(slash - exe) : 0;
-    while (!strncmp(rel, "../", 3)) {   /* (the parent of / is /) */
-      while (dir > 0 && exe[dir - 1] != '/')
-        dir--;
-      if (dir > 0)
-        dir--;   /* the slash before it */
-      rel += 3;
-    }
-    n = snprintf(out, len, "%.*s/%s", dir, exe, rel);
+    const int n = snprintf(out, len, "%s", HEXFORCE_SOURCE_CONFIG_DIR);
+    return n < 0 || (size_t)n >= len ? -1 : 0;
   }
+  return beside(exe, out, len);
+}
+
+static int beside(const char *exe, char *out, size_t len)
+{
+  /* the binary's folder, each leading "../" of the relative path taken off
+   * it (bin/../share: share), so the path printed is a plain one */
+  const char *rel = HEXFORCE_BIN_TO_CONFIG;
+  const char *slash = strrchr(exe, '/');
+  int dir = slash ? (int)(slash - exe) : 0;
+  while (!strncmp(rel, "../", 3)) {   /* (the parent of / is /) */
+    while (dir > 0 && exe[dir - 1] != '/')
+      dir--;
+    if (dir > 0)
+      dir--;   /* the slash before it */
+    rel += 3;
+  }
+  const int n = snprintf(out, len, "%.*s/%s", dir, exe, rel);
   return n < 0 || (size_t)n >= len ? -1 : 0;
 }
 

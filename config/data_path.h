@@ -1,10 +1,10 @@
 /*
  * data_path.h: where a command finds the project's data (the robot
- * configurations of config/): the source tree's for a binary run from the
- * build tree it was built in, else the install's, relative to the binary
- * itself (<prefix>/share/hexforce/config beside <prefix>/bin), so that a
- * .deb, a --prefix install and a DESTDIR staging each find their own and
- * never the build machine's.
+ * configurations of config/): the install's, relative to the binary itself
+ * (<prefix>/share/hexforce/config beside <prefix>/bin), where that folder
+ * exists, so that a .deb, a --prefix install and a DESTDIR staging each
+ * find their own and never the build machine's; else, for a binary run
+ * from the build tree it was built in, the source tree's.
  */
 #ifndef HEXFORCE_CONFIG_DATA_PATH_H
 #define HEXFORCE_CONFIG_DATA_PATH_H

@@ -769,6 +769,8 @@ static int serve_world(const char *path)
 int main(int argc, char **argv)
 {
   options o;
+  /* a world link closed by its far end is an error to report, not a death */
+  signal(SIGPIPE, SIG_IGN);
   if (parse(argc, argv, &o) != 0)
     return 2;
   if (o.serve_world)

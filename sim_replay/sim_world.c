@@ -112,19 +112,19 @@ static int ask(sim_world *w, uint32_t type, const void *payload, size_t len)
   uint32_t rtype = 0;
   size_t rlen = 0;
   int r = WL_Send(w->link, type, payload, len);
-  do {   /* an earlier session's answers are passed over */
+  do {   /* an earlier session's answers (snapshots, errors) are passed over */
     if (r == 0)
       r = WL_Receive(w->link, &rtype, reply, sizeof reply - 1, &rlen, SW_REPLY_TIMEOUT_MS);
-  } while (r == 0 && rtype == WL_SNAPSHOT && rlen == sizeof w->snap &&
+  } while (r == 0 && (rtype == WL_SNAPSHOT || rtype == WL_ERROR) && rlen >= sizeof w->session &&
            memcmp(reply, &w->session, sizeof w->session) != 0);
   if (r != 0) {
     snprintf(w->error, sizeof w->error, "the world link: %s",
              r == -ETIMEDOUT ? "no answer in 30 s" : r == -EPIPE ? "closed by the world" : strerror(-r));
     return -1;
   }
-  if (rtype == WL_ERROR) {
+  if (rtype == WL_ERROR && rlen >= sizeof w->session) {
     reply[rlen] = '\0';
-    snprintf(w->error, sizeof w->error, "the world: %.200s", reply);
+    snprintf(w->error, sizeof w->error, "the world: %.200s", reply + sizeof w->session);
     return -1;
   }
   if (rtype != WL_SNAPSHOT || rlen != sizeof w->snap) {

@@ -9,9 +9,13 @@
  * both ends are the same build on the same machine, which the CREATE
  * message checks) and the payload. One world a session: CREATE (the
  * model's MJCF) starts one, then PLACE and STEP, each answered by a
- * SNAPSHOT of everything the world reports, or by ERROR (a text). A reader
- * that meets bytes that are not a header skips to the next magic, so a
- * client that died mid-message costs its own session only.
+ * SNAPSHOT of everything the world reports, or by ERROR (a text); both
+ * carry the session, and a client passes over another's. A reader that
+ * meets bytes that are not a header skips to the next magic. A client
+ * killed in the middle of its own message, on a stream its successor
+ * shares (a virtio-serial port), can take the successor's first request
+ * with it: the successor then fails, naming the link (no answer), and the
+ * one after it starts clean.
  */
 #ifndef HEXFORCE_SIM_REPLAY_WORLD_LINK_H
 #define HEXFORCE_SIM_REPLAY_WORLD_LINK_H
@@ -27,7 +31,7 @@ enum {
   WL_PLACE = 2,      /* wl_place */
   WL_STEP = 3,       /* wl_step */
   WL_SNAPSHOT = 4,   /* wl_snapshot */
-  WL_ERROR = 5,      /* a text */
+  WL_ERROR = 5,      /* the session it answers (uint64_t), then a text */
 };
 
 #define WL_MAGIC 0x4c574648u           /* "HFWL" */

@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -32,6 +33,12 @@ int WS_Listen(const char *path, char *err, size_t err_len)
     snprintf(err, err_len, "%s: socket: %s", path, strerror(e));
     return -e;
   }
+  struct stat st;
+  if (lstat(path, &st) == 0 && !S_ISSOCK(st.st_mode)) {   /* never a file that is not a socket */
+    close(fd);
+    snprintf(err, err_len, "%s: exists and is not a socket", path);
+    return -EEXIST;
+  }
   if (unlink(path) != 0 && errno != ENOENT) {
     const int e = errno;
     close(fd);
@@ -47,10 +54,16 @@ int WS_Listen(const char *path, char *err, size_t err_len)
   return fd;
 }
 
-static int answer_error(int fd, const char *what)
+/* An ERROR: the session it answers (its client passes over others'), then
+ * the text. */
+static int answer_error(int fd, uint64_t session, const char *what)
 {
   fprintf(stderr, "hexforce-sim: world: %s\n", what);
-  return WL_Send(fd, WL_ERROR, what, strlen(what));
+  char msg[sizeof session + 512];
+  const size_t n = strlen(what) < 512 ? strlen(what) : 512;
+  memcpy(msg, &session, sizeof session);
+  memcpy(msg + sizeof session, what, n);
+  return WL_Send(fd, WL_ERROR, msg, sizeof session + n);
 }
 
 static int answer_snapshot(int fd, const sim_world *w, uint64_t session)
@@ -67,18 +80,19 @@ static int create(int fd, sim_world **w, uint64_t *session, char *msg, size_t le
   char why[1024];
   wl_hello hello;
   if (len < sizeof hello + 1 || msg[len - 1] != '\0')
-    return answer_error(fd, "CREATE: not a hello and a NUL-terminated MJCF");
+    return answer_error(fd, len >= sizeof hello ? ((const wl_hello *)(const void *)msg)->session : 0,
+                        "CREATE: not a hello and a NUL-terminated MJCF");
   memcpy(&hello, msg, sizeof hello);
   if (hello.version != WL_VERSION || hello.snapshot_size != sizeof(wl_snapshot)) {
     snprintf(why, sizeof why, "CREATE: version %u with %u-byte snapshots, where this build has %u and %zu: "
              "both ends must be the same build", hello.version, hello.snapshot_size, WL_VERSION,
              sizeof(wl_snapshot));
-    return answer_error(fd, why);
+    return answer_error(fd, hello.session, why);
   }
   SW_Destroy(*w);
   *w = SW_CreateFromXML(msg + sizeof hello, why, sizeof why);
   if (!*w)
-    return answer_error(fd, why);
+    return answer_error(fd, hello.session, why);
   *session = hello.session;
   return answer_snapshot(fd, *w, *session);
 }
@@ -94,20 +108,20 @@ static int serve_one(int fd, sim_world **w, uint64_t *session, uint32_t type, ch
   if (type != WL_PLACE && type != WL_STEP) {
     char why[64];
     snprintf(why, sizeof why, "a message of type %u: not a request", type);
-    return answer_error(fd, why);
+    return answer_error(fd, *session, why);
   }
   if (!*w)
-    return answer_error(fd, "PLACE or STEP before a CREATE: no world");
+    return answer_error(fd, *session, "PLACE or STEP before a CREATE: no world");
   if (type == WL_PLACE) {
     wl_place pl;
     if (len != sizeof pl)
-      return answer_error(fd, "PLACE: wrong size");
+      return answer_error(fd, *session, "PLACE: wrong size");
     memcpy(&pl, msg, sizeof pl);
     SW_Place(*w, pl.pos, pl.heading, (const double(*)[HF_JOINTS])pl.q);
   } else {
     wl_step st;
     if (len != sizeof st)
-      return answer_error(fd, "STEP: wrong size");
+      return answer_error(fd, *session, "STEP: wrong size");
     memcpy(&st, msg, sizeof st);
     SW_Push(*w, st.push);
     SW_Step(*w, (const double(*)[HF_JOINTS])st.tau);
@@ -134,9 +148,8 @@ long WS_ServeStream(int fd, volatile sig_atomic_t *stop)
     const int r = ready < 0 ? -errno : WL_Receive(fd, &type, msg, sizeof msg, &len, WS_MESSAGE_MS);
     if (r == -EPIPE)
       break;
-    if (r == -EMSGSIZE) {
-      if (answer_error(fd, "a message too long") != 0)
-        break;
+    if (r == -EMSGSIZE) {   /* skipped, unanswered: no client asked it (or the stream tore) */
+      fprintf(stderr, "hexforce-sim: world: a message of %zu bytes skipped\n", len);
       continue;
     }
     if (r != 0 || serve_one(fd, &w, &session, type, msg, len, &sessions) != 0) {

@@ -443,6 +443,18 @@ START_TEST(data_found_beside_the_binary)
   ck_assert_str_eq(dir, "/share/hexforce/config");
   char small[8];
   ck_assert_int_eq(DP_ConfigDirFor("/opt/hf/bin/hexforce-solve", small, sizeof small), -1);
+  /* a staging inside the build tree (DESTDIR, CPack's) is an install: its own data */
+  char stage[256], data[640], exe[320];
+  snprintf(stage, sizeof stage, "%s/data-path-test-XXXXXX", HEXFORCE_TEST_BUILD_DIR);
+  ck_assert_ptr_nonnull(mkdtemp(stage));
+  snprintf(data, sizeof data, "mkdir -p %s/usr/bin %s/usr/share/hexforce/config", stage, stage);
+  ck_assert_int_eq(system(data), 0);
+  snprintf(exe, sizeof exe, "%s/usr/bin/hexforce-solve", stage);
+  ck_assert_int_eq(DP_ConfigDirFor(exe, dir, sizeof dir), 0);
+  snprintf(data, sizeof data, "%s/usr/share/hexforce/config", stage);
+  ck_assert_str_eq(dir, data);
+  snprintf(data, sizeof data, "rm -rf %s", stage);
+  ck_assert_int_eq(system(data), 0);
   /* and this test binary itself is in the build tree: the default model is the source tree's */
   ck_assert_str_eq(RCFG_DefaultPath(), HEXFORCE_SOURCE_DIR "/config/paper-hexapod.yaml");
 }

@@ -64,9 +64,9 @@ with tempfile.TemporaryDirectory() as tmp:
                          "\ndaemon:\n  sched_priority: 0\n  lock_memory: false\n  command_key: %s\n"
                          "  lcm_url: \"%s\"\n" % (key, lcm_netns.URL))
 
-    rc, out, _ = command("estop", wait=SHORT)
-    check(rc == 1 and "not confirmed: no status from hexforced" in out,
-          "no daemon: estop sent, not confirmed, exit 1 (%s)" % out.splitlines()[-1:])
+    rc, out, took = command("estop", wait=SHORT)
+    check(rc == 1 and "not confirmed: no status from hexforced" in out and took < float(SHORT) + 2,
+          "no daemon: estop sent, not confirmed, exit 1 after its --wait (%.1f s: %s)" % (took, out.splitlines()[-1:]))
     rc, out, _ = command("disable", wait=SHORT)
     check(rc == 1 and "no status" in out, "no daemon: disable not confirmed, exit 1")
     rc, out, err = monitor(wait=SHORT)
@@ -77,6 +77,11 @@ with tempfile.TemporaryDirectory() as tmp:
     try:
         rc, out, _ = command("disable")
         check(rc == 0 and "disable confirmed: hexforced is IDLE" in out, "disable confirmed: IDLE (%s)" % out)
+        # refused while the daemon is already in the state the command asks
+        # for (IDLE): a refusal, never "confirmed"
+        rc, out, _ = command("clear-fault", key=other)
+        check(rc == 1 and "refused by hexforced: a bad MAC" in out,
+              "a clear-fault with another key, the daemon IDLE: refused, not confirmed (%s)" % out.splitlines()[-1:])
         rc, out, err = monitor("--config", cfg)
         check(rc == 0 and out.startswith("hexforced: IDLE") and "can5" in out and "/ 18.0" in out,
               "hexforce-monitor --once: IDLE, the six buses, torques against tau_max 18 (%s)"
@@ -105,7 +110,8 @@ with tempfile.TemporaryDirectory() as tmp:
               "a signed clear-fault: confirmed, out of ESTOP (%s)" % out)
         # negative control: an enable the daemon cannot obey (no body state)
         rc, out, took = command("enable", key=key, wait=SHORT)
-        check(rc == 1 and "enable sent, not confirmed within" in out and "hexforced is" in out,
+        check(rc == 1 and "enable sent, not confirmed within" in out and "hexforced is" in out and
+              took < float(SHORT) + 2,
               "negative control: enable without input: not confirmed, the state named, exit 1 after "
               "--wait (%.1f s: %s)" % (took, out.splitlines()[-1:]))
     finally:

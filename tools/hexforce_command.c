@@ -132,16 +132,19 @@ static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *
   return 0;
 }
 
-/* Is the command done, by the daemon's status? */
+/* Is the command done, by the daemon's status? (Called only once no
+ * refusal was counted since base.) ENABLE and CLEAR_FAULT must have been
+ * counted, too: the daemon may already be in the state they ask for. */
 static int confirmed(int cmd, const status_seen *s, const status_seen *base)
 {
   if (!s->have)
     return 0;
+  const int counted = s->received > base->received;
   switch (cmd) {
-  case HEXFORCE_COMMAND_T_ENABLE: return s->state == HEXFORCE_STATUS_T_RUNNING;
+  case HEXFORCE_COMMAND_T_ENABLE: return counted && s->state == HEXFORCE_STATUS_T_RUNNING;
   case HEXFORCE_COMMAND_T_DISABLE: return s->state == HEXFORCE_STATUS_T_IDLE;
   case HEXFORCE_COMMAND_T_ESTOP: return s->state == HEXFORCE_STATUS_T_ESTOP;
-  default: return s->received > base->received && s->state != HEXFORCE_STATUS_T_ESTOP;
+  default: return counted && s->state != HEXFORCE_STATUS_T_ESTOP;
   }
 }
 
@@ -177,18 +180,19 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
       fprintf(stderr, "hexforce-command: LCM: receive failed\n");
       return 1;
     }
-    if (confirmed(cmd, seen, &base)) {
-      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen->state),
-             OL_Now() - t0);
-      return 0;
-    }
     if (base.have && seen->rejected > base.rejected) {
       fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb,
               seen->unsigned_ > base.unsigned_ ? "unsigned (it needs --key with its daemon.command_key)"
               : seen->bad_mac > base.bad_mac   ? "a bad MAC (not its daemon.command_key)"
               : seen->replayed > base.replayed ? "a replayed counter (a clock behind the last command's)"
-                                              : "malformed or unknown");
+                                              : "malformed, ahead of its clock or not persisted (its log "
+                                                "says which)");
       return 1;
+    }
+    if (confirmed(cmd, seen, &base)) {
+      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen->state),
+             OL_Now() - t0);
+      return 0;
     }
     if (repeat && OL_Now() >= next_send) {
       if (send_command(lcm, cmd, reason, key) != 0)
