@@ -257,7 +257,7 @@ def main():
     # (non-finite input is judged, not staleness: a loaded machine stalled
     # this publisher past the default 50 ms once, and the daemon rightly
     # went SAFE as stale in the storm)
-    d = Daemon(tmp, "nan", extra="  input_timeout_ms: 1000\n")
+    d = Daemon(tmp, "nan", extra="  input_timeout_ms: %d\n" % timing.BEHAVIOUR_INPUT_TIMEOUT_MS)
     stop = threading.Event()
     th = steady(lc, stop, 1)
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "nan: RUNNING standing")

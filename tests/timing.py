@@ -41,6 +41,11 @@ RECOVER_S = 1.5 if IN_VM else 0.5
 # after its period of physics, which in the TCG guest on a loaded host took
 # longer than 400 ms now and then (the walk went SAFE, stale, and fell)
 PHYSICS_TIMEOUT_MS = 3000 if IN_VM else 1000
+# where a test judges how the daemon treats some input (non-finite states),
+# not how it times out: its input timeout, so that a publisher stalled by a
+# loaded machine (past 50 ms: seen in test_faults' NaN storm) is not taken
+# for stale input
+BEHAVIOUR_INPUT_TIMEOUT_MS = 1000
 # the loop rate of the integration tests (daemon and replay): 500 Hz
 # natively; in the VM 250 Hz, since the emulated CPU is the limit there:
 # at 500 Hz the replay (18 drives emulated, six buses recorded) took a whole
