@@ -4,6 +4,7 @@
 #include <check.h>
 #include <lcm/lcm.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -155,6 +156,27 @@ START_TEST(body_input_checks)
   bad.feet[3][1] = NAN;
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
   ck_assert_int_eq(v.leg, 4);
+  /* each field that is not finite is named as such (a NaN orientation is
+   * not a quaternion of the wrong norm: that is another reason) */
+  static const struct {
+    size_t offset;
+    int leg;
+    const char *field;
+  } nonfinite[] = {
+    {offsetof(hexforce_body_state_t, position[1]), 0, "position"},
+    {offsetof(hexforce_body_state_t, orientation[2]), 0, "orientation"},
+    {offsetof(hexforce_body_state_t, load[4]), 0, "load"},
+    {offsetof(hexforce_body_state_t, delta), 0, "delta"},
+    {offsetof(hexforce_body_state_t, normals[2][0]), 3, "normals"},
+  };
+  for (size_t k = 0; k < sizeof nonfinite / sizeof nonfinite[0]; k++) {
+    bad = m;
+    const double x = k % 2 ? INFINITY : NAN;
+    memcpy((char *)&bad + nonfinite[k].offset, &x, sizeof x);
+    ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
+    ck_assert_int_eq(v.leg, nonfinite[k].leg);
+    ck_assert_str_eq(v.field, nonfinite[k].field);
+  }
   bad = m;
   bad.orientation[0] *= 1.01;
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_QUATERNION);
