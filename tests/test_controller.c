@@ -414,6 +414,13 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   ck_assert_int_eq(CTL_JointCommandMessage(ctl)->utime, (int64_t)(now * 1e6));   /* the tick's own time */
   double six_legs[HF_LEGS][3];   /* the stance's forces, all six legs loaded */
   memcpy(six_legs, CTL_Result(ctl)->forces, sizeof six_legs);
+  /* the joint command published is what was sent, every motor of it */
+  const hexforce_joint_command_t *jcm = CTL_JointCommandMessage(ctl);
+  for (int k = 0; k < JM_MOTORS; k++)
+    ck_assert_msg(jcm->q[k] == CTL_Sent(ctl, k).q && jcm->qd[k] == CTL_Sent(ctl, k).qd &&
+                  jcm->kp[k] == CTL_Sent(ctl, k).kp && jcm->kd[k] == CTL_Sent(ctl, k).kd &&
+                  jcm->tau[k] == CTL_Sent(ctl, k).tau,
+                  "joint command of motor %d: not what was sent", k);
   /* six legs standing: stance torques, Kp 0, stance Kd */
   for (int k = 0; k < JM_MOTORS; k++) {
     ck_assert(CTL_Sent(ctl, k).kp == 0.0 && CTL_Sent(ctl, k).kd == set.stance_kd);
@@ -699,11 +706,17 @@ START_TEST(drive_fault_latches_until_clear_fault)
   ck_assert_msg(strstr(text, "joint 2.2 (leg 2 femur, can1) reports error 5, latched") != NULL,
                 "%s", text);
   /* the operator's CLEAR_FAULT: one enter-motor-mode frame, then RUNNING */
+  char line[256];
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {}
   send_command(SAF_CMD_CLEAR_FAULT, "drive checked", now);
   standing(&m, seq++);
   feed(&m, now);
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 1);
+  int logged = 0;   /* and the log says who reset how many drives */
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+    logged |= strstr(line, "clear_fault (drive checked): one fault reset sent to 1 drive(s)") != NULL;
+  ck_assert_msg(logged, "no log line of the drive reset");
   int resets = 1, running_at = -1;
   for (int k = 0; k < 50 && running_at < 0; k++) {
     mit_replies(now, faulty, 0, -1);
