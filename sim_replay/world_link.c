@@ -19,16 +19,22 @@ typedef struct {
   uint32_t magic, type, len;
 } wl_header;
 
-int WL_Address(const char *path, struct sockaddr_un *a, char *err, size_t err_len)
+int WL_UnixSocket(const char *path, struct sockaddr_un *a, char *err, size_t err_len)
 {
   memset(a, 0, sizeof *a);
   a->sun_family = AF_UNIX;
   if (strlen(path) >= sizeof a->sun_path) {
     snprintf(err, err_len, "%s: a socket path longer than %zu bytes", path, sizeof a->sun_path - 1);
-    return -1;
+    return -ENAMETOOLONG;
   }
   memcpy(a->sun_path, path, strlen(path) + 1);
-  return 0;
+  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) {
+    const int e = errno;
+    snprintf(err, err_len, "%s: socket: %s", path, strerror(e));
+    return -e;
+  }
+  return fd;
 }
 
 int WL_Open(const char *path, char *err, size_t err_len)
@@ -49,14 +55,9 @@ int WL_Open(const char *path, char *err, size_t err_len)
     return fd;
   }
   struct sockaddr_un a;
-  if (WL_Address(path, &a, err, err_len) != 0)
-    return -ENAMETOOLONG;
-  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) {
-    const int e = errno;
-    snprintf(err, err_len, "%s: socket: %s", path, strerror(e));
-    return -e;
-  }
+  const int fd = WL_UnixSocket(path, &a, err, err_len);
+  if (fd < 0)
+    return fd;
   if (connect(fd, (const struct sockaddr *)&a, sizeof a) != 0) {
     const int e = errno;
     close(fd);

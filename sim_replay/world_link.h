@@ -69,9 +69,10 @@ typedef struct {
   char what[160];
 } wl_snapshot;
 
-/* The Unix socket address of `path` in *a. Returns 0, or -1 (a path too
- * long for one) with the reason in err. */
-int WL_Address(const char *path, struct sockaddr_un *a, char *err, size_t err_len);
+/* A stream Unix socket for `path` (not yet connected or bound), its
+ * address in *a. Returns the fd, or -errno with the reason, naming the
+ * path, in err. */
+int WL_UnixSocket(const char *path, struct sockaddr_un *a, char *err, size_t err_len);
 
 /* Opens the stream at `path`: a Unix socket (connected to) or a device
  * such as a virtio-serial port (opened read-write). Returns the fd, or

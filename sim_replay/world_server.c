@@ -25,14 +25,9 @@
 int WS_Listen(const char *path, char *err, size_t err_len)
 {
   struct sockaddr_un a;
-  if (WL_Address(path, &a, err, err_len) != 0)
-    return -ENAMETOOLONG;
-  const int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) {
-    const int e = errno;
-    snprintf(err, err_len, "%s: socket: %s", path, strerror(e));
-    return -e;
-  }
+  const int fd = WL_UnixSocket(path, &a, err, err_len);
+  if (fd < 0)
+    return fd;
   struct stat st;
   if (lstat(path, &st) == 0 && !S_ISSOCK(st.st_mode)) {   /* never a file that is not a socket */
     close(fd);
