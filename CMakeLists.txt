@@ -166,6 +166,8 @@ add_library(hexforce_daemon_core STATIC
   daemon/safety.c
   daemon/faults.c
   daemon/auth_verdict.c
+  daemon/command_gate.c
+  daemon/handoff.c
   daemon/controller.c
   daemon/ctl_input.c
   daemon/ctl_report.c
@@ -178,9 +180,12 @@ add_library(hexforce_daemon STATIC
   daemon/state_file.c
   daemon/motor_io.c
   daemon/lcm_io.c
+  daemon/lcm_thread.c
+  daemon/publisher.c
   daemon/system.c)
+find_package(Threads REQUIRED)
 target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config
-                      PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO)
+                      PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO Threads::Threads)
 add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
 target_compile_definitions(hexforced PRIVATE
@@ -345,7 +350,10 @@ install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
 # (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java)
-install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages)
+# (without the bytecode a test run leaves beside the sources: Debian
+# compiles it at install time, and lintian refuses a packaged __pycache__)
+install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages
+        PATTERN "__pycache__" EXCLUDE)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc README.md
               packaging/copyright
         DESTINATION ${CMAKE_INSTALL_DOCDIR})

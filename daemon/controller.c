@@ -427,10 +427,20 @@ static void stage_decide(controller *c, double now, const ctl_bus_health *health
 {
   const uint32_t before = c->safety.faults;
   uint32_t faults = evaluate_faults(c, now, health);
-  const saf_command cmd = c->pending_command;
+  saf_command cmd = c->pending_command;
   char reason[CTL_REASON_MAX];
   memcpy(reason, c->pending_reason, sizeof reason);
   c->pending_command = SAF_CMD_NONE;
+  /* the state file still says latched (an ESTOP ahead of it was in flight
+   * when the gate recorded it): leaving ESTOP now would leave a restart
+   * believing in an e-stop that is not in effect, or rather the reverse
+   * later; the operator sends it again */
+  if (cmd == SAF_CMD_CLEAR_FAULT && c->pending_latched && c->safety.state == SAF_ESTOP) {
+    ctl_event *e = CTL_PushEvent(c, CTL_EV_CLEAR_BEHIND_ESTOP);
+    if (e)
+      memcpy(e->reason, reason, sizeof e->reason);
+    cmd = SAF_CMD_NONE;
+  }
   if (cmd == SAF_CMD_CLEAR_FAULT) {
     const int n = reset_drive_faults(c, now, out);
     if (n > 0) {

@@ -1,8 +1,10 @@
 /*
  * controller.h: one control tick of hexforced, without any I/O.
  *
- *   CTL_BodyState / CTL_Command / CTL_Feedback   (between ticks: LCM and CAN
- *                                                 input handed in as bytes)
+ *   CTL_BodyState / CTL_Accept / CTL_Feedback    (between ticks: LCM and CAN
+ *                                                 input handed in as bytes, a
+ *                                                 command as the gate let it
+ *                                                 through)
  *   CTL_Tick                                      (the tick: validate, IK,
  *                                                 forces, setpoints, frames)
  *   CTL_PopEvent, CTL_FillStatus                  (after the tick: logging and
@@ -18,8 +20,9 @@
  * The controller is opaque (its files: daemon/ctl_internal.h); what the
  * daemon and the tests read goes through the accessors at the end. It is
  * part of the daemon's pure core (library hexforce_daemon_core: no
- * sockets, no libsystemd, no libcrypto): a command's signature is checked
- * by the verifier the caller sets (CTL_SetVerifier).
+ * sockets, no libsystemd, no libcrypto). A command reaches it through the
+ * command gate (daemon/command_gate.h), which decodes, authenticates and
+ * records it on another thread.
  *
  * Times are seconds of the caller's monotonic clock.
  */
@@ -32,8 +35,8 @@
 #include "config/daemon_settings.h"
 #include "control/fdist.h"
 #include "control/gait_latch.h"
-#include "daemon/auth_verdict.h"
 #include "daemon/body_input.h"
+#include "daemon/command_gate.h"
 #include "daemon/faults.h"
 #include "daemon/log_level.h"
 #include "daemon/safety.h"
@@ -46,7 +49,7 @@
 
 #define CTL_MAX_FRAMES 32       /* per bus per tick (CANT_MAX_BATCH) */
 #define CTL_EVENTS 64           /* ring of events awaiting the logger */
-#define CTL_REASON_MAX 96       /* operator reason kept from a command */
+#define CTL_REASON_MAX CGT_REASON_MAX   /* operator reason kept from a command */
 
 typedef struct controller controller;
 
@@ -62,15 +65,12 @@ typedef flt_bus_health ctl_bus_health;
 typedef enum {
   CTL_EV_TRANSITION,           /* a state change (transition, reason) */
   CTL_EV_REJECT,               /* a body state rejected (verdict), rate-limited to 1/s per reason */
-  CTL_EV_COMMAND,              /* a command received (command, reason) */
   CTL_EV_COMMAND_REFUSED,      /* a command that does not apply in this state */
-  CTL_EV_COMMAND_MALFORMED,    /* a packet on the command channel that did not decode */
-  CTL_EV_COMMAND_UNAUTHENTICATED, /* ENABLE / CLEAR_FAULT unsigned, with a bad MAC, or replayed */
   CTL_EV_FAULT_RAISED,         /* a fault newly active that changed no state (already SAFE) */
   CTL_EV_FAULT_CLEARED,        /* a fault no longer active */
   CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT reset the latched drive faults (count in tick) */
   CTL_EV_UNKNOWN_FRAMES,       /* frames no joint of their bus claims: bus, count */
-  CTL_EV_PERSIST_FAILED        /* the state file could not record an ESTOP (it acted) */
+  CTL_EV_CLEAR_BEHIND_ESTOP    /* a CLEAR_FAULT recorded while an ESTOP ahead of it was in flight */
 } ctl_event_kind;
 
 typedef struct {
@@ -96,19 +96,10 @@ typedef enum { CTL_STAGE_SOLVE = 0, CTL_STAGE_ENCODE, CTL_STAGES } ctl_stage;
 typedef struct {
   int64_t inputs_received, inputs_used, inputs_superseded;
   int64_t rejects[BODY_R_COUNT];
-  int64_t commands_received, commands_rejected;
-  int64_t commands_unsigned, commands_bad_mac, commands_replayed, commands_ahead;
   int64_t infeasible_ticks, setpoints_clamped, setpoints_replaced;
-  int64_t persist_failures;              /* the state file could not be written */
   int64_t unknown_frames[JM_MAX_BUSES];  /* frames no joint of that bus claims */
   uint64_t events_lost;                  /* the event ring was full */
 } ctl_counters;
-
-/* Checks a signed command: its MAC under `key` and its counter above
- * *last_counter, which it raises on CAU_OK (daemon/command_auth.h's
- * CAU_VerifyWithKey). */
-typedef cau_verdict (*ctl_verify_fn)(const void *key, const hexforce_command_t *msg,
-                                     int64_t *last_counter);
 
 /* Sets up a controller for `robot` and `map` (checked with JM_Check and the
  * drives' torque ranges) under `set`; the one allocation of its life.
@@ -122,33 +113,16 @@ void CTL_Finalise(controller *c);
 /* A packet from HEXFORCE_BODY_STATE received at `now`: decoded, checked,
  * kept if it is the newest. Counted in every case. */
 void CTL_BodyState(controller *c, const void *data, int len, double now);
-/* From now on ENABLE and CLEAR_FAULT must pass verify(key, ...): a valid
- * MAC and a counter above min_counter (then above the last accepted).
- * Without a verifier they are accepted unsigned only if the settings allow
- * it. */
-void CTL_SetVerifier(controller *c, ctl_verify_fn verify, const void *key, int64_t min_counter);
-
-/* Signed counters are wall-clock microseconds: one more than
- * CTL_COUNTER_AHEAD_S ahead of the daemon's wall clock is refused (it
- * would raise the replay floor past every honest command). */
-#define CTL_COUNTER_AHEAD_S 10.0
-void CTL_SetWallClock(controller *c, double wall_minus_mono);
-
-/* persist(ctx, estop, counter) records the e-stop latch and the last
- * accepted counter (daemon/state_file.h) and returns 0, or -1. It is
- * called before a command acts: an ESTOP acts even if it fails (counted);
- * an ENABLE or CLEAR_FAULT whose counter cannot be recorded is refused. */
-void CTL_SetPersist(controller *c, int (*persist)(void *ctx, int estop, int64_t counter),
-                    void *ctx, int estop);
-
 /* Starts latched in ESTOP (an e-stop from before a restart): only a signed
  * CLEAR_FAULT leaves it. */
 void CTL_RestoreEstop(controller *c);
 
-/* A packet from HEXFORCE_COMMAND. Returns 0, or -1 if it did not decode,
- * names no known command or fails authentication (counted, and an event).
+/* A command the gate let through (daemon/command_gate.h), for the next
+ * tick: an ESTOP wins over anything else in the same gap, a CLEAR_FAULT
+ * over ENABLE and DISABLE. A CLEAR_FAULT marked latched (an ESTOP ahead of
+ * it was still in flight when it was recorded) does not leave ESTOP.
  * ESTOP and DISABLE are always obeyed. */
-int CTL_Command(controller *c, const void *data, int len, double now);
+void CTL_Accept(controller *c, const cgt_command *cmd);
 /* A frame received on bus `bus` (index into map.buses). Returns the motor
  * index it belonged to, or -1 if none: then it is counted per bus
  * (unknown_frames, in HEXFORCE_STATUS) and logged once per burst. */

@@ -51,20 +51,10 @@ struct controller {
   int have_seq;
   double last_reject_log[BODY_R_COUNT];
 
-  /* command authentication (CTL_SetVerifier) */
-  ctl_verify_fn verify;
-  const void *verify_key;
-  int64_t last_counter;
-  double wall_minus_mono;      /* CTL_SetWallClock: wall = monotonic + this (s) */
-  int have_wall;
-  /* what must outlive a restart (CTL_SetPersist): written before acting */
-  int (*persist)(void *ctx, int estop, int64_t counter);
-  void *persist_ctx;
-  int persisted_estop;
-
   /* pending command (ESTOP wins over anything else in the same gap) */
   saf_command pending_command;
   char pending_reason[CTL_REASON_MAX];
+  int pending_latched;         /* the latch on disk once the pending command acts */
 
   /* the tick's results */
   fd_result result;
@@ -99,8 +89,5 @@ ctl_event *CTL_PushEvent(controller *c, ctl_event_kind kind);
 
 /* ctl_report.c: an event for each state change of the last step. */
 void CTL_RecordTransitions(controller *c, const char *command_reason);
-
-/* ctl_report.c: src into dst (CTL_REASON_MAX), printable ASCII only. */
-void CTL_CopyReason(char *dst, const char *src);
 
 #endif

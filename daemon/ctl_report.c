@@ -28,15 +28,6 @@ ctl_event *CTL_PushEvent(controller *c, ctl_event_kind kind)
   return e;
 }
 
-void CTL_CopyReason(char *dst, const char *src)
-{
-  size_t i = 0;
-  if (src)
-    for (; src[i] && i + 1 < CTL_REASON_MAX; i++)
-      dst[i] = (src[i] >= 0x20 && src[i] < 0x7F) ? src[i] : '?';   /* keep logs one line */
-  dst[i] = '\0';
-}
-
 void CTL_RecordTransitions(controller *c, const char *command_reason)
 {
   for (int i = 0; i < c->safety.nstep; i++) {
@@ -47,7 +38,7 @@ void CTL_RecordTransitions(controller *c, const char *command_reason)
     e->command = e->transition.command;
     e->fault = e->transition.fault;
     if (e->transition.cause == SAF_CAUSE_COMMAND)
-      CTL_CopyReason(e->reason, command_reason);
+      CGT_CopyReason(e->reason, command_reason);
     if (e->fault < SAF_F_COUNT)
       e->detail = c->fault_detail[e->fault];
   }
@@ -168,27 +159,15 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     snprintf(buf, len, "body state rejected (%s): %s (%lld so far; logged at most once a second)",
              BODY_ReasonName(e->verdict.reason), why, (long long)c->count.rejects[e->verdict.reason]);
     return SYS_WARNING;
-  case CTL_EV_COMMAND:
-    snprintf(buf, len, "command %s received (%s)", SAF_CommandName(e->command),
-             e->reason[0] ? e->reason : "no reason given");
-    return SYS_INFO;
   case CTL_EV_COMMAND_REFUSED:
     snprintf(buf, len, "command %s refused in state %s (%s)%s", SAF_CommandName(e->command),
              SAF_StateName(c->safety.state), e->reason[0] ? e->reason : "no reason given",
              c->safety.state == SAF_ESTOP ? ": an e-stop needs clear_fault first" : "");
     return SYS_WARNING;
-  case CTL_EV_COMMAND_MALFORMED:
-    snprintf(buf, len, "command rejected: %s",
-             e->reason[0] ? e->reason : "packet does not decode as command_t");
+  case CTL_EV_CLEAR_BEHIND_ESTOP:
+    snprintf(buf, len, "command clear_fault refused (%s): it was recorded while an e-stop ahead of "
+             "it had not yet acted; still ESTOP, send it again", e->reason[0] ? e->reason : "no reason given");
     return SYS_WARNING;
-  case CTL_EV_COMMAND_UNAUTHENTICATED:
-    snprintf(buf, len, "command %s refused: %s (only ESTOP and DISABLE are obeyed unsigned)",
-             SAF_CommandName(e->command), e->reason);
-    return SYS_WARNING;
-  case CTL_EV_PERSIST_FAILED:
-    snprintf(buf, len, "state file not written (%lld time(s)): the %s acts, but would not "
-             "survive a restart", (long long)c->count.persist_failures, SAF_CommandName(e->command));
-    return SYS_ERR;
   case CTL_EV_FAULT_RAISED:
     CTL_DescribeFault(c, e->fault, &e->detail, why, sizeof why);
     snprintf(buf, len, "fault raised in state %s: %s (tick %lld)", SAF_StateName(e->state),
@@ -268,11 +247,6 @@ void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text
     c->status_rejects[r - 1] = (char *)BODY_ReasonName((body_reason)r);
   st->reject_reason = c->status_rejects;
   st->reject_count = &c->count.rejects[1];
-  st->commands_received = c->count.commands_received;
-  st->commands_rejected = c->count.commands_rejected;
-  st->commands_unsigned = c->count.commands_unsigned;
-  st->commands_bad_mac = c->count.commands_bad_mac;
-  st->commands_replayed = c->count.commands_replayed;
   st->infeasible_ticks = c->count.infeasible_ticks;
   st->setpoints_clamped = c->count.setpoints_clamped;
   st->setpoints_replaced = c->count.setpoints_replaced;

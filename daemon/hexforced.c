@@ -4,10 +4,16 @@
  * Modules in dependency order (each X_Initialise'd or opened in this order
  * and closed in reverse): configuration (config/), the controller
  * (daemon/controller: robot, joint map, solver, safety), the buses
- * (daemon/motor_io), LCM (daemon/lcm_io), then real-time set-up and
- * READY=1. The loop wakes at absolute times on CLOCK_MONOTONIC; between
- * ticks it drains LCM and the buses without blocking; an overrun skips the
- * missed ticks and counts them, it never runs catch-up ticks.
+ * (daemon/motor_io), the command gate (daemon/command_gate), the logger
+ * thread, the LCM thread (daemon/lcm_thread) and the publisher thread
+ * (daemon/publisher), then real-time set-up of the loop thread and
+ * READY=1. The loop wakes at absolute times on
+ * CLOCK_MONOTONIC; at each wake it takes the body states and commands the
+ * LCM thread handed over (no lock, no system call) and reads the buses
+ * without blocking; an overrun skips the missed ticks and counts them, it
+ * never runs catch-up ticks. LCM in and out, sd_notify, the MAC, the state
+ * file's fsync and the log's writes are the other threads' (a state file
+ * written on the loop thread once froze it for over 3 s on a busy disk).
  */
 #include <errno.h>
 #include <getopt.h>
@@ -23,10 +29,13 @@
 
 #include "config/robot_config.h"
 #include "daemon/command_auth.h"
+#include "daemon/command_gate.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
+#include "daemon/lcm_thread.h"
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
+#include "daemon/publisher.h"
 #include "daemon/state_file.h"
 #include "daemon/system.h"
 #include "drivers/bus_budget.h"
@@ -36,15 +45,10 @@
 #endif
 
 #define EXIT_CONFIG 2
-/* Between ticks LCM is drained until the socket is empty, in batches of
- * LCM_DRAIN_BATCH, for at most LCM_DRAIN_SHARE of a period: a backlog after
- * a stall is cleared at once (else every tick would answer an old state
- * while newer ones wait behind it), and a flood cannot overrun the tick (the
- * rest waits in the socket, or the kernel drops it). */
-#define LCM_DRAIN_BATCH 32
-#define LCM_DRAIN_SHARE 0.25
 
 static volatile sig_atomic_t stop_signal;
+static controller *ctl;
+static cgt_gate *gate;      /* the LCM thread's, but for the status counters */
 
 static void on_signal(int sig)
 {
@@ -298,6 +302,7 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
                         size_t len)
 {
   CTL_FillStatus(c, now, st, text, len);
+  CGT_FillStatus(gate, st);
   st->period_us = 1e6 / cf->set.rate_hz;
   st->wake_p50_us = ls->p50 * 1e6;
   st->wake_p99_us = ls->p99 * 1e6;
@@ -327,7 +332,6 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
   st->bus_load = if_load;
 }
 
-static controller *ctl;
 static char state_path[4096];
 
 /* The controller's persist hook: the state file, atomically, before the
@@ -378,7 +382,7 @@ static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
     if (st.counter > *counter_floor)
       *counter_floor = st.counter;
   }
-  CTL_SetPersist(ctl, persist_state, NULL, estop);
+  CGT_SetPersist(gate, persist_state, NULL, estop);
   if (estop) {
     CTL_RestoreEstop(ctl);
     SYS_Log(SYS_ERR, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
@@ -430,8 +434,13 @@ static int run_input_log(const char *path, mio *io)
   ctl_bus_health health[JM_MAX_BUSES];
   while ((ev = lcm_eventlog_read_next_event(log)) != NULL) {
     const double t = (double)ev->timestamp * 1e-6;
-    if (!strcmp(ev->channel, LIO_CH_COMMAND))
-      CTL_Command(ctl, ev->data, (int)ev->datalen, t);
+    cgt_command cmd;
+    if (!strcmp(ev->channel, LIO_CH_COMMAND) && CGT_Packet(gate, ev->data, (int)ev->datalen, t, &cmd)) {
+      CTL_Accept(ctl, &cmd);
+      CGT_Taken(gate, cmd.seq);
+      if (cmd.command == SAF_CMD_ESTOP)
+        CGT_RecordEstop(gate, t);
+    }
     if (!strcmp(ev->channel, LIO_CH_BODY_STATE)) {
       CTL_BodyState(ctl, ev->data, (int)ev->datalen, t);
       MIO_Health(io, health);
@@ -443,6 +452,8 @@ static int run_input_log(const char *path, mio *io)
     lcm_eventlog_free_event(ev);
     char line[512];
     int prio;
+    while ((prio = CGT_NextLog(gate, line, sizeof line)) >= 0)
+      SYS_Log(prio, "%s", line);
     while ((prio = CTL_PopEvent(ctl, line, sizeof line)) >= 0)
       SYS_Log(prio, "%s", line);
   }
@@ -486,17 +497,22 @@ static int start_controller(const options *o)
     SYS_Log(SYS_ERR, "%s: %s", o->config, err);
     return -1;
   }
+  gate = CGT_Initialise(cf.set.allow_unauthenticated);
+  if (!gate) {
+    SYS_Log(SYS_ERR, "out of memory");
+    return -1;
+  }
   /* counters are wall-clock microseconds: a command signed before this
    * start (recorded and replayed) is stale too, and so is one at or below
    * the last accepted before a restart (the state file) */
   struct timespec wall;
   clock_gettime(CLOCK_REALTIME, &wall);
   int64_t counter_floor = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
-  CTL_SetWallClock(ctl, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
+  CGT_SetWallClock(gate, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
   if (!o->input_log)
     restore_state(&cf.set, &counter_floor);
   if (cf.have_key) {
-    CTL_SetVerifier(ctl, CAU_VerifyWithKey, &cf.key, counter_floor);
+    CGT_SetVerifier(gate, CAU_VerifyWithKey, &cf.key, counter_floor);
     SYS_Log(SYS_INFO, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
   }
   return 0;
@@ -554,33 +570,27 @@ static void set_up_process(void)
   SYS_SetFifo(cf.set.sched_priority);
 }
 
-/* Between ticks: LCM input for at most a share of the period (returns -1
- * if LCM failed), then the buses' replies and health, without blocking. */
-static int read_inputs(lio *lcm, mio *io, double now, double period, ctl_bus_health *health)
+/* At the wake: what the LCM thread handed over (returns -1 if LCM has
+ * failed), then the buses' replies and health, without blocking. */
+static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
 {
-  const double drain_until = now + LCM_DRAIN_SHARE * period;
-  int got, failed = 0;
-  do {
-    got = LIO_Drain(lcm, LCM_DRAIN_BATCH, now);
-    if (got < 0)
-      failed = 1;
-  } while (got == LCM_DRAIN_BATCH && SYS_Now() < drain_until);
+  LTH_Take(lcm, ctl);
   MIO_Receive(io, ctl, now);
   MIO_Health(io, health);
-  return failed ? -1 : 0;
+  return LTH_Failed(lcm) ? -1 : 0;
 }
 
 /* After the tick: the messages every publish_divisor ticks, the log, and
  * at the status rate (or on a transition, at once, with its reason) the
  * status, the bus errors, bus maintenance and systemd's STATUS. */
-static void after_tick(lio *lcm, mio *io, double now, long status_every,
+static void after_tick(pub *lcm, mio *io, double now, long status_every,
                        uint64_t *published_transitions)
 {
   if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
     CTL_DescribeForces(ctl);
-    LIO_PublishJointCommand(lcm, CTL_JointCommandMessage(ctl));
-    LIO_PublishForces(lcm, CTL_ForcesMessage(ctl));
-    LIO_PublishJointState(lcm, CTL_JointStateMessage(ctl));
+    PUB_JointCommand(lcm, CTL_JointCommandMessage(ctl));
+    PUB_Forces(lcm, CTL_ForcesMessage(ctl));
+    PUB_JointState(lcm, CTL_JointStateMessage(ctl));
   }
   log_events(ctl);
   const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
@@ -589,18 +599,18 @@ static void after_tick(lio *lcm, mio *io, double now, long status_every,
     return;
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
-  LIO_PublishStatus(lcm, &status_msg);
+  PUB_Status(lcm, &status_msg);
   log_bus_errors(&cf, io);
   const int reopened = MIO_Maintain(io);
   if (reopened > 0)
     SYS_Log(SYS_NOTICE, "%d CAN interface(s) back and reopened", reopened);
   char state[64];
   snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(CTL_State(ctl)));
-  SYS_Notify(state);
+  PUB_Notify(lcm, state);
 }
 
 /* The fixed-rate loop, until a signal or --duration. */
-static void run_loop(const options *o, lio *lcm, mio *io)
+static void run_loop(const options *o, lth *lcm, pub *out_pub, mio *io)
 {
   const double period = 1.0 / cf.set.rate_hz;
   const long status_every = lround(cf.set.rate_hz / cf.set.status_hz) > 0
@@ -619,7 +629,7 @@ static void run_loop(const options *o, lio *lcm, mio *io)
       break;
     double now = SYS_Now();
     LST_Wake(&loop_stats, now - next > 0 ? now - next : 0.0);
-    if (read_inputs(lcm, io, now, period, health) != 0)
+    if (read_inputs(lcm, io, now, health) != 0)
       lcm_failed = 1;
     if (CTL_Ticks(ctl) + 1 == o->stall_tick) {
       const struct timespec st = to_timespec(SYS_Now() + o->stall_ms * 1e-3);
@@ -627,10 +637,10 @@ static void run_loop(const options *o, lio *lcm, mio *io)
     }
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
-    after_tick(lcm, io, now, status_every, &published_transitions);
+    after_tick(out_pub, io, now, status_every, &published_transitions);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
-      SYS_Notify("WATCHDOG=1");
+      PUB_Notify(out_pub, "WATCHDOG=1");
       last_pet = now;
     }
     if (o->duration > 0 && now - start >= o->duration)
@@ -645,9 +655,9 @@ static void run_loop(const options *o, lio *lcm, mio *io)
   }
 }
 
-/* Shutdown: damping, a period, then disable frames to every motor; the
- * last status. */
-static void shut_down(lio *lcm, mio *io)
+/* Shutdown: damping, a period, then disable frames to every motor; what
+ * the publisher holds, then the last status. */
+static void shut_down(lio *lcm, pub *out_pub, mio *io)
 {
   SYS_Notify("STOPPING=1");
   SYS_Log(SYS_NOTICE, "%s: damping, then disabling every motor",
@@ -659,6 +669,7 @@ static void shut_down(lio *lcm, mio *io)
   sleep_until(&pause);
   CTL_Shutdown(ctl, SYS_Now(), 1, &out);
   MIO_Send(io, &out);
+  PUB_Stop(out_pub);   /* what the loop queued goes out before the last status */
   log_events(ctl);
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
@@ -694,6 +705,7 @@ int main(int argc, char **argv)
   if (!io) {
     if (dry_fd >= 0)
       close(dry_fd);
+    CGT_Finalise(gate);
     CTL_Finalise(ctl);
     return 1;
   }
@@ -702,15 +714,19 @@ int main(int argc, char **argv)
     rc = run_input_log(o.input_log, io);
   } else {
     char err[512];
-    lio *lcm = LIO_Open(cf.set.lcm_url, ctl, err, sizeof err);
-    if (!lcm) {
+    SYS_StartLogger();
+    lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
+    pub *out_pub = lcm ? PUB_Start(LTH_Lio(lcm), err, sizeof err) : NULL;
+    if (!out_pub) {
       SYS_Log(SYS_ERR, "%s", err);
+      LTH_Stop(lcm);
       rc = 1;
     } else {
       if (DSET_LcmTtl(cf.set.lcm_url) > 0)
         SYS_Log(SYS_WARNING, "LCM URL %s: ttl=%d: body states and commands may come from, and "
                 "status go to, other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
-      set_up_process();
+      set_up_process();   /* the loop thread's: the others were started before it */
+      SYS_DeferLogs();
       LST_Init(&loop_stats);
       CTL_SetClock(ctl, SYS_NowNs);
       SYS_Log(SYS_NOTICE, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
@@ -718,14 +734,16 @@ int main(int argc, char **argv)
               CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
               : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
       SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
-      run_loop(&o, lcm, io);
-      shut_down(lcm, io);
-      LIO_Close(lcm);
+      run_loop(&o, lcm, out_pub, io);
+      shut_down(LTH_Lio(lcm), out_pub, io);
+      LTH_Stop(lcm);
     }
+    SYS_StopLogger();
   }
   MIO_Close(io);
   if (dry_fd >= 0)
     close(dry_fd);
+  CGT_Finalise(gate);
   CTL_Finalise(ctl);
   return rc;
 }

@@ -10,8 +10,8 @@
 
 struct lio {
   lcm_t *lcm;
-  controller *ctl;
-  double now;
+  lio_handlers handlers;
+  void *user;
   unsigned long publish_errors;
   unsigned char buf[LIO_BUF];
 };
@@ -20,24 +20,25 @@ static void on_body_state(const lcm_recv_buf_t *rbuf, const char *channel, void 
 {
   (void)channel;
   lio *l = user;
-  CTL_BodyState(l->ctl, rbuf->data, (int)rbuf->data_size, l->now);
+  l->handlers.body_state(l->user, rbuf->data, (int)rbuf->data_size);
 }
 
 static void on_command(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
 {
   (void)channel;
   lio *l = user;
-  CTL_Command(l->ctl, rbuf->data, (int)rbuf->data_size, l->now);
+  l->handlers.command(l->user, rbuf->data, (int)rbuf->data_size);
 }
 
-lio *LIO_Open(const char *url, controller *c, char *err, size_t err_len)
+lio *LIO_Open(const char *url, const lio_handlers *handlers, void *user, char *err, size_t err_len)
 {
   lio *l = calloc(1, sizeof *l);
   if (!l) {
     snprintf(err, err_len, "out of memory");
     return NULL;
   }
-  l->ctl = c;
+  l->handlers = *handlers;
+  l->user = user;
   l->lcm = lcm_create(url);
   if (!l->lcm) {
     snprintf(err, err_len, "LCM: cannot open '%s' (for udpm: is there a multicast route? "
@@ -63,9 +64,8 @@ void LIO_Close(lio *l)
   free(l);
 }
 
-int LIO_Drain(lio *l, int max, double now)
+int LIO_Drain(lio *l, int max)
 {
-  l->now = now;
   const int fd = lcm_get_fileno(l->lcm);
   int n = 0;
   while (n < max) {

@@ -1,9 +1,10 @@
 /*
  * lcm_io.h: hexforced's LCM side: HEXFORCE_BODY_STATE and HEXFORCE_COMMAND
- * in (raw packets handed to the controller, which decodes them without
- * allocating), HEXFORCE_JOINT_COMMAND, HEXFORCE_FORCES,
+ * in (raw packets handed to the caller's handlers: daemon/lcm_thread.h
+ * passes them on to the loop), HEXFORCE_JOINT_COMMAND, HEXFORCE_FORCES,
  * HEXFORCE_JOINT_STATE and HEXFORCE_STATUS out (encoded into a buffer
- * allocated once).
+ * allocated once). LCM is thread-safe (lcm.h): one thread drains, another
+ * may publish.
  *
  * LIO_Drain never blocks: it handles only what is already pending, up to a
  * bound, so a flood cannot hold the loop (the rest waits for the next gap).
@@ -24,14 +25,20 @@
 
 typedef struct lio lio;
 
-/* Opens LCM at url ("udpm://...", "memq://") feeding controller c.
- * Returns NULL with the reason in err. */
-lio *LIO_Open(const char *url, controller *c, char *err, size_t err_len);
+/* What a received packet is handed to (user: LIO_Open's). */
+typedef struct {
+  void (*body_state)(void *user, const void *data, int len);
+  void (*command)(void *user, const void *data, int len);
+} lio_handlers;
+
+/* Opens LCM at url ("udpm://...", "memq://"), received packets to
+ * handlers. Returns NULL with the reason in err. */
+lio *LIO_Open(const char *url, const lio_handlers *handlers, void *user, char *err, size_t err_len);
 void LIO_Close(lio *l);
 
-/* Handles up to max pending packets, stamping them `now`. Returns the
- * number handled, or -1 if LCM reported an error. */
-int LIO_Drain(lio *l, int max, double now);
+/* Handles up to max pending packets, without waiting. Returns the number
+ * handled, or -1 if LCM reported an error. */
+int LIO_Drain(lio *l, int max);
 
 /* Publish; each returns 0, or -1 if encoding or sending failed (counted). */
 int LIO_PublishJointCommand(lio *l, const hexforce_joint_command_t *msg);

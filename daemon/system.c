@@ -3,7 +3,10 @@
 #include "daemon/system.h"
 
 #include <errno.h>
+#include <pthread.h>
+#include <signal.h>
 #include <sched.h>
+#include <stdatomic.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,17 +14,135 @@
 #include <sys/mman.h>
 #include <systemd/sd-daemon.h>
 #include <time.h>
+#include <unistd.h>
+
+#include "daemon/handoff.h"
+
+#define SYS_LINE 1024
+#define SYS_LOG_SLOTS 256
+#define SYS_LOG_DRAIN_MS 20
+
+static hof_ring log_ring;
+static _Alignas(16) unsigned char log_storage[HOF_STORAGE(SYS_LINE, SYS_LOG_SLOTS)];
+static _Atomic int logger_running;
+static _Atomic int logger_stop;
+static _Atomic unsigned long long logs_dropped;
+static pthread_t logger;
+static _Thread_local int defer_logs;
+
+static void write_line(const char *line, size_t n)
+{
+  /* one write per line, so that lines from two threads never interleave */
+  while (n > 0) {
+    const ssize_t w = write(STDERR_FILENO, line, n);
+    if (w < 0 && errno == EINTR)
+      continue;
+    if (w <= 0)
+      return;
+    line += w;
+    n -= (size_t)w;
+  }
+}
 
 void SYS_Log(sys_level level, const char *fmt, ...)
 {
-  char line[1024];
+  char message[SYS_LINE - 32];
   va_list ap;
   va_start(ap, fmt);
-  vsnprintf(line, sizeof line, fmt, ap);
+  vsnprintf(message, sizeof message, fmt, ap);
   va_end(ap);
-  /* one write per line, so that lines from a restart never interleave */
-  fprintf(stderr, "<%d>hexforced: %s\n", (int)level, line);
-  fflush(stderr);
+  if (defer_logs && atomic_load_explicit(&logger_running, memory_order_acquire)) {
+    char *slot = HOF_Claim(&log_ring);
+    if (!slot) {
+      atomic_fetch_add_explicit(&logs_dropped, 1, memory_order_relaxed);
+      return;
+    }
+    const int n = snprintf(slot, SYS_LINE, "<%d>hexforced: %s\n", (int)level, message);
+    HOF_Publish(&log_ring, n < SYS_LINE ? (size_t)n : SYS_LINE - 1);
+    return;
+  }
+  char line[SYS_LINE];
+  const int n = snprintf(line, sizeof line, "<%d>hexforced: %s\n", (int)level, message);
+  write_line(line, n < (int)sizeof line ? (size_t)n : sizeof line - 1);
+}
+
+/* Writes out every line in the ring, then reports lines dropped since the
+ * last report. */
+static void drain_logs(unsigned long long *reported)
+{
+  size_t len;
+  const char *line;
+  while ((line = HOF_Peek(&log_ring, &len)) != NULL) {
+    write_line(line, len);
+    HOF_Release(&log_ring);
+  }
+  const unsigned long long dropped = atomic_load_explicit(&logs_dropped, memory_order_relaxed);
+  if (dropped != *reported) {
+    SYS_Log(SYS_WARNING, "%llu log line(s) of the loop thread dropped (%llu in all): the log ring "
+            "(%d lines) was full", dropped - *reported, dropped, SYS_LOG_SLOTS);
+    *reported = dropped;
+  }
+}
+
+static void *run_logger(void *arg)
+{
+  (void)arg;
+  unsigned long long reported = 0;
+  const struct timespec pause = {0, SYS_LOG_DRAIN_MS * 1000000L};
+  while (!atomic_load(&logger_stop)) {
+    drain_logs(&reported);
+    nanosleep(&pause, NULL);
+  }
+  drain_logs(&reported);
+  return NULL;
+}
+
+int SYS_StartLogger(void)
+{
+  if (atomic_load(&logger_running))
+    return 0;
+  HOF_Init(&log_ring, log_storage, SYS_LINE, SYS_LOG_SLOTS);
+  atomic_store(&logger_stop, 0);
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, 256 * 1024);
+  /* signals are the loop thread's: the helper threads block them */
+  sigset_t all, old;
+  sigfillset(&all);
+  pthread_sigmask(SIG_BLOCK, &all, &old);
+  const int rc = pthread_create(&logger, &attr, run_logger, NULL);
+  pthread_sigmask(SIG_SETMASK, &old, NULL);
+  pthread_attr_destroy(&attr);
+  if (rc != 0) {
+    SYS_Log(SYS_WARNING, "logger thread not started: %s; the loop thread writes its own lines",
+            strerror(rc));
+    return -1;
+  }
+  pthread_setname_np(logger, "hexforced-log");
+  atomic_store_explicit(&logger_running, 1, memory_order_release);
+  return 0;
+}
+
+void SYS_DeferLogs(void)
+{
+  defer_logs = 1;
+}
+
+void SYS_StopLogger(void)
+{
+  if (!atomic_load(&logger_running))
+    return;
+  atomic_store(&logger_stop, 1);
+  pthread_join(logger, NULL);
+  /* lines a deferring thread logs from now on are written at once */
+  atomic_store_explicit(&logger_running, 0, memory_order_release);
+  unsigned long long reported = atomic_load(&logs_dropped);
+  drain_logs(&reported);
+}
+
+unsigned long long SYS_LogsDropped(void)
+{
+  return atomic_load_explicit(&logs_dropped, memory_order_relaxed);
 }
 
 int SYS_Notify(const char *state)

@@ -104,6 +104,53 @@ static void cia_nmt(demu_cia_drive *dv, uint8_t command)
     *dv = POWER_ON;
 }
 
+/* The emulated drive's object dictionary, as far as a master writes it
+ * (CiA 301 communication objects, CiA 402's modes of operation): index,
+ * the sub-indices that may be written and their size in bytes. A PDO's
+ * communication parameter's sub-index 0 (the highest sub-index) is read
+ * only; a mapping's sub-index 0 is its entry count. */
+typedef struct {
+  uint16_t index;
+  uint8_t first_sub, last_sub, size;
+} demu_od_entry;
+
+static const demu_od_entry OD[] = {
+  {0x6060, 0, 0, 1},   /* modes of operation */
+  {0x1017, 0, 0, 2},   /* producer heartbeat time, ms */
+  {0x1400, 1, 1, 4}, {0x1400, 2, 2, 1},   /* RPDO1: COB-ID, transmission type */
+  {0x1800, 1, 1, 4}, {0x1800, 2, 2, 1},   /* TPDO1 */
+  {0x1801, 1, 1, 4}, {0x1801, 2, 2, 1},   /* TPDO2 */
+  {0x1600, 0, 0, 1}, {0x1600, 1, 8, 4},   /* RPDO1 mapping: count, entries */
+  {0x1A00, 0, 0, 1}, {0x1A00, 1, 8, 4},   /* TPDO1 mapping */
+  {0x1A01, 0, 0, 1}, {0x1A01, 1, 8, 4},   /* TPDO2 mapping */
+};
+
+/* The SDO abort code (CiA 301) a real drive gives an expedited download
+ * of `size` bytes to index:sub, or 0 if it takes it. */
+static uint32_t od_abort_code(uint16_t index, uint8_t sub, int size)
+{
+  int known_index = 0;
+  for (size_t k = 0; k < sizeof OD / sizeof OD[0]; k++) {
+    if (OD[k].index != index)
+      continue;
+    known_index = 1;
+    if (sub >= OD[k].first_sub && sub <= OD[k].last_sub)
+      return size == OD[k].size ? 0u : 0x06070010u;   /* data type length does not match */
+  }
+  if (!known_index)
+    return 0x06020000u;   /* object does not exist */
+  if (sub == 0 && (index == 0x1400 || index == 0x1800 || index == 0x1801))
+    return 0x06010002u;   /* attempt to write a read-only object */
+  return 0x06090011u;     /* sub-index does not exist */
+}
+
+/* An expedited download's size from its command byte, or -1 (not one). */
+static int sdo_download_size(uint8_t command)
+{
+  return command == CIA_SDO_DOWNLOAD_1 ? 1 : command == CIA_SDO_DOWNLOAD_2 ? 2
+       : command == CIA_SDO_DOWNLOAD_4 ? 4 : -1;
+}
+
 /* CiA 402 drive m's answers to `in` (id its standard 11 bits). */
 static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_can_frame *out,
                       int room)
@@ -118,6 +165,13 @@ static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_ca
   if (id == CIA_COB_NMT && in->len >= 2 && (d[1] == 0 || d[1] == node)) {
     cia_nmt(dv, d[0]);
   } else if (id == CIA_COB_SDO_RX + node && in->len == 8 && live && room >= 1) {
+    const int size = sdo_download_size(d[0]);
+    const uint32_t abort_code = size < 0 ? 0x05040001u   /* command specifier not valid */
+                                         : od_abort_code(CIA_GetU16(&d[1]), d[3], size);
+    if (abort_code) {
+      CIA_PackSdoAnswer(node, in, CIA_SDO_ABORT, abort_code, out);
+      return 1;
+    }
     if (CIA_GetU16(&d[1]) == CIA_OBJ_MODES_OF_OPERATION)   /* keep 0x6060 */
       dv->mode = d[4];
     CIA_PackSdoAnswer(node, in, CIA_SDO_DOWNLOAD_OK, 0, out);

@@ -14,6 +14,7 @@
 #include "control/kinematics.h"
 #include "daemon/body_input.h"
 #include "daemon/command_auth.h"
+#include "daemon/command_gate.h"
 #include "daemon/controller.h"
 #include "daemon/lcm_io.h"
 #include "daemon/loop_stats.h"
@@ -31,7 +32,11 @@ static hf_robot robot;
 static jm_map map;
 static hf_daemon_settings set;
 static controller *ctl;
+static cgt_gate *gate;       /* start()'s, for the commands (as hexforced's LCM thread has it) */
 static ctl_output out;
+static int gate_bad_mac_lines;   /* gate log lines "command enable refused: bad_mac" */
+
+#define GATE_COUNT(field) atomic_load(&CGT_Counters(gate)->field)
 
 static void setup(void)
 {
@@ -47,6 +52,32 @@ static void start(int dry_run)
 {
   char err[256];
   ck_assert_msg((ctl = CTL_Initialise(&robot, &map, &set, dry_run, err, sizeof err)) != NULL, "%s", err);
+  CGT_Finalise(gate);   /* a test that starts twice */
+  ck_assert_ptr_nonnull(gate = CGT_Initialise(set.allow_unauthenticated));
+}
+
+static void teardown(void)
+{
+  CGT_Finalise(gate);
+  gate = NULL;
+}
+
+/* A command packet through the gate and, if it lets it through, into the
+ * controller, as the loop takes it. Returns 0, or -1 if the gate refused. */
+static int through_gate(const uint8_t *buf, int n, double now)
+{
+  cgt_command cmd;
+  const int passed = CGT_Packet(gate, buf, n, now, &cmd);
+  char line[512];
+  while (CGT_NextLog(gate, line, sizeof line) >= 0)
+    gate_bad_mac_lines += strstr(line, "command enable refused: bad_mac") != NULL;
+  if (!passed)
+    return -1;
+  CTL_Accept(ctl, &cmd);
+  CGT_Taken(gate, cmd.seq);
+  if (cmd.command == SAF_CMD_ESTOP)   /* recorded once handed over, as the LCM thread does */
+    CGT_RecordEstop(gate, now);
+  return 0;
 }
 
 static void standing(hexforce_body_state_t *m, int64_t seq)
@@ -80,7 +111,7 @@ static void send_command(int cmd, const char *reason, double now)
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  ck_assert_int_eq(CTL_Command(ctl, buf, n, now), 0);
+  ck_assert_int_eq(through_gate(buf, n, now), 0);
 }
 
 /* Decoded MIT command of motor m in this tick's output (the last one). */
@@ -1384,18 +1415,30 @@ START_TEST(garbage_packets_counted)
   start(1);
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
   CTL_BodyState(ctl, junk, sizeof junk, 1.0);
-  ck_assert_int_eq(CTL_Command(ctl, junk, sizeof junk, 1.0), -1);
+  ck_assert_int_eq(through_gate(junk, sizeof junk, 1.0), -1);
   /* a command_t on the body-state channel: the fingerprint differs */
   hexforce_command_t c = {.command = 1, .reason = (char *)"x"};
   uint8_t buf[64];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   CTL_BodyState(ctl, buf, n, 1.0);
   ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_MALFORMED], 2);
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_rejected, 1);
+  ck_assert_int_eq(GATE_COUNT(rejected), 1);
   ck_assert_int_eq(CTL_Counters(ctl)->inputs_received, 2);
   CTL_Finalise(ctl);
 }
 END_TEST
+
+static void memq_body_state(void *user, const void *data, int len)
+{
+  (void)user;
+  CTL_BodyState(ctl, data, len, 1.0);
+}
+
+static void memq_command(void *user, const void *data, int len)
+{
+  (void)user;
+  through_gate(data, len, 1.0);
+}
 
 /* LCM in-process (memq delivers to the handle that published): a body
  * state and a command through lcm_io into the controller. */
@@ -1403,7 +1446,8 @@ START_TEST(lcm_memq_into_controller)
 {
   start(1);
   char err[256];
-  lio *l = LIO_Open("memq://", ctl, err, sizeof err);
+  const lio_handlers h = {memq_body_state, memq_command};
+  lio *l = LIO_Open("memq://", &h, NULL, err, sizeof err);
   ck_assert_msg(l != NULL, "%s", err);
   hexforce_body_state_t m;
   uint8_t buf[1024];
@@ -1415,8 +1459,8 @@ START_TEST(lcm_memq_into_controller)
   hexforce_command_t c = {.command = HEXFORCE_COMMAND_T_ENABLE, .reason = (char *)"memq"};
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
   ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_COMMAND, buf, n), 0);
-  ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 4);
-  ck_assert_int_eq(LIO_Drain(l, 100, 1.0), 0);   /* nothing pending: returns at once */
+  ck_assert_int_eq(LIO_Drain(l, 100), 4);
+  ck_assert_int_eq(LIO_Drain(l, 100), 0);   /* nothing pending: returns at once */
   ck_assert_int_eq(CTL_Counters(ctl)->inputs_received, 3);
   ck_assert_int_eq(CTL_Counters(ctl)->inputs_superseded, 2);    /* the newest is kept */
   ck_assert_int_eq(CTL_Body(ctl)->seq, 3);
@@ -1441,7 +1485,7 @@ static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
     c.reason = (char *)"signed, then changed";
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  return CTL_Command(ctl, buf, n, 1.0);
+  return through_gate(buf, n, 1.0);
 }
 
 static int fail_persist(void *ctx, int estop, int64_t counter)
@@ -1481,24 +1525,24 @@ START_TEST(state_file_writes)
   set.allow_unauthenticated = 0;
   start(1);
   /* wall clock = monotonic + 1000 s: counters are us of it */
-  CTL_SetWallClock(ctl, 1000.0);
-  CTL_SetVerifier(ctl, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetWallClock(gate, 1000.0);
+  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
   persist_calls = 0;
-  CTL_SetPersist(ctl, record_persist, NULL, 0);
+  CGT_SetPersist(gate, record_persist, NULL, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1000000000, 0), 0);   /* behind the clock */
   ck_assert_int_eq(persist_calls, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000000, 0), 0);   /* 4 s ahead */
   ck_assert_int_eq(persist_calls, 1);
   ck_assert_int_eq(persist_counter, 1005000000);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1012000000, 0), -1);  /* 11 s ahead: refused */
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_ahead, 1);
+  ck_assert_int_eq(GATE_COUNT(ahead), 1);
   hexforce_body_state_t m;
   standing(&m, 1);
   feed(&m, 1.0);
   CTL_Tick(ctl, 1.0, NULL, &out);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
   ck_assert_int_eq(persist_calls, 2);
-  ck_assert_int_eq(persist_estop, 1);   /* before the tick acts */
+  ck_assert_int_eq(persist_estop, 1);   /* before the tick acts (the loop here takes it at once) */
   CTL_Tick(ctl, 1.002, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000001, 0), 0);
@@ -1508,15 +1552,117 @@ START_TEST(state_file_writes)
   ck_assert_int_eq(CTL_State(ctl), SAF_IDLE);   /* the clear acted, the enable did not */
   ck_assert_int_eq(persist_estop, 0);
   /* a hook that fails: the ESTOP still acts; a signed command is refused */
-  CTL_SetPersist(ctl, fail_persist, NULL, 0);
+  CGT_SetPersist(gate, fail_persist, NULL, 0);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
   CTL_Tick(ctl, 1.006, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1005000003, 0), -1);
   CTL_Tick(ctl, 1.008, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
-  ck_assert_int_eq(CTL_Counters(ctl)->persist_failures, 2);
+  ck_assert_int_eq(GATE_COUNT(persist_failures), 2);
   CTL_Finalise(ctl);
+}
+END_TEST
+
+/* The event ring: CTL_EVENTS kept while nobody reads, the rest counted
+ * lost; once read, room for as many again (malformed body states, one
+ * event each a second apart). */
+START_TEST(event_ring_keeps_and_counts)
+{
+  start(1);
+  const uint8_t junk[5] = {1, 2, 3, 4, 5};
+  double now = 1.0;
+  char line[512];
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
+  }
+  for (int k = 0; k < CTL_EVENTS + 6; k++, now += 1.1)
+    CTL_BodyState(ctl, junk, sizeof junk, now);
+  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
+  int kept = 0;
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+    kept += strstr(line, "body state rejected (malformed)") != NULL;
+  ck_assert_int_eq(kept, CTL_EVENTS);
+  for (int round = 0; round < 3; round++) {
+    for (int k = 0; k < CTL_EVENTS - 1; k++, now += 1.1)
+      CTL_BodyState(ctl, junk, sizeof junk, now);
+    kept = 0;
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+      kept += strstr(line, "malformed") != NULL;
+    ck_assert_int_eq(kept, CTL_EVENTS - 1);
+  }
+  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
+/* An ESTOP let through but not yet taken by the loop, then a signed
+ * CLEAR_FAULT: the gate does not record the latch cleared (the loop acts on
+ * the ESTOP last, or refuses the clear), so disk and state agree however
+ * the two land in the loop's ticks. Once the ESTOP is taken, a clear
+ * clears it on disk and in the state. */
+static int gate_only(const cau_key *key, int cmd, int64_t counter, cgt_command *out_cmd)
+{
+  hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)"in flight", .counter = counter};
+  if (key)
+    ck_assert_int_eq(CAU_Sign(key, &c), 0);
+  uint8_t buf[256];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  return CGT_Packet(gate, buf, n, 1.0, out_cmd);
+}
+
+START_TEST(clear_fault_behind_an_estop_in_flight)
+{
+  cau_key key;
+  for (int k = 0; k < CAU_KEY_BYTES; k++)
+    key.key[k] = (uint8_t)(3 * k + 1);
+  set.allow_unauthenticated = 0;
+  hexforce_body_state_t m;
+  for (int same_tick = 0; same_tick < 2; same_tick++) {
+    start(1);
+    CGT_SetWallClock(gate, 1000.0);
+    CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+    persist_calls = 0;
+    CGT_SetPersist(gate, record_persist, NULL, 0);
+    standing(&m, 1);
+    feed(&m, 1.0);
+    CTL_Tick(ctl, 1.0, NULL, &out);
+    cgt_command estop, clear;
+    ck_assert_int_eq(gate_only(NULL, SAF_CMD_ESTOP, 0, &estop), 1);
+    ck_assert_int_eq(persist_calls, 0);   /* handed over first, then recorded */
+    ck_assert_int_eq(CGT_RecordEstop(gate, 1.0), 0);
+    ck_assert_int_eq(persist_estop, 1);
+    ck_assert_int_eq(gate_only(&key, SAF_CMD_CLEAR_FAULT, 2000, &clear), 1);
+    ck_assert_int_eq(persist_estop, 1);   /* the ESTOP is still in flight: the latch stays */
+    ck_assert_int_eq(clear.latched, 1);
+    CTL_Accept(ctl, &estop);
+    if (same_tick) {
+      CTL_Accept(ctl, &clear);   /* both in one gap: the ESTOP wins */
+      CGT_Taken(gate, clear.seq);
+      CTL_Tick(ctl, 1.002, NULL, &out);
+    } else {
+      CGT_Taken(gate, estop.seq);
+      CTL_Tick(ctl, 1.002, NULL, &out);
+      CTL_Accept(ctl, &clear);   /* a tick later: refused, still ESTOP */
+      CGT_Taken(gate, clear.seq);
+      CTL_Tick(ctl, 1.004, NULL, &out);
+      char line[512];
+      int refused = 0;
+      while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+        refused += strstr(line, "command clear_fault refused (in flight)") != NULL;
+      ck_assert_int_eq(refused, 1);
+    }
+    ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
+    ck_assert_int_eq(persist_estop, 1);
+    /* the ESTOP taken: a clear now clears disk and state */
+    ck_assert_int_eq(gate_only(&key, SAF_CMD_CLEAR_FAULT, 3000, &clear), 1);
+    ck_assert_int_eq(clear.latched, 0);
+    ck_assert_int_eq(persist_estop, 0);
+    CTL_Accept(ctl, &clear);
+    CGT_Taken(gate, clear.seq);
+    CTL_Tick(ctl, 1.006, NULL, &out);
+    ck_assert_int_eq(CTL_State(ctl), SAF_IDLE);
+    CTL_Finalise(ctl);
+  }
 }
 END_TEST
 
@@ -1536,6 +1682,10 @@ START_TEST(command_authentication)
   ck_assert_int_eq(chmod(path, 0600), 0);
   ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
   ck_assert_int_eq(key.key[31], 0x1f);
+  /* a private regular file whose read fails (a disk error): /proc/self/mem
+   * is one (mode 0600, ours), whose offset 0 is unmapped: EIO */
+  ck_assert_int_eq(CAU_LoadKey("/proc/self/mem", &wrong, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, "read:") != NULL, "%s", err);
   ck_assert_int_eq(key.key[10], 0x0a);
   /* one digit that is not hex, in either half of a byte: refused, named */
   const struct { const char *text; const char *named; } bad[] = {
@@ -1562,7 +1712,8 @@ START_TEST(command_authentication)
 
   set.allow_unauthenticated = 0;
   start(1);
-  CTL_SetVerifier(ctl, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  gate_bad_mac_lines = 0;
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 2000, 0), -1);        /* unsigned */
   ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 2000, 0), -1);      /* another key */
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 1), -1);        /* changed after signing */
@@ -1573,33 +1724,16 @@ START_TEST(command_authentication)
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 2000, 0), -1);        /* the same again */
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);             /* always obeyed */
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_DISABLE, 0, 0), 0);
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_unsigned, 1);
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_bad_mac, 2);
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_replayed, 2);
-  ck_assert_int_eq(CTL_Counters(ctl)->commands_rejected, 5);
-  char line[512];
-  int logged = 0;
-  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
-    logged += strstr(line, "command enable refused: bad_mac") != NULL;
-  ck_assert_int_eq(logged, 2);
-  /* the event ring: CTL_EVENTS kept while nobody reads, the rest counted
-   * lost; once read, room for as many again */
-  for (int k = 0; k < CTL_EVENTS + 6; k++)
-    ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 3000 + k, 0), -1);
-  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
-  int kept = 0;
-  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
-    kept++;
-  ck_assert_int_eq(kept, CTL_EVENTS);
-  for (int round = 0; round < 3; round++) {
-    for (int k = 0; k < CTL_EVENTS - 1; k++)
-      ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 5000 + k, 0), -1);
-    kept = 0;
-    while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
-      kept += strstr(line, "bad_mac") != NULL;
-    ck_assert_int_eq(kept, CTL_EVENTS - 1);
-  }
-  ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
+  ck_assert_int_eq(GATE_COUNT(unsigned_), 1);
+  ck_assert_int_eq(GATE_COUNT(bad_mac), 2);
+  ck_assert_int_eq(GATE_COUNT(replayed), 2);
+  ck_assert_int_eq(GATE_COUNT(rejected), 5);
+  ck_assert_int_eq(gate_bad_mac_lines, 2);
+  hexforce_status_t st;
+  memset(&st, 0, sizeof st);
+  CGT_FillStatus(gate, &st);
+  ck_assert(st.commands_received == 8 && st.commands_rejected == 5 && st.commands_unsigned == 1 &&
+            st.commands_bad_mac == 2 && st.commands_replayed == 2);
   CTL_Finalise(ctl);
 
   /* no key and unsigned commands not allowed: ENABLE refused */
@@ -1627,7 +1761,7 @@ int main(void)
 {
   Suite *s = suite_create("controller");
   TCase *tc = tcase_create("core");
-  tcase_add_checked_fixture(tc, setup, NULL);
+  tcase_add_checked_fixture(tc, setup, teardown);
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, initialise_refuses_a_bad_configuration);
   tcase_add_test(tc, body_input_checks);
@@ -1654,6 +1788,8 @@ int main(void)
   tcase_add_test(tc, garbage_packets_counted);
   tcase_add_test(tc, lcm_memq_into_controller);
   tcase_add_test(tc, command_authentication);
+  tcase_add_test(tc, event_ring_keeps_and_counts);
+  tcase_add_test(tc, clear_fault_behind_an_estop_in_flight);
   tcase_add_test(tc, state_file_writes);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);

@@ -135,6 +135,16 @@ def command(lc, cmd, reason="test", key=KEY):
     lc.publish("HEXFORCE_COMMAND", signed(cmd, reason, key))
 
 
+def wait_for(cond, timeout):
+    """Until cond() holds, at most timeout s. Returns whether it did."""
+    end = time.time() + timeout
+    while time.time() < end:
+        if cond():
+            return True
+        time.sleep(0.02)
+    return cond()
+
+
 def estop_until_seen(lc, status, reason):
     """An e-stop as an operator's tool sends it: again every 0.2 s until the
     status shows ESTOP (a loaded machine's daemon once dropped the one
@@ -269,6 +279,11 @@ class Daemon:
     def stderr(self):
         return open(self.err.name).read()
 
+    def stderr_now(self):
+        """What it has logged so far, while it runs."""
+        self.err.flush()
+        return open(self.err.name).read()
+
 
 def publisher(lc, stop, seq0, make, rate=250.0):
     """Publishes make(seq) at rate until stop is set; returns the last time."""
@@ -366,6 +381,7 @@ def main():
         scenario_estop(tmp, lc, status, ifnames)
         scenario_authentication(tmp, lc, status, ifnames)
         scenario_restart(tmp, lc, status, ifnames)
+        scenario_stalled_state_file(tmp, lc, status, ifnames)
         scenario_overrun_and_notify(tmp, lc, status, ifnames)
         if vcan:
             scenario_motor_and_bus_faults(tmp, lc, status, ifnames, responder)
@@ -612,8 +628,11 @@ def scenario_restart(tmp, lc, status, ifnames):
     lc.publish("HEXFORCE_COMMAND", good)
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
     check(estop_until_seen(lc, status, "test: e-stop, then a crash") is not None, "ESTOP")
-    text = open(state).read() if os.path.exists(state) else ""
-    check(text.startswith("estop 1\n"), "the latch is on disk once ESTOP shows (%r)" % text)
+    # the e-stop acts first, the LCM thread records it right after (an
+    # fsync: on a loaded machine seconds)
+    latched = lambda: os.path.exists(state) and open(state).read().startswith("estop 1\n")  # noqa: E731
+    check(wait_for(latched, timing.DISK_S), "the latch reaches the disk after ESTOP shows (%r)"
+          % (open(state).read() if os.path.exists(state) else ""))
     d.stop(signal.SIGKILL)   # a crash: no shutdown path runs
     d = Daemon(tmp, "restart2", ifnames, env=env)
     check(d.wait_ready(status), "a new instance publishes its status")
@@ -649,6 +668,48 @@ def scenario_restart(tmp, lc, status, ifnames):
     check(d.wait_ready(status), "an instance without a latch publishes its status")
     check(status.latest.state == hexforce.status_t.IDLE, "without the state file it starts IDLE")
     d.stop()
+
+def scenario_stalled_state_file(tmp, lc, status, ifnames):
+    print("-- the state file's disk hangs: the loop ticks on and the e-stop acts at once")
+    # the state file's temporary is a FIFO: opening it for writing waits for
+    # a reader, as a write to a hung disk waits (a loaded CI machine's fsync
+    # once held the loop thread, which then wrote it, for over 3 s: no frame
+    # went out and the e-stop never acted)
+    sdir = os.path.join(tmp, "stalled-dir")
+    os.makedirs(sdir, exist_ok=True)
+    env = dict(os.environ, STATE_DIRECTORY=sdir)
+    d = Daemon(tmp, "stalled", ifnames, env=env)
+    check(d.wait_ready(status), "the daemon publishes its status")
+    stop = threading.Event()
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    command(lc, hexforce.command_t.ENABLE, "before the stall")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+    fifo = os.path.join(sdir, "state.tmp")
+    os.mkfifo(fifo)
+    check(estop_until_seen(lc, status, "test: e-stop on a hung disk") is not None,
+          "ESTOP shows while the state file's write still waits")
+    t0 = status.latest.ticks
+    # half a second of ticks at the configured rate, on a loop that must not wait
+    check(status.wait(lambda s: s.ticks >= t0 + RATE * 0.5) is not None,
+          "the loop ticks on while the LCM thread waits on the disk")
+    size0 = os.path.getsize(d.log) if not vcan else 0
+    if not vcan:
+        check(wait_for(lambda: os.path.getsize(d.log) > size0, timing.WAIT_S),
+              "frames still go out (the dry run's log grows)")
+    # the disk comes back: the write goes through (into the FIFO, whose fsync
+    # fails: counted and logged), and the next e-stop is recorded
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    check(wait_for(lambda: "state file not written" in d.stderr_now(), timing.DISK_S),
+          "the write that waited fails, and is logged")
+    os.close(reader)
+    state = os.path.join(sdir, "state")
+    command(lc, hexforce.command_t.ESTOP, "test: e-stop, disk back")
+    check(wait_for(lambda: os.path.exists(state) and open(state).read().startswith("estop 1\n"),
+                   timing.DISK_S), "with the disk back the latch is on disk")
+    stop.set()
+    th.join()
+    check(d.stop() == 0, "it stops cleanly")
+
 
 def scenario_authentication(tmp, lc, status, ifnames):
     print("-- signed commands: unsigned, wrong key, tampered, replayed ENABLE refused; ESTOP obeyed")

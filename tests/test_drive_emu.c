@@ -61,6 +61,43 @@ static void cycle(int m, double now, double tau)
   exchange(jm->bus, out, n, now);
 }
 
+/* The emulated CiA 402 drive's SDO server refuses what a real one does
+ * (CiA 301 abort codes): a read-only or missing sub-index, an object it
+ * does not have, a size that does not match the object; and takes every
+ * write of the driver's bring-up (cia402_bringup_fault_and_reset). */
+static uint32_t sdo_write(int m, uint8_t command, uint16_t index, uint8_t sub)
+{
+  const jm_motor *jm = &map.motors[m];
+  hf_can_frame req = {.id = 0x600u + jm->motor.node_id, .len = 8,
+                      .data = {command, (uint8_t)index, (uint8_t)(index >> 8), sub, 1, 0, 0, 0}};
+  hf_can_frame ans[4];
+  ck_assert_int_eq(DEMU_Receive(&emu, jm->bus, &req, ans, 4), 1);
+  ck_assert_uint_eq(ans[0].id, 0x580u + jm->motor.node_id);
+  ck_assert_uint_eq(ans[0].data[1] | ans[0].data[2] << 8, index);   /* the answer names the object */
+  if (ans[0].data[0] == 0x60)
+    return 0;
+  ck_assert_uint_eq(ans[0].data[0], 0x80);
+  return (uint32_t)ans[0].data[4] | (uint32_t)ans[0].data[5] << 8 | (uint32_t)ans[0].data[6] << 16 |
+         (uint32_t)ans[0].data[7] << 24;
+}
+
+START_TEST(cia402_sdo_server_refuses_as_a_drive_does)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml");
+  const int m = 4;
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x1801, 1), 0);            /* TPDO2 COB-ID */
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x1801, 0), 0x06010002u);  /* its highest sub-index: read only */
+  ck_assert_uint_eq(sdo_write(m, 0x2F, 0x1400, 0), 0x06010002u);
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x1801, 3), 0x06090011u);  /* no such sub-index */
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x1A01, 9), 0x06090011u);  /* past the 8 mapping entries */
+  ck_assert_uint_eq(sdo_write(m, 0x2F, 0x1A01, 0), 0);            /* the mapping's entry count */
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x2000, 0), 0x06020000u);  /* an object it does not have */
+  ck_assert_uint_eq(sdo_write(m, 0x23, 0x1017, 0), 0x06070010u);  /* 4 bytes to a 2-byte object */
+  ck_assert_uint_eq(sdo_write(m, 0x2B, 0x1017, 0), 0);
+  ck_assert_uint_eq(sdo_write(m, 0x40, 0x1017, 0), 0x05040001u);  /* an upload: not served */
+}
+END_TEST
+
 START_TEST(mit_reply_follows_the_command)
 {
   load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
@@ -143,6 +180,7 @@ int main(void)
   TCase *tc = tcase_create("core");
   tcase_add_test(tc, mit_reply_follows_the_command);
   tcase_add_test(tc, cia402_bringup_fault_and_reset);
+  tcase_add_test(tc, cia402_sdo_server_refuses_as_a_drive_does);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -781,6 +781,15 @@ START_TEST(tau_margin_reduces_the_bounds)
   bad.tau_margin[2][1] = NAN;
   ck_assert_int_eq(FD_Solve(solver, &robot, &bad, HF_METHOD_AUTO, &r), FD_INVALID);
   ck_assert(TU_ResultFinite(&r));
+  /* every joint's margin is checked, and the one named is the bad one */
+  for (int i = 0; i < HF_JOINTS; i++) {
+    fd_problem one_bad = pb;
+    one_bad.tau_margin[4][i] = -0.5;
+    ck_assert_int_eq(FD_Solve(solver, &robot, &one_bad, HF_METHOD_AUTO, &r), FD_INVALID);
+    ck_assert_int_eq(r.reason, FD_R_BAD_MARGIN);
+    ck_assert_int_eq(r.reason_leg, 5);
+    ck_assert_int_eq(r.reason_joint, i);
+  }
 }
 END_TEST
 

@@ -240,6 +240,14 @@ START_TEST(bad_inputs)
   qp.nineq = 1;
   qp.rows = &bad_block;
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
+  /* a row whose coefficients are finite but whose size overflows (its
+   * products and norms would be inf, then NaN, inside the solver) */
+  const qp_row huge[3] = {{0, {1e308, 1e308, 0}, 1.0}, {0, {1e308, 0, 1e308}, 1.0},
+                          {0, {0, 1e308, 1e308}, 1.0}};
+  for (int r = 0; r < 3; r++) {
+    qp.rows = &huge[r];
+    ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
+  }
 }
 END_TEST
 

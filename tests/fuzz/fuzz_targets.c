@@ -103,6 +103,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
   static controller *ctl;
+  static cgt_gate *gate;
   static int ready;
   static ctl_output out;
   if (!ready) {
@@ -117,16 +118,24 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     set.auto_enable = 1;
     set.auto_recover = 1;
     set.allow_unauthenticated = 1;
-    if (!(ctl = CTL_Initialise(&robot, &map, &set, 1, err, sizeof err)))
+    if (!(ctl = CTL_Initialise(&robot, &map, &set, 1, err, sizeof err)) ||
+        !(gate = CGT_Initialise(set.allow_unauthenticated)))
       abort();
     ready = 1;
   }
   static double now = 1.0;
   now += 0.002;
   /* the first byte picks the channel, the rest is the packet */
-  if (size > 0 && (data[0] & 1))
-    CTL_Command(ctl, data + 1, (int)size - 1, now);
-  else
+  cgt_command cmd;
+  if (size > 0 && (data[0] & 1)) {
+    if (CGT_Packet(gate, data + 1, (int)size - 1, now, &cmd)) {
+      CTL_Accept(ctl, &cmd);
+      CGT_Taken(gate, cmd.seq);
+    }
+    char gate_line[512];
+    while (CGT_NextLog(gate, gate_line, sizeof gate_line) >= 0) {
+    }
+  } else
     CTL_BodyState(ctl, size ? data + 1 : data, size ? (int)size - 1 : 0, now);
   CTL_Tick(ctl, now, NULL, &out);
   /* whatever came in: nothing non-finite and nothing beyond tau_max goes out */

@@ -1,0 +1,295 @@
+/* command_gate.c: operator commands decoded, authenticated and recorded
+ * before the loop acts on them (daemon/command_gate.h). */
+#include "daemon/command_gate.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "daemon/log_level.h"
+
+#define CGT_LOG_LINES 3   /* a packet's lines: received, persist failure, refusal */
+
+struct cgt_gate {
+  int allow_unauthenticated;
+  cgt_verify_fn verify;
+  const void *verify_key;
+  int64_t last_counter;
+  double wall_minus_mono;
+  int have_wall;
+  cgt_persist_fn persist;
+  void *persist_ctx;
+  int persisted_estop;
+  uint64_t seq;                 /* commands let through */
+  uint64_t estop_seq;           /* the last ESTOP let through */
+  _Atomic uint64_t taken;       /* the loop has taken up to this one */
+  cgt_counters count;
+  struct {
+    int level;
+    char text[256];
+  } log[CGT_LOG_LINES];
+  int nlog, next_log;
+};
+
+cgt_gate *CGT_Initialise(int allow_unauthenticated)
+{
+  cgt_gate *g = calloc(1, sizeof *g);
+  if (!g)
+    return NULL;
+  g->allow_unauthenticated = allow_unauthenticated;
+  atomic_init(&g->taken, 0);
+  return g;
+}
+
+void CGT_Finalise(cgt_gate *g)
+{
+  free(g);
+}
+
+void CGT_SetVerifier(cgt_gate *g, cgt_verify_fn verify, const void *key, int64_t min_counter)
+{
+  g->verify = verify;
+  g->verify_key = key;
+  g->last_counter = min_counter;
+}
+
+void CGT_SetWallClock(cgt_gate *g, double wall_minus_mono)
+{
+  g->wall_minus_mono = wall_minus_mono;
+  g->have_wall = 1;
+}
+
+void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop)
+{
+  g->persist = persist;
+  g->persist_ctx = ctx;
+  g->persisted_estop = estop;
+}
+
+void CGT_CopyReason(char *dst, const char *src)
+{
+  size_t i = 0;
+  if (src)
+    for (; src[i] && i + 1 < CGT_REASON_MAX; i++)
+      dst[i] = (src[i] >= 0x20 && src[i] < 0x7F) ? src[i] : '?';   /* keep logs one line */
+  dst[i] = '\0';
+}
+
+static void add(_Atomic int64_t *n)
+{
+  atomic_fetch_add_explicit(n, 1, memory_order_relaxed);
+}
+
+static void log_line(cgt_gate *g, int level, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void log_line(cgt_gate *g, int level, const char *fmt, ...)
+{
+  if (g->nlog >= CGT_LOG_LINES)
+    return;
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(g->log[g->nlog].text, sizeof g->log[g->nlog].text, fmt, ap);
+  va_end(ap);
+  g->log[g->nlog++].level = level;
+}
+
+int CGT_NextLog(cgt_gate *g, char *buf, size_t len)
+{
+  if (g->next_log >= g->nlog)
+    return -1;
+  snprintf(buf, len, "%s", g->log[g->next_log].text);
+  return g->log[g->next_log++].level;
+}
+
+/* An ESTOP let through is not yet taken by the loop. */
+static int estop_in_flight(const cgt_gate *g)
+{
+  return g->estop_seq > atomic_load_explicit(&g->taken, memory_order_acquire);
+}
+
+/* The latch the command leaves on disk: an ESTOP sets it; a CLEAR_FAULT
+ * clears it, unless an ESTOP ahead of it is still in flight (the loop
+ * would act on that one last). */
+static int latch_after(const cgt_gate *g, saf_command cmd)
+{
+  if (cmd == SAF_CMD_ESTOP)
+    return 1;
+  if (cmd == SAF_CMD_CLEAR_FAULT && !estop_in_flight(g))
+    return 0;
+  return g->persisted_estop;
+}
+
+/* Records the latch the command leaves and the counter, before it acts.
+ * Returns 0, or -1 if it could not (counted). */
+static int persist_command(cgt_gate *g, saf_command cmd, int estop, double now)
+{
+  if (!g->persist)
+    return 0;
+  /* the write is an fsync: made only when it says something a restart
+   * needs. An ESTOP, always; a signed command, when it changes the latch or
+   * its counter is ahead of our wall clock (any later start's floor, its
+   * wall clock then, already covers a counter behind it) */
+  const double wall_us = (now + g->wall_minus_mono) * 1e6;
+  if (cmd != SAF_CMD_ESTOP && estop == g->persisted_estop && g->have_wall &&
+      (double)g->last_counter <= wall_us)
+    return 0;
+  if (g->persist(g->persist_ctx, estop, g->last_counter) != 0) {
+    add(&g->count.persist_failures);
+    return -1;
+  }
+  g->persisted_estop = estop;
+  return 0;
+}
+
+/* Decodes a command packet into *msg (free it with decode_cleanup).
+ * Returns 0, or -1 (counted, logged) if it is malformed or names no
+ * command. lcm-gen's decoder (LCM 1.3.1) mallocs a string's length as the
+ * packet states it before checking it against the packet (found by
+ * fuzzing): a forged length would allocate up to 2 GiB, locked by mlockall.
+ * So the reason's length is checked first: fingerprint 8, utime 8, command
+ * 1, then the string's int32 length (with its NUL), then counter 8, mac 32. */
+static int decode_command(cgt_gate *g, const void *data, int len, hexforce_command_t *msg)
+{
+  const uint8_t *b = data;
+  const long need_after = 8 + 32;
+  long slen = 0;
+  if (len >= 21) {
+    slen = (long)((uint32_t)b[17] << 24 | (uint32_t)b[18] << 16 | (uint32_t)b[19] << 8 | b[20]);
+    if (slen < 1 || slen > (long)len - 21 - need_after)
+      len = -1;
+  } else {
+    len = -1;
+  }
+  memset(msg, 0, sizeof *msg);
+  if (len < 0 || hexforce_command_t_decode(data, 0, len, msg) < 0) {
+    /* lcm-gen's decoder returns early on a truncated packet without freeing
+     * the reason it has already allocated (found by fuzzing): free it here,
+     * or every malformed command would leak */
+    hexforce_command_t_decode_cleanup(msg);
+    add(&g->count.rejected);
+    log_line(g, SYS_WARNING, "command rejected: packet does not decode as command_t");
+    return -1;
+  }
+  msg->reason[slen - 1] = '\0';   /* the decoder copies the bytes, NUL or not (fuzzing) */
+  if (msg->command < SAF_CMD_ENABLE || msg->command > SAF_CMD_CLEAR_FAULT) {
+    add(&g->count.rejected);
+    log_line(g, SYS_WARNING, "command rejected: unknown command %d", msg->command);
+    hexforce_command_t_decode_cleanup(msg);
+    return -1;
+  }
+  return 0;
+}
+
+/* The counter's verdict: the MAC first (a forged packet is a bad MAC,
+ * whatever its counter), then above the last accepted, then not ahead of
+ * our clock. On CAU_OK the floor is raised. */
+static cau_verdict check_signature(cgt_gate *g, const hexforce_command_t *msg, double now)
+{
+  if (!g->verify)
+    return g->allow_unauthenticated ? CAU_OK : CAU_UNSIGNED;
+  int64_t counter = g->last_counter;
+  cau_verdict verdict = g->verify(g->verify_key, msg, &counter);
+  if (verdict == CAU_OK && g->have_wall &&
+      (double)msg->counter > ((now + g->wall_minus_mono) + CGT_COUNTER_AHEAD_S) * 1e6)
+    verdict = CAU_AHEAD;
+  if (verdict == CAU_OK)
+    g->last_counter = counter;
+  return verdict;
+}
+
+/* ENABLE and CLEAR_FAULT, the commands that could start motors: signed,
+ * then recorded (persist_command). Returns CAU_OK, or the verdict
+ * (counted, logged). */
+static cau_verdict authenticate(cgt_gate *g, const hexforce_command_t *msg, int estop, double now)
+{
+  const saf_command cmd = (saf_command)msg->command;
+  const int64_t prior_counter = g->last_counter;
+  cau_verdict verdict = check_signature(g, msg, now);
+  if (verdict == CAU_OK && persist_command(g, cmd, estop, now) != 0) {
+    verdict = CAU_NOT_PERSISTED;
+    g->last_counter = prior_counter;
+  }
+  if (verdict == CAU_OK)
+    return CAU_OK;
+  add(&g->count.rejected);
+  if (verdict == CAU_UNSIGNED)
+    add(&g->count.unsigned_);
+  if (verdict == CAU_BAD_MAC || verdict == CAU_ERROR)
+    add(&g->count.bad_mac);
+  if (verdict == CAU_REPLAYED)
+    add(&g->count.replayed);
+  if (verdict == CAU_AHEAD)
+    add(&g->count.ahead);
+  log_line(g, SYS_WARNING, "command %s refused: %s%s (only ESTOP and DISABLE are obeyed unsigned)",
+           SAF_CommandName(cmd), CAU_VerdictName(verdict),
+           g->verify ? "" : " (no command key configured)");
+  return verdict;
+}
+
+int CGT_Packet(cgt_gate *g, const void *data, int len, double now, cgt_command *out)
+{
+  g->nlog = 0;
+  g->next_log = 0;
+  add(&g->count.received);
+  hexforce_command_t msg;
+  if (decode_command(g, data, len, &msg) != 0)
+    return 0;
+  const saf_command cmd = (saf_command)msg.command;
+  const int estop = latch_after(g, cmd);
+  char reason[CGT_REASON_MAX];
+  CGT_CopyReason(reason, msg.reason);
+  /* the ones that stop motors never wait for a signature */
+  if ((cmd == SAF_CMD_ENABLE || cmd == SAF_CMD_CLEAR_FAULT) && authenticate(g, &msg, estop, now) != CAU_OK) {
+    hexforce_command_t_decode_cleanup(&msg);
+    return 0;
+  }
+  hexforce_command_t_decode_cleanup(&msg);
+  log_line(g, SYS_INFO, "command %s received (%s)", SAF_CommandName(cmd),
+           reason[0] ? reason : "no reason given");
+  out->command = cmd;
+  out->latched = estop;
+  out->seq = ++g->seq;
+  memcpy(out->reason, reason, sizeof out->reason);
+  if (cmd == SAF_CMD_ESTOP)
+    g->estop_seq = out->seq;
+  return 1;
+}
+
+int CGT_RecordEstop(cgt_gate *g, double now)
+{
+  if (persist_command(g, SAF_CMD_ESTOP, 1, now) == 0)
+    return 0;
+  log_line(g, SYS_ERR, "state file not written (%lld time(s)): the estop acted, but would not "
+           "survive a restart",
+           (long long)atomic_load_explicit(&g->count.persist_failures, memory_order_relaxed));
+  return -1;
+}
+
+void CGT_Taken(cgt_gate *g, uint64_t seq)
+{
+  atomic_store_explicit(&g->taken, seq, memory_order_release);
+}
+
+const cgt_counters *CGT_Counters(const cgt_gate *g)
+{
+  return &g->count;
+}
+
+static int64_t get(const _Atomic int64_t *n)
+{
+  return atomic_load_explicit(n, memory_order_relaxed);
+}
+
+void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st)
+{
+  st->commands_received = get(&g->count.received);
+  st->commands_rejected = get(&g->count.rejected);
+  st->commands_unsigned = get(&g->count.unsigned_);
+  st->commands_bad_mac = get(&g->count.bad_mac);
+  st->commands_replayed = get(&g->count.replayed);
+}
+
+int CGT_Latched(const cgt_gate *g)
+{
+  return g->persisted_estop;
+}

@@ -1,0 +1,118 @@
+/*
+ * command_gate.h: an operator's command packet, from its bytes to a
+ * command the loop may act on: decoded, authenticated (ENABLE and
+ * CLEAR_FAULT: the MAC through the caller's verifier, then the counter:
+ * above the last accepted, not ahead of the wall clock) and recorded in
+ * the state file: an ENABLE or CLEAR_FAULT before it acts (one whose
+ * counter cannot be recorded is refused); an ESTOP right after it is
+ * handed over (CGT_RecordEstop), since an e-stop must never wait on a disk
+ * (a crash between the two restarts IDLE, motors disabled, which a signed
+ * ENABLE alone leaves).
+ *
+ * It runs on hexforced's LCM thread, never the loop's: decoding allocates
+ * (lcm-gen's string), the MAC is OpenSSL's and the state file is an
+ * fsync, which on a busy disk took seconds (a loaded CI run: the loop
+ * froze in it for over 3 s, no frames sent). The loop takes what the gate
+ * lets through from a handoff ring (daemon/handoff.h) and tells the gate
+ * how far it has taken them (CGT_Taken), the one field both threads touch
+ * besides the counters, all atomic.
+ *
+ * The e-stop latch on disk and the state are kept in step: the gate never
+ * records a cleared latch while an ESTOP it let through is not yet taken
+ * by the loop (a CLEAR_FAULT then goes through marked latched, and the
+ * controller does not leave ESTOP on it), so a restart never finds the
+ * latch cleared while the robot was e-stopped.
+ *
+ * Pure: no I/O here (the state file and the MAC are the caller's hooks),
+ * so that every path is tested without a daemon (tests/test_controller.c).
+ */
+#ifndef HEXFORCE_DAEMON_COMMAND_GATE_H
+#define HEXFORCE_DAEMON_COMMAND_GATE_H
+
+#include <stdatomic.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "daemon/auth_verdict.h"
+#include "daemon/safety.h"
+#include "hexforce_command_t.h"
+#include "hexforce_status_t.h"
+
+#define CGT_REASON_MAX 96   /* operator reason kept from a command */
+
+/* What the gate lets through, for the loop. */
+typedef struct {
+  saf_command command;
+  int latched;                  /* the e-stop latch on disk once it acts (1: latched) */
+  uint64_t seq;                 /* the gate's count of commands let through, from 1 */
+  char reason[CGT_REASON_MAX];  /* the operator's, printable ASCII only */
+} cgt_command;
+
+/* What HEXFORCE_STATUS counts of commands (the gate's thread writes them,
+ * the status reads them). */
+typedef struct {
+  _Atomic int64_t received, rejected;
+  _Atomic int64_t unsigned_, bad_mac, replayed, ahead;
+  _Atomic int64_t persist_failures;   /* the state file could not be written */
+} cgt_counters;
+
+/* Checks a signed command: its MAC under `key` and its counter above
+ * *last_counter, which it raises on CAU_OK (daemon/command_auth.h's
+ * CAU_VerifyWithKey). */
+typedef cau_verdict (*cgt_verify_fn)(const void *key, const hexforce_command_t *msg,
+                                     int64_t *last_counter);
+
+/* Records the e-stop latch and the last accepted counter (daemon/
+ * state_file.h); returns 0, or -1. */
+typedef int (*cgt_persist_fn)(void *ctx, int estop, int64_t counter);
+
+/* Signed counters are wall-clock microseconds: one more than
+ * CGT_COUNTER_AHEAD_S ahead of the daemon's wall clock is refused (it
+ * would raise the replay floor past every honest command). */
+#define CGT_COUNTER_AHEAD_S 10.0
+
+typedef struct cgt_gate cgt_gate;
+
+/* A gate; unsigned ENABLE and CLEAR_FAULT pass only if
+ * allow_unauthenticated and no verifier is set. Returns NULL if out of
+ * memory. */
+cgt_gate *CGT_Initialise(int allow_unauthenticated);
+/* Frees it (NULL: nothing). */
+void CGT_Finalise(cgt_gate *g);
+
+/* From now on ENABLE and CLEAR_FAULT must pass verify(key, ...): a valid
+ * MAC and a counter above min_counter (then above the last accepted). */
+void CGT_SetVerifier(cgt_gate *g, cgt_verify_fn verify, const void *key, int64_t min_counter);
+/* wall = monotonic + wall_minus_mono (s), for the counter's ahead check. */
+void CGT_SetWallClock(cgt_gate *g, double wall_minus_mono);
+/* Commands are recorded through persist before they act; `estop` is the
+ * latch the state file holds now. */
+void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop);
+
+/* A packet from HEXFORCE_COMMAND at `now` (monotonic s). Returns 1 with
+ * the command in *out for the loop, or 0 if it did not decode, names no
+ * known command or fails authentication (counted; a log line). */
+int CGT_Packet(cgt_gate *g, const void *data, int len, double now, cgt_command *out);
+
+/* After an ESTOP that CGT_Packet let through is handed to the loop: the
+ * latch into the state file. Returns 0, or -1 if it could not be written
+ * (counted; a log line). */
+int CGT_RecordEstop(cgt_gate *g, double now);
+
+/* The next log line of the last packet (or CGT_RecordEstop) into buf; returns its severity (a
+ * sys_level), or -1 when there is none left. */
+int CGT_NextLog(cgt_gate *g, char *buf, size_t len);
+
+/* The loop thread: it has taken every command up to seq. */
+void CGT_Taken(cgt_gate *g, uint64_t seq);
+
+/* The counters (any thread), and the status message's command fields. */
+const cgt_counters *CGT_Counters(const cgt_gate *g);
+void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st);
+/* The latch the state file holds (the gate's thread). */
+int CGT_Latched(const cgt_gate *g);
+
+/* src into dst (CGT_REASON_MAX bytes), printable ASCII only. */
+void CGT_CopyReason(char *dst, const char *src);
+
+#endif
