@@ -56,19 +56,23 @@ pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 file(GLOB HEXFORCE_LCM_TYPES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lcmtypes/*.lcm)
 set(LCM_OUT ${CMAKE_BINARY_DIR}/lcmtypes)
 set(LCM_C_SOURCES)
+set(LCM_C_HEADERS)
 set(LCM_PY_FILES ${LCM_OUT}/python/hexforce/__init__.py)
 set(LCM_JAVA_SOURCES)
 foreach(f ${HEXFORCE_LCM_TYPES})
   get_filename_component(t ${f} NAME_WE)
   list(APPEND LCM_C_SOURCES ${LCM_OUT}/c/hexforce_${t}.c)
+  list(APPEND LCM_C_HEADERS ${LCM_OUT}/c/hexforce_${t}.h)
   list(APPEND LCM_PY_FILES ${LCM_OUT}/python/hexforce/${t}.py)
   list(APPEND LCM_JAVA_SOURCES ${LCM_OUT}/java/hexforce/${t}.java)
 endforeach()
-add_custom_command(OUTPUT ${LCM_C_SOURCES}
+# the headers are outputs too: a type's change must rebuild every file that
+# includes it, in the same build (else it compiles against the old layout)
+add_custom_command(OUTPUT ${LCM_C_SOURCES} ${LCM_C_HEADERS}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${LCM_OUT}/c
   COMMAND ${LCM_GEN} -c --c-cpath ${LCM_OUT}/c --c-hpath ${LCM_OUT}/c ${HEXFORCE_LCM_TYPES}
   DEPENDS ${HEXFORCE_LCM_TYPES} COMMENT "lcm-gen: C")
-add_library(hexforce_lcmtypes STATIC ${LCM_C_SOURCES})
+add_library(hexforce_lcmtypes STATIC ${LCM_C_SOURCES} ${LCM_C_HEADERS})
 target_include_directories(hexforce_lcmtypes PUBLIC ${LCM_OUT}/c)
 target_link_libraries(hexforce_lcmtypes PUBLIC PkgConfig::LCM)
 target_compile_options(hexforce_lcmtypes PRIVATE -w)   # lcm-gen's code, not ours

@@ -307,6 +307,9 @@ static void fill_status(controller *c, const configuration *cf, const mio *io,
   st->wake_p50_us = ls->p50 * 1e6;
   st->wake_p99_us = ls->p99 * 1e6;
   st->wake_max_us = ls->max * 1e6;
+  st->send_p50_us = ls->send_p50 * 1e6;
+  st->send_p99_us = ls->send_p99 * 1e6;
+  st->send_max_us = ls->send_max * 1e6;
   st->overruns = (int64_t)ls->overruns;
   st->ninterfaces = cf->map.nbus;
   for (int b = 0; b < cf->map.nbus; b++) {
@@ -637,6 +640,7 @@ static void run_loop(const options *o, lth *lcm, pub *out_pub, mio *io)
     }
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
+    LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
     after_tick(out_pub, io, now, status_every, &published_transitions);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {

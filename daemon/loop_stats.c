@@ -18,6 +18,24 @@ void LST_Wake(lst_stats *s, double latency)
     s->wake[s->n++] = latency;
 }
 
+void LST_Sent(lst_stats *s, double seconds)
+{
+  if (s->nsend < LST_WINDOW)
+    s->send[s->nsend++] = seconds;
+}
+
+/* p50, p99 and max of x[0..n-1] (n > 0), through scratch. */
+static void summarise(const double *x, int n, double *scratch, double *p50, double *p99, double *max)
+{
+  memcpy(scratch, x, (size_t)n * sizeof scratch[0]);
+  *p50 = LST_Quantile(scratch, n, 0.50);
+  *p99 = LST_Quantile(scratch, n, 0.99);
+  double mx = 0.0;
+  for (int i = 0; i < n; i++)
+    mx = x[i] > mx ? x[i] : mx;
+  *max = mx;
+}
+
 /* Hoare's quickselect: the k-th smallest of x[0..n-1]. */
 static double select_kth(double *x, int n, int k)
 {
@@ -58,12 +76,9 @@ void LST_Close(lst_stats *s)
 {
   if (s->n == 0)
     return;
-  memcpy(s->scratch, s->wake, (size_t)s->n * sizeof s->scratch[0]);
-  s->p50 = LST_Quantile(s->scratch, s->n, 0.50);
-  s->p99 = LST_Quantile(s->scratch, s->n, 0.99);
-  double mx = 0.0;
-  for (int i = 0; i < s->n; i++)
-    mx = s->wake[i] > mx ? s->wake[i] : mx;
-  s->max = mx;
+  summarise(s->wake, s->n, s->scratch, &s->p50, &s->p99, &s->max);
   s->n = 0;
+  if (s->nsend > 0)
+    summarise(s->send, s->nsend, s->scratch, &s->send_p50, &s->send_p99, &s->send_max);
+  s->nsend = 0;
 }

@@ -781,6 +781,17 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     want = int(0.060 * RATE) - 2
     check(s is not None and s.overruns >= want,
           "a 60 ms tick at %g Hz: overruns counted (%s >= %d)" % (RATE, s.overruns if s else None, want))
+    # wake to frames sent: the injected stall sits between the wake and the
+    # tick, so one window's max holds it; the windows without it stay
+    # within a period (the frames go out first, before any publishing)
+    with status.lock:
+        mine = [x for x in status.all if x.ticks > 0 and x.utime >= s.utime - 3_000_000]
+    worst = max((x.send_max_us for x in mine), default=0.0)
+    check(worst >= 60000.0, "the stalled tick's wake to frames sent is published (%.0f us >= 60000)" % worst)
+    typical = sorted(x.send_p50_us for x in mine)
+    check(typical and 0.0 < typical[len(typical) // 2] < 1e6 / RATE,
+          "wake to frames sent, median window: %.0f us, within a period (%.0f us)"
+          % (typical[len(typical) // 2] if typical else -1, 1e6 / RATE))
     d.stop()
     try:
         while True:

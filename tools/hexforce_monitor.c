@@ -100,8 +100,10 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
     fprintf(f, " none");
   for (int i = 0; i < s->nfaults; i++)
     fprintf(f, " %s%s", s->faults[i], i + 1 < s->nfaults ? ";" : "");
-  fprintf(f, "\nloop:     %.1f Hz, wake p50 %.0f us, p99 %.0f us, max %.0f us; %lld overruns, %lld ticks\n",
+  fprintf(f, "\nloop:     %.1f Hz, wake p50 %.0f us, p99 %.0f us, max %.0f us; wake to frames sent "
+          "p50 %.0f us, p99 %.0f us, max %.0f us; %lld overruns, %lld ticks\n",
           s->period_us > 0 ? 1e6 / s->period_us : 0.0, s->wake_p50_us, s->wake_p99_us, s->wake_max_us,
+          s->send_p50_us, s->send_p99_us, s->send_max_us,
           (long long)s->overruns, (long long)s->ticks);
   if (s->input_age_us < 0)
     fprintf(f, "input:    none yet");
@@ -180,12 +182,13 @@ static json_t *view_json(const view *v)
                                            (json_int_t)s->error_frames[i], "bus_off", (json_int_t)s->bus_off[i],
                                            "error_passive", (json_int_t)s->error_passive[i], "unknown_frames",
                                            (json_int_t)s->unknown_frames[i], "bus_load", s->bus_load[i]));
-  json_t *o = json_pack("{s:I, s:s, s:s, s:o, s:b, s:{s:f, s:f, s:f, s:f, s:I, s:I}, s:I, "
+  json_t *o = json_pack("{s:I, s:s, s:s, s:o, s:b, s:{s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I, s:I}, s:I, "
                         "s:{s:I, s:I, s:I, s:o}, s:{s:I, s:I, s:I, s:I, s:I}, s:I, s:I, s:I, s:o}",
                         "utime", (json_int_t)s->utime, "state", OL_StateName(s->state), "reason", s->reason,
                         "faults", faults, "dry_run", s->dry_run != 0, "loop", "period_us", s->period_us,
                         "wake_p50_us", s->wake_p50_us, "wake_p99_us", s->wake_p99_us, "wake_max_us",
-                        s->wake_max_us, "overruns", (json_int_t)s->overruns, "ticks", (json_int_t)s->ticks,
+                        s->wake_max_us, "send_p50_us", s->send_p50_us, "send_p99_us", s->send_p99_us,
+                        "send_max_us", s->send_max_us, "overruns", (json_int_t)s->overruns, "ticks", (json_int_t)s->ticks,
                         "input_age_us", (json_int_t)s->input_age_us, "inputs", "received",
                         (json_int_t)s->inputs_received, "used", (json_int_t)s->inputs_used, "superseded",
                         (json_int_t)s->inputs_superseded, "rejected", rejects, "commands", "received",
