@@ -720,7 +720,8 @@ int main(int argc, char **argv)
     char err[512];
     SYS_StartLogger();
     lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
-    pub *out_pub = lcm ? PUB_Start(LTH_Lio(lcm), err, sizeof err) : NULL;
+    pub *out_pub = lcm ? PUB_Start(LTH_Lio(lcm), cf.set.publish_divisor / cf.set.rate_hz, err,
+                                   sizeof err) : NULL;
     if (!out_pub) {
       SYS_Log(SYS_ERR, "%s", err);
       LTH_Stop(lcm);

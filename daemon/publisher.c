@@ -31,6 +31,7 @@ typedef struct {
 
 struct pub {
   lio *lcm;
+  long period_ns;
   pthread_t thread;
   _Atomic int stop;
   _Atomic uint64_t dropped, sent;
@@ -60,7 +61,7 @@ static void send_queued(pub *p)
 static void *run(void *arg)
 {
   pub *p = arg;
-  const struct timespec idle = {0, PUB_IDLE_US * 1000L};
+  const struct timespec idle = {0, p->period_ns};
   while (!atomic_load(&p->stop)) {
     send_queued(p);
     nanosleep(&idle, NULL);
@@ -69,7 +70,7 @@ static void *run(void *arg)
   return NULL;
 }
 
-pub *PUB_Start(lio *lcm, char *err, size_t err_len)
+pub *PUB_Start(lio *lcm, double period_s, char *err, size_t err_len)
 {
   pub *p = calloc(1, sizeof *p);
   if (!p) {
@@ -77,6 +78,8 @@ pub *PUB_Start(lio *lcm, char *err, size_t err_len)
     return NULL;
   }
   p->lcm = lcm;
+  const double s = period_s < 1e-3 ? 1e-3 : period_s > 20e-3 ? 20e-3 : period_s;
+  p->period_ns = (long)(s * 1e9);
   HOF_Init(&p->ring, p->storage, sizeof(pub_message), PUB_SLOTS);
   pthread_attr_t attr;
   pthread_attr_init(&attr);

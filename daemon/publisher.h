@@ -8,8 +8,11 @@
  * or sd_notify.
  *
  * A full ring drops the message and counts it (PUB_Dropped): a monitor
- * misses one, the loop never waits. The thread looks at the ring every
- * PUB_IDLE_US when it is empty.
+ * misses one, the loop never waits. The thread looks at the ring once a
+ * publishing period (the loop's period times publish_divisor, within 1 and
+ * 20 ms): a message waits at most that long, and the thread wakes no more
+ * often than the loop publishes (at 2 kHz it cost the TCG test guest a
+ * third of its CPU).
  */
 #ifndef HEXFORCE_DAEMON_PUBLISHER_H
 #define HEXFORCE_DAEMON_PUBLISHER_H
@@ -19,13 +22,12 @@
 
 #include "daemon/lcm_io.h"
 
-#define PUB_IDLE_US 500
-
 typedef struct pub pub;
 
-/* Starts the thread, publishing on lcm (which outlives it). Returns it, or
- * NULL with the reason in err. */
-pub *PUB_Start(lio *lcm, char *err, size_t err_len);
+/* Starts the thread, publishing on lcm (which outlives it), looking at the
+ * ring every period_s (clamped to 1..20 ms). Returns it, or NULL with the
+ * reason in err. */
+pub *PUB_Start(lio *lcm, double period_s, char *err, size_t err_len);
 /* Sends what is queued, then stops the thread and frees it. */
 void PUB_Stop(pub *p);
 

@@ -75,7 +75,9 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
 # guest's clock is not the robot's), and one walk of the transitions on
 # CiA 402 drives (torque only: the daemon closes the swing legs' position
 # loop itself), brought up over SDO, heartbeats, SYNC-clocked PDOs
-VCAN_RUNS = [r for r in PIPE_RUNS if "--realtime" not in r[3]] + [
+# (slope-across too is the pipe's only: the bus carries the same traffic as
+# slope-along's, and the VM phase is the suite's longest)
+VCAN_RUNS = [r for r in PIPE_RUNS if "--realtime" not in r[3] and r[0] != "slope-across"] + [
     ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
@@ -85,6 +87,10 @@ NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "heigh
             ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
+if transport == "vcan":
+    # the judge is the pipe's, whose negative controls run in the fast
+    # suite; on vcan one of them shows that a defect still fails here
+    NEGATIVE = NEGATIVE[:1]
 
 
 def world_port():
@@ -134,7 +140,9 @@ def config(tmp, robot="paper-hexapod-ak80.yaml"):
     # make the input stale; the physics is clocked by the bus either way
     text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
              "  lock_memory: false\n  input_timeout_ms: %d\n  motor_timeout_ms: %d\n"
-             % (RATE, timing.PHYSICS_TIMEOUT_MS, timing.PHYSICS_TIMEOUT_MS))
+             "  heartbeat_timeout_ms: %d\n"
+             % (RATE, timing.PHYSICS_TIMEOUT_MS, timing.PHYSICS_TIMEOUT_MS,
+                timing.PHYSICS_HEARTBEAT_TIMEOUT_MS))
     open(path, "w").write(text)
     return path
 
@@ -201,6 +209,8 @@ def golden(runs):
     """The summary against tests/data/physics-golden.txt (or regenerate it)."""
     lines = []
     for name, keys in GOLDEN_METRICS.items():
+        if name not in runs and transport == "vcan":
+            continue   # a pipe-only run
         for k in keys:
             r = runs[name]
             lines.append("%s %s %.3f %s" % (name, k, r.metrics.get(k, float("nan")), r.units.get(k, "") or "-"))

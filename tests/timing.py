@@ -44,6 +44,10 @@ RECOVER_S = 1.5 if IN_VM else 0.5
 # after its period of physics, which in the TCG guest on a loaded host took
 # longer than 400 ms now and then (the walk went SAFE, stale, and fell)
 PHYSICS_TIMEOUT_MS = 3000 if IN_VM else 1000
+# and its CiA 402 heartbeat timeout: the sim's 10 Hz heartbeats go by the
+# guest's wall clock, which stalls with it (a 302 ms gap failed the CiA 402
+# walk of a loaded CI run at the default 300 ms); natively the default
+PHYSICS_HEARTBEAT_TIMEOUT_MS = 3000 if IN_VM else 300
 # where a test judges how the daemon treats some input (non-finite states),
 # not how it times out: its input timeout, so that a publisher stalled by a
 # loaded machine (past 50 ms: seen in test_faults' NaN storm) is not taken
