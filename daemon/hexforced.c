@@ -5,15 +5,15 @@
  * and closed in reverse): configuration (config/), the controller
  * (daemon/controller: robot, joint map, solver, safety), the buses
  * (daemon/motor_io), the command gate (daemon/command_gate), the logger
- * thread, the LCM thread (daemon/lcm_thread) and the publisher thread
- * (daemon/publisher), then real-time set-up of the loop thread and
- * READY=1. The loop wakes at absolute times on
+ * thread and the LCM thread (daemon/lcm_thread), then real-time set-up
+ * of the loop thread and READY=1. The loop wakes at absolute times on
  * CLOCK_MONOTONIC; at each wake it takes the body states and commands the
  * LCM thread handed over (no lock, no system call) and reads the buses
  * without blocking; an overrun skips the missed ticks and counts them, it
- * never runs catch-up ticks. LCM in and out, sd_notify, the MAC, the state
- * file's fsync and the log's writes are the other threads' (a state file
- * written on the loop thread once froze it for over 3 s on a busy disk).
+ * never runs catch-up ticks. LCM's input, the MAC, the state file's fsync
+ * and the log's writes are the other threads' (a state file written on the
+ * loop thread once froze it for over 3 s on a busy disk); publishing (a
+ * sendto per message) and sd_notify are still the loop's, after the frames.
  */
 #include <errno.h>
 #include <getopt.h>
@@ -35,7 +35,6 @@
 #include "daemon/lcm_thread.h"
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
-#include "daemon/publisher.h"
 #include "daemon/state_file.h"
 #include "daemon/system.h"
 #include "drivers/bus_budget.h"
@@ -586,14 +585,14 @@ static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
 /* After the tick: the messages every publish_divisor ticks, the log, and
  * at the status rate (or on a transition, at once, with its reason) the
  * status, the bus errors, bus maintenance and systemd's STATUS. */
-static void after_tick(pub *lcm, mio *io, double now, long status_every,
+static void after_tick(lio *lcm, mio *io, double now, long status_every,
                        uint64_t *published_transitions)
 {
   if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
     CTL_DescribeForces(ctl);
-    PUB_JointCommand(lcm, CTL_JointCommandMessage(ctl));
-    PUB_Forces(lcm, CTL_ForcesMessage(ctl));
-    PUB_JointState(lcm, CTL_JointStateMessage(ctl));
+    LIO_PublishJointCommand(lcm, CTL_JointCommandMessage(ctl));
+    LIO_PublishForces(lcm, CTL_ForcesMessage(ctl));
+    LIO_PublishJointState(lcm, CTL_JointStateMessage(ctl));
   }
   log_events(ctl);
   const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
@@ -602,18 +601,18 @@ static void after_tick(pub *lcm, mio *io, double now, long status_every,
     return;
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
-  PUB_Status(lcm, &status_msg);
+  LIO_PublishStatus(lcm, &status_msg);
   log_bus_errors(&cf, io);
   const int reopened = MIO_Maintain(io);
   if (reopened > 0)
     SYS_Log(SYS_NOTICE, "%d CAN interface(s) back and reopened", reopened);
   char state[64];
   snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(CTL_State(ctl)));
-  PUB_Notify(lcm, state);
+  SYS_Notify(state);
 }
 
 /* The fixed-rate loop, until a signal or --duration. */
-static void run_loop(const options *o, lth *lcm, pub *out_pub, mio *io)
+static void run_loop(const options *o, lth *lcm, mio *io)
 {
   const double period = 1.0 / cf.set.rate_hz;
   const long status_every = lround(cf.set.rate_hz / cf.set.status_hz) > 0
@@ -641,10 +640,10 @@ static void run_loop(const options *o, lth *lcm, pub *out_pub, mio *io)
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
     LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
-    after_tick(out_pub, io, now, status_every, &published_transitions);
+    after_tick(LTH_Lio(lcm), io, now, status_every, &published_transitions);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
-      PUB_Notify(out_pub, "WATCHDOG=1");
+      SYS_Notify("WATCHDOG=1");
       last_pet = now;
     }
     if (o->duration > 0 && now - start >= o->duration)
@@ -659,9 +658,9 @@ static void run_loop(const options *o, lth *lcm, pub *out_pub, mio *io)
   }
 }
 
-/* Shutdown: damping, a period, then disable frames to every motor; what
- * the publisher holds, then the last status. */
-static void shut_down(lio *lcm, pub *out_pub, mio *io)
+/* Shutdown: damping, a period, then disable frames to every motor; the
+ * last status. */
+static void shut_down(lio *lcm, mio *io)
 {
   SYS_Notify("STOPPING=1");
   SYS_Log(SYS_NOTICE, "%s: damping, then disabling every motor",
@@ -673,7 +672,6 @@ static void shut_down(lio *lcm, pub *out_pub, mio *io)
   sleep_until(&pause);
   CTL_Shutdown(ctl, SYS_Now(), 1, &out);
   MIO_Send(io, &out);
-  PUB_Stop(out_pub);   /* what the loop queued goes out before the last status */
   log_events(ctl);
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
@@ -720,11 +718,8 @@ int main(int argc, char **argv)
     char err[512];
     SYS_StartLogger();
     lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
-    pub *out_pub = lcm ? PUB_Start(LTH_Lio(lcm), cf.set.publish_divisor / cf.set.rate_hz, err,
-                                   sizeof err) : NULL;
-    if (!out_pub) {
+    if (!lcm) {
       SYS_Log(SYS_ERR, "%s", err);
-      LTH_Stop(lcm);
       rc = 1;
     } else {
       if (DSET_LcmTtl(cf.set.lcm_url) > 0)
@@ -739,8 +734,8 @@ int main(int argc, char **argv)
               CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
               : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
       SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
-      run_loop(&o, lcm, out_pub, io);
-      shut_down(LTH_Lio(lcm), out_pub, io);
+      run_loop(&o, lcm, io);
+      shut_down(LTH_Lio(lcm), io);
       LTH_Stop(lcm);
     }
     SYS_StopLogger();
