@@ -678,9 +678,10 @@ static void shut_down(lio *lcm, mio *io)
   LIO_PublishStatus(lcm, &status_msg);
   const ctl_counters *n = CTL_Counters(ctl);
   SYS_Log(SYS_INFO, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
-             "%lld body states (%lld used, %lld superseded, %lld rejected)",
+             "max wake to frames sent %.0f us, %lld body states (%lld used, %lld superseded, "
+             "%lld rejected)",
           (long long)CTL_Ticks(ctl), (unsigned long long)loop_stats.overruns,
-          loop_stats.window_max_all * 1e6, (long long)n->inputs_received,
+          loop_stats.window_max_all * 1e6, loop_stats.send_max_all * 1e6, (long long)n->inputs_received,
           (long long)n->inputs_used, (long long)n->inputs_superseded,
           (long long)(n->inputs_received - n->inputs_used - n->inputs_superseded));
 }

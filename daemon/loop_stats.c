@@ -20,6 +20,8 @@ void LST_Wake(lst_stats *s, double latency)
 
 void LST_Sent(lst_stats *s, double seconds)
 {
+  if (seconds > s->send_max_all)
+    s->send_max_all = seconds;
   if (s->nsend < LST_WINDOW)
     s->send[s->nsend++] = seconds;
 }

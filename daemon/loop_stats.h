@@ -21,6 +21,7 @@ typedef struct {
   double send[LST_WINDOW];      /* wake to last frame sent, this window, s */
   int nsend;
   double send_p50, send_p99, send_max;   /* of the last closed window, s */
+  double send_max_all;          /* largest wake to last frame since start, s */
   double window_max_all;        /* largest latency since start, s */
 } lst_stats;
 

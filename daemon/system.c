@@ -23,12 +23,22 @@
 #define SYS_LOG_DRAIN_MS 20
 
 static hof_ring log_ring;
+/* sd_notify lines of the loop thread: a notify socket whose reader falls
+ * behind (its queue holds 10 datagrams) blocks the sender, and a test that
+ * stopped reading held the loop in sendmsg */
+#define SYS_NOTIFY_LINE 64
+#define SYS_NOTIFY_SLOTS 16
+static hof_ring notify_ring;
+static _Alignas(16) unsigned char notify_storage[HOF_STORAGE(SYS_NOTIFY_LINE, SYS_NOTIFY_SLOTS)];
+static _Atomic unsigned long long notify_dropped;
 static _Alignas(16) unsigned char log_storage[HOF_STORAGE(SYS_LINE, SYS_LOG_SLOTS)];
 static _Atomic int logger_running;
 static _Atomic int logger_stop;
 static _Atomic unsigned long long logs_dropped;
 static pthread_t logger;
 static _Thread_local int defer_logs;
+
+static void drain_notify(void);
 
 static void write_line(const char *line, size_t n)
 {
@@ -70,6 +80,7 @@ void SYS_Log(sys_level level, const char *fmt, ...)
  * last report. */
 static void drain_logs(unsigned long long *reported)
 {
+  drain_notify();
   size_t len;
   const char *line;
   while ((line = HOF_Peek(&log_ring, &len)) != NULL) {
@@ -102,6 +113,7 @@ int SYS_StartLogger(void)
   if (atomic_load(&logger_running))
     return 0;
   HOF_Init(&log_ring, log_storage, SYS_LINE, SYS_LOG_SLOTS);
+  HOF_Init(&notify_ring, notify_storage, SYS_NOTIFY_LINE, SYS_NOTIFY_SLOTS);
   atomic_store(&logger_stop, 0);
   pthread_attr_t attr;
   pthread_attr_init(&attr);
@@ -133,9 +145,19 @@ void SYS_StopLogger(void)
   if (!atomic_load(&logger_running))
     return;
   atomic_store(&logger_stop, 1);
-  pthread_join(logger, NULL);
+  /* a logger stuck on a full journald pipe or notify socket must not hang
+   * the shutdown: the process exits without it */
+  struct timespec until;
+  clock_gettime(CLOCK_REALTIME, &until);
+  until.tv_sec += 2;
+  const int rc = pthread_timedjoin_np(logger, NULL, &until);
   /* lines a deferring thread logs from now on are written at once */
   atomic_store_explicit(&logger_running, 0, memory_order_release);
+  if (rc != 0) {
+    SYS_Log(SYS_ERR, "logger thread did not stop within 2 s (%s): its output blocked? "
+            "exiting without it", strerror(rc));
+    return;
+  }
   unsigned long long reported = atomic_load(&logs_dropped);
   drain_logs(&reported);
 }
@@ -147,7 +169,29 @@ unsigned long long SYS_LogsDropped(void)
 
 int SYS_Notify(const char *state)
 {
+  if (defer_logs && atomic_load_explicit(&logger_running, memory_order_acquire)) {
+    char *slot = HOF_Claim(&notify_ring);
+    const size_t n = strlen(state);
+    if (!slot || n >= SYS_NOTIFY_LINE) {
+      atomic_fetch_add_explicit(&notify_dropped, 1, memory_order_relaxed);
+      return -1;
+    }
+    memcpy(slot, state, n + 1);
+    HOF_Publish(&notify_ring, n + 1);
+    return 1;
+  }
   return sd_notify(0, state);
+}
+
+/* The loop thread's sd_notify lines, in order. */
+static void drain_notify(void)
+{
+  size_t len;
+  const char *state;
+  while ((state = HOF_Peek(&notify_ring, &len)) != NULL) {
+    sd_notify(0, state);
+    HOF_Release(&notify_ring);
+  }
 }
 
 double SYS_WatchdogInterval(void)

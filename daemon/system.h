@@ -33,7 +33,10 @@ void SYS_StopLogger(void);
 unsigned long long SYS_LogsDropped(void);
 
 /* sd_notify(0, state) when NOTIFY_SOCKET is set. Returns > 0 if sent, 0 if
- * there is no notify socket, < 0 on error. */
+ * there is no notify socket, < 0 on error. On a thread that called
+ * SYS_DeferLogs (the loop), the line is queued for the logger thread
+ * instead, which sends it within 20 ms (returns 1; -1 if the queue of 16
+ * was full: dropped, as a missed watchdog pet would be). */
 int SYS_Notify(const char *state);
 /* The watchdog interval systemd asks for (WATCHDOG_USEC for this pid), in
  * seconds, or 0 if none. */

@@ -682,6 +682,7 @@ def scenario_stalled_state_file(tmp, lc, status, ifnames):
     check(d.wait_ready(status), "the daemon publishes its status")
     stop = threading.Event()
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    check(fresh_input(status), "the daemon receives the body states")
     command(lc, hexforce.command_t.ENABLE, "before the stall")
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
     fifo = os.path.join(sdir, "state.tmp")
@@ -775,6 +776,16 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
             got.append(srv.recv(4096).decode())
         except socket.timeout:
             pass
+    # past the stalled tick (200) for sure: a slow guest may not have got
+    # there in those 2 s, and then the checks below would judge nothing
+    # (reading the notify socket meanwhile, as systemd does)
+    end = time.time() + timing.WAIT_S
+    while time.time() < end and not (status.latest and status.latest.ticks > 260):
+        try:
+            got.append(srv.recv(4096).decode())
+        except socket.timeout:
+            pass
+    check(status.latest is not None and status.latest.ticks > 260, "the loop got past the stalled tick")
     stop.set()
     th.join()
     s = status.latest
@@ -782,17 +793,27 @@ def scenario_overrun_and_notify(tmp, lc, status, ifnames):
     check(s is not None and s.overruns >= want,
           "a 60 ms tick at %g Hz: overruns counted (%s >= %d)" % (RATE, s.overruns if s else None, want))
     # wake to frames sent: the injected stall sits between the wake and the
-    # tick, so one window's max holds it; the windows without it stay
-    # within a period (the frames go out first, before any publishing)
+    # tick, so one window's max holds it (a status the VM's loopback may
+    # drop: there the log's since-start figure is judged); natively the
+    # windows without it stay within a period (the frames go out before
+    # anything is published); in the TCG guest a tick itself takes ~4 ms
     with status.lock:
         mine = [x for x in status.all if x.ticks > 0 and x.utime >= s.utime - 3_000_000]
     worst = max((x.send_max_us for x in mine), default=0.0)
-    check(worst >= 60000.0, "the stalled tick's wake to frames sent is published (%.0f us >= 60000)" % worst)
     typical = sorted(x.send_p50_us for x in mine)
-    check(typical and 0.0 < typical[len(typical) // 2] < 1e6 / RATE,
-          "wake to frames sent, median window: %.0f us, within a period (%.0f us)"
-          % (typical[len(typical) // 2] if typical else -1, 1e6 / RATE))
+    median = typical[len(typical) // 2] if typical else -1.0
+    if not vcan:
+        check(worst >= 60000.0, "the stalled tick's wake to frames sent is published (%.0f us >= 60000)"
+              % worst)
+        check(0.0 < median < 1e6 / RATE, "wake to frames sent, median window: %.0f us, within a period "
+              "(%.0f us)" % (median, 1e6 / RATE))
+    else:
+        check(median > 0.0, "wake to frames sent is published (median window %.0f us)" % median)
     d.stop()
+    m = re.search(r"max wake to frames sent (\d+) us", d.stderr())
+    check(m is not None and int(m.group(1)) >= 60000,
+          "the stalled tick's wake to frames sent, in the log at the end (%s us >= 60000)"
+          % (m.group(1) if m else "no such line"))
     try:
         while True:
             got.append(srv.recv(4096).decode())
