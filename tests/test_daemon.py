@@ -624,6 +624,9 @@ def scenario_restart(tmp, lc, status, ifnames):
     check(d.wait_ready(status), "the daemon publishes its status")
     stop = threading.Event()
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    # an ENABLE before the first body state goes RUNNING, then SAFE (stale)
+    # at once: a loaded CI run's did, and RUNNING never showed
+    check(fresh_input(status), "the daemon receives the body states")
     good = signed(hexforce.command_t.ENABLE, "before the crash")
     lc.publish("HEXFORCE_COMMAND", good)
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
