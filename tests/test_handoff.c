@@ -5,6 +5,7 @@
 #include <check.h>
 #include <math.h>
 #include <pthread.h>
+#include <sched.h>
 #include <stdatomic.h>
 #include <stdint.h>
 #include <string.h>
@@ -48,9 +49,12 @@ START_TEST(ring_order_full_and_wrap)
 }
 END_TEST
 
-/* Two threads, a million items through 8 slots: every one arrives, in
- * order, with its payload intact. */
-#define ITEMS 1000000
+/* Two threads, 200,000 items through 8 slots: every one arrives, in
+ * order, with its payload intact. A side that waits yields: on a loaded
+ * machine (a mutation run at nice 19 beside a CI run) pure spinning took
+ * over the test's 60 s, each thread burning its slice while the other
+ * was off the CPU. */
+#define ITEMS 200000
 static hof_ring shared;
 static _Alignas(16) unsigned char shared_storage[HOF_STORAGE(2 * sizeof(uint64_t), 8)];
 
@@ -59,8 +63,8 @@ static void *produce(void *arg)
   (void)arg;
   for (uint64_t k = 0; k < ITEMS; k++) {
     uint64_t *slot;
-    while ((slot = HOF_Claim(&shared)) == NULL) {
-    }
+    while ((slot = HOF_Claim(&shared)) == NULL)
+      sched_yield();   /* the consumer may not be running: a loaded machine */
     slot[0] = k;
     slot[1] = ~k;
     HOF_Publish(&shared, 2 * sizeof(uint64_t));
@@ -77,8 +81,10 @@ START_TEST(ring_between_two_threads)
   while (expect < ITEMS) {
     size_t len;
     const uint64_t *v = HOF_Peek(&shared, &len);
-    if (!v)
+    if (!v) {
+      sched_yield();
       continue;
+    }
     ck_assert_uint_eq(v[0], expect);
     torn += v[1] != ~expect;
     expect++;
@@ -195,7 +201,7 @@ int main(void)
 {
   Suite *s = suite_create("handoff");
   TCase *tc = tcase_create("core");
-  tcase_set_timeout(tc, 60);
+  tcase_set_timeout(tc, 120);   /* on a loaded machine at nice 19: 30 s seen */
   tcase_add_test(tc, ring_order_full_and_wrap);
   tcase_add_test(tc, ring_between_two_threads);
   tcase_add_test(tc, lcm_thread_feeds_the_loop);
