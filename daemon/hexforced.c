@@ -296,12 +296,13 @@ static int64_t if_tx[JM_MAX_BUSES], if_drop[JM_MAX_BUSES], if_rx[JM_MAX_BUSES], 
 static int64_t if_busoff[JM_MAX_BUSES], if_passive[JM_MAX_BUSES], if_unknown[JM_MAX_BUSES];
 static double if_load[JM_MAX_BUSES];
 
-static void fill_status(controller *c, const configuration *cf, const mio *io,
+static void fill_status(controller *c, const configuration *cf, const mio *io, lth *lcm,
                         const lst_stats *ls, double now, hexforce_status_t *st, char *text,
                         size_t len)
 {
   CTL_FillStatus(c, now, st, text, len);
   CGT_FillStatus(gate, st);
+  st->inputs_dropped = (int64_t)LTH_Dropped(lcm);
   st->period_us = 1e6 / cf->set.rate_hz;
   st->wake_p50_us = ls->p50 * 1e6;
   st->wake_p99_us = ls->p99 * 1e6;
@@ -585,14 +586,14 @@ static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
 /* After the tick: the messages every publish_divisor ticks, the log, and
  * at the status rate (or on a transition, at once, with its reason) the
  * status, the bus errors, bus maintenance and systemd's STATUS. */
-static void after_tick(lio *lcm, mio *io, double now, long status_every,
+static void after_tick(lth *lcm, mio *io, double now, long status_every,
                        uint64_t *published_transitions)
 {
   if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
     CTL_DescribeForces(ctl);
-    LIO_PublishJointCommand(lcm, CTL_JointCommandMessage(ctl));
-    LIO_PublishForces(lcm, CTL_ForcesMessage(ctl));
-    LIO_PublishJointState(lcm, CTL_JointStateMessage(ctl));
+    LIO_PublishJointCommand(LTH_Lio(lcm), CTL_JointCommandMessage(ctl));
+    LIO_PublishForces(LTH_Lio(lcm), CTL_ForcesMessage(ctl));
+    LIO_PublishJointState(LTH_Lio(lcm), CTL_JointStateMessage(ctl));
   }
   log_events(ctl);
   const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
@@ -600,8 +601,8 @@ static void after_tick(lio *lcm, mio *io, double now, long status_every,
   if (CTL_Ticks(ctl) % status_every != 0 && !transitioned)
     return;
   LST_Close(&loop_stats);
-  fill_status(ctl, &cf, io, &loop_stats, now, &status_msg, status_text, sizeof status_text);
-  LIO_PublishStatus(lcm, &status_msg);
+  fill_status(ctl, &cf, io, lcm, &loop_stats, now, &status_msg, status_text, sizeof status_text);
+  LIO_PublishStatus(LTH_Lio(lcm), &status_msg);
   log_bus_errors(&cf, io);
   const int reopened = MIO_Maintain(io);
   if (reopened > 0)
@@ -640,7 +641,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
     LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
-    after_tick(LTH_Lio(lcm), io, now, status_every, &published_transitions);
+    after_tick(lcm, io, now, status_every, &published_transitions);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
       SYS_Notify("WATCHDOG=1");
@@ -660,7 +661,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
 
 /* Shutdown: damping, a period, then disable frames to every motor; the
  * last status. */
-static void shut_down(lio *lcm, mio *io)
+static void shut_down(lth *lcm, mio *io)
 {
   SYS_Notify("STOPPING=1");
   SYS_Log(SYS_NOTICE, "%s: damping, then disabling every motor",
@@ -674,16 +675,17 @@ static void shut_down(lio *lcm, mio *io)
   MIO_Send(io, &out);
   log_events(ctl);
   LST_Close(&loop_stats);
-  fill_status(ctl, &cf, io, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
-  LIO_PublishStatus(lcm, &status_msg);
+  fill_status(ctl, &cf, io, lcm, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
+  LIO_PublishStatus(LTH_Lio(lcm), &status_msg);
   const ctl_counters *n = CTL_Counters(ctl);
   SYS_Log(SYS_INFO, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
              "max wake to frames sent %.0f us, %lld body states (%lld used, %lld superseded, "
-             "%lld rejected)",
+             "%lld rejected; %llu more dropped before the loop took them)",
           (long long)CTL_Ticks(ctl), (unsigned long long)loop_stats.overruns,
           loop_stats.window_max_all * 1e6, loop_stats.send_max_all * 1e6, (long long)n->inputs_received,
           (long long)n->inputs_used, (long long)n->inputs_superseded,
-          (long long)(n->inputs_received - n->inputs_used - n->inputs_superseded));
+          (long long)(n->inputs_received - n->inputs_used - n->inputs_superseded),
+          (unsigned long long)LTH_Dropped(lcm));
 }
 
 int main(int argc, char **argv)
@@ -736,7 +738,7 @@ int main(int argc, char **argv)
               : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
       SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
       run_loop(&o, lcm, io);
-      shut_down(LTH_Lio(lcm), io);
+      shut_down(lcm, io);
       LTH_Stop(lcm);
     }
     SYS_StopLogger();

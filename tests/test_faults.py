@@ -42,6 +42,7 @@ passes, failures = [], []
 STATUS = None
 TAU_MAX = 18.0
 A, B = 0.25, 0.61
+WATCHDOG_S = 0.4   # the WATCHDOG_USEC the watchdog scenario gives the daemon
 HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
 
 
@@ -104,6 +105,35 @@ def standing_throughout(path):
     return len(codes) == 18 and all(n <= 3 for n in counts), counts
 
 
+def udp_drops(pid, only=None):
+    """Datagrams the kernel dropped at process pid's UDP sockets (a full
+    receive buffer: the LCM thread off the CPU on a loaded machine), summed
+    from /proc/net/udp's drops column over the sockets pid holds. What the
+    daemon never saw it cannot count: with this, every datagram sent is
+    either in its counters or here. only: that socket of ours alone."""
+    inodes = {str(os.fstat(only.fileno()).st_ino)} if only else set()
+    fd_dir = "/proc/%d/fd" % pid
+    for fd in [] if only else os.listdir(fd_dir):
+        try:
+            link = os.readlink(os.path.join(fd_dir, fd))
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    drops = 0
+    for table in ("/proc/%d/net/udp" % pid, "/proc/%d/net/udp6" % pid):
+        try:
+            with open(table) as f:
+                next(f)
+                for line in f:
+                    col = line.split()
+                    if col[9] in inodes:
+                        drops += int(col[-1])
+        except OSError:
+            pass
+    return drops
+
+
 def watchdog_pets(srv, seconds):
     """The times of the WATCHDOG=1 notifications on srv for that long."""
     pets, end = [], time.time() + seconds
@@ -118,16 +148,17 @@ def watchdog_pets(srv, seconds):
 
 def watchdog_judged(pets):
     """(stalled, regular, text): a gap over 1.2 s (no pet during the 1.5 s
-    stall); every other gap under 0.2 s (the loop pets at a quarter of
-    WATCHDOG_USEC, 0.1 s, so systemd never comes near firing), with a pet
-    before the stall and five or more after it."""
+    stall); every other gap under WATCHDOG_USEC, 0.4 s (systemd fires on a
+    longer one; the loop pets at a quarter of it, and the logger thread
+    that sends the pets may be late on a loaded machine: 0.28 s seen), with
+    a pet before the stall and five or more after it."""
     gaps = [b - a for a, b in zip(pets, pets[1:])]
     if not gaps:
         return False, False, "%d pets" % len(pets)
     at = gaps.index(max(gaps))
     others = gaps[:at] + gaps[at + 1:]
     stalled = len(pets) > 5 and max(gaps) > 1.2
-    regular = bool(others) and max(others) < 0.2 and at >= 1 and len(gaps) - at - 1 >= 5
+    regular = bool(others) and max(others) < WATCHDOG_S and at >= 1 and len(gaps) - at - 1 >= 5
     return stalled, regular, ("largest gap %.2f s, largest other %.3f s, %d pets before it, %d after"
                               % (max(gaps), max(others) if others else -1, at + 1, len(gaps) - at - 1))
 
@@ -202,6 +233,17 @@ def main():
     check(ok and n > 100, "flood: %d setpoints on the bus, max |tau| %.2f N m" % (n, worst))
 
     print("-- raw: truncated, foreign-fingerprint and non-LCM datagrams to the group")
+    # the kernel's drop count is part of the judge: it must see drops
+    sink = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sink.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1)
+    sink.bind(("127.0.0.1", 0))
+    src = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    for _ in range(200):
+        src.sendto(b"x" * 512, sink.getsockname())
+    check(udp_drops(os.getpid(), sink) > 0, "the judge's drop count sees a full socket's drops (%d)"
+          % udp_drops(os.getpid(), sink))
+    sink.close()
+    src.close()
     d = Daemon(tmp, "raw")
     status.wait(lambda s: s.ticks > 0)
     stop = threading.Event()
@@ -217,12 +259,22 @@ def main():
     for k in range(200):
         raw.sendto(os.urandom(k + 1), (GROUP, PORT))                          # not LCM at all
         raw.sendto(struct.pack(">II", 0x4c433032, k) + os.urandom(40), (GROUP, PORT))   # LCM magic, junk
+        time.sleep(0.002)
     raw.close()
     s = status.wait(lambda s: s.state == hexforce.status_t.RUNNING and s.commands_rejected >= 190 and
-                    dict(zip(s.reject_reason, s.reject_count)).get("malformed", 0) >= 400) or status.latest
+                    dict(zip(s.reject_reason, s.reject_count)).get("malformed", 0) + s.inputs_dropped +
+                    udp_drops(d.p.pid) >= 400) or status.latest
     r = dict(zip(s.reject_reason, s.reject_count)) if s else {}
+    dropped = udp_drops(d.p.pid)
     check(s is not None and d.p.poll() is None, "raw: still RUNNING")
-    check(r.get("malformed", 0) >= 400, "raw: truncated and foreign packets counted as malformed (%s)" % r.get("malformed"))
+    # 200 truncated and 200 foreign fingerprints over LCM (the raw junk is
+    # mostly ignored by LCM itself: a channel nobody subscribed): at least
+    # 400 malformed, less only by what was dropped before the daemon decoded
+    # it, by the kernel or from the LCM thread's full ring
+    lost = dropped + (s.inputs_dropped if s else 0)
+    check(r.get("malformed", 0) + lost >= 400,
+          "raw: truncated and foreign packets counted as malformed (%s; dropped before decoding: %d by the "
+          "kernel, %d from the LCM thread's ring)" % (r.get("malformed"), dropped, s.inputs_dropped if s else -1))
     check(s is not None and s.commands_rejected >= 190, "raw: garbage commands counted (%s)" % (s.commands_rejected if s else None))
     ok, rejected, pending = accounted(s) if s else (False, 0, 0)
     check(ok, "raw: every input accounted for")
@@ -283,11 +335,13 @@ def main():
     with status.lock:
         during = status.all[n0:]
     r = dict(zip(s.reject_reason, s.reject_count))
-    # loopback may drop a datagram before the daemon's socket on a loaded
-    # machine: up to 5 % of them (4 of 120 runs lost 0.8 % at most); the
-    # daemon's own accounting is exact
-    check(1900 <= r.get("not_finite", 0) <= 2000,
-          "nan: the non-finite states rejected as not_finite (%s of 2000 sent)" % r.get("not_finite"))
+    # loopback may drop a datagram at the daemon's socket on a loaded
+    # machine (4 of 120 runs lost 0.8 % at most): the kernel counts those,
+    # the daemon counts the rest
+    dropped = udp_drops(d.p.pid) + s.inputs_dropped
+    check(2000 - dropped <= r.get("not_finite", 0) <= 2000,
+          "nan: the non-finite states rejected as not_finite (%s of 2000 sent, %d dropped before decoding: "
+          "by the kernel at the daemon's sockets or from the LCM thread's ring)" % (r.get("not_finite"), dropped))
     check(accounted(s)[0], "nan: every input accounted for (%d received = %d used + %d superseded + %d rejected)"
           % (s.inputs_received, s.inputs_used, s.inputs_superseded, sum(s.reject_count)))
     # a non-finite state is invalid input: SAFE, naming it, until the next
@@ -389,7 +443,7 @@ def main():
     srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     srv.bind(path)
     srv.settimeout(0.1)
-    env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000")
+    env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="%d" % round(WATCHDOG_S * 1e6))
     d = Daemon(tmp, "wd", args=["--inject-stall", "500:1500"], env=env)
     pets = watchdog_pets(srv, 4.0)
     stalled, regular, how = watchdog_judged(pets)
@@ -407,13 +461,13 @@ def main():
     srv.close()
     check(d.stop() == 0 and len(pets) > 5 and not watchdog_judged(pets)[0],
           "negative control: no stall injected, the stall check fails (%s)" % watchdog_judged(pets)[2])
-    # the stalled run's pets with the petting stopped for 0.3 s more, two
-    # pets after the stall: the regular check must fail it
+    # the stalled run's pets with the petting stopped for a watchdog
+    # interval more, two pets after the stall: the regular check must fail it
     gaps = [y - x for x, y in zip(stalled_pets, stalled_pets[1:])]
     j = gaps.index(max(gaps)) + 3 if gaps else 0
-    late = stalled_pets[:j] + [t + 0.3 for t in stalled_pets[j:]]
+    late = stalled_pets[:j] + [t + WATCHDOG_S for t in stalled_pets[j:]]
     check(gaps and not watchdog_judged(late)[1],
-          "negative control: a 0.3 s gap in the petting outside the stall fails the regular check (%s)"
+          "negative control: a gap of one watchdog interval more outside the stall fails the regular check (%s)"
           % watchdog_judged(late)[2])
     # the NaN storm's bus log with one setpoint added on the frame's rail
     # (where a NaN torque encodes), and with one motor's torque moving

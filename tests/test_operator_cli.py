@@ -92,8 +92,10 @@ with tempfile.TemporaryDirectory() as tmp:
         except ValueError:
             j = {}
         check(rc == 0 and j.get("state") == "IDLE" and len(j.get("buses", [])) == 6 and
-              j.get("dry_run") is True and "loop" in j and "commands" in j,
-              "hexforce-monitor --once --json: one object, state IDLE, 6 buses (%s)" % (out[:80] or err))
+              j.get("dry_run") is True and "loop" in j and "commands" in j and
+              isinstance(j.get("inputs", {}).get("dropped"), int),
+              "hexforce-monitor --once --json: one object, state IDLE, 6 buses, inputs dropped (%s)"
+              % (out[:80] or err))
         rc, out, _ = command("estop")
         check(rc == 0 and "estop confirmed: hexforced is ESTOP" in out, "estop confirmed: ESTOP (%s)" % out)
         rc, out, err = monitor()

@@ -109,8 +109,9 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
     fprintf(f, "input:    none yet");
   else
     fprintf(f, "input:    age %.1f ms", (double)s->input_age_us * 1e-3);
-  fprintf(f, "; %lld received = %lld used + %lld superseded + %lld rejected", (long long)s->inputs_received,
-          (long long)s->inputs_used, (long long)s->inputs_superseded, (long long)rejected_total(s));
+  fprintf(f, "; %lld received = %lld used + %lld superseded + %lld rejected; %lld dropped before the loop",
+          (long long)s->inputs_received, (long long)s->inputs_used, (long long)s->inputs_superseded,
+          (long long)rejected_total(s), (long long)s->inputs_dropped);
   for (int i = 0; i < s->nrejects; i++)
     if (s->reject_count[i])
       fprintf(f, " (%s %lld)", s->reject_reason[i], (long long)s->reject_count[i]);
@@ -183,7 +184,7 @@ static json_t *view_json(const view *v)
                                            "error_passive", (json_int_t)s->error_passive[i], "unknown_frames",
                                            (json_int_t)s->unknown_frames[i], "bus_load", s->bus_load[i]));
   json_t *o = json_pack("{s:I, s:s, s:s, s:o, s:b, s:{s:f, s:f, s:f, s:f, s:f, s:f, s:f, s:I, s:I}, s:I, "
-                        "s:{s:I, s:I, s:I, s:o}, s:{s:I, s:I, s:I, s:I, s:I}, s:I, s:I, s:I, s:o}",
+                        "s:{s:I, s:I, s:I, s:o, s:I}, s:{s:I, s:I, s:I, s:I, s:I}, s:I, s:I, s:I, s:o}",
                         "utime", (json_int_t)s->utime, "state", OL_StateName(s->state), "reason", s->reason,
                         "faults", faults, "dry_run", s->dry_run != 0, "loop", "period_us", s->period_us,
                         "wake_p50_us", s->wake_p50_us, "wake_p99_us", s->wake_p99_us, "wake_max_us",
@@ -191,7 +192,8 @@ static json_t *view_json(const view *v)
                         "send_max_us", s->send_max_us, "overruns", (json_int_t)s->overruns, "ticks", (json_int_t)s->ticks,
                         "input_age_us", (json_int_t)s->input_age_us, "inputs", "received",
                         (json_int_t)s->inputs_received, "used", (json_int_t)s->inputs_used, "superseded",
-                        (json_int_t)s->inputs_superseded, "rejected", rejects, "commands", "received",
+                        (json_int_t)s->inputs_superseded, "rejected", rejects, "dropped",
+                        (json_int_t)s->inputs_dropped, "commands", "received",
                         (json_int_t)s->commands_received, "rejected", (json_int_t)s->commands_rejected,
                         "unsigned", (json_int_t)s->commands_unsigned, "bad_mac", (json_int_t)s->commands_bad_mac,
                         "replayed", (json_int_t)s->commands_replayed, "infeasible_ticks",
@@ -275,18 +277,26 @@ static int parse(int argc, char **argv, options *o)
   return 0;
 }
 
-static void print_view(const view *v, int json)
+/* Returns 0, or -1 if the JSON could not be made (said on stderr: never
+ * an empty object a script would take for a status). */
+static int print_view(const view *v, int json)
 {
   if (json) {
     json_t *o = view_json(v);
-    char *text = json_dumps(o, JSON_COMPACT);
-    printf("%s\n", text ? text : "{}");
-    free(text);
+    char *text = o ? json_dumps(o, JSON_COMPACT) : NULL;
     json_decref(o);
-    return;
+    if (!text) {
+      fprintf(stderr, "hexforce-monitor: the status could not be written as JSON (out of memory, or a "
+              "field this monitor does not know how to pack)\n");
+      return -1;
+    }
+    printf("%s\n", text);
+    free(text);
+    return 0;
   }
   print_status_text(stdout, v->status);
   print_legs_text(stdout, v);
+  return 0;
 }
 
 static int run(lcm_t *lcm, const options *o, view *v)
@@ -313,8 +323,7 @@ static int run(lcm_t *lcm, const options *o, view *v)
       while ((!v->forces || !v->joints) && OL_Now() < companion && !interrupted)
         if (OL_HandleUntil(lcm, companion) != 0)
           break;
-      print_view(v, o->json);
-      return 0;
+      return print_view(v, o->json) == 0 ? 0 : 1;
     }
     if (isatty(STDOUT_FILENO))
       printf("\033[H\033[2J");   /* home, clear: one screen a status */
