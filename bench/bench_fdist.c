@@ -1,9 +1,13 @@
 /*
  * hexforce-bench: timing of FD_Solve (IK, Jacobians, assembly and solve)
- * on >= 10,000 random feasible problems per set; median and p99 printed
- * and written as JSON. Baselines in the same run: the exact QP on the
- * reduced method's problems, and cold on the warm set's problems; the
- * script bench/compare_solvers.py adds DAQP and OSQP on the dumped QPs.
+ * on >= 10,000 random feasible problems per set, one solve per problem as
+ * the daemon makes it (--repeat N: the fastest of N), with its solve stage
+ * alone beside it (fd_result.stage_ns: the reduced method's or the QP's
+ * solver proper); median and p99 printed and written as JSON. Baselines in
+ * the same run: the exact QP on the reduced method's problems (whose
+ * dumps carry the reduced method's times on the same problem), and cold on
+ * the warm set's problems; the script bench/compare_solvers.py adds DAQP
+ * and OSQP on the dumped QPs.
  *
  * usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR] [--set NAME]
  *                       [--repeat N]
@@ -29,25 +33,38 @@ typedef struct {
   int warm;          /* 1: a drifting sequence solved warm */
   double tau_max;    /* > 0: overrides the model's torque limits */
   double mu;         /* > 0: overrides the model's friction */
+  int pair;          /* >= 0: the reduced set whose very problems this QP set solves, -1: none */
 } bench_set;
 
 /* The "tight" sets use limits at which torque and friction rows bind on the
  * six-leg stance (with 18 N m none do, and the QP is equality-only). */
 static const bench_set sets[] = {
-  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0, 0, 0},
-  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0, 0, 0},
-  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0},   /* baseline for the first */
-  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0},
-  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0, 0, 0},
-  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1, 0, 0},
-  {"exact-six-tight-cold", PG_SIX, HF_METHOD_QP, 8, 0, 6.0, 0.3},
-  {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, 1, 6.0, 0.3},
+  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0, 0, 0, -1},
+  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0, 0, 0, -1},
+  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0, 0},   /* baselines for the two */
+  {"qp-on-reduced-double", PG_DOUBLE, HF_METHOD_QP, 4, 0, 0, 0, 1},
+  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0, -1},
+  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0, 0, 0, -1},
+  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1, 0, 0, -1},
+  {"exact-six-tight-cold", PG_SIX, HF_METHOD_QP, 8, 0, 6.0, 0.3, -1},
+  {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, 1, 6.0, 0.3, -1},
 };
 #define NSETS (int)(sizeof sets / sizeof sets[0])
 
 /* One QP as a JSON line for compare_solvers.py: minimise 1/2 x'Hx + f'x,
  * A_eq x = b_eq, A_in x <= b_in. */
-static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double *x, long long ns)
+/* One problem's times, ns: the whole FD_Solve, and its solve stage. */
+typedef struct {
+  long long whole, solve;
+} times;
+
+/* The reduced sets' times per problem, for the QP sets that re-solve their
+ * problems (the dump carries both, so that DAQP's time on a tripod's QP
+ * meets the reduced method's on the same tripod). */
+static times *reduced_times[2];
+
+static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double *x, times t,
+                    const times *reduced)
 {
   const int n = v->n;
   const qp_row *rows = v->rows;
@@ -86,7 +103,15 @@ static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double 
   fprintf(f, "],\"x\":[");
   for (int i = 0; i < n; i++)
     fprintf(f, "%s%.17g", i ? "," : "", x[i]);
-  fprintf(f, "],\"ns\":%lld}\n", ns);
+  fprintf(f, "],\"ns\":%lld,\"solve_ns\":%lld", t.whole, t.solve);
+  if (reduced)
+    fprintf(f, ",\"reduced_ns\":%lld,\"reduced_solve_ns\":%lld", reduced->whole, reduced->solve);
+  fputs("}\n", f);
+}
+
+static int64_t clock_ns(void)
+{
+  return (int64_t)now_ns();
 }
 
 int main(int argc, char **argv)
@@ -95,7 +120,7 @@ int main(int argc, char **argv)
   const char *only = NULL;
   long count = 10000;
   int dump_count = 2000;
-  int repeat = 5;
+  int repeat = 1;   /* a single solve, as the daemon makes it */
   static const char usage[] = "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
                               " [--dump-count N] [--set NAME] [--repeat N]\n";
   for (int i = 1; i < argc; i++) {
@@ -124,8 +149,11 @@ int main(int argc, char **argv)
   }
   fd_solver *solver = FD_Create(), *gen_solver = FD_Create();
   fd_problem *problems = malloc(sizeof *problems * (size_t)count);
-  long long *ns = malloc(sizeof *ns * (size_t)count);
-  if (!solver || !gen_solver || !problems || !ns) {
+  long long *ns = malloc(sizeof *ns * (size_t)count), *stage = malloc(sizeof *stage * (size_t)count);
+  times *t = malloc(sizeof *t * (size_t)count);
+  reduced_times[0] = malloc(sizeof(times) * (size_t)count);
+  reduced_times[1] = malloc(sizeof(times) * (size_t)count);
+  if (!solver || !gen_solver || !problems || !ns || !stage || !t || !reduced_times[0] || !reduced_times[1]) {
     fprintf(stderr, "hexforce-bench: out of memory\n");
     return 2;
   }
@@ -136,10 +164,12 @@ int main(int argc, char **argv)
   }
   if (json)
     fprintf(json, "{\"robot\":\"%s\",\"count\":%ld,\"sets\":[", robot_path, count);
+  FD_SetClock(solver, clock_ns);
   printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
-         "(IK + Jacobians + assembly + solve), best of %d per problem\n\n", robot_path, count,
-         repeat);
-  printf("%-24s %8s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "iters");
+         "(IK + Jacobians + assembly + solve), %s; solve: its solve stage alone (stage_ns)\n\n",
+         robot_path, count, repeat == 1 ? "one solve per problem" : "the fastest of --repeat per problem");
+  printf("%-24s %8s %10s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "solve ns",
+         "iters");
 
   for (int si = 0; si < NSETS; si++) {
     const bench_set *bs = &sets[si];
@@ -154,7 +184,7 @@ int main(int argc, char **argv)
       robot.mu = bs->mu;
     pg_rng rng;
     /* the baseline set solves the very problems of the reduced set */
-    PG_Seed(&rng, 1000 + (uint64_t)(si == 2 ? 0 : si));
+    PG_Seed(&rng, 1000 + (uint64_t)(bs->pair >= 0 ? bs->pair : si));
     fd_result res;
     long have = 0, attempts = 0;
     while (have < count && attempts < 20 * count) {
@@ -175,7 +205,7 @@ int main(int argc, char **argv)
       /* the reduced set and its QP baseline keep the same problems: those
        * both methods solve (the pyramid is inside the cone, so a few
        * reduced-feasible tripods are QP-infeasible) */
-      const int paired = si == 0 || si == 2;
+      const int paired = bs->method == HF_METHOD_REDUCED || bs->pair >= 0;
       const int keep = FD_Solve(gen_solver, &robot, &pb, paired ? HF_METHOD_REDUCED : bs->method,
                                 &res) == FD_OK &&
                        (!paired || FD_Solve(gen_solver, &robot, &pb, HF_METHOD_QP, &res) == FD_OK);
@@ -214,7 +244,7 @@ int main(int argc, char **argv)
       const fd_problem pb = problems[i];
       const int first_of_sequence = bs->warm && i % 100 == 0;
       fd_status st = FD_OK;
-      long long best = -1;
+      long long best = -1, best_stage = 0;
       for (int rep = 0; rep < repeat; rep++) {
         if (bs->warm) {
           FD_ResetWarmStart(solver);
@@ -224,10 +254,16 @@ int main(int argc, char **argv)
         const long long t0 = now_ns();
         st = FD_Solve(solver, &robot, &pb, bs->method, &res);
         const long long t1 = now_ns();
-        if (best < 0 || t1 - t0 < best)
+        if (best < 0 || t1 - t0 < best) {
           best = t1 - t0;
+          best_stage = res.stage_ns[FD_STAGE_SOLVE];
+        }
       }
       ns[i] = best;
+      stage[i] = best_stage;
+      t[i] = (times){best, best_stage};
+      if (bs->method == HF_METHOD_REDUCED && si < 2)
+        reduced_times[si][i] = t[i];
       iters += res.qp_iterations;
       if (st != FD_OK) {
         fprintf(stderr, "hexforce-bench: %s: problem %ld became infeasible\n", bs->name, i);
@@ -242,20 +278,21 @@ int main(int argc, char **argv)
             for (int c = 0; c < 3; c++)
               x[a++] = res.forces[j][c];
         if (FD_LastQP(solver, &v) == 0)
-          dump_qp(dump, bs->name, &v, x, ns[i]);
+          dump_qp(dump, bs->name, &v, x, t[i], bs->pair >= 0 ? &reduced_times[bs->pair][i] : NULL);
       }
     }
     if (dump)
       fclose(dump);
     qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
+    qsort(stage, (size_t)count, sizeof *stage, cmp_ll);
     const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))],
-                    mx = ns[count - 1];
-    printf("%-24s %8ld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx,
+                    mx = ns[count - 1], solve_med = stage[count / 2];
+    printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx, solve_med,
            (double)iters / (double)count);
     if (json)
       fprintf(json, "%s{\"set\":\"%s\",\"repeat\":%d,\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
-                    "\"max_ns\":%lld,\"mean_iterations\":%.2f}",
-              si ? "," : "", bs->name, repeat, count, med, p99, mx, (double)iters / (double)count);
+                    "\"max_ns\":%lld,\"solve_median_ns\":%lld,\"mean_iterations\":%.2f}",
+              si ? "," : "", bs->name, repeat, count, med, p99, mx, solve_med, (double)iters / (double)count);
   }
   /* Baseline in the same run: the cost of reading the clock twice, which
    * every figure above includes. */
@@ -271,8 +308,8 @@ int main(int argc, char **argv)
       ns[i] = best;
     }
     qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
-    printf("%-24s %8ld %10lld %10lld %10lld %8s   (baseline: timer overhead)\n", "clock", count,
-           ns[count / 2], ns[(long)(0.99 * (double)(count - 1))], ns[count - 1], "-");
+    printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: timer overhead)\n", "clock", count,
+           ns[count / 2], ns[(long)(0.99 * (double)(count - 1))], ns[count - 1], "-", "-");
   }
   /* Baseline in the same run: what six-leg IK and Jacobians alone cost
    * (part of every FD_Solve above). */
@@ -301,8 +338,8 @@ int main(int argc, char **argv)
     (void)sink;
     qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
     const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))];
-    printf("%-24s %8ld %10lld %10lld %10lld %8s   (baseline: part of each solve)\n",
-           "ik-six-legs", count, med, p99, ns[count - 1], "-");
+    printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: part of each solve)\n",
+           "ik-six-legs", count, med, p99, ns[count - 1], "-", "-");
     if (json)
       fprintf(json, ",{\"set\":\"ik-six-legs\",\"problems\":%ld,\"median_ns\":%lld,"
                     "\"p99_ns\":%lld}", count, med, p99);

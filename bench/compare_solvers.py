@@ -65,7 +65,8 @@ def best_of(repeat, solve, *a):
     """Run a solver `repeat` times; keep the last answer and the MIN internal time
     (single cold calls are dominated by cache/allocator noise)."""
     runs = [solve(*a) for _ in range(max(1, repeat))]
-    return (runs[-1][0], min(r[1] for r in runs)) + tuple(runs[-1][2:])
+    return (runs[-1][0], min(r[1] for r in runs)) + tuple(runs[-1][2:3]) + \
+        tuple(min(r[k] for r in runs) for k in range(3, len(runs[-1])))
 
 
 def solve_daqp(H, f, Aeq, beq, Ain, bin_, primal_tol):
@@ -77,7 +78,7 @@ def solve_daqp(H, f, Aeq, beq, Ain, bin_, primal_tol):
     sense = np.array([DAQP_EQ] * len(beq) + [DAQP_INEQ] * len(bin_), dtype=np.int32)
     x, _fval, flag, info = daqp.solve(H, f, A, bu, bl, sense, primal_tol=primal_tol)
     t_ns = (info["setup_time"] + info["solve_time"]) * 1e9   # seconds -> ns
-    return (np.asarray(x) if flag in DAQP_OK else None), t_ns, int(flag)
+    return (np.asarray(x) if flag in DAQP_OK else None), t_ns, int(flag), info["solve_time"] * 1e9
 
 
 @contextlib.contextmanager
@@ -130,7 +131,12 @@ def summarize(rows):
     dxd = [r["dx_daqp"] for r in rows if r["x_ok"]]
     dxo = [r["dx_osqp"] for r in rows if r["x_ok"]]
     om = pct(ours, 50)
+    med = lambda k: pct([r[k] for r in rows if r["x_ok"] and math.isfinite(r[k])], 50)  # noqa: E731
     return {
+        "ours_solve_stage_median_ns": med("solve_ns"),
+        "daqp_solve_only_median_ns": med("daqp_solve_ns"),
+        "reduced_median_ns": med("reduced_ns"),
+        "reduced_solve_stage_median_ns": med("reduced_solve_ns"),
         "count": len(rows),
         "compared": len(ours),
         "ours_infeasible": sum(not r["x_ok"] for r in rows),
@@ -171,12 +177,15 @@ def main():
                     continue
                 d = json.loads(line)
                 H, f, Aeq, beq, Ain, bin_ = load_problem(d)
-                xd, td, flag = best_of(args.repeat, solve_daqp, H, f, Aeq, beq, Ain, bin_,
-                                       args.daqp_primal_tol)
+                xd, td, flag, td_solve = best_of(args.repeat, solve_daqp, H, f, Aeq, beq, Ain, bin_,
+                                                 args.daqp_primal_tol)
                 xo, to, ostat, osolved = best_of(args.repeat, solve_osqp, H, f, Aeq, beq, Ain, bin_)
                 x = None if d.get("x") is None else np.asarray(d["x"], dtype=np.float64)
                 r = {"where": f"{path}:{lineno}", "x_ok": x is not None,
                      "ns": float(d.get("ns", math.nan)), "daqp_ns": td, "osqp_ns": to,
+                     "solve_ns": float(d.get("solve_ns", math.nan)), "daqp_solve_ns": td_solve,
+                     "reduced_ns": float(d.get("reduced_ns", math.nan)),
+                     "reduced_solve_ns": float(d.get("reduced_solve_ns", math.nan)),
                      "daqp_flag": flag, "osqp_status": ostat, "osqp_solved": osolved,
                      "tol": args.tol,
                      # we say infeasible but DAQP solved it, or vice versa
@@ -213,6 +222,35 @@ def main():
               f"{m['osqp_median_ns']:>10.0f} {m['osqp_p99_ns']:>10.0f} "
               f"{m['ratio_daqp_over_ours']:>9.2f} {m['ratio_osqp_over_ours']:>9.2f}")
 
+    # ---- like with like (issue 16): stages against DAQP ----
+    print("\nLike with like [ns, medians]: our solve stage (stage_ns: the solver proper) and our whole "
+          "path (IK to torques)\nagainst DAQP's setup + solve and its solve alone, on the same problems. "
+          "DAQP is cold in every row\n(its Python API has no hot start): the warm rows set our warm "
+          "solve against its cold one, and are no target.")
+    hdr = (f"{'set':<{w}} {'method':>8} {'our_solve':>10} {'our_whole':>10} {'daqp_s+s':>10} "
+           f"{'daqp_solve':>10} {'s+s/solve':>10} {'solve/whole':>11}")
+    print(hdr + "\n" + "-" * len(hdr))
+    targets = []
+    for s, m in summary.items():
+        rows_for = [("qp", m["ours_solve_stage_median_ns"], m["ours_median_ns"])]
+        if math.isfinite(m["reduced_median_ns"]):
+            rows_for.insert(0, ("reduced", m["reduced_solve_stage_median_ns"], m["reduced_median_ns"]))
+        for method, solve, whole in rows_for:
+            r1 = m["daqp_median_ns"] / solve if solve else math.nan
+            r2 = m["daqp_solve_only_median_ns"] / whole if whole else math.nan
+            print(f"{s:<{w}} {method:>8} {solve:>10.0f} {whole:>10.0f} {m['daqp_median_ns']:>10.0f} "
+                  f"{m['daqp_solve_only_median_ns']:>10.0f} {r1:>10.2f} {r2:>11.2f}")
+            if method == "reduced":
+                targets.append((f"{s}: reduced solve stage >= 10 x faster than DAQP setup + solve", r1, 10))
+                targets.append((f"{s}: reduced whole path >= 3 x faster than DAQP's solve alone", r2, 3))
+        if s.startswith("exact-six") and s.endswith("-cold"):
+            targets.append((f"{s}: exact QP whole path >= 1.5 x faster than DAQP setup + solve (cold)",
+                            m["ratio_daqp_over_ours"], 1.5))
+    print("\nTargets (issue 16), ratios of medians of this run:")
+    for what, ratio, bound in targets:
+        print(f"  {'met   ' if ratio >= bound else 'MISSED'} {what}: {ratio:.2f} x")
+    summary_targets = [{"what": t, "ratio": r, "bound": b, "met": r >= b} for t, r, b in targets]
+
     # ---- accuracy table ----
     print(f"\nAccuracy  (|dx| = max inf-norm of x_solver - x_ours; |dobj| = max objective "
           f"difference; >tol = #problems with |dx| vs DAQP > {args.tol:g})")
@@ -230,7 +268,7 @@ def main():
             # NaN/inf are not valid JSON: write them as null
             clean = {s: {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                          for k, v in m.items()} for s, m in summary.items()}
-            json.dump({"tol": args.tol, "sets": clean, "n_failures": len(failures),
+            json.dump({"tol": args.tol, "sets": clean, "n_failures": len(failures), "targets": summary_targets,
                        "failures_first5": failures[:5],
                        "versions": {p: metadata.version(p) for p in ("daqp", "osqp", "numpy")}},
                       fh, indent=2)

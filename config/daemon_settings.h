@@ -32,7 +32,10 @@ typedef struct {
   double quaternion_tolerance; /* | |q| - 1 | above this: the state is rejected (1e-3) */
   int sched_priority;          /* SCHED_FIFO priority, 0: leave the scheduler alone (50) */
   int cpu;                     /* pin the loop to this CPU, -1: no affinity (-1) */
+  int helper_cpu;              /* pin the other threads (LCM, gate, logger, bus keeper) to this
+                                * CPU, -1: no affinity (-1) */
   int lock_memory;             /* mlockall when permitted (1) */
+  int one_sendmmsg;            /* every bus's frames in one sendmmsg, else one per bus (0) */
   char lcm_url[HF_LCM_URL_MAX];
   char command_key[256];       /* key file for signed ENABLE / CLEAR_FAULT ("": none) */
   char state_file[256];        /* e-stop latch and command counter across restarts ("":

@@ -41,7 +41,18 @@ struct fd_solver {
   double facet_cos[HF_MAX_FACETS], facet_sin[HF_MAX_FACETS], facet_apothem;
   hf_robot validated;     /* the last robot model that passed ROB_Validate */
   int have_validated;
+  int64_t (*clock_ns)(void);   /* FD_SetClock: times the stages; NULL: not timed */
 };
+
+static int64_t stamp(const fd_solver *s)
+{
+  return s->clock_ns ? s->clock_ns() : 0;
+}
+
+void FD_SetClock(fd_solver *s, int64_t (*clock_ns)(void))
+{
+  s->clock_ns = clock_ns;
+}
 
 fd_solver *FD_Create(void)
 {
@@ -296,7 +307,7 @@ static fd_status solve_pinv(const fd_problem *pb, const stance_set *ss, fd_resul
  * (docs/design.md section 4): feet, Jacobians, wrench and objective rotated into
  * it (R_g rows t1, t2, n), the paper's derivation unchanged there, the
  * forces rotated back. With n = (0,0,1), R_g = I. */
-static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
+static fd_status solve_reduced(const fd_solver *s, const hf_robot *rb, const fd_problem *pb,
                                double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
 {
   res->method = HF_METHOD_REDUCED;
@@ -337,7 +348,9 @@ static fd_status solve_reduced(const hf_robot *rb, const fd_problem *pb,
   rp.fz_max = rb->fz_max;
 
   red_result rr;
+  const int64_t t0 = stamp(s);
   RED_Solve(&rp, &rr);
+  res->stage_ns[FD_STAGE_SOLVE] += stamp(s) - t0;
   res->method = HF_METHOD_REDUCED;
   res->k = rr.k;
   res->mu_star = rr.mu_star;
@@ -454,7 +467,9 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   res->warm_started = s->warm.known;
   double x[QP_MAX_N];
   qp_info info;
+  const int64_t t0 = stamp(s);
   const qp_status st = QP_Solve(s->qp, &qp, x, warm, &info);
+  res->stage_ns[FD_STAGE_SOLVE] += stamp(s) - t0;
   res->qp_iterations = info.iterations;
   s->warm_layout = st == QP_OK ? layout : 0;
   if (st != QP_OK && st != QP_INFEASIBLE) {
@@ -560,10 +575,9 @@ static fd_status finish_failed(fd_result *res)
   return res->status;
 }
 
-fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
-                   fd_result *res)
+static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                       fd_result *res)
 {
-  memset(res, 0, sizeof *res);
   res->reason_joint = -1;
   res->bind[0].joint = res->bind[1].joint = -1;
   for (int j = 0; j < HF_LEGS; j++) {
@@ -650,7 +664,10 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
    * A foot on the yaw axis is a pose, not a failure (q1 = 0). */
   fd_reason warn = FD_R_NONE;
   int warn_leg = 0, warn_joint = -1;
-  if (KIN_InverseAll(rb, pb->feet, res->joints, jac, ks, bad_joint) > 0) {
+  const int64_t k0 = stamp(s);
+  const int unreached = KIN_InverseAll(rb, pb->feet, res->joints, jac, ks, bad_joint);
+  res->stage_ns[FD_STAGE_KINEMATICS] = stamp(s) - k0;
+  if (unreached > 0) {
     for (int j = 0; j < HF_LEGS; j++) {
       if (ks[j] == KIN_OK || ks[j] == KIN_SINGULAR)
         continue;
@@ -702,7 +719,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   /* --- solve -------------------------------------------------------------- */
   fd_status st;
   if (method == HF_METHOD_REDUCED) {
-    st = solve_reduced(rb, pb, jac, &ss, res);
+    st = solve_reduced(s, rb, pb, jac, &ss, res);
   } else if (method == HF_METHOD_QP) {
     st = solve_qp(s, rb, pb, jac, &ss, res);
   } else if (method == HF_METHOD_PINV) {
@@ -710,7 +727,7 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   } else {
     st = FD_INVALID;
     if (ss.n == 3)
-      st = solve_reduced(rb, pb, jac, &ss, res);
+      st = solve_reduced(s, rb, pb, jac, &ss, res);
     if (st != FD_OK) {
       /* The reduction does not apply or found nothing: the exact QP decides,
        * from a clean result (its status and reason replace the reduced one's). */
@@ -765,6 +782,18 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   }
   res->status = FD_OK;
   return FD_OK;
+}
+
+fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                   fd_result *res)
+{
+  memset(res, 0, sizeof *res);
+  const int64_t t0 = stamp(s);
+  const fd_status st = solve(s, rb, pb, method, res);
+  if (s->clock_ns)   /* assembly: all the rest, checks and torques included */
+    res->stage_ns[FD_STAGE_ASSEMBLY] =
+      stamp(s) - t0 - res->stage_ns[FD_STAGE_KINEMATICS] - res->stage_ns[FD_STAGE_SOLVE];
+  return st;
 }
 
 int FD_LastQP(fd_solver *s, fd_qp_view *v)

@@ -37,6 +37,10 @@ void FD_ResetWarmStart(fd_solver *solver);
  * solve's active set. On by default. */
 void FD_SetWarmStart(fd_solver *solver, int enabled);
 
+/* Times the stages of every solve from now on with clock_ns (monotonic
+ * ns; NULL: not timed, the default), into fd_result.stage_ns. */
+void FD_SetClock(fd_solver *solver, int64_t (*clock_ns)(void));
+
 /* Solves `problem` for `robot` with `method` (HF_METHOD_AUTO to use the
  * robot's default). Fills every field of *result, never with NaN; returns
  * result->status. */

@@ -5,8 +5,13 @@
 #ifndef HEXFORCE_CONTROL_FDIST_TYPES_H
 #define HEXFORCE_CONTROL_FDIST_TYPES_H
 
+#include <stdint.h>
+
 #include "control/kinematics.h"
 #include "control/robot.h"
+
+/* The stages of a solve FD_SetClock times (fd_result.stage_ns). */
+typedef enum { FD_STAGE_KINEMATICS = 0, FD_STAGE_ASSEMBLY, FD_STAGE_SOLVE, FD_STAGES } fd_stage;
 
 typedef enum {
   FD_OK = 0,
@@ -101,6 +106,13 @@ typedef struct {
   double k, mu_star, x, b1, b2;
   int qp_iterations;
   int warm_started;
+  /* with FD_SetClock, ns in each stage of this solve (else 0):
+   * FD_STAGE_KINEMATICS: IK and Jacobians of the six legs (KIN_InverseAll);
+   * FD_STAGE_SOLVE: the solver proper on the problem assembled for it
+   *   (RED_Solve, QP_Solve; both when the reduction fell back to the QP);
+   * FD_STAGE_ASSEMBLY: all the rest (checks, wrench, objective blocks, the
+   *   reduced or QP problem's assembly, residual, torques) */
+  int64_t stage_ns[FD_STAGES];
 } fd_result;
 
 /* A result's verdict alone (what a fault keeps to describe it later). */

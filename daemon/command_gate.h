@@ -9,10 +9,12 @@
  * (a crash between the two restarts IDLE, motors disabled, which a signed
  * ENABLE alone leaves).
  *
- * It runs on hexforced's LCM thread, never the loop's: decoding allocates
- * (lcm-gen's string), the MAC is OpenSSL's and the state file is an
- * fsync, which on a busy disk took seconds (a loaded CI run: the loop
- * froze in it for over 3 s, no frames sent). The loop takes what the gate
+ * It runs on hexforced's command gate thread (daemon/lcm_thread.h), never
+ * the loop's, nor the LCM thread's, which goes on receiving body states:
+ * decoding allocates (lcm-gen's string), the MAC is OpenSSL's and the
+ * state file is an fsync, which on a busy disk took seconds (loaded CI
+ * runs: the loop froze in it for over 3 s, no frames sent; on the LCM
+ * thread, a CLEAR_FAULT's took over 5 s and starved the loop of input). The loop takes what the gate
  * lets through from a handoff ring (daemon/handoff.h) and tells the gate
  * how far it has taken them (CGT_Taken), the one field both threads touch
  * besides the counters, all atomic.

@@ -28,9 +28,11 @@
 #include <lcm/eventlog.h>
 
 #include "config/robot_config.h"
+#include "daemon/bus_keeper.h"
 #include "daemon/command_auth.h"
 #include "daemon/command_gate.h"
 #include "daemon/controller.h"
+#include "daemon/helper_thread.h"
 #include "daemon/lcm_io.h"
 #include "daemon/lcm_thread.h"
 #include "daemon/loop_stats.h"
@@ -47,7 +49,7 @@
 
 static volatile sig_atomic_t stop_signal;
 static controller *ctl;
-static cgt_gate *gate;      /* the LCM thread's, but for the status counters */
+static cgt_gate *gate;      /* the command gate thread's, but for the status counters */
 
 static void on_signal(int sig)
 {
@@ -528,7 +530,7 @@ static mio *open_motor_io(const options *o, int *dry_fd)
   char err[512];
   *dry_fd = -1;
   if (!o->dry_run) {
-    mio *io = MIO_OpenCan(CTL_Map(ctl), err, sizeof err);
+    mio *io = MIO_OpenCan(CTL_Map(ctl), cf.set.one_sendmmsg, err, sizeof err);
     if (!io)
       SYS_Log(SYS_ERR, "CAN: %s", err);
     return io;
@@ -578,6 +580,9 @@ static void set_up_process(void)
 static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
 {
   LTH_Take(lcm, ctl);
+  const int reopened = MIO_Adopt(io);   /* sockets the bus keeper opened */
+  if (reopened > 0)
+    SYS_Log(SYS_NOTICE, "%d CAN interface(s) back and reopened", reopened);
   MIO_Receive(io, ctl, now);
   MIO_Health(io, health);
   return LTH_Failed(lcm) ? -1 : 0;
@@ -585,7 +590,7 @@ static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
 
 /* After the tick: the messages every publish_divisor ticks, the log, and
  * at the status rate (or on a transition, at once, with its reason) the
- * status, the bus errors, bus maintenance and systemd's STATUS. */
+ * status, the bus errors and systemd's STATUS. */
 static void after_tick(lth *lcm, mio *io, double now, long status_every,
                        uint64_t *published_transitions)
 {
@@ -604,9 +609,6 @@ static void after_tick(lth *lcm, mio *io, double now, long status_every,
   fill_status(ctl, &cf, io, lcm, &loop_stats, now, &status_msg, status_text, sizeof status_text);
   LIO_PublishStatus(LTH_Lio(lcm), &status_msg);
   log_bus_errors(&cf, io);
-  const int reopened = MIO_Maintain(io);
-  if (reopened > 0)
-    SYS_Log(SYS_NOTICE, "%d CAN interface(s) back and reopened", reopened);
   char state[64];
   snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(CTL_State(ctl)));
   SYS_Notify(state);
@@ -688,6 +690,47 @@ static void shut_down(lth *lcm, mio *io)
           (unsigned long long)LTH_Dropped(lcm));
 }
 
+/* The daemon proper: its helper threads, then the loop on this thread
+ * until a signal or --duration, then the shutdown. Returns the exit
+ * status. A helper that does not stop keeps what it uses: *io (the bus
+ * keeper's) and the gate (the gate thread's) are then set NULL, not to be
+ * freed under it. */
+static int run_daemon(const options *o, mio **io)
+{
+  char err[512];
+  HTH_SetCpu(cf.set.helper_cpu);
+  SYS_StartLogger();
+  lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
+  bkp *keeper = lcm ? BKP_Start(*io, 1.0 / cf.set.status_hz, err, sizeof err) : NULL;
+  if (!lcm || !keeper) {
+    SYS_Log(SYS_ERR, "%s", err);
+    if (LTH_Stop(lcm) != 0)
+      gate = NULL;
+    SYS_StopLogger();
+    return 1;
+  }
+  if (DSET_LcmTtl(cf.set.lcm_url) > 0)
+    SYS_Log(SYS_WARNING, "LCM URL %s: ttl=%d: body states and commands may come from, and "
+            "status go to, other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
+  set_up_process();   /* the loop thread's: the others were started before it */
+  SYS_DeferLogs();
+  LST_Init(&loop_stats);
+  CTL_SetClock(ctl, SYS_NowNs);
+  SYS_Log(SYS_NOTICE, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
+          cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(CTL_State(ctl)),
+          CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
+          : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
+  SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
+  run_loop(o, lcm, *io);
+  shut_down(lcm, *io);
+  if (LTH_Stop(lcm) != 0)
+    gate = NULL;
+  if (BKP_Stop(keeper) != 0)
+    *io = NULL;
+  SYS_StopLogger();
+  return 0;
+}
+
 int main(int argc, char **argv)
 {
   options o;
@@ -718,35 +761,13 @@ int main(int argc, char **argv)
   if (o.input_log) {
     rc = run_input_log(o.input_log, io);
   } else {
-    char err[512];
-    SYS_StartLogger();
-    lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
-    if (!lcm) {
-      SYS_Log(SYS_ERR, "%s", err);
-      rc = 1;
-    } else {
-      if (DSET_LcmTtl(cf.set.lcm_url) > 0)
-        SYS_Log(SYS_WARNING, "LCM URL %s: ttl=%d: body states and commands may come from, and "
-                "status go to, other hosts", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
-      set_up_process();   /* the loop thread's: the others were started before it */
-      SYS_DeferLogs();
-      LST_Init(&loop_stats);
-      CTL_SetClock(ctl, SYS_NowNs);
-      SYS_Log(SYS_NOTICE, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
-              cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(CTL_State(ctl)),
-              CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
-              : cf.set.auto_enable ? " (auto_enable)" : ": waiting for an enable command");
-      SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
-      run_loop(&o, lcm, io);
-      shut_down(lcm, io);
-      LTH_Stop(lcm);
-    }
-    SYS_StopLogger();
+    rc = run_daemon(&o, &io);
   }
   MIO_Close(io);
   if (dry_fd >= 0)
     close(dry_fd);
-  CGT_Finalise(gate);
+  if (gate)
+    CGT_Finalise(gate);
   CTL_Finalise(ctl);
   return rc;
 }

@@ -37,7 +37,8 @@ lio *LIO_Open(const char *url, const lio_handlers *handlers, void *user, char *e
     snprintf(err, err_len, "out of memory");
     return NULL;
   }
-  l->handlers = *handlers;
+  if (handlers)
+    l->handlers = *handlers;
   l->user = user;
   l->lcm = lcm_create(url);
   if (!l->lcm) {
@@ -46,8 +47,8 @@ lio *LIO_Open(const char *url, const lio_handlers *handlers, void *user, char *e
     free(l);
     return NULL;
   }
-  if (!lcm_subscribe(l->lcm, LIO_CH_BODY_STATE, on_body_state, l) ||
-      !lcm_subscribe(l->lcm, LIO_CH_COMMAND, on_command, l)) {
+  if (handlers && (!lcm_subscribe(l->lcm, LIO_CH_BODY_STATE, on_body_state, l) ||
+                   !lcm_subscribe(l->lcm, LIO_CH_COMMAND, on_command, l))) {
     snprintf(err, err_len, "LCM: cannot subscribe on '%s'", url);
     LIO_Close(l);
     return NULL;

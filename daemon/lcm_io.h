@@ -32,7 +32,8 @@ typedef struct {
 } lio_handlers;
 
 /* Opens LCM at url ("udpm://...", "memq://"), received packets to
- * handlers. Returns NULL with the reason in err. */
+ * handlers (NULL: a publisher, subscribed to nothing). Returns NULL with
+ * the reason in err. */
 lio *LIO_Open(const char *url, const lio_handlers *handlers, void *user, char *err, size_t err_len);
 void LIO_Close(lio *l);
 

@@ -1,11 +1,11 @@
 /* lcm_thread.c: LCM and the command gate off the loop thread
  * (daemon/lcm_thread.h). */
-#define _GNU_SOURCE   /* pthread_setname_np */
 #include "daemon/lcm_thread.h"
 
 #include <errno.h>
 #include <poll.h>
 #include <pthread.h>
+#include <semaphore.h>
 #include <signal.h>
 #include <stdatomic.h>
 #include <stdio.h>
@@ -14,11 +14,14 @@
 #include <time.h>
 
 #include "daemon/handoff.h"
+#include "daemon/helper_thread.h"
 #include "daemon/system.h"
 
 #define LTH_BODY_SLOT 2048        /* body_state_t encodes to 1.1 kB */
 #define LTH_BODY_SLOTS 16
 #define LTH_COMMAND_SLOTS 16
+#define LTH_PACKET_SLOT 1024      /* a command_t packet: 100-odd bytes */
+#define LTH_PACKET_SLOTS 16
 #define LTH_POLL_MS 50            /* how soon LTH_Stop is heard */
 #define LTH_STACK (256 * 1024)    /* locked with the rest under mlockall: kept small */
 #define LTH_JOIN_S 2              /* how long LTH_Stop waits for the thread */
@@ -29,18 +32,30 @@ typedef struct {
   unsigned char data[LTH_BODY_SLOT];
 } lth_body;
 
+typedef struct {
+  int len;                      /* -1: larger than a slot (the gate counts it malformed) */
+  unsigned char data[LTH_PACKET_SLOT];
+} lth_packet;
+
+/* Two threads: the LCM thread receives (body states into `bodies` for the
+ * loop, command packets into `packets` for the gate thread), and the gate
+ * thread passes each packet through the command gate, whose state file
+ * write may wait on the disk, and hands what it lets through to the loop
+ * (`commands`). So a slow disk holds back commands, never body states. */
 struct lth {
   lio *lcm;
   cgt_gate *gate;
-  pthread_t thread;
-  int started;
+  pthread_t thread, gate_thread;
+  int started, gate_started;
+  sem_t wake;                   /* a packet for the gate thread */
   _Atomic int stop;
   _Atomic int failed;
-  _Atomic uint64_t dropped;
-  uint64_t dropped_logged;
+  _Atomic uint64_t dropped, commands_dropped;
+  uint64_t dropped_logged, commands_dropped_logged;
   double dropped_log_time;
-  hof_ring bodies, commands;
+  hof_ring bodies, packets, commands;
   _Alignas(16) unsigned char body_storage[HOF_STORAGE(sizeof(lth_body), LTH_BODY_SLOTS)];
+  _Alignas(16) unsigned char packet_storage[HOF_STORAGE(sizeof(lth_packet), LTH_PACKET_SLOTS)];
   _Alignas(16) unsigned char command_storage[HOF_STORAGE(sizeof(cgt_command), LTH_COMMAND_SLOTS)];
 };
 
@@ -73,11 +88,28 @@ static void log_gate(lth *t)
     SYS_Log((sys_level)level, "%s", line);
 }
 
+/* The LCM thread: the packet to the gate thread, never waiting (16
+ * commands not yet through the gate: a disk that hangs; counted, logged). */
 static void on_command(void *user, const void *data, int len)
 {
   lth *t = user;
+  lth_packet *p = HOF_Claim(&t->packets);
+  if (!p) {
+    atomic_fetch_add_explicit(&t->commands_dropped, 1, memory_order_relaxed);
+    return;
+  }
+  p->len = len >= 0 && len <= LTH_PACKET_SLOT ? len : -1;
+  if (p->len > 0)
+    memcpy(p->data, data, (size_t)p->len);
+  HOF_Publish(&t->packets, sizeof *p);
+  sem_post(&t->wake);
+}
+
+/* The gate thread: one packet through the gate, and to the loop. */
+static void pass_command(lth *t, const lth_packet *p)
+{
   cgt_command cmd;
-  const int through = CGT_Packet(t->gate, data, len, SYS_Now(), &cmd);
+  const int through = CGT_Packet(t->gate, p->data, p->len, SYS_Now(), &cmd);
   log_gate(t);
   if (!through)
     return;
@@ -96,17 +128,48 @@ static void on_command(void *user, const void *data, int len)
   }
 }
 
-/* Body states dropped since the last report, once a second at most. */
+static void *run_gate(void *arg)
+{
+  lth *t = arg;
+  while (!atomic_load(&t->stop)) {
+    struct timespec until;
+    clock_gettime(CLOCK_REALTIME, &until);
+    until.tv_nsec += LTH_POLL_MS * 1000000L;
+    if (until.tv_nsec >= 1000000000L) {
+      until.tv_sec++;
+      until.tv_nsec -= 1000000000L;
+    }
+    sem_timedwait(&t->wake, &until);
+    size_t len;
+    const lth_packet *p;
+    while ((p = HOF_Peek(&t->packets, &len)) != NULL && !atomic_load(&t->stop)) {
+      pass_command(t, p);
+      HOF_Release(&t->packets);
+    }
+  }
+  return NULL;
+}
+
+/* Body states and commands dropped since the last report, once a second
+ * at most. */
 static void report_drops(lth *t)
 {
   const uint64_t n = atomic_load_explicit(&t->dropped, memory_order_relaxed);
+  const uint64_t c = atomic_load_explicit(&t->commands_dropped, memory_order_relaxed);
   const double now = SYS_Now();
-  if (n == t->dropped_logged || now - t->dropped_log_time < 1.0)
+  if ((n == t->dropped_logged && c == t->commands_dropped_logged) || now - t->dropped_log_time < 1.0)
     return;
-  SYS_Log(SYS_WARNING, "%llu body state(s) dropped (%llu in all): the loop had not taken the "
-          "%d before them", (unsigned long long)(n - t->dropped_logged), (unsigned long long)n,
-          LTH_BODY_SLOTS);
+  if (n != t->dropped_logged)
+    SYS_Log(SYS_WARNING, "%llu body state(s) dropped (%llu in all): the loop had not taken the "
+            "%d before them", (unsigned long long)(n - t->dropped_logged), (unsigned long long)n,
+            LTH_BODY_SLOTS);
+  if (c != t->commands_dropped_logged)
+    SYS_Log(SYS_ERR, "%llu command(s) dropped (%llu in all): %d were still waiting for the command "
+            "gate (its state file write waiting on the disk?); an operator's tool says it was not "
+            "confirmed", (unsigned long long)(c - t->commands_dropped_logged), (unsigned long long)c,
+            LTH_PACKET_SLOTS);
   t->dropped_logged = n;
+  t->commands_dropped_logged = c;
   t->dropped_log_time = now;
 }
 
@@ -140,54 +203,65 @@ lth *LTH_Start(const char *url, cgt_gate *gate, char *err, size_t err_len)
   }
   t->gate = gate;
   HOF_Init(&t->bodies, t->body_storage, sizeof(lth_body), LTH_BODY_SLOTS);
+  HOF_Init(&t->packets, t->packet_storage, sizeof(lth_packet), LTH_PACKET_SLOTS);
   HOF_Init(&t->commands, t->command_storage, sizeof(cgt_command), LTH_COMMAND_SLOTS);
+  if (sem_init(&t->wake, 0, 0) != 0) {
+    snprintf(err, err_len, "LCM thread: sem_init: %s", strerror(errno));
+    free(t);
+    return NULL;
+  }
   const lio_handlers h = {on_body_state, on_command};
   t->lcm = LIO_Open(url, &h, t, err, err_len);
   if (!t->lcm) {
+    sem_destroy(&t->wake);
     free(t);
     return NULL;
   }
-  pthread_attr_t attr;
-  pthread_attr_init(&attr);
-  pthread_attr_setstacksize(&attr, LTH_STACK);
-  /* signals are the loop thread's: the helper threads block them */
-  sigset_t all, old;
-  sigfillset(&all);
-  pthread_sigmask(SIG_BLOCK, &all, &old);
-  const int rc = pthread_create(&t->thread, &attr, run, t);
-  pthread_sigmask(SIG_SETMASK, &old, NULL);
-  pthread_attr_destroy(&attr);
+  int rc = HTH_Start(&t->gate_thread, "hexforced-gate", LTH_STACK, run_gate, t);
+  if (rc == 0) {
+    t->gate_started = 1;
+    rc = HTH_Start(&t->thread, "hexforced-lcm", LTH_STACK, run, t);
+  }
   if (rc != 0) {
     snprintf(err, err_len, "LCM thread: %s", strerror(rc));
+    atomic_store(&t->stop, 1);
+    if (t->gate_started) {
+      sem_post(&t->wake);
+      HTH_Join(t->gate_thread, LTH_JOIN_S);
+    }
     LIO_Close(t->lcm);
+    sem_destroy(&t->wake);
     free(t);
     return NULL;
   }
-  pthread_setname_np(t->thread, "hexforced-lcm");
   t->started = 1;
   return t;
 }
 
-void LTH_Stop(lth *t)
+int LTH_Stop(lth *t)
 {
   if (!t)
-    return;
+    return 0;
   atomic_store(&t->stop, 1);
-  if (t->started) {
-    /* a thread stuck in the state file's write (a hung disk) must not hang
-     * the shutdown: the process exits without it */
-    struct timespec until;
-    clock_gettime(CLOCK_REALTIME, &until);
-    until.tv_sec += LTH_JOIN_S;
-    const int rc = pthread_timedjoin_np(t->thread, NULL, &until);
-    if (rc != 0) {
-      SYS_Log(SYS_ERR, "LCM thread did not stop within %d s (%s): a state file write still "
-              "waiting on its disk? exiting without it", LTH_JOIN_S, strerror(rc));
-      return;   /* t and LCM stay: the thread may still use them */
-    }
+  sem_post(&t->wake);
+  int rc = t->started ? HTH_Join(t->thread, LTH_JOIN_S) : 0;
+  if (rc != 0) {
+    SYS_Log(SYS_ERR, "LCM thread did not stop within %d s (%s): exiting without it", LTH_JOIN_S,
+            strerror(rc));
+    return -1;   /* t and LCM stay: the threads may still use them */
+  }
+  /* a gate thread stuck in the state file's write (a hung disk) must not
+   * hang the shutdown: the process exits without it */
+  rc = t->gate_started ? HTH_Join(t->gate_thread, LTH_JOIN_S) : 0;
+  if (rc != 0) {
+    SYS_Log(SYS_ERR, "command gate thread did not stop within %d s (%s): a state file write still "
+            "waiting on its disk? exiting without it", LTH_JOIN_S, strerror(rc));
+    return -1;
   }
   LIO_Close(t->lcm);
+  sem_destroy(&t->wake);
   free(t);
+  return 0;
 }
 
 int LTH_Take(lth *t, controller *c)
@@ -223,4 +297,9 @@ int LTH_Failed(lth *t)
 uint64_t LTH_Dropped(lth *t)
 {
   return atomic_load_explicit(&t->dropped, memory_order_relaxed);
+}
+
+uint64_t LTH_CommandsDropped(lth *t)
+{
+  return atomic_load_explicit(&t->commands_dropped, memory_order_relaxed);
 }

@@ -14,6 +14,7 @@ struct mio {
   const jm_map *map;
   int nbus;
   cant_bus *bus[JM_MAX_BUSES];
+  cant_sender *sender;              /* every bus's frames in one sendmmsg; NULL: per bus */
   int dry_fd;                       /* >= 0: dry run */
   double dry_time;                  /* >= 0: stamp dry-run lines with it */
   cant_stats dry_stats[JM_MAX_BUSES];
@@ -37,7 +38,7 @@ void MIO_SetDryRunTime(mio *m, double t)
   m->dry_time = t;
 }
 
-mio *MIO_OpenCan(const jm_map *map, char *err, size_t err_len)
+mio *MIO_OpenCan(const jm_map *map, int one_send, char *err, size_t err_len)
 {
   mio *m = alloc_mio(map);
   if (!m) {
@@ -58,6 +59,10 @@ mio *MIO_OpenCan(const jm_map *map, char *err, size_t err_len)
       MIO_Close(m);
       return NULL;
     }
+  }
+  if (one_send && !(m->sender = CANT_SenderOpen(JM_MAX_BUSES * CTL_MAX_FRAMES, err, err_len))) {
+    MIO_Close(m);
+    return NULL;
   }
   return m;
 }
@@ -90,10 +95,35 @@ mio *MIO_OpenFds(const jm_map *map, const int *fds, const cant_io *io, char *err
   return m;
 }
 
+mio *MIO_OpenShared(const jm_map *map, const int *fds, int send_fd, const void *const *dests,
+                    size_t dest_len, const cant_io *io, char *err, size_t err_len)
+{
+  mio *m = MIO_OpenFds(map, fds, io, err, err_len);
+  if (!m) {
+    close(send_fd);
+    return NULL;
+  }
+  for (int b = 0; b < map->nbus; b++)
+    if (CANT_SetDestination(m->bus[b], dests[b], dest_len) != 0) {
+      snprintf(err, err_len, "%s: bad destination address", map->buses[b].name);
+      close(send_fd);
+      MIO_Close(m);
+      return NULL;
+    }
+  m->sender = CANT_SenderOpenFd(send_fd, JM_MAX_BUSES * CTL_MAX_FRAMES, io, err, err_len);
+  if (!m->sender) {
+    close(send_fd);
+    MIO_Close(m);
+    return NULL;
+  }
+  return m;
+}
+
 void MIO_Close(mio *m)
 {
   if (!m)
     return;
+  CANT_SenderClose(m->sender);
   for (int b = 0; b < m->nbus; b++)
     CANT_Close(m->bus[b]);
   free(m);
@@ -157,6 +187,12 @@ int MIO_Send(mio *m, const ctl_output *out)
 {
   if (m->dry_fd >= 0)
     return dry_send(m, out);
+  if (m->sender) {
+    const hf_can_frame *frames[JM_MAX_BUSES];
+    for (int b = 0; b < m->nbus; b++)
+      frames[b] = out->frames[b];
+    return CANT_SendAll(m->sender, m->bus, frames, out->nframes, m->nbus);
+  }
   int sent = 0;
   for (int b = 0; b < m->nbus; b++) {
     if (out->nframes[b] == 0)
@@ -211,6 +247,26 @@ int MIO_Maintain(mio *m)
     return 0;
   for (int b = 0; b < m->nbus; b++)
     n += CANT_Maintain(m->bus[b]) == 1;
+  return n;
+}
+
+int MIO_Prepare(mio *m)
+{
+  int n = 0;
+  if (m->dry_fd >= 0)
+    return 0;
+  for (int b = 0; b < m->nbus; b++)
+    n += CANT_Prepare(m->bus[b]) == 1;
+  return n;
+}
+
+int MIO_Adopt(mio *m)
+{
+  int n = 0;
+  if (m->dry_fd >= 0)
+    return 0;
+  for (int b = 0; b < m->nbus; b++)
+    n += CANT_Adopt(m->bus[b]);
   return n;
 }
 

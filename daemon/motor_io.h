@@ -3,9 +3,12 @@
  * bus per configured interface (drivers/can_transport), or, with --dry-run,
  * a candump log written to a file descriptor (no CAN at all).
  *
- * MIO_Send and MIO_Receive are the loop's only bus calls: non-blocking,
- * allocation-free. MIO_Maintain (reopening interfaces that came back) is
- * for outside the tick.
+ * MIO_Send, MIO_Receive and MIO_Adopt are the loop's only bus calls:
+ * non-blocking, allocation-free. On CAN, MIO_Send hands each bus's frames
+ * to the kernel in one sendmmsg, or, with one_send, every bus's in one
+ * (drivers/can_transport's sender).
+ * MIO_Prepare, which reopens interfaces that came back and makes blocking
+ * system calls for it, runs on another thread (daemon/bus_keeper).
  */
 #ifndef HEXFORCE_DAEMON_MOTOR_IO_H
 #define HEXFORCE_DAEMON_MOTOR_IO_H
@@ -17,15 +20,22 @@
 
 typedef struct mio mio;
 
-/* Opens every bus of map with filters for its motors' replies. Returns
- * NULL with the reason in err ("can3: no such interface"). */
-mio *MIO_OpenCan(const jm_map *map, char *err, size_t err_len);
+/* Opens every bus of map with filters for its motors' replies; one_send:
+ * every bus's frames in one sendmmsg (a sender), else a sendmmsg per bus.
+ * Returns NULL with the reason in err ("can3: no such interface"). */
+mio *MIO_OpenCan(const jm_map *map, int one_send, char *err, size_t err_len);
 /* No CAN: frames become candump lines (CLOCK_REALTIME stamps) on fd, which
  * stays the caller's. Returns NULL only when out of memory. */
 mio *MIO_OpenDryRun(const jm_map *map, int fd, char *err, size_t err_len);
 /* Tests: bus b is the datagram socket fds[b] (a socketpair end), owned from
  * now on; io may be NULL. */
 mio *MIO_OpenFds(const jm_map *map, const int *fds, const cant_io *io, char *err, size_t err_len);
+/* Tests and benchmarks, as CAN does it: bus b receives on fds[b] and its
+ * frames go out of send_fd (an unconnected datagram socket), all in one
+ * sendmmsg, each to dests[b] (dest_len bytes). Every descriptor is owned
+ * from now on, even on failure. */
+mio *MIO_OpenShared(const jm_map *map, const int *fds, int send_fd, const void *const *dests,
+                    size_t dest_len, const cant_io *io, char *err, size_t err_len);
 void MIO_Close(mio *m);
 /* Dry run: stamp the candump lines with this time (s since the epoch)
  * instead of the real-time clock; < 0 returns to the clock. For replays of
@@ -40,8 +50,15 @@ int MIO_Send(mio *m, const ctl_output *out);
 int MIO_Receive(mio *m, controller *c, double now);
 /* Bus health for CTL_Tick: health[map.nbus]. */
 void MIO_Health(const mio *m, ctl_bus_health *health);
-/* Reopens buses whose interface came back. Returns how many were reopened.
- * Outside the tick. */
+/* Not on the loop's thread: for each bus whose interface came back (or was
+ * recreated), opens its new socket and parks it (CANT_Prepare). Returns how
+ * many were parked. */
+int MIO_Prepare(mio *m);
+/* The loop's thread: takes the parked sockets and what the last
+ * MIO_Prepare found down (CANT_Adopt). Returns how many buses were
+ * reopened. */
+int MIO_Adopt(mio *m);
+/* Both, for callers with one thread. Returns how many were reopened. */
 int MIO_Maintain(mio *m);
 /* Counters of bus b (zeros in a dry run but for tx_frames). */
 const cant_stats *MIO_Stats(const mio *m, int bus);

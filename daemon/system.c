@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "daemon/handoff.h"
+#include "daemon/helper_thread.h"
 
 #define SYS_LINE 1024
 #define SYS_LOG_SLOTS 256
@@ -115,22 +116,12 @@ int SYS_StartLogger(void)
   HOF_Init(&log_ring, log_storage, SYS_LINE, SYS_LOG_SLOTS);
   HOF_Init(&notify_ring, notify_storage, SYS_NOTIFY_LINE, SYS_NOTIFY_SLOTS);
   atomic_store(&logger_stop, 0);
-  pthread_attr_t attr;
-  pthread_attr_init(&attr);
-  pthread_attr_setstacksize(&attr, 256 * 1024);
-  /* signals are the loop thread's: the helper threads block them */
-  sigset_t all, old;
-  sigfillset(&all);
-  pthread_sigmask(SIG_BLOCK, &all, &old);
-  const int rc = pthread_create(&logger, &attr, run_logger, NULL);
-  pthread_sigmask(SIG_SETMASK, &old, NULL);
-  pthread_attr_destroy(&attr);
+  const int rc = HTH_Start(&logger, "hexforced-log", 256 * 1024, run_logger, NULL);
   if (rc != 0) {
     SYS_Log(SYS_WARNING, "logger thread not started: %s; the loop thread writes its own lines",
             strerror(rc));
     return -1;
   }
-  pthread_setname_np(logger, "hexforced-log");
   atomic_store_explicit(&logger_running, 1, memory_order_release);
   return 0;
 }
@@ -147,10 +138,7 @@ void SYS_StopLogger(void)
   atomic_store(&logger_stop, 1);
   /* a logger stuck on a full journald pipe or notify socket must not hang
    * the shutdown: the process exits without it */
-  struct timespec until;
-  clock_gettime(CLOCK_REALTIME, &until);
-  until.tv_sec += 2;
-  const int rc = pthread_timedjoin_np(logger, NULL, &until);
+  const int rc = HTH_Join(logger, 2);
   /* lines a deferring thread logs from now on are written at once */
   atomic_store_explicit(&logger_running, 0, memory_order_release);
   if (rc != 0) {

@@ -3,10 +3,12 @@
 #include "drivers/can_transport.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,16 +21,27 @@
 #define SO_RXQ_OVFL 40
 #endif
 
+/* Which thread owns what: the loop's thread (the data path, CANT_Adopt)
+ * owns fd, stats and the destination; CANT_Prepare's thread owns
+ * saw_down. The atomics are the handover between the two. */
 struct cant_bus {
   int fd;
   int is_can;                  /* opened by CANT_Open (not a wrapped fd) */
-  int ifindex;
+  atomic_int ifindex;          /* of the interface fd is bound to */
   char name[IFNAMSIZ];
   uint32_t ids[CANT_MAX_FILTERS];
   int nids;
   cant_io io;
   cant_stats stats;
-  int was_down;                 /* the interface went down since the socket was opened */
+  struct sockaddr_storage dest; /* CANT_SendAll's destination of this bus's frames */
+  socklen_t dest_len;          /* 0: none */
+  atomic_int was_down;         /* the interface went down since the socket was opened */
+  atomic_int pending_fd;       /* parked by CANT_Prepare for CANT_Adopt, -1: none */
+  atomic_int pending_ifindex;  /* ... and its interface's index */
+  atomic_int retired_fd;       /* replaced by CANT_Adopt, for CANT_Prepare to close, -1: none */
+  atomic_int probe_down;       /* CANT_Prepare found the interface unusable */
+  int saw_down;                /* CANT_Prepare's own: found it down since its last reopen */
+  int send_refused;            /* CANT_SendAll: a frame of this cycle was refused */
   uint32_t last_ovfl;          /* SO_RXQ_OVFL is a running counter */
   int have_ovfl;
   /* preallocated batch buffers */
@@ -57,8 +70,9 @@ static int fail(char *err, size_t len, const char *name, const char *what, int e
   return -e;
 }
 
-/* Socket, options, filters and bind for b->name; returns 0 or -errno. */
-static int open_socket(cant_bus *b, char *err, size_t err_len)
+/* Socket, options, filters and bind for b->name, into *fd_out and
+ * *ifindex_out; b is not changed. Returns 0 or -errno. */
+static int open_socket(const cant_bus *b, int *fd_out, int *ifindex_out, char *err, size_t err_len)
 {
   const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0)
@@ -103,10 +117,21 @@ static int open_socket(cant_bus *b, char *err, size_t err_len)
     close(fd);
     return fail(err, err_len, b->name, "bind", e);
   }
-  b->fd = fd;
-  b->ifindex = (int)idx;
-  b->have_ovfl = 0;
+  *fd_out = fd;
+  *ifindex_out = (int)idx;
   return 0;
+}
+
+/* The interface's own address, for CANT_SendAll. */
+static void set_can_destination(cant_bus *b, int ifindex)
+{
+  struct sockaddr_can addr;
+  memset(&addr, 0, sizeof addr);
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = ifindex;
+  memset(&b->dest, 0, sizeof b->dest);
+  memcpy(&b->dest, &addr, sizeof addr);
+  b->dest_len = sizeof addr;
 }
 
 static cant_bus *alloc_bus(const char *name)
@@ -115,6 +140,12 @@ static cant_bus *alloc_bus(const char *name)
   if (!b)
     return NULL;
   b->fd = -1;
+  atomic_init(&b->ifindex, 0);
+  atomic_init(&b->was_down, 0);
+  atomic_init(&b->pending_fd, -1);
+  atomic_init(&b->pending_ifindex, 0);
+  atomic_init(&b->retired_fd, -1);
+  atomic_init(&b->probe_down, 0);
   snprintf(b->name, sizeof b->name, "%s", name);
   b->io = default_io;
   for (int i = 0; i < CANT_MAX_BATCH; i++) {
@@ -151,10 +182,14 @@ cant_bus *CANT_Open(const char *ifname, const uint32_t *ids, int nids, char *err
   b->nids = nids;
   for (int i = 0; i < nids; i++)
     b->ids[i] = ids[i];
-  if (open_socket(b, err, err_len) < 0) {
+  int fd, idx;
+  if (open_socket(b, &fd, &idx, err, err_len) < 0) {
     free(b);
     return NULL;
   }
+  b->fd = fd;
+  atomic_store(&b->ifindex, idx);
+  set_can_destination(b, idx);
   return b;
 }
 
@@ -198,12 +233,22 @@ static void count_drop(cant_bus *b, int e, int dropped)
   case ENODEV:
     b->stats.tx_dropped_netdown += (uint64_t)dropped;
     b->stats.down = 1;
-    b->was_down = 1;
+    atomic_store_explicit(&b->was_down, 1, memory_order_relaxed);
     break;
   default:
     b->stats.tx_errors += (uint64_t)dropped;
     break;
   }
+}
+
+static void to_can_frame(const hf_can_frame *f, struct can_frame *c)
+{
+  memset(c, 0, sizeof *c);
+  c->can_id = (f->id & CANF_EFF) ? (f->id & CANF_EFF_MASK) | CAN_EFF_FLAG : f->id & CANF_SFF_MASK;
+  if (f->id & CANF_RTR)
+    c->can_id |= CAN_RTR_FLAG;
+  c->len = f->len > 8 ? 8 : f->len;
+  memcpy(c->data, f->data, c->len);
 }
 
 int CANT_Send(cant_bus *b, const hf_can_frame *frames, int n)
@@ -219,16 +264,8 @@ int CANT_Send(cant_bus *b, const hf_can_frame *frames, int n)
     count_drop(b, ENETDOWN, n);
     return -ENETDOWN;
   }
-  for (int i = 0; i < n; i++) {
-    const hf_can_frame *f = &frames[i];
-    struct can_frame *c = &b->tx[i];
-    memset(c, 0, sizeof *c);
-    c->can_id = (f->id & CANF_EFF) ? (f->id & CANF_EFF_MASK) | CAN_EFF_FLAG : f->id & CANF_SFF_MASK;
-    if (f->id & CANF_RTR)
-      c->can_id |= CAN_RTR_FLAG;
-    c->len = f->len > 8 ? 8 : f->len;
-    memcpy(c->data, f->data, c->len);
-  }
+  for (int i = 0; i < n; i++)
+    to_can_frame(&frames[i], &b->tx[i]);
   int sent = 0;
   while (sent < n) {
     const int r = b->io.sendmmsg(b->fd, &b->tx_msg[sent], (unsigned)(n - sent), MSG_DONTWAIT);
@@ -292,7 +329,7 @@ int CANT_Receive(cant_bus *b, hf_can_frame *frames, cant_rx_meta *meta, int max)
     b->stats.last_errno = e;
     if (e == ENETDOWN || e == ENODEV || e == ENXIO) {
       b->stats.down = 1;
-      b->was_down = 1;
+      atomic_store_explicit(&b->was_down, 1, memory_order_relaxed);
     }
     return -e;
   }
@@ -362,42 +399,282 @@ static int interface_up(const char *name, int *ifindex)
   return (ifr.ifr_flags & IFF_UP) ? 1 : 0;
 }
 
-int CANT_Maintain(cant_bus *b)
+int CANT_Prepare(cant_bus *b)
 {
   if (!b->is_can)
     return 0;
+  if (atomic_load_explicit(&b->pending_fd, memory_order_acquire) >= 0)
+    return 0;   /* the loop has not taken the last one yet */
+  /* the loop stored the socket it replaced before it emptied the slot */
+  const int retired = atomic_exchange_explicit(&b->retired_fd, -1, memory_order_acquire);
+  if (retired >= 0)
+    close(retired);
+  /* a healthy bus costs no system call: an interface that goes down, or is
+   * deleted, shows on its socket (ENETDOWN, ENODEV: was_down), and only
+   * then is it asked after (the loop's peer on a slow machine lost whole
+   * ticks to a keeper that asked after six healthy buses ten times a
+   * second) */
+  if (!b->saw_down && !atomic_load_explicit(&b->was_down, memory_order_relaxed))
+    return 0;
   int idx = 0;
   const int up = interface_up(b->name, &idx);
-  if (up < 0) {
-    b->stats.down = 1;
-    b->was_down = 1;
-    return up;
-  }
-  if (!up) {
-    b->stats.down = 1;
-    b->was_down = 1;
-    return -ENETDOWN;
+  if (up <= 0) {
+    b->saw_down = 1;
+    atomic_store_explicit(&b->probe_down, 1, memory_order_release);
+    return up < 0 ? up : -ENETDOWN;
   }
   /* a socket that lived through a down period is replaced even if a send
    * has worked since: its receive side is not to be trusted */
-  if (!b->stats.down && !b->was_down && idx == b->ifindex && b->fd >= 0)
+  if (!b->saw_down && !atomic_load_explicit(&b->was_down, memory_order_relaxed) &&
+      idx == atomic_load_explicit(&b->ifindex, memory_order_relaxed))
     return 0;
-  const int old = b->fd;
+  int fd, new_idx;
   char err[128];
-  if (open_socket(b, err, sizeof err) < 0) {
+  if (open_socket(b, &fd, &new_idx, err, sizeof err) < 0) {
     /* the old socket stays (closing it would leave the bus without one),
      * and the bus is down until a reopen works: its status says so */
-    b->fd = old;
-    b->stats.down = 1;
-    b->was_down = 1;
+    b->saw_down = 1;
+    atomic_store_explicit(&b->probe_down, 1, memory_order_release);
     return -ENETDOWN;
   }
-  if (old >= 0)
-    close(old);
-  b->stats.down = 0;
-  b->was_down = 0;
-  b->stats.reopens++;
+  b->saw_down = 0;
+  atomic_store_explicit(&b->pending_ifindex, new_idx, memory_order_relaxed);
+  atomic_store_explicit(&b->pending_fd, fd, memory_order_release);
   return 1;
+}
+
+int CANT_Adopt(cant_bus *b)
+{
+  /* a "down" first: a socket parked after it is newer, and clears it */
+  if (atomic_load_explicit(&b->probe_down, memory_order_relaxed) &&
+      atomic_exchange_explicit(&b->probe_down, 0, memory_order_acquire)) {
+    b->stats.down = 1;
+    atomic_store_explicit(&b->was_down, 1, memory_order_relaxed);
+  }
+  const int fd = atomic_load_explicit(&b->pending_fd, memory_order_acquire);
+  if (fd < 0)
+    return 0;
+  const int old = b->fd;
+  const int idx = atomic_load_explicit(&b->pending_ifindex, memory_order_relaxed);
+  b->fd = fd;
+  atomic_store_explicit(&b->ifindex, idx, memory_order_relaxed);
+  set_can_destination(b, idx);
+  b->have_ovfl = 0;
+  b->stats.down = 0;
+  atomic_store_explicit(&b->was_down, 0, memory_order_relaxed);
+  b->stats.reopens++;
+  atomic_store_explicit(&b->retired_fd, old, memory_order_release);
+  atomic_store_explicit(&b->pending_fd, -1, memory_order_release);
+  return 1;
+}
+
+int CANT_Maintain(cant_bus *b)
+{
+  const int r = CANT_Prepare(b);
+  CANT_Adopt(b);
+  const int retired = atomic_exchange(&b->retired_fd, -1);
+  if (retired >= 0)
+    close(retired);
+  return r;
+}
+
+int CANT_SetDestination(cant_bus *b, const void *addr, size_t len)
+{
+  if (len == 0 || len > sizeof b->dest || !addr)
+    return -EINVAL;
+  memset(&b->dest, 0, sizeof b->dest);
+  memcpy(&b->dest, addr, len);
+  b->dest_len = (socklen_t)len;
+  return 0;
+}
+
+struct cant_sender {
+  int fd;
+  int cap;                     /* frames per CANT_SendAll */
+  cant_io io;
+  /* preallocated, cap of each: the frames, their messages, and the bus of each */
+  struct can_frame *tx;
+  struct iovec *iov;
+  struct mmsghdr *msg;
+  int *bus_of;
+};
+
+static cant_sender *alloc_sender(int fd, int max_frames, char *err, size_t err_len)
+{
+  if (fd < 0 || max_frames <= 0 || max_frames > INT_MAX / (int)sizeof(struct mmsghdr)) {
+    if (err_len)
+      snprintf(err, err_len, "CAN sender: bad descriptor or frame count %d", max_frames);
+    return NULL;
+  }
+  cant_sender *s = calloc(1, sizeof *s);
+  const size_t n = (size_t)max_frames;
+  if (s) {
+    s->tx = calloc(n, sizeof *s->tx);
+    s->iov = calloc(n, sizeof *s->iov);
+    s->msg = calloc(n, sizeof *s->msg);
+    s->bus_of = calloc(n, sizeof *s->bus_of);
+  }
+  if (!s || !s->tx || !s->iov || !s->msg || !s->bus_of) {
+    if (s) {
+      free(s->tx);
+      free(s->iov);
+      free(s->msg);
+      free(s->bus_of);
+      free(s);
+    }
+    if (err_len)
+      snprintf(err, err_len, "CAN sender: out of memory");
+    return NULL;
+  }
+  s->fd = fd;
+  s->cap = max_frames;
+  s->io = default_io;
+  for (int i = 0; i < max_frames; i++) {
+    s->iov[i].iov_base = &s->tx[i];
+    s->iov[i].iov_len = sizeof s->tx[i];
+    s->msg[i].msg_hdr.msg_iov = &s->iov[i];
+    s->msg[i].msg_hdr.msg_iovlen = 1;
+  }
+  return s;
+}
+
+/* Every bus's frames are charged to the sender's one send buffer until the
+ * interface has passed them on (vcan: its loopback, in a softirq that a
+ * slow machine runs late), where each bus's socket had one of its own:
+ * room for CANT_SENDER_CYCLES cycles of max_frames, if the kernel allows
+ * (SO_SNDBUFFORCE with CAP_NET_ADMIN; else SO_SNDBUF, capped at wmem_max).
+ * Not fatal: a full buffer drops a cycle, counted, as ENOBUFS. */
+#define CANT_SENDER_CYCLES 64
+static void grow_send_buffer(int fd, int max_frames)
+{
+  const int per_frame = 1024;   /* a CAN skb's truesize, rounded up */
+  const int want = CANT_SENDER_CYCLES * max_frames * per_frame;
+  if (setsockopt(fd, SOL_SOCKET, SO_SNDBUFFORCE, &want, sizeof want) != 0)
+    (void)setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &want, sizeof want);
+}
+
+cant_sender *CANT_SenderOpen(int max_frames, char *err, size_t err_len)
+{
+  if (err_len)
+    err[0] = '\0';
+  const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (fd < 0) {
+    fail(err, err_len, "CAN sender", "socket(PF_CAN)", errno);
+    return NULL;
+  }
+  /* no filters and no error frames: it only sends; bound to ifindex 0, every
+   * message names its own interface */
+  const can_err_mask_t none = 0;
+  struct sockaddr_can addr;
+  memset(&addr, 0, sizeof addr);
+  addr.can_family = AF_CAN;
+  const char *what = NULL;
+  if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, NULL, 0) < 0)
+    what = "setsockopt(CAN_RAW_FILTER)";
+  else if (setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &none, sizeof none) < 0)
+    what = "setsockopt(CAN_RAW_ERR_FILTER)";
+  else if (bind(fd, (struct sockaddr *)&addr, sizeof addr) < 0)
+    what = "bind(every interface)";
+  if (!what)
+    grow_send_buffer(fd, max_frames);
+  if (what) {
+    const int e = errno;
+    close(fd);
+    fail(err, err_len, "CAN sender", what, e);
+    return NULL;
+  }
+  cant_sender *s = alloc_sender(fd, max_frames, err, err_len);
+  if (!s)
+    close(fd);
+  return s;
+}
+
+cant_sender *CANT_SenderOpenFd(int fd, int max_frames, const cant_io *io, char *err, size_t err_len)
+{
+  cant_sender *s = alloc_sender(fd, max_frames, err, err_len);
+  if (s && io && io->sendmmsg)
+    s->io.sendmmsg = io->sendmmsg;
+  return s;
+}
+
+/* Lays out bus b's n frames from slot at; returns the next free slot. A
+ * batch that cannot go (too many frames, no destination, no room) is
+ * refused whole and counted, as CANT_Send refuses it. */
+static int lay_out(cant_sender *s, cant_bus *b, int bus, const hf_can_frame *frames, int n, int at)
+{
+  if (n <= 0)
+    return at;
+  int e = 0;
+  if (n > CANT_MAX_BATCH || at + n > s->cap)
+    e = EMSGSIZE;
+  else if (b->dest_len == 0)
+    e = EDESTADDRREQ;
+  b->send_refused = e != 0;
+  if (e) {
+    b->stats.tx_errors += (uint64_t)n;
+    b->stats.last_errno = e;
+    return at;
+  }
+  for (int i = 0; i < n; i++) {
+    to_can_frame(&frames[i], &s->tx[at + i]);
+    s->msg[at + i].msg_hdr.msg_name = &b->dest;
+    s->msg[at + i].msg_hdr.msg_namelen = b->dest_len;
+    s->bus_of[at + i] = bus;
+  }
+  return at + n;
+}
+
+int CANT_SendAll(cant_sender *s, cant_bus *const *buses, const hf_can_frame *const *frames,
+                 const int *nframes, int nbus)
+{
+  int total = 0;
+  for (int b = 0; b < nbus; b++)
+    total = lay_out(s, buses[b], b, frames[b], nframes[b], total);
+  int sent = 0, pos = 0;
+  while (pos < total) {
+    const int r = s->io.sendmmsg(s->fd, &s->msg[pos], (unsigned)(total - pos), MSG_DONTWAIT);
+    if (r < 0 && errno == EINTR)
+      continue;
+    if (r > 0) {
+      for (int i = pos; i < pos + r; i++)
+        buses[s->bus_of[i]]->stats.tx_frames++;
+      sent += r;
+      pos += r;
+      continue;   /* the error that stopped it, if any, comes back from the next call */
+    }
+    /* the frame at pos was refused (r == 0: as a full queue): the rest of
+     * its bus's cycle is dropped, the other buses' frames go on */
+    const int e = r < 0 ? errno : ENOBUFS;
+    const int bus = s->bus_of[pos];
+    int end = pos;
+    while (end < total && s->bus_of[end] == bus)
+      end++;
+    count_drop(buses[bus], e, end - pos);
+    buses[bus]->send_refused = 1;
+    pos = end;
+  }
+  /* a bus whose whole cycle went is up again, as after CANT_Send */
+  for (int b = 0; b < nbus; b++)
+    if (nframes[b] > 0 && !buses[b]->send_refused)
+      buses[b]->stats.down = 0;
+  return sent;
+}
+
+int CANT_SenderFd(const cant_sender *s)
+{
+  return s->fd;
+}
+
+void CANT_SenderClose(cant_sender *s)
+{
+  if (!s)
+    return;
+  close(s->fd);
+  free(s->tx);
+  free(s->iov);
+  free(s->msg);
+  free(s->bus_of);
+  free(s);
 }
 
 const cant_stats *CANT_Stats(const cant_bus *b)
@@ -421,5 +698,10 @@ void CANT_Close(cant_bus *b)
     return;
   if (b->fd >= 0)
     close(b->fd);
+  const int parked = atomic_load(&b->pending_fd), retired = atomic_load(&b->retired_fd);
+  if (parked >= 0)
+    close(parked);
+  if (retired >= 0)
+    close(retired);
   free(b);
 }

@@ -5,10 +5,17 @@
  * controller error frames (CAN_RAW_ERR_FILTER: bus-off, error-passive,
  * restarted, controller overflow), with kernel receive timestamps
  * (SO_TIMESTAMPNS) and the socket's drop counter (SO_RXQ_OVFL). A cycle's
- * frames go out in one sendmmsg. A full transmit queue (ENOBUFS) or a down
- * interface (ENETDOWN) drops the rest of that cycle, counted: a stale
- * setpoint is never queued behind a fresh one. CANT_Maintain reopens a bus
- * whose interface came back (or was recreated).
+ * frames go out in one sendmmsg: per bus (CANT_Send), or for every bus at
+ * once through a sender, one raw socket bound to every interface whose
+ * messages each name their interface (CANT_SendAll). A full transmit queue
+ * (ENOBUFS) or a down interface (ENETDOWN) drops the rest of that bus's
+ * cycle, counted: a stale setpoint is never queued behind a fresh one.
+ *
+ * A bus whose interface came back (or was recreated) gets a new socket:
+ * CANT_Prepare opens it, on any thread but the loop's (it makes blocking
+ * system calls), and parks it; CANT_Adopt, on the loop's thread, takes it
+ * with no system call and no lock. CANT_Maintain does both, for callers
+ * with one thread.
  *
  * Every syscall is checked; errors come back as negative errno values with
  * the reason in the stats, and nothing here logs or allocates after
@@ -83,11 +90,53 @@ int CANT_Send(cant_bus *bus, const hf_can_frame *frames, int n);
  * frames, 0 if nothing was pending, or a negative errno. */
 int CANT_Receive(cant_bus *bus, hf_can_frame *frames, cant_rx_meta *meta, int max);
 
-/* Outside the hot path: if the bus saw its interface go down, or the
- * interface was recreated, and it is up now, reopen the socket with the
- * same filters. Returns 1 if reopened, 0 if nothing to do, negative errno
- * if the interface is still unusable. Not for CANT_OpenFd buses (returns 0). */
+/* Where CANT_SendAll addresses this bus's frames: CANT_Open sets the
+ * interface's own (AF_CAN, its ifindex); a CANT_OpenFd bus has none until
+ * this sets one (an AF_UNIX datagram address in tests and benchmarks).
+ * Returns 0, or -EINVAL if len is 0 or larger than a sockaddr_storage. */
+int CANT_SetDestination(cant_bus *bus, const void *addr, size_t len);
+
+/* Not on the loop's thread: if the bus saw its interface go down, or the
+ * interface was recreated (its socket reported ENETDOWN or ENODEV), and it
+ * is up now, opens a new socket with the same filters and parks it for
+ * CANT_Adopt (a bus that saw nothing wrong costs no system call); closes the socket the last
+ * adoption replaced. Returns 1 if a socket was parked, 0 if nothing to do
+ * (or the last one is not adopted yet), negative errno if the interface is
+ * still unusable (the bus is then marked down at the next CANT_Adopt). Not
+ * for CANT_OpenFd buses (returns 0). One thread at a time per bus. */
+int CANT_Prepare(cant_bus *bus);
+/* The loop's thread: takes a socket CANT_Prepare parked (the old one is
+ * closed by the next CANT_Prepare or CANT_Close) and a "down" it found.
+ * No system call, no lock. Returns 1 if a new socket was taken, else 0. */
+int CANT_Adopt(cant_bus *bus);
+/* CANT_Prepare and CANT_Adopt in one, the replaced socket closed at once:
+ * for callers with one thread. Returns as CANT_Prepare. */
 int CANT_Maintain(cant_bus *bus);
+
+/* A sender: one socket that carries every bus's frames in one sendmmsg. */
+typedef struct cant_sender cant_sender;
+
+/* A raw CAN socket bound to every interface (ifindex 0) that receives
+ * nothing, for up to max_frames frames per CANT_SendAll. Returns NULL with
+ * the reason in err. */
+cant_sender *CANT_SenderOpen(int max_frames, char *err, size_t err_len);
+/* Tests and benchmarks: an unconnected datagram socket (the buses'
+ * destinations set with CANT_SetDestination), owned from now on; io may be
+ * NULL (only its sendmmsg is used). Returns NULL on bad arguments or out of
+ * memory. */
+cant_sender *CANT_SenderOpenFd(int fd, int max_frames, const cant_io *io, char *err, size_t err_len);
+/* Sends frames[b][0..nframes[b]) of every bus b < nbus (nframes[b] <=
+ * CANT_MAX_BATCH) in one sendmmsg, each to its bus's destination; more
+ * calls only after a frame was refused. A refused frame drops the rest of
+ * its own bus's cycle, counted in that bus's stats as CANT_Send counts
+ * them, and the other buses' frames still go. Returns the number of frames
+ * handed to the kernel. */
+int CANT_SendAll(cant_sender *s, cant_bus *const *buses, const hf_can_frame *const *frames,
+                 const int *nframes, int nbus);
+/* The sender's socket (tests: to watch or wrap it). */
+int CANT_SenderFd(const cant_sender *s);
+/* Closes the socket and frees the sender; NULL is allowed. */
+void CANT_SenderClose(cant_sender *s);
 
 const cant_stats *CANT_Stats(const cant_bus *bus);
 const char *CANT_Name(const cant_bus *bus);

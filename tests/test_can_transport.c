@@ -8,8 +8,11 @@
 #include <errno.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
+#include <stdio.h>
 #include <string.h>
+#include <stddef.h>
 #include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include "test_util.h"
@@ -167,6 +170,236 @@ START_TEST(injected_enobufs_and_enetdown)
 }
 END_TEST
 
+/* --- one sendmmsg for every bus (CANT_SendAll) ----------------------------
+ * Three buses whose frames go out of one unconnected datagram socket, each
+ * to its bus's far end (an abstract AF_UNIX address), as the sender does on
+ * CAN with each interface's own address. */
+
+#define NB 3
+static int far[NB], rx_pair[NB][2], send_fd;
+static cant_bus *buses[NB];
+static struct sockaddr_un far_addr[NB];
+static socklen_t far_len[NB];
+
+static void all_setup(void)
+{
+  char err[128];
+  for (int b = 0; b < NB; b++) {
+    far[b] = socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+    ck_assert_int_ge(far[b], 0);
+    memset(&far_addr[b], 0, sizeof far_addr[b]);
+    far_addr[b].sun_family = AF_UNIX;
+    const int n = snprintf(far_addr[b].sun_path + 1, sizeof far_addr[b].sun_path - 1,
+                           "hexforce-test-%d-%d", (int)getpid(), b);
+    far_len[b] = (socklen_t)(offsetof(struct sockaddr_un, sun_path) + 1 + (size_t)n);
+    ck_assert_int_eq(bind(far[b], (struct sockaddr *)&far_addr[b], far_len[b]), 0);
+    ck_assert_int_eq(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, rx_pair[b]), 0);
+    char name[16];
+    snprintf(name, sizeof name, "bus%d", b);
+    buses[b] = CANT_OpenFd(rx_pair[b][0], name, NULL, err, sizeof err);
+    ck_assert_msg(buses[b] != NULL, "%s", err);
+    ck_assert_int_eq(CANT_SetDestination(buses[b], &far_addr[b], far_len[b]), 0);
+  }
+  send_fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK, 0);
+  ck_assert_int_ge(send_fd, 0);
+}
+
+static void all_teardown(void)
+{
+  for (int b = 0; b < NB; b++) {
+    CANT_Close(buses[b]);
+    close(rx_pair[b][1]);
+    close(far[b]);
+  }
+}
+
+/* The kernel's sendmmsg, one message at a time, counting calls; a message
+ * whose frame id is refuse_id is refused with refuse_errno (-1 if it is the
+ * first of the call, else the count sent before it, as the kernel does). */
+static int calls, refuse_errno;
+static uint32_t refuse_id[4];
+static int refusing(const struct mmsghdr *m)
+{
+  const struct can_frame *c = m->msg_hdr.msg_iov[0].iov_base;
+  for (int i = 0; i < 4; i++)
+    if (refuse_id[i] && c->can_id == refuse_id[i])
+      return 1;
+  return 0;
+}
+
+static int counting_sendmmsg(int fd, struct mmsghdr *m, unsigned n, int flags)
+{
+  calls++;
+  unsigned k = 0;
+  for (; k < n; k++) {
+    if (refusing(&m[k]))
+      break;
+    if (sendmmsg(fd, &m[k], 1, flags) != 1)
+      break;
+  }
+  if (k == 0 && n > 0) {
+    errno = refusing(&m[0]) ? refuse_errno : errno;
+    return -1;
+  }
+  return (int)k;
+}
+
+static hf_can_frame bus_frames[NB][4];
+static int bus_n[NB];
+
+static int send_all(cant_sender *s)
+{
+  const hf_can_frame *f[NB];
+  for (int b = 0; b < NB; b++)
+    f[b] = bus_frames[b];
+  return CANT_SendAll(s, buses, f, bus_n, NB);
+}
+
+/* Frame ids read from far end b, into ids[]; returns how many. */
+static int far_read(int b, uint32_t *ids, int max)
+{
+  int n = 0;
+  struct can_frame c;
+  while (n < max && read(far[b], &c, sizeof c) == (ssize_t)sizeof c)
+    ids[n++] = c.can_id;
+  return n;
+}
+
+START_TEST(send_all_in_one_call_each_frame_to_its_bus)
+{
+  char err[128];
+  const cant_io io = {counting_sendmmsg, NULL};
+  cant_sender *s = CANT_SenderOpenFd(send_fd, 16, &io, err, sizeof err);
+  ck_assert_msg(s != NULL, "%s", err);
+  for (int b = 0; b < NB; b++) {
+    bus_n[b] = 3;
+    for (int k = 0; k < 3; k++)
+      bus_frames[b][k] = frame((uint32_t)(0x10 * (b + 1) + k), 8, (uint8_t)b);
+  }
+  calls = 0;
+  memset(refuse_id, 0, sizeof refuse_id);
+  ck_assert_int_eq(send_all(s), 9);
+  ck_assert_int_eq(calls, 1);   /* the point: one system call for every bus */
+  for (int b = 0; b < NB; b++) {
+    uint32_t ids[8];
+    ck_assert_int_eq(far_read(b, ids, 8), 3);
+    for (int k = 0; k < 3; k++)
+      ck_assert_uint_eq(ids[k], (unsigned)(0x10 * (b + 1) + k));
+    ck_assert_uint_eq(CANT_Stats(buses[b])->tx_frames, 3);
+  }
+  /* a bus with nothing to send: the others still go, in one call */
+  bus_n[1] = 0;
+  calls = 0;
+  ck_assert_int_eq(send_all(s), 6);
+  ck_assert_int_eq(calls, 1);
+  uint32_t ids[8];
+  ck_assert_int_eq(far_read(1, ids, 8), 0);
+  CANT_SenderClose(s);
+}
+END_TEST
+
+START_TEST(send_all_a_refused_frame_drops_only_its_own_bus)
+{
+  char err[128];
+  const cant_io io = {counting_sendmmsg, NULL};
+  cant_sender *s = CANT_SenderOpenFd(send_fd, 16, &io, err, sizeof err);
+  ck_assert_msg(s != NULL, "%s", err);
+  for (int b = 0; b < NB; b++) {
+    bus_n[b] = 3;
+    for (int k = 0; k < 3; k++)
+      bus_frames[b][k] = frame((uint32_t)(0x10 * (b + 1) + k), 8, 0);
+  }
+  /* bus 1's second frame meets a full queue: its third is stale and must
+   * not go; buses 0 and 2 lose nothing */
+  memset(refuse_id, 0, sizeof refuse_id);
+  refuse_id[0] = 0x21;
+  refuse_errno = ENOBUFS;
+  calls = 0;
+  ck_assert_int_eq(send_all(s), 7);
+  ck_assert_int_eq(calls, 3);   /* up to it, it, after it */
+  uint32_t ids[8];
+  ck_assert_int_eq(far_read(0, ids, 8), 3);
+  ck_assert_int_eq(far_read(1, ids, 8), 1);
+  ck_assert_uint_eq(ids[0], 0x20);
+  ck_assert_int_eq(far_read(2, ids, 8), 3);
+  const cant_stats *s1 = CANT_Stats(buses[1]);
+  ck_assert_uint_eq(s1->tx_frames, 1);
+  ck_assert_uint_eq(s1->tx_dropped_nobufs, 2);
+  ck_assert_int_eq(s1->last_errno, ENOBUFS);
+  ck_assert_uint_eq(CANT_Stats(buses[0])->tx_dropped_nobufs, 0);
+  ck_assert_uint_eq(CANT_Stats(buses[2])->tx_dropped_nobufs, 0);
+  /* bus 2 down (its first frame: ENETDOWN), bus 0 refused at its last: each
+   * counted on its own bus; bus 2 is down, bus 0 and 1 are not */
+  refuse_id[0] = 0x12;
+  refuse_id[1] = 0x30;
+  refuse_errno = ENETDOWN;
+  ck_assert_int_eq(send_all(s), 5);
+  ck_assert_int_eq(far_read(0, ids, 8), 2);
+  ck_assert_int_eq(far_read(1, ids, 8), 3);
+  ck_assert_int_eq(far_read(2, ids, 8), 0);
+  ck_assert_uint_eq(CANT_Stats(buses[2])->tx_dropped_netdown, 3);
+  ck_assert_int_eq(CANT_Stats(buses[2])->down, 1);
+  ck_assert_uint_eq(CANT_Stats(buses[0])->tx_dropped_netdown, 1);
+  ck_assert_int_eq(CANT_Stats(buses[1])->down, 0);
+  /* all through again: bus 2 is up once its whole cycle went */
+  memset(refuse_id, 0, sizeof refuse_id);
+  ck_assert_int_eq(send_all(s), 9);
+  ck_assert_int_eq(CANT_Stats(buses[2])->down, 0);
+  ck_assert_int_eq(CANT_Stats(buses[0])->down, 0);
+  for (int b = 0; b < NB; b++)
+    ck_assert_int_eq(far_read(b, ids, 8), 3);
+  CANT_SenderClose(s);
+}
+END_TEST
+
+START_TEST(send_all_refuses_what_cannot_go)
+{
+  char err[128];
+  ck_assert_ptr_null(CANT_SenderOpenFd(-1, 16, NULL, err, sizeof err));
+  ck_assert_ptr_nonnull(strstr(err, "bad descriptor"));
+  ck_assert_ptr_null(CANT_SenderOpenFd(send_fd, 0, NULL, err, sizeof err));
+  ck_assert_int_eq(CANT_SetDestination(buses[0], &far_addr[0], 0), -EINVAL);
+  cant_sender *s = CANT_SenderOpenFd(send_fd, 5, NULL, err, sizeof err);
+  ck_assert_msg(s != NULL, "%s", err);
+  /* bus 0 has no destination (a fresh bus), bus 1 fits, bus 2 does not fit
+   * in the sender's 5 slots: each refused whole and counted, on its own */
+  CANT_Close(buses[0]);
+  int sv[2];
+  ck_assert_int_eq(socketpair(AF_UNIX, SOCK_SEQPACKET | SOCK_NONBLOCK, 0, sv), 0);
+  close(rx_pair[0][1]);
+  rx_pair[0][1] = sv[1];
+  buses[0] = CANT_OpenFd(sv[0], "bus0", NULL, err, sizeof err);
+  bus_n[0] = 2;
+  bus_n[1] = 3;
+  bus_n[2] = 3;
+  for (int b = 0; b < NB; b++)
+    for (int k = 0; k < 3; k++)
+      bus_frames[b][k] = frame((uint32_t)(0x10 * (b + 1) + k), 8, 0);
+  ck_assert_int_eq(send_all(s), 3);
+  ck_assert_uint_eq(CANT_Stats(buses[0])->tx_errors, 2);
+  ck_assert_int_eq(CANT_Stats(buses[0])->last_errno, EDESTADDRREQ);
+  ck_assert_uint_eq(CANT_Stats(buses[1])->tx_frames, 3);
+  ck_assert_uint_eq(CANT_Stats(buses[2])->tx_errors, 3);
+  ck_assert_int_eq(CANT_Stats(buses[2])->last_errno, EMSGSIZE);
+  uint32_t ids[8];
+  ck_assert_int_eq(far_read(1, ids, 8), 3);
+  ck_assert_int_eq(far_read(2, ids, 8), 0);
+  CANT_SenderClose(s);
+}
+END_TEST
+
+/* A wrapped descriptor is no interface: nothing to reopen, nothing to take. */
+START_TEST(prepare_and_adopt_leave_a_wrapped_descriptor_alone)
+{
+  const int fd = CANT_Fd(bus);
+  ck_assert_int_eq(CANT_Prepare(bus), 0);
+  ck_assert_int_eq(CANT_Adopt(bus), 0);
+  ck_assert_int_eq(CANT_Maintain(bus), 0);
+  ck_assert_int_eq(CANT_Fd(bus), fd);
+  ck_assert_uint_eq(CANT_Stats(bus)->reopens, 0);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("can_transport");
@@ -176,6 +409,13 @@ int main(void)
   tcase_add_test(tc, send_batch_reaches_the_peer);
   tcase_add_test(tc, receive_data_and_error_frames);
   tcase_add_test(tc, injected_enobufs_and_enetdown);
+  tcase_add_test(tc, prepare_and_adopt_leave_a_wrapped_descriptor_alone);
   suite_add_tcase(s, tc);
+  TCase *all = tcase_create("send_all");
+  tcase_add_checked_fixture(all, all_setup, all_teardown);
+  tcase_add_test(all, send_all_in_one_call_each_frame_to_its_bus);
+  tcase_add_test(all, send_all_a_refused_frame_drops_only_its_own_bus);
+  tcase_add_test(all, send_all_refuses_what_cannot_go);
+  suite_add_tcase(s, all);
   return TU_Run(s);
 }

@@ -629,7 +629,10 @@ def scenario_restart(tmp, lc, status, ifnames):
     check(fresh_input(status), "the daemon receives the body states")
     good = signed(hexforce.command_t.ENABLE, "before the crash")
     lc.publish("HEXFORCE_COMMAND", good)
-    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+    # an ENABLE or a CLEAR_FAULT acts once its record is on disk: as long
+    # as the disk takes (a loaded CI run's fsync took over 5 s)
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=timing.DISK_S) is not None,
+          "RUNNING")
     check(estop_until_seen(lc, status, "test: e-stop, then a crash") is not None, "ESTOP")
     # the e-stop acts first, the LCM thread records it right after (an
     # fsync: on a loaded machine seconds)
@@ -655,10 +658,12 @@ def scenario_restart(tmp, lc, status, ifnames):
           status.latest.state == hexforce.status_t.ESTOP,
           "a CLEAR_FAULT whose counter is 60 s ahead of the daemon's clock: refused")
     command(lc, hexforce.command_t.CLEAR_FAULT, "test: cleared after the restart")
-    check(status.wait(lambda s: s.state == hexforce.status_t.IDLE) is not None, "a signed CLEAR_FAULT: IDLE")
+    check(status.wait(lambda s: s.state == hexforce.status_t.IDLE, timeout=timing.DISK_S) is not None,
+          "a signed CLEAR_FAULT: IDLE")
     check(open(state).read().startswith("estop 0\n"), "the cleared latch is on disk")
     command(lc, hexforce.command_t.ENABLE, "test: again")
-    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "ENABLE: RUNNING")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=timing.DISK_S) is not None,
+          "ENABLE: RUNNING")
     stop.set()
     th.join()
     d.stop()
@@ -687,7 +692,8 @@ def scenario_stalled_state_file(tmp, lc, status, ifnames):
     th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
     check(fresh_input(status), "the daemon receives the body states")
     command(lc, hexforce.command_t.ENABLE, "before the stall")
-    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+    check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING, timeout=timing.DISK_S) is not None,
+          "RUNNING")
     fifo = os.path.join(sdir, "state.tmp")
     os.mkfifo(fifo)
     check(estop_until_seen(lc, status, "test: e-stop on a hung disk") is not None,
@@ -695,7 +701,15 @@ def scenario_stalled_state_file(tmp, lc, status, ifnames):
     t0 = status.latest.ticks
     # half a second of ticks at the configured rate, on a loop that must not wait
     check(status.wait(lambda s: s.ticks >= t0 + RATE * 0.5) is not None,
-          "the loop ticks on while the LCM thread waits on the disk")
+          "the loop ticks on while the command gate waits on the disk")
+    # and the body states still arrive: the gate's wait is not the LCM
+    # thread's (it was: a CLEAR_FAULT's fsync of over 5 s on a loaded machine
+    # starved the loop of input, and the robot went SAFE on stale input)
+    n0 = status.latest.inputs_used
+    s = status.wait(lambda s: s.inputs_used >= n0 + 20)
+    check(s is not None and 0 <= s.input_age_us < 1e3 * TIMEOUT_MS,
+          "body states still reach the loop while the gate waits (%s used since, input %s us old)"
+          % (s.inputs_used - n0 if s else None, s.input_age_us if s else None))
     size0 = os.path.getsize(d.log) if not vcan else 0
     if not vcan:
         check(wait_for(lambda: os.path.getsize(d.log) > size0, timing.WAIT_S),

@@ -240,8 +240,26 @@ START_TEST(bus_budget_figures)
   ck_assert_double_eq_tol(bus.bits_per_cycle, 3 * (95 + 115 + 115) + 55, 1e-9);
   ck_assert_double_eq_tol(bus.bits_per_second, (3 * 325 + 55) * 500.0 + 3 * 10.0 * 65, 1e-6);
   ck_assert_int_eq(BB_Compute(co, 3, 1000.0, 10.0, &bus, 1), 1);   /* 103 %: refused */
-  /* bad arguments */
+  /* bad arguments; a bus index out of range is refused before anything is
+   * written where it points (a guard after the six buses stays as it was) */
+  struct {
+    bb_bus legs[6];
+    bb_bus guard;
+  } fenced;
+  memset(&fenced, 0, sizeof fenced);
+  for (int b = 0; b < 6; b++)
+    fenced.legs[b] = (bb_bus){"can", 1e6, 0, 0, 0, 0};
+  fenced.guard = (bb_bus){"guard", 1e6, 0, 0, 0, 0};
+  m[0].bus = 6;
+  ck_assert_int_eq(BB_Compute(m, 18, 1000.0, 0.0, fenced.legs, 6), -1);
+  ck_assert_int_eq(fenced.guard.motors, 0);
+  ck_assert_double_eq(fenced.guard.bits_per_cycle, 0.0);
+  m[0].bus = -1;
+  ck_assert_int_eq(BB_Compute(m, 18, 1000.0, 0.0, fenced.legs, 6), -1);
   m[0].bus = 7;
+  ck_assert_int_eq(BB_Compute(m, 18, 1000.0, 0.0, legs, 6), -1);
+  m[0].bus = 0;
+  m[0].reply_bytes = 7;   /* an MIT reply is 6 or 8 bytes */
   ck_assert_int_eq(BB_Compute(m, 18, 1000.0, 0.0, legs, 6), -1);
   ck_assert_int_eq(BB_Compute(co, 3, 0.0, 0.0, &bus, 1), -1);
 }
@@ -521,9 +539,14 @@ START_TEST(cia402_state_machine)
   ck_assert_double_eq_tol(MOT_Age(&st, 5.2), 5.2 - 2.0, 1e-12);   /* nor does an SDO answer */
   hf_can_frame other = {0x706, 1, {0x05}};
   ck_assert_int_eq(MOT_DRIVER_CIA402.decode(&c, &st, &other, 6.0, &fb), MOT_E_NOT_MINE);
-  /* disable: shutdown, torque 0; NaN refused */
+  /* disable: shutdown, torque 0, and a fault reset still waiting for its
+   * edge is cancelled (a disabled drive is not reset later, on its own);
+   * NaN refused */
+  ck_assert_int_eq(MOT_DRIVER_CIA402.fault_reset(&c, &st, f, 1), 0);
+  ck_assert_int_eq(st.fault_reset_request, 1);
   ck_assert_int_eq(MOT_DRIVER_CIA402.disable(&c, &st, f, 1), 1);
   ck_assert(f[0].data[0] == 0x06 && f[0].data[2] == 0 && f[0].data[3] == 0);
+  ck_assert_int_eq(st.fault_reset_request, 0);
   const motor_setpoint nan_sp = {0, 0, 0, 0, NAN};
   ck_assert_int_eq(MOT_DRIVER_CIA402.encode(&c, &st, &nan_sp, f, 1, NULL), MOT_E_NOT_FINITE);
   hf_can_frame sync;
@@ -668,6 +691,9 @@ START_TEST(driver_slots)
   ck_assert_uint_eq(flags, MOT_CMD_OPERATE);
   const motor_config other = ak80(2);
   ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&other, &f[0], &back, &flags), MOT_E_NOT_MINE);
+  hf_can_frame short_frame = f[0];   /* a frame the host never sends: not 8 bytes */
+  short_frame.len = 7;
+  ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&ak, &short_frame, &back, &flags), MOT_E_NOT_MINE);
   MOT_DRIVER_MIT.disable(&ak, &st, f, 1);
   ck_assert_int_eq(MOT_DRIVER_MIT.decode_command(&ak, &f[0], &back, &flags), 0);
   hf_can_frame rpdo;

@@ -168,6 +168,37 @@ START_TEST(reset_that_does_not_take_latches_after_the_budget)
 }
 END_TEST
 
+/* A CiA 402 reset waits for its edge (the drive must be operational for
+ * the controlword to carry it): while the request is pending the budget
+ * does not run; it runs from the edge on. */
+START_TEST(reset_budget_runs_from_the_edge_not_the_command)
+{
+  setup_with(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
+  all_answer(2.0);
+  feedback[2] = (motor_feedback){.has_error = 1, .error = 3};
+  eval(2.0);
+  FLT_ResetSent(&st, 2, 2.0);
+  FLT_ForgetLatches(&st);
+  const double budget = cfg.daemon.bringup_timeout_s * cfg.daemon.bringup_tries;
+  motors[2].fault_reset_request = 1;   /* the edge has not gone out */
+  for (double t = 2.0; t <= 2.0 + 2.0 * budget; t += 0.05) {
+    all_answer(t);
+    eval(t);
+    ck_assert_msg(st.drive_latched == 0, "latched again at %.2f s, before the reset went out", t);
+  }
+  const double edge = 2.0 + 2.0 * budget + 0.05;
+  all_answer(edge);
+  eval(edge);                          /* the last tick the request is pending */
+  motors[2].fault_reset_request = 0;   /* the edge went out */
+  all_answer(edge + budget - 0.01);
+  eval(edge + budget - 0.01);
+  ck_assert_uint_eq(st.drive_latched, 0);
+  all_answer(edge + budget + 0.01);
+  eval(edge + budget + 0.01);
+  ck_assert_uint_eq(st.drive_latched, 1u << 2);   /* it did not take: latched */
+}
+END_TEST
+
 START_TEST(cia402_bringup_heartbeat_and_reboot)
 {
   setup_with(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml");
@@ -258,6 +289,7 @@ int main(void)
   tcase_add_test(tc, silence_after_the_grace_only);
   tcase_add_test(tc, drive_fault_latches_until_reset_and_report);
   tcase_add_test(tc, reset_that_does_not_take_latches_after_the_budget);
+  tcase_add_test(tc, reset_budget_runs_from_the_edge_not_the_command);
   tcase_add_test(tc, cia402_bringup_heartbeat_and_reboot);
   tcase_add_test(tc, bus_down_and_bus_off_hold);
   suite_add_tcase(s, tc);

@@ -393,6 +393,42 @@ START_TEST(fz_max_named_when_it_binds)
 }
 END_TEST
 
+/* The normal-force limit is along each foot's contact normal: on ground
+ * tilted 20 degrees about y, six feet down, the bound holds for n . f (not
+ * f_z), and binds at the feet that carried most. */
+START_TEST(fz_max_along_a_tilted_normal)
+{
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  const double tilt = 20.0 * HF_PI / 180.0, n[3] = {sin(tilt), 0.0, cos(tilt)};
+  for (int j = 0; j < HF_LEGS; j++) {
+    memcpy(pb.normals[j], n, sizeof n);
+    pb.mode[j] = HF_MODE_STANCE;   /* six feet: room to move load off the ones that carry most */
+  }
+  const double load[6] = {0, 0, -250, 15, 0, 0};   /* a roll moment: one side carries more */
+  memcpy(pb.load, load, sizeof load);
+  fd_result r;
+  robot.fz_max = 0.0;
+  robot.mu = 1.0;   /* friction out of the way: the normal-force row is what is judged */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_OK);
+  double most = 0.0, sum = 0.0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double fn = n[0] * r.forces[j][0] + n[1] * r.forces[j][1] + n[2] * r.forces[j][2];
+    most = fmax(most, fn);
+    sum += fn;
+  }
+  robot.fz_max = 0.5 * (most + sum / HF_LEGS);   /* between the mean and the most */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r), FD_OK);
+  int binds = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double fn = n[0] * r.forces[j][0] + n[1] * r.forces[j][1] + n[2] * r.forces[j][2];
+    ck_assert_double_le(fn, robot.fz_max + 1e-9);
+    binds |= fabs(fn - robot.fz_max) < 1e-6 * robot.fz_max;
+  }
+  ck_assert_msg(binds, "the normal-force limit %.3f N never binds", robot.fz_max);
+}
+END_TEST
+
 START_TEST(literal_paper_parameters_are_infeasible)
 {
   /* tau_max = 10 N m: the femur cannot hold the tripod's share, at any
@@ -811,6 +847,7 @@ int main(void)
   tcase_add_test(tc, qp_objective_and_optimality);
   tcase_add_test(tc, reduced_lateral_friction_binds_both_ways);
   tcase_add_test(tc, fz_max_named_when_it_binds);
+  tcase_add_test(tc, fz_max_along_a_tilted_normal);
   tcase_add_test(tc, gait_forces_continuous);
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);

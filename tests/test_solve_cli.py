@@ -68,6 +68,16 @@ check("mode[2]" in out[5]["reason"], "bad mode is named")
 check("leg 1" in out[6]["reason"] or "leg" in out[6]["reason"], "unreachable names the leg")
 check("delta" in out[8]["reason"], "missing delta is named")
 check(out[9]["method"] == "qp", "six stance legs use the QP")
+# the stages of a solve: IK, assembly and the solver proper, each timed and
+# within the whole solve's time; none for a line that never reached IK
+for i in (1, 2, 9):
+    st = out[i].get("stage_ns", {})
+    check(set(st) == {"kinematics", "assembly", "solve"} and all(v > 0 for v in st.values()) and
+          sum(st.values()) <= out[i]["solve_ns"],
+          "line %d: stage_ns, each > 0, together within solve_ns (%s of %s)" % (i + 1, st, out[i]["solve_ns"]))
+check(out[3]["stage_ns"] == {"kinematics": 0, "assembly": 0, "solve": 0}, "bad JSON: no stage timed")
+check(out[6]["stage_ns"]["kinematics"] > 0 and out[6]["stage_ns"]["solve"] == 0,
+      "unreachable: IK timed, no solve (%s)" % out[6]["stage_ns"])
 
 # contact normals (body frame): a common tilted one keeps the reduced
 # method, differing ones go to the QP, a zero row is the body's z; a short

@@ -1,7 +1,9 @@
 /* test_vcan.c: the transport on real virtual CAN interfaces (label vcan):
  * several interfaces at once, reply filters, kernel timestamps, an
  * interface taken down and brought back, one deleted and recreated, and
- * one that comes back as something other than CAN (the reopen fails).
+ * one that comes back as something other than CAN (the reopen fails), the
+ * reopen split between the keeper's and the loop's calls, and one sendmmsg
+ * carrying three interfaces' frames.
  * Needs root and a kernel with vcan: scripts/test runs it natively where
  * vcan exists, else inside tests/vm/run-in-vm. It never skips: without
  * vcan it fails. */
@@ -239,6 +241,8 @@ START_TEST(reopen_that_fails_keeps_the_bus_down)
   char cmd[128];
   snprintf(cmd, sizeof cmd, "ip link add dev %s type dummy && ip link set up dev %s", names[1], names[1]);
   ck_assert_msg(run(cmd) == 0, "cannot create the dummy %s: the dummy module is needed", names[1]);
+  hf_can_frame in[4];
+  ck_assert_int_eq(CANT_Receive(b, in, NULL, 4), -ENODEV);   /* the loop's next read sees it */
   ck_assert_int_eq(CANT_Maintain(b), -ENETDOWN);
   const cant_stats *st = CANT_Stats(b);
   ck_assert_uint_eq(st->reopens, 0);
@@ -255,6 +259,127 @@ START_TEST(reopen_that_fails_keeps_the_bus_down)
 }
 END_TEST
 
+/* The sender: one raw socket bound to every interface, one sendmmsg for
+ * three buses, each frame on its own interface only; a down interface costs
+ * its own bus's frames and no other's. */
+static int calls;
+static int counting_sendmmsg(int fd, struct mmsghdr *m, unsigned n, int flags)
+{
+  calls++;
+  return sendmmsg(fd, m, n, flags);
+}
+
+START_TEST(one_sendmmsg_for_every_interface)
+{
+  char err[128];
+  const uint32_t replies[1] = {0x000};
+  cant_bus *bus[3];
+  int p[3];
+  for (int i = 0; i < 3; i++) {
+    bus[i] = CANT_Open(names[i], replies, 1, err, sizeof err);
+    ck_assert_msg(bus[i] != NULL, "%s", err);
+    p[i] = peer(names[i]);
+  }
+  cant_sender *s = CANT_SenderOpen(32, err, sizeof err);
+  ck_assert_msg(s != NULL, "%s", err);
+  const cant_io io = {counting_sendmmsg, NULL};
+  cant_sender *counted = CANT_SenderOpenFd(dup(CANT_SenderFd(s)), 32, &io, err, sizeof err);
+  ck_assert_msg(counted != NULL, "%s", err);
+  hf_can_frame f[3][2];
+  memset(f, 0, sizeof f);
+  const hf_can_frame *fp[3];
+  int nf[3];
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < 2; k++) {
+      f[i][k].id = (uint32_t)(0x100 * (i + 1) + k);
+      f[i][k].len = 8;
+      f[i][k].data[0] = (uint8_t)i;
+    }
+    fp[i] = f[i];
+    nf[i] = 2;
+  }
+  calls = 0;
+  ck_assert_int_eq(CANT_SendAll(counted, bus, fp, nf, 3), 6);
+  ck_assert_int_eq(calls, 1);
+  for (int i = 0; i < 3; i++) {
+    struct can_frame c;
+    for (int k = 0; k < 2; k++) {
+      ck_assert_int_eq(peer_read(p[i], &c), 1);
+      ck_assert_uint_eq(c.can_id, (unsigned)(0x100 * (i + 1) + k));   /* its own frames, in order */
+      ck_assert_int_eq(c.data[0], i);
+    }
+    struct pollfd pl = {p[i], POLLIN, 0};
+    ck_assert_int_eq(poll(&pl, 1, 100), 0);   /* and no other bus's */
+    ck_assert_uint_eq(CANT_Stats(bus[i])->tx_frames, 2);
+  }
+  /* the bus's own socket does not hear the sender's frames (they are not
+   * its motors' replies) */
+  hf_can_frame in[4];
+  ck_assert_int_eq(CANT_Receive(bus[0], in, NULL, 4), 0);
+  /* hfvcan1 down: its two frames dropped and counted, the others go */
+  ck_assert_int_eq(link_set(names[1], "down"), 0);
+  ck_assert_int_eq(CANT_SendAll(s, bus, fp, nf, 3), 4);
+  ck_assert_uint_eq(CANT_Stats(bus[1])->tx_dropped_netdown, 2);
+  ck_assert_int_eq(CANT_Stats(bus[1])->down, 1);
+  ck_assert_int_eq(CANT_Stats(bus[0])->down, 0);
+  ck_assert_int_eq(CANT_Stats(bus[2])->down, 0);
+  struct can_frame c;
+  ck_assert_int_eq(peer_read(p[0], &c), 1);
+  ck_assert_int_eq(peer_read(p[2], &c), 1);
+  CANT_SenderClose(counted);
+  CANT_SenderClose(s);
+  for (int i = 0; i < 3; i++) {
+    close(p[i]);
+    CANT_Close(bus[i]);
+  }
+}
+END_TEST
+
+/* The reopen split across two threads' calls: CANT_Prepare finds and opens,
+ * CANT_Adopt takes; until then the bus keeps its old socket. */
+START_TEST(prepare_parks_adopt_takes)
+{
+  char err[128];
+  const uint32_t replies[1] = {0x000};
+  cant_bus *b = CANT_Open(names[0], replies, 1, err, sizeof err);
+  ck_assert_msg(b != NULL, "%s", err);
+  const cant_stats *st = CANT_Stats(b);
+  const int old = CANT_Fd(b);
+  ck_assert_int_eq(CANT_Prepare(b), 0);   /* up, never down: nothing to do */
+  ck_assert_int_eq(link_set(names[0], "down"), 0);
+  /* a healthy-looking bus is not asked after (no system call) until its
+   * socket has said so, as it does at the loop's next read */
+  ck_assert_int_eq(CANT_Prepare(b), 0);
+  hf_can_frame none[4];
+  ck_assert_int_eq(CANT_Receive(b, none, NULL, 4), -ENETDOWN);
+  ck_assert_int_eq(st->down, 1);
+  /* then found down: the loop learns it again at its Adopt */
+  ck_assert_int_eq(CANT_Adopt(b), 0);
+  ck_assert_int_eq(st->down, 1);
+  ck_assert_int_eq(link_set(names[0], "up"), 0);
+  ck_assert_int_eq(CANT_Prepare(b), 1);   /* parked */
+  ck_assert_int_eq(CANT_Prepare(b), 0);   /* not taken yet: nothing more */
+  ck_assert_int_eq(CANT_Fd(b), old);
+  ck_assert_int_eq(st->down, 1);
+  ck_assert_int_eq(CANT_Adopt(b), 1);
+  ck_assert_int_ne(CANT_Fd(b), old);
+  ck_assert_int_eq(st->down, 0);
+  ck_assert_uint_eq(st->reopens, 1);
+  ck_assert_int_ge(fcntl(old, F_GETFD), 0);   /* the old one waits for the keeper */
+  ck_assert_int_eq(CANT_Adopt(b), 0);
+  ck_assert_int_eq(CANT_Prepare(b), 0);   /* ... which closes it */
+  ck_assert_int_lt(fcntl(old, F_GETFD), 0);
+  /* and the new socket carries the replies */
+  const int p = peer(names[0]);
+  peer_send(p, 0x000, 7);
+  hf_can_frame in[4];
+  ck_assert_int_eq(receive_all(b, in, NULL, 4), 1);
+  ck_assert_int_eq(in[0].data[0], 7);
+  close(p);
+  CANT_Close(b);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("vcan");
@@ -265,6 +390,8 @@ int main(void)
   tcase_add_test(tc, interface_down_and_up);
   tcase_add_test(tc, interface_recreated);
   tcase_add_test(tc, reopen_that_fails_keeps_the_bus_down);
+  tcase_add_test(tc, one_sendmmsg_for_every_interface);
+  tcase_add_test(tc, prepare_parks_adopt_takes);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

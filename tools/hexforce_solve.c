@@ -30,6 +30,13 @@ static void usage(FILE *f)
           RCFG_DefaultPath());
 }
 
+static int64_t clock_ns(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
 static long long now_ns(void)
 {
   struct timespec ts;
@@ -83,6 +90,7 @@ int main(int argc, char **argv)
     return 2;
   }
   FD_SetWarmStart(solver, warm);
+  FD_SetClock(solver, clock_ns);   /* stage_ns: like compared with like (docs/benchmark.md) */
 
   char *line = NULL;
   size_t cap = 0;

@@ -234,6 +234,10 @@ int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns
   bad |= set_new(o, "objective", json_real(res->objective));
   bad |= set_new(o, "residual", json_real(res->residual));
   bad |= set_new(o, "solve_ns", json_integer(solve_ns));
+  bad |= set_new(o, "stage_ns", json_pack("{s:I, s:I, s:I}", "kinematics",
+                                          (json_int_t)res->stage_ns[FD_STAGE_KINEMATICS], "assembly",
+                                          (json_int_t)res->stage_ns[FD_STAGE_ASSEMBLY], "solve",
+                                          (json_int_t)res->stage_ns[FD_STAGE_SOLVE]));
   json_t *legs = json_array();
   for (int j = 0; legs && j < HF_LEGS; j++)
     if (json_array_append_new(legs, json_string(KIN_StatusName(res->kin[j]))) != 0)

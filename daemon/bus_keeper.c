@@ -1,0 +1,80 @@
+/* bus_keeper.c: reopening CAN interfaces off the loop thread (see
+ * bus_keeper.h). */
+#include "daemon/bus_keeper.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "daemon/helper_thread.h"
+#include "daemon/system.h"
+
+#define BKP_STACK (128 * 1024)
+#define BKP_JOIN_S 2
+
+struct bkp {
+  mio *io;
+  struct timespec period;
+  atomic_int stop;
+  int started;
+  pthread_t thread;
+};
+
+static void *run(void *arg)
+{
+  bkp *k = arg;
+  while (!atomic_load_explicit(&k->stop, memory_order_relaxed)) {
+    MIO_Prepare(k->io);
+    nanosleep(&k->period, NULL);
+  }
+  return NULL;
+}
+
+bkp *BKP_Start(mio *io, double period_s, char *err, size_t err_len)
+{
+  if (!io || !(period_s > 0 && period_s < 3600)) {
+    snprintf(err, err_len, "bus keeper: bad period %g s", period_s);
+    return NULL;
+  }
+  bkp *k = calloc(1, sizeof *k);
+  if (!k) {
+    snprintf(err, err_len, "bus keeper: out of memory");
+    return NULL;
+  }
+  k->io = io;
+  k->period.tv_sec = (time_t)floor(period_s);
+  k->period.tv_nsec = (long)((period_s - floor(period_s)) * 1e9);
+  atomic_init(&k->stop, 0);
+  if (MIO_IsDryRun(io))
+    return k;
+  const int rc = HTH_Start(&k->thread, "hexforced-bus", BKP_STACK, run, k);
+  if (rc != 0) {
+    snprintf(err, err_len, "bus keeper thread: %s", strerror(rc));
+    free(k);
+    return NULL;
+  }
+  k->started = 1;
+  return k;
+}
+
+int BKP_Stop(bkp *k)
+{
+  if (!k)
+    return 0;
+  atomic_store(&k->stop, 1);
+  if (k->started) {
+    const int rc = HTH_Join(k->thread, BKP_JOIN_S);
+    if (rc != 0) {
+      SYS_Log(SYS_ERR, "bus keeper did not stop within %d s (%s): stuck in a system call? "
+              "exiting without it", BKP_JOIN_S, strerror(rc));
+      return -1;   /* k stays: the thread may still use it */
+    }
+  }
+  free(k);
+  return 0;
+}

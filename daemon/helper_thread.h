@@ -1,0 +1,28 @@
+/*
+ * helper_thread.h: the daemon's threads other than the loop (LCM, command
+ * gate, logger, bus keeper), started alike: every signal blocked (signals
+ * are the loop thread's), on the normal scheduler whatever the starting thread's policy
+ * (SCHED_OTHER, explicitly, never an inherited SCHED_FIFO), pinned to the
+ * CPUs HTH_SetCpus named, and named for top and ps ("hexforced-lcm").
+ * Joined with a time limit, so a helper stuck in a system call (a hung
+ * disk, a full pipe) cannot hang the shutdown.
+ */
+#ifndef HEXFORCE_DAEMON_HELPER_THREAD_H
+#define HEXFORCE_DAEMON_HELPER_THREAD_H
+
+#include <pthread.h>
+#include <stddef.h>
+
+/* Pins the helpers started from now on to CPU `cpu` (-1: no affinity, the
+ * default). Returns 0, or -1 if cpu is out of range (nothing changed). */
+int HTH_SetCpu(int cpu);
+
+/* Starts fn(arg) on a helper named `name` (at most 15 characters) with
+ * `stack` bytes of stack. Returns 0, or the pthread error number. */
+int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(void *), void *arg);
+
+/* Joins the helper, waiting at most `seconds`. Returns 0 when joined, or
+ * the error number (ETIMEDOUT: it is still running, and stays so). */
+int HTH_Join(pthread_t thread, int seconds);
+
+#endif
