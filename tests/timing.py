@@ -14,8 +14,11 @@ IN_VM = os.environ.get("HEXFORCE_IN_VM") == "1"
 # waiting for something the daemon reports (a status, a counter, a log line)
 WAIT_S = 10.0 if IN_VM else 3.0
 # a state file write (an fsync) on a loaded machine's disk: over 3 s seen
-# while other tests built and wrote beside it
-DISK_S = 30.0
+# while other tests built and wrote beside it, and over 25 s (a loaded
+# fresh-clone run at a496ed2, while test_install's cpack wrote a .deb beside
+# it: the e-stop had acted, its second record was still in fsync at the
+# daemon's stop). Only a failing wait lasts this long.
+DISK_S = 120.0
 # from the daemon's start to its loop running (mlockall over the VM's 9p share)
 START_S = 30.0
 # the daemon's timeouts in the configs the integration tests write: its
