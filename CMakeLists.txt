@@ -187,6 +187,7 @@ add_library(hexforce_daemon STATIC
   daemon/lcm_thread.c
   daemon/helper_thread.c
   daemon/bus_keeper.c
+  daemon/publisher.c
   daemon/system.c)
 find_package(Threads REQUIRED)
 target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config

@@ -59,6 +59,7 @@ static const dkey KEYS[] = {
     INT("sched_priority", sched_priority, 0, 99, 50),
     INT("cpu", cpu, -1, 1023, -1),
     INT("helper_cpu", helper_cpu, -1, 1023, -1),
+    INT("publisher_priority", publisher_priority, -1, 98, -1),
     BOOL("lock_memory", lock_memory, 1),
     BOOL("one_sendmmsg", one_sendmmsg, 0),
     STR("lcm_url", lcm_url, DK_LCM_URL, HF_DEFAULT_LCM_URL),

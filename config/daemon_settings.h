@@ -34,6 +34,8 @@ typedef struct {
   int cpu;                     /* pin the loop to this CPU, -1: no affinity (-1) */
   int helper_cpu;              /* pin the other threads (LCM, gate, logger, bus keeper) to this
                                 * CPU, -1: no affinity (-1) */
+  int publisher_priority;      /* the LCM publisher thread's SCHED_FIFO priority, 0: the
+                                * normal scheduler, -1: one below sched_priority (-1) */
   int lock_memory;             /* mlockall when permitted (1) */
   int one_sendmmsg;            /* every bus's frames in one sendmmsg, else one per bus (0) */
   char lcm_url[HF_LCM_URL_MAX];

@@ -37,6 +37,7 @@
 #include "daemon/lcm_thread.h"
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
+#include "daemon/publisher.h"
 #include "daemon/state_file.h"
 #include "daemon/system.h"
 #include "drivers/bus_budget.h"
@@ -50,6 +51,7 @@
 static volatile sig_atomic_t stop_signal;
 static controller *ctl;
 static cgt_gate *gate;      /* the command gate thread's, but for the status counters */
+static pub *publisher;      /* the loop's LCM messages go out on its thread */
 
 static void on_signal(int sig)
 {
@@ -588,6 +590,29 @@ static int read_inputs(lth *lcm, mio *io, double now, ctl_bus_health *health)
   return LTH_Failed(lcm) ? -1 : 0;
 }
 
+/* The publisher thread's SCHED_FIFO priority: daemon.publisher_priority,
+ * or (-1) one below the loop's; 0: the normal scheduler. */
+static int publisher_priority(const hf_daemon_settings *s)
+{
+  if (s->publisher_priority >= 0)
+    return s->publisher_priority;
+  return s->sched_priority > 1 ? s->sched_priority - 1 : 0;
+}
+
+/* LCM messages the publisher thread could not keep up with, when more
+ * were dropped than last said. */
+static void log_publisher_drops(void)
+{
+  static unsigned long said_dropped, said_errors;
+  const unsigned long dropped = PUB_Dropped(publisher), errors = PUB_SendErrors(publisher);
+  if (dropped != said_dropped || errors != said_errors)
+    SYS_Log(SYS_WARNING, "LCM: %lu message(s) dropped before the publisher thread took them, %lu it "
+            "failed to send (%lu and %lu in all)", dropped - said_dropped, errors - said_errors,
+            dropped, errors);
+  said_dropped = dropped;
+  said_errors = errors;
+}
+
 /* After the tick: the messages every publish_divisor ticks, the log, and
  * at the status rate (or on a transition, at once, with its reason) the
  * status, the bus errors and systemd's STATUS. */
@@ -596,9 +621,9 @@ static void after_tick(lth *lcm, mio *io, double now, long status_every,
 {
   if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
     CTL_DescribeForces(ctl);
-    LIO_PublishJointCommand(LTH_Lio(lcm), CTL_JointCommandMessage(ctl));
-    LIO_PublishForces(LTH_Lio(lcm), CTL_ForcesMessage(ctl));
-    LIO_PublishJointState(LTH_Lio(lcm), CTL_JointStateMessage(ctl));
+    PUB_JointCommand(publisher, CTL_JointCommandMessage(ctl));
+    PUB_Forces(publisher, CTL_ForcesMessage(ctl));
+    PUB_JointState(publisher, CTL_JointStateMessage(ctl));
   }
   log_events(ctl);
   const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
@@ -607,8 +632,9 @@ static void after_tick(lth *lcm, mio *io, double now, long status_every,
     return;
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, lcm, &loop_stats, now, &status_msg, status_text, sizeof status_text);
-  LIO_PublishStatus(LTH_Lio(lcm), &status_msg);
+  PUB_Status(publisher, &status_msg);
   log_bus_errors(&cf, io);
+  log_publisher_drops();
   char state[64];
   snprintf(state, sizeof state, "STATUS=%s", SAF_StateName(CTL_State(ctl)));
   SYS_Notify(state);
@@ -644,6 +670,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
     MIO_Send(io, &out);
     LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
     after_tick(lcm, io, now, status_every, &published_transitions);
+    PUB_Wake(publisher);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
       SYS_Notify("WATCHDOG=1");
@@ -678,7 +705,9 @@ static void shut_down(lth *lcm, mio *io)
   log_events(ctl);
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, lcm, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
-  LIO_PublishStatus(LTH_Lio(lcm), &status_msg);
+  PUB_Status(publisher, &status_msg);
+  PUB_Wake(publisher);
+  log_publisher_drops();
   const ctl_counters *n = CTL_Counters(ctl);
   SYS_Log(SYS_INFO, "stopped after %lld ticks: %llu overruns, max wake-up latency %.0f us, "
              "max wake to frames sent %.0f us, %lld body states (%lld used, %lld superseded, "
@@ -702,8 +731,18 @@ static int run_daemon(const options *o, mio **io)
   SYS_StartLogger();
   lth *lcm = LTH_Start(cf.set.lcm_url, gate, err, sizeof err);
   bkp *keeper = lcm ? BKP_Start(*io, 1.0 / cf.set.status_hz, err, sizeof err) : NULL;
-  if (!lcm || !keeper) {
+  publisher = keeper ? PUB_Start(LTH_Lio(lcm), err, sizeof err) : NULL;
+  if (publisher) {
+    const int prio = publisher_priority(&cf.set);
+    const int rc = PUB_SetPriority(publisher, prio);
+    if (rc != 0)
+      SYS_Log(SYS_WARNING, "LCM publisher thread: SCHED_FIFO priority %d not applied (%s): on the "
+              "normal scheduler", prio, strerror(rc));
+  }
+  if (!publisher) {
     SYS_Log(SYS_ERR, "%s", err);
+    if (BKP_Stop(keeper) != 0)
+      *io = NULL;
     if (LTH_Stop(lcm) != 0)
       gate = NULL;
     SYS_StopLogger();
@@ -723,8 +762,15 @@ static int run_daemon(const options *o, mio **io)
   SYS_Notify(CTL_State(ctl) == SAF_ESTOP ? "READY=1\nSTATUS=ESTOP" : "READY=1\nSTATUS=IDLE");
   run_loop(o, lcm, *io);
   shut_down(lcm, *io);
-  if (LTH_Stop(lcm) != 0)
+  /* the publisher first: it publishes on the LCM thread's instance */
+  if (PUB_Stop(publisher) != 0) {
+    /* a send stuck: it keeps the LCM instance, so the LCM thread stays too */
+    SYS_Log(SYS_WARNING, "the LCM publisher thread did not stop: left running");
     gate = NULL;
+  } else if (LTH_Stop(lcm) != 0) {
+    gate = NULL;
+  }
+  publisher = NULL;
   if (BKP_Stop(keeper) != 0)
     *io = NULL;
   SYS_StopLogger();

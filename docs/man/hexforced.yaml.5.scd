@@ -83,7 +83,9 @@ back unchanged.
 	(false), *damping_kd* (1.0), *stance_kd* (0.5), *swing_kp* and *swing_kd*
 	(30, 1.0), *quaternion_tolerance* (1e-3), *sched_priority* (50:
 	SCHED_FIFO; 0 leaves the scheduler alone), *cpu* (-1: no affinity),
-	*helper_cpu* (-1: the LCM, command gate, logger and bus keeper threads unpinned),
+	*helper_cpu* (-1: the LCM, command gate, logger, bus keeper and publisher
+	threads unpinned), *publisher_priority* (-1: the LCM publisher thread on
+	SCHED_FIFO one below *sched_priority*; 0: the normal scheduler),
 	*lock_memory* (true), *one_sendmmsg* (false: every bus's frames in one
 	sendmmsg), *lcm_url* (_udpm://239.255.76.67:7667?ttl=0_),
 	*command_key* (none: the key file, 64 hex digits, mode 0600, that signs
