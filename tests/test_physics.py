@@ -22,9 +22,11 @@ RUNNING to the end and exiting 0, no SAFE in its log.
 The pipe runs stand, crawl (3 cycles), transitions, push, both slopes and a
 stand with --realtime (the wall clock, not the bus),
 and compares a summary of their metrics with tests/data/physics-golden.txt
-(HEXFORCE_REGENERATE=1 writes it). On vcan the same scenarios but the
-wall-clock one, against the same golden summary, and one walk (stand, 1.5
-gait cycles, stand) on CiA 402 drives (config/paper-hexapod-cia402.yaml).
+(HEXFORCE_REGENERATE=1 writes it). On vcan the stand and the crawl,
+against the same golden summary, and one walk (stand, 1.5 gait cycles,
+stand) on CiA 402 drives (config/paper-hexapod-cia402.yaml): the robot
+stands and walks through the real daemon on the real bus; the scenarios
+that ask the physics rather than the bus run on the pipe only (VCAN_RUNS).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
@@ -71,13 +73,18 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
-# on vcan every scenario of the pipe but the wall-clock one (in the VM the
-# guest's clock is not the robot's), and one walk of the transitions on
-# CiA 402 drives (torque only: the daemon closes the swing legs' position
-# loop itself), brought up over SDO, heartbeats, SYNC-clocked PDOs
-# (slope-across too is the pipe's only: the bus carries the same traffic as
-# slope-along's, and the VM phase is the suite's longest)
-VCAN_RUNS = [r for r in PIPE_RUNS if "--realtime" not in r[3] and r[0] != "slope-across"] + [
+# on vcan: the robot stands and walks (the paper's crawl) through the real
+# daemon on the real bus, and one walk of the transitions on CiA 402 drives
+# (torque only: the daemon closes the swing legs' position loop itself),
+# brought up over SDO, heartbeats, SYNC-clocked PDOs. The pipe's other
+# scenarios (transitions, push, slopes) ask the physics, the gait and the
+# force distribution, not the bus: their frames are the crawl's kind, on
+# the same buses, the same drives answering, and through the pipe the same
+# daemon sends the same setpoints (the VM's runs matched the pipe's to the
+# printed digit). In the TCG guest a simulated second takes 3 to 6 wall
+# seconds (the daemon's ticks are late there: thousands of overruns a run),
+# and the VM phase is the suite's longest: those run on the pipe only.
+VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl")] + [
     ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
@@ -152,6 +159,7 @@ class Run:
 
     def __init__(self, tmp, name, cfg, scenario, seconds, extra):
         self.name, self.seconds = name, seconds
+        started = time.monotonic()
         log = open(os.path.join(tmp, name + ".daemon.log"), "w")
         sim = [os.path.join(build, "hexforce-sim"), "--config", cfg,
                "--scenario", os.path.join(SCENARIOS, "sim-%s.yaml" % scenario),
@@ -173,7 +181,8 @@ class Run:
         self.daemon_rc = d.wait(timeout=20)
         log.close()
         self.rc, self.out, self.err, self.log = r.returncode, r.stdout, r.stderr, open(log.name).read()
-        print("-- %s (%s)\n%s" % (name, transport, r.stdout.strip()), flush=True)
+        print("-- %s (%s, %.1f s wall)\n%s" % (name, transport, time.monotonic() - started, r.stdout.strip()),
+              flush=True)
         if r.returncode not in (0, 1):
             print(r.stderr)
         self.metrics, self.units, self.targets = {}, {}, {}
