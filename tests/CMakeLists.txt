@@ -96,7 +96,13 @@ if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_install
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR})
-  set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300)
+  set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300 COST 5000)
+  # the .deb installed, started, upgraded and removed under systemd: always
+  # in tests/vm (--systemd), whose root is an overlay, never on this machine
+  add_test(NAME test_service
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_service.py ${CMAKE_BINARY_DIR}
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_service PROPERTIES LABELS service TIMEOUT 1200 RUN_SERIAL TRUE)
 endif()
 add_test(NAME test_hexforced_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
@@ -136,7 +142,7 @@ endif()
 add_test(NAME test_physics_pipe
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${physics_pipe_mode})
-set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600)
+set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600 COST 9000)
 add_test(NAME test_physics_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} vcan)
@@ -167,7 +173,7 @@ endforeach()
 add_test(NAME test_faults
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
-set_tests_properties(test_faults PROPERTIES LABELS faults TIMEOUT 600)
+set_tests_properties(test_faults PROPERTIES LABELS faults TIMEOUT 600 COST 4000)
 # A short soak (90 s at 1 kHz): RSS growth <= 64 KiB, no descriptor growth.
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_soak_short
