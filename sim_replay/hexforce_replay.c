@@ -57,6 +57,7 @@ typedef struct {
   double clear_fault_at, recover_s, delta_glitch_at;
   int emulate, enable, verify, mute_motor, fault_motor;
   double max_gap;
+  double max_incomplete;
 } options;
 
 /* The longest the crawl waits for RUNNING after --enable, s. */
@@ -115,6 +116,8 @@ static void usage(FILE *f)
     "                    stands before it walks\n"
     "  --max-gap-ms MS   verify: largest gap between two setpoints of a motor (50,\n"
     "                    the daemon's default input timeout)\n"
+    "  --max-incomplete-percent P  verify: up to P %% of the ticks may miss a motor's\n"
+    "                    setpoint, each noted and not judged (0: any fails the run)\n"
     "  --delta-glitch-at T  write-log: the state at crawl time T with its delta halved,\n"
     "                    a planner's glitch (a negative control for verify's continuity)\n"
     "  --recover-s S     verify: after an injected fault clears (input back, fault\n"
@@ -175,6 +178,7 @@ static int parse(int argc, char **argv, options *o)
     else if (ARG("--estop-at")) o->estop_at = atof(v);
     else if (ARG("--clear-fault-at")) o->clear_fault_at = atof(v);
     else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
+    else if (ARG("--max-incomplete-percent")) o->max_incomplete = atof(v) * 1e-2;
     else if (ARG("--recover-s")) o->recover_s = atof(v);
     else if (ARG("--delta-glitch-at")) o->delta_glitch_at = atof(v);
     else if (ARG("--pause-at")) {
@@ -207,6 +211,10 @@ static int parse(int argc, char **argv, options *o)
       return -1;
     }
 #undef ARG
+  }
+  if (!(o->max_incomplete >= 0 && o->max_incomplete <= 0.1)) {
+    fprintf(stderr, "hexforce-replay: --max-incomplete-percent: expected 0 to 10\n");
+    return -1;
   }
   if (!o->config) {
     fprintf(stderr, "hexforce-replay: --config ROBOT.yaml is needed\n");
@@ -783,6 +791,7 @@ int main(int argc, char **argv)
   RV_SetDefaults(&vo);
   vo.rate = o.rate;
   vo.max_gap = o.max_gap;
+  vo.max_incomplete = o.max_incomplete;
   vo.damping_kd = set.damping_kd;
   vo.forces_csv = o.forces_csv;
   declare_windows(&o, &set, &sc, &vo);

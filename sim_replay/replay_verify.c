@@ -15,6 +15,7 @@ void RV_SetDefaults(rv_options *o)
 {
   o->rate = 500.0;
   o->max_gap = 0.050;
+  o->max_incomplete = 0.0;
   o->damping_kd = 1.0;
   o->max_force_rate = 0.0;   /* the scenario's (PC_MaxForceRate) */
   o->crawl_seconds = 0.0;
@@ -624,6 +625,24 @@ static void judge_away(verifier *v, double t, const char *what)
        "again all fail)", what, tc);
 }
 
+/* A tick missing a motor's setpoint where the run allows a share of them
+ * (rv_options.max_incomplete): counted, noted on stderr (the first three)
+ * and not judged; judge_run fails the run past the share. Returns 1 for
+ * such a tick, 0 for a whole one. */
+static int allowed_incomplete(verifier *v, const rv_cmd *cmd, double t)
+{
+  int m = 0;
+  while (m < JM_MOTORS && cmd[m].have)
+    m++;
+  if (m == JM_MOTORS)
+    return 0;
+  v->have_prev = 0;   /* the next tick's continuity is not judged across the hole */
+  if (++v->r->incomplete_ticks <= 3)
+    fprintf(stderr, "hexforce-replay: verify: t = %.3f s: a tick without joint %d.%d's setpoint (not judged: "
+            "up to %.1f %% of the ticks allowed)\n", t, m / 3 + 1, m % 3 + 1, 100 * v->o->max_incomplete);
+  return 1;
+}
+
 static void check_tick(verifier *v, const rv_cmd *cmd, double t)
 {
   rv_report *r = v->r;
@@ -636,6 +655,8 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   long dc;
   if (v->have_anchor && in_crawl)
     r->crawl_ticks++;   /* every tick after the enable's (which has no anchor yet: below) */
+  if (v->o->max_incomplete > 0 && allowed_incomplete(v, cmd, t))
+    return;
   if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
     v->have_prev = 0;
     if (r->failed_checks == failed_before)
@@ -862,6 +883,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
     last_t[m] = -1;
   }
   double tick_t = -1;
+  int prev_motor = -1;
   for (size_t ri = 0; ri < nrec; ri++) {
     rep->frames++;
     rv_cmd c;
@@ -872,7 +894,12 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
     if (rep->first_t < 0)
       rep->first_t = c.t;
     rep->last_t = c.t;
-    if (cmd[motor].have) {   /* a motor repeats: the tick is over */
+    /* a motor repeats, or the motors' order starts again (the daemon sends
+     * each tick's frames bus by bus, motor by motor): the tick is over. The
+     * order keeps a tick that misses a frame from taking the next tick's
+     * frame in its place, which would shift one motor by a tick from there
+     * to the end of the recording. */
+    if (cmd[motor].have || motor < prev_motor) {
       if (cut_by_recording(cmd, tick_t, cv->from, cv->to, cv->first, cv->last))
         rep->cut_ticks++;
       else
@@ -883,6 +910,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
     if (tick_t < 0)
       tick_t = c.t;
     cmd[motor] = c;
+    prev_motor = motor;
     if (last_t[motor] >= 0 && add_gap(v, motor, c.t - last_t[motor]) != 0)
       return -1;
     last_t[motor] = c.t;
@@ -940,6 +968,12 @@ static void judge_run(verifier *v)
   if (v->ngaps > 0) {
     qsort(v->gaps, (size_t)v->ngaps, sizeof(double), cmp_double);
     rep->gap_median = v->gaps[v->ngaps / 2];
+  }
+  if (o->max_incomplete > 0) {
+    rep->checks++;
+    if (rep->incomplete_ticks > o->max_incomplete * (double)rep->ticks)
+      fail(rep, rep->last_t, 0, "%ld of %ld ticks without every setpoint (at most %.1f %% allowed)",
+           rep->incomplete_ticks, rep->ticks, 100 * o->max_incomplete);
   }
   rep->checks++;
   if (rep->gap_max > o->max_gap)

@@ -62,6 +62,9 @@ typedef struct {
 typedef struct {
   double rate;            /* the daemon's loop rate, Hz (for the gap check) */
   double max_gap;         /* s */
+  double max_incomplete;  /* the share of ticks (0..1) that may miss a setpoint, each
+                           * noted and not judged (0: any is a failure); for a
+                           * recording a saturated test VM made (tests/timing.py) */
   double damping_kd;      /* to tell damping ticks */
   double max_force_rate;  /* N/s, a foot's force change per state of input at most */
   double crawl_seconds;   /* > 0: RUNNING is judged from the crawl's start to here */

@@ -38,8 +38,9 @@ def run(cmd):
 def verify_edges(frames, cfg, scenario, d):
     """The verifier at the recording's edges: the last two ticks with only
     can5's frames (as when the recorder's other sockets stopped first) are
-    cut, not failed; the same hole in the middle of the run is a failure.
-    Returns the failures."""
+    cut, not failed; the same hole in the middle of the run is a failure of
+    each of the two ticks (and only those: the next tick does not take their
+    missing frames). Returns the failures."""
     stamps = sorted({l.split()[0] for l in frames})
     out = []
     for where, tick_stamps, want_rc in (("end", stamps[-2:], 0), ("middle", stamps[500:502], 1)):
@@ -49,13 +50,29 @@ def verify_edges(frames, cfg, scenario, d):
         v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
                  "--verify-log", path])
         cut = "ticks cut by the recording         1" in v.stdout
-        incomplete = "golden: incomplete_ticks 1" in v.stdout
+        incomplete = "golden: incomplete_ticks %d" % (1 if where == "end" else 2) in v.stdout
         ok = v.returncode == want_rc and (cut and not incomplete if where == "end" else incomplete and not cut)
         print(("ok   " if ok else "FAIL ") + "two ticks with only can5's frames %s: %s" %
               ("at the end" if where == "end" else "in the middle",
                "cut by the recording, not judged" if where == "end" else "an incomplete tick, failed"))
         if not ok:
             out.append(where + ":\n" + v.stdout)
+    # --max-incomplete-percent (the CiA 402 VM run's 0.5 %): one such hole
+    # noted and passed; 20 of them (0.9 % of the ticks) still fail the run
+    for holes, want_rc in ((1, 0), (20, 1)):
+        gone = {stamps[500 + 40 * k] for k in range(holes)}
+        holed = [l for l in frames if not (l.split()[0] in gone and l.split()[1] != "can5")]
+        path = os.path.join(d, "holed-%d.candump" % holes)
+        open(path, "w").write("\n".join(holed) + "\n")
+        v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+                 "--verify-log", path, "--max-incomplete-percent", "0.5"])
+        ok = v.returncode == want_rc and ("golden: incomplete_ticks %d" % holes) in v.stdout and \
+            (want_rc == 0 or "ticks without every setpoint (at most 0.5 % allowed)" in v.stdout) and \
+            (want_rc == 1 or "verify: all checks passed" in v.stdout)
+        print(("ok   " if ok else "FAIL ") + "%d incomplete tick(s) with --max-incomplete-percent 0.5: %s"
+              % (holes, "noted, the run passes" if want_rc == 0 else "over the share, the run fails"))
+        if not ok:
+            out.append("%d holes:\n%s\n%s" % (holes, v.stdout, v.stderr))
     return out
 
 
