@@ -287,6 +287,11 @@ static void log_bus_errors(const configuration *cf, const mio *io)
                  "%llu in all; the rest of each cycle is dropped, never queued late", name,
               (unsigned long long)(s->tx_dropped_nobufs - seen[b].tx_dropped_nobufs),
               (unsigned long long)s->tx_dropped_nobufs);
+    if (s->rx_late != seen[b].rx_late)
+      SYS_Log(SYS_NOTICE, "%s: %llu reply frame(s) heard after a newer one dropped since the last report, "
+                 "%llu in all: stale reports are never decoded over newer ones (the host's receive path "
+                 "delivered them late)", name, (unsigned long long)(s->rx_late - seen[b].rx_late),
+              (unsigned long long)s->rx_late);
     if (s->err_ctrl_overflow != seen[b].err_ctrl_overflow)
       SYS_Log(SYS_WARNING, "%s: controller buffer overflow (%llu report(s) so far): frames were lost",
               name, (unsigned long long)s->err_ctrl_overflow);

@@ -44,6 +44,9 @@ struct cant_bus {
   int send_refused;            /* CANT_SendAll: a frame of this cycle was refused */
   uint32_t last_ovfl;          /* SO_RXQ_OVFL is a running counter */
   int have_ovfl;
+  int64_t in_order_window_ns;  /* CANT_SetInOrder; 0: off */
+  int keep_late;               /* ... late frames delivered, marked */
+  int64_t newest_ns;           /* the newest stamp delivered; 0: none yet */
   /* preallocated batch buffers */
   struct can_frame tx[CANT_MAX_BATCH], rx[CANT_MAX_BATCH];
   struct iovec tx_iov[CANT_MAX_BATCH], rx_iov[CANT_MAX_BATCH];
@@ -305,6 +308,26 @@ static void count_error_frame(cant_bus *b, const struct can_frame *c)
   }
 }
 
+void CANT_SetInOrder(cant_bus *b, int64_t window_ns, int keep_late)
+{
+  b->in_order_window_ns = window_ns > 0 ? window_ns : 0;
+  b->keep_late = keep_late != 0;
+  b->newest_ns = 0;
+}
+
+/* Whether a frame stamped ts came after a newer one (CANT_SetInOrder); the
+ * newest stamp moves on otherwise. */
+static int late(cant_bus *b, int64_t ts)
+{
+  if (b->in_order_window_ns == 0 || ts == 0)
+    return 0;
+  if (b->newest_ns != 0 && ts < b->newest_ns && b->newest_ns - ts < b->in_order_window_ns)
+    return 1;
+  if (ts > b->newest_ns || b->newest_ns - ts >= b->in_order_window_ns)
+    b->newest_ns = ts;   /* newer; or the clock was set back: the order starts again */
+  return 0;
+}
+
 int CANT_Receive(cant_bus *b, hf_can_frame *frames, cant_rx_meta *meta, int max)
 {
   if (max <= 0 || b->fd < 0)
@@ -364,14 +387,22 @@ int CANT_Receive(cant_bus *b, hf_can_frame *frames, cant_rx_meta *meta, int max)
       count_error_frame(b, c);
       continue;
     }
+    const int is_late = late(b, ts);
+    if (is_late) {
+      b->stats.rx_late++;
+      if (!b->keep_late)
+        continue;
+    }
     hf_can_frame *f = &frames[out];
     f->id = (c->can_id & CAN_EFF_FLAG) ? (c->can_id & CAN_EFF_MASK) | CANF_EFF : c->can_id & CAN_SFF_MASK;
     if (c->can_id & CAN_RTR_FLAG)
       f->id |= CANF_RTR;
     f->len = c->len > 8 ? 8 : c->len;
     memcpy(f->data, c->data, f->len);
-    if (meta)
+    if (meta) {
       meta[out].rx_realtime_ns = ts;
+      meta[out].late = is_late;
+    }
     out++;
   }
   b->stats.rx_frames += (uint64_t)out;

@@ -40,6 +40,7 @@ typedef struct {
   uint64_t rx_frames;          /* data frames received */
   uint64_t rx_kernel_drops;    /* SO_RXQ_OVFL: frames the kernel dropped for this socket */
   uint64_t rx_errors;          /* receive errors other than "nothing to read" */
+  uint64_t rx_late;            /* CANT_SetInOrder: stamped before a frame already delivered */
   uint64_t err_frames;         /* error frames received, and by kind: */
   uint64_t err_bus_off, err_passive, err_restarted, err_ctrl_overflow;
   uint64_t reopens;            /* successful CANT_Maintain reopens */
@@ -49,6 +50,7 @@ typedef struct {
 
 typedef struct {
   int64_t rx_realtime_ns;      /* kernel receive timestamp, CLOCK_REALTIME; 0 if none */
+  int late;                    /* CANT_SetInOrder(.., keep_late = 1): heard after a newer frame */
 } cant_rx_meta;
 
 /* The two syscalls the data path makes, replaceable for fault injection in
@@ -77,6 +79,22 @@ cant_bus *CANT_OpenFd(int fd, const char *name, const cant_io *io, char *err, si
 /* Replaces the data-path syscalls; NULL (or a NULL member) keeps the
  * default for that call. */
 void CANT_SetIo(cant_bus *bus, const cant_io *io);
+
+/* Delivers the frames in the order the kernel stamped them (SO_TIMESTAMPNS,
+ * taken when a frame enters the receive path): a frame stamped before the
+ * newest one CANT_Receive has already delivered, by less than window_ns,
+ * came late and is dropped, counted in rx_late. On a real interface frames
+ * arrive in the bus's order; vcan hands each sent frame to the sending
+ * CPU's backlog, and when one CPU's network softirq waits behind a
+ * real-time thread, a sender that moved between CPUs is heard out of order
+ * (seen: 28 ms late under load), so a drive's stale report would follow its
+ * newer one. A frame older by window_ns or more means the wall clock was set
+ * back: it is delivered, and the order starts again from it. window_ns 0
+ * (the default) delivers every frame as it comes. Frames without a stamp
+ * (a wrapped descriptor) are always delivered. keep_late: a late frame is
+ * delivered too, marked in its cant_rx_meta (a recorder keeps the whole
+ * bus), and still counted. */
+void CANT_SetInOrder(cant_bus *bus, int64_t window_ns, int keep_late);
 
 /* Sends n frames (n <= CANT_MAX_BATCH) in one batch. Returns the number
  * handed to the kernel (n when all went), or a negative errno when the

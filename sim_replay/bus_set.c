@@ -8,9 +8,13 @@
 #include "sim_replay/bus_set.h"
 
 /* The recorder must not lose frames when it is late (the VM stalls it):
- * a large receive buffer, forced where permitted. */
+ * a large receive buffer, forced where permitted. And the drives' side
+ * hears the bus in order, as on a wire: a frame heard after a newer one is
+ * marked (CANT_SetInOrder), for the recorder to keep and the drives to
+ * ignore. */
 static void big_receive_buffer(cant_bus *b)
 {
+  CANT_SetInOrder(b, BUS_IN_ORDER_WINDOW_NS, 1);
   const int size = 4 << 20;
   if (setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUFFORCE, &size, sizeof size) != 0)
     setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUF, &size, sizeof size);

@@ -2,7 +2,9 @@
  * bus_set.h: the replay's sockets on the joint map's interfaces, as the
  * drives' side of the bus (each hears the ids its drives listen to,
  * JM_ListenIds), with receive buffers large enough that a late reader
- * loses nothing, and an interface that went down reopened afresh.
+ * loses nothing, frames heard after a newer one marked late
+ * (cant_rx_meta.late: recorded, but no drive answers them), and an
+ * interface that went down reopened afresh.
  */
 #ifndef HEXFORCE_SIM_REPLAY_BUS_SET_H
 #define HEXFORCE_SIM_REPLAY_BUS_SET_H
@@ -11,6 +13,8 @@
 
 #include "drivers/can_transport.h"
 #include "drivers/joint_map.h"
+
+#define BUS_IN_ORDER_WINDOW_NS 1000000000LL   /* as the daemon's (MIO_IN_ORDER_WINDOW_NS) */
 
 typedef struct {
   const jm_map *map;

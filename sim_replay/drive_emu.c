@@ -265,6 +265,15 @@ int DEMU_Receive(demu *e, int bus, const hf_can_frame *in, hf_can_frame *out, in
   return n;
 }
 
+int DEMU_MaxAnswers(const demu *e, int bus)
+{
+  int n = 0;
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (e->map->motors[m].bus == bus)
+      n += e->map->motors[m].driver->operating ? 2 : 1;   /* CiA 402: TPDO1 and TPDO2 */
+  return n;
+}
+
 int DEMU_Heartbeats(const demu *e, int bus, hf_can_frame *out, int max)
 {
   int n = 0;

@@ -68,6 +68,12 @@ int DEMU_InjectFault(demu *e, int m);
  * Returns the number written (answers that do not fit are dropped). */
 int DEMU_Receive(demu *e, int bus, const hf_can_frame *in, hf_can_frame *out, int max);
 
+/* The most answers one frame on `bus` can get (a SYNC: two PDOs from each
+ * CiA 402 drive; a command: one MIT reply): the room to leave in `out`
+ * before the next DEMU_Receive, so that no drive goes silent for want of
+ * it. */
+int DEMU_MaxAnswers(const demu *e, int bus);
+
 /* From now on the drives report the measured state (joint side: rad,
  * rad/s, N m) set here each step, instead of echoing their commands. */
 void DEMU_SetMeasured(demu *e, int m, double q, double qd, double tau);

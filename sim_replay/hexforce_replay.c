@@ -373,6 +373,7 @@ typedef struct {
   int estop_sent, fault_done, clear_sent, muted;   /* estop_sent, clear_sent: how many */
   int running_seen;      /* the daemon has reported RUNNING once */
   int64_t seq;           /* of the body states published */
+  long late_frames;      /* heard after a newer one (CANT_SetInOrder): recorded, not answered */
   /* the daemon's answers (with --record): heard on a thread of their own,
    * written beside the recording at the end */
   answer_listener *listener;
@@ -567,6 +568,27 @@ static void run_schedule(player *p, double t)
   }
 }
 
+/* The drives' answers on bus b: sent, and the ones the kernel took go
+ * into the record too (the recorder does not hear its own socket): a
+ * recording is the whole bus, and a torque-only drive's command carries no
+ * angle, which the verifier takes from the drive's reports. */
+static void send_answers(player *p, int b, const hf_can_frame *out, int n)
+{
+  if (n <= 0)
+    return;
+  cant_bus *bus = p->buses.bus[b];
+  const uint64_t before = CANT_Stats(bus)->tx_frames;
+  /* stamped before the send: after it, a preempted player would stamp an
+   * answer later than the daemon's frames that already reacted to it, and
+   * the verifier would pair those with the drive's state before it */
+  const int64_t stamp = realtime_ns();
+  (void)CANT_Send(bus, out, n);   /* a refused one drops the rest, counted in the stats */
+  const int sent = (int)(CANT_Stats(bus)->tx_frames - before);
+  p->replies += sent;
+  for (int f = 0; f < sent; f++)
+    record_frame(p->rec, p->map->buses[b].name, &out[f], stamp);
+}
+
 /* Every 100 ms: bus maintenance, and the drives' heartbeats (10 Hz). */
 static void maintain(player *p, double now)
 {
@@ -577,13 +599,13 @@ static void maintain(player *p, double now)
   for (int b = 0; b < p->map->nbus; b++) {
     hf_can_frame hb[JM_MOTORS];
     const int nhb = DEMU_Heartbeats(&p->drives, b, hb, JM_MOTORS);
-    const int sent = nhb > 0 ? CANT_Send(p->buses.bus[b], hb, nhb) : 0;
-    for (int f = 0; f < sent; f++)   /* into the record, as every answer */
-      record_frame(p->rec, p->map->buses[b].name, &hb[f], realtime_ns());
+    send_answers(p, b, hb, nhb);   /* into the record, as every answer */
   }
 }
 
-/* What bus b has for us: recorded, and answered as the drives would. */
+/* What bus b has for us: recorded, and answered as the drives would. A
+ * late read brings many cycles at once: the answers go out whenever the
+ * next frame's might not fit, so that every SYNC gets every drive's PDOs. */
 static void serve_bus(player *p, int b)
 {
   cant_bus *bus = p->buses.bus[b];
@@ -591,22 +613,24 @@ static void serve_bus(player *p, int b)
   hf_can_frame in[CANT_MAX_BATCH], out[CANT_MAX_BATCH];
   cant_rx_meta meta[CANT_MAX_BATCH];
   const int got = CANT_Receive(bus, in, meta, CANT_MAX_BATCH);
+  const int most = p->o->emulate ? DEMU_MaxAnswers(&p->drives, b) : 0;
   int nout = 0;
   for (int f = 0; f < got; f++) {
     p->frames++;
     record_frame(p->rec, name, &in[f], meta[f].rx_realtime_ns);
-    if (p->o->emulate)
-      nout += DEMU_Receive(&p->drives, b, &in[f], &out[nout], CANT_MAX_BATCH - nout);
+    if (!p->o->emulate)
+      continue;
+    if (meta[f].late) {   /* a drive hears its bus in order: not handed to it */
+      p->late_frames++;
+      continue;
+    }
+    if (CANT_MAX_BATCH - nout < most) {
+      send_answers(p, b, out, nout);
+      nout = 0;
+    }
+    nout += DEMU_Receive(&p->drives, b, &in[f], &out[nout], CANT_MAX_BATCH - nout);
   }
-  /* the drives' answers go into the record too (the recorder does not hear
-   * its own socket): a recording is the whole bus, and a torque-only
-   * drive's command carries no angle, which the verifier takes from the
-   * drive's reports */
-  if (nout > 0 && CANT_Send(bus, out, nout) > 0) {
-    p->replies += nout;
-    for (int f = 0; f < nout; f++)
-      record_frame(p->rec, name, &out[f], realtime_ns());
-  }
+  send_answers(p, b, out, nout);
 }
 
 /* Waits for the buses or LCM until the next state is due, and serves them. */
@@ -654,6 +678,9 @@ static void print_summary(const player *p)
          "%ld frames seen on the bus, %ld replies sent%s\n",
          p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
+  if (p->late_frames)
+    printf("hexforce-replay: %ld frame(s) heard after a newer one on their bus: recorded, not handed to "
+           "the drives\n", p->late_frames);
   if (p->answers)
     printf("hexforce-replay: %ld ticks of the daemon's answers recorded (%s), %ld lost\n",
            p->answers_written, p->answers_path, p->answers_dropped);

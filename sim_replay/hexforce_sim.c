@@ -494,7 +494,8 @@ static void read_buses(sim *s, int b)
   cant_rx_meta meta[CANT_MAX_BATCH];
   const int got = CANT_Receive(s->buses.bus[b], in, meta, CANT_MAX_BATCH);
   for (int f = 0; f < got; f++)
-    frame_in(s, b, &in[f]);
+    if (!meta[f].late)   /* a drive hears its bus in order (bus_set.h) */
+      frame_in(s, b, &in[f]);
 }
 
 /* One candump line of hexforced --dry-run. */

@@ -37,13 +37,17 @@ int RV_AddWindow(rv_options *o, double from, double to, int must_leave, const ch
   return 0;
 }
 
+enum { RV_NOT_TOLD = 1, RV_NOT_REPORTING = 2 };
+
 typedef struct {
   int have;
   int torque_only;         /* no angle or gains in the frame (CiA 402): q is the drive's
                             * last reported position until the tick is paired with the
                             * daemon's answer */
-  int enabling;            /* the drive is not yet told, or does not yet report, that it
-                            * applies the torque (CiA 402 before operation enabled) */
+  int enabling;            /* the drive is not yet told (RV_NOT_TOLD), or does not yet
+                            * report (RV_NOT_REPORTING), that it applies the torque
+                            * (CiA 402 before operation enabled); 0 once it does */
+  double report_t;         /* the time of the drive's last report, or -1 */
   double t;
   double q, kp, kd, tau;   /* joint side */
 } rv_cmd;
@@ -70,7 +74,7 @@ static void fail(rv_report *r, double t, int leg, const char *fmt, ...)
 {
   r->failed_checks++;
   if (r->nfailures < RV_MAX_FAILURES) {
-    char what[128];
+    char what[224];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(what, sizeof what, fmt, ap);
@@ -214,6 +218,11 @@ typedef struct {
   long nans, ans_next;
   int ans_paired;      /* one paired already: search on from there */
   int away_failing;    /* in a stretch of failed ticks out of RUNNING (named once) */
+  double away_from;    /* its first tick's time */
+  long away_ticks;     /* its ticks so far */
+  /* the last tick's first drive still enabling: why, and its last report */
+  int enabling_motor, enabling_why;
+  double enabling_report_t;
 } verifier;
 
 /* The joint angles of the scenario's state c (t = c / rate). */
@@ -263,6 +272,15 @@ static long match_state(verifier *v, const rv_cmd *cmd, long lo, long hi, double
   return best;
 }
 
+/* The first motor without a setpoint in the tick, or -1 if it is whole. */
+static int first_missing(const rv_cmd *cmd)
+{
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!cmd[m].have)
+      return m;
+  return -1;
+}
+
 /* Whether a tick carries forces to judge: counts and reports the ones that
  * do not (incomplete, damping, CiA 402 drives still enabling, a setpoint
  * before any position) and returns 0 for them; 1 otherwise, with *any_torque_only. */
@@ -270,16 +288,21 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_to
 {
   rv_report *r = v->r;
   r->checks++;
-  for (int m = 0; m < JM_MOTORS; m++)
-    if (!cmd[m].have) {
-      r->incomplete_ticks++;
-      fail(r, t, m / 3 + 1, "a tick without joint %d.%d's setpoint", m / 3 + 1, m % 3 + 1);
-      return 0;
-    }
+  const int missing = first_missing(cmd);
+  if (missing >= 0) {
+    r->incomplete_ticks++;
+    fail(r, t, missing / 3 + 1, "a tick without joint %d.%d's setpoint", missing / 3 + 1, missing % 3 + 1);
+    return 0;
+  }
   int damping = 1, enabling = 0;
   *any_torque_only = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
     *any_torque_only |= cmd[m].torque_only;
+    if (cmd[m].torque_only && cmd[m].enabling && !enabling) {
+      v->enabling_motor = m;   /* named if the tick is judged out of RUNNING */
+      v->enabling_why = cmd[m].enabling;
+      v->enabling_report_t = cmd[m].report_t;
+    }
     enabling |= cmd[m].torque_only && cmd[m].enabling;
     if (cmd[m].torque_only)   /* torque only: damping is (nearly) no torque */
       damping &= fabs(cmd[m].tau) < 0.05;
@@ -597,10 +620,28 @@ static double crawl_time(const verifier *v, double t)
   return v->anchor_crawl + (t - v->anchor_bus);
 }
 
+/* What a tick out of RUNNING is, for its failure: damping, or the first
+ * drive enabling with why (the joint, and its command or its report). */
+static void describe_away(const verifier *v, int damping, char *buf, size_t len)
+{
+  if (damping) {
+    snprintf(buf, len, "damping (SAFE)");
+    return;
+  }
+  const int m = v->enabling_motor;
+  if (v->enabling_why == RV_NOT_TOLD)
+    snprintf(buf, len, "a drive enabling (joint %d.%d not told to operate)", m / 3 + 1, m % 3 + 1);
+  else if (v->enabling_report_t >= 0)
+    snprintf(buf, len, "a drive enabling (joint %d.%d: its report at t = %.6f s not operating)", m / 3 + 1,
+             m % 3 + 1, v->enabling_report_t);
+  else
+    snprintf(buf, len, "a drive enabling (joint %d.%d: no report yet)", m / 3 + 1, m % 3 + 1);
+}
+
 /* A tick out of RUNNING (damping: SAFE; CiA 402 drives enabling) after the
  * enable: failed unless the run declared a window for it, or the crawl is
  * over. */
-static void judge_away(verifier *v, double t, const char *what)
+static void judge_away(verifier *v, double t, int damping)
 {
   rv_report *r = v->r;
   const rv_options *o = v->o;
@@ -616,13 +657,29 @@ static void judge_away(verifier *v, double t, const char *what)
     r->away_in_window[w]++;
     return;
   }
+  v->away_ticks++;
   if (v->away_failing) {
     r->failed_checks++;   /* named at the stretch's first tick */
     return;
   }
   v->away_failing = 1;
+  v->away_from = t;
+  v->away_ticks = 1;
+  char what[96];
+  describe_away(v, damping, what, sizeof what);
   fail(r, t, 0, "%s from crawl time %.3f s, where the run expects RUNNING (its ticks until RUNNING "
        "again all fail)", what, tc);
+}
+
+/* The end of a failed stretch out of RUNNING (a tick with forces again):
+ * how long it was, on stderr beside its failure. */
+static void end_away(verifier *v, double t)
+{
+  if (!v->away_failing)
+    return;
+  v->away_failing = 0;
+  fprintf(stderr, "hexforce-replay: verify: out of RUNNING from t = %.6f s for %ld tick(s), RUNNING again at "
+          "t = %.6f s\n", v->away_from, v->away_ticks, t);
 }
 
 /* A tick missing a motor's setpoint where the run allows a share of them
@@ -631,10 +688,8 @@ static void judge_away(verifier *v, double t, const char *what)
  * such a tick, 0 for a whole one. */
 static int allowed_incomplete(verifier *v, const rv_cmd *cmd, double t)
 {
-  int m = 0;
-  while (m < JM_MOTORS && cmd[m].have)
-    m++;
-  if (m == JM_MOTORS)
+  const int m = first_missing(cmd);
+  if (m < 0)
     return 0;
   v->have_prev = 0;   /* the next tick's continuity is not judged across the hole */
   if (++v->r->incomplete_ticks <= 3)
@@ -660,7 +715,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   if (!tick_has_forces(v, cmd, t, &any_torque_only)) {
     v->have_prev = 0;
     if (r->failed_checks == failed_before)
-      judge_away(v, t, r->damping_ticks > damping_before ? "damping (SAFE)" : "a drive enabling");
+      judge_away(v, t, r->damping_ticks > damping_before);
     return;
   }
   rv_cmd at[JM_MOTORS];
@@ -670,7 +725,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
     return;
   }
   r->loaded_ticks++;
-  v->away_failing = 0;
+  end_away(v, t);
   v->have_anchor = 1;
   v->anchor_bus = t;
   v->anchor_crawl = (double)c / v->o->rate;
@@ -694,10 +749,7 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
 static int cut_by_recording(const rv_cmd *cmd, double t, double covered_from, double covered_to,
                             double rec_first, double rec_last)
 {
-  int whole = 1;
-  for (int m = 0; m < JM_MOTORS; m++)
-    whole &= cmd[m].have;
-  if (whole)
+  if (first_missing(cmd) < 0)
     return 0;
   return (t < covered_from && t - rec_first < 0.05) || (t > covered_to && rec_last - t < 0.05);
 }
@@ -796,6 +848,7 @@ typedef struct {
   motor_state st[JM_MOTORS];
   motor_feedback fb[JM_MOTORS];
   double reported_q[JM_MOTORS];   /* joint side; NAN until a report */
+  double report_t[JM_MOTORS];     /* the last report's time; -1 until one */
 } drive_reports;
 
 /* Decodes one record: a command's motor (its setpoint, joint side, into
@@ -831,8 +884,10 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       cmd->tau = js.tau;
       /* enabling: not yet told to apply it, or told but not yet reporting
        * that it does (the daemon sends no torque until the drive says so) */
-      cmd->enabling = !(flags & MOT_CMD_OPERATE) ||
-                      (jm->driver->operating && !jm->driver->operating(&dr->st[m]));
+      cmd->enabling = !(flags & MOT_CMD_OPERATE) ? RV_NOT_TOLD
+                      : jm->driver->operating && !jm->driver->operating(&dr->st[m]) ? RV_NOT_REPORTING
+                                                                                  : 0;
+      cmd->report_t = dr->report_t[m];
       return m;
     }
     motor_feedback fb;
@@ -841,6 +896,7 @@ static int decode_record(const jm_map *map, const cdl_record *rec, drive_reports
       motor_feedback joint;
       JM_ToJoint(jm, &fb, &joint);
       dr->reported_q[m] = joint.q;
+      dr->report_t[m] = record_time(rec);
     }
   }
   return -1;
@@ -880,6 +936,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
   for (int m = 0; m < JM_MOTORS; m++) {
     MOT_InitState(&dr.st[m]);
     dr.reported_q[m] = NAN;
+    dr.report_t[m] = -1;
     last_t[m] = -1;
   }
   double tick_t = -1;
@@ -917,11 +974,11 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
   }
   /* the last tick is checked only if whole: a recording that ends in the
    * middle of a tick says nothing about the daemon */
-  int all = 1;
-  for (int m = 0; m < JM_MOTORS; m++)
-    all &= cmd[m].have;
-  if (all)
+  if (first_missing(cmd) < 0)
     check_tick(v, cmd, tick_t);
+  if (v->away_failing)
+    fprintf(stderr, "hexforce-replay: verify: out of RUNNING from t = %.6f s for %ld tick(s) in the crawl, not RUNNING again "
+            "before the recording ends\n", v->away_from, v->away_ticks);
   return 0;
 }
 

@@ -113,7 +113,7 @@ typedef struct {
                                              * answered state's, largest difference, rad */
   long checks, failed_checks;
   int nfailures;
-  char failures[RV_MAX_FAILURES][160];
+  char failures[RV_MAX_FAILURES][256];
 } rv_report;
 
 void RV_SetDefaults(rv_options *o);

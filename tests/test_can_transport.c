@@ -13,6 +13,7 @@
 #include <stddef.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "test_util.h"
@@ -108,6 +109,105 @@ START_TEST(receive_data_and_error_frames)
   ck_assert_int_eq(write(pair[1], junk, sizeof junk), 5);
   ck_assert_int_eq(CANT_Receive(bus, in, meta, 8), 0);
   ck_assert_uint_eq(st->rx_errors, 1);
+}
+END_TEST
+
+/* A recvmmsg that hands out fake_rx's frames, each with its kernel stamp
+ * (SO_TIMESTAMPNS) in its control buffer, as the kernel does. */
+static struct {
+  uint32_t id;
+  int64_t ns;
+} fake_rx[16];
+static int fake_n;
+static int stamped_recvmmsg(int fd, struct mmsghdr *m, unsigned n, int flags, struct timespec *t)
+{
+  (void)fd;
+  (void)flags;
+  (void)t;
+  unsigned k = 0;
+  for (; k < n && (int)k < fake_n; k++) {
+    struct can_frame *c = m[k].msg_hdr.msg_iov[0].iov_base;
+    memset(c, 0, sizeof *c);
+    c->can_id = fake_rx[k].id;
+    c->len = 1;
+    m[k].msg_len = sizeof *c;
+    struct msghdr *h = &m[k].msg_hdr;
+    struct cmsghdr *cm = CMSG_FIRSTHDR(h);
+    ck_assert_ptr_nonnull(cm);
+    cm->cmsg_level = SOL_SOCKET;
+    cm->cmsg_type = SO_TIMESTAMPNS;
+    cm->cmsg_len = CMSG_LEN(sizeof(struct timespec));
+    const struct timespec ts = {(time_t)(fake_rx[k].ns / 1000000000), (long)(fake_rx[k].ns % 1000000000)};
+    memcpy(CMSG_DATA(cm), &ts, sizeof ts);
+    h->msg_controllen = CMSG_SPACE(sizeof ts);
+  }
+  fake_n = 0;
+  if (k == 0) {
+    errno = EAGAIN;
+    return -1;
+  }
+  return (int)k;
+}
+
+/* Receives the frames stamped ns[0..n) (ms after a base time, in that
+ * order); returns how many were delivered, their ids (the index) in ids. */
+static int receive_stamped(const double *ms, int n, uint32_t *ids)
+{
+  const int64_t base = 1800000000LL * 1000000000LL;
+  for (int i = 0; i < n; i++) {
+    fake_rx[i].id = 0x180u + (uint32_t)i;
+    fake_rx[i].ns = base + (int64_t)(ms[i] * 1e6);
+  }
+  fake_n = n;
+  hf_can_frame in[16];
+  const int got = CANT_Receive(bus, in, NULL, 16);
+  for (int i = 0; i < got; i++)
+    ids[i] = in[i].id - 0x180u;
+  return got;
+}
+
+/* CANT_SetInOrder: a frame stamped before one already delivered came late
+ * (vcan's per-CPU backlog under a real-time thread) and is dropped, counted;
+ * in the same batch or a later one; one stamped a window or more back (the
+ * clock set back) is taken and the order restarts from it. Off: all go. */
+START_TEST(in_order_drops_a_frame_heard_after_a_newer_one)
+{
+  const cant_io stamped = {NULL, stamped_recvmmsg};
+  CANT_SetIo(bus, &stamped);
+  uint32_t ids[16];
+  const double first[] = {10, 30, 20};
+  ck_assert_int_eq(receive_stamped(first, 3, ids), 3);   /* off: as it comes */
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 0);
+  CANT_SetInOrder(bus, 1000000000LL, 0);
+  ck_assert_int_eq(receive_stamped(first, 3, ids), 2);
+  ck_assert_uint_eq(ids[0], 0);
+  ck_assert_uint_eq(ids[1], 1);   /* the 20 ms one came after the 30 ms one */
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 1);
+  const double later[] = {25, 30, 40};   /* late across batches; an equal stamp is not late */
+  ck_assert_int_eq(receive_stamped(later, 3, ids), 2);
+  ck_assert_uint_eq(ids[0], 1);
+  ck_assert_uint_eq(ids[1], 2);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 2);
+  const double set_back[] = {40 - 5000, 41 - 5000, 39 - 5000, 42 - 5000};   /* the clock 5 s back */
+  ck_assert_int_eq(receive_stamped(set_back, 4, ids), 3);
+  ck_assert_uint_eq(ids[2], 3);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 3);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_frames, 3 + 2 + 2 + 3);
+  /* keep_late: delivered, marked, counted (a recorder's whole bus) */
+  CANT_SetInOrder(bus, 1000000000LL, 1);
+  fake_n = 3;
+  const int64_t base = 1800000000LL * 1000000000LL;
+  for (int i = 0; i < 3; i++) {
+    fake_rx[i].id = 0x180u + (uint32_t)i;
+    fake_rx[i].ns = base + (int64_t)(first[i] * 1e6);
+  }
+  hf_can_frame in[16];
+  cant_rx_meta meta[16];
+  ck_assert_int_eq(CANT_Receive(bus, in, meta, 16), 3);
+  ck_assert_int_eq(meta[0].late, 0);
+  ck_assert_int_eq(meta[1].late, 0);
+  ck_assert_int_eq(meta[2].late, 1);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 4);
 }
 END_TEST
 
@@ -410,6 +510,7 @@ int main(void)
   tcase_add_test(tc, receive_data_and_error_frames);
   tcase_add_test(tc, injected_enobufs_and_enetdown);
   tcase_add_test(tc, prepare_and_adopt_leave_a_wrapped_descriptor_alone);
+  tcase_add_test(tc, in_order_drops_a_frame_heard_after_a_newer_one);
   suite_add_tcase(s, tc);
   TCase *all = tcase_create("send_all");
   tcase_add_checked_fixture(all, all_setup, all_teardown);

@@ -174,6 +174,41 @@ START_TEST(cia402_bringup_fault_and_reset)
 }
 END_TEST
 
+/* DEMU_MaxAnswers is the room a SYNC needs: every operational CiA 402
+ * drive of the bus answers it with two PDOs, and with one slot less a
+ * drive goes without (the player leaves that room before each frame). */
+START_TEST(cia402_sync_answers_fit_max_answers)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml");
+  const int bus = map.motors[0].bus;
+  int on_bus = 0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    if (map.motors[m].bus != bus)
+      continue;
+    on_bus++;
+    const jm_motor *jm = &map.motors[m];
+    hf_can_frame f[4];
+    exchange(bus, f, jm->driver->enable(&jm->motor, &st[m], f, 4), 0.0);
+    double now = 0.0;
+    for (int k = 0; k < 200 && st[m].bringup != MOT_BU_READY; k++)
+      cycle(m, now += 0.002, 0.0);
+    ck_assert_int_eq(st[m].bringup, MOT_BU_READY);
+  }
+  const int most = DEMU_MaxAnswers(&emu, bus);
+  ck_assert_int_eq(most, 2 * on_bus);
+  hf_can_frame sync, ans[2 * JM_MOTORS];
+  ck_assert_int_eq(map.motors[0].driver->sync(&sync, 1), 1);
+  ck_assert_int_eq(DEMU_Receive(&emu, bus, &sync, ans, most), most);
+  ck_assert_int_lt(DEMU_Receive(&emu, bus, &sync, ans, most - 1), most);
+  /* an MIT bus: one reply per command */
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
+  int mit_on_bus = 0;
+  for (int m = 0; m < JM_MOTORS; m++)
+    mit_on_bus += map.motors[m].bus == map.motors[0].bus;
+  ck_assert_int_eq(DEMU_MaxAnswers(&emu, map.motors[0].bus), mit_on_bus);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("drive_emu");
@@ -181,6 +216,7 @@ int main(void)
   tcase_add_test(tc, mit_reply_follows_the_command);
   tcase_add_test(tc, cia402_bringup_fault_and_reset);
   tcase_add_test(tc, cia402_sdo_server_refuses_as_a_drive_does);
+  tcase_add_test(tc, cia402_sync_answers_fit_max_answers);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

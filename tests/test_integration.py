@@ -25,7 +25,8 @@ crawl's end, except in the windows each run's injected fault declares.
 
 Usage: test_integration.py BUILD_DIR SOURCE_DIR [SCENARIO...]
 HEXFORCE_KEEP_LOGS=DIR keeps every run's config, daemon log and candump in
-a directory under DIR (otherwise they are kept only on failure)."""
+a directory under DIR (otherwise they are kept only on failure: in the VM,
+under BUILD_DIR/test-logs, since the guest's /tmp is gone when it stops)."""
 import os
 import re
 import shutil
@@ -106,7 +107,8 @@ def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, 
     err.close()
     log = open(err.name).read()
     check(rc == 0, "%s: hexforced exits 0 on SIGTERM" % name)
-    return r.returncode, r.stdout, log, bus
+    # the verifier's report, then its notes and the player's (stderr)
+    return r.returncode, r.stdout + r.stderr, log, bus
 
 
 def bus_kinds(bus):
@@ -130,9 +132,11 @@ def failed_lines(out, log=None):
     """The verifier's first FAIL lines, to name what failed; with the
     daemon's log, the transitions out of RUNNING it logged (why)."""
     lines = [l.strip() for l in out.splitlines() if l.strip().startswith("FAIL")][:3]
-    if lines and log:
+    if lines:   # the player's and verifier's notes (stderr): drops, stretches out of RUNNING
+        lines += [l.strip() for l in out.splitlines() if l.startswith("hexforce-replay:")][:4]
+    if lines and log:   # the daemon's transitions, faults and lost frames
         lines += ["daemon: " + l.split("hexforced: ", 1)[-1] for l in log.splitlines()
-                  if "RUNNING -> " in l or "fault" in l.lower()][:4]
+                  if re.search(r"RUNNING -> |fault (raised|cleared)|queue full|dropped|overflow", l)][:6]
     return (": " + "; ".join(lines)) if lines else ""
 
 
@@ -211,11 +215,26 @@ def cia402_negative_controls(tmp, bus):
         return " ".join(v[:2] + tau + kp)
 
     frames = open(bus).read().splitlines()
+
+    def one_not_operating(lines):
+        """One drive told, for one tick mid-run, to switch on rather than to
+        operate (controlword 0x0007): a tick out of RUNNING, named by joint."""
+        rpdo = [k for k, l in enumerate(lines) if len(l.split()) > 2 and l.split()[2][:2] == "20"
+                and l.split()[2].split("#")[1][:4] == "0F00"]
+        k = rpdo[len(rpdo) // 2]
+        p = lines[k].split()
+        cid, data = p[2].split("#")
+        out = list(lines)
+        out[k] = "%s %s %s#0700%s" % (p[0], p[1], cid, data[4:])
+        return out
+
     cases = [("every torque 0.3 % high", [rpdo_scaled(l) for l in frames], [answer_scaled(l, 1.003) for l in answers],
               "equilibrium:"),
              ("leg 1 said to swing where it stands", frames, [answer_scaled(l, 1.0, 0) for l in answers],
               "swing setpoints while the scenario has the leg"),
              ("no answers file", frames, None, "no answers file"),
+             ("one drive told to switch on, not to operate, for a tick", one_not_operating(frames), answers,
+              "not told to operate) from crawl time"),
              # every other answer lost (a listener that keeps up half the
              # time): what is paired passes, the 95 % rules must not
              ("half the answers lost", frames, [l for k, l in enumerate(answers) if l.startswith("#") or k % 2],
@@ -408,6 +427,12 @@ def main():
     finally:
         if not failures and not keep:
             shutil.rmtree(tmp, ignore_errors=True)
+        elif timing.IN_VM and not keep:
+            # the guest's /tmp dies with it: a failed run's recordings and
+            # logs go to the build directory, which the host keeps
+            dest = os.path.join(build, "test-logs", os.path.basename(tmp))
+            shutil.copytree(tmp, dest, dirs_exist_ok=True)
+            print("kept", dest)
         else:
             print("kept", tmp)
     print("%d passed, %d failed" % (len(passes), len(failures)))
