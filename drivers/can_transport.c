@@ -46,7 +46,12 @@ struct cant_bus {
   int have_ovfl;
   int64_t in_order_window_ns;  /* CANT_SetInOrder; 0: off */
   int keep_late;               /* ... late frames delivered, marked */
-  int64_t newest_ns;           /* the newest stamp delivered; 0: none yet */
+  /* the ids whose order is kept (learned as they come, at most
+   * CANT_MAX_FILTERS: a socket's filters name no more) and the newest stamp
+   * delivered of each */
+  uint32_t order_id[CANT_MAX_FILTERS];
+  int64_t newest_ns[CANT_MAX_FILTERS];
+  int norder;
   /* preallocated batch buffers */
   struct can_frame tx[CANT_MAX_BATCH], rx[CANT_MAX_BATCH];
   struct iovec tx_iov[CANT_MAX_BATCH], rx_iov[CANT_MAX_BATCH];
@@ -312,19 +317,30 @@ void CANT_SetInOrder(cant_bus *b, int64_t window_ns, int keep_late)
 {
   b->in_order_window_ns = window_ns > 0 ? window_ns : 0;
   b->keep_late = keep_late != 0;
-  b->newest_ns = 0;
+  b->norder = 0;
 }
 
-/* Whether a frame stamped ts came after a newer one (CANT_SetInOrder); the
- * newest stamp moves on otherwise. */
-static int late(cant_bus *b, int64_t ts)
+/* Whether frame id, stamped ts, came after a newer frame of the same id
+ * (CANT_SetInOrder); that id's newest stamp moves on otherwise. */
+static int late(cant_bus *b, uint32_t id, int64_t ts)
 {
   if (b->in_order_window_ns == 0 || ts == 0)
     return 0;
-  if (b->newest_ns != 0 && ts < b->newest_ns && b->newest_ns - ts < b->in_order_window_ns)
+  int k = 0;
+  while (k < b->norder && b->order_id[k] != id)
+    k++;
+  if (k == b->norder) {
+    if (k == CANT_MAX_FILTERS)
+      return 0;   /* more ids than filters: no order kept for the rest */
+    b->order_id[k] = id;
+    b->newest_ns[k] = 0;
+    b->norder++;
+  }
+  int64_t *newest = &b->newest_ns[k];
+  if (*newest != 0 && ts < *newest && *newest - ts < b->in_order_window_ns)
     return 1;
-  if (ts > b->newest_ns || b->newest_ns - ts >= b->in_order_window_ns)
-    b->newest_ns = ts;   /* newer; or the clock was set back: the order starts again */
+  if (ts > *newest || *newest - ts >= b->in_order_window_ns)
+    *newest = ts;   /* newer; or the clock was set back: the order starts again */
   return 0;
 }
 
@@ -387,14 +403,14 @@ int CANT_Receive(cant_bus *b, hf_can_frame *frames, cant_rx_meta *meta, int max)
       count_error_frame(b, c);
       continue;
     }
-    const int is_late = late(b, ts);
+    hf_can_frame *f = &frames[out];
+    f->id = (c->can_id & CAN_EFF_FLAG) ? (c->can_id & CAN_EFF_MASK) | CANF_EFF : c->can_id & CAN_SFF_MASK;
+    const int is_late = late(b, f->id, ts);
     if (is_late) {
       b->stats.rx_late++;
       if (!b->keep_late)
         continue;
     }
-    hf_can_frame *f = &frames[out];
-    f->id = (c->can_id & CAN_EFF_FLAG) ? (c->can_id & CAN_EFF_MASK) | CANF_EFF : c->can_id & CAN_SFF_MASK;
     if (c->can_id & CAN_RTR_FLAG)
       f->id |= CANF_RTR;
     f->len = c->len > 8 ? 8 : c->len;

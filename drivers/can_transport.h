@@ -80,10 +80,14 @@ cant_bus *CANT_OpenFd(int fd, const char *name, const cant_io *io, char *err, si
  * default for that call. */
 void CANT_SetIo(cant_bus *bus, const cant_io *io);
 
-/* Delivers the frames in the order the kernel stamped them (SO_TIMESTAMPNS,
- * taken when a frame enters the receive path): a frame stamped before the
- * newest one CANT_Receive has already delivered, by less than window_ns,
- * came late and is dropped, counted in rx_late. On a real interface frames
+/* Delivers each id's frames in the order the kernel stamped them
+ * (SO_TIMESTAMPNS, taken when a frame enters the receive path): a frame
+ * stamped before the newest one of the same id (the first CANT_MAX_FILTERS
+ * ids heard) that CANT_Receive has already delivered, by less than
+ * window_ns, came late and is dropped, counted in rx_late: it is a stale
+ * report of what the newer one already said (ids carry one drive's one
+ * kind of report, and a one-off answer is never dropped for another id's
+ * newer frame). On a real interface frames
  * arrive in the bus's order; vcan hands each sent frame to the sending
  * CPU's backlog, and when one CPU's network softirq waits behind a
  * real-time thread, a sender that moved between CPUs is heard out of order

@@ -810,26 +810,52 @@ static double record_time(const cdl_record *r)
   return (double)r->sec + 1e-9 * r->nsec;
 }
 
-/* What the recording covers: [*from, *to] is the span every bus's frames
- * cover (the recorder reads one socket per bus, so at its start and end
- * one bus's frames may begin later or stop sooner than another's, by a
- * read's worth); first and last the whole recording's. */
+/* What the recording covers of the daemon's frames: [*from, *to] is the
+ * span every bus's commands cover (the recorder reads one socket per bus,
+ * so at its start and end one bus's frames may begin later or stop sooner
+ * than another's, by a read's worth); first and last the first and last
+ * command. The drives' answers do not count: a late recorder answers a
+ * backlog, stamped when it does, after the daemon's last frame it heard. */
 typedef struct {
   double from, to, first, last;
 } coverage;
+
+/* Whether a record is one of the daemon's frames to a motor (a setpoint or
+ * a special), not a drive's answer. */
+static int is_command(const jm_map *map, const cdl_record *rec)
+{
+  const int bus = JM_FindBus(map, rec->ifname);
+  if (bus < 0)
+    return 0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &map->motors[m];
+    motor_setpoint sp;
+    unsigned flags;
+    if (jm->bus == bus && jm->driver->decode_command(&jm->motor, &rec->frame, &sp, &flags) >= 0)
+      return 1;
+  }
+  return 0;
+}
 
 static void find_coverage(const jm_map *map, const cdl_record *recs, size_t nrec, coverage *cv)
 {
   double bus_first[JM_MAX_BUSES], bus_last[JM_MAX_BUSES];
   for (int b = 0; b < JM_MAX_BUSES; b++)
     bus_first[b] = bus_last[b] = NAN;
+  cv->first = cv->last = 0;
+  int any = 0;
   for (size_t ri = 0; ri < nrec; ri++) {
     const int b = JM_FindBus(map, recs[ri].ifname);
-    if (b < 0)
+    if (b < 0 || !is_command(map, &recs[ri]))
       continue;
+    const double t = record_time(&recs[ri]);
     if (isnan(bus_first[b]))
-      bus_first[b] = record_time(&recs[ri]);
-    bus_last[b] = record_time(&recs[ri]);
+      bus_first[b] = t;
+    bus_last[b] = t;
+    if (!any)
+      cv->first = t;
+    cv->last = t;
+    any = 1;
   }
   cv->from = -INFINITY;
   cv->to = INFINITY;
@@ -838,8 +864,6 @@ static void find_coverage(const jm_map *map, const cdl_record *recs, size_t nrec
       cv->from = fmax(cv->from, bus_first[b]);
       cv->to = fmin(cv->to, bus_last[b]);
     }
-  cv->first = nrec ? record_time(&recs[0]) : 0;
-  cv->last = nrec ? record_time(&recs[nrec - 1]) : 0;
 }
 
 /* The drives' side as the recording tells it: each motor's protocol state

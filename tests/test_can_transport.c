@@ -130,6 +130,7 @@ static int stamped_recvmmsg(int fd, struct mmsghdr *m, unsigned n, int flags, st
     memset(c, 0, sizeof *c);
     c->can_id = fake_rx[k].id;
     c->len = 1;
+    c->data[0] = (uint8_t)k;
     m[k].msg_len = sizeof *c;
     struct msghdr *h = &m[k].msg_hdr;
     struct cmsghdr *cm = CMSG_FIRSTHDR(h);
@@ -149,65 +150,68 @@ static int stamped_recvmmsg(int fd, struct mmsghdr *m, unsigned n, int flags, st
   return (int)k;
 }
 
-/* Receives the frames stamped ns[0..n) (ms after a base time, in that
- * order); returns how many were delivered, their ids (the index) in ids. */
-static int receive_stamped(const double *ms, int n, uint32_t *ids)
+/* Receives frames (id, stamp in ms after a base time), in that order;
+ * returns how many were delivered, each one's index in idx and its mark
+ * in late (with meta). */
+typedef struct {
+  uint32_t id;
+  double ms;
+} stamped_frame;
+static int receive_stamped(const stamped_frame *in, int n, int *idx, int *late)
 {
   const int64_t base = 1800000000LL * 1000000000LL;
   for (int i = 0; i < n; i++) {
-    fake_rx[i].id = 0x180u + (uint32_t)i;
-    fake_rx[i].ns = base + (int64_t)(ms[i] * 1e6);
+    fake_rx[i].id = in[i].id;
+    fake_rx[i].ns = base + (int64_t)(in[i].ms * 1e6);
   }
   fake_n = n;
-  hf_can_frame in[16];
-  const int got = CANT_Receive(bus, in, NULL, 16);
-  for (int i = 0; i < got; i++)
-    ids[i] = in[i].id - 0x180u;
-  return got;
+  hf_can_frame got[16];
+  cant_rx_meta meta[16];
+  const int k = CANT_Receive(bus, got, meta, 16);
+  for (int i = 0; i < k; i++) {
+    idx[i] = got[i].data[0];
+    if (late)
+      late[i] = meta[i].late;
+  }
+  return k;
 }
 
-/* CANT_SetInOrder: a frame stamped before one already delivered came late
- * (vcan's per-CPU backlog under a real-time thread) and is dropped, counted;
- * in the same batch or a later one; one stamped a window or more back (the
- * clock set back) is taken and the order restarts from it. Off: all go. */
+/* CANT_SetInOrder: a frame stamped before one of the same id already
+ * delivered came late (vcan's per-CPU backlog under a real-time thread)
+ * and is dropped, counted; in the same batch or a later one. Another id's
+ * newer frame never makes one late (a one-off answer is kept). One stamped
+ * a window or more back (the clock set back) is taken and the order
+ * restarts from it. Off: all go. keep_late: delivered, marked. */
 START_TEST(in_order_drops_a_frame_heard_after_a_newer_one)
 {
   const cant_io stamped = {NULL, stamped_recvmmsg};
   CANT_SetIo(bus, &stamped);
-  uint32_t ids[16];
-  const double first[] = {10, 30, 20};
-  ck_assert_int_eq(receive_stamped(first, 3, ids), 3);   /* off: as it comes */
+  int idx[16], late[16];
+  const uint32_t A = 0x181, B = 0x581;
+  const stamped_frame first[] = {{A, 10}, {A, 30}, {A, 20}, {B, 5}};
+  ck_assert_int_eq(receive_stamped(first, 4, idx, NULL), 4);   /* off: as it comes */
   ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 0);
   CANT_SetInOrder(bus, 1000000000LL, 0);
-  ck_assert_int_eq(receive_stamped(first, 3, ids), 2);
-  ck_assert_uint_eq(ids[0], 0);
-  ck_assert_uint_eq(ids[1], 1);   /* the 20 ms one came after the 30 ms one */
+  ck_assert_int_eq(receive_stamped(first, 4, idx, NULL), 3);
+  ck_assert_int_eq(idx[0], 0);
+  ck_assert_int_eq(idx[1], 1);   /* A at 20 ms came after A at 30 ms */
+  ck_assert_int_eq(idx[2], 3);   /* B at 5 ms: no newer B */
   ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 1);
-  const double later[] = {25, 30, 40};   /* late across batches; an equal stamp is not late */
-  ck_assert_int_eq(receive_stamped(later, 3, ids), 2);
-  ck_assert_uint_eq(ids[0], 1);
-  ck_assert_uint_eq(ids[1], 2);
-  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 2);
-  const double set_back[] = {40 - 5000, 41 - 5000, 39 - 5000, 42 - 5000};   /* the clock 5 s back */
-  ck_assert_int_eq(receive_stamped(set_back, 4, ids), 3);
-  ck_assert_uint_eq(ids[2], 3);
+  const stamped_frame later[] = {{A, 25}, {A, 30}, {A, 40}, {B, 4}};   /* across batches; equal is not late */
+  ck_assert_int_eq(receive_stamped(later, 4, idx, NULL), 2);
+  ck_assert_int_eq(idx[0], 1);
+  ck_assert_int_eq(idx[1], 2);
   ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 3);
-  ck_assert_uint_eq(CANT_Stats(bus)->rx_frames, 3 + 2 + 2 + 3);
-  /* keep_late: delivered, marked, counted (a recorder's whole bus) */
-  CANT_SetInOrder(bus, 1000000000LL, 1);
-  fake_n = 3;
-  const int64_t base = 1800000000LL * 1000000000LL;
-  for (int i = 0; i < 3; i++) {
-    fake_rx[i].id = 0x180u + (uint32_t)i;
-    fake_rx[i].ns = base + (int64_t)(first[i] * 1e6);
-  }
-  hf_can_frame in[16];
-  cant_rx_meta meta[16];
-  ck_assert_int_eq(CANT_Receive(bus, in, meta, 16), 3);
-  ck_assert_int_eq(meta[0].late, 0);
-  ck_assert_int_eq(meta[1].late, 0);
-  ck_assert_int_eq(meta[2].late, 1);
+  const stamped_frame set_back[] = {{A, 40 - 5000}, {A, 41 - 5000}, {A, 39 - 5000}, {A, 42 - 5000}};
+  ck_assert_int_eq(receive_stamped(set_back, 4, idx, NULL), 3);   /* the clock 5 s back */
+  ck_assert_int_eq(idx[2], 3);
   ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 4);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_frames, 4 + 3 + 2 + 3);
+  CANT_SetInOrder(bus, 1000000000LL, 1);
+  ck_assert_int_eq(receive_stamped(first, 4, idx, late), 4);
+  ck_assert_int_eq(late[0] + late[1] + late[3], 0);
+  ck_assert_int_eq(late[2], 1);
+  ck_assert_uint_eq(CANT_Stats(bus)->rx_late, 5);
 }
 END_TEST
 

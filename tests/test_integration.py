@@ -318,10 +318,7 @@ def main():
             check(all(is_damping(d) for d in cmds[-90:]), "silent: damping to every motor at the end")
         if want("cia402"):
             print("-- cia402: the crawl with CiA 402 drives (emulated: NMT, SDO, statusword, PDOs)")
-            # the verifier allows the same 0.5 % of split ticks as the check
-            # below (each noted, none judged), and no more
-            rc, out, log, bus = run(tmp, "cia402", ["--max-incomplete-percent", "0.5"],
-                                    base="paper-hexapod-cia402.yaml", cycles="0.5")
+            rc, out, log, bus = run(tmp, "cia402", [], base="paper-hexapod-cia402.yaml", cycles="0.5")
             check("IDLE -> RUNNING" in log and "-> SAFE: joint" not in log,
                   "cia402: RUNNING, every drive answering%s" % (
                       "" if "-> SAFE: joint" not in log else
@@ -333,18 +330,16 @@ def main():
             torques = [f for f in frames if f[:1] == "2" and f[1:3] in ("01", "02", "03") and f.endswith("#") is False]
             nonzero = [f for f in torques if f.split("#")[1][4:8] != "0000"]
             check(len(nonzero) > 100, "cia402: torque setpoints on the bus (%d non-zero RPDO1)" % len(nonzero))
-            # the recorder reads each bus's socket in user space: in the TCG
-            # guest, on a busy host, one bus's frames of a tick were read
-            # after the next tick's on another (a CiA 402 tick is 3 RPDOs, 6
-            # TPDOs and a SYNC a bus), which splits that tick in the
-            # recording (1 or 2 of ~800 in 3 of 8 VM runs; still 2 of 593 in
-            # a loaded run after the recorder took the kernel's timestamps,
-            # cause not found); the MIT runs are held to none. Up to 0.5 %
-            # of the ticks here
-            inc = golden(out, "incomplete_ticks") or 0
+            # held to none, as the MIT runs: the "split ticks" of earlier
+            # loaded runs (up to 5 of 611) were the recording's ragged end,
+            # which the verifier failed because the late recorder's answers,
+            # stamped after the daemon's last frame it heard, stretched what
+            # it took the recording to cover (test_replay_golden has it)
+            inc = golden(out, "incomplete_ticks")
+            inc = -1 if inc is None else int(inc)   # -1: the verifier said nothing
             ticks_seen = golden(out, "crawl_ticks") or 0
-            check(inc <= 0.005 * max(ticks_seen, 1), "cia402: every drive commanded every tick (%d split in the "
-                  "recording, of %d; at most 0.5 %%)%s" % (inc, ticks_seen, "" if inc == 0 else "\n       " + "\n       ".join(
+            check(inc == 0, "cia402: every drive commanded every tick (%d without every setpoint, of %d)%s"
+                  % (inc, ticks_seen, "" if inc == 0 else "\n       " + "\n       ".join(
                       [l for l in out.splitlines() if "hexforce-replay:" in l or "without joint" in l][:12])))
             tau = golden(out, "max_tau_ratio")
             check(tau is not None and tau <= 1.0, "cia402: no torque beyond tau_max (%s)" % tau)
@@ -395,22 +390,40 @@ def main():
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 
-            flapped = []
+            def flapped_run():
+                """The bus run, can2 down 1.5 s in for 0.5 s, by an `ip -batch -`
+                started before it (an exec of ip took seconds in the loaded
+                guest: the link came up after the run had ended). Returns the
+                run's (rc, out, log, bus), the down and up times and the
+                run's length, s."""
+                ip = subprocess.Popen(["ip", "-batch", "-"], stdin=subprocess.PIPE, text=True)
+                flapped, t0 = [], []
 
-            def flap():
-                # 1 s warm-up and 0.5 s of crawl, then down for 0.5 s; the
-                # run goes on for more than 2 s after it (1.5 cycles): the
-                # VM can take a while to reopen and hear the drives again
-                t0 = time.time()
-                time.sleep(1.5)
-                flapped.append(subprocess.run(["ip", "link", "set", "can2", "down"]).returncode)
-                flapped.append(round(time.time() - t0, 2))
-                time.sleep(0.5)
-                flapped.append(subprocess.run(["ip", "link", "set", "can2", "up"]).returncode)
-                flapped.append(round(time.time() - t0, 2))
-            rc, out, log, bus = run(tmp, "bus", [], extra="  auto_recover: true\n", during=flap, cycles="1.5")
-            check(len(flapped) == 4 and flapped[0] == 0 and flapped[2] == 0,
-                  "bus: can2 down at %s s and up at %s s" % (flapped[1:2], flapped[3:4]))
+                def flap():
+                    # from the replay's start (the thread starts with it): 1 s
+                    # warm-up and 0.5 s of crawl, then down for 0.5 s; the run
+                    # goes on for more than 2 s after it (1.5 cycles): the VM
+                    # can take a while to reopen and hear the drives again
+                    t0.append(time.time())
+                    for cmd, wait in (("down", 1.5), ("up", 0.5)):
+                        time.sleep(wait)
+                        ip.stdin.write("link set can2 %s\n" % cmd)
+                        ip.stdin.flush()
+                        flapped.append(round(time.time() - t0[0], 2))
+                r = run(tmp, "bus", [], extra="  auto_recover: true\n", during=flap, cycles="1.5")
+                ip.stdin.close()
+                return r, ip.wait(timeout=30), flapped, round(time.time() - t0[0], 2)
+
+            (rc, out, log, bus), ip_rc, flapped, length = flapped_run()
+            if len(flapped) == 2 and flapped[1] > length - 2 * timing.RECOVER_S:
+                # the fault came too late to see the recovery (the guest
+                # stalled the flapping thread): that run proved nothing, so
+                # it runs once more, said here; a second miss fails below
+                print("note bus: can2 up at %s s of a %s s run, too late to see it recover: once more"
+                      % (flapped[1], length))
+                (rc, out, log, bus), ip_rc, flapped, length = flapped_run()
+            check(len(flapped) == 2 and ip_rc == 0 and flapped[1] <= length - 2 * timing.RECOVER_S,
+                  "bus: can2 down at %s s and up at %s s of the %s s run" % (flapped[:1], flapped[1:2], length))
             check(re.search(r"RUNNING -> SAFE: (bus can2 down|motor \d+ \(leg 3 [a-z ]+, can2\))", log) is not None,
                   "bus: SAFE when can2 goes down (%s)" % (re.findall(r"RUNNING -> SAFE: [^(]*", log)[:1]))
             # what the daemon does when can2 returns: the bus fault clears

@@ -43,21 +43,31 @@ def verify_edges(frames, cfg, scenario, d):
     missing frames). Returns the failures."""
     stamps = sorted({l.split()[0] for l in frames})
     out = []
-    for where, tick_stamps, want_rc in (("end", stamps[-2:], 0), ("middle", stamps[500:502], 1)):
+    # a recorder that was late answers its backlog after the daemon's last
+    # frame it heard, stamped when it does: answers on every bus 0.2 s after
+    # the end must not stretch what the recording covers of the daemon
+    last = float(stamps[-1].strip("()"))
+    late_answers = ["(%.6f) %s 000#017FFF7FF7FF" % (last + 0.2, "can%d" % b) for b in range(6)]
+    for where, tick_stamps, want_rc in (("end", stamps[-2:], 0), ("end, answers after it", stamps[-2:], 0),
+                                        ("middle", stamps[500:502], 1)):
         holed = [l for l in frames if not (l.split()[0] in tick_stamps and l.split()[1] != "can5")]
-        path = os.path.join(d, "holed-%s.candump" % where)
+        if "answers" in where:
+            holed += late_answers
+        path = os.path.join(d, "holed-%s.candump" % where.replace(" ", "_").replace(",", ""))
         open(path, "w").write("\n".join(holed) + "\n")
         v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
                  "--verify-log", path])
         cut = "ticks cut by the recording         1" in v.stdout
-        incomplete = "golden: incomplete_ticks %d" % (1 if where == "end" else 2) in v.stdout
-        ok = v.returncode == want_rc and (cut and not incomplete if where == "end" else incomplete and not cut)
+        at_end = where.startswith("end")
+        incomplete = "golden: incomplete_ticks %d" % (1 if at_end else 2) in v.stdout
+        ok = v.returncode == want_rc and (cut and not incomplete if at_end else incomplete and not cut)
         print(("ok   " if ok else "FAIL ") + "two ticks with only can5's frames %s: %s" %
-              ("at the end" if where == "end" else "in the middle",
-               "cut by the recording, not judged" if where == "end" else "an incomplete tick, failed"))
+              ("at the " + where if at_end else "in the middle",
+               "cut by the recording, not judged" if at_end else "an incomplete tick, failed"))
         if not ok:
             out.append(where + ":\n" + v.stdout)
-    # --max-incomplete-percent (the CiA 402 VM run's 0.5 %): one such hole
+    # --max-incomplete-percent (for a recorder known to lose frames; no run of
+    # the suite needs it since the ragged end is judged right): one such hole
     # noted and passed; 20 of them (0.9 % of the ticks) still fail the run
     for holes, want_rc in ((1, 0), (20, 1)):
         gone = {stamps[500 + 40 * k] for k in range(holes)}
