@@ -17,6 +17,7 @@ it exits 1 after --timeout.
 Usage: test_operator_cli.py BUILD_DIR CONFIG_DIR"""
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -62,6 +63,7 @@ with tempfile.TemporaryDirectory() as tmp:
     cfg = os.path.join(tmp, "hexforced.yaml")
     open(cfg, "w").write(open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read() +
                          "\ndaemon:\n  sched_priority: 0\n  lock_memory: false\n  command_key: %s\n"
+                         "  status_hz: 1\n"
                          "  lcm_url: \"%s\"\n" % (key, lcm_netns.URL))
 
     rc, out, took = command("estop", wait=SHORT)
@@ -110,10 +112,18 @@ with tempfile.TemporaryDirectory() as tmp:
         rc, out, _ = command("clear-fault", key=key)
         check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
               "a signed clear-fault: confirmed, out of ESTOP (%s)" % out)
+        # a command that changes no state is confirmed by the next periodic
+        # status (status_hz 1: about a second after the one the tool sent it
+        # on): the tool must go on listening past its first 0.2 s
+        rc, out, _ = command("clear-fault", key=key)
+        after = re.search(r"\(after ([0-9.]+) s\)", out)
+        check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out and after and float(after.group(1)) > 0.3,
+              "a signed clear-fault in IDLE: confirmed by the next status, a status period later (%s)" % out)
         # negative control: an enable the daemon cannot obey (no body state)
-        rc, out, took = command("enable", key=key, wait=SHORT)
+        # (a wait of more than the status period of 1 s: a status to send on)
+        rc, out, took = command("enable", key=key, wait="2.5")
         check(rc == 1 and "enable sent, not confirmed within" in out and "hexforced is" in out and
-              took < float(SHORT) + 2,
+              took < 2.5 + 2,
               "negative control: enable without input: not confirmed, the state named, exit 1 after "
               "--wait (%.1f s: %s)" % (took, out.splitlines()[-1:]))
     finally:

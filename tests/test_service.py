@@ -105,6 +105,24 @@ def command(*args):
     return run("hexforce-command", "--wait", "30", "--key", KEY, *args)
 
 
+def diagnose():
+    """What a failed confirmation leaves to read: a fresh status, the
+    daemon's threads and where each waits, the UDP sockets' queues, the
+    journal's end."""
+    print("-- diagnosis: hexforce-monitor --once now: %s" % run("hexforce-monitor", "--once", "--timeout", "10")[1])
+    pid = prop("MainPID")
+    for task in sorted(os.listdir("/proc/%s/task" % pid)) if os.path.isdir("/proc/%s/task" % pid) else []:
+        base = "/proc/%s/task/%s/" % (pid, task)
+        try:
+            print("-- thread %s %s: wchan %s, %s" % (task, open(base + "comm").read().strip(),
+                                                   open(base + "wchan").read().strip(),
+                                                   open(base + "stat").read().split()[2]))
+        except OSError as e:
+            print("-- thread %s: %s" % (task, e))
+    print("-- ss -uamnp:\n%s" % run("ss", "-uamnp")[1][-3000:])
+    print("-- journal:\n%s" % run("journalctl", "-u", UNIT, "--no-pager", "-o", "short-monotonic")[1][-4000:])
+
+
 def buses():
     """The installed configuration's six interfaces, as vcan, and LCM's multicast on lo."""
     names = sorted(set(re.findall(r"interface: (\w+)", open(os.path.join(ETC, "hexforced.yaml")).read())))
@@ -194,6 +212,8 @@ def guest(build, source, pkgdir):
     rc, out = command("clear-fault", "--reason", "test_service")
     check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
           "a CLEAR_FAULT signed with the installed key: IDLE (%s)" % out)
+    if rc != 0:
+        diagnose()
     rc, out = run("journalctl", "-u", UNIT, "--no-pager", "-o", "cat")
     check("CLEAR_FAULT" in out or "clear" in out.lower(), "the daemon's log is in the journal (%s)" % out[-200:])
 

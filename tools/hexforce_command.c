@@ -176,7 +176,10 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
   }
   double next_send = OL_Now() + 0.2;
   while (OL_Now() < until) {
-    if (OL_HandleUntil(lcm, next_send < until ? next_send : until) != 0) {
+    /* to the next repeat, if any, else to the end: a command sent once
+     * must go on hearing statuses after 0.2 s (the daemon may confirm it
+     * only at its next status period, or after a slow state-file write) */
+    if (OL_HandleUntil(lcm, repeat && next_send < until ? next_send : until) != 0) {
       fprintf(stderr, "hexforce-command: LCM: receive failed\n");
       return 1;
     }
