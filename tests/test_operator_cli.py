@@ -32,7 +32,8 @@ lcm_netns.enter(build, with_lcm=False)
 passes, failures = [], []
 CMD = os.path.join(build, "hexforce-command")
 MON = os.path.join(build, "hexforce-monitor")
-WAIT = "%g" % max(3.0, timing.WAIT_S)
+# a confirmation at status_hz 1: the first status, then the next (2 s), with room for a loaded machine
+WAIT = "%g" % max(6.0, timing.WAIT_S)
 # where nothing is to come (no daemon; an enable it cannot obey), a second
 # is as good as any wait: the tools must give up and say so
 SHORT = "1"
