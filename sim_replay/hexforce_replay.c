@@ -45,6 +45,7 @@
 #include "sim_replay/bus_set.h"
 #include "sim_replay/drive_emu.h"
 #include "sim_replay/paper_crawl.h"
+#include "sim_replay/played.h"
 #include "sim_replay/replay_answers.h"
 #include "sim_replay/replay_verify.h"
 #include "sim_replay/scenario_file.h"
@@ -102,7 +103,8 @@ static void usage(FILE *f)
     "                    (FILE.answers of --record); CiA 402 ticks need them\n"
     "  --forces-csv F    per tick: the forces recovered from the bus (verify)\n"
     "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
-    "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input)\n"
+    "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input): DUR of the\n"
+    "                    player's waking time, a stall of its own not counted\n"
     "  --estop-at T      send an ESTOP command at T s, and again every 0.1 s until the\n"
     "                    daemon reports ESTOP (at most 10 times)\n"
     "  --clear-fault-at T  send a CLEAR_FAULT command (signed with --command-key) at T s,\n"
@@ -126,7 +128,12 @@ static void usage(FILE *f)
     "\n"
     "With --enable the crawl waits, standing at its start pose, until the daemon\n"
     "reports RUNNING (the ENABLE is repeated every 0.5 s, for at most %g s), as an\n"
-    "operator's tool does: the schedule's times count from there.\n", HOLD_MAX_S);
+    "operator's tool does: the schedule's times count from there.\n"
+    "\n"
+    "A player that wakes late skips the states due meanwhile. Where that departs\n"
+    "from the scenario (a phase of the gait skipped whole; a pause too late for\n"
+    "the daemon's return to be seen), a line beginning 'hexforce-replay: not\n"
+    "played as declared:' says so; the verdict judges what was played.\n", HOLD_MAX_S);
 }
 
 /* "LEG.JOINT:T" (legs 1..6, joints 1..3, as the configuration counts them)
@@ -374,6 +381,8 @@ typedef struct {
   int running_seen;      /* the daemon has reported RUNNING once */
   int64_t seq;           /* of the body states published */
   long late_frames;      /* heard after a newer one (CANT_SetInOrder): recorded, not answered */
+  ply_record played;     /* what of the scenario was played: states skipped, the pause as played */
+  int have_played;
   /* the daemon's answers (with --record): heard on a thread of their own,
    * written beside the recording at the end */
   answer_listener *listener;
@@ -412,6 +421,8 @@ static void player_close(player *p)
   if (p->answers)
     fclose(p->answers);
   RA_FreeSeqMap(&p->seqs);
+  if (p->have_played)
+    PLY_Free(&p->played);
   if (p->side.have_status)
     hexforce_status_t_decode_cleanup(&p->side.last_status);
   if (p->lcm)
@@ -457,6 +468,11 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   p->warm = lround(o->warmup * o->rate);
   p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
   p->period = 1.0 / o->rate;
+  if (PLY_Init(&p->played, p->n, p->warm, p->period, o->pause_at, o->pause_for) != 0) {
+    fprintf(stderr, "hexforce-replay: out of memory\n");
+    return 2;
+  }
+  p->have_played = 1;
   if (o->record) {
     char err[256];
     if (RA_PathBeside(o->record, p->answers_path, sizeof p->answers_path) != 0) {
@@ -499,7 +515,8 @@ static void publish_due_state(player *p, double now)
   }
   const long k = held ? (p->warm > 0 ? p->warm - 1 : 0) : p->k;
   const double tk = k < p->warm || held ? 0.0 : (k - p->warm) * p->period;   /* crawl time */
-  const int paused = o->pause_at >= 0 && tk >= o->pause_at && tk < o->pause_at + o->pause_for;
+  /* the pause in the player's waking time: a stall does not shorten it */
+  const int paused = PLY_Handle(&p->played, k, tk, now);
   hexforce_body_state_t m;
   pc_state st;
   crawl_message(p->sc, p->rb, tk, ++p->seq, &m, &st);
@@ -523,9 +540,13 @@ static void publish_due_state(player *p, double now)
   if (held)
     return;
   p->k++;
-  /* a late wake-up skips states rather than bursting them */
+  /* a late wake-up skips states rather than bursting them (counted: a
+   * stall can skip a whole phase, and the run then says so) */
+  const long next = p->k;
+  const double late = now - (p->start + (double)k * p->period);
   while (p->k < p->n && mono() >= p->start + (p->k + 1) * p->period)
     p->k++;
+  PLY_Late(&p->played, p->k - next, late, (double)(p->k - p->warm) * p->period);
 }
 
 /* The operator's commands and the drive faults the options schedule, at
@@ -679,7 +700,7 @@ static void print_summary(const player *p)
          p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
   if (p->late_frames)
-    printf("hexforce-replay: %ld frame(s) heard after a newer one on their bus: recorded, not handed to "
+    printf("hexforce-replay: %ld frame(s) heard after a newer one of their id: recorded, not handed to "
            "the drives\n", p->late_frames);
   if (p->answers)
     printf("hexforce-replay: %ld ticks of the daemon's answers recorded (%s), %ld lost\n",
@@ -699,9 +720,10 @@ static void print_summary(const player *p)
 }
 
 /* Plays the crawl in real time until the last state and the settle time
- * are over (or a signal). Returns 0, or 2 on a set-up error. */
+ * are over (or a signal); in pause[] the pause's window as played (crawl
+ * time; see PLY_Pause). Returns 0, or 2 on a set-up error. */
 static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, const jm_map *map,
-                double *crawl_start)
+                double *crawl_start, double pause[2])
 {
   player p;
   const int rc = player_open(&p, o, sc, rb, map);
@@ -732,6 +754,10 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     p.answers_failed |= p.answers_written < 0;
   }
   print_summary(&p);
+  /* where a stall made the play depart from the scenario, the run says so
+   * (tests/test_integration.py plays such a run once more) */
+  PLY_Report(&p.played, sc, rb, o->cycles * PC_Period(sc), o->recover_s, stdout);
+  PLY_Pause(&p.played, &pause[0], &pause[1]);
   if (p.answers_failed) {
     fprintf(stderr, "hexforce-replay: %s: the daemon's answers could not be written in full\n",
             p.answers_path);
@@ -749,13 +775,13 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
  * daemon is meant to stay out (to the end, unless auto_recover and the
  * fault's end let it return, within --recover-s). */
 static void declare_windows(const options *o, const hf_daemon_settings *set, const pc_scenario *sc,
-                            rv_options *vo)
+                            const double pause[2], rv_options *vo)
 {
   vo->crawl_seconds = o->cycles * PC_Period(sc);
   const double back = set->auto_recover ? o->recover_s : INFINITY;
-  if (o->pause_at >= 0)
-    RV_AddWindow(vo, o->pause_at, o->pause_at + o->pause_for + back, o->pause_for > set->input_timeout_s,
-                 "the input paused (--pause-at)");
+  if (o->pause_at >= 0)   /* as played: a pause that never began or ended is reported by play */
+    RV_AddWindow(vo, isfinite(pause[0]) ? pause[0] : o->pause_at, pause[1] + back,
+                 o->pause_for > set->input_timeout_s, "the input paused (--pause-at)");
   if (o->estop_at >= 0)   /* ESTOP sends no setpoints: the crawl's end is its start */
     RV_AddWindow(vo, o->estop_at, INFINITY, 0, "the e-stop (--estop-at)");
   if (o->mute_motor >= 0 && o->mute_at >= 0)
@@ -809,8 +835,9 @@ int main(int argc, char **argv)
   if (o.write_log)
     return write_log(&o, &sc, &robot);
   double crawl_start = NAN;
+  double pause[2] = {o.pause_at, o.pause_at + o.pause_for};   /* as asked, unless played */
   if (!o.verify_file) {
-    const int rc = play(&o, &sc, &robot, &map, &crawl_start);
+    const int rc = play(&o, &sc, &robot, &map, &crawl_start, pause);
     if (rc != 0 || !o.verify)
       return rc;
   }
@@ -821,7 +848,7 @@ int main(int argc, char **argv)
   vo.max_incomplete = o.max_incomplete;
   vo.damping_kd = set.damping_kd;
   vo.forces_csv = o.forces_csv;
-  declare_windows(&o, &set, &sc, &vo);
+  declare_windows(&o, &set, &sc, pause, &vo);
   vo.crawl_start = crawl_start;
   char answers[4096];
   if (o.answers) {

@@ -78,8 +78,25 @@ def config(tmp, name, base="paper-hexapod-ak80.yaml", extra=""):
     return path
 
 
+NOT_PLAYED = "hexforce-replay: not played as declared:"
+
+
 def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, cycles="0.6"):
-    """hexforced + hexforce-replay; returns (replay rc, replay stdout, daemon log, bus file)."""
+    """hexforced + hexforce-replay; returns (replay rc, replay stdout, daemon log, bus file).
+    A run the player could not play as declared (it stalled through a whole
+    phase of the gait, or a pause too late for the daemon's return: the
+    TCG guest stalls now and then, daemon and player alike) judges nothing
+    the scenario asked for: it is played once more, and says so. A second
+    such run is judged as it is (its checks then fail on what is missing)."""
+    got = run_once(tmp, name, args, base, extra, during, cycles)
+    why = [l for l in got[1].splitlines() if l.startswith(NOT_PLAYED)]
+    if why:
+        print("note %s: played once more, the first run was %s" % (name, why[0][len(NOT_PLAYED):].strip()))
+        got = run_once(tmp, name, args, base, extra, during, cycles)
+    return got
+
+
+def run_once(tmp, name, args, base, extra, during, cycles):
     cfg = config(tmp, name, base, extra)
     bus = os.path.join(tmp, name + ".candump")
     err = open(os.path.join(tmp, name + ".log"), "w")
@@ -271,7 +288,9 @@ def main():
                   "crawl: every check passed (%s checks, equilibrium error %s N)%s"
                   % (re.search(r"checks\s+(.*)", out).group(1) if "checks" in out else "?",
                      golden(out, "max_force_err"), failed_lines(out, log)))
-            check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen")
+            # one cycle: tripod, double support, tripod, double support
+            check((golden(out, "switches") or 0) >= 3, "crawl: the phase switches were seen (%d of the cycle's 3)"
+                  % (golden(out, "switches") or 0))
             whole_bus_decodes(bus, "hexforce-mit-ak80-9.dbc", ["MIT_CMD", "MIT_REPLY"], "crawl")
         if want("stand"):
             print("-- stand: six legs, the exact QP")
