@@ -59,7 +59,7 @@ mio *MIO_OpenCan(const jm_map *map, int one_send, char *err, size_t err_len)
       MIO_Close(m);
       return NULL;
     }
-    CANT_SetInOrder(m->bus[b], MIO_IN_ORDER_WINDOW_NS, 0);
+    CANT_SetInOrder(m->bus[b], CANT_IN_ORDER_WINDOW_NS, 0);
   }
   if (one_send && !(m->sender = CANT_SenderOpen(JM_MAX_BUSES * CTL_MAX_FRAMES, err, err_len))) {
     MIO_Close(m);

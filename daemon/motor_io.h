@@ -23,10 +23,9 @@ typedef struct mio mio;
 /* Opens every bus of map with filters for its motors' replies; one_send:
  * every bus's frames in one sendmmsg (a sender), else a sendmmsg per bus.
  * Replies are taken in the kernel's stamp order (CANT_SetInOrder, a
- * window of MIO_IN_ORDER_WINDOW_NS): one that comes after a newer one is a
+ * window of CANT_IN_ORDER_WINDOW_NS): one that comes after a newer one is a
  * stale report, never decoded over the newer.
  * Returns NULL with the reason in err ("can3: no such interface"). */
-#define MIO_IN_ORDER_WINDOW_NS 1000000000LL   /* a later stamp 1 s back or more: the clock was set back */
 mio *MIO_OpenCan(const jm_map *map, int one_send, char *err, size_t err_len);
 /* No CAN: frames become candump lines (CLOCK_REALTIME stamps) on fd, which
  * stays the caller's. Returns NULL only when out of memory. */

@@ -100,6 +100,11 @@ void CANT_SetIo(cant_bus *bus, const cant_io *io);
  * bus), and still counted. */
 void CANT_SetInOrder(cant_bus *bus, int64_t window_ns, int keep_late);
 
+/* The window the daemon and the replay keep their buses' order in: far
+ * longer than any reordering vcan was seen to make (28 ms), far shorter
+ * than a wall clock set back by hand. */
+#define CANT_IN_ORDER_WINDOW_NS 1000000000LL
+
 /* Sends n frames (n <= CANT_MAX_BATCH) in one batch. Returns the number
  * handed to the kernel (n when all went), or a negative errno when the
  * batch stopped early: the frames not sent are dropped and counted. More

@@ -14,7 +14,7 @@
  * ignore. */
 static void big_receive_buffer(cant_bus *b)
 {
-  CANT_SetInOrder(b, BUS_IN_ORDER_WINDOW_NS, 1);
+  CANT_SetInOrder(b, CANT_IN_ORDER_WINDOW_NS, 1);
   const int size = 4 << 20;
   if (setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUFFORCE, &size, sizeof size) != 0)
     setsockopt(CANT_Fd(b), SOL_SOCKET, SO_RCVBUF, &size, sizeof size);

@@ -14,7 +14,6 @@
 #include "drivers/can_transport.h"
 #include "drivers/joint_map.h"
 
-#define BUS_IN_ORDER_WINDOW_NS 1000000000LL   /* as the daemon's (MIO_IN_ORDER_WINDOW_NS) */
 
 typedef struct {
   const jm_map *map;

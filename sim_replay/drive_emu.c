@@ -209,13 +209,15 @@ typedef struct {
   const char *driver;       /* motor_driver.name it answers for */
   int one_per_id;           /* a frame is one motor's alone (stop at the first match) */
   int faults;               /* DEMU_InjectFault applies */
+  int answers_per_cycle;    /* the most frames a drive sends a cycle (MIT: its reply; CiA 402:
+                             * TPDO1 and TPDO2 at each SYNC) */
   /* motor m's answers to frame `in` (id its 11 bits) */
   int (*answer)(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_can_frame *out, int room);
 } demu_protocol;
 
 static const demu_protocol PROTOCOLS[] = {
-    {.driver = "mit", .one_per_id = 1, .faults = 0, .answer = mit_answer},
-    {.driver = "cia402", .one_per_id = 0, .faults = 1, .answer = cia_answer},
+    {.driver = "mit", .one_per_id = 1, .faults = 0, .answers_per_cycle = 1, .answer = mit_answer},
+    {.driver = "cia402", .one_per_id = 0, .faults = 1, .answers_per_cycle = 2, .answer = cia_answer},
 };
 
 static const demu_protocol *protocol_of(const jm_motor *jm)
@@ -270,7 +272,7 @@ int DEMU_MaxAnswers(const demu *e, int bus)
   int n = 0;
   for (int m = 0; m < JM_MOTORS; m++)
     if (e->map->motors[m].bus == bus)
-      n += e->map->motors[m].driver->operating ? 2 : 1;   /* CiA 402: TPDO1 and TPDO2 */
+      n += protocol_of(&e->map->motors[m])->answers_per_cycle;
   return n;
 }
 
