@@ -743,15 +743,39 @@ static void check_tick(verifier *v, const rv_cmd *cmd, double t)
   }
 }
 
-/* A partial tick the recording's edges explain: before every bus's socket
- * was read, or after one had stopped, and within 50 ms of the first or last
- * frame (so that a daemon that stops sending to a bus is still caught). */
-static int cut_by_recording(const rv_cmd *cmd, double t, double covered_from, double covered_to,
-                            double rec_first, double rec_last)
+/* What the recording covers of the daemon's frames, bus by bus (the
+ * recorder reads one socket per bus, so at its start and end one bus's
+ * frames may begin later or stop sooner than another's, by a read's
+ * worth), and the first and last command. The drives' answers do not
+ * count: a late recorder answers a backlog, stamped when it does, after
+ * the daemon's last frame it heard. */
+typedef struct {
+  double first, last;                        /* the daemon's first and last frame */
+  double bus_first[JM_MAX_BUSES], bus_last[JM_MAX_BUSES];   /* each bus's (NAN: none) */
+} coverage;
+
+/* A partial tick (its frames from t to t_end) the recording's edges
+ * explain, within 50 ms of its first or last frame (so that a daemon that
+ * stops sending to a bus mid-run is still caught): every missing motor's
+ * bus was not yet recorded when the tick began, or no longer when it
+ * ended (the recorder reads its sockets in turn, so one can stop in the
+ * middle of a tick: can0 after its first motor's frame, seen). */
+static int cut_by_recording(const jm_map *map, const rv_cmd *cmd, double t, double t_end,
+                            const coverage *cv)
 {
   if (first_missing(cmd) < 0)
     return 0;
-  return (t < covered_from && t - rec_first < 0.05) || (t > covered_to && rec_last - t < 0.05);
+  const int at_start = t - cv->first < 0.05, at_end = cv->last - t < 0.05;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    if (cmd[m].have)
+      continue;
+    const int b = map->motors[m].bus;
+    const int not_yet = at_start && !(cv->bus_first[b] < t);   /* NAN: never recorded */
+    const int no_longer = at_end && !(cv->bus_last[b] > t_end);
+    if (!not_yet && !no_longer)
+      return 0;
+  }
+  return 1;
 }
 
 /* Reads every record of a candump log, in time order: a recorder with one
@@ -810,15 +834,6 @@ static double record_time(const cdl_record *r)
   return (double)r->sec + 1e-9 * r->nsec;
 }
 
-/* What the recording covers of the daemon's frames: [*from, *to] is the
- * span every bus's commands cover (the recorder reads one socket per bus,
- * so at its start and end one bus's frames may begin later or stop sooner
- * than another's, by a read's worth); first and last the first and last
- * command. The drives' answers do not count: a late recorder answers a
- * backlog, stamped when it does, after the daemon's last frame it heard. */
-typedef struct {
-  double from, to, first, last;
-} coverage;
 
 /* Whether a record is one of the daemon's frames to a motor (a setpoint or
  * a special), not a drive's answer. */
@@ -839,7 +854,7 @@ static int is_command(const jm_map *map, const cdl_record *rec)
 
 static void find_coverage(const jm_map *map, const cdl_record *recs, size_t nrec, coverage *cv)
 {
-  double bus_first[JM_MAX_BUSES], bus_last[JM_MAX_BUSES];
+  double *bus_first = cv->bus_first, *bus_last = cv->bus_last;
   for (int b = 0; b < JM_MAX_BUSES; b++)
     bus_first[b] = bus_last[b] = NAN;
   cv->first = cv->last = 0;
@@ -857,13 +872,6 @@ static void find_coverage(const jm_map *map, const cdl_record *recs, size_t nrec
     cv->last = t;
     any = 1;
   }
-  cv->from = -INFINITY;
-  cv->to = INFINITY;
-  for (int b = 0; b < map->nbus; b++)
-    if (!isnan(bus_first[b])) {
-      cv->from = fmax(cv->from, bus_first[b]);
-      cv->to = fmin(cv->to, bus_last[b]);
-    }
 }
 
 /* The drives' side as the recording tells it: each motor's protocol state
@@ -963,7 +971,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
     dr.report_t[m] = -1;
     last_t[m] = -1;
   }
-  double tick_t = -1;
+  double tick_t = -1, tick_end = -1;
   int prev_motor = -1;
   for (size_t ri = 0; ri < nrec; ri++) {
     rep->frames++;
@@ -981,7 +989,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
      * frame in its place, which would shift one motor by a tick from there
      * to the end of the recording. */
     if (cmd[motor].have || motor < prev_motor) {
-      if (cut_by_recording(cmd, tick_t, cv->from, cv->to, cv->first, cv->last))
+      if (cut_by_recording(v->map, cmd, tick_t, tick_end, cv))
         rep->cut_ticks++;
       else
         check_tick(v, cmd, tick_t);
@@ -990,6 +998,7 @@ static int judge_records(verifier *v, const cdl_record *recs, size_t nrec, const
     }
     if (tick_t < 0)
       tick_t = c.t;
+    tick_end = c.t;
     cmd[motor] = c;
     prev_motor = motor;
     if (last_t[motor] >= 0 && add_gap(v, motor, c.t - last_t[motor]) != 0)

@@ -17,6 +17,7 @@ equilibrium but jumps a foot's force.
 --regenerate rewrites the .chk after a deliberate change and shows the diff."""
 import difflib
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -66,6 +67,27 @@ def verify_edges(frames, cfg, scenario, d):
                "cut by the recording, not judged" if at_end else "an incomplete tick, failed"))
         if not ok:
             out.append(where + ":\n" + v.stdout)
+    # can0's socket stopped in the middle of a tick, after its first motor's
+    # frame (seen in a loaded VM run): at the end that tick is cut (the next,
+    # without can0, is the recording's last, never judged whole or not); the
+    # same hole in the middle fails both
+    def can0_stops(tick_stamps):
+        return [l for l in frames if not (l.split()[1] == "can0" and l.split()[0] in tick_stamps and
+                                          (l.split()[0] != tick_stamps[0] or not l.split()[2].startswith("001#")))]
+    for where, tick_stamps, want_rc in (("end", stamps[-2:], 0), ("middle", stamps[500:502], 1)):
+        path = os.path.join(d, "can0-stops-%s.candump" % where)
+        open(path, "w").write("\n".join(can0_stops(tick_stamps)) + "\n")
+        v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
+                 "--verify-log", path])
+        cut = re.search(r"ticks cut by the recording\s+(\d+)", v.stdout)
+        cut = int(cut.group(1)) if cut else 0
+        incomplete = "golden: incomplete_ticks %d" % (0 if where == "end" else 2) in v.stdout
+        ok = v.returncode == want_rc and incomplete and cut == (1 if where == "end" else 0)
+        print(("ok   " if ok else "FAIL ") + "can0 stopped after joint 1.1's frame, %s: %s (%d cut)" %
+              ("at the end" if where == "end" else "in the middle",
+               "cut by the recording, not judged" if where == "end" else "two incomplete ticks, failed", cut))
+        if not ok:
+            out.append("can0 stops, " + where + ":\n" + v.stdout)
     # --max-incomplete-percent (for a recorder known to lose frames; no run of
     # the suite needs it since the ragged end is judged right): one such hole
     # noted and passed; 20 of them (0.9 % of the ticks) still fail the run
