@@ -48,15 +48,23 @@ static int report(const ply_record *r, double crawl_s, double recover_s, char **
   return departures;
 }
 
+/* One cycle (4.4 s) with a pause at `at` for `dur` s and the player
+ * stalled over [stall_from, stall_to): the pause as played. */
+static void play_pause(ply_record *r, double at, double dur, double stall_from, double stall_to, long *withheld,
+                       double *from, double *to)
+{
+  const long n = lround(4.4 * RATE);
+  ck_assert_int_eq(PLY_Init(r, n, 0, PERIOD, at, dur), 0);
+  play(r, n, stall_from, stall_to, withheld);
+  ck_assert_int_eq(PLY_Pause(r, from, to), 0);
+}
+
 START_TEST(a_pause_without_stalls_is_as_asked)
 {
   ply_record r;
-  const long n = lround(4.4 * RATE);
-  ck_assert_int_eq(PLY_Init(&r, n, 0, PERIOD, 1.0, 1.5), 0);
   long withheld;
-  play(&r, n, INFINITY, INFINITY, &withheld);
   double from, to;
-  ck_assert_int_eq(PLY_Pause(&r, &from, &to), 0);
+  play_pause(&r, 1.0, 1.5, INFINITY, INFINITY, &withheld, &from, &to);
   ck_assert_double_eq_tol(from, 1.0, 1e-9);
   ck_assert_double_eq_tol(to, 2.5, 1.5 * PERIOD);
   ck_assert_int_le(labs(withheld - lround(1.5 * RATE)), 1);
@@ -71,14 +79,11 @@ END_TEST
 START_TEST(a_stall_in_the_pause_does_not_shorten_it)
 {
   ply_record r;
-  const long n = lround(4.4 * RATE);
-  ck_assert_int_eq(PLY_Init(&r, n, 0, PERIOD, 1.0, 1.5), 0);
   long withheld;
+  double from, to;
   /* the player stalls from 1.5 to 2.5 s: 0.5 s awake in the pause before
    * it, one capped gap across it, the rest after */
-  play(&r, n, 1.5, 2.5, &withheld);
-  double from, to;
-  PLY_Pause(&r, &from, &to);
+  play_pause(&r, 1.0, 1.5, 1.5, 2.5, &withheld, &from, &to);
   ck_assert_double_eq_tol(from, 1.0, 1e-9);
   ck_assert_double_eq_tol(to, 2.5 + 1.5 - 0.5 - PLY_AWAKE_GAP_S, 2 * PERIOD);
   char *text;
@@ -95,19 +100,14 @@ END_TEST
 START_TEST(a_pause_a_stall_runs_past_begins_late)
 {
   ply_record r;
-  const long n = lround(4.4 * RATE);
-  ck_assert_int_eq(PLY_Init(&r, n, 0, PERIOD, 1.0, 1.0), 0);
   long withheld;
-  play(&r, n, 0.9, 2.0, &withheld);
   double from, to;
-  PLY_Pause(&r, &from, &to);
+  play_pause(&r, 1.0, 1.0, 0.9, 2.0, &withheld, &from, &to);
   ck_assert_double_eq_tol(from, 2.0, 1e-9);
   ck_assert_double_eq_tol(to, 3.0, 1.5 * PERIOD);
   PLY_Free(&r);
   /* and one still on at the end never ended */
-  ck_assert_int_eq(PLY_Init(&r, n, 0, PERIOD, 4.0, 1.0), 0);
-  play(&r, n, INFINITY, INFINITY, &withheld);
-  PLY_Pause(&r, &from, &to);
+  play_pause(&r, 4.0, 1.0, INFINITY, INFINITY, &withheld, &from, &to);
   ck_assert(isinf(to));
   char *text;
   ck_assert_int_eq(report(&r, 4.4, 0.5, &text), 1);
