@@ -159,17 +159,10 @@ def guest(build, source, pkgdir):
     check(os.path.isdir("/run/systemd/system") and os.readlink("/proc/1/exe").endswith("/systemd"),
           "the guest's PID 1 is systemd (%s)" % os.readlink("/proc/1/exe"))
 
-    # man-db's dpkg trigger would index every manual page of the host root
-    # (over 9p, in the TCG guest: minutes); Debian's own switch turns it off
-    if os.path.exists("/var/lib/man-db/auto-update"):
-        os.remove("/var/lib/man-db/auto-update")
-
-    # the guest's root is this machine's: a container image's policy-rc.d
-    # (exit 101) would veto every start, stop and restart the maintainer
-    # scripts ask deb-systemd-invoke for; a robot's Debian has none. The
-    # overlay keeps the host's copy.
-    if os.path.exists("/usr/sbin/policy-rc.d"):
-        os.remove("/usr/sbin/policy-rc.d")
+    # a robot's Debian: no policy-rc.d vetoing the maintainer scripts'
+    # starts (tests/vm/guest-init removes a container host's from the
+    # guest's overlay root, and man-db's auto-update with it)
+    check(not os.path.exists("/usr/sbin/policy-rc.d"), "the guest has no policy-rc.d (guest-init's systemd mode)")
 
     # --- install -----------------------------------------------------------
     rc, out = run("dpkg", "-i", deb, timeout=3 * WAIT)
