@@ -307,6 +307,14 @@ int DEMU_Applying(const demu *e, int m)
                                              : e->mit_on[m];
 }
 
+int DEMU_AllApplying(const demu *e)
+{
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (!DEMU_Applying(e, m))
+      return 0;
+  return 1;
+}
+
 double DEMU_JointTorque(const demu *e, int m, double q, double qd)
 {
   const jm_motor *jm = &e->map->motors[m];

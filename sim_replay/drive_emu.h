@@ -88,6 +88,9 @@ double DEMU_JointTorque(const demu *e, int m, double q, double qd);
 /* Drive m applies torque: MIT in motor mode, CiA 402 in operation enabled. */
 int DEMU_Applying(const demu *e, int m);
 
+/* Every drive applies torque (DEMU_Applying): the robot is ready to walk. */
+int DEMU_AllApplying(const demu *e);
+
 /* Every drive has been commanded since the last DEMU_ClearCommanded (a
  * complete set of setpoints: the lockstep clock). */
 int DEMU_AllCommanded(const demu *e);

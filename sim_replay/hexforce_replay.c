@@ -127,8 +127,9 @@ static void usage(FILE *f)
     "  --version, --help\n"
     "\n"
     "With --enable the crawl waits, standing at its start pose, until the daemon\n"
-    "reports RUNNING (the ENABLE is repeated every 0.5 s, for at most %g s), as an\n"
-    "operator's tool does: the schedule's times count from there.\n"
+    "reports RUNNING (the ENABLE is repeated every 0.5 s) and, with --emulate, every\n"
+    "drive applies torque (MIT in motor mode, CiA 402 operation enabled), for at\n"
+    "most %g s, as an operator does: the schedule's times count from there.\n"
     "\n"
     "A player that wakes late skips the states due meanwhile. Where that departs\n"
     "from the scenario (a phase of the gait skipped whole; a pause too late for\n"
@@ -379,6 +380,7 @@ typedef struct {
   long k, published, replies, frames;
   int estop_sent, fault_done, clear_sent, muted;   /* estop_sent, clear_sent: how many */
   int running_seen;      /* the daemon has reported RUNNING once */
+  int drives_ready;      /* and every emulated drive has applied torque once (or none is emulated) */
   int64_t seq;           /* of the body states published */
   long late_frames;      /* heard after a newer one (CANT_SetInOrder): recorded, not answered */
   ply_record played;     /* what of the scenario was played: states skipped, the pause as played */
@@ -392,6 +394,7 @@ typedef struct {
   long answers_written, answers_dropped;
   int answers_failed;
   double hold_from, next_enable;
+  double held_s;         /* how long the crawl waited at its start pose */
   double next_maintenance;
 } player;
 
@@ -504,13 +507,19 @@ static void publish_due_state(player *p, double now)
     return;
   if (!p->running_seen && p->side.have_status && p->side.last_status.state == HEXFORCE_STATUS_T_RUNNING)
     p->running_seen = 1;
+  /* and the drives it emulates all live (CiA 402 ones walk their state
+   * machine after the enable: in a loaded guest that took most of a
+   * crawl, whose ticks then had nothing to judge) */
+  if (!p->drives_ready && (!o->emulate || DEMU_AllApplying(&p->drives)))
+    p->drives_ready = 1;
   /* --enable: the crawl starts once the daemon is RUNNING; until then the
    * robot keeps standing at the start pose and the clock waits with it */
-  const int held = o->enable && p->k >= p->warm && !p->running_seen &&
+  const int held = o->enable && p->k >= p->warm && !(p->running_seen && p->drives_ready) &&
                    (p->hold_from < 0 || now - p->hold_from < HOLD_MAX_S);
   if (held) {
     if (p->hold_from < 0)
       p->hold_from = now;
+    p->held_s += p->period;
     p->start += p->period;
   }
   const long k = held ? (p->warm > 0 ? p->warm - 1 : 0) : p->k;
@@ -699,6 +708,9 @@ static void print_summary(const player *p)
          "%ld frames seen on the bus, %ld replies sent%s\n",
          p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
+  if (p->held_s > 0)
+    printf("hexforce-replay: the crawl waited %.2f s at its start pose for RUNNING and every drive%s\n",
+           p->held_s, p->running_seen && p->drives_ready ? "" : " (gave up: not both seen)");
   if (p->late_frames)
     printf("hexforce-replay: %ld frame(s) heard after a newer one of their id: recorded, not handed to "
            "the drives\n", p->late_frames);

@@ -174,6 +174,30 @@ START_TEST(cia402_bringup_fault_and_reset)
 }
 END_TEST
 
+/* DEMU_AllApplying: the robot is ready only once every drive is in
+ * operation enabled, and no longer when one drops to fault. */
+START_TEST(cia402_all_applying_once_every_drive_is_up)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-cia402.yaml");
+  double now = 0.0;
+  ck_assert_int_eq(DEMU_AllApplying(&emu), 0);
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const jm_motor *jm = &map.motors[m];
+    ck_assert_int_eq(DEMU_AllApplying(&emu), 0);
+    hf_can_frame f[4];
+    exchange(jm->bus, f, jm->driver->enable(&jm->motor, &st[m], f, 4), now);
+    for (int cycles = 0; st[m].bringup != MOT_BU_READY && cycles < 200; cycles++)
+      cycle(m, now += 0.002, 0.0);
+    cycle(m, now += 0.002, 0.0);   /* the operation-enabled report */
+    ck_assert_int_eq(DEMU_Applying(&emu, m), 1);
+  }
+  ck_assert_int_eq(DEMU_AllApplying(&emu), 1);
+  ck_assert_int_eq(DEMU_InjectFault(&emu, 5), 0);
+  cycle(5, now += 0.002, 0.0);
+  ck_assert_int_eq(DEMU_AllApplying(&emu), 0);
+}
+END_TEST
+
 /* DEMU_MaxAnswers is the room a SYNC needs: every operational CiA 402
  * drive of the bus answers it with two PDOs, and with one slot less a
  * drive goes without (the player leaves that room before each frame). */
@@ -217,6 +241,7 @@ int main(void)
   tcase_add_test(tc, cia402_bringup_fault_and_reset);
   tcase_add_test(tc, cia402_sdo_server_refuses_as_a_drive_does);
   tcase_add_test(tc, cia402_sync_answers_fit_max_answers);
+  tcase_add_test(tc, cia402_all_applying_once_every_drive_is_up);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -162,6 +162,21 @@ def golden(out, key):
     return float(m.group(1)) if m else None
 
 
+def safe_while_played(out, log):
+    """The daemon's state in the last status the player heard (at the play's
+    end), and the "-> SAFE: joint" transitions of the log at or before that
+    status's tick. Once the play is over the drives are no longer emulated
+    while the replay verifies (over a second in a loaded guest, past the
+    motor timeout), so a drive "silent" after it is the world gone, not a
+    fault of the daemon's."""
+    m = re.search(r"^hexforced \(last status\): (\w+) .*?; (\d+) ticks, ", out, re.M)
+    if not m:
+        return "unknown (no status line)", []
+    end = int(m.group(2))
+    safe = [int(t) for t in re.findall(r"-> SAFE: joint [^\n]*\(tick (\d+)\)", log)]
+    return m.group(1), [t for t in safe if t <= end]
+
+
 def is_damping(data, kd=1.0):
     d = bytes.fromhex(data)
     kp = ((d[3] & 0xF) << 8) | d[4]
@@ -338,10 +353,10 @@ def main():
         if want("cia402"):
             print("-- cia402: the crawl with CiA 402 drives (emulated: NMT, SDO, statusword, PDOs)")
             rc, out, log, bus = run(tmp, "cia402", [], base="paper-hexapod-cia402.yaml", cycles="0.5")
-            check("IDLE -> RUNNING" in log and "-> SAFE: joint" not in log,
-                  "cia402: RUNNING, every drive answering%s" % (
-                      "" if "-> SAFE: joint" not in log else
-                      " (%s)" % re.findall(r"-> [A-Z]+: [^\n]*", log)[:4]))
+            state, safe = safe_while_played(out, log)
+            check("IDLE -> RUNNING" in log and state == "RUNNING" and not safe,
+                  "cia402: RUNNING to the play's end, every drive answering (last status %s%s)" % (
+                      state, "" if not safe else "; %s" % re.findall(r"-> [A-Z]+: [^\n]*", log)[:4]))
             frames = [l.split()[2] for l in open(bus) if len(l.split()) > 2]
             sw = [f for f in frames if f[:1] == "1" and f[1:3] in ("81", "82", "83")]
             check(any(f.split("#")[1][:4] == "2700" for f in sw),
