@@ -701,6 +701,33 @@ static void wait_and_serve(player *p)
   }
 }
 
+/* The play is over: what each bus's socket still holds, recorded (not
+ * answered), bus after bus at once, so that the recording's buses end
+ * together: in a loaded guest a socket last read 73 ms before another's
+ * left its bus's tail out, and the verifier took the ticks after it for
+ * incomplete ones. */
+static void record_backlog(player *p)
+{
+  /* round after round over every bus until one finds them all empty
+   * (bounded: the daemon goes on sending meanwhile, a tick at a time) */
+  int any = 1;
+  for (int round = 0; any && p->have_buses && round < 1000; round++) {
+    any = 0;
+    for (int b = 0; b < p->map->nbus; b++) {
+      if (CANT_Stats(p->buses.bus[b])->down)
+        continue;
+      hf_can_frame in[CANT_MAX_BATCH];
+      cant_rx_meta meta[CANT_MAX_BATCH];
+      const int got = CANT_Receive(p->buses.bus[b], in, meta, CANT_MAX_BATCH);
+      for (int f = 0; f < got; f++) {
+        p->frames++;
+        record_frame(p->rec, p->map->buses[b].name, &in[f], meta[f].rx_realtime_ns);
+      }
+      any |= got > 0;
+    }
+  }
+}
+
 static void print_summary(const player *p)
 {
   const options *o = p->o;
@@ -753,6 +780,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     maintain(&p, now);
     wait_and_serve(&p);
   }
+  record_backlog(&p);
   if (p.rec) {
     fclose(p.rec);
     p.rec = NULL;

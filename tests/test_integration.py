@@ -91,7 +91,9 @@ def run(tmp, name, args, base="paper-hexapod-ak80.yaml", extra="", during=None, 
     got = run_once(tmp, name, args, base, extra, during, cycles)
     why = [l for l in got[1].splitlines() if l.startswith(NOT_PLAYED)]
     if why:
-        print("note %s: played once more, the first run was %s" % (name, why[0][len(NOT_PLAYED):].strip()))
+        late = [l for l in got[1].splitlines() if l.startswith("hexforce-replay: the player woke late")]
+        print("note %s: played once more, the first run was %s%s" % (
+            name, why[0][len(NOT_PLAYED):].strip(), (" (%s)" % late[0][len("hexforce-replay: "):]) if late else ""))
         got = run_once(tmp, name, args, base, extra, during, cycles)
     return got
 
