@@ -25,6 +25,18 @@ struct cgt_gate {
   uint64_t estop_seq;           /* the last ESTOP let through */
   _Atomic uint64_t taken;       /* the loop has taken up to this one */
   cgt_counters count;
+  _Atomic int latch_on_disk;    /* what the state file holds: 1, 0, -1 no state file */
+  /* the last commands' outcomes, a seqlock: the gate's thread writes, the
+   * loop's reads (CGT_FillStatus) and never waits */
+  _Atomic uint64_t ring_seq;    /* odd while an entry is written */
+  _Atomic uint64_t ring_n;      /* entries pushed */
+  _Atomic uint64_t ring_written;/* outcomes written, pushed or updated */
+  struct {
+    _Atomic int64_t counter;
+    _Atomic int8_t command, outcome;
+  } ring[CGT_OUTCOMES];
+  uint64_t estop_slot;          /* the last ESTOP let through: its entry, its counter */
+  int64_t estop_counter;
   struct {
     int level;
     char text[256];
@@ -39,6 +51,10 @@ cgt_gate *CGT_Initialise(int allow_unauthenticated)
     return NULL;
   g->allow_unauthenticated = allow_unauthenticated;
   atomic_init(&g->taken, 0);
+  atomic_init(&g->latch_on_disk, -1);
+  atomic_init(&g->ring_seq, 0);
+  atomic_init(&g->ring_n, 0);
+  atomic_init(&g->ring_written, 0);
   return g;
 }
 
@@ -65,6 +81,61 @@ void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop)
   g->persist = persist;
   g->persist_ctx = ctx;
   g->persisted_estop = estop;
+  atomic_store_explicit(&g->latch_on_disk, persist ? (estop ? 1 : 0) : -1, memory_order_release);
+}
+
+const char *CGT_OutcomeName(cgt_outcome o)
+{
+  static const char *const names[CGT_OUTCOME_KINDS] = {
+      [CGT_ACCEPTED] = "accepted",
+      [CGT_RECORDED] = "recorded",
+      [CGT_NOT_RECORDED] = "not_recorded",
+      [CGT_REFUSED_UNSIGNED] = "unsigned",
+      [CGT_REFUSED_BAD_MAC] = "bad_mac",
+      [CGT_REFUSED_REPLAYED] = "replayed",
+      [CGT_REFUSED_AHEAD] = "ahead",
+      [CGT_REFUSED_NOT_PERSISTED] = "not_persisted",
+      [CGT_REFUSED_ERROR] = "error",
+  };
+  return (unsigned)o < CGT_OUTCOME_KINDS ? names[o] : "unknown";
+}
+
+/* A refusal's outcome. */
+static cgt_outcome refusal(cau_verdict v)
+{
+  switch (v) {
+  case CAU_UNSIGNED: return CGT_REFUSED_UNSIGNED;
+  case CAU_BAD_MAC: return CGT_REFUSED_BAD_MAC;
+  case CAU_REPLAYED: return CGT_REFUSED_REPLAYED;
+  case CAU_AHEAD: return CGT_REFUSED_AHEAD;
+  case CAU_NOT_PERSISTED: return CGT_REFUSED_NOT_PERSISTED;
+  default: return CGT_REFUSED_ERROR;
+  }
+}
+
+/* The outcome into entry `slot` of the ring (a new one when slot is
+ * ring_n), as a seqlock's writer: the sequence odd around the entry. */
+static void ring_write(cgt_gate *g, uint64_t slot, int64_t counter, int command, cgt_outcome o)
+{
+  const uint64_t seq = atomic_load_explicit(&g->ring_seq, memory_order_relaxed);
+  atomic_store_explicit(&g->ring_seq, seq + 1, memory_order_relaxed);
+  atomic_thread_fence(memory_order_release);
+  const uint64_t n = atomic_load_explicit(&g->ring_n, memory_order_relaxed);
+  atomic_store_explicit(&g->ring[slot % CGT_OUTCOMES].counter, counter, memory_order_relaxed);
+  atomic_store_explicit(&g->ring[slot % CGT_OUTCOMES].command, (int8_t)command, memory_order_relaxed);
+  atomic_store_explicit(&g->ring[slot % CGT_OUTCOMES].outcome, (int8_t)o, memory_order_relaxed);
+  if (slot == n)
+    atomic_store_explicit(&g->ring_n, n + 1, memory_order_relaxed);
+  atomic_store_explicit(&g->ring_seq, seq + 2, memory_order_release);
+  atomic_fetch_add_explicit(&g->ring_written, 1, memory_order_release);
+}
+
+/* A new outcome; returns its slot. */
+static uint64_t push_outcome(cgt_gate *g, int64_t counter, int command, cgt_outcome o)
+{
+  const uint64_t slot = atomic_load_explicit(&g->ring_n, memory_order_relaxed);
+  ring_write(g, slot, counter, command, o);
+  return slot;
 }
 
 void CGT_CopyReason(char *dst, const char *src)
@@ -138,6 +209,7 @@ static int persist_command(cgt_gate *g, saf_command cmd, int estop, double now)
     return -1;
   }
   g->persisted_estop = estop;
+  atomic_store_explicit(&g->latch_on_disk, estop ? 1 : 0, memory_order_release);
   return 0;
 }
 
@@ -211,6 +283,7 @@ static cau_verdict authenticate(cgt_gate *g, const hexforce_command_t *msg, int 
   }
   if (verdict == CAU_OK)
     return CAU_OK;
+  push_outcome(g, msg->counter, msg->command, refusal(verdict));
   add(&g->count.rejected);
   if (verdict == CAU_UNSIGNED)
     add(&g->count.unsigned_);
@@ -243,6 +316,7 @@ int CGT_Packet(cgt_gate *g, const void *data, int len, double now, cgt_command *
     hexforce_command_t_decode_cleanup(&msg);
     return 0;
   }
+  const int64_t counter = msg.counter;
   hexforce_command_t_decode_cleanup(&msg);
   log_line(g, SYS_INFO, "command %s received (%s)", SAF_CommandName(cmd),
            reason[0] ? reason : "no reason given");
@@ -250,15 +324,35 @@ int CGT_Packet(cgt_gate *g, const void *data, int len, double now, cgt_command *
   out->latched = estop;
   out->seq = ++g->seq;
   memcpy(out->reason, reason, sizeof out->reason);
-  if (cmd == SAF_CMD_ESTOP)
+  const uint64_t slot = push_outcome(g, counter, cmd, CGT_ACCEPTED);
+  if (cmd == SAF_CMD_ESTOP) {
     g->estop_seq = out->seq;
+    g->estop_slot = slot;
+    g->estop_counter = counter;
+  }
   return 1;
+}
+
+/* The last ESTOP's outcome, now that its latch is recorded or not (its
+ * entry, unless 16 newer outcomes have taken its place). */
+static void estop_outcome(cgt_gate *g, cgt_outcome o)
+{
+  const uint64_t n = atomic_load_explicit(&g->ring_n, memory_order_relaxed);
+  if (n > g->estop_slot && n - g->estop_slot <= CGT_OUTCOMES)
+    ring_write(g, g->estop_slot, g->estop_counter, SAF_CMD_ESTOP, o);
 }
 
 int CGT_RecordEstop(cgt_gate *g, double now)
 {
-  if (persist_command(g, SAF_CMD_ESTOP, 1, now) == 0)
+  if (!g->persist) {
+    estop_outcome(g, CGT_NOT_RECORDED);   /* no state file: said at every start */
     return 0;
+  }
+  if (persist_command(g, SAF_CMD_ESTOP, 1, now) == 0) {
+    estop_outcome(g, CGT_RECORDED);
+    return 0;
+  }
+  estop_outcome(g, CGT_NOT_RECORDED);
   log_line(g, SYS_ERR, "state file not written (%lld time(s)): the estop acted, but would not "
            "survive a restart",
            (long long)atomic_load_explicit(&g->count.persist_failures, memory_order_relaxed));
@@ -280,8 +374,45 @@ static int64_t get(const _Atomic int64_t *n)
   return atomic_load_explicit(n, memory_order_relaxed);
 }
 
-void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st)
+/* The ring as it is, as a seqlock's reader: 0, or -1 if the writer was at
+ * it (o is then partly written: not to be used). */
+static int read_outcomes(const cgt_gate *g, cgt_outcomes *o)
 {
+  const uint64_t seq = atomic_load_explicit(&g->ring_seq, memory_order_acquire);
+  if (seq & 1)
+    return -1;
+  const uint64_t n = atomic_load_explicit(&g->ring_n, memory_order_relaxed);
+  const uint64_t k = n < CGT_OUTCOMES ? n : CGT_OUTCOMES;
+  for (uint64_t i = 0; i < k; i++) {
+    const uint64_t slot = (n - k + i) % CGT_OUTCOMES;
+    o->counter[i] = atomic_load_explicit(&g->ring[slot].counter, memory_order_relaxed);
+    o->command[i] = atomic_load_explicit(&g->ring[slot].command, memory_order_relaxed);
+    o->name[i] = CGT_OutcomeName(
+        (cgt_outcome)atomic_load_explicit(&g->ring[slot].outcome, memory_order_relaxed));
+  }
+  o->n = (int)k;
+  atomic_thread_fence(memory_order_acquire);
+  return atomic_load_explicit(&g->ring_seq, memory_order_relaxed) == seq ? 0 : -1;
+}
+
+uint64_t CGT_OutcomeGeneration(const cgt_gate *g)
+{
+  return atomic_load_explicit(&g->ring_written, memory_order_acquire);
+}
+
+void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st, cgt_outcomes *keep)
+{
+  cgt_outcomes now;
+  for (int attempt = 0; attempt < 3; attempt++)   /* a writer is one entry: never long */
+    if (read_outcomes(g, &now) == 0) {
+      *keep = now;
+      break;
+    }
+  st->noutcomes = keep->n;
+  st->outcome_counter = keep->counter;
+  st->outcome_command = keep->command;
+  st->outcome = (char **)keep->name;
+  st->estop_recorded = (int8_t)CGT_Latched(g);
   st->commands_received = get(&g->count.received);
   st->commands_rejected = get(&g->count.rejected);
   st->commands_unsigned = get(&g->count.unsigned_);
@@ -291,5 +422,5 @@ void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st)
 
 int CGT_Latched(const cgt_gate *g)
 {
-  return g->persisted_estop;
+  return atomic_load_explicit(&g->latch_on_disk, memory_order_acquire);
 }

@@ -58,6 +58,37 @@ typedef struct {
   _Atomic int64_t persist_failures;   /* the state file could not be written */
 } cgt_counters;
 
+/* What became of a command, by the counter it carried (HEXFORCE_STATUS's
+ * outcome[]: lcmtypes/status_t.lcm). An operator's tool confirms its own
+ * command from it, never from a count that moved (a refusal's counters
+ * rose a status after the one that counted the command received). */
+typedef enum {
+  CGT_ACCEPTED = 0,     /* let through to the loop; a signed one's counter recorded first */
+  CGT_RECORDED,         /* an ESTOP let through, then its latch in the state file */
+  CGT_NOT_RECORDED,     /* an ESTOP let through whose latch is in no state file */
+  CGT_REFUSED_UNSIGNED, /* refused: the CAU_ verdicts, in their order */
+  CGT_REFUSED_BAD_MAC,
+  CGT_REFUSED_REPLAYED,
+  CGT_REFUSED_AHEAD,
+  CGT_REFUSED_NOT_PERSISTED,
+  CGT_REFUSED_ERROR,
+  CGT_OUTCOME_KINDS
+} cgt_outcome;
+
+#define CGT_OUTCOMES 16   /* the last commands' outcomes a status carries */
+
+/* "accepted", "recorded", "not_recorded", "unsigned", "bad_mac",
+ * "replayed", "ahead", "not_persisted", "error" (status_t's outcome). */
+const char *CGT_OutcomeName(cgt_outcome o);
+
+/* The outcomes as a status carries them, oldest first. */
+typedef struct {
+  int n;
+  int64_t counter[CGT_OUTCOMES];
+  int8_t command[CGT_OUTCOMES];
+  const char *name[CGT_OUTCOMES];
+} cgt_outcomes;
+
 /* Checks a signed command: its MAC under `key` and its counter above
  * *last_counter, which it raises on CAU_OK (daemon/command_auth.h's
  * CAU_VerifyWithKey). */
@@ -110,8 +141,17 @@ void CGT_Taken(cgt_gate *g, uint64_t seq);
 
 /* The counters (any thread), and the status message's command fields. */
 const cgt_counters *CGT_Counters(const cgt_gate *g);
-void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st);
-/* The latch the state file holds (the gate's thread). */
+/* The status message's command fields: the counters, the outcomes (into
+ * *keep, whose strings are static; st points into it) and the latch on
+ * disk. Any one thread (the loop's): it never waits on the gate's, which
+ * writes the outcomes; if that one is mid-write, *keep is left as the last
+ * whole copy it holds. */
+void CGT_FillStatus(const cgt_gate *g, hexforce_status_t *st, cgt_outcomes *keep);
+/* Counts every outcome written (a new one, or an ESTOP's recorded or
+ * not): a change is a status to publish (any thread). */
+uint64_t CGT_OutcomeGeneration(const cgt_gate *g);
+/* The latch the state file holds: 1, 0, or -1 when there is no state file
+ * (no persist hook). Any thread. */
 int CGT_Latched(const cgt_gate *g);
 
 /* src into dst (CGT_REASON_MAX bytes), printable ASCII only. */

@@ -148,17 +148,24 @@ static void poll_bringups(controller *c, double now, ctl_output *out)
  * not reached ready): no process data or heartbeat is expected yet. */
 /* A signed CLEAR_FAULT: every latched drive fault gets one fault reset (the
  * driver's slot) and is forgotten; a fault the drive still reports in
- * process data received after the reset latches again. Returns the number
- * of motors reset. */
+ * process data received after the reset latches again. Which resets went
+ * out is followed (follow_resets) and logged once known. Returns the
+ * number of motors reset. */
 static int reset_drive_faults(controller *c, double now, ctl_output *out)
 {
   int n = 0;
+  c->reset_cleared = __builtin_popcount(c->flt.drive_latched);
+  c->reset_bringups = 0;
+  c->reset_waiting = c->reset_sent = c->reset_moot = 0;
+  c->reset_asked = now;
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &c->map.motors[m];
     int reset = 0;
     /* latched only: a drive whose reset is on its way (its last report
      * predates it) is not reset twice by a repeated command */
     if (c->flt.drive_latched & 1u << m) {
+      c->reset_base[m] = c->motors[m].fault_resets_sent;
+      c->reset_waiting |= 1u << m;
       add_frames(c, out, jm->bus, jm->driver->fault_reset(&jm->motor, &c->motors[m],
                                                           slot(out, jm->bus), room(out, jm->bus)));
       c->feedback[m].has_error = 0;   /* the next reply says whether it is gone */
@@ -171,6 +178,7 @@ static int reset_drive_faults(controller *c, double now, ctl_output *out)
     if (c->motors_enabled && c->motors[m].bringup == MOT_BU_FAILED) {
       add_frames(c, out, jm->bus, jm->driver->enable(&jm->motor, &c->motors[m],
                                                      slot(out, jm->bus), room(out, jm->bus)));
+      c->reset_bringups++;
       reset = 1;
     }
     n += reset;
@@ -373,7 +381,17 @@ static uint32_t evaluate_faults(controller *c, double now, const ctl_bus_health 
       .infeasible_run = c->infeasible_run,
       .health = health,
   };
-  return FLT_Evaluate(&c->flt, &in, now, c->fault_detail);
+  const uint32_t faults = FLT_Evaluate(&c->flt, &in, now, c->fault_detail);
+  /* every drive that latches is named, not only the one the state's fault
+   * describes (a second drive in fault was in neither faults[] nor the log) */
+  for (int m = 0; m < JM_MOTORS; m++)
+    if (c->flt.newly_latched & 1u << m) {
+      ctl_event *e = CTL_PushEvent(c, CTL_EV_DRIVE_LATCHED);
+      if (e)
+        e->detail = (flt_detail){.motor = m + 1, .code = c->flt.latch_code[m], .value = c->flt.latch_value[m],
+                                 .latched = 1};
+    }
+  return faults;
 }
 
 /* Stage 1: the newest valid body state, if a new one came: IK and forces. */
@@ -444,11 +462,8 @@ static void stage_decide(controller *c, double now, const ctl_bus_health *health
   if (cmd == SAF_CMD_CLEAR_FAULT) {
     const int n = reset_drive_faults(c, now, out);
     if (n > 0) {
-      ctl_event *e = CTL_PushEvent(c, CTL_EV_DRIVE_RESET);
-      if (e) {
-        e->count = n;
-        memcpy(e->reason, reason, sizeof e->reason);
-      }
+      memcpy(c->reset_reason, reason, sizeof c->reset_reason);
+      c->reset_report = 1;
       faults = evaluate_faults(c, now, health);   /* what is left after the reset */
     }
   }
@@ -496,6 +511,41 @@ static void active_setpoints(controller *c, double now, motor_setpoint sp[JM_MOT
       sp[m] = (motor_setpoint){sp[m].q, 0.0, 0.0, 0.0, 0.0};
 }
 
+/* After the frames: which of a CLEAR_FAULT's resets went out (the driver
+ * counted one), which were not needed (the request forgotten: the drive no
+ * longer in fault, or disabled), and, once every one is known or the
+ * bring-up budget has passed, the log line that says so. */
+static void follow_resets(controller *c, double now)
+{
+  if (!c->reset_report)
+    return;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const uint32_t bit = 1u << m;
+    if (!(c->reset_waiting & bit))
+      continue;
+    if (c->motors[m].fault_resets_sent != c->reset_base[m]) {
+      c->reset_sent |= bit;
+      c->reset_waiting &= ~bit;
+    } else if (!c->motors[m].fault_reset_request) {
+      c->reset_moot |= bit;
+      c->reset_waiting &= ~bit;
+    }
+  }
+  const double budget = c->set.bringup_timeout_s * c->set.bringup_tries;
+  if (c->reset_waiting && c->motors_enabled && now - c->reset_asked <= budget)
+    return;
+  ctl_event *e = CTL_PushEvent(c, CTL_EV_DRIVE_RESET);
+  if (e) {
+    e->count = c->reset_cleared;
+    e->motors_sent = c->reset_sent;
+    e->motors_moot = c->reset_moot;
+    e->motors_waiting = c->reset_waiting;
+    e->bringups = c->reset_bringups;
+    memcpy(e->reason, c->reset_reason, sizeof e->reason);
+  }
+  c->reset_report = 0;
+}
+
 /* Stage 3: the frames for the state. */
 static void stage_frames(controller *c, double now, ctl_output *out)
 {
@@ -507,7 +557,12 @@ static void stage_frames(controller *c, double now, ctl_output *out)
     poll_bringups(c, now, out);
     motor_setpoint sp[JM_MOTORS];
     active_setpoints(c, now, sp);
+    /* a latched drive gets its protocol's disabled command, whatever it
+     * reports, until the signed CLEAR_FAULT forgets the latch */
+    for (int m = 0; m < JM_MOTORS; m++)
+      c->motors[m].held_off = (c->flt.drive_latched >> m) & 1u;
     encode_all(c, now, sp, out);
+    follow_resets(c, now);
     return;
   }
   if (c->motors_enabled || now - c->last_disable_time >= 1.0 / c->set.status_hz)
@@ -517,6 +572,7 @@ static void stage_frames(controller *c, double now, ctl_output *out)
     c->sent[m] = (motor_setpoint){0.0, 0.0, 0.0, 0.0, 0.0};
     c->clamped[m] = MOT_NOT_ENABLED;
   }
+  follow_resets(c, now);
 }
 
 /* Frames no joint claims: one event per bus per burst (at most 1/s). */

@@ -68,7 +68,8 @@ typedef enum {
   CTL_EV_COMMAND_REFUSED,      /* a command that does not apply in this state */
   CTL_EV_FAULT_RAISED,         /* a fault newly active that changed no state (already SAFE) */
   CTL_EV_FAULT_CLEARED,        /* a fault no longer active */
-  CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT reset the latched drive faults (count in tick) */
+  CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT's resets, once each went out or was not needed */
+  CTL_EV_DRIVE_LATCHED,        /* a drive fault newly latched (each drive's, in detail) */
   CTL_EV_UNKNOWN_FRAMES,       /* frames no joint of their bus claims: bus, count */
   CTL_EV_CLEAR_BEHIND_ESTOP    /* a CLEAR_FAULT recorded while an ESTOP ahead of it was in flight */
 } ctl_event_kind;
@@ -84,7 +85,11 @@ typedef struct {
   int bus;                      /* UNKNOWN_FRAMES: bus index */
   uint32_t frame_id;            /* UNKNOWN_FRAMES: the first unknown frame's id ... */
   int frame_motor;              /* ... and its first data byte (MIT: the motor id), -1 none */
-  int64_t count;                /* UNKNOWN_FRAMES: in this burst; DRIVE_RESET: drives reset */
+  int64_t count;                /* UNKNOWN_FRAMES: in this burst; DRIVE_RESET: latches cleared */
+  uint32_t motors_sent;         /* DRIVE_RESET: the drives a fault reset went out to ... */
+  uint32_t motors_moot;         /* ... those it did not (no longer in fault, or disabled) ... */
+  uint32_t motors_waiting;      /* ... and those still waiting when the budget ran out */
+  int bringups;                 /* DRIVE_RESET: failed bring-ups started again */
   char reason[CTL_REASON_MAX];  /* the command's */
   flt_detail detail;            /* of `fault`, when it happened */
 } ctl_event;

@@ -56,6 +56,15 @@ struct controller {
   char pending_reason[CTL_REASON_MAX];
   int pending_latched;         /* the latch on disk once the pending command acts */
 
+  /* a CLEAR_FAULT's drive resets, until each went out or proved not needed
+   * (CiA 402's edge waits for the drive to be operational and in fault) */
+  uint32_t reset_waiting, reset_sent, reset_moot;
+  unsigned reset_base[JM_MOTORS];   /* fault_resets_sent when it was asked */
+  int reset_report;            /* a CLEAR_FAULT reset something: its log line is due */
+  int reset_cleared, reset_bringups;
+  double reset_asked;
+  char reset_reason[CTL_REASON_MAX];
+
   /* the tick's results */
   fd_result result;
   fd_result latch_scratch;
@@ -79,7 +88,7 @@ struct controller {
   hexforce_joint_state_t joint_state;
   char forces_reason[160];
   /* CTL_FillStatus's string arrays (this instance's) */
-  char *status_faults[SAF_F_COUNT];
+  char *status_faults[SAF_F_COUNT + JM_MOTORS];   /* every latched drive named */
   char *status_rejects[BODY_R_COUNT];
 };
 

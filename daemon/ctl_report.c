@@ -123,6 +123,43 @@ int CTL_DescribeFault(const controller *c, saf_fault f, const flt_detail *d, cha
   }
 }
 
+/* "joints 4.2, 5.3" of the motors in mask into buf. */
+static void joint_list(uint32_t mask, char *buf, size_t len)
+{
+  size_t used = 0;
+  buf[0] = '\0';
+  for (int m = 0; m < JM_MOTORS && used < len; m++)
+    if (mask & 1u << m)
+      used += (size_t)snprintf(buf + used, len - used, "%s%d.%d", used ? ", " : "", m / 3 + 1, m % 3 + 1);
+}
+
+/* A CLEAR_FAULT's resets, as they went: the latches it cleared, the resets
+ * that reached the bus (counted by the drivers), those not needed, those
+ * still waiting, the bring-ups started again. */
+static void describe_resets(const controller *c, const ctl_event *e, char *buf, size_t len)
+{
+  (void)c;
+  char sent[160], moot[224] = "", waiting[224] = "", bringups[64] = "", list[96];
+  joint_list(e->motors_sent, list, sizeof list);
+  snprintf(sent, sizeof sent, "a fault reset sent to %d%s%s%s", __builtin_popcount(e->motors_sent),
+           e->motors_sent ? " (joint " : "", list, e->motors_sent ? ")" : "");
+  if (e->motors_moot) {
+    joint_list(e->motors_moot, list, sizeof list);
+    snprintf(moot, sizeof moot, ", not needed by %d (joint %s: no longer in fault, or disabled)",
+             __builtin_popcount(e->motors_moot), list);
+  }
+  if (e->motors_waiting) {
+    joint_list(e->motors_waiting, list, sizeof list);
+    snprintf(waiting, sizeof waiting, ", still waiting for %d (joint %s: not operational, or disabled; "
+             "it goes out once it is)", __builtin_popcount(e->motors_waiting), list);
+  }
+  if (e->bringups)
+    snprintf(bringups, sizeof bringups, "; %d failed bring-up(s) started again", e->bringups);
+  snprintf(buf, len, "clear_fault (%s): %d latched drive fault(s) cleared, %s%s%s%s (tick %lld)",
+           e->reason[0] ? e->reason : "no reason given", (int)e->count, sent, moot, waiting, bringups,
+           (long long)e->tick);
+}
+
 /* --- the log and the status ---------------------------------------------------- */
 
 int CTL_PopEvent(controller *c, char *buf, size_t len)
@@ -177,9 +214,12 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
     snprintf(buf, len, "fault cleared: %s", SAF_FaultName(e->fault));
     return SYS_INFO;
   case CTL_EV_DRIVE_RESET:
-    snprintf(buf, len, "clear_fault (%s): one fault reset sent to %d drive(s) (tick %lld)",
-             e->reason[0] ? e->reason : "no reason given", (int)e->count, (long long)e->tick);
-    return SYS_NOTICE;
+    describe_resets(c, e, buf, len);
+    return e->motors_waiting ? SYS_WARNING : SYS_NOTICE;
+  case CTL_EV_DRIVE_LATCHED:
+    describe_motor_fault(c, &e->detail, why, sizeof why);
+    snprintf(buf, len, "drive fault latched: %s (tick %lld)", why, (long long)e->tick);
+    return SYS_WARNING;
   case CTL_EV_UNKNOWN_FRAMES: {
     char first[48] = "";
     if (e->frame_motor >= 0)
@@ -235,6 +275,16 @@ void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text
       CTL_DescribeFault(c, (saf_fault)f, &c->fault_detail[f], buf, sizeof buf);
       c->status_faults[st->nfaults++] = put(&text, &text_len, buf);
     }
+  /* every latched drive, each with its own latch (the motor fault names
+   * the first) */
+  if (c->safety.faults & (1u << SAF_F_MOTOR))
+    for (int m = 0; m < JM_MOTORS; m++)
+      if ((c->flt.drive_latched & 1u << m) && c->fault_detail[SAF_F_MOTOR].motor != m + 1) {
+        const flt_detail d = {.motor = m + 1, .code = c->flt.latch_code[m], .value = c->flt.latch_value[m],
+                              .latched = 1};
+        describe_motor_fault(c, &d, buf, sizeof buf);
+        c->status_faults[st->nfaults++] = put(&text, &text_len, buf);
+      }
   st->faults = c->status_faults;
   st->input_age_us = c->have_body ? (int64_t)((now - c->body_rx_time) * 1e6) : -1;
   st->ticks = c->tick;

@@ -92,6 +92,7 @@ static void track_nmt(flt_state *s, const flt_inputs *in, int m, double now)
 static int latch_drive_faults(flt_state *s, const flt_inputs *in, double now, double *value)
 {
   int after_reset = -1;
+  s->newly_latched = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
     double v;
     const int df = FLT_DriveFault(in, m, &v);
@@ -107,6 +108,7 @@ static int latch_drive_faults(flt_state *s, const flt_inputs *in, double now, do
       }
     } else if (df && !(s->drive_latched & 1u << m)) {
       s->drive_latched |= 1u << m;
+      s->newly_latched |= 1u << m;
       s->latch_code[m] = df;
       s->latch_value[m] = v;
     }

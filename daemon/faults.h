@@ -64,6 +64,7 @@ typedef struct {
 /* The fault module's memory, per motor and per bus. */
 typedef struct {
   uint32_t drive_latched;                /* bit m: motor m's drive fault is latched */
+  uint32_t newly_latched;                /* ... by the last FLT_Evaluate (each named in the log) */
   int latch_code[JM_MOTORS];             /* FLT_MF_DRIVE_ERROR / FLT_MF_STATE_FAULT */
   double latch_value[JM_MOTORS];
   double reset_time[JM_MOTORS];          /* last CLEAR_FAULT reset; < 0 never */

@@ -68,6 +68,7 @@ typedef struct {
   const char *input_log;     /* offline: ticks driven by a recorded LCM log */
   long stall_tick;           /* test: tick that takes stall_ms longer */
   double stall_ms;
+  double state_delay_ms;     /* test: every state file write that much slower */
 } options;
 
 static void usage(FILE *f)
@@ -76,8 +77,9 @@ static void usage(FILE *f)
           "usage: hexforced [--config FILE] [--dry-run[=FILE]] [--lcm-url URL] [--rate HZ]\n"
           "                 [--duration S] [--check-config] [--print-config] [--version]\n"
           "  --config FILE     robot, joint map and daemon settings (default %s)\n"
-          "  --check-config    validate the configuration, print the bus budget; exit 0 if\n"
-          "                    it is usable, 2 if not\n"
+          "  --check-config    validate the configuration, print the bus budget, check the\n"
+          "                    state file's directory with a write (as a start does); exit 0\n"
+          "                    if it is usable, 2 if not\n"
           "  --print-config    print the effective configuration (defaults filled in)\n"
           "  --dry-run[=FILE]  no CAN: write the frames as a candump log to FILE (default\n"
           "                    stdout); motor replies are not expected\n"
@@ -85,6 +87,8 @@ static void usage(FILE *f)
           "  --rate HZ         loop rate instead of the configuration's daemon.rate_hz\n"
           "  --duration S      run S seconds, then shut down as on SIGTERM\n"
           "  --inject-stall TICK:MS   testing: make tick TICK take MS ms longer\n"
+          "  --inject-state-delay MS  testing: every state file write waits MS ms first\n"
+          "                    (a slow disk: what a confirmation must wait for)\n"
           "  --input-log FILE  offline, with --dry-run: one tick per body state of an LCM log\n"
           "                    (lcm-logger's format), at the log's times, as fast as it goes;\n"
           "                    the frames are stamped with those times (regression tests)\n"
@@ -101,6 +105,7 @@ static int parse_options(int argc, char **argv, options *o)
     {"duration", required_argument, NULL, 'd'}, {"inject-stall", required_argument, NULL, 'S'},
     {"version", no_argument, NULL, 'V'},        {"help", no_argument, NULL, 'h'},
     {"input-log", required_argument, NULL, 'I'},
+    {"inject-state-delay", required_argument, NULL, 'D'},
     {NULL, 0, NULL, 0}};
   memset(o, 0, sizeof *o);
   o->config = HEXFORCED_DEFAULT_CONFIG;
@@ -139,6 +144,13 @@ static int parse_options(int argc, char **argv, options *o)
       }
       break;
     case 'I': o->input_log = optarg; break;
+    case 'D':
+      o->state_delay_ms = strtod(optarg, &end);
+      if (*end || !(o->state_delay_ms > 0 && o->state_delay_ms < 60000)) {
+        fprintf(stderr, "hexforced: --inject-state-delay %s: expected MS, 0 to 60000\n", optarg);
+        return -1;
+      }
+      break;
     case 'V': printf("hexforced %s\n", HEXFORCE_VERSION); exit(0);
     case 'h': usage(stdout); exit(0);
     default: usage(stderr); return -1;
@@ -309,8 +321,9 @@ static void fill_status(controller *c, const configuration *cf, const mio *io, l
                         const lst_stats *ls, double now, hexforce_status_t *st, char *text,
                         size_t len)
 {
+  static cgt_outcomes outcomes;   /* the strings the status points into */
   CTL_FillStatus(c, now, st, text, len);
-  CGT_FillStatus(gate, st);
+  CGT_FillStatus(gate, st, &outcomes);
   st->inputs_dropped = (int64_t)LTH_Dropped(lcm);
   st->period_us = 1e6 / cf->set.rate_hz;
   st->wake_p50_us = ls->p50 * 1e6;
@@ -345,12 +358,17 @@ static void fill_status(controller *c, const configuration *cf, const mio *io, l
 }
 
 static char state_path[4096];
+static double state_delay_s;   /* --inject-state-delay */
 
 /* The controller's persist hook: the state file, atomically, before the
- * command acts (daemon/state_file.h). */
+ * command acts (daemon/state_file.h). On the command gate's thread. */
 static int persist_state(void *ctx, int estop, int64_t counter)
 {
   (void)ctx;
+  if (state_delay_s > 0) {
+    const struct timespec slow = to_timespec(SYS_Now() + state_delay_s);
+    sleep_until(&slow);   /* testing: a slow disk */
+  }
   const stf_state st = {estop, counter};
   char err[512];
   if (STF_Save(state_path, &st, err, sizeof err) != 0) {
@@ -360,11 +378,19 @@ static int persist_state(void *ctx, int estop, int64_t counter)
   return 0;
 }
 
+/* daemon.state_file: none: e-stops need not survive a restart, said so. */
+static int state_file_none(const hf_daemon_settings *s)
+{
+  return !strcmp(s->state_file, "none");
+}
+
 /* Where the state lives: daemon.state_file, else the unit's StateDirectory.
  * Returns 1 if there is one. */
 static int find_state_path(const hf_daemon_settings *s)
 {
   const char *dir = getenv("STATE_DIRECTORY");
+  if (state_file_none(s))
+    return 0;
   if (s->state_file[0])
     snprintf(state_path, sizeof state_path, "%s", s->state_file);
   else if (dir && dir[0] && !strchr(dir, ':'))
@@ -374,17 +400,42 @@ static int find_state_path(const hf_daemon_settings *s)
   return 1;
 }
 
-/* Restores the e-stop latch and the counter floor; sets the persist hook.
- * A state file that cannot be read starts latched: nothing is assumed. */
-static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
+/* Where e-stops are recorded, checked as a save would write (STF_Check):
+ * 0, or -1 with the reason in err. With no state file, 0, and *none set. */
+static int check_state_path(const hf_daemon_settings *set, int *none, char *err, size_t err_len)
 {
-  if (!find_state_path(set)) {
-    SYS_Log(SYS_NOTICE, "no state file (daemon.state_file, or StateDirectory under systemd): an e-stop "
-               "does not survive a restart");
-    return;
+  *none = !find_state_path(set);
+  if (*none)
+    return 0;
+  char why[512];
+  if (STF_Check(state_path, why, sizeof why) == 0)
+    return 0;
+  snprintf(err, err_len, "state file %s: e-stops could not be recorded (fix it, or say "
+           "daemon.state_file: none to run with e-stops that do not survive a restart)", why);
+  return -1;
+}
+
+/* Restores the e-stop latch and the counter floor; sets the persist hook.
+ * A state file that cannot be read starts latched: nothing is assumed. A
+ * state file that could not be written refuses the start (returns -1,
+ * logged): its first e-stop would not survive a restart. */
+static int restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
+{
+  int none;
+  char err[1024];
+  if (check_state_path(set, &none, err, sizeof err) != 0) {
+    SYS_Log(SYS_ERR, "%s", err);
+    return -1;
+  }
+  if (none) {
+    SYS_Log(state_file_none(set) ? SYS_NOTICE : SYS_WARNING,
+            "%s: an e-stop does not survive a restart (HEXFORCE_STATUS's estop_recorded is -1)",
+            state_file_none(set) ? "daemon.state_file: none"
+                                 : "no state file (daemon.state_file, or StateDirectory under systemd; "
+                                   "'none' to say so)");
+    return 0;
   }
   stf_state st;
-  char err[512];
   int estop;
   if (STF_Load(state_path, &st, err, sizeof err) != 0) {
     SYS_Log(SYS_ERR, "state file: %s: starting latched in ESTOP", err);
@@ -400,6 +451,7 @@ static void restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
     SYS_Log(SYS_ERR, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
                "clear_fault", state_path);
   }
+  return 0;
 }
 static ctl_output out;
 
@@ -499,6 +551,24 @@ static void report_check(const options *o)
            "others)\n", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
 }
 
+/* --check-config's state file line; returns 0, or -1 (the error said). */
+static int report_state_check(void)
+{
+  int none;
+  char err[1024];
+  if (check_state_path(&cf.set, &none, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforced: %s\n", err);
+    return -1;
+  }
+  if (none)
+    printf("state file: %s: an e-stop does not survive a restart\n",
+           state_file_none(&cf.set) ? "none (daemon.state_file: none)"
+                                    : "none configured (daemon.state_file, or StateDirectory under systemd)");
+  else
+    printf("state file: %s: ok (a file written beside it, fsync'd and removed)\n", state_path);
+  return 0;
+}
+
 /* The controller, its wall clock, what survived the last run (the state
  * file) and the command verifier. Returns 0, or -1 (logged). */
 static int start_controller(const options *o)
@@ -521,8 +591,9 @@ static int start_controller(const options *o)
   clock_gettime(CLOCK_REALTIME, &wall);
   int64_t counter_floor = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
   CGT_SetWallClock(gate, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
-  if (!o->input_log)
-    restore_state(&cf.set, &counter_floor);
+  state_delay_s = o->state_delay_ms * 1e-3;
+  if (!o->input_log && restore_state(&cf.set, &counter_floor) != 0)
+    return -1;
   if (cf.have_key) {
     CGT_SetVerifier(gate, CAU_VerifyWithKey, &cf.key, counter_floor);
     SYS_Log(SYS_INFO, "commands: ENABLE and CLEAR_FAULT need a MAC under %s", cf.set.command_key);
@@ -619,10 +690,11 @@ static void log_publisher_drops(void)
 }
 
 /* After the tick: the messages every publish_divisor ticks, the log, and
- * at the status rate (or on a transition, at once, with its reason) the
- * status, the bus errors and systemd's STATUS. */
+ * at the status rate (or at once on a transition, with its reason, or on a
+ * command's outcome, which its operator waits for) the status, the bus
+ * errors and systemd's STATUS. */
 static void after_tick(lth *lcm, mio *io, double now, long status_every,
-                       uint64_t *published_transitions)
+                       uint64_t *published_transitions, uint64_t *published_outcomes)
 {
   if (CTL_Ticks(ctl) % cf.set.publish_divisor == 0) {
     CTL_DescribeForces(ctl);
@@ -633,7 +705,10 @@ static void after_tick(lth *lcm, mio *io, double now, long status_every,
   log_events(ctl);
   const int transitioned = CTL_Safety(ctl)->transitions != *published_transitions;
   *published_transitions = CTL_Safety(ctl)->transitions;
-  if (CTL_Ticks(ctl) % status_every != 0 && !transitioned)
+  const uint64_t outcomes = CGT_OutcomeGeneration(gate);
+  const int answered = outcomes != *published_outcomes;
+  *published_outcomes = outcomes;
+  if (CTL_Ticks(ctl) % status_every != 0 && !transitioned && !answered)
     return;
   LST_Close(&loop_stats);
   fill_status(ctl, &cf, io, lcm, &loop_stats, now, &status_msg, status_text, sizeof status_text);
@@ -656,7 +731,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
   double next = start + period;
   double last_pet = start;
   int lcm_failed = 0;
-  uint64_t published_transitions = 0;
+  uint64_t published_transitions = 0, published_outcomes = 0;
   ctl_bus_health health[JM_MAX_BUSES];
   while (!stop_signal) {
     const struct timespec ts = to_timespec(next);
@@ -674,7 +749,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
     LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
-    after_tick(lcm, io, now, status_every, &published_transitions);
+    after_tick(lcm, io, now, status_every, &published_transitions, &published_outcomes);
     PUB_Wake(publisher);
     /* the watchdog only hears from a loop that ticks and reads its input */
     if (watchdog > 0 && now - last_pet >= watchdog / 4 && !lcm_failed) {
@@ -795,7 +870,7 @@ int main(int argc, char **argv)
   }
   if (o.check_config) {
     report_check(&o);
-    return 0;
+    return report_state_check() == 0 ? 0 : EXIT_CONFIG;
   }
   if (start_controller(&o) != 0)
     return EXIT_CONFIG;

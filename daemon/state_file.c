@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 int STF_Load(const char *path, stf_state *st, char *err, size_t err_len)
@@ -125,4 +126,61 @@ int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len)
     return -1;
   }
   return 0;
+}
+
+/* A file written, fsync'd and closed at `probe`; it is removed either way.
+ * 0, or -1 with the reason. */
+static int write_probe(const char *path, const char *probe, char *err, size_t err_len)
+{
+  const int fd = open(probe, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    snprintf(err, err_len, "%s: cannot write a file beside it (%s): %s", path, probe, strerror(errno));
+    return -1;
+  }
+  static const char text[] = "hexforced: state directory check\n";
+  const ssize_t w = write(fd, text, sizeof text - 1);
+  const int saved = errno;
+  const int synced = w == (ssize_t)(sizeof text - 1) ? fsync(fd) : -1;
+  const int saved_sync = errno;
+  const int closed = close(fd);
+  unlink(probe);
+  if (w != (ssize_t)(sizeof text - 1)) {
+    snprintf(err, err_len, "%s: writing %s: %s", path, probe, w < 0 ? strerror(saved) : "short write");
+    return -1;
+  }
+  if (synced != 0 || closed != 0) {
+    snprintf(err, err_len, "%s: %s %s: %s", path, synced != 0 ? "fsync" : "close", probe,
+             strerror(synced != 0 ? saved_sync : errno));
+    return -1;
+  }
+  return 0;
+}
+
+int STF_Check(const char *path, char *err, size_t err_len)
+{
+  char dir[4096], probe[4096 + 8];
+  if (!path[0]) {
+    snprintf(err, err_len, "empty state file path");
+    return -1;
+  }
+  dirname_of(path, dir, sizeof dir);
+  struct stat st;
+  if (stat(dir, &st) != 0) {
+    snprintf(err, err_len, "%s: directory %s %s", path, dir,
+             errno == ENOENT ? "does not exist" : strerror(errno));
+    return -1;
+  }
+  if (!S_ISDIR(st.st_mode)) {
+    snprintf(err, err_len, "%s: %s is not a directory", path, dir);
+    return -1;
+  }
+  if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+    snprintf(err, err_len, "%s: is a directory, not a file", path);
+    return -1;
+  }
+  if (snprintf(probe, sizeof probe, "%s.check", path) >= (int)sizeof probe) {
+    snprintf(err, err_len, "%s: path too long", path);
+    return -1;
+  }
+  return write_probe(path, probe, err, err_len);
 }

@@ -29,4 +29,11 @@ int STF_Load(const char *path, stf_state *st, char *err, size_t err_len);
 /* Replaces `path` with *st atomically and durably (see above). */
 int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len);
 
+/* Can `path` be saved? Its directory must exist, be a directory and take
+ * a file: one is written beside it (PATH.check), fsync'd and removed, as a
+ * save would. Checked at start, so that a directory that is missing or
+ * read-only is found before the first e-stop, not by it. The error names
+ * the path and what is wrong ("PATH: directory DIR does not exist"). */
+int STF_Check(const char *path, char *err, size_t err_len);
+
 #endif

@@ -333,6 +333,11 @@ static uint16_t next_controlword(motor_state *st)
     return CW_SHUTDOWN;
   if (!st->have_statusword)
     return CW_SHUTDOWN;
+  /* a latched fault: disable voltage, even once the drive's own fault bit
+   * has cleared by itself (it was re-armed to operation enabled before a
+   * signed CLEAR_FAULT: issue 28); the reset edge comes after the clear */
+  if (st->held_off)
+    return CW_DISABLE_VOLTAGE;
   /* not a step of the enable sequence before the drive is configured and
    * operational (a fault is still held, and reset only when asked) */
   const int operational = st->bringup == MOT_BU_ENABLING || st->bringup == MOT_BU_READY;
@@ -350,6 +355,7 @@ static uint16_t next_controlword(motor_state *st)
      * operational (a pre-operational drive ignores PDOs: the request waits) */
     if (st->fault_reset_request && operational && !(st->controlword & CW_FAULT_RESET)) {
       st->fault_reset_request = 0;
+      st->fault_resets_sent++;
       return CW_FAULT_RESET;
     }
     return CW_DISABLE_VOLTAGE;

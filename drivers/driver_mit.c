@@ -52,7 +52,10 @@ static int mit_fault_reset(const motor_config *cfg, motor_state *st, hf_can_fram
 {
   if (!st->enable_requested)
     return 0;   /* disabled: the next enable enters motor mode anyway */
-  return special(cfg, MITF_ENTER, out, max);
+  const int n = special(cfg, MITF_ENTER, out, max);
+  if (n > 0)
+    st->fault_resets_sent++;
+  return n;
 }
 
 static int mit_disable(const motor_config *cfg, motor_state *st, hf_can_frame *out, int max)

@@ -79,6 +79,13 @@ typedef struct {
                               * reply, CiA 402 TPDO); < 0 never. Liveness is this alone */
   double last_heartbeat;     /* s, last CANopen heartbeat; < 0 never (a separate check) */
   int fault_reset_request;   /* CiA 402: one rising edge on controlword bit 7 is due */
+  unsigned fault_resets_sent;/* fault resets this driver put on the bus (a frame, or
+                              * CiA 402's edge), counted so that a CLEAR_FAULT's log
+                              * says how many went out, not how many were asked */
+  int held_off;              /* set by the caller before each encode: the drive's fault
+                              * is latched, so it gets the protocol's disabled command
+                              * (CiA 402: disable voltage) whatever it reports, until
+                              * the caller clears it (a signed CLEAR_FAULT) */
   int enable_requested;      /* set by enable(), cleared by disable() */
   int have_statusword;
   uint16_t statusword;       /* CiA 402 0x6041, last received */

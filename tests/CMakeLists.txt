@@ -114,6 +114,19 @@ add_test(NAME test_operator_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_operator_cli.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_operator_cli PROPERTIES LABELS cli TIMEOUT 300)
+# confirmations that mean what they say: SIGKILL at the confirmation of a
+# recorded e-stop and of a counter (100 trials each, and their negative
+# controls), 300 refusals through hexforce-command beside two hogs; fewer
+# under the sanitizers (their code paths, not the count again)
+if(HEXFORCE_SANITIZE)
+  set(confirmation_trials 10 10)
+else()
+  set(confirmation_trials 100 100)
+endif()
+add_test(NAME test_confirmations
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_confirmations.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config ${confirmation_trials})
+set_tests_properties(test_confirmations PROPERTIES LABELS "cli;faults" TIMEOUT 1200 COST 4000)
 add_test(NAME test_daemon_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)

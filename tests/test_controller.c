@@ -746,7 +746,8 @@ START_TEST(drive_fault_latches_until_clear_fault)
   ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 1);
   int logged = 0;   /* and the log says who reset how many drives */
   while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
-    logged |= strstr(line, "clear_fault (drive checked): one fault reset sent to 1 drive(s)") != NULL;
+    logged |= strstr(line, "clear_fault (drive checked): 1 latched drive fault(s) cleared, a fault reset "
+                           "sent to 1 (joint 2.2)") != NULL;
   ck_assert_msg(logged, "no log line of the drive reset");
   int resets = 1, running_at = -1;
   for (int k = 0; k < 50 && running_at < 0; k++) {
@@ -1250,6 +1251,88 @@ START_TEST(cia402_liveness_and_fault_latch)
 }
 END_TEST
 
+/* A latched drive stays off (issue 28): two CiA 402 drives fault at once
+ * (joints 4.2 and 5.3); 4.2's fault bit then clears by itself (switch on
+ * disabled). Until the signed CLEAR_FAULT both get disable voltage, never
+ * a step of the enable sequence (the daemon once re-armed 4.2 to operation
+ * enabled seconds before any clear); both are named in the status and the
+ * log, each latched; the CLEAR_FAULT's log line counts the one reset edge
+ * that went out (5.3's) and the one not needed (4.2's). */
+START_TEST(cia402_latched_drives_held_off_and_named)
+{
+  double now = 1.0;
+  int64_t seq = 1;
+  hexforce_body_state_t m;
+  cia_start(now);
+  const int a = 10, b = 14;   /* joints 4.2 and 5.3 */
+  for (int k = 0; k < 60; k++, now += 1 / RATE) {
+    cia_stand(&m, &seq, now);
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      cia_tpdo(mm, 0x0027, now);
+    }
+  }
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  char line[512];
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {}
+  int named_a = 0, named_b = 0, rearmed = 0;
+  for (int k = 0; k < 400; k++, now += 1 / RATE) {
+    cia_stand(&m, &seq, now);
+    if (k > 2) {
+      const int cwa = cia_controlword(a), cwb = cia_controlword(b);
+      rearmed += cwa != 0x0000 || cwb != 0x0000;
+    }
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      if (k % 50 == 0)
+        cia_heartbeat(mm, 0x05, now);
+      const uint16_t sw = mm == b ? 0x0218 : mm == a ? (k < 20 ? 0x0218 : 0x0250) : 0x0027;
+      cia_tpdo(mm, sw, now);
+    }
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
+      named_a += strstr(line, "drive fault latched: joint 4.2 (leg 4 femur, can3) in CiA 402 fault "
+                              "(statusword 0x0218), latched until a signed clear_fault") != NULL;
+      named_b += strstr(line, "drive fault latched: joint 5.3 (leg 5 knee, can4) in CiA 402 fault") != NULL;
+    }
+  }
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_msg(rearmed == 0, "a latched drive got %d controlword(s) other than disable voltage", rearmed);
+  ck_assert_int_eq(named_a, 1);
+  ck_assert_int_eq(named_b, 1);
+  hexforce_status_t st;
+  char text[4096];
+  memset(&st, 0, sizeof st);
+  CTL_FillStatus(ctl, now, &st, text, sizeof text);
+  int status_a = 0, status_b = 0;
+  for (int i = 0; i < st.nfaults; i++) {
+    status_a += strstr(st.faults[i], "joint 4.2") && strstr(st.faults[i], "latched until a signed clear_fault");
+    status_b += strstr(st.faults[i], "joint 5.3") && strstr(st.faults[i], "latched until a signed clear_fault");
+  }
+  ck_assert_msg(status_a == 1 && status_b == 1, "faults[] names 4.2 %d and 5.3 %d time(s)", status_a, status_b);
+  /* the signed CLEAR_FAULT: 5.3 gets its edge, 4.2 needs none and goes
+   * through the enable sequence only now */
+  send_command(SAF_CMD_CLEAR_FAULT, "checked", now);
+  int edges_b = 0, edges_a = 0, logged = 0, a_enabling = 0;
+  for (int k = 0; k < 60; k++, now += 1 / RATE) {
+    cia_stand(&m, &seq, now);
+    const int cwa = cia_controlword(a), cwb = cia_controlword(b);
+    edges_a += cwa >= 0 && (cwa & 0x80);
+    edges_b += cwb >= 0 && (cwb & 0x80);
+    a_enabling |= cwa == 0x0006;
+    for (int mm = 0; mm < JM_MOTORS; mm++)
+      cia_tpdo(mm, mm == b && edges_b == 0 ? 0x0218 : mm == a ? 0x0250 : 0x0027, now);
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+      logged += strstr(line, "clear_fault (checked): 2 latched drive fault(s) cleared, a fault reset sent "
+                             "to 1 (joint 5.3), not needed by 1 (joint 4.2") != NULL;
+  }
+  ck_assert_int_eq(edges_b, 1);
+  ck_assert_int_eq(edges_a, 0);
+  ck_assert(a_enabling);
+  ck_assert_int_eq(logged, 1);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 /* What an MIT drive applies to a stance leg is tau + Kd (0 - qd): the
  * solve keeps it within tau_max from the measured velocity (issue 11),
  * with no clamp after the solve. Motors report velocity `qd` (joint side,
@@ -1564,6 +1647,101 @@ START_TEST(state_file_writes)
 }
 END_TEST
 
+/* The outcome the status carries for `counter` (the oldest entry), or
+ * NULL; *estop_recorded the latch it says is on disk. */
+static const char *outcome_of(int64_t counter, int *estop_recorded)
+{
+  static cgt_outcomes keep;
+  hexforce_status_t st;
+  memset(&st, 0, sizeof st);
+  CGT_FillStatus(gate, &st, &keep);
+  *estop_recorded = st.estop_recorded;
+  for (int i = 0; i < st.noutcomes; i++)
+    if (st.outcome_counter[i] == counter)
+      return st.outcome[i];
+  return NULL;
+}
+
+/* Every command is answered by its counter: accepted or refused and why;
+ * an ESTOP's answer is "recorded" only once the persist hook returned (the
+ * latch then on disk), "not_recorded" when it failed or there is no state
+ * file; the latch field follows the disk, not the state; each answer
+ * changes the generation (a status to publish at once); the last 16 are
+ * kept, oldest first. */
+START_TEST(command_outcomes_by_counter)
+{
+  char path[] = "/tmp/hexforce-key-XXXXXX";
+  const int fd = mkstemp(path);
+  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
+  close(fd);
+  chmod(path, 0600);
+  cau_key key, wrong;
+  char err[256];
+  ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
+  unlink(path);
+  wrong = key;
+  wrong.key[3] ^= 0x40;
+  set.allow_unauthenticated = 0;
+  start(1);
+  CGT_SetWallClock(gate, 1000.0);
+  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  int latch;
+  /* no persist hook: no state file */
+  uint64_t gen = CGT_OutcomeGeneration(gate);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 111, 0), 0);
+  ck_assert_str_eq(outcome_of(111, &latch), "not_recorded");
+  ck_assert_int_eq(latch, -1);
+  ck_assert_uint_gt(CGT_OutcomeGeneration(gate), gen);
+  /* a state file that takes the write */
+  persist_calls = 0;
+  CGT_SetPersist(gate, record_persist, NULL, 0);
+  ck_assert_int_eq(outcome_of(0, &latch) == NULL && latch == 0, 1);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 222, 0), 0);
+  ck_assert_str_eq(outcome_of(222, &latch), "recorded");
+  ck_assert_int_eq(latch, 1);
+  ck_assert_int_eq(persist_calls, 1);
+  /* refusals, each by its own counter and named */
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_CLEAR_FAULT, 1000000001, 0), -1);
+  ck_assert_int_eq(send_signed(&wrong, SAF_CMD_CLEAR_FAULT, 1000000002, 0), -1);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 999, 0), -1);
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1012000000, 0), -1);
+  ck_assert_str_eq(outcome_of(1000000001, &latch), "unsigned");
+  ck_assert_str_eq(outcome_of(1000000002, &latch), "bad_mac");
+  ck_assert_str_eq(outcome_of(999, &latch), "replayed");
+  ck_assert_str_eq(outcome_of(1012000000, &latch), "ahead");
+  ck_assert_int_eq(latch, 1);   /* still latched on disk */
+  /* accepted: the clear recorded before it acts */
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1000000003, 0), 0);
+  ck_assert_str_eq(outcome_of(1000000003, &latch), "accepted");
+  ck_assert_int_eq(latch, 0);
+  /* the same packet again: its own answer is the first one the status carries */
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1000000003, 0), -1);
+  ck_assert_str_eq(outcome_of(1000000003, &latch), "accepted");
+  /* an ESTOP whose latch cannot be written acts, and says so */
+  CGT_SetPersist(gate, fail_persist, NULL, 0);
+  gen = CGT_OutcomeGeneration(gate);
+  ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 333, 0), 0);
+  ck_assert_str_eq(outcome_of(333, &latch), "not_recorded");
+  ck_assert_int_eq(latch, 0);   /* the disk still says clear */
+  ck_assert_uint_eq(CGT_OutcomeGeneration(gate), gen + 2);   /* accepted, then not recorded */
+  /* the last 16, oldest first */
+  for (int i = 0; i < 20; i++)
+    ck_assert_int_eq(send_signed(NULL, SAF_CMD_DISABLE, 5000 + i, 0), 0);
+  static cgt_outcomes keep;
+  hexforce_status_t st;
+  memset(&st, 0, sizeof st);
+  CGT_FillStatus(gate, &st, &keep);
+  ck_assert_int_eq(st.noutcomes, CGT_OUTCOMES);
+  ck_assert_int_eq(st.outcome_counter[0], 5004);
+  ck_assert_int_eq(st.outcome_counter[CGT_OUTCOMES - 1], 5019);
+  ck_assert_int_eq(st.outcome_command[0], SAF_CMD_DISABLE);
+  ck_assert_str_eq(st.outcome[0], "accepted");
+  ck_assert_ptr_null(outcome_of(333, &latch));   /* gone from the ring */
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 /* The event ring: CTL_EVENTS kept while nobody reads, the rest counted
  * lost; once read, room for as many again (malformed body states, one
  * event each a second apart). */
@@ -1731,7 +1909,8 @@ START_TEST(command_authentication)
   ck_assert_int_eq(gate_bad_mac_lines, 2);
   hexforce_status_t st;
   memset(&st, 0, sizeof st);
-  CGT_FillStatus(gate, &st);
+  cgt_outcomes keep = {0};
+  CGT_FillStatus(gate, &st, &keep);
   ck_assert(st.commands_received == 8 && st.commands_rejected == 5 && st.commands_unsigned == 1 &&
             st.commands_bad_mac == 2 && st.commands_replayed == 2);
   CTL_Finalise(ctl);
@@ -1780,6 +1959,7 @@ int main(void)
   tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
+  tcase_add_test(tc, cia402_latched_drives_held_off_and_named);
   tcase_add_test(tc, cia402_swing_torque_clamped_with_its_sign);
   tcase_add_test(tc, cia402_swing_loop_damps_the_reported_velocity);
   tcase_add_test(tc, cia402_bringup_failure_is_a_fault);
@@ -1791,6 +1971,7 @@ int main(void)
   tcase_add_test(tc, event_ring_keeps_and_counts);
   tcase_add_test(tc, clear_fault_behind_an_estop_in_flight);
   tcase_add_test(tc, state_file_writes);
+  tcase_add_test(tc, command_outcomes_by_counter);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);
   SRunner *sr = srunner_create(s);

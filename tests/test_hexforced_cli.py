@@ -3,7 +3,9 @@
 0; a broken or over-budget configuration, exit 2 with FILE:LINE: KEY), the
 daemon: section's checks, --print-config (its output loads back and prints
 the same), usage errors, a missing CAN interface (exit 1, named), and a
-short --dry-run to stdout in the candump format.
+short --dry-run to stdout in the candump format; the state file's directory
+checked at start and by --check-config (missing, not a directory, read-only:
+exit 2, the path named; state_file: none starts, saying so).
 
 Usage: test_hexforced_cli.py HEXFORCED CONFIG_DIR"""
 import os
@@ -119,6 +121,61 @@ with tempfile.TemporaryDirectory() as d:
     open(empty, "w").close()
     r = run("--config", quiet, "--dry-run=/dev/null", "--input-log", empty)
     check(r.returncode == 2 and "empty" in r.stderr, "--input-log on an empty file: exit 2, named")
+
+    # the state file's directory is checked at start and by --check-config
+    # (a write, fsync'd and removed): missing, not a directory, read-only,
+    # each refused naming the path; daemon.state_file: none starts, saying
+    # that an e-stop does not survive a restart (issue 28)
+    def state_cfg(path, name):
+        return cfg("daemon:\n  sched_priority: 0\n  lock_memory: false\n  state_file: %s\n" % path, name)
+
+    def in_ro(directory, *args):
+        """hexforced with `directory` read-only: a read-only bind mount in a
+        mount namespace of its own as root (root writes through mode bits),
+        else mode 0555."""
+        if os.geteuid() == 0:
+            return subprocess.run(["unshare", "-m", "sh", "-c", 'mount --make-rprivate / && '
+                                   'mount -o bind,ro "$0" "$0" && exec "$@"', directory, exe] + list(args),
+                                  capture_output=True, text=True, timeout=20)
+        os.chmod(directory, 0o555)
+        try:
+            return run(*args)
+        finally:
+            os.chmod(directory, 0o755)
+
+    good_dir = os.path.join(d, "state-ok")
+    os.mkdir(good_dir)
+    good = state_cfg(os.path.join(good_dir, "state"), "state-ok.yaml")
+    r = run("--config", good, "--check-config")
+    check(r.returncode == 0 and "state file: %s/state: ok" % good_dir in r.stdout and
+          os.listdir(good_dir) == [],
+          "--check-config: a writable state directory ok, the probe removed (%s)" % r.stdout.strip().splitlines()[-1:])
+    file_dir = os.path.join(d, "a-file")
+    open(file_dir, "w").close()
+    ro_dir = os.path.join(d, "state-ro")
+    os.mkdir(ro_dir)
+    cases = [("missing", os.path.join(d, "no-such-dir", "state"), "directory %s does not exist" %
+              os.path.join(d, "no-such-dir")),
+             ("not a directory", os.path.join(file_dir, "state"), "%s is not a directory" % file_dir),
+             ("read-only", os.path.join(ro_dir, "state"), "cannot write a file beside it")]
+    for what, path, why in cases:
+        c = state_cfg(path, "state-%s.yaml" % what.replace(" ", "-"))
+        for mode in (["--check-config"], ["--dry-run=/dev/null", "--lcm-url", "memq://", "--duration", "0.3"]):
+            r = in_ro(ro_dir, "--config", c, *mode) if what == "read-only" else run("--config", c, *mode)
+            check(r.returncode == 2 and path in r.stderr and why in r.stderr and "state_file: none" in r.stderr,
+                  "state directory %s: %s refused, exit 2, the path and the cure named (%s)"
+                  % (what, mode[0], r.stderr.strip().splitlines()[-1:]))
+    check(os.listdir(ro_dir) == [], "the read-only directory was not written")
+    none = state_cfg("none", "state-none.yaml")
+    r = run("--config", none, "--check-config")
+    check(r.returncode == 0 and "state file: none (daemon.state_file: none): an e-stop does not survive" in r.stdout,
+          "daemon.state_file: none: --check-config says e-stops do not survive a restart, exit 0")
+    r = run("--config", none, "--dry-run=/dev/null", "--lcm-url", "memq://", "--duration", "0.3")
+    check(r.returncode == 0 and "daemon.state_file: none: an e-stop does not survive a restart" in r.stderr,
+          "daemon.state_file: none: the daemon starts and logs it")
+    r = run("--config", quiet, "--dry-run=/dev/null", "--lcm-url", "memq://", "--duration", "0.3")
+    check(r.returncode == 0 and "<4>hexforced: no state file" in r.stderr,
+          "no state file configured: the daemon starts with a warning at every start")
 
 print("%d passed, %d failed" % (len(passes), len(failures)))
 sys.exit(1 if failures else 0)

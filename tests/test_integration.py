@@ -403,7 +403,8 @@ def main():
             resets = [f for f in frames if f.startswith("202#") and int(f.split("#")[1][:2], 16) & 0x80]
             check(len(resets) == 1, "cia402-faults: exactly one fault reset (controlword bit 7) to it, "
                   "for the one CLEAR_FAULT (%d)" % len(resets))
-            cleared = log.find("clear_fault (hexforce-replay: fault cleared): one fault reset sent to 1 drive")
+            cleared = log.find("clear_fault (hexforce-replay: fault cleared): 1 latched drive fault(s) cleared, "
+                               "a fault reset sent to 1 (joint 3.2)")
             recovered = log.find("SAFE -> RUNNING: auto_recover", m7.start() if m7 else 0)
             check(cleared >= 0 and recovered > cleared,
                   "cia402-faults: SAFE until the signed CLEAR_FAULT, RUNNING after it%s"

@@ -17,7 +17,6 @@ it exits 1 after --timeout.
 Usage: test_operator_cli.py BUILD_DIR CONFIG_DIR"""
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -64,8 +63,8 @@ with tempfile.TemporaryDirectory() as tmp:
     cfg = os.path.join(tmp, "hexforced.yaml")
     open(cfg, "w").write(open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read() +
                          "\ndaemon:\n  sched_priority: 0\n  lock_memory: false\n  command_key: %s\n"
-                         "  status_hz: 1\n"
-                         "  lcm_url: \"%s\"\n" % (key, lcm_netns.URL))
+                         "  status_hz: 1\n  state_file: %s\n"
+                         "  lcm_url: \"%s\"\n" % (key, os.path.join(tmp, "state"), lcm_netns.URL))
 
     rc, out, took = command("estop", wait=SHORT)
     check(rc == 1 and "not confirmed: no status from hexforced" in out and took < float(SHORT) + 2,
@@ -100,7 +99,9 @@ with tempfile.TemporaryDirectory() as tmp:
               "hexforce-monitor --once --json: one object, state IDLE, 6 buses, inputs dropped (%s)"
               % (out[:80] or err))
         rc, out, _ = command("estop")
-        check(rc == 0 and "estop confirmed: hexforced is ESTOP" in out, "estop confirmed: ESTOP (%s)" % out)
+        check(rc == 0 and "estop confirmed and recorded: hexforced is ESTOP" in out and
+              open(os.path.join(tmp, "state")).read().startswith("estop 1\n"),
+              "estop confirmed and recorded: ESTOP, the state file says so (%s)" % out)
         rc, out, err = monitor()
         check(rc == 0 and out.startswith("hexforced: ESTOP"), "hexforce-monitor shows the ESTOP (%s)"
               % (out.splitlines()[:1] or err))
@@ -113,13 +114,11 @@ with tempfile.TemporaryDirectory() as tmp:
         rc, out, _ = command("clear-fault", key=key)
         check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
               "a signed clear-fault: confirmed, out of ESTOP (%s)" % out)
-        # a command that changes no state is confirmed by the next periodic
-        # status (status_hz 1: about a second after the one the tool sent it
-        # on): the tool must go on listening past its first 0.2 s
+        # a command that changes no state is answered all the same: its
+        # outcome sends a status at once (status_hz 1 would be a second)
         rc, out, _ = command("clear-fault", key=key)
-        after = re.search(r"\(after ([0-9.]+) s\)", out)
-        check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out and after and float(after.group(1)) > 0.3,
-              "a signed clear-fault in IDLE: confirmed by the next status, a status period later (%s)" % out)
+        check(rc == 0 and "clear-fault confirmed: hexforced is IDLE" in out,
+              "a signed clear-fault in IDLE: confirmed by its answer (%s)" % out)
         # negative control: an enable the daemon cannot obey (no body state)
         # (a wait of more than the status period of 1 s: a status to send on)
         rc, out, took = command("enable", key=key, wait="2.5")

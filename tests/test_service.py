@@ -196,7 +196,7 @@ def guest(build, source, pkgdir):
         sys.exit(1)
     check(wait_state("IDLE") == "IDLE", "hexforce-monitor --once: the service IDLE (%s)" % state())
     rc, out = command("estop")
-    check(rc == 0 and "estop confirmed: hexforced is ESTOP" in out, "hexforce-command estop confirmed (%s)" % out)
+    check(rc == 0 and "estop confirmed and recorded: hexforced is ESTOP" in out, "hexforce-command estop confirmed (%s)" % out)
     pid = prop("MainPID")
     rc, out = systemctl("restart", UNIT)
     check(rc == 0 and prop("MainPID") != pid, "systemctl restart: a new daemon (%s)" % (out[-200:] or prop("MainPID")))

@@ -12,14 +12,18 @@
  * random key, mode 0600, and never overwrites a file.
  *
  * Then it waits, up to --wait S (3; 0: not at all), for the daemon's
- * HEXFORCE_STATUS to confirm the command: ENABLE is RUNNING, DISABLE IDLE,
- * ESTOP ESTOP, CLEAR_FAULT counted and out of ESTOP. A command the daemon
- * refuses (unsigned, a bad MAC, a replayed counter: its counters say so)
- * is reported as refused. ESTOP and DISABLE, which need no key, are sent
- * again every 0.2 s until confirmed: a datagram can be lost.
+ * HEXFORCE_STATUS to answer the command by the counter it carried (the
+ * status's outcome[]): accepted, and ENABLE is RUNNING, DISABLE IDLE,
+ * CLEAR_FAULT out of ESTOP; an ESTOP is confirmed only once its latch is
+ * recorded in the daemon's state file ("recorded") and the daemon is
+ * ESTOP. A command the daemon refuses (unsigned, a bad MAC, a replayed
+ * counter, ...) is reported refused, with the daemon's reason. ESTOP and
+ * DISABLE, which need no key, are sent again every 0.2 s until confirmed:
+ * a datagram can be lost.
  * Exit status: 0 confirmed (or sent, with --wait 0; or key written), 1
  * refused, not confirmed in time, or an I/O or LCM error, 2 on a usage
- * error.
+ * error, 3 an ESTOP that acted but is not recorded (it would not survive
+ * a restart of the daemon).
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -49,7 +53,13 @@ static void usage(FILE *f)
              "                 and exit); ESTOP and DISABLE are resent every 0.2 s until then\n"
              "  --lcm-url URL  the daemon's LCM (default " HF_DEFAULT_LCM_URL ")\n"
              "       hexforce-command --new-key FILE\n"
-             "       hexforce-command --version | --help\n");
+             "       hexforce-command --version | --help\n"
+             "The daemon's status answers each command by the counter it carried: accepted, or\n"
+             "refused and why. ESTOP is confirmed only once its latch is recorded in the daemon's\n"
+             "state file (\"estop confirmed and recorded\").\n"
+             "Exit status: 0 confirmed (or sent, with --wait 0; or a key written); 1 refused (the\n"
+             "daemon's reason named), not confirmed in time, or an I/O or LCM error; 2 a usage\n"
+             "error; 3 the ESTOP acted but is not recorded: it would not survive a restart.\n");
 }
 
 static int new_key(const char *path)
@@ -89,12 +99,19 @@ static int new_key(const char *path)
   return 0;
 }
 
-/* What the daemon's last status said, of what confirms a command. */
+#define OUTCOMES_SEEN 16   /* a status's outcomes (the daemon's CGT_OUTCOMES) */
+#define SENT_MAX 64        /* the counters of the copies sent, the newest kept */
+
+/* What the daemon's last status said, of what answers a command. */
 typedef struct {
   int have;
   int state;
   char reason[160];
-  int64_t received, rejected, unsigned_, bad_mac, replayed;
+  int estop_recorded;
+  int noutcomes;
+  int64_t outcome_counter[OUTCOMES_SEEN];
+  int outcome_command[OUTCOMES_SEEN];
+  char outcome[OUTCOMES_SEEN][24];
 } status_seen;
 
 static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_status_t *m, void *user)
@@ -104,21 +121,74 @@ static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_s
   s->have = 1;
   s->state = m->state;
   snprintf(s->reason, sizeof s->reason, "%s", m->reason ? m->reason : "");
-  s->received = m->commands_received;
-  s->rejected = m->commands_rejected;
-  s->unsigned_ = m->commands_unsigned;
-  s->bad_mac = m->commands_bad_mac;
-  s->replayed = m->commands_replayed;
+  s->estop_recorded = m->estop_recorded;
+  s->noutcomes = m->noutcomes < OUTCOMES_SEEN ? m->noutcomes : OUTCOMES_SEEN;
+  for (int i = 0; i < s->noutcomes; i++) {
+    s->outcome_counter[i] = m->outcome_counter[i];
+    s->outcome_command[i] = m->outcome_command[i];
+    snprintf(s->outcome[i], sizeof s->outcome[i], "%s", m->outcome[i] ? m->outcome[i] : "");
+  }
 }
 
-/* The command, stamped and signed (with key) now, published. 0 or -1. */
-static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *key)
+/* The counters this run sent its command with. */
+typedef struct {
+  int n;
+  int64_t counter[SENT_MAX];
+} sent_set;
+
+static void remember(sent_set *sent, int64_t counter)
+{
+  if (sent->n == SENT_MAX) {
+    memmove(sent->counter, sent->counter + 1, sizeof sent->counter[0] * (SENT_MAX - 1));
+    sent->n--;
+  }
+  sent->counter[sent->n++] = counter;
+}
+
+/* The daemon's answer to one of our copies of cmd, by its counter: the
+ * oldest the status carries (a later copy of the same packet, replayed by
+ * someone, is refused as replayed: not our answer). NULL: none yet. */
+static const char *answer(const status_seen *s, const sent_set *sent, int cmd)
+{
+  for (int i = 0; i < s->noutcomes; i++) {
+    if (s->outcome_command[i] != cmd)
+      continue;
+    for (int k = 0; k < sent->n; k++)
+      if (s->outcome_counter[i] == sent->counter[k])
+        return s->outcome[i];
+  }
+  return NULL;
+}
+
+/* The refusal, as an operator reads it; NULL if `outcome` is no refusal. */
+static const char *refusal(const char *outcome)
+{
+  static const struct {
+    const char *outcome, *text;
+  } why[] = {
+      {"unsigned", "unsigned (it needs --key with its daemon.command_key)"},
+      {"bad_mac", "a bad MAC (not its daemon.command_key)"},
+      {"replayed", "a replayed counter (this clock is behind the last accepted command's)"},
+      {"ahead", "a counter ahead of its clock (this clock is over 10 s ahead of the daemon's)"},
+      {"not_persisted", "its counter could not be recorded in the state file (its log says why)"},
+      {"error", "the MAC could not be checked (its log says why)"},
+  };
+  for (size_t i = 0; i < sizeof why / sizeof why[0]; i++)
+    if (!strcmp(outcome, why[i].outcome))
+      return why[i].text;
+  return NULL;
+}
+
+/* The command, stamped and signed (with key) now, published; its counter
+ * into *sent. 0 or -1. */
+static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *key, sent_set *sent)
 {
   struct timespec wall;
   clock_gettime(CLOCK_REALTIME, &wall);
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
   c.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
   c.counter = c.utime;
+  remember(sent, c.counter);
   if (key && CAU_Sign(key, &c) != 0) {
     fprintf(stderr, "hexforce-command: cannot sign\n");
     return -1;
@@ -132,33 +202,53 @@ static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *
   return 0;
 }
 
-/* Is the command done, by the daemon's status? (Called only once no
- * refusal was counted since base.) ENABLE and CLEAR_FAULT must have been
- * counted, too: the daemon may already be in the state they ask for. */
-static int confirmed(int cmd, const status_seen *s, const status_seen *base)
+/* Is the command done, by the daemon's status, given its answer (not a
+ * refusal)? The loop acts on an accepted command at its next tick: the
+ * state must show it, too. */
+static int confirmed(int cmd, const status_seen *s, const char *outcome)
 {
-  if (!s->have)
-    return 0;
-  const int counted = s->received > base->received;
   switch (cmd) {
-  case HEXFORCE_COMMAND_T_ENABLE: return counted && s->state == HEXFORCE_STATUS_T_RUNNING;
+  case HEXFORCE_COMMAND_T_ENABLE: return s->state == HEXFORCE_STATUS_T_RUNNING;
   case HEXFORCE_COMMAND_T_DISABLE: return s->state == HEXFORCE_STATUS_T_IDLE;
-  case HEXFORCE_COMMAND_T_ESTOP: return s->state == HEXFORCE_STATUS_T_ESTOP;
-  default: return counted && s->state != HEXFORCE_STATUS_T_ESTOP;
+  case HEXFORCE_COMMAND_T_ESTOP:
+    return s->state == HEXFORCE_STATUS_T_ESTOP && strcmp(outcome, "accepted") != 0;
+  default: return s->state != HEXFORCE_STATUS_T_ESTOP;
   }
 }
 
-/* Sends the command and waits up to wait_s for the daemon to confirm it,
+/* A confirmed command said; returns the exit status (3: an ESTOP that
+ * acted, not recorded). */
+static int say_confirmed(int cmd, const char *verb, const status_seen *s, const char *outcome, double took)
+{
+  if (cmd != HEXFORCE_COMMAND_T_ESTOP) {
+    printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(s->state),
+           took);
+    return 0;
+  }
+  if (!strcmp(outcome, "recorded")) {
+    printf("hexforce-command: estop confirmed and recorded: hexforced is ESTOP, the latch in its state "
+           "file (after %.2f s)\n", took);
+    return 0;
+  }
+  fprintf(stderr, "hexforce-command: ESTOP ACTED BUT NOT RECORDED: hexforced is ESTOP, but %s: the e-stop "
+          "would not survive a restart of the daemon (after %.2f s)\n",
+          s->estop_recorded < 0 ? "it has no state file (daemon.state_file)"
+                                : "its state file could not be written (its log says why)",
+          took);
+  return 3;
+}
+
+/* Sends the command and waits up to wait_s for the daemon to answer it,
  * by *seen (what on_status keeps of the daemon's status, as LCM is handled
  * here). Returns the exit status. */
 static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url, int cmd,
                             const char *verb, const char *reason, const cau_key *key, double wait_s)
 {
-  status_seen base = {0};
+  sent_set sent = {0};
   const double t0 = OL_Now(), until = t0 + wait_s;
   const int repeat = cmd == HEXFORCE_COMMAND_T_ESTOP || cmd == HEXFORCE_COMMAND_T_DISABLE;
-  /* the counters before it (a refusal shows as a count going up), except
-   * for an ESTOP, which goes out first and at once */
+  /* a daemon to hear it first, except for an ESTOP or a DISABLE, which go
+   * out at once (and again until answered) */
   while (wait_s > 0 && !repeat && !seen->have && OL_Now() < until)
     if (OL_HandleUntil(lcm, until) != 0)
       break;
@@ -167,38 +257,32 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
             "running, on this LCM URL?)\n", verb, url, wait_s);
     return 1;
   }
-  base = *seen;
-  if (send_command(lcm, cmd, reason, key) != 0)
+  if (send_command(lcm, cmd, reason, key, &sent) != 0)
     return 1;
   if (wait_s <= 0) {
     printf("hexforce-command: %s sent%s (not waiting for the daemon)\n", verb, key ? ", signed" : "");
     return 0;
   }
   double next_send = OL_Now() + 0.2;
+  const char *outcome = NULL;
   while (OL_Now() < until) {
     /* to the next repeat, if any, else to the end: a command sent once
-     * must go on hearing statuses after 0.2 s (the daemon may confirm it
+     * must go on hearing statuses after 0.2 s (the daemon may answer it
      * only at its next status period, or after a slow state-file write) */
     if (OL_HandleUntil(lcm, repeat && next_send < until ? next_send : until) != 0) {
       fprintf(stderr, "hexforce-command: LCM: receive failed\n");
       return 1;
     }
-    if (base.have && seen->rejected > base.rejected) {
-      fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb,
-              seen->unsigned_ > base.unsigned_ ? "unsigned (it needs --key with its daemon.command_key)"
-              : seen->bad_mac > base.bad_mac   ? "a bad MAC (not its daemon.command_key)"
-              : seen->replayed > base.replayed ? "a replayed counter (a clock behind the last command's)"
-                                              : "malformed, ahead of its clock or not persisted (its log "
-                                                "says which)");
+    outcome = seen->have ? answer(seen, &sent, cmd) : NULL;
+    const char *why = outcome ? refusal(outcome) : NULL;
+    if (why) {
+      fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb, why);
       return 1;
     }
-    if (confirmed(cmd, seen, &base)) {
-      printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(seen->state),
-             OL_Now() - t0);
-      return 0;
-    }
-    if (repeat && OL_Now() >= next_send) {
-      if (send_command(lcm, cmd, reason, key) != 0)
+    if (outcome && confirmed(cmd, seen, outcome))
+      return say_confirmed(cmd, verb, seen, outcome, OL_Now() - t0);
+    if (repeat && !outcome && OL_Now() >= next_send) {
+      if (send_command(lcm, cmd, reason, key, &sent) != 0)
         return 1;
       next_send = OL_Now() + 0.2;
     }
@@ -207,8 +291,9 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
     fprintf(stderr, "hexforce-command: %s sent, not confirmed: no status from hexforced on %s within %g s\n",
             verb, url, wait_s);
   else
-    fprintf(stderr, "hexforce-command: %s sent, not confirmed within %g s: hexforced is %s (%s)\n", verb,
-            wait_s, OL_StateName(seen->state), seen->reason);
+    fprintf(stderr, "hexforce-command: %s sent, not confirmed within %g s: hexforced is %s (%s)%s%s\n", verb,
+            wait_s, OL_StateName(seen->state), seen->reason, outcome ? "; its answer: " : "; no answer to it",
+            outcome ? outcome : "");
   return 1;
 }
 

@@ -115,9 +115,16 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
   for (int i = 0; i < s->nrejects; i++)
     if (s->reject_count[i])
       fprintf(f, " (%s %lld)", s->reject_reason[i], (long long)s->reject_count[i]);
-  fprintf(f, "\ncommands: %lld received, %lld rejected (unsigned %lld, bad MAC %lld, replayed %lld)\n",
+  fprintf(f, "\ncommands: %lld received, %lld rejected (unsigned %lld, bad MAC %lld, replayed %lld)",
           (long long)s->commands_received, (long long)s->commands_rejected, (long long)s->commands_unsigned,
           (long long)s->commands_bad_mac, (long long)s->commands_replayed);
+  if (s->noutcomes > 0)
+    fprintf(f, "; the last: %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
+            s->outcome[s->noutcomes - 1]);
+  fprintf(f, "\ne-stop:   %s\n",
+          s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
+          : s->estop_recorded == 0 ? "clear in the state file (an e-stop is recorded before it is confirmed)"
+                                   : "NO STATE FILE: an e-stop does not survive a restart");
   fprintf(f, "clamped %lld setpoints, replaced %lld non-finite; %lld ticks infeasible\n",
           (long long)s->setpoints_clamped, (long long)s->setpoints_replaced, (long long)s->infeasible_ticks);
   fprintf(f, "\n%-8s %10s %8s %10s %7s %7s %7s %7s %6s\n", "bus", "tx", "dropped", "rx", "errors", "bus-off",
@@ -199,6 +206,19 @@ static json_t *view_json(const view *v)
                         "replayed", (json_int_t)s->commands_replayed, "infeasible_ticks",
                         (json_int_t)s->infeasible_ticks, "setpoints_clamped", (json_int_t)s->setpoints_clamped,
                         "setpoints_replaced", (json_int_t)s->setpoints_replaced, "buses", buses);
+  json_t *outcomes = json_array();
+  for (int i = 0; i < s->noutcomes; i++)
+    json_array_append_new(outcomes, json_pack("{s:I, s:s, s:s}", "counter", (json_int_t)s->outcome_counter[i],
+                                              "command", OL_CommandName(s->outcome_command[i]), "outcome",
+                                              s->outcome[i]));
+  if (!o) {
+    json_decref(outcomes);
+  } else if (json_object_set_new(o, "estop_recorded", s->estop_recorded < 0 ? json_null()
+                                                      : json_boolean(s->estop_recorded > 0)) != 0 ||
+             json_object_set_new(json_object_get(o, "commands"), "outcomes", outcomes) != 0) {
+    json_decref(o);   /* packed whole or not at all: the caller says so */
+    o = NULL;
+  }
   if (v->forces) {
     json_t *f = json_array();
     for (int j = 0; j < HF_LEGS; j++)

@@ -31,3 +31,9 @@ const char *OL_StateName(int state)
   static const char *names[] = {"IDLE", "RUNNING", "SAFE", "ESTOP"};
   return state >= 0 && state < 4 ? names[state] : "unknown";
 }
+
+const char *OL_CommandName(int command)
+{
+  static const char *names[] = {"?", "enable", "disable", "estop", "clear_fault"};
+  return command >= 1 && command < 5 ? names[command] : "unknown";
+}

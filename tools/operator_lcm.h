@@ -18,4 +18,8 @@ int OL_HandleUntil(lcm_t *lcm, double until);
  * "unknown"). */
 const char *OL_StateName(int state);
 
+/* The name of a command_t command, as the daemon logs it: enable, disable,
+ * estop, clear_fault (else "unknown"). */
+const char *OL_CommandName(int command);
+
 #endif

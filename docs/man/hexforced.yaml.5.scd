@@ -79,7 +79,11 @@ back unchanged.
 	SAFE), *infeasible_cycles* (10), *motor_timeout_ms* (20),
 	*bringup_timeout_ms* and *bringup_tries* (100, 3: CiA 402),
 	*heartbeat_timeout_ms* (300), *state_file* (_$STATE_DIRECTORY/state_: the
-	e-stop latch across restarts), *auto_enable* (false), *auto_recover*
+	e-stop latch and the command counter across restarts; its directory is
+	checked at start and by *--check-config* with a test write, and one that
+	is missing, not a directory or not writable refuses the start, naming
+	the path; *none*: e-stops need not survive a restart, said at every
+	start and in the status's estop_recorded, -1), *auto_enable* (false), *auto_recover*
 	(false), *damping_kd* (1.0), *stance_kd* (0.5), *swing_kp* and *swing_kd*
 	(30, 1.0), *quaternion_tolerance* (1e-3), *sched_priority* (50:
 	SCHED_FIFO; 0 leaves the scheduler alone), *cpu* (-1: no affinity),
