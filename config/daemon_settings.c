@@ -66,6 +66,7 @@ static const dkey KEYS[] = {
     STR("command_key", command_key, DK_STRING, ""),
     STR("state_file", state_file, DK_STRING, ""),
     BOOL("allow_unauthenticated_commands", allow_unauthenticated, 0),
+    NUM("torque_scale", torque_scale, DSET_TORQUE_SCALE_MIN, 1, 1, 1.0),
 };
 #define NKEYS ((int)(sizeof KEYS / sizeof KEYS[0]))
 

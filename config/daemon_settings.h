@@ -43,7 +43,12 @@ typedef struct {
   char state_file[256];        /* e-stop latch and command counter across restarts ("":
                                 * $STATE_DIRECTORY/state under systemd, else none) */
   int allow_unauthenticated;   /* without a key: accept unsigned ENABLE / CLEAR_FAULT (0) */
+  double torque_scale;         /* every joint's torque limit x this, for bring-up (1); a
+                                * signed SET_TORQUE_SCALE in the state file lowers it */
 } hf_daemon_settings;
+
+/* The smallest torque scale, from the configuration or a command. */
+#define DSET_TORQUE_SCALE_MIN 0.001
 
 /* Fills *s with the defaults above. */
 void DSET_SetDefaults(hf_daemon_settings *s);

@@ -2,11 +2,13 @@
  * before the loop acts on them (daemon/command_gate.h). */
 #include "daemon/command_gate.h"
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/daemon_settings.h"
 #include "daemon/log_level.h"
 
 #define CGT_LOG_LINES 3   /* a packet's lines: received, persist failure, refusal */
@@ -21,6 +23,8 @@ struct cgt_gate {
   cgt_persist_fn persist;
   void *persist_ctx;
   int persisted_estop;
+  double persisted_scale;       /* the torque scale the state file holds (1 without one) */
+  double scale_ceiling;         /* no SET_TORQUE_SCALE above it (daemon.torque_scale) */
   uint64_t seq;                 /* commands let through */
   uint64_t estop_seq;           /* the last ESTOP let through */
   _Atomic uint64_t taken;       /* the loop has taken up to this one */
@@ -52,6 +56,8 @@ cgt_gate *CGT_Initialise(int allow_unauthenticated)
   g->allow_unauthenticated = allow_unauthenticated;
   atomic_init(&g->taken, 0);
   atomic_init(&g->latch_on_disk, -1);
+  g->persisted_scale = 1.0;
+  g->scale_ceiling = 1.0;
   atomic_init(&g->ring_seq, 0);
   atomic_init(&g->ring_n, 0);
   atomic_init(&g->ring_written, 0);
@@ -76,11 +82,17 @@ void CGT_SetWallClock(cgt_gate *g, double wall_minus_mono)
   g->have_wall = 1;
 }
 
-void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop)
+void CGT_SetScaleCeiling(cgt_gate *g, double ceiling)
+{
+  g->scale_ceiling = ceiling;
+}
+
+void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop, double torque_scale)
 {
   g->persist = persist;
   g->persist_ctx = ctx;
   g->persisted_estop = estop;
+  g->persisted_scale = torque_scale;
   atomic_store_explicit(&g->latch_on_disk, persist ? (estop ? 1 : 0) : -1, memory_order_release);
 }
 
@@ -96,6 +108,7 @@ const char *CGT_OutcomeName(cgt_outcome o)
       [CGT_REFUSED_AHEAD] = "ahead",
       [CGT_REFUSED_NOT_PERSISTED] = "not_persisted",
       [CGT_REFUSED_ERROR] = "error",
+      [CGT_REFUSED_INVALID] = "invalid",
   };
   return (unsigned)o < CGT_OUTCOME_KINDS ? names[o] : "unknown";
 }
@@ -190,9 +203,9 @@ static int latch_after(const cgt_gate *g, saf_command cmd)
   return g->persisted_estop;
 }
 
-/* Records the latch the command leaves and the counter, before it acts.
- * Returns 0, or -1 if it could not (counted). */
-static int persist_command(cgt_gate *g, saf_command cmd, int estop, double now)
+/* Records the latch the command leaves, the counter and the torque scale,
+ * before it acts. Returns 0, or -1 if it could not (counted). */
+static int persist_command(cgt_gate *g, saf_command cmd, int estop, double scale, double now)
 {
   if (!g->persist)
     return 0;
@@ -201,14 +214,15 @@ static int persist_command(cgt_gate *g, saf_command cmd, int estop, double now)
    * its counter is ahead of our wall clock (any later start's floor, its
    * wall clock then, already covers a counter behind it) */
   const double wall_us = (now + g->wall_minus_mono) * 1e6;
-  if (cmd != SAF_CMD_ESTOP && estop == g->persisted_estop && g->have_wall &&
-      (double)g->last_counter <= wall_us)
+  if (cmd != SAF_CMD_ESTOP && estop == g->persisted_estop && scale == g->persisted_scale &&
+      g->have_wall && (double)g->last_counter <= wall_us)
     return 0;
-  if (g->persist(g->persist_ctx, estop, g->last_counter) != 0) {
+  if (g->persist(g->persist_ctx, estop, g->last_counter, scale) != 0) {
     add(&g->count.persist_failures);
     return -1;
   }
   g->persisted_estop = estop;
+  g->persisted_scale = scale;
   atomic_store_explicit(&g->latch_on_disk, estop ? 1 : 0, memory_order_release);
   return 0;
 }
@@ -219,11 +233,11 @@ static int persist_command(cgt_gate *g, saf_command cmd, int estop, double now)
  * packet states it before checking it against the packet (found by
  * fuzzing): a forged length would allocate up to 2 GiB, locked by mlockall.
  * So the reason's length is checked first: fingerprint 8, utime 8, command
- * 1, then the string's int32 length (with its NUL), then counter 8, mac 32. */
+ * 1, then the string's int32 length (with its NUL), then counter 8, value 8, mac 32. */
 static int decode_command(cgt_gate *g, const void *data, int len, hexforce_command_t *msg)
 {
   const uint8_t *b = data;
-  const long need_after = 8 + 32;
+  const long need_after = 8 + 8 + 32;   /* counter, value, mac */
   long slen = 0;
   if (len >= 21) {
     slen = (long)((uint32_t)b[17] << 24 | (uint32_t)b[18] << 16 | (uint32_t)b[19] << 8 | b[20]);
@@ -243,7 +257,7 @@ static int decode_command(cgt_gate *g, const void *data, int len, hexforce_comma
     return -1;
   }
   msg->reason[slen - 1] = '\0';   /* the decoder copies the bytes, NUL or not (fuzzing) */
-  if (msg->command < SAF_CMD_ENABLE || msg->command > SAF_CMD_CLEAR_FAULT) {
+  if (msg->command < SAF_CMD_ENABLE || msg->command > SAF_CMD_SET_TORQUE_SCALE) {
     add(&g->count.rejected);
     log_line(g, SYS_WARNING, "command rejected: unknown command %d", msg->command);
     hexforce_command_t_decode_cleanup(msg);
@@ -269,15 +283,16 @@ static cau_verdict check_signature(cgt_gate *g, const hexforce_command_t *msg, d
   return verdict;
 }
 
-/* ENABLE and CLEAR_FAULT, the commands that could start motors: signed,
- * then recorded (persist_command). Returns CAU_OK, or the verdict
- * (counted, logged). */
+/* ENABLE, CLEAR_FAULT and SET_TORQUE_SCALE, the commands that could start
+ * motors or raise their torque: signed, then recorded (persist_command).
+ * Returns CAU_OK, or the verdict (counted, logged). */
 static cau_verdict authenticate(cgt_gate *g, const hexforce_command_t *msg, int estop, double now)
 {
   const saf_command cmd = (saf_command)msg->command;
   const int64_t prior_counter = g->last_counter;
+  const double scale = cmd == SAF_CMD_SET_TORQUE_SCALE ? msg->value : g->persisted_scale;
   cau_verdict verdict = check_signature(g, msg, now);
-  if (verdict == CAU_OK && persist_command(g, cmd, estop, now) != 0) {
+  if (verdict == CAU_OK && persist_command(g, cmd, estop, scale, now) != 0) {
     verdict = CAU_NOT_PERSISTED;
     g->last_counter = prior_counter;
   }
@@ -311,17 +326,31 @@ int CGT_Packet(cgt_gate *g, const void *data, int len, double now, cgt_command *
   const int estop = latch_after(g, cmd);
   char reason[CGT_REASON_MAX];
   CGT_CopyReason(reason, msg.reason);
-  /* the ones that stop motors never wait for a signature */
-  if ((cmd == SAF_CMD_ENABLE || cmd == SAF_CMD_CLEAR_FAULT) && authenticate(g, &msg, estop, now) != CAU_OK) {
+  /* a scale that is no scale is refused before its signature is judged
+   * (its counter does not raise the floor) */
+  if (cmd == SAF_CMD_SET_TORQUE_SCALE &&
+      !(isfinite(msg.value) && msg.value >= DSET_TORQUE_SCALE_MIN && msg.value <= g->scale_ceiling)) {
+    push_outcome(g, msg.counter, cmd, CGT_REFUSED_INVALID);
+    add(&g->count.rejected);
+    log_line(g, SYS_WARNING, "command set_torque_scale refused: %g is not a scale from %g to %g (the "
+             "configuration's daemon.torque_scale)", msg.value, DSET_TORQUE_SCALE_MIN, g->scale_ceiling);
     hexforce_command_t_decode_cleanup(&msg);
     return 0;
   }
+  /* the ones that stop motors never wait for a signature */
+  if ((cmd == SAF_CMD_ENABLE || cmd == SAF_CMD_CLEAR_FAULT || cmd == SAF_CMD_SET_TORQUE_SCALE) &&
+      authenticate(g, &msg, estop, now) != CAU_OK) {
+    hexforce_command_t_decode_cleanup(&msg);
+    return 0;
+  }
+  const double value = msg.value;
   const int64_t counter = msg.counter;
   hexforce_command_t_decode_cleanup(&msg);
   log_line(g, SYS_INFO, "command %s received (%s)", SAF_CommandName(cmd),
            reason[0] ? reason : "no reason given");
   out->command = cmd;
   out->latched = estop;
+  out->value = cmd == SAF_CMD_SET_TORQUE_SCALE ? value : 0.0;
   out->seq = ++g->seq;
   memcpy(out->reason, reason, sizeof out->reason);
   const uint64_t slot = push_outcome(g, counter, cmd, CGT_ACCEPTED);
@@ -348,7 +377,7 @@ int CGT_RecordEstop(cgt_gate *g, double now)
     estop_outcome(g, CGT_NOT_RECORDED);   /* no state file: said at every start */
     return 0;
   }
-  if (persist_command(g, SAF_CMD_ESTOP, 1, now) == 0) {
+  if (persist_command(g, SAF_CMD_ESTOP, 1, g->persisted_scale, now) == 0) {
     estop_outcome(g, CGT_RECORDED);
     return 0;
   }

@@ -46,6 +46,7 @@
 typedef struct {
   saf_command command;
   int latched;                  /* the e-stop latch on disk once it acts (1: latched) */
+  double value;                 /* SET_TORQUE_SCALE: the scale (checked: 0 < s <= 1), recorded */
   uint64_t seq;                 /* the gate's count of commands let through, from 1 */
   char reason[CGT_REASON_MAX];  /* the operator's, printable ASCII only */
 } cgt_command;
@@ -72,13 +73,15 @@ typedef enum {
   CGT_REFUSED_AHEAD,
   CGT_REFUSED_NOT_PERSISTED,
   CGT_REFUSED_ERROR,
+  CGT_REFUSED_INVALID,  /* a SET_TORQUE_SCALE whose value is no scale (DSET_TORQUE_SCALE_MIN to 1) */
   CGT_OUTCOME_KINDS
 } cgt_outcome;
 
 #define CGT_OUTCOMES 16   /* the last commands' outcomes a status carries */
 
 /* "accepted", "recorded", "not_recorded", "unsigned", "bad_mac",
- * "replayed", "ahead", "not_persisted", "error" (status_t's outcome). */
+ * "replayed", "ahead", "not_persisted", "error", "invalid" (status_t's
+ * outcome). */
 const char *CGT_OutcomeName(cgt_outcome o);
 
 /* The outcomes as a status carries them, oldest first. */
@@ -95,9 +98,9 @@ typedef struct {
 typedef cau_verdict (*cgt_verify_fn)(const void *key, const hexforce_command_t *msg,
                                      int64_t *last_counter);
 
-/* Records the e-stop latch and the last accepted counter (daemon/
- * state_file.h); returns 0, or -1. */
-typedef int (*cgt_persist_fn)(void *ctx, int estop, int64_t counter);
+/* Records the e-stop latch, the last accepted counter and the torque scale
+ * (daemon/state_file.h); returns 0, or -1. */
+typedef int (*cgt_persist_fn)(void *ctx, int estop, int64_t counter, double torque_scale);
 
 /* Signed counters are wall-clock microseconds: one more than
  * CGT_COUNTER_AHEAD_S ahead of the daemon's wall clock is refused (it
@@ -118,9 +121,14 @@ void CGT_Finalise(cgt_gate *g);
 void CGT_SetVerifier(cgt_gate *g, cgt_verify_fn verify, const void *key, int64_t min_counter);
 /* wall = monotonic + wall_minus_mono (s), for the counter's ahead check. */
 void CGT_SetWallClock(cgt_gate *g, double wall_minus_mono);
-/* Commands are recorded through persist before they act; `estop` is the
- * latch the state file holds now. */
-void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop);
+/* A SET_TORQUE_SCALE above `ceiling` (the configuration's daemon.torque_scale)
+ * is refused ("invalid"): the configuration bounds what a command may set.
+ * 1 unless set. */
+void CGT_SetScaleCeiling(cgt_gate *g, double ceiling);
+
+/* Commands are recorded through persist before they act; `estop` and
+ * `torque_scale` are what the state file holds now. */
+void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop, double torque_scale);
 
 /* A packet from HEXFORCE_COMMAND at `now` (monotonic s). Returns 1 with
  * the command in *out for the loop, or 0 if it did not decode, names no

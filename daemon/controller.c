@@ -50,6 +50,9 @@ controller *CTL_Initialise(const hf_robot *robot, const jm_map *map, const hf_da
   c->robot = *robot;
   c->map = *map;
   c->set = *set;
+  for (int m = 0; m < JM_MOTORS; m++)
+    c->tau_limit[m] = robot->leg[m / 3].tau_max[m % 3];
+  c->torque_scale = 1.0;
   for (int m = 0; m < JM_MOTORS; m++) {   /* the bring-up's budget, per step */
     c->map.motors[m].motor.step_timeout = set->bringup_timeout_s;
     c->map.motors[m].motor.step_tries = set->bringup_tries;
@@ -73,8 +76,25 @@ controller *CTL_Initialise(const hf_robot *robot, const jm_map *map, const hf_da
   for (int r = 0; r < BODY_R_COUNT; r++)
     c->last_reject_log[r] = -1e9;
   c->forces.reason = c->forces_reason;
+  CTL_SetTorqueScale(c, set->torque_scale > 0.0 ? set->torque_scale : 1.0);
   return c;
 }
+
+int CTL_SetTorqueScale(controller *c, double s)
+{
+  if (!(isfinite(s) && s >= DSET_TORQUE_SCALE_MIN && s <= 1.0))
+    return -1;
+  c->torque_scale = s;
+  for (int m = 0; m < JM_MOTORS; m++)
+    c->robot.leg[m / 3].tau_max[m % 3] = s * c->tau_limit[m];
+  return 0;
+}
+
+double CTL_TorqueScale(const controller *c)
+{
+  return c->torque_scale;
+}
+
 
 void CTL_Finalise(controller *c)
 {
@@ -619,11 +639,38 @@ static void stage_messages(controller *c, double now)
   fill_forces_message(c, now);
 }
 
+/* A SET_TORQUE_SCALE taken since the last tick acts before this one
+ * solves: the newest state is solved again under the new limits, so that
+ * no tick sends torques solved for other limits (a load the scaled limits
+ * cannot carry is infeasible, never clamped out of balance). */
+static void apply_pending_scale(controller *c, double now)
+{
+  if (!c->scale_pending)
+    return;
+  c->scale_pending = 0;
+  const double before = c->torque_scale;
+  if (CTL_SetTorqueScale(c, c->pending_scale) != 0)
+    return;   /* the gate checked it: not reached */
+  /* the setpoints held over an infeasible tick were solved for higher
+   * limits: never sent under lower ones (they would be clamped out of
+   * balance) */
+  if (c->torque_scale < before)
+    c->have_held = 0;
+  if (c->result_valid && !c->body_pending)
+    solve(c, now);
+  ctl_event *e = CTL_PushEvent(c, CTL_EV_TORQUE_SCALE);
+  if (e) {
+    e->value = c->torque_scale;
+    memcpy(e->reason, c->scale_reason, sizeof e->reason);
+  }
+}
+
 void CTL_Tick(controller *c, double now, const ctl_bus_health *health, ctl_output *out)
 {
   c->tick++;
   for (int b = 0; b < JM_MAX_BUSES; b++)
     out->nframes[b] = 0;
+  apply_pending_scale(c, now);
   stage_solve(c, now);
   const int64_t t1 = c->clock_ns ? c->clock_ns() : 0;
   stage_decide(c, now, health, out);

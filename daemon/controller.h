@@ -71,7 +71,8 @@ typedef enum {
   CTL_EV_DRIVE_RESET,          /* CLEAR_FAULT's resets, once each went out or was not needed */
   CTL_EV_DRIVE_LATCHED,        /* a drive fault newly latched (each drive's, in detail) */
   CTL_EV_UNKNOWN_FRAMES,       /* frames no joint of their bus claims: bus, count */
-  CTL_EV_CLEAR_BEHIND_ESTOP    /* a CLEAR_FAULT recorded while an ESTOP ahead of it was in flight */
+  CTL_EV_CLEAR_BEHIND_ESTOP,   /* a CLEAR_FAULT recorded while an ESTOP ahead of it was in flight */
+  CTL_EV_TORQUE_SCALE          /* a SET_TORQUE_SCALE acted (value, reason) */
 } ctl_event_kind;
 
 typedef struct {
@@ -90,6 +91,7 @@ typedef struct {
   uint32_t motors_moot;         /* ... those it did not (no longer in fault, or disabled) ... */
   uint32_t motors_waiting;      /* ... and those still waiting when the budget ran out */
   int bringups;                 /* DRIVE_RESET: failed bring-ups started again */
+  double value;                 /* TORQUE_SCALE: the scale now */
   char reason[CTL_REASON_MAX];  /* the command's */
   flt_detail detail;            /* of `fault`, when it happened */
 } ctl_event;
@@ -121,6 +123,13 @@ void CTL_BodyState(controller *c, const void *data, int len, double now);
 /* Starts latched in ESTOP (an e-stop from before a restart): only a signed
  * CLEAR_FAULT leaves it. */
 void CTL_RestoreEstop(controller *c);
+/* Every joint's torque limit, in the force distribution and at the
+ * drives, becomes s x its configured limit (DSET_TORQUE_SCALE_MIN <= s <=
+ * 1; outside it, nothing changes and -1 is returned, else 0). At start (the
+ * configuration's, or the state file's); a SET_TORQUE_SCALE command acts
+ * at the next tick, before it solves. */
+int CTL_SetTorqueScale(controller *c, double s);
+double CTL_TorqueScale(const controller *c);
 
 /* A command the gate let through (daemon/command_gate.h), for the next
  * tick: an ESTOP wins over anything else in the same gap, a CLEAR_FAULT

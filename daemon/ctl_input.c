@@ -77,6 +77,13 @@ static int command_rank(saf_command cmd)
 
 void CTL_Accept(controller *c, const cgt_command *cmd)
 {
+  /* no state change: it acts at the next tick, beside any other command */
+  if (cmd->command == SAF_CMD_SET_TORQUE_SCALE) {
+    c->scale_pending = 1;
+    c->pending_scale = cmd->value;
+    CGT_CopyReason(c->scale_reason, cmd->reason);
+    return;
+  }
   /* an e-stop is never displaced by a later command in the same gap */
   if (command_rank(cmd->command) >= command_rank(c->pending_command)) {
     c->pending_command = cmd->command;

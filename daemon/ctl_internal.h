@@ -15,7 +15,12 @@
 
 struct controller {
   /* configuration (copied at initialisation) */
-  hf_robot robot;
+  hf_robot robot;              /* its tau_max: the configured limit x torque_scale */
+  double tau_limit[JM_MOTORS]; /* the configured limits (N m, joint side) */
+  double torque_scale;         /* 0 < s <= 1, in force */
+  int scale_pending;           /* a SET_TORQUE_SCALE for the next tick ... */
+  double pending_scale;        /* ... with this scale ... */
+  char scale_reason[CTL_REASON_MAX];   /* ... and this reason */
   jm_map map;
   hf_daemon_settings set;
   int dry_run;                 /* no replies expected: motor liveness not checked */

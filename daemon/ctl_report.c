@@ -201,6 +201,11 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
              SAF_StateName(c->safety.state), e->reason[0] ? e->reason : "no reason given",
              c->safety.state == SAF_ESTOP ? ": an e-stop needs clear_fault first" : "");
     return SYS_WARNING;
+  case CTL_EV_TORQUE_SCALE:
+    snprintf(buf, len, "torque scale %.3g (%s): every joint's limit is now %.0f %% of its configured limit "
+             "(tick %lld)", e->value, e->reason[0] ? e->reason : "no reason given", e->value * 100.0,
+             (long long)e->tick);
+    return SYS_NOTICE;
   case CTL_EV_CLEAR_BEHIND_ESTOP:
     snprintf(buf, len, "command clear_fault refused (%s): it was recorded while an e-stop ahead of "
              "it had not yet acted; still ESTOP, send it again", e->reason[0] ? e->reason : "no reason given");
@@ -287,6 +292,7 @@ void CTL_FillStatus(controller *c, double now, hexforce_status_t *st, char *text
       }
   st->faults = c->status_faults;
   st->input_age_us = c->have_body ? (int64_t)((now - c->body_rx_time) * 1e6) : -1;
+  st->torque_scale = c->torque_scale;
   st->ticks = c->tick;
   st->dry_run = (int8_t)c->dry_run;
   st->inputs_received = c->count.inputs_received;

@@ -362,14 +362,14 @@ static double state_delay_s;   /* --inject-state-delay */
 
 /* The controller's persist hook: the state file, atomically, before the
  * command acts (daemon/state_file.h). On the command gate's thread. */
-static int persist_state(void *ctx, int estop, int64_t counter)
+static int persist_state(void *ctx, int estop, int64_t counter, double torque_scale)
 {
   (void)ctx;
   if (state_delay_s > 0) {
     const struct timespec slow = to_timespec(SYS_Now() + state_delay_s);
     sleep_until(&slow);   /* testing: a slow disk */
   }
-  const stf_state st = {estop, counter};
+  const stf_state st = {estop, counter, torque_scale};
   char err[512];
   if (STF_Save(state_path, &st, err, sizeof err) != 0) {
     SYS_Log(SYS_ERR, "state file: %s", err);
@@ -437,6 +437,7 @@ static int restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
   }
   stf_state st;
   int estop;
+  double scale = set->torque_scale;   /* the configuration's: the ceiling */
   if (STF_Load(state_path, &st, err, sizeof err) != 0) {
     SYS_Log(SYS_ERR, "state file: %s: starting latched in ESTOP", err);
     estop = 1;
@@ -444,8 +445,16 @@ static int restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
     estop = st.estop;
     if (st.counter > *counter_floor)
       *counter_floor = st.counter;
+    if (st.torque_scale < scale) {
+      scale = st.torque_scale;   /* an operator's SET_TORQUE_SCALE outlives a restart */
+      CTL_SetTorqueScale(ctl, scale);
+    }
   }
-  CGT_SetPersist(gate, persist_state, NULL, estop);
+  if (scale < 1.0)
+    SYS_Log(SYS_NOTICE, "torque scale %.3g (%s): every joint's limit is %.0f %% of its configured limit",
+            scale, scale < set->torque_scale ? "set by an operator's command before this start"
+                                             : "daemon.torque_scale", scale * 100.0);
+  CGT_SetPersist(gate, persist_state, NULL, estop, scale);
   if (estop) {
     CTL_RestoreEstop(ctl);
     SYS_Log(SYS_ERR, "state file %s: an e-stop was latched before this start: ESTOP until a signed "
@@ -584,6 +593,7 @@ static int start_controller(const options *o)
     SYS_Log(SYS_ERR, "out of memory");
     return -1;
   }
+  CGT_SetScaleCeiling(gate, cf.set.torque_scale);
   /* counters are wall-clock microseconds: a command signed before this
    * start (recorded and replayed) is stale too, and so is one at or below
    * the last accepted before a restart (the state file) */

@@ -116,6 +116,7 @@ const char *SAF_CommandName(saf_command c)
   case SAF_CMD_DISABLE: return "disable";
   case SAF_CMD_ESTOP: return "estop";
   case SAF_CMD_CLEAR_FAULT: return "clear_fault";
+  case SAF_CMD_SET_TORQUE_SCALE: return "set_torque_scale";
   }
   return "unknown";
 }

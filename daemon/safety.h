@@ -36,7 +36,8 @@ typedef enum {
 
 typedef enum {
   SAF_CMD_NONE = 0, SAF_CMD_ENABLE = 1, SAF_CMD_DISABLE = 2, SAF_CMD_ESTOP = 3,
-  SAF_CMD_CLEAR_FAULT = 4
+  SAF_CMD_CLEAR_FAULT = 4,
+  SAF_CMD_SET_TORQUE_SCALE = 5   /* not a state change: the controller applies it */
 } saf_command;   /* values as command_t */
 
 typedef enum {

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +16,7 @@ int STF_Load(const char *path, stf_state *st, char *err, size_t err_len)
 {
   st->estop = 0;
   st->counter = 0;
+  st->torque_scale = 1.0;
   FILE *f = fopen(path, "r");
   if (!f) {
     if (errno == ENOENT)
@@ -28,9 +30,17 @@ int STF_Load(const char *path, stf_state *st, char *err, size_t err_len)
     lineno++;
     char key[16];
     long long value;
+    double scale;
     char extra;
-    if (sscanf(line, "%15s %lld %c", key, &value, &extra) != 2) {
-      snprintf(err, err_len, "%s:%d: expected 'estop 0|1' or 'counter N'", path, lineno);
+    if (sscanf(line, "torque_scale %lf %c", &scale, &extra) == 1) {
+      if (!(isfinite(scale) && scale > 0.0 && scale <= 1.0)) {
+        snprintf(err, err_len, "%s:%d: torque_scale %g: expected 0 < s <= 1", path, lineno, scale);
+        rc = -1;
+      }
+      st->torque_scale = scale;
+    } else if (sscanf(line, "%15s %lld %c", key, &value, &extra) != 2) {
+      snprintf(err, err_len, "%s:%d: expected 'estop 0|1', 'counter N' or 'torque_scale S'", path,
+               lineno);
       rc = -1;
     } else if (!strcmp(key, "estop") && (value == 0 || value == 1)) {
       st->estop = (int)value;
@@ -80,9 +90,9 @@ int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len)
     snprintf(err, err_len, "%s: %s", tmp, strerror(errno));
     return -1;
   }
-  char text[96];
-  const int n = snprintf(text, sizeof text, "estop %d\ncounter %" PRId64 "\n", st->estop ? 1 : 0,
-                         st->counter);
+  char text[128];
+  const int n = snprintf(text, sizeof text, "estop %d\ncounter %" PRId64 "\ntorque_scale %.15g\n",
+                         st->estop ? 1 : 0, st->counter, st->torque_scale);
   ssize_t done = 0;
   while (done < n) {
     const ssize_t w = write(fd, text + done, (size_t)(n - done));

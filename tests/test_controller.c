@@ -1557,6 +1557,21 @@ START_TEST(lcm_memq_into_controller)
 }
 END_TEST
 
+/* The test's command key (bytes 0..31), loaded as the daemon loads one:
+ * from a private file. */
+static void test_key(cau_key *key)
+{
+  char path[] = "/tmp/hexforce-key-XXXXXX";
+  const int fd = mkstemp(path);
+  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
+  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
+  close(fd);
+  chmod(path, 0600);
+  char err[256];
+  ck_assert_msg(CAU_LoadKey(path, key, err, sizeof err) == 0, "%s", err);
+  unlink(path);
+}
+
 /* ENABLE and CLEAR_FAULT need a MAC and a fresh counter; ESTOP and
  * DISABLE are obeyed unsigned; the key file must be private. */
 static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
@@ -1571,21 +1586,23 @@ static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
   return through_gate(buf, n, 1.0);
 }
 
-static int fail_persist(void *ctx, int estop, int64_t counter)
+static int fail_persist(void *ctx, int estop, int64_t counter, double torque_scale)
 {
-  (void)ctx; (void)estop; (void)counter;
+  (void)ctx; (void)estop; (void)counter; (void)torque_scale;
   return -1;
 }
 
 /* The persist hook's calls (what a restart would find). */
 static int persist_calls, persist_estop;
 static int64_t persist_counter;
-static int record_persist(void *ctx, int estop, int64_t counter)
+static double persist_scale;
+static int record_persist(void *ctx, int estop, int64_t counter, double torque_scale)
 {
   (void)ctx;
   persist_calls++;
   persist_estop = estop;
   persist_counter = counter;
+  persist_scale = torque_scale;
   return 0;
 }
 
@@ -1595,23 +1612,15 @@ static int record_persist(void *ctx, int estop, int64_t counter)
  * ESTOP: the CLEAR_FAULT acts (the file must agree with the state). */
 START_TEST(state_file_writes)
 {
-  char path[] = "/tmp/hexforce-key-XXXXXX";
-  const int fd = mkstemp(path);
-  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
-  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
-  close(fd);
-  chmod(path, 0600);
   cau_key key;
-  char err[256];
-  ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
-  unlink(path);
+  test_key(&key);
   set.allow_unauthenticated = 0;
   start(1);
   /* wall clock = monotonic + 1000 s: counters are us of it */
   CGT_SetWallClock(gate, 1000.0);
   CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
   persist_calls = 0;
-  CGT_SetPersist(gate, record_persist, NULL, 0);
+  CGT_SetPersist(gate, record_persist, NULL, 0, 1.0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1000000000, 0), 0);   /* behind the clock */
   ck_assert_int_eq(persist_calls, 0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1005000000, 0), 0);   /* 4 s ahead */
@@ -1635,7 +1644,7 @@ START_TEST(state_file_writes)
   ck_assert_int_eq(CTL_State(ctl), SAF_IDLE);   /* the clear acted, the enable did not */
   ck_assert_int_eq(persist_estop, 0);
   /* a hook that fails: the ESTOP still acts; a signed command is refused */
-  CGT_SetPersist(gate, fail_persist, NULL, 0);
+  CGT_SetPersist(gate, fail_persist, NULL, 0, 1.0);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 0, 0), 0);
   CTL_Tick(ctl, 1.006, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_ESTOP);
@@ -1670,16 +1679,8 @@ static const char *outcome_of(int64_t counter, int *estop_recorded)
  * kept, oldest first. */
 START_TEST(command_outcomes_by_counter)
 {
-  char path[] = "/tmp/hexforce-key-XXXXXX";
-  const int fd = mkstemp(path);
-  const char *hex = "000102030405060708090a0b0c0d0e0f101112131415161718191a1b1c1d1e1f\n";
-  ck_assert_int_eq(write(fd, hex, strlen(hex)), (int)strlen(hex));
-  close(fd);
-  chmod(path, 0600);
   cau_key key, wrong;
-  char err[256];
-  ck_assert_msg(CAU_LoadKey(path, &key, err, sizeof err) == 0, "%s", err);
-  unlink(path);
+  test_key(&key);
   wrong = key;
   wrong.key[3] ^= 0x40;
   set.allow_unauthenticated = 0;
@@ -1695,7 +1696,7 @@ START_TEST(command_outcomes_by_counter)
   ck_assert_uint_gt(CGT_OutcomeGeneration(gate), gen);
   /* a state file that takes the write */
   persist_calls = 0;
-  CGT_SetPersist(gate, record_persist, NULL, 0);
+  CGT_SetPersist(gate, record_persist, NULL, 0, 1.0);
   ck_assert_int_eq(outcome_of(0, &latch) == NULL && latch == 0, 1);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 222, 0), 0);
   ck_assert_str_eq(outcome_of(222, &latch), "recorded");
@@ -1719,7 +1720,7 @@ START_TEST(command_outcomes_by_counter)
   ck_assert_int_eq(send_signed(&key, SAF_CMD_CLEAR_FAULT, 1000000003, 0), -1);
   ck_assert_str_eq(outcome_of(1000000003, &latch), "accepted");
   /* an ESTOP whose latch cannot be written acts, and says so */
-  CGT_SetPersist(gate, fail_persist, NULL, 0);
+  CGT_SetPersist(gate, fail_persist, NULL, 0, 1.0);
   gen = CGT_OutcomeGeneration(gate);
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ESTOP, 333, 0), 0);
   ck_assert_str_eq(outcome_of(333, &latch), "not_recorded");
@@ -1738,6 +1739,109 @@ START_TEST(command_outcomes_by_counter)
   ck_assert_int_eq(st.outcome_command[0], SAF_CMD_DISABLE);
   ck_assert_str_eq(st.outcome[0], "accepted");
   ck_assert_ptr_null(outcome_of(333, &latch));   /* gone from the ring */
+  CTL_Finalise(ctl);
+}
+END_TEST
+
+/* The torque scale for bring-up (issue 28): a signed SET_TORQUE_SCALE
+ * through the gate acts at the next tick, before it solves; every stance
+ * torque decoded from the frames stays within s x tau_max (plus the
+ * quantisation), nothing is clamped out of balance; a stand the scaled
+ * limits cannot carry goes infeasible, then SAFE; a scale above the
+ * configuration's, or no scale, is refused "invalid"; the status says it. */
+START_TEST(torque_scale_through_the_tick)
+{
+  cau_key key;
+  test_key(&key);
+  set.stance_kd = 0.0;   /* the torque alone: what the frames carry is what is judged */
+  set.torque_scale = 0.5;   /* the configuration's ceiling */
+  start(1);
+  CGT_SetWallClock(gate, 1000.0);
+  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetScaleCeiling(gate, set.torque_scale);
+  persist_calls = 0;
+  CGT_SetPersist(gate, record_persist, NULL, 0, set.torque_scale);
+  ck_assert(fabs(CTL_TorqueScale(ctl) - 0.5) < 1e-12);
+  double now = 1.0;
+  hexforce_body_state_t m;
+  int64_t seq = 1;
+  int64_t counter = 1000000001;
+  ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, counter++, 0), 0);
+  const double scales[] = {0.5, 0.3};
+  for (int phase = 0; phase < 2; phase++) {
+    const double s = scales[phase];
+    if (phase > 0) {
+      hexforce_command_t c = {.command = SAF_CMD_SET_TORQUE_SCALE, .reason = (char *)"bring-up, 30 %",
+                              .counter = counter++, .value = s};
+      ck_assert_int_eq(CAU_Sign(&key, &c), 0);
+      uint8_t buf[256];
+      const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+      ck_assert_int_eq(through_gate(buf, n, now), 0);
+      ck_assert(persist_calls == 1 && fabs(persist_scale - 0.3) < 1e-12);   /* recorded before it acts */
+    }
+    int judged = 0;
+    for (int k = 0; k < 30; k++, now += 1 / RATE) {
+      standing(&m, seq++);
+      feed(&m, now);
+      CTL_Tick(ctl, now, NULL, &out);
+      ck_assert(fabs(CTL_TorqueScale(ctl) - s) < 1e-12);
+      if (CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
+        continue;
+      for (int mm = 0; mm < JM_MOTORS; mm++) {
+        double kp, kd, tau;
+        ck_assert_int_eq(mit_of(mm, &kp, &kd, &tau), 1);
+        const double lim = s * robot.leg[mm / 3].tau_max[mm % 3];
+        ck_assert_msg(fabs(tau) <= lim + 0.01, "motor %d at scale %g: %.3f N m over %.3f", mm, s, tau, lim);
+        /* a torque at its bound may be clamped by the solver's tolerance:
+         * never by more (what the solve balanced is what is sent) */
+        const double solved = CTL_Result(ctl)->torques[mm / 3][mm % 3];
+        ck_assert_msg(fabs(CTL_Sent(ctl, mm).tau - solved) <= 1e-6 && fabs(solved) <= lim + 1e-6,
+                      "motor %d at scale %g, tick %d: sent %.6f, solved %.6f, limit %.4f", mm, s, k,
+                      CTL_Sent(ctl, mm).tau, solved, lim);
+      }
+      judged++;
+    }
+    ck_assert_msg(judged >= 28, "scale %g: %d ticks judged RUNNING, state %s", s, judged,
+                  SAF_StateName(CTL_State(ctl)));
+  }
+  hexforce_status_t st;
+  char text[4096];
+  memset(&st, 0, sizeof st);
+  CTL_FillStatus(ctl, now, &st, text, sizeof text);
+  ck_assert(fabs(st.torque_scale - 0.3) < 1e-12);
+  /* above the ceiling, and no scale at all: refused, nothing changes */
+  const double bad[] = {0.8, 0.0, -1.0, NAN};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+    hexforce_command_t c = {.command = SAF_CMD_SET_TORQUE_SCALE, .reason = (char *)"bad", .counter = counter++,
+                            .value = bad[i]};
+    ck_assert_int_eq(CAU_Sign(&key, &c), 0);
+    uint8_t buf[256];
+    const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+    ck_assert_int_eq(through_gate(buf, n, now), -1);
+    int latch;
+    ck_assert_str_eq(outcome_of(c.counter, &latch), "invalid");
+  }
+  /* a load the scaled limits cannot carry: infeasible, then SAFE (never
+   * clamped out of balance) */
+  hexforce_command_t c = {.command = SAF_CMD_SET_TORQUE_SCALE, .reason = (char *)"too low", .counter = counter++,
+                          .value = 0.05};
+  ck_assert_int_eq(CAU_Sign(&key, &c), 0);
+  uint8_t buf[256];
+  ck_assert_int_eq(through_gate(buf, hexforce_command_t_encode(buf, 0, sizeof buf, &c), now), 0);
+  int infeasible = 0;
+  for (int k = 0; k < 40; k++, now += 1 / RATE) {
+    standing(&m, seq++);
+    feed(&m, now);
+    CTL_Tick(ctl, now, NULL, &out);
+    infeasible += CTL_Result(ctl)->status == FD_INFEASIBLE;
+    for (int mm = 0; mm < JM_MOTORS; mm++) {
+      double kp, kd, tau;
+      if (mit_of(mm, &kp, &kd, &tau) == 1)
+        ck_assert_msg(fabs(tau) <= 0.05 * robot.leg[mm / 3].tau_max[mm % 3] + 0.01, "motor %d: %.3f N m", mm, tau);
+    }
+  }
+  ck_assert_int_gt(infeasible, 0);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
   CTL_Finalise(ctl);
 }
 END_TEST
@@ -1800,7 +1904,7 @@ START_TEST(clear_fault_behind_an_estop_in_flight)
     CGT_SetWallClock(gate, 1000.0);
     CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
     persist_calls = 0;
-    CGT_SetPersist(gate, record_persist, NULL, 0);
+    CGT_SetPersist(gate, record_persist, NULL, 0, 1.0);
     standing(&m, 1);
     feed(&m, 1.0);
     CTL_Tick(ctl, 1.0, NULL, &out);
@@ -1972,6 +2076,7 @@ int main(void)
   tcase_add_test(tc, clear_fault_behind_an_estop_in_flight);
   tcase_add_test(tc, state_file_writes);
   tcase_add_test(tc, command_outcomes_by_counter);
+  tcase_add_test(tc, torque_scale_through_the_tick);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);
   SRunner *sr = srunner_create(s);

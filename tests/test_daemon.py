@@ -380,6 +380,7 @@ def main():
         scenario_bad_input(tmp, lc, status, ifnames)
         scenario_estop(tmp, lc, status, ifnames)
         scenario_authentication(tmp, lc, status, ifnames)
+        scenario_torque_scale(tmp, lc, status, ifnames)
         scenario_restart(tmp, lc, status, ifnames)
         scenario_stalled_state_file(tmp, lc, status, ifnames)
         scenario_overrun_and_notify(tmp, lc, status, ifnames)
@@ -612,6 +613,76 @@ def scenario_estop(tmp, lc, status, ifnames):
           % (len(window), sum(1 for k in window if k != "fd")))
     check("Refused" in d.stderr() or "refused" in d.stderr(), "the refused enable is logged")
 
+
+
+def scenario_torque_scale(tmp, lc, status, ifnames):
+    """Bring-up at reduced torque (issue 28), end to end: hexforce-command
+    torque-scale 0.4 (signed) while standing; confirmed once the status
+    shows it; from then on no stance torque on the bus above 0.4 x tau_max
+    (plus one quantisation step); recorded in the state file and in force
+    after a restart; a scale the stand cannot carry (0.05) goes SAFE; one
+    above the configuration's daemon.torque_scale is refused."""
+    print("-- torque scale: bring-up at 40 %, then too low, across a restart")
+    state = os.path.join(tmp, "scale.state")
+    extra = "  state_file: %s\n  torque_scale: 0.6\n" % state
+    d = Daemon(tmp, "scale", ifnames, extra=extra)
+    cmd = os.path.join(build, "hexforce-command")
+    key = d.cfg + ".key"
+
+    def tool(*args):
+        r = subprocess.run([cmd, "--lcm-url", LCM_URL, "--key", key, "--wait", "%g" % max(10.0, timing.WAIT_S)]
+                           + list(args), capture_output=True, text=True, timeout=60)
+        return r.returncode, (r.stdout + r.stderr).strip()
+
+    stop = threading.Event()
+    check(d.wait_ready(status), "the daemon publishes its status")
+    th, _ = publisher(lc, stop, 1, lambda s: body_state(s))
+    try:
+        s = status.wait(lambda s: abs(s.torque_scale - 0.6) < 1e-9)
+        check(s is not None, "the configuration's torque_scale 0.6 in force from the start")
+        check(fresh_input(status), "the daemon receives the body states")
+        command(lc, hexforce.command_t.ENABLE, "test: stand")
+        check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "RUNNING")
+        status.later(10)   # a second standing at 0.6: the negative control's frames
+        rc, out = tool("torque-scale", "0.4")
+        t_scaled = time.time()
+        check(rc == 0 and "every joint's limit is 40 %" in out, "torque-scale 0.4: confirmed (%s)" % out)
+        check("torque_scale 0.4\n" in open(state).read(), "the state file records torque_scale 0.4")
+        rc, out = tool("torque-scale", "0.8")
+        check(rc == 1 and "not a scale from 0.001 to its daemon.torque_scale" in out,
+              "torque-scale 0.8, above the configuration's 0.6: refused (%s)" % out)
+        status.later(5)
+        check(status.latest.state == hexforce.status_t.RUNNING, "still RUNNING at 40 %")
+        rc, out = tool("torque-scale", "0.05")
+        check(rc == 0, "torque-scale 0.05: confirmed (%s)" % out)
+        s = status.wait(lambda s: s.state == hexforce.status_t.SAFE)
+        check(s is not None and "infeasible" in s.reason,
+              "at 5 %% the stand cannot be carried: SAFE, infeasible (%s)" % (s.reason if s else None))
+    finally:
+        stop.set()
+        th.join()
+    d.stop()
+    err = d.stderr()
+    m = re.search(r"torque scale 0\.4 \(hexforce-command\)[^\n]*\(tick (\d+)\)", err)
+    check(m is not None, "the log names the scale and who set it")
+    # every stance frame after the scale acted: within 0.4 x tau_max
+    fr = d.frames()
+    stance = [(t, mm, x) for t, mm, x in fr if x and "t" in x and x["kp"] == 0 and not is_damping(x)]
+    after = [x["t"] for t, mm, x in stance if t > t_scaled]
+    worst = max((abs(v) for v in after), default=None)
+    check(after and worst <= 0.4 * TAU_MAX + T_STEP,
+          "%d stance setpoints after the confirmation, |tau| at most %.2f N m (0.4 x %g = %.2f)"
+          % (len(after), worst or 0.0, TAU_MAX, 0.4 * TAU_MAX))
+    before = [abs(x["t"]) for t, mm, x in stance if t < t_scaled - 0.5]
+    check(before and max(before) > 0.4 * TAU_MAX + T_STEP,
+          "negative control: before it, at 0.6, the stand used more (%.2f N m)" % max(before or [0.0]))
+    # a restart: the operator's 0.05 is kept
+    d = Daemon(tmp, "scale2", ifnames, extra=extra)
+    check(d.wait_ready(status), "restarted")
+    s = status.wait(lambda s: s.ticks > 0)
+    check(s is not None and abs(s.torque_scale - 0.05) < 1e-9,
+          "after the restart the operator's torque scale is in force (%s)" % (s.torque_scale if s else None))
+    d.stop()
 
 
 def scenario_restart(tmp, lc, status, ifnames):

@@ -41,11 +41,11 @@ static void write_file(const char *text)
 
 START_TEST(round_trip_and_missing)
 {
-  stf_state st = {1, 99};
+  stf_state st = {1, 99, 1.0};
   char err[256];
   ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);   /* none yet: the empty state */
   ck_assert(st.estop == 0 && st.counter == 0);
-  const stf_state latched = {1, 1765800000123456LL};
+  const stf_state latched = {1, 1765800000123456LL, 1.0};
   ck_assert_int_eq(STF_Save(path, &latched, err, sizeof err), 0);
   ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
   ck_assert(st.estop == 1 && st.counter == 1765800000123456LL);
@@ -55,10 +55,33 @@ START_TEST(round_trip_and_missing)
   char tmp[160];
   snprintf(tmp, sizeof tmp, "%s.tmp", path);
   ck_assert_int_ne(access(tmp, F_OK), 0);   /* renamed, not left behind */
-  const stf_state cleared = {0, 1765800000999999LL};
+  const stf_state cleared = {0, 1765800000999999LL, 1.0};
   ck_assert_int_eq(STF_Save(path, &cleared, err, sizeof err), 0);
   ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
   ck_assert(st.estop == 0 && st.counter == 1765800000999999LL);
+}
+END_TEST
+
+/* The torque scale an operator set is kept; a file from before it has
+ * none, and means 1; a scale that is none is an error (not guessed). */
+START_TEST(torque_scale_kept)
+{
+  stf_state st;
+  char err[256];
+  const stf_state low = {0, 5, 0.3};
+  ck_assert_int_eq(STF_Save(path, &low, err, sizeof err), 0);
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  ck_assert(st.estop == 0 && st.counter == 5 && st.torque_scale == 0.3);
+  write_file("estop 1\ncounter 12\n");
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), 0);
+  ck_assert(st.torque_scale == 1.0);
+  const char *bad[] = {"estop 0\ncounter 1\ntorque_scale 0\n", "estop 0\ncounter 1\ntorque_scale 1.5\n",
+                       "estop 0\ncounter 1\ntorque_scale nan\n", "estop 0\ncounter 1\ntorque_scale 0.3 x\n"};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+    write_file(bad[i]);
+    ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, ":3: ") != NULL, "%s", err);
+  }
 }
 END_TEST
 
@@ -80,7 +103,7 @@ START_TEST(bad_files_are_errors)
   write_file("");
   ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
   /* a directory that does not exist: the save fails, naming the path */
-  const stf_state s = {1, 1};
+  const stf_state s = {1, 1, 1.0};
   ck_assert_int_eq(STF_Save("/nonexistent-hexforce/state", &s, err, sizeof err), -1);
   ck_assert_msg(strstr(err, "/nonexistent-hexforce/state.tmp") != NULL, "%s", err);
 }
@@ -91,7 +114,7 @@ END_TEST
  * left behind. Checked in the test's own forked process. */
 START_TEST(a_failed_write_keeps_the_old_state)
 {
-  const stf_state old = {1, 7}, new_state = {0, 8};
+  const stf_state old = {1, 7, 1.0}, new_state = {0, 8, 1.0};
   char err[256];
   ck_assert_int_eq(STF_Save(path, &old, err, sizeof err), 0);
   signal(SIGXFSZ, SIG_IGN);
@@ -117,6 +140,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, teardown);
   tcase_add_test(tc, round_trip_and_missing);
   tcase_add_test(tc, bad_files_are_errors);
+  tcase_add_test(tc, torque_scale_kept);
   tcase_add_test(tc, a_failed_write_keeps_the_old_state);
   suite_add_tcase(s, tc);
   return TU_Run(s);

@@ -2,10 +2,13 @@
  * hexforce-command: operator commands to hexforced, signed.
  *
  *   hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] [--wait S]
- *                    enable|disable|estop|clear-fault
+ *                    enable|disable|estop|clear-fault|torque-scale S
  *   hexforce-command --new-key FILE
  *
- * ENABLE and CLEAR_FAULT carry an HMAC-SHA256 under the key (the daemon's
+ * torque-scale S (SET_TORQUE_SCALE) makes every joint's torque limit S x
+ * its configured limit, for bring-up; it is signed like ENABLE, recorded
+ * in the daemon's state file, and confirmed when the status shows S.
+ * ENABLE, CLEAR_FAULT and SET_TORQUE_SCALE carry an HMAC-SHA256 under the key (the daemon's
  * daemon.command_key) and a counter, the wall clock in microseconds (see
  * lcmtypes/command_t.lcm); ESTOP and DISABLE are signed too when a key is
  * given, though the daemon obeys them either way. --new-key writes a fresh
@@ -28,6 +31,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <lcm/lcm.h>
+#include <math.h>
 #include <sys/random.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -45,9 +49,12 @@
 static void usage(FILE *f)
 {
   fprintf(f, "usage: hexforce-command [--lcm-url URL] [--key FILE] [--reason TEXT] [--wait S]\n"
-             "                        enable|disable|estop|clear-fault\n"
-             "  --key FILE     sign with this key (the daemon's daemon.command_key): ENABLE and\n"
-             "                 CLEAR_FAULT need it\n"
+             "                        enable|disable|estop|clear-fault|torque-scale S\n"
+             "  torque-scale S every joint's torque limit becomes S x its configured limit\n"
+             "                 (0.001 <= S <= 1, and at most the daemon's daemon.torque_scale), in\n"
+             "                 the force distribution and at the drives: bring-up at low torque\n"
+             "  --key FILE     sign with this key (the daemon's daemon.command_key): ENABLE,\n"
+             "                 CLEAR_FAULT and torque-scale need it\n"
              "  --reason TEXT  who and why, for the daemon's log\n"
              "  --wait S       wait up to S s for the daemon's status to confirm it (3; 0: send\n"
              "                 and exit); ESTOP and DISABLE are resent every 0.2 s until then\n"
@@ -108,6 +115,7 @@ typedef struct {
   int state;
   char reason[160];
   int estop_recorded;
+  double torque_scale;
   int noutcomes;
   int64_t outcome_counter[OUTCOMES_SEEN];
   int outcome_command[OUTCOMES_SEEN];
@@ -122,6 +130,7 @@ static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_s
   s->state = m->state;
   snprintf(s->reason, sizeof s->reason, "%s", m->reason ? m->reason : "");
   s->estop_recorded = m->estop_recorded;
+  s->torque_scale = m->torque_scale;
   s->noutcomes = m->noutcomes < OUTCOMES_SEEN ? m->noutcomes : OUTCOMES_SEEN;
   for (int i = 0; i < s->noutcomes; i++) {
     s->outcome_counter[i] = m->outcome_counter[i];
@@ -172,6 +181,7 @@ static const char *refusal(const char *outcome)
       {"ahead", "a counter ahead of its clock (this clock is over 10 s ahead of the daemon's)"},
       {"not_persisted", "its counter could not be recorded in the state file (its log says why)"},
       {"error", "the MAC could not be checked (its log says why)"},
+      {"invalid", "not a scale from 0.001 to its daemon.torque_scale"},
   };
   for (size_t i = 0; i < sizeof why / sizeof why[0]; i++)
     if (!strcmp(outcome, why[i].outcome))
@@ -181,13 +191,15 @@ static const char *refusal(const char *outcome)
 
 /* The command, stamped and signed (with key) now, published; its counter
  * into *sent. 0 or -1. */
-static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *key, sent_set *sent)
+static int send_command(lcm_t *lcm, int cmd, double value, const char *reason, const cau_key *key,
+                        sent_set *sent)
 {
   struct timespec wall;
   clock_gettime(CLOCK_REALTIME, &wall);
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
   c.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
   c.counter = c.utime;
+  c.value = value;
   remember(sent, c.counter);
   if (key && CAU_Sign(key, &c) != 0) {
     fprintf(stderr, "hexforce-command: cannot sign\n");
@@ -205,9 +217,10 @@ static int send_command(lcm_t *lcm, int cmd, const char *reason, const cau_key *
 /* Is the command done, by the daemon's status, given its answer (not a
  * refusal)? The loop acts on an accepted command at its next tick: the
  * state must show it, too. */
-static int confirmed(int cmd, const status_seen *s, const char *outcome)
+static int confirmed(int cmd, double value, const status_seen *s, const char *outcome)
 {
   switch (cmd) {
+  case HEXFORCE_COMMAND_T_SET_TORQUE_SCALE: return fabs(s->torque_scale - value) <= 1e-9;
   case HEXFORCE_COMMAND_T_ENABLE: return s->state == HEXFORCE_STATUS_T_RUNNING;
   case HEXFORCE_COMMAND_T_DISABLE: return s->state == HEXFORCE_STATUS_T_IDLE;
   case HEXFORCE_COMMAND_T_ESTOP:
@@ -220,6 +233,12 @@ static int confirmed(int cmd, const status_seen *s, const char *outcome)
  * acted, not recorded). */
 static int say_confirmed(int cmd, const char *verb, const status_seen *s, const char *outcome, double took)
 {
+  if (cmd == HEXFORCE_COMMAND_T_SET_TORQUE_SCALE) {
+    printf("hexforce-command: torque-scale confirmed: every joint's limit is %.0f %% of its configured "
+           "limit, recorded; hexforced is %s (after %.2f s)\n", s->torque_scale * 100.0,
+           OL_StateName(s->state), took);
+    return 0;
+  }
   if (cmd != HEXFORCE_COMMAND_T_ESTOP) {
     printf("hexforce-command: %s confirmed: hexforced is %s (after %.2f s)\n", verb, OL_StateName(s->state),
            took);
@@ -241,7 +260,7 @@ static int say_confirmed(int cmd, const char *verb, const status_seen *s, const 
 /* Sends the command and waits up to wait_s for the daemon to answer it,
  * by *seen (what on_status keeps of the daemon's status, as LCM is handled
  * here). Returns the exit status. */
-static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url, int cmd,
+static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url, int cmd, double value,
                             const char *verb, const char *reason, const cau_key *key, double wait_s)
 {
   sent_set sent = {0};
@@ -257,7 +276,7 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
             "running, on this LCM URL?)\n", verb, url, wait_s);
     return 1;
   }
-  if (send_command(lcm, cmd, reason, key, &sent) != 0)
+  if (send_command(lcm, cmd, value, reason, key, &sent) != 0)
     return 1;
   if (wait_s <= 0) {
     printf("hexforce-command: %s sent%s (not waiting for the daemon)\n", verb, key ? ", signed" : "");
@@ -279,10 +298,10 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
       fprintf(stderr, "hexforce-command: %s refused by hexforced: %s\n", verb, why);
       return 1;
     }
-    if (outcome && confirmed(cmd, seen, outcome))
+    if (outcome && confirmed(cmd, value, seen, outcome))
       return say_confirmed(cmd, verb, seen, outcome, OL_Now() - t0);
     if (repeat && !outcome && OL_Now() >= next_send) {
-      if (send_command(lcm, cmd, reason, key, &sent) != 0)
+      if (send_command(lcm, cmd, value, reason, key, &sent) != 0)
         return 1;
       next_send = OL_Now() + 0.2;
     }
@@ -300,7 +319,7 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
 int main(int argc, char **argv)
 {
   const char *url = HF_DEFAULT_LCM_URL, *key_path = NULL, *reason = "hexforce-command";
-  const char *verb = NULL;
+  const char *verb = NULL, *scale_arg = NULL;
   double wait_s = 3.0;
   for (int i = 1; i < argc; i++) {
     if (!strcmp(argv[i], "--lcm-url") && i + 1 < argc) url = argv[++i];
@@ -321,6 +340,7 @@ int main(int argc, char **argv)
       printf("hexforce-command %s\n", HEXFORCE_VERSION);
       return 0;
     } else if (argv[i][0] != '-' && !verb) verb = argv[i];
+    else if (argv[i][0] != '-' && verb && !strcmp(verb, "torque-scale") && !scale_arg) scale_arg = argv[i];
     else {
       fprintf(stderr, "hexforce-command: unexpected argument '%s'\n", argv[i]);
       usage(stderr);
@@ -332,10 +352,21 @@ int main(int argc, char **argv)
   else if (verb && !strcmp(verb, "disable")) cmd = HEXFORCE_COMMAND_T_DISABLE;
   else if (verb && !strcmp(verb, "estop")) cmd = HEXFORCE_COMMAND_T_ESTOP;
   else if (verb && !strcmp(verb, "clear-fault")) cmd = HEXFORCE_COMMAND_T_CLEAR_FAULT;
+  else if (verb && !strcmp(verb, "torque-scale")) cmd = HEXFORCE_COMMAND_T_SET_TORQUE_SCALE;
   else {
-    fprintf(stderr, "hexforce-command: expected enable, disable, estop or clear-fault\n");
+    fprintf(stderr, "hexforce-command: expected enable, disable, estop, clear-fault or torque-scale S\n");
     usage(stderr);
     return 2;
+  }
+  double value = 0.0;
+  if (cmd == HEXFORCE_COMMAND_T_SET_TORQUE_SCALE) {
+    char *end = NULL;
+    value = scale_arg ? strtod(scale_arg, &end) : NAN;
+    if (!scale_arg || end == scale_arg || *end || !(value >= 0.001 && value <= 1.0)) {
+      fprintf(stderr, "hexforce-command: torque-scale %s: expected a scale from 0.001 to 1 (0.3: 30 %% of "
+              "every joint's limit)\n", scale_arg ? scale_arg : "(none)");
+      return 2;
+    }
   }
   cau_key key;
   if (key_path) {
@@ -344,7 +375,8 @@ int main(int argc, char **argv)
       fprintf(stderr, "hexforce-command: %s\n", err);
       return 1;
     }
-  } else if (cmd == HEXFORCE_COMMAND_T_ENABLE || cmd == HEXFORCE_COMMAND_T_CLEAR_FAULT) {
+  } else if (cmd == HEXFORCE_COMMAND_T_ENABLE || cmd == HEXFORCE_COMMAND_T_CLEAR_FAULT ||
+             cmd == HEXFORCE_COMMAND_T_SET_TORQUE_SCALE) {
     fprintf(stderr, "hexforce-command: %s unsigned (no --key): a daemon with a command key "
                     "will refuse it\n", verb);
   }
@@ -355,7 +387,7 @@ int main(int argc, char **argv)
   }
   status_seen seen = {0};
   hexforce_status_t_subscription_t *sub = hexforce_status_t_subscribe(lcm, LIO_CH_STATUS, on_status, &seen);
-  const int rc = send_and_confirm(lcm, &seen, url, cmd, verb, reason, key_path ? &key : NULL, wait_s);
+  const int rc = send_and_confirm(lcm, &seen, url, cmd, value, verb, reason, key_path ? &key : NULL, wait_s);
   hexforce_status_t_unsubscribe(lcm, sub);
   lcm_destroy(lcm);
   return rc;

@@ -121,6 +121,8 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
   if (s->noutcomes > 0)
     fprintf(f, "; the last: %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
             s->outcome[s->noutcomes - 1]);
+  fprintf(f, "\ntorque:   scale %.3g: every joint's limit is %.0f %% of its configured limit%s",
+          s->torque_scale, s->torque_scale * 100.0, s->torque_scale < 1.0 ? " (bring-up)" : "");
   fprintf(f, "\ne-stop:   %s\n",
           s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
           : s->estop_recorded == 0 ? "clear in the state file (an e-stop is recorded before it is confirmed)"
@@ -159,7 +161,9 @@ static void print_legs_text(FILE *f, const view *v)
     fprintf(f, "  ");
     for (int i = 0; i < HF_JOINTS; i++) {
       char cell[32];
-      const double lim = v->tau_max[j][i];
+      /* the limit in force: the configured one x the daemon's torque scale */
+      const double scale = v->status && v->status->torque_scale > 0 ? v->status->torque_scale : 1.0;
+      const double lim = v->tau_max[j][i] * scale;
       if (!v->joints)
         snprintf(cell, sizeof cell, "-");
       else if (lim > 0)
@@ -213,7 +217,8 @@ static json_t *view_json(const view *v)
                                               s->outcome[i]));
   if (!o) {
     json_decref(outcomes);
-  } else if (json_object_set_new(o, "estop_recorded", s->estop_recorded < 0 ? json_null()
+  } else if (json_object_set_new(o, "torque_scale", json_real(s->torque_scale)) != 0 ||
+             json_object_set_new(o, "estop_recorded", s->estop_recorded < 0 ? json_null()
                                                       : json_boolean(s->estop_recorded > 0)) != 0 ||
              json_object_set_new(json_object_get(o, "commands"), "outcomes", outcomes) != 0) {
     json_decref(o);   /* packed whole or not at all: the caller says so */
@@ -234,7 +239,9 @@ static json_t *view_json(const view *v)
     json_t *t = json_array(), *lim = json_array();
     for (int m = 0; m < 18; m++) {
       json_array_append_new(t, json_real(v->joints->tau[m]));
-      json_array_append_new(lim, v->tau_max[m / 3][m % 3] > 0 ? json_real(v->tau_max[m / 3][m % 3]) : json_null());
+      json_array_append_new(lim, v->tau_max[m / 3][m % 3] > 0
+                                     ? json_real(v->tau_max[m / 3][m % 3] * (s->torque_scale > 0 ? s->torque_scale : 1.0))
+                                     : json_null());
     }
     json_object_set_new(o, "torques", json_pack("{s:o, s:o}", "tau", t, "tau_max", lim));
   } else {

@@ -34,6 +34,6 @@ const char *OL_StateName(int state)
 
 const char *OL_CommandName(int command)
 {
-  static const char *names[] = {"?", "enable", "disable", "estop", "clear_fault"};
-  return command >= 1 && command < 5 ? names[command] : "unknown";
+  static const char *names[] = {"?", "enable", "disable", "estop", "clear_fault", "set_torque_scale"};
+  return command >= 1 && command < 6 ? names[command] : "unknown";
 }

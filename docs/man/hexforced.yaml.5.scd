@@ -83,7 +83,10 @@ back unchanged.
 	checked at start and by *--check-config* with a test write, and one that
 	is missing, not a directory or not writable refuses the start, naming
 	the path; *none*: e-stops need not survive a restart, said at every
-	start and in the status's estop_recorded, -1), *auto_enable* (false), *auto_recover*
+	start and in the status's estop_recorded, -1), *torque_scale* (1: every
+	joint's limit, in the force distribution and at the drives, is this x
+	its tau_max, 0.001 to 1, for bring-up at reduced torque; the ceiling of a
+	signed SET_TORQUE_SCALE, which is kept in the state file), *auto_enable* (false), *auto_recover*
 	(false), *damping_kd* (1.0), *stance_kd* (0.5), *swing_kp* and *swing_kd*
 	(30, 1.0), *quaternion_tolerance* (1e-3), *sched_priority* (50:
 	SCHED_FIFO; 0 leaves the scheduler alone), *cpu* (-1: no affinity),
