@@ -205,21 +205,59 @@ add_executable(hexforce-monitor tools/hexforce_monitor.c tools/operator_lcm.c)
 target_link_libraries(hexforce-monitor PRIVATE hexforce_daemon PkgConfig::JANSSON)
 
 # sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
-# hexforce-sim: the closed loop in physics. MuJoCo from the mujoco-core
-# wheel that scripts/deps installs into build/sim-venv (Debian has none).
-set(HEXFORCE_MUJOCO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/build/sim-venv/lib/python3.11/site-packages/mujoco
-    CACHE PATH "the mujoco-core wheel's mujoco/ folder (libmujoco.so.4.0.0, include/)")
-find_library(MUJOCO_LIBRARY NAMES libmujoco.so.4.0.0 mujoco PATHS ${HEXFORCE_MUJOCO_DIR} NO_DEFAULT_PATH)
-if(NOT MUJOCO_LIBRARY)
-  message(FATAL_ERROR "MuJoCo 4.0.0 not found in ${HEXFORCE_MUJOCO_DIR}: run scripts/deps")
+# hexforce-sim: the closed loop in physics. Its planner, metrics and
+# scenarios (and the world link's protocol) need no physics and are always
+# built; the physics needs MuJoCo, which is optional (HEXFORCE_SIM): the
+# robot computer builds the daemon, drivers, tools and package without it.
+add_library(hexforce_sim_plan STATIC sim_replay/sim_planner.c sim_replay/sim_metrics.c
+  sim_replay/sim_scenario.c sim_replay/world_link.c)
+target_link_libraries(hexforce_sim_plan PUBLIC hexforce_crawl hexforce_config hexforce_lcmtypes)
+set(HEXFORCE_SIM AUTO CACHE STRING
+    "hexforce-sim, the closed loop in MuJoCo: ON (MuJoCo required), OFF, or AUTO (where MuJoCo is found)")
+set_property(CACHE HEXFORCE_SIM PROPERTY STRINGS AUTO ON OFF)
+set(HEXFORCE_MUJOCO_DIR "" CACHE PATH
+    "a folder holding libmujoco and include/mujoco/mujoco.h (the mujoco-core wheel's mujoco/); empty: MuJoCo's CMake package, else scripts/deps' build/sim-venv")
+set(HEXFORCE_WITH_SIM OFF)
+if(NOT HEXFORCE_SIM STREQUAL "OFF")
+  if(NOT HEXFORCE_MUJOCO_DIR)
+    find_package(mujoco CONFIG QUIET)   # an installed MuJoCo's own package
+  endif()
+  if(TARGET mujoco::mujoco)
+    add_library(hexforce_mujoco INTERFACE)
+    target_link_libraries(hexforce_mujoco INTERFACE mujoco::mujoco)
+    set(HEXFORCE_WITH_SIM ON)
+    set(mujoco_found "MuJoCo's CMake package (${mujoco_DIR})")
+  else()
+    set(mujoco_dirs ${HEXFORCE_MUJOCO_DIR})
+    if(NOT mujoco_dirs)   # the wheel scripts/deps installs, whatever the venv's Python
+      file(GLOB mujoco_dirs ${CMAKE_CURRENT_SOURCE_DIR}/build/sim-venv/lib/python3*/site-packages/mujoco)
+    endif()
+    find_library(MUJOCO_LIBRARY NAMES mujoco libmujoco.so.4.0.0 PATHS ${mujoco_dirs} NO_DEFAULT_PATH)
+    find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h PATHS ${mujoco_dirs} PATH_SUFFIXES include NO_DEFAULT_PATH)
+    if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
+      add_library(hexforce_mujoco INTERFACE)
+      target_include_directories(hexforce_mujoco INTERFACE ${MUJOCO_INCLUDE_DIR})
+      target_link_libraries(hexforce_mujoco INTERFACE ${MUJOCO_LIBRARY})
+      set(HEXFORCE_WITH_SIM ON)
+      set(mujoco_found "${MUJOCO_LIBRARY}")
+    endif()
+  endif()
+  if(NOT HEXFORCE_WITH_SIM AND HEXFORCE_SIM STREQUAL "ON")
+    message(FATAL_ERROR "HEXFORCE_SIM=ON: MuJoCo not found (no CMake package mujoco, nothing in "
+            "HEXFORCE_MUJOCO_DIR='${HEXFORCE_MUJOCO_DIR}' or build/sim-venv): run scripts/deps, or "
+            "-DHEXFORCE_SIM=OFF to build without the physics")
+  endif()
 endif()
-add_library(hexforce_sim STATIC sim_replay/sim_model.c sim_replay/sim_world.c
-  sim_replay/world_link.c sim_replay/world_server.c
-  sim_replay/sim_planner.c sim_replay/sim_metrics.c sim_replay/sim_scenario.c)
-target_include_directories(hexforce_sim PUBLIC ${HEXFORCE_MUJOCO_DIR}/include)
-target_link_libraries(hexforce_sim PUBLIC hexforce_replay hexforce_config hexforce_lcmtypes ${MUJOCO_LIBRARY})
-add_executable(hexforce-sim sim_replay/hexforce_sim.c)
-target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
+if(HEXFORCE_WITH_SIM)
+  message(STATUS "hexforce-sim: with MuJoCo from ${mujoco_found}")
+  add_library(hexforce_sim STATIC sim_replay/sim_model.c sim_replay/sim_world.c sim_replay/world_server.c)
+  target_link_libraries(hexforce_sim PUBLIC hexforce_sim_plan hexforce_replay hexforce_config
+                        hexforce_lcmtypes hexforce_mujoco)
+  add_executable(hexforce-sim sim_replay/hexforce_sim.c)
+  target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
+else()
+  message(STATUS "hexforce-sim: not built (HEXFORCE_SIM=${HEXFORCE_SIM}; MuJoCo not found or not wanted)")
+endif()
 add_executable(hexforce-replay sim_replay/hexforce_replay.c sim_replay/answer_listener.c)
 target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 

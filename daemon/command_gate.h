@@ -88,7 +88,7 @@ const char *CGT_OutcomeName(cgt_outcome o);
 typedef struct {
   int n;
   int64_t counter[CGT_OUTCOMES];
-  int8_t command[CGT_OUTCOMES];
+  int32_t command[CGT_OUTCOMES];
   const char *name[CGT_OUTCOMES];
 } cgt_outcomes;
 

@@ -29,7 +29,7 @@ hexforce_test(test_played)
 target_link_libraries(test_played PRIVATE hexforce_replay)
 hexforce_test(test_world_link ${PROJECT_SOURCE_DIR}/sim_replay/world_link.c)
 hexforce_test(test_sim_plan)
-target_link_libraries(test_sim_plan PRIVATE hexforce_sim)
+target_link_libraries(test_sim_plan PRIVATE hexforce_sim_plan)
 # label faults on every test that injects faults (ctest -L faults): this
 # one's socketpair transport, test_faults, test_daemon_vcan, test_integration
 set_tests_properties(test_can_transport PROPERTIES LABELS "unit;faults")
@@ -154,14 +154,18 @@ if(HEXFORCE_SANITIZE)
 else()
   set(physics_pipe_mode dry-run)
 endif()
-add_test(NAME test_physics_pipe
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
-                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${physics_pipe_mode})
-set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600 COST 9000)
-add_test(NAME test_physics_vcan
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
-                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} vcan)
-set_tests_properties(test_physics_vcan PROPERTIES LABELS physics TIMEOUT 1800)
+# (only with hexforce-sim: HEXFORCE_SIM, MuJoCo found; scripts/test's main
+# builds have it, its HEXFORCE_SIM=OFF build proves the rest needs it not)
+if(HEXFORCE_WITH_SIM)
+  add_test(NAME test_physics_pipe
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+                   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${physics_pipe_mode})
+  set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600 COST 9000)
+  add_test(NAME test_physics_vcan
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+                   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} vcan)
+  set_tests_properties(test_physics_vcan PROPERTIES LABELS physics TIMEOUT 1800)
+endif()
 # The replay run under valgrind memcheck (not beside ASan, which owns malloc).
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_valgrind

@@ -72,7 +72,7 @@ def write_key(path):
         f.write(KEY.hex() + "\n")
 
 
-def write_config(path, ifnames, extra=""):
+def write_config(path, ifnames, extra="", input_timeout_ms=None):
     src = open(os.path.join(config_dir, "paper-hexapod-ak80.yaml")).read()
     src = src.replace("tau_max: [18, 18, 18]", "tau_max: [%g, %g, %g]" % ((TAU_MAX,) * 3))
     for i, name in enumerate(ifnames):
@@ -87,7 +87,7 @@ daemon:
   lock_memory: false
   lcm_url: "%s"
   command_key: "%s"
-%s""" % (RATE, TIMEOUT_MS, DAMPING_KD, 250 if vcan else 0, LCM_URL, path + ".key", extra)
+%s""" % (RATE, input_timeout_ms or TIMEOUT_MS, DAMPING_KD, 250 if vcan else 0, LCM_URL, path + ".key", extra)
     write_key(path + ".key")
     open(path, "w").write(src)
 
@@ -220,9 +220,9 @@ def fresh_input(status):
 
 
 class Daemon:
-    def __init__(self, tmp, name, ifnames, extra="", args=(), env=None):
+    def __init__(self, tmp, name, ifnames, extra="", args=(), env=None, input_timeout_ms=None):
         self.cfg = os.path.join(tmp, name + ".yaml")
-        write_config(self.cfg, ifnames, extra)
+        write_config(self.cfg, ifnames, extra, input_timeout_ms)
         self.log = os.path.join(tmp, name + ".log")
         self.err = open(os.path.join(tmp, name + ".stderr"), "w")
         self.ifnames = ifnames
@@ -625,7 +625,10 @@ def scenario_torque_scale(tmp, lc, status, ifnames):
     print("-- torque scale: bring-up at 40 %, then too low, across a restart")
     state = os.path.join(tmp, "scale.state")
     extra = "  state_file: %s\n  torque_scale: 0.6\n" % state
-    d = Daemon(tmp, "scale", ifnames, extra=extra)
+    # behaviour, not timing: the tool's runs beside the body states' sender
+    # must not make the input stale on a loaded machine (SAFE would be the
+    # stale input's, not the scale's)
+    d = Daemon(tmp, "scale", ifnames, extra=extra, input_timeout_ms=timing.BEHAVIOUR_INPUT_TIMEOUT_MS)
     cmd = os.path.join(build, "hexforce-command")
     key = d.cfg + ".key"
 
@@ -677,7 +680,7 @@ def scenario_torque_scale(tmp, lc, status, ifnames):
     check(before and max(before) > 0.4 * TAU_MAX + T_STEP,
           "negative control: before it, at 0.6, the stand used more (%.2f N m)" % max(before or [0.0]))
     # a restart: the operator's 0.05 is kept
-    d = Daemon(tmp, "scale2", ifnames, extra=extra)
+    d = Daemon(tmp, "scale2", ifnames, extra=extra, input_timeout_ms=timing.BEHAVIOUR_INPUT_TIMEOUT_MS)
     check(d.wait_ready(status), "restarted")
     s = status.wait(lambda s: s.ticks > 0)
     check(s is not None and abs(s.torque_scale - 0.05) < 1e-9,
