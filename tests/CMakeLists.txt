@@ -110,6 +110,12 @@ add_test(NAME test_hexforced_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)
+# the daemon's keys as docs/daemon.md and hexforced.yaml(5) document them,
+# against the one key table (config/daemon_settings.c) and --print-config
+add_test(NAME test_key_docs
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_key_docs.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_key_docs PROPERTIES LABELS cli TIMEOUT 60)
 add_test(NAME test_operator_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_operator_cli.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config)
