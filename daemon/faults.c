@@ -6,7 +6,6 @@
 #include <math.h>
 #include <string.h>
 
-#include "drivers/cia402_frame.h"
 
 void FLT_Init(flt_state *s)
 {
@@ -73,7 +72,8 @@ static void track_nmt(flt_state *s, const flt_inputs *in, int m, double now)
   }
   if (!s->nmt_operational[m] || !ms->have_nmt || !(ms->last_heartbeat > s->reinit_heartbeat[m]))
     return;
-  if (ms->nmt_state == CIA_STATE_BOOT_UP || ms->nmt_state == CIA_STATE_PRE_OPERATIONAL) {
+  const motor_driver *drv = in->map->motors[m].driver;
+  if (drv->restarted && drv->restarted(ms)) {
     s->rebooted[m] = 1;
     s->reinit_pending[m] = 1;
     s->nmt_operational[m] = 0;

@@ -510,6 +510,11 @@ static int cia_operating(const motor_state *st)
   return st->have_statusword && MOT_Cia402State(st->statusword) == CIA_OPERATION_ENABLED;
 }
 
+static int cia_restarted(const motor_state *st)
+{
+  return st->have_nmt && (st->nmt_state == CIA_STATE_BOOT_UP || st->nmt_state == CIA_STATE_PRE_OPERATIONAL);
+}
+
 static int cia_reply_ids(const motor_config *cfg, uint32_t *ids, int max)
 {
   const uint32_t n = cfg->node_id;
@@ -568,5 +573,6 @@ const motor_driver MOT_DRIVER_CIA402 = {
     .listen_ids = cia_listen_ids,     /* RPDO1, SDO requests, NMT, SYNC */
     .fault = cia_fault,               /* statusword in fault */
     .operating = cia_operating,       /* statusword operation enabled */
+    .restarted = cia_restarted,       /* a boot-up or pre-operational heartbeat */
     .decode_command = cia_decode_command, /* RPDO1 */
 };

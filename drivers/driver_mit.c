@@ -220,5 +220,6 @@ const motor_driver MOT_DRIVER_MIT = {
     .listen_ids = mit_listen_ids,     /* its own id */
     .fault = mit_fault,               /* the 8-byte reply's error code */
     .operating = NULL,                /* no report: a command acts on arrival */
+    .restarted = NULL,                /* no heartbeat to say so */
     .decode_command = mit_decode_command, /* the command; FC, FD, FE carry none */
 };

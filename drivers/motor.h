@@ -203,6 +203,10 @@ typedef struct motor_driver {
   /* 1 if the drive reports that it applies what it is told (CiA 402:
    * operation enabled); NULL: no such report, a command acts on arrival */
   int (*operating)(const motor_state *st);
+  /* 1 if the drive's last heartbeat says it restarted and lost its
+   * configuration (CiA 402: NMT boot-up or pre-operational): it must be
+   * brought up again; NULL with heartbeats 0 */
+  int (*restarted)(const motor_state *st);
   /* a command frame the host sent (a recorded bus): 1 with the setpoint
    * (motor side) in *sp and MOT_CMD_* in *flags, 0 if it is this motor's but
    * carries no setpoint (MIT enter, exit, zero), MOT_E_NOT_MINE otherwise */

@@ -203,10 +203,11 @@ static int cia_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_ca
   return 0;
 }
 
-/* One emulated protocol, found by the driver's name (each protocol's drive
- * side is written here once; the host side is the driver's). */
+/* One emulated protocol, found by the driver's method table (each
+ * protocol's drive side is written here once; the host side is the
+ * driver's). */
 typedef struct {
-  const char *driver;       /* motor_driver.name it answers for */
+  const motor_driver *driver;   /* the host side it answers */
   int one_per_id;           /* a frame is one motor's alone (stop at the first match) */
   int faults;               /* DEMU_InjectFault applies */
   int answers_per_cycle;    /* the most frames a drive sends a cycle (MIT: its reply; CiA 402:
@@ -216,14 +217,14 @@ typedef struct {
 } demu_protocol;
 
 static const demu_protocol PROTOCOLS[] = {
-    {.driver = "mit", .one_per_id = 1, .faults = 0, .answers_per_cycle = 1, .answer = mit_answer},
-    {.driver = "cia402", .one_per_id = 0, .faults = 1, .answers_per_cycle = 2, .answer = cia_answer},
+    {.driver = &MOT_DRIVER_MIT, .one_per_id = 1, .faults = 0, .answers_per_cycle = 1, .answer = mit_answer},
+    {.driver = &MOT_DRIVER_CIA402, .one_per_id = 0, .faults = 1, .answers_per_cycle = 2, .answer = cia_answer},
 };
 
 static const demu_protocol *protocol_of(const jm_motor *jm)
 {
   for (size_t i = 0; i < sizeof PROTOCOLS / sizeof PROTOCOLS[0]; i++)
-    if (jm->driver && strcmp(jm->driver->name, PROTOCOLS[i].driver) == 0)
+    if (jm->driver == PROTOCOLS[i].driver)
       return &PROTOCOLS[i];
   return NULL;
 }
