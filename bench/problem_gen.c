@@ -24,15 +24,6 @@ double PG_Uniform(pg_rng *rng, double lo, double hi)
   return lo + (hi - lo) * (double)(next_u64(rng) >> 11) * (1.0 / 9007199254740992.0);
 }
 
-const char *PG_KindName(pg_kind kind)
-{
-  switch (kind) {
-  case PG_TRIPOD: return "tripod";
-  case PG_DOUBLE: return "double";
-  case PG_SIX: return "six";
-  }
-  return "?";
-}
 
 int PG_Random(pg_rng *rng, const hf_robot *rb, fd_solver *solver, pg_kind kind, fd_problem *pb)
 {

@@ -31,6 +31,5 @@ double PG_Uniform(pg_rng *rng, double lo, double hi);
 int PG_Random(pg_rng *rng, const hf_robot *robot, fd_solver *solver, pg_kind kind,
               fd_problem *out);
 
-const char *PG_KindName(pg_kind kind);
 
 #endif

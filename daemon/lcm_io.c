@@ -106,11 +106,6 @@ int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len)
   return 0;
 }
 
-unsigned long LIO_PublishErrors(const lio *l)
-{
-  return l->publish_errors;
-}
-
 int LIO_Fd(const lio *l)
 {
   return l->lcm ? lcm_get_fileno(l->lcm) : -1;

@@ -50,8 +50,6 @@ int LIO_PublishStatus(lio *l, const hexforce_status_t *msg);
 /* Publishes raw bytes on `channel` (tests, tools). Returns 0 or -1. */
 int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len);
 
-/* Packets that failed to publish so far. */
-unsigned long LIO_PublishErrors(const lio *l);
 /* The LCM file descriptor (for poll), or -1. */
 int LIO_Fd(const lio *l);
 

@@ -299,7 +299,3 @@ uint64_t LTH_Dropped(lth *t)
   return atomic_load_explicit(&t->dropped, memory_order_relaxed);
 }
 
-uint64_t LTH_CommandsDropped(lth *t)
-{
-  return atomic_load_explicit(&t->commands_dropped, memory_order_relaxed);
-}

@@ -51,7 +51,5 @@ lio *LTH_Lio(lth *t);
 int LTH_Failed(lth *t);
 /* Body states dropped because the loop had not taken the ones before. */
 uint64_t LTH_Dropped(lth *t);
-/* Command packets dropped because 16 were still waiting for the gate. */
-uint64_t LTH_CommandsDropped(lth *t);
 
 #endif

@@ -241,16 +241,6 @@ void MIO_Health(const mio *m, ctl_bus_health *health)
   }
 }
 
-int MIO_Maintain(mio *m)
-{
-  int n = 0;
-  if (m->dry_fd >= 0)
-    return 0;
-  for (int b = 0; b < m->nbus; b++)
-    n += CANT_Maintain(m->bus[b]) == 1;
-  return n;
-}
-
 int MIO_Prepare(mio *m)
 {
   int n = 0;

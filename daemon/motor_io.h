@@ -61,8 +61,6 @@ int MIO_Prepare(mio *m);
  * MIO_Prepare found down (CANT_Adopt). Returns how many buses were
  * reopened. */
 int MIO_Adopt(mio *m);
-/* Both, for callers with one thread. Returns how many were reopened. */
-int MIO_Maintain(mio *m);
 /* Counters of bus b (zeros in a dry run but for tx_frames). */
 const cant_stats *MIO_Stats(const mio *m, int bus);
 int MIO_IsDryRun(const mio *m);

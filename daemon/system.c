@@ -150,11 +150,6 @@ void SYS_StopLogger(void)
   drain_logs(&reported);
 }
 
-unsigned long long SYS_LogsDropped(void)
-{
-  return atomic_load_explicit(&logs_dropped, memory_order_relaxed);
-}
-
 int SYS_Notify(const char *state)
 {
   if (defer_logs && atomic_load_explicit(&logger_running, memory_order_acquire)) {

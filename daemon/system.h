@@ -29,8 +29,6 @@ int SYS_StartLogger(void);
 void SYS_DeferLogs(void);
 /* Writes out what is left and stops the logger. */
 void SYS_StopLogger(void);
-/* Lines dropped because the ring was full, so far. */
-unsigned long long SYS_LogsDropped(void);
 
 /* sd_notify(0, state) when NOTIFY_SOCKET is set. Returns > 0 if sent, 0 if
  * there is no notify socket, < 0 on error. On a thread that called

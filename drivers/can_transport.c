@@ -729,11 +729,6 @@ const cant_stats *CANT_Stats(const cant_bus *b)
   return &b->stats;
 }
 
-const char *CANT_Name(const cant_bus *b)
-{
-  return b->name;
-}
-
 int CANT_Fd(const cant_bus *b)
 {
   return b->fd;

@@ -166,7 +166,6 @@ int CANT_SenderFd(const cant_sender *s);
 void CANT_SenderClose(cant_sender *s);
 
 const cant_stats *CANT_Stats(const cant_bus *bus);
-const char *CANT_Name(const cant_bus *bus);
 int CANT_Fd(const cant_bus *bus);
 
 /* Closes the socket and frees the bus; NULL is allowed. */
