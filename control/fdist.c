@@ -575,8 +575,9 @@ static fd_status finish_failed(fd_result *res)
   return res->status;
 }
 
-static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
-                       fd_result *res)
+/* The result before any stage: neutral joints, no kinematics run, the
+ * method that will run. */
+static void reset_result(const hf_robot *rb, hf_method *method, fd_result *res)
 {
   res->reason_joint = -1;
   res->bind[0].joint = res->bind[1].joint = -1;
@@ -584,111 +585,143 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
     res->joints[j][0] = 0.0; res->joints[j][1] = 0.0; res->joints[j][2] = HF_PI / 2;
     res->kin[j] = KIN_NOT_RUN;
   }
-  if (method == HF_METHOD_AUTO)
-    method = rb->method;
-  res->method = method;   /* until a method runs: the one asked for */
+  if (*method == HF_METHOD_AUTO)
+    *method = rb->method;
+  res->method = *method;   /* until a method runs: the one asked for */
+}
 
-  /* The model rarely changes between cycles: compare before validating. */
-  if (!s->have_validated || memcmp(&s->validated, rb, sizeof *rb) != 0) {
-    if (ROB_Validate(rb, NULL, 0) != 0) {
-      set_reason(res, FD_INVALID, FD_R_BAD_ROBOT, 0, -1, 0.0);
-      s->have_validated = 0;
-      return finish_failed(res);
-    }
-    s->validated = *rb;
-    s->have_validated = 1;
+/* The robot model, validated once per change (it rarely changes between
+ * cycles: compared before validating). 0, or -1 with the reason set. */
+static int validate_model(fd_solver *s, const hf_robot *rb, fd_result *res)
+{
+  if (s->have_validated && memcmp(&s->validated, rb, sizeof *rb) == 0)
+    return 0;
+  if (ROB_Validate(rb, NULL, 0) != 0) {
+    set_reason(res, FD_INVALID, FD_R_BAD_ROBOT, 0, -1, 0.0);
+    s->have_validated = 0;
+    return -1;
   }
-  /* --- validate the input ------------------------------------------------ */
-  stance_set ss;
-  ss.n = 0;
+  s->validated = *rb;
+  s->have_validated = 1;
+  return 0;
+}
+
+/* Leg j's part of the problem: its mode, foot, margins, normal and (when
+ * unloading) latched force finite and in range; into *ss. 0, or -1 with
+ * the reason set. */
+static int validate_leg(const fd_problem *pb, int j, stance_set *ss, int *unloading, fd_result *res)
+{
+  const hf_leg_mode md = pb->mode[j];
+  if (md != HF_MODE_SWING && md != HF_MODE_STANCE && md != HF_MODE_UNLOADING) {
+    set_reason(res, FD_INVALID, FD_R_BAD_MODE, j + 1, -1, (double)md);
+    return -1;
+  }
+  if (!finite3(pb->feet[j])) {
+    set_reason(res, FD_INVALID, FD_R_FOOT_NOT_FINITE, j + 1, -1, 0.0);
+    return -1;
+  }
+  for (int i = 0; i < HF_JOINTS; i++)
+    if (!(pb->tau_margin[j][i] >= 0.0 && isfinite(pb->tau_margin[j][i]))) {
+      set_reason(res, FD_INVALID, FD_R_BAD_MARGIN, j + 1, i, pb->tau_margin[j][i]);
+      return -1;
+    }
+  if (unit_normal(pb->normals[j], ss->normal[j]) != 0) {
+    set_reason(res, FD_INVALID, FD_R_BAD_NORMAL, j + 1, -1, 0.0);
+    return -1;
+  }
+  if (md == HF_MODE_STANCE)
+    ss->leg[ss->n++] = j;
+  if (md == HF_MODE_UNLOADING) {
+    (*unloading)++;
+    if (!finite3(pb->latched[j])) {
+      set_reason(res, FD_INVALID, FD_R_LATCHED_NOT_FINITE, j + 1, -1, 0.0);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* The problem as a whole: every leg, the load, delta, enough stance legs,
+ * a tripod for the reduced method; the stance set and whether its normals
+ * are one. 0, or -1 with the reason set. */
+static int validate_input(const fd_problem *pb, hf_method method, stance_set *ss, fd_result *res)
+{
+  ss->n = 0;
   int unloading = 0;
-  for (int j = 0; j < HF_LEGS; j++) {
-    const hf_leg_mode md = pb->mode[j];
-    if (md != HF_MODE_SWING && md != HF_MODE_STANCE && md != HF_MODE_UNLOADING) {
-      set_reason(res, FD_INVALID, FD_R_BAD_MODE, j + 1, -1, (double)md);
-      return finish_failed(res);
-    }
-    if (!finite3(pb->feet[j])) {
-      set_reason(res, FD_INVALID, FD_R_FOOT_NOT_FINITE, j + 1, -1, 0.0);
-      return finish_failed(res);
-    }
-    for (int i = 0; i < HF_JOINTS; i++)
-      if (!(pb->tau_margin[j][i] >= 0.0 && isfinite(pb->tau_margin[j][i]))) {
-        set_reason(res, FD_INVALID, FD_R_BAD_MARGIN, j + 1, i, pb->tau_margin[j][i]);
-        return finish_failed(res);
-      }
-    if (unit_normal(pb->normals[j], ss.normal[j]) != 0) {
-      set_reason(res, FD_INVALID, FD_R_BAD_NORMAL, j + 1, -1, 0.0);
-      return finish_failed(res);
-    }
-    if (md == HF_MODE_STANCE)
-      ss.leg[ss.n++] = j;
-    if (md == HF_MODE_UNLOADING) {
-      unloading++;
-      if (!finite3(pb->latched[j])) {
-        set_reason(res, FD_INVALID, FD_R_LATCHED_NOT_FINITE, j + 1, -1, 0.0);
-        return finish_failed(res);
-      }
-    }
-  }
+  for (int j = 0; j < HF_LEGS; j++)
+    if (validate_leg(pb, j, ss, &unloading, res) != 0)
+      return -1;
   for (int i = 0; i < 6; i++)
     if (!isfinite(pb->load[i])) {
       set_reason(res, FD_INVALID, FD_R_LOAD_NOT_FINITE, 0, -1, (double)i);
-      return finish_failed(res);
+      return -1;
     }
   if (unloading && !(pb->delta >= 0.0 && pb->delta <= 1.0)) {
     set_reason(res, FD_INVALID, FD_R_BAD_DELTA, 0, -1, pb->delta);
-    return finish_failed(res);
+    return -1;
   }
-  if (ss.n < 3) {
-    set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss.n);
-    return finish_failed(res);
+  if (ss->n < 3) {
+    set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss->n);
+    return -1;
   }
-  ss.common_normal = 1;
-  for (int a = 1; a < ss.n; a++)
+  ss->common_normal = 1;
+  for (int a = 1; a < ss->n; a++)
     for (int i = 0; i < 3; i++)   /* one normal, up to rounding (1e-9 rad) */
-      if (fabs(ss.normal[ss.leg[a]][i] - ss.normal[ss.leg[0]][i]) > 1e-9)
-        ss.common_normal = 0;
-  if (method == HF_METHOD_REDUCED && ss.n != 3) {
-    set_reason(res, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0, -1, ss.n);
-    return finish_failed(res);
+      if (fabs(ss->normal[ss->leg[a]][i] - ss->normal[ss->leg[0]][i]) > 1e-9)
+        ss->common_normal = 0;
+  if (method == HF_METHOD_REDUCED && ss->n != 3) {
+    set_reason(res, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0, -1, ss->n);
+    return -1;
   }
+  return 0;
+}
 
-  /* --- kinematics of all six legs ----------------------------------------- */
-  double jac[HF_LEGS][3][3];
+/* A swing leg that cannot reach its target: a warning, kept for the end. */
+typedef struct {
+  fd_reason reason;
+  int leg, joint;
+} swing_warning;
+
+/* Inverse kinematics and Jacobians of all six legs. A loaded leg that
+ * cannot reach its foot makes the forces meaningless (-1, the reason
+ * set); a swing leg that cannot reach its target does not touch them: a
+ * warning (status ok, reason set at the end), and the nearest pose is
+ * returned. A foot on the yaw axis is a pose, not a failure (q1 = 0). */
+static int leg_kinematics(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                          swing_warning *warn, fd_result *res)
+{
   kin_status ks[HF_LEGS];
   int bad_joint[HF_LEGS];
-  /* A loaded leg that cannot reach its foot makes the forces meaningless;
-   * a swing leg that cannot reach its target does not touch them: that is
-   * a warning (status ok, reason set), and the nearest pose is returned.
-   * A foot on the yaw axis is a pose, not a failure (q1 = 0). */
-  fd_reason warn = FD_R_NONE;
-  int warn_leg = 0, warn_joint = -1;
+  warn->reason = FD_R_NONE;
+  warn->leg = 0;
+  warn->joint = -1;
   const int64_t k0 = stamp(s);
   const int unreached = KIN_InverseAll(rb, pb->feet, res->joints, jac, ks, bad_joint);
   res->stage_ns[FD_STAGE_KINEMATICS] = stamp(s) - k0;
-  if (unreached > 0) {
-    for (int j = 0; j < HF_LEGS; j++) {
-      if (ks[j] == KIN_OK || ks[j] == KIN_SINGULAR)
-        continue;
-      const fd_reason r = ks[j] == KIN_JOINT_LIMIT ? FD_R_JOINT_LIMIT : FD_R_OUT_OF_REACH;
-      if (pb->mode[j] == HF_MODE_SWING) {
-        if (warn == FD_R_NONE) {
-          warn = r;
-          warn_leg = j + 1;
-          warn_joint = bad_joint[j];
-        }
-        continue;
-      }
-      memcpy(res->kin, ks, sizeof res->kin);
-      set_reason(res, FD_UNREACHABLE, r, j + 1, bad_joint[j], 0.0);
-      return finish_failed(res);
-    }
-  }
   memcpy(res->kin, ks, sizeof res->kin);
+  for (int j = 0; j < HF_LEGS && unreached > 0; j++) {
+    if (ks[j] == KIN_OK || ks[j] == KIN_SINGULAR)
+      continue;
+    const fd_reason r = ks[j] == KIN_JOINT_LIMIT ? FD_R_JOINT_LIMIT : FD_R_OUT_OF_REACH;
+    if (pb->mode[j] == HF_MODE_SWING) {
+      if (warn->reason == FD_R_NONE)
+        *warn = (swing_warning){r, j + 1, bad_joint[j]};
+      continue;
+    }
+    set_reason(res, FD_UNREACHABLE, r, j + 1, bad_joint[j], 0.0);
+    return -1;
+  }
+  return 0;
+}
 
-  /* --- the wrench the stance legs must supply ----------------------------- */
-  double w_total[6], w_unl[6] = {0, 0, 0, 0, 0, 0};
+/* The wrench the stance legs must supply: the load's opposite (w_total)
+ * less what the unloading legs carry (delta x their latched force, each
+ * within its joints' bounds), into ss->w; the objective's blocks of the
+ * stance legs. 0, or -1 with the reason set. */
+static int stance_wrench(const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3], stance_set *ss,
+                         double w_total[6], fd_result *res)
+{
+  double w_unl[6] = {0, 0, 0, 0, 0, 0};
   for (int i = 0; i < 6; i++)
     w_total[i] = -pb->load[i];
   for (int j = 0; j < HF_LEGS; j++) {
@@ -703,65 +736,71 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
     for (int i = 0; i < 3; i++)
       if (fabs(tau[i]) > tau_bound(rb, pb, j, i) + rb->leg[j].tau_max[i] * TORQUE_REL_SLACK) {
         set_reason(res, FD_INFEASIBLE, FD_R_UNLOADING_TORQUE, j + 1, i, tau[i]);
-        return finish_failed(res);
+        return -1;
       }
   }
-  ss.w_scale = 0.0;
+  ss->w_scale = 0.0;
   for (int i = 0; i < 6; i++) {
-    ss.w[i] = w_total[i] - w_unl[i];
-    ss.w_scale = max2(ss.w_scale, fabs(w_total[i]));
+    ss->w[i] = w_total[i] - w_unl[i];
+    ss->w_scale = max2(ss->w_scale, fabs(w_total[i]));
   }
-  for (int a = 0; a < ss.n; a++) {
-    const int j = ss.leg[a];
-    objective_block(rb, (const double (*)[3])jac[j], res->joints[j], ss.qb[j], ss.pv[j]);
+  for (int a = 0; a < ss->n; a++) {
+    const int j = ss->leg[a];
+    objective_block(rb, (const double (*)[3])jac[j], res->joints[j], ss->qb[j], ss->pv[j]);
   }
+  return 0;
+}
 
-  /* --- solve -------------------------------------------------------------- */
-  fd_status st;
-  if (method == HF_METHOD_REDUCED) {
-    st = solve_reduced(s, rb, pb, jac, &ss, res);
-  } else if (method == HF_METHOD_QP) {
-    st = solve_qp(s, rb, pb, jac, &ss, res);
-  } else if (method == HF_METHOD_PINV) {
-    st = solve_pinv(pb, &ss, res);
-  } else {
-    st = FD_INVALID;
-    if (ss.n == 3)
-      st = solve_reduced(s, rb, pb, jac, &ss, res);
-    if (st != FD_OK) {
-      /* The reduction does not apply or found nothing: the exact QP decides,
-       * from a clean result (its status and reason replace the reduced one's). */
-      for (int j = 0; j < HF_LEGS; j++)
-        if (pb->mode[j] == HF_MODE_STANCE)
-          res->forces[j][0] = res->forces[j][1] = res->forces[j][2] = 0.0;
-      res->bind[0] = res->bind[1] = (fd_constraint_ref){FD_C_NONE, 0, -1};
-      res->reason = FD_R_NONE;
-      st = solve_qp(s, rb, pb, jac, &ss, res);
-    }
-  }
-  if (st != FD_OK) {
-    if (res->reason == FD_R_RANK)   /* name the true rank of the equilibrium rows */
-      res->reason_value = equilibrium_rank(pb);
-    return finish_failed(res);
-  }
+/* The method asked for; auto: the reduced method for a tripod, the exact
+ * QP where it does not apply or finds nothing. */
+static fd_status run_method(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                            double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+{
+  if (method == HF_METHOD_REDUCED)
+    return solve_reduced(s, rb, pb, jac, ss, res);
+  if (method == HF_METHOD_QP)
+    return solve_qp(s, rb, pb, jac, ss, res);
+  if (method == HF_METHOD_PINV)
+    return solve_pinv(pb, ss, res);
+  fd_status st = FD_INVALID;
+  if (ss->n == 3)
+    st = solve_reduced(s, rb, pb, jac, ss, res);
+  if (st == FD_OK)
+    return st;
+  /* The reduction does not apply or found nothing: the exact QP decides,
+   * from a clean result (its status and reason replace the reduced one's). */
+  for (int j = 0; j < HF_LEGS; j++)
+    if (pb->mode[j] == HF_MODE_STANCE)
+      res->forces[j][0] = res->forces[j][1] = res->forces[j][2] = 0.0;
+  res->bind[0] = res->bind[1] = (fd_constraint_ref){FD_C_NONE, 0, -1};
+  res->reason = FD_R_NONE;
+  return solve_qp(s, rb, pb, jac, ss, res);
+}
 
-  /* --- residual: whatever the method returned, equilibrium must hold ------ */
+/* Whatever the method returned, equilibrium must hold: the residual
+ * against w_total into res. 0, or -1 (degenerate, the reason set). */
+static int check_residual(const fd_problem *pb, const double w_total[6], double w_scale, fd_result *res)
+{
   double w_feet[6];
   FD_FeetWrench(pb, res->forces, w_feet);
   double residual = 0.0;
   for (int i = 0; i < 6; i++)
     residual = max2(residual, fabs(w_feet[i] - w_total[i]));
-  if (!(residual <= FD_RESIDUAL_TOL * (1.0 + ss.w_scale))) {
+  if (!(residual <= FD_RESIDUAL_TOL * (1.0 + w_scale))) {
     set_reason(res, FD_DEGENERATE, FD_R_RESIDUAL, 0, -1, residual);
     finish_failed(res);
     res->residual = isfinite(residual) ? residual : 0.0;
-    return res->status;
+    return -1;
   }
   res->residual = residual;
-  if (warn != FD_R_NONE)
-    set_reason(res, FD_OK, warn, warn_leg, warn_joint, 0.0);
+  return 0;
+}
 
-  /* --- torques, objective ------------------------------------------------- */
+/* The loaded legs' torques (tau = -J^T f; the pinv baseline's clamped, its
+ * only limit) and the stance legs' objective. */
+static void torques_and_objective(const hf_robot *rb, const fd_problem *pb, hf_method method,
+                                  double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+{
   res->objective = 0.0;
   for (int j = 0; j < HF_LEGS; j++) {
     if (pb->mode[j] == HF_MODE_SWING)
@@ -769,17 +808,41 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
     joint_torques((const double (*)[3])jac[j], res->forces[j], res->torques[j]);
     if (pb->mode[j] != HF_MODE_STANCE)
       continue;
-    if (method == HF_METHOD_PINV)   /* the baseline's only limit: its torques clamped */
+    if (method == HF_METHOD_PINV)
       for (int i = 0; i < 3; i++)
         res->torques[j][i] = fmax(-tau_bound(rb, pb, j, i), fmin(tau_bound(rb, pb, j, i), res->torques[j][i]));
     const double *f = res->forces[j];
     for (int r = 0; r < 3; r++) {
       double qf = 0.0;
       for (int c = 0; c < 3; c++)
-        qf += ss.qb[j][r][c] * f[c];
-      res->objective += 0.5 * f[r] * qf + ss.pv[j][r] * f[r];
+        qf += ss->qb[j][r][c] * f[c];
+      res->objective += 0.5 * f[r] * qf + ss->pv[j][r] * f[r];
     }
   }
+}
+
+/* The stages in order: model, input, kinematics, the stance legs'
+ * wrench, the method, equilibrium, torques. */
+static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                       fd_result *res)
+{
+  reset_result(rb, &method, res);
+  stance_set ss;
+  double jac[HF_LEGS][3][3], w_total[6];
+  swing_warning warn;
+  if (validate_model(s, rb, res) != 0 || validate_input(pb, method, &ss, res) != 0 ||
+      leg_kinematics(s, rb, pb, jac, &warn, res) != 0 || stance_wrench(rb, pb, jac, &ss, w_total, res) != 0)
+    return finish_failed(res);
+  if (run_method(s, rb, pb, method, jac, &ss, res) != FD_OK) {
+    if (res->reason == FD_R_RANK)   /* name the true rank of the equilibrium rows */
+      res->reason_value = equilibrium_rank(pb);
+    return finish_failed(res);
+  }
+  if (check_residual(pb, w_total, ss.w_scale, res) != 0)
+    return res->status;
+  if (warn.reason != FD_R_NONE)
+    set_reason(res, FD_OK, warn.reason, warn.leg, warn.joint, 0.0);
+  torques_and_objective(rb, pb, method, jac, &ss, res);
   res->status = FD_OK;
   return FD_OK;
 }
