@@ -162,22 +162,32 @@ static void stream(session *s, const int *selected, double seconds)
   }
 }
 
-int main(int argc, char **argv)
+/* The command line's options, then the command and its arguments. */
+typedef struct {
+  const char *config;
+  int dry_run, all, leg, joint;
+  const char *cmd;
+  int nargs;
+  char **args;
+} options;
+
+/* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
+ * --help or --version, 2 on a usage error, said). */
+static int parse_options(int argc, char **argv, options *o)
 {
-  const char *config = RCFG_DefaultPath();
-  int dry_run = 0, all = 0, leg = 0, joint = 0;
+  *o = (options){.config = RCFG_DefaultPath()};
   int i = 1;
   for (; i < argc && argv[i][0] == '-'; i++) {
     if (strcmp(argv[i], "--config") == 0 && i + 1 < argc) {
-      config = argv[++i];
+      o->config = argv[++i];
     } else if (strcmp(argv[i], "--dry-run") == 0) {
-      dry_run = 1;
+      o->dry_run = 1;
     } else if (strcmp(argv[i], "--all") == 0) {
-      all = 1;
+      o->all = 1;
     } else if (strcmp(argv[i], "--joint") == 0 && i + 1 < argc) {
       char extra;
-      if (sscanf(argv[++i], "%d.%d%c", &leg, &joint, &extra) != 2 || leg < 1 || leg > 6 ||
-          joint < 1 || joint > 3) {
+      if (sscanf(argv[++i], "%d.%d%c", &o->leg, &o->joint, &extra) != 2 || o->leg < 1 || o->leg > 6 ||
+          o->joint < 1 || o->joint > 3) {
         fprintf(stderr, "hexforce-motor: --joint: expected LEG.JOINT with leg 1..6 and joint 1..3, got '%s'\n",
                 argv[i]);
         return 2;
@@ -198,125 +208,166 @@ int main(int argc, char **argv)
     usage(stderr);
     return 2;
   }
-  const char *cmd = argv[i++];
-  jm_map map;
-  char err[512];
-  if (RCFG_LoadJointMap(config, &map, err, sizeof err) != 0) {
-    fprintf(stderr, "hexforce-motor: %s\n", err);
+  o->cmd = argv[i++];
+  o->nargs = argc - i;
+  o->args = argv + i;
+  return -1;
+}
+
+/* budget [RATE]: the bus table; exit 2 if a bus is over 100 %. */
+static int run_budget(const jm_map *map, const options *o)
+{
+  double rate = 500.0;
+  if (o->nargs > 0 && (parse_number(o->args[0], &rate) != 0 || !(rate > 0.0))) {
+    fprintf(stderr, "hexforce-motor: budget: rate '%s' is not a positive number\n", o->args[0]);
     return 2;
   }
-
-  if (strcmp(cmd, "budget") == 0) {
-    double rate = 500.0;
-    if (i < argc && (parse_number(argv[i], &rate) != 0 || !(rate > 0.0))) {
-      fprintf(stderr, "hexforce-motor: budget: rate '%s' is not a positive number\n", argv[i]);
-      return 2;
-    }
-    bb_bus buses[JM_MAX_BUSES];
-    const int over = JM_Budget(&map, rate, 10.0, buses);
-    char table[4096];
-    BB_FormatTable(buses, map.nbus, rate, table, sizeof table);
-    fputs(table, stdout);
-    if (over != 0) {
-      fprintf(stderr, "hexforce-motor: %d bus(es) over 100 %% at %g Hz: this configuration is refused\n",
-              over, rate);
-      return 2;
-    }
-    return 0;
-  }
-
-  if (!all && leg == 0) {
-    fprintf(stderr, "hexforce-motor: %s: say which motor (--joint LEG.JOINT) or --all\n", cmd);
+  bb_bus buses[JM_MAX_BUSES];
+  const int over = JM_Budget(map, rate, 10.0, buses);
+  char table[4096];
+  BB_FormatTable(buses, map->nbus, rate, table, sizeof table);
+  fputs(table, stdout);
+  if (over != 0) {
+    fprintf(stderr, "hexforce-motor: %d bus(es) over 100 %% at %g Hz: this configuration is refused\n",
+            over, rate);
     return 2;
   }
-  int selected[JM_MOTORS];
-  for (int k = 0; k < JM_MOTORS; k++)
-    selected[k] = all || k == 3 * (leg - 1) + (joint - 1);
+  return 0;
+}
 
-  motor_setpoint sp = {0, 0, 0, 0, 0};
-  double seconds = 5.0;
-  if (strcmp(cmd, "set") == 0) {
+/* The command's own arguments: set's setpoint, stream's seconds. Returns
+ * 0, or 2 (said). */
+static int parse_command(const options *o, motor_setpoint *sp, double *seconds)
+{
+  *sp = (motor_setpoint){0, 0, 0, 0, 0};
+  *seconds = 5.0;
+  if (strcmp(o->cmd, "set") == 0) {
     double v[5];
-    if (argc - i != 5) {
+    if (o->nargs != 5) {
       fprintf(stderr, "hexforce-motor: set: expected Q QD KP KD TAU\n");
       return 2;
     }
     static const char *const names[5] = {"Q", "QD", "KP", "KD", "TAU"};
     for (int k = 0; k < 5; k++)
-      if (parse_number(argv[i + k], &v[k]) != 0) {
-        fprintf(stderr, "hexforce-motor: set: %s = '%s' is not a finite number\n", names[k], argv[i + k]);
+      if (parse_number(o->args[k], &v[k]) != 0) {
+        fprintf(stderr, "hexforce-motor: set: %s = '%s' is not a finite number\n", names[k], o->args[k]);
         return 2;
       }
-    sp = (motor_setpoint){v[0], v[1], v[2], v[3], v[4]};
-  } else if (strcmp(cmd, "stream") == 0) {
-    if (i < argc && (parse_number(argv[i], &seconds) != 0 || seconds <= 0.0)) {
-      fprintf(stderr, "hexforce-motor: stream: '%s' is not a positive number of seconds\n", argv[i]);
+    *sp = (motor_setpoint){v[0], v[1], v[2], v[3], v[4]};
+  } else if (strcmp(o->cmd, "stream") == 0) {
+    if (o->nargs > 0 && (parse_number(o->args[0], seconds) != 0 || *seconds <= 0.0)) {
+      fprintf(stderr, "hexforce-motor: stream: '%s' is not a positive number of seconds\n", o->args[0]);
       return 2;
     }
-    if (dry_run) {
+    if (o->dry_run) {
       fprintf(stderr, "hexforce-motor: stream reads the bus: not with --dry-run\n");
       return 2;
     }
-  } else if (strcmp(cmd, "enable") != 0 && strcmp(cmd, "disable") != 0 && strcmp(cmd, "zero") != 0) {
-    fprintf(stderr, "hexforce-motor: unknown command '%s'\n", cmd);
+  } else if (strcmp(o->cmd, "enable") != 0 && strcmp(o->cmd, "disable") != 0 && strcmp(o->cmd, "zero") != 0) {
+    fprintf(stderr, "hexforce-motor: unknown command '%s'\n", o->cmd);
     usage(stderr);
     return 2;
   }
+  return 0;
+}
 
+/* Motor k's frames for cmd (enable, disable, zero, set sp) into out (room
+ * for 4). Returns their count, or the driver's negative code. */
+static int motor_frames(const char *cmd, jm_motor *m, motor_state *st, int k, const motor_setpoint *sp,
+                        hf_can_frame out[4])
+{
+  if (strcmp(cmd, "enable") == 0) {
+    const int n = m->driver->enable(&m->motor, st, out, 4);
+    if (n >= 0 && m->driver->poll)
+      fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: only the bring-up's first step "
+                      "(its SDO writes, NMT start and enable sequence need the drive's "
+                      "answers, cycle by cycle: hexforced does them)\n", k / 3 + 1, k % 3 + 1,
+              m->driver->name);
+    return n;
+  }
+  if (strcmp(cmd, "disable") == 0)
+    return m->driver->disable(&m->motor, st, out, 4);
+  if (strcmp(cmd, "zero") == 0) {
+    const int n = m->driver->set_zero(&m->motor, st, out, 4);
+    if (n == 0)
+      fprintf(stderr, "hexforce-motor: leg %d joint %d: %s drives are zeroed with the joint map's "
+                      "zero_offset, not a frame\n", k / 3 + 1, k % 3 + 1, m->driver->name);
+    return n;
+  }
+  /* set: the operator says the motor is enabled (this process did not see
+   * it happen); the driver would otherwise send a zero command */
+  st->enable_requested = 1;
+  motor_setpoint msp;
+  unsigned clamped = 0;
+  JM_ToMotor(m, sp, &msp);
+  const int n = m->driver->encode(&m->motor, st, &msp, out, 4, &clamped);
+  if (clamped)
+    fprintf(stderr, "hexforce-motor: leg %d joint %d: setpoint clamped to the drive's range (mask 0x%X)\n",
+            k / 3 + 1, k % 3 + 1, clamped);
+  return n;
+}
+
+/* The command to every selected motor. Returns the exit status. */
+static int run_motors(session *s, jm_map *map, const options *o, const int selected[JM_MOTORS],
+                      const motor_setpoint *sp, double seconds)
+{
+  if (strcmp(o->cmd, "stream") == 0) {
+    stream(s, selected, seconds);
+    return 0;
+  }
+  for (int k = 0; k < JM_MOTORS; k++) {
+    if (!selected[k])
+      continue;
+    jm_motor *m = &map->motors[k];
+    hf_can_frame out[4];
+    const int n = motor_frames(o->cmd, m, &s->state[k], k, sp, out);
+    if (n < 0) {
+      fprintf(stderr, "hexforce-motor: leg %d joint %d: cannot encode (%d)\n", k / 3 + 1, k % 3 + 1, n);
+      return 2;
+    }
+    if (emit(s, m->bus, out, n) < 0 && o->dry_run)
+      return 1;
+  }
+  return 0;
+}
+
+int main(int argc, char **argv)
+{
+  options o;
+  const int parsed = parse_options(argc, argv, &o);
+  if (parsed >= 0)
+    return parsed;
+  jm_map map;
+  char err[512];
+  if (RCFG_LoadJointMap(o.config, &map, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforce-motor: %s\n", err);
+    return 2;
+  }
+  if (strcmp(o.cmd, "budget") == 0)
+    return run_budget(&map, &o);
+  if (!o.all && o.leg == 0) {
+    fprintf(stderr, "hexforce-motor: %s: say which motor (--joint LEG.JOINT) or --all\n", o.cmd);
+    return 2;
+  }
+  int selected[JM_MOTORS];
+  for (int k = 0; k < JM_MOTORS; k++)
+    selected[k] = o.all || k == 3 * (o.leg - 1) + (o.joint - 1);
+  motor_setpoint sp;
+  double seconds;
+  if (parse_command(&o, &sp, &seconds) != 0)
+    return 2;
   session s;
   memset(&s, 0, sizeof s);
   s.map = &map;
-  s.dry_run = dry_run;
+  s.dry_run = o.dry_run;
   for (int k = 0; k < JM_MOTORS; k++)
     MOT_InitState(&s.state[k]);
-  if (!dry_run && open_buses(&s, selected) != 0)
+  if (!o.dry_run && open_buses(&s, selected) != 0)
     return 1;
-  if (strcmp(cmd, "stream") == 0) {
-    stream(&s, selected, seconds);
-  } else {
-    for (int k = 0; k < JM_MOTORS; k++) {
-      if (!selected[k])
-        continue;
-      jm_motor *m = &map.motors[k];
-      hf_can_frame out[4];
-      int n;
-      unsigned clamped = 0;
-      if (strcmp(cmd, "enable") == 0) {
-        n = m->driver->enable(&m->motor, &s.state[k], out, 4);
-        if (n >= 0 && m->driver->poll)
-          fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: only the bring-up's first step "
-                          "(its SDO writes, NMT start and enable sequence need the drive's "
-                          "answers, cycle by cycle: hexforced does them)\n", k / 3 + 1, k % 3 + 1,
-                  m->driver->name);
-      } else if (strcmp(cmd, "disable") == 0) {
-        n = m->driver->disable(&m->motor, &s.state[k], out, 4);
-      } else if (strcmp(cmd, "zero") == 0) {
-        n = m->driver->set_zero(&m->motor, &s.state[k], out, 4);
-        if (n == 0)
-          fprintf(stderr, "hexforce-motor: leg %d joint %d: %s drives are zeroed with the joint map's "
-                          "zero_offset, not a frame\n", k / 3 + 1, k % 3 + 1, m->driver->name);
-      } else {
-        /* set: the operator says the motor is enabled (this process did
-         * not see it happen); the driver would otherwise send a zero command */
-        s.state[k].enable_requested = 1;
-        motor_setpoint msp;
-        JM_ToMotor(m, &sp, &msp);
-        n = m->driver->encode(&m->motor, &s.state[k], &msp, out, 4, &clamped);
-        if (clamped)
-          fprintf(stderr, "hexforce-motor: leg %d joint %d: setpoint clamped to the drive's range (mask 0x%X)\n",
-                  k / 3 + 1, k % 3 + 1, clamped);
-      }
-      if (n < 0) {
-        fprintf(stderr, "hexforce-motor: leg %d joint %d: cannot encode (%d)\n", k / 3 + 1, k % 3 + 1, n);
-        return 2;
-      }
-      if (emit(&s, m->bus, out, n) < 0 && dry_run)
-        return 1;
-    }
-  }
+  const int rc = run_motors(&s, &map, &o, selected, &sp, seconds);
   if (fflush(stdout) != 0)
     s.failures++;
   for (int b = 0; b < map.nbus; b++)
     CANT_Close(s.bus[b]);
-  return s.failures ? 1 : 0;
+  return rc ? rc : s.failures ? 1 : 0;
 }
