@@ -57,6 +57,138 @@ static const char *const known_keys[] = {"feet", "mode", "load", "mu", "tau_max"
                                          "weights", "latched", "delta", "pyramid", "fz_max",
                                          "normals", "id", NULL};
 
+/* As FAIL, in the helpers below: the reason, then -1. */
+#define BAD(...) do { snprintf(err, err_len, __VA_ARGS__); return -1; } while (0)
+
+/* Every key of the object is one this format knows. */
+static int check_keys(json_t *root, char *err, size_t err_len)
+{
+  const char *key;
+  json_t *val;
+  json_object_foreach(root, key, val) {
+    int known = 0;
+    for (int i = 0; known_keys[i]; i++)
+      known |= strcmp(known_keys[i], key) == 0;
+    if (!known)
+      BAD("%s: unknown key", key);
+  }
+  return 0;
+}
+
+/* feet, mode and load (all required); *unloading counts the unloading legs. */
+static int parse_stance(json_t *root, fd_problem *pb, int *unloading, char *err, size_t err_len)
+{
+  json_t *feet = json_object_get(root, "feet");
+  if (!feet)
+    BAD("feet: missing (6 rows of body-frame x, y, z)");
+  if (get_matrix(feet, pb->feet, HF_LEGS, "feet", err, err_len) != 0)
+    return -1;
+  json_t *mode = json_object_get(root, "mode");
+  if (!json_is_array(mode) || json_array_size(mode) != HF_LEGS)
+    BAD("mode: expected 6 of \"swing\", \"stance\", \"unloading\"");
+  *unloading = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const char *s = json_string_value(json_array_get(mode, (size_t)j));
+    if (s && strcmp(s, "swing") == 0) pb->mode[j] = HF_MODE_SWING;
+    else if (s && strcmp(s, "stance") == 0) pb->mode[j] = HF_MODE_STANCE;
+    else if (s && strcmp(s, "unloading") == 0) { pb->mode[j] = HF_MODE_UNLOADING; (*unloading)++; }
+    else BAD("mode[%d]: expected \"swing\", \"stance\" or \"unloading\"", j);
+  }
+  json_t *load = json_object_get(root, "load");
+  if (!load)
+    BAD("load: missing ([Fx, Fy, Fz, Mx, My, Mz] on the body)");
+  return get_vector(load, pb->load, 6, "load", err, err_len);
+}
+
+/* latched and delta (required with unloading legs), the contact normals. */
+static int parse_contacts(json_t *root, fd_problem *pb, int unloading, char *err, size_t err_len)
+{
+  json_t *v;
+  if ((v = json_object_get(root, "latched"))) {
+    if (get_matrix(v, pb->latched, HF_LEGS, "latched", err, err_len) != 0)
+      return -1;
+  } else if (unloading) {
+    BAD("latched: required with unloading legs (6 rows of forces at lift-start)");
+  }
+  /* contact normals, body frame; absent or a zero row: the body's z axis */
+  if ((v = json_object_get(root, "normals"))) {
+    if (get_matrix(v, pb->normals, HF_LEGS, "normals", err, err_len) != 0)
+      return -1;
+    for (int j = 0; j < HF_LEGS; j++) {
+      const double *n = pb->normals[j];
+      const double length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (length != 0.0 && !(length > 1e-6))
+        BAD("normals[%d]: too short to give a direction (|n| = %g; 0 means the body's z axis)", j, length);
+    }
+  }
+  pb->delta = 0.0;
+  if ((v = json_object_get(root, "delta"))) {
+    if (get_number(v, &pb->delta) != 0)
+      BAD("delta: not a finite number");
+    if (pb->delta < 0.0 || pb->delta > 1.0)
+      BAD("delta: %g is outside [0, 1]", pb->delta);
+  } else if (unloading) {
+    BAD("delta: required with unloading legs");
+  }
+  return 0;
+}
+
+/* mu and tau_max over the robot's. */
+static int parse_limits(json_t *root, hf_robot *rb, char *err, size_t err_len)
+{
+  json_t *v;
+  if ((v = json_object_get(root, "mu"))) {
+    if (get_number(v, &rb->mu) != 0 || rb->mu <= 0.0)
+      BAD("mu: expected a number > 0");
+  }
+  if ((v = json_object_get(root, "tau_max"))) {
+    double t[3];
+    if (get_vector(v, t, 3, "tau_max", err, err_len) != 0)
+      return -1;
+    for (int i = 0; i < 3; i++) {
+      if (t[i] <= 0.0)
+        BAD("tau_max[%d]: must be > 0", i);
+      for (int j = 0; j < HF_LEGS; j++)
+        rb->leg[j].tau_max[i] = t[i];
+    }
+  }
+  return 0;
+}
+
+/* method, weights, pyramid and fz_max over the robot's (and the default
+ * method, auto). */
+static int parse_method(json_t *root, pj_request *req, char *err, size_t err_len)
+{
+  hf_robot *rb = &req->robot;
+  json_t *v;
+  if ((v = json_object_get(root, "method"))) {
+    const char *s = json_string_value(v);
+    if (s && strcmp(s, "reduced") == 0) req->method = HF_METHOD_REDUCED;
+    else if (s && strcmp(s, "qp") == 0) req->method = HF_METHOD_QP;
+    else if (s && strcmp(s, "auto") == 0) req->method = HF_METHOD_AUTO;
+    else if (s && strcmp(s, "pinv") == 0) req->method = HF_METHOD_PINV;
+    else BAD("method: expected \"reduced\", \"qp\", \"auto\" or \"pinv\" (a baseline)");
+  }
+  if ((v = json_object_get(root, "weights"))) {
+    const char *s = json_string_value(v);
+    if (s && strcmp(s, "identity") == 0) rb->weights = HF_WEIGHTS_IDENTITY;
+    else if (s && strcmp(s, "torque") == 0) rb->weights = HF_WEIGHTS_TORQUE;
+    else BAD("weights: expected \"identity\" or \"torque\"");
+  }
+  if ((v = json_object_get(root, "pyramid"))) {
+    if (!json_is_integer(v) || json_integer_value(v) < HF_MIN_FACETS || json_integer_value(v) > HF_MAX_FACETS)
+      BAD("pyramid: expected an integer number of facets, %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
+    rb->pyramid_facets = (int)json_integer_value(v);
+  }
+  if ((v = json_object_get(root, "fz_max"))) {
+    if (json_is_null(v))
+      rb->fz_max = 0.0;
+    else if (get_number(v, &rb->fz_max) != 0 || rb->fz_max <= 0.0)
+      BAD("fz_max: expected a number > 0, or null for none");
+  }
+  return 0;
+}
+
 int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req, char *err,
              size_t err_len)
 {
@@ -70,113 +202,11 @@ int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req
     FAIL("JSON: %s (column %d)", jerr.text, jerr.column);
   if (!json_is_object(root))
     FAIL("expected a JSON object");
-  const char *key;
-  json_t *val;
-  json_object_foreach(root, key, val) {
-    int known = 0;
-    for (int i = 0; known_keys[i]; i++)
-      known |= strcmp(known_keys[i], key) == 0;
-    if (!known)
-      FAIL("%s: unknown key", key);
-  }
-
-  fd_problem *pb = &req->problem;
-  json_t *feet = json_object_get(root, "feet");
-  if (!feet)
-    FAIL("feet: missing (6 rows of body-frame x, y, z)");
-  if (get_matrix(feet, pb->feet, HF_LEGS, "feet", err, err_len) != 0)
-    goto out;
-
-  json_t *mode = json_object_get(root, "mode");
-  if (!json_is_array(mode) || json_array_size(mode) != HF_LEGS)
-    FAIL("mode: expected 6 of \"swing\", \"stance\", \"unloading\"");
-  int unloading = 0;
-  for (int j = 0; j < HF_LEGS; j++) {
-    const char *s = json_string_value(json_array_get(mode, (size_t)j));
-    if (s && strcmp(s, "swing") == 0) pb->mode[j] = HF_MODE_SWING;
-    else if (s && strcmp(s, "stance") == 0) pb->mode[j] = HF_MODE_STANCE;
-    else if (s && strcmp(s, "unloading") == 0) { pb->mode[j] = HF_MODE_UNLOADING; unloading++; }
-    else FAIL("mode[%d]: expected \"swing\", \"stance\" or \"unloading\"", j);
-  }
-
-  json_t *load = json_object_get(root, "load");
-  if (!load)
-    FAIL("load: missing ([Fx, Fy, Fz, Mx, My, Mz] on the body)");
-  if (get_vector(load, pb->load, 6, "load", err, err_len) != 0)
-    goto out;
-
-  json_t *v;
-  if ((v = json_object_get(root, "latched"))) {
-    if (get_matrix(v, pb->latched, HF_LEGS, "latched", err, err_len) != 0)
-      goto out;
-  } else if (unloading) {
-    FAIL("latched: required with unloading legs (6 rows of forces at lift-start)");
-  }
-  /* contact normals, body frame; absent or a zero row: the body's z axis */
-  if ((v = json_object_get(root, "normals"))) {
-    if (get_matrix(v, pb->normals, HF_LEGS, "normals", err, err_len) != 0)
-      goto out;
-    for (int j = 0; j < HF_LEGS; j++) {
-      const double *n = pb->normals[j];
-      const double length = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-      if (length != 0.0 && !(length > 1e-6))
-        FAIL("normals[%d]: too short to give a direction (|n| = %g; 0 means the body's z axis)",
-             j, length);
-    }
-  }
-  pb->delta = 0.0;
-  if ((v = json_object_get(root, "delta"))) {
-    if (get_number(v, &pb->delta) != 0)
-      FAIL("delta: not a finite number");
-    if (pb->delta < 0.0 || pb->delta > 1.0)
-      FAIL("delta: %g is outside [0, 1]", pb->delta);
-  } else if (unloading) {
-    FAIL("delta: required with unloading legs");
-  }
-
-  hf_robot *rb = &req->robot;
-  if ((v = json_object_get(root, "mu"))) {
-    if (get_number(v, &rb->mu) != 0 || rb->mu <= 0.0)
-      FAIL("mu: expected a number > 0");
-  }
-  if ((v = json_object_get(root, "tau_max"))) {
-    double t[3];
-    if (get_vector(v, t, 3, "tau_max", err, err_len) != 0)
-      goto out;
-    for (int i = 0; i < 3; i++) {
-      if (t[i] <= 0.0)
-        FAIL("tau_max[%d]: must be > 0", i);
-      for (int j = 0; j < HF_LEGS; j++)
-        rb->leg[j].tau_max[i] = t[i];
-    }
-  }
-  if ((v = json_object_get(root, "method"))) {
-    const char *s = json_string_value(v);
-    if (s && strcmp(s, "reduced") == 0) req->method = HF_METHOD_REDUCED;
-    else if (s && strcmp(s, "qp") == 0) req->method = HF_METHOD_QP;
-    else if (s && strcmp(s, "auto") == 0) req->method = HF_METHOD_AUTO;
-    else if (s && strcmp(s, "pinv") == 0) req->method = HF_METHOD_PINV;
-    else FAIL("method: expected \"reduced\", \"qp\", \"auto\" or \"pinv\" (a baseline)");
-  }
-  if ((v = json_object_get(root, "weights"))) {
-    const char *s = json_string_value(v);
-    if (s && strcmp(s, "identity") == 0) rb->weights = HF_WEIGHTS_IDENTITY;
-    else if (s && strcmp(s, "torque") == 0) rb->weights = HF_WEIGHTS_TORQUE;
-    else FAIL("weights: expected \"identity\" or \"torque\"");
-  }
-  if ((v = json_object_get(root, "pyramid"))) {
-    if (!json_is_integer(v) || json_integer_value(v) < HF_MIN_FACETS ||
-        json_integer_value(v) > HF_MAX_FACETS)
-      FAIL("pyramid: expected an integer number of facets, %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
-    rb->pyramid_facets = (int)json_integer_value(v);
-  }
-  if ((v = json_object_get(root, "fz_max"))) {
-    if (json_is_null(v))
-      rb->fz_max = 0.0;
-    else if (get_number(v, &rb->fz_max) != 0 || rb->fz_max <= 0.0)
-      FAIL("fz_max: expected a number > 0, or null for none");
-  }
-  rc = 0;
+  int unloading;
+  if (check_keys(root, err, err_len) == 0 && parse_stance(root, &req->problem, &unloading, err, err_len) == 0 &&
+      parse_contacts(root, &req->problem, unloading, err, err_len) == 0 &&
+      parse_limits(root, &req->robot, err, err_len) == 0 && parse_method(root, req, err, err_len) == 0)
+    rc = 0;
 out:
   json_decref(root);
   return rc;
