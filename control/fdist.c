@@ -369,113 +369,98 @@ static fd_status solve_reduced(const fd_solver *s, const hf_robot *rb, const fd_
   return FD_OK;
 }
 
-static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb,
-                          double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+/* The pyramid's facet directions, computed once per facet count (trig
+ * once, not per cycle). */
+static void update_facets(fd_solver *s, int facets)
 {
-  const int n = 3 * ss->n;
-  res->method = HF_METHOD_QP;
-  const int identity = rb->weights == HF_WEIGHTS_IDENTITY;
-  if (!identity)
-    memset(s->H, 0, sizeof(double) * (size_t)(n * n));
-  memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
-  const int facets = rb->pyramid_facets;
-  if (s->facets != facets) {   /* trig once per facet count, not per cycle */
-    for (int k = 0; k < facets; k++) {
-      s->facet_cos[k] = cos(2.0 * HF_PI * k / facets);
-      s->facet_sin[k] = sin(2.0 * HF_PI * k / facets);
-    }
-    s->facet_apothem = cos(HF_PI / facets);
-    s->facets = facets;
+  if (s->facets == facets)
+    return;
+  for (int k = 0; k < facets; k++) {
+    s->facet_cos[k] = cos(2.0 * HF_PI * k / facets);
+    s->facet_sin[k] = sin(2.0 * HF_PI * k / facets);
   }
-  const double edge = rb->mu * s->facet_apothem;
-  /* The warm set indexes rows: valid only for the same stance legs and
-   * the same row layout. The friction rows (and every row's class) depend
-   * on nothing else but mu, so they are written only when those change;
-   * the torque rows follow the Jacobians every cycle. */
+  s->facet_apothem = cos(HF_PI / facets);
+  s->facets = facets;
+}
+
+/* What the QP's rows depend on besides mu: the stance legs, the facets,
+ * whether there is an fz_max. The warm set is valid only within one. */
+static unsigned qp_layout(const hf_robot *rb, const stance_set *ss)
+{
   unsigned layout = 0;
   for (int a = 0; a < ss->n; a++)
     layout |= 1u << ss->leg[a];
-  layout |= (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
-  const int rebuild = s->rows_layout != layout || s->rows_mu != rb->mu;
-  const int per_leg = facets + 6 + (rb->fz_max > 0.0);
-  int m = 0;
-  for (int a = 0; a < ss->n; a++) {
-    const int j = ss->leg[a], c = 3 * a;
-    const double *p = pb->feet[j];
-    for (int r = 0; r < 3; r++) {
-      if (!identity)
-        for (int k = 0; k < 3; k++)
-          s->H[(c + k) * n + (c + r)] = ss->qb[j][r][k];
-      s->g[c + r] = ss->pv[j][r];
-    }
-    /* equilibrium rows: [I; skew(p)] */
-    s->aeq[0 * n + c] = 1.0;
-    s->aeq[1 * n + c + 1] = 1.0;
-    s->aeq[2 * n + c + 2] = 1.0;
-    s->aeq[3 * n + c + 1] = -p[2]; s->aeq[3 * n + c + 2] = p[1];
-    s->aeq[4 * n + c] = p[2];      s->aeq[4 * n + c + 2] = -p[0];
-    s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
-    m = a * per_leg;
-    const double *nv = ss->normal[j];
-    const int moved = memcmp(s->row_normal[a], nv, sizeof s->row_normal[a]) != 0;
-    if (rebuild || moved) {
-      /* inscribed pyramid about the contact normal n, in its ground frame
-       * (t1, t2, n): facet normals cos(2 pi k / N) t1 + sin(2 pi k / N) t2,
-       * apothem mu cos(pi/N); with n = (0,0,1) the body's own axes */
-      double rg[3][3];
-      ground_frame(nv, rg);
-      for (int k = 0; k < facets; k++) {
-        qp_row *row = &s->rows[m + k];
-        row->block = a;
-        for (int i = 0; i < 3; i++)
-          row->a[i] = s->facet_cos[k] * rg[0][i] + s->facet_sin[k] * rg[1][i] - edge * rg[2][i];
-        row->ub = 0.0;
-      }
-      memcpy(s->row_normal[a], nv, sizeof s->row_normal[a]);
-    }
-    if (rebuild) {
-      for (int k = 0; k < facets; k++)
-        s->row_ref[m + k] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
-      for (int i = 0; i < 6; i++)
-        s->row_ref[m + facets + i] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i / 2};
-      if (rb->fz_max > 0.0)
-        s->row_ref[m + facets + 6] = (fd_constraint_ref){FD_C_FZ_MAX, j + 1, -1};
-    }
-    m += facets;
-    for (int i = 0; i < 3; i++) {
-      const double t = tau_bound(rb, pb, j, i);
-      const double jc[3] = {jac[j][0][i], jac[j][1][i], jac[j][2][i]};
-      s->rows[m++] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
-      s->rows[m++] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
-    }
-    if (rb->fz_max > 0.0)   /* along the contact normal */
-      s->rows[m++] = (qp_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
-  }
-  s->rows_layout = layout;
-  s->rows_mu = rb->mu;
-  memcpy(s->beq, ss->w, sizeof s->beq);
+  return layout | (unsigned)rb->pyramid_facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
+}
 
-  qp_problem qp = {n, 6, identity ? NULL : s->H, s->g, s->aeq, s->beq, m, s->rows, identity};
-  s->last = qp;
-  /* The active set is always tracked (it also explains infeasibility);
-   * it seeds the next solve only when warm starts are enabled. */
-  if (!s->warm_enabled || s->warm_layout != layout) {
-    s->warm.known = 0;
-    s->warm.count = 0;
+/* Stance leg a's block of the QP (its 3 columns): objective, equilibrium
+ * rows [I; skew(p)], and its rows from row a * per_leg on: friction
+ * (rewritten only when the layout, mu or its normal changed), torque
+ * (every cycle: they follow the Jacobian), fz_max. Returns the row after. */
+static int assemble_leg(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                        const stance_set *ss, int a, int n, int identity, int rebuild)
+{
+  const int facets = rb->pyramid_facets;
+  const int per_leg = facets + 6 + (rb->fz_max > 0.0);
+  const double edge = rb->mu * s->facet_apothem;
+  const int j = ss->leg[a], c = 3 * a;
+  const double *p = pb->feet[j];
+  for (int r = 0; r < 3; r++) {
+    if (!identity)
+      for (int k = 0; k < 3; k++)
+        s->H[(c + k) * n + (c + r)] = ss->qb[j][r][k];
+    s->g[c + r] = ss->pv[j][r];
   }
-  qp_active_set *warm = &s->warm;
-  res->warm_started = s->warm.known;
-  double x[QP_MAX_N];
-  qp_info info;
-  const int64_t t0 = stamp(s);
-  const qp_status st = QP_Solve(s->qp, &qp, x, warm, &info);
-  res->stage_ns[FD_STAGE_SOLVE] += stamp(s) - t0;
-  res->qp_iterations = info.iterations;
-  s->warm_layout = st == QP_OK ? layout : 0;
-  if (st != QP_OK && st != QP_INFEASIBLE) {
-    s->warm.known = 0;
-    s->warm.count = 0;
+  s->aeq[0 * n + c] = 1.0;
+  s->aeq[1 * n + c + 1] = 1.0;
+  s->aeq[2 * n + c + 2] = 1.0;
+  s->aeq[3 * n + c + 1] = -p[2]; s->aeq[3 * n + c + 2] = p[1];
+  s->aeq[4 * n + c] = p[2];      s->aeq[4 * n + c + 2] = -p[0];
+  s->aeq[5 * n + c] = -p[1];     s->aeq[5 * n + c + 1] = p[0];
+  int m = a * per_leg;
+  const double *nv = ss->normal[j];
+  const int moved = memcmp(s->row_normal[a], nv, sizeof s->row_normal[a]) != 0;
+  if (rebuild || moved) {
+    /* inscribed pyramid about the contact normal n, in its ground frame
+     * (t1, t2, n): facet normals cos(2 pi k / N) t1 + sin(2 pi k / N) t2,
+     * apothem mu cos(pi/N); with n = (0,0,1) the body's own axes */
+    double rg[3][3];
+    ground_frame(nv, rg);
+    for (int k = 0; k < facets; k++) {
+      qp_row *row = &s->rows[m + k];
+      row->block = a;
+      for (int i = 0; i < 3; i++)
+        row->a[i] = s->facet_cos[k] * rg[0][i] + s->facet_sin[k] * rg[1][i] - edge * rg[2][i];
+      row->ub = 0.0;
+    }
+    memcpy(s->row_normal[a], nv, sizeof s->row_normal[a]);
   }
+  if (rebuild) {
+    for (int k = 0; k < facets; k++)
+      s->row_ref[m + k] = (fd_constraint_ref){FD_C_FRICTION, j + 1, -1};
+    for (int i = 0; i < 6; i++)
+      s->row_ref[m + facets + i] = (fd_constraint_ref){FD_C_TORQUE, j + 1, i / 2};
+    if (rb->fz_max > 0.0)
+      s->row_ref[m + facets + 6] = (fd_constraint_ref){FD_C_FZ_MAX, j + 1, -1};
+  }
+  m += facets;
+  for (int i = 0; i < 3; i++) {
+    const double t = tau_bound(rb, pb, j, i);
+    const double jc[3] = {jac[j][0][i], jac[j][1][i], jac[j][2][i]};
+    s->rows[m++] = (qp_row){a, {-jc[0], -jc[1], -jc[2]}, t};
+    s->rows[m++] = (qp_row){a, {jc[0], jc[1], jc[2]}, t};
+  }
+  if (rb->fz_max > 0.0)   /* along the contact normal */
+    s->rows[m++] = (qp_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
+  return m;
+}
+
+/* The QP's verdict as the result's: the forces, or the reason (an
+ * infeasible one names the row that could not be added and one of
+ * another class or leg among the active rows). */
+static fd_status qp_outcome(fd_solver *s, qp_status st, const qp_info *info, int m, const double *x,
+                            const stance_set *ss, fd_result *res)
+{
   switch (st) {
   case QP_OK:
     for (int a = 0; a < ss->n; a++)
@@ -484,10 +469,8 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
     return FD_OK;
   case QP_INFEASIBLE:
     set_reason(res, FD_INFEASIBLE, FD_R_CONSTRAINTS, 0, -1, 0.0);
-    if (info.binding_row >= 0 && info.binding_row < m)
-      res->bind[0] = s->row_ref[info.binding_row];
-    /* The row that could not be added conflicts with the active rows:
-     * name one of another class (or leg) as the other side. */
+    if (info->binding_row >= 0 && info->binding_row < m)
+      res->bind[0] = s->row_ref[info->binding_row];
     for (int i = 0; i < s->warm.count; i++) {
       const fd_constraint_ref *r = &s->row_ref[s->warm.rows[i]];
       if (r->cls != res->bind[0].cls || r->leg != res->bind[0].leg) {
@@ -512,6 +495,48 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   }
   set_reason(res, FD_INVALID, FD_R_SOLVER, 0, -1, (double)st);
   return FD_INVALID;
+}
+
+/* The exact QP over the stance legs: assembled (the friction rows only
+ * when what they depend on changed), solved warm where the layout allows
+ * (the active set is always tracked: it also explains infeasibility). */
+static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb,
+                          double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
+{
+  const int n = 3 * ss->n;
+  res->method = HF_METHOD_QP;
+  const int identity = rb->weights == HF_WEIGHTS_IDENTITY;
+  if (!identity)
+    memset(s->H, 0, sizeof(double) * (size_t)(n * n));
+  memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
+  update_facets(s, rb->pyramid_facets);
+  const unsigned layout = qp_layout(rb, ss);
+  const int rebuild = s->rows_layout != layout || s->rows_mu != rb->mu;
+  int m = 0;
+  for (int a = 0; a < ss->n; a++)
+    m = assemble_leg(s, rb, pb, jac, ss, a, n, identity, rebuild);
+  s->rows_layout = layout;
+  s->rows_mu = rb->mu;
+  memcpy(s->beq, ss->w, sizeof s->beq);
+  qp_problem qp = {n, 6, identity ? NULL : s->H, s->g, s->aeq, s->beq, m, s->rows, identity};
+  s->last = qp;
+  if (!s->warm_enabled || s->warm_layout != layout) {
+    s->warm.known = 0;
+    s->warm.count = 0;
+  }
+  res->warm_started = s->warm.known;
+  double x[QP_MAX_N];
+  qp_info info;
+  const int64_t t0 = stamp(s);
+  const qp_status st = QP_Solve(s->qp, &qp, x, &s->warm, &info);
+  res->stage_ns[FD_STAGE_SOLVE] += stamp(s) - t0;
+  res->qp_iterations = info.iterations;
+  s->warm_layout = st == QP_OK ? layout : 0;
+  if (st != QP_OK && st != QP_INFEASIBLE) {
+    s->warm.known = 0;
+    s->warm.count = 0;
+  }
+  return qp_outcome(s, st, &info, m, x, ss, res);
 }
 
 /* Rank of the equilibrium rows [I ... I; skew(p_j) ...] over the loaded
