@@ -383,6 +383,230 @@ bool factor_hessian(qp_solver *s, const qp_problem *p, bool *identity_out)
   return true;
 }
 
+// The caller's problem has sane sizes and pointers (x is not written
+// when it has not: its size is unknown).
+bool sizes_ok(const qp_solver *s, const qp_problem *p, const double *x_out)
+{
+  const int n = p ? p->n : 0;
+  return s && p && x_out && n >= 1 && n <= QP_MAX_N && n % 3 == 0 && p->meq >= 0 &&
+         p->meq <= QP_MAX_EQ && p->nineq >= 0 && p->nineq <= QP_MAX_INEQ &&
+         (p->H || p->h_identity) && p->g && (p->meq == 0 || (p->Aeq && p->beq)) &&
+         (p->nineq == 0 || p->rows);
+}
+
+// Every number of the problem is finite and every row's block is inside x.
+bool values_ok(const qp_problem *p, int n)
+{
+  if ((!p->h_identity && !all_finite(p->H, static_cast<long>(n) * n)) || !all_finite(p->g, n) ||
+      (p->meq && (!all_finite(p->Aeq, static_cast<long>(p->meq) * n) ||
+                  !all_finite(p->beq, p->meq))))
+    return false;
+  double sum = 0.0;
+  bool blocks_ok = true;
+  for (int i = 0; i < p->nineq; i++) {
+    const qp_row &rw = p->rows[i];
+    blocks_ok &= rw.block >= 0 && 3 * rw.block + 2 < n;
+    sum += std::fabs(rw.a[0]) + std::fabs(rw.a[1]) + std::fabs(rw.a[2]) + std::fabs(rw.ub);
+  }
+  return blocks_ok && std::isfinite(sum);
+}
+
+// The unconstrained minimum x = -H^-1 g = -J J^T g (explicit loops: a
+// product with a Map of dynamic size would allocate its temporary on the
+// heap).
+void unconstrained_minimum(qp_solver *s, const qp_problem *p, int n, bool identity_h)
+{
+  s->x.resize(n);
+  s->d.resize(n);
+  s->z.resize(n);
+  if (identity_h) {
+    for (int i = 0; i < n; i++)
+      s->x[i] = -p->g[i];
+    return;
+  }
+  for (int k = 0; k < n; k++) {
+    double jg = 0.0;
+    for (int i = 0; i < n; i++)
+      jg += s->J(i, k) * p->g[i];
+    s->d[k] = jg;
+  }
+  for (int i = 0; i < n; i++) {
+    double v = 0.0;
+    for (int k = 0; k < n; k++)
+      v += s->J(i, k) * s->d[k];
+    s->x[i] = -v;
+  }
+}
+
+// The warm set, solved on its own: if it is optimal, the answer (x_out,
+// info; the set stays as it is) and true.
+bool finish_warm(qp_solver *s, const qp_problem *p, qp_active_set *warm, bool identity_h, double *x_out,
+                 qp_info *info)
+{
+  if (!solve_on_active_set(s, p, warm, identity_h))
+    return false;
+  warm->known = 1;
+  s->x = s->xw;
+  info->eq_rank = p->meq;
+  s->q = 0;
+  for (int i = 0; i < p->n; i++)
+    x_out[i] = s->x[i];
+  info->objective = objective_at(p, s->x);
+  info->status = QP_OK;
+  return true;
+}
+
+// Where the dual method stands in choosing rows: the next equality, the
+// next warm row.
+struct pick_state {
+  int next_eq, warm_pos;
+};
+
+// Step 1: the next row to add, with its slack in *sp: equalities first
+// (each flipped to be "violated"), then the warm rows still violated, then
+// the most violated row (scaled by its bound). -1: every row satisfied.
+// (always inlined, as step_to_row: the dual loop's two steps, split for
+// reading; out of line they cost the six-leg cold solve 2-3 % in
+// hexforce-bench, inlined nothing against the unsplit loop)
+[[gnu::always_inline]] inline int choose_row(qp_solver *s, const qp_problem *p, const RowView &rows,
+                                             const qp_active_set *warm, bool warm_usable, pick_state *ps,
+                                             double *sp)
+{
+  const int meq = p->meq;
+  if (ps->next_eq < meq) {
+    const int id = ps->next_eq++;
+    s->eq_sign[id] = 1.0;
+    double v = rows.slack(id, s->x);
+    if (v > 0.0) {
+      s->eq_sign[id] = -1.0;
+      v = -v;
+    }
+    *sp = v;
+    return id;
+  }
+  for (int i = 0; i < p->nineq; i++)
+    s->slack[i] = s->is_active[i] ? 0.0 : rows.slack(meq + i, s->x);
+  while (warm_usable && ps->warm_pos < warm->count) {
+    const int r = warm->rows[ps->warm_pos++];
+    if (r >= 0 && r < p->nineq && !s->is_active[r] && s->slack[r] < -kFeasTol * rows.bound_scale(meq + r)) {
+      *sp = s->slack[r];
+      return meq + r;
+    }
+  }
+  int pid = -1;
+  double worst = 0.0;
+  for (int i = 0; i < p->nineq; i++) {
+    if (s->is_active[i])
+      continue;
+    const double scaled = s->slack[i] / rows.bound_scale(meq + i);
+    if (scaled < -kFeasTol && scaled < worst) {
+      worst = scaled;
+      pid = meq + i;
+      *sp = s->slack[i];
+    }
+  }
+  return pid;
+}
+
+// A row whose normal depends on the active rows' and that no active
+// inequality can make room for: an equality consistent with them is
+// skipped (QP_OK), an inconsistent one is degenerate, an inequality is
+// infeasible (its row named).
+qp_status dependent_row(const qp_solver *s, const qp_problem *p, const RowView &rows, int pid, double sp,
+                        qp_info *info)
+{
+  const int n = p->n;
+  if (!rows.is_eq(pid)) {
+    info->binding_row = pid - p->meq;
+    return QP_INFEASIBLE;
+  }
+  double row_l1 = 0.0, x_inf = 0.0;
+  for (int i = 0; i < n; i++) {
+    row_l1 += std::fabs(p->Aeq[static_cast<long>(pid) * n + i]);
+    x_inf = std::fmax(x_inf, std::fabs(s->x[i]));
+  }
+  const double scale = rows.bound_scale(pid) + x_inf * row_l1;
+  return std::fabs(sp) <= kConsistentTol * scale ? QP_OK : QP_DEGENERATE;
+}
+
+// Step 2: moves until row pid is active (a full step: it is added) or an
+// active row must leave first (a partial, dual step: it is dropped, and
+// again). Returns QP_OK once pid is added or skipped, else the status that
+// ends the solve.
+[[gnu::always_inline]] inline qp_status step_to_row(qp_solver *s, const qp_problem *p, const RowView &rows,
+                                                    int pid, double sp, int max_iter, qp_info *info)
+{
+  const int n = p->n, meq = p->meq;
+  double up = 0.0;   // multiplier of row pid
+  for (;;) {
+    if (++info->iterations > max_iter)
+      return QP_MAX_ITER;
+    rows.jt_times_normal(s->J, pid, s->d);
+    const double dnorm2 = s->d.head(n).squaredNorm();
+    const double dd2 = step_directions(s, n);
+    const bool dependent = dd2 <= kDependentTol * kDependentTol * dnorm2 || dnorm2 == 0.0;
+    // partial (dual) step: the largest t keeping active inequality
+    // multipliers >= 0 (equality multipliers are free)
+    double t1 = INFINITY;
+    int l = -1;
+    for (int j = 0; j < s->q; j++) {
+      if (s->active[j] < meq)
+        continue;
+      if (s->r[j] > 0.0) {
+        const double tj = s->u[j] / s->r[j];
+        if (tj < t1) {
+          t1 = tj;
+          l = j;
+        }
+      }
+    }
+    const double t2 = dependent ? INFINITY : -sp / dd2;
+    if (dependent && l < 0)
+      return dependent_row(s, p, rows, pid, sp, info);
+    const double t = t1 < t2 ? t1 : t2;
+    // No finite step (data so large that the slack or the directions
+    // overflowed to inf or NaN): stop, rather than drop a row that does
+    // not exist. Found by fuzzing the daemon's input.
+    if (!std::isfinite(t))
+      return QP_DEGENERATE;
+    for (int j = 0; j < s->q; j++)
+      s->u[j] -= t * s->r[j];
+    up += t;
+    if (!dependent)
+      s->x.noalias() += t * s->z;
+    if (t == t2) {
+      add_constraint(s, n, pid);
+      s->u[s->q - 1] = up;
+      if (pid >= meq)
+        s->is_active[pid - meq] = 1;
+      else
+        info->eq_rank++;
+      return QP_OK;
+    }
+    drop_constraint(s, p, l);
+    sp = rows.slack(pid, s->x);
+  }
+}
+
+// The end of a dual solve: x (non-finite entries as 0), the active set for
+// the next warm start (known only when optimal), the objective.
+qp_status finish(qp_solver *s, const qp_problem *p, double *x_out, qp_active_set *warm, qp_info *info,
+                 qp_status status)
+{
+  for (int i = 0; i < p->n; i++)
+    x_out[i] = std::isfinite(s->x[i]) ? s->x[i] : 0.0;
+  if (warm) {
+    warm->count = 0;
+    for (int j = 0; j < s->q; j++)
+      if (s->active[j] >= p->meq)
+        warm->rows[warm->count++] = s->active[j] - p->meq;
+    warm->known = status == QP_OK;
+  }
+  info->objective = objective_at(p, s->x);
+  info->status = status;
+  return status;
+}
+
 }  // namespace
 
 extern "C" {
@@ -411,7 +635,6 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
   info->iterations = 0;
   info->binding_row = -1;
   info->eq_rank = 0;
-
   // A warm set is trusted only when it says so and has a sane size; any
   // early return below leaves it marked unknown.
   const bool warm_usable = warm && warm->known && warm->count >= 0 && warm->count <= QP_MAX_N;
@@ -420,221 +643,48 @@ qp_status QP_Solve(qp_solver *s, const qp_problem *p, double *x_out, qp_active_s
       warm->count = 0;
     warm->known = 0;
   }
-  const int n = p ? p->n : 0;
-  if (!s || !p || !x_out || n < 1 || n > QP_MAX_N || n % 3 != 0 || p->meq < 0 ||
-      p->meq > QP_MAX_EQ || p->nineq < 0 || p->nineq > QP_MAX_INEQ ||
-      (!p->H && !p->h_identity) || !p->g ||
-      (p->meq > 0 && (!p->Aeq || !p->beq)) || (p->nineq > 0 && !p->rows)) {
-    return QP_BAD_INPUT;   // sizes unknown: x is not written
-  }
+  if (!sizes_ok(s, p, x_out))
+    return QP_BAD_INPUT;
+  const int n = p->n;
   for (int i = 0; i < n; i++)
     x_out[i] = 0.0;
-  if ((!p->h_identity && !all_finite(p->H, static_cast<long>(n) * n)) || !all_finite(p->g, n) ||
-      (p->meq && (!all_finite(p->Aeq, static_cast<long>(p->meq) * n) ||
-                  !all_finite(p->beq, p->meq))))
+  if (!values_ok(p, n))
     return QP_BAD_INPUT;
-  {
-    double sum = 0.0;
-    bool blocks_ok = true;
-    for (int i = 0; i < p->nineq; i++) {
-      const qp_row &rw = p->rows[i];
-      blocks_ok &= rw.block >= 0 && 3 * rw.block + 2 < n;
-      sum += std::fabs(rw.a[0]) + std::fabs(rw.a[1]) + std::fabs(rw.a[2]) + std::fabs(rw.ub);
-    }
-    if (!blocks_ok || !std::isfinite(sum))
-      return QP_BAD_INPUT;
-  }
-
   bool identity_h = false;
   if (!factor_hessian(s, p, &identity_h)) {
     info->status = QP_NOT_CONVEX;
     return QP_NOT_CONVEX;
   }
   const RowView rows{p, s};
-  const int meq = p->meq, total = meq + p->nineq;
-
-  // Unconstrained minimum x = -H^-1 g = -J J^T g.
-  s->x.resize(n);
-  s->d.resize(n);
-  s->z.resize(n);
-  // (explicit loops: a product with a Map of dynamic size would allocate
-  // its temporary on the heap)
-  if (identity_h) {
-    for (int i = 0; i < n; i++)
-      s->x[i] = -p->g[i];
-  } else {
-    for (int k = 0; k < n; k++) {
-      double jg = 0.0;
-      for (int i = 0; i < n; i++)
-        jg += s->J(i, k) * p->g[i];
-      s->d[k] = jg;
-    }
-    for (int i = 0; i < n; i++) {
-      double v = 0.0;
-      for (int k = 0; k < n; k++)
-        v += s->J(i, k) * s->d[k];
-      s->x[i] = -v;
-    }
-  }
+  unconstrained_minimum(s, p, n, identity_h);
   for (int i = 0; i < p->nineq; i++)
     s->is_active[i] = 0;
   if (warm_usable) {
-    if (solve_on_active_set(s, p, warm, identity_h)) {
-      warm->known = 1;
-      s->x = s->xw;
-      info->eq_rank = meq;
-      s->q = 0;   // the warm set stays as it is: it was optimal
-      for (int i = 0; i < n; i++)
-        x_out[i] = s->x[i];
-      info->objective = objective_at(p, s->x);
-      info->status = QP_OK;
+    if (finish_warm(s, p, warm, identity_h, x_out, info))
       return QP_OK;
-    }
     for (int i = 0; i < p->nineq; i++)
       s->is_active[i] = 0;
   }
+  // the dual method (Goldfarb-Idnani) from the unconstrained minimum
   if (identity_h)
     s->J.setIdentity(n, n);
   s->R.setZero(n, n);
   s->q = 0;
-  for (int i = 0; i < meq; i++)
+  for (int i = 0; i < p->meq; i++)
     s->eq_sign[i] = 1.0;
-
-  const int max_iter = 10 * (total + n) + 50;
-  int next_eq = 0;
-  int warm_pos = 0;
+  const int max_iter = 10 * (p->meq + p->nineq + n) + 50;
+  pick_state ps{0, 0};
   qp_status status = QP_OK;
-
   for (;;) {
-    // Step 1: choose a violated row p (equalities first, then warm rows).
-    int pid = -1;
     double sp = 0.0;
-    while (next_eq < meq && pid < 0) {
-      const int id = next_eq++;
-      s->eq_sign[id] = 1.0;
-      double v = rows.slack(id, s->x);
-      if (v > 0.0) {
-        s->eq_sign[id] = -1.0;
-        v = -v;
-      }
-      pid = id;
-      sp = v;
-    }
-    if (pid < 0) {
-      for (int i = 0; i < p->nineq; i++)
-        s->slack[i] = s->is_active[i] ? 0.0 : rows.slack(meq + i, s->x);
-      while (warm_usable && warm_pos < warm->count && pid < 0) {
-        const int r = warm->rows[warm_pos++];
-        if (r >= 0 && r < p->nineq && !s->is_active[r] &&
-            s->slack[r] < -kFeasTol * rows.bound_scale(meq + r)) {
-          pid = meq + r;
-          sp = s->slack[r];
-        }
-      }
-      if (pid < 0) {
-        double worst = 0.0;
-        for (int i = 0; i < p->nineq; i++) {
-          if (s->is_active[i])
-            continue;
-          const double scaled = s->slack[i] / rows.bound_scale(meq + i);
-          if (scaled < -kFeasTol && scaled < worst) {
-            worst = scaled;
-            pid = meq + i;
-            sp = s->slack[i];
-          }
-        }
-      }
-      if (pid < 0)
-        break;   // every row satisfied: optimal
-    }
-
-    // Step 2: move until row pid is active (full step) or another row
-    // must leave (partial step).
-    double up = 0.0;   // multiplier of row pid
-    for (;;) {
-      if (++info->iterations > max_iter) {
-        status = QP_MAX_ITER;
-        goto done;
-      }
-      rows.jt_times_normal(s->J, pid, s->d);
-      const double dnorm2 = s->d.head(n).squaredNorm();
-      const double dd2 = step_directions(s, n);
-      const bool dependent = dd2 <= kDependentTol * kDependentTol * dnorm2 || dnorm2 == 0.0;
-
-      // Partial (dual) step: the largest t keeping active inequality
-      // multipliers >= 0.
-      double t1 = INFINITY;
-      int l = -1;
-      for (int j = 0; j < s->q; j++) {
-        if (s->active[j] < meq)
-          continue;   // equality multipliers are free
-        if (s->r[j] > 0.0) {
-          const double tj = s->u[j] / s->r[j];
-          if (tj < t1) {
-            t1 = tj;
-            l = j;
-          }
-        }
-      }
-      const double t2 = dependent ? INFINITY : -sp / dd2;
-
-      if (dependent && l < 0) {
-        if (rows.is_eq(pid)) {
-          double row_l1 = 0.0, x_inf = 0.0;
-          for (int i = 0; i < n; i++) {
-            row_l1 += std::fabs(p->Aeq[static_cast<long>(pid) * n + i]);
-            x_inf = std::fmax(x_inf, std::fabs(s->x[i]));
-          }
-          const double scale = rows.bound_scale(pid) + x_inf * row_l1;
-          if (std::fabs(sp) <= kConsistentTol * scale)
-            break;   // redundant, consistent: skip it
-          status = QP_DEGENERATE;
-        } else {
-          status = QP_INFEASIBLE;
-          info->binding_row = pid - meq;
-        }
-        goto done;
-      }
-      const double t = t1 < t2 ? t1 : t2;
-      // No finite step (data so large that the slack or the directions
-      // overflowed to inf or NaN): stop, rather than drop a row that does
-      // not exist. Found by fuzzing the daemon's input.
-      if (!std::isfinite(t)) {
-        status = QP_DEGENERATE;
-        goto done;
-      }
-      for (int j = 0; j < s->q; j++)
-        s->u[j] -= t * s->r[j];
-      up += t;
-      if (!dependent)
-        s->x.noalias() += t * s->z;
-      if (t == t2) {
-        add_constraint(s, n, pid);
-        s->u[s->q - 1] = up;
-        if (pid >= meq)
-          s->is_active[pid - meq] = 1;
-        else
-          info->eq_rank++;
-        break;
-      }
-      drop_constraint(s, p, l);
-      sp = rows.slack(pid, s->x);
-    }
+    const int pid = choose_row(s, p, rows, warm, warm_usable, &ps, &sp);
+    if (pid < 0)
+      break;   // every row satisfied: optimal
+    status = step_to_row(s, p, rows, pid, sp, max_iter, info);
+    if (status != QP_OK)
+      break;
   }
-
-done:
-  for (int i = 0; i < n; i++)
-    x_out[i] = std::isfinite(s->x[i]) ? s->x[i] : 0.0;
-  if (warm) {
-    warm->count = 0;
-    for (int j = 0; j < s->q; j++)
-      if (s->active[j] >= meq)
-        warm->rows[warm->count++] = s->active[j] - meq;
-    warm->known = status == QP_OK;
-  }
-  info->objective = objective_at(p, s->x);
-  info->status = status;
-  return status;
+  return finish(s, p, x_out, warm, info, status);
 }
 
 const char *QP_StatusName(qp_status status) noexcept
