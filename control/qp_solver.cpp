@@ -182,35 +182,40 @@ double step_directions(qp_solver *s, int n)
 // every other row holds and every active inequality's multiplier has the
 // right sign, x is the optimum and no iteration is needed; otherwise the
 // caller runs the dual method. Returns true on success (x in s->xw).
-bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set *warm,
-                         bool identity_h)
+// The warm rows marked active; false if one is out of range or listed twice.
+bool mark_warm_rows(qp_solver *s, const qp_problem *p, const qp_active_set *warm)
 {
-  const int n = p->n, meq = p->meq, m = meq + warm->count;
-  if (m <= 0 || m > n)
-    return false;
   for (int a = 0; a < warm->count; a++) {
     const int r = warm->rows[a];
     if (r < 0 || r >= p->nineq || s->is_active[r])
-      return false;   // out of range or listed twice
+      return false;
     s->is_active[r] = 1;
   }
+  return true;
+}
+
+// M = C J for the active rows C (the equalities, then the warm rows), and
+// in s->lam their right-hand side less C x0 (computed from C directly, for
+// accuracy).
+void active_rows(qp_solver *s, const qp_problem *p, const qp_active_set *warm, bool identity_h, int m)
+{
+  const int n = p->n, meq = p->meq;
   auto &M = s->M;
   M.setZero(m, n);
   Vec &b = s->lam;
   b.resize(m);
-  // rows of C, then M = C J
   for (int e = 0; e < meq; e++) {
     const double *row = p->Aeq + static_cast<long>(e) * n;
-    if (identity_h) {
-      for (int i = 0; i < n; i++)
+    double cx = 0.0;
+    for (int i = 0; i < n; i++) {
+      cx += row[i] * s->x[i];
+      if (identity_h)
         M(e, i) = row[i];
-    } else {
-      for (int i = 0; i < n; i++)
-        if (row[i] != 0.0)
-          for (int k = 0; k < n; k++)
-            M(e, k) += row[i] * s->J(i, k);
+      else if (row[i] != 0.0)
+        for (int k = 0; k < n; k++)
+          M(e, k) += row[i] * s->J(i, k);
     }
-    b[e] = p->beq[e];
+    b[e] = p->beq[e] - cx;
   }
   for (int a = 0; a < warm->count; a++) {
     const qp_row &rw = p->rows[warm->rows[a]];
@@ -221,68 +226,70 @@ bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set 
       for (int k = 0; k < n; k++)
         M(i, k) = rw.a[0] * s->J(c, k) + rw.a[1] * s->J(c + 1, k) + rw.a[2] * s->J(c + 2, k);
     }
-    b[i] = rw.ub;
+    b[i] = rw.ub - (rw.a[0] * s->x[c] + rw.a[1] * s->x[c + 1] + rw.a[2] * s->x[c + 2]);
   }
-  // b - C x0, with C x0 = M (J^T x0)... computed from C directly for accuracy
-  for (int e = 0; e < meq; e++) {
-    const double *row = p->Aeq + static_cast<long>(e) * n;
-    double v = 0.0;
-    for (int i = 0; i < n; i++)
-      v += row[i] * s->x[i];
-    b[e] -= v;
-  }
-  for (int a = 0; a < warm->count; a++) {
-    const qp_row &rw = p->rows[warm->rows[a]];
-    const int c = 3 * rw.block;
-    b[meq + a] -= rw.a[0] * s->x[c] + rw.a[1] * s->x[c + 1] + rw.a[2] * s->x[c + 2];
-  }
+}
+
+// S = M M^T (= C H^-1 C^T); with H = I from the structure: a block row
+// touches 3 variables, two of different blocks are orthogonal.
+void active_gram(qp_solver *s, const qp_problem *p, const qp_active_set *warm, bool identity_h, int m)
+{
+  const int n = p->n, meq = p->meq;
+  const auto &M = s->M;
   s->S.resize(m, m);
-  if (identity_h) {
-    // C C^T from the structure: block rows touch 3 variables each
-    for (int i = 0; i < meq; i++)
-      for (int j = 0; j <= i; j++) {
-        double v = 0.0;
-        for (int k = 0; k < n; k++)
-          v += M(i, k) * M(j, k);
-        s->S(i, j) = s->S(j, i) = v;
-      }
-    for (int a = 0; a < warm->count; a++) {
-      const qp_row &ra = p->rows[warm->rows[a]];
-      const int ca = 3 * ra.block, i = meq + a;
-      for (int e = 0; e < meq; e++) {
-        const double v = M(e, ca) * ra.a[0] + M(e, ca + 1) * ra.a[1] + M(e, ca + 2) * ra.a[2];
-        s->S(i, e) = s->S(e, i) = v;
-      }
-      for (int b2 = 0; b2 <= a; b2++) {
-        const qp_row &rb = p->rows[warm->rows[b2]];
-        const double v = rb.block != ra.block ? 0.0
-                         : ra.a[0] * rb.a[0] + ra.a[1] * rb.a[1] + ra.a[2] * rb.a[2];
-        s->S(i, meq + b2) = s->S(meq + b2, i) = v;
-      }
-    }
-  } else {
+  if (!identity_h) {
     s->S.noalias() = M.topLeftCorner(m, n).lazyProduct(M.topLeftCorner(m, n).transpose());
+    return;
   }
+  for (int i = 0; i < meq; i++)
+    for (int j = 0; j <= i; j++) {
+      double v = 0.0;
+      for (int k = 0; k < n; k++)
+        v += M(i, k) * M(j, k);
+      s->S(i, j) = s->S(j, i) = v;
+    }
+  for (int a = 0; a < warm->count; a++) {
+    const qp_row &ra = p->rows[warm->rows[a]];
+    const int ca = 3 * ra.block, i = meq + a;
+    for (int e = 0; e < meq; e++) {
+      const double v = M(e, ca) * ra.a[0] + M(e, ca + 1) * ra.a[1] + M(e, ca + 2) * ra.a[2];
+      s->S(i, e) = s->S(e, i) = v;
+    }
+    for (int b2 = 0; b2 <= a; b2++) {
+      const qp_row &rb = p->rows[warm->rows[b2]];
+      const double v = rb.block != ra.block ? 0.0 : ra.a[0] * rb.a[0] + ra.a[1] * rb.a[1] + ra.a[2] * rb.a[2];
+      s->S(i, meq + b2) = s->S(meq + b2, i) = v;
+    }
+  }
+}
+
+// S's Cholesky factor, refused when badly conditioned (a dependent active
+// set makes S singular in all but rounding: the dual method sorts it out).
+bool factor_gram(qp_solver *s, int m)
+{
   s->llt.compute(s->S);
   if (s->llt.info() != Eigen::Success)
     return false;
-  // a dependent active set makes S singular in all but rounding: refuse
-  // badly conditioned factors and let the dual method sort it out
   const auto &L = s->llt.matrixLLT();
   double dmin = INFINITY, dmax = 0.0;
   for (int i = 0; i < m; i++) {
     dmin = std::fmin(dmin, std::fabs(L(i, i)));
     dmax = std::fmax(dmax, std::fabs(L(i, i)));
   }
-  if (!(dmin > 1e-7 * dmax))
-    return false;
-  s->llt.solveInPlace(b);
-  // x = x0 + J M^T lam
+  return dmin > 1e-7 * dmax;
+}
+
+// x = x0 + J M^T lam into s->xw (lam in s->lam).
+void step_from_multipliers(qp_solver *s, const qp_problem *p, bool identity_h, int m)
+{
+  const int n = p->n;
+  const auto &M = s->M;
+  const Vec &lam = s->lam;
   Vec &t = s->d;
   for (int k = 0; k < n; k++) {
     double v = 0.0;
     for (int i = 0; i < m; i++)
-      v += M(i, k) * b[i];
+      v += M(i, k) * lam[i];
     t[k] = v;
   }
   Vec &x = s->xw;
@@ -297,12 +304,17 @@ bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set 
     }
     x[i] = v;
   }
-  // dual feasibility: a . x <= ub active means H x + g = -mu a, mu >= 0,
-  // i.e. lam = -mu <= 0
+}
+
+// The warm solution is the optimum: every active inequality's multiplier
+// has the right sign (a . x <= ub active means H x + g = -mu a, mu >= 0,
+// i.e. lam = -mu <= 0) and every row left out holds.
+bool warm_optimal(const qp_solver *s, const qp_problem *p, const qp_active_set *warm)
+{
+  const Vec &lam = s->lam, &x = s->xw;
   for (int a = 0; a < warm->count; a++)
-    if (b[meq + a] > 1e-9 * (1.0 + std::fabs(b[meq + a])))
+    if (lam[p->meq + a] > 1e-9 * (1.0 + std::fabs(lam[p->meq + a])))
       return false;
-  // primal feasibility of the rows left out
   for (int r = 0; r < p->nineq; r++) {
     if (s->is_active[r])
       continue;
@@ -313,6 +325,21 @@ bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set 
       return false;
   }
   return true;
+}
+
+bool solve_on_active_set(qp_solver *s, const qp_problem *p, const qp_active_set *warm,
+                         bool identity_h)
+{
+  const int m = p->meq + warm->count;
+  if (m <= 0 || m > p->n || !mark_warm_rows(s, p, warm))
+    return false;
+  active_rows(s, p, warm, identity_h, m);
+  active_gram(s, p, warm, identity_h, m);
+  if (!factor_gram(s, m))
+    return false;
+  s->llt.solveInPlace(s->lam);
+  step_from_multipliers(s, p, identity_h, m);
+  return warm_optimal(s, p, warm);
 }
 
 // 1/2 x^T H x + g^T x (loops: a Map product would allocate a temporary)
