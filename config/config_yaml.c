@@ -85,7 +85,7 @@ int CY_ForEachKey(cy_loader *ld, yaml_node_t *map, const char *where, cy_key_han
     for (yaml_node_pair_t *q = map->data.mapping.pairs.start; q < p; q++) {
       const char *prev = CY_Scalar(yaml_document_get_node(ld->doc, q->key));
       if (prev && strcmp(prev, ks) == 0)
-        return CY_Fail(ld, k, ks, "duplicate key in %s", where);
+        return CY_Fail(ld, k, ks, "duplicate key in %s", *where ? where : "the document");
     }
     char full[128];
     snprintf(full, sizeof full, "%s%s%s", where, *where ? "." : "", ks);

@@ -168,6 +168,30 @@ def negative_controls(frames, cfg, scenario, d, glitched_bus):
     return out
 
 
+def bad_scenarios(cfg, bus, d):
+    """A scenario file that is wrong is refused, exit 2, "FILE:LINE: KEY:
+    reason" (the configuration's own reader, config/config_yaml.c)."""
+    out = []
+    cases = [("radius: 2\nspeed: 9\n", ":2: speed: 9 is outside [0, 5]"),
+             ("gait: walk\n", ":1: gait: expected crawl or stand"),
+             ("radius: 2\nradius: 3\n", ":2: radius: duplicate key in the document"),
+             ("tp: fast\n", ":1: tp: expected a finite number"),
+             ("foo: 1\n", ":1: foo: unknown key"),
+             ("load: [1, 2]\n", ":1: load: expected [Fx, Fy, Fz, Mx, My, Mz]"),
+             ("- 1\n", ":1: (document): expected a mapping"),
+             ("radius: [\n", "YAML syntax")]
+    for i, (text, said) in enumerate(cases):
+        path = os.path.join(d, "bad%d.yaml" % i)
+        open(path, "w").write(text)
+        r = subprocess.run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", path,
+                            "--verify-log", bus], capture_output=True, text=True)
+        ok = r.returncode == 2 and (path + said if said.startswith(":") else said) in r.stderr
+        print(("ok   " if ok else "FAIL ") + "a bad scenario refused, exit 2: %s" % said)
+        if not ok:
+            out.append("bad scenario %r: exit %d, %s" % (text, r.returncode, r.stderr.strip()))
+    return out
+
+
 with tempfile.TemporaryDirectory() as d:
     cfg = os.path.join(d, "robot.yaml")
     open(cfg, "w").write(open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read() +
@@ -190,6 +214,7 @@ with tempfile.TemporaryDirectory() as d:
          "--write-log", glitched_log, "--cycles", "1", "--rate", "500", "--delta-glitch-at", "2.0"])
     run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + glitched_bus, "--input-log", glitched_log])
     edge_results += negative_controls(frames, cfg, scenario, d, open(glitched_bus).read().splitlines())
+    edge_results += bad_scenarios(cfg, bus, d)
     cycles_ok = "gait cycles verified               1.00" in v.stdout
     print(("ok   " if cycles_ok else "FAIL ") + "the clean run: one gait cycle verified")
     if not cycles_ok:
