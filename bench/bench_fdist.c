@@ -114,243 +114,328 @@ static int64_t clock_ns(void)
   return (int64_t)now_ns();
 }
 
-int main(int argc, char **argv)
+/* The run: its options, its buffers (count entries each), its output. */
+typedef struct {
+  const char *robot_path, *json_path, *dump_dir, *only;
+  long count;
+  int dump_count, repeat;
+  hf_robot base;
+  fd_solver *solver, *gen_solver;
+  fd_problem *problems;
+  long long *ns, *stage;
+  times *t;
+  FILE *json;
+} bench_run;
+
+static const char usage[] = "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
+                            " [--dump-count N] [--set NAME] [--repeat N]\n";
+
+/* Returns -1 to go on, else the exit status (said). */
+static int parse_args(int argc, char **argv, bench_run *r)
 {
-  const char *robot_path = RCFG_DefaultPath(), *json_path = NULL, *dump_dir = NULL;
-  const char *only = NULL;
-  long count = 10000;
-  int dump_count = 2000;
-  int repeat = 1;   /* a single solve, as the daemon makes it */
-  static const char usage[] = "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
-                              " [--dump-count N] [--set NAME] [--repeat N]\n";
+  r->robot_path = RCFG_DefaultPath();
+  r->count = 10000;
+  r->dump_count = 2000;
+  r->repeat = 1;   /* a single solve, as the daemon makes it */
   for (int i = 1; i < argc; i++) {
-    if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) robot_path = argv[++i];
-    else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) json_path = argv[++i];
-    else if (strcmp(argv[i], "--dump") == 0 && i + 1 < argc) dump_dir = argv[++i];
-    else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) count = atol(argv[++i]);
-    else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) dump_count = atoi(argv[++i]);
-    else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) only = argv[++i];
-    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = atoi(argv[++i]);
+    if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) r->robot_path = argv[++i];
+    else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) r->json_path = argv[++i];
+    else if (strcmp(argv[i], "--dump") == 0 && i + 1 < argc) r->dump_dir = argv[++i];
+    else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) r->count = atol(argv[++i]);
+    else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) r->dump_count = atoi(argv[++i]);
+    else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) r->only = argv[++i];
+    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) r->repeat = atoi(argv[++i]);
     else if (bench_info_option("hexforce-bench", argv[i], usage)) return 0;
     else {
       fprintf(stderr, "hexforce-bench: unknown or incomplete argument '%s'\n%s", argv[i], usage);
       return 2;
     }
   }
-  if (count < 100 || count > 10000000 || repeat < 1 || repeat > 100) {
+  if (r->count < 100 || r->count > 10000000 || r->repeat < 1 || r->repeat > 100) {
     fprintf(stderr, "hexforce-bench: --count must be 100..10000000, --repeat 1..100\n");
     return 2;
   }
-  hf_robot base;
+  return -1;
+}
+
+/* The robot, the solvers, the buffers, the JSON file. 0, or 2 (said). */
+static int set_up(bench_run *r)
+{
   char err[512];
-  if (RCFG_Load(robot_path, &base, err, sizeof err) != 0) {
+  if (RCFG_Load(r->robot_path, &r->base, err, sizeof err) != 0) {
     fprintf(stderr, "hexforce-bench: %s\n", err);
     return 2;
   }
-  fd_solver *solver = FD_Create(), *gen_solver = FD_Create();
-  fd_problem *problems = malloc(sizeof *problems * (size_t)count);
-  long long *ns = malloc(sizeof *ns * (size_t)count), *stage = malloc(sizeof *stage * (size_t)count);
-  times *t = malloc(sizeof *t * (size_t)count);
-  reduced_times[0] = malloc(sizeof(times) * (size_t)count);
-  reduced_times[1] = malloc(sizeof(times) * (size_t)count);
-  if (!solver || !gen_solver || !problems || !ns || !stage || !t || !reduced_times[0] || !reduced_times[1]) {
+  const size_t n = (size_t)r->count;
+  r->solver = FD_Create();
+  r->gen_solver = FD_Create();
+  r->problems = malloc(sizeof *r->problems * n);
+  r->ns = malloc(sizeof *r->ns * n);
+  r->stage = malloc(sizeof *r->stage * n);
+  r->t = malloc(sizeof *r->t * n);
+  reduced_times[0] = malloc(sizeof(times) * n);
+  reduced_times[1] = malloc(sizeof(times) * n);
+  if (!r->solver || !r->gen_solver || !r->problems || !r->ns || !r->stage || !r->t || !reduced_times[0] ||
+      !reduced_times[1]) {
     fprintf(stderr, "hexforce-bench: out of memory\n");
     return 2;
   }
-  FILE *json = json_path ? fopen(json_path, "w") : NULL;
-  if (json_path && !json) {
-    fprintf(stderr, "hexforce-bench: %s: %s\n", json_path, strerror(errno));
+  r->json = r->json_path ? fopen(r->json_path, "w") : NULL;
+  if (r->json_path && !r->json) {
+    fprintf(stderr, "hexforce-bench: %s: %s\n", r->json_path, strerror(errno));
     return 2;
   }
-  if (json)
-    fprintf(json, "{\"robot\":\"%s\",\"count\":%ld,\"sets\":[", robot_path, count);
-  FD_SetClock(solver, clock_ns);
-  printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
-         "(IK + Jacobians + assembly + solve), %s; solve: its solve stage alone (stage_ns)\n\n",
-         robot_path, count, repeat == 1 ? "one solve per problem" : "the fastest of --repeat per problem");
-  printf("%-24s %8s %10s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "solve ns",
-         "iters");
+  if (r->json)
+    fprintf(r->json, "{\"robot\":\"%s\",\"count\":%ld,\"sets\":[", r->robot_path, r->count);
+  FD_SetClock(r->solver, clock_ns);
+  return 0;
+}
 
-  for (int si = 0; si < NSETS; si++) {
-    const bench_set *bs = &sets[si];
-    if (only && strcmp(only, bs->name) != 0)
+/* The set's robot: the base with its facets, tau_max and mu. */
+static hf_robot set_robot(const bench_run *r, const bench_set *bs)
+{
+  hf_robot robot = r->base;
+  robot.pyramid_facets = bs->facets;
+  for (int j = 0; j < HF_LEGS && bs->tau_max > 0.0; j++)
+    for (int i = 0; i < HF_JOINTS; i++)
+      robot.leg[j].tau_max[i] = bs->tau_max;
+  if (bs->mu > 0.0)
+    robot.mu = bs->mu;
+  return robot;
+}
+
+/* count problems the set's method solves (a warm set: sequences of 100,
+ * each drifting one cycle a problem; the reduced set and its QP baseline
+ * the same problems, those both methods solve: the pyramid is inside the
+ * cone, so a few reduced-feasible tripods are QP-infeasible). Returns 0, or
+ * 1 (said) if too few were found. */
+static int generate_problems(bench_run *r, int si, const hf_robot *robot)
+{
+  const bench_set *bs = &sets[si];
+  pg_rng rng;
+  /* the baseline set solves the very problems of the reduced set */
+  PG_Seed(&rng, 1000 + (uint64_t)(bs->pair >= 0 ? bs->pair : si));
+  fd_result res;
+  long have = 0, attempts = 0;
+  while (have < r->count && attempts < 20 * r->count) {
+    attempts++;
+    fd_problem pb;
+    if (bs->warm && have % 100 != 0) {
+      pb = r->problems[have - 1];
+      for (int j = 0; j < HF_LEGS; j++)
+        pb.feet[j][0] -= 0.04 / 500.0;   /* 0.04 m/s at 500 Hz */
+      for (int i = 0; i < 6; i++)
+        pb.load[i] += PG_Uniform(&rng, -0.2, 0.2);
+    } else if (PG_Random(&rng, robot, r->gen_solver, bs->kind, &pb) != 0) {
       continue;
-    hf_robot robot = base;
-    robot.pyramid_facets = bs->facets;
-    for (int j = 0; j < HF_LEGS && bs->tau_max > 0.0; j++)
-      for (int i = 0; i < HF_JOINTS; i++)
-        robot.leg[j].tau_max[i] = bs->tau_max;
-    if (bs->mu > 0.0)
-      robot.mu = bs->mu;
-    pg_rng rng;
-    /* the baseline set solves the very problems of the reduced set */
-    PG_Seed(&rng, 1000 + (uint64_t)(bs->pair >= 0 ? bs->pair : si));
-    fd_result res;
-    long have = 0, attempts = 0;
-    while (have < count && attempts < 20 * count) {
-      attempts++;
-      fd_problem pb;
-      if (bs->warm && have % 100 != 0) {
-        /* a drifting sequence: the previous problem, moved by one cycle */
-        pb = problems[have - 1];
-        for (int j = 0; j < HF_LEGS; j++)
-          pb.feet[j][0] -= 0.04 / 500.0;   /* 0.04 m/s at 500 Hz */
-        for (int i = 0; i < 6; i++)
-          pb.load[i] += PG_Uniform(&rng, -0.2, 0.2);
-      } else if (PG_Random(&rng, &robot, gen_solver, bs->kind, &pb) != 0) {
-        continue;
-      }
-      /* keep the problems the measured method solves (and, for the
-       * baseline, those the reduced method solves) */
-      /* the reduced set and its QP baseline keep the same problems: those
-       * both methods solve (the pyramid is inside the cone, so a few
-       * reduced-feasible tripods are QP-infeasible) */
-      const int paired = bs->method == HF_METHOD_REDUCED || bs->pair >= 0;
-      const int keep = FD_Solve(gen_solver, &robot, &pb, paired ? HF_METHOD_REDUCED : bs->method,
-                                &res) == FD_OK &&
-                       (!paired || FD_Solve(gen_solver, &robot, &pb, HF_METHOD_QP, &res) == FD_OK);
-      if (!keep) {
-        if (bs->warm && have % 100 != 0)
-          have -= have % 100;   /* restart the sequence */
-        continue;
-      }
-      problems[have++] = pb;
     }
-    if (have < count) {
-      fprintf(stderr, "hexforce-bench: %s: only %ld feasible problems\n", bs->name, have);
+    const int paired = bs->method == HF_METHOD_REDUCED || bs->pair >= 0;
+    const int keep = FD_Solve(r->gen_solver, robot, &pb, paired ? HF_METHOD_REDUCED : bs->method, &res) == FD_OK &&
+                     (!paired || FD_Solve(r->gen_solver, robot, &pb, HF_METHOD_QP, &res) == FD_OK);
+    if (!keep) {
+      if (bs->warm && have % 100 != 0)
+        have -= have % 100;   /* restart the sequence */
+      continue;
+    }
+    r->problems[have++] = pb;
+  }
+  if (have < r->count) {
+    fprintf(stderr, "hexforce-bench: %s: only %ld feasible problems\n", bs->name, have);
+    return 1;
+  }
+  return 0;
+}
+
+/* Problem i timed: the fastest of --repeat solves (a warm solve always warm
+ * from the previous problem of its sequence, re-solved untimed first, never
+ * from itself), into the run's buffers. Returns its status. */
+static fd_status time_problem(bench_run *r, int si, const hf_robot *robot, long i, fd_result *res)
+{
+  const bench_set *bs = &sets[si];
+  /* the daemon solves a state it has just written: time it from cache,
+   * not from a 4 MB array of problems */
+  const fd_problem pb = r->problems[i];
+  const int first_of_sequence = bs->warm && i % 100 == 0;
+  fd_status st = FD_OK;
+  long long best = -1, best_stage = 0;
+  for (int rep = 0; rep < r->repeat; rep++) {
+    if (bs->warm) {
+      FD_ResetWarmStart(r->solver);
+      if (!first_of_sequence)
+        FD_Solve(r->solver, robot, &r->problems[i - 1], bs->method, res);
+    }
+    const long long t0 = now_ns();
+    st = FD_Solve(r->solver, robot, &pb, bs->method, res);
+    const long long t1 = now_ns();
+    if (best < 0 || t1 - t0 < best) {
+      best = t1 - t0;
+      best_stage = res->stage_ns[FD_STAGE_SOLVE];
+    }
+  }
+  r->ns[i] = best;
+  r->stage[i] = best_stage;
+  r->t[i] = (times){best, best_stage};
+  if (bs->method == HF_METHOD_REDUCED && si < 2)
+    reduced_times[si][i] = r->t[i];
+  return st;
+}
+
+/* Problem i's QP into the dump (the DAQP comparison's input). */
+static void dump_problem(bench_run *r, int si, long i, const fd_result *res, FILE *dump)
+{
+  const bench_set *bs = &sets[si];
+  fd_qp_view v;
+  double x[QP_MAX_N];
+  int a = 0;
+  for (int j = 0; j < HF_LEGS; j++)
+    if (r->problems[i].mode[j] == HF_MODE_STANCE)
+      for (int c = 0; c < 3; c++)
+        x[a++] = res->forces[j][c];
+  if (FD_LastQP(r->solver, &v) == 0)
+    dump_qp(dump, bs->name, &v, x, r->t[i], bs->pair >= 0 ? &reduced_times[bs->pair][i] : NULL);
+}
+
+/* The set's line (and JSON object) from its sorted times. */
+static void report_set(bench_run *r, int si, long iters)
+{
+  const bench_set *bs = &sets[si];
+  const long count = r->count;
+  qsort(r->ns, (size_t)count, sizeof *r->ns, cmp_ll);
+  qsort(r->stage, (size_t)count, sizeof *r->stage, cmp_ll);
+  const long long med = r->ns[count / 2], p99 = r->ns[(long)(0.99 * (double)(count - 1))],
+                  mx = r->ns[count - 1], solve_med = r->stage[count / 2];
+  printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx, solve_med,
+         (double)iters / (double)count);
+  if (r->json)
+    fprintf(r->json, "%s{\"set\":\"%s\",\"repeat\":%d,\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
+                     "\"max_ns\":%lld,\"solve_median_ns\":%lld,\"mean_iterations\":%.2f}",
+            si ? "," : "", bs->name, r->repeat, count, med, p99, mx, solve_med, (double)iters / (double)count);
+}
+
+/* One set: its problems, an untimed pass (caches, branch predictors),
+ * every problem timed, its figures. Returns 0, or the exit status. */
+static int run_set(bench_run *r, int si)
+{
+  const bench_set *bs = &sets[si];
+  const hf_robot robot = set_robot(r, bs);
+  if (generate_problems(r, si, &robot) != 0)
+    return 1;
+  FD_SetWarmStart(r->solver, bs->warm);
+  FILE *dump = NULL;
+  if (r->dump_dir && bs->method == HF_METHOD_QP) {
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s.jsonl", r->dump_dir, bs->name);
+    if (!(dump = fopen(path, "w"))) {
+      fprintf(stderr, "hexforce-bench: %s: %s\n", path, strerror(errno));
+      return 2;
+    }
+  }
+  fd_result res;
+  long iters = 0;
+  for (long i = 0; i < r->count && i < 1000; i++)
+    FD_Solve(r->solver, &robot, &r->problems[i], bs->method, &res);
+  FD_ResetWarmStart(r->solver);
+  for (long i = 0; i < r->count; i++) {
+    const fd_status st = time_problem(r, si, &robot, i, &res);
+    iters += res.qp_iterations;
+    if (st != FD_OK) {
+      fprintf(stderr, "hexforce-bench: %s: problem %ld became infeasible\n", bs->name, i);
       return 1;
     }
-    FD_SetWarmStart(solver, bs->warm);
-    FILE *dump = NULL;
-    if (dump_dir && bs->method == HF_METHOD_QP) {
-      char path[1024];
-      snprintf(path, sizeof path, "%s/%s.jsonl", dump_dir, bs->name);
-      if (!(dump = fopen(path, "w"))) {
-        fprintf(stderr, "hexforce-bench: %s: %s\n", path, strerror(errno));
-        return 2;
-      }
-    }
-    long iters = 0;
-    /* one untimed pass warms caches and branch predictors */
-    for (long i = 0; i < count && i < 1000; i++)
-      FD_Solve(solver, &robot, &problems[i], bs->method, &res);
-    FD_ResetWarmStart(solver);
-    for (long i = 0; i < count; i++) {
-      /* the daemon solves a state it has just written: time it from cache,
-       * not from a 4 MB array of problems. Each problem is timed `repeat`
-       * times and the fastest kept, as the DAQP comparison does for DAQP;
-       * a warm solve is always warm from the previous problem of its
-       * sequence (re-solved untimed first), never from itself. */
-      const fd_problem pb = problems[i];
-      const int first_of_sequence = bs->warm && i % 100 == 0;
-      fd_status st = FD_OK;
-      long long best = -1, best_stage = 0;
-      for (int rep = 0; rep < repeat; rep++) {
-        if (bs->warm) {
-          FD_ResetWarmStart(solver);
-          if (!first_of_sequence)
-            FD_Solve(solver, &robot, &problems[i - 1], bs->method, &res);
-        }
-        const long long t0 = now_ns();
-        st = FD_Solve(solver, &robot, &pb, bs->method, &res);
-        const long long t1 = now_ns();
-        if (best < 0 || t1 - t0 < best) {
-          best = t1 - t0;
-          best_stage = res.stage_ns[FD_STAGE_SOLVE];
-        }
-      }
-      ns[i] = best;
-      stage[i] = best_stage;
-      t[i] = (times){best, best_stage};
-      if (bs->method == HF_METHOD_REDUCED && si < 2)
-        reduced_times[si][i] = t[i];
-      iters += res.qp_iterations;
-      if (st != FD_OK) {
-        fprintf(stderr, "hexforce-bench: %s: problem %ld became infeasible\n", bs->name, i);
-        return 1;
-      }
-      if (dump && i < dump_count && !(bs->warm && i % 100 == 0)) {
-        fd_qp_view v;
-        double x[QP_MAX_N];
-        int a = 0;
-        for (int j = 0; j < HF_LEGS; j++)
-          if (problems[i].mode[j] == HF_MODE_STANCE)
-            for (int c = 0; c < 3; c++)
-              x[a++] = res.forces[j][c];
-        if (FD_LastQP(solver, &v) == 0)
-          dump_qp(dump, bs->name, &v, x, t[i], bs->pair >= 0 ? &reduced_times[bs->pair][i] : NULL);
-      }
-    }
-    if (dump)
-      fclose(dump);
-    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
-    qsort(stage, (size_t)count, sizeof *stage, cmp_ll);
-    const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))],
-                    mx = ns[count - 1], solve_med = stage[count / 2];
-    printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx, solve_med,
-           (double)iters / (double)count);
-    if (json)
-      fprintf(json, "%s{\"set\":\"%s\",\"repeat\":%d,\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
-                    "\"max_ns\":%lld,\"solve_median_ns\":%lld,\"mean_iterations\":%.2f}",
-              si ? "," : "", bs->name, repeat, count, med, p99, mx, solve_med, (double)iters / (double)count);
+    if (dump && i < r->dump_count && !(bs->warm && i % 100 == 0))
+      dump_problem(r, si, i, &res, dump);
   }
-  /* Baseline in the same run: the cost of reading the clock twice, which
-   * every figure above includes. */
-  if (!only || strcmp(only, "clock") == 0) {
-    for (long i = 0; i < count; i++) {
-      long long best = -1;
-      for (int rep = 0; rep < repeat; rep++) {
-        const long long t0 = now_ns();
-        const long long t1 = now_ns();
-        if (best < 0 || t1 - t0 < best)
-          best = t1 - t0;
-      }
-      ns[i] = best;
+  if (dump)
+    fclose(dump);
+  report_set(r, si, iters);
+  return 0;
+}
+
+/* Baseline in the same run: the cost of reading the clock twice, which
+ * every figure above includes. */
+static void clock_baseline(bench_run *r)
+{
+  for (long i = 0; i < r->count; i++) {
+    long long best = -1;
+    for (int rep = 0; rep < r->repeat; rep++) {
+      const long long t0 = now_ns();
+      const long long t1 = now_ns();
+      if (best < 0 || t1 - t0 < best)
+        best = t1 - t0;
     }
-    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
-    printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: timer overhead)\n", "clock", count,
-           ns[count / 2], ns[(long)(0.99 * (double)(count - 1))], ns[count - 1], "-", "-");
+    r->ns[i] = best;
   }
-  /* Baseline in the same run: what six-leg IK and Jacobians alone cost
-   * (part of every FD_Solve above). */
-  if (!only || strcmp(only, "ik-six-legs") == 0) {
-    pg_rng rng;
-    PG_Seed(&rng, 77);
-    for (long i = 0; i < count; i++)
-      PG_Random(&rng, &base, NULL, PG_TRIPOD, &problems[i]);
-    double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
-    kin_status kst[HF_LEGS];
-    int bad[HF_LEGS];
-    volatile double sink = 0.0;
-    for (long i = 0; i < count; i++) {
-      const fd_problem pb = problems[i];
-      long long best = -1;
-      for (int rep = 0; rep < repeat; rep++) {
-        const long long t0 = now_ns();
-        KIN_InverseAll(&base, pb.feet, q, jac, kst, bad);
-        const long long t1 = now_ns();
-        if (best < 0 || t1 - t0 < best)
-          best = t1 - t0;
-      }
-      ns[i] = best;
-      sink += q[0][0];
+  qsort(r->ns, (size_t)r->count, sizeof *r->ns, cmp_ll);
+  printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: timer overhead)\n", "clock", r->count,
+         r->ns[r->count / 2], r->ns[(long)(0.99 * (double)(r->count - 1))], r->ns[r->count - 1], "-", "-");
+}
+
+/* Baseline in the same run: what six-leg IK and Jacobians alone cost
+ * (part of every FD_Solve above). */
+static void ik_baseline(bench_run *r)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 77);
+  for (long i = 0; i < r->count; i++)
+    PG_Random(&rng, &r->base, NULL, PG_TRIPOD, &r->problems[i]);
+  double q[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+  kin_status kst[HF_LEGS];
+  int bad[HF_LEGS];
+  volatile double sink = 0.0;
+  for (long i = 0; i < r->count; i++) {
+    const fd_problem pb = r->problems[i];
+    long long best = -1;
+    for (int rep = 0; rep < r->repeat; rep++) {
+      const long long t0 = now_ns();
+      KIN_InverseAll(&r->base, pb.feet, q, jac, kst, bad);
+      const long long t1 = now_ns();
+      if (best < 0 || t1 - t0 < best)
+        best = t1 - t0;
     }
-    (void)sink;
-    qsort(ns, (size_t)count, sizeof *ns, cmp_ll);
-    const long long med = ns[count / 2], p99 = ns[(long)(0.99 * (double)(count - 1))];
-    printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: part of each solve)\n",
-           "ik-six-legs", count, med, p99, ns[count - 1], "-", "-");
-    if (json)
-      fprintf(json, ",{\"set\":\"ik-six-legs\",\"problems\":%ld,\"median_ns\":%lld,"
-                    "\"p99_ns\":%lld}", count, med, p99);
+    r->ns[i] = best;
+    sink += q[0][0];
   }
-  if (json) {
-    fprintf(json, "]}\n");
-    fclose(json);
+  (void)sink;
+  qsort(r->ns, (size_t)r->count, sizeof *r->ns, cmp_ll);
+  const long long med = r->ns[r->count / 2], p99 = r->ns[(long)(0.99 * (double)(r->count - 1))];
+  printf("%-24s %8ld %10lld %10lld %10lld %10s %8s   (baseline: part of each solve)\n",
+         "ik-six-legs", r->count, med, p99, r->ns[r->count - 1], "-", "-");
+  if (r->json)
+    fprintf(r->json, ",{\"set\":\"ik-six-legs\",\"problems\":%ld,\"median_ns\":%lld,"
+                     "\"p99_ns\":%lld}", r->count, med, p99);
+}
+
+int main(int argc, char **argv)
+{
+  bench_run r = {0};
+  const int parsed = parse_args(argc, argv, &r);
+  if (parsed >= 0)
+    return parsed;
+  if (set_up(&r) != 0)
+    return 2;
+  printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
+         "(IK + Jacobians + assembly + solve), %s; solve: its solve stage alone (stage_ns)\n\n",
+         r.robot_path, r.count, r.repeat == 1 ? "one solve per problem" : "the fastest of --repeat per problem");
+  printf("%-24s %8s %10s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "solve ns",
+         "iters");
+  for (int si = 0; si < NSETS; si++) {
+    if (r.only && strcmp(r.only, sets[si].name) != 0)
+      continue;
+    const int rc = run_set(&r, si);
+    if (rc != 0)
+      return rc;
   }
-  free(problems);
-  free(ns);
-  FD_Destroy(solver);
-  FD_Destroy(gen_solver);
+  if (!r.only || strcmp(r.only, "clock") == 0)
+    clock_baseline(&r);
+  if (!r.only || strcmp(r.only, "ik-six-legs") == 0)
+    ik_baseline(&r);
+  if (r.json) {
+    fprintf(r.json, "]}\n");
+    fclose(r.json);
+  }
+  free(r.problems);
+  free(r.ns);
+  FD_Destroy(r.solver);
+  FD_Destroy(r.gen_solver);
   return 0;
 }
