@@ -51,12 +51,9 @@ CMD = os.path.join(build, "hexforce-command")
 # state (the periodic status, 10 Hz, falls inside it at least once in two)
 DELAY_MS = 200
 CONTROL_TRIALS = 10
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def packet(cmd, key, counter, reason="test_confirmations"):
@@ -291,5 +288,4 @@ with tempfile.TemporaryDirectory(dir=build) as tmp:   # the build's disk: fsync 
         d.stop()
     status.stop = True
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

@@ -5,13 +5,9 @@ import subprocess
 import sys
 
 crawl, config = sys.argv[1], sys.argv[2]
-failures = []
-passes = []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    (passes if cond else failures).append(what)
 
 
 ok = subprocess.run([crawl, "--robot", config + "/paper-hexapod-ak80.yaml", "--cycles", "1"],
@@ -30,5 +26,4 @@ check("infeasible" in lit.stdout and "torque limit" in lit.stdout, "literal: inf
 
 bad = subprocess.run([crawl, "--rate", "0"], capture_output=True, text=True)
 check(bad.returncode == 2 and "--rate" in bad.stderr, "bad --rate: exit 2 naming it")
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

@@ -44,12 +44,9 @@ LCM_URL = lcm_netns.URL
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
 
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 # --- the robot: the AK80 configuration, tau_max 16 so that the drive's own
@@ -396,8 +393,7 @@ def main():
             shutil.rmtree(tmp, ignore_errors=True)
         else:
             print("kept", tmp)
-    print("%d passed, %d failed" % (len(passes), len(failures)))
-    sys.exit(1 if failures else 0)
+    finish()
 
 
 def scenario_standing_and_stale(tmp, lc, status, ifnames):

@@ -18,12 +18,9 @@ import sys
 import venv
 
 motor, config, dbc, build, cia_dbc, source = sys.argv[1:7]
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    (passes if cond else failures).append(what)
 
 
 env_dir = os.path.join(build, "dbc-venv")
@@ -113,5 +110,4 @@ check(out.stdout.split() == ["39", "-1000", "10000", "-100", "96", "0x6060", "op
       "cia402 replies: TPDO1 statusword 0x0027 and position -1000, TPDO2 velocity and torque -100, "
       "an SDO answer 0x60 for 0x6060, a heartbeat operational (%s)" % (out.stdout + out.stderr).strip()[-200:])
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

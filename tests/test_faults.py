@@ -38,7 +38,7 @@ lcm_netns.enter(build)
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
 
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 STATUS = None
 TAU_MAX = 18.0
 A, B = 0.25, 0.61
@@ -46,9 +46,6 @@ WATCHDOG_S = 0.4   # the WATCHDOG_USEC the watchdog scenario gives the daemon
 HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def state(seq, **kw):
@@ -488,8 +485,7 @@ def main():
           "fails the standing check (%s)" % standing_throughout(moved)[1])
 
     status.stop = True
-    print("%d passed, %d failed" % (len(passes), len(failures)))
-    sys.exit(1 if failures else 0)
+    finish()
 
 
 main()

@@ -16,12 +16,9 @@ import tempfile
 
 exe, config_dir = sys.argv[1], sys.argv[2]
 ak80 = os.path.join(config_dir, "paper-hexapod-ak80.yaml")
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def run(*args, timeout=20):
@@ -177,5 +174,4 @@ with tempfile.TemporaryDirectory() as d:
     check(r.returncode == 0 and "<4>hexforced: no state file" in r.stderr,
           "no state file configured: the daemon starts with a warning at every start")
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

@@ -24,12 +24,9 @@ build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 VERSION = re.search(r"project\(hexforce VERSION (\S+)", open(os.path.join(source, "CMakeLists.txt")).read()).group(1)
 COMMANDS = ["sbin/hexforced", "sbin/hexforce-setup", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
             "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor", "bin/hexforce-spy"]
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 with tempfile.TemporaryDirectory(dir=build) as stage:
@@ -286,5 +283,4 @@ try:
 finally:
     shutil.rmtree(prefix_root, ignore_errors=True)
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

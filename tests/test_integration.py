@@ -51,12 +51,9 @@ for n in IFS:
     subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
     subprocess.run(["ip", "link", "set", n, "up"], check=True)
 
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 RATE = timing.RATE_HZ
@@ -485,8 +482,7 @@ def main():
             print("kept", dest)
         else:
             print("kept", tmp)
-    print("%d passed, %d failed" % (len(passes), len(failures)))
-    sys.exit(1 if failures else 0)
+    finish()
 
 
 main()

@@ -14,12 +14,9 @@ import subprocess
 import sys
 
 hexforced, src = sys.argv[1], os.path.abspath(sys.argv[2])
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def table_keys():
@@ -94,5 +91,4 @@ check(any(p.startswith("torque_scale: in KEYS, no row") for p in control) and
       any(p.startswith("rate_hz: docs/daemon.md says 400") for p in control),
       "negative control: a missing row and a wrong default are named (%s)" % "; ".join(control))
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

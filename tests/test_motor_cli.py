@@ -12,12 +12,9 @@ import time
 
 motor, config = sys.argv[1], sys.argv[2]
 vcan = "--vcan" in sys.argv
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    (passes if cond else failures).append(what)
 
 
 def run(*args):
@@ -114,5 +111,4 @@ else:
         subprocess.run(["ip", "link", "delete", "dev", n])
     os.unlink(cfg.name)
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

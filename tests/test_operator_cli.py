@@ -28,7 +28,7 @@ import lcm_netns  # noqa: E402
 import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 CMD = os.path.join(build, "hexforce-command")
 MON = os.path.join(build, "hexforce-monitor")
 # a confirmation at status_hz 1: the first status, then the next (2 s), with room for a loaded machine
@@ -38,9 +38,6 @@ WAIT = "%g" % max(6.0, timing.WAIT_S)
 SHORT = "1"
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def monitor(*args, wait=WAIT):
@@ -133,5 +130,4 @@ with tempfile.TemporaryDirectory() as tmp:
     text = open(log.name).read()
     check("unsigned" in text and "ESTOP" in text, "the daemon's log shows the ESTOP and the refused unsigned command")
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

@@ -132,12 +132,9 @@ GOLDEN_METRICS = {
 }
 FLOOR = {"mm": 0.3, "deg": 0.05, "N": 0.5, "m": 0.01, "m/s^2": 0.05, "N_m": 0.1, "": 0.05}
 
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def config(tmp, robot="paper-hexapod-ak80.yaml"):

@@ -33,16 +33,13 @@ import subprocess
 import sys
 import time
 
-passes, failures = [], []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 UNIT = "hexforced.service"
 ETC = "/etc/hexforce"
 KEY = ETC + "/command.key"
 WAIT = 60   # s: a systemctl or dpkg step, or a confirmation, in the TCG guest
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what, flush=True)
-    (passes if cond else failures).append(what)
 
 
 def run(*cmd, timeout=WAIT):
@@ -253,8 +250,7 @@ def guest(build, source, pkgdir):
 
     if failures:
         print(run("journalctl", "--no-pager", "-o", "short-monotonic", "-u", UNIT)[1][-4000:])
-    print("%d passed, %d failed" % (len(passes), len(failures)))
-    sys.exit(1 if failures else 0)
+    finish()
 
 
 if __name__ == "__main__":

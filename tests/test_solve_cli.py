@@ -7,13 +7,9 @@ import subprocess
 import sys
 
 solve, config = sys.argv[1], sys.argv[2]
-failures = []
-passes = []
+from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
 
-def check(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    (passes if cond else failures).append(what)
 
 
 def feet(reach=0.1, z=-0.35):
@@ -107,5 +103,4 @@ check(len(no) == 5 and no[4]["status"] == "invalid" and "normals" in no[4]["reas
 bad = subprocess.run([solve, "--robot", "/nonexistent.yaml"], input="", capture_output=True, text=True)
 check(bad.returncode == 2 and "/nonexistent.yaml" in bad.stderr, "a missing robot file: exit 2 naming it")
 
-print("%d passed, %d failed" % (len(passes), len(failures)))
-sys.exit(1 if failures else 0)
+finish()

@@ -1,0 +1,20 @@
+"""The verdicts every Python test prints: one "ok" or "FAIL" line a check,
+then the plain "N passed, N failed" line that CI reads, and the exit status.
+The tests import check, passes and failures from here (tests/, beside them)."""
+import sys
+
+passes, failures = [], []
+
+
+def check(cond, what):
+    """One verdict, printed at once (a test that hangs later still shows
+    what it had judged). Returns whether it held."""
+    print(("ok   " if cond else "FAIL ") + what, flush=True)
+    (passes if cond else failures).append(what)
+    return bool(cond)
+
+
+def finish():
+    """The closing line, then exit 1 if any check failed, else 0."""
+    print("%d passed, %d failed" % (len(passes), len(failures)))
+    sys.exit(1 if failures else 0)
