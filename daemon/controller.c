@@ -481,11 +481,10 @@ static void stage_decide(controller *c, double now, const ctl_bus_health *health
   }
   if (cmd == SAF_CMD_CLEAR_FAULT) {
     const int n = reset_drive_faults(c, now, out);
-    if (n > 0) {
-      memcpy(c->reset_reason, reason, sizeof c->reset_reason);
-      c->reset_report = 1;
+    c->reset_report = n > 0;   /* its log line, once the resets are known */
+    memcpy(c->reset_reason, reason, sizeof c->reset_reason);
+    if (n > 0)
       faults = evaluate_faults(c, now, health);   /* what is left after the reset */
-    }
   }
   /* auto_enable: once, on the first tick with fresh valid input and no
    * fault (starting RUNNING before any input would only fall into SAFE) */

@@ -744,6 +744,10 @@ START_TEST(drive_fault_latches_until_clear_fault)
   feed(&m, now);
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(frames_to(faulty, map.motors[faulty].motor.node_id, 0xFC), 1);
+  /* the tick's faults are judged again after the reset: the latch gone,
+   * and with it (the drive reports no error) the motor fault */
+  ck_assert(!(CTL_DriveLatched(ctl) & 1u << faulty));
+  ck_assert(!(CTL_Safety(ctl)->faults & 1u << SAF_F_MOTOR));
   int logged = 0;   /* and the log says who reset how many drives */
   while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
     logged |= strstr(line, "clear_fault (drive checked): 1 latched drive fault(s) cleared, a fault reset "
