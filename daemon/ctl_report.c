@@ -202,7 +202,7 @@ int CTL_PopEvent(controller *c, char *buf, size_t len)
              c->safety.state == SAF_ESTOP ? ": an e-stop needs clear_fault first" : "");
     return SYS_WARNING;
   case CTL_EV_TORQUE_SCALE:
-    snprintf(buf, len, "torque scale %.3g (%s): every joint's limit is now %.0f %% of its configured limit "
+    snprintf(buf, len, "torque scale %.3g (%s): every joint's limit is now %.3g %% of its configured limit "
              "(tick %lld)", e->value, e->reason[0] ? e->reason : "no reason given", e->value * 100.0,
              (long long)e->tick);
     return SYS_NOTICE;

@@ -438,23 +438,33 @@ static int restore_state(const hf_daemon_settings *set, int64_t *counter_floor)
   stf_state st;
   int estop;
   double scale = set->torque_scale;   /* the configuration's: the ceiling */
+  double on_disk = scale;             /* what the gate's next write compares with */
+  const char *whose = "daemon.torque_scale";
   if (STF_Load(state_path, &st, err, sizeof err) != 0) {
-    SYS_Log(SYS_ERR, "state file: %s: starting latched in ESTOP", err);
+    /* nothing is assumed: not the latch, nor the scale an operator may
+     * have lowered (the smallest, until an operator's torque-scale) */
+    SYS_Log(SYS_ERR, "state file: %s: starting latched in ESTOP, torque scale %g", err, DSET_TORQUE_SCALE_MIN);
     estop = 1;
+    scale = on_disk = DSET_TORQUE_SCALE_MIN;
+    whose = "the state file could not be read";
   } else {
     estop = st.estop;
     if (st.counter > *counter_floor)
       *counter_floor = st.counter;
+    on_disk = st.torque_scale;
     if (st.torque_scale < scale) {
       scale = st.torque_scale;   /* an operator's SET_TORQUE_SCALE outlives a restart */
-      CTL_SetTorqueScale(ctl, scale);
+      whose = "set by an operator's command before this start";
     }
   }
+  if (CTL_SetTorqueScale(ctl, scale) != 0) {   /* STF_Load and the configuration check the range */
+    SYS_Log(SYS_ERR, "torque scale %g: not a scale", scale);
+    return -1;
+  }
   if (scale < 1.0)
-    SYS_Log(SYS_NOTICE, "torque scale %.3g (%s): every joint's limit is %.0f %% of its configured limit",
-            scale, scale < set->torque_scale ? "set by an operator's command before this start"
-                                             : "daemon.torque_scale", scale * 100.0);
-  CGT_SetPersist(gate, persist_state, NULL, estop, scale);
+    SYS_Log(SYS_NOTICE, "torque scale %.3g (%s): every joint's limit is %.3g %% of its configured limit",
+            scale, whose, scale * 100.0);
+  CGT_SetPersist(gate, persist_state, NULL, estop, on_disk);
   if (estop) {
     CTL_RestoreEstop(ctl);
     SYS_Log(SYS_ERR, "state file %s: an e-stop was latched before this start: ESTOP until a signed "

@@ -2,6 +2,8 @@
  * state_file.h). */
 #include "daemon/state_file.h"
 
+#include "config/daemon_settings.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
@@ -33,8 +35,9 @@ int STF_Load(const char *path, stf_state *st, char *err, size_t err_len)
     double scale;
     char extra;
     if (sscanf(line, "torque_scale %lf %c", &scale, &extra) == 1) {
-      if (!(isfinite(scale) && scale > 0.0 && scale <= 1.0)) {
-        snprintf(err, err_len, "%s:%d: torque_scale %g: expected 0 < s <= 1", path, lineno, scale);
+      if (!(isfinite(scale) && scale >= DSET_TORQUE_SCALE_MIN && scale <= 1.0)) {
+        snprintf(err, err_len, "%s:%d: torque_scale %g: expected %g to 1", path, lineno, scale,
+                 DSET_TORQUE_SCALE_MIN);
         rc = -1;
       }
       st->torque_scale = scale;
@@ -90,9 +93,14 @@ int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len)
     snprintf(err, err_len, "%s: %s", tmp, strerror(errno));
     return -1;
   }
+  /* the scale as it reads back exactly: the shorter of %.15g and %.17g */
+  char scale[32];
+  snprintf(scale, sizeof scale, "%.15g", st->torque_scale);
+  if (strtod(scale, NULL) != st->torque_scale)
+    snprintf(scale, sizeof scale, "%.17g", st->torque_scale);
   char text[128];
-  const int n = snprintf(text, sizeof text, "estop %d\ncounter %" PRId64 "\ntorque_scale %.15g\n",
-                         st->estop ? 1 : 0, st->counter, st->torque_scale);
+  const int n = snprintf(text, sizeof text, "estop %d\ncounter %" PRId64 "\ntorque_scale %s\n",
+                         st->estop ? 1 : 0, st->counter, scale);
   ssize_t done = 0;
   while (done < n) {
     const ssize_t w = write(fd, text + done, (size_t)(n - done));
@@ -142,7 +150,8 @@ int STF_Save(const char *path, const stf_state *st, char *err, size_t err_len)
  * 0, or -1 with the reason. */
 static int write_probe(const char *path, const char *probe, char *err, size_t err_len)
 {
-  const int fd = open(probe, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  unlink(probe);   /* one a killed check left behind */
+  const int fd = open(probe, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
   if (fd < 0) {
     snprintf(err, err_len, "%s: cannot write a file beside it (%s): %s", path, probe, strerror(errno));
     return -1;
@@ -163,6 +172,17 @@ static int write_probe(const char *path, const char *probe, char *err, size_t er
              strerror(synced != 0 ? saved_sync : errno));
     return -1;
   }
+  /* and the directory's fsync, as every save makes it */
+  char dir[4096];
+  dirname_of(path, dir, sizeof dir);
+  const int dfd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0 || fsync(dfd) != 0) {
+    snprintf(err, err_len, "%s: fsync of %s: %s", path, dir, strerror(errno));
+    if (dfd >= 0)
+      close(dfd);
+    return -1;
+  }
+  close(dfd);
   return 0;
 }
 

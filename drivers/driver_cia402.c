@@ -396,7 +396,7 @@ static int cia_encode(const motor_config *cfg, motor_state *st, const motor_setp
   unsigned c = 0;
   if (permille > 32767.0) { permille = 32767.0; c |= MOT_CLAMP_TAU; }
   if (permille < -32767.0) { permille = -32767.0; c |= MOT_CLAMP_TAU; }
-  const int enabled = st->have_statusword && st->bringup == MOT_BU_READY &&
+  const int enabled = st->have_statusword && st->bringup == MOT_BU_READY && !st->held_off &&
                       MOT_Cia402State(st->statusword) == CIA_OPERATION_ENABLED && st->enable_requested;
   const int16_t torque = enabled ? (int16_t)lrint(permille) : 0;
   rpdo1(cfg, cw, torque, out);

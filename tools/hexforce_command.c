@@ -234,8 +234,10 @@ static int confirmed(int cmd, double value, const status_seen *s, const char *ou
 static int say_confirmed(int cmd, const char *verb, const status_seen *s, const char *outcome, double took)
 {
   if (cmd == HEXFORCE_COMMAND_T_SET_TORQUE_SCALE) {
-    printf("hexforce-command: torque-scale confirmed: every joint's limit is %.0f %% of its configured "
-           "limit, recorded; hexforced is %s (after %.2f s)\n", s->torque_scale * 100.0,
+    printf("hexforce-command: torque-scale confirmed: every joint's limit is %.3g %% of its configured "
+           "limit, %s; hexforced is %s (after %.2f s)\n", s->torque_scale * 100.0,
+           s->estop_recorded < 0 ? "NOT recorded (no state file: a restart goes back to daemon.torque_scale)"
+                                 : "recorded",
            OL_StateName(s->state), took);
     return 0;
   }
@@ -249,11 +251,16 @@ static int say_confirmed(int cmd, const char *verb, const status_seen *s, const 
            "file (after %.2f s)\n", took);
     return 0;
   }
-  fprintf(stderr, "hexforce-command: ESTOP ACTED BUT NOT RECORDED: hexforced is ESTOP, but %s: the e-stop "
-          "would not survive a restart of the daemon (after %.2f s)\n",
-          s->estop_recorded < 0 ? "it has no state file (daemon.state_file)"
-                                : "its state file could not be written (its log says why)",
-          took);
+  if (s->estop_recorded > 0)
+    fprintf(stderr, "hexforce-command: ESTOP ACTED, THIS ONE NOT RECORDED: hexforced is ESTOP and its state "
+            "file still holds an earlier e-stop's latch, but this write failed (its log says why): the "
+            "next may not survive (after %.2f s)\n", took);
+  else
+    fprintf(stderr, "hexforce-command: ESTOP ACTED BUT NOT RECORDED: hexforced is ESTOP, but %s: the e-stop "
+            "would not survive a restart of the daemon (after %.2f s)\n",
+            s->estop_recorded < 0 ? "it has no state file (daemon.state_file)"
+                                  : "its state file could not be written (its log says why)",
+            took);
   return 3;
 }
 

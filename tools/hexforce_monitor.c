@@ -121,7 +121,7 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
   if (s->noutcomes > 0)
     fprintf(f, "; the last: %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
             s->outcome[s->noutcomes - 1]);
-  fprintf(f, "\ntorque:   scale %.3g: every joint's limit is %.0f %% of its configured limit%s",
+  fprintf(f, "\ntorque:   scale %.3g: every joint's limit is %.3g %% of its configured limit%s",
           s->torque_scale, s->torque_scale * 100.0, s->torque_scale < 1.0 ? " (bring-up)" : "");
   fprintf(f, "\ne-stop:   %s\n",
           s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
