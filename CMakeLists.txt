@@ -154,7 +154,7 @@ add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
 add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c sim_replay/replay_answers.c
-  sim_replay/drive_emu.c sim_replay/bus_set.c sim_replay/played.c)
+  sim_replay/drive_emu.c sim_replay/drive_side.c sim_replay/bus_set.c sim_replay/played.c)
 target_link_libraries(hexforce_replay PUBLIC hexforce_crawl hexforce_drivers hexforce_config PRIVATE PkgConfig::YAML)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
 

@@ -43,6 +43,7 @@
 #include "hexforce_status_t.h"
 #include "sim_replay/answer_listener.h"
 #include "sim_replay/bus_set.h"
+#include "sim_replay/drive_side.h"
 #include "sim_replay/drive_emu.h"
 #include "sim_replay/paper_crawl.h"
 #include "sim_replay/played.h"
@@ -374,6 +375,7 @@ typedef struct {
   int have_buses;
   bus_set buses;
   demu drives;
+  drive_side drive_side;   /* the drives served on the buses (sim_replay/drive_side.h) */
   FILE *rec, *traj;
   long warm, n;          /* states standing first; states in all */
   double period, start;
@@ -395,7 +397,6 @@ typedef struct {
   int answers_failed;
   double hold_from, next_enable;
   double held_s;         /* how long the crawl waited at its start pose */
-  double next_maintenance;
 } player;
 
 static int open_file(const char *path, FILE **f)
@@ -432,6 +433,29 @@ static void player_close(player *p)
     lcm_destroy(p->lcm);
 }
 
+/* Every frame heard on a bus goes into the record (a late one is not
+ * answered: counted). */
+static void heard(void *ctx, int b, const hf_can_frame *f, const cant_rx_meta *meta)
+{
+  player *p = ctx;
+  p->frames++;
+  record_frame(p->rec, p->map->buses[b].name, f, meta->rx_realtime_ns);
+  if (p->o->emulate && meta->late)
+    p->late_frames++;
+}
+
+/* The drives' answers the kernel took go into the record too (the recorder
+ * does not hear its own socket): a recording is the whole bus, and a
+ * torque-only drive's command carries no angle, which the verifier takes
+ * from the drive's reports. */
+static void sent(void *ctx, int b, const hf_can_frame *f, int n, int64_t stamp)
+{
+  player *p = ctx;
+  p->replies += n;
+  for (int i = 0; i < n; i++)
+    record_frame(p->rec, p->map->buses[b].name, &f[i], stamp);
+}
+
 /* LCM (every message heard goes to the LCM record), the buses, the drives,
  * the recordings. Returns 0, or 2 with the reason printed. */
 static int player_open(player *p, const options *o, const pc_scenario *sc, const hf_robot *rb,
@@ -463,6 +487,8 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
       return 2;
     }
     p->have_buses = 1;
+    const dsd_hooks hooks = {.ctx = p, .on_heard = heard, .on_answered = NULL, .on_sent = sent};
+    DSD_Init(&p->drive_side, &p->buses, &p->drives, o->emulate, &hooks);
   }
   if (open_file(o->record, &p->rec) != 0 || open_file(o->trajectory_csv, &p->traj) != 0)
     return 2;
@@ -598,107 +624,21 @@ static void run_schedule(player *p, double t)
   }
 }
 
-/* The drives' answers on bus b: sent, and the ones the kernel took go
- * into the record too (the recorder does not hear its own socket): a
- * recording is the whole bus, and a torque-only drive's command carries no
- * angle, which the verifier takes from the drive's reports. */
-static void send_answers(player *p, int b, const hf_can_frame *out, int n)
-{
-  if (n <= 0)
-    return;
-  cant_bus *bus = p->buses.bus[b];
-  const uint64_t before = CANT_Stats(bus)->tx_frames;
-  /* stamped before the send: after it, a preempted player would stamp an
-   * answer later than the daemon's frames that already reacted to it, and
-   * the verifier would pair those with the drive's state before it */
-  const int64_t stamp = realtime_ns();
-  (void)CANT_Send(bus, out, n);   /* a refused one drops the rest, counted in the stats */
-  const int sent = (int)(CANT_Stats(bus)->tx_frames - before);
-  p->replies += sent;
-  for (int f = 0; f < sent; f++)
-    record_frame(p->rec, p->map->buses[b].name, &out[f], stamp);
-}
-
 /* Every 100 ms: bus maintenance, and the drives' heartbeats (10 Hz). */
 static void maintain(player *p, double now)
 {
-  if (!p->o->emulate || !p->have_buses || now < p->next_maintenance)
-    return;
-  p->next_maintenance = now + 0.1;
-  BUS_Maintain(&p->buses, now);
-  for (int b = 0; b < p->map->nbus; b++) {
-    hf_can_frame hb[JM_MOTORS];
-    const int nhb = DEMU_Heartbeats(&p->drives, b, hb, JM_MOTORS);
-    send_answers(p, b, hb, nhb);   /* into the record, as every answer */
-  }
-}
-
-/* What bus b has for us: recorded, and answered as the drives would. A
- * late read brings many cycles at once: the answers go out whenever the
- * next frame's might not fit, so that every SYNC gets every drive's PDOs. */
-static void serve_bus(player *p, int b)
-{
-  cant_bus *bus = p->buses.bus[b];
-  const char *name = p->map->buses[b].name;
-  hf_can_frame in[CANT_MAX_BATCH], out[CANT_MAX_BATCH];
-  cant_rx_meta meta[CANT_MAX_BATCH];
-  const int got = CANT_Receive(bus, in, meta, CANT_MAX_BATCH);
-  const int most = p->o->emulate ? DEMU_MaxAnswers(&p->drives, b) : 0;
-  int nout = 0;
-  for (int f = 0; f < got; f++) {
-    p->frames++;
-    record_frame(p->rec, name, &in[f], meta[f].rx_realtime_ns);
-    if (!p->o->emulate)
-      continue;
-    if (meta[f].late) {   /* a drive hears its bus in order: not handed to it */
-      p->late_frames++;
-      continue;
-    }
-    if (CANT_MAX_BATCH - nout < most) {
-      send_answers(p, b, out, nout);
-      nout = 0;
-    }
-    nout += DEMU_Receive(&p->drives, b, &in[f], &out[nout], CANT_MAX_BATCH - nout);
-  }
-  send_answers(p, b, out, nout);
+  if (p->o->emulate && p->have_buses)
+    DSD_Maintain(&p->drive_side, now);
 }
 
 /* Waits for the buses or LCM until the next state is due, and serves them. */
 static void wait_and_serve(player *p)
 {
-  struct pollfd pf[JM_MAX_BUSES + 1];
-  int pf_bus[JM_MAX_BUSES + 1];
-  int np = 0;
-  for (int b = 0; p->have_buses && b < p->map->nbus; b++) {
-    /* a bus that is down is left to the 100 ms maintenance: its socket
-     * may report POLLERR on every poll, and this process runs SCHED_FIFO */
-    if (CANT_Stats(p->buses.bus[b])->down)
-      continue;
-    pf_bus[np] = b;
-    pf[np++] = (struct pollfd){CANT_Fd(p->buses.bus[b]), POLLIN, 0};
-  }
   const int lcm_fd = lcm_get_fileno(p->lcm);
-  pf_bus[np] = -1;
-  pf[np++] = (struct pollfd){lcm_fd, POLLIN, 0};
-  /* to the next state, in nanoseconds: poll's milliseconds would round a
-   * wait under 1 ms to none and spin, at real-time priority, for half of
-   * every 2 ms period (in the TCG guest that starved softirq work, the
-   * tests' own threads and LCM) */
-  double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
-  if (!(wait > 0))
-    wait = 0;
-  const struct timespec ts = {(time_t)wait, (long)((wait - (double)(time_t)wait) * 1e9)};
-  ppoll(pf, (nfds_t)np, &ts, NULL);
-  for (int i = 0; i < np; i++) {
-    /* POLLERR too: an interface that went down leaves an error on the
-     * socket that only a read clears */
-    if (!(pf[i].revents & (POLLIN | POLLERR)))
-      continue;
-    if (pf_bus[i] < 0)
-      lcm_handle(p->lcm);
-    else
-      serve_bus(p, pf_bus[i]);
-  }
+  const double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
+  drive_side none = {0};   /* LCM alone: no buses (--write-log's schedule has none either) */
+  if (DSD_Wait(p->have_buses ? &p->drive_side : &none, &lcm_fd, 1, wait) & 1u)
+    lcm_handle(p->lcm);
 }
 
 /* The play is over: what each bus's socket still holds, recorded (not
@@ -713,18 +653,8 @@ static void record_backlog(player *p)
   int any = 1;
   for (int round = 0; any && p->have_buses && round < 1000; round++) {
     any = 0;
-    for (int b = 0; b < p->map->nbus; b++) {
-      if (CANT_Stats(p->buses.bus[b])->down)
-        continue;
-      hf_can_frame in[CANT_MAX_BATCH];
-      cant_rx_meta meta[CANT_MAX_BATCH];
-      const int got = CANT_Receive(p->buses.bus[b], in, meta, CANT_MAX_BATCH);
-      for (int f = 0; f < got; f++) {
-        p->frames++;
-        record_frame(p->rec, p->map->buses[b].name, &in[f], meta[f].rx_realtime_ns);
-      }
-      any |= got > 0;
-    }
+    for (int b = 0; b < p->map->nbus; b++)
+      any |= DSD_Drain(&p->drive_side, b) > 0;
   }
 }
 

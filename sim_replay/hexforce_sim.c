@@ -42,6 +42,7 @@
 #include "hexforce_force_distribution_t.h"
 #include "hexforce_status_t.h"
 #include "sim_replay/bus_set.h"
+#include "sim_replay/drive_side.h"
 #include "sim_replay/drive_emu.h"
 #include "sim_replay/sim_metrics.h"
 #include "sim_replay/sim_planner.h"
@@ -288,7 +289,7 @@ typedef struct {
   long stepped_unanswered;     /* periods stepped without it (the daemon stopped answering) */
   int pending;                 /* a complete set waits for the daemon's answer to the last state */
   double next_step;            /* --realtime: the wall time of the next period */
-  double next_heartbeat;       /* the CiA 402 drives' heartbeats: 10 Hz of wall time */
+  drive_side drive_side;       /* the drives served on the buses (sim_replay/drive_side.h) */
   long late;                   /* --realtime: periods stepped more than one period late */
   int world_failed;            /* --world: the link failed (SW_Error says why) */
   FILE *trace;
@@ -462,13 +463,10 @@ static void advance(sim *s)
   publish_state(s);
 }
 
-/* A frame from the daemon: to the drives; their answers onto the bus. */
-static void frame_in(sim *s, int bus, const hf_can_frame *f)
+/* The drives have taken a frame of the daemon's: a period, once every
+ * drive has its command of it. */
+static void drives_heard(sim *s)
 {
-  hf_can_frame out[CANT_MAX_BATCH];
-  const int n = DEMU_Receive(&s->drives, bus, f, out, CANT_MAX_BATCH);
-  if (n > 0 && s->have_buses)
-    CANT_Send(s->buses.bus[bus], out, n);
   if (!DEMU_AllCommanded(&s->drives))
     return;
   DEMU_ClearCommanded(&s->drives);
@@ -488,14 +486,12 @@ static void frame_in(sim *s, int bus, const hf_can_frame *f)
   advance(s);
 }
 
-static void read_buses(sim *s, int b)
+/* On the bus: drive_side has handed the frame to the drives and sends
+ * their answers. */
+static void answered(void *ctx, int b)
 {
-  hf_can_frame in[CANT_MAX_BATCH];
-  cant_rx_meta meta[CANT_MAX_BATCH];
-  const int got = CANT_Receive(s->buses.bus[b], in, meta, CANT_MAX_BATCH);
-  for (int f = 0; f < got; f++)
-    if (!meta[f].late)   /* a drive hears its bus in order (bus_set.h) */
-      frame_in(s, b, &in[f]);
+  (void)b;
+  drives_heard(ctx);
 }
 
 /* One candump line of hexforced --dry-run. */
@@ -505,8 +501,11 @@ static void dry_run_line(sim *s, const char *line)
   char why[128];
   if (line[0] == '(' && CDL_Parse(line, &r, why, sizeof why) == 0) {
     const int bus = JM_FindBus(&s->cfg.map, r.ifname);
-    if (bus >= 0)
-      frame_in(s, bus, &r.frame);
+    hf_can_frame out[CANT_MAX_BATCH];   /* on a pipe the answers go nowhere */
+    if (bus >= 0) {
+      DEMU_Receive(&s->drives, bus, &r.frame, out, CANT_MAX_BATCH);
+      drives_heard(s);
+    }
   }
 }
 
@@ -658,6 +657,8 @@ static int open_sim(sim *s, const options *o)
       return 2;
     }
     s->have_buses = 1;
+    const dsd_hooks hooks = {.ctx = s, .on_heard = NULL, .on_answered = answered, .on_sent = NULL};
+    DSD_Init(&s->drive_side, &s->buses, &s->drives, 1, &hooks);
   }
   return 0;
 }
@@ -666,48 +667,29 @@ static int open_sim(sim *s, const options *o)
  * robot is on its stand. */
 static void wait_and_serve(sim *s)
 {
-  struct pollfd pf[JM_MAX_BUSES + 2];
-  int who[JM_MAX_BUSES + 2], np = 0;
-  for (int b = 0; s->have_buses && b < s->cfg.map.nbus; b++) {
-    pf[np] = (struct pollfd){CANT_Fd(s->buses.bus[b]), POLLIN, 0};
-    who[np++] = b;
-  }
-  if (s->o->dry_run_input) {
-    pf[np] = (struct pollfd){STDIN_FILENO, POLLIN, 0};
-    who[np++] = -2;
-  }
-  pf[np] = (struct pollfd){lcm_get_fileno(s->lcm), POLLIN, 0};
-  who[np++] = -1;
-  int wait_ms = (int)(s->period * 1000) + 1;
+  int fds[2], nfd = 0;
+  fds[nfd++] = lcm_get_fileno(s->lcm);
+  if (s->o->dry_run_input)
+    fds[nfd++] = STDIN_FILENO;
+  double wait = s->period + 0.001;
   if (s->o->realtime && s->steps > 0) {
     const double left = s->next_step - mono();
-    wait_ms = left > 0 ? (int)(left * 1000) : 0;
+    wait = left > 0 ? left : 0;
   }
-  poll(pf, (nfds_t)np, wait_ms);
-  for (int i = 0; i < np; i++) {
-    if (!(pf[i].revents & (POLLIN | POLLERR | POLLHUP)))
-      continue;
-    if (who[i] == -1)
-      lcm_handle(s->lcm);
-    else if (who[i] == -2)
-      read_stdin(s);
-    else
-      read_buses(s, who[i]);
-  }
+  drive_side none = {0};   /* the dry-run pipe: no buses */
+  const unsigned ready = DSD_Wait(s->have_buses ? &s->drive_side : &none, fds, nfd, wait);
+  if (ready & 1u)
+    lcm_handle(s->lcm);
+  if (ready & 2u)
+    read_stdin(s);
   if (s->pending && s->daemon.forces_seq >= s->seq)
     advance(s);
   const double now = mono();
-  if (s->have_buses && now >= s->next_heartbeat) {
-    /* the drives' heartbeats go by the wall clock, as a drive's do: the
-     * daemon's heartbeat timeout is wall time */
-    s->next_heartbeat = now + 0.1;
-    for (int b = 0; b < s->cfg.map.nbus; b++) {
-      hf_can_frame hb[JM_MOTORS];
-      const int n = DEMU_Heartbeats(&s->drives, b, hb, JM_MOTORS);
-      if (n > 0)
-        CANT_Send(s->buses.bus[b], hb, n);
-    }
-  }
+  /* the buses kept (a bus that went down reopened) and the drives'
+   * heartbeats, by the wall clock as a drive's: the daemon's heartbeat
+   * timeout is wall time */
+  if (s->have_buses)
+    DSD_Maintain(&s->drive_side, now);
   if (s->o->realtime && drives_active(s) && now >= s->next_step) {
     /* the wall is the clock: a period now, under whatever the drives were
      * last told; a period more than one late is counted, not caught up */
