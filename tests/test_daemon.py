@@ -43,6 +43,7 @@ lcm_netns.enter(build)
 LCM_URL = lcm_netns.URL
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
+from frames import AK, HIPS, body_state, mit_decode, standing_feet  # noqa: E402,F401  (tests/frames.py)
 
 from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 
@@ -59,9 +60,6 @@ RATE = 250.0 if vcan else 500.0   # the VM runs under TCG, several times slower
 TIMEOUT_MS = 250.0 if vcan else 50.0
 DAMPING_KD = 1.5
 L1, L2, L3 = 0.05, 0.20, 0.30
-A, B = 0.25, 0.61
-HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
-AK = dict(p=12.5, v=50.0, kp=500.0, kd=5.0, t=18.0)
 
 
 def write_key(path):
@@ -87,28 +85,6 @@ daemon:
 %s""" % (RATE, input_timeout_ms or TIMEOUT_MS, DAMPING_KD, 250 if vcan else 0, LCM_URL, path + ".key", extra)
     write_key(path + ".key")
     open(path, "w").write(src)
-
-
-def standing_feet(reach=0.2, z=-0.35, pos=(0.0, 0.0, 0.35)):
-    feet = []
-    for hx, hy in HIPS:
-        ang = math.atan2(hy, hx)
-        feet.append([pos[0] + hx + reach * math.cos(ang), pos[1] + hy + reach * math.sin(ang),
-                     pos[2] + z])
-    return feet
-
-
-def body_state(seq, feet=None, mode=None, quat=(1.0, 0.0, 0.0, 0.0), load=None):
-    m = hexforce.body_state_t()
-    m.utime = int(time.time() * 1e6)
-    m.seq = seq
-    m.position = [0.0, 0.0, 0.35]
-    m.orientation = list(quat)
-    m.feet = feet if feet is not None else standing_feet()
-    m.mode = mode if mode is not None else [1] * 6
-    m.delta = 1.0
-    m.load = load if load is not None else [0.0, 0.0, -250.0, 0.0, 0.0, 0.0]
-    return m
 
 
 KEY = bytes(range(32))   # the daemon's daemon.command_key (written by write_config)
@@ -155,23 +131,6 @@ def estop_until_seen(lc, status, reason):
     return None
 
 
-def parse_mit(hexdata):
-    d = bytes.fromhex(hexdata)
-    if len(d) != 8:
-        return None
-    if d[:7] == b"\xff" * 7:
-        return {"special": d[7]}
-    p = (d[0] << 8) | d[1]
-    v = (d[2] << 4) | (d[3] >> 4)
-    kp = ((d[3] & 0xF) << 8) | d[4]
-    kd = (d[5] << 4) | (d[6] >> 4)
-    t = ((d[6] & 0xF) << 8) | d[7]
-    f = lambda u, lo, hi, bits: u * (hi - lo) / ((1 << bits) - 1) + lo  # noqa: E731
-    return {"p": f(p, -AK["p"], AK["p"], 16), "v": f(v, -AK["v"], AK["v"], 12),
-            "kp": f(kp, 0, AK["kp"], 12), "kd": f(kd, 0, AK["kd"], 12),
-            "t": f(t, -AK["t"], AK["t"], 12)}
-
-
 def read_log(path, ifnames):
     """candump lines -> list of (tick time, motor index 0..17, decoded): the
     daemon's frames only (ids 1..3; replies come from id 0). A tick is a run
@@ -190,7 +149,7 @@ def read_log(path, ifnames):
         if ifn not in ifnames or not 1 <= int(cid, 16) <= 3:
             continue
         motor = 3 * ifnames.index(ifn) + int(cid, 16) - 1
-        x = parse_mit(data)
+        x = mit_decode(data)
         kind = x is not None and "special" in x   # an enable tick holds FC and a command per motor
         if motor in seen[kind] or t_tick is None:
             seen, t_tick = {True: set(), False: set()}, t

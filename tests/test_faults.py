@@ -37,24 +37,18 @@ LCM_URL, GROUP, PORT = lcm_netns.URL, lcm_netns.GROUP, lcm_netns.PORT
 lcm_netns.enter(build)
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
+from frames import HIPS, body_state  # noqa: E402  (tests/frames.py)
 
 from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
 STATUS = None
 TAU_MAX = 18.0
-A, B = 0.25, 0.61
 WATCHDOG_S = 0.4   # the WATCHDOG_USEC the watchdog scenario gives the daemon
-HIPS = [(0, A), (B / 2, -A), (-B / 2, -A), (0, -A), (B / 2, A), (-B / 2, A)]
 
 
 
 
 def state(seq, **kw):
-    m = hexforce.body_state_t()
-    m.utime, m.seq = int(time.time() * 1e6), seq
-    m.position, m.orientation = [0.0, 0.0, 0.35], [1.0, 0.0, 0.0, 0.0]
-    m.feet = [[hx + 0.2 * math.cos(math.atan2(hy, hx)), hy + 0.2 * math.sin(math.atan2(hy, hx)), 0.0]
-              for hx, hy in HIPS]
-    m.mode, m.delta, m.load = [1] * 6, 1.0, [0.0, 0.0, -250.0, 0.0, 0.0, 0.0]
+    m = body_state(seq)
     for k, v in kw.items():
         setattr(m, k, v)
     return m.encode()

@@ -22,6 +22,8 @@ import subprocess
 import sys
 import tempfile
 
+from frames import mit_fields  # tests/frames.py
+
 build, src = sys.argv[1], sys.argv[2]
 regenerate = "--regenerate" in sys.argv[3:]
 chk = os.path.join(src, "tests", "data", "paper-crawl.chk")
@@ -110,11 +112,6 @@ def verify_edges(frames, cfg, scenario, d):
 
 # the AK80-9's MIT ranges (config/paper-hexapod-ak80.yaml) and the daemon's damping_kd
 T_MAX, KD_MAX, DAMPING_KD = 18.0, 5.0, 1.0
-
-
-def mit_fields(d):
-    return [(d[0] << 8) | d[1], (d[2] << 4) | (d[3] >> 4), ((d[3] & 0xF) << 8) | d[4],
-            (d[5] << 4) | (d[6] >> 4), ((d[6] & 0xF) << 8) | d[7]]
 
 
 def mit_bytes(p, v, kp, kd, t):
