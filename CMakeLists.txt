@@ -149,14 +149,22 @@ add_library(hexforce_drivers STATIC
 target_include_directories(hexforce_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hexforce_drivers PUBLIC m)
 
-# sim_replay/: the paper's crawl scenario and the offline crawl tool.
-add_library(hexforce_crawl STATIC sim_replay/paper_crawl.c)
+# sim_replay/world/: what the replay and the simulator share (the paper's
+# crawl, the drives' emulation and the loop that serves them on their
+# buses), and the offline crawl tool. sim_replay/replay/ and sim_replay/sim/
+# depend on it, never on each other.
+add_library(hexforce_crawl STATIC sim_replay/world/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
-add_executable(hexforce-crawl sim_replay/hexforce_crawl.c)
-add_library(hexforce_replay STATIC sim_replay/scenario_file.c sim_replay/replay_verify.c sim_replay/replay_answers.c
-  sim_replay/drive_emu.c sim_replay/drive_side.c sim_replay/bus_set.c sim_replay/played.c)
-target_link_libraries(hexforce_replay PUBLIC hexforce_crawl hexforce_drivers hexforce_config PRIVATE PkgConfig::YAML)
+add_executable(hexforce-crawl sim_replay/world/hexforce_crawl.c)
 target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
+add_library(hexforce_world STATIC sim_replay/world/drive_emu.c sim_replay/world/drive_side.c
+  sim_replay/world/drive_buses.c)
+target_link_libraries(hexforce_world PUBLIC hexforce_crawl hexforce_drivers)
+# sim_replay/replay/: the crawl's scenario files, the verifier, the daemon's
+# answers and what was played.
+add_library(hexforce_replay STATIC sim_replay/replay/crawl_scenario.c sim_replay/replay/replay_verify.c
+  sim_replay/replay/answer_file.c sim_replay/replay/play_record.c)
+target_link_libraries(hexforce_replay PUBLIC hexforce_world hexforce_config)
 
 # daemon/: hexforced. The controller, body-state checks and safety machine
 # are pure (tested without I/O); motor_io, lcm_io and system do the I/O.
@@ -204,13 +212,12 @@ target_link_libraries(hexforce-command PRIVATE hexforce_daemon)
 add_executable(hexforce-monitor tools/hexforce_monitor.c tools/operator_lcm.c)
 target_link_libraries(hexforce-monitor PRIVATE hexforce_daemon PkgConfig::JANSSON)
 
-# sim_replay/: hexforce-replay, the crawl through the daemon, judged at the bus.
-# hexforce-sim: the closed loop in physics. Its planner, metrics and
+# sim_replay/sim/: hexforce-sim, the closed loop in physics. Its planner, metrics and
 # scenarios (and the world link's protocol) need no physics and are always
 # built; the physics needs MuJoCo, which is optional (HEXFORCE_SIM): the
 # robot computer builds the daemon, drivers, tools and package without it.
-add_library(hexforce_sim_plan STATIC sim_replay/sim_planner.c sim_replay/sim_metrics.c
-  sim_replay/sim_scenario.c sim_replay/world_link.c)
+add_library(hexforce_sim_plan STATIC sim_replay/sim/sim_planner.c sim_replay/sim/sim_metrics.c
+  sim_replay/sim/sim_scenario.c sim_replay/sim/physics_link.c)
 target_link_libraries(hexforce_sim_plan PUBLIC hexforce_crawl hexforce_config hexforce_lcmtypes)
 set(HEXFORCE_SIM AUTO CACHE STRING
     "hexforce-sim, the closed loop in MuJoCo: ON (MuJoCo required), OFF, or AUTO (where MuJoCo is found)")
@@ -250,15 +257,17 @@ if(NOT HEXFORCE_SIM STREQUAL "OFF")
 endif()
 if(HEXFORCE_WITH_SIM)
   message(STATUS "hexforce-sim: with MuJoCo from ${mujoco_found}")
-  add_library(hexforce_sim STATIC sim_replay/sim_model.c sim_replay/sim_world.c sim_replay/world_server.c)
-  target_link_libraries(hexforce_sim PUBLIC hexforce_sim_plan hexforce_replay hexforce_config
+  add_library(hexforce_sim STATIC sim_replay/sim/sim_model.c sim_replay/sim/mujoco_world.c sim_replay/sim/physics_server.c)
+  target_link_libraries(hexforce_sim PUBLIC hexforce_sim_plan hexforce_world hexforce_config
                         hexforce_lcmtypes hexforce_mujoco)
-  add_executable(hexforce-sim sim_replay/hexforce_sim.c)
+  add_executable(hexforce-sim sim_replay/sim/hexforce_sim.c)
   target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
 else()
   message(STATUS "hexforce-sim: not built (HEXFORCE_SIM=${HEXFORCE_SIM}; MuJoCo not found or not wanted)")
 endif()
-add_executable(hexforce-replay sim_replay/hexforce_replay.c sim_replay/answer_listener.c)
+# sim_replay/replay/: hexforce-replay, the crawl through the daemon, judged
+# at the bus (it signs its commands with the daemon's command_auth).
+add_executable(hexforce-replay sim_replay/replay/hexforce_replay.c sim_replay/replay/answer_listener.c)
 target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
 
 # tools/: hexforce-motor, the motor bring-up tool.
@@ -288,7 +297,7 @@ add_executable(hexforce-bench-can bench/bench_can.c)
 target_include_directories(hexforce-bench-can PRIVATE bench)
 target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
 add_executable(hexforce-bench-loop bench/bench_loop.c)
-target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_crawl hexforce_replay)
+target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_world)
 add_custom_target(bench
   COMMAND hexforce-bench-loop --config ${CMAKE_CURRENT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml
   COMMAND hexforce-bench-can

@@ -55,8 +55,8 @@
 #include "daemon/loop_stats.h"
 #include "daemon/motor_io.h"
 #include "hexforce_body_state_t.h"
-#include "sim_replay/drive_emu.h"
-#include "sim_replay/paper_crawl.h"
+#include "sim_replay/world/drive_emu.h"
+#include "sim_replay/world/paper_crawl.h"
 
 static int64_t now_ns(void)
 {

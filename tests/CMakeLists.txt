@@ -22,12 +22,12 @@ target_compile_definitions(test_config PRIVATE HEXFORCE_TEST_BUILD_DIR="${CMAKE_
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
 hexforce_test(test_drive_emu)
-target_link_libraries(test_drive_emu PRIVATE hexforce_replay)
-hexforce_test(test_replay_answers)
-target_link_libraries(test_replay_answers PRIVATE hexforce_replay)
-hexforce_test(test_played)
-target_link_libraries(test_played PRIVATE hexforce_replay)
-hexforce_test(test_world_link ${PROJECT_SOURCE_DIR}/sim_replay/world_link.c)
+target_link_libraries(test_drive_emu PRIVATE hexforce_world)
+hexforce_test(test_answer_file)
+target_link_libraries(test_answer_file PRIVATE hexforce_replay)
+hexforce_test(test_play_record)
+target_link_libraries(test_play_record PRIVATE hexforce_replay)
+hexforce_test(test_physics_link ${PROJECT_SOURCE_DIR}/sim_replay/sim/physics_link.c)
 hexforce_test(test_sim_plan)
 target_link_libraries(test_sim_plan PRIVATE hexforce_sim_plan)
 # label faults on every test that injects faults (ctest -L faults): this
@@ -61,6 +61,11 @@ add_test(NAME test_core_symbols
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_symbols.sh
           $<TARGET_FILE:hexforce_daemon_core> $<TARGET_FILE:hexforce_daemon>)
 set_tests_properties(test_core_symbols PROPERTIES LABELS unit)
+# Every include within its layer (docs/design.md's table), a protocol's
+# frames and driver names only in drivers/; with its negative controls.
+add_test(NAME test_layers
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_layers PROPERTIES LABELS unit)
 add_test(NAME test_solve_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_solve_cli.py
                  $<TARGET_FILE:hexforce-solve> ${PROJECT_SOURCE_DIR}/config)

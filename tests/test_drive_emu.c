@@ -1,4 +1,4 @@
-/* test_drive_emu.c: the replay's emulated drives (sim_replay/drive_emu.c)
+/* test_drive_emu.c: the replay's emulated drives (sim_replay/world/drive_emu.c)
  * answer the real drivers as real drives would: an MIT reply the driver
  * decodes to the commanded angle, a CiA 402 drive the driver brings up to
  * operation enabled through every SDO write, a fault injected and reset,
@@ -8,7 +8,7 @@
 
 #include "config/robot_config.h"
 #include "drivers/cia402_frame.h"
-#include "sim_replay/drive_emu.h"
+#include "sim_replay/world/drive_emu.h"
 #include "test_util.h"
 
 static jm_map map;

@@ -9,7 +9,7 @@
 #include <string.h>
 
 #include "problem_gen.h"
-#include "sim_replay/paper_crawl.h"
+#include "sim_replay/world/paper_crawl.h"
 #include "test_util.h"
 #include "feasibility.h"
 

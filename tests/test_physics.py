@@ -245,11 +245,11 @@ def golden(runs):
 
 
 def rendered(tmp, cfg):
-    """MuJoCo's offscreen renderer (sim_replay/sim_render.py, EGL) draws a run: frames that show something."""
+    """MuJoCo's offscreen renderer (sim_replay/sim/sim_render.py, EGL) draws a run: frames that show something."""
     trace, model, gif = (os.path.join(tmp, f) for f in ("render.csv", "render.xml", "render.gif"))
     Run(tmp, "render", cfg, "stand", 1.5, ["--trace-csv", trace, "--model-xml", model])
     python = os.path.join(src, "build", "render-venv", "bin", "python")
-    r = subprocess.run([python, os.path.join(src, "sim_replay", "sim_render.py"), model, trace, gif,
+    r = subprocess.run([python, os.path.join(src, "sim_replay", "sim", "sim_render.py"), model, trace, gif,
                         "--fps", "4"], capture_output=True, text=True, timeout=120)
     print(r.stdout + r.stderr)
     frames, spread = 0, 0

@@ -1,5 +1,5 @@
 /* test_sim_plan.c: the closed loop's pure parts: scenario files
- * (sim_replay/sim_scenario.c) load and name their errors; the eased walks
+ * (sim_replay/sim/sim_scenario.c) load and name their errors; the eased walks
  * of the crawl (PC_Pace) start and stop without a step in velocity; the
  * planner's transitions (SPL_SetWalks) stand, hand over and walk when they
  * should; the jolt metric sees a velocity step at a switch and not within
@@ -8,9 +8,9 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "sim_replay/sim_metrics.h"
-#include "sim_replay/sim_planner.h"
-#include "sim_replay/sim_scenario.h"
+#include "sim_replay/sim/sim_metrics.h"
+#include "sim_replay/sim/sim_planner.h"
+#include "sim_replay/sim/sim_scenario.h"
 #include "test_util.h"
 
 static const char *const SHIPPED[] = {"stand", "crawl", "transitions", "walk", "push", "slope-along",

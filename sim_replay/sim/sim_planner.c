@@ -1,0 +1,233 @@
+/*
+ * sim_planner.c: the gait and the body controller (see sim_planner.h).
+ */
+#include "sim_replay/sim/sim_planner.h"
+
+#include <math.h>
+#include <string.h>
+
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu)
+{
+  p->mu = mu;
+  p->friction_use = 0.35;
+  p->slope = 0.0;
+  p->slope_heading = 0.0;
+  PC_SetPaperDefaults(&p->gait);
+  p->warmup = 1.0;
+  p->pause = 0.0;
+  p->mass = mass;
+  p->gravity = gravity;
+  p->lift = lift;
+  const double w = 2.0 * HF_PI * 2.0;     /* 2 Hz */
+  p->kp = mass * w * w;
+  p->kd = 2.0 * mass * w;
+  const double inertia = 2.0;            /* kg m^2: a stiffer attitude loop than the body's inertia (~0.5) alone */
+  p->kr = inertia * w * w;
+  p->kw = 2.0 * inertia * w;
+}
+
+double SPL_Ground(const spl_plan *p, double x, double y)
+{
+  return tan(p->slope) * (x * cos(p->slope_heading) + y * sin(p->slope_heading));
+}
+
+void SPL_Normal(const spl_plan *p, double n[3])
+{
+  n[0] = -sin(p->slope) * cos(p->slope_heading);
+  n[1] = -sin(p->slope) * sin(p->slope_heading);
+  n[2] = cos(p->slope);
+}
+
+int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double pause)
+{
+  pc_scenario *g = &p->gait;
+  const double length = cycles * PC_Period(g);
+  const double half = 0.5 * PC_Period(g);
+  if (walks < 1 || walks > PC_MAX_WALKS || !(cycles >= 0.5) ||
+      fabs(cycles * 2.0 - round(cycles * 2.0)) > 1e-9 || !(ease >= 0 && 2.0 * ease <= length) ||
+      !(pause >= 0))
+    return -1;
+  /* the first walk starts where legs 4, 5, 6 begin to unload (legs 1, 2,
+   * 3 landed): the double support before the paper's first tripod */
+  double from = PC_LandTime(g, 0, 0.0);
+  for (int w = 0; w < walks; w++) {
+    g->walk[w].from = from;
+    g->walk[w].to = from + round(length / half) * half;
+    from = g->walk[w].to;
+  }
+  g->walks = walks;
+  g->ease = ease;
+  g->stand = 0;
+  p->pause = pause;
+  return 0;
+}
+
+double SPL_Length(const spl_plan *p)
+{
+  const pc_scenario *g = &p->gait;
+  double t = p->warmup;
+  for (int w = 0; w < g->walks; w++)
+    t += g->walk[w].to - g->walk[w].from + p->pause;
+  return g->walks ? t : 0.0;
+}
+
+/* The gait time at wall time t (from the start), whether the robot stands
+ * then (before the gait; between walks), and for how long it has stood
+ * since a walk ended (-1 before the first). */
+static double gait_time(const spl_plan *p, double t, int *standing, double *stood)
+{
+  const pc_scenario *g = &p->gait;
+  double u = t - p->warmup;
+  *stood = -1.0;
+  if (g->walks == 0) {
+    *standing = u < 0 || g->stand;
+    return u;
+  }
+  for (int w = 0; w < g->walks; w++) {
+    const double length = g->walk[w].to - g->walk[w].from;
+    if (u < 0) {
+      *standing = 1;
+      return g->walk[w].from;
+    }
+    if (u < length) {
+      *standing = 0;
+      return g->walk[w].from + u;
+    }
+    u -= length;
+    *stood = u;
+    u -= p->pause;
+  }
+  *standing = 1;
+  return g->walk[g->walks - 1].to;
+}
+
+/* A walk ends as a tripod lands; the other tripod then hands half its
+ * load over to it in a double support of this many tp (delta 1 -> 1/2:
+ * at delta = 1 no force changes, the latch), and only then do all six
+ * legs stand. Straight to six legs, the legs that just landed would take
+ * their share in one tick (a 45 N step measured on the paper robot). */
+#define SETTLE_TP 2.0
+#define SETTLE_DELTA 0.5
+
+/* The gait's state at wall time t: standing (the start pose) before it
+ * starts; between walks, on six legs where the last walk left them. */
+static void gait_at(const spl_plan *p, const hf_robot *robot, double t, pc_state *st, int *standing)
+{
+  pc_scenario sc = p->gait;
+  double stood;
+  const double u = gait_time(p, t, standing, &stood);
+  if (sc.walks == 0) {
+    if (*standing)
+      sc.stand = 1;
+    PC_State(&sc, robot, u < 0 ? 0 : u, st);
+    return;
+  }
+  /* just after the walk's end (or before its start): a tripod has just
+   * landed and the other has not begun to unload */
+  PC_State(&sc, robot, *standing ? u + 1e-9 : u, st);
+  if (!*standing)
+    return;
+  const double settle = SETTLE_TP * sc.tp;
+  if (stood >= 0 && stood < settle) {
+    st->problem.delta = st->delta = 1.0 - (1.0 - SETTLE_DELTA) * stood / settle;
+    return;
+  }
+  for (int j = 0; j < HF_LEGS; j++)
+    st->problem.mode[j] = HF_MODE_STANCE;
+  st->problem.delta = st->delta = 1.0;
+}
+
+void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d)
+{
+  const double h = 1e-3, u = t - p->warmup;
+  pc_state a, b;
+  int sa, sb;
+  gait_at(p, robot, t, &d->gait, &d->standing);
+  gait_at(p, robot, t - h, &a, &sa);
+  gait_at(p, robot, t + h, &b, &sb);
+  /* the paper's crawl starts at its speed (a step); walks ease in */
+  const int step_start = p->gait.walks == 0 && !p->gait.stand;
+  /* the gait's world has its feet at z = 0: the simulator's foot centres
+   * are `lift` above the ground */
+  const double ground = SPL_Ground(p, d->gait.body[0], d->gait.body[1]);
+  for (int k = 0; k < 3; k++) {
+    const double lift = k == 2 ? p->lift : 0.0;
+    d->pos[k] = d->gait.body[k] + lift + (k == 2 ? ground : 0.0);
+    d->vel[k] = step_start && u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h
+                                                  : (b.body[k] - a.body[k]) / (2 * h);
+    d->acc[k] = step_start && u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
+    for (int j = 0; j < HF_LEGS; j++)
+      d->gait.feet_world[j][k] +=
+          lift + (k == 2 ? SPL_Ground(p, d->gait.feet_world[j][0], d->gait.feet_world[j][1]) : 0.0);
+  }
+  d->heading = d->gait.heading;
+  d->yaw_rate = (b.heading - a.heading) / (2 * h);
+}
+
+void SPL_QuatToMatrix(const double q[4], double R[3][3])
+{
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  R[0][0] = 1 - 2 * (y * y + z * z); R[0][1] = 2 * (x * y - w * z);     R[0][2] = 2 * (x * z + w * y);
+  R[1][0] = 2 * (x * y + w * z);     R[1][1] = 1 - 2 * (x * x + z * z); R[1][2] = 2 * (y * z - w * x);
+  R[2][0] = 2 * (x * z - w * y);     R[2][1] = 2 * (y * z + w * x);     R[2][2] = 1 - 2 * (x * x + y * y);
+}
+
+/* e_R: the rotation vector from R to Rz(heading), small-angle form
+ * vee(Rd R^T - R Rd^T) / 2, world frame. */
+static void attitude_error(const double R[3][3], double heading, double e[3])
+{
+  const double c = cos(heading), s = sin(heading);
+  const double Rd[3][3] = {{c, -s, 0}, {s, c, 0}, {0, 0, 1}};
+  double E[3][3];   /* Rd R^T */
+  for (int i = 0; i < 3; i++)
+    for (int k = 0; k < 3; k++)
+      E[i][k] = Rd[i][0] * R[k][0] + Rd[i][1] * R[k][1] + Rd[i][2] * R[k][2];
+  e[0] = 0.5 * (E[2][1] - E[1][2]);
+  e[1] = 0.5 * (E[0][2] - E[2][0]);
+  e[2] = 0.5 * (E[1][0] - E[0][1]);
+}
+
+void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
+                   hexforce_body_state_t *msg, spl_desired *d)
+{
+  SPL_Desired(p, robot, s->t, d);
+  double R[3][3];
+  SPL_QuatToMatrix(s->quat, R);
+  double F[3], M[3], e[3];
+  attitude_error(R, d->heading, e);
+  const double w_des[3] = {0, 0, d->yaw_rate};
+  for (int k = 0; k < 3; k++) {
+    const double g = k == 2 ? -p->gravity : 0.0;
+    F[k] = p->mass * (d->acc[k] - g) + p->kp * (d->pos[k] - s->pos[k]) + p->kd * (d->vel[k] - s->vel[k]);
+    M[k] = p->kr * e[k] + p->kw * (w_des[k] - s->omega[k]);
+  }
+  /* a push can ask more than friction gives: the feet would slide, and the
+   * daemon rightly finds no distribution; ask for what the ground can take */
+  const double h = hypot(F[0], F[1]), limit = p->friction_use * p->mu * fmax(F[2], 0.0);
+  if (h > limit && h > 0) {
+    F[0] *= limit / h;
+    F[1] *= limit / h;
+  }
+  memset(msg, 0, sizeof *msg);
+  msg->utime = (int64_t)llround(s->t * 1e6);
+  msg->seq = seq;
+  memcpy(msg->position, s->pos, sizeof msg->position);
+  memcpy(msg->orientation, s->quat, sizeof msg->orientation);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const hf_leg_mode mode = d->gait.problem.mode[j];
+    msg->mode[j] = (int8_t)mode;
+    /* a foot on the ground is where it is; a swing foot where the gait wants it */
+    for (int k = 0; k < 3; k++)
+      msg->feet[j][k] = mode == HF_MODE_SWING ? d->gait.feet_world[j][k] : s->feet[j][k];
+  }
+  msg->delta = d->gait.problem.delta;
+  double n[3];
+  SPL_Normal(p, n);
+  for (int j = 0; j < HF_LEGS; j++)
+    memcpy(msg->normals[j], n, sizeof n);   /* friction about the ground's normal */
+  /* the load on the body, in the body frame: -R^T [F; M] */
+  for (int i = 0; i < 3; i++) {
+    msg->load[i] = -(R[0][i] * F[0] + R[1][i] * F[1] + R[2][i] * F[2]);
+    msg->load[3 + i] = -(R[0][i] * M[0] + R[1][i] * M[1] + R[2][i] * M[2]);
+  }
+}

@@ -1,0 +1,86 @@
+/*
+ * sim_planner.h: what a robot runs above hexforced, played by the
+ * simulator: the gait (the paper's crawl, sim_replay/world/paper_crawl.h, or a
+ * six-leg stand) gives the leg modes, delta, the swing feet and the
+ * desired body pose; a body controller turns the simulated state into the
+ * load the feet must carry,
+ *
+ *   F_feet = m (a_des - g) + Kp (p_des - p) + Kd (v_des - v)     (world)
+ *   M_feet = Kr e_R + Kw (w_des - w)                             (world)
+ *
+ * (e_R the rotation from the body's attitude to the desired one, as a
+ * vector), published as the load on the body, -[F_feet; M_feet] in the body
+ * frame; the simulated pose is the state estimate, the stance feet where
+ * they are. Pure: no I/O.
+ */
+#ifndef HEXFORCE_SIM_REPLAY_SIM_PLANNER_H
+#define HEXFORCE_SIM_REPLAY_SIM_PLANNER_H
+
+#include "hexforce_body_state_t.h"
+#include "sim_replay/world/paper_crawl.h"
+
+typedef struct {
+  pc_scenario gait;        /* the crawl (gait.stand: a six-leg stand; gait.walks: walks
+                            * with six-leg stands between, SPL_SetWalks) */
+  double warmup;           /* s standing at the gait's start pose before it starts */
+  double pause;            /* s standing after each walk */
+  double mass;             /* kg, the whole robot */
+  double gravity;          /* m/s^2 */
+  double lift;             /* m: the feet's centres above the ground (the foot radius) */
+  double kp, kd;           /* N/m, N s/m: body position */
+  double kr, kw;           /* N m/rad, N m s/rad: body attitude */
+  double mu;               /* the ground's friction: the horizontal force asked of the
+                            * feet stays within friction_use x mu x the vertical one */
+  double slope;            /* rad: the ground's tilt (0 level) ... */
+  double slope_heading;    /* ... rising along this world direction (rad) */
+  double friction_use;     /* (0.35: the QP's 4-facet pyramid is mu / sqrt 2 wide, and a
+                            * tripod's feet share the load unevenly) */
+} spl_plan;
+
+/* What the simulator measures of the robot. */
+typedef struct {
+  double t;                /* s since the start */
+  double pos[3], quat[4];  /* body: world position, orientation (w, x, y, z) */
+  double vel[3], omega[3]; /* world */
+  double feet[HF_LEGS][3]; /* foot centres, world */
+} spl_measured;
+
+/* What the plan wants at t. */
+typedef struct {
+  double pos[3], vel[3], acc[3];   /* body, world */
+  double heading, yaw_rate;
+  pc_state gait;                   /* the gait's state (modes, delta, feet) */
+  int standing;                    /* 1: a six-leg stand (before the gait, or between walks) */
+} spl_desired;
+
+/* Gains for a body of `mass` kg with a 2 Hz, critically damped response;
+ * friction `mu`. */
+void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu);
+
+/* Transitions: after the warmup, `walks` walks of `cycles` gait cycles
+ * each (a multiple of 0.5: every walk starts and ends as a tripod lands),
+ * the first from the six-leg stand into the double support that unloads
+ * legs 4, 5, 6, each eased in and out over `ease` s, `pause` s standing
+ * after each. Returns 0, or -1 if the walks do not fit (too many, an ease
+ * longer than half a walk). */
+int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double pause);
+
+/* The plan's length: warmup, walks and pauses (0 for an endless gait). */
+double SPL_Length(const spl_plan *p);
+
+/* The rotation matrix (body to world) of a unit quaternion (w, x, y, z). */
+void SPL_QuatToMatrix(const double q[4], double R[3][3]);
+
+/* The ground's height at world (x, y), and its normal. */
+double SPL_Ground(const spl_plan *p, double x, double y);
+void SPL_Normal(const spl_plan *p, double n[3]);
+
+/* The desired state at t (the gait in its own time: t - warmup), the feet
+ * on the ground and the body level at its height above the ground under it. */
+void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d);
+
+/* The body state to publish from the measured state (seq, utime set). */
+void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
+                   hexforce_body_state_t *msg, spl_desired *d);
+
+#endif
