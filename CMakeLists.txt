@@ -99,6 +99,12 @@ configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy @ONLY)
 set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/hexforce/java/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy-installed @ONLY)
 
+# cli/: what every program does with its command line (options from a key
+# table, --help/--version, the stop signals), and the clocks (header only).
+add_library(hexforce_cli STATIC cli/cli.c)
+target_include_directories(hexforce_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(hexforce_cli PUBLIC m)
+
 # control/: pure math, no I/O. The QP solver is C++/Eigen behind an extern "C"
 # header; everything else is C.
 add_library(hexforce_control STATIC
@@ -132,7 +138,7 @@ target_compile_definitions(hexforce_config PRIVATE
 add_library(hexforce_problem_json STATIC tools/problem_json.c)
 target_link_libraries(hexforce_problem_json PUBLIC hexforce_control PkgConfig::JANSSON)
 add_executable(hexforce-solve tools/hexforce_solve.c)
-target_link_libraries(hexforce-solve PRIVATE hexforce_problem_json hexforce_config)
+target_link_libraries(hexforce-solve PRIVATE hexforce_problem_json hexforce_config hexforce_cli)
 
 # drivers/: motor protocols (method tables), candump log lines, bus budget,
 # and the SocketCAN transport.
@@ -156,10 +162,10 @@ target_link_libraries(hexforce_drivers PUBLIC m)
 add_library(hexforce_crawl STATIC sim_replay/world/paper_crawl.c)
 target_link_libraries(hexforce_crawl PUBLIC hexforce_control)
 add_executable(hexforce-crawl sim_replay/world/hexforce_crawl.c)
-target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config)
+target_link_libraries(hexforce-crawl PRIVATE hexforce_crawl hexforce_config hexforce_cli)
 add_library(hexforce_world STATIC sim_replay/world/drive_emu.c sim_replay/world/drive_side.c
   sim_replay/world/drive_buses.c)
-target_link_libraries(hexforce_world PUBLIC hexforce_crawl hexforce_drivers)
+target_link_libraries(hexforce_world PUBLIC hexforce_crawl hexforce_drivers hexforce_cli)
 # sim_replay/replay/: the crawl's scenario files, the verifier, the daemon's
 # answers and what was played.
 add_library(hexforce_replay STATIC sim_replay/replay/crawl_scenario.c sim_replay/replay/replay_verify.c
@@ -198,7 +204,7 @@ add_library(hexforce_daemon STATIC
   daemon/publisher.c
   daemon/system.c)
 find_package(Threads REQUIRED)
-target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config
+target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config hexforce_cli
                       PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO Threads::Threads)
 add_executable(hexforced daemon/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
@@ -208,9 +214,9 @@ target_compile_definitions(hexforced PRIVATE
 # tools/: hexforce-command, signed operator commands; hexforce-monitor, the
 # terminal view of a running daemon.
 add_executable(hexforce-command tools/hexforce_command.c tools/operator_lcm.c)
-target_link_libraries(hexforce-command PRIVATE hexforce_daemon)
+target_link_libraries(hexforce-command PRIVATE hexforce_daemon hexforce_cli)
 add_executable(hexforce-monitor tools/hexforce_monitor.c tools/operator_lcm.c)
-target_link_libraries(hexforce-monitor PRIVATE hexforce_daemon PkgConfig::JANSSON)
+target_link_libraries(hexforce-monitor PRIVATE hexforce_daemon hexforce_cli PkgConfig::JANSSON)
 
 # sim_replay/sim/: hexforce-sim, the closed loop in physics. Its planner, metrics and
 # scenarios (and the world link's protocol) need no physics and are always
@@ -261,18 +267,18 @@ if(HEXFORCE_WITH_SIM)
   target_link_libraries(hexforce_sim PUBLIC hexforce_sim_plan hexforce_world hexforce_config
                         hexforce_lcmtypes hexforce_mujoco)
   add_executable(hexforce-sim sim_replay/sim/hexforce_sim.c)
-  target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config)
+  target_link_libraries(hexforce-sim PRIVATE hexforce_sim hexforce_config hexforce_cli)
 else()
   message(STATUS "hexforce-sim: not built (HEXFORCE_SIM=${HEXFORCE_SIM}; MuJoCo not found or not wanted)")
 endif()
 # sim_replay/replay/: hexforce-replay, the crawl through the daemon, judged
 # at the bus (it signs its commands with the daemon's command_auth).
 add_executable(hexforce-replay sim_replay/replay/hexforce_replay.c sim_replay/replay/answer_listener.c)
-target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon)
+target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config hexforce_daemon hexforce_cli)
 
 # tools/: hexforce-motor, the motor bring-up tool.
 add_executable(hexforce-motor tools/hexforce_motor.c)
-target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers)
+target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers hexforce_cli)
 
 # The DBC of the MIT frames (AK80-9 ranges, motor ids 1-18, replies on 0),
 # generated, not committed.
@@ -292,10 +298,10 @@ add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${
 # bench/: a target, not a test. `cmake --build build --target bench` runs it.
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
 target_include_directories(hexforce-bench PRIVATE bench)
-target_link_libraries(hexforce-bench PRIVATE hexforce_control hexforce_config)
+target_link_libraries(hexforce-bench PRIVATE hexforce_control hexforce_config hexforce_cli)
 add_executable(hexforce-bench-can bench/bench_can.c)
 target_include_directories(hexforce-bench-can PRIVATE bench)
-target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers)
+target_link_libraries(hexforce-bench-can PRIVATE hexforce_drivers hexforce_cli)
 add_executable(hexforce-bench-loop bench/bench_loop.c)
 target_link_libraries(hexforce-bench-loop PRIVATE hexforce_daemon hexforce_world)
 add_custom_target(bench

@@ -14,6 +14,7 @@
 #include <unistd.h>
 #include <linux/can.h>
 
+#include "cli/cli.h"
 #include "drivers/can_transport.h"
 #include "drivers/motor.h"
 #include "bench_util.h"
@@ -34,15 +35,14 @@ static void drain(int fd)
   while (read(fd, buf, sizeof buf) > 0) {}
 }
 
+static void usage(FILE *f) { fputs("usage: hexforce-bench-can (no options: 10,000 cycles, socketpairs)\n", f); }
+
 int main(int argc, char **argv)
 {
-  static const char usage[] = "usage: hexforce-bench-can (no options: 10,000 cycles, socketpairs)\n";
-  for (int i = 1; i < argc; i++) {
-    if (bench_info_option("hexforce-bench-can", argv[i], usage))
-      return 0;
-    fprintf(stderr, "hexforce-bench-can: unknown argument '%s'\n%s", argv[i], usage);
-    return 2;
-  }
+  static const cli_spec spec = {.program = "hexforce-bench-can", .version = HEXFORCE_VERSION, .usage = usage};
+  const int first = CLI_Parse(&spec, argc, argv, NULL);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&spec, "unexpected argument '%s' (it takes no options)", argv[first]);
   int pairs[BUSES][2];
   cant_bus *bus[BUSES];
   motor_config cfg[BUSES * PER_BUS];
@@ -68,25 +68,25 @@ int main(int argc, char **argv)
   for (int c = 0; c < CYCLES; c++) {
     const motor_setpoint sp = {0.001 * c, 0.1, 20.0, 0.5, 1.5};
     /* encode + send, batched per bus */
-    long long t0 = now_ns();
+    long long t0 = CLK_MonoNs();
     for (int b = 0; b < BUSES; b++) {
       for (int k = 0; k < PER_BUS; k++)
         MOT_DRIVER_MIT.encode(&cfg[b * PER_BUS + k], &st[b * PER_BUS + k], &sp, &out[b][k], 1, NULL);
       CANT_Send(bus[b], out[b], PER_BUS);
     }
-    long long t1 = now_ns();
+    long long t1 = CLK_MonoNs();
     t_cycle[c] = t1 - t0;
     for (int b = 0; b < BUSES; b++)
       drain(pairs[b][1]);
     /* baseline: encoding alone */
-    t0 = now_ns();
+    t0 = CLK_MonoNs();
     for (int b = 0; b < BUSES; b++)
       for (int k = 0; k < PER_BUS; k++)
         MOT_DRIVER_MIT.encode(&cfg[b * PER_BUS + k], &st[b * PER_BUS + k], &sp, &out[b][k], 1, NULL);
-    t1 = now_ns();
+    t1 = CLK_MonoNs();
     t_encode[c] = t1 - t0;
     /* baseline: one write() per frame */
-    t0 = now_ns();
+    t0 = CLK_MonoNs();
     for (int b = 0; b < BUSES; b++)
       for (int k = 0; k < PER_BUS; k++) {
         struct can_frame f;
@@ -97,7 +97,7 @@ int main(int argc, char **argv)
         if (write(pairs[b][0], &f, sizeof f) != (ssize_t)sizeof f)
           return 1;
       }
-    t1 = now_ns();
+    t1 = CLK_MonoNs();
     t_naive[c] = t1 - t0;
     for (int b = 0; b < BUSES; b++)
       drain(pairs[b][1]);

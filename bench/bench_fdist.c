@@ -19,6 +19,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/cli.h"
 #include "config/robot_config.h"
 #include "control/kinematics.h"
 #include "control/qp.h"
@@ -111,7 +112,7 @@ static void dump_qp(FILE *f, const char *set, const fd_qp_view *v, const double 
 
 static int64_t clock_ns(void)
 {
-  return (int64_t)now_ns();
+  return (int64_t)CLK_MonoNs();
 }
 
 /* The run: its options, its buffers (count entries each), its output. */
@@ -130,6 +131,28 @@ typedef struct {
 static const char usage[] = "usage: hexforce-bench [--robot FILE] [--count N] [--json OUT] [--dump DIR]"
                             " [--dump-count N] [--set NAME] [--repeat N]\n";
 
+static void print_usage(FILE *f) { fputs(usage, f); }
+
+static const cli_option OPTIONS[] = {
+    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(bench_run, robot_path)},
+    {.name = "json", .kind = CLI_STRING, .offset = offsetof(bench_run, json_path)},
+    {.name = "dump", .kind = CLI_STRING, .offset = offsetof(bench_run, dump_dir)},
+    {.name = "set", .kind = CLI_STRING, .offset = offsetof(bench_run, only)},
+    {.name = "count", .kind = CLI_LONG, .offset = offsetof(bench_run, count), .min = 100, .max = 10000000,
+     .expect = "100..10000000 problems"},
+    {.name = "dump-count", .kind = CLI_INT, .offset = offsetof(bench_run, dump_count), .min = 0,
+     .max = 10000000, .expect = "0..10000000 problems"},
+    {.name = "repeat", .kind = CLI_INT, .offset = offsetof(bench_run, repeat), .min = 1, .max = 100,
+     .expect = "1..100 solves a problem"},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-bench",
+    .version = HEXFORCE_VERSION,
+    .usage = print_usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
 /* Returns -1 to go on, else the exit status (said). */
 static int parse_args(int argc, char **argv, bench_run *r)
 {
@@ -137,24 +160,9 @@ static int parse_args(int argc, char **argv, bench_run *r)
   r->count = 10000;
   r->dump_count = 2000;
   r->repeat = 1;   /* a single solve, as the daemon makes it */
-  for (int i = 1; i < argc; i++) {
-    if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) r->robot_path = argv[++i];
-    else if (strcmp(argv[i], "--json") == 0 && i + 1 < argc) r->json_path = argv[++i];
-    else if (strcmp(argv[i], "--dump") == 0 && i + 1 < argc) r->dump_dir = argv[++i];
-    else if (strcmp(argv[i], "--count") == 0 && i + 1 < argc) r->count = atol(argv[++i]);
-    else if (strcmp(argv[i], "--dump-count") == 0 && i + 1 < argc) r->dump_count = atoi(argv[++i]);
-    else if (strcmp(argv[i], "--set") == 0 && i + 1 < argc) r->only = argv[++i];
-    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) r->repeat = atoi(argv[++i]);
-    else if (bench_info_option("hexforce-bench", argv[i], usage)) return 0;
-    else {
-      fprintf(stderr, "hexforce-bench: unknown or incomplete argument '%s'\n%s", argv[i], usage);
-      return 2;
-    }
-  }
-  if (r->count < 100 || r->count > 10000000 || r->repeat < 1 || r->repeat > 100) {
-    fprintf(stderr, "hexforce-bench: --count must be 100..10000000, --repeat 1..100\n");
-    return 2;
-  }
+  const int first = CLI_Parse(&SPEC, argc, argv, r);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
   return -1;
 }
 
@@ -264,9 +272,9 @@ static fd_status time_problem(bench_run *r, int si, const hf_robot *robot, long 
       if (!first_of_sequence)
         FD_Solve(r->solver, robot, &r->problems[i - 1], bs->method, res);
     }
-    const long long t0 = now_ns();
+    const long long t0 = CLK_MonoNs();
     st = FD_Solve(r->solver, robot, &pb, bs->method, res);
-    const long long t1 = now_ns();
+    const long long t1 = CLK_MonoNs();
     if (best < 0 || t1 - t0 < best) {
       best = t1 - t0;
       best_stage = res->stage_ns[FD_STAGE_SOLVE];
@@ -358,8 +366,8 @@ static void clock_baseline(bench_run *r)
   for (long i = 0; i < r->count; i++) {
     long long best = -1;
     for (int rep = 0; rep < r->repeat; rep++) {
-      const long long t0 = now_ns();
-      const long long t1 = now_ns();
+      const long long t0 = CLK_MonoNs();
+      const long long t1 = CLK_MonoNs();
       if (best < 0 || t1 - t0 < best)
         best = t1 - t0;
     }
@@ -386,9 +394,9 @@ static void ik_baseline(bench_run *r)
     const fd_problem pb = r->problems[i];
     long long best = -1;
     for (int rep = 0; rep < r->repeat; rep++) {
-      const long long t0 = now_ns();
+      const long long t0 = CLK_MonoNs();
       KIN_InverseAll(&r->base, pb.feet, q, jac, kst, bad);
-      const long long t1 = now_ns();
+      const long long t1 = CLK_MonoNs();
       if (best < 0 || t1 - t0 < best)
         best = t1 - t0;
     }

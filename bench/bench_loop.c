@@ -46,6 +46,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "daemon/command_gate.h"
 #include "daemon/controller.h"
@@ -57,13 +59,6 @@
 #include "hexforce_body_state_t.h"
 #include "sim_replay/world/drive_emu.h"
 #include "sim_replay/world/paper_crawl.h"
-
-static int64_t now_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -169,17 +164,17 @@ static void one_tick(const bus_path *path, double t, int64_t seq, double now, ti
   const int n = hexforce_body_state_t_encode(packet, 0, sizeof packet, &m);
   ctl_bus_health health[JM_MAX_BUSES];
   /* between ticks: the replies of the last one */
-  const int64_t r0 = now_ns();
+  const int64_t r0 = CLK_MonoNs();
   MIO_Receive(io, ctl, now);
   MIO_Health(io, health);
   /* the tick: state decoded ... frames handed to the kernel */
-  const int64_t t0 = now_ns();
+  const int64_t t0 = CLK_MonoNs();
   CTL_BodyState(ctl, packet, n, now);
-  const int64_t t1 = now_ns();
+  const int64_t t1 = CLK_MonoNs();
   CTL_Tick(ctl, now, health, &out);
-  const int64_t t2 = now_ns();
+  const int64_t t2 = CLK_MonoNs();
   MIO_Send(io, &out);
-  const int64_t t3 = now_ns();
+  const int64_t t3 = CLK_MonoNs();
   if (tt) {
     tt->sent_ns = t3;
     tt->replies = (double)(t0 - r0);
@@ -194,9 +189,9 @@ static void one_tick(const bus_path *path, double t, int64_t seq, double now, ti
     fd_problem p;
     body_verdict v;
     BODY_Convert(&m, 0, 0, 1e-3, &p, &v);
-    const int64_t k0 = now_ns();
+    const int64_t k0 = CLK_MonoNs();
     KIN_InverseAll(&robot, (const double(*)[3])p.feet, q, jac, ks, bad);
-    tt->ik = (double)(now_ns() - k0);
+    tt->ik = (double)(CLK_MonoNs() - k0);
   }
   if (replies)
     answer(path);
@@ -474,35 +469,45 @@ static void wake_latency(double rate, double seconds, int load)
   free(to_send);
 }
 
+typedef struct {
+  const char *config;
+  double seconds, rate;
+  int ticks, load;
+} loop_options;
+
+static void loop_usage(FILE *f)
+{
+  fputs("usage: hexforce-bench-loop --config FILE [--ticks N] [--seconds S] [--rate HZ] [--load]\n", f);
+}
+
+static const cli_option LOOP_OPTIONS[] = {
+    {.name = "config", .kind = CLI_STRING, .offset = offsetof(loop_options, config)},
+    {.name = "seconds", .kind = CLI_DOUBLE, .offset = offsetof(loop_options, seconds), .min = 0, .max = 1e6,
+     .flags = CLI_MIN_OPEN, .expect = "seconds > 0"},
+    {.name = "rate", .kind = CLI_DOUBLE, .offset = offsetof(loop_options, rate), .min = 10, .max = 5000,
+     .expect = "10..5000 Hz"},
+    {.name = "ticks", .kind = CLI_INT, .offset = offsetof(loop_options, ticks), .min = 100, .max = 1e9,
+     .expect = "100 or more"},
+    {.name = "load", .kind = CLI_FLAG, .offset = offsetof(loop_options, load)},
+};
+static const cli_spec LOOP_SPEC = {
+    .program = "hexforce-bench-loop",
+    .version = HEXFORCE_VERSION,
+    .usage = loop_usage,
+    .options = LOOP_OPTIONS,
+    .noptions = sizeof LOOP_OPTIONS / sizeof LOOP_OPTIONS[0],
+};
+
 int main(int argc, char **argv)
 {
-  const char *config = NULL;
-  double seconds = 60.0, rate = 1000.0;
-  int ticks = 20000, load = 0;
-  static const char usage[] =
-    "usage: hexforce-bench-loop --config FILE [--ticks N] [--seconds S] [--rate HZ] [--load]\n";
-  for (int i = 1; i < argc; i++) {
-    if (!strcmp(argv[i], "--config") && i + 1 < argc) config = argv[++i];
-    else if (!strcmp(argv[i], "--seconds") && i + 1 < argc) seconds = atof(argv[++i]);
-    else if (!strcmp(argv[i], "--rate") && i + 1 < argc) rate = atof(argv[++i]);
-    else if (!strcmp(argv[i], "--ticks") && i + 1 < argc) ticks = atoi(argv[++i]);
-    else if (!strcmp(argv[i], "--load")) load = 1;
-    else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-      fputs(usage, stdout);
-      return 0;
-    } else if (!strcmp(argv[i], "--version")) {
-      printf("hexforce-bench-loop %s\n", HEXFORCE_VERSION);
-      return 0;
-    }
-    else {
-      fprintf(stderr, "hexforce-bench-loop: unknown or incomplete argument '%s'\n%s", argv[i], usage);
-      return 2;
-    }
-  }
-  if (!config || !(seconds > 0) || !(rate >= 10 && rate <= 5000) || ticks < 100) {
-    fprintf(stderr, "hexforce-bench-loop: --config FILE is needed; seconds > 0, rate 10..5000, ticks >= 100\n");
-    return 2;
-  }
+  loop_options o = {.seconds = 60.0, .rate = 1000.0, .ticks = 20000};
+  const int first = CLI_Parse(&LOOP_SPEC, argc, argv, &o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&LOOP_SPEC, "unexpected argument '%s'", argv[first]);
+  if (!o.config) return CLI_Fail(&LOOP_SPEC, "--config FILE is needed");
+  const char *config = o.config;
+  const double seconds = o.seconds, rate = o.rate;
+  const int ticks = o.ticks, load = o.load;
   char err[512];
   static hf_config cfg;
   if (RCFG_LoadConfig(config, &cfg, err, sizeof err) != 0) {
@@ -529,7 +534,7 @@ int main(int argc, char **argv)
     fprintf(stderr, "hexforce-bench-loop: %s\n", err);
     return 2;
   }
-  CTL_SetClock(ctl, now_ns);
+  CTL_SetClock(ctl, CLK_MonoNs);
   open_per_bus();
   open_shared();
   PC_SetPaperDefaults(&scenario);

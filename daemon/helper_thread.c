@@ -9,6 +9,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/clock.h"
+
 static int helper_cpu = -1;
 
 int HTH_SetCpu(int cpu)
@@ -59,8 +61,6 @@ int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(voi
 
 int HTH_Join(pthread_t thread, int seconds)
 {
-  struct timespec until;
-  clock_gettime(CLOCK_REALTIME, &until);
-  until.tv_sec += seconds;
+  const struct timespec until = CLK_RealDeadline(1e3 * seconds);
   return pthread_timedjoin_np(thread, NULL, &until);
 }

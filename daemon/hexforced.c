@@ -27,6 +27,8 @@
 
 #include <lcm/eventlog.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "daemon/bus_keeper.h"
 #include "daemon/command_auth.h"
@@ -48,15 +50,9 @@
 
 #define EXIT_CONFIG 2
 
-static volatile sig_atomic_t stop_signal;
 static controller *ctl;
 static cgt_gate *gate;      /* the command gate thread's, but for the status counters */
 static pub *publisher;      /* the loop's LCM messages go out on its thread */
-
-static void on_signal(int sig)
-{
-  stop_signal = sig;
-}
 
 typedef struct {
   const char *config;
@@ -96,75 +92,65 @@ static void usage(FILE *f)
           HEXFORCED_DEFAULT_CONFIG, HF_DEFAULT_LCM_URL);
 }
 
+static int parse_dry_run(void *opts, const char *path)
+{
+  options *o = opts;
+  o->dry_run = 1;
+  o->dry_run_path = path;   /* NULL: stdout */
+  return 0;
+}
+
+static int parse_stall(void *opts, const char *v)
+{
+  options *o = opts;
+  char end;
+  return sscanf(v, "%ld:%lf%c", &o->stall_tick, &o->stall_ms, &end) == 2 && o->stall_tick >= 1 &&
+                 o->stall_ms > 0 && o->stall_ms < 60000
+             ? 0 : -1;
+}
+
+static const cli_option OPTIONS[] = {
+    {.name = "config", .short_name = 'c', .kind = CLI_STRING, .offset = offsetof(options, config)},
+    {.name = "check-config", .kind = CLI_FLAG, .offset = offsetof(options, check_config)},
+    {.name = "print-config", .kind = CLI_FLAG, .offset = offsetof(options, print_config)},
+    {.name = "dry-run", .kind = CLI_CUSTOM, .flags = CLI_OPTIONAL, .parse = parse_dry_run},
+    {.name = "lcm-url", .kind = CLI_STRING, .offset = offsetof(options, lcm_url)},
+    {.name = "rate", .kind = CLI_DOUBLE, .offset = offsetof(options, rate), .min = 10, .max = 2000,
+     .expect = "10..2000 Hz"},
+    {.name = "duration", .kind = CLI_DOUBLE, .offset = offsetof(options, duration), .min = 0, .max = 1e9,
+     .flags = CLI_MIN_OPEN, .expect = "seconds > 0"},
+    {.name = "inject-stall", .kind = CLI_CUSTOM, .parse = parse_stall, .expect = "TICK:MS"},
+    {.name = "input-log", .kind = CLI_STRING, .offset = offsetof(options, input_log)},
+    {.name = "inject-state-delay", .kind = CLI_DOUBLE, .offset = offsetof(options, state_delay_ms), .min = 0,
+     .max = 60000, .flags = CLI_MIN_OPEN | CLI_MAX_OPEN, .expect = "MS, 0 to 60000"},
+};
+static const cli_spec SPEC = {
+    .program = "hexforced",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
+/* Parses argv into *o. Returns 1 to go on, 0 after --help or --version
+ * (printed), -1 on a usage error (said). */
 static int parse_options(int argc, char **argv, options *o)
 {
-  static const struct option longopts[] = {
-    {"config", required_argument, NULL, 'c'},   {"check-config", no_argument, NULL, 'C'},
-    {"print-config", no_argument, NULL, 'P'},   {"dry-run", optional_argument, NULL, 'n'},
-    {"lcm-url", required_argument, NULL, 'u'},  {"rate", required_argument, NULL, 'r'},
-    {"duration", required_argument, NULL, 'd'}, {"inject-stall", required_argument, NULL, 'S'},
-    {"version", no_argument, NULL, 'V'},        {"help", no_argument, NULL, 'h'},
-    {"input-log", required_argument, NULL, 'I'},
-    {"inject-state-delay", required_argument, NULL, 'D'},
-    {NULL, 0, NULL, 0}};
   memset(o, 0, sizeof *o);
   o->config = HEXFORCED_DEFAULT_CONFIG;
   o->stall_tick = -1;
-  int ch;
-  char *end;
-  while ((ch = getopt_long(argc, argv, "c:h", longopts, NULL)) != -1) {
-    switch (ch) {
-    case 'c': o->config = optarg; break;
-    case 'C': o->check_config = 1; break;
-    case 'P': o->print_config = 1; break;
-    case 'n':
-      o->dry_run = 1;
-      o->dry_run_path = optarg;
-      break;
-    case 'u': o->lcm_url = optarg; break;
-    case 'r':
-      o->rate = strtod(optarg, &end);
-      if (*end || !(o->rate >= 10 && o->rate <= 2000)) {
-        fprintf(stderr, "hexforced: --rate %s: expected 10..2000 Hz\n", optarg);
-        return -1;
-      }
-      break;
-    case 'd':
-      o->duration = strtod(optarg, &end);
-      if (*end || !(o->duration > 0)) {
-        fprintf(stderr, "hexforced: --duration %s: expected seconds > 0\n", optarg);
-        return -1;
-      }
-      break;
-    case 'S':
-      if (sscanf(optarg, "%ld:%lf", &o->stall_tick, &o->stall_ms) != 2 || o->stall_tick < 1 ||
-          !(o->stall_ms > 0 && o->stall_ms < 60000)) {
-        fprintf(stderr, "hexforced: --inject-stall %s: expected TICK:MS\n", optarg);
-        return -1;
-      }
-      break;
-    case 'I': o->input_log = optarg; break;
-    case 'D':
-      o->state_delay_ms = strtod(optarg, &end);
-      if (*end || !(o->state_delay_ms > 0 && o->state_delay_ms < 60000)) {
-        fprintf(stderr, "hexforced: --inject-state-delay %s: expected MS, 0 to 60000\n", optarg);
-        return -1;
-      }
-      break;
-    case 'V': printf("hexforced %s\n", HEXFORCE_VERSION); exit(0);
-    case 'h': usage(stdout); exit(0);
-    default: usage(stderr); return -1;
-    }
-  }
+  const int first = CLI_Parse(&SPEC, argc, argv, o);
+  if (first <= 0)
+    return first;
   if (o->input_log && !o->dry_run) {
     fprintf(stderr, "hexforced: --input-log needs --dry-run (it never drives real motors)\n");
     return -1;
   }
-  if (optind < argc) {
-    fprintf(stderr, "hexforced: unexpected argument '%s'\n", argv[optind]);
+  if (first < argc) {
+    fprintf(stderr, "hexforced: unexpected argument '%s'\n", argv[first]);
     return -1;
   }
-  return 0;
+  return 1;
 }
 
 typedef struct {
@@ -249,7 +235,7 @@ static void print_config(const options *o, configuration *cf)
 
 static void sleep_until(const struct timespec *t)
 {
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, t, NULL) == EINTR && !stop_signal) {
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, t, NULL) == EINTR && !CLI_stop) {
   }
 }
 
@@ -366,7 +352,7 @@ static int persist_state(void *ctx, int estop, int64_t counter, double torque_sc
 {
   (void)ctx;
   if (state_delay_s > 0) {
-    const struct timespec slow = to_timespec(SYS_Now() + state_delay_s);
+    const struct timespec slow = to_timespec(CLK_MonoS() + state_delay_s);
     sleep_until(&slow);   /* testing: a slow disk */
   }
   const stf_state st = {estop, counter, torque_scale};
@@ -607,10 +593,9 @@ static int start_controller(const options *o)
   /* counters are wall-clock microseconds: a command signed before this
    * start (recorded and replayed) is stale too, and so is one at or below
    * the last accepted before a restart (the state file) */
-  struct timespec wall;
-  clock_gettime(CLOCK_REALTIME, &wall);
-  int64_t counter_floor = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
-  CGT_SetWallClock(gate, ((double)wall.tv_sec + 1e-9 * wall.tv_nsec) - SYS_Now());
+  const int64_t wall_ns = CLK_RealNs();
+  int64_t counter_floor = wall_ns / 1000;
+  CGT_SetWallClock(gate, (double)wall_ns * 1e-9 - CLK_MonoS());
   state_delay_s = o->state_delay_ms * 1e-3;
   if (!o->input_log && restore_state(&cf.set, &counter_floor) != 0)
     return -1;
@@ -660,13 +645,8 @@ static mio *open_motor_io(const options *o, int *dry_fd)
 /* Signals, memory, CPU and scheduler, as the configuration asks. */
 static void set_up_process(void)
 {
-  struct sigaction sa;
-  memset(&sa, 0, sizeof sa);
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGTERM, &sa, NULL);
-  sigaction(SIGINT, &sa, NULL);
-  signal(SIGPIPE, SIG_IGN);
+  if (CLI_CatchStopSignals(1) != 0)
+    SYS_Log(SYS_WARNING, "sigaction: %s (SIGTERM may not stop the loop cleanly)", strerror(errno));
   if (cf.set.lock_memory)
     SYS_LockMemory();
   SYS_SetAffinity(cf.set.cpu);
@@ -747,28 +727,28 @@ static void run_loop(const options *o, lth *lcm, mio *io)
   const long status_every = lround(cf.set.rate_hz / cf.set.status_hz) > 0
                                 ? lround(cf.set.rate_hz / cf.set.status_hz) : 1;
   const double watchdog = SYS_WatchdogInterval();
-  const double start = SYS_Now();
+  const double start = CLK_MonoS();
   double next = start + period;
   double last_pet = start;
   int lcm_failed = 0;
   uint64_t published_transitions = 0, published_outcomes = 0;
   ctl_bus_health health[JM_MAX_BUSES];
-  while (!stop_signal) {
+  while (!CLI_stop) {
     const struct timespec ts = to_timespec(next);
     sleep_until(&ts);
-    if (stop_signal)
+    if (CLI_stop)
       break;
-    double now = SYS_Now();
+    double now = CLK_MonoS();
     LST_Wake(&loop_stats, now - next > 0 ? now - next : 0.0);
     if (read_inputs(lcm, io, now, health) != 0)
       lcm_failed = 1;
     if (CTL_Ticks(ctl) + 1 == o->stall_tick) {
-      const struct timespec st = to_timespec(SYS_Now() + o->stall_ms * 1e-3);
+      const struct timespec st = to_timespec(CLK_MonoS() + o->stall_ms * 1e-3);
       sleep_until(&st);   /* testing: a slow tick */
     }
     CTL_Tick(ctl, now, health, &out);
     MIO_Send(io, &out);
-    LST_Sent(&loop_stats, SYS_Now() - now);   /* frames first: everything else comes after */
+    LST_Sent(&loop_stats, CLK_MonoS() - now);   /* frames first: everything else comes after */
     after_tick(lcm, io, now, status_every, &published_transitions, &published_outcomes);
     PUB_Wake(publisher);
     /* the watchdog only hears from a loop that ticks and reads its input */
@@ -779,7 +759,7 @@ static void run_loop(const options *o, lth *lcm, mio *io)
     if (o->duration > 0 && now - start >= o->duration)
       break;
     next += period;
-    now = SYS_Now();
+    now = CLK_MonoS();
     if (now > next) {   /* overrun: skip the missed ticks, never catch up */
       const double missed = floor((now - next) / period) + 1.0;
       loop_stats.overruns += (uint64_t)missed;
@@ -794,17 +774,17 @@ static void shut_down(lth *lcm, mio *io)
 {
   SYS_Notify("STOPPING=1");
   SYS_Log(SYS_NOTICE, "%s: damping, then disabling every motor",
-          stop_signal == SIGTERM ? "SIGTERM" : stop_signal == SIGINT ? "SIGINT" : "end of run");
-  const double now = SYS_Now();
+          CLI_stop == SIGTERM ? "SIGTERM" : CLI_stop == SIGINT ? "SIGINT" : "end of run");
+  const double now = CLK_MonoS();
   CTL_Shutdown(ctl, now, 0, &out);
   MIO_Send(io, &out);
   const struct timespec pause = to_timespec(now + 1.0 / cf.set.rate_hz);
   sleep_until(&pause);
-  CTL_Shutdown(ctl, SYS_Now(), 1, &out);
+  CTL_Shutdown(ctl, CLK_MonoS(), 1, &out);
   MIO_Send(io, &out);
   log_events(ctl);
   LST_Close(&loop_stats);
-  fill_status(ctl, &cf, io, lcm, &loop_stats, SYS_Now(), &status_msg, status_text, sizeof status_text);
+  fill_status(ctl, &cf, io, lcm, &loop_stats, CLK_MonoS(), &status_msg, status_text, sizeof status_text);
   PUB_Status(publisher, &status_msg);
   PUB_Wake(publisher);
   log_publisher_drops();
@@ -854,7 +834,7 @@ static int run_daemon(const options *o, mio **io)
   set_up_process();   /* the loop thread's: the others were started before it */
   SYS_DeferLogs();
   LST_Init(&loop_stats);
-  CTL_SetClock(ctl, SYS_NowNs);
+  CTL_SetClock(ctl, CLK_MonoNs);
   SYS_Log(SYS_NOTICE, "hexforced %s: %d bus(es), %g Hz, LCM %s, state %s%s", HEXFORCE_VERSION,
           cf.map.nbus, cf.set.rate_hz, cf.set.lcm_url, SAF_StateName(CTL_State(ctl)),
           CTL_State(ctl) == SAF_ESTOP ? ": latched before the restart, waiting for clear_fault"
@@ -880,8 +860,9 @@ static int run_daemon(const options *o, mio **io)
 int main(int argc, char **argv)
 {
   options o;
-  if (parse_options(argc, argv, &o) != 0)
-    return EXIT_CONFIG;
+  const int parsed = parse_options(argc, argv, &o);
+  if (parsed <= 0)
+    return parsed == 0 ? 0 : EXIT_CONFIG;
   if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0)
     return EXIT_CONFIG;
   if (o.print_config) {

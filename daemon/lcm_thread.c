@@ -13,6 +13,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/clock.h"
 #include "daemon/handoff.h"
 #include "daemon/helper_thread.h"
 #include "daemon/system.h"
@@ -27,7 +28,7 @@
 #define LTH_JOIN_S 2              /* how long LTH_Stop waits for the thread */
 
 typedef struct {
-  double received;              /* SYS_Now() on arrival */
+  double received;              /* CLK_MonoS() on arrival */
   int len;                      /* -1: larger than a slot (the controller counts it malformed) */
   unsigned char data[LTH_BODY_SLOT];
 } lth_body;
@@ -67,7 +68,7 @@ static void on_body_state(void *user, const void *data, int len)
     atomic_fetch_add_explicit(&t->dropped, 1, memory_order_relaxed);
     return;
   }
-  b->received = SYS_Now();
+  b->received = CLK_MonoS();
   b->len = len >= 0 && len <= LTH_BODY_SLOT ? len : -1;
   if (b->len > 0)
     memcpy(b->data, data, (size_t)b->len);
@@ -109,7 +110,7 @@ static void on_command(void *user, const void *data, int len)
 static void pass_command(lth *t, const lth_packet *p)
 {
   cgt_command cmd;
-  const int through = CGT_Packet(t->gate, p->data, p->len, SYS_Now(), &cmd);
+  const int through = CGT_Packet(t->gate, p->data, p->len, CLK_MonoS(), &cmd);
   log_gate(t);
   if (!through)
     return;
@@ -123,7 +124,7 @@ static void pass_command(lth *t, const lth_packet *p)
   }
   /* the e-stop acts at the loop's next wake, whatever the disk does now */
   if (cmd.command == SAF_CMD_ESTOP) {
-    CGT_RecordEstop(t->gate, SYS_Now());
+    CGT_RecordEstop(t->gate, CLK_MonoS());
     log_gate(t);
   }
 }
@@ -132,13 +133,7 @@ static void *run_gate(void *arg)
 {
   lth *t = arg;
   while (!atomic_load(&t->stop)) {
-    struct timespec until;
-    clock_gettime(CLOCK_REALTIME, &until);
-    until.tv_nsec += LTH_POLL_MS * 1000000L;
-    if (until.tv_nsec >= 1000000000L) {
-      until.tv_sec++;
-      until.tv_nsec -= 1000000000L;
-    }
+    const struct timespec until = CLK_RealDeadline(LTH_POLL_MS);
     sem_timedwait(&t->wake, &until);
     size_t len;
     const lth_packet *p;
@@ -156,7 +151,7 @@ static void report_drops(lth *t)
 {
   const uint64_t n = atomic_load_explicit(&t->dropped, memory_order_relaxed);
   const uint64_t c = atomic_load_explicit(&t->commands_dropped, memory_order_relaxed);
-  const double now = SYS_Now();
+  const double now = CLK_MonoS();
   if ((n == t->dropped_logged && c == t->commands_dropped_logged) || now - t->dropped_log_time < 1.0)
     return;
   if (n != t->dropped_logged)

@@ -46,8 +46,5 @@ int SYS_SetFifo(int priority);
 int SYS_SetAffinity(int cpu);
 int SYS_LockMemory(void);
 
-/* Monotonic clock, s and ns. */
-double SYS_Now(void);
-int64_t SYS_NowNs(void);
 
 #endif

@@ -22,12 +22,13 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from checks import check, finish  # noqa: E402
 
 LCM = "lcmtypes"   # the generated headers: "hexforce_*_t.h", no folder
-BASE = ["control/", "drivers/", "config/"]
+BASE = ["control/", "drivers/", "config/", "cli/"]
 # folder -> the include prefixes (ours) its files may use
 MAY_INCLUDE = {
+    "cli/": ["cli/"],
     "control/": ["control/"],
     "drivers/": ["drivers/"],
-    "config/": ["config/", "control/", "drivers/"],
+    "config/": ["config/", "control/", "drivers/", "cli/"],
     "daemon/": BASE + ["daemon/", LCM],
     "sim_replay/world/": BASE + ["sim_replay/world/"],
     "sim_replay/replay/": BASE + ["sim_replay/world/", "sim_replay/replay/", "daemon/command_auth.h", LCM],

@@ -39,6 +39,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/daemon_settings.h"
 #include "daemon/command_auth.h"
 #include "daemon/lcm_io.h"
@@ -194,10 +196,8 @@ static const char *refusal(const char *outcome)
 static int send_command(lcm_t *lcm, int cmd, double value, const char *reason, const cau_key *key,
                         sent_set *sent)
 {
-  struct timespec wall;
-  clock_gettime(CLOCK_REALTIME, &wall);
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)reason};
-  c.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000;
+  c.utime = CLK_RealUs();
   c.counter = c.utime;
   c.value = value;
   remember(sent, c.counter);
@@ -271,11 +271,11 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
                             const char *verb, const char *reason, const cau_key *key, double wait_s)
 {
   sent_set sent = {0};
-  const double t0 = OL_Now(), until = t0 + wait_s;
+  const double t0 = CLK_MonoS(), until = t0 + wait_s;
   const int repeat = cmd == HEXFORCE_COMMAND_T_ESTOP || cmd == HEXFORCE_COMMAND_T_DISABLE;
   /* a daemon to hear it first, except for an ESTOP or a DISABLE, which go
    * out at once (and again until answered) */
-  while (wait_s > 0 && !repeat && !seen->have && OL_Now() < until)
+  while (wait_s > 0 && !repeat && !seen->have && CLK_MonoS() < until)
     if (OL_HandleUntil(lcm, until) != 0)
       break;
   if (wait_s > 0 && !repeat && !seen->have) {
@@ -289,9 +289,9 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
     printf("hexforce-command: %s sent%s (not waiting for the daemon)\n", verb, key ? ", signed" : "");
     return 0;
   }
-  double next_send = OL_Now() + 0.2;
+  double next_send = CLK_MonoS() + 0.2;
   const char *outcome = NULL;
-  while (OL_Now() < until) {
+  while (CLK_MonoS() < until) {
     /* to the next repeat, if any, else to the end: a command sent once
      * must go on hearing statuses after 0.2 s (the daemon may answer it
      * only at its next status period, or after a slow state-file write) */
@@ -306,11 +306,11 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
       return 1;
     }
     if (outcome && confirmed(cmd, value, seen, outcome))
-      return say_confirmed(cmd, verb, seen, outcome, OL_Now() - t0);
-    if (repeat && !outcome && OL_Now() >= next_send) {
+      return say_confirmed(cmd, verb, seen, outcome, CLK_MonoS() - t0);
+    if (repeat && !outcome && CLK_MonoS() >= next_send) {
       if (send_command(lcm, cmd, value, reason, key, &sent) != 0)
         return 1;
-      next_send = OL_Now() + 0.2;
+      next_send = CLK_MonoS() + 0.2;
     }
   }
   if (!seen->have)
@@ -323,36 +323,46 @@ static int send_and_confirm(lcm_t *lcm, const status_seen *seen, const char *url
   return 1;
 }
 
+typedef struct {
+  const char *url, *key_path, *reason, *new_key;
+  double wait_s;
+} options;
+
+static const cli_option OPTIONS[] = {
+    {.name = "lcm-url", .kind = CLI_STRING, .offset = offsetof(options, url)},
+    {.name = "key", .kind = CLI_STRING, .offset = offsetof(options, key_path)},
+    {.name = "reason", .kind = CLI_STRING, .offset = offsetof(options, reason)},
+    {.name = "new-key", .kind = CLI_STRING, .offset = offsetof(options, new_key)},
+    {.name = "wait", .kind = CLI_DOUBLE, .offset = offsetof(options, wait_s), .min = 0, .max = 3600,
+     .expect = "seconds, 0 to 3600"},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-command",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
 int main(int argc, char **argv)
 {
-  const char *url = HF_DEFAULT_LCM_URL, *key_path = NULL, *reason = "hexforce-command";
-  const char *verb = NULL, *scale_arg = NULL;
-  double wait_s = 3.0;
-  for (int i = 1; i < argc; i++) {
-    if (!strcmp(argv[i], "--lcm-url") && i + 1 < argc) url = argv[++i];
-    else if (!strcmp(argv[i], "--key") && i + 1 < argc) key_path = argv[++i];
-    else if (!strcmp(argv[i], "--reason") && i + 1 < argc) reason = argv[++i];
-    else if (!strcmp(argv[i], "--new-key") && i + 1 < argc) return new_key(argv[++i]);
-    else if (!strcmp(argv[i], "--wait") && i + 1 < argc) {
-      char *end;
-      wait_s = strtod(argv[++i], &end);
-      if (end == argv[i] || *end || !(wait_s >= 0 && wait_s <= 3600)) {
-        fprintf(stderr, "hexforce-command: --wait %s: expected seconds, 0 to 3600\n", argv[i]);
-        return 2;
-      }
-    } else if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-      usage(stdout);
-      return 0;
-    } else if (!strcmp(argv[i], "--version")) {
-      printf("hexforce-command %s\n", HEXFORCE_VERSION);
-      return 0;
-    } else if (argv[i][0] != '-' && !verb) verb = argv[i];
-    else if (argv[i][0] != '-' && verb && !strcmp(verb, "torque-scale") && !scale_arg) scale_arg = argv[i];
-    else {
-      fprintf(stderr, "hexforce-command: unexpected argument '%s'\n", argv[i]);
-      usage(stderr);
-      return 2;
-    }
+  options o = {.url = HF_DEFAULT_LCM_URL, .reason = "hexforce-command", .wait_s = 3.0};
+  const int first = CLI_Parse(&SPEC, argc, argv, &o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (o.new_key) return new_key(o.new_key);
+  const char *url = o.url, *key_path = o.key_path, *reason = o.reason;
+  const double wait_s = o.wait_s;
+  const char *verb = first < argc ? argv[first] : NULL;
+  const char *scale_arg = NULL;
+  int nextra = argc - first - 1;
+  if (verb && !strcmp(verb, "torque-scale") && nextra > 0) {
+    scale_arg = argv[first + 1];
+    nextra--;
+  }
+  if (nextra > 0) {
+    fprintf(stderr, "hexforce-command: unexpected argument '%s'\n", argv[argc - nextra]);
+    usage(stderr);
+    return 2;
   }
   int cmd = 0;
   if (verb && !strcmp(verb, "enable")) cmd = HEXFORCE_COMMAND_T_ENABLE;

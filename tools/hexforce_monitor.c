@@ -21,6 +21,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/daemon_settings.h"
 #include "config/robot_config.h"
 #include "daemon/lcm_io.h"
@@ -32,13 +34,6 @@
 /* after a status, how long --once waits for the forces and torques of the
  * same moment (published every tick, or every publish_divisor ticks) */
 #define MON_COMPANION_S 0.3
-
-static volatile sig_atomic_t interrupted;
-static void on_signal(int sig)
-{
-  (void)sig;
-  interrupted = 1;
-}
 
 /* The newest of each message, deep copies (NULL until one came). */
 typedef struct {
@@ -269,39 +264,32 @@ typedef struct {
   double timeout;
 } options;
 
+static const cli_option OPTIONS[] = {
+    {.name = "lcm-url", .kind = CLI_STRING, .offset = offsetof(options, url)},
+    {.name = "config", .kind = CLI_STRING, .offset = offsetof(options, config)},
+    {.name = "once", .kind = CLI_FLAG, .offset = offsetof(options, once)},
+    {.name = "json", .kind = CLI_FLAG, .offset = offsetof(options, json)},
+    {.name = "timeout", .kind = CLI_DOUBLE, .offset = offsetof(options, timeout), .min = 0, .max = 3600,
+     .flags = CLI_MIN_OPEN, .expect = "seconds, above 0, to 3600"},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-monitor",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
+/* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
+ * --help or --version, 2 on a usage error, said). */
 static int parse(int argc, char **argv, options *o)
 {
   *o = (options){.url = HF_DEFAULT_LCM_URL, .timeout = 3.0};
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    if (!strcmp(a, "--lcm-url") && i + 1 < argc) o->url = argv[++i];
-    else if (!strcmp(a, "--config") && i + 1 < argc) o->config = argv[++i];
-    else if (!strcmp(a, "--once")) o->once = 1;
-    else if (!strcmp(a, "--json")) o->json = 1;
-    else if (!strcmp(a, "--timeout") && i + 1 < argc) {
-      char *end;
-      o->timeout = strtod(argv[++i], &end);
-      if (end == argv[i] || *end || !(o->timeout > 0 && o->timeout <= 3600)) {
-        fprintf(stderr, "hexforce-monitor: --timeout %s: expected seconds, above 0, to 3600\n", argv[i]);
-        return 2;
-      }
-    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-      usage(stdout);
-      exit(0);
-    } else if (!strcmp(a, "--version")) {
-      printf("hexforce-monitor %s\n", HEXFORCE_VERSION);
-      exit(0);
-    } else {
-      fprintf(stderr, "hexforce-monitor: unknown or incomplete argument '%s'\n", a);
-      usage(stderr);
-      return 2;
-    }
-  }
-  if (o->json && !o->once) {
-    fprintf(stderr, "hexforce-monitor: --json goes with --once\n");
-    return 2;
-  }
-  return 0;
+  const int first = CLI_Parse(&SPEC, argc, argv, o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
+  if (o->json && !o->once) return CLI_Fail(&SPEC, "--json goes with --once");
+  return -1;
 }
 
 /* Returns 0, or -1 if the JSON could not be made (said on stderr: never
@@ -328,15 +316,15 @@ static int print_view(const view *v, int json)
 
 static int run(lcm_t *lcm, const options *o, view *v)
 {
-  double until = OL_Now() + o->timeout;
+  double until = CLK_MonoS() + o->timeout;
   long drawn = 0;
-  while (!interrupted) {
+  while (!CLI_stop) {
     if (OL_HandleUntil(lcm, until) != 0) {
       fprintf(stderr, "hexforce-monitor: LCM: receive failed\n");
       return 1;
     }
     if (v->statuses == drawn) {
-      if (OL_Now() >= until) {
+      if (CLK_MonoS() >= until) {
         fprintf(stderr, "hexforce-monitor: no status from hexforced on %s within %g s (is it running, on "
                 "this LCM URL?)\n", o->url, o->timeout);
         return 1;
@@ -344,10 +332,10 @@ static int run(lcm_t *lcm, const options *o, view *v)
       continue;
     }
     drawn = v->statuses;
-    until = OL_Now() + o->timeout;
+    until = CLK_MonoS() + o->timeout;
     if (o->once) {
-      const double companion = OL_Now() + MON_COMPANION_S;
-      while ((!v->forces || !v->joints) && OL_Now() < companion && !interrupted)
+      const double companion = CLK_MonoS() + MON_COMPANION_S;
+      while ((!v->forces || !v->joints) && CLK_MonoS() < companion && !CLI_stop)
         if (OL_HandleUntil(lcm, companion) != 0)
           break;
       return print_view(v, o->json) == 0 ? 0 : 1;
@@ -364,16 +352,14 @@ int main(int argc, char **argv)
 {
   options o;
   const int prc = parse(argc, argv, &o);
-  if (prc)
+  if (prc >= 0)
     return prc;
   static view v;
   if (o.config) {
     hf_robot robot;
     char err[512];
-    if (RCFG_Load(o.config, &robot, err, sizeof err) != 0) {
-      fprintf(stderr, "hexforce-monitor: %s\n", err);
-      return 2;
-    }
+    if (RCFG_Load(o.config, &robot, err, sizeof err) != 0)
+      return CLI_Fail(&SPEC, "%s", err);
     for (int j = 0; j < HF_LEGS; j++)
       for (int i = 0; i < HF_JOINTS; i++)
         v.tau_max[j][i] = robot.leg[j].tau_max[i];
@@ -388,8 +374,7 @@ int main(int argc, char **argv)
     hexforce_force_distribution_t_subscribe(lcm, LIO_CH_FORCES, on_forces, &v);
   hexforce_joint_command_t_subscription_t *s3 =
     hexforce_joint_command_t_subscribe(lcm, LIO_CH_JOINT_COMMAND, on_joints, &v);
-  signal(SIGINT, on_signal);
-  signal(SIGTERM, on_signal);
+  CLI_CatchStopSignals(0);
   const int rc = run(lcm, &o, &v);
   hexforce_status_t_unsubscribe(lcm, s1);
   hexforce_force_distribution_t_unsubscribe(lcm, s2);

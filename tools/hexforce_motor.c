@@ -20,6 +20,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "drivers/can_transport.h"
 #include "drivers/candump.h"
@@ -35,13 +37,6 @@ static void usage(FILE *f)
           "  --dry-run      print the frames (candump format) instead of sending them\n"
           "  --version, --help\n",
           RCFG_DefaultPath());
-}
-
-static double now_realtime(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static int parse_number(const char *s, double *out)
@@ -66,13 +61,12 @@ static int emit(session *s, int bus, const hf_can_frame *frames, int n)
   if (n <= 0)
     return n;
   if (s->dry_run) {
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
+    const int64_t now = CLK_RealNs();
     for (int i = 0; i < n; i++) {
       cdl_record r;
       memset(&r, 0, sizeof r);
-      r.sec = ts.tv_sec;
-      r.nsec = (int32_t)ts.tv_nsec;
+      r.sec = now / 1000000000;
+      r.nsec = (int32_t)(now % 1000000000);
       snprintf(r.ifname, sizeof r.ifname, "%s", s->map->buses[bus].name);
       r.frame = frames[i];
       char line[96];
@@ -117,12 +111,12 @@ static int open_buses(session *s, const int *selected)
 
 static void stream(session *s, const int *selected, double seconds)
 {
-  const double end = now_realtime() + seconds;
+  const double end = CLK_RealS() + seconds;
   const motor_driver *sync_bus[JM_MAX_BUSES] = {0};   /* a driver whose drives report on sync */
   for (int i = 0; i < JM_MOTORS; i++)
     if (selected[i] && s->map->motors[i].driver->sync)
       sync_bus[s->map->motors[i].bus] = s->map->motors[i].driver;
-  while (now_realtime() < end) {
+  while (CLK_RealS() < end) {
     for (int b = 0; b < s->map->nbus; b++) {
       if (!s->bus[b])
         continue;
@@ -145,7 +139,7 @@ static void stream(session *s, const int *selected, double seconds)
           const jm_motor *m = &s->map->motors[i];
           motor_feedback fb, jfb;
           if (!selected[i] || m->bus != b ||
-              m->driver->decode(&m->motor, &s->state[i], &in[k], now_realtime(), &fb) != 1)
+              m->driver->decode(&m->motor, &s->state[i], &in[k], CLK_RealS(), &fb) != 1)
             continue;
           JM_ToJoint(m, &fb, &jfb);
           printf("%.6f leg %d joint %d  q %+.4f rad  qd %+.3f rad/s  tau %+.3f N m", 1e-9 * (double)meta[k].rx_realtime_ns,
@@ -173,37 +167,36 @@ typedef struct {
 
 /* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
  * --help or --version, 2 on a usage error, said). */
+static int parse_joint(void *opts, const char *v)
+{
+  options *o = opts;
+  char extra;
+  return sscanf(v, "%d.%d%c", &o->leg, &o->joint, &extra) == 2 && o->leg >= 1 && o->leg <= 6 &&
+                 o->joint >= 1 && o->joint <= 3
+             ? 0 : -1;
+}
+
+static const cli_option OPTIONS[] = {
+    {.name = "config", .kind = CLI_STRING, .offset = offsetof(options, config)},
+    {.name = "dry-run", .kind = CLI_FLAG, .offset = offsetof(options, dry_run)},
+    {.name = "all", .kind = CLI_FLAG, .offset = offsetof(options, all)},
+    {.name = "joint", .kind = CLI_CUSTOM, .parse = parse_joint,
+     .expect = "LEG.JOINT with leg 1..6 and joint 1..3"},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-motor",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+    .operands_end_options = 1,   /* set's arguments may be negative: "set -0.5 0 30 1 0" */
+};
+
 static int parse_options(int argc, char **argv, options *o)
 {
   *o = (options){.config = RCFG_DefaultPath()};
-  int i = 1;
-  for (; i < argc && argv[i][0] == '-'; i++) {
-    if (strcmp(argv[i], "--config") == 0 && i + 1 < argc) {
-      o->config = argv[++i];
-    } else if (strcmp(argv[i], "--dry-run") == 0) {
-      o->dry_run = 1;
-    } else if (strcmp(argv[i], "--all") == 0) {
-      o->all = 1;
-    } else if (strcmp(argv[i], "--joint") == 0 && i + 1 < argc) {
-      char extra;
-      if (sscanf(argv[++i], "%d.%d%c", &o->leg, &o->joint, &extra) != 2 || o->leg < 1 || o->leg > 6 ||
-          o->joint < 1 || o->joint > 3) {
-        fprintf(stderr, "hexforce-motor: --joint: expected LEG.JOINT with leg 1..6 and joint 1..3, got '%s'\n",
-                argv[i]);
-        return 2;
-      }
-    } else if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
-      usage(stdout);
-      return 0;
-    } else if (strcmp(argv[i], "--version") == 0) {
-      printf("hexforce-motor %s\n", HEXFORCE_VERSION);
-      return 0;
-    } else {
-      fprintf(stderr, "hexforce-motor: unknown option '%s'\n", argv[i]);
-      usage(stderr);
-      return 2;
-    }
-  }
+  int i = CLI_Parse(&SPEC, argc, argv, o);
+  if (i <= 0) return i == 0 ? 0 : 2;
   if (i >= argc) {
     usage(stderr);
     return 2;
@@ -339,10 +332,8 @@ int main(int argc, char **argv)
     return parsed;
   jm_map map;
   char err[512];
-  if (RCFG_LoadJointMap(o.config, &map, err, sizeof err) != 0) {
-    fprintf(stderr, "hexforce-motor: %s\n", err);
-    return 2;
-  }
+  if (RCFG_LoadJointMap(o.config, &map, err, sizeof err) != 0)
+    return CLI_Fail(&SPEC, "%s", err);
   if (strcmp(o.cmd, "budget") == 0)
     return run_budget(&map, &o);
   if (!o.all && o.leg == 0) {

@@ -11,6 +11,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "control/fdist.h"
 #include "tools/problem_json.h"
@@ -26,51 +28,36 @@ static void usage(FILE *f)
           "  --robot FILE  robot model (YAML); default %s\n"
           "  --warm        warm-start each QP from the previous line's active set\n"
           "                (off by default: every line is solved cold)\n"
-          "  --version     print the version\n",
+          "  --version, --help\n",
           RCFG_DefaultPath());
 }
 
-static int64_t clock_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
+typedef struct {
+  const char *robot;
+  int warm;
+} options;
 
-static long long now_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
+static const cli_option OPTIONS[] = {
+    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "warm", .kind = CLI_FLAG, .offset = offsetof(options, warm)},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-solve",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
 
 int main(int argc, char **argv)
 {
-  const char *robot_path = RCFG_DefaultPath();
-  const char *input = NULL;
-  int warm = 0;
-  for (int i = 1; i < argc; i++) {
-    if (strcmp(argv[i], "--robot") == 0 && i + 1 < argc) {
-      robot_path = argv[++i];
-    } else if (strcmp(argv[i], "--warm") == 0) {
-      warm = 1;
-    } else if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
-      usage(stdout);
-      return 0;
-    } else if (strcmp(argv[i], "--version") == 0) {
-      printf("hexforce-solve %s\n", HEXFORCE_VERSION);
-      return 0;
-    } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
-      fprintf(stderr, "hexforce-solve: unknown option '%s'\n", argv[i]);
-      usage(stderr);
-      return 2;
-    } else if (!input) {
-      input = argv[i];
-    } else {
-      fprintf(stderr, "hexforce-solve: more than one input file\n");
-      return 2;
-    }
-  }
+  options o = {.robot = RCFG_DefaultPath()};
+  const int first = CLI_Parse(&SPEC, argc, argv, &o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (argc - first > 1) return CLI_Fail(&SPEC, "more than one input file");
+  const char *input = first < argc ? argv[first] : NULL;
+  const char *robot_path = o.robot;
+  const int warm = o.warm;
 
   hf_robot robot;
   char err[512];
@@ -90,7 +77,7 @@ int main(int argc, char **argv)
     return 2;
   }
   FD_SetWarmStart(solver, warm);
-  FD_SetClock(solver, clock_ns);   /* stage_ns: like compared with like (docs/benchmark.md) */
+  FD_SetClock(solver, CLK_MonoNs);   /* stage_ns: like compared with like (docs/benchmark.md) */
 
   char *line = NULL;
   size_t cap = 0;
@@ -114,9 +101,9 @@ int main(int argc, char **argv)
       n = PJ_FormatInvalid(msg, out, 65536);
     } else {
       fd_result res;
-      const long long t0 = now_ns();
+      const long long t0 = CLK_MonoNs();
       FD_Solve(solver, &req.robot, &req.problem, req.method, &res);
-      const long long t1 = now_ns();
+      const long long t1 = CLK_MonoNs();
       n = PJ_FormatResult(&res, NULL, t1 - t0, out, 65536);
       if (n < 0) {   /* never expected: the solver writes no NaN */
         snprintf(err, sizeof err, "line %ld: internal error: the result could not be written "

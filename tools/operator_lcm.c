@@ -5,18 +5,11 @@
 
 #include <errno.h>
 #include <poll.h>
-#include <time.h>
-
-double OL_Now(void)
-{
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
+#include "cli/clock.h"
 
 int OL_HandleUntil(lcm_t *lcm, double until)
 {
-  const double left = until - OL_Now();
+  const double left = until - CLK_MonoS();
   if (left <= 0)
     return 0;
   struct pollfd p = {.fd = lcm_get_fileno(lcm), .events = POLLIN};

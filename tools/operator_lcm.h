@@ -7,10 +7,7 @@
 
 #include <lcm/lcm.h>
 
-/* CLOCK_MONOTONIC, in seconds. */
-double OL_Now(void);
-
-/* Handles LCM until `until` (OL_Now's clock) or until one message came.
+/* Handles LCM until `until` (CLK_MonoS's clock) or until one message came.
  * Returns 0, or -1 if LCM failed. */
 int OL_HandleUntil(lcm_t *lcm, double until);
 

@@ -34,6 +34,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "control/kinematics.h"
 #include "drivers/can_transport.h"
@@ -64,20 +66,6 @@ typedef struct {
 
 /* The longest the crawl waits for RUNNING after --enable, s. */
 #define HOLD_MAX_S 20.0
-
-static volatile sig_atomic_t interrupted;
-static void on_signal(int sig)
-{
-  (void)sig;
-  interrupted = 1;
-}
-
-static double mono(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 static void usage(FILE *f)
 {
@@ -151,6 +139,65 @@ static int joint_at(const char *v, int *motor, double *t)
   return 0;
 }
 
+static int parse_pause(void *opts, const char *v)
+{
+  options *o = opts;
+  char end;
+  return sscanf(v, "%lf:%lf%c", &o->pause_at, &o->pause_for, &end) == 2 && o->pause_at >= 0 &&
+                 o->pause_for > 0
+             ? 0 : -1;
+}
+
+static int parse_mute(void *opts, const char *v)
+{
+  options *o = opts;
+  return joint_at(v, &o->mute_motor, &o->mute_at);
+}
+
+static int parse_fault(void *opts, const char *v)
+{
+  options *o = opts;
+  return joint_at(v, &o->fault_motor, &o->fault_at);
+}
+
+#define STR(n, f) {.name = n, .kind = CLI_STRING, .offset = offsetof(options, f)}
+#define FLAG(n, f) {.name = n, .kind = CLI_FLAG, .offset = offsetof(options, f)}
+#define TIME(n, f) {.name = n, .kind = CLI_DOUBLE, .offset = offsetof(options, f), .min = 0, .max = 1e6, \
+                    .expect = "seconds, 0 or more"}
+static const cli_option OPTIONS[] = {
+    STR("config", config), STR("scenario", scenario_path), STR("lcm-url", lcm_url), STR("record", record),
+    STR("record-lcm", record_lcm), STR("write-log", write_log), STR("verify-log", verify_file),
+    STR("forces-csv", forces_csv), STR("answers", answers), STR("command-key", command_key),
+    STR("trajectory-csv", trajectory_csv),
+    {.name = "rate", .kind = CLI_DOUBLE, .offset = offsetof(options, rate), .min = 10, .max = 2000,
+     .expect = "10..2000 Hz"},
+    {.name = "cycles", .kind = CLI_DOUBLE, .offset = offsetof(options, cycles), .min = 0, .max = 1000,
+     .flags = CLI_MIN_OPEN, .expect = "gait cycles, over 0 to 1000"},
+    TIME("settle", settle), TIME("warmup", warmup), TIME("estop-at", estop_at),
+    TIME("clear-fault-at", clear_fault_at), TIME("recover-s", recover_s),
+    TIME("delta-glitch-at", delta_glitch_at),
+    {.name = "max-gap-ms", .kind = CLI_DOUBLE, .offset = offsetof(options, max_gap), .min = 0, .max = 60000,
+     .flags = CLI_MIN_OPEN, .scale = 1e-3, .expect = "ms, above 0"},
+    {.name = "max-incomplete-percent", .kind = CLI_DOUBLE, .offset = offsetof(options, max_incomplete),
+     .min = 0, .max = 10, .scale = 1e-2, .expect = "0 to 10"},
+    {.name = "pause-at", .kind = CLI_CUSTOM, .parse = parse_pause, .expect = "T:DUR (seconds, DUR > 0)"},
+    {.name = "mute-at", .kind = CLI_CUSTOM, .parse = parse_mute, .expect = "LEG.JOINT:T (1..6.1..3:seconds)"},
+    {.name = "fault-at", .kind = CLI_CUSTOM, .parse = parse_fault, .expect = "LEG.JOINT:T (1..6.1..3:seconds)"},
+    FLAG("emulate", emulate), FLAG("enable", enable), FLAG("verify", verify),
+};
+#undef STR
+#undef FLAG
+#undef TIME
+static const cli_spec SPEC = {
+    .program = "hexforce-replay",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
+/* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
+ * --help or --version, 2 on a usage error, said). */
 static int parse(int argc, char **argv, options *o)
 {
   memset(o, 0, sizeof *o);
@@ -165,79 +212,12 @@ static int parse(int argc, char **argv, options *o)
   o->max_gap = 0.050;
   o->recover_s = 0.5;
   o->delta_glitch_at = -1;
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-#define ARG(name) (!strcmp(a, name) && v && (i++, 1))
-    if (ARG("--config")) o->config = v;
-    else if (ARG("--scenario")) o->scenario_path = v;
-    else if (ARG("--lcm-url")) o->lcm_url = v;
-    else if (ARG("--record")) o->record = v;
-    else if (ARG("--record-lcm")) o->record_lcm = v;
-    else if (ARG("--write-log")) o->write_log = v;
-    else if (ARG("--verify-log")) o->verify_file = v;
-    else if (ARG("--forces-csv")) o->forces_csv = v;
-    else if (ARG("--answers")) o->answers = v;
-    else if (ARG("--command-key")) o->command_key = v;
-    else if (ARG("--trajectory-csv")) o->trajectory_csv = v;
-    else if (ARG("--rate")) o->rate = atof(v);
-    else if (ARG("--cycles")) o->cycles = atof(v);
-    else if (ARG("--settle")) o->settle = atof(v);
-    else if (ARG("--warmup")) o->warmup = atof(v);
-    else if (ARG("--estop-at")) o->estop_at = atof(v);
-    else if (ARG("--clear-fault-at")) o->clear_fault_at = atof(v);
-    else if (ARG("--max-gap-ms")) o->max_gap = atof(v) * 1e-3;
-    else if (ARG("--max-incomplete-percent")) o->max_incomplete = atof(v) * 1e-2;
-    else if (ARG("--recover-s")) o->recover_s = atof(v);
-    else if (ARG("--delta-glitch-at")) o->delta_glitch_at = atof(v);
-    else if (ARG("--pause-at")) {
-      if (sscanf(v, "%lf:%lf", &o->pause_at, &o->pause_for) != 2 || o->pause_for <= 0) {
-        fprintf(stderr, "hexforce-replay: --pause-at %s: expected T:DUR\n", v);
-        return -1;
-      }
-    } else if (ARG("--mute-at")) {
-      if (joint_at(v, &o->mute_motor, &o->mute_at) != 0) {
-        fprintf(stderr, "hexforce-replay: --mute-at %s: expected LEG.JOINT:T (1..6.1..3:seconds)\n", v);
-        return -1;
-      }
-    } else if (ARG("--fault-at")) {
-      if (joint_at(v, &o->fault_motor, &o->fault_at) != 0) {
-        fprintf(stderr, "hexforce-replay: --fault-at %s: expected LEG.JOINT:T (1..6.1..3:seconds)\n", v);
-        return -1;
-      }
-    } else if (!strcmp(a, "--emulate")) o->emulate = 1;
-    else if (!strcmp(a, "--enable")) o->enable = 1;
-    else if (!strcmp(a, "--verify")) o->verify = 1;
-    else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-      usage(stdout);
-      exit(0);
-    } else if (!strcmp(a, "--version")) {
-      printf("hexforce-replay %s\n", HEXFORCE_VERSION);
-      exit(0);
-    } else {
-      fprintf(stderr, "hexforce-replay: unknown or incomplete argument '%s'\n", a);
-      usage(stderr);
-      return -1;
-    }
-#undef ARG
-  }
-  if (!(o->max_incomplete >= 0 && o->max_incomplete <= 0.1)) {
-    fprintf(stderr, "hexforce-replay: --max-incomplete-percent: expected 0 to 10\n");
-    return -1;
-  }
-  if (!o->config) {
-    fprintf(stderr, "hexforce-replay: --config ROBOT.yaml is needed\n");
-    return -1;
-  }
-  if (!(o->rate >= 10 && o->rate <= 2000) || !(o->cycles > 0 && o->cycles <= 1000)) {
-    fprintf(stderr, "hexforce-replay: --rate 10..2000 and --cycles > 0, please\n");
-    return -1;
-  }
-  if (o->verify && !o->record) {
-    fprintf(stderr, "hexforce-replay: --verify checks the recording: give --record FILE\n");
-    return -1;
-  }
-  return 0;
+  const int first = CLI_Parse(&SPEC, argc, argv, o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
+  if (!o->config) return CLI_Fail(&SPEC, "--config ROBOT.yaml is needed");
+  if (o->verify && !o->record) return CLI_Fail(&SPEC, "--verify checks the recording: give --record FILE");
+  return -1;
 }
 
 /* The body state of the crawl at t. */
@@ -327,10 +307,7 @@ static const cau_key *command_key;   /* --command-key: sign ENABLE */
 
 static void send_command(lcm_t *lcm, int cmd, const char *reason)
 {
-  struct timespec wall;
-  clock_gettime(CLOCK_REALTIME, &wall);
-  hexforce_command_t c = {.utime = (int64_t)wall.tv_sec * 1000000 + wall.tv_nsec / 1000,
-                          .command = (int8_t)cmd, .reason = (char *)reason};
+  hexforce_command_t c = {.utime = CLK_RealUs(), .command = (int8_t)cmd, .reason = (char *)reason};
   c.counter = c.utime;
   if (command_key && CAU_Sign(command_key, &c) != 0)
     fprintf(stderr, "hexforce-replay: cannot sign the command\n");
@@ -354,13 +331,6 @@ static void record_frame(FILE *rec, const char *ifname, const hf_can_frame *f, i
   char line[96];
   if (CDL_Format(&r, 6, line, sizeof line) > 0)
     fprintf(rec, "%s\n", line);
-}
-
-static int64_t realtime_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
 /* Everything one play keeps: the LCM side, the buses and the drives, the
@@ -519,7 +489,7 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
       return 2;
     }
   }
-  p->start = mono();
+  p->start = CLK_MonoS();
   p->hold_from = -1;
   return 0;
 }
@@ -579,7 +549,7 @@ static void publish_due_state(player *p, double now)
    * stall can skip a whole phase, and the run then says so) */
   const long next = p->k;
   const double late = now - (p->start + (double)k * p->period);
-  while (p->k < p->n && mono() >= p->start + (p->k + 1) * p->period)
+  while (p->k < p->n && CLK_MonoS() >= p->start + (p->k + 1) * p->period)
     p->k++;
   PLY_Late(&p->played, p->k - next, late, (double)(p->k - p->warm) * p->period);
 }
@@ -591,7 +561,7 @@ static void run_schedule(player *p, double t)
   const options *o = p->o;
   /* enable once the daemon has fresh input (else it would go SAFE: stale) */
   /* and again every 0.5 s until it reports RUNNING: a datagram can be lost */
-  const double now = mono();
+  const double now = CLK_MonoS();
   if (o->enable && p->published >= 5 && !p->running_seen && now >= p->next_enable &&
       (p->hold_from < 0 || now - p->hold_from < HOLD_MAX_S)) {
     send_command(p->lcm, HEXFORCE_COMMAND_T_ENABLE, "hexforce-replay: start of the crawl");
@@ -635,7 +605,7 @@ static void maintain(player *p, double now)
 static void wait_and_serve(player *p)
 {
   const int lcm_fd = lcm_get_fileno(p->lcm);
-  const double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - mono();
+  const double wait = p->k >= p->n ? 0.01 : p->start + p->k * p->period - CLK_MonoS();
   drive_side none = {0};   /* LCM alone: no buses (--write-log's schedule has none either) */
   if (DSD_Wait(p->have_buses ? &p->drive_side : &none, &lcm_fd, 1, wait) & 1u)
     lcm_handle(p->lcm);
@@ -663,7 +633,7 @@ static void print_summary(const player *p)
   const options *o = p->o;
   printf("hexforce-replay: played %ld of %ld body states (%.2f cycles at %g Hz) in %.2f s; "
          "%ld frames seen on the bus, %ld replies sent%s\n",
-         p->published, p->n, o->cycles, o->rate, mono() - p->start, p->frames, p->replies,
+         p->published, p->n, o->cycles, o->rate, CLK_MonoS() - p->start, p->frames, p->replies,
          p->buses.reopened ? "; an interface reopened afresh" : "");
   if (p->held_s > 0)
     printf("hexforce-replay: the crawl waited %.2f s at its start pose for RUNNING and every drive%s\n",
@@ -700,8 +670,8 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     player_close(&p);
     return rc;
   }
-  while (!interrupted) {
-    const double now = mono();
+  while (!CLI_stop) {
+    const double now = CLK_MonoS();
     const double t = now - p.start - o->warmup;   /* events count from the crawl's start */
     publish_due_state(&p, now);
     run_schedule(&p, t);
@@ -735,7 +705,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
     return 2;
   }
   /* the recording's clock (CLOCK_REALTIME) at crawl time 0, for the verifier */
-  *crawl_start = p.start + o->warmup + (double)realtime_ns() * 1e-9 - mono();
+  *crawl_start = p.start + o->warmup + (double)CLK_RealNs() * 1e-9 - CLK_MonoS();
   player_close(&p);
   return 0;
 }
@@ -765,8 +735,9 @@ static void declare_windows(const options *o, const hf_daemon_settings *set, con
 int main(int argc, char **argv)
 {
   options o;
-  if (parse(argc, argv, &o) != 0)
-    return 2;
+  const int prc = parse(argc, argv, &o);
+  if (prc >= 0)
+    return prc;
   char err[512];
   static hf_config cfg;
   if (RCFG_LoadConfig(o.config, &cfg, err, sizeof err) != 0) {
@@ -794,8 +765,7 @@ int main(int argc, char **argv)
     }
     command_key = &key;
   }
-  signal(SIGINT, on_signal);
-  signal(SIGTERM, on_signal);
+  CLI_CatchStopSignals(0);
   /* upstream in real time: a stalled sender makes the input jump, so take
    * the real-time scheduler where permitted (quietly: it is a test tool) */
   if (!o.write_log && !o.verify_file) {

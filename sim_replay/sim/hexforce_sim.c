@@ -35,6 +35,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "control/kinematics.h"
 #include "drivers/candump.h"
@@ -61,21 +63,10 @@ typedef struct {
   double ground_mu;            /* a defect to inject: the ground's friction (< 0: the config's) */
   int dry_run_input;
   int realtime;                /* physics against the wall clock, not the bus */
+  /* over the scenario file's, where given (NaN: not given) */
+  double duration, settle, slope_deg, slope_heading_deg;
+  ssc_push push;               /* --push-at (at < 0: none) */
 } options;
-
-static volatile sig_atomic_t interrupted;
-static void on_signal(int sig)
-{
-  (void)sig;
-  interrupted = 1;
-}
-
-static double mono(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 static void usage(FILE *f)
 {
@@ -114,110 +105,82 @@ static void usage(FILE *f)
     "missed (named on a \"target ... FAIL\" line); 2 usage or set-up error.\n");
 }
 
-/* A number option's value, or -1 with the reason. */
-static int number_arg(const char *opt, const char *v, double lo, double hi, double *out)
+/* The options over the scenario file's values. Returns 0, or -1 (said). */
+static int apply_overrides(const options *o, ssc_scenario *sc)
 {
-  char *end;
-  const double x = strtod(v, &end);
-  if (end == v || *end || !(x >= lo && x <= hi)) {
-    fprintf(stderr, "hexforce-sim: %s %s: expected a number in [%g, %g]\n", opt, v, lo, hi);
-    return -1;
-  }
-  *out = x;
-  return 0;
-}
-
-/* The options that change the scenario, after it is loaded. */
-typedef struct {
-  const char *duration, *settle, *slope, *slope_heading, *push_at;
-} overrides;
-
-static int apply_overrides(const overrides *ov, ssc_scenario *sc)
-{
-  double deg;
-  if (ov->duration && number_arg("--duration", ov->duration, 0.01, 3600, &sc->duration) != 0)
-    return -1;
-  if (ov->settle && number_arg("--settle", ov->settle, 0, 3600, &sc->settle) != 0)
-    return -1;
-  if (ov->slope) {
-    if (number_arg("--slope", ov->slope, 0, 45, &deg) != 0)
-      return -1;
-    sc->slope = deg * HF_PI / 180.0;
-  }
-  if (ov->slope_heading) {
-    if (number_arg("--slope-heading", ov->slope_heading, -360, 360, &deg) != 0)
-      return -1;
-    sc->slope_heading = deg * HF_PI / 180.0;
-  }
-  if (ov->push_at) {
-    ssc_push p = {.direction = HF_PI / 2, .length = 0.2};
-    if (sscanf(ov->push_at, "%lf:%lf", &p.at, &p.force) != 2 || !(p.at >= 0) || sc->pushes == SSC_MAX_PUSHES) {
-      fprintf(stderr, "hexforce-sim: --push-at %s: expected T:NEWTONS (at most %d pushes)\n", ov->push_at,
+  if (!isnan(o->duration)) sc->duration = o->duration;
+  if (!isnan(o->settle)) sc->settle = o->settle;
+  if (!isnan(o->slope_deg)) sc->slope = o->slope_deg * HF_PI / 180.0;
+  if (!isnan(o->slope_heading_deg)) sc->slope_heading = o->slope_heading_deg * HF_PI / 180.0;
+  if (o->push.at >= 0) {
+    if (sc->pushes == SSC_MAX_PUSHES) {
+      fprintf(stderr, "hexforce-sim: --push-at: the scenario has %d pushes already, the most there may be\n",
               SSC_MAX_PUSHES);
       return -1;
     }
-    sc->push[sc->pushes++] = p;
+    sc->push[sc->pushes++] = o->push;
   }
   return 0;
 }
 
+static int parse_push(void *opts, const char *v)
+{
+  options *o = opts;
+  ssc_push p = {.direction = HF_PI / 2, .length = 0.2};
+  char end;
+  if (sscanf(v, "%lf:%lf%c", &p.at, &p.force, &end) != 2 || !(p.at >= 0) || !isfinite(p.force))
+    return -1;
+  o->push = p;
+  return 0;
+}
+
+#define STR(n, f) {.name = n, .kind = CLI_STRING, .offset = offsetof(options, f)}
+#define NUMBER(n, f, lo, hi, what) {.name = n, .kind = CLI_DOUBLE, .offset = offsetof(options, f), \
+                                    .min = lo, .max = hi, .expect = what}
+static const cli_option OPTIONS[] = {
+    STR("config", config), STR("lcm-url", lcm_url), STR("scenario", scenario_file),
+    STR("trace-csv", trace_csv), STR("model-xml", model_xml), STR("world", world),
+    STR("serve-world", serve_world),
+    NUMBER("duration", duration, 0.01, 3600, "seconds, 0.01 to 3600"),
+    NUMBER("rate", rate, 10, 2000, "10..2000 Hz"),
+    NUMBER("settle", settle, 0, 3600, "seconds, 0 to 3600"),
+    NUMBER("slope", slope_deg, 0, 45, "degrees, 0 to 45"),
+    NUMBER("slope-heading", slope_heading_deg, -360, 360, "degrees, -360 to 360"),
+    NUMBER("drive-scale", drive_scale, 0, 10, "a factor, 0 to 10"),
+    NUMBER("ground-mu", ground_mu, 0, 10, "a friction coefficient, 0 to 10"),
+    {.name = "push-at", .kind = CLI_CUSTOM, .parse = parse_push, .expect = "T:NEWTONS"},
+    {.name = "dry-run-input", .kind = CLI_FLAG, .offset = offsetof(options, dry_run_input)},
+    {.name = "realtime", .kind = CLI_FLAG, .offset = offsetof(options, realtime)},
+};
+#undef STR
+#undef NUMBER
+static const cli_spec SPEC = {
+    .program = "hexforce-sim",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
+/* Parses argv into *o and loads the scenario. Returns -1 to go on, else
+ * the exit status (0 after --help or --version, 2 on a usage error, said). */
 static int parse(int argc, char **argv, options *o)
 {
   memset(o, 0, sizeof *o);
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->drive_scale = 1.0;
-  overrides ov = {0};
-  const char *rate = NULL, *scale = NULL, *ground_mu = NULL;
   o->ground_mu = -1;
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-#define ARG(name) (!strcmp(a, name) && v && (i++, 1))
-    if (ARG("--config")) o->config = v;
-    else if (ARG("--lcm-url")) o->lcm_url = v;
-    else if (ARG("--scenario")) o->scenario_file = v;
-    else if (ARG("--trace-csv")) o->trace_csv = v;
-    else if (ARG("--model-xml")) o->model_xml = v;
-    else if (ARG("--duration")) ov.duration = v;
-    else if (ARG("--rate")) rate = v;
-    else if (ARG("--settle")) ov.settle = v;
-    else if (ARG("--slope")) ov.slope = v;
-    else if (ARG("--slope-heading")) ov.slope_heading = v;
-    else if (ARG("--drive-scale")) scale = v;
-    else if (ARG("--ground-mu")) ground_mu = v;
-    else if (ARG("--push-at")) ov.push_at = v;
-    else if (ARG("--world")) o->world = v;
-    else if (ARG("--serve-world")) o->serve_world = v;
-    else if (!strcmp(a, "--dry-run-input")) o->dry_run_input = 1;
-    else if (!strcmp(a, "--realtime")) o->realtime = 1;
-    else if (!strcmp(a, "--version")) {
-      printf("hexforce-sim %s\n", HEXFORCE_VERSION);
-      exit(0);
-    } else if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-      usage(stdout);
-      exit(0);
-    } else {
-      fprintf(stderr, "hexforce-sim: unknown or incomplete argument '%s'\n", a);
-      usage(stderr);
-      return -1;
-    }
-#undef ARG
-  }
+  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = NAN;
+  o->push.at = -1;
+  const int first = CLI_Parse(&SPEC, argc, argv, o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
   if (o->serve_world) {
-    if (argc != 3) {
-      fprintf(stderr, "hexforce-sim: --serve-world SOCKET takes no other option\n");
-      return -1;
-    }
-    return 0;
-  }
-  if (!o->config || !o->scenario_file) {
-    fprintf(stderr, "hexforce-sim: --config ROBOT.yaml and --scenario SCENARIO.yaml are needed\n");
+    if (argc != 3) return CLI_Fail(&SPEC, "--serve-world SOCKET takes no other option");
     return -1;
   }
-  if ((rate && number_arg("--rate", rate, 10, 2000, &o->rate) != 0) ||
-      (scale && number_arg("--drive-scale", scale, 0, 10, &o->drive_scale) != 0) ||
-      (ground_mu && number_arg("--ground-mu", ground_mu, 0, 10, &o->ground_mu) != 0))
-    return -1;
+  if (!o->config || !o->scenario_file)
+    return CLI_Fail(&SPEC, "--config ROBOT.yaml and --scenario SCENARIO.yaml are needed");
   char err[512];
   SSC_Defaults(&o->scenario);
   if (SSC_Load(o->scenario_file, &o->scenario, err, sizeof err) != 0) {
@@ -225,9 +188,9 @@ static int parse(int argc, char **argv, options *o)
     if (!strchr(o->scenario_file, '/') && !strstr(o->scenario_file, ".yaml"))
       fprintf(stderr, "hexforce-sim: --scenario takes a file: sim_replay/scenarios/sim-%s.yaml?\n",
               o->scenario_file);
-    return -1;
+    return 2;
   }
-  return apply_overrides(&ov, &o->scenario);
+  return apply_overrides(o, &o->scenario) == 0 ? -1 : 2;
 }
 
 /* What the daemon says on LCM. */
@@ -301,7 +264,7 @@ static void world_failed(sim *s)
   if (!s->world_failed)
     fprintf(stderr, "hexforce-sim: --world %s: %s\n", s->o->world, SW_Error(s->world));
   s->world_failed = 1;
-  interrupted = 1;
+  CLI_stop = 1;
 }
 
 /* The start pose: the gait's at its start, joints from the IK. */
@@ -518,7 +481,7 @@ static void read_stdin(sim *s)
   const ssize_t got = read(STDIN_FILENO, buf + len, sizeof buf - 1 - len);
   if (got <= 0) {
     if (got == 0 || (errno != EINTR && errno != EAGAIN))
-      interrupted = 1;   /* the daemon ended */
+      CLI_stop = 1;   /* the daemon ended */
     return;
   }
   len += (size_t)got;
@@ -673,7 +636,7 @@ static void wait_and_serve(sim *s)
     fds[nfd++] = STDIN_FILENO;
   double wait = s->period + 0.001;
   if (s->o->realtime && s->steps > 0) {
-    const double left = s->next_step - mono();
+    const double left = s->next_step - CLK_MonoS();
     wait = left > 0 ? left : 0;
   }
   drive_side none = {0};   /* the dry-run pipe: no buses */
@@ -684,7 +647,7 @@ static void wait_and_serve(sim *s)
     read_stdin(s);
   if (s->pending && s->daemon.forces_seq >= s->seq)
     advance(s);
-  const double now = mono();
+  const double now = CLK_MonoS();
   /* the buses kept (a bus that went down reopened) and the drives'
    * heartbeats, by the wall clock as a drive's: the daemon's heartbeat
    * timeout is wall time */
@@ -733,9 +696,7 @@ static int report(const sim *s)
 /* hexforce-sim --serve-world: the physics for the far ends of world links. */
 static int serve_world(const char *path)
 {
-  signal(SIGINT, on_signal);
-  signal(SIGTERM, on_signal);
-  signal(SIGPIPE, SIG_IGN);
+  CLI_CatchStopSignals(1);
   char err[256];
   const int fd = WS_Listen(path, err, sizeof err);
   if (fd < 0) {
@@ -743,7 +704,7 @@ static int serve_world(const char *path)
     return 2;
   }
   fprintf(stderr, "hexforce-sim: serving the physics on %s\n", path);
-  const int r = WS_ServeListener(fd, &interrupted);
+  const int r = WS_ServeListener(fd, &CLI_stop);
   close(fd);
   unlink(path);
   return r == 0 ? 0 : 2;
@@ -754,20 +715,19 @@ int main(int argc, char **argv)
   options o;
   /* a world link closed by its far end is an error to report, not a death */
   signal(SIGPIPE, SIG_IGN);
-  if (parse(argc, argv, &o) != 0)
-    return 2;
+  const int prc = parse(argc, argv, &o);
+  if (prc >= 0)
+    return prc;
   if (o.serve_world)
     return serve_world(o.serve_world);
   static sim s;
   int rc = open_sim(&s, &o);
   if (rc == 0) {
-    signal(SIGINT, on_signal);
-    signal(SIGTERM, on_signal);
-    signal(SIGPIPE, SIG_IGN);
+    CLI_CatchStopSignals(1);
     /* a scenario without a duration: its plan's length (transitions), else 10 s */
     const double duration = o.scenario.duration > 0 ? o.scenario.duration
                             : SPL_Length(&s.plan) > 0 ? SPL_Length(&s.plan) : 10.0;
-    while (!interrupted && SW_Time(s.world) < duration - 1e-9 && !s.metrics.fallen)
+    while (!CLI_stop && SW_Time(s.world) < duration - 1e-9 && !s.metrics.fallen)
       wait_and_serve(&s);
     rc = report(&s);
   }

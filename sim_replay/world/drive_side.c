@@ -6,6 +6,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/clock.h"
+
 void DSD_Init(drive_side *d, drive_buses *buses, demu *drives, int answer, const dsd_hooks *hooks)
 {
   memset(d, 0, sizeof *d);
@@ -16,13 +18,6 @@ void DSD_Init(drive_side *d, drive_buses *buses, demu *drives, int answer, const
     d->hooks = *hooks;
 }
 
-static int64_t realtime_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
-}
-
 /* n answers onto bus b; those the kernel took to the caller. */
 static void send_answers(drive_side *d, int b, const hf_can_frame *out, int n)
 {
@@ -30,7 +25,7 @@ static void send_answers(drive_side *d, int b, const hf_can_frame *out, int n)
     return;
   cant_bus *bus = d->buses->bus[b];
   const uint64_t before = CANT_Stats(bus)->tx_frames;
-  const int64_t stamp = realtime_ns();
+  const int64_t stamp = CLK_RealNs();
   (void)CANT_Send(bus, out, n);   /* a refused one drops the rest, counted in the stats */
   const int sent = (int)(CANT_Stats(bus)->tx_frames - before);
   d->answers_sent += sent;

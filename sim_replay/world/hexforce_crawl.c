@@ -11,6 +11,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "cli/cli.h"
+#include "cli/clock.h"
 #include "config/robot_config.h"
 #include "sim_replay/world/paper_crawl.h"
 
@@ -29,13 +31,6 @@ typedef struct {
   char first_reason[256];
   double first_fail_t;
 } crawl_stats;
-
-static long long now_ns(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (long long)ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
 
 static void on_tick(const pc_tick *tk, void *vctx)
 {
@@ -112,42 +107,60 @@ static void usage(FILE *f)
              "  --version, --help\n");
 }
 
+typedef struct {
+  const char *robot;
+  double rate, cycles, every;
+  hf_method method;
+  int smooth_delta;
+} options;
+
+static int parse_method(void *opts, const char *v)
+{
+  static const struct { const char *name; hf_method method; } METHODS[] = {
+      {"auto", HF_METHOD_AUTO}, {"reduced", HF_METHOD_REDUCED}, {"qp", HF_METHOD_QP}, {"pinv", HF_METHOD_PINV}};
+  for (size_t k = 0; k < sizeof METHODS / sizeof METHODS[0]; k++)
+    if (strcmp(v, METHODS[k].name) == 0) {
+      ((options *)opts)->method = METHODS[k].method;
+      return 0;
+    }
+  return -1;
+}
+
+static const cli_option OPTIONS[] = {
+    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "rate", .kind = CLI_DOUBLE, .offset = offsetof(options, rate), .min = 1, .max = 100000,
+     .expect = "1..100000 Hz"},
+    {.name = "cycles", .kind = CLI_DOUBLE, .offset = offsetof(options, cycles), .min = 0, .max = 1000,
+     .flags = CLI_MIN_OPEN, .expect = "gait cycles, over 0 to 1000"},
+    {.name = "every", .kind = CLI_DOUBLE, .offset = offsetof(options, every), .min = 0, .max = 1e6,
+     .flags = CLI_MIN_OPEN, .expect = "seconds > 0"},
+    {.name = "method", .kind = CLI_CUSTOM, .parse = parse_method, .expect = "auto, reduced, qp or pinv"},
+    {.name = "smooth-delta", .kind = CLI_FLAG, .offset = offsetof(options, smooth_delta)},
+};
+static const cli_spec SPEC = {
+    .program = "hexforce-crawl",
+    .version = HEXFORCE_VERSION,
+    .usage = usage,
+    .options = OPTIONS,
+    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
+};
+
 int main(int argc, char **argv)
 {
-  const char *robot_path = RCFG_DefaultPath();
-  double rate = 500.0, cycles = 1.0, every = 0.2;
-  hf_method method = HF_METHOD_AUTO;
+  options o = {.robot = RCFG_DefaultPath(), .rate = 500.0, .cycles = 1.0, .every = 0.2,
+               .method = HF_METHOD_AUTO};
+  const int first = CLI_Parse(&SPEC, argc, argv, &o);
+  if (first <= 0) return first == 0 ? 0 : 2;
+  if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
+  const char *robot_path = o.robot;
+  const double rate = o.rate, cycles = o.cycles, every = o.every;
+  const hf_method method = o.method;
   pc_scenario sc;
   PC_SetPaperDefaults(&sc);
-  for (int i = 1; i < argc; i++) {
-    const char *a = argv[i];
-    const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-    if (strcmp(a, "--robot") == 0 && v) { robot_path = v; i++; }
-    else if (strcmp(a, "--rate") == 0 && v) { rate = atof(v); i++; }
-    else if (strcmp(a, "--cycles") == 0 && v) { cycles = atof(v); i++; }
-    else if (strcmp(a, "--every") == 0 && v) { every = atof(v); i++; }
-    else if (strcmp(a, "--smooth-delta") == 0) sc.smooth_delta = 1;
-    else if (strcmp(a, "--method") == 0 && v) {
-      i++;
-      if (strcmp(v, "auto") == 0) method = HF_METHOD_AUTO;
-      else if (strcmp(v, "reduced") == 0) method = HF_METHOD_REDUCED;
-      else if (strcmp(v, "qp") == 0) method = HF_METHOD_QP;
-      else if (strcmp(v, "pinv") == 0) method = HF_METHOD_PINV;
-      else { fprintf(stderr, "hexforce-crawl: --method: expected auto, reduced, qp or pinv\n"); return 2; }
-    } else if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) { usage(stdout); return 0; }
-    else if (strcmp(a, "--version") == 0) { printf("hexforce-crawl %s\n", HEXFORCE_VERSION); return 0; }
-    else { fprintf(stderr, "hexforce-crawl: bad argument '%s'\n", a); usage(stderr); return 2; }
-  }
-  if (!(rate >= 1.0 && rate <= 100000.0) || !(cycles > 0.0 && cycles <= 1000.0) || !(every > 0.0)) {
-    fprintf(stderr, "hexforce-crawl: --rate must be 1..100000 Hz, --cycles 0..1000, --every > 0\n");
-    return 2;
-  }
+  sc.smooth_delta = o.smooth_delta;
   hf_robot robot;
   char err[512];
-  if (RCFG_Load(robot_path, &robot, err, sizeof err) != 0) {
-    fprintf(stderr, "hexforce-crawl: %s\n", err);
-    return 2;
-  }
+  if (RCFG_Load(robot_path, &robot, err, sizeof err) != 0) return CLI_Fail(&SPEC, "%s", err);
   const double duration = cycles * PC_Period(&sc);
   const long ticks = (long)floor(duration * rate + 0.5);
   crawl_stats cs;
@@ -167,7 +180,7 @@ int main(int argc, char **argv)
          "reach %g m, load F = (%g, %g, %g) N, M = (%g, %g, %g) N m\n\n",
          sc.radius, sc.speed, sc.amplitude, sc.tp, sc.reach, sc.load[0], sc.load[1], sc.load[2],
          sc.load[3], sc.load[4], sc.load[5]);
-  const long failed = PC_Run(&sc, &robot, solver, rate, duration, method, now_ns, on_tick, &cs);
+  const long failed = PC_Run(&sc, &robot, solver, rate, duration, method, CLK_MonoNs, on_tick, &cs);
 
   qsort(cs.ns, (size_t)cs.ticks, sizeof *cs.ns, cmp_ll);
   const long long med = cs.ns[cs.ticks / 2], p99 = cs.ns[(long)(0.99 * (double)(cs.ticks - 1))];

@@ -264,7 +264,7 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
 }
 
 long PC_Run(const pc_scenario *sc, const hf_robot *rb, fd_solver *solver, double rate,
-            double duration, hf_method method, long long (*clock_ns)(void), pc_tick_fn fn,
+            double duration, hf_method method, int64_t (*clock_ns)(void), pc_tick_fn fn,
             void *ctx)
 {
   const long ticks = (long)floor(duration * rate + 0.5);

@@ -114,6 +114,6 @@ typedef void (*pc_tick_fn)(const pc_tick *tick, void *ctx);
  * `clock_ns` (may be NULL) times each solve. Returns the number of ticks
  * whose status was not FD_OK. */
 long PC_Run(const pc_scenario *sc, const hf_robot *robot, fd_solver *solver, double rate,
-            double duration, hf_method method, long long (*clock_ns)(void), pc_tick_fn fn,
+            double duration, hf_method method, int64_t (*clock_ns)(void), pc_tick_fn fn,
             void *ctx);
 #endif
