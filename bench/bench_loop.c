@@ -334,16 +334,15 @@ static void tick_stages(int ticks, double period)
  * costs what it costs without steering the ticks). */
 #define FLOOD_URL "udpm://239.255.76.67:7671?ttl=0"
 #define FLOOD_PERIOD_NS 100000L   /* 10 kHz: 20 x the daemon's rate */
-static atomic_int load_stop;
 static lth *flood_lth;
 static controller *flood_sink;
-static pthread_t load_threads[2];
+static hth_thread load_threads[2];   /* the hog and the flood */
 
 static void *hog(void *arg)
 {
   (void)arg;
   volatile uint64_t x = 0;
-  while (!atomic_load_explicit(&load_stop, memory_order_relaxed))
+  while (!HTH_Stopping(&load_threads[0]))
     x++;
   return NULL;
 }
@@ -353,7 +352,7 @@ static void *flood(void *arg)
   lio *pub = arg;
   uint8_t buf[2048];
   const struct timespec pause = {0, FLOOD_PERIOD_NS};
-  for (int64_t seq = 1; !atomic_load_explicit(&load_stop, memory_order_relaxed); seq++) {
+  for (int64_t seq = 1; !HTH_Stopping(&load_threads[1]); seq++) {
     hexforce_body_state_t m;
     crawl_state((double)(seq % 100000) * 0.002, seq, &m);
     const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
@@ -374,8 +373,8 @@ static void start_load(const hf_daemon_settings *set)
   flood_sink = CTL_Initialise(&robot, &map, set, 0, err, sizeof err);
   flood_lth = flood_gate && flood_sink ? LTH_Start(FLOOD_URL, flood_gate, err, sizeof err) : NULL;
   flood_pub = flood_lth ? LIO_Open(FLOOD_URL, NULL, NULL, err, sizeof err) : NULL;
-  if (!flood_pub || HTH_Start(&load_threads[0], "bench-hog", 64 * 1024, hog, NULL) != 0 ||
-      HTH_Start(&load_threads[1], "bench-flood", 256 * 1024, flood, flood_pub) != 0) {
+  if (!flood_pub || HTH_Launch(&load_threads[0], "bench-hog", 64 * 1024, hog, NULL, NULL) != 0 ||
+      HTH_Launch(&load_threads[1], "bench-flood", 256 * 1024, flood, flood_pub, NULL) != 0) {
     fprintf(stderr, "hexforce-bench-loop: --load: %s\n", err);
     exit(1);
   }
@@ -383,9 +382,8 @@ static void start_load(const hf_daemon_settings *set)
 
 static void stop_load(void)
 {
-  atomic_store(&load_stop, 1);
-  HTH_Join(load_threads[0], 2);
-  HTH_Join(load_threads[1], 2);
+  HTH_Stop(&load_threads[0], 2);
+  HTH_Stop(&load_threads[1], 2);
   LIO_Close(flood_pub);
   LTH_Stop(flood_lth);
   CTL_Finalise(flood_sink);

@@ -20,15 +20,13 @@
 struct bkp {
   mio *io;
   struct timespec period;
-  atomic_int stop;
-  int started;
-  pthread_t thread;
+  hth_thread helper;
 };
 
 static void *run(void *arg)
 {
   bkp *k = arg;
-  while (!atomic_load_explicit(&k->stop, memory_order_relaxed)) {
+  while (!HTH_Stopping(&k->helper)) {
     MIO_Prepare(k->io);
     nanosleep(&k->period, NULL);
   }
@@ -49,16 +47,14 @@ bkp *BKP_Start(mio *io, double period_s, char *err, size_t err_len)
   k->io = io;
   k->period.tv_sec = (time_t)floor(period_s);
   k->period.tv_nsec = (long)((period_s - floor(period_s)) * 1e9);
-  atomic_init(&k->stop, 0);
   if (MIO_IsDryRun(io))
-    return k;
-  const int rc = HTH_Start(&k->thread, "hexforced-bus", BKP_STACK, run, k);
+    return k;   /* no buses to keep: never started */
+  const int rc = HTH_Launch(&k->helper, "hexforced-bus", BKP_STACK, run, k, NULL);
   if (rc != 0) {
     snprintf(err, err_len, "bus keeper thread: %s", strerror(rc));
     free(k);
     return NULL;
   }
-  k->started = 1;
   return k;
 }
 
@@ -66,14 +62,11 @@ int BKP_Stop(bkp *k)
 {
   if (!k)
     return 0;
-  atomic_store(&k->stop, 1);
-  if (k->started) {
-    const int rc = HTH_Join(k->thread, BKP_JOIN_S);
-    if (rc != 0) {
-      SYS_Log(SYS_ERR, "bus keeper did not stop within %d s (%s): stuck in a system call? "
-              "exiting without it", BKP_JOIN_S, strerror(rc));
-      return -1;   /* k stays: the thread may still use it */
-    }
+  const int rc = HTH_Stop(&k->helper, BKP_JOIN_S);
+  if (rc != 0) {
+    SYS_Log(SYS_ERR, "bus keeper did not stop within %d s (%s): stuck in a system call? "
+            "exiting without it", BKP_JOIN_S, strerror(rc));
+    return -1;   /* k stays: the thread may still use it */
   }
   free(k);
   return 0;

@@ -64,3 +64,26 @@ int HTH_Join(pthread_t thread, int seconds)
   const struct timespec until = CLK_RealDeadline(1e3 * seconds);
   return pthread_timedjoin_np(thread, NULL, &until);
 }
+
+int HTH_Launch(hth_thread *t, const char *name, size_t stack, void *(*fn)(void *), void *arg, sem_t *wake)
+{
+  atomic_init(&t->stop, 0);
+  t->wake = wake;
+  t->started = 0;
+  const int rc = HTH_Start(&t->thread, name, stack, fn, arg);
+  t->started = rc == 0;
+  return rc;
+}
+
+int HTH_Stop(hth_thread *t, int seconds)
+{
+  atomic_store(&t->stop, 1);
+  if (!t->started)
+    return 0;
+  if (t->wake)
+    sem_post(t->wake);
+  const int rc = HTH_Join(t->thread, seconds);
+  if (rc == 0)
+    t->started = 0;
+  return rc;
+}

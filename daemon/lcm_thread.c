@@ -46,10 +46,8 @@ typedef struct {
 struct lth {
   lio *lcm;
   cgt_gate *gate;
-  pthread_t thread, gate_thread;
-  int started, gate_started;
+  hth_thread lcm_helper, gate_helper;
   sem_t wake;                   /* a packet for the gate thread */
-  _Atomic int stop;
   _Atomic int failed;
   _Atomic uint64_t dropped, commands_dropped;
   uint64_t dropped_logged, commands_dropped_logged;
@@ -116,7 +114,7 @@ static void pass_command(lth *t, const lth_packet *p)
     return;
   /* a command is never dropped: wait for the loop to take the ones ahead */
   cgt_command *slot;
-  while (!(slot = HOF_Claim(&t->commands)) && !atomic_load(&t->stop))
+  while (!(slot = HOF_Claim(&t->commands)) && !HTH_Stopping(&t->gate_helper))
     pause_ms(1);
   if (slot) {
     *slot = cmd;
@@ -132,12 +130,12 @@ static void pass_command(lth *t, const lth_packet *p)
 static void *run_gate(void *arg)
 {
   lth *t = arg;
-  while (!atomic_load(&t->stop)) {
+  while (!HTH_Stopping(&t->gate_helper)) {
     const struct timespec until = CLK_RealDeadline(LTH_POLL_MS);
     sem_timedwait(&t->wake, &until);
     size_t len;
     const lth_packet *p;
-    while ((p = HOF_Peek(&t->packets, &len)) != NULL && !atomic_load(&t->stop)) {
+    while ((p = HOF_Peek(&t->packets, &len)) != NULL && !HTH_Stopping(&t->gate_helper)) {
       pass_command(t, p);
       HOF_Release(&t->packets);
     }
@@ -172,7 +170,7 @@ static void *run(void *arg)
 {
   lth *t = arg;
   const int fd = LIO_Fd(t->lcm);
-  while (!atomic_load(&t->stop)) {
+  while (!HTH_Stopping(&t->lcm_helper)) {
     struct pollfd p = {fd, POLLIN, 0};
     const int r = poll(&p, 1, LTH_POLL_MS);
     if (r < 0 && errno != EINTR) {
@@ -212,24 +210,17 @@ lth *LTH_Start(const char *url, cgt_gate *gate, char *err, size_t err_len)
     free(t);
     return NULL;
   }
-  int rc = HTH_Start(&t->gate_thread, "hexforced-gate", LTH_STACK, run_gate, t);
-  if (rc == 0) {
-    t->gate_started = 1;
-    rc = HTH_Start(&t->thread, "hexforced-lcm", LTH_STACK, run, t);
-  }
+  int rc = HTH_Launch(&t->gate_helper, "hexforced-gate", LTH_STACK, run_gate, t, &t->wake);
+  if (rc == 0)
+    rc = HTH_Launch(&t->lcm_helper, "hexforced-lcm", LTH_STACK, run, t, NULL);
   if (rc != 0) {
     snprintf(err, err_len, "LCM thread: %s", strerror(rc));
-    atomic_store(&t->stop, 1);
-    if (t->gate_started) {
-      sem_post(&t->wake);
-      HTH_Join(t->gate_thread, LTH_JOIN_S);
-    }
+    HTH_Stop(&t->gate_helper, LTH_JOIN_S);
     LIO_Close(t->lcm);
     sem_destroy(&t->wake);
     free(t);
     return NULL;
   }
-  t->started = 1;
   return t;
 }
 
@@ -237,9 +228,8 @@ int LTH_Stop(lth *t)
 {
   if (!t)
     return 0;
-  atomic_store(&t->stop, 1);
-  sem_post(&t->wake);
-  int rc = t->started ? HTH_Join(t->thread, LTH_JOIN_S) : 0;
+  /* the LCM thread first: no packet comes for the gate after it */
+  int rc = HTH_Stop(&t->lcm_helper, LTH_JOIN_S);
   if (rc != 0) {
     SYS_Log(SYS_ERR, "LCM thread did not stop within %d s (%s): exiting without it", LTH_JOIN_S,
             strerror(rc));
@@ -247,7 +237,7 @@ int LTH_Stop(lth *t)
   }
   /* a gate thread stuck in the state file's write (a hung disk) must not
    * hang the shutdown: the process exits without it */
-  rc = t->gate_started ? HTH_Join(t->gate_thread, LTH_JOIN_S) : 0;
+  rc = HTH_Stop(&t->gate_helper, LTH_JOIN_S);
   if (rc != 0) {
     SYS_Log(SYS_ERR, "command gate thread did not stop within %d s (%s): a state file write still "
             "waiting on its disk? exiting without it", LTH_JOIN_S, strerror(rc));

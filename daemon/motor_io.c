@@ -241,25 +241,20 @@ void MIO_Health(const mio *m, ctl_bus_health *health)
   }
 }
 
-int MIO_Prepare(mio *m)
+/* fn on every bus (none in a dry run): how many answered 1. */
+static int count_buses(mio *m, int (*fn)(cant_bus *))
 {
   int n = 0;
   if (m->dry_fd >= 0)
     return 0;
   for (int b = 0; b < m->nbus; b++)
-    n += CANT_Prepare(m->bus[b]) == 1;
+    n += fn(m->bus[b]) == 1;
   return n;
 }
 
-int MIO_Adopt(mio *m)
-{
-  int n = 0;
-  if (m->dry_fd >= 0)
-    return 0;
-  for (int b = 0; b < m->nbus; b++)
-    n += CANT_Adopt(m->bus[b]);
-  return n;
-}
+int MIO_Prepare(mio *m) { return count_buses(m, CANT_Prepare); }
+
+int MIO_Adopt(mio *m) { return count_buses(m, CANT_Adopt); }
 
 const cant_stats *MIO_Stats(const mio *m, int bus)
 {

@@ -33,9 +33,8 @@ struct pub {
   hof_ring statuses;
   _Alignas(16) unsigned char tick_storage[HOF_STORAGE(PUB_TICK_BYTES, PUB_TICK_SLOTS)];
   _Alignas(16) unsigned char status_storage[HOF_STORAGE(PUB_STATUS_BYTES, PUB_STATUS_SLOTS)];
-  pthread_t thread;
+  hth_thread helper;
   int unwoken;                 /* the loop's: messages queued since its last PUB_Wake */
-  atomic_int stop;
   atomic_ulong dropped;
   atomic_ulong send_errors;
 };
@@ -62,7 +61,7 @@ static void drain(pub *p)
 static void *run_publisher(void *arg)
 {
   pub *p = arg;
-  while (!atomic_load(&p->stop)) {
+  while (!HTH_Stopping(&p->helper)) {
     drain(p);
     while (sem_wait(&p->wake) != 0 && errno == EINTR)
       ;
@@ -86,7 +85,7 @@ pub *PUB_Start(lio *l, char *err, size_t err_len)
   p->lcm = l;
   HOF_Init(&p->ticks, p->tick_storage, PUB_TICK_BYTES, PUB_TICK_SLOTS);
   HOF_Init(&p->statuses, p->status_storage, PUB_STATUS_BYTES, PUB_STATUS_SLOTS);
-  const int rc = HTH_Start(&p->thread, "hexforced-pub", 256 * 1024, run_publisher, p);
+  const int rc = HTH_Launch(&p->helper, "hexforced-pub", 256 * 1024, run_publisher, p, &p->wake);
   if (rc != 0) {
     snprintf(err, err_len, "publisher thread: %s", strerror(rc));
     sem_destroy(&p->wake);
@@ -100,10 +99,8 @@ int PUB_Stop(pub *p)
 {
   if (!p)
     return 0;
-  atomic_store(&p->stop, 1);
-  sem_post(&p->wake);
-  if (HTH_Join(p->thread, JOIN_S) != 0)
-    return -1;
+  if (HTH_Stop(&p->helper, JOIN_S) != 0)
+    return -1;   /* p stays: the thread may still use it */
   sem_destroy(&p->wake);
   free(p);
   return 0;
@@ -170,7 +167,7 @@ int PUB_SetPriority(pub *p, int priority)
   struct sched_param sp;
   memset(&sp, 0, sizeof sp);
   sp.sched_priority = priority;
-  return pthread_setschedparam(p->thread, SCHED_FIFO, &sp);
+  return pthread_setschedparam(p->helper.thread, SCHED_FIFO, &sp);
 }
 
 unsigned PUB_Queued(const pub *p)

@@ -34,9 +34,8 @@ static _Alignas(16) unsigned char notify_storage[HOF_STORAGE(SYS_NOTIFY_LINE, SY
 static _Atomic unsigned long long notify_dropped;
 static _Alignas(16) unsigned char log_storage[HOF_STORAGE(SYS_LINE, SYS_LOG_SLOTS)];
 static _Atomic int logger_running;
-static _Atomic int logger_stop;
 static _Atomic unsigned long long logs_dropped;
-static pthread_t logger;
+static hth_thread logger;
 static _Thread_local int defer_logs;
 
 static void drain_notify(void);
@@ -101,7 +100,7 @@ static void *run_logger(void *arg)
   (void)arg;
   unsigned long long reported = 0;
   const struct timespec pause = {0, SYS_LOG_DRAIN_MS * 1000000L};
-  while (!atomic_load(&logger_stop)) {
+  while (!HTH_Stopping(&logger)) {
     drain_logs(&reported);
     nanosleep(&pause, NULL);
   }
@@ -115,8 +114,7 @@ int SYS_StartLogger(void)
     return 0;
   HOF_Init(&log_ring, log_storage, SYS_LINE, SYS_LOG_SLOTS);
   HOF_Init(&notify_ring, notify_storage, SYS_NOTIFY_LINE, SYS_NOTIFY_SLOTS);
-  atomic_store(&logger_stop, 0);
-  const int rc = HTH_Start(&logger, "hexforced-log", 256 * 1024, run_logger, NULL);
+  const int rc = HTH_Launch(&logger, "hexforced-log", 256 * 1024, run_logger, NULL, NULL);
   if (rc != 0) {
     SYS_Log(SYS_WARNING, "logger thread not started: %s; the loop thread writes its own lines",
             strerror(rc));
@@ -135,10 +133,9 @@ void SYS_StopLogger(void)
 {
   if (!atomic_load(&logger_running))
     return;
-  atomic_store(&logger_stop, 1);
   /* a logger stuck on a full journald pipe or notify socket must not hang
    * the shutdown: the process exits without it */
-  const int rc = HTH_Join(logger, 2);
+  const int rc = HTH_Stop(&logger, 2);
   /* lines a deferring thread logs from now on are written at once */
   atomic_store_explicit(&logger_running, 0, memory_order_release);
   if (rc != 0) {
