@@ -180,33 +180,33 @@ pkg_check_modules(LIBCRYPTO REQUIRED IMPORTED_TARGET libcrypto)
 # no libsystemd, no libcrypto (tests/check_core_symbols.cmake holds it to
 # that); and the I/O around it.
 add_library(hexforce_daemon_core STATIC
-  daemon/body_input.c
-  daemon/safety.c
-  daemon/faults.c
-  daemon/auth_verdict.c
-  daemon/command_gate.c
-  daemon/handoff.c
-  daemon/controller.c
-  daemon/ctl_input.c
-  daemon/ctl_report.c
-  daemon/loop_stats.c)
-target_link_libraries(hexforce_daemon_core PUBLIC hexforce_control hexforce_drivers
-                      hexforce_lcmtypes)
+  daemon/core/body_input.c
+  daemon/core/safety.c
+  daemon/core/faults.c
+  daemon/core/auth_verdict.c
+  daemon/core/command_gate.c
+  daemon/core/spsc_ring.c
+  daemon/core/controller.c
+  daemon/core/ctl_input.c
+  daemon/core/ctl_report.c
+  daemon/core/loop_stats.c)
+target_link_libraries(hexforce_daemon_core PUBLIC hexforce_control hexforce_drivers)
 target_include_directories(hexforce_daemon_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(hexforce_daemon STATIC
-  daemon/command_auth.c
-  daemon/state_file.c
-  daemon/motor_io.c
-  daemon/lcm_io.c
-  daemon/lcm_thread.c
-  daemon/helper_thread.c
-  daemon/bus_keeper.c
-  daemon/publisher.c
-  daemon/system.c)
+  daemon/io/command_auth.c
+  daemon/io/state_file.c
+  daemon/io/motor_io.c
+  daemon/io/lcm_io.c
+  daemon/io/lcm_marshal.c
+  daemon/io/input_threads.c
+  daemon/io/helper_thread.c
+  daemon/io/bus_keeper.c
+  daemon/io/publisher.c
+  daemon/io/system.c)
 find_package(Threads REQUIRED)
-target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config hexforce_cli
+target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config hexforce_cli hexforce_lcmtypes
                       PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO Threads::Threads)
-add_executable(hexforced daemon/hexforced.c)
+add_executable(hexforced daemon/io/hexforced.c)
 target_link_libraries(hexforced PRIVATE hexforce_daemon)
 target_compile_definitions(hexforced PRIVATE
   HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")

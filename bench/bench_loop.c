@@ -49,13 +49,14 @@
 #include "cli/cli.h"
 #include "cli/clock.h"
 #include "config/robot_config.h"
-#include "daemon/command_gate.h"
-#include "daemon/controller.h"
-#include "daemon/helper_thread.h"
-#include "daemon/lcm_io.h"
-#include "daemon/lcm_thread.h"
-#include "daemon/loop_stats.h"
-#include "daemon/motor_io.h"
+#include "daemon/core/command_gate.h"
+#include "daemon/core/controller.h"
+#include "daemon/io/helper_thread.h"
+#include "daemon/io/lcm_io.h"
+#include "daemon/io/lcm_marshal.h"
+#include "daemon/io/input_threads.h"
+#include "daemon/core/loop_stats.h"
+#include "daemon/io/motor_io.h"
 #include "hexforce_body_state_t.h"
 #include "sim_replay/world/drive_emu.h"
 #include "sim_replay/world/paper_crawl.h"
@@ -169,7 +170,7 @@ static void one_tick(const bus_path *path, double t, int64_t seq, double now, ti
   MIO_Health(io, health);
   /* the tick: state decoded ... frames handed to the kernel */
   const int64_t t0 = CLK_MonoNs();
-  CTL_BodyState(ctl, packet, n, now);
+  LMS_BodyState(ctl, packet, n, now);
   const int64_t t1 = CLK_MonoNs();
   CTL_Tick(ctl, now, health, &out);
   const int64_t t2 = CLK_MonoNs();
@@ -188,7 +189,9 @@ static void one_tick(const bus_path *path, double t, int64_t seq, double now, ti
     int bad[HF_LEGS];
     fd_problem p;
     body_verdict v;
-    BODY_Convert(&m, 0, 0, 1e-3, &p, &v);
+    body_msg bm;
+    LMS_DecodeBody(packet, n, &bm);
+    BODY_Convert(&bm, 0, 0, 1e-3, &p, &v);
     const int64_t k0 = CLK_MonoNs();
     KIN_InverseAll(&robot, (const double(*)[3])p.feet, q, jac, ks, bad);
     tt->ik = (double)(CLK_MonoNs() - k0);
@@ -334,7 +337,7 @@ static void tick_stages(int ticks, double period)
  * costs what it costs without steering the ticks). */
 #define FLOOD_URL "udpm://239.255.76.67:7671?ttl=0"
 #define FLOOD_PERIOD_NS 100000L   /* 10 kHz: 20 x the daemon's rate */
-static lth *flood_lth;
+static ith *flood_lth;
 static controller *flood_sink;
 static hth_thread load_threads[2];   /* the hog and the flood */
 
@@ -371,7 +374,7 @@ static void start_load(const hf_daemon_settings *set)
   char err[512];
   flood_gate = CGT_Initialise(0);
   flood_sink = CTL_Initialise(&robot, &map, set, 0, err, sizeof err);
-  flood_lth = flood_gate && flood_sink ? LTH_Start(FLOOD_URL, flood_gate, err, sizeof err) : NULL;
+  flood_lth = flood_gate && flood_sink ? ITH_Start(FLOOD_URL, flood_gate, err, sizeof err) : NULL;
   flood_pub = flood_lth ? LIO_Open(FLOOD_URL, NULL, NULL, err, sizeof err) : NULL;
   if (!flood_pub || HTH_Launch(&load_threads[0], "bench-hog", 64 * 1024, hog, NULL, NULL) != 0 ||
       HTH_Launch(&load_threads[1], "bench-flood", 256 * 1024, flood, flood_pub, NULL) != 0) {
@@ -385,7 +388,7 @@ static void stop_load(void)
   HTH_Stop(&load_threads[0], 2);
   HTH_Stop(&load_threads[1], 2);
   LIO_Close(flood_pub);
-  LTH_Stop(flood_lth);
+  ITH_Stop(flood_lth);
   CTL_Finalise(flood_sink);
   CGT_Finalise(flood_gate);
 }
@@ -439,7 +442,7 @@ static void wake_latency(double rate, double seconds, int load)
       loaded[nl] = late;
       miss_l += late > period;
       if (flood_lth)
-        LTH_Take(flood_lth, flood_sink);
+        ITH_Take(flood_lth, flood_sink);
       const double now = (double)woke.tv_sec + 1e-9 * woke.tv_nsec;
       tick_times tt;
       one_tick(&shared, (double)(seq % 100000) * 0.002, seq, now, &tt, 0);
@@ -457,7 +460,7 @@ static void wake_latency(double rate, double seconds, int load)
   printf("  missed ticks (late > 1 period): bare %ld, daemon's loop %ld\n", miss_b, miss_l);
   if (flood_lth)
     printf("  the flood: %lld body states taken by the daemon's loop, %llu dropped from the LCM thread's ring\n",
-           (long long)CTL_Counters(flood_sink)->inputs_received, (unsigned long long)LTH_Dropped(flood_lth));
+           (long long)CTL_Counters(flood_sink)->inputs_received, (unsigned long long)ITH_Dropped(flood_lth));
   printf("  target: wake to send p99 <= bare wake p99 + 30 us: %s (%.1f against %.1f us)\n",
          sp99 <= bp99 + 30e-6 ? "met" : "MISSED", sp99 * 1e6, (bp99 + 30e-6) * 1e6);
   printf("  target: wake p99 <= 1.2 x bare: %s (%.2f x); missed <= bare's: %s\n",

@@ -29,9 +29,10 @@ MAY_INCLUDE = {
     "control/": ["control/"],
     "drivers/": ["drivers/"],
     "config/": ["config/", "control/", "drivers/", "cli/"],
-    "daemon/": BASE + ["daemon/", LCM],
+    "daemon/core/": ["control/", "drivers/", "config/", "daemon/core/"],   # no LCM: daemon/io marshals
+    "daemon/io/": BASE + ["daemon/", LCM],
     "sim_replay/world/": BASE + ["sim_replay/world/"],
-    "sim_replay/replay/": BASE + ["sim_replay/world/", "sim_replay/replay/", "daemon/command_auth.h", LCM],
+    "sim_replay/replay/": BASE + ["sim_replay/world/", "sim_replay/replay/", "daemon/io/command_auth.h", LCM],
     "sim_replay/sim/": BASE + ["sim_replay/world/", "sim_replay/sim/", LCM],
     "tools/": BASE + ["daemon/", "tools/", LCM],
 }
@@ -90,9 +91,11 @@ def negative_control():
     cases = {
         "sim_replay/sim/x.c": '#include "sim_replay/replay/play_record.h"\n',
         "sim_replay/replay/x.c": '#include "sim_replay/sim/sim_planner.h"\n',
-        "daemon/x.c": '#include "drivers/cia402_frame.h"\n',
+        "daemon/io/x.c": '#include "drivers/cia402_frame.h"\n',
         "sim_replay/world/x.c": 'int f(const motor_driver *d) { return !strcmp(d->name, "mit"); }\n',
         "control/x.c": '#include "drivers/motor.h"\n',
+        "daemon/core/x.c": '#include "daemon/io/motor_io.h"\n',
+        "daemon/core/y.c": '#include "hexforce_status_t.h"\n',
         "drivers/x.c": '#include "hexforce_status_t.h"\n',
     }
     caught = 0

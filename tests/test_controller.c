@@ -12,13 +12,14 @@
 
 #include "config/robot_config.h"
 #include "control/kinematics.h"
-#include "daemon/body_input.h"
-#include "daemon/command_auth.h"
-#include "daemon/command_gate.h"
-#include "daemon/controller.h"
-#include "daemon/lcm_io.h"
-#include "daemon/loop_stats.h"
-#include "daemon/safety.h"
+#include "daemon/core/body_input.h"
+#include "daemon/io/command_auth.h"
+#include "daemon/core/command_gate.h"
+#include "daemon/core/controller.h"
+#include "daemon/io/lcm_io.h"
+#include "daemon/io/lcm_marshal.h"
+#include "daemon/core/loop_stats.h"
+#include "daemon/core/safety.h"
 #include "drivers/cia402_frame.h"
 #include "drivers/mit_frame.h"
 #include "hexforce_body_state_t.h"
@@ -67,7 +68,7 @@ static void teardown(void)
 static int through_gate(const uint8_t *buf, int n, double now)
 {
   cgt_command cmd;
-  const int passed = CGT_Packet(gate, buf, n, now, &cmd);
+  const int passed = LMS_Command(gate, buf, n, now, &cmd);
   char line[512];
   while (CGT_NextLog(gate, line, sizeof line) >= 0)
     gate_bad_mac_lines += strstr(line, "command enable refused: bad_mac") != NULL;
@@ -80,7 +81,7 @@ static int through_gate(const uint8_t *buf, int n, double now)
   return 0;
 }
 
-static void standing(hexforce_body_state_t *m, int64_t seq)
+static void standing(body_msg *m, int64_t seq)
 {
   memset(m, 0, sizeof *m);
   m->seq = seq;
@@ -92,18 +93,22 @@ static void standing(hexforce_body_state_t *m, int64_t seq)
     m->feet[j][0] = h[0] + 0.2 * cos(a);
     m->feet[j][1] = h[1] + 0.2 * sin(a);
     m->feet[j][2] = 0.0;
-    m->mode[j] = HEXFORCE_BODY_STATE_T_STANCE;
+    m->mode[j] = BODY_STANCE;
   }
   m->delta = 1.0;
   m->load[2] = -250.0;
 }
 
-static void feed(const hexforce_body_state_t *m, double now)
+/* m through the wire: marshalled, encoded, decoded (daemon/io/lcm_marshal)
+ * into the controller. */
+static void feed(const body_msg *m, double now)
 {
   uint8_t buf[1024];
-  const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, m);
+  hexforce_body_state_t wire;
+  LMS_BodyMessage(m, &wire);
+  const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &wire);
   ck_assert_int_gt(n, 0);
-  CTL_BodyState(ctl, buf, n, now);
+  LMS_BodyState(ctl, buf, n, now);
 }
 
 static void send_command(int cmd, const char *reason, double now)
@@ -168,7 +173,7 @@ END_TEST
 
 START_TEST(body_input_checks)
 {
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   fd_problem p;
   body_verdict v;
@@ -183,7 +188,7 @@ START_TEST(body_input_checks)
   m.feet[0][1] = wy;
   ck_assert_int_eq(BODY_Convert(&m, 0, 0, 1e-3, &p, &v), BODY_OK);
   ck_assert(fabs(p.feet[0][0] - cos(yaw)) < 1e-12 && fabs(p.feet[0][1] + sin(yaw)) < 1e-12);
-  hexforce_body_state_t bad = m;
+  body_msg bad = m;
   bad.feet[3][1] = NAN;
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
   ck_assert_int_eq(v.leg, 4);
@@ -194,11 +199,11 @@ START_TEST(body_input_checks)
     int leg;
     const char *field;
   } nonfinite[] = {
-    {offsetof(hexforce_body_state_t, position[1]), 0, "position"},
-    {offsetof(hexforce_body_state_t, orientation[2]), 0, "orientation"},
-    {offsetof(hexforce_body_state_t, load[4]), 0, "load"},
-    {offsetof(hexforce_body_state_t, delta), 0, "delta"},
-    {offsetof(hexforce_body_state_t, normals[2][0]), 3, "normals"},
+    {offsetof(body_msg, position[1]), 0, "position"},
+    {offsetof(body_msg, orientation[2]), 0, "orientation"},
+    {offsetof(body_msg, load[4]), 0, "load"},
+    {offsetof(body_msg, delta), 0, "delta"},
+    {offsetof(body_msg, normals[2][0]), 3, "normals"},
   };
   for (size_t k = 0; k < sizeof nonfinite / sizeof nonfinite[0]; k++) {
     bad = m;
@@ -216,7 +221,7 @@ START_TEST(body_input_checks)
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_MODE);
   ck_assert_int_eq(v.leg, 6);
   bad = m;
-  bad.mode[0] = HEXFORCE_BODY_STATE_T_UNLOADING;
+  bad.mode[0] = BODY_UNLOADING;
   bad.delta = 1.5;
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
   ck_assert_int_eq(BODY_Convert(&m, 5, 1, 1e-3, &p, &v), BODY_R_SEQ);
@@ -265,7 +270,7 @@ START_TEST(body_input_any_orientation)
                qy = cr * sp * cy + sr * cp * sy, qz = cr * cp * sy - sr * sp * cy;
   double R[3][3];
   euler_matrix(roll, pitch, yaw, R);
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   const double scale = 1.0 + 4e-4;
   m.orientation[0] = qw * scale;
@@ -303,7 +308,7 @@ END_TEST
 
 START_TEST(body_input_normals_and_pitched_body)
 {
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   const double p = 10.0 * HF_PI / 180.0;
   m.orientation[0] = cos(p / 2);
@@ -340,7 +345,7 @@ START_TEST(body_input_normals_and_pitched_body)
   for (int k = 0; k < 5; k++, now += 1 / RATE) {
     m.seq = k + 2;
     for (int j = 3; j < 6; j++)
-      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+      m.mode[j] = BODY_SWING;
     for (int i = 0; i < 3; i++)
       m.load[i] = R[0][i] * fw[0] + R[1][i] * fw[1] + R[2][i] * fw[2];
     feed(&m, now);
@@ -393,7 +398,7 @@ START_TEST(stale_input_damps_within_bound)
   for (int trial = 0; trial < 100; trial++) {
     start(1);
     double now = 1.0;
-    hexforce_body_state_t m;
+    body_msg m;
     int64_t seq = 1;
     send_command(SAF_CMD_ENABLE, "test", now);
     for (int k = 0; k < 100; k++) {
@@ -435,7 +440,7 @@ START_TEST(setpoints_per_leg_mode_and_latch)
 {
   start(1);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   standing(&m, 1);
   feed(&m, now);
@@ -446,7 +451,7 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   double six_legs[HF_LEGS][3];   /* the stance's forces, all six legs loaded */
   memcpy(six_legs, CTL_Result(ctl)->forces, sizeof six_legs);
   /* the joint command published is what was sent, every motor of it */
-  const hexforce_joint_command_t *jcm = CTL_JointCommandMessage(ctl);
+  const ctl_joint_command_msg *jcm = CTL_JointCommandMessage(ctl);
   for (int k = 0; k < JM_MOTORS; k++)
     ck_assert_msg(jcm->q[k] == CTL_Sent(ctl, k).q && jcm->qd[k] == CTL_Sent(ctl, k).qd &&
                   jcm->kp[k] == CTL_Sent(ctl, k).kp && jcm->kd[k] == CTL_Sent(ctl, k).kd &&
@@ -462,7 +467,7 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   now += 1 / RATE;
   standing(&m, 2);
   for (int j = 0; j < 3; j++)
-    m.mode[j] = HEXFORCE_BODY_STATE_T_UNLOADING;
+    m.mode[j] = BODY_UNLOADING;
   m.delta = 1.0;
   feed(&m, now);
   CTL_Tick(ctl, now, NULL, &out);
@@ -491,7 +496,7 @@ START_TEST(setpoints_per_leg_mode_and_latch)
   now += 1 / RATE;
   m.seq = 4;
   for (int j = 0; j < 3; j++)
-    m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+    m.mode[j] = BODY_SWING;
   m.feet[0][2] = 0.05;
   feed(&m, now);
   CTL_Tick(ctl, now, NULL, &out);
@@ -545,7 +550,7 @@ START_TEST(gait_switches_through_the_tick)
   double now = 1.0;
   send_command(SAF_CMD_ENABLE, "test", now);
   for (int i = 0; i < GS_TICKS; i++, now += 1.0 / GS_RATE) {
-    hexforce_body_state_t m;
+    body_msg m;
     memset(&m, 0, sizeof m);
     m.seq = i + 1;
     m.orientation[0] = 1.0;
@@ -589,7 +594,7 @@ START_TEST(infeasible_held_then_safe)
   set.infeasible_cycles = 5;
   start(1);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   standing(&m, 1);
   feed(&m, now);
@@ -630,7 +635,7 @@ START_TEST(no_held_setpoint_after_safe)
   start(1);
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   ctl_bus_health health[JM_MAX_BUSES];
   memset(health, 0, sizeof health);
   send_command(SAF_CMD_ENABLE, "test", now);
@@ -713,7 +718,7 @@ START_TEST(drive_fault_latches_until_clear_fault)
   start(0);
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   const int faulty = 4;
   for (int k = 0; k < 200; k++, now += 1 / RATE) {
@@ -799,7 +804,7 @@ START_TEST(reset_that_does_not_take_latches_again)
   start(0);
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   int resets = 0;
   for (int k = 0; k < 400; k++, now += 1 / RATE) {
@@ -828,7 +833,7 @@ START_TEST(stale_feedback_is_not_used)
 {
   start(0);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   for (int k = 0; k < 40; k++, now += 1 / RATE) {
     standing(&m, k + 1);
@@ -849,7 +854,7 @@ END_TEST
 START_TEST(unknown_frames_counted_and_logged)
 {
   start(0);
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   feed(&m, 1.0);
   CTL_Tick(ctl, 1.0, NULL, &out);
@@ -878,7 +883,7 @@ START_TEST(unknown_frames_counted_and_logged)
       }
   }
   ck_assert_int_eq(logged, 1);
-  hexforce_status_t st;
+  ctl_status_msg st;
   char text[4096];
   CTL_FillStatus(ctl, 2.0, &st, text, sizeof text);
   CTL_Finalise(ctl);
@@ -961,7 +966,7 @@ static void cia_start(double now)
 }
 
 /* A standing body state, then a tick whose SDO writes are confirmed. */
-static void cia_stand(hexforce_body_state_t *m, int64_t *seq, double now)
+static void cia_stand(body_msg *m, int64_t *seq, double now)
 {
   standing(m, (*seq)++);
   feed(m, now);
@@ -975,7 +980,7 @@ START_TEST(cia402_bringup_failure_is_a_fault)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   cia_refuse = 3;
   for (int k = 0; k < 80; k++, now += 1 / RATE) {
@@ -1021,7 +1026,7 @@ START_TEST(cia402_fault_at_bringup_and_disable_sync)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   int faulted = 1, edges = 0;
   for (int k = 0; k < 400; k++, now += 1 / RATE) {
@@ -1070,13 +1075,13 @@ START_TEST(cia402_swing_torque_clamped_with_its_sign)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   int judged = 0, positive = 0;
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
     standing(&m, seq++);
     for (int j = 3; j < 6; j++) {
-      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+      m.mode[j] = BODY_SWING;
       m.feet[j][2] = 0.15;
     }
     feed(&m, now);
@@ -1115,7 +1120,7 @@ START_TEST(cia402_swing_loop_damps_the_reported_velocity)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   const double v = 0.2;   /* rad/s, joint side */
   double tau_plus[JM_MOTORS];
@@ -1123,7 +1128,7 @@ START_TEST(cia402_swing_loop_damps_the_reported_velocity)
   for (int k = 0; k < 80; k++, now += 1 / RATE) {
     standing(&m, seq++);
     for (int j = 3; j < 6; j++) {
-      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;
+      m.mode[j] = BODY_SWING;
       m.feet[j][2] += 0.01;   /* lifted a little: a small position error */
     }
     feed(&m, now);
@@ -1169,7 +1174,7 @@ START_TEST(cia402_liveness_and_fault_latch)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   /* 1. TPDOs stop on motor 5 while its heartbeat goes on: silent, SAFE */
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
@@ -1266,7 +1271,7 @@ START_TEST(cia402_latched_drives_held_off_and_named)
 {
   double now = 1.0;
   int64_t seq = 1;
-  hexforce_body_state_t m;
+  body_msg m;
   cia_start(now);
   const int a = 10, b = 14;   /* joints 4.2 and 5.3 */
   for (int k = 0; k < 60; k++, now += 1 / RATE) {
@@ -1303,7 +1308,7 @@ START_TEST(cia402_latched_drives_held_off_and_named)
   ck_assert_msg(rearmed == 0, "a latched drive got %d controlword(s) other than disable voltage", rearmed);
   ck_assert_int_eq(named_a, 1);
   ck_assert_int_eq(named_b, 1);
-  hexforce_status_t st;
+  ctl_status_msg st;
   char text[4096];
   memset(&st, 0, sizeof st);
   CTL_FillStatus(ctl, now, &st, text, sizeof text);
@@ -1359,14 +1364,14 @@ START_TEST(applied_torque_within_limits)
   set.stance_kd = 0.5;
   start(0);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   const double qd = 14.0;   /* rad/s: Kd |qd| = 7 N m on every joint */
   int judged = 0;
   for (int k = 0; k < 30; k++, now += 1 / RATE) {
     standing(&m, k + 1);
     for (int j = 3; j < 6; j++)
-      m.mode[j] = HEXFORCE_BODY_STATE_T_SWING;   /* a tripod: femurs near 17 N m */
+      m.mode[j] = BODY_SWING;   /* a tripod: femurs near 17 N m */
     m.load[2] = -150.0;
     feed(&m, now);
     CTL_Tick(ctl, now, NULL, &out);
@@ -1396,7 +1401,7 @@ START_TEST(silent_motor_and_bus_fault)
 {
   start(0);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   int64_t seq = 1;
   send_command(SAF_CMD_ENABLE, "test", now);
   for (int k = 0; k < 50; k++) {
@@ -1471,7 +1476,7 @@ START_TEST(estop_wins_and_disables)
 {
   start(1);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   feed(&m, now);
   send_command(SAF_CMD_ENABLE, "test", now);
@@ -1487,7 +1492,7 @@ START_TEST(estop_wins_and_disables)
     ck_assert_int_eq(mit_of(k, &kp, &kd, &tau), 0xFD);
   /* what the joint command message reports for an e-stopped robot: nothing
    * commanded, not the last RUNNING setpoints */
-  const hexforce_joint_command_t *jc = CTL_JointCommandMessage(ctl);
+  const ctl_joint_command_msg *jc = CTL_JointCommandMessage(ctl);
   for (int k = 0; k < JM_MOTORS; k++) {
     const motor_setpoint sp = CTL_Sent(ctl, k);
     ck_assert(sp.kp == 0.0 && sp.kd == 0.0 && sp.tau == 0.0 && sp.q == 0.0);
@@ -1501,13 +1506,13 @@ START_TEST(garbage_packets_counted)
 {
   start(1);
   const uint8_t junk[5] = {1, 2, 3, 4, 5};
-  CTL_BodyState(ctl, junk, sizeof junk, 1.0);
+  LMS_BodyState(ctl, junk, sizeof junk, 1.0);
   ck_assert_int_eq(through_gate(junk, sizeof junk, 1.0), -1);
   /* a command_t on the body-state channel: the fingerprint differs */
   hexforce_command_t c = {.command = 1, .reason = (char *)"x"};
   uint8_t buf[64];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  CTL_BodyState(ctl, buf, n, 1.0);
+  LMS_BodyState(ctl, buf, n, 1.0);
   ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_MALFORMED], 2);
   ck_assert_int_eq(GATE_COUNT(rejected), 1);
   ck_assert_int_eq(CTL_Counters(ctl)->inputs_received, 2);
@@ -1518,7 +1523,7 @@ END_TEST
 static void memq_body_state(void *user, const void *data, int len)
 {
   (void)user;
-  CTL_BodyState(ctl, data, len, 1.0);
+  LMS_BodyState(ctl, data, len, 1.0);
 }
 
 static void memq_command(void *user, const void *data, int len)
@@ -1536,11 +1541,13 @@ START_TEST(lcm_memq_into_controller)
   const lio_handlers h = {memq_body_state, memq_command};
   lio *l = LIO_Open("memq://", &h, NULL, err, sizeof err);
   ck_assert_msg(l != NULL, "%s", err);
-  hexforce_body_state_t m;
+  body_msg m;
   uint8_t buf[1024];
   for (int k = 1; k <= 3; k++) {
     standing(&m, k);
-    const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
+    hexforce_body_state_t wire;
+    LMS_BodyMessage(&m, &wire);
+    const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &wire);
     ck_assert_int_eq(LIO_PublishRaw(l, LIO_CH_BODY_STATE, buf, n), 0);
   }
   hexforce_command_t c = {.command = HEXFORCE_COMMAND_T_ENABLE, .reason = (char *)"memq"};
@@ -1554,8 +1561,12 @@ START_TEST(lcm_memq_into_controller)
   CTL_Tick(ctl, 1.0, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   ck_assert_int_eq(CTL_Counters(ctl)->inputs_used, 1);
-  ck_assert_int_eq(LIO_PublishForces(l, &(*CTL_ForcesMessage(ctl))), 0);
-  ck_assert_int_eq(LIO_PublishJointCommand(l, &(*CTL_JointCommandMessage(ctl))), 0);
+  hexforce_force_distribution_t forces;
+  hexforce_joint_command_t joints;
+  LMS_Forces(CTL_ForcesMessage(ctl), &forces);
+  LMS_JointCommand(CTL_JointCommandMessage(ctl), &joints);
+  ck_assert_int_eq(LIO_PublishForces(l, &forces), 0);
+  ck_assert_int_eq(LIO_PublishJointCommand(l, &joints), 0);
   LIO_Close(l);
   CTL_Finalise(ctl);
 }
@@ -1622,7 +1633,7 @@ START_TEST(state_file_writes)
   start(1);
   /* wall clock = monotonic + 1000 s: counters are us of it */
   CGT_SetWallClock(gate, 1000.0);
-  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetVerifier(gate, CAU_VerifyPacket, &key, 1000);
   persist_calls = 0;
   CGT_SetPersist(gate, record_persist, NULL, 0, 1.0);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1000000000, 0), 0);   /* behind the clock */
@@ -1632,7 +1643,7 @@ START_TEST(state_file_writes)
   ck_assert_int_eq(persist_counter, 1005000000);
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, 1012000000, 0), -1);  /* 11 s ahead: refused */
   ck_assert_int_eq(GATE_COUNT(ahead), 1);
-  hexforce_body_state_t m;
+  body_msg m;
   standing(&m, 1);
   feed(&m, 1.0);
   CTL_Tick(ctl, 1.0, NULL, &out);
@@ -1664,14 +1675,12 @@ END_TEST
  * NULL; *estop_recorded the latch it says is on disk. */
 static const char *outcome_of(int64_t counter, int *estop_recorded)
 {
-  static cgt_outcomes keep;
-  hexforce_status_t st;
-  memset(&st, 0, sizeof st);
-  CGT_FillStatus(gate, &st, &keep);
+  static cgt_status st;
+  CGT_FillStatus(gate, &st);
   *estop_recorded = st.estop_recorded;
-  for (int i = 0; i < st.noutcomes; i++)
-    if (st.outcome_counter[i] == counter)
-      return st.outcome[i];
+  for (int i = 0; i < st.outcomes.n; i++)
+    if (st.outcomes.counter[i] == counter)
+      return st.outcomes.name[i];
   return NULL;
 }
 
@@ -1690,7 +1699,7 @@ START_TEST(command_outcomes_by_counter)
   set.allow_unauthenticated = 0;
   start(1);
   CGT_SetWallClock(gate, 1000.0);
-  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetVerifier(gate, CAU_VerifyPacket, &key, 1000);
   int latch;
   /* no persist hook: no state file */
   uint64_t gen = CGT_OutcomeGeneration(gate);
@@ -1733,15 +1742,13 @@ START_TEST(command_outcomes_by_counter)
   /* the last 16, oldest first */
   for (int i = 0; i < 20; i++)
     ck_assert_int_eq(send_signed(NULL, SAF_CMD_DISABLE, 5000 + i, 0), 0);
-  static cgt_outcomes keep;
-  hexforce_status_t st;
-  memset(&st, 0, sizeof st);
-  CGT_FillStatus(gate, &st, &keep);
-  ck_assert_int_eq(st.noutcomes, CGT_OUTCOMES);
-  ck_assert_int_eq(st.outcome_counter[0], 5004);
-  ck_assert_int_eq(st.outcome_counter[CGT_OUTCOMES - 1], 5019);
-  ck_assert_int_eq(st.outcome_command[0], SAF_CMD_DISABLE);
-  ck_assert_str_eq(st.outcome[0], "accepted");
+  static cgt_status st;
+  CGT_FillStatus(gate, &st);
+  ck_assert_int_eq(st.outcomes.n, CGT_OUTCOMES);
+  ck_assert_int_eq(st.outcomes.counter[0], 5004);
+  ck_assert_int_eq(st.outcomes.counter[CGT_OUTCOMES - 1], 5019);
+  ck_assert_int_eq(st.outcomes.command[0], SAF_CMD_DISABLE);
+  ck_assert_str_eq(st.outcomes.name[0], "accepted");
   ck_assert_ptr_null(outcome_of(333, &latch));   /* gone from the ring */
   CTL_Finalise(ctl);
 }
@@ -1761,13 +1768,13 @@ START_TEST(torque_scale_through_the_tick)
   set.torque_scale = 0.5;   /* the configuration's ceiling */
   start(1);
   CGT_SetWallClock(gate, 1000.0);
-  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetVerifier(gate, CAU_VerifyPacket, &key, 1000);
   CGT_SetScaleCeiling(gate, set.torque_scale);
   persist_calls = 0;
   CGT_SetPersist(gate, record_persist, NULL, 0, set.torque_scale);
   ck_assert(fabs(CTL_TorqueScale(ctl) - 0.5) < 1e-12);
   double now = 1.0;
-  hexforce_body_state_t m;
+  body_msg m;
   int64_t seq = 1;
   int64_t counter = 1000000001;
   ck_assert_int_eq(send_signed(&key, SAF_CMD_ENABLE, counter++, 0), 0);
@@ -1808,7 +1815,7 @@ START_TEST(torque_scale_through_the_tick)
     ck_assert_msg(judged >= 28, "scale %g: %d ticks judged RUNNING, state %s", s, judged,
                   SAF_StateName(CTL_State(ctl)));
   }
-  hexforce_status_t st;
+  ctl_status_msg st;
   char text[4096];
   memset(&st, 0, sizeof st);
   CTL_FillStatus(ctl, now, &st, text, sizeof text);
@@ -1862,7 +1869,7 @@ START_TEST(event_ring_keeps_and_counts)
   while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {
   }
   for (int k = 0; k < CTL_EVENTS + 6; k++, now += 1.1)
-    CTL_BodyState(ctl, junk, sizeof junk, now);
+    CTL_BodyMalformed(ctl, sizeof junk, now);
   ck_assert_uint_eq(CTL_Counters(ctl)->events_lost, 6);
   int kept = 0;
   while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
@@ -1870,7 +1877,7 @@ START_TEST(event_ring_keeps_and_counts)
   ck_assert_int_eq(kept, CTL_EVENTS);
   for (int round = 0; round < 3; round++) {
     for (int k = 0; k < CTL_EVENTS - 1; k++, now += 1.1)
-      CTL_BodyState(ctl, junk, sizeof junk, now);
+      CTL_BodyMalformed(ctl, sizeof junk, now);
     kept = 0;
     while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
       kept += strstr(line, "malformed") != NULL;
@@ -1893,7 +1900,7 @@ static int gate_only(const cau_key *key, int cmd, int64_t counter, cgt_command *
     ck_assert_int_eq(CAU_Sign(key, &c), 0);
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  return CGT_Packet(gate, buf, n, 1.0, out_cmd);
+  return LMS_Command(gate, buf, n, 1.0, out_cmd);
 }
 
 START_TEST(clear_fault_behind_an_estop_in_flight)
@@ -1902,11 +1909,11 @@ START_TEST(clear_fault_behind_an_estop_in_flight)
   for (int k = 0; k < CAU_KEY_BYTES; k++)
     key.key[k] = (uint8_t)(3 * k + 1);
   set.allow_unauthenticated = 0;
-  hexforce_body_state_t m;
+  body_msg m;
   for (int same_tick = 0; same_tick < 2; same_tick++) {
     start(1);
     CGT_SetWallClock(gate, 1000.0);
-    CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+    CGT_SetVerifier(gate, CAU_VerifyPacket, &key, 1000);
     persist_calls = 0;
     CGT_SetPersist(gate, record_persist, NULL, 0, 1.0);
     standing(&m, 1);
@@ -1998,7 +2005,7 @@ START_TEST(command_authentication)
 
   set.allow_unauthenticated = 0;
   start(1);
-  CGT_SetVerifier(gate, CAU_VerifyWithKey, &key, 1000);
+  CGT_SetVerifier(gate, CAU_VerifyPacket, &key, 1000);
   gate_bad_mac_lines = 0;
   ck_assert_int_eq(send_signed(NULL, SAF_CMD_ENABLE, 2000, 0), -1);        /* unsigned */
   ck_assert_int_eq(send_signed(&wrong, SAF_CMD_ENABLE, 2000, 0), -1);      /* another key */
@@ -2015,10 +2022,8 @@ START_TEST(command_authentication)
   ck_assert_int_eq(GATE_COUNT(replayed), 2);
   ck_assert_int_eq(GATE_COUNT(rejected), 5);
   ck_assert_int_eq(gate_bad_mac_lines, 2);
-  hexforce_status_t st;
-  memset(&st, 0, sizeof st);
-  cgt_outcomes keep = {0};
-  CGT_FillStatus(gate, &st, &keep);
+  cgt_status st = {0};
+  CGT_FillStatus(gate, &st);
   ck_assert(st.commands_received == 8 && st.commands_rejected == 5 && st.commands_unsigned == 1 &&
             st.commands_bad_mac == 2 && st.commands_replayed == 2);
   CTL_Finalise(ctl);

@@ -1,11 +1,11 @@
-/* test_fault_eval.c: the fault evaluation (daemon/faults.c) on its own:
+/* test_fault_eval.c: the fault evaluation (daemon/core/faults.c) on its own:
  * hand-made inputs, no controller, no bus. Each rule of docs/design.md
  * section 5 as a case that the old or a wrong rule would fail. */
 #include <math.h>
 #include <string.h>
 
 #include "config/robot_config.h"
-#include "daemon/faults.h"
+#include "daemon/core/faults.h"
 #include "drivers/cia402_frame.h"
 #include "test_util.h"
 

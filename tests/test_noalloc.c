@@ -15,8 +15,9 @@
 #include <math.h>
 
 #include "config/robot_config.h"
-#include "daemon/controller.h"
-#include "daemon/motor_io.h"
+#include "daemon/core/controller.h"
+#include "daemon/io/lcm_marshal.h"
+#include "daemon/io/motor_io.h"
 #include "hexforce_body_state_t.h"
 #include "problem_gen.h"
 #include "test_util.h"
@@ -145,7 +146,9 @@ END_TEST
  * unloading legs, infeasible input and SAFE. */
 static controller *tick_ctl;
 static ctl_output tick_out;
-static hexforce_status_t tick_status;
+static ctl_status_msg tick_status;
+static hexforce_force_distribution_t tick_forces;   /* marshalled every tick, as hexforced does */
+static hexforce_joint_command_t tick_joints;
 static char tick_text[4096];
 
 START_TEST(daemon_tick_allocates_nothing)
@@ -196,12 +199,14 @@ START_TEST(daemon_tick_allocates_nothing)
       m.mode[j] = (k >= 100 && k < 150) ? 2 : 1;                  /* unloading legs */
     m.delta = k >= 100 && k < 150 ? 1.0 - (k - 100) / 50.0 : 1.0;
     const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &m);
-    CTL_BodyState(tick_ctl, buf, n, now);
+    LMS_BodyState(tick_ctl, buf, n, now);
     MIO_Receive(io, tick_ctl, now);
     MIO_Health(io, health);
     CTL_Tick(tick_ctl, now, health, &tick_out);
     bad += MIO_Send(io, &tick_out) <= 0;
     CTL_DescribeForces(tick_ctl);
+    LMS_Forces(CTL_ForcesMessage(tick_ctl), &tick_forces);
+    LMS_JointCommand(CTL_JointCommandMessage(tick_ctl), &tick_joints);
     if (k % 50 == 0)
       CTL_FillStatus(tick_ctl, now, &tick_status, tick_text, sizeof tick_text);
     char line[512];

@@ -1,5 +1,5 @@
 /* test_publisher.c: the loop's LCM messages from the publisher thread
- * (daemon/publisher.h), published through LCM's log provider
+ * (daemon/io/publisher.h), published through LCM's log provider
  * (file://...?mode=w) and read back as an LCM log: every message, in the
  * order queued, on its channel, as encoded; a message too large for a
  * slot dropped and counted; and, with the publisher stuck in a write (the
@@ -18,8 +18,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "daemon/lcm_io.h"
-#include "daemon/publisher.h"
+#include "daemon/io/lcm_io.h"
+#include "daemon/io/publisher.h"
 
 static char dir[] = "/tmp/hexforce-pub-XXXXXX";
 

@@ -1,6 +1,6 @@
-/* test_state_file.c: daemon/state_file.c: round trip, the missing file,
+/* test_state_file.c: daemon/io/state_file.c: round trip, the missing file,
  * files that do not parse (named by line), and the atomic replace. */
-#include "daemon/state_file.h"
+#include "daemon/io/state_file.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -25,7 +25,7 @@
 #include "cli/clock.h"
 #include "config/daemon_settings.h"
 #include "config/robot_config.h"
-#include "daemon/lcm_io.h"
+#include "daemon/io/lcm_io.h"
 #include "hexforce_force_distribution_t.h"
 #include "hexforce_joint_command_t.h"
 #include "hexforce_status_t.h"

@@ -52,7 +52,7 @@
 #include "sim_replay/replay/answer_file.h"
 #include "sim_replay/replay/replay_verify.h"
 #include "sim_replay/replay/crawl_scenario.h"
-#include "daemon/command_auth.h"
+#include "daemon/io/command_auth.h"
 
 typedef struct {
   const char *config, *scenario_path, *lcm_url, *record, *record_lcm, *write_log, *verify_file;

@@ -20,7 +20,8 @@
 
 #include "config/robot_config.h"
 #include "control/fdist.h"
-#include "daemon/controller.h"
+#include "daemon/core/controller.h"
+#include "daemon/io/lcm_marshal.h"
 #include "drivers/candump.h"
 #include "drivers/motor.h"
 #include "tools/problem_json.h"
@@ -128,7 +129,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   /* the first byte picks the channel, the rest is the packet */
   cgt_command cmd;
   if (size > 0 && (data[0] & 1)) {
-    if (CGT_Packet(gate, data + 1, (int)size - 1, now, &cmd)) {
+    if (LMS_Command(gate, data + 1, (int)size - 1, now, &cmd)) {
       CTL_Accept(ctl, &cmd);
       CGT_Taken(gate, cmd.seq);
     }
@@ -136,7 +137,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     while (CGT_NextLog(gate, gate_line, sizeof gate_line) >= 0) {
     }
   } else
-    CTL_BodyState(ctl, size ? data + 1 : data, size ? (int)size - 1 : 0, now);
+    LMS_BodyState(ctl, size ? data + 1 : data, size ? (int)size - 1 : 0, now);
   CTL_Tick(ctl, now, NULL, &out);
   /* whatever came in: nothing non-finite and nothing beyond tau_max goes out */
   for (int m = 0; m < JM_MOTORS; m++) {
