@@ -177,7 +177,7 @@ target_link_libraries(hexforce_replay PUBLIC hexforce_world hexforce_config)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(LIBCRYPTO REQUIRED IMPORTED_TARGET libcrypto)
 # The daemon's pure core: the tick and everything it decides, no sockets,
-# no libsystemd, no libcrypto (tests/check_core_symbols.cmake holds it to
+# no libsystemd, no libcrypto (tests/unit/check_core_symbols.sh holds it to
 # that); and the I/O around it.
 add_library(hexforce_daemon_core STATIC
   daemon/core/body_input.c

@@ -28,8 +28,8 @@ ap.add_argument("--max-rss-growth", type=float, default=64.0)
 args = ap.parse_args()
 build = os.path.abspath(args.build)
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
-import lcm_netns  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "lib"))  # hftest
+import hftest.netns as lcm_netns  # noqa: E402
 
 lcm_netns.enter(build)
 import lcm  # noqa: E402

@@ -1,7 +1,11 @@
-# Unit tests: one check suite per module, run by CTest.
+# The tests by kind: unit/ (a check suite per module, and the static
+# checks of the tree), cli/ (each command from outside), daemon/ (hexforced
+# running: LCM, buses, faults, the service), physics/, fuzz/, vm/ (the VM
+# that runs what needs vcan); lib/hftest (every Python test's helpers),
+# data/ (goldens, mutants). Unit tests: one check suite per module.
 function(hexforce_test name)
-  add_executable(${name} ${name}.c ${ARGN})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/bench)
+  add_executable(${name} unit/${name}.c ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit ${PROJECT_SOURCE_DIR}/bench)
   target_link_libraries(${name} PRIVATE hexforce_control hexforce_config hexforce_crawl
                         hexforce_drivers PkgConfig::CHECK)
   target_compile_definitions(${name} PRIVATE
@@ -62,35 +66,35 @@ endif()
 
 # The daemon's core does no I/O (no sockets, files, libsystemd, libcrypto, LCM).
 add_test(NAME test_core_symbols
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_core_symbols.sh
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_core_symbols.sh
           $<TARGET_FILE:hexforce_daemon_core> $<TARGET_FILE:hexforce_daemon>)
 set_tests_properties(test_core_symbols PROPERTIES LABELS unit)
 # Every include within its layer (docs/design.md's table), a protocol's
 # frames and driver names only in drivers/; with its negative controls.
 add_test(NAME test_layers
-  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py ${PROJECT_SOURCE_DIR})
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/unit/check_layers.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_layers PROPERTIES LABELS unit)
 add_test(NAME test_solve_cli
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_solve_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_solve_cli.py
                  $<TARGET_FILE:hexforce-solve> ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME test_crawl_cli
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_crawl_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_crawl_cli.py
                  $<TARGET_FILE:hexforce-crawl> ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME test_motor_cli
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config)
 add_test(NAME test_dbc
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_dbc.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_dbc.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config
                  ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}
                  ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc ${PROJECT_SOURCE_DIR})
 add_test(NAME test_lcm_languages
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lcm_languages.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_lcm_languages.py
                  $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR})
 set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc test_lcm_languages
                      PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_motor_vcan
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_motor_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
 set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan TIMEOUT 300)
 
@@ -98,35 +102,35 @@ set_tests_properties(test_motor_vcan PROPERTIES LABELS vcan TIMEOUT 300)
 # frames judged from the candump log of --dry-run (label daemon), or of real
 # vcan interfaces (label vcan: natively or in tests/vm).
 add_test(NAME test_daemon
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
 # (the packaging once, in the plain build: cpack and lintian have nothing to
 # find in a sanitizer build)
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_install
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_BINARY_DIR}
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.py ${CMAKE_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300 COST 5000)
   # the .deb installed, started, upgraded and removed under systemd: always
   # in tests/vm (--systemd), whose root is an overlay, never on this machine
   add_test(NAME test_service
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_service.py ${CMAKE_BINARY_DIR}
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_service.py ${CMAKE_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(test_service PROPERTIES LABELS service TIMEOUT 1200 RUN_SERIAL TRUE)
 endif()
 add_test(NAME test_hexforced_cli
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_hexforced_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_hexforced_cli.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_hexforced_cli PROPERTIES LABELS cli TIMEOUT 300)
 # the daemon's keys as docs/daemon.md and hexforced.yaml(5) document them,
 # against the one key table (config/daemon_settings.c) and --print-config
 add_test(NAME test_key_docs
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_key_docs.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_key_docs.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_key_docs PROPERTIES LABELS cli TIMEOUT 60)
 add_test(NAME test_operator_cli
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_operator_cli.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_operator_cli.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config)
 set_tests_properties(test_operator_cli PROPERTIES LABELS cli TIMEOUT 300)
 # confirmations that mean what they say: SIGKILL at the confirmation of a
@@ -139,24 +143,24 @@ else()
   set(confirmation_trials 100 100)
 endif()
 add_test(NAME test_confirmations
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_confirmations.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_confirmations.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config ${confirmation_trials})
 set_tests_properties(test_confirmations PROPERTIES LABELS "cli;faults" TIMEOUT 1200 COST 4000)
 add_test(NAME test_daemon_vcan
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_daemon.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR} --vcan)
 # label realtime: judged against the clock, at loop rate; too slow under
 # the sanitizers in the TCG guest, where scripts/test runs only the rest
 set_tests_properties(test_daemon_vcan PROPERTIES LABELS "vcan;realtime;faults" TIMEOUT 600)
 # sim_replay: the golden crawl (offline through the controller, gpsd style)
 add_test(NAME test_replay_golden
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_replay_golden.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_replay_golden.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_replay_golden PROPERTIES LABELS cli TIMEOUT 300)
 # The crawl and its faults through hexforced on vcan (label integration: run
 # natively where vcan exists, else in tests/vm, by scripts/test).
 add_test(NAME test_integration
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_integration.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_integration.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_integration PROPERTIES LABELS "integration;realtime;faults" TIMEOUT 900)
 # The closed loop in physics (MuJoCo): natively through hexforced --dry-run
@@ -173,18 +177,18 @@ endif()
 # builds have it, its HEXFORCE_SIM=OFF build proves the rest needs it not)
 if(HEXFORCE_WITH_SIM)
   add_test(NAME test_physics_pipe
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/physics/test_physics.py
                    ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${physics_pipe_mode})
   set_tests_properties(test_physics_pipe PROPERTIES LABELS closed-loop TIMEOUT 600 COST 9000)
   add_test(NAME test_physics_vcan
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_physics.py
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/physics/test_physics.py
                    ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} vcan)
   set_tests_properties(test_physics_vcan PROPERTIES LABELS physics TIMEOUT 1800)
 endif()
 # The replay run under valgrind memcheck (not beside ASan, which owns malloc).
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_valgrind
-           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_valgrind.py
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_valgrind.py
                    ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   set_tests_properties(test_valgrind PROPERTIES LABELS memcheck TIMEOUT 600)
 endif()
@@ -205,7 +209,7 @@ foreach(t ${HEXFORCE_FUZZ_TARGETS})
 endforeach()
 # Fault injection over LCM in a network namespace (label faults).
 add_test(NAME test_faults
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_faults.py
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_faults.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_faults PROPERTIES LABELS faults TIMEOUT 600 COST 4000)
 # A short soak (90 s at 1 kHz): RSS growth <= 64 KiB, no descriptor growth.

@@ -26,7 +26,7 @@
  * latch cleared while the robot was e-stopped.
  *
  * Pure: no I/O here (the state file and the MAC are the caller's hooks),
- * so that every path is tested without a daemon (tests/test_controller.c).
+ * so that every path is tested without a daemon (tests/unit/test_controller.c).
  */
 #ifndef HEXFORCE_DAEMON_COMMAND_GATE_H
 #define HEXFORCE_DAEMON_COMMAND_GATE_H

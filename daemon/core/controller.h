@@ -13,7 +13,7 @@
  * The caller (daemon/io/hexforced.c) owns the sockets and the clock; this
  * module owns the robot, the joint map, the solver, the gait latch, the
  * motor states and the safety machine, so that every path through a tick is
- * tested without a bus (tests/test_controller.c). After CTL_Initialise
+ * tested without a bus (tests/unit/test_controller.c). After CTL_Initialise
  * nothing here allocates, blocks or logs: events go into a fixed ring that
  * the caller drains and formats outside the tick.
  *

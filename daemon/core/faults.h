@@ -4,7 +4,7 @@
  * solver's result, the motors' states and feedback, the buses' health) and
  * keeps only the fault module's own memory (flt_state: the drive-fault
  * latches, their resets, the CANopen NMT tracking, bus-off times), so that
- * every rule is tested on its own (tests/test_fault_eval.c).
+ * every rule is tested on its own (tests/unit/test_fault_eval.c).
  *
  * Rules (docs/design.md section 5): a motor is live only while its process
  * data is younger than motor_timeout_ms, with one timeout of grace after the

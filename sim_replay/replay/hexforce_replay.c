@@ -695,7 +695,7 @@ static int play(const options *o, const pc_scenario *sc, const hf_robot *rb, con
   }
   print_summary(&p);
   /* where a stall made the play depart from the scenario, the run says so
-   * (tests/test_integration.py plays such a run once more) */
+   * (tests/daemon/test_integration.py plays such a run once more) */
   PLY_Report(&p.played, sc, rb, o->cycles * PC_Period(sc), o->recover_s, stdout);
   PLY_Pause(&p.played, &pause[0], &pause[1]);
   if (p.answers_failed) {

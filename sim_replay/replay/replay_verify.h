@@ -64,7 +64,7 @@ typedef struct {
   double max_gap;         /* s */
   double max_incomplete;  /* the share of ticks (0..1) that may miss a setpoint, each
                            * noted and not judged (0: any is a failure); for a
-                           * recording a saturated test VM made (tests/timing.py) */
+                           * recording a saturated test VM made (tests/lib/hftest/timing.py) */
   double damping_kd;      /* to tell damping ticks */
   double max_force_rate;  /* N/s, a foot's force change per state of input at most */
   double crawl_seconds;   /* > 0: RUNNING is judged from the crawl's start to here */
@@ -129,7 +129,7 @@ int RV_VerifyFile(const char *path, const hf_robot *robot, const jm_map *map,
                   size_t err_len);
 
 /* The summary table, the failures, and a "golden" block of key value lines
- * that tests/test_replay_golden.py compares. */
+ * that tests/daemon/test_replay_golden.py compares. */
 void RV_Print(const rv_report *rep, const hf_robot *robot, FILE *out);
 
 #endif

@@ -16,7 +16,7 @@
 
 /* how long a remote world may take to answer: the far end is fast (a step
  * is 14 us natively), but the guest of tests/vm stalls for up to about a
- * second now and then (tests/timing.py) */
+ * second now and then (tests/lib/hftest/timing.py) */
 #define SW_REPLY_TIMEOUT_MS 30000
 
 struct mujoco_world {

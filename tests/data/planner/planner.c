@@ -1,5 +1,5 @@
 /* A tiny planner built against the installed hexforce -dev side (by
- * tests/test_install.py, with pkg-config and with find_package): it loads
+ * tests/cli/test_install.py, with pkg-config and with find_package): it loads
  * the robot model named on its command line, solves the paper's tripod
  * through libhexforce, and publishes the body state a planner would send
  * hexforced, over LCM's memq:// provider to a subscriber of its own, which

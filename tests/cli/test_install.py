@@ -24,7 +24,8 @@ build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 VERSION = re.search(r"project\(hexforce VERSION (\S+)", open(os.path.join(source, "CMakeLists.txt")).read()).group(1)
 COMMANDS = ["sbin/hexforced", "sbin/hexforce-setup", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
             "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor", "bin/hexforce-spy"]
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

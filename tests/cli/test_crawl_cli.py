@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """hexforce-crawl: the paper's crawl offline, literal and feasible limits."""
+import os
 import re
 import subprocess
 import sys
 
 crawl, config = sys.argv[1], sys.argv[2]
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -29,17 +29,18 @@ import threading
 import time
 
 hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
-import lcm_netns  # noqa: E402  (tests/, beside this script)
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 LCM_URL, GROUP, PORT = lcm_netns.URL, lcm_netns.GROUP, lcm_netns.PORT
 
 lcm_netns.enter(build)
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
-from frames import HIPS, body_state  # noqa: E402  (tests/frames.py)
+from hftest.frames import HIPS, body_state  # noqa: E402  (tests/lib/hftest/frames.py)
 
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 STATUS = None
 TAU_MAX = 18.0
 WATCHDOG_S = 0.4   # the WATCHDOG_USEC the watchdog scenario gives the daemon

@@ -124,7 +124,7 @@ static int take_until(ith *t, controller *c, int want)
 
 static void publish_body(ith *t, int64_t seq)
 {
-  /* standing on six feet, as tests/test_controller.c's */
+  /* standing on six feet, as tests/unit/test_controller.c's */
   hexforce_body_state_t m;
   memset(&m, 0, sizeof m);
   m.seq = seq;

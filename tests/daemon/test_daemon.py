@@ -36,16 +36,17 @@ if len(sys.argv) < 4:
 hexforced, config_dir, build = sys.argv[1], sys.argv[2], sys.argv[3]
 vcan = "--vcan" in sys.argv[4:]
 
-import lcm_netns  # noqa: E402  (tests/, beside this script)
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 lcm_netns.enter(build)
 LCM_URL = lcm_netns.URL
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
-from frames import AK, HIPS, body_state, mit_decode, standing_feet  # noqa: E402,F401  (tests/frames.py)
+from hftest.frames import AK, HIPS, body_state, mit_decode, standing_feet  # noqa: E402,F401  (tests/lib/hftest/frames.py)
 
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -1,5 +1,5 @@
-"""Shared by the scripts that run hexforced over LCM udpm (tests/test_daemon.py,
-tests/test_faults.py, tests/test_integration.py, bench/soak.py): a network
+"""Shared by the scripts that run hexforced over LCM udpm (tests/daemon/test_daemon.py,
+tests/daemon/test_faults.py, tests/daemon/test_integration.py, bench/soak.py): a network
 namespace of their own, with only `lo` and multicast routed to it, so that no
 traffic leaves the test; Python's LCM from PyPI in a venv under the build
 directory (Debian packages no python3-lcm); and a watcher of HEXFORCE_STATUS."""

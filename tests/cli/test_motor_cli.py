@@ -12,7 +12,8 @@ import time
 
 motor, config = sys.argv[1], sys.argv[2]
 vcan = "--vcan" in sys.argv
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -16,7 +16,8 @@ import tempfile
 
 exe, config_dir = sys.argv[1], sys.argv[2]
 ak80 = os.path.join(config_dir, "paper-hexapod-ak80.yaml")
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -23,12 +23,12 @@ import tempfile
 import time
 
 build, config_dir = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import lcm_netns  # noqa: E402
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 CMD = os.path.join(build, "hexforce-command")
 MON = os.path.join(build, "hexforce-monitor")
 # a confirmation at status_hz 1: the first status, then the next (2 s), with room for a loaded machine

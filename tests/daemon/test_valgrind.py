@@ -9,10 +9,12 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, finish  # noqa: E402
+
 build, src = sys.argv[1], sys.argv[2]
 VG = ["valgrind", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite",
       "--track-origins=yes", "-q"]
-failures = 0
 with tempfile.TemporaryDirectory() as d:
     cfg = os.path.join(d, "robot.yaml")
     open(cfg, "w").write(open(os.path.join(src, "config", "paper-hexapod-ak80.yaml")).read() +
@@ -27,11 +29,8 @@ with tempfile.TemporaryDirectory() as d:
                                               "--verify-log", bus])):
         r = subprocess.run(VG + cmd, capture_output=True, text=True)
         ok = r.returncode == 0 and "== " not in r.stderr.replace("==\n", "")
-        print(("ok   " if ok else "FAIL ") + "%s under memcheck: exit %d" % (name, r.returncode))
-        if not ok:
-            failures += 1
+        if not check(ok, "%s under memcheck: exit %d" % (name, r.returncode)):
             print(r.stderr[-3000:])
     n = sum(1 for _ in open(bus))
-    print(("ok   " if n > 39000 else "FAIL ") + "the run went through: %d frames" % n)
-    failures += n <= 39000
-sys.exit(1 if failures else 0)
+    check(n > 39000, "the run went through: %d frames" % n)
+finish()

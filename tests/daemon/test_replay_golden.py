@@ -22,7 +22,9 @@ import subprocess
 import sys
 import tempfile
 
-from frames import mit_fields  # tests/frames.py
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, finish  # noqa: E402
+from hftest.frames import mit_fields  # noqa: E402
 
 build, src = sys.argv[1], sys.argv[2]
 regenerate = "--regenerate" in sys.argv[3:]
@@ -64,7 +66,7 @@ def verify_edges(frames, cfg, scenario, d):
         at_end = where.startswith("end")
         incomplete = "golden: incomplete_ticks %d" % (1 if at_end else 2) in v.stdout
         ok = v.returncode == want_rc and (cut and not incomplete if at_end else incomplete and not cut)
-        print(("ok   " if ok else "FAIL ") + "two ticks with only can5's frames %s: %s" %
+        check(ok, "two ticks with only can5's frames %s: %s" %
               ("at the " + where if at_end else "in the middle",
                "cut by the recording, not judged" if at_end else "an incomplete tick, failed"))
         if not ok:
@@ -85,7 +87,7 @@ def verify_edges(frames, cfg, scenario, d):
         cut = int(cut.group(1)) if cut else 0
         incomplete = "golden: incomplete_ticks %d" % (0 if where == "end" else 2) in v.stdout
         ok = v.returncode == want_rc and incomplete and cut == (1 if where == "end" else 0)
-        print(("ok   " if ok else "FAIL ") + "can0 stopped after joint 1.1's frame, %s: %s (%d cut)" %
+        check(ok, "can0 stopped after joint 1.1's frame, %s: %s (%d cut)" %
               ("at the end" if where == "end" else "in the middle",
                "cut by the recording, not judged" if where == "end" else "two incomplete ticks, failed", cut))
         if not ok:
@@ -103,7 +105,7 @@ def verify_edges(frames, cfg, scenario, d):
         ok = v.returncode == want_rc and ("golden: incomplete_ticks %d" % holes) in v.stdout and \
             (want_rc == 0 or "ticks without every setpoint (at most 0.5 % allowed)" in v.stdout) and \
             (want_rc == 1 or "verify: all checks passed" in v.stdout)
-        print(("ok   " if ok else "FAIL ") + "%d incomplete tick(s) with --max-incomplete-percent 0.5: %s"
+        check(ok, "%d incomplete tick(s) with --max-incomplete-percent 0.5: %s"
               % (holes, "noted, the run passes" if want_rc == 0 else "over the share, the run fails"))
         if not ok:
             out.append("%d holes:\n%s\n%s" % (holes, v.stdout, v.stderr))
@@ -159,7 +161,7 @@ def negative_controls(frames, cfg, scenario, d, glitched_bus):
         v = run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", scenario,
                  "--verify-log", path])
         ok = v.returncode == 1 and named in v.stdout
-        print(("ok   " if ok else "FAIL ") + "negative control, %s: rejected, naming it (%s)" % (what, named))
+        check(ok, "negative control, %s: rejected, naming it (%s)" % (what, named))
         if not ok:
             out.append("negative control %s:\n%s" % (what, v.stdout))
     return out
@@ -183,7 +185,7 @@ def bad_scenarios(cfg, bus, d):
         r = subprocess.run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario", path,
                             "--verify-log", bus], capture_output=True, text=True)
         ok = r.returncode == 2 and (path + said if said.startswith(":") else said) in r.stderr
-        print(("ok   " if ok else "FAIL ") + "a bad scenario refused, exit 2: %s" % said)
+        check(ok, "a bad scenario refused, exit 2: %s" % said)
         if not ok:
             out.append("bad scenario %r: exit %d, %s" % (text, r.returncode, r.stderr.strip()))
     return out
@@ -202,7 +204,7 @@ with tempfile.TemporaryDirectory() as d:
              "--verify-log", bus])
     lines = ["# tests/data/paper-crawl.chk: the paper's crawl, one cycle at 500 Hz, through",
              "# hexforced --input-log --dry-run, verified at the bus. Regenerate with",
-             "#   tests/test_replay_golden.py build . --regenerate"]
+             "#   tests/daemon/test_replay_golden.py build . --regenerate"]
     lines += [l for l in v.stdout.splitlines() if l.startswith("golden:")]
     frames = open(bus).read().splitlines()
     edge_results = verify_edges(frames, cfg, scenario, d)
@@ -213,7 +215,7 @@ with tempfile.TemporaryDirectory() as d:
     edge_results += negative_controls(frames, cfg, scenario, d, open(glitched_bus).read().splitlines())
     edge_results += bad_scenarios(cfg, bus, d)
     cycles_ok = "gait cycles verified               1.00" in v.stdout
-    print(("ok   " if cycles_ok else "FAIL ") + "the clean run: one gait cycle verified")
+    check(cycles_ok, "the clean run: one gait cycle verified")
     if not cycles_ok:
         edge_results.append("the clean run's cycles verified:\n" + v.stdout)
     lines.append("golden: frames %d" % len(frames))
@@ -229,7 +231,7 @@ if regenerate:
 
 want = open(chk).read().splitlines()
 have = got.splitlines()
-failures = []
+differences = []
 
 
 def parse(ls):
@@ -240,25 +242,22 @@ def parse(ls):
 w, h = parse(want), parse(have)
 for key, line in w.items():
     if key not in h:
-        failures.append("missing: " + line)
+        differences.append("missing: " + line)
         continue
     if line.startswith("golden:"):
         a, b = float(line.split()[2]), float(h[key].split()[2])
         if abs(a - b) > max(ABS, REL * abs(a)):
-            failures.append("%s: %s expected, %s now" % (key, a, b))
+            differences.append("%s: %s expected, %s now" % (key, a, b))
     elif line != h[key]:
-        failures.append("%s differs:\n  expected %s\n  now      %s" % (key, line, h[key]))
+        differences.append("%s differs:\n  expected %s\n  now      %s" % (key, line, h[key]))
 for key in h:
     if key not in w:
-        failures.append("new: " + h[key])
-failures += edge_results
-for f in failures:
-    print("FAIL " + f)
-if not failures:
-    print("ok   %d golden figures and %d sampled frames match %s" %
-          (sum(1 for k in w if k.startswith("golden")), sum(1 for k in w if k.startswith("frame")), chk))
-    fails = [l for l in want if l.startswith("golden: failed_checks")]
-    if fails and fails[0].split()[2] != "0":
-        print("FAIL the golden outcome itself has failed checks")
-        sys.exit(1)
-sys.exit(1 if failures else 0)
+        differences.append("new: " + h[key])
+for f in differences + edge_results:   # the details of what failed above and here
+    print("  " + f)
+check(not differences, "%d golden figures and %d sampled frames match %s (%d differences)" %
+      (sum(1 for k in w if k.startswith("golden")), sum(1 for k in w if k.startswith("frame")), chk,
+       len(differences)))
+fails = [l for l in want if l.startswith("golden: failed_checks")]
+check(fails and fails[0].split()[2] == "0", "the golden outcome itself has no failed checks")
+finish()

@@ -49,9 +49,9 @@ build, src, transport = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2
 quick = transport == "dry-run-quick"
 if quick:
     transport = "dry-run"
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import lcm_netns  # noqa: E402
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)   # daemon and simulator speak LCM; this script does not
 in_vm = os.environ.get("HEXFORCE_IN_VM") == "1"
@@ -132,7 +132,7 @@ GOLDEN_METRICS = {
 }
 FLOOR = {"mm": 0.3, "deg": 0.05, "N": 0.5, "m": 0.01, "m/s^2": 0.05, "N_m": 0.1, "": 0.05}
 
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
@@ -222,7 +222,7 @@ def golden(runs):
             lines.append("%s %s %.3f %s" % (name, k, r.metrics.get(k, float("nan")), r.units.get(k, "") or "-"))
     if os.environ.get("HEXFORCE_REGENERATE") == "1" and transport == "dry-run":
         with open(GOLDEN, "w") as f:
-            f.write("# tests/test_physics.py's golden summary (HEXFORCE_REGENERATE=1 ctest -R physics_pipe)\n"
+            f.write("# tests/physics/test_physics.py's golden summary (HEXFORCE_REGENERATE=1 ctest -R physics_pipe)\n"
                     "# run metric value unit; each must stay within 10 % or its unit's floor\n")
             f.write("\n".join(lines) + "\n")
         print("regenerated " + GOLDEN)

@@ -18,8 +18,8 @@ import re
 import sys
 import tempfile
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from checks import check, finish  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, finish  # noqa: E402
 
 LCM = "lcmtypes"   # the generated headers: "hexforce_*_t.h", no folder
 BASE = ["control/", "drivers/", "config/", "cli/"]

@@ -2,12 +2,14 @@
 """hexforce-solve as a user runs it: JSON Lines in, one result per line out,
 bad lines answered with "invalid" and the stream going on."""
 import json
+import os
 import math
 import subprocess
 import sys
 
 solve, config = sys.argv[1], sys.argv[2]
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -36,9 +36,9 @@ import time
 build, config_dir = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 TRIALS = int(sys.argv[3]) if len(sys.argv) > 3 else 100
 REFUSALS = int(sys.argv[4]) if len(sys.argv) > 4 else 100
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import lcm_netns  # noqa: E402
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 lcm_netns.enter(build)
 import hexforce  # noqa: E402
@@ -51,7 +51,7 @@ CMD = os.path.join(build, "hexforce-command")
 # state (the periodic status, 10 Hz, falls inside it at least once in two)
 DELAY_MS = 200
 CONTROL_TRIALS = 10
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

@@ -18,7 +18,8 @@ import sys
 import venv
 
 motor, config, dbc, build, cia_dbc, source = sys.argv[1:7]
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
@@ -68,6 +69,37 @@ check(len(rep) == 5 and rep[1] == "2" and abs(float(rep[2]) - (0x8000 * 25 / 655
       and abs(float(rep[3]) - (0x800 * 100 / 4095 - 50)) < 1e-9 and abs(float(rep[4]) - (0x800 * 36 / 4095 - 18)) < 1e-9,
       "a reply decodes field by field as drivers/driver_mit.c does (%s)" % rows[-1:])
 
+# the Python tests' own MIT decoder (tests/lib/hftest/frames.py, which
+# test_daemon reads the bus with) decodes as the DBC does: 2000 random
+# command frames, every field; its negative control, the same decoder with
+# one range wrong (torque +-19 N m), must disagree
+agree_script = r'''
+import random, sys, cantools
+sys.path.insert(0, sys.argv[2])
+from hftest.frames import AK, mit_decode
+db = cantools.database.load_file(sys.argv[1])
+m = db.get_message_by_frame_id(1)
+rng = random.Random(29)
+names = {"p": "position", "v": "velocity", "kp": "kp", "kd": "kd", "t": "torque"}
+def agree(ranges):
+    worst = 0.0
+    for _ in range(2000):
+        data = bytes(rng.randrange(256) for _ in range(8))
+        if data[:7] == b"\xff" * 7:
+            continue
+        mine, theirs = mit_decode(data.hex(), ranges), m.decode(data, scaling=True)
+        worst = max(worst, max(abs(mine[k] - theirs[n]) for k, n in names.items()))
+    return worst
+print(agree(AK), agree(dict(AK, t=19.0)))
+'''
+out = subprocess.run([py, "-c", agree_script, dbc, os.path.join(source, "tests", "lib")], capture_output=True, text=True)
+worst = out.stdout.split() if out.returncode == 0 else ["nan", "nan"]
+check(out.returncode == 0 and float(worst[0]) < 1e-9,
+      "hftest.frames.mit_decode agrees with the DBC on 2000 random frames (largest difference %s) %s"
+      % (worst[0], out.stderr.strip()[-200:]))
+check(out.returncode == 0 and float(worst[1]) > 0.01,
+      "negative control: a decoder with one range wrong disagrees with the DBC (by %s)" % worst[1])
+
 # whole recordings: the paper's crawl through hexforced offline (MIT), and
 # the same on CiA 402 drives (dry run: the daemon's side of the bring-up)
 with tempfile.TemporaryDirectory() as d:
@@ -81,7 +113,7 @@ with tempfile.TemporaryDirectory() as d:
         subprocess.run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + bus, "--input-log", log],
                        check=True, capture_output=True)
         frames = sum(1 for _ in open(bus))
-        out = subprocess.run([py, os.path.join(source, "tests", "dbc_decode.py"), want_db, bus],
+        out = subprocess.run([py, os.path.join(source, "tests", "lib", "dbc_decode.py"), want_db, bus],
                              capture_output=True, text=True)
         got = dict(w.split("=", 1) for w in out.stdout.split() if "=" in w)
         check(out.returncode == 0 and got.get("bad") == "0" and

@@ -33,7 +33,8 @@ import subprocess
 import sys
 import time
 
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 UNIT = "hexforced.service"
 ETC = "/etc/hexforce"
 KEY = ETC + "/command.key"

@@ -14,7 +14,8 @@ import subprocess
 import sys
 
 hexforced, src = sys.argv[1], os.path.abspath(sys.argv[2])
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 

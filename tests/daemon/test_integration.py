@@ -19,7 +19,7 @@ Judged by the bus and the daemon's log:
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
 (HEXFORCE_IN_VM=1, a TCG guest that stalls now and then) the daemon's
-timeouts are raised (tests/timing.py holds every margin): behaviour, not
+timeouts are raised (tests/lib/hftest/timing.py holds every margin): behaviour, not
 timing. The verifier judges every tick: RUNNING from the enable to the
 crawl's end, except in the windows each run's injected fault declares.
 
@@ -39,8 +39,9 @@ import time
 
 build, src = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 only = sys.argv[3:]
-import lcm_netns  # noqa: E402  (tests/, beside this script)
-import timing  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
+import hftest.netns as lcm_netns  # noqa: E402
+from hftest import timing  # noqa: E402
 
 lcm_netns.enter(build, with_lcm=False)   # replay and daemon speak LCM; this script does not
 in_vm = timing.IN_VM
@@ -51,7 +52,7 @@ for n in IFS:
     subprocess.run(["ip", "link", "add", "dev", n, "type", "vcan"], check=True)
     subprocess.run(["ip", "link", "set", n, "up"], check=True)
 
-from checks import check, failures, finish, passes  # noqa: E402,F401  (tests/checks.py)
+from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
@@ -191,7 +192,7 @@ def whole_bus_decodes(bus, dbc, kinds, what):
     decodes with the project's DBC (cantools, the venv test_dbc made), and
     each kind named is there."""
     py = os.path.join(build, "dbc-venv", "bin", "python")
-    r = subprocess.run([py, os.path.join(src, "tests", "dbc_decode.py"), os.path.join(build, dbc), bus],
+    r = subprocess.run([py, os.path.join(src, "tests", "lib", "dbc_decode.py"), os.path.join(build, dbc), bus],
                        capture_output=True, text=True, timeout=300)
     got = dict(kv.split("=", 1) for kv in r.stdout.split() if re.match(r"^[A-Za-z_][A-Za-z0-9_]*=\d+$", kv))
     check(r.returncode == 0 and got.get("bad") == "0" and all(int(got.get(k, "0")) > 0 for k in kinds),

@@ -1,6 +1,10 @@
-"""The verdicts every Python test prints: one "ok" or "FAIL" line a check,
-then the plain "N passed, N failed" line that CI reads, and the exit status.
-The tests import check, passes and failures from here (tests/, beside them)."""
+"""hftest: what every Python test of hexforce shares (tests/lib, which each
+test puts on sys.path). Here, the verdicts: one "ok" or "FAIL" line a
+check, then the plain "N passed, N failed" line that CI reads, and the exit
+status. Beside it: frames (the paper robot, body states, MIT frames as the
+DBC decodes them), netns (udpm in a network namespace of the test's own,
+LCM's Python), timing (every margin of the live tests, native or in the
+VM)."""
 import sys
 
 passes, failures = [], []
