@@ -156,7 +156,7 @@ def summarize(rows):
     }
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("files", nargs="+", help="JSON Lines problem files")
     ap.add_argument("--json", metavar="OUT", help="write summary figures as JSON")
@@ -166,50 +166,45 @@ def main():
                          "rows be violated by up to 1e-6, too loose for a 1e-6 check)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="solve each problem N times, report min internal time (default 1)")
-    args = ap.parse_args()
-    warnings.simplefilter("ignore", PendingDeprecationWarning)   # osqp raise_error notice
+    return ap.parse_args()
 
-    by_set, failures = {}, []
-    for path in args.files:
-        with open(path) as fh:
-            for lineno, line in enumerate(fh, 1):
-                if not line.strip():
-                    continue
-                d = json.loads(line)
-                H, f, Aeq, beq, Ain, bin_ = load_problem(d)
-                xd, td, flag, td_solve = best_of(args.repeat, solve_daqp, H, f, Aeq, beq, Ain, bin_,
-                                                 args.daqp_primal_tol)
-                xo, to, ostat, osolved = best_of(args.repeat, solve_osqp, H, f, Aeq, beq, Ain, bin_)
-                x = None if d.get("x") is None else np.asarray(d["x"], dtype=np.float64)
-                r = {"where": f"{path}:{lineno}", "x_ok": x is not None,
-                     "ns": float(d.get("ns", math.nan)), "daqp_ns": td, "osqp_ns": to,
-                     "solve_ns": float(d.get("solve_ns", math.nan)), "daqp_solve_ns": td_solve,
-                     "reduced_ns": float(d.get("reduced_ns", math.nan)),
-                     "reduced_solve_ns": float(d.get("reduced_solve_ns", math.nan)),
-                     "daqp_flag": flag, "osqp_status": ostat, "osqp_solved": osolved,
-                     "tol": args.tol,
-                     # we say infeasible but DAQP solved it, or vice versa
-                     "verdict_mismatch": (x is None) != (xd is None)}
-                if x is not None:
-                    fo = objective(H, f, x)
-                    # a failed reference solve counts as an infinite deviation
-                    r["dx_daqp"] = float(np.max(np.abs(xd - x), initial=0.0)) if xd is not None else math.inf
-                    r["dx_osqp"] = float(np.max(np.abs(xo - x), initial=0.0)) if xo is not None else math.inf
-                    r["dobj_daqp"] = abs(objective(H, f, xd) - fo) if xd is not None else math.inf
-                    r["dobj_osqp"] = abs(objective(H, f, xo) - fo) if xo is not None else math.inf
-                    if r["dx_daqp"] > args.tol:
-                        failures.append(f"{r['where']} set={d['set']}: |dx|_inf vs DAQP = "
-                                        f"{r['dx_daqp']:.3e} (DAQP exitflag {flag})")
-                if r["verdict_mismatch"]:
-                    failures.append(f"{r['where']} set={d['set']}: ours "
-                                    f"{'infeasible' if x is None else 'solved'}, "
-                                    f"DAQP exitflag {flag}")
-                by_set.setdefault(d["set"], []).append(r)
 
-    summary = {s: summarize(rows) for s, rows in by_set.items()}
+def compare_one(args, where, d, failures):
+    """One problem solved by DAQP and OSQP, against ours: its row (and any
+    disagreement appended to failures)."""
+    H, f, Aeq, beq, Ain, bin_ = load_problem(d)
+    xd, td, flag, td_solve = best_of(args.repeat, solve_daqp, H, f, Aeq, beq, Ain, bin_,
+                                     args.daqp_primal_tol)
+    xo, to, ostat, osolved = best_of(args.repeat, solve_osqp, H, f, Aeq, beq, Ain, bin_)
+    x = None if d.get("x") is None else np.asarray(d["x"], dtype=np.float64)
+    r = {"where": where, "x_ok": x is not None,
+         "ns": float(d.get("ns", math.nan)), "daqp_ns": td, "osqp_ns": to,
+         "solve_ns": float(d.get("solve_ns", math.nan)), "daqp_solve_ns": td_solve,
+         "reduced_ns": float(d.get("reduced_ns", math.nan)),
+         "reduced_solve_ns": float(d.get("reduced_solve_ns", math.nan)),
+         "daqp_flag": flag, "osqp_status": ostat, "osqp_solved": osolved,
+         "tol": args.tol,
+         # we say infeasible but DAQP solved it, or vice versa
+         "verdict_mismatch": (x is None) != (xd is None)}
+    if x is not None:
+        fo = objective(H, f, x)
+        # a failed reference solve counts as an infinite deviation
+        r["dx_daqp"] = float(np.max(np.abs(xd - x), initial=0.0)) if xd is not None else math.inf
+        r["dx_osqp"] = float(np.max(np.abs(xo - x), initial=0.0)) if xo is not None else math.inf
+        r["dobj_daqp"] = abs(objective(H, f, xd) - fo) if xd is not None else math.inf
+        r["dobj_osqp"] = abs(objective(H, f, xo) - fo) if xo is not None else math.inf
+        if r["dx_daqp"] > args.tol:
+            failures.append(f"{where} set={d['set']}: |dx|_inf vs DAQP = "
+                            f"{r['dx_daqp']:.3e} (DAQP exitflag {flag})")
+    if r["verdict_mismatch"]:
+        failures.append(f"{where} set={d['set']}: ours "
+                        f"{'infeasible' if x is None else 'solved'}, "
+                        f"DAQP exitflag {flag}")
+    return r
 
-    # ---- timing table (ns, solver-internal timers) ----
-    w = max([len("set")] + [len(s) for s in summary])
+
+def print_timing(summary, w):
+    """The timing table (ns, solver-internal timers)."""
     print("Timing [ns]  (DAQP = setup+solve, OSQP = setup+solve+polish; "
           "ratios = solver median / our median)")
     hdr = (f"{'set':<{w}} {'count':>6} {'infeas':>6} {'our_med':>10} {'our_p99':>10} "
@@ -222,7 +217,10 @@ def main():
               f"{m['osqp_median_ns']:>10.0f} {m['osqp_p99_ns']:>10.0f} "
               f"{m['ratio_daqp_over_ours']:>9.2f} {m['ratio_osqp_over_ours']:>9.2f}")
 
-    # ---- like with like (issue 16): stages against DAQP ----
+
+def print_like_with_like(summary, w):
+    """Like with like (issue 16): our stages against DAQP's; returns the
+    targets (what, ratio, bound)."""
     print("\nLike with like [ns, medians]: our solve stage (stage_ns: the solver proper) and our whole "
           "path (IK to torques)\nagainst DAQP's setup + solve and its solve alone, on the same problems. "
           "DAQP is cold in every row\n(its Python API has no hot start): the warm rows set our warm "
@@ -249,11 +247,13 @@ def main():
     print("\nTargets (issue 16), ratios of medians of this run:")
     for what, ratio, bound in targets:
         print(f"  {'met   ' if ratio >= bound else 'MISSED'} {what}: {ratio:.2f} x")
-    summary_targets = [{"what": t, "ratio": r, "bound": b, "met": r >= b} for t, r, b in targets]
+    return targets
 
-    # ---- accuracy table ----
+
+def print_accuracy(summary, w, tol):
+    """The accuracy table."""
     print(f"\nAccuracy  (|dx| = max inf-norm of x_solver - x_ours; |dobj| = max objective "
-          f"difference; >tol = #problems with |dx| vs DAQP > {args.tol:g})")
+          f"difference; >tol = #problems with |dx| vs DAQP > {tol:g})")
     hdr = (f"{'set':<{w}} {'dx_daqp':>10} {'dx_osqp':>10} {'dobj_daqp':>10} {'dobj_osqp':>10} "
            f"{'>tol':>5} {'verdict!=':>9} {'daqp_fail':>9} {'osqp_fail':>9}")
     print(hdr + "\n" + "-" * len(hdr))
@@ -263,16 +263,36 @@ def main():
               f"{m['n_dx_daqp_gt_tol']:>5} {m['n_verdict_mismatch']:>9} "
               f"{m['daqp_not_optimal']:>9} {m['osqp_not_solved']:>9}")
 
-    if args.json:
-        with open(args.json, "w") as fh:
-            # NaN/inf are not valid JSON: write them as null
-            clean = {s: {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                         for k, v in m.items()} for s, m in summary.items()}
-            json.dump({"tol": args.tol, "sets": clean, "n_failures": len(failures), "targets": summary_targets,
-                       "failures_first5": failures[:5],
-                       "versions": {p: metadata.version(p) for p in ("daqp", "osqp", "numpy")}},
-                      fh, indent=2)
 
+def write_json(path, tol, summary, failures, targets):
+    with open(path, "w") as fh:
+        # NaN/inf are not valid JSON: write them as null
+        clean = {s: {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                     for k, v in m.items()} for s, m in summary.items()}
+        json.dump({"tol": tol, "sets": clean, "n_failures": len(failures),
+                   "targets": [{"what": t, "ratio": r, "bound": b, "met": r >= b} for t, r, b in targets],
+                   "failures_first5": failures[:5],
+                   "versions": {p: metadata.version(p) for p in ("daqp", "osqp", "numpy")}},
+                  fh, indent=2)
+
+
+def main():
+    args = parse_args()
+    warnings.simplefilter("ignore", PendingDeprecationWarning)   # osqp raise_error notice
+    by_set, failures = {}, []
+    for path in args.files:
+        with open(path) as fh:
+            for lineno, line in enumerate(fh, 1):
+                if line.strip():
+                    d = json.loads(line)
+                    by_set.setdefault(d["set"], []).append(compare_one(args, f"{path}:{lineno}", d, failures))
+    summary = {s: summarize(rows) for s, rows in by_set.items()}
+    w = max([len("set")] + [len(s) for s in summary])
+    print_timing(summary, w)
+    targets = print_like_with_like(summary, w)
+    print_accuracy(summary, w, args.tol)
+    if args.json:
+        write_json(args.json, args.tol, summary, failures, targets)
     if failures:
         print(f"\nFAIL: {len(failures)} problem(s) disagree with DAQP; first 5:")
         for msg in failures[:5]:

@@ -913,7 +913,7 @@ const char *FD_StatusName(fd_status st)
   return "?";
 }
 
-const char *FD_ConstraintName(fd_constraint_class cls)
+static const char *FD_ConstraintName(fd_constraint_class cls)
 {
   switch (cls) {
   case FD_C_NONE: return "none";

@@ -58,7 +58,6 @@ void FD_Verdict(const fd_result *result, fd_verdict *verdict);
 int FD_DescribeVerdict(const fd_verdict *verdict, char *buf, size_t len);
 
 const char *FD_StatusName(fd_status status);
-const char *FD_ConstraintName(fd_constraint_class cls);
 
 /* The QP of the solver's last HF_METHOD_QP solve, for benchmarks and
  * cross-checks against other solvers: pointers into the solver (valid until

@@ -12,13 +12,13 @@ int32_t CIA_GetS32(const uint8_t *p)
   return (int32_t)((uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24);
 }
 
-void CIA_PutU16(uint8_t *p, uint16_t v)
+static void CIA_PutU16(uint8_t *p, uint16_t v)
 {
   p[0] = (uint8_t)(v & 0xFF);
   p[1] = (uint8_t)(v >> 8);
 }
 
-void CIA_PutU32(uint8_t *p, uint32_t v)
+static void CIA_PutU32(uint8_t *p, uint32_t v)
 {
   for (int i = 0; i < 4; i++)
     p[i] = (uint8_t)(v >> (8 * i));

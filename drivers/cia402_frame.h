@@ -75,8 +75,6 @@
 
 uint16_t CIA_GetU16(const uint8_t *p);
 int32_t CIA_GetS32(const uint8_t *p);
-void CIA_PutU16(uint8_t *p, uint16_t v);
-void CIA_PutU32(uint8_t *p, uint32_t v);
 
 /* Frames of node `node` (n); each Pack fills the whole frame. Each Unpack
  * returns 0, or -1 when the frame is too short for its fields (the id is

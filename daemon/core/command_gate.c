@@ -96,7 +96,8 @@ void CGT_SetPersist(cgt_gate *g, cgt_persist_fn persist, void *ctx, int estop, d
   atomic_store_explicit(&g->latch_on_disk, persist ? (estop ? 1 : 0) : -1, memory_order_release);
 }
 
-const char *CGT_OutcomeName(cgt_outcome o)
+/* "accepted", "recorded", ... (status_t's outcome). */
+static const char *CGT_OutcomeName(cgt_outcome o)
 {
   static const char *const names[CGT_OUTCOME_KINDS] = {
       [CGT_ACCEPTED] = "accepted",
@@ -398,6 +399,13 @@ uint64_t CGT_OutcomeGeneration(const cgt_gate *g)
   return atomic_load_explicit(&g->ring_written, memory_order_acquire);
 }
 
+/* The latch the state file holds: 1, 0, or -1 when there is no state
+ * file (no persist hook). Any thread. */
+static int latched_on_disk(const cgt_gate *g)
+{
+  return atomic_load_explicit(&g->latch_on_disk, memory_order_acquire);
+}
+
 void CGT_FillStatus(const cgt_gate *g, cgt_status *st)
 {
   cgt_outcomes now;
@@ -406,7 +414,7 @@ void CGT_FillStatus(const cgt_gate *g, cgt_status *st)
       st->outcomes = now;
       break;
     }
-  st->estop_recorded = CGT_Latched(g);
+  st->estop_recorded = latched_on_disk(g);
   st->commands_received = get(&g->count.received);
   st->commands_rejected = get(&g->count.rejected);
   st->commands_unsigned = get(&g->count.unsigned_);
@@ -414,7 +422,3 @@ void CGT_FillStatus(const cgt_gate *g, cgt_status *st)
   st->commands_replayed = get(&g->count.replayed);
 }
 
-int CGT_Latched(const cgt_gate *g)
-{
-  return atomic_load_explicit(&g->latch_on_disk, memory_order_acquire);
-}

@@ -77,10 +77,6 @@ typedef enum {
 
 #define CGT_OUTCOMES 16   /* the last commands' outcomes a status carries */
 
-/* "accepted", "recorded", "not_recorded", "unsigned", "bad_mac",
- * "replayed", "ahead", "not_persisted", "error", "invalid" (status_t's
- * outcome). */
-const char *CGT_OutcomeName(cgt_outcome o);
 
 /* The outcomes as a status carries them, oldest first. */
 typedef struct {
@@ -175,9 +171,6 @@ void CGT_FillStatus(const cgt_gate *g, cgt_status *st);
 /* Counts every outcome written (a new one, or an ESTOP's recorded or
  * not): a change is a status to publish (any thread). */
 uint64_t CGT_OutcomeGeneration(const cgt_gate *g);
-/* The latch the state file holds: 1, 0, or -1 when there is no state file
- * (no persist hook). Any thread. */
-int CGT_Latched(const cgt_gate *g);
 
 /* src into dst (CGT_REASON_MAX bytes), printable ASCII only. */
 void CGT_CopyReason(char *dst, const char *src);

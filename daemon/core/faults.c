@@ -39,7 +39,7 @@ void FLT_Reinitialised(flt_state *s, int m)
   s->nmt_operational[m] = 0;
 }
 
-int FLT_DriveFault(const flt_inputs *in, int m, double *value)
+static int FLT_DriveFault(const flt_inputs *in, int m, double *value)
 {
   const jm_motor *jm = &in->map->motors[m];
   uint32_t code = 0;

@@ -105,9 +105,6 @@ void FLT_Enabled(flt_state *s, double now);
  * d[fault]. Latches new drive faults and follows the NMT heartbeats. */
 uint32_t FLT_Evaluate(flt_state *s, const flt_inputs *in, double now, flt_detail d[SAF_F_COUNT]);
 
-/* The drive fault motor m reports now (FLT_MF_DRIVE_ERROR or
- * FLT_MF_STATE_FAULT, its value in *value), or 0. */
-int FLT_DriveFault(const flt_inputs *in, int m, double *value);
 
 /* A signed CLEAR_FAULT reset motor m's drive at `now` (its latch is
  * forgotten by FLT_ForgetLatches). */

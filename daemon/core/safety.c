@@ -28,7 +28,7 @@ void SAF_Init(saf_machine *m, int auto_recover)
   m->nstep = 0;
 }
 
-saf_fault SAF_FirstFault(uint32_t faults)
+static saf_fault SAF_FirstFault(uint32_t faults)
 {
   for (int f = 0; f < SAF_F_COUNT; f++)
     if (faults & (1u << f))

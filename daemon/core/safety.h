@@ -83,8 +83,6 @@ int SAF_Step(saf_machine *m, saf_command command, uint32_t faults, int64_t tick)
  * shutdown). Returns 1 if the state changed. */
 int SAF_Force(saf_machine *m, saf_state to, saf_cause cause, int64_t tick);
 
-/* The lowest-numbered fault in `faults` (SAF_F_COUNT if none). */
-saf_fault SAF_FirstFault(uint32_t faults);
 
 const char *SAF_StateName(saf_state state);
 const char *SAF_FaultName(saf_fault fault);

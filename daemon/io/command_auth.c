@@ -90,7 +90,9 @@ int CAU_Sign(const cau_key *key, hexforce_command_t *msg)
   return 0;
 }
 
-cau_verdict CAU_Verify(const cau_key *key, const hexforce_command_t *msg, int64_t *last_counter)
+/* Checks msg's mac and that msg->counter > *last_counter; on CAU_OK
+ * updates *last_counter. */
+static cau_verdict CAU_Verify(const cau_key *key, const hexforce_command_t *msg, int64_t *last_counter)
 {
   int zero = 1;
   for (int i = 0; i < 32; i++)

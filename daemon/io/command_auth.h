@@ -32,9 +32,6 @@ int CAU_LoadKey(const char *path, cau_key *key, char *err, size_t err_len);
 /* Fills msg->mac for msg (its other fields set). Returns 0 or -1. */
 int CAU_Sign(const cau_key *key, hexforce_command_t *msg);
 
-/* Checks msg's mac and that msg->counter > *last_counter; on CAU_OK
- * updates *last_counter. */
-cau_verdict CAU_Verify(const cau_key *key, const hexforce_command_t *msg, int64_t *last_counter);
 
 /* CAU_Verify of the command the gate holds, as the gate's verifier takes
  * it (cgt_verify_fn: key is a const cau_key *): the MAC over command_t's

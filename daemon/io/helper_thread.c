@@ -21,7 +21,9 @@ int HTH_SetCpu(int cpu)
   return 0;
 }
 
-int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(void *), void *arg)
+/* Starts fn(arg) on a helper named `name` (at most 15 characters) with
+ * `stack` bytes of stack. Returns 0, or the pthread error number. */
+static int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(void *), void *arg)
 {
   pthread_attr_t attr;
   int rc = pthread_attr_init(&attr);
@@ -59,7 +61,9 @@ int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(voi
   return rc;
 }
 
-int HTH_Join(pthread_t thread, int seconds)
+/* Joins the helper, waiting at most `seconds`. Returns 0 when joined, or
+ * the error number (ETIMEDOUT: it is still running, and stays so). */
+static int HTH_Join(pthread_t thread, int seconds)
 {
   const struct timespec until = CLK_RealDeadline(1e3 * seconds);
   return pthread_timedjoin_np(thread, NULL, &until);

@@ -19,13 +19,7 @@
  * default). Returns 0, or -1 if cpu is out of range (nothing changed). */
 int HTH_SetCpu(int cpu);
 
-/* Starts fn(arg) on a helper named `name` (at most 15 characters) with
- * `stack` bytes of stack. Returns 0, or the pthread error number. */
-int HTH_Start(pthread_t *thread, const char *name, size_t stack, void *(*fn)(void *), void *arg);
 
-/* Joins the helper, waiting at most `seconds`. Returns 0 when joined, or
- * the error number (ETIMEDOUT: it is still running, and stays so). */
-int HTH_Join(pthread_t thread, int seconds);
 
 /* A helper with its stop flag: what every helper of the daemon is (the
  * bus keeper, the publisher, the LCM and command gate threads), started

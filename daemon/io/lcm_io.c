@@ -94,8 +94,6 @@ int LIO_Drain(lio *l, int max)
 
 PUBLISH(LIO_PublishJointCommand, hexforce_joint_command_t, LIO_CH_JOINT_COMMAND)
 PUBLISH(LIO_PublishForces, hexforce_force_distribution_t, LIO_CH_FORCES)
-PUBLISH(LIO_PublishJointState, hexforce_joint_state_t, LIO_CH_JOINT_STATE)
-PUBLISH(LIO_PublishStatus, hexforce_status_t, LIO_CH_STATUS)
 
 int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len)
 {

@@ -48,8 +48,6 @@ int LIO_Drain(lio *l, int max);
 /* Publish; each returns 0, or -1 if encoding or sending failed (counted). */
 int LIO_PublishJointCommand(lio *l, const hexforce_joint_command_t *msg);
 int LIO_PublishForces(lio *l, const hexforce_force_distribution_t *msg);
-int LIO_PublishJointState(lio *l, const hexforce_joint_state_t *msg);
-int LIO_PublishStatus(lio *l, const hexforce_status_t *msg);
 
 /* Publishes raw bytes on `channel` (tests, tools). Returns 0 or -1. */
 int LIO_PublishRaw(lio *l, const char *channel, const void *data, int len);

@@ -26,12 +26,12 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
   p->kw = 2.0 * inertia * w;
 }
 
-double SPL_Ground(const spl_plan *p, double x, double y)
+static double SPL_Ground(const spl_plan *p, double x, double y)
 {
   return tan(p->slope) * (x * cos(p->slope_heading) + y * sin(p->slope_heading));
 }
 
-void SPL_Normal(const spl_plan *p, double n[3])
+static void SPL_Normal(const spl_plan *p, double n[3])
 {
   n[0] = -sin(p->slope) * cos(p->slope_heading);
   n[1] = -sin(p->slope) * sin(p->slope_heading);

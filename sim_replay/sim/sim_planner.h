@@ -71,9 +71,6 @@ double SPL_Length(const spl_plan *p);
 /* The rotation matrix (body to world) of a unit quaternion (w, x, y, z). */
 void SPL_QuatToMatrix(const double q[4], double R[3][3]);
 
-/* The ground's height at world (x, y), and its normal. */
-double SPL_Ground(const spl_plan *p, double x, double y);
-void SPL_Normal(const spl_plan *p, double n[3]);
 
 /* The desired state at t (the gait in its own time: t - warmup), the feet
  * on the ground and the body level at its height above the ground under it. */
