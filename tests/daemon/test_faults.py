@@ -38,7 +38,7 @@ LCM_URL, GROUP, PORT = lcm_netns.URL, lcm_netns.GROUP, lcm_netns.PORT
 lcm_netns.enter(build)
 import lcm  # noqa: E402
 import hexforce  # noqa: E402
-from hftest.frames import HIPS, body_state  # noqa: E402  (tests/lib/hftest/frames.py)
+from hftest.frames import HIPS, body_state, mit_fields  # noqa: E402
 
 from hftest import check, failures, finish, passes  # noqa: E402,F401
 STATUS = None
@@ -71,8 +71,7 @@ def bus_setpoints(path):
         cid, data = p[2].split("#")
         if data.startswith("FFFFFFFFFFFFFF"):
             continue
-        d = bytes.fromhex(data)
-        out.append(((p[1], cid), ((d[6] & 0xF) << 8) | d[7]))
+        out.append(((p[1], cid), mit_fields(bytes.fromhex(data))[4]))   # the raw torque
     return out
 
 
@@ -467,7 +466,7 @@ def main():
     frames = [l for l in open(nan_log).read().splitlines() if len(l.split()) > 2]
     p = next(l.split() for l in frames if not l.split()[2].split("#")[1].startswith("FFFFFFFFFFFFFF"))
     cid, data = p[2].split("#")
-    code = (int(data[13], 16) << 8) | int(data[14:16], 16)   # bytes 6 (low nibble) and 7
+    code = mit_fields(bytes.fromhex(data))[4]   # the raw torque: bytes 6 (low nibble) and 7
 
     def with_code(c):
         return " ".join(p[:2] + ["%s#%s%X%02X" % (cid, data[:13], c >> 8, c & 0xFF)])

@@ -53,6 +53,7 @@ for n in IFS:
     subprocess.run(["ip", "link", "set", n, "up"], check=True)
 
 from hftest import check, failures, finish, passes  # noqa: E402,F401
+from hftest.frames import mit_fields  # noqa: E402
 
 
 
@@ -178,10 +179,7 @@ def safe_while_played(out, log):
 
 
 def is_damping(data, kd=1.0):
-    d = bytes.fromhex(data)
-    kp = ((d[3] & 0xF) << 8) | d[4]
-    kdu = (d[5] << 4) | (d[6] >> 4)
-    t = ((d[6] & 0xF) << 8) | d[7]
+    _, _, kp, kdu, t = mit_fields(bytes.fromhex(data))
     return kp == 0 and abs(kdu * 5.0 / 4095 - kd) < 0.002 and t in (2047, 2048)
 
 
