@@ -872,12 +872,68 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
   return FD_OK;
 }
 
+/* The loading legs (docs/design.md section 3.2): two distributions of
+ * this tick's load, one without them (they carry nothing: the tick before
+ * they landed) and one with them in stance (their whole share), blended
+ * (1 - lambda) : lambda. Equilibrium is linear in the forces, and the
+ * friction cones, the normal-force bounds and every joint's torque bound
+ * (tau = -J^T f, J this tick's) are convex: a blend of two feasible
+ * distributions is feasible, and it moves from the one to the other as
+ * smoothly as the planner ramps lambda. Either failing is the answer. */
+static fd_status solve_loading(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
+                               fd_result *res)
+{
+  if (!(pb->lambda >= 0.0 && pb->lambda <= 1.0)) {
+    reset_result(rb, &method, res);
+    set_reason(res, FD_INVALID, FD_R_BAD_LAMBDA, 0, -1, pb->lambda);
+    return finish_failed(res);
+  }
+  fd_problem off = *pb, on = *pb;
+  for (int j = 0; j < HF_LEGS; j++)
+    if (pb->mode[j] == HF_MODE_LOADING) {
+      off.mode[j] = HF_MODE_SWING;
+      on.mode[j] = HF_MODE_STANCE;
+    }
+  const double l = pb->lambda;
+  if (l < 1.0 && solve(s, rb, &off, method, res) != FD_OK)
+    return res->status;
+  if (l == 0.0)
+    return FD_OK;   /* the distribution without them, itself */
+  fd_result with;   /* on the stack: no allocation */
+  memset(&with, 0, sizeof with);
+  if (solve(s, rb, &on, method, &with) != FD_OK || l == 1.0) {
+    *res = with;    /* its failure, or at lambda = 1 the distribution with them */
+    return res->status;
+  }
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int r = 0; r < 3; r++) {
+      res->forces[j][r] = (1.0 - l) * res->forces[j][r] + l * with.forces[j][r];
+      res->torques[j][r] = (1.0 - l) * res->torques[j][r] + l * with.torques[j][r];
+    }
+  res->objective = (1.0 - l) * res->objective + l * with.objective;
+  res->residual = fmax(res->residual, with.residual);   /* the blend's is at most the larger */
+  res->qp_iterations += with.qp_iterations;
+  for (int k = 0; k < FD_STAGES; k++)
+    res->stage_ns[k] += with.stage_ns[k];
+  if (with.method == HF_METHOD_QP)
+    res->method = HF_METHOD_QP;
+  return FD_OK;
+}
+
+static int any_loading(const fd_problem *pb)
+{
+  for (int j = 0; j < HF_LEGS; j++)
+    if (pb->mode[j] == HF_MODE_LOADING)
+      return 1;
+  return 0;
+}
+
 fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_method method,
                    fd_result *res)
 {
   memset(res, 0, sizeof *res);
   const int64_t t0 = stamp(s);
-  const fd_status st = solve(s, rb, pb, method, res);
+  const fd_status st = any_loading(pb) ? solve_loading(s, rb, pb, method, res) : solve(s, rb, pb, method, res);
   if (s->clock_ns)   /* assembly: all the rest, checks and torques included */
     res->stage_ns[FD_STAGE_ASSEMBLY] =
       stamp(s) - t0 - res->stage_ns[FD_STAGE_KINEMATICS] - res->stage_ns[FD_STAGE_SOLVE];
@@ -977,6 +1033,8 @@ int FD_DescribeVerdict(const fd_verdict *res, char *buf, size_t len)
                     ROB_JointName(res->reason_joint), v);
   case FD_R_BAD_DELTA:
     return snprintf(buf, len, "delta = %g: must be finite and in [0, 1] with unloading legs", v);
+  case FD_R_BAD_LAMBDA:
+    return snprintf(buf, len, "lambda = %g: must be finite and in [0, 1] with loading legs", v);
   case FD_R_TOO_FEW_STANCE:
     return snprintf(buf, len, "%d stance leg%s: the force distribution needs 3 to 6", (int)v,
                     (int)v == 1 ? "" : "s");

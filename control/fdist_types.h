@@ -49,6 +49,7 @@ typedef enum {
   FD_R_BAD_NORMAL,         /* leg: a contact normal not finite, or too short to give a direction */
   FD_R_REDUCED_NORMALS,    /* the stance feet's normals differ: the reduction does not apply */
   FD_R_BAD_DELTA,          /* value: delta outside [0, 1] or not finite */
+  FD_R_BAD_LAMBDA,         /* value: lambda outside [0, 1] or not finite, with loading legs */
   FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
   FD_R_RATIO_EXCEEDS_MU,   /* value: k = W_x / W_z with |k| >= mu */
@@ -77,6 +78,8 @@ typedef struct {
   double load[6];                /* the paper's [Fx Fy Fz Mx My Mz] on the body */
   double latched[HF_LEGS][3];    /* unloading legs: force at lift-start, N */
   double delta;                  /* unloading factor, 1 at lift-start, 0 at lift-off */
+  double lambda;                 /* loading factor, 0 at touchdown, 1 fully loaded (the
+                                  * planner's ramp; docs/design.md section 3.2) */
   double normals[HF_LEGS][3];    /* body frame: the ground's normal at each foot (0,0,0: the
                                   * body's z axis). Friction, f_n >= 0 and fz_max are about it */
   double tau_margin[HF_LEGS][HF_JOINTS]; /* N m >= 0 (0: none): torque the drive adds to the

@@ -19,9 +19,15 @@ static hf_leg_mode previous_mode(const gl_latch *gl, const fd_problem *problem, 
     return gl->have_history && gl->last_mode[j] == HF_MODE_SWING ? HF_MODE_SWING
                                                                   : HF_MODE_STANCE;
   const hf_leg_mode now = problem->mode[j];
-  if (now == HF_MODE_STANCE && gl->have_history && gl->last_mode[j] != HF_MODE_STANCE)
+  const hf_leg_mode last = gl->have_history ? gl->last_mode[j] : now;
+  if ((now == HF_MODE_STANCE || now == HF_MODE_LOADING) && last == HF_MODE_SWING)
     return HF_MODE_SWING;           /* it has just landed: it carried nothing yet */
-  return now;                       /* stance stays stance, unloading keeps its latch */
+  if (now == HF_MODE_STANCE && last == HF_MODE_LOADING)
+    return HF_MODE_STANCE;          /* its ramp ended: it carried (nearly) its whole share */
+  if (now == HF_MODE_STANCE && last == HF_MODE_UNLOADING)
+    return HF_MODE_SWING;           /* back from unloading: as before, it carried its latch only */
+  return now;                       /* stance stays stance, loading keeps its blend (this tick's
+                                     * lambda), unloading keeps its latch */
 }
 
 int GL_Prepare(gl_latch *gl, fd_solver *solver, const hf_robot *robot, fd_problem *problem,

@@ -113,6 +113,7 @@ const char *ROB_ModeName(hf_leg_mode mode)
   case HF_MODE_SWING: return "swing";
   case HF_MODE_STANCE: return "stance";
   case HF_MODE_UNLOADING: return "unloading";
+  case HF_MODE_LOADING: return "loading";
   }
   return "?";
 }

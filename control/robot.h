@@ -22,7 +22,9 @@
 typedef enum {
   HF_MODE_SWING = 0,     /* in the air: position target, no force */
   HF_MODE_STANCE = 1,    /* on the ground, force decided by the solver */
-  HF_MODE_UNLOADING = 2  /* on the ground, force = latched x delta */
+  HF_MODE_UNLOADING = 2, /* on the ground, force = latched x delta */
+  HF_MODE_LOADING = 3    /* on the ground, taking its share: the blend (1 - lambda) x the
+                          * distribution without it + lambda x the one with it in stance */
 } hf_leg_mode;
 
 typedef enum {

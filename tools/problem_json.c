@@ -54,7 +54,7 @@ static int get_vector(json_t *v, double *out, int n, const char *key, char *err,
 }
 
 static const char *const known_keys[] = {"feet", "mode", "load", "mu", "tau_max", "method",
-                                         "weights", "latched", "delta", "pyramid", "fz_max",
+                                         "weights", "latched", "delta", "loading", "pyramid", "fz_max",
                                          "normals", "id", NULL};
 
 /* As FAIL, in the helpers below: the reason, then -1. */
@@ -85,14 +85,15 @@ static int parse_stance(json_t *root, fd_problem *pb, int *unloading, char *err,
     return -1;
   json_t *mode = json_object_get(root, "mode");
   if (!json_is_array(mode) || json_array_size(mode) != HF_LEGS)
-    BAD("mode: expected 6 of \"swing\", \"stance\", \"unloading\"");
+    BAD("mode: expected 6 of \"swing\", \"stance\", \"unloading\", \"loading\"");
   *unloading = 0;
   for (int j = 0; j < HF_LEGS; j++) {
     const char *s = json_string_value(json_array_get(mode, (size_t)j));
     if (s && strcmp(s, "swing") == 0) pb->mode[j] = HF_MODE_SWING;
     else if (s && strcmp(s, "stance") == 0) pb->mode[j] = HF_MODE_STANCE;
     else if (s && strcmp(s, "unloading") == 0) { pb->mode[j] = HF_MODE_UNLOADING; (*unloading)++; }
-    else BAD("mode[%d]: expected \"swing\", \"stance\" or \"unloading\"", j);
+    else if (s && strcmp(s, "loading") == 0) pb->mode[j] = HF_MODE_LOADING;
+    else BAD("mode[%d]: expected \"swing\", \"stance\", \"unloading\" or \"loading\"", j);
   }
   json_t *load = json_object_get(root, "load");
   if (!load)
@@ -100,7 +101,8 @@ static int parse_stance(json_t *root, fd_problem *pb, int *unloading, char *err,
   return get_vector(load, pb->load, 6, "load", err, err_len);
 }
 
-/* latched and delta (required with unloading legs), the contact normals. */
+/* latched and delta (required with unloading legs), loading (with loading
+ * legs), the contact normals. */
 static int parse_contacts(json_t *root, fd_problem *pb, int unloading, char *err, size_t err_len)
 {
   json_t *v;
@@ -129,6 +131,18 @@ static int parse_contacts(json_t *root, fd_problem *pb, int unloading, char *err
       BAD("delta: %g is outside [0, 1]", pb->delta);
   } else if (unloading) {
     BAD("delta: required with unloading legs");
+  }
+  int loading = 0;
+  for (int j = 0; j < HF_LEGS; j++)
+    loading += pb->mode[j] == HF_MODE_LOADING;
+  pb->lambda = 0.0;
+  if ((v = json_object_get(root, "loading"))) {
+    if (get_number(v, &pb->lambda) != 0)
+      BAD("loading: not a finite number");
+    if (pb->lambda < 0.0 || pb->lambda > 1.0)
+      BAD("loading: %g is outside [0, 1]", pb->lambda);
+  } else if (loading) {
+    BAD("loading: required with loading legs (0 at touchdown to 1 loaded)");
   }
   return 0;
 }

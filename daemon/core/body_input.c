@@ -45,6 +45,8 @@ body_reason BODY_Convert(const body_msg *msg, int64_t last_seq, int have_last,
     return reject(verdict, BODY_R_NOT_FINITE, 0, "load", 0.0);
   if (!isfinite(msg->delta))
     return reject(verdict, BODY_R_NOT_FINITE, 0, "delta", 0.0);
+  if (!isfinite(msg->loading))
+    return reject(verdict, BODY_R_NOT_FINITE, 0, "loading", 0.0);
   for (int j = 0; j < HF_LEGS; j++)
     if (!all_finite(msg->normals[j], 3))
       return reject(verdict, BODY_R_NOT_FINITE, j + 1, "normals", 0.0);
@@ -69,16 +71,18 @@ body_reason BODY_Convert(const body_msg *msg, int64_t last_seq, int have_last,
   const double norm = sqrt(qv[0] * qv[0] + qv[1] * qv[1] + qv[2] * qv[2] + qv[3] * qv[3]);
   if (!(fabs(norm - 1.0) <= quaternion_tolerance))
     return reject(verdict, BODY_R_QUATERNION, 0, "orientation", norm);
-  int unloading = 0;
+  int unloading = 0, loading = 0;
   for (int j = 0; j < HF_LEGS; j++) {
     const int m = msg->mode[j];
-    if (m != BODY_SWING && m != BODY_STANCE &&
-        m != BODY_UNLOADING)
+    if (m != BODY_SWING && m != BODY_STANCE && m != BODY_UNLOADING && m != BODY_LOADING)
       return reject(verdict, BODY_R_MODE, j + 1, "mode", m);
     unloading |= m == BODY_UNLOADING;
+    loading |= m == BODY_LOADING;
   }
   if (unloading && !(msg->delta >= 0.0 && msg->delta <= 1.0))
     return reject(verdict, BODY_R_DELTA, 0, "delta", msg->delta);
+  if (loading && !(msg->loading >= 0.0 && msg->loading <= 1.0))
+    return reject(verdict, BODY_R_DELTA, 0, "loading", msg->loading);
   if (have_last && msg->seq <= last_seq)
     return reject(verdict, BODY_R_SEQ, 0, "seq", (double)msg->seq);
 
@@ -107,6 +111,7 @@ body_reason BODY_Convert(const body_msg *msg, int64_t last_seq, int have_last,
   }
   memcpy(problem->load, msg->load, sizeof problem->load);
   problem->delta = unloading ? msg->delta : 1.0;
+  problem->lambda = loading ? msg->loading : 0.0;
   return reject(verdict, BODY_OK, 0, NULL, 0.0);
 }
 
@@ -122,9 +127,9 @@ int BODY_Describe(const body_verdict *v, char *buf, unsigned long len)
   case BODY_R_QUATERNION:
     return snprintf(buf, len, "orientation is not a unit quaternion (|q| = %.6g)", v->value);
   case BODY_R_MODE:
-    return snprintf(buf, len, "leg %d mode %.0f is not swing (0), stance (1) or unloading (2)",
+    return snprintf(buf, len, "leg %d mode %.0f is not swing (0), stance (1), unloading (2) or loading (3)",
                     v->leg, v->value);
-  case BODY_R_DELTA: return snprintf(buf, len, "delta %.6g outside [0, 1]", v->value);
+  case BODY_R_DELTA: return snprintf(buf, len, "%s %.6g outside [0, 1]", v->field ? v->field : "delta", v->value);
   case BODY_R_SEQ: return snprintf(buf, len, "seq %.0f not above the last accepted", v->value);
   case BODY_R_RANGE:
     if (v->leg)

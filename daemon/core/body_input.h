@@ -18,8 +18,8 @@
 #include "control/fdist_types.h"
 
 /* A leg's mode as the body state says it (body_state_t's SWING, STANCE,
- * UNLOADING: the same numbers, which the marshalling test holds). */
-enum { BODY_SWING = 0, BODY_STANCE = 1, BODY_UNLOADING = 2 };
+ * UNLOADING, LOADING: the same numbers, which lcm_marshal.c asserts). */
+enum { BODY_SWING = 0, BODY_STANCE = 1, BODY_UNLOADING = 2, BODY_LOADING = 3 };
 
 /* A body state, world frame (body_state_t's fields and units). */
 typedef struct {
@@ -28,8 +28,9 @@ typedef struct {
   double position[3];      /* body (CoG) in the world, m */
   double orientation[4];   /* body to world, unit quaternion (w, x, y, z) */
   double feet[6][3];       /* foot points in the world, m */
-  int8_t mode[6];          /* BODY_SWING, BODY_STANCE or BODY_UNLOADING */
+  int8_t mode[6];          /* BODY_SWING, BODY_STANCE, BODY_UNLOADING or BODY_LOADING */
   double delta;            /* unloading factor */
+  double loading;          /* loading factor lambda, 0 at touchdown to 1 */
   double load[6];          /* the paper's F, M on the body, body frame */
   double normals[6][3];    /* the ground's normal at each foot, world frame (0: up) */
 } body_msg;
@@ -40,7 +41,8 @@ typedef enum {
   BODY_R_NOT_FINITE,      /* NaN or Inf in a field */
   BODY_R_QUATERNION,      /* | |q| - 1 | above the tolerance */
   BODY_R_MODE,            /* a mode that is not swing / stance / unloading */
-  BODY_R_DELTA,           /* delta outside [0, 1] with a leg unloading */
+  BODY_R_DELTA,           /* delta outside [0, 1] with a leg unloading, or the loading
+                           * factor with a leg loading */
   BODY_R_SEQ,             /* seq not above the last accepted one */
   BODY_R_RANGE,           /* finite but absurd: a foot over 1 km from the body, a load over 1e6 */
   BODY_R_COUNT

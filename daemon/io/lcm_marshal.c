@@ -5,7 +5,8 @@
 
 /* The core's numbers are the wire's: these hold them together. */
 _Static_assert(BODY_SWING == HEXFORCE_BODY_STATE_T_SWING && BODY_STANCE == HEXFORCE_BODY_STATE_T_STANCE &&
-                   BODY_UNLOADING == HEXFORCE_BODY_STATE_T_UNLOADING,
+                   BODY_UNLOADING == HEXFORCE_BODY_STATE_T_UNLOADING &&
+                   BODY_LOADING == HEXFORCE_BODY_STATE_T_LOADING,
                "body_msg modes are body_state_t's");
 _Static_assert(FD_OK == HEXFORCE_FORCE_DISTRIBUTION_T_OK &&
                    FD_INFEASIBLE == HEXFORCE_FORCE_DISTRIBUTION_T_INFEASIBLE &&
@@ -30,6 +31,7 @@ int LMS_DecodeBody(const void *data, int len, body_msg *out)
   memcpy(out->feet, m.feet, sizeof out->feet);
   memcpy(out->mode, m.mode, sizeof out->mode);
   out->delta = m.delta;
+  out->loading = m.loading;
   memcpy(out->load, m.load, sizeof out->load);
   memcpy(out->normals, m.normals, sizeof out->normals);
   return 0;
@@ -44,6 +46,7 @@ void LMS_BodyMessage(const body_msg *in, hexforce_body_state_t *out)
   memcpy(out->feet, in->feet, sizeof out->feet);
   memcpy(out->mode, in->mode, sizeof out->mode);
   out->delta = in->delta;
+  out->loading = in->loading;
   memcpy(out->load, in->load, sizeof out->load);
   memcpy(out->normals, in->normals, sizeof out->normals);
 }

@@ -2,8 +2,9 @@
 # (docs/physics.md). Each walk starts from the stand into the double
 # support that unloads one tripod (at delta = 1 no force changes: the
 # latch), eases the body's speed in and out over 1.5 s, walks 1.5 gait
-# cycles and stops as a tripod lands; the other tripod then hands over half
-# its load before all six stand. Target from issue 13: no unplanned body
+# cycles and stops as a tripod lands; the landed tripod then takes its
+# share over load_ramp (loading: docs/design.md section 3.2) before all
+# six stand. Target from issue 13: no unplanned body
 # acceleration at a switch beyond 1.5 x the largest within a phase.
 name: transitions
 gait: transitions
@@ -12,10 +13,12 @@ walks: 2
 walk_cycles: 1.5
 ease: 1.5                      # s
 pause: 2                       # s standing after each walk
+load_ramp: 0.4                 # s: the landed tripod loads (lambda 0 -> 1), then six legs
 settle: 1
 targets:
   fallen: <= 0
   accel_switch_ratio: <= 1.5
+  contact_step_stop_max: <= 5  # N: a stop's switches (landing, the ramp's end), issue 30
   switches: ">= 12"            # the stands, unloadings, lift-offs and landings of two walks
   height_error_max: <= 10      # mm
   tilt_max: <= 2               # deg

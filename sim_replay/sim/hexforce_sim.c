@@ -64,7 +64,7 @@ typedef struct {
   int dry_run_input;
   int realtime;                /* physics against the wall clock, not the bus */
   /* over the scenario file's, where given (NaN: not given) */
-  double duration, settle, slope_deg, slope_heading_deg;
+  double duration, settle, slope_deg, slope_heading_deg, load_ramp;
   ssc_push push;               /* --push-at (at < 0: none) */
 } options;
 
@@ -73,7 +73,7 @@ static void usage(FILE *f)
   fprintf(f,
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
-    "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU]\n"
+    "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU] [--load-ramp S]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime] [--world LINK]\n"
     "       hexforce-sim --serve-world SOCKET\n"
@@ -92,6 +92,8 @@ static void usage(FILE *f)
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
     "                    the configuration's mu\n"
+    "  --load-ramp S     over the scenario's load_ramp: after a walk, the landed tripod takes\n"
+    "                    its share over S s (0.002: one period, a straight landing)\n"
     "  --world LINK      the physics (MuJoCo) run by hexforce-sim --serve-world at the\n"
     "                    far end of LINK, a Unix socket or a virtio-serial port (the\n"
     "                    guest of tests/vm: its host steps MuJoCo); the rest is here\n"
@@ -112,6 +114,7 @@ static int apply_overrides(const options *o, ssc_scenario *sc)
   if (!isnan(o->settle)) sc->settle = o->settle;
   if (!isnan(o->slope_deg)) sc->slope = o->slope_deg * HF_PI / 180.0;
   if (!isnan(o->slope_heading_deg)) sc->slope_heading = o->slope_heading_deg * HF_PI / 180.0;
+  if (!isnan(o->load_ramp)) sc->load_ramp = o->load_ramp;
   if (o->push.at >= 0) {
     if (sc->pushes == SSC_MAX_PUSHES) {
       fprintf(stderr, "hexforce-sim: --push-at: the scenario has %d pushes already, the most there may be\n",
@@ -147,6 +150,7 @@ static const cli_option OPTIONS[] = {
     NUMBER("slope", slope_deg, 0, 45, "degrees, 0 to 45"),
     NUMBER("slope-heading", slope_heading_deg, -360, 360, "degrees, -360 to 360"),
     NUMBER("drive-scale", drive_scale, 0, 10, "a factor, 0 to 10"),
+    NUMBER("load-ramp", load_ramp, 0.002, 60, "seconds, 0.002 to 60"),
     NUMBER("ground-mu", ground_mu, 0, 10, "a friction coefficient, 0 to 10"),
     {.name = "push-at", .kind = CLI_CUSTOM, .parse = parse_push, .expect = "T:NEWTONS"},
     {.name = "dry-run-input", .kind = CLI_FLAG, .offset = offsetof(options, dry_run_input)},
@@ -170,7 +174,7 @@ static int parse(int argc, char **argv, options *o)
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->drive_scale = 1.0;
   o->ground_mu = -1;
-  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = NAN;
+  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = NAN;
   o->push.at = -1;
   const int first = CLI_Parse(&SPEC, argc, argv, o);
   if (first <= 0) return first == 0 ? 0 : 2;
@@ -540,6 +544,12 @@ static int plan(sim *s, const smd_params *mp)
             PC_MAX_WALKS);
     return -1;
   }
+  if (sc->gait == SSC_TRANSITIONS && !(sc->load_ramp < sc->pause)) {
+    fprintf(stderr, "hexforce-sim: %s: load_ramp %g s must end within the pause of %g s\n",
+            s->o->scenario_file, sc->load_ramp, sc->pause);
+    return -1;
+  }
+  s->plan.load_ramp = sc->load_ramp;
   return 0;
 }
 
@@ -687,6 +697,7 @@ static int report(const sim *s)
   v[n++] = (smt_value){"daemon_not_running", (double)s->daemon.not_running_after, "status-messages", 0, -1};
   v[n++] = (smt_value){"realtime_late", (double)s->late, "periods", 0, -1};
   SMT_PrintValues(v, n, stdout);
+  SMT_PrintSwitches(&s->metrics, stdout);
   const int missed = SSC_Judge(&o->scenario, v, n, stdout);
   printf("hexforce-sim: %s: %d of %d targets met%s\n", o->scenario.name, o->scenario.targets - missed,
          o->scenario.targets, s->metrics.fallen ? "; the robot fell" : "");

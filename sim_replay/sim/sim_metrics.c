@@ -29,7 +29,13 @@ static void track_accel(smt_metrics *m, const spl_measured *s, const spl_desired
   m->have_mode = 1;
   if (switched) {
     m->last_switch = s->t;
+    m->last_switch_standing = d->standing;
     m->switches += judged;
+    if (judged && m->nswitch < SMT_MAX_SWITCHES) {
+      m->switch_at[m->nswitch] = s->t;
+      m->switch_step[m->nswitch] = 0.0;
+      m->switch_leg[m->nswitch++] = 0;
+    }
   }
   double *slot = m->vel_ring[m->vel_count % SMT_ACCEL_PERIODS];
   double *plan = m->plan_ring[m->vel_count % SMT_ACCEL_PERIODS];
@@ -57,6 +63,51 @@ static void track_accel(smt_metrics *m, const spl_measured *s, const spl_desired
   }
 }
 
+/* The largest one-period change of a foot's contact force, at a switch
+ * (within SMT_SWITCH_WINDOW after it: the switch of record's own; and
+ * apart, at the switches made standing: a walk's stop, its landing and
+ * the end of the loading ramp) or within a phase. */
+static void track_steps(smt_metrics *m, double t, const double contact[HF_LEGS][3], int judged)
+{
+  const int have = m->have_contact;
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double d = sqrt(pow(contact[j][0] - m->last_contact[j][0], 2) +
+                          pow(contact[j][1] - m->last_contact[j][1], 2) +
+                          pow(contact[j][2] - m->last_contact[j][2], 2));
+    memcpy(m->last_contact[j], contact[j], sizeof m->last_contact[j]);
+    if (!have || !judged)
+      continue;
+    if (t - m->last_switch < SMT_SWITCH_WINDOW) {
+      if (d > m->step_switch_max) {
+        m->step_switch_max = d;
+        m->step_switch_t = t;
+        m->step_switch_leg = j + 1;
+      }
+      if (m->last_switch_standing && d > m->step_stop_max) {
+        m->step_stop_max = d;
+        m->step_stop_t = t;
+        m->step_stop_leg = j + 1;
+      }
+      const int k = m->nswitch - 1;
+      if (k >= 0 && m->switch_at[k] == m->last_switch && d > m->switch_step[k]) {
+        m->switch_step[k] = d;
+        m->switch_leg[k] = j + 1;
+      }
+    } else if (d > m->step_phase_max) {
+      m->step_phase_max = d;
+      m->step_phase_t = t;
+      m->step_phase_leg = j + 1;
+    }
+  }
+  m->have_contact = 1;
+}
+
+void SMT_PrintSwitches(const smt_metrics *m, FILE *out)
+{
+  for (int k = 0; k < m->nswitch; k++)
+    fprintf(out, "switch at t = %.3f s: largest one-period change of a foot's contact force %.2f N (leg %d)\n",
+            m->switch_at[k], m->switch_step[k], m->switch_leg[k]);
+}
 
 static double wrap(double a)
 {
@@ -199,6 +250,7 @@ void SMT_Sample(smt_metrics *m, const hf_robot *robot, const spl_measured *s, co
                                                  (s->pos[2] - d->pos[2]) * (s->pos[2] - d->pos[2])));
   track_slip(m, s, d, contact, slip, dt, s->t >= m->from);
   track_accel(m, s, d, dt, judged);
+  track_steps(m, s->t, contact, judged);
   double roll, pitch, yaw;
   attitude(s->quat, d->heading, &roll, &pitch, &yaw);
   if (window)
@@ -262,6 +314,9 @@ int SMT_Values(const smt_metrics *m, smt_value *v)
       {"accel_phase_max", m->accel_phase_max, "m/s^2", 0, m->accel_phase_t},
       {"accel_switch_ratio", m->accel_phase_max > 0 ? m->accel_switch_max / m->accel_phase_max : 0.0,
        "", 0, m->accel_switch_t},
+      {"contact_step_switch_max", m->step_switch_max, "N", m->step_switch_leg, m->step_switch_t},
+      {"contact_step_phase_max", m->step_phase_max, "N", m->step_phase_leg, m->step_phase_t},
+      {"contact_step_stop_max", m->step_stop_max, "N", m->step_stop_leg, m->step_stop_t},
       {"displaced_max", m->displaced_max * 1e3, "mm", 0, -1},
       {"push_displaced_max", m->push_displaced * 1e3, "mm", 0, -1},
       {"push_recovered_error_max", m->push_error * 1e3, "mm", 0, m->pushes ? m->push_error_t : -1},

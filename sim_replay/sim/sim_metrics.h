@@ -30,6 +30,7 @@
 #define SMT_RECOVERY 1.0
 #define SMT_RECOVERY_HOLD 0.5
 #define SMT_MAX_PUSHES 4
+#define SMT_MAX_SWITCHES 64   /* switches whose force step is kept one by one */
 
 typedef struct {
   double from;                     /* s: judged from this time on (settling before) */
@@ -63,6 +64,18 @@ typedef struct {
   double accel_phase_t;
   long switches;
   double last_switch;
+  /* the largest one-period change of a foot's contact force (N, the
+   * 3-vector's), within SMT_SWITCH_WINDOW of a switch and elsewhere, and
+   * per switch (the first SMT_MAX_SWITCHES judged) */
+  double step_switch_max, step_switch_t, step_phase_max, step_phase_t;
+  int step_switch_leg, step_phase_leg;
+  double step_stop_max, step_stop_t;   /* ... at a switch while standing: a walk's stop */
+  int step_stop_leg, last_switch_standing;
+  double last_contact[HF_LEGS][3];
+  int have_contact;
+  int nswitch;
+  double switch_at[SMT_MAX_SWITCHES], switch_step[SMT_MAX_SWITCHES];
+  int switch_leg[SMT_MAX_SWITCHES];
   int last_mode[HF_LEGS], last_standing, have_mode;
   double vel_ring[SMT_ACCEL_PERIODS][3], plan_ring[SMT_ACCEL_PERIODS][3];
   long vel_count;
@@ -106,6 +119,10 @@ typedef struct {
 } smt_value;
 
 #define SMT_MAX_VALUES 40
+
+/* One line per judged switch: its time and the largest one-period change
+ * of a foot's contact force within SMT_SWITCH_WINDOW of it. */
+void SMT_PrintSwitches(const smt_metrics *m, FILE *out);
 
 /* Every metric (at most SMT_MAX_VALUES). Returns how many. */
 int SMT_Values(const smt_metrics *m, smt_value *out);

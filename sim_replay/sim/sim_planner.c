@@ -15,6 +15,7 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
   PC_SetPaperDefaults(&p->gait);
   p->warmup = 1.0;
   p->pause = 0.0;
+  p->load_ramp = 0.0;
   p->mass = mass;
   p->gravity = gravity;
   p->lift = lift;
@@ -101,13 +102,16 @@ static double gait_time(const spl_plan *p, double t, int *standing, double *stoo
   return g->walk[g->walks - 1].to;
 }
 
-/* A walk ends as a tripod lands; the other tripod then hands half its
- * load over to it in a double support of this many tp (delta 1 -> 1/2:
- * at delta = 1 no force changes, the latch), and only then do all six
- * legs stand. Straight to six legs, the legs that just landed would take
- * their share in one tick (a 45 N step measured on the paper robot). */
+/* A walk ends as a tripod lands. The tripod that carried the body stays
+ * in stance, and the one that landed takes its share over load_ramp s
+ * (by default this many tp)
+ * (loading, lambda 0 -> 1: the blend of the distribution without it and
+ * the one with all six, docs/design.md section 3.2), and then all six
+ * stand. Straight to six legs, the legs that just landed would take their
+ * share in one tick (74.5 N at the bus, 14.5 N measured here in physics);
+ * the earlier stop (half the load handed over by unloading to delta 1/2,
+ * then six) still stepped 45 N. */
 #define SETTLE_TP 2.0
-#define SETTLE_DELTA 0.5
 
 /* The gait's state at wall time t: standing (the start pose) before it
  * starts; between walks, on six legs where the last walk left them. */
@@ -127,13 +131,11 @@ static void gait_at(const spl_plan *p, const hf_robot *robot, double t, pc_state
   PC_State(&sc, robot, *standing ? u + 1e-9 : u, st);
   if (!*standing)
     return;
-  const double settle = SETTLE_TP * sc.tp;
-  if (stood >= 0 && stood < settle) {
-    st->problem.delta = st->delta = 1.0 - (1.0 - SETTLE_DELTA) * stood / settle;
-    return;
-  }
-  for (int j = 0; j < HF_LEGS; j++)
-    st->problem.mode[j] = HF_MODE_STANCE;
+  const double settle = p->load_ramp > 0 ? p->load_ramp : SETTLE_TP * sc.tp;
+  const int loading = stood >= 0 && stood < settle;
+  for (int j = 0; j < HF_LEGS; j++)   /* the carrying tripod (unloading at delta 1) stays; the landed one loads */
+    st->problem.mode[j] = loading && st->problem.mode[j] == HF_MODE_STANCE ? HF_MODE_LOADING : HF_MODE_STANCE;
+  st->problem.lambda = loading ? stood / settle : 0.0;
   st->problem.delta = st->delta = 1.0;
 }
 
@@ -221,6 +223,7 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
       msg->feet[j][k] = mode == HF_MODE_SWING ? d->gait.feet_world[j][k] : s->feet[j][k];
   }
   msg->delta = d->gait.problem.delta;
+  msg->loading = d->gait.problem.lambda;
   double n[3];
   SPL_Normal(p, n);
   for (int j = 0; j < HF_LEGS; j++)

@@ -24,6 +24,8 @@ typedef struct {
                             * with six-leg stands between, SPL_SetWalks) */
   double warmup;           /* s standing at the gait's start pose before it starts */
   double pause;            /* s standing after each walk */
+  double load_ramp;        /* s: after a walk, the landed tripod takes its share over this
+                            * (loading, lambda 0 -> 1; 0: 2 tp), then six legs stand */
   double mass;             /* kg, the whole robot */
   double gravity;          /* m/s^2 */
   double lift;             /* m: the feet's centres above the ground (the foot radius) */

@@ -25,6 +25,7 @@ void SSC_Defaults(ssc_scenario *sc)
   sc->walk_cycles = 1.5;
   sc->ease = 1.5;
   sc->pause = 2.0;
+  sc->load_ramp = 0.4;   /* 2 tp of the paper's crawl */
 }
 
 const char *SSC_GaitName(ssc_gait gait)
@@ -130,6 +131,8 @@ static int scenario_key(cy_loader *ld, yaml_node_t *v, const char *key, void *ct
     return CY_Ranged(ld, v, key, 0, 60, 1, &sc->ease);
   if (!strcmp(key, "pause"))
     return CY_Ranged(ld, v, key, 0, 3600, 1, &sc->pause);
+  if (!strcmp(key, "load_ramp"))
+    return CY_Ranged(ld, v, key, 0.002, 60, 1, &sc->load_ramp);
   if (!strcmp(key, "slope")) {
     if (CY_Ranged(ld, v, key, 0, 45, 1, &deg) != 0)
       return -1;

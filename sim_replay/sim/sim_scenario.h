@@ -47,6 +47,7 @@ typedef struct {
   double warmup;             /* s standing before a gait */
   int walks;                 /* transitions */
   double walk_cycles, ease, pause;
+  double load_ramp;  /* s the landed tripod takes its share over after a walk (loading) */
   double slope, slope_heading;   /* rad */
   int pushes;
   ssc_push push[SSC_MAX_PUSHES];

@@ -102,6 +102,26 @@ check(len(no) == 5 and no[3]["status"] == "invalid" and "normals[0]: too short" 
 check(len(no) == 5 and no[4]["status"] == "invalid" and "normals" in no[4]["reason"],
       "normals: 5 rows instead of 6 is named (%s)" % (no[4]["reason"] if len(no) > 4 else None))
 
+# loading legs (docs/design.md section 3.2): the blend of the tripod's
+# distribution and the six legs', lambda : 1 - lambda; the factor required
+six = dict(tripod, mode=["stance"] * 6, tau_max=[18, 18, 18])
+ll = [json.dumps(dict(tripod, tau_max=[18, 18, 18])), json.dumps(six),
+      json.dumps(dict(six, mode=["stance"] * 3 + ["loading"] * 3, loading=0.25)),
+      json.dumps(dict(six, mode=["stance"] * 3 + ["loading"] * 3)),
+      json.dumps(dict(six, mode=["stance"] * 3 + ["loading"] * 3, loading=1.5))]
+proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml"],
+                      input="\n".join(ll) + "\n", capture_output=True, text=True, timeout=60)
+lo = [json.loads(l) for l in proc.stdout.splitlines()]
+blend_ok = len(lo) == 5 and lo[2]["status"] == "ok" and all(
+    abs(lo[2]["forces"][j][c] - (0.75 * lo[0]["forces"][j][c] + 0.25 * lo[1]["forces"][j][c])) < 1e-6
+    for j in range(6) for c in range(3))
+check(blend_ok, "loading: lambda 0.25 gives 0.75 x the tripod's forces + 0.25 x the six legs' (%s)"
+      % (lo[2]["reason"] if len(lo) > 2 else None))
+check(len(lo) == 5 and lo[3]["status"] == "invalid" and "loading: required with loading legs" in lo[3]["reason"],
+      "loading: the factor missing is named (%s)" % (lo[3]["reason"] if len(lo) > 3 else None))
+check(len(lo) == 5 and lo[4]["status"] == "invalid" and "loading: 1.5 is outside [0, 1]" in lo[4]["reason"],
+      "loading: a factor out of range is named (%s)" % (lo[4]["reason"] if len(lo) > 4 else None))
+
 bad = subprocess.run([solve, "--robot", "/nonexistent.yaml"], input="", capture_output=True, text=True)
 check(bad.returncode == 2 and "/nonexistent.yaml" in bad.stderr, "a missing robot file: exit 2 naming it")
 

@@ -91,7 +91,9 @@ VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl")] + [
 RECOVERY = {"push": 2 * 1.7}
 # name, scenario, seconds, the defect, the target it must fail
 NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max"),
-            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max")]
+            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"),
+            # a walk's stop straight into six legs (the landed tripod loaded in one period)
+            ("transitions-straight-stop", "transitions", 8.5, ["--load-ramp", "0.002"], "contact_step_stop_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
@@ -125,7 +127,7 @@ GOLDEN_METRICS = {
     "crawl": ["height_error_max", "tilt_max", "slip_max", "force_error_rms", "distance", "tau_rms",
               "accel_switch_ratio"],
     "transitions": ["height_error_max", "slip_max", "force_error_rms", "accel_switch_max",
-                    "accel_phase_max", "tau_rms"],
+                    "accel_phase_max", "tau_rms", "contact_step_stop_max"],
     "push": ["push_displaced_max", "push_recovered_error_max", "push_recovered_tilt_max"],
     "slope-along": ["slip_max", "tilt_max"],
     "slope-across": ["slip_max", "tilt_max"],

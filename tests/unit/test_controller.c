@@ -224,6 +224,26 @@ START_TEST(body_input_checks)
   bad.mode[0] = BODY_UNLOADING;
   bad.delta = 1.5;
   ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
+  /* a loading leg: its factor into the problem, checked like delta */
+  bad = m;
+  bad.mode[3] = BODY_LOADING;
+  bad.loading = 0.25;
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_OK);
+  ck_assert_int_eq(p.mode[3], HF_MODE_LOADING);
+  ck_assert_double_eq(p.lambda, 0.25);
+  bad.loading = 1.5;
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
+  ck_assert_str_eq(v.field, "loading");
+  char why[128];
+  BODY_Describe(&v, why, sizeof why);
+  ck_assert_msg(strstr(why, "loading 1.5 outside [0, 1]") != NULL, "%s", why);
+  bad.loading = NAN;
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
+  ck_assert_str_eq(v.field, "loading");
+  bad = m;
+  bad.loading = 7.0;   /* no leg loading: the factor is not used, and p.lambda is 0 */
+  ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_OK);
+  ck_assert_double_eq(p.lambda, 0.0);
   ck_assert_int_eq(BODY_Convert(&m, 5, 1, 1e-3, &p, &v), BODY_R_SEQ);
   char text[128];
   BODY_Describe(&v, text, sizeof text);
@@ -557,6 +577,7 @@ START_TEST(gait_switches_through_the_tick)
     gs_body(i, m.position, m.load);
     hf_leg_mode mode[HF_LEGS];
     m.delta = gs_modes(sw, i, mode);
+    m.loading = gs_lambda(sw, i);
     for (int j = 0; j < HF_LEGS; j++) {
       memcpy(m.feet[j], fw[j], sizeof fw[j]);
       m.mode[j] = (int8_t)mode[j];

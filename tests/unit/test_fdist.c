@@ -644,6 +644,56 @@ START_TEST(double_support_at_delta_one)
 }
 END_TEST
 
+/* Loading legs (docs/design.md section 3.2): the blend (1 - lambda) x the
+ * distribution without them + lambda x the one with them in stance; at 0
+ * and 1 the two themselves; in equilibrium and within every limit
+ * between; lambda outside [0, 1] refused, named. */
+START_TEST(loading_blends_two_distributions)
+{
+  fd_problem pb;
+  paper_stance(&pb, 0.1);
+  fd_result off, on, r;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &off), FD_OK);   /* legs 4-6 in the air */
+  for (int j = 3; j < HF_LEGS; j++)
+    pb.mode[j] = HF_MODE_STANCE;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &on), FD_OK);    /* all six */
+  double moved = 0.0;
+  for (int j = 0; j < HF_LEGS; j++)
+    moved = fmax(moved, fabs(on.forces[j][2] - off.forces[j][2]));
+  ck_assert_msg(moved > 20.0, "the landing moves %g N: the test is not vacuous", moved);
+  for (int j = 3; j < HF_LEGS; j++)
+    pb.mode[j] = HF_MODE_LOADING;
+  const double lambdas[] = {0.0, 0.25, 0.5, 0.9, 1.0};
+  for (size_t k = 0; k < sizeof lambdas / sizeof lambdas[0]; k++) {
+    const double l = lambdas[k];
+    pb.lambda = l;
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int c = 0; c < 3; c++) {
+        ck_assert_double_eq_tol(r.forces[j][c], (1 - l) * off.forces[j][c] + l * on.forces[j][c], 1e-9);
+        ck_assert_double_eq_tol(r.torques[j][c], (1 - l) * off.torques[j][c] + l * on.torques[j][c], 1e-9);
+        ck_assert(fabs(r.torques[j][c]) <= robot.leg[j].tau_max[c] + 1e-9);
+      }
+    double w[6];
+    FD_FeetWrench(&pb, r.forces, w);   /* the loading legs count: what the feet supply */
+    for (int i = 0; i < 6; i++)
+      ck_assert_double_eq_tol(w[i], -pb.load[i], 1e-7);
+    for (int j = 0; j < HF_LEGS; j++)   /* inside the cone about the normal (z here) */
+      ck_assert(hypot(r.forces[j][0], r.forces[j][1]) <= robot.mu * r.forces[j][2] + 1e-9);
+  }
+  const double bad[] = {-0.1, 1.5, NAN};
+  for (size_t k = 0; k < 3; k++) {
+    pb.lambda = bad[k];
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INVALID);
+    ck_assert_int_eq(r.reason, FD_R_BAD_LAMBDA);
+    char why[256];
+    FD_DescribeResult(&r, why, sizeof why);
+    ck_assert_msg(strstr(why, "lambda") != NULL, "%s", why);
+    ck_assert(TU_ResultFinite(&r));
+  }
+}
+END_TEST
+
 /* The QP accepts an equality row it finds dependent when its slack is
  * small relative to the forces times the lever arms; on collinear feet
  * with a moment about their line that is off by a little, the forces it
@@ -852,6 +902,7 @@ int main(void)
   tcase_add_test(tc, bad_input_classes);
   tcase_add_test(tc, swing_legs_do_not_block_the_stance);
   tcase_add_test(tc, double_support_at_delta_one);
+  tcase_add_test(tc, loading_blends_two_distributions);
   tcase_add_test(tc, residual_above_tolerance_is_not_ok);
   tcase_add_test(tc, tau_margin_reduces_the_bounds);
   tcase_add_test(tc, pinv_baseline_least_norm_and_clamped);

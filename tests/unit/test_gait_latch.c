@@ -1,5 +1,6 @@
 /* test_gait_latch.c: the latch of unloading legs (control/gait_latch.c):
- * across every gait switch of tests/gait_switches.h no leg's force steps
+ * across every gait switch of tests/gait_switches.h (unloading and
+ * loading) no leg's force steps
  * more than it changes between two ticks inside a phase, plus 1 N; the
  * latch is the applied force; and the check rejects the old rule. */
 #include "control/gait_latch.h"
@@ -101,6 +102,20 @@ START_TEST(old_rule_is_rejected)
 }
 END_TEST
 
+/* The check can fail on the loading side too: a landing straight into
+ * stance (no ramp) steps the forces the moment the legs touch down. */
+START_TEST(straight_landing_is_rejected)
+{
+  const hf_leg_mode S = HF_MODE_STANCE, W = HF_MODE_SWING;
+  const gs_switch straight = {"three legs to six, straight", {S, S, S, W, W, W}, {S, S, S, S, S, S}};
+  double inside, across;
+  ck_assert_int_eq(play(&straight, 0, HF_METHOD_AUTO, &inside, &across), 0);
+  printf("%s: inside %.3f N, across %.3f N\n", straight.name, inside, across);
+  ck_assert_msg(across > inside + 1.0, "the check would not catch a straight landing");
+  ck_assert(across > 20.0);
+}
+END_TEST
+
 /* A failed extra solve latches the applied forces; a failed tick latches 0. */
 START_TEST(fallback_is_the_applied_force)
 {
@@ -161,6 +176,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, teardown);
   tcase_add_loop_test(tc, switches_are_continuous, 0, GS_COUNT);
   tcase_add_test(tc, old_rule_is_rejected);
+  tcase_add_test(tc, straight_landing_is_rejected);
   tcase_add_test(tc, fallback_is_the_applied_force);
   tcase_add_test(tc, swing_to_unloading_latches_nothing);
   suite_add_tcase(s, tc);

@@ -125,11 +125,16 @@ START_TEST(walks_stand_hand_over_and_step)
   for (int j = 0; j < HF_LEGS; j++)
     ck_assert_int_eq(d.gait.problem.mode[j], j < 3 ? HF_MODE_STANCE : HF_MODE_UNLOADING);
   const double end = 1.0 + 6.6;
-  SPL_Desired(&p, &rb, end + 0.2, &d);   /* just stopped: 4, 5, 6 landed, 1, 2, 3 hand over */
+  SPL_Desired(&p, &rb, end + 1e-4, &d);   /* just stopped: 4, 5, 6 landed and load from 0 */
   ck_assert(d.standing);
   for (int j = 0; j < HF_LEGS; j++)
-    ck_assert_int_eq(d.gait.problem.mode[j], j < 3 ? HF_MODE_UNLOADING : HF_MODE_STANCE);
-  ck_assert(d.gait.problem.delta < 1.0 && d.gait.problem.delta > 0.5);
+    ck_assert_int_eq(d.gait.problem.mode[j], j < 3 ? HF_MODE_STANCE : HF_MODE_LOADING);
+  ck_assert(d.gait.problem.lambda >= 0.0 && d.gait.problem.lambda < 0.01);
+  SPL_Desired(&p, &rb, end + 0.2, &d);   /* 1, 2, 3 carry on; 4, 5, 6 take their share */
+  for (int j = 0; j < HF_LEGS; j++)
+    ck_assert_int_eq(d.gait.problem.mode[j], j < 3 ? HF_MODE_STANCE : HF_MODE_LOADING);
+  ck_assert(d.gait.problem.lambda > 0.0 && d.gait.problem.lambda < 1.0);
+  ck_assert_double_eq_tol(d.gait.problem.delta, 1.0, 1e-12);
   SPL_Desired(&p, &rb, end + 1.0, &d);   /* then six legs */
   for (int j = 0; j < HF_LEGS; j++)
     ck_assert_int_eq(d.gait.problem.mode[j], HF_MODE_STANCE);
