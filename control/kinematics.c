@@ -44,6 +44,39 @@ void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
                      sin(q[1] + q[2]), jac);
 }
 
+int KIN_JointVelocity(const hf_robot *robot, int leg, const double q[HF_JOINTS], const double v[3],
+                      double qd[HF_JOINTS])
+{
+  qd[0] = qd[1] = qd[2] = 0.0;
+  for (int i = 0; i < 3; i++)
+    if (!isfinite(q[i]) || !isfinite(v[i]))
+      return -1;
+  double jac[3][HF_JOINTS];
+  KIN_Jacobian(robot, leg, q, jac);
+  /* A = J J^T + l^2 I (symmetric positive definite), y = A^-1 v by its adjugate */
+  double a[3][3];
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) {
+      a[r][c] = jac[r][0] * jac[c][0] + jac[r][1] * jac[c][1] + jac[r][2] * jac[c][2];
+      if (r == c)
+        a[r][c] += KIN_DAMPING * KIN_DAMPING;
+    }
+  const double c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1], c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2],
+               c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+  const double det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;   /* >= l^6 > 0 */
+  const double inv[3][3] = {
+      {c00, a[0][2] * a[2][1] - a[0][1] * a[2][2], a[0][1] * a[1][2] - a[0][2] * a[1][1]},
+      {c01, a[0][0] * a[2][2] - a[0][2] * a[2][0], a[0][2] * a[1][0] - a[0][0] * a[1][2]},
+      {c02, a[0][1] * a[2][0] - a[0][0] * a[2][1], a[0][0] * a[1][1] - a[0][1] * a[1][0]},
+  };
+  double y[3];
+  for (int r = 0; r < 3; r++)
+    y[r] = (inv[r][0] * v[0] + inv[r][1] * v[1] + inv[r][2] * v[2]) / det;
+  for (int i = 0; i < HF_JOINTS; i++)
+    qd[i] = jac[0][i] * y[0] + jac[1][i] * y[1] + jac[2][i] * y[2];
+  return 0;
+}
+
 /* Into (-pi, pi]. Callers pass a difference of two angles in [-pi, pi]
  * and a mount angle, so one or two corrections suffice (no fmod: this runs
  * six times a cycle). */

@@ -30,6 +30,17 @@ void KIN_Forward(const hf_robot *robot, int leg, const double q[HF_JOINTS], doub
 void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
                   double jac[3][HF_JOINTS]);
 
+/* Joint velocities that move leg `leg`'s foot at velocity v (body frame,
+ * relative to the body) at q: the damped least squares J^T (J J^T + l^2 I)^-1 v
+ * with l = KIN_DAMPING m: J's own inverse to a relative (l / sigma_min)^2
+ * (under 1e-2 with the foot 0.1 m or more out from its yaw axis), bounded
+ * by |v| / 2 l where J is singular (the foot on the yaw axis, the
+ * leg stretched): never NaN for finite input (zeros otherwise). Returns 0,
+ * or -1 if q or v is not finite (qd zero). */
+#define KIN_DAMPING 5e-3
+int KIN_JointVelocity(const hf_robot *robot, int leg, const double q[HF_JOINTS], const double v[3],
+                      double qd[HF_JOINTS]);
+
 /* Joint angles that put leg `leg`'s foot at `foot` (body frame), on the
  * robot's knee branch. Returns KIN_OK, or the reason it cannot; q is filled
  * with the nearest sensible angles in every case (never NaN), and

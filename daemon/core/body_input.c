@@ -48,6 +48,9 @@ body_reason BODY_Convert(const body_msg *msg, int64_t last_seq, int have_last,
   if (!isfinite(msg->loading))
     return reject(verdict, BODY_R_NOT_FINITE, 0, "loading", 0.0);
   for (int j = 0; j < HF_LEGS; j++)
+    if (!all_finite(msg->foot_velocity[j], 3))
+      return reject(verdict, BODY_R_NOT_FINITE, j + 1, "foot_velocity", 0.0);
+  for (int j = 0; j < HF_LEGS; j++)
     if (!all_finite(msg->normals[j], 3))
       return reject(verdict, BODY_R_NOT_FINITE, j + 1, "normals", 0.0);
   /* finite is not enough: 1e300 overflows the solver's arithmetic */

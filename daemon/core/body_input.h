@@ -31,6 +31,7 @@ typedef struct {
   int8_t mode[6];          /* BODY_SWING, BODY_STANCE, BODY_UNLOADING or BODY_LOADING */
   double delta;            /* unloading factor */
   double loading;          /* loading factor lambda, 0 at touchdown to 1 */
+  double foot_velocity[6][3];   /* swing targets' velocities, body frame, relative to the body */
   double load[6];          /* the paper's F, M on the body, body frame */
   double normals[6][3];    /* the ground's normal at each foot, world frame (0: up) */
 } body_msg;

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "control/kinematics.h"
 #include "daemon/core/ctl_internal.h"
 
 /* --- set-up ---------------------------------------------------------------- */
@@ -266,11 +267,17 @@ static motor_setpoint damping(const controller *c, int m, double now)
 static void mode_setpoints(controller *c, motor_setpoint sp[JM_MOTORS])
 {
   const fd_result *r = &c->result;
-  for (int leg = 0; leg < HF_LEGS; leg++)
+  for (int leg = 0; leg < HF_LEGS; leg++) {
+    /* a swing foot follows its target's velocity too (through the leg's
+     * Jacobian, damped where it is singular): with a position target alone
+     * it trails a moving target by Kd / Kp, and lands late */
+    double qd[HF_JOINTS] = {0.0, 0.0, 0.0};
+    if (c->problem.mode[leg] == HF_MODE_SWING)
+      KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
     for (int j = 0; j < HF_JOINTS; j++) {
       motor_setpoint *s = &sp[3 * leg + j];
       s->q = r->joints[leg][j];
-      s->qd = 0.0;
+      s->qd = qd[j];
       if (c->problem.mode[leg] == HF_MODE_SWING) {
         s->kp = c->set.swing_kp;
         s->kd = c->set.swing_kd;
@@ -281,6 +288,7 @@ static void mode_setpoints(controller *c, motor_setpoint sp[JM_MOTORS])
         s->tau = r->torques[leg][j];
       }
     }
+  }
 }
 
 /* Encodes sp (joint side) for every motor: joint torque limits first, a

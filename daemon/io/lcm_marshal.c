@@ -32,6 +32,7 @@ int LMS_DecodeBody(const void *data, int len, body_msg *out)
   memcpy(out->mode, m.mode, sizeof out->mode);
   out->delta = m.delta;
   out->loading = m.loading;
+  memcpy(out->foot_velocity, m.foot_velocity, sizeof out->foot_velocity);
   memcpy(out->load, m.load, sizeof out->load);
   memcpy(out->normals, m.normals, sizeof out->normals);
   return 0;
@@ -47,6 +48,7 @@ void LMS_BodyMessage(const body_msg *in, hexforce_body_state_t *out)
   memcpy(out->mode, in->mode, sizeof out->mode);
   out->delta = in->delta;
   out->loading = in->loading;
+  memcpy(out->foot_velocity, in->foot_velocity, sizeof out->foot_velocity);
   memcpy(out->load, in->load, sizeof out->load);
   memcpy(out->normals, in->normals, sizeof out->normals);
 }

@@ -259,6 +259,8 @@ typedef struct {
   drive_side drive_side;       /* the drives served on the buses (sim_replay/world/drive_side.h) */
   long late;                   /* --realtime: periods stepped more than one period late */
   int world_failed;            /* --world: the link failed (SW_Error says why) */
+  double swing_error[HF_LEGS]; /* m: each swing foot's distance from its target, last period */
+  int was_swing[HF_LEGS], touched[HF_LEGS], airborne[HF_LEGS];
   FILE *trace;
 } sim;
 
@@ -371,6 +373,33 @@ static void push_force(const sim *s, double t, double f[3])
   }
 }
 
+/* Each swing foot against its target at the scheduled touchdown: the
+ * first period its target reaches the ground (the plan then sets it down
+ * 3 mm into the ground, and the ground stops it there), or its last swing
+ * period if the target never does. On the period a leg lands, that error
+ * to the metrics (issue 30 asks it within 0.5 mm). */
+static void track_landings(sim *s, const spl_measured *me, const spl_desired *d)
+{
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (d->gait.problem.mode[j] == HF_MODE_SWING) {
+      double t[3];
+      memcpy(t, d->gait.feet_world[j], sizeof t);
+      const double floor = SPL_Ground(&s->plan, t[0], t[1]) + s->plan.lift;
+      const int down = t[2] <= floor;
+      t[2] = fmax(t[2], floor);
+      if (!s->touched[j])
+        s->swing_error[j] = sqrt(pow(me->feet[j][0] - t[0], 2) + pow(me->feet[j][1] - t[1], 2) +
+                                 pow(me->feet[j][2] - t[2], 2));
+      s->touched[j] |= down && s->airborne[j];   /* down again after it was up: not its lift-off */
+      s->airborne[j] |= !down;
+      s->was_swing[j] = 1;
+    } else if (s->was_swing[j]) {
+      SMT_Landing(&s->metrics, j, me->t, s->swing_error[j]);
+      s->was_swing[j] = s->touched[j] = s->airborne[j] = 0;
+    }
+  }
+}
+
 /* One daemon period of physics under the drives' torques. */
 static void step_period(sim *s)
 {
@@ -404,6 +433,7 @@ static void step_period(sim *s)
              (const double(*)[3])slip, s->period,
              s->daemon.have_forces ? (const double(*)[3])s->daemon.forces : NULL,
              (const double(*)[HF_JOINTS])tau);
+  track_landings(s, &me, &d);
   if (s->trace)
     trace_row(s->trace, &me, &d, (const double(*)[3])feet, (const double(*)[3])contact, &s->daemon,
               (const double(*)[HF_JOINTS])q);

@@ -6,6 +6,8 @@
 #include <math.h>
 #include <string.h>
 
+static int push_window(const smt_metrics *m, double t);
+
 void SMT_Init(smt_metrics *m, double from)
 {
   memset(m, 0, sizeof *m);
@@ -102,8 +104,27 @@ static void track_steps(smt_metrics *m, double t, const double contact[HF_LEGS][
   m->have_contact = 1;
 }
 
+void SMT_Landing(smt_metrics *m, int j, double t, double error)
+{
+  if (t < m->from || push_window(m, t))
+    return;
+  if (error > m->landing_max) {
+    m->landing_max = error;
+    m->landing_t = t;
+    m->landing_leg = j + 1;
+  }
+  if (m->nlanding < SMT_MAX_SWITCHES) {
+    m->landing_at[m->nlanding] = t;
+    m->landing_error[m->nlanding] = error;
+    m->landing_of[m->nlanding++] = j + 1;
+  }
+}
+
 void SMT_PrintSwitches(const smt_metrics *m, FILE *out)
 {
+  for (int k = 0; k < m->nlanding; k++)
+    fprintf(out, "landing of leg %d at t = %.3f s: the foot %.2f mm from its target\n", m->landing_of[k],
+            m->landing_at[k], m->landing_error[k] * 1e3);
   for (int k = 0; k < m->nswitch; k++)
     fprintf(out, "switch at t = %.3f s: largest one-period change of a foot's contact force %.2f N (leg %d)\n",
             m->switch_at[k], m->switch_step[k], m->switch_leg[k]);
@@ -317,6 +338,7 @@ int SMT_Values(const smt_metrics *m, smt_value *v)
       {"contact_step_switch_max", m->step_switch_max, "N", m->step_switch_leg, m->step_switch_t},
       {"contact_step_phase_max", m->step_phase_max, "N", m->step_phase_leg, m->step_phase_t},
       {"contact_step_stop_max", m->step_stop_max, "N", m->step_stop_leg, m->step_stop_t},
+      {"landing_error_max", m->landing_max * 1e3, "mm", m->landing_leg, m->landing_t},
       {"displaced_max", m->displaced_max * 1e3, "mm", 0, -1},
       {"push_displaced_max", m->push_displaced * 1e3, "mm", 0, -1},
       {"push_recovered_error_max", m->push_error * 1e3, "mm", 0, m->pushes ? m->push_error_t : -1},

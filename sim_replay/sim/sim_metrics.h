@@ -73,6 +73,12 @@ typedef struct {
   int step_stop_leg, last_switch_standing;
   double last_contact[HF_LEGS][3];
   int have_contact;
+  /* each landing: its swing foot's distance from its target on the last
+   * swing period (the target's height no lower than the ground's) */
+  double landing_max, landing_t;
+  int landing_leg, nlanding;
+  double landing_at[SMT_MAX_SWITCHES], landing_error[SMT_MAX_SWITCHES];
+  int landing_of[SMT_MAX_SWITCHES];
   int nswitch;
   double switch_at[SMT_MAX_SWITCHES], switch_step[SMT_MAX_SWITCHES];
   int switch_leg[SMT_MAX_SWITCHES];
@@ -119,6 +125,10 @@ typedef struct {
 } smt_value;
 
 #define SMT_MAX_VALUES 40
+
+/* A landing of leg j (0..5) at t, its foot `error` m from its target on
+ * the last swing period: kept when judged (t >= from). */
+void SMT_Landing(smt_metrics *m, int j, double t, double error);
 
 /* One line per judged switch: its time and the largest one-period change
  * of a foot's contact force within SMT_SWITCH_WINDOW of it. */

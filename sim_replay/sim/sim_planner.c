@@ -27,7 +27,7 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
   p->kw = 2.0 * inertia * w;
 }
 
-static double SPL_Ground(const spl_plan *p, double x, double y)
+double SPL_Ground(const spl_plan *p, double x, double y)
 {
   return tan(p->slope) * (x * cos(p->slope_heading) + y * sin(p->slope_heading));
 }
@@ -158,9 +158,14 @@ void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired
     d->vel[k] = step_start && u - h < 0 && u >= 0 ? (b.body[k] - d->gait.body[k]) / h
                                                   : (b.body[k] - a.body[k]) / (2 * h);
     d->acc[k] = step_start && u - h < 0 ? 0.0 : (b.body[k] - 2 * d->gait.body[k] + a.body[k]) / (h * h);
-    for (int j = 0; j < HF_LEGS; j++)
+    for (int j = 0; j < HF_LEGS; j++) {
+      d->foot_vel[j][k] = (b.feet_world[j][k] - a.feet_world[j][k]) / (2 * h);
+      if (k == 2)   /* over the ground's slope, as the targets are */
+        d->foot_vel[j][k] += (SPL_Ground(p, b.feet_world[j][0], b.feet_world[j][1]) -
+                              SPL_Ground(p, a.feet_world[j][0], a.feet_world[j][1])) / (2 * h);
       d->gait.feet_world[j][k] +=
           lift + (k == 2 ? SPL_Ground(p, d->gait.feet_world[j][0], d->gait.feet_world[j][1]) : 0.0);
+    }
   }
   d->heading = d->gait.heading;
   d->yaw_rate = (b.heading - a.heading) / (2 * h);
@@ -187,6 +192,42 @@ static void attitude_error(const double R[3][3], double heading, double e[3])
   e[0] = 0.5 * (E[2][1] - E[1][2]);
   e[1] = 0.5 * (E[0][2] - E[2][0]);
   e[2] = 0.5 * (E[1][0] - E[0][1]);
+}
+
+/* A swing foot's planned velocity relative to the body, body frame (what
+ * body_state_t's foot_velocity is): d/dt R^T (f - x) = R^T (v_f - v_x) -
+ * w_b x p_b, with the plan's body velocity and yaw rate (smoother than the
+ * measured ones; the body follows the plan) and the measured pose; zero
+ * once the target is at or below the ground (the foot set down: driven on
+ * into the ground, it would press with the velocity loop's force and step
+ * the forces when its stance begins). */
+static void swing_velocities(const spl_plan *plan, const double R[3][3], const spl_measured *s,
+                             const spl_desired *d, hexforce_body_state_t *msg)
+{
+  const double w_world[3] = {0.0, 0.0, d->yaw_rate};
+  double w[3];
+  for (int i = 0; i < 3; i++)
+    w[i] = R[0][i] * w_world[0] + R[1][i] * w_world[1] + R[2][i] * w_world[2];
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (d->gait.problem.mode[j] != HF_MODE_SWING)
+      continue;   /* zeros: a foot on the ground has no target to follow */
+    const double *f = d->gait.feet_world[j];
+    if (f[2] <= SPL_Ground(plan, f[0], f[1]) + plan->lift)
+      continue;   /* the target pressed into the ground: the foot is to stand still on it */
+    double rel[3], p[3];
+    for (int k = 0; k < 3; k++) {
+      rel[k] = d->foot_vel[j][k] - d->vel[k];
+      p[k] = d->gait.feet_world[j][k] - s->pos[k];
+    }
+    double pb[3], vb[3];
+    for (int i = 0; i < 3; i++) {
+      pb[i] = R[0][i] * p[0] + R[1][i] * p[1] + R[2][i] * p[2];
+      vb[i] = R[0][i] * rel[0] + R[1][i] * rel[1] + R[2][i] * rel[2];
+    }
+    msg->foot_velocity[j][0] = vb[0] - (w[1] * pb[2] - w[2] * pb[1]);
+    msg->foot_velocity[j][1] = vb[1] - (w[2] * pb[0] - w[0] * pb[2]);
+    msg->foot_velocity[j][2] = vb[2] - (w[0] * pb[1] - w[1] * pb[0]);
+  }
 }
 
 void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
@@ -224,6 +265,7 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
   }
   msg->delta = d->gait.problem.delta;
   msg->loading = d->gait.problem.lambda;
+  swing_velocities(p, R, s, d, msg);
   double n[3];
   SPL_Normal(p, n);
   for (int j = 0; j < HF_LEGS; j++)

@@ -52,6 +52,7 @@ typedef struct {
   double pos[3], vel[3], acc[3];   /* body, world */
   double heading, yaw_rate;
   pc_state gait;                   /* the gait's state (modes, delta, feet) */
+  double foot_vel[HF_LEGS][3];     /* the feet's planned velocities, world */
   int standing;                    /* 1: a six-leg stand (before the gait, or between walks) */
 } spl_desired;
 
@@ -66,6 +67,9 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
  * after each. Returns 0, or -1 if the walks do not fit (too many, an ease
  * longer than half a walk). */
 int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double pause);
+
+/* The ground's height at world (x, y). */
+double SPL_Ground(const spl_plan *p, double x, double y);
 
 /* The plan's length: warmup, walks and pauses (0 for an endless gait). */
 double SPL_Length(const spl_plan *p);

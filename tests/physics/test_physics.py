@@ -125,9 +125,9 @@ WORLD = world_port() if transport == "vcan" else None
 GOLDEN_METRICS = {
     "stand": ["height_error_max", "tilt_max", "tau_rms"],
     "crawl": ["height_error_max", "tilt_max", "slip_max", "force_error_rms", "distance", "tau_rms",
-              "accel_switch_ratio"],
+              "accel_switch_ratio", "landing_error_max"],
     "transitions": ["height_error_max", "slip_max", "force_error_rms", "accel_switch_max",
-                    "accel_phase_max", "tau_rms", "contact_step_stop_max"],
+                    "accel_phase_max", "tau_rms", "contact_step_stop_max", "landing_error_max"],
     "push": ["push_displaced_max", "push_recovered_error_max", "push_recovered_tilt_max"],
     "slope-along": ["slip_max", "tilt_max"],
     "slope-across": ["slip_max", "tilt_max"],

@@ -1878,6 +1878,46 @@ START_TEST(torque_scale_through_the_tick)
 }
 END_TEST
 
+/* A swing foot's target velocity (body_state_t foot_velocity, body frame)
+ * becomes its joints' velocity targets through the leg's Jacobian (issue
+ * 30, item 4); stance legs and a zero velocity keep qd = 0. */
+START_TEST(swing_foot_velocity_to_joint_velocities)
+{
+  start(1);
+  send_command(SAF_CMD_ENABLE, "test", 1.0);
+  body_msg m;
+  standing(&m, 1);
+  for (int j = 3; j < HF_LEGS; j++) {
+    m.mode[j] = BODY_SWING;
+    m.feet[j][2] = 0.05;   /* 5 cm up */
+  }
+  const double v[3] = {0.2, -0.1, 0.3};
+  memcpy(m.foot_velocity[4], v, sizeof v);   /* leg 5 moves; leg 4 holds still */
+  memcpy(m.foot_velocity[0], v, sizeof v);   /* leg 1 is in stance: not used */
+  feed(&m, 1.0);
+  CTL_Tick(ctl, 1.0, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  double q[3], qd[3], jac[3][3];
+  for (int i = 0; i < 3; i++) {
+    q[i] = CTL_Result(ctl)->joints[4][i];
+    qd[i] = CTL_Sent(ctl, 12 + i).qd;
+    ck_assert_double_eq(CTL_Sent(ctl, 9 + i).qd, 0.0);   /* leg 4: no velocity asked */
+    ck_assert_double_eq(CTL_Sent(ctl, i).qd, 0.0);       /* leg 1, stance */
+  }
+  KIN_Jacobian(&robot, 4, q, jac);
+  for (int r = 0; r < 3; r++)
+    ck_assert_double_eq_tol(jac[r][0] * qd[0] + jac[r][1] * qd[1] + jac[r][2] * qd[2], v[r], 1e-2 * 0.4);
+  /* the joint message says it too */
+  ck_assert_double_eq(CTL_JointCommandMessage(ctl)->qd[12], qd[0]);
+  /* a foot velocity that is not finite is a rejected state, never a setpoint */
+  standing(&m, 2);
+  m.foot_velocity[5][1] = NAN;
+  feed(&m, 1.002);
+  ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_NOT_FINITE], 1);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 /* The event ring: CTL_EVENTS kept while nobody reads, the rest counted
  * lost; once read, room for as many again (malformed body states, one
  * event each a second apart). */
@@ -2100,6 +2140,7 @@ int main(void)
   tcase_add_test(tc, cia402_fault_at_bringup_and_disable_sync);
   tcase_add_test(tc, estop_wins_and_disables);
   tcase_add_test(tc, garbage_packets_counted);
+  tcase_add_test(tc, swing_foot_velocity_to_joint_velocities);
   tcase_add_test(tc, lcm_memq_into_controller);
   tcase_add_test(tc, command_authentication);
   tcase_add_test(tc, event_ring_keeps_and_counts);

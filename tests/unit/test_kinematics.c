@@ -191,6 +191,53 @@ START_TEST(atan2_matches_libm)
 }
 END_TEST
 
+/* The swing feet's joint velocities (KIN_JointVelocity): J qd = v to a
+ * relative 1e-2 wherever the foot is at least 0.1 m out from its yaw axis
+ * and the knee bent (the poses a leg walks in); bounded and finite at the
+ * singular ones (the foot on the yaw axis, the leg stretched); not finite
+ * in, zeros out. */
+START_TEST(joint_velocity_inverts_the_jacobian)
+{
+  pg_rng rng;
+  PG_Seed(&rng, 7);
+  int tested = 0;
+  for (int n = 0; n < 20000; n++) {
+    const int j = n % HF_LEGS;
+    const double q[3] = {PG_Uniform(&rng, -0.8, 0.8), PG_Uniform(&rng, -0.6, 0.6), PG_Uniform(&rng, 0.8, 2.2)};
+    const double v[3] = {PG_Uniform(&rng, -1, 1), PG_Uniform(&rng, -1, 1), PG_Uniform(&rng, -1, 1)};
+    if (robot.l2 * cos(q[1]) + robot.l3 * cos(q[1] + q[2]) < 0.1)
+      continue;   /* near the yaw axis: the damping's, checked below */
+    double jac[3][3], qd[3];
+    KIN_Jacobian(&robot, j, q, jac);
+    ck_assert_int_eq(KIN_JointVelocity(&robot, j, q, v, qd), 0);
+    const double vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    double err = 0.0;
+    for (int r = 0; r < 3; r++) {
+      const double jv = jac[r][0] * qd[0] + jac[r][1] * qd[1] + jac[r][2] * qd[2];
+      err = fmax(err, fabs(jv - v[r]));
+    }
+    ck_assert_msg(err <= 1e-2 * vn, "leg %d: |J qd - v| = %g for |v| = %g", j + 1, err, vn);
+    tested++;
+  }
+  ck_assert_int_gt(tested, 5000);
+  /* singular: the foot on the yaw axis (r = 0: q3 folds the leg back onto
+   * the hip), and the leg stretched (q3 = 0); 1 m/s asked */
+  const double v[3] = {1.0, 0.0, 0.0};
+  const double sing[2][3] = {{0.3, 0.2, acos(-0.1 / 0.3) + 0.0}, {0.0, 0.0, 0.0}};
+  for (int k = 0; k < 2; k++) {
+    double qd[3];
+    ck_assert_int_eq(KIN_JointVelocity(&robot, 0, sing[k], v, qd), 0);
+    for (int i = 0; i < 3; i++)
+      ck_assert_msg(isfinite(qd[i]) && fabs(qd[i]) <= 1.0 / (2 * KIN_DAMPING) + 1e-9, "qd[%d] = %g", i, qd[i]);
+  }
+  double qd[3] = {9, 9, 9};
+  const double bad[3] = {NAN, 0, 0}, q0[3] = {0, 0, 1.5};
+  ck_assert_int_eq(KIN_JointVelocity(&robot, 0, q0, bad, qd), -1);
+  ck_assert(qd[0] == 0.0 && qd[1] == 0.0 && qd[2] == 0.0);
+  ck_assert_int_eq(KIN_JointVelocity(&robot, 0, bad, v, qd), -1);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("kinematics");
@@ -199,6 +246,7 @@ int main(void)
   tcase_set_timeout(tc, 60);
   tcase_add_test(tc, neutral_pose);
   tcase_add_test(tc, atan2_matches_libm);
+  tcase_add_test(tc, joint_velocity_inverts_the_jacobian);
   tcase_add_test(tc, fk_ik_round_trip);
   tcase_add_test(tc, knee_down_branch);
   tcase_add_test(tc, jacobian_matches_central_differences);
