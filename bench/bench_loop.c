@@ -190,8 +190,8 @@ static void one_tick(const bus_path *path, double t, int64_t seq, double now, ti
     fd_problem p;
     body_verdict v;
     body_msg bm;
-    LMS_DecodeBody(packet, n, &bm);
-    BODY_Convert(&bm, 0, 0, 1e-3, &p, &v);
+    if (LMS_DecodeBody(packet, n, &bm) != 0 || BODY_Convert(&bm, 0, 0, 1e-3, &p, &v) != BODY_OK)
+      memset(&p, 0, sizeof p);   /* not reached: the crawl's states decode */
     const int64_t k0 = CLK_MonoNs();
     KIN_InverseAll(&robot, (const double(*)[3])p.feet, q, jac, ks, bad);
     tt->ik = (double)(CLK_MonoNs() - k0);

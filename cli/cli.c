@@ -86,9 +86,10 @@ static int build_tables(const cli_spec *spec, struct option *longopts, char *sho
     const int has_arg = o->kind == CLI_FLAG ? no_argument
                         : (o->flags & CLI_OPTIONAL) ? optional_argument : required_argument;
     longopts[n++] = (struct option){o->name, has_arg, NULL, OPT_ROW + i};
-    if (o->short_name && s + 3 < nshort) {
+    if (o->short_name && s + 4 < nshort) {
       shortopts[s++] = o->short_name;
-      if (has_arg == required_argument) shortopts[s++] = ':';
+      if (has_arg != no_argument) shortopts[s++] = ':';
+      if (has_arg == optional_argument) shortopts[s++] = ':';   /* "o::": -oVALUE */
     }
   }
   longopts[n++] = (struct option){"help", no_argument, NULL, OPT_HELP};
@@ -127,12 +128,20 @@ int CLI_Parse(const cli_spec *spec, int argc, char **argv, void *opts)
       return 0;
     }
     if (c == ':' || c == '?') {
-      char named[64] = {'-', (char)optopt, '\0'};
+      /* optopt: a short option's letter, a long one's val (its row, or
+       * --help / --version), or 0 for a long option that is no row at all */
+      char named[64] = {'-', (char)(unsigned char)optopt, '\0'};
       if (optopt >= OPT_ROW)   /* a long option: its whole name, however abbreviated */
         snprintf(named, sizeof named, "--%s", spec->options[optopt - OPT_ROW].name);
-      const char *arg = optopt > 0 ? named : argv[optind - 1];
+      else if (optopt == OPT_HELP || optopt == OPT_VERSION)
+        snprintf(named, sizeof named, "--%s", optopt == OPT_HELP ? "help" : "version");
+      const char *arg = optopt != 0 ? named : argv[optind - 1];
       if (c == ':')
         CLI_Fail(spec, "%s needs a value", arg);
+      else if (optopt >= OPT_HELP)   /* a known long option given a value it does not take */
+        CLI_Fail(spec, "%s takes no value", arg);
+      else if (optopt == 0)   /* a long option no row is, or an abbreviation of two */
+        CLI_Fail(spec, "unknown or ambiguous option '%s'", arg);
       else
         CLI_Fail(spec, "unknown option '%s'", arg);
       spec->usage(stderr);

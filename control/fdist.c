@@ -889,12 +889,20 @@ static fd_status solve_loading(fd_solver *s, const hf_robot *rb, const fd_proble
     return finish_failed(res);
   }
   fd_problem off = *pb, on = *pb;
-  for (int j = 0; j < HF_LEGS; j++)
+  int beside = 0;
+  for (int j = 0; j < HF_LEGS; j++) {
+    beside += pb->mode[j] == HF_MODE_STANCE;
     if (pb->mode[j] == HF_MODE_LOADING) {
       off.mode[j] = HF_MODE_SWING;
       on.mode[j] = HF_MODE_STANCE;
     }
+  }
   const double l = pb->lambda;
+  if (l < 1.0 && beside < 3) {
+    reset_result(rb, &method, res);
+    set_reason(res, FD_INVALID, FD_R_LOADING_ALONE, 0, -1, beside);
+    return finish_failed(res);
+  }
   if (l < 1.0 && solve(s, rb, &off, method, res) != FD_OK)
     return res->status;
   if (l == 0.0)
@@ -911,6 +919,14 @@ static fd_status solve_loading(fd_solver *s, const hf_robot *rb, const fd_proble
       res->torques[j][r] = (1.0 - l) * res->torques[j][r] + l * with.torques[j][r];
     }
   res->objective = (1.0 - l) * res->objective + l * with.objective;
+  if (res->reason == FD_R_NONE && with.reason != FD_R_NONE) {   /* a warning of the second */
+    res->reason = with.reason;
+    res->reason_leg = with.reason_leg;
+    res->reason_joint = with.reason_joint;
+    res->reason_value = with.reason_value;
+  }
+  if (with.method != res->method)   /* the reduced method's diagnostics describe one solve only */
+    res->k = res->mu_star = res->x = res->b1 = res->b2 = 0.0;
   res->residual = fmax(res->residual, with.residual);   /* the blend's is at most the larger */
   res->qp_iterations += with.qp_iterations;
   for (int k = 0; k < FD_STAGES; k++)
@@ -1035,6 +1051,9 @@ int FD_DescribeVerdict(const fd_verdict *res, char *buf, size_t len)
     return snprintf(buf, len, "delta = %g: must be finite and in [0, 1] with unloading legs", v);
   case FD_R_BAD_LAMBDA:
     return snprintf(buf, len, "lambda = %g: must be finite and in [0, 1] with loading legs", v);
+  case FD_R_LOADING_ALONE:
+    return snprintf(buf, len, "loading legs with %.0f stance leg(s) beside them: below lambda = 1 the "
+                    "forces without them need 3 to 6", v);
   case FD_R_TOO_FEW_STANCE:
     return snprintf(buf, len, "%d stance leg%s: the force distribution needs 3 to 6", (int)v,
                     (int)v == 1 ? "" : "s");

@@ -50,6 +50,8 @@ typedef enum {
   FD_R_REDUCED_NORMALS,    /* the stance feet's normals differ: the reduction does not apply */
   FD_R_BAD_DELTA,          /* value: delta outside [0, 1] or not finite */
   FD_R_BAD_LAMBDA,         /* value: lambda outside [0, 1] or not finite, with loading legs */
+  FD_R_LOADING_ALONE,      /* value: the stance legs beside the loading ones (< 3): below
+                            * lambda = 1 the distribution without them stands on nothing */
   FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
   FD_R_RATIO_EXCEEDS_MU,   /* value: k = W_x / W_z with |k| >= mu */

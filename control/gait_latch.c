@@ -11,23 +11,23 @@ void GL_Init(gl_latch *gl)
 }
 
 /* The mode leg j had in the distribution that was applied on the last tick,
- * as seen from this tick's problem. */
+ * as seen from this tick's problem. A leg that was loading carried its
+ * blend of the last tick's lambda (GL_Prepare solves with it), whatever it
+ * does now. */
 static hf_leg_mode previous_mode(const gl_latch *gl, const fd_problem *problem, int j,
                                  int turning)
 {
-  if (turning & 1 << j)   /* it carried load until now, unless it was in the air */
-    return gl->have_history && gl->last_mode[j] == HF_MODE_SWING ? HF_MODE_SWING
-                                                                  : HF_MODE_STANCE;
   const hf_leg_mode now = problem->mode[j];
   const hf_leg_mode last = gl->have_history ? gl->last_mode[j] : now;
+  if (gl->have_history && last == HF_MODE_LOADING)
+    return HF_MODE_LOADING;
+  if (turning & 1 << j)   /* it carried load until now, unless it was in the air */
+    return last == HF_MODE_SWING && gl->have_history ? HF_MODE_SWING : HF_MODE_STANCE;
   if ((now == HF_MODE_STANCE || now == HF_MODE_LOADING) && last == HF_MODE_SWING)
     return HF_MODE_SWING;           /* it has just landed: it carried nothing yet */
-  if (now == HF_MODE_STANCE && last == HF_MODE_LOADING)
-    return HF_MODE_STANCE;          /* its ramp ended: it carried (nearly) its whole share */
   if (now == HF_MODE_STANCE && last == HF_MODE_UNLOADING)
     return HF_MODE_SWING;           /* back from unloading: as before, it carried its latch only */
-  return now;                       /* stance stays stance, loading keeps its blend (this tick's
-                                     * lambda), unloading keeps its latch */
+  return now;                       /* stance stays stance, unloading keeps its latch */
 }
 
 int GL_Prepare(gl_latch *gl, fd_solver *solver, const hf_robot *robot, fd_problem *problem,
@@ -43,6 +43,8 @@ int GL_Prepare(gl_latch *gl, fd_solver *solver, const hf_robot *robot, fd_proble
     for (int j = 0; j < HF_LEGS; j++)
       before.mode[j] = previous_mode(gl, problem, j, turning);
     memcpy(before.latched, gl->latched, sizeof before.latched);
+    if (gl->have_history)
+      before.lambda = gl->last_lambda;
     const int ok = FD_Solve(solver, robot, &before, method, scratch) == FD_OK;
     for (int j = 0; j < HF_LEGS; j++)
       if (turning & 1 << j)
@@ -61,6 +63,7 @@ void GL_Record(gl_latch *gl, const fd_problem *problem, const fd_result *result)
   for (int j = 0; j < HF_LEGS; j++)
     gl->last_mode[j] = problem->mode[j];
   gl->have_history = 1;
+  gl->last_lambda = problem->lambda;
   gl->last_ok = result->status == FD_OK;
   if (gl->last_ok)
     memcpy(gl->last_forces, result->forces, sizeof gl->last_forces);

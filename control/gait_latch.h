@@ -36,6 +36,7 @@ typedef struct {
   hf_leg_mode last_mode[HF_LEGS];   /* of the last recorded tick */
   int last_ok;                      /* the last recorded tick's solve was FD_OK */
   double last_forces[HF_LEGS][3];   /* of that tick, when last_ok (else zero) */
+  double last_lambda;               /* its loading factor (the loading legs' share) */
   double latched[HF_LEGS][3];
 } gl_latch;
 

@@ -58,6 +58,10 @@ body_reason BODY_Convert(const body_msg *msg, int64_t last_seq, int have_last,
     for (int r = 0; r < 3; r++)
       if (fabs(msg->feet[j][r] - msg->position[r]) > 1e3)
         return reject(verdict, BODY_R_RANGE, j + 1, "feet", msg->feet[j][r]);
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int r = 0; r < 3; r++)
+      if (fabs(msg->foot_velocity[j][r]) > 100.0)   /* m/s: no leg swings at that */
+        return reject(verdict, BODY_R_RANGE, j + 1, "foot_velocity", msg->foot_velocity[j][r]);
   for (int r = 0; r < 3; r++)
     if (fabs(msg->position[r]) > 1e7)
       return reject(verdict, BODY_R_RANGE, 0, "position", msg->position[r]);

@@ -5,12 +5,14 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <semaphore.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
+#include "cli/clock.h"
 #include "daemon/io/helper_thread.h"
 #include "daemon/io/system.h"
 
@@ -19,7 +21,8 @@
 
 struct bkp {
   mio *io;
-  struct timespec period;
+  double period_ms;
+  sem_t wake;                  /* posted by HTH_Stop: a stop never waits out a period */
   hth_thread helper;
 };
 
@@ -28,7 +31,9 @@ static void *run(void *arg)
   bkp *k = arg;
   while (!HTH_Stopping(&k->helper)) {
     MIO_Prepare(k->io);
-    nanosleep(&k->period, NULL);
+    const struct timespec until = CLK_RealDeadline(k->period_ms);
+    while (sem_timedwait(&k->wake, &until) != 0 && errno == EINTR)
+      ;
   }
   return NULL;
 }
@@ -45,13 +50,18 @@ bkp *BKP_Start(mio *io, double period_s, char *err, size_t err_len)
     return NULL;
   }
   k->io = io;
-  k->period.tv_sec = (time_t)floor(period_s);
-  k->period.tv_nsec = (long)((period_s - floor(period_s)) * 1e9);
+  k->period_ms = period_s * 1e3;
+  if (sem_init(&k->wake, 0, 0) != 0) {
+    snprintf(err, err_len, "bus keeper: %s", strerror(errno));
+    free(k);
+    return NULL;
+  }
   if (MIO_IsDryRun(io))
     return k;   /* no buses to keep: never started */
-  const int rc = HTH_Launch(&k->helper, "hexforced-bus", BKP_STACK, run, k, NULL);
+  const int rc = HTH_Launch(&k->helper, "hexforced-bus", BKP_STACK, run, k, &k->wake);
   if (rc != 0) {
     snprintf(err, err_len, "bus keeper thread: %s", strerror(rc));
+    sem_destroy(&k->wake);
     free(k);
     return NULL;
   }
@@ -68,6 +78,7 @@ int BKP_Stop(bkp *k)
             "exiting without it", BKP_JOIN_S, strerror(rc));
     return -1;   /* k stays: the thread may still use it */
   }
+  sem_destroy(&k->wake);
   free(k);
   return 0;
 }

@@ -71,6 +71,8 @@ static int HTH_Join(pthread_t thread, int seconds)
 
 int HTH_Launch(hth_thread *t, const char *name, size_t stack, void *(*fn)(void *), void *arg, sem_t *wake)
 {
+  if (t->started)
+    return EBUSY;   /* its last stop timed out: the thread still runs, and still owns t */
   atomic_init(&t->stop, 0);
   t->wake = wake;
   t->started = 0;

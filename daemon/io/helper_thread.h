@@ -33,7 +33,9 @@ typedef struct {
 } hth_thread;
 
 /* HTH_Start into *t, its stop flag cleared. Returns 0, or the pthread
- * error number (*t not started: HTH_Stop on it does nothing). */
+ * error number (*t not started: HTH_Stop on it does nothing), or EBUSY if
+ * t's thread still runs (an HTH_Stop that timed out). t must be zeroed
+ * before its first launch. */
 int HTH_Launch(hth_thread *t, const char *name, size_t stack, void *(*fn)(void *), void *arg, sem_t *wake);
 
 /* 1 once HTH_Stop was called on t: for the helper's own loop. */

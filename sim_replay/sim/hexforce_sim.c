@@ -180,7 +180,8 @@ static int parse(int argc, char **argv, options *o)
   if (first <= 0) return first == 0 ? 0 : 2;
   if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
   if (o->serve_world) {
-    if (argc != 3) return CLI_Fail(&SPEC, "--serve-world SOCKET takes no other option");
+    const int alone = argc == 2 || (argc == 3 && strcmp(argv[1], "--serve-world") == 0);
+    if (!alone) return CLI_Fail(&SPEC, "--serve-world SOCKET takes no other option");
     return -1;
   }
   if (!o->config || !o->scenario_file)

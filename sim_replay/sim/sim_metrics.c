@@ -186,7 +186,7 @@ static void track_forces(smt_metrics *m, const spl_measured *s, const spl_desire
   double R[3][3];
   SPL_QuatToMatrix(s->quat, R);
   for (int j = 0; j < HF_LEGS; j++) {
-    if (d->gait.problem.mode[j] != HF_MODE_STANCE)
+    if (d->gait.problem.mode[j] != HF_MODE_STANCE && d->gait.problem.mode[j] != HF_MODE_LOADING)
       continue;
     double err = 0;
     for (int k = 0; k < 3; k++) {
@@ -294,7 +294,8 @@ void SMT_Sample(smt_metrics *m, const hf_robot *robot, const spl_measured *s, co
     }
     /* the friction margin of the distribution the daemon chose (its
      * commanded forces, body frame, about the body's z: level ground) */
-    if (commanded && d->gait.problem.mode[j] == HF_MODE_STANCE && commanded[j][2] > SMT_LOADED) {
+    if (commanded && (d->gait.problem.mode[j] == HF_MODE_STANCE || d->gait.problem.mode[j] == HF_MODE_LOADING) &&
+        commanded[j][2] > SMT_LOADED) {
       const double *c = commanded[j];
       m->margin_min = fmin(m->margin_min, robot->mu * c[2] - hypot(c[0], c[1]));
     }

@@ -153,7 +153,11 @@ START_TEST(usage_errors_said_with_the_usage)
   opts o;
   char err[1024];
   ck_assert_int_eq(parse(&SPEC, &o, err, sizeof err, ARGS("--bogus")), -1);
-  ck_assert_msg(strstr(err, "test-cli: unknown option '--bogus'") && strstr(err, "usage: test-cli"), "%s", err);
+  ck_assert_msg(strstr(err, "test-cli: unknown or ambiguous option '--bogus'") && strstr(err, "usage: test-cli"), "%s", err);
+  ck_assert_int_eq(parse(&SPEC, &o, err, sizeof err, ARGS("--flag=1")), -1);
+  ck_assert_msg(strstr(err, "test-cli: --flag takes no value"), "%s", err);
+  ck_assert_int_eq(parse(&SPEC, &o, err, sizeof err, ARGS("--help=x")), -1);
+  ck_assert_msg(strstr(err, "test-cli: --help takes no value"), "%s", err);
   ck_assert_int_eq(parse(&SPEC, &o, err, sizeof err, ARGS("-z")), -1);
   ck_assert_msg(strstr(err, "unknown option '-z'"), "%s", err);
   ck_assert_int_eq(parse(&SPEC, &o, err, sizeof err, ARGS("--rat")), -1);   /* abbreviated, no value */

@@ -1914,6 +1914,10 @@ START_TEST(swing_foot_velocity_to_joint_velocities)
   m.foot_velocity[5][1] = NAN;
   feed(&m, 1.002);
   ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_NOT_FINITE], 1);
+  standing(&m, 3);
+  m.foot_velocity[5][2] = 1e300;   /* finite, absurd */
+  feed(&m, 1.004);
+  ck_assert_int_eq(CTL_Counters(ctl)->rejects[BODY_R_RANGE], 1);
   CTL_Finalise(ctl);
 }
 END_TEST

@@ -681,6 +681,16 @@ START_TEST(loading_blends_two_distributions)
     for (int j = 0; j < HF_LEGS; j++)   /* inside the cone about the normal (z here) */
       ck_assert(hypot(r.forces[j][0], r.forces[j][1]) <= robot.mu * r.forces[j][2] + 1e-9);
   }
+  /* loading legs need stance legs beside them below lambda = 1 */
+  for (int j = 0; j < HF_LEGS; j++)
+    pb.mode[j] = j < 4 ? HF_MODE_LOADING : HF_MODE_STANCE;
+  pb.lambda = 0.5;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert_int_eq(r.reason, FD_R_LOADING_ALONE);
+  pb.lambda = 1.0;   /* at 1 the distribution with them alone: all six in stance */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+  for (int j = 0; j < HF_LEGS; j++)
+    pb.mode[j] = j < 3 ? HF_MODE_STANCE : HF_MODE_LOADING;
   const double bad[] = {-0.1, 1.5, NAN};
   for (size_t k = 0; k < 3; k++) {
     pb.lambda = bad[k];

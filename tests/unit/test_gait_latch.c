@@ -116,6 +116,37 @@ START_TEST(straight_landing_is_rejected)
 }
 END_TEST
 
+/* A leg that turns unloading while it is still loading (a planner that
+ * cuts the ramp short) latches what it carried, its blend: three legs
+ * loading to lambda 0.3, then unloading at delta 1. */
+START_TEST(unloading_a_loading_leg_latches_its_blend)
+{
+  const hf_leg_mode S = HF_MODE_STANCE, W = HF_MODE_SWING, L = HF_MODE_LOADING, U = HF_MODE_UNLOADING;
+  const gs_switch geometry = {"any", {S, S, S, W, W, W}, {S, S, S, W, W, W}};
+  static double f[GS_TICKS][HF_LEGS][3];
+  gl_latch gl;
+  GL_Init(&gl);
+  for (int i = 0; i < GS_TICKS; i++) {
+    fd_problem pb;
+    fd_result res, scratch;
+    gs_problem(&robot, &geometry, i, &pb);
+    const int loading = i >= 20 && i < GS_BEFORE_TICKS;
+    for (int j = 3; j < HF_LEGS; j++)
+      pb.mode[j] = i < 20 ? W : loading ? L : U;
+    pb.lambda = loading ? 0.3 * (i - 20) / (GS_BEFORE_TICKS - 21) : 0.0;
+    pb.delta = i < GS_BEFORE_TICKS ? 1.0 : 1.0 - (double)(i - GS_BEFORE_TICKS) / GS_UNLOAD_TICKS;
+    GL_Prepare(&gl, solver, &robot, &pb, HF_METHOD_AUTO, &scratch);
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &res), FD_OK);
+    GL_Record(&gl, &pb, &res);
+    memcpy(f[i], res.forces, sizeof f[i]);
+  }
+  double inside, across;
+  gs_changes((const double (*)[HF_LEGS][3])f, &inside, &across);
+  printf("loading to 0.3, then unloading: inside %.3f N, across %.3f N\n", inside, across);
+  ck_assert_msg(across <= inside + 1.0, "%.3f N across, %.3f N inside", across, inside);
+}
+END_TEST
+
 /* A failed extra solve latches the applied forces; a failed tick latches 0. */
 START_TEST(fallback_is_the_applied_force)
 {
@@ -177,6 +208,7 @@ int main(void)
   tcase_add_loop_test(tc, switches_are_continuous, 0, GS_COUNT);
   tcase_add_test(tc, old_rule_is_rejected);
   tcase_add_test(tc, straight_landing_is_rejected);
+  tcase_add_test(tc, unloading_a_loading_leg_latches_its_blend);
   tcase_add_test(tc, fallback_is_the_applied_force);
   tcase_add_test(tc, swing_to_unloading_latches_nothing);
   suite_add_tcase(s, tc);
