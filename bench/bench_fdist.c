@@ -145,13 +145,7 @@ static const cli_option OPTIONS[] = {
     {.name = "repeat", .kind = CLI_INT, .offset = offsetof(bench_run, repeat), .min = 1, .max = 100,
      .expect = "1..100 solves a problem"},
 };
-static const cli_spec SPEC = {
-    .program = "hexforce-bench",
-    .version = HEXFORCE_VERSION,
-    .usage = print_usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-bench", print_usage, OPTIONS);
 
 /* Returns -1 to go on, else the exit status (said). */
 static int parse_args(int argc, char **argv, bench_run *r)

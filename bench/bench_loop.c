@@ -491,13 +491,7 @@ static const cli_option LOOP_OPTIONS[] = {
      .expect = "100 or more"},
     {.name = "load", .kind = CLI_FLAG, .offset = offsetof(loop_options, load)},
 };
-static const cli_spec LOOP_SPEC = {
-    .program = "hexforce-bench-loop",
-    .version = HEXFORCE_VERSION,
-    .usage = loop_usage,
-    .options = LOOP_OPTIONS,
-    .noptions = sizeof LOOP_OPTIONS / sizeof LOOP_OPTIONS[0],
-};
+static const cli_spec LOOP_SPEC = CLI_SPEC("hexforce-bench-loop", loop_usage, LOOP_OPTIONS);
 
 int main(int argc, char **argv)
 {

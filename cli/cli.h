@@ -54,6 +54,13 @@ typedef struct {
                                      start with '-': "set -0.5 ..."); 0: operands anywhere */
 } cli_spec;
 
+/* The spec of a program whose table is the array `options_` (version
+ * HEXFORCE_VERSION): `static const cli_spec SPEC = CLI_SPEC("hexforced",
+ * usage, OPTIONS);`. */
+#define CLI_SPEC(program_, usage_, options_)                                                  \
+  {.program = (program_), .version = HEXFORCE_VERSION, .usage = (usage_), .options = (options_), \
+   .noptions = (int)(sizeof(options_) / sizeof((options_)[0]))}
+
 /* Parses argv into *opts by spec's table. Returns the index in argv of
  * the first operand (argc if none; operands moved to the end when
  * operands_end_options is 0) to go on; 0 after --help or --version

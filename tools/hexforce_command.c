@@ -336,13 +336,7 @@ static const cli_option OPTIONS[] = {
     {.name = "wait", .kind = CLI_DOUBLE, .offset = offsetof(options, wait_s), .min = 0, .max = 3600,
      .expect = "seconds, 0 to 3600"},
 };
-static const cli_spec SPEC = {
-    .program = "hexforce-command",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-command", usage, OPTIONS);
 
 int main(int argc, char **argv)
 {

@@ -272,13 +272,7 @@ static const cli_option OPTIONS[] = {
     {.name = "timeout", .kind = CLI_DOUBLE, .offset = offsetof(options, timeout), .min = 0, .max = 3600,
      .flags = CLI_MIN_OPEN, .expect = "seconds, above 0, to 3600"},
 };
-static const cli_spec SPEC = {
-    .program = "hexforce-monitor",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-monitor", usage, OPTIONS);
 
 /* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
  * --help or --version, 2 on a usage error, said). */

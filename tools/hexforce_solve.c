@@ -41,13 +41,7 @@ static const cli_option OPTIONS[] = {
     {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
     {.name = "warm", .kind = CLI_FLAG, .offset = offsetof(options, warm)},
 };
-static const cli_spec SPEC = {
-    .program = "hexforce-solve",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-solve", usage, OPTIONS);
 
 int main(int argc, char **argv)
 {

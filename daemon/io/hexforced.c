@@ -125,13 +125,7 @@ static const cli_option OPTIONS[] = {
     {.name = "inject-state-delay", .kind = CLI_DOUBLE, .offset = offsetof(options, state_delay_ms), .min = 0,
      .max = 60000, .flags = CLI_MIN_OPEN | CLI_MAX_OPEN, .expect = "MS, 0 to 60000"},
 };
-static const cli_spec SPEC = {
-    .program = "hexforced",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforced", usage, OPTIONS);
 
 /* Parses argv into *o. Returns 1 to go on, 0 after --help or --version
  * (printed), -1 on a usage error (said). */

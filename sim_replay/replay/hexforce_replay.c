@@ -188,13 +188,7 @@ static const cli_option OPTIONS[] = {
 #undef STR
 #undef FLAG
 #undef TIME
-static const cli_spec SPEC = {
-    .program = "hexforce-replay",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-replay", usage, OPTIONS);
 
 /* Parses argv into *o. Returns -1 to go on, else the exit status (0 after
  * --help or --version, 2 on a usage error, said). */

@@ -158,13 +158,7 @@ static const cli_option OPTIONS[] = {
 };
 #undef STR
 #undef NUMBER
-static const cli_spec SPEC = {
-    .program = "hexforce-sim",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-sim", usage, OPTIONS);
 
 /* Parses argv into *o and loads the scenario. Returns -1 to go on, else
  * the exit status (0 after --help or --version, 2 on a usage error, said). */

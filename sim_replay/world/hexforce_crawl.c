@@ -137,13 +137,7 @@ static const cli_option OPTIONS[] = {
     {.name = "method", .kind = CLI_CUSTOM, .parse = parse_method, .expect = "auto, reduced, qp or pinv"},
     {.name = "smooth-delta", .kind = CLI_FLAG, .offset = offsetof(options, smooth_delta)},
 };
-static const cli_spec SPEC = {
-    .program = "hexforce-crawl",
-    .version = HEXFORCE_VERSION,
-    .usage = usage,
-    .options = OPTIONS,
-    .noptions = sizeof OPTIONS / sizeof OPTIONS[0],
-};
+static const cli_spec SPEC = CLI_SPEC("hexforce-crawl", usage, OPTIONS);
 
 int main(int argc, char **argv)
 {
