@@ -111,6 +111,7 @@ add_library(hexforce_control STATIC
   control/robot.c
   control/kinematics.c
   control/reduced.c
+  control/friction_cone.c
   control/fdist.c
   control/gait_latch.c
   control/qp_solver.cpp)

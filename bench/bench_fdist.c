@@ -31,24 +31,35 @@ typedef struct {
   pg_kind kind;
   hf_method method;
   int facets;
+  hf_friction friction;
   int warm;          /* 1: a drifting sequence solved warm */
   double tau_max;    /* > 0: overrides the model's torque limits */
   double mu;         /* > 0: overrides the model's friction */
   int pair;          /* >= 0: the reduced set whose very problems this QP set solves, -1: none */
+  int seed_of;       /* >= 0: the set whose problems this one solves too (like with like), -1: its own */
 } bench_set;
 
+#define PYR HF_FRICTION_PYRAMID
+#define CONE HF_FRICTION_CONE
 /* The "tight" sets use limits at which torque and friction rows bind on the
- * six-leg stance (with 18 N m none do, and the QP is equality-only). */
+ * six-leg stance (with 18 N m none do, and the QP is equality-only). The
+ * cone sets solve the very problems of the 8-facet pyramid's sets (the
+ * cone holds every problem the pyramid does): the cost of friction to the
+ * true cone, like with like. */
 static const bench_set sets[] = {
-  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, 0, 0, 0, -1},
-  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, 0, 0, 0, -1},
-  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0, 0},   /* baselines for the two */
-  {"qp-on-reduced-double", PG_DOUBLE, HF_METHOD_QP, 4, 0, 0, 0, 1},
-  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, 0, 0, 0, -1},
-  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, 0, 0, 0, -1},
-  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, 1, 0, 0, -1},
-  {"exact-six-tight-cold", PG_SIX, HF_METHOD_QP, 8, 0, 6.0, 0.3, -1},
-  {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, 1, 6.0, 0.3, -1},
+  {"reduced-tripod", PG_TRIPOD, HF_METHOD_REDUCED, 4, PYR, 0, 0, 0, -1, -1},
+  {"reduced-double", PG_DOUBLE, HF_METHOD_REDUCED, 4, PYR, 0, 0, 0, -1, -1},
+  {"qp-on-reduced-tripods", PG_TRIPOD, HF_METHOD_QP, 4, PYR, 0, 0, 0, 0, -1},   /* baselines for the two */
+  {"qp-on-reduced-double", PG_DOUBLE, HF_METHOD_QP, 4, PYR, 0, 0, 0, 1, -1},
+  {"exact-tripod", PG_TRIPOD, HF_METHOD_QP, 4, PYR, 0, 0, 0, -1, -1},
+  {"exact-six-8facet-cold", PG_SIX, HF_METHOD_QP, 8, PYR, 0, 0, 0, -1, -1},
+  {"exact-six-8facet-warm", PG_SIX, HF_METHOD_QP, 8, PYR, 1, 0, 0, -1, -1},
+  {"exact-six-tight-cold", PG_SIX, HF_METHOD_QP, 8, PYR, 0, 6.0, 0.3, -1, -1},
+  {"exact-six-tight-warm", PG_SIX, HF_METHOD_QP, 8, PYR, 1, 6.0, 0.3, -1, -1},
+  {"exact-six-cone-cold", PG_SIX, HF_METHOD_QP, 4, CONE, 0, 0, 0, -1, 5},
+  {"exact-six-cone-warm", PG_SIX, HF_METHOD_QP, 4, CONE, 1, 0, 0, -1, 6},
+  {"exact-six-tight-cone-cold", PG_SIX, HF_METHOD_QP, 4, CONE, 0, 6.0, 0.3, -1, 7},
+  {"exact-six-tight-cone-warm", PG_SIX, HF_METHOD_QP, 4, CONE, 1, 6.0, 0.3, -1, 8},
 };
 #define NSETS (int)(sizeof sets / sizeof sets[0])
 
@@ -198,6 +209,7 @@ static hf_robot set_robot(const bench_run *r, const bench_set *bs)
 {
   hf_robot robot = r->base;
   robot.pyramid_facets = bs->facets;
+  robot.friction = bs->friction;
   for (int j = 0; j < HF_LEGS && bs->tau_max > 0.0; j++)
     for (int i = 0; i < HF_JOINTS; i++)
       robot.leg[j].tau_max[i] = bs->tau_max;
@@ -216,7 +228,7 @@ static int generate_problems(bench_run *r, int si, const hf_robot *robot)
   const bench_set *bs = &sets[si];
   pg_rng rng;
   /* the baseline set solves the very problems of the reduced set */
-  PG_Seed(&rng, 1000 + (uint64_t)(bs->pair >= 0 ? bs->pair : si));
+  PG_Seed(&rng, 1000 + (uint64_t)(bs->pair >= 0 ? bs->pair : bs->seed_of >= 0 ? bs->seed_of : si));
   fd_result res;
   long have = 0, attempts = 0;
   while (have < r->count && attempts < 20 * r->count) {
@@ -232,8 +244,12 @@ static int generate_problems(bench_run *r, int si, const hf_robot *robot)
       continue;
     }
     const int paired = bs->method == HF_METHOD_REDUCED || bs->pair >= 0;
-    const int keep = FD_Solve(r->gen_solver, robot, &pb, paired ? HF_METHOD_REDUCED : bs->method, &res) == FD_OK &&
-                     (!paired || FD_Solve(r->gen_solver, robot, &pb, HF_METHOD_QP, &res) == FD_OK);
+    int keep = FD_Solve(r->gen_solver, robot, &pb, paired ? HF_METHOD_REDUCED : bs->method, &res) == FD_OK &&
+               (!paired || FD_Solve(r->gen_solver, robot, &pb, HF_METHOD_QP, &res) == FD_OK);
+    if (keep && bs->seed_of >= 0) {   /* only what the other set solves: its very problems */
+      const hf_robot other = set_robot(r, &sets[bs->seed_of]);
+      keep = FD_Solve(r->gen_solver, &other, &pb, sets[bs->seed_of].method, &res) == FD_OK;
+    }
     if (!keep) {
       if (bs->warm && have % 100 != 0)
         have -= have % 100;   /* restart the sequence */
@@ -297,6 +313,28 @@ static void dump_problem(bench_run *r, int si, long i, const fd_result *res, FIL
     dump_qp(dump, bs->name, &v, x, r->t[i], bs->pair >= 0 ? &reduced_times[bs->pair][i] : NULL);
 }
 
+/* Each set's median whole path, ns (0: not run), for the like-with-like
+ * lines after the table. */
+static long long set_median[NSETS];
+
+/* The cost of the cone: each cone set's median against the pyramid set
+ * whose problems it solved, in this run (issue 30's bound: 1.5 x the
+ * 8-facet cold solve). */
+static void report_cone_cost(void)
+{
+  int header = 0;
+  for (int si = 0; si < NSETS; si++) {
+    const int b = sets[si].seed_of;
+    if (b < 0 || !set_median[si] || !set_median[b])
+      continue;
+    if (!header++)
+      printf("\nfriction to the true cone, like with like (the same problems, this run):\n");
+    const double ratio = (double)set_median[si] / (double)set_median[b];
+    printf("  %-26s median %6lld ns = %.2f x %s's %lld ns%s\n", sets[si].name, set_median[si], ratio,
+           sets[b].name, set_median[b], sets[b].warm ? "" : ratio <= 1.5 ? "  (bound 1.5: met)" : "  (bound 1.5: MISSED)");
+  }
+}
+
 /* The set's line (and JSON object) from its sorted times. */
 static void report_set(bench_run *r, int si, long iters)
 {
@@ -306,6 +344,7 @@ static void report_set(bench_run *r, int si, long iters)
   qsort(r->stage, (size_t)count, sizeof *r->stage, cmp_ll);
   const long long med = r->ns[count / 2], p99 = r->ns[(long)(0.99 * (double)(count - 1))],
                   mx = r->ns[count - 1], solve_med = r->stage[count / 2];
+  set_median[si] = med;
   printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx, solve_med,
          (double)iters / (double)count);
   if (r->json)
@@ -427,6 +466,7 @@ int main(int argc, char **argv)
     if (rc != 0)
       return rc;
   }
+  report_cone_cost();
   if (!r.only || strcmp(r.only, "clock") == 0)
     clock_baseline(&r);
   if (!r.only || strcmp(r.only, "ik-six-legs") == 0)

@@ -173,6 +173,13 @@ static int contact_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vct
       return CY_Fail(ld, v, key, "must be %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
     return 0;
   }
+  if (CY_LastIs(key, "friction")) {
+    const char *s = CY_Scalar(v);
+    if (s && strcmp(s, "cone") == 0) r->friction = HF_FRICTION_CONE;
+    else if (s && strcmp(s, "pyramid") == 0) r->friction = HF_FRICTION_PYRAMID;
+    else return CY_Fail(ld, v, key, "must be cone or pyramid (got '%s')", s ? s : "");
+    return 0;
+  }
   if (CY_LastIs(key, "fz_max")) {
     const char *s = CY_Scalar(v);
     /* YAML's null spellings (null, Null, NULL, ~, empty), and "none" */
@@ -328,6 +335,7 @@ void RSEC_Print(const hf_config *cfg, FILE *out)
   fputs("contact:\n", out);
   number(out, "  mu: ", r->mu);
   fprintf(out, "  pyramid_facets: %d\n", r->pyramid_facets);
+  fprintf(out, "  friction: %s\n", ROB_FrictionName(r->friction));
   if (r->fz_max > 0)
     number(out, "  fz_max: ", r->fz_max);
   else

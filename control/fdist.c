@@ -11,6 +11,7 @@
  * call because of its NaN rules; this runs in the cycle) */
 static inline double max2(double a, double b) { return a > b ? a : b; }
 
+#include "control/friction_cone.h"
 #include "control/qp.h"
 #include "control/reduced.h"
 
@@ -20,6 +21,23 @@ static inline double max2(double a, double b) { return a > b ? a : b; }
 #define TORQUE_Q_REGULARISATION 1e-12
 /* Torque check on unloading legs, relative slack for rounding. */
 #define TORQUE_REL_SLACK 1e-9
+/* The cone (HF_FRICTION_CONE): a QP infeasible on the first pyramid is
+ * solved again on this many facets a foot, so that "infeasible" means
+ * infeasible for the cone of mu cos(pi/32) = 0.995 mu; refinement passes
+ * after an optimum, at most (each a warm solve; 6 halve a quarter turn to
+ * FC_FINE_COS's 1.6 deg). */
+#define CONE_FINE_FACETS 32
+#define CONE_MAX_PASSES 12
+
+/* An inscribed pyramid's directions for one facet count (trig once, not
+ * per cycle): facet k's normal at 2 pi k / N, its vertices at
+ * (2 k -+ 1) pi / N. */
+typedef struct {
+  int facets;
+  double cos[CONE_FINE_FACETS], sin[CONE_FINE_FACETS];
+  double vertex[CONE_FINE_FACETS][2];
+  double apothem;
+} facet_table;
 
 struct fd_solver {
   qp_solver *qp;
@@ -37,8 +55,10 @@ struct fd_solver {
   fd_constraint_ref row_ref[QP_MAX_INEQ];
   double row_normal[HF_LEGS][3];   /* the contact normal the friction rows of slot a are for */
   qp_problem last;        /* the last QP assembled (for FD_LastQP) */
-  int facets;             /* pyramid facet normals for this many facets: */
-  double facet_cos[HF_MAX_FACETS], facet_sin[HF_MAX_FACETS], facet_apothem;
+  facet_table base;        /* the robot's pyramid_facets */
+  facet_table fine;        /* CONE_FINE_FACETS */
+  fc_facet facet[QP_MAX_INEQ];   /* friction rows: the chord each is, in its ground frame */
+  int row_base[QP_MAX_INEQ];     /* a refinement's appended row: the row it was split from */
   hf_robot validated;     /* the last robot model that passed ROB_Validate */
   int have_validated;
   int64_t (*clock_ns)(void);   /* FD_SetClock: times the stages; NULL: not timed */
@@ -369,28 +389,29 @@ static fd_status solve_reduced(const fd_solver *s, const hf_robot *rb, const fd_
   return FD_OK;
 }
 
-/* The pyramid's facet directions, computed once per facet count (trig
- * once, not per cycle). */
-static void update_facets(fd_solver *s, int facets)
+/* The pyramid's facet directions, computed once per facet count. */
+static void update_facets(facet_table *t, int facets)
 {
-  if (s->facets == facets)
+  if (t->facets == facets)
     return;
   for (int k = 0; k < facets; k++) {
-    s->facet_cos[k] = cos(2.0 * HF_PI * k / facets);
-    s->facet_sin[k] = sin(2.0 * HF_PI * k / facets);
+    t->cos[k] = cos(2.0 * HF_PI * k / facets);
+    t->sin[k] = sin(2.0 * HF_PI * k / facets);
+    t->vertex[k][0] = cos((2.0 * k - 1.0) * HF_PI / facets);
+    t->vertex[k][1] = sin((2.0 * k - 1.0) * HF_PI / facets);
   }
-  s->facet_apothem = cos(HF_PI / facets);
-  s->facets = facets;
+  t->apothem = cos(HF_PI / facets);
+  t->facets = facets;
 }
 
 /* What the QP's rows depend on besides mu: the stance legs, the facets,
  * whether there is an fz_max. The warm set is valid only within one. */
-static unsigned qp_layout(const hf_robot *rb, const stance_set *ss)
+static unsigned qp_layout(const hf_robot *rb, const stance_set *ss, int facets)
 {
   unsigned layout = 0;
   for (int a = 0; a < ss->n; a++)
     layout |= 1u << ss->leg[a];
-  return layout | (unsigned)rb->pyramid_facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
+  return layout | (unsigned)facets << 8 | (rb->fz_max > 0.0 ? 1u << 16 : 0u) | 1u << 20;
 }
 
 /* Stance leg a's block of the QP (its 3 columns): objective, equilibrium
@@ -398,11 +419,11 @@ static unsigned qp_layout(const hf_robot *rb, const stance_set *ss)
  * (rewritten only when the layout, mu or its normal changed), torque
  * (every cycle: they follow the Jacobian), fz_max. Returns the row after. */
 static int assemble_leg(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
-                        const stance_set *ss, int a, int n, int identity, int rebuild)
+                        const stance_set *ss, int a, int n, int identity, int rebuild, const facet_table *ft)
 {
-  const int facets = rb->pyramid_facets;
+  const int facets = ft->facets;
   const int per_leg = facets + 6 + (rb->fz_max > 0.0);
-  const double edge = rb->mu * s->facet_apothem;
+  const double edge = rb->mu * ft->apothem;
   const int j = ss->leg[a], c = 3 * a;
   const double *p = pb->feet[j];
   for (int r = 0; r < 3; r++) {
@@ -430,8 +451,10 @@ static int assemble_leg(fd_solver *s, const hf_robot *rb, const fd_problem *pb, 
       qp_row *row = &s->rows[m + k];
       row->block = a;
       for (int i = 0; i < 3; i++)
-        row->a[i] = s->facet_cos[k] * rg[0][i] + s->facet_sin[k] * rg[1][i] - edge * rg[2][i];
+        row->a[i] = ft->cos[k] * rg[0][i] + ft->sin[k] * rg[1][i] - edge * rg[2][i];
       row->ub = 0.0;
+      const double *u = ft->vertex[k], *v = ft->vertex[(k + 1) % facets];
+      s->facet[m + k] = (fc_facet){{u[0], u[1]}, {v[0], v[1]}};
     }
     memcpy(s->row_normal[a], nv, sizeof s->row_normal[a]);
   }
@@ -497,9 +520,141 @@ static fd_status qp_outcome(fd_solver *s, qp_status st, const qp_info *info, int
   return FD_INVALID;
 }
 
+/* Row r of slot a as the facet f of its ground frame rg, in body
+ * coordinates. */
+static void set_friction_row(fd_solver *s, int r, int a, const fc_facet *f, const double rg[3][3], double mu)
+{
+  double c[3];
+  FC_Row(f, mu, c);
+  qp_row *row = &s->rows[r];
+  row->block = a;
+  for (int i = 0; i < 3; i++)
+    row->a[i] = c[0] * rg[0][i] + c[1] * rg[1][i] + c[2] * rg[2][i];
+  row->ub = 0.0;
+  s->facet[r] = *f;
+}
+
+/* One refinement pass: every active friction row coarser than
+ * FC_FINE_COS whose foot carries a normal force is split at the optimum's
+ * tangential direction (friction_cone.h): row r becomes the part on u's
+ * side, rows appended the others (the pyramid only grows, so the optimum
+ * stays feasible and the active set a valid warm start). The slots touched
+ * have their rows rewritten next cycle. Returns the rows split. */
+static int split_active_facets(fd_solver *s, const hf_robot *rb, const stance_set *ss, qp_problem *qp,
+                               const double *x, int m_base)
+{
+  int split = 0;
+  for (int i = 0; i < s->warm.count && qp->nineq < QP_MAX_INEQ; i++) {
+    const int r = s->warm.rows[i];
+    if (s->row_ref[r].cls != FD_C_FRICTION)
+      continue;
+    const int a = s->rows[r].block;
+    double rg[3][3], f[3];
+    ground_frame(ss->normal[ss->leg[a]], rg);
+    rot(rg, &x[3 * a], f);
+    if (!(f[2] > 1e-9 * (1.0 + ss->w_scale)))
+      continue;   /* the apex: a foot carrying nothing has no direction to refine */
+    fc_facet parts[3];
+    const int count = qp->nineq + 2 <= QP_MAX_INEQ ? FC_Split(&s->facet[r], f, parts) : 0;
+    if (count == 0)
+      continue;
+    set_friction_row(s, r, a, &parts[0], rg, rb->mu);
+    for (int k = 1; k < count; k++) {
+      const int r2 = qp->nineq++;
+      set_friction_row(s, r2, a, &parts[k], rg, rb->mu);
+      s->row_ref[r2] = s->row_ref[r];
+      s->row_base[r2] = r < m_base ? r : s->row_base[r];
+    }
+    s->row_normal[a][0] = NAN;   /* rewritten on the next assembly */
+    split++;
+  }
+  return split;
+}
+
+/* The cone's refinement after an optimum (HF_FRICTION_CONE): split and
+ * solve again, warm, until no active facet is coarse, the rows are full or
+ * CONE_MAX_PASSES. Returns QP_OK: a pass that fails (numerically; a
+ * relaxation of a feasible QP is feasible) leaves the pass before's answer. */
+static qp_status refine_cone(fd_solver *s, const hf_robot *rb, const stance_set *ss, qp_problem *qp, double *x,
+                             qp_info *info, int m_base)
+{
+  int iterations = info->iterations;
+  for (int pass = 0; pass < CONE_MAX_PASSES; pass++) {
+    if (split_active_facets(s, rb, ss, qp, x, m_base) == 0)
+      break;
+    double before[QP_MAX_N];
+    memcpy(before, x, sizeof(double) * (size_t)qp->n);
+    const qp_active_set warm_before = s->warm;
+    const qp_status st = QP_Solve(s->qp, qp, x, &s->warm, info);
+    iterations += info->iterations;
+    if (st != QP_OK) {
+      /* numerically degenerate on the finer pyramid (a relaxation of a
+       * feasible QP is feasible): the coarser optimum, still inside the
+       * cone and feasible here, stands */
+      memcpy(x, before, sizeof(double) * (size_t)qp->n);
+      s->warm = warm_before;
+      break;
+    }
+  }
+  info->iterations = iterations;
+  info->status = QP_OK;
+  return QP_OK;
+}
+
+/* The next cycle's warm set after a refinement: each appended row as the
+ * row it was split from, once. */
+static void warm_to_base_rows(fd_solver *s, int m_base)
+{
+  int count = 0;
+  for (int i = 0; i < s->warm.count; i++) {
+    const int r = s->warm.rows[i] < m_base ? s->warm.rows[i] : s->row_base[s->warm.rows[i]];
+    int seen = 0;
+    for (int k = 0; k < count; k++)
+      seen |= s->warm.rows[k] == r;
+    if (!seen)
+      s->warm.rows[count++] = r;
+  }
+  s->warm.count = count;
+}
+
+/* The QP's rows on the pyramid of table ft, the stance legs' blocks (the
+ * friction rows only when what they depend on changed, or when `rebuild`).
+ * Returns the rows. */
+static int assemble_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                       const stance_set *ss, int identity, int rebuild, const facet_table *ft)
+{
+  const int n = 3 * ss->n;
+  int m = 0;
+  for (int a = 0; a < ss->n; a++)
+    m = assemble_leg(s, rb, pb, jac, ss, a, n, identity, rebuild, ft);
+  return m;
+}
+
+/* A QP infeasible on the cone's first pyramid, solved again cold on
+ * CONE_FINE_FACETS facets a foot (the rows rebuilt on the next cycle).
+ * Returns its status; *m its rows. */
+static qp_status solve_fine(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                            const stance_set *ss, int identity, qp_problem *qp, double *x, qp_info *info, int *m)
+{
+  update_facets(&s->fine, CONE_FINE_FACETS);
+  *m = assemble_qp(s, rb, pb, jac, ss, identity, 1, &s->fine);
+  for (int a = 0; a < ss->n; a++)
+    s->row_normal[a][0] = NAN;
+  s->rows_layout = 0;
+  qp->nineq = *m;
+  s->warm.known = 0;
+  s->warm.count = 0;
+  const int base_iterations = info->iterations;
+  const qp_status st = QP_Solve(s->qp, qp, x, &s->warm, info);
+  info->iterations += base_iterations;
+  return st;
+}
+
 /* The exact QP over the stance legs: assembled (the friction rows only
  * when what they depend on changed), solved warm where the layout allows
- * (the active set is always tracked: it also explains infeasibility). */
+ * (the active set is always tracked: it also explains infeasibility); for
+ * the cone, infeasible on the first pyramid solved again on the fine one,
+ * and an optimum refined (docs/design.md section 3.3). */
 static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb,
                           double jac[HF_LEGS][3][3], const stance_set *ss, fd_result *res)
 {
@@ -509,17 +664,14 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   if (!identity)
     memset(s->H, 0, sizeof(double) * (size_t)(n * n));
   memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
-  update_facets(s, rb->pyramid_facets);
-  const unsigned layout = qp_layout(rb, ss);
+  update_facets(&s->base, rb->pyramid_facets);
+  const unsigned layout = qp_layout(rb, ss, rb->pyramid_facets);
   const int rebuild = s->rows_layout != layout || s->rows_mu != rb->mu;
-  int m = 0;
-  for (int a = 0; a < ss->n; a++)
-    m = assemble_leg(s, rb, pb, jac, ss, a, n, identity, rebuild);
+  int m = assemble_qp(s, rb, pb, jac, ss, identity, rebuild, &s->base);
   s->rows_layout = layout;
   s->rows_mu = rb->mu;
   memcpy(s->beq, ss->w, sizeof s->beq);
   qp_problem qp = {n, 6, identity ? NULL : s->H, s->g, s->aeq, s->beq, m, s->rows, identity};
-  s->last = qp;
   if (!s->warm_enabled || s->warm_layout != layout) {
     s->warm.known = 0;
     s->warm.count = 0;
@@ -528,15 +680,27 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   double x[QP_MAX_N];
   qp_info info;
   const int64_t t0 = stamp(s);
-  const qp_status st = QP_Solve(s->qp, &qp, x, &s->warm, &info);
+  qp_status st = QP_Solve(s->qp, &qp, x, &s->warm, &info);
+  int fine = 0;
+  if (rb->friction == HF_FRICTION_CONE) {
+    if (st == QP_INFEASIBLE) {
+      fine = 1;
+      st = solve_fine(s, rb, pb, jac, ss, identity, &qp, x, &info, &m);
+    }
+    if (st == QP_OK)
+      st = refine_cone(s, rb, ss, &qp, x, &info, m);
+  }
   res->stage_ns[FD_STAGE_SOLVE] += stamp(s) - t0;
+  s->last = qp;
   res->qp_iterations = info.iterations;
-  s->warm_layout = st == QP_OK ? layout : 0;
+  s->warm_layout = st == QP_OK && !fine ? layout : 0;
+  if (st == QP_OK && qp.nineq > m)
+    warm_to_base_rows(s, m);
   if (st != QP_OK && st != QP_INFEASIBLE) {
     s->warm.known = 0;
     s->warm.count = 0;
   }
-  return qp_outcome(s, st, &info, m, x, ss, res);
+  return qp_outcome(s, st, &info, qp.nineq, x, ss, res);
 }
 
 /* Rank of the equilibrium rows [I ... I; skew(p_j) ...] over the loaded
@@ -967,7 +1131,7 @@ int FD_LastQP(fd_solver *s, fd_qp_view *v)
       s->H[i * n + i] = 1.0;
   }
   *v = (fd_qp_view){n, s->last.meq, s->last.nineq, s->H, s->last.g,
-                    s->last.Aeq, s->last.beq, s->last.rows};
+                    s->last.Aeq, s->last.beq, s->last.rows, s->row_ref};
   return 0;
 }
 

@@ -66,6 +66,7 @@ typedef struct {
   int n, meq, nineq;
   const double *H, *g, *aeq, *beq;   /* as in qp_problem (control/qp.h) */
   const void *rows;                  /* const qp_row * */
+  const fd_constraint_ref *refs;     /* each row's class and leg */
 } fd_qp_view;
 int FD_LastQP(fd_solver *solver, fd_qp_view *view);
 

@@ -28,7 +28,8 @@ extern "C" {
 
 #define QP_MAX_N 18     /* variables: 6 feet x 3 */
 #define QP_MAX_EQ 9     /* equality rows: 6 equilibrium (+ 3 ratio rows in tests) */
-#define QP_MAX_INEQ 192 /* block rows: 6 feet x (16 facets + 6 torque + 1 fz + 9 spare) */
+#define QP_MAX_INEQ 320 /* block rows: 6 feet x (32 facets + 6 torque + 1 fz), and the cone's
+                          * refinement (control/fdist.c) */
 
 typedef struct {
   int block;     /* which 3-variable block (foot) the row acts on */

@@ -41,6 +41,7 @@ void ROB_SetPaperDefaults(hf_robot *robot)
   robot->knee_up = 1;
   robot->mu = 0.5;
   robot->pyramid_facets = 4;
+  robot->friction = HF_FRICTION_CONE;
   robot->fz_max = 0.0;
   robot->weights = HF_WEIGHTS_IDENTITY;
   for (int i = 0; i < HF_JOINTS; i++)
@@ -66,6 +67,8 @@ int ROB_Validate(const hf_robot *r, char *err, int err_len)
   if (r->pyramid_facets < HF_MIN_FACETS || r->pyramid_facets > HF_MAX_FACETS)
     FAIL("contact.pyramid_facets must be in [%d, %d] (got %d)", HF_MIN_FACETS, HF_MAX_FACETS,
          r->pyramid_facets);
+  if (r->friction != HF_FRICTION_CONE && r->friction != HF_FRICTION_PYRAMID)
+    FAIL("contact.friction: unknown value %d", (int)r->friction);
   if (!(isfinite(r->fz_max) && r->fz_max >= 0.0))
     FAIL("contact.fz_max must be finite and >= 0, 0 meaning none (got %g)", r->fz_max);
   for (int i = 0; i < HF_JOINTS; i++)
@@ -132,4 +135,9 @@ const char *ROB_MethodName(hf_method method)
 const char *ROB_WeightsName(hf_weights weights)
 {
   return weights == HF_WEIGHTS_TORQUE ? "torque" : "identity";
+}
+
+const char *ROB_FrictionName(hf_friction friction)
+{
+  return friction == HF_FRICTION_PYRAMID ? "pyramid" : "cone";
 }

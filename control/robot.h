@@ -37,6 +37,14 @@ typedef enum {
 } hf_method;
 
 typedef enum {
+  HF_FRICTION_CONE = 0,    /* the QP's pyramid refined to the cone where the optimum touches
+                            * it, infeasible only when the cone with mu cos(pi/32) is
+                            * (docs/design.md section 3.3) */
+  HF_FRICTION_PYRAMID = 1  /* the fixed inscribed pyramid of pyramid_facets facets (the
+                            * paper's eq. 9 for 4): a baseline, it gives friction away */
+} hf_friction;
+
+typedef enum {
   HF_WEIGHTS_IDENTITY = 0, /* Q = I (the paper's simulation) */
   HF_WEIGHTS_TORQUE = 1    /* Q = blockdiag(J_j q_j J_j^T): weighted torque */
 } hf_weights;
@@ -54,7 +62,9 @@ typedef struct {
   double l1, l2, l3;           /* femur offset below the hip, femur, tibia, m */
   int knee_up;                 /* 1: the q3 > 0 branch (default), 0: q3 < 0 */
   double mu;                   /* Coulomb friction coefficient */
-  int pyramid_facets;          /* facets of the inscribed friction pyramid (QP) */
+  int pyramid_facets;          /* facets of the inscribed friction pyramid (QP): the
+                                * fixed pyramid's, or the cone's first before refining */
+  hf_friction friction;        /* how the QP meets the friction cone */
   double fz_max;               /* normal force limit per foot, N; 0 = none */
   hf_weights weights;
   double q_weight[HF_JOINTS];  /* diagonal of q_j for the torque objective */
@@ -65,7 +75,8 @@ typedef struct {
 
 /* Fills *robot (every byte: models are compared with memcmp) with the
  * paper robot: a = 0.25, b = 0.61, l1..l3 =
- * 0.05/0.20/0.30 m, tau_max = 10 N m, mu = 0.5, 4 facets, Q = I, p = 0. */
+ * 0.05/0.20/0.30 m, tau_max = 10 N m, mu = 0.5, the cone from 4 facets, Q = I,
+ * p = 0. */
 void ROB_SetPaperDefaults(hf_robot *robot);
 
 /* Places the six hips from the body half-width a and length b (hips of the
@@ -82,5 +93,6 @@ const char *ROB_JointName(int joint);
 const char *ROB_ModeName(hf_leg_mode mode);
 const char *ROB_MethodName(hf_method method);
 const char *ROB_WeightsName(hf_weights weights);
+const char *ROB_FrictionName(hf_friction friction);
 
 #endif

@@ -19,6 +19,7 @@ hexforce_test(test_kinematics ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_qp ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_reduced ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_fdist ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+hexforce_test(test_friction_cone)
 hexforce_test(test_gait_latch)
 hexforce_test(test_cli)
 target_link_libraries(test_cli PRIVATE hexforce_cli)
@@ -222,3 +223,15 @@ if(NOT HEXFORCE_SANITIZE)
   # a fresh build would order it, it ran alone for most of them)
   set_tests_properties(test_soak_short PROPERTIES LABELS soak TIMEOUT 600 COST 10000)
 endif()
+
+# The QP's friction against an independent conic solver (Clarabel, PyPI,
+# in build/cone-venv from scripts/deps): >= 10,000 problems at the edges of
+# friction, and the fixed pyramid as its negative control.
+add_executable(cone_problems reference/cone_problems.c ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
+target_include_directories(cone_problems PRIVATE ${PROJECT_SOURCE_DIR}/bench)
+target_link_libraries(cone_problems PRIVATE hexforce_control hexforce_config hexforce_cli)
+add_test(NAME test_cone_reference
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reference/cone-reference $<TARGET_FILE:cone_problems>
+                 ${PROJECT_SOURCE_DIR}/build/reference-venv/bin/python ${PROJECT_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/cone-reference)
+set_tests_properties(test_cone_reference PROPERTIES LABELS reference TIMEOUT 300)

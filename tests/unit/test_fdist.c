@@ -47,7 +47,9 @@ static void check_solution(const fd_problem *pb, const fd_result *r)
     if (pb->mode[j] != HF_MODE_STANCE)
       continue;
     ck_assert_double_ge(f[2], -1e-9);
-    if (r->method == HF_METHOD_QP) {
+    if (r->method == HF_METHOD_QP && robot.friction == HF_FRICTION_CONE) {
+      ck_assert_double_le(hypot(f[0], f[1]), robot.mu * f[2] + 1e-9);   /* the cone itself */
+    } else if (r->method == HF_METHOD_QP) {
       for (int k = 0; k < N; k++) {
         const double th = 2 * HF_PI * k / N;
         ck_assert_double_le(cos(th) * f[0] + sin(th) * f[1],
@@ -155,10 +157,57 @@ START_TEST(random_reduced_tripod)
 END_TEST
 START_TEST(random_reduced_double) { random_problems(PG_DOUBLE, HF_METHOD_REDUCED, 4, 3000); }
 END_TEST
+/* on the tripods the QP is infeasible only through its pyramid (the
+ * generator keeps inside the cone's reach): the pyramid's verdicts are
+ * confirmed, and the cone's answers met */
 START_TEST(random_qp_tripod)
 {
+  robot.friction = HF_FRICTION_PYRAMID;
   random_problems(PG_TRIPOD, HF_METHOD_QP, 4, 3000);
   ck_assert_int_gt(last_infeasible, 0);
+  robot.friction = HF_FRICTION_CONE;
+  random_problems(PG_TRIPOD, HF_METHOD_QP, 4, 3000);
+}
+END_TEST
+
+/* The cone gives nothing away against a pyramid: where the 8-facet
+ * pyramid has an optimum the cone has one no worse, and it carries
+ * problems the pyramid cannot (tight limits, mu 0.3). */
+START_TEST(cone_never_worse_than_pyramid)
+{
+  robot.mu = 0.3;
+  every_tau_max(6.0);
+  robot.pyramid_facets = 8;
+  hf_robot pyramid = robot;
+  pyramid.friction = HF_FRICTION_PYRAMID;
+  fd_solver *other = FD_Create();
+  pg_rng rng;
+  PG_Seed(&rng, 4242);
+  int both = 0, cone_only = 0;
+  for (int n = 0; n < 2000; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, solver, PG_SIX, &pb) != 0)
+      continue;
+    /* a lateral push towards the friction limit: 0.2..0.32 of the weight */
+    const double ratio = PG_Uniform(&rng, 0.2, 0.32), dir = PG_Uniform(&rng, -HF_PI, HF_PI);
+    pb.load[0] = ratio * fabs(pb.load[2]) * cos(dir);
+    pb.load[1] = ratio * fabs(pb.load[2]) * sin(dir);
+    fd_result rc, rp;
+    const fd_status sc = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &rc);
+    const fd_status sp = FD_Solve(other, &pyramid, &pb, HF_METHOD_QP, &rp);
+    if (sp == FD_OK) {
+      ck_assert_int_eq(sc, FD_OK);
+      ck_assert_double_le(rc.objective, rp.objective + 1e-9 * fabs(rp.objective));
+      both++;
+    } else if (sc == FD_OK) {
+      ck_assert_double_le(rc.residual, 1e-9);
+      for (int j = 0; j < HF_LEGS; j++)
+        ck_assert_double_le(hypot(rc.forces[j][0], rc.forces[j][1]), robot.mu * rc.forces[j][2] + 1e-9);
+      cone_only++;
+    }
+  }
+  FD_Destroy(other);
+  ck_assert_msg(both > 100 && cone_only > 0, "both ok %d, the cone alone %d", both, cone_only);
 }
 END_TEST
 /* six and four legs with tight limits (tau_max 4.5 and 9 N m, mu 0.3): infeasible
@@ -900,6 +949,7 @@ int main(void)
   tcase_add_test(tc, random_qp_tripod);
   tcase_add_test(tc, random_qp_double);
   tcase_add_test(tc, random_qp_six_8_facets);
+  tcase_add_test(tc, cone_never_worse_than_pyramid);
   tcase_add_test(tc, random_auto_torque_weights);
   tcase_add_test(tc, warm_equals_cold);
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
