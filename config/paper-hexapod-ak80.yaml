@@ -34,6 +34,7 @@ leg:               # applies to all six legs
 
 contact:
   mu: 0.5          # Coulomb friction (the paper's table is garbled: 0.05 or 0.5)
+  friction: cone       # exact QP: the cone (a pyramid refined where it binds), or pyramid (fixed)
   pyramid_facets: 4    # exact QP: inscribed pyramid facets (4 = the paper's eq. 9)
   fz_max: null     # optional normal force limit per foot (N)
 

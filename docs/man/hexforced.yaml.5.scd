@@ -47,9 +47,12 @@ back unchanged.
 	right-front, 3 right-rear, 4 right-middle, 5 left-front, 6 left-rear.
 
 *contact:*
-	*mu:* Coulomb friction; *pyramid_facets:* the facets of the friction
-	pyramid of the exact QP (4: the paper's); *fz_max:* a normal force limit
-	per foot (N), or null.
+	*mu:* Coulomb friction; *friction:* how the exact QP meets the friction
+	cone: *cone* (the default: an inscribed pyramid refined where the
+	optimum touches it, infeasible only when the cone of 0.995 mu is) or
+	*pyramid* (the fixed pyramid: a baseline, it gives friction away);
+	*pyramid_facets:* the facets of that pyramid, and the cone's first (4: the
+	paper's); *fz_max:* a normal force limit per foot (N), or null.
 
 *objective:*
 	*weights:* identity (the paper's) or torque (the joints' torques

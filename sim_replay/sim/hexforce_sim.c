@@ -601,6 +601,14 @@ static int open_sim(sim *s, const options *o)
       return 2;
     }
   const ssc_scenario *sc = &o->scenario;
+  if (sc->mu > 0.0 && fabs(sc->mu - s->cfg.robot.mu) > 1e-9) {
+    /* a ground the daemon misjudges is a defect to inject (--ground-mu),
+     * never a scenario's silent premise */
+    fprintf(stderr, "hexforce-sim: the scenario's ground has mu %g, but %s says contact.mu %g: give the "
+            "daemon the ground's friction (sim-on-pipe, sim-on-vcan and test_physics set it from the "
+            "scenario)\n", sc->mu, o->config, s->cfg.robot.mu);
+    return 2;
+  }
   smd_params mp;
   SMD_Defaults(&s->cfg.robot, &mp);
   mp.slope = sc->slope;

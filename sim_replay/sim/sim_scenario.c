@@ -133,6 +133,8 @@ static int scenario_key(cy_loader *ld, yaml_node_t *v, const char *key, void *ct
     return CY_Ranged(ld, v, key, 0, 3600, 1, &sc->pause);
   if (!strcmp(key, "load_ramp"))
     return CY_Ranged(ld, v, key, 0.002, 60, 1, &sc->load_ramp);
+  if (!strcmp(key, "mu"))
+    return CY_Ranged(ld, v, key, 0.01, 10, 1, &sc->mu);
   if (!strcmp(key, "slope")) {
     if (CY_Ranged(ld, v, key, 0, 45, 1, &deg) != 0)
       return -1;

@@ -48,6 +48,8 @@ typedef struct {
   int walks;                 /* transitions */
   double walk_cycles, ease, pause;
   double load_ramp;  /* s the landed tripod takes its share over after a walk (loading) */
+  double mu;         /* the ground's friction, which the daemon's contact.mu must be told
+                      * (0: the configuration's) */
   double slope, slope_heading;   /* rad */
   int pushes;
   ssc_push push[SSC_MAX_PUSHES];

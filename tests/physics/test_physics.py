@@ -71,6 +71,8 @@ SETTLE = 1.0        # every scenario's settle
 PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("transitions", "transitions", 18.2, []), ("push", "push", 11.6, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
+             # friction to the true cone (issue 30): mu 0.25 on 10 deg, a push down the slope
+             ("slope-low-mu", "slope-low-mu", 10.0, []), ("slope-push", "slope-push", 6.0, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
 # on vcan: the robot stands and walks (the paper's crawl) through the real
@@ -88,12 +90,16 @@ VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl")] + [
     ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
-RECOVERY = {"push": 2 * 1.7}
+RECOVERY = {"push": 2 * 1.7, "slope-push": 1.7}
 # name, scenario, seconds, the defect, the target it must fail
 NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max"),
             ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"),
             # a walk's stop straight into six legs (the landed tripod loaded in one period)
-            ("transitions-straight-stop", "transitions", 8.5, ["--load-ramp", "0.002"], "contact_step_stop_max")]
+            ("transitions-straight-stop", "transitions", 8.5, ["--load-ramp", "0.002"], "contact_step_stop_max"),
+            # the QP's friction on the fixed 4-facet pyramid (the paper's eq. 9): it gives away
+            # what the cone holds, and the robot falls where physics would have held it
+            ("slope-low-mu-pyramid", "slope-low-mu", 2.0, ["%friction=pyramid"], "fallen"),
+            ("slope-push-pyramid", "slope-push", 4.0, ["%friction=pyramid"], "fallen")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
@@ -139,9 +145,18 @@ from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
-def config(tmp, robot="paper-hexapod-ak80.yaml"):
-    path = os.path.join(tmp, "sim-" + robot)
+def config(tmp, robot="paper-hexapod-ak80.yaml", mu=None, friction=None):
+    """The robot's configuration for the physics runs: a scenario's ground
+    friction as the daemon's contact.mu, and the friction model (a defect
+    for a negative control)."""
+    path = os.path.join(tmp, "sim-%s%s%s" % ("mu%g-" % mu if mu else "", friction + "-" if friction else "", robot))
     text = open(os.path.join(src, "config", robot)).read()
+    if mu:
+        text = re.sub(r"(?m)^  mu: *[0-9.]+", "  mu: %g" % mu, text, count=1)
+    if friction and re.search(r"(?m)^  friction: ", text):
+        text = re.sub(r"(?m)^  friction: *\w+", "  friction: %s" % friction, text, count=1)
+    elif friction:
+        text = re.sub(r"(?m)^(  mu: .*)$", r"\1\n  friction: %s" % friction, text, count=1)
     # behaviour, not timing: a stalled guest (or a loaded machine) must not
     # make the input stale; the physics is clocked by the bus either way
     text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
@@ -151,6 +166,24 @@ def config(tmp, robot="paper-hexapod-ak80.yaml"):
                 timing.PHYSICS_HEARTBEAT_TIMEOUT_MS))
     open(path, "w").write(text)
     return path
+
+
+def scenario_mu(scenario):
+    """The scenario's ground friction (its "mu:"), or None: the configuration's."""
+    text = open(os.path.join(SCENARIOS, "sim-%s.yaml" % scenario)).read()
+    m = re.search(r"(?m)^mu: *([0-9.]+)", text)
+    return float(m.group(1)) if m else None
+
+
+def run_config(tmp, scenario, extra):
+    """A run's configuration and its hexforce-sim options: "@FILE" another
+    robot, "%friction=MODEL" the QP's friction model (a defect), the
+    scenario's mu the daemon's."""
+    robot = [e[1:] for e in extra if e.startswith("@")]
+    friction = [e.split("=", 1)[1] for e in extra if e.startswith("%friction=")]
+    options = [e for e in extra if not e.startswith(("@", "%"))]
+    return config(tmp, robot[0] if robot else "paper-hexapod-ak80.yaml", scenario_mu(scenario),
+                  friction[0] if friction else None), options
 
 
 class Run:
@@ -302,9 +335,8 @@ def main():
 
     runs = {}
     for name, scenario, seconds, extra in (PIPE_RUNS if transport == "dry-run" else VCAN_RUNS):
-        robot = [e[1:] for e in extra if e.startswith("@")]   # "@FILE": another configuration
-        extra = [e for e in extra if not e.startswith("@")]
-        r = runs[name] = Run(tmp, name, config(tmp, robot[0]) if robot else cfg, scenario, seconds, extra)
+        run_cfg, extra = run_config(tmp, scenario, extra)
+        r = runs[name] = Run(tmp, name, run_cfg, scenario, seconds, extra)
         r.ran_whole()
         r.met()
 
@@ -315,7 +347,8 @@ def main():
               "within a phase (> 1.5: the transitions' bound rejects it)" % ratio)
 
     for name, scenario, seconds, defect, target in NEGATIVE:
-        r = Run(tmp, name, cfg, scenario, seconds, defect)
+        run_cfg, options = run_config(tmp, scenario, defect)
+        r = Run(tmp, name, run_cfg, scenario, seconds, options)
         ok, line = r.targets.get(target, (True, "no %s target line" % target))
         check(r.rc == 1 and not ok, "negative control: %s (%s) is rejected: %s"
               % (name, " ".join(defect), line))

@@ -30,6 +30,7 @@ START_TEST(shipped_models_load)
   ck_assert_double_eq(robot.leg[4].tau_max[1], 10.0);
   ck_assert_double_eq_tol(robot.leg[1].hip[0], def.leg[1].hip[0], 1e-15);
   ck_assert_int_eq(robot.pyramid_facets, 4);
+  ck_assert_int_eq(robot.friction, HF_FRICTION_CONE);
   ck_assert_double_eq(robot.fz_max, 0.0);
   ck_assert_msg(RCFG_Load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml", &robot, err,
                           sizeof err) == 0, "%s", err);
@@ -49,7 +50,7 @@ START_TEST(values_and_overrides)
       "  - leg: 2\n"
       "    hip: [0.5, -0.3, 0.01]\n"
       "    tau_max: [1, 2, 3]\n"
-      "contact: {mu: 0.7, pyramid_facets: 8, fz_max: 300}\n"
+      "contact: {mu: 0.7, pyramid_facets: 8, friction: pyramid, fz_max: 300}\n"
       "objective: {weights: torque, q: [1, 2, 3]}\n"
       "solver: {method: qp}\n";
   ck_assert_msg(load(text) == 0, "%s", err);
@@ -61,6 +62,7 @@ START_TEST(values_and_overrides)
   ck_assert_double_eq(robot.leg[3].tau_max[2], 7.0);
   ck_assert_int_eq(robot.knee_up, 0);
   ck_assert_int_eq(robot.pyramid_facets, 8);
+  ck_assert_int_eq(robot.friction, HF_FRICTION_PYRAMID);
   ck_assert_double_eq(robot.fz_max, 300.0);
   ck_assert_int_eq(robot.weights, HF_WEIGHTS_TORQUE);
   ck_assert_int_eq(robot.method, HF_METHOD_QP);
@@ -86,6 +88,7 @@ START_TEST(errors_name_file_line_key)
   expect_error("leg:\n  tau_max: [1, 2]\n", "t.yaml:2: leg.tau_max: expected 3 numbers, got 2");
   expect_error("contact:\n  mu: 0.5\n  mu: 0.6\n", "t.yaml:3: mu: duplicate key in contact");
   expect_error("contact:\n  pyramid_facets: 2\n", "contact.pyramid_facets: must be 3..16");
+  expect_error("contact:\n  friction: exact\n", "t.yaml:2: contact.friction: must be cone or pyramid (got 'exact')");
   expect_error("objective: {weights: fancy}\n", "objective.weights: expected 'identity' or 'torque'");
   expect_error("legs:\n  - leg: 9\n", "legs[].leg: leg numbers are 1..6");
   expect_error("legs:\n  - hip: [0, 0, 0]\n", "t.yaml:2: legs: each entry needs 'leg: N'");
