@@ -24,14 +24,17 @@ static inline double max2(double a, double b) { return a > b ? a : b; }
 /* The cone (HF_FRICTION_CONE): a QP infeasible on the first pyramid is
  * solved again on this many facets a foot, so that "infeasible" means
  * infeasible for the cone of mu cos(pi/32) = 0.995 mu; refinement passes
- * after an optimum, at most (each a warm solve; 6 halve a quarter turn to
- * FC_FINE_COS's 1.6 deg). */
+ * after an optimum, at most (5 halve a quarter turn to FC_FINE_COS's
+ * 3.6 deg), and the QP iterations they may spend in all: the tick's worst
+ * case bounded (near the friction limit a pass's warm start often misses,
+ * and the dual method runs again from the unconstrained minimum). */
 #define CONE_FINE_FACETS 32
 #define CONE_MAX_PASSES 12
+#define CONE_MAX_ITERATIONS 150
 
 /* An inscribed pyramid's directions for one facet count (trig once, not
- * per cycle): facet k's normal at 2 pi k / N, its vertices at
- * (2 k -+ 1) pi / N. */
+ * per cycle): facet k's normal at 2 pi k / N + turn, its vertices at
+ * (2 k -+ 1) pi / N + turn. */
 typedef struct {
   int facets;
   double cos[CONE_FINE_FACETS], sin[CONE_FINE_FACETS];
@@ -389,16 +392,17 @@ static fd_status solve_reduced(const fd_solver *s, const hf_robot *rb, const fd_
   return FD_OK;
 }
 
-/* The pyramid's facet directions, computed once per facet count. */
-static void update_facets(facet_table *t, int facets)
+/* The pyramid's facet directions, computed once per facet count, turned
+ * by `turn` rad. */
+static void update_facets(facet_table *t, int facets, double turn)
 {
   if (t->facets == facets)
     return;
   for (int k = 0; k < facets; k++) {
-    t->cos[k] = cos(2.0 * HF_PI * k / facets);
-    t->sin[k] = sin(2.0 * HF_PI * k / facets);
-    t->vertex[k][0] = cos((2.0 * k - 1.0) * HF_PI / facets);
-    t->vertex[k][1] = sin((2.0 * k - 1.0) * HF_PI / facets);
+    t->cos[k] = cos(2.0 * HF_PI * k / facets + turn);
+    t->sin[k] = sin(2.0 * HF_PI * k / facets + turn);
+    t->vertex[k][0] = cos((2.0 * k - 1.0) * HF_PI / facets + turn);
+    t->vertex[k][1] = sin((2.0 * k - 1.0) * HF_PI / facets + turn);
   }
   t->apothem = cos(HF_PI / facets);
   t->facets = facets;
@@ -572,14 +576,15 @@ static int split_active_facets(fd_solver *s, const hf_robot *rb, const stance_se
 }
 
 /* The cone's refinement after an optimum (HF_FRICTION_CONE): split and
- * solve again, warm, until no active facet is coarse, the rows are full or
- * CONE_MAX_PASSES. Returns QP_OK: a pass that fails (numerically; a
+ * solve again, warm, until no active facet is coarse, the rows are full,
+ * CONE_MAX_PASSES or CONE_MAX_ITERATIONS (then the last pass's answer
+ * stands: inside the cone, if not within FC_FINE_COS of it). Returns QP_OK: a pass that fails (numerically; a
  * relaxation of a feasible QP is feasible) leaves the pass before's answer. */
 static qp_status refine_cone(fd_solver *s, const hf_robot *rb, const stance_set *ss, qp_problem *qp, double *x,
                              qp_info *info, int m_base)
 {
-  int iterations = info->iterations;
-  for (int pass = 0; pass < CONE_MAX_PASSES; pass++) {
+  int iterations = info->iterations, spent = 0;
+  for (int pass = 0; pass < CONE_MAX_PASSES && spent < CONE_MAX_ITERATIONS; pass++) {
     if (split_active_facets(s, rb, ss, qp, x, m_base) == 0)
       break;
     double before[QP_MAX_N];
@@ -587,6 +592,7 @@ static qp_status refine_cone(fd_solver *s, const hf_robot *rb, const stance_set 
     const qp_active_set warm_before = s->warm;
     const qp_status st = QP_Solve(s->qp, qp, x, &s->warm, info);
     iterations += info->iterations;
+    spent += info->iterations;
     if (st != QP_OK) {
       /* numerically degenerate on the finer pyramid (a relaxation of a
        * feasible QP is feasible): the coarser optimum, still inside the
@@ -636,7 +642,10 @@ static int assemble_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb, d
 static qp_status solve_fine(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
                             const stance_set *ss, int identity, qp_problem *qp, double *x, qp_info *info, int *m)
 {
-  update_facets(&s->fine, CONE_FINE_FACETS);
+  /* turned half a facet: its vertices at 2 pi k / 32, those of every
+   * pyramid of 4, 8 or 16 facets among them, so that it holds the robot's
+   * (and infeasible here is infeasible there too) */
+  update_facets(&s->fine, CONE_FINE_FACETS, HF_PI / CONE_FINE_FACETS);
   *m = assemble_qp(s, rb, pb, jac, ss, identity, 1, &s->fine);
   for (int a = 0; a < ss->n; a++)
     s->row_normal[a][0] = NAN;
@@ -664,7 +673,7 @@ static fd_status solve_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb
   if (!identity)
     memset(s->H, 0, sizeof(double) * (size_t)(n * n));
   memset(s->aeq, 0, sizeof(double) * (size_t)(6 * n));
-  update_facets(&s->base, rb->pyramid_facets);
+  update_facets(&s->base, rb->pyramid_facets, 0.0);
   const unsigned layout = qp_layout(rb, ss, rb->pyramid_facets);
   const int rebuild = s->rows_layout != layout || s->rows_mu != rb->mu;
   int m = assemble_qp(s, rb, pb, jac, ss, identity, rebuild, &s->base);

@@ -225,7 +225,7 @@ if(NOT HEXFORCE_SANITIZE)
 endif()
 
 # The QP's friction against an independent conic solver (Clarabel, PyPI,
-# in build/cone-venv from scripts/deps): >= 10,000 problems at the edges of
+# in build/reference-venv from scripts/deps): >= 10,000 problems at the edges of
 # friction, and the fixed pyramid as its negative control.
 add_executable(cone_problems reference/cone_problems.c ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 target_include_directories(cone_problems PRIVATE ${PROJECT_SOURCE_DIR}/bench)

@@ -54,8 +54,8 @@ static int get_vector(json_t *v, double *out, int n, const char *key, char *err,
 }
 
 static const char *const known_keys[] = {"feet", "mode", "load", "mu", "tau_max", "method",
-                                         "weights", "latched", "delta", "loading", "pyramid", "fz_max",
-                                         "normals", "id", NULL};
+                                         "weights", "latched", "delta", "loading", "pyramid", "friction",
+                                         "fz_max", "normals", "id", NULL};
 
 /* As FAIL, in the helpers below: the reason, then -1. */
 #define BAD(...) do { snprintf(err, err_len, __VA_ARGS__); return -1; } while (0)
@@ -193,6 +193,12 @@ static int parse_method(json_t *root, pj_request *req, char *err, size_t err_len
     if (!json_is_integer(v) || json_integer_value(v) < HF_MIN_FACETS || json_integer_value(v) > HF_MAX_FACETS)
       BAD("pyramid: expected an integer number of facets, %d..%d", HF_MIN_FACETS, HF_MAX_FACETS);
     rb->pyramid_facets = (int)json_integer_value(v);
+  }
+  if ((v = json_object_get(root, "friction"))) {
+    const char *s = json_string_value(v);
+    if (s && strcmp(s, "cone") == 0) rb->friction = HF_FRICTION_CONE;
+    else if (s && strcmp(s, "pyramid") == 0) rb->friction = HF_FRICTION_PYRAMID;
+    else BAD("friction: expected \"cone\" or \"pyramid\" (the fixed pyramid of `pyramid` facets)");
   }
   if ((v = json_object_get(root, "fz_max"))) {
     if (json_is_null(v))

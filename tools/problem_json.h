@@ -1,6 +1,7 @@
 /*
  * problem_json.h: hexforce-solve's JSON problem and result lines (jansson).
- * Keys are those of docs/design.md section 4, plus `pyramid` (facets)
+ * Keys are those of docs/design.md section 4, plus `pyramid` (facets: the
+ * fixed pyramid's, or the cone's first), `friction` ("cone", "pyramid")
  * and `fz_max`.
  */
 #ifndef HEXFORCE_TOOLS_PROBLEM_JSON_H

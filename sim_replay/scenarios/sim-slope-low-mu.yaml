@@ -1,8 +1,9 @@
 # hexforce-sim: 10 s standing on a 10 deg slope rising along the body's x
-# at mu 0.25 (docs/physics.md): tan 10 deg = 0.18 of the weight along the
-# slope, inside the cone (0.25) but at the edge of the 4-facet pyramid
-# (0.25 cos 45 deg = 0.177). Target from issue 30: it stands (the pyramid
-# went SAFE in 0.06 s and the robot fell; its negative control in
+# at mu 0.25 (docs/physics.md): tan 10 deg = 0.1763 of the weight along
+# the slope, well inside the cone (0.25), at the very edge of the 4-facet
+# pyramid (0.25 cos 45 deg = 0.1768: the body controller's corrections use
+# up its 0.25 % margin). Target from issue 30: it stands (on the pyramid
+# the daemon goes SAFE and the robot falls: the negative control in
 # tests/physics/test_physics.py).
 name: slope-low-mu
 gait: stand

@@ -1,7 +1,9 @@
 # hexforce-sim: a 60 N push down a 10 deg slope (rising along the body's
 # x) for 0.2 s at mu 0.5, standing (docs/physics.md): 43 N of weight along
-# the slope and the push's 60 N on 246 N of normal load, 0.42: inside the
-# cone (0.5), outside the 4-facet pyramid (0.354 along its facets).
+# the slope, and what the body controller asks against the push (it keeps
+# the horizontal force it asks within 0.35 mu of the vertical), about 0.36
+# of the normal load: inside the cone (0.5), just outside the 4-facet
+# pyramid (0.354 across its facets).
 # Targets from issue 30 (the push's of issue 13): back within 5 mm and
 # 1 deg of the plan 1 s after it, and for 0.5 s more, no fall.
 name: slope-push

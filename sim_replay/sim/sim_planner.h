@@ -35,8 +35,9 @@ typedef struct {
                             * feet stays within friction_use x mu x the vertical one */
   double slope;            /* rad: the ground's tilt (0 level) ... */
   double slope_heading;    /* ... rising along this world direction (rad) */
-  double friction_use;     /* (0.35: the QP's 4-facet pyramid is mu / sqrt 2 wide, and a
-                            * tripod's feet share the load unevenly) */
+  double friction_use;     /* (0.35: a tripod's feet share the load unevenly, and the value
+                            * dates from the QP's 4-facet pyramid, mu / sqrt 2 wide; the
+                            * cone's QP would allow more, the figures are recorded with it) */
 } spl_plan;
 
 /* What the simulator measures of the robot. */

@@ -102,6 +102,24 @@ check(len(no) == 5 and no[3]["status"] == "invalid" and "normals[0]: too short" 
 check(len(no) == 5 and no[4]["status"] == "invalid" and "normals" in no[4]["reason"],
       "normals: 5 rows instead of 6 is named (%s)" % (no[4]["reason"] if len(no) > 4 else None))
 
+# friction (docs/design.md section 3.3): the cone by default carries a push
+# of 0.4 of the weight across the 4-facet pyramid's facet (its reach there:
+# 0.354 for mu 0.5), the fixed pyramid asked for by "friction" does not;
+# a bad value is named
+push = dict(tripod, mode=["stance"] * 6, tau_max=[18, 18, 18], load=[100, 0, -250, 0, 0, 0], method="qp")
+fl = [json.dumps(push), json.dumps(dict(push, friction="pyramid")), json.dumps(dict(push, friction="exact"))]
+proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml"],
+                      input="\n".join(fl) + "\n", capture_output=True, text=True, timeout=60)
+fr = [json.loads(l) for l in proc.stdout.splitlines()]
+check(len(fr) == 3 and fr[0]["status"] == "ok" and all(
+    math.hypot(f[0], f[1]) <= 0.5 * f[2] + 1e-9 for f in fr[0]["forces"]),
+    "friction: the cone carries 0.4 of the weight sideways, inside the cone (%s)"
+    % (fr[0]["reason"] if fr else None))
+check(len(fr) == 3 and fr[1]["status"] == "infeasible" and "friction" in fr[1]["reason"],
+      "friction: the fixed 4-facet pyramid cannot, naming friction (%s)" % (fr[1]["reason"] if len(fr) > 1 else None))
+check(len(fr) == 3 and fr[2]["status"] == "invalid" and "friction: expected" in fr[2]["reason"],
+      "friction: a bad value is named (%s)" % (fr[2]["reason"] if len(fr) > 2 else None))
+
 # loading legs (docs/design.md section 3.2): the blend of the tripod's
 # distribution and the six legs', lambda : 1 - lambda; the factor required
 six = dict(tripod, mode=["stance"] * 6, tau_max=[18, 18, 18])

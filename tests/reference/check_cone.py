@@ -27,6 +27,7 @@ import scipy.sparse as sp
 INFEASIBLE_MARGIN = 0.01   # "to within 1 %": our infeasible must be the cone of 0.99 mu's
 CONE_TOL = 1e-9            # inside the cone, N (relative to 1 + |f|)
 ROW_TOL = 1e-7             # equilibrium and rows, N / N m (relative to 1 + |b|)
+INFEASIBLE = ("PrimalInfeasible",)   # Clarabel's only word that confirms our "infeasible"
 
 
 def as_matrix(rows, n):
@@ -107,6 +108,8 @@ def judge(d, tol_objective):
         st, _ = solve_cone(d, d["mu"] * (1 - INFEASIBLE_MARGIN))
         if st == "Solved":
             return "we say infeasible; the cone of 0.99 mu is not", None
+        if st not in INFEASIBLE:
+            return f"we say infeasible; Clarabel on the cone of 0.99 mu is undecided ({st})", None
         return None, "band" if solve_cone(d, d["mu"])[0] == "Solved" else None
     x = np.asarray(d["x"], dtype=np.float64)
     name, excess = ours_in_cone(d, x)
@@ -114,7 +117,7 @@ def judge(d, tol_objective):
         return f"our ok leaves {name} by {excess:.3g}", None
     st, xr = solve_cone(d, d["mu"])
     if st != "Solved":
-        return f"our ok is inside the cone, yet Clarabel says {st}", None
+        return f"our ok is inside the cone, yet Clarabel says {st} (not Solved)", None
     ref, ours = objective(d, xr), objective(d, x)
     gap = (ours - ref) / max(abs(ref), 1e-9)
     if gap > tol_objective:

@@ -20,6 +20,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli/clock.h"
 #include "cli/cli.h"
 #include "config/robot_config.h"
 #include "control/fdist.h"
@@ -88,6 +89,12 @@ static void edge_of_friction(pg_rng *rng, hf_robot *rb, fd_problem *pb)
       for (int i = 0; i < HF_JOINTS; i++)
         rb->leg[j].tau_max[i] = tau;
   }
+}
+
+static int cmp_ll(const void *a, const void *b)
+{
+  const long long x = *(const long long *)a, y = *(const long long *)b;
+  return (x > y) - (x < y);
 }
 
 static void print_array(FILE *f, const char *key, const double *v, int n)
@@ -198,6 +205,12 @@ int main(int argc, char **argv)
   pg_rng rng;
   PG_Seed(&rng, (uint64_t)o.seed);
   long written = 0, counts[5] = {0};
+  long long *ns = malloc(sizeof *ns * (size_t)o.count), *ns_ok = malloc(sizeof *ns * (size_t)o.count);
+  long n_ok = 0;
+  if (!ns || !ns_ok) {
+    fprintf(stderr, "cone_problems: out of memory\n");
+    return 2;
+  }
   while (written < o.count) {
     fd_problem pb;
     hf_robot rb = base;
@@ -206,14 +219,28 @@ int main(int argc, char **argv)
     edge_of_friction(&rng, &rb, &pb);
     fd_result res;
     FD_ResetWarmStart(solver);   /* each problem on its own */
+    const long long t0 = (long long)CLK_MonoNs();
     const fd_status st = FD_Solve(solver, &rb, &pb, HF_METHOD_QP, &res);
+    const long long t1 = (long long)CLK_MonoNs();
     counts[st]++;
     fd_qp_view v;
     if ((st != FD_OK && st != FD_INFEASIBLE) || FD_LastQP(solver, &v) != 0)
       continue;   /* degenerate stances, feet out of reach: not about friction */
     print_problem(out, &rb, &pb, &res, &v);
-    written++;
+    ns[written++] = t1 - t0;
+    if (st == FD_OK)
+      ns_ok[n_ok++] = t1 - t0;
   }
+  qsort(ns, (size_t)written, sizeof *ns, cmp_ll);
+  fprintf(stderr, "cone_problems: FD_Solve (QP, cold) on them: median %lld ns, p99 %lld ns, max %lld ns\n",
+          ns[written / 2], ns[(long)(0.99 * (double)(written - 1))], ns[written - 1]);
+  if (n_ok > 0) {
+    qsort(ns_ok, (size_t)n_ok, sizeof *ns_ok, cmp_ll);
+    fprintf(stderr, "cone_problems: ... on the %ld ok: median %lld ns, p99 %lld ns, max %lld ns\n", n_ok,
+            ns_ok[n_ok / 2], ns_ok[(long)(0.99 * (double)(n_ok - 1))], ns_ok[n_ok - 1]);
+  }
+  free(ns);
+  free(ns_ok);
   fprintf(stderr, "cone_problems: %ld problems (%s): %ld ok, %ld infeasible; skipped %ld unreachable, "
                   "%ld degenerate, %ld invalid\n",
           written, o.friction, counts[FD_OK], counts[FD_INFEASIBLE], counts[FD_UNREACHABLE],

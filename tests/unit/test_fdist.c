@@ -170,44 +170,59 @@ START_TEST(random_qp_tripod)
 }
 END_TEST
 
-/* The cone gives nothing away against a pyramid: where the 8-facet
- * pyramid has an optimum the cone has one no worse, and it carries
- * problems the pyramid cannot (tight limits, mu 0.3). */
+/* The cone gives nothing away against a pyramid of 4, 8 or 16 facets
+ * (its own first pyramid has 4; its fine one holds all three): where the
+ * pyramid has an optimum the cone has one no worse, and it carries problems
+ * the pyramid cannot (its objective no worse, to within the refinement's
+ * tolerance). Pushes at the friction limit: a third along the
+ * pyramid's vertices (0.985..1 mu: there it reaches the cone itself), a
+ * third across its facets' middles (from 0.05 mu inside its reach,
+ * mu cos(pi/N), to 0.995 mu), a third anywhere (0..0.9 mu). */
 START_TEST(cone_never_worse_than_pyramid)
 {
-  robot.mu = 0.3;
-  every_tau_max(6.0);
-  robot.pyramid_facets = 8;
-  hf_robot pyramid = robot;
-  pyramid.friction = HF_FRICTION_PYRAMID;
   fd_solver *other = FD_Create();
   pg_rng rng;
   PG_Seed(&rng, 4242);
-  int both = 0, cone_only = 0;
-  for (int n = 0; n < 2000; n++) {
-    fd_problem pb;
-    if (PG_Random(&rng, &robot, solver, PG_SIX, &pb) != 0)
-      continue;
-    /* a lateral push towards the friction limit: 0.2..0.32 of the weight */
-    const double ratio = PG_Uniform(&rng, 0.2, 0.32), dir = PG_Uniform(&rng, -HF_PI, HF_PI);
-    pb.load[0] = ratio * fabs(pb.load[2]) * cos(dir);
-    pb.load[1] = ratio * fabs(pb.load[2]) * sin(dir);
-    fd_result rc, rp;
-    const fd_status sc = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &rc);
-    const fd_status sp = FD_Solve(other, &pyramid, &pb, HF_METHOD_QP, &rp);
-    if (sp == FD_OK) {
-      ck_assert_int_eq(sc, FD_OK);
-      ck_assert_double_le(rc.objective, rp.objective + 1e-9 * fabs(rp.objective));
-      both++;
-    } else if (sc == FD_OK) {
-      ck_assert_double_le(rc.residual, 1e-9);
-      for (int j = 0; j < HF_LEGS; j++)
-        ck_assert_double_le(hypot(rc.forces[j][0], rc.forces[j][1]), robot.mu * rc.forces[j][2] + 1e-9);
-      cone_only++;
+  const int facet_counts[3] = {4, 8, 16};
+  for (int c = 0; c < 3; c++) {
+    hf_robot pyramid = robot;
+    pyramid.friction = HF_FRICTION_PYRAMID;
+    pyramid.pyramid_facets = facet_counts[c];
+    const int N = facet_counts[c];
+    int both = 0, cone_only = 0;
+    for (int n = 0; n < 1500; n++) {
+      fd_problem pb;
+      if (PG_Random(&rng, &robot, solver, PG_SIX, &pb) != 0)
+        continue;
+      const int kind = n % 3, k = (int)PG_Uniform(&rng, 0.0, N - 1e-9);
+      double ratio = PG_Uniform(&rng, 0.0, 0.9), dir = PG_Uniform(&rng, -HF_PI, HF_PI);
+      if (kind < 2) {
+        ratio = kind == 0 ? PG_Uniform(&rng, 0.985, 1.0) : PG_Uniform(&rng, cos(HF_PI / N) - 0.05, 0.995);
+        dir = kind == 0 ? (2.0 * k + 1.0) * HF_PI / N : 2.0 * HF_PI * k / N;
+        pb.load[3] = pb.load[4] = pb.load[5] = 0.0;
+      }
+      pb.load[0] = ratio * robot.mu * fabs(pb.load[2]) * cos(dir);
+      pb.load[1] = ratio * robot.mu * fabs(pb.load[2]) * sin(dir);
+      fd_result rc, rp;
+      const fd_status sc = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &rc);
+      const fd_status sp = FD_Solve(other, &pyramid, &pb, HF_METHOD_QP, &rp);
+      if (sp == FD_OK) {
+        ck_assert_msg(sc == FD_OK, "%d facets: the pyramid holds problem %d, the cone says %s", N, n,
+                      FD_StatusName(sc));
+        /* no worse, up to the refinement's own tolerance (its facets end
+         * within 0.05 % of the cone, where the pyramid's vertex is on it) */
+        ck_assert_double_le(rc.objective, rp.objective + 1e-3 * fabs(rp.objective));
+        both++;
+      } else if (sc == FD_OK) {
+        ck_assert_double_le(rc.residual, 1e-9);
+        for (int j = 0; j < HF_LEGS; j++)
+          ck_assert_double_le(hypot(rc.forces[j][0], rc.forces[j][1]), robot.mu * rc.forces[j][2] + 1e-9);
+        cone_only++;
+      }
     }
+    ck_assert_msg(both > 100 && cone_only > 0, "%d facets: both ok %d, the cone alone %d", N, both, cone_only);
   }
   FD_Destroy(other);
-  ck_assert_msg(both > 100 && cone_only > 0, "both ok %d, the cone alone %d", both, cone_only);
 }
 END_TEST
 /* six and four legs with tight limits (tau_max 4.5 and 9 N m, mu 0.3): infeasible
