@@ -858,16 +858,14 @@ static int validate_input(const fd_problem *pb, hf_method method, stance_set *ss
     set_reason(res, FD_INVALID, FD_R_BAD_DELTA, 0, -1, pb->delta);
     return -1;
   }
-  if (ss->n < 3) {
-    set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss->n);
-    return -1;
-  }
+  /* fewer than 3 stance legs: judged on the wrench they must supply
+   * (nothing_asked, after stance_wrench) */
   ss->common_normal = 1;
   for (int a = 1; a < ss->n; a++)
     for (int i = 0; i < 3; i++)   /* one normal, up to rounding (1e-9 rad) */
       if (fabs(ss->normal[ss->leg[a]][i] - ss->normal[ss->leg[0]][i]) > 1e-9)
         ss->common_normal = 0;
-  if (method == HF_METHOD_REDUCED && ss->n != 3) {
+  if (method == HF_METHOD_REDUCED && ss->n > 3) {
     set_reason(res, FD_INVALID, FD_R_REDUCED_NOT_TRIPOD, 0, -1, ss->n);
     return -1;
   }
@@ -947,6 +945,25 @@ static int stance_wrench(const hf_robot *rb, const fd_problem *pb, double jac[HF
     objective_block(rb, (const double (*)[3])jac[j], res->joints[j], ss->qb[j], ss->pv[j]);
   }
   return 0;
+}
+
+/* Fewer than 3 stance legs carry nothing: allowed only when nothing is
+ * asked of them (the wrench they must supply within FD_ZERO_WRENCH_REL of
+ * the load's scale: a robot resting on its belly or hanging on a stand,
+ * every leg in swing and no load; or unloading legs that carry it all).
+ * Returns 1 when the stance legs' forces are zero and done, 0 when there
+ * are 3 or more stance legs (a method decides), -1 with the reason set. */
+static int fewer_than_three(const stance_set *ss, fd_result *res)
+{
+  if (ss->n >= 3)
+    return 0;
+  double wmax = 0.0;
+  for (int i = 0; i < 6; i++)
+    wmax = max2(wmax, fabs(ss->w[i]));
+  if (wmax <= FD_ZERO_WRENCH_REL * max2(ss->w_scale, 1.0))
+    return 1;   /* the stance legs' forces stay the zeros FD_Solve began with */
+  set_reason(res, FD_INVALID, FD_R_TOO_FEW_STANCE, 0, -1, ss->n);
+  return -1;
 }
 
 /* The method asked for; auto: the reduced method for a tripod, the exact
@@ -1031,7 +1048,10 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
   if (validate_model(s, rb, res) != 0 || validate_input(pb, method, &ss, res) != 0 ||
       leg_kinematics(s, rb, pb, jac, &warn, res) != 0 || stance_wrench(rb, pb, jac, &ss, w_total, res) != 0)
     return finish_failed(res);
-  if (run_method(s, rb, pb, method, jac, &ss, res) != FD_OK) {
+  const int few = fewer_than_three(&ss, res);
+  if (few < 0)
+    return finish_failed(res);
+  if (!few && run_method(s, rb, pb, method, jac, &ss, res) != FD_OK) {
     if (res->reason == FD_R_RANK)   /* name the true rank of the equilibrium rows */
       res->reason_value = equilibrium_rank(pb);
     return finish_failed(res);
@@ -1228,8 +1248,8 @@ int FD_DescribeVerdict(const fd_verdict *res, char *buf, size_t len)
     return snprintf(buf, len, "loading legs with %.0f stance leg(s) beside them: below lambda = 1 the "
                     "forces without them need 3 to 6", v);
   case FD_R_TOO_FEW_STANCE:
-    return snprintf(buf, len, "%d stance leg%s: the force distribution needs 3 to 6", (int)v,
-                    (int)v == 1 ? "" : "s");
+    return snprintf(buf, len, "%d stance leg%s with a load to carry: the force distribution needs 3 to 6 "
+                    "(fewer only when nothing is asked of them)", (int)v, (int)v == 1 ? "" : "s");
   case FD_R_REDUCED_NOT_TRIPOD:
     return snprintf(buf, len, "%d stance legs: the reduced method needs exactly 3", (int)v);
   case FD_R_RATIO_EXCEEDS_MU:

@@ -52,7 +52,7 @@ typedef enum {
   FD_R_BAD_LAMBDA,         /* value: lambda outside [0, 1] or not finite, with loading legs */
   FD_R_LOADING_ALONE,      /* value: the stance legs beside the loading ones (< 3): below
                             * lambda = 1 the distribution without them stands on nothing */
-  FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6) */
+  FD_R_TOO_FEW_STANCE,     /* value: stance legs (need 3..6 unless nothing is asked of them) */
   FD_R_REDUCED_NOT_TRIPOD, /* value: stance legs (the reduction needs 3) */
   FD_R_RATIO_EXCEEDS_MU,   /* value: k = W_x / W_z with |k| >= mu */
   FD_R_OUT_OF_REACH,       /* leg (with status FD_OK: a swing leg's target, a warning) */
@@ -73,6 +73,12 @@ typedef enum {
  * supply): 2.5e-7 N for the paper's 250 N, five orders above the rounding
  * of a sound solve (1e-14 relative), far below any force that matters. */
 #define FD_RESIDUAL_TOL 1e-9
+
+/* A wrench the stance legs must supply is nothing when its largest
+ * component is within this of max(|W|max, 1) (N, N m): fewer than 3 stance
+ * legs are then allowed (their forces zero), as the reduced method's own
+ * zero wrench is. */
+#define FD_ZERO_WRENCH_REL 1e-9
 
 typedef struct {
   double feet[HF_LEGS][3];       /* body frame, m: contact points / swing targets */

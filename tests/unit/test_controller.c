@@ -646,6 +646,46 @@ START_TEST(infeasible_held_then_safe)
 }
 END_TEST
 
+/* A robot resting on its belly (or hanging on a stand) moves its legs with
+ * every leg in swing and nothing to carry: the daemon stays RUNNING and
+ * sends the swing legs' position setpoints; asked to carry a load with no
+ * foot down, it refuses it (invalid) and goes SAFE. */
+START_TEST(all_swing_resting_stays_running)
+{
+  start(1);
+  double now = 1.0;
+  body_msg m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  for (int k = 0; k < 20; k++) {
+    standing(&m, 1 + k);
+    for (int j = 0; j < HF_LEGS; j++) {
+      m.mode[j] = BODY_SWING;
+      m.feet[j][2] = 0.30;   /* folded above the ground: the body on its belly */
+    }
+    m.position[2] = 0.03;
+    memset(m.load, 0, sizeof m.load);
+    feed(&m, now);
+    CTL_Tick(ctl, now, NULL, &out);
+    ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
+    ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+    now += 1 / RATE;
+  }
+  for (int mo = 0; mo < JM_MOTORS; mo++) {
+    double kp, kd, tau;
+    ck_assert_int_eq(mit_of(mo, &kp, &kd, &tau), 1);
+    ck_assert_msg(kp > 0.0, "motor %d: a swing leg's position loop (kp %g)", mo, kp);
+  }
+  m.load[2] = -250.0;   /* the weight with no foot down */
+  m.seq++;
+  feed(&m, now);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_Result(ctl)->reason, FD_R_TOO_FEW_STANCE);
+  ck_assert_int_eq(CTL_State(ctl), SAF_SAFE);
+  ck_assert_int_eq(CTL_Safety(ctl)->last.fault, SAF_F_INVALID);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 /* Held setpoints belong to the RUNNING period they were computed in: after
  * SAFE (a bus down for a while), the first RUNNING tick whose input has no
  * distribution gets damping, never the setpoint held from before SAFE. */
@@ -2129,6 +2169,7 @@ int main(void)
   tcase_add_test(tc, setpoints_per_leg_mode_and_latch);
   tcase_add_loop_test(tc, gait_switches_through_the_tick, 0, GS_COUNT);
   tcase_add_test(tc, infeasible_held_then_safe);
+  tcase_add_test(tc, all_swing_resting_stays_running);
   tcase_add_test(tc, no_held_setpoint_after_safe);
   tcase_add_test(tc, silent_motor_and_bus_fault);
   tcase_add_test(tc, drive_fault_latches_until_clear_fault);

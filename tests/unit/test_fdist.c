@@ -591,6 +591,54 @@ static void expect(const fd_problem *pb, hf_method m, fd_status st, fd_reason re
   ck_assert_int_gt(FD_DescribeResult(&r, why, sizeof why), 0);
 }
 
+/* Fewer than 3 stance legs carry nothing, and may when nothing is asked of
+ * them: every leg in swing with no load (a robot on its belly, or on a
+ * stand), two stance legs with none, the unloading legs carrying it all;
+ * with a load to carry they are refused, named. */
+START_TEST(fewer_than_three_stance_legs)
+{
+  fd_problem base, pb;
+  paper_stance(&base, 0.1);
+  fd_result r;
+  pb = base;
+  for (int j = 0; j < HF_LEGS; j++)
+    pb.mode[j] = HF_MODE_SWING;
+  memset(pb.load, 0, sizeof pb.load);
+  for (int m = 0; m < 3; m++) {
+    const hf_method methods[3] = {HF_METHOD_AUTO, HF_METHOD_QP, HF_METHOD_REDUCED};
+    ck_assert_int_eq(FD_Solve(solver, &robot, &pb, methods[m], &r), FD_OK);
+    ck_assert(TU_ResultFinite(&r));
+    for (int j = 0; j < HF_LEGS; j++)
+      for (int c = 0; c < 3; c++)
+        ck_assert(r.forces[j][c] == 0.0 && r.torques[j][c] == 0.0);
+  }
+  pb.mode[0] = pb.mode[1] = HF_MODE_STANCE;   /* two feet down, nothing asked */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+  ck_assert(r.forces[0][2] == 0.0 && r.forces[1][2] == 0.0);
+  pb.load[2] = -1e-3;   /* a milligram's weight is a load to carry */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert_int_eq(r.reason, FD_R_TOO_FEW_STANCE);
+  char why[256];
+  FD_DescribeResult(&r, why, sizeof why);
+  ck_assert_msg(strstr(why, "2 stance legs with a load to carry") != NULL, "%s", why);
+  /* the unloading tripod carrying the whole load at delta = 1, the other
+   * in swing: nothing is asked of stance legs, and none is needed */
+  pb = base;
+  fd_result tripod;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &base, HF_METHOD_AUTO, &tripod), FD_OK);
+  for (int j = 0; j < HF_LEGS; j++) {
+    pb.mode[j] = base.mode[j] == HF_MODE_STANCE ? HF_MODE_UNLOADING : HF_MODE_SWING;
+    memcpy(pb.latched[j], tripod.forces[j], sizeof pb.latched[j]);
+  }
+  pb.delta = 1.0;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
+  ck_assert_double_le(r.residual, 1e-9);
+  pb.delta = 0.9;   /* then they no longer carry it all: refused */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert_int_eq(r.reason, FD_R_TOO_FEW_STANCE);
+}
+END_TEST
+
 START_TEST(bad_input_classes)
 {
   fd_problem pb, base;
@@ -965,6 +1013,7 @@ int main(void)
   tcase_add_test(tc, random_qp_double);
   tcase_add_test(tc, random_qp_six_8_facets);
   tcase_add_test(tc, cone_never_worse_than_pyramid);
+  tcase_add_test(tc, fewer_than_three_stance_legs);
   tcase_add_test(tc, random_auto_torque_weights);
   tcase_add_test(tc, warm_equals_cold);
   tcase_add_test(tc, literal_paper_parameters_are_infeasible);
