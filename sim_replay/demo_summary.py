@@ -96,7 +96,7 @@ def main():
     if len(sys.argv) != 4:
         die("usage: demo_summary.py OUT_DIR BUS_PATH PHYSICS_PATH")
     out, bus_path, physics_path = sys.argv[1:]
-    print("== 5. summary")
+    print("== 6. summary")
     print("At the bus (step 2, %s): hexforced drove 18 motors on can0..can5;" % bus_path)
     print("hexforce-replay played the paper's crawl over LCM, answered as the drives, and decoded")
     print("every setpoint frame back into foot forces (f = -J^-T tau):")

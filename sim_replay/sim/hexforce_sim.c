@@ -65,6 +65,8 @@ typedef struct {
   int realtime;                /* physics against the wall clock, not the bus */
   /* over the scenario file's, where given (NaN: not given) */
   double duration, settle, slope_deg, slope_heading_deg, load_ramp;
+  double load_share;           /* a defect to inject: the share of standing up's loading the
+                                * load moves over (NAN: the planner's, SPL_SHARE) */
   ssc_push push;               /* --push-at (at < 0: none) */
 } options;
 
@@ -74,6 +76,7 @@ static void usage(FILE *f)
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU] [--load-ramp S]\n"
+    "         [--load-share F]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime] [--world LINK]\n"
     "       hexforce-sim --serve-world SOCKET\n"
@@ -92,6 +95,9 @@ static void usage(FILE *f)
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
     "                    the configuration's mu\n"
+    "  --load-share F    a defect for negative controls: standing up (and sitting down), the\n"
+    "                    feet take (give up) the load over this share of the loading phase\n"
+    "                    (0.5), e.g. 0.001: in one period\n"
     "  --load-ramp S     over the scenario's load_ramp: after a walk, the landed tripod takes\n"
     "                    its share over S s (0.002: one period, a straight landing)\n"
     "  --world LINK      the physics (MuJoCo) run by hexforce-sim --serve-world at the\n"
@@ -151,6 +157,7 @@ static const cli_option OPTIONS[] = {
     NUMBER("slope-heading", slope_heading_deg, -360, 360, "degrees, -360 to 360"),
     NUMBER("drive-scale", drive_scale, 0, 10, "a factor, 0 to 10"),
     NUMBER("load-ramp", load_ramp, 0.002, 60, "seconds, 0.002 to 60"),
+    NUMBER("load-share", load_share, 0.0001, 1, "a share, 0.0001 to 1"),
     NUMBER("ground-mu", ground_mu, 0, 10, "a friction coefficient, 0 to 10"),
     {.name = "push-at", .kind = CLI_CUSTOM, .parse = parse_push, .expect = "T:NEWTONS"},
     {.name = "dry-run-input", .kind = CLI_FLAG, .offset = offsetof(options, dry_run_input)},
@@ -168,7 +175,7 @@ static int parse(int argc, char **argv, options *o)
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->drive_scale = 1.0;
   o->ground_mu = -1;
-  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = NAN;
+  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = o->load_share = NAN;
   o->push.at = -1;
   const int first = CLI_Parse(&SPEC, argc, argv, o);
   if (first <= 0) return first == 0 ? 0 : 2;
@@ -562,6 +569,8 @@ static int plan(sim *s, const smd_params *mp)
   s->plan.gait.smooth_swing = 1;
   s->plan.gait.touchdown_depth = 0.003;
   s->plan.gait.stand = sc->gait == SSC_STAND;
+  if (sc->reach > 0)
+    s->plan.gait.reach = sc->reach;
   if (sc->gait == SSC_TRANSITIONS &&
       SPL_SetWalks(&s->plan, sc->walks, sc->walk_cycles, sc->ease, sc->pause) != 0) {
     fprintf(stderr, "hexforce-sim: %s: %d walks of %g cycles eased over %g s do not fit (at most %d "
@@ -575,6 +584,24 @@ static int plan(sim *s, const smd_params *mp)
     return -1;
   }
   s->plan.load_ramp = sc->load_ramp;
+  /* a session: on the belly to standing, the plan, and down again */
+  s->plan.stand_up = sc->stand_up;
+  if (!isnan(s->o->load_share))
+    s->plan.load_share = s->o->load_share;
+  s->plan.rest_height = mp->belly_depth;
+  if (sc->sit_down > 0) {
+    const double inner = SPL_Length(&s->plan);   /* 0: an endless stand, ended by the duration */
+    const double end = sc->duration > 0 ? sc->duration : inner + sc->sit_down + SPL_REST_AFTER;
+    const double at = sc->gait == SSC_STAND ? end - sc->sit_down - SPL_REST_AFTER : inner;
+    if (!(at >= sc->stand_up + sc->warmup) || at + sc->sit_down > end + 1e-9 || sc->gait == SSC_CRAWL) {
+      fprintf(stderr, "hexforce-sim: %s: a sit-down of %g s does not fit after the plan (it needs gait stand "
+              "or transitions, and the duration for the stand-up, the warmup, the plan, the sit-down and "
+              "%g s resting)\n", s->o->scenario_file, sc->sit_down, SPL_REST_AFTER);
+      return -1;
+    }
+    s->plan.sit_down = sc->sit_down;
+    s->plan.sit_down_at = at;
+  }
   return 0;
 }
 

@@ -32,6 +32,7 @@ struct mujoco_world {
   int dof[HF_LEGS][HF_JOINTS];        /* ... and in qvel */
   int foot[HF_LEGS];                  /* geom ids */
   int ground;
+  int belly;                          /* geom id: resting on it is no fall */
 };
 
 /* The model's MJCF in xml; 0, or -1 with the reason. */
@@ -78,6 +79,7 @@ mujoco_world *SW_CreateFromXML(const char *xml, char *err, size_t err_len)
   w->d = mj_makeData(m);
   w->torso = mj_name2id(m, mjOBJ_BODY, "torso");
   w->ground = mj_name2id(m, mjOBJ_GEOM, "ground");
+  w->belly = mj_name2id(m, mjOBJ_GEOM, "belly");
   if (!w->d || w->torso < 0 || w->ground < 0) {
     snprintf(err, err_len, "MuJoCo: %s", w->d ? "the model lacks its torso or ground" : "out of memory");
     SW_Destroy(w);
@@ -326,7 +328,9 @@ int SW_BodyTouches(const mujoco_world *w, char *what, size_t len)
     int foot = 0;
     for (int j = 0; j < HF_LEGS; j++)
       foot |= con->geom[0] == w->foot[j] || con->geom[1] == w->foot[j];
-    if (foot)
+    /* a foot, or the belly the robot rests on (a fall onto it leaves the
+     * body below half its planned height: sim_metrics' own judge) */
+    if (foot || con->geom[0] == w->belly || con->geom[1] == w->belly)
       continue;
     const int other = con->geom[0] == w->ground ? con->geom[1] : con->geom[0];
     const int body = w->m->geom_bodyid[other];

@@ -14,6 +14,7 @@ void SMD_Defaults(const hf_robot *robot, smd_params *p)
   p->femur_mass = given ? robot->femur_mass : 0.05;
   p->tibia_mass = given ? robot->tibia_mass : 0.05;
   p->foot_radius = 0.02;
+  p->belly_depth = robot->l1 + 0.04;   /* the femur joints and the links' radius clear */
   p->armature = 0.005;
   p->damping = 0.05;
   p->frictionloss = 0.1;
@@ -107,6 +108,12 @@ int SMD_Write(const hf_robot *r, const smd_params *p, char *buf, size_t len)
       m / 12.0 * (4 * sy * sy + 4 * sz * sz), m / 12.0 * (4 * sx * sx + 4 * sz * sz),
       m / 12.0 * (4 * sx * sx + 4 * sy * sy));
   put(&w, "<geom class=\"limb\" type=\"box\" size=\"%.6f %.6f %.6f\"/>\n", sx, sy, sz);
+  /* the belly the robot rests on before it stands up and after it sits
+   * down, below the femurs' joints (massless: the inertial above is the
+   * body's; it touches the ground only when the body is that low) */
+  const double belly = fmax(p->belly_depth - sz, 0.005);
+  put(&w, "<geom name=\"belly\" class=\"limb\" type=\"box\" pos=\"0 0 %.6f\" size=\"%.6f %.6f %.6f\"/>\n",
+      -(p->belly_depth - belly), 0.5 * sx, 0.5 * sy, belly);
   for (int j = 0; j < HF_LEGS; j++)
     leg(&w, r, p, j);
   put(&w, "</body>\n</worldbody>\n</mujoco>\n");

@@ -19,6 +19,8 @@ typedef struct {
   double total_mass;        /* kg: the robot's weight / g (250 N: the paper's load) */
   double femur_mass, tibia_mass;   /* kg per link (the configuration's when set) */
   double foot_radius;       /* m */
+  double belly_depth;       /* m: the belly's bottom below the body's centre (the body's
+                             * height resting on it on level ground; below the femurs' joints) */
   double armature;          /* kg m^2, each joint (an AK80-9 class drive, output side) */
   double damping;           /* N m s / rad, each joint */
   double frictionloss;      /* N m, each joint */
@@ -31,6 +33,7 @@ typedef struct {
 
 /* The stated defaults: 250 N in all; links 0.05 kg unless the
  * configuration gives femur_mass and tibia_mass (then those); foot 20 mm;
+ * belly 20 mm below the femurs' joints (0.09 m for the paper robot);
  * armature 0.005, damping 0.05, friction 0.1; level ground; 1 ms; the
  * configuration's mu. */
 void SMD_Defaults(const hf_robot *robot, smd_params *p);

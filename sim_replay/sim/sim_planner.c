@@ -6,6 +6,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "control/kinematics.h"
+
 void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double mu)
 {
   p->mu = mu;
@@ -16,6 +18,9 @@ void SPL_Defaults(spl_plan *p, double mass, double gravity, double lift, double 
   p->warmup = 1.0;
   p->pause = 0.0;
   p->load_ramp = 0.0;
+  p->stand_up = p->sit_down = p->sit_down_at = 0.0;
+  p->rest_height = 0.0;
+  p->load_share = SPL_SHARE;
   p->mass = mass;
   p->gravity = gravity;
   p->lift = lift;
@@ -66,9 +71,11 @@ int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double paus
 double SPL_Length(const spl_plan *p)
 {
   const pc_scenario *g = &p->gait;
-  double t = p->warmup;
+  double t = p->warmup + p->stand_up;
   for (int w = 0; w < g->walks; w++)
     t += g->walk[w].to - g->walk[w].from + p->pause;
+  if (p->sit_down > 0.0)
+    return p->sit_down_at + p->sit_down + SPL_REST_AFTER;
   return g->walks ? t : 0.0;
 }
 
@@ -139,14 +146,140 @@ static void gait_at(const spl_plan *p, const hf_robot *robot, double t, pc_state
   st->problem.delta = st->delta = 1.0;
 }
 
+/* 0 -> 1 with zero velocity and acceleration at both ends */
+static double smooth5(double x)
+{
+  x = x < 0.0 ? 0.0 : x > 1.0 ? 1.0 : x;
+  return x * x * x * (10.0 + x * (-15.0 + 6.0 * x));
+}
+
+/* A foot folded against the body resting at `body` (gait world): over
+ * its hip, SPL_FOLD_REACH out along the leg's mount, SPL_FOLD_HEIGHT up. */
+static void folded_foot(const hf_robot *robot, int j, const double body[3], double heading, double out[3])
+{
+  const hf_leg_model *l = &robot->leg[j];
+  const double bx = l->hip[0] + SPL_FOLD_REACH * cos(l->yaw), by = l->hip[1] + SPL_FOLD_REACH * sin(l->yaw);
+  out[0] = body[0] + cos(heading) * bx - sin(heading) * by;
+  out[1] = body[1] + sin(heading) * bx + cos(heading) * by;
+  out[2] = SPL_FOLD_HEIGHT;
+}
+
+/* How far each foot's centre rolls (world, horizontal) as the body goes
+ * from the stand `ref`'s height down to its rest: the foot is a sphere
+ * fixed to the tibia, and the tibia's pitch (q2 + q3, about the leg's
+ * horizontal axis) changes by d phi: its centre moves r d phi along the
+ * leg, without slipping. Standing up, the feet are put down this far out
+ * of the stand's footholds, so that the lift rolls them onto them;
+ * sitting down they arrive there, and lift off from there. */
+static void rolling(const spl_plan *p, const hf_robot *robot, const pc_state *ref, double out[HF_LEGS][2])
+{
+  const double c = cos(ref->heading), sn = sin(ref->heading);
+  double high[HF_LEGS][3], low[HF_LEGS][3];
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double dx = ref->feet_world[j][0] - ref->body[0], dy = ref->feet_world[j][1] - ref->body[1];
+    high[j][0] = low[j][0] = c * dx + sn * dy;
+    high[j][1] = low[j][1] = -sn * dx + c * dy;
+    high[j][2] = -ref->body[2];                    /* foot centres: both `lift` above the ground */
+    low[j][2] = -(p->rest_height - p->lift);
+  }
+  double qh[HF_LEGS][HF_JOINTS], ql[HF_LEGS][HF_JOINTS], jac[HF_LEGS][3][HF_JOINTS];
+  kin_status ks[HF_LEGS];
+  int bad[HF_LEGS];
+  KIN_InverseAll(robot, (const double(*)[3])high, qh, jac, ks, bad);
+  KIN_InverseAll(robot, (const double(*)[3])low, ql, jac, ks, bad);
+  for (int j = 0; j < HF_LEGS; j++) {
+    const double roll = p->lift * ((ql[j][1] + ql[j][2]) - (qh[j][1] + qh[j][2]));
+    const double *h = robot->leg[j].hip;
+    const double ax = high[j][0] - h[0], ay = high[j][1] - h[1], n = hypot(ax, ay);
+    const double ux = n > 0 ? ax / n : 1.0, uy = n > 0 ? ay / n : 0.0;   /* along the leg, body frame */
+    out[j][0] = roll * (c * ux - sn * uy);
+    out[j][1] = roll * (sn * ux + c * uy);
+  }
+}
+
+/* Standing up (rise 0 -> 1) or, played backwards, sitting down, at `rise`,
+ * about the stand `ref` (its body and feet): into *st; the share of the
+ * load the feet carry into *scale. */
+static void resting_phase(const spl_plan *p, const hf_robot *robot, const pc_state *ref, double rise,
+                          pc_state *st, double *scale)
+{
+  *st = *ref;
+  const double rest = p->rest_height - p->lift;   /* the body's height in the gait's world */
+  const double reach = rise / SPL_REACH, load = (rise - SPL_REACH) / SPL_LOAD,
+               lift = (rise - SPL_REACH - SPL_LOAD) / (1.0 - SPL_REACH - SPL_LOAD);
+  /* resting, loading at the rest's height, then up to the stand's:
+   * sitting down, the body comes to rest on its belly as the lowering
+   * ends (the plan squared: slow near the ground, and no lower than the
+   * rest, so that the belly is met at next to no speed, the feet still
+   * carrying the body, and takes the weight as they give it up) */
+  const double up = smooth5(lift);
+  st->body[2] = rest + (ref->body[2] - rest) * up * up;
+  /* sitting down, once at the rest's height the body is first asked
+   * SPL_SETTLE into its belly with the feet still carrying it all (the
+   * body controller leaves it a little high: the last of its way down
+   * planned and slow, not a drop as its support goes), and only then do
+   * the feet give up the load; standing up, the reverse */
+  if (lift <= 0.0)
+    st->body[2] = rest - SPL_SETTLE * (1.0 - smooth5((load - p->load_share) / (1.0 - p->load_share)));
+  *scale = rise < SPL_REACH ? 0.0 : smooth5(load / p->load_share);
+  double roll[HF_LEGS][2];
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (rise >= SPL_REACH) {
+      st->problem.mode[j] = HF_MODE_STANCE;
+      continue;
+    }
+    /* in swing from folded to the stand's foothold (or back): along a
+     * smooth path, an arc above the straight line */
+    double fold[3];
+    folded_foot(robot, j, st->body, ref->heading, fold);
+    if (j == 0)
+      rolling(p, robot, ref, roll);
+    const double ground[3] = {ref->feet_world[j][0] + roll[j][0], ref->feet_world[j][1] + roll[j][1],
+                              ref->feet_world[j][2] - SPL_TOUCH_DEPTH};
+    /* the ground end SPL_TOUCH_DEPTH into the ground: where a foot
+     * carrying next to nothing is, so that neither its touchdown nor its
+     * lift-off moves its position loop's target from under it */
+    const double a = smooth5(reach), arc = 0.03 * sin(HF_PI * reach);   /* off the ground briskly */
+    for (int k = 0; k < 3; k++)
+      st->feet_world[j][k] = fold[k] + (ground[k] - fold[k]) * a + (k == 2 ? arc : 0.0);
+    st->problem.mode[j] = HF_MODE_SWING;
+  }
+  st->problem.delta = st->delta = 1.0;
+  st->problem.lambda = 0.0;
+}
+
+/* The plan's state at wall time t: standing up, the gait (from the end
+ * of the stand-up), sitting down, resting. */
+static void plan_at(const spl_plan *p, const hf_robot *robot, double t, pc_state *st, int *standing,
+                    double *scale)
+{
+  *scale = 1.0;
+  if (p->stand_up > 0.0 && t < p->stand_up) {
+    pc_state ref;
+    gait_at(p, robot, 0.0, &ref, standing);
+    resting_phase(p, robot, &ref, t / p->stand_up, st, scale);
+    *standing = 1;
+    return;
+  }
+  if (p->sit_down > 0.0 && t >= p->sit_down_at) {
+    pc_state ref;
+    gait_at(p, robot, p->sit_down_at - p->stand_up, &ref, standing);
+    resting_phase(p, robot, &ref, 1.0 - (t - p->sit_down_at) / p->sit_down, st, scale);
+    *standing = 1;
+    return;
+  }
+  gait_at(p, robot, t - p->stand_up, st, standing);
+}
+
 void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d)
 {
-  const double h = 1e-3, u = t - p->warmup;
+  const double h = 1e-3, u = t - p->warmup - p->stand_up;
   pc_state a, b;
   int sa, sb;
-  gait_at(p, robot, t, &d->gait, &d->standing);
-  gait_at(p, robot, t - h, &a, &sa);
-  gait_at(p, robot, t + h, &b, &sb);
+  double scale_a, scale_b;
+  plan_at(p, robot, t, &d->gait, &d->standing, &d->load_scale);
+  plan_at(p, robot, t - h, &a, &sa, &scale_a);
+  plan_at(p, robot, t + h, &b, &sb, &scale_b);
   /* the paper's crawl starts at its speed (a step); walks ease in */
   const int step_start = p->gait.walks == 0 && !p->gait.stand;
   /* the gait's world has its feet at z = 0: the simulator's foot centres
@@ -241,8 +374,10 @@ void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured 
   const double w_des[3] = {0, 0, d->yaw_rate};
   for (int k = 0; k < 3; k++) {
     const double g = k == 2 ? -p->gravity : 0.0;
-    F[k] = p->mass * (d->acc[k] - g) + p->kp * (d->pos[k] - s->pos[k]) + p->kd * (d->vel[k] - s->vel[k]);
-    M[k] = p->kr * e[k] + p->kw * (w_des[k] - s->omega[k]);
+    /* the feet's share of it, while the belly carries the rest */
+    F[k] = d->load_scale *
+           (p->mass * (d->acc[k] - g) + p->kp * (d->pos[k] - s->pos[k]) + p->kd * (d->vel[k] - s->vel[k]));
+    M[k] = d->load_scale * (p->kr * e[k] + p->kw * (w_des[k] - s->omega[k]));
   }
   /* a push can ask more than friction gives: the feet would slide, and the
    * daemon rightly finds no distribution; ask for what the ground can take */

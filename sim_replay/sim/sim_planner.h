@@ -35,6 +35,14 @@ typedef struct {
                             * feet stays within friction_use x mu x the vertical one */
   double slope;            /* rad: the ground's tilt (0 level) ... */
   double slope_heading;    /* ... rising along this world direction (rad) */
+  double stand_up;         /* s: the session begins resting on the belly, legs folded, and
+                            * stands up over this before the gait (0: standing at t = 0) */
+  double sit_down;         /* s: ... and sits down over this at sit_down_at (0: never), then
+                            * rests on its belly, legs folded, every leg in swing, no load */
+  double sit_down_at;      /* s from the start */
+  double rest_height;      /* m: the body's centre above the ground resting on its belly */
+  double load_share;       /* the share of the loading phase the load moves over (SPL_SHARE;
+                            * the rest: settling onto or off the belly) */
   double friction_use;     /* (0.35: a tripod's feet share the load unevenly, and the value
                             * dates from the QP's 4-facet pyramid, mu / sqrt 2 wide; the
                             * cone's QP would allow more, the figures are recorded with it) */
@@ -54,7 +62,10 @@ typedef struct {
   double heading, yaw_rate;
   pc_state gait;                   /* the gait's state (modes, delta, feet) */
   double foot_vel[HF_LEGS][3];     /* the feet's planned velocities, world */
-  int standing;                    /* 1: a six-leg stand (before the gait, or between walks) */
+  int standing;                    /* 1: a six-leg stand (before the gait, or between walks),
+                                    * or standing up or sitting down */
+  double load_scale;               /* the share of the body controller's load the feet carry
+                                    * (below 1: the belly carries the rest) */
 } spl_desired;
 
 /* Gains for a body of `mass` kg with a 2 Hz, critically damped response;
@@ -72,8 +83,26 @@ int SPL_SetWalks(spl_plan *p, int walks, double cycles, double ease, double paus
 /* The ground's height at world (x, y). */
 double SPL_Ground(const spl_plan *p, double x, double y);
 
-/* The plan's length: warmup, walks and pauses (0 for an endless gait). */
+/* The plan's length: warmup, walks and pauses (0 for an endless gait);
+ * with stand_up, from the start of the stand-up. */
 double SPL_Length(const spl_plan *p);
+
+/* Standing up and sitting down (docs/physics.md): the fractions of each
+ * (reaching: the feet from folded to the ground in swing, the body resting;
+ * loading: all six in stance while the load they carry rises from what the
+ * belly left them, none, to the body controller's; lifting: the body from
+ * its rest to the stand's height). Sitting down plays them backwards. */
+#define SPL_REACH 0.3
+#define SPL_LOAD 0.3
+
+#define SPL_FOLD_REACH 0.35   /* m: a resting leg's foot from its hip, horizontally (the paper
+                               * robot's legs, l2 0.2 < l3 0.3, fold out flat, not under it) */
+#define SPL_FOLD_HEIGHT 0.03  /* m: ... and above the ground (its centre, less the foot's radius) */
+#define SPL_SETTLE 0.002      /* m, and the share of the loading over which the load moves
+                               * (the rest: settling onto the belly): resting_phase, sim_planner.c */
+#define SPL_SHARE 0.5
+#define SPL_TOUCH_DEPTH 0.001 /* m: see resting_phase (sim_planner.c) */
+#define SPL_REST_AFTER 1.0    /* s resting on the belly after sitting down, in the plan's length */
 
 /* The rotation matrix (body to world) of a unit quaternion (w, x, y, z). */
 void SPL_QuatToMatrix(const double q[4], double R[3][3]);

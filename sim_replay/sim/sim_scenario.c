@@ -133,6 +133,12 @@ static int scenario_key(cy_loader *ld, yaml_node_t *v, const char *key, void *ct
     return CY_Ranged(ld, v, key, 0, 3600, 1, &sc->pause);
   if (!strcmp(key, "load_ramp"))
     return CY_Ranged(ld, v, key, 0.002, 60, 1, &sc->load_ramp);
+  if (!strcmp(key, "reach"))
+    return CY_Ranged(ld, v, key, 0.02, 1, 1, &sc->reach);
+  if (!strcmp(key, "stand_up"))
+    return CY_Ranged(ld, v, key, 0.5, 60, 1, &sc->stand_up);
+  if (!strcmp(key, "sit_down"))
+    return CY_Ranged(ld, v, key, 0.5, 60, 1, &sc->sit_down);
   if (!strcmp(key, "mu"))
     return CY_Ranged(ld, v, key, 0.01, 10, 1, &sc->mu);
   if (!strcmp(key, "slope")) {

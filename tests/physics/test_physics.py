@@ -73,6 +73,9 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
              # friction to the true cone (issue 30): mu 0.25 on 10 deg, a push down the slope
              ("slope-low-mu", "slope-low-mu", 10.0, []), ("slope-push", "slope-push", 6.0, []),
+             # a robot's session (issue 30): from its belly up, down onto it, and both with a walk
+             ("stand-up", "stand-up", 9.0, []), ("sit-down", "sit-down", 14.0, []),
+             ("session", "session", 27.6, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
 # on vcan: the robot stands and walks (the paper's crawl) through the real
@@ -99,7 +102,9 @@ NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "heigh
             # the QP's friction on the fixed 4-facet pyramid (the paper's eq. 9): it gives away
             # what the cone holds, and the robot falls where physics would have held it
             ("slope-low-mu-pyramid", "slope-low-mu", 2.0, ["%friction=pyramid"], "fallen"),
-            ("slope-push-pyramid", "slope-push", 4.0, ["%friction=pyramid"], "fallen")]
+            ("slope-push-pyramid", "slope-push", 4.0, ["%friction=pyramid"], "fallen"),
+            # standing up, the feet take the weight from the belly in one period
+            ("stand-up-straight", "stand-up", 4.5, ["--load-share", "0.001"], "contact_step_switch_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
