@@ -1090,8 +1090,15 @@ static fd_status solve_loading(fd_solver *s, const hf_robot *rb, const fd_proble
       on.mode[j] = HF_MODE_STANCE;
     }
   }
+  /* nothing to carry (no load, nothing unloading): fewer than 3 stance
+   * legs beside the loading ones carry nothing either way (section 3) */
+  double most = 0.0;
+  for (int i = 0; i < 6; i++)
+    most = max2(most, fabs(pb->load[i]));
+  for (int j = 0; j < HF_LEGS; j++)
+    most = pb->mode[j] == HF_MODE_UNLOADING ? 1.0 : most;
   const double l = pb->lambda;
-  if (l < 1.0 && beside < 3) {
+  if (l < 1.0 && beside < 3 && !(most <= FD_ZERO_WRENCH_REL)) {
     reset_result(rb, &method, res);
     set_reason(res, FD_INVALID, FD_R_LOADING_ALONE, 0, -1, beside);
     return finish_failed(res);

@@ -16,3 +16,4 @@ targets:
   accel_phase_max: <= 0.36         # m/s^2: 1.5 x the walks' largest within a phase (0.24, sim-transitions)
   daemon_running: ">= 1"
   daemon_not_running: <= 0
+  daemon_disabled: ">= 1"          # the power-down: DISABLE once the body rests, and IDLE

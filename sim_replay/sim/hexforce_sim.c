@@ -41,6 +41,7 @@
 #include "control/kinematics.h"
 #include "drivers/candump.h"
 #include "hexforce_body_state_t.h"
+#include "hexforce_command_t.h"
 #include "hexforce_force_distribution_t.h"
 #include "hexforce_status_t.h"
 #include "sim_replay/world/drive_buses.h"
@@ -65,6 +66,8 @@ typedef struct {
   int realtime;                /* physics against the wall clock, not the bus */
   /* over the scenario file's, where given (NaN: not given) */
   double duration, settle, slope_deg, slope_heading_deg, load_ramp;
+  double disable_at;           /* a defect to inject: the power-down's DISABLE at this time (NAN:
+                                * once the body rests after its sit-down) */
   double load_share;           /* a defect to inject: the share of standing up's loading the
                                 * load moves over (NAN: the planner's, SPL_SHARE) */
   ssc_push push;               /* --push-at (at < 0: none) */
@@ -76,7 +79,7 @@ static void usage(FILE *f)
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU] [--load-ramp S]\n"
-    "         [--load-share F]\n"
+    "         [--load-share F] [--disable-at S]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime] [--world LINK]\n"
     "       hexforce-sim --serve-world SOCKET\n"
@@ -95,6 +98,8 @@ static void usage(FILE *f)
     "                    it was told (a wrong torque constant) (1)\n"
     "  --ground-mu MU    a defect for negative controls: the ground's friction is MU, not\n"
     "                    the configuration's mu\n"
+    "  --disable-at S    a defect for negative controls: the power-down's DISABLE at S s, not\n"
+    "                    once the body rests after its sit-down\n"
     "  --load-share F    a defect for negative controls: standing up (and sitting down), the\n"
     "                    feet take (give up) the load over this share of the loading phase\n"
     "                    (0.5), e.g. 0.001: in one period\n"
@@ -157,7 +162,8 @@ static const cli_option OPTIONS[] = {
     NUMBER("slope-heading", slope_heading_deg, -360, 360, "degrees, -360 to 360"),
     NUMBER("drive-scale", drive_scale, 0, 10, "a factor, 0 to 10"),
     NUMBER("load-ramp", load_ramp, 0.002, 60, "seconds, 0.002 to 60"),
-    NUMBER("load-share", load_share, 0.0001, 1, "a share, 0.0001 to 1"),
+    NUMBER("load-share", load_share, 0.0001, 0.99, "a share, 0.0001 to 0.99"),
+    NUMBER("disable-at", disable_at, 0.001, 3600, "seconds, 0.001 to 3600"),
     NUMBER("ground-mu", ground_mu, 0, 10, "a friction coefficient, 0 to 10"),
     {.name = "push-at", .kind = CLI_CUSTOM, .parse = parse_push, .expect = "T:NEWTONS"},
     {.name = "dry-run-input", .kind = CLI_FLAG, .offset = offsetof(options, dry_run_input)},
@@ -175,7 +181,7 @@ static int parse(int argc, char **argv, options *o)
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->drive_scale = 1.0;
   o->ground_mu = -1;
-  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = o->load_share = NAN;
+  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = o->load_share = o->disable_at = NAN;
   o->push.at = -1;
   const int first = CLI_Parse(&SPEC, argc, argv, o);
   if (first <= 0) return first == 0 ? 0 : 2;
@@ -205,7 +211,9 @@ typedef struct {
   int have_forces;
   int64_t forces_seq;          /* ... and the body state it answered (-1 none) */
   int state, have_status, running_seen;
-  long not_running_after;      /* status messages not RUNNING once it was */
+  long not_running_after;      /* status messages not RUNNING once it was (before a planned DISABLE) */
+  int disable_sent;            /* the power-down's DISABLE published (status after it: expected) */
+  int idle_after_disable;      /* ... and the daemon said IDLE after it */
   int64_t overruns;
   char reason[256];
 } daemon_view;
@@ -229,8 +237,10 @@ static void on_status(const lcm_recv_buf_t *rb, const char *ch, const hexforce_s
   v->overruns = m->overruns;
   if (m->state == HEXFORCE_STATUS_T_RUNNING)
     v->running_seen = 1;
+  else if (v->disable_sent && v->running_seen && m->state == HEXFORCE_STATUS_T_IDLE)
+    v->idle_after_disable = 1;   /* the power-down obeyed */
   else if (v->running_seen)
-    v->not_running_after++;
+    v->not_running_after++;      /* SAFE or ESTOP, even after the DISABLE */
   snprintf(v->reason, sizeof v->reason, "%s", m->reason);
 }
 
@@ -243,6 +253,7 @@ typedef struct {
   drive_buses buses;
   int have_buses;
   lcm_t *lcm;
+  double disable_at;           /* s: the power-down's DISABLE (0: none) */
   hexforce_force_distribution_t_subscription_t *forces_sub;
   hexforce_status_t_subscription_t *status_sub;
   daemon_view daemon;
@@ -308,10 +319,31 @@ static void measure(const sim *s, spl_measured *me)
   SW_Feet(s->world, me->feet, force);
 }
 
+/* The power-down: once the body rests after its sit-down (or at
+ * --disable-at, a defect), one DISABLE (obeyed unsigned: lcmtypes/
+ * command_t.lcm), as an operator's tool would send it. */
+static void power_down(sim *s, double t)
+{
+  /* again every period until the daemon says IDLE (it is idempotent; LCM
+   * is UDP) */
+  if (s->daemon.idle_after_disable || !(s->disable_at > 0.0) || t < s->disable_at)
+    return;
+  hexforce_command_t c = {.utime = (int64_t)llround(t * 1e6), .command = HEXFORCE_COMMAND_T_DISABLE,
+                          .reason = (char *)"hexforce-sim: power-down, the body resting", .counter = 0,
+                          .value = 0.0};
+  uint8_t buf[256];
+  const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
+  if (n > 0 && lcm_publish(s->lcm, "HEXFORCE_COMMAND", buf, (unsigned)n) == 0 && !s->daemon.disable_sent) {
+    s->daemon.disable_sent = 1;
+    printf("hexforce-sim: t = %.3f s: DISABLE sent (power-down)\n", t);
+  }
+}
+
 static void publish_state(sim *s)
 {
   spl_measured me;
   measure(s, &me);
+  power_down(s, me.t);
   hexforce_body_state_t msg;
   spl_desired d;
   SPL_BodyState(&s->plan, &s->cfg.robot, &me, ++s->seq, &msg, &d);
@@ -584,7 +616,14 @@ static int plan(sim *s, const smd_params *mp)
     return -1;
   }
   s->plan.load_ramp = sc->load_ramp;
-  /* a session: on the belly to standing, the plan, and down again */
+  /* a session: on the belly to standing, the plan, and down again (on
+   * level ground: the belly is a level box; not before the paper's crawl,
+   * which starts at its speed) */
+  if ((sc->stand_up > 0 || sc->sit_down > 0) && (sc->slope > 0 || sc->gait == SSC_CRAWL)) {
+    fprintf(stderr, "hexforce-sim: %s: standing up and sitting down need level ground and gait stand or "
+            "transitions\n", s->o->scenario_file);
+    return -1;
+  }
   s->plan.stand_up = sc->stand_up;
   if (!isnan(s->o->load_share))
     s->plan.load_share = s->o->load_share;
@@ -593,7 +632,7 @@ static int plan(sim *s, const smd_params *mp)
     const double inner = SPL_Length(&s->plan);   /* 0: an endless stand, ended by the duration */
     const double end = sc->duration > 0 ? sc->duration : inner + sc->sit_down + SPL_REST_AFTER;
     const double at = sc->gait == SSC_STAND ? end - sc->sit_down - SPL_REST_AFTER : inner;
-    if (!(at >= sc->stand_up + sc->warmup) || at + sc->sit_down > end + 1e-9 || sc->gait == SSC_CRAWL) {
+    if (!(at >= sc->stand_up + sc->warmup) || at + sc->sit_down + SPL_REST_AFTER > end + 1e-9) {
       fprintf(stderr, "hexforce-sim: %s: a sit-down of %g s does not fit after the plan (it needs gait stand "
               "or transitions, and the duration for the stand-up, the warmup, the plan, the sit-down and "
               "%g s resting)\n", s->o->scenario_file, sc->sit_down, SPL_REST_AFTER);
@@ -601,7 +640,10 @@ static int plan(sim *s, const smd_params *mp)
     }
     s->plan.sit_down = sc->sit_down;
     s->plan.sit_down_at = at;
+    s->disable_at = at + sc->sit_down + 0.5 * SPL_REST_AFTER;   /* resting, legs out */
   }
+  if (!isnan(s->o->disable_at))
+    s->disable_at = s->o->disable_at;
   return 0;
 }
 
@@ -710,6 +752,7 @@ static void wait_and_serve(sim *s)
     wait = left > 0 ? left : 0;
   }
   drive_side none = {0};   /* the dry-run pipe: no buses */
+  const long steps_before = s->steps;
   const unsigned ready = DSD_Wait(s->have_buses ? &s->drive_side : &none, fds, nfd, wait);
   if (ready & 1u)
     lcm_handle(s->lcm);
@@ -717,13 +760,18 @@ static void wait_and_serve(sim *s)
     read_stdin(s);
   if (s->pending && s->daemon.forces_seq >= s->seq)
     advance(s);
+  /* powered down (IDLE after the DISABLE): the drives are off and the
+   * daemon sends no periods to step by; the world goes on at the rate,
+   * the robot resting */
+  if (s->daemon.idle_after_disable && s->steps == steps_before && !s->o->realtime)
+    advance(s);
   const double now = CLK_MonoS();
   /* the buses kept (a bus that went down reopened) and the drives'
    * heartbeats, by the wall clock as a drive's: the daemon's heartbeat
    * timeout is wall time */
   if (s->have_buses)
     DSD_Maintain(&s->drive_side, now);
-  if (s->o->realtime && drives_active(s) && now >= s->next_step) {
+  if (s->o->realtime && (drives_active(s) || s->daemon.idle_after_disable) && now >= s->next_step) {
     /* the wall is the clock: a period now, under whatever the drives were
      * last told; a period more than one late is counted, not caught up */
     if (s->steps > 0 && now - s->next_step > s->period)
@@ -753,8 +801,11 @@ static int report(const sim *s)
   smt_value v[SMT_MAX_VALUES + 4];
   int n = SMT_Values(&s->metrics, v);
   v[n++] = (smt_value){"simulated", SW_Time(s->world), "s", 0, -1};
-  v[n++] = (smt_value){"daemon_running", s->daemon.have_status && s->daemon.state == 1, "", 0, -1};
+  /* RUNNING to the end, or to the power-down's DISABLE (then IDLE: daemon_disabled) */
+  v[n++] = (smt_value){"daemon_running",
+                       s->daemon.have_status && (s->daemon.state == 1 || s->daemon.idle_after_disable), "", 0, -1};
   v[n++] = (smt_value){"daemon_not_running", (double)s->daemon.not_running_after, "status-messages", 0, -1};
+  v[n++] = (smt_value){"daemon_disabled", (double)s->daemon.idle_after_disable, "", 0, -1};
   v[n++] = (smt_value){"realtime_late", (double)s->late, "periods", 0, -1};
   SMT_PrintValues(v, n, stdout);
   SMT_PrintSwitches(&s->metrics, stdout);

@@ -33,7 +33,7 @@ typedef struct {
 
 /* The stated defaults: 250 N in all; links 0.05 kg unless the
  * configuration gives femur_mass and tibia_mass (then those); foot 20 mm;
- * belly 20 mm below the femurs' joints (0.09 m for the paper robot);
+ * belly 40 mm below the femurs' joints (0.09 m for the paper robot);
  * armature 0.005, damping 0.05, friction 0.1; level ground; 1 ms; the
  * configuration's mu. */
 void SMD_Defaults(const hf_robot *robot, smd_params *p);

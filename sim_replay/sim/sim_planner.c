@@ -264,7 +264,8 @@ static void plan_at(const spl_plan *p, const hf_robot *robot, double t, pc_state
   if (p->sit_down > 0.0 && t >= p->sit_down_at) {
     pc_state ref;
     gait_at(p, robot, p->sit_down_at - p->stand_up, &ref, standing);
-    resting_phase(p, robot, &ref, 1.0 - (t - p->sit_down_at) / p->sit_down, st, scale);
+    const double rise = 1.0 - (t - p->sit_down_at) / p->sit_down;
+    resting_phase(p, robot, &ref, rise > 0.0 ? rise : 0.0, st, scale);   /* then resting, still */
     *standing = 1;
     return;
   }

@@ -97,7 +97,8 @@ double SPL_Length(const spl_plan *p);
 
 #define SPL_FOLD_REACH 0.35   /* m: a resting leg's foot from its hip, horizontally (the paper
                                * robot's legs, l2 0.2 < l3 0.3, fold out flat, not under it) */
-#define SPL_FOLD_HEIGHT 0.03  /* m: ... and above the ground (its centre, less the foot's radius) */
+#define SPL_FOLD_HEIGHT 0.0   /* m: ... and above the ground (its centre, less the foot's radius):
+                               * on it, so that nothing drops at power-up or power-down */
 #define SPL_SETTLE 0.002      /* m, and the share of the loading over which the load moves
                                * (the rest: settling onto the belly): resting_phase, sim_planner.c */
 #define SPL_SHARE 0.5

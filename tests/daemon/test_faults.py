@@ -368,7 +368,7 @@ def main():
     check(status.wait(lambda s: s.state == hexforce.status_t.RUNNING) is not None, "stance: RUNNING standing")
     left = [j for j, (hx, hy) in enumerate(HIPS) if hy > 0]
     line = [[hx, hy + 0.2 * (1 if hy > 0 else -1), 0.0] for hx, hy in HIPS]   # y = +-0.45
-    too_few = "stance leg%s: the force distribution needs 3 to 6"
+    too_few = "stance leg%s with a load to carry: the force distribution needs 3 to 6"
     cases = [("three feet on a line", dict(feet=line, mode=[1 if j in left else 0 for j in range(6)]),
               "rank-deficient, rank 5): collinear or coincident feet"),
              ("two feet", dict(mode=[1, 0, 0, 1, 0, 0]), "invalid: 2 " + too_few % "s"),

@@ -104,7 +104,9 @@ NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "heigh
             ("slope-low-mu-pyramid", "slope-low-mu", 2.0, ["%friction=pyramid"], "fallen"),
             ("slope-push-pyramid", "slope-push", 4.0, ["%friction=pyramid"], "fallen"),
             # standing up, the feet take the weight from the belly in one period
-            ("stand-up-straight", "stand-up", 4.5, ["--load-share", "0.001"], "contact_step_switch_max")]
+            ("stand-up-straight", "stand-up", 4.5, ["--load-share", "0.001"], "contact_step_switch_max"),
+            # the power-down's DISABLE while the body is still coming down (at 0.18 m): it drops
+            ("sit-down-early-disable", "sit-down", 14.0, ["--disable-at", "4"], "accel_phase_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":

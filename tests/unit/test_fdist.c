@@ -633,6 +633,17 @@ START_TEST(fewer_than_three_stance_legs)
   pb.delta = 1.0;
   ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_OK);
   ck_assert_double_le(r.residual, 1e-9);
+  /* loading legs with nothing to carry: beside fewer than 3 stance legs
+   * too (a foot put down from the belly on a ramp) */
+  fd_problem lo = base;
+  for (int j = 0; j < HF_LEGS; j++)
+    lo.mode[j] = j < 2 ? HF_MODE_STANCE : j == 2 ? HF_MODE_LOADING : HF_MODE_SWING;
+  memset(lo.load, 0, sizeof lo.load);
+  lo.lambda = 0.5;
+  ck_assert_int_eq(FD_Solve(solver, &robot, &lo, HF_METHOD_AUTO, &r), FD_OK);
+  lo.load[2] = -250.0;   /* with the weight: refused, named */
+  ck_assert_int_eq(FD_Solve(solver, &robot, &lo, HF_METHOD_AUTO, &r), FD_INVALID);
+  ck_assert_int_eq(r.reason, FD_R_LOADING_ALONE);
   pb.delta = 0.9;   /* then they no longer carry it all: refused */
   ck_assert_int_eq(FD_Solve(solver, &robot, &pb, HF_METHOD_AUTO, &r), FD_INVALID);
   ck_assert_int_eq(r.reason, FD_R_TOO_FEW_STANCE);

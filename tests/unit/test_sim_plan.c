@@ -14,7 +14,8 @@
 #include "test_util.h"
 
 static const char *const SHIPPED[] = {"stand", "crawl", "transitions", "walk", "push", "slope-along",
-                                      "slope-across"};
+                                      "slope-across", "slope-low-mu", "slope-push", "stand-up",
+                                      "sit-down", "session"};
 
 START_TEST(shipped_scenarios_load)
 {
