@@ -79,7 +79,8 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"])]
 # on vcan: the robot stands and walks (the paper's crawl) through the real
-# daemon on the real bus, and one walk of the transitions on CiA 402 drives
+# daemon on the real bus, stands up from its belly and sits down onto it
+# (the power-down's DISABLE disabling the drives on the bus), and one walk of the transitions on CiA 402 drives
 # (torque only: the daemon closes the swing legs' position loop itself),
 # brought up over SDO, heartbeats, SYNC-clocked PDOs. The pipe's other
 # scenarios (transitions, push, slopes) ask the physics, the gait and the
@@ -89,7 +90,7 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
 # printed digit). In the TCG guest a simulated second takes 3 to 6 wall
 # seconds (the daemon's ticks are late there: thousands of overruns a run),
 # and the VM phase is the suite's longest: those run on the pipe only.
-VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl")] + [
+VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl", "stand-up", "sit-down")] + [
     ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
