@@ -1,6 +1,6 @@
 # hexforce-sim: a robot's power-down (docs/physics.md): standing, it
 # lowers its body onto its belly, unloads its feet while the belly takes
-# the weight, lifts them in swing and folds its legs out, and rests, every
+# the weight, lifts them in swing and lays its legs out flat, and rests, every
 # leg in swing and nothing asked of the feet.
 name: sit-down
 gait: stand

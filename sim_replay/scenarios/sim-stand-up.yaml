@@ -1,5 +1,5 @@
 # hexforce-sim: a robot's power-up (docs/physics.md): resting on its belly,
-# legs folded, it puts its feet down in swing, loads them while the load
+# legs out flat, it puts its feet down in swing, loads them while the load
 # it asks of them rises from nothing to the whole weight (the belly
 # carrying the rest), lifts the body to the stand's height and stands.
 name: stand-up

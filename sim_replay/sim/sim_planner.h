@@ -35,10 +35,10 @@ typedef struct {
                             * feet stays within friction_use x mu x the vertical one */
   double slope;            /* rad: the ground's tilt (0 level) ... */
   double slope_heading;    /* ... rising along this world direction (rad) */
-  double stand_up;         /* s: the session begins resting on the belly, legs folded, and
+  double stand_up;         /* s: the session begins resting on the belly, legs out flat, and
                             * stands up over this before the gait (0: standing at t = 0) */
   double sit_down;         /* s: ... and sits down over this at sit_down_at (0: never), then
-                            * rests on its belly, legs folded, every leg in swing, no load */
+                            * rests on its belly, legs out flat, every leg in swing, no load */
   double sit_down_at;      /* s from the start */
   double rest_height;      /* m: the body's centre above the ground resting on its belly */
   double load_share;       /* the share of the loading phase the load moves over (SPL_SHARE;

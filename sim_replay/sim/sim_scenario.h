@@ -49,7 +49,7 @@ typedef struct {
   double walk_cycles, ease, pause;
   double load_ramp;  /* s the landed tripod takes its share over after a walk (loading) */
   double reach;      /* m: the gait's nominal foot distance from the hip (0: the paper's) */
-  double stand_up;   /* s: the robot starts on its belly, legs folded, and stands up (0: none) */
+  double stand_up;   /* s: the robot starts on its belly, legs out flat, and stands up (0: none) */
   double sit_down;   /* s: it sits down at the end, then rests (0: none) */
   double mu;         /* the ground's friction, which the daemon's contact.mu must be told
                       * (0: the configuration's) */
