@@ -24,6 +24,7 @@ leg:               # applies to all six legs
   tau_max: [10, 10, 10]                  # |tau| per joint (N m), Table II
   femur_mass: 0    # kg; with tibia_mass, gives p (leg weight); 0: p = 0
   tibia_mass: 0
+  joint_friction: 0  # N m per joint, fed forward along its velocity target; 0: none
 
 # Per-leg overrides (optional): hip position and mount angle, limits.
 # Leg numbers: 1 left-middle, 2 right-front, 3 right-rear, 4 right-middle,

@@ -69,10 +69,12 @@ static int leg_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vctx)
   else if (CY_LastIs(key, "l3")) dst = &r->l3;
   else if (CY_LastIs(key, "femur_mass")) dst = &r->femur_mass;
   else if (CY_LastIs(key, "tibia_mass")) dst = &r->tibia_mass;
+  else if (CY_LastIs(key, "joint_friction")) dst = &r->joint_friction;
   if (dst) {
     if (CY_Double(ld, v, key, dst) != 0)
       return -1;
-    const int may_be_zero = dst == &r->l1 || dst == &r->femur_mass || dst == &r->tibia_mass;
+    const int may_be_zero = dst == &r->l1 || dst == &r->femur_mass || dst == &r->tibia_mass ||
+                            dst == &r->joint_friction;
     if (may_be_zero ? *dst < 0.0 : *dst <= 0.0)
       return CY_Fail(ld, v, key, "must be %s", may_be_zero ? ">= 0" : "> 0");
     return 0;
@@ -316,6 +318,7 @@ void RSEC_Print(const hf_config *cfg, FILE *out)
   number(out, "  l3: ", r->l3);
   number(out, "  femur_mass: ", r->femur_mass);
   number(out, "  tibia_mass: ", r->tibia_mass);
+  number(out, "  joint_friction: ", r->joint_friction);
   fprintf(out, "  knee: %s\n", r->knee_up ? "up" : "down");
   fputs("legs:\n", out);
   for (int j = 0; j < HF_LEGS; j++) {

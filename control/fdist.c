@@ -12,6 +12,7 @@
 static inline double max2(double a, double b) { return a > b ? a : b; }
 
 #include "control/friction_cone.h"
+#include "control/kinematics.h"
 #include "control/qp.h"
 #include "control/reduced.h"
 
@@ -228,13 +229,8 @@ static void objective_block(const hf_robot *rb, const double jac[3][3], const do
     /* Torque the motors spend holding the leg up: m g dz_com/dq per link,
      * link centres at mid-length. p_j = -J_j q_j tau_g (q_j = I for the
      * identity weights), from 1/2 |tau_g - J^T f|^2_q. */
-    const double c2 = cos(q[1]), c23 = cos(q[1] + q[2]);
-    const double g = rb->gravity;
     double tg[3];
-    tg[0] = 0.0;
-    tg[1] = -g * (rb->femur_mass * 0.5 * rb->l2 + rb->tibia_mass * rb->l2) * c2 -
-            g * rb->tibia_mass * 0.5 * rb->l3 * c23;
-    tg[2] = -g * rb->tibia_mass * 0.5 * rb->l3 * c23;
+    KIN_LegWeightTorque(rb, q, tg);
     for (int r = 0; r < 3; r++) {
       double v = 0.0;
       for (int i = 0; i < 3; i++)

@@ -44,6 +44,38 @@ void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
                      sin(q[1] + q[2]), jac);
 }
 
+void KIN_LegWeightTorque(const hf_robot *robot, const double q[HF_JOINTS], double tau[HF_JOINTS])
+{
+  tau[0] = tau[1] = tau[2] = 0.0;   /* the yaw axis is vertical: the weight has no moment about it */
+  if (!(robot->femur_mass > 0.0 || robot->tibia_mass > 0.0))
+    return;
+  const double c2 = cos(q[1]), c23 = cos(q[1] + q[2]), g = robot->gravity;
+  /* z of the femur's centre: -l1 - l2/2 sin q2; of the tibia's: -l1 - l2 sin q2 - l3/2 sin(q2 + q3) */
+  tau[2] = -g * robot->tibia_mass * 0.5 * robot->l3 * c23;
+  tau[1] = -g * (robot->femur_mass * 0.5 * robot->l2 + robot->tibia_mass * robot->l2) * c2 + tau[2];
+}
+
+void KIN_JointFeedforward(const hf_robot *robot, const double q[HF_JOINTS],
+                          const double qd[HF_JOINTS], double tau[HF_JOINTS])
+{
+  KIN_LegWeightTorque(robot, q, tau);
+  if (!(robot->joint_friction > 0.0))
+    return;
+  for (int j = 0; j < HF_JOINTS; j++) {
+    const double ramp = qd[j] / KIN_FRICTION_BAND;
+    tau[j] += robot->joint_friction * (ramp > 1.0 ? 1.0 : ramp < -1.0 ? -1.0 : ramp);
+  }
+}
+
+double KIN_FeedforwardBound(const hf_robot *robot, int joint)
+{
+  const double g = robot->gravity;
+  const double tibia = g * robot->tibia_mass * 0.5 * robot->l3;   /* |cos| <= 1 */
+  const double femur = g * (robot->femur_mass * 0.5 * robot->l2 + robot->tibia_mass * robot->l2) + tibia;
+  const double weight = joint == 0 ? 0.0 : joint == 1 ? femur : tibia;
+  return weight + robot->joint_friction;
+}
+
 int KIN_JointVelocity(const hf_robot *robot, int leg, const double q[HF_JOINTS], const double v[3],
                       double qd[HF_JOINTS])
 {

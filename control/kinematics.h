@@ -45,6 +45,29 @@ int KIN_JointVelocity(const hf_robot *robot, int leg, const double q[HF_JOINTS],
  * robot's knee branch. Returns KIN_OK, or the reason it cannot; q is filled
  * with the nearest sensible angles in every case (never NaN), and
  * *bad_joint (if not NULL) names the joint outside its limits. */
+/* The joint torques that hold leg `leg`'s links still against their weight
+ * at q (robot's femur_mass and tibia_mass, link centres at mid-length,
+ * gravity along the body's -z): dV/dq of the links' potential. Zeros when
+ * both masses are 0. A swing leg's feedforward: without it, a leg on a
+ * position loop sags by tau / Kp (0.05 kg links at Kp 30: 4.5 mrad at the
+ * femur, the foot half a millimetre low, docs/physics.md). */
+void KIN_LegWeightTorque(const hf_robot *robot, const double q[HF_JOINTS], double tau[HF_JOINTS]);
+
+/* The torque each joint of a leg adds to what the force distribution asks
+ * of it, at q with joint velocity targets qd: the links' weight
+ * (KIN_LegWeightTorque) plus the robot's joint_friction along each
+ * target, ramped in over |qd| < KIN_FRICTION_BAND (a sign would switch the
+ * whole friction on and off at every reversal, and at every lift-off).
+ * Non-finite input gives non-finite output (the caller's setpoint check
+ * catches it). */
+#define KIN_FRICTION_BAND 0.02   /* rad/s */
+void KIN_JointFeedforward(const hf_robot *robot, const double q[HF_JOINTS],
+                          const double qd[HF_JOINTS], double tau[HF_JOINTS]);
+
+/* The largest |KIN_JointFeedforward| of joint `joint` over every pose and
+ * velocity: what the force distribution leaves of tau_max for it. */
+double KIN_FeedforwardBound(const hf_robot *robot, int joint);
+
 kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], double q[HF_JOINTS],
                        int *bad_joint);
 

@@ -48,6 +48,7 @@ void ROB_SetPaperDefaults(hf_robot *robot)
     robot->q_weight[i] = 1.0;
   robot->femur_mass = 0.0;
   robot->tibia_mass = 0.0;
+  robot->joint_friction = 0.0;
   robot->gravity = 9.81;
   robot->method = HF_METHOD_AUTO;
 }
@@ -77,6 +78,8 @@ int ROB_Validate(const hf_robot *r, char *err, int err_len)
   if (!(isfinite(r->femur_mass) && r->femur_mass >= 0.0 && isfinite(r->tibia_mass) &&
         r->tibia_mass >= 0.0))
     FAIL("objective leg masses must be finite and >= 0");
+  if (!(isfinite(r->joint_friction) && r->joint_friction >= 0.0 && r->joint_friction <= 100.0))
+    FAIL("leg.joint_friction must be in [0, 100] N m (got %g)", r->joint_friction);
   if (!(isfinite(r->gravity) && r->gravity >= 0.0))
     FAIL("gravity must be finite and >= 0 (got %g)", r->gravity);
   if (r->weights != HF_WEIGHTS_IDENTITY && r->weights != HF_WEIGHTS_TORQUE)

@@ -69,6 +69,8 @@ typedef struct {
   hf_weights weights;
   double q_weight[HF_JOINTS];  /* diagonal of q_j for the torque objective */
   double femur_mass, tibia_mass; /* kg, for p (leg weight torque); 0 = p = 0 */
+  double joint_friction;       /* N m, each joint's Coulomb friction: the daemon feeds it
+                                * forward along the joint's velocity target; 0 = none */
   double gravity;              /* m/s^2 along -z of the body frame */
   hf_method method;
 } hf_robot;

@@ -263,31 +263,71 @@ static motor_setpoint damping(const controller *c, int m, double now)
   return sp;
 }
 
-/* The setpoint of every joint from this tick's forces, per leg mode. */
-static void mode_setpoints(controller *c, motor_setpoint sp[JM_MOTORS])
+/* A swing leg's joints: the IK target at swing_kp, swing_kd. The foot
+ * follows its target's velocity too (through the leg's Jacobian, damped
+ * where it is singular): with a position target alone it trails a moving
+ * target by Kd / Kp, and lands late. And its joints carry the links' weight
+ * and their friction (KIN_JointFeedforward): on the position loop alone the
+ * leg sags by the weight's torque / Kp and lags by the friction's. */
+static void swing_setpoints(controller *c, int leg, motor_setpoint sp[HF_JOINTS])
 {
   const fd_result *r = &c->result;
-  for (int leg = 0; leg < HF_LEGS; leg++) {
-    /* a swing foot follows its target's velocity too (through the leg's
-     * Jacobian, damped where it is singular): with a position target alone
-     * it trails a moving target by Kd / Kp, and lands late */
-    double qd[HF_JOINTS] = {0.0, 0.0, 0.0};
-    if (c->problem.mode[leg] == HF_MODE_SWING)
-      KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
-    for (int j = 0; j < HF_JOINTS; j++) {
-      motor_setpoint *s = &sp[3 * leg + j];
-      s->q = r->joints[leg][j];
-      s->qd = qd[j];
-      if (c->problem.mode[leg] == HF_MODE_SWING) {
-        s->kp = c->set.swing_kp;
-        s->kd = c->set.swing_kd;
-        s->tau = 0.0;
-      } else {   /* stance: the solver's torque; unloading: latched force x delta */
-        s->kp = 0.0;
-        s->kd = c->set.stance_kd;
-        s->tau = r->torques[leg][j];
-      }
+  double qd[HF_JOINTS], ff[HF_JOINTS];
+  KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
+  KIN_JointFeedforward(&c->robot, r->joints[leg], qd, ff);
+  for (int j = 0; j < HF_JOINTS; j++)
+    sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = qd[j], .kp = c->set.swing_kp,
+                             .kd = c->set.swing_kd, .tau = ff[j]};
+}
+
+/* A leg on the ground (stance, unloading, loading): the solver's torque
+ * (unloading: the latched force x delta; loading: the blend) plus the
+ * joints' feedforward (the links' weight and friction, as in swing: the
+ * foot then applies the force asked, and nothing steps at lift-off) at Kp 0
+ * and stance_kd. Its joints' velocity targets are the foot's velocity relative
+ * to the body (body_state_t foot_velocity: the body's motion over a foot
+ * still on the ground), so that the Kd damps the foot's slip, not the
+ * body's motion: against a target of 0 it drags the feet with the body, a
+ * force no distribution asked for, and lifts a foot that is only starting
+ * to take load off the ground. Each target stays within the margin the
+ * solve kept for the drive's Kd term (drive_margins): stance_kd |qd - q'|
+ * <= tau_margin, q' the measured velocity. Without fresh feedback (a dry
+ * run; on a bus the drives' timeout makes it SAFE) nothing bounds that
+ * term, with a target of 0 no more than with this one, which a foot still
+ * on the ground keeps near 0. */
+static void ground_setpoints(controller *c, int leg, double now, motor_setpoint sp[HF_JOINTS])
+{
+  const fd_result *r = &c->result;
+  double qd[HF_JOINTS];
+  KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
+  for (int j = 0; j < HF_JOINTS; j++) {
+    const int m = 3 * leg + j;
+    double target = qd[j];
+    motor_feedback joint = {.qd = NAN};
+    if (fresh(c, m, now))
+      JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+    if (isfinite(joint.qd) && c->set.stance_kd > 0.0) {
+      const double kd_margin = c->problem.tau_margin[leg][j] - KIN_FeedforwardBound(&c->robot, j);
+      const double room = fmax(kd_margin, 0.0) / c->set.stance_kd;
+      target = fmax(joint.qd - room, fmin(joint.qd + room, qd[j]));
     }
+    sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = target, .kp = 0.0,
+                             .kd = c->set.stance_kd, .tau = r->torques[leg][j]};
+  }
+  double qd_sent[HF_JOINTS] = {sp[0].qd, sp[1].qd, sp[2].qd}, ff[HF_JOINTS];
+  KIN_JointFeedforward(&c->robot, r->joints[leg], qd_sent, ff);
+  for (int j = 0; j < HF_JOINTS; j++)
+    sp[j].tau += ff[j];
+}
+
+/* The setpoint of every joint from this tick's forces, per leg mode. */
+static void mode_setpoints(controller *c, double now, motor_setpoint sp[JM_MOTORS])
+{
+  for (int leg = 0; leg < HF_LEGS; leg++) {
+    if (c->problem.mode[leg] == HF_MODE_SWING)
+      swing_setpoints(c, leg, &sp[3 * leg]);
+    else
+      ground_setpoints(c, leg, now, &sp[3 * leg]);
   }
 }
 
@@ -348,18 +388,22 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
   sync_buses(c, out);
 }
 
-/* The torque each drive adds to a loaded leg's feed-forward: the stance
- * Kd against the joint's measured velocity (fresh feedback only; without
- * it, none is known: 0). The solve keeps |tau| + this within tau_max. */
+/* The torque added to a loaded leg's distribution torque: the joint's
+ * feedforward (at most KIN_FeedforwardBound), and what the drive adds, the
+ * stance Kd times its velocity target less the joint's measured velocity:
+ * at most stance_kd (|q'| + |the target sent last tick|) (fresh feedback
+ * only; without it, none is known: 0). The solve keeps |tau| + this within
+ * tau_max; ground_setpoints keeps this tick's target within it. */
 static void drive_margins(controller *c, double now)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
-    double margin = 0.0;
+    double margin = KIN_FeedforwardBound(&c->robot, m % 3);
     if (fresh(c, m, now)) {
       motor_feedback joint;
       JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+      const double last = isfinite(c->sent[m].qd) ? fabs(c->sent[m].qd) : 0.0;
       if (isfinite(joint.qd))
-        margin = c->set.stance_kd * fabs(joint.qd);
+        margin += c->set.stance_kd * (fabs(joint.qd) + last);
     }
     c->problem.tau_margin[m / 3][m % 3] = margin;
   }
@@ -521,7 +565,7 @@ static void active_setpoints(controller *c, double now, motor_setpoint sp[JM_MOT
   if (st != SAF_RUNNING)
     c->have_held = 0;
   if (st == SAF_RUNNING && c->result_valid && c->result.status == FD_OK) {
-    mode_setpoints(c, sp);
+    mode_setpoints(c, now, sp);
     memcpy(c->held, sp, sizeof c->held);
     c->have_held = 1;
   } else if (st == SAF_RUNNING && c->have_held) {

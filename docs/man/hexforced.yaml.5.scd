@@ -39,7 +39,11 @@ back unchanged.
 	the tibia (m); *knee:* up or down (the inverse kinematics' branch);
 	*joint_min*, *joint_max*: each joint's range (rad: hip yaw, femur, knee);
 	*tau_max*: each joint's torque limit (N m); *femur_mass*, *tibia_mass*:
-	the links' masses (kg) for the legs' own weight (0: none).
+	the links' masses (kg) for the legs' own weight (0: none): the
+	objective's p, and a torque fed forward to every joint to carry it;
+	*joint_friction*: each joint's Coulomb friction (N m, as measured at
+	bring-up; 0, the default: none), fed forward along the joint's velocity
+	target so that a swing foot lands where it is sent.
 
 *legs:* [{*leg:* N, ...}]
 	Per-leg overrides of the above, and *hip:* [x, y, z] and *yaw:* (the

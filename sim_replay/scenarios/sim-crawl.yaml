@@ -8,6 +8,7 @@ warmup: 1
 duration: 14.4
 settle: 1
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
   fallen: <= 0
   height_error_max: <= 10      # mm
   tilt_max: <= 2               # deg

@@ -15,6 +15,8 @@ pushes:
   - {at: 2.0, force: 60, direction: 90, for: 0.2}     # standing (the walk starts at 4 s)
   - {at: 7.6, force: 60, direction: 90, for: 0.2}     # walking, in the tripod 4-5-6
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
+  contact_step_switch_max: <= 5    # N: every switch's largest one-period change (issue 30)
   fallen: <= 0
   push_recovered_error_max: <= 5     # mm
   push_recovered_tilt_max: <= 1      # deg

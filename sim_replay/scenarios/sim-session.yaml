@@ -1,8 +1,7 @@
 # hexforce-sim: a robot's whole session (docs/physics.md): power-up on
 # its belly, stand up, a walk of the transitions (six legs, 1.5 cycles of
 # the tripod gait, six legs: its stop loads the landed tripod), sit down,
-# rest. (The walk's own landings step up to 8.5 N at this reach: issue
-# 30's item 1, not judged here; sim-transitions judges its stops.)
+# rest.
 name: session
 gait: transitions
 reach: 0.25                    # m: feet reachable from the belly (the paper's 0.10 are not)
@@ -15,6 +14,8 @@ pause: 2
 sit_down: 11                   # s: 4.4 lowering, 3.3 unloading, 3.3 folding
 settle: 0.1                    # s: the power-up before
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
+  contact_step_switch_max: <= 5    # N: every switch's largest one-period change (issue 30)
   fallen: <= 0
   slip_max: <= 2               # mm
   contact_step_stop_max: <= 5      # N: the standing switches (touchdown, the stop, lift-off)

@@ -9,6 +9,7 @@ reach: 0.25                    # m: feet reachable from the belly (the paper's 0
 duration: 9
 settle: 0.1                    # s: the power-up (the drives enabled on the first body state) before
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
   fallen: <= 0
   slip_max: <= 2               # mm
   contact_step_switch_max: <= 5    # N: at the feet's touchdown

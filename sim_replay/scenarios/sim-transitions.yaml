@@ -16,6 +16,8 @@ pause: 2                       # s standing after each walk
 load_ramp: 0.4                 # s: the landed tripod loads (lambda 0 -> 1), then six legs
 settle: 1
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
+  contact_step_switch_max: <= 5    # N: every switch's largest one-period change (issue 30)
   fallen: <= 0
   accel_switch_ratio: <= 1.5
   contact_step_stop_max: <= 5  # N: a stop's switches (landing, the ramp's end), issue 30

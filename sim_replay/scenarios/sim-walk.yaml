@@ -14,6 +14,8 @@ ease: 1.5                      # s
 pause: 1                       # s
 settle: 1
 targets:
+  landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
+  contact_step_switch_max: <= 5    # N: every switch's largest one-period change (issue 30)
   fallen: <= 0
   switches: ">= 7"             # unloading, lift-off and landing of three steps, the stand
   height_error_max: <= 10      # mm

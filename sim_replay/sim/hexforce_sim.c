@@ -258,6 +258,7 @@ typedef struct {
   hexforce_status_t_subscription_t *status_sub;
   daemon_view daemon;
   spl_plan plan;
+  spl_liftoffs lift;   /* where each swing began */
   smt_metrics metrics;
   double period;
   int substeps;
@@ -346,7 +347,7 @@ static void publish_state(sim *s)
   power_down(s, me.t);
   hexforce_body_state_t msg;
   spl_desired d;
-  SPL_BodyState(&s->plan, &s->cfg.robot, &me, ++s->seq, &msg, &d);
+  SPL_BodyState(&s->plan, &s->cfg.robot, &me, ++s->seq, &s->lift, &msg, &d);
   uint8_t buf[2048];
   const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &msg);
   if (n > 0)
@@ -589,17 +590,20 @@ static int plan(sim *s, const smd_params *mp)
 {
   const ssc_scenario *sc = &s->o->scenario;
   SPL_Defaults(&s->plan, mp->total_mass, s->cfg.robot.gravity, mp->foot_radius, s->cfg.robot.mu);
+  SPL_InitLiftoffs(&s->lift);
   s->plan.warmup = sc->warmup;
   s->plan.slope = sc->slope;
   s->plan.slope_heading = sc->slope_heading;
-  /* a robot's planner: the feet lift off and land at rest, and set down
-   * 3 mm into the ground, so that the foot is on it when its stance begins
-   * (to the ground's level only, the swing's position loop leaves it 2 mm
-   * above: the stance's first forces then swing the leg down onto it, 12 to
-   * 15 N off the command; 3 mm presses 3.4 N a foot, let go at the switch:
+  /* a robot's planner: the feet lift off and land at rest, and are set
+   * down: the target dips 2 mm into the ground, so that the foot is on it
+   * whatever its lag, and comes back to 0.3 mm when the stance begins, a
+   * press of 0.6 N a foot that the switch lets go (held at 3 mm: 3.4 N a
+   * foot let go at every landing, a jolt of 0.34 m/s^2 on the body; to the
+   * ground's level only, a foot sometimes met the ground a period late:
    * docs/physics.md) */
   s->plan.gait.smooth_swing = 1;
-  s->plan.gait.touchdown_depth = 0.003;
+  s->plan.gait.touchdown_depth = 0.002;
+  s->plan.gait.touchdown_rest = 0.0003;
   s->plan.gait.stand = sc->gait == SSC_STAND;
   if (sc->reach > 0)
     s->plan.gait.reach = sc->reach;

@@ -17,7 +17,9 @@ void SMD_Defaults(const hf_robot *robot, smd_params *p)
   p->belly_depth = robot->l1 + 0.04;   /* the femur joints and the links' radius clear */
   p->armature = 0.005;
   p->damping = 0.05;
-  p->frictionloss = 0.1;
+  /* the joints' friction the configuration states (the daemon feeds it
+   * forward), or one it does not know */
+  p->frictionloss = robot->joint_friction > 0.0 ? robot->joint_friction : 0.1;
   p->slope = 0.0;
   p->slope_heading = 0.0;
   p->timestep = 0.001;

@@ -23,7 +23,7 @@ typedef struct {
                              * height resting on it on level ground; below the femurs' joints) */
   double armature;          /* kg m^2, each joint (an AK80-9 class drive, output side) */
   double damping;           /* N m s / rad, each joint */
-  double frictionloss;      /* N m, each joint */
+  double frictionloss;      /* N m, each joint (the configuration's joint_friction when set) */
   double slope;             /* rad: the ground tilted about the axis at `slope_heading` */
   double slope_heading;     /* rad: 0: the slope rises along world x (across: pi/2) */
   double timestep;          /* s, MuJoCo's step (<= 1 ms) */
@@ -34,7 +34,8 @@ typedef struct {
 /* The stated defaults: 250 N in all; links 0.05 kg unless the
  * configuration gives femur_mass and tibia_mass (then those); foot 20 mm;
  * belly 40 mm below the femurs' joints (0.09 m for the paper robot);
- * armature 0.005, damping 0.05, friction 0.1; level ground; 1 ms; the
+ * armature 0.005, damping 0.05, friction 0.1 N m unless the
+ * configuration gives joint_friction (then that); level ground; 1 ms; the
  * configuration's mu. */
 void SMD_Defaults(const hf_robot *robot, smd_params *p);
 

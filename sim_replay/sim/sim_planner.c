@@ -328,13 +328,13 @@ static void attitude_error(const double R[3][3], double heading, double e[3])
   e[2] = 0.5 * (E[1][0] - E[0][1]);
 }
 
-/* A swing foot's planned velocity relative to the body, body frame (what
+/* Each foot's planned velocity relative to the body, body frame (what
  * body_state_t's foot_velocity is): d/dt R^T (f - x) = R^T (v_f - v_x) -
  * w_b x p_b, with the plan's body velocity and yaw rate (smoother than the
- * measured ones; the body follows the plan) and the measured pose; zero
- * once the target is at or below the ground (the foot set down: driven on
- * into the ground, it would press with the velocity loop's force and step
- * the forces when its stance begins). */
+ * measured ones; the body follows the plan) and the measured pose; still
+ * in the world once the target is at or below the ground (the foot set
+ * down: driven on into the ground, it would press with the velocity loop's
+ * force and step the forces when its stance begins). */
 static void swing_velocities(const spl_plan *plan, const double R[3][3], const spl_measured *s,
                              const spl_desired *d, hexforce_body_state_t *msg)
 {
@@ -343,15 +343,17 @@ static void swing_velocities(const spl_plan *plan, const double R[3][3], const s
   for (int i = 0; i < 3; i++)
     w[i] = R[0][i] * w_world[0] + R[1][i] * w_world[1] + R[2][i] * w_world[2];
   for (int j = 0; j < HF_LEGS; j++) {
-    if (d->gait.problem.mode[j] != HF_MODE_SWING)
-      continue;   /* zeros: a foot on the ground has no target to follow */
-    const double *f = d->gait.feet_world[j];
-    if (f[2] <= SPL_Ground(plan, f[0], f[1]) + plan->lift)
-      continue;   /* the target pressed into the ground: the foot is to stand still on it */
+    /* a foot on the ground stands still in the world, and so does a target
+     * pressed into it (still relative to the body, it would trail the
+     * body's motion by Kd / Kp of its speed: 1.3 mm at a walk's 0.04 m/s,
+     * and the stance Kd would drag the feet with the body) */
+    const int swing = d->gait.problem.mode[j] == HF_MODE_SWING;
+    const double *f = swing ? d->gait.feet_world[j] : s->feet[j];
+    const int still = !swing || f[2] <= SPL_Ground(plan, f[0], f[1]) + plan->lift;
     double rel[3], p[3];
     for (int k = 0; k < 3; k++) {
-      rel[k] = d->foot_vel[j][k] - d->vel[k];
-      p[k] = d->gait.feet_world[j][k] - s->pos[k];
+      rel[k] = (still ? 0.0 : d->foot_vel[j][k]) - d->vel[k];
+      p[k] = f[k] - s->pos[k];
     }
     double pb[3], vb[3];
     for (int i = 0; i < 3; i++) {
@@ -364,10 +366,42 @@ static void swing_velocities(const spl_plan *plan, const double R[3][3], const s
   }
 }
 
+void SPL_InitLiftoffs(spl_liftoffs *l)
+{
+  memset(l, 0, sizeof *l);
+}
+
+/* Each swing's target from its lift-off (spl_liftoffs). */
+static void follow_liftoffs(spl_liftoffs *l, const spl_measured *s, spl_desired *d)
+{
+  for (int j = 0; j < HF_LEGS; j++) {
+    if (d->gait.problem.mode[j] != HF_MODE_SWING) {
+      l->swinging[j] = 0;
+      continue;
+    }
+    if (!l->swinging[j]) {
+      l->swinging[j] = 1;
+      l->since[j] = s->t;
+      for (int k = 0; k < 3; k++)
+        l->offset[j][k] = s->feet[j][k] - d->gait.feet_world[j][k];
+    }
+    const double u = (s->t - l->since[j]) / SPL_LIFT_BLEND;
+    if (!(u < 1.0))
+      continue;
+    const double w = 1.0 - u * u * (3.0 - 2.0 * u), dw = -6.0 * u * (1.0 - u) / SPL_LIFT_BLEND;
+    for (int k = 0; k < 3; k++) {
+      d->gait.feet_world[j][k] += w * l->offset[j][k];
+      d->foot_vel[j][k] += dw * l->offset[j][k];
+    }
+  }
+}
+
 void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
-                   hexforce_body_state_t *msg, spl_desired *d)
+                   spl_liftoffs *lift, hexforce_body_state_t *msg, spl_desired *d)
 {
   SPL_Desired(p, robot, s->t, d);
+  if (lift)
+    follow_liftoffs(lift, s, d);
   double R[3][3];
   SPL_QuatToMatrix(s->quat, R);
   double F[3], M[3], e[3];

@@ -113,8 +113,27 @@ void SPL_QuatToMatrix(const double q[4], double R[3][3]);
  * on the ground and the body level at its height above the ground under it. */
 void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired *d);
 
-/* The body state to publish from the measured state (seq, utime set). */
+/* Where each swing began. A foot lifts off from where it is, not from
+ * where the gait put it down: a ball foot rolls as its tibia turns (its
+ * centre 4 mm on in a crawl's stance, the contact still), and a swing
+ * from the gait's foothold would start with the position loop's pull
+ * (2 N on a foot still on the ground, stepping its force at lift-off).
+ * The target starts at the measured foot and joins the gait's swing over
+ * SPL_LIFT_BLEND s (smoothstep; its velocity too). */
+#define SPL_LIFT_BLEND 0.2
+typedef struct {
+  int swinging[HF_LEGS];
+  double since[HF_LEGS];       /* s: the lift-off */
+  double offset[HF_LEGS][3];   /* m, world: the measured foot less the gait's, at lift-off */
+} spl_liftoffs;
+
+/* No leg in swing yet. */
+void SPL_InitLiftoffs(spl_liftoffs *l);
+
+/* The body state to publish from the measured state (seq, utime set);
+ * with lift (may be NULL: the gait's swings as they are) each swing from
+ * where its foot lifted off, and *d the same. */
 void SPL_BodyState(const spl_plan *p, const hf_robot *robot, const spl_measured *s, int64_t seq,
-                   hexforce_body_state_t *msg, spl_desired *d);
+                   spl_liftoffs *lift, hexforce_body_state_t *msg, spl_desired *d);
 
 #endif

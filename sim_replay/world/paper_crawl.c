@@ -26,6 +26,7 @@ void PC_SetPaperDefaults(pc_scenario *sc)
   sc->smooth_delta = 0;
   sc->smooth_swing = 0;
   sc->touchdown_depth = 0.0;
+  sc->touchdown_rest = 0.0;
   sc->stand = 0;
   sc->dynamic_load = 0;
   sc->walks = 0;
@@ -129,6 +130,18 @@ static void nominal_foot_world(const pc_scenario *sc, const hf_robot *rb, int j,
 double PC_LandTime(const pc_scenario *sc, int group, double cycle_start)
 {
   return cycle_start + (group == 0 ? -DOUBLE_TP : TRIPOD_TP) * sc->tp;
+}
+
+/* How far below the ground a smooth swing's target is at s (paper_crawl.h:
+ * smooth_swing): down to touchdown_depth and back to touchdown_rest over
+ * the stretch after the arc, smoothstep both ways. */
+static double touchdown(const pc_scenario *sc, double s)
+{
+  if (!(s > SMOOTH_SWING_ARC))
+    return 0.0;
+  const double x = (s - SMOOTH_SWING_ARC) / (1.0 - SMOOTH_SWING_ARC);
+  return x < 0.5 ? sc->touchdown_depth * ease_in(2.0 * x)
+                 : sc->touchdown_rest + (sc->touchdown_depth - sc->touchdown_rest) * (1.0 - ease_in(2.0 * x - 1.0));
 }
 
 static void foothold(const pc_scenario *sc, const hf_robot *rb, int j, double t_land,
@@ -243,8 +256,7 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
         const double arc = fmin(1.0, s / SMOOTH_SWING_ARC);
         along = ease_in(arc);
         up = sin(HF_PI * arc);
-        const double down = s > SMOOTH_SWING_ARC ? ease_in((s - SMOOTH_SWING_ARC) / (1.0 - SMOOTH_SWING_ARC)) : 0.0;
-        up = up * up - sc->touchdown_depth / fmax(sc->step_height, 1e-9) * down;
+        up = up * up - touchdown(sc, s) / fmax(sc->step_height, 1e-9);
       }
       w[0] = a[0] + (b[0] - a[0]) * along;
       w[1] = a[1] + (b[1] - a[1]) * along;

@@ -30,10 +30,13 @@ typedef struct {
                         * stride and lands at the arc's (the paper's plain
                         * arc); 1: it lifts off and lands at rest (smoothstep
                         * along the stride, sin^2 up, in the first 90 % of the
-                        * swing), as a robot's planner does, and then reaches
-                        * `touchdown_depth` below the ground, so that the foot
-                        * is down before its stance begins */
-  double touchdown_depth;  /* m (smooth_swing only) */
+                        * swing), as a robot's planner does, and then dips
+                        * `touchdown_depth` below the ground (halfway through
+                        * the last 10 %: the foot is pressed down whatever its
+                        * lag) and comes back to `touchdown_rest` below it
+                        * when its stance begins (the press the stance's
+                        * switch lets go) */
+  double touchdown_depth, touchdown_rest;  /* m (smooth_swing only) */
   int dynamic_load;    /* 1: the load is m (g - a) of the trajectory, no moment;
                         * 0: the constant F, M of `load` */
   double mass;         /* kg, for the dynamic load */

@@ -107,7 +107,10 @@ NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "heigh
             # standing up, the feet take the weight from the belly in one period
             ("stand-up-straight", "stand-up", 4.5, ["--load-share", "0.001"], "contact_step_switch_max"),
             # the power-down's DISABLE while the body is still coming down (at 0.18 m): it drops
-            ("sit-down-early-disable", "sit-down", 14.0, ["--disable-at", "4"], "accel_phase_max")]
+            ("sit-down-early-disable", "sit-down", 14.0, ["--disable-at", "4"], "accel_phase_max"),
+            # the daemon not told the legs' weight and the joints' friction: the swing feet
+            # sag and lag, and land off their targets (issue 30, item 4)
+            ("transitions-untold", "transitions", 6.0, ["%untold"], "landing_error_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
@@ -153,25 +156,28 @@ from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
-def config(tmp, robot="paper-hexapod-ak80.yaml", mu=None, friction=None):
-    """The robot's configuration for the physics runs: a scenario's ground
-    friction as the daemon's contact.mu, and the friction model (a defect
-    for a negative control)."""
-    path = os.path.join(tmp, "sim-%s%s%s" % ("mu%g-" % mu if mu else "", friction + "-" if friction else "", robot))
-    text = open(os.path.join(src, "config", robot)).read()
+def config(tmp, robot="paper-hexapod-ak80.yaml", mu=None, friction=None, told=True):
+    """The robot's configuration for the physics runs (sim-robot-config):
+    the simulated robot's links' weight and joints' friction (told=False:
+    the daemon not told them, a defect for a negative control) and the
+    gains tuned on it; a scenario's ground friction as the daemon's
+    contact.mu, and the friction model (a defect for a negative control)."""
+    path = os.path.join(tmp, "sim-%s%s%s%s" % ("mu%g-" % mu if mu else "", friction + "-" if friction else "",
+                                             "" if told else "untold-", robot))
+    # behaviour, not timing: a stalled guest (or a loaded machine) must not
+    # make the input stale; the physics is clocked by the bus either way
+    daemon = ["rate_hz=%d" % RATE, "auto_enable=true", "sched_priority=0", "lock_memory=false",
+              "input_timeout_ms=%d" % timing.PHYSICS_TIMEOUT_MS, "motor_timeout_ms=%d" % timing.PHYSICS_TIMEOUT_MS,
+              "heartbeat_timeout_ms=%d" % timing.PHYSICS_HEARTBEAT_TIMEOUT_MS]
+    text = subprocess.run([os.path.join(src, "sim_replay", "sim", "sim-robot-config")] + ([] if told else ["--untold"])
+                          + [os.path.join(src, "config", robot)] + daemon,
+                          check=True, capture_output=True, text=True).stdout
     if mu:
         text = re.sub(r"(?m)^  mu: *[0-9.]+", "  mu: %g" % mu, text, count=1)
     if friction and re.search(r"(?m)^  friction: ", text):
         text = re.sub(r"(?m)^  friction: *\w+", "  friction: %s" % friction, text, count=1)
     elif friction:
         text = re.sub(r"(?m)^(  mu: .*)$", r"\1\n  friction: %s" % friction, text, count=1)
-    # behaviour, not timing: a stalled guest (or a loaded machine) must not
-    # make the input stale; the physics is clocked by the bus either way
-    text += ("\ndaemon:\n  rate_hz: %d\n  auto_enable: true\n  sched_priority: 0\n"
-             "  lock_memory: false\n  input_timeout_ms: %d\n  motor_timeout_ms: %d\n"
-             "  heartbeat_timeout_ms: %d\n"
-             % (RATE, timing.PHYSICS_TIMEOUT_MS, timing.PHYSICS_TIMEOUT_MS,
-                timing.PHYSICS_HEARTBEAT_TIMEOUT_MS))
     open(path, "w").write(text)
     return path
 
@@ -185,13 +191,14 @@ def scenario_mu(scenario):
 
 def run_config(tmp, scenario, extra):
     """A run's configuration and its hexforce-sim options: "@FILE" another
-    robot, "%friction=MODEL" the QP's friction model (a defect), the
-    scenario's mu the daemon's."""
+    robot, "%friction=MODEL" the QP's friction model (a defect), "%untold"
+    the daemon not told the simulated robot's links' weight and joints'
+    friction (a defect), the scenario's mu the daemon's."""
     robot = [e[1:] for e in extra if e.startswith("@")]
     friction = [e.split("=", 1)[1] for e in extra if e.startswith("%friction=")]
     options = [e for e in extra if not e.startswith(("@", "%"))]
     return config(tmp, robot[0] if robot else "paper-hexapod-ak80.yaml", scenario_mu(scenario),
-                  friction[0] if friction else None), options
+                  friction[0] if friction else None, told="%untold" not in extra), options
 
 
 class Run:

@@ -368,6 +368,7 @@ START_TEST(print_config_round_trips)
            "gravity: 9.5\n"
            "body: {a: 0.3, b: 0.7}\n"
            "leg: {l1: 0.01, l2: 0.21, l3: 0.29, femur_mass: 0.4, tibia_mass: 0.3, knee: down,\n"
+           "      joint_friction: 0.15,\n"
            "      joint_min: [-1, -1.2, -2.5], joint_max: [1, 1.2, 2.5], tau_max: [9, 9, 9]}\n"
            "legs:\n  - {leg: 3, hip: [0.1, 0.4, 0.02], yaw: 1.2, tau_max: [8, 8, 8]}\n"
            "contact: {mu: 0.55, pyramid_facets: 8, fz_max: 400}\n"
@@ -391,6 +392,7 @@ START_TEST(print_config_round_trips)
   ck_assert_ptr_nonnull(strstr(printed, "name: \"AK10-9\""));
   ck_assert_ptr_nonnull(strstr(printed, "model: \"AK10-9\", reply_bytes: 8"));
   ck_assert_ptr_nonnull(strstr(printed, "femur_mass: 0.4"));
+  ck_assert_ptr_nonnull(strstr(printed, "joint_friction: 0.15"));
   ck_assert_ptr_nonnull(strstr(printed, "state_file: \"/var/lib/hexforce/s\""));
   free(printed);
 }
@@ -404,10 +406,11 @@ START_TEST(every_loader_refuses_what_hexforced_refuses)
   static const char *const bad[][2] = {
       {"daemonn: {rate_hz: 500}\n", "daemonn: unknown section"},
       {"leg: {l2: -0.2}\n", "leg.l2: must be > 0"},
+      {"leg: {joint_friction: -0.1}\n", "leg.joint_friction: must be >= 0"},
       {"contact: {mu: 0.5x}\n", "contact.mu: '0.5x' is not a finite number"},
       {"daemon: {rate_hz: 5}\n", "daemon.rate_hz: 5 is outside [10, 2000]"},
   };
-  for (int i = 0; i < 4; i++) {
+  for (int i = 0; i < (int)(sizeof bad / sizeof bad[0]); i++) {
     char text[4096];
     map_text(text, sizeof text, bad[i][0], "", -1);
     jm_map map;
