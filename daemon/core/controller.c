@@ -290,8 +290,9 @@ static void swing_setpoints(controller *c, int leg, motor_setpoint sp[HF_JOINTS]
  * body's motion: against a target of 0 it drags the feet with the body, a
  * force no distribution asked for, and lifts a foot that is only starting
  * to take load off the ground. Each target stays within the margin the
- * solve kept for the drive's Kd term (drive_margins): stance_kd |qd - q'|
- * <= tau_margin, q' the measured velocity. Without fresh feedback (a dry
+ * solve kept for the drive's Kd term (drive_margins): |qd - q'| <= |q'|, q'
+ * the measured velocity (a foot still on the ground asks qd = q'; q' = 0
+ * allows 0, the target of before). Without fresh feedback (a dry
  * run; on a bus the drives' timeout makes it SAFE) nothing bounds that
  * term, with a target of 0 no more than with this one, which a foot still
  * on the ground keeps near 0. */
@@ -306,9 +307,8 @@ static void ground_setpoints(controller *c, int leg, double now, motor_setpoint 
     motor_feedback joint = {.qd = NAN};
     if (fresh(c, m, now))
       JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
-    if (isfinite(joint.qd) && c->set.stance_kd > 0.0) {
-      const double kd_margin = c->problem.tau_margin[leg][j] - KIN_FeedforwardBound(&c->robot, j);
-      const double room = fmax(kd_margin, 0.0) / c->set.stance_kd;
+    if (isfinite(joint.qd)) {   /* |target - q'| <= |q'|: the margin's stance_kd |q'| */
+      const double room = fabs(joint.qd);
       target = fmax(joint.qd - room, fmin(joint.qd + room, qd[j]));
     }
     sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = target, .kp = 0.0,
@@ -390,10 +390,10 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
 
 /* The torque added to a loaded leg's distribution torque: the joint's
  * feedforward (at most KIN_FeedforwardBound), and what the drive adds, the
- * stance Kd times its velocity target less the joint's measured velocity:
- * at most stance_kd (|q'| + |the target sent last tick|) (fresh feedback
- * only; without it, none is known: 0). The solve keeps |tau| + this within
- * tau_max; ground_setpoints keeps this tick's target within it. */
+ * stance Kd times its velocity target less the joint's measured velocity
+ * q': at most stance_kd |q'|, as with a target of 0 (fresh feedback only;
+ * without it, none is known: 0). The solve keeps |tau| + this within
+ * tau_max; ground_setpoints keeps the target within it. */
 static void drive_margins(controller *c, double now)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
@@ -401,9 +401,8 @@ static void drive_margins(controller *c, double now)
     if (fresh(c, m, now)) {
       motor_feedback joint;
       JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
-      const double last = isfinite(c->sent[m].qd) ? fabs(c->sent[m].qd) : 0.0;
       if (isfinite(joint.qd))
-        margin += c->set.stance_kd * (fabs(joint.qd) + last);
+        margin += c->set.stance_kd * fabs(joint.qd);
     }
     c->problem.tau_margin[m / 3][m % 3] = margin;
   }

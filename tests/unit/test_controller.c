@@ -120,6 +120,28 @@ static void send_command(int cmd, const char *reason, double now)
 }
 
 /* Decoded MIT command of motor m in this tick's output (the last one). */
+/* Motor m's last setpoint on the bus, decoded (joint side through the map
+ * is not needed: these tests' motors have gear 1, direction +-1, no offset
+ * on velocity): 1, or what mit_of says. */
+static int mit_setpoint_of(int m, motor_setpoint *sp)
+{
+  const jm_motor *jm = &map.motors[m];
+  for (int k = out.nframes[jm->bus] - 1; k >= 0; k--) {
+    const hf_can_frame *f = &out.frames[jm->bus][k];
+    if (f->id != jm->motor.node_id || f->len != 8)
+      continue;
+    mitf_command raw;
+    unsigned special = 0;
+    if (MITF_UnpackCommand(f, &raw, &special) == 0)
+      return (int)special;
+    motor_setpoint ms;
+    MITF_CommandToSetpoint(&jm->motor.mit, &raw, &ms);
+    JM_SetpointToJoint(jm, &ms, sp);
+    return 1;
+  }
+  return 0;
+}
+
 static int mit_of(int m, double *kp, double *kd, double *tau)
 {
   const jm_motor *jm = &map.motors[m];
@@ -1423,6 +1445,9 @@ static void mit_replies_velocity(double now, double qd)
 START_TEST(applied_torque_within_limits)
 {
   set.stance_kd = 0.5;
+  /* and the feedforward: the links' weight, the joints' friction */
+  robot.femur_mass = robot.tibia_mass = 0.5;
+  robot.joint_friction = 0.4;
   start(0);
   double now = 1.0;
   body_msg m;
@@ -1440,10 +1465,13 @@ START_TEST(applied_torque_within_limits)
     if (k < 2 || CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
       continue;
     for (int mm = 0; mm < 9; mm++) {   /* the stance legs */
-      double kp, kd, tau;
-      ck_assert_int_eq(mit_of(mm, &kp, &kd, &tau), 1);
-      const double applied = fabs(tau) + kd * qd;
-      ck_assert_msg(applied <= robot.leg[mm / 3].tau_max[mm % 3] + 0.02,
+      motor_setpoint sp;
+      ck_assert_int_eq(mit_setpoint_of(mm, &sp), 1);
+      /* what the drive applies: the feed-forward and its Kd against the
+       * velocity the motor reports (joint side: qd), one step of the
+       * 12-bit velocity and torque fields allowed */
+      const double applied = fabs(sp.tau + sp.kd * (sp.qd - qd));
+      ck_assert_msg(applied <= robot.leg[mm / 3].tau_max[mm % 3] + 36.0 / 4095 + sp.kd * 100.0 / 4095,
                     "motor %d: the drive applies %.2f N m, over tau_max", mm, applied);
       ck_assert_int_eq(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU, 0);
     }
@@ -1453,6 +1481,48 @@ START_TEST(applied_torque_within_limits)
    * reduced bounds (then SAFE, never an over-limit torque) */
   ck_assert(judged > 20 || CTL_State(ctl) == SAF_SAFE);
   printf("applied torque: %d ticks judged, state %s\n", judged, SAF_StateName(CTL_State(ctl)));
+  CTL_Finalise(ctl);
+}
+END_TEST
+
+/* A stance foot's velocity target stays within the margin the solve kept
+ * for the drive's Kd term: stance_kd |qd - q'| <= stance_kd |q'|, q' the
+ * joint's reported velocity; a target asked beyond it is cut to it. */
+START_TEST(stance_velocity_target_within_margin)
+{
+  set.stance_kd = 0.5;
+  start(0);
+  double now = 1.0;
+  body_msg m;
+  send_command(SAF_CMD_ENABLE, "test", now);
+  const double qd = 0.5;   /* rad/s, every joint */
+  int judged = 0, cut = 0;
+  for (int k = 0; k < 12; k++, now += 1 / RATE) {
+    standing(&m, k + 1);
+    for (int j = 0; j < HF_LEGS; j++) {   /* the body asked to race over its feet */
+      m.foot_velocity[j][0] = -20.0;
+      m.foot_velocity[j][2] = 10.0;
+    }
+    feed(&m, now);
+    CTL_Tick(ctl, now, NULL, &out);
+    mit_replies_velocity(now, qd);
+    if (k < 2 || CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
+      continue;
+    for (int leg = 0; leg < 3; leg++) {
+      double asked[3];
+      KIN_JointVelocity(&robot, leg, CTL_Result(ctl)->joints[leg], m.foot_velocity[leg], asked);
+      for (int i = 0; i < 3; i++) {
+        const int mm = 3 * leg + i;
+        const double target = CTL_Sent(ctl, mm).qd;
+        ck_assert_msg(fabs(target - qd) <= fabs(qd) + 1e-12,
+                      "motor %d: target %.3f rad/s beyond the margin (q' %.3f)", mm, target, qd);
+        cut += fabs(target - asked[i]) > 1e-9;
+      }
+    }
+    judged++;
+  }
+  ck_assert_int_gt(judged, 5);
+  ck_assert_int_gt(cut, 0);
   CTL_Finalise(ctl);
 }
 END_TEST
@@ -1918,9 +1988,11 @@ START_TEST(torque_scale_through_the_tick)
 }
 END_TEST
 
-/* A swing foot's target velocity (body_state_t foot_velocity, body frame)
- * becomes its joints' velocity targets through the leg's Jacobian (issue
- * 30, item 4); stance legs and a zero velocity keep qd = 0. */
+/* A foot's velocity (body_state_t foot_velocity, body frame, relative to
+ * the body) becomes its joints' velocity targets through the leg's
+ * Jacobian (issue 30, item 4): a swing foot's target's, and a stance
+ * foot's (the body's motion over it: the stance Kd then damps the foot's
+ * slip, not the body's motion); a zero velocity keeps qd = 0. */
 START_TEST(swing_foot_velocity_to_joint_velocities)
 {
   start(1);
@@ -1933,20 +2005,27 @@ START_TEST(swing_foot_velocity_to_joint_velocities)
   }
   const double v[3] = {0.2, -0.1, 0.3};
   memcpy(m.foot_velocity[4], v, sizeof v);   /* leg 5 moves; leg 4 holds still */
-  memcpy(m.foot_velocity[0], v, sizeof v);   /* leg 1 is in stance: not used */
+  const double w[3] = {-0.05, 0.01, 0.0};    /* leg 1 is in stance: the body moves over it */
+  memcpy(m.foot_velocity[0], w, sizeof w);
   feed(&m, 1.0);
   CTL_Tick(ctl, 1.0, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
-  double q[3], qd[3], jac[3][3];
+  double q[3], qd[3], q1[3], qd1[3], jac[3][3];
   for (int i = 0; i < 3; i++) {
     q[i] = CTL_Result(ctl)->joints[4][i];
     qd[i] = CTL_Sent(ctl, 12 + i).qd;
+    q1[i] = CTL_Result(ctl)->joints[0][i];
+    qd1[i] = CTL_Sent(ctl, i).qd;   /* a dry run: no feedback, the target unbounded */
     ck_assert_double_eq(CTL_Sent(ctl, 9 + i).qd, 0.0);   /* leg 4: no velocity asked */
-    ck_assert_double_eq(CTL_Sent(ctl, i).qd, 0.0);       /* leg 1, stance */
+    ck_assert_double_eq(CTL_Sent(ctl, 6 + i).qd, 0.0);   /* leg 3, stance: none asked */
   }
   KIN_Jacobian(&robot, 4, q, jac);
   for (int r = 0; r < 3; r++)
     ck_assert_double_eq_tol(jac[r][0] * qd[0] + jac[r][1] * qd[1] + jac[r][2] * qd[2], v[r], 1e-2 * 0.4);
+  KIN_Jacobian(&robot, 0, q1, jac);
+  for (int r = 0; r < 3; r++)
+    ck_assert_double_eq_tol(jac[r][0] * qd1[0] + jac[r][1] * qd1[1] + jac[r][2] * qd1[2], w[r], 1e-2 * 0.06);
+  ck_assert_double_eq(CTL_Sent(ctl, 0).kp, 0.0);   /* still a stance leg: no position loop */
   /* the joint message says it too */
   ck_assert_double_eq(CTL_JointCommandMessage(ctl)->qd[12], qd[0]);
   /* a foot velocity that is not finite is a rejected state, never a setpoint */
@@ -2176,6 +2255,7 @@ int main(void)
   tcase_add_test(tc, stale_feedback_is_not_used);
   tcase_add_test(tc, reset_that_does_not_take_latches_again);
   tcase_add_test(tc, applied_torque_within_limits);
+  tcase_add_test(tc, stance_velocity_target_within_margin);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, cia402_latched_drives_held_off_and_named);

@@ -196,6 +196,102 @@ END_TEST
  * and the knee bent (the poses a leg walks in); bounded and finite at the
  * singular ones (the foot on the yaw axis, the leg stretched); not finite
  * in, zeros out. */
+/* The height of the point a fraction `along` down link `link` (1 femur, 2
+ * tibia) of leg j at q: the links' centres from the forward kinematics of
+ * shortened legs. */
+static double point_z(int j, const double q[3], int link, double along)
+{
+  hf_robot r = robot;
+  if (link == 1) {
+    r.l2 *= along;
+    r.l3 = 1e-12;
+  } else {
+    r.l3 *= along;
+  }
+  double p[3];
+  KIN_Forward(&r, j, q, p);
+  return p[2];
+}
+
+/* The weight's torque is dV/dq of the links' potential (central
+ * differences), zero on the yaw axis and with no masses; the bound holds
+ * it everywhere. */
+START_TEST(leg_weight_torque_is_the_potentials_gradient)
+{
+  double tau[3];
+  const double q0[3] = {0.2, -0.3, 1.9};
+  KIN_LegWeightTorque(&robot, q0, tau);
+  ck_assert(tau[0] == 0.0 && tau[1] == 0.0 && tau[2] == 0.0);   /* masses 0 */
+  robot.femur_mass = 0.4;
+  robot.tibia_mass = 0.7;
+  pg_rng rng;
+  PG_Seed(&rng, 11);
+  for (int n = 0; n < 200; n++) {
+    const int j = n % HF_LEGS;
+    double q[3];
+    for (int i = 0; i < 3; i++)
+      q[i] = PG_Uniform(&rng, robot.leg[j].q_min[i], robot.leg[j].q_max[i]);
+    KIN_LegWeightTorque(&robot, q, tau);
+    for (int i = 0; i < 3; i++) {
+      const double h = 1e-6;
+      double qp[3] = {q[0], q[1], q[2]}, qm[3] = {q[0], q[1], q[2]};
+      qp[i] += h;
+      qm[i] -= h;
+      const double vp = robot.femur_mass * point_z(j, qp, 1, 0.5) + robot.tibia_mass * point_z(j, qp, 2, 0.5);
+      const double vm = robot.femur_mass * point_z(j, qm, 1, 0.5) + robot.tibia_mass * point_z(j, qm, 2, 0.5);
+      const double want = robot.gravity * (vp - vm) / (2 * h);
+      ck_assert_msg(fabs(tau[i] - want) < 1e-6, "leg %d joint %d: %.9f against dV/dq %.9f", j + 1, i + 1,
+                    tau[i], want);
+      ck_assert_double_le(fabs(tau[i]), KIN_FeedforwardBound(&robot, i) + 1e-12);
+    }
+  }
+  /* the bound is reached: the femur horizontal, the tibia too */
+  const double flat[3] = {0.0, 0.0, 0.0};
+  KIN_LegWeightTorque(&robot, flat, tau);
+  ck_assert_double_eq_tol(fabs(tau[1]), KIN_FeedforwardBound(&robot, 1), 1e-12);
+  ck_assert_double_eq_tol(fabs(tau[2]), KIN_FeedforwardBound(&robot, 2), 1e-12);
+}
+END_TEST
+
+/* The joints' friction is fed forward along each velocity target, ramped
+ * in over KIN_FRICTION_BAND and whole beyond it; none without friction; a
+ * NaN target gives a NaN (never a silent 0). */
+START_TEST(feedforward_friction_along_the_target)
+{
+  const double q[3] = {0.1, 0.2, 1.6};
+  double ff[3];
+  const double still[3] = {0.0, 0.0, 0.0}, fast[3] = {1.0, -2.0, 0.5};
+  KIN_JointFeedforward(&robot, q, fast, ff);
+  ck_assert(ff[0] == 0.0 && ff[1] == 0.0 && ff[2] == 0.0);   /* no masses, no friction */
+  robot.joint_friction = 0.3;
+  KIN_JointFeedforward(&robot, q, fast, ff);
+  ck_assert_double_eq(ff[0], 0.3);
+  ck_assert_double_eq(ff[1], -0.3);
+  ck_assert_double_eq(ff[2], 0.3);
+  KIN_JointFeedforward(&robot, q, still, ff);
+  ck_assert(ff[0] == 0.0 && ff[1] == 0.0 && ff[2] == 0.0);
+  const double slow[3] = {0.25 * KIN_FRICTION_BAND, -0.5 * KIN_FRICTION_BAND, 0.999 * KIN_FRICTION_BAND};
+  KIN_JointFeedforward(&robot, q, slow, ff);
+  ck_assert_double_eq_tol(ff[0], 0.075, 1e-15);
+  ck_assert_double_eq_tol(ff[1], -0.15, 1e-15);
+  ck_assert_double_le(ff[2], 0.3);
+  ck_assert_double_gt(ff[2], 0.299);
+  /* with the weight: the sum, and within the bound */
+  robot.femur_mass = robot.tibia_mass = 0.2;
+  double w[3];
+  KIN_LegWeightTorque(&robot, q, w);
+  KIN_JointFeedforward(&robot, q, fast, ff);
+  for (int i = 0; i < 3; i++) {
+    ck_assert_double_eq_tol(ff[i], w[i] + (fast[i] > 0 ? 0.3 : -0.3), 1e-15);
+    ck_assert_double_le(fabs(ff[i]), KIN_FeedforwardBound(&robot, i) + 1e-12);
+  }
+  ck_assert_double_eq(KIN_FeedforwardBound(&robot, 0), 0.3);   /* the yaw axis carries no weight */
+  const double bad[3] = {NAN, 0.0, 0.0};
+  KIN_JointFeedforward(&robot, q, bad, ff);
+  ck_assert(isnan(ff[0]));
+}
+END_TEST
+
 START_TEST(joint_velocity_inverts_the_jacobian)
 {
   pg_rng rng;
@@ -247,6 +343,8 @@ int main(void)
   tcase_add_test(tc, neutral_pose);
   tcase_add_test(tc, atan2_matches_libm);
   tcase_add_test(tc, joint_velocity_inverts_the_jacobian);
+  tcase_add_test(tc, leg_weight_torque_is_the_potentials_gradient);
+  tcase_add_test(tc, feedforward_friction_along_the_target);
   tcase_add_test(tc, fk_ik_round_trip);
   tcase_add_test(tc, knee_down_branch);
   tcase_add_test(tc, jacobian_matches_central_differences);

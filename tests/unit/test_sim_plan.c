@@ -166,6 +166,116 @@ static void jolt_run(smt_metrics *m, double step_t, double switch_t)
   }
 }
 
+/* A swing starts where its foot is (spl_liftoffs): its first target is
+ * the measured foot, it joins the gait's swing over SPL_LIFT_BLEND with
+ * the velocity to match (no step in either), and a foot put down where the
+ * gait wants it changes nothing. */
+START_TEST(swing_starts_where_the_foot_is)
+{
+  hf_robot rb;
+  spl_plan p;
+  walks_plan(&p, &rb);
+  /* the first lift-off: legs 4, 5, 6 after the first walk's double support */
+  double t0 = 0.0;
+  spl_desired d;
+  for (double t = 0.0; t < SPL_Length(&p); t += 0.002) {
+    SPL_Desired(&p, &rb, t, &d);
+    if (d.gait.problem.mode[4] == HF_MODE_SWING) {
+      t0 = t;
+      break;
+    }
+  }
+  ck_assert_double_gt(t0, 1.0);
+  spl_measured s;
+  memset(&s, 0, sizeof s);
+  s.quat[0] = 1.0;
+  SPL_Desired(&p, &rb, t0 - 0.002, &d);
+  memcpy(s.feet, d.gait.feet_world, sizeof s.feet);
+  const double rolled[3] = {0.004, -0.003, -0.0003};   /* the ball foot rolled on in its stance */
+  for (int k = 0; k < 3; k++)
+    s.feet[4][k] += rolled[k];
+  spl_liftoffs lift;
+  SPL_InitLiftoffs(&lift);
+  hexforce_body_state_t msg;
+  double last[3] = {0.0, 0.0, 0.0}, last_off[3] = {0.0, 0.0, 0.0}, last_dv[3] = {0.0, 0.0, 0.0};
+  double max_step = 0.0;
+  for (int n = 0; n * 0.002 < 2 * SPL_LIFT_BLEND; n++) {
+    s.t = t0 + n * 0.002;
+    spl_desired plain, followed;
+    SPL_Desired(&p, &rb, s.t, &plain);
+    SPL_BodyState(&p, &rb, &s, n + 1, &lift, &msg, &followed);
+    ck_assert_int_eq(followed.gait.problem.mode[4], HF_MODE_SWING);
+    const double u = n * 0.002 / SPL_LIFT_BLEND;
+    for (int k = 0; k < 3; k++) {
+      const double off = followed.gait.feet_world[4][k] - plain.gait.feet_world[4][k];
+      if (n == 0)
+        ck_assert_double_eq_tol(followed.gait.feet_world[4][k], s.feet[4][k], 1e-12);   /* from the foot */
+      if (u >= 1.0)
+        ck_assert_double_eq(off, 0.0);   /* then the gait's own */
+      ck_assert_double_eq(msg.feet[4][k], followed.gait.feet_world[4][k]);   /* and sent so */
+      const double dv = followed.foot_vel[4][k] - plain.foot_vel[4][k];
+      if (n > 0) {
+        max_step = fmax(max_step, fabs(followed.gait.feet_world[4][k] - last[k]));
+        /* the offset's velocity is its own (the mean over the period against its change) */
+        const double fd = (off - last_off[k]) / 0.002;
+        ck_assert_msg(fabs(fd - 0.5 * (dv + last_dv[k])) < 1e-4, "t %.3f axis %d: the offset moves %.5f m/s, "
+                      "its velocity says %.5f", s.t, k, fd, 0.5 * (dv + last_dv[k]));
+      }
+      last[k] = followed.gait.feet_world[4][k];
+      last_off[k] = off;
+      last_dv[k] = dv;
+    }
+  }
+  /* smoothstep over 0.2 s: at most 1.5 x 5 mm / 0.2 s a period, 2 ms apart */
+  ck_assert_double_le(max_step, 1.5 * 0.005 / SPL_LIFT_BLEND * 0.002 + 2e-4);
+  /* an unrolled foot: nothing to follow */
+  SPL_InitLiftoffs(&lift);
+  SPL_Desired(&p, &rb, t0 - 0.002, &d);
+  memcpy(s.feet, d.gait.feet_world, sizeof s.feet);
+  s.t = t0;
+  spl_desired plain, followed;
+  SPL_Desired(&p, &rb, t0 + 0.002, &plain);
+  SPL_BodyState(&p, &rb, &s, 1, &lift, &msg, &followed);
+  s.t = t0 + 0.002;
+  SPL_BodyState(&p, &rb, &s, 2, &lift, &msg, &followed);
+  for (int k = 0; k < 3; k++)
+    ck_assert_double_eq_tol(followed.gait.feet_world[4][k], plain.gait.feet_world[4][k], 1e-6);
+}
+END_TEST
+
+/* A smooth swing is set down: its target dips touchdown_depth below the
+ * ground (the stretch after the arc, halfway) and is touchdown_rest below
+ * it when the stance begins, never lower, never back above the ground. */
+START_TEST(swing_set_down_dips_and_rests)
+{
+  hf_robot rb;
+  spl_plan p;
+  walks_plan(&p, &rb);
+  p.gait.smooth_swing = 1;
+  p.gait.touchdown_depth = 0.002;
+  p.gait.touchdown_rest = 0.0003;
+  double deepest = 0.0, at_landing = NAN, below_before = 0.0;
+  int was_swing = 0;
+  for (double t = 1.0; t < SPL_Length(&p) && isnan(at_landing); t += 0.001) {
+    spl_desired d;
+    SPL_Desired(&p, &rb, t, &d);
+    const double *f = d.gait.feet_world[4];
+    const double below = SPL_Ground(&p, f[0], f[1]) + p.lift - f[2];
+    const int swing = d.gait.problem.mode[4] == HF_MODE_SWING;
+    if (swing) {
+      ck_assert_double_le(below, 0.002 + 1e-12);
+      deepest = fmax(deepest, below);
+    } else if (was_swing) {
+      at_landing = below_before;   /* the swing's last target */
+    }
+    was_swing = swing;
+    below_before = below;
+  }
+  ck_assert_double_eq_tol(deepest, 0.002, 1e-6);
+  ck_assert_double_eq_tol(at_landing, 0.0003, 2e-5);
+}
+END_TEST
+
 START_TEST(jolt_metric_at_switch_and_in_phase)
 {
   smt_metrics m;
@@ -206,6 +316,8 @@ int main(void)
   tcase_add_test(tc, scenario_errors_are_named);
   tcase_add_test(tc, walks_ease_in_and_out);
   tcase_add_test(tc, walks_stand_hand_over_and_step);
+  tcase_add_test(tc, swing_starts_where_the_foot_is);
+  tcase_add_test(tc, swing_set_down_dips_and_rests);
   tcase_add_test(tc, jolt_metric_at_switch_and_in_phase);
   tcase_add_test(tc, targets_judged);
   suite_add_tcase(s, tc);
