@@ -64,6 +64,7 @@ typedef struct {
   double ground_mu;            /* a defect to inject: the ground's friction (< 0: the config's) */
   int dry_run_input;
   int realtime;                /* physics against the wall clock, not the bus */
+  int position_targets;        /* a defect to inject: no foot velocities in the body states */
   /* over the scenario file's, where given (NaN: not given) */
   double duration, settle, slope_deg, slope_heading_deg, load_ramp;
   double disable_at;           /* a defect to inject: the power-down's DISABLE at this time (NAN:
@@ -79,7 +80,7 @@ static void usage(FILE *f)
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU] [--load-ramp S]\n"
-    "         [--load-share F] [--disable-at S]\n"
+    "         [--load-share F] [--disable-at S] [--position-targets]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime] [--world LINK]\n"
     "       hexforce-sim --serve-world SOCKET\n"
@@ -103,6 +104,8 @@ static void usage(FILE *f)
     "  --load-share F    a defect for negative controls: standing up (and sitting down), the\n"
     "                    feet take (give up) the load over this share of the loading phase\n"
     "                    (0.5), e.g. 0.001: in one period\n"
+    "  --position-targets  a defect for negative controls: the body states carry no foot\n"
+    "                    velocities (position targets only: the swing feet trail theirs)\n"
     "  --load-ramp S     over the scenario's load_ramp: after a walk, the landed tripod takes\n"
     "                    its share over S s (0.002: one period, a straight landing)\n"
     "  --world LINK      the physics (MuJoCo) run by hexforce-sim --serve-world at the\n"
@@ -168,6 +171,7 @@ static const cli_option OPTIONS[] = {
     {.name = "push-at", .kind = CLI_CUSTOM, .parse = parse_push, .expect = "T:NEWTONS"},
     {.name = "dry-run-input", .kind = CLI_FLAG, .offset = offsetof(options, dry_run_input)},
     {.name = "realtime", .kind = CLI_FLAG, .offset = offsetof(options, realtime)},
+    {.name = "position-targets", .kind = CLI_FLAG, .offset = offsetof(options, position_targets)},
 };
 #undef STR
 #undef NUMBER
@@ -348,6 +352,8 @@ static void publish_state(sim *s)
   hexforce_body_state_t msg;
   spl_desired d;
   SPL_BodyState(&s->plan, &s->cfg.robot, &me, ++s->seq, &s->lift, &msg, &d);
+  if (s->o->position_targets)
+    memset(msg.foot_velocity, 0, sizeof msg.foot_velocity);
   uint8_t buf[2048];
   const int n = hexforce_body_state_t_encode(buf, 0, sizeof buf, &msg);
   if (n > 0)
@@ -410,7 +416,7 @@ static void push_force(const sim *s, double t, double f[3])
 
 /* Each swing foot against its target at the scheduled touchdown: the
  * first period its target reaches the ground (the plan then sets it down
- * 3 mm into the ground, and the ground stops it there), or its last swing
+ * into the ground, and the ground stops it there), or its last swing
  * period if the target never does. On the period a leg lands, that error
  * to the metrics (issue 30 asks it within 0.5 mm). */
 static void track_landings(sim *s, const spl_measured *me, const spl_desired *d)

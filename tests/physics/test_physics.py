@@ -30,7 +30,7 @@ that ask the physics rather than the bus run on the pipe only (VCAN_RUNS).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
-torque constant) fail the stand's height; a ground of mu 0.15 under a
+torque constant) fail the stand's height; a ground of mu 0.05 under a
 configuration that says 0.5 fails the crawl's slip; and the crawl's own step
 start (the paper's crawl begins at full speed) fails the transitions' jolt
 bound, which the eased starts meet."""
@@ -97,7 +97,10 @@ VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl", "stand-up", "sit
 RECOVERY = {"push": 2 * 1.7, "slope-push": 1.7}
 # name, scenario, seconds, the defect, the target it must fail
 NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max"),
-            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.15"], "slip_max"),
+            # (0.15 slid 2.8 mm while the stance Kd dragged the feet with the body; since
+            # the feet's velocity targets keep it off the body's motion, the crawl asks so
+            # little friction that 0.1 holds: 0.05 slides 6.5 mm)
+            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.05"], "slip_max"),
             # a walk's stop straight into six legs (the landed tripod loaded in one period)
             ("transitions-straight-stop", "transitions", 8.5, ["--load-ramp", "0.002"], "contact_step_stop_max"),
             # the QP's friction on the fixed 4-facet pyramid (the paper's eq. 9): it gives away
@@ -108,9 +111,9 @@ NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "heigh
             ("stand-up-straight", "stand-up", 4.5, ["--load-share", "0.001"], "contact_step_switch_max"),
             # the power-down's DISABLE while the body is still coming down (at 0.18 m): it drops
             ("sit-down-early-disable", "sit-down", 14.0, ["--disable-at", "4"], "accel_phase_max"),
-            # the daemon not told the legs' weight and the joints' friction: the swing feet
-            # sag and lag, and land off their targets (issue 30, item 4)
-            ("transitions-untold", "transitions", 6.0, ["%untold"], "landing_error_max")]
+            # position targets only (no foot velocities, issue 30 before item 4): the swing
+            # feet trail their targets and land off them
+            ("transitions-position-targets", "transitions", 6.0, ["--position-targets"], "landing_error_max")]
 if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
@@ -156,21 +159,19 @@ from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 
 
-def config(tmp, robot="paper-hexapod-ak80.yaml", mu=None, friction=None, told=True):
+def config(tmp, robot="paper-hexapod-ak80.yaml", mu=None, friction=None):
     """The robot's configuration for the physics runs (sim-robot-config):
-    the simulated robot's links' weight and joints' friction (told=False:
-    the daemon not told them, a defect for a negative control) and the
-    gains tuned on it; a scenario's ground friction as the daemon's
-    contact.mu, and the friction model (a defect for a negative control)."""
-    path = os.path.join(tmp, "sim-%s%s%s%s" % ("mu%g-" % mu if mu else "", friction + "-" if friction else "",
-                                             "" if told else "untold-", robot))
+    the simulated robot's links' weight and joints' friction and the gains
+    tuned on it; a scenario's ground friction as the daemon's contact.mu,
+    and the friction model (a defect for a negative control)."""
+    path = os.path.join(tmp, "sim-%s%s%s" % ("mu%g-" % mu if mu else "", friction + "-" if friction else "", robot))
     # behaviour, not timing: a stalled guest (or a loaded machine) must not
     # make the input stale; the physics is clocked by the bus either way
     daemon = ["rate_hz=%d" % RATE, "auto_enable=true", "sched_priority=0", "lock_memory=false",
               "input_timeout_ms=%d" % timing.PHYSICS_TIMEOUT_MS, "motor_timeout_ms=%d" % timing.PHYSICS_TIMEOUT_MS,
               "heartbeat_timeout_ms=%d" % timing.PHYSICS_HEARTBEAT_TIMEOUT_MS]
-    text = subprocess.run([os.path.join(src, "sim_replay", "sim", "sim-robot-config")] + ([] if told else ["--untold"])
-                          + [os.path.join(src, "config", robot)] + daemon,
+    text = subprocess.run([os.path.join(src, "sim_replay", "sim", "sim-robot-config"),
+                           os.path.join(src, "config", robot)] + daemon,
                           check=True, capture_output=True, text=True).stdout
     if mu:
         text = re.sub(r"(?m)^  mu: *[0-9.]+", "  mu: %g" % mu, text, count=1)
@@ -191,14 +192,13 @@ def scenario_mu(scenario):
 
 def run_config(tmp, scenario, extra):
     """A run's configuration and its hexforce-sim options: "@FILE" another
-    robot, "%friction=MODEL" the QP's friction model (a defect), "%untold"
-    the daemon not told the simulated robot's links' weight and joints'
-    friction (a defect), the scenario's mu the daemon's."""
+    robot, "%friction=MODEL" the QP's friction model (a defect), the
+    scenario's mu the daemon's."""
     robot = [e[1:] for e in extra if e.startswith("@")]
     friction = [e.split("=", 1)[1] for e in extra if e.startswith("%friction=")]
     options = [e for e in extra if not e.startswith(("@", "%"))]
     return config(tmp, robot[0] if robot else "paper-hexapod-ak80.yaml", scenario_mu(scenario),
-                  friction[0] if friction else None, told="%untold" not in extra), options
+                  friction[0] if friction else None), options
 
 
 class Run:
