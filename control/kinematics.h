@@ -41,14 +41,10 @@ void KIN_Jacobian(const hf_robot *robot, int leg, const double q[HF_JOINTS],
 int KIN_JointVelocity(const hf_robot *robot, int leg, const double q[HF_JOINTS], const double v[3],
                       double qd[HF_JOINTS]);
 
-/* Joint angles that put leg `leg`'s foot at `foot` (body frame), on the
- * robot's knee branch. Returns KIN_OK, or the reason it cannot; q is filled
- * with the nearest sensible angles in every case (never NaN), and
- * *bad_joint (if not NULL) names the joint outside its limits. */
-/* The joint torques that hold leg `leg`'s links still against their weight
+/* The joint torques that hold a leg's links still against their weight
  * at q (robot's femur_mass and tibia_mass, link centres at mid-length,
  * gravity along the body's -z): dV/dq of the links' potential. Zeros when
- * both masses are 0. A swing leg's feedforward: without it, a leg on a
+ * both masses are 0 (whatever q). A swing leg's feedforward: without it, a leg on a
  * position loop sags by tau / Kp (0.05 kg links at Kp 30: 4.5 mrad at the
  * femur, the foot half a millimetre low, docs/physics.md). */
 void KIN_LegWeightTorque(const hf_robot *robot, const double q[HF_JOINTS], double tau[HF_JOINTS]);
@@ -58,8 +54,9 @@ void KIN_LegWeightTorque(const hf_robot *robot, const double q[HF_JOINTS], doubl
  * (KIN_LegWeightTorque) plus the robot's joint_friction along each
  * target, ramped in over |qd| < KIN_FRICTION_BAND (a sign would switch the
  * whole friction on and off at every reversal, and at every lift-off).
- * Non-finite input gives non-finite output (the caller's setpoint check
- * catches it). */
+ * A non-finite q gives a non-finite torque where a link has mass, a
+ * non-finite qd where the joint has friction (the caller's setpoint check
+ * catches both); where neither is, the torque is 0. */
 #define KIN_FRICTION_BAND 0.02   /* rad/s */
 void KIN_JointFeedforward(const hf_robot *robot, const double q[HF_JOINTS],
                           const double qd[HF_JOINTS], double tau[HF_JOINTS]);
@@ -68,6 +65,10 @@ void KIN_JointFeedforward(const hf_robot *robot, const double q[HF_JOINTS],
  * velocity: what the force distribution leaves of tau_max for it. */
 double KIN_FeedforwardBound(const hf_robot *robot, int joint);
 
+/* Joint angles that put leg `leg`'s foot at `foot` (body frame), on the
+ * robot's knee branch. Returns KIN_OK, or the reason it cannot; q is filled
+ * with the nearest sensible angles in every case (never NaN), and
+ * *bad_joint (if not NULL) names the joint outside its limits. */
 kin_status KIN_Inverse(const hf_robot *robot, int leg, const double foot[3], double q[HF_JOINTS],
                        int *bad_joint);
 

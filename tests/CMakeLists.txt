@@ -130,6 +130,11 @@ add_test(NAME test_key_docs
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_key_docs.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_key_docs PROPERTIES LABELS cli TIMEOUT 60)
+# the daemon's configuration for the physics runs (sim_replay/sim/sim-robot-config)
+add_test(NAME test_sim_robot_config
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_sim_robot_config.py
+                 $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_sim_robot_config PROPERTIES LABELS cli TIMEOUT 60)
 add_test(NAME test_operator_cli
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_operator_cli.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR}/config)

@@ -35,6 +35,16 @@ static int check_configuration(const hf_robot *robot, const jm_map *map, char *e
     snprintf(err, err_len, "torque limits: %s", why);
     return -1;
   }
+  /* the feed-forward is kept out of the distribution's share of tau_max:
+   * one that can take it all leaves no load anything to stand on */
+  for (int m = 0; m < JM_MOTORS; m++) {
+    const double ff = KIN_FeedforwardBound(robot, m % 3);
+    if (!(ff < tau_max[m])) {
+      snprintf(err, err_len, "leg %d joint %d: the feed-forward (the links' weight and joint_friction) "
+               "reaches %g N m, not below its tau_max %g", m / 3 + 1, m % 3 + 1, ff, tau_max[m]);
+      return -1;
+    }
+  }
   return 0;
 }
 
@@ -263,6 +273,15 @@ static motor_setpoint damping(const controller *c, int m, double now)
   return sp;
 }
 
+/* The joints' feed-forward of leg `leg` (KIN_JointFeedforward), scaled as
+ * every torque the host commands is (torque_scale, docs/daemon.md). */
+static void feedforward(const controller *c, int leg, const double qd[HF_JOINTS], double ff[HF_JOINTS])
+{
+  KIN_JointFeedforward(&c->robot, c->result.joints[leg], qd, ff);
+  for (int j = 0; j < HF_JOINTS; j++)
+    ff[j] *= c->torque_scale;
+}
+
 /* A swing leg's joints: the IK target at swing_kp, swing_kd. The foot
  * follows its target's velocity too (through the leg's Jacobian, damped
  * where it is singular): with a position target alone it trails a moving
@@ -274,50 +293,52 @@ static void swing_setpoints(controller *c, int leg, motor_setpoint sp[HF_JOINTS]
   const fd_result *r = &c->result;
   double qd[HF_JOINTS], ff[HF_JOINTS];
   KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
-  KIN_JointFeedforward(&c->robot, r->joints[leg], qd, ff);
+  feedforward(c, leg, qd, ff);
   for (int j = 0; j < HF_JOINTS; j++)
     sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = qd[j], .kp = c->set.swing_kp,
                              .kd = c->set.swing_kd, .tau = ff[j]};
+}
+
+/* The velocity target motor m of a loaded leg may have, asked `asked`:
+ * within the margin the solve kept for the drive's Kd term (drive_margins),
+ * |target - q'| <= |q'|, q' the joint's measured velocity (a foot still on
+ * the ground asks target = q'; q' = 0 allows 0, the target of before).
+ * Without fresh feedback nothing bounds Kd (target - q'): 0 on a bus (a
+ * drive not heard from yet, at rest, adds about 0 against it), as asked in
+ * a dry run (no drive answers one). */
+static double ground_velocity_target(const controller *c, int m, double now, double asked)
+{
+  motor_feedback joint = {.qd = NAN};
+  if (fresh(c, m, now))
+    JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
+  if (!isfinite(joint.qd))
+    return c->dry_run ? asked : 0.0;
+  const double room = fabs(joint.qd);
+  return fmax(joint.qd - room, fmin(joint.qd + room, asked));
 }
 
 /* A leg on the ground (stance, unloading, loading): the solver's torque
  * (unloading: the latched force x delta; loading: the blend) plus the
  * joints' feedforward (the links' weight and friction, as in swing: the
  * foot then applies the force asked, and nothing steps at lift-off) at Kp 0
- * and stance_kd. Its joints' velocity targets are the foot's velocity relative
- * to the body (body_state_t foot_velocity: the body's motion over a foot
- * still on the ground), so that the Kd damps the foot's slip, not the
- * body's motion: against a target of 0 it drags the feet with the body, a
- * force no distribution asked for, and lifts a foot that is only starting
- * to take load off the ground. Each target stays within the margin the
- * solve kept for the drive's Kd term (drive_margins): |qd - q'| <= |q'|, q'
- * the measured velocity (a foot still on the ground asks qd = q'; q' = 0
- * allows 0, the target of before). Without fresh feedback (a dry
- * run; on a bus the drives' timeout makes it SAFE) nothing bounds that
- * term, with a target of 0 no more than with this one, which a foot still
- * on the ground keeps near 0. */
+ * and stance_kd. Its joints' velocity targets are the foot's velocity
+ * relative to the body (body_state_t foot_velocity: the body's motion over
+ * a foot still on the ground), so that the Kd damps the foot's slip, not
+ * the body's motion: against a target of 0 it drags the feet with the
+ * body, a force no distribution asked for, and lifts a foot that is only
+ * starting to take load off the ground (ground_velocity_target bounds
+ * them). */
 static void ground_setpoints(controller *c, int leg, double now, motor_setpoint sp[HF_JOINTS])
 {
   const fd_result *r = &c->result;
-  double qd[HF_JOINTS];
+  double qd[HF_JOINTS], ff[HF_JOINTS];
   KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
-  for (int j = 0; j < HF_JOINTS; j++) {
-    const int m = 3 * leg + j;
-    double target = qd[j];
-    motor_feedback joint = {.qd = NAN};
-    if (fresh(c, m, now))
-      JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
-    if (isfinite(joint.qd)) {   /* |target - q'| <= |q'|: the margin's stance_kd |q'| */
-      const double room = fabs(joint.qd);
-      target = fmax(joint.qd - room, fmin(joint.qd + room, qd[j]));
-    }
-    sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = target, .kp = 0.0,
-                             .kd = c->set.stance_kd, .tau = r->torques[leg][j]};
-  }
-  double qd_sent[HF_JOINTS] = {sp[0].qd, sp[1].qd, sp[2].qd}, ff[HF_JOINTS];
-  KIN_JointFeedforward(&c->robot, r->joints[leg], qd_sent, ff);
   for (int j = 0; j < HF_JOINTS; j++)
-    sp[j].tau += ff[j];
+    qd[j] = ground_velocity_target(c, 3 * leg + j, now, qd[j]);
+  feedforward(c, leg, qd, ff);
+  for (int j = 0; j < HF_JOINTS; j++)
+    sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = qd[j], .kp = 0.0, .kd = c->set.stance_kd,
+                             .tau = r->torques[leg][j] + ff[j]};
 }
 
 /* The setpoint of every joint from this tick's forces, per leg mode. */
@@ -389,15 +410,16 @@ static void encode_all(controller *c, double now, const motor_setpoint sp[JM_MOT
 }
 
 /* The torque added to a loaded leg's distribution torque: the joint's
- * feedforward (at most KIN_FeedforwardBound), and what the drive adds, the
- * stance Kd times its velocity target less the joint's measured velocity
- * q': at most stance_kd |q'|, as with a target of 0 (fresh feedback only;
- * without it, none is known: 0). The solve keeps |tau| + this within
- * tau_max; ground_setpoints keeps the target within it. */
+ * feedforward (at most KIN_FeedforwardBound, scaled as it is), and what
+ * the drive adds, the stance Kd times its velocity target less the joint's
+ * measured velocity q': at most stance_kd |q'|, as with a target of 0
+ * (fresh feedback only; without it, none is known: 0). The solve keeps
+ * |tau| + this within tau_max; ground_velocity_target keeps the target
+ * within it. */
 static void drive_margins(controller *c, double now)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
-    double margin = KIN_FeedforwardBound(&c->robot, m % 3);
+    double margin = c->torque_scale * KIN_FeedforwardBound(&c->robot, m % 3);
     if (fresh(c, m, now)) {
       motor_feedback joint;
       JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
@@ -569,6 +591,9 @@ static void active_setpoints(controller *c, double now, motor_setpoint sp[JM_MOT
     c->have_held = 1;
   } else if (st == SAF_RUNNING && c->have_held) {
     memcpy(sp, c->held, sizeof c->held);   /* infeasible for a few ticks: hold the last good */
+    for (int m = 0; m < JM_MOTORS; m++)    /* a loaded leg's (Kp 0) targets, against this tick's q' */
+      if (sp[m].kp == 0.0)
+        sp[m].qd = ground_velocity_target(c, m, now, sp[m].qd);
   } else {
     for (int m = 0; m < JM_MOTORS; m++)
       sp[m] = damping(c, m, now);

@@ -119,7 +119,9 @@ void SPL_Desired(const spl_plan *p, const hf_robot *robot, double t, spl_desired
  * from the gait's foothold would start with the position loop's pull
  * (2 N on a foot still on the ground, stepping its force at lift-off).
  * The target starts at the measured foot and joins the gait's swing over
- * SPL_LIFT_BLEND s (smoothstep; its velocity too). */
+ * SPL_LIFT_BLEND s (smoothstep; its velocity too): well inside the
+ * planner's swings (1.8 s at the crawl's tp), which a faster gait's would
+ * have to keep. */
 #define SPL_LIFT_BLEND 0.2
 typedef struct {
   int swinging[HF_LEGS];

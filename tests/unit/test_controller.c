@@ -1429,17 +1429,25 @@ END_TEST
  * solve keeps it within tau_max from the measured velocity (issue 11),
  * with no clamp after the solve. Motors report velocity `qd` (joint side,
  * gear 1 here). */
-static void mit_replies_velocity(double now, double qd)
+static void mit_replies_velocities(double now, const double qd[JM_MOTORS])
 {
   for (int mm = 0; mm < JM_MOTORS; mm++) {
     const jm_motor *jm = &map.motors[mm];
-    const motor_feedback fb = {.q = 0.0, .qd = qd * jm->direction, .tau = 0.0};
+    const motor_feedback fb = {.q = 0.0, .qd = qd[mm] * jm->direction, .tau = 0.0};
     mitf_reply raw;
     MITF_ReplyFromFeedback(&jm->motor.mit, (uint8_t)jm->motor.node_id, &fb, &raw);
     hf_can_frame r;
     MITF_PackReply(jm->motor.master_id, &raw, &r);
     ck_assert_int_eq(CTL_Feedback(ctl, map.motors[mm].bus, &r, now), mm);
   }
+}
+
+static void mit_replies_velocity(double now, double qd)
+{
+  double all[JM_MOTORS];
+  for (int mm = 0; mm < JM_MOTORS; mm++)
+    all[mm] = qd;
+  mit_replies_velocities(now, all);
 }
 
 START_TEST(applied_torque_within_limits)
@@ -1452,16 +1460,26 @@ START_TEST(applied_torque_within_limits)
   double now = 1.0;
   body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
-  const double qd = 14.0;   /* rad/s: Kd |qd| = 7 N m on every joint */
+  /* rad/s: Kd |qd| = 7 N m on every joint, reported against the sign of
+   * each joint's last torque, where the drive's Kd term adds to it */
+  double qd[JM_MOTORS];
+  for (int mm = 0; mm < JM_MOTORS; mm++)
+    qd[mm] = 14.0;
   int judged = 0;
   for (int k = 0; k < 30; k++, now += 1 / RATE) {
     standing(&m, k + 1);
     for (int j = 3; j < 6; j++)
       m.mode[j] = BODY_SWING;   /* a tripod: femurs near 17 N m */
+    for (int j = 0; j < 3; j++) {   /* the body moves over the stance feet: targets, friction */
+      m.foot_velocity[j][0] = -0.3;
+      m.foot_velocity[j][2] = 0.2;
+    }
     m.load[2] = -150.0;
     feed(&m, now);
     CTL_Tick(ctl, now, NULL, &out);
-    mit_replies_velocity(now, qd);
+    for (int mm = 0; mm < 9; mm++)
+      qd[mm] = CTL_Sent(ctl, mm).tau > 0 ? -14.0 : 14.0;
+    mit_replies_velocities(now, qd);
     if (k < 2 || CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
       continue;
     for (int mm = 0; mm < 9; mm++) {   /* the stance legs */
@@ -1470,7 +1488,7 @@ START_TEST(applied_torque_within_limits)
       /* what the drive applies: the feed-forward and its Kd against the
        * velocity the motor reports (joint side: qd), one step of the
        * 12-bit velocity and torque fields allowed */
-      const double applied = fabs(sp.tau + sp.kd * (sp.qd - qd));
+      const double applied = fabs(sp.tau + sp.kd * (sp.qd - qd[mm]));
       ck_assert_msg(applied <= robot.leg[mm / 3].tau_max[mm % 3] + 36.0 / 4095 + sp.kd * 100.0 / 4095,
                     "motor %d: the drive applies %.2f N m, over tau_max", mm, applied);
       ck_assert_int_eq(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU, 0);
@@ -1487,43 +1505,158 @@ END_TEST
 
 /* A stance foot's velocity target stays within the margin the solve kept
  * for the drive's Kd term: stance_kd |qd - q'| <= stance_kd |q'|, q' the
- * joint's reported velocity; a target asked beyond it is cut to it. */
+ * joint's reported velocity: a target asked beyond it is cut to its edge,
+ * one inside it is sent as asked; before a drive has answered, 0 (nothing
+ * bounds its Kd term); held over an infeasible tick, cut again against
+ * that tick's q'. */
 START_TEST(stance_velocity_target_within_margin)
 {
   set.stance_kd = 0.5;
+  set.infeasible_cycles = 50;
   start(0);
   double now = 1.0;
   body_msg m;
   send_command(SAF_CMD_ENABLE, "test", now);
   const double qd = 0.5;   /* rad/s, every joint */
-  int judged = 0, cut = 0;
+  const double fast[3] = {-20.0, 0.0, 10.0}, slow[3] = {0.05, 0.02, -0.03};
+  int judged = 0, cut = 0, kept = 0, unheard = 0;
   for (int k = 0; k < 12; k++, now += 1 / RATE) {
     standing(&m, k + 1);
-    for (int j = 0; j < HF_LEGS; j++) {   /* the body asked to race over its feet */
-      m.foot_velocity[j][0] = -20.0;
-      m.foot_velocity[j][2] = 10.0;
-    }
+    for (int j = 0; j < HF_LEGS; j++)   /* the body asked to race over some feet, to creep over others */
+      memcpy(m.foot_velocity[j], j % 2 ? slow : fast, sizeof fast);
     feed(&m, now);
     CTL_Tick(ctl, now, NULL, &out);
+    if (k == 0 && CTL_State(ctl) == SAF_RUNNING && CTL_Result(ctl)->status == FD_OK)
+      for (int mm = 0; mm < JM_MOTORS; mm++, unheard++)
+        ck_assert_msg(CTL_Sent(ctl, mm).qd == 0.0, "motor %d: %.3f rad/s before its drive answered", mm,
+                      CTL_Sent(ctl, mm).qd);
     mit_replies_velocity(now, qd);
     if (k < 2 || CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
       continue;
-    for (int leg = 0; leg < 3; leg++) {
+    for (int leg = 0; leg < HF_LEGS; leg++) {
       double asked[3];
       KIN_JointVelocity(&robot, leg, CTL_Result(ctl)->joints[leg], m.foot_velocity[leg], asked);
       for (int i = 0; i < 3; i++) {
         const int mm = 3 * leg + i;
+        /* q' as the daemon decodes it from the 12-bit reply */
+        const jm_motor *jm = &map.motors[mm];
+        const mit_ranges *rg = &jm->motor.mit;
+        const double heard = jm->direction * MITF_UintToFloat(MITF_FloatToUint(qd * jm->direction, rg->v_min,
+                                                                                rg->v_max, 12),
+                                                              rg->v_min, rg->v_max, 12);
         const double target = CTL_Sent(ctl, mm).qd;
-        ck_assert_msg(fabs(target - qd) <= fabs(qd) + 1e-12,
-                      "motor %d: target %.3f rad/s beyond the margin (q' %.3f)", mm, target, qd);
-        cut += fabs(target - asked[i]) > 1e-9;
+        const double want = fmax(heard - fabs(heard), fmin(heard + fabs(heard), asked[i]));
+        ck_assert_msg(fabs(target - want) < 1e-12, "motor %d: target %.4f rad/s, the band about q' %.4f says "
+                      "%.4f (asked %.4f)", mm, target, heard, want, asked[i]);
+        cut += target != asked[i];
+        kept += target == asked[i] && asked[i] != 0.0;
       }
     }
     judged++;
   }
   ck_assert_int_gt(judged, 5);
+  ck_assert_int_eq(unheard, JM_MOTORS);
   ck_assert_int_gt(cut, 0);
+  ck_assert_int_gt(kept, 0);
+  /* an infeasible tick holds the last setpoints: their targets cut again
+   * against this tick's q' (0: the band is [0, 0]) */
+  standing(&m, 100);
+  for (int j = 0; j < HF_LEGS; j++)
+    memcpy(m.foot_velocity[j], slow, sizeof slow);
+  m.load[2] = -1e5;   /* no distribution carries it */
+  feed(&m, now);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  ck_assert_int_ne(CTL_Result(ctl)->status, FD_OK);
+  mit_replies_velocity(now, 0.0);
+  now += 1 / RATE;
+  feed(&m, now);
+  CTL_Tick(ctl, now, NULL, &out);
+  ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+  for (int mm = 0; mm < JM_MOTORS; mm++)
+    ck_assert_msg(CTL_Sent(ctl, mm).qd == 0.0, "motor %d: held target %.4f against q' 0", mm, CTL_Sent(ctl, mm).qd);
   CTL_Finalise(ctl);
+}
+END_TEST
+
+/* Every joint's feed-forward (KIN_JointFeedforward, scaled by the torque
+ * scale): a swing leg's torque is it, a loaded leg's the distribution's
+ * plus it; a configuration whose feed-forward can reach tau_max is
+ * refused. */
+START_TEST(joint_feedforward_on_every_leg)
+{
+  robot.femur_mass = 0.3;
+  robot.tibia_mass = 0.4;
+  robot.joint_friction = 0.25;
+  start(1);
+  body_msg m;
+  const double v[3] = {0.1, -0.05, 0.2};
+  for (int pass = 0; pass < 2; pass++) {
+    const double scale = pass ? 0.5 : 1.0, now = 1.0 + pass;
+    ck_assert_int_eq(CTL_SetTorqueScale(ctl, scale), 0);
+    send_command(SAF_CMD_ENABLE, "test", now);
+    standing(&m, 1 + pass);
+    m.load[2] = -60.0 * scale;
+    for (int j = 3; j < HF_LEGS; j++) {
+      m.mode[j] = BODY_SWING;
+      m.feet[j][2] = 0.05;
+    }
+    for (int j = 0; j < HF_LEGS; j++)
+      memcpy(m.foot_velocity[j], v, sizeof v);
+    feed(&m, now);
+    CTL_Tick(ctl, now, NULL, &out);
+    ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
+    ck_assert_int_eq(CTL_Result(ctl)->status, FD_OK);
+    for (int leg = 0; leg < HF_LEGS; leg++) {
+      double qd[3], ff[3];
+      for (int i = 0; i < 3; i++)
+        qd[i] = CTL_Sent(ctl, 3 * leg + i).qd;
+      KIN_JointFeedforward(&robot, CTL_Result(ctl)->joints[leg], qd, ff);
+      for (int i = 0; i < 3; i++) {
+        const double base = leg < 3 ? CTL_Result(ctl)->torques[leg][i] : 0.0;
+        ck_assert_msg(fabs(CTL_Sent(ctl, 3 * leg + i).tau - (base + scale * ff[i])) < 1e-12,
+                      "leg %d joint %d: %.5f N m, want %.5f + %.5f", leg + 1, i + 1,
+                      CTL_Sent(ctl, 3 * leg + i).tau, base, scale * ff[i]);
+        if (i > 0)
+          ck_assert_double_gt(fabs(ff[i]), 0.2);   /* there is something to feed */
+      }
+    }
+  }
+  /* a load the distribution carries only at its bound: the feed-forward
+   * on top stays within tau_max, never clamped (the solve kept room for it) */
+  int bound = 0;
+  ck_assert_int_eq(CTL_SetTorqueScale(ctl, 1.0), 0);
+  for (double load = 150.0; load <= 400.0; load += 10.0) {
+    const double now = 10.0 + load / 1000.0;
+    standing(&m, 10 + (int64_t)load);
+    for (int j = 3; j < HF_LEGS; j++) {
+      m.mode[j] = BODY_SWING;
+      m.feet[j][2] = 0.05;
+    }
+    for (int j = 0; j < HF_LEGS; j++)
+      memcpy(m.foot_velocity[j], v, sizeof v);
+    m.load[2] = -load;
+    feed(&m, now);
+    CTL_Tick(ctl, now, NULL, &out);
+    if (CTL_State(ctl) != SAF_RUNNING || CTL_Result(ctl)->status != FD_OK)
+      break;
+    for (int mm = 0; mm < 9; mm++) {
+      const double lim = robot.leg[mm / 3].tau_max[mm % 3];
+      ck_assert_double_le(fabs(CTL_Sent(ctl, mm).tau), lim);
+      ck_assert_int_eq(CTL_Clamped(ctl, mm) & MOT_CLAMP_TAU, 0);
+      /* the distribution within what the feed-forward leaves (a dry run: no Kd part) */
+      const double room = lim - KIN_FeedforwardBound(&robot, mm % 3), t = fabs(CTL_Result(ctl)->torques[mm / 3][mm % 3]);
+      ck_assert_msg(t <= room + 1e-6, "motor %d: the distribution asks %.3f N m of %.3f left", mm, t, room);
+      bound |= t > room - 0.5;
+    }
+  }
+  ck_assert_msg(bound, "no load came near the distribution's bound: the checks above prove nothing");
+  CTL_Finalise(ctl);
+  ctl = NULL;
+  robot.joint_friction = 17.9;   /* with the weight, at or above the AK80's 18 N m */
+  char err[256];
+  ck_assert_ptr_null(CTL_Initialise(&robot, &map, &set, 1, err, sizeof err));
+  ck_assert_msg(strstr(err, "leg 1 joint 2: the feed-forward") != NULL, "%s", err);
 }
 END_TEST
 
@@ -2256,6 +2389,7 @@ int main(void)
   tcase_add_test(tc, reset_that_does_not_take_latches_again);
   tcase_add_test(tc, applied_torque_within_limits);
   tcase_add_test(tc, stance_velocity_target_within_margin);
+  tcase_add_test(tc, joint_feedforward_on_every_leg);
   tcase_add_test(tc, unknown_frames_counted_and_logged);
   tcase_add_test(tc, cia402_liveness_and_fault_latch);
   tcase_add_test(tc, cia402_latched_drives_held_off_and_named);

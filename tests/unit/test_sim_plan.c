@@ -264,6 +264,8 @@ START_TEST(swing_set_down_dips_and_rests)
     const int swing = d.gait.problem.mode[4] == HF_MODE_SWING;
     if (swing) {
       ck_assert_double_le(below, 0.002 + 1e-12);
+      /* once down to its depth, never back above its rest before the stance */
+      ck_assert_msg(!(deepest > 0.0019 && below < 0.0003 - 2e-5), "t %.3f: back up to %.5f m below", t, below);
       deepest = fmax(deepest, below);
     } else if (was_swing) {
       at_landing = below_before;   /* the swing's last target */
