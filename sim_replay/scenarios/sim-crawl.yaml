@@ -1,14 +1,25 @@
 # hexforce-sim: 1 s standing, then the paper's crawl on its 3.5 m circle at
-# 0.04 m/s (it starts at that speed, as the paper's does), 3 gait cycles of
-# 22 tp (docs/physics.md). Targets from issue 13; the distance travelled
-# within 5 % of the plan's (0.04 m/s x 13.4 s = 0.536 m).
+# 0.04 m/s, 3 gait cycles of 22 tp (docs/physics.md), then its stop and 1 s
+# standing. As a robot's planner walks it: into the first double support
+# from the stand and out of the last into six legs, the speed and the
+# height's swing eased in and out over 1.5 s (the paper's crawl starts at
+# full speed from its first tripod: a force step of 91.6 N and a jolt of
+# 16.7 x the walk's; `--ease 0` is the jolt's negative control). Targets
+# from issue 13 and issue 30; the distance travelled within 5 % of the
+# plan's (0.468 m, with the easing).
 name: crawl
-gait: crawl
+gait: transitions
 warmup: 1
-duration: 14.4
+walks: 1
+walk_cycles: 3
+ease: 1.5
+pause: 1
+duration: 15.2
 settle: 1
 targets:
   landing_error_max: <= 0.5        # mm: each swing foot from its target at touchdown (issue 30)
+  contact_step_switch_max: <= 5    # N: every switch's largest one-period change (issue 30)
+  accel_switch_ratio: <= 1.5       # the body's unplanned acceleration at a switch against a phase's
   fallen: <= 0
   height_error_max: <= 10      # mm
   tilt_max: <= 2               # deg

@@ -66,7 +66,7 @@ typedef struct {
   int realtime;                /* physics against the wall clock, not the bus */
   int position_targets;        /* a defect to inject: no foot velocities in the body states */
   /* over the scenario file's, where given (NaN: not given) */
-  double duration, settle, slope_deg, slope_heading_deg, load_ramp;
+  double duration, settle, slope_deg, slope_heading_deg, load_ramp, ease;
   double disable_at;           /* a defect to inject: the power-down's DISABLE at this time (NAN:
                                 * once the body rests after its sit-down) */
   double load_share;           /* a defect to inject: the share of standing up's loading the
@@ -80,7 +80,7 @@ static void usage(FILE *f)
     "usage: hexforce-sim --config ROBOT.yaml --scenario SCENARIO.yaml [--duration S]\n"
     "         [--settle S] [--push-at T:N] [--slope DEG] [--slope-heading DEG]\n"
     "         [--lcm-url URL] [--rate HZ] [--drive-scale K] [--ground-mu MU] [--load-ramp S]\n"
-    "         [--load-share F] [--disable-at S] [--position-targets]\n"
+    "         [--load-share F] [--disable-at S] [--position-targets] [--ease S]\n"
     "         [--trace-csv FILE] [--model-xml FILE]\n"
     "         [--dry-run-input] [--realtime] [--world LINK]\n"
     "       hexforce-sim --serve-world SOCKET\n"
@@ -106,6 +106,8 @@ static void usage(FILE *f)
     "                    (0.5), e.g. 0.001: in one period\n"
     "  --position-targets  a defect for negative controls: the body states carry no foot\n"
     "                    velocities (position targets only: the swing feet trail theirs)\n"
+    "  --ease S          over the scenario's ease: its walks' speed eased in and out over S s\n"
+    "                    (0: a step, the paper's crawl's start at full speed, a jolt)\n"
     "  --load-ramp S     over the scenario's load_ramp: after a walk, the landed tripod takes\n"
     "                    its share over S s (0.002: one period, a straight landing)\n"
     "  --world LINK      the physics (MuJoCo) run by hexforce-sim --serve-world at the\n"
@@ -129,6 +131,7 @@ static int apply_overrides(const options *o, ssc_scenario *sc)
   if (!isnan(o->slope_deg)) sc->slope = o->slope_deg * HF_PI / 180.0;
   if (!isnan(o->slope_heading_deg)) sc->slope_heading = o->slope_heading_deg * HF_PI / 180.0;
   if (!isnan(o->load_ramp)) sc->load_ramp = o->load_ramp;
+  if (!isnan(o->ease)) sc->ease = o->ease;
   if (o->push.at >= 0) {
     if (sc->pushes == SSC_MAX_PUSHES) {
       fprintf(stderr, "hexforce-sim: --push-at: the scenario has %d pushes already, the most there may be\n",
@@ -165,6 +168,7 @@ static const cli_option OPTIONS[] = {
     NUMBER("slope-heading", slope_heading_deg, -360, 360, "degrees, -360 to 360"),
     NUMBER("drive-scale", drive_scale, 0, 10, "a factor, 0 to 10"),
     NUMBER("load-ramp", load_ramp, 0.002, 60, "seconds, 0.002 to 60"),
+    NUMBER("ease", ease, 0, 60, "seconds, 0 to 60"),
     NUMBER("load-share", load_share, 0.0001, 0.99, "a share, 0.0001 to 0.99"),
     NUMBER("disable-at", disable_at, 0.001, 3600, "seconds, 0.001 to 3600"),
     NUMBER("ground-mu", ground_mu, 0, 10, "a friction coefficient, 0 to 10"),
@@ -185,7 +189,8 @@ static int parse(int argc, char **argv, options *o)
   o->lcm_url = "udpm://239.255.76.67:7667?ttl=0";
   o->drive_scale = 1.0;
   o->ground_mu = -1;
-  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = o->load_share = o->disable_at = NAN;
+  o->duration = o->settle = o->slope_deg = o->slope_heading_deg = o->load_ramp = o->ease = o->load_share =
+      o->disable_at = NAN;
   o->push.at = -1;
   const int first = CLI_Parse(&SPEC, argc, argv, o);
   if (first <= 0) return first == 0 ? 0 : 2;

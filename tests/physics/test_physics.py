@@ -30,10 +30,10 @@ that ask the physics rather than the bus run on the pipe only (VCAN_RUNS).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
-torque constant) fail the stand's height; a ground of mu 0.05 under a
-configuration that says 0.5 fails the crawl's slip; and the crawl's own step
-start (the paper's crawl begins at full speed) fails the transitions' jolt
-bound, which the eased starts meet."""
+torque constant) fail the stand's height; a ground of mu 0.17 under a
+configuration that says 0.5 fails the 10 deg slope's slip; and the crawl started
+and stopped in a step (`--ease 0`: the paper's crawl begins at full speed)
+fails the jolt bound that its eased start and stop meet."""
 import os
 import re
 import shutil
@@ -68,7 +68,7 @@ RATE = 500          # the test configuration's daemon.rate_hz
 SETTLE = 1.0        # every scenario's settle
 
 # name, scenario file, simulated seconds (the file's duration or its plan's length), extra options
-PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 14.4, []),
+PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 15.2, []),
              ("transitions", "transitions", 18.2, []), ("push", "push", 11.6, []),
              ("slope-along", "slope-along", 10.0, []), ("slope-across", "slope-across", 10.0, []),
              # friction to the true cone (issue 30): mu 0.25 on 10 deg, a push down the slope
@@ -97,10 +97,14 @@ VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl", "stand-up", "sit
 RECOVERY = {"push": 2 * 1.7, "slope-push": 1.7}
 # name, scenario, seconds, the defect, the target it must fail
 NEGATIVE = [("stand-weak-drives", "stand", 2.5, ["--drive-scale", "0.7"], "height_error_max"),
-            # (0.15 slid 2.8 mm while the stance Kd dragged the feet with the body; since
-            # the feet's velocity targets keep it off the body's motion, the crawl asks so
-            # little friction that 0.1 holds: 0.05 slides 6.5 mm)
-            ("crawl-slippery", "crawl", 6.0, ["--ground-mu", "0.05"], "slip_max"),
+            # a ground slicker than the configuration says, where friction is needed: the
+            # 10 deg slope asks tan 10 deg = 0.18 of it (the crawl on flat ground slid on
+            # 0.15 only while the stance Kd dragged the feet with the body; eased in, with
+            # the feet's velocity targets, it holds on 0.02)
+            ("slope-slippery", "slope-along", 4.0, ["--ground-mu", "0.17"], "slip_max"),
+            # the crawl's speed and height stepped at its start (no easing, as the paper's
+            # crawl starts): the body jolts
+            ("crawl-step-start", "crawl", 3.0, ["--ease", "0"], "accel_switch_ratio"),
             # a walk's stop straight into six legs (the landed tripod loaded in one period)
             ("transitions-straight-stop", "transitions", 8.5, ["--load-ramp", "0.002"], "contact_step_stop_max"),
             # the QP's friction on the fixed 4-facet pyramid (the paper's eq. 9): it gives away
@@ -354,12 +358,6 @@ def main():
         r = runs[name] = Run(tmp, name, run_cfg, scenario, seconds, extra)
         r.ran_whole()
         r.met()
-
-    if "crawl" in runs:
-        # the paper's crawl starts at full speed: the jolt the transitions' eased starts avoid
-        ratio = runs["crawl"].metrics.get("accel_switch_ratio", 0)
-        check(ratio > 1.5, "negative control: the crawl's step start jolts the body %.2f x the largest "
-              "within a phase (> 1.5: the transitions' bound rejects it)" % ratio)
 
     for name, scenario, seconds, defect, target in NEGATIVE:
         run_cfg, options = run_config(tmp, scenario, defect)
