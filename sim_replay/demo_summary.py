@@ -70,6 +70,11 @@ PHYSICS_NAMES = {
     "force_feet_per_period": "stance feet judged a period",
     "daemon_running": "hexforced RUNNING from its enable",
     "daemon_not_running": "statuses not RUNNING after that",
+    "landing_error_max": "a swing foot from its target at touchdown, worst",
+    "contact_step_switch_max": "a foot's force change in one period at a switch, worst",
+    "contact_step_stop_max": "... at a stop's switches, worst",
+    "contact_step_phase_max": "... within a phase, worst",
+    "accel_switch_ratio": "unplanned jolt at a switch / within a phase",
 }
 
 

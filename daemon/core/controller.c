@@ -35,13 +35,18 @@ static int check_configuration(const hf_robot *robot, const jm_map *map, char *e
     snprintf(err, err_len, "torque limits: %s", why);
     return -1;
   }
+  return CTL_CheckFeedforward(robot, err, err_len);
+}
+
+int CTL_CheckFeedforward(const hf_robot *robot, char *err, size_t err_len)
+{
   /* the feed-forward is kept out of the distribution's share of tau_max:
    * one that can take it all leaves no load anything to stand on */
   for (int m = 0; m < JM_MOTORS; m++) {
-    const double ff = KIN_FeedforwardBound(robot, m % 3);
-    if (!(ff < tau_max[m])) {
+    const double ff = KIN_FeedforwardBound(robot, m % 3), lim = robot->leg[m / 3].tau_max[m % 3];
+    if (!(ff < lim)) {
       snprintf(err, err_len, "leg %d joint %d: the feed-forward (the links' weight and joint_friction) "
-               "reaches %g N m, not below its tau_max %g", m / 3 + 1, m % 3 + 1, ff, tau_max[m]);
+               "reaches %g N m, not below its tau_max %g", m / 3 + 1, m % 3 + 1, ff, lim);
       return -1;
     }
   }
@@ -299,21 +304,22 @@ static void swing_setpoints(controller *c, int leg, motor_setpoint sp[HF_JOINTS]
                              .kd = c->set.swing_kd, .tau = ff[j]};
 }
 
-/* The velocity target motor m of a loaded leg may have, asked `asked`:
- * within the margin the solve kept for the drive's Kd term (drive_margins),
- * |target - q'| <= |q'|, q' the joint's measured velocity (a foot still on
- * the ground asks target = q'; q' = 0 allows 0, the target of before).
- * Without fresh feedback nothing bounds Kd (target - q'): 0 on a bus (a
- * drive not heard from yet, at rest, adds about 0 against it), as asked in
- * a dry run (no drive answers one). */
-static double ground_velocity_target(const controller *c, int m, double now, double asked)
+/* The velocity target motor m of a loaded leg may have, asked `asked`,
+ * when its torques were solved with `room` (rad/s: the margin
+ * stance_kd room that drive_margins kept for the drive's Kd term):
+ * |target - q'| <= room, q' the joint's velocity measured now, so that
+ * stance_kd (target - q') stays within the margin however q' has moved
+ * since the solve (a foot still on the ground asks target = q'). Without
+ * fresh feedback nothing bounds that term: 0 on a bus (a drive not heard
+ * from yet, at rest, adds about 0 against it), as asked in a dry run (no
+ * drive answers one). */
+static double ground_velocity_target(const controller *c, int m, double now, double room, double asked)
 {
   motor_feedback joint = {.qd = NAN};
   if (fresh(c, m, now))
     JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
   if (!isfinite(joint.qd))
     return c->dry_run ? asked : 0.0;
-  const double room = fabs(joint.qd);
   return fmax(joint.qd - room, fmin(joint.qd + room, asked));
 }
 
@@ -334,7 +340,7 @@ static void ground_setpoints(controller *c, int leg, double now, motor_setpoint 
   double qd[HF_JOINTS], ff[HF_JOINTS];
   KIN_JointVelocity(&c->robot, leg, r->joints[leg], c->body.foot_velocity[leg], qd);
   for (int j = 0; j < HF_JOINTS; j++)
-    qd[j] = ground_velocity_target(c, 3 * leg + j, now, qd[j]);
+    qd[j] = ground_velocity_target(c, 3 * leg + j, now, c->kd_room[3 * leg + j], qd[j]);
   feedforward(c, leg, qd, ff);
   for (int j = 0; j < HF_JOINTS; j++)
     sp[j] = (motor_setpoint){.q = r->joints[leg][j], .qd = qd[j], .kp = 0.0, .kd = c->set.stance_kd,
@@ -420,11 +426,14 @@ static void drive_margins(controller *c, double now)
 {
   for (int m = 0; m < JM_MOTORS; m++) {
     double margin = c->torque_scale * KIN_FeedforwardBound(&c->robot, m % 3);
+    c->kd_room[m] = 0.0;
     if (fresh(c, m, now)) {
       motor_feedback joint;
       JM_ToJoint(&c->map.motors[m], &c->feedback[m], &joint);
-      if (isfinite(joint.qd))
-        margin += c->set.stance_kd * fabs(joint.qd);
+      if (isfinite(joint.qd)) {
+        c->kd_room[m] = fabs(joint.qd);
+        margin += c->set.stance_kd * c->kd_room[m];
+      }
     }
     c->problem.tau_margin[m / 3][m % 3] = margin;
   }
@@ -588,12 +597,14 @@ static void active_setpoints(controller *c, double now, motor_setpoint sp[JM_MOT
   if (st == SAF_RUNNING && c->result_valid && c->result.status == FD_OK) {
     mode_setpoints(c, now, sp);
     memcpy(c->held, sp, sizeof c->held);
+    memcpy(c->held_kd_room, c->kd_room, sizeof c->held_kd_room);
+    memcpy(c->held_mode, c->problem.mode, sizeof c->held_mode);
     c->have_held = 1;
   } else if (st == SAF_RUNNING && c->have_held) {
     memcpy(sp, c->held, sizeof c->held);   /* infeasible for a few ticks: hold the last good */
-    for (int m = 0; m < JM_MOTORS; m++)    /* a loaded leg's (Kp 0) targets, against this tick's q' */
-      if (sp[m].kp == 0.0)
-        sp[m].qd = ground_velocity_target(c, m, now, sp[m].qd);
+    for (int m = 0; m < JM_MOTORS; m++)    /* a loaded leg's targets, against this tick's q' */
+      if (c->held_mode[m / 3] != HF_MODE_SWING)
+        sp[m].qd = ground_velocity_target(c, m, now, c->held_kd_room[m], sp[m].qd);
   } else {
     for (int m = 0; m < JM_MOTORS; m++)
       sp[m] = damping(c, m, now);

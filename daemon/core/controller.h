@@ -104,8 +104,15 @@ typedef struct {
   uint64_t events_lost;                  /* the event ring was full */
 } ctl_counters;
 
-/* Sets up a controller for `robot` and `map` (checked with JM_Check and the
- * drives' torque ranges) under `set`; the one allocation of its life.
+/* 0 if every joint's feed-forward (KIN_FeedforwardBound: the links' weight
+ * and joint_friction) stays below its tau_max, else -1 with the joint and
+ * the figures in err: a feed-forward that can take a joint's whole limit
+ * leaves the force distribution nothing (CTL_Initialise refuses it). */
+int CTL_CheckFeedforward(const hf_robot *robot, char *err, size_t err_len);
+
+/* Sets up a controller for `robot` and `map` (checked with JM_Check, the
+ * drives' torque ranges and CTL_CheckFeedforward) under `set`; the one
+ * allocation of its life.
  * Returns it, or NULL with the reason in err. */
 controller *CTL_Initialise(const hf_robot *robot, const jm_map *map, const hf_daemon_settings *set,
                            int dry_run, char *err, size_t err_len);

@@ -77,6 +77,10 @@ struct controller {
   int infeasible_run;          /* consecutive ticks without an ok distribution */
   motor_setpoint held[JM_MOTORS];   /* joint side, of the last good RUNNING tick */
   int have_held;
+  /* rad/s: each joint's |q'| the last solve kept stance_kd |q'| of tau_max
+   * for (drive_margins), and the held setpoints' solve's; their legs' modes */
+  double kd_room[JM_MOTORS], held_kd_room[JM_MOTORS];
+  hf_leg_mode held_mode[HF_LEGS];
   motor_setpoint sent[JM_MOTORS];   /* joint side, this tick */
   unsigned clamped[JM_MOTORS];
   double last_disable_time;

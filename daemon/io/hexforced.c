@@ -195,6 +195,10 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
     fprintf(stderr, "hexforced: %s: torque limits: %s\n", o->config, err);
     return -1;
   }
+  if (CTL_CheckFeedforward(&cf->robot, err, sizeof err) != 0) {
+    fprintf(stderr, "hexforced: %s: %s\n", o->config, err);
+    return -1;
+  }
   const int over = JM_Budget(&cf->map, cf->set.rate_hz, 10.0 /* CiA 402 heartbeats, Hz */,
                              cf->budget);
   if (over != 0) {

@@ -2,9 +2,10 @@
 # 0.04 m/s, 3 gait cycles of 22 tp (docs/physics.md), then its stop and 1 s
 # standing. As a robot's planner walks it: into the first double support
 # from the stand and out of the last into six legs, the speed and the
-# height's swing eased in and out over 1.5 s (the paper's crawl starts at
-# full speed from its first tripod: a force step of 91.6 N and a jolt of
-# 16.7 x the walk's; `--ease 0` is the jolt's negative control). Targets
+# height's swing eased in and out over 1.5 s (`gait: crawl`, the paper's,
+# starts at full speed from its first tripod: a force step of 91.6 N and a
+# jolt of 16.7 x the walk's; `--ease 0`, the start stepped, is the jolt's
+# negative control: 2.9 x, and the robot falls). Targets
 # from issue 13 and issue 30; the distance travelled within 5 % of the
 # plan's (0.468 m, with the easing).
 name: crawl

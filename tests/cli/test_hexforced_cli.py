@@ -54,6 +54,15 @@ with tempfile.TemporaryDirectory() as d:
     check(r.returncode == 2 and "leg 1 femur (joint 1.2): tau_max 20 N m is above what its mit drive "
           "can apply (18 N m" in r.stderr,
           "tau_max above the drive's torque range x gear ratio: exit 2, named (%s)" % r.stderr.strip())
+    # a feed-forward (the links' weight and the joints' friction) that can
+    # take a joint's whole tau_max leaves the distribution nothing: refused
+    # by --check-config as at start
+    heavy = os.path.join(d, "heavy.yaml")
+    open(heavy, "w").write(open(ak80).read().replace("  joint_friction: 0 ", "  joint_friction: 17.9 ", 1)
+                           .replace("  femur_mass: 0 ", "  femur_mass: 0.5 ", 1))
+    r = run("--config", heavy, "--check-config")
+    check(r.returncode == 2 and "leg 1 joint 2: the feed-forward (the links' weight and joint_friction) reaches"
+          in r.stderr, "a feed-forward reaching tau_max: --check-config exit 2, named (%s)" % r.stderr.strip())
     r = run("--config", cfg("daemon:\n  heartbeat_timeout_ms: -1\n"), "--check-config")
     check(r.returncode == 2 and "daemon.heartbeat_timeout_ms" in r.stderr, "a bad heartbeat_timeout_ms: exit 2")
     r = run("--config", cfg("daemon:\n  rate: 500\n"), "--check-config")

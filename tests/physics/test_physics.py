@@ -32,8 +32,8 @@ Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
 torque constant) fail the stand's height; a ground of mu 0.17 under a
 configuration that says 0.5 fails the 10 deg slope's slip; and the crawl started
-and stopped in a step (`--ease 0`: the paper's crawl begins at full speed)
-fails the jolt bound that its eased start and stop meet."""
+in a step (`--ease 0`: the paper's crawl begins at full speed) fails the jolt
+bound that its eased start meets."""
 import os
 import re
 import shutil

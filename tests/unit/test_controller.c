@@ -1503,6 +1503,16 @@ START_TEST(applied_torque_within_limits)
 }
 END_TEST
 
+/* Motor m's velocity qd (joint side) as the daemon decodes it from an MIT
+ * reply's 12 bits. */
+static double heard_velocity(int m, double qd)
+{
+  const jm_motor *jm = &map.motors[m];
+  const mit_ranges *rg = &jm->motor.mit;
+  return jm->direction *
+         MITF_UintToFloat(MITF_FloatToUint(qd * jm->direction, rg->v_min, rg->v_max, 12), rg->v_min, rg->v_max, 12);
+}
+
 /* A stance foot's velocity target stays within the margin the solve kept
  * for the drive's Kd term: stance_kd |qd - q'| <= stance_kd |q'|, q' the
  * joint's reported velocity: a target asked beyond it is cut to its edge,
@@ -1538,12 +1548,7 @@ START_TEST(stance_velocity_target_within_margin)
       KIN_JointVelocity(&robot, leg, CTL_Result(ctl)->joints[leg], m.foot_velocity[leg], asked);
       for (int i = 0; i < 3; i++) {
         const int mm = 3 * leg + i;
-        /* q' as the daemon decodes it from the 12-bit reply */
-        const jm_motor *jm = &map.motors[mm];
-        const mit_ranges *rg = &jm->motor.mit;
-        const double heard = jm->direction * MITF_UintToFloat(MITF_FloatToUint(qd * jm->direction, rg->v_min,
-                                                                                rg->v_max, 12),
-                                                              rg->v_min, rg->v_max, 12);
+        const double heard = heard_velocity(mm, qd);
         const double target = CTL_Sent(ctl, mm).qd;
         const double want = fmax(heard - fabs(heard), fmin(heard + fabs(heard), asked[i]));
         ck_assert_msg(fabs(target - want) < 1e-12, "motor %d: target %.4f rad/s, the band about q' %.4f says "
@@ -1559,7 +1564,8 @@ START_TEST(stance_velocity_target_within_margin)
   ck_assert_int_gt(cut, 0);
   ck_assert_int_gt(kept, 0);
   /* an infeasible tick holds the last setpoints: their targets cut again
-   * against this tick's q' (0: the band is [0, 0]) */
+   * against this tick's q', by the room their solve kept (|q'| then, 0.5):
+   * q' risen to 2 rad/s, the drive's Kd term stays within that margin */
   standing(&m, 100);
   for (int j = 0; j < HF_LEGS; j++)
     memcpy(m.foot_velocity[j], slow, sizeof slow);
@@ -1568,13 +1574,19 @@ START_TEST(stance_velocity_target_within_margin)
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
   ck_assert_int_ne(CTL_Result(ctl)->status, FD_OK);
-  mit_replies_velocity(now, 0.0);
+  mit_replies_velocity(now, 2.0);
   now += 1 / RATE;
   feed(&m, now);
   CTL_Tick(ctl, now, NULL, &out);
   ck_assert_int_eq(CTL_State(ctl), SAF_RUNNING);
-  for (int mm = 0; mm < JM_MOTORS; mm++)
-    ck_assert_msg(CTL_Sent(ctl, mm).qd == 0.0, "motor %d: held target %.4f against q' 0", mm, CTL_Sent(ctl, mm).qd);
+  int moved = 0;
+  for (int mm = 0; mm < JM_MOTORS; mm++) {
+    const double target = CTL_Sent(ctl, mm).qd, now_qd = heard_velocity(mm, 2.0), room = heard_velocity(mm, qd);
+    ck_assert_msg(fabs(target - now_qd) <= fabs(room) + 1e-12, "motor %d: held target %.4f against q' %.4f, "
+                  "beyond the room %.4f its solve kept", mm, target, now_qd, fabs(room));
+    moved += target > 1.0;   /* toward q' 2: none of the targets before was above 1 */
+  }
+  ck_assert_int_eq(moved, JM_MOTORS);
   CTL_Finalise(ctl);
 }
 END_TEST
