@@ -608,7 +608,7 @@ static int plan(sim *s, const smd_params *mp)
   /* a robot's planner: the feet lift off and land at rest, and are set
    * down: the target dips 2 mm into the ground, so that the foot is on it
    * whatever its lag, and comes back to 0.3 mm when the stance begins, a
-   * press of 0.6 N a foot that the switch lets go (held at 3 mm: 3.4 N a
+   * press of about 0.7 N a foot the switch lets go (held at 3 mm: 3.4 N a
    * foot let go at every landing, a jolt of 0.34 m/s^2 on the body; to the
    * ground's level only, a foot sometimes met the ground a period late:
    * docs/physics.md) */
