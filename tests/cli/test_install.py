@@ -222,11 +222,14 @@ try:
     robot = os.path.join(pfx, "share/hexforce/config/paper-hexapod-ak80.yaml")
     env = dict(os.environ, PKG_CONFIG_PATH=pc)
     exe = os.path.join(planner_src, "planner-pc")
-    r = hidden(["sh", "-c", 'cc -std=c11 -o "$1" "$2" $(pkg-config --cflags --libs --static hexforce) && "$1" "$3"',
-                "sh", exe, os.path.join(planner_src, "planner.c"), robot], env=env)
-    check(r.returncode == 0 and r.stdout.startswith("planner: ok, ok"),
-          "a planner built with pkg-config against the installed -dev side solves and publishes (%s)"
-          % (r.stdout.strip() or r.stderr.strip()[-300:]))
+    # libhexforce is static only: plain --libs must link as --static does
+    # (issue 32: without --static, remainder@@GLIBC and libyaml were missing)
+    for how in ("--libs", "--libs --static"):
+        r = hidden(["sh", "-c", 'cc -std=c11 -o "$1" "$2" $(pkg-config --cflags %s hexforce) && "$1" "$3"' % how,
+                    "sh", exe, os.path.join(planner_src, "planner.c"), robot], env=env)
+        check(r.returncode == 0 and r.stdout.startswith("planner: ok, ok"),
+              "a planner built with pkg-config %s against the installed -dev side solves and publishes (%s)"
+              % (how, r.stdout.strip() or r.stderr.strip()[-300:]))
     pb = os.path.join(planner_src, "build")
     r = hidden(["sh", "-c", 'cmake -S "$1" -B "$2" -DCMAKE_PREFIX_PATH="$3" >/dev/null && '
                 'cmake --build "$2" >/dev/null && "$2/planner" "$4"', "sh", planner_src, pb, pfx, robot])
