@@ -119,30 +119,9 @@ static void send_command(int cmd, const char *reason, double now)
   ck_assert_int_eq(through_gate(buf, n, now), 0);
 }
 
-/* Decoded MIT command of motor m in this tick's output (the last one). */
-/* Motor m's last setpoint on the bus, decoded (joint side through the map
- * is not needed: these tests' motors have gear 1, direction +-1, no offset
- * on velocity): 1, or what mit_of says. */
-static int mit_setpoint_of(int m, motor_setpoint *sp)
-{
-  const jm_motor *jm = &map.motors[m];
-  for (int k = out.nframes[jm->bus] - 1; k >= 0; k--) {
-    const hf_can_frame *f = &out.frames[jm->bus][k];
-    if (f->id != jm->motor.node_id || f->len != 8)
-      continue;
-    mitf_command raw;
-    unsigned special = 0;
-    if (MITF_UnpackCommand(f, &raw, &special) == 0)
-      return (int)special;
-    motor_setpoint ms;
-    MITF_CommandToSetpoint(&jm->motor.mit, &raw, &ms);
-    JM_SetpointToJoint(jm, &ms, sp);
-    return 1;
-  }
-  return 0;
-}
-
-static int mit_of(int m, double *kp, double *kd, double *tau)
+/* Motor m's last MIT command in this tick's output, decoded (motor side):
+ * 1, the special frame's code, or 0 if it sent none. */
+static int mit_command_of(int m, motor_setpoint *motor)
 {
   const jm_motor *jm = &map.motors[m];
   for (int k = out.nframes[jm->bus] - 1; k >= 0; k--) {
@@ -153,14 +132,33 @@ static int mit_of(int m, double *kp, double *kd, double *tau)
     unsigned special = 0;
     if (MITF_UnpackCommand(f, &raw, &special) == 0)
       return (int)special;   /* special frame */
-    motor_setpoint sp;
-    MITF_CommandToSetpoint(&jm->motor.mit, &raw, &sp);
-    *kp = sp.kp;
-    *kd = sp.kd;
-    *tau = sp.tau;
+    MITF_CommandToSetpoint(&jm->motor.mit, &raw, motor);
     return 1;
   }
   return 0;
+}
+
+/* The same, joint side (through the joint map). */
+static int mit_setpoint_of(int m, motor_setpoint *sp)
+{
+  motor_setpoint motor;
+  const int r = mit_command_of(m, &motor);
+  if (r == 1)
+    JM_SetpointToJoint(&map.motors[m], &motor, sp);
+  return r;
+}
+
+/* Its gains and feed-forward torque (motor side). */
+static int mit_of(int m, double *kp, double *kd, double *tau)
+{
+  motor_setpoint sp;
+  const int r = mit_command_of(m, &sp);
+  if (r == 1) {
+    *kp = sp.kp;
+    *kd = sp.kd;
+    *tau = sp.tau;
+  }
+  return r;
 }
 
 static int all_damping(void)
