@@ -113,8 +113,10 @@ add_library(hexforce_control STATIC
   control/reduced.c
   control/friction_cone.c
   control/fdist.c
+  control/certificate.c
   control/gait_latch.c
-  control/qp_solver.cpp)
+  control/qp_solver.cpp
+  control/linalg.cpp)
 target_include_directories(hexforce_control PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hexforce_control PRIVATE Eigen3::Eigen PUBLIC m)
 # The shim must not throw across the C boundary, and needs no RTTI.

@@ -11,6 +11,7 @@
  * call because of its NaN rules; this runs in the cycle) */
 static inline double max2(double a, double b) { return a > b ? a : b; }
 
+#include "control/certificate.h"
 #include "control/friction_cone.h"
 #include "control/kinematics.h"
 #include "control/qp.h"
@@ -50,6 +51,7 @@ struct fd_solver {
   unsigned rows_layout;   /* layout and mu of the friction rows in rows[] */
   double rows_mu;
   int warm_enabled;
+  int compare_qp;         /* FD_SetCompareQP: the reduced method's answer against the QP's */
   /* QP data, reused every cycle */
   double H[QP_MAX_N * QP_MAX_N];
   double g[QP_MAX_N];
@@ -71,6 +73,11 @@ struct fd_solver {
 static int64_t stamp(const fd_solver *s)
 {
   return s->clock_ns ? s->clock_ns() : 0;
+}
+
+void FD_SetCompareQP(fd_solver *s, int enabled)
+{
+  s->compare_qp = enabled != 0;
 }
 
 void FD_SetClock(fd_solver *s, int64_t (*clock_ns)(void))
@@ -1007,6 +1014,145 @@ static int check_residual(const fd_problem *pb, const double w_total[6], double 
   return 0;
 }
 
+/* The stance legs' objective p^T G + 1/2 G^T Q G at the given forces. */
+static double stance_objective(const stance_set *ss, const double forces[HF_LEGS][3])
+{
+  double obj = 0.0;
+  for (int a = 0; a < ss->n; a++) {
+    const int j = ss->leg[a];
+    const double *f = forces[j];
+    for (int r = 0; r < 3; r++) {
+      double qf = 0.0;
+      for (int c = 0; c < 3; c++)
+        qf += ss->qb[j][r][c] * f[c];
+      obj += 0.5 * f[r] * qf + ss->pv[j][r] * f[r];
+    }
+  }
+  return obj;
+}
+
+/* The rows every method shares, for the certificate: equilibrium [I;
+ * skew(p)] of each stance foot (body frame), its torque bounds and f_n
+ * max, its objective block and answer. */
+static void certificate_common(const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                               const stance_set *ss, const fd_result *res, cert_problem *cp)
+{
+  memset(cp, 0, sizeof *cp);
+  cp->legs = ss->n;
+  cp->meq = 6;
+  cp->mu = rb->mu;
+  memcpy(cp->beq, ss->w, sizeof(double) * 6);
+  for (int a = 0; a < ss->n; a++) {
+    const int j = ss->leg[a], c = 3 * a;
+    const double *p = pb->feet[j];
+    memcpy(cp->q[a], ss->qb[j], sizeof cp->q[a]);
+    memcpy(cp->p[a], ss->pv[j], sizeof cp->p[a]);
+    memcpy(cp->f[a], res->forces[j], sizeof cp->f[a]);
+    ground_frame(ss->normal[j], cp->ground[a]);
+    for (int r = 0; r < 3; r++)
+      cp->aeq[r][c + r] = 1.0;
+    cp->aeq[3][c + 1] = -p[2]; cp->aeq[3][c + 2] = p[1];
+    cp->aeq[4][c] = p[2];      cp->aeq[4][c + 2] = -p[0];
+    cp->aeq[5][c] = -p[1];     cp->aeq[5][c + 1] = p[0];
+    for (int i = 0; i < 3; i++)
+      for (int sign = -1; sign <= 1; sign += 2)   /* sign x tau_i = -sign J[:, i] . f <= bound */
+        cp->rows[cp->nrows++] = (cert_row){a, {-sign * jac[j][0][i], -sign * jac[j][1][i], -sign * jac[j][2][i]},
+                                           tau_bound(rb, pb, j, i)};
+  }
+}
+
+/* The reduced problem's own rows, in the common ground frame: the ratio
+ * rows f_t1 = k f_n (k = W_t1 / W_n), |f_t2| <= mu* f_n (mu* = sqrt(mu^2 -
+ * k^2)) and f_n <= fz_max. */
+static void certificate_reduced(const hf_robot *rb, const stance_set *ss, cert_problem *cp)
+{
+  const double (*rg)[3] = (const double (*)[3])cp->ground[0];
+  double wg[3];
+  rot(rg, ss->w, wg);
+  const double k = wg[0] / wg[2], mu_star = sqrt(fmax(rb->mu * rb->mu - k * k, 0.0));
+  cp->friction = CERT_ROWS;
+  for (int a = 0; a < ss->n; a++) {
+    const double ratio[3] = {1.0, 0.0, -k}, up[3] = {0.0, 1.0, -mu_star}, down[3] = {0.0, -1.0, -mu_star},
+                 normal[3] = {0.0, 0.0, 1.0};
+    double row[3];
+    rot_t(rg, ratio, row);
+    memcpy(&cp->aeq[cp->meq][3 * a], row, sizeof row);
+    cp->beq[cp->meq++] = 0.0;
+    rot_t(rg, up, row);
+    cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, 0.0};
+    rot_t(rg, down, row);
+    cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, 0.0};
+    if (rb->fz_max > 0.0) {
+      rot_t(rg, normal, row);
+      cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, rb->fz_max};
+    }
+  }
+}
+
+/* The exact QP's friction (the cone, or the robot's pyramid) and f_n max
+ * about each foot's normal. */
+static void certificate_qp(const hf_robot *rb, const stance_set *ss, cert_problem *cp)
+{
+  cp->friction = rb->friction == HF_FRICTION_CONE ? CERT_CONE : CERT_PYRAMID;
+  cp->facets = rb->pyramid_facets;
+  for (int a = 0; a < ss->n && rb->fz_max > 0.0; a++) {
+    const double *nv = ss->normal[ss->leg[a]];
+    cp->rows[cp->nrows++] = (cert_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
+  }
+}
+
+/* The answer's certificate on the problem its method solved (the pinv
+ * baseline has none; nor has a stance of no leg). 0, or -1 (degenerate,
+ * the reason set) when it fails. */
+static int certify(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                   const stance_set *ss, fd_result *res)
+{
+  if (res->method == HF_METHOD_PINV || ss->n == 0)
+    return 0;
+  const int64_t t0 = stamp(s);
+  cert_problem cp;
+  certificate_common(rb, pb, jac, ss, res, &cp);
+  double wg[3];
+  rot((const double (*)[3])cp.ground[0], ss->w, wg);
+  if (res->method == HF_METHOD_REDUCED && wg[2] > 0.0)
+    certificate_reduced(rb, ss, &cp);
+  else if (res->method == HF_METHOD_REDUCED)   /* nothing to carry (the reduction's zeros): no ratio */
+    cp.friction = CERT_CONE;
+  else
+    certificate_qp(rb, ss, &cp);
+  CERT_Check(&cp, &res->cert);
+  res->stage_ns[FD_STAGE_CERTIFICATE] += stamp(s) - t0;
+  if (res->cert.ok)
+    return 0;
+  int worst = 0;
+  for (int k = 1; k < FD_KKT_CONDITIONS; k++)
+    if (res->cert.kkt[k] / res->cert.tol[k] > res->cert.kkt[worst] / res->cert.tol[worst])
+      worst = k;
+  set_reason(res, FD_DEGENERATE, FD_R_CERTIFICATE, 0, worst, res->cert.kkt[worst]);
+  return -1;
+}
+
+/* FD_SetCompareQP: the reduced method's answer against the exact QP's on
+ * the same stance (its forces and objective; the QP's warm start is its
+ * own, of the same layout). */
+static void compare_with_qp(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
+                            const stance_set *ss, fd_result *res)
+{
+  if (!s->compare_qp || res->method != HF_METHOD_REDUCED)
+    return;
+  fd_result qp;   /* on the stack: no allocation */
+  memset(&qp, 0, sizeof qp);
+  if (solve_qp(s, rb, pb, jac, ss, &qp) != FD_OK)
+    return;
+  double d = 0.0;
+  for (int a = 0; a < ss->n; a++)
+    for (int r = 0; r < 3; r++)
+      d = max2(d, fabs(res->forces[ss->leg[a]][r] - qp.forces[ss->leg[a]][r]));
+  res->cert.qp_compared = 1;
+  res->cert.qp_distance = d;
+  res->cert.qp_objective_gap = stance_objective(ss, res->forces) - stance_objective(ss, qp.forces);
+}
+
 /* The loaded legs' torques (tau = -J^T f; the pinv baseline's clamped, its
  * only limit) and the stance legs' objective. */
 static void torques_and_objective(const hf_robot *rb, const fd_problem *pb, hf_method method,
@@ -1022,14 +1168,8 @@ static void torques_and_objective(const hf_robot *rb, const fd_problem *pb, hf_m
     if (method == HF_METHOD_PINV)
       for (int i = 0; i < 3; i++)
         res->torques[j][i] = fmax(-tau_bound(rb, pb, j, i), fmin(tau_bound(rb, pb, j, i), res->torques[j][i]));
-    const double *f = res->forces[j];
-    for (int r = 0; r < 3; r++) {
-      double qf = 0.0;
-      for (int c = 0; c < 3; c++)
-        qf += ss->qb[j][r][c] * f[c];
-      res->objective += 0.5 * f[r] * qf + ss->pv[j][r] * f[r];
-    }
   }
+  res->objective = stance_objective(ss, res->forces);
 }
 
 /* The stages in order: model, input, kinematics, the stance legs'
@@ -1054,11 +1194,33 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
   }
   if (check_residual(pb, w_total, ss.w_scale, res) != 0)
     return res->status;
+  if (!few && certify(s, rb, pb, jac, &ss, res) != 0)
+    return finish_failed(res);
+  if (!few)
+    compare_with_qp(s, rb, pb, jac, &ss, res);
   if (warn.reason != FD_R_NONE)
     set_reason(res, FD_OK, warn.reason, warn.leg, warn.joint, 0.0);
   torques_and_objective(rb, pb, method, jac, &ss, res);
   res->status = FD_OK;
   return FD_OK;
+}
+
+/* The certificate of a blend: each distribution's, the worse of the two
+ * (the blend is not itself an optimum: each part is certified). */
+static void merge_certificates(fd_certificate *c, const fd_certificate *with)
+{
+  c->checked = c->checked || with->checked;
+  c->ok = (c->ok || !c->checked) && (with->ok || !with->checked);
+  for (int k = 0; k < FD_KKT_CONDITIONS; k++) {
+    c->kkt[k] = fmax(c->kkt[k], with->kkt[k]);
+    c->tol[k] = fmax(c->tol[k], with->tol[k]);
+  }
+  c->active += with->active;
+  if (with->qp_compared) {
+    c->qp_distance = c->qp_compared ? fmax(c->qp_distance, with->qp_distance) : with->qp_distance;
+    c->qp_objective_gap = c->qp_compared ? fmax(c->qp_objective_gap, with->qp_objective_gap) : with->qp_objective_gap;
+    c->qp_compared = 1;
+  }
 }
 
 /* The loading legs (docs/design.md section 3.2): two distributions of
@@ -1124,6 +1286,7 @@ static fd_status solve_loading(fd_solver *s, const hf_robot *rb, const fd_proble
   if (with.method != res->method)   /* the reduced method's diagnostics describe one solve only */
     res->k = res->mu_star = res->x = res->b1 = res->b2 = 0.0;
   res->residual = fmax(res->residual, with.residual);   /* the blend's is at most the larger */
+  merge_certificates(&res->cert, &with.cert);
   res->qp_iterations += with.qp_iterations;
   for (int k = 0; k < FD_STAGES; k++)
     res->stage_ns[k] += with.stage_ns[k];
@@ -1168,6 +1331,12 @@ int FD_LastQP(fd_solver *s, fd_qp_view *v)
 }
 
 /* --- messages --------------------------------------------------------------- */
+
+const char *FD_KKTConditionName(int condition)
+{
+  static const char *const names[FD_KKT_CONDITIONS] = {"primal", "dual", "complementarity", "stationarity"};
+  return condition >= 0 && condition < FD_KKT_CONDITIONS ? names[condition] : "unknown";
+}
 
 const char *FD_StatusName(fd_status st)
 {
@@ -1293,6 +1462,9 @@ int FD_DescribeVerdict(const fd_verdict *res, char *buf, size_t len)
   case FD_R_RESIDUAL:
     return snprintf(buf, len, "equilibrium residual |AG - W|inf = %.3g above the tolerance "
                     "%g x (1 + |W|max): ill-conditioned stance", v, FD_RESIDUAL_TOL);
+  case FD_R_CERTIFICATE:
+    return snprintf(buf, len, "optimality certificate failed: %s residual %.3g above its tolerance "
+                    "(the answer is not shown optimal)", FD_KKTConditionName(res->reason_joint), v);
   }
   return snprintf(buf, len, "unknown reason");
 }

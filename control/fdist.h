@@ -12,6 +12,11 @@
  * Torques are tau_j = -J_j^T f_j (the motors' torque; leg weight enters the
  * objective only, through p).
  *
+ * Every answer carries its optimality certificate (fd_result.cert,
+ * control/certificate.h): its KKT residuals on the problem its method
+ * solved, found from the problem and the forces alone; an answer whose
+ * certificate fails is FD_DEGENERATE (FD_R_CERTIFICATE), never FD_OK.
+ *
  * An fd_solver is an opaque handle holding the QP workspace and the warm
  * start; FD_Solve allocates nothing, takes no locks and does no I/O.
  */
@@ -58,6 +63,15 @@ void FD_Verdict(const fd_result *result, fd_verdict *verdict);
 int FD_DescribeVerdict(const fd_verdict *verdict, char *buf, size_t len);
 
 const char *FD_StatusName(fd_status status);
+
+/* "primal", "dual", "complementarity", "stationarity" (an fd_kkt_condition),
+ * or "unknown". */
+const char *FD_KKTConditionName(int condition);
+
+/* Enables (1) or disables (0, the default) solving the exact QP beside
+ * every reduced-method answer, to report the reduced answer's distance
+ * from the QP's optimum (fd_result.cert.qp_*). Costs a QP solve a tick. */
+void FD_SetCompareQP(fd_solver *solver, int enabled);
 
 /* The QP of the solver's last HF_METHOD_QP solve, for benchmarks and
  * cross-checks against other solvers: pointers into the solver (valid until

@@ -11,7 +11,7 @@
 #include "control/robot.h"
 
 /* The stages of a solve FD_SetClock times (fd_result.stage_ns). */
-typedef enum { FD_STAGE_KINEMATICS = 0, FD_STAGE_ASSEMBLY, FD_STAGE_SOLVE, FD_STAGES } fd_stage;
+typedef enum { FD_STAGE_KINEMATICS = 0, FD_STAGE_ASSEMBLY, FD_STAGE_SOLVE, FD_STAGE_CERTIFICATE, FD_STAGES } fd_stage;
 
 typedef enum {
   FD_OK = 0,
@@ -64,9 +64,31 @@ typedef enum {
   FD_R_RANK,               /* value: rank of the stance legs' equilibrium rows (< 6) */
   FD_R_OBJECTIVE,          /* Q not positive definite (singular leg) */
   FD_R_SOLVER,             /* iteration limit (degenerate) or bad QP data (invalid) */
-  FD_R_RESIDUAL            /* value: |A G - W|inf above FD_RESIDUAL_TOL (1 + |W|max):
+  FD_R_RESIDUAL,           /* value: |A G - W|inf above FD_RESIDUAL_TOL (1 + |W|max):
                             * the method returned forces that miss equilibrium */
+  FD_R_CERTIFICATE         /* value: the residual out of tolerance (joint: which one, an
+                            * fd_kkt_condition): the answer is not shown optimal */
 } fd_reason;
+
+/* The conditions of an optimality certificate (control/certificate.h). */
+typedef enum { FD_KKT_PRIMAL = 0, FD_KKT_DUAL, FD_KKT_COMPLEMENTARITY, FD_KKT_STATIONARITY, FD_KKT_CONDITIONS } fd_kkt_condition;
+
+/* The optimality certificate of an answer: its KKT residuals on the problem
+ * its method solved (relative, dimensionless; control/certificate.h),
+ * found from the problem and the forces alone. */
+typedef struct {
+  int checked;        /* 1: the residuals below are of this answer; 0: nothing to certify
+                       * (a failed solve, the pinv baseline, fewer than 3 stance legs) */
+  int ok;             /* every residual within its tolerance */
+  double kkt[FD_KKT_CONDITIONS];   /* primal, dual, complementarity, stationarity */
+  double tol[FD_KKT_CONDITIONS];   /* the tolerance each was held to */
+  int active;         /* constraints found active (rows and friction) */
+  /* the reduced method: its distance from the exact QP's optimum on the
+   * same problem (FD_SetCompareQP; qp_compared 0 when not computed) */
+  int qp_compared;
+  double qp_distance;        /* |G_reduced - G_qp|inf, N */
+  double qp_objective_gap;   /* objective(G_reduced) - objective(G_qp) */
+} fd_certificate;
 
 /* A result is ok only if its equilibrium residual |A G - W|inf is at most
  * FD_RESIDUAL_TOL x (1 + |W|max) (N, N m; W the wrench all loaded feet
@@ -113,6 +135,8 @@ typedef struct {
   kin_status kin[HF_LEGS];       /* IK status per leg (KIN_SINGULAR: q1 = 0 chosen) */
   double objective;              /* p^T G + 1/2 G^T Q G over the stance legs */
   double residual;               /* || A G - W ||_inf over all loaded legs */
+  fd_certificate cert;           /* the answer's optimality certificate: an answer whose
+                                  * certificate fails is FD_DEGENERATE, FD_R_CERTIFICATE */
   /* diagnostics of the reduced method */
   double k, mu_star, x, b1, b2;
   int qp_iterations;

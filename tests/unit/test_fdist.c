@@ -207,8 +207,8 @@ START_TEST(cone_never_worse_than_pyramid)
       const fd_status sc = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &rc);
       const fd_status sp = FD_Solve(other, &pyramid, &pb, HF_METHOD_QP, &rp);
       if (sp == FD_OK) {
-        ck_assert_msg(sc == FD_OK, "%d facets: the pyramid holds problem %d, the cone says %s", N, n,
-                      FD_StatusName(sc));
+        ck_assert_msg(sc == FD_OK, "%d facets: the pyramid holds problem %d, the cone says %s %g %g %g %g act %d", N, n,
+                      FD_StatusName(sc), rc.cert.kkt[0], rc.cert.kkt[1], rc.cert.kkt[2], rc.cert.kkt[3], rc.cert.active);
         /* no worse, up to the refinement's own tolerance (its facets end
          * within 0.05 % of the cone, where the pyramid's vertex is on it) */
         ck_assert_double_le(rc.objective, rp.objective + 1e-3 * fabs(rp.objective));
