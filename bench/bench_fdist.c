@@ -134,7 +134,7 @@ typedef struct {
   hf_robot base;
   fd_solver *solver, *gen_solver;
   fd_problem *problems;
-  long long *ns, *stage;
+  long long *ns, *stage, *cert;
   times *t;
   FILE *json;
 } bench_run;
@@ -185,10 +185,11 @@ static int set_up(bench_run *r)
   r->problems = malloc(sizeof *r->problems * n);
   r->ns = malloc(sizeof *r->ns * n);
   r->stage = malloc(sizeof *r->stage * n);
+  r->cert = malloc(sizeof *r->cert * n);
   r->t = malloc(sizeof *r->t * n);
   reduced_times[0] = malloc(sizeof(times) * n);
   reduced_times[1] = malloc(sizeof(times) * n);
-  if (!r->solver || !r->gen_solver || !r->problems || !r->ns || !r->stage || !r->t || !reduced_times[0] ||
+  if (!r->solver || !r->gen_solver || !r->problems || !r->ns || !r->stage || !r->cert || !r->t || !reduced_times[0] ||
       !reduced_times[1]) {
     fprintf(stderr, "hexforce-bench: out of memory\n");
     return 2;
@@ -275,7 +276,7 @@ static fd_status time_problem(bench_run *r, int si, const hf_robot *robot, long 
   const fd_problem pb = r->problems[i];
   const int first_of_sequence = bs->warm && i % 100 == 0;
   fd_status st = FD_OK;
-  long long best = -1, best_stage = 0;
+  long long best = -1, best_stage = 0, best_cert = 0;
   for (int rep = 0; rep < r->repeat; rep++) {
     if (bs->warm) {
       FD_ResetWarmStart(r->solver);
@@ -288,10 +289,12 @@ static fd_status time_problem(bench_run *r, int si, const hf_robot *robot, long 
     if (best < 0 || t1 - t0 < best) {
       best = t1 - t0;
       best_stage = res->stage_ns[FD_STAGE_SOLVE];
+      best_cert = res->stage_ns[FD_STAGE_CERTIFICATE];
     }
   }
   r->ns[i] = best;
   r->stage[i] = best_stage;
+  r->cert[i] = best_cert;
   r->t[i] = (times){best, best_stage};
   if (bs->method == HF_METHOD_REDUCED && si < 2)
     reduced_times[si][i] = r->t[i];
@@ -342,15 +345,19 @@ static void report_set(bench_run *r, int si, long iters)
   const long count = r->count;
   qsort(r->ns, (size_t)count, sizeof *r->ns, cmp_ll);
   qsort(r->stage, (size_t)count, sizeof *r->stage, cmp_ll);
+  qsort(r->cert, (size_t)count, sizeof *r->cert, cmp_ll);
   const long long med = r->ns[count / 2], p99 = r->ns[(long)(0.99 * (double)(count - 1))],
-                  mx = r->ns[count - 1], solve_med = r->stage[count / 2];
+                  mx = r->ns[count - 1], solve_med = r->stage[count / 2], cert_med = r->cert[count / 2],
+                  cert_p99 = r->cert[(long)(0.99 * (double)(count - 1))];
   set_median[si] = med;
-  printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f\n", bs->name, count, med, p99, mx, solve_med,
-         (double)iters / (double)count);
+  printf("%-24s %8ld %10lld %10lld %10lld %10lld %8.1f %10lld %10lld\n", bs->name, count, med, p99, mx, solve_med,
+         (double)iters / (double)count, cert_med, cert_p99);
   if (r->json)
     fprintf(r->json, "%s{\"set\":\"%s\",\"repeat\":%d,\"problems\":%ld,\"median_ns\":%lld,\"p99_ns\":%lld,"
-                     "\"max_ns\":%lld,\"solve_median_ns\":%lld,\"mean_iterations\":%.2f}",
-            si ? "," : "", bs->name, r->repeat, count, med, p99, mx, solve_med, (double)iters / (double)count);
+                     "\"max_ns\":%lld,\"solve_median_ns\":%lld,\"mean_iterations\":%.2f,"
+                     "\"certificate_median_ns\":%lld,\"certificate_p99_ns\":%lld}",
+            si ? "," : "", bs->name, r->repeat, count, med, p99, mx, solve_med, (double)iters / (double)count,
+            cert_med, cert_p99);
 }
 
 /* One set: its problems, an untimed pass (caches, branch predictors),
@@ -455,10 +462,11 @@ int main(int argc, char **argv)
   if (set_up(&r) != 0)
     return 2;
   printf("hexforce-bench: %s, %ld feasible problems per set, FD_Solve wall time "
-         "(IK + Jacobians + assembly + solve), %s; solve: its solve stage alone (stage_ns)\n\n",
+         "(IK + Jacobians + assembly + solve + certificate), %s; solve, cert: its solve stage and its\n"
+         "optimality certificate alone (stage_ns)\n\n",
          r.robot_path, r.count, r.repeat == 1 ? "one solve per problem" : "the fastest of --repeat per problem");
-  printf("%-24s %8s %10s %10s %10s %10s %8s\n", "set", "problems", "median ns", "p99 ns", "max ns", "solve ns",
-         "iters");
+  printf("%-24s %8s %10s %10s %10s %10s %8s %10s %10s\n", "set", "problems", "median ns", "p99 ns", "max ns",
+         "solve ns", "iters", "cert ns", "cert p99");
   for (int si = 0; si < NSETS; si++) {
     if (r.only && strcmp(r.only, sets[si].name) != 0)
       continue;

@@ -4,9 +4,6 @@
 
 #include <math.h>
 #include <string.h>
-#ifdef CERT_DEBUG
-#include <stdio.h>
-#endif
 
 #include "control/linalg.h"
 
@@ -27,13 +24,21 @@ static int signed_kind(col_kind k) { return k == COL_ROW || k == COL_FACET || k 
 /* z_a judged whole against K_a* (a cone's foot, the apex). */
 static int foot_kind(col_kind k) { return k == COL_WEDGE || k == COL_APEX; }
 
+#define MAX_ROWS (3 * HF_LEGS)
+#define MAX_COLS LA_MAX_N
+/* The Gram matrix's ridge, relative to its largest diagonal entry: makes it
+ * positive definite where the multipliers are not unique (the reduced
+ * method's 9 equality rows have rank 8), choosing among them as the least
+ * norm would, and moves a unique solution by about this much. */
+#define GRAM_RIDGE 1e-12
+
 typedef struct {
   int rows;                               /* 3 legs */
   int cols;
-  double m[LA_MAX_COLS][LA_MAX_ROWS];     /* column-major: m[c] is column c */
-  col_kind kind[LA_MAX_COLS];
-  int foot[LA_MAX_COLS];                  /* COL_FACET, COL_FOOT: which */
-  double slack[LA_MAX_COLS];              /* COL_ROW, COL_FACET: the constraint's, N */
+  double m[MAX_COLS][MAX_ROWS];           /* column-major: m[c] is column c */
+  col_kind kind[MAX_COLS];
+  int foot[MAX_COLS];                  /* COL_FACET, COL_FOOT: which */
+  double slack[MAX_COLS];              /* COL_ROW, COL_FACET: the constraint's, N */
 } columns;
 
 /* Where one foot's friction stands at its force. */
@@ -59,26 +64,43 @@ static void to_body(const double rg[3][3], const double g[3], double v[3])
     v[i] = rg[0][i] * g[0] + rg[1][i] * g[1] + rg[2][i] * g[2];
 }
 
-/* The pyramid's facet k as a unit row in the ground frame (a . f <= 0), and
- * its vertex ray k (between facets k and k + 1) as a unit vector. */
-static void facet_row(int facets, double mu, int k, double a[3])
+/* The pyramid's facets as unit rows in the ground frame (a . f <= 0,
+ * facet k's normal at 2 pi k / N) and its vertex rays as unit vectors
+ * (ray k between facets k and k + 1), turned by a rotation of one facet at
+ * a time (two sincos for the lot, not three a facet). */
+typedef struct {
+  int facets;
+  double row[32][3], ray[32][3];
+} pyramid;
+
+static void pyramid_of(const cert_problem *pb, pyramid *py)
 {
-  const double apothem = mu * cos(HF_PI / facets), len = sqrt(1.0 + apothem * apothem);
-  a[0] = cos(2.0 * HF_PI * k / facets) / len;
-  a[1] = sin(2.0 * HF_PI * k / facets) / len;
-  a[2] = -apothem / len;
-}
-static void vertex_ray(int facets, double mu, int k, double e[3])
-{
-  const double ph = (2.0 * k + 1.0) * HF_PI / facets, len = sqrt(1.0 + mu * mu);
-  e[0] = mu * cos(ph) / len;
-  e[1] = mu * sin(ph) / len;
-  e[2] = 1.0 / len;
+  py->facets = pb->friction == CERT_PYRAMID ? pb->facets : 0;
+  if (!py->facets)
+    return;
+  const int n = py->facets;
+  const double mu = pb->mu, apothem = mu * cos(HF_PI / n);
+  const double rl = sqrt(1.0 + apothem * apothem), vl = sqrt(1.0 + mu * mu);
+  const double c = cos(2.0 * HF_PI / n), sn = sin(2.0 * HF_PI / n);
+  double fc = 1.0, fs = 0.0, vc = cos(HF_PI / n), vs = sin(HF_PI / n);
+  for (int k = 0; k < n; k++) {
+    py->row[k][0] = fc / rl;
+    py->row[k][1] = fs / rl;
+    py->row[k][2] = -apothem / rl;
+    py->ray[k][0] = mu * vc / vl;
+    py->ray[k][1] = mu * vs / vl;
+    py->ray[k][2] = 1.0 / vl;
+    const double f2 = fc * c - fs * sn, v2 = vc * c - vs * sn;
+    fs = fs * c + fc * sn;
+    fc = f2;
+    vs = vs * c + vc * sn;
+    vc = v2;
+  }
 }
 
 /* Foot a's friction at its force: where it stands (into *ff) and how far
  * outside the cone or pyramid it is (N, returned). */
-static double friction_at(const cert_problem *pb, int a, double act, foot_friction *ff)
+static double friction_at(const cert_problem *pb, const pyramid *py, int a, double act, foot_friction *ff)
 {
   double g[3];
   to_ground(pb->ground[a], pb->f[a], g);
@@ -94,9 +116,7 @@ static double friction_at(const cert_problem *pb, int a, double act, foot_fricti
   }
   double worst = 0.0;
   for (int k = 0; k < pb->facets; k++) {
-    double row[3];
-    facet_row(pb->facets, mu, k, row);
-    const double s = -dot3(row, g);
+    const double s = -dot3(py->row[k], g);
     worst = max2(worst, -s);
     if (ff->apex || s > act)
       continue;
@@ -114,7 +134,7 @@ static double friction_at(const cert_problem *pb, int a, double act, foot_fricti
 
 /* How far z (body frame, foot a) is outside the dual cone K_a*, in the
  * stationarity rows' units. */
-static double dual_cone_violation(const cert_problem *pb, int a, const double z[3])
+static double dual_cone_violation(const cert_problem *pb, const pyramid *py, int a, const double z[3])
 {
   double g[3];
   to_ground(pb->ground[a], z, g);
@@ -122,18 +142,15 @@ static double dual_cone_violation(const cert_problem *pb, int a, const double z[
   if (pb->friction == CERT_CONE)   /* K* = {mu |z_t| <= z_n} */
     return max2(mu * sqrt(g[0] * g[0] + g[1] * g[1]) - g[2], 0.0) / sqrt(1.0 + mu * mu);
   double worst = 0.0;              /* K* = {z . e_k >= 0 for every vertex ray} */
-  for (int k = 0; k < pb->facets; k++) {
-    double e[3];
-    vertex_ray(pb->facets, mu, k, e);
-    worst = max2(worst, -dot3(g, e));
-  }
+  for (int k = 0; k < py->facets; k++)
+    worst = max2(worst, -dot3(g, py->ray[k]));
   return worst;
 }
 
 /* A new zero column; its index, or -1 when the solve takes no more. */
 static int add_column(columns *cs, col_kind kind, int foot, double slack)
 {
-  if (cs->cols >= LA_MAX_COLS)
+  if (cs->cols >= MAX_COLS)
     return -1;
   const int c = cs->cols++;
   memset(cs->m[c], 0, sizeof cs->m[c]);
@@ -157,13 +174,13 @@ static int add_direction(columns *cs, col_kind kind, int a, double slack, const 
  * f_a = 0), within the wedge of CERT_CONE_TURN about the cone's normal
  * there (its two edges, >= 0); at the apex, z_a whole. 0, or -1 when the
  * solve takes no more columns. */
-static int friction_columns(const cert_problem *pb, int a, const foot_friction *ff, columns *cs)
+static int friction_columns(const cert_problem *pb, const pyramid *py, int a, const foot_friction *ff, columns *cs)
 {
   const double (*rg)[3] = (const double (*)[3])pb->ground[a];
   for (int k = 0; k < ff->facets; k++) {
-    double row[3], d[3];
-    facet_row(pb->facets, pb->mu, ff->facet[k], row);
+    const double *row = py->row[ff->facet[k]];
     const double n[3] = {-row[0], -row[1], -row[2]};
+    double d[3];
     to_body(rg, n, d);
     if (add_direction(cs, COL_FACET, a, ff->slack[k], d) < 0)
       return -1;
@@ -199,7 +216,8 @@ static int friction_columns(const cert_problem *pb, int a, const foot_friction *
 /* The primal residual and the unknowns: equilibrium (y), every active row
  * (m_i, its unit normal), every foot's active friction. Returns the primal
  * residual, or -1 when there are more unknowns than the solve takes. */
-static double primal_and_columns(const cert_problem *pb, double fs, columns *cs, foot_friction ff[HF_LEGS])
+static double primal_and_columns(const cert_problem *pb, const pyramid *py, double fs, columns *cs,
+                                 foot_friction ff[HF_LEGS])
 {
   const int n = 3 * pb->legs;
   const double act = CERT_ACTIVE_REL * fs;
@@ -232,8 +250,8 @@ static double primal_and_columns(const cert_problem *pb, double fs, columns *cs,
       return -1.0;
   }
   for (int a = 0; a < pb->legs; a++) {
-    viol = max2(viol, friction_at(pb, a, act, &ff[a]));
-    if (friction_columns(pb, a, &ff[a], cs) != 0)
+    viol = max2(viol, friction_at(pb, py, a, act, &ff[a]));
+    if (friction_columns(pb, py, a, &ff[a], cs) != 0)
       return -1.0;
   }
   return max2(eq / (1.0 + bmax), viol / fs);
@@ -265,8 +283,8 @@ static int finite_problem(const cert_problem *pb)
 /* Dual and complementarity residuals of the multipliers u (unscaled):
  * signs of the rows' and facets' multipliers, each foot's z_a against K_a*
  * and f_a (relative to g, or to |z_a| where larger). */
-static void judge_multipliers(const cert_problem *pb, const columns *cs, const double *u, double g, double *dual,
-                              double *comp)
+static void judge_multipliers(const cert_problem *pb, const pyramid *py, const columns *cs, const double *u, double g,
+                              double *dual, double *comp)
 {
   double z[HF_LEGS][3];
   memset(z, 0, sizeof z);
@@ -288,69 +306,92 @@ static void judge_multipliers(const cert_problem *pb, const columns *cs, const d
       whole |= foot_kind(cs->kind[c]) && cs->foot[c] == a;
     if (!whole)
       continue;
-    *dual = max2(*dual, dual_cone_violation(pb, a, z[a]) * g / max2(g, sqrt(dot3(z[a], z[a]))));
-#ifdef CERT_DEBUG
-    { double g[3], zg[3]; to_ground(pb->ground[a], pb->f[a], g); to_ground(pb->ground[a], z[a], zg);
-      fprintf(stderr, "foot %d f %.4g %.4g %.4g ratio %.6f z %.4g %.4g %.4g zratio %.6f viol %.3g\n", a, g[0], g[1], g[2],
-              sqrt(g[0]*g[0]+g[1]*g[1])/(pb->mu*g[2]), zg[0], zg[1], zg[2], pb->mu*sqrt(zg[0]*zg[0]+zg[1]*zg[1])/zg[2], dual_cone_violation(pb, a, z[a])); }
-#endif
+    *dual = max2(*dual, dual_cone_violation(pb, py, a, z[a]) * g / max2(g, sqrt(dot3(z[a], z[a]))));
     *comp = max2(*comp, fabs(dot3(z[a], pb->f[a])));
   }
 }
 
+/* The normal equations of the stationarity rows: gram = M^T M (with its
+ * ridge) and mtb = M^T b. A column other than an equality row's touches
+ * its own foot's 3 rows only. */
+static void normal_equations(const columns *cs, const double *b, double gram[MAX_COLS][MAX_COLS], double *mtb)
+{
+  double dmax = 0.0;
+  for (int c = 0; c < cs->cols; c++) {
+    const int lo = cs->kind[c] == COL_EQ ? 0 : 3 * cs->foot[c], hi = cs->kind[c] == COL_EQ ? cs->rows : lo + 3;
+    mtb[c] = 0.0;
+    for (int j = lo; j < hi; j++)
+      mtb[c] += cs->m[c][j] * b[j];
+    for (int d = 0; d <= c; d++) {
+      int l = lo, h = hi;
+      if (cs->kind[d] != COL_EQ) {   /* the rows both touch */
+        l = l > 3 * cs->foot[d] ? l : 3 * cs->foot[d];
+        h = h < 3 * cs->foot[d] + 3 ? h : 3 * cs->foot[d] + 3;
+      }
+      double v = 0.0;
+      for (int j = l; j < h; j++)
+        v += cs->m[c][j] * cs->m[d][j];
+      gram[d][c] = gram[c][d] = v;
+    }
+    dmax = max2(dmax, gram[c][c]);
+  }
+  for (int c = 0; c < cs->cols; c++)
+    gram[c][c] += GRAM_RIDGE * dmax;
+}
+
 /* The least-squares multipliers with the columns of `passive` only (the
  * others 0). 0, or -1 when the solve fails. */
-static int solve_on(const columns *cs, const unsigned char *passive, const double *rhs, double *u)
+static int solve_on(const columns *cs, double gram[MAX_COLS][MAX_COLS], const double *mtb,
+                    const unsigned char *passive, double *u)
 {
-  double m[LA_MAX_COLS][LA_MAX_ROWS], v[LA_MAX_COLS];
-  int map[LA_MAX_COLS], k = 0;
+  double sub[MAX_COLS][MAX_COLS], rhs[MAX_COLS];
+  int map[MAX_COLS], k = 0;
   for (int c = 0; c < cs->cols; c++)
-    if (passive[c]) {
-      memcpy(m[k], cs->m[c], sizeof m[k]);
+    if (passive[c])
       map[k++] = c;
-    }
   for (int c = 0; c < cs->cols; c++)
     u[c] = 0.0;
   if (k == 0)
     return 0;
-  if (LA_LeastSquares(cs->rows, k, &m[0][0], LA_MAX_ROWS, rhs, v) < 0)
+  for (int c = 0; c < k; c++) {   /* sub column-major, (r, c) at sub[c][r]: its lower triangle */
+    rhs[c] = mtb[map[c]];
+    for (int r = c; r < k; r++)
+      sub[c][r] = gram[map[r]][map[c]];
+  }
+  if (LA_SolvePositive(k, &sub[0][0], MAX_COLS, rhs, rhs) != 0)
     return -1;
   for (int i = 0; i < k; i++)
-    u[map[i]] = v[i];
+    u[map[i]] = rhs[i];
   return 0;
 }
 
 /* The least-squares multipliers with the signed ones >= 0, where the plain
  * solution has a negative one (the multipliers are not unique: several
  * feet at their friction limit at once, say): Lawson and Hanson's NNLS
- * ("Solving Least Squares Problems", 1974, ch. 23) with the free columns
- * always in its passive set. 0, or -1 when a solve fails. */
-static int nonnegative_multipliers(const columns *cs, const double *rhs, double *u)
+ * ("Solving Least Squares Problems", 1974, ch. 23) on the normal
+ * equations, with the free columns always in its passive set. 0, or -1
+ * when a solve fails. */
+static int nonnegative_multipliers(const columns *cs, double gram[MAX_COLS][MAX_COLS], const double *mtb, double *u)
 {
-  unsigned char passive[LA_MAX_COLS];
-  double z[LA_MAX_COLS];
+  unsigned char passive[MAX_COLS];
+  double z[MAX_COLS];
   for (int c = 0; c < cs->cols; c++)
     passive[c] = !signed_kind(cs->kind[c]);
-  if (solve_on(cs, passive, rhs, u) != 0)
+  if (solve_on(cs, gram, mtb, passive, u) != 0)
     return -1;
   double scale = 1.0;
-  for (int j = 0; j < cs->rows; j++)
-    scale = max2(scale, fabs(rhs[j]));
-  for (int outer = 0; outer < 3 * LA_MAX_COLS; outer++) {
-    /* the signed column most along the residual joins */
-    double r[LA_MAX_ROWS], best = 1e-12 * scale;
+  for (int c = 0; c < cs->cols; c++)
+    scale = max2(scale, fabs(mtb[c]));
+  for (int outer = 0; outer < 3 * MAX_COLS; outer++) {
+    /* the signed column most along the residual joins: w = M^T (b - M u) */
+    double best = 1e-12 * scale;
     int join = -1;
-    for (int j = 0; j < cs->rows; j++) {
-      r[j] = rhs[j];
-      for (int c = 0; c < cs->cols; c++)
-        r[j] -= cs->m[c][j] * u[c];
-    }
     for (int c = 0; c < cs->cols; c++) {
       if (passive[c])
         continue;
-      double w = 0.0;
-      for (int j = 0; j < cs->rows; j++)
-        w += cs->m[c][j] * r[j];
+      double w = mtb[c];
+      for (int d = 0; d < cs->cols; d++)
+        w -= gram[c][d] * u[d];
       if (w > best) {
         best = w;
         join = c;
@@ -359,8 +400,8 @@ static int nonnegative_multipliers(const columns *cs, const double *rhs, double 
     if (join < 0)
       return 0;
     passive[join] = 1;
-    for (int inner = 0; inner <= LA_MAX_COLS; inner++) {
-      if (solve_on(cs, passive, rhs, z) != 0)
+    for (int inner = 0; inner <= MAX_COLS; inner++) {
+      if (solve_on(cs, gram, mtb, passive, z) != 0)
         return -1;
       double alpha = 1.0;
       int blocked = -1;
@@ -418,20 +459,28 @@ int CERT_Check(const cert_problem *pb, fd_certificate *cert)
   fs += 1.0;
   columns cs;
   foot_friction ff[HF_LEGS];
-  const double primal = primal_and_columns(pb, fs, &cs, ff);
-  double grad[LA_MAX_ROWS] = {0}, u[LA_MAX_COLS];
+  pyramid py;
+  pyramid_of(pb, &py);
+  const double primal = primal_and_columns(pb, &py, fs, &cs, ff);
+  double grad[MAX_ROWS] = {0}, u[MAX_COLS];
   for (int a = 0; a < pb->legs; a++)
     for (int r = 0; r < 3; r++)   /* the objective's gradient Q f + p, to be met by -(the rest) */
       grad[3 * a + r] = dot3(pb->q[a][r], pb->f[a]) + pb->p[a][r];
-  double rhs[LA_MAX_ROWS] = {0};
+  double rhs[MAX_ROWS] = {0};
   for (int j = 0; j < n; j++)
     rhs[j] = -grad[j];
-  if (primal < 0.0 || LA_LeastSquares(cs.rows, cs.cols, &cs.m[0][0], LA_MAX_ROWS, rhs, u) < 0)
+  if (primal < 0.0)
+    return fail(cert);
+  double gram[MAX_COLS][MAX_COLS], mtb[MAX_COLS];
+  unsigned char all[MAX_COLS];
+  normal_equations(&cs, rhs, gram, mtb);
+  memset(all, 1, sizeof all);
+  if (solve_on(&cs, gram, mtb, all, u) != 0)
     return fail(cert);
   int negative = 0;
   for (int c = 0; c < cs.cols; c++)
     negative |= signed_kind(cs.kind[c]) && u[c] < 0.0;
-  if (negative && nonnegative_multipliers(&cs, rhs, u) != 0)
+  if (negative && nonnegative_multipliers(&cs, gram, mtb, u) != 0)
     return fail(cert);
   /* g: the largest term of the stationarity rows, their scale */
   double g = 0.0, stat = 0.0;
@@ -446,7 +495,7 @@ int CERT_Check(const cert_problem *pb, fd_certificate *cert)
   }
   g += 1.0;
   double dual, comp;
-  judge_multipliers(pb, &cs, u, g, &dual, &comp);
+  judge_multipliers(pb, &py, &cs, u, g, &dual, &comp);
   cert->kkt[FD_KKT_PRIMAL] = primal;
   cert->kkt[FD_KKT_DUAL] = dual / g;
   cert->kkt[FD_KKT_COMPLEMENTARITY] = comp / (g * fs);

@@ -1140,9 +1140,12 @@ static void compare_with_qp(fd_solver *s, const hf_robot *rb, const fd_problem *
 {
   if (!s->compare_qp || res->method != HF_METHOD_REDUCED)
     return;
+  const int64_t t0 = stamp(s);
   fd_result qp;   /* on the stack: no allocation */
   memset(&qp, 0, sizeof qp);
-  if (solve_qp(s, rb, pb, jac, ss, &qp) != FD_OK)
+  const fd_status st = solve_qp(s, rb, pb, jac, ss, &qp);
+  res->stage_ns[FD_STAGE_CERTIFICATE] += stamp(s) - t0;
+  if (st != FD_OK)
     return;
   double d = 0.0;
   for (int a = 0; a < ss->n; a++)
@@ -1310,8 +1313,8 @@ fd_status FD_Solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, hf_me
   const int64_t t0 = stamp(s);
   const fd_status st = any_loading(pb) ? solve_loading(s, rb, pb, method, res) : solve(s, rb, pb, method, res);
   if (s->clock_ns)   /* assembly: all the rest, checks and torques included */
-    res->stage_ns[FD_STAGE_ASSEMBLY] =
-      stamp(s) - t0 - res->stage_ns[FD_STAGE_KINEMATICS] - res->stage_ns[FD_STAGE_SOLVE];
+    res->stage_ns[FD_STAGE_ASSEMBLY] = stamp(s) - t0 - res->stage_ns[FD_STAGE_KINEMATICS] -
+                                       res->stage_ns[FD_STAGE_SOLVE] - res->stage_ns[FD_STAGE_CERTIFICATE];
   return st;
 }
 

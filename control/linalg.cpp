@@ -1,5 +1,5 @@
-// linalg.cpp: the least-squares solve of linalg.h on Eigen, every matrix of
-// a fixed maximum size so that a solve never touches the heap.
+// linalg.cpp: the solves of linalg.h on Eigen, every matrix of a fixed
+// maximum size so that a solve never touches the heap.
 
 #include "control/linalg.h"
 
@@ -7,28 +7,25 @@
 
 namespace {
 
-using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, LA_MAX_ROWS, LA_MAX_COLS>;
-using RowVec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, LA_MAX_ROWS, 1>;
-using ColVec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, LA_MAX_COLS, 1>;
+using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor, LA_MAX_N, LA_MAX_N>;
+using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, LA_MAX_N, 1>;
 
 }  // namespace
 
-int LA_LeastSquares(int rows, int cols, const double *m, int ld, const double *r, double *u) noexcept
+int LA_SolvePositive(int n, const double *a, int ld, const double *b, double *x) noexcept
 {
-  if (rows < 1 || rows > LA_MAX_ROWS || cols < 0 || cols > LA_MAX_COLS || ld < rows || !m || !r || !u)
+  if (n < 1 || n > LA_MAX_N || ld < n || !a || !b || !x)
     return -1;
-  if (cols == 0)
-    return 0;
-  const Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>> mm(m, rows, cols, Eigen::OuterStride<>(ld));
-  const Eigen::Map<const Eigen::VectorXd> rr(r, rows);
-  if (!mm.allFinite() || !rr.allFinite())
+  const Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>> am(a, n, n, Eigen::OuterStride<>(ld));
+  const Eigen::Map<const Eigen::VectorXd> bm(b, n);
+  if (!am.allFinite() || !bm.allFinite())
     return -1;
-  const Mat a = mm;
-  const RowVec b = rr;
-  Eigen::ColPivHouseholderQR<Mat> qr(a);
-  const ColVec x = qr.solve(b);
-  if (!x.allFinite())
+  Eigen::LLT<Mat> llt(am);   // reads the lower triangle
+  if (llt.info() != Eigen::Success)
     return -1;
-  Eigen::Map<Eigen::VectorXd>(u, cols) = x;
-  return static_cast<int>(qr.rank());
+  const Vec sol = llt.solve(Vec(bm));
+  if (!sol.allFinite())
+    return -1;
+  Eigen::Map<Eigen::VectorXd>(x, n) = sol;
+  return 0;
 }

@@ -136,11 +136,12 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
 static void print_legs_text(FILE *f, const view *v)
 {
   if (v->forces)
-    fprintf(f, "\nforces:   %s, %s%s%s (residual %.2g, %.1f us)\n",
+    fprintf(f, "\nforces:   %s, %s%s%s (residual %.2g, %s, %.1f us)\n",
             v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED ? "reduced"
             : v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_QP  ? "exact QP" : "pinv",
             status_name(v->forces->status), v->forces->reason[0] ? ": " : "", v->forces->reason,
-            v->forces->residual, (double)v->forces->solve_ns * 1e-3);
+            v->forces->residual, v->forces->certified ? "certified optimal" : "not certified",
+            (double)v->forces->solve_ns * 1e-3);
   else
     fprintf(f, "\nforces:   none published yet\n");
   fprintf(f, "%-4s %8s %8s %8s   %-22s %-22s %-22s\n", "leg", "fx N", "fy N", "fz N", "hip yaw N m",

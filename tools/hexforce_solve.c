@@ -22,12 +22,20 @@
 static void usage(FILE *f)
 {
   fprintf(f,
-          "usage: hexforce-solve [--robot FILE] [--warm] [INPUT]\n"
+          "usage: hexforce-solve [--robot FILE] [--warm] [--compare-qp] [INPUT]\n"
           "  Reads JSON Lines problems from INPUT (default stdin), writes one\n"
           "  JSON result per line to stdout.\n"
           "  --robot FILE  robot model (YAML); default %s\n"
           "  --warm        warm-start each QP from the previous line's active set\n"
           "                (off by default: every line is solved cold)\n"
+          "  --compare-qp  solve the exact QP beside every reduced-method answer and\n"
+          "                report the distance (certificate.qp_distance, N) and the\n"
+          "                objective gap (certificate.qp_objective_gap); its time is\n"
+          "                in stage_ns.certificate\n"
+          "  Every result carries its optimality certificate: the KKT residuals of\n"
+          "  its answer (certificate.primal, dual, complementarity, stationarity)\n"
+          "  and the tolerance each was held to; an answer that fails it is\n"
+          "  \"degenerate\", never \"ok\".\n"
           "  --version, --help\n",
           RCFG_DefaultPath());
 }
@@ -35,11 +43,13 @@ static void usage(FILE *f)
 typedef struct {
   const char *robot;
   int warm;
+  int compare_qp;
 } options;
 
 static const cli_option OPTIONS[] = {
     {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
     {.name = "warm", .kind = CLI_FLAG, .offset = offsetof(options, warm)},
+    {.name = "compare-qp", .kind = CLI_FLAG, .offset = offsetof(options, compare_qp)},
 };
 static const cli_spec SPEC = CLI_SPEC("hexforce-solve", usage, OPTIONS);
 
@@ -71,6 +81,7 @@ int main(int argc, char **argv)
     return 2;
   }
   FD_SetWarmStart(solver, warm);
+  FD_SetCompareQP(solver, o.compare_qp);
   FD_SetClock(solver, CLK_MonoNs);   /* stage_ns: like compared with like (docs/benchmark.md) */
 
   char *line = NULL;

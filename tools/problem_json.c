@@ -263,6 +263,34 @@ static int dump(json_t *o, char *buf, size_t len)
   return (int)need;
 }
 
+/* The certificate as {"checked", "ok", "primal", ..., "tolerance": {...},
+ * "active"[, "qp_distance", "qp_objective_gap"]}. */
+static json_t *certificate_json(const fd_certificate *c)
+{
+  static const char *const names[FD_KKT_CONDITIONS] = {"primal", "dual", "complementarity", "stationarity"};
+  json_t *o = json_object(), *tol = json_object();
+  int bad = !o || !tol;
+  bad |= set_new(o, "checked", json_boolean(c->checked));
+  bad |= set_new(o, "ok", json_boolean(c->checked && c->ok));
+  for (int k = 0; k < FD_KKT_CONDITIONS; k++) {
+    bad |= set_new(o, names[k], json_real(c->kkt[k]));
+    bad |= set_new(tol, names[k], json_real(c->tol[k]));
+  }
+  bad |= set_new(o, "tolerance", tol);
+  tol = NULL;
+  bad |= set_new(o, "active", json_integer(c->active));
+  if (c->qp_compared) {
+    bad |= set_new(o, "qp_distance", json_real(c->qp_distance));
+    bad |= set_new(o, "qp_objective_gap", json_real(c->qp_objective_gap));
+  }
+  json_decref(tol);
+  if (bad) {
+    json_decref(o);
+    return NULL;
+  }
+  return o;
+}
+
 int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns, char *buf,
                     size_t len)
 {
@@ -284,10 +312,12 @@ int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns
   bad |= set_new(o, "objective", json_real(res->objective));
   bad |= set_new(o, "residual", json_real(res->residual));
   bad |= set_new(o, "solve_ns", json_integer(solve_ns));
-  bad |= set_new(o, "stage_ns", json_pack("{s:I, s:I, s:I}", "kinematics",
+  bad |= set_new(o, "certificate", certificate_json(&res->cert));
+  bad |= set_new(o, "stage_ns", json_pack("{s:I, s:I, s:I, s:I}", "kinematics",
                                           (json_int_t)res->stage_ns[FD_STAGE_KINEMATICS], "assembly",
                                           (json_int_t)res->stage_ns[FD_STAGE_ASSEMBLY], "solve",
-                                          (json_int_t)res->stage_ns[FD_STAGE_SOLVE]));
+                                          (json_int_t)res->stage_ns[FD_STAGE_SOLVE], "certificate",
+                                          (json_int_t)res->stage_ns[FD_STAGE_CERTIFICATE]));
   json_t *legs = json_array();
   for (int j = 0; legs && j < HF_LEGS; j++)
     if (json_array_append_new(legs, json_string(KIN_StatusName(res->kin[j]))) != 0)

@@ -459,6 +459,8 @@ static void fill_forces_message(controller *c, double now)
   /* the reason text is written outside the tick (CTL_FillStatus) */
   m->objective = c->result.objective;
   m->residual = c->result.residual;
+  m->certified = c->result.cert.checked && c->result.cert.ok;
+  memcpy(m->kkt, c->result.cert.kkt, sizeof m->kkt);
 }
 
 

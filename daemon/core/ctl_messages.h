@@ -26,6 +26,8 @@ typedef struct {
   double objective;
   double residual;
   int64_t solve_ns;                 /* IK, assembly and solve */
+  int certified;                    /* the answer's certificate was checked and holds */
+  double kkt[FD_KKT_CONDITIONS];    /* its residuals (fd_certificate) */
 } ctl_forces_msg;
 
 /* The setpoints a tick sent, joint side (joint_command_t). */

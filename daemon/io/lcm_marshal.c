@@ -8,6 +8,8 @@ _Static_assert(BODY_SWING == HEXFORCE_BODY_STATE_T_SWING && BODY_STANCE == HEXFO
                    BODY_UNLOADING == HEXFORCE_BODY_STATE_T_UNLOADING &&
                    BODY_LOADING == HEXFORCE_BODY_STATE_T_LOADING,
                "body_msg modes are body_state_t's");
+_Static_assert(sizeof(((hexforce_force_distribution_t *)0)->kkt) == sizeof(((ctl_forces_msg *)0)->kkt),
+               "force_distribution_t.kkt holds the certificate's conditions");
 _Static_assert(FD_OK == HEXFORCE_FORCE_DISTRIBUTION_T_OK &&
                    FD_INFEASIBLE == HEXFORCE_FORCE_DISTRIBUTION_T_INFEASIBLE &&
                    FD_UNREACHABLE == HEXFORCE_FORCE_DISTRIBUTION_T_UNREACHABLE &&
@@ -121,6 +123,8 @@ void LMS_Forces(const ctl_forces_msg *in, hexforce_force_distribution_t *out)
   out->objective = in->objective;
   out->residual = in->residual;
   out->solve_ns = in->solve_ns;
+  out->certified = in->certified != 0;
+  memcpy(out->kkt, in->kkt, sizeof out->kkt);
 }
 
 void LMS_JointCommand(const ctl_joint_command_msg *in, hexforce_joint_command_t *out)

@@ -70,10 +70,27 @@ check(out[9]["method"] == "qp", "six stance legs use the QP")
 # within the whole solve's time; none for a line that never reached IK
 for i in (1, 2, 9):
     st = out[i].get("stage_ns", {})
-    check(set(st) == {"kinematics", "assembly", "solve"} and all(v > 0 for v in st.values()) and
+    check(set(st) == {"kinematics", "assembly", "solve", "certificate"} and all(v > 0 for v in st.values()) and
           sum(st.values()) <= out[i]["solve_ns"],
           "line %d: stage_ns, each > 0, together within solve_ns (%s of %s)" % (i + 1, st, out[i]["solve_ns"]))
-check(out[3]["stage_ns"] == {"kinematics": 0, "assembly": 0, "solve": 0}, "bad JSON: no stage timed")
+check(out[3]["stage_ns"] == {"kinematics": 0, "assembly": 0, "solve": 0, "certificate": 0}, "bad JSON: no stage timed")
+# every ok answer carries its optimality certificate, each residual within
+# the tolerance printed beside it; a failed solve has none to carry
+conditions = ("primal", "dual", "complementarity", "stationarity")
+for i in (1, 2, 9):
+    c = out[i]["certificate"]
+    check(c["checked"] and c["ok"] and all(0 <= c[k] <= c["tolerance"][k] for k in conditions),
+          "line %d: certificate holds (%s)" % (i + 1, c))
+check(not out[0]["certificate"]["checked"] and not out[0]["certificate"]["ok"],
+      "infeasible: no certificate (%s)" % out[0]["certificate"])
+check("qp_distance" not in out[1]["certificate"], "no --compare-qp: no distance from the QP")
+proc = subprocess.run([solve, "--robot", config + "/paper-hexapod.yaml", "--compare-qp"],
+                      input=lines[1] + "\n" + lines[9] + "\n", capture_output=True, text=True, timeout=60)
+cq = [json.loads(l) for l in proc.stdout.splitlines()]
+check(len(cq) == 2 and cq[0]["method"] == "reduced" and cq[0]["certificate"]["qp_distance"] >= 0 and
+      math.isfinite(cq[0]["certificate"]["qp_objective_gap"]) and "qp_distance" not in cq[1]["certificate"],
+      "--compare-qp: the reduced answer's distance from the QP's, none for a QP answer (%s)" %
+      [r["certificate"] for r in cq])
 check(out[6]["stage_ns"]["kinematics"] > 0 and out[6]["stage_ns"]["solve"] == 0,
       "unreachable: IK timed, no solve (%s)" % out[6]["stage_ns"])
 

@@ -1,0 +1,213 @@
+/* test_certificate.c: the KKT certificate (control/certificate.c) on
+ * problems whose optimum is known in closed form, one foot at a time (a
+ * free optimum, a binding row, the cone's and a pyramid's boundary, the
+ * apex), each beside a point that is not optimal and the condition that
+ * must reject it; then FD_Solve's answers carrying theirs. */
+#include "control/certificate.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "control/fdist.h"
+#include "problem_gen.h"
+#include "test_util.h"
+
+/* One foot, Q = I, objective gradient f + p, the body frame as its ground
+ * frame, no equality rows. */
+static cert_problem one_foot(cert_friction friction, double px, double py, double pz)
+{
+  cert_problem cp;
+  memset(&cp, 0, sizeof cp);
+  cp.legs = 1;
+  cp.friction = friction;
+  cp.mu = 0.5;
+  cp.facets = 4;
+  for (int i = 0; i < 3; i++)
+    cp.q[0][i][i] = cp.ground[0][i][i] = 1.0;
+  cp.p[0][0] = px;
+  cp.p[0][1] = py;
+  cp.p[0][2] = pz;
+  return cp;
+}
+
+static void set_force(cert_problem *cp, double x, double y, double z)
+{
+  cp->f[0][0] = x;
+  cp->f[0][1] = y;
+  cp->f[0][2] = z;
+}
+
+static int within(const fd_certificate *c, fd_kkt_condition k) { return c->kkt[k] <= c->tol[k]; }
+
+START_TEST(free_optimum_and_a_point_beside_it)
+{
+  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  fd_certificate c;
+  set_force(&cp, 1.0, 0.0, 2.0);   /* f = -p */
+  ck_assert(CERT_Check(&cp, &c));
+  ck_assert_int_eq(c.checked, 1);
+  ck_assert_int_eq(c.active, 0);
+  set_force(&cp, 1.1, 0.0, 2.0);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(!within(&c, FD_KKT_STATIONARITY));
+  ck_assert(within(&c, FD_KKT_PRIMAL));
+}
+END_TEST
+
+START_TEST(binding_row_its_sign_and_its_violation)
+{
+  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cp.nrows = 1;
+  cp.rows[0] = (cert_row){0, {0.0, 0.0, 2.0}, 2.0};   /* f_z <= 1, not a unit row */
+  fd_certificate c;
+  set_force(&cp, 1.0, 0.0, 1.0);   /* the row binds, its multiplier 1 > 0 */
+  ck_assert(CERT_Check(&cp, &c));
+  ck_assert_int_eq(c.active, 1);
+  /* the same point with the objective pulling f_z down: the row would have
+   * to push (a negative multiplier), so f_z = 0 is better */
+  cp.p[0][2] = 0.0;
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(!within(&c, FD_KKT_STATIONARITY) || !within(&c, FD_KKT_DUAL));
+  /* past the row: primal, named (0.5 N over, on a scale of 1 + 1.5) */
+  cp.p[0][2] = -2.0;
+  set_force(&cp, 1.0, 0.0, 1.5);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert_double_eq_tol(c.kkt[FD_KKT_PRIMAL], 0.5 / 2.5, 1e-12);
+}
+END_TEST
+
+/* min 1/2 |f - v|^2 over the cone of mu = 0.5, v = (1, 0, 1): the
+ * projection onto the ray (mu, 1) / |(mu, 1)|, (0.6, 0, 1.2). */
+START_TEST(cone_boundary_and_a_turn_along_it)
+{
+  cert_problem cp = one_foot(CERT_CONE, -1.0, 0.0, -1.0);
+  fd_certificate c;
+  set_force(&cp, 0.6, 0.0, 1.2);
+  ck_assert(CERT_Check(&cp, &c));
+  ck_assert_double_le(c.kkt[FD_KKT_DUAL], 1e-12);   /* exact: within the band's allowance by far */
+  /* turned 0.1 rad along the cone: still on it, no longer the optimum */
+  set_force(&cp, 0.6 * cos(0.1), 0.6 * sin(0.1), 1.2);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(within(&c, FD_KKT_PRIMAL));
+  /* outside the cone by 1 % */
+  set_force(&cp, 0.606, 0.0, 1.2);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(!within(&c, FD_KKT_PRIMAL));
+  /* the same turn in another foot's ground frame (normal tilted about x)
+   * is judged the same: the frame is the problem's */
+  const double t = 0.3;
+  cert_problem tilted = one_foot(CERT_CONE, 0, 0, 0);
+  const double rg[3][3] = {{1, 0, 0}, {0, cos(t), sin(t)}, {0, -sin(t), cos(t)}};
+  memcpy(tilted.ground[0], rg, sizeof rg);
+  const double fg[3] = {0.6, 0.0, 1.2}, vg[3] = {1.0, 0.0, 1.0};
+  for (int i = 0; i < 3; i++) {   /* body = R^T ground */
+    tilted.f[0][i] = rg[0][i] * fg[0] + rg[1][i] * fg[1] + rg[2][i] * fg[2];
+    tilted.p[0][i] = -(rg[0][i] * vg[0] + rg[1][i] * vg[1] + rg[2][i] * vg[2]);
+  }
+  ck_assert(CERT_Check(&tilted, &c));
+}
+END_TEST
+
+/* The 4-facet pyramid of mu = 0.5: facet 0 is f_x <= a f_z, a = mu cos 45
+ * deg; v = (1, 0, 1) projects onto its plane. */
+START_TEST(pyramid_facet)
+{
+  cert_problem cp = one_foot(CERT_PYRAMID, -1.0, 0.0, -1.0);
+  const double a = 0.5 * cos(HF_PI / 4), s = (1.0 - a) / (1.0 + a * a);
+  fd_certificate c;
+  set_force(&cp, 1.0 - s, 0.0, 1.0 + s * a);
+  ck_assert(CERT_Check(&cp, &c));
+  ck_assert_int_eq(c.active, 1);
+  /* the cone's answer is outside this pyramid: primal */
+  set_force(&cp, 0.6, 0.0, 1.2);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(!within(&c, FD_KKT_PRIMAL));
+}
+END_TEST
+
+/* At the apex the friction multiplier is the whole gradient: in the dual
+ * cone when the objective pushes the foot off the ground, outside it when
+ * it pulls sideways harder than mu allows. */
+START_TEST(apex_judged_against_the_dual_cone)
+{
+  for (int fr = CERT_CONE; fr <= CERT_PYRAMID; fr++) {
+    cert_problem cp = one_foot((cert_friction)fr, 0.02, 0.0, 1.0);
+    fd_certificate c;
+    set_force(&cp, 0.0, 0.0, 0.0);
+    ck_assert_msg(CERT_Check(&cp, &c), "friction %d", fr);
+    cp.p[0][0] = 1.0;
+    cp.p[0][2] = 0.1;
+    ck_assert(!CERT_Check(&cp, &c));
+    ck_assert(!within(&c, FD_KKT_DUAL));
+  }
+}
+END_TEST
+
+START_TEST(bad_data_is_not_a_certificate)
+{
+  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  fd_certificate c;
+  set_force(&cp, NAN, 0.0, 2.0);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(TU_AllFinite(c.kkt, FD_KKT_CONDITIONS));
+  cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cp.legs = 0;
+  ck_assert(!CERT_Check(&cp, &c));
+}
+END_TEST
+
+/* Every answer FD_Solve calls ok carries a certificate that holds, for the
+ * reduced method and the QP (cone and pyramid); with FD_SetCompareQP the
+ * reduced answer's distance from the QP's is reported, and its objective
+ * is no better than the QP's on the cone (its ratio rows only restrict),
+ * to the refinement's tolerance. */
+START_TEST(solver_answers_carry_their_certificate)
+{
+  hf_robot robot;
+  TU_Ak80Robot(&robot);
+  fd_solver *s = FD_Create();
+  FD_SetCompareQP(s, 1);
+  pg_rng rng;
+  PG_Seed(&rng, 31);
+  int certified = 0, compared = 0;
+  for (int n = 0; n < 600; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, s, (pg_kind)(n % 3), &pb) != 0)
+      continue;
+    robot.friction = n % 2 ? HF_FRICTION_CONE : HF_FRICTION_PYRAMID;
+    fd_result r;
+    const hf_method m = n % 4 == 0 ? HF_METHOD_QP : HF_METHOD_AUTO;
+    if (FD_Solve(s, &robot, &pb, m, &r) != FD_OK)
+      continue;
+    ck_assert_int_eq(r.cert.checked, 1);
+    ck_assert_int_eq(r.cert.ok, 1);
+    for (int k = 0; k < FD_KKT_CONDITIONS; k++)
+      ck_assert_double_le(r.cert.kkt[k], r.cert.tol[k]);
+    certified++;
+    if (r.method == HF_METHOD_REDUCED) {
+      ck_assert_int_eq(r.cert.qp_compared, 1);
+      if (robot.friction == HF_FRICTION_CONE)
+        ck_assert_double_ge(r.cert.qp_objective_gap, -1e-3 * (1.0 + fabs(r.objective)));
+      compared++;
+    }
+  }
+  ck_assert_int_gt(certified, 300);
+  ck_assert_int_gt(compared, 50);
+  FD_Destroy(s);
+}
+END_TEST
+
+int main(void)
+{
+  Suite *s = suite_create("certificate");
+  TCase *tc = tcase_create("core");
+  tcase_add_test(tc, free_optimum_and_a_point_beside_it);
+  tcase_add_test(tc, binding_row_its_sign_and_its_violation);
+  tcase_add_test(tc, cone_boundary_and_a_turn_along_it);
+  tcase_add_test(tc, pyramid_facet);
+  tcase_add_test(tc, apex_judged_against_the_dual_cone);
+  tcase_add_test(tc, bad_data_is_not_a_certificate);
+  tcase_add_test(tc, solver_answers_carry_their_certificate);
+  suite_add_tcase(s, tc);
+  return TU_Run(s);
+}
