@@ -241,3 +241,13 @@ add_test(NAME test_cone_reference
                  ${PROJECT_SOURCE_DIR}/build/reference-venv/bin/python ${PROJECT_SOURCE_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/cone-reference)
 set_tests_properties(test_cone_reference PROPERTIES LABELS reference TIMEOUT 300)
+
+# Properties of every answer over problems Hypothesis draws (python3-hypothesis,
+# Debian's, seen through build/reference-venv's system site packages; Clarabel
+# as the independent judge): certificates, limits, no NaN, statuses; with
+# negative controls it must reject.
+add_test(NAME test_solver_properties
+         COMMAND ${PROJECT_SOURCE_DIR}/build/reference-venv/bin/python
+                 ${CMAKE_CURRENT_SOURCE_DIR}/property/test_solver_properties.py $<TARGET_FILE:hexforce-solve>
+                 ${PROJECT_SOURCE_DIR}/config/paper-hexapod-ak80.yaml --examples 300)
+set_tests_properties(test_solver_properties PROPERTIES LABELS property TIMEOUT 300)

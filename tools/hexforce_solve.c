@@ -18,11 +18,12 @@
 #include "tools/problem_json.h"
 
 #define MAX_LINE (1 << 20)
+#define OUT_MAX (1 << 20)   /* a result with its QP (--qp): 320 rows of 18 */
 
 static void usage(FILE *f)
 {
   fprintf(f,
-          "usage: hexforce-solve [--robot FILE] [--warm] [--compare-qp] [INPUT]\n"
+          "usage: hexforce-solve [--robot FILE] [--warm] [--compare-qp] [--qp] [INPUT]\n"
           "  Reads JSON Lines problems from INPUT (default stdin), writes one\n"
           "  JSON result per line to stdout.\n"
           "  --robot FILE  robot model (YAML); default %s\n"
@@ -32,6 +33,9 @@ static void usage(FILE *f)
           "                report the distance (certificate.qp_distance, N) and the\n"
           "                objective gap (certificate.qp_objective_gap); its time is\n"
           "                in stage_ns.certificate\n"
+          "  --qp          with every answer of the exact QP, the QP it was given\n"
+          "                (\"qp\": H, f, A_eq, b_eq, the rows other than friction\n"
+          "                A_in, b_in, normals, mu, x), for an independent solver\n"
           "  Every result carries its optimality certificate: the KKT residuals of\n"
           "  its answer (certificate.primal, dual, complementarity, stationarity)\n"
           "  and the tolerance each was held to; an answer that fails it is\n"
@@ -44,12 +48,14 @@ typedef struct {
   const char *robot;
   int warm;
   int compare_qp;
+  int qp;
 } options;
 
 static const cli_option OPTIONS[] = {
     {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
     {.name = "warm", .kind = CLI_FLAG, .offset = offsetof(options, warm)},
     {.name = "compare-qp", .kind = CLI_FLAG, .offset = offsetof(options, compare_qp)},
+    {.name = "qp", .kind = CLI_FLAG, .offset = offsetof(options, qp)},
 };
 static const cli_spec SPEC = CLI_SPEC("hexforce-solve", usage, OPTIONS);
 
@@ -75,7 +81,7 @@ int main(int argc, char **argv)
     return 2;
   }
   fd_solver *solver = FD_Create();
-  char *out = malloc(65536);
+  char *out = malloc(OUT_MAX);
   if (!solver || !out) {
     fprintf(stderr, "hexforce-solve: out of memory\n");
     return 2;
@@ -99,21 +105,23 @@ int main(int argc, char **argv)
     int n;
     if (got > MAX_LINE) {
       snprintf(err, sizeof err, "line %ld: longer than %d bytes", lineno, MAX_LINE);
-      n = PJ_FormatInvalid(err, out, 65536);
+      n = PJ_FormatInvalid(err, out, OUT_MAX);
     } else if (PJ_Parse(line, (size_t)got, &robot, &req, err, sizeof err) != 0) {
       char msg[600];
       snprintf(msg, sizeof msg, "line %ld: %s", lineno, err);
-      n = PJ_FormatInvalid(msg, out, 65536);
+      n = PJ_FormatInvalid(msg, out, OUT_MAX);
     } else {
       fd_result res;
       const long long t0 = CLK_MonoNs();
       FD_Solve(solver, &req.robot, &req.problem, req.method, &res);
       const long long t1 = CLK_MonoNs();
-      n = PJ_FormatResult(&res, NULL, t1 - t0, out, 65536);
+      fd_qp_view view;
+      const int with_qp = o.qp && res.method == HF_METHOD_QP && FD_LastQP(solver, &view) == 0;
+      n = PJ_FormatResultQP(&res, NULL, t1 - t0, with_qp ? &view : NULL, &req.problem, req.robot.mu, out, OUT_MAX);
       if (n < 0) {   /* never expected: the solver writes no NaN */
         snprintf(err, sizeof err, "line %ld: internal error: the result could not be written "
                                   "as JSON (non-finite value)", lineno);
-        n = PJ_FormatInvalid(err, out, 65536);
+        n = PJ_FormatInvalid(err, out, OUT_MAX);
       }
     }
     if (n < 0 || puts(out) == EOF) {

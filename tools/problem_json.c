@@ -1,6 +1,8 @@
 /* problem_json.c: JSON Lines problem parsing and result formatting. */
 #include "tools/problem_json.h"
 
+#include "control/qp.h"
+
 #include <jansson.h>
 #include <math.h>
 #include <stdio.h>
@@ -291,8 +293,72 @@ static json_t *certificate_json(const fd_certificate *c)
   return o;
 }
 
+static json_t *vector_json(const double *v, int n)
+{
+  json_t *a = json_array();
+  for (int i = 0; a && i < n; i++)
+    if (json_array_append_new(a, json_real(v[i])) != 0) {
+      json_decref(a);
+      return NULL;
+    }
+  return a;
+}
+
+/* rows x cols, element (r, c) at m[r * rs + c * cs], as rows of arrays. */
+static json_t *rows_json(const double *m, int rows, int cols, int rs, int cs)
+{
+  json_t *a = json_array();
+  for (int r = 0; a && r < rows; r++) {
+    double row[QP_MAX_N];
+    for (int c = 0; c < cols; c++)
+      row[c] = m[r * rs + c * cs];
+    if (json_array_append_new(a, vector_json(row, cols)) != 0) {
+      json_decref(a);
+      return NULL;
+    }
+  }
+  return a;
+}
+
+/* The QP the solver was given (FD_LastQP): objective H, f; equilibrium
+ * A_eq, b_eq; its rows other than friction A_in x <= b_in (dense); each
+ * stance foot's normal and the robot's mu; our answer x over the stance
+ * legs. The format of tests/reference/check_cone.py. */
+static json_t *qp_json(const fd_qp_view *v, const fd_problem *pb, const fd_result *res, double mu)
+{
+  const int n = v->n;
+  const qp_row *rows = v->rows;
+  double ain[QP_MAX_INEQ][QP_MAX_N], bin[QP_MAX_INEQ], x[QP_MAX_N], normals[HF_LEGS][3];
+  int m = 0, a = 0;
+  for (int r = 0; r < v->nineq; r++) {
+    if (v->refs[r].cls == FD_C_FRICTION)
+      continue;
+    for (int i = 0; i < n; i++) {
+      const int c = i - 3 * rows[r].block;
+      ain[m][i] = c >= 0 && c < 3 ? rows[r].a[c] : 0.0;
+    }
+    bin[m++] = rows[r].ub;
+  }
+  for (int j = 0; j < HF_LEGS && a < n / 3; j++)
+    if (pb->mode[j] == HF_MODE_STANCE || pb->mode[j] == HF_MODE_LOADING) {
+      memcpy(normals[a], pb->normals[j], sizeof normals[a]);
+      memcpy(&x[3 * a++], res->forces[j], sizeof(double) * 3);
+    }
+  return json_pack("{s:i, s:f, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o}", "n", n, "mu", mu, "H",
+                   rows_json(v->H, n, n, 1, n), "f", vector_json(v->g, n), "A_eq",
+                   rows_json(v->aeq, v->meq, n, n, 1), "b_eq", vector_json(v->beq, v->meq), "A_in",
+                   rows_json(&ain[0][0], m, n, QP_MAX_N, 1), "b_in", vector_json(bin, m), "normals",
+                   rows_json(&normals[0][0], a, 3, 3, 1), "x", vector_json(x, 3 * a));
+}
+
 int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns, char *buf,
                     size_t len)
+{
+  return PJ_FormatResultQP(res, reason, solve_ns, NULL, NULL, 0.0, buf, len);
+}
+
+int PJ_FormatResultQP(const fd_result *res, const char *reason, long long solve_ns, const fd_qp_view *qp,
+                      const fd_problem *pb, double mu, char *buf, size_t len)
 {
   char why[256];
   if (!reason) {
@@ -329,6 +395,8 @@ int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns
   }
   if (res->method == HF_METHOD_QP)
     bad |= set_new(o, "qp_iterations", json_integer(res->qp_iterations));
+  if (qp && pb)
+    bad |= set_new(o, "qp", qp_json(qp, pb, res, mu));
   if (bad) {
     json_decref(o);
     return -1;

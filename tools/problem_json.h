@@ -28,6 +28,13 @@ int PJ_Parse(const char *text, size_t len, const hf_robot *base, pj_request *req
 int PJ_FormatResult(const fd_result *res, const char *reason, long long solve_ns, char *buf,
                     size_t len);
 
+/* PJ_FormatResult with, when qp and pb are not NULL, the QP the solver was
+ * given as "qp" (FD_LastQP's, in tests/reference/check_cone.py's format:
+ * H, f, A_eq, b_eq, the rows other than friction A_in, b_in, the stance
+ * feet's normals, mu, and the answer x over them). */
+int PJ_FormatResultQP(const fd_result *res, const char *reason, long long solve_ns, const fd_qp_view *qp,
+                      const fd_problem *pb, double mu, char *buf, size_t len);
+
 /* The result line for an input that could not be parsed. */
 int PJ_FormatInvalid(const char *reason, char *buf, size_t len);
 
