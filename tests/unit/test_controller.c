@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "config/robot_config.h"
@@ -1863,7 +1864,7 @@ static void test_key(cau_key *key)
 
 /* ENABLE and CLEAR_FAULT need a MAC and a fresh counter; ESTOP and
  * DISABLE are obeyed unsigned; the key file must be private. */
-static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
+static int send_signed_at(const cau_key *key, int cmd, int64_t counter, int tamper, double now)
 {
   hexforce_command_t c = {.command = (int8_t)cmd, .reason = (char *)"signed", .counter = counter};
   if (key)
@@ -1872,7 +1873,12 @@ static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
     c.reason = (char *)"signed, then changed";
   uint8_t buf[256];
   const int n = hexforce_command_t_encode(buf, 0, sizeof buf, &c);
-  return through_gate(buf, n, 1.0);
+  return through_gate(buf, n, now);
+}
+
+static int send_signed(const cau_key *key, int cmd, int64_t counter, int tamper)
+{
+  return send_signed_at(key, cmd, counter, tamper, 1.0);
 }
 
 static int fail_persist(void *ctx, int estop, int64_t counter, double torque_scale)
@@ -2363,6 +2369,229 @@ START_TEST(command_authentication)
 }
 END_TEST
 
+/* --- the safety state machine and the command gate against a model ------
+ * (issue 31 item 3). A reference model written here, from safety.h's and
+ * command_gate.h's rules alone, runs beside the controller and the gate
+ * over long random sequences of operator commands (signed, tampered,
+ * replayed, unsigned), faults arriving (the body state withheld past its
+ * timeout, a drive reporting an error) and restarts (the state file's
+ * latch and counter carried over); after every event the state, the e-stop
+ * latch on disk and the gate's refusals must be the model's, and on every
+ * tick the frames must be those of the state: nothing but the disabled
+ * command in IDLE and ESTOP, damping (a latched drive nothing) in SAFE, a
+ * command to every motor carrying the weight in RUNNING. The seed is drawn
+ * at run time and printed (HEXFORCE_MODEL_SEED=N runs one again). */
+
+typedef enum {
+  EV_ENABLE, EV_ENABLE_TAMPERED, EV_ENABLE_REPLAYED, EV_ENABLE_UNSIGNED, EV_DISABLE, EV_ESTOP,
+  EV_CLEAR, EV_CLEAR_UNSIGNED, EV_STALE, EV_DRIVE_ERROR, EV_RESTART, EV_KINDS
+} model_event;
+
+static const char *const EVENT_NAMES[EV_KINDS] = {
+    "signed enable", "tampered enable", "replayed enable", "unsigned enable", "disable", "estop",
+    "signed clear_fault", "unsigned clear_fault", "body state withheld", "drive error", "restart"};
+
+typedef struct {
+  saf_state state;
+  int estop_on_disk;      /* the state file's latch */
+  int drive_latched;      /* a drive's error latched (cleared by a signed CLEAR_FAULT) */
+  int64_t last_counter;   /* the last accepted signed counter, or the start's floor */
+  long refused;           /* the gate's refusals since the start */
+} safety_model;
+
+static uint64_t model_rng;
+static uint32_t model_next(void)
+{
+  model_rng ^= model_rng << 13;
+  model_rng ^= model_rng >> 7;
+  model_rng ^= model_rng << 17;
+  return (uint32_t)(model_rng >> 11);
+}
+
+/* Counters are wall-clock microseconds (wall = monotonic + 1000 s), as
+ * hexforced signs them. */
+static int64_t wall_us(double now) { return (int64_t)((1000.0 + now) * 1e6); }
+
+/* A start: the gate and the controller as hexforced sets them up, from the
+ * state file's latch and the counter floor (the wall clock now). */
+static void model_start(const cau_key *key, safety_model *md, double now)
+{
+  if (ctl)
+    CTL_Finalise(ctl);
+  start(0);
+  CGT_SetWallClock(gate, 1000.0);
+  CGT_SetVerifier(gate, CAU_VerifyPacket, key, wall_us(now));
+  CGT_SetPersist(gate, record_persist, NULL, md->estop_on_disk, 1.0);
+  if (md->estop_on_disk)
+    CTL_RestoreEstop(ctl);
+  md->state = md->estop_on_disk ? SAF_ESTOP : SAF_IDLE;
+  md->drive_latched = 0;   /* a restart forgets a drive's latch; a drive still in error latches again */
+  md->last_counter = wall_us(now);   /* the floor: at or below it is stale */
+  md->refused = 0;
+}
+
+/* The frames of one tick against the controller's state. 0, or -1 with
+ * the motor and what was wrong in why. */
+static int frames_of_state(char *why, size_t len)
+{
+  const saf_state st = CTL_State(ctl);
+  double carried = 0.0;
+  for (int m = 0; m < JM_MOTORS; m++) {
+    double kp = 0, kd = 0, tau = 0;
+    const int r = mit_of(m, &kp, &kd, &tau);
+    const int latched = (CTL_DriveLatched(ctl) >> m) & 1u;
+    if (st == SAF_IDLE || st == SAF_ESTOP) {
+      if (r == 1)
+        return snprintf(why, len, "motor %d: a command (kp %g, kd %g, tau %g) in %s", m, kp, kd, tau,
+                        SAF_StateName(st)), -1;
+    } else if (st == SAF_SAFE) {
+      const int damping = r == 1 && kp == 0.0 && fabs(tau) < 0.01 && fabs(kd - (latched ? 0.0 : 1.5)) < 0.002;
+      if (!damping && !(latched && r == 0xFD))
+        return snprintf(why, len, "motor %d: not %s in SAFE (frame %d, kp %g, kd %g, tau %g)", m,
+                        latched ? "held off" : "damped", r, kp, kd, tau), -1;
+    } else {
+      if (r != 1 || fabs(tau) > robot.leg[m / 3].tau_max[m % 3] + 0.01)
+        return snprintf(why, len, "motor %d: no command within its limit in RUNNING (frame %d, tau %g)", m, r, tau),
+               -1;
+      carried += fabs(tau);
+    }
+  }
+  if (st == SAF_RUNNING && !(carried > 1.0))
+    return snprintf(why, len, "RUNNING, yet the motors carry no weight (sum |tau| %g)", carried), -1;
+  return 0;
+}
+
+/* The event to the daemon's side; 1 if the gate refused a command. */
+static int model_act(const cau_key *key, model_event ev, safety_model *md, double now)
+{
+  int64_t counter = wall_us(now);
+  if (counter <= md->last_counter)
+    counter = md->last_counter + 1;
+  switch (ev) {
+  case EV_ENABLE:
+  case EV_CLEAR: {
+    const int rc = send_signed_at(key, ev == EV_ENABLE ? SAF_CMD_ENABLE : SAF_CMD_CLEAR_FAULT, counter, 0, now);
+    ck_assert_int_eq(rc, 0);
+    md->last_counter = counter;
+    return 0;
+  }
+  case EV_ENABLE_TAMPERED:
+    return send_signed_at(key, SAF_CMD_ENABLE, counter, 1, now) != 0;
+  case EV_ENABLE_REPLAYED:
+    return send_signed_at(key, SAF_CMD_ENABLE, md->last_counter, 0, now) != 0;
+  case EV_ENABLE_UNSIGNED:
+    return send_signed_at(NULL, SAF_CMD_ENABLE, counter, 0, now) != 0;
+  case EV_CLEAR_UNSIGNED:
+    return send_signed_at(NULL, SAF_CMD_CLEAR_FAULT, counter, 0, now) != 0;
+  case EV_DISABLE:
+  case EV_ESTOP:
+    ck_assert_int_eq(send_signed_at(NULL, ev == EV_DISABLE ? SAF_CMD_DISABLE : SAF_CMD_ESTOP, 0, 0, now), 0);
+    return 0;
+  default:
+    return 0;
+  }
+}
+
+/* The event to the model (safety.h, command_gate.h): what must follow. */
+static void model_expect(model_event ev, safety_model *md, int refused)
+{
+  md->refused += refused;
+  const int running = md->state == SAF_RUNNING || md->state == SAF_SAFE;
+  switch (ev) {
+  case EV_ENABLE:
+    if (md->state == SAF_IDLE || md->state == SAF_SAFE)
+      md->state = md->drive_latched ? SAF_SAFE : SAF_RUNNING;
+    break;
+  case EV_DISABLE:
+    if (running)
+      md->state = SAF_IDLE;
+    break;
+  case EV_ESTOP:
+    md->state = SAF_ESTOP;
+    md->estop_on_disk = 1;
+    break;
+  case EV_CLEAR:
+    md->drive_latched = 0;   /* the fault it raised goes with it; SAFE stays SAFE (no auto_recover) */
+    if (md->state == SAF_ESTOP) {
+      md->state = SAF_IDLE;
+      md->estop_on_disk = 0;
+    }
+    break;
+  case EV_STALE:
+    if (md->state == SAF_RUNNING)
+      md->state = SAF_SAFE;
+    break;
+  case EV_DRIVE_ERROR:   /* latched in any state (the drive's report is heard while disabled too) */
+    md->drive_latched = 1;
+    if (running)
+      md->state = SAF_SAFE;
+    break;
+  default:   /* refused commands change nothing; a restart is model_start's */
+    break;
+  }
+}
+
+START_TEST(safety_model_random_sequences)
+{
+  cau_key key;
+  test_key(&key);
+  set.allow_unauthenticated = 0;
+  const char *given = getenv("HEXFORCE_MODEL_SEED");
+  uint64_t seed = given ? strtoull(given, NULL, 10) : (uint64_t)time(NULL) ^ ((uint64_t)getpid() << 20);
+  if (seed == 0)
+    seed = 1;
+  printf("safety model: seed %llu (again: HEXFORCE_MODEL_SEED=%llu)\n", (unsigned long long)seed,
+         (unsigned long long)seed);
+  fflush(stdout);
+  model_rng = seed;
+  safety_model md = {0};
+  double now = 1.0;
+  int64_t seq = 1;
+  body_msg m;
+  ctl = NULL;
+  model_start(&key, &md, now);
+  const int stale_ticks = (int)(set.input_timeout_s * RATE) + 10;
+  int seen[EV_KINDS] = {0};
+  char why[200];
+  for (int step = 0; step < 300; step++) {
+    const model_event ev = (model_event)(model_next() % EV_KINDS);
+    seen[ev]++;
+    if (ev == EV_RESTART) {
+      model_start(&key, &md, now);
+    } else {
+      const int refused = model_act(&key, ev, &md, now);
+      model_expect(ev, &md, refused);
+    }
+    const int ticks = ev == EV_STALE ? stale_ticks + 10 : 12;
+    for (int t = 0; t < ticks; t++, now += 1 / RATE) {
+      if (!(ev == EV_STALE && t < stale_ticks)) {
+        standing(&m, seq++);
+        feed(&m, now);
+      }
+      CTL_Tick(ctl, now, NULL, &out);
+      ck_assert_msg(frames_of_state(why, sizeof why) == 0, "seed %llu step %d (%s) tick %d: %s",
+                    (unsigned long long)seed, step, EVENT_NAMES[ev], t, why);
+      mit_replies(now, ev == EV_DRIVE_ERROR && t < 5 ? 4 : -1, 5, -1);
+    }
+    char line[256];
+    while (CTL_PopEvent(ctl, line, sizeof line) >= 0) {}
+    ck_assert_msg(CTL_State(ctl) == md.state, "seed %llu step %d (%s): %s, the model says %s",
+                  (unsigned long long)seed, step, EVENT_NAMES[ev], SAF_StateName(CTL_State(ctl)),
+                  SAF_StateName(md.state));
+    ck_assert_msg(GATE_COUNT(rejected) == md.refused, "seed %llu step %d (%s): %lld refused, the model says %ld",
+                  (unsigned long long)seed, step, EVENT_NAMES[ev], (long long)GATE_COUNT(rejected), md.refused);
+    ck_assert_msg(persist_estop == md.estop_on_disk || persist_calls == 0,
+                  "seed %llu step %d (%s): latch on disk %d, the model says %d", (unsigned long long)seed, step,
+                  EVENT_NAMES[ev], persist_estop, md.estop_on_disk);
+    ck_assert_msg(!!CTL_DriveLatched(ctl) == md.drive_latched, "seed %llu step %d (%s): drive latch %d, the model says %d",
+                  (unsigned long long)seed, step, EVENT_NAMES[ev], !!CTL_DriveLatched(ctl), md.drive_latched);
+  }
+  for (int k = 0; k < EV_KINDS; k++)
+    ck_assert_msg(seen[k] > 5, "event %s drawn only %d times", EVENT_NAMES[k], seen[k]);
+  CTL_Finalise(ctl);
+}
+END_TEST
+
 START_TEST(quantiles)
 {
   lst_stats s;
@@ -2417,6 +2646,7 @@ int main(void)
   tcase_add_test(tc, state_file_writes);
   tcase_add_test(tc, command_outcomes_by_counter);
   tcase_add_test(tc, torque_scale_through_the_tick);
+  tcase_add_test(tc, safety_model_random_sequences);
   tcase_add_test(tc, quantiles);
   suite_add_tcase(s, tc);
   SRunner *sr = srunner_create(s);
