@@ -1037,18 +1037,17 @@ static double stance_objective(const stance_set *ss, const double forces[HF_LEGS
 static void certificate_common(const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
                                const stance_set *ss, const fd_result *res, cert_problem *cp)
 {
-  memset(cp, 0, sizeof *cp);
   cp->legs = ss->n;
   cp->meq = 6;
-  cp->mu = rb->mu;
+  cp->nrows = 0;
+  memset(cp->aeq, 0, sizeof cp->aeq);
   memcpy(cp->beq, ss->w, sizeof(double) * 6);
   for (int a = 0; a < ss->n; a++) {
     const int j = ss->leg[a], c = 3 * a;
-    const double *p = pb->feet[j];
+    const double *p = pb->feet[j], *nv = ss->normal[j];
     memcpy(cp->q[a], ss->qb[j], sizeof cp->q[a]);
     memcpy(cp->p[a], ss->pv[j], sizeof cp->p[a]);
     memcpy(cp->f[a], res->forces[j], sizeof cp->f[a]);
-    ground_frame(ss->normal[j], cp->ground[a]);
     for (int r = 0; r < 3; r++)
       cp->aeq[r][c + r] = 1.0;
     cp->aeq[3][c + 1] = -p[2]; cp->aeq[3][c + 2] = p[1];
@@ -1058,50 +1057,66 @@ static void certificate_common(const hf_robot *rb, const fd_problem *pb, double 
       for (int sign = -1; sign <= 1; sign += 2)   /* sign x tau_i = -sign J[:, i] . f <= bound */
         cp->rows[cp->nrows++] = (cert_row){a, {-sign * jac[j][0][i], -sign * jac[j][1][i], -sign * jac[j][2][i]},
                                            tau_bound(rb, pb, j, i)};
+    if (rb->fz_max > 0.0)   /* along the contact normal */
+      cp->rows[cp->nrows++] = (cert_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
   }
 }
 
-/* The reduced problem's own rows, in the common ground frame: the ratio
- * rows f_t1 = k f_n (k = W_t1 / W_n), |f_t2| <= mu* f_n (mu* = sqrt(mu^2 -
- * k^2)) and f_n <= fz_max. */
-static void certificate_reduced(const hf_robot *rb, const stance_set *ss, cert_problem *cp)
+/* Row a_g of the ground frame rg (coefficients on f_t1, f_t2, f_n) as a
+ * body-frame row of foot a. */
+static cert_row ground_row(int a, const double rg[3][3], const double a_g[3], double ub)
 {
-  const double (*rg)[3] = (const double (*)[3])cp->ground[0];
+  double r[3];
+  rot_t(rg, a_g, r);
+  return (cert_row){a, {r[0], r[1], r[2]}, ub};
+}
+
+/* The reduced problem's own rows, in the common ground frame rg: the ratio
+ * rows f_t1 = k f_n (k = W_t1 / W_n), |f_t2| <= mu* f_n (mu* = sqrt(mu^2 -
+ * k^2)). */
+static void certificate_reduced(const hf_robot *rb, const stance_set *ss, const double rg[3][3], cert_problem *cp)
+{
   double wg[3];
   rot(rg, ss->w, wg);
   const double k = wg[0] / wg[2], mu_star = sqrt(fmax(rb->mu * rb->mu - k * k, 0.0));
-  cp->friction = CERT_ROWS;
   for (int a = 0; a < ss->n; a++) {
-    const double ratio[3] = {1.0, 0.0, -k}, up[3] = {0.0, 1.0, -mu_star}, down[3] = {0.0, -1.0, -mu_star},
-                 normal[3] = {0.0, 0.0, 1.0};
-    double row[3];
-    rot_t(rg, ratio, row);
-    memcpy(&cp->aeq[cp->meq][3 * a], row, sizeof row);
+    const double ratio[3] = {1.0, 0.0, -k}, up[3] = {0.0, 1.0, -mu_star}, down[3] = {0.0, -1.0, -mu_star};
+    const cert_row rr = ground_row(a, rg, ratio, 0.0);
+    memcpy(&cp->aeq[cp->meq][3 * a], rr.a, sizeof rr.a);
     cp->beq[cp->meq++] = 0.0;
-    rot_t(rg, up, row);
-    cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, 0.0};
-    rot_t(rg, down, row);
-    cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, 0.0};
-    if (rb->fz_max > 0.0) {
-      rot_t(rg, normal, row);
-      cp->rows[cp->nrows++] = (cert_row){a, {row[0], row[1], row[2]}, rb->fz_max};
+    cp->rows[cp->nrows++] = ground_row(a, rg, up, 0.0);
+    cp->rows[cp->nrows++] = ground_row(a, rg, down, 0.0);
+  }
+}
+
+/* The friction rows the exact QP was given (its last solve's: the robot's
+ * pyramid, or the cone's pyramid as refined for this answer), by foot. */
+static void certificate_qp(const fd_solver *s, cert_problem *cp)
+{
+  for (int r = 0; r < s->last.nineq && cp->nrows < CERT_MAX_ROWS; r++)
+    if (s->row_ref[r].cls == FD_C_FRICTION) {
+      const qp_row *q = &s->last.rows[r];
+      cp->rows[cp->nrows++] = (cert_row){q->block, {q->a[0], q->a[1], q->a[2]}, q->ub};
+    }
+}
+
+/* Nothing to carry (the reduction's zeros, W = 0): the robot's pyramid
+ * about each foot's normal, whose only forces those are. */
+static void certificate_pyramid(const hf_robot *rb, const stance_set *ss, cert_problem *cp)
+{
+  const int facets = rb->pyramid_facets;
+  for (int a = 0; a < ss->n; a++) {
+    double rg[3][3];
+    ground_frame(ss->normal[ss->leg[a]], rg);
+    for (int k = 0; k < facets && cp->nrows < CERT_MAX_ROWS; k++) {
+      const double t = 2.0 * HF_PI * k / facets;
+      const double facet[3] = {cos(t), sin(t), -rb->mu * cos(HF_PI / facets)};
+      cp->rows[cp->nrows++] = ground_row(a, (const double (*)[3])rg, facet, 0.0);
     }
   }
 }
 
-/* The exact QP's friction (the cone, or the robot's pyramid) and f_n max
- * about each foot's normal. */
-static void certificate_qp(const hf_robot *rb, const stance_set *ss, cert_problem *cp)
-{
-  cp->friction = rb->friction == HF_FRICTION_CONE ? CERT_CONE : CERT_PYRAMID;
-  cp->facets = rb->pyramid_facets;
-  for (int a = 0; a < ss->n && rb->fz_max > 0.0; a++) {
-    const double *nv = ss->normal[ss->leg[a]];
-    cp->rows[cp->nrows++] = (cert_row){a, {nv[0], nv[1], nv[2]}, rb->fz_max};
-  }
-}
-
-/* The answer's certificate on the problem its method solved (the pinv
+/* The answer's certificate on the problem its method was given (the pinv
  * baseline has none; nor has a stance of no leg). 0, or -1 (degenerate,
  * the reason set) when it fails. */
 static int certify(fd_solver *s, const hf_robot *rb, const fd_problem *pb, double jac[HF_LEGS][3][3],
@@ -1112,14 +1127,15 @@ static int certify(fd_solver *s, const hf_robot *rb, const fd_problem *pb, doubl
   const int64_t t0 = stamp(s);
   cert_problem cp;
   certificate_common(rb, pb, jac, ss, res, &cp);
-  double wg[3];
-  rot((const double (*)[3])cp.ground[0], ss->w, wg);
+  double rg[3][3], wg[3];
+  ground_frame(ss->normal[ss->leg[0]], rg);
+  rot((const double (*)[3])rg, ss->w, wg);
   if (res->method == HF_METHOD_REDUCED && wg[2] > 0.0)
-    certificate_reduced(rb, ss, &cp);
-  else if (res->method == HF_METHOD_REDUCED)   /* nothing to carry (the reduction's zeros): no ratio */
-    cp.friction = CERT_CONE;
+    certificate_reduced(rb, ss, (const double (*)[3])rg, &cp);
+  else if (res->method == HF_METHOD_REDUCED)
+    certificate_pyramid(rb, ss, &cp);
   else
-    certificate_qp(rb, ss, &cp);
+    certificate_qp(s, &cp);
   CERT_Check(&cp, &res->cert);
   res->stage_ns[FD_STAGE_CERTIFICATE] += stamp(s) - t0;
   if (res->cert.ok)
@@ -1212,8 +1228,8 @@ static fd_status solve(fd_solver *s, const hf_robot *rb, const fd_problem *pb, h
  * (the blend is not itself an optimum: each part is certified). */
 static void merge_certificates(fd_certificate *c, const fd_certificate *with)
 {
+  c->ok = (c->ok || !c->checked) && (with->ok || !with->checked);   /* of the parts that were checked */
   c->checked = c->checked || with->checked;
-  c->ok = (c->ok || !c->checked) && (with->ok || !with->checked);
   for (int k = 0; k < FD_KKT_CONDITIONS; k++) {
     c->kkt[k] = fmax(c->kkt[k], with->kkt[k]);
     c->tol[k] = fmax(c->tol[k], with->tol[k]);

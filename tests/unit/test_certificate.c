@@ -12,22 +12,28 @@
 #include "problem_gen.h"
 #include "test_util.h"
 
-/* One foot, Q = I, objective gradient f + p, the body frame as its ground
- * frame, no equality rows. */
-static cert_problem one_foot(cert_friction friction, double px, double py, double pz)
+/* One foot, Q = I, objective gradient f + p, no equality rows. */
+static cert_problem one_foot(double px, double py, double pz)
 {
   cert_problem cp;
   memset(&cp, 0, sizeof cp);
   cp.legs = 1;
-  cp.friction = friction;
-  cp.mu = 0.5;
-  cp.facets = 4;
   for (int i = 0; i < 3; i++)
-    cp.q[0][i][i] = cp.ground[0][i][i] = 1.0;
+    cp.q[0][i][i] = 1.0;
   cp.p[0][0] = px;
   cp.p[0][1] = py;
   cp.p[0][2] = pz;
   return cp;
+}
+
+/* The inscribed pyramid of `facets` facets and mu about +z (facet k's
+ * normal at 2 pi k / N), as rows of foot 0. */
+static void add_pyramid(cert_problem *cp, double mu, int facets)
+{
+  for (int k = 0; k < facets; k++) {
+    const double t = 2.0 * HF_PI * k / facets;
+    cp->rows[cp->nrows++] = (cert_row){0, {cos(t), sin(t), -mu * cos(HF_PI / facets)}, 0.0};
+  }
 }
 
 static void set_force(cert_problem *cp, double x, double y, double z)
@@ -41,7 +47,7 @@ static int within(const fd_certificate *c, fd_kkt_condition k) { return c->kkt[k
 
 START_TEST(free_optimum_and_a_point_beside_it)
 {
-  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cert_problem cp = one_foot(-1.0, 0.0, -2.0);
   fd_certificate c;
   set_force(&cp, 1.0, 0.0, 2.0);   /* f = -p */
   ck_assert(CERT_Check(&cp, &c));
@@ -56,7 +62,7 @@ END_TEST
 
 START_TEST(binding_row_its_sign_and_its_violation)
 {
-  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cert_problem cp = one_foot(-1.0, 0.0, -2.0);
   cp.nrows = 1;
   cp.rows[0] = (cert_row){0, {0.0, 0.0, 2.0}, 2.0};   /* f_z <= 1, not a unit row */
   fd_certificate c;
@@ -76,81 +82,59 @@ START_TEST(binding_row_its_sign_and_its_violation)
 }
 END_TEST
 
-/* min 1/2 |f - v|^2 over the cone of mu = 0.5, v = (1, 0, 1): the
- * projection onto the ray (mu, 1) / |(mu, 1)|, (0.6, 0, 1.2). */
-START_TEST(cone_boundary_and_a_turn_along_it)
-{
-  cert_problem cp = one_foot(CERT_CONE, -1.0, 0.0, -1.0);
-  fd_certificate c;
-  set_force(&cp, 0.6, 0.0, 1.2);
-  ck_assert(CERT_Check(&cp, &c));
-  ck_assert_double_le(c.kkt[FD_KKT_DUAL], 1e-12);   /* exact: within the band's allowance by far */
-  /* turned 0.1 rad along the cone: still on it, no longer the optimum */
-  set_force(&cp, 0.6 * cos(0.1), 0.6 * sin(0.1), 1.2);
-  ck_assert(!CERT_Check(&cp, &c));
-  ck_assert(within(&c, FD_KKT_PRIMAL));
-  /* outside the cone by 1 % */
-  set_force(&cp, 0.606, 0.0, 1.2);
-  ck_assert(!CERT_Check(&cp, &c));
-  ck_assert(!within(&c, FD_KKT_PRIMAL));
-  /* the same turn in another foot's ground frame (normal tilted about x)
-   * is judged the same: the frame is the problem's */
-  const double t = 0.3;
-  cert_problem tilted = one_foot(CERT_CONE, 0, 0, 0);
-  const double rg[3][3] = {{1, 0, 0}, {0, cos(t), sin(t)}, {0, -sin(t), cos(t)}};
-  memcpy(tilted.ground[0], rg, sizeof rg);
-  const double fg[3] = {0.6, 0.0, 1.2}, vg[3] = {1.0, 0.0, 1.0};
-  for (int i = 0; i < 3; i++) {   /* body = R^T ground */
-    tilted.f[0][i] = rg[0][i] * fg[0] + rg[1][i] * fg[1] + rg[2][i] * fg[2];
-    tilted.p[0][i] = -(rg[0][i] * vg[0] + rg[1][i] * vg[1] + rg[2][i] * vg[2]);
-  }
-  ck_assert(CERT_Check(&tilted, &c));
-}
-END_TEST
-
 /* The 4-facet pyramid of mu = 0.5: facet 0 is f_x <= a f_z, a = mu cos 45
  * deg; v = (1, 0, 1) projects onto its plane. */
-START_TEST(pyramid_facet)
+START_TEST(pyramid_facet_and_a_turn_along_it)
 {
-  cert_problem cp = one_foot(CERT_PYRAMID, -1.0, 0.0, -1.0);
+  cert_problem cp = one_foot(-1.0, 0.0, -1.0);
+  add_pyramid(&cp, 0.5, 4);
   const double a = 0.5 * cos(HF_PI / 4), s = (1.0 - a) / (1.0 + a * a);
   fd_certificate c;
   set_force(&cp, 1.0 - s, 0.0, 1.0 + s * a);
   ck_assert(CERT_Check(&cp, &c));
   ck_assert_int_eq(c.active, 1);
-  /* the cone's answer is outside this pyramid: primal */
+  /* along the facet, off the projection: still on it, not the optimum */
+  set_force(&cp, 1.0 - s, 0.1, 1.0 + s * a);
+  ck_assert(!CERT_Check(&cp, &c));
+  ck_assert(within(&c, FD_KKT_PRIMAL));
+  /* the cone's optimum (0.6, 0, 1.2) is outside this pyramid: primal */
   set_force(&cp, 0.6, 0.0, 1.2);
   ck_assert(!CERT_Check(&cp, &c));
   ck_assert(!within(&c, FD_KKT_PRIMAL));
 }
 END_TEST
 
-/* At the apex the friction multiplier is the whole gradient: in the dual
- * cone when the objective pushes the foot off the ground, outside it when
- * it pulls sideways harder than mu allows. */
-START_TEST(apex_judged_against_the_dual_cone)
+/* At the apex every facet is active and their multipliers are not unique:
+ * the gradient must lie in the cone they span (the non-negative solve
+ * finds them), which it does when the objective pushes the foot off the
+ * ground, and does not when it pulls sideways harder than mu allows. Of
+ * 4 facets and of 32 (more active rows than dimensions). */
+START_TEST(apex_multipliers_not_unique)
 {
-  for (int fr = CERT_CONE; fr <= CERT_PYRAMID; fr++) {
-    cert_problem cp = one_foot((cert_friction)fr, 0.02, 0.0, 1.0);
+  const int facets[2] = {4, 32};
+  for (int k = 0; k < 2; k++) {
+    cert_problem cp = one_foot(0.02, 0.01, 1.0);
+    add_pyramid(&cp, 0.5, facets[k]);
     fd_certificate c;
     set_force(&cp, 0.0, 0.0, 0.0);
-    ck_assert_msg(CERT_Check(&cp, &c), "friction %d", fr);
+    ck_assert_msg(CERT_Check(&cp, &c), "%d facets: %g %g %g %g", facets[k], c.kkt[0], c.kkt[1], c.kkt[2], c.kkt[3]);
+    ck_assert_int_eq(c.active, facets[k]);
     cp.p[0][0] = 1.0;
     cp.p[0][2] = 0.1;
     ck_assert(!CERT_Check(&cp, &c));
-    ck_assert(!within(&c, FD_KKT_DUAL));
+    ck_assert(!within(&c, FD_KKT_STATIONARITY) || !within(&c, FD_KKT_DUAL));
   }
 }
 END_TEST
 
 START_TEST(bad_data_is_not_a_certificate)
 {
-  cert_problem cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cert_problem cp = one_foot(-1.0, 0.0, -2.0);
   fd_certificate c;
   set_force(&cp, NAN, 0.0, 2.0);
   ck_assert(!CERT_Check(&cp, &c));
   ck_assert(TU_AllFinite(c.kkt, FD_KKT_CONDITIONS));
-  cp = one_foot(CERT_ROWS, -1.0, 0.0, -2.0);
+  cp = one_foot(-1.0, 0.0, -2.0);
   cp.legs = 0;
   ck_assert(!CERT_Check(&cp, &c));
 }
@@ -193,6 +177,39 @@ START_TEST(solver_answers_carry_their_certificate)
   }
   ck_assert_int_gt(certified, 300);
   ck_assert_int_gt(compared, 50);
+  /* multipliers that are not unique: nothing to carry with the legs'
+   * weight in the objective (every foot at the apex, the only forces the
+   * cones admit), and a leg whose joints may carry nothing (its margin the
+   * whole limit) */
+  robot.femur_mass = 0.3;
+  robot.tibia_mass = 0.2;
+  int apex = 0, bound = 0;
+  for (int n = 0; n < 200; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, s, n % 2 ? PG_SIX : PG_TRIPOD, &pb) != 0)
+      continue;
+    robot.friction = n % 4 < 2 ? HF_FRICTION_CONE : HF_FRICTION_PYRAMID;
+    fd_problem none = pb;
+    memset(none.load, 0, sizeof none.load);
+    fd_result r;
+    ck_assert_int_eq(FD_Solve(s, &robot, &none, n % 3 == 0 ? HF_METHOD_QP : HF_METHOD_AUTO, &r), FD_OK);
+    ck_assert(r.cert.checked && r.cert.ok);
+    apex++;
+    for (int j = 0; j < HF_LEGS; j++)
+      if (pb.mode[j] == HF_MODE_STANCE) {
+        for (int i = 0; i < 3; i++)
+          pb.tau_margin[j][i] = robot.leg[j].tau_max[i] * (n % 2 ? 1.0 : i == 1);
+        break;
+      }
+    if (FD_Solve(s, &robot, &pb, HF_METHOD_QP, &r) == FD_OK) {
+      ck_assert(r.cert.checked && r.cert.ok);
+      bound++;
+    } else {
+      ck_assert_int_ne(r.reason, FD_R_CERTIFICATE);
+    }
+  }
+  ck_assert_int_gt(apex, 100);
+  ck_assert_int_gt(bound, 20);
   FD_Destroy(s);
 }
 END_TEST
@@ -203,9 +220,8 @@ int main(void)
   TCase *tc = tcase_create("core");
   tcase_add_test(tc, free_optimum_and_a_point_beside_it);
   tcase_add_test(tc, binding_row_its_sign_and_its_violation);
-  tcase_add_test(tc, cone_boundary_and_a_turn_along_it);
-  tcase_add_test(tc, pyramid_facet);
-  tcase_add_test(tc, apex_judged_against_the_dual_cone);
+  tcase_add_test(tc, pyramid_facet_and_a_turn_along_it);
+  tcase_add_test(tc, apex_multipliers_not_unique);
   tcase_add_test(tc, bad_data_is_not_a_certificate);
   tcase_add_test(tc, solver_answers_carry_their_certificate);
   suite_add_tcase(s, tc);
