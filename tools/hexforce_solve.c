@@ -36,6 +36,7 @@ static void usage(FILE *f)
           "  --qp          with every answer of the exact QP, the QP it was given\n"
           "                (\"qp\": H, f, A_eq, b_eq, the rows other than friction\n"
           "                A_in, b_in, normals, mu, x), for an independent solver\n"
+          "                (not for a problem with loading legs: a blend of two)\n"
           "  Every result carries its optimality certificate: the KKT residuals of\n"
           "  its answer (certificate.primal, dual, complementarity, stationarity)\n"
           "  and the tolerance each was held to; an answer that fails it is\n"
@@ -116,7 +117,10 @@ int main(int argc, char **argv)
       FD_Solve(solver, &req.robot, &req.problem, req.method, &res);
       const long long t1 = CLK_MonoNs();
       fd_qp_view view;
-      const int with_qp = o.qp && res.method == HF_METHOD_QP && FD_LastQP(solver, &view) == 0;
+      int loading = 0;   /* a blend's forces are not the last QP's answer: no "qp" for it */
+      for (int j = 0; j < HF_LEGS; j++)
+        loading |= req.problem.mode[j] == HF_MODE_LOADING;
+      const int with_qp = o.qp && !loading && res.method == HF_METHOD_QP && FD_LastQP(solver, &view) == 0;
       n = PJ_FormatResultQP(&res, NULL, t1 - t0, with_qp ? &view : NULL, &req.problem, req.robot.mu, out, OUT_MAX);
       if (n < 0) {   /* never expected: the solver writes no NaN */
         snprintf(err, sizeof err, "line %ld: internal error: the result could not be written "

@@ -214,6 +214,18 @@ int SYS_SetAffinity(int cpu)
   return 0;
 }
 
+/* The loop's stack, touched once here so that its pages are mapped (and,
+ * under mlockall, locked) before the first tick: the solve's deepest path
+ * (the certificate's non-negative solve) uses about 200 KB of it. */
+#define SYS_STACK_PREFAULT (512 * 1024)
+
+static void __attribute__((noinline)) prefault_stack(void)
+{
+  volatile unsigned char page[SYS_STACK_PREFAULT];
+  for (size_t i = 0; i < sizeof page; i += 4096)
+    page[i] = 0;
+}
+
 int SYS_LockMemory(void)
 {
   if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
@@ -222,7 +234,8 @@ int SYS_LockMemory(void)
             strerror(errno));
     return -1;
   }
-  SYS_Log(SYS_INFO, "memory locked (mlockall)");
+  prefault_stack();
+  SYS_Log(SYS_INFO, "memory locked (mlockall), the loop's first %d KiB of stack mapped", SYS_STACK_PREFAULT / 1024);
   return 0;
 }
 
