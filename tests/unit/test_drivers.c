@@ -134,6 +134,54 @@ START_TEST(mit_round_trip_within_one_step)
 }
 END_TEST
 
+/* Every MIT field over twice its range, drawn at random (the seed printed:
+ * HEXFORCE_TEST_SEED): encoded, the command decoded again within one step
+ * of the value clamped to the range, and a field clamped exactly when it
+ * was outside, named by its MOT_CLAMP_* bit. */
+START_TEST(mit_whole_range_with_clamps)
+{
+  const motor_config c = ak80(7);
+  const mit_ranges *r = &c.mit;
+  motor_state st;
+  MOT_InitState(&st);
+  st.enable_requested = 1;
+  pg_rng rng;
+  PG_Seed(&rng, TU_Seed("mit_whole_range_with_clamps"));
+  const double lo[5] = {r->p_min, r->v_min, r->kp_min, r->kd_min, r->t_min};
+  const double hi[5] = {r->p_max, r->v_max, r->kp_max, r->kd_max, r->t_max};
+  const unsigned bit[5] = {MOT_CLAMP_Q, MOT_CLAMP_QD, MOT_CLAMP_KP, MOT_CLAMP_KD, MOT_CLAMP_TAU};
+  const double steps[5] = {65535.0, 4095.0, 4095.0, 4095.0, 4095.0};
+  int clamped_seen[5] = {0};
+  for (int n = 0; n < 50000; n++) {
+    double v[5];
+    for (int k = 0; k < 5; k++) {
+      const double span = hi[k] - lo[k];
+      v[k] = PG_Uniform(&rng, lo[k] - 0.5 * span, hi[k] + 0.5 * span);
+    }
+    const motor_setpoint sp = {v[0], v[1], v[2], v[3], v[4]};
+    hf_can_frame cmd;
+    unsigned clamped = 0;
+    ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &sp, &cmd, 1, &clamped), 1);
+    mitf_command raw;
+    unsigned special = 0;
+    ck_assert_int_eq(MITF_UnpackCommand(&cmd, &raw, &special), 1);
+    motor_setpoint back;
+    MITF_CommandToSetpoint(r, &raw, &back);
+    const double got[5] = {back.q, back.qd, back.kp, back.kd, back.tau};
+    for (int k = 0; k < 5; k++) {
+      const int outside = v[k] < lo[k] || v[k] > hi[k];
+      const double want = v[k] < lo[k] ? lo[k] : v[k] > hi[k] ? hi[k] : v[k];
+      ck_assert_msg(fabs(got[k] - want) <= (hi[k] - lo[k]) / steps[k] * 1.0000001,
+                    "field %d: %g sent, %g decoded (%g within range)", k, v[k], got[k], want);
+      ck_assert_msg(!!(clamped & bit[k]) == outside, "field %d: %g, clamp bit %d", k, v[k], !!(clamped & bit[k]));
+      clamped_seen[k] += outside;
+    }
+  }
+  for (int k = 0; k < 5; k++)
+    ck_assert_int_gt(clamped_seen[k], 10000);
+}
+END_TEST
+
 START_TEST(mit_decode_filters)
 {
   const motor_config c = ak80(5);
@@ -770,6 +818,7 @@ int main(void)
   tcase_add_test(tc, mit_frame_layout);
   tcase_add_test(tc, driver_slots);
   tcase_add_test(tc, mit_rejects_non_finite);
+  tcase_add_test(tc, mit_whole_range_with_clamps);
   tcase_add_test(tc, mit_round_trip_within_one_step);
   tcase_add_test(tc, mit_decode_filters);
   tcase_add_test(tc, cia402_state_machine);

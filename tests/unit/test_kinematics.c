@@ -51,6 +51,74 @@ START_TEST(fk_ik_round_trip)
 }
 END_TEST
 
+/* Over the whole joint-limit box of every leg (edges included), the
+ * forward kinematics inverted: the foot reached again within 1e-9 m and the
+ * angles within the limits, the same angles where the pose is
+ * well-conditioned; refused (a joint named, never a NaN) only past a limit
+ * (by up to 0.5 rad) or with the foot behind the yaw axis; feet past the leg's reach, out of reach. The seed is drawn at run
+ * time and printed (HEXFORCE_TEST_SEED). */
+START_TEST(ik_fk_whole_workspace)
+{
+  pg_rng rng;
+  PG_Seed(&rng, TU_Seed("ik_fk_whole_workspace"));
+  int within = 0, past = 0, far = 0;
+  for (int n = 0; n < 30000; n++) {
+    const int j = n % HF_LEGS;
+    const hf_leg_model *m = &robot.leg[j];
+    double q[3], foot[3], q2[3], foot2[3];
+    const int beyond = n % 5 == 0;
+    for (int i = 0; i < 3; i++) {
+      const double lo = m->q_min[i], hi = m->q_max[i], edge = PG_Uniform(&rng, 0.0, 1.0);
+      q[i] = edge < 0.05 ? lo : edge < 0.1 ? hi : PG_Uniform(&rng, lo, hi);
+    }
+    const int bad_joint = (int)PG_Uniform(&rng, 0.0, 2.999);
+    if (beyond)
+      q[bad_joint] += PG_Uniform(&rng, 0.0, 1.0) < 0.5 ? -PG_Uniform(&rng, 0.01, 0.5) : PG_Uniform(&rng, 0.01, 0.5);
+    KIN_Forward(&robot, j, q, foot);
+    int bad = -1;
+    const kin_status st = KIN_Inverse(&robot, j, foot, q2, &bad);
+    ck_assert(TU_AllFinite(q2, 3));
+    /* r: the foot's distance out from the yaw axis; r <= 0 (behind it) has
+     * the other yaw branch, which KIN_Inverse does not take (its r > 0 one
+     * is then half a turn round, past the yaw limit) */
+    const double r = robot.l2 * cos(q[1]) + robot.l3 * cos(q[1] + q[2]);
+    if (st == KIN_OK || st == KIN_SINGULAR) {
+      KIN_Forward(&robot, j, q2, foot2);
+      for (int i = 0; i < 3; i++) {
+        ck_assert_double_eq_tol(foot2[i], foot[i], 1e-9);
+        ck_assert(q2[i] >= m->q_min[i] - 1e-12 && q2[i] <= m->q_max[i] + 1e-12);
+      }
+      /* the same angles where the pose is well-conditioned: the knee
+       * neither straight nor folded (there acos turns rounding into 1e-8
+       * rad) */
+      if (!beyond && r > 1e-3 && fabs(sin(q[2])) > 0.01 && st == KIN_OK)
+        for (int i = 0; i < 3; i++)
+          ck_assert_double_eq_tol(q2[i], q[i], 1e-8);
+      within += !beyond;
+    } else {
+      /* refused only past a limit, or behind the yaw axis; a joint named */
+      ck_assert_int_eq(st, KIN_JOINT_LIMIT);
+      ck_assert_msg(beyond || r <= 1e-3, "leg %d: q (%g, %g, %g) within its limits, r %g, refused", j + 1, q[0], q[1],
+                    q[2], r);
+      ck_assert(bad >= 0 && bad < 3);
+      past++;
+    }
+    /* a foot twice the leg's length from its hip: out of reach */
+    double out[3];
+    for (int i = 0; i < 3; i++)
+      out[i] = m->hip[i] + 2.0 * (foot[i] - m->hip[i]) / (1e-9 + sqrt(pow(foot[0] - m->hip[0], 2) +
+                                                                        pow(foot[1] - m->hip[1], 2) +
+                                                                        pow(foot[2] - m->hip[2], 2))) *
+                                    (robot.l1 + robot.l2 + robot.l3);
+    ck_assert_int_eq(KIN_Inverse(&robot, j, out, q2, &bad), KIN_OUT_OF_REACH);
+    ck_assert(TU_AllFinite(q2, 3));
+    far++;
+  }
+  ck_assert_int_gt(within, 12000);
+  ck_assert_int_gt(past, 1000);
+}
+END_TEST
+
 START_TEST(knee_down_branch)
 {
   robot.knee_up = 0;
@@ -341,6 +409,7 @@ int main(void)
   tcase_add_checked_fixture(tc, setup, NULL);
   tcase_set_timeout(tc, 60);
   tcase_add_test(tc, neutral_pose);
+  tcase_add_test(tc, ik_fk_whole_workspace);
   tcase_add_test(tc, atan2_matches_libm);
   tcase_add_test(tc, joint_velocity_inverts_the_jacobian);
   tcase_add_test(tc, leg_weight_torque_is_the_potentials_gradient);

@@ -4,7 +4,10 @@
 
 #include <check.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "control/fdist.h"
 
@@ -15,6 +18,21 @@ static inline void TU_Ak80Robot(hf_robot *rb)
   for (int j = 0; j < HF_LEGS; j++)
     for (int i = 0; i < HF_JOINTS; i++)
       rb->leg[j].tau_max[i] = 18.0;
+}
+
+/* A property test's seed: HEXFORCE_TEST_SEED if set, else drawn now (the
+ * time and the process), printed with the test's name so that a failure can
+ * be run again; never 0 (xorshift's fixed point). */
+static inline unsigned long long TU_Seed(const char *test)
+{
+  const char *given = getenv("HEXFORCE_TEST_SEED");
+  unsigned long long seed = given ? strtoull(given, NULL, 10)
+                                  : (unsigned long long)time(NULL) * 2654435761ull ^ (unsigned long long)getpid() << 32;
+  if (seed == 0)
+    seed = 1;
+  printf("%s: seed %llu (again: HEXFORCE_TEST_SEED=%llu)\n", test, seed, seed);
+  fflush(stdout);
+  return seed;
 }
 
 static inline int TU_AllFinite(const double *v, int n)
