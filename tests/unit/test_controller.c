@@ -26,6 +26,7 @@
 #include "hexforce_body_state_t.h"
 #include "hexforce_command_t.h"
 #include "gait_switches.h"
+#include "test_util.h"
 
 #define CONFIG HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml"
 #define RATE 500.0
@@ -278,6 +279,108 @@ END_TEST
  * pitched body's z it would be 0.50) gets a distribution, the world up axis
  * moved into the body frame as each foot's normal; and an explicit normal
  * in the world frame is moved in the same way. */
+/* Every field of a body state, drawn at random (the seed printed:
+ * HEXFORCE_TEST_SEED): each of its 69 numbers made NaN, +Inf or -Inf in
+ * turn is refused as not finite, naming its field and (for a leg's) its
+ * leg, and nothing of it reaches the problem; each of the 4^6 combinations
+ * of the valid modes is taken with its factors in range, and refused with
+ * one out of range; a mode that is none of them is refused, naming the
+ * first such leg; a value past its range (a foot 1 km away, a load of 1e6
+ * N, a swing foot at 100 m/s, a normal too long or too short) is refused,
+ * named. */
+typedef struct {
+  size_t offset;   /* of its first double */
+  int count, per_leg;
+  const char *name;
+} body_field;
+
+static const body_field BODY_FIELDS[] = {
+    {offsetof(body_msg, position), 3, 0, "position"},
+    {offsetof(body_msg, orientation), 4, 0, "orientation"},
+    {offsetof(body_msg, feet), 18, 3, "feet"},
+    {offsetof(body_msg, delta), 1, 0, "delta"},
+    {offsetof(body_msg, loading), 1, 0, "loading"},
+    {offsetof(body_msg, foot_velocity), 18, 3, "foot_velocity"},
+    {offsetof(body_msg, load), 6, 0, "load"},
+    {offsetof(body_msg, normals), 18, 3, "normals"},
+};
+
+START_TEST(body_input_every_field)
+{
+  tu_rng rng = TU_Seed("body_input_every_field");
+  body_msg m;
+  standing(&m, 1);
+  fd_problem p;
+  body_verdict v;
+  int fields = 0;
+  const double bad_values[3] = {NAN, INFINITY, -INFINITY};
+  for (size_t f = 0; f < sizeof BODY_FIELDS / sizeof BODY_FIELDS[0]; f++)
+    for (int i = 0; i < BODY_FIELDS[f].count; i++, fields++) {
+      body_msg bad = m;
+      const double x = bad_values[tu_next(&rng) % 3];
+      memcpy((char *)&bad + BODY_FIELDS[f].offset + sizeof(double) * (size_t)i, &x, sizeof x);
+      memset(&p, 0x5a, sizeof p);
+      const fd_problem untouched = p;
+      ck_assert_int_eq(BODY_Convert(&bad, 0, 0, 1e-3, &p, &v), BODY_R_NOT_FINITE);
+      ck_assert_str_eq(v.field, BODY_FIELDS[f].name);
+      ck_assert_int_eq(v.leg, BODY_FIELDS[f].per_leg ? i / BODY_FIELDS[f].per_leg + 1 : 0);
+      ck_assert(memcmp(&p, &untouched, sizeof p) == 0);
+    }
+  ck_assert_int_eq(fields, 69);
+  const int8_t modes[4] = {BODY_SWING, BODY_STANCE, BODY_UNLOADING, BODY_LOADING};
+  for (int combo = 0; combo < 4096; combo++) {
+    body_msg b = m;
+    int unloading = 0, loading = 0;
+    for (int j = 0, c = combo; j < HF_LEGS; j++, c /= 4) {
+      b.mode[j] = modes[c % 4];
+      unloading |= c % 4 == 2;
+      loading |= c % 4 == 3;
+    }
+    b.delta = (double)(tu_next(&rng) % 1001) / 1000.0;
+    b.loading = (double)(tu_next(&rng) % 1001) / 1000.0;
+    ck_assert_int_eq(BODY_Convert(&b, 0, 0, 1e-3, &p, &v), BODY_OK);
+    for (int j = 0; j < HF_LEGS; j++)
+      ck_assert_int_eq(p.mode[j], (hf_leg_mode)b.mode[j]);
+    ck_assert(TU_AllFinite(&p.feet[0][0], 18) && TU_AllFinite(&p.normals[0][0], 18));
+    if (unloading) {
+      b.delta = tu_next(&rng) % 2 ? -0.01 : 1.01;
+      ck_assert_int_eq(BODY_Convert(&b, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
+      ck_assert_str_eq(v.field, "delta");
+      b.delta = 0.5;
+    }
+    if (loading) {
+      b.loading = tu_next(&rng) % 2 ? -0.01 : 1.01;
+      ck_assert_int_eq(BODY_Convert(&b, 0, 0, 1e-3, &p, &v), BODY_R_DELTA);
+      ck_assert_str_eq(v.field, "loading");
+    }
+    const int leg = (int)(tu_next(&rng) % HF_LEGS);
+    b = m;
+    b.mode[leg] = (int8_t)(4 + tu_next(&rng) % 120);
+    ck_assert_int_eq(BODY_Convert(&b, 0, 0, 1e-3, &p, &v), BODY_R_MODE);
+    ck_assert_int_eq(v.leg, leg + 1);
+  }
+  for (int k = 0; k < 200; k++) {
+    body_msg b = m;
+    const int leg = (int)(tu_next(&rng) % HF_LEGS), axis = (int)(tu_next(&rng) % 3), which = k % 4;
+    const double sign = tu_next(&rng) % 2 ? 1.0 : -1.0;
+    static const char *const names[4] = {"feet", "load", "foot_velocity", "normals"};
+    if (which == 0)
+      b.feet[leg][axis] = b.position[axis] + sign * 1000.5;
+    else if (which == 1)
+      b.load[leg] = sign * 1.0001e6;
+    else if (which == 2)
+      b.foot_velocity[leg][axis] = sign * 100.5;
+    else
+      for (int r = 0; r < 3; r++)
+        b.normals[leg][r] = r == axis ? (tu_next(&rng) % 2 ? 2e6 : 1e-7) : 0.0;
+    ck_assert_int_eq(BODY_Convert(&b, 0, 0, 1e-3, &p, &v), BODY_R_RANGE);
+    ck_assert_str_eq(v.field, names[which]);
+    if (which != 1)
+      ck_assert_int_eq(v.leg, leg + 1);
+  }
+}
+END_TEST
+
 /* R = Rz(yaw) Ry(pitch) Rx(roll), composed from the three axis rotations:
  * an independent check of the quaternion's matrix in body_input.c. */
 static void euler_matrix(double roll, double pitch, double yaw, double R[3][3])
@@ -2613,6 +2716,7 @@ int main(void)
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, initialise_refuses_a_bad_configuration);
   tcase_add_test(tc, body_input_checks);
+  tcase_add_test(tc, body_input_every_field);
   tcase_add_test(tc, body_input_normals_and_pitched_body);
   tcase_add_test(tc, body_input_any_orientation);
   tcase_add_test(tc, safety_machine);

@@ -35,6 +35,16 @@ static inline unsigned long long TU_Seed(const char *test)
   return seed;
 }
 
+/* A small generator for the tests that need no problem_gen (xorshift64). */
+typedef unsigned long long tu_rng;
+static inline unsigned long long tu_next(tu_rng *s)
+{
+  *s ^= *s << 13;
+  *s ^= *s >> 7;
+  *s ^= *s << 17;
+  return *s >> 11;
+}
+
 static inline int TU_AllFinite(const double *v, int n)
 {
   for (int i = 0; i < n; i++)
