@@ -2,6 +2,7 @@
  * state machine, the method tables' slots, candump log lines and the bus
  * budget (pure parts of drivers/). */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -179,6 +180,45 @@ START_TEST(mit_whole_range_with_clamps)
   }
   for (int k = 0; k < 5; k++)
     ck_assert_int_gt(clamped_seen[k], 10000);
+}
+END_TEST
+
+/* The CiA 402 PDOs over every field's whole range (the extremes every
+ * time, random values between: the seed printed, HEXFORCE_TEST_SEED):
+ * packed and unpacked to the same value, the id the node's; a frame one
+ * byte short refused. */
+START_TEST(cia402_pdos_whole_range)
+{
+  tu_rng rng = TU_Seed("cia402_pdos_whole_range");
+  for (int n = 0; n < 20000; n++) {
+    const uint32_t node = 1 + (uint32_t)(tu_next(&rng) % 127);
+    const int edge = n % 4;   /* 0, 1: the extremes; else random */
+    const uint16_t cw = edge == 0 ? 0 : edge == 1 ? 0xFFFF : (uint16_t)tu_next(&rng);
+    const int16_t tq = edge == 0 ? INT16_MIN : edge == 1 ? INT16_MAX : (int16_t)(uint16_t)tu_next(&rng);
+    const int32_t pos = edge == 0 ? INT32_MIN : edge == 1 ? INT32_MAX : (int32_t)(uint32_t)tu_next(&rng);
+    hf_can_frame f;
+    uint16_t cw2, sw2;
+    int16_t tq2;
+    int32_t pos2, vel2;
+    CIA_PackRpdo1(node, cw, tq, &f);
+    ck_assert_int_eq(f.id, 0x200 + node);
+    ck_assert_int_eq(CIA_UnpackRpdo1(&f, &cw2, &tq2), 0);
+    ck_assert(cw2 == cw && tq2 == tq);
+    f.len--;
+    ck_assert_int_eq(CIA_UnpackRpdo1(&f, &cw2, &tq2), -1);
+    CIA_PackTpdo1(node, cw, pos, &f);
+    ck_assert_int_eq(f.id, 0x180 + node);
+    ck_assert_int_eq(CIA_UnpackTpdo1(&f, &sw2, &pos2), 0);
+    ck_assert(sw2 == cw && pos2 == pos);
+    f.len--;
+    ck_assert_int_eq(CIA_UnpackTpdo1(&f, &sw2, &pos2), -1);
+    CIA_PackTpdo2(node, pos, tq, &f);
+    ck_assert_int_eq(f.id, 0x280 + node);
+    ck_assert_int_eq(CIA_UnpackTpdo2(&f, &vel2, &tq2), 0);
+    ck_assert(vel2 == pos && tq2 == tq);
+    f.len--;
+    ck_assert_int_eq(CIA_UnpackTpdo2(&f, &vel2, &tq2), -1);
+  }
 }
 END_TEST
 
@@ -819,6 +859,7 @@ int main(void)
   tcase_add_test(tc, driver_slots);
   tcase_add_test(tc, mit_rejects_non_finite);
   tcase_add_test(tc, mit_whole_range_with_clamps);
+  tcase_add_test(tc, cia402_pdos_whole_range);
   tcase_add_test(tc, mit_round_trip_within_one_step);
   tcase_add_test(tc, mit_decode_filters);
   tcase_add_test(tc, cia402_state_machine);
