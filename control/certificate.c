@@ -2,6 +2,7 @@
  * problem and the answer alone (see certificate.h). */
 #include "control/certificate.h"
 
+#include <assert.h>
 #include <math.h>
 #include <string.h>
 
@@ -10,7 +11,7 @@
 static inline double max2(double a, double b) { return a > b ? a : b; }
 
 #define MAX_ROWS (3 * HF_LEGS)
-#define MAX_COLS LA_MAX_N
+#define MAX_COLS (CERT_MAX_EQ + HF_LEGS * LA_MAX_LOCAL)   /* what the block solve takes */
 /* The Gram matrices' ridge, relative to their largest diagonal entry: makes
  * them positive definite where the multipliers are not unique (the reduced
  * method's 9 equality rows have rank 8; a foot at the apex has more active
@@ -89,13 +90,13 @@ static double primal_and_columns(const cert_problem *pb, double fs, columns *cs)
     for (int k = 0; k < 3; k++)
       cs->m[col][3 * r->block + k] = r->a[k] / len;
   }
-  return max2(eq / (1.0 + bmax), viol / fs);
+  return max2(eq / (1.0 + max2(bmax, pb->scale)), viol / fs);
 }
 
 static int finite_problem(const cert_problem *pb)
 {
   if (pb->legs < 1 || pb->legs > HF_LEGS || pb->meq < 0 || pb->meq > CERT_MAX_EQ || pb->nrows < 0 ||
-      pb->nrows > CERT_MAX_ROWS)
+      pb->nrows > CERT_MAX_ROWS || !(pb->scale >= 0.0 && isfinite(pb->scale)))
     return 0;
   double sum = 0.0;
   for (int a = 0; a < pb->legs; a++)
@@ -157,90 +158,98 @@ static int solve_by_blocks(const cert_problem *pb, const columns *cs, const doub
   return 0;
 }
 
-/* The normal equations of the stationarity rows, for the non-negative
- * solve: gram = M^T M (with its ridge) and mtb = M^T b. A column on one
- * foot touches that foot's 3 rows only. */
-static void normal_equations(const columns *cs, const double *b, double gram[MAX_COLS][MAX_COLS], double *mtb)
+/* The rows two columns both touch (a column on one foot touches that
+ * foot's 3 only): [*lo, *hi). */
+static void shared_rows(const columns *cs, int c, int d, int *lo, int *hi)
 {
-  double dmax = 0.0;
-  for (int c = 0; c < cs->cols; c++) {
-    const int lo = cs->foot[c] < 0 ? 0 : 3 * cs->foot[c], hi = cs->foot[c] < 0 ? cs->rows : lo + 3;
-    mtb[c] = 0.0;
-    for (int j = lo; j < hi; j++)
-      mtb[c] += cs->m[c][j] * b[j];
-    for (int d = 0; d <= c; d++) {
-      int l = lo, h = hi;
-      if (cs->foot[d] >= 0) {   /* the rows both touch */
-        l = l > 3 * cs->foot[d] ? l : 3 * cs->foot[d];
-        h = h < 3 * cs->foot[d] + 3 ? h : 3 * cs->foot[d] + 3;
-      }
-      double v = 0.0;
-      for (int j = l; j < h; j++)
-        v += cs->m[c][j] * cs->m[d][j];
-      gram[d][c] = gram[c][d] = v;
-    }
-    dmax = max2(dmax, gram[c][c]);
+  int l = cs->foot[c] < 0 ? 0 : 3 * cs->foot[c], h = cs->foot[c] < 0 ? cs->rows : l + 3;
+  if (cs->foot[d] >= 0) {
+    l = l > 3 * cs->foot[d] ? l : 3 * cs->foot[d];
+    h = h < 3 * cs->foot[d] + 3 ? h : 3 * cs->foot[d] + 3;
   }
-  for (int c = 0; c < cs->cols; c++)
-    gram[c][c] += GRAM_RIDGE * dmax;
+  *lo = l;
+  *hi = h;
 }
 
 /* The least-squares multipliers with the columns of `passive` only (the
- * others 0), from the normal equations. 0, or -1 when the solve fails. */
-static int solve_on(const columns *cs, double gram[MAX_COLS][MAX_COLS], const double *mtb,
-                    const unsigned char *passive, double *u)
+ * others 0): their normal equations (with the ridge), formed here for
+ * those columns alone. 0, or -1 when there are more than LA_MAX_N of them
+ * or the solve fails. */
+static int solve_on(const columns *cs, const unsigned char *passive, const double *rhs, double *u)
 {
-  double sub[MAX_COLS][MAX_COLS], rhs[MAX_COLS];
-  int map[MAX_COLS], k = 0;
-  for (int c = 0; c < cs->cols; c++)
-    if (passive[c])
-      map[k++] = c;
-  for (int c = 0; c < cs->cols; c++)
+  static_assert(LA_MAX_N <= MAX_COLS, "the passive set fits the columns");
+  double gram[LA_MAX_N][LA_MAX_N], mtb[LA_MAX_N], dmax = 0.0;
+  int map[LA_MAX_N], k = 0;
+  for (int c = 0; c < cs->cols; c++) {
     u[c] = 0.0;
-  if (k == 0)
-    return 0;
-  for (int c = 0; c < k; c++) {   /* sub column-major, (r, c) at sub[c][r]: its lower triangle */
-    rhs[c] = mtb[map[c]];
-    for (int r = c; r < k; r++)
-      sub[c][r] = gram[map[r]][map[c]];
+    if (passive[c]) {
+      if (k == LA_MAX_N)
+        return -1;
+      map[k++] = c;
+    }
   }
-  if (LA_SolvePositive(k, &sub[0][0], MAX_COLS, rhs, rhs) != 0)
+  for (int i = 0; i < k; i++) {   /* gram column-major, (r, i) at gram[i][r]: its lower triangle */
+    const int c = map[i];
+    int lo, hi;
+    shared_rows(cs, c, c, &lo, &hi);
+    mtb[i] = 0.0;
+    for (int j = lo; j < hi; j++)
+      mtb[i] += cs->m[c][j] * rhs[j];
+    for (int r = i; r < k; r++) {
+      shared_rows(cs, c, map[r], &lo, &hi);
+      double v = 0.0;
+      for (int j = lo; j < hi; j++)
+        v += cs->m[c][j] * cs->m[map[r]][j];
+      gram[i][r] = v;
+    }
+    dmax = max2(dmax, gram[i][i]);
+  }
+  for (int i = 0; i < k; i++)
+    gram[i][i] += GRAM_RIDGE * dmax;
+  if (k > 0 && LA_SolvePositive(k, &gram[0][0], LA_MAX_N, mtb, mtb) != 0)
     return -1;
   for (int i = 0; i < k; i++)
-    u[map[i]] = rhs[i];
+    u[map[i]] = mtb[i];
   return 0;
 }
 
 /* The least-squares multipliers with the rows' >= 0 (they are not unique:
  * several feet at their friction limit at once, a foot at the apex with
  * every facet active): Lawson and Hanson's NNLS ("Solving Least Squares
- * Problems", 1974, ch. 23) on the normal equations, the equality rows'
- * always in its passive set. A column that joins and is pushed back at
- * once is not tried again. 0, or -1 when a solve fails. */
+ * Problems", 1974, ch. 23), the equality rows' always in its passive set,
+ * each step's least squares on the passive columns alone. A column that
+ * joins and is pushed back at once is not tried again. 0, or -1 when a
+ * solve fails. */
 static int nonnegative_multipliers(const columns *cs, const double *rhs, double *u)
 {
-  double gram[MAX_COLS][MAX_COLS], mtb[MAX_COLS], z[MAX_COLS];
+  double z[MAX_COLS];
   unsigned char passive[MAX_COLS], tried[MAX_COLS];
-  normal_equations(cs, rhs, gram, mtb);
   for (int c = 0; c < cs->cols; c++) {
     passive[c] = cs->kind[c] == COL_EQ;
     tried[c] = 0;
   }
-  if (solve_on(cs, gram, mtb, passive, u) != 0)
+  if (solve_on(cs, passive, rhs, u) != 0)
     return -1;
   double scale = 1.0;
-  for (int c = 0; c < cs->cols; c++)
-    scale = max2(scale, fabs(mtb[c]));
+  for (int j = 0; j < cs->rows; j++)
+    scale = max2(scale, fabs(rhs[j]));
   for (int outer = 0; outer < MAX_COLS; outer++) {
     /* the row column most along the residual joins: w = M^T (b - M u) */
-    double best = 1e-12 * scale;
+    double res[MAX_ROWS], best = 1e-12 * scale;
+    for (int j = 0; j < cs->rows; j++)
+      res[j] = rhs[j];
+    for (int c = 0; c < cs->cols; c++)
+      for (int j = 0; u[c] != 0.0 && j < cs->rows; j++)
+        res[j] -= cs->m[c][j] * u[c];
     int join = -1;
     for (int c = 0; c < cs->cols; c++) {
       if (passive[c] || tried[c])
         continue;
-      double w = mtb[c];
-      for (int d = 0; d < cs->cols; d++)
-        w -= gram[c][d] * u[d];
+      int lo, hi;
+      shared_rows(cs, c, c, &lo, &hi);
+      double w = 0.0;
+      for (int j = lo; j < hi; j++)
+        w += cs->m[c][j] * res[j];
       if (w > best) {
         best = w;
         join = c;
@@ -250,7 +259,7 @@ static int nonnegative_multipliers(const columns *cs, const double *rhs, double 
       return 0;
     passive[join] = 1;
     for (int inner = 0; inner <= MAX_COLS; inner++) {
-      if (solve_on(cs, gram, mtb, passive, z) != 0)
+      if (solve_on(cs, passive, rhs, z) != 0)
         return -1;
       if (join >= 0 && !(z[join] > 0.0)) {   /* it gives nothing: out, and not again */
         passive[join] = 0;
@@ -267,7 +276,7 @@ static int nonnegative_multipliers(const columns *cs, const double *rhs, double 
       if (alpha >= 1.0)
         break;
       for (int c = 0; c < cs->cols; c++)
-        if (passive[c] && cs->kind[c] == COL_ROW && u[c] <= 0.0) {
+        if (passive[c] && cs->kind[c] == COL_ROW && u[c] <= 1e-15 * scale) {
           passive[c] = 0;
           u[c] = 0.0;
         }

@@ -19,7 +19,7 @@
  * where an m_i comes out negative (several feet at their friction limit,
  * a foot carrying nothing: the multipliers are not unique) by non-negative
  * least squares. The four residuals, relative (dimensionless):
- *   primal           equilibrium / (1 + |beq|max); rows / (1 + |f|max) (rows
+ *   primal           equilibrium / (1 + max(|beq|max, scale)); rows / (1 + |f|max) (rows
  *                    normalised to unit length, so in N)
  *   dual             the most negative m_i / g
  *   complementarity  |m_i slack_i| / (g (1 + |f|max))
@@ -52,6 +52,8 @@ typedef struct {
 
 typedef struct {
   int legs;                            /* 1 .. HF_LEGS */
+  double scale;                        /* the load's scale, N (0: none): equilibrium's residual
+                                        * is relative to 1 + max(|beq|max, scale) */
   double q[HF_LEGS][3][3];             /* objective blocks, symmetric */
   double p[HF_LEGS][3];
   int meq;                             /* 0 .. CERT_MAX_EQ */

@@ -541,6 +541,26 @@ static void set_friction_row(fd_solver *s, int r, int a, const fc_facet *f, cons
   s->facet[r] = *f;
 }
 
+/* What a refinement pass changed in the rows (the rows it rewrote, as
+ * they were; the count before it appended), so that a pass that fails
+ * leaves the rows the answer before it was optimal on. */
+typedef struct {
+  int nineq;
+  int count;
+  int row[QP_MAX_N];
+  qp_row old[QP_MAX_N];
+  fc_facet facet[QP_MAX_N];
+} pass_undo;
+
+static void undo_pass(fd_solver *s, qp_problem *qp, const pass_undo *u)
+{
+  for (int k = u->count - 1; k >= 0; k--) {
+    s->rows[u->row[k]] = u->old[k];
+    s->facet[u->row[k]] = u->facet[k];
+  }
+  qp->nineq = u->nineq;
+}
+
 /* One refinement pass: every active friction row coarser than
  * FC_FINE_COS whose foot carries a normal force is split at the optimum's
  * tangential direction (friction_cone.h): row r becomes the part on u's
@@ -548,9 +568,11 @@ static void set_friction_row(fd_solver *s, int r, int a, const fc_facet *f, cons
  * stays feasible and the active set a valid warm start). The slots touched
  * have their rows rewritten next cycle. Returns the rows split. */
 static int split_active_facets(fd_solver *s, const hf_robot *rb, const stance_set *ss, qp_problem *qp,
-                               const double *x, int m_base)
+                               const double *x, int m_base, pass_undo *undo)
 {
   int split = 0;
+  undo->nineq = qp->nineq;
+  undo->count = 0;
   for (int i = 0; i < s->warm.count && qp->nineq < QP_MAX_INEQ; i++) {
     const int r = s->warm.rows[i];
     if (s->row_ref[r].cls != FD_C_FRICTION)
@@ -563,8 +585,11 @@ static int split_active_facets(fd_solver *s, const hf_robot *rb, const stance_se
       continue;   /* the apex: a foot carrying nothing has no direction to refine */
     fc_facet parts[3];
     const int count = qp->nineq + 2 <= QP_MAX_INEQ ? FC_Split(&s->facet[r], f, parts) : 0;
-    if (count == 0)
+    if (count == 0 || undo->count == QP_MAX_N)
       continue;
+    undo->row[undo->count] = r;
+    undo->old[undo->count] = s->rows[r];
+    undo->facet[undo->count++] = s->facet[r];
     set_friction_row(s, r, a, &parts[0], rg, rb->mu);
     for (int k = 1; k < count; k++) {
       const int r2 = qp->nineq++;
@@ -588,7 +613,8 @@ static qp_status refine_cone(fd_solver *s, const hf_robot *rb, const stance_set 
 {
   int iterations = info->iterations, spent = 0;
   for (int pass = 0; pass < CONE_MAX_PASSES && spent < CONE_MAX_ITERATIONS; pass++) {
-    if (split_active_facets(s, rb, ss, qp, x, m_base) == 0)
+    pass_undo undo;
+    if (split_active_facets(s, rb, ss, qp, x, m_base, &undo) == 0)
       break;
     double before[QP_MAX_N];
     memcpy(before, x, sizeof(double) * (size_t)qp->n);
@@ -602,6 +628,7 @@ static qp_status refine_cone(fd_solver *s, const hf_robot *rb, const stance_set 
        * cone and feasible here, stands */
       memcpy(x, before, sizeof(double) * (size_t)qp->n);
       s->warm = warm_before;
+      undo_pass(s, qp, &undo);   /* and the rows it was optimal on (the certificate reads them) */
       break;
     }
   }
@@ -1038,6 +1065,7 @@ static void certificate_common(const hf_robot *rb, const fd_problem *pb, double 
                                const stance_set *ss, const fd_result *res, cert_problem *cp)
 {
   cp->legs = ss->n;
+  cp->scale = ss->w_scale;   /* the whole load's, unloading legs' share and all: as check_residual */
   cp->meq = 6;
   cp->nrows = 0;
   memset(cp->aeq, 0, sizeof cp->aeq);
@@ -1130,7 +1158,11 @@ static int certify(fd_solver *s, const hf_robot *rb, const fd_problem *pb, doubl
   double rg[3][3], wg[3];
   ground_frame(ss->normal[ss->leg[0]], rg);
   rot((const double (*)[3])rg, ss->w, wg);
-  if (res->method == HF_METHOD_REDUCED && wg[2] > 0.0)
+  int carried = 0;   /* the reduction's zeros (nothing to carry): no ratio k to speak of */
+  for (int a = 0; a < ss->n; a++)
+    for (int r = 0; r < 3; r++)
+      carried |= res->forces[ss->leg[a]][r] != 0.0;
+  if (res->method == HF_METHOD_REDUCED && carried && wg[2] > 0.0)
     certificate_reduced(rb, ss, (const double (*)[3])rg, &cp);
   else if (res->method == HF_METHOD_REDUCED)
     certificate_pyramid(rb, ss, &cp);

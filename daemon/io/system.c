@@ -216,7 +216,7 @@ int SYS_SetAffinity(int cpu)
 
 /* The loop's stack, touched once here so that its pages are mapped (and,
  * under mlockall, locked) before the first tick: the solve's deepest path
- * (the certificate's non-negative solve) uses about 200 KB of it. */
+ * (the certificate's non-negative solve) uses about 300 KB of it. */
 #define SYS_STACK_PREFAULT (512 * 1024)
 
 static void __attribute__((noinline)) prefault_stack(void)

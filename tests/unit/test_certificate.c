@@ -214,6 +214,74 @@ START_TEST(solver_answers_carry_their_certificate)
 }
 END_TEST
 
+/* Answers whose multipliers are far from unique, each certified: six feet
+ * with nothing to carry on a 16-facet pyramid (every facet of every foot
+ * active: 96 rows at their apex), a load of 1e-12 N beside the legs'
+ * weight (the reduction's zeros, no ratio k to speak of), and an outgoing
+ * tripod at delta = 1 carrying a 5,000 N load all but 3e-6 N of it. */
+START_TEST(far_from_unique_multipliers_certified)
+{
+  hf_robot robot;
+  TU_Ak80Robot(&robot);
+  robot.femur_mass = 0.3;
+  robot.tibia_mass = 0.2;
+  fd_solver *s = FD_Create();
+  pg_rng rng;
+  PG_Seed(&rng, 57);
+  int n16 = 0, noise = 0;
+  for (int n = 0; n < 120; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, s, n % 2 ? PG_SIX : PG_TRIPOD, &pb) != 0)
+      continue;
+    hf_robot r16 = robot;
+    r16.friction = HF_FRICTION_PYRAMID;
+    r16.pyramid_facets = 16;
+    fd_problem none = pb;
+    memset(none.load, 0, sizeof none.load);
+    fd_result r;
+    ck_assert_int_eq(FD_Solve(s, &r16, &none, HF_METHOD_QP, &r), FD_OK);
+    ck_assert_msg(r.cert.checked && r.cert.ok, "%d: %g %g %g %g", n, r.cert.kkt[0], r.cert.kkt[1], r.cert.kkt[2],
+                  r.cert.kkt[3]);
+    n16++;
+    none.load[2] = -1e-12;
+    none.load[0] = 3e-13;
+    for (int m = 0; m < 3; m++) {   /* auto, reduced (a tripod only), qp */
+      if (n % 2 && m == HF_METHOD_REDUCED)
+        continue;
+      ck_assert_int_eq(FD_Solve(s, &robot, &none, (hf_method)m, &r), FD_OK);
+      ck_assert(r.cert.checked && r.cert.ok);
+      noise++;
+    }
+  }
+  ck_assert_int_gt(n16, 50);
+  ck_assert_int_gt(noise, 150);
+  /* the unloading tripod's latched forces carry the load but 3e-6 N */
+  fd_problem pb;
+  ck_assert_int_eq(PG_Random(&rng, &robot, s, PG_TRIPOD, &pb), 0);
+  for (int i = 0; i < 6; i++)
+    pb.load[i] *= 20.0;   /* ~5,000 N */
+  fd_result tri;
+  hf_robot strong = robot;
+  for (int j = 0; j < HF_LEGS; j++)
+    for (int i = 0; i < 3; i++)
+      strong.leg[j].tau_max[i] = 1000.0;
+  ck_assert_int_eq(FD_Solve(s, &strong, &pb, HF_METHOD_QP, &tri), FD_OK);
+  {
+    fd_problem out = pb;
+    for (int j = 0; j < HF_LEGS; j++) {
+      out.mode[j] = pb.mode[j] == HF_MODE_STANCE ? HF_MODE_UNLOADING : HF_MODE_STANCE;
+      memcpy(out.latched[j], tri.forces[j], sizeof out.latched[j]);
+    }
+    out.delta = 1.0;
+    out.load[2] += 3e-6;
+    fd_result r;
+    ck_assert_int_eq(FD_Solve(s, &strong, &out, HF_METHOD_AUTO, &r), FD_OK);
+    ck_assert_msg(r.cert.ok, "%g %g %g %g", r.cert.kkt[0], r.cert.kkt[1], r.cert.kkt[2], r.cert.kkt[3]);
+  }
+  FD_Destroy(s);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("certificate");
@@ -224,6 +292,7 @@ int main(void)
   tcase_add_test(tc, apex_multipliers_not_unique);
   tcase_add_test(tc, bad_data_is_not_a_certificate);
   tcase_add_test(tc, solver_answers_carry_their_certificate);
+  tcase_add_test(tc, far_from_unique_multipliers_certified);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
