@@ -33,13 +33,22 @@ if not os.path.exists(os.path.join(env_dir, "ok")):
 
 cases = [(0.0, 0.0, 0.0, 0.0, 0.0), (1.234, -3.5, 40.0, 0.8, 2.5), (-12.5, 50.0, 500.0, 5.0, -18.0),
          (7.77, 12.0, 123.0, 2.2, 9.1)]
+# ... and 40 drawn over each field's whole range (the seed drawn now and
+# printed; HEXFORCE_TEST_SEED replays it), the range's ends among them
+import random  # noqa: E402
+seed = int(os.environ.get("HEXFORCE_TEST_SEED") or random.SystemRandom().randrange(1 << 31))
+print("test_dbc: seed %d (again: HEXFORCE_TEST_SEED=%d)" % (seed, seed))
+rng = random.Random(seed)
+ranges = ((-12.5, 12.5), (-50.0, 50.0), (0.0, 500.0), (0.0, 5.0), (-18.0, 18.0))
+for n in range(40):
+    cases.append(tuple(round(rng.choice((lo, hi)) if n % 8 == 0 else rng.uniform(lo, hi), 6) for lo, hi in ranges))
 lines = []
 for q, qd, kp, kd, tau in cases:
     r = subprocess.run([motor, "--config", os.path.join(config, "paper-hexapod-ak80.yaml"), "--dry-run",
                         "--joint", "3.2", "set", str(q), str(qd), str(kp), str(kd), str(tau)],
                        capture_output=True, text=True, check=True)
     lines.append(r.stdout.strip())
-check(len(lines) == 4, "hexforce-motor encoded 4 setpoints")
+check(len(lines) == len(cases), "hexforce-motor encoded %d setpoints" % len(cases))
 
 script = r'''
 import sys, cantools
