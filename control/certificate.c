@@ -59,11 +59,12 @@ static double primal_and_columns(const cert_problem *pb, double fs, columns *cs)
   double bmax = 0.0, eq = 0.0, viol = 0.0;
   cs->cols = 0;
   cs->rows = n;
+  const double *f = &pb->f[0][0];   /* the forces as one vector of n */
   for (int e = 0; e < pb->meq; e++) {
     double v = -pb->beq[e];
     int foot = -2;   /* the one foot it touches (-2: none yet, -1: several) */
     for (int c = 0; c < n; c++) {
-      v += pb->aeq[e][c] * pb->f[c / 3][c % 3];
+      v += pb->aeq[e][c] * f[c];
       if (pb->aeq[e][c] != 0.0)
         foot = foot == -2 || foot == c / 3 ? c / 3 : -1;
     }

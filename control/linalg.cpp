@@ -114,12 +114,17 @@ int LA_BlockLeastSquares(int nblocks, la_block *blocks, int nglobal, double ridg
 {
   if (nblocks < 1 || nglobal < 0 || nglobal > LA_MAX_GLOBAL || !blocks || !y)
     return -1;
-  BlockPart part;   // one block at a time (refactored for its own unknowns: the stack stays small)
+  BlockPart part;   // a block at a time: its factor kept if small, else made again for its unknowns
+  constexpr int kKept = 8, kKeptBlocks = 8;
+  double kept[kKeptBlocks][kKept][kKept];
   double s[LA_MAX_GLOBAL][LA_MAX_GLOBAL] = {{0}}, t[LA_MAX_GLOBAL] = {0};
   for (int i = 0; i < nblocks; i++) {
     const la_block &b = blocks[i];
     if (b.k < 0 || b.k > LA_MAX_LOCAL || (b.k && (!b.c || !b.u)) || !part.set(b, ridge))
       return -1;
+    for (int r = 0; i < kKeptBlocks && r < b.k && b.k <= kKept; r++)
+      for (int c = 0; c <= r; c++)
+        kept[i][r][c] = part.gram[r][c];
     double pg[3][LA_MAX_GLOBAL], pr[3];   // P G_b and P r_b
     for (int q = 0; q < 3; q++) {
       pr[q] = part.p[q][0] * b.r[0] + part.p[q][1] * b.r[1] + part.p[q][2] * b.r[2];
@@ -144,7 +149,9 @@ int LA_BlockLeastSquares(int nblocks, la_block *blocks, int nglobal, double ridg
     const la_block &b = blocks[i];
     if (b.k == 0)
       continue;
-    part.set(b, ridge);
+    const bool small = i < kKeptBlocks && b.k <= kKept;
+    if (!small)
+      part.set(b, ridge);
     double r[3], u[LA_MAX_LOCAL];
     for (int q = 0; q < 3; q++) {
       r[q] = b.r[q];
@@ -153,7 +160,10 @@ int LA_BlockLeastSquares(int nblocks, la_block *blocks, int nglobal, double ridg
     }
     for (int j = 0; j < b.k; j++)
       u[j] = b.c[j][0] * r[0] + b.c[j][1] * r[1] + b.c[j][2] * r[2];
-    cholesky_solve(b.k, &part.gram[0][0], LA_MAX_LOCAL, u);
+    if (small)
+      cholesky_solve(b.k, &kept[i][0][0], kKept, u);
+    else
+      cholesky_solve(b.k, &part.gram[0][0], LA_MAX_LOCAL, u);
     for (int j = 0; j < b.k; j++) {
       if (!std::isfinite(u[j]))
         return -1;
