@@ -110,6 +110,17 @@ static int mit_encode(const motor_config *cfg, motor_state *st, const motor_setp
   }
   mitf_command raw;
   MITF_CommandFromSetpoint(r, sp, &raw);
+  if (raw.p == 0xFFFFu && raw.v == 0xFFFu && raw.kp == 0xFFFu && raw.kd == 0xFFFu && raw.t >= 0xFFCu &&
+      raw.t <= 0xFFEu) {
+    /* every field at its top but the torque's last counts: the bytes of a
+     * special frame (FF..FF FC enter, FD exit motor mode, FE zero the
+     * encoder), which the drive would obey. The torque 1 to 3 counts
+     * lower (0.03 N m at most on an AK80-9) is a command again, named as
+     * the torque clamped. */
+    raw.t = 0xFFBu;
+    if (clamped)
+      *clamped |= MOT_CLAMP_TAU;
+  }
   MITF_PackCommand(cfg->node_id, &raw, out);
   return 1;
 }

@@ -138,7 +138,10 @@ END_TEST
 /* Every MIT field over twice its range, drawn at random (the seed printed:
  * HEXFORCE_TEST_SEED): encoded, the command decoded again within one step
  * of the value clamped to the range, and a field clamped exactly when it
- * was outside, named by its MOT_CLAMP_* bit. */
+ * was outside, named by its MOT_CLAMP_* bit; never a special frame (this
+ * test found the collision: every field at its top and the torque's last
+ * counts FC to FE made "exit motor mode" or "zero the encoder"). Then the
+ * collision itself, every one of its three frames. */
 START_TEST(mit_whole_range_with_clamps)
 {
   const motor_config c = ak80(7);
@@ -169,7 +172,17 @@ START_TEST(mit_whole_range_with_clamps)
     motor_setpoint back;
     MITF_CommandToSetpoint(r, &raw, &back);
     const double got[5] = {back.q, back.qd, back.kp, back.kd, back.tau};
+    /* a command is never a special frame's bytes: where every field but
+     * the torque is at its top, the torque is held below FFC, named */
+    const int top = raw.p == 0xFFFFu && raw.v == 0xFFFu && raw.kp == 0xFFFu && raw.kd == 0xFFFu;
     for (int k = 0; k < 5; k++) {
+      if (top && k == 4) {   /* within the 3 counts it may have been held down, and named if outside */
+        const double want = v[4] < lo[4] ? lo[4] : v[4] > hi[4] ? hi[4] : v[4];
+        ck_assert(raw.t <= 0xFFBu || raw.t == 0xFFFu);
+        ck_assert(fabs(got[4] - want) <= 4.0 * (hi[4] - lo[4]) / steps[4]);
+        ck_assert(!(v[4] < lo[4] || v[4] > hi[4]) || (clamped & MOT_CLAMP_TAU));
+        continue;
+      }
       const int outside = v[k] < lo[k] || v[k] > hi[k];
       const double want = v[k] < lo[k] ? lo[k] : v[k] > hi[k] ? hi[k] : v[k];
       ck_assert_msg(fabs(got[k] - want) <= (hi[k] - lo[k]) / steps[k] * 1.0000001,
@@ -180,6 +193,17 @@ START_TEST(mit_whole_range_with_clamps)
   }
   for (int k = 0; k < 5; k++)
     ck_assert_int_gt(clamped_seen[k], 10000);
+  for (unsigned t = 0xFFCu; t <= 0xFFEu; t++) {
+    const motor_setpoint top = {hi[0] + 1, hi[1] + 1, hi[2] + 1, hi[3] + 1,
+                                MITF_UintToFloat(t, r->t_min, r->t_max, 12) + 1e-9};
+    hf_can_frame cmd;
+    unsigned clamped = 0, special = 0;
+    ck_assert_int_eq(MOT_DRIVER_MIT.encode(&c, &st, &top, &cmd, 1, &clamped), 1);
+    mitf_command raw;
+    ck_assert_int_eq(MITF_UnpackCommand(&cmd, &raw, &special), 1);
+    ck_assert_uint_eq(raw.t, 0xFFBu);
+    ck_assert(clamped & MOT_CLAMP_TAU);
+  }
 }
 END_TEST
 
