@@ -61,7 +61,7 @@ START_TEST(ik_fk_whole_workspace)
 {
   pg_rng rng;
   PG_Seed(&rng, TU_Seed("ik_fk_whole_workspace"));
-  int within = 0, past = 0, far = 0;
+  int within = 0, past = 0;
   for (int n = 0; n < 30000; n++) {
     const int j = n % HF_LEGS;
     const hf_leg_model *m = &robot.leg[j];
@@ -112,7 +112,6 @@ START_TEST(ik_fk_whole_workspace)
                                     (robot.l1 + robot.l2 + robot.l3);
     ck_assert_int_eq(KIN_Inverse(&robot, j, out, q2, &bad), KIN_OUT_OF_REACH);
     ck_assert(TU_AllFinite(q2, 3));
-    far++;
   }
   ck_assert_int_gt(within, 12000);
   ck_assert_int_gt(past, 1000);
