@@ -35,6 +35,42 @@ if(HEXFORCE_SANITIZE)
   # ASan instrumentation; the plain build keeps the warning.
   add_compile_options(-Wno-stringop-overflow)
 endif()
+# Debian's hardening flags, as dpkg-buildflags gives them with
+# hardening=+all (its hardening parts only: the build type keeps its own
+# -O and -g): fortified libc calls, the stack protector and clash
+# protection, format-string errors, full RELRO with immediate binding. Not
+# beside the sanitizers, which check what fortify checks in their own way;
+# fortify needs an optimised build.
+option(HEXFORCE_HARDEN "Debian's hardening flags (dpkg-buildflags)" ON)
+if(HEXFORCE_HARDEN AND NOT HEXFORCE_SANITIZE)
+  find_program(DPKG_BUILDFLAGS dpkg-buildflags)
+  if(NOT DPKG_BUILDFLAGS)
+    message(FATAL_ERROR "HEXFORCE_HARDEN: dpkg-buildflags not found (Debian's dpkg-dev); "
+                        "install it, or configure with -DHEXFORCE_HARDEN=OFF")
+  endif()
+  set(HEXFORCE_HARDENING_FLAGS "")
+  foreach(kind CPPFLAGS CFLAGS LDFLAGS)
+    execute_process(COMMAND ${CMAKE_COMMAND} -E env DEB_BUILD_MAINT_OPTIONS=hardening=+all
+                            ${DPKG_BUILDFLAGS} --get ${kind}
+                    OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE rc)
+    if(NOT rc EQUAL 0)
+      message(FATAL_ERROR "HEXFORCE_HARDEN: dpkg-buildflags --get ${kind} failed (${rc})")
+    endif()
+    string(REGEX MATCHALL "(-fstack-[a-z-]+|-fcf-protection[=a-z]*|-D_FORTIFY_SOURCE=[0-9]|-Werror=format-security|-Wl,-z,[a-z]+)"
+           hardening "${flags}")
+    foreach(f ${hardening})
+      if(f MATCHES "^-Wl,")
+        add_link_options(${f})
+      elseif(f MATCHES "^-D_FORTIFY_SOURCE")
+        add_compile_options($<$<NOT:$<CONFIG:Debug>>:${f}>)
+      else()
+        add_compile_options(${f})
+      endif()
+      string(APPEND HEXFORCE_HARDENING_FLAGS " ${f}")
+    endforeach()
+  endforeach()
+  message(STATUS "Hardening (dpkg-buildflags):${HEXFORCE_HARDENING_FLAGS}")
+endif()
 # POSIX interfaces (clock_gettime, getline) without GNU extensions.
 add_compile_definitions(_POSIX_C_SOURCE=200809L)
 # Optimise release code for speed, but keep IEEE semantics (no -ffast-math):

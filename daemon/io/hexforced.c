@@ -72,7 +72,8 @@ static void usage(FILE *f)
 {
   fprintf(f,
           "usage: hexforced [--config FILE] [--dry-run[=FILE]] [--lcm-url URL] [--rate HZ]\n"
-          "                 [--duration S] [--check-config] [--print-config] [--version]\n"
+          "                 [--duration S] [--input-log FILE] [--check-config] [--print-config]\n"
+          "                 [--version]\n"
           "  --config FILE     robot, joint map and daemon settings (default %s)\n"
           "  --check-config    validate the configuration, print the bus budget, check the\n"
           "                    state file's directory with a write (as a start does); exit 0\n"

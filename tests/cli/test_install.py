@@ -120,19 +120,34 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
         check(ddebs and len(ids) == len(kinds) and
               all("usr/lib/debug/.build-id/%s/%s.debug" % (i[:2], i[2:]) in dbg for i in ids),
               "a -dbgsym package holds each binary's debug symbols, by build-id (%s)" % ddebs)
-        lint = subprocess.run(["lintian", "--fail-on", "none", deb, dev] + [os.path.join(pkgdir, d) for d in ddebs],
-                              capture_output=True, text=True, timeout=300)
+        lint = subprocess.run(["lintian", "--fail-on", "none", "-I", "--pedantic", deb, dev] +
+                              [os.path.join(pkgdir, d) for d in ddebs], capture_output=True, text=True, timeout=300)
         tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]
         check(lint.returncode == 0 and not tags, "lintian: no error or warning on hexforce, hexforce-dev and "
               "hexforce-dbgsym (%s)" % (tags[:6] or lint.stderr.strip()[-120:]))
-        # negative control: the same package without its conffiles
+        hardening = [l for l in lint.stdout.splitlines() if " hardening-" in l]
+        check(lint.returncode == 0 and not hardening, "lintian -I --pedantic: no hardening tag, every binary built "
+              "with dpkg-buildflags' hardening (fortify, stack protector, relro, bindnow) (%s)" % hardening[:4])
+        # negative controls: the same package without its conffiles, and with
+        # one command built without the hardening flags
         bad_dir, bad = os.path.join(pkgdir, "bad"), os.path.join(pkgdir, "bad.deb")
         subprocess.run(["dpkg-deb", "-R", deb, bad_dir], check=True)
         os.remove(os.path.join(bad_dir, "DEBIAN", "conffiles"))
+        plain_c = os.path.join(pkgdir, "plain.c")
+        open(plain_c, "w").write("#include <stdio.h>\n#include <string.h>\nint main(int argc, char **argv)\n"
+                                 "{\n  char b[64];\n  strcpy(b, argv[0]);\n  printf(\"%s %d\\n\", b, argc);\n"
+                                 "  return 0;\n}\n")
+        subprocess.run(["gcc", "-O2", "-U_FORTIFY_SOURCE", "-fno-stack-protector", "-Wl,-z,lazy", "-Wl,-z,norelro",
+                        "-s", "-o", os.path.join(bad_dir, "usr", "bin", "hexforce-command"), plain_c], check=True)
         subprocess.run(["dpkg-deb", "--root-owner-group", "-b", bad_dir, bad], check=True, capture_output=True)
-        lint = subprocess.run(["lintian", "--fail-on", "none", bad], capture_output=True, text=True, timeout=300)
+        lint = subprocess.run(["lintian", "--fail-on", "none", "-I", bad], capture_output=True, text=True,
+                              timeout=300)
         check("E: hexforce: file-in-etc-not-marked-as-conffile" in lint.stdout,
               "negative control: lintian flags the package without its conffiles")
+        check(all("hexforce: %s [usr/bin/hexforce-command]" % t in lint.stdout
+                  for t in ("hardening-no-bindnow", "hardening-no-relro")),
+              "negative control: lintian -I flags a command built without the hardening flags (%s)" %
+              [l for l in lint.stdout.splitlines() if "hardening" in l][:3])
 
 
 

@@ -6,7 +6,8 @@
 # must find them there, or the check proves nothing).
 set -eu
 core=$1 io=$2
-pattern='^(socket|bind|connect|send|sendto|sendmsg|sendmmsg|recv|recvfrom|recvmsg|recvmmsg|ioctl|poll|select|open|openat|fopen|fdopen|read|write|fsync|rename|sd_[a-z_]+|HMAC.*|EVP_.*|OPENSSL_.*|CRYPTO_.*|lcm_[a-z_]+|hexforce_[a-z_]+_t_[a-z_]+|clock_gettime|nanosleep|clock_nanosleep|fprintf|printf|puts|fputs|syslog)$'
+# (fortified builds call __fprintf_chk, __read_chk ...: the same functions)
+pattern='^(__)?(socket|bind|connect|send|sendto|sendmsg|sendmmsg|recv|recvfrom|recvmsg|recvmmsg|ioctl|poll|select|open|openat|fopen|fdopen|read|write|fsync|rename|sd_[a-z_]+|HMAC.*|EVP_.*|OPENSSL_.*|CRYPTO_.*|lcm_[a-z_]+|hexforce_[a-z_]+_t_[a-z_]+|clock_gettime|nanosleep|clock_nanosleep|fprintf|printf|puts|fputs|syslog)(_chk)?$'
 undefined() { nm -u "$1" | awk 'NF >= 2 { print $2 }' | sort -u; }
 bad=$(undefined "$core" | grep -E "$pattern" || true)
 if [ -n "$bad" ]; then
