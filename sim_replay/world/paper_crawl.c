@@ -186,8 +186,12 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
     return;
   }
   const double period = PC_Period(sc);
-  const double cycle_start = floor(t / period) * period;
-  const double u = (t - cycle_start) / sc->tp;   /* 0 .. 22 */
+  double cycle_start = floor(t / period) * period;
+  double u = (t - cycle_start) / sc->tp;   /* 0 .. 22 */
+  if (u < 0.0 || u >= CYCLE_TP) {   /* t / period rounded across a cycle's end */
+    cycle_start += u < 0.0 ? -period : period;
+    u = fmin(fmax((t - cycle_start) / sc->tp, 0.0), nextafter(CYCLE_TP, 0.0));
+  }
   double delta = 1.0;
   pc_phase ph;
   if (u < TRIPOD_TP) {
@@ -231,20 +235,23 @@ void PC_State(const pc_scenario *sc, const hf_robot *rb, double t, pc_state *st)
   for (int j = 0; j < HF_LEGS; j++) {
     const int group = j < 3 ? 0 : 1;
     /* the current (or latest) stance of this leg */
-    double t_land = PC_LandTime(sc, group, cycle_start);
-    if (group == 0 && u >= 2.0 * TRIPOD_TP + DOUBLE_TP)
-      t_land += period;   /* group 0 landed again at 20 tp */
-    const double t_lift = t_land + (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
+    const int landed_again = group == 0 && u >= 2.0 * TRIPOD_TP + DOUBLE_TP;   /* group 0, at 20 tp */
+    const double t_land = PC_LandTime(sc, group, cycle_start) + (landed_again ? period : 0.0);
+    /* In stance or not by u, the number the phase came from: t against
+     * t_land and t_lift disagrees with it in the last bit at a boundary (a
+     * 10-cycle replay at 30.4 s: both tripods in the air, modes 000222). */
+    const int in_stance = group == 0 ? u < TRIPOD_TP + DOUBLE_TP || landed_again : u >= TRIPOD_TP;
     hf_leg_mode mode;
     double w[3] = {0.0, 0.0, 0.0};
-    if (t >= t_land && t < t_lift) {
+    if (in_stance) {
       const int unloading = (group == 0 && ph == PC_DOUBLE_AB) || (group == 1 && ph == PC_DOUBLE_BA);
       mode = unloading ? HF_MODE_UNLOADING : HF_MODE_STANCE;
       foothold(sc, rb, j, t_land, w);
     } else {
-      /* swing from the foothold of the stance before to the next one */
-      const double t_prev_land = t < t_land ? t_land - period : t_land;
-      const double t_next_land = t < t_land ? t_land : t_land + period;
+      /* swing from the foothold of the stance before to the next one:
+       * group 1's is yet to come this cycle (at 9 tp), group 0's was at its start */
+      const double t_prev_land = group == 1 ? t_land - period : t_land;
+      const double t_next_land = group == 1 ? t_land : t_land + period;
       const double t_prev_lift = t_prev_land + (TRIPOD_TP + 2.0 * DOUBLE_TP) * sc->tp;
       double a[2], b[2];
       foothold(sc, rb, j, t_prev_land, a);
