@@ -9,6 +9,7 @@
 #include "control/linalg.h"
 
 static inline double max2(double a, double b) { return a > b ? a : b; }
+static inline double min2(double a, double b) { return a < b ? a : b; }
 
 #define MAX_ROWS (3 * HF_LEGS)
 #define MAX_COLS (CERT_MAX_EQ + HF_LEGS * LA_MAX_LOCAL)   /* what the block solve takes */
@@ -224,11 +225,9 @@ static int solve_on(const columns *cs, const unsigned char *passive, const doubl
 static int nonnegative_multipliers(const columns *cs, const double *rhs, double *u)
 {
   double z[MAX_COLS];
-  unsigned char passive[MAX_COLS], tried[MAX_COLS];
-  for (int c = 0; c < cs->cols; c++) {
+  unsigned char passive[MAX_COLS] = {0}, tried[MAX_COLS] = {0};   /* past cols too: never garbage */
+  for (int c = 0; c < cs->cols; c++)
     passive[c] = cs->kind[c] == COL_EQ;
-    tried[c] = 0;
-  }
   if (solve_on(cs, passive, rhs, u) != 0)
     return -1;
   double scale = 1.0;
@@ -326,18 +325,19 @@ int CERT_Check(const cert_problem *pb, fd_certificate *cert)
     negative |= cs.kind[c] == COL_ROW && u[c] < 0.0;
   if (negative && nonnegative_multipliers(&cs, rhs, u) != 0)
     return fail(cert);
-  /* g: the largest term of the stationarity rows, their scale */
-  double g = 0.0, stat = 0.0, dual = 0.0, comp = 0.0;
+  /* g: the largest term of the stationarity rows, their scale, up to
+   * CERT_TERMS_MAX times the gradient's */
+  double g = 0.0, gradient = 0.0, stat = 0.0, dual = 0.0, comp = 0.0;
   for (int j = 0; j < n; j++) {
     double row = grad[j];
-    g = max2(g, fabs(grad[j]));
+    gradient = max2(gradient, fabs(grad[j]));
     for (int c = 0; c < cs.cols; c++) {
       row += cs.m[c][j] * u[c];
       g = max2(g, fabs(cs.m[c][j] * u[c]));
     }
     stat = max2(stat, fabs(row));
   }
-  g += 1.0;
+  g = 1.0 + min2(max2(g, gradient), CERT_TERMS_MAX * (1.0 + gradient));
   for (int c = 0; c < cs.cols; c++)
     if (cs.kind[c] == COL_ROW) {
       dual = max2(dual, -u[c]);

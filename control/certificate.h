@@ -24,7 +24,10 @@
  *   dual             the most negative m_i / g
  *   complementarity  |m_i slack_i| / (g (1 + |f|max))
  *   stationarity     the rows' largest residual / g
- * with g = 1 + the largest term of the stationarity rows. All within
+ * with g = 1 + the largest term of the stationarity rows, but no more
+ * than CERT_TERMS_MAX x (1 + the gradient's largest component): terms that
+ * large and cancelling are not a proof (multipliers of 1e11 against a
+ * gradient of 1 would make any residual small beside them). All within
  * CERT_TOL: a certificate. (Complementarity holds by construction, the
  * multipliers on active rows only: it is reported, not relied on.)
  *
@@ -43,6 +46,13 @@
 /* Every residual's tolerance: a sound solve meets them to rounding
  * (1e-12); far below anything that matters. */
 #define CERT_TOL 1e-6
+/* How far the stationarity rows' terms may outgrow the gradient and still
+ * scale its residual. The multipliers are the constraints' prices in the
+ * objective's units; a moment arm of centimetres makes an equilibrium
+ * multiplier some hundred times the gradient (the random problems of
+ * test_fdist, hexforce-bench and the cone reference: at most 312x); 1e4
+ * leaves 30x beyond that. */
+#define CERT_TERMS_MAX 1e4
 
 typedef struct {
   int block;        /* the foot (0 .. legs - 1) */

@@ -227,7 +227,7 @@ static void inverse_prepare(const hf_robot *robot, int leg, const double foot[3]
   const double d2 = rho * rho + h * h;
   double c3 = (d2 - l2 * l2 - l3 * l3) * inv_2l2l3;
   if (c3 > 1.0 + REACH_EPS || c3 < -1.0 - REACH_EPS) {
-    if (st->status == KIN_OK)
+    if (st->status == KIN_OK || st->status == KIN_SINGULAR)   /* on the yaw axis too: out of reach wins */
       st->status = KIN_OUT_OF_REACH;
     c3 = c3 > 1.0 ? 1.0 : -1.0;   /* nearest pose: stretched or folded */
   } else if (c3 > 1.0) {

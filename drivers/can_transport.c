@@ -78,19 +78,28 @@ static int fail(char *err, size_t len, const char *name, const char *what, int e
   return -e;
 }
 
-/* Socket, options, filters and bind for b->name, into *fd_out and
- * *ifindex_out; b is not changed. Returns 0 or -errno. */
-static int open_socket(const cant_bus *b, int *fd_out, int *ifindex_out, char *err, size_t err_len)
+/* The receive filters of b's reply ids, exact (an 11-bit id matches only
+ * 11-bit frames, a 29-bit one only extended frames; no remote frames). */
+static void reply_filters(const cant_bus *b, struct can_filter filters[CANT_MAX_FILTERS])
 {
-  const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd < 0)
-    return fail(err, err_len, b->name, "socket(PF_CAN)", errno);
-  struct can_filter filters[CANT_MAX_FILTERS];
   for (int i = 0; i < b->nids; i++) {
     const uint32_t id = b->ids[i];
     filters[i].can_id = (id & CANF_EFF) ? (id & CANF_EFF_MASK) | CAN_EFF_FLAG : id & CANF_SFF_MASK;
     filters[i].can_mask = ((id & CANF_EFF) ? CAN_EFF_MASK : CAN_SFF_MASK) | CAN_EFF_FLAG | CAN_RTR_FLAG;
   }
+}
+
+/* Socket, options, filters and bind for b->name, into *fd_out and
+ * *ifindex_out; b is not changed. Returns 0 or -errno. The filters are
+ * built first, whether or not this kernel has CAN (so that every test
+ * machine runs that loop, at its bound too). */
+static int open_socket(const cant_bus *b, int *fd_out, int *ifindex_out, char *err, size_t err_len)
+{
+  struct can_filter filters[CANT_MAX_FILTERS];
+  reply_filters(b, filters);
+  const int fd = socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (fd < 0)
+    return fail(err, err_len, b->name, "socket(PF_CAN)", errno);
   const can_err_mask_t err_mask = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_RESTARTED |
                                   CAN_ERR_TX_TIMEOUT;
   const int one = 1;

@@ -320,34 +320,48 @@ static json_t *rows_json(const double *m, int rows, int cols, int rs, int cs)
   return a;
 }
 
+/* The QP's rows of friction (friction != 0) or the others, dense over n:
+ * a[m][n] x <= b[m]; m. */
+static int dense_rows(const fd_qp_view *v, int friction, double a[QP_MAX_INEQ][QP_MAX_N],
+                      double b[QP_MAX_INEQ])
+{
+  const qp_row *rows = v->rows;
+  int m = 0;
+  for (int r = 0; r < v->nineq; r++) {
+    if ((v->refs[r].cls == FD_C_FRICTION) != (friction != 0))
+      continue;
+    for (int i = 0; i < v->n; i++) {
+      const int c = i - 3 * rows[r].block;
+      a[m][i] = c >= 0 && c < 3 ? rows[r].a[c] : 0.0;
+    }
+    b[m++] = rows[r].ub;
+  }
+  return m;
+}
+
 /* The QP the solver was given (FD_LastQP): objective H, f; equilibrium
- * A_eq, b_eq; its rows other than friction A_in x <= b_in (dense); each
- * stance foot's normal and the robot's mu; our answer x over the stance
- * legs. The format of tests/reference/check_cone.py. */
+ * A_eq, b_eq; its rows other than friction A_in x <= b_in and its
+ * friction rows A_fr x <= b_fr (the pyramid's facets, or the cone's as
+ * refined for this answer), dense; each stance foot's normal and the
+ * robot's mu; our answer x over the stance legs. The format of
+ * tests/reference/check_cone.py. */
 static json_t *qp_json(const fd_qp_view *v, const fd_problem *pb, const fd_result *res, double mu)
 {
   const int n = v->n;
-  const qp_row *rows = v->rows;
-  double ain[QP_MAX_INEQ][QP_MAX_N], bin[QP_MAX_INEQ], x[QP_MAX_N], normals[HF_LEGS][3];
-  int m = 0, a = 0;
-  for (int r = 0; r < v->nineq; r++) {
-    if (v->refs[r].cls == FD_C_FRICTION)
-      continue;
-    for (int i = 0; i < n; i++) {
-      const int c = i - 3 * rows[r].block;
-      ain[m][i] = c >= 0 && c < 3 ? rows[r].a[c] : 0.0;
-    }
-    bin[m++] = rows[r].ub;
-  }
+  double ain[QP_MAX_INEQ][QP_MAX_N], afr[QP_MAX_INEQ][QP_MAX_N], bin[QP_MAX_INEQ], bfr[QP_MAX_INEQ];
+  double x[QP_MAX_N], normals[HF_LEGS][3];
+  const int m = dense_rows(v, 0, ain, bin), mf = dense_rows(v, 1, afr, bfr);
+  int a = 0;
   for (int j = 0; j < HF_LEGS && a < n / 3; j++)
     if (pb->mode[j] == HF_MODE_STANCE || pb->mode[j] == HF_MODE_LOADING) {
       memcpy(normals[a], pb->normals[j], sizeof normals[a]);
       memcpy(&x[3 * a++], res->forces[j], sizeof(double) * 3);
     }
-  return json_pack("{s:i, s:f, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o}", "n", n, "mu", mu, "H",
+  return json_pack("{s:i, s:f, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o, s:o}", "n", n, "mu", mu, "H",
                    rows_json(v->H, n, n, 1, n), "f", vector_json(v->g, n), "A_eq",
                    rows_json(v->aeq, v->meq, n, n, 1), "b_eq", vector_json(v->beq, v->meq), "A_in",
-                   rows_json(&ain[0][0], m, n, QP_MAX_N, 1), "b_in", vector_json(bin, m), "normals",
+                   rows_json(&ain[0][0], m, n, QP_MAX_N, 1), "b_in", vector_json(bin, m), "A_fr",
+                   rows_json(&afr[0][0], mf, n, QP_MAX_N, 1), "b_fr", vector_json(bfr, mf), "normals",
                    rows_json(&normals[0][0], a, 3, 3, 1), "x", vector_json(x, 3 * a));
 }
 

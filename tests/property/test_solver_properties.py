@@ -10,7 +10,9 @@ Hypothesis draws (python3-hypothesis), through hexforce-solve's JSON:
   - every verdict of the exact QP on the cone agrees with an independent
     conic solver (Clarabel, tests/reference/check_cone.py's rule: "ok"
     inside the true cone within 1 % of its optimum; "infeasible" infeasible
-    for the cone of 0.99 mu);
+    for the cone of 0.99 mu); on the fixed pyramid, with Clarabel's QP on
+    the same rows (check_cone.judge_rows: "ok" within 1e-6 of its optimum,
+    "infeasible" infeasible for the rows tightened by 1e-6);
   - the reduced method's answer no better than the QP's (its ratio rows
     only restrict) to the refinement's tolerance.
 
@@ -21,8 +23,10 @@ moments, torque limits 4-18 N m, an f_n max or none, either friction
 model and objective weights.
 
 Negative controls, each must be rejected: a torque 1 % past its limit, a
-certificate that failed, a NaN, a stance foot outside its cone; and the
-fixed 4-facet pyramid's verdicts judged against the cone (some disagree).
+certificate that failed, a NaN, a stance foot outside its cone, a pyramid
+answer's "ok" turned "infeasible", a pyramid answer 0.1 % off its optimum;
+and the fixed 4-facet pyramid's verdicts judged against the cone (some
+disagree).
 
 usage: test_solver_properties.py HEXFORCE_SOLVE ROBOT.yaml [--examples N]
 """
@@ -30,11 +34,13 @@ import argparse
 import json
 import math
 import os
+import random
 import subprocess
 import sys
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
+from hypothesis import seed as seed_of
 from hypothesis import strategies as st
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -161,7 +167,7 @@ def answer_faults(problem, r):
     return faults
 
 
-MARGIN = 1e-6   # of the load: "strictly feasible" below
+MARGIN = 1e-5   # of the load: "strictly feasible" below (the QP's boundary verdicts were seen to 3.4e-8)
 
 
 def strictly_feasible(d, mu):
@@ -190,7 +196,12 @@ def agreement_fault(r):
     why, _ = check_cone.judge(d, 0.01)
     if why and r["status"] == "infeasible" and not strictly_feasible(d, d["mu"] * (1 - check_cone.INFEASIBLE_MARGIN)):
         return None
+    if why and r["status"] == "ok" and "Clarabel says" in why and not strictly_feasible(d, d["mu"]):
+        return None   # a boundary problem Clarabel is unsure of (NumericalError, AlmostSolved): no judge there
     return why
+
+
+JUDGED = {"on the cone": 0, "on the pyramid's rows": 0}   # QP verdicts an independent solver judged
 
 
 def check_problem(args, problem):
@@ -204,7 +215,12 @@ def check_problem(args, problem):
     no_loading = "loading" not in problem["mode"]
     if problem["friction"] == "cone" and no_loading and "qp" in qp and qp["status"] in ("ok", "infeasible"):
         why = agreement_fault(qp)
+        JUDGED["on the cone"] += 1
         assert why is None, f"the QP's verdict against Clarabel's: {why}"
+    if problem["friction"] == "pyramid" and no_loading and "qp" in qp and qp["status"] in ("ok", "infeasible"):
+        why, _ = check_cone.judge_rows(dict(qp["qp"], status=qp["status"]))
+        JUDGED["on the pyramid's rows"] += 1
+        assert why is None, f"the QP's verdict on the pyramid against Clarabel's QP on the same rows: {why}"
     red = out[2]
     if red["status"] == "ok" and "qp_objective_gap" in red["certificate"] and problem["friction"] == "cone":
         gap = red["certificate"]["qp_objective_gap"]
@@ -233,6 +249,17 @@ def negative_controls(args):
     bad["forces"][0][0] += 0.6 * bad["forces"][0][2]   # tangential past mu 0.5 ...
     bad["forces"][1][0] -= 0.6 * bad["forces"][0][2]   # ... equilibrium kept in F_x
     rejected.append(("a foot outside its cone", bool(answer_faults(tripod, bad))))
+    # a pyramid answer's verdict turned, and its forces 0.1 % off the optimum,
+    # judged on its own rows
+    p = dict(tripod, friction="pyramid", pyramid=4, load=[-5, 10, -200, 3, 1, 2])
+    r = solve(args.solve, args.robot, [p], "--qp")[0]
+    assert r["status"] == "ok" and check_cone.judge_rows(dict(r["qp"], status="ok"))[0] is None, \
+        "the pyramid control's own answer agrees"
+    rejected.append(("a pyramid ok said infeasible", check_cone.judge_rows(dict(r["qp"], status="infeasible"))[0]
+                     is not None))
+    off = [1.001 * v for v in r["qp"]["x"]]
+    rejected.append(("a pyramid ok 0.1 % off its optimum", check_cone.judge_rows(dict(r["qp"], status="ok", x=off))[0]
+                     is not None))
     # the fixed pyramid's verdicts near the friction limit, judged on the cone
     disagree = 0
     for k in range(12):
@@ -256,6 +283,10 @@ def main():
     ap.add_argument("--examples", type=int, default=150)
     args = ap.parse_args()
 
+    seed = int(os.environ.get("HEXFORCE_TEST_SEED") or random.SystemRandom().randrange(1 << 31))
+    print(f"test_solver_properties: seed {seed} (again: HEXFORCE_TEST_SEED={seed})")
+
+    @seed_of(seed)
     @settings(max_examples=args.examples, deadline=None, database=None, print_blob=True,
               suppress_health_check=[HealthCheck.too_slow])
     @given(problems())
@@ -269,6 +300,9 @@ def main():
     try:
         every_answer()
         print(f"ok   {args.examples} drawn problems x 3 methods: every property holds")
+        for where, count in JUDGED.items():   # a judge that never ran judged nothing
+            print(f"{'ok  ' if count else 'FAIL'} {count} of the QP's verdicts judged by Clarabel {where}")
+            ok &= count > 0
     except Exception as e:   # Hypothesis has printed the falsifying example
         print(f"FAIL a drawn problem breaks a property: {e}")
         ok = False

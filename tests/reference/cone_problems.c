@@ -105,14 +105,15 @@ static void print_array(FILE *f, const char *key, const double *v, int n)
   fputc(']', f);
 }
 
-/* The QP's rows other than friction, as dense rows over n. */
-static void print_other_rows(FILE *f, const fd_qp_view *v)
+/* The QP's rows of friction (friction != 0: the pyramid's facets, or the
+ * cone's as refined) or the others, as dense rows over n: "A", "b". */
+static void print_rows(FILE *f, const fd_qp_view *v, int friction, const char *a_key, const char *b_key)
 {
   const qp_row *rows = v->rows;
-  fputs(",\"A_in\":[", f);
+  fprintf(f, ",\"%s\":[", a_key);
   int first = 1;
   for (int r = 0; r < v->nineq; r++) {
-    if (v->refs[r].cls == FD_C_FRICTION)
+    if ((v->refs[r].cls == FD_C_FRICTION) != (friction != 0))
       continue;
     fprintf(f, "%s[", first ? "" : ",");
     first = 0;
@@ -122,10 +123,10 @@ static void print_other_rows(FILE *f, const fd_qp_view *v)
     }
     fputc(']', f);
   }
-  fputs("],\"b_in\":[", f);
+  fprintf(f, "],\"%s\":[", b_key);
   first = 1;
   for (int r = 0; r < v->nineq; r++)
-    if (v->refs[r].cls != FD_C_FRICTION) {
+    if ((v->refs[r].cls == FD_C_FRICTION) == (friction != 0)) {
       fprintf(f, "%s%.17g", first ? "" : ",", rows[r].ub);
       first = 0;
     }
@@ -155,7 +156,8 @@ static void print_problem(FILE *f, const hf_robot *rb, const fd_problem *pb, con
   }
   fputc(']', f);
   print_array(f, "b_eq", v->beq, v->meq);
-  print_other_rows(f, v);
+  print_rows(f, v, 0, "A_in", "b_in");
+  print_rows(f, v, 1, "A_fr", "b_fr");
   fputs(",\"normals\":[", f);
   double x[QP_MAX_N];
   int a = 0;

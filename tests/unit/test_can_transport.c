@@ -56,6 +56,38 @@ START_TEST(open_fd_refuses_a_bad_descriptor_or_name)
 }
 END_TEST
 
+/* No room asked for: nothing received, nothing claimed (the frames wait). */
+START_TEST(receive_with_no_room_takes_nothing)
+{
+  const struct can_frame reply = {.can_id = 0x123, .len = 2, .data = {0xab, 0xcd}};
+  ck_assert_int_eq(write(pair[1], &reply, sizeof reply), (int)sizeof reply);
+  hf_can_frame got[2];
+  ck_assert_int_eq(CANT_Receive(bus, got, NULL, 0), 0);
+  ck_assert_int_eq(CANT_Receive(bus, got, NULL, -1), 0);
+  ck_assert_int_eq(CANT_Receive(bus, got, NULL, 2), 1);
+  ck_assert(got[0].id == 0x123 && got[0].len == 2 && got[0].data[1] == 0xcd);
+}
+END_TEST
+
+/* A bus with as many reply ids as a socket's filters take (32: eight
+ * CiA 402 drives' four PDOs) opens or fails cleanly, on any machine (no
+ * such interface here, or no CAN in this kernel: its filters are built
+ * first either way); one more is refused before anything is opened. */
+START_TEST(open_takes_the_most_reply_ids_and_refuses_more)
+{
+  uint32_t ids[CANT_MAX_FILTERS + 1];
+  for (int i = 0; i <= CANT_MAX_FILTERS; i++)
+    ids[i] = i % 2 ? (0x100u + (uint32_t)i) : ((0x1000u + (uint32_t)i) | CANF_EFF);
+  char err[160];
+  cant_bus *b = CANT_Open("hfnone0", ids, CANT_MAX_FILTERS, err, sizeof err);
+  ck_assert_ptr_null(b);   /* no interface of that name */
+  ck_assert_msg(strstr(err, "hfnone0") && (strstr(err, "no such interface") || strstr(err, "socket(PF_CAN)")),
+                "%s", err);
+  ck_assert_ptr_null(CANT_Open("hfnone0", ids, CANT_MAX_FILTERS + 1, err, sizeof err));
+  ck_assert_ptr_nonnull(strstr(err, "more than 32 reply ids"));
+}
+END_TEST
+
 START_TEST(send_batch_reaches_the_peer)
 {
   hf_can_frame out[18];
@@ -172,6 +204,11 @@ static int receive_stamped(const stamped_frame *in, int n, int *idx, int *late)
     idx[i] = got[i].data[0];
     if (late)
       late[i] = meta[i].late;
+    /* each frame carries the kernel's stamp, to the nanosecond */
+    const int64_t want = base + (int64_t)(in[idx[i]].ms * 1e6);
+    if (meta[i].rx_realtime_ns != want)
+      ck_abort_msg("frame %d: stamped %lld ns, the kernel said %lld", idx[i], (long long)meta[i].rx_realtime_ns,
+                   (long long)want);
   }
   return k;
 }
@@ -510,6 +547,8 @@ int main(void)
   TCase *tc = tcase_create("socketpair");
   tcase_add_checked_fixture(tc, setup, teardown);
   tcase_add_test(tc, open_fd_refuses_a_bad_descriptor_or_name);
+  tcase_add_test(tc, open_takes_the_most_reply_ids_and_refuses_more);
+  tcase_add_test(tc, receive_with_no_room_takes_nothing);
   tcase_add_test(tc, send_batch_reaches_the_peer);
   tcase_add_test(tc, receive_data_and_error_frames);
   tcase_add_test(tc, injected_enobufs_and_enetdown);

@@ -2429,6 +2429,14 @@ START_TEST(command_authentication)
     ck_assert_int_eq(CAU_LoadKey(path, &key, err, sizeof err), -1);
     ck_assert_msg(strstr(err, bad[b].named) != NULL, "%s", err);
   }
+  /* an empty key file (a read of 0 bytes is no error): its length named */
+  {
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fclose(f);
+    ck_assert_int_eq(CAU_LoadKey(path, &key, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, "expected 64 hex digits") && strstr(err, "found 0 characters"), "%s", err);
+  }
   {
     FILE *f = fopen(path, "w");
     fputs(hex, f);

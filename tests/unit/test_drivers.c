@@ -1,6 +1,7 @@
 /* test_drivers.c: the MIT frame layout and codec, the CiA 402 frames and
  * state machine, the method tables' slots, candump log lines and the bus
  * budget (pure parts of drivers/). */
+#include <ctype.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -29,6 +30,29 @@ static void hex(const hf_can_frame *f, char *out)
   for (int i = 0; i < f->len; i++)
     sprintf(out + 2 * i, "%02X", f->data[i]);
 }
+
+/* A configuration the loader would have refused, handed to the driver
+ * anyway: an 11-bit id past 0x7FF, a range empty or not finite. No frame,
+ * MOT_E_CONFIG (the driver does not trust its caller). */
+START_TEST(mit_refuses_an_unusable_configuration)
+{
+  motor_config bad[4] = {ak80(0x800), ak80(1), ak80(1), ak80(1)};
+  bad[1].mit.p_max = bad[1].mit.p_min;   /* empty */
+  bad[2].mit.t_max = INFINITY;            /* not finite */
+  bad[3].mit.kd_min = bad[3].mit.kd_max + 1.0;
+  const motor_setpoint sp = {0.1, 0.0, 10.0, 1.0, 0.5};
+  for (int k = 0; k < 4; k++) {
+    motor_state st;
+    MOT_InitState(&st);
+    hf_can_frame f[2];
+    MOT_DRIVER_MIT.enable(&bad[k], &st, f, 2);
+    memset(f, 0x5a, sizeof f);
+    unsigned clamped = 0;
+    ck_assert_int_eq(MOT_DRIVER_MIT.encode(&bad[k], &st, &sp, f, 2, &clamped), MOT_E_CONFIG);
+    ck_assert_uint_eq(f[0].data[0], 0x5a);   /* nothing written */
+  }
+}
+END_TEST
 
 START_TEST(mit_vectors)
 {
@@ -316,6 +340,20 @@ START_TEST(candump_lines)
     ck_assert_int_eq(CDL_Parse(bad[i][0], &r, err, sizeof err), -1);
     ck_assert_msg(strstr(err, bad[i][1]) != NULL, "'%s': '%s' lacks '%s'", bad[i][0], err, bad[i][1]);
   }
+  /* hex digits in either case, and nothing else, in the id and the data */
+  ck_assert_int_eq(CDL_Parse("(1.000000) vcan0 7bC#0fF0", &r, err, sizeof err), 0);
+  ck_assert(r.frame.id == 0x7BC && r.frame.data[0] == 0x0F && r.frame.data[1] == 0xF0);
+  for (int c = 1; c < 128; c++) {
+    if (isxdigit(c) || c == '#')
+      continue;
+    char line[64];
+    snprintf(line, sizeof line, "(1.000000) vcan0 1%c3#00", c);
+    const int in_id = CDL_Parse(line, &r, err, sizeof err);
+    snprintf(line, sizeof line, "(1.000000) vcan0 123#0%c", c);
+    const int in_data = CDL_Parse(line, &r, err, sizeof err);
+    if (in_id != -1 || in_data != -1)
+      ck_abort_msg("character %d taken for a hex digit (id %d, data %d)", c, in_id, in_data);
+  }
 }
 END_TEST
 
@@ -428,6 +466,20 @@ START_TEST(bus_budget_figures)
   ck_assert_int_eq(BB_Compute(m, 18, 1000.0, 0.0, legs, 6), 0);
   for (int b = 0; b < 6; b++)
     ck_assert_double_eq_tol(legs[b].load, 0.75, 1e-12);
+  /* the table: its two header lines and one line per bus given, no more
+   * (a bus after them, in the same object, is not printed) */
+  struct {
+    bb_bus legs[6];
+    bb_bus after;
+  } six;
+  memcpy(six.legs, legs, sizeof six.legs);
+  six.after = (bb_bus){"notmine", 1e6, 0, 0, 0, 0};
+  char six_table[1024];
+  ck_assert_int_gt(BB_FormatTable(six.legs, 6, 1000.0, six_table, sizeof six_table), 0);
+  int lines = 0;
+  for (const char *c = six_table; *c; c++)
+    lines += *c == '\n';
+  ck_assert_msg(lines == 2 + 6 && !strstr(six_table, "notmine"), "%s", six_table);
   /* CiA 402: RPDO1 4 B + TPDO1 6 B + TPDO2 6 B a node, a SYNC a bus, heartbeats */
   bb_motor co[3] = {{0, BB_CIA402, 0}, {0, BB_CIA402, 0}, {0, BB_CIA402, 0}};
   ck_assert_int_eq(BB_Compute(co, 3, 500.0, 10.0, &bus, 1), 0);
@@ -523,15 +575,30 @@ static int bring_up_ex(const motor_config *c, motor_state *st, scripted_drive *d
       const uint16_t index = (uint16_t)(f[k].data[1] | f[k].data[2] << 8);
       const uint32_t v = (uint32_t)f[k].data[4] | (uint32_t)f[k].data[5] << 8 |
                          (uint32_t)f[k].data[6] << 16 | (uint32_t)f[k].data[7] << 24;
-      /* the mapping this driver reads: TPDO1 = statusword, position */
-      if (index == 0x1A00 && f[k].data[3] == 1)
-        ck_assert_uint_eq(v, 0x60410010u);
-      if (index == 0x1A00 && f[k].data[3] == 2)
-        ck_assert_uint_eq(v, 0x60640020u);
-      if (index == 0x1800 && f[k].data[3] == 2)
-        ck_assert_uint_eq(v, 1u);   /* every SYNC */
-      if (index == 0x1800 && f[k].data[3] == 1 && !(v & 0x80000000u))
-        ck_assert_uint_eq(v, 0x180u + c->node_id);
+      /* the PDOs this driver sends and reads, as CiA 301/402 define them:
+       * each mapping entry is index << 16 | sub << 8 | bits */
+      static const struct {
+        uint16_t index;
+        uint8_t sub;
+        uint32_t value;
+      } spec[] = {
+        {0x1600, 1, 0x60400010u}, {0x1600, 2, 0x60710010u},   /* RPDO1: controlword, target torque */
+        {0x1A00, 1, 0x60410010u}, {0x1A00, 2, 0x60640020u},   /* TPDO1: statusword, position */
+        {0x1A01, 1, 0x606C0020u}, {0x1A01, 2, 0x60770010u},   /* TPDO2: velocity, torque */
+        {0x1400, 2, 1}, {0x1800, 2, 1}, {0x1801, 2, 1},         /* synchronous, every SYNC */
+        {0x1017, 0, 100},                                       /* heartbeat, ms */
+      };
+      for (size_t e = 0; e < sizeof spec / sizeof spec[0]; e++)
+        if (index == spec[e].index && f[k].data[3] == spec[e].sub)
+          ck_assert_msg(v == spec[e].value, "SDO %04X.%u: %08X, not %08X", index, f[k].data[3], v,
+                        spec[e].value);
+      static const struct {
+        uint16_t index;
+        uint32_t cob;
+      } cobs[] = {{0x1400, 0x200}, {0x1800, 0x180}, {0x1801, 0x280}};   /* RPDO1, TPDO1, TPDO2 on */
+      for (size_t e = 0; e < sizeof cobs / sizeof cobs[0]; e++)
+        if (index == cobs[e].index && f[k].data[3] == 1 && !(v & 0x80000000u))
+          ck_assert_uint_eq(v, cobs[e].cob + c->node_id);
       if (index == 0x6060)
         ck_assert(f[k].data[0] == 0x2F && v == 10);
       seen++;
@@ -961,6 +1028,7 @@ int main(void)
   TCase *tc = tcase_create("core");
   tcase_set_timeout(tc, 60);
   tcase_add_test(tc, mit_vectors);
+  tcase_add_test(tc, mit_refuses_an_unusable_configuration);
   tcase_add_test(tc, mit_frame_layout);
   tcase_add_test(tc, driver_slots);
   tcase_add_test(tc, mit_rejects_non_finite);

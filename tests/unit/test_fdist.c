@@ -1012,6 +1012,31 @@ START_TEST(tau_margin_reduces_the_bounds)
 }
 END_TEST
 
+/* Two conflicting rows are both named, one row (or the same one twice)
+ * once: two torque limits of one leg differ only in their joint. */
+START_TEST(conflicting_rows_described)
+{
+  fd_verdict v;
+  memset(&v, 0, sizeof v);
+  v.status = FD_INFEASIBLE;
+  v.reason = FD_R_CONSTRAINTS;
+  v.bind[0] = (fd_constraint_ref){FD_C_TORQUE, 2, 1};
+  v.bind[1] = (fd_constraint_ref){FD_C_TORQUE, 2, 2};
+  char why[256];
+  FD_DescribeVerdict(&v, why, sizeof why);
+  ck_assert_str_eq(why, "torque limit on leg 2 femur and torque limit on leg 2 knee cannot both be met");
+  v.bind[1] = v.bind[0];
+  FD_DescribeVerdict(&v, why, sizeof why);
+  ck_assert_str_eq(why, "torque limit on leg 2 femur cannot be met");
+  v.bind[1] = (fd_constraint_ref){FD_C_NONE, 0, -1};
+  FD_DescribeVerdict(&v, why, sizeof why);
+  ck_assert_str_eq(why, "torque limit on leg 2 femur cannot be met");
+  v.bind[1] = (fd_constraint_ref){FD_C_TORQUE, 3, 1};
+  FD_DescribeVerdict(&v, why, sizeof why);
+  ck_assert_str_eq(why, "torque limit on leg 2 femur and torque limit on leg 3 femur cannot both be met");
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("fdist");
@@ -1041,6 +1066,7 @@ int main(void)
   tcase_add_test(tc, residual_above_tolerance_is_not_ok);
   tcase_add_test(tc, tau_margin_reduces_the_bounds);
   tcase_add_test(tc, pinv_baseline_least_norm_and_clamped);
+  tcase_add_test(tc, conflicting_rows_described);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

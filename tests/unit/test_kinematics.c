@@ -98,8 +98,13 @@ START_TEST(ik_fk_whole_workspace)
     } else {
       /* refused only past a limit, or behind the yaw axis; a joint named */
       ck_assert_int_eq(st, KIN_JOINT_LIMIT);
-      ck_assert_msg(beyond || r <= 1e-3, "leg %d: q (%g, %g, %g) within its limits, r %g, refused", j + 1, q[0], q[1],
-                    q[2], r);
+      /* ... or a hair past one where the pose sits on it and is ill-conditioned
+       * (acos near a straight or folded knee: 1e-13 rad of rounding) */
+      int on_limit = 0;
+      for (int i = 0; i < 3; i++)
+        on_limit |= q[i] == m->q_min[i] || q[i] == m->q_max[i];
+      ck_assert_msg(beyond || r <= 1e-3 || (on_limit && r < 1e-2), "leg %d: q (%g, %g, %g) within its limits, r %g, refused",
+                    j + 1, q[0], q[1], q[2], r);
       ck_assert(bad >= 0 && bad < 3);
       past++;
     }
@@ -114,6 +119,16 @@ START_TEST(ik_fk_whole_workspace)
     ck_assert(TU_AllFinite(q2, 3));
   }
   ck_assert_int_gt(within, 12000);
+  /* a foot on the yaw axis past reach (straight below the hip, 0.6 to 1 m):
+   * out of reach, not "on the yaw axis" (which a stance leg may be) */
+  for (int k = 0; k < 5; k++) {
+    const hf_leg_model *m = &robot.leg[k];
+    const double below[3] = {m->hip[0], m->hip[1], m->hip[2] - robot.l1 - 0.6 - 0.1 * k};
+    double q2[3];
+    int bad;
+    ck_assert_int_eq(KIN_Inverse(&robot, k, below, q2, &bad), KIN_OUT_OF_REACH);
+    ck_assert(TU_AllFinite(q2, 3));
+  }
   ck_assert_int_gt(past, 1000);
 }
 END_TEST
