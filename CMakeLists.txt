@@ -351,8 +351,12 @@ add_custom_target(bench
           --dump ${CMAKE_BINARY_DIR}/bench-problems
   DEPENDS hexforce-bench hexforce-bench-can hexforce-bench-loop USES_TERMINAL)
 
-# Every install() below is the runtime package's (hexforce) unless it says
-# COMPONENT dev (hexforce-dev: what a planner builds against).
+# Every install() below is the robot's package's (hexforce: the daemon, the
+# operator tools, the robot models, the docs; no Java, no test world) unless
+# it names its component: dev (hexforce-dev: what a planner builds against),
+# spy (hexforce-spy: lcm-spy with the message types, a Java runtime's) or
+# replay (hexforce-replay: the paper's crawl and stand as body-state
+# sources, the drive emulation and the bus verifier).
 set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME runtime)
 
 # Man pages, one source each: help2man over every command's --help and
@@ -364,7 +368,12 @@ find_program(SCDOC scdoc REQUIRED)
 find_program(GZIP gzip REQUIRED)
 set(HEXFORCE_MAN_DIR ${CMAKE_BINARY_DIR}/man)
 set(HEXFORCE_MAN_PAGES)
+# (an optional fifth argument: the component, else the robot's package)
 function(hexforce_man name section program summary)
+  set(component runtime)
+  if(ARGC GREATER 4)
+    set(component ${ARGV4})
+  endif()
   set(page ${HEXFORCE_MAN_DIR}/${name}.${section})
   set(includes --include ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
   set(deps ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
@@ -381,18 +390,18 @@ function(hexforce_man name section program summary)
     COMMAND ${GZIP} -9nf ${page}
     DEPENDS ${program} ${deps} VERBATIM)
   set(HEXFORCE_MAN_PAGES ${HEXFORCE_MAN_PAGES} ${page}.gz PARENT_SCOPE)
-  install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section})
+  install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section} COMPONENT ${component})
 endfunction()
 hexforce_man(hexforced 8 $<TARGET_FILE:hexforced> "the hexapod force distribution and joint-torque daemon")
 hexforce_man(hexforce-solve 1 $<TARGET_FILE:hexforce-solve> "solve force distribution problems (JSON Lines)")
 hexforce_man(hexforce-motor 1 $<TARGET_FILE:hexforce-motor> "bring up, test and zero hexforce's joint motors")
-hexforce_man(hexforce-crawl 1 $<TARGET_FILE:hexforce-crawl> "the paper's crawl solved offline, as a gait table")
-hexforce_man(hexforce-replay 1 $<TARGET_FILE:hexforce-replay> "play the paper's crawl through hexforced on the bus and judge it")
+hexforce_man(hexforce-crawl 1 $<TARGET_FILE:hexforce-crawl> "the paper's crawl solved offline, as a gait table" replay)
+hexforce_man(hexforce-replay 1 $<TARGET_FILE:hexforce-replay> "play the paper's crawl through hexforced on the bus and judge it" replay)
 hexforce_man(hexforce-command 1 $<TARGET_FILE:hexforce-command> "send hexforced a signed operator command")
 hexforce_man(hexforce-monitor 1 $<TARGET_FILE:hexforce-monitor> "a terminal view of a running hexforced")
 hexforce_man(hexforce-setup 8 ${CMAKE_BINARY_DIR}/hexforce-setup "the service user and command key of an install without package scripts")
 # (the installed wrapper: its --help names the installed jar)
-hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types")
+hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types" spy)
 set(hexforce_yaml_man ${HEXFORCE_MAN_DIR}/hexforced.yaml.5)
 add_custom_command(OUTPUT ${hexforce_yaml_man}.gz
   COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
@@ -405,18 +414,26 @@ add_custom_target(man ALL DEPENDS ${HEXFORCE_MAN_PAGES} ${hexforce_yaml_man}.gz)
 # systemd unit (Type=notify, sandboxed), sysusers entry; install; .deb.
 configure_file(systemd/hexforced.service.in ${CMAKE_BINARY_DIR}/hexforced.service @ONLY)
 install(TARGETS hexforced RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
-install(TARGETS hexforce-solve hexforce-motor hexforce-crawl hexforce-replay hexforce-command
-        hexforce-monitor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hexforce-solve hexforce-motor hexforce-command hexforce-monitor
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS hexforce-crawl hexforce-replay RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT replay)
+install(FILES sim_replay/scenarios/paper-crawl.yaml sim_replay/scenarios/paper-crawl-dynamic.yaml
+              sim_replay/scenarios/paper-stand.yaml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/scenarios COMPONENT replay)
 install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
-        RENAME hexforce-spy)
+        RENAME hexforce-spy COMPONENT spy)
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
 install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
 # bash completion: one script, under each command's name (bash-completion
 # loads completions/NAME when NAME is first completed)
-foreach(cmd hexforced hexforce-setup hexforce-solve hexforce-motor hexforce-crawl hexforce-replay
-        hexforce-command hexforce-monitor hexforce-spy)
+foreach(cmd_component hexforced:runtime hexforce-setup:runtime hexforce-solve:runtime
+        hexforce-motor:runtime hexforce-command:runtime hexforce-monitor:runtime hexforce-crawl:replay
+        hexforce-replay:replay hexforce-spy:spy)
+  string(REPLACE ":" ";" cmd_component ${cmd_component})
+  list(GET cmd_component 0 cmd)
+  list(GET cmd_component 1 component)
   install(FILES packaging/bash-completion DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
-          RENAME ${cmd})
+          RENAME ${cmd} COMPONENT ${component})
 endforeach()
 # hexforce-setup: the user and the key for an install without package
 # scripts (cmake --install); the .deb's postinst runs it too
@@ -444,17 +461,20 @@ install(CODE "
   endif()
   file(INSTALL DESTINATION \"\${hexforce_etc}\" TYPE FILE FILES \"${CMAKE_BINARY_DIR}/hexforced.yaml\")
 ")
-install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml
+install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml config/paper-hexapod-cia402.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
 # (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
-install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java)
+install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java
+        COMPONENT spy)
 # (without the bytecode a test run leaves beside the sources: Debian
 # compiles it at install time, and lintian refuses a packaged __pycache__)
 install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages
         PATTERN "__pycache__" EXCLUDE)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc README.md
-              packaging/copyright
+              docs/robot.md docs/daemon.md packaging/copyright
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES systemd/examples/80-hexforce-can.network systemd/examples/80-hexforce-can.link
+        DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 # the changelog a native package ships (lintian: no-changelog)
 configure_file(packaging/changelog.in ${CMAKE_BINARY_DIR}/packaging/changelog @ONLY)
 add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/packaging/changelog.gz
@@ -499,8 +519,10 @@ install(FILES ${CMAKE_BINARY_DIR}/packaging/hexforceConfig.cmake
               ${CMAKE_BINARY_DIR}/packaging/hexforceConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hexforce COMPONENT dev)
 # (its own copyright and changelog, as every package has)
-install(FILES packaging/copyright ${CMAKE_BINARY_DIR}/packaging/changelog.gz
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hexforce-dev COMPONENT dev)
+foreach(component dev spy replay)
+  install(FILES packaging/copyright ${CMAKE_BINARY_DIR}/packaging/changelog.gz
+          DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hexforce-${component} COMPONENT ${component})
+endforeach()
 
 # The .deb (cpack -G DEB): stripped, its debug symbols in a -dbgsym .ddeb,
 # the libraries' dependencies from dpkg-shlibdeps, the configuration a
@@ -510,9 +532,11 @@ set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME hexforce)
 set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce-developers@lists.hexforce.example.org>")
 set(CPACK_DEB_COMPONENT_INSTALL ON)
-set(CPACK_COMPONENTS_ALL runtime dev)
+set(CPACK_COMPONENTS_ALL runtime dev spy replay)
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME hexforce)
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME hexforce-dev)
+set(CPACK_DEBIAN_SPY_PACKAGE_NAME hexforce-spy)
+set(CPACK_DEBIAN_REPLAY_PACKAGE_NAME hexforce-replay)
 set(CPACK_DEBIAN_RUNTIME_DESCRIPTION "hexapod force distribution and joint-torque daemon (LCM, SocketCAN)
 hexforced shares a hexapod robot's weight and loads between its feet,
 hundreds of times a second, by the reduced method of Mahfoudi et al. (and an
@@ -522,10 +546,22 @@ comes in on LCM; forces, joint commands, motor feedback and status go out.
 It runs as a sandboxed systemd service (Type=notify) and starts idle: only
 a signed operator command makes it drive the motors.
 .
-This package holds the daemon, its tools (hexforce-solve, hexforce-crawl,
-hexforce-replay, hexforce-motor, hexforce-command, hexforce-monitor,
-hexforce-spy, hexforce-setup), the paper robot's models and the message
-types for Python and Java.")
+This package is the robot's: the daemon, its operator tools (hexforce-motor
+for bring-up, hexforce-command, hexforce-monitor, hexforce-solve,
+hexforce-setup), the paper robot's models, the message types for Python,
+the bring-up guide and the CAN link examples. It needs no Java.")
+set(CPACK_DEBIAN_SPY_DESCRIPTION "hexapod force distribution: lcm-spy with hexforced's message types
+hexforce-spy starts LCM's lcm-spy with the Java classes of hexforced's
+messages (body state, forces, joint commands, joint state, status), so that
+every channel is decoded. It needs a Java runtime: install it on the
+operator's computer rather than on the robot.")
+set(CPACK_DEBIAN_REPLAY_DESCRIPTION "hexapod force distribution: the paper's crawl as body states, drive emulation
+hexforce-replay plays the paper's crawl (or a stand) through hexforced as
+body states on LCM, answers as its MIT and CiA 402 drives would on virtual
+CAN, records the bus in the candump format and verifies the forces the
+torques on it imply; hexforce-crawl solves the crawl offline as a gait
+table. The test world of hexforce, and a body-state source for a first
+stand (/usr/share/doc/hexforce/robot.md).")
 set(CPACK_DEBIAN_DEV_DESCRIPTION "hexapod force distribution: the library and headers for planners
 libhexforce.a (the solver: the paper's reduced method and an exact QP, the
 robot configuration loader, the joint map, and the LCM types' C code), its
@@ -533,14 +569,21 @@ headers under /usr/include/hexforce, the .lcm files of hexforced's messages
 for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
 package (find_package(hexforce): hexforce::hexforce).")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd | systemd-standalone-sysusers, python3, default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd | systemd-standalone-sysusers, python3")
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION}), liblcm-dev, libyaml-dev")
+set(CPACK_DEBIAN_SPY_PACKAGE_DEPENDS "default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
+set(CPACK_DEBIAN_SPY_PACKAGE_ARCHITECTURE all)
+# (the robot models it reads by default are hexforce's)
+set(CPACK_DEBIAN_REPLAY_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION})")
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
+set(CPACK_DEBIAN_SPY_PACKAGE_SECTION misc)
+set(CPACK_DEBIAN_REPLAY_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 # (not CPACK_STRIP_FILES: CPackDeb strips them itself, once it has split the
 # debug symbols into the -dbgsym package)
 set(CPACK_DEBIAN_RUNTIME_DEBUGINFO_PACKAGE ON)
+set(CPACK_DEBIAN_REPLAY_DEBUGINFO_PACKAGE ON)
 set(CPACK_POST_BUILD_SCRIPTS ${CMAKE_CURRENT_SOURCE_DIR}/packaging/post-build.cmake)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_SET_DESTDIR ON)   # /etc/hexforce is outside the prefix

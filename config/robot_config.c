@@ -4,9 +4,13 @@
  */
 #include "config/robot_config.h"
 
+#include <dirent.h>
+#include <errno.h>
 #include <limits.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "config/data_path.h"
 #include "config/sections.h"
@@ -105,9 +109,65 @@ int RCFG_LoadConfigString(const char *text, size_t len, const char *name, hf_con
   return CY_Parse(text, len, name, load_document, cfg, err, err_len);
 }
 
+const char *RCFG_FindConfig(const char *name, char *out, size_t len)
+{
+  if (strchr(name, '/') || access(name, F_OK) == 0)
+    return name;
+  static const char *const suffixes[2] = {"", ".yaml"};
+  for (int i = 0; i < 2; i++) {
+    const int n = snprintf(out, len, "%s/%s%s", DP_ConfigDir(), name, suffixes[i]);
+    if (n > 0 && (size_t)n < len && access(out, F_OK) == 0)
+      return out;
+  }
+  return name;
+}
+
+static int by_name(const void *a, const void *b)
+{
+  return strcmp(*(const char *const *)a, *(const char *const *)b);
+}
+
+/* ", the installed models by name: a, b (DIR)" into buf, for a file that
+ * is not there ("" if the folder has none). */
+static void list_models(char *buf, size_t len)
+{
+  buf[0] = '\0';
+  DIR *d = opendir(DP_ConfigDir());
+  if (!d)
+    return;
+  char names[16][NAME_MAX + 1];
+  const char *sorted[16];
+  int n = 0;
+  for (struct dirent *e; n < 16 && (e = readdir(d)) != NULL;) {
+    const size_t l = strlen(e->d_name);
+    if (l > 5 && strcmp(e->d_name + l - 5, ".yaml") == 0) {
+      snprintf(names[n], sizeof names[n], "%.*s", (int)(l - 5), e->d_name);
+      sorted[n] = names[n];
+      n++;
+    }
+  }
+  closedir(d);
+  qsort(sorted, (size_t)n, sizeof sorted[0], by_name);
+  size_t used = (size_t)snprintf(buf, len, n ? "; the installed models, by name:" : "");
+  for (int i = 0; i < n && used < len; i++)
+    used += (size_t)snprintf(buf + used, len - used, "%s %s", i ? "," : "", sorted[i]);
+  if (n && used < len)
+    snprintf(buf + used, len - used, " (%s)", DP_ConfigDir());
+}
+
 int RCFG_LoadConfig(const char *path, hf_config *cfg, char *err, size_t err_len)
 {
-  return CY_ParseFile(path, load_document, cfg, err, err_len);
+  char found[PATH_MAX];
+  const char *file = RCFG_FindConfig(path, found, sizeof found);
+  const int rc = CY_ParseFile(file, load_document, cfg, err, err_len);
+  if (rc != 0 && file == path && access(path, F_OK) != 0 && errno == ENOENT) {
+    char models[512];
+    list_models(models, sizeof models);
+    const size_t used = strlen(err);
+    if (used < err_len)
+      snprintf(err + used, err_len - used, "%s", models);
+  }
+  return rc;
 }
 
 void RCFG_PrintConfig(const hf_config *cfg, FILE *out)

@@ -32,10 +32,17 @@ typedef struct {
   hf_daemon_settings daemon;  /* daemon: over its defaults */
 } hf_config;
 
-/* Parses `path` once and loads every section into *cfg, each checked by its
- * owner; an unknown section or key is an error. Returns 0 on success; -1
- * with "FILE:LINE: KEY: reason" in err (always NUL-terminated) and *cfg
- * untouched. */
+/* The file a --config NAME means: NAME itself if it exists or names a
+ * folder (has a '/'); else the installed model of that name, NAME or
+ * NAME.yaml in the robot configurations' folder (config/data_path.h), into
+ * out (len bytes), if there is one; else NAME (whose open then fails). */
+const char *RCFG_FindConfig(const char *name, char *out, size_t len);
+
+/* Parses `path` (found as RCFG_FindConfig finds it) once and loads every
+ * section into *cfg, each checked by its owner; an unknown section or key
+ * is an error. Returns 0 on success; -1 with "FILE:LINE: KEY: reason" in
+ * err (always NUL-terminated; a file that is not there is named with the
+ * installed models one may mean) and *cfg untouched. */
 int RCFG_LoadConfig(const char *path, hf_config *cfg, char *err, size_t err_len);
 
 /* The same from a buffer; `name` stands for the file name in messages. */

@@ -125,7 +125,7 @@ int JM_CheckTorqueLimits(const jm_map *map, const double tau_max[JM_MOTORS], cha
                "apply (%g N m = %g N m x gear ratio %g): a drive that saturates breaks the force "
                "balance", m / 3 + 1, joint[m % 3], m / 3 + 1, m % 3 + 1, tau_max[m], jm->driver->name, drive,
                jm->driver->max_torque(&jm->motor), jm->gear_ratio);
-      return -1;
+      return m + 1;
     }
   }
   return 0;

@@ -68,7 +68,8 @@ int JM_Check(const jm_map *map, char *err, size_t err_len);
 
 /* Every joint's torque limit tau_max[motor] (N m, joint side) within what
  * its drive can apply: the drive's torque range x gear ratio. Returns 0, or
- * -1 with the reason in err naming the joint. */
+ * the first joint over it (its motor index + 1, for the line its joints[]
+ * entry has) with the reason in err naming the joint. */
 int JM_CheckTorqueLimits(const jm_map *map, const double tau_max[JM_MOTORS], char *err,
                          size_t err_len);
 

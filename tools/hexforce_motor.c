@@ -5,7 +5,8 @@
  *   hexforce-motor [--config FILE] [--dry-run] (--joint LEG.JOINT | --all) COMMAND
  *     enable | disable | zero
  *     set Q QD KP KD TAU     one setpoint, joint side (rad, rad/s, N m/rad, N m s/rad, N m)
- *     stream [SECONDS]       decoded feedback of the selected motors (default 5 s)
+ *     stream [SECONDS]       decoded feedback of the selected motors (default 5 s),
+ *                            MIT drives asked with a no-torque command each 2 ms
  *   hexforce-motor [--config FILE] budget [RATE_HZ]   the bus-budget table
  *
  * --dry-run prints the frames in candump format instead of sending them
@@ -32,6 +33,8 @@ static void usage(FILE *f)
   fprintf(f,
           "usage: hexforce-motor [--config FILE] [--dry-run] (--joint LEG.JOINT | --all) COMMAND\n"
           "  COMMAND: enable | disable | zero | set Q QD KP KD TAU | stream [SECONDS]\n"
+          "    stream: the selected motors' feedback, joint side and motor side; MIT drives\n"
+          "    are asked with a no-torque command (gains 0, torque 0): not while hexforced runs\n"
           "       hexforce-motor [--config FILE] budget [RATE_HZ]\n"
           "  --config FILE  robot configuration with the joint map (default %s)\n"
           "  --dry-run      print the frames (candump format) instead of sending them\n"
@@ -109,6 +112,40 @@ static int open_buses(session *s, const int *selected)
   return 0;
 }
 
+/* A drive that answers only commands (MIT) is asked for its state with the
+ * command its driver sends a motor that is not enabled: no gains, no torque,
+ * whatever the setpoint says (the state is never enable_requested here), so
+ * the joint moves freely under the operator's hand. */
+static void ask_without_torque(session *s, const int *selected, int bus)
+{
+  for (int i = 0; i < JM_MOTORS; i++) {
+    const jm_motor *m = &s->map->motors[i];
+    if (!selected[i] || m->bus != bus || m->driver->sync)
+      continue;
+    motor_state *st = &s->state[i];
+    st->enable_requested = 0;
+    const motor_setpoint none = {0.0, 0.0, 0.0, 0.0, 0.0};
+    hf_can_frame out[4];
+    unsigned clamped = 0;
+    const int n = m->driver->encode(&m->motor, st, &none, out, 4, &clamped);
+    if (n > 0)
+      emit(s, bus, out, n);
+  }
+}
+
+static void print_feedback(const jm_motor *m, int i, const motor_feedback *fb, int64_t rx_ns)
+{
+  motor_feedback jfb;
+  JM_ToJoint(m, fb, &jfb);
+  printf("%.6f leg %d joint %d  q %+.4f rad  qd %+.3f rad/s  tau %+.3f N m  motor %+.4f rad",
+         1e-9 * (double)rx_ns, i / 3 + 1, i % 3 + 1, jfb.q, jfb.qd, jfb.tau, fb->q);
+  if (jfb.has_temperature)
+    printf("  %.0f C", jfb.temperature);
+  if (jfb.has_error)
+    printf("  error 0x%X", (unsigned)jfb.error);
+  putchar('\n');
+}
+
 static void stream(session *s, const int *selected, double seconds)
 {
   const double end = CLK_RealS() + seconds;
@@ -126,6 +163,7 @@ static void stream(session *s, const int *selected, double seconds)
         if (n > 0)
           emit(s, b, sync, n);
       }
+      ask_without_torque(s, selected, b);
       hf_can_frame in[CANT_MAX_BATCH];
       cant_rx_meta meta[CANT_MAX_BATCH];
       const int n = CANT_Receive(s->bus[b], in, meta, CANT_MAX_BATCH);
@@ -137,18 +175,10 @@ static void stream(session *s, const int *selected, double seconds)
       for (int k = 0; k < n; k++)
         for (int i = 0; i < JM_MOTORS; i++) {
           const jm_motor *m = &s->map->motors[i];
-          motor_feedback fb, jfb;
-          if (!selected[i] || m->bus != b ||
-              m->driver->decode(&m->motor, &s->state[i], &in[k], CLK_RealS(), &fb) != 1)
-            continue;
-          JM_ToJoint(m, &fb, &jfb);
-          printf("%.6f leg %d joint %d  q %+.4f rad  qd %+.3f rad/s  tau %+.3f N m", 1e-9 * (double)meta[k].rx_realtime_ns,
-                 i / 3 + 1, i % 3 + 1, jfb.q, jfb.qd, jfb.tau);
-          if (jfb.has_temperature)
-            printf("  %.0f C", jfb.temperature);
-          if (jfb.has_error)
-            printf("  error 0x%X", (unsigned)jfb.error);
-          putchar('\n');
+          motor_feedback fb;
+          if (selected[i] && m->bus == b &&
+              m->driver->decode(&m->motor, &s->state[i], &in[k], CLK_RealS(), &fb) == 1)
+            print_feedback(m, i, &fb, meta[k].rx_realtime_ns);
         }
     }
     const struct timespec pause = {0, 2000000};

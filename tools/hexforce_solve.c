@@ -23,10 +23,11 @@
 static void usage(FILE *f)
 {
   fprintf(f,
-          "usage: hexforce-solve [--robot FILE] [--warm] [--compare-qp] [--qp] [INPUT]\n"
+          "usage: hexforce-solve [--config FILE] [--warm] [--compare-qp] [--qp] [INPUT]\n"
           "  Reads JSON Lines problems from INPUT (default stdin), writes one\n"
           "  JSON result per line to stdout.\n"
-          "  --robot FILE  robot model (YAML); default %s\n"
+          "  --config FILE robot model (YAML; a path, or an installed model's name);\n"
+          "                default %s (--robot FILE: the same)\n"
           "  --warm        warm-start each QP from the previous line's active set\n"
           "                (off by default: every line is solved cold)\n"
           "  --compare-qp  solve the exact QP beside every reduced-method answer and\n"
@@ -54,7 +55,8 @@ typedef struct {
 } options;
 
 static const cli_option OPTIONS[] = {
-    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "config", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},   /* the old name */
     {.name = "warm", .kind = CLI_FLAG, .offset = offsetof(options, warm)},
     {.name = "compare-qp", .kind = CLI_FLAG, .offset = offsetof(options, compare_qp)},
     {.name = "qp", .kind = CLI_FLAG, .offset = offsetof(options, qp)},

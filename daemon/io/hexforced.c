@@ -192,8 +192,10 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
   double tau_max[JM_MOTORS];
   for (int m = 0; m < JM_MOTORS; m++)
     tau_max[m] = cf->robot.leg[m / 3].tau_max[m % 3];
-  if (JM_CheckTorqueLimits(&cf->map, tau_max, err, sizeof err) != 0) {
-    fprintf(stderr, "hexforced: %s: torque limits: %s\n", o->config, err);
+  const int over_limit = JM_CheckTorqueLimits(&cf->map, tau_max, err, sizeof err);
+  if (over_limit != 0) {   /* named at the joint's entry: its drive, or leg.tau_max, must change */
+    fprintf(stderr, "hexforced: %s:%d: joints[]: %s (leg.tau_max, or its legs[] override)\n", o->config,
+            cf->map.motors[over_limit - 1].line, err);
     return -1;
   }
   if (CTL_CheckFeedforward(&cf->robot, err, sizeof err) != 0) {
@@ -218,8 +220,8 @@ static int load_configuration(const options *o, configuration *cf, int quiet)
     }
     cf->have_key = 1;
   } else if (!quiet && !cf->set.allow_unauthenticated) {
-    fprintf(stderr, "<5>hexforced: no daemon.command_key: ENABLE and CLEAR_FAULT commands will be "
-                    "refused (auto_enable, ESTOP and DISABLE still work)\n");
+    SYS_Log(SYS_NOTICE, "no daemon.command_key: ENABLE and CLEAR_FAULT commands will be "
+                        "refused (auto_enable, ESTOP and DISABLE still work)");
   }
   return 0;
 }

@@ -54,6 +54,29 @@ static void write_line(const char *line, size_t n)
   }
 }
 
+/* The syslog level prefix (<4>) is for the journal, which reads it off a
+ * service's stderr; a person at a terminal gets the lines without it. Set
+ * once, before the loop thread logs (SYS_StartLogger), so that no log line
+ * of it costs a system call: 1 prefix, 0 none, -1 not decided yet. */
+static _Atomic int level_prefix = -1;
+
+static int use_level_prefix(void)
+{
+  int p = atomic_load_explicit(&level_prefix, memory_order_relaxed);
+  if (p < 0) {
+    p = !isatty(STDERR_FILENO);
+    atomic_store_explicit(&level_prefix, p, memory_order_relaxed);
+  }
+  return p;
+}
+
+static int format_line(char *out, size_t len, sys_level level, const char *message)
+{
+  if (use_level_prefix())
+    return snprintf(out, len, "<%d>hexforced: %s\n", (int)level, message);
+  return snprintf(out, len, "hexforced: %s\n", message);
+}
+
 void SYS_Log(sys_level level, const char *fmt, ...)
 {
   char message[SYS_LINE - 32];
@@ -67,12 +90,12 @@ void SYS_Log(sys_level level, const char *fmt, ...)
       atomic_fetch_add_explicit(&logs_dropped, 1, memory_order_relaxed);
       return;
     }
-    const int n = snprintf(slot, SYS_LINE, "<%d>hexforced: %s\n", (int)level, message);
+    const int n = format_line(slot, SYS_LINE, level, message);
     SPR_Publish(&log_ring, n < SYS_LINE ? (size_t)n : SYS_LINE - 1);
     return;
   }
   char line[SYS_LINE];
-  const int n = snprintf(line, sizeof line, "<%d>hexforced: %s\n", (int)level, message);
+  const int n = format_line(line, sizeof line, level, message);
   write_line(line, n < (int)sizeof line ? (size_t)n : sizeof line - 1);
 }
 
@@ -112,6 +135,7 @@ int SYS_StartLogger(void)
 {
   if (atomic_load(&logger_running))
     return 0;
+  use_level_prefix();   /* decided here, off the loop thread */
   SPR_Init(&log_ring, log_storage, SYS_LINE, SYS_LOG_SLOTS);
   SPR_Init(&notify_ring, notify_storage, SYS_NOTIFY_LINE, SYS_NOTIFY_SLOTS);
   const int rc = HTH_Launch(&logger, "hexforced-log", 256 * 1024, run_logger, NULL, NULL);

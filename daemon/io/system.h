@@ -14,8 +14,9 @@
 
 #include "daemon/core/log_level.h"
 
-/* One line on stderr at `level` (the "<N>" prefix journald reads), one
- * write(2) per line. On a thread that called SYS_DeferLogs, the line goes
+/* One line on stderr at `level` (with the "<N>" prefix journald reads,
+ * unless stderr is a terminal: a person reads it there), one write(2) per
+ * line. On a thread that called SYS_DeferLogs, the line goes
  * into the log ring instead (no system call, no lock); a full ring drops
  * it, and the logger reports how many. */
 void SYS_Log(sys_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));

@@ -70,14 +70,37 @@ back unchanged.
 *gravity:* M/S2
 	For the legs' own weight.
 
-*can:* {*bitrate:* BIT/S, *master_id:* ID}
-	The buses' bit rate (checked against the loop rate: the bus budget) and
-	the id MIT replies come from.
+*can:* {*bitrate:* BIT/S, *master_id:* ID, *interfaces:* [NAME, ...]}
+	*bitrate*: the buses' bit rate, 10000 to 1000000 (the link's own, set by
+	ip-link(8) or systemd-networkd's [CAN] section; the bus budget is
+	computed at it and the loop rate checked against it). *master_id*: the
+	11-bit id MIT replies come from (0). *interfaces*: the CAN interfaces
+	in the order the tools list them; when given, every joint's interface
+	must be one of them (default: the joints' interfaces in the order they
+	first appear).
 
-*joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*}]
-	The drive of each of the 18 joints: its interface (e.g. can0), CAN id,
-	protocol (mit, cia402) and motor model; motor position = direction x
-	gear_ratio x q + zero_offset.
+*motor_models:* [{*name*, *p*, *v*, *kp*, *kd*, *t*}]
+	MIT-mode motors other than the built-in AK80-9: each field but *name*
+	is a [min, max] pair, the range the protocol's integers span for
+	position (rad), velocity (rad/s), Kp (N m/rad), Kd (N m s/rad) and
+	torque (N m), as the motor's firmware has them. A joint names its model
+	with *model:*.
+
+*joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*, *reply_bytes*, *rated_torque*, *counts_per_rad*}]
+	The drive of each of the 18 joints, one entry each: *leg* (1 to 6) and
+	*joint* (1 hip yaw, 2 femur, 3 knee); *interface* (e.g. can0); *id*, the
+	drive's CAN id (MIT: 1 to 2047, not the master id; CiA 402: the node id,
+	1 to 127); *protocol*, *mit* (the default) or *cia402* (cyclic
+	synchronous torque); *direction*, 1 or -1, and *zero_offset* (rad) and
+	*gear_ratio* (> 0, 1): the motor's position is direction x gear_ratio x
+	q + zero_offset, q the joint angle. MIT only: *model* (AK80-9, or a
+	*motor_models* name) and *reply_bytes* (6, or 8 for firmware that adds
+	the temperature and an error code). CiA 402 only: *rated_torque* (N m,
+	the drive's 0x6076: torques travel in per mille of it) and
+	*counts_per_rad* (the position encoder's counts per radian of the motor).
+	*hexforced --check-config* refuses an id out of range or used twice on
+	a bus, a torque limit above what the drive can apply, and a bus over its
+	budget.
 
 *daemon:*
 	Settings of *hexforced*(8) alone, each with its default:
@@ -114,10 +137,23 @@ _/etc/hexforce/hexforced.yaml_
 _/etc/hexforce/command.key_
 	The key of signed commands (*hexforce-command --new-key*).
 
-_/usr/share/hexforce/config/paper-hexapod.yaml_, _paper-hexapod-ak80.yaml_
-	The paper robot (10 N m joints) and the same with AK80-9 motors.
+_/usr/share/hexforce/config/paper-hexapod.yaml_, _paper-hexapod-ak80.yaml_, _paper-hexapod-cia402.yaml_
+	The paper robot (10 N m joints), the same with AK80-9 motors (MIT mode)
+	and with CiA 402 drives.
+
+_/usr/share/doc/hexforce/robot.md_
+	Putting hexforce on a hexapod: the CAN links, the motors' ids, each
+	joint's direction and zero, this file from measurements, a first stand.
+
+_/usr/share/doc/hexforce/daemon.md_
+	The daemon: every key of the *daemon:* section in full, the states and
+	the fault policy, signed commands.
+
+_/usr/share/doc/hexforce/examples/_
+	systemd-networkd files that bring the CAN links up at boot.
 
 # SEE ALSO
 
 *hexforced*(8), *hexforce-command*(1), *hexforce-motor*(1), *hexforce-solve*(1),
-and _/usr/share/doc/hexforce/_ for every key's full meaning.
+ip-link(8), systemd.network(5), and _/usr/share/doc/hexforce/_ for every
+key's full meaning.

@@ -101,10 +101,12 @@ static int cmp_ll(const void *a, const void *b)
 
 static void usage(FILE *f)
 {
-  fprintf(f, "usage: hexforce-crawl [--robot FILE] [--rate HZ] [--cycles N] [--every S]\n"
+  fprintf(f, "usage: hexforce-crawl [--config FILE] [--rate HZ] [--cycles N] [--every S]\n"
              "                      [--method auto|reduced|qp|pinv] [--smooth-delta]\n"
              "  Solves the paper's crawl offline and prints the gait table.\n"
-             "  --version, --help\n");
+             "  --config FILE  robot model (YAML; a path, or an installed model's name);\n"
+             "                 default %s (--robot FILE: the same)\n"
+             "  --version, --help\n", RCFG_DefaultPath());
 }
 
 typedef struct {
@@ -127,7 +129,8 @@ static int parse_method(void *opts, const char *v)
 }
 
 static const cli_option OPTIONS[] = {
-    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "config", .kind = CLI_STRING, .offset = offsetof(options, robot)},
+    {.name = "robot", .kind = CLI_STRING, .offset = offsetof(options, robot)},   /* the old name */
     {.name = "rate", .kind = CLI_DOUBLE, .offset = offsetof(options, rate), .min = 1, .max = 100000,
      .expect = "1..100000 Hz"},
     {.name = "cycles", .kind = CLI_DOUBLE, .offset = offsetof(options, cycles), .min = 0, .max = 1000,

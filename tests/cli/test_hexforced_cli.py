@@ -51,9 +51,11 @@ with tempfile.TemporaryDirectory() as d:
     over = cfg("", name="over.yaml", base=ak80)
     open(over, "w").write(open(ak80).read().replace("tau_max: [18, 18, 18]", "tau_max: [18, 20, 18]", 1))
     r = run("--config", over, "--check-config")
-    check(r.returncode == 2 and "leg 1 femur (joint 1.2): tau_max 20 N m is above what its mit drive "
-          "can apply (18 N m" in r.stderr,
-          "tau_max above the drive's torque range x gear ratio: exit 2, named (%s)" % r.stderr.strip())
+    joint_line = [i for i, l in enumerate(open(over).read().splitlines(), 1) if "{leg: 1, joint: 2," in l][0]
+    check(r.returncode == 2 and ("over.yaml:%d: joints[]: leg 1 femur (joint 1.2): tau_max 20 N m is above what "
+          "its mit drive can apply (18 N m" % joint_line) in r.stderr,
+          "tau_max above the drive's torque range x gear ratio: exit 2, FILE:LINE of the joint's entry (%d) "
+          "and the joint named (%s)" % (joint_line, r.stderr.strip()))
     # a feed-forward (the links' weight and the joints' friction) that can
     # take a joint's whole tau_max leaves the distribution nothing: refused
     # by --check-config as at start
@@ -116,7 +118,28 @@ with tempfile.TemporaryDirectory() as d:
           "--dry-run to stdout: %d candump lines, all well-formed" % len(lines))
     check(all(l.endswith("FFFFFFFFFFFFFFFD") for l in lines), "IDLE: only disable frames (FD)")
     check("<5>hexforced: dry run" in r.stderr and "<5>hexforced: end of run" in r.stderr,
-          "logs carry sd-daemon priority prefixes")
+          "logs to a pipe (the journal's stream) carry sd-daemon priority prefixes")
+    # on a terminal a person reads them: the same lines without the prefix
+    import pty
+    leader, follower = pty.openpty()
+    p = subprocess.Popen([exe, "--config", quiet, "--dry-run=/dev/null", "--lcm-url", "memq://",
+                          "--duration", "0.3"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                         stderr=follower)
+    os.close(follower)
+    tty = b""
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:   # EIO: the daemon closed the terminal's last end
+            break
+        if not chunk:
+            break
+        tty += chunk
+    os.close(leader)
+    rc = p.wait(timeout=30)
+    tty = tty.decode(errors="replace")
+    check(rc == 0 and "hexforced: dry run" in tty and "hexforced: end of run" in tty and not re.search(r"<\d>", tty),
+          "logs to a terminal carry no priority prefix (%r)" % tty[:160])
 
     # --input-log refuses what is not an LCM log, naming it (it once ran 0 ticks, exit 0)
     notlog = os.path.join(os.path.dirname(quiet), "not-a-log.txt")

@@ -75,11 +75,57 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
 with tempfile.TemporaryDirectory(dir=build) as pkgdir:
     r = subprocess.run(["cpack", "-G", "DEB", "-B", pkgdir, "--config",
                         os.path.join(build, "CPackConfig.cmake")], capture_output=True, text=True)
-    debs = sorted(f for f in os.listdir(pkgdir) if f.endswith(".deb"))
-    check(r.returncode == 0 and len(debs) == 2 and debs[0].startswith("hexforce-dev_") and
-          debs[1].startswith("hexforce_"), "cpack builds hexforce and hexforce-dev (%s)" % (debs or r.stderr[-300:]))
-    if len(debs) == 2:
-        dev = os.path.join(pkgdir, debs[0])
+    debs = sorted((f for f in os.listdir(pkgdir) if f.endswith(".deb")), key=lambda f: f.split("_")[0])
+    names = [d.split("_")[0] for d in debs]
+    check(r.returncode == 0 and names == ["hexforce", "hexforce-dev", "hexforce-replay", "hexforce-spy"],
+          "cpack builds hexforce, hexforce-dev, hexforce-replay and hexforce-spy (%s)" % (debs or r.stderr[-300:]))
+    if len(debs) == 4:
+        by_name = dict(zip(names, (os.path.join(pkgdir, d) for d in debs)))
+        contents = {n: subprocess.run(["dpkg-deb", "-c", f], capture_output=True, text=True).stdout
+                    for n, f in by_name.items()}
+        infos = {n: subprocess.run(["dpkg-deb", "-I", f], capture_output=True, text=True).stdout
+                 for n, f in by_name.items()}
+        # the robot's package: no Java, no test world, its docs and models
+        robot_c, robot_i = contents["hexforce"], infos["hexforce"]
+        relations = "\n".join(re.findall(r"^ (?:Pre-)?Depends: .*$|^ Recommends: .*$", robot_i, re.M))
+        check(relations and not re.search(r"java|jre|jdk|jchart", relations, re.I) and ".jar" not in robot_c,
+              "the robot's package (hexforce) neither holds nor depends on Java (%s)" % relations)
+        check(all(t not in robot_c for t in ("bin/hexforce-replay", "bin/hexforce-crawl", "bin/hexforce-spy",
+                                             "/scenarios/")),
+              "the robot's package holds no replay, crawl, spy or scenario")
+        for w in ["./usr/share/doc/hexforce/robot.md", "./usr/share/doc/hexforce/daemon.md",
+                  "./usr/share/doc/hexforce/examples/80-hexforce-can.network",
+                  "./usr/share/doc/hexforce/examples/80-hexforce-can.link",
+                  "./usr/share/hexforce/config/paper-hexapod-cia402.yaml", "./usr/bin/hexforce-motor",
+                  "./usr/share/man/man1/hexforce-motor.1.gz"]:
+            check(w in robot_c, "the robot's package holds " + w)
+        # its whole dependency closure, as apt resolves it from this
+        # machine's package lists: nothing Java in it
+        def closure_of(info):
+            direct = re.search(r"^ Depends: (.*)$", info, re.M)
+            alts = [a.strip().split(" ")[0] for d in (direct.group(1) if direct else "").split(",")
+                    for a in d.split("|")]
+            out = subprocess.run(["apt-cache", "depends", "--recurse", "--no-recommends", "--no-suggests",
+                                  "--no-conflicts", "--no-breaks", "--no-replaces", "--no-enhances"] + alts,
+                                 capture_output=True, text=True).stdout
+            return sorted({l.strip() for l in out.splitlines() if not l.startswith(" ")})
+        pulled = closure_of(robot_i)
+        javas = [p for p in pulled if re.search(r"java|jre|jdk", p)]
+        check(len(pulled) > 10 and not javas, "apt's closure of the robot package's Depends (%d packages) "
+              "holds no Java (%s)" % (len(pulled), javas[:4]))
+        spy_javas = [p for p in closure_of(infos["hexforce-spy"]) if re.search(r"java|jre|jdk", p)]
+        check(spy_javas, "negative control: the same judge finds Java in hexforce-spy's closure (%s)" % spy_javas[:3])
+        spy_c, spy_i = contents["hexforce-spy"], infos["hexforce-spy"]
+        check("./usr/bin/hexforce-spy" in spy_c and "/hexforce-lcmtypes.jar" in spy_c and
+              "default-jre-headless" in spy_i and "Architecture: all" in spy_i,
+              "hexforce-spy holds the wrapper and the jar, depends on a Java runtime, Architecture: all")
+        rep_c, rep_i = contents["hexforce-replay"], infos["hexforce-replay"]
+        check(all(w in rep_c for w in ("./usr/bin/hexforce-replay", "./usr/bin/hexforce-crawl",
+                                       "./usr/share/hexforce/scenarios/paper-stand.yaml",
+                                       "./usr/share/man/man1/hexforce-replay.1.gz")) and
+              "hexforce (= %s)" % VERSION in rep_i,
+              "hexforce-replay holds the replay, the crawl, their scenarios and pages; depends on hexforce")
+        dev = by_name["hexforce-dev"]
         c = subprocess.run(["dpkg-deb", "-c", dev], capture_output=True, text=True).stdout
         for w in ["./usr/include/hexforce/control/fdist.h", "./usr/include/hexforce/hexforce_body_state_t.h",
                   "./usr/share/hexforce/lcmtypes/body_state_t.lcm", "/libhexforce.a", "/pkgconfig/hexforce.pc",
@@ -88,14 +134,14 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
         info = subprocess.run(["dpkg-deb", "-I", dev], capture_output=True, text=True).stdout
         check("Depends: hexforce (= %s), liblcm-dev, libyaml-dev" % VERSION in info,
               "hexforce-dev depends on hexforce of its version, liblcm-dev and libyaml-dev")
-        c = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, debs[1])], capture_output=True, text=True).stdout
+        c = robot_c
         check("/usr/include/" not in c and "libhexforce.a" not in c, "hexforce holds nothing of the -dev side")
         for w in ["./usr/sbin/hexforced", "./usr/lib/systemd/system/hexforced.service",
-                  "./etc/hexforce/hexforced.yaml", "./usr/share/hexforce/java/hexforce-lcmtypes.jar",
+                  "./etc/hexforce/hexforced.yaml",
                   "./usr/share/man/man8/hexforced.8.gz", "./usr/share/man/man5/hexforced.yaml.5.gz",
                   "./usr/share/man/man1/hexforce-command.1.gz"]:
             check(w in c, "the .deb holds " + w)
-        deb = os.path.join(pkgdir, debs[1])
+        deb = by_name["hexforce"]
         info = subprocess.run(["dpkg-deb", "-I", deb], capture_output=True, text=True).stdout
         depends = re.search(r"^ Depends: (.*)$", info, re.M)
         depends = depends.group(1) if depends else ""
@@ -109,22 +155,25 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
               "the configuration is a conffile (an upgrade keeps the user's)")
         root = os.path.join(pkgdir, "root")
         subprocess.run(["dpkg-deb", "-x", deb, root], check=True)
+        subprocess.run(["dpkg-deb", "-x", by_name["hexforce-replay"], root], check=True)
         kinds = {c: subprocess.run(["file", "-b", os.path.join(root, "usr", c)], capture_output=True,
                                    text=True).stdout for c in COMMANDS if not c.endswith(("spy", "setup"))}
         check(all("ELF" in k and ", stripped" in k for k in kinds.values()),
               "the .deb's binaries are stripped (%s)" % {c: k[:40] for c, k in kinds.items() if ", stripped" not in k})
-        ddebs = [f for f in os.listdir(pkgdir) if f.endswith(".ddeb")]
-        dbg = subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, ddebs[0])], capture_output=True,
-                             text=True).stdout if ddebs else ""
+        ddebs = sorted(f for f in os.listdir(pkgdir) if f.endswith(".ddeb"))
+        dbg = "".join(subprocess.run(["dpkg-deb", "-c", os.path.join(pkgdir, d)], capture_output=True,
+                                     text=True).stdout for d in ddebs)
         ids = re.findall(r"BuildID\[sha1\]=([0-9a-f]+)", " ".join(kinds.values()))
-        check(ddebs and len(ids) == len(kinds) and
+        check([d.split("_")[0] for d in ddebs] == ["hexforce-dbgsym", "hexforce-replay-dbgsym"] and
+              len(ids) == len(kinds) and
               all("usr/lib/debug/.build-id/%s/%s.debug" % (i[:2], i[2:]) in dbg for i in ids),
-              "a -dbgsym package holds each binary's debug symbols, by build-id (%s)" % ddebs)
-        lint = subprocess.run(["lintian", "--fail-on", "none", "-I", "--pedantic", deb, dev] +
+              "the -dbgsym packages (hexforce's, hexforce-replay's) hold each binary's debug symbols, by build-id (%s)"
+              % ddebs)
+        lint = subprocess.run(["lintian", "--fail-on", "none", "-I", "--pedantic"] + list(by_name.values()) +
                               [os.path.join(pkgdir, d) for d in ddebs], capture_output=True, text=True, timeout=300)
         tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]
-        check(lint.returncode == 0 and not tags, "lintian: no error or warning on hexforce, hexforce-dev and "
-              "hexforce-dbgsym (%s)" % (tags[:6] or lint.stderr.strip()[-120:]))
+        check(lint.returncode == 0 and not tags, "lintian --pedantic: no error or warning on any package (%s): %s"
+              % (", ".join(names), tags[:6] or lint.stderr.strip()[-120:] or "clean"))
         hardening = [l for l in lint.stdout.splitlines() if " hardening-" in l]
         check(lint.returncode == 0 and not hardening, "lintian -I --pedantic: no hardening tag, every binary built "
               "with dpkg-buildflags' hardening (fortify, stack protector, relro, bindnow) (%s)" % hardening[:4])

@@ -92,4 +92,30 @@ check(any(p.startswith("torque_scale: in KEYS, no row") for p in control) and
       any(p.startswith("rate_hz: docs/daemon.md says 400") for p in control),
       "negative control: a missing row and a wrong default are named (%s)" % "; ".join(control))
 
+
+def section_keys():
+    """Every key the can, motor_models and joints sections read, from the
+    loader itself (config/joint_map_section.c: its CY_LastIs tests and its
+    name tables), so a key added there must be documented."""
+    text = open(os.path.join(src, "config", "joint_map_section.c")).read()
+    found = set(re.findall(r'CY_LastIs\(key, "(\w+)"\)', text))
+    for table in re.findall(r"_names\[\d+\] = \{([^}]*)\}", text) + re.findall(r"fields\[\d+\] = \{([^}]*)\}", text):
+        found |= set(re.findall(r'"(\w+)"', table))
+    return found
+
+
+def undocumented(keys, man):
+    return sorted(k for k in keys if "*%s*" % k not in man)
+
+
+joint_keys = section_keys()
+check({"interfaces", "master_id", "reply_bytes", "rated_torque", "counts_per_rad", "kp"} <= joint_keys,
+      "the joint map's keys read from its loader (%d)" % len(joint_keys))
+missing = undocumented(joint_keys, man)
+check(not missing, "hexforced.yaml(5) names every key of can, motor_models and joints%s"
+      % ("" if not missing else ": missing " + ", ".join(missing)))
+check("*motor_models:*" in man, "hexforced.yaml(5) has a motor_models section")
+control = undocumented(joint_keys, man.replace("*counts_per_rad*", "counts_per_rad"))
+check(control == ["counts_per_rad"], "negative control: a key taken out of the page is named (%r)" % control)
+
 finish()

@@ -108,6 +108,52 @@ else:
         return d
     check(per_if(frames[18:]) == per_if(expect), "the frames on the bus are the dry-run frames, in order per interface")
     check(all(f.endswith("#FFFFFFFFFFFFFFFC") for f in frames[:18]), "the 18 enable frames first")
+
+    # stream: an MIT drive answers only commands, so the tool asks it with a
+    # command of no gains and no torque, and prints each reply on the joint
+    # side (through direction and zero_offset) and on the motor side. A
+    # drive on hfvm0 id 1, emulated here, answers every command with the
+    # motor at raw position 35389 (1.000019 rad on an AK80-9's +-12.5 rad).
+    import socket
+    import struct
+    import threading
+    seen = []
+    stop = threading.Event()
+    def drive():
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.bind(("hfvm0",))
+        s.settimeout(0.1)
+        while not stop.is_set():
+            try:
+                can_id, dlc, data = struct.unpack("=IB3x8s", s.recv(16))
+            except socket.timeout:
+                continue
+            if can_id != 1 or dlc != 8:
+                continue
+            seen.append(data.hex().upper())
+            reply = bytes([1, 35389 >> 8, 35389 & 0xFF, 0x7F, 0xF7, 0xFF])
+            s.send(struct.pack("=IB3x8s", 0, 6, reply.ljust(8, b"\0")))
+        s.close()
+    emu = threading.Thread(target=drive)
+    emu.start()
+    flipped = text.replace("{leg: 1, joint: 1, interface: hfvm0, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0",
+                           "{leg: 1, joint: 1, interface: hfvm0, id: 1, protocol: mit, model: AK80-9, direction: -1, zero_offset: 0.25")
+    check(flipped != text, "the stream test's config flips leg 1 joint 1 (direction -1, zero_offset 0.25)")
+    with open(cfg.name, "w") as f:
+        f.write(flipped)
+    r = run("--config", cfg.name, "--joint", "1.1", "stream", "0.5")
+    stop.set()
+    emu.join()
+    motor_q = 35389 * 25.0 / 65535 - 12.5
+    rows = [l for l in r.stdout.splitlines() if l.split()[1:5] == ["leg", "1", "joint", "1"]]
+    check(r.returncode == 0 and len(rows) >= 10, "stream printed the drive's replies (%d rows, rc %d, %r)"
+          % (len(rows), r.returncode, r.stderr[-200:]))
+    got = [(float(l.split()[6]), float(l.split()[l.split().index("motor") + 1])) for l in rows]
+    check(all(abs(q - (motor_q - 0.25) / -1.0) < 1e-4 and abs(m - motor_q) < 1e-4 for q, m in got),
+          "each row: joint q = (motor - zero_offset) / direction = %.4f, motor %.4f (got %r)"
+          % ((motor_q - 0.25) / -1.0, motor_q, got[:2]))
+    check(len(seen) >= 10 and set(seen) == {"7FFF7FF0000007FF"},
+          "the drive was asked only with no gains and no torque (%d commands, %r)" % (len(seen), sorted(set(seen))[:3]))
     for n in names:
         subprocess.run(["ip", "link", "delete", "dev", n])
     os.unlink(cfg.name)

@@ -160,4 +160,31 @@ check(len(lo) == 5 and lo[4]["status"] == "invalid" and "loading: 1.5 is outside
 bad = subprocess.run([solve, "--robot", "/nonexistent.yaml"], input="", capture_output=True, text=True)
 check(bad.returncode == 2 and "/nonexistent.yaml" in bad.stderr, "a missing robot file: exit 2 naming it")
 
+# one convention for every tool (issue 32): --config, in both option forms,
+# with --robot kept as its alias; an installed model found by its name, and
+# a name that is none of them answered with the ones there are
+TRIPOD_LINE = json.dumps(dict(tripod, tau_max=[18, 18, 18])) + "\n"
+forms = {"--config FILE": ["--config", config + "/paper-hexapod-ak80.yaml"],
+         "--config=FILE": ["--config=" + config + "/paper-hexapod-ak80.yaml"],
+         "--robot FILE": ["--robot", config + "/paper-hexapod-ak80.yaml"],
+         "--robot=FILE": ["--robot=" + config + "/paper-hexapod-ak80.yaml"],
+         "--config NAME": ["--config", "paper-hexapod-ak80"],
+         "--config NAME.yaml": ["--config=paper-hexapod-ak80.yaml"]}
+answers = {}
+for form, args in forms.items():
+    r = subprocess.run([solve, *args], input=TRIPOD_LINE, capture_output=True, text=True)
+    if r.returncode == 0:
+        result = json.loads(r.stdout)
+        result.pop("solve_ns", None), result.pop("stage_ns", None)   # times differ run to run
+        answers[form] = (0, json.dumps(result, sort_keys=True))
+    else:
+        answers[form] = (r.returncode, r.stderr.strip())
+check(len({a for a in answers.values()}) == 1 and answers["--config FILE"][0] == 0,
+      "--config FILE, --config=FILE, --robot, and an installed model's name give the same answer (%r)"
+      % {f: a[1][-80:] for f, a in answers.items()})
+r = subprocess.run([solve, "--config", "paper-hexapod-ak8O"], input="", capture_output=True, text=True)
+check(r.returncode == 2 and "paper-hexapod-ak8O: cannot open" in r.stderr and
+      "the installed models, by name: paper-hexapod, paper-hexapod-ak80, paper-hexapod-cia402" in r.stderr,
+      "a name that is no model: exit 2, the installed models listed (%s)" % r.stderr.strip()[-200:])
+
 finish()
