@@ -163,6 +163,9 @@ target_compile_options(hexforce_control PRIVATE
 add_library(hexforce_config STATIC config/robot_config.c config/config_yaml.c config/data_path.c
   config/robot_section.c config/joint_map_section.c config/daemon_settings.c)
 target_link_libraries(hexforce_config PUBLIC hexforce_control hexforce_drivers PRIVATE PkgConfig::YAML)
+# (its own: the -dev archive's hexforce_config needs no JSON library)
+add_library(hexforce_budget_json STATIC config/budget_json.c)
+target_link_libraries(hexforce_budget_json PUBLIC hexforce_drivers PkgConfig::JANSSON)
 # the data's folders (config/data_path.h): the source tree's for the build
 # tree's binaries, else the install's, relative to bin/
 file(RELATIVE_PATH hexforce_bin_to_config ${CMAKE_INSTALL_FULL_BINDIR}
@@ -246,7 +249,7 @@ find_package(Threads REQUIRED)
 target_link_libraries(hexforce_daemon PUBLIC hexforce_daemon_core hexforce_config hexforce_cli hexforce_lcmtypes
                       PkgConfig::SYSTEMD PkgConfig::LIBCRYPTO Threads::Threads)
 add_executable(hexforced daemon/io/hexforced.c)
-target_link_libraries(hexforced PRIVATE hexforce_daemon)
+target_link_libraries(hexforced PRIVATE hexforce_daemon hexforce_budget_json)
 target_compile_definitions(hexforced PRIVATE
   HEXFORCED_DEFAULT_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
 
@@ -317,7 +320,7 @@ target_link_libraries(hexforce-replay PRIVATE hexforce_replay hexforce_config he
 
 # tools/: hexforce-motor, the motor bring-up tool.
 add_executable(hexforce-motor tools/hexforce_motor.c)
-target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers hexforce_cli)
+target_link_libraries(hexforce-motor PRIVATE hexforce_config hexforce_drivers hexforce_cli hexforce_budget_json)
 
 # The DBC of the MIT frames (AK80-9 ranges, motor ids 1-18, replies on 0),
 # generated, not committed.
@@ -501,6 +504,7 @@ add_custom_target(libhexforce ALL DEPENDS ${CMAKE_BINARY_DIR}/libhexforce.a)
 install(FILES ${CMAKE_BINARY_DIR}/libhexforce.a DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
 foreach(dir control config drivers)
   file(GLOB hexforce_headers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.h)
+  list(FILTER hexforce_headers EXCLUDE REGEX "/budget_json\\.h$")   # the tools', not in the archive
   install(FILES ${hexforce_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce/${dir} COMPONENT dev)
 endforeach()
 install(DIRECTORY ${LCM_OUT}/c/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce COMPONENT dev

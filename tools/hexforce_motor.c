@@ -23,6 +23,7 @@
 
 #include "cli/cli.h"
 #include "cli/clock.h"
+#include "config/budget_json.h"
 #include "config/robot_config.h"
 #include "drivers/can_transport.h"
 #include "drivers/candump.h"
@@ -35,9 +36,10 @@ static void usage(FILE *f)
           "  COMMAND: enable | disable | zero | set Q QD KP KD TAU | stream [SECONDS]\n"
           "    stream: the selected motors' feedback, joint side and motor side; MIT drives\n"
           "    are asked with a no-torque command (gains 0, torque 0): not while hexforced runs\n"
-          "       hexforce-motor [--config FILE] budget [RATE_HZ]\n"
+          "       hexforce-motor [--config FILE] [--json] budget [RATE_HZ]\n"
           "  --config FILE  robot configuration with the joint map (default %s)\n"
           "  --dry-run      print the frames (candump format) instead of sending them\n"
+          "  --json         budget: the table as one JSON object on stdout\n"
           "  --version, --help\n",
           RCFG_DefaultPath());
 }
@@ -189,7 +191,7 @@ static void stream(session *s, const int *selected, double seconds)
 /* The command line's options, then the command and its arguments. */
 typedef struct {
   const char *config;
-  int dry_run, all, leg, joint;
+  int dry_run, all, leg, joint, json;
   const char *cmd;
   int nargs;
   char **args;
@@ -209,6 +211,7 @@ static int parse_joint(void *opts, const char *v)
 static const cli_option OPTIONS[] = {
     {.name = "config", .kind = CLI_STRING, .offset = offsetof(options, config)},
     {.name = "dry-run", .kind = CLI_FLAG, .offset = offsetof(options, dry_run)},
+    {.name = "json", .kind = CLI_FLAG, .offset = offsetof(options, json)},
     {.name = "all", .kind = CLI_FLAG, .offset = offsetof(options, all)},
     {.name = "joint", .kind = CLI_CUSTOM, .parse = parse_joint,
      .expect = "LEG.JOINT with leg 1..6 and joint 1..3"},
@@ -248,8 +251,16 @@ static int run_budget(const jm_map *map, const options *o)
   bb_bus buses[JM_MAX_BUSES];
   const int over = JM_Budget(map, rate, 10.0, buses);
   char table[4096];
-  BB_FormatTable(buses, map->nbus, rate, table, sizeof table);
-  fputs(table, stdout);
+  if (o->json) {
+    json_t *budget = BJ_Budget(buses, map->nbus, rate);
+    if (budget)
+      json_object_set_new(budget, "ok", json_boolean(over == 0));
+    if (BJ_Print(budget) != 0)
+      return 1;
+  } else {
+    BB_FormatTable(buses, map->nbus, rate, table, sizeof table);
+    fputs(table, stdout);
+  }
   if (over != 0) {
     fprintf(stderr, "hexforce-motor: %d bus(es) over 100 %% at %g Hz: this configuration is refused\n",
             over, rate);

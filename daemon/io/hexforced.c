@@ -29,6 +29,7 @@
 
 #include "cli/cli.h"
 #include "cli/clock.h"
+#include "config/budget_json.h"
 #include "config/robot_config.h"
 #include "daemon/io/bus_keeper.h"
 #include "daemon/io/command_auth.h"
@@ -57,7 +58,7 @@ static pub *publisher;      /* the loop's LCM messages go out on its thread */
 
 typedef struct {
   const char *config;
-  int check_config, print_config, dry_run;
+  int check_config, print_config, dry_run, json;
   const char *dry_run_path;
   const char *lcm_url;
   double rate;               /* 0: from the configuration */
@@ -72,12 +73,14 @@ static void usage(FILE *f)
 {
   fprintf(f,
           "usage: hexforced [--config FILE] [--dry-run[=FILE]] [--lcm-url URL] [--rate HZ]\n"
-          "                 [--duration S] [--input-log FILE] [--check-config] [--print-config]\n"
-          "                 [--version]\n"
+          "                 [--duration S] [--input-log FILE] [--check-config [--json]]\n"
+          "                 [--print-config] [--version]\n"
           "  --config FILE     robot, joint map and daemon settings (default %s)\n"
           "  --check-config    validate the configuration, print the bus budget, check the\n"
           "                    state file's directory with a write (as a start does); exit 0\n"
           "                    if it is usable, 2 if not\n"
+          "  --json            with --check-config: the verdict as one JSON object on stdout\n"
+          "                    (the bus budget, commands, state file); errors stay on stderr\n"
           "  --print-config    print the effective configuration (defaults filled in)\n"
           "  --dry-run[=FILE]  no CAN: write the frames as a candump log to FILE (default\n"
           "                    stdout); motor replies are not expected\n"
@@ -114,6 +117,7 @@ static int parse_stall(void *opts, const char *v)
 static const cli_option OPTIONS[] = {
     {.name = "config", .short_name = 'c', .kind = CLI_STRING, .offset = offsetof(options, config)},
     {.name = "check-config", .kind = CLI_FLAG, .offset = offsetof(options, check_config)},
+    {.name = "json", .kind = CLI_FLAG, .offset = offsetof(options, json)},
     {.name = "print-config", .kind = CLI_FLAG, .offset = offsetof(options, print_config)},
     {.name = "dry-run", .kind = CLI_CUSTOM, .flags = CLI_OPTIONAL, .parse = parse_dry_run},
     {.name = "lcm-url", .kind = CLI_STRING, .offset = offsetof(options, lcm_url)},
@@ -560,6 +564,29 @@ static void report_check(const options *o)
            "others)\n", cf.set.lcm_url, DSET_LcmTtl(cf.set.lcm_url));
 }
 
+/* --check-config --json: the same verdict as one object. Returns the exit
+ * status. */
+static int report_check_json(const options *o)
+{
+  int none;
+  char err[1024];
+  const int state_ok = check_state_path(&cf.set, &none, err, sizeof err) == 0;
+  if (!state_ok)
+    fprintf(stderr, "hexforced: %s\n", err);
+  const char *commands = cf.have_key ? "signed" : cf.set.allow_unauthenticated ? "unsigned" : "refused";
+  json_t *state = !state_ok ? json_pack("{s:b, s:s}", "ok", 0, "error", err)
+                  : none    ? json_pack("{s:b, s:n, s:b}", "ok", 1, "path", "survives_restart", 0)
+                            : json_pack("{s:b, s:s, s:b}", "ok", 1, "path", state_path, "survives_restart", 1);
+  json_t *verdict = json_pack("{s:s, s:b, s:i, s:i, s:s, s:i, s:o, s:s, s:o}", "config", o->config, "ok",
+                          state_ok, "motors", JM_MOTORS, "interfaces", cf.map.nbus, "lcm_url",
+                          cf.set.lcm_url, "lcm_ttl", DSET_LcmTtl(cf.set.lcm_url), "budget",
+                          BJ_Budget(cf.budget, cf.map.nbus, cf.set.rate_hz), "commands", commands,
+                          "state_file", state);
+  if (BJ_Print(verdict) != 0)
+    return 1;
+  return state_ok ? 0 : EXIT_CONFIG;
+}
+
 /* --check-config's state file line; returns 0, or -1 (the error said). */
 static int report_state_check(void)
 {
@@ -873,12 +900,21 @@ int main(int argc, char **argv)
   const int parsed = parse_options(argc, argv, &o);
   if (parsed <= 0)
     return parsed == 0 ? 0 : EXIT_CONFIG;
-  if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0)
+  if (o.json && !o.check_config) {
+    fprintf(stderr, "hexforced: --json goes with --check-config\n");
     return EXIT_CONFIG;
+  }
+  if (load_configuration(&o, &cf, o.check_config || o.print_config) != 0) {
+    if (o.json)
+      BJ_Print(json_pack("{s:s, s:b}", "config", o.config, "ok", 0));   /* the reason on stderr */
+    return EXIT_CONFIG;
+  }
   if (o.print_config) {
     print_config(&o, &cf);
     return 0;
   }
+  if (o.check_config && o.json)
+    return report_check_json(&o);
   if (o.check_config) {
     report_check(&o);
     return report_state_check() == 0 ? 0 : EXIT_CONFIG;

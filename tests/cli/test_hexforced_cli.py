@@ -39,6 +39,24 @@ with tempfile.TemporaryDirectory() as d:
         open(p, "w").write(open(base).read() + extra)
         return p
 
+    import json
+    r = run("--config", ak80, "--check-config", "--json")
+    try:
+        j = json.loads(r.stdout)
+    except ValueError:
+        j = {}
+    check(r.returncode == 0 and j.get("ok") is True and j.get("motors") == 18 and j.get("interfaces") == 6 and
+          [round(b["load"], 6) for b in j.get("budget", {}).get("buses", [])] == [0.375] * 6 and
+          j.get("commands") in ("signed", "unsigned", "refused") and "state_file" in j,
+          "--check-config --json: one object, ok, 18 motors, six buses at 37.5 %%, commands, state file (%s)"
+          % r.stdout[:160])
+    r = run("--config", cfg("daemon:\n  rate_hz: 1500\n", name="over-json.yaml"), "--check-config", "--json")
+    try:
+        j = json.loads(r.stdout)
+    except ValueError:
+        j = {}
+    check(r.returncode == 2 and j.get("ok") is False and "over 100 %" in r.stderr,
+          "--check-config --json on an overloaded bus: ok false, exit 2, the reason on stderr (%s)" % r.stdout[:80])
     r = run("--config", cfg("daemon:\n  rate_hz: 1500\n"), "--check-config")
     check(r.returncode == 2 and "over 100 %" in r.stderr and "112.5%" in r.stderr,
           "a rate that overloads the buses: exit 2, the table shows 112.5 %% (%s)" % r.stderr.strip().splitlines()[-1])

@@ -41,6 +41,18 @@ if not vcan:
     check(r.returncode == 0 and r.stdout.count("75.0%") == 6, "budget at 1 kHz: six buses at 75 %")
     r = run("--config", ak80, "budget", "1500")
     check(r.returncode == 2 and "REFUSED" in r.stdout and "refused" in r.stderr, "budget at 1.5 kHz: refused, exit 2")
+    import json
+    for rate, load, verdict, rc in (("1000", 0.75, "ok", 0), ("1500", 1.125, "refused", 2)):
+        r = run("--config", ak80, "--json", "budget", rate)
+        try:
+            j = json.loads(r.stdout)
+        except ValueError:
+            j = {}
+        buses = j.get("buses", [])
+        check(r.returncode == rc and j.get("rate_hz") == float(rate) and j.get("ok") == (rc == 0) and
+              [b["bus"] for b in buses] == ["can%d" % i for i in range(6)] and
+              all(b["motors"] == 3 and abs(b["load"] - load) < 1e-9 and b["verdict"] == verdict for b in buses),
+              "budget --json at %s Hz: six buses, load %.3f, %s, exit %d (%s)" % (rate, load, verdict, rc, r.stdout[:120]))
     r = run("--config", ak80, "--joint", "7.1", "enable")
     check(r.returncode == 2 and "--joint" in r.stderr, "bad joint: exit 2 naming --joint")
     r = run("--config", ak80, "--dry-run", "--joint", "1.1", "set", "nan", "0", "0", "0", "0")
