@@ -15,9 +15,11 @@
 #include <lcm/lcm.h>
 #include <math.h>
 #include <signal.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -87,89 +89,119 @@ static int64_t rejected_total(const hexforce_status_t *s)
   return n;
 }
 
+/* The text view fits an 80 x 24 terminal: 22 lines of at most 80 columns
+ * for six buses. A line that would be longer (a long reason, many faults)
+ * is cut at the terminal's width when stdout is one (the whole of it is
+ * in --once piped, and in --json). */
+#define MON_COLUMNS 80
+static int line_width;   /* 0: no cut (not a terminal) */
+
+/* The terminal's width (80 if it says none), or 0 when stdout is not one. */
+static int terminal_width(void)
+{
+  if (!isatty(STDOUT_FILENO))
+    return 0;
+  struct winsize ws;
+  return ioctl(STDOUT_FILENO, TIOCGWINSZ, &ws) == 0 && ws.ws_col > 0 ? ws.ws_col : MON_COLUMNS;
+}
+
+static void out_line(FILE *f, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void out_line(FILE *f, const char *fmt, ...)
+{
+  char buf[1024];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(buf, sizeof buf, fmt, ap);
+  va_end(ap);
+  if (line_width > 3 && strlen(buf) > (size_t)line_width)
+    snprintf(buf + line_width - 3, 4, "...");
+  fprintf(f, "%s\n", buf);
+}
+
 static void print_status_text(FILE *f, const hexforce_status_t *s)
 {
-  fprintf(f, "hexforced: %s (%s)%s\n", OL_StateName(s->state), s->reason, s->dry_run ? "  [dry run]" : "");
-  fprintf(f, "faults:   ");
-  if (s->nfaults == 0)
-    fprintf(f, " none");
-  for (int i = 0; i < s->nfaults; i++)
-    fprintf(f, " %s%s", s->faults[i], i + 1 < s->nfaults ? ";" : "");
-  fprintf(f, "\nloop:     %.1f Hz, wake p50 %.0f us, p99 %.0f us, max %.0f us; wake to frames sent "
-          "p50 %.0f us, p99 %.0f us, max %.0f us; %lld overruns, %lld ticks\n",
-          s->period_us > 0 ? 1e6 / s->period_us : 0.0, s->wake_p50_us, s->wake_p99_us, s->wake_max_us,
-          s->send_p50_us, s->send_p99_us, s->send_max_us,
-          (long long)s->overruns, (long long)s->ticks);
-  if (s->input_age_us < 0)
-    fprintf(f, "input:    none yet");
-  else
-    fprintf(f, "input:    age %.1f ms", (double)s->input_age_us * 1e-3);
-  fprintf(f, "; %lld received = %lld used + %lld superseded + %lld rejected; %lld dropped before the loop",
-          (long long)s->inputs_received, (long long)s->inputs_used, (long long)s->inputs_superseded,
-          (long long)rejected_total(s), (long long)s->inputs_dropped);
-  for (int i = 0; i < s->nrejects; i++)
+  out_line(f, "hexforced: %s (%s)%s", OL_StateName(s->state), s->reason, s->dry_run ? " [dry run]" : "");
+  char faults[768] = " none";
+  size_t used = 0;
+  for (int i = 0; i < s->nfaults && used < sizeof faults; i++)
+    used += (size_t)snprintf(faults + used, sizeof faults - used, " %s%s", s->faults[i],
+                             i + 1 < s->nfaults ? ";" : "");
+  out_line(f, "faults:  %s", faults);
+  out_line(f, "loop:     %.0f Hz; wake p50/p99/max %.0f/%.0f/%.0f us; sent %.0f/%.0f/%.0f us; %lld over",
+           s->period_us > 0 ? 1e6 / s->period_us : 0.0, s->wake_p50_us, s->wake_p99_us, s->wake_max_us,
+           s->send_p50_us, s->send_p99_us, s->send_max_us, (long long)s->overruns);
+  char age[32] = "none yet";
+  if (s->input_age_us >= 0)
+    snprintf(age, sizeof age, "age %.1f ms", (double)s->input_age_us * 1e-3);
+  char rejects[256] = "";
+  used = 0;
+  for (int i = 0; i < s->nrejects && used < sizeof rejects; i++)
     if (s->reject_count[i])
-      fprintf(f, " (%s %lld)", s->reject_reason[i], (long long)s->reject_count[i]);
-  fprintf(f, "\ncommands: %lld received, %lld rejected (unsigned %lld, bad MAC %lld, replayed %lld)",
-          (long long)s->commands_received, (long long)s->commands_rejected, (long long)s->commands_unsigned,
-          (long long)s->commands_bad_mac, (long long)s->commands_replayed);
+      used += (size_t)snprintf(rejects + used, sizeof rejects - used, " (%s %lld)", s->reject_reason[i],
+                               (long long)s->reject_count[i]);
+  out_line(f, "input:    %s; %lld in: %lld used, %lld superseded, %lld rejected, %lld dropped%s", age,
+           (long long)s->inputs_received, (long long)s->inputs_used, (long long)s->inputs_superseded,
+           (long long)rejected_total(s), (long long)s->inputs_dropped, rejects);
+  char last[160] = "";
   if (s->noutcomes > 0)
-    fprintf(f, "; the last: %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
-            s->outcome[s->noutcomes - 1]);
-  fprintf(f, "\ntorque:   scale %.3g: every joint's limit is %.3g %% of its configured limit%s",
-          s->torque_scale, s->torque_scale * 100.0, s->torque_scale < 1.0 ? " (bring-up)" : "");
-  fprintf(f, "\ne-stop:   %s\n",
-          s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
-          : s->estop_recorded == 0 ? "clear in the state file (an e-stop is recorded before it is confirmed)"
-                                   : "NO STATE FILE: an e-stop does not survive a restart");
-  fprintf(f, "clamped %lld setpoints, replaced %lld non-finite; %lld ticks infeasible\n",
-          (long long)s->setpoints_clamped, (long long)s->setpoints_replaced, (long long)s->infeasible_ticks);
-  fprintf(f, "\n%-8s %10s %8s %10s %7s %7s %7s %7s %6s\n", "bus", "tx", "dropped", "rx", "errors", "bus-off",
-          "passive", "unknown", "load");
+    snprintf(last, sizeof last, "; last %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
+             s->outcome[s->noutcomes - 1]);
+  out_line(f, "commands: %lld, refused %lld (unsigned %lld, MAC %lld, replay %lld)%s",
+           (long long)s->commands_received, (long long)s->commands_rejected, (long long)s->commands_unsigned,
+           (long long)s->commands_bad_mac, (long long)s->commands_replayed, last);
+  out_line(f, "torque:   scale %.3g: every limit %.3g %% of its tau_max%s", s->torque_scale,
+           s->torque_scale * 100.0, s->torque_scale < 1.0 ? " (bring-up)" : "");
+  out_line(f, "e-stop:   %s", s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
+                            : s->estop_recorded == 0 ? "clear in the state file (recorded before confirmed)"
+                                                     : "NO STATE FILE: an e-stop does not survive a restart");
+  out_line(f, "setpoints: %lld clamped, %lld non-finite replaced; %lld ticks infeasible",
+           (long long)s->setpoints_clamped, (long long)s->setpoints_replaced, (long long)s->infeasible_ticks);
+  out_line(f, "%-8s %10s %6s %10s %6s %5s %5s %6s %6s", "bus", "tx", "drop", "rx", "errors", "off",
+           "pass", "unknwn", "load");
   for (int i = 0; i < s->ninterfaces; i++)
-    fprintf(f, "%-8s %10lld %8lld %10lld %7lld %7lld %7lld %7lld %5.1f%%\n", s->ifname[i],
-            (long long)s->tx_frames[i], (long long)s->tx_dropped[i], (long long)s->rx_frames[i],
-            (long long)s->error_frames[i], (long long)s->bus_off[i], (long long)s->error_passive[i],
-            (long long)s->unknown_frames[i], 100.0 * s->bus_load[i]);
+    out_line(f, "%-8s %10lld %6lld %10lld %6lld %5lld %5lld %6lld %5.1f%%", s->ifname[i],
+             (long long)s->tx_frames[i], (long long)s->tx_dropped[i], (long long)s->rx_frames[i],
+             (long long)s->error_frames[i], (long long)s->bus_off[i], (long long)s->error_passive[i],
+             (long long)s->unknown_frames[i], 100.0 * s->bus_load[i]);
+}
+
+/* One joint's torque against its limit in force (the configured one x the
+ * daemon's torque scale): " -4.21/18.0 23%", 15 columns. */
+static void torque_cell(const view *v, int j, int i, char *cell, size_t len)
+{
+  const double scale = v->status && v->status->torque_scale > 0 ? v->status->torque_scale : 1.0;
+  const double lim = v->tau_max[j][i] * scale, tau = v->joints ? v->joints->tau[3 * j + i] : 0.0;
+  if (!v->joints)
+    snprintf(cell, len, "%15s", "-");
+  else if (lim > 0)
+    snprintf(cell, len, "%6.2f/%-4.1f %3.0f%%", tau, lim, 100.0 * fabs(tau) / lim);
+  else
+    snprintf(cell, len, "%15.2f", tau);
 }
 
 static void print_legs_text(FILE *f, const view *v)
 {
   if (v->forces)
-    fprintf(f, "\nforces:   %s, %s%s%s (residual %.2g, %s, %.1f us)\n",
-            v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED ? "reduced"
-            : v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_QP  ? "exact QP" : "pinv",
-            status_name(v->forces->status), v->forces->reason[0] ? ": " : "", v->forces->reason,
-            v->forces->residual, v->forces->certified ? "certified optimal" : "not certified",
-            (double)v->forces->solve_ns * 1e-3);
+    out_line(f, "forces:   %s, %s%s%s (residual %.2g, %s, %.1f us)",
+             v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_REDUCED ? "reduced"
+             : v->forces->method == HEXFORCE_FORCE_DISTRIBUTION_T_QP  ? "exact QP" : "pinv",
+             status_name(v->forces->status), v->forces->reason[0] ? ": " : "", v->forces->reason,
+             v->forces->residual, v->forces->certified ? "certified" : "not certified",
+             (double)v->forces->solve_ns * 1e-3);
   else
-    fprintf(f, "\nforces:   none published yet\n");
-  fprintf(f, "%-4s %8s %8s %8s   %-22s %-22s %-22s\n", "leg", "fx N", "fy N", "fz N", "hip yaw N m",
-          "femur N m", "knee N m");
+    out_line(f, "forces:   none published yet");
+  out_line(f, "%-3s %7s %7s %7s %15s %15s %15s", "leg", "fx N", "fy N", "fz N", "hip yaw N m",
+           "femur N m", "knee N m");
   for (int j = 0; j < HF_LEGS; j++) {
-    fprintf(f, "%-4d", j + 1);
+    char fx[3][16], cell[3][24];
     for (int k = 0; k < 3; k++) {
       if (v->forces)
-        fprintf(f, " %8.2f", v->forces->forces[j][k]);
+        snprintf(fx[k], sizeof fx[k], "%7.1f", v->forces->forces[j][k]);
       else
-        fprintf(f, " %8s", "-");
+        snprintf(fx[k], sizeof fx[k], "%7s", "-");
+      torque_cell(v, j, k, cell[k], sizeof cell[k]);
     }
-    fprintf(f, "  ");
-    for (int i = 0; i < HF_JOINTS; i++) {
-      char cell[32];
-      /* the limit in force: the configured one x the daemon's torque scale */
-      const double scale = v->status && v->status->torque_scale > 0 ? v->status->torque_scale : 1.0;
-      const double lim = v->tau_max[j][i] * scale;
-      if (!v->joints)
-        snprintf(cell, sizeof cell, "-");
-      else if (lim > 0)
-        snprintf(cell, sizeof cell, "%7.2f / %-5.1f %3.0f%%", v->joints->tau[3 * j + i], lim,
-                 100.0 * fabs(v->joints->tau[3 * j + i]) / lim);
-      else
-        snprintf(cell, sizeof cell, "%7.2f", v->joints->tau[3 * j + i]);
-      fprintf(f, " %-22s", cell);
-    }
-    fprintf(f, "\n");
+    out_line(f, "%-3d %s %s %s %15s %15s %15s", j + 1, fx[0], fx[1], fx[2], cell[0], cell[1], cell[2]);
   }
 }
 
@@ -333,9 +365,11 @@ static int run(lcm_t *lcm, const options *o, view *v)
       while ((!v->forces || !v->joints) && CLK_MonoS() < companion && !CLI_stop)
         if (OL_HandleUntil(lcm, companion) != 0)
           break;
+      line_width = terminal_width();
       return print_view(v, o->json) == 0 ? 0 : 1;
     }
-    if (isatty(STDOUT_FILENO))
+    line_width = terminal_width();   /* again at every redraw: the window may have changed */
+    if (line_width)
       printf("\033[H\033[2J");   /* home, clear: one screen a status */
     print_view(v, 0);
     fflush(stdout);
