@@ -174,7 +174,8 @@ target_compile_definitions(hexforce_config PRIVATE
   HEXFORCE_BUILD_DIR="${CMAKE_BINARY_DIR}"
   HEXFORCE_SOURCE_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
   HEXFORCE_BIN_TO_CONFIG="${hexforce_bin_to_config}"
-  HEXFORCE_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config")
+  HEXFORCE_INSTALLED_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/hexforce/config"
+  HEXFORCE_DAEMON_CONFIG="${CMAKE_INSTALL_FULL_SYSCONFDIR}/hexforce/hexforced.yaml")
 
 # tools/: hexforce-solve, the offline JSON Lines solver.
 add_library(hexforce_problem_json STATIC tools/problem_json.c)

@@ -74,3 +74,40 @@ const char *DP_ConfigDir(void)
   snprintf(dir, sizeof dir, "%s", HEXFORCE_INSTALLED_CONFIG_DIR);
   return dir;
 }
+
+int DP_DaemonConfigFor(const char *exe, char *out, size_t len)
+{
+  char dir[PATH_MAX + 64];
+  struct stat st;
+  if (beside(exe, dir, sizeof dir) != 0 || stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
+    return -1;   /* not an install: a command of the build tree */
+  /* the install's prefix, the parent of the command's folder (bin/, sbin/) */
+  const char *slash = strrchr(exe, '/');
+  int end = slash ? (int)(slash - exe) : 0;
+  while (end > 0 && exe[end - 1] != '/')
+    end--;
+  if (end > 0)
+    end--;
+  /* as the install puts it (CMakeLists.txt): /usr's in /etc, any other
+   * prefix's in PREFIX/etc; a DESTDIR staging's /usr in its own etc/ */
+  if (end >= 4 && !strncmp(exe + end - 4, "/usr", 4))
+    end -= 4;
+  const int n = snprintf(out, len, "%.*s/etc/hexforce/hexforced.yaml", end, exe);
+  return n < 0 || (size_t)n >= len ? -1 : 0;
+}
+
+const char *DP_DaemonConfig(void)
+{
+  static char path[PATH_MAX + 64];
+  static int done, found;
+  if (!done) {
+    char exe[PATH_MAX];
+    const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (n > 0) {
+      exe[n] = '\0';
+      found = DP_DaemonConfigFor(exe, path, sizeof path) == 0;
+    }
+    done = 1;
+  }
+  return found ? path : NULL;
+}

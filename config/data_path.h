@@ -21,4 +21,15 @@ const char *DP_ConfigDir(void);
  * into out (len bytes). Returns 0, or -1 if it does not fit. */
 int DP_ConfigDirFor(const char *exe, char *out, size_t len);
 
+/* The daemon's configuration as an installed command finds it: for a
+ * command in ROOT/usr/bin (or sbin), ROOT/etc/hexforce/hexforced.yaml; in
+ * P/bin, P/etc/hexforce/hexforced.yaml (as the install puts it), into out
+ * (len bytes). Returns 0, or -1 for a command that is not installed (the
+ * build tree's, whose tests mean the source tree's models) or a path that
+ * does not fit. The file itself may not exist. */
+int DP_DaemonConfigFor(const char *exe, char *out, size_t len);
+
+/* The same for the running binary; NULL when it is not installed. */
+const char *DP_DaemonConfig(void);
+
 #endif

@@ -23,6 +23,22 @@ const char *RCFG_DefaultPath(void)
   return path;
 }
 
+#ifndef HEXFORCE_DAEMON_CONFIG
+#error "HEXFORCE_DAEMON_CONFIG: where the install puts the daemon's configuration (CMake defines it)"
+#endif
+
+const char *RCFG_DaemonConfigPath(void)
+{
+  const char *installed = DP_DaemonConfig();
+  return installed ? installed : HEXFORCE_DAEMON_CONFIG;
+}
+
+const char *RCFG_ToolDefault(void)
+{
+  const char *daemon = DP_DaemonConfig();
+  return daemon && access(daemon, R_OK) == 0 ? daemon : RCFG_DefaultPath();
+}
+
 /* Every top-level key and its owner. Pass 0 runs first; pass 1 after it,
  * for sections that build on others: the per-leg overrides on the body's
  * hips, the joints on the interfaces and motor models. */

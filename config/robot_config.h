@@ -20,6 +20,17 @@
  * for a binary of the build tree (config/data_path.h). */
 const char *RCFG_DefaultPath(void);
 
+/* Every tool's default --config: the daemon's configuration, where the
+ * command is installed and that file can be read (config/data_path.h:
+ * DP_DaemonConfig), so that a tool sees the robot the daemon drives; else
+ * the default model (RCFG_DefaultPath). */
+const char *RCFG_ToolDefault(void);
+
+/* The daemon's configuration as --help names it: the installed command's
+ * (DP_DaemonConfig), or for one of the build tree where the install puts
+ * it (CMake's sysconfdir). */
+const char *RCFG_DaemonConfigPath(void);
+
 #include "config/daemon_settings.h"
 #include "drivers/joint_map.h"
 

@@ -37,11 +37,14 @@ static void usage(FILE *f)
           "    stream: the selected motors' feedback, joint side and motor side; MIT drives\n"
           "    are asked with a no-torque command (gains 0, torque 0): not while hexforced runs\n"
           "       hexforce-motor [--config FILE] [--json] budget [RATE_HZ]\n"
-          "  --config FILE  robot configuration with the joint map (default %s)\n"
+          "  --config FILE  robot configuration with the joint map (a path, or an installed\n"
+          "                 model's name); default: the daemon's, %s,\n"
+          "                 where this command is installed and it exists; else\n"
+          "                 %s\n"
           "  --dry-run      print the frames (candump format) instead of sending them\n"
           "  --json         budget: the table as one JSON object on stdout\n"
           "  --version, --help\n",
-          RCFG_DefaultPath());
+          RCFG_DaemonConfigPath(), RCFG_DefaultPath());
 }
 
 static int parse_number(const char *s, double *out)
@@ -227,7 +230,7 @@ static const cli_spec SPEC = {
 
 static int parse_options(int argc, char **argv, options *o)
 {
-  *o = (options){.config = RCFG_DefaultPath()};
+  *o = (options){.config = RCFG_ToolDefault()};
   int i = CLI_Parse(&SPEC, argc, argv, o);
   if (i <= 0) return i == 0 ? 0 : 2;
   if (i >= argc) {

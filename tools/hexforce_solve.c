@@ -27,7 +27,9 @@ static void usage(FILE *f)
           "  Reads JSON Lines problems from INPUT (default stdin), writes one\n"
           "  JSON result per line to stdout.\n"
           "  --config FILE robot model (YAML; a path, or an installed model's name);\n"
-          "                default %s (--robot FILE: the same)\n"
+          "                default: the daemon's, %s,\n"
+          "                where this command is installed and it exists; else\n"
+          "                %s (--robot FILE: the same)\n"
           "  --warm        warm-start each QP from the previous line's active set\n"
           "                (off by default: every line is solved cold)\n"
           "  --compare-qp  solve the exact QP beside every reduced-method answer and\n"
@@ -44,7 +46,7 @@ static void usage(FILE *f)
           "  and the tolerance each was held to; an answer that fails it is\n"
           "  \"degenerate\", never \"ok\".\n"
           "  --version, --help\n",
-          RCFG_DefaultPath());
+          RCFG_DaemonConfigPath(), RCFG_DefaultPath());
 }
 
 typedef struct {
@@ -65,7 +67,7 @@ static const cli_spec SPEC = CLI_SPEC("hexforce-solve", usage, OPTIONS);
 
 int main(int argc, char **argv)
 {
-  options o = {.robot = RCFG_DefaultPath()};
+  options o = {.robot = RCFG_ToolDefault()};
   const int first = CLI_Parse(&SPEC, argc, argv, &o);
   if (first <= 0) return first == 0 ? 0 : 2;
   if (argc - first > 1) return CLI_Fail(&SPEC, "more than one input file");

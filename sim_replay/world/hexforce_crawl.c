@@ -105,8 +105,10 @@ static void usage(FILE *f)
              "                      [--method auto|reduced|qp|pinv] [--smooth-delta]\n"
              "  Solves the paper's crawl offline and prints the gait table.\n"
              "  --config FILE  robot model (YAML; a path, or an installed model's name);\n"
-             "                 default %s (--robot FILE: the same)\n"
-             "  --version, --help\n", RCFG_DefaultPath());
+             "                 default: the daemon's, %s,\n"
+             "                 where this command is installed and it exists; else\n"
+             "                 %s (--robot FILE: the same)\n"
+             "  --version, --help\n", RCFG_DaemonConfigPath(), RCFG_DefaultPath());
 }
 
 typedef struct {
@@ -144,12 +146,13 @@ static const cli_spec SPEC = CLI_SPEC("hexforce-crawl", usage, OPTIONS);
 
 int main(int argc, char **argv)
 {
-  options o = {.robot = RCFG_DefaultPath(), .rate = 500.0, .cycles = 1.0, .every = 0.2,
+  options o = {.robot = RCFG_ToolDefault(), .rate = 500.0, .cycles = 1.0, .every = 0.2,
                .method = HF_METHOD_AUTO};
   const int first = CLI_Parse(&SPEC, argc, argv, &o);
   if (first <= 0) return first == 0 ? 0 : 2;
   if (first < argc) return CLI_Fail(&SPEC, "unexpected argument '%s'", argv[first]);
-  const char *robot_path = o.robot;
+  char found[4096];
+  const char *robot_path = RCFG_FindConfig(o.robot, found, sizeof found);   /* printed as the file read */
   const double rate = o.rate, cycles = o.cycles, every = o.every;
   const hf_method method = o.method;
   pc_scenario sc;

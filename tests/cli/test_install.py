@@ -239,16 +239,30 @@ try:
         bad = hidden([exe, "--no-such-option"])
         check(bad.returncode == 2 and bad.stderr.strip(), "installed %s: an unknown option is a usage error "
               "on stderr, exit 2 (%d)" % (name, bad.returncode))
+    # every tool's default: the daemon's configuration of its install
+    # (P/etc/hexforce/hexforced.yaml); without it, the paper's model
+    daemon_conf = os.path.join(pfx, "etc/hexforce/hexforced.yaml")
     default = os.path.join(pfx, "share/hexforce/config/paper-hexapod.yaml")
     r = hidden([os.path.join(pfx, "bin/hexforce-solve")], input=tripod_problem())
     check(r.returncode == 0 and '"status":"ok"' in r.stdout.replace(" ", ""),
-          "installed hexforce-solve solves a tripod on its default model, the install's (%s)"
+          "installed hexforce-solve solves a tripod on its default, the install's configuration (%s)"
           % (r.stdout.strip()[:80] or r.stderr.strip()[-160:]))
     r = hidden([os.path.join(pfx, "bin/hexforce-crawl"), "--cycles", "0.05"])
+    check(r.returncode in (0, 1) and daemon_conf in r.stdout and "summary:" in r.stdout,
+          "installed hexforce-crawl runs on the daemon's configuration %s (rc %d %s)"
+          % (daemon_conf, r.returncode, r.stderr.strip()[-160:]))
+    os.rename(daemon_conf, daemon_conf + ".away")
+    r = hidden([os.path.join(pfx, "bin/hexforce-crawl"), "--cycles", "0.05"])
+    os.rename(daemon_conf + ".away", daemon_conf)
     # (exit 1: the paper's 10 N m joints cannot carry its crawl, which this
     # model says; it ran on the install's model to its summary)
     check(r.returncode in (0, 1) and default in r.stdout and "summary:" in r.stdout,
-          "installed hexforce-crawl runs on %s (rc %d %s)" % (default, r.returncode, r.stderr.strip()[-160:]))
+          "without the daemon's configuration, installed hexforce-crawl runs on the model %s (rc %d %s)"
+          % (default, r.returncode, r.stderr.strip()[-160:]))
+    r = hidden([os.path.join(pfx, "bin/hexforce-crawl"), "--config", "paper-hexapod-cia402", "--cycles", "0.05"])
+    check(r.returncode in (0, 1) and os.path.join(pfx, "share/hexforce/config/paper-hexapod-cia402.yaml") in r.stdout,
+          "installed hexforce-crawl finds an installed model by its name (rc %d %s)"
+          % (r.returncode, r.stderr.strip()[-160:]))
     r = hidden([os.path.join(pfx, "bin/hexforce-motor"), "budget"])
     check(r.returncode == 0 and "verdict" in r.stdout, "installed hexforce-motor reads its default joint map (%s)"
           % r.stderr.strip()[-160:])

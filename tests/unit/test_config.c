@@ -466,6 +466,49 @@ START_TEST(data_found_beside_the_binary)
 }
 END_TEST
 
+/* Every tool's default is the daemon's configuration where the command is
+ * installed: ROOT/usr/bin's in ROOT/etc/hexforce, P/bin's in P/etc/hexforce,
+ * as the install puts it; a command of the build tree has none (its tests
+ * mean the source tree's models), and a model named on the command line
+ * is found in the installed folder by its name. */
+START_TEST(tools_default_to_the_daemons_configuration)
+{
+  char stage[256], cmd[2048], exe[320], out[512];
+  snprintf(stage, sizeof stage, "%s/daemon-config-test-XXXXXX", HEXFORCE_TEST_BUILD_DIR);
+  ck_assert_ptr_nonnull(mkdtemp(stage));
+  snprintf(cmd, sizeof cmd, "mkdir -p %s/usr/bin %s/usr/sbin %s/usr/share/hexforce/config %s/opt/hf/bin "
+           "%s/opt/hf/share/hexforce/config", stage, stage, stage, stage, stage);
+  ck_assert_int_eq(system(cmd), 0);
+  snprintf(exe, sizeof exe, "%s/usr/bin/hexforce-solve", stage);
+  ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "%s/etc/hexforce/hexforced.yaml", stage);
+  ck_assert_str_eq(out, cmd);
+  snprintf(exe, sizeof exe, "%s/usr/sbin/hexforce-setup", stage);
+  ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), 0);
+  ck_assert_str_eq(out, cmd);
+  snprintf(exe, sizeof exe, "%s/opt/hf/bin/hexforce-motor", stage);
+  ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), 0);
+  snprintf(cmd, sizeof cmd, "%s/opt/hf/etc/hexforce/hexforced.yaml", stage);
+  ck_assert_str_eq(out, cmd);
+  /* not an install (no share/hexforce/config beside it): none */
+  snprintf(exe, sizeof exe, "%s/nowhere/bin/hexforce-solve", stage);
+  ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), -1);
+  snprintf(cmd, sizeof cmd, "rm -rf %s", stage);
+  ck_assert_int_eq(system(cmd), 0);
+  /* this test binary is the build tree's: the default is the model */
+  ck_assert_ptr_null(DP_DaemonConfig());
+  ck_assert_str_eq(RCFG_ToolDefault(), RCFG_DefaultPath());
+  /* a model by name, in the robot configurations' folder */
+  char found[512];
+  ck_assert_str_eq(RCFG_FindConfig("paper-hexapod-ak80", found, sizeof found),
+                   HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
+  ck_assert_str_eq(RCFG_FindConfig("paper-hexapod-ak80.yaml", found, sizeof found),
+                   HEXFORCE_SOURCE_DIR "/config/paper-hexapod-ak80.yaml");
+  ck_assert_str_eq(RCFG_FindConfig("no-such-robot", found, sizeof found), "no-such-robot");
+  ck_assert_str_eq(RCFG_FindConfig("x/paper-hexapod-ak80", found, sizeof found), "x/paper-hexapod-ak80");
+}
+END_TEST
+
 START_TEST(config_dir_from_the_environment)
 {
   /* (each check test runs in a child of its own: DP_ConfigDir's cache is fresh) */
@@ -489,6 +532,7 @@ int main(void)
   tcase_add_test(tc, every_loader_refuses_what_hexforced_refuses);
   tcase_add_test(tc, data_found_beside_the_binary);
   tcase_add_test(tc, config_dir_from_the_environment);
+  tcase_add_test(tc, tools_default_to_the_daemons_configuration);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }
