@@ -94,7 +94,10 @@ add_test(NAME test_dbc
 add_test(NAME test_lcm_languages
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_lcm_languages.py
                  $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR})
-set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc test_lcm_languages
+add_test(NAME test_option_forms
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_option_forms.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc test_lcm_languages test_option_forms
                      PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_motor_cli.py
