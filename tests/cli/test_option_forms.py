@@ -42,7 +42,7 @@ CASES = [
 
 def run(cmd, args):
     r = subprocess.run([os.path.join(build, cmd)] + args, input="", capture_output=True, text=True, timeout=60)
-    mask = lambda t: re.sub(r"\d+\.\d+|\d{5,}|\d+ ns|\d+ us", "N", t)   # times, counters
+    mask = lambda t: re.sub(r"\d+ [nu]s|\d+\.\d+|\d{5,}", "N", t)   # times, counters
     return r.returncode, mask(r.stdout), mask(r.stderr)
 
 
