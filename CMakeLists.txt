@@ -42,6 +42,9 @@ endif()
 # beside the sanitizers, which check what fortify checks in their own way;
 # fortify needs an optimised build.
 option(HEXFORCE_HARDEN "Debian's hardening flags (dpkg-buildflags)" ON)
+# hexforce-spy (lcm-spy with the types' jar) needs a JDK to build; a robot's
+# build (the arm64 cross build) goes without it and without its package
+option(HEXFORCE_SPY "hexforce-spy: the types' jar for lcm-spy (needs a JDK)" ON)
 if(HEXFORCE_HARDEN AND NOT HEXFORCE_SANITIZE)
   find_program(DPKG_BUILDFLAGS dpkg-buildflags)
   if(NOT DPKG_BUILDFLAGS)
@@ -50,7 +53,12 @@ if(HEXFORCE_HARDEN AND NOT HEXFORCE_SANITIZE)
   endif()
   set(HEXFORCE_HARDENING_FLAGS "")
   foreach(kind CPPFLAGS CFLAGS LDFLAGS)
-    execute_process(COMMAND ${CMAKE_COMMAND} -E env DEB_BUILD_MAINT_OPTIONS=hardening=+all
+    # (a cross build asks for its host's: no x86 -fcf-protection on arm64)
+    set(host_arch)
+    if(HEXFORCE_DEB_ARCH)
+      set(host_arch DEB_HOST_ARCH=${HEXFORCE_DEB_ARCH})
+    endif()
+    execute_process(COMMAND ${CMAKE_COMMAND} -E env DEB_BUILD_MAINT_OPTIONS=hardening=+all ${host_arch}
                             ${DPKG_BUILDFLAGS} --get ${kind}
                     OUTPUT_VARIABLE flags OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE rc)
     if(NOT rc EQUAL 0)
@@ -115,8 +123,9 @@ target_compile_options(hexforce_lcmtypes PRIVATE -w)   # lcm-gen's code, not our
 add_custom_command(OUTPUT ${LCM_PY_FILES}
   COMMAND ${LCM_GEN} -p --ppath ${LCM_OUT}/python ${HEXFORCE_LCM_TYPES}
   DEPENDS ${HEXFORCE_LCM_TYPES} COMMENT "lcm-gen: Python")
+if(HEXFORCE_SPY)
 find_package(Java 11 COMPONENTS Development REQUIRED)
-find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED)
+find_file(LCM_JAR lcm.jar PATHS /usr/share/java REQUIRED NO_CMAKE_FIND_ROOT_PATH)
 add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar
   COMMAND ${LCM_GEN} -j --jpath ${LCM_OUT}/java ${HEXFORCE_LCM_TYPES}
   COMMAND ${CMAKE_COMMAND} -E rm -rf ${LCM_OUT}/classes
@@ -125,7 +134,7 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar
   COMMAND ${Java_JAR_EXECUTABLE} cf ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar -C ${LCM_OUT}/classes .
   DEPENDS ${HEXFORCE_LCM_TYPES} COMMENT "lcm-gen: Java jar")
 add_custom_target(lcmtypes ALL DEPENDS ${LCM_PY_FILES} ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
-find_file(JCHART2D_JAR jchart2d.jar PATHS /usr/share/java)
+find_file(JCHART2D_JAR jchart2d.jar PATHS /usr/share/java NO_CMAKE_FIND_ROOT_PATH)
 if(NOT JCHART2D_JAR)
   set(JCHART2D_JAR /usr/share/java/jchart2d.jar)
 endif()
@@ -134,6 +143,9 @@ set(HEXFORCE_SPY_JAR ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy @ONLY)
 set(HEXFORCE_SPY_JAR ${CMAKE_INSTALL_FULL_DATADIR}/hexforce/java/hexforce-lcmtypes.jar)
 configure_file(tools/hexforce-spy.in ${CMAKE_BINARY_DIR}/hexforce-spy-installed @ONLY)
+else()
+  add_custom_target(lcmtypes ALL DEPENDS ${LCM_PY_FILES})
+endif()
 
 # cli/: what every program does with its command line (options from a key
 # table, --help/--version, the stop signals), and the clocks (header only).
@@ -366,7 +378,13 @@ set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME runtime)
 # Man pages, one source each: help2man over every command's --help and
 # --version (with docs/man/NAME.h2m where the command has more to say, and
 # docs/man/common.h2m), scdoc for the configuration file; gzip -9n, as
-# Debian installs them.
+# Debian installs them. A cross build cannot run its commands (help2man
+# would print the shell's "ELF: not found" as the page): it takes the pages
+# of a host build of the same source, HEXFORCE_HOST_MAN_DIR (its man/).
+if(CMAKE_CROSSCOMPILING AND NOT HEXFORCE_HOST_MAN_DIR)
+  message(FATAL_ERROR "a cross build needs HEXFORCE_HOST_MAN_DIR: the man/ folder of a host build "
+                      "of this source (scripts/arm64 makes one)")
+endif()
 find_program(HELP2MAN help2man REQUIRED)
 find_program(SCDOC scdoc REQUIRED)
 find_program(GZIP gzip REQUIRED)
@@ -379,6 +397,15 @@ function(hexforce_man name section program summary)
     set(component ${ARGV4})
   endif()
   set(page ${HEXFORCE_MAN_DIR}/${name}.${section})
+  if(CMAKE_CROSSCOMPILING)
+    add_custom_command(OUTPUT ${page}.gz
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
+      COMMAND ${CMAKE_COMMAND} -E copy ${HEXFORCE_HOST_MAN_DIR}/${name}.${section}.gz ${page}.gz
+      DEPENDS ${HEXFORCE_HOST_MAN_DIR}/${name}.${section}.gz VERBATIM)
+    set(HEXFORCE_MAN_PAGES ${HEXFORCE_MAN_PAGES} ${page}.gz PARENT_SCOPE)
+    install(FILES ${page}.gz DESTINATION ${CMAKE_INSTALL_MANDIR}/man${section} COMPONENT ${component})
+    return()
+  endif()
   set(includes --include ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
   set(deps ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/common.h2m)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/docs/man/${name}.h2m)
@@ -405,7 +432,9 @@ hexforce_man(hexforce-command 1 $<TARGET_FILE:hexforce-command> "send hexforced 
 hexforce_man(hexforce-monitor 1 $<TARGET_FILE:hexforce-monitor> "a terminal view of a running hexforced")
 hexforce_man(hexforce-setup 8 ${CMAKE_BINARY_DIR}/hexforce-setup "the service user and command key of an install without package scripts")
 # (the installed wrapper: its --help names the installed jar)
-hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types" spy)
+if(HEXFORCE_SPY)
+  hexforce_man(hexforce-spy 1 ${CMAKE_BINARY_DIR}/hexforce-spy-installed "lcm-spy with hexforce's message types" spy)
+endif()
 set(hexforce_yaml_man ${HEXFORCE_MAN_DIR}/hexforced.yaml.5)
 add_custom_command(OUTPUT ${hexforce_yaml_man}.gz
   COMMAND ${CMAKE_COMMAND} -E make_directory ${HEXFORCE_MAN_DIR}
@@ -424,15 +453,24 @@ install(TARGETS hexforce-crawl hexforce-replay RUNTIME DESTINATION ${CMAKE_INSTA
 install(FILES sim_replay/scenarios/paper-crawl.yaml sim_replay/scenarios/paper-crawl-dynamic.yaml
               sim_replay/scenarios/paper-stand.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/scenarios COMPONENT replay)
-install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
-        RENAME hexforce-spy COMPONENT spy)
+if(HEXFORCE_SPY)
+  install(PROGRAMS ${CMAKE_BINARY_DIR}/hexforce-spy-installed DESTINATION ${CMAKE_INSTALL_BINDIR}
+          RENAME hexforce-spy COMPONENT spy)
+  # (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
+  install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java
+          COMPONENT spy)
+endif()
 install(FILES ${CMAKE_BINARY_DIR}/hexforced.service DESTINATION lib/systemd/system)
 install(FILES systemd/hexforce.sysusers DESTINATION lib/sysusers.d RENAME hexforce.conf)
 # bash completion: one script, under each command's name (bash-completion
 # loads completions/NAME when NAME is first completed)
-foreach(cmd_component hexforced:runtime hexforce-setup:runtime hexforce-solve:runtime
-        hexforce-motor:runtime hexforce-command:runtime hexforce-monitor:runtime hexforce-crawl:replay
-        hexforce-replay:replay hexforce-spy:spy)
+set(hexforce_completions hexforced:runtime hexforce-setup:runtime hexforce-solve:runtime
+    hexforce-motor:runtime hexforce-command:runtime hexforce-monitor:runtime hexforce-crawl:replay
+    hexforce-replay:replay)
+if(HEXFORCE_SPY)
+  list(APPEND hexforce_completions hexforce-spy:spy)
+endif()
+foreach(cmd_component ${hexforce_completions})
   string(REPLACE ":" ";" cmd_component ${cmd_component})
   list(GET cmd_component 0 cmd)
   list(GET cmd_component 1 component)
@@ -467,9 +505,6 @@ install(CODE "
 ")
 install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml config/paper-hexapod-cia402.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
-# (hexforce-spy's own: a private jar, not one of /usr/share/java's public libraries)
-install(FILES ${CMAKE_BINARY_DIR}/hexforce-lcmtypes.jar DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/java
-        COMPONENT spy)
 # (without the bytecode a test run leaves beside the sources: Debian
 # compiles it at install time, and lintian refuses a packaged __pycache__)
 install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages
@@ -524,7 +559,11 @@ install(FILES ${CMAKE_BINARY_DIR}/packaging/hexforceConfig.cmake
               ${CMAKE_BINARY_DIR}/packaging/hexforceConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/hexforce COMPONENT dev)
 # (its own copyright and changelog, as every package has)
-foreach(component dev spy replay)
+set(hexforce_components dev replay)
+if(HEXFORCE_SPY)
+  list(APPEND hexforce_components spy)
+endif()
+foreach(component ${hexforce_components})
   install(FILES packaging/copyright ${CMAKE_BINARY_DIR}/packaging/changelog.gz
           DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/hexforce-${component} COMPONENT ${component})
 endforeach()
@@ -537,7 +576,7 @@ set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME hexforce)
 set(CPACK_PACKAGE_CONTACT "hexforce developers <hexforce-developers@lists.hexforce.example.org>")
 set(CPACK_DEB_COMPONENT_INSTALL ON)
-set(CPACK_COMPONENTS_ALL runtime dev spy replay)
+set(CPACK_COMPONENTS_ALL runtime ${hexforce_components})
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_NAME hexforce)
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME hexforce-dev)
 set(CPACK_DEBIAN_SPY_PACKAGE_NAME hexforce-spy)
@@ -573,13 +612,29 @@ robot configuration loader, the joint map, and the LCM types' C code), its
 headers under /usr/include/hexforce, the .lcm files of hexforced's messages
 for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
 package (find_package(hexforce): hexforce::hexforce).")
-set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+if(CMAKE_CROSSCOMPILING)
+  # dpkg-shlibdeps reads the installed packages' symbols, and the target's
+  # libraries are only unpacked into the sysroot: the libraries the
+  # binaries link (readelf -d, checked by scripts/arm64) named by hand
+  set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE ${HEXFORCE_DEB_ARCH})
+  set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS OFF)
+  set(hexforce_cross_libs "libc6 (>= 2.36), libgcc-s1, libstdc++6 (>= 12), liblcm1, libyaml-0-2, libjansson4, libsystemd0, libssl3")
+else()
+  set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+  set(hexforce_cross_libs)
+endif()
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS "systemd | systemd-standalone-sysusers, python3")
+if(hexforce_cross_libs)
+  string(APPEND CPACK_DEBIAN_RUNTIME_PACKAGE_DEPENDS ", ${hexforce_cross_libs}")
+endif()
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION}), liblcm-dev, libyaml-dev")
 set(CPACK_DEBIAN_SPY_PACKAGE_DEPENDS "default-jre-headless | java17-runtime-headless, liblcm-java, libjchart2d-java")
 set(CPACK_DEBIAN_SPY_PACKAGE_ARCHITECTURE all)
 # (the robot models it reads by default are hexforce's)
 set(CPACK_DEBIAN_REPLAY_PACKAGE_DEPENDS "hexforce (= ${PROJECT_VERSION})")
+if(hexforce_cross_libs)
+  string(APPEND CPACK_DEBIAN_REPLAY_PACKAGE_DEPENDS ", ${hexforce_cross_libs}")
+endif()
 set(CPACK_DEBIAN_RUNTIME_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_SPY_PACKAGE_SECTION misc)
