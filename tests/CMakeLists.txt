@@ -111,6 +111,11 @@ add_test(NAME test_daemon
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_daemon.py
                  $<TARGET_FILE:hexforced> ${PROJECT_SOURCE_DIR}/config ${CMAKE_BINARY_DIR})
 set_tests_properties(test_daemon PROPERTIES LABELS daemon TIMEOUT 300)
+# the docs' crawl figures drawn from a run that skipped no state
+add_test(NAME test_figures
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/daemon/test_figures.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(test_figures PROPERTIES LABELS daemon TIMEOUT 300)
 # (the packaging once, in the plain build: cpack and lintian have nothing to
 # find in a sanitizer build)
 if(NOT HEXFORCE_SANITIZE)

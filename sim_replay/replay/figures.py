@@ -8,9 +8,17 @@
   crawl-friction.png     fx^2 + fy^2 against mu^2 fz^2 per leg (fig. 12)
 
 Usage: figures.py TRAJECTORY.csv FORCES.csv OUTDIR [--mu MU] [--title TEXT]
+                  [--rate HZ] [--require-no-skips]
 
 TRAJECTORY.csv comes from hexforce-replay --trajectory-csv (what was sent),
-FORCES.csv from hexforce-replay --verify --forces-csv (what the bus says).
+FORCES.csv from hexforce-replay --verify --forces-csv (what the bus says):
+its "states" column is the number of input states since the tick before,
+1 where none was skipped. A tick that skipped states (a stall of the
+player or of the daemon: a live run under TCG) is marked on every force
+figure, shaded and said in the title, so that a step the stall made is
+never taken for the method's; --require-no-skips refuses to draw (exit 1,
+naming the ticks) from such a run: the docs' figures are drawn so, from the
+offline run of sim_replay/replay/docs-figures.
 Uses Debian's python3-matplotlib (Agg backend: no display needed)."""
 import argparse
 import csv
@@ -27,6 +35,8 @@ ap.add_argument("forces")
 ap.add_argument("outdir")
 ap.add_argument("--mu", type=float, default=0.5)
 ap.add_argument("--title", default="the paper's crawl through hexforced, from the bus")
+ap.add_argument("--require-no-skips", action="store_true")
+ap.add_argument("--rate", type=float, default=500.0, help="the body states' rate (Hz): a skipped state's width")
 a = ap.parse_args()
 os.makedirs(a.outdir, exist_ok=True)
 
@@ -36,6 +46,11 @@ if not traj or not forces:
     raise SystemExit("figures.py: empty input (%d trajectory rows, %d force rows)" % (len(traj), len(forces)))
 t0 = float(forces[0]["t"])
 tf = [float(r["t"]) - t0 for r in forces]
+# ticks after which input states were skipped: (t, states skipped)
+skips = [(float(r["t"]) - t0, int(r["states"]) - 1) for r in forces if int(r.get("states", 1)) > 1]
+if skips and a.require_no_skips:
+    raise SystemExit("figures.py: %d tick(s) skipped input states (the first at t = %.3f s, %d state(s)): "
+                     "this run cannot draw the docs' figures" % (len(skips), skips[0][0], skips[0][1]))
 names = ["1 left-middle", "2 right-front", "3 right-rear", "4 right-middle", "5 left-front", "6 left-rear"]
 
 fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
@@ -61,7 +76,13 @@ for comp, figno in (("x", 9), ("y", 10), ("z", 11)):
         ax.plot(tf, [float(r["f%s%d" % (comp, j)]) for r in forces], label="leg " + names[j - 1], lw=1)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("f%s (N)" % comp)
-    ax.set_title("f%s per leg, recovered from the setpoint frames (paper fig. %d)" % (comp, figno))
+    title = "f%s per leg, recovered from the setpoint frames (paper fig. %d)" % (comp, figno)
+    for t, n in skips:   # the span of the skipped states, at the tick that moved on
+        ax.axvspan(t - n / a.rate, t, color="red", alpha=0.25, lw=0)
+    if skips:
+        title += "\n%d tick(s) skipped %d input state(s) in all (shaded: a stall, not the method)" % (
+            len(skips), sum(n for _, n in skips))
+    ax.set_title(title)
     ax.grid(True)
     ax.legend(ncol=3, fontsize=8)
     fig.tight_layout()

@@ -91,7 +91,7 @@ static void usage(FILE *f)
     "  --answers F       with --verify-log: the daemon's answers recorded with it\n"
     "                    (FILE.answers of --record); CiA 402 ticks need them\n"
     "  --forces-csv F    per tick: the forces recovered from the bus (verify)\n"
-    "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play)\n"
+    "  --trajectory-csv F  per body state: t, x, y, z, heading, phase (play, write-log)\n"
     "  --pause-at T:DUR  stop publishing at T s for DUR s (stale input): DUR of the\n"
     "                    player's waking time, a stall of its own not counted\n"
     "  --estop-at T      send an ESTOP command at T s, and again every 0.1 s until the\n"
@@ -233,12 +233,34 @@ static void crawl_message(const pc_scenario *sc, const hf_robot *rb, double t, i
   memcpy(m->load, st->problem.load, sizeof m->load);
 }
 
+/* --trajectory-csv: its header, and one body state's row. */
+static void trajectory_header(FILE *f)
+{
+  fprintf(f, "t,x,y,z,heading,phase,delta\n");
+}
+
+static void trajectory_row(FILE *f, double t, const pc_state *st)
+{
+  fprintf(f, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", t, st->body[0], st->body[1], st->body[2], st->heading,
+          PC_PhaseName(st->phase), st->delta);
+}
+
 static int write_log(const options *o, const pc_scenario *sc, const hf_robot *rb)
 {
   lcm_eventlog_t *log = lcm_eventlog_create(o->write_log, "w");
   if (!log) {
     fprintf(stderr, "hexforce-replay: %s: cannot create the LCM log\n", o->write_log);
     return 2;
+  }
+  FILE *traj = NULL;
+  if (o->trajectory_csv) {
+    traj = fopen(o->trajectory_csv, "w");
+    if (!traj) {
+      fprintf(stderr, "hexforce-replay: %s: %s\n", o->trajectory_csv, strerror(errno));
+      lcm_eventlog_destroy(log);
+      return 2;
+    }
+    trajectory_header(traj);
   }
   const long n = lround(o->cycles * PC_Period(sc) * o->rate);
   uint8_t buf[2048];
@@ -254,10 +276,18 @@ static int write_log(const options *o, const pc_scenario *sc, const hf_robot *rb
     if (len < 0 || lcm_eventlog_write_event(log, &ev) != 0) {
       fprintf(stderr, "hexforce-replay: %s: write failed\n", o->write_log);
       lcm_eventlog_destroy(log);
+      if (traj)
+        fclose(traj);
       return 2;
     }
+    if (traj)
+      trajectory_row(traj, k / o->rate, &st);
   }
   lcm_eventlog_destroy(log);
+  if (traj && fclose(traj) != 0) {
+    fprintf(stderr, "hexforce-replay: %s: write failed\n", o->trajectory_csv);
+    return 2;
+  }
   printf("hexforce-replay: %ld body states (%.2f cycles at %g Hz) in %s; play with lcm-logplayer\n",
          n, o->cycles, o->rate, o->write_log);
   return 0;
@@ -457,7 +487,7 @@ static int player_open(player *p, const options *o, const pc_scenario *sc, const
   if (open_file(o->record, &p->rec) != 0 || open_file(o->trajectory_csv, &p->traj) != 0)
     return 2;
   if (p->traj)
-    fprintf(p->traj, "t,x,y,z,heading,phase,delta\n");
+    trajectory_header(p->traj);
   p->warm = lround(o->warmup * o->rate);
   p->n = p->warm + lround(o->cycles * PC_Period(sc) * o->rate);
   p->period = 1.0 / o->rate;
@@ -533,8 +563,7 @@ static void publish_due_state(player *p, double now)
     lcm_publish(p->lcm, "HEXFORCE_BODY_STATE", buf, (unsigned)len);
     p->published++;
     if (p->traj && k >= p->warm && !held)
-      fprintf(p->traj, "%.6f,%.6f,%.6f,%.6f,%.6f,%s,%.6f\n", tk, st.body[0], st.body[1], st.body[2],
-              st.heading, PC_PhaseName(st.phase), st.delta);
+      trajectory_row(p->traj, tk, &st);
   }
   if (held)
     return;

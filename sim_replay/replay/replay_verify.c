@@ -540,6 +540,7 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
   rv_report *r = v->r;
   if (v->have_prev && dc == 0)
     return;   /* the same state as the tick before: nothing new to judge */
+  const long states = v->have_prev ? dc : 1;   /* for the CSV: the first row has no tick before */
   if (v->have_prev) {
     /* per leg: the change beyond what the gait allows over dc states and
      * what the quantisation of both ticks can make of it */
@@ -578,8 +579,8 @@ static void track_continuity(verifier *v, const tick_forces *tf, long dc, double
   memcpy(v->prev_bf, tf->bf_leg, sizeof tf->bf_leg);
   memcpy(v->prev_role, tf->role, sizeof tf->role);
   memcpy(v->prev_f, tf->f, sizeof tf->f);
-  if (v->csv) {
-    fprintf(v->csv, "%.6f", t);
+  if (v->csv) {   /* states: of input since the tick before (1; more: states skipped) */
+    fprintf(v->csv, "%.6f,%ld", t, states);
     for (int leg = 0; leg < HF_LEGS; leg++)
       fprintf(v->csv, ",%d,%.5f,%.5f,%.5f", tf->role[leg], tf->f[leg][0], tf->f[leg][1],
               tf->f[leg][2]);
@@ -1087,7 +1088,7 @@ static int open_forces_csv(verifier *v, const char *path, char *err, size_t err_
     snprintf(err, err_len, "%s: %s", path, strerror(errno));
     return -1;
   }
-  fprintf(v->csv, "t");
+  fprintf(v->csv, "t,states");
   for (int leg = 1; leg <= HF_LEGS; leg++)
     fprintf(v->csv, ",loaded%d,fx%d,fy%d,fz%d", leg, leg, leg, leg);
   fprintf(v->csv, "\n");
