@@ -16,6 +16,11 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
+# Debug information in every build type, Release's too, as Debian builds
+# (dpkg-buildflags' -g): the packages' binaries are stripped, and their
+# -dbgsym packages hold it (a Release -dbgsym once held none). It changes
+# no code the compiler emits.
+add_compile_options($<$<CONFIG:Release,MinSizeRel>:-g>)
 
 option(HEXFORCE_WERROR "Treat warnings as errors (on in CI)" OFF)
 # every command prints it for --version

@@ -169,6 +169,27 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
               all("usr/lib/debug/.build-id/%s/%s.debug" % (i[:2], i[2:]) in dbg for i in ids),
               "the -dbgsym packages (hexforce's, hexforce-replay's) hold each binary's debug symbols, by build-id (%s)"
               % ddebs)
+        # the debug files hold DWARF (not only symbols): a Release build's too
+        def has_dwarf(path):
+            sections = subprocess.run(["readelf", "-S", "-W", path], capture_output=True, text=True).stdout
+            return ".debug_info" in sections and ".debug_line" in sections
+        dbg_root = os.path.join(pkgdir, "dbg-root")
+        for d in ddebs:
+            subprocess.run(["dpkg-deb", "-x", os.path.join(pkgdir, d), dbg_root], check=True)
+        debug_files = [os.path.join(dp, f) for dp, _, fs in os.walk(dbg_root) for f in fs if f.endswith(".debug")]
+        check(debug_files and all(has_dwarf(f) for f in debug_files),
+              "each of the %d debug files of the -dbgsym packages holds DWARF (.debug_info, .debug_line)"
+              % len(debug_files))
+        rel = os.path.join(pkgdir, "release")
+        r = subprocess.run(["sh", "-c", 'cmake -S "$1" -B "$2" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHEXFORCE_SIM=OFF '
+                            '-DHEXFORCE_SPY=OFF >/dev/null && cmake --build "$2" --target hexforce-command >/dev/null',
+                            "sh", source, rel], capture_output=True, text=True, timeout=600)
+        stripped = os.path.join(pkgdir, "stripped-command")
+        if r.returncode == 0:
+            subprocess.run(["objcopy", "--strip-debug", os.path.join(rel, "hexforce-command"), stripped], check=True)
+        check(r.returncode == 0 and has_dwarf(os.path.join(rel, "hexforce-command")) and not has_dwarf(stripped),
+              "a Release build's command carries DWARF for its -dbgsym (and the judge finds none in the same "
+              "binary stripped: the control) (%s)" % r.stderr.strip()[-200:])
         lint = subprocess.run(["lintian", "--fail-on", "none", "-I", "--pedantic"] + list(by_name.values()) +
                               [os.path.join(pkgdir, d) for d in ddebs], capture_output=True, text=True, timeout=300)
         tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]
