@@ -543,10 +543,24 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/libhexforce.a
   DEPENDS ${HEXFORCE_DEV_ARCHIVES} packaging/merge-archives VERBATIM)
 add_custom_target(libhexforce ALL DEPENDS ${CMAKE_BINARY_DIR}/libhexforce.a)
 install(FILES ${CMAKE_BINARY_DIR}/libhexforce.a DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT dev)
+# The headers under include/hexforce/, included as <hexforce/control/fdist.h>
+# (pkg-config's Cflags name include/, never a folder of generic names such
+# as config/): the installed copies' own includes say hexforce/ too,
+# rewritten here from the tree's ("control/robot.h" -> "hexforce/control/robot.h").
+set(hexforce_dev_include ${CMAKE_BINARY_DIR}/dev-include)
 foreach(dir control config drivers)
   file(GLOB hexforce_headers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.h)
   list(FILTER hexforce_headers EXCLUDE REGEX "/budget_json\\.h$")   # the tools', not in the archive
-  install(FILES ${hexforce_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce/${dir} COMPONENT dev)
+  set(installed)
+  foreach(h ${hexforce_headers})
+    get_filename_component(name ${h} NAME)
+    file(READ ${h} text)
+    string(REGEX REPLACE "#include \"(control|config|drivers)/" "#include \"hexforce/\\1/" text "${text}")
+    file(CONFIGURE OUTPUT ${hexforce_dev_include}/hexforce/${dir}/${name} CONTENT "${text}" @ONLY)
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${h})
+    list(APPEND installed ${hexforce_dev_include}/hexforce/${dir}/${name})
+  endforeach()
+  install(FILES ${installed} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce/${dir} COMPONENT dev)
 endforeach()
 install(DIRECTORY ${LCM_OUT}/c/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hexforce COMPONENT dev
         FILES_MATCHING PATTERN "*.h")
@@ -614,7 +628,7 @@ stand (/usr/share/doc/hexforce/robot.md).")
 set(CPACK_DEBIAN_DEV_DESCRIPTION "hexapod force distribution: the library and headers for planners
 libhexforce.a (the solver: the paper's reduced method and an exact QP, the
 robot configuration loader, the joint map, and the LCM types' C code), its
-headers under /usr/include/hexforce, the .lcm files of hexforced's messages
+headers under /usr/include/hexforce (<hexforce/control/fdist.h>), the .lcm files of hexforced's messages
 for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
 package (find_package(hexforce): hexforce::hexforce).")
 if(CMAKE_CROSSCOMPILING)

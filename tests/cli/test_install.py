@@ -321,6 +321,17 @@ try:
     robot = os.path.join(pfx, "share/hexforce/config/paper-hexapod-ak80.yaml")
     env = dict(os.environ, PKG_CONFIG_PATH=pc)
     exe = os.path.join(planner_src, "planner-pc")
+    # the headers are <hexforce/...>: no folder of a generic name (config/)
+    # on a planner's include path, and the installed headers' own includes
+    # say hexforce/ too
+    cflags = hidden(["pkg-config", "--cflags", "hexforce"], env=env).stdout.split()
+    incs = [os.path.join(dp, f) for dp, _, fs in os.walk(os.path.join(pfx, "include/hexforce")) for f in fs
+            if f.endswith(".h") and os.path.basename(dp) in ("config", "control", "drivers")]
+    bad_incs = [(os.path.basename(h), l.strip()) for h in incs for l in open(h)
+                if l.startswith('#include "') and not l.startswith('#include "hexforce/')]
+    check(incs and not bad_incs and all(not f.endswith("/include/hexforce") for f in cflags),
+          "pkg-config's Cflags name include/ (%s), and the %d installed headers include hexforce/... (%s)"
+          % (cflags, len(incs), bad_incs[:2] or "none other"))
     # libhexforce is static only: plain --libs must link as --static does
     # (issue 32: without --static, remainder@@GLIBC and libyaml were missing)
     for how in ("--libs", "--libs --static"):

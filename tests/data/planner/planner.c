@@ -8,9 +8,9 @@
 #include <math.h>
 #include <stdio.h>
 
-#include "config/robot_config.h"
-#include "control/fdist.h"
-#include "hexforce_body_state_t.h"
+#include <hexforce/config/robot_config.h>
+#include <hexforce/control/fdist.h>
+#include <hexforce/hexforce_body_state_t.h>
 
 static int received;
 
