@@ -20,7 +20,7 @@ endif()
 # (dpkg-buildflags' -g): the packages' binaries are stripped, and their
 # -dbgsym packages hold it (a Release -dbgsym once held none). It changes
 # no code the compiler emits.
-add_compile_options($<$<CONFIG:Release,MinSizeRel>:-g>)
+add_compile_options($<$<OR:$<CONFIG:Release>,$<CONFIG:MinSizeRel>>:-g>)
 
 option(HEXFORCE_WERROR "Treat warnings as errors (on in CI)" OFF)
 # every command prints it for --version
@@ -628,9 +628,10 @@ stand (/usr/share/doc/hexforce/robot.md).")
 set(CPACK_DEBIAN_DEV_DESCRIPTION "hexapod force distribution: the library and headers for planners
 libhexforce.a (the solver: the paper's reduced method and an exact QP, the
 robot configuration loader, the joint map, and the LCM types' C code), its
-headers under /usr/include/hexforce (<hexforce/control/fdist.h>), the .lcm files of hexforced's messages
-for lcm-gen in any language, a pkg-config file (hexforce) and a CMake
-package (find_package(hexforce): hexforce::hexforce).")
+headers under /usr/include/hexforce (<hexforce/control/fdist.h>), the .lcm
+files of hexforced's messages for lcm-gen in any language, a pkg-config
+file (hexforce) and a CMake package (find_package(hexforce):
+hexforce::hexforce).")
 if(CMAKE_CROSSCOMPILING)
   # dpkg-shlibdeps reads the installed packages' symbols, and the target's
   # libraries are only unpacked into the sysroot: the libraries the

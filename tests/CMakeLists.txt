@@ -11,8 +11,14 @@ function(hexforce_test name)
   target_compile_definitions(${name} PRIVATE
     HEXFORCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name})
-  # check forks each test; CK_DEFAULT_TIMEOUT bounds one test.
-  set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300)
+  # check forks each test; CK_DEFAULT_TIMEOUT bounds one test. Under a
+  # cross build's emulator (qemu-user: some ten times slower, and at the
+  # lowest priority beside other jobs) the hang guard is stretched to match.
+  if(CMAKE_CROSSCOMPILING)
+    set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 3000)
+  else()
+    set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300)
+  endif()
 endfunction()
 
 hexforce_test(test_kinematics ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
@@ -91,14 +97,23 @@ add_test(NAME test_dbc
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config
                  ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}
                  ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc ${PROJECT_SOURCE_DIR})
+# (a build without hexforce-spy, HEXFORCE_SPY=OFF, is told so: those tests
+# then check that neither the jar nor the spy nor its package is made)
+set(hexforce_spy_arg)
+if(NOT HEXFORCE_SPY)
+  set(hexforce_spy_arg --no-spy)
+endif()
 add_test(NAME test_lcm_languages
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_lcm_languages.py
-                 $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR})
+                 $<TARGET_FILE:test_lcmtypes> ${CMAKE_BINARY_DIR} ${hexforce_spy_arg})
 add_test(NAME test_option_forms
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_option_forms.py
+                 ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${hexforce_spy_arg})
+add_test(NAME test_monitor_view
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_monitor_view.py
                  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(test_solve_cli test_crawl_cli test_motor_cli test_dbc test_lcm_languages test_option_forms
-                     PROPERTIES LABELS cli TIMEOUT 300)
+                     test_monitor_view PROPERTIES LABELS cli TIMEOUT 300)
 add_test(NAME test_motor_vcan
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_motor_cli.py
                  $<TARGET_FILE:hexforce-motor> ${PROJECT_SOURCE_DIR}/config --vcan)
@@ -121,8 +136,14 @@ set_tests_properties(test_figures PROPERTIES LABELS daemon TIMEOUT 300)
 if(NOT HEXFORCE_SANITIZE)
   add_test(NAME test_install
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.py ${CMAKE_BINARY_DIR}
-                   ${PROJECT_SOURCE_DIR})
+                   ${PROJECT_SOURCE_DIR} ${hexforce_spy_arg})
   set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300 COST 5000)
+  # a Release build's binaries carry the debug information of its -dbgsym
+  # (a build of its own: its own time limit)
+  add_test(NAME test_release_debuginfo
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_release_debuginfo.py
+                   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_release_debuginfo PROPERTIES LABELS cli TIMEOUT 1200)
   # the .deb installed, started, upgraded and removed under systemd: always
   # in tests/vm (--systemd), whose root is an overlay, never on this machine
   add_test(NAME test_service

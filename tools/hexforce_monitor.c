@@ -26,6 +26,7 @@
 #include "cli/cli.h"
 #include "cli/clock.h"
 #include "config/daemon_settings.h"
+#include "config/data_path.h"
 #include "config/robot_config.h"
 #include "daemon/io/lcm_io.h"
 #include "hexforce_force_distribution_t.h"
@@ -118,6 +119,68 @@ static void out_line(FILE *f, const char *fmt, ...)
   fprintf(f, "%s\n", buf);
 }
 
+/* A counter in at most 5 columns: 12345, 1234k, 1234M, 1234G (a long run's
+ * counters must not widen the view). */
+typedef struct {
+  char s[16];
+} count_text;
+
+static count_text count(long long v)
+{
+  count_text t;
+  const double a = (double)(v < 0 ? -v : v);
+  if (a < 1e5)
+    snprintf(t.s, sizeof t.s, "%lld", v);
+  else if (a < 1e7)
+    snprintf(t.s, sizeof t.s, "%.0fk", (double)v / 1e3);
+  else if (a < 1e10)
+    snprintf(t.s, sizeof t.s, "%.0fM", (double)v / 1e6);
+  else
+    snprintf(t.s, sizeof t.s, "%.0fG", (double)v / 1e9);
+  return t;
+}
+
+static void print_input_and_commands(FILE *f, const hexforce_status_t *s)
+{
+  char age[32] = "none yet";
+  if (s->input_age_us >= 0)
+    snprintf(age, sizeof age, "age %.1f ms", (double)s->input_age_us * 1e-3);
+  out_line(f, "input:    %s; %s received: %s used, %s superseded", age, count(s->inputs_received).s,
+           count(s->inputs_used).s, count(s->inputs_superseded).s);
+  char rejects[256] = "";
+  size_t used = 0;
+  for (int i = 0; i < s->nrejects && used < sizeof rejects; i++)
+    if (s->reject_count[i])
+      used += (size_t)snprintf(rejects + used, sizeof rejects - used, " (%s %s)", s->reject_reason[i],
+                               count(s->reject_count[i]).s);
+  out_line(f, "          %s rejected, %s dropped before the loop%s", count(rejected_total(s)).s,
+           count(s->inputs_dropped).s, rejects);
+  /* the kinds of refusal that happened, and the last command's outcome */
+  char kinds[96] = "";
+  used = 0;
+  const struct { const char *name; int64_t n; } kind[3] = {
+      {"unsigned", s->commands_unsigned}, {"bad MAC", s->commands_bad_mac}, {"replayed", s->commands_replayed}};
+  for (int k = 0; k < 3 && used < sizeof kinds; k++)
+    if (kind[k].n)
+      used += (size_t)snprintf(kinds + used, sizeof kinds - used, "%s%s %s", used ? ", " : " (", kind[k].name,
+                               count(kind[k].n).s);
+  if (used && used < sizeof kinds)
+    snprintf(kinds + used, sizeof kinds - used, ")");
+  char last[160] = "";
+  if (s->noutcomes > 0)
+    snprintf(last, sizeof last, "; last: %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
+             s->outcome[s->noutcomes - 1]);
+  /* all of it where it fits in 80 columns; else the last outcome before the
+   * kinds' counts (which --json has, and the outcome names the latest's) */
+  char base[64];
+  snprintf(base, sizeof base, "commands: %s in, %s refused", count(s->commands_received).s,
+           count(s->commands_rejected).s);
+  if (strlen(base) + strlen(kinds) + strlen(last) <= MON_COLUMNS || !last[0])
+    out_line(f, "%s%s%s", base, kinds, last);
+  else
+    out_line(f, "%s%s", base, last);
+}
+
 static void print_status_text(FILE *f, const hexforce_status_t *s)
 {
   out_line(f, "hexforced: %s (%s)%s", OL_StateName(s->state), s->reason, s->dry_run ? " [dry run]" : "");
@@ -127,56 +190,40 @@ static void print_status_text(FILE *f, const hexforce_status_t *s)
     used += (size_t)snprintf(faults + used, sizeof faults - used, " %s%s", s->faults[i],
                              i + 1 < s->nfaults ? ";" : "");
   out_line(f, "faults:  %s", faults);
-  out_line(f, "loop:     %.0f Hz; wake p50/p99/max %.0f/%.0f/%.0f us; sent %.0f/%.0f/%.0f us; %lld over",
+  out_line(f, "loop:     %.0f Hz; wake p50/p99/max %.0f/%.0f/%.0f us; sent %.0f/%.0f/%.0f us; %s over",
            s->period_us > 0 ? 1e6 / s->period_us : 0.0, s->wake_p50_us, s->wake_p99_us, s->wake_max_us,
-           s->send_p50_us, s->send_p99_us, s->send_max_us, (long long)s->overruns);
-  char age[32] = "none yet";
-  if (s->input_age_us >= 0)
-    snprintf(age, sizeof age, "age %.1f ms", (double)s->input_age_us * 1e-3);
-  char rejects[256] = "";
-  used = 0;
-  for (int i = 0; i < s->nrejects && used < sizeof rejects; i++)
-    if (s->reject_count[i])
-      used += (size_t)snprintf(rejects + used, sizeof rejects - used, " (%s %lld)", s->reject_reason[i],
-                               (long long)s->reject_count[i]);
-  out_line(f, "input:    %s; %lld in: %lld used, %lld superseded, %lld rejected, %lld dropped%s", age,
-           (long long)s->inputs_received, (long long)s->inputs_used, (long long)s->inputs_superseded,
-           (long long)rejected_total(s), (long long)s->inputs_dropped, rejects);
-  char last[160] = "";
-  if (s->noutcomes > 0)
-    snprintf(last, sizeof last, "; last %s %s", OL_CommandName(s->outcome_command[s->noutcomes - 1]),
-             s->outcome[s->noutcomes - 1]);
-  out_line(f, "commands: %lld, refused %lld (unsigned %lld, MAC %lld, replay %lld)%s",
-           (long long)s->commands_received, (long long)s->commands_rejected, (long long)s->commands_unsigned,
-           (long long)s->commands_bad_mac, (long long)s->commands_replayed, last);
-  out_line(f, "torque:   scale %.3g: every limit %.3g %% of its tau_max%s", s->torque_scale,
-           s->torque_scale * 100.0, s->torque_scale < 1.0 ? " (bring-up)" : "");
-  out_line(f, "e-stop:   %s", s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
-                            : s->estop_recorded == 0 ? "clear in the state file (recorded before confirmed)"
-                                                     : "NO STATE FILE: an e-stop does not survive a restart");
-  out_line(f, "setpoints: %lld clamped, %lld non-finite replaced; %lld ticks infeasible",
-           (long long)s->setpoints_clamped, (long long)s->setpoints_replaced, (long long)s->infeasible_ticks);
-  out_line(f, "%-8s %10s %6s %10s %6s %5s %5s %6s %6s", "bus", "tx", "drop", "rx", "errors", "off",
-           "pass", "unknwn", "load");
+           s->send_p50_us, s->send_p99_us, s->send_max_us, count(s->overruns).s);
+  print_input_and_commands(f, s);
+  out_line(f, "torque:   scale %.3g%s; e-stop: %s", s->torque_scale,
+           s->torque_scale < 1.0 ? " (bring-up)" : "",
+           s->estop_recorded > 0    ? "latched in the state file (survives a restart)"
+           : s->estop_recorded == 0 ? "clear in the state file"
+                                    : "NO STATE FILE: not kept across a restart");
+  out_line(f, "setpoints: %s clamped, %s non-finite replaced; %s ticks infeasible", count(s->setpoints_clamped).s,
+           count(s->setpoints_replaced).s, count(s->infeasible_ticks).s);
+  out_line(f, "%-8s %9s %6s %9s %6s %5s %5s %6s %6s", "bus", "tx", "drop", "rx", "errors", "off", "pass",
+           "unknwn", "load");
   for (int i = 0; i < s->ninterfaces; i++)
-    out_line(f, "%-8s %10lld %6lld %10lld %6lld %5lld %5lld %6lld %5.1f%%", s->ifname[i],
-             (long long)s->tx_frames[i], (long long)s->tx_dropped[i], (long long)s->rx_frames[i],
-             (long long)s->error_frames[i], (long long)s->bus_off[i], (long long)s->error_passive[i],
-             (long long)s->unknown_frames[i], 100.0 * s->bus_load[i]);
+    out_line(f, "%-8s %9s %6s %9s %6s %5s %5s %6s %5.1f%%", s->ifname[i], count(s->tx_frames[i]).s,
+             count(s->tx_dropped[i]).s, count(s->rx_frames[i]).s, count(s->error_frames[i]).s,
+             count(s->bus_off[i]).s, count(s->error_passive[i]).s, count(s->unknown_frames[i]).s,
+             100.0 * s->bus_load[i]);
 }
 
 /* One joint's torque against its limit in force (the configured one x the
- * daemon's torque scale): " -4.21/18.0 23%", 15 columns. */
+ * daemon's torque scale): " -4.21/18   23%", 16 columns for any limit
+ * below 10000 N m. */
+#define TORQUE_CELL 16
 static void torque_cell(const view *v, int j, int i, char *cell, size_t len)
 {
   const double scale = v->status && v->status->torque_scale > 0 ? v->status->torque_scale : 1.0;
   const double lim = v->tau_max[j][i] * scale, tau = v->joints ? v->joints->tau[3 * j + i] : 0.0;
   if (!v->joints)
-    snprintf(cell, len, "%15s", "-");
+    snprintf(cell, len, "%*s", TORQUE_CELL, "-");
   else if (lim > 0)
-    snprintf(cell, len, "%6.2f/%-4.1f %3.0f%%", tau, lim, 100.0 * fabs(tau) / lim);
+    snprintf(cell, len, "%6.2f/%-4.3g %3.0f%%", tau, lim, fmin(999.0, 100.0 * fabs(tau) / lim));
   else
-    snprintf(cell, len, "%15.2f", tau);
+    snprintf(cell, len, "%*.2f", TORQUE_CELL, tau);
 }
 
 static void print_legs_text(FILE *f, const view *v)
@@ -190,8 +237,8 @@ static void print_legs_text(FILE *f, const view *v)
              (double)v->forces->solve_ns * 1e-3);
   else
     out_line(f, "forces:   none published yet");
-  out_line(f, "%-3s %7s %7s %7s %15s %15s %15s", "leg", "fx N", "fy N", "fz N", "hip yaw N m",
-           "femur N m", "knee N m");
+  out_line(f, "%-3s %7s %7s %7s %*s %*s %*s", "leg", "fx N", "fy N", "fz N", TORQUE_CELL, "hip yaw N m",
+           TORQUE_CELL, "femur N m", TORQUE_CELL, "knee N m");
   for (int j = 0; j < HF_LEGS; j++) {
     char fx[3][16], cell[3][24];
     for (int k = 0; k < 3; k++) {
@@ -201,7 +248,8 @@ static void print_legs_text(FILE *f, const view *v)
         snprintf(fx[k], sizeof fx[k], "%7s", "-");
       torque_cell(v, j, k, cell[k], sizeof cell[k]);
     }
-    out_line(f, "%-3d %s %s %s %15s %15s %15s", j + 1, fx[0], fx[1], fx[2], cell[0], cell[1], cell[2]);
+    out_line(f, "%-3d %s %s %s %*s %*s %*s", j + 1, fx[0], fx[1], fx[2], TORQUE_CELL, cell[0], TORQUE_CELL,
+             cell[1], TORQUE_CELL, cell[2]);
   }
 }
 
@@ -286,6 +334,8 @@ static void usage(FILE *f)
              "  --once         print one status (and the forces and torques with it) and exit\n"
              "  --json         with --once: as one JSON object, for scripts\n"
              "  --config FILE  the robot's configuration: torques shown against its tau_max\n"
+             "                 (default: the daemon's, where this command is installed and\n"
+             "                 it exists; else none: torques without limits)\n"
              "  --timeout S    how long to wait for a status (3): exit 1 if none came\n"
              "  --lcm-url URL  the daemon's LCM (default " HF_DEFAULT_LCM_URL ")\n"
              "  --version, --help\n");
@@ -384,6 +434,11 @@ int main(int argc, char **argv)
   if (prc >= 0)
     return prc;
   static view v;
+  if (!o.config) {   /* the daemon's own, as every tool's default (config/robot_config.h) */
+    const char *daemon = DP_DaemonConfig();
+    if (daemon && access(daemon, R_OK) == 0)
+      o.config = daemon;
+  }
   if (o.config) {
     hf_robot robot;
     char err[512];

@@ -62,6 +62,7 @@ typedef struct {
   cant_bus *bus[JM_MAX_BUSES];
   motor_state state[JM_MOTORS];
   int failures;
+  int reported[JM_MAX_BUSES];   /* the send error said last, per bus (said once, not every 2 ms) */
 } session;
 
 static int emit(session *s, int bus, const hf_can_frame *frames, int n)
@@ -86,10 +87,58 @@ static int emit(session *s, int bus, const hf_can_frame *frames, int n)
   }
   const int r = CANT_Send(s->bus[bus], frames, n);
   if (r < 0) {
-    fprintf(stderr, "hexforce-motor: %s: send: %s\n", s->map->buses[bus].name, strerror(-r));
+    if (s->reported[bus] != -r)   /* (a drive unpowered: the queue stays full; said once) */
+      fprintf(stderr, "hexforce-motor: %s: send: %s%s\n", s->map->buses[bus].name, strerror(-r),
+              -r == ENOBUFS ? " (the transmit queue is full: nothing on the bus acknowledges the "
+                              "frames; is the drive powered, the bus terminated?)" : "");
+    s->reported[bus] = -r;
     s->failures++;
+  } else {
+    s->reported[bus] = 0;
   }
   return r;
+}
+
+/* The motors must have one master: frames to the selected buses' drives
+ * from another sender (hexforced, another tool, a PLC) within
+ * MOTOR_QUIET_MS refuse the command, naming the first. Returns 0, or -1
+ * (said). */
+#define MOTOR_QUIET_MS 60
+static int refuse_if_commanded(const session *s, const int *selected)
+{
+  cant_bus *probe[JM_MAX_BUSES] = {0};
+  int rc = 0;
+  for (int b = 0; b < s->map->nbus && rc == 0; b++) {
+    int used = 0;
+    for (int i = 0; i < JM_MOTORS; i++)
+      used |= selected[i] && s->map->motors[i].bus == b;
+    uint32_t ids[CANT_MAX_FILTERS];
+    const int nids = used ? JM_ListenIds(s->map, b, ids, CANT_MAX_FILTERS) : 0;
+    char err[256];
+    if (nids > 0 && !(probe[b] = CANT_Open(s->map->buses[b].name, ids, nids, err, sizeof err))) {
+      fprintf(stderr, "hexforce-motor: %s\n", err);
+      rc = -1;
+    }
+  }
+  const double end = CLK_MonoS() + MOTOR_QUIET_MS * 1e-3;
+  while (rc == 0 && CLK_MonoS() < end) {
+    for (int b = 0; b < s->map->nbus && rc == 0; b++) {
+      hf_can_frame in[CANT_MAX_BATCH];
+      cant_rx_meta meta[CANT_MAX_BATCH];
+      const int n = probe[b] ? CANT_Receive(probe[b], in, meta, CANT_MAX_BATCH) : 0;
+      if (n > 0) {
+        fprintf(stderr, "hexforce-motor: %s: another sender commands its drives (id 0x%03X): is "
+                        "hexforced running? Stop it first (systemctl stop hexforced): the motors take "
+                        "one master\n", s->map->buses[b].name, (unsigned)(in[0].id & CANF_SFF_MASK));
+        rc = -1;
+      }
+    }
+    const struct timespec pause = {0, 2000000};
+    nanosleep(&pause, NULL);
+  }
+  for (int b = 0; b < s->map->nbus; b++)
+    CANT_Close(probe[b]);
+  return rc;
 }
 
 static int open_buses(session *s, const int *selected)
@@ -397,7 +446,7 @@ int main(int argc, char **argv)
   s.dry_run = o.dry_run;
   for (int k = 0; k < JM_MOTORS; k++)
     MOT_InitState(&s.state[k]);
-  if (!o.dry_run && open_buses(&s, selected) != 0)
+  if (!o.dry_run && (refuse_if_commanded(&s, selected) != 0 || open_buses(&s, selected) != 0))
     return 1;
   const int rc = run_motors(&s, &map, &o, selected, &sp, seconds);
   if (fflush(stdout) != 0)

@@ -89,7 +89,7 @@ back unchanged.
 *joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*, *reply_bytes*, *rated_torque*, *counts_per_rad*}]
 	The drive of each of the 18 joints, one entry each: *leg* (1 to 6) and
 	*joint* (1 hip yaw, 2 femur, 3 knee); *interface* (e.g. can0); *id*, the
-	drive's CAN id (MIT: 1 to 2047, not the master id; CiA 402: the node id,
+	drive's CAN id (MIT: 0 to 2047, not the master id; CiA 402: the node id,
 	1 to 127); *protocol*, *mit* (the default) or *cia402* (cyclic
 	synchronous torque); *direction*, 1 or -1, and *zero_offset* (rad) and
 	*gear_ratio* (> 0, 1): the motor's position is direction x gear_ratio x

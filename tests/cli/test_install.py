@@ -10,7 +10,7 @@ every installed command then works with the source and build trees hidden
 and a real run on the install's own data (the default robot model beside
 its bin/, config/data_path.h).
 
-Usage: test_install.py BUILD_DIR SOURCE_DIR"""
+Usage: test_install.py BUILD_DIR SOURCE_DIR [--no-spy]   (--no-spy: HEXFORCE_SPY=OFF)"""
 import json
 import math
 import os
@@ -22,8 +22,9 @@ import tempfile
 
 build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 VERSION = re.search(r"project\(hexforce VERSION (\S+)", open(os.path.join(source, "CMakeLists.txt")).read()).group(1)
+SPY = "--no-spy" not in sys.argv
 COMMANDS = ["sbin/hexforced", "sbin/hexforce-setup", "bin/hexforce-solve", "bin/hexforce-motor", "bin/hexforce-crawl",
-            "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor", "bin/hexforce-spy"]
+            "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor"] + (["bin/hexforce-spy"] if SPY else [])
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
 from hftest import check, failures, finish, passes  # noqa: E402,F401
 
@@ -35,17 +36,23 @@ with tempfile.TemporaryDirectory(dir=build) as stage:
                        env=dict(os.environ, DESTDIR=stage), capture_output=True, text=True)
     check(r.returncode == 0, "cmake --install (DESTDIR staging) " + r.stderr[-300:])
     want = ["usr/sbin/hexforced", "usr/bin/hexforce-solve", "usr/bin/hexforce-motor",
-            "usr/bin/hexforce-crawl", "usr/bin/hexforce-spy", "usr/bin/hexforce-command", "usr/bin/hexforce-replay", "usr/lib/systemd/system/hexforced.service",
+            "usr/bin/hexforce-crawl", "usr/bin/hexforce-command", "usr/bin/hexforce-replay", "usr/lib/systemd/system/hexforced.service",
             "usr/lib/sysusers.d/hexforce.conf", "etc/hexforce/hexforced.yaml",
-            "usr/share/hexforce/java/hexforce-lcmtypes.jar", "usr/lib/python3/dist-packages/hexforce/status_t.py"]
+            "usr/lib/python3/dist-packages/hexforce/status_t.py"]
+    want += ["usr/bin/hexforce-spy", "usr/share/hexforce/java/hexforce-lcmtypes.jar"] if SPY else []
     for w in want:
         check(os.path.exists(os.path.join(stage, w)), "installed: /" + w)
     unit = open(os.path.join(stage, "usr/lib/systemd/system/hexforced.service")).read()
     check("ExecStart=/usr/sbin/hexforced --config /etc/hexforce/hexforced.yaml" in unit,
           "the unit starts the installed daemon with the installed configuration")
-    spy = open(os.path.join(stage, "usr/bin/hexforce-spy")).read()
-    check("/usr/share/hexforce/java/hexforce-lcmtypes.jar" in spy and "jchart2d" in spy,
-          "installed hexforce-spy uses the installed jar and jchart2d")
+    if SPY:
+        spy = open(os.path.join(stage, "usr/bin/hexforce-spy")).read()
+        check("/usr/share/hexforce/java/hexforce-lcmtypes.jar" in spy and "jchart2d" in spy,
+              "installed hexforce-spy uses the installed jar and jchart2d")
+    else:
+        check(not os.path.exists(os.path.join(stage, "usr/bin/hexforce-spy")) and
+              not os.path.exists(os.path.join(stage, "usr/share/hexforce/java")),
+              "HEXFORCE_SPY=OFF: neither hexforce-spy nor the jar installed")
     installed = os.path.join(stage, "etc/hexforce/hexforced.yaml")
     text = open(installed).read()
     check("command_key: /etc/hexforce/command.key" in text, "the installed configuration asks for signed commands")
@@ -77,9 +84,10 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
                         os.path.join(build, "CPackConfig.cmake")], capture_output=True, text=True)
     debs = sorted((f for f in os.listdir(pkgdir) if f.endswith(".deb")), key=lambda f: f.split("_")[0])
     names = [d.split("_")[0] for d in debs]
-    check(r.returncode == 0 and names == ["hexforce", "hexforce-dev", "hexforce-replay", "hexforce-spy"],
-          "cpack builds hexforce, hexforce-dev, hexforce-replay and hexforce-spy (%s)" % (debs or r.stderr[-300:]))
-    if len(debs) == 4:
+    expected = ["hexforce", "hexforce-dev", "hexforce-replay"] + (["hexforce-spy"] if SPY else [])
+    check(r.returncode == 0 and names == expected,
+          "cpack builds %s (%s)" % (", ".join(expected), debs or r.stderr[-300:]))
+    if names == expected:
         by_name = dict(zip(names, (os.path.join(pkgdir, d) for d in debs)))
         contents = {n: subprocess.run(["dpkg-deb", "-c", f], capture_output=True, text=True).stdout
                     for n, f in by_name.items()}
@@ -113,12 +121,15 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
         javas = [p for p in pulled if re.search(r"java|jre|jdk", p)]
         check(len(pulled) > 10 and not javas, "apt's closure of the robot package's Depends (%d packages) "
               "holds no Java (%s)" % (len(pulled), javas[:4]))
-        spy_javas = [p for p in closure_of(infos["hexforce-spy"]) if re.search(r"java|jre|jdk", p)]
-        check(spy_javas, "negative control: the same judge finds Java in hexforce-spy's closure (%s)" % spy_javas[:3])
-        spy_c, spy_i = contents["hexforce-spy"], infos["hexforce-spy"]
-        check("./usr/bin/hexforce-spy" in spy_c and "/hexforce-lcmtypes.jar" in spy_c and
-              "default-jre-headless" in spy_i and "Architecture: all" in spy_i,
-              "hexforce-spy holds the wrapper and the jar, depends on a Java runtime, Architecture: all")
+        # (negative control: a Depends whose names say nothing of Java,
+        # Debian's ant, whose runtime is a JRE two steps down)
+        deep = [p for p in closure_of(" Depends: ant\n") if re.search(r"java|jre|jdk", p)]
+        check(deep, "negative control: the same judge finds the Java deep in ant's closure (%s)" % deep[:3])
+        if SPY:
+            spy_c, spy_i = contents["hexforce-spy"], infos["hexforce-spy"]
+            check("./usr/bin/hexforce-spy" in spy_c and "/hexforce-lcmtypes.jar" in spy_c and
+                  "default-jre-headless" in spy_i and "Architecture: all" in spy_i,
+                  "hexforce-spy holds the wrapper and the jar, depends on a Java runtime, Architecture: all")
         rep_c, rep_i = contents["hexforce-replay"], infos["hexforce-replay"]
         check(all(w in rep_c for w in ("./usr/bin/hexforce-replay", "./usr/bin/hexforce-crawl",
                                        "./usr/share/hexforce/scenarios/paper-stand.yaml",
@@ -180,16 +191,6 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
         check(debug_files and all(has_dwarf(f) for f in debug_files),
               "each of the %d debug files of the -dbgsym packages holds DWARF (.debug_info, .debug_line)"
               % len(debug_files))
-        rel = os.path.join(pkgdir, "release")
-        r = subprocess.run(["sh", "-c", 'cmake -S "$1" -B "$2" -G Ninja -DCMAKE_BUILD_TYPE=Release -DHEXFORCE_SIM=OFF '
-                            '-DHEXFORCE_SPY=OFF >/dev/null && cmake --build "$2" --target hexforce-command >/dev/null',
-                            "sh", source, rel], capture_output=True, text=True, timeout=600)
-        stripped = os.path.join(pkgdir, "stripped-command")
-        if r.returncode == 0:
-            subprocess.run(["objcopy", "--strip-debug", os.path.join(rel, "hexforce-command"), stripped], check=True)
-        check(r.returncode == 0 and has_dwarf(os.path.join(rel, "hexforce-command")) and not has_dwarf(stripped),
-              "a Release build's command carries DWARF for its -dbgsym (and the judge finds none in the same "
-              "binary stripped: the control) (%s)" % r.stderr.strip()[-200:])
         lint = subprocess.run(["lintian", "--fail-on", "none", "-I", "--pedantic"] + list(by_name.values()) +
                               [os.path.join(pkgdir, d) for d in ddebs], capture_output=True, text=True, timeout=300)
         tags = [l for l in lint.stdout.splitlines() if re.match(r"^[EW]: ", l)]

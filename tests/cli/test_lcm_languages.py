@@ -29,6 +29,10 @@ with tempfile.TemporaryDirectory() as d:
     check(msg.encode() == data, "Python re-encodes the same bytes (same fingerprint)")
 
 jar = os.path.join(build, "hexforce-lcmtypes.jar")
+if "--no-spy" in sys.argv:   # HEXFORCE_SPY=OFF: a build without Java makes neither
+    check(not os.path.exists(jar) and not os.path.exists(os.path.join(build, "hexforce-spy")),
+          "HEXFORCE_SPY=OFF: no jar, no hexforce-spy")
+    finish()
 r = subprocess.run(["jar", "tf", jar], capture_output=True, text=True)
 classes = set(r.stdout.split())
 for t in ("body_state_t", "command_t", "force_distribution_t", "joint_command_t", "joint_state_t", "status_t"):

@@ -146,16 +146,18 @@ else:
             reply = bytes([1, 35389 >> 8, 35389 & 0xFF, 0x7F, 0xF7, 0xFF])
             s.send(struct.pack("=IB3x8s", 0, 6, reply.ljust(8, b"\0")))
         s.close()
-    emu = threading.Thread(target=drive)
+    emu = threading.Thread(target=drive, daemon=True)   # (never holds the test past its end)
     emu.start()
     flipped = text.replace("{leg: 1, joint: 1, interface: hfvm0, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0",
                            "{leg: 1, joint: 1, interface: hfvm0, id: 1, protocol: mit, model: AK80-9, direction: -1, zero_offset: 0.25")
     check(flipped != text, "the stream test's config flips leg 1 joint 1 (direction -1, zero_offset 0.25)")
     with open(cfg.name, "w") as f:
         f.write(flipped)
-    r = run("--config", cfg.name, "--joint", "1.1", "stream", "0.5")
-    stop.set()
-    emu.join()
+    try:
+        r = run("--config", cfg.name, "--joint", "1.1", "stream", "0.5")
+    finally:
+        stop.set()
+        emu.join(timeout=5)
     motor_q = 35389 * 25.0 / 65535 - 12.5
     rows = [l for l in r.stdout.splitlines() if l.split()[1:5] == ["leg", "1", "joint", "1"]]
     check(r.returncode == 0 and len(rows) >= 10, "stream printed the drive's replies (%d rows, rc %d, %r)"
@@ -166,6 +168,28 @@ else:
           % ((motor_q - 0.25) / -1.0, motor_q, got[:2]))
     check(len(seen) >= 10 and set(seen) == {"7FFF7FF0000007FF"},
           "the drive was asked only with no gains and no torque (%d commands, %r)" % (len(seen), sorted(set(seen))[:3]))
+    # one master: with another sender commanding the drives (as hexforced
+    # would, every 2 ms), the tool refuses and names it; the stream above,
+    # with none, was the control
+    busy = threading.Event()
+    def other_master():
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.bind(("hfvm0",))
+        while not busy.is_set():
+            s.send(struct.pack("=IB3x8s", 2, 8, bytes.fromhex("7FFF7FF0000007FF")))
+            time.sleep(0.002)
+        s.close()
+    master = threading.Thread(target=other_master, daemon=True)
+    master.start()
+    try:
+        r = run("--config", cfg.name, "--joint", "1.1", "stream", "0.5")
+    finally:
+        busy.set()
+        master.join(timeout=5)
+    check(r.returncode == 1 and "another sender commands its drives (id 0x002" in r.stderr and
+          "hexforced" in r.stderr and not any(l.split()[1:2] == ["leg"] for l in r.stdout.splitlines()),
+          "with another master on the bus, stream refuses, naming it, and commands nothing (%s)"
+          % r.stderr.strip()[-200:])
     for n in names:
         subprocess.run(["ip", "link", "delete", "dev", n])
     os.unlink(cfg.name)

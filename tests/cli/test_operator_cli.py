@@ -82,12 +82,12 @@ with tempfile.TemporaryDirectory() as tmp:
         check(rc == 1 and "refused by hexforced: a bad MAC" in out,
               "a clear-fault with another key, the daemon IDLE: refused, not confirmed (%s)" % out.splitlines()[-1:])
         rc, out, err = monitor("--config", cfg)
-        check(rc == 0 and out.startswith("hexforced: IDLE") and "can5" in out and "/18.0" in out,
+        check(rc == 0 and out.startswith("hexforced: IDLE") and "can5" in out and "/18 " in out,
               "hexforce-monitor --once: IDLE, the six buses, torques against tau_max 18 (%s)"
               % (out.splitlines()[:1] or err))
         # an 80 x 24 terminal shows it whole (piped: no line is cut)
         wide = [l for l in out.splitlines() if len(l) > 80]
-        check(rc == 0 and len(out.splitlines()) <= 24 and not wide,
+        check(rc == 0 and len(out.splitlines()) <= 23 and not wide,
               "hexforce-monitor's view fits 80 x 24: %d lines, none over 80 columns (%s)"
               % (len(out.splitlines()), wide[:1]))
         rc, out, err = monitor("--json")

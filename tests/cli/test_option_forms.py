@@ -9,7 +9,11 @@ unknown option must be refused in those words.
 Negative control: the judge itself, handed two runs that disagree (a
 command that took only one form), must say so.
 
-Usage: test_option_forms.py BUILD_DIR SOURCE_DIR"""
+hexforce-setup runs with a systemd-sysusers of the test's first in PATH that
+changes nothing and fails, so that even a --root the script failed to read
+could never touch this machine's users or keys.
+
+Usage: test_option_forms.py BUILD_DIR SOURCE_DIR [--no-spy]"""
 import os
 import re
 import subprocess
@@ -22,6 +26,12 @@ from hftest import check, failures, finish, passes  # noqa: E402,F401
 
 ak80 = os.path.join(source, "config", "paper-hexapod-ak80.yaml")
 scratch = tempfile.mkdtemp(prefix="hexforce-forms-")
+fake_bin = os.path.join(scratch, "bin")
+os.makedirs(fake_bin)
+with open(os.path.join(fake_bin, "systemd-sysusers"), "w") as f:
+    f.write("#!/bin/sh\necho 'systemd-sysusers of the test: nothing done' >&2\nexit 3\n")
+os.chmod(os.path.join(fake_bin, "systemd-sysusers"), 0o755)
+ENV = dict(os.environ, PATH=fake_bin + os.pathsep + os.environ.get("PATH", ""))
 # command, the option given both ways, its value, the rest of the line (a
 # run that ends by itself: a check, a dry run, a refusal)
 CASES = [
@@ -36,12 +46,14 @@ CASES = [
     ("hexforce-command", "--lcm-url", "memq://", ["--wait", "0", "estop"]),
     ("hexforce-monitor", "--timeout", "0.2", ["--lcm-url", "memq://", "--once"]),
     ("hexforce-setup", "--root", os.path.join(scratch, "no-such-root"), []),
-    ("hexforce-spy", "--lcm-url", "memq://", ["--no-such-option"]),
 ]
+if "--no-spy" not in sys.argv:   # (HEXFORCE_SPY=OFF builds none)
+    CASES.append(("hexforce-spy", "--lcm-url", "memq://", ["--no-such-option"]))
 
 
 def run(cmd, args):
-    r = subprocess.run([os.path.join(build, cmd)] + args, input="", capture_output=True, text=True, timeout=60)
+    r = subprocess.run([os.path.join(build, cmd)] + args, input="", capture_output=True, text=True, timeout=60,
+                       env=ENV)
     mask = lambda t: re.sub(r"\d+ [nu]s|\d+\.\d+|\d{5,}", "N", t)   # times, counters
     return r.returncode, mask(r.stdout), mask(r.stderr)
 
