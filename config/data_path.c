@@ -17,6 +17,9 @@
 #ifndef HEXFORCE_BUILD_DIR
 #error "HEXFORCE_BUILD_DIR: the build tree (CMake defines it)"
 #endif
+#ifndef HEXFORCE_DAEMON_CONFIG
+#error "HEXFORCE_DAEMON_CONFIG: where the install puts the daemon's configuration (CMake defines it)"
+#endif
 
 /* The install's layout relative to exe, into out. Returns 0, or -1 if it
  * does not fit. */
@@ -106,6 +109,8 @@ const char *DP_DaemonConfig(void)
     if (n > 0) {
       exe[n] = '\0';
       found = DP_DaemonConfigFor(exe, path, sizeof path) == 0;
+    } else {   /* no /proc (a chroot): where the install puts it, as DP_ConfigDir does */
+      found = snprintf(path, sizeof path, "%s", HEXFORCE_DAEMON_CONFIG) < (int)sizeof path;
     }
     done = 1;
   }

@@ -29,7 +29,9 @@ int DP_ConfigDirFor(const char *exe, char *out, size_t len);
  * does not fit. The file itself may not exist. */
 int DP_DaemonConfigFor(const char *exe, char *out, size_t len);
 
-/* The same for the running binary; NULL when it is not installed. */
+/* The same for the running binary; NULL when it is not installed. Where
+ * the binary's own path cannot be read (no /proc), the path the install
+ * puts it at (CMake's sysconfdir). */
 const char *DP_DaemonConfig(void);
 
 #endif

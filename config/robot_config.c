@@ -23,10 +23,6 @@ const char *RCFG_DefaultPath(void)
   return path;
 }
 
-#ifndef HEXFORCE_DAEMON_CONFIG
-#error "HEXFORCE_DAEMON_CONFIG: where the install puts the daemon's configuration (CMake defines it)"
-#endif
-
 const char *RCFG_DaemonConfigPath(void)
 {
   const char *installed = DP_DaemonConfig();

@@ -138,6 +138,11 @@ if(NOT HEXFORCE_SANITIZE)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_install.py ${CMAKE_BINARY_DIR}
                    ${PROJECT_SOURCE_DIR} ${hexforce_spy_arg})
   set_tests_properties(test_install PROPERTIES LABELS cli TIMEOUT 300 COST 5000)
+  # the robot's package alone on a fresh Debian 12 (mmdebstrap): no Java,
+  # the daemon and the operator tools run (label fresh: root, the archive)
+  add_test(NAME test_fresh_install
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/test_fresh_install.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(test_fresh_install PROPERTIES LABELS fresh TIMEOUT 1800)
   # a Release build's binaries carry the debug information of its -dbgsym
   # (a build of its own: its own time limit)
   add_test(NAME test_release_debuginfo
