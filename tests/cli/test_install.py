@@ -27,6 +27,7 @@ COMMANDS = ["sbin/hexforced", "sbin/hexforce-setup", "bin/hexforce-solve", "bin/
             "bin/hexforce-replay", "bin/hexforce-command", "bin/hexforce-monitor"] + (["bin/hexforce-spy"] if SPY else [])
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
 from hftest import check, failures, finish, passes  # noqa: E402,F401
+from hftest.elf import has_dwarf  # noqa: E402
 
 
 
@@ -181,9 +182,6 @@ with tempfile.TemporaryDirectory(dir=build) as pkgdir:
               "the -dbgsym packages (hexforce's, hexforce-replay's) hold each binary's debug symbols, by build-id (%s)"
               % ddebs)
         # the debug files hold DWARF (not only symbols): a Release build's too
-        def has_dwarf(path):
-            sections = subprocess.run(["readelf", "-S", "-W", path], capture_output=True, text=True).stdout
-            return ".debug_info" in sections and ".debug_line" in sections
         dbg_root = os.path.join(pkgdir, "dbg-root")
         for d in ddebs:
             subprocess.run(["dpkg-deb", "-x", os.path.join(pkgdir, d), dbg_root], check=True)

@@ -13,11 +13,7 @@ import tempfile
 build, source = os.path.abspath(sys.argv[1]), os.path.abspath(sys.argv[2])
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "lib"))  # tests/lib: hftest
 from hftest import check, failures, finish, passes  # noqa: E402,F401
-
-
-def has_dwarf(path):
-    sections = subprocess.run(["readelf", "-S", "-W", path], capture_output=True, text=True).stdout
-    return ".debug_info" in sections and ".debug_line" in sections
+from hftest.elf import has_dwarf  # noqa: E402
 
 
 with tempfile.TemporaryDirectory(dir=build) as d:

@@ -431,6 +431,25 @@ START_TEST(every_loader_refuses_what_hexforced_refuses)
 }
 END_TEST
 
+/* A staging folder under the build tree, NAME-XXXXXX, with each of the
+ * space-separated folders in dirs made inside it, into stage. */
+static void make_stage(char *stage, size_t len, const char *name, const char *dirs)
+{
+  snprintf(stage, len, "%s/%s-XXXXXX", HEXFORCE_TEST_BUILD_DIR, name);
+  ck_assert_ptr_nonnull(mkdtemp(stage));
+  char cmd[1024];
+  const int n = snprintf(cmd, sizeof cmd, "cd '%s' && mkdir -p %s", stage, dirs);
+  ck_assert(n > 0 && (size_t)n < sizeof cmd);
+  ck_assert_int_eq(system(cmd), 0);
+}
+
+static void remove_stage(const char *stage)
+{
+  char cmd[512];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", stage);
+  ck_assert_int_eq(system(cmd), 0);
+}
+
 START_TEST(data_found_beside_the_binary)
 {
   char dir[512];
@@ -451,16 +470,12 @@ START_TEST(data_found_beside_the_binary)
   ck_assert_int_eq(DP_ConfigDirFor("/opt/hf/bin/hexforce-solve", small, sizeof small), -1);
   /* a staging inside the build tree (DESTDIR, CPack's) is an install: its own data */
   char stage[256], data[640], exe[320];
-  snprintf(stage, sizeof stage, "%s/data-path-test-XXXXXX", HEXFORCE_TEST_BUILD_DIR);
-  ck_assert_ptr_nonnull(mkdtemp(stage));
-  snprintf(data, sizeof data, "mkdir -p %s/usr/bin %s/usr/share/hexforce/config", stage, stage);
-  ck_assert_int_eq(system(data), 0);
+  make_stage(stage, sizeof stage, "data-path-test", "usr/bin usr/share/hexforce/config");
   snprintf(exe, sizeof exe, "%s/usr/bin/hexforce-solve", stage);
   ck_assert_int_eq(DP_ConfigDirFor(exe, dir, sizeof dir), 0);
   snprintf(data, sizeof data, "%s/usr/share/hexforce/config", stage);
   ck_assert_str_eq(dir, data);
-  snprintf(data, sizeof data, "rm -rf %s", stage);
-  ck_assert_int_eq(system(data), 0);
+  remove_stage(stage);
   /* and this test binary itself is in the build tree: the default model is the source tree's */
   ck_assert_str_eq(RCFG_DefaultPath(), HEXFORCE_SOURCE_DIR "/config/paper-hexapod.yaml");
 }
@@ -473,12 +488,9 @@ END_TEST
  * is found in the installed folder by its name. */
 START_TEST(tools_default_to_the_daemons_configuration)
 {
-  char stage[256], cmd[2048], exe[320], out[512];
-  snprintf(stage, sizeof stage, "%s/daemon-config-test-XXXXXX", HEXFORCE_TEST_BUILD_DIR);
-  ck_assert_ptr_nonnull(mkdtemp(stage));
-  snprintf(cmd, sizeof cmd, "mkdir -p %s/usr/bin %s/usr/sbin %s/usr/share/hexforce/config %s/opt/hf/bin "
-           "%s/opt/hf/share/hexforce/config", stage, stage, stage, stage, stage);
-  ck_assert_int_eq(system(cmd), 0);
+  char stage[256], cmd[640], exe[320], out[512];
+  make_stage(stage, sizeof stage, "daemon-config-test",
+             "usr/bin usr/sbin usr/share/hexforce/config opt/hf/bin opt/hf/share/hexforce/config");
   snprintf(exe, sizeof exe, "%s/usr/bin/hexforce-solve", stage);
   ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), 0);
   snprintf(cmd, sizeof cmd, "%s/etc/hexforce/hexforced.yaml", stage);
@@ -493,8 +505,7 @@ START_TEST(tools_default_to_the_daemons_configuration)
   /* not an install (no share/hexforce/config beside it): none */
   snprintf(exe, sizeof exe, "%s/nowhere/bin/hexforce-solve", stage);
   ck_assert_int_eq(DP_DaemonConfigFor(exe, out, sizeof out), -1);
-  snprintf(cmd, sizeof cmd, "rm -rf %s", stage);
-  ck_assert_int_eq(system(cmd), 0);
+  remove_stage(stage);
   /* this test binary is the build tree's: the default is the model */
   ck_assert_ptr_null(DP_DaemonConfig());
   ck_assert_str_eq(RCFG_ToolDefault(), RCFG_DefaultPath());

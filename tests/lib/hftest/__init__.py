@@ -4,7 +4,7 @@ check, then the plain "N passed, N failed" line that CI reads, and the exit
 status. Beside it: frames (the paper robot, body states, MIT frames as the
 DBC decodes them), netns (udpm in a network namespace of the test's own,
 LCM's Python), timing (every margin of the live tests, native or in the
-VM)."""
+VM), elf (what the packaging tests ask of a binary)."""
 import sys
 
 passes, failures = [], []
