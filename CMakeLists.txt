@@ -210,6 +210,8 @@ add_library(hexforce_drivers STATIC
   drivers/driver_cia402.c
   drivers/robstride_frame.c
   drivers/driver_robstride.c
+  drivers/damiao_frame.c
+  drivers/driver_damiao.c
   drivers/candump.c
   drivers/bus_budget.c
   drivers/joint_map.c
@@ -516,7 +518,7 @@ install(CODE "
   file(INSTALL DESTINATION \"\${hexforce_etc}\" TYPE FILE FILES \"${CMAKE_BINARY_DIR}/hexforced.yaml\")
 ")
 install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml config/paper-hexapod-cia402.yaml
-        config/paper-hexapod-robstride.yaml config/paper-hexapod-mixed.yaml
+        config/paper-hexapod-robstride.yaml config/paper-hexapod-mixed.yaml config/paper-hexapod-damiao.yaml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/hexforce/config)
 # (without the bytecode a test run leaves beside the sources: Debian
 # compiles it at install time, and lintian refuses a packaged __pycache__)

@@ -42,6 +42,7 @@ static int can_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vctx)
     if (id < 0 || id > 0x7FF)
       return CY_Fail(ld, v, key, "an 11-bit id is 0..2047");
     c->master_id = (unsigned)id;
+    c->cfg->map.master_id = (unsigned)id;
     return 0;
   }
   return CY_UnknownKey(ld, v, key);
@@ -79,12 +80,13 @@ static int model_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vctx)
   return CY_UnknownKey(ld, v, key);
 }
 
-/* The defaults of the keys some protocols read (RobStride: host_id, drive_timeout). */
+/* The defaults of the keys some protocols read (RobStride: host_id; RobStride and Damiao:
+ * drive_timeout). */
 #define JOINT_HOST_ID 0xFD          /* the vendor's examples' host id */
 #define JOINT_DRIVE_TIMEOUT 0.1     /* s: a drive with a watchdog stops 0.1 s after the last command */
 
 typedef struct {
-  int leg, joint, id, direction, reply_bytes, host_id;
+  int leg, joint, id, direction, reply_bytes, host_id, master_id;
   double zero_offset, gear_ratio, rated_torque, counts_per_rad, drive_timeout;
   char interface[16], protocol[16], model[16];
 } joint_ctx;
@@ -92,9 +94,11 @@ typedef struct {
 static int joint_key(cy_loader *ld, yaml_node_t *v, const char *key, void *vctx)
 {
   joint_ctx *c = vctx;
-  int *ints[6] = {&c->leg, &c->joint, &c->id, &c->direction, &c->reply_bytes, &c->host_id};
-  static const char *const int_names[6] = {"leg", "joint", "id", "direction", "reply_bytes", "host_id"};
-  for (int i = 0; i < 6; i++)
+  int *ints[7] = {&c->leg, &c->joint, &c->id, &c->direction, &c->reply_bytes, &c->host_id,
+                  &c->master_id};
+  static const char *const int_names[7] = {"leg", "joint", "id", "direction", "reply_bytes", "host_id",
+                                           "master_id"};
+  for (int i = 0; i < 7; i++)
     if (CY_LastIs(key, int_names[i]))
       return CY_Int(ld, v, key, ints[i]);
   double *dbls[5] = {&c->zero_offset, &c->gear_ratio, &c->rated_torque, &c->counts_per_rad,
@@ -154,9 +158,10 @@ static int load_joint(cy_loader *ld, yaml_node_t *item, cfg_build *b)
   memset(&c, 0, sizeof c);
   c.direction = 1;
   c.gear_ratio = 1.0;
-  c.reply_bytes = 6;
+  c.reply_bytes = 0;   /* the protocol's own (MIT: 6) */
   c.id = -1;
   c.host_id = JOINT_HOST_ID;
+  c.master_id = -1;   /* the bus's (can.master_id) */
   c.drive_timeout = JOINT_DRIVE_TIMEOUT;
   snprintf(c.protocol, sizeof c.protocol, "mit");
   snprintf(c.model, sizeof c.model, "AK80-9");
@@ -188,7 +193,9 @@ static int load_joint(cy_loader *ld, yaml_node_t *item, cfg_build *b)
   m->zero_offset = c.zero_offset;
   m->gear_ratio = c.gear_ratio;
   m->motor.node_id = (uint32_t)c.id;
-  m->motor.master_id = b->master_id;
+  /* a joint's own (Damiao: each drive answers on its own), else the bus's;
+   * out of range: the driver says so */
+  m->motor.master_id = c.master_id < 0 ? b->master_id : c.master_id > 0x7FF ? 0x800u : (uint32_t)c.master_id;
   m->motor.reply_bytes = c.reply_bytes;
   m->motor.rated_torque = c.rated_torque;
   m->motor.counts_per_rad = c.counts_per_rad;
@@ -238,7 +245,7 @@ void JMSEC_Print(const hf_config *cfg, FILE *out)
     return;
   fputs("can:\n  bitrate: ", out);
   CY_PrintNumber(out, map->nbus ? map->buses[0].bitrate : 1e6);
-  fprintf(out, "\n  master_id: %u\n  interfaces: [", map->motors[0].motor.master_id);
+  fprintf(out, "\n  master_id: %u\n  interfaces: [", map->master_id);
   for (int i = 0; i < map->nbus; i++)
     fprintf(out, "%s%s", i ? ", " : "", map->buses[i].name);
   fputs("]\n", out);
@@ -259,9 +266,9 @@ void JMSEC_Print(const hf_config *cfg, FILE *out)
   for (int m = 0; m < JM_MOTORS; m++) {
     const jm_motor *jm = &map->motors[m];
     fprintf(out, "  - {leg: %d, joint: %d, interface: %s, id: %u, protocol: %s, model: \"%s\", "
-            "reply_bytes: %d, direction: %d, zero_offset: ", m / 3 + 1, m % 3 + 1,
+            "direction: %d, zero_offset: ", m / 3 + 1, m % 3 + 1,
             map->buses[jm->bus].name, jm->motor.node_id, jm->driver->name, jm->motor.mit.name,
-            jm->motor.reply_bytes ? jm->motor.reply_bytes : 6, jm->direction);
+            jm->direction);
     CY_PrintNumber(out, jm->zero_offset);
     fputs(", gear_ratio: ", out);
     CY_PrintNumber(out, jm->gear_ratio);
@@ -273,6 +280,10 @@ void JMSEC_Print(const hf_config *cfg, FILE *out)
       fputs(", counts_per_rad: ", out);
       CY_PrintNumber(out, jm->motor.counts_per_rad);
     }
+    if (jm->motor.reply_bytes)
+      fprintf(out, ", reply_bytes: %d", jm->motor.reply_bytes);
+    if (jm->motor.master_id != map->master_id)
+      fprintf(out, ", master_id: %u", jm->motor.master_id);
     if (jm->motor.host_id != JOINT_HOST_ID)
       fprintf(out, ", host_id: %u", jm->motor.host_id);
     if (jm->motor.drive_timeout != JOINT_DRIVE_TIMEOUT) {

@@ -49,6 +49,9 @@ int BB_Compute(const bb_motor *motors, int nmotors, double rate_hz, double heart
     case BB_ROBSTRIDE:
       b->bits_per_cycle += 2 * BB_ExtendedFrameBits(8);
       break;
+    case BB_DAMIAO:   /* the MIT command and the 8-byte feedback */
+      b->bits_per_cycle += 2 * BB_FrameBits(8);
+      break;
     default:
       return -1;
     }

@@ -22,7 +22,7 @@
 #define BB_WARN_LOAD 0.80    /* warn above */
 #define BB_MAX_LOAD 1.00     /* refuse above */
 
-typedef enum { BB_MIT = 0, BB_CIA402 = 1, BB_ROBSTRIDE = 2 } bb_protocol;
+typedef enum { BB_MIT = 0, BB_CIA402 = 1, BB_ROBSTRIDE = 2, BB_DAMIAO = 3 } bb_protocol;
 
 typedef struct {
   int bus;                   /* index into the bus array */

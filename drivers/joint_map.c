@@ -13,6 +13,8 @@ void JM_Init(jm_map *map)
   map->models[0] = MOT_AK80_9;
   for (int i = 0; i < MOT_ROBSTRIDE_NMODELS; i++)
     map->models[1 + i] = MOT_ROBSTRIDE_MODELS[i];
+  for (int i = 0; i < MOT_DAMIAO_NMODELS; i++)
+    map->models[1 + MOT_ROBSTRIDE_NMODELS + i] = MOT_DAMIAO_MODELS[i];
   map->nmodels = JM_BUILTIN_MODELS;
 }
 
@@ -43,6 +45,18 @@ int JM_AddBus(jm_map *map, const char *name, double bitrate)
   snprintf(b->name, sizeof b->name, "%s", name);
   b->bitrate = bitrate;
   return map->nbus++;
+}
+
+/* Motors m and o answer from an id in common (reply_ids, whole ids). */
+static int shares_reply_id(const jm_motor *m, const jm_motor *o)
+{
+  uint32_t a[8], b[8];
+  const int na = m->driver->reply_ids(&m->motor, a, 8), nb = o->driver->reply_ids(&o->motor, b, 8);
+  for (int i = 0; i < na; i++)
+    for (int j = 0; j < nb; j++)
+      if (a[i] == b[j])
+        return 1;
+  return 0;
 }
 
 #define FAIL(...) do { if (err_len) snprintf(err, err_len, __VA_ARGS__); return -1; } while (0)
@@ -83,17 +97,22 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
         FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): ids %u and %u on %s share the low "
              "byte the replies carry", k / 3 + 1, joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1,
              o->motor.node_id, m->motor.node_id, map->buses[m->bus].name);
+      if (!shared && !m->driver->reply_mask && shares_reply_id(m, o))
+        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): both answer on one id on %s", k / 3 + 1,
+             joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1, map->buses[m->bus].name);
     }
-    if (shared) {
+    /* no motor listens on an id this one answers from (whole ids: a
+     * masked protocol's ids carry the motor in their bits) */
+    uint32_t replies[8];
+    const int nr = m->driver->reply_mask ? 0 : m->driver->reply_ids(&m->motor, replies, 8);
+    for (int r = 0; r < nr; r++)
       for (int k = 0; k < JM_MOTORS; k++) {
         const jm_motor *o = &map->motors[k];
         if (o->present && o->bus == m->bus && o->driver && o->driver->extended_ids == ext &&
-            o->motor.node_id == m->motor.master_id)
+            o->motor.node_id == replies[r])
           FAIL("leg %d %s (joint %d.%d): the replies' id %u on %s is also a motor's id", leg, jn, leg,
-               i % 3 + 1,
-               m->motor.master_id, map->buses[m->bus].name);
+               i % 3 + 1, replies[r], map->buses[m->bus].name);
       }
-    }
     char why[120];
     if (m->driver->check_bitrate && m->driver->check_bitrate(map->buses[m->bus].bitrate, why, sizeof why))
       FAIL("leg %d %s (joint %d.%d) on %s: %s", leg, jn, leg, i % 3 + 1, map->buses[m->bus].name, why);

@@ -20,7 +20,7 @@
 
 #define JM_MOTORS 18
 #define JM_MAX_BUSES BB_MAX_BUSES
-#define JM_BUILTIN_MODELS (1 + MOT_ROBSTRIDE_NMODELS)   /* AK80-9, RS00..RS06 */
+#define JM_BUILTIN_MODELS (1 + MOT_ROBSTRIDE_NMODELS + MOT_DAMIAO_NMODELS)   /* AK80-9, RS00..RS06, DM-J */
 #define JM_MAX_MODELS (JM_BUILTIN_MODELS + 8)
 
 typedef struct {
@@ -46,6 +46,7 @@ typedef struct {
   jm_motor motors[JM_MOTORS];
   mit_ranges models[JM_MAX_MODELS];   /* the built-in ones, then configured ones */
   int nmodels;
+  uint32_t master_id;            /* can.master_id: the MIT replies' id, a joint's default */
 } jm_map;
 
 /* An empty map that knows the built-in motor models. */

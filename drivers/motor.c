@@ -1,12 +1,14 @@
 /* motor.c: what every protocol shares: the driver registry, motor state
  * and liveness. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "drivers/motor.h"
 
 /* Every protocol, in the order messages list them. */
-static const motor_driver *const DRIVERS[] = {&MOT_DRIVER_MIT, &MOT_DRIVER_CIA402, &MOT_DRIVER_ROBSTRIDE};
+static const motor_driver *const DRIVERS[] = {&MOT_DRIVER_MIT, &MOT_DRIVER_CIA402, &MOT_DRIVER_ROBSTRIDE,
+                                              &MOT_DRIVER_DAMIAO};
 #define NDRIVERS (int)(sizeof DRIVERS / sizeof DRIVERS[0])
 
 const motor_driver *MOT_FindDriver(const char *name)
@@ -19,7 +21,20 @@ const motor_driver *MOT_FindDriver(const char *name)
 
 const char *MOT_DriverNames(void)
 {
-  return "mit, cia402 or robstride";
+  /* built from the registry (the same every time: a second caller's
+   * build writes the same bytes) */
+  static char names[96];
+  if (!names[0]) {
+    char buf[sizeof names] = "";
+    size_t used = 0;
+    for (int i = 0; i < NDRIVERS && used < sizeof buf; i++) {
+      const char *sep = i == 0 ? "" : i == NDRIVERS - 1 ? " or " : ", ";
+      const int n = snprintf(buf + used, sizeof buf - used, "%s%s", sep, DRIVERS[i]->name);
+      used += n > 0 ? (size_t)n : 0;
+    }
+    memcpy(names, buf, sizeof names);
+  }
+  return names;
 }
 
 int MOT_RangesOk(const mit_ranges *r)

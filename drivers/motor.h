@@ -41,9 +41,14 @@ extern const mit_ranges MOT_AK80_9;
 #define MOT_ROBSTRIDE_NMODELS 7
 extern const mit_ranges MOT_ROBSTRIDE_MODELS[MOT_ROBSTRIDE_NMODELS];
 
+/* The built-in Damiao DM-J models' MIT ranges (their drives' defaults). */
+#define MOT_DAMIAO_NMODELS 6
+extern const mit_ranges MOT_DAMIAO_MODELS[MOT_DAMIAO_NMODELS];
+
 typedef struct {
   uint32_t node_id;        /* CAN id of the motor (MIT) or CANopen node (1..127) */
-  uint32_t master_id;      /* MIT: id the replies come from (default 0) */
+  uint32_t master_id;      /* MIT: id the replies come from (default 0); Damiao: the
+                            * drive's own MST_ID */
   mit_ranges mit;          /* MIT: field ranges */
   double rated_torque;     /* CiA 402: 0x6076, N m (target torque is per-mille of it) */
   double counts_per_rad;   /* CiA 402: position counts per radian at the motor */
@@ -112,9 +117,10 @@ typedef struct {
   int32_t position;          /* CiA 402 raw 0x6064 / 0x606C / 0x6077, last received */
   int32_t velocity;
   int16_t torque;
-  /* RobStride: the mode of the last feedback, whether it said "running"
-   * since the last enable or fault reset, and a fault the drive reported in
-   * a frame of its own (type 0x15), kept until a fault reset */
+  /* RobStride, Damiao: the mode (state) of the last feedback, whether it
+   * said "running" (enabled) since the last enable or fault reset;
+   * RobStride: a fault the drive reported in a frame of its own (type
+   * 0x15), kept until a fault reset */
   int drive_mode;
   int running_seen;
   uint32_t reported_fault;
@@ -155,7 +161,7 @@ double MOT_HeartbeatAge(const motor_state *st, double now);
 
 /* One protocol. Callers test a slot or a flag, never which driver it is. */
 typedef struct motor_driver {
-  const char *name;        /* "mit", "cia402", "robstride" */
+  const char *name;        /* "mit", "cia402", "robstride", "damiao" */
   int heartbeats;          /* its drives send CANopen heartbeats (checked separately) */
   int torque_only;         /* its drives take a torque and no gains: the host closes any
                             * Kp/Kd loop on the drive's feedback */
@@ -238,6 +244,7 @@ typedef struct motor_driver {
 extern const motor_driver MOT_DRIVER_MIT;
 extern const motor_driver MOT_DRIVER_CIA402;
 extern const motor_driver MOT_DRIVER_ROBSTRIDE;
+extern const motor_driver MOT_DRIVER_DAMIAO;
 
 /* CiA 402 state from a statusword (0x6041), as docs/design.md section 5. */
 typedef enum {
@@ -256,7 +263,7 @@ unsigned MOT_RangeClamps(const mit_ranges *r, const motor_setpoint *sp);
 /* The driver named `name` ("mit", ...), or NULL. */
 const motor_driver *MOT_FindDriver(const char *name);
 
-/* The protocols' names, for a message ("mit, cia402 or robstride"). */
+/* The protocols' names, for a message ("mit, cia402, robstride or damiao"). */
 const char *MOT_DriverNames(void);
 
 #endif

@@ -36,6 +36,7 @@ target_compile_definitions(test_config PRIVATE HEXFORCE_TEST_BUILD_DIR="${CMAKE_
 hexforce_test(test_drivers ${PROJECT_SOURCE_DIR}/bench/problem_gen.c)
 hexforce_test(test_can_transport)
 hexforce_test(test_robstride)
+hexforce_test(test_damiao)
 hexforce_test(test_drive_emu)
 target_link_libraries(test_drive_emu PRIVATE hexforce_world)
 hexforce_test(test_answer_file)

@@ -242,6 +242,71 @@ static void stream(session *s, const int *selected, double seconds)
   }
 }
 
+/* The bring-up of the selected drives that have one (their driver's poll
+ * slot: CiA 402's SDO writes and enable sequence, Damiao's registers and
+ * enable), cycle by cycle at 2 ms with a no-torque command, as hexforced
+ * does it, until each is ready or failed (named) or BRINGUP_S passed.
+ * Returns 0 if every one is ready, else 1. */
+#define BRINGUP_S 5.0
+static int bring_up(session *s, const int *selected)
+{
+  const double end = CLK_RealS() + BRINGUP_S;
+  int pending = 1;
+  while (pending && CLK_RealS() < end) {
+    pending = 0;
+    for (int i = 0; i < JM_MOTORS; i++) {
+      const jm_motor *m = &s->map->motors[i];
+      motor_state *st = &s->state[i];
+      if (!selected[i] || !m->driver->poll || st->bringup == MOT_BU_READY || st->bringup == MOT_BU_FAILED)
+        continue;
+      pending = 1;
+      hf_can_frame out[4];
+      emit(s, m->bus, out, m->driver->poll(&m->motor, st, CLK_RealS(), out, 4));
+      const motor_setpoint none = {0, 0, 0, 0, 0};
+      emit(s, m->bus, out, m->driver->encode(&m->motor, st, &none, out, 4, NULL));
+    }
+    for (int b = 0; b < s->map->nbus; b++) {
+      if (!s->bus[b])
+        continue;
+      for (int i = 0; i < JM_MOTORS; i++)
+        if (selected[i] && s->map->motors[i].bus == b && s->map->motors[i].driver->sync) {
+          hf_can_frame sync[2];
+          emit(s, b, sync, s->map->motors[i].driver->sync(sync, 2));
+          break;
+        }
+      hf_can_frame in[CANT_MAX_BATCH];
+      cant_rx_meta meta[CANT_MAX_BATCH];
+      const int n = CANT_Receive(s->bus[b], in, meta, CANT_MAX_BATCH);
+      for (int k = 0; k < n; k++)
+        for (int i = 0; i < JM_MOTORS; i++) {
+          const jm_motor *m = &s->map->motors[i];
+          motor_feedback fb;
+          if (selected[i] && m->bus == b)
+            m->driver->decode(&m->motor, &s->state[i], &in[k], CLK_RealS(), &fb);
+        }
+    }
+    const struct timespec pause = {0, 2000000};
+    nanosleep(&pause, NULL);
+  }
+  int failed = 0;
+  for (int i = 0; i < JM_MOTORS; i++) {
+    const jm_motor *m = &s->map->motors[i];
+    if (!selected[i] || !m->driver->poll)
+      continue;
+    char why[200] = "";
+    if (s->state[i].bringup == MOT_BU_READY) {
+      fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: brought up, enabled\n", i / 3 + 1, i % 3 + 1,
+              m->driver->name);
+      continue;
+    }
+    m->driver->describe_bringup(&m->motor, &s->state[i], why, sizeof why);
+    fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: %s%s\n", i / 3 + 1, i % 3 + 1, m->driver->name,
+            s->state[i].bringup == MOT_BU_FAILED ? "" : "not done in 5 s: ", why);
+    failed = 1;
+  }
+  return failed;
+}
+
 /* The command line's options, then the command and its arguments. */
 typedef struct {
   const char *config;
@@ -362,14 +427,13 @@ static int parse_command(const options *o, motor_setpoint *sp, double *seconds)
 /* Motor k's frames for cmd (enable, disable, zero, set sp) into out (room
  * for 4). Returns their count, or the driver's negative code. */
 static int motor_frames(const char *cmd, jm_motor *m, motor_state *st, int k, const motor_setpoint *sp,
-                        hf_can_frame out[4])
+                        int dry_run, hf_can_frame out[4])
 {
   if (strcmp(cmd, "enable") == 0) {
     const int n = m->driver->enable(&m->motor, st, out, 4);
-    if (n >= 0 && m->driver->poll)
+    if (n >= 0 && m->driver->poll && dry_run)
       fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: only the bring-up's first step "
-                      "(its SDO writes, NMT start and enable sequence need the drive's "
-                      "answers, cycle by cycle: hexforced does them)\n", k / 3 + 1, k % 3 + 1,
+                      "(the rest needs the drive's answers, cycle by cycle)\n", k / 3 + 1, k % 3 + 1,
               m->driver->name);
     return n;
   }
@@ -382,9 +446,12 @@ static int motor_frames(const char *cmd, jm_motor *m, motor_state *st, int k, co
                       "zero_offset, not a frame\n", k / 3 + 1, k % 3 + 1, m->driver->name);
     return n;
   }
-  /* set: the operator says the motor is enabled (this process did not see
-   * it happen); the driver would otherwise send a zero command */
+  /* set: the operator says the motor is enabled and brought up (this
+   * process did not see it happen); the driver would otherwise send a zero
+   * command */
   st->enable_requested = 1;
+  if (m->driver->poll)
+    st->bringup = MOT_BU_READY;
   motor_setpoint msp;
   unsigned clamped = 0;
   JM_ToMotor(m, sp, &msp);
@@ -408,7 +475,7 @@ static int run_motors(session *s, jm_map *map, const options *o, const int selec
       continue;
     jm_motor *m = &map->motors[k];
     hf_can_frame out[4];
-    const int n = motor_frames(o->cmd, m, &s->state[k], k, sp, out);
+    const int n = motor_frames(o->cmd, m, &s->state[k], k, sp, o->dry_run, out);
     if (n < 0) {
       fprintf(stderr, "hexforce-motor: leg %d joint %d: cannot encode (%d)\n", k / 3 + 1, k % 3 + 1, n);
       return 2;
@@ -416,6 +483,8 @@ static int run_motors(session *s, jm_map *map, const options *o, const int selec
     if (emit(s, m->bus, out, n) < 0 && o->dry_run)
       return 1;
   }
+  if (strcmp(o->cmd, "enable") == 0 && !o->dry_run)
+    return bring_up(s, selected);
   return 0;
 }
 

@@ -81,22 +81,24 @@ back unchanged.
 
 *motor_models:* [{*name*, *p*, *v*, *kp*, *kd*, *t*}]
 	Motors other than the built-in ones (the AK80-9 in MIT mode; RobStride
-	RS00 to RS06, their manuals' ranges): each field but *name* is a [min,
+	RS00 to RS06, their manuals' ranges; Damiao DM-J4310, DM-J4340,
+	DM-J6006, DM-J8006, DM-J8009, DM-J10010L, the vendor's defaults): each field but *name* is a [min,
 	max] pair, the range the protocol's integers span for position (rad),
 	velocity (rad/s), Kp (N m/rad), Kd (N m s/rad) and torque (N m), as the
 	motor's firmware has them. A joint names its model with *model:*.
 
-*joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*, *reply_bytes*, *rated_torque*, *counts_per_rad*, *host_id*, *drive_timeout*}]
+*joints:* [{*leg*, *joint*, *interface*, *id*, *protocol*, *model*, *direction*, *zero_offset*, *gear_ratio*, *reply_bytes*, *rated_torque*, *counts_per_rad*, *host_id*, *master_id*, *drive_timeout*}]
 	The drive of each of the 18 joints, one entry each: *leg* (1 to 6) and
 	*joint* (1 hip yaw, 2 femur, 3 knee); *interface* (e.g. can0); *id*, the
 	drive's CAN id (MIT: 0 to 2047, not the master id; CiA 402: the node id,
-	1 to 127; RobStride: 0 to 127); *protocol*, *mit* (the default),
-	*cia402* (cyclic synchronous torque) or *robstride* (RobStride's private
-	protocol in motion-control mode, 29-bit identifiers); *direction*, 1
+	1 to 127; RobStride: 0 to 127; Damiao: 1 to 2046); *protocol*, *mit*
+	(the default), *cia402* (cyclic synchronous torque), *robstride*
+	(RobStride's private protocol in motion-control mode, 29-bit
+	identifiers) or *damiao* (Damiao DM-J drives in MIT mode); *direction*, 1
 	or -1, and *zero_offset* (rad) and *gear_ratio* (> 0, 1): the motor's
 	position is direction x gear_ratio x q + zero_offset, q the joint
-	angle. MIT and RobStride: *model* (AK80-9, RS00 to RS06, or a
-	*motor_models* name). MIT only: *reply_bytes* (6, or 8 for firmware
+	angle. MIT, RobStride and Damiao: *model* (AK80-9, RS00 to RS06, a
+	Damiao DM-J model, or a *motor_models* name). MIT only: *reply_bytes* (6, or 8 for firmware
 	that adds the temperature and an error code). CiA 402 only:
 	*rated_torque* (N m, the drive's 0x6076: torques travel in per mille of
 	it) and *counts_per_rad* (the position encoder's counts per radian of
@@ -104,8 +106,13 @@ back unchanged.
 	frames, 0 to 255, not a motor's) and *drive_timeout* (0.1 s: the drive's
 	own CAN timeout, written at enable: no command for that long and the
 	drive stops itself; 0 off, at most 5 s). RobStride drives run at 1, 0.5,
-	0.25 or 0.125 Mbit/s. A bus carries one 11-bit protocol (MIT or CiA 402)
-	and any number of RobStride drives beside it.
+	0.25 or 0.125 Mbit/s. Damiao only: *master_id* (the id the drive
+	answers on, set in the drive: unique on the bus, not 0, no motor's id;
+	without it a joint has the bus's *can.master_id*) and *drive_timeout*
+	(0.1 s, written at enable, at most 60 s); its PMAX, VMAX and TMAX are
+	read at enable and must be the model's. Damiao drives run at 1, 0.5,
+	0.25, 0.2 or 0.125 Mbit/s. A bus carries one 11-bit protocol (MIT,
+	CiA 402 or Damiao) and any number of RobStride drives beside it.
 	*hexforced --check-config* refuses an id out of range or used twice on
 	a bus, a torque limit above what the drive can apply, a bit rate the
 	drive does not run at, and a bus over its budget.

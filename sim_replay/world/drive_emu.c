@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "drivers/cia402_frame.h"
+#include "drivers/damiao_frame.h"
 #include "drivers/mit_frame.h"
 #include "drivers/robstride_frame.h"
 #include "sim_replay/world/drive_emu.h"
@@ -119,6 +120,88 @@ static int robstride_answer(demu *e, int m, uint32_t id, const hf_can_frame *in,
     fb.faults = e->rs_faults[m];
   }
   RSF_PackFeedback(&fb, reply);
+  return 1;
+}
+
+/* A Damiao drive's register `rid` as the emulation keeps it. */
+static uint32_t damiao_register(const demu *e, int m, unsigned rid)
+{
+  switch (rid) {
+  case DMF_RID_TIMEOUT: return e->dm_timeout[m];
+  case DMF_RID_CTRL_MODE: return e->dm_ctrl_mode[m];
+  case DMF_RID_PMAX: case DMF_RID_VMAX: case DMF_RID_TMAX:
+    return DMF_FloatBits(e->dm_range[m][rid - DMF_RID_PMAX]);
+  default: return 0;
+  }
+}
+
+/* A register request to Damiao drive m (on 0x7FF, its CAN id in d[0..1]):
+ * a write of the CAN timeout or control mode kept, every read and write
+ * answered on its master id with the register's value. */
+static int damiao_register_answer(demu *e, int m, const hf_can_frame *in, hf_can_frame *reply, int room)
+{
+  const jm_motor *jm = &e->map->motors[m];
+  dmf_register r;
+  if (DMF_UnpackRegister(in, &r) != 0 || r.can_id != jm->motor.node_id)
+    return 0;
+  if (r.op == DMF_OP_WRITE && r.rid == DMF_RID_TIMEOUT)
+    e->dm_timeout[m] = r.value;
+  else if (r.op == DMF_OP_WRITE && r.rid == DMF_RID_CTRL_MODE)
+    e->dm_ctrl_mode[m] = r.value;
+  if (e->muted[m] || room < 1)
+    return 0;
+  r.value = damiao_register(e, m, r.rid);
+  DMF_PackRegister(jm->motor.master_id, &r, reply);
+  return 1;
+}
+
+/* A Damiao drive's answer to a frame to it: a feedback (on its master id)
+ * to every command and special, enabled after FC (unless in fault),
+ * disabled after FD; an injected fault (over-temperature) at the next
+ * command, until FB clears it; register requests answered. */
+static int damiao_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf_can_frame *reply, int room)
+{
+  const jm_motor *jm = &e->map->motors[m];
+  if (id == DMF_REGISTER_ID)
+    return damiao_register_answer(e, m, in, reply, room);
+  if (id != jm->motor.node_id || in->len != 8)
+    return 0;
+  mitf_command c = {0x8000u, 0x7FFu, 0, 0, 0x7FFu};
+  unsigned special = 0;
+  const int all_ff = in->data[0] == 0xFF && in->data[1] == 0xFF && in->data[2] == 0xFF &&
+                     in->data[3] == 0xFF && in->data[4] == 0xFF && in->data[5] == 0xFF && in->data[6] == 0xFF;
+  if (all_ff && in->data[7] >= DMF_CLEAR_ERROR && in->data[7] <= DMF_SET_ZERO) {
+    special = in->data[7];
+    if (special == DMF_ENABLE)
+      e->mit_on[m] = e->dm_fault[m] == 0;   /* a drive in fault stays disabled */
+    else if (special == DMF_DISABLE)
+      e->mit_on[m] = 0;
+    else if (special == DMF_CLEAR_ERROR)
+      e->dm_fault[m] = 0;
+  } else {
+    MITF_UnpackCommand(in, &c, &special);
+    if (e->fault_pending[m]) {   /* the drive stops on its fault, and says so */
+      e->dm_fault[m] = DMF_STATE_MOS_OVERTEMP;
+      e->mit_on[m] = 0;
+      e->fault_pending[m] = 0;
+    }
+    MITF_CommandToSetpoint(&jm->motor.mit, &c, &e->command[m]);
+    e->commanded[m] = 1;
+  }
+  if (e->muted[m] || room < 1)
+    return 0;
+  const unsigned state = e->dm_fault[m] ? e->dm_fault[m] : e->mit_on[m] ? DMF_STATE_ENABLED : DMF_STATE_DISABLED;
+  dmf_feedback fb = {.state = state, .motor = jm->motor.node_id & 0xFu, .p = c.p, .v = 0x7FFu, .t = c.t,
+                     .mos_temperature = 30, .rotor_temperature = 30};
+  if (e->physical) {
+    const motor_feedback joint = {.q = e->joint_q[m], .qd = e->joint_qd[m], .tau = e->joint_tau[m]};
+    motor_feedback motor;
+    joint_to_motor(jm, &joint, &motor);
+    motor.has_temperature = 1;
+    motor.temperature = 30.0;
+    DMF_FeedbackFromSi(&jm->motor.mit, state, jm->motor.node_id, &motor, &fb);
+  }
+  DMF_PackFeedback(jm->motor.master_id, &fb, reply);
   return 1;
 }
 
@@ -270,6 +353,8 @@ static const demu_protocol PROTOCOLS[] = {
     {.driver = &MOT_DRIVER_CIA402, .one_per_id = 0, .faults = 1, .answers_per_cycle = 2, .answer = cia_answer},
     {.driver = &MOT_DRIVER_ROBSTRIDE, .one_per_id = 0, .faults = 1, .answers_per_cycle = 1,
      .answer = robstride_answer},
+    {.driver = &MOT_DRIVER_DAMIAO, .one_per_id = 0, .faults = 1, .answers_per_cycle = 1,
+     .answer = damiao_answer},
 };
 
 static const demu_protocol *protocol_of(const jm_motor *jm)
@@ -288,6 +373,8 @@ int DEMU_Init(demu *e, const jm_map *map)
     e->cia[m] = POWER_ON;
     if (!protocol_of(&map->motors[m]))
       return -1;
+    /* a Damiao drive's range registers hold its model's (DMF_RangeRegisters) */
+    DMF_RangeRegisters(&map->motors[m].motor.mit, &e->dm_range[m][0], &e->dm_range[m][1], &e->dm_range[m][2]);
   }
   return 0;
 }

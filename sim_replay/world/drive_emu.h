@@ -15,6 +15,11 @@
  *   RobStride a feedback frame (29-bit id) to every frame to it: the
  *            commanded position and torque, velocity 0; running once
  *            enabled, reset after a stop (or its injected fault).
+ *   Damiao   a feedback frame on its master id to every command and
+ *            special: enabled after FC, disabled after FD, an injected
+ *            fault until FB; register reads and writes (0x7FF) answered,
+ *            its PMAX, VMAX, TMAX its model's (dm_range, a test may
+ *            change them).
  *
  * Positions follow the world: DEMU_SetJointPosition (joint side, as the
  * leg model counts), converted with the joint map's direction, gear and
@@ -50,6 +55,9 @@ typedef struct {
   int mit_on[JM_MOTORS];       /* MIT: in motor mode (FC), not since FD; RobStride: running
                                 * (enabled), not since a stop or a fault */
   unsigned rs_faults[JM_MOTORS];  /* RobStride: the fault bits it reports (an injected fault) */
+  unsigned dm_fault[JM_MOTORS];   /* Damiao: the fault state it reports, 0 none */
+  uint32_t dm_timeout[JM_MOTORS], dm_ctrl_mode[JM_MOTORS];   /* Damiao: registers 9, 10 as written */
+  float dm_range[JM_MOTORS][3];   /* Damiao: PMAX, VMAX, TMAX (registers 21..23) */
   motor_setpoint command[JM_MOTORS];   /* the last command, motor side */
   int commanded[JM_MOTORS];    /* a command since DEMU_ClearCommanded */
 } demu;
@@ -67,7 +75,7 @@ void DEMU_Mute(demu *e, int m, int muted);
 /* CiA 402 motor m drops to fault (statusword 0x0008) at its next RPDO1,
  * and stays there until the host sends a fault reset; a RobStride one
  * reports over-temperature and stops at its next command, until a stop
- * that clears faults. Returns 0, or -1 for a motor whose protocol has no
+ * that clears faults; a Damiao one the same, until a clear error (FB). Returns 0, or -1 for a motor whose protocol has no
  * such state. */
 int DEMU_InjectFault(demu *e, int m);
 

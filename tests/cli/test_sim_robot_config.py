@@ -40,7 +40,7 @@ def printed(text):
 
 scenario = os.path.join(src, "sim_replay", "scenarios", "sim-slope-low-mu.yaml")
 for robot in ("paper-hexapod.yaml", "paper-hexapod-ak80.yaml", "paper-hexapod-cia402.yaml",
-              "paper-hexapod-robstride.yaml", "paper-hexapod-mixed.yaml"):
+              "paper-hexapod-robstride.yaml", "paper-hexapod-mixed.yaml", "paper-hexapod-damiao.yaml"):
     r = run(os.path.join(src, "config", robot), scenario, "rate_hz=400", "swing_kp=45")
     ok, v = printed(r.stdout) if r.returncode == 0 else (False, {})
     check(r.returncode == 0 and ok, "%s: written and accepted by hexforced --check-config (%d %s)"

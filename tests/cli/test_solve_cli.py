@@ -184,7 +184,7 @@ check(len({a for a in answers.values()}) == 1 and answers["--config FILE"][0] ==
       % {f: a[1][-80:] for f, a in answers.items()})
 r = subprocess.run([solve, "--config", "paper-hexapod-ak8O"], input="", capture_output=True, text=True)
 check(r.returncode == 2 and "paper-hexapod-ak8O: cannot open" in r.stderr and
-      "the installed models, by name: paper-hexapod, paper-hexapod-ak80, paper-hexapod-cia402, paper-hexapod-mixed, paper-hexapod-robstride" in r.stderr,
+      "the installed models, by name: paper-hexapod, paper-hexapod-ak80, paper-hexapod-cia402, paper-hexapod-damiao, paper-hexapod-mixed, paper-hexapod-robstride" in r.stderr,
       "a name that is no model: exit 2, the installed models listed (%s)" % r.stderr.strip()[-200:])
 
 finish()

@@ -37,11 +37,11 @@ MAY_INCLUDE = {
     "tools/": BASE + ["daemon/", "tools/", LCM],
 }
 # a protocol's frames: only the drivers, and the drives' emulation (the other end of the bus)
-FRAMES = re.compile(r'#include\s+"drivers/(mit|cia402|robstride)_frame\.h"')
+FRAMES = re.compile(r'#include\s+"drivers/(mit|cia402|robstride|damiao)_frame\.h"')
 FRAMES_MAY = ("drivers/", "sim_replay/world/drive_emu.c")
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
-NAME_COMPARE = re.compile(r'str(n?case)?cmp\s*\([^;]*->\s*name\b[^;]*"(mit|cia402|robstride)"|'
-                          r'str(n?case)?cmp\s*\([^;]*"(mit|cia402|robstride)"[^;]*->\s*name\b')
+NAME_COMPARE = re.compile(r'str(n?case)?cmp\s*\([^;]*->\s*name\b[^;]*"(mit|cia402|robstride|damiao)"|'
+                          r'str(n?case)?cmp\s*\([^;]*"(mit|cia402|robstride|damiao)"[^;]*->\s*name\b')
 
 
 def allowed(folder, inc):

@@ -246,7 +246,7 @@ START_TEST(joint_maps)
                 "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, protocol: ethercat}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
-  ck_assert_msg(strstr(err, "joints[].protocol: 'ethercat' is not mit, cia402 or robstride") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, "joints[].protocol: 'ethercat' is not mit, cia402, robstride or damiao") != NULL, "%s", err);
   map_text(text, sizeof text, "", "  - {leg: 6, joint: 3, interface: can5, id: 3, model: AK10-9}\n", 17);
   ck_assert_int_eq(load_map(text, &map), -1);
   ck_assert_msg(strstr(err, "unknown motor model 'AK10-9'") != NULL, "%s", err);
@@ -390,7 +390,7 @@ START_TEST(print_config_round_trips)
   char *printed = round_trip("every-key.yaml", text);
   ck_assert_ptr_nonnull(strstr(printed, "bitrate: 500000"));
   ck_assert_ptr_nonnull(strstr(printed, "name: \"AK10-9\""));
-  ck_assert_ptr_nonnull(strstr(printed, "model: \"AK10-9\", reply_bytes: 8"));
+  ck_assert_ptr_nonnull(strstr(printed, "gear_ratio: 1.5, reply_bytes: 8"));
   ck_assert_ptr_nonnull(strstr(printed, "femur_mass: 0.4"));
   ck_assert_ptr_nonnull(strstr(printed, "joint_friction: 0.15"));
   ck_assert_ptr_nonnull(strstr(printed, "state_file: \"/var/lib/hexforce/s\""));

@@ -8,6 +8,7 @@
 
 #include "config/robot_config.h"
 #include "drivers/cia402_frame.h"
+#include "drivers/damiao_frame.h"
 #include "drivers/robstride_frame.h"
 #include "sim_replay/world/drive_emu.h"
 #include "test_util.h"
@@ -308,12 +309,75 @@ START_TEST(robstride_feedback_fault_and_reset)
 }
 END_TEST
 
+/* A Damiao drive answers the driver's bring-up (its registers written,
+ * its ranges read back as its model's) and enables on FC; every command
+ * gets a feedback on its master id; an injected fault is reported and the
+ * drive disabled until the reset's clear-error and a new bring-up; a drive
+ * whose TMAX register differs fails the bring-up. */
+START_TEST(damiao_bringup_fault_and_reset)
+{
+  load(HEXFORCE_SOURCE_DIR "/config/paper-hexapod-damiao.yaml");
+  const int m = 9;   /* leg 4's hip: CAN id 1, master id 17 */
+  const jm_motor *jm = &map.motors[m];
+  ck_assert_ptr_eq(jm->driver, &MOT_DRIVER_DAMIAO);
+  hf_can_frame f[4];
+  ck_assert_int_eq(jm->driver->enable(&jm->motor, &st[m], f, 4), 0);
+  double now = 1.0;
+  for (int k = 0; k < 10 && st[m].bringup != MOT_BU_READY; k++, now += 0.002)
+    cycle(m, now, 0.0);
+  ck_assert_int_eq(st[m].bringup, MOT_BU_READY);
+  ck_assert(DEMU_Applying(&emu, m));
+  ck_assert_uint_eq(emu.dm_timeout[m], 2000);   /* 0.1 s in 50 us counts */
+  ck_assert_uint_eq(emu.dm_ctrl_mode[m], DMF_CTRL_MODE_MIT);
+  cycle(m, now, 3.0);
+  ck_assert_double_le(fabs(fb[m].tau - 3.0), 108.0 / 4095);
+  ck_assert_double_eq_tol(MOT_Age(&st[m], now), 0.0, 1e-12);
+  uint32_t code;
+  ck_assert_int_eq(jm->driver->fault(&st[m], &fb[m], &code), MOT_FAULT_NONE);
+  ck_assert_int_eq(DEMU_MaxAnswers(&emu, jm->bus), 3);
+  /* a fault: reported, the drive disabled; the reset clears it and brings it up again */
+  ck_assert_int_eq(DEMU_InjectFault(&emu, m), 0);
+  cycle(m, now += 0.002, 3.0);
+  ck_assert_int_eq(jm->driver->fault(&st[m], &fb[m], &code), MOT_FAULT_ERROR_CODE);
+  ck_assert_uint_eq(code, DMF_STATE_MOS_OVERTEMP);
+  ck_assert(!DEMU_Applying(&emu, m));
+  ck_assert_double_eq(DEMU_JointTorque(&emu, m, 0.1, 0.0), 0.0);
+  const int n = jm->driver->fault_reset(&jm->motor, &st[m], f, 4);
+  ck_assert_int_eq(exchange(jm->bus, f, n, now), 1);   /* FB answered with a feedback */
+  for (int k = 0; k < 10 && st[m].bringup != MOT_BU_READY; k++)
+    cycle(m, now += 0.002, 0.0);
+  ck_assert_int_eq(st[m].bringup, MOT_BU_READY);
+  ck_assert(DEMU_Applying(&emu, m));
+  ck_assert_int_eq(jm->driver->fault(&st[m], &fb[m], &code), MOT_FAULT_NONE);
+  /* its TMAX register another model's: the bring-up fails, named */
+  emu.dm_range[m][2] = 28.0f;
+  jm->driver->enable(&jm->motor, &st[m], f, 4);
+  const jm_motor *hj = jm;
+  for (int k = 0; k < 10 && st[m].bringup != MOT_BU_FAILED; k++) {
+    hf_can_frame out[8];
+    const int p = hj->driver->poll(&hj->motor, &st[m], now += 0.002, out, 8);
+    if (p > 0)
+      exchange(hj->bus, out, p, now);
+  }
+  ck_assert_int_eq(st[m].bringup, MOT_BU_FAILED);
+  char why[200];
+  jm->driver->describe_bringup(&jm->motor, &st[m], why, sizeof why);
+  ck_assert_str_eq(why, "bring-up: register 23 (TMAX) is 28 on the drive, 54 in model 'DM-J8009': its frames "
+                        "would be scaled wrongly");
+  /* muted: nothing answers */
+  DEMU_Mute(&emu, m, 1);
+  jm->driver->disable(&jm->motor, &st[m], f, 4);
+  ck_assert_int_eq(exchange(jm->bus, f, 1, now), 0);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("drive_emu");
   TCase *tc = tcase_create("core");
   tcase_add_test(tc, mit_reply_follows_the_command);
   tcase_add_test(tc, robstride_feedback_fault_and_reset);
+  tcase_add_test(tc, damiao_bringup_fault_and_reset);
   tcase_add_test(tc, cia402_bringup_fault_and_reset);
   tcase_add_test(tc, cia402_sdo_server_refuses_as_a_drive_does);
   tcase_add_test(tc, cia402_sync_answers_fit_max_answers);
