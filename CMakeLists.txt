@@ -361,8 +361,12 @@ add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/robstride_dbc.py
           --out ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc --ids 1-3 --host 253
   DEPENDS tools/robstride_dbc.py)
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/hexforce-damiao-dm-j8009.dbc
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/damiao_dbc.py
+          --out ${CMAKE_BINARY_DIR}/hexforce-damiao-dm-j8009.dbc --ids 1-3 --master-offset 16
+  DEPENDS tools/damiao_dbc.py tools/mit_dbc.py)
 add_custom_target(dbc ALL DEPENDS ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc
-                  ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc)
+                  ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc ${CMAKE_BINARY_DIR}/hexforce-damiao-dm-j8009.dbc)
 
 # bench/: a target, not a test. `cmake --build build --target bench` runs it.
 add_executable(hexforce-bench bench/bench_fdist.c bench/problem_gen.c)
@@ -525,7 +529,7 @@ install(FILES config/paper-hexapod.yaml config/paper-hexapod-ak80.yaml config/pa
 install(DIRECTORY ${LCM_OUT}/python/hexforce DESTINATION lib/python3/dist-packages
         PATTERN "__pycache__" EXCLUDE)
 install(FILES ${CMAKE_BINARY_DIR}/hexforce-mit-ak80-9.dbc ${CMAKE_BINARY_DIR}/hexforce-cia402.dbc
-        ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc README.md
+        ${CMAKE_BINARY_DIR}/hexforce-robstride-rs03.dbc ${CMAKE_BINARY_DIR}/hexforce-damiao-dm-j8009.dbc README.md
               docs/robot.md docs/daemon.md packaging/copyright
         DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES systemd/examples/80-hexforce-can.network systemd/examples/80-hexforce-can.link

@@ -1,9 +1,10 @@
-# The paper robot of paper-hexapod-ak80.yaml with two kinds of drive on
-# each leg's bus: the hips' AK80-9 in MIT mode (11-bit identifiers, replies
-# on master id 0), the femurs' and knees' RobStride RS03 (29-bit
-# identifiers): their frames never meet, so one bus carries both. A robot
-# built from the drives at hand. Emulated and simulated, not run on
-# hardware. Everything else as paper-hexapod.yaml.
+# The paper robot of paper-hexapod-ak80.yaml with three kinds of drive,
+# two on each leg's bus: the femurs' and knees' RobStride RS03 (29-bit
+# identifiers) everywhere; the hips of legs 1-3 AK80-9 in MIT mode (11-bit,
+# replies on master id 0), those of legs 4-6 Damiao DM-J8009 (11-bit, CAN
+# id 1 answering on master id 17). 11- and 29-bit frames never meet, so
+# one bus carries both. A robot built from the drives at hand. Emulated and
+# simulated, not run on hardware. Everything else as paper-hexapod.yaml.
 #
 # Units SI (m, rad, N, N m, kg). Body frame: origin at the centre of gravity,
 # x forward, y left, z up. Every key is optional; absent keys keep these
@@ -52,13 +53,14 @@ solver:
 gravity: 9.81
 
 # --- motors: which drive turns each joint (drivers/joint_map.h) -------------
-# At 500 Hz per bus: an MIT command and reply (250 bits) and two RobStride
-# commands and feedbacks (320 bits each), 45 % of 1 Mbit/s
+# At 500 Hz per bus: an MIT command and reply (250 bits; Damiao's 8-byte
+# feedback: 270) and two RobStride commands and feedbacks (320 bits each),
+# 45 to 46 % of 1 Mbit/s
 # (hexforce-motor budget 500). Motor position
 # m = direction * gear_ratio * q + zero_offset.
 can:
   bitrate: 1000000
-  master_id: 0       # MIT replies come from this id
+  master_id: 0       # MIT replies come from this id (a Damiao hip: its own, master_id)
 joints:
   - {leg: 1, joint: 1, interface: can0, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 1, joint: 2, interface: can0, id: 2, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
@@ -69,12 +71,12 @@ joints:
   - {leg: 3, joint: 1, interface: can2, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 3, joint: 2, interface: can2, id: 2, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 3, joint: 3, interface: can2, id: 3, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
-  - {leg: 4, joint: 1, interface: can3, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 4, joint: 1, interface: can3, id: 1, master_id: 17, protocol: damiao, model: DM-J8009, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 4, joint: 2, interface: can3, id: 2, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 4, joint: 3, interface: can3, id: 3, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
-  - {leg: 5, joint: 1, interface: can4, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 5, joint: 1, interface: can4, id: 1, master_id: 17, protocol: damiao, model: DM-J8009, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 5, joint: 2, interface: can4, id: 2, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 5, joint: 3, interface: can4, id: 3, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
-  - {leg: 6, joint: 1, interface: can5, id: 1, protocol: mit, model: AK80-9, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
+  - {leg: 6, joint: 1, interface: can5, id: 1, master_id: 17, protocol: damiao, model: DM-J8009, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 6, joint: 2, interface: can5, id: 2, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}
   - {leg: 6, joint: 3, interface: can5, id: 3, protocol: robstride, model: RS03, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}

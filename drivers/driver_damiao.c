@@ -436,7 +436,9 @@ static int dm_decode_command(const motor_config *cfg, const hf_can_frame *f, mot
     return 0;   /* a special: FB..FE */
   MITF_UnpackCommand(f, &raw, &code);
   MITF_CommandToSetpoint(&cfg->mit, &raw, sp);
-  *flags = MOT_CMD_OPERATE;
+  /* no gains and the torque's middle count: the command of a drive not
+   * (yet) brought up, which applies nothing (within a torque step) */
+  *flags = raw.kp == 0 && raw.kd == 0 && raw.t == 0x7FFu ? 0u : MOT_CMD_OPERATE;
   return 1;
 }
 

@@ -47,15 +47,18 @@ int JM_AddBus(jm_map *map, const char *name, double bitrate)
   return map->nbus++;
 }
 
-/* Motors m and o answer from an id in common (reply_ids, whole ids). */
-static int shares_reply_id(const jm_motor *m, const jm_motor *o)
+/* An id motors m and o both answer from (reply_ids, whole ids) into *id:
+ * 1, else 0. */
+static int shared_reply_id(const jm_motor *m, const jm_motor *o, uint32_t *id)
 {
   uint32_t a[8], b[8];
   const int na = m->driver->reply_ids(&m->motor, a, 8), nb = o->driver->reply_ids(&o->motor, b, 8);
   for (int i = 0; i < na; i++)
     for (int j = 0; j < nb; j++)
-      if (a[i] == b[j])
+      if (a[i] == b[j]) {
+        *id = a[i];
         return 1;
+      }
   return 0;
 }
 
@@ -97,9 +100,10 @@ int JM_Check(const jm_map *map, char *err, size_t err_len)
         FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): ids %u and %u on %s share the low "
              "byte the replies carry", k / 3 + 1, joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1,
              o->motor.node_id, m->motor.node_id, map->buses[m->bus].name);
-      if (!shared && !m->driver->reply_mask && shares_reply_id(m, o))
-        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): both answer on one id on %s", k / 3 + 1,
-             joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1, map->buses[m->bus].name);
+      uint32_t both;
+      if (!shared && !m->driver->reply_mask && shared_reply_id(m, o, &both))
+        FAIL("leg %d %s (joint %d.%d) and leg %d %s (joint %d.%d): both answer on id %u on %s", k / 3 + 1,
+             joint_names[k % 3], k / 3 + 1, k % 3 + 1, leg, jn, leg, i % 3 + 1, both, map->buses[m->bus].name);
     }
     /* no motor listens on an id this one answers from (whole ids: a
      * masked protocol's ids carry the motor in their bits) */

@@ -62,9 +62,10 @@ int JM_FindBus(const jm_map *map, const char *name);
  * table is full or the name too long. */
 int JM_AddBus(jm_map *map, const char *name, double bitrate);
 
-/* Every joint present once; per bus one protocol, unique ids (for MIT also
- * unique in the low byte the replies carry, and none equal to the replies'
- * master id). Returns 0, or -1 with the reason in err naming the joint
+/* Every joint present once; per bus one protocol of each id width, unique
+ * ids (for MIT also unique in the low byte the replies carry), no motor's
+ * id one that a motor answers from, and no two motors answering from one
+ * id unless their protocol shares it (MIT's master id). Returns 0, or -1 with the reason in err naming the joint
  * ("leg 2 femur (motor 4): missing"). */
 int JM_Check(const jm_map *map, char *err, size_t err_len);
 

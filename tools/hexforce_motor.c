@@ -430,11 +430,14 @@ static int motor_frames(const char *cmd, jm_motor *m, motor_state *st, int k, co
                         int dry_run, hf_can_frame out[4])
 {
   if (strcmp(cmd, "enable") == 0) {
-    const int n = m->driver->enable(&m->motor, st, out, 4);
-    if (n >= 0 && m->driver->poll && dry_run)
+    int n = m->driver->enable(&m->motor, st, out, 4);
+    if (n >= 0 && m->driver->poll && dry_run) {
+      const int first = m->driver->poll(&m->motor, st, CLK_RealS(), &out[n], 4 - n);
+      n += first > 0 ? first : 0;   /* the bring-up's first request */
       fprintf(stderr, "hexforce-motor: leg %d joint %d: %s: only the bring-up's first step "
                       "(the rest needs the drive's answers, cycle by cycle)\n", k / 3 + 1, k % 3 + 1,
               m->driver->name);
+    }
     return n;
   }
   if (strcmp(cmd, "disable") == 0)

@@ -282,7 +282,7 @@ static int first_missing(const rv_cmd *cmd)
 }
 
 /* Whether a tick carries forces to judge: counts and reports the ones that
- * do not (incomplete, damping, CiA 402 drives still enabling, a setpoint
+ * do not (incomplete, damping, drives still enabling, a setpoint
  * before any position) and returns 0 for them; 1 otherwise, with *any_torque_only. */
 static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_torque_only)
 {
@@ -298,20 +298,24 @@ static int tick_has_forces(verifier *v, const rv_cmd *cmd, double t, int *any_to
   *any_torque_only = 0;
   for (int m = 0; m < JM_MOTORS; m++) {
     *any_torque_only |= cmd[m].torque_only;
-    if (cmd[m].torque_only && cmd[m].enabling && !enabling) {
+    /* a drive not yet told to operate (CiA 402's enable sequence, a
+     * Damiao bring-up's no-torque commands), or a torque-only one told but
+     * not yet reporting that it does */
+    const int not_yet = cmd[m].enabling == RV_NOT_TOLD || (cmd[m].torque_only && cmd[m].enabling);
+    if (not_yet && !enabling) {
       v->enabling_motor = m;   /* named if the tick is judged out of RUNNING */
       v->enabling_why = cmd[m].enabling;
       v->enabling_report_t = cmd[m].report_t;
     }
-    enabling |= cmd[m].torque_only && cmd[m].enabling;
+    enabling |= not_yet;
     if (cmd[m].torque_only)   /* torque only: damping is (nearly) no torque */
       damping &= fabs(cmd[m].tau) < 0.05;
     else
       damping &= cmd[m].kp == 0.0 && fabs(cmd[m].kd - v->o->damping_kd) < 0.01 && fabs(cmd[m].tau) < 0.05;
   }
   if (damping || enabling) {
-    /* SAFE, or CiA 402 drives still walking through their state machine
-     * (each starts to apply torque at its own tick): nothing to balance */
+    /* SAFE, or drives still walking through their bring-up (each starts
+     * to apply torque at its own tick): nothing to balance */
     if (damping)
       r->damping_ticks++;
     else

@@ -10,7 +10,9 @@ writes decode to the driver's list); and the drives' CiA 402 replies
 (TPDO1, TPDO2, an SDO answer, a heartbeat) laid out as the driver reads
 them; RobStride's frames (hexforce-motor's setpoints, a feedback captured
 on a real RS03, a crawl's whole recording), looked up by the identifier
-masked as robstride_dbc.py says, the torque read from the identifier.
+masked as robstride_dbc.py says, the torque read from the identifier;
+Damiao's (hexforce-motor's setpoints, a feedback laid out by hand from the
+manual, a bring-up's register requests and a recording's every frame).
 
 Usage: test_dbc.py HEXFORCE_MOTOR CONFIG_DIR MIT_DBC BUILD_DIR CIA402_DBC SOURCE_DIR"""
 import tempfile
@@ -227,4 +229,83 @@ with tempfile.TemporaryDirectory() as d:
     check("bad=0" not in out.stdout, "negative control: unmasked, the motion frames' torque in the identifier "
           "names no message (%s)" % out.stdout.strip()[:120])
 
+# Damiao (DM-J8009: +-12.5 rad, +-45 rad/s, +-54 N m; CAN ids 1-3, master
+# ids 0x11-0x13): hexforce-motor's setpoints (the operator's word that the
+# drive is brought up) decoded within one step; a feedback laid out here
+# from the manual (state 1, CAN id 2, p 0x9000, v 0x7FF, t 0xA00, 35 and 41
+# deg C); a register request.
+dm_dbc = os.path.join(build, "hexforce-damiao-dm-j8009.dbc")
+DM = ((-12.5, 12.5), (-45.0, 45.0), (0.0, 500.0), (0.0, 5.0), (-54.0, 54.0))
+dm_cases = [(0.0, 0.0, 0.0, 0.5, 0.0), (1.0, -2.0, 100.0, 2.5, 10.0), (12.5, 45.0, 500.0, 5.0, 54.0)] + [
+    tuple(round(rng.choice((lo, hi)) if n % 8 == 0 else rng.uniform(lo, hi), 6) for lo, hi in DM) for n in range(30)]
+dm_lines = []
+for case in dm_cases:
+    r = subprocess.run([motor, "--config", os.path.join(config, "paper-hexapod-damiao.yaml"), "--dry-run",
+                        "--joint", "3.2", "set"] + [str(x) for x in case], capture_output=True, text=True, check=True)
+    dm_lines.append(r.stdout.strip().splitlines()[-1])
+dm_script = r"""
+import sys, cantools
+db = cantools.database.load_file(sys.argv[1])
+for line in sys.argv[2:]:
+    ident, data = line.split(" ")[2].split("#")
+    m = db.get_message_by_frame_id(int(ident, 16))
+    s = m.decode(bytes.fromhex(data))
+    print(m.name, s["position"], s["velocity"], s["kp"], s["kd"], s["torque"])
+"""
+out = subprocess.run([py, "-c", dm_script, dm_dbc] + dm_lines, capture_output=True, text=True)
+rows = [l.split() for l in out.stdout.splitlines()]
+worst, names_ok = 0.0, len(rows) == len(dm_cases)
+for case, row, line in zip(dm_cases, rows, dm_lines):
+    names_ok &= row[0] == "DM_CMD_2"
+    # every field at its top would be the bytes of a special (FB..FE): the
+    # driver moves the torque down to FFA, 5 steps, and names it clamped
+    # (test_damiao); within one step of that here
+    guard = line.endswith("#FFFFFFFFFFFFFFFA")
+    for k, ((lo, hi), bits, want, have) in enumerate(zip(DM, (16, 12, 12, 12, 12), case,
+                                                         [float(x) for x in row[1:6]])):
+        step = (hi - lo) / (2 ** bits - 1)
+        if guard and k == 4:
+            want = hi - 5 * step
+        worst = max(worst, abs(have - min(max(want, lo), hi)) / step)
+check(out.returncode == 0 and names_ok and worst <= 1.0,
+      "damiao: %d setpoints decode within %.2f of a step (the all-top one off the specials) %s"
+      % (len(rows), worst, out.stderr.strip()[-200:]))
+fb_script = r"""
+import sys, cantools
+db = cantools.database.load_file(sys.argv[1])
+m = db.get_message_by_frame_id(0x12)
+s = m.decode(bytes.fromhex("1290007FFA002329"), decode_choices=False)
+print(m.name, s["state"], s["motor_id"], round(s["position"], 6), round(s["velocity"], 6), round(s["torque"], 6),
+      s["t_mos"], s["t_rotor"])
+r = db.get_message_by_frame_id(0x7FF).decode(bytes.fromhex("0200331700000000"), decode_choices=False)
+print(r["can_id"], r["op"], r["register"], r["value"])
+"""
+out = subprocess.run([py, "-c", fb_script, dm_dbc], capture_output=True, text=True)
+want = [1, 2, 0x9000 * 25.0 / 65535 - 12.5, 0x7FF * 90.0 / 4095 - 45.0, 0xA00 * 108.0 / 4095 - 54.0, 35, 41]
+got = out.stdout.split()
+check(len(got) == 12 and got[0] == "DM_FEEDBACK_2" and all(abs(float(g) - w) < 1e-5 for g, w in zip(got[1:8], want))
+      and got[8:] == ["2", "51", "23", "0"],
+      "damiao: a feedback laid out from the manual and a TMAX read request decode to their fields (%s)"
+      % (out.stdout + out.stderr).strip()[-200:])
+with tempfile.TemporaryDirectory() as d:
+    cfg = os.path.join(d, "damiao.yaml")
+    open(cfg, "w").write(open(os.path.join(config, "paper-hexapod-damiao.yaml")).read() +
+                         "\ndaemon:\n  auto_enable: true\n")
+    log, bus = os.path.join(d, "dm.lcmlog"), os.path.join(d, "dm.candump")
+    subprocess.run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--scenario",
+                    os.path.join(source, "sim_replay", "scenarios", "paper-crawl.yaml"),
+                    "--write-log", log, "--cycles", "0.5", "--rate", "500"], check=True, capture_output=True)
+    subprocess.run([os.path.join(build, "hexforced"), "--config", cfg, "--dry-run=" + bus, "--input-log", log],
+                   check=True, capture_output=True)
+    frames = sum(1 for _ in open(bus))
+    out = subprocess.run([py, os.path.join(source, "tests", "lib", "dbc_decode.py"), dm_dbc, bus],
+                         capture_output=True, text=True)
+    got = dict(w.split("=", 1) for w in out.stdout.split() if "=" in w)
+    # dry-run: no drive answers, so each bring-up stays at its first
+    # request (sent step_tries times) and every command carries nothing
+    check(out.returncode == 0 and got.get("bad") == "0" and int(got.get("DM_CMD", 0)) > 0 and
+          int(got.get("DM_REGISTER", 0)) == 18 * 3 and
+          sum(int(v) for k, v in got.items() if k != "bad") == frames,
+          "damiao: every one of the %d frames of a dry-run recording decodes: commands, 18 x 3 register "
+          "requests (%s)" % (frames, (out.stdout + out.stderr).strip()[-300:]))
 finish()

@@ -190,6 +190,58 @@ else:
           "hexforced" in r.stderr and not any(l.split()[1:2] == ["leg"] for l in r.stdout.splitlines()),
           "with another master on the bus, stream refuses, naming it, and commands nothing (%s)"
           % r.stderr.strip()[-200:])
+    # Damiao: enable runs the drive's bring-up through its answers (CAN
+    # timeout, MIT mode, its PMAX/VMAX/TMAX against the model, FC), as
+    # hexforced does; a drive emulated here from the manual's frames (not
+    # the project's frames module) answers on master id 0x11. Its TMAX
+    # register holding another model's (28 N m) must fail the bring-up,
+    # named: the negative control.
+    def damiao_drive(tmax, stop, log):
+        s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        s.bind(("hfvm0",))
+        s.settimeout(0.1)
+        regs = {21: struct.pack("<f", 12.5), 22: struct.pack("<f", 45.0), 23: struct.pack("<f", tmax),
+                9: bytes(4), 10: bytes(4)}
+        enabled = 0
+        while not stop.is_set():
+            try:
+                can_id, dlc, data = struct.unpack("=IB3x8s", s.recv(16))
+            except socket.timeout:
+                continue
+            if can_id == 0x7FF and data[0:2] == b"\x01\x00" and data[2] in (0x33, 0x55):
+                if data[2] == 0x55:
+                    regs[data[3]] = data[4:8]
+                log.append("reg %02X %d" % (data[2], data[3]))
+                s.send(struct.pack("=IB3x8s", 0x11, 8, data[0:4] + regs.get(data[3], bytes(4))))
+            elif can_id == 1 and dlc == 8:
+                if data == b"\xff" * 7 + b"\xfc":
+                    enabled = 1
+                s.send(struct.pack("=IB3x8s", 0x11, 8, bytes([enabled << 4 | 1, 0x80, 0, 0x80, 0x08, 0, 30, 30])))
+        s.close()
+    # (leg 1's three joints: one 11-bit protocol a bus)
+    dm_text = "\n".join(l if not l.lstrip().startswith("- {leg: 1, joint:") else
+                         "  - {leg: 1, joint: %s, interface: hfvm0, id: %s, master_id: %d, protocol: damiao, "
+                         "model: DM-J8009, direction: 1, zero_offset: 0.0, gear_ratio: 1.0}"
+                         % (l.split("joint: ")[1][0], l.split("joint: ")[1][0], 16 + int(l.split("joint: ")[1][0]))
+                         for l in text.splitlines()) + "\n"
+    check("protocol: damiao" in dm_text, "the Damiao case's config has leg 1 joint 1 on a Damiao drive")
+    with open(cfg.name, "w") as f:
+        f.write(dm_text)
+    for tmax, want_rc, named in ((54.0, 0, "brought up, enabled"),
+                                 (28.0, 1, "register 23 (TMAX) is 28 on the drive, 54 in model 'DM-J8009'")):
+        stop, log = threading.Event(), []
+        emu = threading.Thread(target=damiao_drive, args=(tmax, stop, log), daemon=True)
+        emu.start()
+        time.sleep(0.3)   # its socket bound before the first request (slow under TCG)
+        try:
+            r = run("--config", cfg.name, "--joint", "1.1", "enable")
+        finally:
+            stop.set()
+            emu.join(timeout=5)
+        check(r.returncode == want_rc and named in r.stderr,
+              "damiao enable, TMAX %g on the drive: exit %d, '%s' (exit %d, %s; the drive saw %s)"
+              % (tmax, want_rc, named, r.returncode, r.stderr.strip()[-200:], log))
+        check(log[:2] == ["reg 55 9", "reg 55 10"], "damiao: the CAN timeout and MIT mode written first (%s)" % log[:5])
     for n in names:
         subprocess.run(["ip", "link", "delete", "dev", n])
     os.unlink(cfg.name)

@@ -16,9 +16,14 @@ Judged by the bus and the daemon's log:
   cia402-faults  a CiA 402 node that drops to fault (reset and back), and one
                whose heartbeat and PDOs stop
   robstride    the crawl on RobStride drives (29-bit frames), and on a robot
-               with MIT hips and RobStride femurs and knees on each bus
+               with RobStride femurs and knees and MIT (legs 1-3) or Damiao
+               (legs 4-6) hips on each bus
   robstride-faults  a RobStride drive that reports a fault (one clearing
                stop for one CLEAR_FAULT, and back), and one that stops answering
+  damiao       the crawl on Damiao drives (MIT frames, a master id each,
+               brought up through their registers)
+  damiao-faults  a Damiao drive that reports a fault (one clear-error for
+               one CLEAR_FAULT, and back), and one that stops answering
   bus          an interface goes down and comes back: SAFE, then RUNNING
 
 Needs root and vcan: scripts/test runs it natively or in tests/vm. In the VM
@@ -245,6 +250,37 @@ def robstride_negative_control(tmp, name, bus):
           % (name, failed_lines(r.stdout)[2:] or "rc %d" % r.returncode))
 
 
+def damiao_negative_control(tmp, bus):
+    """The Damiao run's recording, verified again with every MIT command's
+    torque (its 12 bits in d[6..7], about its zero 2047.5) 3 % high: the
+    verifier decodes the torque where the protocol puts it, and this must
+    fail equilibrium. (3 %: a 12-bit step over +-54 N m is 0.026 N m, the
+    crawl's smallest torques a few of them.)"""
+    cfg = os.path.join(tmp, "damiao.yaml")
+
+    def scaled(line):
+        p = line.split()
+        if len(p) < 3 or len(p[2].split("#")[0]) != 3:
+            return line
+        cid, data = p[2].split("#")
+        if int(cid, 16) not in (1, 2, 3) or len(data) != 16 or data.startswith("FFFFFFFFFFFFFF"):
+            return line
+        raw = bytes.fromhex(data)
+        t = (raw[6] & 0xF) << 8 | raw[7]
+        t = max(0, min(0xFFF, int(round(2047.5 + (t - 2047.5) * 1.03))))
+        raw = raw[:6] + bytes([(raw[6] & 0xF0) | t >> 8, t & 0xFF])
+        return "%s %s %s#%s" % (p[0], p[1], cid, raw.hex().upper())
+
+    path = os.path.join(tmp, "damiao-negative.candump")
+    open(path, "w").write("\n".join(scaled(l) for l in open(bus).read().splitlines()) + "\n")
+    r = subprocess.run([os.path.join(build, "hexforce-replay"), "--config", cfg, "--rate", str(RATE),
+                        "--cycles", "0.5", "--verify-log", path, "--max-gap-ms", str(GAP_MS)],
+                       capture_output=True, text=True, timeout=120)
+    check(r.returncode == 1 and "equilibrium" in r.stdout,
+          "damiao negative control, every torque 3 %% high in the commands: verify fails (%s)"
+          % (failed_lines(r.stdout)[2:] or "rc %d" % r.returncode))
+
+
 def cia402_negative_controls(tmp, bus):
     """The cia402 run's recording, verified again with a known defect in
     it: every torque 0.3 % high in the frames and in the daemon's answers
@@ -469,7 +505,7 @@ def main():
                       % (name, len(motion), len(running), len(feedback)))
                 if name == "mixed":
                     both = {i for i, f in ext} & {l[1] for l in lines if len(l[2].split("#")[0]) == 3}
-                    check(len(both) == 6, "mixed: 11-bit MIT frames and 29-bit RobStride frames on each of "
+                    check(len(both) == 6, "mixed: 11-bit (MIT or Damiao) frames and 29-bit RobStride frames on each of "
                           "the six buses (%s)" % sorted(both))
                 inc = golden(out, "incomplete_ticks")
                 check(inc == 0, "%s: every drive commanded every tick (%s without every setpoint)" % (name, inc))
@@ -511,6 +547,59 @@ def main():
             # motion frames to it at the end: no torque (0x7FFF in the id's 16 bits is 0 N m) and no Kp
             check(last and all(f[2:6] == "7FFF" and f.split("#")[1][8:12] == "0000" for f in last),
                   "robstride-faults: no torque and no Kp to the silent drive at the end (%d frames)" % len(last))
+        if want("damiao"):
+            print("-- damiao: the crawl on Damiao drives (MIT frames, a master id each)")
+            rc, out, log, bus = run(tmp, "damiao", [], base="paper-hexapod-damiao.yaml", cycles="0.5")
+            state, safe = safe_while_played(out, log)
+            check("IDLE -> RUNNING" in log and state == "RUNNING" and not safe,
+                  "damiao: RUNNING to the play's end, every drive answering (last status %s%s)" % (
+                      state, "" if not safe else "; %s" % re.findall(r"-> [A-Z]+: [^\n]*", log)[:4]))
+            lines = [l.split()[2].split("#") for l in open(bus) if len(l.split()) > 2]
+            regs = [d for i, d in lines if i == "7FF"]
+            commands = [d for i, d in lines if i in ("001", "002", "003") and not d.startswith("FFFFFFFFFFFFFF")]
+            enabled = [d for i, d in lines if i in ("011", "012", "013") and int(d[0], 16) == 1]
+            check(len(regs) >= 90 and len(commands) > 100 and len(enabled) > 100,
+                  "damiao: 18 x 5 register requests (%d), MIT commands (%d), feedback from enabled drives (%d)"
+                  % (len(regs), len(commands), len(enabled)))
+            inc = golden(out, "incomplete_ticks")
+            check(inc == 0, "damiao: every drive commanded every tick (%s without every setpoint)" % inc)
+            tau = golden(out, "max_tau_ratio")
+            check(tau is not None and tau <= 1.0, "damiao: no torque beyond tau_max (%s)" % tau)
+            judged = golden(out, "crawl_ticks") or 0
+            check(rc == 0 and judged > 100, "damiao: equilibrium, friction and continuity on every judged tick "
+                  "(%d)%s" % (judged, failed_lines(out, log)))
+            damiao_negative_control(tmp, bus)
+        if want("damiao-faults"):
+            print("-- damiao-faults: a drive that reports a fault, then one that stops answering")
+            rc, out, log, bus = run(tmp, "dmfault", ["--fault-at", "3.2:1.0", "--clear-fault-at", "1.5"],
+                                    base="paper-hexapod-damiao.yaml", extra="  auto_recover: true\n",
+                                    cycles="0.6")
+            m7 = re.search(r"RUNNING -> SAFE: (joint 3\.2 \(leg 3 femur, can2\)[^\n]*)", log)
+            check(m7 is not None and "reports error 11" in m7.group(1) and "latched" in m7.group(1),
+                  "damiao-faults: SAFE naming joint 3.2's MOS over-temperature state (error 11 = 0xB), latched (%s)"
+                  % (m7.group(1) if m7 else re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
+            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
+            clears = [l[2] for l in lines if l[1] == "can2" and l[2] == "002#FFFFFFFFFFFFFFFB"]
+            check(len(clears) == 1, "damiao-faults: exactly one clear-error to it, for the one CLEAR_FAULT (%d)"
+                  % len(clears))
+            cleared = re.search(r"clear_fault \(hexforce-replay: fault cleared\): 1 latched drive fault\(s\) "
+                                r"cleared, a fault reset sent to 1 \(joint 3\.2\) \(tick (\d+)\)", log)
+            recovered = re.search(r"SAFE -> RUNNING: auto_recover[^\n]*\(tick (\d+)\)", log[m7.end():] if m7 else "")
+            check(cleared is not None and recovered is not None and int(recovered.group(1)) >= int(cleared.group(1)),
+                  "damiao-faults: SAFE until the signed CLEAR_FAULT, RUNNING from its tick on (%s)"
+                  % re.findall(r"(?:-> [A-Z]+|clear_fault \()[^\n]*", log)[-6:])
+            rc, out, log, bus = run(tmp, "dmsilent", ["--mute-at", "4.2:1.0"], base="paper-hexapod-damiao.yaml",
+                                    cycles=timing.MUTE_CYCLES)
+            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): joint 4\.2 \(leg 4 femur, "
+                              r"can3\) (silent|never)", log)
+            check(named is not None, "damiao-faults: SAFE naming joint 4.2 once its feedback stops (%s)"
+                  % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
+            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
+            last = [l[2].split("#")[1] for l in lines if l[1] == "can3" and l[2].startswith("002#") and
+                    not l[2].startswith("002#FFFFFFFFFFFFFF")][-50:]
+            # commands to it at the end: no Kp (d[3] low nibble, d[4]) and no torque (0x7FF)
+            check(last and all(f[7] == "0" and f[8:10] == "00" and f[13:16] == "7FF" for f in last),
+                  "damiao-faults: no torque and no Kp to the silent drive at the end (%d frames)" % len(last))
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 

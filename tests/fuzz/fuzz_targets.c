@@ -98,6 +98,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   MOT_DRIVER_MIT.decode(&mit, &st, &f, 1.0, &fb);
   MOT_InitState(&st);
   MOT_DRIVER_CIA402.decode(&cia, &st, &f, 1.0, &fb);
+  motor_config rs = {.node_id = 1, .host_id = 0xFD, .mit = MOT_ROBSTRIDE_MODELS[3]};
+  MOT_InitState(&st);
+  MOT_DRIVER_ROBSTRIDE.decode(&rs, &st, &f, 1.0, &fb);
+  /* Damiao, with a register answer due (the bring-up's first step sent):
+   * a frame is an answer, a feedback or refused */
+  motor_config dm = {.node_id = 1, .master_id = 0x11, .drive_timeout = 0.1, .mit = MOT_DAMIAO_MODELS[4]};
+  MOT_InitState(&st);
+  hf_can_frame out[4];
+  MOT_DRIVER_DAMIAO.enable(&dm, &st, out, 4);
+  MOT_DRIVER_DAMIAO.poll(&dm, &st, 0.0, out, 4);
+  MOT_DRIVER_DAMIAO.decode(&dm, &st, &f, 1.0, &fb);
   return 0;
 }
 #elif FUZZ_TARGET == 5

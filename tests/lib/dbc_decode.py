@@ -3,8 +3,8 @@
 the venv's python that test_dbc.py makes) and prints what it found, one
 KIND=COUNT a word (the message's name less its node or motor number),
 then bad=N and the first frames that did not decode. MIT's special frames
-(enter and exit motor mode, zero) share the commands' ids and are told by
-their bytes first, as MIT_SPECIAL; an MIT command whose torque sits on its
+(enter and exit motor mode, zero; Damiao's the same) share the commands'
+ids and are told by their bytes first, as MIT_SPECIAL; an MIT or Damiao command whose torque sits on its
 field's rail (code 0 or 4095: where a NaN or an unclamped torque would
 encode, tau_max being the whole range) counts as bad. first_sdo=INDEX.SUB=VALUE names node 1's first SDO
 request. --mask M looks messages up by the identifier masked by M (RobStride:
@@ -44,7 +44,7 @@ def main():
         if m.name == "SDO_RX_1" and first_sdo is None:
             first_sdo = "%04X.%d=%d" % (sig["index"], sig["subindex"], sig["data"])
         raw = bytes.fromhex(data)
-        if kind == "MIT_CMD" and (((raw[6] & 0xF) << 8) | raw[7]) in (0, 4095):
+        if kind in ("MIT_CMD", "DM_CMD") and (((raw[6] & 0xF) << 8) | raw[7]) in (0, 4095):
             bad.append("%s: torque on the rail (%g)" % (p[2], sig["torque"]))
     print(" ".join("%s=%d" % kv for kv in sorted(counts.items())), "bad=%d" % len(bad),
           "first_sdo=%s" % first_sdo if first_sdo else "", *bad[:3])

@@ -21,18 +21,22 @@ RUNNING to the end and exiting 0, no SAFE in its log.
 
 The pipe runs stand, crawl (3 cycles), transitions, push, both slopes, a
 stand with --realtime (the wall clock, not the bus) and the walk on RobStride
-drives and on a robot that mixes MIT and RobStride drives on each bus,
-and compares a summary of their metrics with tests/data/physics-golden.txt
-(HEXFORCE_REGENERATE=1 writes it). On vcan the stand and the crawl,
-against the same golden summary, and one walk (stand, 1.5 gait cycles,
-stand) on CiA 402 drives (config/paper-hexapod-cia402.yaml) and one on
-MIT hips with RobStride femurs and knees (config/paper-hexapod-mixed.yaml,
-both kinds of frame on every bus): the robot stands and walks through the real daemon on the real bus; the scenarios
-that ask the physics rather than the bus run on the pipe only (VCAN_RUNS).
+drives, and compares a summary of their metrics with
+tests/data/physics-golden.txt (HEXFORCE_REGENERATE=1 writes it). On vcan
+the stand and the crawl, against the same golden summary, and one walk
+(stand, 1.5 gait cycles, stand) on each kind of drive brought up through
+its answers: CiA 402 drives (config/paper-hexapod-cia402.yaml), Damiao
+drives (config/paper-hexapod-damiao.yaml), and the robot of three kinds
+(config/paper-hexapod-mixed.yaml: RobStride femurs and knees, MIT and
+Damiao hips, both widths of frame on every bus): the robot stands and walks
+through the real daemon on the real bus; the scenarios that ask the physics
+rather than the bus run on the pipe only (VCAN_RUNS).
+HEXFORCE_PHYSICS_ONLY=NAME,... runs only the runs and negative controls of
+those names (a developer's second look; CI runs them all).
 
 Negative controls, each a known defect that a check must reject (the run
 fails and names the target): drives applying 0.7 x their torque (a wrong
-torque constant) fail the stand's height; a ground of mu 0.17 under a
+torque constant) fail the stand's height (on vcan on Damiao drives too); a ground of mu 0.17 under a
 configuration that says 0.5 fails the 10 deg slope's slip; and the crawl started
 in a step (`--ease 0`: the paper's crawl begins at full speed) fails the jolt
 bound that its eased start meets."""
@@ -80,17 +84,23 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 15.2, []),
              ("session", "session", 27.6, []),
              # physics against the wall clock (the drives' last commands each period), not the bus
              ("stand-realtime", "stand", 4.0, ["--realtime"]),
-             # the walk on RobStride drives (29-bit frames, the drive's own Kp/Kd, issue 33),
-             # and on a robot whose hips are MIT and femurs and knees RobStride, one bus a leg
-             ("walk-robstride", "walk", 8.6, ["@paper-hexapod-robstride.yaml"]),
+             # the walk on RobStride drives (29-bit frames, the drive's own Kp/Kd, issue 33)
+             ("walk-robstride", "walk", 8.6, ["@paper-hexapod-robstride.yaml"])]
+# Drives with a bring-up through their answers (CiA 402's SDO writes,
+# Damiao's registers) walk on vcan only: the dry-run pipe carries the
+# daemon's frames one way. The Damiao walk, and the robot of all three kinds
+# beside CiA 402 (femurs and knees RobStride, hips MIT on legs 1-3 and
+# Damiao on legs 4-6, one bus a leg), are VCAN_ONLY.
+VCAN_ONLY = [("walk-damiao", "walk", 8.6, ["@paper-hexapod-damiao.yaml"]),
              ("walk-mixed", "walk", 8.6, ["@paper-hexapod-mixed.yaml"])]
 # on vcan: the robot stands and walks (the paper's crawl) through the real
 # daemon on the real bus, stands up from its belly and sits down onto it
 # (the power-down's DISABLE disabling the drives on the bus), one walk of the transitions on CiA 402 drives
 # (torque only: the daemon closes the swing legs' position loop itself),
 # brought up over SDO, heartbeats, SYNC-clocked PDOs, and one on the robot
-# whose buses carry MIT hips and RobStride femurs and knees (11- and 29-bit
-# frames on one bus, the RobStride replies through masked filters). The pipe's other
+# whose buses carry RobStride femurs and knees and MIT or Damiao hips (11-
+# and 29-bit frames on one bus, the RobStride replies through masked
+# filters, the Damiao hips brought up through their registers). The pipe's other
 # scenarios (transitions, push, slopes) ask the physics, the gait and the
 # force distribution, not the bus: their frames are the crawl's kind, on
 # the same buses, the same drives answering, and through the pipe the same
@@ -98,7 +108,7 @@ PIPE_RUNS = [("stand", "stand", 10.0, []), ("crawl", "crawl", 15.2, []),
 # printed digit). In the TCG guest a simulated second takes 3 to 6 wall
 # seconds (the daemon's ticks are late there: thousands of overruns a run),
 # and the VM phase is the suite's longest: those run on the pipe only.
-VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl", "stand-up", "sit-down", "walk-mixed")] + [
+VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in ("stand", "crawl", "stand-up", "sit-down")] + VCAN_ONLY + [
     ("walk-cia402", "walk", 8.6, ["@paper-hexapod-cia402.yaml"])]
 # seconds judged as a push's recovery, not as the rest: 0.2 s pushed, 1 s to
 # recover, 0.5 s held (sim_metrics.h SMT_RECOVERY, SMT_RECOVERY_HOLD)
@@ -134,8 +144,15 @@ if quick:
     PIPE_RUNS, NEGATIVE = PIPE_RUNS[:1], NEGATIVE[:1]
 if transport == "vcan":
     # the judge is the pipe's, whose negative controls run in the fast
-    # suite; on vcan one of them shows that a defect still fails here
-    NEGATIVE = NEGATIVE[:1]
+    # suite; on vcan one of them shows that a defect still fails here, and
+    # the same defect on Damiao drives (which walk on vcan only: their
+    # torque reaches the joints through their own frames' scaling)
+    NEGATIVE = NEGATIVE[:1] + [("stand-weak-damiao", "stand", 2.5,
+                                ["@paper-hexapod-damiao.yaml", "--drive-scale", "0.7"], "height_error_max")]
+if os.environ.get("HEXFORCE_PHYSICS_ONLY"):
+    _only = os.environ["HEXFORCE_PHYSICS_ONLY"].split(",")
+    PIPE_RUNS, VCAN_RUNS = [r for r in PIPE_RUNS if r[0] in _only], [r for r in VCAN_RUNS if r[0] in _only]
+    NEGATIVE = [r for r in NEGATIVE if r[0] in _only]
 
 
 def world_port():

@@ -116,6 +116,10 @@ START_TEST(bringup_frames)
   ck_assert_int_eq(DM->encode(&c, &st, &sp, &f[1], 1, &clamped), 1);
   expect_frame(&f[1], 0x001, "7FFF7FF0000007FF");
   ck_assert_uint_eq(clamped, MOT_NOT_ENABLED);
+  motor_setpoint none;
+  unsigned flags = 99;   /* on a recorded bus: a command that tells the drive to apply nothing */
+  ck_assert_int_eq(DM->decode_command(&c, &f[1], &none, &flags), 1);
+  ck_assert_uint_eq(flags, 0);
   answer(&c, &st, &f[0], 0x41200000u, 0.14);   /* 10.0f */
   ck_assert_int_eq(DM->poll(&c, &st, 0.15, f, 4), 1);
   expect_frame(&f[0], 0x001, "FFFFFFFFFFFFFFFC");
@@ -447,7 +451,7 @@ START_TEST(joint_map_master_ids)
   ck_assert_msg(JM_Check(&map, err, sizeof err) == 0, "%s", err);
   map.motors[5].motor.master_id = 0x21;
   ck_assert_int_eq(JM_Check(&map, err, sizeof err), -1);
-  ck_assert_str_eq(err, "leg 1 hip yaw (joint 1.1) and leg 2 knee (joint 2.3): both answer on one id on can0");
+  ck_assert_str_eq(err, "leg 1 hip yaw (joint 1.1) and leg 2 knee (joint 2.3): both answer on id 33 on can0");
   damiao_leg_map(&map);
   map.motors[2].motor.master_id = 7;
   ck_assert_int_eq(JM_Check(&map, err, sizeof err), -1);
