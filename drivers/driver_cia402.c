@@ -150,16 +150,6 @@ static void nmt(uint8_t command, const motor_config *cfg, hf_can_frame *out)
   CIA_PackNmt(command, cfg->node_id, out);
 }
 
-static double step_timeout(const motor_config *cfg)
-{
-  return cfg->step_timeout > 0.0 ? cfg->step_timeout : 0.1;
-}
-
-static int step_tries(const motor_config *cfg)
-{
-  return cfg->step_tries > 0 ? cfg->step_tries : 3;
-}
-
 /* Starts the bring-up: NMT pre-operational (where the PDO mapping may be
  * written), and the state machine held at shutdown; poll sends the SDO
  * writes, the NMT start and follows the enable sequence. */
@@ -185,13 +175,6 @@ static int cia_enable(const motor_config *cfg, motor_state *st, hf_can_frame *ou
   return 2;
 }
 
-static int fail_step(motor_state *st)
-{
-  st->bringup_failed = st->bringup;
-  st->bringup = MOT_BU_FAILED;
-  return MOT_E_BRINGUP;
-}
-
 /* One cycle of the bring-up at `now` (see motor.h). Each step is a request
  * and its answer: sent again after step_timeout, failed after step_tries;
  * an SDO abort fails at once (the drive said no: retrying will not help). */
@@ -200,7 +183,7 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
 {
   if (!node_ok(cfg))
     return MOT_E_CONFIG;
-  const double timeout = step_timeout(cfg);
+  const double timeout = MOT_StepTimeout(cfg);
   for (int guard = 0; guard < 3; guard++) {
     switch ((mot_bringup)st->bringup) {
     case MOT_BU_NONE:
@@ -209,20 +192,18 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
     case MOT_BU_FAILED:
       return MOT_E_BRINGUP;
     case MOT_BU_SDO:
-      if (st->bringup_sent >= 0.0 && st->sdo_answer < 0)
-        return fail_step(st);
-      if (st->bringup_sent >= 0.0 && st->sdo_answer > 0) {   /* confirmed: the next one */
-        st->bringup_sdo++;
-        st->bringup_tries = 0;
-        st->bringup_sent = -1.0;
-        if (st->bringup_sdo == SDO_COUNT)
-          st->bringup = MOT_BU_START;
-        continue;
+      switch (MOT_AdvanceRequestList(st, SDO_COUNT, MOT_BU_START)) {
+      case MOT_E_BRINGUP:
+        return MOT_E_BRINGUP;   /* refused */
+      case 1:
+        continue;   /* confirmed: the next one */
+      default:
+        break;
       }
       if (st->bringup_sent >= 0.0 && now - st->bringup_sent < timeout)
         return 0;   /* waiting for the answer */
-      if (st->bringup_tries >= step_tries(cfg))
-        return fail_step(st);
+      if (st->bringup_tries >= MOT_StepTries(cfg))
+        return MOT_FailBringup(st);
       if (max < 1)
         return MOT_E_SPACE;
       sdo_request(cfg, st->bringup_sdo, out);
@@ -240,8 +221,8 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
       }
       if (st->bringup_sent >= 0.0 && now - st->bringup_sent < timeout)
         return 0;
-      if (st->bringup_tries >= step_tries(cfg))
-        return fail_step(st);
+      if (st->bringup_tries >= MOT_StepTries(cfg))
+        return MOT_FailBringup(st);
       if (max < 1)
         return MOT_E_SPACE;
       nmt(CIA_NMT_START, cfg, out);
@@ -254,8 +235,8 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
         st->bringup = MOT_BU_READY;
         return 0;
       }
-      if (now - st->bringup_started > timeout * step_tries(cfg))
-        return fail_step(st);
+      if (now - st->bringup_started > timeout * MOT_StepTries(cfg))
+        return MOT_FailBringup(st);
       return 0;
     }
   }
@@ -265,8 +246,8 @@ static int cia_poll(const motor_config *cfg, motor_state *st, double now, hf_can
 static int cia_describe_bringup(const motor_config *cfg, const motor_state *st, char *buf,
                                 size_t len)
 {
-  const double ms = step_timeout(cfg) * 1e3;
-  const int tries = step_tries(cfg);
+  const double ms = MOT_StepTimeout(cfg) * 1e3;
+  const int tries = MOT_StepTries(cfg);
   switch ((mot_bringup)st->bringup_failed) {
   case MOT_BU_SDO: {
     const int k = st->bringup_sdo < SDO_COUNT ? st->bringup_sdo : SDO_COUNT - 1;

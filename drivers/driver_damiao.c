@@ -68,16 +68,6 @@ static uint32_t timeout_counts(double seconds)
   return c < 1.0 ? 0u : c > 4294967295.0 ? 0xFFFFFFFFu : (uint32_t)lround(c);
 }
 
-static double step_timeout(const motor_config *cfg)
-{
-  return cfg->step_timeout > 0.0 ? cfg->step_timeout : 0.1;
-}
-
-static int step_tries(const motor_config *cfg)
-{
-  return cfg->step_tries > 0 ? cfg->step_tries : 3;
-}
-
 static const char *dm_check_config(const motor_config *cfg, char *why, size_t len)
 {
   if (cfg->node_id < 1 || cfg->node_id >= DMF_REGISTER_ID) {
@@ -209,21 +199,14 @@ static void step_request(const motor_config *cfg, int k, hf_can_frame *out)
   DMF_PackRegister(DMF_REGISTER_ID, &r, out);
 }
 
-static int fail_step(motor_state *st)
-{
-  st->bringup_failed = st->bringup;
-  st->bringup = MOT_BU_FAILED;
-  return MOT_E_BRINGUP;
-}
-
 /* Sends the pending request again if its answer is late: 1 frame, 0
  * while waiting, or the failure once step_tries are used up. */
 static int retry(const motor_config *cfg, motor_state *st, double now, hf_can_frame *out, int max)
 {
-  if (st->bringup_sent >= 0.0 && now - st->bringup_sent < step_timeout(cfg))
+  if (st->bringup_sent >= 0.0 && now - st->bringup_sent < MOT_StepTimeout(cfg))
     return 0;
-  if (st->bringup_tries >= step_tries(cfg))
-    return fail_step(st);
+  if (st->bringup_tries >= MOT_StepTries(cfg))
+    return MOT_FailBringup(st);
   if (max < 1)
     return MOT_E_SPACE;
   if (st->bringup == MOT_BU_SDO)
@@ -241,17 +224,10 @@ static int dm_poll(const motor_config *cfg, motor_state *st, double now, hf_can_
   if (!ids_ok(cfg))
     return MOT_E_CONFIG;
   switch ((mot_bringup)st->bringup) {
-  case MOT_BU_SDO:
-    if (st->bringup_sent >= 0.0 && st->sdo_answer < 0)
-      return fail_step(st);
-    if (st->bringup_sent >= 0.0 && st->sdo_answer > 0) {   /* confirmed: the next one */
-      st->bringup_sdo++;
-      st->bringup_tries = 0;
-      st->bringup_sent = -1.0;
-      if (st->bringup_sdo == NSTEPS)
-        st->bringup = MOT_BU_START;
-    }
-    return retry(cfg, st, now, out, max);
+  case MOT_BU_SDO: {
+    const int answered = MOT_AdvanceRequestList(st, NSTEPS, MOT_BU_START);
+    return answered < 0 ? answered : retry(cfg, st, now, out, max);
+  }
   case MOT_BU_START:   /* FC sent: ready at the first feedback since that says enabled */
     if (st->bringup_sent >= 0.0 && st->last_rx >= st->bringup_sent &&
         st->drive_mode == (int)DMF_STATE_ENABLED) {
@@ -373,8 +349,8 @@ static int dm_fault(const motor_state *st, const motor_feedback *fb, uint32_t *c
 
 static int dm_describe_bringup(const motor_config *cfg, const motor_state *st, char *buf, size_t len)
 {
-  const double ms = step_timeout(cfg) * 1e3;
-  const int tries = step_tries(cfg);
+  const double ms = MOT_StepTimeout(cfg) * 1e3;
+  const int tries = MOT_StepTries(cfg);
   if (st->bringup_failed == MOT_BU_SDO) {
     const dm_step *s = &STEPS[st->bringup_sdo < NSTEPS ? st->bringup_sdo : NSTEPS - 1];
     if (st->sdo_answer < 0 && s->op == DMF_OP_READ) {

@@ -56,6 +56,37 @@ unsigned MOT_RangeClamps(const mit_ranges *r, const motor_setpoint *sp)
   return c;
 }
 
+double MOT_StepTimeout(const motor_config *cfg)
+{
+  return cfg->step_timeout > 0.0 ? cfg->step_timeout : 0.1;
+}
+
+int MOT_StepTries(const motor_config *cfg)
+{
+  return cfg->step_tries > 0 ? cfg->step_tries : 3;
+}
+
+int MOT_FailBringup(motor_state *st)
+{
+  st->bringup_failed = st->bringup;
+  st->bringup = MOT_BU_FAILED;
+  return MOT_E_BRINGUP;
+}
+
+int MOT_AdvanceRequestList(motor_state *st, int count, int next)
+{
+  if (st->bringup_sent < 0.0 || st->sdo_answer == 0)
+    return 0;
+  if (st->sdo_answer < 0)
+    return MOT_FailBringup(st);
+  st->bringup_sdo++;
+  st->bringup_tries = 0;
+  st->bringup_sent = -1.0;
+  if (st->bringup_sdo == count)
+    st->bringup = next;
+  return 1;
+}
+
 void MOT_InitState(motor_state *st)
 {
   memset(st, 0, sizeof *st);

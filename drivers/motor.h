@@ -139,6 +139,21 @@ typedef enum {
 
 const char *MOT_BringupStepName(int step);
 
+/* A bring-up step's answer timeout (s) and tries: the configuration's
+ * (step_timeout, step_tries), else 0.1 s and 3. */
+double MOT_StepTimeout(const motor_config *cfg);
+int MOT_StepTries(const motor_config *cfg);
+
+/* Marks the bring-up failed at its present step (bringup_failed says
+ * which). Returns MOT_E_BRINGUP. */
+int MOT_FailBringup(motor_state *st);
+
+/* The pending request of a bring-up step that is a list of requests (an
+ * SDO list, a register list; bringup_sdo the index, sdo_answer its answer):
+ * refused, the bring-up failed (MOT_E_BRINGUP); confirmed, the next one
+ * (after the last, the bring-up goes on to `next`): 1; else 0. */
+int MOT_AdvanceRequestList(motor_state *st, int count, int next);
+
 void MOT_InitState(motor_state *st);
 
 /* Seconds since the motor's last process data (MIT reply, CiA 402 TPDO)

@@ -281,6 +281,42 @@ def damiao_negative_control(tmp, bus):
           % (failed_lines(r.stdout)[2:] or "rc %d" % r.returncode))
 
 
+def drive_fault_and_silence(tmp, case, tag, base, error_text, error_name, is_clear, clear_name, to_silent,
+                            silent_ok):
+    """A drive-fault case (robstride-faults, damiao-faults): joint 3.2's
+    drive reports a fault 1 s in (SAFE naming it, latched; one clearing
+    frame, `is_clear` of a candump line's fields, for the one signed
+    CLEAR_FAULT; RUNNING from its tick on), then joint 4.2's drive stops
+    answering (SAFE naming it; its last 50 commands, `to_silent`, each
+    `silent_ok`: no torque, no Kp)."""
+    rc, out, log, bus = run(tmp, tag + "fault", ["--fault-at", "3.2:1.0", "--clear-fault-at", "1.5"], base=base,
+                            extra="  auto_recover: true\n", cycles="0.6")
+    m7 = re.search(r"RUNNING -> SAFE: (joint 3\.2 \(leg 3 femur, can2\)[^\n]*)", log)
+    check(m7 is not None and error_text in m7.group(1) and "latched" in m7.group(1),
+          "%s: SAFE naming joint 3.2's %s, latched (%s)"
+          % (case, error_name, m7.group(1) if m7 else re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
+    lines = [l.split() for l in open(bus) if len(l.split()) > 2]
+    clears = [l[2] for l in lines if is_clear(l)]
+    check(len(clears) == 1, "%s: exactly one %s to it, for the one CLEAR_FAULT (%d)" % (case, clear_name, len(clears)))
+    # the clearing frames go out in the CLEAR_FAULT's tick, so RUNNING comes
+    # in that tick (logged just before the reset's line) or later
+    cleared = re.search(r"clear_fault \(hexforce-replay: fault cleared\): 1 latched drive fault\(s\) "
+                        r"cleared, a fault reset sent to 1 \(joint 3\.2\) \(tick (\d+)\)", log)
+    recovered = re.search(r"SAFE -> RUNNING: auto_recover[^\n]*\(tick (\d+)\)", log[m7.end():] if m7 else "")
+    check(cleared is not None and recovered is not None and int(recovered.group(1)) >= int(cleared.group(1)),
+          "%s: SAFE until the signed CLEAR_FAULT, RUNNING from its tick on (%s)"
+          % (case, re.findall(r"(?:-> [A-Z]+|clear_fault \()[^\n]*", log)[-6:]))
+    rc, out, log, bus = run(tmp, tag + "silent", ["--mute-at", "4.2:1.0"], base=base, cycles=timing.MUTE_CYCLES)
+    named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): joint 4\.2 \(leg 4 femur, "
+                      r"can3\) (silent|never)", log)
+    check(named is not None, "%s: SAFE naming joint 4.2 once its feedback stops (%s)"
+          % (case, re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6]))
+    lines = [l.split() for l in open(bus) if len(l.split()) > 2]
+    last = [l[2] for l in lines if to_silent(l)][-50:]
+    check(last and all(silent_ok(f) for f in last),
+          "%s: no torque and no Kp to the silent drive at the end (%d frames)" % (case, len(last)))
+
+
 def cia402_negative_controls(tmp, bus):
     """The cia402 run's recording, verified again with a known defect in
     it: every torque 0.3 % high in the frames and in the daemon's answers
@@ -517,36 +553,13 @@ def main():
                 robstride_negative_control(tmp, name, bus)
         if want("robstride-faults"):
             print("-- robstride-faults: a drive that reports a fault, then one that stops answering")
-            rc, out, log, bus = run(tmp, "rsfault", ["--fault-at", "3.2:1.0", "--clear-fault-at", "1.5"],
-                                    base="paper-hexapod-robstride.yaml", extra="  auto_recover: true\n",
-                                    cycles="0.6")
-            m7 = re.search(r"RUNNING -> SAFE: (joint 3\.2 \(leg 3 femur, can2\)[^\n]*)", log)
-            check(m7 is not None and "reports error 4" in m7.group(1) and "latched" in m7.group(1),
-                  "robstride-faults: SAFE naming joint 3.2's over-temperature bit (error 4), latched (%s)"
-                  % (m7.group(1) if m7 else re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
-            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
-            clears = [l[2] for l in lines if l[1] == "can2" and l[2].startswith("0400FD02#01")]
-            check(len(clears) == 1, "robstride-faults: exactly one stop that clears faults to it, for the one "
-                  "CLEAR_FAULT (%d)" % len(clears))
-            # the stop that clears the drive's faults and its enable go out in the CLEAR_FAULT's
-            # tick, so RUNNING comes in that tick (logged just before the reset's line) or later
-            cleared = re.search(r"clear_fault \(hexforce-replay: fault cleared\): 1 latched drive fault\(s\) "
-                                r"cleared, a fault reset sent to 1 \(joint 3\.2\) \(tick (\d+)\)", log)
-            recovered = re.search(r"SAFE -> RUNNING: auto_recover[^\n]*\(tick (\d+)\)", log[m7.end():] if m7 else "")
-            check(cleared is not None and recovered is not None and int(recovered.group(1)) >= int(cleared.group(1)),
-                  "robstride-faults: SAFE until the signed CLEAR_FAULT, RUNNING from its tick on (%s)"
-                  % re.findall(r"(?:-> [A-Z]+|clear_fault \()[^\n]*", log)[-6:])
-            rc, out, log, bus = run(tmp, "rssilent", ["--mute-at", "4.2:1.0"], base="paper-hexapod-robstride.yaml",
-                                    cycles=timing.MUTE_CYCLES)
-            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): joint 4\.2 \(leg 4 femur, "
-                              r"can3\) (silent|never)", log)
-            check(named is not None, "robstride-faults: SAFE naming joint 4.2 once its feedback stops (%s)"
-                  % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
-            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
-            last = [l[2] for l in lines if l[1] == "can3" and l[2][:2] == "01" and l[2][6:8] == "02"][-50:]
-            # motion frames to it at the end: no torque (0x7FFF in the id's 16 bits is 0 N m) and no Kp
-            check(last and all(f[2:6] == "7FFF" and f.split("#")[1][8:12] == "0000" for f in last),
-                  "robstride-faults: no torque and no Kp to the silent drive at the end (%d frames)" % len(last))
+            drive_fault_and_silence(
+                tmp, "robstride-faults", "rs", "paper-hexapod-robstride.yaml",
+                "reports error 4", "over-temperature bit (error 4)",
+                lambda l: l[1] == "can2" and l[2].startswith("0400FD02#01"), "stop that clears faults",
+                # motion frames to it: no torque (0x7FFF in the id's 16 bits is 0 N m) and no Kp
+                lambda l: l[1] == "can3" and l[2][:2] == "01" and l[2][6:8] == "02",
+                lambda f: f[2:6] == "7FFF" and f.split("#")[1][8:12] == "0000")
         if want("damiao"):
             print("-- damiao: the crawl on Damiao drives (MIT frames, a master id each)")
             rc, out, log, bus = run(tmp, "damiao", [], base="paper-hexapod-damiao.yaml", cycles="0.5")
@@ -571,35 +584,14 @@ def main():
             damiao_negative_control(tmp, bus)
         if want("damiao-faults"):
             print("-- damiao-faults: a drive that reports a fault, then one that stops answering")
-            rc, out, log, bus = run(tmp, "dmfault", ["--fault-at", "3.2:1.0", "--clear-fault-at", "1.5"],
-                                    base="paper-hexapod-damiao.yaml", extra="  auto_recover: true\n",
-                                    cycles="0.6")
-            m7 = re.search(r"RUNNING -> SAFE: (joint 3\.2 \(leg 3 femur, can2\)[^\n]*)", log)
-            check(m7 is not None and "reports error 11" in m7.group(1) and "latched" in m7.group(1),
-                  "damiao-faults: SAFE naming joint 3.2's MOS over-temperature state (error 11 = 0xB), latched (%s)"
-                  % (m7.group(1) if m7 else re.findall(r"RUNNING -> SAFE: [^\n]*", log)))
-            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
-            clears = [l[2] for l in lines if l[1] == "can2" and l[2] == "002#FFFFFFFFFFFFFFFB"]
-            check(len(clears) == 1, "damiao-faults: exactly one clear-error to it, for the one CLEAR_FAULT (%d)"
-                  % len(clears))
-            cleared = re.search(r"clear_fault \(hexforce-replay: fault cleared\): 1 latched drive fault\(s\) "
-                                r"cleared, a fault reset sent to 1 \(joint 3\.2\) \(tick (\d+)\)", log)
-            recovered = re.search(r"SAFE -> RUNNING: auto_recover[^\n]*\(tick (\d+)\)", log[m7.end():] if m7 else "")
-            check(cleared is not None and recovered is not None and int(recovered.group(1)) >= int(cleared.group(1)),
-                  "damiao-faults: SAFE until the signed CLEAR_FAULT, RUNNING from its tick on (%s)"
-                  % re.findall(r"(?:-> [A-Z]+|clear_fault \()[^\n]*", log)[-6:])
-            rc, out, log, bus = run(tmp, "dmsilent", ["--mute-at", "4.2:1.0"], base="paper-hexapod-damiao.yaml",
-                                    cycles=timing.MUTE_CYCLES)
-            named = re.search(r"(RUNNING -> SAFE|fault raised in state SAFE): joint 4\.2 \(leg 4 femur, "
-                              r"can3\) (silent|never)", log)
-            check(named is not None, "damiao-faults: SAFE naming joint 4.2 once its feedback stops (%s)"
-                  % re.findall(r"(?:-> [A-Z]+|fault raised in state [A-Z]+): [^\n]*", log)[:6])
-            lines = [l.split() for l in open(bus) if len(l.split()) > 2]
-            last = [l[2].split("#")[1] for l in lines if l[1] == "can3" and l[2].startswith("002#") and
-                    not l[2].startswith("002#FFFFFFFFFFFFFF")][-50:]
-            # commands to it at the end: no Kp (d[3] low nibble, d[4]) and no torque (0x7FF)
-            check(last and all(f[7] == "0" and f[8:10] == "00" and f[13:16] == "7FF" for f in last),
-                  "damiao-faults: no torque and no Kp to the silent drive at the end (%d frames)" % len(last))
+            drive_fault_and_silence(
+                tmp, "damiao-faults", "dm", "paper-hexapod-damiao.yaml",
+                "reports error 11", "MOS over-temperature state (error 11 = 0xB)",
+                lambda l: l[1] == "can2" and l[2] == "002#FFFFFFFFFFFFFFFB", "clear-error",
+                # commands to it: no Kp (d[3] low nibble, d[4]) and no torque (0x7FF)
+                lambda l: l[1] == "can3" and l[2].startswith("002#") and not l[2].startswith("002#FFFFFFFFFFFFFF"),
+                lambda f: f.split("#")[1][7] == "0" and f.split("#")[1][8:10] == "00" and
+                f.split("#")[1][13:16] == "7FF")
         if want("bus"):
             print("-- bus: can2 down for 0.5 s, then up")
 

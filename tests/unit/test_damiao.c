@@ -167,6 +167,19 @@ static int bringup_with_tmax(const motor_config *c, motor_state *st, float tmax,
   return DM->poll(c, st, now, f, 4);
 }
 
+/* Motor 1's drive (dm4310(1)) brought up: its registers answered as its
+ * model's, FC sent, a feedback saying enabled (kept in *fbf and *fb). */
+static void ready_drive(const motor_config *c, motor_state *st, hf_can_frame *fbf, motor_feedback *fb)
+{
+  hf_can_frame f[4];
+  MOT_InitState(st);
+  ck_assert_int_eq(bringup_with_tmax(c, st, 10.0f, f), 1);
+  frame_of(0x11, "117FFF7FF7FF1E1E", fbf);
+  DM->decode(c, st, fbf, 1.0, fb);
+  DM->poll(c, st, 1.01, f, 4);
+  ck_assert_int_eq(st->bringup, MOT_BU_READY);
+}
+
 /* A drive whose registers hold other ranges than the model's fails its
  * bring-up, named; one that does not answer fails after its tries; a write
  * answered with another value is refused. */
@@ -268,15 +281,9 @@ START_TEST(fault_rules)
 {
   const motor_config c = dm4310(1);
   motor_state st;
-  MOT_InitState(&st);
-  hf_can_frame f[4];
-  ck_assert_int_eq(bringup_with_tmax(&c, &st, 10.0f, f), 1);
-  hf_can_frame fbf;
+  hf_can_frame f[4], fbf;
   motor_feedback fb;
-  frame_of(0x11, "117FFF7FF7FF1E1E", &fbf);
-  DM->decode(&c, &st, &fbf, 1.0, &fb);
-  DM->poll(&c, &st, 1.01, f, 4);
-  ck_assert_int_eq(st.bringup, MOT_BU_READY);
+  ready_drive(&c, &st, &fbf, &fb);
   uint32_t code = 0;
   ck_assert_int_eq(DM->fault(&st, &fb, &code), MOT_FAULT_NONE);
   static const unsigned faults[] = {0x8, 0x9, 0xA, 0xB, 0xC, 0xD, 0xE};
@@ -299,10 +306,7 @@ START_TEST(fault_rules)
   ck_assert_int_eq(DM->poll(&c, &st, 4.0, f, 4), 1);
   expect_frame(&f[0], 0x7FF, "01005509D0070000");
   /* held off (a latched fault): no gains, no torque, whatever is asked */
-  ck_assert_int_eq(bringup_with_tmax(&c, &st, 10.0f, f), 1);
-  fbf.data[0] = 0x11;
-  DM->decode(&c, &st, &fbf, 5.0, &fb);
-  DM->poll(&c, &st, 5.01, f, 4);
+  ready_drive(&c, &st, &fbf, &fb);
   st.held_off = 1;
   const motor_setpoint sp = {1.0, 0.0, 20.0, 1.0, 3.0};
   unsigned clamped = 0;
@@ -328,14 +332,9 @@ START_TEST(whole_range_with_clamps)
 {
   const motor_config c = dm4310(1);
   motor_state st;
-  MOT_InitState(&st);
-  hf_can_frame f[4];
-  ck_assert_int_eq(bringup_with_tmax(&c, &st, 10.0f, f), 1);
-  hf_can_frame fbf;
+  hf_can_frame f[4], fbf;
   motor_feedback fb;
-  frame_of(0x11, "117FFF7FF7FF1E1E", &fbf);
-  DM->decode(&c, &st, &fbf, 1.0, &fb);
-  DM->poll(&c, &st, 1.01, f, 4);
+  ready_drive(&c, &st, &fbf, &fb);
   for (int i = 0; i <= 100; i++) {
     const double s = -1.2 + 2.4 * i / 100.0;
     const motor_setpoint sp = {12.5 * s, 30.0 * s, 250.0 + 300.0 * s, 2.5 + 3.0 * s, 10.0 * s};
