@@ -311,16 +311,27 @@ static int dm_encode(const motor_config *cfg, motor_state *st, const motor_setpo
   return 1;
 }
 
+/* A register answer's shape: this drive's CAN id in d[0..1], a read's or
+ * a write's op. */
+static int answer_shaped(const motor_config *cfg, const hf_can_frame *f)
+{
+  dmf_register r;
+  return DMF_UnpackRegister(f, &r) == 0 && r.can_id == cfg->node_id;
+}
+
 /* Frames from this drive's master id: a register answer while one is due
- * (0: no process data), else its feedback, which must name it (the low
- * nibble of its CAN id in d[0]: another drive's feedback on this id is
- * malformed, not this drive's process data). */
+ * (0: no process data), or a late one (a retried request's second answer)
+ * while the bring-up lasts: read as a feedback its d[0] would be a state
+ * (for a CAN id from 0x80 on, a fault's); else its feedback, which must
+ * name it (the low nibble of its CAN id in d[0]: another drive's feedback
+ * on this id is malformed, not this drive's process data). */
 static int dm_decode(const motor_config *cfg, motor_state *st, const hf_can_frame *f, double now,
                      motor_feedback *fb)
 {
   if ((f->id & (CANF_EFF | CANF_RTR | CANF_ERR)) || (f->id & CANF_SFF_MASK) != cfg->master_id)
     return MOT_E_NOT_MINE;
-  if (take_answer(cfg, st, f))
+  if (take_answer(cfg, st, f) ||
+      ((st->bringup == MOT_BU_SDO || st->bringup == MOT_BU_START) && answer_shaped(cfg, f)))
     return 0;
   dmf_feedback raw;
   if (DMF_UnpackFeedback(f, &raw) != 0 || raw.motor != (cfg->node_id & 0xFu))

@@ -227,6 +227,22 @@ START_TEST(bringup_failures)
   a.data[0] = 4;   /* CAN id 4's: not a register answer, a feedback naming another motor */
   ck_assert_int_eq(DM->decode(&c, &st, &a, 0.01, &fb), MOT_E_MALFORMED);
   ck_assert_int_eq(st.sdo_answer, 0);
+  /* a retried request's late second answer, after the step it answered:
+   * not process data (read as a feedback, CAN id 0x83's d[0] would say
+   * over-voltage) */
+  motor_config hi = dm4310(0x83);
+  MOT_InitState(&st);
+  DM->enable(&hi, &st, f, 4);
+  DM->poll(&hi, &st, 0.0, f, 4);
+  DM->poll(&hi, &st, 0.1, f, 4);   /* late: sent again */
+  a = f[0];
+  a.id = hi.master_id;
+  ck_assert_int_eq(DM->decode(&hi, &st, &a, 0.11, &fb), 0);
+  ck_assert_int_eq(DM->poll(&hi, &st, 0.12, f, 4), 1);   /* the next step's request */
+  ck_assert_int_eq(DM->decode(&hi, &st, &a, 0.13, &fb), 0);   /* the second answer */
+  ck_assert_double_lt(st.last_rx, 0.0);
+  uint32_t code;
+  ck_assert_int_eq(DM->fault(&st, NULL, &code), MOT_FAULT_NONE);
   /* the enable not confirmed */
   ck_assert_int_eq(bringup_with_tmax(&c, &st, 10.0f, f), 1);
   DM->poll(&c, &st, 1.0, f, 4);
