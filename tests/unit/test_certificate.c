@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "control/fdist.h"
+#include "control/linalg.h"
 #include "problem_gen.h"
 #include "test_util.h"
 
@@ -282,11 +283,34 @@ START_TEST(far_from_unique_multipliers_certified)
 }
 END_TEST
 
+/* LA_BlockLeastSquares on one block of three own columns (its Gram matrix
+ * 3 x 3, factored by the hand-written Cholesky) and no shared unknowns:
+ * C u = r has the exact solution u = (1, -2, 0.5), which a least-squares
+ * solve with a ridge of 1e-12 must return. */
+START_TEST(block_least_squares_of_a_full_rank_block)
+{
+  static const double c[3][3] = {{2.0, 0.5, -1.0}, {0.3, 1.5, 0.2}, {-0.4, 0.1, 3.0}};   /* columns */
+  const double want[3] = {1.0, -2.0, 0.5};
+  double u[3] = {0, 0, 0}, y[1] = {0};
+  la_block b;
+  memset(&b, 0, sizeof b);
+  b.k = 3;
+  b.c = c;
+  b.u = u;
+  for (int i = 0; i < 3; i++)
+    b.r[i] = c[0][i] * want[0] + c[1][i] * want[1] + c[2][i] * want[2];
+  ck_assert_int_eq(LA_BlockLeastSquares(1, &b, 0, 1e-12, y), 0);
+  for (int j = 0; j < 3; j++)
+    ck_assert_msg(fabs(u[j] - want[j]) < 1e-9, "u[%d] = %.12g, want %g", j, u[j], want[j]);
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("certificate");
   TCase *tc = tcase_create("core");
   tcase_add_test(tc, free_optimum_and_a_point_beside_it);
+  tcase_add_test(tc, block_least_squares_of_a_full_rank_block);
   tcase_add_test(tc, binding_row_its_sign_and_its_violation);
   tcase_add_test(tc, pyramid_facet_and_a_turn_along_it);
   tcase_add_test(tc, apex_multipliers_not_unique);

@@ -1168,6 +1168,16 @@ START_TEST(unknown_frames_counted_and_logged)
       }
   }
   ck_assert_int_eq(logged, 1);
+  /* on another bus: that bus named (every bus's counter and line its own) */
+  r.data[0] = 99;
+  ck_assert_int_eq(CTL_Feedback(ctl, 1, &r, 1.7), -1);
+  CTL_Tick(ctl, 1.7, NULL, &out);
+  char want[64];
+  snprintf(want, sizeof want, "%s: 1 frame(s) that no joint on this bus uses", map.buses[1].name);
+  int named = 0;
+  while (CTL_PopEvent(ctl, line, sizeof line) >= 0)
+    named += strstr(line, want) != NULL;
+  ck_assert_msg(named == 1, "no line '%s'", want);
   ctl_status_msg st;
   char text[4096];
   CTL_FillStatus(ctl, 2.0, &st, text, sizeof text);

@@ -1098,6 +1098,53 @@ START_TEST(failed_refinement_pass_keeps_the_coarser_optimum)
 }
 END_TEST
 
+/* The cone's refinement stops once its passes have spent
+ * CONE_MAX_ITERATIONS (150) solver iterations: with every solve after the
+ * first one said to have taken 200, a problem is solved at most three times
+ * (the pyramid, warm then cold where the warm start fails, and one pass),
+ * where the real iteration counts let many go on to 10; the last pass's
+ * answer stands, certified. */
+static int counted_calls, inflate;
+static qp_status counting_solve(qp_solver *qp, const qp_problem *p, double *x, qp_active_set *warm, qp_info *info)
+{
+  const qp_status st = QP_Solve(qp, p, x, warm, info);
+  if (counted_calls++ > 0 && inflate)
+    info->iterations += 200;
+  return st;
+}
+
+START_TEST(refinement_stops_at_its_iteration_budget)
+{
+  robot.friction = HF_FRICTION_CONE;
+  FD_SetQPSolve(solver, counting_solve);
+  pg_rng rng;
+  PG_Seed(&rng, 91);
+  int needed_more = 0;
+  for (int n = 0; n < 200; n++) {
+    fd_problem pb;
+    if (PG_Random(&rng, &robot, solver, n % 2 ? PG_SIX : PG_TRIPOD, &pb) != 0)
+      continue;
+    const double dir = PG_Uniform(&rng, -HF_PI, HF_PI), ratio = PG_Uniform(&rng, 0.3, 0.9);
+    pb.load[0] = ratio * robot.mu * fabs(pb.load[2]) * cos(dir);
+    pb.load[1] = ratio * robot.mu * fabs(pb.load[2]) * sin(dir);
+    fd_result r;
+    counted_calls = inflate = 0;
+    if (FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r) != FD_OK)
+      continue;
+    const int real_calls = counted_calls;
+    counted_calls = 0;
+    inflate = 1;
+    const fd_status st = FD_Solve(solver, &robot, &pb, HF_METHOD_QP, &r);
+    needed_more += real_calls > 3;
+    ck_assert_msg(counted_calls <= 3, "problem %d: %d solves after a pass of 200 iterations", n, counted_calls);
+    ck_assert_msg(st == FD_OK && r.cert.checked && r.cert.ok, "problem %d: %s", n, FD_StatusName(st));
+  }
+  ck_assert_int_gt(needed_more, 20);   /* the budget cut those short (up to 10 solves each) */
+  FD_SetQPSolve(solver, NULL);
+  inflate = 0;
+}
+END_TEST
+
 int main(void)
 {
   Suite *s = suite_create("fdist");
@@ -1129,6 +1176,7 @@ int main(void)
   tcase_add_test(tc, pinv_baseline_least_norm_and_clamped);
   tcase_add_test(tc, conflicting_rows_described);
   tcase_add_test(tc, failed_refinement_pass_keeps_the_coarser_optimum);
+  tcase_add_test(tc, refinement_stops_at_its_iteration_budget);
   suite_add_tcase(s, tc);
   return TU_Run(s);
 }

@@ -235,6 +235,10 @@ START_TEST(bad_inputs)
   g[1] = 0;
   qp.n = 4;   /* not a multiple of 3 */
   ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
+  qp.n = 0;   /* no unknowns: a multiple of 3, and still nothing to solve */
+  ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
+  qp.n = -3;
+  ck_assert_int_eq(QP_Solve(solver, &qp, x, NULL, NULL), QP_BAD_INPUT);
   qp.n = 3;
   const qp_row bad_block = {1, {1, 0, 0}, 0.0};   /* block 1 of a 3-variable problem */
   qp.nineq = 1;

@@ -240,6 +240,34 @@ START_TEST(free_variable_follows_the_feet)
 }
 END_TEST
 
+/* A wrench just above the zero tolerance (1e-9 x max(w_scale, 1)) on a
+ * light load (w_scale 1.5e-9: below 1, the tolerance's floor is 1e-9) is
+ * carried, not taken for zero: the normal forces sum to it. */
+START_TEST(tiny_wrench_above_the_tolerance_is_carried)
+{
+  static const double eye[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  static const double feet[3][3] = {{0.2, 0.3, -0.35}, {-0.2, -0.2, -0.35}, {0.25, -0.3, -0.35}};
+  red_problem rp;
+  memset(&rp, 0, sizeof rp);
+  memcpy(rp.feet, feet, sizeof rp.feet);
+  for (int a = 0; a < 3; a++) {
+    rp.jac[a] = eye;
+    rp.leg_id[a] = a + 1;
+    for (int i = 0; i < 3; i++)
+      rp.tau_max[a][i] = 1e4;
+  }
+  const double w[6] = {0, 0, 1.5e-9, 0, 0, 0};
+  memcpy(rp.w, w, sizeof rp.w);
+  rp.w_scale = 1.5e-9;
+  rp.q_identity = 1;
+  rp.mu = 0.6;
+  red_result rr;
+  ck_assert_int_eq(RED_Solve(&rp, &rr), FD_OK);
+  const double fz = rr.forces[0][2] + rr.forces[1][2] + rr.forces[2][2];
+  ck_assert_msg(fabs(fz - 1.5e-9) < 1e-15, "normal forces sum to %g, not 1.5e-9", fz);
+}
+END_TEST
+
 START_TEST(ratio_beyond_mu_is_invalid)
 {
   fd_problem pb;
@@ -285,6 +313,7 @@ int main(void)
   Suite *s = suite_create("reduced");
   TCase *tc = tcase_create("core");
   tcase_add_checked_fixture(tc, setup, NULL);
+  tcase_add_test(tc, tiny_wrench_above_the_tolerance_is_carried);
   tcase_set_timeout(tc, 120);
   tcase_add_test(tc, scalar_equals_general_solver);
   tcase_add_test(tc, zero_wrench_carries_nothing);

@@ -6,10 +6,10 @@
 #include <stdlib.h>
 #include <signal.h>
 #include <string.h>
+#include <errno.h>
 #include <sys/resource.h>
 #include <unistd.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include "test_util.h"
 
@@ -102,6 +102,13 @@ START_TEST(bad_files_are_errors)
   ck_assert_msg(strstr(err, "incomplete") != NULL, "%s", err);
   write_file("");
   ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  /* a file that opens and cannot be read (a directory: EISDIR at the first
+   * read): the read error, named, not a file taken for an empty one */
+  unlink(path);
+  ck_assert_int_eq(mkdir(path, 0700), 0);
+  ck_assert_int_eq(STF_Load(path, &st, err, sizeof err), -1);
+  ck_assert_msg(strstr(err, strerror(EISDIR)) != NULL, "%s", err);
+  rmdir(path);
   /* a directory that does not exist: the save fails, naming the path */
   const stf_state s = {1, 1, 1.0};
   ck_assert_int_eq(STF_Save("/nonexistent-hexforce/state", &s, err, sizeof err), -1);
