@@ -129,6 +129,7 @@ START_TEST(a_failed_write_keeps_the_old_state)
   ck_assert_int_eq(setrlimit(RLIMIT_FSIZE, &tiny), 0);
   ck_assert_int_eq(STF_Save(path, &new_state, err, sizeof err), -1);
   ck_assert_msg(strstr(err, ".tmp: write: ") != NULL, "%s", err);
+  ck_assert_msg(strstr(err, strerror(EFBIG)) != NULL, "the write's error named: %s", err);
   const struct rlimit none = {RLIM_INFINITY, RLIM_INFINITY};
   setrlimit(RLIMIT_FSIZE, &none);
   stf_state st;
