@@ -16,6 +16,16 @@ void DMF_PackSpecial(uint32_t can_id, unsigned code, hf_can_frame *f)
   MITF_PackSpecial(can_id, code, f);   /* the same FF x 7, code */
 }
 
+unsigned DMF_Special(const hf_can_frame *f)
+{
+  if (f->len != 8)
+    return 0;
+  for (int i = 0; i < 7; i++)
+    if (f->data[i] != 0xFF)
+      return 0;
+  return f->data[7] >= DMF_CLEAR_ERROR && f->data[7] <= DMF_SET_ZERO ? f->data[7] : 0u;
+}
+
 void DMF_PackRegister(uint32_t id, const dmf_register *r, hf_can_frame *f)
 {
   memset(f, 0, sizeof *f);

@@ -94,6 +94,10 @@ typedef struct {
 /* The special frame `code` (DMF_ENABLE, ...) to the drive `can_id`. */
 void DMF_PackSpecial(uint32_t can_id, unsigned code, hf_can_frame *f);
 
+/* The special code (DMF_CLEAR_ERROR .. DMF_SET_ZERO) of an 8-byte frame
+ * FF x 7, code; 0 for any other frame. */
+unsigned DMF_Special(const hf_can_frame *f);
+
 /* A register request (or, from the drive, its answer on `id`). */
 void DMF_PackRegister(uint32_t id, const dmf_register *r, hf_can_frame *f);
 

@@ -417,9 +417,7 @@ static int dm_decode_command(const motor_config *cfg, const hf_can_frame *f, mot
     return MOT_E_NOT_MINE;
   mitf_command raw;
   unsigned code = 0;
-  const int all_ff = f->data[0] == 0xFF && f->data[1] == 0xFF && f->data[2] == 0xFF &&
-                     f->data[3] == 0xFF && f->data[4] == 0xFF && f->data[5] == 0xFF && f->data[6] == 0xFF;
-  if (all_ff && f->data[7] >= DMF_CLEAR_ERROR && f->data[7] <= DMF_SET_ZERO)
+  if (DMF_Special(f))
     return 0;   /* a special: FB..FE */
   MITF_UnpackCommand(f, &raw, &code);
   MITF_CommandToSetpoint(&cfg->mit, &raw, sp);

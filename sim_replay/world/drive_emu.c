@@ -167,11 +167,8 @@ static int damiao_answer(demu *e, int m, uint32_t id, const hf_can_frame *in, hf
   if (id != jm->motor.node_id || in->len != 8)
     return 0;
   mitf_command c = {0x8000u, 0x7FFu, 0, 0, 0x7FFu};
-  unsigned special = 0;
-  const int all_ff = in->data[0] == 0xFF && in->data[1] == 0xFF && in->data[2] == 0xFF &&
-                     in->data[3] == 0xFF && in->data[4] == 0xFF && in->data[5] == 0xFF && in->data[6] == 0xFF;
-  if (all_ff && in->data[7] >= DMF_CLEAR_ERROR && in->data[7] <= DMF_SET_ZERO) {
-    special = in->data[7];
+  unsigned special = DMF_Special(in);
+  if (special) {
     if (special == DMF_ENABLE)
       e->mit_on[m] = e->dm_fault[m] == 0;   /* a drive in fault stays disabled */
     else if (special == DMF_DISABLE)
